@@ -1,0 +1,2 @@
+//! Upload benchmark (being written).
+fn main() {}

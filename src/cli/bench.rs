@@ -1,0 +1,104 @@
+//! `antplan bench`: many seeded runs of each algorithm on one mission, in the layout of the paper's
+//! Tables 2 and 3, next to the A* optimum.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use antplan::planner::trials::{run_trials, TrialSummary};
+use antplan::planner::{astar, Algorithm};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+use super::load::load_mission;
+
+/// Run planners with seeds 1..=runs on all cores and compare them with the A* optimum.
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// The mission file (missions/*.yaml).
+    pub mission: PathBuf,
+    /// Number of runs per algorithm (seeds 1..=runs).
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    pub runs: u64,
+    /// Comma-separated algorithms to compare (refined, improved, baseline, astar).
+    #[arg(long, value_delimiter = ',', default_value = "refined,improved,baseline")]
+    pub algorithms: Vec<Algorithm>,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct BenchJson<'a> {
+    mission: &'a str,
+    runs: u64,
+    ants: usize,
+    iterations: usize,
+    optimal_length_cells: f64,
+    algorithms: &'a [TrialSummary],
+}
+
+/// Runs `antplan bench`.
+pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
+    let m = load_mission(&args.mission)?;
+    let (_, optimal) = astar::shortest_path(&m.grid, m.start, m.goal)
+        .with_context(|| format!("{}: the goal cannot be reached", args.mission.display()))?;
+    let total = args.runs * args.algorithms.len() as u64;
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} runs  {elapsed} ({eta} left)")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let summaries = run_trials(
+        &m.grid,
+        m.start,
+        m.goal,
+        &m.file.planner,
+        &args.algorithms,
+        args.runs as usize,
+        optimal,
+        &|| bar.inc(1),
+    )
+    .with_context(|| format!("{}", args.mission.display()))?;
+    bar.finish_and_clear();
+    if args.json {
+        let j = BenchJson {
+            mission: &m.name,
+            runs: args.runs,
+            ants: m.file.planner.ants,
+            iterations: m.file.planner.iterations,
+            optimal_length_cells: optimal,
+            algorithms: &summaries,
+        };
+        println!("{}", serde_json::to_string_pretty(&j)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    print!("{}", table(&m.name, args.runs, optimal, &summaries));
+    Ok(ExitCode::SUCCESS)
+}
+
+/// The table of Tables 2-3, one column per algorithm.
+fn table(mission: &str, runs: u64, optimal: f64, s: &[TrialSummary]) -> String {
+    let mut out = format!(
+        "{mission}: {runs} runs per algorithm (seeds 1..={runs}); A* optimum {optimal:.4} cells\n\n"
+    );
+    let names: Vec<String> = s.iter().map(|t| format!("{:>12}", t.algorithm.name())).collect();
+    out += &format!("{:<34}{}\n", "Optimal path index", names.join(""));
+    let row = |name: &str, f: &dyn Fn(&TrialSummary) -> String| {
+        let cols: Vec<String> = s.iter().map(|t| format!("{:>12}", f(t))).collect();
+        format!("{name:<34}{}\n", cols.join(""))
+    };
+    out += &row("Path length / cells", &|t| format!("{:.4}", t.best_length_cells));
+    out += &row("Height mean square error / m", &|t| format!("{:.3}", t.best_height_sd_m));
+    out += &row("Number of turns", &|t| t.best_turns.to_string());
+    out += &row("Comprehensive index", &|t| format!("{:.2}", t.best_index));
+    out += &row("Number of iterations of path length", &|t| t.best_iteration.to_string());
+    out += &row("Optimal path length average", &|t| format!("{:.4}", t.mean_length_cells));
+    out += &row("Optimal path length variance", &|t| format!("{:.6}", t.variance_length_cells));
+    out += &row("Worst run length / cells", &|t| format!("{:.4}", t.worst_length_cells));
+    out += &row("A* optimum / cells", &|t| format!("{:.4}", t.optimal_length_cells));
+    out += &row("Mean / optimum", &|t| format!("{:.4}", t.mean_over_optimal));
+    out += &row("Mean iterations to best", &|t| format!("{:.1}", t.mean_best_iteration));
+    out += &row("Mean dead-end steps back", &|t| format!("{:.1}", t.mean_dead_ends));
+    out += &row("Mean time per run / ms", &|t| format!("{:.2}", t.mean_ms));
+    out
+}

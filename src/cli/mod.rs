@@ -1,0 +1,91 @@
+//! The command line: one file per subcommand, each with its clap arguments and its `run`.
+//!
+//! Exit status: 0 on success, 1 when the job ran and failed (a transfer that did not verify, a
+//! mission that flies too low), 2 for bad input (files, arguments, missions).
+
+mod bench;
+mod check;
+mod clear;
+mod download;
+mod export;
+mod load;
+mod plan;
+mod sim;
+mod terrain_file;
+mod upload;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// antplan: plans UAV paths over terrain with an improved ant colony algorithm, turns them into
+/// MAVLink missions at a safe altitude and uploads them to an autopilot.
+#[derive(Debug, Parser)]
+#[command(name = "antplan", version, about, long_about = None, propagate_version = true)]
+pub struct Cli {
+    /// Log filter when RUST_LOG is unset (error, warn, info, debug, trace).
+    #[arg(long, global = true, default_value = "warn")]
+    pub log_level: String,
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Plan a path for a mission file and print a summary (or JSON).
+    Plan(plan::PlanArgs),
+    /// Run a planner many times (seeds 1..=runs) and print the paper's Tables 2-3 layout.
+    Bench(bench::BenchArgs),
+    /// Plan a mission and write it for a dry run (QGC WPL 110, QGroundControl .plan, GeoJSON, CSV).
+    Export(export::ExportArgs),
+    /// Check a .waypoints or .plan file's clearance over every leg against a terrain.
+    Check(check::CheckArgs),
+    /// Upload a mission to a vehicle over MAVLink 2 and verify it by reading it back.
+    Upload(upload::UploadArgs),
+    /// Download the mission from a vehicle.
+    Download(download::DownloadArgs),
+    /// Clear the mission on a vehicle.
+    Clear(clear::ClearArgs),
+    /// Run the embedded simulated vehicle (an ArduCopter-like MAVLink endpoint).
+    Sim(sim::SimArgs),
+}
+
+/// Runs the chosen subcommand.
+pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
+    match cli.command {
+        Command::Plan(a) => plan::run(a),
+        Command::Bench(a) => bench::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Check(a) => check::run(a),
+        Command::Upload(a) => upload::run(a),
+        Command::Download(a) => download::run(a),
+        Command::Clear(a) => clear::run(a),
+        Command::Sim(a) => sim::run(a),
+    }
+}
+
+/// An error raised after the input was accepted: the job ran and did not succeed (exit status 1).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct JobFailed(pub String);
+
+/// The exit status for an error: 1 when the chain holds a [`JobFailed`], 2 (bad input) otherwise.
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    if err.chain().any(|e| e.is::<JobFailed>()) {
+        1
+    } else {
+        2
+    }
+}
+
+/// Logs go to stderr through `tracing`, filtered by RUST_LOG or `--log-level`.
+pub fn init_tracing(cli: &Cli) {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(&cli.log_level));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .try_init();
+}

@@ -1,0 +1,145 @@
+//! `antplan plan`: plan one mission and print the result.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use antplan::planner::{self, astar, Algorithm, PlanResult};
+use serde::Serialize;
+
+use super::load::{load_mission, LoadedMission};
+
+/// Plan a path for a mission file and print a summary, or one JSON object with `--json`.
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// The mission file (missions/*.yaml).
+    pub mission: PathBuf,
+    /// Override the mission's planner: refined (default), improved (the paper), baseline (Li Li [25]) or astar.
+    #[arg(long)]
+    pub algorithm: Option<Algorithm>,
+    /// Override the mission's RNG seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The JSON of `antplan plan --json`.
+#[derive(Debug, Serialize)]
+struct PlanJson<'a> {
+    mission: &'a str,
+    algorithm: Algorithm,
+    seed: u64,
+    start: [usize; 2],
+    goal: [usize; 2],
+    cells: Vec<[usize; 2]>,
+    length_m: f64,
+    length_cells: f64,
+    height_sd_m: f64,
+    turns: usize,
+    index: f64,
+    best_iteration: usize,
+    dead_ends: usize,
+    elapsed_ms: f64,
+    optimal_length_cells: f64,
+    convergence: Vec<ConvergenceJson>,
+}
+
+#[derive(Debug, Serialize)]
+struct ConvergenceJson {
+    iteration: usize,
+    best_length_cells: f64,
+    best_index: f64,
+    best_height_sd_m: f64,
+    best_turns: usize,
+}
+
+/// Plans `m` with its planner block, overridden by `algorithm` and `seed` where given.
+pub fn plan_mission(
+    m: &LoadedMission,
+    algorithm: Option<Algorithm>,
+    seed: Option<u64>,
+) -> anyhow::Result<PlanResult> {
+    let mut cfg = m.file.planner.clone();
+    if let Some(a) = algorithm {
+        cfg.algorithm = a;
+    }
+    if let Some(s) = seed {
+        cfg.seed = s;
+    }
+    planner::plan_seeded(&m.grid, m.start, m.goal, &cfg)
+        .with_context(|| format!("{}", m.path.display()))
+}
+
+/// Runs `antplan plan`.
+pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
+    let m = load_mission(&args.mission)?;
+    let r = plan_mission(&m, args.algorithm, args.seed)?;
+    let optimal = astar::shortest_path(&m.grid, m.start, m.goal)
+        .map(|(_, len)| len)
+        .unwrap_or(f64::NAN);
+    if args.json {
+        let j = PlanJson {
+            mission: &m.name,
+            algorithm: r.algorithm,
+            seed: r.seed,
+            start: [m.start.row, m.start.col],
+            goal: [m.goal.row, m.goal.col],
+            cells: r.cells.iter().map(|c| [c.row, c.col]).collect(),
+            length_m: r.length_m,
+            length_cells: r.length_cells,
+            height_sd_m: r.height_sd_m,
+            turns: r.turns,
+            index: r.index,
+            best_iteration: r.best_iteration,
+            dead_ends: r.dead_ends,
+            elapsed_ms: r.elapsed.as_secs_f64() * 1e3,
+            optimal_length_cells: optimal,
+            convergence: r
+                .convergence
+                .iter()
+                .map(|s| ConvergenceJson {
+                    iteration: s.iteration,
+                    best_length_cells: s.best_length_cells,
+                    best_index: s.best_index,
+                    best_height_sd_m: s.best_height_sd_m,
+                    best_turns: s.best_turns,
+                })
+                .collect(),
+        };
+        println!("{}", serde_json::to_string_pretty(&j)?);
+        return Ok(ExitCode::SUCCESS);
+    }
+    let g = &m.grid;
+    println!(
+        "mission    {} ({}×{} cells, {} obstacles)",
+        m.name,
+        g.rows(),
+        g.cols(),
+        g.blocked_count()
+    );
+    println!("algorithm  {} (seed {})", r.algorithm, r.seed);
+    println!("start      {}  goal {}", m.start, m.goal);
+    println!(
+        "length     {:.2} cells = {:.1} m (A* optimum {:.2} cells, +{:.1} %)",
+        r.length_cells,
+        r.length_m,
+        optimal,
+        (r.length_cells / optimal - 1.0) * 100.0
+    );
+    println!("height SD  {:.3} m", r.height_sd_m);
+    println!("turns      {}", r.turns);
+    println!("index S    {:.3}", r.index);
+    if r.algorithm != Algorithm::Astar {
+        println!(
+            "best at    iteration {} of {}",
+            r.best_iteration,
+            r.convergence.len()
+        );
+        println!("dead ends  {} (ants stepped back)", r.dead_ends);
+    }
+    println!("elapsed    {:.2} ms", r.elapsed.as_secs_f64() * 1e3);
+    println!("cells      {}", r.cells.len());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,18 @@
+//! WGS84 georeference: grid cells to latitude/longitude and back.
+//!
+//! * [`wgs84`]: the ellipsoid's constants and radii of curvature;
+//! * [`ecef`]: geodetic ↔ Earth-centred Earth-fixed coordinates;
+//! * [`enu`]: local east-north-up tangent frames (the frame of [`Georef::LocalTangent`] grids);
+//! * [`utm`]: Universal Transverse Mercator (Krüger series), the frame of [`Georef::Utm`] grids;
+//! * `convert`: [`Georef::to_latlon`], [`Georef::to_cell_coords`], [`Georef::cell_size_m`].
+//!
+//! All of it is pure arithmetic on `f64`: degrees for angles in public APIs, metres for lengths.
+
+pub(crate) mod convert;
+pub mod ecef;
+pub mod enu;
+mod georef;
+pub mod utm;
+pub mod wgs84;
+
+pub use georef::{Georef, LatLon};

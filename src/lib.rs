@@ -1,0 +1,21 @@
+//! antplan: a ground-station mission planner for UAVs.
+//!
+//! The crate is layered so that the planning core never touches the outside world:
+//!
+//! * [`terrain`] loads elevation grids (our YAML/CSV grids, ESRI ASCII, SRTM `.hgt`, GeoTIFF) from bytes
+//!   and marks obstacles;
+//! * [`planner`] finds a path over a grid with the paper's improved ant colony algorithm, its baseline,
+//!   the product's refined colony, or A*;
+//! * [`geo`] turns grid cells into WGS84 coordinates and back;
+//! * [`mission`] holds the mission file schema, turns a path into mission items at a safe altitude and
+//!   writes them in ground-station formats;
+//! * [`link`] speaks the MAVLink 2 mission protocol (a sans-IO state machine plus a tokio driver) and
+//!   hosts the simulated vehicle.
+//!
+//! Only `link` and the binary's `cli` do I/O.
+
+pub mod geo;
+pub mod link;
+pub mod mission;
+pub mod planner;
+pub mod terrain;

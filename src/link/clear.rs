@@ -1,0 +1,154 @@
+//! Mission clear, ground-station side: MISSION_CLEAR_ALL (sent again every `timeout`, at most
+//! `retries` times) → MISSION_ACK.
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use mavlink::ardupilotmega::{MavMessage, MavMissionResult, MavMissionType, MISSION_CLEAR_ALL_DATA};
+
+use super::error::{AckContext, TransferError};
+use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+
+/// The clear state machine. [`Clear::new`] queues MISSION_CLEAR_ALL.
+#[derive(Debug)]
+pub struct Clear {
+    peers: Peers,
+    cfg: TransferConfig,
+    sends: u32,
+    resend_at: Option<Instant>,
+    outbox: VecDeque<MavMessage>,
+    outcome: Option<Result<(), TransferError>>,
+}
+
+impl Clear {
+    /// Starts clearing the vehicle's mission.
+    pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
+        let mut c = Clear {
+            peers,
+            cfg,
+            sends: 1,
+            resend_at: Some(now + cfg.timeout),
+            outbox: VecDeque::new(),
+            outcome: None,
+        };
+        c.queue();
+        c
+    }
+
+    fn queue(&mut self) {
+        self.outbox
+            .push_back(MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
+                target_system: self.peers.target_system,
+                target_component: self.peers.target_component,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            }));
+    }
+
+    fn finish(&mut self, r: Result<(), TransferError>) {
+        self.resend_at = None;
+        self.outcome = Some(r);
+    }
+}
+
+impl Machine for Clear {
+    type Output = ();
+
+    fn handle(&mut self, input: Input<'_>, now: Instant) {
+        let Some(resend_at) = self.resend_at else {
+            return;
+        };
+        match input {
+            Input::Message(from, MavMessage::MISSION_ACK(a))
+                if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                    && self.peers.is_for_us(from, a.target_system, a.target_component) =>
+            {
+                match a.mavtype {
+                    MavMissionResult::MAV_MISSION_ACCEPTED => self.finish(Ok(())),
+                    error => self.finish(Err(TransferError::Rejected {
+                        result: error,
+                        context: AckContext::Request("MISSION_CLEAR_ALL"),
+                    })),
+                }
+            }
+            Input::Tick if now >= resend_at => {
+                if self.sends > self.cfg.retries {
+                    self.finish(Err(TransferError::NoAnswer {
+                        request: "MISSION_CLEAR_ALL",
+                        attempts: self.sends,
+                        timeout: self.cfg.timeout,
+                    }));
+                } else {
+                    self.sends += 1;
+                    self.queue();
+                    self.resend_at = Some(now + self.cfg.timeout);
+                }
+            }
+            _ => {}
+        }
+    }
+
+    fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.outbox.pop_front()
+    }
+
+    fn deadline(&self) -> Option<Instant> {
+        self.resend_at
+    }
+
+    fn poll_outcome(&mut self) -> Option<Result<(), TransferError>> {
+        self.outcome.take()
+    }
+
+    fn progress(&self) -> Progress {
+        Progress {
+            done: usize::from(self.outcome.is_some()),
+            total: 1,
+            retries: self.sends - 1,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use mavlink::ardupilotmega::MISSION_ACK_DATA;
+
+    use super::*;
+    use crate::link::testutil::{peers, vehicle_header};
+
+    fn ack(result: MavMissionResult) -> MavMessage {
+        MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: 255,
+            target_component: 190,
+            mavtype: result,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        })
+    }
+
+    #[test]
+    fn clears_on_ack_retries_and_reports_errors() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut c = Clear::new(peers(), TransferConfig::default(), t0);
+        assert!(matches!(c.poll_transmit(), Some(MavMessage::MISSION_CLEAR_ALL(_))));
+        let at = c.deadline().unwrap();
+        c.handle(Input::Tick, at);
+        assert!(matches!(c.poll_transmit(), Some(MavMessage::MISSION_CLEAR_ALL(_))));
+        c.handle(Input::Message(&h, &ack(MavMissionResult::MAV_MISSION_ACCEPTED)), at);
+        assert_eq!(c.poll_outcome(), Some(Ok(())));
+
+        let mut c = Clear::new(peers(), TransferConfig::default(), t0);
+        c.handle(Input::Message(&h, &ack(MavMissionResult::MAV_MISSION_DENIED)), t0);
+        let err = c.poll_outcome().unwrap().unwrap_err().to_string();
+        assert!(err.contains("DENIED") && err.contains("MISSION_CLEAR_ALL"), "{err}");
+
+        let mut c = Clear::new(peers(), TransferConfig::default(), t0);
+        while let Some(at) = c.deadline() {
+            c.handle(Input::Tick, at);
+        }
+        assert!(matches!(
+            c.poll_outcome(),
+            Some(Err(TransferError::NoAnswer { attempts: 6, .. }))
+        ));
+    }
+}

@@ -1,0 +1,472 @@
+//! Mission download, ground-station side, as a sans-IO state machine.
+//!
+//! MISSION_REQUEST_LIST (sent again every `timeout`, at most `retries` times) → MISSION_COUNT →
+//! MISSION_REQUEST_INT for each item in order (sent again every `item_timeout`, at most
+//! `item_retries` times per item) → our MISSION_ACK. Here the ground station drives the retries.
+//! Items that arrive out of sequence are dropped and the expected one is requested again.
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use mavlink::ardupilotmega::{
+    MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_REQUEST_INT_DATA,
+    MISSION_REQUEST_LIST_DATA,
+};
+
+use super::convert::{item_from_legacy, item_from_mavlink};
+use super::error::{AckContext, TransferError};
+use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use crate::mission::MissionItem;
+
+/// A downloaded mission.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Downloaded {
+    /// The items, seq 0, 1, 2, ...
+    pub items: Vec<MissionItem>,
+    /// Requests sent again (list and items).
+    pub retries: u32,
+    /// Items that came as legacy MISSION_ITEM (float coordinates, about 1 m precision).
+    pub legacy_items: usize,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum State {
+    Listing { sends: u32, resend_at: Instant },
+    Fetching {
+        count: u16,
+        sends: u32,
+        resend_at: Instant,
+    },
+    Finished,
+}
+
+/// The download state machine. [`Download::new`] queues MISSION_REQUEST_LIST.
+#[derive(Debug)]
+pub struct Download {
+    peers: Peers,
+    cfg: TransferConfig,
+    state: State,
+    items: Vec<MissionItem>,
+    legacy_items: usize,
+    retries: u32,
+    outbox: VecDeque<MavMessage>,
+    outcome: Option<Result<Downloaded, TransferError>>,
+}
+
+impl Download {
+    /// Starts a download of the vehicle's mission (mission_type MISSION).
+    pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
+        let mut d = Download {
+            peers,
+            cfg,
+            state: State::Listing {
+                sends: 1,
+                resend_at: now + cfg.timeout,
+            },
+            items: Vec::new(),
+            legacy_items: 0,
+            retries: 0,
+            outbox: VecDeque::new(),
+            outcome: None,
+        };
+        d.queue_list();
+        d
+    }
+
+    fn queue_list(&mut self) {
+        self.outbox
+            .push_back(MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+                target_system: self.peers.target_system,
+                target_component: self.peers.target_component,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            }));
+    }
+
+    fn queue_request(&mut self, seq: u16) {
+        self.outbox
+            .push_back(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq,
+                target_system: self.peers.target_system,
+                target_component: self.peers.target_component,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            }));
+    }
+
+    fn queue_ack(&mut self) {
+        self.outbox.push_back(MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: self.peers.target_system,
+            target_component: self.peers.target_component,
+            mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        }));
+    }
+
+    fn next_seq(&self) -> u16 {
+        self.items.len() as u16
+    }
+
+    fn finish(&mut self, result: Result<(), TransferError>) {
+        self.state = State::Finished;
+        self.outcome = Some(result.map(|()| Downloaded {
+            items: std::mem::take(&mut self.items),
+            retries: self.retries,
+            legacy_items: self.legacy_items,
+        }));
+    }
+
+    fn on_count(&mut self, count: u16, now: Instant) {
+        match self.state {
+            State::Listing { .. } => {
+                if count == 0 {
+                    self.queue_ack();
+                    self.finish(Ok(()));
+                } else {
+                    self.queue_request(0);
+                    self.state = State::Fetching {
+                        count,
+                        sends: 1,
+                        resend_at: now + self.cfg.item_timeout,
+                    };
+                }
+            }
+            State::Fetching { count: first, .. } if first != count => {
+                self.finish(Err(TransferError::CountChanged { first, then: count }));
+            }
+            // The same count again answers a MISSION_REQUEST_LIST we repeated: nothing new.
+            _ => {}
+        }
+    }
+
+    fn on_item(&mut self, item: MissionItem, legacy: bool, now: Instant) {
+        let State::Fetching { count, .. } = self.state else {
+            return;
+        };
+        let expected = self.next_seq();
+        if item.seq != expected {
+            if item.seq > expected {
+                // We missed the one we wanted (or the vehicle skipped ahead): ask again now.
+                self.retries += 1;
+                self.queue_request(expected);
+            }
+            // A stale duplicate (seq < expected) answers a request we had repeated: drop it.
+            return;
+        }
+        if legacy {
+            self.legacy_items += 1;
+        }
+        self.items.push(item);
+        if self.items.len() == usize::from(count) {
+            self.queue_ack();
+            self.finish(Ok(()));
+        } else {
+            self.queue_request(self.next_seq());
+            self.state = State::Fetching {
+                count,
+                sends: 1,
+                resend_at: now + self.cfg.item_timeout,
+            };
+        }
+    }
+
+    fn on_ack(&mut self, result: MavMissionResult) {
+        match (result, self.state) {
+            // A late ACK from an earlier operation.
+            (MavMissionResult::MAV_MISSION_ACCEPTED, _) => {}
+            // ArduPilot refuses to list while it is still finishing an upload (it defers its
+            // final ACK); our next MISSION_REQUEST_LIST will find it ready.
+            (MavMissionResult::MAV_MISSION_DENIED, State::Listing { .. }) => {
+                tracing::debug!("vehicle busy (DENIED); will list again");
+            }
+            (error, State::Listing { .. }) => self.finish(Err(TransferError::Rejected {
+                result: error,
+                context: AckContext::Request("MISSION_REQUEST_LIST"),
+            })),
+            (error, _) => {
+                let seq = self.next_seq();
+                self.finish(Err(TransferError::Rejected {
+                    result: error,
+                    context: AckContext::Download { seq },
+                }))
+            }
+        }
+    }
+}
+
+impl Machine for Download {
+    type Output = Downloaded;
+
+    fn handle(&mut self, input: Input<'_>, now: Instant) {
+        if self.state == State::Finished {
+            return;
+        }
+        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        match input {
+            Input::Message(from, msg) => match msg {
+                MavMessage::MISSION_COUNT(c)
+                    if c.mission_type == mission
+                        && self.peers.is_for_us(from, c.target_system, c.target_component) =>
+                {
+                    self.on_count(c.count, now)
+                }
+                MavMessage::MISSION_ITEM_INT(i)
+                    if i.mission_type == mission
+                        && self.peers.is_for_us(from, i.target_system, i.target_component) =>
+                {
+                    self.on_item(item_from_mavlink(i), false, now)
+                }
+                MavMessage::MISSION_ITEM(i)
+                    if i.mission_type == mission
+                        && self.peers.is_for_us(from, i.target_system, i.target_component) =>
+                {
+                    self.on_item(item_from_legacy(i), true, now)
+                }
+                MavMessage::MISSION_ACK(a)
+                    if a.mission_type == mission
+                        && self.peers.is_for_us(from, a.target_system, a.target_component) =>
+                {
+                    self.on_ack(a.mavtype)
+                }
+                _ => {}
+            },
+            Input::Tick => match self.state {
+                State::Listing { sends, resend_at } if now >= resend_at => {
+                    if sends > self.cfg.retries {
+                        self.finish(Err(TransferError::NoAnswer {
+                            request: "MISSION_REQUEST_LIST",
+                            attempts: sends,
+                            timeout: self.cfg.timeout,
+                        }));
+                    } else {
+                        self.retries += 1;
+                        self.queue_list();
+                        self.state = State::Listing {
+                            sends: sends + 1,
+                            resend_at: now + self.cfg.timeout,
+                        };
+                    }
+                }
+                State::Fetching {
+                    count,
+                    sends,
+                    resend_at,
+                } if now >= resend_at => {
+                    let seq = self.next_seq();
+                    if sends > self.cfg.item_retries {
+                        self.finish(Err(TransferError::ItemTimeout {
+                            seq,
+                            total: count,
+                            attempts: sends,
+                            timeout: self.cfg.item_timeout,
+                        }));
+                    } else {
+                        self.retries += 1;
+                        self.queue_request(seq);
+                        self.state = State::Fetching {
+                            count,
+                            sends: sends + 1,
+                            resend_at: now + self.cfg.item_timeout,
+                        };
+                    }
+                }
+                _ => {}
+            },
+        }
+    }
+
+    fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.outbox.pop_front()
+    }
+
+    fn deadline(&self) -> Option<Instant> {
+        match self.state {
+            State::Listing { resend_at, .. } | State::Fetching { resend_at, .. } => Some(resend_at),
+            State::Finished => None,
+        }
+    }
+
+    fn poll_outcome(&mut self) -> Option<Result<Downloaded, TransferError>> {
+        self.outcome.take()
+    }
+
+    fn progress(&self) -> Progress {
+        let total = match self.state {
+            State::Fetching { count, .. } => usize::from(count),
+            _ => self.items.len(),
+        };
+        Progress {
+            done: self.items.len(),
+            total,
+            retries: self.retries,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use mavlink::ardupilotmega::{MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA};
+    use mavlink::MavHeader;
+
+    use super::*;
+    use crate::link::convert::item_to_mavlink;
+    use crate::link::testutil::{mission, peers, vehicle_header};
+
+    fn count(n: u16) -> MavMessage {
+        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: n,
+            target_system: 255,
+            target_component: 190,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        })
+    }
+
+    fn item(items: &[MissionItem], seq: u16) -> MavMessage {
+        let data: MISSION_ITEM_INT_DATA = item_to_mavlink(&items[usize::from(seq)], 255, 190).unwrap();
+        MavMessage::MISSION_ITEM_INT(data)
+    }
+
+    fn ack(result: MavMissionResult) -> MavMessage {
+        MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: 255,
+            target_component: 190,
+            mavtype: result,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        })
+    }
+
+    fn drain(d: &mut Download) -> Vec<MavMessage> {
+        std::iter::from_fn(|| d.poll_transmit()).collect()
+    }
+
+    fn feed(d: &mut Download, h: &MavHeader, m: MavMessage, now: Instant) -> Vec<MavMessage> {
+        d.handle(Input::Message(h, &m), now);
+        drain(d)
+    }
+
+    fn requested(out: &[MavMessage]) -> Vec<u16> {
+        out.iter()
+            .filter_map(|m| match m {
+                MavMessage::MISSION_REQUEST_INT(r) => Some(r.seq),
+                _ => None,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn downloads_in_order_and_acks() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(3);
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        assert!(matches!(&drain(&mut d)[..], [MavMessage::MISSION_REQUEST_LIST(_)]));
+        assert_eq!(requested(&feed(&mut d, &h, count(3), t0)), [0]);
+        assert_eq!(requested(&feed(&mut d, &h, item(&items, 0), t0)), [1]);
+        assert_eq!(requested(&feed(&mut d, &h, item(&items, 1), t0)), [2]);
+        let out = feed(&mut d, &h, item(&items, 2), t0);
+        assert!(matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED));
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(got.items.len(), 3);
+        assert_eq!(got.items[2].lat_e7(), items[2].lat_e7());
+        assert_eq!(got.retries, 0);
+    }
+
+    #[test]
+    fn an_empty_mission_is_acked_at_once() {
+        let t0 = Instant::now();
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        let out = feed(&mut d, &vehicle_header(), count(0), t0);
+        assert!(matches!(&out[..], [MavMessage::MISSION_ACK(_)]));
+        assert!(d.poll_outcome().unwrap().unwrap().items.is_empty());
+    }
+
+    #[test]
+    fn re_requests_after_the_item_timeout_then_gives_up() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let cfg = TransferConfig::default();
+        let mut d = Download::new(peers(), cfg, t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(2), t0);
+        assert_eq!(d.deadline(), Some(t0 + Duration::from_millis(250)));
+        let mut requests = 1;
+        while d.deadline().is_some() {
+            let at = d.deadline().unwrap();
+            d.handle(Input::Tick, at);
+            requests += requested(&drain(&mut d)).len();
+        }
+        assert_eq!(requests, 6);
+        let err = d.poll_outcome().unwrap().unwrap_err();
+        assert!(matches!(err, TransferError::ItemTimeout { seq: 0, total: 2, attempts: 6, .. }));
+    }
+
+    #[test]
+    fn out_of_sequence_items_are_dropped_and_the_expected_one_requested() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(3);
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(3), t0);
+        assert_eq!(requested(&feed(&mut d, &h, item(&items, 2), t0)), [0]);
+        assert_eq!(requested(&feed(&mut d, &h, item(&items, 0), t0)), [1]);
+        // A late duplicate of item 0 changes nothing.
+        assert!(feed(&mut d, &h, item(&items, 0), t0).is_empty());
+        feed(&mut d, &h, item(&items, 1), t0);
+        feed(&mut d, &h, item(&items, 2), t0);
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(got.items.iter().map(|i| i.seq).collect::<Vec<_>>(), [0, 1, 2]);
+    }
+
+    #[test]
+    fn lists_again_and_survives_a_busy_vehicle() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        assert!(feed(&mut d, &h, ack(MavMissionResult::MAV_MISSION_DENIED), t0).is_empty());
+        let at = d.deadline().unwrap();
+        d.handle(Input::Tick, at);
+        assert!(matches!(&drain(&mut d)[..], [MavMessage::MISSION_REQUEST_LIST(_)]));
+        feed(&mut d, &h, count(1), at);
+        // The answer to the first list arrives too: same count, ignored.
+        assert!(feed(&mut d, &h, count(1), at).is_empty());
+        feed(&mut d, &h, item(&mission(1), 0), at);
+        assert_eq!(d.poll_outcome().unwrap().unwrap().retries, 1);
+    }
+
+    #[test]
+    fn errors_and_changed_counts_fail() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(3), t0);
+        feed(&mut d, &h, count(4), t0);
+        assert!(matches!(
+            d.poll_outcome().unwrap(),
+            Err(TransferError::CountChanged { first: 3, then: 4 })
+        ));
+
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(3), t0);
+        feed(&mut d, &h, ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE), t0);
+        let err = d.poll_outcome().unwrap().unwrap_err().to_string();
+        assert!(err.contains("INVALID_SEQUENCE") && err.contains("item 0"), "{err}");
+
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        while d.deadline().is_some() {
+            let at = d.deadline().unwrap();
+            d.handle(Input::Tick, at);
+        }
+        assert!(matches!(
+            d.poll_outcome().unwrap(),
+            Err(TransferError::NoAnswer { request: "MISSION_REQUEST_LIST", attempts: 6, .. })
+        ));
+    }
+}

@@ -1,0 +1,348 @@
+//! The tokio driver: opens a MAVLink 2 connection with the `mavlink` crate, sends our heartbeat at
+//! 1 Hz, finds the vehicle from its heartbeat and runs the sans-IO transfer machines over the link.
+//!
+//! A receive task owns the reading half of the connection and forwards every decoded message
+//! into a channel, so the transfer loop can wait on "a message or the machine's deadline" without
+//! cancelling a read half-way through a frame.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use mavlink::ardupilotmega::{
+    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+};
+use mavlink::error::MessageReadError;
+use mavlink::{AsyncConnection, AsyncMavConnection, MavHeader};
+use tokio::sync::mpsc;
+use tokio::task::JoinHandle;
+
+use super::endpoint::{Endpoint, Transport};
+use super::error::LinkError;
+use super::machine::{Input, Machine, Peers, Progress};
+use super::signing::SigningKey;
+use super::vehicle::{Identity, Vehicle, VehicleSelect};
+
+/// How a [`Link`] presents itself.
+#[derive(Debug, Clone)]
+pub struct LinkConfig {
+    /// Our system and component ids.
+    pub identity: Identity,
+    /// Sign outgoing messages and accept only signed ones.
+    pub signing: Option<SigningKey>,
+    /// Our heartbeat period (1 s: ArduPilot and PX4 expect a ground station heartbeat at 1 Hz).
+    pub heartbeat_period: Duration,
+    /// How long to wait for a TCP connection to be established.
+    pub connect_timeout: Duration,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        LinkConfig {
+            identity: Identity::default(),
+            signing: None,
+            heartbeat_period: Duration::from_secs(1),
+            connect_timeout: Duration::from_secs(10),
+        }
+    }
+}
+
+/// A message as received: the sender's header and the message.
+pub type Received = (MavHeader, MavMessage);
+
+/// An open MAVLink 2 link to a vehicle.
+pub struct Link {
+    endpoint: Endpoint,
+    conn: Arc<AsyncConnection<MavMessage>>,
+    rx: mpsc::Receiver<Received>,
+    identity: Identity,
+    signed: bool,
+    closed_reason: Arc<Mutex<Option<String>>>,
+    tasks: Vec<JoinHandle<()>>,
+}
+
+impl std::fmt::Debug for Link {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Link")
+            .field("endpoint", &self.endpoint)
+            .field("identity", &self.identity)
+            .field("signed", &self.signed)
+            .finish()
+    }
+}
+
+/// Opens a `mavlink` connection for an endpoint, with our protocol settings. `signing` applies
+/// to both directions.
+pub(crate) async fn open_connection(
+    endpoint: &Endpoint,
+    signing: Option<&SigningKey>,
+    connect_timeout: Duration,
+) -> Result<AsyncConnection<MavMessage>, LinkError> {
+    let address = endpoint.to_string();
+    let open = mavlink::connect_async::<MavMessage>(&address);
+    let result = match endpoint.transport {
+        // A TCP connect (or a tcpin waiting for its client) can hang: bound it.
+        Transport::TcpOut | Transport::TcpIn => {
+            match tokio::time::timeout(connect_timeout, open).await {
+                Ok(r) => r,
+                Err(_) => Err(std::io::Error::new(
+                    std::io::ErrorKind::TimedOut,
+                    format!(
+                        "no TCP connection within {:.1} s",
+                        connect_timeout.as_secs_f64()
+                    ),
+                )),
+            }
+        }
+        Transport::UdpIn | Transport::UdpOut => open.await,
+    };
+    let mut conn = result.map_err(|source| LinkError::Open {
+        endpoint: endpoint.clone(),
+        source,
+    })?;
+    configure(&mut conn, signing);
+    Ok(conn)
+}
+
+/// MAVLink 2 out; MAVLink 1 accepted in only when unsigned (v1 frames cannot carry a signature).
+pub(crate) fn configure(conn: &mut AsyncConnection<MavMessage>, signing: Option<&SigningKey>) {
+    conn.set_protocol_version(mavlink::MavlinkVersion::V2);
+    conn.set_allow_recv_any_version(signing.is_none());
+    conn.setup_signing(signing.map(|k| k.config(0)));
+}
+
+/// Spawns the task that reads `conn` into a channel. Parse errors (messages outside the
+/// dialect) are skipped; an I/O error or end of stream ends the task and is recorded.
+pub(crate) fn spawn_receiver(
+    conn: Arc<AsyncConnection<MavMessage>>,
+    closed_reason: Arc<Mutex<Option<String>>>,
+) -> (mpsc::Receiver<Received>, JoinHandle<()>) {
+    let (tx, rx) = mpsc::channel(4096);
+    let task = tokio::spawn(async move {
+        loop {
+            match conn.recv().await {
+                Ok(received) => {
+                    if tx.send(received).await.is_err() {
+                        break;
+                    }
+                }
+                Err(MessageReadError::Io(e)) => {
+                    if let Ok(mut reason) = closed_reason.lock() {
+                        *reason = Some(if e.kind() == std::io::ErrorKind::UnexpectedEof {
+                            "the peer closed the connection".to_string()
+                        } else {
+                            e.to_string()
+                        });
+                    }
+                    break;
+                }
+                Err(MessageReadError::Parse(e)) => {
+                    tracing::trace!(error = %e, "skipping a message we cannot decode");
+                }
+            }
+        }
+    });
+    (rx, task)
+}
+
+/// A ground station's HEARTBEAT.
+fn gcs_heartbeat() -> MavMessage {
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: MavType::MAV_TYPE_GCS,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: MavModeFlag::empty(),
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
+}
+
+impl Link {
+    /// Opens the endpoint and starts our heartbeat. Over `udpin` the peer is unknown until its
+    /// first packet arrives, so our heartbeats start reaching it only then.
+    pub async fn connect(endpoint: &Endpoint, cfg: LinkConfig) -> Result<Link, LinkError> {
+        let conn = Arc::new(
+            open_connection(endpoint, cfg.signing.as_ref(), cfg.connect_timeout).await?,
+        );
+        let closed_reason = Arc::new(Mutex::new(None));
+        let (rx, receiver) = spawn_receiver(conn.clone(), closed_reason.clone());
+        let header = MavHeader {
+            system_id: u32::from(cfg.identity.system),
+            component_id: cfg.identity.component,
+            sequence: 0,
+        };
+        let hb_conn = conn.clone();
+        let period = cfg.heartbeat_period;
+        let heartbeat = tokio::spawn(async move {
+            let mut tick = tokio::time::interval(period);
+            tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+            loop {
+                tick.tick().await;
+                if let Err(e) = hb_conn.send(&header, &gcs_heartbeat()).await {
+                    tracing::debug!(error = %e, "heartbeat not sent");
+                }
+            }
+        });
+        tracing::info!(%endpoint, signed = cfg.signing.is_some(), "link open");
+        Ok(Link {
+            endpoint: endpoint.clone(),
+            conn,
+            rx,
+            identity: cfg.identity,
+            signed: cfg.signing.is_some(),
+            closed_reason,
+            tasks: vec![receiver, heartbeat],
+        })
+    }
+
+    /// The endpoint this link was opened on.
+    pub fn endpoint(&self) -> &Endpoint {
+        &self.endpoint
+    }
+
+    /// Whether we sign our messages.
+    pub fn is_signed(&self) -> bool {
+        self.signed
+    }
+
+    /// Our identity.
+    pub fn identity(&self) -> Identity {
+        self.identity
+    }
+
+    /// The peers of a transfer with `vehicle`.
+    pub fn peers(&self, vehicle: &Vehicle) -> Peers {
+        Peers {
+            own_system: self.identity.system,
+            own_component: self.identity.component,
+            target_system: vehicle.system,
+            target_component: vehicle.component,
+        }
+    }
+
+    fn closed(&self) -> LinkError {
+        let reason = self
+            .closed_reason
+            .lock()
+            .ok()
+            .and_then(|r| r.clone())
+            .unwrap_or_else(|| "the receive task ended".to_string());
+        LinkError::Closed {
+            endpoint: self.endpoint.clone(),
+            reason,
+        }
+    }
+
+    /// Sends one message with our identity.
+    pub async fn send(&self, msg: &MavMessage) -> Result<(), LinkError> {
+        let header = MavHeader {
+            system_id: u32::from(self.identity.system),
+            component_id: self.identity.component,
+            sequence: 0,
+        };
+        self.conn
+            .send(&header, msg)
+            .await
+            .map(|_| ())
+            .map_err(|e| LinkError::Send {
+                endpoint: self.endpoint.clone(),
+                reason: e.to_string(),
+            })
+    }
+
+    /// The next message, or `None` at `deadline`.
+    pub async fn recv_until(&mut self, deadline: Instant) -> Result<Option<Received>, LinkError> {
+        let sleep = tokio::time::sleep_until(tokio::time::Instant::from_std(deadline));
+        tokio::select! {
+            r = self.rx.recv() => match r {
+                Some(received) => Ok(Some(received)),
+                None => Err(self.closed()),
+            },
+            () = sleep => Ok(None),
+        }
+    }
+
+    /// Waits for an autopilot's heartbeat (the first one, or system `select`'s).
+    pub async fn wait_for_vehicle(
+        &mut self,
+        select: VehicleSelect,
+        timeout: Duration,
+    ) -> Result<Vehicle, LinkError> {
+        let deadline = Instant::now() + timeout;
+        let mut others = 0;
+        while let Some((header, msg)) = self.recv_until(deadline).await? {
+            let MavMessage::HEARTBEAT(hb) = &msg else {
+                continue;
+            };
+            let (Ok(system), component) = (u8::try_from(header.system_id), header.component_id)
+            else {
+                others += 1;
+                continue;
+            };
+            let wanted = match select {
+                VehicleSelect::First => system != self.identity.system,
+                VehicleSelect::System(n) => system == n,
+            };
+            match Vehicle::from_heartbeat(system, component, hb) {
+                Some(vehicle) if wanted => {
+                    tracing::info!(vehicle = %vehicle.describe(), "vehicle found");
+                    return Ok(vehicle);
+                }
+                _ => others += 1,
+            }
+        }
+        Err(LinkError::NoHeartbeat {
+            endpoint: self.endpoint.clone(),
+            waited: timeout,
+            target_system: match select {
+                VehicleSelect::First => None,
+                VehicleSelect::System(n) => Some(n),
+            },
+            signed: self.signed,
+            other_heartbeats: others,
+        })
+    }
+
+    /// Runs a transfer machine to its end. `observe` sees the progress after every event.
+    pub async fn run<M: Machine>(
+        &mut self,
+        mut machine: M,
+        observe: &mut dyn FnMut(Progress),
+    ) -> Result<M::Output, LinkError> {
+        loop {
+            while let Some(msg) = machine.poll_transmit() {
+                self.send(&msg).await?;
+            }
+            if let Some(outcome) = machine.poll_outcome() {
+                observe(machine.progress());
+                return outcome.map_err(|error| LinkError::Transfer {
+                    error,
+                    signed: self.signed,
+                });
+            }
+            // A finished machine always has an outcome; a running one always has a deadline.
+            let deadline = machine
+                .deadline()
+                .unwrap_or_else(|| Instant::now() + Duration::from_millis(100));
+            match self.recv_until(deadline).await? {
+                Some((header, msg)) => {
+                    let now = Instant::now();
+                    machine.handle(Input::Message(&header, &msg), now);
+                    // A busy link must not starve the machine's timers.
+                    if machine.deadline().is_some_and(|d| now >= d) {
+                        machine.handle(Input::Tick, now);
+                    }
+                }
+                None => machine.handle(Input::Tick, Instant::now()),
+            }
+            observe(machine.progress());
+        }
+    }
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        for task in &self.tasks {
+            task.abort();
+        }
+    }
+}

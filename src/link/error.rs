@@ -1,0 +1,240 @@
+//! Errors of the link layer: transfers that failed ([`TransferError`], raised by the sans-IO
+//! machines) and everything around them ([`LinkError`]: endpoints, sockets, heartbeats, keys,
+//! verification).
+
+use std::fmt;
+use std::time::Duration;
+
+use mavlink::ardupilotmega::MavMissionResult;
+
+use super::convert::{result_meaning, result_name, EncodeError};
+use super::endpoint::{Endpoint, EndpointError};
+use super::signing::KeyError;
+use super::verify::Mismatch;
+use crate::mission::Command;
+
+/// What a vehicle's error ACK answered.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AckContext {
+    /// A request message of ours (MISSION_COUNT, MISSION_REQUEST_LIST, ...).
+    Request(&'static str),
+    /// The item we sent last.
+    Item {
+        /// Its sequence number.
+        seq: u16,
+        /// Its command.
+        command: Command,
+    },
+    /// A download, while we requested item `seq`.
+    Download {
+        /// The item requested.
+        seq: u16,
+    },
+}
+
+impl fmt::Display for AckContext {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            AckContext::Request(name) => write!(f, "in answer to {name}"),
+            AckContext::Item { seq, command } => {
+                write!(f, "at item {seq} ({})", command.name())
+            }
+            AckContext::Download { seq } => write!(f, "while downloading item {seq}"),
+        }
+    }
+}
+
+/// A mission transfer that did not complete.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TransferError {
+    /// A request was sent `attempts` times without an answer.
+    #[error(
+        "no answer to {request} after {attempts} attempts {timeout:?} apart (is the vehicle there, \
+         and is the signing key right?)"
+    )]
+    NoAnswer {
+        /// The message we sent (MISSION_COUNT, MISSION_REQUEST_LIST, MISSION_CLEAR_ALL).
+        request: &'static str,
+        /// How many times it was sent.
+        attempts: u32,
+        /// The wait after each.
+        timeout: Duration,
+    },
+    /// The vehicle stopped sending mission messages in the middle of an upload.
+    #[error(
+        "the vehicle stopped answering mid-upload: no mission message for {waited:?} after \
+         {delivered} of {total} items (the vehicle keeps its previous mission unless it is ArduPilot, \
+         which may hold a mix)"
+    )]
+    VehicleSilent {
+        /// The silence that ended the transfer.
+        waited: Duration,
+        /// Distinct items sent at least once.
+        delivered: usize,
+        /// Items in the mission.
+        total: usize,
+    },
+    /// A download's item request went unanswered.
+    #[error("no MISSION_ITEM_INT for item {seq} of {total} after {attempts} requests {timeout:?} apart")]
+    ItemTimeout {
+        /// The item.
+        seq: u16,
+        /// The mission's length.
+        total: u16,
+        /// Requests sent.
+        attempts: u32,
+        /// The wait after each.
+        timeout: Duration,
+    },
+    /// The vehicle answered with an error MISSION_ACK.
+    #[error("the vehicle rejected the transfer {context}: {} ({})", result_name(*result), result_meaning(*result))]
+    Rejected {
+        /// The MAV_MISSION_RESULT.
+        result: MavMissionResult,
+        /// What it answered.
+        context: AckContext,
+    },
+    /// The vehicle reported two different counts in one download.
+    #[error("the vehicle's mission changed during the download (MISSION_COUNT {first}, then {then})")]
+    CountChanged {
+        /// The first count.
+        first: u16,
+        /// The later one.
+        then: u16,
+    },
+    /// An item cannot be encoded (unknown command or frame, coordinates out of range).
+    #[error(transparent)]
+    Encode(#[from] EncodeError),
+    /// The mission's sequence numbers are not 0, 1, 2, ...
+    #[error("item at position {index} has seq {seq}; a mission's seq must be 0, 1, 2, ...")]
+    BadSequence {
+        /// Position in the list.
+        index: usize,
+        /// The seq found there.
+        seq: u16,
+    },
+    /// More than 65535 items.
+    #[error("a mission holds at most 65535 items, this one has {0}")]
+    TooLong(usize),
+}
+
+impl TransferError {
+    /// Whether this looks like silence from the vehicle, the symptom of a wrong signing key.
+    pub fn is_silence(&self) -> bool {
+        matches!(
+            self,
+            TransferError::NoAnswer { .. }
+                | TransferError::VehicleSilent { .. }
+                | TransferError::ItemTimeout { .. }
+        )
+    }
+}
+
+/// Failures of the link layer around a transfer.
+#[derive(Debug, thiserror::Error)]
+pub enum LinkError {
+    /// The endpoint string is malformed (bad input, exit status 2).
+    #[error(transparent)]
+    Endpoint(#[from] EndpointError),
+    /// The signing key file is unusable (bad input).
+    #[error(transparent)]
+    Key(#[from] KeyError),
+    /// The socket could not be opened or connected.
+    #[error("cannot open {endpoint}: {source}")]
+    Open {
+        /// The endpoint.
+        endpoint: Endpoint,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// No autopilot heartbeat within the timeout.
+    #[error("{}", no_heartbeat_message(endpoint, *waited, *target_system, *signed, *other_heartbeats))]
+    NoHeartbeat {
+        /// The endpoint listened on.
+        endpoint: Endpoint,
+        /// How long we waited.
+        waited: Duration,
+        /// The system id asked for, if any.
+        target_system: Option<u8>,
+        /// Whether we sign (then a wrong key looks exactly like this).
+        signed: bool,
+        /// Heartbeats seen that did not qualify (other systems, ground stations).
+        other_heartbeats: usize,
+    },
+    /// The peer closed the connection or the socket failed.
+    #[error("the link to {endpoint} closed: {reason}")]
+    Closed {
+        /// The endpoint.
+        endpoint: Endpoint,
+        /// What happened.
+        reason: String,
+    },
+    /// A message could not be sent.
+    #[error("cannot send on {endpoint}: {reason}")]
+    Send {
+        /// The endpoint.
+        endpoint: Endpoint,
+        /// The error.
+        reason: String,
+    },
+    /// The transfer failed.
+    #[error("{error}{}", if *signed && error.is_silence() { " — with --signing-key, a wrong key looks exactly like this: check that the vehicle uses the same key" } else { "" })]
+    Transfer {
+        /// What failed.
+        error: TransferError,
+        /// Whether we sign.
+        signed: bool,
+    },
+    /// The mission read back differs from the one uploaded.
+    #[error("verification failed: {0}")]
+    Verify(Mismatch),
+}
+
+fn no_heartbeat_message(
+    endpoint: &Endpoint,
+    waited: Duration,
+    target_system: Option<u8>,
+    signed: bool,
+    other: usize,
+) -> String {
+    let mut s = match target_system {
+        Some(n) => format!(
+            "no heartbeat from system {n} on {endpoint} within {:.1} s",
+            waited.as_secs_f64()
+        ),
+        None => format!(
+            "no autopilot heartbeat on {endpoint} within {:.1} s",
+            waited.as_secs_f64()
+        ),
+    };
+    if other > 0 {
+        s.push_str(&format!(
+            " ({other} heartbeats from other systems or ground stations were ignored)"
+        ));
+    }
+    if signed {
+        s.push_str(
+            "; with --signing-key, a wrong key looks exactly like this: check that the vehicle uses \
+             the same key",
+        );
+    } else {
+        s.push_str("; check the endpoint, that the vehicle is running, and --heartbeat-timeout");
+    }
+    s
+}
+
+impl LinkError {
+    /// Whether the error is bad input (endpoint, key file) rather than a job that ran and failed.
+    pub fn is_bad_input(&self) -> bool {
+        matches!(self, LinkError::Endpoint(_) | LinkError::Key(_))
+            || matches!(
+                self,
+                LinkError::Transfer {
+                    error: TransferError::Encode(_)
+                        | TransferError::BadSequence { .. }
+                        | TransferError::TooLong(_),
+                    ..
+                }
+            )
+    }
+}

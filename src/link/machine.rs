@@ -1,0 +1,114 @@
+//! The sans-IO contract shared by the mission transfer state machines, and their timing knobs.
+//!
+//! A machine consumes received messages (with the sender's header) and timer ticks, both stamped
+//! with an `Instant` the caller passes in, and produces messages to send, the next instant at which
+//! it wants a tick, and finally an outcome. Nothing here touches a socket or a clock, so the
+//! machines are tested by feeding them messages and instants.
+
+use std::time::{Duration, Instant};
+
+use mavlink::ardupilotmega::MavMessage;
+use mavlink::MavHeader;
+
+use super::error::TransferError;
+
+/// One input to a machine.
+#[derive(Debug, Clone, Copy)]
+pub enum Input<'a> {
+    /// A message received from the link, with the header of its sender.
+    Message(&'a MavHeader, &'a MavMessage),
+    /// The deadline returned by [`Machine::deadline`] has passed (or the caller wants the machine to
+    /// look at the time: ticks early or late are harmless).
+    Tick,
+}
+
+/// The system and component a transfer talks to, and who we are.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Peers {
+    /// Our system id (the ground station's; messages addressed to another system are ignored).
+    pub own_system: u8,
+    /// Our component id.
+    pub own_component: u8,
+    /// The vehicle's system id.
+    pub target_system: u8,
+    /// The vehicle's (autopilot's) component id.
+    pub target_component: u8,
+}
+
+impl Peers {
+    /// Whether a message comes from the target and, when it names a recipient, is for us.
+    pub fn is_for_us(&self, from: &MavHeader, target_system: u8, target_component: u8) -> bool {
+        from.system_id == u32::from(self.target_system)
+            && from.component_id == self.target_component
+            && (target_system == 0 || target_system == self.own_system)
+            && (target_component == 0 || target_component == self.own_component)
+    }
+}
+
+/// Timeouts and retry counts of the mission protocol ("Timeouts and Retries" in the MAVLink
+/// mission protocol: 1500 ms by default, 250 ms for mission items, at most 5 retries).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TransferConfig {
+    /// How long to wait for the answer to MISSION_COUNT, MISSION_REQUEST_LIST or
+    /// MISSION_CLEAR_ALL before sending it again; also the unit of the upload's silence window.
+    pub timeout: Duration,
+    /// How long a download waits for a MISSION_ITEM_INT before requesting it again.
+    pub item_timeout: Duration,
+    /// How many times a request (COUNT, REQUEST_LIST, CLEAR_ALL) is sent again before giving up.
+    /// During an upload the vehicle drives the retries; we give up after `retries × timeout`
+    /// without any mission message from it.
+    pub retries: u32,
+    /// How many times a download requests the same item again before giving up.
+    pub item_retries: u32,
+}
+
+impl Default for TransferConfig {
+    fn default() -> Self {
+        TransferConfig {
+            timeout: Duration::from_millis(1500),
+            item_timeout: Duration::from_millis(250),
+            retries: 5,
+            item_retries: 5,
+        }
+    }
+}
+
+impl TransferConfig {
+    /// How long an upload waits for the vehicle's next mission message before giving up
+    /// (`retries × timeout`, 7.5 s by default).
+    pub fn silence_window(&self) -> Duration {
+        self.timeout.saturating_mul(self.retries.max(1))
+    }
+}
+
+/// Where a transfer is, for progress bars and reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Progress {
+    /// Items transferred so far (distinct sequence numbers).
+    pub done: usize,
+    /// Items in the transfer (0 while a download does not know the count yet).
+    pub total: usize,
+    /// Messages sent again: resent requests, and items the vehicle asked for more than once.
+    pub retries: u32,
+}
+
+/// A mission transfer as a sans-IO state machine.
+pub trait Machine {
+    /// What a successful transfer yields.
+    type Output;
+
+    /// Feeds one message or tick.
+    fn handle(&mut self, input: Input<'_>, now: Instant);
+
+    /// The next message to send, if any (call until `None` after each `handle`).
+    fn poll_transmit(&mut self) -> Option<MavMessage>;
+
+    /// When the machine next needs a [`Input::Tick`]; `None` once it has finished.
+    fn deadline(&self) -> Option<Instant>;
+
+    /// The outcome, once the machine has finished (taken once).
+    fn poll_outcome(&mut self) -> Option<Result<Self::Output, TransferError>>;
+
+    /// Where the transfer is.
+    fn progress(&self) -> Progress;
+}

@@ -1,0 +1,1 @@
+//! MAVLink 2 link, mission transfer state machines and the simulated vehicle.

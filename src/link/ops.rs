@@ -1,0 +1,218 @@
+//! The operations a ground station runs over a [`Link`]: upload with verification, download,
+//! clear. Each one composes the sans-IO machines; the CLI and the tests call these.
+
+use std::time::{Duration, Instant};
+
+use super::clear::Clear;
+use super::download::{Download, Downloaded};
+use super::driver::Link;
+use super::error::LinkError;
+use super::machine::{Progress, TransferConfig};
+use super::upload::{Upload, UploadOutcome};
+use super::vehicle::Vehicle;
+use super::verify::{compare, CompareRules, VerifyReport};
+use crate::mission::MissionItem;
+
+/// Whether seq 0 (home, as in the WPL format) is sent to the vehicle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum HomeItem {
+    /// Send it to ArduPilot (which expects home at seq 0), strip it for every other autopilot
+    /// (PX4 has no home item: seq 0 is its first mission item), as QGroundControl does.
+    #[default]
+    Auto,
+    /// Always send it.
+    Send,
+    /// Never send it: the mission starts at what was seq 1.
+    Strip,
+}
+
+/// The phase of an operation, for progress displays.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// Sending the mission.
+    Upload,
+    /// Reading it back to compare.
+    Verify,
+    /// Reading the mission.
+    Download,
+    /// Clearing it.
+    Clear,
+}
+
+/// Options of [`upload`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct UploadOptions {
+    /// Timeouts and retries.
+    pub transfer: TransferConfig,
+    /// Read the mission back and compare (the upload succeeds only if it matches).
+    pub verify: bool,
+    /// Whether home goes to the vehicle.
+    pub home_item: HomeItem,
+    /// Comparison rules; `None` picks them from the vehicle's heartbeat.
+    pub rules: Option<CompareRules>,
+}
+
+/// What an upload did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UploadReport {
+    /// The items sent to the vehicle (after home was stripped, if it was).
+    pub items: Vec<MissionItem>,
+    /// Whether seq 0 (home) was left out.
+    pub home_stripped: bool,
+    /// The transfer's outcome.
+    pub outcome: UploadOutcome,
+    /// The readback's retries, when verified.
+    pub verify_retries: u32,
+    /// The comparison, when verified.
+    pub verified: Option<VerifyReport>,
+    /// Time spent uploading.
+    pub upload_time: Duration,
+    /// Time spent reading back.
+    pub verify_time: Duration,
+}
+
+impl UploadReport {
+    /// Retries of the whole operation: repeated requests answered, COUNT resent, readback
+    /// requests resent.
+    pub fn retries(&self) -> u32 {
+        self.outcome.repeats + self.outcome.count_resends + self.verify_retries
+    }
+}
+
+/// The items as they go to `vehicle`: home stripped (and the rest renumbered from 0) when
+/// `home_item` says so. Returns the items and whether home was stripped.
+pub fn items_for_vehicle(
+    items: &[MissionItem],
+    vehicle: &Vehicle,
+    home_item: HomeItem,
+) -> (Vec<MissionItem>, bool) {
+    let strip = match home_item {
+        HomeItem::Auto => !vehicle.is_ardupilot(),
+        HomeItem::Send => false,
+        HomeItem::Strip => true,
+    };
+    if !strip || items.is_empty() {
+        return (items.to_vec(), false);
+    }
+    let rest = items[1..]
+        .iter()
+        .enumerate()
+        .map(|(i, item)| MissionItem {
+            seq: i as u16,
+            current: i == 0,
+            ..item.clone()
+        })
+        .collect();
+    (rest, true)
+}
+
+/// Uploads `items` (seq 0 = home) to `vehicle`, then, with `verify`, reads the mission back and
+/// compares it. Succeeds only when the vehicle acknowledged the upload (without `verify`) or when
+/// the readback matches (with it; a lost final ACK does not matter then).
+pub async fn upload(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    items: &[MissionItem],
+    opts: &UploadOptions,
+    observe: &mut dyn FnMut(Phase, Progress),
+) -> Result<UploadReport, LinkError> {
+    let (to_send, home_stripped) = items_for_vehicle(items, vehicle, opts.home_item);
+    let peers = link.peers(vehicle);
+    let started = Instant::now();
+    let machine = Upload::new(to_send.clone(), peers, opts.transfer, started).map_err(|error| {
+        LinkError::Transfer {
+            error,
+            signed: link.is_signed(),
+        }
+    })?;
+    let outcome = link
+        .run(machine, &mut |p| observe(Phase::Upload, p))
+        .await?;
+    let upload_time = started.elapsed();
+    let mut report = UploadReport {
+        items: to_send,
+        home_stripped,
+        outcome,
+        verify_retries: 0,
+        verified: None,
+        upload_time,
+        verify_time: Duration::ZERO,
+    };
+    if !opts.verify {
+        return Ok(report);
+    }
+    let started = Instant::now();
+    let downloaded = link
+        .run(Download::new(peers, opts.transfer, started), &mut |p| {
+            observe(Phase::Verify, p)
+        })
+        .await?;
+    report.verify_time = started.elapsed();
+    report.verify_retries = downloaded.retries;
+    let rules = opts
+        .rules
+        .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
+    let verified = compare(&report.items, &downloaded.items, &rules).map_err(LinkError::Verify)?;
+    report.verified = Some(verified);
+    Ok(report)
+}
+
+/// Downloads the vehicle's mission.
+pub async fn download(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    transfer: TransferConfig,
+    observe: &mut dyn FnMut(Phase, Progress),
+) -> Result<Downloaded, LinkError> {
+    let peers = link.peers(vehicle);
+    link.run(Download::new(peers, transfer, Instant::now()), &mut |p| {
+        observe(Phase::Download, p)
+    })
+    .await
+}
+
+/// Clears the vehicle's mission.
+pub async fn clear(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    transfer: TransferConfig,
+    observe: &mut dyn FnMut(Phase, Progress),
+) -> Result<(), LinkError> {
+    let peers = link.peers(vehicle);
+    link.run(Clear::new(peers, transfer, Instant::now()), &mut |p| {
+        observe(Phase::Clear, p)
+    })
+    .await
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::testutil::mission;
+
+    #[test]
+    fn home_is_stripped_for_px4_and_kept_for_ardupilot() {
+        let items = mission(4);
+        let ardupilot = Vehicle {
+            system: 1,
+            component: 1,
+            autopilot: 3,
+            mav_type: 2,
+        };
+        let px4 = Vehicle {
+            autopilot: 12,
+            ..ardupilot
+        };
+        let (sent, stripped) = items_for_vehicle(&items, &ardupilot, HomeItem::Auto);
+        assert!(!stripped);
+        assert_eq!(sent, items);
+        let (sent, stripped) = items_for_vehicle(&items, &px4, HomeItem::Auto);
+        assert!(stripped);
+        assert_eq!(sent.len(), 3);
+        assert_eq!(sent.iter().map(|i| i.seq).collect::<Vec<_>>(), [0, 1, 2]);
+        assert_eq!(sent[0].lat_deg, items[1].lat_deg);
+        assert!(sent[0].current && !sent[1].current);
+        let (sent, _) = items_for_vehicle(&items, &px4, HomeItem::Send);
+        assert_eq!(sent.len(), 4);
+    }
+}

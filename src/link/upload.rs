@@ -1,0 +1,599 @@
+//! Mission upload, ground-station side, as a sans-IO state machine.
+//!
+//! MISSION_COUNT goes out and is sent again every `timeout` until the vehicle requests its first
+//! item (at most `retries` times). From then on the vehicle drives: every MISSION_REQUEST_INT (and
+//! legacy MISSION_REQUEST) is answered with the MISSION_ITEM_INT it asks for, in whatever order,
+//! repeats included; nothing is ever pushed unasked. The transfer ends with the vehicle's
+//! MISSION_ACK, or with `retries × timeout` without any mission message from the vehicle. If that
+//! silence comes after every item was delivered, the final ACK was probably lost: the upload is
+//! reported as delivered but unacknowledged, and the readback decides.
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use mavlink::ardupilotmega::{
+    MavMessage, MavMissionResult, MavMissionType, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
+};
+
+use super::convert::item_to_mavlink;
+use super::error::{AckContext, TransferError};
+use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use crate::mission::MissionItem;
+
+/// How an upload ended when it did not fail.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct UploadOutcome {
+    /// Whether the vehicle's MISSION_ACK (ACCEPTED) arrived; `false` when every item was delivered
+    /// but the ACK was lost (only a readback can tell whether the vehicle stored the mission).
+    pub acknowledged: bool,
+    /// Items sent (one per request answered, repeats included).
+    pub items_sent: usize,
+    /// Requests for an item already sent once (the vehicle's retries).
+    pub repeats: u32,
+    /// MISSION_COUNT messages sent again.
+    pub count_resends: u32,
+    /// INVALID_SEQUENCE ACKs tolerated because they answered a repeated item.
+    pub invalid_sequence_tolerated: u32,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum State {
+    /// MISSION_COUNT sent `sends` times; no request yet.
+    Announcing { sends: u32, resend_at: Instant },
+    /// The vehicle is requesting items; give up at `silence_until`.
+    Transferring { silence_until: Instant },
+    Finished,
+}
+
+/// The upload state machine. Create it with [`Upload::new`]; it queues MISSION_COUNT at once.
+#[derive(Debug)]
+pub struct Upload {
+    peers: Peers,
+    cfg: TransferConfig,
+    wire: Vec<MISSION_ITEM_INT_DATA>,
+    items: Vec<MissionItem>,
+    times_sent: Vec<u32>,
+    delivered: usize,
+    last_sent: Option<u16>,
+    state: State,
+    outbox: VecDeque<MavMessage>,
+    outcome: Option<Result<UploadOutcome, TransferError>>,
+    stats: UploadOutcome,
+}
+
+impl Upload {
+    /// Prepares the upload of `items` (seq 0, 1, 2, ...) and queues MISSION_COUNT.
+    pub fn new(
+        items: Vec<MissionItem>,
+        peers: Peers,
+        cfg: TransferConfig,
+        now: Instant,
+    ) -> Result<Upload, TransferError> {
+        if items.len() > usize::from(u16::MAX) {
+            return Err(TransferError::TooLong(items.len()));
+        }
+        if let Some((index, item)) = items
+            .iter()
+            .enumerate()
+            .find(|(i, item)| usize::from(item.seq) != *i)
+        {
+            return Err(TransferError::BadSequence {
+                index,
+                seq: item.seq,
+            });
+        }
+        let wire = items
+            .iter()
+            .map(|item| item_to_mavlink(item, peers.target_system, peers.target_component))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut upload = Upload {
+            peers,
+            cfg,
+            times_sent: vec![0; items.len()],
+            wire,
+            items,
+            delivered: 0,
+            last_sent: None,
+            state: State::Announcing {
+                sends: 1,
+                resend_at: now + cfg.timeout,
+            },
+            outbox: VecDeque::new(),
+            outcome: None,
+            stats: UploadOutcome {
+                acknowledged: false,
+                items_sent: 0,
+                repeats: 0,
+                count_resends: 0,
+                invalid_sequence_tolerated: 0,
+            },
+        };
+        upload.queue_count();
+        Ok(upload)
+    }
+
+    fn queue_count(&mut self) {
+        self.outbox
+            .push_back(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count: self.items.len() as u16,
+                target_system: self.peers.target_system,
+                target_component: self.peers.target_component,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                opaque_id: 0,
+            }));
+    }
+
+    fn finish(&mut self, result: Result<(), TransferError>) {
+        self.state = State::Finished;
+        self.outcome = Some(result.map(|()| self.stats.clone()));
+    }
+
+    fn all_delivered(&self) -> bool {
+        self.delivered == self.items.len()
+    }
+
+    fn on_request(&mut self, seq: u16, now: Instant) {
+        let Some(wire) = self.wire.get(usize::from(seq)) else {
+            // A request beyond the count we announced: a stale transfer on the vehicle's side.
+            // It is not ours to answer; the vehicle's own timeout will sort it out.
+            tracing::warn!(seq, count = self.items.len(), "vehicle requested an item beyond the mission");
+            return;
+        };
+        let sent = &mut self.times_sent[usize::from(seq)];
+        if *sent == 0 {
+            self.delivered += 1;
+        } else {
+            self.stats.repeats += 1;
+        }
+        *sent += 1;
+        self.stats.items_sent += 1;
+        self.last_sent = Some(seq);
+        self.outbox
+            .push_back(MavMessage::MISSION_ITEM_INT(wire.clone()));
+        self.state = State::Transferring {
+            silence_until: now + self.cfg.silence_window(),
+        };
+    }
+
+    fn on_ack(&mut self, result: MavMissionResult, now: Instant) {
+        match result {
+            MavMissionResult::MAV_MISSION_ACCEPTED => {
+                if self.all_delivered() {
+                    self.stats.acknowledged = true;
+                    self.finish(Ok(()));
+                } else {
+                    // An ACCEPTED before we delivered every item cannot be about this upload
+                    // (a late ACK of an earlier one): ignore it.
+                    tracing::debug!(
+                        delivered = self.delivered,
+                        total = self.items.len(),
+                        "ignoring an early MISSION_ACK ACCEPTED"
+                    );
+                }
+            }
+            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE if self.answered_a_resend() => {
+                // A late answer to a request the vehicle had already repeated reached it after it
+                // moved on (ArduPilot answers that with INVALID_SEQUENCE): it waits for the item it
+                // wants and will request it again.
+                self.stats.invalid_sequence_tolerated += 1;
+                if let State::Transferring { silence_until } = &mut self.state {
+                    *silence_until = now + self.cfg.silence_window();
+                }
+            }
+            error => {
+                let context = match self.last_sent {
+                    Some(seq) => AckContext::Item {
+                        seq,
+                        command: self.items[usize::from(seq)].command,
+                    },
+                    None => AckContext::Request("MISSION_COUNT"),
+                };
+                self.finish(Err(TransferError::Rejected {
+                    result: error,
+                    context,
+                }));
+            }
+        }
+    }
+
+    fn answered_a_resend(&self) -> bool {
+        self.stats.repeats > 0 || self.stats.count_resends > 0
+    }
+}
+
+impl Machine for Upload {
+    type Output = UploadOutcome;
+
+    fn handle(&mut self, input: Input<'_>, now: Instant) {
+        if self.state == State::Finished {
+            return;
+        }
+        match input {
+            Input::Message(from, msg) => match msg {
+                MavMessage::MISSION_REQUEST_INT(r)
+                    if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                        && self.peers.is_for_us(from, r.target_system, r.target_component) =>
+                {
+                    self.on_request(r.seq, now)
+                }
+                MavMessage::MISSION_REQUEST(r)
+                    if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                        && self.peers.is_for_us(from, r.target_system, r.target_component) =>
+                {
+                    // Deprecated, but ArduPilot still sends it during uploads; the answer is the
+                    // same MISSION_ITEM_INT.
+                    self.on_request(r.seq, now)
+                }
+                MavMessage::MISSION_ACK(a)
+                    if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                        && self.peers.is_for_us(from, a.target_system, a.target_component) =>
+                {
+                    self.on_ack(a.mavtype, now)
+                }
+                _ => {}
+            },
+            Input::Tick => match self.state {
+                State::Announcing { sends, resend_at } if now >= resend_at => {
+                    if sends > self.cfg.retries {
+                        self.finish(Err(TransferError::NoAnswer {
+                            request: "MISSION_COUNT",
+                            attempts: sends,
+                            timeout: self.cfg.timeout,
+                        }));
+                    } else {
+                        self.stats.count_resends += 1;
+                        self.queue_count();
+                        self.state = State::Announcing {
+                            sends: sends + 1,
+                            resend_at: now + self.cfg.timeout,
+                        };
+                    }
+                }
+                State::Transferring { silence_until } if now >= silence_until => {
+                    if self.all_delivered() {
+                        tracing::warn!(
+                            "every item was delivered but no MISSION_ACK came: the readback decides"
+                        );
+                        self.finish(Ok(()));
+                    } else {
+                        self.finish(Err(TransferError::VehicleSilent {
+                            waited: self.cfg.silence_window(),
+                            delivered: self.delivered,
+                            total: self.items.len(),
+                        }));
+                    }
+                }
+                _ => {}
+            },
+        }
+        // An empty mission has nothing to deliver: the ACK answers MISSION_COUNT directly, handled
+        // above (all_delivered() is true for 0 items).
+    }
+
+    fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.outbox.pop_front()
+    }
+
+    fn deadline(&self) -> Option<Instant> {
+        match self.state {
+            State::Announcing { resend_at, .. } => Some(resend_at),
+            State::Transferring { silence_until } => Some(silence_until),
+            State::Finished => None,
+        }
+    }
+
+    fn poll_outcome(&mut self) -> Option<Result<UploadOutcome, TransferError>> {
+        self.outcome.take()
+    }
+
+    fn progress(&self) -> Progress {
+        Progress {
+            done: self.delivered,
+            total: self.items.len(),
+            retries: self.stats.repeats + self.stats.count_resends,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use mavlink::ardupilotmega::{MISSION_ACK_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA};
+    use mavlink::MavHeader;
+
+    use super::*;
+    use crate::link::testutil::{mission, peers, vehicle_header};
+
+    fn request(seq: u16) -> MavMessage {
+        MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq,
+            target_system: 255,
+            target_component: 190,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        })
+    }
+
+    fn legacy_request(seq: u16) -> MavMessage {
+        MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
+            seq,
+            target_system: 255,
+            target_component: 190,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        })
+    }
+
+    fn ack(result: MavMissionResult) -> MavMessage {
+        MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: 255,
+            target_component: 190,
+            mavtype: result,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            opaque_id: 0,
+        })
+    }
+
+    fn drain(u: &mut Upload) -> Vec<MavMessage> {
+        std::iter::from_fn(|| u.poll_transmit()).collect()
+    }
+
+    fn feed(u: &mut Upload, h: &MavHeader, m: MavMessage, now: Instant) -> Vec<MavMessage> {
+        u.handle(Input::Message(h, &m), now);
+        drain(u)
+    }
+
+    fn sent_seq(m: &MavMessage) -> u16 {
+        match m {
+            MavMessage::MISSION_ITEM_INT(i) => i.seq,
+            other => panic!("expected an item, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn answers_requests_in_any_order_and_finishes_on_ack() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(4), peers(), TransferConfig::default(), t0).unwrap();
+        let out = drain(&mut u);
+        assert!(matches!(&out[..], [MavMessage::MISSION_COUNT(c)] if c.count == 4));
+        for seq in [2, 0, 3, 1] {
+            let out = feed(&mut u, &h, request(seq), t0);
+            assert_eq!(out.len(), 1);
+            assert_eq!(sent_seq(&out[0]), seq);
+        }
+        assert!(u.poll_outcome().is_none());
+        assert!(feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0).is_empty());
+        let outcome = u.poll_outcome().unwrap().unwrap();
+        assert!(outcome.acknowledged);
+        assert_eq!(outcome.items_sent, 4);
+        assert_eq!(u.deadline(), None);
+    }
+
+    #[test]
+    fn repeats_are_answered_again_and_legacy_requests_get_item_int() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(2), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        assert_eq!(sent_seq(&feed(&mut u, &h, request(0), t0)[0]), 0);
+        assert_eq!(sent_seq(&feed(&mut u, &h, legacy_request(0), t0)[0]), 0);
+        assert_eq!(sent_seq(&feed(&mut u, &h, legacy_request(1), t0)[0]), 1);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        let outcome = u.poll_outcome().unwrap().unwrap();
+        assert_eq!(outcome.repeats, 1);
+        assert_eq!(u.progress().retries, 1);
+    }
+
+    #[test]
+    fn never_pushes_unrequested_items_and_ignores_strangers() {
+        let t0 = Instant::now();
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        // Another system's request, a request for a fence, one beyond the count: no answer.
+        let stranger = MavHeader {
+            system_id: 7,
+            component_id: 1,
+            sequence: 0,
+        };
+        assert!(feed(&mut u, &stranger, request(0), t0).is_empty());
+        let fence = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: 0,
+            target_system: 255,
+            target_component: 190,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_FENCE,
+        });
+        assert!(feed(&mut u, &vehicle_header(), fence, t0).is_empty());
+        assert!(feed(&mut u, &vehicle_header(), request(9), t0).is_empty());
+        // Ticks before the first request only ever resend MISSION_COUNT.
+        u.handle(Input::Tick, t0 + Duration::from_secs(2));
+        assert!(drain(&mut u)
+            .iter()
+            .all(|m| matches!(m, MavMessage::MISSION_COUNT(_))));
+    }
+
+    #[test]
+    fn resends_count_then_gives_up() {
+        let t0 = Instant::now();
+        let cfg = TransferConfig::default();
+        let mut u = Upload::new(mission(3), peers(), cfg, t0).unwrap();
+        let mut counts = drain(&mut u).len();
+        let mut now = t0;
+        while u.poll_outcome().is_none() {
+            now = u.deadline().unwrap();
+            u.handle(Input::Tick, now);
+            counts += drain(&mut u).len();
+        }
+        // 1 + 5 retries, then failure after the last wait.
+        assert_eq!(counts, 6);
+        assert_eq!(now - t0, Duration::from_millis(1500 * 6));
+        let mut u = Upload::new(mission(3), peers(), cfg, t0).unwrap();
+        while u.deadline().is_some() {
+            let d = u.deadline().unwrap();
+            u.handle(Input::Tick, d);
+        }
+        let err = u.poll_outcome().unwrap().unwrap_err();
+        assert!(matches!(
+            err,
+            TransferError::NoAnswer {
+                request: "MISSION_COUNT",
+                attempts: 6,
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn keeps_waiting_while_the_vehicle_keeps_the_transfer_alive() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let cfg = TransferConfig::default();
+        let mut u = Upload::new(mission(3), peers(), cfg, t0).unwrap();
+        drain(&mut u);
+        // The vehicle re-requests item 0 every 7 s for a minute: far more than 5 retries, but
+        // never 7.5 s of silence.
+        let mut now = t0;
+        for _ in 0..9 {
+            now += Duration::from_secs(7);
+            u.handle(Input::Tick, now);
+            drain(&mut u);
+            assert_eq!(feed(&mut u, &h, request(0), now).len(), 1);
+        }
+        assert!(u.poll_outcome().is_none());
+        // Then it goes silent: failure once the silence window passes, naming the progress.
+        now += Duration::from_millis(7499);
+        u.handle(Input::Tick, now);
+        assert!(u.poll_outcome().is_none());
+        now += Duration::from_millis(2);
+        u.handle(Input::Tick, now);
+        let err = u.poll_outcome().unwrap().unwrap_err();
+        assert_eq!(
+            err,
+            TransferError::VehicleSilent {
+                waited: Duration::from_millis(7500),
+                delivered: 1,
+                total: 3
+            }
+        );
+        assert!(err.to_string().contains("1 of 3 items"), "{err}");
+    }
+
+    #[test]
+    fn a_lost_final_ack_is_not_a_failure() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(2), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(1), t0);
+        let d = u.deadline().unwrap();
+        u.handle(Input::Tick, d);
+        let outcome = u.poll_outcome().unwrap().unwrap();
+        assert!(!outcome.acknowledged);
+    }
+
+    #[test]
+    fn error_acks_name_the_result_and_the_item() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_NO_SPACE), t0);
+        let err = u.poll_outcome().unwrap().unwrap_err().to_string();
+        assert!(err.contains("NO_SPACE") && err.contains("MISSION_COUNT"), "{err}");
+
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(1), t0);
+        feed(
+            &mut u,
+            &h,
+            ack(MavMissionResult::MAV_MISSION_INVALID_PARAM7),
+            t0,
+        );
+        let err = u.poll_outcome().unwrap().unwrap_err().to_string();
+        assert!(
+            err.contains("INVALID_PARAM7") && err.contains("item 1 (NAV_WAYPOINT)"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn invalid_sequence_after_a_resend_is_tolerated_but_not_otherwise() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        // Without any resend, INVALID_SEQUENCE is a real error.
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(
+            &mut u,
+            &h,
+            ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+            t0,
+        );
+        assert!(u.poll_outcome().unwrap().is_err());
+
+        // After a repeated request (our duplicate answer arrived late), it is not.
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(1), t0);
+        feed(
+            &mut u,
+            &h,
+            ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+            t0,
+        );
+        assert!(u.poll_outcome().is_none());
+        feed(&mut u, &h, request(1), t0);
+        feed(&mut u, &h, request(2), t0);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        let outcome = u.poll_outcome().unwrap().unwrap();
+        assert_eq!(outcome.invalid_sequence_tolerated, 1);
+        assert!(outcome.acknowledged);
+    }
+
+    #[test]
+    fn an_early_accepted_ack_is_ignored() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(2), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        assert!(u.poll_outcome().is_none());
+    }
+
+    #[test]
+    fn an_empty_mission_completes_on_the_ack_to_count() {
+        let t0 = Instant::now();
+        let mut u = Upload::new(Vec::new(), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(
+            &mut u,
+            &vehicle_header(),
+            ack(MavMissionResult::MAV_MISSION_ACCEPTED),
+            t0,
+        );
+        assert!(u.poll_outcome().unwrap().unwrap().acknowledged);
+    }
+
+    #[test]
+    fn refuses_missions_that_cannot_be_sent() {
+        let t0 = Instant::now();
+        let mut items = mission(3);
+        items[2].seq = 7;
+        assert!(matches!(
+            Upload::new(items, peers(), TransferConfig::default(), t0),
+            Err(TransferError::BadSequence { index: 2, seq: 7 })
+        ));
+        let mut items = mission(2);
+        items[1].command = crate::mission::Command(64_000);
+        assert!(matches!(
+            Upload::new(items, peers(), TransferConfig::default(), t0),
+            Err(TransferError::Encode(_))
+        ));
+    }
+}

@@ -1,0 +1,455 @@
+//! Comparing an uploaded mission with what the vehicle reports back.
+//!
+//! Every item is compared field by field: command; frame, where an INT frame equals its non-INT
+//! twin ([`Frame::canonical`]: ArduPilot reports the non-INT ones); params 1–4; latitude and
+//! longitude to 1e-7° (one unit of MAVLink's integer field); altitude to 1 cm. A mismatch names
+//! the item and the field.
+//!
+//! Three rule sets, chosen from the vehicle's heartbeat ([`CompareRules::for_autopilot`]):
+//!
+//! * [`CompareRules::ardupilot`]: seq 0 is home, and ArduPilot overwrites it on upload with its own
+//!   home, so only seq 0's command is compared. Params are compared as ArduPilot stores them: it
+//!   keeps only some (NAV_WAYPOINT keeps the hold time in whole seconds on copters, the acceptance
+//!   and pass radii in whole metres up to 255 on planes; NAV_TAKEOFF and NAV_LAND keep param 1;
+//!   DO_CHANGE_SPEED keeps its speed type, speed and throttle) and reports the others as 0, so
+//!   those are not compared; params of commands outside that list are not compared either (the
+//!   report counts them). Frame and position are compared for commands ArduPilot stores with a
+//!   location (NAV_* and a few DO_* ones).
+//! * [`CompareRules::generic`] (PX4 and others): every field of every item, params within a
+//!   relative 1e-4 (PX4 converts yaw between degrees and radians).
+//! * [`CompareRules::exact`] (our simulated vehicle, which stores items as received): every field,
+//!   including seq 0 and the autocontinue flag, params bit for bit (NaN equals NaN).
+
+use std::fmt;
+
+use crate::mission::{Command, Frame, MissionItem};
+
+/// How seq 0 is compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HomeRule {
+    /// Like every other item.
+    Full,
+    /// Only its command: the vehicle replaces home's position with its own (ArduPilot).
+    CommandOnly,
+}
+
+/// How params 1–4 are compared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ParamRule {
+    /// Bit for bit, NaN equal to NaN.
+    Exact,
+    /// Within a relative 1e-4 (at least 1e-4 absolute), NaN equal to NaN.
+    Tolerant,
+    /// As ArduPilot stores them (see the module documentation).
+    ArduPilot {
+        /// ArduPlane packs NAV_WAYPOINT's params differently from Copter and Rover.
+        fixed_wing: bool,
+    },
+}
+
+/// A rule set for [`compare`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CompareRules {
+    /// How seq 0 is compared.
+    pub home: HomeRule,
+    /// How params are compared.
+    pub params: ParamRule,
+    /// Whether the autocontinue flag is compared (ArduPilot always reports 1).
+    pub autocontinue: bool,
+}
+
+impl CompareRules {
+    /// Every field, params bit for bit (a vehicle that stores what it receives).
+    pub fn exact() -> CompareRules {
+        CompareRules {
+            home: HomeRule::Full,
+            params: ParamRule::Exact,
+            autocontinue: true,
+        }
+    }
+
+    /// Every field, params within a small tolerance (PX4 and other autopilots).
+    pub fn generic() -> CompareRules {
+        CompareRules {
+            home: HomeRule::Full,
+            params: ParamRule::Tolerant,
+            autocontinue: true,
+        }
+    }
+
+    /// ArduPilot's storage: seq 0 by command only, params as stored.
+    pub fn ardupilot(fixed_wing: bool) -> CompareRules {
+        CompareRules {
+            home: HomeRule::CommandOnly,
+            params: ParamRule::ArduPilot { fixed_wing },
+            autocontinue: false,
+        }
+    }
+
+    /// The rules for a vehicle's heartbeat: MAV_AUTOPILOT_ARDUPILOTMEGA (3) gets
+    /// [`CompareRules::ardupilot`], with the fixed-wing packing for MAV_TYPE_FIXED_WING (1) and
+    /// the VTOL types (19–25); every other autopilot gets [`CompareRules::generic`].
+    pub fn for_autopilot(autopilot: u8, mav_type: u8) -> CompareRules {
+        if autopilot == 3 {
+            CompareRules::ardupilot(mav_type == 1 || (19..=25).contains(&mav_type))
+        } else {
+            CompareRules::generic()
+        }
+    }
+
+    /// One line describing the rules, for reports.
+    pub fn describe(&self) -> String {
+        let home = match self.home {
+            HomeRule::Full => "seq 0 compared in full",
+            HomeRule::CommandOnly => "seq 0 (home) compared by command only",
+        };
+        let params = match self.params {
+            ParamRule::Exact => "params exact",
+            ParamRule::Tolerant => "params within 1e-4",
+            ParamRule::ArduPilot { fixed_wing: false } => "params as ArduPilot (copter/rover) stores them",
+            ParamRule::ArduPilot { fixed_wing: true } => "params as ArduPlane stores them",
+        };
+        format!("{home}, {params}, lat/lon to 1e-7°, altitude to 1 cm")
+    }
+}
+
+/// A field of an item.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    /// The command.
+    Command,
+    /// The frame.
+    Frame,
+    /// Param 1–4 (the number).
+    Param(u8),
+    /// Latitude (param 5).
+    Latitude,
+    /// Longitude (param 6).
+    Longitude,
+    /// Altitude (param 7).
+    Altitude,
+    /// The autocontinue flag.
+    Autocontinue,
+}
+
+impl fmt::Display for Field {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Field::Command => write!(f, "command"),
+            Field::Frame => write!(f, "frame"),
+            Field::Param(n) => write!(f, "param {n}"),
+            Field::Latitude => write!(f, "latitude"),
+            Field::Longitude => write!(f, "longitude"),
+            Field::Altitude => write!(f, "altitude"),
+            Field::Autocontinue => write!(f, "autocontinue"),
+        }
+    }
+}
+
+/// One field that differs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Difference {
+    /// The item.
+    pub seq: u16,
+    /// Its command as uploaded.
+    pub command: Command,
+    /// The field.
+    pub field: Field,
+    /// The value uploaded.
+    pub sent: String,
+    /// The value read back.
+    pub got: String,
+}
+
+impl fmt::Display for Difference {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "item {} ({}): {} uploaded {}, read back {}",
+            self.seq,
+            self.command.name(),
+            self.field,
+            self.sent,
+            self.got
+        )
+    }
+}
+
+/// The readback does not match.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mismatch {
+    /// Items uploaded.
+    pub sent_count: usize,
+    /// Items read back.
+    pub got_count: usize,
+    /// The fields that differ, in item order.
+    pub differences: Vec<Difference>,
+}
+
+impl fmt::Display for Mismatch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        const SHOWN: usize = 5;
+        let mut parts = Vec::new();
+        if self.sent_count != self.got_count {
+            parts.push(format!(
+                "the vehicle holds {} items, {} were uploaded",
+                self.got_count, self.sent_count
+            ));
+        }
+        parts.extend(self.differences.iter().take(SHOWN).map(|d| d.to_string()));
+        if self.differences.len() > SHOWN {
+            parts.push(format!(
+                "and {} more differences",
+                self.differences.len() - SHOWN
+            ));
+        }
+        write!(f, "{}", parts.join("; "))
+    }
+}
+
+/// What a successful comparison covered.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct VerifyReport {
+    /// Items compared.
+    pub items: usize,
+    /// Params left out because the vehicle does not store them (ArduPilot rules).
+    pub params_not_compared: usize,
+    /// The rules, in words.
+    pub rules: String,
+}
+
+/// Commands ArduPilot stores with a location (`AP_Mission::stored_in_location`, roughly: the NAV
+/// commands and the DO commands that carry a position).
+fn ardupilot_has_location(command: u16) -> bool {
+    command < 100 || matches!(command, 179 | 189 | 195 | 201)
+}
+
+fn same_f32_exact(a: f32, b: f32) -> bool {
+    (a.is_nan() && b.is_nan()) || a == b
+}
+
+fn same_f32_tolerant(a: f32, b: f32) -> bool {
+    (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-4 * a.abs().max(1.0)
+}
+
+/// ArduPilot's stored value of a param for the params it keeps: `Some(expected readback)`, or
+/// `None` when it does not keep that param.
+fn ardupilot_param(command: u16, index: usize, value: f32, fixed_wing: bool) -> Option<f32> {
+    // `as` saturates and maps NaN to 0, close to what ArduPilot's C conversions do in practice.
+    let u16_of = |v: f32| f32::from(v as u16);
+    match (command, index) {
+        (16, 0) if !fixed_wing => Some(u16_of(value)),
+        (16, 1 | 2) if fixed_wing => Some(f32::from((value as u16).min(255))),
+        (21 | 22, 0) => Some(u16_of(value)),
+        (178, 0) => Some(f32::from(value as u8)),
+        (178, 1) => Some(value),
+        (178, 2) => Some(f32::from(value as i8)),
+        _ => None,
+    }
+}
+
+fn ardupilot_keeps_params(command: u16) -> bool {
+    matches!(command, 16 | 20 | 21 | 22 | 178)
+}
+
+/// Compares a mission as uploaded with the vehicle's copy.
+pub fn compare(
+    sent: &[MissionItem],
+    got: &[MissionItem],
+    rules: &CompareRules,
+) -> Result<VerifyReport, Mismatch> {
+    let mut differences = Vec::new();
+    let mut params_not_compared = 0;
+    for (s, g) in sent.iter().zip(got) {
+        let mut diff = |field: Field, sent: String, got: String| {
+            differences.push(Difference {
+                seq: s.seq,
+                command: s.command,
+                field,
+                sent,
+                got,
+            })
+        };
+        if s.command != g.command {
+            diff(Field::Command, s.command.name(), g.command.name());
+            continue;
+        }
+        if s.seq == 0 && rules.home == HomeRule::CommandOnly {
+            continue;
+        }
+        let ardupilot = matches!(rules.params, ParamRule::ArduPilot { .. });
+        let has_location = !ardupilot || ardupilot_has_location(s.command.0);
+        if has_location {
+            let mut frame_sent = s.frame.canonical();
+            if ardupilot && frame_sent == Frame::MISSION {
+                // ArduPilot stores a location in MISSION frame as absolute.
+                frame_sent = Frame::GLOBAL;
+            }
+            if frame_sent != g.frame.canonical() {
+                diff(Field::Frame, s.frame.0.to_string(), g.frame.0.to_string());
+            }
+            if (i64::from(s.lat_e7()) - i64::from(g.lat_e7())).abs() > 1 {
+                diff(
+                    Field::Latitude,
+                    format!("{:.7}", s.lat_deg),
+                    format!("{:.7}", g.lat_deg),
+                );
+            }
+            if (i64::from(s.lon_e7()) - i64::from(g.lon_e7())).abs() > 1 {
+                diff(
+                    Field::Longitude,
+                    format!("{:.7}", s.lon_deg),
+                    format!("{:.7}", g.lon_deg),
+                );
+            }
+            // 1 cm, plus f32's rounding at high altitudes.
+            let same_alt = (s.alt_m.is_nan() && g.alt_m.is_nan())
+                || (f64::from(s.alt_m) - f64::from(g.alt_m)).abs()
+                    <= 0.01 + 1e-6 * f64::from(s.alt_m.abs());
+            if !same_alt {
+                diff(
+                    Field::Altitude,
+                    format!("{:.2} m", s.alt_m),
+                    format!("{:.2} m", g.alt_m),
+                );
+            }
+        }
+        for i in 0..4 {
+            let (a, b) = (s.params[i], g.params[i]);
+            let same = match rules.params {
+                ParamRule::Exact => same_f32_exact(a, b),
+                ParamRule::Tolerant => same_f32_tolerant(a, b),
+                ParamRule::ArduPilot { fixed_wing } => {
+                    match ardupilot_param(s.command.0, i, a, fixed_wing) {
+                        Some(expected) => same_f32_tolerant(expected, b),
+                        None => {
+                            if !ardupilot_keeps_params(s.command.0) {
+                                params_not_compared += 1;
+                            }
+                            true
+                        }
+                    }
+                }
+            };
+            if !same {
+                diff(Field::Param(i as u8 + 1), format!("{a}"), format!("{b}"));
+            }
+        }
+        if rules.autocontinue && s.autocontinue != g.autocontinue {
+            diff(
+                Field::Autocontinue,
+                s.autocontinue.to_string(),
+                g.autocontinue.to_string(),
+            );
+        }
+    }
+    if differences.is_empty() && sent.len() == got.len() {
+        Ok(VerifyReport {
+            items: sent.len(),
+            params_not_compared,
+            rules: rules.describe(),
+        })
+    } else {
+        Err(Mismatch {
+            sent_count: sent.len(),
+            got_count: got.len(),
+            differences,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::testutil::mission;
+
+    #[test]
+    fn identical_missions_match_under_every_rule() {
+        let m = mission(10);
+        for rules in [
+            CompareRules::exact(),
+            CompareRules::generic(),
+            CompareRules::ardupilot(false),
+            CompareRules::ardupilot(true),
+        ] {
+            assert_eq!(compare(&m, &m, &rules).unwrap().items, 10);
+        }
+    }
+
+    #[test]
+    fn a_mismatch_names_the_item_and_the_field() {
+        let sent = mission(5);
+        let mut got = sent.clone();
+        got[3].lat_deg += 2e-7;
+        got[4].alt_m += 0.02;
+        let err = compare(&sent, &got, &CompareRules::exact()).unwrap_err();
+        assert_eq!(err.differences.len(), 2);
+        let text = err.to_string();
+        assert!(text.contains("item 3 (NAV_WAYPOINT): latitude"), "{text}");
+        assert!(text.contains("item 4 (NAV_WAYPOINT): altitude"), "{text}");
+    }
+
+    #[test]
+    fn tolerances_are_one_e7_unit_and_one_centimetre() {
+        let sent = mission(3);
+        let mut got = sent.clone();
+        got[1].lat_deg += 1e-7;
+        got[2].alt_m += 0.009;
+        assert!(compare(&sent, &got, &CompareRules::exact()).is_ok());
+    }
+
+    #[test]
+    fn int_frames_equal_their_twins_and_counts_must_match() {
+        let sent = mission(3);
+        let mut got = sent.clone();
+        got[1].frame = Frame::GLOBAL_RELATIVE_ALT_INT;
+        assert!(compare(&sent, &got, &CompareRules::exact()).is_ok());
+        got[2].frame = Frame::GLOBAL_TERRAIN_ALT;
+        assert!(compare(&sent, &got, &CompareRules::exact()).is_err());
+        let err = compare(&sent, &sent[..2], &CompareRules::exact()).unwrap_err();
+        assert!(err.to_string().contains("holds 2 items, 3 were uploaded"));
+    }
+
+    #[test]
+    fn ardupilot_home_is_compared_by_command_only() {
+        let sent = mission(3);
+        let mut got = sent.clone();
+        got[0].lat_deg = -35.363_261_9;
+        got[0].alt_m = 584.0;
+        assert!(compare(&sent, &got, &CompareRules::ardupilot(false)).is_ok());
+        assert!(compare(&sent, &got, &CompareRules::exact()).is_err());
+        got[0].command = Command::NAV_TAKEOFF;
+        assert!(compare(&sent, &got, &CompareRules::ardupilot(false)).is_err());
+    }
+
+    #[test]
+    fn ardupilot_params_are_compared_as_stored() {
+        let mut sent = mission(4);
+        // Copter keeps NAV_WAYPOINT's hold time in whole seconds and drops the radius and yaw.
+        sent[1].params = [2.7, 3.0, 0.0, 90.0];
+        sent[2].command = Command::DO_CHANGE_SPEED;
+        sent[2].frame = Frame::MISSION;
+        sent[2].params = [1.0, 7.5, -1.0, 0.0];
+        let mut got = sent.clone();
+        got[1].params = [2.0, 0.0, 0.0, 0.0];
+        got[1].autocontinue = true;
+        // DO_CHANGE_SPEED comes back without a position, frame 0.
+        got[2].frame = Frame::GLOBAL;
+        got[2].lat_deg = 0.0;
+        got[2].lon_deg = 0.0;
+        got[2].alt_m = 0.0;
+        assert!(compare(&sent, &got, &CompareRules::ardupilot(false)).is_ok());
+        assert!(compare(&sent, &got, &CompareRules::generic()).is_err());
+        // But a speed that changed is caught.
+        got[2].params[1] = 5.0;
+        let err = compare(&sent, &got, &CompareRules::ardupilot(false)).unwrap_err();
+        assert!(err.to_string().contains("item 2 (DO_CHANGE_SPEED): param 2"), "{err}");
+    }
+
+    #[test]
+    fn rules_follow_the_autopilot() {
+        assert_eq!(CompareRules::for_autopilot(3, 2), CompareRules::ardupilot(false));
+        assert_eq!(CompareRules::for_autopilot(3, 1), CompareRules::ardupilot(true));
+        assert_eq!(CompareRules::for_autopilot(12, 2), CompareRules::generic());
+    }
+}

@@ -1,0 +1,20 @@
+//! The `antplan` binary: parses the command line, runs one subcommand, prints the error chain.
+
+mod cli;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let args = cli::Cli::parse();
+    cli::init_tracing(&args);
+    match cli::run(args) {
+        Ok(code) => code,
+        Err(err) => {
+            let chain: Vec<String> = err.chain().map(|e| e.to_string()).collect();
+            eprintln!("error: {}", chain.join(": "));
+            ExitCode::from(cli::exit_code(&err))
+        }
+    }
+}

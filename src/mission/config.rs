@@ -1,0 +1,273 @@
+//! The mission file (`missions/*.yaml`): what to plan, over which terrain, and how to fly it.
+//!
+//! Units are in the key names (`clearance_m`, `lat_deg`). Unknown keys are an error. All paths are
+//! relative to the mission file; resolving them is the caller's job (this module reads no files).
+//!
+//! ```yaml
+//! name: paper-30x30
+//! terrain: ../terrain/paper-30x30.yaml
+//! start: {row: 0, col: 0}               # or {lat_deg: .., lon_deg: ..}
+//! goal: {row: 29, col: 29}
+//! planner: {algorithm: refined, ants: 50, iterations: 30, seed: 1}
+//! clearance_m: 30
+//! max_altitude_m: 2500                 # optional ceiling: higher terrain becomes an obstacle
+//! altitude: {mode: amsl}               # amsl | relative | terrain
+//! smoothing: none                      # none | line-of-sight
+//! finish: land                         # land | rtl
+//! cruise_speed_m_s: 8                  # optional: adds DO_CHANGE_SPEED
+//! hold_s: 0
+//! acceptance_radius_m: 2
+//! no_fly:
+//!   - name: school
+//!     polygon: [{lat_deg: .., lon_deg: ..}, ...]
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::geo::LatLon;
+use crate::planner::PlannerConfig;
+use crate::terrain::Cell;
+
+/// A start or goal: a grid cell, or a WGS84 position that the grid's georeference maps to a cell.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Place {
+    /// A cell given by row and column.
+    Cell(CellRef),
+    /// A position in degrees.
+    LatLon(LatLon),
+}
+
+/// `{row, col}` in a mission file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CellRef {
+    /// Row, 0 = north edge.
+    pub row: usize,
+    /// Column, 0 = west edge.
+    pub col: usize,
+}
+
+impl From<CellRef> for Cell {
+    fn from(c: CellRef) -> Self {
+        Cell::new(c.row, c.col)
+    }
+}
+
+/// How waypoint altitudes are referenced.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum AltitudeMode {
+    /// Metres above mean sea level (MAV_FRAME_GLOBAL), computed from our terrain.
+    #[default]
+    Amsl,
+    /// Metres above home, the start cell's elevation (MAV_FRAME_GLOBAL_RELATIVE_ALT).
+    Relative,
+    /// Metres above the terrain under the vehicle (MAV_FRAME_GLOBAL_TERRAIN_ALT).
+    Terrain,
+}
+
+/// The `altitude:` block.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AltitudeConfig {
+    /// Altitude reference of the exported items.
+    #[serde(default)]
+    pub mode: AltitudeMode,
+}
+
+/// How the planned cells become legs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Smoothing {
+    /// Keep the planned cells' turning points.
+    #[default]
+    None,
+    /// Replace stair-steps with straight legs where the leg keeps the half-cell obstacle margin.
+    LineOfSight,
+}
+
+/// What the vehicle does at the goal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Finish {
+    /// NAV_LAND at the goal.
+    #[default]
+    Land,
+    /// NAV_RETURN_TO_LAUNCH after the goal waypoint.
+    Rtl,
+}
+
+/// A no-fly zone: a simple polygon in WGS84 degrees, rasterised onto the grid as obstacles.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoFlyZone {
+    /// A name for messages.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The vertices (at least three), in order; the polygon closes itself.
+    pub polygon: Vec<LatLon>,
+}
+
+fn default_clearance_m() -> f64 {
+    30.0
+}
+fn default_acceptance_radius_m() -> f64 {
+    2.0
+}
+
+/// A parsed mission file. Use [`MissionFile::from_yaml`], which also validates it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MissionFile {
+    /// A name for reports; defaults to the file stem.
+    #[serde(default)]
+    pub name: Option<String>,
+    /// The terrain YAML (or a DEM file: `.asc`, `.hgt`, `.tif`), relative to the mission file.
+    pub terrain: String,
+    /// Where the path starts (take-off).
+    pub start: Place,
+    /// Where the path ends (landing).
+    pub goal: Place,
+    /// The planner block; every key optional.
+    #[serde(default)]
+    pub planner: PlannerConfig,
+    /// Minimum height above the highest terrain under every leg, metres. Default 30.
+    #[serde(default = "default_clearance_m")]
+    pub clearance_m: f64,
+    /// Ceiling, metres AMSL: terrain higher than `max_altitude_m - clearance_m` becomes an obstacle.
+    #[serde(default)]
+    pub max_altitude_m: Option<f64>,
+    /// Altitude reference of the exported items.
+    #[serde(default)]
+    pub altitude: AltitudeConfig,
+    /// How planned cells become legs.
+    #[serde(default)]
+    pub smoothing: Smoothing,
+    /// What the vehicle does at the goal.
+    #[serde(default)]
+    pub finish: Finish,
+    /// Cruise speed in m/s; when set the mission starts with DO_CHANGE_SPEED.
+    #[serde(default)]
+    pub cruise_speed_m_s: Option<f64>,
+    /// Hold time at each waypoint, seconds (NAV_WAYPOINT param 1).
+    #[serde(default)]
+    pub hold_s: f64,
+    /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2). Default 2.
+    #[serde(default = "default_acceptance_radius_m")]
+    pub acceptance_radius_m: f64,
+    /// No-fly zones, rasterised onto the grid as obstacles.
+    #[serde(default)]
+    pub no_fly: Vec<NoFlyZone>,
+    /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
+    #[serde(default)]
+    pub vehicle: Option<String>,
+}
+
+/// A mission file that does not parse or does not make sense.
+#[derive(Debug, thiserror::Error)]
+pub enum MissionConfigError {
+    /// Malformed YAML or an unknown key; the message carries line and column.
+    #[error("{0}")]
+    Yaml(#[from] serde_yaml::Error),
+    /// A value out of range.
+    #[error("{key}: {reason}")]
+    Invalid {
+        /// The key, e.g. `clearance_m` or `planner.ants`.
+        key: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
+impl MissionFile {
+    /// Parses and validates a mission file's text.
+    pub fn from_yaml(text: &str) -> Result<Self, MissionConfigError> {
+        let m: MissionFile = serde_yaml::from_str(text)?;
+        m.validate()?;
+        Ok(m)
+    }
+
+    /// Checks the ranges that serde cannot.
+    pub fn validate(&self) -> Result<(), MissionConfigError> {
+        let bad = |key: &str, reason: &str| {
+            Err(MissionConfigError::Invalid {
+                key: key.into(),
+                reason: reason.into(),
+            })
+        };
+        if !(self.clearance_m.is_finite() && self.clearance_m >= 0.0) {
+            return bad("clearance_m", "must be a finite number ≥ 0");
+        }
+        if let Some(c) = self.max_altitude_m {
+            if !c.is_finite() {
+                return bad("max_altitude_m", "must be a finite number");
+            }
+        }
+        if let Some(v) = self.cruise_speed_m_s {
+            if !(v.is_finite() && v > 0.0) {
+                return bad("cruise_speed_m_s", "must be a number > 0");
+            }
+        }
+        if !(self.hold_s.is_finite() && self.hold_s >= 0.0) {
+            return bad("hold_s", "must be a finite number ≥ 0");
+        }
+        if !(self.acceptance_radius_m.is_finite() && self.acceptance_radius_m >= 0.0) {
+            return bad("acceptance_radius_m", "must be a finite number ≥ 0");
+        }
+        for (i, z) in self.no_fly.iter().enumerate() {
+            if z.polygon.len() < 3 {
+                return bad(&format!("no_fly[{i}].polygon"), "needs at least 3 vertices");
+            }
+        }
+        for place in [("start", &self.start), ("goal", &self.goal)] {
+            if let Place::LatLon(p) = place.1 {
+                if !(p.lat_deg.abs() <= 90.0 && p.lon_deg.abs() <= 180.0) {
+                    return bad(place.0, "latitude must be within ±90° and longitude within ±180°");
+                }
+            }
+        }
+        self.planner
+            .validate()
+            .map_err(|e| MissionConfigError::Invalid {
+                key: format!("planner.{}", e.key),
+                reason: e.reason,
+            })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimal_mission_takes_defaults() {
+        let m = MissionFile::from_yaml(
+            "terrain: t.yaml\nstart: {row: 0, col: 1}\ngoal: {lat_deg: 47.1, lon_deg: 8.5}\n",
+        )
+        .unwrap();
+        assert_eq!(m.start, Place::Cell(CellRef { row: 0, col: 1 }));
+        assert!(matches!(m.goal, Place::LatLon(_)));
+        assert_eq!(m.clearance_m, 30.0);
+        assert_eq!(m.finish, Finish::Land);
+    }
+
+    #[test]
+    fn unknown_key_is_an_error_with_its_name() {
+        let e = MissionFile::from_yaml(
+            "terrain: t.yaml\nstart: {row: 0, col: 1}\ngoal: {row: 1, col: 1}\nclearence_m: 3\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("clearence_m"), "{e}");
+    }
+
+    #[test]
+    fn negative_clearance_is_rejected() {
+        let e = MissionFile::from_yaml(
+            "terrain: t.yaml\nstart: {row: 0, col: 1}\ngoal: {row: 1, col: 1}\nclearance_m: -3\n",
+        )
+        .unwrap_err();
+        assert!(e.to_string().starts_with("clearance_m"), "{e}");
+    }
+}

@@ -1,0 +1,94 @@
+//! Why a planned path could not become a mission.
+
+use crate::mission::check::CheckError;
+use crate::terrain::Cell;
+
+/// Errors of [`crate::mission::build`]. Legs are numbered from 1 (leg 1 leaves the take-off point);
+/// `seq` numbers are those of the mission items (seq 0 is home).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MissionError {
+    /// Waypoints need latitude and longitude.
+    #[error("the terrain has no georeference: mission items need latitude and longitude (give the terrain an origin, a UTM or a degree georeference)")]
+    NoGeoreference,
+    /// Fewer than two distinct cells.
+    #[error("the path has {distinct} distinct cell(s): a mission needs a start and a goal that differ")]
+    PathTooShort {
+        /// Distinct consecutive cells in the path.
+        distinct: usize,
+    },
+    /// A path cell that is not on the grid.
+    #[error("path cell {index} {cell} is outside the {rows}×{cols} grid")]
+    CellOffGrid {
+        /// Position in the path, 0-based.
+        index: usize,
+        /// The cell.
+        cell: Cell,
+        /// Grid rows.
+        rows: usize,
+        /// Grid columns.
+        cols: usize,
+    },
+    /// A leg that passes within half a cell of an obstacle (the path the planner gave is not legal).
+    #[error("leg {leg} (seq {from_seq} → seq {to_seq}, {from} → {to}) passes within half a cell of obstacle cell {obstacle}")]
+    LegCrossesObstacle {
+        /// Leg number, from 1.
+        leg: usize,
+        /// Item the leg leaves.
+        from_seq: u16,
+        /// Item the leg reaches.
+        to_seq: u16,
+        /// Cell the leg leaves.
+        from: Cell,
+        /// Cell the leg reaches.
+        to: Cell,
+        /// The obstacle cell.
+        obstacle: Cell,
+    },
+    /// A leg whose half-cell corridor reaches beyond the terrain.
+    #[error("leg {leg} (seq {from_seq} → seq {to_seq}) comes within half a cell of the terrain's edge, where the terrain is unknown")]
+    LegLeavesGrid {
+        /// Leg number, from 1.
+        leg: usize,
+        /// Item the leg leaves.
+        from_seq: u16,
+        /// Item the leg reaches.
+        to_seq: u16,
+    },
+    /// The terrain under a leg needs more altitude than the ceiling allows.
+    #[error("leg {leg} (seq {from_seq} → seq {to_seq}) cannot clear the terrain under max_altitude_m {ceiling_m:.1} m: it needs {needed_m:.1} m AMSL (terrain {terrain_m:.1} m + clearance)")]
+    AboveCeiling {
+        /// Leg number, from 1.
+        leg: usize,
+        /// Item the leg leaves.
+        from_seq: u16,
+        /// Item the leg reaches.
+        to_seq: u16,
+        /// Altitude the leg needs somewhere, metres AMSL.
+        needed_m: f64,
+        /// Highest terrain under the leg, metres AMSL.
+        terrain_m: f64,
+        /// The ceiling, metres AMSL.
+        ceiling_m: f64,
+    },
+    /// More items than MAVLink's 16-bit sequence numbers can count.
+    #[error("the mission would have {count} items, more than MAVLink's 65535")]
+    TooManyItems {
+        /// Items that would be needed.
+        count: usize,
+    },
+    /// The items failed the independent clearance check (a bug: please report it).
+    #[error("internal error: the built mission fails its own clearance check on leg {leg} (seq {from_seq} → seq {to_seq}): {clearance_m:.3} m")]
+    SelfCheck {
+        /// Leg number, from 1.
+        leg: usize,
+        /// Item the leg leaves.
+        from_seq: u16,
+        /// Item the leg reaches.
+        to_seq: u16,
+        /// The clearance found, metres.
+        clearance_m: f64,
+    },
+    /// The independent clearance check could not run on the built items (a bug: please report it).
+    #[error("internal error: checking the built mission failed: {0}")]
+    Check(#[from] CheckError),
+}

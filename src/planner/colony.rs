@@ -1,0 +1,295 @@
+//! The ant colony of Section 5.1: ants walk from the start to the goal choosing moves by Eq. (6),
+//! the colony deposits pheromone by Eqs. (7)-(9), and the best path over all iterations wins.
+//!
+//! One loop serves every variant; [`Features`] switches the paper's improvements on and off.
+//!
+//! Dead ends: an ant whose every feasible neighbour is already on its tabu list steps back one cell
+//! (keeping the dead-end cell tabu) and chooses again there. With the goal reachable, this
+//! randomised depth-first walk always arrives, so no ant silently vanishes; each step back is counted.
+
+use rand::Rng;
+
+use crate::planner::adaptive::adaptive_factor;
+use crate::planner::heuristic::{euclid, Heading, HeuristicParams, HeuristicTable};
+use crate::planner::index::{score, PathScore};
+use crate::planner::moves::Direction;
+use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
+use crate::planner::refined::shortcut;
+use crate::planner::transition::{roulette, weight};
+use crate::planner::{IterationStats, PlannerConfig};
+use crate::terrain::{Cell, Grid};
+
+/// Which parts of the algorithm are on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Features {
+    /// η includes 1/d(i, j) (Eq. 12); off for the baseline.
+    pub inverse_distance: bool,
+    /// The adaptive factor μ of Eq. (5) multiplies the weights of Eq. (6).
+    pub adaptive_factor: bool,
+    /// Pheromone stays within [τ_min, τ_max] (Eqs. 10-11).
+    pub bounded_pheromone: bool,
+    /// ρ shrinks by σ each iteration down to ρ_min.
+    pub shrinking_evaporation: bool,
+    /// Refined: every ant's path is tightened by [`shortcut`] before it is scored and deposited.
+    pub shortcut_paths: bool,
+    /// Refined: the best-so-far path deposits `cfg.elite` ants' worth each iteration.
+    pub elite_deposit: bool,
+}
+
+impl Features {
+    /// The paper's improved algorithm.
+    pub const IMPROVED: Features = Features {
+        inverse_distance: true,
+        adaptive_factor: true,
+        bounded_pheromone: true,
+        shrinking_evaporation: true,
+        shortcut_paths: false,
+        elite_deposit: false,
+    };
+    /// Li Li et al.'s multi-heuristic algorithm [25] as the paper describes it.
+    pub const BASELINE: Features = Features {
+        inverse_distance: false,
+        adaptive_factor: false,
+        bounded_pheromone: false,
+        shrinking_evaporation: false,
+        shortcut_paths: false,
+        elite_deposit: false,
+    };
+    /// The product's refined colony: the improved algorithm plus the shortcut and the elite deposit
+    /// (and geodesic [`Distances`], chosen by the caller).
+    pub const REFINED: Features = Features {
+        shortcut_paths: true,
+        elite_deposit: true,
+        ..Features::IMPROVED
+    };
+}
+
+/// Distances the heuristics measure, in cells, per cell index.
+#[derive(Debug, Clone)]
+pub struct Distances {
+    /// Distance from each cell to the goal (φ of Eq. 2, d_jE of Eq. 5).
+    pub to_goal: Vec<f64>,
+    /// Distance from the start to each cell (d_Aj of Eq. 5).
+    pub from_start: Vec<f64>,
+}
+
+impl Distances {
+    /// Straight-line distances between cell centres, as the paper uses.
+    pub fn euclidean(grid: &Grid, start: Cell, goal: Cell) -> Self {
+        let cells = (0..grid.len()).map(|i| grid.cell_at(i));
+        Self {
+            to_goal: cells.clone().map(|c| euclid(c, goal)).collect(),
+            from_start: cells.map(|c| euclid(start, c)).collect(),
+        }
+    }
+}
+
+/// One ant's walk.
+#[derive(Debug, Clone, Default)]
+pub struct Walk {
+    /// Cell indices, start first.
+    pub path: Vec<u32>,
+    /// The direction of each step (`path.len() − 1` of them).
+    pub dirs: Vec<Direction>,
+    /// Steps back out of dead ends.
+    pub dead_ends: usize,
+}
+
+/// What a colony run found.
+#[derive(Debug, Clone)]
+pub struct ColonyOutcome {
+    /// The best path over all iterations (lowest S), start first.
+    pub best: Vec<Cell>,
+    /// Its measures.
+    pub score: PathScore,
+    /// The 1-based iteration that first found it.
+    pub best_iteration: usize,
+    /// Steps back out of dead ends, summed over all ants.
+    pub dead_ends: usize,
+    /// Best-so-far per iteration.
+    pub convergence: Vec<IterationStats>,
+}
+
+/// Everything an ant needs to choose its moves, fixed for a run.
+pub struct Colony<'a> {
+    grid: &'a Grid,
+    start: usize,
+    goal: usize,
+    cfg: &'a PlannerConfig,
+    features: Features,
+    table: HeuristicTable,
+    mu: Vec<f64>,
+    pheromone: Pheromone,
+    visited: Vec<u32>,
+    stamp: u32,
+}
+
+impl<'a> Colony<'a> {
+    /// Prepares a colony; the caller has checked start, goal, reachability and parameters.
+    pub fn new(
+        grid: &'a Grid,
+        start: Cell,
+        goal: Cell,
+        cfg: &'a PlannerConfig,
+        features: Features,
+        distances: &Distances,
+    ) -> Self {
+        let hp = HeuristicParams {
+            gamma1: cfg.gamma1,
+            g1: cfg.g1,
+            gamma2: cfg.gamma2,
+            g2: cfg.g2,
+            u: cfg.u,
+            theta: cfg.theta,
+            with_inverse_distance: features.inverse_distance,
+        };
+        let table = HeuristicTable::new(grid, &distances.to_goal, &hp);
+        let mu = if features.adaptive_factor {
+            distances
+                .from_start
+                .iter()
+                .zip(&distances.to_goal)
+                .map(|(a, e)| adaptive_factor(*a, *e, cfg.a, cfg.b))
+                .collect()
+        } else {
+            vec![1.0; grid.len()]
+        };
+        Self {
+            grid,
+            start: grid.index(start),
+            goal: grid.index(goal),
+            cfg,
+            features,
+            table,
+            mu,
+            pheromone: Pheromone::new(grid.len(), cfg.tau0),
+            visited: vec![0; grid.len()],
+            stamp: 0,
+        }
+    }
+
+    /// The pheromone field (for tests and diagnostics).
+    pub fn pheromone(&self) -> &Pheromone {
+        &self.pheromone
+    }
+
+    /// Mutable pheromone, for variants that deposit extra trails.
+    pub fn pheromone_mut(&mut self) -> &mut Pheromone {
+        &mut self.pheromone
+    }
+
+    /// One ant walks from the start to the goal (Step 3 of Section 5.1), reusing `walk`'s buffers.
+    pub fn walk<R: Rng + ?Sized>(&mut self, rng: &mut R, walk: &mut Walk) {
+        walk.path.clear();
+        walk.dirs.clear();
+        walk.dead_ends = 0;
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.visited.fill(0);
+            self.stamp = 1;
+        }
+        let stamp = self.stamp;
+        walk.path.push(self.start as u32);
+        self.visited[self.start] = stamp;
+        let (alpha, beta) = (self.cfg.alpha(), self.cfg.beta());
+        let mut weights = [0.0f64; 8];
+        let mut choice = [(Direction::North, 0u32); 8];
+        while let Some(&cur) = walk.path.last() {
+            let cur = cur as usize;
+            if cur == self.goal {
+                return;
+            }
+            let heading = walk
+                .dirs
+                .last()
+                .map_or(Heading::AtStart, |d| Heading::Moving(*d));
+            let mut n = 0;
+            for &(d, j, _) in self.table.moves(cur) {
+                if self.visited[j as usize] == stamp {
+                    continue;
+                }
+                let tau = self.pheromone.get(cur, d);
+                let eta = self.table.eta(cur, d, heading);
+                weights[n] = weight(tau, eta, self.mu[j as usize], alpha, beta);
+                choice[n] = (d, j);
+                n += 1;
+            }
+            if n == 0 {
+                // Dead end: step back, leaving this cell tabu.
+                walk.dead_ends += 1;
+                walk.path.pop();
+                walk.dirs.pop();
+                continue;
+            }
+            let (d, j) = choice[roulette(&weights[..n], rng)];
+            self.visited[j as usize] = stamp;
+            walk.path.push(j);
+            walk.dirs.push(d);
+        }
+        // Only reachable when the goal is walled off, which the caller rules out first.
+        debug_assert!(false, "an ant backtracked past the start: goal unreachable");
+    }
+
+    /// Runs `cfg.iterations` iterations of `cfg.ants` ants and returns the best path by S (Eq. 7).
+    pub fn run<R: Rng + ?Sized>(&mut self, rng: &mut R) -> ColonyOutcome {
+        let cfg = self.cfg;
+        let bounds = self.features.bounded_pheromone.then_some(Bounds {
+            min: cfg.tau_min,
+            max: cfg.tau_max,
+        });
+        let mut rho = cfg.rho;
+        let mut walk = Walk::default();
+        let mut best = Walk::default();
+        let mut best_score: Option<PathScore> = None;
+        let mut best_iteration = 0;
+        let mut dead_ends = 0;
+        let mut convergence = Vec::with_capacity(cfg.iterations);
+        let mut cells = Vec::new();
+        for t in 1..=cfg.iterations {
+            for _ in 0..cfg.ants {
+                self.walk(rng, &mut walk);
+                dead_ends += walk.dead_ends;
+                if self.features.shortcut_paths {
+                    shortcut(self.grid, &mut walk);
+                }
+                cells.clear();
+                cells.extend(walk.path.iter().map(|i| self.grid.cell_at(*i as usize)));
+                let s = score(self.grid, &cells, cfg.x, cfg.y, cfg.z);
+                self.pheromone
+                    .deposit(&walk.path, &walk.dirs, cfg.q / s.index.max(f64::MIN_POSITIVE));
+                if best_score.is_none_or(|b| s.index < b.index) {
+                    best_score = Some(s);
+                    best_iteration = t;
+                    std::mem::swap(&mut best, &mut walk);
+                }
+            }
+            let bs = best_score.expect("at least one ant walked");
+            if self.features.elite_deposit {
+                let amount = cfg.elite * cfg.q / bs.index.max(f64::MIN_POSITIVE);
+                self.pheromone.deposit(&best.path, &best.dirs, amount);
+            }
+            self.pheromone.update(rho, bounds);
+            if self.features.shrinking_evaporation {
+                rho = next_rho(rho, cfg.sigma, cfg.rho_min);
+            }
+            convergence.push(IterationStats {
+                iteration: t,
+                best_length_cells: bs.length_cells,
+                best_index: bs.index,
+                best_height_sd_m: bs.height_sd_m,
+                best_turns: bs.turns,
+            });
+        }
+        ColonyOutcome {
+            best: best
+                .path
+                .iter()
+                .map(|i| self.grid.cell_at(*i as usize))
+                .collect(),
+            score: best_score.expect("at least one iteration ran"),
+            best_iteration,
+            dead_ends,
+            convergence,
+        }
+    }
+}

@@ -1,0 +1,109 @@
+//! The product's default planner: the paper's improved colony plus three additions, each of which the
+//! reproduction showed to be needed to land next to the optimum:
+//!
+//! 1. **Geodesic distances.** φ (Eq. 2) and μ (Eq. 5) measure the distance to the goal and from the
+//!    start along feasible moves (a Dijkstra distance field), not in a straight line, so concave
+//!    obstacles facing the start no longer lure the ants into them.
+//! 2. **Shortcut local search.** Every ant's path is tightened before it is scored: whenever a later
+//!    cell of the path is a feasible move away, the loop in between is cut.
+//! 3. **Elite deposit.** The best-so-far path deposits `elite` extra ants' worth of pheromone each
+//!    iteration (the elitist ant system), so the colony keeps refining around it.
+
+use crate::planner::astar::distance_field;
+use crate::planner::colony::{Distances, Walk};
+use crate::planner::moves::{self, Direction};
+use crate::terrain::{Cell, Grid};
+
+/// Cuts every detour of a walk: from each cell, jumps to the last later cell that is a feasible move
+/// away. The result is a valid path from the same start to the same goal, never longer.
+pub fn shortcut(grid: &Grid, walk: &mut Walk) {
+    let path = &walk.path;
+    if path.len() < 3 {
+        return;
+    }
+    let mut out: Vec<u32> = Vec::with_capacity(path.len());
+    let mut dirs = Vec::with_capacity(path.len());
+    let mut i = 0;
+    out.push(path[0]);
+    while i + 1 < path.len() {
+        let here = grid.cell_at(path[i] as usize);
+        // The farthest later cell within one feasible move; at worst the next one.
+        let mut next = i + 1;
+        let mut dir = walk.dirs[i];
+        for j in (i + 2..path.len()).rev() {
+            let there = grid.cell_at(path[j] as usize);
+            if here.row.abs_diff(there.row) > 1 || here.col.abs_diff(there.col) > 1 {
+                continue;
+            }
+            if let Some(d) = Direction::between(here, there) {
+                if moves::dis(grid, here, d).is_some() {
+                    next = j;
+                    dir = d;
+                    break;
+                }
+            }
+        }
+        out.push(path[next]);
+        dirs.push(dir);
+        i = next;
+    }
+    walk.path = out;
+    walk.dirs = dirs;
+}
+
+/// Geodesic distances for φ and μ: shortest feasible-move distances to the goal and from the start.
+/// Cells that cannot reach the goal get a large finite distance, so that Eq. (2) stays finite.
+pub fn geodesic_distances(grid: &Grid, start: Cell, goal: Cell) -> Distances {
+    let cap = |mut v: Vec<f64>| {
+        let far = 2.0 * grid.len() as f64;
+        v.iter_mut().filter(|d| !d.is_finite()).for_each(|d| *d = far);
+        v
+    };
+    Distances {
+        to_goal: cap(distance_field(grid, goal)),
+        from_start: cap(distance_field(grid, start)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn walk_of(grid: &Grid, cells: &[Cell]) -> Walk {
+        Walk {
+            path: cells.iter().map(|c| grid.index(*c) as u32).collect(),
+            dirs: cells
+                .windows(2)
+                .map(|w| Direction::between(w[0], w[1]).unwrap())
+                .collect(),
+            dead_ends: 0,
+        }
+    }
+
+    #[test]
+    fn shortcut_cuts_a_detour() {
+        let g = Grid::flat(3, 3);
+        // (0,0) -> (1,0) -> (1,1) -> (0,1) -> (0,2): (0,0) and (0,1) are neighbours.
+        let p = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1), Cell::new(0, 1), Cell::new(0, 2)];
+        let mut w = walk_of(&g, &p);
+        shortcut(&g, &mut w);
+        let cells: Vec<Cell> = w.path.iter().map(|i| g.cell_at(*i as usize)).collect();
+        assert!(moves::is_valid_path(&g, &cells));
+        assert_eq!(cells.first(), Some(&Cell::new(0, 0)));
+        assert_eq!(cells.last(), Some(&Cell::new(0, 2)));
+        assert!(moves::path_length_cells(&cells) <= 2.0 + 1e-9, "{cells:?}");
+    }
+
+    #[test]
+    fn shortcut_respects_corners() {
+        let mut g = Grid::flat(3, 3);
+        g.set_blocked(Cell::new(0, 1), true);
+        // Around the obstacle: (0,0) (1,0) (1,1) (1,2) (0,2); (1,1)->(0,2) would cut its corner.
+        let p = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1), Cell::new(1, 2), Cell::new(0, 2)];
+        let mut w = walk_of(&g, &p);
+        shortcut(&g, &mut w);
+        let cells: Vec<Cell> = w.path.iter().map(|i| g.cell_at(*i as usize)).collect();
+        assert!(moves::is_valid_path(&g, &cells), "{cells:?}");
+        assert_eq!(cells.len(), 5);
+    }
+}

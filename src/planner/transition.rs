@@ -1,0 +1,97 @@
+//! The transition probability of Eq. (6) and the roulette wheel that samples it.
+
+use rand::Rng;
+
+/// One candidate's unnormalised weight in Eq. (6): [τ_ij]^α · [η_ij]^β · μ_ij (μ = 1 for the baseline).
+#[inline]
+pub fn weight(tau: f64, eta: f64, mu: f64, alpha: f64, beta: f64) -> f64 {
+    pow(tau, alpha) * pow(eta, beta) * mu
+}
+
+/// x^e with fast paths for the small whole exponents that parameters usually take.
+#[inline]
+fn pow(x: f64, e: f64) -> f64 {
+    if e == 1.0 {
+        x
+    } else if e == 0.0 {
+        1.0
+    } else if e.fract() == 0.0 && e.abs() <= 16.0 {
+        x.powi(e as i32)
+    } else {
+        x.powf(e)
+    }
+}
+
+/// Eq. (6) normalised: each weight divided by their sum.
+pub fn probabilities(weights: &[f64]) -> Vec<f64> {
+    let sum: f64 = weights.iter().sum();
+    weights.iter().map(|w| w / sum).collect()
+}
+
+/// Samples an index with probability proportional to `weights` (Eq. 6).
+///
+/// An infinite weight (μ at the goal) wins outright. If the weights carry no information (all zero,
+/// or a NaN from degenerate parameters), the choice is uniform, so an ant never stalls.
+/// `weights` must not be empty.
+pub fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
+    debug_assert!(!weights.is_empty());
+    if let Some(i) = weights.iter().position(|w| w.is_infinite()) {
+        return i;
+    }
+    let sum: f64 = weights.iter().sum();
+    if !(sum.is_finite() && sum > 0.0) {
+        return rng.random_range(0..weights.len());
+    }
+    let mut x = rng.random::<f64>() * sum;
+    for (i, w) in weights.iter().enumerate() {
+        if x < *w {
+            return i;
+        }
+        x -= w;
+    }
+    // Rounding can leave x a hair above the last weight.
+    weights.iter().rposition(|w| *w > 0.0).unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn eq6_by_hand() {
+        // τ = (20, 40), η = (2, 1), μ = (0.5, 1), α = 1, β = 2: weights 40 and 40 -> 1/2 each.
+        let w = [weight(20.0, 2.0, 0.5, 1.0, 2.0), weight(40.0, 1.0, 1.0, 1.0, 2.0)];
+        assert_relative_eq!(w[0], 40.0);
+        assert_relative_eq!(w[1], 40.0);
+        let p = probabilities(&w);
+        assert_relative_eq!(p[0], 0.5);
+        // Non-integer exponents take powf.
+        assert_relative_eq!(weight(4.0, 9.0, 1.0, 0.5, 0.5), 6.0);
+    }
+
+    #[test]
+    fn roulette_follows_the_weights() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let w = [1.0, 3.0, 0.0];
+        let mut counts = [0usize; 3];
+        for _ in 0..40_000 {
+            counts[roulette(&w, &mut rng)] += 1;
+        }
+        assert_eq!(counts[2], 0);
+        let share = counts[1] as f64 / 40_000.0;
+        assert!((share - 0.75).abs() < 0.01, "{share}");
+    }
+
+    #[test]
+    fn roulette_degenerate_weights() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        assert_eq!(roulette(&[1.0, f64::INFINITY, 2.0], &mut rng), 1);
+        for _ in 0..100 {
+            assert!(roulette(&[0.0, 0.0], &mut rng) < 2);
+            assert!(roulette(&[f64::NAN, 1.0], &mut rng) < 2);
+        }
+    }
+}

@@ -1,0 +1,198 @@
+//! Errors of the terrain layer. Every variant names what is wrong and where: the file, the line and
+//! column of a text format, the cell of a grid, the byte size of a binary file.
+
+use crate::terrain::Cell;
+
+/// Everything that can go wrong while loading or building a terrain grid.
+#[derive(Debug, thiserror::Error)]
+pub enum TerrainError {
+    /// A grid with no cells.
+    #[error("the grid has no cells")]
+    Empty,
+    /// A layer whose value count disagrees with `rows × cols`.
+    #[error("the {layer} layer has {found} values, expected {expected}")]
+    LayerSize {
+        /// Which layer (heights, obstacles).
+        layer: &'static str,
+        /// `rows × cols`.
+        expected: usize,
+        /// What the layer holds.
+        found: usize,
+    },
+    /// A NaN or infinite elevation.
+    #[error("height at {cell} is not a finite number")]
+    NonFiniteHeight {
+        /// The offending cell.
+        cell: Cell,
+    },
+    /// A CSV or ASCII-grid row with the wrong number of values.
+    #[error("{file} line {line}: {found} values, expected {expected} (as on the first row)")]
+    Ragged {
+        /// The file.
+        file: String,
+        /// 1-based line number.
+        line: usize,
+        /// Values on that line.
+        found: usize,
+        /// Values on the first data line (or the header's `ncols`).
+        expected: usize,
+    },
+    /// A value that is not a finite number (or not 0/1 in an obstacle mask).
+    #[error("{file} line {line}, column {column}: `{text}` is {what}")]
+    BadValue {
+        /// The file.
+        file: String,
+        /// 1-based line number.
+        line: usize,
+        /// 1-based value (column) number on the line.
+        column: usize,
+        /// The text found.
+        text: String,
+        /// What is wrong with it: "not a number", "not finite", "not 0 or 1".
+        what: &'static str,
+    },
+    /// Too few or too many data rows.
+    #[error("{file}: {found} rows of values, expected {expected}")]
+    RowCount {
+        /// The file.
+        file: String,
+        /// Rows found.
+        found: usize,
+        /// Rows expected.
+        expected: usize,
+    },
+    /// Two layers of one terrain (heights and obstacles) that disagree in size.
+    #[error("{second} is {second_rows}×{second_cols} but {first} is {first_rows}×{first_cols} (rows×cols)")]
+    LayersDisagree {
+        /// The reference layer's file.
+        first: String,
+        /// Its rows.
+        first_rows: usize,
+        /// Its columns.
+        first_cols: usize,
+        /// The other layer's file.
+        second: String,
+        /// Its rows.
+        second_rows: usize,
+        /// Its columns.
+        second_cols: usize,
+    },
+    /// A terrain YAML that does not parse or names unknown keys (serde's message has line and column).
+    #[error("{file}: {source}")]
+    Yaml {
+        /// The YAML file.
+        file: String,
+        /// The parser's error.
+        #[source]
+        source: serde_yaml::Error,
+    },
+    /// A terrain YAML whose values are inconsistent or out of range.
+    #[error("{file}: {message}")]
+    Config {
+        /// The YAML file.
+        file: String,
+        /// What is wrong, naming the key.
+        message: String,
+    },
+    /// A file named by a terrain YAML that could not be read.
+    #[error("cannot read `{path}` (named by {by}): {source}")]
+    Fetch {
+        /// The path as the YAML wrote it.
+        path: String,
+        /// The YAML file that names it.
+        by: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A file whose extension names no format we read.
+    #[error("{name}: unknown terrain format (expected .yaml/.yml, .csv, .asc, .hgt, .tif/.tiff)")]
+    UnknownFormat {
+        /// The file name.
+        name: String,
+    },
+    /// A text file that is not UTF-8.
+    #[error("{file}: not UTF-8 text (at byte {offset})")]
+    NotText {
+        /// The file.
+        file: String,
+        /// Byte offset of the first invalid byte.
+        offset: usize,
+    },
+    /// An SRTM `.hgt` file of the wrong size.
+    #[error("{file}: {size} bytes, expected 2 × 1201² = 2884802 (SRTM3) or 2 × 3601² = 25934402 (SRTM1): truncated or not an .hgt")]
+    HgtSize {
+        /// The file.
+        file: String,
+        /// Its size in bytes.
+        size: usize,
+    },
+    /// An SRTM `.hgt` file whose name is not a tile name like `N46E008`.
+    #[error("{file}: the name does not give the tile's south-west corner (like N46E008.hgt or S33W071.hgt); set `tile:` in the terrain YAML")]
+    HgtName {
+        /// The file.
+        file: String,
+    },
+    /// A malformed ESRI ASCII grid header.
+    #[error("{file} line {line}: {message}")]
+    AscHeader {
+        /// The file.
+        file: String,
+        /// 1-based line number.
+        line: usize,
+        /// What is wrong.
+        message: String,
+    },
+    /// A TIFF that the decoder rejects.
+    #[error("{file}: cannot decode the TIFF: {message}")]
+    Tiff {
+        /// The file.
+        file: String,
+        /// The decoder's message.
+        message: String,
+    },
+    /// A TIFF layout, sample type or coordinate system we do not read.
+    #[error("{file}: unsupported GeoTIFF: {what}")]
+    TiffUnsupported {
+        /// The file.
+        file: String,
+        /// What is not supported.
+        what: String,
+    },
+    /// A raster larger than we are willing to allocate.
+    #[error("{file}: {rows}×{cols} cells is more than the {limit} cells a terrain may hold; crop or downsample it")]
+    TooLarge {
+        /// The file.
+        file: String,
+        /// Rows declared.
+        rows: usize,
+        /// Columns declared.
+        cols: usize,
+        /// The limit on rows × cols.
+        limit: usize,
+    },
+    /// An operation that needs a georeference on a grid without one.
+    #[error("{what} needs a georeferenced terrain, and this one has none")]
+    NoGeoreference {
+        /// What needed it.
+        what: String,
+    },
+    /// A crop window that does not overlap the source grid or is empty.
+    #[error("crop window: {message}")]
+    Crop {
+        /// What is wrong.
+        message: String,
+    },
+    /// Void cells that cannot be filled because the whole raster is void.
+    #[error("{file}: every cell is a void (NODATA), nothing to fill from")]
+    AllVoid {
+        /// The file.
+        file: String,
+    },
+    /// A no-fly polygon that cannot be rasterised.
+    #[error("no-fly polygon: {message}")]
+    NoFly {
+        /// What is wrong.
+        message: String,
+    },
+}
