@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use antplan::planner::trials::{run_trials, TrialSummary};
 use antplan::planner::{astar, Algorithm};
+use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
@@ -21,7 +21,11 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     pub runs: u64,
     /// Comma-separated algorithms to compare (refined, improved, baseline, astar).
-    #[arg(long, value_delimiter = ',', default_value = "refined,improved,baseline")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "refined,improved,baseline"
+    )]
     pub algorithms: Vec<Algorithm>,
     /// Print JSON instead of the table.
     #[arg(long)]
@@ -81,24 +85,45 @@ fn table(mission: &str, runs: u64, optimal: f64, s: &[TrialSummary]) -> String {
     let mut out = format!(
         "{mission}: {runs} runs per algorithm (seeds 1..={runs}); A* optimum {optimal:.4} cells\n\n"
     );
-    let names: Vec<String> = s.iter().map(|t| format!("{:>12}", t.algorithm.name())).collect();
+    let names: Vec<String> = s
+        .iter()
+        .map(|t| format!("{:>12}", t.algorithm.name()))
+        .collect();
     out += &format!("{:<34}{}\n", "Optimal path index", names.join(""));
     let row = |name: &str, f: &dyn Fn(&TrialSummary) -> String| {
         let cols: Vec<String> = s.iter().map(|t| format!("{:>12}", f(t))).collect();
         format!("{name:<34}{}\n", cols.join(""))
     };
-    out += &row("Path length / cells", &|t| format!("{:.4}", t.best_length_cells));
-    out += &row("Height mean square error / m", &|t| format!("{:.3}", t.best_height_sd_m));
+    out += &row("Path length / cells", &|t| {
+        format!("{:.4}", t.best_length_cells)
+    });
+    out += &row("Height mean square error / m", &|t| {
+        format!("{:.3}", t.best_height_sd_m)
+    });
     out += &row("Number of turns", &|t| t.best_turns.to_string());
     out += &row("Comprehensive index", &|t| format!("{:.2}", t.best_index));
-    out += &row("Number of iterations of path length", &|t| t.best_iteration.to_string());
-    out += &row("Optimal path length average", &|t| format!("{:.4}", t.mean_length_cells));
-    out += &row("Optimal path length variance", &|t| format!("{:.6}", t.variance_length_cells));
-    out += &row("Worst run length / cells", &|t| format!("{:.4}", t.worst_length_cells));
-    out += &row("A* optimum / cells", &|t| format!("{:.4}", t.optimal_length_cells));
+    out += &row("Number of iterations of path length", &|t| {
+        t.best_iteration.to_string()
+    });
+    out += &row("Optimal path length average", &|t| {
+        format!("{:.4}", t.mean_length_cells)
+    });
+    out += &row("Optimal path length variance", &|t| {
+        format!("{:.6}", t.variance_length_cells)
+    });
+    out += &row("Worst run length / cells", &|t| {
+        format!("{:.4}", t.worst_length_cells)
+    });
+    out += &row("A* optimum / cells", &|t| {
+        format!("{:.4}", t.optimal_length_cells)
+    });
     out += &row("Mean / optimum", &|t| format!("{:.4}", t.mean_over_optimal));
-    out += &row("Mean iterations to best", &|t| format!("{:.1}", t.mean_best_iteration));
-    out += &row("Mean dead-end steps back", &|t| format!("{:.1}", t.mean_dead_ends));
+    out += &row("Mean iterations to best", &|t| {
+        format!("{:.1}", t.mean_best_iteration)
+    });
+    out += &row("Mean dead-end steps back", &|t| {
+        format!("{:.1}", t.mean_dead_ends)
+    });
     out += &row("Mean time per run / ms", &|t| format!("{:.2}", t.mean_ms));
     out
 }

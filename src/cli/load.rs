@@ -2,9 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context};
 use antplan::mission::{MissionFile, Place};
 use antplan::terrain::{rasterise_no_fly, Cell, Grid};
+use anyhow::{bail, Context};
 
 use super::terrain_file::load_terrain_file;
 

@@ -3,8 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use antplan::planner::{self, astar, Algorithm, PlanResult};
+use anyhow::Context;
 use serde::Serialize;
 
 use super::load::{load_mission, LoadedMission};

@@ -76,7 +76,9 @@ pub fn distance_field(grid: &Grid, target: Cell) -> Vec<f64> {
 /// Whether `goal` can be reached from `start` (breadth-first over the move rules).
 pub fn reachable(grid: &Grid, start: Cell, goal: Cell) -> bool {
     pathfinding::prelude::bfs_reach(start, |c| {
-        moves::moves(grid, *c).map(|(n, _, _)| n).collect::<Vec<_>>()
+        moves::moves(grid, *c)
+            .map(|(n, _, _)| n)
+            .collect::<Vec<_>>()
     })
     .any(|c| c == goal)
 }

@@ -11,7 +11,7 @@ use rand::Rng;
 
 use crate::planner::adaptive::adaptive_factor;
 use crate::planner::heuristic::{euclid, Heading, HeuristicParams, HeuristicTable};
-use crate::planner::index::{score, PathScore};
+use crate::planner::index::PathScore;
 use crate::planner::moves::Direction;
 use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
 use crate::planner::refined::shortcut;
@@ -118,7 +118,9 @@ pub struct Colony<'a> {
     cfg: &'a PlannerConfig,
     features: Features,
     table: HeuristicTable,
-    mu: Vec<f64>,
+    /// Per cell and direction, [η^β·μ straight on, turning, at the start]: the part of Eq. (6) that
+    /// does not change during a run, so that an ant's step only multiplies it by τ^α.
+    fixed: Vec<[[f64; 3]; 8]>,
     pheromone: Pheromone,
     visited: Vec<u32>,
     stamp: u32,
@@ -154,6 +156,28 @@ impl<'a> Colony<'a> {
         } else {
             vec![1.0; grid.len()]
         };
+        let beta = cfg.beta();
+        let fixed = (0..grid.len())
+            .map(|i| {
+                let mut f = [[0.0; 3]; 8];
+                for &(d, j, _) in table.moves(i) {
+                    let m = mu[j as usize];
+                    let prev_other = Direction::ALL[(d.index() + 1) % 8];
+                    f[d.index()] = [
+                        weight(1.0, table.eta(i, d, Heading::Moving(d)), m, 1.0, beta),
+                        weight(
+                            1.0,
+                            table.eta(i, d, Heading::Moving(prev_other)),
+                            m,
+                            1.0,
+                            beta,
+                        ),
+                        weight(1.0, table.eta(i, d, Heading::AtStart), m, 1.0, beta),
+                    ];
+                }
+                f
+            })
+            .collect();
         Self {
             grid,
             start: grid.index(start),
@@ -161,7 +185,7 @@ impl<'a> Colony<'a> {
             cfg,
             features,
             table,
-            mu,
+            fixed,
             pheromone: Pheromone::new(grid.len(), cfg.tau0),
             visited: vec![0; grid.len()],
             stamp: 0,
@@ -191,7 +215,7 @@ impl<'a> Colony<'a> {
         let stamp = self.stamp;
         walk.path.push(self.start as u32);
         self.visited[self.start] = stamp;
-        let (alpha, beta) = (self.cfg.alpha(), self.cfg.beta());
+        let alpha = self.cfg.alpha();
         let mut weights = [0.0f64; 8];
         let mut choice = [(Direction::North, 0u32); 8];
         while let Some(&cur) = walk.path.last() {
@@ -199,18 +223,20 @@ impl<'a> Colony<'a> {
             if cur == self.goal {
                 return;
             }
-            let heading = walk
-                .dirs
-                .last()
-                .map_or(Heading::AtStart, |d| Heading::Moving(*d));
+            let prev = walk.dirs.last().copied();
+            let fixed = &self.fixed[cur];
             let mut n = 0;
             for &(d, j, _) in self.table.moves(cur) {
                 if self.visited[j as usize] == stamp {
                     continue;
                 }
                 let tau = self.pheromone.get(cur, d);
-                let eta = self.table.eta(cur, d, heading);
-                weights[n] = weight(tau, eta, self.mu[j as usize], alpha, beta);
+                let case = match prev {
+                    Some(p) if p == d => 0,
+                    Some(_) => 1,
+                    None => 2,
+                };
+                weights[n] = weight(tau, 1.0, fixed[d.index()][case], alpha, 1.0);
                 choice[n] = (d, j);
                 n += 1;
             }
@@ -230,6 +256,32 @@ impl<'a> Colony<'a> {
         debug_assert!(false, "an ant backtracked past the start: goal unreachable");
     }
 
+    /// Eq. (7) for a walk, straight from its cell indices and directions (no allocation: this runs
+    /// once per ant). Agrees with [`crate::planner::index::score`].
+    pub fn score(&self, walk: &Walk) -> PathScore {
+        let diagonals = walk.dirs.iter().filter(|d| d.is_diagonal()).count();
+        let length_cells =
+            (walk.dirs.len() - diagonals) as f64 + diagonals as f64 * std::f64::consts::SQRT_2;
+        let turns = walk.dirs.windows(2).filter(|w| w[0] != w[1]).count();
+        let heights = self.grid.heights();
+        let n = walk.path.len() as f64;
+        let mean = walk.path.iter().map(|i| heights[*i as usize]).sum::<f64>() / n;
+        let var = walk
+            .path
+            .iter()
+            .map(|i| (heights[*i as usize] - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        let height_sd_m = var.sqrt();
+        let cfg = self.cfg;
+        PathScore {
+            length_cells,
+            height_sd_m,
+            turns,
+            index: cfg.x * length_cells + cfg.y * height_sd_m + cfg.z * turns as f64,
+        }
+    }
+
     /// Runs `cfg.iterations` iterations of `cfg.ants` ants and returns the best path by S (Eq. 7).
     pub fn run<R: Rng + ?Sized>(&mut self, rng: &mut R) -> ColonyOutcome {
         let cfg = self.cfg;
@@ -244,19 +296,20 @@ impl<'a> Colony<'a> {
         let mut best_iteration = 0;
         let mut dead_ends = 0;
         let mut convergence = Vec::with_capacity(cfg.iterations);
-        let mut cells = Vec::new();
+        let mut position = Vec::new();
         for t in 1..=cfg.iterations {
             for _ in 0..cfg.ants {
                 self.walk(rng, &mut walk);
                 dead_ends += walk.dead_ends;
                 if self.features.shortcut_paths {
-                    shortcut(self.grid, &mut walk);
+                    shortcut(self.grid, &mut walk, &mut position);
                 }
-                cells.clear();
-                cells.extend(walk.path.iter().map(|i| self.grid.cell_at(*i as usize)));
-                let s = score(self.grid, &cells, cfg.x, cfg.y, cfg.z);
-                self.pheromone
-                    .deposit(&walk.path, &walk.dirs, cfg.q / s.index.max(f64::MIN_POSITIVE));
+                let s = self.score(&walk);
+                self.pheromone.deposit(
+                    &walk.path,
+                    &walk.dirs,
+                    cfg.q / s.index.max(f64::MIN_POSITIVE),
+                );
                 if best_score.is_none_or(|b| s.index < b.index) {
                     best_score = Some(s);
                     best_iteration = t;
@@ -290,6 +343,50 @@ impl<'a> Colony<'a> {
             best_iteration,
             dead_ends,
             convergence,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::planner::index::score;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn walk_score_agrees_with_the_index_and_ants_arrive() {
+        let mut grid = Grid::new(
+            "g",
+            6,
+            6,
+            (0..36).map(|i| (i * 7 % 11) as f64).collect(),
+            vec![false; 36],
+            None,
+        )
+        .unwrap();
+        for r in 0..5 {
+            grid.set_blocked(Cell::new(r, 3), true);
+        }
+        let cfg = PlannerConfig::default();
+        let (start, goal) = (Cell::new(0, 0), Cell::new(0, 5));
+        let d = Distances::euclidean(&grid, start, goal);
+        let mut colony = Colony::new(&grid, start, goal, &cfg, Features::IMPROVED, &d);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut walk = Walk::default();
+        for _ in 0..50 {
+            colony.walk(&mut rng, &mut walk);
+            let cells: Vec<Cell> = walk
+                .path
+                .iter()
+                .map(|i| grid.cell_at(*i as usize))
+                .collect();
+            assert_eq!(cells.first(), Some(&start));
+            assert_eq!(cells.last(), Some(&goal));
+            assert!(crate::planner::moves::is_valid_path(&grid, &cells));
+            let a = colony.score(&walk);
+            let b = score(&grid, &cells, cfg.x, cfg.y, cfg.z);
+            assert!((a.index - b.index).abs() < 1e-9 && a.turns == b.turns);
         }
     }
 }

@@ -52,7 +52,11 @@ pub fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64
 
 /// Eq. (12): η = 1/d(i, j) + φ + h + r. The baseline [25] omits the 1/d term (`with_inverse_distance = false`).
 pub fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) -> f64 {
-    let inv = if with_inverse_distance { 1.0 / d_cells } else { 0.0 };
+    let inv = if with_inverse_distance {
+        1.0 / d_cells
+    } else {
+        0.0
+    };
     inv + phi + h + r
 }
 
@@ -109,7 +113,8 @@ impl HeuristicTable {
                 let climbs = mv.iter().map(|m| (grid.heights()[m.1 as usize] - hi).abs());
                 let (cmin, cmax) = min_max(climbs);
                 for &(d, j, len) in &mv {
-                    let phi = distance_correction(dist_to_goal[j as usize], dmax, dmin, p.gamma1, p.g1);
+                    let phi =
+                        distance_correction(dist_to_goal[j as usize], dmax, dmin, p.gamma1, p.g1);
                     let climb = (grid.heights()[j as usize] - hi).abs();
                     let h = smoothness(climb, cmax, cmin, p.gamma2, p.g2);
                     let base = eta(len, phi, h, 0.0, p.with_inverse_distance);
@@ -169,9 +174,15 @@ mod tests {
     #[test]
     fn eq2_distance_correction_by_hand() {
         // Neighbour distances to the goal range over 5..7; the nearest gets (7-5)/(2.001)*10*1.
-        assert_relative_eq!(distance_correction(5.0, 7.0, 5.0, 10.0, 1.0), 9.995002498750625);
+        assert_relative_eq!(
+            distance_correction(5.0, 7.0, 5.0, 10.0, 1.0),
+            9.995002498750625
+        );
         assert_relative_eq!(distance_correction(7.0, 7.0, 5.0, 10.0, 1.0), 0.0);
-        assert_relative_eq!(distance_correction(6.0, 7.0, 5.0, 10.0, 1.0), 4.997501249375312);
+        assert_relative_eq!(
+            distance_correction(6.0, 7.0, 5.0, 10.0, 1.0),
+            4.997501249375312
+        );
         // All neighbours tie: the guard keeps it at 0, not NaN.
         assert_eq!(distance_correction(6.0, 6.0, 6.0, 10.0, 1.0), 0.0);
     }
@@ -181,11 +192,23 @@ mod tests {
         // u = 10, θ = 0.5, 4 feasible neighbours.
         assert_relative_eq!(safety(Heading::AtStart, Direction::East, 4, 10.0, 0.5), 2.5);
         assert_relative_eq!(
-            safety(Heading::Moving(Direction::East), Direction::East, 4, 10.0, 0.5),
+            safety(
+                Heading::Moving(Direction::East),
+                Direction::East,
+                4,
+                10.0,
+                0.5
+            ),
             5.0
         );
         assert_relative_eq!(
-            safety(Heading::Moving(Direction::East), Direction::South, 4, 10.0, 0.5),
+            safety(
+                Heading::Moving(Direction::East),
+                Direction::South,
+                4,
+                10.0,
+                0.5
+            ),
             1.25
         );
     }
@@ -200,7 +223,10 @@ mod tests {
 
     #[test]
     fn eq12_sums_the_parts() {
-        assert_relative_eq!(eta(2f64.sqrt(), 3.0, 4.0, 5.0, true), 12.0 + 1.0 / 2f64.sqrt());
+        assert_relative_eq!(
+            eta(2f64.sqrt(), 3.0, 4.0, 5.0, true),
+            12.0 + 1.0 / 2f64.sqrt()
+        );
         assert_relative_eq!(eta(2f64.sqrt(), 3.0, 4.0, 5.0, false), 12.0);
     }
 
@@ -227,7 +253,11 @@ mod tests {
         let phi = max / (max + 0.001) * 10.0;
         let expect = 1.0 / 2f64.sqrt() + phi + 1.0 + 5.0;
         assert_relative_eq!(
-            t.eta(centre, Direction::SouthEast, Heading::Moving(Direction::SouthEast)),
+            t.eta(
+                centre,
+                Direction::SouthEast,
+                Heading::Moving(Direction::SouthEast)
+            ),
             expect
         );
         assert_relative_eq!(

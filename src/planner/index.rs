@@ -77,7 +77,10 @@ mod tests {
         // Heights 0, 2, 10: mean 4, variance (16 + 4 + 36)/3.
         assert_relative_eq!(s.height_sd_m, (56.0f64 / 3.0).sqrt());
         assert_eq!(s.turns, 1);
-        assert_relative_eq!(s.index, 1.0 + 2f64.sqrt() + 0.1 * (56.0f64 / 3.0).sqrt() + 0.1);
+        assert_relative_eq!(
+            s.index,
+            1.0 + 2f64.sqrt() + 0.1 * (56.0f64 / 3.0).sqrt() + 0.1
+        );
     }
 
     #[test]

@@ -17,8 +17,8 @@ mod params;
 pub mod pheromone;
 pub mod refined;
 mod result;
-pub mod trials;
 pub mod transition;
+pub mod trials;
 
 use std::time::Instant;
 
@@ -73,14 +73,18 @@ pub fn plan<R: Rng + ?Sized>(
     check_problem(grid, start, goal, cfg)?;
     let (cells, best_iteration, dead_ends, convergence) = match cfg.algorithm {
         Algorithm::Astar => {
-            let (path, _) =
-                astar::shortest_path(grid, start, goal).ok_or(PlanError::Unreachable { start, goal })?;
+            let (path, _) = astar::shortest_path(grid, start, goal)
+                .ok_or(PlanError::Unreachable { start, goal })?;
             (path, 0, 0, Vec::new())
         }
         alg => {
             let (features, distances) = match alg {
-                Algorithm::Improved => (Features::IMPROVED, Distances::euclidean(grid, start, goal)),
-                Algorithm::Baseline => (Features::BASELINE, Distances::euclidean(grid, start, goal)),
+                Algorithm::Improved => {
+                    (Features::IMPROVED, Distances::euclidean(grid, start, goal))
+                }
+                Algorithm::Baseline => {
+                    (Features::BASELINE, Distances::euclidean(grid, start, goal))
+                }
                 _ => (
                     Features::REFINED,
                     refined::geodesic_distances(grid, start, goal),

@@ -156,9 +156,8 @@ pub fn is_valid_path(grid: &Grid, path: &[Cell]) -> bool {
     if !path.iter().all(|c| seen.insert(*c)) {
         return false;
     }
-    path.windows(2).all(|w| {
-        Direction::between(w[0], w[1]).is_some_and(|d| dis(grid, w[0], d).is_some())
-    })
+    path.windows(2)
+        .all(|w| Direction::between(w[0], w[1]).is_some_and(|d| dis(grid, w[0], d).is_some()))
 }
 
 /// Length of a path in cells (orthogonal 1, diagonal √2). Non-adjacent pairs count their Euclidean distance.
@@ -219,7 +218,12 @@ mod tests {
     #[test]
     fn step3_even_direction_is_one() {
         let g = Grid::flat(3, 3);
-        for d in [Direction::North, Direction::East, Direction::South, Direction::West] {
+        for d in [
+            Direction::North,
+            Direction::East,
+            Direction::South,
+            Direction::West,
+        ] {
             assert_eq!(dis(&g, Cell::new(1, 1), d), Some(1.0));
         }
     }
@@ -227,25 +231,48 @@ mod tests {
     #[test]
     fn step4_diagonal_needs_both_flanks_free() {
         let free = Grid::flat(3, 3);
-        assert_eq!(dis(&free, Cell::new(1, 1), Direction::NorthWest), Some(SQRT_2));
+        assert_eq!(
+            dis(&free, Cell::new(1, 1), Direction::NorthWest),
+            Some(SQRT_2)
+        );
         // One flank blocked: north of the centre.
         let one = grid_with(3, 3, &[(0, 1)]);
         assert_eq!(dis(&one, Cell::new(1, 1), Direction::NorthWest), None);
         assert_eq!(dis(&one, Cell::new(1, 1), Direction::NorthEast), None);
-        assert_eq!(dis(&one, Cell::new(1, 1), Direction::SouthWest), Some(SQRT_2));
+        assert_eq!(
+            dis(&one, Cell::new(1, 1), Direction::SouthWest),
+            Some(SQRT_2)
+        );
         // The other flank: west of the centre.
         let other = grid_with(3, 3, &[(1, 0)]);
         assert_eq!(dis(&other, Cell::new(1, 1), Direction::NorthWest), None);
         assert_eq!(dis(&other, Cell::new(1, 1), Direction::SouthWest), None);
-        assert_eq!(dis(&other, Cell::new(1, 1), Direction::NorthEast), Some(SQRT_2));
+        assert_eq!(
+            dis(&other, Cell::new(1, 1), Direction::NorthEast),
+            Some(SQRT_2)
+        );
     }
 
     #[test]
     fn path_validity() {
         let g = grid_with(3, 3, &[(0, 1)]);
-        let ok = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1), Cell::new(0, 2)];
-        assert!(!is_valid_path(&g, &ok), "(1,1)->(0,2) cuts the corner of (0,1)");
-        let ok = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1), Cell::new(1, 2), Cell::new(0, 2)];
+        let ok = [
+            Cell::new(0, 0),
+            Cell::new(1, 0),
+            Cell::new(1, 1),
+            Cell::new(0, 2),
+        ];
+        assert!(
+            !is_valid_path(&g, &ok),
+            "(1,1)->(0,2) cuts the corner of (0,1)"
+        );
+        let ok = [
+            Cell::new(0, 0),
+            Cell::new(1, 0),
+            Cell::new(1, 1),
+            Cell::new(1, 2),
+            Cell::new(0, 2),
+        ];
         assert!(is_valid_path(&g, &ok));
         assert!((path_length_cells(&ok) - 4.0).abs() < 1e-12);
         let jump = [Cell::new(0, 0), Cell::new(2, 0)];

@@ -283,7 +283,10 @@ mod tests {
         assert_eq!((p.ants, p.iterations), (50, 30));
         assert_eq!((p.rho, p.q, p.gamma1, p.g1), (0.3, 100.0, 10.0, 1.0));
         assert_eq!((p.gamma2, p.g2, p.u, p.theta), (10.0, 1.0, 10.0, 0.5));
-        assert_eq!((p.tau_min, p.tau_max, p.rho_min, p.tau0), (10.0, 40.0, 0.2, 20.0));
+        assert_eq!(
+            (p.tau_min, p.tau_max, p.rho_min, p.tau0),
+            (10.0, 40.0, 0.2, 20.0)
+        );
         assert_eq!((p.x, p.y, p.z), (1.0, 0.1, 0.1));
         p.validate().unwrap();
     }

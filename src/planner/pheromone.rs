@@ -97,7 +97,10 @@ mod tests {
     #[test]
     fn eq10_11_bounds_hold() {
         let mut p = Pheromone::new(2, 20.0);
-        let b = Bounds { min: 10.0, max: 40.0 };
+        let b = Bounds {
+            min: 10.0,
+            max: 40.0,
+        };
         p.deposit(&[0, 1], &[Direction::East], 1000.0);
         p.update(0.3, Some(b));
         assert_eq!(p.get(0, Direction::East), 40.0);

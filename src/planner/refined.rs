@@ -14,38 +14,43 @@ use crate::planner::colony::{Distances, Walk};
 use crate::planner::moves::{self, Direction};
 use crate::terrain::{Cell, Grid};
 
-/// Cuts every detour of a walk: from each cell, jumps to the last later cell that is a feasible move
-/// away. The result is a valid path from the same start to the same goal, never longer.
-pub fn shortcut(grid: &Grid, walk: &mut Walk) {
+/// Cuts every detour of a walk: from each cell, jumps to the last later cell of the path that is a
+/// feasible move away. The result is a valid path from the same start to the same goal, never longer.
+/// `position` is scratch space of the grid's size (any content).
+pub fn shortcut(grid: &Grid, walk: &mut Walk, position: &mut Vec<u32>) {
     let path = &walk.path;
     if path.len() < 3 {
         return;
     }
+    position.resize(grid.len(), u32::MAX);
+    for (k, i) in path.iter().enumerate() {
+        position[*i as usize] = k as u32;
+    }
+    // Only cells on this path count: a stale entry from an earlier walk never points back at the cell.
+    let on_path = |pos: &Vec<u32>, i: usize, k: usize| {
+        let p = pos[i] as usize;
+        p < path.len() && path[p] as usize == i && p > k
+    };
     let mut out: Vec<u32> = Vec::with_capacity(path.len());
     let mut dirs = Vec::with_capacity(path.len());
-    let mut i = 0;
+    let mut k = 0;
     out.push(path[0]);
-    while i + 1 < path.len() {
-        let here = grid.cell_at(path[i] as usize);
-        // The farthest later cell within one feasible move; at worst the next one.
-        let mut next = i + 1;
-        let mut dir = walk.dirs[i];
-        for j in (i + 2..path.len()).rev() {
-            let there = grid.cell_at(path[j] as usize);
-            if here.row.abs_diff(there.row) > 1 || here.col.abs_diff(there.col) > 1 {
+    while k + 1 < path.len() {
+        let here = grid.cell_at(path[k] as usize);
+        let (mut next, mut dir) = (k + 1, walk.dirs[k]);
+        for d in Direction::ALL {
+            let Some(n) = moves::neighbour(grid, here, d) else {
                 continue;
-            }
-            if let Some(d) = Direction::between(here, there) {
-                if moves::dis(grid, here, d).is_some() {
-                    next = j;
-                    dir = d;
-                    break;
-                }
+            };
+            let ni = grid.index(n);
+            if on_path(position, ni, next) && moves::dis(grid, here, d).is_some() {
+                next = position[ni] as usize;
+                dir = d;
             }
         }
         out.push(path[next]);
         dirs.push(dir);
-        i = next;
+        k = next;
     }
     walk.path = out;
     walk.dirs = dirs;
@@ -56,7 +61,9 @@ pub fn shortcut(grid: &Grid, walk: &mut Walk) {
 pub fn geodesic_distances(grid: &Grid, start: Cell, goal: Cell) -> Distances {
     let cap = |mut v: Vec<f64>| {
         let far = 2.0 * grid.len() as f64;
-        v.iter_mut().filter(|d| !d.is_finite()).for_each(|d| *d = far);
+        v.iter_mut()
+            .filter(|d| !d.is_finite())
+            .for_each(|d| *d = far);
         v
     };
     Distances {
@@ -84,9 +91,15 @@ mod tests {
     fn shortcut_cuts_a_detour() {
         let g = Grid::flat(3, 3);
         // (0,0) -> (1,0) -> (1,1) -> (0,1) -> (0,2): (0,0) and (0,1) are neighbours.
-        let p = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1), Cell::new(0, 1), Cell::new(0, 2)];
+        let p = [
+            Cell::new(0, 0),
+            Cell::new(1, 0),
+            Cell::new(1, 1),
+            Cell::new(0, 1),
+            Cell::new(0, 2),
+        ];
         let mut w = walk_of(&g, &p);
-        shortcut(&g, &mut w);
+        shortcut(&g, &mut w, &mut Vec::new());
         let cells: Vec<Cell> = w.path.iter().map(|i| g.cell_at(*i as usize)).collect();
         assert!(moves::is_valid_path(&g, &cells));
         assert_eq!(cells.first(), Some(&Cell::new(0, 0)));
@@ -99,9 +112,15 @@ mod tests {
         let mut g = Grid::flat(3, 3);
         g.set_blocked(Cell::new(0, 1), true);
         // Around the obstacle: (0,0) (1,0) (1,1) (1,2) (0,2); (1,1)->(0,2) would cut its corner.
-        let p = [Cell::new(0, 0), Cell::new(1, 0), Cell::new(1, 1), Cell::new(1, 2), Cell::new(0, 2)];
+        let p = [
+            Cell::new(0, 0),
+            Cell::new(1, 0),
+            Cell::new(1, 1),
+            Cell::new(1, 2),
+            Cell::new(0, 2),
+        ];
         let mut w = walk_of(&g, &p);
-        shortcut(&g, &mut w);
+        shortcut(&g, &mut w, &mut Vec::new());
         let cells: Vec<Cell> = w.path.iter().map(|i| g.cell_at(*i as usize)).collect();
         assert!(moves::is_valid_path(&g, &cells), "{cells:?}");
         assert_eq!(cells.len(), 5);

@@ -13,6 +13,10 @@ pub fn weight(tau: f64, eta: f64, mu: f64, alpha: f64, beta: f64) -> f64 {
 fn pow(x: f64, e: f64) -> f64 {
     if e == 1.0 {
         x
+    } else if e == 2.0 {
+        x * x
+    } else if e == 3.0 {
+        x * x * x
     } else if e == 0.0 {
         1.0
     } else if e.fract() == 0.0 && e.abs() <= 16.0 {
@@ -63,7 +67,10 @@ mod tests {
     #[test]
     fn eq6_by_hand() {
         // τ = (20, 40), η = (2, 1), μ = (0.5, 1), α = 1, β = 2: weights 40 and 40 -> 1/2 each.
-        let w = [weight(20.0, 2.0, 0.5, 1.0, 2.0), weight(40.0, 1.0, 1.0, 1.0, 2.0)];
+        let w = [
+            weight(20.0, 2.0, 0.5, 1.0, 2.0),
+            weight(40.0, 1.0, 1.0, 1.0, 2.0),
+        ];
         assert_relative_eq!(w[0], 40.0);
         assert_relative_eq!(w[1], 40.0);
         let p = probabilities(&w);

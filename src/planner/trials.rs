@@ -141,9 +141,15 @@ fn summarise(algorithm: Algorithm, rs: &[&PlanResult], optimal: f64) -> TrialSum
     let convergence = (0..iterations)
         .map(|it| ConvergenceBand {
             iteration: it + 1,
-            length_cells: band(&|r, i| r.convergence.get(i).map(|s| s.best_length_cells), it),
+            length_cells: band(
+                &|r, i| r.convergence.get(i).map(|s| s.best_length_cells),
+                it,
+            ),
             height_sd_m: band(&|r, i| r.convergence.get(i).map(|s| s.best_height_sd_m), it),
-            turns: band(&|r, i| r.convergence.get(i).map(|s| s.best_turns as f64), it),
+            turns: band(
+                &|r, i| r.convergence.get(i).map(|s| s.best_turns as f64),
+                it,
+            ),
             index: band(&|r, i| r.convergence.get(i).map(|s| s.best_index), it),
         })
         .collect();
@@ -163,7 +169,11 @@ fn summarise(algorithm: Algorithm, rs: &[&PlanResult], optimal: f64) -> TrialSum
         mean_dead_ends: rs.iter().map(|r| r.dead_ends as f64).sum::<f64>() / n,
         optimal_length_cells: optimal,
         mean_over_optimal: mean / optimal,
-        mean_ms: rs.iter().map(|r| r.elapsed.as_secs_f64() * 1e3).sum::<f64>() / n,
+        mean_ms: rs
+            .iter()
+            .map(|r| r.elapsed.as_secs_f64() * 1e3)
+            .sum::<f64>()
+            / n,
         convergence,
     }
 }

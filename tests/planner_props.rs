@@ -1,0 +1,115 @@
+//! Property tests of the planners on random grids: every path is connected, in bounds, free of
+//! obstacles, cuts no corner, runs from start to goal, is never shorter than A*, and the same seed
+//! gives the same path.
+
+use antplan::planner::{astar, moves, plan_seeded, Algorithm, PlanError, PlannerConfig};
+use antplan::terrain::{Cell, Grid};
+use proptest::prelude::*;
+
+fn grid_strategy() -> impl Strategy<Value = Grid> {
+    (3usize..14, 3usize..14).prop_flat_map(|(rows, cols)| {
+        (
+            proptest::collection::vec(0.0f64..80.0, rows * cols),
+            proptest::collection::vec(proptest::bool::weighted(0.25), rows * cols),
+        )
+            .prop_map(move |(h, mut b)| {
+                b[0] = false;
+                b[rows * cols - 1] = false;
+                Grid::new("random", rows, cols, h, b, None).expect("valid random grid")
+            })
+    })
+}
+
+fn small_cfg(algorithm: Algorithm, seed: u64) -> PlannerConfig {
+    PlannerConfig {
+        algorithm,
+        seed,
+        ants: 8,
+        iterations: 5,
+        ..PlannerConfig::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn every_path_is_valid_and_never_beats_astar(grid in grid_strategy(), seed in 0u64..1000) {
+        let start = Cell::new(0, 0);
+        let goal = Cell::new(grid.rows() - 1, grid.cols() - 1);
+        let optimum = astar::shortest_path(&grid, start, goal);
+        for alg in Algorithm::ALL {
+            let r = plan_seeded(&grid, start, goal, &small_cfg(alg, seed));
+            match (&optimum, r) {
+                (None, Err(PlanError::Unreachable { .. })) => {}
+                (Some((_, best)), Ok(r)) => {
+                    prop_assert_eq!(r.cells.first(), Some(&start));
+                    prop_assert_eq!(r.cells.last(), Some(&goal));
+                    prop_assert!(moves::is_valid_path(&grid, &r.cells), "{:?} {:?}", alg, r.cells);
+                    prop_assert!(r.cells.iter().all(|c| grid.contains(*c) && !grid.is_blocked(*c)));
+                    prop_assert!(r.length_cells >= best - 1e-9, "{} shorter than A* {}", r.length_cells, best);
+                    if alg == Algorithm::Astar {
+                        prop_assert!((r.length_cells - best).abs() < 1e-9);
+                    }
+                }
+                (o, r) => prop_assert!(false, "A* {:?} but {:?} gave {:?}", o.is_some(), alg, r.map(|r| r.length_cells)),
+            }
+        }
+    }
+
+    #[test]
+    fn same_seed_same_path(grid in grid_strategy(), seed in 0u64..1000) {
+        let start = Cell::new(0, 0);
+        let goal = Cell::new(grid.rows() - 1, grid.cols() - 1);
+        for alg in [Algorithm::Refined, Algorithm::Improved, Algorithm::Baseline] {
+            let a = plan_seeded(&grid, start, goal, &small_cfg(alg, seed));
+            let b = plan_seeded(&grid, start, goal, &small_cfg(alg, seed));
+            prop_assert_eq!(a.map(|r| r.cells), b.map(|r| r.cells));
+        }
+    }
+}
+
+#[test]
+fn convergence_is_monotone_and_complete() {
+    let mut grid = Grid::flat(12, 12);
+    for r in 0..9 {
+        grid.set_blocked(Cell::new(r, 6), true);
+    }
+    let cfg = PlannerConfig {
+        algorithm: Algorithm::Improved,
+        ants: 10,
+        iterations: 12,
+        ..PlannerConfig::default()
+    };
+    let r = plan_seeded(&grid, Cell::new(0, 0), Cell::new(0, 11), &cfg).unwrap();
+    assert_eq!(r.convergence.len(), 12);
+    assert!(r
+        .convergence
+        .windows(2)
+        .all(|w| w[1].best_index <= w[0].best_index));
+    let last = r.convergence.last().unwrap();
+    assert!((last.best_index - r.index).abs() < 1e-9);
+    assert!((1..=12).contains(&r.best_iteration));
+}
+
+#[test]
+fn planning_errors_are_named() {
+    let mut grid = Grid::flat(4, 4);
+    grid.set_blocked(Cell::new(1, 1), true);
+    let cfg = PlannerConfig::default();
+    let e = plan_seeded(&grid, Cell::new(0, 0), Cell::new(9, 0), &cfg).unwrap_err();
+    assert_eq!(e.to_string(), "goal (row 9, col 0) is outside the 4×4 grid");
+    let e = plan_seeded(&grid, Cell::new(1, 1), Cell::new(3, 3), &cfg).unwrap_err();
+    assert_eq!(e.to_string(), "start (row 1, col 1) is on an obstacle");
+    for c in 0..4 {
+        grid.set_blocked(Cell::new(2, c), true);
+    }
+    let e = plan_seeded(&grid, Cell::new(0, 0), Cell::new(3, 3), &cfg).unwrap_err();
+    assert!(matches!(e, PlanError::Unreachable { .. }), "{e}");
+    let zero = PlannerConfig {
+        ants: 0,
+        ..PlannerConfig::default()
+    };
+    let e = plan_seeded(&grid, Cell::new(0, 0), Cell::new(0, 3), &zero).unwrap_err();
+    assert_eq!(e.to_string(), "planner.ants: must be at least 1");
+}
