@@ -122,11 +122,11 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     println!("algorithm  {} (seed {})", r.algorithm, r.seed);
     println!("start      {}  goal {}", m.start, m.goal);
     println!(
-        "length     {:.2} cells = {:.1} m (A* optimum {:.2} cells, +{:.1} %)",
+        "length     {:.2} cells = {:.1} m (A* optimum {:.2} cells, {:+.2} %)",
         r.length_cells,
         r.length_m,
         optimal,
-        (r.length_cells / optimal - 1.0) * 100.0
+        ((r.length_cells / optimal - 1.0) * 100.0).max(0.0)
     );
     println!("height SD  {:.3} m", r.height_sd_m);
     println!("turns      {}", r.turns);

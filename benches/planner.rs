@@ -1,0 +1,70 @@
+//! Planner speed: one plan of paper-30x30 (50 ants × 30 iterations) per algorithm, and one plan on
+//! a real-terrain mission of at least 200 × 200 cells. Run with `cargo bench --bench planner`.
+
+use std::path::Path;
+
+use antplan::mission::{MissionFile, Place};
+use antplan::planner::{plan_seeded, Algorithm, PlannerConfig};
+use antplan::terrain::{self, Cell, Grid};
+use criterion::{criterion_group, criterion_main, Criterion};
+
+/// Loads a mission's grid and its start/goal cells (row/col or lat/lon), as the CLI does.
+fn mission(path: &str) -> (Grid, Cell, Cell, PlannerConfig) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mpath = root.join(path);
+    let m = MissionFile::from_yaml(&std::fs::read_to_string(&mpath).expect("mission")).expect("valid");
+    let tpath = mpath.parent().expect("dir").join(&m.terrain);
+    let dir = tpath.parent().expect("dir").to_path_buf();
+    let name = tpath.file_name().expect("name").to_string_lossy().into_owned();
+    let bytes = std::fs::read(&tpath).expect("terrain");
+    let mut fetch = |p: &str| std::fs::read(dir.join(p));
+    let mut grid = terrain::load(&name, &bytes, &mut fetch).expect("terrain loads");
+    if let Some(c) = m.max_altitude_m {
+        grid.block_above_ceiling(c, m.clearance_m);
+    }
+    for z in &m.no_fly {
+        terrain::rasterise_no_fly(&mut grid, &z.polygon).expect("no-fly");
+    }
+    let cell = |p: Place| match p {
+        Place::Cell(c) => Cell::from(c),
+        Place::LatLon(ll) => grid.cell_of(ll).expect("on the grid"),
+    };
+    let (s, g) = (cell(m.start), cell(m.goal));
+    (grid, s, g, m.planner)
+}
+
+fn bench_planner(c: &mut Criterion) {
+    let (grid, start, goal, base) = mission("missions/paper-30x30.yaml");
+    let mut group = c.benchmark_group("plan paper-30x30 (50 ants x 30 iterations)");
+    for alg in Algorithm::ALL {
+        let cfg = PlannerConfig {
+            algorithm: alg,
+            ..base.clone()
+        };
+        group.bench_function(alg.name(), |b| {
+            b.iter(|| plan_seeded(&grid, start, goal, &cfg).expect("plans"))
+        });
+    }
+    group.finish();
+
+    let (grid, start, goal, base) = mission("missions/bigtujunga-200.yaml");
+    let mut group = c.benchmark_group(format!(
+        "plan bigtujunga-200 ({}x{} cells)",
+        grid.rows(),
+        grid.cols()
+    ));
+    group.sample_size(10);
+    for alg in [Algorithm::Refined, Algorithm::Improved, Algorithm::Astar] {
+        let cfg = PlannerConfig {
+            algorithm: alg,
+            ..base.clone()
+        };
+        group.bench_function(alg.name(), |b| {
+            b.iter(|| plan_seeded(&grid, start, goal, &cfg).expect("plans"))
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench_planner);
+criterion_main!(benches);
