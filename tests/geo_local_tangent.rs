@@ -85,7 +85,13 @@ fn cell_to_cell_legs_match_geodesics_within_20_km() {
             cell_size_m: 10.0,
         };
         // Cell centres up to 2000 cells (20 km) out, legs of 1 cell to 50 cells (500 m) in 8 directions.
-        for &(r0, c0) in &[(0.5, 0.5), (1000.5, 0.5), (1414.5, 1414.5), (0.5, 1999.5), (1999.5, 1999.5)] {
+        for &(r0, c0) in &[
+            (0.5, 0.5),
+            (1000.5, 0.5),
+            (1414.5, 1414.5),
+            (0.5, 1999.5),
+            (1999.5, 1999.5),
+        ] {
             let a = g.to_latlon(r0, c0);
             for &(dr, dc) in &[
                 (1.0, 0.0),
@@ -113,9 +119,17 @@ fn cell_to_cell_legs_match_geodesics_within_20_km() {
 fn round_trip_is_exact_to_a_micrometre_over_20_km() {
     for &o in ORIGINS {
         let g = metre_grid(o);
-        for &(r, c) in &[(0.0, 0.0), (20_000.0, 20_000.0), (-20_000.0, 5.0), (12_345.6, -19_999.9)] {
+        for &(r, c) in &[
+            (0.0, 0.0),
+            (20_000.0, 20_000.0),
+            (-20_000.0, 5.0),
+            (12_345.6, -19_999.9),
+        ] {
             let (r2, c2) = g.to_cell_coords(g.to_latlon(r, c));
-            assert!((r2 - r).abs() < 1e-6 && (c2 - c).abs() < 1e-6, "{o:?} ({r},{c}) -> ({r2},{c2})");
+            assert!(
+                (r2 - r).abs() < 1e-6 && (c2 - c).abs() < 1e-6,
+                "{o:?} ({r},{c}) -> ({r2},{c2})"
+            );
         }
     }
 }

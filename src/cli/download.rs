@@ -1,9 +1,132 @@
-//! `antplan download` (being written).
+//! `antplan download`: read the mission from a vehicle and write it as QGC WPL 110 (to a file or
+//! to stdout). Exit status 0 on success, 1 when the transfer fails, 2 for bad input.
+
+use std::io::Write;
+use std::path::PathBuf;
 use std::process::ExitCode;
-/// Arguments of `antplan download`.
+
+use antplan::link::ops::{self, items_from_vehicle, HomeItem};
+use antplan::link::Endpoint;
+use antplan::mission::export::write_wpl;
+use anyhow::{bail, Context};
+use serde::Serialize;
+
+use super::link_args::{failure, parse_endpoint, parse_home_item, runtime, Bar, LinkArgs};
+
+/// Download the mission from a vehicle.
 #[derive(Debug, clap::Args)]
-pub struct DownloadArgs {}
+#[command(after_help = "\
+The mission is written as QGC WPL 110 (seq 0 = home), to -o FILE or to stdout. A vehicle without \
+a home item (PX4) gets a placeholder home (0, 0, 0) at seq 0, so that the file has the usual \
+layout and uploads back unchanged.
+
+Exit status: 0 downloaded, 1 the transfer failed, 2 bad input.")]
+pub struct DownloadArgs {
+    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT).
+    #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
+    pub from: Endpoint,
+    /// Write the mission here (.waypoints) instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Print a JSON summary on stdout (the mission then needs -o).
+    #[arg(long)]
+    pub json: bool,
+    /// Whether the vehicle keeps a home item at seq 0: auto (ArduPilot does, PX4 does not),
+    /// send (it does), strip (it does not).
+    #[arg(long, default_value = "auto", value_parser = parse_home_item, value_name = "WHEN")]
+    pub home_item: HomeItem,
+    /// MAVLink options.
+    #[command(flatten)]
+    pub link: LinkArgs,
+}
+
+#[derive(Serialize)]
+struct DownloadJson {
+    endpoint: String,
+    vehicle: String,
+    items: usize,
+    retries: u32,
+    output: Option<String>,
+    seconds: f64,
+}
+
 /// Runs `antplan download`.
-pub fn run(_a: DownloadArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("antplan download is not built yet")
+pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
+    if let Some(out) = &args.output {
+        let ext = out
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase());
+        if !matches!(
+            ext.as_deref(),
+            Some("waypoints" | "txt" | "wpl" | "mission")
+        ) {
+            bail!(
+                "{}: downloads are written as QGC WPL 110; name the file .waypoints",
+                out.display()
+            );
+        }
+    }
+    if args.json && args.output.is_none() {
+        bail!("--json prints a summary on stdout: give -o FILE for the mission itself");
+    }
+    let signing = args.link.signing()?;
+    let started = std::time::Instant::now();
+    let rt = runtime()?;
+    let (vehicle, downloaded) = rt.block_on(async {
+        let (mut link, vehicle) = args.link.connect(&args.from, signing).await?;
+        eprintln!("vehicle: {} on {}", vehicle.describe(), args.from);
+        let mut bar = Bar::new();
+        let result = ops::download(
+            &mut link,
+            &vehicle,
+            args.link.transfer(),
+            &mut |phase, p| bar.update(phase, p),
+        )
+        .await;
+        bar.finish();
+        let downloaded = result
+            .map_err(failure)
+            .with_context(|| format!("download from {}", args.from))?;
+        anyhow::Ok((vehicle, downloaded))
+    })?;
+    let retries = downloaded.retries;
+    if downloaded.legacy_items > 0 {
+        eprintln!(
+            "warning: {} items came as legacy MISSION_ITEM (float coordinates, about 1 m precision)",
+            downloaded.legacy_items
+        );
+    }
+    let items = items_from_vehicle(downloaded.items, &vehicle, args.home_item);
+    let mut text = Vec::new();
+    write_wpl(&mut text, &items)?;
+    match &args.output {
+        Some(path) => std::fs::write(path, &text)
+            .with_context(|| format!("{}: cannot write", path.display()))?,
+        None => std::io::stdout()
+            .write_all(&text)
+            .context("cannot write to stdout")?,
+    }
+    if args.json {
+        let doc = DownloadJson {
+            endpoint: args.from.to_string(),
+            vehicle: vehicle.describe(),
+            items: items.len(),
+            retries,
+            output: args.output.as_ref().map(|p| p.display().to_string()),
+            seconds: started.elapsed().as_secs_f64(),
+        };
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        eprintln!(
+            "downloaded {} items ({} retries){}",
+            items.len(),
+            retries,
+            args.output
+                .as_ref()
+                .map(|p| format!(" to {}", p.display()))
+                .unwrap_or_default()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }

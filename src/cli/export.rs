@@ -1,9 +1,134 @@
-//! `antplan export` (being written).
+//! `antplan export`: plan a mission and write it for a dry run (no network): QGC WPL 110, QGroundControl
+//! `.plan`, GeoJSON or CSV, to a file or standard output. A summary and the warnings go to stderr.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-/// Arguments of `antplan export`.
+
+use antplan::mission::export::{self, Format};
+use antplan::mission::{self, BuiltMission};
+use antplan::planner::{Algorithm, PlanResult};
+use anyhow::{bail, Context};
+
+use super::load::load_mission;
+use super::plan::plan_mission;
+
+/// Plan a mission and write its items for a dry run or another ground station.
 #[derive(Debug, clap::Args)]
-pub struct ExportArgs {}
+#[command(after_help = "\
+Items: seq 0 home (the start), NAV_TAKEOFF, DO_CHANGE_SPEED (when cruise_speed_m_s is set), a NAV_WAYPOINT \
+per turning point, then NAV_LAND at the goal or NAV_RETURN_TO_LAUNCH (finish: land | rtl). Every point of \
+every leg is at least clearance_m above the highest terrain within half a cell of it.
+
+Examples:
+  antplan export missions/paper-30x30.yaml -o paper.waypoints
+  antplan export missions/paper-30x30.yaml --format geojson --algorithm astar > paper.geojson")]
+pub struct ExportArgs {
+    /// The mission file (missions/*.yaml).
+    pub mission: PathBuf,
+    /// Output format: wpl (QGC WPL 110 .waypoints: Mission Planner, MAVProxy, QGroundControl), plan
+    /// (QGroundControl .plan), geojson (3-D path and items), csv (items with terrain and clearance).
+    /// Default: from the extension of --output.
+    #[arg(long, short = 'f', value_name = "FORMAT")]
+    pub format: Option<String>,
+    /// Write to FILE (replaced whole, never left half-written) instead of standard output.
+    #[arg(long, short = 'o', value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// Override the mission's planner: refined (default), improved (the paper), baseline (Li Li [25]) or astar.
+    #[arg(long)]
+    pub algorithm: Option<Algorithm>,
+    /// Override the mission's RNG seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Print no summary or warnings on standard error.
+    #[arg(long, short = 'q')]
+    pub quiet: bool,
+}
+
+fn choose_format(format: Option<&str>, output: Option<&Path>) -> anyhow::Result<Format> {
+    if let Some(f) = format {
+        return f.parse::<Format>().map_err(anyhow::Error::msg);
+    }
+    let ext = output.and_then(|p| p.extension()).and_then(|e| e.to_str());
+    match (output, ext.and_then(Format::from_extension)) {
+        (_, Some(f)) => Ok(f),
+        (Some(p), None) => bail!(
+            "{}: cannot tell the format from the extension: give --format wpl, plan, geojson or csv",
+            p.display()
+        ),
+        (None, None) => bail!("give --format wpl, plan, geojson or csv (or --output FILE with one of their extensions)"),
+    }
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder, renamed over it at the end.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .with_context(|| format!("{}: not a file name", path.display()))?
+        .to_string_lossy();
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result.with_context(|| format!("{}: cannot write", path.display()))
+}
+
+fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest: &str) -> String {
+    let mut s = format!(
+        "{name}: {} path of {} cells → {} turning points → {} waypoints; {} items",
+        plan.algorithm,
+        b.counts.cells,
+        b.counts.turning_points,
+        b.counts.smoothed,
+        b.items.len()
+    );
+    if let Some(l) = b.lowest_leg() {
+        s.push_str(&format!(
+            "; lowest clearance {:.1} m on leg {} (seq {} → seq {}) over {} (terrain {:.1} m)",
+            (l.min_clearance_m * 10.0 + 1e-6).floor() / 10.0,
+            l.leg,
+            l.from_seq,
+            l.to_seq,
+            l.worst_cell,
+            l.worst_terrain_m
+        ));
+    }
+    s.push_str(&format!("; wrote {format} to {dest}"));
+    s
+}
+
 /// Runs `antplan export`.
-pub fn run(_a: ExportArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("antplan export is not built yet")
+pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
+    let format = choose_format(args.format.as_deref(), args.output.as_deref())?;
+    let m = load_mission(&args.mission)?;
+    let plan = plan_mission(&m, args.algorithm, args.seed)?;
+    let built = mission::build(&m.grid, &plan.cells, &m.file)
+        .with_context(|| m.path.display().to_string())?;
+    let mut bytes = Vec::new();
+    export::write(format, &built, &mut bytes).context("formatting the mission")?;
+    let dest = match &args.output {
+        Some(path) => {
+            write_atomically(path, &bytes)?;
+            path.display().to_string()
+        }
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(&bytes)
+                .and_then(|()| out.flush())
+                .context("cannot write to standard output")?;
+            "standard output".to_string()
+        }
+    };
+    if !args.quiet {
+        eprintln!("{}", summary(&m.name, &plan, &built, format, &dest));
+        for w in &built.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }

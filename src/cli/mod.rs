@@ -8,6 +8,7 @@ mod check;
 mod clear;
 mod download;
 mod export;
+mod link_args;
 mod load;
 mod plan;
 mod sim;

@@ -1,9 +1,266 @@
-//! `antplan sim` (being written).
+//! `antplan sim`: run the embedded simulated vehicle (an ArduCopter-like MAVLink 2 endpoint)
+//! until Ctrl-C, SIGTERM or `--duration`. Its first stdout line says where it listens; then one
+//! line per mission stored, upload cancelled or clear; a summary at the end.
+
+use std::io::Write;
+use std::path::PathBuf;
 use std::process::ExitCode;
-/// Arguments of `antplan sim`.
+use std::time::Duration;
+
+use antplan::link::sim::{HomePosition, Sim, SimConfig, SimSnapshot, VehicleConfig};
+use antplan::link::{Endpoint, SigningKey};
+use anyhow::{bail, Context};
+
+use super::link_args::{parse_endpoint, parse_secs, runtime};
+
+fn parse_probability(s: &str) -> Result<f64, String> {
+    let p: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{s}` is not a number"))?;
+    if !(0.0..=1.0).contains(&p) {
+        return Err(format!("`{s}`: a probability is between 0 and 1"));
+    }
+    Ok(p)
+}
+
+fn parse_home(s: &str) -> Result<HomePosition, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    let [lat, lon, alt] = parts[..] else {
+        return Err(format!(
+            "`{s}`: expected LAT,LON,ALT_M (degrees, degrees, metres AMSL)"
+        ));
+    };
+    let num = |t: &str, what: &str| -> Result<f64, String> {
+        t.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| format!("`{s}`: {what} `{t}` is not a number"))
+    };
+    let (lat, lon, alt) = (
+        num(lat, "latitude")?,
+        num(lon, "longitude")?,
+        num(alt, "altitude")?,
+    );
+    if lat.abs() > 90.0 || lon.abs() > 180.0 {
+        return Err(format!(
+            "`{s}`: latitude within ±90°, longitude within ±180°"
+        ));
+    }
+    Ok(HomePosition {
+        lat_deg: lat,
+        lon_deg: lon,
+        alt_m: alt as f32,
+    })
+}
+
+/// Run the embedded simulated vehicle (an ArduCopter-like MAVLink endpoint).
 #[derive(Debug, clap::Args)]
-pub struct SimArgs {}
+#[command(after_help = "\
+The vehicle heartbeats as an ArduPilot quadrotor and serves the vehicle side of mission upload, \
+download and clear as ArduPilot does: it requests each item, re-requests after --item-timeout, \
+gives up after --retries (keeping its previous mission), answers NO_SPACE above --capacity, and \
+keeps home at seq 0.
+
+Example: antplan sim --listen udpin:127.0.0.1:14560 --drop 0.1 --seed 7, then \
+antplan upload mission.yaml --to udpout:127.0.0.1:14560.
+
+Runs until Ctrl-C, SIGTERM or --duration; exit status 2 for bad arguments or an address in use.")]
+pub struct SimArgs {
+    /// Where to listen (udpin:HOST:PORT, tcpin:HOST:PORT; port 0 picks a free one) or whom to
+    /// reach (udpout:, tcpout:, like a PX4 SITL sending to a ground station on 14550).
+    #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
+    pub listen: Endpoint,
+    /// Drop each mission message, in and out, with this probability (0 to 1).
+    #[arg(long = "drop", default_value = "0", value_parser = parse_probability, value_name = "P")]
+    pub drop_probability: f64,
+    /// Seed of the loss RNG (the same seed drops the same messages of the same exchange).
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub seed: u64,
+    /// Most mission items stored, home included; an upload of more gets NO_SPACE.
+    #[arg(long, default_value_t = 1000, value_name = "N")]
+    pub capacity: u16,
+    /// The vehicle's system id.
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub sysid: u8,
+    /// The vehicle's component id (1 = the autopilot).
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub compid: u8,
+    /// Sign everything and ignore unsigned messages: a file of 32 raw bytes, or a passphrase
+    /// (SHA-256). The key is never printed.
+    #[arg(long, value_name = "FILE")]
+    pub signing_key: Option<PathBuf>,
+    /// Seconds before an upload item is requested again (the protocol's 250 ms by default).
+    #[arg(long, default_value = "0.25", value_parser = parse_secs, value_name = "S")]
+    pub item_timeout: Duration,
+    /// Re-requests of one item before an upload is cancelled.
+    #[arg(long, default_value_t = 5, value_name = "N")]
+    pub retries: u32,
+    /// Replace every upload's seq 0 with this home, as ArduPilot does with its own
+    /// (LAT,LON,ALT_M; default: keep seq 0 as uploaded).
+    #[arg(long, value_parser = parse_home, value_name = "LAT,LON,ALT")]
+    pub home: Option<HomePosition>,
+    /// Fault injection: stop answering anything after accepting N upload items (a vehicle that
+    /// dies mid-upload).
+    #[arg(long, value_name = "N")]
+    pub freeze_after_items: Option<u64>,
+    /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
+    #[arg(long, value_parser = parse_secs, value_name = "S")]
+    pub duration: Option<Duration>,
+}
+
+async fn terminated() {
+    #[cfg(unix)]
+    {
+        use tokio::signal::unix::{signal, SignalKind};
+        match signal(SignalKind::terminate()) {
+            Ok(mut term) => {
+                tokio::select! {
+                    _ = tokio::signal::ctrl_c() => {}
+                    _ = term.recv() => {}
+                }
+            }
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
+            }
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
+/// Prints what changed between two snapshots.
+fn report_changes(before: &SimSnapshot, now: &SimSnapshot) {
+    let (b, n) = (&before.mission_stats, &now.mission_stats);
+    let mut out = std::io::stdout().lock();
+    if n.uploads_completed > b.uploads_completed {
+        let _ = writeln!(
+            out,
+            "mission stored: {} items, home included (upload {})",
+            now.mission.len(),
+            n.uploads_completed
+        );
+    } else if now.mission.len() < before.mission.len() {
+        let _ = writeln!(
+            out,
+            "mission cleared ({} item left: home)",
+            now.mission.len()
+        );
+    }
+    if n.uploads_failed > b.uploads_failed {
+        let _ = writeln!(
+            out,
+            "upload cancelled ({} so far): the previous mission is kept",
+            n.uploads_failed
+        );
+    }
+    if now.frozen && !before.frozen {
+        let _ = writeln!(
+            out,
+            "frozen after {} items (fault injection)",
+            n.items_received
+        );
+    }
+    let _ = out.flush();
+}
+
 /// Runs `antplan sim`.
-pub fn run(_a: SimArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("antplan sim is not built yet")
+pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
+    if args.capacity == 0 {
+        bail!("--capacity must be at least 1 (home)");
+    }
+    let signing = args
+        .signing_key
+        .as_deref()
+        .map(SigningKey::load)
+        .transpose()?;
+    let mut vehicle = VehicleConfig {
+        system: args.sysid,
+        component: args.compid,
+        home: args.home,
+        freeze_after_items: args.freeze_after_items,
+        ..VehicleConfig::default()
+    };
+    vehicle.mission.capacity = args.capacity;
+    vehicle.mission.item_timeout = args.item_timeout;
+    vehicle.mission.retries = args.retries;
+    let cfg = SimConfig {
+        listen: args.listen.clone(),
+        vehicle,
+        drop_probability: args.drop_probability,
+        seed: args.seed,
+        signing,
+    };
+    let rt = runtime()?;
+    rt.block_on(async {
+        let sim = Sim::spawn(cfg)
+            .await
+            .with_context(|| format!("simulated vehicle on {}", args.listen))?;
+        {
+            let mut out = std::io::stdout().lock();
+            let bound = Endpoint::new(
+                args.listen.transport,
+                sim.address().ip().to_string(),
+                sim.address().port(),
+            );
+            writeln!(
+                out,
+                "antplan sim: ArduCopter quadrotor, system {} component {}, on {}; ground stations use --to {}",
+                args.sysid,
+                args.compid,
+                bound,
+                sim.gcs_endpoint()
+            )?;
+            if args.drop_probability > 0.0 {
+                writeln!(
+                    out,
+                    "dropping {:.0} % of mission messages each way (seed {})",
+                    args.drop_probability * 100.0,
+                    args.seed
+                )?;
+            }
+            out.flush()?;
+        }
+        let stop = async {
+            match args.duration {
+                Some(d) => {
+                    tokio::select! {
+                        () = tokio::time::sleep(d) => {}
+                        () = terminated() => {}
+                    }
+                }
+                None => terminated().await,
+            }
+        };
+        tokio::pin!(stop);
+        let mut last = sim.snapshot();
+        let mut poll = tokio::time::interval(Duration::from_millis(100));
+        loop {
+            tokio::select! {
+                () = &mut stop => break,
+                _ = poll.tick() => {
+                    let now = sim.snapshot();
+                    report_changes(&last, &now);
+                    last = now;
+                }
+            }
+        }
+        let end = sim.shutdown().await;
+        report_changes(&last, &end);
+        let s = &end.mission_stats;
+        println!(
+            "stopped: {} uploads stored, {} cancelled, {} items received, {} re-requests, {} items served; dropped {} in, {} out",
+            s.uploads_completed,
+            s.uploads_failed,
+            s.items_received,
+            s.re_requests,
+            s.items_sent,
+            end.loss.dropped_in,
+            end.loss.dropped_out
+        );
+        anyhow::Ok(())
+    })?;
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,6 +1,32 @@
-//! Reading terrain files from disk (being written).
+//! Reading terrain files from disk: the I/O edge of [`antplan::terrain::load`].
+
 use std::path::Path;
-/// Loads a terrain YAML or DEM file, resolving relative paths against its folder.
-pub fn load_terrain_file(path: &Path) -> anyhow::Result<antplan::terrain::Grid> {
-    anyhow::bail!("{}: terrain loading is not built yet", path.display())
+
+use antplan::terrain::{load_with_report, Grid};
+use anyhow::Context;
+
+/// Loads a terrain YAML or DEM file, resolving the paths a YAML names against its folder.
+///
+/// Logs (at info level) what the load did: source size, voids, and the obstacles they and the YAML's
+/// mask and no-fly zones added.
+pub fn load_terrain_file(path: &Path) -> anyhow::Result<Grid> {
+    let bytes = std::fs::read(path)
+        .with_context(|| format!("{}: cannot read the terrain file", path.display()))?;
+    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let mut fetch = |rel: &str| std::fs::read(dir.join(rel));
+    let name = path.display().to_string();
+    let (grid, report) = load_with_report(&name, &bytes, &mut fetch)?;
+    tracing::info!(
+        terrain = %name,
+        rows = grid.rows(),
+        cols = grid.cols(),
+        source_rows = report.source_size.0,
+        source_cols = report.source_size.1,
+        voids = report.voids,
+        void_obstacles = report.void_obstacles,
+        mask_obstacles = report.mask_obstacles,
+        no_fly_obstacles = report.no_fly_obstacles,
+        "terrain loaded"
+    );
+    Ok(grid)
 }

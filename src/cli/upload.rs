@@ -1,9 +1,327 @@
-//! `antplan upload` (being written).
+//! `antplan upload`: plan a mission file (or read a `.waypoints` / `.plan` file as it is), upload
+//! it over MAVLink 2 and verify it by reading it back. Exit status 0 only for a verified upload
+//! (or an acknowledged one with `--no-verify`), 1 for a transfer that failed or did not verify,
+//! 2 for bad input.
+
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-/// Arguments of `antplan upload`.
+use std::time::Duration;
+
+use antplan::link::convert::check_encodable;
+use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
+use antplan::link::{Endpoint, Vehicle};
+use antplan::mission::check::check_items;
+use antplan::mission::import::parse_mission_file;
+use antplan::mission::{self, MissionItem};
+use antplan::planner::Algorithm;
+use anyhow::{bail, Context};
+use serde::Serialize;
+
+use super::link_args::{failure, parse_endpoint, parse_home_item, runtime, Bar, LinkArgs};
+use super::load::load_mission;
+use super::plan::plan_mission;
+use super::terrain_file::load_terrain_file;
+use super::JobFailed;
+
+/// Upload a mission to a vehicle over MAVLink 2 and verify it by reading it back.
 #[derive(Debug, clap::Args)]
-pub struct UploadArgs {}
+#[command(after_help = "\
+FILE is a mission file (.yaml: planned, then built into items at a safe altitude) or a mission \
+to send as it is (.waypoints QGC WPL 110, or a QGroundControl .plan).
+
+Endpoints: udpin:HOST:PORT (listen; the vehicle's address is learnt from its first packet), \
+udpout:HOST:PORT (send to), tcpout:HOST:PORT (connect to), tcpin:HOST:PORT. \
+ArduPilot SITL (sim_vehicle.py): tcpout:127.0.0.1:5760, or udpin:0.0.0.0:14550 behind its MAVProxy. \
+PX4 SITL: udpin:0.0.0.0:14550.
+
+Seq 0 is home. ArduPilot expects it and replaces it with its own home, so the readback compares \
+seq 0 by its command only; PX4 has no home item, so seq 0 is left out for it (--home-item).
+
+Exit status: 0 uploaded and verified, 1 the transfer failed or the readback differs, 2 bad input.")]
+pub struct UploadArgs {
+    /// The mission: a mission file (.yaml), or a .waypoints / .plan file to upload as it is.
+    pub file: PathBuf,
+    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT).
+    #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
+    pub to: Endpoint,
+    /// Do not read the mission back (the upload then succeeds on the vehicle's ACK alone).
+    #[arg(long)]
+    pub no_verify: bool,
+    /// Print one JSON object instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Override the mission file's planner (mission files only).
+    #[arg(long)]
+    pub algorithm: Option<Algorithm>,
+    /// Override the mission file's RNG seed (mission files only).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Check a .waypoints / .plan file against this terrain first and refuse it if a leg flies
+    /// lower than --clearance (a mission file is always built over its own terrain).
+    #[arg(long, value_name = "TERRAIN")]
+    pub terrain: Option<PathBuf>,
+    /// Minimum clearance in metres for --terrain.
+    #[arg(long, value_name = "M", default_value_t = super::check::DEFAULT_CLEARANCE_M, requires = "terrain")]
+    pub clearance: f64,
+    /// Send seq 0 (home): auto (to ArduPilot, not to PX4 and others), send, or strip.
+    #[arg(long, default_value = "auto", value_parser = parse_home_item, value_name = "WHEN")]
+    pub home_item: HomeItem,
+    /// MAVLink options.
+    #[command(flatten)]
+    pub link: LinkArgs,
+}
+
+fn is_mission_file(path: &Path) -> bool {
+    matches!(
+        path.extension()
+            .and_then(|e| e.to_str())
+            .map(|e| e.to_ascii_lowercase())
+            .as_deref(),
+        Some("yaml" | "yml")
+    )
+}
+
+/// Plans and builds a mission file's items; warnings go to stderr.
+fn items_from_mission(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
+    if args.terrain.is_some() {
+        bail!(
+            "--terrain applies to .waypoints and .plan files; {} is a mission file, built over its own terrain",
+            args.file.display()
+        );
+    }
+    let m = load_mission(&args.file)?;
+    let planned = plan_mission(&m, args.algorithm, args.seed)?;
+    let built = mission::build(&m.grid, &planned.cells, &m.file)
+        .with_context(|| m.path.display().to_string())?;
+    for w in &built.warnings {
+        eprintln!("warning: {w}");
+    }
+    eprintln!(
+        "{}: {} cells → {} turning points → {} waypoints → {} items",
+        m.name,
+        built.counts.cells,
+        built.counts.turning_points,
+        built.counts.smoothed,
+        built.items.len()
+    );
+    Ok(built.items)
+}
+
+/// Reads a mission file as it is and, with `--terrain`, refuses it if it flies too low.
+fn items_from_file(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
+    if args.algorithm.is_some() || args.seed.is_some() {
+        bail!("--algorithm and --seed apply to mission files (.yaml), not to .waypoints / .plan files");
+    }
+    let path = &args.file;
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| anyhow::anyhow!("{}: not a text file (not UTF-8)", path.display()))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let items = parse_mission_file(&name, &text).with_context(|| path.display().to_string())?;
+    if let Some(terrain) = &args.terrain {
+        if !(args.clearance.is_finite() && args.clearance >= 0.0) {
+            bail!(
+                "--clearance {}: must be a finite number ≥ 0",
+                args.clearance
+            );
+        }
+        let grid = load_terrain_file(terrain)
+            .with_context(|| format!("{}: terrain", terrain.display()))?;
+        let report = check_items(&grid, &items, args.clearance)
+            .with_context(|| format!("{} over {}", path.display(), terrain.display()))?;
+        if !report.passed() {
+            let low: Vec<String> = report
+                .too_low()
+                .map(|l| {
+                    format!(
+                        "leg {} (items {} → {}) clears {:.1} m",
+                        l.leg, l.from_seq, l.to_seq, l.min_clearance_m
+                    )
+                })
+                .collect();
+            let obstacles = report.over_obstacles().count();
+            let mut why = Vec::new();
+            if !low.is_empty() {
+                why.push(format!(
+                    "{} legs below {} m: {}",
+                    low.len(),
+                    args.clearance,
+                    low.join(", ")
+                ));
+            }
+            if obstacles > 0 {
+                why.push(format!(
+                    "{obstacles} legs within half a cell of an obstacle"
+                ));
+            }
+            return Err(anyhow::Error::new(JobFailed(format!(
+                "{} refused: it flies too low over {} ({}); nothing was uploaded",
+                path.display(),
+                terrain.display(),
+                why.join("; ")
+            ))));
+        }
+        if let Some(l) = report.lowest() {
+            eprintln!(
+                "terrain check: lowest clearance {:.1} m (leg {}), at least {} m asked",
+                l.min_clearance_m, l.leg, args.clearance
+            );
+        }
+    }
+    Ok(items)
+}
+
+#[derive(Serialize)]
+struct VehicleJson {
+    system: u8,
+    component: u8,
+    autopilot: u8,
+    mav_type: u8,
+    description: String,
+}
+
+#[derive(Serialize)]
+struct UploadJson {
+    file: String,
+    endpoint: String,
+    vehicle: VehicleJson,
+    items: usize,
+    home_stripped: bool,
+    acknowledged: bool,
+    verified: bool,
+    rules: Option<String>,
+    retries: u32,
+    repeats_answered: u32,
+    count_resends: u32,
+    readback_retries: u32,
+    upload_s: f64,
+    verify_s: f64,
+    seconds: f64,
+}
+
+fn vehicle_json(v: &Vehicle) -> VehicleJson {
+    VehicleJson {
+        system: v.system,
+        component: v.component,
+        autopilot: v.autopilot,
+        mav_type: v.mav_type,
+        description: v.describe(),
+    }
+}
+
+fn total(r: &UploadReport) -> Duration {
+    r.upload_time + r.verify_time
+}
+
 /// Runs `antplan upload`.
-pub fn run(_a: UploadArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("antplan upload is not built yet")
+pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
+    let items = if is_mission_file(&args.file) {
+        items_from_mission(&args)?
+    } else {
+        items_from_file(&args)?
+    };
+    check_encodable(&items).with_context(|| args.file.display().to_string())?;
+    let signing = args.link.signing()?;
+    let opts = UploadOptions {
+        transfer: args.link.transfer(),
+        verify: !args.no_verify,
+        home_item: args.home_item,
+        rules: None,
+    };
+    let rt = runtime()?;
+    let (vehicle, report) = rt.block_on(async {
+        let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
+        if !args.json {
+            eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
+        }
+        let mut bar = Bar::new();
+        let result = ops::upload(&mut link, &vehicle, &items, &opts, &mut |phase, p| {
+            bar.update(phase, p)
+        })
+        .await;
+        bar.finish();
+        let report = result
+            .map_err(failure)
+            .with_context(|| format!("upload of {} to {}", args.file.display(), args.to))?;
+        anyhow::Ok((vehicle, report))
+    })?;
+
+    if args.json {
+        let doc = UploadJson {
+            file: args.file.display().to_string(),
+            endpoint: args.to.to_string(),
+            vehicle: vehicle_json(&vehicle),
+            items: report.items.len(),
+            home_stripped: report.home_stripped,
+            acknowledged: report.outcome.acknowledged,
+            verified: report.verified.is_some(),
+            rules: report.verified.as_ref().map(|v| v.rules.clone()),
+            retries: report.retries(),
+            repeats_answered: report.outcome.repeats,
+            count_resends: report.outcome.count_resends,
+            readback_retries: report.verify_retries,
+            upload_s: report.upload_time.as_secs_f64(),
+            verify_s: report.verify_time.as_secs_f64(),
+            seconds: total(&report).as_secs_f64(),
+        };
+        println!("{}", serde_json::to_string_pretty(&doc)?);
+    } else {
+        println!(
+            "uploaded {} items{} to {}",
+            report.items.len(),
+            if report.home_stripped {
+                " (home left out)"
+            } else {
+                ""
+            },
+            vehicle.describe()
+        );
+        match &report.verified {
+            Some(v) => {
+                let mut line = format!("verified: {} items read back match ({})", v.items, v.rules);
+                if v.params_not_compared > 0 {
+                    line.push_str(&format!(
+                        "; {} params of commands ArduPilot stores in its own format not compared",
+                        v.params_not_compared
+                    ));
+                }
+                println!("{line}");
+                if !report.outcome.acknowledged {
+                    println!(
+                        "note: the vehicle's final MISSION_ACK did not arrive; the readback shows the mission was stored"
+                    );
+                }
+            }
+            None => println!(
+                "not verified (--no-verify): {}",
+                if report.outcome.acknowledged {
+                    "the vehicle acknowledged the mission"
+                } else {
+                    "the vehicle did not acknowledge the mission"
+                }
+            ),
+        }
+        println!(
+            "retries: {} ({} repeated requests answered, {} MISSION_COUNT resent, {} readback requests resent); {:.2} s upload + {:.2} s readback = {:.2} s",
+            report.retries(),
+            report.outcome.repeats,
+            report.outcome.count_resends,
+            report.verify_retries,
+            report.upload_time.as_secs_f64(),
+            report.verify_time.as_secs_f64(),
+            total(&report).as_secs_f64()
+        );
+    }
+    if report.verified.is_none() && !report.outcome.acknowledged {
+        return Err(anyhow::Error::new(JobFailed(
+            "every item was delivered but the vehicle's MISSION_ACK never came, and --no-verify \
+             was given: whether the vehicle stored the mission is unknown (run without --no-verify, \
+             or `antplan download`)"
+                .to_string(),
+        )));
+    }
+    Ok(ExitCode::SUCCESS)
 }

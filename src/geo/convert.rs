@@ -84,7 +84,10 @@ impl Georef {
                 cell_size_m,
             } => {
                 let (e, n) = utm::to_utm(p, zone, northern);
-                ((nw_northing_m - n) / cell_size_m, (e - nw_easting_m) / cell_size_m)
+                (
+                    (nw_northing_m - n) / cell_size_m,
+                    (e - nw_easting_m) / cell_size_m,
+                )
             }
             Georef::Geographic {
                 nw_corner,
@@ -127,7 +130,8 @@ impl Georef {
                 let a = utm::from_utm(nw_easting_m, n, zone, northern);
                 let b = utm::from_utm(nw_easting_m + cell_size_m, n, zone, northern);
                 let lat = a.lat_deg.to_radians();
-                let de = prime_vertical_radius_m(lat) * lat.cos() * (b.lon_deg - a.lon_deg).to_radians();
+                let de =
+                    prime_vertical_radius_m(lat) * lat.cos() * (b.lon_deg - a.lon_deg).to_radians();
                 let dn = meridional_radius_m(lat) * (b.lat_deg - a.lat_deg).to_radians();
                 let ground = de.hypot(dn);
                 let k = cell_size_m / ground;
@@ -168,7 +172,10 @@ mod tests {
         assert!((r - 10.0).abs() < 1e-9 && (c - 5.0).abs() < 1e-9);
         let (e, n) = g.cell_size_m();
         // 0.02° of longitude at 47° N ≈ 1 521 m (N cos φ Δλ), 0.01° of latitude ≈ 1 112 m.
-        assert!((e - 1521.12).abs() < 0.01 && (n - 1111.71).abs() < 0.01, "{e} {n}");
+        assert!(
+            (e - 1521.12).abs() < 0.01 && (n - 1111.71).abs() < 0.01,
+            "{e} {n}"
+        );
     }
 
     #[test]
@@ -218,6 +225,9 @@ mod tests {
             cell_size_m: 30.0,
         };
         let (e, n) = g.cell_size_m();
-        assert!((e - 30.0 / 0.9996).abs() < 1e-4 && (n - e).abs() < 1e-12, "{e}");
+        assert!(
+            (e - 30.0 / 0.9996).abs() < 1e-4 && (n - e).abs() < 1e-12,
+            "{e}"
+        );
     }
 }

@@ -89,7 +89,10 @@ mod tests {
         ] {
             let (lat2, lon2, h2) = ecef_to_geodetic(&geodetic_to_ecef(lat, lon, h));
             assert!((lat2 - lat).abs() < 1e-11, "{lat} {lat2}");
-            assert!((lon2 - lon).abs() < 1e-11 || (lon2 - lon).abs() > 359.0, "{lon} {lon2}");
+            assert!(
+                (lon2 - lon).abs() < 1e-11 || (lon2 - lon).abs() > 359.0,
+                "{lon} {lon2}"
+            );
             assert!((h2 - h).abs() < 1e-6, "{h} {h2}");
         }
         let (lat, _, h) = ecef_to_geodetic(&Vector3::new(0.0, 0.0, -B_M - 5.0));

@@ -77,7 +77,9 @@ impl EnuFrame {
     /// Earth away).
     pub fn plane_point_below(&self, p: LatLon) -> Option<(f64, f64)> {
         let foot = self.geodetic_to_enu(p, 0.0);
-        let up_at_p = ecef_to_enu_rotation(p.lat_deg, p.lon_deg).row(2).transpose();
+        let up_at_p = ecef_to_enu_rotation(p.lat_deg, p.lon_deg)
+            .row(2)
+            .transpose();
         let normal = self.rotation * up_at_p;
         if normal.z.abs() < 1e-9 {
             return None;
@@ -132,10 +134,18 @@ mod tests {
     #[test]
     fn plane_point_below_inverts_the_plane_projection() {
         let f = EnuFrame::new(ZURICH, 0.0);
-        for &(e, n) in &[(0.0, 0.0), (20_000.0, -20_000.0), (-5_000.0, 13_000.0), (1.0e5, 3.0e5)] {
+        for &(e, n) in &[
+            (0.0, 0.0),
+            (20_000.0, -20_000.0),
+            (-5_000.0, 13_000.0),
+            (1.0e5, 3.0e5),
+        ] {
             let (p, _) = f.enu_to_geodetic(&Vector3::new(e, n, 0.0));
             let (e2, n2) = f.plane_point_below(p).unwrap();
-            assert!((e2 - e).abs() < 1e-6 && (n2 - n).abs() < 1e-6, "{e},{n} -> {e2},{n2}");
+            assert!(
+                (e2 - e).abs() < 1e-6 && (n2 - n).abs() < 1e-6,
+                "{e},{n} -> {e2},{n2}"
+            );
         }
     }
 }

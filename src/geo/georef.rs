@@ -59,10 +59,7 @@ impl Georef {
     pub fn shifted(&self, rows: usize, cols: usize) -> Georef {
         let (r, c) = (rows as f64, cols as f64);
         match *self {
-            Georef::LocalTangent {
-                cell_size_m,
-                ..
-            } => Georef::LocalTangent {
+            Georef::LocalTangent { cell_size_m, .. } => Georef::LocalTangent {
                 origin: self.to_latlon(r, c),
                 cell_size_m,
             },
@@ -86,7 +83,9 @@ impl Georef {
             } => Georef::Geographic {
                 nw_corner: LatLon {
                     lat_deg: nw_corner.lat_deg - r * cell_lat_deg,
-                    lon_deg: crate::geo::convert::wrap_lon_deg(nw_corner.lon_deg + c * cell_lon_deg),
+                    lon_deg: crate::geo::convert::wrap_lon_deg(
+                        nw_corner.lon_deg + c * cell_lon_deg,
+                    ),
                 },
                 cell_lat_deg,
                 cell_lon_deg,

@@ -4,7 +4,9 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use mavlink::ardupilotmega::{MavMessage, MavMissionResult, MavMissionType, MISSION_CLEAR_ALL_DATA};
+use mavlink::dialects::ardupilotmega::{
+    MavMessage, MavMissionResult, MavMissionType, MISSION_CLEAR_ALL_DATA,
+};
 
 use super::error::{AckContext, TransferError};
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
@@ -60,7 +62,9 @@ impl Machine for Clear {
         match input {
             Input::Message(from, MavMessage::MISSION_ACK(a))
                 if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
-                    && self.peers.is_for_us(from, a.target_system, a.target_component) =>
+                    && self
+                        .peers
+                        .is_for_us(from, a.target_system, a.target_component) =>
             {
                 match a.mavtype {
                     MavMissionResult::MAV_MISSION_ACCEPTED => self.finish(Ok(())),
@@ -110,7 +114,7 @@ impl Machine for Clear {
 
 #[cfg(test)]
 mod tests {
-    use mavlink::ardupilotmega::MISSION_ACK_DATA;
+    use mavlink::dialects::ardupilotmega::MISSION_ACK_DATA;
 
     use super::*;
     use crate::link::testutil::{peers, vehicle_header};
@@ -130,17 +134,32 @@ mod tests {
         let t0 = Instant::now();
         let h = vehicle_header();
         let mut c = Clear::new(peers(), TransferConfig::default(), t0);
-        assert!(matches!(c.poll_transmit(), Some(MavMessage::MISSION_CLEAR_ALL(_))));
+        assert!(matches!(
+            c.poll_transmit(),
+            Some(MavMessage::MISSION_CLEAR_ALL(_))
+        ));
         let at = c.deadline().unwrap();
         c.handle(Input::Tick, at);
-        assert!(matches!(c.poll_transmit(), Some(MavMessage::MISSION_CLEAR_ALL(_))));
-        c.handle(Input::Message(&h, &ack(MavMissionResult::MAV_MISSION_ACCEPTED)), at);
+        assert!(matches!(
+            c.poll_transmit(),
+            Some(MavMessage::MISSION_CLEAR_ALL(_))
+        ));
+        c.handle(
+            Input::Message(&h, &ack(MavMissionResult::MAV_MISSION_ACCEPTED)),
+            at,
+        );
         assert_eq!(c.poll_outcome(), Some(Ok(())));
 
         let mut c = Clear::new(peers(), TransferConfig::default(), t0);
-        c.handle(Input::Message(&h, &ack(MavMissionResult::MAV_MISSION_DENIED)), t0);
+        c.handle(
+            Input::Message(&h, &ack(MavMissionResult::MAV_MISSION_DENIED)),
+            t0,
+        );
         let err = c.poll_outcome().unwrap().unwrap_err().to_string();
-        assert!(err.contains("DENIED") && err.contains("MISSION_CLEAR_ALL"), "{err}");
+        assert!(
+            err.contains("DENIED") && err.contains("MISSION_CLEAR_ALL"),
+            "{err}"
+        );
 
         let mut c = Clear::new(peers(), TransferConfig::default(), t0);
         while let Some(at) = c.deadline() {

@@ -6,8 +6,11 @@
 //! `NAV_ATTITUDE_TIME`), which is also what MAVProxy does when it turns a WPL file into
 //! `MISSION_ITEM_INT`s; so a mission survives upload → download unchanged.
 
-use mavlink::ardupilotmega::{
-    MavCmd, MavFrame, MavMissionResult, MavMissionType, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
+// MISSION_ITEM is deprecated, but vehicles may still answer with it.
+#[allow(deprecated)]
+use mavlink::dialects::ardupilotmega::MISSION_ITEM_DATA;
+use mavlink::dialects::ardupilotmega::{
+    MavCmd, MavFrame, MavMissionResult, MavMissionType, MISSION_ITEM_INT_DATA,
 };
 use num_traits::{FromPrimitive, ToPrimitive};
 
@@ -126,6 +129,7 @@ pub fn item_from_mavlink(m: &MISSION_ITEM_INT_DATA) -> MissionItem {
 
 /// Our item for a legacy MISSION_ITEM (float coordinates, ~1 m precision: only a fallback for
 /// vehicles that answer MISSION_REQUEST_INT with it).
+#[allow(deprecated)]
 pub fn item_from_legacy(m: &MISSION_ITEM_DATA) -> MissionItem {
     MissionItem {
         seq: m.seq,

@@ -8,7 +8,7 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use mavlink::ardupilotmega::{
+use mavlink::dialects::ardupilotmega::{
     MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_REQUEST_INT_DATA,
     MISSION_REQUEST_LIST_DATA,
 };
@@ -31,7 +31,10 @@ pub struct Downloaded {
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum State {
-    Listing { sends: u32, resend_at: Instant },
+    Listing {
+        sends: u32,
+        resend_at: Instant,
+    },
     Fetching {
         count: u16,
         sends: u32,
@@ -49,6 +52,8 @@ pub struct Download {
     items: Vec<MissionItem>,
     legacy_items: usize,
     retries: u32,
+    /// The progress, kept when the items move into the outcome.
+    progress: Progress,
     outbox: VecDeque<MavMessage>,
     outcome: Option<Result<Downloaded, TransferError>>,
 }
@@ -66,6 +71,7 @@ impl Download {
             items: Vec::new(),
             legacy_items: 0,
             retries: 0,
+            progress: Progress::default(),
             outbox: VecDeque::new(),
             outcome: None,
         };
@@ -74,12 +80,13 @@ impl Download {
     }
 
     fn queue_list(&mut self) {
-        self.outbox
-            .push_back(MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+        self.outbox.push_back(MavMessage::MISSION_REQUEST_LIST(
+            MISSION_REQUEST_LIST_DATA {
                 target_system: self.peers.target_system,
                 target_component: self.peers.target_component,
                 mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            }));
+            },
+        ));
     }
 
     fn queue_request(&mut self, seq: u16) {
@@ -93,13 +100,14 @@ impl Download {
     }
 
     fn queue_ack(&mut self) {
-        self.outbox.push_back(MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-            target_system: self.peers.target_system,
-            target_component: self.peers.target_component,
-            mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-            opaque_id: 0,
-        }));
+        self.outbox
+            .push_back(MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                target_system: self.peers.target_system,
+                target_component: self.peers.target_component,
+                mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                opaque_id: 0,
+            }));
     }
 
     fn next_seq(&self) -> u16 {
@@ -107,12 +115,25 @@ impl Download {
     }
 
     fn finish(&mut self, result: Result<(), TransferError>) {
+        self.progress = self.current_progress();
         self.state = State::Finished;
         self.outcome = Some(result.map(|()| Downloaded {
             items: std::mem::take(&mut self.items),
             retries: self.retries,
             legacy_items: self.legacy_items,
         }));
+    }
+
+    fn current_progress(&self) -> Progress {
+        let total = match self.state {
+            State::Fetching { count, .. } => usize::from(count),
+            _ => self.items.len(),
+        };
+        Progress {
+            done: self.items.len(),
+            total,
+            retries: self.retries,
+        }
     }
 
     fn on_count(&mut self, count: u16, now: Instant) {
@@ -178,6 +199,11 @@ impl Download {
             (MavMissionResult::MAV_MISSION_DENIED, State::Listing { .. }) => {
                 tracing::debug!("vehicle busy (DENIED); will list again");
             }
+            // Before the count, an INVALID_SEQUENCE can only answer a late item of an upload the
+            // vehicle is still finishing, never our list request.
+            (MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, State::Listing { .. }) => {
+                tracing::debug!("ignoring an INVALID_SEQUENCE that answers an upload item");
+            }
             (error, State::Listing { .. }) => self.finish(Err(TransferError::Rejected {
                 result: error,
                 context: AckContext::Request("MISSION_REQUEST_LIST"),
@@ -196,6 +222,8 @@ impl Download {
 impl Machine for Download {
     type Output = Downloaded;
 
+    // MISSION_REQUEST and MISSION_ITEM are deprecated, but the protocol requires handling them.
+    #[allow(deprecated)]
     fn handle(&mut self, input: Input<'_>, now: Instant) {
         if self.state == State::Finished {
             return;
@@ -205,25 +233,33 @@ impl Machine for Download {
             Input::Message(from, msg) => match msg {
                 MavMessage::MISSION_COUNT(c)
                     if c.mission_type == mission
-                        && self.peers.is_for_us(from, c.target_system, c.target_component) =>
+                        && self
+                            .peers
+                            .is_for_us(from, c.target_system, c.target_component) =>
                 {
                     self.on_count(c.count, now)
                 }
                 MavMessage::MISSION_ITEM_INT(i)
                     if i.mission_type == mission
-                        && self.peers.is_for_us(from, i.target_system, i.target_component) =>
+                        && self
+                            .peers
+                            .is_for_us(from, i.target_system, i.target_component) =>
                 {
                     self.on_item(item_from_mavlink(i), false, now)
                 }
                 MavMessage::MISSION_ITEM(i)
                     if i.mission_type == mission
-                        && self.peers.is_for_us(from, i.target_system, i.target_component) =>
+                        && self
+                            .peers
+                            .is_for_us(from, i.target_system, i.target_component) =>
                 {
                     self.on_item(item_from_legacy(i), true, now)
                 }
                 MavMessage::MISSION_ACK(a)
                     if a.mission_type == mission
-                        && self.peers.is_for_us(from, a.target_system, a.target_component) =>
+                        && self
+                            .peers
+                            .is_for_us(from, a.target_system, a.target_component) =>
                 {
                     self.on_ack(a.mavtype)
                 }
@@ -290,14 +326,9 @@ impl Machine for Download {
     }
 
     fn progress(&self) -> Progress {
-        let total = match self.state {
-            State::Fetching { count, .. } => usize::from(count),
-            _ => self.items.len(),
-        };
-        Progress {
-            done: self.items.len(),
-            total,
-            retries: self.retries,
+        match self.state {
+            State::Finished => self.progress,
+            _ => self.current_progress(),
         }
     }
 }
@@ -306,7 +337,7 @@ impl Machine for Download {
 mod tests {
     use std::time::Duration;
 
-    use mavlink::ardupilotmega::{MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA};
+    use mavlink::dialects::ardupilotmega::{MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA};
     use mavlink::MavHeader;
 
     use super::*;
@@ -324,7 +355,8 @@ mod tests {
     }
 
     fn item(items: &[MissionItem], seq: u16) -> MavMessage {
-        let data: MISSION_ITEM_INT_DATA = item_to_mavlink(&items[usize::from(seq)], 255, 190).unwrap();
+        let data: MISSION_ITEM_INT_DATA =
+            item_to_mavlink(&items[usize::from(seq)], 255, 190).unwrap();
         MavMessage::MISSION_ITEM_INT(data)
     }
 
@@ -362,16 +394,24 @@ mod tests {
         let h = vehicle_header();
         let items = mission(3);
         let mut d = Download::new(peers(), TransferConfig::default(), t0);
-        assert!(matches!(&drain(&mut d)[..], [MavMessage::MISSION_REQUEST_LIST(_)]));
+        assert!(matches!(
+            &drain(&mut d)[..],
+            [MavMessage::MISSION_REQUEST_LIST(_)]
+        ));
         assert_eq!(requested(&feed(&mut d, &h, count(3), t0)), [0]);
         assert_eq!(requested(&feed(&mut d, &h, item(&items, 0), t0)), [1]);
         assert_eq!(requested(&feed(&mut d, &h, item(&items, 1), t0)), [2]);
         let out = feed(&mut d, &h, item(&items, 2), t0);
-        assert!(matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED));
+        assert!(
+            matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mavtype == MavMissionResult::MAV_MISSION_ACCEPTED)
+        );
         let got = d.poll_outcome().unwrap().unwrap();
         assert_eq!(got.items.len(), 3);
         assert_eq!(got.items[2].lat_e7(), items[2].lat_e7());
         assert_eq!(got.retries, 0);
+        // The progress survives the items moving into the outcome.
+        assert_eq!(d.progress().done, 3);
+        assert_eq!(d.progress().total, 3);
     }
 
     #[test]
@@ -401,7 +441,15 @@ mod tests {
         }
         assert_eq!(requests, 6);
         let err = d.poll_outcome().unwrap().unwrap_err();
-        assert!(matches!(err, TransferError::ItemTimeout { seq: 0, total: 2, attempts: 6, .. }));
+        assert!(matches!(
+            err,
+            TransferError::ItemTimeout {
+                seq: 0,
+                total: 2,
+                attempts: 6,
+                ..
+            }
+        ));
     }
 
     #[test]
@@ -419,7 +467,10 @@ mod tests {
         feed(&mut d, &h, item(&items, 1), t0);
         feed(&mut d, &h, item(&items, 2), t0);
         let got = d.poll_outcome().unwrap().unwrap();
-        assert_eq!(got.items.iter().map(|i| i.seq).collect::<Vec<_>>(), [0, 1, 2]);
+        assert_eq!(
+            got.items.iter().map(|i| i.seq).collect::<Vec<_>>(),
+            [0, 1, 2]
+        );
     }
 
     #[test]
@@ -431,7 +482,10 @@ mod tests {
         assert!(feed(&mut d, &h, ack(MavMissionResult::MAV_MISSION_DENIED), t0).is_empty());
         let at = d.deadline().unwrap();
         d.handle(Input::Tick, at);
-        assert!(matches!(&drain(&mut d)[..], [MavMessage::MISSION_REQUEST_LIST(_)]));
+        assert!(matches!(
+            &drain(&mut d)[..],
+            [MavMessage::MISSION_REQUEST_LIST(_)]
+        ));
         feed(&mut d, &h, count(1), at);
         // The answer to the first list arrives too: same count, ignored.
         assert!(feed(&mut d, &h, count(1), at).is_empty());
@@ -455,9 +509,17 @@ mod tests {
         let mut d = Download::new(peers(), TransferConfig::default(), t0);
         drain(&mut d);
         feed(&mut d, &h, count(3), t0);
-        feed(&mut d, &h, ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE), t0);
+        feed(
+            &mut d,
+            &h,
+            ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+            t0,
+        );
         let err = d.poll_outcome().unwrap().unwrap_err().to_string();
-        assert!(err.contains("INVALID_SEQUENCE") && err.contains("item 0"), "{err}");
+        assert!(
+            err.contains("INVALID_SEQUENCE") && err.contains("item 0"),
+            "{err}"
+        );
 
         let mut d = Download::new(peers(), TransferConfig::default(), t0);
         while d.deadline().is_some() {
@@ -466,7 +528,11 @@ mod tests {
         }
         assert!(matches!(
             d.poll_outcome().unwrap(),
-            Err(TransferError::NoAnswer { request: "MISSION_REQUEST_LIST", attempts: 6, .. })
+            Err(TransferError::NoAnswer {
+                request: "MISSION_REQUEST_LIST",
+                attempts: 6,
+                ..
+            })
         ));
     }
 }

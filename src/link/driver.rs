@@ -8,7 +8,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use mavlink::ardupilotmega::{
+use mavlink::dialects::ardupilotmega::{
     MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use mavlink::error::MessageReadError;
@@ -160,9 +160,8 @@ impl Link {
     /// Opens the endpoint and starts our heartbeat. Over `udpin` the peer is unknown until its
     /// first packet arrives, so our heartbeats start reaching it only then.
     pub async fn connect(endpoint: &Endpoint, cfg: LinkConfig) -> Result<Link, LinkError> {
-        let conn = Arc::new(
-            open_connection(endpoint, cfg.signing.as_ref(), cfg.connect_timeout).await?,
-        );
+        let conn =
+            Arc::new(open_connection(endpoint, cfg.signing.as_ref(), cfg.connect_timeout).await?);
         let closed_reason = Arc::new(Mutex::new(None));
         let (rx, receiver) = spawn_receiver(conn.clone(), closed_reason.clone());
         let header = MavHeader {

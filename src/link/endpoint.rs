@@ -80,7 +80,8 @@ pub enum EndpointError {
     ZeroPort(String),
 }
 
-const GRAMMAR: &str = "expected udpin:HOST:PORT, udpout:HOST:PORT, tcpout:HOST:PORT or tcpin:HOST:PORT \
+const GRAMMAR: &str =
+    "expected udpin:HOST:PORT, udpout:HOST:PORT, tcpout:HOST:PORT or tcpin:HOST:PORT \
                        (e.g. udpin:0.0.0.0:14550, tcpout:127.0.0.1:5760)";
 
 impl Endpoint {

@@ -5,7 +5,7 @@
 use std::fmt;
 use std::time::Duration;
 
-use mavlink::ardupilotmega::MavMissionResult;
+use mavlink::dialects::ardupilotmega::MavMissionResult;
 
 use super::convert::{result_meaning, result_name, EncodeError};
 use super::endpoint::{Endpoint, EndpointError};
@@ -75,7 +75,9 @@ pub enum TransferError {
         total: usize,
     },
     /// A download's item request went unanswered.
-    #[error("no MISSION_ITEM_INT for item {seq} of {total} after {attempts} requests {timeout:?} apart")]
+    #[error(
+        "no MISSION_ITEM_INT for item {seq} of {total} after {attempts} requests {timeout:?} apart"
+    )]
     ItemTimeout {
         /// The item.
         seq: u16,
@@ -95,7 +97,9 @@ pub enum TransferError {
         context: AckContext,
     },
     /// The vehicle reported two different counts in one download.
-    #[error("the vehicle's mission changed during the download (MISSION_COUNT {first}, then {then})")]
+    #[error(
+        "the vehicle's mission changed during the download (MISSION_COUNT {first}, then {then})"
+    )]
     CountChanged {
         /// The first count.
         first: u16,

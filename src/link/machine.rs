@@ -7,7 +7,7 @@
 
 use std::time::{Duration, Instant};
 
-use mavlink::ardupilotmega::MavMessage;
+use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::MavHeader;
 
 use super::error::TransferError;

@@ -1,1 +1,35 @@
-//! MAVLink 2 link, mission transfer state machines and the simulated vehicle.
+//! MAVLink 2 link to a vehicle: endpoints, signing, the sans-IO mission transfer state machines
+//! (upload, download, clear), the readback comparison, the tokio driver that runs them over the
+//! `mavlink` crate's async connection, and the embedded simulated vehicle.
+//!
+//! Layering: [`upload`], [`download`], [`clear`] and [`verify`] are pure (messages and instants
+//! in, messages and deadlines out) and tested without sockets; [`driver`] owns the sockets and
+//! the clock; [`ops`] composes both into what a ground station does; [`sim`] is the vehicle side,
+//! sans-IO too ([`sim::SimVehicle`]) with its own thin runner.
+
+pub mod clear;
+pub mod convert;
+pub mod download;
+pub mod driver;
+pub mod endpoint;
+pub mod error;
+pub mod machine;
+pub mod ops;
+pub mod readback;
+pub mod signing;
+pub mod sim;
+pub mod upload;
+pub mod vehicle;
+pub mod verify;
+
+#[cfg(test)]
+mod testutil;
+
+pub use driver::{Link, LinkConfig};
+pub use endpoint::{Endpoint, EndpointError, Transport};
+pub use error::{LinkError, TransferError};
+pub use machine::{Input, Machine, Peers, Progress, TransferConfig};
+pub use ops::{HomeItem, Phase, UploadOptions, UploadReport};
+pub use signing::{KeyError, SigningKey};
+pub use vehicle::{Identity, Vehicle, VehicleSelect};
+pub use verify::{CompareRules, Mismatch, VerifyReport};

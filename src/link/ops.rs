@@ -8,6 +8,7 @@ use super::download::{Download, Downloaded};
 use super::driver::Link;
 use super::error::LinkError;
 use super::machine::{Progress, TransferConfig};
+use super::readback::Readback;
 use super::upload::{Upload, UploadOutcome};
 use super::vehicle::Vehicle;
 use super::verify::{compare, CompareRules, VerifyReport};
@@ -27,7 +28,7 @@ pub enum HomeItem {
 }
 
 /// The phase of an operation, for progress displays.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Phase {
     /// Sending the mission.
     Upload,
@@ -106,6 +107,42 @@ pub fn items_for_vehicle(
     (rest, true)
 }
 
+/// The inverse of [`items_for_vehicle`] for a download: a vehicle without a home item (PX4 under
+/// [`HomeItem::Auto`], any vehicle under [`HomeItem::Strip`]) gets a placeholder home at seq 0
+/// (0°, 0°, 0 m, which ground stations read as "no home") so that the list has the WPL layout.
+pub fn items_from_vehicle(
+    items: Vec<MissionItem>,
+    vehicle: &Vehicle,
+    home_item: HomeItem,
+) -> Vec<MissionItem> {
+    let stripped = match home_item {
+        HomeItem::Auto => !vehicle.is_ardupilot(),
+        HomeItem::Send => false,
+        HomeItem::Strip => true,
+    };
+    if !stripped {
+        return items;
+    }
+    let home = MissionItem {
+        seq: 0,
+        frame: crate::mission::Frame::GLOBAL,
+        command: crate::mission::Command::NAV_WAYPOINT,
+        current: true,
+        autocontinue: true,
+        params: [0.0; 4],
+        lat_deg: 0.0,
+        lon_deg: 0.0,
+        alt_m: 0.0,
+    };
+    std::iter::once(home)
+        .chain(items.into_iter().enumerate().map(|(i, item)| MissionItem {
+            seq: i as u16 + 1,
+            current: false,
+            ..item
+        }))
+        .collect()
+}
+
 /// Uploads `items` (seq 0 = home) to `vehicle`, then, with `verify`, reads the mission back and
 /// compares it. Succeeds only when the vehicle acknowledged the upload (without `verify`) or when
 /// the readback matches (with it; a lost final ACK does not matter then).
@@ -119,12 +156,18 @@ pub async fn upload(
     let (to_send, home_stripped) = items_for_vehicle(items, vehicle, opts.home_item);
     let peers = link.peers(vehicle);
     let started = Instant::now();
-    let machine = Upload::new(to_send.clone(), peers, opts.transfer, started).map_err(|error| {
-        LinkError::Transfer {
-            error,
-            signed: link.is_signed(),
-        }
-    })?;
+    let mut machine =
+        Upload::new(to_send.clone(), peers, opts.transfer, started).map_err(|error| {
+            LinkError::Transfer {
+                error,
+                signed: link.is_signed(),
+            }
+        })?;
+    if opts.verify {
+        // The readback settles a lost final ACK: wait one timeout for it, not the whole window.
+        machine = machine.with_ack_grace(opts.transfer.timeout);
+    }
+    let wire = machine.wire_items().to_vec();
     let outcome = link
         .run(machine, &mut |p| observe(Phase::Upload, p))
         .await?;
@@ -142,13 +185,15 @@ pub async fn upload(
         return Ok(report);
     }
     let started = Instant::now();
-    let downloaded = link
-        .run(Download::new(peers, opts.transfer, started), &mut |p| {
-            observe(Phase::Verify, p)
-        })
+    let (downloaded, late_answers) = link
+        .run(
+            Readback::new(peers, opts.transfer, wire, started),
+            &mut |p| observe(Phase::Verify, p),
+        )
         .await?;
     report.verify_time = started.elapsed();
     report.verify_retries = downloaded.retries;
+    report.outcome.repeats += late_answers;
     let rules = opts
         .rules
         .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
@@ -205,7 +250,8 @@ mod tests {
         };
         let (sent, stripped) = items_for_vehicle(&items, &ardupilot, HomeItem::Auto);
         assert!(!stripped);
-        assert_eq!(sent, items);
+        // (NaN params: compare with the exact rules rather than `==`.)
+        assert!(crate::link::verify::compare(&sent, &items, &CompareRules::exact()).is_ok());
         let (sent, stripped) = items_for_vehicle(&items, &px4, HomeItem::Auto);
         assert!(stripped);
         assert_eq!(sent.len(), 3);
@@ -214,5 +260,15 @@ mod tests {
         assert!(sent[0].current && !sent[1].current);
         let (sent, _) = items_for_vehicle(&items, &px4, HomeItem::Send);
         assert_eq!(sent.len(), 4);
+        // A PX4 download gets a placeholder home back at seq 0.
+        let (stripped, _) = items_for_vehicle(&items, &px4, HomeItem::Auto);
+        let back = items_from_vehicle(stripped, &px4, HomeItem::Auto);
+        assert_eq!(back.len(), 4);
+        assert_eq!((back[0].lat_deg, back[0].seq, back[3].seq), (0.0, 0, 3));
+        assert_eq!(back[1].lat_deg, items[1].lat_deg);
+        assert_eq!(
+            items_from_vehicle(items.clone(), &ardupilot, HomeItem::Auto).len(),
+            4
+        );
     }
 }

@@ -9,9 +9,9 @@
 //! reported as delivered but unacknowledged, and the readback decides.
 
 use std::collections::VecDeque;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
-use mavlink::ardupilotmega::{
+use mavlink::dialects::ardupilotmega::{
     MavMessage, MavMissionResult, MavMissionType, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
 };
 
@@ -39,9 +39,14 @@ pub struct UploadOutcome {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum State {
     /// MISSION_COUNT sent `sends` times; no request yet.
-    Announcing { sends: u32, resend_at: Instant },
+    Announcing {
+        sends: u32,
+        resend_at: Instant,
+    },
     /// The vehicle is requesting items; give up at `silence_until`.
-    Transferring { silence_until: Instant },
+    Transferring {
+        silence_until: Instant,
+    },
     Finished,
 }
 
@@ -56,6 +61,9 @@ pub struct Upload {
     delivered: usize,
     last_sent: Option<u16>,
     state: State,
+    /// With a readback to follow: how long to wait for the final ACK once every item was
+    /// delivered, instead of the whole silence window.
+    ack_grace: Option<Duration>,
     outbox: VecDeque<MavMessage>,
     outcome: Option<Result<UploadOutcome, TransferError>>,
     stats: UploadOutcome,
@@ -98,6 +106,7 @@ impl Upload {
                 sends: 1,
                 resend_at: now + cfg.timeout,
             },
+            ack_grace: None,
             outbox: VecDeque::new(),
             outcome: None,
             stats: UploadOutcome {
@@ -110,6 +119,27 @@ impl Upload {
         };
         upload.queue_count();
         Ok(upload)
+    }
+
+    /// When a readback follows, a lost final ACK need not cost the whole silence window: once
+    /// every item was delivered, `grace` without a mission message from the vehicle ends the
+    /// upload as delivered-but-unacknowledged (the readback then runs while still answering any
+    /// late item request, see [`super::readback::Readback`]).
+    pub fn with_ack_grace(mut self, grace: Duration) -> Upload {
+        self.ack_grace = Some(grace);
+        self
+    }
+
+    /// The items as sent on the wire (for answering late requests during a readback).
+    pub fn wire_items(&self) -> &[MISSION_ITEM_INT_DATA] {
+        &self.wire
+    }
+
+    fn quiet_deadline(&self, now: Instant) -> Instant {
+        match self.ack_grace {
+            Some(grace) if self.all_delivered() => now + grace,
+            _ => now + self.cfg.silence_window(),
+        }
     }
 
     fn queue_count(&mut self) {
@@ -136,7 +166,11 @@ impl Upload {
         let Some(wire) = self.wire.get(usize::from(seq)) else {
             // A request beyond the count we announced: a stale transfer on the vehicle's side.
             // It is not ours to answer; the vehicle's own timeout will sort it out.
-            tracing::warn!(seq, count = self.items.len(), "vehicle requested an item beyond the mission");
+            tracing::warn!(
+                seq,
+                count = self.items.len(),
+                "vehicle requested an item beyond the mission"
+            );
             return;
         };
         let sent = &mut self.times_sent[usize::from(seq)];
@@ -151,7 +185,7 @@ impl Upload {
         self.outbox
             .push_back(MavMessage::MISSION_ITEM_INT(wire.clone()));
         self.state = State::Transferring {
-            silence_until: now + self.cfg.silence_window(),
+            silence_until: self.quiet_deadline(now),
         };
     }
 
@@ -176,8 +210,10 @@ impl Upload {
                 // moved on (ArduPilot answers that with INVALID_SEQUENCE): it waits for the item it
                 // wants and will request it again.
                 self.stats.invalid_sequence_tolerated += 1;
-                if let State::Transferring { silence_until } = &mut self.state {
-                    *silence_until = now + self.cfg.silence_window();
+                if let State::Transferring { .. } = self.state {
+                    self.state = State::Transferring {
+                        silence_until: self.quiet_deadline(now),
+                    };
                 }
             }
             error => {
@@ -204,6 +240,8 @@ impl Upload {
 impl Machine for Upload {
     type Output = UploadOutcome;
 
+    // MISSION_REQUEST and MISSION_ITEM are deprecated, but the protocol requires handling them.
+    #[allow(deprecated)]
     fn handle(&mut self, input: Input<'_>, now: Instant) {
         if self.state == State::Finished {
             return;
@@ -212,13 +250,17 @@ impl Machine for Upload {
             Input::Message(from, msg) => match msg {
                 MavMessage::MISSION_REQUEST_INT(r)
                     if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
-                        && self.peers.is_for_us(from, r.target_system, r.target_component) =>
+                        && self
+                            .peers
+                            .is_for_us(from, r.target_system, r.target_component) =>
                 {
                     self.on_request(r.seq, now)
                 }
                 MavMessage::MISSION_REQUEST(r)
                     if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
-                        && self.peers.is_for_us(from, r.target_system, r.target_component) =>
+                        && self
+                            .peers
+                            .is_for_us(from, r.target_system, r.target_component) =>
                 {
                     // Deprecated, but ArduPilot still sends it during uploads; the answer is the
                     // same MISSION_ITEM_INT.
@@ -226,7 +268,9 @@ impl Machine for Upload {
                 }
                 MavMessage::MISSION_ACK(a)
                     if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
-                        && self.peers.is_for_us(from, a.target_system, a.target_component) =>
+                        && self
+                            .peers
+                            .is_for_us(from, a.target_system, a.target_component) =>
                 {
                     self.on_ack(a.mavtype, now)
                 }
@@ -251,7 +295,7 @@ impl Machine for Upload {
                 }
                 State::Transferring { silence_until } if now >= silence_until => {
                     if self.all_delivered() {
-                        tracing::warn!(
+                        tracing::info!(
                             "every item was delivered but no MISSION_ACK came: the readback decides"
                         );
                         self.finish(Ok(()));
@@ -296,10 +340,13 @@ impl Machine for Upload {
 }
 
 #[cfg(test)]
+#[allow(deprecated)] // The legacy MISSION_REQUEST is exercised on purpose.
 mod tests {
     use std::time::Duration;
 
-    use mavlink::ardupilotmega::{MISSION_ACK_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA};
+    use mavlink::dialects::ardupilotmega::{
+        MISSION_ACK_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA,
+    };
     use mavlink::MavHeader;
 
     use super::*;
@@ -492,6 +539,24 @@ mod tests {
     }
 
     #[test]
+    fn with_a_readback_to_follow_a_lost_ack_costs_only_the_grace() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let grace = Duration::from_millis(1500);
+        let mut u = Upload::new(mission(2), peers(), TransferConfig::default(), t0)
+            .unwrap()
+            .with_ack_grace(grace);
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        // Before the last item the full window applies.
+        assert_eq!(u.deadline(), Some(t0 + Duration::from_millis(7500)));
+        feed(&mut u, &h, request(1), t0);
+        assert_eq!(u.deadline(), Some(t0 + grace));
+        u.handle(Input::Tick, t0 + grace);
+        assert!(!u.poll_outcome().unwrap().unwrap().acknowledged);
+    }
+
+    #[test]
     fn error_acks_name_the_result_and_the_item() {
         let t0 = Instant::now();
         let h = vehicle_header();
@@ -499,7 +564,10 @@ mod tests {
         drain(&mut u);
         feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_NO_SPACE), t0);
         let err = u.poll_outcome().unwrap().unwrap_err().to_string();
-        assert!(err.contains("NO_SPACE") && err.contains("MISSION_COUNT"), "{err}");
+        assert!(
+            err.contains("NO_SPACE") && err.contains("MISSION_COUNT"),
+            "{err}"
+        );
 
         let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
         drain(&mut u);

@@ -1,7 +1,7 @@
 //! Who is on the other end: our identity as a ground station, and the vehicle picked from its
 //! heartbeat.
 
-use mavlink::ardupilotmega::{MavAutopilot, MavType, HEARTBEAT_DATA};
+use mavlink::dialects::ardupilotmega::{MavAutopilot, MavType, HEARTBEAT_DATA};
 use num_traits::ToPrimitive;
 
 /// Our MAVLink identity.

@@ -106,7 +106,9 @@ impl CompareRules {
         let params = match self.params {
             ParamRule::Exact => "params exact",
             ParamRule::Tolerant => "params within 1e-4",
-            ParamRule::ArduPilot { fixed_wing: false } => "params as ArduPilot (copter/rover) stores them",
+            ParamRule::ArduPilot { fixed_wing: false } => {
+                "params as ArduPilot (copter/rover) stores them"
+            }
             ParamRule::ArduPilot { fixed_wing: true } => "params as ArduPlane stores them",
         };
         format!("{home}, {params}, lat/lon to 1e-7°, altitude to 1 cm")
@@ -443,13 +445,23 @@ mod tests {
         // But a speed that changed is caught.
         got[2].params[1] = 5.0;
         let err = compare(&sent, &got, &CompareRules::ardupilot(false)).unwrap_err();
-        assert!(err.to_string().contains("item 2 (DO_CHANGE_SPEED): param 2"), "{err}");
+        assert!(
+            err.to_string()
+                .contains("item 2 (DO_CHANGE_SPEED): param 2"),
+            "{err}"
+        );
     }
 
     #[test]
     fn rules_follow_the_autopilot() {
-        assert_eq!(CompareRules::for_autopilot(3, 2), CompareRules::ardupilot(false));
-        assert_eq!(CompareRules::for_autopilot(3, 1), CompareRules::ardupilot(true));
+        assert_eq!(
+            CompareRules::for_autopilot(3, 2),
+            CompareRules::ardupilot(false)
+        );
+        assert_eq!(
+            CompareRules::for_autopilot(3, 1),
+            CompareRules::ardupilot(true)
+        );
         assert_eq!(CompareRules::for_autopilot(12, 2), CompareRules::generic());
     }
 }

@@ -189,7 +189,6 @@ struct Spot {
 
 struct Checker<'a> {
     grid: &'a Grid,
-    clearance_m: f64,
 }
 
 impl Checker<'_> {
@@ -215,7 +214,12 @@ impl Checker<'_> {
     }
 
     /// The lowest clearance over the leg and where it is.
-    fn leg(&self, from: (u16, &Spot, f64), to: (u16, &Spot, f64), leg: usize) -> Result<LegCheck, CheckError> {
+    fn leg(
+        &self,
+        from: (u16, &Spot, f64),
+        to: (u16, &Spot, f64),
+        leg: usize,
+    ) -> Result<LegCheck, CheckError> {
         let cor = corridor(from.1.point, to.1.point, self.grid.rows(), self.grid.cols());
         if cor.leaves_grid {
             return Err(CheckError::LegOffTerrain {
@@ -260,8 +264,16 @@ impl Checker<'_> {
         if cor.leaves_grid {
             return None;
         }
-        let high = cor.cells.iter().map(|c| self.grid.height_m(c.cell)).fold(f64::NEG_INFINITY, f64::max);
-        let obstacles = cor.cells.iter().filter(|c| self.grid.is_blocked(c.cell)).count();
+        let high = cor
+            .cells
+            .iter()
+            .map(|c| self.grid.height_m(c.cell))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let obstacles = cor
+            .cells
+            .iter()
+            .filter(|c| self.grid.is_blocked(c.cell))
+            .count();
         Some((high, obstacles))
     }
 
@@ -311,12 +323,16 @@ fn position_of(item: &MissionItem) -> Result<Option<LatLon>, CheckError> {
 
 /// Checks `items` (seq 0 = home, then the mission) against `grid`: the lowest clearance of every leg,
 /// the legs below `clearance_m`, the legs near obstacles. See the module documentation for the rules.
-pub fn check_items(grid: &Grid, items: &[MissionItem], clearance_m: f64) -> Result<CheckReport, CheckError> {
+pub fn check_items(
+    grid: &Grid,
+    items: &[MissionItem],
+    clearance_m: f64,
+) -> Result<CheckReport, CheckError> {
     if grid.georef().is_none() {
         return Err(CheckError::NoGeoreference);
     }
     let (home_item, rest) = items.split_first().ok_or(CheckError::Empty)?;
-    let ck = Checker { grid, clearance_m };
+    let ck = Checker { grid };
     let mut report = CheckReport {
         clearance_m,
         items: Vec::with_capacity(items.len()),
@@ -330,8 +346,12 @@ pub fn check_items(grid: &Grid, items: &[MissionItem], clearance_m: f64) -> Resu
         None => None,
     };
     let home_alt = match (home, home_item.frame.canonical()) {
-        (Some(h), f) if f == Frame::GLOBAL_RELATIVE_ALT => Some(h.terrain_m + f64::from(home_item.alt_m)),
-        (Some(h), f) if f == Frame::GLOBAL_TERRAIN_ALT => Some(h.terrain_m + f64::from(home_item.alt_m)),
+        (Some(h), f) if f == Frame::GLOBAL_RELATIVE_ALT => {
+            Some(h.terrain_m + f64::from(home_item.alt_m))
+        }
+        (Some(h), f) if f == Frame::GLOBAL_TERRAIN_ALT => {
+            Some(h.terrain_m + f64::from(home_item.alt_m))
+        }
         (Some(_), f) if f == Frame::GLOBAL => Some(f64::from(home_item.alt_m)),
         _ => None,
     };
@@ -367,9 +387,9 @@ pub fn check_items(grid: &Grid, items: &[MissionItem], clearance_m: f64) -> Resu
         };
         if let Some(end) = finished {
             if report.items.last().is_some_and(|l| l.seq == end) {
-                report
-                    .notes
-                    .push(format!("items after seq {end} are never reached: the mission ends there"));
+                report.notes.push(format!(
+                    "items after seq {end} are never reached: the mission ends there"
+                ));
             }
             report.items.push(entry);
             continue;
@@ -391,7 +411,11 @@ pub fn check_items(grid: &Grid, items: &[MissionItem], clearance_m: f64) -> Resu
                 // Flies to the landing spot at the current altitude, then descends.
                 if let Some((from_seq, alt)) = airborne {
                     if let Some(from) = here {
-                        let leg = ck.leg((from_seq, &from, alt), (seq, &target, alt), report.legs.len() + 1)?;
+                        let leg = ck.leg(
+                            (from_seq, &from, alt),
+                            (seq, &target, alt),
+                            report.legs.len() + 1,
+                        )?;
                         entry.clearance_m = Some(leg.min_clearance_m);
                         report.legs.push(leg);
                     }
@@ -403,8 +427,11 @@ pub fn check_items(grid: &Grid, items: &[MissionItem], clearance_m: f64) -> Resu
                 entry.alt_amsl_m = Some(alt);
                 match (airborne, here) {
                     (Some((from_seq, from_alt)), Some(from)) if !is_takeoff(cmd) => {
-                        let leg =
-                            ck.leg((from_seq, &from, from_alt), (seq, &target, alt), report.legs.len() + 1)?;
+                        let leg = ck.leg(
+                            (from_seq, &from, from_alt),
+                            (seq, &target, alt),
+                            report.legs.len() + 1,
+                        )?;
                         entry.clearance_m = Some(leg.min_clearance_m);
                         report.legs.push(leg);
                     }
@@ -415,17 +442,18 @@ pub fn check_items(grid: &Grid, items: &[MissionItem], clearance_m: f64) -> Resu
                             ));
                         }
                         if is_takeoff(cmd) && airborne.is_some() {
-                            report
-                                .notes
-                                .push(format!("seq {seq}: a second take-off, taken as a vertical climb in place"));
+                            report.notes.push(format!(
+                                "seq {seq}: a second take-off, taken as a vertical climb in place"
+                            ));
                         }
                         entry.clearance_m = Some(ck.point_clearance(&target, alt));
                     }
                 }
                 if matches!(cmd.0, 17..=19 | 31) && !noted_loiter {
-                    report
-                        .notes
-                        .push("loiter radii are not checked: loiters are taken as their centre point".into());
+                    report.notes.push(
+                        "loiter radii are not checked: loiters are taken as their centre point"
+                            .into(),
+                    );
                     noted_loiter = true;
                 }
                 airborne = Some((seq, alt));
@@ -459,9 +487,9 @@ pub fn check_items(grid: &Grid, items: &[MissionItem], clearance_m: f64) -> Resu
                         .push(format!("seq {seq}: the straight return home leaves the terrain and was not checked")),
                 }
             } else {
-                report
-                    .notes
-                    .push(format!("seq {seq}: RTL without a known home or before take-off: not checked"));
+                report.notes.push(format!(
+                    "seq {seq}: RTL without a known home or before take-off: not checked"
+                ));
             }
             finished = Some(seq);
         } else if cmd.0 == DO_JUMP {
@@ -547,9 +575,27 @@ mod tests {
     fn a_leg_over_a_ridge_is_too_low_in_the_middle_not_at_the_ends() {
         let g = grid();
         let items = vec![
-            item(0, Frame::GLOBAL, Command::NAV_WAYPOINT, Some(at(&g, 0)), 400.0),
-            item(1, Frame::GLOBAL_RELATIVE_ALT, Command::NAV_TAKEOFF, None, 50.0),
-            item(2, Frame::GLOBAL_RELATIVE_ALT, Command::NAV_WAYPOINT, Some(at(&g, 9)), 50.0),
+            item(
+                0,
+                Frame::GLOBAL,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 0)),
+                400.0,
+            ),
+            item(
+                1,
+                Frame::GLOBAL_RELATIVE_ALT,
+                Command::NAV_TAKEOFF,
+                None,
+                50.0,
+            ),
+            item(
+                2,
+                Frame::GLOBAL_RELATIVE_ALT,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 9)),
+                50.0,
+            ),
             item(3, Frame::GLOBAL_RELATIVE_ALT, Command::NAV_LAND, None, 0.0),
         ];
         let r = check_items(&g, &items, 30.0).unwrap();
@@ -567,9 +613,27 @@ mod tests {
     fn terrain_frame_is_resolved_at_the_point_and_amsl_as_is() {
         let g = grid();
         let items = vec![
-            item(0, Frame::GLOBAL, Command::NAV_WAYPOINT, Some(at(&g, 0)), 400.0),
-            item(1, Frame::GLOBAL, Command::NAV_TAKEOFF, Some(at(&g, 0)), 560.0),
-            item(2, Frame::GLOBAL_TERRAIN_ALT_INT, Command::NAV_WAYPOINT, Some(at(&g, 9)), 160.0),
+            item(
+                0,
+                Frame::GLOBAL,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 0)),
+                400.0,
+            ),
+            item(
+                1,
+                Frame::GLOBAL,
+                Command::NAV_TAKEOFF,
+                Some(at(&g, 0)),
+                560.0,
+            ),
+            item(
+                2,
+                Frame::GLOBAL_TERRAIN_ALT_INT,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 9)),
+                160.0,
+            ),
         ];
         let r = check_items(&g, &items, 30.0).unwrap();
         assert_eq!(r.items[2].alt_amsl_m, Some(560.0));
@@ -581,36 +645,85 @@ mod tests {
     fn rtl_reports_what_the_return_needs() {
         let g = grid();
         let items = vec![
-            item(0, Frame::GLOBAL, Command::NAV_WAYPOINT, Some(at(&g, 0)), 400.0),
-            item(1, Frame::GLOBAL_RELATIVE_ALT, Command::NAV_TAKEOFF, None, 150.0),
-            item(2, Frame::GLOBAL_RELATIVE_ALT, Command::NAV_WAYPOINT, Some(at(&g, 9)), 150.0),
+            item(
+                0,
+                Frame::GLOBAL,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 0)),
+                400.0,
+            ),
+            item(
+                1,
+                Frame::GLOBAL_RELATIVE_ALT,
+                Command::NAV_TAKEOFF,
+                None,
+                150.0,
+            ),
+            item(
+                2,
+                Frame::GLOBAL_RELATIVE_ALT,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 9)),
+                150.0,
+            ),
             item(3, Frame::MISSION, Command::NAV_RETURN_TO_LAUNCH, None, 0.0),
-            item(4, Frame::GLOBAL_RELATIVE_ALT, Command::NAV_WAYPOINT, Some(at(&g, 3)), 150.0),
+            item(
+                4,
+                Frame::GLOBAL_RELATIVE_ALT,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 3)),
+                150.0,
+            ),
         ];
         let r = check_items(&g, &items, 30.0).unwrap();
         let rtl = r.rtl.as_ref().unwrap();
         assert_eq!(rtl.needed_amsl_m, 530.0);
         assert_eq!(rtl.needed_above_home_m, 130.0);
         assert_eq!(r.legs.len(), 1);
-        assert!(r.notes.iter().any(|n| n.contains("never reached")), "{:?}", r.notes);
+        assert!(
+            r.notes.iter().any(|n| n.contains("never reached")),
+            "{:?}",
+            r.notes
+        );
     }
 
     #[test]
     fn bad_input_is_an_error_not_a_panic() {
         let g = grid();
-        let home = item(0, Frame::GLOBAL, Command::NAV_WAYPOINT, Some(at(&g, 0)), 400.0);
+        let home = item(
+            0,
+            Frame::GLOBAL,
+            Command::NAV_WAYPOINT,
+            Some(at(&g, 0)),
+            400.0,
+        );
         let far = LatLon {
             lat_deg: 10.0,
             lon_deg: 10.0,
         };
-        let off = vec![home.clone(), item(1, Frame::GLOBAL, Command::NAV_WAYPOINT, Some(far), 10.0)];
-        assert!(matches!(check_items(&g, &off, 30.0), Err(CheckError::OffTerrain { seq: 1, .. })));
-        let local = vec![home.clone(), item(1, Frame(1), Command::NAV_WAYPOINT, Some(at(&g, 2)), 10.0)];
+        let off = vec![
+            home.clone(),
+            item(1, Frame::GLOBAL, Command::NAV_WAYPOINT, Some(far), 10.0),
+        ];
+        assert!(matches!(
+            check_items(&g, &off, 30.0),
+            Err(CheckError::OffTerrain { seq: 1, .. })
+        ));
+        let local = vec![
+            home.clone(),
+            item(1, Frame(1), Command::NAV_WAYPOINT, Some(at(&g, 2)), 10.0),
+        ];
         assert!(matches!(
             check_items(&g, &local, 30.0),
             Err(CheckError::UnsupportedFrame { seq: 1, frame: 1 })
         ));
-        let mut nan = item(1, Frame::GLOBAL, Command::NAV_WAYPOINT, Some(at(&g, 2)), 10.0);
+        let mut nan = item(
+            1,
+            Frame::GLOBAL,
+            Command::NAV_WAYPOINT,
+            Some(at(&g, 2)),
+            10.0,
+        );
         nan.lat_deg = f64::NAN;
         assert!(matches!(
             check_items(&g, &[home.clone(), nan], 30.0),
@@ -619,9 +732,18 @@ mod tests {
         assert_eq!(check_items(&g, &[], 30.0), Err(CheckError::Empty));
         let no_home = vec![
             item(0, Frame::GLOBAL, Command::NAV_WAYPOINT, None, 0.0),
-            item(1, Frame::GLOBAL_RELATIVE_ALT, Command::NAV_WAYPOINT, Some(at(&g, 2)), 10.0),
+            item(
+                1,
+                Frame::GLOBAL_RELATIVE_ALT,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 2)),
+                10.0,
+            ),
         ];
-        assert_eq!(check_items(&g, &no_home, 30.0), Err(CheckError::NoHome { seq: 1 }));
+        assert_eq!(
+            check_items(&g, &no_home, 30.0),
+            Err(CheckError::NoHome { seq: 1 })
+        );
         assert_eq!(
             check_items(&Grid::flat(2, 2), &[home], 30.0),
             Err(CheckError::NoGeoreference)

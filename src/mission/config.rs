@@ -29,13 +29,46 @@ use crate::planner::PlannerConfig;
 use crate::terrain::Cell;
 
 /// A start or goal: a grid cell, or a WGS84 position that the grid's georeference maps to a cell.
+///
+/// Written `{row: R, col: C}` or `{lat_deg: LAT, lon_deg: LON}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(untagged)]
+#[serde(untagged, try_from = "PlaceRepr")]
 pub enum Place {
     /// A cell given by row and column.
     Cell(CellRef),
     /// A position in degrees.
     LatLon(LatLon),
+}
+
+/// The keys a place may have; [`Place`] checks that exactly one pair is given.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PlaceRepr {
+    row: Option<usize>,
+    col: Option<usize>,
+    lat_deg: Option<f64>,
+    lon_deg: Option<f64>,
+}
+
+impl TryFrom<PlaceRepr> for Place {
+    type Error = String;
+    fn try_from(p: PlaceRepr) -> Result<Self, String> {
+        match p {
+            PlaceRepr {
+                row: Some(row),
+                col: Some(col),
+                lat_deg: None,
+                lon_deg: None,
+            } => Ok(Place::Cell(CellRef { row, col })),
+            PlaceRepr {
+                row: None,
+                col: None,
+                lat_deg: Some(lat_deg),
+                lon_deg: Some(lon_deg),
+            } => Ok(Place::LatLon(LatLon { lat_deg, lon_deg })),
+            _ => Err("a place is either {row, col} or {lat_deg, lon_deg}".into()),
+        }
+    }
 }
 
 /// `{row, col}` in a mission file.
@@ -168,7 +201,7 @@ pub struct MissionFile {
 #[derive(Debug, thiserror::Error)]
 pub enum MissionConfigError {
     /// Malformed YAML or an unknown key; the message carries line and column.
-    #[error("{0}")]
+    #[error(transparent)]
     Yaml(#[from] serde_yaml::Error),
     /// A value out of range.
     #[error("{key}: {reason}")]
@@ -223,7 +256,10 @@ impl MissionFile {
         for place in [("start", &self.start), ("goal", &self.goal)] {
             if let Place::LatLon(p) = place.1 {
                 if !(p.lat_deg.abs() <= 90.0 && p.lon_deg.abs() <= 180.0) {
-                    return bad(place.0, "latitude must be within ±90° and longitude within ±180°");
+                    return bad(
+                        place.0,
+                        "latitude must be within ±90° and longitude within ±180°",
+                    );
                 }
             }
         }
@@ -260,6 +296,22 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(e.contains("clearence_m"), "{e}");
+    }
+
+    #[test]
+    fn a_place_needs_one_whole_pair() {
+        for (bad, says) in [
+            ("{rw: 1, col: 1}", "unknown field `rw`"),
+            ("{row: 1}", "either {row, col} or {lat_deg, lon_deg}"),
+            ("{row: 1, col: 1, lat_deg: 3}", "either {row, col} or {lat_deg, lon_deg}"),
+        ] {
+            let e = MissionFile::from_yaml(&format!(
+                "terrain: t.yaml\nstart: {{row: 0, col: 1}}\ngoal: {bad}\n"
+            ))
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
     }
 
     #[test]

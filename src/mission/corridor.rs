@@ -107,7 +107,8 @@ pub fn corridor(a: GridPoint, b: GridPoint, rows: usize, cols: usize) -> Corrido
     while row <= row_hi {
         // Where on the segment the point is within `r` of this row's strip, and which columns the
         // capsule can touch there; every candidate is then tested exactly.
-        if let Some((t0, t1)) = clip_axis(a.row, b.row - a.row, row - r, row + 1.0 + r, (0.0, 1.0)) {
+        if let Some((t0, t1)) = clip_axis(a.row, b.row - a.row, row - r, row + 1.0 + r, (0.0, 1.0))
+        {
             let c0 = a.col + (b.col - a.col) * t0;
             let c1 = a.col + (b.col - a.col) * t1;
             let col_lo = (c0.min(c1) - r).floor();
@@ -274,9 +275,22 @@ mod tests {
 
     #[test]
     fn a_leg_off_the_grid_is_flagged() {
-        let c = corridor(GridPoint { row: 0.2, col: 0.5 }, GridPoint::centre(Cell::new(0, 2)), 3, 3);
+        let c = corridor(
+            GridPoint { row: 0.2, col: 0.5 },
+            GridPoint::centre(Cell::new(0, 2)),
+            3,
+            3,
+        );
         assert!(c.leaves_grid);
-        let c = corridor(GridPoint { row: f64::NAN, col: 0.5 }, GridPoint::centre(Cell::new(0, 2)), 3, 3);
+        let c = corridor(
+            GridPoint {
+                row: f64::NAN,
+                col: 0.5,
+            },
+            GridPoint::centre(Cell::new(0, 2)),
+            3,
+            3,
+        );
         assert!(c.leaves_grid && c.cells.is_empty());
     }
 

@@ -11,7 +11,9 @@ pub enum MissionError {
     #[error("the terrain has no georeference: mission items need latitude and longitude (give the terrain an origin, a UTM or a degree georeference)")]
     NoGeoreference,
     /// Fewer than two distinct cells.
-    #[error("the path has {distinct} distinct cell(s): a mission needs a start and a goal that differ")]
+    #[error(
+        "the path has {distinct} distinct cell(s): a mission needs a start and a goal that differ"
+    )]
     PathTooShort {
         /// Distinct consecutive cells in the path.
         distinct: usize,

@@ -1,10 +1,33 @@
-//! Missions: the mission file schema and the mission items built from a planned path.
+//! Missions: the mission file schema, mission items, and everything between a planned path and a
+//! file a ground station or an autopilot reads.
+//!
+//! * [`config`](MissionFile): the mission file (`missions/*.yaml`);
+//! * [`item`](MissionItem): MAVLink mission items;
+//! * [`waypoints`]: planned cells → turning points → line-of-sight smoothing;
+//! * [`corridor`]: the cells a leg flies over, with the paper's half-cell margin;
+//! * [`profile`]: waypoint altitudes that keep every point of every leg clear of the terrain;
+//! * [`build()`]: all of it together, a planned path → [`BuiltMission`];
+//! * [`check`]: the clearance of any mission (ours or another tool's) over a terrain;
+//! * [`export`]: QGC WPL 110, QGroundControl `.plan`, GeoJSON and CSV writers (to `impl Write`);
+//! * [`import`]: WPL and `.plan` parsers (from `&str`).
+//!
+//! Pure and synchronous: no files, no sockets.
 
+mod build;
+pub mod check;
 mod config;
+pub mod corridor;
+mod error;
+pub mod export;
+pub mod import;
 mod item;
+pub mod profile;
+pub mod waypoints;
 
+pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
-    AltitudeConfig, AltitudeMode, CellRef, Finish, MissionConfigError, MissionFile, NoFlyZone, Place,
-    Smoothing,
+    AltitudeConfig, AltitudeMode, CellRef, Finish, MissionConfigError, MissionFile, NoFlyZone,
+    Place, Smoothing,
 };
+pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

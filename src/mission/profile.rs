@@ -107,12 +107,17 @@ pub fn safe_altitudes(
     let legs: Vec<Vec<Need>> = points
         .windows(2)
         .enumerate()
-        .map(|(i, w)| leg_needs(grid, w[0], w[1], clearance_m).ok_or(ProfileError::LeavesGrid { leg: i }))
+        .map(|(i, w)| {
+            leg_needs(grid, w[0], w[1], clearance_m).ok_or(ProfileError::LeavesGrid { leg: i })
+        })
         .collect::<Result<_, _>>()?;
     // The ceiling is impossible for a leg whose terrain alone needs more.
     if let Some(c) = ceiling_m {
         for (i, needs) in legs.iter().enumerate() {
-            if let Some(worst) = needs.iter().max_by(|x, y| x.min_alt_m.total_cmp(&y.min_alt_m)) {
+            if let Some(worst) = needs
+                .iter()
+                .max_by(|x, y| x.min_alt_m.total_cmp(&y.min_alt_m))
+            {
                 if worst.min_alt_m > c {
                     return Err(ProfileError::AboveCeiling {
                         leg: i,
@@ -138,7 +143,10 @@ pub fn safe_altitudes(
     if n == 1 {
         let needs = leg_needs(grid, points[0], points[0], clearance_m)
             .ok_or(ProfileError::LeavesGrid { leg: 0 })?;
-        alt[0] = needs.iter().map(|n| n.min_alt_m).fold(f64::NEG_INFINITY, f64::max);
+        alt[0] = needs
+            .iter()
+            .map(|n| n.min_alt_m)
+            .fold(f64::NEG_INFINITY, f64::max);
     }
     // 2. Raise the ends of legs that a ridge in their middle still cuts.
     for (i, needs) in legs.iter().enumerate() {
@@ -191,8 +199,14 @@ mod tests {
     #[test]
     fn flat_ground_gives_clearance_everywhere() {
         let g = grid(1, 5, vec![100.0; 5]);
-        let pts = [GridPoint::centre(Cell::new(0, 0)), GridPoint::centre(Cell::new(0, 4))];
-        assert_eq!(safe_altitudes(&g, &pts, 30.0, None).unwrap(), vec![130.0, 130.0]);
+        let pts = [
+            GridPoint::centre(Cell::new(0, 0)),
+            GridPoint::centre(Cell::new(0, 4)),
+        ];
+        assert_eq!(
+            safe_altitudes(&g, &pts, 30.0, None).unwrap(),
+            vec![130.0, 130.0]
+        );
     }
 
     #[test]
@@ -201,7 +215,10 @@ mod tests {
         let mut h = vec![0.0; 9];
         h[4] = 200.0;
         let g = grid(1, 9, h);
-        let pts = [GridPoint::centre(Cell::new(0, 0)), GridPoint::centre(Cell::new(0, 8))];
+        let pts = [
+            GridPoint::centre(Cell::new(0, 0)),
+            GridPoint::centre(Cell::new(0, 8)),
+        ];
         let alt = safe_altitudes(&g, &pts, 30.0, None).unwrap();
         // Checking only the ends would give 30/30 m and hit the ridge.
         assert!(alt[0] >= 230.0 - 1e-9 && alt[1] >= 230.0 - 1e-9, "{alt:?}");
@@ -211,9 +228,14 @@ mod tests {
     #[test]
     fn a_climbing_leg_keeps_its_gradient() {
         // Ground rising from 0 to 800 m with a bump near the low end.
-        let h: Vec<f64> = (0..9).map(|k| if k == 2 { 500.0 } else { k as f64 * 100.0 }).collect();
+        let h: Vec<f64> = (0..9)
+            .map(|k| if k == 2 { 500.0 } else { k as f64 * 100.0 })
+            .collect();
         let g = grid(1, 9, h);
-        let pts = [GridPoint::centre(Cell::new(0, 0)), GridPoint::centre(Cell::new(0, 8))];
+        let pts = [
+            GridPoint::centre(Cell::new(0, 0)),
+            GridPoint::centre(Cell::new(0, 8)),
+        ];
         let alt = safe_altitudes(&g, &pts, 30.0, None).unwrap();
         assert!(lowest_clearance(&g, &pts, &alt) >= 30.0 - 1e-9);
         let (a0, b0) = (30.0, 830.0); // the floors at the two ends
@@ -228,7 +250,10 @@ mod tests {
         h[10] = 2370.0;
         h[2] = 1400.0;
         let g = grid(1, 11, h);
-        let pts = [GridPoint::centre(Cell::new(0, 0)), GridPoint::centre(Cell::new(0, 10))];
+        let pts = [
+            GridPoint::centre(Cell::new(0, 0)),
+            GridPoint::centre(Cell::new(0, 10)),
+        ];
         let alt = safe_altitudes(&g, &pts, 30.0, Some(2500.0)).unwrap();
         assert!(alt.iter().all(|&a| a <= 2500.0), "{alt:?}");
         assert!(lowest_clearance(&g, &pts, &alt) >= 30.0 - 1e-6, "{alt:?}");

@@ -72,7 +72,12 @@ pub struct LegTerrain {
 
 /// The terrain and obstacles under the straight leg between the centres of `a` and `b`.
 pub fn leg_terrain(grid: &Grid, a: Cell, b: Cell) -> LegTerrain {
-    let cor = corridor(GridPoint::centre(a), GridPoint::centre(b), grid.rows(), grid.cols());
+    let cor = corridor(
+        GridPoint::centre(a),
+        GridPoint::centre(b),
+        grid.rows(),
+        grid.cols(),
+    );
     let mut highest_m = f64::NEG_INFINITY;
     let mut obstacle = None;
     for cc in &cor.cells {
@@ -136,21 +141,43 @@ mod tests {
 
     #[test]
     fn collinear_runs_merge() {
-        let path = [c(0, 0), c(0, 1), c(0, 2), c(1, 3), c(2, 4), c(3, 4), c(4, 4)];
-        assert_eq!(turning_points(&path), vec![c(0, 0), c(0, 2), c(2, 4), c(4, 4)]);
+        let path = [
+            c(0, 0),
+            c(0, 1),
+            c(0, 2),
+            c(1, 3),
+            c(2, 4),
+            c(3, 4),
+            c(4, 4),
+        ];
+        assert_eq!(
+            turning_points(&path),
+            vec![c(0, 0), c(0, 2), c(2, 4), c(4, 4)]
+        );
     }
 
     #[test]
     fn short_paths_and_duplicates() {
         assert_eq!(turning_points(&[c(1, 1)]), vec![c(1, 1)]);
-        assert_eq!(turning_points(&[c(1, 1), c(1, 1), c(1, 2)]), vec![c(1, 1), c(1, 2)]);
+        assert_eq!(
+            turning_points(&[c(1, 1), c(1, 1), c(1, 2)]),
+            vec![c(1, 1), c(1, 2)]
+        );
         assert!(turning_points(&[]).is_empty());
     }
 
     #[test]
     fn stair_steps_become_one_leg_on_open_ground() {
         let g = Grid::flat(10, 10);
-        let path = [c(0, 0), c(0, 1), c(1, 2), c(1, 3), c(2, 4), c(2, 5), c(3, 6)];
+        let path = [
+            c(0, 0),
+            c(0, 1),
+            c(1, 2),
+            c(1, 3),
+            c(2, 4),
+            c(2, 5),
+            c(3, 6),
+        ];
         assert_eq!(smooth_line_of_sight(&g, &path), vec![c(0, 0), c(3, 6)]);
     }
 

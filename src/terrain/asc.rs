@@ -82,10 +82,12 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                 .ok_or_else(|| err(i + 1, format!("`{key}` value `{val}` is not a number")))
         };
         let count = || {
-            val.parse::<usize>()
-                .ok()
-                .filter(|v| *v > 0)
-                .ok_or_else(|| err(i + 1, format!("`{key}` value `{val}` is not a positive integer")))
+            val.parse::<usize>().ok().filter(|v| *v > 0).ok_or_else(|| {
+                err(
+                    i + 1,
+                    format!("`{key}` value `{val}` is not a positive integer"),
+                )
+            })
         };
         let dup = |set: bool| {
             if set {
@@ -132,7 +134,9 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
             _ => return Err(err(i + 1, format!("unknown header key `{key}`"))),
         }
     }
-    let first_data_line = lines.peek().map_or(text.lines().count() + 1, |(i, _)| i + 1);
+    let first_data_line = lines
+        .peek()
+        .map_or(text.lines().count() + 1, |(i, _)| i + 1);
     let missing = |k: &str| err(first_data_line, format!("the header has no `{k}`"));
     let ncols = h.ncols.ok_or_else(|| missing("ncols"))?;
     let nrows = h.nrows.ok_or_else(|| missing("nrows"))?;
@@ -224,7 +228,8 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
 mod tests {
     use super::*;
 
-    const SMALL: &str = "ncols 3\nnrows 2\nxllcorner 1000\nyllcorner 2000\ncellsize 10\nNODATA_value -9999\n\
+    const SMALL: &str =
+        "ncols 3\nnrows 2\nxllcorner 1000\nyllcorner 2000\ncellsize 10\nNODATA_value -9999\n\
                          1 2 3\n4 -9999 6\n";
 
     #[test]

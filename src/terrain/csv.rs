@@ -104,7 +104,10 @@ mod tests {
     #[test]
     fn bad_values_name_line_column_and_text() {
         let e = parse_heights("h.csv", "1,2\n3,abc\n").unwrap_err();
-        assert_eq!(e.to_string(), "h.csv line 2, column 2: `abc` is not a number");
+        assert_eq!(
+            e.to_string(),
+            "h.csv line 2, column 2: `abc` is not a number"
+        );
         let e = parse_heights("h.csv", "1,NaN\n").unwrap_err();
         assert_eq!(e.to_string(), "h.csv line 1, column 2: `NaN` is not finite");
         let e = parse_heights("h.csv", "1,\n").unwrap_err();
@@ -115,7 +118,10 @@ mod tests {
 
     #[test]
     fn empty_is_an_error() {
-        assert!(matches!(parse_heights("h.csv", "\n# x\n"), Err(TerrainError::Empty)));
+        assert!(matches!(
+            parse_heights("h.csv", "\n# x\n"),
+            Err(TerrainError::Empty)
+        ));
     }
 
     #[test]

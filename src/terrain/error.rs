@@ -1,5 +1,9 @@
 //! Errors of the terrain layer. Every variant names what is wrong and where: the file, the line and
 //! column of a text format, the cell of a grid, the byte size of a binary file.
+//!
+//! Variants that wrap another error (`Yaml`, `Fetch`) expose it as their `source()` and leave it out of
+//! their own message, so that printing the error chain joined by ": " says everything once. Use
+//! [`TerrainError::full_message`] for the whole chain as one string.
 
 use crate::terrain::Cell;
 
@@ -77,8 +81,9 @@ pub enum TerrainError {
         /// Its columns.
         second_cols: usize,
     },
-    /// A terrain YAML that does not parse or names unknown keys (serde's message has line and column).
-    #[error("{file}: {source}")]
+    /// A terrain YAML that does not parse or names unknown keys (the source's message has line and
+    /// column).
+    #[error("{file}: not a valid terrain YAML")]
     Yaml {
         /// The YAML file.
         file: String,
@@ -95,7 +100,7 @@ pub enum TerrainError {
         message: String,
     },
     /// A file named by a terrain YAML that could not be read.
-    #[error("cannot read `{path}` (named by {by}): {source}")]
+    #[error("cannot read `{path}` (named by {by})")]
     Fetch {
         /// The path as the YAML wrote it.
         path: String,
@@ -195,4 +200,18 @@ pub enum TerrainError {
         /// What is wrong.
         message: String,
     },
+}
+
+impl TerrainError {
+    /// This error and its sources, joined by ": " (what the CLI prints).
+    pub fn full_message(&self) -> String {
+        let mut out = self.to_string();
+        let mut src = std::error::Error::source(self);
+        while let Some(e) = src {
+            out.push_str(": ");
+            out.push_str(&e.to_string());
+            src = e.source();
+        }
+        out
+    }
 }

@@ -178,7 +178,16 @@ impl Grid {
     }
     /// The WGS84 position of a cell's centre, if the grid is georeferenced.
     pub fn cell_centre(&self, cell: Cell) -> Option<crate::geo::LatLon> {
-        Some(self.georef.as_ref()?.to_latlon(cell.row as f64 + 0.5, cell.col as f64 + 0.5))
+        Some(
+            self.georef
+                .as_ref()?
+                .to_latlon(cell.row as f64 + 0.5, cell.col as f64 + 0.5),
+        )
+    }
+    /// Approximate ground size of a cell as (east-west, north-south) metres, evaluated at the grid's
+    /// middle row (see [`Georef::cell_size_m`]); `None` without a georeference.
+    pub fn cell_size_m(&self) -> Option<(f64, f64)> {
+        Some(self.georef.as_ref()?.cell_size_at_m(self.rows as f64 / 2.0))
     }
     /// Marks every cell whose elevation plus `clearance_m` is above `ceiling_m` as an obstacle:
     /// the aircraft could not overfly it under the ceiling. Returns how many cells became obstacles.

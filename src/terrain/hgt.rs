@@ -117,6 +117,10 @@ mod tests {
     #[test]
     fn truncated_tile_names_its_size() {
         let e = parse("N46E008.hgt", &[0u8; 1000], (46, 8)).unwrap_err();
-        assert!(e.to_string().starts_with("N46E008.hgt: 1000 bytes, expected"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("N46E008.hgt: 1000 bytes, expected"),
+            "{e}"
+        );
     }
 }

@@ -74,10 +74,7 @@ fn validate(polygon: &[LatLon]) -> Result<(), TerrainError> {
         }
     }
     Err(TerrainError::NoFly {
-        message: format!(
-            "needs at least 3 distinct vertices, has {}",
-            distinct.len()
-        ),
+        message: format!("needs at least 3 distinct vertices, has {}", distinct.len()),
     })
 }
 
@@ -217,7 +214,8 @@ mod tests {
     fn tiny_triangle_inside_one_cell_blocks_it() {
         let mut g = grid_10x10();
         // Inside cell (row 2, col 3): lat 0.8..0.7, lon 0.3..0.4.
-        let n = rasterise_no_fly(&mut g, &[ll(0.75, 0.33), ll(0.76, 0.35), ll(0.74, 0.36)]).unwrap();
+        let n =
+            rasterise_no_fly(&mut g, &[ll(0.75, 0.33), ll(0.76, 0.35), ll(0.74, 0.36)]).unwrap();
         assert_eq!(n, 1);
         assert_eq!(blocked(&g), vec![(2, 3)]);
     }
@@ -226,7 +224,12 @@ mod tests {
     fn square_covering_cell_parts_blocks_every_touched_cell() {
         let mut g = grid_10x10();
         // From lat 0.85 to 0.55 (rows 1..=4), lon 0.15 to 0.45 (cols 1..=4).
-        let sq = [ll(0.85, 0.15), ll(0.85, 0.45), ll(0.55, 0.45), ll(0.55, 0.15)];
+        let sq = [
+            ll(0.85, 0.15),
+            ll(0.85, 0.45),
+            ll(0.55, 0.45),
+            ll(0.55, 0.15),
+        ];
         let n = rasterise_no_fly(&mut g, &sq).unwrap();
         assert_eq!(n, 16);
         let mut want = Vec::new();
@@ -243,8 +246,11 @@ mod tests {
     #[test]
     fn polygon_bigger_than_the_grid_blocks_all() {
         let mut g = grid_10x10();
-        let n = rasterise_no_fly(&mut g, &[ll(5.0, -5.0), ll(5.0, 5.0), ll(-5.0, 5.0), ll(-5.0, -5.0)])
-            .unwrap();
+        let n = rasterise_no_fly(
+            &mut g,
+            &[ll(5.0, -5.0), ll(5.0, 5.0), ll(-5.0, 5.0), ll(-5.0, -5.0)],
+        )
+        .unwrap();
         assert_eq!(n, 100);
     }
 

@@ -34,6 +34,8 @@ pub struct MissionStore {
     items: Vec<MissionItem>,
     /// When set, every upload's seq 0 is replaced by this home, as ArduPilot does with its own.
     fixed_home: Option<HomePosition>,
+    /// Incremented by every change, so observers copy the mission only when it changed.
+    generation: u64,
 }
 
 impl MissionStore {
@@ -48,6 +50,7 @@ impl MissionStore {
         MissionStore {
             items: vec![home_item(home)],
             fixed_home,
+            generation: 0,
         }
     }
 
@@ -82,10 +85,17 @@ impl MissionStore {
             items[0] = home_item(home);
         }
         self.items = items;
+        self.generation += 1;
     }
 
     /// Removes everything but home.
     pub fn clear(&mut self) {
         self.items.truncate(1);
+        self.generation += 1;
+    }
+
+    /// A counter that changes whenever the mission does.
+    pub fn generation(&self) -> u64 {
+        self.generation
     }
 }

@@ -1,0 +1,330 @@
+//! The simulated vehicle as a sans-IO state machine: a set of components (heartbeat, mission
+//! protocol) sharing the stored mission, fed with received messages and ticks, producing
+//! messages to send.
+//!
+//! A later "fly the mission" feature is one more [`Component`]: it would read the
+//! [`MissionStore`], handle MISSION_START / COMMAND_LONG, and emit GLOBAL_POSITION_INT,
+//! MISSION_CURRENT and MISSION_ITEM_REACHED from its `tick`, without touching the others.
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use mavlink::dialects::ardupilotmega::{
+    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+};
+use mavlink::MavHeader;
+
+use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
+use super::store::{HomePosition, MissionStore};
+
+/// What a component sees while it handles an input.
+#[derive(Debug)]
+pub struct Ctx<'a> {
+    /// The current time.
+    pub now: Instant,
+    /// The vehicle's system id.
+    pub system: u8,
+    /// The vehicle's component id (the autopilot).
+    pub component: u8,
+    /// The stored mission.
+    pub store: &'a mut MissionStore,
+    /// Messages to send.
+    pub out: &'a mut VecDeque<MavMessage>,
+}
+
+impl Ctx<'_> {
+    /// Queues a message for sending.
+    pub fn send(&mut self, msg: MavMessage) {
+        self.out.push_back(msg);
+    }
+}
+
+/// A part of the simulated vehicle.
+pub trait Component {
+    /// Handles a received message (from the sender `from`).
+    fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage);
+    /// Looks at the time (called at or after [`Component::deadline`], and at other times).
+    fn tick(&mut self, ctx: &mut Ctx<'_>);
+    /// When the component next needs a tick.
+    fn deadline(&self) -> Option<Instant>;
+}
+
+/// Sends the vehicle's HEARTBEAT: an ArduCopter quadrotor, standby, disarmed.
+///
+/// Besides the periodic one, a heartbeat goes out at once when a ground station we have not
+/// heard before sends its own: over `udpin` the vehicle cannot reach a ground station before
+/// hearing from it, and this spares the ground station a wait of up to one period.
+#[derive(Debug)]
+pub struct Heartbeat {
+    period: Duration,
+    next: Instant,
+    known: Vec<(u32, u8)>,
+}
+
+impl Heartbeat {
+    /// A heartbeat every `period`, the first one at `now`.
+    pub fn new(period: Duration, now: Instant) -> Heartbeat {
+        Heartbeat {
+            period,
+            next: now,
+            known: Vec::new(),
+        }
+    }
+}
+
+impl Component for Heartbeat {
+    fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage) {
+        let peer = (from.system_id, from.component_id);
+        if matches!(msg, MavMessage::HEARTBEAT(_)) && !self.known.contains(&peer) {
+            // Bounded: a flood of made-up ids must not grow this without end.
+            if self.known.len() >= 64 {
+                self.known.remove(0);
+            }
+            self.known.push(peer);
+            self.next = ctx.now;
+            self.tick(ctx);
+        }
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx<'_>) {
+        if ctx.now < self.next {
+            return;
+        }
+        self.next = ctx.now + self.period;
+        ctx.send(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+            // ArduCopter's STABILIZE mode.
+            custom_mode: 0,
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+                | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED,
+            system_status: MavState::MAV_STATE_STANDBY,
+            mavlink_version: 3,
+        }));
+    }
+
+    fn deadline(&self) -> Option<Instant> {
+        Some(self.next)
+    }
+}
+
+/// Settings of the simulated vehicle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VehicleConfig {
+    /// System id (1, as SITL).
+    pub system: u8,
+    /// Component id (1, MAV_COMP_ID_AUTOPILOT1).
+    pub component: u8,
+    /// Heartbeat period.
+    pub heartbeat_period: Duration,
+    /// The mission protocol's settings.
+    pub mission: MissionServerConfig,
+    /// A home that replaces every upload's seq 0, as ArduPilot does; `None` keeps seq 0 as
+    /// uploaded.
+    pub home: Option<HomePosition>,
+    /// Fault injection: after accepting this many upload items in total, the vehicle stops
+    /// answering anything (as if it lost power).
+    pub freeze_after_items: Option<u64>,
+}
+
+impl Default for VehicleConfig {
+    fn default() -> Self {
+        VehicleConfig {
+            system: 1,
+            component: 1,
+            heartbeat_period: Duration::from_secs(1),
+            mission: MissionServerConfig::default(),
+            home: None,
+            freeze_after_items: None,
+        }
+    }
+}
+
+/// The simulated vehicle.
+#[derive(Debug)]
+pub struct SimVehicle {
+    cfg: VehicleConfig,
+    store: MissionStore,
+    heartbeat: Heartbeat,
+    mission: MissionServer,
+    out: VecDeque<MavMessage>,
+    frozen: bool,
+}
+
+impl SimVehicle {
+    /// A vehicle holding only home; its first heartbeat is due at `now`.
+    pub fn new(cfg: VehicleConfig, now: Instant) -> SimVehicle {
+        SimVehicle {
+            store: MissionStore::new(cfg.home),
+            heartbeat: Heartbeat::new(cfg.heartbeat_period, now),
+            mission: MissionServer::new(cfg.mission),
+            out: VecDeque::new(),
+            frozen: false,
+            cfg,
+        }
+    }
+
+    fn each(&mut self, now: Instant, mut f: impl FnMut(&mut dyn Component, &mut Ctx<'_>)) {
+        if self.frozen {
+            return;
+        }
+        let mut ctx = Ctx {
+            now,
+            system: self.cfg.system,
+            component: self.cfg.component,
+            store: &mut self.store,
+            out: &mut self.out,
+        };
+        f(&mut self.heartbeat, &mut ctx);
+        f(&mut self.mission, &mut ctx);
+        if let Some(limit) = self.cfg.freeze_after_items {
+            if self.mission.stats().items_received >= limit {
+                tracing::info!(items = limit, "simulated vehicle freezes (fault injection)");
+                self.frozen = true;
+                self.out.clear();
+            }
+        }
+    }
+
+    /// Handles a received message.
+    pub fn handle(&mut self, from: &MavHeader, msg: &MavMessage, now: Instant) {
+        // Our own messages echoed back (a broadcast link) are not for us.
+        if from.system_id == u32::from(self.cfg.system) && from.component_id == self.cfg.component {
+            return;
+        }
+        self.each(now, |c, ctx| c.handle(ctx, from, msg));
+    }
+
+    /// Looks at the time.
+    pub fn tick(&mut self, now: Instant) {
+        self.each(now, |c, ctx| c.tick(ctx));
+    }
+
+    /// The next message to send.
+    pub fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.out.pop_front()
+    }
+
+    /// When the vehicle next needs a tick (`None` once frozen).
+    pub fn deadline(&self) -> Option<Instant> {
+        if self.frozen {
+            return None;
+        }
+        [self.heartbeat.deadline(), self.mission.deadline()]
+            .into_iter()
+            .flatten()
+            .min()
+    }
+
+    /// The stored mission (seq 0 = home).
+    pub fn store(&self) -> &MissionStore {
+        &self.store
+    }
+
+    /// The mission protocol's counters.
+    pub fn mission_stats(&self) -> MissionStats {
+        self.mission.stats()
+    }
+
+    /// Whether the fault injection froze the vehicle.
+    pub fn is_frozen(&self) -> bool {
+        self.frozen
+    }
+
+    /// The vehicle's system id.
+    pub fn system(&self) -> u8 {
+        self.cfg.system
+    }
+
+    /// The vehicle's component id.
+    pub fn component(&self) -> u8 {
+        self.cfg.component
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use super::*;
+    use crate::link::machine::{Input, Machine, TransferConfig};
+    use crate::link::testutil::{gcs_header, mission, peers};
+    use crate::link::upload::Upload;
+
+    /// Runs an upload machine against the vehicle with no sockets, a virtual clock and a
+    /// deterministic loss pattern, to check the two state machines fit together.
+    fn run_upload(n: usize, drop_every: usize) -> (SimVehicle, bool) {
+        let t0 = Instant::now();
+        let mut now = t0;
+        let mut v = SimVehicle::new(VehicleConfig::default(), t0);
+        let cfg = TransferConfig {
+            timeout: Duration::from_millis(300),
+            ..TransferConfig::default()
+        };
+        let mut u = Upload::new(mission(n), peers(), cfg, t0).unwrap();
+        let gcs = gcs_header();
+        let veh = MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        let mut k = 0usize;
+        let mut lossy = |_: &MavMessage| {
+            k += 1;
+            drop_every > 0 && k.is_multiple_of(drop_every)
+        };
+        for _ in 0..100_000 {
+            while let Some(m) = u.poll_transmit() {
+                if !lossy(&m) {
+                    v.handle(&gcs, &m, now);
+                }
+            }
+            while let Some(m) = v.poll_transmit() {
+                if matches!(m, MavMessage::HEARTBEAT(_)) || !lossy(&m) {
+                    u.handle(Input::Message(&veh, &m), now);
+                }
+            }
+            if let Some(outcome) = u.poll_outcome() {
+                return (v, outcome.is_ok());
+            }
+            let next = [u.deadline(), v.deadline()].into_iter().flatten().min();
+            now = next.unwrap_or(now + Duration::from_millis(10)).max(now);
+            u.handle(Input::Tick, now);
+            v.tick(now);
+        }
+        panic!("the transfer never ended");
+    }
+
+    #[test]
+    fn upload_machine_and_vehicle_agree() {
+        let (v, ok) = run_upload(20, 0);
+        assert!(ok);
+        let rules = crate::link::verify::CompareRules::exact();
+        assert!(crate::link::verify::compare(&mission(20), v.store().items(), &rules).is_ok());
+    }
+
+    #[test]
+    fn they_recover_from_regular_losses() {
+        for every in [3, 4, 7] {
+            let (v, ok) = run_upload(30, every);
+            assert!(ok, "drop every {every}");
+            assert_eq!(v.store().len(), 30, "drop every {every}");
+        }
+    }
+
+    #[test]
+    fn a_frozen_vehicle_says_nothing() {
+        let t0 = Instant::now();
+        let mut v = SimVehicle::new(
+            VehicleConfig {
+                freeze_after_items: Some(0),
+                ..VehicleConfig::default()
+            },
+            t0,
+        );
+        v.tick(t0);
+        assert!(v.poll_transmit().is_none());
+        assert!(v.is_frozen());
+        assert_eq!(v.deadline(), None);
+    }
+}

@@ -1,0 +1,622 @@
+//! Turning a planned path into mission items at a safe altitude: [`build`].
+//!
+//! 1. The planned cells are reduced to their turning points, then optionally smoothed by line of sight
+//!    ([`crate::mission::waypoints`]).
+//! 2. Each waypoint is the centre of its cell, rounded to MAVLink's 1e-7° (what MISSION_ITEM_INT and the
+//!    autopilot store), so every export and the vehicle hold the very same positions.
+//! 3. Altitudes come from [`crate::mission::profile::safe_altitudes`] on those rounded positions, then
+//!    are converted to the mission's altitude frame and rounded *up* to the centimetre
+//!    ([`alt_up_f32`]): files show two decimals at most and never fly below the profile.
+//! 4. The items are checked again by [`crate::mission::check::check_items`], the code that checks other
+//!    tools' files, whose report gives the per-item terrain and clearance figures.
+//!
+//! Items: seq 0 home (the start, MAV_FRAME_GLOBAL at the start cell's elevation), NAV_TAKEOFF to the
+//! first leg's altitude, DO_CHANGE_SPEED when `cruise_speed_m_s` is set, a NAV_WAYPOINT per waypoint
+//! after the start (hold time and acceptance radius from the mission file), then NAV_LAND at the goal
+//! or NAV_RETURN_TO_LAUNCH. Yaw parameters are 0 (ArduPilot ignores them on multicopter waypoints;
+//! this is ArduPilot's home-at-seq-0 layout).
+
+use serde::Serialize;
+
+use crate::geo::LatLon;
+use crate::mission::check::{check_items, ItemCheck, LegCheck, RtlCheck, CLEARANCE_TOLERANCE_M};
+use crate::mission::corridor::{corridor, GridPoint};
+use crate::mission::profile::{safe_altitudes, ProfileError};
+use crate::mission::waypoints::{dedup, smooth_line_of_sight, turning_points};
+use crate::mission::{
+    AltitudeMode, Command, Finish, Frame, MissionError, MissionFile, MissionItem, Smoothing,
+};
+use crate::terrain::{Cell, Grid};
+
+/// How many points the path had at each stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct WaypointCounts {
+    /// Cells the planner returned.
+    pub cells: usize,
+    /// Turning points (collinear runs merged), start and goal included.
+    pub turning_points: usize,
+    /// Waypoints after smoothing (equal to `turning_points` without smoothing), start and goal included.
+    pub smoothed: usize,
+}
+
+/// One waypoint of the built mission.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Waypoint {
+    /// The item that flies to it (the take-off for the start).
+    pub seq: u16,
+    /// Its cell.
+    pub cell: Cell,
+    /// Its position (cell centre, rounded to 1e-7°).
+    pub position: LatLon,
+    /// Terrain elevation of its cell, metres AMSL.
+    pub terrain_m: f64,
+    /// Its altitude, metres AMSL, as written (after rounding up).
+    pub alt_amsl_m: f64,
+}
+
+/// A mission built from a planned path: the items and what they fly over.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BuiltMission {
+    /// The items, seq 0 = home.
+    pub items: Vec<MissionItem>,
+    /// Per item (same order): position, terrain, AMSL altitude, clearance of the leg ending there.
+    pub info: Vec<ItemCheck>,
+    /// Every leg with its lowest clearance.
+    pub legs: Vec<LegCheck>,
+    /// The waypoints, start first, goal last.
+    pub waypoints: Vec<Waypoint>,
+    /// Path sizes at each stage.
+    pub counts: WaypointCounts,
+    /// The altitude reference of the items.
+    pub altitude_mode: AltitudeMode,
+    /// The clearance the mission asked for, metres.
+    pub clearance_m: f64,
+    /// Home (the start): position and terrain elevation, metres AMSL.
+    pub home: (LatLon, f64),
+    /// What a straight return to launch needs, for `finish: rtl`.
+    pub rtl: Option<RtlCheck>,
+    /// The cruise speed, when the mission sets one.
+    pub cruise_speed_m_s: Option<f64>,
+    /// Things the operator must know before flying.
+    pub warnings: Vec<String>,
+}
+
+impl BuiltMission {
+    /// The leg with the lowest clearance.
+    pub fn lowest_leg(&self) -> Option<&LegCheck> {
+        self.legs
+            .iter()
+            .min_by(|a, b| a.min_clearance_m.total_cmp(&b.min_clearance_m))
+    }
+
+    /// The 3-D path the vehicle flies, as (position, metres AMSL): up from home's ground, through
+    /// every waypoint, and down to the goal's ground when it lands there.
+    pub fn flown_path(&self) -> Vec<(LatLon, f64)> {
+        let mut out = vec![self.home];
+        out.extend(self.waypoints.iter().map(|w| (w.position, w.alt_amsl_m)));
+        let lands = self
+            .items
+            .last()
+            .is_some_and(|i| i.command == Command::NAV_LAND);
+        if let (true, Some(goal)) = (lands, self.waypoints.last()) {
+            out.push((goal.position, goal.terrain_m));
+        }
+        out
+    }
+}
+
+/// Rounds degrees to MAVLink's integer 1e-7° (dividing, so that the value is the `f64` nearest to the
+/// decimal that an 8-decimal export writes).
+pub fn round_e7(deg: f64) -> f64 {
+    (deg * 1e7).round() / 1e7
+}
+
+/// The altitude to write for a profile altitude `alt_m`: the `f32` nearest to the first whole
+/// centimetre at or above `alt_m` whose `f32` is not below `alt_m` (at most one centimetre more), so
+/// that files show at most two decimals, read back as the same `f32`, and never fly lower than the
+/// profile.
+pub fn alt_up_f32(alt_m: f64) -> f32 {
+    let mut cm = (alt_m * 100.0).ceil();
+    for _ in 0..64 {
+        let f = (cm / 100.0) as f32;
+        let back = format!("{f}").parse::<f64>().map(|v| v as f32) == Ok(f);
+        if f64::from(f) >= alt_m && back {
+            return if f == 0.0 { 0.0 } else { f };
+        }
+        cm += 1.0;
+    }
+    // Beyond f32's centimetre range (over 100 km): still never round down.
+    let mut f = alt_m as f32;
+    while f64::from(f) < alt_m {
+        f = f.next_up();
+    }
+    f
+}
+
+fn leg_seqs(seqs: &[u16], leg: usize) -> (u16, u16) {
+    (seqs[leg], seqs[leg + 1])
+}
+
+/// Builds the mission for the planned `cells` (start first, goal last) over `grid` with the options
+/// of `mission` (clearance, ceiling, altitude mode, smoothing, finish, speed, hold time, acceptance
+/// radius). See the module documentation.
+pub fn build(
+    grid: &Grid,
+    cells: &[Cell],
+    mission: &MissionFile,
+) -> Result<BuiltMission, MissionError> {
+    for (index, &cell) in cells.iter().enumerate() {
+        if !grid.contains(cell) {
+            return Err(MissionError::CellOffGrid {
+                index,
+                cell,
+                rows: grid.rows(),
+                cols: grid.cols(),
+            });
+        }
+    }
+    let distinct = dedup(cells);
+    if distinct.len() < 2 {
+        return Err(MissionError::PathTooShort {
+            distinct: distinct.len(),
+        });
+    }
+    let georef = grid.georef().ok_or(MissionError::NoGeoreference)?;
+
+    let turns = turning_points(&distinct);
+    let wps = match mission.smoothing {
+        Smoothing::None => turns.clone(),
+        Smoothing::LineOfSight => turning_points(&smooth_line_of_sight(grid, &distinct)),
+    };
+    let counts = WaypointCounts {
+        cells: cells.len(),
+        turning_points: turns.len(),
+        smoothed: wps.len(),
+    };
+
+    // Item layout: 0 home, 1 take-off (the start waypoint), [2 speed], then waypoints 1.., then finish.
+    let speed_items = usize::from(mission.cruise_speed_m_s.is_some());
+    let count = 2 + speed_items + (wps.len() - 1) + 1;
+    if count > usize::from(u16::MAX) {
+        return Err(MissionError::TooManyItems { count });
+    }
+    let first_wp_seq = 2 + speed_items;
+    // seq of the item that flies to waypoint k.
+    let wp_seq: Vec<u16> = (0..wps.len())
+        .map(|k| {
+            if k == 0 {
+                1
+            } else {
+                (first_wp_seq + k - 1) as u16
+            }
+        })
+        .collect();
+
+    // Positions as written, and where they fall on the grid.
+    let positions: Vec<LatLon> = wps
+        .iter()
+        .map(|&c| {
+            let p = georef.to_latlon(c.row as f64 + 0.5, c.col as f64 + 0.5);
+            LatLon {
+                lat_deg: round_e7(p.lat_deg),
+                lon_deg: round_e7(p.lon_deg),
+            }
+        })
+        .collect();
+    let points: Vec<GridPoint> = positions
+        .iter()
+        .map(|&p| {
+            let (row, col) = georef.to_cell_coords(p);
+            GridPoint { row, col }
+        })
+        .collect();
+
+    // Every leg must keep the half-cell margin from obstacles.
+    for (i, w) in points.windows(2).enumerate() {
+        let cor = corridor(w[0], w[1], grid.rows(), grid.cols());
+        let (from_seq, to_seq) = leg_seqs(&wp_seq, i);
+        if cor.leaves_grid {
+            return Err(MissionError::LegLeavesGrid {
+                leg: i + 1,
+                from_seq,
+                to_seq,
+            });
+        }
+        if let Some(cc) = cor.cells.iter().find(|cc| grid.is_blocked(cc.cell)) {
+            return Err(MissionError::LegCrossesObstacle {
+                leg: i + 1,
+                from_seq,
+                to_seq,
+                from: wps[i],
+                to: wps[i + 1],
+                obstacle: cc.cell,
+            });
+        }
+    }
+
+    let alts = safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m).map_err(
+        |e| match e {
+            ProfileError::LeavesGrid { leg } => {
+                let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
+                MissionError::LegLeavesGrid {
+                    leg: leg + 1,
+                    from_seq,
+                    to_seq,
+                }
+            }
+            ProfileError::AboveCeiling {
+                leg,
+                needed_m,
+                terrain_m,
+            } => {
+                let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
+                MissionError::AboveCeiling {
+                    leg: leg + 1,
+                    from_seq,
+                    to_seq,
+                    needed_m,
+                    terrain_m,
+                    ceiling_m: mission.max_altitude_m.unwrap_or(f64::INFINITY),
+                }
+            }
+        },
+    )?;
+
+    let home_terrain = grid.height_m(wps[0]);
+    let frame = match mission.altitude.mode {
+        AltitudeMode::Amsl => Frame::GLOBAL,
+        AltitudeMode::Relative => Frame::GLOBAL_RELATIVE_ALT,
+        AltitudeMode::Terrain => Frame::GLOBAL_TERRAIN_ALT,
+    };
+    // The item altitude of waypoint k in the mission's frame, never below the profile.
+    let item_alt = |k: usize| -> f32 {
+        match mission.altitude.mode {
+            AltitudeMode::Amsl => alt_up_f32(alts[k]),
+            AltitudeMode::Relative => alt_up_f32(alts[k] - home_terrain),
+            AltitudeMode::Terrain => alt_up_f32(alts[k] - grid.height_m(wps[k])),
+        }
+    };
+    let positional =
+        |seq: u16, command: Command, params: [f32; 4], p: LatLon, alt_m: f32| MissionItem {
+            seq,
+            frame,
+            command,
+            current: false,
+            autocontinue: true,
+            params,
+            lat_deg: p.lat_deg,
+            lon_deg: p.lon_deg,
+            alt_m,
+        };
+
+    let mut items = Vec::with_capacity(count);
+    items.push(MissionItem {
+        seq: 0,
+        frame: Frame::GLOBAL,
+        command: Command::NAV_WAYPOINT,
+        current: true,
+        autocontinue: true,
+        params: [0.0; 4],
+        lat_deg: positions[0].lat_deg,
+        lon_deg: positions[0].lon_deg,
+        alt_m: home_terrain as f32,
+    });
+    items.push(positional(
+        1,
+        Command::NAV_TAKEOFF,
+        [0.0; 4],
+        positions[0],
+        item_alt(0),
+    ));
+    if let Some(v) = mission.cruise_speed_m_s {
+        items.push(MissionItem {
+            seq: 2,
+            frame: Frame::MISSION,
+            command: Command::DO_CHANGE_SPEED,
+            current: false,
+            autocontinue: true,
+            // Ground speed, the speed, throttle unchanged, absolute.
+            params: [1.0, v as f32, -1.0, 0.0],
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            alt_m: 0.0,
+        });
+    }
+    let wp_params = [
+        mission.hold_s as f32,
+        mission.acceptance_radius_m as f32,
+        0.0,
+        0.0,
+    ];
+    for k in 1..wps.len() {
+        items.push(positional(
+            wp_seq[k],
+            Command::NAV_WAYPOINT,
+            wp_params,
+            positions[k],
+            item_alt(k),
+        ));
+    }
+    let last = *positions.last().unwrap_or(&positions[0]);
+    let finish_seq = items.len() as u16;
+    items.push(match mission.finish {
+        Finish::Land => positional(finish_seq, Command::NAV_LAND, [0.0; 4], last, 0.0),
+        Finish::Rtl => MissionItem {
+            seq: finish_seq,
+            frame: Frame::MISSION,
+            command: Command::NAV_RETURN_TO_LAUNCH,
+            current: false,
+            autocontinue: true,
+            params: [0.0; 4],
+            lat_deg: 0.0,
+            lon_deg: 0.0,
+            alt_m: 0.0,
+        },
+    });
+
+    // The independent check, by the code that checks other tools' files.
+    let report = check_items(grid, &items, mission.clearance_m)?;
+    if let Some(leg) = report
+        .legs
+        .iter()
+        .find(|l| l.min_clearance_m < mission.clearance_m - CLEARANCE_TOLERANCE_M)
+    {
+        return Err(MissionError::SelfCheck {
+            leg: leg.leg,
+            from_seq: leg.from_seq,
+            to_seq: leg.to_seq,
+            clearance_m: leg.min_clearance_m,
+        });
+    }
+    if let Some(leg) = report.legs.iter().find(|l| !l.obstacle_cells.is_empty()) {
+        let k = wp_seq.iter().position(|&s| s == leg.from_seq).unwrap_or(0);
+        return Err(MissionError::LegCrossesObstacle {
+            leg: leg.leg,
+            from_seq: leg.from_seq,
+            to_seq: leg.to_seq,
+            from: wps[k],
+            to: wps[(k + 1).min(wps.len() - 1)],
+            obstacle: leg.obstacle_cells[0],
+        });
+    }
+
+    let waypoints = (0..wps.len())
+        .map(|k| Waypoint {
+            seq: wp_seq[k],
+            cell: wps[k],
+            position: positions[k],
+            terrain_m: grid.height_m(wps[k]),
+            alt_amsl_m: report.items[usize::from(wp_seq[k])]
+                .alt_amsl_m
+                .unwrap_or(alts[k]),
+        })
+        .collect();
+
+    let mut warnings = Vec::new();
+    match mission.altitude.mode {
+        AltitudeMode::Amsl => {}
+        AltitudeMode::Relative => warnings.push(format!(
+            "altitudes are relative to home, taken as the start cell's elevation {home_terrain:.1} m AMSL: \
+             arm the vehicle at the start, or the whole profile shifts by the difference"
+        )),
+        AltitudeMode::Terrain => warnings.push(
+            "altitudes are above terrain (MAV_FRAME_GLOBAL_TERRAIN_ALT): ArduPilot then needs terrain data on \
+             board (TERRAIN_ENABLE=1, tiles sent by the ground station or on its SD card) and follows its own \
+             terrain between waypoints, which this tool cannot check; PX4 does not support this frame"
+                .to_string(),
+        ),
+    }
+    if mission.finish == Finish::Rtl {
+        match &report.rtl {
+            Some(rtl) => {
+                let mut w = format!(
+                    "finish: rtl flies home at the autopilot's RTL altitude: the straight return needs {:.1} m AMSL, \
+                     {:.1} m above home: set ArduCopter's RTL_ALT to at least {:.0} cm",
+                    rtl.needed_amsl_m,
+                    rtl.needed_above_home_m,
+                    (rtl.needed_above_home_m * 100.0).ceil(),
+                );
+                if let Some(c) = mission.max_altitude_m.filter(|&c| rtl.needed_amsl_m > c) {
+                    w.push_str(&format!(", above max_altitude_m {c:.1} m"));
+                }
+                if rtl.obstacle_cells > 0 {
+                    w.push_str(&format!(
+                        "; the straight return passes within half a cell of {} obstacle cell(s) (ground above the \
+                         ceiling, voids or no-fly zones) that the mission avoids: prefer finish: land",
+                        rtl.obstacle_cells
+                    ));
+                }
+                warnings.push(w);
+            }
+            None => warnings.push("finish: rtl: the return home was not checked".into()),
+        }
+    }
+
+    Ok(BuiltMission {
+        items,
+        info: report.items,
+        legs: report.legs,
+        waypoints,
+        counts,
+        altitude_mode: mission.altitude.mode,
+        clearance_m: mission.clearance_m,
+        home: (positions[0], home_terrain),
+        rtl: report.rtl,
+        cruise_speed_m_s: mission.cruise_speed_m_s,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geo::Georef;
+    use crate::mission::AltitudeConfig;
+
+    fn mission(yaml: &str) -> MissionFile {
+        MissionFile::from_yaml(&format!(
+            "terrain: t.yaml\nstart: {{row: 0, col: 0}}\ngoal: {{row: 0, col: 9}}\n{yaml}"
+        ))
+        .unwrap()
+    }
+
+    /// 3 × 10 cells of 10 m near Zürich at 400 m, a 600 m ridge cell at (1, 5).
+    fn grid() -> Grid {
+        let mut h = vec![400.0; 30];
+        h[15] = 600.0;
+        let georef = Georef::LocalTangent {
+            origin: LatLon {
+                lat_deg: 47.397742,
+                lon_deg: 8.545594,
+            },
+            cell_size_m: 10.0,
+        };
+        Grid::new("t", 3, 10, h, vec![false; 30], Some(georef)).unwrap()
+    }
+
+    fn straight() -> Vec<Cell> {
+        (0..10).map(|c| Cell::new(1, c)).collect()
+    }
+
+    #[test]
+    fn rounding_never_goes_down() {
+        for x in [
+            0.0,
+            0.004,
+            12.3456,
+            2612.37,
+            2612.3700001,
+            8848.86,
+            -3.2,
+            430.0,
+        ] {
+            let f = alt_up_f32(x);
+            assert!(f64::from(f) >= x, "{x} → {f}");
+            assert!(f64::from(f) - x < 0.02, "{x} → {f}");
+            let s = format!("{f}");
+            assert!(s.split('.').nth(1).is_none_or(|d| d.len() <= 2), "{s}");
+        }
+        assert_eq!(round_e7(47.123456789), 47.1234568);
+    }
+
+    #[test]
+    fn straight_mission_layout() {
+        let m = mission("cruise_speed_m_s: 8\nhold_s: 2\nacceptance_radius_m: 3\n");
+        let b = build(&grid(), &straight(), &m).unwrap();
+        let cmds: Vec<u16> = b.items.iter().map(|i| i.command.0).collect();
+        assert_eq!(cmds, vec![16, 22, 178, 16, 21]);
+        assert_eq!(
+            b.counts,
+            WaypointCounts {
+                cells: 10,
+                turning_points: 2,
+                smoothed: 2
+            }
+        );
+        let seqs: Vec<u16> = b.items.iter().map(|i| i.seq).collect();
+        assert_eq!(seqs, vec![0, 1, 2, 3, 4]);
+        assert!(b.items[0].current && !b.items[1].current);
+        assert_eq!(b.items[3].params, [2.0, 3.0, 0.0, 0.0]);
+        assert_eq!(b.items[2].params[1], 8.0);
+        // The ridge in the middle of the only leg lifts both of its ends.
+        assert!(
+            b.items[1].alt_m >= 630.0 && b.items[3].alt_m >= 630.0,
+            "{:?}",
+            b.items
+        );
+        assert!(b.lowest_leg().unwrap().min_clearance_m >= 30.0);
+        assert_eq!(b.legs[0].worst_cell, Cell::new(1, 5));
+        assert_eq!(b.home.1, 400.0);
+    }
+
+    #[test]
+    fn relative_and_terrain_modes_shift_by_home_and_ground() {
+        let g = grid();
+        let mut m = mission("");
+        let amsl = build(&g, &straight(), &m).unwrap();
+        m.altitude = AltitudeConfig {
+            mode: AltitudeMode::Relative,
+        };
+        let rel = build(&g, &straight(), &m).unwrap();
+        m.altitude.mode = AltitudeMode::Terrain;
+        let ter = build(&g, &straight(), &m).unwrap();
+        assert_eq!(rel.items[1].frame, Frame::GLOBAL_RELATIVE_ALT);
+        assert_eq!(ter.items[1].frame, Frame::GLOBAL_TERRAIN_ALT);
+        assert!(
+            (f64::from(amsl.items[1].alt_m) - 400.0 - f64::from(rel.items[1].alt_m)).abs() < 0.02
+        );
+        assert!(
+            (f64::from(amsl.items[1].alt_m) - 400.0 - f64::from(ter.items[1].alt_m)).abs() < 0.02
+        );
+        assert!(ter.warnings.iter().any(|w| w.contains("PX4")));
+        assert!(rel.warnings.iter().any(|w| w.contains("home")));
+        for b in [&rel, &ter] {
+            assert!(b.lowest_leg().unwrap().min_clearance_m >= 30.0 - 1e-6);
+        }
+    }
+
+    #[test]
+    fn rtl_finish_and_smoothing() {
+        let g = grid();
+        let m = mission("finish: rtl\nsmoothing: line-of-sight\n");
+        let path = vec![
+            Cell::new(0, 0),
+            Cell::new(0, 1),
+            Cell::new(1, 2),
+            Cell::new(1, 3),
+            Cell::new(2, 4),
+            Cell::new(2, 5),
+            Cell::new(2, 6),
+            Cell::new(1, 7),
+            Cell::new(0, 8),
+            Cell::new(0, 9),
+        ];
+        let b = build(&g, &path, &m).unwrap();
+        assert!(
+            b.counts.smoothed < b.counts.turning_points,
+            "{:?}",
+            b.counts
+        );
+        assert_eq!(
+            b.items.last().unwrap().command,
+            Command::NAV_RETURN_TO_LAUNCH
+        );
+        assert!(b.rtl.is_some());
+        assert!(b.warnings.iter().any(|w| w.contains("RTL_ALT")));
+    }
+
+    #[test]
+    fn errors_name_what_is_wrong() {
+        let g = grid();
+        let m = mission("max_altitude_m: 550\n");
+        match build(&g, &straight(), &m) {
+            Err(MissionError::AboveCeiling {
+                leg: 1,
+                from_seq: 1,
+                to_seq: 2,
+                ..
+            }) => {}
+            other => panic!("{other:?}"),
+        }
+        let m = mission("");
+        assert!(matches!(
+            build(&g, &[Cell::new(1, 1)], &m),
+            Err(MissionError::PathTooShort { distinct: 1 })
+        ));
+        assert!(matches!(
+            build(&g, &[Cell::new(1, 1), Cell::new(7, 1)], &m),
+            Err(MissionError::CellOffGrid { index: 1, .. })
+        ));
+        assert_eq!(
+            build(&Grid::flat(2, 2), &[Cell::new(0, 0), Cell::new(0, 1)], &m),
+            Err(MissionError::NoGeoreference)
+        );
+        let mut blocked = g.clone();
+        blocked.set_blocked(Cell::new(0, 1), true);
+        // A diagonal step that cuts the corner of an obstacle.
+        assert!(matches!(
+            build(&blocked, &[Cell::new(0, 0), Cell::new(1, 1)], &m),
+            Err(MissionError::LegCrossesObstacle { leg: 1, obstacle, .. }) if obstacle == Cell::new(0, 1)
+        ));
+    }
+}

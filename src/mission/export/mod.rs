@@ -1,0 +1,137 @@
+//! Writing a mission for a dry run or another tool: QGC WPL 110, QGroundControl `.plan`, GeoJSON, CSV.
+//!
+//! Every writer takes an `impl Write`; the CLI decides where the bytes go. Positions are written with
+//! 8 decimals (WPL, CSV) or as exact JSON numbers, altitudes as the shortest decimal of their `f32`,
+//! so that a file read back gives the very same items.
+
+mod csv;
+mod geojson;
+mod plan;
+mod wpl;
+
+use std::io::{self, Write};
+
+pub use csv::{write_csv, CSV_HEADER};
+pub use geojson::write_geojson;
+pub use plan::{write_plan, PlanOptions};
+pub use wpl::write_wpl;
+
+use crate::mission::BuiltMission;
+
+/// An export format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Format {
+    /// QGC WPL 110 (`.waypoints`), read by Mission Planner, MAVProxy and QGroundControl.
+    Wpl,
+    /// QGroundControl's JSON `.plan`.
+    Plan,
+    /// A GeoJSON FeatureCollection: the flown 3-D path and a point per item.
+    GeoJson,
+    /// One row per item with terrain and clearance.
+    Csv,
+}
+
+impl Format {
+    /// Every format.
+    pub const ALL: [Format; 4] = [Format::Wpl, Format::Plan, Format::GeoJson, Format::Csv];
+
+    /// The name used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::Wpl => "wpl",
+            Format::Plan => "plan",
+            Format::GeoJson => "geojson",
+            Format::Csv => "csv",
+        }
+    }
+
+    /// The usual file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Wpl => "waypoints",
+            Format::Plan => "plan",
+            Format::GeoJson => "geojson",
+            Format::Csv => "csv",
+        }
+    }
+
+    /// The format a file extension (without the dot, any case) suggests.
+    pub fn from_extension(ext: &str) -> Option<Format> {
+        match ext.to_ascii_lowercase().as_str() {
+            "waypoints" | "wpl" | "txt" | "mission" => Some(Format::Wpl),
+            "plan" => Some(Format::Plan),
+            "geojson" | "json" => Some(Format::GeoJson),
+            "csv" => Some(Format::Csv),
+            _ => None,
+        }
+    }
+}
+
+impl std::fmt::Display for Format {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for Format {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Format::ALL
+            .into_iter()
+            .find(|f| f.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| format!("unknown format `{s}` (expected wpl, plan, geojson or csv)"))
+    }
+}
+
+/// Writes `mission` in `format`.
+pub fn write(format: Format, mission: &BuiltMission, w: &mut dyn Write) -> io::Result<()> {
+    match format {
+        Format::Wpl => write_wpl(w, &mission.items),
+        Format::Plan => write_plan(w, &mission.items, &PlanOptions::for_mission(mission)),
+        Format::GeoJson => write_geojson(w, mission),
+        Format::Csv => write_csv(w, mission),
+    }
+}
+
+/// Metres for display, to the millimetre (altitudes are `f32` values widened to `f64`: without this a
+/// file would show 1305.47998046875 for 1305.48).
+pub(crate) fn mm(x: f64) -> f64 {
+    no_neg_zero_f64((x * 1000.0).round() / 1000.0)
+}
+
+/// A clearance for display, rounded *down* to the millimetre so that it never looks better than it is.
+pub(crate) fn mm_down(x: f64) -> f64 {
+    no_neg_zero_f64((x * 1000.0 + 1e-6).floor() / 1000.0)
+}
+
+fn no_neg_zero_f64(x: f64) -> f64 {
+    if x == 0.0 {
+        0.0
+    } else {
+        x
+    }
+}
+
+/// `-0` prints as "-0": write zeros as zeros.
+pub(crate) fn no_neg_zero(x: f32) -> f32 {
+    if x == 0.0 {
+        0.0
+    } else {
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_and_extensions() {
+        for f in Format::ALL {
+            assert_eq!(f.name().parse::<Format>().unwrap(), f);
+            assert_eq!(Format::from_extension(f.extension()), Some(f));
+        }
+        assert!("kml".parse::<Format>().unwrap_err().contains("kml"));
+        assert_eq!(Format::from_extension("WAYPOINTS"), Some(Format::Wpl));
+    }
+}

@@ -1,0 +1,332 @@
+//! The QGroundControl `.plan` parser.
+//!
+//! Reads `fileType: "Plan"` documents: `mission.plannedHomePosition` (`[lat, lon, alt]`) becomes item 0
+//! (MAV_FRAME_GLOBAL NAV_WAYPOINT, current), `mission.items[k]` becomes seq `k + 1`. Items must be
+//! `SimpleItem`s with `command`, `frame` and `params` (7 numbers or `null` for NaN; QGC's older form
+//! with 4 params and a `coordinate` array is accepted); `autoContinue` defaults to true. Complex items
+//! (surveys, corridor scans, landing patterns) are refused with their index: QGC must expand them first
+//! (upload the plan, or save it as `.waypoints`). Geofence and rally points are ignored.
+
+use serde_json::{Map, Value};
+
+use super::{valid_position, ImportError};
+use crate::mission::{Command, Frame, MissionItem};
+
+fn bad(key: impl Into<String>, reason: impl Into<String>) -> ImportError {
+    ImportError::Plan {
+        key: key.into(),
+        reason: reason.into(),
+    }
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+fn get<'a>(obj: &'a Map<String, Value>, path: &str, key: &str) -> Result<&'a Value, ImportError> {
+    obj.get(key)
+        .ok_or_else(|| bad(format!("{path}.{key}"), "missing"))
+}
+
+fn object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, ImportError> {
+    v.as_object()
+        .ok_or_else(|| bad(key, format!("expected an object, found {}", kind(v))))
+}
+
+fn number(v: &Value, key: &str) -> Result<f64, ImportError> {
+    v.as_f64()
+        .ok_or_else(|| bad(key, format!("expected a number, found {}", kind(v))))
+}
+
+/// A number or `null` (NaN), as QGC writes parameters.
+fn number_or_nan(v: &Value, key: &str) -> Result<f64, ImportError> {
+    match v {
+        Value::Null => Ok(f64::NAN),
+        _ => number(v, key),
+    }
+}
+
+fn integer<T: TryFrom<u64>>(v: &Value, key: &str, what: &str) -> Result<T, ImportError> {
+    v.as_u64()
+        .and_then(|n| T::try_from(n).ok())
+        .ok_or_else(|| bad(key, format!("expected {what}, found {v}")))
+}
+
+fn triple(v: &Value, key: &str) -> Result<[f64; 3], ImportError> {
+    let a = v.as_array().ok_or_else(|| {
+        bad(
+            key,
+            format!(
+                "expected [latitude, longitude, altitude], found {}",
+                kind(v)
+            ),
+        )
+    })?;
+    if a.len() != 3 {
+        return Err(bad(
+            key,
+            format!(
+                "expected [latitude, longitude, altitude], found {} values",
+                a.len()
+            ),
+        ));
+    }
+    Ok([
+        number(&a[0], &format!("{key}[0]"))?,
+        number(&a[1], &format!("{key}[1]"))?,
+        number(&a[2], &format!("{key}[2]"))?,
+    ])
+}
+
+/// Parses a QGroundControl `.plan` into items (seq 0 = home from `plannedHomePosition`).
+pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let doc: Value = serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
+    let root = object(&doc, "(document)")?;
+    match root.get("fileType") {
+        Some(Value::String(s)) if s == "Plan" => {}
+        Some(v) => return Err(bad("fileType", format!("expected \"Plan\", found {v}"))),
+        None => return Err(bad("fileType", "missing: not a QGroundControl plan")),
+    }
+    let mission = object(get(root, "(document)", "mission")?, "mission")?;
+    let home = triple(
+        get(mission, "mission", "plannedHomePosition")?,
+        "mission.plannedHomePosition",
+    )?;
+    valid_position(Frame::GLOBAL, home[0], home[1], home[2] as f32)
+        .map_err(|r| bad("mission.plannedHomePosition", r))?;
+    let list = get(mission, "mission", "items")?;
+    let list = list.as_array().ok_or_else(|| {
+        bad(
+            "mission.items",
+            format!("expected an array, found {}", kind(list)),
+        )
+    })?;
+    if list.len() >= usize::from(u16::MAX) {
+        return Err(bad(
+            "mission.items",
+            format!("{} items: more than MAVLink can count", list.len()),
+        ));
+    }
+
+    let mut items = Vec::with_capacity(list.len() + 1);
+    items.push(MissionItem {
+        seq: 0,
+        frame: Frame::GLOBAL,
+        command: Command::NAV_WAYPOINT,
+        current: true,
+        autocontinue: true,
+        params: [0.0; 4],
+        lat_deg: home[0],
+        lon_deg: home[1],
+        alt_m: home[2] as f32,
+    });
+    for (k, v) in list.iter().enumerate() {
+        let path = format!("mission.items[{k}]");
+        let obj = object(v, &path)?;
+        match obj.get("type") {
+            Some(Value::String(t)) if t == "SimpleItem" => {}
+            Some(Value::String(t)) if t == "ComplexItem" => {
+                let which = obj
+                    .get("complexItemType")
+                    .and_then(Value::as_str)
+                    .unwrap_or("unknown");
+                return Err(bad(
+                    format!("{path}.type"),
+                    format!("complex item `{which}` is not supported: let QGroundControl expand it (save the plan as .waypoints)"),
+                ));
+            }
+            Some(t) => {
+                return Err(bad(
+                    format!("{path}.type"),
+                    format!("expected \"SimpleItem\", found {t}"),
+                ))
+            }
+            None => return Err(bad(format!("{path}.type"), "missing")),
+        }
+        let command = Command(integer(
+            get(obj, &path, "command")?,
+            &format!("{path}.command"),
+            "a MAV_CMD number",
+        )?);
+        let frame = Frame(integer(
+            get(obj, &path, "frame")?,
+            &format!("{path}.frame"),
+            "a MAV_FRAME number",
+        )?);
+        let autocontinue = match obj.get("autoContinue") {
+            None => true,
+            Some(Value::Bool(b)) => *b,
+            Some(v) => {
+                return Err(bad(
+                    format!("{path}.autoContinue"),
+                    format!("expected true or false, found {v}"),
+                ))
+            }
+        };
+        let pkey = format!("{path}.params");
+        let params = get(obj, &path, "params")?;
+        let params = params.as_array().ok_or_else(|| {
+            bad(
+                &pkey,
+                format!("expected an array of 7 numbers, found {}", kind(params)),
+            )
+        })?;
+        let mut p = [f64::NAN; 7];
+        match params.len() {
+            7 => {
+                for (i, v) in params.iter().enumerate() {
+                    p[i] = number_or_nan(v, &format!("{pkey}[{i}]"))?;
+                }
+            }
+            // QGC's older items: 4 params and a coordinate.
+            4 if obj.contains_key("coordinate") => {
+                for (i, v) in params.iter().enumerate() {
+                    p[i] = number_or_nan(v, &format!("{pkey}[{i}]"))?;
+                }
+                let c = triple(
+                    get(obj, &path, "coordinate")?,
+                    &format!("{path}.coordinate"),
+                )?;
+                p[4..].copy_from_slice(&c);
+            }
+            n => {
+                return Err(bad(
+                    &pkey,
+                    format!(
+                        "expected 7 values (param 1-4, latitude, longitude, altitude), found {n}"
+                    ),
+                ))
+            }
+        }
+        // Unused coordinates are NaN/null in QGC's files; MAVLink carries 0 there.
+        let zero_nan = |x: f64| if x.is_nan() { 0.0 } else { x };
+        let (lat_deg, lon_deg, alt_m) = (zero_nan(p[4]), zero_nan(p[5]), zero_nan(p[6]) as f32);
+        valid_position(frame, lat_deg, lon_deg, alt_m).map_err(|r| bad(&pkey, r))?;
+        items.push(MissionItem {
+            seq: (k + 1) as u16,
+            frame,
+            command,
+            current: false,
+            autocontinue,
+            params: [p[0] as f32, p[1] as f32, p[2] as f32, p[3] as f32],
+            lat_deg,
+            lon_deg,
+            alt_m,
+        });
+    }
+    Ok(items)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    const QGC: &str = r#"{
+        "fileType": "Plan", "groundStation": "QGroundControl", "version": 1,
+        "geoFence": {"circles": [], "polygons": [], "version": 2},
+        "rallyPoints": {"points": [], "version": 2},
+        "mission": {
+            "cruiseSpeed": 15, "firmwareType": 3, "hoverSpeed": 5, "vehicleType": 2, "version": 2,
+            "globalPlanAltitudeMode": 1,
+            "plannedHomePosition": [47.3977419, 8.5455938, 488.1],
+            "items": [
+                {"AMSLAltAboveTerrain": null, "Altitude": 50, "AltitudeMode": 1, "autoContinue": true,
+                 "command": 22, "doJumpId": 1, "frame": 3,
+                 "params": [0, 0, 0, null, 47.3977419, 8.5455938, 50], "type": "SimpleItem"},
+                {"autoContinue": true, "command": 178, "doJumpId": 2, "frame": 2,
+                 "params": [1, 8, -1, 0, 0, 0, 0], "type": "SimpleItem"},
+                {"autoContinue": true, "command": 16, "frame": 3, "coordinate": [47.398, 8.546, 60],
+                 "params": [0, 0, 0, 0], "type": "SimpleItem"}
+            ]
+        }
+    }"#;
+
+    #[test]
+    fn reads_qgc_plans() {
+        let items = parse_plan(QGC).unwrap();
+        assert_eq!(items.len(), 4);
+        assert_eq!(
+            (items[0].seq, items[0].frame, items[0].current),
+            (0, Frame::GLOBAL, true)
+        );
+        assert_eq!(items[0].alt_m, 488.1);
+        assert_eq!(items[1].command, Command::NAV_TAKEOFF);
+        assert!(items[1].params[3].is_nan());
+        assert_eq!(items[2].params, [1.0, 8.0, -1.0, 0.0]);
+        assert_eq!(
+            (items[3].seq, items[3].lat_deg, items[3].alt_m),
+            (3, 47.398, 60.0)
+        );
+    }
+
+    #[test]
+    fn errors_name_the_item_and_key() {
+        let e = parse_plan(&QGC.replace("\"command\": 178", "\"command\": \"speed\"")).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "mission.items[1].command: expected a MAV_CMD number, found \"speed\""
+        );
+        let e = parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, 8]")).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("mission.items[1].params: expected 7 values"),
+            "{e}"
+        );
+        let e = parse_plan(&QGC.replace(
+            "\"SimpleItem\"}",
+            "\"ComplexItem\", \"complexItemType\": \"survey\"}",
+        ))
+        .unwrap_err();
+        assert!(e.to_string().contains("complex item `survey`"), "{e}");
+        let e = parse_plan(&QGC.replace("\"Plan\"", "\"Mission\"")).unwrap_err();
+        assert!(e.to_string().starts_with("fileType"), "{e}");
+        let e =
+            parse_plan(&QGC.replace("[47.3977419, 8.5455938, 488.1]", "[47.3977419, 8.5455938]"))
+                .unwrap_err();
+        assert!(
+            e.to_string().starts_with("mission.plannedHomePosition"),
+            "{e}"
+        );
+        let e = parse_plan("{\"fileType\": \"Plan\",").unwrap_err();
+        assert!(
+            matches!(e, ImportError::Json(ref m) if m.contains("line 1")),
+            "{e}"
+        );
+        let e = parse_plan(&QGC.replace("47.398, 8.546", "147.398, 8.546")).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("mission.items[2].params: latitude"),
+            "{e}"
+        );
+    }
+
+    proptest! {
+        #[test]
+        fn never_panics(s in "\\PC*") {
+            let _ = parse_plan(&s);
+        }
+
+        /// Random JSON values in the item slot.
+        #[test]
+        fn never_panics_on_odd_items(n in any::<i64>(), f in any::<f64>(), b in any::<bool>(), s in "\\PC{0,8}") {
+            for item in [
+                format!("{{\"type\": \"SimpleItem\", \"command\": {n}, \"frame\": {n}, \"params\": [{n}, 0, 0, 0, 0, 0, 0]}}"),
+                format!("{{\"type\": \"SimpleItem\", \"command\": 16, \"frame\": 0, \"params\": [0, 0, 0, 0, {}, 0, 0], \"autoContinue\": {b}}}", if f.is_finite() { f } else { 0.0 }),
+                format!("{{\"type\": {:?}, \"command\": 16}}", s),
+                format!("[{n}]"),
+            ] {
+                let doc = format!("{{\"fileType\": \"Plan\", \"mission\": {{\"plannedHomePosition\": [0, 0, 0], \"items\": [{item}]}}}}");
+                let _ = parse_plan(&doc);
+            }
+        }
+    }
+}
