@@ -12,10 +12,15 @@ use criterion::{criterion_group, criterion_main, Criterion};
 fn mission(path: &str) -> (Grid, Cell, Cell, PlannerConfig) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mpath = root.join(path);
-    let m = MissionFile::from_yaml(&std::fs::read_to_string(&mpath).expect("mission")).expect("valid");
+    let m =
+        MissionFile::from_yaml(&std::fs::read_to_string(&mpath).expect("mission")).expect("valid");
     let tpath = mpath.parent().expect("dir").join(&m.terrain);
     let dir = tpath.parent().expect("dir").to_path_buf();
-    let name = tpath.file_name().expect("name").to_string_lossy().into_owned();
+    let name = tpath
+        .file_name()
+        .expect("name")
+        .to_string_lossy()
+        .into_owned();
     let bytes = std::fs::read(&tpath).expect("terrain");
     let mut fetch = |p: &str| std::fs::read(dir.join(p));
     let mut grid = terrain::load(&name, &bytes, &mut fetch).expect("terrain loads");

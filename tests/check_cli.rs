@@ -32,12 +32,21 @@ fn export(dir: &std::path::Path, name: &str, extra: &str, ext: &str) -> PathBuf 
     )
     .unwrap();
     let out_file = dir.join(format!("{name}.{ext}"));
-    let out = antplan(&["export", m.to_str().unwrap(), "-o", out_file.to_str().unwrap()]);
+    let out = antplan(&[
+        "export",
+        m.to_str().unwrap(),
+        "-o",
+        out_file.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", stderr(&out));
     out_file
 }
 
-fn check_json(file: &std::path::Path, terrain: &str, clearance: &str) -> (Option<i32>, serde_json::Value) {
+fn check_json(
+    file: &std::path::Path,
+    terrain: &str,
+    clearance: &str,
+) -> (Option<i32>, serde_json::Value) {
     let out = antplan(&[
         "check",
         file.to_str().unwrap(),
@@ -93,7 +102,10 @@ fn a_higher_clearance_fails_with_exit_1_naming_the_legs() {
     ]);
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     let err = stderr(&out);
-    assert!(err.starts_with("error: ") && err.contains("below 45 m clearance: leg "), "{err}");
+    assert!(
+        err.starts_with("error: ") && err.contains("below 45 m clearance: leg "),
+        "{err}"
+    );
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("TOO LOW"), "{table}");
     assert!(table.contains("lowest clearance"), "{table}");
@@ -141,21 +153,53 @@ fn bad_input_exits_2_with_one_line() {
         ("QGC WPL 110\n0\t1\t0\t16\t0\t0\t0\t0\t10\t10\t0\t1\n".into(), "outside the terrain"),
     ];
     for (k, (text, needle)) in cases.iter().enumerate() {
-        let ext = if text.starts_with('{') { "plan" } else if *needle == "cannot tell the file's format" { "dat" } else { "waypoints" };
+        let ext = if text.starts_with('{') {
+            "plan"
+        } else if *needle == "cannot tell the file's format" {
+            "dat"
+        } else {
+            "waypoints"
+        };
         let f = dir.path().join(format!("bad{k}.{ext}"));
         std::fs::write(&f, text).unwrap();
-        let out = antplan(&["check", f.to_str().unwrap(), "--terrain", "terrain/paper-30x30.yaml"]);
+        let out = antplan(&[
+            "check",
+            f.to_str().unwrap(),
+            "--terrain",
+            "terrain/paper-30x30.yaml",
+        ]);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{needle}: {err}");
         assert_eq!(err.lines().count(), 1, "{err}");
         assert!(err.contains(needle), "`{needle}` not in {err}");
     }
     let f = dir.path().join("bad0.waypoints");
-    let out = antplan(&["check", f.to_str().unwrap(), "--terrain", "terrain/none.yaml"]);
+    let out = antplan(&[
+        "check",
+        f.to_str().unwrap(),
+        "--terrain",
+        "terrain/none.yaml",
+    ]);
     assert_eq!(out.status.code(), Some(2));
-    let out = antplan(&["check", "missing.waypoints", "--terrain", "terrain/paper-30x30.yaml"]);
+    let out = antplan(&[
+        "check",
+        "missing.waypoints",
+        "--terrain",
+        "terrain/paper-30x30.yaml",
+    ]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("missing.waypoints: cannot read"), "{}", stderr(&out));
-    let out = antplan(&["check", f.to_str().unwrap(), "--terrain", "terrain/paper-30x30.yaml", "--clearance", "-3"]);
+    assert!(
+        stderr(&out).contains("missing.waypoints: cannot read"),
+        "{}",
+        stderr(&out)
+    );
+    let out = antplan(&[
+        "check",
+        f.to_str().unwrap(),
+        "--terrain",
+        "terrain/paper-30x30.yaml",
+        "--clearance",
+        "-3",
+    ]);
     assert_eq!(out.status.code(), Some(2));
 }

@@ -79,8 +79,20 @@ fn plan_json_has_every_field_and_a_valid_path() {
 
 #[test]
 fn same_seed_same_path_through_the_binary() {
-    let a = json(&antplan(&["plan", "missions/paper-30x30.yaml", "--seed", "9", "--json"]));
-    let b = json(&antplan(&["plan", "missions/paper-30x30.yaml", "--seed", "9", "--json"]));
+    let a = json(&antplan(&[
+        "plan",
+        "missions/paper-30x30.yaml",
+        "--seed",
+        "9",
+        "--json",
+    ]));
+    let b = json(&antplan(&[
+        "plan",
+        "missions/paper-30x30.yaml",
+        "--seed",
+        "9",
+        "--json",
+    ]));
     assert_eq!(a["cells"], b["cells"]);
 }
 
@@ -167,12 +179,19 @@ fn fails_with(mission: &Path, needles: &[&str]) {
 fn a_good_case_plans() {
     let c = Case::new(OK_HEIGHTS, None, CORNERS);
     let out = antplan(&["plan", c.mission().to_str().unwrap(), "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 #[test]
 fn missing_mission_file() {
-    fails_with(Path::new("missions/does-not-exist.yaml"), &["does-not-exist.yaml"]);
+    fails_with(
+        Path::new("missions/does-not-exist.yaml"),
+        &["does-not-exist.yaml"],
+    );
 }
 
 #[test]
@@ -185,7 +204,11 @@ fn malformed_yaml_names_line() {
 fn unknown_key() {
     let c = Case::new(OK_HEIGHTS, None, &format!("{CORNERS}clearence_m: 5\n"));
     fails_with(&c.mission(), &["m.yaml", "clearence_m"]);
-    let c = Case::new(OK_HEIGHTS, None, &format!("{CORNERS}planner: {{antz: 5}}\n"));
+    let c = Case::new(
+        OK_HEIGHTS,
+        None,
+        &format!("{CORNERS}planner: {{antz: 5}}\n"),
+    );
     fails_with(&c.mission(), &["m.yaml", "antz"]);
 }
 
@@ -211,7 +234,11 @@ fn nan_and_text_heights() {
 
 #[test]
 fn start_or_goal_outside_or_on_an_obstacle() {
-    let c = Case::new(OK_HEIGHTS, None, "start: {row: 0, col: 0}\ngoal: {row: 5, col: 2}\n");
+    let c = Case::new(
+        OK_HEIGHTS,
+        None,
+        "start: {row: 0, col: 0}\ngoal: {row: 5, col: 2}\n",
+    );
     fails_with(&c.mission(), &["m.yaml", "goal", "outside"]);
     let c = Case::new(OK_HEIGHTS, Some("1,0,0\n0,0,0\n0,0,0\n"), CORNERS);
     fails_with(&c.mission(), &["m.yaml", "start", "obstacle"]);
@@ -228,9 +255,17 @@ fn unreachable_goal() {
 
 #[test]
 fn zero_ants_or_iterations() {
-    let c = Case::new(OK_HEIGHTS, None, &format!("{CORNERS}planner: {{ants: 0}}\n"));
+    let c = Case::new(
+        OK_HEIGHTS,
+        None,
+        &format!("{CORNERS}planner: {{ants: 0}}\n"),
+    );
     fails_with(&c.mission(), &["m.yaml", "planner.ants"]);
-    let c = Case::new(OK_HEIGHTS, None, &format!("{CORNERS}planner: {{iterations: 0}}\n"));
+    let c = Case::new(
+        OK_HEIGHTS,
+        None,
+        &format!("{CORNERS}planner: {{iterations: 0}}\n"),
+    );
     fails_with(&c.mission(), &["m.yaml", "planner.iterations"]);
 }
 

@@ -63,7 +63,10 @@ fn every_format_on_every_bundled_mission() {
             ]);
             ok(&out);
             let err = String::from_utf8_lossy(&out.stderr);
-            assert!(err.contains("turning points") && err.contains("lowest clearance"), "{err}");
+            assert!(
+                err.contains("turning points") && err.contains("lowest clearance"),
+                "{err}"
+            );
             let text = std::fs::read_to_string(&file).unwrap();
             match ext {
                 "waypoints" => items.push(parse_wpl(&text).unwrap()),
@@ -72,10 +75,15 @@ fn every_format_on_every_bundled_mission() {
                     let v: serde_json::Value = serde_json::from_str(&text).unwrap();
                     assert_eq!(v["type"], "FeatureCollection");
                 }
-                _ => assert!(text.starts_with("seq,command,frame,lat_deg,lon_deg,alt_m,terrain_m,clearance_m\n")),
+                _ => assert!(text.starts_with(
+                    "seq,command,frame,lat_deg,lon_deg,alt_m,terrain_m,clearance_m\n"
+                )),
             }
         }
-        assert_eq!(items[0], items[1], "{mission}: WPL and .plan hold the same items");
+        assert_eq!(
+            items[0], items[1],
+            "{mission}: WPL and .plan hold the same items"
+        );
         let n = items[0].len();
         assert!((5..80).contains(&n), "{mission}: {n} items");
     }
@@ -86,7 +94,12 @@ fn standard_output_and_file_are_the_same_bytes() {
     let dir = tempfile::tempdir().unwrap();
     for format in ["wpl", "plan", "geojson", "csv"] {
         let file = dir.path().join(format!("out.{format}"));
-        let stdout = ok(&antplan(&["export", "missions/paper-30x30.yaml", "--format", format]));
+        let stdout = ok(&antplan(&[
+            "export",
+            "missions/paper-30x30.yaml",
+            "--format",
+            format,
+        ]));
         ok(&antplan(&[
             "export",
             "missions/paper-30x30.yaml",
@@ -101,7 +114,12 @@ fn standard_output_and_file_are_the_same_bytes() {
 
 #[test]
 fn a_30x30_mission_has_tens_of_items() {
-    let text = ok(&antplan(&["export", "missions/paper-30x30.yaml", "-f", "wpl"]));
+    let text = ok(&antplan(&[
+        "export",
+        "missions/paper-30x30.yaml",
+        "-f",
+        "wpl",
+    ]));
     let items = parse_wpl(&text).unwrap();
     assert!(items.len() < 60, "{} items", items.len());
     let smoothed = antplan(&["export", "missions/alps-valley.yaml", "-f", "wpl"]);
@@ -133,8 +151,12 @@ fn golden_paper_30x30_waypoints() {
         std::fs::create_dir_all(golden.parent().unwrap()).unwrap();
         std::fs::write(&golden, &text).unwrap();
     }
-    let want = std::fs::read_to_string(&golden).expect("tests/golden/paper-30x30.waypoints (UPDATE_GOLDEN=1 writes it)");
-    assert_eq!(text, want, "the export changed: check it, then UPDATE_GOLDEN=1 cargo test --test export_cli");
+    let want = std::fs::read_to_string(&golden)
+        .expect("tests/golden/paper-30x30.waypoints (UPDATE_GOLDEN=1 writes it)");
+    assert_eq!(
+        text, want,
+        "the export changed: check it, then UPDATE_GOLDEN=1 cargo test --test export_cli"
+    );
 }
 
 #[test]
@@ -147,7 +169,10 @@ fn bad_input_is_one_line_and_exit_2() {
         &antplan(&["export", "missions/paper-30x30.yaml", "-o", "/tmp/x.kml"]),
         "cannot tell the format",
     );
-    bad_input(&antplan(&["export", "missions/paper-30x30.yaml"]), "give --format");
+    bad_input(
+        &antplan(&["export", "missions/paper-30x30.yaml"]),
+        "give --format",
+    );
     bad_input(
         &antplan(&[
             "export",
@@ -157,7 +182,10 @@ fn bad_input_is_one_line_and_exit_2() {
         ]),
         "/nonexistent-dir/sub/x.waypoints: cannot write",
     );
-    bad_input(&antplan(&["export", "missions/none.yaml", "-f", "wpl"]), "missions/none.yaml");
+    bad_input(
+        &antplan(&["export", "missions/none.yaml", "-f", "wpl"]),
+        "missions/none.yaml",
+    );
 }
 
 #[test]
@@ -171,8 +199,15 @@ fn terrain_without_georeference_and_unmeetable_clearance() {
     )
     .unwrap();
     let m = dir.path().join("nogeo.yaml");
-    std::fs::write(&m, "terrain: flat.asc\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 3}\n").unwrap();
-    bad_input(&antplan(&["export", m.to_str().unwrap(), "-f", "wpl"]), "no georeference");
+    std::fs::write(
+        &m,
+        "terrain: flat.asc\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 3}\n",
+    )
+    .unwrap();
+    bad_input(
+        &antplan(&["export", m.to_str().unwrap(), "-f", "wpl"]),
+        "no georeference",
+    );
 
     // A ceiling below the start's terrain plus clearance: the clearance cannot be met.
     let terrain = root().join("terrain/paper-30x30.yaml");
@@ -185,13 +220,25 @@ fn terrain_without_georeference_and_unmeetable_clearance() {
         ),
     )
     .unwrap();
-    bad_input(&antplan(&["export", m.to_str().unwrap(), "-f", "wpl"]), "obstacle");
+    bad_input(
+        &antplan(&["export", m.to_str().unwrap(), "-f", "wpl"]),
+        "obstacle",
+    );
 }
 
 #[test]
 fn help_explains_the_formats() {
     let help = ok(&antplan(&["export", "--help"]));
-    for word in ["wpl", "plan", "geojson", "csv", "--output", "--algorithm", "--seed", "NAV_TAKEOFF"] {
+    for word in [
+        "wpl",
+        "plan",
+        "geojson",
+        "csv",
+        "--output",
+        "--algorithm",
+        "--seed",
+        "NAV_TAKEOFF",
+    ] {
         assert!(help.contains(word), "{word} missing from:\n{help}");
     }
 }

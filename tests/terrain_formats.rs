@@ -167,17 +167,15 @@ fn errors_say_what_and_where() {
     );
     // A missing referenced file names the path and who named it.
     let e = error(&[("t.yaml", yaml)], "t.yaml");
-    assert!(
-        e.starts_with("cannot read `h.csv` (named by t.yaml)"),
-        "{e}"
-    );
+    assert_eq!(e, "cannot read `h.csv` (named by t.yaml): no such file");
     // Unknown keys and formats.
     let e = error(
         &[("t.yaml", "heights_csv: h.csv\ncellsize_m: 3\n")],
         "t.yaml",
     );
     assert!(
-        e.starts_with("t.yaml: unknown field `cellsize_m`") && e.contains("line 2"),
+        e.starts_with("t.yaml: not a valid terrain YAML: unknown field `cellsize_m`")
+            && e.contains("line 2"),
         "{e}"
     );
     assert_eq!(

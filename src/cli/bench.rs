@@ -59,7 +59,6 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         &m.file.planner,
         &args.algorithms,
         args.runs as usize,
-        optimal,
         &|| bar.inc(1),
     )
     .with_context(|| format!("{}", args.mission.display()))?;

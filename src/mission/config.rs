@@ -303,7 +303,10 @@ mod tests {
         for (bad, says) in [
             ("{rw: 1, col: 1}", "unknown field `rw`"),
             ("{row: 1}", "either {row, col} or {lat_deg, lon_deg}"),
-            ("{row: 1, col: 1, lat_deg: 3}", "either {row, col} or {lat_deg, lon_deg}"),
+            (
+                "{row: 1, col: 1, lat_deg: 3}",
+                "either {row, col} or {lat_deg, lon_deg}",
+            ),
         ] {
             let e = MissionFile::from_yaml(&format!(
                 "terrain: t.yaml\nstart: {{row: 0, col: 1}}\ngoal: {bad}\n"

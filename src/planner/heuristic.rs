@@ -97,7 +97,7 @@ impl HeuristicTable {
         let n = grid.len();
         let mut all_moves = Vec::with_capacity(n);
         let mut table = vec![[[f64::NAN; 3]; 8]; n];
-        for i in 0..n {
+        for (i, slot) in table.iter_mut().enumerate() {
             let cell = grid.cell_at(i);
             let mv: Vec<(Direction, u32, f64)> = if grid.is_blocked(cell) {
                 Vec::new()
@@ -119,7 +119,7 @@ impl HeuristicTable {
                     let h = smoothness(climb, cmax, cmin, p.gamma2, p.g2);
                     let base = eta(len, phi, h, 0.0, p.with_inverse_distance);
                     let allowed = mv.len();
-                    table[i][d.index()] = [
+                    slot[d.index()] = [
                         base + safety(Heading::Moving(d), d, allowed, p.u, p.theta),
                         base + (1.0 - p.theta) * p.u / allowed as f64,
                         base + safety(Heading::AtStart, d, allowed, p.u, p.theta),
@@ -176,12 +176,12 @@ mod tests {
         // Neighbour distances to the goal range over 5..7; the nearest gets (7-5)/(2.001)*10*1.
         assert_relative_eq!(
             distance_correction(5.0, 7.0, 5.0, 10.0, 1.0),
-            9.995002498750625
+            9.995_002_498_750_625
         );
         assert_relative_eq!(distance_correction(7.0, 7.0, 5.0, 10.0, 1.0), 0.0);
         assert_relative_eq!(
             distance_correction(6.0, 7.0, 5.0, 10.0, 1.0),
-            4.997501249375312
+            4.997_501_249_375_312
         );
         // All neighbours tie: the guard keeps it at 0, not NaN.
         assert_eq!(distance_correction(6.0, 6.0, 6.0, 10.0, 1.0), 0.0);
@@ -216,9 +216,9 @@ mod tests {
     #[test]
     fn eq4_smoothness_by_hand() {
         // Climbs range over 0..20 m: flat scores (20/20.001)*10+1, steepest 1.
-        assert_relative_eq!(smoothness(0.0, 20.0, 0.0, 10.0, 1.0), 10.999500024998750);
+        assert_relative_eq!(smoothness(0.0, 20.0, 0.0, 10.0, 1.0), 10.999_500_024_998_75);
         assert_relative_eq!(smoothness(20.0, 20.0, 0.0, 10.0, 1.0), 1.0);
-        assert_relative_eq!(smoothness(5.0, 20.0, 0.0, 10.0, 1.0), 8.499625018749063);
+        assert_relative_eq!(smoothness(5.0, 20.0, 0.0, 10.0, 1.0), 8.499_625_018_749_063);
     }
 
     #[test]

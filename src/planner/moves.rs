@@ -79,7 +79,7 @@ impl Direction {
     /// Whether the direction is diagonal (odd in the paper's numbering).
     #[inline]
     pub fn is_diagonal(self) -> bool {
-        (self as u8) % 2 == 0
+        (self as u8).is_multiple_of(2)
     }
 
     /// Step length in cells: 1 orthogonally, √2 diagonally (Eq. 1 for a feasible step).

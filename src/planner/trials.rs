@@ -74,7 +74,7 @@ pub struct ConvergenceBand {
 }
 
 /// Runs `algorithms` × seeds 1..=`runs` on one problem; `progress` is called once per finished run
-/// (from any thread).
+/// (from any thread). Each summary compares with the A* optimum.
 pub fn run_trials(
     grid: &Grid,
     start: Cell,
@@ -82,9 +82,11 @@ pub fn run_trials(
     base: &PlannerConfig,
     algorithms: &[Algorithm],
     runs: usize,
-    optimal_length_cells: f64,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<TrialSummary>, PlanError> {
+    crate::planner::check_problem(grid, start, goal, base)?;
+    let optimal_length_cells =
+        crate::planner::astar::shortest_path(grid, start, goal).map_or(f64::NAN, |(_, len)| len);
     let jobs: Vec<(Algorithm, u64)> = algorithms
         .iter()
         .flat_map(|a| (1..=runs as u64).map(move |s| (*a, s)))

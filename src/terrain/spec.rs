@@ -468,7 +468,7 @@ mod tests {
     fn err(yaml: &str) -> String {
         TerrainFile::from_yaml("t.yaml", yaml)
             .unwrap_err()
-            .to_string()
+            .full_message()
     }
 
     #[test]

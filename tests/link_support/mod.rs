@@ -77,7 +77,7 @@ pub fn mission(n: usize) -> Vec<MissionItem> {
             (seq % 4) as f32,
             2.5,
             0.0,
-            if seq % 3 == 0 {
+            if seq.is_multiple_of(3) {
                 f32::NAN
             } else {
                 seq as f32 % 360.0

@@ -50,13 +50,20 @@ def upload(m, ts, tc, items, give_up):
     mav.mission_count_send(ts, tc, len(items), MISSION)
     first = True
     last_count = time.time()
+    sent = set()
+    last_heard = time.time()
     while time.time() < give_up:
         msg = recv(m, ["MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK"], time.time() + 0.1)
         if msg is None:
             if first and time.time() - last_count > 1.5:
                 mav.mission_count_send(ts, tc, len(items), MISSION)
                 last_count = time.time()
+            if len(sent) == len(items) and time.time() - last_heard > 2.0:
+                # Every item went out and the vehicle went quiet: the final ACK was lost.
+                # The readback will tell.
+                return
             continue
+        last_heard = time.time()
         if msg.get_type() == "MISSION_ACK":
             if msg.type == mavutil.mavlink.MAV_MISSION_ACCEPTED:
                 return
@@ -66,6 +73,7 @@ def upload(m, ts, tc, items, give_up):
         first = False
         if msg.seq >= len(items):
             raise Failure(f"vehicle requested seq {msg.seq} of {len(items)}")
+        sent.add(msg.seq)
         frame, cmd, p, x, y, z = items[msg.seq]
         mav.mission_item_int_send(ts, tc, msg.seq, frame, cmd, int(msg.seq == 0), 1, *p, x, y, z, MISSION)
     raise Failure("upload: no MISSION_ACK before the timeout")

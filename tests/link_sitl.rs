@@ -1,0 +1,62 @@
+//! Opt-in: upload, verify, download and clear against a real autopilot in SITL.
+//!
+//! Set `ANTPLAN_SITL` to its endpoint, e.g. `tcpout:127.0.0.1:5760` for ArduPilot's
+//! `sim_vehicle.py -v ArduCopter` (or `udpin:0.0.0.0:14550` behind its MAVProxy), or
+//! `udpin:0.0.0.0:14550` for PX4's `make px4_sitl gz_x500`. Skipped (with a message) otherwise.
+//! The vehicle's mission is replaced and then cleared.
+
+mod link_support;
+
+use std::time::Duration;
+
+use antplan::link::ops::{self, HomeItem, UploadOptions};
+use antplan::link::{Endpoint, TransferConfig};
+use link_support::{connect_to, mission};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn upload_verify_download_clear_on_sitl() {
+    let Ok(spec) = std::env::var("ANTPLAN_SITL") else {
+        eprintln!("skipping upload_verify_download_clear_on_sitl: set ANTPLAN_SITL=ENDPOINT to run it");
+        return;
+    };
+    let endpoint: Endpoint = spec
+        .parse()
+        .unwrap_or_else(|e| panic!("ANTPLAN_SITL: {e}"));
+    let (mut link, vehicle) = connect_to(&endpoint, None)
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    eprintln!("SITL vehicle: {}", vehicle.describe());
+    // The protocol's own timeouts: SITL answers like a real vehicle.
+    let transfer = TransferConfig::default();
+    let opts = UploadOptions {
+        transfer,
+        verify: true,
+        home_item: HomeItem::Auto,
+        rules: None,
+    };
+    let items = mission(25);
+    let report = ops::upload(&mut link, &vehicle, &items, &opts, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    let verified = report.verified.expect("verified");
+    eprintln!(
+        "SITL: {} items verified ({}), {} retries, {:.2} s",
+        verified.items,
+        verified.rules,
+        report.outcome.repeats + report.verify_retries,
+        (report.upload_time + report.verify_time).as_secs_f64()
+    );
+    let got = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(got.items.len(), report.items.len());
+    ops::clear(&mut link, &vehicle, transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let after = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    // ArduPilot keeps home; PX4 keeps nothing.
+    assert!(after.items.len() <= 1, "{} items after a clear", after.items.len());
+}
