@@ -16,12 +16,12 @@ use link_support::{connect_to, mission};
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn upload_verify_download_clear_on_sitl() {
     let Ok(spec) = std::env::var("ANTPLAN_SITL") else {
-        eprintln!("skipping upload_verify_download_clear_on_sitl: set ANTPLAN_SITL=ENDPOINT to run it");
+        eprintln!(
+            "skipping upload_verify_download_clear_on_sitl: set ANTPLAN_SITL=ENDPOINT to run it"
+        );
         return;
     };
-    let endpoint: Endpoint = spec
-        .parse()
-        .unwrap_or_else(|e| panic!("ANTPLAN_SITL: {e}"));
+    let endpoint: Endpoint = spec.parse().unwrap_or_else(|e| panic!("ANTPLAN_SITL: {e}"));
     let (mut link, vehicle) = connect_to(&endpoint, None)
         .await
         .unwrap_or_else(|e| panic!("{e}"));
@@ -58,5 +58,9 @@ async fn upload_verify_download_clear_on_sitl() {
         .await
         .unwrap_or_else(|e| panic!("{e}"));
     // ArduPilot keeps home; PX4 keeps nothing.
-    assert!(after.items.len() <= 1, "{} items after a clear", after.items.len());
+    assert!(
+        after.items.len() <= 1,
+        "{} items after a clear",
+        after.items.len()
+    );
 }

@@ -66,9 +66,14 @@ pub struct LinkArgs {
     /// an upload gives up after --retries × this without any mission message from the vehicle.
     #[arg(long, default_value = "1.5", value_parser = parse_secs, value_name = "S")]
     pub timeout: Duration,
-    /// Seconds before a download requests an item again.
+    /// Seconds before a download requests an item again, at most: the wait adapts to the
+    /// measured round trip (as TCP's retransmission timer) between --min-item-timeout and this.
     #[arg(long, default_value = "0.25", value_parser = parse_secs, value_name = "S")]
     pub item_timeout: Duration,
+    /// The shortest wait before a download requests an item again (set it to --item-timeout for
+    /// a fixed wait).
+    #[arg(long, default_value = "0.02", value_parser = parse_secs, value_name = "S")]
+    pub min_item_timeout: Duration,
     /// Resends of a request before giving up (raise it on lossy links).
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub retries: u32,
@@ -83,6 +88,7 @@ impl LinkArgs {
         TransferConfig {
             timeout: self.timeout,
             item_timeout: self.item_timeout,
+            min_item_timeout: self.min_item_timeout.min(self.item_timeout),
             retries: self.retries,
             item_retries: self.item_retries,
         }

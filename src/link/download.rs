@@ -15,7 +15,7 @@ use mavlink::dialects::ardupilotmega::{
 
 use super::convert::{item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
-use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use super::machine::{Input, Machine, Peers, Progress, RetransmitTimer, TransferConfig};
 use crate::mission::MissionItem;
 
 /// A downloaded mission.
@@ -38,6 +38,8 @@ enum State {
     Fetching {
         count: u16,
         sends: u32,
+        /// When the current item was first requested (for round-trip samples).
+        asked_at: Instant,
         resend_at: Instant,
     },
     Finished,
@@ -49,6 +51,7 @@ pub struct Download {
     peers: Peers,
     cfg: TransferConfig,
     state: State,
+    rto: RetransmitTimer,
     items: Vec<MissionItem>,
     legacy_items: usize,
     retries: u32,
@@ -68,6 +71,7 @@ impl Download {
                 sends: 1,
                 resend_at: now + cfg.timeout,
             },
+            rto: RetransmitTimer::new(cfg.min_item_timeout, cfg.item_timeout),
             items: Vec::new(),
             legacy_items: 0,
             retries: 0,
@@ -147,7 +151,8 @@ impl Download {
                     self.state = State::Fetching {
                         count,
                         sends: 1,
-                        resend_at: now + self.cfg.item_timeout,
+                        asked_at: now,
+                        resend_at: now + self.rto.timeout(),
                     };
                 }
             }
@@ -160,7 +165,13 @@ impl Download {
     }
 
     fn on_item(&mut self, item: MissionItem, legacy: bool, now: Instant) {
-        let State::Fetching { count, .. } = self.state else {
+        let State::Fetching {
+            count,
+            sends,
+            asked_at,
+            ..
+        } = self.state
+        else {
             return;
         };
         let expected = self.next_seq();
@@ -176,6 +187,10 @@ impl Download {
         if legacy {
             self.legacy_items += 1;
         }
+        if sends == 1 {
+            // Karn: only a request sent once gives an unambiguous round trip.
+            self.rto.sample(now.saturating_duration_since(asked_at));
+        }
         self.items.push(item);
         if self.items.len() == usize::from(count) {
             self.queue_ack();
@@ -185,7 +200,8 @@ impl Download {
             self.state = State::Fetching {
                 count,
                 sends: 1,
-                resend_at: now + self.cfg.item_timeout,
+                asked_at: now,
+                resend_at: now + self.rto.timeout(),
             };
         }
     }
@@ -285,6 +301,7 @@ impl Machine for Download {
                 State::Fetching {
                     count,
                     sends,
+                    asked_at,
                     resend_at,
                 } if now >= resend_at => {
                     let seq = self.next_seq();
@@ -293,7 +310,7 @@ impl Machine for Download {
                             seq,
                             total: count,
                             attempts: sends,
-                            timeout: self.cfg.item_timeout,
+                            timeout: self.rto.timeout(),
                         }));
                     } else {
                         self.retries += 1;
@@ -301,7 +318,8 @@ impl Machine for Download {
                         self.state = State::Fetching {
                             count,
                             sends: sends + 1,
-                            resend_at: now + self.cfg.item_timeout,
+                            asked_at,
+                            resend_at: now + self.rto.timeout(),
                         };
                     }
                 }
@@ -450,6 +468,33 @@ mod tests {
                 ..
             }
         ));
+    }
+
+    #[test]
+    fn the_item_timeout_adapts_to_the_round_trip() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(12);
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(12), t0);
+        let mut now = t0;
+        for seq in 0..10 {
+            // Every item answers after 2 ms.
+            now += Duration::from_millis(2);
+            feed(&mut d, &h, item(&items, seq), now);
+        }
+        // RTO ≈ SRTT + 4·RTTVAR, far below 250 ms but not below the 20 ms floor.
+        assert_eq!(d.deadline(), Some(now + Duration::from_millis(20)));
+        let cfg = TransferConfig {
+            min_item_timeout: Duration::from_millis(250),
+            ..TransferConfig::default()
+        };
+        let mut d = Download::new(peers(), cfg, t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(12), t0);
+        feed(&mut d, &h, item(&items, 0), t0 + Duration::from_millis(2));
+        assert_eq!(d.deadline(), Some(t0 + Duration::from_millis(252)));
     }
 
     #[test]

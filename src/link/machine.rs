@@ -52,8 +52,13 @@ pub struct TransferConfig {
     /// How long to wait for the answer to MISSION_COUNT, MISSION_REQUEST_LIST or
     /// MISSION_CLEAR_ALL before sending it again; also the unit of the upload's silence window.
     pub timeout: Duration,
-    /// How long a download waits for a MISSION_ITEM_INT before requesting it again.
+    /// How long a download waits for a MISSION_ITEM_INT before requesting it again, at most:
+    /// once round trips have been measured the wait adapts to them (see [`RetransmitTimer`]),
+    /// never below `min_item_timeout`.
     pub item_timeout: Duration,
+    /// The shortest wait before a download requests an item again (equal to `item_timeout`:
+    /// no adaptation).
+    pub min_item_timeout: Duration,
     /// How many times a request (COUNT, REQUEST_LIST, CLEAR_ALL) is sent again before giving up.
     /// During an upload the vehicle drives the retries; we give up after `retries × timeout`
     /// without any mission message from it.
@@ -67,6 +72,7 @@ impl Default for TransferConfig {
         TransferConfig {
             timeout: Duration::from_millis(1500),
             item_timeout: Duration::from_millis(250),
+            min_item_timeout: Duration::from_millis(20),
             retries: 5,
             item_retries: 5,
         }
@@ -78,6 +84,58 @@ impl TransferConfig {
     /// (`retries × timeout`, 7.5 s by default).
     pub fn silence_window(&self) -> Duration {
         self.timeout.saturating_mul(self.retries.max(1))
+    }
+}
+
+/// The wait before a request is sent again, adapted to the measured round trip as TCP does
+/// (RFC 6298: RTO = SRTT + 4·RTTVAR, from samples of requests answered without a resend, Karn's
+/// rule), clamped between a floor and the configured timeout; the configured timeout until the
+/// first sample. On a link with a 2 ms round trip a lost item then costs the floor, not 250 ms;
+/// on a slow radio link the wait grows back towards the configured timeout.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetransmitTimer {
+    srtt_s: Option<f64>,
+    rttvar_s: f64,
+    min: Duration,
+    max: Duration,
+}
+
+impl RetransmitTimer {
+    /// A timer between `min` and `max` (`max` until the first sample).
+    pub fn new(min: Duration, max: Duration) -> RetransmitTimer {
+        RetransmitTimer {
+            srtt_s: None,
+            rttvar_s: 0.0,
+            min: min.min(max),
+            max,
+        }
+    }
+
+    /// Records the round trip of a request answered without a resend.
+    pub fn sample(&mut self, rtt: Duration) {
+        let r = rtt.as_secs_f64();
+        match self.srtt_s {
+            None => {
+                self.srtt_s = Some(r);
+                self.rttvar_s = r / 2.0;
+            }
+            Some(srtt) => {
+                self.rttvar_s = 0.75 * self.rttvar_s + 0.25 * (srtt - r).abs();
+                self.srtt_s = Some(0.875 * srtt + 0.125 * r);
+            }
+        }
+    }
+
+    /// The current wait.
+    pub fn timeout(&self) -> Duration {
+        match self.srtt_s {
+            None => self.max,
+            Some(srtt) => {
+                // 1 ms clock granularity, as RFC 6298's G.
+                let rto = srtt + (4.0 * self.rttvar_s).max(0.001);
+                Duration::from_secs_f64(rto).clamp(self.min, self.max)
+            }
+        }
     }
 }
 

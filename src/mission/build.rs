@@ -14,7 +14,9 @@
 //! first leg's altitude, DO_CHANGE_SPEED when `cruise_speed_m_s` is set, a NAV_WAYPOINT per waypoint
 //! after the start (hold time and acceptance radius from the mission file), then NAV_LAND at the goal
 //! or NAV_RETURN_TO_LAUNCH. Yaw parameters are 0 (ArduPilot ignores them on multicopter waypoints;
-//! this is ArduPilot's home-at-seq-0 layout).
+//! this is ArduPilot's home-at-seq-0 layout). DO_CHANGE_SPEED (ground speed, throttle unchanged) comes
+//! right after the take-off so that it covers the first leg; ArduCopter before 4.5 drops a speed change
+//! made during take-off (ArduPilot issue 21080, fixed in 4.5): on older firmware set WPNAV_SPEED.
 
 use serde::Serialize;
 

@@ -20,6 +20,7 @@ pub fn fast_transfer() -> TransferConfig {
     TransferConfig {
         timeout: Duration::from_millis(50),
         item_timeout: Duration::from_millis(5),
+        min_item_timeout: Duration::from_millis(2),
         retries: 20,
         item_retries: 40,
     }
