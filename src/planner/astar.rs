@@ -17,17 +17,27 @@ const DIAG: u64 = 1_414_214;
 /// The shortest path from `start` to `goal` (both included) and its length in cells, or `None` when the
 /// goal cannot be reached. The caller checks that start and goal are free cells of the grid.
 pub fn shortest_path(grid: &Grid, start: Cell, goal: Cell) -> Option<(Vec<Cell>, f64)> {
+    shortest_path_within(grid, start, goal, &|_| true)
+}
+
+/// [`shortest_path`] through cells for which `inside` holds only (start and goal must satisfy it).
+pub fn shortest_path_within(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    inside: &dyn Fn(&Cell) -> bool,
+) -> Option<(Vec<Cell>, f64)> {
     let octile = |c: &Cell| {
         let dr = c.row.abs_diff(goal.row) as u64;
         let dc = c.col.abs_diff(goal.col) as u64;
         let (lo, hi) = (dr.min(dc), dr.max(dc));
-        // Rounded down so that the heuristic never overestimates: A* stays optimal.
         lo * (DIAG - 1) + (hi - lo) * ORTHO
     };
     let (path, _) = astar(
         &start,
         |c| {
             moves::moves(grid, *c)
+                .filter(|(n, _, _)| inside(n))
                 .map(|(n, d, _)| (n, if d.is_diagonal() { DIAG } else { ORTHO }))
                 .collect::<Vec<_>>()
         },

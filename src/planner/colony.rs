@@ -14,10 +14,13 @@ use crate::planner::heuristic::{euclid, Heading, HeuristicParams, HeuristicTable
 use crate::planner::index::PathScore;
 use crate::planner::moves::Direction;
 use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
-use crate::planner::refined::shortcut;
-use crate::planner::transition::{roulette, weight};
+use crate::planner::refined::{reoptimise, shortcut};
+use crate::planner::transition::{roulette_with_sum, weight};
 use crate::planner::{IterationStats, PlannerConfig};
 use crate::terrain::{Cell, Grid};
+
+/// Marks an infeasible move in the colony's neighbour table.
+const NO_MOVE: u32 = u32::MAX;
 
 /// Which parts of the algorithm are on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,6 +37,8 @@ pub struct Features {
     pub shortcut_paths: bool,
     /// Refined: the best-so-far path deposits `cfg.elite` ants' worth each iteration.
     pub elite_deposit: bool,
+    /// Refined: the best-so-far path is re-optimised window by window each iteration ([`reoptimise`]).
+    pub window_reoptimise: bool,
 }
 
 impl Features {
@@ -45,6 +50,7 @@ impl Features {
         shrinking_evaporation: true,
         shortcut_paths: false,
         elite_deposit: false,
+        window_reoptimise: false,
     };
     /// Li Li et al.'s multi-heuristic algorithm [25] as the paper describes it.
     pub const BASELINE: Features = Features {
@@ -54,12 +60,14 @@ impl Features {
         shrinking_evaporation: false,
         shortcut_paths: false,
         elite_deposit: false,
+        window_reoptimise: false,
     };
     /// The product's refined colony: the improved algorithm plus the shortcut and the elite deposit
     /// (and geodesic [`Distances`], chosen by the caller).
     pub const REFINED: Features = Features {
         shortcut_paths: true,
         elite_deposit: true,
+        window_reoptimise: true,
         ..Features::IMPROVED
     };
 }
@@ -117,10 +125,11 @@ pub struct Colony<'a> {
     goal: usize,
     cfg: &'a PlannerConfig,
     features: Features,
-    table: HeuristicTable,
     /// Per cell and direction, [η^β·μ straight on, turning, at the start]: the part of Eq. (6) that
     /// does not change during a run, so that an ant's step only multiplies it by τ^α.
     fixed: Vec<[[f64; 3]; 8]>,
+    /// Per cell and direction, the neighbour's index when the move is feasible, else [`NO_MOVE`].
+    next: Vec<[u32; 8]>,
     pheromone: Pheromone,
     visited: Vec<u32>,
     stamp: u32,
@@ -178,15 +187,24 @@ impl<'a> Colony<'a> {
                 f
             })
             .collect();
+        let next = (0..grid.len())
+            .map(|i| {
+                let mut n = [NO_MOVE; 8];
+                for &(d, j, _) in table.moves(i) {
+                    n[d.index()] = j;
+                }
+                n
+            })
+            .collect();
         Self {
             grid,
             start: grid.index(start),
             goal: grid.index(goal),
             cfg,
             features,
-            table,
             fixed,
-            pheromone: Pheromone::new(grid.len(), cfg.tau0),
+            next,
+            pheromone: Pheromone::new(grid.len(), cfg.tau0, cfg.alpha()),
             visited: vec![0; grid.len()],
             stamp: 0,
         }
@@ -213,44 +231,65 @@ impl<'a> Colony<'a> {
             self.stamp = 1;
         }
         let stamp = self.stamp;
-        walk.path.push(self.start as u32);
-        self.visited[self.start] = stamp;
-        let alpha = self.cfg.alpha();
+        // Disjoint borrows, so that the compiler sees the tables do not change during the walk.
+        let Self {
+            visited,
+            next,
+            fixed,
+            pheromone,
+            start,
+            goal,
+            ..
+        } = self;
+        walk.path.push(*start as u32);
+        visited[*start] = stamp;
         let mut weights = [0.0f64; 8];
-        let mut choice = [(Direction::North, 0u32); 8];
+        let mut choice = [0u8; 8];
         while let Some(&cur) = walk.path.last() {
             let cur = cur as usize;
-            if cur == self.goal {
+            if cur == *goal {
                 return;
             }
-            let prev = walk.dirs.last().copied();
-            let fixed = &self.fixed[cur];
+            let case = match walk.dirs.last() {
+                Some(_) => 1,
+                None => 2,
+            };
+            let prev = walk.dirs.last().map_or(8, |d| d.index());
+            let (nb, fx, tau) = (&next[cur], &fixed[cur], pheromone.weighted_row(cur));
             let mut n = 0;
-            for &(d, j, _) in self.table.moves(cur) {
-                if self.visited[j as usize] == stamp {
+            let mut sum = 0.0;
+            let mut certain = None;
+            for k in 0..8 {
+                let j = nb[k];
+                if j == NO_MOVE || visited[j as usize] == stamp {
                     continue;
                 }
-                let tau = self.pheromone.get(cur, d);
-                let case = match prev {
-                    Some(p) if p == d => 0,
-                    Some(_) => 1,
-                    None => 2,
-                };
-                weights[n] = weight(tau, 1.0, fixed[d.index()][case], alpha, 1.0);
-                choice[n] = (d, j);
+                let w = tau[k] * fx[k][if k == prev { 0 } else { case }];
+                if w == f64::INFINITY {
+                    // μ is infinite on the goal (Eq. 5): it takes all the probability.
+                    certain = Some(k);
+                    break;
+                }
+                weights[n] = w;
+                sum += w;
+                choice[n] = k as u8;
                 n += 1;
             }
-            if n == 0 {
-                // Dead end: step back, leaving this cell tabu.
-                walk.dead_ends += 1;
-                walk.path.pop();
-                walk.dirs.pop();
-                continue;
-            }
-            let (d, j) = choice[roulette(&weights[..n], rng)];
-            self.visited[j as usize] = stamp;
+            let k = match certain {
+                Some(k) => k,
+                None if n == 0 => {
+                    // Dead end: step back, leaving this cell tabu.
+                    walk.dead_ends += 1;
+                    walk.path.pop();
+                    walk.dirs.pop();
+                    continue;
+                }
+                None => choice[roulette_with_sum(&weights[..n], sum, rng)] as usize,
+            };
+            let j = nb[k];
+            visited[j as usize] = stamp;
             walk.path.push(j);
-            walk.dirs.push(d);
+            walk.dirs.push(Direction::ALL[k]);
         }
         // Only reachable when the goal is walled off, which the caller rules out first.
         debug_assert!(false, "an ant backtracked past the start: goal unreachable");
@@ -316,7 +355,18 @@ impl<'a> Colony<'a> {
                     std::mem::swap(&mut best, &mut walk);
                 }
             }
-            let bs = best_score.expect("at least one ant walked");
+            let mut bs = best_score.expect("at least one ant walked");
+            if self.features.window_reoptimise {
+                if let Some(better) = reoptimise(self.grid, &best) {
+                    let s = self.score(&better);
+                    if s.index < bs.index {
+                        best = better;
+                        bs = s;
+                        best_score = Some(s);
+                        best_iteration = t;
+                    }
+                }
+            }
             if self.features.elite_deposit {
                 let amount = cfg.elite * cfg.q / bs.index.max(f64::MIN_POSITIVE);
                 self.pheromone.deposit(&best.path, &best.dirs, amount);

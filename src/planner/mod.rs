@@ -125,7 +125,7 @@ pub fn plan_seeded(
 
 /// Length of a path in metres over the grid's cells (1 m cells when the grid has no georeference).
 pub fn length_m(grid: &Grid, cells: &[Cell]) -> f64 {
-    let (east_m, north_m) = grid.georef().map_or((1.0, 1.0), |g| g.cell_size_m());
+    let (east_m, north_m) = grid.cell_size_m().unwrap_or((1.0, 1.0));
     cells
         .windows(2)
         .map(|w| {

@@ -8,6 +8,9 @@ use crate::planner::moves::Direction;
 #[derive(Debug, Clone)]
 pub struct Pheromone {
     tau: Vec<f64>,
+    /// τ^α for each move, kept in step with `tau` so that an ant's step needs no power.
+    tau_alpha: Vec<f64>,
+    alpha: f64,
     delta: Vec<f64>,
 }
 
@@ -21,12 +24,28 @@ pub struct Bounds {
 }
 
 impl Pheromone {
-    /// τ(0) = `tau0` on every move of a grid of `cells` cells.
-    pub fn new(cells: usize, tau0: f64) -> Self {
+    /// τ(0) = `tau0` on every move of a grid of `cells` cells; `alpha` is the exponent α of Eq. (6).
+    pub fn new(cells: usize, tau0: f64, alpha: f64) -> Self {
         Self {
             tau: vec![tau0; cells * 8],
+            tau_alpha: vec![tau0.powf(alpha); cells * 8],
+            alpha,
             delta: vec![0.0; cells * 8],
         }
+    }
+
+    /// [τ]^α of the eight moves from cell index `i`, in [`Direction::ALL`] order.
+    #[inline]
+    pub fn weighted_row(&self, i: usize) -> &[f64; 8] {
+        self.tau_alpha[i * 8..i * 8 + 8]
+            .try_into()
+            .expect("eight directions per cell")
+    }
+
+    /// [τ]^α of the move from cell index `i` in direction `d`: its pheromone factor in Eq. (6).
+    #[inline]
+    pub fn weighted(&self, i: usize, d: Direction) -> f64 {
+        self.tau_alpha[i * 8 + d.index()]
     }
 
     /// τ of the move from cell index `i` in direction `d`.
@@ -47,12 +66,19 @@ impl Pheromone {
     /// Eq. (9): τ ← (1 − ρ)·τ + ΣΔτ, then, with `bounds`, clamps into [τ_min, τ_max] (Eqs. 10-11).
     pub fn update(&mut self, rho: f64, bounds: Option<Bounds>) {
         let keep = 1.0 - rho;
-        for (t, d) in self.tau.iter_mut().zip(self.delta.iter_mut()) {
+        let alpha = self.alpha;
+        for ((t, d), ta) in self
+            .tau
+            .iter_mut()
+            .zip(self.delta.iter_mut())
+            .zip(self.tau_alpha.iter_mut())
+        {
             *t = keep * *t + *d;
             *d = 0.0;
             if let Some(b) = bounds {
                 *t = t.clamp(b.min, b.max);
             }
+            *ta = crate::planner::transition::pow(*t, alpha);
         }
     }
 
@@ -84,7 +110,7 @@ mod tests {
 
     #[test]
     fn eq8_9_deposit_and_evaporation() {
-        let mut p = Pheromone::new(4, 20.0);
+        let mut p = Pheromone::new(4, 20.0, 1.0);
         // Two ants walk 0 -E-> 1; S = 50 and 25, Q = 100: Δτ = 2 + 4.
         p.deposit(&[0, 1], &[Direction::East], 100.0 / 50.0);
         p.deposit(&[0, 1], &[Direction::East], 100.0 / 25.0);
@@ -92,11 +118,15 @@ mod tests {
         assert_relative_eq!(p.get(0, Direction::East), 0.7 * 20.0 + 6.0);
         assert_relative_eq!(p.get(0, Direction::South), 14.0);
         assert_relative_eq!(p.get(1, Direction::East), 14.0);
+        let mut sq = Pheromone::new(1, 3.0, 2.0);
+        assert_relative_eq!(sq.weighted(0, Direction::North), 9.0);
+        sq.update(0.5, None);
+        assert_relative_eq!(sq.weighted(0, Direction::North), 2.25);
     }
 
     #[test]
     fn eq10_11_bounds_hold() {
-        let mut p = Pheromone::new(2, 20.0);
+        let mut p = Pheromone::new(2, 20.0, 1.0);
         let b = Bounds {
             min: 10.0,
             max: 40.0,
@@ -109,7 +139,7 @@ mod tests {
         }
         assert_eq!((p.min(), p.max()), (10.0, 10.0));
         // Without bounds the untouched moves decay towards 0.
-        let mut q = Pheromone::new(2, 20.0);
+        let mut q = Pheromone::new(2, 20.0, 1.0);
         for _ in 0..20 {
             q.update(0.3, None);
         }

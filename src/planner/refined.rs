@@ -8,6 +8,10 @@
 //!    cell of the path is a feasible move away, the loop in between is cut.
 //! 3. **Elite deposit.** The best-so-far path deposits `elite` extra ants' worth of pheromone each
 //!    iteration (the elitist ant system), so the colony keeps refining around it.
+//! 4. **Window re-optimisation.** Each iteration, the best-so-far path is swept with overlapping
+//!    windows of [`WINDOW_CELLS`] cells; a window whose ends an A* inside the window's bounding box
+//!    (plus a margin) joins more cheaply is replaced. This memetic step is what lets the colony finish
+//!    large real-terrain maps near the optimum with 50 ants × 30 iterations.
 
 use crate::planner::astar::distance_field;
 use crate::planner::colony::{Distances, Walk};
@@ -54,6 +58,77 @@ pub fn shortcut(grid: &Grid, walk: &mut Walk, position: &mut Vec<u32>) {
     }
     walk.path = out;
     walk.dirs = dirs;
+}
+
+/// Cells per window of [`reoptimise`].
+pub const WINDOW_CELLS: usize = 16;
+/// Cells added around a window's bounding box in which [`reoptimise`] may reroute.
+const WINDOW_MARGIN: usize = 3;
+
+/// One sweep of window re-optimisation over a walk (cell indices). Returns the shorter walk, or
+/// `None` when no window could be shortened. The result is a valid simple path with the same ends.
+pub fn reoptimise(grid: &Grid, walk: &Walk) -> Option<Walk> {
+    let mut path: Vec<Cell> = walk
+        .path
+        .iter()
+        .map(|i| grid.cell_at(*i as usize))
+        .collect();
+    let mut improved = false;
+    let mut i = 0;
+    while i + 2 < path.len() {
+        let j = (i + WINDOW_CELLS).min(path.len() - 1);
+        let (a, b) = (path[i], path[j]);
+        let old = moves::path_length_cells(&path[i..=j]);
+        let (r0, r1, c0, c1) = path[i..=j]
+            .iter()
+            .fold((usize::MAX, 0, usize::MAX, 0), |(r0, r1, c0, c1), c| {
+                (r0.min(c.row), r1.max(c.row), c0.min(c.col), c1.max(c.col))
+            });
+        let (r0, c0) = (
+            r0.saturating_sub(WINDOW_MARGIN),
+            c0.saturating_sub(WINDOW_MARGIN),
+        );
+        let (r1, c1) = (r1 + WINDOW_MARGIN, c1 + WINDOW_MARGIN);
+        let inside = |c: &Cell| (r0..=r1).contains(&c.row) && (c0..=c1).contains(&c.col);
+        if let Some((sub, len)) = crate::planner::astar::shortest_path_within(grid, a, b, &inside) {
+            if len < old - 1e-9 {
+                path.splice(i..=j, sub);
+                remove_loops(&mut path);
+                improved = true;
+            }
+        }
+        i += WINDOW_CELLS / 2;
+    }
+    if !improved {
+        return None;
+    }
+    let mut out = Walk {
+        path: path.iter().map(|c| grid.index(*c) as u32).collect(),
+        dirs: path
+            .windows(2)
+            .map(|w| Direction::between(w[0], w[1]).expect("A* and loop removal keep 8-neighbours"))
+            .collect(),
+        dead_ends: walk.dead_ends,
+    };
+    shortcut(grid, &mut out, &mut Vec::new());
+    Some(out)
+}
+
+/// Cuts every loop of a path: when a cell comes back, everything between its two visits goes.
+fn remove_loops(path: &mut Vec<Cell>) {
+    let mut seen = std::collections::HashMap::with_capacity(path.len());
+    let mut out: Vec<Cell> = Vec::with_capacity(path.len());
+    for c in path.iter() {
+        if let Some(&k) = seen.get(c) {
+            for gone in out.drain(k + 1..) {
+                seen.remove(&gone);
+            }
+        } else {
+            seen.insert(*c, out.len());
+            out.push(*c);
+        }
+    }
+    *path = out;
 }
 
 /// Geodesic distances for φ and μ: shortest feasible-move distances to the goal and from the start.
@@ -105,6 +180,41 @@ mod tests {
         assert_eq!(cells.first(), Some(&Cell::new(0, 0)));
         assert_eq!(cells.last(), Some(&Cell::new(0, 2)));
         assert!(moves::path_length_cells(&cells) <= 2.0 + 1e-9, "{cells:?}");
+    }
+
+    #[test]
+    fn loops_are_cut() {
+        let mut p = vec![
+            Cell::new(0, 0),
+            Cell::new(0, 1),
+            Cell::new(1, 1),
+            Cell::new(0, 1),
+            Cell::new(0, 2),
+        ];
+        remove_loops(&mut p);
+        assert_eq!(p, vec![Cell::new(0, 0), Cell::new(0, 1), Cell::new(0, 2)]);
+    }
+
+    #[test]
+    fn reoptimise_straightens_a_detour() {
+        let g = Grid::flat(5, 8);
+        // A detour along row 0 down to row 4 and back up, from (0,0) to (0,7).
+        let mut cells: Vec<Cell> = (0..5).map(|r| Cell::new(r, 0)).collect();
+        cells.extend((1..8).map(|c| Cell::new(4, c)));
+        cells.extend((0..4).rev().map(|r| Cell::new(r, 7)));
+        let w = walk_of(&g, &cells);
+        let better = reoptimise(&g, &w).expect("shorter");
+        let out: Vec<Cell> = better.path.iter().map(|i| g.cell_at(*i as usize)).collect();
+        assert!(moves::is_valid_path(&g, &out));
+        assert_eq!(
+            (out[0], *out.last().unwrap()),
+            (Cell::new(0, 0), Cell::new(0, 7))
+        );
+        assert!(moves::path_length_cells(&out) < moves::path_length_cells(&cells));
+        assert_eq!(
+            reoptimise(&g, &walk_of(&g, &out)).map(|w| w.path.len()),
+            None
+        );
     }
 
     #[test]

@@ -10,7 +10,7 @@ pub fn weight(tau: f64, eta: f64, mu: f64, alpha: f64, beta: f64) -> f64 {
 
 /// x^e with fast paths for the small whole exponents that parameters usually take.
 #[inline]
-fn pow(x: f64, e: f64) -> f64 {
+pub fn pow(x: f64, e: f64) -> f64 {
     if e == 1.0 {
         x
     } else if e == 2.0 {
@@ -32,17 +32,10 @@ pub fn probabilities(weights: &[f64]) -> Vec<f64> {
     weights.iter().map(|w| w / sum).collect()
 }
 
-/// Samples an index with probability proportional to `weights` (Eq. 6).
-///
-/// An infinite weight (μ at the goal) wins outright. If the weights carry no information (all zero,
-/// or a NaN from degenerate parameters), the choice is uniform, so an ant never stalls.
-/// `weights` must not be empty.
-pub fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
-    debug_assert!(!weights.is_empty());
-    if let Some(i) = weights.iter().position(|w| w.is_infinite()) {
-        return i;
-    }
-    let sum: f64 = weights.iter().sum();
+/// [`roulette`] for finite weights whose `sum` the caller already has (the ant's inner loop).
+/// Degenerate sums (0, NaN, ∞) fall back to a uniform choice.
+#[inline]
+pub fn roulette_with_sum<R: Rng + ?Sized>(weights: &[f64], sum: f64, rng: &mut R) -> usize {
     if !(sum.is_finite() && sum > 0.0) {
         return rng.random_range(0..weights.len());
     }
@@ -53,8 +46,20 @@ pub fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
         }
         x -= w;
     }
-    // Rounding can leave x a hair above the last weight.
     weights.iter().rposition(|w| *w > 0.0).unwrap_or(0)
+}
+
+/// Samples an index with probability proportional to `weights` (Eq. 6).
+///
+/// An infinite weight (μ at the goal) wins outright. If the weights carry no information (all zero,
+/// or a NaN from degenerate parameters), the choice is uniform, so an ant never stalls.
+/// `weights` must not be empty.
+pub fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
+    debug_assert!(!weights.is_empty());
+    if let Some(i) = weights.iter().position(|w| w.is_infinite()) {
+        return i;
+    }
+    roulette_with_sum(weights, weights.iter().sum(), rng)
 }
 
 #[cfg(test)]
