@@ -11,8 +11,8 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Algorithm {
-    /// The product's default: the paper's improved colony plus an elite deposit and a path
-    /// shortening local search, see [`crate::planner::refined`].
+    /// The product's default: the paper's improved colony plus geodesic distances, a shortcut local
+    /// search, an elite deposit and window re-optimisation, see [`crate::planner::refined`].
     #[default]
     Refined,
     /// The paper's improved ant colony algorithm, as published.
