@@ -48,8 +48,10 @@ pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
             .with_context(|| format!("{}: no-fly zone `{label}`", path.display()))?;
         tracing::info!(zone = %label, cells = n, "no-fly zone rasterised");
     }
-    let start = resolve(&grid, file.start, "start").with_context(|| path.display().to_string())?;
-    let goal = resolve(&grid, file.goal, "goal").with_context(|| path.display().to_string())?;
+    let start =
+        resolve(&grid, &file, file.start, "start").with_context(|| path.display().to_string())?;
+    let goal =
+        resolve(&grid, &file, file.goal, "goal").with_context(|| path.display().to_string())?;
     let name = file.name.clone().unwrap_or_else(|| {
         path.file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -65,7 +67,7 @@ pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
     })
 }
 
-fn resolve(grid: &Grid, place: Place, what: &str) -> anyhow::Result<Cell> {
+fn resolve(grid: &Grid, file: &MissionFile, place: Place, what: &str) -> anyhow::Result<Cell> {
     let cell = match place {
         Place::Cell(c) => Cell::from(c),
         Place::LatLon(p) => {
@@ -90,6 +92,15 @@ fn resolve(grid: &Grid, place: Place, what: &str) -> anyhow::Result<Cell> {
         );
     }
     if grid.is_blocked(cell) {
+        if let Some(ceiling) = file.max_altitude_m {
+            let h = grid.height_m(cell);
+            if h + file.clearance_m > ceiling {
+                bail!(
+                    "{what} {cell} is on an obstacle: its terrain ({h:.1} m) plus clearance_m ({:.1} m) is above max_altitude_m ({ceiling:.1} m)",
+                    file.clearance_m
+                );
+            }
+        }
         bail!("{what} {cell} is on an obstacle");
     }
     Ok(cell)
