@@ -113,3 +113,43 @@ fn planning_errors_are_named() {
     let e = plan_seeded(&grid, Cell::new(0, 0), Cell::new(0, 3), &zero).unwrap_err();
     assert_eq!(e.to_string(), "planner.ants: must be at least 1");
 }
+
+#[test]
+fn trials_do_not_depend_on_the_thread_count() {
+    use antplan::planner::trials::run_trials;
+    let mut grid = Grid::flat(10, 10);
+    for r in 2..9 {
+        grid.set_blocked(Cell::new(r, 4), true);
+    }
+    let cfg = PlannerConfig {
+        ants: 10,
+        iterations: 6,
+        ..PlannerConfig::default()
+    };
+    let algs = [Algorithm::Refined, Algorithm::Improved, Algorithm::Baseline];
+    let run = |threads: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                run_trials(
+                    &grid,
+                    Cell::new(9, 0),
+                    Cell::new(9, 9),
+                    &cfg,
+                    &algs,
+                    8,
+                    &|| {},
+                )
+                .unwrap()
+            })
+    };
+    let (one, two) = (run(1), run(2));
+    for (a, b) in one.iter().zip(&two) {
+        assert_eq!(a.algorithm, b.algorithm);
+        assert_eq!(a.best_seed, b.best_seed);
+        assert_eq!(a.mean_length_cells, b.mean_length_cells);
+        assert_eq!(a.variance_length_cells, b.variance_length_cells);
+    }
+}
