@@ -38,37 +38,40 @@ fn mission(path: &str) -> (Grid, Cell, Cell, PlannerConfig) {
     (grid, s, g, m.planner)
 }
 
-fn bench_planner(c: &mut Criterion) {
-    let (grid, start, goal, base) = mission("missions/paper-30x30.yaml");
-    let mut group = c.benchmark_group("plan paper-30x30 (50 ants x 30 iterations)");
-    for alg in Algorithm::ALL {
-        let cfg = PlannerConfig {
-            algorithm: alg,
-            ..base.clone()
-        };
-        group.bench_function(alg.name(), |b| {
-            b.iter(|| plan_seeded(&grid, start, goal, &cfg).expect("plans"))
-        });
-    }
-    group.finish();
-
-    let (grid, start, goal, base) = mission("missions/bigtujunga-200.yaml");
-    let mut group = c.benchmark_group(format!(
-        "plan bigtujunga-200 ({}x{} cells)",
+/// One criterion group: a plan of `mission` per algorithm.
+fn group(c: &mut Criterion, mission_path: &str, algorithms: &[Algorithm], samples: usize) {
+    let (grid, start, goal, base) = mission(mission_path);
+    let name = Path::new(mission_path)
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let mut g = c.benchmark_group(format!(
+        "plan {name} ({}x{} cells, {} ants x {} iterations)",
         grid.rows(),
-        grid.cols()
+        grid.cols(),
+        base.ants,
+        base.iterations
     ));
-    group.sample_size(10);
-    for alg in [Algorithm::Refined, Algorithm::Improved, Algorithm::Astar] {
+    g.sample_size(samples);
+    for alg in algorithms {
         let cfg = PlannerConfig {
-            algorithm: alg,
+            algorithm: *alg,
             ..base.clone()
         };
-        group.bench_function(alg.name(), |b| {
+        g.bench_function(alg.name(), |b| {
             b.iter(|| plan_seeded(&grid, start, goal, &cfg).expect("plans"))
         });
     }
-    group.finish();
+    g.finish();
+}
+
+fn bench_planner(c: &mut Criterion) {
+    group(c, "missions/paper-30x30.yaml", &Algorithm::ALL, 50);
+    group(
+        c,
+        "missions/bigtujunga-200.yaml",
+        &[Algorithm::Refined, Algorithm::Improved, Algorithm::Astar],
+        10,
+    );
 }
 
 criterion_group!(benches, bench_planner);
