@@ -10,12 +10,17 @@
 //! * [`mission`] holds the mission file schema, turns a path into mission items at a safe altitude and
 //!   writes them in ground-station formats;
 //! * [`link`] speaks the MAVLink 2 mission protocol (a sans-IO state machine plus a tokio driver) and
-//!   hosts the simulated vehicle.
+//!   hosts the simulated vehicle;
+//! * [`render`] draws missions and benchmark charts as SVG and PNG (pure: strings and bytes);
+//! * [`daemon`] is the long-running service: vehicle links, the HTTP control API, the watch
+//!   folder and persisted job records.
 //!
-//! Only `link` and the binary's `cli` do I/O.
+//! Only `link`, `daemon` and the binary's `cli` do I/O.
 
+pub mod daemon;
 pub mod geo;
 pub mod link;
 pub mod mission;
 pub mod planner;
+pub mod render;
 pub mod terrain;

@@ -85,8 +85,8 @@ fn a_mission_planner_file_too_low_over_the_ridge_fails_on_that_leg() {
 fn a_climb_between_waypoints_is_linear_not_a_step() {
     // Waypoint 2 at 90 m, waypoint 3 at 170 m relative (670 and 750 m AMSL): both waypoints are high
     // above their own ground, and the far one is above the 700 m ridge, but the climb between them is
-    // linear: where the vehicle comes within half a cell of the ridge (column 9.501 of a leg from
-    // column 5.5 to 15.5, t = 0.4001) it is only at 670 + 80 t = 702 m.
+    // linear: where the vehicle comes within half a cell of the ridge (column 9.51 of a leg from
+    // column 5.5 to 15.5, t = 0.401) it is only at 670 + 80 t = 702.08 m.
     let g = ridge();
     let text = mission_planner(&g, 90.0, 90.0);
     let text = text.replacen("90.000000\t1\r\n4\t", "170.000000\t1\r\n4\t", 1);
@@ -94,7 +94,7 @@ fn a_climb_between_waypoints_is_linear_not_a_step() {
     assert_eq!(items[3].alt_m, 170.0);
     let r = check_items(&g, &items, 30.0).unwrap();
     let leg = &r.legs[1];
-    assert!((leg.min_clearance_m - 2.008).abs() < 1e-3, "{leg:?}");
+    assert!((leg.min_clearance_m - 2.08).abs() < 1e-3, "{leg:?}");
     assert_eq!(leg.worst_cell.col, 10);
     assert!(!r.passed());
 }

@@ -126,7 +126,8 @@ fn a_30x30_mission_has_tens_of_items() {
     let err = String::from_utf8_lossy(&smoothed.stderr).to_string();
     ok(&smoothed);
     // "refined path of N cells → T turning points → S waypoints"
-    let nums: Vec<usize> = err
+    let counts = &err[err.find("path of ").expect("a summary")..];
+    let nums: Vec<usize> = counts
         .split(|c: char| !c.is_ascii_digit())
         .filter_map(|s| s.parse().ok())
         .collect();

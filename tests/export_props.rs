@@ -44,8 +44,8 @@ fn amsl(grid: &Grid, it: &MissionItem, home_terrain: f64) -> f64 {
     }
 }
 
-/// The lowest clearance over densely sampled points of every leg, counting every cell within 0.49 of
-/// a cell of the sample (the mission keeps 0.5 minus a 0.001 graze tolerance).
+/// The lowest clearance over densely sampled points of every leg, counting every cell within 0.48 of
+/// a cell of the sample (the mission keeps 0.5 minus a 0.01 graze tolerance).
 fn sampled_lowest_clearance(grid: &Grid, items: &[MissionItem]) -> f64 {
     let g = grid.georef().unwrap();
     let home_terrain = grid.height_m(
@@ -80,7 +80,7 @@ fn sampled_lowest_clearance(grid: &Grid, items: &[MissionItem]) -> f64 {
             for row in 0..grid.rows() {
                 for col in 0..grid.cols() {
                     let cell = Cell::new(row, col);
-                    if dist_to_cell(r, c, cell) < 0.49 {
+                    if dist_to_cell(r, c, cell) < 0.48 {
                         low = low.min(alt - grid.height_m(cell));
                     }
                 }

@@ -177,3 +177,27 @@ fn malformed_endpoints_are_refused_before_any_socket() {
         assert!(err.to_string().contains(bad), "{bad}: {err}");
     }
 }
+
+#[tokio::test]
+async fn target_system_selects_the_vehicle_and_others_are_reported() {
+    let mut cfg = sim_config(0.0, 0);
+    cfg.vehicle.system = 42;
+    let sim = spawn(cfg).await;
+    let mut link = Link::connect(&sim.gcs_endpoint(), LinkConfig::default())
+        .await
+        .unwrap();
+    let err = link
+        .wait_for_vehicle(VehicleSelect::System(7), Duration::from_millis(1500))
+        .await
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("no heartbeat from system 7"), "{err}");
+    assert!(err.contains("heartbeats from other systems"), "{err}");
+    let vehicle = link
+        .wait_for_vehicle(VehicleSelect::System(42), Duration::from_secs(3))
+        .await
+        .unwrap();
+    assert_eq!((vehicle.system, vehicle.component), (42, 1));
+    assert!(vehicle.is_ardupilot());
+    assert_eq!(vehicle.mav_type, 2, "a quadrotor");
+}

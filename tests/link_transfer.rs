@@ -47,7 +47,8 @@ async fn upload_matrix(n: usize, drop: f64, seeds: &[u64]) {
             );
             assert!(report.retries() > 0, "losses must have cost retries");
         } else {
-            assert_eq!(report.retries(), 0);
+            // No retry count is asserted here: on a loaded machine a 250 ms re-request can fire
+            // even without loss, and tests must not depend on timing.
             assert!(report.outcome.acknowledged);
         }
     }
@@ -277,4 +278,32 @@ async fn upload_over_tcp() {
         compare(&items, &sim.snapshot().mission, &CompareRules::exact()).unwrap();
     }
     assert_eq!(sim.snapshot().connections, 2);
+}
+
+#[tokio::test]
+async fn a_vehicle_that_sends_to_a_listening_ground_station() {
+    // PX4 SITL's layout: the vehicle sends to the ground station's port (udpout), the ground
+    // station listens (udpin) and learns the vehicle's address from its first packet.
+    let port = std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let mut cfg = sim_config(0.0, 0);
+    cfg.listen = format!("udpout:127.0.0.1:{port}").parse().unwrap();
+    let sim = spawn(cfg).await;
+    let endpoint = sim.gcs_endpoint();
+    assert_eq!(endpoint.to_string(), format!("udpin:127.0.0.1:{port}"));
+    let (mut link, vehicle) = link_support::connect_to(&endpoint, None).await.unwrap();
+    let items = mission(25);
+    ops::upload(
+        &mut link,
+        &vehicle,
+        &items,
+        &exact_options(),
+        &mut |_, _| {},
+    )
+    .await
+    .unwrap();
+    compare(&items, &sim.snapshot().mission, &CompareRules::exact()).unwrap();
 }

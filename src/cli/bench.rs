@@ -30,6 +30,10 @@ pub struct BenchArgs {
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Also write the paper's convergence charts (Figures 6-9, 11-14) into DIR: length, height_sd,
+    /// turns and index, each .png and .svg (mean over the runs, band from min to max).
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
 }
 
 #[derive(Debug, Serialize)]
@@ -63,6 +67,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     )
     .with_context(|| format!("{}", args.mission.display()))?;
     bar.finish_and_clear();
+    if let Some(dir) = &args.plot {
+        super::render::write_bench_plots(dir, &m.name, &summaries)?;
+    }
     if args.json {
         let j = BenchJson {
             mission: &m.name,

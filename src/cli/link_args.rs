@@ -77,7 +77,8 @@ pub struct LinkArgs {
     /// Resends of a request before giving up (raise it on lossy links).
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub retries: u32,
-    /// Re-requests of one item in a download before giving up (raise it on lossy links).
+    /// Re-requests of one item in a download, at least, before giving up: the download goes on
+    /// as long as the vehicle sent a mission message within --retries × --timeout.
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub item_retries: u32,
 }

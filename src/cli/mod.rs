@@ -6,11 +6,14 @@
 mod bench;
 mod check;
 mod clear;
+mod daemon;
+mod demo;
 mod download;
 mod export;
 mod link_args;
 mod load;
 mod plan;
+mod render;
 mod sim;
 mod terrain_file;
 mod upload;
@@ -41,6 +44,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Plan a mission and write it for a dry run (QGC WPL 110, QGroundControl .plan, GeoJSON, CSV).
     Export(export::ExportArgs),
+    /// Draw a mission (terrain, obstacles, each algorithm's path, waypoints) as PNG or SVG.
+    Render(render::RenderArgs),
     /// Check a .waypoints or .plan file's clearance over every leg against a terrain.
     Check(check::CheckArgs),
     /// Upload a mission to a vehicle over MAVLink 2 and verify it by reading it back.
@@ -51,6 +56,10 @@ pub enum Command {
     Clear(clear::ClearArgs),
     /// Run the embedded simulated vehicle (an ArduCopter-like MAVLink endpoint).
     Sim(sim::SimArgs),
+    /// Run the ground-station daemon: vehicle links, HTTP control API, watch folder.
+    Daemon(daemon::DaemonArgs),
+    /// Run the whole chain in one process: flying sim, daemon, HTTP submission, flight.
+    Demo(demo::DemoArgs),
 }
 
 /// Runs the chosen subcommand.
@@ -59,11 +68,14 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plan(a) => plan::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
+        Command::Render(a) => render::run(a),
         Command::Check(a) => check::run(a),
         Command::Upload(a) => upload::run(a),
         Command::Download(a) => download::run(a),
         Command::Clear(a) => clear::run(a),
         Command::Sim(a) => sim::run(a),
+        Command::Daemon(a) => daemon::run(a),
+        Command::Demo(a) => demo::run(a),
     }
 }
 
@@ -85,6 +97,14 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
 pub fn init_tracing(cli: &Cli) {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(&cli.log_level));
+    if matches!(&cli.command, Command::Daemon(a) if a.wants_json()) {
+        let _ = tracing_subscriber::fmt()
+            .json()
+            .with_env_filter(filter)
+            .with_writer(std::io::stderr)
+            .try_init();
+        return;
+    }
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

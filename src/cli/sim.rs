@@ -104,6 +104,13 @@ pub struct SimArgs {
     /// dies mid-upload).
     #[arg(long, value_name = "N")]
     pub freeze_after_items: Option<u64>,
+    /// Fly the stored mission on MAV_CMD_MISSION_START (or arm + AUTO), reporting
+    /// GLOBAL_POSITION_INT, MISSION_CURRENT and MISSION_ITEM_REACHED.
+    #[arg(long)]
+    pub fly: bool,
+    /// With --fly: simulated seconds per real second.
+    #[arg(long, default_value_t = 1.0, value_name = "K", requires = "fly")]
+    pub speedup: f64,
     /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
     #[arg(long, value_parser = parse_secs, value_name = "S")]
     pub duration: Option<Duration>,
@@ -168,6 +175,9 @@ fn report_changes(before: &SimSnapshot, now: &SimSnapshot) {
 
 /// Runs `antplan sim`.
 pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
+    if !(args.speedup.is_finite() && args.speedup > 0.0 && args.speedup <= 1000.0) {
+        bail!("--speedup {}: expected a factor in (0, 1000]", args.speedup);
+    }
     if args.capacity == 0 {
         bail!("--capacity must be at least 1 (home)");
     }
@@ -181,6 +191,10 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
         component: args.compid,
         home: args.home,
         freeze_after_items: args.freeze_after_items,
+        fly: args.fly.then_some(antplan::link::sim::FlyConfig {
+            speedup: args.speedup,
+            ..antplan::link::sim::FlyConfig::default()
+        }),
         ..VehicleConfig::default()
     };
     vehicle.mission.capacity = args.capacity;

@@ -31,8 +31,9 @@ to send as it is (.waypoints QGC WPL 110, or a QGroundControl .plan).
 
 Endpoints: udpin:HOST:PORT (listen; the vehicle's address is learnt from its first packet), \
 udpout:HOST:PORT (send to), tcpout:HOST:PORT (connect to), tcpin:HOST:PORT. \
-ArduPilot SITL (sim_vehicle.py): tcpout:127.0.0.1:5760, or udpin:0.0.0.0:14550 behind its MAVProxy. \
-PX4 SITL: udpin:0.0.0.0:14550.
+ArduPilot SITL started by sim_vehicle.py: udpin:127.0.0.1:14550 or :14551 (where its MAVProxy \
+sends), or tcpout:127.0.0.1:5762 (SITL's second serial port; MAVProxy holds 5760; with \
+--no-mavproxy use 5760). PX4 SITL: udpin:0.0.0.0:14550.
 
 Seq 0 is home. ArduPilot expects it and replaces it with its own home, so the readback compares \
 seq 0 by its command only; PX4 has no home item, so seq 0 is left out for it (--home-item).

@@ -90,6 +90,18 @@ impl EnuFrame {
     }
 }
 
+/// ENU coordinates (east, north, up; metres) of geodetic `p` at `height_m` above the ellipsoid, in the
+/// frame at `origin` (height 0). One-off form of [`EnuFrame::geodetic_to_enu`].
+pub fn geodetic_to_enu(origin: LatLon, p: LatLon, height_m: f64) -> Vector3<f64> {
+    EnuFrame::new(origin, 0.0).geodetic_to_enu(p, height_m)
+}
+
+/// Geodetic position and ellipsoidal height (metres) of ENU coordinates (metres) in the frame at
+/// `origin` (height 0). One-off form of [`EnuFrame::enu_to_geodetic`].
+pub fn enu_to_geodetic(origin: LatLon, enu: &Vector3<f64>) -> (LatLon, f64) {
+    EnuFrame::new(origin, 0.0).enu_to_geodetic(enu)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,6 +141,18 @@ mod tests {
             0.0,
         );
         assert!(east.x > 75.0 && east.x < 76.0 && east.y.abs() < 0.01);
+    }
+
+    #[test]
+    fn free_functions_round_trip() {
+        let p = LatLon {
+            lat_deg: 47.41,
+            lon_deg: 8.53,
+        };
+        let enu = geodetic_to_enu(ZURICH, p, 250.0);
+        let (q, h) = enu_to_geodetic(ZURICH, &enu);
+        assert!((q.lat_deg - p.lat_deg).abs() < 1e-12 && (q.lon_deg - p.lon_deg).abs() < 1e-12);
+        assert!((h - 250.0).abs() < 1e-6);
     }
 
     #[test]

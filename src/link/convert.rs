@@ -10,7 +10,7 @@
 #[allow(deprecated)]
 use mavlink::dialects::ardupilotmega::MISSION_ITEM_DATA;
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavFrame, MavMissionResult, MavMissionType, MISSION_ITEM_INT_DATA,
+    MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType, MISSION_ITEM_INT_DATA,
 };
 use num_traits::{FromPrimitive, ToPrimitive};
 
@@ -142,6 +142,22 @@ pub fn item_from_legacy(m: &MISSION_ITEM_DATA) -> MissionItem {
         lon_deg: f64::from(m.y),
         alt_m: m.z,
     }
+}
+
+/// Whether a message belongs to the mission protocol.
+#[allow(deprecated)] // MISSION_REQUEST and MISSION_ITEM still travel.
+pub fn is_mission_message(msg: &MavMessage) -> bool {
+    matches!(
+        msg,
+        MavMessage::MISSION_COUNT(_)
+            | MavMessage::MISSION_REQUEST_INT(_)
+            | MavMessage::MISSION_REQUEST(_)
+            | MavMessage::MISSION_ITEM_INT(_)
+            | MavMessage::MISSION_ITEM(_)
+            | MavMessage::MISSION_ACK(_)
+            | MavMessage::MISSION_REQUEST_LIST(_)
+            | MavMessage::MISSION_CLEAR_ALL(_)
+    )
 }
 
 /// The MAVLink name of a mission result without its `MAV_MISSION_` prefix (`NO_SPACE`, ...).

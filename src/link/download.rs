@@ -1,8 +1,13 @@
 //! Mission download, ground-station side, as a sans-IO state machine.
 //!
 //! MISSION_REQUEST_LIST (sent again every `timeout`, at most `retries` times) → MISSION_COUNT →
-//! MISSION_REQUEST_INT for each item in order (sent again every `item_timeout`, at most
-//! `item_retries` times per item) → our MISSION_ACK. Here the ground station drives the retries.
+//! MISSION_REQUEST_INT for each item in order → our MISSION_ACK. Here the ground station drives
+//! the retries: an item is requested again after the item timeout (adapted to the measured round
+//! trip, see [`RetransmitTimer`]), and the download gives up on it only once it was requested
+//! `1 + item_retries` times *and* the vehicle has sent no mission message for the silence window
+//! (`retries × timeout`, 7.5 s by default). A dead vehicle is thus reported within that window,
+//! while a live one on a lossy link is never abandoned for a handful of unlucky losses (at 10 %
+//! loss each way, a fixed 5 retries lose one item in 20 000, so one 500-item readback in 40).
 //! Items that arrive out of sequence are dropped and the expected one is requested again.
 
 use std::collections::VecDeque;
@@ -13,7 +18,7 @@ use mavlink::dialects::ardupilotmega::{
     MISSION_REQUEST_LIST_DATA,
 };
 
-use super::convert::{item_from_legacy, item_from_mavlink};
+use super::convert::{is_mission_message, item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
 use super::machine::{Input, Machine, Peers, Progress, RetransmitTimer, TransferConfig};
 use crate::mission::MissionItem;
@@ -52,6 +57,8 @@ pub struct Download {
     cfg: TransferConfig,
     state: State,
     rto: RetransmitTimer,
+    /// The last mission message from the vehicle.
+    last_heard: Instant,
     items: Vec<MissionItem>,
     legacy_items: usize,
     retries: u32,
@@ -72,6 +79,7 @@ impl Download {
                 resend_at: now + cfg.timeout,
             },
             rto: RetransmitTimer::new(cfg.min_item_timeout, cfg.item_timeout),
+            last_heard: now,
             items: Vec::new(),
             legacy_items: 0,
             retries: 0,
@@ -245,6 +253,14 @@ impl Machine for Download {
             return;
         }
         let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        if let Input::Message(from, msg) = input {
+            if from.system_id == u32::from(self.peers.target_system)
+                && from.component_id == self.peers.target_component
+                && is_mission_message(msg)
+            {
+                self.last_heard = now;
+            }
+        }
         match input {
             Input::Message(from, msg) => match msg {
                 MavMessage::MISSION_COUNT(c)
@@ -305,12 +321,13 @@ impl Machine for Download {
                     resend_at,
                 } if now >= resend_at => {
                     let seq = self.next_seq();
-                    if sends > self.cfg.item_retries {
+                    let silent = now.saturating_duration_since(self.last_heard);
+                    if sends > self.cfg.item_retries && silent >= self.cfg.silence_window() {
                         self.finish(Err(TransferError::ItemTimeout {
                             seq,
                             total: count,
                             attempts: sends,
-                            timeout: self.rto.timeout(),
+                            waited: silent,
                         }));
                     } else {
                         self.retries += 1;
@@ -452,22 +469,53 @@ mod tests {
         feed(&mut d, &h, count(2), t0);
         assert_eq!(d.deadline(), Some(t0 + Duration::from_millis(250)));
         let mut requests = 1;
+        let mut at = t0;
         while d.deadline().is_some() {
-            let at = d.deadline().unwrap();
+            at = d.deadline().unwrap();
             d.handle(Input::Tick, at);
             requests += requested(&drain(&mut d)).len();
         }
-        assert_eq!(requests, 6);
+        // A silent vehicle: a request every 250 ms until both 1 + 5 requests went out and 7.5 s
+        // passed without a mission message from it.
+        assert_eq!(requests, 30);
+        assert_eq!(at - t0, Duration::from_millis(7500));
         let err = d.poll_outcome().unwrap().unwrap_err();
         assert!(matches!(
             err,
             TransferError::ItemTimeout {
                 seq: 0,
                 total: 2,
-                attempts: 6,
+                attempts: 30,
                 ..
             }
         ));
+        assert!(err.to_string().contains("after 30 requests"), "{err}");
+    }
+
+    #[test]
+    fn a_live_vehicle_is_not_abandoned_after_five_losses() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(3);
+        let cfg = TransferConfig {
+            min_item_timeout: Duration::from_millis(250),
+            ..TransferConfig::default()
+        };
+        let mut d = Download::new(peers(), cfg, t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(3), t0);
+        feed(&mut d, &h, item(&items, 0), t0);
+        // Item 1 is lost 12 times in a row (3 s): more than 5 retries, less than the window.
+        let mut now = t0;
+        for _ in 0..12 {
+            now = d.deadline().unwrap();
+            d.handle(Input::Tick, now);
+            assert_eq!(requested(&drain(&mut d)), [1]);
+        }
+        assert!(d.poll_outcome().is_none());
+        feed(&mut d, &h, item(&items, 1), now);
+        feed(&mut d, &h, item(&items, 2), now);
+        assert_eq!(d.poll_outcome().unwrap().unwrap().retries, 12);
     }
 
     #[test]

@@ -74,9 +74,10 @@ pub enum TransferError {
         /// Items in the mission.
         total: usize,
     },
-    /// A download's item request went unanswered.
+    /// A download's item requests went unanswered.
     #[error(
-        "no MISSION_ITEM_INT for item {seq} of {total} after {attempts} requests {timeout:?} apart"
+        "no MISSION_ITEM_INT for item {seq} of {total} after {attempts} requests, and no mission \
+         message from the vehicle for {waited:?}"
     )]
     ItemTimeout {
         /// The item.
@@ -85,8 +86,8 @@ pub enum TransferError {
         total: u16,
         /// Requests sent.
         attempts: u32,
-        /// The wait after each.
-        timeout: Duration,
+        /// How long the vehicle had been silent.
+        waited: Duration,
     },
     /// The vehicle answered with an error MISSION_ACK.
     #[error("the vehicle rejected the transfer {context}: {} ({})", result_name(*result), result_meaning(*result))]

@@ -63,7 +63,9 @@ pub struct TransferConfig {
     /// During an upload the vehicle drives the retries; we give up after `retries × timeout`
     /// without any mission message from it.
     pub retries: u32,
-    /// How many times a download requests the same item again before giving up.
+    /// How many times a download requests the same item again, at least, before giving up; it
+    /// gives up only once the vehicle has also been silent for the silence window (see
+    /// [`TransferConfig::silence_window`]).
     pub item_retries: u32,
 }
 
@@ -80,8 +82,8 @@ impl Default for TransferConfig {
 }
 
 impl TransferConfig {
-    /// How long an upload waits for the vehicle's next mission message before giving up
-    /// (`retries × timeout`, 7.5 s by default).
+    /// How long an upload (or a download's item requests) waits for the vehicle's next mission
+    /// message before giving up (`retries × timeout`, 7.5 s by default).
     pub fn silence_window(&self) -> Duration {
         self.timeout.saturating_mul(self.retries.max(1))
     }

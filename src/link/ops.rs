@@ -6,7 +6,9 @@ use std::time::{Duration, Instant};
 use super::clear::Clear;
 use super::download::{Download, Downloaded};
 use super::driver::Link;
-use super::error::LinkError;
+use mavlink::dialects::ardupilotmega::MavMissionResult;
+
+use super::error::{LinkError, TransferError};
 use super::machine::{Progress, TransferConfig};
 use super::readback::Readback;
 use super::upload::{Upload, UploadOutcome};
@@ -143,6 +145,36 @@ pub fn items_from_vehicle(
         .collect()
 }
 
+/// How many times an upload starts when the vehicle cancels it for timing out (MISSION_ACK
+/// OPERATION_CANCELLED): a vehicle that gives up after a few re-requests on a lossy link keeps its old
+/// mission, so the transfer can simply start again.
+pub const VEHICLE_CANCEL_ATTEMPTS: u32 = 3;
+
+/// The vehicle cancelled for a timeout, or went silent mid-transfer (a lost cancel looks the same).
+fn vehicle_gave_up(e: &LinkError) -> bool {
+    matches!(
+        e,
+        LinkError::Transfer {
+            error: TransferError::Rejected {
+                result: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                ..
+            } | TransferError::VehicleSilent { .. },
+            ..
+        }
+    )
+}
+
+/// A request that the vehicle never answered.
+fn is_no_answer(e: &LinkError) -> bool {
+    matches!(
+        e,
+        LinkError::Transfer {
+            error: TransferError::NoAnswer { .. },
+            ..
+        }
+    )
+}
+
 /// Uploads `items` (seq 0 = home) to `vehicle`, then, with `verify`, reads the mission back and
 /// compares it. Succeeds only when the vehicle acknowledged the upload (without `verify`) or when
 /// the readback matches (with it; a lost final ACK does not matter then).
@@ -156,21 +188,36 @@ pub async fn upload(
     let (to_send, home_stripped) = items_for_vehicle(items, vehicle, opts.home_item);
     let peers = link.peers(vehicle);
     let started = Instant::now();
-    let mut machine =
-        Upload::new(to_send.clone(), peers, opts.transfer, started).map_err(|error| {
-            LinkError::Transfer {
+    let mut attempt = 1;
+    let mut first_failure: Option<LinkError> = None;
+    let (outcome, wire) = loop {
+        let mut machine = Upload::new(to_send.clone(), peers, opts.transfer, Instant::now())
+            .map_err(|error| LinkError::Transfer {
                 error,
                 signed: link.is_signed(),
+            })?;
+        if opts.verify {
+            // The readback settles a lost final ACK: wait one timeout for it, not the whole window.
+            machine = machine.with_ack_grace(opts.transfer.timeout);
+        }
+        let wire = machine.wire_items().to_vec();
+        match link.run(machine, &mut |p| observe(Phase::Upload, p)).await {
+            Ok(outcome) => break (outcome, wire),
+            Err(e) if attempt < VEHICLE_CANCEL_ATTEMPTS && vehicle_gave_up(&e) => {
+                // The vehicle ran out of its own retries on a lossy link (or its cancel was lost
+                // and it fell silent) and kept its old mission: starting again is safe.
+                tracing::warn!(attempt, error = %e, "upload interrupted; starting it again");
+                first_failure.get_or_insert(e);
+                attempt += 1;
             }
-        })?;
-    if opts.verify {
-        // The readback settles a lost final ACK: wait one timeout for it, not the whole window.
-        machine = machine.with_ack_grace(opts.transfer.timeout);
-    }
-    let wire = machine.wire_items().to_vec();
-    let outcome = link
-        .run(machine, &mut |p| observe(Phase::Upload, p))
-        .await?;
+            // A vehicle that does not even answer a fresh MISSION_COUNT is gone: report why the
+            // first attempt ended, which says more than the silence after it.
+            Err(e) if is_no_answer(&e) && first_failure.is_some() => {
+                return Err(first_failure.take().unwrap_or(e));
+            }
+            Err(e) => return Err(e),
+        }
+    };
     let upload_time = started.elapsed();
     let mut report = UploadReport {
         items: to_send,
@@ -185,12 +232,24 @@ pub async fn upload(
         return Ok(report);
     }
     let started = Instant::now();
-    let (downloaded, late_answers) = link
-        .run(
-            Readback::new(peers, opts.transfer, wire, started),
-            &mut |p| observe(Phase::Verify, p),
-        )
-        .await?;
+    let mut attempt = 1;
+    let (downloaded, late_answers) = loop {
+        match link
+            .run(
+                Readback::new(peers, opts.transfer, wire.clone(), Instant::now()),
+                &mut |p| observe(Phase::Verify, p),
+            )
+            .await
+        {
+            Ok(r) => break r,
+            // A readback only reads: on a lossy link, asking again is always safe.
+            Err(e) if attempt < VEHICLE_CANCEL_ATTEMPTS && is_no_answer(&e) => {
+                tracing::warn!(attempt, error = %e, "readback got no answer; asking again");
+                attempt += 1;
+            }
+            Err(e) => return Err(e),
+        }
+    };
     report.verify_time = started.elapsed();
     report.verify_retries = downloaded.retries;
     report.outcome.repeats += late_answers;

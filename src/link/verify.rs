@@ -282,12 +282,13 @@ pub fn compare(
         let ardupilot = matches!(rules.params, ParamRule::ArduPilot { .. });
         let has_location = !ardupilot || ardupilot_has_location(s.command.0);
         if has_location {
-            let mut frame_sent = s.frame.canonical();
-            if ardupilot && frame_sent == Frame::MISSION {
-                // ArduPilot stores a location in MISSION frame as absolute.
-                frame_sent = Frame::GLOBAL;
-            }
-            if frame_sent != g.frame.canonical() {
+            let frame_sent = s.frame.canonical();
+            let frame_got = g.frame.canonical();
+            // ArduPilot stores a location sent in MISSION frame as absolute and reports GLOBAL;
+            // a vehicle that keeps the frame as sent (our sim) is just as right.
+            let same_frame = frame_sent == frame_got
+                || (ardupilot && frame_sent == Frame::MISSION && frame_got == Frame::GLOBAL);
+            if !same_frame {
                 diff(Field::Frame, s.frame.0.to_string(), g.frame.0.to_string());
             }
             if (i64::from(s.lat_e7()) - i64::from(g.lat_e7())).abs() > 1 {

@@ -14,9 +14,10 @@
 //! `[r, r+1] × [c, c+1]`. Distances are in cells, so on grids whose cells are not square on the ground
 //! (geographic grids away from the equator) the margin is half a cell in each direction.
 //!
-//! A cell that the capsule only grazes, within [`GRAZE_TOLERANCE_CELLS`] of its edge, is not counted:
-//! waypoints are written at MAVLink's 1e-7° resolution (about 1 cm), and without the tolerance a
-//! leg along a row of cell centres would pick up the whole neighbouring rows after that rounding.
+//! A cell that the capsule only grazes, within [`GRAZE_TOLERANCE_CELLS`] (1 % of a cell) of its edge, is
+//! not counted: waypoints are written at MAVLink's 1e-7° resolution (up to 0.6 cm off the cell centre),
+//! and without the tolerance a leg along a row of cell centres would pick up the whole neighbouring
+//! rows after that rounding. 1 % covers the rounding for cells of 0.6 m and more.
 //!
 //! For each corridor cell we also give the parameter interval `[t_enter, t_exit]` (0 = start of the leg,
 //! 1 = its end) during which the vehicle is within the margin of it. The vehicle's altitude is linear in
@@ -28,7 +29,7 @@ use crate::terrain::Cell;
 pub const MARGIN_CELLS: f64 = 0.5;
 
 /// Cells the widened leg reaches by less than this many cells are not part of the corridor.
-pub const GRAZE_TOLERANCE_CELLS: f64 = 1e-3;
+pub const GRAZE_TOLERANCE_CELLS: f64 = 0.01;
 
 /// The radius of the capsule actually used.
 const RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS;

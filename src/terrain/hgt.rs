@@ -115,6 +115,15 @@ mod tests {
     }
 
     #[test]
+    fn one_arc_second_tiles() {
+        let r = parse("S33W071.hgt", &vec![0u8; 2 * 3601 * 3601], (-33, -71)).unwrap();
+        assert_eq!((r.rows, r.cols), (3601, 3601));
+        let g = r.georef.unwrap();
+        let c = g.to_latlon(3600.5, 3600.5);
+        assert!((c.lat_deg + 33.0).abs() < 1e-12 && (c.lon_deg + 70.0).abs() < 1e-12);
+    }
+
+    #[test]
     fn truncated_tile_names_its_size() {
         let e = parse("N46E008.hgt", &[0u8; 1000], (46, 8)).unwrap_err();
         assert!(

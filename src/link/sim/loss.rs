@@ -3,6 +3,8 @@
 //! messages always pass, so that a lossy vehicle stays visible.
 
 use mavlink::dialects::ardupilotmega::MavMessage;
+
+use crate::link::convert::is_mission_message;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -21,22 +23,6 @@ pub struct Loss {
     probability: f64,
     rng: ChaCha8Rng,
     stats: LossStats,
-}
-
-/// Whether a message belongs to the mission protocol.
-#[allow(deprecated)] // MISSION_REQUEST and MISSION_ITEM still travel.
-pub fn is_mission_message(msg: &MavMessage) -> bool {
-    matches!(
-        msg,
-        MavMessage::MISSION_COUNT(_)
-            | MavMessage::MISSION_REQUEST_INT(_)
-            | MavMessage::MISSION_REQUEST(_)
-            | MavMessage::MISSION_ITEM_INT(_)
-            | MavMessage::MISSION_ITEM(_)
-            | MavMessage::MISSION_ACK(_)
-            | MavMessage::MISSION_REQUEST_LIST(_)
-            | MavMessage::MISSION_CLEAR_ALL(_)
-    )
 }
 
 impl Loss {

@@ -6,6 +6,7 @@
 //! a snapshot of its state and a shutdown. The protocol logic is the sans-IO [`SimVehicle`]; this
 //! module only moves its messages over a `mavlink` connection.
 
+pub mod fly;
 mod loss;
 mod mission_server;
 mod store;
@@ -20,7 +21,9 @@ use mavlink::{AsyncConnectable, AsyncConnection, AsyncMavConnection, MavHeader};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
-pub use loss::{is_mission_message, Loss, LossStats};
+pub use crate::link::convert::is_mission_message;
+pub use fly::FlyConfig;
+pub use loss::{Loss, LossStats};
 pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
 pub use store::{home_item, HomePosition, MissionStore};
 pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};

@@ -14,6 +14,7 @@ use mavlink::dialects::ardupilotmega::{
 };
 use mavlink::MavHeader;
 
+use super::fly::{FlyConfig, Flyer};
 use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
 use super::store::{HomePosition, MissionStore};
 
@@ -125,6 +126,8 @@ pub struct VehicleConfig {
     /// Fault injection: after accepting this many upload items in total, the vehicle stops
     /// answering anything (as if it lost power).
     pub freeze_after_items: Option<u64>,
+    /// Fly the stored mission on MISSION_START (`None`: the vehicle stays on the ground).
+    pub fly: Option<FlyConfig>,
 }
 
 impl Default for VehicleConfig {
@@ -136,6 +139,7 @@ impl Default for VehicleConfig {
             mission: MissionServerConfig::default(),
             home: None,
             freeze_after_items: None,
+            fly: None,
         }
     }
 }
@@ -149,6 +153,7 @@ pub struct SimVehicle {
     mission: MissionServer,
     out: VecDeque<MavMessage>,
     frozen: bool,
+    fly: Option<Flyer>,
 }
 
 impl SimVehicle {
@@ -160,6 +165,7 @@ impl SimVehicle {
             mission: MissionServer::new(cfg.mission),
             out: VecDeque::new(),
             frozen: false,
+            fly: cfg.fly.map(|f| Flyer::new(f, now)),
             cfg,
         }
     }
@@ -177,6 +183,9 @@ impl SimVehicle {
         };
         f(&mut self.heartbeat, &mut ctx);
         f(&mut self.mission, &mut ctx);
+        if let Some(fly) = self.fly.as_mut() {
+            f(fly, &mut ctx);
+        }
         if let Some(limit) = self.cfg.freeze_after_items {
             if self.mission.stats().items_received >= limit {
                 tracing::info!(items = limit, "simulated vehicle freezes (fault injection)");
@@ -210,10 +219,14 @@ impl SimVehicle {
         if self.frozen {
             return None;
         }
-        [self.heartbeat.deadline(), self.mission.deadline()]
-            .into_iter()
-            .flatten()
-            .min()
+        [
+            self.heartbeat.deadline(),
+            self.mission.deadline(),
+            self.fly.as_ref().and_then(Component::deadline),
+        ]
+        .into_iter()
+        .flatten()
+        .min()
     }
 
     /// The stored mission (seq 0 = home).

@@ -1,0 +1,33 @@
+# antplan daemon configuration (antplan daemon --config config/daemon.yaml).
+# Relative paths are relative to this file's folder.
+
+# The HTTP API. Binding to anything but a loopback address (127.0.0.1, ::1) requires
+# bearer_token; the daemon refuses to start otherwise.
+listen: 127.0.0.1
+port: 8750
+# bearer_token: "change-me-to-a-long-random-string"   # then: Authorization: Bearer <token>
+
+# Terrain grids by name: loaded once at start, shared by every job, reloaded when the file changes.
+# A mission names one with `terrain: paper-30x30` (or gives a path, relative to missions_dir).
+terrains:
+  paper-30x30: ../terrain/paper-30x30.yaml
+  paper-10x10: ../terrain/paper-10x10.yaml
+
+# Vehicles the daemon keeps a MAVLink 2 link to (heartbeats both ways; lost after
+# heartbeat_timeout_s without one). Start one with: antplan sim --fly --listen udpin:127.0.0.1:14560
+vehicles:
+  - name: sim1
+    endpoint: udpout:127.0.0.1:14560
+    target_system: 1
+    # signing_key_file: keys/sim1.key
+
+heartbeat_timeout_s: 3
+
+# Job records (one JSON file per job, written atomically) survive restarts here.
+state_dir: ../target/antplan-daemon/state
+# Mission files dropped here are planned and uploaded once; the result goes to NAME.result.json.
+watch_dir: ../target/antplan-daemon/watch
+# Relative `terrain:` paths of submitted missions resolve against this folder.
+missions_dir: ../missions
+
+log_format: text   # text | json

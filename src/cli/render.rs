@@ -1,0 +1,138 @@
+//! `antplan render`: a picture of a mission (terrain, obstacles, each algorithm's path, numbered
+//! waypoints), and the convergence charts that `antplan bench --plot` writes.
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use antplan::mission;
+use antplan::planner::trials::TrialSummary;
+use antplan::planner::Algorithm;
+use antplan::render::{
+    convergence_svg, encode, map_svg, ImageFormat, MapScene, Metric, PathLayer, Size, WaypointMark,
+};
+use anyhow::{bail, Context};
+
+use super::load::load_mission;
+use super::plan::plan_mission;
+
+/// Draw a mission: shaded terrain with an elevation colour bar and a distance scale bar, obstacles,
+/// start (S) and goal (G), each algorithm's path with its length and turns, and the waypoints of
+/// the mission built from the first algorithm's path, numbered with their mission item seq.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Examples:
+  antplan render missions/paper-30x30.yaml -o paper.png --algorithms improved,baseline,astar
+  antplan render missions/alps-valley.yaml -o alps.svg --width 1200 --height 1000")]
+pub struct RenderArgs {
+    /// The mission file (missions/*.yaml).
+    pub mission: PathBuf,
+    /// The picture to write; its extension (.png or .svg) chooses the format.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Comma-separated algorithms to draw (refined, improved, baseline, astar), each planned with the
+    /// mission's planner block; the mission's waypoints come from the first. Default: the mission's
+    /// algorithm, then astar.
+    #[arg(long, value_delimiter = ',')]
+    pub algorithms: Vec<Algorithm>,
+    /// Picture width, pixels (240..=8192).
+    #[arg(long, default_value_t = 800)]
+    pub width: u32,
+    /// Picture height, pixels (200..=8192).
+    #[arg(long, default_value_t = 760)]
+    pub height: u32,
+}
+
+/// The format an output path names by its extension.
+fn format_of(path: &Path) -> anyhow::Result<ImageFormat> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    match ImageFormat::from_extension(ext) {
+        Some(f) => Ok(f),
+        None => bail!(
+            "{}: unknown picture format `{ext}`: use a .png or .svg file name",
+            path.display()
+        ),
+    }
+}
+
+fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    std::fs::write(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
+}
+
+/// Runs `antplan render`.
+pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
+    let format = format_of(&args.output)?;
+    let size = Size::new(args.width, args.height)?;
+    let m = load_mission(&args.mission)?;
+    let mut algorithms = if args.algorithms.is_empty() {
+        vec![m.file.planner.algorithm, Algorithm::Astar]
+    } else {
+        args.algorithms.clone()
+    };
+    let mut seen = Vec::new();
+    algorithms.retain(|a| {
+        let new = !seen.contains(a);
+        seen.push(*a);
+        new
+    });
+    let mut paths = Vec::with_capacity(algorithms.len());
+    for a in &algorithms {
+        let r = plan_mission(&m, Some(*a), None)
+            .with_context(|| format!("planning with {}", a.name()))?;
+        paths.push(PathLayer::from_plan(&r));
+    }
+    let first = paths.first().context("no algorithm to draw")?;
+    let built = mission::build(&m.grid, &first.cells, &m.file).with_context(|| {
+        format!(
+            "{}: building the mission from the {} path",
+            args.mission.display(),
+            first.algorithm.name()
+        )
+    })?;
+    let scene = MapScene {
+        title: format!("{} (waypoints: {})", m.name, first.algorithm.name()),
+        grid: &m.grid,
+        start: m.start,
+        goal: m.goal,
+        paths,
+        waypoints: built
+            .waypoints
+            .iter()
+            .map(|w| WaypointMark {
+                seq: w.seq,
+                cell: w.cell,
+            })
+            .collect(),
+    };
+    let svg = map_svg(&scene, size).with_context(|| args.mission.display().to_string())?;
+    let bytes = encode(&svg, size, format)?;
+    write_file(&args.output, &bytes)?;
+    eprintln!(
+        "wrote {} ({}x{} px, {} bytes)",
+        args.output.display(),
+        size.width_px,
+        size.height_px,
+        bytes.len()
+    );
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Writes the convergence charts of `summaries` into `dir` (created if missing): `length`,
+/// `height_sd`, `turns` and `index`, each as .png and .svg, 800 × 500 px. Lists what it wrote on
+/// stderr (stdout stays the table or the JSON).
+pub fn write_bench_plots(
+    dir: &Path,
+    mission: &str,
+    summaries: &[TrialSummary],
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    let size = Size::new(800, 500)?;
+    for metric in Metric::ALL {
+        let svg = convergence_svg(mission, metric, summaries, size)
+            .with_context(|| format!("{}: {} chart", dir.display(), metric.file_stem()))?;
+        for format in [ImageFormat::Png, ImageFormat::Svg] {
+            let path = dir.join(format!("{}.{}", metric.file_stem(), format.extension()));
+            write_file(&path, &encode(&svg, size, format)?)?;
+            eprintln!("wrote {}", path.display());
+        }
+    }
+    Ok(())
+}

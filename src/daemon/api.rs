@@ -1,0 +1,254 @@
+//! The control API over HTTP (axum): submit missions, follow jobs, see vehicles, start a mission.
+//!
+//! | route | answer |
+//! |---|---|
+//! | `POST /missions` | mission YAML or JSON → `202 {id, state, url}`; `400` bad body; `404` unknown vehicle |
+//! | `GET /missions` | every job, oldest first (without items) |
+//! | `GET /missions/{id}` | one job: state, reason, plan summary, items, progress, readback |
+//! | `GET /vehicles` | link state, last heartbeat, position, current item, items reached |
+//! | `POST /vehicles/{name}/start` | MAV_CMD_MISSION_START → `200`, `409` not connected, `502` refused |
+//! | `GET /missions/{id}/map.svg` | the job's map (`image/svg+xml`); `404` unknown, `409` not planned yet |
+//! | `GET /` | the status page (HTML, inline CSS and JS; see [`super::page`]) |
+//! | `GET /health` | liveness and what is loaded |
+//!
+//! With a bearer token in the configuration every route needs `Authorization: Bearer TOKEN`.
+
+use std::sync::Arc;
+
+use axum::body::Bytes;
+use axum::extract::{Path, Request, State};
+use axum::http::{header, HeaderMap, StatusCode};
+use axum::middleware::{self, Next};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use axum::{Json, Router};
+use serde_json::json;
+use tokio::sync::oneshot;
+
+use super::jobs::JobSource;
+use super::runner::{submit, Submission, TerrainSource};
+use super::vehicle::VehicleCommand;
+use super::Shared;
+use crate::mission::MissionFile;
+
+/// An error answer: `{"error": "..."}` with a status.
+fn error(status: StatusCode, message: impl Into<String>) -> Response {
+    (status, Json(json!({ "error": message.into() }))).into_response()
+}
+
+/// The router.
+pub fn router(shared: Arc<Shared>) -> Router {
+    Router::new()
+        .route("/", get(super::page::page_handler))
+        .route("/health", get(health))
+        .route("/missions", post(post_mission).get(list_missions))
+        .route("/missions/{id}", get(get_mission))
+        .route("/missions/{id}/map.svg", get(super::page::map_handler))
+        .route("/vehicles", get(list_vehicles))
+        .route("/vehicles/{name}/start", post(start_vehicle))
+        .fallback(|| async { error(StatusCode::NOT_FOUND, "no such route") })
+        .layer(middleware::from_fn_with_state(shared.clone(), auth))
+        .with_state(shared)
+}
+
+/// Compares without stopping at the first difference, so timing does not reveal the token.
+fn same(a: &[u8], b: &[u8]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
+}
+
+async fn auth(State(sh): State<Arc<Shared>>, req: Request, next: Next) -> Response {
+    if let Some(token) = &sh.config.bearer_token {
+        let given = req
+            .headers()
+            .get(header::AUTHORIZATION)
+            .and_then(|v| v.to_str().ok())
+            .and_then(|v| v.strip_prefix("Bearer "));
+        if !given.is_some_and(|g| same(g.as_bytes(), token.as_bytes())) {
+            let mut r = error(StatusCode::UNAUTHORIZED, "missing or wrong bearer token");
+            r.headers_mut().insert(
+                header::WWW_AUTHENTICATE,
+                header::HeaderValue::from_static("Bearer"),
+            );
+            return r;
+        }
+    }
+    next.run(req).await
+}
+
+async fn health(State(sh): State<Arc<Shared>>) -> Response {
+    Json(json!({
+        "status": if sh.shutdown.is_cancelled() { "stopping" } else { "ok" },
+        "version": env!("CARGO_PKG_VERSION"),
+        "vehicles": sh.vehicles.keys().collect::<Vec<_>>(),
+        "jobs": sh.jobs.list().len(),
+        "terrains": sh.terrains.list(),
+    }))
+    .into_response()
+}
+
+/// Resolves the mission's vehicle: its `vehicle:` key, or the only configured vehicle.
+fn vehicle_of(sh: &Shared, file: &MissionFile) -> Result<String, Response> {
+    match &file.vehicle {
+        Some(v) if sh.vehicles.contains_key(v) => Ok(v.clone()),
+        Some(v) => Err(error(
+            StatusCode::NOT_FOUND,
+            format!(
+                "unknown vehicle `{v}`; configured: {}",
+                sh.vehicles.keys().cloned().collect::<Vec<_>>().join(", ")
+            ),
+        )),
+        None if sh.vehicles.len() == 1 => {
+            Ok(sh.vehicles.keys().next().cloned().unwrap_or_default())
+        }
+        None => Err(error(
+            StatusCode::BAD_REQUEST,
+            "the mission names no `vehicle` and the daemon has several (or none)",
+        )),
+    }
+}
+
+/// Resolves the terrain: a configured name, else a file under `missions_dir` (then `extra_dir`).
+pub fn terrain_of(
+    sh: &Shared,
+    file: &MissionFile,
+    extra_dir: Option<&std::path::Path>,
+) -> Result<TerrainSource, String> {
+    if let Some(g) = sh.terrains.get(&file.terrain) {
+        return Ok(TerrainSource::Named(g));
+    }
+    let dirs = extra_dir
+        .into_iter()
+        .chain(sh.config.missions_dir.as_deref());
+    for dir in dirs {
+        let p = dir.join(&file.terrain);
+        if p.is_file() {
+            return Ok(TerrainSource::File(p));
+        }
+    }
+    Err(format!(
+        "terrain `{}` is neither a configured terrain ({}) nor a file under the missions folder",
+        file.terrain,
+        sh.terrains
+            .list()
+            .into_iter()
+            .map(|t| t.name)
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
+}
+
+async fn post_mission(State(sh): State<Arc<Shared>>, body: Bytes) -> Response {
+    if sh.shutdown.is_cancelled() {
+        return error(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the daemon is shutting down",
+        );
+    }
+    let Ok(text) = std::str::from_utf8(&body) else {
+        return error(StatusCode::BAD_REQUEST, "the body is not UTF-8 text");
+    };
+    // JSON is YAML: one parser takes both, with the same validation as mission files.
+    let file = match MissionFile::from_yaml(text) {
+        Ok(f) => f,
+        Err(e) => return error(StatusCode::BAD_REQUEST, format!("mission: {e}")),
+    };
+    let vehicle = match vehicle_of(&sh, &file) {
+        Ok(v) => v,
+        Err(r) => return r,
+    };
+    // Over the network, a terrain is a configured name or a path under the missions folder:
+    // the API does not open arbitrary files of the daemon's machine.
+    if sh.terrains.get(&file.terrain).is_none() && std::path::Path::new(&file.terrain).is_absolute()
+    {
+        return error(
+            StatusCode::BAD_REQUEST,
+            format!(
+                "terrain `{}`: an absolute path is not accepted over the API; use a configured terrain name or a path relative to the missions folder",
+                file.terrain
+            ),
+        );
+    }
+    let terrain = match terrain_of(&sh, &file, None) {
+        Ok(t) => t,
+        Err(e) => return error(StatusCode::BAD_REQUEST, e),
+    };
+    let name = file.name.clone().unwrap_or_else(|| "mission".into());
+    let r = submit(
+        &sh,
+        Submission {
+            file,
+            name,
+            vehicle,
+            terrain,
+            source: JobSource::Api,
+            result_path: None,
+        },
+    );
+    let url = format!("/missions/{}", r.id);
+    let mut resp = (
+        StatusCode::ACCEPTED,
+        Json(json!({ "id": r.id, "state": r.state, "url": url })),
+    )
+        .into_response();
+    if let Ok(v) = header::HeaderValue::from_str(&url) {
+        resp.headers_mut().insert(header::LOCATION, v);
+    }
+    resp
+}
+
+async fn list_missions(State(sh): State<Arc<Shared>>) -> Response {
+    Json(json!({ "jobs": sh.jobs.list() })).into_response()
+}
+
+async fn get_mission(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
+    match sh.jobs.get(&id) {
+        Some(r) => Json(r).into_response(),
+        None => error(StatusCode::NOT_FOUND, format!("no job `{id}`")),
+    }
+}
+
+async fn list_vehicles(State(sh): State<Arc<Shared>>) -> Response {
+    let v: Vec<_> = sh.vehicles.values().filter_map(|h| h.view()).collect();
+    Json(json!({ "vehicles": v })).into_response()
+}
+
+async fn start_vehicle(
+    State(sh): State<Arc<Shared>>,
+    Path(name): Path<String>,
+    _headers: HeaderMap,
+) -> Response {
+    let Some(h) = sh.vehicles.get(&name) else {
+        return error(StatusCode::NOT_FOUND, format!("unknown vehicle `{name}`"));
+    };
+    if h.view()
+        .is_some_and(|v| v.link != super::vehicle::LinkState::Connected)
+    {
+        return error(
+            StatusCode::CONFLICT,
+            format!("vehicle `{name}` is not connected"),
+        );
+    }
+    let (reply, answer) = oneshot::channel();
+    if h.commands
+        .send(VehicleCommand::Start { reply })
+        .await
+        .is_err()
+    {
+        return error(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the vehicle's task has stopped",
+        );
+    }
+    // The vehicle's queue may hold a transfer first; the start waits behind it.
+    match answer.await {
+        Ok(Ok(result)) => {
+            Json(json!({ "vehicle": name, "command": "MAV_CMD_MISSION_START", "result": result }))
+                .into_response()
+        }
+        Ok(Err(e)) => error(StatusCode::BAD_GATEWAY, e),
+        Err(_) => error(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the daemon is shutting down",
+        ),
+    }
+}

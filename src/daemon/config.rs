@@ -1,0 +1,235 @@
+//! The daemon's configuration file (`config/daemon.yaml`): typed, unknown keys refused, and
+//! validated as a whole by [`DaemonConfig::from_yaml`] before the daemon does any work.
+//!
+//! Paths in the file are kept as written; [`DaemonConfig::resolve_paths`] makes them relative to
+//! the configuration file's folder.
+
+use std::collections::BTreeMap;
+use std::net::IpAddr;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::error::DaemonError;
+use crate::link::Endpoint;
+
+fn default_listen() -> IpAddr {
+    IpAddr::from([127, 0, 0, 1])
+}
+fn default_port() -> u16 {
+    8750
+}
+fn default_state_dir() -> PathBuf {
+    PathBuf::from("state")
+}
+fn default_heartbeat_timeout_s() -> f64 {
+    3.0
+}
+
+/// How the daemon writes its logs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LogFormat {
+    /// Human-readable lines.
+    #[default]
+    Text,
+    /// One JSON object per line.
+    Json,
+}
+
+/// One vehicle the daemon keeps a link to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleEntry {
+    /// The name jobs use (`vehicle:` in a mission file).
+    pub name: String,
+    /// Where it is: `udpout:HOST:PORT`, `udpin:HOST:PORT`, `tcpout:HOST:PORT`, `tcpin:HOST:PORT`.
+    pub endpoint: String,
+    /// The autopilot's MAVLink system id.
+    #[serde(default = "one")]
+    pub target_system: u8,
+    /// A MAVLink 2 signing key file (32 raw bytes, or a passphrase), relative to the config file.
+    #[serde(default)]
+    pub signing_key_file: Option<PathBuf>,
+}
+
+fn one() -> u8 {
+    1
+}
+
+/// The daemon's configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaemonConfig {
+    /// The HTTP API's address. Anything but a loopback address needs `bearer_token`.
+    #[serde(default = "default_listen")]
+    pub listen: IpAddr,
+    /// The HTTP API's TCP port (0: any free port, logged at start).
+    #[serde(default = "default_port")]
+    pub port: u16,
+    /// When set, every request needs `Authorization: Bearer TOKEN`.
+    #[serde(default)]
+    pub bearer_token: Option<String>,
+    /// Terrain grids by name → file (YAML or DEM), relative to the config file.
+    #[serde(default)]
+    pub terrains: BTreeMap<String, PathBuf>,
+    /// The vehicles.
+    #[serde(default)]
+    pub vehicles: Vec<VehicleEntry>,
+    /// Where job records persist, relative to the config file.
+    #[serde(default = "default_state_dir")]
+    pub state_dir: PathBuf,
+    /// A folder watched for mission files to plan and upload (none by default).
+    #[serde(default)]
+    pub watch_dir: Option<PathBuf>,
+    /// The folder a submitted mission's relative `terrain:` path is resolved against (default:
+    /// the config file's folder).
+    #[serde(default)]
+    pub missions_dir: Option<PathBuf>,
+    /// Log format (the `--log-format` flag overrides it).
+    #[serde(default)]
+    pub log_format: LogFormat,
+    /// Seconds without a heartbeat before a vehicle's link counts as lost.
+    #[serde(default = "default_heartbeat_timeout_s")]
+    pub heartbeat_timeout_s: f64,
+}
+
+impl DaemonConfig {
+    /// Parses and validates a configuration.
+    pub fn from_yaml(text: &str) -> Result<DaemonConfig, DaemonError> {
+        let cfg: DaemonConfig =
+            serde_yaml::from_str(text).map_err(|e| DaemonError::Config(e.to_string()))?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// A configuration with defaults and no terrain, vehicle or watch folder.
+    pub fn empty(state_dir: PathBuf) -> DaemonConfig {
+        DaemonConfig {
+            listen: default_listen(),
+            port: 0,
+            bearer_token: None,
+            terrains: BTreeMap::new(),
+            vehicles: Vec::new(),
+            state_dir,
+            watch_dir: None,
+            missions_dir: None,
+            log_format: LogFormat::Text,
+            heartbeat_timeout_s: default_heartbeat_timeout_s(),
+        }
+    }
+
+    /// Checks everything that can be checked without I/O: the bind/token rule, endpoints,
+    /// unique names, the heartbeat timeout.
+    pub fn validate(&self) -> Result<(), DaemonError> {
+        if !self.listen.is_loopback() && self.bearer_token.is_none() {
+            return Err(DaemonError::UnsafeBind(self.listen));
+        }
+        if let Some(t) = &self.bearer_token {
+            if t.len() < 16 || t.chars().any(|c| c.is_whitespace() || c.is_control()) {
+                return Err(DaemonError::Config(
+                    "bearer_token: at least 16 characters, no spaces".into(),
+                ));
+            }
+        }
+        if !(self.heartbeat_timeout_s.is_finite()
+            && self.heartbeat_timeout_s > 0.0
+            && self.heartbeat_timeout_s <= 600.0)
+        {
+            return Err(DaemonError::Config(format!(
+                "heartbeat_timeout_s {}: expected seconds in (0, 600]",
+                self.heartbeat_timeout_s
+            )));
+        }
+        let mut seen = std::collections::BTreeSet::new();
+        for v in &self.vehicles {
+            if v.name.is_empty()
+                || !v
+                    .name
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+            {
+                return Err(DaemonError::Config(format!(
+                    "vehicle name `{}`: use letters, digits, `-`, `_` or `.`",
+                    v.name
+                )));
+            }
+            if !seen.insert(v.name.as_str()) {
+                return Err(DaemonError::Config(format!(
+                    "vehicle `{}` is configured twice",
+                    v.name
+                )));
+            }
+            v.endpoint
+                .parse::<Endpoint>()
+                .map_err(|e| DaemonError::Config(format!("vehicle `{}`: {e}", v.name)))?;
+        }
+        for name in self.terrains.keys() {
+            if name.is_empty() {
+                return Err(DaemonError::Config("terrains: an empty name".into()));
+            }
+        }
+        Ok(())
+    }
+
+    /// Makes every relative path relative to `base` (the config file's folder).
+    pub fn resolve_paths(&mut self, base: &Path) {
+        let fix = |p: &mut PathBuf| {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        };
+        for p in self.terrains.values_mut() {
+            fix(p);
+        }
+        for v in &mut self.vehicles {
+            if let Some(k) = v.signing_key_file.as_mut() {
+                fix(k);
+            }
+        }
+        fix(&mut self.state_dir);
+        if let Some(w) = self.watch_dir.as_mut() {
+            fix(w);
+        }
+        match self.missions_dir.as_mut() {
+            Some(m) => fix(m),
+            None => self.missions_dir = Some(base.to_path_buf()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_example_config() {
+        let cfg = DaemonConfig::from_yaml(include_str!("../../config/daemon.yaml")).unwrap();
+        assert!(cfg.listen.is_loopback());
+        assert!(!cfg.vehicles.is_empty());
+        assert!(!cfg.terrains.is_empty());
+    }
+
+    #[test]
+    fn refuses_unknown_keys_and_bad_endpoints() {
+        let err = DaemonConfig::from_yaml("port: 1\nbogus: 2\n").unwrap_err();
+        assert!(err.to_string().contains("bogus"), "{err}");
+        let err = DaemonConfig::from_yaml("vehicles: [{name: a, endpoint: 'nope'}]\n").unwrap_err();
+        assert!(err.to_string().contains("vehicle `a`"), "{err}");
+        let err = DaemonConfig::from_yaml(
+            "vehicles: [{name: a, endpoint: 'udpout:127.0.0.1:1'}, {name: a, endpoint: 'udpout:127.0.0.1:2'}]\n",
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("twice"), "{err}");
+    }
+
+    #[test]
+    fn a_public_bind_needs_a_token() {
+        let err = DaemonConfig::from_yaml("listen: 0.0.0.0\n").unwrap_err();
+        assert!(matches!(err, DaemonError::UnsafeBind(_)));
+        assert!(
+            DaemonConfig::from_yaml("listen: 0.0.0.0\nbearer_token: abcdefghijklmnopq\n").is_ok()
+        );
+        assert!(DaemonConfig::from_yaml("listen: '::1'\n").is_ok());
+    }
+}

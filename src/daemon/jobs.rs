@@ -1,0 +1,432 @@
+//! Job records: what the daemon was asked to do and how it went, kept in memory and persisted
+//! under `state_dir/jobs/ID.json` (written atomically: temporary file, fsync, rename), so that a
+//! restarted daemon lists its past jobs. A job still running when the daemon stopped is marked
+//! [`JobState::Interrupted`] at the next start, never `done`.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::{SystemTime, UNIX_EPOCH};
+
+use serde::{Deserialize, Serialize};
+
+use super::error::DaemonError;
+use super::prepare::PlanSummary;
+use crate::mission::MissionItem;
+
+/// Where a job is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum JobState {
+    /// Accepted; waiting for the planner or for the vehicle.
+    Queued,
+    /// The planner runs.
+    Planning,
+    /// The mission is being sent.
+    Uploading,
+    /// The mission is being read back and compared.
+    Verifying,
+    /// Uploaded and verified.
+    Done,
+    /// Did not succeed; `reason` says why.
+    Failed,
+    /// Was running when the daemon stopped without finishing it.
+    Interrupted,
+    /// Stopped by the daemon's shutdown (a transfer cancelled with OPERATION_CANCELLED).
+    Cancelled,
+}
+
+impl JobState {
+    /// Whether the job has ended.
+    pub fn is_final(self) -> bool {
+        matches!(
+            self,
+            JobState::Done | JobState::Failed | JobState::Interrupted | JobState::Cancelled
+        )
+    }
+}
+
+/// Where a job came from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase", tag = "kind")]
+pub enum JobSource {
+    /// `POST /missions`.
+    Api,
+    /// A file dropped in the watch folder.
+    Watch {
+        /// The file.
+        path: String,
+    },
+}
+
+/// A mission item as job records store it (NaN params, "unused", become `null`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ItemRecord {
+    /// Position in the mission; 0 = home.
+    pub seq: u16,
+    /// MAV_FRAME.
+    pub frame: u8,
+    /// MAV_CMD.
+    pub command: u16,
+    /// The command's name.
+    pub command_name: String,
+    /// Whether it is the current item.
+    pub current: bool,
+    /// Autocontinue.
+    pub autocontinue: bool,
+    /// Params 1-4; `null` for NaN.
+    pub params: [Option<f32>; 4],
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Altitude, metres in `frame`.
+    pub alt_m: f32,
+}
+
+impl From<&MissionItem> for ItemRecord {
+    fn from(i: &MissionItem) -> Self {
+        ItemRecord {
+            seq: i.seq,
+            frame: i.frame.0,
+            command: i.command.0,
+            command_name: i.command.name(),
+            current: i.current,
+            autocontinue: i.autocontinue,
+            params: i.params.map(|p| (!p.is_nan()).then_some(p)),
+            lat_deg: i.lat_deg,
+            lon_deg: i.lon_deg,
+            alt_m: i.alt_m,
+        }
+    }
+}
+
+/// Transfer progress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct TransferProgress {
+    /// Items sent (uploading) or read back (verifying).
+    pub done: usize,
+    /// Items in the transfer.
+    pub total: usize,
+    /// Messages sent again so far.
+    pub retries: u32,
+}
+
+/// The verified readback.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Readback {
+    /// Items read back and compared (all of them matched).
+    pub items: usize,
+    /// The comparison rules, in words.
+    pub rules: String,
+    /// Params not compared (ArduPilot stores some commands in its own format).
+    pub params_not_compared: usize,
+    /// Whether the vehicle's final MISSION_ACK arrived.
+    pub acknowledged: bool,
+    /// Retries of the whole transfer.
+    pub retries: u32,
+    /// Upload time, seconds.
+    pub upload_s: f64,
+    /// Readback time, seconds.
+    pub verify_s: f64,
+}
+
+/// One job.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct JobRecord {
+    /// Its id.
+    pub id: String,
+    /// The mission's name.
+    pub mission: String,
+    /// The vehicle it goes to.
+    pub vehicle: String,
+    /// Where it came from.
+    pub source: JobSource,
+    /// Its state.
+    pub state: JobState,
+    /// Why it failed, was cancelled or interrupted.
+    pub reason: Option<String>,
+    /// When it was accepted, Unix seconds.
+    pub created_unix_s: f64,
+    /// When it last changed, Unix seconds.
+    pub updated_unix_s: f64,
+    /// The plan, once planned.
+    pub plan: Option<PlanSummary>,
+    /// The items, once built.
+    pub items: Vec<ItemRecord>,
+    /// The transfer's progress.
+    pub progress: Option<TransferProgress>,
+    /// The readback, once verified.
+    pub readback: Option<Readback>,
+    /// What the map needs (`GET /missions/{id}/map.svg`), once planned; absent in older records.
+    #[serde(default)]
+    pub map: Option<super::page::JobMap>,
+}
+
+/// A job in `GET /missions`: the record without its items.
+#[derive(Debug, Clone, Serialize)]
+pub struct JobSummary {
+    /// Its id.
+    pub id: String,
+    /// The mission's name.
+    pub mission: String,
+    /// The vehicle.
+    pub vehicle: String,
+    /// Its state.
+    pub state: JobState,
+    /// Why it failed.
+    pub reason: Option<String>,
+    /// When it was accepted, Unix seconds.
+    pub created_unix_s: f64,
+    /// Mission items.
+    pub items: usize,
+    /// The planned path's length, metres, once planned.
+    pub length_m: Option<f64>,
+}
+
+/// Seconds since the Unix epoch.
+pub fn unix_now() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+/// Writes `bytes` to `path` atomically: a temporary file beside it, fsync, rename, fsync of the
+/// folder (so the rename itself survives a power cut).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.tmp"));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path)?;
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
+/// The job records.
+#[derive(Debug)]
+pub struct Jobs {
+    dir: PathBuf,
+    records: Mutex<BTreeMap<String, JobRecord>>,
+    counter: AtomicU64,
+}
+
+impl Jobs {
+    /// Opens (creating) `state_dir/jobs`, loads every record and marks the unfinished ones
+    /// interrupted. Unreadable records are logged and skipped (renamed `*.bad`), not fatal.
+    pub fn open(state_dir: &Path) -> Result<Jobs, DaemonError> {
+        let dir = state_dir.join("jobs");
+        let folder = |source| DaemonError::Folder {
+            path: dir.clone(),
+            source,
+        };
+        std::fs::create_dir_all(&dir).map_err(folder)?;
+        let mut records = BTreeMap::new();
+        for entry in std::fs::read_dir(&dir).map_err(folder)? {
+            let Ok(entry) = entry else { continue };
+            let path = entry.path();
+            if path.extension().and_then(|e| e.to_str()) != Some("json") {
+                continue;
+            }
+            let parsed = std::fs::read(&path)
+                .map_err(|e| e.to_string())
+                .and_then(|b| serde_json::from_slice::<JobRecord>(&b).map_err(|e| e.to_string()));
+            match parsed {
+                Ok(r) => {
+                    records.insert(r.id.clone(), r);
+                }
+                Err(e) => {
+                    tracing::warn!(path = %path.display(), error = %e, "unreadable job record set aside");
+                    let _ = std::fs::rename(&path, path.with_extension("json.bad"));
+                }
+            }
+        }
+        let jobs = Jobs {
+            dir,
+            records: Mutex::new(records),
+            counter: AtomicU64::new(0),
+        };
+        let unfinished: Vec<String> = jobs
+            .lock()
+            .values()
+            .filter(|r| !r.state.is_final())
+            .map(|r| r.id.clone())
+            .collect();
+        for id in unfinished {
+            tracing::warn!(job = %id, "job was running when the daemon stopped: interrupted");
+            jobs.update(&id, |r| {
+                r.state = JobState::Interrupted;
+                r.reason = Some(
+                    "the daemon stopped before the job finished: the mission on the vehicle is unknown (download it, or upload again, before flying)"
+                        .into(),
+                );
+            });
+        }
+        Ok(jobs)
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<String, JobRecord>> {
+        // A panic elsewhere must not stop the daemon from reporting jobs.
+        self.records.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn persist(&self, r: &JobRecord) {
+        let path = self.dir.join(format!("{}.json", r.id));
+        let result = serde_json::to_vec_pretty(r)
+            .map_err(std::io::Error::other)
+            .and_then(|b| write_atomic(&path, &b));
+        if let Err(e) = result {
+            tracing::error!(job = %r.id, path = %path.display(), error = %e, "job record not saved");
+        }
+    }
+
+    /// Creates a queued job and saves it.
+    pub fn create(&self, mission: String, vehicle: String, source: JobSource) -> JobRecord {
+        let now = unix_now();
+        let n = self.counter.fetch_add(1, Ordering::Relaxed);
+        // Sortable by creation and unique across restarts (milliseconds + a counter).
+        let id = format!("{:013}-{:03}", (now * 1000.0) as u64, n % 1000);
+        let r = JobRecord {
+            id: id.clone(),
+            mission,
+            vehicle,
+            source,
+            state: JobState::Queued,
+            reason: None,
+            created_unix_s: now,
+            updated_unix_s: now,
+            plan: None,
+            items: Vec::new(),
+            progress: None,
+            readback: None,
+            map: None,
+        };
+        let mut map = self.lock();
+        self.persist(&r);
+        map.insert(id, r.clone());
+        r
+    }
+
+    /// Changes a job and saves it when its state, plan or readback changed (progress alone is
+    /// kept in memory: it changes on every item). Returns the record after the change.
+    pub fn update(&self, id: &str, f: impl FnOnce(&mut JobRecord)) -> Option<JobRecord> {
+        let mut map = self.lock();
+        let r = map.get_mut(id)?;
+        let before = (
+            r.state,
+            r.plan.is_some(),
+            r.readback.is_some(),
+            r.reason.clone(),
+        );
+        f(r);
+        r.updated_unix_s = unix_now();
+        let after = (
+            r.state,
+            r.plan.is_some(),
+            r.readback.is_some(),
+            r.reason.clone(),
+        );
+        let copy = r.clone();
+        // Saved under the lock, so that two updates cannot reach the disk out of order.
+        if before != after {
+            self.persist(&copy);
+        }
+        drop(map);
+        Some(copy)
+    }
+
+    /// One job.
+    pub fn get(&self, id: &str) -> Option<JobRecord> {
+        self.lock().get(id).cloned()
+    }
+
+    /// Every job, oldest first.
+    pub fn list(&self) -> Vec<JobSummary> {
+        let mut v: Vec<JobSummary> = self
+            .lock()
+            .values()
+            .map(|r| JobSummary {
+                id: r.id.clone(),
+                mission: r.mission.clone(),
+                vehicle: r.vehicle.clone(),
+                state: r.state,
+                reason: r.reason.clone(),
+                created_unix_s: r.created_unix_s,
+                items: r.items.len(),
+                length_m: r.plan.as_ref().map(|p| p.length_m),
+            })
+            .collect();
+        v.sort_by(|a, b| {
+            a.created_unix_s
+                .total_cmp(&b.created_unix_s)
+                .then(a.id.cmp(&b.id))
+        });
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn records_survive_a_restart_and_running_ones_become_interrupted() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = {
+            let jobs = Jobs::open(dir.path()).unwrap();
+            let a = jobs.create("m".into(), "v".into(), JobSource::Api);
+            let b = jobs.create("m".into(), "v".into(), JobSource::Api);
+            jobs.update(&a.id, |r| r.state = JobState::Done);
+            jobs.update(&b.id, |r| r.state = JobState::Uploading);
+            (a.id, b.id)
+        };
+        let jobs = Jobs::open(dir.path()).unwrap();
+        assert_eq!(jobs.get(&a).unwrap().state, JobState::Done);
+        let b = jobs.get(&b).unwrap();
+        assert_eq!(b.state, JobState::Interrupted);
+        assert!(b.reason.is_some());
+        assert_eq!(jobs.list().len(), 2);
+    }
+
+    #[test]
+    fn a_corrupt_record_is_set_aside() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("jobs")).unwrap();
+        std::fs::write(dir.path().join("jobs/x.json"), b"{not json").unwrap();
+        let jobs = Jobs::open(dir.path()).unwrap();
+        assert!(jobs.list().is_empty());
+        assert!(dir.path().join("jobs/x.json.bad").exists());
+    }
+
+    #[test]
+    fn nan_params_round_trip_as_null() {
+        let item = MissionItem {
+            seq: 1,
+            frame: crate::mission::Frame::GLOBAL,
+            command: crate::mission::Command::NAV_LAND,
+            current: false,
+            autocontinue: true,
+            params: [0.0, f32::NAN, 0.0, f32::NAN],
+            lat_deg: 1.0,
+            lon_deg: 2.0,
+            alt_m: 3.0,
+        };
+        let r = ItemRecord::from(&item);
+        let text = serde_json::to_string(&r).unwrap();
+        let back: ItemRecord = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, r);
+        assert_eq!(back.params[1], None);
+    }
+}

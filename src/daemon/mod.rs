@@ -1,0 +1,200 @@
+//! `antplan daemon`: a long-running ground-station service. It keeps a MAVLink link to each
+//! configured vehicle, loads the configured terrains once (reloading changed files), takes
+//! missions over an HTTP API and from a watch folder, plans them on blocking threads, uploads
+//! and verifies them one at a time per vehicle (vehicles in parallel), and persists job records.
+//!
+//! Structure: [`config`] (typed configuration), [`terrains`] (shared grids), [`jobs`] (records and
+//! their persistence), [`prepare`] (plan + build, pure), [`runner`] (a job's steps), [`vehicle`]
+//! (one task per link; others talk to it through messages), [`api`] (axum routes), [`page`]
+//! (the status page and job maps), [`watch`]
+//! (the folder), [`client`] (a tiny HTTP client for the demo and tests).
+//!
+//! Shutdown: cancelling the [`CancellationToken`] stops the HTTP server from taking requests,
+//! cancels a transfer in flight (MISSION_ACK OPERATION_CANCELLED, job `cancelled`) and waits for
+//! every task (a [`TaskTracker`]) at most [`SHUTDOWN_WAIT`].
+
+pub mod api;
+pub mod client;
+pub mod config;
+pub mod error;
+pub mod jobs;
+pub mod page;
+pub mod prepare;
+pub mod runner;
+pub mod terrains;
+pub mod vehicle;
+pub mod watch;
+
+use std::collections::BTreeMap;
+use std::net::SocketAddr;
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::task::JoinHandle;
+use tokio_util::sync::CancellationToken;
+use tokio_util::task::TaskTracker;
+
+pub use config::{DaemonConfig, LogFormat, VehicleEntry};
+pub use error::DaemonError;
+pub use jobs::{JobRecord, JobState};
+
+use crate::link::{Endpoint, SigningKey};
+use jobs::Jobs;
+use terrains::Terrains;
+use vehicle::{VehicleHandle, VehicleSettings};
+
+/// The longest the daemon waits for its tasks after the shutdown is asked.
+pub const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
+
+/// What every task of the daemon shares.
+#[derive(Debug)]
+pub struct Shared {
+    /// The configuration, paths resolved.
+    pub config: DaemonConfig,
+    /// The terrains.
+    pub terrains: Arc<Terrains>,
+    /// The job records.
+    pub jobs: Arc<Jobs>,
+    /// The vehicles by name.
+    pub vehicles: BTreeMap<String, VehicleHandle>,
+    /// Cancelled at shutdown.
+    pub shutdown: CancellationToken,
+    /// Every task the daemon spawned.
+    pub tracker: TaskTracker,
+}
+
+/// A running daemon.
+#[derive(Debug)]
+pub struct Daemon {
+    addr: SocketAddr,
+    task: JoinHandle<Result<(), DaemonError>>,
+}
+
+impl Daemon {
+    /// The API's bound address.
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Waits until the daemon has stopped (after its shutdown token was cancelled).
+    pub async fn wait(self) -> Result<(), DaemonError> {
+        match self.task.await {
+            Ok(r) => r,
+            Err(e) => Err(DaemonError::Server(std::io::Error::other(e.to_string()))),
+        }
+    }
+}
+
+/// Runs the daemon until `shutdown` is cancelled. `config` must have its paths resolved
+/// ([`DaemonConfig::resolve_paths`]).
+pub async fn run(config: DaemonConfig, shutdown: CancellationToken) -> Result<(), DaemonError> {
+    start(config, shutdown).await?.wait().await
+}
+
+/// Starts the daemon: validates the configuration, loads terrains and signing keys, opens the
+/// job store, binds the API, then starts the vehicle links, the watch folder and the terrain
+/// reloader. Any error here happens before any work was done.
+pub async fn start(
+    config: DaemonConfig,
+    shutdown: CancellationToken,
+) -> Result<Daemon, DaemonError> {
+    config.validate()?;
+    let mut settings = Vec::new();
+    for v in &config.vehicles {
+        let endpoint: Endpoint = v
+            .endpoint
+            .parse()
+            .map_err(|e| DaemonError::Config(format!("vehicle `{}`: {e}", v.name)))?;
+        let signing = v
+            .signing_key_file
+            .as_deref()
+            .map(SigningKey::load)
+            .transpose()
+            .map_err(|e| DaemonError::Vehicle {
+                vehicle: v.name.clone(),
+                message: e.to_string(),
+            })?;
+        settings.push(VehicleSettings {
+            name: v.name.clone(),
+            endpoint,
+            target_system: v.target_system,
+            signing,
+            heartbeat_timeout: Duration::from_secs_f64(config.heartbeat_timeout_s),
+        });
+    }
+    let files = config.terrains.clone();
+    let terrains = tokio::task::spawn_blocking(move || Terrains::load_all(&files))
+        .await
+        .map_err(|e| DaemonError::Config(format!("terrain loading crashed: {e}")))??;
+    let jobs = Jobs::open(&config.state_dir)?;
+    if let Some(w) = &config.watch_dir {
+        std::fs::create_dir_all(w).map_err(|source| DaemonError::Folder {
+            path: w.clone(),
+            source,
+        })?;
+    }
+    let address = SocketAddr::new(config.listen, config.port);
+    let listener = tokio::net::TcpListener::bind(address)
+        .await
+        .map_err(|source| DaemonError::Bind { address, source })?;
+    let addr = listener
+        .local_addr()
+        .map_err(|source| DaemonError::Bind { address, source })?;
+
+    let tracker = TaskTracker::new();
+    let vehicles = settings
+        .into_iter()
+        .map(|s| {
+            (
+                s.name.clone(),
+                vehicle::spawn(s, shutdown.clone(), &tracker),
+            )
+        })
+        .collect();
+    let shared = Arc::new(Shared {
+        config,
+        terrains: Arc::new(terrains),
+        jobs: Arc::new(jobs),
+        vehicles,
+        shutdown: shutdown.clone(),
+        tracker: tracker.clone(),
+    });
+    if let Some(dir) = shared.config.watch_dir.clone() {
+        tracker.spawn(watch::watch(shared.clone(), dir));
+    }
+    tracker.spawn(reload_terrains(shared.clone()));
+    tracing::info!(%addr, vehicles = shared.vehicles.len(), "daemon API listening");
+    let app = api::router(shared.clone());
+    let task = tokio::spawn(async move {
+        let served = axum::serve(listener, app)
+            .with_graceful_shutdown(shutdown.clone().cancelled_owned())
+            .await;
+        // The server also ends when the token is cancelled; make sure the others see it too.
+        shutdown.cancel();
+        tracing::info!("shutting down: no new jobs; cancelling transfers in flight");
+        tracker.close();
+        if tokio::time::timeout(SHUTDOWN_WAIT, tracker.wait())
+            .await
+            .is_err()
+        {
+            tracing::warn!(
+                waited_s = SHUTDOWN_WAIT.as_secs(),
+                "some tasks did not stop in time"
+            );
+        }
+        drop(shared);
+        served.map_err(DaemonError::Server)
+    });
+    Ok(Daemon { addr, task })
+}
+
+async fn reload_terrains(shared: Arc<Shared>) {
+    loop {
+        tokio::select! {
+            () = tokio::time::sleep(Duration::from_secs(1)) => {}
+            () = shared.shutdown.cancelled() => break,
+        }
+        let t = shared.terrains.clone();
+        let _ = tokio::task::spawn_blocking(move || t.reload_changed()).await;
+    }
+}

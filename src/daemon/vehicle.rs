@@ -1,0 +1,603 @@
+//! One task per vehicle owns its MAVLink link: heartbeats both ways, link state (lost after the
+//! heartbeat timeout, reconnecting), flight progress from MISSION_CURRENT, MISSION_ITEM_REACHED
+//! and GLOBAL_POSITION_INT, and the commands other tasks send it over a channel ([`VehicleCommand`]):
+//! an upload (one at a time: the channel is the vehicle's queue) or a mission start.
+//!
+//! Everything else reads the shared [`VehicleStatus`]. Each vehicle task runs on its own thread
+//! (a current-thread runtime), so a busy link never delays the API or another vehicle.
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use mavlink::dialects::ardupilotmega::{
+    MavCmd, MavMessage, MavMissionResult, MavMissionType, MavResult, COMMAND_LONG_DATA,
+    MISSION_ACK_DATA,
+};
+use serde::Serialize;
+use tokio::sync::{mpsc, oneshot};
+use tokio_util::sync::CancellationToken;
+
+use crate::link::ops::{self, Phase, UploadOptions, UploadReport};
+use crate::link::{Endpoint, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle};
+use crate::mission::MissionItem;
+
+/// How long an upload waits for the vehicle's first heartbeat before failing.
+const CONNECT_WAIT: Duration = Duration::from_secs(10);
+/// Items reached kept in the status (the most recent ones).
+const REACHED_KEPT: usize = 256;
+
+/// Called with the transfer's progress.
+pub type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
+
+/// How an upload ended.
+#[derive(Debug)]
+pub enum UploadResult {
+    /// Uploaded and verified.
+    Verified(Box<UploadReport>),
+    /// It failed (the reason).
+    Failed(String),
+    /// The daemon's shutdown cancelled it (OPERATION_CANCELLED was sent).
+    Cancelled,
+}
+
+/// What other tasks ask a vehicle task.
+pub enum VehicleCommand {
+    /// Upload and verify a mission.
+    Upload {
+        /// The job, for logs.
+        job: String,
+        /// The items, seq 0 = home.
+        items: Vec<MissionItem>,
+        /// Progress.
+        observe: Observer,
+        /// The result.
+        reply: oneshot::Sender<UploadResult>,
+    },
+    /// Send MAV_CMD_MISSION_START.
+    Start {
+        /// The vehicle's answer, or why there was none.
+        reply: oneshot::Sender<Result<String, String>>,
+    },
+}
+
+impl std::fmt::Debug for VehicleCommand {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            VehicleCommand::Upload { job, items, .. } => f
+                .debug_struct("Upload")
+                .field("job", job)
+                .field("items", &items.len())
+                .finish(),
+            VehicleCommand::Start { .. } => f.write_str("Start"),
+        }
+    }
+}
+
+/// The state of a vehicle's link.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LinkState {
+    /// Opening the link, or no heartbeat yet.
+    Connecting,
+    /// Heartbeats arrive.
+    Connected,
+    /// No heartbeat within the timeout.
+    Lost,
+}
+
+/// A position report.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PositionReport {
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Altitude, metres AMSL.
+    pub alt_m: f64,
+    /// Altitude above home, metres.
+    pub relative_alt_m: f64,
+}
+
+/// What is known about a vehicle.
+#[derive(Debug, Clone)]
+pub struct VehicleStatus {
+    /// Its configured name.
+    pub name: String,
+    /// Its endpoint.
+    pub endpoint: String,
+    /// The link.
+    pub link: LinkState,
+    /// Why the link is not up, when it is not.
+    pub link_error: Option<String>,
+    /// The autopilot, from its heartbeat.
+    pub vehicle: Option<Vehicle>,
+    /// The last heartbeat's arrival.
+    pub last_heartbeat: Option<Instant>,
+    /// The last position.
+    pub position: Option<PositionReport>,
+    /// MISSION_CURRENT's seq.
+    pub current_item: Option<u16>,
+    /// MISSION_CURRENT's total (items after home).
+    pub mission_total: Option<u16>,
+    /// MISSION_ITEM_REACHED seqs since the last start through the daemon, oldest first (the
+    /// last 256).
+    pub items_reached: Vec<u16>,
+    /// The job whose transfer runs now.
+    pub transfer_job: Option<String>,
+}
+
+/// [`VehicleStatus`] as `GET /vehicles` shows it.
+#[derive(Debug, Clone, Serialize)]
+pub struct VehicleView {
+    /// Name.
+    pub name: String,
+    /// Endpoint.
+    pub endpoint: String,
+    /// Link state.
+    pub link: LinkState,
+    /// Why the link is down.
+    pub link_error: Option<String>,
+    /// The autopilot, in words.
+    pub autopilot: Option<String>,
+    /// Seconds since the last heartbeat.
+    pub last_heartbeat_s_ago: Option<f64>,
+    /// The last position.
+    pub position: Option<PositionReport>,
+    /// The item being flown.
+    pub current_item: Option<u16>,
+    /// Items in the mission after home, as the vehicle reports.
+    pub mission_total: Option<u16>,
+    /// Items reached, oldest first.
+    pub items_reached: Vec<u16>,
+    /// The job transferring now.
+    pub transfer_job: Option<String>,
+}
+
+impl VehicleStatus {
+    fn new(name: &str, endpoint: &Endpoint) -> VehicleStatus {
+        VehicleStatus {
+            name: name.to_string(),
+            endpoint: endpoint.to_string(),
+            link: LinkState::Connecting,
+            link_error: None,
+            vehicle: None,
+            last_heartbeat: None,
+            position: None,
+            current_item: None,
+            mission_total: None,
+            items_reached: Vec::new(),
+            transfer_job: None,
+        }
+    }
+
+    /// The view for the API.
+    pub fn view(&self) -> VehicleView {
+        VehicleView {
+            name: self.name.clone(),
+            endpoint: self.endpoint.clone(),
+            link: self.link,
+            link_error: self.link_error.clone(),
+            autopilot: self.vehicle.map(|v| v.describe()),
+            last_heartbeat_s_ago: self.last_heartbeat.map(|t| t.elapsed().as_secs_f64()),
+            position: self.position,
+            current_item: self.current_item,
+            mission_total: self.mission_total,
+            items_reached: self.items_reached.clone(),
+            transfer_job: self.transfer_job.clone(),
+        }
+    }
+}
+
+/// A vehicle as the rest of the daemon holds it: its status and its command channel.
+#[derive(Debug, Clone)]
+pub struct VehicleHandle {
+    /// The status.
+    pub status: Arc<Mutex<VehicleStatus>>,
+    /// Commands to its task.
+    pub commands: mpsc::Sender<VehicleCommand>,
+}
+
+impl VehicleHandle {
+    /// A copy of the status.
+    pub fn view(&self) -> Option<VehicleView> {
+        self.status.lock().ok().map(|s| s.view())
+    }
+}
+
+/// What a vehicle task needs.
+#[derive(Debug, Clone)]
+pub struct VehicleSettings {
+    /// Configured name.
+    pub name: String,
+    /// Endpoint.
+    pub endpoint: Endpoint,
+    /// The autopilot's system id.
+    pub target_system: u8,
+    /// Signing key.
+    pub signing: Option<SigningKey>,
+    /// Lost after this long without a heartbeat.
+    pub heartbeat_timeout: Duration,
+}
+
+struct Task {
+    s: VehicleSettings,
+    status: Arc<Mutex<VehicleStatus>>,
+    shutdown: CancellationToken,
+}
+
+fn set(status: &Mutex<VehicleStatus>, f: impl FnOnce(&mut VehicleStatus)) {
+    if let Ok(mut s) = status.lock() {
+        f(&mut s);
+    }
+}
+
+/// Starts a vehicle's task; it ends on `shutdown` (cancelling a transfer in flight) or when every
+/// command sender is gone.
+pub fn spawn(
+    s: VehicleSettings,
+    shutdown: CancellationToken,
+    tracker: &tokio_util::task::TaskTracker,
+) -> VehicleHandle {
+    let status = Arc::new(Mutex::new(VehicleStatus::new(&s.name, &s.endpoint)));
+    // A bounded queue: a flood of jobs waits in the job tasks, not here.
+    let (tx, rx) = mpsc::channel(64);
+    let task = Task {
+        s,
+        status: status.clone(),
+        shutdown,
+    };
+    // The link's transfer futures hold `&mut dyn FnMut` observers (not `Send`), so each vehicle
+    // gets its own thread with a current-thread runtime; it talks to the rest of the daemon only
+    // through the channel, the status and the token, which work across runtimes.
+    tracker.spawn_blocking(move || {
+        let name = task.s.name.clone();
+        match tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+        {
+            Ok(rt) => rt.block_on(task.run(rx)),
+            Err(e) => {
+                tracing::error!(vehicle = %name, error = %e, "cannot start the vehicle's runtime")
+            }
+        }
+    });
+    VehicleHandle {
+        status,
+        commands: tx,
+    }
+}
+
+impl Task {
+    async fn run(self, mut rx: mpsc::Receiver<VehicleCommand>) {
+        let name = self.s.name.clone();
+        let mut backoff = Duration::from_millis(500);
+        loop {
+            if self.shutdown.is_cancelled() {
+                break;
+            }
+            let cfg = LinkConfig {
+                signing: self.s.signing.clone(),
+                connect_timeout: Duration::from_secs(5),
+                ..LinkConfig::default()
+            };
+            let opened = tokio::select! {
+                r = Link::connect(&self.s.endpoint, cfg) => r,
+                () = self.shutdown.cancelled() => break,
+            };
+            match opened {
+                Ok(mut link) => {
+                    backoff = Duration::from_millis(500);
+                    set(&self.status, |st| {
+                        st.link = LinkState::Connecting;
+                        st.link_error = None;
+                    });
+                    match self.serve(&mut link, &mut rx).await {
+                        Served::Stop => break,
+                        Served::Reconnect(why) => {
+                            tracing::warn!(vehicle = %name, reason = %why, "link down; reconnecting");
+                            set(&self.status, |st| {
+                                st.link = LinkState::Lost;
+                                st.link_error = Some(why);
+                            });
+                        }
+                    }
+                }
+                Err(e) => {
+                    tracing::warn!(vehicle = %name, error = %e, "cannot open the link; retrying");
+                    set(&self.status, |st| {
+                        st.link = LinkState::Lost;
+                        st.link_error = Some(e.to_string());
+                    });
+                }
+            }
+            // Commands that arrive while the link is down are answered, not left waiting.
+            while let Ok(cmd) = rx.try_recv() {
+                refuse(cmd, "the vehicle's link is down");
+            }
+            tokio::select! {
+                () = tokio::time::sleep(backoff) => {}
+                () = self.shutdown.cancelled() => break,
+            }
+            backoff = (backoff * 2).min(Duration::from_secs(5));
+        }
+        // Answer whatever is still queued: the job tasks mark those jobs cancelled.
+        rx.close();
+        while let Ok(cmd) = rx.try_recv() {
+            drop(cmd);
+        }
+        tracing::info!(vehicle = %name, "vehicle task stopped");
+    }
+
+    /// Serves commands and telemetry until the link fails or the daemon stops.
+    async fn serve(&self, link: &mut Link, rx: &mut mpsc::Receiver<VehicleCommand>) -> Served {
+        let opened_at = Instant::now();
+        loop {
+            let deadline = Instant::now() + Duration::from_millis(250);
+            tokio::select! {
+                biased;
+                () = self.shutdown.cancelled() => return Served::Stop,
+                cmd = rx.recv() => match cmd {
+                    None => return Served::Stop,
+                    Some(cmd) => {
+                        if let Some(stop) = self.command(link, cmd).await {
+                            return stop;
+                        }
+                    }
+                },
+                r = link.recv_until(deadline) => match r {
+                    Ok(Some((header, msg))) => self.telemetry(header.system_id, header.component_id, &msg),
+                    Ok(None) => {}
+                    Err(e) => return Served::Reconnect(e.to_string()),
+                },
+            }
+            // Link state from the heartbeat's age (or the link's, before the first heartbeat).
+            let timeout = self.s.heartbeat_timeout;
+            let Ok(mut st) = self.status.lock() else {
+                continue;
+            };
+            let since = st.last_heartbeat.map_or(opened_at, |t| t.max(opened_at));
+            let silent = since.elapsed();
+            if silent > timeout && st.link != LinkState::Lost {
+                tracing::warn!(vehicle = %self.s.name, timeout_s = timeout.as_secs_f64(), "no heartbeat: link lost");
+                st.link = LinkState::Lost;
+                st.link_error = Some(format!(
+                    "no heartbeat from system {} for {:.1} s",
+                    self.s.target_system,
+                    timeout.as_secs_f64()
+                ));
+            }
+            drop(st);
+            // A silent TCP link is reopened (the peer may have restarted); UDP has nothing to
+            // reopen: our heartbeats keep going out and the next one from the vehicle brings
+            // the state back to connected.
+            let tcp = matches!(
+                self.s.endpoint.transport,
+                Transport::TcpOut | Transport::TcpIn
+            );
+            if tcp && silent > timeout * 2 {
+                return Served::Reconnect("no heartbeat on the TCP link".into());
+            }
+        }
+    }
+
+    fn telemetry(&self, system: u32, component: u8, msg: &MavMessage) {
+        if system != u32::from(self.s.target_system) {
+            return;
+        }
+        let Ok(mut st) = self.status.lock() else {
+            return;
+        };
+        match msg {
+            MavMessage::HEARTBEAT(hb) => {
+                let Some(v) = Vehicle::from_heartbeat(self.s.target_system, component, hb) else {
+                    return;
+                };
+                if st.link != LinkState::Connected {
+                    tracing::info!(vehicle = %self.s.name, autopilot = %v.describe(), "vehicle connected");
+                }
+                st.vehicle = Some(v);
+                st.last_heartbeat = Some(Instant::now());
+                st.link = LinkState::Connected;
+                st.link_error = None;
+            }
+            MavMessage::GLOBAL_POSITION_INT(p) => {
+                st.position = Some(PositionReport {
+                    lat_deg: f64::from(p.lat) / 1e7,
+                    lon_deg: f64::from(p.lon) / 1e7,
+                    alt_m: f64::from(p.alt) / 1000.0,
+                    relative_alt_m: f64::from(p.relative_alt) / 1000.0,
+                });
+            }
+            MavMessage::MISSION_CURRENT(m) => {
+                st.current_item = Some(m.seq);
+                if m.total != u16::MAX && m.total != 0 {
+                    st.mission_total = Some(m.total);
+                }
+            }
+            MavMessage::MISSION_ITEM_REACHED(m) => {
+                tracing::info!(vehicle = %self.s.name, seq = m.seq, "mission item reached");
+                if st.items_reached.len() >= REACHED_KEPT {
+                    st.items_reached.remove(0);
+                }
+                st.items_reached.push(m.seq);
+            }
+            _ => {}
+        }
+    }
+
+    /// Waits (serving telemetry) for the vehicle's heartbeat.
+    async fn vehicle(&self, link: &mut Link) -> Result<Vehicle, String> {
+        let deadline = Instant::now() + CONNECT_WAIT;
+        loop {
+            if let Some(v) = self.status.lock().ok().and_then(|s| {
+                (s.link == LinkState::Connected)
+                    .then_some(s.vehicle)
+                    .flatten()
+            }) {
+                return Ok(v);
+            }
+            if Instant::now() >= deadline || self.shutdown.is_cancelled() {
+                return Err(format!(
+                    "no heartbeat from system {} on {} within {} s",
+                    self.s.target_system,
+                    self.s.endpoint,
+                    CONNECT_WAIT.as_secs()
+                ));
+            }
+            match link
+                .recv_until(Instant::now() + Duration::from_millis(100))
+                .await
+            {
+                Ok(Some((h, msg))) => self.telemetry(h.system_id, h.component_id, &msg),
+                Ok(None) => {}
+                Err(e) => return Err(e.to_string()),
+            }
+        }
+    }
+
+    /// Runs one command; `Some` when the link must be reopened or the task stop.
+    async fn command(&self, link: &mut Link, cmd: VehicleCommand) -> Option<Served> {
+        match cmd {
+            VehicleCommand::Upload {
+                job,
+                items,
+                mut observe,
+                reply,
+            } => {
+                let vehicle = match self.vehicle(link).await {
+                    Ok(v) => v,
+                    Err(e) => {
+                        let _ = reply.send(UploadResult::Failed(e));
+                        return None;
+                    }
+                };
+                set(&self.status, |st| st.transfer_job = Some(job.clone()));
+                tracing::info!(vehicle = %self.s.name, %job, items = items.len(), "upload starts");
+                let opts = UploadOptions {
+                    verify: true,
+                    ..UploadOptions::default()
+                };
+                let status = self.status.clone();
+                let mut observe_all = |phase: Phase, p: Progress| {
+                    // Every transfer event is a message from the vehicle: the link is alive even
+                    // though the transfer loop, not this task, reads its heartbeats meanwhile.
+                    set(&status, |st| {
+                        if st.link == LinkState::Connected {
+                            st.last_heartbeat = Some(Instant::now());
+                        }
+                    });
+                    observe(phase, p);
+                };
+                let result = tokio::select! {
+                    r = ops::upload(link, &vehicle, &items, &opts, &mut observe_all) => Some(r),
+                    () = self.shutdown.cancelled() => None,
+                };
+                set(&self.status, |st| st.transfer_job = None);
+                match result {
+                    Some(Ok(report)) => {
+                        tracing::info!(vehicle = %self.s.name, %job, "upload verified");
+                        let _ = reply.send(UploadResult::Verified(Box::new(report)));
+                        None
+                    }
+                    Some(Err(e)) => {
+                        tracing::warn!(vehicle = %self.s.name, %job, error = %e, "upload failed");
+                        let closed = matches!(e, crate::link::LinkError::Closed { .. });
+                        let _ = reply.send(UploadResult::Failed(e.to_string()));
+                        closed
+                            .then(|| Served::Reconnect("the link closed during a transfer".into()))
+                    }
+                    None => {
+                        // Tell the vehicle to drop the partial upload (it keeps its previous
+                        // mission), as QGroundControl does when a transfer is abandoned.
+                        let ack = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+                            target_system: vehicle.system,
+                            target_component: vehicle.component,
+                            mavtype: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                            ..Default::default()
+                        });
+                        if let Err(e) = link.send(&ack).await {
+                            tracing::warn!(vehicle = %self.s.name, error = %e, "cancel not sent");
+                        }
+                        tracing::warn!(vehicle = %self.s.name, %job, "upload cancelled by the shutdown");
+                        let _ = reply.send(UploadResult::Cancelled);
+                        Some(Served::Stop)
+                    }
+                }
+            }
+            VehicleCommand::Start { reply } => {
+                let r = self.start(link).await;
+                if r.is_ok() {
+                    // A new flight: the items reached are this flight's.
+                    set(&self.status, |st| st.items_reached.clear());
+                }
+                let _ = reply.send(r);
+                None
+            }
+        }
+    }
+
+    /// MAV_CMD_MISSION_START by COMMAND_LONG, resent (confirmation + 1) until COMMAND_ACK.
+    async fn start(&self, link: &mut Link) -> Result<String, String> {
+        let vehicle = self
+            .status
+            .lock()
+            .ok()
+            .and_then(|s| {
+                (s.link == LinkState::Connected)
+                    .then_some(s.vehicle)
+                    .flatten()
+            })
+            .ok_or_else(|| "the vehicle is not connected".to_string())?;
+        for confirmation in 0..3u8 {
+            let cmd = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                target_system: vehicle.system,
+                target_component: vehicle.component,
+                command: MavCmd::MAV_CMD_MISSION_START,
+                confirmation,
+                // First and last item: 0 = the whole mission.
+                param1: 0.0,
+                param2: 0.0,
+                ..Default::default()
+            });
+            link.send(&cmd).await.map_err(|e| e.to_string())?;
+            let deadline = Instant::now() + Duration::from_millis(1500);
+            loop {
+                let received = tokio::select! {
+                    r = link.recv_until(deadline) => r.map_err(|e| e.to_string())?,
+                    () = self.shutdown.cancelled() => return Err("the daemon is shutting down".into()),
+                };
+                let Some((h, msg)) = received else { break };
+                if let MavMessage::COMMAND_ACK(a) = &msg {
+                    if h.system_id == u32::from(vehicle.system)
+                        && a.command == MavCmd::MAV_CMD_MISSION_START
+                    {
+                        return match a.result {
+                            MavResult::MAV_RESULT_ACCEPTED => Ok("accepted".into()),
+                            MavResult::MAV_RESULT_IN_PROGRESS => Ok("in progress".into()),
+                            other => Err(format!("the vehicle refused MISSION_START: {other:?}")),
+                        };
+                    }
+                }
+                self.telemetry(h.system_id, h.component_id, &msg);
+            }
+        }
+        Err("no COMMAND_ACK for MISSION_START after 3 tries".into())
+    }
+}
+
+enum Served {
+    Stop,
+    Reconnect(String),
+}
+
+fn refuse(cmd: VehicleCommand, why: &str) {
+    match cmd {
+        VehicleCommand::Upload { reply, .. } => {
+            let _ = reply.send(UploadResult::Failed(why.to_string()));
+        }
+        VehicleCommand::Start { reply } => {
+            let _ = reply.send(Err(why.to_string()));
+        }
+    }
+}

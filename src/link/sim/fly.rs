@@ -1,0 +1,747 @@
+//! The simulated vehicle flies: on MAV_CMD_MISSION_START (or once armed and in AUTO) it follows the
+//! stored mission at the mission's cruise speed and reports GLOBAL_POSITION_INT, MISSION_CURRENT and
+//! MISSION_ITEM_REACHED, then lands (NAV_LAND) or returns home (NAV_RETURN_TO_LAUNCH).
+//!
+//! Two layers: [`FlightModel`] is the kinematics (pure: items in, `tick(dt)` → [`FlightEvent`]s),
+//! [`Flyer`] is the sim [`Component`] that feeds it commands and wall-clock time and turns its
+//! events into MAVLink messages.
+//!
+//! The model is a point mass flying straight legs at constant speed (horizontal and vertical
+//! alike), with a flat-earth approximation around each leg: good enough to exercise a ground
+//! station, not a flight dynamics model. Terrain-relative altitudes are flown as relative to home
+//! (the sim has no terrain).
+
+use std::collections::VecDeque;
+use std::time::{Duration, Instant};
+
+use mavlink::dialects::ardupilotmega::{
+    MavCmd, MavMessage, MavResult, MissionState, COMMAND_ACK_DATA, GLOBAL_POSITION_INT_DATA,
+    MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA,
+};
+use mavlink::MavHeader;
+
+use super::vehicle::{Component, Ctx};
+use crate::mission::{Command, Frame, MissionItem};
+
+/// Metres per degree of latitude (spherical approximation, adequate over one leg).
+const M_PER_DEG: f64 = 111_320.0;
+/// ArduCopter's custom mode number of AUTO.
+const COPTER_AUTO: u32 = 3;
+
+/// Settings of the flying sim.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlyConfig {
+    /// Simulated seconds per wall-clock second (1 = real time).
+    pub speedup: f64,
+    /// Speed until a DO_CHANGE_SPEED sets one, m/s.
+    pub default_speed_m_s: f64,
+    /// Wall-clock period of GLOBAL_POSITION_INT and MISSION_CURRENT while flying.
+    pub report_period: Duration,
+}
+
+impl Default for FlyConfig {
+    fn default() -> Self {
+        FlyConfig {
+            speedup: 1.0,
+            default_speed_m_s: 10.0,
+            report_period: Duration::from_millis(200),
+        }
+    }
+}
+
+/// A position: degrees and metres above mean sea level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Position {
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Altitude, metres AMSL.
+    pub alt_m: f64,
+}
+
+/// Something that happened during a [`FlightModel::tick`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FlightEvent {
+    /// The vehicle now heads for this item.
+    Current(u16),
+    /// The vehicle reached this navigation item.
+    Reached(u16),
+    /// The mission is over (landed, or back home after RTL, or out of items).
+    Finished,
+}
+
+/// One straight leg to a point; `seq` is reported reached when the last leg of an item ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Leg {
+    to: Position,
+    radius_m: f64,
+    seq: Option<u16>,
+}
+
+/// The kinematics of a vehicle flying a mission (pure: no clock, no I/O).
+#[derive(Debug, Clone)]
+pub struct FlightModel {
+    items: Vec<MissionItem>,
+    home: Position,
+    position: Position,
+    speed_m_s: f64,
+    next_item: usize,
+    legs: VecDeque<Leg>,
+    flying: bool,
+    current: u16,
+}
+
+fn resolve_alt(item: &MissionItem, home: &Position) -> f64 {
+    let alt = f64::from(item.alt_m);
+    match item.frame.canonical() {
+        Frame::GLOBAL => alt,
+        // Relative and terrain frames: above home (the sim knows no terrain).
+        _ => home.alt_m + alt,
+    }
+}
+
+fn has_position(item: &MissionItem) -> bool {
+    item.lat_deg.is_finite()
+        && item.lon_deg.is_finite()
+        && !(item.lat_deg == 0.0 && item.lon_deg == 0.0)
+}
+
+/// Metres from `a` to `b`: (north, east, up).
+fn offset(a: &Position, b: &Position) -> (f64, f64, f64) {
+    let north = (b.lat_deg - a.lat_deg) * M_PER_DEG;
+    let east = (b.lon_deg - a.lon_deg) * M_PER_DEG * a.lat_deg.to_radians().cos();
+    (north, east, b.alt_m - a.alt_m)
+}
+
+impl FlightModel {
+    /// A vehicle on the ground at home (seq 0 of `items`), ready to fly `items`.
+    pub fn new(items: Vec<MissionItem>, default_speed_m_s: f64) -> FlightModel {
+        let home = items
+            .first()
+            .map(|h| Position {
+                lat_deg: h.lat_deg,
+                lon_deg: h.lon_deg,
+                alt_m: f64::from(h.alt_m),
+            })
+            .unwrap_or(Position {
+                lat_deg: 0.0,
+                lon_deg: 0.0,
+                alt_m: 0.0,
+            });
+        FlightModel {
+            items,
+            home,
+            position: home,
+            speed_m_s: default_speed_m_s,
+            next_item: 1,
+            legs: VecDeque::new(),
+            flying: false,
+            current: 0,
+        }
+    }
+
+    /// Starts (or restarts) the mission at item `first` (1 = the first item after home).
+    /// Returns the first event, or `None` when there is nothing to fly.
+    pub fn start(&mut self, first: u16) -> Option<FlightEvent> {
+        let first = usize::from(first.max(1));
+        if first >= self.items.len() {
+            return None;
+        }
+        self.next_item = first;
+        self.legs.clear();
+        self.flying = true;
+        let mut events = Vec::new();
+        self.load_next(&mut events);
+        events.into_iter().next()
+    }
+
+    /// Whether the vehicle is flying the mission.
+    pub fn is_flying(&self) -> bool {
+        self.flying
+    }
+
+    /// Where the vehicle is.
+    pub fn position(&self) -> Position {
+        self.position
+    }
+
+    /// The item the vehicle heads for (0 before the start).
+    pub fn current(&self) -> u16 {
+        self.current
+    }
+
+    /// Home (seq 0).
+    pub fn home(&self) -> Position {
+        self.home
+    }
+
+    /// The current speed, m/s.
+    pub fn speed_m_s(&self) -> f64 {
+        self.speed_m_s
+    }
+
+    /// Queues the legs of the next navigation item, applying the DO items before it.
+    fn load_next(&mut self, events: &mut Vec<FlightEvent>) {
+        while self.legs.is_empty() {
+            let Some(item) = self.items.get(self.next_item).cloned() else {
+                self.flying = false;
+                events.push(FlightEvent::Finished);
+                return;
+            };
+            let seq = item.seq;
+            self.next_item += 1;
+            let here = self.position;
+            let alt = resolve_alt(&item, &self.home);
+            let at = |lat: f64, lon: f64, alt: f64| Position {
+                lat_deg: lat,
+                lon_deg: lon,
+                alt_m: alt,
+            };
+            match item.command {
+                Command::DO_CHANGE_SPEED => {
+                    let speed = f64::from(item.params[1]);
+                    if speed.is_finite() && speed > 0.0 {
+                        self.speed_m_s = speed;
+                    }
+                    continue;
+                }
+                Command::NAV_TAKEOFF => self.legs.push_back(Leg {
+                    to: at(here.lat_deg, here.lon_deg, alt),
+                    radius_m: 1.0,
+                    seq: Some(seq),
+                }),
+                Command::NAV_WAYPOINT => {
+                    let radius = f64::from(item.params[1]);
+                    let to = if has_position(&item) {
+                        at(item.lat_deg, item.lon_deg, alt)
+                    } else {
+                        at(here.lat_deg, here.lon_deg, alt)
+                    };
+                    self.legs.push_back(Leg {
+                        to,
+                        radius_m: if radius.is_finite() && radius > 0.5 {
+                            radius
+                        } else {
+                            0.5
+                        },
+                        seq: Some(seq),
+                    });
+                }
+                Command::NAV_LAND => {
+                    let (lat, lon) = if has_position(&item) {
+                        (item.lat_deg, item.lon_deg)
+                    } else {
+                        (here.lat_deg, here.lon_deg)
+                    };
+                    // Over the spot first, then straight down (to the item's altitude when it
+                    // has one above home, else to home's: the sim has no ground).
+                    let ground = if item.frame.canonical() == Frame::GLOBAL && alt > self.home.alt_m
+                    {
+                        alt
+                    } else {
+                        self.home.alt_m
+                    };
+                    self.legs.push_back(Leg {
+                        to: at(lat, lon, here.alt_m),
+                        radius_m: 0.5,
+                        seq: None,
+                    });
+                    self.legs.push_back(Leg {
+                        to: at(lat, lon, ground),
+                        radius_m: 0.2,
+                        seq: Some(seq),
+                    });
+                    // Nothing is flown after a landing.
+                    self.next_item = self.items.len();
+                }
+                Command::NAV_RETURN_TO_LAUNCH => {
+                    let home = self.home;
+                    self.legs.push_back(Leg {
+                        to: at(home.lat_deg, home.lon_deg, here.alt_m),
+                        radius_m: 0.5,
+                        seq: None,
+                    });
+                    self.legs.push_back(Leg {
+                        to: home,
+                        radius_m: 0.2,
+                        seq: Some(seq),
+                    });
+                    self.next_item = self.items.len();
+                }
+                // Commands the sim does not fly are skipped, as ArduPilot skips unknown ones.
+                _ => continue,
+            }
+            self.current = seq;
+            events.push(FlightEvent::Current(seq));
+        }
+    }
+
+    /// Advances the simulation by `dt_s` simulated seconds.
+    pub fn tick(&mut self, dt_s: f64) -> Vec<FlightEvent> {
+        let mut events = Vec::new();
+        if !(self.flying && dt_s.is_finite() && dt_s > 0.0) {
+            return events;
+        }
+        let mut budget_m = self.speed_m_s * dt_s;
+        // Several short legs may end within one tick; the loop is bounded by the item count.
+        for _ in 0..=self.items.len() * 2 + 2 {
+            let Some(leg) = self.legs.front().copied() else {
+                break;
+            };
+            let (n, e, u) = offset(&self.position, &leg.to);
+            let dist = (n * n + e * e + u * u).sqrt();
+            if dist <= budget_m || dist <= leg.radius_m {
+                budget_m = (budget_m - dist).max(0.0);
+                self.position = leg.to;
+                self.legs.pop_front();
+                if let Some(seq) = leg.seq {
+                    events.push(FlightEvent::Reached(seq));
+                }
+                self.load_next(&mut events);
+                if !self.flying {
+                    break;
+                }
+                continue;
+            }
+            let f = budget_m / dist;
+            self.position.alt_m += u * f;
+            self.position.lat_deg += n * f / M_PER_DEG;
+            let cos = self.position.lat_deg.to_radians().cos().max(1e-6);
+            self.position.lon_deg += e * f / (M_PER_DEG * cos);
+            break;
+        }
+        events
+    }
+}
+
+/// The sim component that flies the stored mission.
+#[derive(Debug)]
+pub struct Flyer {
+    cfg: FlyConfig,
+    model: Option<FlightModel>,
+    started_at: Instant,
+    last_tick: Option<Instant>,
+    next_report: Option<Instant>,
+    armed: bool,
+    auto: bool,
+}
+
+impl Flyer {
+    /// A vehicle on the ground, disarmed.
+    pub fn new(cfg: FlyConfig, now: Instant) -> Flyer {
+        Flyer {
+            cfg,
+            model: None,
+            started_at: now,
+            last_tick: None,
+            next_report: None,
+            armed: false,
+            auto: false,
+        }
+    }
+
+    /// The flight, once one was started.
+    pub fn model(&self) -> Option<&FlightModel> {
+        self.model.as_ref()
+    }
+
+    fn start(&mut self, ctx: &mut Ctx<'_>, first: u16) -> bool {
+        let mut model = FlightModel::new(ctx.store.items().to_vec(), self.cfg.default_speed_m_s);
+        let Some(event) = model.start(first) else {
+            return false;
+        };
+        tracing::info!(items = ctx.store.len(), first, "sim: flying the mission");
+        self.model = Some(model);
+        self.last_tick = Some(ctx.now);
+        self.next_report = Some(ctx.now);
+        self.emit(ctx, event);
+        true
+    }
+
+    fn emit(&mut self, ctx: &mut Ctx<'_>, event: FlightEvent) {
+        match event {
+            FlightEvent::Current(_) => self.send_current(ctx),
+            FlightEvent::Reached(seq) => ctx.send(MavMessage::MISSION_ITEM_REACHED(
+                MISSION_ITEM_REACHED_DATA { seq },
+            )),
+            FlightEvent::Finished => {
+                tracing::info!("sim: mission complete");
+                self.armed = false;
+                self.send_position(ctx);
+                self.send_current(ctx);
+                self.next_report = None;
+            }
+        }
+    }
+
+    fn send_current(&self, ctx: &mut Ctx<'_>) {
+        let Some(m) = &self.model else {
+            return;
+        };
+        ctx.send(MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq: m.current(),
+            total: u16::try_from(ctx.store.len().saturating_sub(1)).unwrap_or(u16::MAX),
+            mission_state: if m.is_flying() {
+                MissionState::MISSION_STATE_ACTIVE
+            } else {
+                MissionState::MISSION_STATE_COMPLETE
+            },
+            ..Default::default()
+        }));
+    }
+
+    fn send_position(&self, ctx: &mut Ctx<'_>) {
+        let Some(m) = &self.model else {
+            return;
+        };
+        let p = m.position();
+        let e7 = |deg: f64| (deg * 1e7).round() as i32;
+        let elapsed = ctx.now.saturating_duration_since(self.started_at);
+        ctx.send(MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+            time_boot_ms: u32::try_from(elapsed.as_millis()).unwrap_or(u32::MAX),
+            lat: e7(p.lat_deg),
+            lon: e7(p.lon_deg),
+            alt: (p.alt_m * 1000.0).round() as i32,
+            relative_alt: ((p.alt_m - m.home().alt_m) * 1000.0).round() as i32,
+            hdg: u16::MAX,
+            ..Default::default()
+        }));
+    }
+
+    fn ack(&self, ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result: MavResult) {
+        ctx.send(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command,
+            result,
+            target_system: u8::try_from(from.system_id).unwrap_or(0),
+            target_component: from.component_id,
+            ..Default::default()
+        }));
+    }
+
+    fn flying(&self) -> bool {
+        self.model.as_ref().is_some_and(FlightModel::is_flying)
+    }
+
+    fn maybe_auto_start(&mut self, ctx: &mut Ctx<'_>) {
+        if self.armed && self.auto && !self.flying() {
+            self.start(ctx, 1);
+        }
+    }
+}
+
+impl Component for Flyer {
+    // SET_MODE is deprecated, but MAVProxy and older ground stations still send it for AUTO.
+    #[allow(deprecated)]
+    fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage) {
+        match msg {
+            MavMessage::COMMAND_LONG(c) => {
+                let ours = (c.target_system == 0 || c.target_system == ctx.system)
+                    && (c.target_component == 0 || c.target_component == ctx.component);
+                if !ours {
+                    return;
+                }
+                match c.command {
+                    MavCmd::MAV_CMD_MISSION_START => {
+                        let first = if c.param1.is_finite() && c.param1 >= 1.0 {
+                            c.param1 as u16
+                        } else {
+                            1
+                        };
+                        let result = if self.start(ctx, first) {
+                            self.armed = true;
+                            MavResult::MAV_RESULT_ACCEPTED
+                        } else {
+                            // No mission beyond home: nothing to fly.
+                            MavResult::MAV_RESULT_DENIED
+                        };
+                        self.ack(ctx, from, c.command, result);
+                    }
+                    MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
+                        let arm = c.param1 >= 0.5;
+                        if !arm && self.flying() {
+                            self.ack(ctx, from, c.command, MavResult::MAV_RESULT_DENIED);
+                            return;
+                        }
+                        self.armed = arm;
+                        self.ack(ctx, from, c.command, MavResult::MAV_RESULT_ACCEPTED);
+                        self.maybe_auto_start(ctx);
+                    }
+                    MavCmd::MAV_CMD_DO_SET_MODE => {
+                        self.auto = c.param2 as u32 == COPTER_AUTO;
+                        self.ack(ctx, from, c.command, MavResult::MAV_RESULT_ACCEPTED);
+                        self.maybe_auto_start(ctx);
+                    }
+                    _ => {}
+                }
+            }
+            MavMessage::SET_MODE(m) if m.target_system == ctx.system => {
+                self.auto = m.custom_mode == COPTER_AUTO;
+                self.maybe_auto_start(ctx);
+            }
+            _ => {}
+        }
+    }
+
+    fn tick(&mut self, ctx: &mut Ctx<'_>) {
+        let Some(next) = self.next_report else {
+            return;
+        };
+        if ctx.now < next {
+            return;
+        }
+        let dt = self
+            .last_tick
+            .map(|t| ctx.now.saturating_duration_since(t).as_secs_f64())
+            .unwrap_or(0.0)
+            * self.cfg.speedup;
+        self.last_tick = Some(ctx.now);
+        self.next_report = Some(ctx.now + self.cfg.report_period);
+        let events = match self.model.as_mut() {
+            Some(m) => m.tick(dt),
+            None => Vec::new(),
+        };
+        let finished = events.contains(&FlightEvent::Finished);
+        for e in events {
+            self.emit(ctx, e);
+        }
+        if !finished {
+            self.send_position(ctx);
+            self.send_current(ctx);
+        }
+    }
+
+    fn deadline(&self) -> Option<Instant> {
+        self.next_report
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn item(seq: u16, command: Command, lat: f64, lon: f64, alt: f32) -> MissionItem {
+        MissionItem {
+            seq,
+            frame: Frame::GLOBAL_RELATIVE_ALT,
+            command,
+            current: seq == 0,
+            autocontinue: true,
+            params: [0.0, 2.0, 0.0, 0.0],
+            lat_deg: lat,
+            lon_deg: lon,
+            alt_m: alt,
+        }
+    }
+
+    fn mission(finish: Command) -> Vec<MissionItem> {
+        let mut home = item(0, Command::NAV_WAYPOINT, 46.0, 8.0, 500.0);
+        home.frame = Frame::GLOBAL;
+        let mut speed = item(1, Command::DO_CHANGE_SPEED, 0.0, 0.0, 0.0);
+        speed.params = [1.0, 5.0, -1.0, 0.0];
+        vec![
+            home,
+            speed,
+            item(2, Command::NAV_TAKEOFF, 0.0, 0.0, 30.0),
+            item(3, Command::NAV_WAYPOINT, 46.001, 8.0, 30.0),
+            item(4, Command::NAV_WAYPOINT, 46.001, 8.001, 40.0),
+            item(5, finish, 46.001, 8.001, 0.0),
+        ]
+    }
+
+    fn fly(model: &mut FlightModel, dt: f64) -> Vec<FlightEvent> {
+        let mut all = Vec::new();
+        for _ in 0..100_000 {
+            let e = model.tick(dt);
+            let done = e.contains(&FlightEvent::Finished);
+            all.extend(e);
+            if done {
+                return all;
+            }
+        }
+        panic!("the flight never ended");
+    }
+
+    #[test]
+    fn flies_every_nav_item_in_order_and_lands() {
+        let mut m = FlightModel::new(mission(Command::NAV_LAND), 10.0);
+        assert_eq!(m.start(1), Some(FlightEvent::Current(2)));
+        assert_eq!(m.speed_m_s(), 5.0, "DO_CHANGE_SPEED applies before takeoff");
+        let events = fly(&mut m, 0.5);
+        let reached: Vec<u16> = events
+            .iter()
+            .filter_map(|e| match e {
+                FlightEvent::Reached(s) => Some(*s),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(reached, [2, 3, 4, 5]);
+        let p = m.position();
+        assert!((p.lat_deg - 46.001).abs() < 1e-9 && (p.lon_deg - 8.001).abs() < 1e-9);
+        assert!((p.alt_m - 500.0).abs() < 1e-9, "landed at home altitude");
+        assert!(!m.is_flying());
+    }
+
+    #[test]
+    fn rtl_comes_home() {
+        let mut m = FlightModel::new(mission(Command::NAV_RETURN_TO_LAUNCH), 10.0);
+        m.start(1);
+        fly(&mut m, 1.0);
+        assert_eq!(m.position(), m.home());
+    }
+
+    #[test]
+    fn speed_sets_the_flight_time() {
+        // 111 m north at 5 m/s after a 30 m climb: more than 28 s of simulated time.
+        let mut m = FlightModel::new(mission(Command::NAV_LAND), 10.0);
+        m.start(1);
+        let mut t = 0.0;
+        while !m.tick(0.1).contains(&FlightEvent::Reached(3)) {
+            t += 0.1;
+            assert!(t < 1000.0);
+        }
+        assert!(t > 27.0 && t < 30.0, "{t}");
+    }
+
+    #[test]
+    fn nothing_to_fly_without_items() {
+        let mut m = FlightModel::new(mission(Command::NAV_LAND)[..1].to_vec(), 10.0);
+        assert_eq!(m.start(1), None);
+        assert!(m.tick(1.0).is_empty());
+    }
+
+    fn gcs() -> MavHeader {
+        MavHeader {
+            system_id: 255,
+            component_id: 190,
+            sequence: 0,
+        }
+    }
+
+    fn command(command: MavCmd, param1: f32, param2: f32) -> MavMessage {
+        MavMessage::COMMAND_LONG(mavlink::dialects::ardupilotmega::COMMAND_LONG_DATA {
+            target_system: 1,
+            target_component: 1,
+            command,
+            param1,
+            param2,
+            ..Default::default()
+        })
+    }
+
+    /// Feeds `msg` to a flyer over `store`; returns what it sent.
+    fn feed(
+        f: &mut Flyer,
+        store: &mut crate::link::sim::MissionStore,
+        now: Instant,
+        msg: Option<&MavMessage>,
+    ) -> Vec<MavMessage> {
+        let mut out = VecDeque::new();
+        let mut ctx = Ctx {
+            now,
+            system: 1,
+            component: 1,
+            store,
+            out: &mut out,
+        };
+        match msg {
+            Some(m) => f.handle(&mut ctx, &gcs(), m),
+            None => f.tick(&mut ctx),
+        }
+        out.into_iter().collect()
+    }
+
+    fn ack_result(out: &[MavMessage]) -> Option<MavResult> {
+        out.iter().find_map(|m| match m {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        })
+    }
+
+    #[test]
+    fn mission_start_flies_and_reports_over_mavlink() {
+        let t0 = Instant::now();
+        let cfg = FlyConfig {
+            speedup: 5.0,
+            ..FlyConfig::default()
+        };
+        let mut f = Flyer::new(cfg, t0);
+        let mut store = crate::link::sim::MissionStore::new(None);
+        // Nothing but home: refused.
+        let out = feed(
+            &mut f,
+            &mut store,
+            t0,
+            Some(&command(MavCmd::MAV_CMD_MISSION_START, 0.0, 0.0)),
+        );
+        assert_eq!(ack_result(&out), Some(MavResult::MAV_RESULT_DENIED));
+        store.replace(mission(Command::NAV_LAND));
+        let out = feed(
+            &mut f,
+            &mut store,
+            t0,
+            Some(&command(MavCmd::MAV_CMD_MISSION_START, 0.0, 0.0)),
+        );
+        assert_eq!(ack_result(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
+        assert!(out
+            .iter()
+            .any(|m| matches!(m, MavMessage::MISSION_CURRENT(c) if c.seq == 2)));
+        let mut reached = Vec::new();
+        let mut positions = 0;
+        let mut now = t0;
+        for _ in 0..10_000 {
+            now += Duration::from_millis(200);
+            for m in feed(&mut f, &mut store, now, None) {
+                match m {
+                    MavMessage::MISSION_ITEM_REACHED(r) => reached.push(r.seq),
+                    MavMessage::GLOBAL_POSITION_INT(_) => positions += 1,
+                    _ => {}
+                }
+            }
+            if f.deadline().is_none() {
+                break;
+            }
+        }
+        assert_eq!(reached, [2, 3, 4, 5]);
+        assert!(positions > 3);
+        assert!(!f.model().unwrap().is_flying());
+    }
+
+    #[test]
+    fn arm_and_auto_start_the_mission_too() {
+        let t0 = Instant::now();
+        let mut f = Flyer::new(FlyConfig::default(), t0);
+        let mut store = crate::link::sim::MissionStore::new(None);
+        store.replace(mission(Command::NAV_RETURN_TO_LAUNCH));
+        let out = feed(
+            &mut f,
+            &mut store,
+            t0,
+            Some(&command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0)),
+        );
+        assert_eq!(ack_result(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
+        assert!(
+            f.model().is_none(),
+            "armed but not in AUTO: still on the ground"
+        );
+        feed(
+            &mut f,
+            &mut store,
+            t0,
+            Some(&command(
+                MavCmd::MAV_CMD_DO_SET_MODE,
+                1.0,
+                COPTER_AUTO as f32,
+            )),
+        );
+        assert!(f.model().is_some_and(FlightModel::is_flying));
+        // Disarming in flight is refused.
+        let out = feed(
+            &mut f,
+            &mut store,
+            t0,
+            Some(&command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0)),
+        );
+        assert_eq!(ack_result(&out), Some(MavResult::MAV_RESULT_DENIED));
+    }
+}
