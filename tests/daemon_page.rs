@@ -162,7 +162,7 @@ fn run_chromium(exe: &Path, profile: &Path, mode: &str, url: &str) -> String {
             "--disable-component-update",
             "--disable-sync",
             "--hide-scrollbars",
-            "--window-size=1400,1000",
+            "--window-size=1440,1100",
             &profile_arg,
             "--virtual-time-budget=5000",
             mode,
@@ -276,6 +276,10 @@ fn the_status_page_shows_vehicles_jobs_and_the_map_in_a_real_browser() {
     let (_d, addr) = daemon(dir.path(), &endpoint, "");
     let id = submit(addr, None, &mission("paper-10x10"));
     assert_eq!(wait_final(addr, None, &id)["state"], "done");
+    // A newer job that never got a plan: the default map stays the newest job *with* a plan.
+    let bad = mission("paper-10x10").replace("{row: 9, col: 9}", "{row: 50, col: 9}");
+    let failed = submit(addr, None, &bad);
+    assert_eq!(wait_final(addr, None, &failed)["state"], "failed");
 
     let url = format!("http://{addr}/");
     let dom = run_chromium(&exe, &dir.path().join("profile"), "--dump-dom", &url);
@@ -291,9 +295,28 @@ fn the_status_page_shows_vehicles_jobs_and_the_map_in_a_real_browser() {
     assert!(dom.contains("<td class=\"state-done\">done</td>"), "{dom}");
     assert!(dom.contains("class=\"path\""), "no path polyline: {dom}");
     assert!(dom.contains(&format!("Map of {id}")), "{dom}");
-    assert!(!dom.contains("cannot reach the daemon"), "{dom}");
+    assert!(
+        dom.contains("<div id=\"status\" class=\"\">updated "),
+        "the script did not finish a refresh: {dom}"
+    );
 
-    // `?job=ID` selects a job; an unknown one says so instead of showing another job's map.
+    assert!(
+        dom.contains(&format!("<td class=\"job-id\">{failed}</td>")),
+        "{dom}"
+    );
+    assert!(
+        dom.contains(&format!("<tr class=\"job selected\" data-id=\"{id}\">")),
+        "{dom}"
+    );
+
+    // `?job=ID` selects a job: one without a plan shows why, not another job's map.
+    let url = format!("http://{addr}/?job={failed}");
+    let dom = run_chromium(&exe, &dir.path().join("profile"), "--dump-dom", &url);
+    assert!(dom.contains(&format!("Map of {failed}")), "{dom}");
+    assert!(dom.contains("not planned yet (state: failed)"), "{dom}");
+    assert!(!dom.contains("class=\"path\""), "{dom}");
+
+    // An unknown one says so.
     let url = format!("http://{addr}/?job=nope");
     let dom = run_chromium(&exe, &dir.path().join("profile"), "--dump-dom", &url);
     assert!(dom.contains("no job nope"), "{dom}");

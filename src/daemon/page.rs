@@ -380,6 +380,15 @@ mod tests {
     }
 
     #[test]
+    fn records_saved_before_maps_existed_still_load() {
+        let mut v = serde_json::to_value(record(true)).unwrap();
+        v.as_object_mut().unwrap().remove("map");
+        let r: JobRecord = serde_json::from_value(v).unwrap();
+        assert_eq!(r.map, None);
+        assert_eq!(r, record(true));
+    }
+
+    #[test]
     fn job_map_round_trips_through_json() {
         let m = map();
         let text = serde_json::to_string(&m).unwrap();
