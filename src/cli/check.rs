@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use antplan::mission::check::{check_items, CheckReport};
-use antplan::mission::import::parse_mission_file;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
@@ -96,14 +95,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
         );
     }
     let path = &args.file;
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| anyhow::anyhow!("{}: not a text file (not UTF-8)", path.display()))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let items = parse_mission_file(&name, &text).with_context(|| path.display().to_string())?;
+    let items = super::load::read_mission_items(path)?;
     let grid = load_terrain_file(&args.terrain)
         .with_context(|| format!("{}: terrain", args.terrain.display()))?;
     let report = check_items(&grid, &items, args.clearance)

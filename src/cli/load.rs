@@ -2,7 +2,8 @@
 
 use std::path::{Path, PathBuf};
 
-use antplan::mission::{MissionFile, Place};
+use antplan::mission::import::parse_mission_file;
+use antplan::mission::{MissionFile, MissionItem, Place};
 use antplan::terrain::{rasterise_no_fly, Cell, Grid};
 use anyhow::{bail, Context};
 
@@ -104,4 +105,17 @@ fn resolve(grid: &Grid, file: &MissionFile, place: Place, what: &str) -> anyhow:
         bail!("{what} {cell} is on an obstacle");
     }
     Ok(cell)
+}
+
+/// Reads a `.waypoints` or `.plan` file (ours or another tool's) into mission items; errors name the
+/// file and the line or key.
+pub fn read_mission_items(path: &Path) -> anyhow::Result<Vec<MissionItem>> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| anyhow::anyhow!("{}: not a text file (not UTF-8)", path.display()))?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    parse_mission_file(&name, &text).with_context(|| path.display().to_string())
 }

@@ -11,7 +11,6 @@ use antplan::link::convert::check_encodable;
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
 use antplan::link::{Endpoint, Vehicle};
 use antplan::mission::check::check_items;
-use antplan::mission::import::parse_mission_file;
 use antplan::mission::{self, MissionItem};
 use antplan::planner::Algorithm;
 use anyhow::{bail, Context};
@@ -114,14 +113,7 @@ fn items_from_file(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
         bail!("--algorithm and --seed apply to mission files (.yaml), not to .waypoints / .plan files");
     }
     let path = &args.file;
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    let text = String::from_utf8(bytes)
-        .map_err(|_| anyhow::anyhow!("{}: not a text file (not UTF-8)", path.display()))?;
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let items = parse_mission_file(&name, &text).with_context(|| path.display().to_string())?;
+    let items = super::load::read_mission_items(path)?;
     if let Some(terrain) = &args.terrain {
         if !(args.clearance.is_finite() && args.clearance >= 0.0) {
             bail!(
