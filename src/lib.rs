@@ -17,6 +17,8 @@
 //!
 //! Only `link`, `daemon` and the binary's `cli` do I/O.
 
+#![warn(missing_docs)]
+
 pub mod daemon;
 pub mod geo;
 pub mod link;
