@@ -292,17 +292,11 @@ pub fn build(
         };
 
     let mut items = Vec::with_capacity(count);
-    items.push(MissionItem {
-        seq: 0,
-        frame: Frame::GLOBAL,
-        command: Command::NAV_WAYPOINT,
-        current: true,
-        autocontinue: true,
-        params: [0.0; 4],
-        lat_deg: positions[0].lat_deg,
-        lon_deg: positions[0].lon_deg,
-        alt_m: home_terrain as f32,
-    });
+    items.push(MissionItem::home(
+        positions[0].lat_deg,
+        positions[0].lon_deg,
+        home_terrain as f32,
+    ));
     items.push(positional(
         1,
         Command::NAV_TAKEOFF,

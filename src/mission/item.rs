@@ -92,6 +92,22 @@ pub struct MissionItem {
 }
 
 impl MissionItem {
+    /// Seq 0, the home position as ArduPilot and the QGC WPL format keep it: a NAV_WAYPOINT in
+    /// MAV_FRAME_GLOBAL marked current, altitude in metres AMSL.
+    pub fn home(lat_deg: f64, lon_deg: f64, alt_m: f32) -> Self {
+        MissionItem {
+            seq: 0,
+            frame: Frame::GLOBAL,
+            command: Command::NAV_WAYPOINT,
+            current: true,
+            autocontinue: true,
+            params: [0.0; 4],
+            lat_deg,
+            lon_deg,
+            alt_m,
+        }
+    }
+
     /// Latitude as MAVLink's integer degrees × 10⁷ (rounded).
     pub fn lat_e7(&self) -> i32 {
         (self.lat_deg * 1e7).round() as i32

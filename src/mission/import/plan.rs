@@ -117,17 +117,7 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
     }
 
     let mut items = Vec::with_capacity(list.len() + 1);
-    items.push(MissionItem {
-        seq: 0,
-        frame: Frame::GLOBAL,
-        command: Command::NAV_WAYPOINT,
-        current: true,
-        autocontinue: true,
-        params: [0.0; 4],
-        lat_deg: home[0],
-        lon_deg: home[1],
-        alt_m: home[2] as f32,
-    });
+    items.push(MissionItem::home(home[0], home[1], home[2] as f32));
     for (k, v) in list.iter().enumerate() {
         let path = format!("mission.items[{k}]");
         let obj = object(v, &path)?;
