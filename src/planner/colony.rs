@@ -12,15 +12,12 @@ use rand::Rng;
 use crate::planner::adaptive::adaptive_factor;
 use crate::planner::heuristic::{euclid, Heading, HeuristicParams, HeuristicTable};
 use crate::planner::index::PathScore;
-use crate::planner::moves::Direction;
+use crate::planner::moves::{neighbour_table, Direction};
 use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
-use crate::planner::refined::{reoptimise, shortcut};
-use crate::planner::transition::{roulette_with_sum, weight};
+use crate::planner::refined::{reoptimise, shortcut, ShortcutScratch};
+use crate::planner::transition::{roulette_masked, weight};
 use crate::planner::{IterationStats, PlannerConfig};
 use crate::terrain::{Cell, Grid};
-
-/// Marks an infeasible move in the colony's neighbour table.
-const NO_MOVE: u32 = u32::MAX;
 
 /// Which parts of the algorithm are on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -119,20 +116,88 @@ pub struct ColonyOutcome {
 }
 
 /// Everything an ant needs to choose its moves, fixed for a run.
+///
+/// The tables are per cell and direction ([`Direction::ALL`] order) and kept apart so that a step
+/// touches one row of each it needs.
 pub struct Colony<'a> {
     grid: &'a Grid,
     start: usize,
     goal: usize,
     cfg: &'a PlannerConfig,
     features: Features,
-    /// Per cell and direction, [η^β·μ straight on, turning, at the start]: the part of Eq. (6) that
-    /// does not change during a run, so that an ant's step only multiplies it by τ^α.
-    fixed: Vec<[[f64; 3]; 8]>,
-    /// Per cell and direction, the neighbour's index when the move is feasible, else [`NO_MOVE`].
+    /// η^β·μ of Eq. (6) for a turning move (on the start cell: with no heading); 0 when infeasible.
+    turn: Vec<[f64; 8]>,
+    /// η^β·μ for a move that keeps the previous direction; 0 when infeasible.
+    straight: Vec<[f64; 8]>,
+    /// The neighbour's index, or the grid's length (a slot nothing reads) when infeasible.
     next: Vec<[u32; 8]>,
+    /// The direction of a feasible move onto the goal when μ is infinite there (Eq. 5), else 8.
+    goal_dir: Vec<u8>,
     pheromone: Pheromone,
-    visited: Vec<u32>,
-    stamp: u32,
+    /// τ^α times `turn` and `straight`: the full weights of Eq. (6), refreshed whenever the
+    /// pheromone changes.
+    ready: Vec<Ready>,
+    /// Bit k set when move k of the cell is feasible, on the [`Frame`]'s padded grid.
+    feasible: Vec<u8>,
+    /// The ant's tabu list as seen from each cell, on the padded grid: bit k set when move k is
+    /// feasible and leads to a cell the walk has not visited.
+    open: Vec<u8>,
+    frame: Frame,
+}
+
+/// Index arithmetic for the walk: a step in direction k adds `cell[k]` to a cell index and `padded[k]`
+/// to its index on the grid padded by one cell all round, so that the hot loop finds neighbours
+/// without a table lookup and every neighbour of a real cell has a slot.
+#[derive(Debug, Clone, Copy)]
+struct Frame {
+    cols: usize,
+    cell: [usize; 8],
+    padded: [usize; 8],
+}
+
+impl Frame {
+    fn new(cols: usize) -> Self {
+        let off = |width: usize| {
+            Direction::ALL.map(|d| {
+                let (dr, dc) = d.offset();
+                (dr * width as isize + dc) as usize
+            })
+        };
+        Self {
+            cols,
+            cell: off(cols),
+            padded: off(cols + 2),
+        }
+    }
+
+    /// The padded index of cell index `i`.
+    fn pad(&self, i: usize) -> usize {
+        (i / self.cols + 1) * (self.cols + 2) + i % self.cols + 1
+    }
+}
+
+/// `LANES[m][k]` is all ones when bit k of `m` is set, else 0: a byte of move flags as lane masks.
+static LANES: [[u64; 8]; 256] = {
+    let mut t = [[0u64; 8]; 256];
+    let mut m = 0;
+    while m < 256 {
+        let mut k = 0;
+        while k < 8 {
+            if m >> k & 1 == 1 {
+                t[m][k] = u64::MAX;
+            }
+            k += 1;
+        }
+        m += 1;
+    }
+    t
+};
+
+/// One cell's weights of Eq. (6), side by side so that a step reads one block.
+#[derive(Debug, Clone, Copy, Default)]
+struct Ready {
+    turn: [f64; 8],
+    straight: [f64; 8],
 }
 
 impl<'a> Colony<'a> {
@@ -166,47 +231,59 @@ impl<'a> Colony<'a> {
             vec![1.0; grid.len()]
         };
         let beta = cfg.beta();
-        let fixed = (0..grid.len())
-            .map(|i| {
-                let mut f = [[0.0; 3]; 8];
-                for &(d, j, _) in table.moves(i) {
-                    let m = mu[j as usize];
-                    let prev_other = Direction::ALL[(d.index() + 1) % 8];
-                    f[d.index()] = [
-                        weight(1.0, table.eta(i, d, Heading::Moving(d)), m, 1.0, beta),
-                        weight(
-                            1.0,
-                            table.eta(i, d, Heading::Moving(prev_other)),
-                            m,
-                            1.0,
-                            beta,
-                        ),
-                        weight(1.0, table.eta(i, d, Heading::AtStart), m, 1.0, beta),
-                    ];
+        let (start, goal, n) = (grid.index(start), grid.index(goal), grid.len());
+        let mut turn = vec![[0.0; 8]; n];
+        let mut straight = vec![[0.0; 8]; n];
+        let next = neighbour_table(grid);
+        let mut goal_dir = vec![8u8; n];
+        for i in 0..n {
+            for &(d, j, _) in table.moves(i) {
+                let k = d.index();
+                let w = |h| weight(1.0, table.eta(i, d, h), mu[j as usize], 1.0, beta);
+                let turning = Heading::Moving(Direction::ALL[(k + 1) % 8]);
+                turn[i][k] = w(if i == start {
+                    Heading::AtStart
+                } else {
+                    turning
+                });
+                straight[i][k] = w(Heading::Moving(d));
+                if j as usize == goal && turn[i][k] == f64::INFINITY {
+                    goal_dir[i] = k as u8;
                 }
-                f
-            })
-            .collect();
-        let next = (0..grid.len())
-            .map(|i| {
-                let mut n = [NO_MOVE; 8];
-                for &(d, j, _) in table.moves(i) {
-                    n[d.index()] = j;
-                }
-                n
-            })
-            .collect();
-        Self {
+            }
+        }
+        let frame = Frame::new(grid.cols());
+        let mut feasible = vec![0u8; (grid.rows() + 2) * (grid.cols() + 2)];
+        for (i, row) in next.iter().enumerate() {
+            feasible[frame.pad(i)] = (0..8).fold(0, |m, k| m | u8::from(row[k] < n as u32) << k);
+        }
+        let mut colony = Self {
             grid,
-            start: grid.index(start),
-            goal: grid.index(goal),
+            start,
+            goal,
             cfg,
             features,
-            fixed,
+            ready: vec![Ready::default(); n],
+            turn,
+            straight,
             next,
-            pheromone: Pheromone::new(grid.len(), cfg.tau0, cfg.alpha()),
-            visited: vec![0; grid.len()],
-            stamp: 0,
+            goal_dir,
+            pheromone: Pheromone::new(n, cfg.tau0, cfg.alpha()),
+            open: vec![0; feasible.len()],
+            feasible,
+            frame,
+        };
+        colony.refresh_weights();
+        colony
+    }
+
+    /// Recomputes `ready` from the pheromone (after every [`Pheromone::update`]).
+    fn refresh_weights(&mut self) {
+        let rows = self.ready.iter_mut().zip(self.turn.iter().zip(&self.straight));
+        for (i, (r, (turn, straight))) in rows.enumerate() {
+            let tau = self.pheromone.weighted_row(i);
+            r.turn = std::array::from_fn(|k| tau[k] * turn[k]);
+            r.straight = std::array::from_fn(|k| tau[k] * straight[k]);
         }
     }
 
@@ -215,84 +292,75 @@ impl<'a> Colony<'a> {
         &self.pheromone
     }
 
-    /// Mutable pheromone, for variants that deposit extra trails.
-    pub fn pheromone_mut(&mut self) -> &mut Pheromone {
-        &mut self.pheromone
-    }
-
     /// One ant walks from the start to the goal (Step 3 of Section 5.1), reusing `walk`'s buffers.
     pub fn walk<R: Rng + ?Sized>(&mut self, rng: &mut R, walk: &mut Walk) {
         walk.path.clear();
         walk.dirs.clear();
         walk.dead_ends = 0;
-        self.stamp = self.stamp.wrapping_add(1);
-        if self.stamp == 0 {
-            self.visited.fill(0);
-            self.stamp = 1;
-        }
-        let stamp = self.stamp;
-        // Disjoint borrows, so that the compiler sees the tables do not change during the walk.
         let Self {
-            visited,
-            next,
-            fixed,
-            pheromone,
+            goal_dir,
+            ready,
+            feasible,
+            open,
+            frame,
             start,
             goal,
             ..
         } = self;
-        walk.path.push(*start as u32);
-        visited[*start] = stamp;
-        let mut weights = [0.0f64; 8];
-        let mut choice = [0u8; 8];
-        while let Some(&cur) = walk.path.last() {
-            let cur = cur as usize;
-            if cur == *goal {
-                return;
-            }
-            let case = match walk.dirs.last() {
-                Some(_) => 1,
-                None => 2,
-            };
-            let prev = walk.dirs.last().map_or(8, |d| d.index());
-            let (nb, fx, tau) = (&next[cur], &fixed[cur], pheromone.weighted_row(cur));
-            let mut n = 0;
-            let mut sum = 0.0;
-            let mut certain = None;
+        let (start, goal, frame) = (*start, *goal, *frame);
+        open.copy_from_slice(feasible);
+        // Entering a cell closes the moves onto it from each of its neighbours (moves are symmetric;
+        // an infeasible one is closed already, and the padding absorbs the grid's edge).
+        let enter = |open: &mut [u8], p: usize| {
             for k in 0..8 {
-                let j = nb[k];
-                if j == NO_MOVE || visited[j as usize] == stamp {
-                    continue;
-                }
-                let w = tau[k] * fx[k][if k == prev { 0 } else { case }];
-                if w == f64::INFINITY {
-                    // μ is infinite on the goal (Eq. 5): it takes all the probability.
-                    certain = Some(k);
-                    break;
-                }
-                weights[n] = w;
-                sum += w;
-                choice[n] = k as u8;
-                n += 1;
+                open[p.wrapping_add(frame.padded[k])] &= !(1 << ((k + 4) % 8));
             }
-            let k = match certain {
-                Some(k) => k,
-                None if n == 0 => {
+        };
+        // `cur` and `pc` index the same cell on the grid and on the padded grid; `heading` has bit k
+        // set when the last step went in direction k (none at the start).
+        let (mut cur, mut pc, mut heading) = (start, frame.pad(start), 0);
+        enter(open, pc);
+        walk.path.push(start as u32);
+        while cur != goal {
+            let k = if goal_dir[cur] < 8 {
+                // μ is infinite on the goal (Eq. 5): it takes all the probability.
+                goal_dir[cur] as usize
+            } else {
+                let free = open[pc];
+                if free == 0 {
                     // Dead end: step back, leaving this cell tabu.
                     walk.dead_ends += 1;
                     walk.path.pop();
-                    walk.dirs.pop();
+                    let Some(came) = walk.dirs.pop() else {
+                        // Only when the goal is walled off, which the caller rules out first.
+                        debug_assert!(false, "an ant backtracked past the start: goal unreachable");
+                        return;
+                    };
+                    cur = cur.wrapping_sub(frame.cell[came.index()]);
+                    pc = pc.wrapping_sub(frame.padded[came.index()]);
+                    heading = walk.dirs.last().map_or(0, |d| 1 << d.index());
                     continue;
                 }
-                None => choice[roulette_with_sum(&weights[..n], sum, rng)] as usize,
+                // Without branches on the (random) neighbourhood, whose mispredictions would cost
+                // more than the arithmetic: lane masks select the straight move's weight and
+                // zero the tabu ones, which the compiler turns into vector ands.
+                let (r, straight, open_lanes) =
+                    (&ready[cur], &LANES[heading], &LANES[free as usize]);
+                let mut w = [0.0f64; 8];
+                for k in 0..8 {
+                    let bits = (r.turn[k].to_bits() & !straight[k])
+                        | (r.straight[k].to_bits() & straight[k]);
+                    w[k] = f64::from_bits(bits & open_lanes[k]);
+                }
+                roulette_masked(&w, u32::from(free), rng)
             };
-            let j = nb[k];
-            visited[j as usize] = stamp;
-            walk.path.push(j);
+            cur = cur.wrapping_add(frame.cell[k]);
+            pc = pc.wrapping_add(frame.padded[k]);
+            enter(open, pc);
+            walk.path.push(cur as u32);
             walk.dirs.push(Direction::ALL[k]);
+            heading = 1 << k;
         }
-        // Only reachable when the goal is walled off, which the caller rules out first.
-        debug_assert!(false, "an ant backtracked past the start: goal unreachable");
     }
 
     /// Eq. (7) for a walk, straight from its cell indices and directions (no allocation: this runs
@@ -335,13 +403,15 @@ impl<'a> Colony<'a> {
         let mut best_iteration = 0;
         let mut dead_ends = 0;
         let mut convergence = Vec::with_capacity(cfg.iterations);
-        let mut position = Vec::new();
+        let mut scratch = ShortcutScratch::default();
+        // Re-optimisation is deterministic: a best path it could not improve is not tried again.
+        let mut reoptimised = false;
         for t in 1..=cfg.iterations {
             for _ in 0..cfg.ants {
                 self.walk(rng, &mut walk);
                 dead_ends += walk.dead_ends;
                 if self.features.shortcut_paths {
-                    shortcut(self.grid, &mut walk, &mut position);
+                    shortcut(&self.next, &mut walk, &mut scratch);
                 }
                 let s = self.score(&walk);
                 self.pheromone.deposit(
@@ -352,18 +422,21 @@ impl<'a> Colony<'a> {
                 if best_score.is_none_or(|b| s.index < b.index) {
                     best_score = Some(s);
                     best_iteration = t;
+                    reoptimised = false;
                     std::mem::swap(&mut best, &mut walk);
                 }
             }
             let mut bs = best_score.expect("at least one ant walked");
-            if self.features.window_reoptimise {
-                if let Some(better) = reoptimise(self.grid, &best) {
+            if self.features.window_reoptimise && !reoptimised {
+                reoptimised = true;
+                if let Some(better) = reoptimise(self.grid, &self.next, &best) {
                     let s = self.score(&better);
                     if s.index < bs.index {
                         best = better;
                         bs = s;
                         best_score = Some(s);
                         best_iteration = t;
+                        reoptimised = false;
                     }
                 }
             }
@@ -372,6 +445,7 @@ impl<'a> Colony<'a> {
                 self.pheromone.deposit(&best.path, &best.dirs, amount);
             }
             self.pheromone.update(rho, bounds);
+            self.refresh_weights();
             if self.features.shrinking_evaporation {
                 rho = next_rho(rho, cfg.sigma, cfg.rho_min);
             }

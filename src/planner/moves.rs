@@ -144,6 +144,25 @@ pub fn moves(grid: &Grid, cell: Cell) -> impl Iterator<Item = (Cell, Direction, 
     })
 }
 
+/// Every cell's feasible moves as a table, one row per cell index in [`Direction::ALL`] order: the
+/// neighbour's index, or `grid.len()` where the move is infeasible (and on every row of an obstacle).
+/// The planner's hot loops look moves up here instead of re-checking Steps 1-4.
+pub fn neighbour_table(grid: &Grid) -> Vec<[u32; 8]> {
+    let n = grid.len();
+    (0..n)
+        .map(|i| {
+            let mut row = [n as u32; 8];
+            let cell = grid.cell_at(i);
+            if !grid.is_blocked(cell) {
+                for (next, d, _) in moves(grid, cell) {
+                    row[d.index()] = grid.index(next) as u32;
+                }
+            }
+            row
+        })
+        .collect()
+}
+
 /// Whether a path is a valid walk: consecutive cells are feasible moves and no cell repeats.
 pub fn is_valid_path(grid: &Grid, path: &[Cell]) -> bool {
     let Some(first) = path.first() else {
@@ -277,5 +296,23 @@ mod tests {
         assert!((path_length_cells(&ok) - 4.0).abs() < 1e-12);
         let jump = [Cell::new(0, 0), Cell::new(2, 0)];
         assert!(!is_valid_path(&g, &jump));
+    }
+
+    #[test]
+    fn neighbour_table_agrees_with_dis() {
+        let g = grid_with(4, 5, &[(1, 1), (2, 3), (0, 4)]);
+        let table = neighbour_table(&g);
+        for (i, row) in table.iter().enumerate() {
+            let cell = g.cell_at(i);
+            for d in Direction::ALL {
+                let expect = if g.is_blocked(cell) {
+                    None
+                } else {
+                    dis(&g, cell, d).map(|_| g.index(neighbour(&g, cell, d).unwrap()))
+                };
+                let got = row[d.index()] as usize;
+                assert_eq!((got < g.len()).then_some(got), expect, "{cell:?} {d:?}");
+            }
+        }
     }
 }

@@ -18,46 +18,53 @@ use crate::planner::colony::{Distances, Walk};
 use crate::planner::moves::{self, Direction};
 use crate::terrain::{Cell, Grid};
 
+/// Reusable buffers for [`shortcut`], which runs once per ant.
+#[derive(Debug, Clone, Default)]
+pub struct ShortcutScratch {
+    /// Position of each cell index on the path being cut (stale entries are harmless).
+    position: Vec<u32>,
+    path: Vec<u32>,
+    dirs: Vec<Direction>,
+}
+
 /// Cuts every detour of a walk: from each cell, jumps to the last later cell of the path that is a
 /// feasible move away. The result is a valid path from the same start to the same goal, never longer.
-/// `position` is scratch space of the grid's size (any content).
-pub fn shortcut(grid: &Grid, walk: &mut Walk, position: &mut Vec<u32>) {
+/// `next` is the grid's [`moves::neighbour_table`]; the walk must not repeat a cell.
+pub fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut ShortcutScratch) {
     let path = &walk.path;
     if path.len() < 3 {
         return;
     }
-    position.resize(grid.len(), u32::MAX);
+    let ShortcutScratch {
+        position,
+        path: out,
+        dirs,
+    } = scratch;
+    // One slot more than the grid: the index an infeasible move points at.
+    position.resize(next.len() + 1, u32::MAX);
     for (k, i) in path.iter().enumerate() {
         position[*i as usize] = k as u32;
     }
-    // Only cells on this path count: a stale entry from an earlier walk never points back at the cell.
-    let on_path = |pos: &Vec<u32>, i: usize, k: usize| {
-        let p = pos[i] as usize;
-        p < path.len() && path[p] as usize == i && p > k
-    };
-    let mut out: Vec<u32> = Vec::with_capacity(path.len());
-    let mut dirs = Vec::with_capacity(path.len());
+    out.clear();
+    dirs.clear();
     let mut k = 0;
     out.push(path[0]);
     while k + 1 < path.len() {
-        let here = grid.cell_at(path[k] as usize);
-        let (mut next, mut dir) = (k + 1, walk.dirs[k]);
-        for d in Direction::ALL {
-            let Some(n) = moves::neighbour(grid, here, d) else {
-                continue;
-            };
-            let ni = grid.index(n);
-            if on_path(position, ni, next) && moves::dis(grid, here, d).is_some() {
-                next = position[ni] as usize;
-                dir = d;
+        let (mut to, mut dir) = (k + 1, walk.dirs[k]);
+        for (d, &ni) in Direction::ALL.iter().zip(&next[path[k] as usize]) {
+            let p = position[ni as usize] as usize;
+            // Only cells on this path count: a stale entry never points back at its cell.
+            if p > to && p < path.len() && path[p] == ni {
+                to = p;
+                dir = *d;
             }
         }
-        out.push(path[next]);
+        out.push(path[to]);
         dirs.push(dir);
-        k = next;
+        k = to;
     }
-    walk.path = out;
-    walk.dirs = dirs;
+    std::mem::swap(&mut walk.path, out);
+    std::mem::swap(&mut walk.dirs, dirs);
 }
 
 /// Cells per window of [`reoptimise`].
@@ -67,7 +74,8 @@ const WINDOW_MARGIN: usize = 3;
 
 /// One sweep of window re-optimisation over a walk (cell indices). Returns the shorter walk, or
 /// `None` when no window could be shortened. The result is a valid simple path with the same ends.
-pub fn reoptimise(grid: &Grid, walk: &Walk) -> Option<Walk> {
+/// `next` is the grid's [`moves::neighbour_table`].
+pub fn reoptimise(grid: &Grid, next: &[[u32; 8]], walk: &Walk) -> Option<Walk> {
     let mut path: Vec<Cell> = walk
         .path
         .iter()
@@ -110,7 +118,7 @@ pub fn reoptimise(grid: &Grid, walk: &Walk) -> Option<Walk> {
             .collect(),
         dead_ends: walk.dead_ends,
     };
-    shortcut(grid, &mut out, &mut Vec::new());
+    shortcut(next, &mut out, &mut ShortcutScratch::default());
     Some(out)
 }
 
@@ -174,7 +182,11 @@ mod tests {
             Cell::new(0, 2),
         ];
         let mut w = walk_of(&g, &p);
-        shortcut(&g, &mut w, &mut Vec::new());
+        shortcut(
+            &moves::neighbour_table(&g),
+            &mut w,
+            &mut ShortcutScratch::default(),
+        );
         let cells: Vec<Cell> = w.path.iter().map(|i| g.cell_at(*i as usize)).collect();
         assert!(moves::is_valid_path(&g, &cells));
         assert_eq!(cells.first(), Some(&Cell::new(0, 0)));
@@ -203,7 +215,7 @@ mod tests {
         cells.extend((1..8).map(|c| Cell::new(4, c)));
         cells.extend((0..4).rev().map(|r| Cell::new(r, 7)));
         let w = walk_of(&g, &cells);
-        let better = reoptimise(&g, &w).expect("shorter");
+        let better = reoptimise(&g, &moves::neighbour_table(&g), &w).expect("shorter");
         let out: Vec<Cell> = better.path.iter().map(|i| g.cell_at(*i as usize)).collect();
         assert!(moves::is_valid_path(&g, &out));
         assert_eq!(
@@ -212,7 +224,7 @@ mod tests {
         );
         assert!(moves::path_length_cells(&out) < moves::path_length_cells(&cells));
         assert_eq!(
-            reoptimise(&g, &walk_of(&g, &out)).map(|w| w.path.len()),
+            reoptimise(&g, &moves::neighbour_table(&g), &walk_of(&g, &out)).map(|w| w.path.len()),
             None
         );
     }
@@ -230,7 +242,11 @@ mod tests {
             Cell::new(0, 2),
         ];
         let mut w = walk_of(&g, &p);
-        shortcut(&g, &mut w, &mut Vec::new());
+        shortcut(
+            &moves::neighbour_table(&g),
+            &mut w,
+            &mut ShortcutScratch::default(),
+        );
         let cells: Vec<Cell> = w.path.iter().map(|i| g.cell_at(*i as usize)).collect();
         assert!(moves::is_valid_path(&g, &cells), "{cells:?}");
         assert_eq!(cells.len(), 5);

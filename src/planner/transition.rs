@@ -49,6 +49,51 @@ pub fn roulette_with_sum<R: Rng + ?Sized>(weights: &[f64], sum: f64, rng: &mut R
     weights.iter().rposition(|w| *w > 0.0).unwrap_or(0)
 }
 
+/// [`roulette`] over the eight directions of one step, shaped for the ant's hot loop, where each
+/// step waits on the one before: the prefix sums come from a three-level tree rather than a chain of
+/// eight additions, and the choice is a count of comparisons rather than a loop of branches.
+///
+/// Bit k of `open` marks direction k as a candidate (`open` must not be 0); `weights[k]` is its
+/// finite, non-negative weight and 0 for the others. One uniform number is drawn, as by
+/// [`roulette_with_sum`], which this matches but for ties within rounding. Degenerate weights
+/// (all 0, NaN, an overflowing sum) give a uniform choice among the candidates.
+#[inline]
+pub fn roulette_masked<R: Rng + ?Sized>(weights: &[f64; 8], open: u32, rng: &mut R) -> usize {
+    debug_assert!(open != 0 && open < 256);
+    let w = weights;
+    let (p01, p23, p45, p67) = (w[0] + w[1], w[2] + w[3], w[4] + w[5], w[6] + w[7]);
+    let p03 = p01 + p23;
+    let p47 = p45 + p67;
+    // c[k] = w[0] + … + w[k]; every c[k] adds to c[k-1]'s tree, so c never decreases and a zero
+    // weight repeats its predecessor exactly: a candidate of weight 0 is never chosen.
+    let c = [
+        w[0],
+        p01,
+        p01 + w[2],
+        p03,
+        p03 + w[4],
+        p03 + p45,
+        p03 + (p45 + w[6]),
+        p03 + p47,
+    ];
+    let sum = c[7];
+    if !(sum.is_finite() && sum > 0.0) {
+        let nth = rng.random_range(0..open.count_ones() as usize);
+        let mut bits = open;
+        for _ in 0..nth {
+            bits &= bits - 1;
+        }
+        return bits.trailing_zeros() as usize;
+    }
+    let x = rng.random::<f64>() * sum;
+    let below = c.iter().map(|ck| (*ck <= x) as usize).sum::<usize>();
+    if below < 8 {
+        return below;
+    }
+    // x rounded up to the sum: the last candidate of positive weight.
+    (0..8).rev().find(|k| w[*k] > 0.0).unwrap_or(0)
+}
+
 /// Samples an index with probability proportional to `weights` (Eq. 6).
 ///
 /// An infinite weight (μ at the goal) wins outright. If the weights carry no information (all zero,
@@ -95,6 +140,37 @@ mod tests {
         assert_eq!(counts[2], 0);
         let share = counts[1] as f64 / 40_000.0;
         assert!((share - 0.75).abs() < 0.01, "{share}");
+    }
+
+    #[test]
+    fn masked_roulette_matches_the_scalar_one_draw_for_draw() {
+        let mut gen = ChaCha8Rng::seed_from_u64(11);
+        for case in 0..2_000 {
+            let open: u32 = gen.random_range(1..256);
+            let mut w = [0.0; 8];
+            for (k, slot) in w.iter_mut().enumerate() {
+                if open >> k & 1 == 1 {
+                    // Some candidates weigh 0, and case 0 mod 7 makes all of them 0 (uniform).
+                    *slot = if case % 7 == 0 || gen.random_bool(0.1) {
+                        0.0
+                    } else {
+                        gen.random::<f64>() * 50.0
+                    };
+                }
+            }
+            let idx: Vec<usize> = (0..8).filter(|k| open >> k & 1 == 1).collect();
+            let compact: Vec<f64> = idx.iter().map(|k| w[*k]).collect();
+            let sum = compact.iter().sum::<f64>();
+            let seed = gen.random::<u64>();
+            let (mut r1, mut r2) = (
+                ChaCha8Rng::seed_from_u64(seed),
+                ChaCha8Rng::seed_from_u64(seed),
+            );
+            let a = roulette_masked(&w, open, &mut r1);
+            let b = idx[roulette_with_sum(&compact, sum, &mut r2)];
+            assert_eq!(a, b, "case {case}: open {open:08b} weights {w:?}");
+            assert_eq!(r1.random::<u64>(), r2.random::<u64>(), "same draws");
+        }
     }
 
     #[test]
