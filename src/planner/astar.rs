@@ -83,14 +83,24 @@ pub fn distance_field(grid: &Grid, target: Cell) -> Vec<f64> {
         .collect()
 }
 
-/// Whether `goal` can be reached from `start` (breadth-first over the move rules).
+/// Whether `goal` can be reached from `start` (a flood fill over the move rules).
 pub fn reachable(grid: &Grid, start: Cell, goal: Cell) -> bool {
-    pathfinding::prelude::bfs_reach(start, |c| {
-        moves::moves(grid, *c)
-            .map(|(n, _, _)| n)
-            .collect::<Vec<_>>()
-    })
-    .any(|c| c == goal)
+    let mut seen = vec![false; grid.len()];
+    seen[grid.index(start)] = true;
+    let mut stack = vec![start];
+    while let Some(c) = stack.pop() {
+        if c == goal {
+            return true;
+        }
+        for (n, _, _) in moves::moves(grid, c) {
+            let j = grid.index(n);
+            if !seen[j] {
+                seen[j] = true;
+                stack.push(n);
+            }
+        }
+    }
+    false
 }
 
 #[cfg(test)]

@@ -10,7 +10,7 @@
 use rand::Rng;
 
 use crate::planner::adaptive::adaptive_factor;
-use crate::planner::heuristic::{euclid, Heading, HeuristicParams, HeuristicTable};
+use crate::planner::heuristic::{euclid, CellHeuristic, Heading, HeuristicParams};
 use crate::planner::index::PathScore;
 use crate::planner::moves::{neighbour_table, Direction};
 use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
@@ -219,7 +219,6 @@ impl<'a> Colony<'a> {
             theta: cfg.theta,
             with_inverse_distance: features.inverse_distance,
         };
-        let table = HeuristicTable::new(grid, &distances.to_goal, &hp);
         let mu = if features.adaptive_factor {
             distances
                 .from_start
@@ -237,9 +236,10 @@ impl<'a> Colony<'a> {
         let next = neighbour_table(grid);
         let mut goal_dir = vec![8u8; n];
         for i in 0..n {
-            for &(d, j, _) in table.moves(i) {
+            let cell = CellHeuristic::new(grid, i, &distances.to_goal, &hp);
+            for &(d, j, _) in cell.moves() {
                 let k = d.index();
-                let w = |h| weight(1.0, table.eta(i, d, h), mu[j as usize], 1.0, beta);
+                let w = |h| weight(1.0, cell.eta(d, h), mu[j as usize], 1.0, beta);
                 let turning = Heading::Moving(Direction::ALL[(k + 1) % 8]);
                 turn[i][k] = w(if i == start {
                     Heading::AtStart
@@ -279,7 +279,10 @@ impl<'a> Colony<'a> {
 
     /// Recomputes `ready` from the pheromone (after every [`Pheromone::update`]).
     fn refresh_weights(&mut self) {
-        let rows = self.ready.iter_mut().zip(self.turn.iter().zip(&self.straight));
+        let rows = self
+            .ready
+            .iter_mut()
+            .zip(self.turn.iter().zip(&self.straight));
         for (i, (r, (turn, straight))) in rows.enumerate() {
             let tau = self.pheromone.weighted_row(i);
             r.turn = std::array::from_fn(|k| tau[k] * turn[k]);
@@ -309,12 +312,22 @@ impl<'a> Colony<'a> {
         } = self;
         let (start, goal, frame) = (*start, *goal, *frame);
         open.copy_from_slice(feasible);
-        // Entering a cell closes the moves onto it from each of its neighbours (moves are symmetric;
-        // an infeasible one is closed already, and the padding absorbs the grid's edge).
+        // Entering a cell closes the moves onto it from each of its neighbours (moves are symmetric,
+        // an infeasible one is closed already, and the padding absorbs the grid's edge): in the rows
+        // above, beside and below, the bit of the move back, i.e. the opposite direction.
+        let width = frame.cols + 2;
         let enter = |open: &mut [u8], p: usize| {
-            for k in 0..8 {
-                open[p.wrapping_add(frame.padded[k])] &= !(1 << ((k + 4) % 8));
-            }
+            let above = &mut open[p - width - 1..][..3];
+            above[0] &= !(1 << 4);
+            above[1] &= !(1 << 5);
+            above[2] &= !(1 << 6);
+            let beside = &mut open[p - 1..][..3];
+            beside[0] &= !(1 << 3);
+            beside[2] &= !(1 << 7);
+            let below = &mut open[p + width - 1..][..3];
+            below[0] &= !(1 << 2);
+            below[1] &= !(1 << 1);
+            below[2] &= !(1 << 0);
         };
         // `cur` and `pc` index the same cell on the grid and on the padded grid; `heading` has bit k
         // set when the last step went in direction k (none at the start).

@@ -79,76 +79,103 @@ pub struct HeuristicParams {
     pub with_inverse_distance: bool,
 }
 
-/// The heuristic of every feasible move, precomputed once per plan.
+/// One cell's feasible moves and their η, computed once per plan.
 ///
-/// Everything in η except r depends only on (i, j); r takes one of three values per cell. So the table
-/// keeps, per cell and direction, η for "straight on", "turning" and "at the start".
+/// Everything in η except r depends only on (i, j); r takes one of three values per cell. So a cell
+/// keeps, per direction, η for "straight on", "turning" and "at the start".
+#[derive(Debug, Clone, Copy)]
+pub struct CellHeuristic {
+    /// The feasible moves as (direction, neighbour index, step length in cells), the first `count`.
+    moves: [(Direction, u32, f64); 8],
+    count: u8,
+    /// Per direction: [η straight, η turning, η at start]; NaN for infeasible moves.
+    eta: [[f64; 3]; 8],
+}
+
+impl CellHeuristic {
+    /// The heuristics of cell index `i`; `dist_to_goal[j]` is the distance from cell j to the goal
+    /// used by φ, in cells.
+    pub fn new(grid: &Grid, i: usize, dist_to_goal: &[f64], p: &HeuristicParams) -> Self {
+        let mut out = Self {
+            moves: [(Direction::North, 0, 0.0); 8],
+            count: 0,
+            eta: [[f64::NAN; 3]; 8],
+        };
+        let cell = grid.cell_at(i);
+        if grid.is_blocked(cell) {
+            return out;
+        }
+        for (c, d, len) in moves::moves(grid, cell) {
+            out.moves[out.count as usize] = (d, grid.index(c) as u32, len);
+            out.count += 1;
+        }
+        let mv = &out.moves[..out.count as usize];
+        if mv.is_empty() {
+            return out;
+        }
+        let (dmin, dmax) = min_max(mv.iter().map(|m| dist_to_goal[m.1 as usize]));
+        let hi = grid.height_m(cell);
+        let climbs = mv.iter().map(|m| (grid.heights()[m.1 as usize] - hi).abs());
+        let (cmin, cmax) = min_max(climbs);
+        let allowed = mv.len();
+        for &(d, j, len) in mv {
+            let phi = distance_correction(dist_to_goal[j as usize], dmax, dmin, p.gamma1, p.g1);
+            let climb = (grid.heights()[j as usize] - hi).abs();
+            let h = smoothness(climb, cmax, cmin, p.gamma2, p.g2);
+            let base = eta(len, phi, h, 0.0, p.with_inverse_distance);
+            out.eta[d.index()] = [
+                base + safety(Heading::Moving(d), d, allowed, p.u, p.theta),
+                base + (1.0 - p.theta) * p.u / allowed as f64,
+                base + safety(Heading::AtStart, d, allowed, p.u, p.theta),
+            ];
+        }
+        out
+    }
+
+    /// The feasible moves: (direction, neighbour index, step length in cells).
+    #[inline]
+    pub fn moves(&self) -> &[(Direction, u32, f64)] {
+        &self.moves[..self.count as usize]
+    }
+
+    /// η(i, j) for the move in direction `step`, arriving with `heading`.
+    #[inline]
+    pub fn eta(&self, step: Direction, heading: Heading) -> f64 {
+        let e = &self.eta[step.index()];
+        match heading {
+            Heading::Moving(d) if d == step => e[0],
+            Heading::Moving(_) => e[1],
+            Heading::AtStart => e[2],
+        }
+    }
+}
+
+/// The heuristic of every feasible move of a grid: [`CellHeuristic`] for every cell.
 #[derive(Debug, Clone)]
 pub struct HeuristicTable {
-    /// Per cell: the feasible moves as (direction, neighbour index, step length in cells).
-    moves: Vec<Vec<(Direction, u32, f64)>>,
-    /// Per cell and direction: [η straight, η turning, η at start]; NaN for infeasible moves.
-    eta: Vec<[[f64; 3]; 8]>,
+    cells: Vec<CellHeuristic>,
 }
 
 impl HeuristicTable {
     /// Builds the table; `dist_to_goal[i]` is the distance from cell i to the goal used by φ, in cells.
     pub fn new(grid: &Grid, dist_to_goal: &[f64], p: &HeuristicParams) -> Self {
-        let n = grid.len();
-        let mut all_moves = Vec::with_capacity(n);
-        let mut table = vec![[[f64::NAN; 3]; 8]; n];
-        for (i, slot) in table.iter_mut().enumerate() {
-            let cell = grid.cell_at(i);
-            let mv: Vec<(Direction, u32, f64)> = if grid.is_blocked(cell) {
-                Vec::new()
-            } else {
-                moves::moves(grid, cell)
-                    .map(|(c, d, len)| (d, grid.index(c) as u32, len))
-                    .collect()
-            };
-            if !mv.is_empty() {
-                let dists = mv.iter().map(|m| dist_to_goal[m.1 as usize]);
-                let (dmin, dmax) = min_max(dists);
-                let hi = grid.height_m(cell);
-                let climbs = mv.iter().map(|m| (grid.heights()[m.1 as usize] - hi).abs());
-                let (cmin, cmax) = min_max(climbs);
-                for &(d, j, len) in &mv {
-                    let phi =
-                        distance_correction(dist_to_goal[j as usize], dmax, dmin, p.gamma1, p.g1);
-                    let climb = (grid.heights()[j as usize] - hi).abs();
-                    let h = smoothness(climb, cmax, cmin, p.gamma2, p.g2);
-                    let base = eta(len, phi, h, 0.0, p.with_inverse_distance);
-                    let allowed = mv.len();
-                    slot[d.index()] = [
-                        base + safety(Heading::Moving(d), d, allowed, p.u, p.theta),
-                        base + (1.0 - p.theta) * p.u / allowed as f64,
-                        base + safety(Heading::AtStart, d, allowed, p.u, p.theta),
-                    ];
-                }
-            }
-            all_moves.push(mv);
-        }
         Self {
-            moves: all_moves,
-            eta: table,
+            cells: (0..grid.len())
+                .map(|i| CellHeuristic::new(grid, i, dist_to_goal, p))
+                .collect(),
         }
     }
 
     /// The feasible moves of cell index `i`: (direction, neighbour index, step length in cells).
     #[inline]
     pub fn moves(&self, i: usize) -> &[(Direction, u32, f64)] {
-        &self.moves[i]
+        self.cells[i].moves()
     }
 
     /// η(i, j) for the move from cell index `i` in direction `step`, arriving with `heading`.
     #[inline]
     pub fn eta(&self, i: usize, step: Direction, heading: Heading) -> f64 {
-        let e = &self.eta[i][step.index()];
-        match heading {
-            Heading::Moving(d) if d == step => e[0],
-            Heading::Moving(_) => e[1],
-            Heading::AtStart => e[2],
-        }
+        self.cells[i].eta(step, heading)
     }
 }
 

@@ -64,16 +64,19 @@ impl Direction {
     /// (row, col) offset of the neighbour in this direction.
     #[inline]
     pub fn offset(self) -> (isize, isize) {
-        match self {
-            Direction::NorthWest => (-1, -1),
-            Direction::North => (-1, 0),
-            Direction::NorthEast => (-1, 1),
-            Direction::East => (0, 1),
-            Direction::SouthEast => (1, 1),
-            Direction::South => (1, 0),
-            Direction::SouthWest => (1, -1),
-            Direction::West => (0, -1),
-        }
+        // A table rather than a match: setup calls this for every move of the grid with directions
+        // in turn, and a jump table mispredicts nearly every time.
+        const OFFSETS: [(isize, isize); 8] = [
+            (-1, -1),
+            (-1, 0),
+            (-1, 1),
+            (0, 1),
+            (1, 1),
+            (1, 0),
+            (1, -1),
+            (0, -1),
+        ];
+        OFFSETS[self as usize]
     }
 
     /// Whether the direction is diagonal (odd in the paper's numbering).
@@ -101,13 +104,19 @@ impl Direction {
 
     /// For a diagonal, the two orthogonal directions beside it (Step 4); `None` for orthogonal ones.
     pub fn flanks(self) -> Option<(Direction, Direction)> {
-        match self {
-            Direction::NorthWest => Some((Direction::North, Direction::West)),
-            Direction::NorthEast => Some((Direction::North, Direction::East)),
-            Direction::SouthEast => Some((Direction::South, Direction::East)),
-            Direction::SouthWest => Some((Direction::South, Direction::West)),
-            _ => None,
-        }
+        use Direction::*;
+        // A table for the same reason as in [`Direction::offset`].
+        const FLANKS: [Option<(Direction, Direction)>; 8] = [
+            Some((North, West)),
+            None,
+            Some((North, East)),
+            None,
+            Some((South, East)),
+            None,
+            Some((South, West)),
+            None,
+        ];
+        FLANKS[self as usize]
     }
 }
 
@@ -121,6 +130,7 @@ pub fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
 }
 
 /// `dis(i, j)` of Eq. (1) after Steps 1-4: the step length in cells, or `None` for ∞ (infeasible).
+#[inline]
 pub fn dis(grid: &Grid, cell: Cell, d: Direction) -> Option<f64> {
     let next = neighbour(grid, cell, d)?;
     if grid.is_blocked(next) {

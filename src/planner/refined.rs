@@ -21,8 +21,10 @@ use crate::terrain::{Cell, Grid};
 /// Reusable buffers for [`shortcut`], which runs once per ant.
 #[derive(Debug, Clone, Default)]
 pub struct ShortcutScratch {
-    /// Position of each cell index on the path being cut (stale entries are harmless).
+    /// 1 + the position on the path being cut of each cell index, 0 off the path (and left all 0).
     position: Vec<u32>,
+    /// Per cell of the path: its furthest neighbour along the path, packed as position << 3 | direction.
+    furthest: Vec<u32>,
     path: Vec<u32>,
     dirs: Vec<Direction>,
 }
@@ -37,31 +39,41 @@ pub fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut ShortcutScratc
     }
     let ShortcutScratch {
         position,
+        furthest,
         path: out,
         dirs,
     } = scratch;
-    // One slot more than the grid: the index an infeasible move points at.
-    position.resize(next.len() + 1, u32::MAX);
+    // One slot more than the grid: the index an infeasible move points at, never on a path.
+    position.resize(next.len() + 1, 0);
     for (k, i) in path.iter().enumerate() {
-        position[*i as usize] = k as u32;
+        position[*i as usize] = k as u32 + 1;
     }
+    // For every cell at once (independent, so the processor overlaps them), the neighbour furthest
+    // along the path, at least the next cell: position and direction packed into one key, so the
+    // largest key wins without a branch.
+    furthest.clear();
+    furthest.extend(path.iter().map(|i| {
+        let key: [u32; 8] =
+            std::array::from_fn(|d| position[next[*i as usize][d] as usize] << 3 | d as u32);
+        let max = u32::max;
+        max(
+            max(max(key[0], key[1]), max(key[2], key[3])),
+            max(max(key[4], key[5]), max(key[6], key[7])),
+        )
+    }));
     out.clear();
     dirs.clear();
     let mut k = 0;
     out.push(path[0]);
     while k + 1 < path.len() {
-        let (mut to, mut dir) = (k + 1, walk.dirs[k]);
-        for (d, &ni) in Direction::ALL.iter().zip(&next[path[k] as usize]) {
-            let p = position[ni as usize] as usize;
-            // Only cells on this path count: a stale entry never points back at its cell.
-            if p > to && p < path.len() && path[p] == ni {
-                to = p;
-                dir = *d;
-            }
-        }
-        out.push(path[to]);
-        dirs.push(dir);
-        k = to;
+        let key = furthest[k];
+        debug_assert!(key >> 3 > k as u32 + 1, "the next cell is a neighbour");
+        k = (key >> 3) as usize - 1;
+        out.push(path[k]);
+        dirs.push(Direction::ALL[(key & 7) as usize]);
+    }
+    for i in path {
+        position[*i as usize] = 0;
     }
     std::mem::swap(&mut walk.path, out);
     std::mem::swap(&mut walk.dirs, dirs);

@@ -77,7 +77,8 @@ pub fn roulette_masked<R: Rng + ?Sized>(weights: &[f64; 8], open: u32, rng: &mut
         p03 + p47,
     ];
     let sum = c[7];
-    if !(sum.is_finite() && sum > 0.0) {
+    // Finite and positive (NaN fails both comparisons).
+    if !(sum > 0.0 && sum < f64::INFINITY) {
         let nth = rng.random_range(0..open.count_ones() as usize);
         let mut bits = open;
         for _ in 0..nth {
@@ -86,7 +87,12 @@ pub fn roulette_masked<R: Rng + ?Sized>(weights: &[f64; 8], open: u32, rng: &mut
         return bits.trailing_zeros() as usize;
     }
     let x = rng.random::<f64>() * sum;
-    let below = c.iter().map(|ck| (*ck <= x) as usize).sum::<usize>();
+    // The c_k ≤ x form a prefix (c never decreases), so their count is the run of low ones.
+    let le = c
+        .iter()
+        .enumerate()
+        .fold(0u32, |m, (k, ck)| m | u32::from(*ck <= x) << k);
+    let below = (!le).trailing_zeros() as usize;
     if below < 8 {
         return below;
     }
