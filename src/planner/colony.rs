@@ -354,18 +354,25 @@ impl<'a> Colony<'a> {
                     heading = walk.dirs.last().map_or(0, |d| 1 << d.index());
                     continue;
                 }
-                // Without branches on the (random) neighbourhood, whose mispredictions would cost
-                // more than the arithmetic: lane masks select the straight move's weight and
-                // zero the tabu ones, which the compiler turns into vector ands.
-                let (r, straight, open_lanes) =
-                    (&ready[cur], &LANES[heading], &LANES[free as usize]);
-                let mut w = [0.0f64; 8];
-                for k in 0..8 {
-                    let bits = (r.turn[k].to_bits() & !straight[k])
-                        | (r.straight[k].to_bits() & straight[k]);
-                    w[k] = f64::from_bits(bits & open_lanes[k]);
+                if free.is_power_of_two() {
+                    // One open move: Eq. (6) gives it probability 1 (or, for a weight of 0, the
+                    // uniform fallback does), so nothing is drawn. A sixth of the steps, in
+                    // corridors and on the way back out of dead ends.
+                    free.trailing_zeros() as usize
+                } else {
+                    // Without branches on the (random) neighbourhood, whose mispredictions would cost
+                    // more than the arithmetic: lane masks select the straight move's weight and
+                    // zero the tabu ones, which the compiler turns into vector ands.
+                    let (r, straight, open_lanes) =
+                        (&ready[cur], &LANES[heading], &LANES[free as usize]);
+                    let mut w = [0.0f64; 8];
+                    for k in 0..8 {
+                        let bits = (r.turn[k].to_bits() & !straight[k])
+                            | (r.straight[k].to_bits() & straight[k]);
+                        w[k] = f64::from_bits(bits & open_lanes[k]);
+                    }
+                    roulette_masked(&w, u32::from(free), rng)
                 }
-                roulette_masked(&w, u32::from(free), rng)
             };
             cur = cur.wrapping_add(frame.cell[k]);
             pc = pc.wrapping_add(frame.padded[k]);

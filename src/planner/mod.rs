@@ -23,7 +23,7 @@ pub mod trials;
 use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand_pcg::Pcg64Mcg;
 
 pub use error::PlanError;
 pub use params::{Algorithm, ParamError, PlannerConfig};
@@ -112,14 +112,16 @@ pub fn plan<R: Rng + ?Sized>(
     })
 }
 
-/// [`plan`] with a ChaCha8 RNG seeded from `cfg.seed`: reproducible on every platform and thread count.
+/// [`plan`] with a PCG-64 (MCG) RNG seeded from `cfg.seed`: reproducible on every platform and
+/// thread count. The ants need a statistically good stream, not an unpredictable one, so the
+/// planner takes PCG over a ChaCha cipher: one multiply per draw.
 pub fn plan_seeded(
     grid: &Grid,
     start: Cell,
     goal: Cell,
     cfg: &PlannerConfig,
 ) -> Result<PlanResult, PlanError> {
-    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut rng = Pcg64Mcg::seed_from_u64(cfg.seed);
     plan(grid, start, goal, cfg, &mut rng)
 }
 
