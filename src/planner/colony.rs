@@ -2,6 +2,8 @@
 //! the colony deposits pheromone by Eqs. (7)-(9), and the best path over all iterations wins.
 //!
 //! One loop serves every variant; [`Features`] switches the paper's improvements on and off.
+//! The ants' walk itself (Step 3) is in [`crate::planner::ant`]; two ants of an iteration walk
+//! interleaved.
 //!
 //! Dead ends: an ant whose every feasible neighbour is already on its tabu list steps back one cell
 //! (keeping the dead-end cell tabu) and chooses again there. With the goal reachable, this
@@ -10,12 +12,13 @@
 use rand::Rng;
 
 use crate::planner::adaptive::adaptive_factor;
+use crate::planner::ant::{Frame, Lane, Ready, Walker};
 use crate::planner::heuristic::{euclid, CellHeuristic, Heading, HeuristicParams};
 use crate::planner::index::PathScore;
 use crate::planner::moves::{neighbour_table, Direction};
 use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
 use crate::planner::refined::{reoptimise, shortcut, ShortcutScratch};
-use crate::planner::transition::{roulette_masked, weight};
+use crate::planner::transition::weight;
 use crate::planner::{IterationStats, PlannerConfig};
 use crate::terrain::{Cell, Grid};
 
@@ -139,65 +142,19 @@ pub struct Colony<'a> {
     ready: Vec<Ready>,
     /// Bit k set when move k of the cell is feasible, on the [`Frame`]'s padded grid.
     feasible: Vec<u8>,
-    /// The ant's tabu list as seen from each cell, on the padded grid: bit k set when move k is
-    /// feasible and leads to a cell the walk has not visited.
-    open: Vec<u8>,
     frame: Frame,
 }
 
-/// Index arithmetic for the walk: a step in direction k adds `cell[k]` to a cell index and `padded[k]`
-/// to its index on the grid padded by one cell all round, so that the hot loop finds neighbours
-/// without a table lookup and every neighbour of a real cell has a slot.
-#[derive(Debug, Clone, Copy)]
-struct Frame {
-    cols: usize,
-    cell: [usize; 8],
-    padded: [usize; 8],
-}
-
-impl Frame {
-    fn new(cols: usize) -> Self {
-        let off = |width: usize| {
-            Direction::ALL.map(|d| {
-                let (dr, dc) = d.offset();
-                (dr * width as isize + dc) as usize
-            })
-        };
-        Self {
-            cols,
-            cell: off(cols),
-            padded: off(cols + 2),
-        }
-    }
-
-    /// The padded index of cell index `i`.
-    fn pad(&self, i: usize) -> usize {
-        (i / self.cols + 1) * (self.cols + 2) + i % self.cols + 1
-    }
-}
-
-/// `LANES[m][k]` is all ones when bit k of `m` is set, else 0: a byte of move flags as lane masks.
-static LANES: [[u64; 8]; 256] = {
-    let mut t = [[0u64; 8]; 256];
-    let mut m = 0;
-    while m < 256 {
-        let mut k = 0;
-        while k < 8 {
-            if m >> k & 1 == 1 {
-                t[m][k] = u64::MAX;
-            }
-            k += 1;
-        }
-        m += 1;
-    }
-    t
-};
-
-/// One cell's weights of Eq. (6), side by side so that a step reads one block.
-#[derive(Debug, Clone, Copy, Default)]
-struct Ready {
-    turn: [f64; 8],
-    straight: [f64; 8],
+/// The best walk so far and the running totals of [`Colony::run`].
+#[derive(Debug, Default)]
+struct Tally {
+    best: Walk,
+    score: Option<PathScore>,
+    iteration: usize,
+    /// Whether [`reoptimise`] has had `best` already: it is deterministic, so no second try.
+    reoptimised: bool,
+    dead_ends: usize,
+    scratch: ShortcutScratch,
 }
 
 impl<'a> Colony<'a> {
@@ -253,7 +210,7 @@ impl<'a> Colony<'a> {
             }
         }
         let frame = Frame::new(grid.cols());
-        let mut feasible = vec![0u8; (grid.rows() + 2) * (grid.cols() + 2)];
+        let mut feasible = vec![0u8; frame.padded_len(grid.rows())];
         for (i, row) in next.iter().enumerate() {
             feasible[frame.pad(i)] = (0..8).fold(0, |m, k| m | u8::from(row[k] < n as u32) << k);
         }
@@ -269,7 +226,6 @@ impl<'a> Colony<'a> {
             next,
             goal_dir,
             pheromone: Pheromone::new(n, cfg.tau0, cfg.alpha()),
-            open: vec![0; feasible.len()],
             feasible,
             frame,
         };
@@ -295,117 +251,101 @@ impl<'a> Colony<'a> {
         &self.pheromone
     }
 
-    /// One ant walks from the start to the goal (Step 3 of Section 5.1), reusing `walk`'s buffers.
-    pub fn walk<R: Rng + ?Sized>(&mut self, rng: &mut R, walk: &mut Walk) {
-        walk.path.clear();
-        walk.dirs.clear();
-        walk.dead_ends = 0;
-        let Self {
-            goal_dir,
-            ready,
-            feasible,
-            open,
-            frame,
-            start,
-            goal,
-            ..
-        } = self;
-        let (start, goal, frame) = (*start, *goal, *frame);
-        open.copy_from_slice(feasible);
-        // Entering a cell closes the moves onto it from each of its neighbours (moves are symmetric,
-        // an infeasible one is closed already, and the padding absorbs the grid's edge): in the rows
-        // above, beside and below, the bit of the move back, i.e. the opposite direction.
-        let width = frame.cols + 2;
-        let enter = |open: &mut [u8], p: usize| {
-            let above = &mut open[p - width - 1..][..3];
-            above[0] &= !(1 << 4);
-            above[1] &= !(1 << 5);
-            above[2] &= !(1 << 6);
-            let beside = &mut open[p - 1..][..3];
-            beside[0] &= !(1 << 3);
-            beside[2] &= !(1 << 7);
-            let below = &mut open[p + width - 1..][..3];
-            below[0] &= !(1 << 2);
-            below[1] &= !(1 << 1);
-            below[2] &= !(1 << 0);
-        };
-        // `cur` and `pc` index the same cell on the grid and on the padded grid; `heading` has bit k
-        // set when the last step went in direction k (none at the start).
-        let (mut cur, mut pc, mut heading) = (start, frame.pad(start), 0);
-        enter(open, pc);
-        walk.path.push(start as u32);
-        while cur != goal {
-            let k = if goal_dir[cur] < 8 {
-                // μ is infinite on the goal (Eq. 5): it takes all the probability.
-                goal_dir[cur] as usize
-            } else {
-                let free = open[pc];
-                if free == 0 {
-                    // Dead end: step back, leaving this cell tabu.
-                    walk.dead_ends += 1;
-                    walk.path.pop();
-                    let Some(came) = walk.dirs.pop() else {
-                        // Only when the goal is walled off, which the caller rules out first.
-                        debug_assert!(false, "an ant backtracked past the start: goal unreachable");
-                        return;
-                    };
-                    cur = cur.wrapping_sub(frame.cell[came.index()]);
-                    pc = pc.wrapping_sub(frame.padded[came.index()]);
-                    heading = walk.dirs.last().map_or(0, |d| 1 << d.index());
-                    continue;
-                }
-                if free.is_power_of_two() {
-                    // One open move: Eq. (6) gives it probability 1 (or, for a weight of 0, the
-                    // uniform fallback does), so nothing is drawn. A sixth of the steps, in
-                    // corridors and on the way back out of dead ends.
-                    free.trailing_zeros() as usize
-                } else {
-                    // Without branches on the (random) neighbourhood, whose mispredictions would cost
-                    // more than the arithmetic: lane masks select the straight move's weight and
-                    // zero the tabu ones, which the compiler turns into vector ands.
-                    let (r, straight, open_lanes) =
-                        (&ready[cur], &LANES[heading], &LANES[free as usize]);
-                    let mut w = [0.0f64; 8];
-                    for k in 0..8 {
-                        let bits = (r.turn[k].to_bits() & !straight[k])
-                            | (r.straight[k].to_bits() & straight[k]);
-                        w[k] = f64::from_bits(bits & open_lanes[k]);
-                    }
-                    roulette_masked(&w, u32::from(free), rng)
-                }
-            };
-            cur = cur.wrapping_add(frame.cell[k]);
-            pc = pc.wrapping_add(frame.padded[k]);
-            enter(open, pc);
-            walk.path.push(cur as u32);
-            walk.dirs.push(Direction::ALL[k]);
-            heading = 1 << k;
+    /// What the ants read: the colony's tables.
+    fn walker(&self) -> Walker<'_> {
+        Walker {
+            start: self.start,
+            goal: self.goal,
+            goal_dir: &self.goal_dir,
+            ready: &self.ready,
+            feasible: &self.feasible,
+            frame: self.frame,
         }
+    }
+
+    /// One ant walks from the start to the goal (Step 3 of Section 5.1), reusing `walk`'s buffers.
+    pub fn walk<R: Rng + ?Sized>(&self, rng: &mut R, walk: &mut Walk) {
+        let walker = self.walker();
+        let mut lane = Lane::default();
+        std::mem::swap(&mut lane.walk, walk);
+        let mut pos = walker.launch(&mut lane);
+        while walker.step(&mut pos, &mut lane, rng) {}
+        std::mem::swap(&mut lane.walk, walk);
     }
 
     /// Eq. (7) for a walk, straight from its cell indices and directions (no allocation: this runs
     /// once per ant). Agrees with [`crate::planner::index::score`].
     pub fn score(&self, walk: &Walk) -> PathScore {
-        let diagonals = walk.dirs.iter().filter(|d| d.is_diagonal()).count();
-        let length_cells =
-            (walk.dirs.len() - diagonals) as f64 + diagonals as f64 * std::f64::consts::SQRT_2;
-        let turns = walk.dirs.windows(2).filter(|w| w[0] != w[1]).count();
-        let heights = self.grid.heights();
-        let n = walk.path.len() as f64;
-        let mean = walk.path.iter().map(|i| heights[*i as usize]).sum::<f64>() / n;
-        let var = walk
-            .path
-            .iter()
-            .map(|i| (heights[*i as usize] - mean).powi(2))
-            .sum::<f64>()
-            / n;
-        let height_sd_m = var.sqrt();
-        let cfg = self.cfg;
-        PathScore {
-            length_cells,
-            height_sd_m,
-            turns,
-            index: cfg.x * length_cells + cfg.y * height_sd_m + cfg.z * turns as f64,
+        score_walk(self.grid, self.cfg, walk)
+    }
+
+    /// One iteration's ants (Step 3). Two walk at once, taking one step each in turn: ants are
+    /// independent given the pheromone, and one ant's steps each wait on the one before, so the
+    /// other's fill the processor meanwhile. The turns are in a fixed order, so the seed fixes every
+    /// draw. As each arrives, its path is tightened (refined), scored by Eq. (7), deposits Q/S
+    /// (Eq. 8, applied by the update at the end of the iteration) and may become the best.
+    fn iteration<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        lanes: &mut [Lane; 2],
+        tally: &mut Tally,
+        t: usize,
+    ) {
+        let walker = Walker {
+            start: self.start,
+            goal: self.goal,
+            goal_dir: &self.goal_dir,
+            ready: &self.ready,
+            feasible: &self.feasible,
+            frame: self.frame,
+        };
+        let (grid, cfg, next, shortcut_paths) = (
+            self.grid,
+            self.cfg,
+            &self.next,
+            self.features.shortcut_paths,
+        );
+        let pheromone = &mut self.pheromone;
+        let mut arrive = |walk: &mut Walk| {
+            tally.dead_ends += walk.dead_ends;
+            if shortcut_paths {
+                shortcut(next, walk, &mut tally.scratch);
+            }
+            let s = score_walk(grid, cfg, walk);
+            pheromone.deposit(
+                &walk.path,
+                &walk.dirs,
+                cfg.q / s.index.max(f64::MIN_POSITIVE),
+            );
+            if tally.score.is_none_or(|b| s.index < b.index) {
+                tally.score = Some(s);
+                tally.iteration = t;
+                tally.reoptimised = false;
+                std::mem::swap(&mut tally.best, walk);
+            }
+        };
+        let mut left = cfg.ants;
+        let mut take = |lane: &mut Lane| {
+            (left > 0).then(|| {
+                left -= 1;
+                walker.launch(lane)
+            })
+        };
+        let [a, b] = lanes;
+        let (mut pa, mut pb) = (take(a), take(b));
+        while pa.is_some() || pb.is_some() {
+            if let Some(p) = &mut pa {
+                if !walker.step(p, a, rng) {
+                    arrive(&mut a.walk);
+                    pa = take(a);
+                }
+            }
+            if let Some(p) = &mut pb {
+                if !walker.step(p, b, rng) {
+                    arrive(&mut b.walk);
+                    pb = take(b);
+                }
+            }
         }
     }
 
@@ -417,51 +357,28 @@ impl<'a> Colony<'a> {
             max: cfg.tau_max,
         });
         let mut rho = cfg.rho;
-        let mut walk = Walk::default();
-        let mut best = Walk::default();
-        let mut best_score: Option<PathScore> = None;
-        let mut best_iteration = 0;
-        let mut dead_ends = 0;
+        let mut lanes: [Lane; 2] = Default::default();
+        let mut tally = Tally::default();
         let mut convergence = Vec::with_capacity(cfg.iterations);
-        let mut scratch = ShortcutScratch::default();
-        // Re-optimisation is deterministic: a best path it could not improve is not tried again.
-        let mut reoptimised = false;
         for t in 1..=cfg.iterations {
-            for _ in 0..cfg.ants {
-                self.walk(rng, &mut walk);
-                dead_ends += walk.dead_ends;
-                if self.features.shortcut_paths {
-                    shortcut(&self.next, &mut walk, &mut scratch);
-                }
-                let s = self.score(&walk);
-                self.pheromone.deposit(
-                    &walk.path,
-                    &walk.dirs,
-                    cfg.q / s.index.max(f64::MIN_POSITIVE),
-                );
-                if best_score.is_none_or(|b| s.index < b.index) {
-                    best_score = Some(s);
-                    best_iteration = t;
-                    reoptimised = false;
-                    std::mem::swap(&mut best, &mut walk);
-                }
-            }
-            let mut bs = best_score.expect("at least one ant walked");
-            if self.features.window_reoptimise && !reoptimised {
-                reoptimised = true;
-                if let Some(better) = reoptimise(self.grid, &self.next, &best) {
+            self.iteration(rng, &mut lanes, &mut tally, t);
+            let mut bs = tally.score.expect("at least one ant walked");
+            if self.features.window_reoptimise && !tally.reoptimised {
+                tally.reoptimised = true;
+                if let Some(better) = reoptimise(self.grid, &self.next, &tally.best) {
                     let s = self.score(&better);
                     if s.index < bs.index {
-                        best = better;
+                        tally.best = better;
                         bs = s;
-                        best_score = Some(s);
-                        best_iteration = t;
-                        reoptimised = false;
+                        tally.score = Some(s);
+                        tally.iteration = t;
+                        tally.reoptimised = false;
                     }
                 }
             }
             if self.features.elite_deposit {
                 let amount = cfg.elite * cfg.q / bs.index.max(f64::MIN_POSITIVE);
+                let best = &tally.best;
                 self.pheromone.deposit(&best.path, &best.dirs, amount);
             }
             self.pheromone.update(rho, bounds);
@@ -478,16 +395,41 @@ impl<'a> Colony<'a> {
             });
         }
         ColonyOutcome {
-            best: best
+            best: tally
+                .best
                 .path
                 .iter()
                 .map(|i| self.grid.cell_at(*i as usize))
                 .collect(),
-            score: best_score.expect("at least one iteration ran"),
-            best_iteration,
-            dead_ends,
+            score: tally.score.expect("at least one iteration ran"),
+            best_iteration: tally.iteration,
+            dead_ends: tally.dead_ends,
             convergence,
         }
+    }
+}
+
+/// [`Colony::score`], with the parts it needs.
+fn score_walk(grid: &Grid, cfg: &PlannerConfig, walk: &Walk) -> PathScore {
+    let diagonals = walk.dirs.iter().filter(|d| d.is_diagonal()).count();
+    let length_cells =
+        (walk.dirs.len() - diagonals) as f64 + diagonals as f64 * std::f64::consts::SQRT_2;
+    let turns = walk.dirs.windows(2).filter(|w| w[0] != w[1]).count();
+    let heights = grid.heights();
+    let n = walk.path.len() as f64;
+    let mean = walk.path.iter().map(|i| heights[*i as usize]).sum::<f64>() / n;
+    let var = walk
+        .path
+        .iter()
+        .map(|i| (heights[*i as usize] - mean).powi(2))
+        .sum::<f64>()
+        / n;
+    let height_sd_m = var.sqrt();
+    PathScore {
+        length_cells,
+        height_sd_m,
+        turns,
+        index: cfg.x * length_cells + cfg.y * height_sd_m + cfg.z * turns as f64,
     }
 }
 
@@ -515,7 +457,7 @@ mod tests {
         let cfg = PlannerConfig::default();
         let (start, goal) = (Cell::new(0, 0), Cell::new(0, 5));
         let d = Distances::euclidean(&grid, start, goal);
-        let mut colony = Colony::new(&grid, start, goal, &cfg, Features::IMPROVED, &d);
+        let colony = Colony::new(&grid, start, goal, &cfg, Features::IMPROVED, &d);
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let mut walk = Walk::default();
         for _ in 0..50 {

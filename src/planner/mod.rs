@@ -3,10 +3,12 @@
 //!
 //! Where each equation lives: moves and Eq. (1) in [`moves`]; Eqs. (2)-(4) and (12) in
 //! [`heuristic`]; Eq. (5) in [`adaptive`]; Eq. (6) in [`transition`]; Eq. (7) in [`index`];
-//! Eqs. (8)-(11) and the shrinking ρ in [`pheromone`]; the colony loop of Section 5.1 in [`colony`];
+//! Eqs. (8)-(11) and the shrinking ρ in [`pheromone`]; the colony loop of Section 5.1 in [`colony`]
+//! and one ant's walk (its Step 3) in [`ant`];
 //! the product's additions in [`refined`]; the optimum in [`astar`].
 
 pub mod adaptive;
+pub mod ant;
 pub mod astar;
 pub mod colony;
 mod error;
