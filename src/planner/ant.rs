@@ -78,19 +78,19 @@ static LANES: [[u64; 8]; 256] = {
     t
 };
 
-/// What every ant of an iteration reads: the colony's tables, borrowed.
-#[derive(Debug, Clone, Copy)]
-pub struct Walker<'c> {
-    /// Start and goal, as cell indices.
+/// What every ant reads: the colony's tables for the walk, refreshed between iterations.
+#[derive(Debug, Clone)]
+pub struct Tables {
+    /// The start's cell index.
     pub start: usize,
     /// The goal's cell index.
     pub goal: usize,
     /// Per cell: the direction of a move onto the goal when μ is infinite there (Eq. 5), else 8.
-    pub goal_dir: &'c [u8],
+    pub goal_dir: Vec<u8>,
     /// Per cell: the weights of Eq. (6).
-    pub ready: &'c [Ready],
+    pub ready: Vec<Ready>,
     /// Per padded cell: bit k set when move k is feasible.
-    pub feasible: &'c [u8],
+    pub feasible: Vec<u8>,
     /// The grid's index arithmetic.
     pub frame: Frame,
 }
@@ -113,7 +113,7 @@ pub struct Lane {
     open: Vec<u8>,
 }
 
-impl Walker<'_> {
+impl Tables {
     /// Puts a new ant on the start of `lane`: an empty walk, every cell but the start open.
     pub fn launch(&self, lane: &mut Lane) -> Pos {
         let walk = &mut lane.walk;
@@ -121,7 +121,7 @@ impl Walker<'_> {
         walk.dirs.clear();
         walk.dead_ends = 0;
         lane.open.clear();
-        lane.open.extend_from_slice(self.feasible);
+        lane.open.extend_from_slice(&self.feasible);
         let pc = self.frame.pad(self.start);
         self.enter(&mut lane.open, pc);
         walk.path.push(self.start as u32);

@@ -12,7 +12,7 @@
 use rand::Rng;
 
 use crate::planner::adaptive::adaptive_factor;
-use crate::planner::ant::{Frame, Lane, Ready, Walker};
+use crate::planner::ant::{Frame, Lane, Ready, Tables};
 use crate::planner::heuristic::{euclid, CellHeuristic, Heading, HeuristicParams};
 use crate::planner::index::PathScore;
 use crate::planner::moves::{neighbour_table, Direction};
@@ -124,8 +124,6 @@ pub struct ColonyOutcome {
 /// touches one row of each it needs.
 pub struct Colony<'a> {
     grid: &'a Grid,
-    start: usize,
-    goal: usize,
     cfg: &'a PlannerConfig,
     features: Features,
     /// η^β·μ of Eq. (6) for a turning move (on the start cell: with no heading); 0 when infeasible.
@@ -134,15 +132,10 @@ pub struct Colony<'a> {
     straight: Vec<[f64; 8]>,
     /// The neighbour's index, or the grid's length (a slot nothing reads) when infeasible.
     next: Vec<[u32; 8]>,
-    /// The direction of a feasible move onto the goal when μ is infinite there (Eq. 5), else 8.
-    goal_dir: Vec<u8>,
     pheromone: Pheromone,
-    /// τ^α times `turn` and `straight`: the full weights of Eq. (6), refreshed whenever the
-    /// pheromone changes.
-    ready: Vec<Ready>,
-    /// Bit k set when move k of the cell is feasible, on the [`Frame`]'s padded grid.
-    feasible: Vec<u8>,
-    frame: Frame,
+    /// What the ants read; its weights are τ^α times `turn` and `straight`, the full weights of
+    /// Eq. (6), refreshed whenever the pheromone changes.
+    tables: Tables,
 }
 
 /// The best walk so far and the running totals of [`Colony::run`].
@@ -216,18 +209,20 @@ impl<'a> Colony<'a> {
         }
         let mut colony = Self {
             grid,
-            start,
-            goal,
             cfg,
             features,
-            ready: vec![Ready::default(); n],
             turn,
             straight,
             next,
-            goal_dir,
             pheromone: Pheromone::new(n, cfg.tau0, cfg.alpha()),
-            feasible,
-            frame,
+            tables: Tables {
+                start,
+                goal,
+                goal_dir,
+                ready: vec![Ready::default(); n],
+                feasible,
+                frame,
+            },
         };
         colony.refresh_weights();
         colony
@@ -236,6 +231,7 @@ impl<'a> Colony<'a> {
     /// Recomputes `ready` from the pheromone (after every [`Pheromone::update`]).
     fn refresh_weights(&mut self) {
         let rows = self
+            .tables
             .ready
             .iter_mut()
             .zip(self.turn.iter().zip(&self.straight));
@@ -251,25 +247,13 @@ impl<'a> Colony<'a> {
         &self.pheromone
     }
 
-    /// What the ants read: the colony's tables.
-    fn walker(&self) -> Walker<'_> {
-        Walker {
-            start: self.start,
-            goal: self.goal,
-            goal_dir: &self.goal_dir,
-            ready: &self.ready,
-            feasible: &self.feasible,
-            frame: self.frame,
-        }
-    }
-
     /// One ant walks from the start to the goal (Step 3 of Section 5.1), reusing `walk`'s buffers.
     pub fn walk<R: Rng + ?Sized>(&self, rng: &mut R, walk: &mut Walk) {
-        let walker = self.walker();
+        let tables = &self.tables;
         let mut lane = Lane::default();
         std::mem::swap(&mut lane.walk, walk);
-        let mut pos = walker.launch(&mut lane);
-        while walker.step(&mut pos, &mut lane, rng) {}
+        let mut pos = tables.launch(&mut lane);
+        while tables.step(&mut pos, &mut lane, rng) {}
         std::mem::swap(&mut lane.walk, walk);
     }
 
@@ -291,14 +275,7 @@ impl<'a> Colony<'a> {
         tally: &mut Tally,
         t: usize,
     ) {
-        let walker = Walker {
-            start: self.start,
-            goal: self.goal,
-            goal_dir: &self.goal_dir,
-            ready: &self.ready,
-            feasible: &self.feasible,
-            frame: self.frame,
-        };
+        let tables = &self.tables;
         let (grid, cfg, next, shortcut_paths) = (
             self.grid,
             self.cfg,
@@ -328,20 +305,20 @@ impl<'a> Colony<'a> {
         let mut take = |lane: &mut Lane| {
             (left > 0).then(|| {
                 left -= 1;
-                walker.launch(lane)
+                tables.launch(lane)
             })
         };
         let [a, b] = lanes;
         let (mut pa, mut pb) = (take(a), take(b));
         while pa.is_some() || pb.is_some() {
             if let Some(p) = &mut pa {
-                if !walker.step(p, a, rng) {
+                if !tables.step(p, a, rng) {
                     arrive(&mut a.walk);
                     pa = take(a);
                 }
             }
             if let Some(p) = &mut pb {
-                if !walker.step(p, b, rng) {
+                if !tables.step(p, b, rng) {
                     arrive(&mut b.walk);
                     pb = take(b);
                 }
