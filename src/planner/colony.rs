@@ -52,7 +52,7 @@ impl Features {
         elite_deposit: false,
         window_reoptimise: false,
     };
-    /// Li Li et al.'s multi-heuristic algorithm [25] as the paper describes it.
+    /// Li Li et al.'s multi-heuristic algorithm \[25\] as the paper describes it.
     pub const BASELINE: Features = Features {
         inverse_distance: false,
         adaptive_factor: false,
@@ -118,10 +118,8 @@ pub struct ColonyOutcome {
     pub convergence: Vec<IterationStats>,
 }
 
-/// Everything an ant needs to choose its moves, fixed for a run.
-///
-/// The tables are per cell and direction ([`Direction::ALL`] order) and kept apart so that a step
-/// touches one row of each it needs.
+/// A run's colony: the fixed parts of Eq. (6) per cell and direction ([`Direction::ALL`] order), the
+/// pheromone, and the [`Tables`] the ants walk on.
 pub struct Colony<'a> {
     grid: &'a Grid,
     cfg: &'a PlannerConfig,
@@ -186,7 +184,7 @@ impl<'a> Colony<'a> {
         let next = neighbour_table(grid);
         let mut goal_dir = vec![8u8; n];
         for i in 0..n {
-            let cell = CellHeuristic::new(grid, i, &distances.to_goal, &hp);
+            let cell = CellHeuristic::new(grid, i, &next[i], &distances.to_goal, &hp);
             for &(d, j, _) in cell.moves() {
                 let k = d.index();
                 let w = |h| weight(1.0, cell.eta(d, h), mu[j as usize], 1.0, beta);

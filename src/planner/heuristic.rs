@@ -5,7 +5,7 @@
 //! ([`crate::planner::moves`]), and `J(allowed_i)` is their count. The tabu list only removes cells
 //! from the choice in Eq. (6); it does not change the heuristic values.
 
-use crate::planner::moves::{self, Direction};
+use crate::planner::moves::Direction;
 use crate::terrain::{Cell, Grid};
 
 /// The paper's 0.001 in the denominators of Eqs. (2) and (4): keeps them finite when all neighbours tie.
@@ -50,7 +50,7 @@ pub fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64
     (max - climb_m) / (max - min + TIE_GUARD) * gamma2 + g2
 }
 
-/// Eq. (12): η = 1/d(i, j) + φ + h + r. The baseline [25] omits the 1/d term (`with_inverse_distance = false`).
+/// Eq. (12): η = 1/d(i, j) + φ + h + r. The baseline \[25\] omits the 1/d term (`with_inverse_distance = false`).
 pub fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) -> f64 {
     let inv = if with_inverse_distance {
         1.0 / d_cells
@@ -93,22 +93,28 @@ pub struct CellHeuristic {
 }
 
 impl CellHeuristic {
-    /// The heuristics of cell index `i`; `dist_to_goal[j]` is the distance from cell j to the goal
-    /// used by φ, in cells.
-    pub fn new(grid: &Grid, i: usize, dist_to_goal: &[f64], p: &HeuristicParams) -> Self {
+    /// The heuristics of cell index `i`, whose row of
+    /// [`crate::planner::moves::neighbour_table`] is `next`;
+    /// `dist_to_goal[j]` is the distance from cell j to the goal used by φ, in cells.
+    pub fn new(
+        grid: &Grid,
+        i: usize,
+        next: &[u32; 8],
+        dist_to_goal: &[f64],
+        p: &HeuristicParams,
+    ) -> Self {
         let mut out = Self {
             moves: [(Direction::North, 0, 0.0); 8],
             count: 0,
             eta: [[f64::NAN; 3]; 8],
         };
+        for (d, &j) in Direction::ALL.iter().zip(next) {
+            if (j as usize) < grid.len() {
+                out.moves[out.count as usize] = (*d, j, d.step_cells());
+                out.count += 1;
+            }
+        }
         let cell = grid.cell_at(i);
-        if grid.is_blocked(cell) {
-            return out;
-        }
-        for (c, d, len) in moves::moves(grid, cell) {
-            out.moves[out.count as usize] = (d, grid.index(c) as u32, len);
-            out.count += 1;
-        }
         let mv = &out.moves[..out.count as usize];
         if mv.is_empty() {
             return out;
@@ -147,35 +153,6 @@ impl CellHeuristic {
             Heading::Moving(_) => e[1],
             Heading::AtStart => e[2],
         }
-    }
-}
-
-/// The heuristic of every feasible move of a grid: [`CellHeuristic`] for every cell.
-#[derive(Debug, Clone)]
-pub struct HeuristicTable {
-    cells: Vec<CellHeuristic>,
-}
-
-impl HeuristicTable {
-    /// Builds the table; `dist_to_goal[i]` is the distance from cell i to the goal used by φ, in cells.
-    pub fn new(grid: &Grid, dist_to_goal: &[f64], p: &HeuristicParams) -> Self {
-        Self {
-            cells: (0..grid.len())
-                .map(|i| CellHeuristic::new(grid, i, dist_to_goal, p))
-                .collect(),
-        }
-    }
-
-    /// The feasible moves of cell index `i`: (direction, neighbour index, step length in cells).
-    #[inline]
-    pub fn moves(&self, i: usize) -> &[(Direction, u32, f64)] {
-        self.cells[i].moves()
-    }
-
-    /// η(i, j) for the move from cell index `i` in direction `step`, arriving with `heading`.
-    #[inline]
-    pub fn eta(&self, i: usize, step: Direction, heading: Heading) -> f64 {
-        self.cells[i].eta(step, heading)
     }
 }
 
@@ -272,23 +249,20 @@ mod tests {
             theta: 0.5,
             with_inverse_distance: true,
         };
-        let t = HeuristicTable::new(&g, &dist, &p);
         let centre = g.index(Cell::new(1, 1));
-        assert_eq!(t.moves(centre).len(), 8);
+        let next = crate::planner::moves::neighbour_table(&g);
+        let t = CellHeuristic::new(&g, centre, &next[centre], &dist, &p);
+        assert_eq!(t.moves().len(), 8);
         // Towards the goal (SE): φ = (max − 0)/(max − 0 + 0.001)·10, flat so h = 0/0.001·10 + 1 = 1.
         let max = 8f64.sqrt();
         let phi = max / (max + 0.001) * 10.0;
         let expect = 1.0 / 2f64.sqrt() + phi + 1.0 + 5.0;
         assert_relative_eq!(
-            t.eta(
-                centre,
-                Direction::SouthEast,
-                Heading::Moving(Direction::SouthEast)
-            ),
+            t.eta(Direction::SouthEast, Heading::Moving(Direction::SouthEast)),
             expect
         );
         assert_relative_eq!(
-            t.eta(centre, Direction::SouthEast, Heading::AtStart),
+            t.eta(Direction::SouthEast, Heading::AtStart),
             expect - 5.0 + 10.0 / 8.0
         );
     }

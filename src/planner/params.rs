@@ -17,7 +17,7 @@ pub enum Algorithm {
     Refined,
     /// The paper's improved ant colony algorithm, as published.
     Improved,
-    /// Li Li et al.'s multi-heuristic ant colony algorithm [25], as the paper describes it.
+    /// Li Li et al.'s multi-heuristic ant colony algorithm \[25\], as the paper describes it.
     Baseline,
     /// The optimal 8-connected path under the same move rules (A*).
     Astar,

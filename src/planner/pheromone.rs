@@ -34,7 +34,7 @@ impl Pheromone {
         }
     }
 
-    /// [τ]^α of the eight moves from cell index `i`, in [`Direction::ALL`] order.
+    /// \[τ\]^α of the eight moves from cell index `i`, in [`Direction::ALL`] order.
     #[inline]
     pub fn weighted_row(&self, i: usize) -> &[f64; 8] {
         self.tau_alpha[i * 8..i * 8 + 8]
@@ -42,7 +42,7 @@ impl Pheromone {
             .expect("eight directions per cell")
     }
 
-    /// [τ]^α of the move from cell index `i` in direction `d`: its pheromone factor in Eq. (6).
+    /// \[τ\]^α of the move from cell index `i` in direction `d`: its pheromone factor in Eq. (6).
     #[inline]
     pub fn weighted(&self, i: usize, d: Direction) -> f64 {
         self.tau_alpha[i * 8 + d.index()]

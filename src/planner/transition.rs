@@ -2,7 +2,7 @@
 
 use rand::Rng;
 
-/// One candidate's unnormalised weight in Eq. (6): [τ_ij]^α · [η_ij]^β · μ_ij (μ = 1 for the baseline).
+/// One candidate's unnormalised weight in Eq. (6): \[τ_ij\]^α · \[η_ij\]^β · μ_ij (μ = 1 for the baseline).
 #[inline]
 pub fn weight(tau: f64, eta: f64, mu: f64, alpha: f64, beta: f64) -> f64 {
     pow(tau, alpha) * pow(eta, beta) * mu
