@@ -134,6 +134,36 @@ fn bench_json_reports_each_algorithm() {
     let table = antplan(&["bench", "missions/paper-10x10.yaml", "--runs", "2"]);
     let text = String::from_utf8_lossy(&table.stdout);
     assert!(text.contains("Optimal path length variance"), "{text}");
+    // Times are wall time under the load of the other runs: the table says how many ran at once.
+    assert!(text.contains("times: wall time per run,"), "{text}");
+    assert!(text.contains("Mean wall time per run / ms"), "{text}");
+}
+
+#[test]
+fn bench_with_one_thread_says_so() {
+    let out = antplan(&[
+        "bench",
+        "missions/paper-10x10.yaml",
+        "--runs",
+        "2",
+        "--threads",
+        "1",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("times: wall time per run, one thread"),
+        "{text}"
+    );
+    let v = json(&antplan(&[
+        "bench",
+        "missions/paper-10x10.yaml",
+        "--runs",
+        "2",
+        "--threads",
+        "1",
+        "--json",
+    ]));
+    assert_eq!(v["threads"], 1);
 }
 
 /// Writes a mission and its terrain into a temporary folder.
@@ -279,4 +309,16 @@ fn truncated_hgt() {
     )
     .unwrap();
     fails_with(&dir.path().join("m.yaml"), &["N46E008.hgt"]);
+}
+
+#[test]
+fn logs_are_plain_text_when_stderr_is_not_a_terminal() {
+    let out = antplan(&["--log-level", "info", "plan", "missions/paper-10x10.yaml"]);
+    assert!(out.status.success(), "{out:?}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("INFO"), "no log lines to look at: {err}");
+    assert!(
+        !err.contains('\u{1b}'),
+        "ANSI escape in piped logs: {err:?}"
+    );
 }

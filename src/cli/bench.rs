@@ -27,6 +27,11 @@ pub struct BenchArgs {
         default_value = "refined,improved,baseline"
     )]
     pub algorithms: Vec<Algorithm>,
+    /// Threads that run trials side by side (default: every core). Times are wall time per run, so
+    /// with more than one thread each run shares the machine with the others: `--threads 1` gives
+    /// one-core figures.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub threads: Option<u64>,
     /// Print JSON instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -42,6 +47,8 @@ struct BenchJson<'a> {
     runs: u64,
     ants: usize,
     iterations: usize,
+    /// Trials run side by side; `mean_ms` is wall time per run under that load.
+    threads: usize,
     optimal_length_cells: f64,
     algorithms: &'a [TrialSummary],
 }
@@ -56,16 +63,26 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} runs  {elapsed} ({eta} left)")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let summaries = run_trials(
-        &m.grid,
-        m.start,
-        m.goal,
-        &m.file.planner,
-        &args.algorithms,
-        args.runs as usize,
-        &|| bar.inc(1),
-    )
-    .with_context(|| format!("{}", args.mission.display()))?;
+    let threads = args
+        .threads
+        .map_or_else(rayon::current_num_threads, |t| t as usize);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the trial threads")?;
+    let summaries = pool
+        .install(|| {
+            run_trials(
+                &m.grid,
+                m.start,
+                m.goal,
+                &m.file.planner,
+                &args.algorithms,
+                args.runs as usize,
+                &|| bar.inc(1),
+            )
+        })
+        .with_context(|| format!("{}", args.mission.display()))?;
     bar.finish_and_clear();
     if let Some(dir) = &args.plot {
         super::render::write_bench_plots(dir, &m.name, &summaries)?;
@@ -76,20 +93,30 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
             runs: args.runs,
             ants: m.file.planner.ants,
             iterations: m.file.planner.iterations,
+            threads,
             optimal_length_cells: optimal,
             algorithms: &summaries,
         };
         println!("{}", serde_json::to_string_pretty(&j)?);
         return Ok(ExitCode::SUCCESS);
     }
-    print!("{}", table(&m.name, args.runs, optimal, &summaries));
+    print!(
+        "{}",
+        table(&m.name, args.runs, threads, optimal, &summaries)
+    );
     Ok(ExitCode::SUCCESS)
 }
 
 /// The table of Tables 2-3, one column per algorithm.
-fn table(mission: &str, runs: u64, optimal: f64, s: &[TrialSummary]) -> String {
+fn table(mission: &str, runs: u64, threads: usize, optimal: f64, s: &[TrialSummary]) -> String {
+    let load = if threads == 1 {
+        "one thread".to_string()
+    } else {
+        format!("{threads} runs side by side, each sharing the machine")
+    };
     let mut out = format!(
-        "{mission}: {runs} runs per algorithm (seeds 1..={runs}); A* optimum {optimal:.4} cells\n\n"
+        "{mission}: {runs} runs per algorithm (seeds 1..={runs}); A* optimum {optimal:.4} cells\n\
+         times: wall time per run, {load}\n\n"
     );
     let names: Vec<String> = s
         .iter()
@@ -130,6 +157,8 @@ fn table(mission: &str, runs: u64, optimal: f64, s: &[TrialSummary]) -> String {
     out += &row("Mean dead-end steps back", &|t| {
         format!("{:.1}", t.mean_dead_ends)
     });
-    out += &row("Mean time per run / ms", &|t| format!("{:.2}", t.mean_ms));
+    out += &row("Mean wall time per run / ms", &|t| {
+        format!("{:.2}", t.mean_ms)
+    });
     out
 }
