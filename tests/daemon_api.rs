@@ -1,193 +1,15 @@
 //! The daemon binary end to end: simulated vehicles (`antplan sim`), a temporary configuration,
 //! the HTTP API on 127.0.0.1, the watch folder, restarts and SIGTERM. Every wait is bounded.
 
-use std::io::{BufRead, BufReader};
-use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::{Arc, Mutex};
+
+mod daemon_support;
+
+use std::process::Command;
 use std::time::{Duration, Instant};
 
-use antplan::daemon::client::{request, Answer};
+use antplan::daemon::client::request;
+use daemon_support::*;
 use serde_json::Value;
-
-const BIN: &str = env!("CARGO_BIN_EXE_antplan");
-const WAIT: Duration = Duration::from_secs(60);
-const TOKEN: &str = "test-token-0123456789";
-
-/// A child process killed on drop, its stdout collected by a thread.
-struct Proc {
-    child: Child,
-    lines: Arc<Mutex<Vec<String>>>,
-    first: String,
-}
-
-impl Proc {
-    fn spawn(args: &[&str]) -> Proc {
-        let mut child = Command::new(BIN)
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start antplan");
-        let mut out = BufReader::new(child.stdout.take().unwrap());
-        let mut first = String::new();
-        out.read_line(&mut first).unwrap();
-        let lines = Arc::new(Mutex::new(Vec::new()));
-        let l = lines.clone();
-        std::thread::spawn(move || {
-            for line in out.lines().map_while(Result::ok) {
-                l.lock().unwrap().push(line);
-            }
-        });
-        Proc {
-            child,
-            lines,
-            first,
-        }
-    }
-
-    fn lines(&self) -> Vec<String> {
-        self.lines.lock().unwrap().clone()
-    }
-
-    /// SIGTERM, then the exit status (bounded wait).
-    fn terminate(mut self) -> std::process::ExitStatus {
-        let pid = self.child.id() as libc::pid_t;
-        // SAFETY: signalling our own child by its pid.
-        unsafe {
-            libc::kill(pid, libc::SIGTERM);
-        }
-        let deadline = Instant::now() + Duration::from_secs(20);
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status;
-            }
-            assert!(Instant::now() < deadline, "the process ignored SIGTERM");
-            std::thread::sleep(Duration::from_millis(20));
-        }
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// A simulated vehicle; returns it and the endpoint the daemon uses.
-fn sim(extra: &[&str]) -> (Proc, String) {
-    let mut args = vec!["sim", "--listen", "udpin:127.0.0.1:0"];
-    args.extend_from_slice(extra);
-    let p = Proc::spawn(&args);
-    let endpoint = p
-        .first
-        .split("--to ")
-        .nth(1)
-        .map(|s| s.trim().to_string())
-        .unwrap_or_else(|| panic!("sim's first line: {}", p.first));
-    (p, endpoint)
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// Writes a configuration for `vehicles` (name, endpoint) into `dir`.
-fn config(dir: &Path, vehicles: &[(&str, &str)], extra: &str) -> PathBuf {
-    let mut text = format!(
-        "listen: 127.0.0.1\nport: 0\nstate_dir: state\nwatch_dir: watch\nmissions_dir: {}\n\
-         terrains:\n  paper-10x10: {}\n  paper-30x30: {}\nvehicles:\n",
-        repo().join("missions").display(),
-        repo().join("terrain/paper-10x10.yaml").display(),
-        repo().join("terrain/paper-30x30.yaml").display(),
-    );
-    for (name, endpoint) in vehicles {
-        text.push_str(&format!("  - {{name: {name}, endpoint: '{endpoint}'}}\n"));
-    }
-    text.push_str(extra);
-    let path = dir.join("daemon.yaml");
-    std::fs::write(&path, text).unwrap();
-    path
-}
-
-fn daemon(config: &Path) -> (Proc, SocketAddr) {
-    let p = Proc::spawn(&["daemon", "--config", config.to_str().unwrap()]);
-    let addr = p
-        .first
-        .trim()
-        .strip_prefix("antplan daemon: API on http://")
-        .unwrap_or_else(|| panic!("daemon's first line: {:?}", p.first))
-        .parse()
-        .unwrap();
-    (p, addr)
-}
-
-fn http(addr: SocketAddr, method: &str, path: &str, body: Option<&str>) -> Answer {
-    request(
-        addr,
-        method,
-        path,
-        None,
-        body.map(|b| ("application/yaml", b.as_bytes())),
-        Duration::from_secs(10),
-    )
-    .unwrap()
-}
-
-fn mission(vehicle: &str, terrain: &str) -> String {
-    let goal = if terrain == "paper-10x10" { 9 } else { 29 };
-    format!(
-        "name: t-{vehicle}\nterrain: {terrain}\nstart: {{row: 0, col: 0}}\ngoal: {{row: {goal}, col: {goal}}}\n\
-         planner: {{algorithm: astar}}\ncruise_speed_m_s: 8\nvehicle: {vehicle}\n"
-    )
-}
-
-fn submit(addr: SocketAddr, body: &str) -> String {
-    let a = http(addr, "POST", "/missions", Some(body));
-    assert_eq!(a.status, 202, "{}", a.body);
-    a.json()["id"].as_str().unwrap().to_string()
-}
-
-/// Polls a job until `until(state)` holds; returns the record.
-fn wait_job(addr: SocketAddr, id: &str, until: impl Fn(&str) -> bool) -> Value {
-    let deadline = Instant::now() + WAIT;
-    loop {
-        let j = http(addr, "GET", &format!("/missions/{id}"), None).json();
-        if until(j["state"].as_str().unwrap_or("")) {
-            return j;
-        }
-        assert!(Instant::now() < deadline, "job {id} stuck: {j}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
-
-fn assert_done_and_verified(job: &Value) {
-    assert_eq!(job["state"], "done", "{job}");
-    let items = job["items"].as_array().unwrap().len();
-    assert!(items >= 3, "{job}");
-    assert_eq!(
-        job["readback"]["items"].as_u64(),
-        Some(items as u64),
-        "{job}"
-    );
-    assert_eq!(job["plan"]["items"].as_u64(), Some(items as u64));
-}
-
-/// The sim prints one line per mission stored: wait for one with `items` items.
-fn wait_stored(sim: &Proc, items: usize) {
-    let want = format!("mission stored: {items} items");
-    let deadline = Instant::now() + WAIT;
-    while !sim.lines().iter().any(|l| l.starts_with(&want)) {
-        assert!(
-            Instant::now() < deadline,
-            "sim never stored {items}: {:?}",
-            sim.lines()
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
 
 #[test]
 fn a_mission_over_http_is_planned_uploaded_verified_and_kept_across_a_restart() {
@@ -416,18 +238,6 @@ fn two_vehicles_are_served_at_once() {
     assert!(v.iter().all(|v| v["link"] == "connected"), "{v:?}");
 }
 
-fn wait_link(addr: SocketAddr, want: &str) -> Value {
-    let deadline = Instant::now() + WAIT;
-    loop {
-        let v = http(addr, "GET", "/vehicles", None).json();
-        let v = v["vehicles"][0].clone();
-        if v["link"] == want {
-            return v;
-        }
-        assert!(Instant::now() < deadline, "link never {want}: {v}");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
 
 #[test]
 fn a_silent_vehicle_is_reported_lost_and_recovers_when_it_comes_back() {

@@ -37,7 +37,11 @@ sends), or tcpout:127.0.0.1:5762 (SITL's second serial port; MAVProxy holds 5760
 Seq 0 is home. ArduPilot expects it and replaces it with its own home, so the readback compares \
 seq 0 by its command only; PX4 has no home item, so seq 0 is left out for it (--home-item).
 
-Exit status: 0 uploaded and verified, 1 the transfer failed or the readback differs, 2 bad input.")]
+A vehicle whose heartbeat says armed may be flying its mission: the upload is refused (exit 1, \
+nothing sent) unless --in-flight is given.
+
+Exit status: 0 uploaded and verified, 1 the transfer failed, the readback differs or the vehicle \
+is armed, 2 bad input.")]
 pub struct UploadArgs {
     /// The mission: a mission file (.yaml), or a .waypoints / .plan file to upload as it is.
     pub file: PathBuf,
@@ -63,6 +67,9 @@ pub struct UploadArgs {
     /// Minimum clearance in metres for --terrain.
     #[arg(long, value_name = "M", default_value_t = super::check::DEFAULT_CLEARANCE_M, requires = "terrain")]
     pub clearance: f64,
+    /// Upload even if the vehicle is armed, replacing the mission it may be flying.
+    #[arg(long)]
+    pub in_flight: bool,
     /// Send seq 0 (home): auto (to ArduPilot, not to PX4 and others), send, or strip.
     #[arg(long, default_value = "auto", value_parser = parse_home_item, value_name = "WHEN")]
     pub home_item: HomeItem,
@@ -229,6 +236,20 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
         if !args.json {
             eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
+        }
+        if vehicle.flight.armed {
+            if !args.in_flight {
+                return Err(anyhow::Error::new(JobFailed(format!(
+                    "{} is armed ({}): it may be flying its mission, which an upload would replace; \
+                     nothing was uploaded (disarm it, or give --in-flight to replace the mission anyway)",
+                    vehicle.describe(),
+                    vehicle.flight.mode()
+                ))));
+            }
+            eprintln!(
+                "warning: the vehicle is armed ({}); replacing its mission (--in-flight)",
+                vehicle.flight.mode()
+            );
         }
         let mut bar = Bar::new();
         let result = ops::upload(&mut link, &vehicle, &items, &opts, &mut |phase, p| {

@@ -5,13 +5,15 @@
 //! | `POST /missions` | mission YAML or JSON → `202 {id, state, url}`; `400` bad body; `404` unknown vehicle |
 //! | `GET /missions` | every job, oldest first (without items) |
 //! | `GET /missions/{id}` | one job: state, reason, plan summary, items, progress, readback |
-//! | `GET /vehicles` | link state, last heartbeat, position, current item, items reached |
+//! | `GET /vehicles` | link state, armed, mode, last heartbeat, position, current item, items reached |
 //! | `POST /vehicles/{name}/start` | MAV_CMD_MISSION_START → `200`, `409` not connected, `502` refused |
 //! | `GET /missions/{id}/map.svg` | the job's map (`image/svg+xml`); `404` unknown, `409` not planned yet |
 //! | `GET /` | the status page (HTML, inline CSS and JS; see [`super::page`]) |
 //! | `GET /health` | liveness and what is loaded |
 //!
-//! With a bearer token in the configuration every route needs `Authorization: Bearer TOKEN`.
+//! With a bearer token in the configuration every route needs `Authorization: Bearer TOKEN` (the
+//! scheme in any case, RFC 7235). A mission's terrain file follows the path rule of
+//! [`super::paths`].
 
 use std::sync::Arc;
 
@@ -56,13 +58,21 @@ fn same(a: &[u8], b: &[u8]) -> bool {
     a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
 }
 
+/// The token of an `Authorization: Bearer TOKEN` value: the scheme is case-insensitive and
+/// followed by one or more spaces (RFC 7235 § 2.1).
+fn bearer_token(value: &str) -> Option<&str> {
+    let (scheme, rest) = value.split_once(' ')?;
+    let token = rest.trim_start_matches(' ');
+    (scheme.eq_ignore_ascii_case("bearer") && !token.is_empty()).then_some(token)
+}
+
 async fn auth(State(sh): State<Arc<Shared>>, req: Request, next: Next) -> Response {
     if let Some(token) = &sh.config.bearer_token {
         let given = req
             .headers()
             .get(header::AUTHORIZATION)
             .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "));
+            .and_then(bearer_token);
         if !given.is_some_and(|g| same(g.as_bytes(), token.as_bytes())) {
             let mut r = error(StatusCode::UNAUTHORIZED, "missing or wrong bearer token");
             r.headers_mut().insert(
@@ -107,7 +117,9 @@ fn vehicle_of(sh: &Shared, file: &MissionFile) -> Result<String, Response> {
     }
 }
 
-/// Resolves the terrain: a configured name, else a file under `missions_dir` (then `extra_dir`).
+/// Resolves the terrain: a configured name, else (with `terrain_files`) a file by the path rule of
+/// [`super::paths`], relative to `extra_dir` (the watched file's folder), then `missions_dir`.
+/// A missing file and one outside the allowed folders get the same answer.
 pub fn terrain_of(
     sh: &Shared,
     file: &MissionFile,
@@ -116,25 +128,30 @@ pub fn terrain_of(
     if let Some(g) = sh.terrains.get(&file.terrain) {
         return Ok(TerrainSource::Named(g));
     }
-    let dirs = extra_dir
+    let names = sh
+        .terrains
+        .list()
         .into_iter()
-        .chain(sh.config.missions_dir.as_deref());
-    for dir in dirs {
-        let p = dir.join(&file.terrain);
-        if p.is_file() {
-            return Ok(TerrainSource::File(p));
-        }
+        .map(|t| t.name)
+        .collect::<Vec<_>>()
+        .join(", ");
+    if !sh.config.terrain_files {
+        return Err(format!(
+            "terrain `{}` is not a configured terrain ({names}); this daemon takes configured terrain names only",
+            file.terrain
+        ));
     }
-    Err(format!(
-        "terrain `{}` is neither a configured terrain ({}) nor a file under the missions folder",
-        file.terrain,
-        sh.terrains
-            .list()
-            .into_iter()
-            .map(|t| t.name)
-            .collect::<Vec<_>>()
-            .join(", ")
-    ))
+    let bases: Vec<&std::path::Path> = extra_dir
+        .into_iter()
+        .chain(sh.config.missions_dir.as_deref())
+        .collect();
+    match sh.roots.resolve(&file.terrain, &bases) {
+        Some(p) => Ok(TerrainSource::File(p)),
+        None => Err(format!(
+            "terrain `{}` is neither a configured terrain ({names}) nor a regular file under the missions folder or a configured terrain's folder",
+            file.terrain
+        )),
+    }
 }
 
 async fn post_mission(State(sh): State<Arc<Shared>>, body: Bytes) -> Response {
@@ -250,5 +267,21 @@ async fn start_vehicle(
             StatusCode::SERVICE_UNAVAILABLE,
             "the daemon is shutting down",
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bearer_scheme_is_case_insensitive() {
+        assert_eq!(bearer_token("Bearer abc"), Some("abc"));
+        assert_eq!(bearer_token("bearer abc"), Some("abc"));
+        assert_eq!(bearer_token("BEARER  abc"), Some("abc"));
+        assert_eq!(bearer_token("Basic abc"), None);
+        assert_eq!(bearer_token("Bearer"), None);
+        assert_eq!(bearer_token("Bearer "), None);
+        assert_eq!(bearer_token("Bearerabc"), None);
     }
 }

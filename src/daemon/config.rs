@@ -25,6 +25,18 @@ fn default_state_dir() -> PathBuf {
 fn default_heartbeat_timeout_s() -> f64 {
     3.0
 }
+fn default_held_timeout_s() -> f64 {
+    1800.0
+}
+fn default_plan_time_limit_s() -> f64 {
+    60.0
+}
+fn default_watch_settle_s() -> f64 {
+    2.0
+}
+fn yes() -> bool {
+    true
+}
 
 /// How the daemon writes its logs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -92,6 +104,19 @@ pub struct DaemonConfig {
     /// Seconds without a heartbeat before a vehicle's link counts as lost.
     #[serde(default = "default_heartbeat_timeout_s")]
     pub heartbeat_timeout_s: f64,
+    /// Seconds a job waits (`held`) for its armed vehicle to disarm before it fails.
+    #[serde(default = "default_held_timeout_s")]
+    pub held_timeout_s: f64,
+    /// Seconds a job's planner may run before the job fails.
+    #[serde(default = "default_plan_time_limit_s")]
+    pub plan_time_limit_s: f64,
+    /// Seconds a watched file's size and modification time must stay the same before it is read.
+    #[serde(default = "default_watch_settle_s")]
+    pub watch_settle_s: f64,
+    /// Whether a submitted mission may name a terrain file (under `missions_dir` or a configured
+    /// terrain's folder); `false`: configured terrain names only.
+    #[serde(default = "yes")]
+    pub terrain_files: bool,
 }
 
 impl DaemonConfig {
@@ -116,12 +141,32 @@ impl DaemonConfig {
             missions_dir: None,
             log_format: LogFormat::Text,
             heartbeat_timeout_s: default_heartbeat_timeout_s(),
+            held_timeout_s: default_held_timeout_s(),
+            plan_time_limit_s: default_plan_time_limit_s(),
+            watch_settle_s: default_watch_settle_s(),
+            terrain_files: true,
         }
     }
 
     /// Checks everything that can be checked without I/O: the bind/token rule, endpoints,
-    /// unique names, the heartbeat timeout.
+    /// unique names, the timeouts.
     pub fn validate(&self) -> Result<(), DaemonError> {
+        for (key, value, max) in [
+            ("held_timeout_s", self.held_timeout_s, 7.0 * 86400.0),
+            ("plan_time_limit_s", self.plan_time_limit_s, 86400.0),
+        ] {
+            if !(value.is_finite() && value > 0.0 && value <= max) {
+                return Err(DaemonError::Config(format!(
+                    "{key} {value}: expected seconds in (0, {max}]"
+                )));
+            }
+        }
+        if !(self.watch_settle_s.is_finite() && (0.0..=600.0).contains(&self.watch_settle_s)) {
+            return Err(DaemonError::Config(format!(
+                "watch_settle_s {}: expected seconds in [0, 600]",
+                self.watch_settle_s
+            )));
+        }
         if !self.listen.is_loopback() && self.bearer_token.is_none() {
             return Err(DaemonError::UnsafeBind(self.listen));
         }

@@ -24,6 +24,9 @@ pub enum JobState {
     Queued,
     /// The planner runs.
     Planning,
+    /// Planned, but the vehicle is armed: waiting for it to disarm (`reason` says so), so that a
+    /// mission being flown is never replaced (unless the mission says `in_flight: replace`).
+    Held,
     /// The mission is being sent.
     Uploading,
     /// The mission is being read back and compared.

@@ -7,7 +7,8 @@
 //! their persistence), [`prepare`] (plan + build, pure), [`runner`] (a job's steps), [`vehicle`]
 //! (one task per link; others talk to it through messages), [`api`] (axum routes), [`page`]
 //! (the status page and job maps), [`watch`]
-//! (the folder), [`client`] (a tiny HTTP client for the demo and tests).
+//! (the folder), [`paths`] (which files a submitted mission may name), [`client`] (a tiny HTTP
+//! client for the demo and tests).
 //!
 //! Shutdown: cancelling the [`CancellationToken`] stops the HTTP server from taking requests,
 //! cancels a transfer in flight (MISSION_ACK OPERATION_CANCELLED, job `cancelled`) and waits for
@@ -19,6 +20,7 @@ pub mod config;
 pub mod error;
 pub mod jobs;
 pub mod page;
+pub mod paths;
 pub mod prepare;
 pub mod runner;
 pub mod terrains;
@@ -51,6 +53,8 @@ pub const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
 pub struct Shared {
     /// The configuration, paths resolved.
     pub config: DaemonConfig,
+    /// The folders a submitted mission's files may be in.
+    pub roots: paths::Roots,
     /// The terrains.
     pub terrains: Arc<Terrains>,
     /// The job records.
@@ -152,6 +156,7 @@ pub async fn start(
         })
         .collect();
     let shared = Arc::new(Shared {
+        roots: paths::Roots::of(&config),
         config,
         terrains: Arc::new(terrains),
         jobs: Arc::new(jobs),

@@ -21,7 +21,7 @@ use axum::response::{Html, IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
 use super::jobs::JobRecord;
-use super::terrains::load_terrain_file;
+use super::terrains::load_terrain_file_within;
 use super::Shared;
 use crate::planner::Algorithm;
 use crate::render::{map_svg, MapScene, PathLayer, Size, WaypointMark};
@@ -235,7 +235,7 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
             }
         },
         TerrainRef::File { path } => {
-            load_terrain_file(std::path::Path::new(path)).map_err(|message| MapError::Terrain {
+            load_terrain_file_within(std::path::Path::new(path), &sh.roots).map_err(|message| MapError::Terrain {
                 id: id.into(),
                 message,
             })?

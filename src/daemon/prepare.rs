@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::mission::{self, MissionFile, MissionItem, Place};
-use crate::planner;
+use crate::planner::{self, Budget};
 use crate::terrain::{rasterise_no_fly, Cell, Grid};
 
 /// What the planner and the builder made of a mission, as the API shows it.
@@ -77,8 +77,9 @@ fn resolve(grid: &Grid, place: Place, what: &str) -> Result<Cell, String> {
     Ok(cell)
 }
 
-/// Applies the mission's ceiling and no-fly zones to `grid`, plans and builds the items.
-pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<Prepared, String> {
+/// Applies the mission's ceiling and no-fly zones to `grid`, plans (within `budget`) and builds
+/// the items.
+pub fn prepare(file: &MissionFile, mut grid: Grid, budget: &Budget) -> Result<Prepared, String> {
     let terrain_obstacles = grid.obstacles().to_vec();
     if let Some(ceiling) = file.max_altitude_m {
         grid.block_above_ceiling(ceiling, file.clearance_m);
@@ -91,7 +92,8 @@ pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<Prepared, String> {
     let start = resolve(&grid, file.start, "start")?;
     let goal = resolve(&grid, file.goal, "goal")?;
     let plan =
-        planner::plan_seeded(&grid, start, goal, &file.planner).map_err(|e| e.to_string())?;
+        planner::plan_seeded_within(&grid, start, goal, &file.planner, budget)
+            .map_err(|e| e.to_string())?;
     let built = mission::build(&grid, &plan.cells, file).map_err(|e| e.to_string())?;
     let summary = PlanSummary {
         algorithm: serde_json::to_value(plan.algorithm)
@@ -148,7 +150,7 @@ mod tests {
             "terrain: x\nstart: {row: 0, col: 0}\ngoal: {row: 9, col: 9}\nplanner: {algorithm: astar}\n",
         )
         .unwrap();
-        let p = prepare(&file, grid()).unwrap();
+        let p = prepare(&file, grid(), &Budget::unlimited()).unwrap();
         assert_eq!(p.items.len(), p.summary.items);
         assert!(p.items.len() >= 3);
         assert_eq!(p.summary.goal, [9, 9]);
@@ -160,7 +162,7 @@ mod tests {
             "terrain: x\nstart: {row: 50, col: 0}\ngoal: {row: 9, col: 9}\n",
         )
         .unwrap();
-        let err = prepare(&file, grid()).unwrap_err();
+        let err = prepare(&file, grid(), &Budget::unlimited()).unwrap_err();
         assert!(err.contains("outside"), "{err}");
     }
 }

@@ -1,19 +1,33 @@
 //! Running a job: plan on `spawn_blocking`, hand the items to the vehicle's task, record every
 //! step in the job store, and for a watch-folder job write `NAME.result.json` beside the file.
+//!
+//! A job survives anything its input does: the planner runs within `plan_time_limit_s` (a
+//! [`Budget`] it checks, plus a stop flag), and a panic anywhere in the job fails that job, not the
+//! daemon. A job whose vehicle is armed waits `held` (at most `held_timeout_s`) until it disarms.
 
 use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use tokio::sync::oneshot;
 
 use super::jobs::{ItemRecord, JobRecord, JobSource, JobState, Readback, TransferProgress};
 use super::prepare::{prepare, Prepared};
-use super::terrains::load_terrain_file;
-use super::vehicle::{UploadResult, VehicleCommand};
+use super::terrains::load_terrain_file_within;
+use super::vehicle::{UploadResult, VehicleCommand, VehicleHandle};
 use super::Shared;
 use crate::link::ops::Phase;
-use crate::mission::MissionFile;
+use crate::link::FlightState;
+use crate::mission::{InFlight, MissionFile};
+use crate::planner::Budget;
 use crate::terrain::Grid;
+
+/// How often a held job looks at its vehicle's heartbeat.
+const HELD_POLL: Duration = Duration::from_millis(250);
+/// How long after its time limit a planner that does not stop is given up on (the limit is
+/// checked between iterations; this only covers a single step that runs long).
+const PLAN_GRACE: Duration = Duration::from_secs(5);
 
 /// The terrain of a job.
 #[derive(Debug, Clone)]
@@ -51,7 +65,11 @@ pub fn submit(shared: &Arc<Shared>, sub: Submission) -> JobRecord {
     let id = record.id.clone();
     shared.tracker.spawn(async move {
         let result_path = sub.result_path.clone();
-        run(&sh, &id, sub).await;
+        let (sh2, id2) = (sh.clone(), id.clone());
+        if let Err(why) = guarded(async move { run(&sh2, &id2, sub).await }).await {
+            tracing::error!(job = %id, error = %why, "job panicked");
+            finish(&sh, &id, JobState::Failed, Some(format!("internal error: {why}; nothing more was done for this job")));
+        }
         match (result_path, sh.jobs.get(&id)) {
             // A job the shutdown cancelled leaves no result, so the next start takes the file again.
             (Some(_), Some(r)) if r.state == JobState::Cancelled => {}
@@ -73,6 +91,29 @@ pub fn write_result(path: &std::path::Path, r: &JobRecord) {
     }
 }
 
+/// Runs `job` as its own task, so that a panic in it comes back as `Err` (with the panic's
+/// message) instead of leaving the job unfinished.
+pub async fn guarded<F>(job: F) -> Result<(), String>
+where
+    F: std::future::Future<Output = ()> + Send + 'static,
+{
+    tokio::spawn(job).await.map_err(|e| panic_message(e))
+}
+
+/// The message of a task's panic (or why it did not finish).
+fn panic_message(e: tokio::task::JoinError) -> String {
+    if !e.is_panic() {
+        return format!("the job's task ended early: {e}");
+    }
+    let payload = e.into_panic();
+    let text = payload
+        .downcast_ref::<&str>()
+        .map(|s| s.to_string())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+        .unwrap_or_else(|| "(no message)".into());
+    format!("the job panicked: {text}")
+}
+
 fn finish(shared: &Shared, id: &str, state: JobState, reason: Option<String>) {
     if let Some(r) = shared.jobs.update(id, |r| {
         r.state = state;
@@ -86,18 +127,33 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
     shared.jobs.update(id, |r| r.state = JobState::Planning);
     let file = sub.file.clone();
     let terrain = sub.terrain.clone();
+    let limit = Duration::from_secs_f64(shared.config.plan_time_limit_s);
+    // Raised when the daemon gives up on the planner (shutdown, or a step past the limit).
+    let stop = Arc::new(AtomicBool::new(false));
+    let budget = Budget::time_limit(limit).with_stop(stop.clone());
+    let roots = shared.roots.clone();
     let planning = tokio::task::spawn_blocking(move || -> Result<Prepared, String> {
         let grid = match terrain {
             TerrainSource::Named(g) => Grid::clone(&g),
-            TerrainSource::File(p) => load_terrain_file(&p)?,
+            TerrainSource::File(p) => load_terrain_file_within(&p, &roots)?,
         };
-        prepare(&file, grid)
+        prepare(&file, grid, &budget)
     });
     let prepared = tokio::select! {
         r = planning => r,
         () = shared.shutdown.cancelled() => {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
             finish(shared, id, JobState::Cancelled, Some("the daemon shut down while planning".into()));
             return;
+        }
+        () = tokio::time::sleep(limit + PLAN_GRACE) => {
+            stop.store(true, std::sync::atomic::Ordering::Relaxed);
+            let why = format!(
+                "planning: still running {} s after its time limit of {} s (plan_time_limit_s); given up",
+                PLAN_GRACE.as_secs(),
+                limit.as_secs_f64()
+            );
+            return finish(shared, id, JobState::Failed, Some(why));
         }
     };
     let prepared = match prepared {
@@ -139,6 +195,104 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
             Some(format!("no vehicle `{}`", sub.vehicle)),
         );
     };
+    let in_flight = sub.file.in_flight;
+    let held_until = Instant::now() + Duration::from_secs_f64(shared.config.held_timeout_s);
+    loop {
+        if in_flight == InFlight::Hold {
+            if let Err((state, why)) =
+                hold_while_armed(shared, id, &sub.vehicle, handle, held_until).await
+            {
+                return finish(shared, id, state, Some(why));
+            }
+        }
+        let answer = upload(shared, id, handle, prepared.items.clone(), in_flight).await;
+        match answer {
+            // Armed between our look and the transfer: hold again (within the same time).
+            Some(UploadResult::Armed(flight)) => {
+                tracing::warn!(job = %id, flight = %flight.describe(), "vehicle armed at upload time: job held again");
+                if Instant::now() >= held_until {
+                    return finish(shared, id, JobState::Failed, Some(stayed_armed(&sub.vehicle, &flight, shared.config.held_timeout_s)));
+                }
+                tokio::time::sleep(HELD_POLL).await;
+            }
+            other => return conclude(shared, id, other),
+        }
+    }
+}
+
+/// Why a held job is waiting, for its record.
+fn held_reason(vehicle: &str, flight: &FlightState, limit_s: f64) -> String {
+    format!(
+        "vehicle `{vehicle}` is armed ({}): a mission it may be flying is never replaced; waiting for it to disarm (at most {limit_s} s, held_timeout_s; `in_flight: replace` in the mission uploads anyway)",
+        flight.mode()
+    )
+}
+
+fn stayed_armed(vehicle: &str, flight: &FlightState, limit_s: f64) -> String {
+    format!(
+        "vehicle `{vehicle}` stayed armed ({}) for {limit_s} s (held_timeout_s): nothing was uploaded; the vehicle keeps the mission it has",
+        flight.mode()
+    )
+}
+
+/// Waits while the vehicle's last heartbeat says armed, the job `held` with the reason. `Err`
+/// with the job's final state when the hold timed out or the daemon stops.
+async fn hold_while_armed(
+    shared: &Shared,
+    id: &str,
+    vehicle: &str,
+    handle: &VehicleHandle,
+    until: Instant,
+) -> Result<(), (JobState, String)> {
+    let limit_s = shared.config.held_timeout_s;
+    let mut held = false;
+    loop {
+        // The last known state, also while the link is lost: a vehicle last seen armed may fly.
+        let flight = handle
+            .status
+            .lock()
+            .ok()
+            .and_then(|s| s.vehicle.map(|v| v.flight));
+        let Some(flight) = flight.filter(|f| f.armed) else {
+            if held {
+                tracing::info!(job = %id, %vehicle, "vehicle disarmed: held job continues");
+                shared.jobs.update(id, |r| {
+                    r.state = JobState::Queued;
+                    r.reason = None;
+                });
+            }
+            return Ok(());
+        };
+        if !held {
+            tracing::warn!(job = %id, %vehicle, flight = %flight.describe(), "job held: the vehicle is armed");
+        }
+        held = true;
+        // Updated on every look: the mode may change while the job waits (saved when it does).
+        shared.jobs.update(id, |r| {
+            r.state = JobState::Held;
+            r.reason = Some(held_reason(vehicle, &flight, limit_s));
+        });
+        if Instant::now() >= until {
+            return Err((JobState::Failed, stayed_armed(vehicle, &flight, limit_s)));
+        }
+        tokio::select! {
+            () = tokio::time::sleep(HELD_POLL) => {}
+            () = shared.shutdown.cancelled() => {
+                return Err((JobState::Cancelled, "the daemon shut down while the job was held; nothing was uploaded".into()));
+            }
+        }
+    }
+}
+
+/// Hands the items to the vehicle's task and waits for its answer (`None`: the daemon shut down
+/// before the upload started).
+async fn upload(
+    shared: &Shared,
+    id: &str,
+    handle: &VehicleHandle,
+    items: Vec<crate::mission::MissionItem>,
+    in_flight: InFlight,
+) -> Option<UploadResult> {
     let (reply, answer) = oneshot::channel();
     let jobs = shared.jobs.clone();
     let job = id.to_string();
@@ -157,7 +311,8 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
     });
     let cmd = VehicleCommand::Upload {
         job: id.to_string(),
-        items: prepared.items,
+        items,
+        in_flight,
         observe,
         reply,
     };
@@ -166,15 +321,15 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
         () = shared.shutdown.cancelled() => false,
     };
     if !sent {
-        return finish(
-            shared,
-            id,
-            JobState::Cancelled,
-            Some("the daemon shut down before the upload started".into()),
-        );
+        return None;
     }
-    match answer.await {
-        Ok(UploadResult::Verified(report)) => {
+    answer.await.ok()
+}
+
+/// Ends the job from the vehicle task's answer.
+fn conclude(shared: &Shared, id: &str, answer: Option<UploadResult>) {
+    match answer {
+        Some(UploadResult::Verified(report)) => {
             let readback = report.verified.as_ref().map(|v| Readback {
                 items: v.items,
                 rules: v.rules.clone(),
@@ -192,13 +347,33 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
                 finish(shared, id, JobState::Failed, Some("the upload was not read back".into()));
             }
         }
-        Ok(UploadResult::Failed(e)) => finish(shared, id, JobState::Failed, Some(format!("upload: {e}"))),
-        Ok(UploadResult::Cancelled) => finish(
+        Some(UploadResult::Failed(e)) => finish(shared, id, JobState::Failed, Some(format!("upload: {e}"))),
+        Some(UploadResult::Cancelled) => finish(
             shared,
             id,
             JobState::Cancelled,
             Some("the daemon shut down during the transfer; MISSION_ACK OPERATION_CANCELLED was sent (a vehicle that follows the protocol keeps its previous mission)".into()),
         ),
-        Err(_) => finish(shared, id, JobState::Cancelled, Some("the daemon shut down before the upload started".into())),
+        Some(UploadResult::Armed(flight)) => finish(
+            shared,
+            id,
+            JobState::Failed,
+            Some(format!("the vehicle is armed ({}): nothing was uploaded", flight.mode())),
+        ),
+        None => finish(shared, id, JobState::Cancelled, Some("the daemon shut down before the upload started".into())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn a_panicking_job_comes_back_as_an_error_with_its_message() {
+        let r = guarded(async { panic!("bad input {}", 42) }).await;
+        assert_eq!(r.unwrap_err(), "the job panicked: bad input 42");
+        let r = guarded(async { panic!("static") }).await;
+        assert_eq!(r.unwrap_err(), "the job panicked: static");
+        assert!(guarded(async {}).await.is_ok());
     }
 }

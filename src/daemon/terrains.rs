@@ -10,13 +10,46 @@ use std::sync::{Arc, RwLock};
 use std::time::SystemTime;
 
 use super::error::DaemonError;
+use super::paths::Roots;
 use crate::terrain::{self, Grid};
 
 /// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder.
 pub fn load_terrain_file(path: &Path) -> Result<Grid, String> {
+    load(path, None)
+}
+
+/// [`load_terrain_file`] for a submitted mission's terrain: the file and the files a YAML names
+/// must pass the path rule (see [`super::paths`]); one that does not is refused without reading it.
+pub fn load_terrain_file_within(path: &Path, roots: &Roots) -> Result<Grid, String> {
+    let allowed = roots.check(path).ok_or_else(|| {
+        format!(
+            "{}: {NOT_ALLOWED}",
+            path.file_name().unwrap_or_default().to_string_lossy()
+        )
+    })?;
+    load(&allowed, Some(roots))
+}
+
+/// Why a file is refused, the same whether it exists or not.
+pub const NOT_ALLOWED: &str =
+    "not a regular file under the missions folder or a configured terrain's folder";
+
+fn load(path: &Path, roots: Option<&Roots>) -> Result<Grid, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
     let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut fetch = |rel: &str| std::fs::read(dir.join(rel));
+    let mut fetch = |rel: &str| {
+        let p = dir.join(rel);
+        match roots {
+            None => std::fs::read(p),
+            Some(r) => match r.check(&p) {
+                Some(allowed) => std::fs::read(allowed),
+                None => Err(std::io::Error::new(
+                    std::io::ErrorKind::PermissionDenied,
+                    NOT_ALLOWED,
+                )),
+            },
+        }
+    };
     let name = path.display().to_string();
     terrain::load(&name, &bytes, &mut fetch).map_err(|e| e.to_string())
 }

@@ -3,6 +3,10 @@
 //! and GLOBAL_POSITION_INT, and the commands other tasks send it over a channel ([`VehicleCommand`]):
 //! an upload (one at a time: the channel is the vehicle's queue) or a mission start.
 //!
+//! The interlock: an upload to a vehicle whose last heartbeat says armed is refused here, right
+//! before the transfer, with [`UploadResult::Armed`] (the job then waits, `held`), unless the
+//! mission says `in_flight: replace`.
+//!
 //! Everything else reads the shared [`VehicleStatus`]. Each vehicle task runs on its own thread
 //! (a current-thread runtime), so a busy link never delays the API or another vehicle.
 
@@ -18,8 +22,10 @@ use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
 
 use crate::link::ops::{self, Phase, UploadOptions, UploadReport};
-use crate::link::{Endpoint, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle};
-use crate::mission::MissionItem;
+use crate::link::{
+    Endpoint, FlightState, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle,
+};
+use crate::mission::{InFlight, MissionItem};
 
 /// How long an upload waits for the vehicle's first heartbeat before failing.
 const CONNECT_WAIT: Duration = Duration::from_secs(10);
@@ -38,6 +44,8 @@ pub enum UploadResult {
     Failed(String),
     /// The daemon's shutdown cancelled it (OPERATION_CANCELLED was sent).
     Cancelled,
+    /// Not started: the vehicle is armed and the mission does not say `in_flight: replace`.
+    Armed(FlightState),
 }
 
 /// What other tasks ask a vehicle task.
@@ -48,6 +56,8 @@ pub enum VehicleCommand {
         job: String,
         /// The items, seq 0 = home.
         items: Vec<MissionItem>,
+        /// Whether an armed vehicle's mission may be replaced.
+        in_flight: InFlight,
         /// Progress.
         observe: Observer,
         /// The result.
@@ -139,6 +149,12 @@ pub struct VehicleView {
     pub link_error: Option<String>,
     /// The autopilot, in words.
     pub autopilot: Option<String>,
+    /// Whether the last heartbeat said armed (`MAV_MODE_FLAG_SAFETY_ARMED`).
+    pub armed: Option<bool>,
+    /// The flight mode of the last heartbeat ("AUTO", "STABILIZE", "AUTO.MISSION").
+    pub mode: Option<String>,
+    /// Whether that mode flies the mission (ArduPilot AUTO, PX4 AUTO.MISSION).
+    pub in_auto: Option<bool>,
     /// Seconds since the last heartbeat.
     pub last_heartbeat_s_ago: Option<f64>,
     /// The last position.
@@ -178,6 +194,9 @@ impl VehicleStatus {
             link: self.link,
             link_error: self.link_error.clone(),
             autopilot: self.vehicle.map(|v| v.describe()),
+            armed: self.vehicle.map(|v| v.flight.armed),
+            mode: self.vehicle.map(|v| v.flight.mode()),
+            in_auto: self.vehicle.map(|v| v.flight.in_auto()),
             last_heartbeat_s_ago: self.last_heartbeat.map(|t| t.elapsed().as_secs_f64()),
             position: self.position,
             current_item: self.current_item,
@@ -393,7 +412,9 @@ impl Task {
                     return;
                 };
                 if st.link != LinkState::Connected {
-                    tracing::info!(vehicle = %self.s.name, autopilot = %v.describe(), "vehicle connected");
+                    tracing::info!(vehicle = %self.s.name, autopilot = %v.describe(), flight = %v.flight.describe(), "vehicle connected");
+                } else if st.vehicle.is_some_and(|old| old.flight.armed != v.flight.armed) {
+                    tracing::info!(vehicle = %self.s.name, flight = %v.flight.describe(), "vehicle armed state changed");
                 }
                 st.vehicle = Some(v);
                 st.last_heartbeat = Some(Instant::now());
@@ -461,6 +482,7 @@ impl Task {
             VehicleCommand::Upload {
                 job,
                 items,
+                in_flight,
                 mut observe,
                 reply,
             } => {
@@ -471,6 +493,15 @@ impl Task {
                         return None;
                     }
                 };
+                // The last check before the transfer, on the freshest heartbeat.
+                if vehicle.flight.armed {
+                    if in_flight == InFlight::Hold {
+                        tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "upload not started: the vehicle is armed");
+                        let _ = reply.send(UploadResult::Armed(vehicle.flight));
+                        return None;
+                    }
+                    tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "replacing the mission of an armed vehicle (in_flight: replace)");
+                }
                 set(&self.status, |st| st.transfer_job = Some(job.clone()));
                 tracing::info!(vehicle = %self.s.name, %job, items = items.len(), "upload starts");
                 let opts = UploadOptions {

@@ -1,14 +1,20 @@
 //! The watch folder: a mission file (`.yaml`, `.yml`, `.json`) dropped there is planned and
-//! uploaded once, like a `POST /missions`; its result goes beside it as `NAME.result.json`.
+//! uploaded, like a `POST /missions`; its result goes beside it as `NAME.result.json`.
 //!
-//! A file is taken once its size and modification time stay the same over one poll (so a file
-//! still being written is not read half-way), and only when it has no result yet: a file whose
-//! job was interrupted by a restart is taken again.
+//! Whole files only: a file is taken once its size and modification time have stayed the same
+//! for `watch_settle_s` (default 2 s) and it parses; dotfiles, `*.tmp` and `*.part` are never
+//! read. The safe way to drop a file is to write it elsewhere in the same filesystem (or as a
+//! dotfile / `*.tmp` here) and `rename` it in: the name appears with the whole content at once.
+//!
+//! Once: a file with a result newer than itself is done (also across restarts). A file changed
+//! after its result was written is a new job (its result is replaced), and a file that did not
+//! parse is taken again once it changes. A file whose job was interrupted by a restart (no
+//! result) is taken again.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::{Duration, SystemTime};
+use std::time::{Duration, Instant, SystemTime};
 
 use super::api::terrain_of;
 use super::jobs::{unix_now, JobSource};
@@ -18,6 +24,8 @@ use crate::mission::MissionFile;
 
 /// How often the folder is listed.
 pub const POLL: Duration = Duration::from_millis(500);
+/// The largest mission file the folder takes, bytes (a mission file is a few hundred bytes).
+pub const MAX_MISSION_BYTES: u64 = 1 << 20;
 
 /// `dir/NAME.result.json` for `dir/NAME.yaml`.
 pub fn result_path(file: &Path) -> PathBuf {
@@ -32,7 +40,10 @@ fn is_candidate(path: &Path) -> bool {
     let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
         return false;
     };
-    if name.starts_with('.') || name.ends_with(".result.json") {
+    let partial = name
+        .split('.')
+        .any(|part| part.eq_ignore_ascii_case("tmp") || part.eq_ignore_ascii_case("part"));
+    if name.starts_with('.') || partial || name.to_ascii_lowercase().ends_with(".result.json") {
         return false;
     }
     matches!(
@@ -44,11 +55,61 @@ fn is_candidate(path: &Path) -> bool {
     )
 }
 
+/// A file's size and modification time.
+type Stamp = (u64, Option<SystemTime>);
+
+/// Whether the file with `modified` time already has a result at least as new.
+fn has_result(path: &Path, modified: Option<SystemTime>) -> bool {
+    let result = std::fs::metadata(result_path(path)).and_then(|m| m.modified());
+    match (result, modified) {
+        (Ok(r), Some(m)) => r >= m,
+        (Ok(_), None) => true,
+        (Err(_), _) => false,
+    }
+}
+
+/// What the folder's poller remembers between two listings.
+#[derive(Debug, Default)]
+pub struct Settle {
+    /// Files seen changing: their stamp and since when it has been the same.
+    seen: BTreeMap<PathBuf, (Stamp, Instant)>,
+    /// Files taken, at the stamp they had (taken again only once it changes).
+    taken: BTreeMap<PathBuf, Stamp>,
+}
+
+impl Settle {
+    /// Looks at one file (`stamp` now, at `now`): whether it has settled and is to be taken.
+    pub fn ready(&mut self, path: &Path, stamp: Stamp, now: Instant, settle: Duration) -> bool {
+        if self.taken.get(path) == Some(&stamp) {
+            return false;
+        }
+        match self.seen.get(path) {
+            Some((s, since)) if *s == stamp => now.duration_since(*since) >= settle,
+            _ => {
+                self.seen.insert(path.to_path_buf(), (stamp, now));
+                settle.is_zero()
+            }
+        }
+    }
+
+    /// Marks a file taken at `stamp`.
+    pub fn take(&mut self, path: &Path, stamp: Stamp) {
+        self.seen.remove(path);
+        self.taken.insert(path.to_path_buf(), stamp);
+    }
+
+    /// Forgets the files that are gone.
+    pub fn retain(&mut self, present: &std::collections::BTreeSet<PathBuf>) {
+        self.seen.retain(|p, _| present.contains(p));
+        self.taken.retain(|p, _| present.contains(p));
+    }
+}
+
 /// Watches `dir` until the shutdown.
 pub async fn watch(shared: Arc<Shared>, dir: PathBuf) {
-    let mut seen: BTreeMap<PathBuf, (u64, Option<SystemTime>)> = BTreeMap::new();
-    let mut taken: BTreeSet<PathBuf> = BTreeSet::new();
-    tracing::info!(dir = %dir.display(), "watching for mission files");
+    let settle_for = Duration::from_secs_f64(shared.config.watch_settle_s);
+    let mut settle = Settle::default();
+    tracing::info!(dir = %dir.display(), settle_s = settle_for.as_secs_f64(), "watching for mission files");
     loop {
         tokio::select! {
             () = tokio::time::sleep(POLL) => {}
@@ -57,26 +118,29 @@ pub async fn watch(shared: Arc<Shared>, dir: PathBuf) {
         let Ok(entries) = std::fs::read_dir(&dir) else {
             continue;
         };
-        let mut present = BTreeSet::new();
+        let mut present = std::collections::BTreeSet::new();
         for entry in entries.flatten() {
             let path = entry.path();
-            if !is_candidate(&path) || taken.contains(&path) || result_path(&path).exists() {
+            if !is_candidate(&path) {
                 continue;
             }
-            let Ok(meta) = entry.metadata() else { continue };
+            // Not following symlinks: a link out of the folder is not a mission dropped here.
+            let Ok(meta) = std::fs::symlink_metadata(&path) else {
+                continue;
+            };
             if !meta.is_file() {
                 continue;
             }
             present.insert(path.clone());
             let stamp = (meta.len(), meta.modified().ok());
-            if seen.get(&path) != Some(&stamp) {
-                seen.insert(path, stamp);
+            if has_result(&path, stamp.1) || !settle.ready(&path, stamp, Instant::now(), settle_for)
+            {
                 continue;
             }
-            taken.insert(path.clone());
-            take(&shared, &path);
+            settle.take(&path, stamp);
+            take(&shared, &path, stamp);
         }
-        seen.retain(|p, _| present.contains(p));
+        settle.retain(&present);
     }
 }
 
@@ -94,7 +158,13 @@ fn fail(path: &Path, reason: String) {
     }
 }
 
-fn take(shared: &Arc<Shared>, path: &Path) {
+fn take(shared: &Arc<Shared>, path: &Path, stamp: Stamp) {
+    if stamp.0 > MAX_MISSION_BYTES {
+        return fail(
+            path,
+            format!("{} bytes: a mission file has at most {MAX_MISSION_BYTES}", stamp.0),
+        );
+    }
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) => return fail(path, format!("cannot read: {e}")),
@@ -154,6 +224,35 @@ mod tests {
         assert!(is_candidate(Path::new("/w/a.json")));
         assert!(!is_candidate(Path::new("/w/a.result.json")));
         assert!(!is_candidate(Path::new("/w/.a.yaml.tmp")));
+        assert!(!is_candidate(Path::new("/w/.a.yaml")));
+        assert!(!is_candidate(Path::new("/w/a.yaml.tmp")));
+        assert!(!is_candidate(Path::new("/w/a.yaml.part")));
+        assert!(!is_candidate(Path::new("/w/a.tmp.yaml")));
         assert!(!is_candidate(Path::new("/w/a.txt")));
+    }
+
+    #[test]
+    fn a_file_is_ready_once_unchanged_for_the_settle_time_and_again_once_it_changes() {
+        let mut s = Settle::default();
+        let p = Path::new("/w/a.yaml");
+        let t0 = Instant::now();
+        let settle = Duration::from_secs(2);
+        let ms = Duration::from_millis;
+        let half = (10, None);
+        let whole = (20, None);
+        assert!(!s.ready(p, half, t0, settle));
+        assert!(!s.ready(p, half, t0 + ms(1600), settle));
+        // The rest arrives 1.6 s later: the clock starts again.
+        assert!(!s.ready(p, whole, t0 + ms(1600), settle));
+        assert!(!s.ready(p, whole, t0 + ms(3000), settle));
+        assert!(s.ready(p, whole, t0 + ms(3600), settle));
+        s.take(p, whole);
+        assert!(!s.ready(p, whole, t0 + ms(9000), settle), "taken once");
+        // Changed after it was taken: a new job once it settles.
+        let changed = (21, None);
+        assert!(!s.ready(p, changed, t0 + ms(9000), settle));
+        assert!(s.ready(p, changed, t0 + ms(11000), settle));
+        // No settle time: at first sight.
+        assert!(Settle::default().ready(p, whole, t0, Duration::ZERO));
     }
 }

@@ -302,6 +302,7 @@ mod tests {
             component: 1,
             autopilot: 3,
             mav_type: 2,
+            flight: Default::default(),
         };
         let px4 = Vehicle {
             autopilot: 12,

@@ -4,6 +4,8 @@
 use mavlink::dialects::ardupilotmega::{MavAutopilot, MavType, HEARTBEAT_DATA};
 use num_traits::ToPrimitive;
 
+use super::flight_state::FlightState;
+
 /// Our MAVLink identity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Identity {
@@ -42,6 +44,8 @@ pub struct Vehicle {
     pub autopilot: u8,
     /// MAV_TYPE value (2 = quadrotor, 1 = fixed wing, ...).
     pub mav_type: u8,
+    /// Armed state and flight mode from the same heartbeat.
+    pub flight: FlightState,
 }
 
 impl Vehicle {
@@ -61,6 +65,7 @@ impl Vehicle {
             component,
             autopilot: hb.autopilot.to_u8().unwrap_or(0),
             mav_type: hb.mavtype.to_u8().unwrap_or(0),
+            flight: FlightState::from_heartbeat(hb),
         })
     }
 

@@ -142,6 +142,17 @@ pub struct NoFlyZone {
     pub polygon: Vec<LatLon>,
 }
 
+/// What the daemon does with a mission whose vehicle is armed (flying, or about to).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InFlight {
+    /// Wait (job `held`) until the vehicle disarms; never replace a mission being flown.
+    #[default]
+    Hold,
+    /// Upload anyway, replacing the mission the vehicle may be flying.
+    Replace,
+}
+
 fn default_clearance_m() -> f64 {
     30.0
 }
@@ -195,6 +206,9 @@ pub struct MissionFile {
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
     pub vehicle: Option<String>,
+    /// The daemon's interlock: `hold` (default) or `replace` a mission an armed vehicle flies.
+    #[serde(default)]
+    pub in_flight: InFlight,
 }
 
 /// A mission file that does not parse or does not make sense.

@@ -26,7 +26,7 @@ pub mod waypoints;
 
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
-    AltitudeConfig, AltitudeMode, CellRef, Finish, MissionConfigError, MissionFile, NoFlyZone,
+    AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile, NoFlyZone,
     Place, Smoothing,
 };
 pub use error::MissionError;

@@ -5,6 +5,7 @@ use std::collections::BinaryHeap;
 
 use pathfinding::prelude::astar;
 
+use crate::planner::budget::{Budget, Stopped};
 use crate::planner::moves;
 use crate::terrain::{Cell, Grid};
 
@@ -27,15 +28,49 @@ pub fn shortest_path_within(
     goal: Cell,
     inside: &dyn Fn(&Cell) -> bool,
 ) -> Option<(Vec<Cell>, f64)> {
+    search(grid, start, goal, inside, &Budget::unlimited()).unwrap_or(None)
+}
+
+/// A* expansions between two looks at the budget (the clock is not free).
+const EXPANSIONS_PER_CHECK: usize = 4096;
+
+/// [`shortest_path`] that stops with [`Stopped`] once `budget` runs out.
+pub fn shortest_path_within_budget(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    budget: &Budget,
+) -> Result<Option<(Vec<Cell>, f64)>, Stopped> {
+    search(grid, start, goal, &|_| true, budget)
+}
+
+fn search(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    inside: &dyn Fn(&Cell) -> bool,
+    budget: &Budget,
+) -> Result<Option<(Vec<Cell>, f64)>, Stopped> {
+    // Once stopped, every expansion has no successors: the open set drains and A* returns.
+    let expansions = std::cell::Cell::new(0usize);
+    let stopped = std::cell::Cell::new(None);
     let octile = |c: &Cell| {
         let dr = c.row.abs_diff(goal.row) as u64;
         let dc = c.col.abs_diff(goal.col) as u64;
         let (lo, hi) = (dr.min(dc), dr.max(dc));
         lo * (DIAG - 1) + (hi - lo) * ORTHO
     };
-    let (path, _) = astar(
+    let found = astar(
         &start,
         |c| {
+            let n = expansions.get() + 1;
+            expansions.set(n);
+            if stopped.get().is_none() && n.is_multiple_of(EXPANSIONS_PER_CHECK) {
+                stopped.set(budget.check(n, "A* expansions").err());
+            }
+            if stopped.get().is_some() {
+                return Vec::new();
+            }
             moves::moves(grid, *c)
                 .filter(|(n, _, _)| inside(n))
                 .map(|(n, d, _)| (n, if d.is_diagonal() { DIAG } else { ORTHO }))
@@ -43,9 +78,14 @@ pub fn shortest_path_within(
         },
         octile,
         |c| *c == goal,
-    )?;
-    let len = moves::path_length_cells(&path);
-    Some((path, len))
+    );
+    if let Some(s) = stopped.get() {
+        return Err(s);
+    }
+    Ok(found.map(|(path, _)| {
+        let len = moves::path_length_cells(&path);
+        (path, len)
+    }))
 }
 
 /// The length in cells of the shortest path from every cell to `target` under the move rules

@@ -12,6 +12,7 @@
 use rand::Rng;
 
 use crate::planner::adaptive::adaptive_factor;
+use crate::planner::budget::{Budget, Stopped};
 use crate::planner::ant::{Frame, Lane, Ready, Tables};
 use crate::planner::heuristic::{euclid, CellHeuristic, Heading, HeuristicParams};
 use crate::planner::index::PathScore;
@@ -272,7 +273,8 @@ impl<'a> Colony<'a> {
         lanes: &mut [Lane; 2],
         tally: &mut Tally,
         t: usize,
-    ) {
+        budget: &Budget,
+    ) -> Result<(), Stopped> {
         let tables = &self.tables;
         let (grid, cfg, next, shortcut_paths) = (
             self.grid,
@@ -300,7 +302,15 @@ impl<'a> Colony<'a> {
             }
         };
         let mut left = cfg.ants;
+        let mut stopped = None;
         let mut take = |lane: &mut Lane| {
+            // A huge colony is stoppable within an iteration too.
+            if left > 0 && (cfg.ants - left).is_multiple_of(ANTS_PER_CHECK) {
+                if let Err(s) = budget.check(t - 1, "iterations") {
+                    stopped = Some(s);
+                    left = 0;
+                }
+            }
             (left > 0).then(|| {
                 left -= 1;
                 tables.launch(lane)
@@ -322,10 +332,18 @@ impl<'a> Colony<'a> {
                 }
             }
         }
+        drop(take);
+        stopped.map_or(Ok(()), Err)
     }
 
-    /// Runs `cfg.iterations` iterations of `cfg.ants` ants and returns the best path by S (Eq. 7).
-    pub fn run<R: Rng + ?Sized>(&mut self, rng: &mut R) -> ColonyOutcome {
+    /// Runs `cfg.iterations` iterations of `cfg.ants` ants and returns the best path by S (Eq. 7),
+    /// or [`Stopped`] once `budget` runs out (checked before each iteration and every
+    /// [`ANTS_PER_CHECK`] ants).
+    pub fn run<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        budget: &Budget,
+    ) -> Result<ColonyOutcome, Stopped> {
         let cfg = self.cfg;
         let bounds = self.features.bounded_pheromone.then_some(Bounds {
             min: cfg.tau_min,
@@ -334,13 +352,22 @@ impl<'a> Colony<'a> {
         let mut rho = cfg.rho;
         let mut lanes: [Lane; 2] = Default::default();
         let mut tally = Tally::default();
-        let mut convergence = Vec::with_capacity(cfg.iterations);
+        // Grown as iterations run: an iteration count from the input must not allocate up front.
+        let mut convergence = Vec::with_capacity(cfg.iterations.min(1024));
         for t in 1..=cfg.iterations {
-            self.iteration(rng, &mut lanes, &mut tally, t);
+            budget.check(t - 1, "iterations")?;
+            self.iteration(rng, &mut lanes, &mut tally, t, budget)?;
             let mut bs = tally.score.expect("at least one ant walked");
             if self.features.window_reoptimise && !tally.reoptimised {
                 tally.reoptimised = true;
-                if let Some(better) = reoptimise(self.grid, &self.next, &tally.best) {
+                let better = reoptimise(self.grid, &self.next, &tally.best, budget).map_err(|s| {
+                    Stopped {
+                        done: t - 1,
+                        unit: "iterations",
+                        ..s
+                    }
+                })?;
+                if let Some(better) = better {
                     let s = self.score(&better);
                     if s.index < bs.index {
                         tally.best = better;
@@ -369,7 +396,7 @@ impl<'a> Colony<'a> {
                 best_turns: bs.turns,
             });
         }
-        ColonyOutcome {
+        Ok(ColonyOutcome {
             best: tally
                 .best
                 .path
@@ -380,9 +407,12 @@ impl<'a> Colony<'a> {
             best_iteration: tally.iteration,
             dead_ends: tally.dead_ends,
             convergence,
-        }
+        })
     }
 }
+
+/// Ants launched between two looks at the budget within an iteration.
+pub const ANTS_PER_CHECK: usize = 256;
 
 /// [`Colony::score`], with the parts it needs.
 fn score_walk(grid: &Grid, cfg: &PlannerConfig, walk: &Walk) -> PathScore {

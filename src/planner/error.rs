@@ -1,9 +1,11 @@
 //! Errors of the planning layer.
 
+use crate::planner::budget::Stopped;
 use crate::planner::ParamError;
 use crate::terrain::Cell;
 
-/// Why a plan could not be made. Every variant is checked before any ant walks.
+/// Why a plan could not be made. Every variant but [`PlanError::Stopped`] is checked before any
+/// ant walks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlanError {
     /// Start or goal off the grid.
@@ -37,4 +39,7 @@ pub enum PlanError {
     /// A planner parameter out of range.
     #[error("planner.{0}")]
     Params(#[from] ParamError),
+    /// The planner's [`crate::planner::Budget`] ran out (time limit) or was cancelled.
+    #[error("{0}")]
+    Stopped(#[from] Stopped),
 }

@@ -10,6 +10,7 @@
 pub mod adaptive;
 pub mod ant;
 pub mod astar;
+pub mod budget;
 pub mod colony;
 mod error;
 pub mod heuristic;
@@ -27,6 +28,7 @@ use std::time::Instant;
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
+pub use budget::{Budget, StopReason, Stopped};
 pub use error::PlanError;
 pub use params::{Algorithm, ParamError, PlannerConfig};
 pub use result::{IterationStats, PlanResult};
@@ -71,11 +73,24 @@ pub fn plan<R: Rng + ?Sized>(
     cfg: &PlannerConfig,
     rng: &mut R,
 ) -> Result<PlanResult, PlanError> {
+    plan_within(grid, start, goal, cfg, rng, &Budget::unlimited())
+}
+
+/// [`plan`] that stops with [`PlanError::Stopped`] once `budget` runs out (checked once per colony
+/// iteration, every few ants and every few thousand A* expansions).
+pub fn plan_within<R: Rng + ?Sized>(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    cfg: &PlannerConfig,
+    rng: &mut R,
+    budget: &Budget,
+) -> Result<PlanResult, PlanError> {
     let t0 = Instant::now();
     check_problem(grid, start, goal, cfg)?;
     let (cells, best_iteration, dead_ends, convergence) = match cfg.algorithm {
         Algorithm::Astar => {
-            let (path, _) = astar::shortest_path(grid, start, goal)
+            let (path, _) = astar::shortest_path_within_budget(grid, start, goal, budget)?
                 .ok_or(PlanError::Unreachable { start, goal })?;
             (path, 0, 0, Vec::new())
         }
@@ -93,7 +108,7 @@ pub fn plan<R: Rng + ?Sized>(
                 ),
             };
             let mut colony = Colony::new(grid, start, goal, cfg, features, &distances);
-            let out = colony.run(rng);
+            let out = colony.run(rng, budget)?;
             (out.best, out.best_iteration, out.dead_ends, out.convergence)
         }
     };
@@ -123,8 +138,19 @@ pub fn plan_seeded(
     goal: Cell,
     cfg: &PlannerConfig,
 ) -> Result<PlanResult, PlanError> {
+    plan_seeded_within(grid, start, goal, cfg, &Budget::unlimited())
+}
+
+/// [`plan_seeded`] within a [`Budget`] (see [`plan_within`]).
+pub fn plan_seeded_within(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    cfg: &PlannerConfig,
+    budget: &Budget,
+) -> Result<PlanResult, PlanError> {
     let mut rng = Pcg64Mcg::seed_from_u64(cfg.seed);
-    plan(grid, start, goal, cfg, &mut rng)
+    plan_within(grid, start, goal, cfg, &mut rng, budget)
 }
 
 /// Length of a path in metres over the grid's cells (1 m cells when the grid has no georeference).

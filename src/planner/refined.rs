@@ -14,6 +14,7 @@
 //!    large real-terrain maps near the optimum with 50 ants × 30 iterations.
 
 use crate::planner::astar::distance_field;
+use crate::planner::budget::{Budget, Stopped};
 use crate::planner::colony::{Distances, Walk};
 use crate::planner::moves::{self, Direction};
 use crate::terrain::{Cell, Grid};
@@ -86,8 +87,13 @@ const WINDOW_MARGIN: usize = 3;
 
 /// One sweep of window re-optimisation over a walk (cell indices). Returns the shorter walk, or
 /// `None` when no window could be shortened. The result is a valid simple path with the same ends.
-/// `next` is the grid's [`moves::neighbour_table`].
-pub fn reoptimise(grid: &Grid, next: &[[u32; 8]], walk: &Walk) -> Option<Walk> {
+/// `next` is the grid's [`moves::neighbour_table`]. `budget` is checked once per window.
+pub fn reoptimise(
+    grid: &Grid,
+    next: &[[u32; 8]],
+    walk: &Walk,
+    budget: &Budget,
+) -> Result<Option<Walk>, Stopped> {
     let mut path: Vec<Cell> = walk
         .path
         .iter()
@@ -96,6 +102,7 @@ pub fn reoptimise(grid: &Grid, next: &[[u32; 8]], walk: &Walk) -> Option<Walk> {
     let mut improved = false;
     let mut i = 0;
     while i + 2 < path.len() {
+        budget.check(i / (WINDOW_CELLS / 2), "windows")?;
         let j = (i + WINDOW_CELLS).min(path.len() - 1);
         let (a, b) = (path[i], path[j]);
         let old = moves::path_length_cells(&path[i..=j]);
@@ -120,7 +127,7 @@ pub fn reoptimise(grid: &Grid, next: &[[u32; 8]], walk: &Walk) -> Option<Walk> {
         i += WINDOW_CELLS / 2;
     }
     if !improved {
-        return None;
+        return Ok(None);
     }
     let mut out = Walk {
         path: path.iter().map(|c| grid.index(*c) as u32).collect(),
@@ -131,7 +138,7 @@ pub fn reoptimise(grid: &Grid, next: &[[u32; 8]], walk: &Walk) -> Option<Walk> {
         dead_ends: walk.dead_ends,
     };
     shortcut(next, &mut out, &mut ShortcutScratch::default());
-    Some(out)
+    Ok(Some(out))
 }
 
 /// Cuts every loop of a path: when a cell comes back, everything between its two visits goes.
@@ -227,7 +234,9 @@ mod tests {
         cells.extend((1..8).map(|c| Cell::new(4, c)));
         cells.extend((0..4).rev().map(|r| Cell::new(r, 7)));
         let w = walk_of(&g, &cells);
-        let better = reoptimise(&g, &moves::neighbour_table(&g), &w).expect("shorter");
+        let better = reoptimise(&g, &moves::neighbour_table(&g), &w, &Budget::unlimited())
+            .unwrap()
+            .expect("shorter");
         let out: Vec<Cell> = better.path.iter().map(|i| g.cell_at(*i as usize)).collect();
         assert!(moves::is_valid_path(&g, &out));
         assert_eq!(
@@ -236,7 +245,9 @@ mod tests {
         );
         assert!(moves::path_length_cells(&out) < moves::path_length_cells(&cells));
         assert_eq!(
-            reoptimise(&g, &moves::neighbour_table(&g), &walk_of(&g, &out)).map(|w| w.path.len()),
+            reoptimise(&g, &moves::neighbour_table(&g), &walk_of(&g, &out), &Budget::unlimited())
+                .unwrap()
+                .map(|w| w.path.len()),
             None
         );
     }

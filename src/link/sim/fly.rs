@@ -346,6 +346,13 @@ impl Flyer {
         self.model.as_ref()
     }
 
+    /// What the heartbeat reports: armed, and ArduCopter's `custom_mode` (AUTO while in AUTO or
+    /// flying, else STABILIZE).
+    pub fn heartbeat_state(&self) -> (bool, u32) {
+        let auto = self.auto || self.flying();
+        (self.armed, if auto { COPTER_AUTO } else { 0 })
+    }
+
     fn start(&mut self, ctx: &mut Ctx<'_>, first: u16) -> bool {
         let mut model = FlightModel::new(ctx.store.items().to_vec(), self.cfg.default_speed_m_s);
         let Some(event) = model.start(first) else {
@@ -449,7 +456,9 @@ impl Component for Flyer {
                             1
                         };
                         let result = if self.start(ctx, first) {
+                            // ArduCopter switches to AUTO and arms to start a mission.
                             self.armed = true;
+                            self.auto = true;
                             MavResult::MAV_RESULT_ACCEPTED
                         } else {
                             // No mission beyond home: nothing to fly.

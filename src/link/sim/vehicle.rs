@@ -50,7 +50,8 @@ pub trait Component {
     fn deadline(&self) -> Option<Instant>;
 }
 
-/// Sends the vehicle's HEARTBEAT: an ArduCopter quadrotor, standby, disarmed.
+/// Sends the vehicle's HEARTBEAT: an ArduCopter quadrotor; armed and in AUTO while the flying
+/// sim flies (see [`Heartbeat::set_flight`]), else disarmed in STABILIZE, standby.
 ///
 /// Besides the periodic one, a heartbeat goes out at once when a ground station we have not
 /// heard before sends its own: over `udpin` the vehicle cannot reach a ground station before
@@ -60,6 +61,8 @@ pub struct Heartbeat {
     period: Duration,
     next: Instant,
     known: Vec<(u32, u8)>,
+    armed: bool,
+    custom_mode: u32,
 }
 
 impl Heartbeat {
@@ -69,7 +72,16 @@ impl Heartbeat {
             period,
             next: now,
             known: Vec::new(),
+            armed: false,
+            custom_mode: 0,
         }
+    }
+
+    /// What the next heartbeats report: armed or not, and ArduCopter's `custom_mode` (0
+    /// STABILIZE, 3 AUTO).
+    pub fn set_flight(&mut self, armed: bool, custom_mode: u32) {
+        self.armed = armed;
+        self.custom_mode = custom_mode;
     }
 }
 
@@ -92,14 +104,21 @@ impl Component for Heartbeat {
             return;
         }
         self.next = ctx.now + self.period;
+        let mut base_mode = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED;
+        if self.armed {
+            base_mode |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+        }
         ctx.send(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-            // ArduCopter's STABILIZE mode.
-            custom_mode: 0,
+            custom_mode: self.custom_mode,
             mavtype: MavType::MAV_TYPE_QUADROTOR,
             autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
-            base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-                | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED,
-            system_status: MavState::MAV_STATE_STANDBY,
+            base_mode,
+            system_status: if self.armed {
+                MavState::MAV_STATE_ACTIVE
+            } else {
+                MavState::MAV_STATE_STANDBY
+            },
             mavlink_version: 3,
         }));
     }
@@ -185,6 +204,9 @@ impl SimVehicle {
         f(&mut self.mission, &mut ctx);
         if let Some(fly) = self.fly.as_mut() {
             f(fly, &mut ctx);
+            // The heartbeat tells the truth about the flight (armed, AUTO) from the next one on.
+            let (armed, mode) = fly.heartbeat_state();
+            self.heartbeat.set_flight(armed, mode);
         }
         if let Some(limit) = self.cfg.freeze_after_items {
             if self.mission.stats().items_received >= limit {
@@ -323,6 +345,50 @@ mod tests {
             assert!(ok, "drop every {every}");
             assert_eq!(v.store().len(), 30, "drop every {every}");
         }
+    }
+
+    /// The flight state of the next heartbeat the vehicle sends at `now`.
+    fn heartbeat_at(v: &mut SimVehicle, now: Instant) -> crate::link::FlightState {
+        v.tick(now);
+        let mut found = None;
+        while let Some(m) = v.poll_transmit() {
+            if let MavMessage::HEARTBEAT(hb) = m {
+                found = Some(crate::link::FlightState::from_heartbeat(&hb));
+            }
+        }
+        found.expect("a heartbeat is due")
+    }
+
+    #[test]
+    fn the_heartbeat_says_armed_and_auto_when_it_is() {
+        use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
+        let t0 = Instant::now();
+        let mut v = SimVehicle::new(
+            VehicleConfig {
+                fly: Some(FlyConfig::default()),
+                ..VehicleConfig::default()
+            },
+            t0,
+        );
+        let command = |command, param1, param2| {
+            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                target_system: 1,
+                target_component: 1,
+                command,
+                param1,
+                param2,
+                ..Default::default()
+            })
+        };
+        let second = Duration::from_secs(1);
+        assert_eq!(heartbeat_at(&mut v, t0).describe(), "disarmed, STABILIZE");
+        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0), t0);
+        assert_eq!(heartbeat_at(&mut v, t0 + second).describe(), "armed, STABILIZE");
+        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, 3.0), t0);
+        let s = heartbeat_at(&mut v, t0 + 2 * second);
+        assert!(s.armed && s.in_auto(), "{}", s.describe());
+        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0), t0);
+        assert_eq!(heartbeat_at(&mut v, t0 + 3 * second).describe(), "disarmed, AUTO");
     }
 
     #[test]

@@ -1,0 +1,171 @@
+//! The interlock, end to end: a mission is never uploaded over one an armed vehicle may be flying.
+//! The daemon holds the job (`held`, with the reason) until the simulated vehicle lands and
+//! disarms, unless the mission says `in_flight: replace`; `antplan upload` refuses an armed
+//! vehicle (exit 1) unless given `--in-flight`. Every wait is bounded.
+
+mod daemon_support;
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use antplan::link::{Endpoint, Link, LinkConfig, VehicleSelect};
+use daemon_support::*;
+use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, MavResult, COMMAND_LONG_DATA};
+
+/// The vehicle as `GET /vehicles` shows it.
+fn vehicle(addr: std::net::SocketAddr) -> serde_json::Value {
+    http(addr, "GET", "/vehicles", None).json()["vehicles"][0].clone()
+}
+
+#[test]
+fn a_job_for_a_flying_vehicle_is_held_until_it_lands_unless_it_asks_to_replace() {
+    let dir = tempfile::tempdir().unwrap();
+    // Slow enough that the flight outlasts the checks below.
+    let (sim, endpoint) = sim(&["--fly", "--speedup", "4"]);
+    let cfg = config(dir.path(), &[("sim1", &endpoint)], "");
+    let (_d, addr) = daemon(&cfg);
+
+    let first = submit(addr, &mission("sim1", "paper-30x30"));
+    let job = wait_job(addr, &first, |s| s == "done" || s == "failed");
+    assert_done_and_verified(&job);
+    let first_items = job["items"].as_array().unwrap().len();
+    wait_stored(&sim, first_items);
+    let a = http(addr, "POST", "/vehicles/sim1/start", Some(""));
+    assert_eq!(a.status, 200, "{}", a.body);
+    // The sim's heartbeat now says armed, AUTO, and the daemon shows it.
+    let deadline = Instant::now() + WAIT;
+    while vehicle(addr)["armed"] != true {
+        assert!(Instant::now() < deadline, "never armed: {}", vehicle(addr));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let v = vehicle(addr);
+    assert_eq!(v["mode"], "AUTO", "{v}");
+    assert_eq!(v["in_auto"], true, "{v}");
+
+    // The defect: this one was uploaded over the flight and marked done.
+    let second = submit(addr, &mission("sim1", "paper-10x10"));
+    let held = wait_job(addr, &second, |s| s != "queued" && s != "planning");
+    assert_eq!(held["state"], "held", "{held}");
+    let reason = held["reason"].as_str().unwrap();
+    assert!(reason.contains("armed (AUTO)") && reason.contains("in_flight: replace"), "{reason}");
+    assert!(held["readback"].is_null());
+    let listed = http(addr, "GET", "/missions", None).json();
+    assert!(listed["jobs"].as_array().unwrap().iter().any(|j| j["id"] == second.as_str() && j["state"] == "held"), "{listed}");
+
+    // Asked for explicitly, a replacement goes up during the flight.
+    let replace = mission("sim1", "paper-10x10").replace("name: t-sim1", "name: replace\nin_flight: replace");
+    let third = submit(addr, &replace);
+    let job = wait_job(addr, &third, |s| s == "done" || s == "failed");
+    assert_done_and_verified(&job);
+    let stored = |sim: &Proc| sim.lines().iter().filter(|l| l.starts_with("mission stored")).count();
+    let deadline = Instant::now() + WAIT;
+    while stored(&sim) < 2 {
+        assert!(Instant::now() < deadline, "{:?}", sim.lines());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+
+    // Until the vehicle disarms, the held job uploads nothing. The sim's lines are read before
+    // the daemon's view: a vehicle still armed after the read was armed during it.
+    let deadline = Instant::now() + WAIT;
+    loop {
+        let before = stored(&sim);
+        let v = vehicle(addr);
+        if v["armed"] == false {
+            break;
+        }
+        assert_eq!(before, 2, "a mission was uploaded to an armed vehicle: {:?}", sim.lines());
+        assert_eq!(http(addr, "GET", &format!("/missions/{second}"), None).json()["state"], "held");
+        assert!(Instant::now() < deadline, "the flight never ended: {v}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    // Landed and disarmed: the held job goes up.
+    let job = wait_job(addr, &second, |s| s == "done" || s == "failed");
+    assert_done_and_verified(&job);
+    assert!(job["reason"].is_null(), "{job}");
+    let deadline = Instant::now() + WAIT;
+    while stored(&sim) < 3 {
+        assert!(Instant::now() < deadline, "{:?}", sim.lines());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn a_held_job_fails_after_the_held_timeout_and_uploads_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let (sim, endpoint) = sim(&["--fly"]);
+    arm(&endpoint, true);
+    let cfg = config(dir.path(), &[("sim1", &endpoint)], "held_timeout_s: 1\n");
+    let (_d, addr) = daemon(&cfg);
+    let id = submit(addr, &mission("sim1", "paper-10x10"));
+    let job = wait_job(addr, &id, |s| s == "done" || s == "failed");
+    assert_eq!(job["state"], "failed", "{job}");
+    let reason = job["reason"].as_str().unwrap();
+    assert!(reason.contains("stayed armed (STABILIZE)") && reason.contains("nothing was uploaded"), "{reason}");
+    assert!(!sim.lines().iter().any(|l| l.starts_with("mission stored")), "{:?}", sim.lines());
+}
+
+/// Arms (or disarms) the sim with COMMAND_LONG, as a pilot's ground station would.
+fn arm(endpoint: &str, on: bool) {
+    let endpoint: Endpoint = endpoint.parse().unwrap();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let mut link = Link::connect(&endpoint, LinkConfig::default()).await.unwrap();
+        let v = link
+            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
+            .await
+            .unwrap();
+        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            target_system: v.system,
+            target_component: v.component,
+            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            param1: if on { 1.0 } else { 0.0 },
+            ..Default::default()
+        }))
+        .await
+        .unwrap();
+        let deadline = std::time::Instant::now() + Duration::from_secs(10);
+        loop {
+            let got = link.recv_until(deadline).await.unwrap();
+            let Some((_, msg)) = got else {
+                panic!("no COMMAND_ACK for ARM_DISARM")
+            };
+            if let MavMessage::COMMAND_ACK(a) = msg {
+                assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
+                break;
+            }
+        }
+    });
+}
+
+#[test]
+fn upload_refuses_an_armed_vehicle_unless_in_flight_is_given() {
+    let (sim, endpoint) = sim(&["--fly"]);
+    let mission = repo().join("missions/paper-10x10.yaml");
+    let upload = |extra: &[&str]| {
+        let mut args = vec!["upload", mission.to_str().unwrap(), "--to", &endpoint];
+        args.extend_from_slice(extra);
+        Command::new(BIN).args(&args).output().unwrap()
+    };
+    // Disarmed: an ordinary upload.
+    let out = upload(&[]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    arm(&endpoint, true);
+    let out = upload(&[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("is armed (STABILIZE)") && err.contains("nothing was uploaded") && err.contains("--in-flight"), "{err}");
+    assert!(out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stdout));
+    let out = upload(&["--in-flight"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("warning: the vehicle is armed (STABILIZE); replacing its mission (--in-flight)"), "{err}");
+    let deadline = Instant::now() + WAIT;
+    while sim.lines().iter().filter(|l| l.starts_with("mission stored")).count() < 2 {
+        assert!(Instant::now() < deadline, "{:?}", sim.lines());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert_eq!(sim.lines().iter().filter(|l| l.starts_with("mission stored")).count(), 2);
+}
