@@ -63,8 +63,9 @@ fn search(
     let found = astar(
         &start,
         |c| {
-            let n = expansions.get() + 1;
-            expansions.set(n);
+            // Checked before the first expansion and every EXPANSIONS_PER_CHECK after it.
+            let n = expansions.get();
+            expansions.set(n + 1);
             if stopped.get().is_none() && n.is_multiple_of(EXPANSIONS_PER_CHECK) {
                 stopped.set(budget.check(n, "A* expansions").err());
             }
