@@ -1,7 +1,6 @@
 //! The daemon binary end to end: simulated vehicles (`antplan sim`), a temporary configuration,
 //! the HTTP API on 127.0.0.1, the watch folder, restarts and SIGTERM. Every wait is bounded.
 
-
 mod daemon_support;
 
 use std::process::Command;
@@ -237,7 +236,6 @@ fn two_vehicles_are_served_at_once() {
     assert_eq!(v.len(), 2);
     assert!(v.iter().all(|v| v["link"] == "connected"), "{v:?}");
 }
-
 
 #[test]
 fn a_silent_vehicle_is_reported_lost_and_recovers_when_it_comes_back() {

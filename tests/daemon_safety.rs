@@ -44,8 +44,12 @@ fn the_watch_folder_plans_the_finished_file_never_its_first_half() {
     let first = mission("sim1", "paper-30x30");
     std::fs::write(&path, &first).unwrap();
     std::thread::sleep(Duration::from_millis(1600));
-    let mut f = std::fs::OpenOptions::new().append(true).open(&path).unwrap();
-    f.write_all(b"clearance_m: 80\nmax_altitude_m: 2000\n").unwrap();
+    let mut f = std::fs::OpenOptions::new()
+        .append(true)
+        .open(&path)
+        .unwrap();
+    f.write_all(b"clearance_m: 80\nmax_altitude_m: 2000\n")
+        .unwrap();
     drop(f);
     let job = wait_result(&watch.join("split.result.json"), |_| true);
     assert_done_and_verified(&job);
@@ -75,9 +79,13 @@ fn the_watch_folder_plans_the_finished_file_never_its_first_half() {
 
 /// A POST whose terrain is `terrain`: its status and error.
 fn post_terrain(addr: SocketAddr, terrain: &str) -> (u16, String) {
-    let body = mission("sim1", "paper-10x10").replace("terrain: paper-10x10", &format!("terrain: '{terrain}'"));
+    let body = mission("sim1", "paper-10x10")
+        .replace("terrain: paper-10x10", &format!("terrain: '{terrain}'"));
     let a = http(addr, "POST", "/missions", Some(&body));
-    (a.status, a.json()["error"].as_str().unwrap_or("").to_string())
+    (
+        a.status,
+        a.json()["error"].as_str().unwrap_or("").to_string(),
+    )
 }
 
 #[test]
@@ -99,7 +107,11 @@ fn the_api_opens_nothing_outside_its_folders_and_says_the_same_for_missing_and_f
     )
     .unwrap();
     std::os::unix::fs::symlink(secret.join("s.csv"), missions.join("link.csv")).unwrap();
-    std::fs::copy(repo().join("terrain/paper-10x10.heights.csv"), terrain.join("hills.csv")).unwrap();
+    std::fs::copy(
+        repo().join("terrain/paper-10x10.heights.csv"),
+        terrain.join("hills.csv"),
+    )
+    .unwrap();
     let (_vehicle, endpoint) = sim(&[]);
     let cfg = dir.path().join("daemon.yaml");
     std::fs::write(
@@ -132,15 +144,17 @@ fn the_api_opens_nothing_outside_its_folders_and_says_the_same_for_missing_and_f
     }
     // Allowed folders: the folder of a configured terrain, relative to the missions folder (as
     // the bundled missions say `../terrain/...`). A YAML there that names a file outside them
-    // fails its job without quoting the file.
+    // fails its job without reading the file.
     let (status, err) = post_terrain(addr, "../terrain/hills.csv");
     assert_eq!(status, 202, "{err}");
-    let body = mission("sim1", "paper-10x10").replace("terrain: paper-10x10", "terrain: ../terrain/sneaky.yaml");
+    let body = mission("sim1", "paper-10x10")
+        .replace("terrain: paper-10x10", "terrain: ../terrain/sneaky.yaml");
     let id = submit(addr, &body);
     let job = wait_job(addr, &id, |s| s == "done" || s == "failed");
     assert_eq!(job["state"], "failed", "{job}");
     let reason = job["reason"].as_str().unwrap();
-    assert!(reason.contains("not a regular file under the missions folder"), "{reason}");
+    // The same words whether the file is missing or forbidden.
+    assert!(reason.contains("cannot read `../secret/s.csv`"), "{reason}");
     assert!(!reason.contains("31337"), "{reason}");
 }
 
@@ -164,17 +178,28 @@ fn the_bearer_scheme_is_case_insensitive() {
     let cfg = config(dir.path(), &[], &format!("bearer_token: {TOKEN}\n"));
     let (_d, addr) = daemon(&cfg);
     for scheme in ["Bearer", "bearer", "BEARER"] {
-        assert_eq!(get_with_authorization(addr, &format!("{scheme} {TOKEN}")), 200, "{scheme}");
+        assert_eq!(
+            get_with_authorization(addr, &format!("{scheme} {TOKEN}")),
+            200,
+            "{scheme}"
+        );
     }
     assert_eq!(get_with_authorization(addr, &format!("Basic {TOKEN}")), 401);
-    assert_eq!(get_with_authorization(addr, "bearer wrong-token-0123456789"), 401);
+    assert_eq!(
+        get_with_authorization(addr, "bearer wrong-token-0123456789"),
+        401
+    );
 }
 
 #[test]
 fn a_planner_past_its_time_limit_fails_its_job_and_the_daemon_serves_the_next() {
     let dir = tempfile::tempdir().unwrap();
     let (vehicle, endpoint) = sim(&[]);
-    let cfg = config(dir.path(), &[("sim1", &endpoint)], "plan_time_limit_s: 0.5\n");
+    let cfg = config(
+        dir.path(),
+        &[("sim1", &endpoint)],
+        "plan_time_limit_s: 0.5\n",
+    );
     let (d, addr) = daemon(&cfg);
     // Legal parameters, but far more work than half a second.
     let slow = mission("sim1", "paper-30x30").replace(
@@ -186,7 +211,10 @@ fn a_planner_past_its_time_limit_fails_its_job_and_the_daemon_serves_the_next() 
     assert_eq!(job["state"], "failed", "{job}");
     let reason = job["reason"].as_str().unwrap();
     assert!(reason.starts_with("planning: stopped after "), "{reason}");
-    assert!(reason.ends_with(" iterations: time limit 0.5 s"), "{reason}");
+    assert!(
+        reason.ends_with(" iterations: time limit 0.5 s"),
+        "{reason}"
+    );
     assert!(job["items"].as_array().unwrap().is_empty());
     // The daemon is still there and takes the next job.
     assert_eq!(http(addr, "GET", "/health", None).json()["status"], "ok");

@@ -47,17 +47,33 @@ fn a_job_for_a_flying_vehicle_is_held_until_it_lands_unless_it_asks_to_replace()
     let held = wait_job(addr, &second, |s| s != "queued" && s != "planning");
     assert_eq!(held["state"], "held", "{held}");
     let reason = held["reason"].as_str().unwrap();
-    assert!(reason.contains("armed (AUTO)") && reason.contains("in_flight: replace"), "{reason}");
+    assert!(
+        reason.contains("armed (AUTO)") && reason.contains("in_flight: replace"),
+        "{reason}"
+    );
     assert!(held["readback"].is_null());
     let listed = http(addr, "GET", "/missions", None).json();
-    assert!(listed["jobs"].as_array().unwrap().iter().any(|j| j["id"] == second.as_str() && j["state"] == "held"), "{listed}");
+    assert!(
+        listed["jobs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|j| j["id"] == second.as_str() && j["state"] == "held"),
+        "{listed}"
+    );
 
     // Asked for explicitly, a replacement goes up during the flight.
-    let replace = mission("sim1", "paper-10x10").replace("name: t-sim1", "name: replace\nin_flight: replace");
+    let replace =
+        mission("sim1", "paper-10x10").replace("name: t-sim1", "name: replace\nin_flight: replace");
     let third = submit(addr, &replace);
     let job = wait_job(addr, &third, |s| s == "done" || s == "failed");
     assert_done_and_verified(&job);
-    let stored = |sim: &Proc| sim.lines().iter().filter(|l| l.starts_with("mission stored")).count();
+    let stored = |sim: &Proc| {
+        sim.lines()
+            .iter()
+            .filter(|l| l.starts_with("mission stored"))
+            .count()
+    };
     let deadline = Instant::now() + WAIT;
     while stored(&sim) < 2 {
         assert!(Instant::now() < deadline, "{:?}", sim.lines());
@@ -73,8 +89,16 @@ fn a_job_for_a_flying_vehicle_is_held_until_it_lands_unless_it_asks_to_replace()
         if v["armed"] == false {
             break;
         }
-        assert_eq!(before, 2, "a mission was uploaded to an armed vehicle: {:?}", sim.lines());
-        assert_eq!(http(addr, "GET", &format!("/missions/{second}"), None).json()["state"], "held");
+        assert_eq!(
+            before,
+            2,
+            "a mission was uploaded to an armed vehicle: {:?}",
+            sim.lines()
+        );
+        assert_eq!(
+            http(addr, "GET", &format!("/missions/{second}"), None).json()["state"],
+            "held"
+        );
         assert!(Instant::now() < deadline, "the flight never ended: {v}");
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -100,8 +124,15 @@ fn a_held_job_fails_after_the_held_timeout_and_uploads_nothing() {
     let job = wait_job(addr, &id, |s| s == "done" || s == "failed");
     assert_eq!(job["state"], "failed", "{job}");
     let reason = job["reason"].as_str().unwrap();
-    assert!(reason.contains("stayed armed (STABILIZE)") && reason.contains("nothing was uploaded"), "{reason}");
-    assert!(!sim.lines().iter().any(|l| l.starts_with("mission stored")), "{:?}", sim.lines());
+    assert!(
+        reason.contains("stayed armed (STABILIZE)") && reason.contains("nothing was uploaded"),
+        "{reason}"
+    );
+    assert!(
+        !sim.lines().iter().any(|l| l.starts_with("mission stored")),
+        "{:?}",
+        sim.lines()
+    );
 }
 
 /// Arms (or disarms) the sim with COMMAND_LONG, as a pilot's ground station would.
@@ -112,7 +143,9 @@ fn arm(endpoint: &str, on: bool) {
         .build()
         .unwrap();
     rt.block_on(async {
-        let mut link = Link::connect(&endpoint, LinkConfig::default()).await.unwrap();
+        let mut link = Link::connect(&endpoint, LinkConfig::default())
+            .await
+            .unwrap();
         let v = link
             .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
             .await
@@ -151,21 +184,52 @@ fn upload_refuses_an_armed_vehicle_unless_in_flight_is_given() {
     };
     // Disarmed: an ordinary upload.
     let out = upload(&[]);
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     arm(&endpoint, true);
     let out = upload(&[]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
-    assert!(err.contains("is armed (STABILIZE)") && err.contains("nothing was uploaded") && err.contains("--in-flight"), "{err}");
-    assert!(out.stdout.is_empty(), "{}", String::from_utf8_lossy(&out.stdout));
+    assert!(
+        err.contains("is armed (STABILIZE)")
+            && err.contains("nothing was uploaded")
+            && err.contains("--in-flight"),
+        "{err}"
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     let out = upload(&["--in-flight"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
-    assert!(err.contains("warning: the vehicle is armed (STABILIZE); replacing its mission (--in-flight)"), "{err}");
+    assert!(
+        err.contains(
+            "warning: the vehicle is armed (STABILIZE); replacing its mission (--in-flight)"
+        ),
+        "{err}"
+    );
     let deadline = Instant::now() + WAIT;
-    while sim.lines().iter().filter(|l| l.starts_with("mission stored")).count() < 2 {
+    while sim
+        .lines()
+        .iter()
+        .filter(|l| l.starts_with("mission stored"))
+        .count()
+        < 2
+    {
         assert!(Instant::now() < deadline, "{:?}", sim.lines());
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert_eq!(sim.lines().iter().filter(|l| l.starts_with("mission stored")).count(), 2);
+    assert_eq!(
+        sim.lines()
+            .iter()
+            .filter(|l| l.starts_with("mission stored"))
+            .count(),
+        2
+    );
 }

@@ -235,9 +235,11 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
             }
         },
         TerrainRef::File { path } => {
-            load_terrain_file_within(std::path::Path::new(path), &sh.roots).map_err(|message| MapError::Terrain {
-                id: id.into(),
-                message,
+            load_terrain_file_within(std::path::Path::new(path), &sh.roots).map_err(|message| {
+                MapError::Terrain {
+                    id: id.into(),
+                    message,
+                }
             })?
         }
     };

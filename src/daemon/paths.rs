@@ -40,7 +40,10 @@ impl Roots {
     /// Roots from explicit folders (tests).
     pub fn new(folders: &[&Path]) -> Roots {
         Roots {
-            roots: folders.iter().filter_map(|f| f.canonicalize().ok()).collect(),
+            roots: folders
+                .iter()
+                .filter_map(|f| f.canonicalize().ok())
+                .collect(),
         }
     }
 

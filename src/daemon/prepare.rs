@@ -91,9 +91,8 @@ pub fn prepare(file: &MissionFile, mut grid: Grid, budget: &Budget) -> Result<Pr
     }
     let start = resolve(&grid, file.start, "start")?;
     let goal = resolve(&grid, file.goal, "goal")?;
-    let plan =
-        planner::plan_seeded_within(&grid, start, goal, &file.planner, budget)
-            .map_err(|e| e.to_string())?;
+    let plan = planner::plan_seeded_within(&grid, start, goal, &file.planner, budget)
+        .map_err(|e| e.to_string())?;
     let built = mission::build(&grid, &plan.cells, file).map_err(|e| e.to_string())?;
     let summary = PlanSummary {
         algorithm: serde_json::to_value(plan.algorithm)

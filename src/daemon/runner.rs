@@ -68,7 +68,14 @@ pub fn submit(shared: &Arc<Shared>, sub: Submission) -> JobRecord {
         let (sh2, id2) = (sh.clone(), id.clone());
         if let Err(why) = guarded(async move { run(&sh2, &id2, sub).await }).await {
             tracing::error!(job = %id, error = %why, "job panicked");
-            finish(&sh, &id, JobState::Failed, Some(format!("internal error: {why}; nothing more was done for this job")));
+            finish(
+                &sh,
+                &id,
+                JobState::Failed,
+                Some(format!(
+                    "internal error: {why}; nothing more was done for this job"
+                )),
+            );
         }
         match (result_path, sh.jobs.get(&id)) {
             // A job the shutdown cancelled leaves no result, so the next start takes the file again.
@@ -211,7 +218,16 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
             Some(UploadResult::Armed(flight)) => {
                 tracing::warn!(job = %id, flight = %flight.describe(), "vehicle armed at upload time: job held again");
                 if Instant::now() >= held_until {
-                    return finish(shared, id, JobState::Failed, Some(stayed_armed(&sub.vehicle, &flight, shared.config.held_timeout_s)));
+                    return finish(
+                        shared,
+                        id,
+                        JobState::Failed,
+                        Some(stayed_armed(
+                            &sub.vehicle,
+                            &flight,
+                            shared.config.held_timeout_s,
+                        )),
+                    );
                 }
                 tokio::time::sleep(HELD_POLL).await;
             }

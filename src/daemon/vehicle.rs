@@ -413,7 +413,10 @@ impl Task {
                 };
                 if st.link != LinkState::Connected {
                     tracing::info!(vehicle = %self.s.name, autopilot = %v.describe(), flight = %v.flight.describe(), "vehicle connected");
-                } else if st.vehicle.is_some_and(|old| old.flight.armed != v.flight.armed) {
+                } else if st
+                    .vehicle
+                    .is_some_and(|old| old.flight.armed != v.flight.armed)
+                {
                     tracing::info!(vehicle = %self.s.name, flight = %v.flight.describe(), "vehicle armed state changed");
                 }
                 st.vehicle = Some(v);

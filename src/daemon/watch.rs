@@ -162,7 +162,10 @@ fn take(shared: &Arc<Shared>, path: &Path, stamp: Stamp) {
     if stamp.0 > MAX_MISSION_BYTES {
         return fail(
             path,
-            format!("{} bytes: a mission file has at most {MAX_MISSION_BYTES}", stamp.0),
+            format!(
+                "{} bytes: a mission file has at most {MAX_MISSION_BYTES}",
+                stamp.0
+            ),
         );
     }
     let text = match std::fs::read_to_string(path) {

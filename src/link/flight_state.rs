@@ -182,7 +182,9 @@ impl FlightState {
     /// The state a HEARTBEAT reports.
     pub fn from_heartbeat(hb: &HEARTBEAT_DATA) -> FlightState {
         FlightState {
-            armed: hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
+            armed: hb
+                .base_mode
+                .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED),
             firmware: firmware_of(hb.autopilot, hb.mavtype),
             custom_mode: hb.custom_mode,
             custom_mode_enabled: hb
@@ -193,7 +195,10 @@ impl FlightState {
 
     /// PX4's main and sub mode.
     fn px4(&self) -> (u32, u32) {
-        ((self.custom_mode >> 16) & 0xff, (self.custom_mode >> 24) & 0xff)
+        (
+            (self.custom_mode >> 16) & 0xff,
+            (self.custom_mode >> 24) & 0xff,
+        )
     }
 
     /// The flight mode's name: "AUTO", "STABILIZE", "AUTO.MISSION" (PX4), or "mode 42" when the
@@ -303,7 +308,12 @@ mod tests {
 
     #[test]
     fn the_armed_flag_is_read_without_a_custom_mode() {
-        let mut h = hb(MavAutopilot::MAV_AUTOPILOT_GENERIC, MavType::MAV_TYPE_QUADROTOR, true, 3);
+        let mut h = hb(
+            MavAutopilot::MAV_AUTOPILOT_GENERIC,
+            MavType::MAV_TYPE_QUADROTOR,
+            true,
+            3,
+        );
         h.base_mode = MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
         let s = FlightState::from_heartbeat(&h);
         assert!(s.armed);

@@ -26,8 +26,8 @@ pub mod waypoints;
 
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
-    AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile, NoFlyZone,
-    Place, Smoothing,
+    AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile,
+    NoFlyZone, Place, Smoothing,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

@@ -72,7 +72,11 @@ impl Budget {
     /// planner got, for the message.
     pub fn check(&self, done: usize, unit: &'static str) -> Result<(), Stopped> {
         let stopped = |reason| Err(Stopped { done, unit, reason });
-        if self.stop.as_ref().is_some_and(|f| f.load(Ordering::Relaxed)) {
+        if self
+            .stop
+            .as_ref()
+            .is_some_and(|f| f.load(Ordering::Relaxed))
+        {
             return stopped(StopReason::Cancelled);
         }
         match self.deadline {
@@ -125,12 +129,22 @@ mod tests {
                 iterations: 5,
                 ..PlannerConfig::default()
             };
-            let err = plan_seeded_within(&grid, start, goal, &cfg, &Budget::time_limit(Duration::ZERO))
-                .unwrap_err();
+            let err = plan_seeded_within(
+                &grid,
+                start,
+                goal,
+                &cfg,
+                &Budget::time_limit(Duration::ZERO),
+            )
+            .unwrap_err();
             let PlanError::Stopped(s) = &err else {
                 panic!("{algorithm:?}: {err}");
             };
-            assert_eq!(s.reason, StopReason::TimeLimit(Duration::ZERO), "{algorithm:?}");
+            assert_eq!(
+                s.reason,
+                StopReason::TimeLimit(Duration::ZERO),
+                "{algorithm:?}"
+            );
             assert!(err.to_string().starts_with("stopped after 0 "), "{err}");
             // Unlimited, the same problem plans.
             assert!(plan_seeded_within(&grid, start, goal, &cfg, &Budget::unlimited()).is_ok());

@@ -12,8 +12,8 @@
 use rand::Rng;
 
 use crate::planner::adaptive::adaptive_factor;
-use crate::planner::budget::{Budget, Stopped};
 use crate::planner::ant::{Frame, Lane, Ready, Tables};
+use crate::planner::budget::{Budget, Stopped};
 use crate::planner::heuristic::{euclid, CellHeuristic, Heading, HeuristicParams};
 use crate::planner::index::PathScore;
 use crate::planner::moves::{neighbour_table, Direction};
@@ -360,13 +360,14 @@ impl<'a> Colony<'a> {
             let mut bs = tally.score.expect("at least one ant walked");
             if self.features.window_reoptimise && !tally.reoptimised {
                 tally.reoptimised = true;
-                let better = reoptimise(self.grid, &self.next, &tally.best, budget).map_err(|s| {
-                    Stopped {
-                        done: t - 1,
-                        unit: "iterations",
-                        ..s
-                    }
-                })?;
+                let better =
+                    reoptimise(self.grid, &self.next, &tally.best, budget).map_err(|s| {
+                        Stopped {
+                            done: t - 1,
+                            unit: "iterations",
+                            ..s
+                        }
+                    })?;
                 if let Some(better) = better {
                     let s = self.score(&better);
                     if s.index < bs.index {

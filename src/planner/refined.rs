@@ -245,9 +245,14 @@ mod tests {
         );
         assert!(moves::path_length_cells(&out) < moves::path_length_cells(&cells));
         assert_eq!(
-            reoptimise(&g, &moves::neighbour_table(&g), &walk_of(&g, &out), &Budget::unlimited())
-                .unwrap()
-                .map(|w| w.path.len()),
+            reoptimise(
+                &g,
+                &moves::neighbour_table(&g),
+                &walk_of(&g, &out),
+                &Budget::unlimited()
+            )
+            .unwrap()
+            .map(|w| w.path.len()),
             None
         );
     }

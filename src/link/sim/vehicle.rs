@@ -382,13 +382,31 @@ mod tests {
         };
         let second = Duration::from_secs(1);
         assert_eq!(heartbeat_at(&mut v, t0).describe(), "disarmed, STABILIZE");
-        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0), t0);
-        assert_eq!(heartbeat_at(&mut v, t0 + second).describe(), "armed, STABILIZE");
-        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, 3.0), t0);
+        v.handle(
+            &gcs_header(),
+            &command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 1.0, 0.0),
+            t0,
+        );
+        assert_eq!(
+            heartbeat_at(&mut v, t0 + second).describe(),
+            "armed, STABILIZE"
+        );
+        v.handle(
+            &gcs_header(),
+            &command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, 3.0),
+            t0,
+        );
         let s = heartbeat_at(&mut v, t0 + 2 * second);
         assert!(s.armed && s.in_auto(), "{}", s.describe());
-        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0), t0);
-        assert_eq!(heartbeat_at(&mut v, t0 + 3 * second).describe(), "disarmed, AUTO");
+        v.handle(
+            &gcs_header(),
+            &command(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, 0.0, 0.0),
+            t0,
+        );
+        assert_eq!(
+            heartbeat_at(&mut v, t0 + 3 * second).describe(),
+            "disarmed, AUTO"
+        );
     }
 
     #[test]
