@@ -104,7 +104,7 @@ pub async fn guarded<F>(job: F) -> Result<(), String>
 where
     F: std::future::Future<Output = ()> + Send + 'static,
 {
-    tokio::spawn(job).await.map_err(|e| panic_message(e))
+    tokio::spawn(job).await.map_err(panic_message)
 }
 
 /// The message of a task's panic (or why it did not finish).

@@ -332,7 +332,6 @@ impl<'a> Colony<'a> {
                 }
             }
         }
-        drop(take);
         stopped.map_or(Ok(()), Err)
     }
 
