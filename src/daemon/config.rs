@@ -269,6 +269,32 @@ mod tests {
     }
 
     #[test]
+    fn the_safety_limits_are_range_checked() {
+        let cfg = DaemonConfig::from_yaml("port: 1\n").unwrap();
+        assert_eq!(
+            (
+                cfg.held_timeout_s,
+                cfg.plan_time_limit_s,
+                cfg.watch_settle_s
+            ),
+            (1800.0, 60.0, 2.0)
+        );
+        assert!(cfg.terrain_files);
+        for bad in [
+            "held_timeout_s: 0",
+            "held_timeout_s: .nan",
+            "plan_time_limit_s: -1",
+            "plan_time_limit_s: 1e9",
+            "watch_settle_s: -0.5",
+        ] {
+            let key = bad.split(':').next().unwrap();
+            let err = DaemonConfig::from_yaml(bad).unwrap_err().to_string();
+            assert!(err.contains(key), "{bad}: {err}");
+        }
+        assert!(DaemonConfig::from_yaml("watch_settle_s: 0\nterrain_files: false\n").is_ok());
+    }
+
+    #[test]
     fn a_public_bind_needs_a_token() {
         let err = DaemonConfig::from_yaml("listen: 0.0.0.0\n").unwrap_err();
         assert!(matches!(err, DaemonError::UnsafeBind(_)));
