@@ -263,6 +263,12 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
             args.speedup
         ));
         let mut cfg = DaemonConfig::empty(state.clone());
+        // The daemon's API opens files under its folders only: the mission's terrain is one of
+        // the daemon's configured terrains, under the name the mission gives it.
+        if let Ok(m) = antplan::mission::MissionFile::from_yaml(&String::from_utf8_lossy(&body)) {
+            cfg.terrains
+                .insert(m.terrain.clone(), missions_dir.join(&m.terrain));
+        }
         cfg.missions_dir = Some(missions_dir);
         cfg.vehicles.push(VehicleEntry {
             name: "sim".into(),
