@@ -4,63 +4,19 @@
 //! job and its path. Without Chromium the browser test is skipped with a message, unless `CI` is
 //! set: then it fails. Every wait is bounded.
 
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{SocketAddr, TcpStream};
+mod daemon_support;
+
+use std::io::Read;
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use antplan::daemon::client::{request, Answer};
+use daemon_support::{get_raw, repo, sim, Proc, BIN, WAIT};
 use serde_json::Value;
 
-const BIN: &str = env!("CARGO_BIN_EXE_antplan");
-const WAIT: Duration = Duration::from_secs(60);
 const TOKEN: &str = "page-test-token-0123456789";
-
-/// A child process killed on drop; `first` is its first stdout line.
-struct Proc {
-    child: Child,
-    first: String,
-}
-
-impl Proc {
-    fn spawn(args: &[&str]) -> Proc {
-        let mut child = Command::new(BIN)
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("start antplan");
-        let mut out = BufReader::new(child.stdout.take().unwrap());
-        let mut first = String::new();
-        out.read_line(&mut first).unwrap();
-        // Keep draining stdout so that the child never blocks on a full pipe.
-        std::thread::spawn(move || for _ in out.lines().map_while(Result::ok) {});
-        Proc { child, first }
-    }
-}
-
-impl Drop for Proc {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn sim() -> (Proc, String) {
-    let p = Proc::spawn(&["sim", "--listen", "udpin:127.0.0.1:0"]);
-    let endpoint = p
-        .first
-        .split("--to ")
-        .nth(1)
-        .map(|s| s.trim().to_string())
-        .unwrap_or_else(|| panic!("sim's first line: {}", p.first));
-    (p, endpoint)
-}
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
 
 fn daemon(dir: &Path, endpoint: &str, extra: &str) -> (Proc, SocketAddr) {
     let text = format!(
@@ -71,15 +27,7 @@ fn daemon(dir: &Path, endpoint: &str, extra: &str) -> (Proc, SocketAddr) {
     );
     let cfg = dir.join("daemon.yaml");
     std::fs::write(&cfg, text).unwrap();
-    let p = Proc::spawn(&["daemon", "--config", cfg.to_str().unwrap()]);
-    let addr = p
-        .first
-        .trim()
-        .strip_prefix("antplan daemon: API on http://")
-        .unwrap_or_else(|| panic!("daemon's first line: {:?}", p.first))
-        .parse()
-        .unwrap();
-    (p, addr)
+    daemon_support::daemon(&cfg)
 }
 
 fn http(addr: SocketAddr, method: &str, path: &str, token: Option<&str>, body: &str) -> Answer {
@@ -92,21 +40,6 @@ fn http(addr: SocketAddr, method: &str, path: &str, token: Option<&str>, body: &
         Duration::from_secs(10),
     )
     .unwrap()
-}
-
-/// One GET, answering the status line and headers (lower-cased) and the body.
-fn get_raw(addr: SocketAddr, path: &str) -> (String, String) {
-    let mut s = TcpStream::connect_timeout(&addr, Duration::from_secs(10)).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    write!(
-        s,
-        "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
-    )
-    .unwrap();
-    let mut raw = String::new();
-    s.read_to_string(&mut raw).unwrap();
-    let (head, body) = raw.split_once("\r\n\r\n").unwrap();
-    (head.to_ascii_lowercase(), body.to_string())
 }
 
 /// The mission, with a ceiling so that the map must also show the obstacles the mission adds.
@@ -198,13 +131,13 @@ fn run_chromium(exe: &Path, profile: &Path, mode: &str, url: &str) -> String {
 #[test]
 fn the_map_of_a_job_is_the_picture_antplan_render_draws() {
     let dir = tempfile::tempdir().unwrap();
-    let (_vehicle, endpoint) = sim();
+    let (_vehicle, endpoint) = sim(&[]);
     let (_d, addr) = daemon(dir.path(), &endpoint, "");
 
     let id = submit(addr, None, &mission("paper-10x10"));
     let job = wait_final(addr, None, &id);
     assert_eq!(job["state"], "done", "{job}");
-    let (head, svg) = get_raw(addr, &format!("/missions/{id}/map.svg"));
+    let (head, svg) = get_raw(addr, &format!("/missions/{id}/map.svg"), "");
     assert!(head.starts_with("http/1.1 200"), "{head}");
     assert!(head.contains("content-type: image/svg+xml"), "{head}");
 
@@ -231,7 +164,7 @@ fn the_map_of_a_job_is_the_picture_antplan_render_draws() {
     );
     assert_eq!(svg.matches("class=\"path\"").count(), 1);
 
-    let (head, body) = get_raw(addr, "/missions/no-such-job/map.svg");
+    let (head, body) = get_raw(addr, "/missions/no-such-job/map.svg", "");
     assert!(head.starts_with("http/1.1 404"), "{head}");
     assert!(body.contains("no job"), "{body}");
 
@@ -239,7 +172,7 @@ fn the_map_of_a_job_is_the_picture_antplan_render_draws() {
     let bad = mission("paper-10x10").replace("{row: 9, col: 9}", "{row: 50, col: 9}");
     let id = submit(addr, None, &bad);
     assert_eq!(wait_final(addr, None, &id)["state"], "failed");
-    let (head, body) = get_raw(addr, &format!("/missions/{id}/map.svg"));
+    let (head, body) = get_raw(addr, &format!("/missions/{id}/map.svg"), "");
     assert!(head.starts_with("http/1.1 409"), "{head}");
     assert!(body.contains("not planned yet"), "{body}");
 }
@@ -247,7 +180,7 @@ fn the_map_of_a_job_is_the_picture_antplan_render_draws() {
 #[test]
 fn the_page_needs_the_token_like_the_rest_of_the_api() {
     let dir = tempfile::tempdir().unwrap();
-    let (_vehicle, endpoint) = sim();
+    let (_vehicle, endpoint) = sim(&[]);
     let (_d, addr) = daemon(dir.path(), &endpoint, &format!("bearer_token: {TOKEN}\n"));
     assert_eq!(http(addr, "GET", "/", None, "").status, 401);
     assert_eq!(
@@ -272,7 +205,7 @@ fn the_status_page_shows_vehicles_jobs_and_the_map_in_a_real_browser() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let (_vehicle, endpoint) = sim();
+    let (_vehicle, endpoint) = sim(&[]);
     let (_d, addr) = daemon(dir.path(), &endpoint, "");
     let id = submit(addr, None, &mission("paper-10x10"));
     assert_eq!(wait_final(addr, None, &id)["state"], "done");

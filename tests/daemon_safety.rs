@@ -5,7 +5,7 @@
 
 mod daemon_support;
 
-use std::io::{Read, Write};
+use std::io::Write;
 use std::net::SocketAddr;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -158,18 +158,10 @@ fn the_api_opens_nothing_outside_its_folders_and_says_the_same_for_missing_and_f
     assert!(!reason.contains("31337"), "{reason}");
 }
 
-/// A GET with a raw `Authorization` header.
+/// A GET with a raw `Authorization` header: its status.
 fn get_with_authorization(addr: SocketAddr, value: &str) -> u16 {
-    let mut s = std::net::TcpStream::connect_timeout(&addr, Duration::from_secs(10)).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    write!(
-        s,
-        "GET /health HTTP/1.1\r\nHost: {addr}\r\nAuthorization: {value}\r\nConnection: close\r\n\r\n"
-    )
-    .unwrap();
-    let mut text = String::new();
-    s.read_to_string(&mut text).unwrap();
-    text.split_whitespace().nth(1).unwrap().parse().unwrap()
+    let (head, _) = get_raw(addr, "/health", &format!("Authorization: {value}\r\n"));
+    head.split_whitespace().nth(1).unwrap().parse().unwrap()
 }
 
 #[test]

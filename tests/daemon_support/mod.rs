@@ -2,8 +2,8 @@
 //! drop), a temporary configuration, HTTP calls and bounded waits.
 #![allow(dead_code)]
 
-use std::io::{BufRead, BufReader};
-use std::net::SocketAddr;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{SocketAddr, TcpStream};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::{Arc, Mutex};
@@ -201,4 +201,20 @@ pub fn wait_link(addr: SocketAddr, want: &str) -> Value {
         assert!(Instant::now() < deadline, "link never {want}: {v}");
         std::thread::sleep(Duration::from_millis(50));
     }
+}
+
+/// One GET with `headers` (each line ending in `\r\n`), answering the status line and headers
+/// (lower-cased) and the body.
+pub fn get_raw(addr: SocketAddr, path: &str, headers: &str) -> (String, String) {
+    let mut s = TcpStream::connect_timeout(&addr, Duration::from_secs(10)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: {addr}\r\n{headers}Connection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut raw = String::new();
+    s.read_to_string(&mut raw).unwrap();
+    let (head, body) = raw.split_once("\r\n\r\n").unwrap();
+    (head.to_ascii_lowercase(), body.to_string())
 }

@@ -526,7 +526,7 @@ impl Component for Flyer {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     fn item(seq: u16, command: Command, lat: f64, lon: f64, alt: f32) -> MissionItem {
@@ -627,7 +627,8 @@ mod tests {
         }
     }
 
-    fn command(command: MavCmd, param1: f32, param2: f32) -> MavMessage {
+    /// A COMMAND_LONG to system 1, component 1.
+    pub(crate) fn command(command: MavCmd, param1: f32, param2: f32) -> MavMessage {
         MavMessage::COMMAND_LONG(mavlink::dialects::ardupilotmega::COMMAND_LONG_DATA {
             target_system: 1,
             target_component: 1,

@@ -361,7 +361,8 @@ mod tests {
 
     #[test]
     fn the_heartbeat_says_armed_and_auto_when_it_is() {
-        use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
+        use super::super::fly::tests::command;
+        use mavlink::dialects::ardupilotmega::MavCmd;
         let t0 = Instant::now();
         let mut v = SimVehicle::new(
             VehicleConfig {
@@ -370,16 +371,6 @@ mod tests {
             },
             t0,
         );
-        let command = |command, param1, param2| {
-            MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                target_system: 1,
-                target_component: 1,
-                command,
-                param1,
-                param2,
-                ..Default::default()
-            })
-        };
         let second = Duration::from_secs(1);
         assert_eq!(heartbeat_at(&mut v, t0).describe(), "disarmed, STABILIZE");
         v.handle(
