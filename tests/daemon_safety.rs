@@ -216,3 +216,16 @@ fn a_planner_past_its_time_limit_fails_its_job_and_the_daemon_serves_the_next() 
     wait_stored(&vehicle, job["items"].as_array().unwrap().len());
     assert!(d.terminate().success());
 }
+
+#[test]
+fn sigterm_right_after_the_daemon_says_it_is_up_still_shuts_it_down_cleanly() {
+    // The signal handlers are installed before the first line: a supervisor that stops the daemon
+    // at once gets the clean shutdown (exit 0), not a process killed by the default action.
+    for _ in 0..3 {
+        let dir = tempfile::tempdir().unwrap();
+        let cfg = config(dir.path(), &[], "");
+        let (d, _addr) = daemon(&cfg);
+        let status = d.terminate();
+        assert!(status.success(), "{status:?}");
+    }
+}

@@ -68,27 +68,35 @@ pub fn load_config(path: &Path) -> anyhow::Result<DaemonConfig> {
     Ok(cfg)
 }
 
-/// Cancels `token` on SIGTERM or Ctrl-C.
-pub async fn cancel_on_signal(token: CancellationToken) {
+/// Cancels `token` on SIGTERM or Ctrl-C. The handlers are installed when this returns, before the
+/// future runs: a signal that arrives right after the daemon said it is up still shuts it down
+/// cleanly instead of killing it.
+pub fn cancel_on_signal(
+    token: CancellationToken,
+) -> std::io::Result<impl std::future::Future<Output = ()>> {
     #[cfg(unix)]
-    {
+    let (mut term, mut int) = {
         use tokio::signal::unix::{signal, SignalKind};
-        if let Ok(mut term) = signal(SignalKind::terminate()) {
-            tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
-                _ = term.recv() => {}
-                () = token.cancelled() => return,
-            }
-        } else {
-            let _ = tokio::signal::ctrl_c().await;
+        (
+            signal(SignalKind::terminate())?,
+            signal(SignalKind::interrupt())?,
+        )
+    };
+    Ok(async move {
+        #[cfg(unix)]
+        tokio::select! {
+            _ = term.recv() => {}
+            _ = int.recv() => {}
+            () = token.cancelled() => return,
         }
-    }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-    }
-    tracing::info!("signal received: shutting down");
-    token.cancel();
+        #[cfg(not(unix))]
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            () = token.cancelled() => return,
+        }
+        tracing::info!("signal received: shutting down");
+        token.cancel();
+    })
 }
 
 /// Runs `antplan daemon`.
@@ -101,12 +109,13 @@ pub fn run(args: DaemonArgs) -> anyhow::Result<ExitCode> {
     let result = rt.block_on(async {
         let token = CancellationToken::new();
         let d = daemon::start(cfg, token.clone()).await?;
+        let signals = cancel_on_signal(token).context("cannot install the signal handlers")?;
         {
             let mut out = std::io::stdout().lock();
             writeln!(out, "antplan daemon: API on http://{}", d.addr())?;
             out.flush()?;
         }
-        tokio::spawn(cancel_on_signal(token));
+        tokio::spawn(signals);
         d.wait().await?;
         anyhow::Ok(())
     });
