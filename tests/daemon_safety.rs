@@ -57,6 +57,12 @@ fn the_watch_folder_plans_the_finished_file_never_its_first_half() {
     assert!(lowest >= 80.0 - 0.01, "planned from the first half: {job}");
     let jobs = http(addr, "GET", "/missions", None).json();
     assert_eq!(jobs["jobs"].as_array().unwrap().len(), 1, "{jobs}");
+    // Changed after its result was written: a new job, and the result is replaced.
+    let id = job["id"].as_str().unwrap().to_string();
+    std::fs::write(&path, mission("sim1", "paper-10x10")).unwrap();
+    let again = wait_result(&watch.join("split.result.json"), |v| v["id"] != id.as_str());
+    assert_done_and_verified(&again);
+    assert_eq!(again["plan"]["goal"], serde_json::json!([9, 9]), "{again}");
 
     // A file that does not parse fails; once fixed it is taken again and its result replaced.
     let broken = watch.join("fixed.yaml");

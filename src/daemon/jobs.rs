@@ -261,20 +261,22 @@ impl Jobs {
             records: Mutex::new(records),
             counter: AtomicU64::new(0),
         };
-        let unfinished: Vec<String> = jobs
+        let unfinished: Vec<(String, JobState)> = jobs
             .lock()
             .values()
             .filter(|r| !r.state.is_final())
-            .map(|r| r.id.clone())
+            .map(|r| (r.id.clone(), r.state))
             .collect();
-        for id in unfinished {
+        for (id, state) in unfinished {
             tracing::warn!(job = %id, "job was running when the daemon stopped: interrupted");
+            let reason = if matches!(state, JobState::Uploading | JobState::Verifying) {
+                "the daemon stopped before the job finished: the mission on the vehicle is unknown (download it, or upload again, before flying)"
+            } else {
+                "the daemon stopped before the job's upload started: nothing was sent to the vehicle"
+            };
             jobs.update(&id, |r| {
                 r.state = JobState::Interrupted;
-                r.reason = Some(
-                    "the daemon stopped before the job finished: the mission on the vehicle is unknown (download it, or upload again, before flying)"
-                        .into(),
-                );
+                r.reason = Some(reason.into());
             });
         }
         Ok(jobs)
@@ -387,20 +389,25 @@ mod tests {
     #[test]
     fn records_survive_a_restart_and_running_ones_become_interrupted() {
         let dir = tempfile::tempdir().unwrap();
-        let (a, b) = {
+        let (a, b, c) = {
             let jobs = Jobs::open(dir.path()).unwrap();
             let a = jobs.create("m".into(), "v".into(), JobSource::Api);
             let b = jobs.create("m".into(), "v".into(), JobSource::Api);
+            let c = jobs.create("m".into(), "v".into(), JobSource::Api);
             jobs.update(&a.id, |r| r.state = JobState::Done);
             jobs.update(&b.id, |r| r.state = JobState::Uploading);
-            (a.id, b.id)
+            jobs.update(&c.id, |r| r.state = JobState::Held);
+            (a.id, b.id, c.id)
         };
         let jobs = Jobs::open(dir.path()).unwrap();
         assert_eq!(jobs.get(&a).unwrap().state, JobState::Done);
         let b = jobs.get(&b).unwrap();
         assert_eq!(b.state, JobState::Interrupted);
-        assert!(b.reason.is_some());
-        assert_eq!(jobs.list().len(), 2);
+        assert!(b.reason.unwrap().contains("unknown"));
+        let c = jobs.get(&c).unwrap();
+        assert_eq!(c.state, JobState::Interrupted);
+        assert!(c.reason.unwrap().contains("nothing was sent"));
+        assert_eq!(jobs.list().len(), 3);
     }
 
     #[test]

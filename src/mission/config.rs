@@ -206,7 +206,8 @@ pub struct MissionFile {
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
     pub vehicle: Option<String>,
-    /// The daemon's interlock: `hold` (default) or `replace` a mission an armed vehicle flies.
+    /// The daemon's interlock: `hold` (default) or `replace` a mission an armed vehicle flies
+    /// (`antplan upload` takes `--in-flight` instead).
     #[serde(default)]
     pub in_flight: InFlight,
 }
