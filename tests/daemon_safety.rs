@@ -162,6 +162,19 @@ fn the_api_opens_nothing_outside_its_folders_and_says_the_same_for_missing_and_f
     // The same words whether the file is missing or forbidden.
     assert!(reason.contains("cannot read `../secret/s.csv`"), "{reason}");
     assert!(!reason.contains("31337"), "{reason}");
+
+    // `terrain_files: false`: configured names only.
+    let text = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("state_dir: state\n", "state_dir: state2\nterrain_files: false\n");
+    let names_only = dir.path().join("names-only.yaml");
+    std::fs::write(&names_only, text).unwrap();
+    let (_d, addr) = daemon(&names_only);
+    let (status, err) = post_terrain(addr, "../terrain/hills.csv");
+    assert_eq!(status, 400, "{err}");
+    assert!(err.contains("configured terrain names only"), "{err}");
+    let (status, err) = post_terrain(addr, "paper-10x10");
+    assert_eq!(status, 202, "{err}");
 }
 
 /// A GET with a raw `Authorization` header: its status.
