@@ -164,9 +164,10 @@ fn the_api_opens_nothing_outside_its_folders_and_says_the_same_for_missing_and_f
     assert!(!reason.contains("31337"), "{reason}");
 
     // `terrain_files: false`: configured names only.
-    let text = std::fs::read_to_string(&cfg)
-        .unwrap()
-        .replace("state_dir: state\n", "state_dir: state2\nterrain_files: false\n");
+    let text = std::fs::read_to_string(&cfg).unwrap().replace(
+        "state_dir: state\n",
+        "state_dir: state2\nterrain_files: false\n",
+    );
     let names_only = dir.path().join("names-only.yaml");
     std::fs::write(&names_only, text).unwrap();
     let (_d, addr) = daemon(&names_only);
