@@ -13,13 +13,20 @@
 //!   hosts the simulated vehicle;
 //! * [`render`] draws missions and benchmark charts as SVG and PNG (pure: strings and bytes);
 //! * [`daemon`] is the long-running service: vehicle links, the HTTP control API, the watch
-//!   folder and persisted job records.
+//!   folder and persisted job records;
+//! * [`files`] reads input files at the edge (regular files only, with size limits);
+//! * [`escape`] makes quoted input safe to print in error messages.
 //!
-//! Only `link`, `daemon` and the binary's `cli` do I/O.
+//! [`mission::pipeline`] is the one way from a mission file and its terrain to a planned, built
+//! mission, used by the CLI, the daemon and the demo alike.
+//!
+//! Only `link`, `daemon`, `files` and the binary's `cli` do I/O.
 
 #![warn(missing_docs)]
 
 pub mod daemon;
+pub mod escape;
+pub mod files;
 pub mod geo;
 pub mod link;
 pub mod mission;

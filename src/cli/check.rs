@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use antplan::mission::check::{check_items, CheckReport};
+use antplan::mission::MAX_CLEARANCE_M;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
@@ -21,6 +22,9 @@ Each leg is sampled over every terrain cell within half a cell of it, with the a
 between its ends. Seq 0 is home; relative altitudes are resolved against the terrain at home, \
 terrain-relative ones against the terrain at the item. NAV_LAND flies to its spot at the current altitude; \
 for NAV_RETURN_TO_LAUNCH the altitude a straight return needs is reported.
+
+Items are validated as `upload` validates them (frames, commands, coordinates): what cannot be \
+uploaded is not checked.
 
 Exit status: 0 all legs clear, 1 a leg below --clearance or within half a cell of an obstacle, 2 bad input.")]
 pub struct CheckArgs {
@@ -88,9 +92,9 @@ fn table(r: &CheckReport) -> String {
 
 /// Runs `antplan check`.
 pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
-    if !(args.clearance.is_finite() && args.clearance >= 0.0) {
+    if !(args.clearance >= 0.0 && args.clearance <= MAX_CLEARANCE_M) {
         bail!(
-            "--clearance {}: must be a finite number ≥ 0",
+            "--clearance {}: must be within 0 ..= {MAX_CLEARANCE_M} m",
             args.clearance
         );
     }

@@ -29,9 +29,11 @@ behind: the daemon's state goes to a temporary folder that is removed at the end
 Exit status: 0 when the mission was uploaded, verified and flown; 1 when a step failed; 2 for bad \
 input.")]
 pub struct DemoArgs {
-    /// The mission file to plan and fly.
-    #[arg(long, default_value = "missions/paper-30x30.yaml", value_name = "FILE")]
-    pub mission: PathBuf,
+    /// The mission file to plan and fly (a relative path is taken from the current folder; its
+    /// terrain is found beside it). Default: the built-in paper-30x30 mission and its terrain,
+    /// part of the binary.
+    #[arg(long, value_name = "FILE")]
+    pub mission: Option<PathBuf>,
     /// Simulated seconds per real second of the flight.
     #[arg(long, default_value_t = 10.0, value_name = "K")]
     pub speedup: f64,
@@ -60,17 +62,38 @@ fn call(addr: SocketAddr, method: &str, path: &str, body: Option<&[u8]>) -> anyh
     .with_context(|| format!("{method} {path}"))
 }
 
-/// The mission as given, or (for the default) beside the crate when run from elsewhere.
-fn mission_path(p: &Path) -> PathBuf {
-    if p.exists() || p.is_absolute() {
-        return p.to_path_buf();
+/// The built-in mission and its terrain, as laid out in the repository (paths relative to a folder
+/// that holds `missions/` and `terrain/`).
+const BUILT_IN: [(&str, &str); 4] = [
+    (
+        "missions/paper-30x30.yaml",
+        include_str!("../../missions/paper-30x30.yaml"),
+    ),
+    (
+        "terrain/paper-30x30.yaml",
+        include_str!("../../terrain/paper-30x30.yaml"),
+    ),
+    (
+        "terrain/paper-30x30.heights.csv",
+        include_str!("../../terrain/paper-30x30.heights.csv"),
+    ),
+    (
+        "terrain/paper-30x30.obstacles.csv",
+        include_str!("../../terrain/paper-30x30.obstacles.csv"),
+    ),
+];
+
+/// Writes the built-in mission and terrain under `dir`; returns the mission file's path.
+fn write_built_in(dir: &Path) -> anyhow::Result<PathBuf> {
+    for (rel, text) in BUILT_IN {
+        let path = dir.join(rel);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)
+                .with_context(|| format!("{}: cannot create", parent.display()))?;
+        }
+        std::fs::write(&path, text).with_context(|| format!("{}: cannot write", path.display()))?;
     }
-    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join(p);
-    if beside.exists() {
-        beside
-    } else {
-        p.to_path_buf()
-    }
+    Ok(dir.join(BUILT_IN[0].0))
 }
 
 fn show_plan(p: &Value) {
@@ -180,9 +203,9 @@ fn follow_flight(
     }
 }
 
-fn steps(addr: SocketAddr, mission: &Path, body: &[u8], timeout: Duration) -> anyhow::Result<()> {
+fn steps(addr: SocketAddr, mission: &str, body: &[u8], timeout: Duration) -> anyhow::Result<()> {
     let deadline = Instant::now() + timeout;
-    say(format!("1. submit {} → POST /missions", mission.display()));
+    say(format!("1. submit {mission} → POST /missions"));
     let a = call(addr, "POST", "/missions", Some(body))?;
     if a.status != 202 {
         bail!("POST /missions answered {}: {}", a.status, a.body);
@@ -225,14 +248,28 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
     if !(args.speedup.is_finite() && args.speedup > 0.0 && args.speedup <= 1000.0) {
         bail!("--speedup {}: expected a factor in (0, 1000]", args.speedup);
     }
-    let mission = mission_path(&args.mission);
-    let body = std::fs::read(&mission)
-        .with_context(|| format!("{}: cannot read the mission", mission.display()))?;
+    let state = std::env::temp_dir().join(format!("antplan-demo-{}", std::process::id()));
+    let result = demo(&args, &state);
+    let _ = std::fs::remove_dir_all(&state);
+    result?;
+    say("antplan demo: done");
+    Ok(ExitCode::SUCCESS)
+}
+
+fn demo(args: &DemoArgs, state: &Path) -> anyhow::Result<()> {
+    let (mission, shown) = match &args.mission {
+        Some(p) => (p.clone(), p.display().to_string()),
+        None => (
+            write_built_in(&state.join("built-in"))?,
+            format!("the built-in {}", BUILT_IN[0].0),
+        ),
+    };
+    let body = antplan::files::read_mission(&mission)?;
     let missions_dir = mission
         .parent()
+        .filter(|d| !d.as_os_str().is_empty())
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
-    let state = std::env::temp_dir().join(format!("antplan-demo-{}", std::process::id()));
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
@@ -262,7 +299,7 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
             sim.address(),
             args.speedup
         ));
-        let mut cfg = DaemonConfig::empty(state.clone());
+        let mut cfg = DaemonConfig::empty(state.to_path_buf());
         cfg.missions_dir = Some(missions_dir);
         cfg.vehicles.push(VehicleEntry {
             name: "sim".into(),
@@ -275,8 +312,8 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         let addr = d.addr();
         say(format!("antplan demo: daemon API on http://{addr}"));
         let timeout = Duration::from_secs(args.timeout);
-        let m = mission.clone();
-        let outcome = tokio::task::spawn_blocking(move || steps(addr, &m, &body, timeout)).await;
+        let outcome =
+            tokio::task::spawn_blocking(move || steps(addr, &shown, &body, timeout)).await;
         token.cancel();
         d.wait().await.context("daemon")?;
         sim.shutdown().await;
@@ -286,8 +323,5 @@ pub fn run(args: DemoArgs) -> anyhow::Result<ExitCode> {
         }
     });
     rt.shutdown_timeout(Duration::from_millis(500));
-    let _ = std::fs::remove_dir_all(&state);
-    result?;
-    say("antplan demo: done");
-    Ok(ExitCode::SUCCESS)
+    result
 }

@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use antplan::mission::export::{self, Format};
-use antplan::mission::{self, BuiltMission};
+use antplan::mission::BuiltMission;
 use antplan::planner::{Algorithm, PlanResult};
 use anyhow::{bail, Context};
 
 use super::load::load_mission;
-use super::plan::plan_mission;
+use super::plan::plan_and_build;
 
 /// Plan a mission and write its items for a dry run or another ground station.
 #[derive(Debug, clap::Args)]
@@ -106,9 +106,7 @@ fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest
 pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
     let format = choose_format(args.format.as_deref(), args.output.as_deref())?;
     let m = load_mission(&args.mission)?;
-    let plan = plan_mission(&m, args.algorithm, args.seed)?;
-    let built = mission::build(&m.grid, &plan.cells, &m.file)
-        .with_context(|| m.path.display().to_string())?;
+    let (plan, built) = plan_and_build(&m, args.algorithm, args.seed)?;
     let mut bytes = Vec::new();
     export::write(format, &built, &mut bytes).context("formatting the mission")?;
     let dest = match &args.output {

@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use antplan::planner::{self, astar, Algorithm, PlanResult};
+use antplan::mission::BuiltMission;
+use antplan::planner::{astar, Algorithm, PlanResult};
 use anyhow::Context;
 use serde::Serialize;
 
@@ -68,8 +69,27 @@ pub fn plan_mission(
     if let Some(s) = seed {
         cfg.seed = s;
     }
-    planner::plan_seeded(&m.grid, m.start, m.goal, &cfg)
+    m.prepared
+        .plan(&cfg)
         .with_context(|| format!("{}", m.path.display()))
+}
+
+/// Builds the mission of `m` from a path planned for it (items validated as an upload would).
+pub fn build_mission(m: &LoadedMission, plan: &PlanResult) -> anyhow::Result<BuiltMission> {
+    m.prepared
+        .build(plan, &m.file)
+        .with_context(|| m.path.display().to_string())
+}
+
+/// Plans and builds `m`: what `export` and `upload` send.
+pub fn plan_and_build(
+    m: &LoadedMission,
+    algorithm: Option<Algorithm>,
+    seed: Option<u64>,
+) -> anyhow::Result<(PlanResult, BuiltMission)> {
+    let plan = plan_mission(m, algorithm, seed)?;
+    let built = build_mission(m, &plan)?;
+    Ok((plan, built))
 }
 
 /// Runs `antplan plan`.

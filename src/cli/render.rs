@@ -4,7 +4,6 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use antplan::mission;
 use antplan::planner::trials::TrialSummary;
 use antplan::planner::Algorithm;
 use antplan::render::{
@@ -13,7 +12,7 @@ use antplan::render::{
 use anyhow::{bail, Context};
 
 use super::load::load_mission;
-use super::plan::plan_mission;
+use super::plan::{build_mission, plan_mission};
 
 /// Draw a mission: shaded terrain with an elevation colour bar and a distance scale bar, obstacles,
 /// start (S) and goal (G), each algorithm's path with its length and turns, and the waypoints of
@@ -74,19 +73,16 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         new
     });
     let mut paths = Vec::with_capacity(algorithms.len());
+    let mut first_plan = None;
     for a in &algorithms {
         let r = plan_mission(&m, Some(*a), None)
             .with_context(|| format!("planning with {}", a.name()))?;
         paths.push(PathLayer::from_plan(&r));
+        first_plan.get_or_insert(r);
     }
-    let first = paths.first().context("no algorithm to draw")?;
-    let built = mission::build(&m.grid, &first.cells, &m.file).with_context(|| {
-        format!(
-            "{}: building the mission from the {} path",
-            args.mission.display(),
-            first.algorithm.name()
-        )
-    })?;
+    let first = first_plan.context("no algorithm to draw")?;
+    let built = build_mission(&m, &first)
+        .with_context(|| format!("building the mission from the {} path", first.algorithm))?;
     let scene = MapScene {
         title: format!("{} (waypoints: {})", m.name, first.algorithm.name()),
         grid: &m.grid,

@@ -2,18 +2,18 @@
 
 use std::path::Path;
 
+use antplan::files;
 use antplan::terrain::{load_with_report, Grid};
-use anyhow::Context;
 
-/// Loads a terrain YAML or DEM file, resolving the paths a YAML names against its folder.
+/// Loads a terrain YAML or DEM file, resolving the paths a YAML names against its folder. Every file
+/// is read through [`files::read_terrain`]: regular files only, up to [`files::TERRAIN_MAX_BYTES`].
 ///
 /// Logs (at info level) what the load did: source size, voids, and the obstacles they and the YAML's
 /// mask and no-fly zones added.
 pub fn load_terrain_file(path: &Path) -> anyhow::Result<Grid> {
-    let bytes = std::fs::read(path)
-        .with_context(|| format!("{}: cannot read the terrain file", path.display()))?;
-    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut fetch = |rel: &str| std::fs::read(dir.join(rel));
+    let bytes = files::read_terrain(path)?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut fetch = files::terrain_fetch(dir);
     let name = path.display().to_string();
     let (grid, report) = load_with_report(&name, &bytes, &mut fetch)?;
     tracing::info!(

@@ -11,14 +11,14 @@ use antplan::link::convert::check_encodable;
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
 use antplan::link::{Endpoint, Vehicle};
 use antplan::mission::check::check_items;
-use antplan::mission::{self, MissionItem};
+use antplan::mission::MissionItem;
 use antplan::planner::Algorithm;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
 use super::link_args::{failure, parse_endpoint, parse_home_item, runtime, Bar, LinkArgs};
 use super::load::load_mission;
-use super::plan::plan_mission;
+use super::plan::plan_and_build;
 use super::terrain_file::load_terrain_file;
 use super::JobFailed;
 
@@ -90,9 +90,7 @@ fn items_from_mission(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
         );
     }
     let m = load_mission(&args.file)?;
-    let planned = plan_mission(&m, args.algorithm, args.seed)?;
-    let built = mission::build(&m.grid, &planned.cells, &m.file)
-        .with_context(|| m.path.display().to_string())?;
+    let (_, built) = plan_and_build(&m, args.algorithm, args.seed)?;
     for w in &built.warnings {
         eprintln!("warning: {w}");
     }

@@ -1,11 +1,12 @@
-//! Turning a submitted mission into items: the daemon's twin of the CLI's `load_mission` + plan +
-//! build, over an already-loaded grid (pure: no files, no sockets; it runs on `spawn_blocking`).
+//! The daemon's adapter to the library's one pipeline ([`crate::mission::pipeline::run`]): a
+//! submitted mission over an already-loaded grid → items, the summary the API shows and the job's
+//! map (pure: no files, no sockets; it runs on `spawn_blocking`).
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::{self, MissionFile, MissionItem, Place};
-use crate::planner;
-use crate::terrain::{rasterise_no_fly, Cell, Grid};
+use crate::mission::pipeline;
+use crate::mission::{MissionFile, MissionItem};
+use crate::terrain::Grid;
 
 /// What the planner and the builder made of a mission, as the API shows it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,57 +48,18 @@ pub struct Prepared {
     pub planned: super::page::PlannedPath,
 }
 
-fn resolve(grid: &Grid, place: Place, what: &str) -> Result<Cell, String> {
-    let cell = match place {
-        Place::Cell(c) => Cell::from(c),
-        Place::LatLon(p) => {
-            if grid.georef().is_none() {
-                return Err(format!(
-                    "{what} is given in lat/lon but the terrain has no georeference"
-                ));
-            }
-            grid.cell_of(p).ok_or_else(|| {
-                format!(
-                    "{what} ({:.7}, {:.7}) is outside the terrain",
-                    p.lat_deg, p.lon_deg
-                )
-            })?
-        }
-    };
-    if !grid.contains(cell) {
-        return Err(format!(
-            "{what} {cell} is outside the {}×{} grid",
-            grid.rows(),
-            grid.cols()
-        ));
-    }
-    if grid.is_blocked(cell) {
-        return Err(format!("{what} {cell} is on an obstacle"));
-    }
-    Ok(cell)
-}
-
-/// Applies the mission's ceiling and no-fly zones to `grid`, plans and builds the items.
-pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<Prepared, String> {
+/// Runs the pipeline for `file` over `grid` (ceiling, no-fly zones, start and goal, plan, build);
+/// the error is the pipeline's message, the same the CLI prints.
+pub fn prepare(file: &MissionFile, grid: Grid) -> Result<Prepared, String> {
     let terrain_obstacles = grid.obstacles().to_vec();
-    if let Some(ceiling) = file.max_altitude_m {
-        grid.block_above_ceiling(ceiling, file.clearance_m);
-    }
-    for (i, zone) in file.no_fly.iter().enumerate() {
-        let label = zone.name.clone().unwrap_or_else(|| format!("no_fly[{i}]"));
-        rasterise_no_fly(&mut grid, &zone.polygon)
-            .map_err(|e| format!("no-fly zone `{label}`: {e}"))?;
-    }
-    let start = resolve(&grid, file.start, "start")?;
-    let goal = resolve(&grid, file.goal, "goal")?;
-    let plan =
-        planner::plan_seeded(&grid, start, goal, &file.planner).map_err(|e| e.to_string())?;
-    let built = mission::build(&grid, &plan.cells, file).map_err(|e| e.to_string())?;
+    let pipeline::PlannedMission {
+        prepared,
+        plan,
+        built,
+    } = pipeline::run(file, grid).map_err(|e| e.to_string())?;
+    let (start, goal) = (prepared.start, prepared.goal);
     let summary = PlanSummary {
-        algorithm: serde_json::to_value(plan.algorithm)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default(),
+        algorithm: plan.algorithm.name().to_string(),
         seed: plan.seed,
         start: [start.row, start.col],
         goal: [goal.row, goal.col],
@@ -124,7 +86,10 @@ pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<Prepared, String> {
                 cell: [w.cell.row, w.cell.col],
             })
             .collect(),
-        added_obstacles: super::page::added_obstacle_runs(&terrain_obstacles, grid.obstacles()),
+        added_obstacles: super::page::added_obstacle_runs(
+            &terrain_obstacles,
+            prepared.grid.obstacles(),
+        ),
     };
     Ok(Prepared {
         summary,
@@ -152,6 +117,7 @@ mod tests {
         assert_eq!(p.items.len(), p.summary.items);
         assert!(p.items.len() >= 3);
         assert_eq!(p.summary.goal, [9, 9]);
+        assert_eq!(p.summary.algorithm, "astar");
     }
 
     #[test]
@@ -162,5 +128,22 @@ mod tests {
         .unwrap();
         let err = prepare(&file, grid()).unwrap_err();
         assert!(err.contains("outside"), "{err}");
+    }
+
+    #[test]
+    fn explains_a_start_on_a_ceiling_obstacle_as_the_cli_does() {
+        let g = grid();
+        let h = g.height_m(crate::terrain::Cell::new(0, 0));
+        let file = MissionFile::from_yaml(&format!(
+            "terrain: x\nstart: {{row: 0, col: 0}}\ngoal: {{row: 9, col: 9}}\nclearance_m: 30\nmax_altitude_m: {}\n",
+            h + 10.0
+        ))
+        .unwrap();
+        let err = prepare(&file, g).unwrap_err();
+        assert!(
+            err.starts_with("start (row 0, col 0) is on an obstacle: its terrain"),
+            "{err}"
+        );
+        assert!(err.contains("is above max_altitude_m"), "{err}");
     }
 }

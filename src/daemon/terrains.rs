@@ -12,13 +12,14 @@ use std::time::SystemTime;
 use super::error::DaemonError;
 use crate::terrain::{self, Grid};
 
-/// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder.
+/// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder; every
+/// file through [`crate::files::read_terrain`] (regular files only, with a size limit).
 pub fn load_terrain_file(path: &Path) -> Result<Grid, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut fetch = |rel: &str| std::fs::read(dir.join(rel));
+    let bytes = crate::files::read_terrain(path).map_err(|e| e.to_string())?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut fetch = crate::files::terrain_fetch(dir);
     let name = path.display().to_string();
-    terrain::load(&name, &bytes, &mut fetch).map_err(|e| e.to_string())
+    terrain::load(&name, &bytes, &mut fetch).map_err(|e| e.full_message())
 }
 
 fn mtime(path: &Path) -> Option<SystemTime> {

@@ -46,11 +46,14 @@ pub enum EncodeError {
         /// The value in degrees (or raw for pass-through commands).
         value: f64,
     },
+    /// An item that fails the mission layer's validation (the one `check` and the daemon make too).
+    #[error(transparent)]
+    Invalid(#[from] crate::mission::validate::ItemError),
 }
 
 /// Commands whose `x`/`y` are not latitude/longitude and travel unscaled.
 fn raw_xy(command: u16) -> bool {
-    matches!(command, 202 | 203 | 1000 | 42703)
+    crate::mission::validate::raw_xy(Command(command))
 }
 
 fn scale_xy(command: u16) -> f64 {
@@ -103,8 +106,10 @@ pub fn item_to_mavlink(
     })
 }
 
-/// Checks that every item of a mission can be encoded, without building the messages.
+/// Checks that every item of a mission is valid ([`crate::mission::validate::validate_items`]) and
+/// can be encoded, without building the messages.
 pub fn check_encodable(items: &[MissionItem]) -> Result<(), EncodeError> {
+    crate::mission::validate::validate_items(items)?;
     items
         .iter()
         .try_for_each(|item| item_to_mavlink(item, 0, 0).map(|_| ()))

@@ -20,11 +20,15 @@
 //! is the lowest `altitude − terrain` over those cells while the vehicle is over them. A leg is too
 //! low when that is below the wanted clearance by more than [`CLEARANCE_TOLERANCE_M`]. Legs that pass
 //! within half a cell of an obstacle cell of the terrain are reported too.
+//!
+//! Items are first validated as `upload` validates them ([`crate::mission::validate`]): a mission
+//! that cannot be sent is not checked.
 
 use serde::Serialize;
 
 use crate::geo::LatLon;
 use crate::mission::corridor::{corridor, GridPoint};
+use crate::mission::validate::{validate_items, ItemError};
 use crate::mission::{Command, Frame, MissionItem};
 use crate::terrain::{Cell, Grid};
 
@@ -83,6 +87,15 @@ pub enum CheckError {
         /// Its MAV_FRAME.
         frame: u8,
     },
+    /// An item that fails [`crate::mission::validate::validate_items`] (what `upload` refuses).
+    #[error("{0}")]
+    Item(ItemError),
+}
+
+impl From<ItemError> for CheckError {
+    fn from(e: ItemError) -> Self {
+        CheckError::Item(e)
+    }
 }
 
 /// What the check found at one item.
@@ -328,6 +341,7 @@ pub fn check_items(
     items: &[MissionItem],
     clearance_m: f64,
 ) -> Result<CheckReport, CheckError> {
+    validate_items(items)?;
     if grid.georef().is_none() {
         return Err(CheckError::NoGeoreference);
     }
@@ -727,8 +741,20 @@ mod tests {
         nan.lat_deg = f64::NAN;
         assert!(matches!(
             check_items(&g, &[home.clone(), nan], 30.0),
-            Err(CheckError::BadValue { .. })
+            Err(CheckError::Item(_))
         ));
+        // What upload refuses, check refuses: a DO_CHANGE_SPEED with a NaN latitude, longitude 400
+        // or frame 99.
+        for (frame, lat, lon) in [(2, f64::NAN, 0.0), (2, 0.0, 400.0), (99, 0.0, 0.0)] {
+            let mut speed = item(1, Frame(frame), Command::DO_CHANGE_SPEED, None, 0.0);
+            speed.lat_deg = lat;
+            speed.lon_deg = lon;
+            let e = check_items(&g, &[home.clone(), speed], 30.0).unwrap_err();
+            assert!(
+                matches!(e, CheckError::Item(_)) && e.to_string().starts_with("seq 1: "),
+                "{e}"
+            );
+        }
         assert_eq!(check_items(&g, &[], 30.0), Err(CheckError::Empty));
         let no_home = vec![
             item(0, Frame::GLOBAL, Command::NAV_WAYPOINT, None, 0.0),

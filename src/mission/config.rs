@@ -197,12 +197,25 @@ pub struct MissionFile {
     pub vehicle: Option<String>,
 }
 
+/// Largest `clearance_m`, metres: more is a typo, not a clearance.
+pub const MAX_CLEARANCE_M: f64 = 1000.0;
+/// The range of `max_altitude_m`, metres AMSL: from the lowest dry land to far above any UAV's
+/// ceiling.
+pub const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
+/// Largest `cruise_speed_m_s`, metres per second.
+pub const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
+/// Largest `hold_s`, seconds.
+pub const MAX_HOLD_S: f64 = 3600.0;
+/// Largest `acceptance_radius_m`, metres.
+pub const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
+
 /// A mission file that does not parse or does not make sense.
 #[derive(Debug, thiserror::Error)]
 pub enum MissionConfigError {
-    /// Malformed YAML or an unknown key; the message carries line and column.
-    #[error(transparent)]
-    Yaml(#[from] serde_yaml::Error),
+    /// Malformed YAML or an unknown key; the message carries line and column (control characters
+    /// of the quoted input escaped).
+    #[error("{}", crate::escape::escape_control(&.0.to_string()))]
+    Yaml(serde_yaml::Error),
     /// A value out of range.
     #[error("{key}: {reason}")]
     Invalid {
@@ -221,7 +234,10 @@ impl MissionFile {
         Ok(m)
     }
 
-    /// Checks the ranges that serde cannot.
+    /// Checks the ranges that serde cannot: `0 < clearance_m ≤` [`MAX_CLEARANCE_M`], `max_altitude_m`
+    /// within [`CEILING_RANGE_M`], speeds, hold times and radii within their bounds, no-fly polygons
+    /// of 3 vertices or more, start and goal positions within ±90° / ±180°, and the planner block
+    /// (see [`crate::planner::PlannerConfig::validate`]).
     pub fn validate(&self) -> Result<(), MissionConfigError> {
         let bad = |key: &str, reason: &str| {
             Err(MissionConfigError::Invalid {
@@ -229,24 +245,50 @@ impl MissionFile {
                 reason: reason.into(),
             })
         };
-        if !(self.clearance_m.is_finite() && self.clearance_m >= 0.0) {
-            return bad("clearance_m", "must be a finite number ≥ 0");
+        if !(self.clearance_m > 0.0 && self.clearance_m <= MAX_CLEARANCE_M) {
+            return bad(
+                "clearance_m",
+                &format!(
+                    "{} m is not within 0 < clearance_m ≤ {MAX_CLEARANCE_M} m",
+                    self.clearance_m
+                ),
+            );
         }
         if let Some(c) = self.max_altitude_m {
-            if !c.is_finite() {
-                return bad("max_altitude_m", "must be a finite number");
+            if !CEILING_RANGE_M.contains(&c) {
+                return bad(
+                    "max_altitude_m",
+                    &format!(
+                        "{c} m AMSL is not within {} ..= {} m",
+                        CEILING_RANGE_M.start(),
+                        CEILING_RANGE_M.end()
+                    ),
+                );
             }
         }
         if let Some(v) = self.cruise_speed_m_s {
-            if !(v.is_finite() && v > 0.0) {
-                return bad("cruise_speed_m_s", "must be a number > 0");
+            if !(v > 0.0 && v <= MAX_CRUISE_SPEED_M_S) {
+                return bad(
+                    "cruise_speed_m_s",
+                    &format!("{v} is not within 0 < cruise_speed_m_s ≤ {MAX_CRUISE_SPEED_M_S}"),
+                );
             }
         }
-        if !(self.hold_s.is_finite() && self.hold_s >= 0.0) {
-            return bad("hold_s", "must be a finite number ≥ 0");
+        if !(self.hold_s >= 0.0 && self.hold_s <= MAX_HOLD_S) {
+            return bad(
+                "hold_s",
+                &format!("{} is not within 0 ..= {MAX_HOLD_S} s", self.hold_s),
+            );
         }
-        if !(self.acceptance_radius_m.is_finite() && self.acceptance_radius_m >= 0.0) {
-            return bad("acceptance_radius_m", "must be a finite number ≥ 0");
+        if !(self.acceptance_radius_m >= 0.0 && self.acceptance_radius_m <= MAX_ACCEPTANCE_RADIUS_M)
+        {
+            return bad(
+                "acceptance_radius_m",
+                &format!(
+                    "{} is not within 0 ..= {MAX_ACCEPTANCE_RADIUS_M} m",
+                    self.acceptance_radius_m
+                ),
+            );
         }
         for (i, z) in self.no_fly.iter().enumerate() {
             if z.polygon.len() < 3 {
@@ -263,12 +305,23 @@ impl MissionFile {
                 }
             }
         }
-        self.planner
-            .validate()
-            .map_err(|e| MissionConfigError::Invalid {
-                key: format!("planner.{}", e.key),
-                reason: e.reason,
-            })
+        self.planner.validate().map_err(MissionConfigError::planner)
+    }
+}
+
+impl From<serde_yaml::Error> for MissionConfigError {
+    fn from(e: serde_yaml::Error) -> Self {
+        MissionConfigError::Yaml(e)
+    }
+}
+
+impl MissionConfigError {
+    /// A planner parameter's error, keyed `planner.KEY`.
+    pub fn planner(e: crate::planner::ParamError) -> Self {
+        MissionConfigError::Invalid {
+            key: format!("planner.{}", e.key),
+            reason: e.reason,
+        }
     }
 }
 
@@ -315,6 +368,40 @@ mod tests {
             .to_string();
             assert!(e.contains(says), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn physical_values_are_range_checked() {
+        for (extra, key) in [
+            ("clearance_m: 1e9", "clearance_m"),
+            ("clearance_m: 0", "clearance_m"),
+            ("clearance_m: .nan", "clearance_m"),
+            ("max_altitude_m: 1e308", "max_altitude_m"),
+            ("max_altitude_m: -1e300", "max_altitude_m"),
+            ("cruise_speed_m_s: 1e6", "cruise_speed_m_s"),
+            ("hold_s: 1e12", "hold_s"),
+            ("acceptance_radius_m: .inf", "acceptance_radius_m"),
+            ("planner: {iterations: 1000000000}", "planner.iterations"),
+            ("planner: {ants: 1000000000}", "planner.ants"),
+        ] {
+            let e = MissionFile::from_yaml(&format!(
+                "terrain: t.yaml\nstart: {{row: 0, col: 1}}\ngoal: {{row: 1, col: 1}}\n{extra}\n"
+            ))
+            .unwrap_err()
+            .to_string();
+            assert!(e.starts_with(&format!("{key}: ")), "{extra}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_quoted_key_is_escaped() {
+        let e = MissionFile::from_yaml(
+            "terrain: t.yaml\nstart: {row: 0, col: 1}\ngoal: {row: 1, col: 1}\n\"x\\e[2J\": 3\n",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("unknown field `x\\u{1b}[2J`"), "{e}");
+        assert!(!e.contains('\u{1b}'), "{e}");
     }
 
     #[test]

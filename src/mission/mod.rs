@@ -9,7 +9,11 @@
 //! * [`build()`]: all of it together, a planned path → [`BuiltMission`];
 //! * [`check`]: the clearance of any mission (ours or another tool's) over a terrain;
 //! * [`export`]: QGC WPL 110, QGroundControl `.plan`, GeoJSON and CSV writers (to `impl Write`);
-//! * [`import`]: WPL and `.plan` parsers (from `&str`).
+//! * [`import`]: WPL and `.plan` parsers (from `&str`);
+//! * [`validate`]: the one validation of mission items (used by the parsers, `check`, `upload` and
+//!   the daemon);
+//! * [`pipeline`]: mission file + terrain grid → validated, planned, built mission, the one path the
+//!   CLI, the daemon and the demo take.
 //!
 //! Pure and synchronous: no files, no sockets.
 
@@ -21,13 +25,16 @@ mod error;
 pub mod export;
 pub mod import;
 mod item;
+pub mod pipeline;
 pub mod profile;
+pub mod validate;
 pub mod waypoints;
 
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
     AltitudeConfig, AltitudeMode, CellRef, Finish, MissionConfigError, MissionFile, NoFlyZone,
-    Place, Smoothing,
+    Place, Smoothing, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_CLEARANCE_M,
+    MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

@@ -334,7 +334,8 @@ impl<'a> Colony<'a> {
         let mut rho = cfg.rho;
         let mut lanes: [Lane; 2] = Default::default();
         let mut tally = Tally::default();
-        let mut convergence = Vec::with_capacity(cfg.iterations);
+        // Grows with the iterations that run: nothing is allocated up front for a count from input.
+        let mut convergence = Vec::new();
         for t in 1..=cfg.iterations {
             self.iteration(rng, &mut lanes, &mut tally, t);
             let mut bs = tally.score.expect("at least one ant walked");

@@ -28,7 +28,9 @@ use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
 pub use error::PlanError;
-pub use params::{Algorithm, ParamError, PlannerConfig};
+pub use params::{
+    Algorithm, ParamError, PlannerConfig, MAX_ANTS, MAX_ITERATIONS, MAX_WALKS, MAX_WORK,
+};
 pub use result::{IterationStats, PlanResult};
 
 use crate::terrain::{Cell, Grid};
@@ -41,7 +43,7 @@ pub fn check_problem(
     goal: Cell,
     cfg: &PlannerConfig,
 ) -> Result<(), PlanError> {
-    cfg.validate()?;
+    cfg.validate_for_grid(grid.len())?;
     for (what, cell) in [("start", start), ("goal", goal)] {
         if !grid.contains(cell) {
             return Err(PlanError::Outside {

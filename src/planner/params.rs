@@ -181,6 +181,17 @@ impl Default for PlannerConfig {
     }
 }
 
+/// Most ants per iteration (`ants`).
+pub const MAX_ANTS: usize = 10_000;
+/// Most iterations (`iterations`).
+pub const MAX_ITERATIONS: usize = 10_000;
+/// Most ant walks of one plan, `ants × iterations` (the paper's 50 × 30 is 1 500).
+pub const MAX_WALKS: usize = 1_000_000;
+/// Most `ants × iterations × cells` of one colony plan over a grid of `cells` cells: each walk may
+/// visit every cell and each iteration updates the pheromone of every cell's moves, so this bounds the
+/// planning time on large grids (50 × 30 over 200 × 200 cells is 6·10⁷).
+pub const MAX_WORK: u64 = 20_000_000_000;
+
 /// A planner parameter out of range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{key}: {reason}")]
@@ -209,7 +220,30 @@ impl PlannerConfig {
         })
     }
 
-    /// Checks every range: counts ≥ 1, finite positive constants, 0 < ρ_min ≤ ρ < 1, τ_min ≤ τ(0) ≤ τ_max.
+    /// [`PlannerConfig::validate`], and for the colony algorithms the work bound over a grid of
+    /// `cells` cells: `ants × iterations × cells ≤` [`MAX_WORK`].
+    pub fn validate_for_grid(&self, cells: usize) -> Result<(), ParamError> {
+        self.validate()?;
+        if self.algorithm == Algorithm::Astar {
+            return Ok(());
+        }
+        // ants × iterations ≤ 10⁶ and cells ≤ usize: the product fits u128.
+        let work = (self.ants * self.iterations) as u128 * cells as u128;
+        if work > u128::from(MAX_WORK) {
+            return Err(ParamError {
+                key: "ants",
+                reason: format!(
+                    "ants × iterations × cells = {} × {} × {cells} is more than {MAX_WORK}: fewer ants or iterations, or a smaller (cropped, downsampled) terrain",
+                    self.ants, self.iterations
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Checks every range: 1 ≤ ants ≤ [`MAX_ANTS`], 1 ≤ iterations ≤ [`MAX_ITERATIONS`],
+    /// ants × iterations ≤ [`MAX_WALKS`], finite positive constants, 0 < ρ_min ≤ ρ < 1,
+    /// τ_min ≤ τ(0) ≤ τ_max.
     pub fn validate(&self) -> Result<(), ParamError> {
         let err = |key: &'static str, reason: &str| {
             Err(ParamError {
@@ -220,8 +254,26 @@ impl PlannerConfig {
         if self.ants == 0 {
             return err("ants", "must be at least 1");
         }
+        if self.ants > MAX_ANTS {
+            return err("ants", &format!("{} is more than {MAX_ANTS}", self.ants));
+        }
         if self.iterations == 0 {
             return err("iterations", "must be at least 1");
+        }
+        if self.iterations > MAX_ITERATIONS {
+            return err(
+                "iterations",
+                &format!("{} is more than {MAX_ITERATIONS}", self.iterations),
+            );
+        }
+        if self.ants * self.iterations > MAX_WALKS {
+            return err(
+                "ants",
+                &format!(
+                    "ants × iterations = {} × {} is more than {MAX_WALKS} ant walks",
+                    self.ants, self.iterations
+                ),
+            );
         }
         let finite_nonneg: [(&'static str, f64); 13] = [
             ("alpha", self.alpha()),
@@ -303,6 +355,36 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(p.validate().unwrap_err().key, "iterations");
+    }
+
+    #[test]
+    fn counts_are_bounded() {
+        for (ants, iterations, key) in [
+            (1_000_000_000, 30, "ants"),
+            (50, 1_000_000_000, "iterations"),
+            (5_000, 5_000, "ants"),
+        ] {
+            let p = PlannerConfig {
+                ants,
+                iterations,
+                ..Default::default()
+            };
+            assert_eq!(p.validate().unwrap_err().key, key, "{ants} × {iterations}");
+        }
+        let p = PlannerConfig {
+            ants: 1_000,
+            iterations: 1_000,
+            ..Default::default()
+        };
+        p.validate().unwrap();
+        p.validate_for_grid(20_000).unwrap();
+        let e = p.validate_for_grid(20_001).unwrap_err();
+        assert!(e.reason.contains("× 20001 is more than"), "{e}");
+        let astar = PlannerConfig {
+            algorithm: Algorithm::Astar,
+            ..p
+        };
+        astar.validate_for_grid(40_000_000).unwrap();
     }
 
     #[test]

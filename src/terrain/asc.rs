@@ -14,7 +14,9 @@
 //! row may wrap over several lines as long as the total is `nrows × ncols`. NODATA cells become voids
 //! (NaN). The format carries no CRS: [`AscGrid::georef`] ties it to one (a UTM zone or geographic degrees).
 
+use crate::escape::quote_input;
 use crate::geo::Georef;
+use crate::terrain::bounds::ELEVATION_RANGE_M;
 use crate::terrain::raster::{check_size, Raster};
 use crate::terrain::{Crs, TerrainError};
 
@@ -69,29 +71,31 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
             break;
         }
         lines.next();
+        let shown_key = quote_input(key, 40);
         let Some(val) = it.next() else {
-            return Err(err(i + 1, format!("`{key}` has no value")));
+            return Err(err(i + 1, format!("`{shown_key}` has no value")));
         };
         if it.next().is_some() {
-            return Err(err(i + 1, format!("`{key}` has more than one value")));
+            return Err(err(i + 1, format!("`{shown_key}` has more than one value")));
         }
+        let shown_val = quote_input(val, 40);
         let num = || {
             val.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| err(i + 1, format!("`{key}` value `{val}` is not a number")))
+                .ok_or_else(|| err(i + 1, format!("`{shown_key}` value `{shown_val}` is not a number")))
         };
         let count = || {
             val.parse::<usize>().ok().filter(|v| *v > 0).ok_or_else(|| {
                 err(
                     i + 1,
-                    format!("`{key}` value `{val}` is not a positive integer"),
+                    format!("`{shown_key}` value `{shown_val}` is not a positive integer"),
                 )
             })
         };
         let dup = |set: bool| {
             if set {
-                Err(err(i + 1, format!("`{key}` given twice")))
+                Err(err(i + 1, format!("`{shown_key}` given twice")))
             } else {
                 Ok(())
             }
@@ -117,7 +121,7 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                 dup(h.cellsize.is_some())?;
                 let v = num()?;
                 if v <= 0.0 {
-                    return Err(err(i + 1, format!("cellsize `{val}` must be positive")));
+                    return Err(err(i + 1, format!("cellsize `{shown_val}` must be positive")));
                 }
                 h.cellsize = Some(v)
             }
@@ -131,7 +135,7 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                     "non-square cells (dx/dy) are not supported; resample to square cells".into(),
                 ))
             }
-            _ => return Err(err(i + 1, format!("unknown header key `{key}`"))),
+            _ => return Err(err(i + 1, format!("unknown header key `{shown_key}`"))),
         }
     }
     let first_data_line = lines
@@ -157,7 +161,7 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                 file: file.to_string(),
                 line: i + 1,
                 column: j + 1,
-                text: tok.chars().take(40).collect(),
+                text: quote_input(tok, 40),
                 what: "not a number",
             })?;
             if heights.len() == expected {
@@ -165,7 +169,7 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                     file: file.to_string(),
                     line: i + 1,
                     column: j + 1,
-                    text: tok.chars().take(40).collect(),
+                    text: quote_input(tok, 40),
                     what: "beyond the nrows × ncols values the header declares",
                 });
             }
@@ -176,8 +180,16 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                     file: file.to_string(),
                     line: i + 1,
                     column: j + 1,
-                    text: tok.chars().take(40).collect(),
+                    text: quote_input(tok, 40),
                     what: "not finite",
+                });
+            } else if !ELEVATION_RANGE_M.contains(&v) {
+                return Err(TerrainError::BadValue {
+                    file: file.to_string(),
+                    line: i + 1,
+                    column: j + 1,
+                    text: quote_input(tok, 40),
+                    what: "outside the Earth's elevations (-500 ..= 9000 m)",
                 });
             } else {
                 v

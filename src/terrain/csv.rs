@@ -4,6 +4,8 @@
 //! padded with spaces or tabs. Blank lines and lines starting with `#` are skipped (but counted for
 //! line numbers); a trailing comma is an error (it would be an empty value), so is any empty value.
 
+use crate::escape::quote_input;
+use crate::terrain::bounds::ELEVATION_RANGE_M;
 use crate::terrain::raster::check_size;
 use crate::terrain::TerrainError;
 
@@ -18,10 +20,12 @@ pub struct CsvLayer<T> {
     pub values: Vec<T>,
 }
 
-/// Parses a heights CSV (`file` names it in errors). Every value must be a finite number.
+/// Parses a heights CSV (`file` names it in errors). Every value must be a finite number within the
+/// Earth's elevations ([`ELEVATION_RANGE_M`]).
 pub fn parse_heights(file: &str, text: &str) -> Result<CsvLayer<f64>, TerrainError> {
     parse(file, text, |t| match t.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if ELEVATION_RANGE_M.contains(&v) => Ok(v),
+        Ok(v) if v.is_finite() => Err("outside the Earth's elevations (-500 ..= 9000 m)"),
         Ok(_) => Err("not finite"),
         Err(_) => Err("not a number"),
     })
@@ -56,7 +60,7 @@ fn parse<T>(
                 file: file.to_string(),
                 line: i + 1,
                 column: j + 1,
-                text: t.chars().take(40).collect(),
+                text: quote_input(t, 40),
                 what: if t.is_empty() { "empty" } else { what },
             })?;
             values.push(v);
@@ -112,6 +116,18 @@ mod tests {
         assert_eq!(e.to_string(), "h.csv line 1, column 2: `NaN` is not finite");
         let e = parse_heights("h.csv", "1,\n").unwrap_err();
         assert_eq!(e.to_string(), "h.csv line 1, column 2: `` is empty");
+        let e = parse_heights("h.csv", "1,1e308\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "h.csv line 1, column 2: `1e308` is outside the Earth's elevations (-500 ..= 9000 m)"
+        );
+        let e = parse_heights("h.csv", "1,-1e300\n").unwrap_err();
+        assert!(e.to_string().contains("outside the Earth's elevations"), "{e}");
+        let e = parse_heights("h.csv", "1,\u{1b}]0;pwned\u{7}\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "h.csv line 1, column 2: `\\u{1b}]0;pwned\\u{7}` is not a number"
+        );
         let e = parse_mask("o.csv", "0,1\n1,2\n").unwrap_err();
         assert_eq!(e.to_string(), "o.csv line 2, column 2: `2` is not 0 or 1");
     }

@@ -194,6 +194,24 @@ pub enum TerrainError {
         /// The file.
         file: String,
     },
+    /// An elevation outside the Earth's ([`crate::terrain::bounds::ELEVATION_RANGE_M`]).
+    #[error("{file}: the elevation at {cell} is {value_m} m, outside the Earth's elevations ({} ..= {} m): a corrupt or misread file (mark voids as NODATA)", crate::terrain::bounds::ELEVATION_RANGE_M.start(), crate::terrain::bounds::ELEVATION_RANGE_M.end())]
+    Elevation {
+        /// The file.
+        file: String,
+        /// The cell (of the source raster, before crop and downsample).
+        cell: Cell,
+        /// The value found, metres.
+        value_m: f64,
+    },
+    /// A georeference that is not valid for its coordinate system.
+    #[error("{file}: {message}")]
+    Georef {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        message: String,
+    },
     /// A no-fly polygon that cannot be rasterised.
     #[error("no-fly polygon: {message}")]
     NoFly {

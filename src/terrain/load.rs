@@ -1,6 +1,7 @@
 //! [`load`]: bytes of a terrain file → [`Grid`]. Picks the format by the file name's extension and, for
 //! a terrain YAML, fetches the files it names through the caller's `fetch`.
 
+use crate::terrain::bounds::{check_elevations, check_georef};
 use crate::terrain::raster::Raster;
 use crate::terrain::spec::{extension, Crop, DemFormat, HeightsSource, TerrainFile};
 use crate::terrain::voids::{fill_voids, VoidPolicy};
@@ -198,6 +199,10 @@ fn finish(
     factor: usize,
     voids: VoidPolicy,
 ) -> Result<(Grid, LoadReport), TerrainError> {
+    check_elevations(source, &raster)?;
+    if let Some(g) = &raster.georef {
+        check_georef(source, g, raster.rows, raster.cols)?;
+    }
     let mut report = LoadReport {
         source_size: (raster.rows, raster.cols),
         ..LoadReport::default()

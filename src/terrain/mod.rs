@@ -62,12 +62,20 @@
 //! block with a void is an obstacle under `voids: obstacle`) → obstacle mask → no-fly polygons. Void
 //! cells always get a finite height: never −32768 m.
 //!
+//! # Bounds
+//!
+//! Elevations must be within −500 ..= 9 000 m ([`bounds::ELEVATION_RANGE_M`]; voids are not
+//! elevations), and a georeference must be valid for its CRS (latitudes within ±90°, UTM eastings
+//! 0 ..= 1 000 000 m and northings 0 ..= 10 000 000 m at every edge of the grid, cells of at most
+//! 100 km): [`bounds`]. A raster holds at most [`raster::MAX_CELLS`] cells.
+//!
 //! # Datums
 //!
 //! Heights are what the source holds (SRTM: metres above the EGM96 geoid). Horizontal positions are
 //! WGS84; NAD83 grids are taken as WGS84 (about 1–2 m apart, see [`crate::geo::wgs84`]).
 
 pub mod asc;
+pub mod bounds;
 mod crs;
 pub mod csv;
 pub mod downsample;

@@ -17,13 +17,17 @@ use crate::terrain::{Cell, Grid, TerrainError};
 const EPS_CELLS: f64 = 1e-9;
 /// Most densification steps per edge: bounds the work for polygons far larger than the grid.
 const MAX_STEPS_PER_EDGE: usize = 100_000;
+/// Most vertices of one polygon: bounds the self-intersection test (quadratic in the vertices).
+pub const MAX_VERTICES: usize = 10_000;
 
 /// Marks every cell whose area meets the polygon (WGS84 degrees) as an obstacle; returns how many
 /// cells became obstacles. Needs a georeferenced grid.
 ///
-/// The polygon is closed implicitly (the last vertex joins the first); it needs at least three distinct
-/// vertices with finite coordinates, latitudes in -90..=90. Self-intersecting polygons are filled with the
-/// even-odd rule, and their edges are always blocked.
+/// The polygon is closed implicitly (the last vertex joins the first; repeating the first vertex at the
+/// end is fine); it needs at least three distinct vertices (at most [`MAX_VERTICES`]) with finite
+/// coordinates, latitudes in -90..=90. Refused, because the zone it meant cannot be told: a polygon
+/// whose edges cross or touch each other, one with zero area, and one that does not touch the grid at
+/// all (a zone meant for another terrain). A polygon partly outside the grid blocks the cells it covers.
 pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, TerrainError> {
     let georef = grid
         .georef()
@@ -32,7 +36,14 @@ pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, Te
             what: "a no-fly polygon".into(),
         })?;
     validate(polygon)?;
-    let ring = cell_space_ring(&georef, polygon)?;
+    let polygon = without_repeats(polygon);
+    let vertices = polygon
+        .iter()
+        .enumerate()
+        .map(|(i, p)| to_cells(&georef, *p, i))
+        .collect::<Result<Vec<_>, _>>()?;
+    check_simple(&vertices)?;
+    let ring = cell_space_ring(&georef, &polygon)?;
     let mut hit = vec![false; grid.len()];
     let (rows, cols) = (grid.rows(), grid.cols());
     for (i, a) in ring.iter().enumerate() {
@@ -40,6 +51,15 @@ pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, Te
         mark_segment(&mut hit, rows, cols, *a, b);
     }
     fill_interior(&mut hit, rows, cols, &ring);
+    if !hit.contains(&true) {
+        let (r0, r1) = span(vertices.iter().map(|v| v.0));
+        let (c0, c1) = span(vertices.iter().map(|v| v.1));
+        return Err(TerrainError::NoFly {
+            message: format!(
+                "it does not touch the {rows}×{cols} grid (its vertices lie between rows {r0:.1} and {r1:.1}, columns {c0:.1} and {c1:.1}): is it meant for another terrain?"
+            ),
+        });
+    }
     let mut n = 0;
     for (i, h) in hit.iter().enumerate() {
         if *h {
@@ -53,7 +73,99 @@ pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, Te
     Ok(n)
 }
 
+fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
+}
+
+/// The polygon without consecutive repeated vertices (the closing repeat of the first included).
+fn without_repeats(polygon: &[LatLon]) -> Vec<LatLon> {
+    let mut out: Vec<LatLon> = Vec::with_capacity(polygon.len());
+    for p in polygon {
+        if out.last() != Some(p) {
+            out.push(*p);
+        }
+    }
+    while out.len() > 1 && out.first() == out.last() {
+        out.pop();
+    }
+    out
+}
+
+/// Twice the signed area of `a b c` (positive when counter-clockwise in (row, col)).
+fn orient(a: (f64, f64), b: (f64, f64), c: (f64, f64)) -> f64 {
+    (b.0 - a.0) * (c.1 - a.1) - (b.1 - a.1) * (c.0 - a.0)
+}
+
+/// Whether `p`, collinear with `a b`, lies on the closed segment.
+fn within(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> bool {
+    p.0 >= a.0.min(b.0) && p.0 <= a.0.max(b.0) && p.1 >= a.1.min(b.1) && p.1 <= a.1.max(b.1)
+}
+
+/// Whether the closed segments `p1 p2` and `q1 q2` meet.
+fn segments_meet(p1: (f64, f64), p2: (f64, f64), q1: (f64, f64), q2: (f64, f64)) -> bool {
+    let d1 = orient(q1, q2, p1);
+    let d2 = orient(q1, q2, p2);
+    let d3 = orient(p1, p2, q1);
+    let d4 = orient(p1, p2, q2);
+    if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+        return true;
+    }
+    (d1 == 0.0 && within(q1, q2, p1))
+        || (d2 == 0.0 && within(q1, q2, p2))
+        || (d3 == 0.0 && within(p1, p2, q1))
+        || (d4 == 0.0 && within(p1, p2, q2))
+}
+
+/// Refuses a polygon (vertices in cell coordinates, no repeats) with zero area or edges that cross.
+fn check_simple(v: &[(f64, f64)]) -> Result<(), TerrainError> {
+    let n = v.len();
+    // Zero area: every vertex within a billionth of the polygon's size of one line.
+    let d2 = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).powi(2) + (a.1 - b.1).powi(2);
+    let far = v.iter().copied().fold(v[0], |f, p| if d2(v[0], p) > d2(v[0], f) { p } else { f });
+    let len = d2(v[0], far).sqrt();
+    if len == 0.0 || v.iter().all(|p| orient(v[0], far, *p).abs() <= 1e-9 * len * len) {
+        return Err(TerrainError::NoFly {
+            message: "it has zero area (its vertices are on one line)".into(),
+        });
+    }
+    for i in 0..n {
+        let (a, b) = (v[i], v[(i + 1) % n]);
+        for j in i + 1..n {
+            let (c, d) = (v[j], v[(j + 1) % n]);
+            let adjacent = j == i + 1 || (i == 0 && j == n - 1);
+            let meet = if adjacent {
+                // Neighbours share a vertex; they must not fold back over each other.
+                let (shared, other_a, other_b) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
+                orient(other_a, shared, other_b) == 0.0
+                    && (within(shared, other_a, other_b) || within(shared, other_b, other_a))
+            } else {
+                segments_meet(a, b, c, d)
+            };
+            if meet {
+                return Err(TerrainError::NoFly {
+                    message: format!(
+                        "edge {i}→{} and edge {j}→{} cross or touch: the polygon must not intersect itself",
+                        (i + 1) % n,
+                        (j + 1) % n
+                    ),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 fn validate(polygon: &[LatLon]) -> Result<(), TerrainError> {
+    if polygon.len() > MAX_VERTICES {
+        return Err(TerrainError::NoFly {
+            message: format!(
+                "{} vertices: more than {MAX_VERTICES}",
+                polygon.len()
+            ),
+        });
+    }
     for (i, p) in polygon.iter().enumerate() {
         if !p.lat_deg.is_finite() || !p.lon_deg.is_finite() || p.lat_deg.abs() > 90.0 {
             return Err(TerrainError::NoFly {
@@ -255,10 +367,56 @@ mod tests {
     }
 
     #[test]
-    fn polygon_off_the_grid_blocks_nothing() {
+    fn polygon_off_the_grid_is_an_error() {
         let mut g = grid_10x10();
-        let n = rasterise_no_fly(&mut g, &[ll(3.0, 3.0), ll(3.0, 4.0), ll(2.0, 4.0)]).unwrap();
-        assert_eq!(n, 0);
+        let e = rasterise_no_fly(&mut g, &[ll(3.0, 3.0), ll(3.0, 4.0), ll(2.0, 4.0)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("does not touch the 10×10 grid"), "{e}");
+        assert_eq!(g.blocked_count(), 0);
+    }
+
+    #[test]
+    fn polygon_partly_off_the_grid_blocks_its_part() {
+        let mut g = grid_10x10();
+        // Covers lat 0.95..1.5 (row 0 only) and lon -0.5..0.05 (col 0 only).
+        let n = rasterise_no_fly(
+            &mut g,
+            &[ll(1.5, -0.5), ll(1.5, 0.05), ll(0.95, 0.05), ll(0.95, -0.5)],
+        )
+        .unwrap();
+        assert_eq!(n, 1);
+        assert_eq!(blocked(&g), vec![(0, 0)]);
+    }
+
+    #[test]
+    fn self_intersecting_and_flat_polygons_are_errors() {
+        let mut g = grid_10x10();
+        // A bow tie.
+        let e = rasterise_no_fly(
+            &mut g,
+            &[ll(0.8, 0.2), ll(0.8, 0.6), ll(0.4, 0.2), ll(0.4, 0.6)],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("must not intersect itself"), "{e}");
+        // Three vertices on one line.
+        let e = rasterise_no_fly(&mut g, &[ll(0.5, 0.1), ll(0.5, 0.3), ll(0.5, 0.6)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("zero area"), "{e}");
+        // A spike folding back on itself.
+        let e = rasterise_no_fly(
+            &mut g,
+            &[ll(0.8, 0.2), ll(0.8, 0.6), ll(0.8, 0.4), ll(0.4, 0.4)],
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("must not intersect itself"), "{e}");
+        assert_eq!(g.blocked_count(), 0);
+        // A ring closed by repeating its first vertex is fine.
+        let sq = [ll(0.85, 0.15), ll(0.85, 0.45), ll(0.55, 0.45), ll(0.55, 0.15), ll(0.85, 0.15)];
+        assert_eq!(rasterise_no_fly(&mut g, &sq).unwrap(), 16);
     }
 
     #[test]

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::geo::{Georef, LatLon};
+use crate::terrain::bounds::{UTM_EASTING_RANGE_M, UTM_NORTHING_RANGE_M};
 use crate::terrain::voids::VoidPolicy;
 use crate::terrain::window::{CellWindow, LatLonBox};
 use crate::terrain::{Crs, TerrainError};
@@ -419,6 +420,22 @@ impl TerrainFile {
                     if !(u.nw_easting_m.is_finite() && u.nw_northing_m.is_finite()) {
                         return Err(config("utm: easting and northing must be finite"));
                     }
+                    if !UTM_EASTING_RANGE_M.contains(&u.nw_easting_m) {
+                        return Err(config(&format!(
+                            "utm.nw_easting_m {} m is not a UTM easting ({} ..= {} m)",
+                            u.nw_easting_m,
+                            UTM_EASTING_RANGE_M.start(),
+                            UTM_EASTING_RANGE_M.end()
+                        )));
+                    }
+                    if !UTM_NORTHING_RANGE_M.contains(&u.nw_northing_m) {
+                        return Err(config(&format!(
+                            "utm.nw_northing_m {} m is not a UTM northing ({} ..= {} m)",
+                            u.nw_northing_m,
+                            UTM_NORTHING_RANGE_M.start(),
+                            UTM_NORTHING_RANGE_M.end()
+                        )));
+                    }
                     Some(Georef::Utm {
                         zone: u.zone,
                         northern: u.hemisphere == Hemisphere::North,
@@ -554,6 +571,10 @@ mod tests {
         assert!(err("source: {path: a.hgt}\ndownsample: 0\n").contains("downsample 0"));
         assert!(err("source: {path: a.hgt}\nvoids: ignore\n").contains("unknown variant `ignore`"));
         assert!(err("name: x\n").contains("no heights"));
+        assert!(err(
+            "heights_csv: h.csv\ncell_size_m: 10\nutm: {zone: 11, hemisphere: north, nw_easting_m: 376313, nw_northing_m: 1e15}\n"
+        )
+        .contains("utm.nw_northing_m 1000000000000000 m is not a UTM northing"));
         assert!(err("heights_csv: a\nsource: {path: b.hgt}\n").contains("not both"));
     }
 }

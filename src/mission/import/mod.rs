@@ -3,6 +3,7 @@
 //! Both parsers return the items in MAVLink order with seq 0 = home, ArduPilot's layout (a `.plan`'s
 //! `plannedHomePosition` becomes item 0 and its items follow from seq 1), so the same mission gives the
 //! same items whichever file it came in. Errors say which line (WPL) or which item and key (`.plan`).
+//! Every item passes [`crate::mission::validate::validate_item`], the same check `upload` makes.
 
 mod error;
 mod plan;
@@ -13,7 +14,7 @@ pub use plan::parse_plan;
 pub use wpl::parse_wpl;
 
 use crate::geo::LatLon;
-use crate::mission::{Frame, MissionItem};
+use crate::mission::MissionItem;
 
 /// A mission file format that we read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -62,31 +63,6 @@ pub fn home_of(items: &[MissionItem]) -> Option<LatLon> {
         lat_deg: h.lat_deg,
         lon_deg: h.lon_deg,
     })
-}
-
-/// Whether a frame's x/y are latitude/longitude.
-pub(crate) fn is_global(frame: Frame) -> bool {
-    matches!(
-        frame.canonical(),
-        Frame::GLOBAL | Frame::GLOBAL_RELATIVE_ALT | Frame::GLOBAL_TERRAIN_ALT
-    )
-}
-
-/// Checks that a global item's latitude, longitude and altitude are numbers, the angles in range.
-pub(crate) fn valid_position(frame: Frame, lat: f64, lon: f64, alt: f32) -> Result<(), String> {
-    if !is_global(frame) {
-        return Ok(());
-    }
-    if !alt.is_finite() {
-        return Err(format!("altitude {alt} is not a number"));
-    }
-    if !(lat.is_finite() && lat.abs() <= 90.0) {
-        return Err(format!("latitude {lat} is not within ±90°"));
-    }
-    if !(lon.is_finite() && lon.abs() <= 180.0) {
-        return Err(format!("longitude {lon} is not within ±180°"));
-    }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -9,7 +9,9 @@
 
 use serde_json::{Map, Value};
 
-use super::{valid_position, ImportError};
+use super::ImportError;
+use crate::escape::quote_input;
+use crate::mission::validate::{has_location, nan_means_default, validate_item};
 use crate::mission::{Command, Frame, MissionItem};
 
 fn bad(key: impl Into<String>, reason: impl Into<String>) -> ImportError {
@@ -45,12 +47,48 @@ fn number(v: &Value, key: &str) -> Result<f64, ImportError> {
         .ok_or_else(|| bad(key, format!("expected a number, found {}", kind(v))))
 }
 
-/// A number or `null` (NaN), as QGC writes parameters.
-fn number_or_nan(v: &Value, key: &str) -> Result<f64, ImportError> {
+/// A number, or `None` for `null` (QGC writes NaN as `null`).
+fn number_or_null(v: &Value, key: &str) -> Result<Option<f64>, ImportError> {
     match v {
-        Value::Null => Ok(f64::NAN),
-        _ => number(v, key),
+        Value::Null => Ok(None),
+        _ => number(v, key).map(Some),
     }
+}
+
+const PARAM_NAMES: [&str; 7] = [
+    "param 1",
+    "param 2",
+    "param 3",
+    "param 4",
+    "latitude (param 5)",
+    "longitude (param 6)",
+    "altitude (param 7)",
+];
+
+/// What a `null` param `i` (0-based) of `command` stands for: NaN where MAVLink gives NaN a
+/// meaning, 0 in the unused position fields of a command without a position (MAVLink carries 0
+/// there); anywhere else it is an error, never a silent zero.
+fn null_param(command: Command, i: usize, key: &str) -> Result<f64, ImportError> {
+    if nan_means_default(command, i + 1) {
+        return Ok(f64::NAN);
+    }
+    if i >= 4 && !has_location(command) {
+        return Ok(0.0);
+    }
+    let why = if i >= 4 {
+        format!(
+            "{} is null, but {} needs a position: give latitude, longitude and altitude",
+            PARAM_NAMES[i],
+            command.name()
+        )
+    } else {
+        format!(
+            "{} is null (NaN), which has no meaning for {}",
+            PARAM_NAMES[i],
+            command.name()
+        )
+    };
+    Err(bad(key, why))
 }
 
 fn integer<T: TryFrom<u64>>(v: &Value, key: &str, what: &str) -> Result<T, ImportError> {
@@ -100,8 +138,8 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
         get(mission, "mission", "plannedHomePosition")?,
         "mission.plannedHomePosition",
     )?;
-    valid_position(Frame::GLOBAL, home[0], home[1], home[2] as f32)
-        .map_err(|r| bad("mission.plannedHomePosition", r))?;
+    let home_item = MissionItem::home(home[0], home[1], home[2] as f32);
+    validate_item(&home_item).map_err(|r| bad("mission.plannedHomePosition", r))?;
     let list = get(mission, "mission", "items")?;
     let list = list.as_array().ok_or_else(|| {
         bad(
@@ -117,7 +155,7 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
     }
 
     let mut items = Vec::with_capacity(list.len() + 1);
-    items.push(MissionItem::home(home[0], home[1], home[2] as f32));
+    items.push(home_item);
     for (k, v) in list.iter().enumerate() {
         let path = format!("mission.items[{k}]");
         let obj = object(v, &path)?;
@@ -130,7 +168,7 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
                     .unwrap_or("unknown");
                 return Err(bad(
                     format!("{path}.type"),
-                    format!("complex item `{which}` is not supported: let QGroundControl expand it (save the plan as .waypoints)"),
+                    format!("complex item `{}` is not supported: let QGroundControl expand it (save the plan as .waypoints)", quote_input(which, 40)),
                 ));
             }
             Some(t) => {
@@ -169,23 +207,25 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
                 format!("expected an array of 7 numbers, found {}", kind(params)),
             )
         })?;
-        let mut p = [f64::NAN; 7];
+        let mut given: [Option<f64>; 7] = [None; 7];
         match params.len() {
             7 => {
                 for (i, v) in params.iter().enumerate() {
-                    p[i] = number_or_nan(v, &format!("{pkey}[{i}]"))?;
+                    given[i] = number_or_null(v, &format!("{pkey}[{i}]"))?;
                 }
             }
             // QGC's older items: 4 params and a coordinate.
             4 if obj.contains_key("coordinate") => {
                 for (i, v) in params.iter().enumerate() {
-                    p[i] = number_or_nan(v, &format!("{pkey}[{i}]"))?;
+                    given[i] = number_or_null(v, &format!("{pkey}[{i}]"))?;
                 }
                 let c = triple(
                     get(obj, &path, "coordinate")?,
                     &format!("{path}.coordinate"),
                 )?;
-                p[4..].copy_from_slice(&c);
+                for (g, v) in given[4..].iter_mut().zip(c) {
+                    *g = Some(v);
+                }
             }
             n => {
                 return Err(bad(
@@ -196,21 +236,26 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
                 ))
             }
         }
-        // Unused coordinates are NaN/null in QGC's files; MAVLink carries 0 there.
-        let zero_nan = |x: f64| if x.is_nan() { 0.0 } else { x };
-        let (lat_deg, lon_deg, alt_m) = (zero_nan(p[4]), zero_nan(p[5]), zero_nan(p[6]) as f32);
-        valid_position(frame, lat_deg, lon_deg, alt_m).map_err(|r| bad(&pkey, r))?;
-        items.push(MissionItem {
+        let mut p = [0f64; 7];
+        for (i, g) in given.iter().enumerate() {
+            p[i] = match g {
+                Some(v) => *v,
+                None => null_param(command, i, &format!("{pkey}[{i}]"))?,
+            };
+        }
+        let item = MissionItem {
             seq: (k + 1) as u16,
             frame,
             command,
             current: false,
             autocontinue,
             params: [p[0] as f32, p[1] as f32, p[2] as f32, p[3] as f32],
-            lat_deg,
-            lon_deg,
-            alt_m,
-        });
+            lat_deg: p[4],
+            lon_deg: p[5],
+            alt_m: p[6] as f32,
+        };
+        validate_item(&item).map_err(|r| bad(&pkey, r))?;
+        items.push(item);
     }
     Ok(items)
 }
@@ -297,6 +342,57 @@ mod tests {
                 .starts_with("mission.items[2].params: latitude"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_null_position_is_an_error_naming_the_param() {
+        let e = parse_plan(&QGC.replace(
+            "[0, 0, 0, null, 47.3977419, 8.5455938, 50]",
+            "[0, 0, 0, null, null, 8.5455938, 50]",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert_eq!(e, "mission.items[0].params[4]: latitude (param 5) is null, but NAV_TAKEOFF needs a position: give latitude, longitude and altitude");
+        let e = parse_plan(&QGC.replace(
+            "[0, 0, 0, null, 47.3977419, 8.5455938, 50]",
+            "[0, 0, 0, null, 47.3977419, 8.5455938, null]",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("mission.items[0].params[6]: altitude (param 7) is null"), "{e}");
+        // A null where MAVLink gives NaN no meaning (DO_CHANGE_SPEED's speed).
+        let e = parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, null, -1, 0, 0, 0, 0]"))
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "mission.items[1].params[1]: param 2 is null (NaN), which has no meaning for DO_CHANGE_SPEED"
+        );
+        // Unused coordinates of a command without a position carry 0.
+        let items = parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, 8, -1, 0, null, null, null]")).unwrap();
+        assert_eq!((items[2].lat_deg, items[2].lon_deg, items[2].alt_m), (0.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn what_upload_refuses_the_parser_refuses() {
+        let e = parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, 8, -1, 0, 0, 400, 0]"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("mission.items[1].params: longitude 400"), "{e}");
+        let e = parse_plan(&QGC.replace("\"frame\": 2", "\"frame\": 99")).unwrap_err().to_string();
+        assert_eq!(e, "mission.items[1].params: frame 99 is not a MAV_FRAME");
+    }
+
+    #[test]
+    fn quoted_input_is_escaped() {
+        let e = parse_plan(&QGC.replace(
+            "\"SimpleItem\"}",
+            "\"ComplexItem\", \"complexItemType\": \"\\u001b[31mred\"}",
+        ))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("complex item `\\u{1b}[31mred`"), "{e}");
+        assert!(!e.contains('\u{1b}'));
     }
 
     proptest! {

@@ -7,7 +7,9 @@
 //! without exactly 12 columns, a field that is not a number of its column's type, indices that are not
 //! 0, 1, 2, ... in order, and global positions out of range.
 
-use super::{valid_position, ImportError};
+use super::ImportError;
+use crate::escape::quote_input;
+use crate::mission::validate::validate_item;
 use crate::mission::{Command, Frame, MissionItem};
 
 const COLUMNS: [&str; 12] = [
@@ -32,7 +34,7 @@ fn field<T: std::str::FromStr>(fields: &[&str], k: usize, line: usize) -> Result
             "column {} ({}): `{}` is not a valid {}",
             k + 1,
             COLUMNS[k],
-            fields[k],
+            quote_input(fields[k], 40),
             match k {
                 0 | 3 => "unsigned integer",
                 1 | 11 => "0 or 1",
@@ -53,7 +55,7 @@ fn flag(fields: &[&str], k: usize, line: usize) -> Result<bool, ImportError> {
                 "column {} ({}): `{}` must be 0 or 1",
                 k + 1,
                 COLUMNS[k],
-                fields[k]
+                quote_input(fields[k], 40)
             ),
         }),
     }
@@ -66,11 +68,14 @@ pub fn parse_wpl(text: &str) -> Result<Vec<MissionItem>, ImportError> {
     let header = lines.next().map(|(_, l)| l).unwrap_or("");
     if header != "QGC WPL 110" {
         let reason = if header.starts_with("QGC WPL") {
-            format!("`{header}` is not supported: only QGC WPL 110 is read")
+            format!(
+                "`{}` is not supported: only QGC WPL 110 is read",
+                quote_input(header, 40)
+            )
         } else {
             format!(
                 "expected the header `QGC WPL 110`, found `{}`",
-                header.chars().take(40).collect::<String>()
+                quote_input(header, 40)
             )
         };
         return Err(ImportError::Wpl { line: 1, reason });
@@ -115,9 +120,7 @@ pub fn parse_wpl(text: &str) -> Result<Vec<MissionItem>, ImportError> {
         let lon_deg: f64 = field(&fields, 9, line)?;
         let alt_m: f32 = field(&fields, 10, line)?;
         let autocontinue = flag(&fields, 11, line)?;
-        valid_position(frame, lat_deg, lon_deg, alt_m)
-            .map_err(|reason| ImportError::Wpl { line, reason })?;
-        items.push(MissionItem {
+        let item = MissionItem {
             seq,
             frame,
             command,
@@ -127,7 +130,9 @@ pub fn parse_wpl(text: &str) -> Result<Vec<MissionItem>, ImportError> {
             lat_deg,
             lon_deg,
             alt_m,
-        });
+        };
+        validate_item(&item).map_err(|reason| ImportError::Wpl { line, reason })?;
+        items.push(item);
     }
     if items.is_empty() {
         return Err(ImportError::Empty);

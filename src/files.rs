@@ -1,0 +1,189 @@
+//! Reading input files at the edge: regular files only, never more than a size limit.
+//!
+//! Every file the CLI reads (mission files, terrains and the files a terrain YAML names, WPL and
+//! `.plan` files) and the daemon's terrain loader go through [`read_limited`]. A FIFO, a device
+//! (`/dev/zero`), a socket or a folder is refused before a byte is read, so nothing blocks forever or
+//! grows without bound; a regular file larger than its limit is refused too.
+//!
+//! The file is opened with `O_NONBLOCK` (so that a path swapped for a FIFO after the check still
+//! cannot block the open) and checked again through the opened handle.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// Most bytes of a terrain file (a DEM, a heights CSV, a terrain YAML or a mask it names): 1 GiB.
+pub const TERRAIN_MAX_BYTES: u64 = 1 << 30;
+/// Most bytes of a mission file (`.yaml`), a QGC WPL `.waypoints` or a QGroundControl `.plan`:
+/// 8 MiB (a WPL of MAVLink's 65 535 items is about 5 MiB).
+pub const MISSION_MAX_BYTES: u64 = 8 << 20;
+
+/// Why a file was not read.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// The file could not be opened or read.
+    #[error("{}: cannot read: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// Not a regular file: a FIFO, a device, a socket or a folder.
+    #[error("{}: is {kind}, not a regular file", path.display())]
+    NotRegular {
+        /// The file.
+        path: PathBuf,
+        /// What it is, e.g. "a FIFO (named pipe)".
+        kind: &'static str,
+    },
+    /// Larger than the limit for its kind.
+    #[error("{}: larger than the {limit_bytes}-byte limit for {what}", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// The limit, bytes.
+        limit_bytes: u64,
+        /// What kind of file, e.g. "a mission file".
+        what: &'static str,
+    },
+}
+
+impl FileError {
+    /// The I/O error kind behind this error ([`std::io::ErrorKind::InvalidInput`] for a file that is
+    /// not regular or too large).
+    pub fn io_kind(&self) -> std::io::ErrorKind {
+        match self {
+            FileError::Io { source, .. } => source.kind(),
+            _ => std::io::ErrorKind::InvalidInput,
+        }
+    }
+}
+
+fn kind_of(ft: &std::fs::FileType) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if ft.is_fifo() {
+            return "a FIFO (named pipe)";
+        }
+        if ft.is_char_device() {
+            return "a character device";
+        }
+        if ft.is_block_device() {
+            return "a block device";
+        }
+        if ft.is_socket() {
+            return "a socket";
+        }
+    }
+    if ft.is_dir() {
+        "a folder"
+    } else {
+        "not a file"
+    }
+}
+
+/// Reads the regular file `path` whole, refusing anything else and anything over `limit_bytes`
+/// (`what` names the kind of file in the error, e.g. "a mission file").
+pub fn read_limited(path: &Path, limit_bytes: u64, what: &'static str) -> Result<Vec<u8>, FileError> {
+    let io = |source| FileError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let regular = |meta: &std::fs::Metadata| -> Result<(), FileError> {
+        if !meta.file_type().is_file() {
+            return Err(FileError::NotRegular {
+                path: path.to_path_buf(),
+                kind: kind_of(&meta.file_type()),
+            });
+        }
+        if meta.len() > limit_bytes {
+            return Err(FileError::TooLarge {
+                path: path.to_path_buf(),
+                limit_bytes,
+                what,
+            });
+        }
+        Ok(())
+    };
+    // Before opening: opening a FIFO for reading would wait for a writer.
+    regular(&std::fs::metadata(path).map_err(io)?)?;
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options.open(path).map_err(io)?;
+    // Again through the handle: the path may have been replaced in between.
+    regular(&file.metadata().map_err(io)?)?;
+    let mut bytes = Vec::new();
+    // One byte more than the limit tells a file that grew past it while we read.
+    file.take(limit_bytes.saturating_add(1))
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > limit_bytes {
+        return Err(FileError::TooLarge {
+            path: path.to_path_buf(),
+            limit_bytes,
+            what,
+        });
+    }
+    Ok(bytes)
+}
+
+/// [`read_limited`] for a terrain file (DEM, heights CSV, terrain YAML), up to [`TERRAIN_MAX_BYTES`].
+pub fn read_terrain(path: &Path) -> Result<Vec<u8>, FileError> {
+    read_limited(path, TERRAIN_MAX_BYTES, "a terrain file")
+}
+
+/// [`read_limited`] for a mission, WPL or `.plan` file, up to [`MISSION_MAX_BYTES`].
+pub fn read_mission(path: &Path) -> Result<Vec<u8>, FileError> {
+    read_limited(path, MISSION_MAX_BYTES, "a mission file")
+}
+
+/// The `fetch` of [`crate::terrain::load`] for a terrain YAML in `dir`: each named file through
+/// [`read_terrain`], relative to `dir`.
+pub fn terrain_fetch(dir: &Path) -> impl FnMut(&str) -> std::io::Result<Vec<u8>> + '_ {
+    move |rel: &str| {
+        read_terrain(&dir.join(rel)).map_err(|e| std::io::Error::new(e.io_kind(), e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_a_regular_file_and_refuses_one_over_the_limit() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.txt");
+        std::fs::write(&p, b"12345").unwrap();
+        assert_eq!(read_limited(&p, 5, "a test file").unwrap(), b"12345");
+        let e = read_limited(&p, 4, "a test file").unwrap_err().to_string();
+        assert!(e.contains("larger than the 4-byte limit for a test file"), "{e}");
+    }
+
+    #[test]
+    fn refuses_a_folder_a_device_and_a_fifo_without_blocking() {
+        let dir = tempfile::tempdir().unwrap();
+        let e = read_terrain(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("is a folder, not a regular file"), "{e}");
+        let e = read_terrain(Path::new("/dev/zero")).unwrap_err().to_string();
+        assert!(e.contains("is a character device"), "{e}");
+        let fifo = dir.path().join("pipe");
+        let c = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
+        // SAFETY: a valid NUL-terminated path; mkfifo only creates a file system node.
+        assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
+        let e = read_mission(&fifo).unwrap_err().to_string();
+        assert!(e.contains("is a FIFO (named pipe), not a regular file"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_file_is_an_io_error_naming_it() {
+        let e = read_mission(Path::new("/nonexistent/m.yaml")).unwrap_err();
+        assert_eq!(e.io_kind(), std::io::ErrorKind::NotFound);
+        assert!(e.to_string().starts_with("/nonexistent/m.yaml: cannot read"), "{e}");
+    }
+}

@@ -1,0 +1,311 @@
+//! The one way from a mission file and its terrain to a mission: validate, add the mission's
+//! obstacles (ceiling, no-fly zones), place start and goal, plan, build, validate the items.
+//!
+//! The CLI (`plan`, `export`, `upload`, `render`, `bench`), the daemon and the demo all go through
+//! here, so each rule is made once: a start on an obstacle is explained the same way everywhere,
+//! the planner's work bounds hold everywhere, and every built mission passes the same item
+//! validation as a file uploaded as it is.
+//!
+//! Pure: takes a parsed [`MissionFile`] and an already-loaded [`Grid`] (reading files is the
+//! caller's job). [`run`] is the whole chain in one call; [`prepare`] with
+//! [`PreparedMission::plan`] and [`PreparedMission::build`] are its steps, for callers that plan
+//! more than once over the same prepared grid.
+
+use crate::mission::validate::{validate_items, ItemError};
+use crate::mission::{self, BuiltMission, MissionConfigError, MissionError, MissionFile, Place};
+use crate::planner::{self, PlanError, PlanResult, PlannerConfig};
+use crate::terrain::{rasterise_no_fly, Cell, Grid, TerrainError};
+
+/// Why a mission file could not become a mission. The message of each says everything (no
+/// `source()` chain to print as well), so that it can be shown as it is.
+#[derive(Debug, thiserror::Error)]
+pub enum PipelineError {
+    /// A value of the mission file out of range, a planner bound included (bad input).
+    #[error("{0}")]
+    Invalid(MissionConfigError),
+    /// A no-fly zone that cannot be applied to the terrain.
+    #[error("no-fly zone `{zone}`: {message}")]
+    NoFly {
+        /// The zone's `name`, or `no_fly[i]`.
+        zone: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A start or goal that is not a free cell of the grid, and why.
+    #[error("{what} {reason}")]
+    Place {
+        /// `start` or `goal`.
+        what: &'static str,
+        /// What is wrong, e.g. "(row 0, col 0) is on an obstacle".
+        reason: String,
+    },
+    /// The planner found no path or refused its parameters.
+    #[error("{0}")]
+    Plan(PlanError),
+    /// The planned path could not become a safe mission.
+    #[error("{0}")]
+    Build(MissionError),
+    /// The built items fail the item validation (a bug: please report it).
+    #[error("internal error: the built mission fails the item validation: {0}")]
+    Items(ItemError),
+}
+
+/// A mission ready to plan: its grid with the ceiling's and the no-fly zones' obstacles added, and
+/// its start and goal cells (both free).
+#[derive(Debug, Clone)]
+pub struct PreparedMission {
+    /// The terrain with every obstacle of the mission applied.
+    pub grid: Grid,
+    /// The start cell.
+    pub start: Cell,
+    /// The goal cell.
+    pub goal: Cell,
+    /// Cells that became obstacles because of `max_altitude_m`.
+    pub ceiling_obstacles: usize,
+    /// Per no-fly zone (its label), the cells it made obstacles.
+    pub no_fly_obstacles: Vec<(String, usize)>,
+}
+
+/// A planned and built mission.
+#[derive(Debug, Clone)]
+pub struct PlannedMission {
+    /// The prepared grid, start and goal.
+    pub prepared: PreparedMission,
+    /// The planner's result.
+    pub plan: PlanResult,
+    /// The mission built from it (items validated).
+    pub built: BuiltMission,
+}
+
+/// Why a start or goal cell is an obstacle.
+#[derive(Debug, Clone, PartialEq)]
+enum Blocked {
+    Free,
+    Terrain,
+    Ceiling,
+    Zone(String),
+}
+
+/// The cell a place names, if it is on the grid (obstacles are looked at later).
+fn locate(grid: &Grid, place: Place, what: &'static str) -> Result<Cell, PipelineError> {
+    let err = |reason: String| PipelineError::Place { what, reason };
+    let cell = match place {
+        Place::Cell(c) => Cell::from(c),
+        Place::LatLon(p) => {
+            if grid.georef().is_none() {
+                return Err(err(
+                    "is given in lat/lon but the terrain has no georeference".into(),
+                ));
+            }
+            grid.cell_of(p).ok_or_else(|| {
+                err(format!(
+                    "({:.7}, {:.7}) is outside the terrain",
+                    p.lat_deg, p.lon_deg
+                ))
+            })?
+        }
+    };
+    if !grid.contains(cell) {
+        return Err(err(format!(
+            "{cell} is outside the {}×{} grid",
+            grid.rows(),
+            grid.cols()
+        )));
+    }
+    Ok(cell)
+}
+
+fn refuse_blocked(
+    grid: &Grid,
+    file: &MissionFile,
+    what: &'static str,
+    cell: Cell,
+    why: &Blocked,
+) -> Result<(), PipelineError> {
+    let reason = match why {
+        Blocked::Free => return Ok(()),
+        Blocked::Terrain => format!("{cell} is on an obstacle of the terrain"),
+        Blocked::Ceiling => format!(
+            "{cell} is on an obstacle: its terrain ({:.1} m) plus clearance_m ({:.1} m) is above max_altitude_m ({:.1} m)",
+            grid.height_m(cell),
+            file.clearance_m,
+            file.max_altitude_m.unwrap_or(f64::NAN)
+        ),
+        Blocked::Zone(zone) => format!("{cell} is on an obstacle: it is inside no-fly zone `{zone}`"),
+    };
+    Err(PipelineError::Place { what, reason })
+}
+
+/// Validates `file` against `grid` (planner bounds included), applies its ceiling and no-fly zones
+/// and places start and goal: everything before planning.
+pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<PreparedMission, PipelineError> {
+    file.validate().map_err(PipelineError::Invalid)?;
+    file.planner
+        .validate_for_grid(grid.len())
+        .map_err(|e| PipelineError::Invalid(MissionConfigError::planner(e)))?;
+    let start = locate(&grid, file.start, "start")?;
+    let goal = locate(&grid, file.goal, "goal")?;
+    let mut why = [start, goal].map(|c| {
+        if grid.is_blocked(c) {
+            Blocked::Terrain
+        } else {
+            Blocked::Free
+        }
+    });
+    let mut ceiling_obstacles = 0;
+    if let Some(ceiling) = file.max_altitude_m {
+        ceiling_obstacles = grid.block_above_ceiling(ceiling, file.clearance_m);
+        for (w, c) in why.iter_mut().zip([start, goal]) {
+            if *w == Blocked::Free && grid.is_blocked(c) {
+                *w = Blocked::Ceiling;
+            }
+        }
+    }
+    let mut no_fly_obstacles = Vec::with_capacity(file.no_fly.len());
+    for (i, zone) in file.no_fly.iter().enumerate() {
+        let label = zone.name.clone().unwrap_or_else(|| format!("no_fly[{i}]"));
+        let n = rasterise_no_fly(&mut grid, &zone.polygon).map_err(|e: TerrainError| {
+            PipelineError::NoFly {
+                zone: label.clone(),
+                message: e.full_message(),
+            }
+        })?;
+        for (w, c) in why.iter_mut().zip([start, goal]) {
+            if *w == Blocked::Free && grid.is_blocked(c) {
+                *w = Blocked::Zone(label.clone());
+            }
+        }
+        no_fly_obstacles.push((label, n));
+    }
+    refuse_blocked(&grid, file, "start", start, &why[0])?;
+    refuse_blocked(&grid, file, "goal", goal, &why[1])?;
+    Ok(PreparedMission {
+        grid,
+        start,
+        goal,
+        ceiling_obstacles,
+        no_fly_obstacles,
+    })
+}
+
+impl PreparedMission {
+    /// Plans from start to goal with `cfg` (the mission's planner block, or a variant of it), its
+    /// seed giving the RNG.
+    pub fn plan(&self, cfg: &PlannerConfig) -> Result<PlanResult, PipelineError> {
+        planner::plan_seeded(&self.grid, self.start, self.goal, cfg).map_err(|e| match e {
+            PlanError::Params(p) => PipelineError::Invalid(MissionConfigError::planner(p)),
+            e => PipelineError::Plan(e),
+        })
+    }
+
+    /// Builds the mission of `file` for a planned path, and validates its items as an upload would.
+    pub fn build(
+        &self,
+        plan: &PlanResult,
+        file: &MissionFile,
+    ) -> Result<BuiltMission, PipelineError> {
+        let built = mission::build(&self.grid, &plan.cells, file).map_err(PipelineError::Build)?;
+        validate_items(&built.items).map_err(PipelineError::Items)?;
+        Ok(built)
+    }
+}
+
+/// The whole chain: [`prepare`], plan with the mission's planner block, build.
+pub fn run(file: &MissionFile, grid: Grid) -> Result<PlannedMission, PipelineError> {
+    let prepared = prepare(file, grid)?;
+    let plan = prepared.plan(&file.planner)?;
+    let built = prepared.build(&plan, file)?;
+    Ok(PlannedMission {
+        prepared,
+        plan,
+        built,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geo::{Georef, LatLon};
+
+    /// 6×6 cells of 10 m, a 100 m hill at (2, 2); georeferenced.
+    fn grid() -> Grid {
+        let mut h = vec![0.0; 36];
+        h[2 * 6 + 2] = 100.0;
+        Grid::new(
+            "t",
+            6,
+            6,
+            h,
+            vec![false; 36],
+            Some(Georef::LocalTangent {
+                origin: LatLon {
+                    lat_deg: 47.0,
+                    lon_deg: 8.0,
+                },
+                cell_size_m: 10.0,
+            }),
+        )
+        .unwrap()
+    }
+
+    fn mission(extra: &str) -> MissionFile {
+        MissionFile::from_yaml(&format!(
+            "terrain: t\nstart: {{row: 0, col: 0}}\ngoal: {{row: 5, col: 5}}\nplanner: {{algorithm: astar}}\n{extra}"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn plans_and_builds_valid_items() {
+        let m = run(&mission(""), grid()).unwrap();
+        assert_eq!(m.prepared.start, Cell::new(0, 0));
+        assert!(m.built.items.len() >= 3);
+        validate_items(&m.built.items).unwrap();
+    }
+
+    #[test]
+    fn a_start_on_a_ceiling_obstacle_is_explained() {
+        let f = MissionFile::from_yaml(
+            "terrain: t\nstart: {row: 2, col: 2}\ngoal: {row: 5, col: 5}\nclearance_m: 30\nmax_altitude_m: 120\n",
+        )
+        .unwrap();
+        let e = prepare(&f, grid()).unwrap_err().to_string();
+        assert_eq!(e, "start (row 2, col 2) is on an obstacle: its terrain (100.0 m) plus clearance_m (30.0 m) is above max_altitude_m (120.0 m)");
+    }
+
+    #[test]
+    fn a_goal_in_a_no_fly_zone_is_explained() {
+        let g = grid();
+        let c = g.georef().unwrap().to_latlon(5.5, 5.5);
+        let d = 0.00003;
+        let f = mission(&format!(
+            "no_fly:\n  - name: school\n    polygon: [{{lat_deg: {}, lon_deg: {}}}, {{lat_deg: {}, lon_deg: {}}}, {{lat_deg: {}, lon_deg: {}}}]\n",
+            c.lat_deg + d, c.lon_deg - d, c.lat_deg + d, c.lon_deg + d, c.lat_deg - d, c.lon_deg
+        ));
+        let e = prepare(&f, g).unwrap_err().to_string();
+        assert_eq!(
+            e,
+            "goal (row 5, col 5) is on an obstacle: it is inside no-fly zone `school`"
+        );
+    }
+
+    #[test]
+    fn a_start_off_the_grid_is_refused() {
+        let f = MissionFile::from_yaml("terrain: t\nstart: {row: 50, col: 0}\ngoal: {row: 5, col: 5}\n")
+            .unwrap();
+        let e = prepare(&f, grid()).unwrap_err().to_string();
+        assert_eq!(e, "start (row 50, col 0) is outside the 6×6 grid");
+    }
+
+    #[test]
+    fn planner_work_is_bounded_by_the_grid_size() {
+        let f = MissionFile::from_yaml(
+            "terrain: t\nstart: {row: 0, col: 0}\ngoal: {row: 5, col: 5}\nplanner: {ants: 1000, iterations: 1000}\n",
+        )
+        .unwrap();
+        let big = Grid::flat(1000, 1000);
+        let e = prepare(&f, big).unwrap_err();
+        assert!(matches!(e, PipelineError::Invalid(_)), "{e}");
+        assert!(e.to_string().starts_with("planner.ants"), "{e}");
+    }
+}
