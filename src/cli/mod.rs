@@ -84,6 +84,25 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 #[error("{0}")]
 pub struct JobFailed(pub String);
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("outer: {0}")]
+    struct Outer(#[source] std::io::Error);
+
+    #[test]
+    fn an_error_is_printed_once_and_escaped() {
+        let inner = std::io::Error::other("bad \u{1b}[2J byte");
+        let e = anyhow::Error::new(Outer(inner)).context("file.yaml");
+        assert_eq!(
+            error_message(&e),
+            "file.yaml: outer: bad \\u{1b}[2J byte"
+        );
+    }
+}
+
 /// The exit status for an error: 1 when the chain holds a [`JobFailed`], 2 (bad input) otherwise.
 pub fn exit_code(err: &anyhow::Error) -> u8 {
     if err.chain().any(|e| e.is::<JobFailed>()) {
@@ -91,6 +110,26 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
     } else {
         2
     }
+}
+
+/// The message `antplan` prints for an error: its chain joined by ": ", each part once (a part that
+/// the previous one already ends with is left out), with control characters escaped so that input
+/// quoted in an error cannot drive the terminal (line breaks are kept).
+pub fn error_message(err: &anyhow::Error) -> String {
+    let mut out = String::new();
+    for part in err.chain().map(|e| e.to_string()) {
+        if out.ends_with(&part) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&part);
+    }
+    out.split('\n')
+        .map(antplan::escape::escape_control)
+        .collect::<Vec<_>>()
+        .join("\n")
 }
 
 /// Logs go to stderr through `tracing`, filtered by RUST_LOG or `--log-level`.

@@ -92,5 +92,28 @@ pub enum MissionError {
     },
     /// The independent clearance check could not run on the built items (a bug: please report it).
     #[error("internal error: checking the built mission failed: {0}")]
-    Check(#[from] CheckError),
+    Check(CheckError),
+}
+
+// By hand rather than `#[from]`: the message already holds the check's, so it is not also a
+// `source()` (a printed chain would say it twice).
+impl From<CheckError> for MissionError {
+    fn from(e: CheckError) -> Self {
+        MissionError::Check(e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_check_error_is_said_once() {
+        let e = MissionError::from(CheckError::Empty);
+        assert!(std::error::Error::source(&e).is_none());
+        assert_eq!(
+            e.to_string(),
+            "internal error: checking the built mission failed: the mission has no items"
+        );
+    }
 }

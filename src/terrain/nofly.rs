@@ -42,7 +42,7 @@ pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, Te
         .enumerate()
         .map(|(i, p)| to_cells(&georef, *p, i))
         .collect::<Result<Vec<_>, _>>()?;
-    check_simple(&vertices)?;
+    check_simple(&plane_of(&polygon))?;
     let ring = cell_space_ring(&georef, &polygon)?;
     let mut hit = vec![false; grid.len()];
     let (rows, cols) = (grid.rows(), grid.cols());
@@ -118,7 +118,21 @@ fn segments_meet(p1: (f64, f64), p2: (f64, f64), q1: (f64, f64), q2: (f64, f64))
         || (d4 == 0.0 && within(p1, p2, q2))
 }
 
-/// Refuses a polygon (vertices in cell coordinates, no repeats) with zero area or edges that cross.
+/// The vertices on a local plane as the user wrote them: (latitude, longitude east of the first
+/// vertex × cos latitude), degrees, so that points on one parallel or meridian are exactly in line.
+fn plane_of(polygon: &[LatLon]) -> Vec<(f64, f64)> {
+    let p0 = polygon[0];
+    let k = p0.lat_deg.to_radians().cos();
+    polygon
+        .iter()
+        .map(|p| {
+            let dlon = crate::geo::convert::wrap_lon_deg(p.lon_deg - p0.lon_deg);
+            (p.lat_deg, dlon * k)
+        })
+        .collect()
+}
+
+/// Refuses a polygon (vertices on a plane, no repeats) with zero area or edges that cross.
 fn check_simple(v: &[(f64, f64)]) -> Result<(), TerrainError> {
     let n = v.len();
     // Zero area: every vertex within a billionth of the polygon's size of one line.
