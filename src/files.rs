@@ -85,7 +85,11 @@ fn kind_of(ft: &std::fs::FileType) -> &'static str {
 
 /// Reads the regular file `path` whole, refusing anything else and anything over `limit_bytes`
 /// (`what` names the kind of file in the error, e.g. "a mission file").
-pub fn read_limited(path: &Path, limit_bytes: u64, what: &'static str) -> Result<Vec<u8>, FileError> {
+pub fn read_limited(
+    path: &Path,
+    limit_bytes: u64,
+    what: &'static str,
+) -> Result<Vec<u8>, FileError> {
     let io = |source| FileError::Io {
         path: path.to_path_buf(),
         source,
@@ -162,7 +166,10 @@ mod tests {
         std::fs::write(&p, b"12345").unwrap();
         assert_eq!(read_limited(&p, 5, "a test file").unwrap(), b"12345");
         let e = read_limited(&p, 4, "a test file").unwrap_err().to_string();
-        assert!(e.contains("larger than the 4-byte limit for a test file"), "{e}");
+        assert!(
+            e.contains("larger than the 4-byte limit for a test file"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -170,20 +177,29 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let e = read_terrain(dir.path()).unwrap_err().to_string();
         assert!(e.contains("is a folder, not a regular file"), "{e}");
-        let e = read_terrain(Path::new("/dev/zero")).unwrap_err().to_string();
+        let e = read_terrain(Path::new("/dev/zero"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("is a character device"), "{e}");
         let fifo = dir.path().join("pipe");
         let c = std::ffi::CString::new(fifo.as_os_str().as_encoded_bytes()).unwrap();
         // SAFETY: a valid NUL-terminated path; mkfifo only creates a file system node.
         assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o600) }, 0);
         let e = read_mission(&fifo).unwrap_err().to_string();
-        assert!(e.contains("is a FIFO (named pipe), not a regular file"), "{e}");
+        assert!(
+            e.contains("is a FIFO (named pipe), not a regular file"),
+            "{e}"
+        );
     }
 
     #[test]
     fn a_missing_file_is_an_io_error_naming_it() {
         let e = read_mission(Path::new("/nonexistent/m.yaml")).unwrap_err();
         assert_eq!(e.io_kind(), std::io::ErrorKind::NotFound);
-        assert!(e.to_string().starts_with("/nonexistent/m.yaml: cannot read"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("/nonexistent/m.yaml: cannot read"),
+            "{e}"
+        );
     }
 }

@@ -72,9 +72,7 @@ fn the_daemon_validates_as_the_cli_does() {
                 assert!(a.body.contains(key), "{extra}: {}", a.body);
             }
             // The CLI's explanation of a start on a ceiling obstacle, in the job's reason.
-            let a = post(&format!(
-                "terrain: paper-10x10\nstart: {{row: 0, col: 0}}\ngoal: {{row: 9, col: 9}}\nclearance_m: 30\nmax_altitude_m: 0\n"
-            ));
+            let a = post(&format!("{corners}clearance_m: 30\nmax_altitude_m: 0\n"));
             assert_eq!(a.status, 202, "{}", a.body);
             let id = a.json()["id"].as_str().unwrap().to_string();
             let deadline = Instant::now() + Duration::from_secs(30);

@@ -33,7 +33,10 @@ fn refused(out: &Output, needles: &[&str]) -> String {
     for n in needles {
         assert!(err.contains(n), "missing `{n}` in: {err}");
     }
-    assert!(!err.contains('\u{1b}'), "a raw ESC reached the terminal: {err:?}");
+    assert!(
+        !err.contains('\u{1b}'),
+        "a raw ESC reached the terminal: {err:?}"
+    );
     let parts: Vec<&str> = err.trim().split(": ").filter(|p| p.len() > 12).collect();
     for (i, p) in parts.iter().enumerate() {
         assert!(!parts[i + 1..].contains(p), "`{p}` printed twice: {err}");
@@ -84,7 +87,10 @@ impl Case {
 fn planner_work_is_bounded() {
     // Aborted with "memory allocation of 40000000000 bytes failed" before.
     let c = Case::placed("planner: {iterations: 1000000000}\n");
-    refused(&c.plan(), &["m.yaml", "planner.iterations", "more than 10000"]);
+    refused(
+        &c.plan(),
+        &["m.yaml", "planner.iterations", "more than 10000"],
+    );
     // Ran without end before.
     let c = Case::placed("planner: {ants: 1000000000}\n");
     refused(&c.plan(), &["m.yaml", "planner.ants", "more than 10000"]);
@@ -114,21 +120,46 @@ fn only_regular_files_are_read() {
         "terrain: /dev/zero\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n",
     )
     .unwrap();
-    refused(&c.plan(), &["/dev/zero: is a character device, not a regular file"]);
+    refused(
+        &c.plan(),
+        &["/dev/zero: is a character device, not a regular file"],
+    );
     // A FIFO blocked forever before: as the terrain, as a file a terrain YAML names, as the
     // mission and as a WPL to check.
     let c = Case::placed("");
     mkfifo(&c.dir.path().join("fifo.csv"));
-    std::fs::write(c.dir.path().join("m.yaml"), "terrain: fifo.csv\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n").unwrap();
-    refused(&c.plan(), &["fifo.csv: is a FIFO (named pipe), not a regular file"]);
+    std::fs::write(
+        c.dir.path().join("m.yaml"),
+        "terrain: fifo.csv\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n",
+    )
+    .unwrap();
+    refused(
+        &c.plan(),
+        &["fifo.csv: is a FIFO (named pipe), not a regular file"],
+    );
     std::fs::write(c.dir.path().join("t.yaml"), "heights_csv: fifo.csv\n").unwrap();
-    std::fs::write(c.dir.path().join("m.yaml"), "terrain: t.yaml\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n").unwrap();
-    refused(&c.plan(), &["cannot read `fifo.csv` (named by", "is a FIFO"]);
+    std::fs::write(
+        c.dir.path().join("m.yaml"),
+        "terrain: t.yaml\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n",
+    )
+    .unwrap();
+    refused(
+        &c.plan(),
+        &["cannot read `fifo.csv` (named by", "is a FIFO"],
+    );
     mkfifo(&c.dir.path().join("fifo.yaml"));
-    refused(&antplan(&["plan", &c.path("fifo.yaml")]), &["fifo.yaml: is a FIFO"]);
+    refused(
+        &antplan(&["plan", &c.path("fifo.yaml")]),
+        &["fifo.yaml: is a FIFO"],
+    );
     mkfifo(&c.dir.path().join("fifo.waypoints"));
     refused(
-        &antplan(&["check", &c.path("fifo.waypoints"), "--terrain", &c.path("t.yaml")]),
+        &antplan(&[
+            "check",
+            &c.path("fifo.waypoints"),
+            "--terrain",
+            &c.path("t.yaml"),
+        ]),
         &["fifo.waypoints: is a FIFO"],
     );
 }
@@ -136,10 +167,16 @@ fn only_regular_files_are_read() {
 #[test]
 fn mission_files_have_a_size_limit() {
     let c = Case::placed("");
-    let mut big = String::from("terrain: t.yaml\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n");
-    big.push_str(&"# padding padding padding padding padding padding padding padding\n".repeat(140_000));
+    let mut big =
+        String::from("terrain: t.yaml\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n");
+    big.push_str(
+        &"# padding padding padding padding padding padding padding padding\n".repeat(140_000),
+    );
     std::fs::write(c.dir.path().join("m.yaml"), big).unwrap();
-    refused(&c.plan(), &["m.yaml: larger than the 8388608-byte limit for a mission file"]);
+    refused(
+        &c.plan(),
+        &["m.yaml: larger than the 8388608-byte limit for a mission file"],
+    );
 }
 
 /// A WPL (home, takeoff, `line`, waypoint) over paper-30x30.
@@ -157,19 +194,42 @@ fn check_refuses_what_upload_refuses() {
     let dir = tempfile::tempdir().unwrap();
     let terrain = repo().join("terrain/paper-30x30.yaml");
     for (line, says) in [
-        ("2\t0\t2\t178\t1\t8\t-1\t0\tnan\t0\t0\t1", "line 4: latitude NaN is not within ±90°"),
-        ("2\t0\t2\t178\t1\t8\t-1\t0\t0\t400\t0\t1", "line 4: longitude 400 is not within ±180°"),
-        ("2\t0\t99\t178\t1\t8\t-1\t0\t0\t0\t0\t1", "line 4: frame 99 is not a MAV_FRAME"),
+        (
+            "2\t0\t2\t178\t1\t8\t-1\t0\tnan\t0\t0\t1",
+            "line 4: latitude NaN is not within ±90°",
+        ),
+        (
+            "2\t0\t2\t178\t1\t8\t-1\t0\t0\t400\t0\t1",
+            "line 4: longitude 400 is not within ±180°",
+        ),
+        (
+            "2\t0\t99\t178\t1\t8\t-1\t0\t0\t0\t0\t1",
+            "line 4: frame 99 is not a MAV_FRAME",
+        ),
     ] {
         let p = dir.path().join("m.waypoints");
         std::fs::write(&p, wpl_with(line)).unwrap();
         let p = p.display().to_string();
         refused(
-            &antplan(&["check", &p, "--terrain", terrain.to_str().unwrap(), "--clearance", "1"]),
+            &antplan(&[
+                "check",
+                &p,
+                "--terrain",
+                terrain.to_str().unwrap(),
+                "--clearance",
+                "1",
+            ]),
             &[says],
         );
         refused(
-            &antplan(&["upload", &p, "--to", "udpout:127.0.0.1:9", "--terrain", terrain.to_str().unwrap()]),
+            &antplan(&[
+                "upload",
+                &p,
+                "--to",
+                "udpout:127.0.0.1:9",
+                "--terrain",
+                terrain.to_str().unwrap(),
+            ]),
             &[says],
         );
     }
@@ -202,8 +262,18 @@ fn a_plan_item_without_a_position_is_refused_by_its_json_path() {
     // Yaw null (NaN: keep the heading mode) is what QGroundControl writes, and is read.
     let p = dir.path().join("ok.plan");
     std::fs::write(&p, plan("[0, 0, 0, null, 47.3973372, 8.5461901, 80]")).unwrap();
-    let out = antplan(&["check", p.to_str().unwrap(), "--terrain", terrain.to_str().unwrap(), "--json"]);
-    assert!(out.status.code() == Some(0) || out.status.code() == Some(1), "{}", stderr(&out));
+    let out = antplan(&[
+        "check",
+        p.to_str().unwrap(),
+        "--terrain",
+        terrain.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        out.status.code() == Some(0) || out.status.code() == Some(1),
+        "{}",
+        stderr(&out)
+    );
 }
 
 #[test]
@@ -219,7 +289,11 @@ fn no_fly_zones_must_touch_the_terrain_and_be_simple() {
             "terrain: ../terrain/paper-30x30.yaml",
             &format!("terrain: {}", terrain.display()),
         );
-        std::fs::write(&p, format!("{text}no_fly:\n  - name: school\n    polygon: {zone}\n")).unwrap();
+        std::fs::write(
+            &p,
+            format!("{text}no_fly:\n  - name: school\n    polygon: {zone}\n"),
+        )
+        .unwrap();
         antplan(&["plan", p.to_str().unwrap()])
     };
     refused(
@@ -252,11 +326,20 @@ fn no_fly_zones_must_touch_the_terrain_and_be_simple() {
 fn physical_values_are_range_checked_where_they_are_read() {
     // Each loaded and then failed with "internal error ... (inf)", printed twice.
     let c = Case::new("1,2,3\n4,1e308,6\n7,8,9\n", "", "");
-    refused(&c.plan(), &["h.csv line 2, column 2: `1e308` is outside the Earth's elevations"]);
+    refused(
+        &c.plan(),
+        &["h.csv line 2, column 2: `1e308` is outside the Earth's elevations"],
+    );
     let c = Case::new("1,2,3\n4,-1e300,6\n7,8,9\n", "", "");
-    refused(&c.plan(), &["h.csv line 2, column 2", "outside the Earth's elevations"]);
+    refused(
+        &c.plan(),
+        &["h.csv line 2, column 2", "outside the Earth's elevations"],
+    );
     let c = Case::placed("clearance_m: 1e9\n");
-    refused(&c.plan(), &["m.yaml: clearance_m: 1000000000 m is not within 0 < clearance_m ≤ 1000 m"]);
+    refused(
+        &c.plan(),
+        &["m.yaml: clearance_m: 1000000000 m is not within 0 < clearance_m ≤ 1000 m"],
+    );
     let c = Case::placed("max_altitude_m: 1e308\n");
     refused(&c.plan(), &["m.yaml: max_altitude_m"]);
     let c = Case::new(
@@ -264,7 +347,13 @@ fn physical_values_are_range_checked_where_they_are_read() {
         "cell_size_m: 10\nutm: {zone: 11, hemisphere: north, nw_easting_m: 376313.655, nw_northing_m: 1e15}\n",
         "",
     );
-    refused(&c.plan(), &["t.yaml", "utm.nw_northing_m 1000000000000000 m is not a UTM northing"]);
+    refused(
+        &c.plan(),
+        &[
+            "t.yaml",
+            "utm.nw_northing_m 1000000000000000 m is not a UTM northing",
+        ],
+    );
     // An .asc header placing the grid off its UTM zone.
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
@@ -272,9 +361,20 @@ fn physical_values_are_range_checked_where_they_are_read() {
         "ncols 3\nnrows 3\nxllcorner 500000\nyllcorner 1e15\ncellsize 10\n1 2 3\n4 5 6\n7 8 9\n",
     )
     .unwrap();
-    std::fs::write(dir.path().join("t.yaml"), "source: {path: a.asc, crs: {utm_zone: 10, hemisphere: north}}\n").unwrap();
-    std::fs::write(dir.path().join("m.yaml"), "terrain: t.yaml\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n").unwrap();
-    refused(&antplan(&["plan", dir.path().join("m.yaml").to_str().unwrap()]), &["a.asc: the north edge's UTM northing"]);
+    std::fs::write(
+        dir.path().join("t.yaml"),
+        "source: {path: a.asc, crs: {utm_zone: 10, hemisphere: north}}\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("m.yaml"),
+        "terrain: t.yaml\nstart: {row: 0, col: 0}\ngoal: {row: 2, col: 2}\n",
+    )
+    .unwrap();
+    refused(
+        &antplan(&["plan", dir.path().join("m.yaml").to_str().unwrap()]),
+        &["a.asc: the north edge's UTM northing"],
+    );
 }
 
 #[test]
@@ -282,10 +382,19 @@ fn quoted_input_is_escaped() {
     // An ESC sequence in a WPL line reached the terminal as it was.
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("m.waypoints");
-    std::fs::write(&p, wpl_with("2\t0\t2\t178\t1\t8\t-1\t0\t\u{1b}[2J\u{1b}]0;owned\u{7}\t0\t0\t1")).unwrap();
+    std::fs::write(
+        &p,
+        wpl_with("2\t0\t2\t178\t1\t8\t-1\t0\t\u{1b}[2J\u{1b}]0;owned\u{7}\t0\t0\t1"),
+    )
+    .unwrap();
     let terrain = repo().join("terrain/paper-30x30.yaml");
     refused(
-        &antplan(&["check", p.to_str().unwrap(), "--terrain", terrain.to_str().unwrap()]),
+        &antplan(&[
+            "check",
+            p.to_str().unwrap(),
+            "--terrain",
+            terrain.to_str().unwrap(),
+        ]),
         &["line 4: column 9 (LAT): `\\u{1b}[2J\\u{1b}]0;owned\\u{7}` is not a valid number"],
     );
     // YAML's own escape `\e` puts an ESC into the key.
@@ -300,12 +409,18 @@ fn the_demo_runs_from_any_folder() {
     let dir = tempfile::tempdir().unwrap();
     // A relative --mission is the user's, from the current folder: never a file beside the sources.
     refused(
-        &antplan_in(dir.path(), &["demo", "--mission", "missions/paper-30x30.yaml"]),
+        &antplan_in(
+            dir.path(),
+            &["demo", "--mission", "missions/paper-30x30.yaml"],
+        ),
         &["missions/paper-30x30.yaml: cannot read"],
     );
     let out = antplan_in(dir.path(), &["demo", "--speedup", "50", "--timeout", "90"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{stdout}\n{}", stderr(&out));
-    assert!(stdout.contains("1. submit the built-in missions/paper-30x30.yaml"), "{stdout}");
+    assert!(
+        stdout.contains("1. submit the built-in missions/paper-30x30.yaml"),
+        "{stdout}"
+    );
     assert!(stdout.contains("mission complete"), "{stdout}");
 }

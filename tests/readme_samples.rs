@@ -23,7 +23,10 @@ fn samples(readme: &str) -> Vec<(String, Vec<String>)> {
             continue;
         };
         let fence = lines.next().unwrap_or_default();
-        assert!(fence.starts_with("```"), "a sample comment needs a fenced block: {cmd}");
+        assert!(
+            fence.starts_with("```"),
+            "a sample comment needs a fenced block: {cmd}"
+        );
         let block: Vec<String> = lines
             .by_ref()
             .take_while(|l| !l.starts_with("```"))

@@ -51,8 +51,7 @@ pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let grid = load_terrain_file(&dir.join(&file.terrain))
         .with_context(|| format!("{}: terrain `{}`", path.display(), file.terrain))?;
-    let prepared =
-        pipeline::prepare(&file, grid).with_context(|| path.display().to_string())?;
+    let prepared = pipeline::prepare(&file, grid).with_context(|| path.display().to_string())?;
     if file.max_altitude_m.is_some() {
         tracing::info!(
             cells = prepared.ceiling_obstacles,

@@ -84,25 +84,6 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
 #[error("{0}")]
 pub struct JobFailed(pub String);
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[derive(Debug, thiserror::Error)]
-    #[error("outer: {0}")]
-    struct Outer(#[source] std::io::Error);
-
-    #[test]
-    fn an_error_is_printed_once_and_escaped() {
-        let inner = std::io::Error::other("bad \u{1b}[2J byte");
-        let e = anyhow::Error::new(Outer(inner)).context("file.yaml");
-        assert_eq!(
-            error_message(&e),
-            "file.yaml: outer: bad \\u{1b}[2J byte"
-        );
-    }
-}
-
 /// The exit status for an error: 1 when the chain holds a [`JobFailed`], 2 (bad input) otherwise.
 pub fn exit_code(err: &anyhow::Error) -> u8 {
     if err.chain().any(|e| e.is::<JobFailed>()) {
@@ -148,4 +129,20 @@ pub fn init_tracing(cli: &Cli) {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, thiserror::Error)]
+    #[error("outer: {0}")]
+    struct Outer(#[source] std::io::Error);
+
+    #[test]
+    fn an_error_is_printed_once_and_escaped() {
+        let inner = std::io::Error::other("bad \u{1b}[2J byte");
+        let e = anyhow::Error::new(Outer(inner)).context("file.yaml");
+        assert_eq!(error_message(&e), "file.yaml: outer: bad \\u{1b}[2J byte");
+    }
 }

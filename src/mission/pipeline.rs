@@ -291,8 +291,10 @@ mod tests {
 
     #[test]
     fn a_start_off_the_grid_is_refused() {
-        let f = MissionFile::from_yaml("terrain: t\nstart: {row: 50, col: 0}\ngoal: {row: 5, col: 5}\n")
-            .unwrap();
+        let f = MissionFile::from_yaml(
+            "terrain: t\nstart: {row: 50, col: 0}\ngoal: {row: 5, col: 5}\n",
+        )
+        .unwrap();
         let e = prepare(&f, grid()).unwrap_err().to_string();
         assert_eq!(e, "start (row 50, col 0) is outside the 6×6 grid");
     }

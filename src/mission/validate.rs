@@ -25,7 +25,9 @@ pub enum ItemError {
         reason: String,
     },
     /// Items not numbered 0, 1, 2, ... in order.
-    #[error("the item at position {index} has seq {seq}: items must be numbered 0, 1, 2, ... in order")]
+    #[error(
+        "the item at position {index} has seq {seq}: items must be numbered 0, 1, 2, ... in order"
+    )]
     Sequence {
         /// Its position in the list, 0-based.
         index: usize,
@@ -221,14 +223,23 @@ mod tests {
 
     #[test]
     fn a_mission_is_numbered_in_order() {
-        let ok = [item(0, 0, 16, 47.0, 8.0, 400.0), item(1, 3, 22, 0.0, 0.0, 20.0)];
+        let ok = [
+            item(0, 0, 16, 47.0, 8.0, 400.0),
+            item(1, 3, 22, 0.0, 0.0, 20.0),
+        ];
         validate_items(&ok).unwrap();
-        let bad = [item(0, 0, 16, 47.0, 8.0, 400.0), item(2, 3, 22, 0.0, 0.0, 20.0)];
+        let bad = [
+            item(0, 0, 16, 47.0, 8.0, 400.0),
+            item(2, 3, 22, 0.0, 0.0, 20.0),
+        ];
         assert_eq!(
             validate_items(&bad),
             Err(ItemError::Sequence { index: 1, seq: 2 })
         );
-        let bad = [item(0, 0, 16, 47.0, 8.0, 400.0), item(1, 2, 178, 0.0, 400.0, 0.0)];
+        let bad = [
+            item(0, 0, 16, 47.0, 8.0, 400.0),
+            item(1, 2, 178, 0.0, 400.0, 0.0),
+        ];
         assert!(validate_items(&bad)
             .unwrap_err()
             .to_string()

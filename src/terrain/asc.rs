@@ -83,7 +83,12 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
             val.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| err(i + 1, format!("`{shown_key}` value `{shown_val}` is not a number")))
+                .ok_or_else(|| {
+                    err(
+                        i + 1,
+                        format!("`{shown_key}` value `{shown_val}` is not a number"),
+                    )
+                })
         };
         let count = || {
             val.parse::<usize>().ok().filter(|v| *v > 0).ok_or_else(|| {
@@ -121,7 +126,10 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                 dup(h.cellsize.is_some())?;
                 let v = num()?;
                 if v <= 0.0 {
-                    return Err(err(i + 1, format!("cellsize `{shown_val}` must be positive")));
+                    return Err(err(
+                        i + 1,
+                        format!("cellsize `{shown_val}` must be positive"),
+                    ));
                 }
                 h.cellsize = Some(v)
             }

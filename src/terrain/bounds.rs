@@ -112,14 +112,19 @@ pub fn georef_problem(georef: &Georef, rows: usize, cols: usize) -> Option<Strin
                     nw_corner.lat_deg
                 ));
             }
-            (!(nw_corner.lon_deg.abs() <= 180.0 + 1e-9))
-                .then(|| format!("its west edge {}° is not within ±180°", nw_corner.lon_deg))
+            let lon_ok = nw_corner.lon_deg.abs() <= 180.0 + 1e-9;
+            (!lon_ok).then(|| format!("its west edge {}° is not within ±180°", nw_corner.lon_deg))
         }
     }
 }
 
 /// [`georef_problem`] as an error naming the file.
-pub fn check_georef(file: &str, georef: &Georef, rows: usize, cols: usize) -> Result<(), TerrainError> {
+pub fn check_georef(
+    file: &str,
+    georef: &Georef,
+    rows: usize,
+    cols: usize,
+) -> Result<(), TerrainError> {
     match georef_problem(georef, rows, cols) {
         None => Ok(()),
         Some(message) => Err(TerrainError::Georef {
@@ -141,7 +146,10 @@ mod tests {
         for bad in [1e308, -1e300, 9000.1] {
             let r = Raster::new("h", 2, 2, vec![0.0, 0.0, 0.0, bad], None).unwrap();
             let e = check_elevations("h.asc", &r).unwrap_err().to_string();
-            assert!(e.starts_with("h.asc: the elevation at (row 1, col 1)"), "{e}");
+            assert!(
+                e.starts_with("h.asc: the elevation at (row 1, col 1)"),
+                "{e}"
+            );
         }
     }
 
@@ -156,9 +164,16 @@ mod tests {
         };
         assert_eq!(georef_problem(&utm(562_000.0, 5_121_000.0), 100, 100), None);
         let p = georef_problem(&utm(562_000.0, 1e15), 100, 100).unwrap();
-        assert!(p.contains("north edge's UTM northing 1000000000000000"), "{p}");
-        assert!(georef_problem(&utm(999_500.0, 5e6), 100, 100).unwrap().contains("east edge"));
-        assert!(georef_problem(&utm(5e5, 500.0), 100, 100).unwrap().contains("south edge"));
+        assert!(
+            p.contains("north edge's UTM northing 1000000000000000"),
+            "{p}"
+        );
+        assert!(georef_problem(&utm(999_500.0, 5e6), 100, 100)
+            .unwrap()
+            .contains("east edge"));
+        assert!(georef_problem(&utm(5e5, 500.0), 100, 100)
+            .unwrap()
+            .contains("south edge"));
     }
 
     #[test]
@@ -172,7 +187,9 @@ mod tests {
             cell_lon_deg: 1.0,
         };
         assert_eq!(georef_problem(&g(47.0), 10, 10), None);
-        assert!(georef_problem(&g(-85.0), 10, 10).unwrap().contains("beyond ±90°"));
+        assert!(georef_problem(&g(-85.0), 10, 10)
+            .unwrap()
+            .contains("beyond ±90°"));
         let lt = Georef::LocalTangent {
             origin: LatLon {
                 lat_deg: 91.0,

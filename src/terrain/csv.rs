@@ -122,7 +122,10 @@ mod tests {
             "h.csv line 1, column 2: `1e308` is outside the Earth's elevations (-500 ..= 9000 m)"
         );
         let e = parse_heights("h.csv", "1,-1e300\n").unwrap_err();
-        assert!(e.to_string().contains("outside the Earth's elevations"), "{e}");
+        assert!(
+            e.to_string().contains("outside the Earth's elevations"),
+            "{e}"
+        );
         let e = parse_heights("h.csv", "1,\u{1b}]0;pwned\u{7}\n").unwrap_err();
         assert_eq!(
             e.to_string(),

@@ -137,9 +137,15 @@ fn check_simple(v: &[(f64, f64)]) -> Result<(), TerrainError> {
     let n = v.len();
     // Zero area: every vertex within a billionth of the polygon's size of one line.
     let d2 = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).powi(2) + (a.1 - b.1).powi(2);
-    let far = v.iter().copied().fold(v[0], |f, p| if d2(v[0], p) > d2(v[0], f) { p } else { f });
+    let far = v
+        .iter()
+        .copied()
+        .fold(v[0], |f, p| if d2(v[0], p) > d2(v[0], f) { p } else { f });
     let len = d2(v[0], far).sqrt();
-    if len == 0.0 || v.iter().all(|p| orient(v[0], far, *p).abs() <= 1e-9 * len * len) {
+    if len == 0.0
+        || v.iter()
+            .all(|p| orient(v[0], far, *p).abs() <= 1e-9 * len * len)
+    {
         return Err(TerrainError::NoFly {
             message: "it has zero area (its vertices are on one line)".into(),
         });
@@ -174,10 +180,7 @@ fn check_simple(v: &[(f64, f64)]) -> Result<(), TerrainError> {
 fn validate(polygon: &[LatLon]) -> Result<(), TerrainError> {
     if polygon.len() > MAX_VERTICES {
         return Err(TerrainError::NoFly {
-            message: format!(
-                "{} vertices: more than {MAX_VERTICES}",
-                polygon.len()
-            ),
+            message: format!("{} vertices: more than {MAX_VERTICES}", polygon.len()),
         });
     }
     for (i, p) in polygon.iter().enumerate() {
@@ -429,7 +432,13 @@ mod tests {
         assert!(e.contains("must not intersect itself"), "{e}");
         assert_eq!(g.blocked_count(), 0);
         // A ring closed by repeating its first vertex is fine.
-        let sq = [ll(0.85, 0.15), ll(0.85, 0.45), ll(0.55, 0.45), ll(0.55, 0.15), ll(0.85, 0.15)];
+        let sq = [
+            ll(0.85, 0.15),
+            ll(0.85, 0.45),
+            ll(0.55, 0.45),
+            ll(0.55, 0.15),
+            ll(0.85, 0.15),
+        ];
         assert_eq!(rasterise_no_fly(&mut g, &sq).unwrap(), 16);
     }
 

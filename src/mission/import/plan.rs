@@ -359,7 +359,10 @@ mod tests {
         ))
         .unwrap_err()
         .to_string();
-        assert!(e.starts_with("mission.items[0].params[6]: altitude (param 7) is null"), "{e}");
+        assert!(
+            e.starts_with("mission.items[0].params[6]: altitude (param 7) is null"),
+            "{e}"
+        );
         // A null where MAVLink gives NaN no meaning (DO_CHANGE_SPEED's speed).
         let e = parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, null, -1, 0, 0, 0, 0]"))
             .unwrap_err()
@@ -369,8 +372,13 @@ mod tests {
             "mission.items[1].params[1]: param 2 is null (NaN), which has no meaning for DO_CHANGE_SPEED"
         );
         // Unused coordinates of a command without a position carry 0.
-        let items = parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, 8, -1, 0, null, null, null]")).unwrap();
-        assert_eq!((items[2].lat_deg, items[2].lon_deg, items[2].alt_m), (0.0, 0.0, 0.0));
+        let items =
+            parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, 8, -1, 0, null, null, null]"))
+                .unwrap();
+        assert_eq!(
+            (items[2].lat_deg, items[2].lon_deg, items[2].alt_m),
+            (0.0, 0.0, 0.0)
+        );
     }
 
     #[test]
@@ -378,8 +386,13 @@ mod tests {
         let e = parse_plan(&QGC.replace("[1, 8, -1, 0, 0, 0, 0]", "[1, 8, -1, 0, 0, 400, 0]"))
             .unwrap_err()
             .to_string();
-        assert!(e.starts_with("mission.items[1].params: longitude 400"), "{e}");
-        let e = parse_plan(&QGC.replace("\"frame\": 2", "\"frame\": 99")).unwrap_err().to_string();
+        assert!(
+            e.starts_with("mission.items[1].params: longitude 400"),
+            "{e}"
+        );
+        let e = parse_plan(&QGC.replace("\"frame\": 2", "\"frame\": 99"))
+            .unwrap_err()
+            .to_string();
         assert_eq!(e, "mission.items[1].params: frame 99 is not a MAV_FRAME");
     }
 
