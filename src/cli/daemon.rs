@@ -47,7 +47,7 @@ impl DaemonArgs {
     pub fn wants_json(&self) -> bool {
         match self.log_format {
             Some(f) => f == LogFormat::Json,
-            None => std::fs::read_to_string(&self.config)
+            None => read_config(&self.config)
                 .ok()
                 .and_then(|t| DaemonConfig::from_yaml(&t).ok())
                 .is_some_and(|c| c.log_format == LogFormat::Json),
@@ -55,10 +55,19 @@ impl DaemonArgs {
     }
 }
 
+/// The text of a configuration file: a regular file of at most 8 MiB, UTF-8.
+fn read_config(path: &Path) -> anyhow::Result<String> {
+    let bytes = antplan::files::read_limited(
+        path,
+        antplan::files::MISSION_MAX_BYTES,
+        "a configuration file",
+    )?;
+    String::from_utf8(bytes).with_context(|| format!("{}: not UTF-8 text", path.display()))
+}
+
 /// Reads, validates and resolves a daemon configuration file.
 pub fn load_config(path: &Path) -> anyhow::Result<DaemonConfig> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("{}: cannot read the configuration", path.display()))?;
+    let text = read_config(path)?;
     let mut cfg = DaemonConfig::from_yaml(&text).with_context(|| path.display().to_string())?;
     let base = path
         .parent()
