@@ -424,3 +424,13 @@ fn the_demo_runs_from_any_folder() {
     );
     assert!(stdout.contains("mission complete"), "{stdout}");
 }
+
+#[test]
+fn logs_are_not_coloured_when_stderr_is_not_a_terminal() {
+    // Logs carried ANSI colour into journald and log files before.
+    let out = antplan(&["--log-level", "info", "plan", "missions/paper-10x10.yaml"]);
+    let err = stderr(&out);
+    assert!(out.status.success(), "{err}");
+    assert!(err.contains("terrain loaded"), "{err}");
+    assert!(!err.contains('\u{1b}'), "{err:?}");
+}

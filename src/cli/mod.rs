@@ -113,8 +113,10 @@ pub fn error_message(err: &anyhow::Error) -> String {
         .join("\n")
 }
 
-/// Logs go to stderr through `tracing`, filtered by RUST_LOG or `--log-level`.
+/// Logs go to stderr through `tracing`, filtered by RUST_LOG or `--log-level`; coloured only when
+/// stderr is a terminal (journald and log files get plain text).
 pub fn init_tracing(cli: &Cli) {
+    use std::io::IsTerminal;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(&cli.log_level));
     if matches!(&cli.command, Command::Daemon(a) if a.wants_json()) {
@@ -127,6 +129,7 @@ pub fn init_tracing(cli: &Cli) {
     }
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_writer(std::io::stderr)
         .try_init();
 }
