@@ -6,7 +6,7 @@
 
 use crate::escape::quote_input;
 use crate::terrain::bounds::ELEVATION_RANGE_M;
-use crate::terrain::raster::check_size;
+use crate::terrain::raster::{check_size, MAX_CELLS};
 use crate::terrain::TerrainError;
 
 /// A parsed CSV layer.
@@ -65,6 +65,15 @@ fn parse<T>(
             })?;
             values.push(v);
             n += 1;
+            // Stop a huge file before it is all in memory, not after.
+            if values.len() > MAX_CELLS {
+                return Err(TerrainError::TooLarge {
+                    file: file.to_string(),
+                    rows: rows + 1,
+                    cols: cols.max(n),
+                    limit: MAX_CELLS,
+                });
+            }
         }
         if rows == 0 {
             cols = n;
