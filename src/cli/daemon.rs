@@ -77,27 +77,34 @@ pub fn load_config(path: &Path) -> anyhow::Result<DaemonConfig> {
     Ok(cfg)
 }
 
-/// Cancels `token` on SIGTERM or Ctrl-C.
-pub async fn cancel_on_signal(token: CancellationToken) {
+/// Cancels `token` on SIGTERM or Ctrl-C. The handlers are registered when this is called, not when
+/// the future first runs: call it before saying the daemon is up, so that a signal right after the
+/// API line shuts down cleanly instead of killing the process.
+pub fn cancel_on_signal(token: CancellationToken) -> impl std::future::Future<Output = ()> {
     #[cfg(unix)]
-    {
+    let handlers = {
         use tokio::signal::unix::{signal, SignalKind};
-        if let Ok(mut term) = signal(SignalKind::terminate()) {
-            tokio::select! {
-                _ = tokio::signal::ctrl_c() => {}
+        signal(SignalKind::terminate()).and_then(|t| Ok((t, signal(SignalKind::interrupt())?)))
+    };
+    async move {
+        #[cfg(unix)]
+        match handlers {
+            Ok((mut term, mut int)) => tokio::select! {
                 _ = term.recv() => {}
+                _ = int.recv() => {}
                 () = token.cancelled() => return,
+            },
+            Err(_) => {
+                let _ = tokio::signal::ctrl_c().await;
             }
-        } else {
+        }
+        #[cfg(not(unix))]
+        {
             let _ = tokio::signal::ctrl_c().await;
         }
+        tracing::info!("signal received: shutting down");
+        token.cancel();
     }
-    #[cfg(not(unix))]
-    {
-        let _ = tokio::signal::ctrl_c().await;
-    }
-    tracing::info!("signal received: shutting down");
-    token.cancel();
 }
 
 /// Runs `antplan daemon`.
@@ -110,12 +117,13 @@ pub fn run(args: DaemonArgs) -> anyhow::Result<ExitCode> {
     let result = rt.block_on(async {
         let token = CancellationToken::new();
         let d = daemon::start(cfg, token.clone()).await?;
+        let signals = cancel_on_signal(token);
         {
             let mut out = std::io::stdout().lock();
             writeln!(out, "antplan daemon: API on http://{}", d.addr())?;
             out.flush()?;
         }
-        tokio::spawn(cancel_on_signal(token));
+        tokio::spawn(signals);
         d.wait().await?;
         anyhow::Ok(())
     });
