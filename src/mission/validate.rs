@@ -89,54 +89,97 @@ fn fits_i32(value: f64, scale: f64) -> bool {
     scaled.is_finite() && scaled >= f64::from(i32::MIN) && scaled <= f64::from(i32::MAX)
 }
 
+/// The field of an item that a problem is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Field {
+    /// The MAV_FRAME.
+    Frame,
+    /// The MAV_CMD.
+    Command,
+    /// Param 1..=7 (5 = latitude or x, 6 = longitude or y, 7 = altitude or z).
+    Param(usize),
+}
+
 /// Checks one item; the reason names the field (the caller adds the seq, line or key).
 pub fn validate_item(item: &MissionItem) -> Result<(), String> {
+    item_problem(item).map_or(Ok(()), |(_, reason)| Err(reason))
+}
+
+/// What is wrong with one item, if anything, and in which field ([`validate_item`] with the field,
+/// for parsers that can point at it).
+pub fn item_problem(item: &MissionItem) -> Option<(Field, String)> {
+    check_item(item).err()
+}
+
+fn check_item(item: &MissionItem) -> Result<(), (Field, String)> {
     if MavFrame::from_u8(item.frame.0).is_none() {
-        return Err(format!("frame {} is not a MAV_FRAME", item.frame.0));
+        return Err((
+            Field::Frame,
+            format!("frame {} is not a MAV_FRAME", item.frame.0),
+        ));
     }
     if MavCmd::from_u16(item.command.0).is_none() {
-        return Err(format!(
-            "command {} is not a MAV_CMD of the ardupilotmega dialect",
-            item.command.0
+        return Err((
+            Field::Command,
+            format!(
+                "command {} is not a MAV_CMD of the ardupilotmega dialect",
+                item.command.0
+            ),
         ));
     }
     for (i, p) in item.params.iter().enumerate() {
         if p.is_infinite() {
-            return Err(format!("param {} is {p}: not a number", i + 1));
+            return Err((
+                Field::Param(i + 1),
+                format!("param {} is {p}: not a number", i + 1),
+            ));
         }
     }
     let (lat, lon) = (item.lat_deg, item.lon_deg);
     if raw_xy(item.command) {
-        for (what, v) in [("param 5 (x)", lat), ("param 6 (y)", lon)] {
+        for (k, what, v) in [(5, "param 5 (x)", lat), (6, "param 6 (y)", lon)] {
             if !fits_i32(v, 1.0) {
-                return Err(format!("{what} {v} does not fit a 32-bit integer"));
+                return Err((
+                    Field::Param(k),
+                    format!("{what} {v} does not fit a 32-bit integer"),
+                ));
             }
         }
     } else if is_global(item.frame) || item.frame == Frame::MISSION {
         if !(lat.is_finite() && lat.abs() <= 90.0) {
-            return Err(format!("latitude {lat} is not within ±90°"));
+            return Err((
+                Field::Param(5),
+                format!("latitude {lat} is not within ±90°"),
+            ));
         }
         if !(lon.is_finite() && lon.abs() <= 180.0) {
-            return Err(format!("longitude {lon} is not within ±180°"));
+            return Err((
+                Field::Param(6),
+                format!("longitude {lon} is not within ±180°"),
+            ));
         }
     } else {
-        for (what, v) in [("param 5 (x)", lat), ("param 6 (y)", lon)] {
+        for (k, what, v) in [(5, "param 5 (x)", lat), (6, "param 6 (y)", lon)] {
             if !fits_i32(v, 1e7) {
-                return Err(format!(
-                    "{what} {v} does not fit MAVLink's integer coordinate"
+                return Err((
+                    Field::Param(k),
+                    format!("{what} {v} does not fit MAVLink's integer coordinate"),
                 ));
             }
         }
     }
     let alt = item.alt_m;
     if alt.is_infinite() {
-        return Err(format!("altitude {alt} is not a number"));
+        return Err((Field::Param(7), format!("altitude {alt} is not a number")));
     }
     let position = has_location(item.command) || item.seq == 0;
     if alt.is_nan() && position && is_global(item.frame) && !nan_means_default(item.command, 7) {
-        return Err(format!(
-            "altitude NaN: {} needs an altitude at its position",
-            item.command.name()
+        return Err((
+            Field::Param(7),
+            format!(
+                "altitude NaN: {} needs an altitude at its position",
+                item.command.name()
+            ),
         ));
     }
     Ok(())

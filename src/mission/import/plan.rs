@@ -11,7 +11,9 @@ use serde_json::{Map, Value};
 
 use super::ImportError;
 use crate::escape::quote_input;
-use crate::mission::validate::{has_location, nan_means_default, validate_item};
+use crate::mission::validate::{
+    has_location, item_problem, nan_means_default, validate_item, Field,
+};
 use crate::mission::{Command, Frame, MissionItem};
 
 fn bad(key: impl Into<String>, reason: impl Into<String>) -> ImportError {
@@ -208,6 +210,7 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
             )
         })?;
         let mut given: [Option<f64>; 7] = [None; 7];
+        let with_coordinate = params.len() == 4;
         match params.len() {
             7 => {
                 for (i, v) in params.iter().enumerate() {
@@ -254,7 +257,17 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
             lon_deg: p[5],
             alt_m: p[6] as f32,
         };
-        validate_item(&item).map_err(|r| bad(&pkey, r))?;
+        if let Some((field, reason)) = item_problem(&item) {
+            let key = match field {
+                Field::Frame => format!("{path}.frame"),
+                Field::Command => format!("{path}.command"),
+                Field::Param(i) if with_coordinate && i >= 5 => {
+                    format!("{path}.coordinate[{}]", i - 5)
+                }
+                Field::Param(i) => format!("{pkey}[{}]", i - 1),
+            };
+            return Err(bad(key, reason));
+        }
         items.push(item);
     }
     Ok(items)
@@ -339,7 +352,7 @@ mod tests {
         let e = parse_plan(&QGC.replace("47.398, 8.546", "147.398, 8.546")).unwrap_err();
         assert!(
             e.to_string()
-                .starts_with("mission.items[2].params: latitude"),
+                .starts_with("mission.items[2].coordinate[0]: latitude"),
             "{e}"
         );
     }
@@ -387,13 +400,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.starts_with("mission.items[1].params: longitude 400"),
+            e.starts_with("mission.items[1].params[5]: longitude 400"),
             "{e}"
         );
         let e = parse_plan(&QGC.replace("\"frame\": 2", "\"frame\": 99"))
             .unwrap_err()
             .to_string();
-        assert_eq!(e, "mission.items[1].params: frame 99 is not a MAV_FRAME");
+        assert_eq!(e, "mission.items[1].frame: frame 99 is not a MAV_FRAME");
     }
 
     #[test]
