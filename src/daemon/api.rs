@@ -189,6 +189,13 @@ async fn post_mission(State(sh): State<Arc<Shared>>, body: Bytes) -> Response {
         Ok(t) => t,
         Err(e) => return error(StatusCode::BAD_REQUEST, e),
     };
+    // The work bound that needs the grid's size: known now for a configured terrain.
+    if let TerrainSource::Named(g) = &terrain {
+        if let Err(e) = file.planner.validate_for_grid(g.len()) {
+            let e = crate::mission::MissionConfigError::planner(e);
+            return error(StatusCode::BAD_REQUEST, format!("mission: {e}"));
+        }
+    }
     let name = file.name.clone().unwrap_or_else(|| "mission".into());
     let r = submit(
         &sh,

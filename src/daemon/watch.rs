@@ -168,9 +168,11 @@ fn take(shared: &Arc<Shared>, path: &Path, stamp: Stamp) {
             ),
         );
     }
-    let text = match std::fs::read_to_string(path) {
-        Ok(t) => t,
-        Err(e) => return fail(path, format!("cannot read: {e}")),
+    // Regular files only, size-capped, never blocking (the same reader as the CLI's).
+    let text = match crate::files::read_mission(path).map(String::from_utf8) {
+        Ok(Ok(t)) => t,
+        Ok(Err(_)) => return fail(path, "the file is not UTF-8 text".into()),
+        Err(e) => return fail(path, e.to_string()),
     };
     let file = match MissionFile::from_yaml(&text) {
         Ok(f) => f,
