@@ -58,9 +58,13 @@ fn parse_home(s: &str) -> Result<HomePosition, String> {
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
 The vehicle heartbeats as an ArduPilot quadrotor and serves the vehicle side of mission upload, \
-download and clear as ArduPilot does: it requests each item, re-requests after --item-timeout, \
-gives up after --retries (keeping its previous mission), answers NO_SPACE above --capacity, and \
-keeps home at seq 0.
+download and clear (mission, fence and rally points) as ArduPilot does: at MISSION_COUNT it \
+truncates its mission to the new count and then overwrites it item by item, so an upload that \
+fails half-way leaves a mix of new and old items (--keep-mission-on-failure keeps the whole old \
+mission instead); it requests each item, re-requests after --item-timeout, gives up after \
+--retries, answers NO_SPACE above --capacity, refuses items it cannot store with ArduCopter's \
+MISSION_ACK, and keeps home at seq 0. Downloads report autocontinue 1 and mark only the current \
+item current, as ArduPilot does. Every COMMAND_LONG is answered with a COMMAND_ACK.
 
 Example: antplan sim --listen udpin:127.0.0.1:14560 --drop 0.1 --seed 7, then \
 antplan upload mission.yaml --to udpout:127.0.0.1:14560.
@@ -96,6 +100,10 @@ pub struct SimArgs {
     /// Re-requests of one item before an upload is cancelled.
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub retries: u32,
+    /// Keep the whole previous mission until an upload completes (ArduPilot does not: it
+    /// overwrites item by item, so a failed upload leaves a partial mission).
+    #[arg(long)]
+    pub keep_mission_on_failure: bool,
     /// Replace every upload's seq 0 with this home, as ArduPilot does with its own
     /// (LAT,LON,ALT_M; default: keep seq 0 as uploaded).
     #[arg(long, value_parser = parse_home, value_name = "LAT,LON,ALT")]
@@ -139,7 +147,7 @@ async fn terminated() {
 }
 
 /// Prints what changed between two snapshots.
-fn report_changes(before: &SimSnapshot, now: &SimSnapshot) {
+fn report_changes(before: &SimSnapshot, now: &SimSnapshot, keep_old: bool) {
     let (b, n) = (&before.mission_stats, &now.mission_stats);
     let mut out = std::io::stdout().lock();
     if n.uploads_completed > b.uploads_completed {
@@ -159,8 +167,14 @@ fn report_changes(before: &SimSnapshot, now: &SimSnapshot) {
     if n.uploads_failed > b.uploads_failed {
         let _ = writeln!(
             out,
-            "upload cancelled ({} so far): the previous mission is kept",
-            n.uploads_failed
+            "upload cancelled ({} so far): the vehicle now holds {} items, home included{}",
+            n.uploads_failed,
+            now.mission.len(),
+            if keep_old {
+                " (its previous mission)"
+            } else {
+                " (new items overwrite old ones one by one: possibly a mix)"
+            }
         );
     }
     if now.frozen && !before.frozen {
@@ -200,6 +214,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     vehicle.mission.capacity = args.capacity;
     vehicle.mission.item_timeout = args.item_timeout;
     vehicle.mission.retries = args.retries;
+    vehicle.mission.keep_on_failure = args.keep_mission_on_failure;
     let cfg = SimConfig {
         listen: args.listen.clone(),
         vehicle,
@@ -256,13 +271,13 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
                 () = &mut stop => break,
                 _ = poll.tick() => {
                     let now = sim.snapshot();
-                    report_changes(&last, &now);
+                    report_changes(&last, &now, args.keep_mission_on_failure);
                     last = now;
                 }
             }
         }
         let end = sim.shutdown().await;
-        report_changes(&last, &end);
+        report_changes(&last, &end, args.keep_mission_on_failure);
         let s = &end.mission_stats;
         println!(
             "stopped: {} uploads stored, {} cancelled, {} items received, {} re-requests, {} items served; dropped {} in, {} out",

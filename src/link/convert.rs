@@ -103,6 +103,98 @@ pub fn item_to_mavlink(
     })
 }
 
+/// The legacy MISSION_ITEM for `item` (float coordinates, about 1 m precision at f32), as
+/// ArduPilot answers a legacy MISSION_REQUEST.
+#[allow(deprecated)]
+pub fn item_to_legacy(
+    item: &MissionItem,
+    target_system: u8,
+    target_component: u8,
+) -> Result<MISSION_ITEM_DATA, EncodeError> {
+    let int = item_to_mavlink(item, target_system, target_component)?;
+    Ok(MISSION_ITEM_DATA {
+        param1: int.param1,
+        param2: int.param2,
+        param3: int.param3,
+        param4: int.param4,
+        x: item.lat_deg as f32,
+        y: item.lon_deg as f32,
+        z: int.z,
+        seq: int.seq,
+        command: int.command,
+        target_system,
+        target_component,
+        frame: int.frame,
+        current: int.current,
+        autocontinue: int.autocontinue,
+        mission_type: int.mission_type,
+    })
+}
+
+/// A mission item decoded from the raw fields of a MISSION_ITEM_INT or MISSION_ITEM whose
+/// command or frame the dialect does not define (the `mavlink` crate refuses to parse those):
+/// the numbers are kept as they are, so such an item can be answered or reported rather than
+/// dropped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawItem {
+    /// The item, command and frame as numbers.
+    pub item: MissionItem,
+    /// The system it is addressed to.
+    pub target_system: u8,
+    /// The component it is addressed to.
+    pub target_component: u8,
+    /// Its MAV_MISSION_TYPE number.
+    pub mission_type: u8,
+    /// Whether it came as MISSION_ITEM_INT (integer coordinates) rather than MISSION_ITEM.
+    pub int: bool,
+}
+
+/// The MAVLink message ids of MISSION_ITEM and MISSION_ITEM_INT.
+pub const MISSION_ITEM_ID: u32 = 39;
+/// See [`MISSION_ITEM_ID`].
+pub const MISSION_ITEM_INT_ID: u32 = 73;
+
+/// Decodes a MISSION_ITEM (`msg_id` 39) or MISSION_ITEM_INT (73) payload field by field; `None`
+/// for any other message. MAVLink 2 trims trailing zero bytes, so a short payload is read as if
+/// zero-padded (to 38 bytes, the longest these messages are).
+pub fn decode_raw_item(msg_id: u32, payload: &[u8]) -> Option<RawItem> {
+    let int = match msg_id {
+        MISSION_ITEM_INT_ID => true,
+        MISSION_ITEM_ID => false,
+        _ => return None,
+    };
+    let mut p = [0u8; 38];
+    let n = payload.len().min(p.len());
+    p[..n].copy_from_slice(&payload[..n]);
+    let f32_at = |i: usize| f32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+    let i32_at = |i: usize| i32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+    let u16_at = |i: usize| u16::from_le_bytes([p[i], p[i + 1]]);
+    let command = u16_at(30);
+    let (lat_deg, lon_deg) = if int {
+        let scale = scale_xy(command);
+        (f64::from(i32_at(16)) / scale, f64::from(i32_at(20)) / scale)
+    } else {
+        (f64::from(f32_at(16)), f64::from(f32_at(20)))
+    };
+    Some(RawItem {
+        item: MissionItem {
+            seq: u16_at(28),
+            frame: Frame(p[34]),
+            command: Command(command),
+            current: p[35] != 0,
+            autocontinue: p[36] != 0,
+            params: [f32_at(0), f32_at(4), f32_at(8), f32_at(12)],
+            lat_deg,
+            lon_deg,
+            alt_m: f32_at(24),
+        },
+        target_system: p[32],
+        target_component: p[33],
+        mission_type: p[37],
+        int,
+    })
+}
+
 /// Checks that every item of a mission can be encoded, without building the messages.
 pub fn check_encodable(items: &[MissionItem]) -> Result<(), EncodeError> {
     items

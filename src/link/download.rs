@@ -18,6 +18,9 @@ use mavlink::dialects::ardupilotmega::{
     MISSION_REQUEST_LIST_DATA,
 };
 
+use mavlink::dialects::ardupilotmega::MavCmd;
+use num_traits::FromPrimitive;
+
 use super::convert::{is_mission_message, item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
 use super::machine::{Input, Machine, Peers, Progress, RetransmitTimer, TransferConfig};
@@ -253,15 +256,35 @@ impl Machine for Download {
             return;
         }
         let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
-        if let Input::Message(from, msg) = input {
-            if from.system_id == u32::from(self.peers.target_system)
+        let heard = match input {
+            Input::Message(from, msg) => is_mission_message(msg).then_some(from),
+            Input::Item(from, _) => Some(from),
+            Input::Tick => None,
+        };
+        if heard.is_some_and(|from| {
+            from.system_id == u32::from(self.peers.target_system)
                 && from.component_id == self.peers.target_component
-                && is_mission_message(msg)
-            {
-                self.last_heard = now;
-            }
+        }) {
+            self.last_heard = now;
         }
         match input {
+            // An item with a command (or frame) our dialect does not know: keep its numbers.
+            Input::Item(from, raw) => {
+                if raw.mission_type == 0
+                    && self
+                        .peers
+                        .is_for_us(from, raw.target_system, raw.target_component)
+                {
+                    if MavCmd::from_u16(raw.item.command.0).is_none() {
+                        tracing::warn!(
+                            seq = raw.item.seq,
+                            command = raw.item.command.0,
+                            "the vehicle's mission holds a command our dialect does not know"
+                        );
+                    }
+                    self.on_item(raw.item.clone(), !raw.int, now)
+                }
+            }
             Input::Message(from, msg) => match msg {
                 MavMessage::MISSION_COUNT(c)
                     if c.mission_type == mission

@@ -12,10 +12,11 @@ use mavlink::dialects::ardupilotmega::{
     MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use mavlink::error::MessageReadError;
-use mavlink::{AsyncConnection, AsyncMavConnection, MavHeader};
+use mavlink::{AsyncConnection, AsyncMavConnection, MAVLinkMessageRaw, MavHeader, Message};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
+use super::convert::{decode_raw_item, RawItem};
 use super::endpoint::{Endpoint, Transport};
 use super::error::LinkError;
 use super::machine::{Input, Machine, Peers, Progress};
@@ -53,7 +54,7 @@ pub type Received = (MavHeader, MavMessage);
 pub struct Link {
     endpoint: Endpoint,
     conn: Arc<AsyncConnection<MavMessage>>,
-    rx: mpsc::Receiver<Received>,
+    rx: mpsc::Receiver<Incoming>,
     identity: Identity,
     signed: bool,
     closed_reason: Arc<Mutex<Option<String>>>,
@@ -110,18 +111,56 @@ pub(crate) fn configure(conn: &mut AsyncConnection<MavMessage>, signing: Option<
     conn.setup_signing(signing.map(|k| k.config(0)));
 }
 
-/// Spawns the task that reads `conn` into a channel. Parse errors (messages outside the
-/// dialect) are skipped; an I/O error or end of stream ends the task and is recorded.
+/// What the receive task forwards: a message of the dialect, or a mission item the dialect
+/// cannot represent (an unknown command or frame), decoded from its raw fields.
+#[derive(Debug, Clone)]
+pub enum Incoming {
+    /// A message, with the header of its sender.
+    Message(MavHeader, MavMessage),
+    /// A MISSION_ITEM_INT or MISSION_ITEM the `mavlink` crate refused to parse.
+    Item(MavHeader, RawItem),
+}
+
+/// Decodes one raw frame: the message, or an item with numbers outside the dialect; `None` for
+/// anything else the dialect cannot parse.
+fn decode(raw: &MAVLinkMessageRaw) -> Option<Incoming> {
+    let header = MavHeader {
+        system_id: raw.system_id(),
+        component_id: raw.component_id(),
+        sequence: raw.sequence(),
+    };
+    let version = match raw {
+        MAVLinkMessageRaw::V1(_) => mavlink::MavlinkVersion::V1,
+        MAVLinkMessageRaw::V2(_) => mavlink::MavlinkVersion::V2,
+    };
+    match MavMessage::parse(version, raw.message_id(), raw.payload()) {
+        Ok(msg) => Some(Incoming::Message(header, msg)),
+        Err(e) => match decode_raw_item(raw.message_id(), raw.payload()) {
+            Some(item) => Some(Incoming::Item(header, item)),
+            None => {
+                tracing::trace!(error = %e, id = raw.message_id(), "skipping a message we cannot decode");
+                None
+            }
+        },
+    }
+}
+
+/// Spawns the task that reads `conn` into a channel. Messages outside the dialect are skipped,
+/// except mission items, which are decoded from their raw fields ([`Incoming::Item`]); an I/O
+/// error or end of stream ends the task and is recorded.
 pub(crate) fn spawn_receiver(
     conn: Arc<AsyncConnection<MavMessage>>,
     closed_reason: Arc<Mutex<Option<String>>>,
-) -> (mpsc::Receiver<Received>, JoinHandle<()>) {
+) -> (mpsc::Receiver<Incoming>, JoinHandle<()>) {
     let (tx, rx) = mpsc::channel(4096);
     let task = tokio::spawn(async move {
         loop {
-            match conn.recv().await {
-                Ok(received) => {
-                    if tx.send(received).await.is_err() {
+            match conn.recv_raw().await {
+                Ok(raw) => {
+                    let Some(incoming) = decode(&raw) else {
+                        continue;
+                    };
+                    if tx.send(incoming).await.is_err() {
                         break;
                     }
                 }
@@ -248,12 +287,26 @@ impl Link {
             })
     }
 
-    /// The next message, or `None` at `deadline`.
+    /// The next message, or `None` at `deadline` (mission items outside the dialect are
+    /// skipped here; transfers see them).
     pub async fn recv_until(&mut self, deadline: Instant) -> Result<Option<Received>, LinkError> {
+        loop {
+            match self.recv_incoming_until(deadline).await? {
+                Some(Incoming::Message(header, msg)) => return Ok(Some((header, msg))),
+                Some(Incoming::Item(..)) => continue,
+                None => return Ok(None),
+            }
+        }
+    }
+
+    async fn recv_incoming_until(
+        &mut self,
+        deadline: Instant,
+    ) -> Result<Option<Incoming>, LinkError> {
         let sleep = tokio::time::sleep_until(tokio::time::Instant::from_std(deadline));
         tokio::select! {
             r = self.rx.recv() => match r {
-                Some(received) => Ok(Some(received)),
+                Some(incoming) => Ok(Some(incoming)),
                 None => Err(self.closed()),
             },
             () = sleep => Ok(None),
@@ -307,12 +360,23 @@ impl Link {
         mut machine: M,
         observe: &mut dyn FnMut(Progress),
     ) -> Result<M::Output, LinkError> {
+        self.run_with(&mut machine, &mut |m: &M| observe(m.progress()))
+            .await
+    }
+
+    /// Runs a transfer machine to its end; `observe` sees the machine after every event (for
+    /// machines with more to say than their [`Progress`]).
+    pub async fn run_with<M: Machine>(
+        &mut self,
+        machine: &mut M,
+        observe: &mut dyn FnMut(&M),
+    ) -> Result<M::Output, LinkError> {
         loop {
             while let Some(msg) = machine.poll_transmit() {
                 self.send(&msg).await?;
             }
             if let Some(outcome) = machine.poll_outcome() {
-                observe(machine.progress());
+                observe(machine);
                 return outcome.map_err(|error| LinkError::Transfer {
                     error,
                     signed: self.signed,
@@ -322,10 +386,15 @@ impl Link {
             let deadline = machine
                 .deadline()
                 .unwrap_or_else(|| Instant::now() + Duration::from_millis(100));
-            match self.recv_until(deadline).await? {
-                Some((header, msg)) => {
+            match self.recv_incoming_until(deadline).await? {
+                Some(incoming) => {
                     let now = Instant::now();
-                    machine.handle(Input::Message(&header, &msg), now);
+                    match &incoming {
+                        Incoming::Message(header, msg) => {
+                            machine.handle(Input::Message(header, msg), now)
+                        }
+                        Incoming::Item(header, item) => machine.handle(Input::Item(header, item), now),
+                    }
                     // A busy link must not starve the machine's timers.
                     if machine.deadline().is_some_and(|d| now >= d) {
                         machine.handle(Input::Tick, now);
@@ -333,7 +402,7 @@ impl Link {
                 }
                 None => machine.handle(Input::Tick, Instant::now()),
             }
-            observe(machine.progress());
+            observe(machine);
         }
     }
 }

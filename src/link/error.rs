@@ -63,8 +63,7 @@ pub enum TransferError {
     /// The vehicle stopped sending mission messages in the middle of an upload.
     #[error(
         "the vehicle stopped answering mid-upload: no mission message for {waited:?} after \
-         {delivered} of {total} items (the vehicle keeps its previous mission unless it is ArduPilot, \
-         which may hold a mix)"
+         {delivered} of {total} items"
     )]
     VehicleSilent {
         /// The silence that ended the transfer.
@@ -118,6 +117,14 @@ pub enum TransferError {
         /// The seq found there.
         seq: u16,
     },
+    /// Every attempt of an upload ended with the vehicle giving up.
+    #[error("{last} (the upload was tried {attempts} times)")]
+    Exhausted {
+        /// Attempts made.
+        attempts: u32,
+        /// How the last one ended.
+        last: Box<TransferError>,
+    },
     /// More than 65535 items.
     #[error("a mission holds at most 65535 items, this one has {0}")]
     TooLong(usize),
@@ -126,6 +133,9 @@ pub enum TransferError {
 impl TransferError {
     /// Whether this looks like silence from the vehicle, the symptom of a wrong signing key.
     pub fn is_silence(&self) -> bool {
+        if let TransferError::Exhausted { last, .. } = self {
+            return last.is_silence();
+        }
         matches!(
             self,
             TransferError::NoAnswer { .. }
@@ -189,6 +199,15 @@ pub enum LinkError {
         error: TransferError,
         /// Whether we sign.
         signed: bool,
+    },
+    /// An upload failed; `holds` says what the vehicle's mission is now (read back after the
+    /// failure).
+    #[error("{error}; {holds}")]
+    UploadFailed {
+        /// Why the upload failed.
+        error: Box<LinkError>,
+        /// What the vehicle holds now, in words.
+        holds: String,
     },
     /// The mission read back differs from the one uploaded.
     #[error("verification failed: {0}")]

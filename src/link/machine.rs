@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::MavHeader;
 
+use super::convert::RawItem;
 use super::error::TransferError;
 
 /// One input to a machine.
@@ -17,6 +18,9 @@ use super::error::TransferError;
 pub enum Input<'a> {
     /// A message received from the link, with the header of its sender.
     Message(&'a MavHeader, &'a MavMessage),
+    /// A mission item whose command or frame the dialect does not define, decoded from its raw
+    /// fields (a vehicle's mission may hold such an item), with the header of its sender.
+    Item(&'a MavHeader, &'a RawItem),
     /// The deadline returned by [`Machine::deadline`] has passed (or the caller wants the machine to
     /// look at the time: ticks early or late are harmless).
     Tick,

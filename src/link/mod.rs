@@ -19,6 +19,7 @@ pub mod readback;
 pub mod signing;
 pub mod sim;
 pub mod upload;
+pub mod upload_verify;
 pub mod vehicle;
 pub mod verify;
 

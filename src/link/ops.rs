@@ -6,12 +6,11 @@ use std::time::{Duration, Instant};
 use super::clear::Clear;
 use super::download::{Download, Downloaded};
 use super::driver::Link;
-use mavlink::dialects::ardupilotmega::MavMissionResult;
 
-use super::error::{LinkError, TransferError};
-use super::machine::{Progress, TransferConfig};
-use super::readback::Readback;
-use super::upload::{Upload, UploadOutcome};
+use super::error::LinkError;
+use super::machine::{Machine, Progress, TransferConfig};
+use super::upload::UploadOutcome;
+use super::upload_verify::{RestartPolicy, Stage, UploadVerify};
 use super::vehicle::Vehicle;
 use super::verify::{compare, CompareRules, VerifyReport};
 use crate::mission::MissionItem;
@@ -62,8 +61,10 @@ pub struct UploadReport {
     pub items: Vec<MissionItem>,
     /// Whether seq 0 (home) was left out.
     pub home_stripped: bool,
-    /// The transfer's outcome.
+    /// The transfer's outcome (counters of every attempt added up).
     pub outcome: UploadOutcome,
+    /// Upload attempts (1 when the vehicle never gave up).
+    pub attempts: u32,
     /// The readback's retries, when verified.
     pub verify_retries: u32,
     /// The comparison, when verified.
@@ -145,39 +146,13 @@ pub fn items_from_vehicle(
         .collect()
 }
 
-/// How many times an upload starts when the vehicle cancels it for timing out (MISSION_ACK
-/// OPERATION_CANCELLED): a vehicle that gives up after a few re-requests on a lossy link keeps its old
-/// mission, so the transfer can simply start again.
-pub const VEHICLE_CANCEL_ATTEMPTS: u32 = 3;
-
-/// The vehicle cancelled for a timeout, or went silent mid-transfer (a lost cancel looks the same).
-fn vehicle_gave_up(e: &LinkError) -> bool {
-    matches!(
-        e,
-        LinkError::Transfer {
-            error: TransferError::Rejected {
-                result: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-                ..
-            } | TransferError::VehicleSilent { .. },
-            ..
-        }
-    )
-}
-
-/// A request that the vehicle never answered.
-fn is_no_answer(e: &LinkError) -> bool {
-    matches!(
-        e,
-        LinkError::Transfer {
-            error: TransferError::NoAnswer { .. },
-            ..
-        }
-    )
-}
-
 /// Uploads `items` (seq 0 = home) to `vehicle`, then, with `verify`, reads the mission back and
 /// compares it. Succeeds only when the vehicle acknowledged the upload (without `verify`) or when
-/// the readback matches (with it; a lost final ACK does not matter then).
+/// the readback matches (with it; a lost final ACK does not matter then). An upload the vehicle
+/// gave up on starts again ([`UploadVerify`], with [`RestartPolicy::default`]). When the upload
+/// fails in the end, the vehicle's mission is read once more and the error says what it now
+/// holds ([`LinkError::UploadFailed`]): ArduPilot overwrites its mission item by item, so a
+/// failed upload may leave a mix of old and new items.
 pub async fn upload(
     link: &mut Link,
     vehicle: &Vehicle,
@@ -187,78 +162,108 @@ pub async fn upload(
 ) -> Result<UploadReport, LinkError> {
     let (to_send, home_stripped) = items_for_vehicle(items, vehicle, opts.home_item);
     let peers = link.peers(vehicle);
-    let started = Instant::now();
-    let mut attempt = 1;
-    let mut first_failure: Option<LinkError> = None;
-    let (outcome, wire) = loop {
-        let mut machine = Upload::new(to_send.clone(), peers, opts.transfer, Instant::now())
-            .map_err(|error| LinkError::Transfer {
-                error,
-                signed: link.is_signed(),
-            })?;
-        if opts.verify {
-            // The readback settles a lost final ACK: wait one timeout for it, not the whole window.
-            machine = machine.with_ack_grace(opts.transfer.timeout);
-        }
-        let wire = machine.wire_items().to_vec();
-        match link.run(machine, &mut |p| observe(Phase::Upload, p)).await {
-            Ok(outcome) => break (outcome, wire),
-            Err(e) if attempt < VEHICLE_CANCEL_ATTEMPTS && vehicle_gave_up(&e) => {
-                // The vehicle ran out of its own retries on a lossy link (or its cancel was lost
-                // and it fell silent) and kept its old mission: starting again is safe.
-                tracing::warn!(attempt, error = %e, "upload interrupted; starting it again");
-                first_failure.get_or_insert(e);
-                attempt += 1;
-            }
-            // A vehicle that does not even answer a fresh MISSION_COUNT is gone: report why the
-            // first attempt ended, which says more than the silence after it.
-            Err(e) if is_no_answer(&e) && first_failure.is_some() => {
-                return Err(first_failure.take().unwrap_or(e));
-            }
-            Err(e) => return Err(e),
-        }
-    };
-    let upload_time = started.elapsed();
-    let mut report = UploadReport {
-        items: to_send,
-        home_stripped,
-        outcome,
-        verify_retries: 0,
-        verified: None,
-        upload_time,
-        verify_time: Duration::ZERO,
-    };
-    if !opts.verify {
-        return Ok(report);
-    }
-    let started = Instant::now();
-    let mut attempt = 1;
-    let (downloaded, late_answers) = loop {
-        match link
-            .run(
-                Readback::new(peers, opts.transfer, wire.clone(), Instant::now()),
-                &mut |p| observe(Phase::Verify, p),
-            )
-            .await
-        {
-            Ok(r) => break r,
-            // A readback only reads: on a lossy link, asking again is always safe.
-            Err(e) if attempt < VEHICLE_CANCEL_ATTEMPTS && is_no_answer(&e) => {
-                tracing::warn!(attempt, error = %e, "readback got no answer; asking again");
-                attempt += 1;
-            }
-            Err(e) => return Err(e),
-        }
-    };
-    report.verify_time = started.elapsed();
-    report.verify_retries = downloaded.retries;
-    report.outcome.repeats += late_answers;
     let rules = opts
         .rules
         .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
-    let verified = compare(&report.items, &downloaded.items, &rules).map_err(LinkError::Verify)?;
-    report.verified = Some(verified);
-    Ok(report)
+    let mut machine = UploadVerify::new(
+        to_send.clone(),
+        peers,
+        opts.transfer,
+        opts.verify.then_some(rules),
+        RestartPolicy::default(),
+        Instant::now(),
+    )
+    .map_err(|error| LinkError::Transfer {
+        error,
+        signed: link.is_signed(),
+    })?;
+    let result = link
+        .run_with(&mut machine, &mut |m: &UploadVerify| {
+            let phase = match m.stage() {
+                Stage::Upload => Phase::Upload,
+                Stage::Verify => Phase::Verify,
+            };
+            observe(phase, m.progress())
+        })
+        .await;
+    let done = match result {
+        Ok(done) => done,
+        Err(e) => return Err(with_holdings(link, vehicle, &to_send, &rules, opts, e).await),
+    };
+    let verified = match done.verified {
+        None => None,
+        Some(Ok(report)) => Some(report),
+        Some(Err(mismatch)) => {
+            // The readback is what the vehicle holds: say so without reading it again.
+            return Err(LinkError::Verify(mismatch));
+        }
+    };
+    Ok(UploadReport {
+        items: to_send,
+        home_stripped,
+        outcome: done.outcome,
+        attempts: done.attempts,
+        verify_retries: done.verify_retries,
+        verified,
+        upload_time: done.upload_time,
+        verify_time: done.verify_time,
+    })
+}
+
+/// Wraps an upload's failure with what the vehicle holds now, read back (bounded by the usual
+/// timeouts). A closed link or bad input is returned as it is.
+async fn with_holdings(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    sent: &[MissionItem],
+    rules: &CompareRules,
+    opts: &UploadOptions,
+    error: LinkError,
+) -> LinkError {
+    if error.is_bad_input() || !matches!(error, LinkError::Transfer { .. }) {
+        return error;
+    }
+    let holds = match download(link, vehicle, opts.transfer, &mut |_, _| {}).await {
+        Ok(d) => describe_holdings(sent, &d.items, rules),
+        Err(e) => format!(
+            "what the vehicle holds now could not be read back ({e}): do not assume its previous \
+             mission is intact"
+        ),
+    };
+    LinkError::UploadFailed {
+        error: Box::new(error),
+        holds,
+    }
+}
+
+/// What a vehicle holds after a failed upload, in words: how many items, and how many of the
+/// first ones are the uploaded ones.
+pub fn describe_holdings(sent: &[MissionItem], got: &[MissionItem], rules: &CompareRules) -> String {
+    let same = sent
+        .iter()
+        .zip(got)
+        .take_while(|(s, g)| {
+            compare(std::slice::from_ref(*s), std::slice::from_ref(*g), rules).is_ok()
+        })
+        .count();
+    let n = got.len();
+    let noun = |k: usize| if k == 1 { "item" } else { "items" };
+    if n == sent.len() && same == n {
+        format!("the vehicle now holds the uploaded mission ({n} {})", noun(n))
+    } else if same == 0 {
+        format!(
+            "the vehicle now holds {n} {}, none of them the uploaded ones (its previous mission or \
+             what is left of it)",
+            noun(n)
+        )
+    } else {
+        format!(
+            "the vehicle now holds {n} {}: the first {same} as uploaded, the other {} not (a partial \
+             upload: do not fly it)",
+            noun(n),
+            n - same
+        )
+    }
 }
 
 /// Downloads the vehicle's mission.

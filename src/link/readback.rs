@@ -1,5 +1,6 @@
 //! The readback after an upload: a [`Download`] that still answers the vehicle's late item
-//! requests from the upload.
+//! requests from the upload, and does not take a disagreeing answer for final while the vehicle
+//! may still be receiving.
 //!
 //! An upload may end without its final ACK (lost on the way back, or not sent yet: ArduPilot
 //! defers it until it has checksummed the new mission). If in fact our last item was lost, the
@@ -7,24 +8,83 @@
 //! (DENIED) until it has it. Answering those requests here, while the download retries its
 //! MISSION_REQUEST_LIST, lets the upload complete instead of timing out on the vehicle's side.
 //! Requests are only ever answered, never anticipated.
+//!
+//! After an unacknowledged upload a readback that differs from what was sent is provisional: a
+//! vehicle may list its old mission while it is still receiving the new one (a strict vehicle
+//! does), or the re-request of the last item may have been lost. The readback then keeps serving
+//! the vehicle until it acknowledges, or stays silent for the whole protocol window
+//! ([`TransferConfig::silence_window`]); if the vehicle did anything meanwhile, the mission is
+//! read again (at most [`MAX_REREADS`] times). A vehicle's OPERATION_CANCELLED for the upload
+//! ends the readback at once: the upload has to start again.
 
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionType, MISSION_ITEM_INT_DATA};
+use mavlink::dialects::ardupilotmega::{
+    MavMessage, MavMissionResult, MavMissionType, MISSION_ITEM_INT_DATA,
+};
 
 use super::download::{Download, Downloaded};
 use super::error::TransferError;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use super::verify::{compare, CompareRules};
+use crate::mission::MissionItem;
+
+/// How many times a provisional readback is read again after the vehicle showed it was still
+/// transferring.
+pub const MAX_REREADS: u32 = 3;
+
+/// What a readback found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadbackOutcome {
+    /// The mission as read (the last read, when it was read again).
+    pub downloaded: Downloaded,
+    /// Item requests of the upload answered during the readback.
+    pub late_answers: u32,
+    /// Whether the vehicle's ACCEPTED for the upload arrived during the readback.
+    pub acknowledged: bool,
+    /// The vehicle cancelled the upload (MISSION_ACK OPERATION_CANCELLED) during the readback:
+    /// `downloaded` is then empty and the upload must start again.
+    pub upload_cancelled: bool,
+    /// Times the mission was read again because the vehicle was still transferring.
+    pub rereads: u32,
+}
+
+/// What an unacknowledged upload sent: a readback that does not match it is provisional.
+#[derive(Debug, Clone)]
+struct Expected {
+    sent: Vec<MissionItem>,
+    rules: CompareRules,
+}
+
+#[derive(Debug)]
+enum Stage {
+    Reading(Download),
+    /// A provisional read: waiting for the vehicle to finish (or stay silent until `until`).
+    Settling {
+        read: Downloaded,
+        until: Instant,
+        active: bool,
+    },
+    Finished,
+}
 
 /// A download that keeps answering the upload's item requests.
 #[derive(Debug)]
 pub struct Readback {
-    download: Download,
+    stage: Stage,
     peers: Peers,
+    cfg: TransferConfig,
     wire: Vec<MISSION_ITEM_INT_DATA>,
-    late: VecDeque<MavMessage>,
+    expected: Option<Expected>,
+    /// The vehicle asked for an item (or acknowledged) since the current read started.
+    active: bool,
+    acknowledged: bool,
+    rereads: u32,
+    retries: u32,
+    outbox: VecDeque<MavMessage>,
     late_answers: u32,
+    outcome: Option<Result<ReadbackOutcome, TransferError>>,
 }
 
 impl Readback {
@@ -35,42 +95,123 @@ impl Readback {
         wire: Vec<MISSION_ITEM_INT_DATA>,
         now: Instant,
     ) -> Readback {
-        Readback {
-            download: Download::new(peers, cfg, now),
+        let mut readback = Readback {
+            stage: Stage::Reading(Download::new(peers, cfg, now)),
             peers,
+            cfg,
             wire,
-            late: VecDeque::new(),
+            expected: None,
+            active: false,
+            acknowledged: false,
+            rereads: 0,
+            retries: 0,
+            outbox: VecDeque::new(),
             late_answers: 0,
-        }
+            outcome: None,
+        };
+        readback.pump_at(now);
+        readback
+    }
+
+    /// The upload was not acknowledged: a read that does not match `sent` under `rules` is
+    /// provisional (see the module documentation).
+    pub fn unacknowledged(mut self, sent: Vec<MissionItem>, rules: CompareRules) -> Readback {
+        self.expected = Some(Expected { sent, rules });
+        self
     }
 
     /// Item requests of the upload answered during the readback.
     pub fn late_answers(&self) -> u32 {
         self.late_answers
     }
+
+    fn finish(&mut self, result: Result<Downloaded, TransferError>, cancelled: bool) {
+        self.stage = Stage::Finished;
+        let (late_answers, acknowledged, rereads, retries) =
+            (self.late_answers, self.acknowledged, self.rereads, self.retries);
+        self.outcome = Some(result.map(|downloaded| ReadbackOutcome {
+            downloaded: Downloaded {
+                retries,
+                ..downloaded
+            },
+            late_answers,
+            acknowledged,
+            upload_cancelled: cancelled,
+            rereads,
+        }));
+    }
+
+    fn read_again(&mut self, now: Instant) {
+        self.rereads += 1;
+        self.active = false;
+        tracing::info!(
+            rereads = self.rereads,
+            "the vehicle was still transferring: reading its mission again"
+        );
+        self.stage = Stage::Reading(Download::new(self.peers, self.cfg, now));
+        self.pump_at(now);
+    }
+
+    /// Moves the download's messages out and acts on its outcome.
+    fn pump_at(&mut self, now: Instant) {
+        let Stage::Reading(download) = &mut self.stage else {
+            return;
+        };
+        while let Some(m) = download.poll_transmit() {
+            self.outbox.push_back(m);
+        }
+        let Some(result) = download.poll_outcome() else {
+            return;
+        };
+        self.retries += download.progress().retries;
+        let read = match result {
+            Ok(read) => read,
+            Err(e) => return self.finish(Err(e), false),
+        };
+        let provisional = self
+            .expected
+            .as_ref()
+            .is_some_and(|e| compare(&e.sent, &read.items, &e.rules).is_err());
+        if !provisional {
+            return self.finish(Ok(read), false);
+        }
+        // Requests that arrived while we read already show the vehicle was still receiving.
+        self.stage = Stage::Settling {
+            read,
+            until: now + self.cfg.silence_window(),
+            active: self.active,
+        };
+    }
+
+    fn on_vehicle_activity(&mut self, now: Instant) {
+        self.active = true;
+        if let Stage::Settling { until, active, .. } = &mut self.stage {
+            *active = true;
+            *until = now + self.cfg.silence_window();
+        }
+    }
 }
 
 impl Machine for Readback {
-    type Output = (Downloaded, u32);
+    type Output = ReadbackOutcome;
 
     // MISSION_REQUEST is deprecated, but ArduPilot sends it during uploads.
     #[allow(deprecated)]
     fn handle(&mut self, input: Input<'_>, now: Instant) {
+        if matches!(self.stage, Stage::Finished) {
+            return;
+        }
         if let Input::Message(from, msg) = input {
+            let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+            let ours = |ts: u8, tc: u8| self.peers.is_for_us(from, ts, tc);
             let seq = match msg {
                 MavMessage::MISSION_REQUEST_INT(r)
-                    if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
-                        && self
-                            .peers
-                            .is_for_us(from, r.target_system, r.target_component) =>
+                    if r.mission_type == mission && ours(r.target_system, r.target_component) =>
                 {
                     Some(r.seq)
                 }
                 MavMessage::MISSION_REQUEST(r)
-                    if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
-                        && self
-                            .peers
-                            .is_for_us(from, r.target_system, r.target_component) =>
+                    if r.mission_type == mission && ours(r.target_system, r.target_component) =>
                 {
                     Some(r.seq)
                 }
@@ -78,33 +219,89 @@ impl Machine for Readback {
             };
             if let Some(item) = seq.and_then(|s| self.wire.get(usize::from(s))) {
                 self.late_answers += 1;
-                self.late
+                self.outbox
                     .push_back(MavMessage::MISSION_ITEM_INT(item.clone()));
+                self.on_vehicle_activity(now);
                 return;
             }
+            if let MavMessage::MISSION_ACK(a) = msg {
+                if a.mission_type == mission && ours(a.target_system, a.target_component) {
+                    match a.mavtype {
+                        MavMissionResult::MAV_MISSION_ACCEPTED if self.expected.is_some() => {
+                            // The upload's final ACK, late: what we read from now on is final.
+                            self.acknowledged = true;
+                            self.expected = None;
+                            self.on_vehicle_activity(now);
+                            if matches!(self.stage, Stage::Settling { .. }) {
+                                self.read_again(now);
+                            }
+                            return;
+                        }
+                        MavMissionResult::MAV_MISSION_OPERATION_CANCELLED
+                            if self.expected.is_some() =>
+                        {
+                            // The vehicle gave up on the upload; ArduPilot never answers a
+                            // download with it.
+                            return self.finish(
+                                Ok(Downloaded {
+                                    items: Vec::new(),
+                                    retries: self.retries,
+                                    legacy_items: 0,
+                                }),
+                                true,
+                            );
+                        }
+                        _ => {}
+                    }
+                }
+            }
         }
-        self.download.handle(input, now);
+        match &mut self.stage {
+            Stage::Reading(download) => {
+                download.handle(input, now);
+                self.pump_at(now);
+            }
+            Stage::Settling {
+                read,
+                until,
+                active,
+            } => {
+                if matches!(input, Input::Tick) && now >= *until {
+                    if *active && self.rereads < MAX_REREADS {
+                        self.read_again(now);
+                    } else {
+                        let read = read.clone();
+                        self.finish(Ok(read), false);
+                    }
+                }
+            }
+            Stage::Finished => {}
+        }
     }
 
     fn poll_transmit(&mut self) -> Option<MavMessage> {
-        self.late
-            .pop_front()
-            .or_else(|| self.download.poll_transmit())
+        self.outbox.pop_front()
     }
 
     fn deadline(&self) -> Option<Instant> {
-        self.download.deadline()
+        match &self.stage {
+            Stage::Reading(download) => download.deadline(),
+            Stage::Settling { until, .. } => Some(*until),
+            Stage::Finished => None,
+        }
     }
 
-    fn poll_outcome(&mut self) -> Option<Result<(Downloaded, u32), TransferError>> {
-        let late = self.late_answers;
-        self.download.poll_outcome().map(|r| r.map(|d| (d, late)))
+    fn poll_outcome(&mut self) -> Option<Result<ReadbackOutcome, TransferError>> {
+        self.outcome.take()
     }
 
     fn progress(&self) -> Progress {
-        let p = self.download.progress();
+        let p = match &self.stage {
+            Stage::Reading(download) => download.progress(),
+            _ => Progress::default(),
+        };
         Progress {
-            retries: p.retries + self.late_answers,
+            retries: p.retries + self.retries + self.late_answers,
             ..p
         }
     }

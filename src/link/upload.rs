@@ -21,7 +21,7 @@ use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 use crate::mission::MissionItem;
 
 /// How an upload ended when it did not fail.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct UploadOutcome {
     /// Whether the vehicle's MISSION_ACK (ACCEPTED) arrived; `false` when every item was delivered
     /// but the ACK was lost (only a readback can tell whether the vehicle stored the mission).
@@ -276,6 +276,7 @@ impl Machine for Upload {
                 }
                 _ => {}
             },
+            Input::Item(..) => {}
             Input::Tick => match self.state {
                 State::Announcing { sends, resend_at } if now >= resend_at => {
                     if sends > self.cfg.retries {

@@ -161,19 +161,25 @@ pub struct Difference {
     pub sent: String,
     /// The value read back.
     pub got: String,
+    /// Another value the rules would have accepted, with who would store it that way
+    /// ("ArduCopter stores 3"), when the rules know one.
+    pub alternative: Option<String>,
 }
 
 impl fmt::Display for Difference {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "item {} ({}): {} uploaded {}, read back {}",
+            "item {} ({}): {} uploaded {}, ",
             self.seq,
             self.command.name(),
             self.field,
             self.sent,
-            self.got
-        )
+        )?;
+        if let Some(alternative) = &self.alternative {
+            write!(f, "{alternative}, ")?;
+        }
+        write!(f, "read back {}", self.got)
     }
 }
 
@@ -250,6 +256,15 @@ fn ardupilot_param(command: u16, index: usize, value: f32, fixed_wing: bool) -> 
     }
 }
 
+/// Who stores params by [`ParamRule::ArduPilot`], for mismatch messages.
+fn ardupilot_name(fixed_wing: bool) -> &'static str {
+    if fixed_wing {
+        "ArduPlane"
+    } else {
+        "ArduCopter"
+    }
+}
+
 fn ardupilot_keeps_params(command: u16) -> bool {
     matches!(command, 16 | 20 | 21 | 22 | 178)
 }
@@ -263,17 +278,18 @@ pub fn compare(
     let mut differences = Vec::new();
     let mut params_not_compared = 0;
     for (s, g) in sent.iter().zip(got) {
-        let mut diff = |field: Field, sent: String, got: String| {
+        let mut diff = |field: Field, sent: String, got: String, alternative: Option<String>| {
             differences.push(Difference {
                 seq: s.seq,
                 command: s.command,
                 field,
                 sent,
                 got,
+                alternative,
             })
         };
         if s.command != g.command {
-            diff(Field::Command, s.command.name(), g.command.name());
+            diff(Field::Command, s.command.name(), g.command.name(), None);
             continue;
         }
         if s.seq == 0 && rules.home == HomeRule::CommandOnly {
@@ -289,21 +305,21 @@ pub fn compare(
             let same_frame = frame_sent == frame_got
                 || (ardupilot && frame_sent == Frame::MISSION && frame_got == Frame::GLOBAL);
             if !same_frame {
-                diff(Field::Frame, s.frame.0.to_string(), g.frame.0.to_string());
+                diff(Field::Frame, s.frame.0.to_string(), g.frame.0.to_string(), None);
             }
             if (i64::from(s.lat_e7()) - i64::from(g.lat_e7())).abs() > 1 {
                 diff(
                     Field::Latitude,
                     format!("{:.7}", s.lat_deg),
-                    format!("{:.7}", g.lat_deg),
-                );
+                    format!("{:.7}", g.lat_deg), None,
+            );
             }
             if (i64::from(s.lon_e7()) - i64::from(g.lon_e7())).abs() > 1 {
                 diff(
                     Field::Longitude,
                     format!("{:.7}", s.lon_deg),
-                    format!("{:.7}", g.lon_deg),
-                );
+                    format!("{:.7}", g.lon_deg), None,
+            );
             }
             // 1 cm, plus f32's rounding at high altitudes.
             let same_alt = (s.alt_m.is_nan() && g.alt_m.is_nan())
@@ -313,36 +329,52 @@ pub fn compare(
                 diff(
                     Field::Altitude,
                     format!("{:.2} m", s.alt_m),
-                    format!("{:.2} m", g.alt_m),
-                );
+                    format!("{:.2} m", g.alt_m), None,
+            );
             }
         }
         for i in 0..4 {
             let (a, b) = (s.params[i], g.params[i]);
-            let same = match rules.params {
-                ParamRule::Exact => same_f32_exact(a, b),
-                ParamRule::Tolerant => same_f32_tolerant(a, b),
+            // A readback identical to what was sent is right under every rule: a vehicle that
+            // heartbeats as ArduPilot may still keep params exactly as sent.
+            if same_f32_exact(a, b) {
+                continue;
+            }
+            let (same, alternative) = match rules.params {
+                ParamRule::Exact => (false, None),
+                ParamRule::Tolerant => (same_f32_tolerant(a, b), None),
                 ParamRule::ArduPilot { fixed_wing } => {
                     match ardupilot_param(s.command.0, i, a, fixed_wing) {
-                        Some(expected) => same_f32_tolerant(expected, b),
+                        Some(expected) => (
+                            same_f32_tolerant(a, b) || same_f32_tolerant(expected, b),
+                            Some(format!(
+                                "{} stores {expected}",
+                                ardupilot_name(fixed_wing)
+                            )),
+                        ),
                         None => {
                             if !ardupilot_keeps_params(s.command.0) {
                                 params_not_compared += 1;
                             }
-                            true
+                            (true, None)
                         }
                     }
                 }
             };
             if !same {
-                diff(Field::Param(i as u8 + 1), format!("{a}"), format!("{b}"));
+                diff(
+                    Field::Param(i as u8 + 1),
+                    format!("{a}"),
+                    format!("{b}"),
+                    alternative,
+                );
             }
         }
         if rules.autocontinue && s.autocontinue != g.autocontinue {
             diff(
                 Field::Autocontinue,
                 s.autocontinue.to_string(),
-                g.autocontinue.to_string(),
+                g.autocontinue.to_string(), None,
             );
         }
     }
@@ -451,6 +483,42 @@ mod tests {
                 .contains("item 2 (DO_CHANGE_SPEED): param 2"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn an_exact_copy_verifies_under_every_rule_and_storage_rules_are_an_alternative() {
+        let mut sent = mission(3);
+        // A 3.5 s hold: ArduCopter keeps 3, a vehicle that stores what it gets keeps 3.5.
+        sent[1].params = [3.5, 2.0, 0.0, 45.0];
+        for rules in [
+            CompareRules::exact(),
+            CompareRules::generic(),
+            CompareRules::ardupilot(false),
+            CompareRules::ardupilot(true),
+        ] {
+            assert!(compare(&sent, &sent, &rules).is_ok(), "{rules:?}");
+        }
+        let mut stored = sent.clone();
+        stored[1].params = [3.0, 0.0, 0.0, 0.0];
+        assert!(compare(&sent, &stored, &CompareRules::ardupilot(false)).is_ok());
+        let mut wrong = sent.clone();
+        wrong[1].params[0] = 2.0;
+        let err = compare(&sent, &wrong, &CompareRules::ardupilot(false)).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("item 1 (NAV_WAYPOINT): param 1 uploaded 3.5, ArduCopter stores 3, read back 2"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn command_names_come_from_the_dialect() {
+        let sent = mission(2);
+        let mut got = sent.clone();
+        got[1].command = Command(19);
+        let err = compare(&sent, &got, &CompareRules::exact()).unwrap_err();
+        assert!(err.to_string().contains("read back NAV_LOITER_TIME"), "{err}");
+        assert!(!err.to_string().contains("MAV_CMD_19"), "{err}");
     }
 
     #[test]

@@ -53,15 +53,18 @@ impl Command {
     /// MAV_CMD_DO_CHANGE_SPEED: param1 speed type (1 = ground speed), param2 speed (m/s), param3 throttle (-1 = no change).
     pub const DO_CHANGE_SPEED: Command = Command(178);
 
-    /// The MAVLink name of the commands we know, `MAV_CMD_<n>` otherwise.
+    /// The command's name in the ardupilotmega MAVLink dialect without its `MAV_CMD_` prefix
+    /// (`NAV_LOITER_TIME` for 19); `unknown command N` for a number the dialect does not define
+    /// (a vehicle's mission may hold one).
     pub fn name(self) -> String {
-        match self {
-            Command::NAV_WAYPOINT => "NAV_WAYPOINT".into(),
-            Command::NAV_RETURN_TO_LAUNCH => "NAV_RETURN_TO_LAUNCH".into(),
-            Command::NAV_LAND => "NAV_LAND".into(),
-            Command::NAV_TAKEOFF => "NAV_TAKEOFF".into(),
-            Command::DO_CHANGE_SPEED => "DO_CHANGE_SPEED".into(),
-            Command(n) => format!("MAV_CMD_{n}"),
+        use mavlink::dialects::ardupilotmega::MavCmd;
+        use num_traits::FromPrimitive;
+        match MavCmd::from_u16(self.0) {
+            Some(cmd) => {
+                let full = format!("{cmd:?}");
+                full.strip_prefix("MAV_CMD_").unwrap_or(&full).to_string()
+            }
+            None => format!("unknown command {}", self.0),
         }
     }
 }

@@ -50,6 +50,14 @@ impl Loss {
         d
     }
 
+    /// Whether to drop a received mission item the dialect cannot represent (a mission message
+    /// like any other).
+    pub fn drop_incoming_item(&mut self) -> bool {
+        let d = self.probability > 0.0 && self.rng.random_bool(self.probability);
+        self.stats.dropped_in += u64::from(d);
+        d
+    }
+
     /// Whether to drop a message instead of sending it.
     pub fn drop_outgoing(&mut self, msg: &MavMessage) -> bool {
         let d = self.draw(msg);

@@ -1,39 +1,63 @@
-//! The vehicle side of the mission protocol (mission_type MISSION), modelled on ArduPilot's
-//! `MissionItemProtocol`.
+//! The vehicle side of the mission protocol, modelled on ArduPilot's `MissionItemProtocol`, for
+//! the mission, the geofence and the rally points (MAV_MISSION_TYPE 0, 1, 2).
 //!
-//! * Upload: MISSION_COUNT above the capacity gets NO_SPACE; otherwise the vehicle requests each
-//!   item with MISSION_REQUEST_INT, re-requests after `item_timeout`, gives up after `retries`
-//!   re-requests (OPERATION_CANCELLED, previous mission kept), answers an out-of-sequence item with
-//!   INVALID_SEQUENCE, an invalid item with the matching INVALID_PARAMn / UNSUPPORTED_FRAME (the
-//!   upload is cancelled, the previous mission kept), and the last item with ACCEPTED — again for a
-//!   repeated last item. Another ground station trying to upload meanwhile gets DENIED.
-//! * Download: MISSION_REQUEST_LIST → MISSION_COUNT; MISSION_REQUEST_INT or MISSION_REQUEST →
-//!   MISSION_ITEM_INT; a seq beyond the mission → INVALID_SEQUENCE. Refused (DENIED) while an
-//!   upload is in progress.
-//! * Clear: MISSION_CLEAR_ALL → ACCEPTED (home stays at seq 0).
-//! * Fences and rally points are not simulated: UNSUPPORTED.
+//! * Upload: MISSION_COUNT above the capacity gets NO_SPACE. Otherwise, as ArduPilot does, the
+//!   stored mission is truncated to the new count at once and overwritten item by item as items
+//!   arrive, so an upload that fails half-way leaves a mix of new and old items
+//!   ([`MissionServerConfig::keep_on_failure`] instead keeps the whole old mission until the
+//!   upload completes, as some other autopilots do). The vehicle requests each item with
+//!   MISSION_REQUEST_INT, re-requests after `item_timeout`, gives up after `retries` re-requests
+//!   (OPERATION_CANCELLED), answers an out-of-sequence item with INVALID_SEQUENCE, an item it
+//!   cannot store with ArduCopter's answer (UNSUPPORTED for a command it does not know,
+//!   UNSUPPORTED_FRAME, INVALID_PARAMn; the upload ends there), and the last item with ACCEPTED,
+//!   again for a repeated last item. Another ground station trying to upload meanwhile gets
+//!   DENIED.
+//! * MISSION_WRITE_PARTIAL_LIST (start ≤ end ≤ the list's length, else ERROR): items start..=end
+//!   are requested and replace the stored ones (or append one at the end).
+//! * Download: MISSION_REQUEST_LIST → MISSION_COUNT; MISSION_REQUEST_INT → MISSION_ITEM_INT,
+//!   legacy MISSION_REQUEST → legacy MISSION_ITEM (float coordinates), as ArduPilot answers; a seq
+//!   beyond the list → INVALID_SEQUENCE. Items come back as ArduPilot reports them: autocontinue
+//!   1, `current` only on the current item (none until one is set). Refused (DENIED) while an
+//!   upload is in progress, unless [`MissionServerConfig::list_during_upload`] (a strict vehicle
+//!   that lists its stored mission at any time).
+//! * Clear: MISSION_CLEAR_ALL → ACCEPTED (home stays at seq 0); ERROR while receiving.
+//! * Fence: only the fence item commands (NAV_FENCE_*), stored when the upload completes and
+//!   checked as ArduPilot does: every polygon has at least 3 vertices, each vertex says how many
+//!   its polygon has and there are exactly that many in a row, circles have a positive radius;
+//!   anything else is refused with ERROR and the old fence kept. Rally: NAV_RALLY_POINT only,
+//!   written item by item like the mission.
 
 use std::time::{Duration, Instant};
 
+#[allow(deprecated)] // ArduPilot answers the legacy MISSION_REQUEST with MISSION_ITEM.
+use mavlink::dialects::ardupilotmega::MISSION_ITEM_DATA;
 use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_COUNT_DATA,
+    MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_COUNT_DATA,
     MISSION_REQUEST_INT_DATA,
 };
 use mavlink::MavHeader;
+use num_traits::FromPrimitive;
 
+use super::store::List;
 use super::vehicle::{Component, Ctx};
-use crate::link::convert::{item_from_legacy, item_from_mavlink, item_to_mavlink};
+use crate::link::convert::{item_from_legacy, item_from_mavlink, item_to_legacy, item_to_mavlink, RawItem};
 use crate::mission::MissionItem;
 
 /// Settings of the vehicle's mission protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MissionServerConfig {
-    /// Most items the vehicle stores (home included); more gets NO_SPACE.
+    /// Most items the vehicle stores in a list (home included); more gets NO_SPACE.
     pub capacity: u16,
     /// Wait before requesting an item again (250 ms, the protocol's mission-item timeout).
     pub item_timeout: Duration,
     /// Re-requests of one item before the upload is cancelled.
     pub retries: u32,
+    /// Keep the whole previous mission until an upload completes, instead of truncating and
+    /// overwriting it item by item as ArduPilot does.
+    pub keep_on_failure: bool,
+    /// Answer downloads from the stored mission even while an upload is in progress (ArduPilot
+    /// says DENIED; a strict test vehicle does not).
+    pub list_during_upload: bool,
 }
 
 impl Default for MissionServerConfig {
@@ -42,6 +66,8 @@ impl Default for MissionServerConfig {
             capacity: 1000,
             item_timeout: Duration::from_millis(250),
             retries: 5,
+            keep_on_failure: false,
+            list_during_upload: false,
         }
     }
 }
@@ -65,8 +91,14 @@ pub struct MissionStats {
 struct Receiving {
     system: u8,
     component: u8,
-    count: u16,
-    items: Vec<MissionItem>,
+    list: List,
+    /// The first and last seq of this transfer (0 and count - 1 for a whole upload).
+    first: u16,
+    last: u16,
+    /// The next seq expected.
+    next: u16,
+    /// Items held back until the transfer completes (fence, or `keep_on_failure`).
+    held: Option<Vec<MissionItem>>,
     sends: u32,
     resend_at: Instant,
 }
@@ -76,8 +108,9 @@ struct Receiving {
 pub struct MissionServer {
     cfg: MissionServerConfig,
     receiving: Option<Receiving>,
-    /// The last completed upload: (system, component, count), to answer a repeated last item.
-    completed: Option<(u8, u8, u16)>,
+    /// The last completed upload: (system, component, list, last seq), to answer a repeated last
+    /// item.
+    completed: Option<(u8, u8, List, Option<u16>)>,
     stats: MissionStats,
 }
 
@@ -97,25 +130,120 @@ fn ack(to: (u8, u8), result: MavMissionResult, mission_type: MavMissionType) -> 
     })
 }
 
-fn mission_ack(to: (u8, u8), result: MavMissionResult) -> MavMessage {
-    ack(to, result, MavMissionType::MAV_MISSION_TYPE_MISSION)
+fn list_of(t: MavMissionType) -> Option<List> {
+    match t {
+        MavMissionType::MAV_MISSION_TYPE_MISSION => Some(List::Mission),
+        MavMissionType::MAV_MISSION_TYPE_FENCE => Some(List::Fence),
+        MavMissionType::MAV_MISSION_TYPE_RALLY => Some(List::Rally),
+        _ => None,
+    }
 }
 
-/// Checks an item as ArduPilot does before storing it.
-fn validate(item: &MissionItem) -> Result<(), MavMissionResult> {
-    if !matches!(item.frame.0, 0 | 2 | 3 | 5 | 6 | 10 | 11) {
-        return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+fn type_of(list: List) -> MavMissionType {
+    match list {
+        List::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
+        List::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
+        List::Rally => MavMissionType::MAV_MISSION_TYPE_RALLY,
     }
-    // ArduPilot checks the location of every command it stores with one.
-    let located = item.command.0 < 100;
-    if located && !(-90.0..=90.0).contains(&item.lat_deg) {
+}
+
+/// The fence item commands (MAV_CMD_NAV_FENCE_*).
+const FENCE_RETURN_POINT: u16 = 5000;
+const FENCE_POLYGON_INCLUSION: u16 = 5001;
+const FENCE_POLYGON_EXCLUSION: u16 = 5002;
+const FENCE_CIRCLE_INCLUSION: u16 = 5003;
+const FENCE_CIRCLE_EXCLUSION: u16 = 5004;
+const RALLY_POINT: u16 = 5100;
+
+fn check_position(item: &MissionItem) -> Result<(), MavMissionResult> {
+    if !(-90.0..=90.0).contains(&item.lat_deg) {
         return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X);
     }
-    if located && !(-180.0..=180.0).contains(&item.lon_deg) {
+    if !(-180.0..=180.0).contains(&item.lon_deg) {
         return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y);
     }
-    if located && !item.alt_m.is_finite() {
+    if !item.alt_m.is_finite() {
         return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7);
+    }
+    Ok(())
+}
+
+/// Checks an item as ArduCopter does before storing it: the command first (one it does not know
+/// is UNSUPPORTED), then, for commands stored with a location, the frame and the position.
+fn validate(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
+    let command = item.command.0;
+    match list {
+        List::Mission => {
+            if MavCmd::from_u16(command).is_none() || (5000..=5100).contains(&command) {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            }
+            let located = command < 100 || matches!(command, 179 | 189 | 195 | 201);
+            if located {
+                if !matches!(item.frame.0, 0 | 3 | 5 | 6 | 10 | 11) {
+                    return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+                }
+                check_position(item)?;
+            } else if MavFrame::from_u8(item.frame.0).is_none() {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+            }
+            Ok(())
+        }
+        List::Fence => {
+            if !(FENCE_RETURN_POINT..=FENCE_CIRCLE_EXCLUSION).contains(&command) {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            }
+            if (FENCE_POLYGON_INCLUSION..=FENCE_POLYGON_EXCLUSION).contains(&command)
+                && item.params[0] > 255.0
+            {
+                return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM1);
+            }
+            check_position(item)
+        }
+        List::Rally => {
+            if command != RALLY_POINT {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            }
+            check_position(item)
+        }
+    }
+}
+
+/// ArduPilot's check of a complete fence: polygons of at least 3 vertices, each vertex naming
+/// its polygon's vertex count, exactly that many vertices in a row; circles with a positive
+/// radius.
+pub fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
+    let mut i = 0;
+    while i < items.len() {
+        let item = &items[i];
+        match item.command.0 {
+            FENCE_POLYGON_INCLUSION | FENCE_POLYGON_EXCLUSION => {
+                let n = item.params[0];
+                if !(n.is_finite() && n >= 3.0 && n.fract() == 0.0) {
+                    return Err(format!(
+                        "fence item {i}: a polygon needs at least 3 vertices, param 1 says {n}"
+                    ));
+                }
+                let n = n as usize;
+                let run = items[i..]
+                    .iter()
+                    .take(n)
+                    .take_while(|v| v.command == item.command && v.params[0] == item.params[0])
+                    .count();
+                if run != n {
+                    return Err(format!(
+                        "fence item {i}: a polygon of {n} vertices has only {run} in a row"
+                    ));
+                }
+                i += n;
+            }
+            FENCE_CIRCLE_INCLUSION | FENCE_CIRCLE_EXCLUSION => {
+                if !(item.params[0].is_finite() && item.params[0] > 0.0) {
+                    return Err(format!("fence item {i}: a circle needs a positive radius"));
+                }
+                i += 1;
+            }
+            _ => i += 1,
+        }
     }
     Ok(())
 }
@@ -141,12 +269,12 @@ impl MissionServer {
         self.receiving.is_some()
     }
 
-    fn request(&self, ctx: &mut Ctx<'_>, to: (u8, u8), seq: u16) {
+    fn request(&self, ctx: &mut Ctx<'_>, to: (u8, u8), list: List, seq: u16) {
         ctx.send(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
             seq,
             target_system: to.0,
             target_component: to.1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            mission_type: type_of(list),
         }));
     }
 
@@ -157,127 +285,235 @@ impl MissionServer {
             .is_some_and(|r| (r.system, r.component) != from)
     }
 
-    fn on_count(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), count: u16) {
+    fn fail(&mut self, ctx: &mut Ctx<'_>, to: (u8, u8), list: List, result: MavMissionResult) {
+        self.receiving = None;
+        self.stats.uploads_failed += 1;
+        ctx.send(ack(to, result, type_of(list)));
+    }
+
+    fn start(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, first: u16, last: u16) {
+        let held = (list == List::Fence || self.cfg.keep_on_failure).then(Vec::new);
+        self.receiving = Some(Receiving {
+            system: from.0,
+            component: from.1,
+            list,
+            first,
+            last,
+            next: first,
+            held,
+            sends: 1,
+            resend_at: ctx.now + self.cfg.item_timeout,
+        });
+        self.request(ctx, from, list, first);
+    }
+
+    fn on_count(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, count: u16) {
+        let t = type_of(list);
         if self.busy_with_other(from) {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
             return;
         }
         // The same ground station may restart its upload.
         self.receiving = None;
         if count > self.cfg.capacity {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_NO_SPACE));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_NO_SPACE, t));
             return;
         }
         if count == 0 {
-            ctx.store.clear();
-            self.completed = Some((from.0, from.1, 0));
+            ctx.store.clear_list(list);
+            self.completed = Some((from.0, from.1, list, None));
             self.stats.uploads_completed += 1;
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
             return;
         }
-        self.receiving = Some(Receiving {
-            system: from.0,
-            component: from.1,
-            count,
-            items: Vec::with_capacity(usize::from(count)),
-            sends: 1,
-            resend_at: ctx.now + self.cfg.item_timeout,
-        });
-        self.request(ctx, from, 0);
+        if list != List::Fence && !self.cfg.keep_on_failure {
+            // ArduPilot: the new count applies at once; items are then overwritten one by one.
+            ctx.store.truncate(list, usize::from(count));
+        }
+        self.start(ctx, from, list, 0, count - 1);
     }
 
-    fn on_item(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), item: MissionItem) {
+    fn on_partial(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, start: i16, end: i16) {
+        let t = type_of(list);
+        if self.busy_with_other(from) {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
+            return;
+        }
+        let len = ctx.store.list(list).len();
+        let (Ok(first), Ok(last)) = (u16::try_from(start), u16::try_from(end)) else {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
+            return;
+        };
+        if list == List::Fence
+            || usize::from(first) > len
+            || usize::from(last) > len
+            || last < first
+        {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
+            return;
+        }
+        self.receiving = None;
+        self.start(ctx, from, list, first, last);
+    }
+
+    fn on_item(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, item: MissionItem) {
+        let t = type_of(list);
         let Some(rx) = self.receiving.as_mut() else {
             // After a completed upload, the ground station may send the last item again because
             // our ACK was lost: ACK it again.
-            if let Some((s, c, count)) = self.completed {
-                if (s, c) == from && count > 0 && item.seq == count - 1 {
-                    ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
+            if let Some((s, c, l, Some(last))) = self.completed {
+                if (s, c) == from && l == list && item.seq == last {
+                    ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
                 }
             }
             return;
         };
         if (rx.system, rx.component) != from {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
             return;
         }
-        let expected = rx.items.len() as u16;
-        if item.seq != expected {
-            ctx.send(mission_ack(
-                from,
-                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-            ));
+        if rx.list != list || item.seq != rx.next {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, t));
             return;
         }
-        if let Err(result) = validate(&item) {
-            self.receiving = None;
-            self.stats.uploads_failed += 1;
-            ctx.send(mission_ack(from, result));
-            return;
+        if let Err(result) = validate(list, &item) {
+            return self.fail(ctx, from, list, result);
         }
-        rx.items.push(item);
-        self.stats.items_received += 1;
-        if rx.items.len() == usize::from(rx.count) {
-            let done = self.receiving.take().map(|r| (r.count, r.items));
-            if let Some((count, items)) = done {
-                ctx.store.replace(items);
-                self.completed = Some((from.0, from.1, count));
-                self.stats.uploads_completed += 1;
-                ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
+        match rx.held.as_mut() {
+            Some(held) => held.push(item),
+            None => {
+                if !ctx.store.write(list, item) {
+                    return self.fail(ctx, from, list, MavMissionResult::MAV_MISSION_ERROR);
+                }
             }
-        } else {
+        }
+        self.stats.items_received += 1;
+        rx.next += 1;
+        if rx.next <= rx.last {
             rx.sends = 1;
             rx.resend_at = ctx.now + self.cfg.item_timeout;
-            let next = rx.items.len() as u16;
-            self.request(ctx, from, next);
+            let next = rx.next;
+            self.request(ctx, from, list, next);
+            return;
         }
+        let Some(done) = self.receiving.take() else {
+            return;
+        };
+        if let Some(held) = done.held {
+            if list == List::Fence {
+                if let Err(why) = validate_fence(&held) {
+                    tracing::info!(%why, "sim: fence refused");
+                    self.stats.uploads_failed += 1;
+                    ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
+                    return;
+                }
+            }
+            if done.first == 0 {
+                ctx.store.replace_list(list, held);
+            } else {
+                for item in held {
+                    ctx.store.write(list, item);
+                }
+            }
+        }
+        self.completed = Some((from.0, from.1, list, Some(done.last)));
+        self.stats.uploads_completed += 1;
+        ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
     }
 
-    fn on_request_list(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8)) {
-        if self.receiving.is_some() {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+    fn downloads_refused(&self) -> bool {
+        self.receiving.is_some() && !self.cfg.list_during_upload
+    }
+
+    fn on_request_list(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List) {
+        if self.downloads_refused() {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, type_of(list)));
             return;
         }
         ctx.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-            count: ctx.store.len() as u16,
+            count: ctx.store.list(list).len() as u16,
             target_system: from.0,
             target_component: from.1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            mission_type: type_of(list),
             opaque_id: 0,
         }));
     }
 
-    fn on_request_item(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), seq: u16) {
-        if self.receiving.is_some() {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+    #[allow(deprecated)] // The legacy MISSION_ITEM answers the legacy MISSION_REQUEST.
+    fn on_request_item(
+        &mut self,
+        ctx: &mut Ctx<'_>,
+        from: (u8, u8),
+        list: List,
+        seq: u16,
+        legacy: bool,
+    ) {
+        let t = type_of(list);
+        if self.downloads_refused() {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
             return;
         }
-        let Some(item) = ctx.store.get(seq) else {
-            ctx.send(mission_ack(
-                from,
-                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-            ));
+        let Some(stored) = ctx.store.list(list).get(usize::from(seq)) else {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, t));
             return;
         };
-        match item_to_mavlink(item, from.0, from.1) {
-            Ok(data) => {
+        // As ArduPilot reports items: autocontinue 1, current only on the current item.
+        let item = MissionItem {
+            autocontinue: true,
+            current: list == List::Mission && ctx.store.current() == Some(seq),
+            ..stored.clone()
+        };
+        let answer = if legacy {
+            item_to_legacy(&item, from.0, from.1).map(|mut d: MISSION_ITEM_DATA| {
+                d.mission_type = t;
+                MavMessage::MISSION_ITEM(d)
+            })
+        } else {
+            item_to_mavlink(&item, from.0, from.1).map(|mut d| {
+                d.mission_type = t;
+                MavMessage::MISSION_ITEM_INT(d)
+            })
+        };
+        match answer {
+            Ok(msg) => {
                 self.stats.items_sent += 1;
-                ctx.send(MavMessage::MISSION_ITEM_INT(data));
+                ctx.send(msg);
             }
-            // Stored items were decoded from the wire, so they encode again; keep the protocol
-            // answer honest anyway.
-            Err(_) => ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ERROR)),
+            // Stored items passed validation, so they encode again; keep the protocol answer
+            // honest anyway.
+            Err(_) => ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t)),
         }
     }
 
-    fn on_clear(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8)) {
-        if self.busy_with_other(from) {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+    fn on_clear(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List) {
+        // ArduPilot refuses to clear in the middle of an upload.
+        if self.receiving.is_some() {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, type_of(list)));
             return;
         }
-        self.receiving = None;
-        ctx.store.clear();
-        ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
+        ctx.store.clear_list(list);
+        ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, type_of(list)));
+    }
+
+    /// An item the dialect cannot represent (its command or frame is unknown), decoded from the
+    /// raw message: refused as ArduPilot refuses it, not ignored.
+    pub fn handle_raw_item(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, raw: &RawItem) {
+        let Some(who) = sender(from) else {
+            return;
+        };
+        if !for_vehicle(ctx, raw.target_system, raw.target_component) {
+            return;
+        }
+        let list = match raw.mission_type {
+            0 => List::Mission,
+            1 => List::Fence,
+            2 => List::Rally,
+            other => {
+                tracing::debug!(mission_type = other, "sim: item of an unknown mission type");
+                return;
+            }
+        };
+        self.on_item(ctx, who, list, raw.item.clone());
     }
 }
 
@@ -294,7 +530,6 @@ impl Component for MissionServer {
         let Some(who) = sender(from) else {
             return;
         };
-        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
         // (target system, target component, mission type) of the mission messages we serve.
         let addressing = match msg {
             MavMessage::MISSION_COUNT(m) => (m.target_system, m.target_component, m.mission_type),
@@ -312,27 +547,35 @@ impl Component for MissionServer {
             MavMessage::MISSION_CLEAR_ALL(m) => {
                 (m.target_system, m.target_component, m.mission_type)
             }
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(m) => {
+                (m.target_system, m.target_component, m.mission_type)
+            }
             _ => return,
         };
         if !for_vehicle(ctx, addressing.0, addressing.1) {
             return;
         }
-        if addressing.2 != mission {
+        let Some(list) = list_of(addressing.2) else {
             ctx.send(ack(
                 who,
                 MavMissionResult::MAV_MISSION_UNSUPPORTED,
                 addressing.2,
             ));
             return;
-        }
+        };
         match msg {
-            MavMessage::MISSION_COUNT(m) => self.on_count(ctx, who, m.count),
-            MavMessage::MISSION_ITEM_INT(m) => self.on_item(ctx, who, item_from_mavlink(m)),
-            MavMessage::MISSION_ITEM(m) => self.on_item(ctx, who, item_from_legacy(m)),
-            MavMessage::MISSION_REQUEST_LIST(_) => self.on_request_list(ctx, who),
-            MavMessage::MISSION_REQUEST_INT(m) => self.on_request_item(ctx, who, m.seq),
-            MavMessage::MISSION_REQUEST(m) => self.on_request_item(ctx, who, m.seq),
-            MavMessage::MISSION_CLEAR_ALL(_) => self.on_clear(ctx, who),
+            MavMessage::MISSION_COUNT(m) => self.on_count(ctx, who, list, m.count),
+            MavMessage::MISSION_ITEM_INT(m) => self.on_item(ctx, who, list, item_from_mavlink(m)),
+            MavMessage::MISSION_ITEM(m) => self.on_item(ctx, who, list, item_from_legacy(m)),
+            MavMessage::MISSION_REQUEST_LIST(_) => self.on_request_list(ctx, who, list),
+            MavMessage::MISSION_REQUEST_INT(m) => {
+                self.on_request_item(ctx, who, list, m.seq, false)
+            }
+            MavMessage::MISSION_REQUEST(m) => self.on_request_item(ctx, who, list, m.seq, true),
+            MavMessage::MISSION_CLEAR_ALL(_) => self.on_clear(ctx, who, list),
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(m) => {
+                self.on_partial(ctx, who, list, m.start_index, m.end_index)
+            }
             _ => {}
         }
     }
@@ -345,20 +588,20 @@ impl Component for MissionServer {
             return;
         }
         let to = (rx.system, rx.component);
+        let list = rx.list;
         if rx.sends > self.cfg.retries {
-            self.receiving = None;
-            self.stats.uploads_failed += 1;
-            ctx.send(mission_ack(
+            return self.fail(
+                ctx,
                 to,
+                list,
                 MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-            ));
-            return;
+            );
         }
         rx.sends += 1;
         rx.resend_at = ctx.now + self.cfg.item_timeout;
-        let next = rx.items.len() as u16;
+        let next = rx.next;
         self.stats.re_requests += 1;
-        self.request(ctx, to, next);
+        self.request(ctx, to, list, next);
     }
 
     fn deadline(&self) -> Option<Instant> {

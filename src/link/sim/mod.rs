@@ -6,10 +6,12 @@
 //! a snapshot of its state and a shutdown. The protocol logic is the sans-IO [`SimVehicle`]; this
 //! module only moves its messages over a `mavlink` connection.
 
+mod commands;
 pub mod fly;
 mod loss;
 mod mission_server;
 mod store;
+pub mod virtual_link;
 mod vehicle;
 
 use std::net::SocketAddr;
@@ -25,10 +27,12 @@ pub use crate::link::convert::is_mission_message;
 pub use fly::FlyConfig;
 pub use loss::{Loss, LossStats};
 pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
-pub use store::{home_item, HomePosition, MissionStore};
+pub use commands::capabilities;
+pub use mission_server::validate_fence;
+pub use store::{home_item, HomePosition, List, MissionStore};
 pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};
 
-use super::driver::{configure, open_connection, spawn_receiver, Received};
+use super::driver::{configure, open_connection, spawn_receiver, Incoming};
 use super::endpoint::{Endpoint, Transport};
 use super::error::LinkError;
 use super::signing::SigningKey;
@@ -195,7 +199,7 @@ impl Runner {
     ) -> Ended {
         let conn = Arc::new(conn);
         let closed = Arc::new(Mutex::new(None));
-        let (mut rx, receiver): (tokio::sync::mpsc::Receiver<Received>, _) =
+        let (mut rx, receiver): (tokio::sync::mpsc::Receiver<Incoming>, _) =
             spawn_receiver(conn.clone(), closed);
         let ended = loop {
             self.vehicle.tick(Instant::now());
@@ -210,12 +214,17 @@ impl Runner {
             };
             tokio::select! {
                 r = rx.recv() => match r {
-                    Some((from, msg)) => {
+                    Some(Incoming::Message(from, msg)) => {
                         if !self.loss.drop_incoming(&msg) {
                             if self.connections == 0 {
                                 self.connections = 1;
                             }
                             self.vehicle.handle(&from, &msg, Instant::now());
+                        }
+                    }
+                    Some(Incoming::Item(from, item)) => {
+                        if !self.loss.drop_incoming_item() {
+                            self.vehicle.handle_item(&from, &item, Instant::now());
                         }
                     }
                     None => break Ended::Closed,

@@ -1,4 +1,5 @@
-//! The simulated vehicle's stored mission: home at seq 0, as ArduPilot keeps it.
+//! The simulated vehicle's storage: the mission (home at seq 0, as ArduPilot keeps it), the
+//! geofence and the rally points, and which mission item is current.
 
 use crate::mission::{Command, Frame, MissionItem};
 
@@ -36,6 +37,23 @@ pub struct MissionStore {
     fixed_home: Option<HomePosition>,
     /// Incremented by every change, so observers copy the mission only when it changed.
     generation: u64,
+    /// The fence items (MISSION_TYPE_FENCE), as uploaded.
+    fence: Vec<MissionItem>,
+    /// The rally points (MISSION_TYPE_RALLY), as uploaded.
+    rally: Vec<MissionItem>,
+    /// The current mission item, once one was set (ArduPilot reports none before).
+    current: Option<u16>,
+}
+
+/// Which of the vehicle's lists a transfer is about (MAV_MISSION_TYPE 0, 1, 2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum List {
+    /// The mission.
+    Mission,
+    /// The geofence.
+    Fence,
+    /// The rally points.
+    Rally,
 }
 
 impl MissionStore {
@@ -51,7 +69,82 @@ impl MissionStore {
             items: vec![home_item(home)],
             fixed_home,
             generation: 0,
+            fence: Vec::new(),
+            rally: Vec::new(),
+            current: None,
         }
+    }
+
+    /// The items of a list (the mission with home at seq 0).
+    pub fn list(&self, list: List) -> &[MissionItem] {
+        match list {
+            List::Mission => &self.items,
+            List::Fence => &self.fence,
+            List::Rally => &self.rally,
+        }
+    }
+
+    /// Replaces a whole list (a completed upload of it).
+    pub fn replace_list(&mut self, list: List, items: Vec<MissionItem>) {
+        match list {
+            List::Mission => self.replace(items),
+            List::Fence => self.fence = items,
+            List::Rally => self.rally = items,
+        }
+        self.generation += 1;
+    }
+
+    /// Shortens a list to at most `len` items (ArduPilot at MISSION_COUNT; home stays).
+    pub fn truncate(&mut self, list: List, len: usize) {
+        match list {
+            List::Mission => self.items.truncate(len.max(1)),
+            List::Fence => self.fence.truncate(len),
+            List::Rally => self.rally.truncate(len),
+        }
+        if self.current.is_some_and(|c| usize::from(c) >= self.items.len()) {
+            self.current = None;
+        }
+        self.generation += 1;
+    }
+
+    /// Writes item `seq` of a list in place: replaces it, or appends it when `seq` is the
+    /// length. With a fixed home, the mission's seq 0 becomes that home. Returns false (and
+    /// changes nothing) for a seq beyond the end.
+    pub fn write(&mut self, list: List, mut item: MissionItem) -> bool {
+        let seq = usize::from(item.seq);
+        if list == List::Mission && seq == 0 {
+            if let Some(home) = self.fixed_home {
+                item = home_item(home);
+            }
+        }
+        let items = match list {
+            List::Mission => &mut self.items,
+            List::Fence => &mut self.fence,
+            List::Rally => &mut self.rally,
+        };
+        if seq < items.len() {
+            items[seq] = item;
+        } else if seq == items.len() {
+            items.push(item);
+        } else {
+            return false;
+        }
+        self.generation += 1;
+        true
+    }
+
+    /// The current mission item, if one was set.
+    pub fn current(&self) -> Option<u16> {
+        self.current
+    }
+
+    /// Makes `seq` the current mission item; false (nothing changes) if there is no such item.
+    pub fn set_current(&mut self, seq: u16) -> bool {
+        if usize::from(seq) >= self.items.len() {
+            return false;
+        }
+        self.current = Some(seq);
+        true
     }
 
     /// The items, seq 0 = home.
@@ -91,6 +184,17 @@ impl MissionStore {
     /// Removes everything but home.
     pub fn clear(&mut self) {
         self.items.truncate(1);
+        self.current = None;
+        self.generation += 1;
+    }
+
+    /// Empties a list (the mission keeps home).
+    pub fn clear_list(&mut self, list: List) {
+        match list {
+            List::Mission => self.clear(),
+            List::Fence => self.fence.clear(),
+            List::Rally => self.rally.clear(),
+        }
         self.generation += 1;
     }
 

@@ -14,7 +14,9 @@ use mavlink::dialects::ardupilotmega::{
 };
 use mavlink::MavHeader;
 
+use super::commands::Commands;
 use super::fly::{FlyConfig, Flyer};
+use crate::link::convert::RawItem;
 use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
 use super::store::{HomePosition, MissionStore};
 
@@ -52,38 +54,49 @@ pub trait Component {
 
 /// Sends the vehicle's HEARTBEAT: an ArduCopter quadrotor, standby, disarmed.
 ///
-/// Besides the periodic one, a heartbeat goes out at once when a ground station we have not
-/// heard before sends its own: over `udpin` the vehicle cannot reach a ground station before
-/// hearing from it, and this spares the ground station a wait of up to one period.
+/// Besides the periodic one, a heartbeat goes out at once whenever a ground station sends its
+/// own (at most one such answer per [`Heartbeat::ANSWER_GAP`]): ArduPilot streams to every link,
+/// but over `udpin` the sim reaches only the address it heard last, so a ground station that just
+/// started (a new socket with the same ids as the one before) would otherwise wait up to a
+/// period to find the vehicle.
 #[derive(Debug)]
 pub struct Heartbeat {
     period: Duration,
     next: Instant,
-    known: Vec<(u32, u8)>,
+    last_answer: Option<Instant>,
 }
 
 impl Heartbeat {
+    /// The shortest time between two heartbeats sent in answer to ground stations' ones.
+    pub const ANSWER_GAP: Duration = Duration::from_millis(100);
+
     /// A heartbeat every `period`, the first one at `now`.
     pub fn new(period: Duration, now: Instant) -> Heartbeat {
         Heartbeat {
             period,
             next: now,
-            known: Vec::new(),
+            last_answer: None,
         }
+    }
+
+    /// Sends a heartbeat now (asked for by REQUEST_MESSAGE).
+    pub fn send_now(&mut self, ctx: &mut Ctx<'_>) {
+        self.next = ctx.now;
+        self.tick(ctx);
     }
 }
 
 impl Component for Heartbeat {
-    fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage) {
-        let peer = (from.system_id, from.component_id);
-        if matches!(msg, MavMessage::HEARTBEAT(_)) && !self.known.contains(&peer) {
-            // Bounded: a flood of made-up ids must not grow this without end.
-            if self.known.len() >= 64 {
-                self.known.remove(0);
-            }
-            self.known.push(peer);
-            self.next = ctx.now;
-            self.tick(ctx);
+    fn handle(&mut self, ctx: &mut Ctx<'_>, _from: &MavHeader, msg: &MavMessage) {
+        if !matches!(msg, MavMessage::HEARTBEAT(_)) {
+            return;
+        }
+        let due = self
+            .last_answer
+            .is_none_or(|t| ctx.now.saturating_duration_since(t) >= Self::ANSWER_GAP);
+        if due {
+            self.last_answer = Some(ctx.now);
+            self.send_now(ctx);
         }
     }
 
@@ -151,6 +164,7 @@ pub struct SimVehicle {
     store: MissionStore,
     heartbeat: Heartbeat,
     mission: MissionServer,
+    commands: Commands,
     out: VecDeque<MavMessage>,
     frozen: bool,
     fly: Option<Flyer>,
@@ -163,6 +177,7 @@ impl SimVehicle {
             store: MissionStore::new(cfg.home),
             heartbeat: Heartbeat::new(cfg.heartbeat_period, now),
             mission: MissionServer::new(cfg.mission),
+            commands: Commands::new(cfg.fly.is_some()),
             out: VecDeque::new(),
             frozen: false,
             fly: cfg.fly.map(|f| Flyer::new(f, now)),
@@ -183,8 +198,12 @@ impl SimVehicle {
         };
         f(&mut self.heartbeat, &mut ctx);
         f(&mut self.mission, &mut ctx);
+        f(&mut self.commands, &mut ctx);
         if let Some(fly) = self.fly.as_mut() {
             f(fly, &mut ctx);
+        }
+        if self.commands.take_heartbeat_request() {
+            self.heartbeat.send_now(&mut ctx);
         }
         if let Some(limit) = self.cfg.freeze_after_items {
             if self.mission.stats().items_received >= limit {
@@ -202,6 +221,21 @@ impl SimVehicle {
             return;
         }
         self.each(now, |c, ctx| c.handle(ctx, from, msg));
+    }
+
+    /// Handles a received mission item whose command or frame the dialect does not define.
+    pub fn handle_item(&mut self, from: &MavHeader, item: &RawItem, now: Instant) {
+        if self.frozen {
+            return;
+        }
+        let mut ctx = Ctx {
+            now,
+            system: self.cfg.system,
+            component: self.cfg.component,
+            store: &mut self.store,
+            out: &mut self.out,
+        };
+        self.mission.handle_raw_item(&mut ctx, from, item);
     }
 
     /// Looks at the time.

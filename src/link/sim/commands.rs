@@ -1,0 +1,163 @@
+//! Commands and mission-current requests of the simulated vehicle, answered as ArduPilot answers
+//! them: every COMMAND_LONG gets a COMMAND_ACK (ACCEPTED, DENIED or UNSUPPORTED, never silence),
+//! REQUEST_MESSAGE and REQUEST_AUTOPILOT_CAPABILITIES get AUTOPILOT_VERSION with the
+//! capabilities the sim really has, and MISSION_SET_CURRENT / DO_SET_MISSION_CURRENT get
+//! MISSION_CURRENT. The flight commands (MISSION_START, arming, DO_SET_MODE) belong to the
+//! [`super::fly::Flyer`] when the vehicle flies; without one they are UNSUPPORTED.
+
+use mavlink::dialects::ardupilotmega::{
+    MavCmd, MavMessage, MavProtocolCapability, MavResult, MissionState, AUTOPILOT_VERSION_DATA,
+    COMMAND_ACK_DATA, MISSION_CURRENT_DATA,
+};
+use mavlink::MavHeader;
+
+use super::vehicle::{Component, Ctx};
+
+/// The message ids REQUEST_MESSAGE can ask for.
+const HEARTBEAT_ID: f32 = 0.0;
+const AUTOPILOT_VERSION_ID: f32 = 148.0;
+const MISSION_CURRENT_ID: f32 = 42.0;
+
+/// What the sim can do, for AUTOPILOT_VERSION: mission items as floats and integers, MAVLink 2,
+/// fences and rally points. Not COMMAND_INT, parameters or FTP, which it does not serve.
+pub fn capabilities() -> MavProtocolCapability {
+    MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+        | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+}
+
+/// The command component.
+#[derive(Debug)]
+pub struct Commands {
+    /// Whether a flight component answers the flight commands.
+    flies: bool,
+    /// A REQUEST_MESSAGE for HEARTBEAT arrived: the vehicle sends one now.
+    heartbeat_wanted: bool,
+}
+
+impl Commands {
+    /// Answers every command; the flight commands only if `flies` is false (UNSUPPORTED then).
+    pub fn new(flies: bool) -> Commands {
+        Commands {
+            flies,
+            heartbeat_wanted: false,
+        }
+    }
+
+    /// Whether a heartbeat was asked for since the last call.
+    pub fn take_heartbeat_request(&mut self) -> bool {
+        std::mem::take(&mut self.heartbeat_wanted)
+    }
+
+    fn ack(ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result: MavResult) {
+        ctx.send(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command,
+            result,
+            target_system: u8::try_from(from.system_id).unwrap_or(0),
+            target_component: from.component_id,
+            ..Default::default()
+        }));
+    }
+
+    fn autopilot_version(ctx: &mut Ctx<'_>) {
+        ctx.send(MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+            capabilities: capabilities(),
+            // 4.7.0 official, as the SITL it imitates (major.minor.patch.type).
+            flight_sw_version: (4 << 24) | (7 << 16) | 0xff,
+            uid: u64::from(ctx.system),
+            ..Default::default()
+        }));
+    }
+
+    fn mission_current(ctx: &mut Ctx<'_>) {
+        let total = ctx.store.len().saturating_sub(1);
+        ctx.send(MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+            seq: ctx.store.current().unwrap_or(0),
+            total: u16::try_from(total).unwrap_or(u16::MAX),
+            mission_state: if total == 0 {
+                MissionState::MISSION_STATE_NO_MISSION
+            } else {
+                MissionState::MISSION_STATE_NOT_STARTED
+            },
+            ..Default::default()
+        }));
+    }
+
+    #[allow(deprecated)] // REQUEST_AUTOPILOT_CAPABILITIES is superseded, but still sent.
+    fn on_command(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, params: [f32; 2]) {
+        use MavCmd::*;
+        let result = match command {
+            MAV_CMD_MISSION_START | MAV_CMD_COMPONENT_ARM_DISARM | MAV_CMD_DO_SET_MODE
+                if self.flies =>
+            {
+                return;
+            }
+            MAV_CMD_REQUEST_MESSAGE => {
+                if params[0] == AUTOPILOT_VERSION_ID {
+                    Self::autopilot_version(ctx);
+                    MavResult::MAV_RESULT_ACCEPTED
+                } else if params[0] == HEARTBEAT_ID {
+                    self.heartbeat_wanted = true;
+                    MavResult::MAV_RESULT_ACCEPTED
+                } else if params[0] == MISSION_CURRENT_ID {
+                    Self::mission_current(ctx);
+                    MavResult::MAV_RESULT_ACCEPTED
+                } else {
+                    MavResult::MAV_RESULT_UNSUPPORTED
+                }
+            }
+            MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
+                if params[0] == 1.0 {
+                    Self::autopilot_version(ctx);
+                }
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+            MAV_CMD_DO_SET_MISSION_CURRENT => {
+                let seq = params[0];
+                let ok = seq.is_finite()
+                    && seq >= 0.0
+                    && seq <= f32::from(u16::MAX)
+                    && ctx.store.set_current(seq as u16);
+                if ok {
+                    Self::mission_current(ctx);
+                    MavResult::MAV_RESULT_ACCEPTED
+                } else {
+                    MavResult::MAV_RESULT_DENIED
+                }
+            }
+            _ => MavResult::MAV_RESULT_UNSUPPORTED,
+        };
+        Self::ack(ctx, from, command, result);
+    }
+}
+
+impl Component for Commands {
+    // MISSION_SET_CURRENT is deprecated in favour of DO_SET_MISSION_CURRENT, but ArduPilot and
+    // ground stations still use it.
+    #[allow(deprecated)]
+    fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage) {
+        let (system, component) = (ctx.system, ctx.component);
+        let ours =
+            |ts: u8, tc: u8| (ts == 0 || ts == system) && (tc == 0 || tc == component);
+        match msg {
+            MavMessage::COMMAND_LONG(c) if ours(c.target_system, c.target_component) => {
+                self.on_command(ctx, from, c.command, [c.param1, c.param2])
+            }
+            MavMessage::MISSION_SET_CURRENT(m) if ours(m.target_system, m.target_component) => {
+                // ArduPilot answers with MISSION_CURRENT, the current item unchanged when the
+                // seq does not exist.
+                ctx.store.set_current(m.seq);
+                Self::mission_current(ctx);
+            }
+            _ => {}
+        }
+    }
+
+    fn tick(&mut self, _ctx: &mut Ctx<'_>) {}
+
+    fn deadline(&self) -> Option<std::time::Instant> {
+        None
+    }
+}
