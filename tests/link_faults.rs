@@ -55,26 +55,26 @@ async fn a_vehicle_that_freezes_mid_upload_is_reported_with_the_progress() {
     )
     .await
     .unwrap_err();
-    match &err {
-        LinkError::Transfer {
-            error: TransferError::VehicleSilent {
-                delivered, total, ..
-            },
-            ..
-        } => {
+    match err.transfer_error() {
+        Some(TransferError::VehicleSilent {
+            delivered, total, ..
+        }) => {
             // The 37th item was delivered (and accepted) before the vehicle froze.
             assert_eq!(*delivered, 37);
             assert_eq!(*total, 200);
         }
-        other => panic!("unexpected error: {other}"),
+        _ => panic!("unexpected error: {err}"),
     }
-    assert!(err.to_string().contains("stopped answering mid-upload"));
-    assert!(sim.snapshot().frozen);
-    assert_eq!(
-        sim.snapshot().mission.len(),
-        1,
-        "the old mission (home) stays"
+    let text = err.to_string();
+    assert!(text.contains("stopped answering mid-upload"), "{text}");
+    // The frozen vehicle cannot say what it holds, and the error says so.
+    assert!(
+        text.contains("do not assume its previous mission is intact"),
+        "{text}"
     );
+    assert!(sim.snapshot().frozen);
+    // As ArduPilot: truncated at MISSION_COUNT, then overwritten item by item.
+    assert_eq!(sim.snapshot().mission.len(), 37, "a partial mission");
 }
 
 #[tokio::test]
@@ -100,11 +100,8 @@ async fn a_vehicle_killed_mid_upload_is_reported() {
     assert!(killed_at.is_some());
     assert!(
         matches!(
-            err,
-            LinkError::Transfer {
-                error: TransferError::VehicleSilent { total: 300, .. },
-                ..
-            }
+            err.transfer_error(),
+            Some(TransferError::VehicleSilent { total: 300, .. })
         ),
         "{err}"
     );

@@ -161,7 +161,13 @@ async fn an_invalid_item_is_named() {
         err.contains("INVALID_PARAM5_X") && err.contains("item 5 (NAV_WAYPOINT)"),
         "{err}"
     );
-    assert_eq!(sim.snapshot().mission.len(), 1, "only home: nothing stored");
+    // As ArduPilot: truncated at MISSION_COUNT, then overwritten up to the refused item; the
+    // error says what the vehicle holds now.
+    assert_eq!(sim.snapshot().mission.len(), 5, "items 0-4 stored");
+    assert!(
+        err.contains("the vehicle now holds only the first 5 of the 8 uploaded items"),
+        "{err}"
+    );
 }
 
 #[tokio::test]

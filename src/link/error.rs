@@ -248,6 +248,15 @@ fn no_heartbeat_message(
 }
 
 impl LinkError {
+    /// The transfer error inside, if this is one (also under [`LinkError::UploadFailed`]).
+    pub fn transfer_error(&self) -> Option<&TransferError> {
+        match self {
+            LinkError::Transfer { error, .. } => Some(error),
+            LinkError::UploadFailed { error, .. } => error.transfer_error(),
+            _ => None,
+        }
+    }
+
     /// Whether the error is bad input (endpoint, key file) rather than a job that ran and failed.
     pub fn is_bad_input(&self) -> bool {
         matches!(self, LinkError::Endpoint(_) | LinkError::Key(_))

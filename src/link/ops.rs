@@ -247,20 +247,25 @@ pub fn describe_holdings(sent: &[MissionItem], got: &[MissionItem], rules: &Comp
         })
         .count();
     let n = got.len();
-    let noun = |k: usize| if k == 1 { "item" } else { "items" };
     if n == sent.len() && same == n {
-        format!("the vehicle now holds the uploaded mission ({n} {})", noun(n))
+        format!("the vehicle now holds the uploaded mission ({n} items)")
+    } else if n <= 1 {
+        format!("the vehicle now holds {n} item: no mission beyond home")
     } else if same == 0 {
         format!(
-            "the vehicle now holds {n} {}, none of them the uploaded ones (its previous mission or \
-             what is left of it)",
-            noun(n)
+            "the vehicle now holds {n} items, none of them the uploaded ones (its previous \
+             mission, or what is left of it)"
+        )
+    } else if same == n {
+        format!(
+            "the vehicle now holds only the first {n} of the {} uploaded items (a partial \
+             upload: do not fly it)",
+            sent.len()
         )
     } else {
         format!(
-            "the vehicle now holds {n} {}: the first {same} as uploaded, the other {} not (a partial \
-             upload: do not fly it)",
-            noun(n),
+            "the vehicle now holds {n} items: the first {same} as uploaded, the other {} not (a \
+             mix of new and old items: do not fly it)",
             n - same
         )
     }

@@ -81,7 +81,10 @@ pub struct Readback {
     active: bool,
     acknowledged: bool,
     rereads: u32,
+    /// Requests resent by the reads that ended.
     retries: u32,
+    /// The last read's progress once it ended (its retries counted in `retries`).
+    read_progress: Progress,
     outbox: VecDeque<MavMessage>,
     late_answers: u32,
     outcome: Option<Result<ReadbackOutcome, TransferError>>,
@@ -105,6 +108,7 @@ impl Readback {
             acknowledged: false,
             rereads: 0,
             retries: 0,
+            read_progress: Progress::default(),
             outbox: VecDeque::new(),
             late_answers: 0,
             outcome: None,
@@ -163,7 +167,9 @@ impl Readback {
         let Some(result) = download.poll_outcome() else {
             return;
         };
-        self.retries += download.progress().retries;
+        let p = download.progress();
+        self.retries += p.retries;
+        self.read_progress = Progress { retries: 0, ..p };
         let read = match result {
             Ok(read) => read,
             Err(e) => return self.finish(Err(e), false),
@@ -298,7 +304,7 @@ impl Machine for Readback {
     fn progress(&self) -> Progress {
         let p = match &self.stage {
             Stage::Reading(download) => download.progress(),
-            _ => Progress::default(),
+            _ => self.read_progress,
         };
         Progress {
             retries: p.retries + self.retries + self.late_answers,
@@ -370,8 +376,8 @@ mod tests {
             back.target_component = 190;
             r.handle(Input::Message(&h, &MavMessage::MISSION_ITEM_INT(back)), at);
         }
-        let (downloaded, late) = r.poll_outcome().unwrap().unwrap();
-        assert_eq!(downloaded.items.len(), 2);
-        assert_eq!(late, 1);
+        let outcome = r.poll_outcome().unwrap().unwrap();
+        assert_eq!(outcome.downloaded.items.len(), 2);
+        assert_eq!(outcome.late_answers, 1);
     }
 }

@@ -110,6 +110,8 @@ pub struct UploadVerify {
     phase_started: Instant,
     upload_time: Duration,
     verify_time: Duration,
+    /// The stage and progress before the machine finished, reported once it has.
+    finished_as: (Stage, Progress),
     outbox: VecDeque<MavMessage>,
     outcome: Option<Result<UploadVerifyOutcome, TransferError>>,
 }
@@ -155,6 +157,7 @@ impl UploadVerify {
             phase_started: now,
             upload_time: Duration::ZERO,
             verify_time: Duration::ZERO,
+            finished_as: (Stage::Upload, Progress::default()),
             outbox: VecDeque::new(),
             outcome: None,
         };
@@ -182,6 +185,7 @@ impl UploadVerify {
     pub fn stage(&self) -> Stage {
         match self.running {
             Running::Reading(_) => Stage::Verify,
+            Running::Finished => self.finished_as.0,
             _ => Stage::Upload,
         }
     }
@@ -200,6 +204,7 @@ impl UploadVerify {
 
     fn finish(&mut self, now: Instant, result: Result<Option<Result<VerifyReport, Mismatch>>, TransferError>) {
         self.close_phase(now);
+        self.finished_as = (self.stage(), self.progress());
         self.running = Running::Finished;
         let last = self.last.clone().unwrap_or_default();
         self.outcome = Some(result.map(|verified| UploadVerifyOutcome {
@@ -384,7 +389,8 @@ impl Machine for UploadVerify {
         let p = match &self.running {
             Running::Uploading(upload) => upload.progress(),
             Running::Reading(readback) => readback.progress(),
-            _ => Progress {
+            Running::Finished => return self.finished_as.1,
+            Running::Backoff { .. } => Progress {
                 total: self.items.len(),
                 ..Progress::default()
             },
