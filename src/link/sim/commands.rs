@@ -161,3 +161,97 @@ impl Component for Commands {
         None
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::time::{Duration, Instant};
+
+    use mavlink::dialects::ardupilotmega::{COMMAND_LONG_DATA, MISSION_SET_CURRENT_DATA};
+
+    use super::*;
+    use crate::link::sim::{SimVehicle, VehicleConfig};
+    use crate::link::testutil::gcs_header;
+
+    fn command(command: MavCmd, param1: f32) -> MavMessage {
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1,
+            command,
+            target_system: 1,
+            target_component: 1,
+            ..Default::default()
+        })
+    }
+
+    fn answers(v: &mut SimVehicle, msg: MavMessage, now: Instant) -> Vec<MavMessage> {
+        v.handle(&gcs_header(), &msg, now);
+        std::iter::from_fn(|| v.poll_transmit())
+            .filter(|m| !matches!(m, MavMessage::HEARTBEAT(_)))
+            .collect()
+    }
+
+    fn result_of(out: &[MavMessage]) -> Option<MavResult> {
+        out.iter().find_map(|m| match m {
+            MavMessage::COMMAND_ACK(a) => Some(a.result),
+            _ => None,
+        })
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn every_command_is_answered_and_autopilot_version_is_honest() {
+        let t0 = Instant::now();
+        let mut v = SimVehicle::new(VehicleConfig::default(), t0);
+        let out = answers(&mut v, command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 148.0), t0);
+        assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
+        let version = out
+            .iter()
+            .find_map(|m| match m {
+                MavMessage::AUTOPILOT_VERSION(a) => Some(a.capabilities),
+                _ => None,
+            })
+            .expect("AUTOPILOT_VERSION");
+        assert!(version.contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT));
+        assert!(!version.contains(MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_COMMAND_INT));
+        let out = answers(
+            &mut v,
+            command(MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1.0),
+            t0,
+        );
+        assert!(out.iter().any(|m| matches!(m, MavMessage::AUTOPILOT_VERSION(_))));
+        assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
+        // Unknown commands, and flight commands on a vehicle that does not fly.
+        for c in [MavCmd::MAV_CMD_DO_SET_SERVO, MavCmd::MAV_CMD_MISSION_START] {
+            let out = answers(&mut v, command(c, 0.0), t0);
+            assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_UNSUPPORTED), "{c:?}");
+        }
+        // A heartbeat on request.
+        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 0.0), t0);
+        let out: Vec<_> = std::iter::from_fn(|| v.poll_transmit()).collect();
+        assert!(out.iter().any(|m| matches!(m, MavMessage::HEARTBEAT(_))));
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn set_current_is_answered_with_mission_current() {
+        let t0 = Instant::now();
+        let mut v = SimVehicle::new(VehicleConfig::default(), t0);
+        let set = |seq| {
+            MavMessage::MISSION_SET_CURRENT(MISSION_SET_CURRENT_DATA {
+                seq,
+                target_system: 1,
+                target_component: 1,
+            })
+        };
+        // Only home: seq 3 does not exist, the answer still comes.
+        let out = answers(&mut v, set(3), t0);
+        assert!(matches!(&out[..], [MavMessage::MISSION_CURRENT(c)] if c.seq == 0));
+        let out = answers(&mut v, set(0), t0);
+        assert!(matches!(&out[..], [MavMessage::MISSION_CURRENT(c)] if c.seq == 0));
+        let out = answers(&mut v, command(MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, 5.0), t0);
+        assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_DENIED));
+        let out = answers(&mut v, command(MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, 0.0), t0);
+        assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
+        assert!(out.iter().any(|m| matches!(m, MavMessage::MISSION_CURRENT(_))));
+        let _ = Duration::ZERO;
+    }
+}

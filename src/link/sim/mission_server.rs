@@ -616,6 +616,7 @@ mod tests {
     use mavlink::dialects::ardupilotmega::{MISSION_ITEM_INT_DATA, MISSION_REQUEST_LIST_DATA};
 
     use super::*;
+    use crate::link::convert::RawItem;
     use crate::link::sim::store::MissionStore;
     use crate::link::testutil::{gcs_header, mission};
 
@@ -644,6 +645,17 @@ mod tests {
                 out: &mut self.out,
             };
             self.server.handle(&mut ctx, &gcs_header(), &msg);
+            self.out.drain(..).collect()
+        }
+        fn feed_raw(&mut self, raw: &RawItem) -> Vec<MavMessage> {
+            let mut ctx = Ctx {
+                now: self.now,
+                system: 1,
+                component: 1,
+                store: &mut self.store,
+                out: &mut self.out,
+            };
+            self.server.handle_raw_item(&mut ctx, &gcs_header(), raw);
             self.out.drain(..).collect()
         }
         fn tick(&mut self) -> Vec<MavMessage> {
@@ -739,7 +751,7 @@ mod tests {
     }
 
     #[test]
-    fn re_requests_then_cancels_keeping_the_old_mission() {
+    fn re_requests_then_cancels_leaving_what_was_written() {
         let mut b = Bench::new(MissionServerConfig::default());
         let items = mission(3);
         b.feed(count(3));
@@ -789,5 +801,222 @@ mod tests {
             ack_of(&b.feed(list)),
             Some(MavMissionResult::MAV_MISSION_DENIED)
         );
+    }
+
+    fn typed_count(n: u16, t: MavMissionType) -> MavMessage {
+        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: n,
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+            opaque_id: 0,
+        })
+    }
+
+    fn typed_item(item: &MissionItem, t: MavMissionType) -> MavMessage {
+        let mut d: MISSION_ITEM_INT_DATA = item_to_mavlink(item, 1, 1).unwrap();
+        d.mission_type = t;
+        MavMessage::MISSION_ITEM_INT(d)
+    }
+
+    fn upload(b: &mut Bench, items: &[MissionItem]) -> Option<MavMissionResult> {
+        b.feed(count(items.len() as u16));
+        let mut last = None;
+        for seq in 0..items.len() as u16 {
+            last = ack_of(&b.feed(item(items, seq)));
+        }
+        last
+    }
+
+    #[test]
+    fn count_truncates_and_items_overwrite_one_by_one_unless_keep_on_failure() {
+        let old = mission(6);
+        let mut new = mission(4);
+        for i in &mut new {
+            i.alt_m += 100.0;
+        }
+        for keep in [false, true] {
+            let mut b = Bench::new(MissionServerConfig {
+                keep_on_failure: keep,
+                ..Default::default()
+            });
+            assert_eq!(upload(&mut b, &old), Some(MavMissionResult::MAV_MISSION_ACCEPTED));
+            // A 4-item upload that dies after 2 items.
+            b.feed(count(4));
+            b.feed(item(&new, 0));
+            b.feed(item(&new, 1));
+            loop {
+                b.now = b.server.deadline().unwrap();
+                if ack_of(&b.tick()).is_some() {
+                    break;
+                }
+            }
+            let stored = b.store.items();
+            if keep {
+                assert_eq!(stored.len(), 6);
+                assert_eq!(stored[1].alt_m, old[1].alt_m);
+            } else {
+                // ArduPilot: cut to 4 at MISSION_COUNT, items 0 and 1 new, 2 and 3 old.
+                assert_eq!(stored.len(), 4);
+                assert_eq!(stored[1].alt_m, new[1].alt_m);
+                assert_eq!(stored[2].alt_m, old[2].alt_m);
+            }
+        }
+    }
+
+    #[test]
+    fn write_partial_list_replaces_items_and_may_append_one() {
+        let mut b = Bench::new(MissionServerConfig::default());
+        let items = mission(4);
+        upload(&mut b, &items);
+        let partial = |start: i16, end: i16| {
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(
+                mavlink::dialects::ardupilotmega::MISSION_WRITE_PARTIAL_LIST_DATA {
+                    target_system: 1,
+                    target_component: 1,
+                    start_index: start,
+                    end_index: end,
+                    mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                },
+            )
+        };
+        assert_eq!(
+            ack_of(&b.feed(partial(2, 9))),
+            Some(MavMissionResult::MAV_MISSION_ERROR)
+        );
+        assert_eq!(
+            ack_of(&b.feed(partial(3, 2))),
+            Some(MavMissionResult::MAV_MISSION_ERROR)
+        );
+        let mut longer = mission(5);
+        longer[2].alt_m = 321.0;
+        assert_eq!(request_of(&b.feed(partial(2, 4))), Some(2));
+        assert_eq!(request_of(&b.feed(item(&longer, 2))), Some(3));
+        assert_eq!(request_of(&b.feed(item(&longer, 3))), Some(4));
+        assert_eq!(
+            ack_of(&b.feed(item(&longer, 4))),
+            Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+        );
+        assert_eq!(b.store.len(), 5);
+        assert_eq!(b.store.items()[2].alt_m, 321.0);
+        assert_eq!(b.store.items()[1].alt_m, items[1].alt_m);
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn legacy_requests_get_legacy_items_as_ardupilot_reports_them() {
+        let mut b = Bench::new(MissionServerConfig::default());
+        let mut items = mission(3);
+        items[2].autocontinue = false;
+        upload(&mut b, &items);
+        let legacy = MavMessage::MISSION_REQUEST(mavlink::dialects::ardupilotmega::MISSION_REQUEST_DATA {
+            seq: 2,
+            target_system: 1,
+            target_component: 1,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        });
+        let out = b.feed(legacy);
+        let [MavMessage::MISSION_ITEM(i)] = &out[..] else {
+            panic!("expected MISSION_ITEM, got {out:?}");
+        };
+        assert_eq!(i.seq, 2);
+        assert!((f64::from(i.x) - items[2].lat_deg).abs() < 1e-5);
+        // ArduPilot reports autocontinue 1, and no current item until one is set.
+        assert_eq!((i.autocontinue, i.current), (1, 0));
+    }
+
+    #[test]
+    fn unknown_commands_and_frames_get_arducopters_answers() {
+        let mut b = Bench::new(MissionServerConfig::default());
+        let items = mission(3);
+        for (command, frame, expected) in [
+            (65_000, 3, MavMissionResult::MAV_MISSION_UNSUPPORTED),
+            (16, 99, MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME),
+        ] {
+            b.feed(count(3));
+            b.feed(item(&items, 0));
+            let mut odd = items[1].clone();
+            odd.command = crate::mission::Command(command);
+            odd.frame = crate::mission::Frame(frame);
+            let raw = RawItem {
+                item: odd,
+                target_system: 1,
+                target_component: 1,
+                mission_type: 0,
+                int: true,
+            };
+            assert_eq!(ack_of(&b.feed_raw(&raw)), Some(expected));
+            assert!(!b.server.is_receiving());
+        }
+    }
+
+    #[test]
+    fn fences_are_stored_served_and_checked_like_ardupilot() {
+        let fence = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        let vertex = |seq: u16, n: f32| MissionItem {
+            seq,
+            frame: crate::mission::Frame::GLOBAL,
+            command: crate::mission::Command(FENCE_POLYGON_EXCLUSION),
+            current: false,
+            autocontinue: true,
+            params: [n, 0.0, 0.0, 0.0],
+            lat_deg: 46.5 + f64::from(seq) * 1e-3,
+            lon_deg: 8.25 + f64::from(seq % 2) * 1e-3,
+            alt_m: 0.0,
+        };
+        let mut b = Bench::new(MissionServerConfig::default());
+        // A 4-vertex exclusion polygon: accepted, then served back.
+        b.feed(typed_count(4, fence));
+        let mut last = None;
+        for seq in 0..4 {
+            last = ack_of(&b.feed(typed_item(&vertex(seq, 4.0), fence)));
+        }
+        assert_eq!(last, Some(MavMissionResult::MAV_MISSION_ACCEPTED));
+        assert_eq!(b.store.list(List::Fence).len(), 4);
+        let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: fence,
+        });
+        assert!(matches!(&b.feed(list)[..], [MavMessage::MISSION_COUNT(c)] if c.count == 4 && c.mission_type == fence));
+        // Three vertices that claim a polygon of 4: refused, the old fence kept.
+        b.feed(typed_count(3, fence));
+        for seq in 0..3 {
+            last = ack_of(&b.feed(typed_item(&vertex(seq, 4.0), fence)));
+        }
+        assert_eq!(last, Some(MavMissionResult::MAV_MISSION_ERROR));
+        assert_eq!(b.store.list(List::Fence).len(), 4);
+        assert!(validate_fence(&[vertex(0, 2.0), vertex(1, 2.0)]).is_err());
+        // A waypoint is no fence item; the mission is untouched.
+        b.feed(typed_count(1, fence));
+        let mut wp = mission(2)[1].clone();
+        wp.seq = 0;
+        assert_eq!(
+            ack_of(&b.feed(typed_item(&wp, fence))),
+            Some(MavMissionResult::MAV_MISSION_UNSUPPORTED)
+        );
+        assert_eq!(b.store.len(), 1);
+    }
+
+    #[test]
+    fn rally_points_are_stored_and_served() {
+        let rally = MavMissionType::MAV_MISSION_TYPE_RALLY;
+        let mut b = Bench::new(MissionServerConfig::default());
+        let mut point = mission(2)[1].clone();
+        point.seq = 0;
+        point.command = crate::mission::Command(RALLY_POINT);
+        b.feed(typed_count(1, rally));
+        assert_eq!(
+            ack_of(&b.feed(typed_item(&point, rally))),
+            Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+        );
+        assert_eq!(b.store.list(List::Rally).len(), 1);
+        let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: 0,
+            target_system: 1,
+            target_component: 1,
+            mission_type: rally,
+        });
+        assert!(matches!(&b.feed(req)[..], [MavMessage::MISSION_ITEM_INT(i)] if i.mission_type == rally));
     }
 }

@@ -374,4 +374,26 @@ mod tests {
         assert!(v.is_frozen());
         assert_eq!(v.deadline(), None);
     }
+
+    #[test]
+    fn a_new_ground_station_gets_a_heartbeat_at_once_even_with_the_same_ids() {
+        let t0 = Instant::now();
+        let mut v = SimVehicle::new(VehicleConfig::default(), t0);
+        v.tick(t0);
+        while v.poll_transmit().is_some() {}
+        let gcs_hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::DEFAULT);
+        // One ground station, then another process with the same ids 300 ms later.
+        for at in [t0 + Duration::from_millis(10), t0 + Duration::from_millis(310)] {
+            v.handle(&gcs_header(), &gcs_hb, at);
+            let out: Vec<_> = std::iter::from_fn(|| v.poll_transmit()).collect();
+            assert!(
+                out.iter().any(|m| matches!(m, MavMessage::HEARTBEAT(_))),
+                "no heartbeat at {:?}",
+                at - t0
+            );
+        }
+        // A flood is answered at most every ANSWER_GAP.
+        v.handle(&gcs_header(), &gcs_hb, t0 + Duration::from_millis(320));
+        assert!(v.poll_transmit().is_none());
+    }
 }
