@@ -651,4 +651,30 @@ mod tests {
             })
         ));
     }
+
+    #[test]
+    fn a_command_the_dialect_does_not_know_is_kept_and_the_download_completes() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(3);
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(3), t0);
+        feed(&mut d, &h, item(&items, 0), t0);
+        let mut odd = items[1].clone();
+        odd.command = crate::mission::Command(65_000);
+        let raw = crate::link::convert::RawItem {
+            item: odd,
+            target_system: 255,
+            target_component: 190,
+            mission_type: 0,
+            int: true,
+        };
+        d.handle(Input::Item(&h, &raw), t0);
+        assert_eq!(requested(&drain(&mut d)), [2]);
+        feed(&mut d, &h, item(&items, 2), t0);
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(got.items[1].command.0, 65_000);
+        assert_eq!(got.items[1].lat_e7(), items[1].lat_e7());
+    }
 }

@@ -179,7 +179,8 @@ fn validate(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
             }
             let located = command < 100 || matches!(command, 179 | 189 | 195 | 201);
             if located {
-                if !matches!(item.frame.0, 0 | 3 | 5 | 6 | 10 | 11) {
+                // MAV_FRAME_MISSION (2) is taken as absolute, as ArduPilot does.
+                if !matches!(item.frame.0, 0 | 2 | 3 | 5 | 6 | 10 | 11) {
                     return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
                 }
                 check_position(item)?;
