@@ -97,6 +97,14 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             downloaded.legacy_items
         );
     }
+    for item in &downloaded.items {
+        if !antplan::link::convert::command_in_dialect(item.command) {
+            eprintln!(
+                "warning: item {} holds command {}, which the MAVLink dialect does not define (kept as a number)",
+                item.seq, item.command.0
+            );
+        }
+    }
     let items = items_from_vehicle(downloaded.items, &vehicle, args.home_item);
     let mut text = Vec::new();
     write_wpl(&mut text, &items)?;

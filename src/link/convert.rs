@@ -48,6 +48,12 @@ pub enum EncodeError {
     },
 }
 
+/// Whether the ardupilotmega dialect defines a command (one it does not can still arrive in a
+/// vehicle's mission, see [`RawItem`]).
+pub fn command_in_dialect(command: Command) -> bool {
+    MavCmd::from_u16(command.0).is_some()
+}
+
 /// Commands whose `x`/`y` are not latitude/longitude and travel unscaled.
 fn raw_xy(command: u16) -> bool {
     matches!(command, 202 | 203 | 1000 | 42703)

@@ -18,10 +18,7 @@ use mavlink::dialects::ardupilotmega::{
     MISSION_REQUEST_LIST_DATA,
 };
 
-use mavlink::dialects::ardupilotmega::MavCmd;
-use num_traits::FromPrimitive;
-
-use super::convert::{is_mission_message, item_from_legacy, item_from_mavlink};
+use super::convert::{command_in_dialect, is_mission_message, item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
 use super::machine::{Input, Machine, Peers, Progress, RetransmitTimer, TransferConfig};
 use crate::mission::MissionItem;
@@ -275,7 +272,7 @@ impl Machine for Download {
                         .peers
                         .is_for_us(from, raw.target_system, raw.target_component)
                 {
-                    if MavCmd::from_u16(raw.item.command.0).is_none() {
+                    if !command_in_dialect(raw.item.command) {
                         tracing::warn!(
                             seq = raw.item.seq,
                             command = raw.item.command.0,
