@@ -11,7 +11,7 @@ use antplan::link::{Link, LinkConfig, TransferConfig, VehicleSelect};
 use antplan::mission::Command;
 use link_support::{sim_config, spawn};
 use mavlink::dialects::ardupilotmega::*;
-use mavlink::{Message, MessageData, MavlinkVersion};
+use mavlink::{MavlinkVersion, Message, MessageData};
 use tokio::net::UdpSocket;
 
 /// A MAVLink 2 frame from system `sys`/`comp` with `payload` of message `id` (CRC extra `extra`).
@@ -35,7 +35,13 @@ fn item_with_command(sys: u8, comp: u8, data: &MISSION_ITEM_INT_DATA, command: u
     let mut payload = [0u8; 255];
     let n = data.ser(MavlinkVersion::V2, &mut payload).max(32);
     payload[30..32].copy_from_slice(&command.to_le_bytes());
-    frame(sys, comp, MISSION_ITEM_INT_DATA::ID, MISSION_ITEM_INT_DATA::EXTRA_CRC, &payload[..n])
+    frame(
+        sys,
+        comp,
+        MISSION_ITEM_INT_DATA::ID,
+        MISSION_ITEM_INT_DATA::EXTRA_CRC,
+        &payload[..n],
+    )
 }
 
 /// The next messages within `wait`, decoded (frames we cannot parse are skipped).
@@ -81,19 +87,34 @@ async fn every_command_gets_an_ack_and_set_current_gets_mission_current() {
     let sim = spawn(sim_config(0.0, 0)).await;
     let sock = client(&sim).await;
     let wait = Duration::from_millis(300);
-    sock.send(&encode(255, 190, &command_long(MavCmd::MAV_CMD_REQUEST_MESSAGE, 148.0)))
-        .await
-        .unwrap();
+    sock.send(&encode(
+        255,
+        190,
+        &command_long(MavCmd::MAV_CMD_REQUEST_MESSAGE, 148.0),
+    ))
+    .await
+    .unwrap();
     let out = receive(&sock, wait).await;
-    assert!(out.iter().any(|m| matches!(m, MavMessage::AUTOPILOT_VERSION(_))), "{out:?}");
+    assert!(
+        out.iter()
+            .any(|m| matches!(m, MavMessage::AUTOPILOT_VERSION(_))),
+        "{out:?}"
+    );
     assert!(out.iter().any(|m| matches!(m, MavMessage::COMMAND_ACK(a)
         if a.command == MavCmd::MAV_CMD_REQUEST_MESSAGE && a.result == MavResult::MAV_RESULT_ACCEPTED)));
-    sock.send(&encode(255, 190, &command_long(MavCmd::MAV_CMD_DO_SET_SERVO, 1.0)))
-        .await
-        .unwrap();
+    sock.send(&encode(
+        255,
+        190,
+        &command_long(MavCmd::MAV_CMD_DO_SET_SERVO, 1.0),
+    ))
+    .await
+    .unwrap();
     let out = receive(&sock, wait).await;
-    assert!(out.iter().any(|m| matches!(m, MavMessage::COMMAND_ACK(a)
-        if a.result == MavResult::MAV_RESULT_UNSUPPORTED)), "{out:?}");
+    assert!(
+        out.iter().any(|m| matches!(m, MavMessage::COMMAND_ACK(a)
+        if a.result == MavResult::MAV_RESULT_UNSUPPORTED)),
+        "{out:?}"
+    );
     let set = MISSION_SET_CURRENT_DATA {
         seq: 0,
         target_system: 1,
@@ -101,7 +122,11 @@ async fn every_command_gets_an_ack_and_set_current_gets_mission_current() {
     };
     sock.send(&encode(255, 190, &set)).await.unwrap();
     let out = receive(&sock, wait).await;
-    assert!(out.iter().any(|m| matches!(m, MavMessage::MISSION_CURRENT(_))), "{out:?}");
+    assert!(
+        out.iter()
+            .any(|m| matches!(m, MavMessage::MISSION_CURRENT(_))),
+        "{out:?}"
+    );
 }
 
 #[tokio::test]
@@ -117,7 +142,11 @@ async fn an_item_with_an_unknown_command_is_refused_not_ignored() {
     };
     sock.send(&encode(255, 190, &count)).await.unwrap();
     let out = receive(&sock, wait).await;
-    assert!(out.iter().any(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(r) if r.seq == 0)), "{out:?}");
+    assert!(
+        out.iter()
+            .any(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(r) if r.seq == 0)),
+        "{out:?}"
+    );
     let home = MISSION_ITEM_INT_DATA {
         seq: 0,
         target_system: 1,
@@ -127,8 +156,13 @@ async fn an_item_with_an_unknown_command_is_refused_not_ignored() {
         ..Default::default()
     };
     sock.send(&encode(255, 190, &home)).await.unwrap();
-    let odd = MISSION_ITEM_INT_DATA { seq: 1, ..home.clone() };
-    sock.send(&item_with_command(255, 190, &odd, 65_000)).await.unwrap();
+    let odd = MISSION_ITEM_INT_DATA {
+        seq: 1,
+        ..home.clone()
+    };
+    sock.send(&item_with_command(255, 190, &odd, 65_000))
+        .await
+        .unwrap();
     let out = receive(&sock, wait).await;
     assert!(
         out.iter().any(|m| matches!(m, MavMessage::MISSION_ACK(a)
@@ -145,7 +179,9 @@ async fn a_download_keeps_a_command_no_dialect_defines() {
     let port = gcs_sock.local_addr().unwrap().port();
     drop(gcs_sock);
     let endpoint = format!("udpin:127.0.0.1:{port}").parse().unwrap();
-    let mut link = Link::connect(&endpoint, LinkConfig::default()).await.unwrap();
+    let mut link = Link::connect(&endpoint, LinkConfig::default())
+        .await
+        .unwrap();
     let vehicle_sock = UdpSocket::bind("127.0.0.1:0").await.unwrap();
     vehicle_sock.connect(("127.0.0.1", port)).await.unwrap();
     let vehicle = tokio::spawn(async move {

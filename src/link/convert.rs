@@ -380,13 +380,18 @@ mod tests {
         payload.truncate(len);
         // Command 65000 at bytes 30-31: the dialect (and so the mavlink crate) refuses it.
         payload[30..32].copy_from_slice(&65_000u16.to_le_bytes());
-        assert!(MavMessage::parse(mavlink::MavlinkVersion::V2, MISSION_ITEM_INT_ID, &payload).is_err());
+        assert!(
+            MavMessage::parse(mavlink::MavlinkVersion::V2, MISSION_ITEM_INT_ID, &payload).is_err()
+        );
         let raw = decode_raw_item(MISSION_ITEM_INT_ID, &payload).unwrap();
         assert_eq!(raw.item.command, Command(65_000));
         assert_eq!((raw.item.seq, raw.item.frame), (7, Frame(3)));
         assert_eq!(raw.item.lat_e7(), a.lat_e7());
         assert_eq!(raw.item.alt_m, a.alt_m);
-        assert_eq!((raw.target_system, raw.target_component, raw.mission_type), (255, 190, 0));
+        assert_eq!(
+            (raw.target_system, raw.target_component, raw.mission_type),
+            (255, 190, 0)
+        );
         assert!(raw.int);
         assert!(decode_raw_item(0, &payload).is_none());
         assert_eq!(Command(65_000).name(), "unknown command 65000");

@@ -113,6 +113,8 @@ pub(crate) fn configure(conn: &mut AsyncConnection<MavMessage>, signing: Option<
 
 /// What the receive task forwards: a message of the dialect, or a mission item the dialect
 /// cannot represent (an unknown command or frame), decoded from its raw fields.
+// Almost everything is a `Message`: boxing it would cost an allocation per message received.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Incoming {
     /// A message, with the header of its sender.
@@ -393,7 +395,9 @@ impl Link {
                         Incoming::Message(header, msg) => {
                             machine.handle(Input::Message(header, msg), now)
                         }
-                        Incoming::Item(header, item) => machine.handle(Input::Item(header, item), now),
+                        Incoming::Item(header, item) => {
+                            machine.handle(Input::Item(header, item), now)
+                        }
                     }
                     // A busy link must not starve the machine's timers.
                     if machine.deadline().is_some_and(|d| now >= d) {

@@ -238,7 +238,11 @@ async fn with_holdings(
 
 /// What a vehicle holds after a failed upload, in words: how many items, and how many of the
 /// first ones are the uploaded ones.
-pub fn describe_holdings(sent: &[MissionItem], got: &[MissionItem], rules: &CompareRules) -> String {
+pub fn describe_holdings(
+    sent: &[MissionItem],
+    got: &[MissionItem],
+    rules: &CompareRules,
+) -> String {
     let same = sent
         .iter()
         .zip(got)

@@ -59,7 +59,7 @@ struct Expected {
 
 #[derive(Debug)]
 enum Stage {
-    Reading(Download),
+    Reading(Box<Download>),
     /// A provisional read: waiting for the vehicle to finish (or stay silent until `until`).
     Settling {
         read: Downloaded,
@@ -99,7 +99,7 @@ impl Readback {
         now: Instant,
     ) -> Readback {
         let mut readback = Readback {
-            stage: Stage::Reading(Download::new(peers, cfg, now)),
+            stage: Stage::Reading(Box::new(Download::new(peers, cfg, now))),
             peers,
             cfg,
             wire,
@@ -131,8 +131,12 @@ impl Readback {
 
     fn finish(&mut self, result: Result<Downloaded, TransferError>, cancelled: bool) {
         self.stage = Stage::Finished;
-        let (late_answers, acknowledged, rereads, retries) =
-            (self.late_answers, self.acknowledged, self.rereads, self.retries);
+        let (late_answers, acknowledged, rereads, retries) = (
+            self.late_answers,
+            self.acknowledged,
+            self.rereads,
+            self.retries,
+        );
         self.outcome = Some(result.map(|downloaded| ReadbackOutcome {
             downloaded: Downloaded {
                 retries,
@@ -152,7 +156,7 @@ impl Readback {
             rereads = self.rereads,
             "the vehicle was still transferring: reading its mission again"
         );
-        self.stage = Stage::Reading(Download::new(self.peers, self.cfg, now));
+        self.stage = Stage::Reading(Box::new(Download::new(self.peers, self.cfg, now)));
         self.pump_at(now);
     }
 

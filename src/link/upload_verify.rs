@@ -83,9 +83,9 @@ pub struct UploadVerifyOutcome {
 
 #[derive(Debug)]
 enum Running {
-    Uploading(Upload),
+    Uploading(Box<Upload>),
     Backoff { until: Instant },
-    Reading(Readback),
+    Reading(Box<Readback>),
     Finished,
 }
 
@@ -149,7 +149,7 @@ impl UploadVerify {
             policy,
             attempt: 1,
             readback_attempt: 0,
-            running: Running::Uploading(first),
+            running: Running::Uploading(Box::new(first)),
             last: None,
             totals: UploadOutcome::default(),
             verify_retries: 0,
@@ -202,7 +202,11 @@ impl UploadVerify {
         self.totals.invalid_sequence_tolerated += o.invalid_sequence_tolerated;
     }
 
-    fn finish(&mut self, now: Instant, result: Result<Option<Result<VerifyReport, Mismatch>>, TransferError>) {
+    fn finish(
+        &mut self,
+        now: Instant,
+        result: Result<Option<Result<VerifyReport, Mismatch>>, TransferError>,
+    ) {
         self.close_phase(now);
         self.finished_as = (self.stage(), self.progress());
         self.running = Running::Finished;
@@ -273,7 +277,7 @@ impl UploadVerify {
                         if !outcome.acknowledged {
                             readback = readback.unacknowledged(self.items.clone(), rules);
                         }
-                        self.running = Running::Reading(readback);
+                        self.running = Running::Reading(Box::new(readback));
                         self.pump(now);
                     }
                     Some(Err(e)) if vehicle_gave_up(&e) => self.restart_or_fail(now, e),
@@ -313,7 +317,9 @@ impl UploadVerify {
                         }
                         match compare(&self.items, &rb.downloaded.items, &rules) {
                             Ok(report) => self.finish(now, Ok(Some(Ok(report)))),
-                            Err(mismatch) if !acknowledged && self.attempt < self.policy.attempts => {
+                            Err(mismatch)
+                                if !acknowledged && self.attempt < self.policy.attempts =>
+                            {
                                 tracing::warn!(%mismatch, "unacknowledged upload did not stick; starting it again");
                                 self.close_phase(now);
                                 self.attempt += 1;
@@ -328,12 +334,12 @@ impl UploadVerify {
                     Err(e @ TransferError::NoAnswer { .. }) if self.readback_attempt < 3 => {
                         tracing::warn!(error = %e, "readback got no answer; asking again");
                         self.readback_attempt += 1;
-                        self.running = Running::Reading(Readback::new(
+                        self.running = Running::Reading(Box::new(Readback::new(
                             self.peers,
                             self.cfg,
                             self.wire.clone(),
                             now,
-                        ));
+                        )));
                         self.pump(now);
                     }
                     Err(e) => self.finish(now, Err(e)),
@@ -342,9 +348,15 @@ impl UploadVerify {
             Running::Backoff { until } => {
                 if now >= *until {
                     self.close_phase(now);
-                    match Self::attempt(&self.items, self.peers, self.cfg, self.rules.is_some(), now) {
+                    match Self::attempt(
+                        &self.items,
+                        self.peers,
+                        self.cfg,
+                        self.rules.is_some(),
+                        now,
+                    ) {
                         Ok(upload) => {
-                            self.running = Running::Uploading(upload);
+                            self.running = Running::Uploading(Box::new(upload));
                             self.pump(now);
                         }
                         Err(e) => self.finish(now, Err(e)),
@@ -396,7 +408,10 @@ impl Machine for UploadVerify {
             },
         };
         Progress {
-            retries: p.retries + self.totals.repeats + self.totals.count_resends + self.verify_retries,
+            retries: p.retries
+                + self.totals.repeats
+                + self.totals.count_resends
+                + self.verify_retries,
             ..p
         }
     }
@@ -465,7 +480,14 @@ mod tests {
             }
             _ => false,
         };
-        let run = run_virtual(&mut m, gcs_header(), &mut v, &mut drop, t0, Duration::from_secs(120));
+        let run = run_virtual(
+            &mut m,
+            gcs_header(),
+            &mut v,
+            &mut drop,
+            t0,
+            Duration::from_secs(120),
+        );
         assert!(item_lost && request_lost);
         let done = run.outcome.unwrap().unwrap();
         assert!(matches!(done.verified, Some(Ok(_))), "{:?}", done.verified);
@@ -482,9 +504,18 @@ mod tests {
                 let mut v = vehicle(MissionServerConfig::default(), t0);
                 let mut m = machine(n, CompareRules::ardupilot(false), t0);
                 let mut drop = seeded_loss(0.3, seed);
-                let run =
-                    run_virtual(&mut m, gcs_header(), &mut v, &mut drop, t0, Duration::from_secs(600));
-                let done = run.outcome.unwrap().unwrap_or_else(|e| panic!("{n} items, seed {seed}: {e}"));
+                let run = run_virtual(
+                    &mut m,
+                    gcs_header(),
+                    &mut v,
+                    &mut drop,
+                    t0,
+                    Duration::from_secs(600),
+                );
+                let done = run
+                    .outcome
+                    .unwrap()
+                    .unwrap_or_else(|e| panic!("{n} items, seed {seed}: {e}"));
                 assert!(
                     matches!(done.verified, Some(Ok(_))),
                     "{n} items, seed {seed}: {:?}",
@@ -502,7 +533,14 @@ mod tests {
         let mut drop = |d: Direction, msg: &MavMessage| {
             d == Direction::Up && matches!(msg, MavMessage::MISSION_ITEM_INT(i) if i.seq == 2)
         };
-        let run = run_virtual(&mut m, gcs_header(), &mut v, &mut drop, t0, Duration::from_secs(600));
+        let run = run_virtual(
+            &mut m,
+            gcs_header(),
+            &mut v,
+            &mut drop,
+            t0,
+            Duration::from_secs(600),
+        );
         let err = run.outcome.unwrap().unwrap_err();
         assert!(
             matches!(err, TransferError::Exhausted { attempts: 8, .. }),
@@ -528,7 +566,14 @@ mod tests {
             t0,
         );
         let mut m = machine(3, CompareRules::exact(), t0);
-        let run = run_virtual(&mut m, gcs_header(), &mut v, &mut |_, _| false, t0, Duration::from_secs(60));
+        let run = run_virtual(
+            &mut m,
+            gcs_header(),
+            &mut v,
+            &mut |_, _| false,
+            t0,
+            Duration::from_secs(60),
+        );
         let done = run.outcome.unwrap().unwrap();
         assert_eq!(done.attempts, 1);
         let mismatch = done.verified.unwrap().unwrap_err();

@@ -305,21 +305,28 @@ pub fn compare(
             let same_frame = frame_sent == frame_got
                 || (ardupilot && frame_sent == Frame::MISSION && frame_got == Frame::GLOBAL);
             if !same_frame {
-                diff(Field::Frame, s.frame.0.to_string(), g.frame.0.to_string(), None);
+                diff(
+                    Field::Frame,
+                    s.frame.0.to_string(),
+                    g.frame.0.to_string(),
+                    None,
+                );
             }
             if (i64::from(s.lat_e7()) - i64::from(g.lat_e7())).abs() > 1 {
                 diff(
                     Field::Latitude,
                     format!("{:.7}", s.lat_deg),
-                    format!("{:.7}", g.lat_deg), None,
-            );
+                    format!("{:.7}", g.lat_deg),
+                    None,
+                );
             }
             if (i64::from(s.lon_e7()) - i64::from(g.lon_e7())).abs() > 1 {
                 diff(
                     Field::Longitude,
                     format!("{:.7}", s.lon_deg),
-                    format!("{:.7}", g.lon_deg), None,
-            );
+                    format!("{:.7}", g.lon_deg),
+                    None,
+                );
             }
             // 1 cm, plus f32's rounding at high altitudes.
             let same_alt = (s.alt_m.is_nan() && g.alt_m.is_nan())
@@ -329,8 +336,9 @@ pub fn compare(
                 diff(
                     Field::Altitude,
                     format!("{:.2} m", s.alt_m),
-                    format!("{:.2} m", g.alt_m), None,
-            );
+                    format!("{:.2} m", g.alt_m),
+                    None,
+                );
             }
         }
         for i in 0..4 {
@@ -347,10 +355,7 @@ pub fn compare(
                     match ardupilot_param(s.command.0, i, a, fixed_wing) {
                         Some(expected) => (
                             same_f32_tolerant(a, b) || same_f32_tolerant(expected, b),
-                            Some(format!(
-                                "{} stores {expected}",
-                                ardupilot_name(fixed_wing)
-                            )),
+                            Some(format!("{} stores {expected}", ardupilot_name(fixed_wing))),
                         ),
                         None => {
                             if !ardupilot_keeps_params(s.command.0) {
@@ -374,7 +379,8 @@ pub fn compare(
             diff(
                 Field::Autocontinue,
                 s.autocontinue.to_string(),
-                g.autocontinue.to_string(), None,
+                g.autocontinue.to_string(),
+                None,
             );
         }
     }
@@ -505,8 +511,9 @@ mod tests {
         wrong[1].params[0] = 2.0;
         let err = compare(&sent, &wrong, &CompareRules::ardupilot(false)).unwrap_err();
         assert!(
-            err.to_string()
-                .contains("item 1 (NAV_WAYPOINT): param 1 uploaded 3.5, ArduCopter stores 3, read back 2"),
+            err.to_string().contains(
+                "item 1 (NAV_WAYPOINT): param 1 uploaded 3.5, ArduCopter stores 3, read back 2"
+            ),
             "{err}"
         );
     }
@@ -517,7 +524,10 @@ mod tests {
         let mut got = sent.clone();
         got[1].command = Command(19);
         let err = compare(&sent, &got, &CompareRules::exact()).unwrap_err();
-        assert!(err.to_string().contains("read back NAV_LOITER_TIME"), "{err}");
+        assert!(
+            err.to_string().contains("read back NAV_LOITER_TIME"),
+            "{err}"
+        );
         assert!(!err.to_string().contains("MAV_CMD_19"), "{err}");
     }
 

@@ -86,7 +86,13 @@ impl Commands {
     }
 
     #[allow(deprecated)] // REQUEST_AUTOPILOT_CAPABILITIES is superseded, but still sent.
-    fn on_command(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, params: [f32; 2]) {
+    fn on_command(
+        &mut self,
+        ctx: &mut Ctx<'_>,
+        from: &MavHeader,
+        command: MavCmd,
+        params: [f32; 2],
+    ) {
         use MavCmd::*;
         let result = match command {
             MAV_CMD_MISSION_START | MAV_CMD_COMPONENT_ARM_DISARM | MAV_CMD_DO_SET_MODE
@@ -139,8 +145,7 @@ impl Component for Commands {
     #[allow(deprecated)]
     fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage) {
         let (system, component) = (ctx.system, ctx.component);
-        let ours =
-            |ts: u8, tc: u8| (ts == 0 || ts == system) && (tc == 0 || tc == component);
+        let ours = |ts: u8, tc: u8| (ts == 0 || ts == system) && (tc == 0 || tc == component);
         match msg {
             MavMessage::COMMAND_LONG(c) if ours(c.target_system, c.target_component) => {
                 self.on_command(ctx, from, c.command, [c.param1, c.param2])
@@ -163,6 +168,7 @@ impl Component for Commands {
 }
 
 #[cfg(test)]
+#[allow(deprecated)] // MISSION_SET_CURRENT is probed on purpose.
 mod tests {
     use std::time::{Duration, Instant};
 
@@ -217,15 +223,25 @@ mod tests {
             command(MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, 1.0),
             t0,
         );
-        assert!(out.iter().any(|m| matches!(m, MavMessage::AUTOPILOT_VERSION(_))));
+        assert!(out
+            .iter()
+            .any(|m| matches!(m, MavMessage::AUTOPILOT_VERSION(_))));
         assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
         // Unknown commands, and flight commands on a vehicle that does not fly.
         for c in [MavCmd::MAV_CMD_DO_SET_SERVO, MavCmd::MAV_CMD_MISSION_START] {
             let out = answers(&mut v, command(c, 0.0), t0);
-            assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_UNSUPPORTED), "{c:?}");
+            assert_eq!(
+                result_of(&out),
+                Some(MavResult::MAV_RESULT_UNSUPPORTED),
+                "{c:?}"
+            );
         }
         // A heartbeat on request.
-        v.handle(&gcs_header(), &command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 0.0), t0);
+        v.handle(
+            &gcs_header(),
+            &command(MavCmd::MAV_CMD_REQUEST_MESSAGE, 0.0),
+            t0,
+        );
         let out: Vec<_> = std::iter::from_fn(|| v.poll_transmit()).collect();
         assert!(out.iter().any(|m| matches!(m, MavMessage::HEARTBEAT(_))));
     }
@@ -247,11 +263,21 @@ mod tests {
         assert!(matches!(&out[..], [MavMessage::MISSION_CURRENT(c)] if c.seq == 0));
         let out = answers(&mut v, set(0), t0);
         assert!(matches!(&out[..], [MavMessage::MISSION_CURRENT(c)] if c.seq == 0));
-        let out = answers(&mut v, command(MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, 5.0), t0);
+        let out = answers(
+            &mut v,
+            command(MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, 5.0),
+            t0,
+        );
         assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_DENIED));
-        let out = answers(&mut v, command(MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, 0.0), t0);
+        let out = answers(
+            &mut v,
+            command(MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT, 0.0),
+            t0,
+        );
         assert_eq!(result_of(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
-        assert!(out.iter().any(|m| matches!(m, MavMessage::MISSION_CURRENT(_))));
+        assert!(out
+            .iter()
+            .any(|m| matches!(m, MavMessage::MISSION_CURRENT(_))));
         let _ = Duration::ZERO;
     }
 }

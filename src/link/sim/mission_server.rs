@@ -32,15 +32,17 @@ use std::time::{Duration, Instant};
 #[allow(deprecated)] // ArduPilot answers the legacy MISSION_REQUEST with MISSION_ITEM.
 use mavlink::dialects::ardupilotmega::MISSION_ITEM_DATA;
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_COUNT_DATA,
-    MISSION_REQUEST_INT_DATA,
+    MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA,
+    MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA,
 };
 use mavlink::MavHeader;
 use num_traits::FromPrimitive;
 
 use super::store::List;
 use super::vehicle::{Component, Ctx};
-use crate::link::convert::{item_from_legacy, item_from_mavlink, item_to_legacy, item_to_mavlink, RawItem};
+use crate::link::convert::{
+    item_from_legacy, item_from_mavlink, item_to_legacy, item_to_mavlink, RawItem,
+};
 use crate::mission::MissionItem;
 
 /// Settings of the vehicle's mission protocol.
@@ -428,7 +430,11 @@ impl MissionServer {
 
     fn on_request_list(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List) {
         if self.downloads_refused() {
-            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, type_of(list)));
+            ctx.send(ack(
+                from,
+                MavMissionResult::MAV_MISSION_DENIED,
+                type_of(list),
+            ));
             return;
         }
         ctx.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
@@ -489,11 +495,19 @@ impl MissionServer {
     fn on_clear(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List) {
         // ArduPilot refuses to clear in the middle of an upload.
         if self.receiving.is_some() {
-            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, type_of(list)));
+            ctx.send(ack(
+                from,
+                MavMissionResult::MAV_MISSION_ERROR,
+                type_of(list),
+            ));
             return;
         }
         ctx.store.clear_list(list);
-        ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, type_of(list)));
+        ctx.send(ack(
+            from,
+            MavMissionResult::MAV_MISSION_ACCEPTED,
+            type_of(list),
+        ));
     }
 
     /// An item the dialect cannot represent (its command or frame is unknown), decoded from the
@@ -841,7 +855,10 @@ mod tests {
                 keep_on_failure: keep,
                 ..Default::default()
             });
-            assert_eq!(upload(&mut b, &old), Some(MavMissionResult::MAV_MISSION_ACCEPTED));
+            assert_eq!(
+                upload(&mut b, &old),
+                Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+            );
             // A 4-item upload that dies after 2 items.
             b.feed(count(4));
             b.feed(item(&new, 0));
@@ -910,12 +927,13 @@ mod tests {
         let mut items = mission(3);
         items[2].autocontinue = false;
         upload(&mut b, &items);
-        let legacy = MavMessage::MISSION_REQUEST(mavlink::dialects::ardupilotmega::MISSION_REQUEST_DATA {
-            seq: 2,
-            target_system: 1,
-            target_component: 1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-        });
+        let legacy =
+            MavMessage::MISSION_REQUEST(mavlink::dialects::ardupilotmega::MISSION_REQUEST_DATA {
+                seq: 2,
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            });
         let out = b.feed(legacy);
         let [MavMessage::MISSION_ITEM(i)] = &out[..] else {
             panic!("expected MISSION_ITEM, got {out:?}");
@@ -979,7 +997,9 @@ mod tests {
             target_component: 1,
             mission_type: fence,
         });
-        assert!(matches!(&b.feed(list)[..], [MavMessage::MISSION_COUNT(c)] if c.count == 4 && c.mission_type == fence));
+        assert!(
+            matches!(&b.feed(list)[..], [MavMessage::MISSION_COUNT(c)] if c.count == 4 && c.mission_type == fence)
+        );
         // Three vertices that claim a polygon of 4: refused, the old fence kept.
         b.feed(typed_count(3, fence));
         for seq in 0..3 {
@@ -1018,6 +1038,8 @@ mod tests {
             target_component: 1,
             mission_type: rally,
         });
-        assert!(matches!(&b.feed(req)[..], [MavMessage::MISSION_ITEM_INT(i)] if i.mission_type == rally));
+        assert!(
+            matches!(&b.feed(req)[..], [MavMessage::MISSION_ITEM_INT(i)] if i.mission_type == rally)
+        );
     }
 }

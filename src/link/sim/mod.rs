@@ -11,8 +11,8 @@ pub mod fly;
 mod loss;
 mod mission_server;
 mod store;
-pub mod virtual_link;
 mod vehicle;
+pub mod virtual_link;
 
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
@@ -24,11 +24,11 @@ use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
 pub use crate::link::convert::is_mission_message;
+pub use commands::capabilities;
 pub use fly::FlyConfig;
 pub use loss::{Loss, LossStats};
-pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
-pub use commands::capabilities;
 pub use mission_server::validate_fence;
+pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
 pub use store::{home_item, HomePosition, List, MissionStore};
 pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};
 

@@ -101,7 +101,10 @@ impl MissionStore {
             List::Fence => self.fence.truncate(len),
             List::Rally => self.rally.truncate(len),
         }
-        if self.current.is_some_and(|c| usize::from(c) >= self.items.len()) {
+        if self
+            .current
+            .is_some_and(|c| usize::from(c) >= self.items.len())
+        {
             self.current = None;
         }
         self.generation += 1;

@@ -16,9 +16,9 @@ use mavlink::MavHeader;
 
 use super::commands::Commands;
 use super::fly::{FlyConfig, Flyer};
-use crate::link::convert::RawItem;
 use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
 use super::store::{HomePosition, MissionStore};
+use crate::link::convert::RawItem;
 
 /// What a component sees while it handles an input.
 #[derive(Debug)]
@@ -383,7 +383,10 @@ mod tests {
         while v.poll_transmit().is_some() {}
         let gcs_hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::DEFAULT);
         // One ground station, then another process with the same ids 300 ms later.
-        for at in [t0 + Duration::from_millis(10), t0 + Duration::from_millis(310)] {
+        for at in [
+            t0 + Duration::from_millis(10),
+            t0 + Duration::from_millis(310),
+        ] {
             v.handle(&gcs_header(), &gcs_hb, at);
             let out: Vec<_> = std::iter::from_fn(|| v.poll_transmit()).collect();
             assert!(
