@@ -450,6 +450,17 @@ mod tests {
         .unwrap()
     }
 
+    /// Runs `m` against `v` for at most `limit_s` seconds of protocol time.
+    fn run(
+        m: &mut UploadVerify,
+        v: &mut SimVehicle,
+        drop: &mut dyn FnMut(Direction, &MavMessage) -> bool,
+        limit_s: u64,
+    ) -> crate::link::sim::virtual_link::VirtualRun<UploadVerifyOutcome> {
+        let t0 = Instant::now();
+        run_virtual(m, gcs_header(), v, drop, t0, Duration::from_secs(limit_s))
+    }
+
     /// The reported case: a strict vehicle that lists its old mission while it is still
     /// receiving, re-requesting every 1 s; the last item is lost, then its first re-request.
     #[test]
@@ -480,14 +491,7 @@ mod tests {
             }
             _ => false,
         };
-        let run = run_virtual(
-            &mut m,
-            gcs_header(),
-            &mut v,
-            &mut drop,
-            t0,
-            Duration::from_secs(120),
-        );
+        let run = run(&mut m, &mut v, &mut drop, 120);
         assert!(item_lost && request_lost);
         let done = run.outcome.unwrap().unwrap();
         assert!(matches!(done.verified, Some(Ok(_))), "{:?}", done.verified);
@@ -504,14 +508,7 @@ mod tests {
                 let mut v = vehicle(MissionServerConfig::default(), t0);
                 let mut m = machine(n, CompareRules::ardupilot(false), t0);
                 let mut drop = seeded_loss(0.3, seed);
-                let run = run_virtual(
-                    &mut m,
-                    gcs_header(),
-                    &mut v,
-                    &mut drop,
-                    t0,
-                    Duration::from_secs(600),
-                );
+                let run = run(&mut m, &mut v, &mut drop, 600);
                 let done = run
                     .outcome
                     .unwrap()
@@ -533,14 +530,7 @@ mod tests {
         let mut drop = |d: Direction, msg: &MavMessage| {
             d == Direction::Up && matches!(msg, MavMessage::MISSION_ITEM_INT(i) if i.seq == 2)
         };
-        let run = run_virtual(
-            &mut m,
-            gcs_header(),
-            &mut v,
-            &mut drop,
-            t0,
-            Duration::from_secs(600),
-        );
+        let run = run(&mut m, &mut v, &mut drop, 600);
         let err = run.outcome.unwrap().unwrap_err();
         assert!(
             matches!(err, TransferError::Exhausted { attempts: 8, .. }),
@@ -566,14 +556,7 @@ mod tests {
             t0,
         );
         let mut m = machine(3, CompareRules::exact(), t0);
-        let run = run_virtual(
-            &mut m,
-            gcs_header(),
-            &mut v,
-            &mut |_, _| false,
-            t0,
-            Duration::from_secs(60),
-        );
+        let run = run(&mut m, &mut v, &mut |_, _| false, 60);
         let done = run.outcome.unwrap().unwrap();
         assert_eq!(done.attempts, 1);
         let mismatch = done.verified.unwrap().unwrap_err();

@@ -28,6 +28,17 @@ pub fn capabilities() -> MavProtocolCapability {
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
 }
 
+/// Queues the COMMAND_ACK of `command` for its sender `from`.
+pub fn command_ack(ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result: MavResult) {
+    ctx.send(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+        command,
+        result,
+        target_system: u8::try_from(from.system_id).unwrap_or(0),
+        target_component: from.component_id,
+        ..Default::default()
+    }));
+}
+
 /// The command component.
 #[derive(Debug)]
 pub struct Commands {
@@ -49,16 +60,6 @@ impl Commands {
     /// Whether a heartbeat was asked for since the last call.
     pub fn take_heartbeat_request(&mut self) -> bool {
         std::mem::take(&mut self.heartbeat_wanted)
-    }
-
-    fn ack(ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result: MavResult) {
-        ctx.send(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-            command,
-            result,
-            target_system: u8::try_from(from.system_id).unwrap_or(0),
-            target_component: from.component_id,
-            ..Default::default()
-        }));
     }
 
     fn autopilot_version(ctx: &mut Ctx<'_>) {
@@ -135,7 +136,7 @@ impl Commands {
             }
             _ => MavResult::MAV_RESULT_UNSUPPORTED,
         };
-        Self::ack(ctx, from, command, result);
+        command_ack(ctx, from, command, result);
     }
 }
 

@@ -15,8 +15,8 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavMessage, MavResult, MissionState, COMMAND_ACK_DATA, GLOBAL_POSITION_INT_DATA,
-    MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA,
+    MavCmd, MavMessage, MavResult, MissionState, GLOBAL_POSITION_INT_DATA, MISSION_CURRENT_DATA,
+    MISSION_ITEM_REACHED_DATA,
 };
 use mavlink::MavHeader;
 
@@ -410,13 +410,7 @@ impl Flyer {
     }
 
     fn ack(&self, ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result: MavResult) {
-        ctx.send(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-            command,
-            result,
-            target_system: u8::try_from(from.system_id).unwrap_or(0),
-            target_component: from.component_id,
-            ..Default::default()
-        }));
+        super::commands::command_ack(ctx, from, command, result);
     }
 
     fn flying(&self) -> bool {

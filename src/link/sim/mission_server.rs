@@ -512,7 +512,7 @@ impl MissionServer {
 
     /// An item the dialect cannot represent (its command or frame is unknown), decoded from the
     /// raw message: refused as ArduPilot refuses it, not ignored.
-    pub fn handle_raw_item(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, raw: &RawItem) {
+    fn on_raw_item(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, raw: &RawItem) {
         let Some(who) = sender(from) else {
             return;
         };
@@ -595,6 +595,10 @@ impl Component for MissionServer {
         }
     }
 
+    fn handle_item(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, item: &RawItem) {
+        self.on_raw_item(ctx, from, item);
+    }
+
     fn tick(&mut self, ctx: &mut Ctx<'_>) {
         let Some(rx) = self.receiving.as_mut() else {
             return;
@@ -670,7 +674,7 @@ mod tests {
                 store: &mut self.store,
                 out: &mut self.out,
             };
-            self.server.handle_raw_item(&mut ctx, &gcs_header(), raw);
+            self.server.handle_item(&mut ctx, &gcs_header(), raw);
             self.out.drain(..).collect()
         }
         fn tick(&mut self) -> Vec<MavMessage> {

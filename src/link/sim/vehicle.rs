@@ -46,6 +46,8 @@ impl Ctx<'_> {
 pub trait Component {
     /// Handles a received message (from the sender `from`).
     fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage);
+    /// Handles a received mission item the dialect cannot represent (ignored by default).
+    fn handle_item(&mut self, _ctx: &mut Ctx<'_>, _from: &MavHeader, _item: &RawItem) {}
     /// Looks at the time (called at or after [`Component::deadline`], and at other times).
     fn tick(&mut self, ctx: &mut Ctx<'_>);
     /// When the component next needs a tick.
@@ -225,17 +227,7 @@ impl SimVehicle {
 
     /// Handles a received mission item whose command or frame the dialect does not define.
     pub fn handle_item(&mut self, from: &MavHeader, item: &RawItem, now: Instant) {
-        if self.frozen {
-            return;
-        }
-        let mut ctx = Ctx {
-            now,
-            system: self.cfg.system,
-            component: self.cfg.component,
-            store: &mut self.store,
-            out: &mut self.out,
-        };
-        self.mission.handle_raw_item(&mut ctx, from, item);
+        self.each(now, |c, ctx| c.handle_item(ctx, from, item));
     }
 
     /// Looks at the time.
