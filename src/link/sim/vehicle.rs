@@ -70,7 +70,7 @@ pub struct Heartbeat {
 
 impl Heartbeat {
     /// The shortest time between two heartbeats sent in answer to ground stations' ones.
-    pub const ANSWER_GAP: Duration = Duration::from_millis(100);
+    pub const ANSWER_GAP: Duration = Duration::from_millis(10);
 
     /// A heartbeat every `period`, the first one at `now`.
     pub fn new(period: Duration, now: Instant) -> Heartbeat {
@@ -388,7 +388,7 @@ mod tests {
             );
         }
         // A flood is answered at most every ANSWER_GAP.
-        v.handle(&gcs_header(), &gcs_hb, t0 + Duration::from_millis(320));
+        v.handle(&gcs_header(), &gcs_hb, t0 + Duration::from_millis(315));
         assert!(v.poll_transmit().is_none());
     }
 }
