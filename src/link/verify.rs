@@ -3,7 +3,10 @@
 //! Every item is compared field by field: command; frame, where an INT frame equals its non-INT
 //! twin ([`Frame::canonical`]: ArduPilot reports the non-INT ones); params 1–4; latitude and
 //! longitude to 1e-7° (one unit of MAVLink's integer field); altitude to 1 cm. A mismatch names
-//! the item and the field.
+//! the item and the field, and what the rules would also have accepted ("uploaded 3.5,
+//! ArduCopter stores 3, read back 2"). A param read back exactly as sent matches under every rule
+//! set: a storage rule is an alternative, never a requirement (a vehicle that heartbeats as
+//! ArduPilot may keep params as sent).
 //!
 //! Three rule sets, chosen from the vehicle's heartbeat ([`CompareRules::for_autopilot`]):
 //!
