@@ -220,6 +220,52 @@ fn capacity_and_a_dying_vehicle_exit_1() {
 }
 
 #[test]
+fn a_failed_upload_says_what_the_vehicle_now_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut first = mission(12);
+    for item in &mut first[1..] {
+        item.alt_m += 10.0;
+    }
+    let good = write_waypoints(dir.path(), "good.waypoints", &first);
+    // A rally point in the mission: ArduCopter (and the sim) refuse it with UNSUPPORTED.
+    let mut items = mission(50);
+    items[30].command = antplan::mission::Command(5100);
+    let bad = write_waypoints(dir.path(), "bad.waypoints", &items);
+    for (flags, holds) in [
+        // ArduPilot's way: truncated to 50, overwritten up to the refused item.
+        (
+            &[][..],
+            "the vehicle now holds only the first 30 of the 50 uploaded items",
+        ),
+        (
+            &["--keep-mission-on-failure"][..],
+            "the vehicle now holds 12 items, none beyond home the uploaded ones",
+        ),
+    ] {
+        let sim = SimProcess::start(&sim_args(flags));
+        let (code, out, err) = antplan(&with_fast(&[
+            "upload",
+            good.to_str().unwrap(),
+            "--to",
+            &sim.endpoint,
+        ]));
+        assert_eq!(code, 0, "{out}\n{err}");
+        let (code, _, err) = antplan(&with_fast(&[
+            "upload",
+            bad.to_str().unwrap(),
+            "--to",
+            &sim.endpoint,
+        ]));
+        assert_eq!(code, 1, "{err}");
+        assert!(
+            err.contains("UNSUPPORTED") && err.contains("NAV_RALLY_POINT"),
+            "{err}"
+        );
+        assert!(err.contains(holds), "{flags:?}: {err}");
+    }
+}
+
+#[test]
 fn signing_keys_must_match_and_are_never_printed() {
     let dir = tempfile::tempdir().unwrap();
     let file = write_waypoints(dir.path(), "m.waypoints", &mission(12));

@@ -255,9 +255,10 @@ pub fn describe_holdings(
         format!("the vehicle now holds the uploaded mission ({n} items)")
     } else if n <= 1 {
         format!("the vehicle now holds {n} item: no mission beyond home")
-    } else if same == 0 {
+    } else if same <= 1 {
+        // Home (seq 0) tells nothing: ArduPilot replaces it, and it is compared by command only.
         format!(
-            "the vehicle now holds {n} items, none of them the uploaded ones (its previous \
+            "the vehicle now holds {n} items, none beyond home the uploaded ones (its previous \
              mission, or what is left of it)"
         )
     } else if same == n {
