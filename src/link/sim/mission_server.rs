@@ -1,39 +1,65 @@
-//! The vehicle side of the mission protocol (mission_type MISSION), modelled on ArduPilot's
-//! `MissionItemProtocol`.
+//! The vehicle side of the mission protocol, modelled on ArduPilot's `MissionItemProtocol`, for
+//! the mission, the geofence and the rally points (MAV_MISSION_TYPE 0, 1, 2).
 //!
-//! * Upload: MISSION_COUNT above the capacity gets NO_SPACE; otherwise the vehicle requests each
-//!   item with MISSION_REQUEST_INT, re-requests after `item_timeout`, gives up after `retries`
-//!   re-requests (OPERATION_CANCELLED, previous mission kept), answers an out-of-sequence item with
-//!   INVALID_SEQUENCE, an invalid item with the matching INVALID_PARAMn / UNSUPPORTED_FRAME (the
-//!   upload is cancelled, the previous mission kept), and the last item with ACCEPTED — again for a
-//!   repeated last item. Another ground station trying to upload meanwhile gets DENIED.
-//! * Download: MISSION_REQUEST_LIST → MISSION_COUNT; MISSION_REQUEST_INT or MISSION_REQUEST →
-//!   MISSION_ITEM_INT; a seq beyond the mission → INVALID_SEQUENCE. Refused (DENIED) while an
-//!   upload is in progress.
-//! * Clear: MISSION_CLEAR_ALL → ACCEPTED (home stays at seq 0).
-//! * Fences and rally points are not simulated: UNSUPPORTED.
+//! * Upload: MISSION_COUNT above the capacity gets NO_SPACE. Otherwise, as ArduPilot does, the
+//!   stored mission is truncated to the new count at once and overwritten item by item as items
+//!   arrive, so an upload that fails half-way leaves a mix of new and old items
+//!   ([`MissionServerConfig::keep_on_failure`] instead keeps the whole old mission until the
+//!   upload completes, as some other autopilots do). The vehicle requests each item with
+//!   MISSION_REQUEST_INT, re-requests after `item_timeout`, gives up after `retries` re-requests
+//!   (OPERATION_CANCELLED), answers an out-of-sequence item with INVALID_SEQUENCE, an item it
+//!   cannot store with ArduCopter's answer (UNSUPPORTED for a command it does not know,
+//!   UNSUPPORTED_FRAME, INVALID_PARAMn; the upload ends there), and the last item with ACCEPTED,
+//!   again for a repeated last item. Another ground station trying to upload meanwhile gets
+//!   DENIED.
+//! * MISSION_WRITE_PARTIAL_LIST (start ≤ end ≤ the list's length, else ERROR): items start..=end
+//!   are requested and replace the stored ones (or append one at the end).
+//! * Download: MISSION_REQUEST_LIST → MISSION_COUNT; MISSION_REQUEST_INT → MISSION_ITEM_INT,
+//!   legacy MISSION_REQUEST → legacy MISSION_ITEM (float coordinates), as ArduPilot answers; a seq
+//!   beyond the list → INVALID_SEQUENCE. Items come back as ArduPilot reports them: autocontinue
+//!   1, `current` only on the current item (none until one is set). Refused (DENIED) while an
+//!   upload is in progress, unless [`MissionServerConfig::list_during_upload`] (a strict vehicle
+//!   that lists its stored mission at any time).
+//! * Clear: MISSION_CLEAR_ALL → ACCEPTED (home stays at seq 0); ERROR while receiving.
+//! * Fence: only the fence item commands (NAV_FENCE_*), stored when the upload completes and
+//!   checked as ArduPilot does: every polygon has at least 3 vertices, each vertex says how many
+//!   its polygon has and there are exactly that many in a row, circles have a positive radius;
+//!   anything else is refused with ERROR and the old fence kept. Rally: NAV_RALLY_POINT only,
+//!   written item by item like the mission.
 
 use std::time::{Duration, Instant};
 
+#[allow(deprecated)] // ArduPilot answers the legacy MISSION_REQUEST with MISSION_ITEM.
+use mavlink::dialects::ardupilotmega::MISSION_ITEM_DATA;
 use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_COUNT_DATA,
-    MISSION_REQUEST_INT_DATA,
+    MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA,
+    MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA,
 };
 use mavlink::MavHeader;
+use num_traits::FromPrimitive;
 
+use super::store::List;
 use super::vehicle::{Component, Ctx};
-use crate::link::convert::{item_from_legacy, item_from_mavlink, item_to_mavlink};
+use crate::link::convert::{
+    item_from_legacy, item_from_mavlink, item_to_legacy, item_to_mavlink, RawItem,
+};
 use crate::mission::MissionItem;
 
 /// Settings of the vehicle's mission protocol.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MissionServerConfig {
-    /// Most items the vehicle stores (home included); more gets NO_SPACE.
+    /// Most items the vehicle stores in a list (home included); more gets NO_SPACE.
     pub capacity: u16,
     /// Wait before requesting an item again (250 ms, the protocol's mission-item timeout).
     pub item_timeout: Duration,
     /// Re-requests of one item before the upload is cancelled.
     pub retries: u32,
+    /// Keep the whole previous mission until an upload completes, instead of truncating and
+    /// overwriting it item by item as ArduPilot does.
+    pub keep_on_failure: bool,
+    /// Answer downloads from the stored mission even while an upload is in progress (ArduPilot
+    /// says DENIED; a strict test vehicle does not).
+    pub list_during_upload: bool,
 }
 
 impl Default for MissionServerConfig {
@@ -42,6 +68,8 @@ impl Default for MissionServerConfig {
             capacity: 1000,
             item_timeout: Duration::from_millis(250),
             retries: 5,
+            keep_on_failure: false,
+            list_during_upload: false,
         }
     }
 }
@@ -65,8 +93,14 @@ pub struct MissionStats {
 struct Receiving {
     system: u8,
     component: u8,
-    count: u16,
-    items: Vec<MissionItem>,
+    list: List,
+    /// The first and last seq of this transfer (0 and count - 1 for a whole upload).
+    first: u16,
+    last: u16,
+    /// The next seq expected.
+    next: u16,
+    /// Items held back until the transfer completes (fence, or `keep_on_failure`).
+    held: Option<Vec<MissionItem>>,
     sends: u32,
     resend_at: Instant,
 }
@@ -76,8 +110,9 @@ struct Receiving {
 pub struct MissionServer {
     cfg: MissionServerConfig,
     receiving: Option<Receiving>,
-    /// The last completed upload: (system, component, count), to answer a repeated last item.
-    completed: Option<(u8, u8, u16)>,
+    /// The last completed upload: (system, component, list, last seq), to answer a repeated last
+    /// item.
+    completed: Option<(u8, u8, List, Option<u16>)>,
     stats: MissionStats,
 }
 
@@ -97,25 +132,121 @@ fn ack(to: (u8, u8), result: MavMissionResult, mission_type: MavMissionType) -> 
     })
 }
 
-fn mission_ack(to: (u8, u8), result: MavMissionResult) -> MavMessage {
-    ack(to, result, MavMissionType::MAV_MISSION_TYPE_MISSION)
+fn list_of(t: MavMissionType) -> Option<List> {
+    match t {
+        MavMissionType::MAV_MISSION_TYPE_MISSION => Some(List::Mission),
+        MavMissionType::MAV_MISSION_TYPE_FENCE => Some(List::Fence),
+        MavMissionType::MAV_MISSION_TYPE_RALLY => Some(List::Rally),
+        _ => None,
+    }
 }
 
-/// Checks an item as ArduPilot does before storing it.
-fn validate(item: &MissionItem) -> Result<(), MavMissionResult> {
-    if !matches!(item.frame.0, 0 | 2 | 3 | 5 | 6 | 10 | 11) {
-        return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+fn type_of(list: List) -> MavMissionType {
+    match list {
+        List::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
+        List::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
+        List::Rally => MavMissionType::MAV_MISSION_TYPE_RALLY,
     }
-    // ArduPilot checks the location of every command it stores with one.
-    let located = item.command.0 < 100;
-    if located && !(-90.0..=90.0).contains(&item.lat_deg) {
+}
+
+/// The fence item commands (MAV_CMD_NAV_FENCE_*).
+const FENCE_RETURN_POINT: u16 = 5000;
+const FENCE_POLYGON_INCLUSION: u16 = 5001;
+const FENCE_POLYGON_EXCLUSION: u16 = 5002;
+const FENCE_CIRCLE_INCLUSION: u16 = 5003;
+const FENCE_CIRCLE_EXCLUSION: u16 = 5004;
+const RALLY_POINT: u16 = 5100;
+
+fn check_position(item: &MissionItem) -> Result<(), MavMissionResult> {
+    if !(-90.0..=90.0).contains(&item.lat_deg) {
         return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM5_X);
     }
-    if located && !(-180.0..=180.0).contains(&item.lon_deg) {
+    if !(-180.0..=180.0).contains(&item.lon_deg) {
         return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM6_Y);
     }
-    if located && !item.alt_m.is_finite() {
+    if !item.alt_m.is_finite() {
         return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7);
+    }
+    Ok(())
+}
+
+/// Checks an item as ArduCopter does before storing it: the command first (one it does not know
+/// is UNSUPPORTED), then, for commands stored with a location, the frame and the position.
+fn validate(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
+    let command = item.command.0;
+    match list {
+        List::Mission => {
+            if MavCmd::from_u16(command).is_none() || (5000..=5100).contains(&command) {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            }
+            let located = command < 100 || matches!(command, 179 | 189 | 195 | 201);
+            if located {
+                // MAV_FRAME_MISSION (2) is taken as absolute, as ArduPilot does.
+                if !matches!(item.frame.0, 0 | 2 | 3 | 5 | 6 | 10 | 11) {
+                    return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+                }
+                check_position(item)?;
+            } else if MavFrame::from_u8(item.frame.0).is_none() {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+            }
+            Ok(())
+        }
+        List::Fence => {
+            if !(FENCE_RETURN_POINT..=FENCE_CIRCLE_EXCLUSION).contains(&command) {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            }
+            if (FENCE_POLYGON_INCLUSION..=FENCE_POLYGON_EXCLUSION).contains(&command)
+                && item.params[0] > 255.0
+            {
+                return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM1);
+            }
+            check_position(item)
+        }
+        List::Rally => {
+            if command != RALLY_POINT {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
+            }
+            check_position(item)
+        }
+    }
+}
+
+/// ArduPilot's check of a complete fence: polygons of at least 3 vertices, each vertex naming
+/// its polygon's vertex count, exactly that many vertices in a row; circles with a positive
+/// radius.
+pub fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
+    let mut i = 0;
+    while i < items.len() {
+        let item = &items[i];
+        match item.command.0 {
+            FENCE_POLYGON_INCLUSION | FENCE_POLYGON_EXCLUSION => {
+                let n = item.params[0];
+                if !(n.is_finite() && n >= 3.0 && n.fract() == 0.0) {
+                    return Err(format!(
+                        "fence item {i}: a polygon needs at least 3 vertices, param 1 says {n}"
+                    ));
+                }
+                let n = n as usize;
+                let run = items[i..]
+                    .iter()
+                    .take(n)
+                    .take_while(|v| v.command == item.command && v.params[0] == item.params[0])
+                    .count();
+                if run != n {
+                    return Err(format!(
+                        "fence item {i}: a polygon of {n} vertices has only {run} in a row"
+                    ));
+                }
+                i += n;
+            }
+            FENCE_CIRCLE_INCLUSION | FENCE_CIRCLE_EXCLUSION => {
+                if !(item.params[0].is_finite() && item.params[0] > 0.0) {
+                    return Err(format!("fence item {i}: a circle needs a positive radius"));
+                }
+                i += 1;
+            }
+            _ => i += 1,
+        }
     }
     Ok(())
 }
@@ -141,12 +272,12 @@ impl MissionServer {
         self.receiving.is_some()
     }
 
-    fn request(&self, ctx: &mut Ctx<'_>, to: (u8, u8), seq: u16) {
+    fn request(&self, ctx: &mut Ctx<'_>, to: (u8, u8), list: List, seq: u16) {
         ctx.send(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
             seq,
             target_system: to.0,
             target_component: to.1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            mission_type: type_of(list),
         }));
     }
 
@@ -157,127 +288,247 @@ impl MissionServer {
             .is_some_and(|r| (r.system, r.component) != from)
     }
 
-    fn on_count(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), count: u16) {
+    fn fail(&mut self, ctx: &mut Ctx<'_>, to: (u8, u8), list: List, result: MavMissionResult) {
+        self.receiving = None;
+        self.stats.uploads_failed += 1;
+        ctx.send(ack(to, result, type_of(list)));
+    }
+
+    fn start(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, first: u16, last: u16) {
+        let held = (list == List::Fence || self.cfg.keep_on_failure).then(Vec::new);
+        self.receiving = Some(Receiving {
+            system: from.0,
+            component: from.1,
+            list,
+            first,
+            last,
+            next: first,
+            held,
+            sends: 1,
+            resend_at: ctx.now + self.cfg.item_timeout,
+        });
+        self.request(ctx, from, list, first);
+    }
+
+    fn on_count(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, count: u16) {
+        let t = type_of(list);
         if self.busy_with_other(from) {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
             return;
         }
         // The same ground station may restart its upload.
         self.receiving = None;
         if count > self.cfg.capacity {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_NO_SPACE));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_NO_SPACE, t));
             return;
         }
         if count == 0 {
-            ctx.store.clear();
-            self.completed = Some((from.0, from.1, 0));
+            ctx.store.clear_list(list);
+            self.completed = Some((from.0, from.1, list, None));
             self.stats.uploads_completed += 1;
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
             return;
         }
-        self.receiving = Some(Receiving {
-            system: from.0,
-            component: from.1,
-            count,
-            items: Vec::with_capacity(usize::from(count)),
-            sends: 1,
-            resend_at: ctx.now + self.cfg.item_timeout,
-        });
-        self.request(ctx, from, 0);
+        if list != List::Fence && !self.cfg.keep_on_failure {
+            // ArduPilot: the new count applies at once; items are then overwritten one by one.
+            ctx.store.truncate(list, usize::from(count));
+        }
+        self.start(ctx, from, list, 0, count - 1);
     }
 
-    fn on_item(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), item: MissionItem) {
+    fn on_partial(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, start: i16, end: i16) {
+        let t = type_of(list);
+        if self.busy_with_other(from) {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
+            return;
+        }
+        let len = ctx.store.list(list).len();
+        let (Ok(first), Ok(last)) = (u16::try_from(start), u16::try_from(end)) else {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
+            return;
+        };
+        if list == List::Fence
+            || usize::from(first) > len
+            || usize::from(last) > len
+            || last < first
+        {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
+            return;
+        }
+        self.receiving = None;
+        self.start(ctx, from, list, first, last);
+    }
+
+    fn on_item(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, item: MissionItem) {
+        let t = type_of(list);
         let Some(rx) = self.receiving.as_mut() else {
             // After a completed upload, the ground station may send the last item again because
             // our ACK was lost: ACK it again.
-            if let Some((s, c, count)) = self.completed {
-                if (s, c) == from && count > 0 && item.seq == count - 1 {
-                    ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
+            if let Some((s, c, l, Some(last))) = self.completed {
+                if (s, c) == from && l == list && item.seq == last {
+                    ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
                 }
             }
             return;
         };
         if (rx.system, rx.component) != from {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
             return;
         }
-        let expected = rx.items.len() as u16;
-        if item.seq != expected {
-            ctx.send(mission_ack(
+        if rx.list != list || item.seq != rx.next {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, t));
+            return;
+        }
+        if let Err(result) = validate(list, &item) {
+            return self.fail(ctx, from, list, result);
+        }
+        match rx.held.as_mut() {
+            Some(held) => held.push(item),
+            None => {
+                if !ctx.store.write(list, item) {
+                    return self.fail(ctx, from, list, MavMissionResult::MAV_MISSION_ERROR);
+                }
+            }
+        }
+        self.stats.items_received += 1;
+        rx.next += 1;
+        if rx.next <= rx.last {
+            rx.sends = 1;
+            rx.resend_at = ctx.now + self.cfg.item_timeout;
+            let next = rx.next;
+            self.request(ctx, from, list, next);
+            return;
+        }
+        let Some(done) = self.receiving.take() else {
+            return;
+        };
+        if let Some(held) = done.held {
+            if list == List::Fence {
+                if let Err(why) = validate_fence(&held) {
+                    tracing::info!(%why, "sim: fence refused");
+                    self.stats.uploads_failed += 1;
+                    ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
+                    return;
+                }
+            }
+            if done.first == 0 {
+                ctx.store.replace_list(list, held);
+            } else {
+                for item in held {
+                    ctx.store.write(list, item);
+                }
+            }
+        }
+        self.completed = Some((from.0, from.1, list, Some(done.last)));
+        self.stats.uploads_completed += 1;
+        ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
+    }
+
+    fn downloads_refused(&self) -> bool {
+        self.receiving.is_some() && !self.cfg.list_during_upload
+    }
+
+    fn on_request_list(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List) {
+        if self.downloads_refused() {
+            ctx.send(ack(
                 from,
-                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
+                MavMissionResult::MAV_MISSION_DENIED,
+                type_of(list),
             ));
             return;
         }
-        if let Err(result) = validate(&item) {
-            self.receiving = None;
-            self.stats.uploads_failed += 1;
-            ctx.send(mission_ack(from, result));
-            return;
-        }
-        rx.items.push(item);
-        self.stats.items_received += 1;
-        if rx.items.len() == usize::from(rx.count) {
-            let done = self.receiving.take().map(|r| (r.count, r.items));
-            if let Some((count, items)) = done {
-                ctx.store.replace(items);
-                self.completed = Some((from.0, from.1, count));
-                self.stats.uploads_completed += 1;
-                ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
-            }
-        } else {
-            rx.sends = 1;
-            rx.resend_at = ctx.now + self.cfg.item_timeout;
-            let next = rx.items.len() as u16;
-            self.request(ctx, from, next);
-        }
-    }
-
-    fn on_request_list(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8)) {
-        if self.receiving.is_some() {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
-            return;
-        }
         ctx.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
-            count: ctx.store.len() as u16,
+            count: ctx.store.list(list).len() as u16,
             target_system: from.0,
             target_component: from.1,
-            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            mission_type: type_of(list),
             opaque_id: 0,
         }));
     }
 
-    fn on_request_item(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), seq: u16) {
-        if self.receiving.is_some() {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+    #[allow(deprecated)] // The legacy MISSION_ITEM answers the legacy MISSION_REQUEST.
+    fn on_request_item(
+        &mut self,
+        ctx: &mut Ctx<'_>,
+        from: (u8, u8),
+        list: List,
+        seq: u16,
+        legacy: bool,
+    ) {
+        let t = type_of(list);
+        if self.downloads_refused() {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_DENIED, t));
             return;
         }
-        let Some(item) = ctx.store.get(seq) else {
-            ctx.send(mission_ack(
-                from,
-                MavMissionResult::MAV_MISSION_INVALID_SEQUENCE,
-            ));
+        let Some(stored) = ctx.store.list(list).get(usize::from(seq)) else {
+            ctx.send(ack(from, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, t));
             return;
         };
-        match item_to_mavlink(item, from.0, from.1) {
-            Ok(data) => {
+        // As ArduPilot reports items: autocontinue 1, current only on the current item.
+        let item = MissionItem {
+            autocontinue: true,
+            current: list == List::Mission && ctx.store.current() == Some(seq),
+            ..stored.clone()
+        };
+        let answer = if legacy {
+            item_to_legacy(&item, from.0, from.1).map(|mut d: MISSION_ITEM_DATA| {
+                d.mission_type = t;
+                MavMessage::MISSION_ITEM(d)
+            })
+        } else {
+            item_to_mavlink(&item, from.0, from.1).map(|mut d| {
+                d.mission_type = t;
+                MavMessage::MISSION_ITEM_INT(d)
+            })
+        };
+        match answer {
+            Ok(msg) => {
                 self.stats.items_sent += 1;
-                ctx.send(MavMessage::MISSION_ITEM_INT(data));
+                ctx.send(msg);
             }
-            // Stored items were decoded from the wire, so they encode again; keep the protocol
-            // answer honest anyway.
-            Err(_) => ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ERROR)),
+            // Stored items passed validation, so they encode again; keep the protocol answer
+            // honest anyway.
+            Err(_) => ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t)),
         }
     }
 
-    fn on_clear(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8)) {
-        if self.busy_with_other(from) {
-            ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_DENIED));
+    fn on_clear(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List) {
+        // ArduPilot refuses to clear in the middle of an upload.
+        if self.receiving.is_some() {
+            ctx.send(ack(
+                from,
+                MavMissionResult::MAV_MISSION_ERROR,
+                type_of(list),
+            ));
             return;
         }
-        self.receiving = None;
-        ctx.store.clear();
-        ctx.send(mission_ack(from, MavMissionResult::MAV_MISSION_ACCEPTED));
+        ctx.store.clear_list(list);
+        ctx.send(ack(
+            from,
+            MavMissionResult::MAV_MISSION_ACCEPTED,
+            type_of(list),
+        ));
+    }
+
+    /// An item the dialect cannot represent (its command or frame is unknown), decoded from the
+    /// raw message: refused as ArduPilot refuses it, not ignored.
+    fn on_raw_item(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, raw: &RawItem) {
+        let Some(who) = sender(from) else {
+            return;
+        };
+        if !for_vehicle(ctx, raw.target_system, raw.target_component) {
+            return;
+        }
+        let list = match raw.mission_type {
+            0 => List::Mission,
+            1 => List::Fence,
+            2 => List::Rally,
+            other => {
+                tracing::debug!(mission_type = other, "sim: item of an unknown mission type");
+                return;
+            }
+        };
+        self.on_item(ctx, who, list, raw.item.clone());
     }
 }
 
@@ -294,7 +545,6 @@ impl Component for MissionServer {
         let Some(who) = sender(from) else {
             return;
         };
-        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
         // (target system, target component, mission type) of the mission messages we serve.
         let addressing = match msg {
             MavMessage::MISSION_COUNT(m) => (m.target_system, m.target_component, m.mission_type),
@@ -312,29 +562,41 @@ impl Component for MissionServer {
             MavMessage::MISSION_CLEAR_ALL(m) => {
                 (m.target_system, m.target_component, m.mission_type)
             }
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(m) => {
+                (m.target_system, m.target_component, m.mission_type)
+            }
             _ => return,
         };
         if !for_vehicle(ctx, addressing.0, addressing.1) {
             return;
         }
-        if addressing.2 != mission {
+        let Some(list) = list_of(addressing.2) else {
             ctx.send(ack(
                 who,
                 MavMissionResult::MAV_MISSION_UNSUPPORTED,
                 addressing.2,
             ));
             return;
-        }
+        };
         match msg {
-            MavMessage::MISSION_COUNT(m) => self.on_count(ctx, who, m.count),
-            MavMessage::MISSION_ITEM_INT(m) => self.on_item(ctx, who, item_from_mavlink(m)),
-            MavMessage::MISSION_ITEM(m) => self.on_item(ctx, who, item_from_legacy(m)),
-            MavMessage::MISSION_REQUEST_LIST(_) => self.on_request_list(ctx, who),
-            MavMessage::MISSION_REQUEST_INT(m) => self.on_request_item(ctx, who, m.seq),
-            MavMessage::MISSION_REQUEST(m) => self.on_request_item(ctx, who, m.seq),
-            MavMessage::MISSION_CLEAR_ALL(_) => self.on_clear(ctx, who),
+            MavMessage::MISSION_COUNT(m) => self.on_count(ctx, who, list, m.count),
+            MavMessage::MISSION_ITEM_INT(m) => self.on_item(ctx, who, list, item_from_mavlink(m)),
+            MavMessage::MISSION_ITEM(m) => self.on_item(ctx, who, list, item_from_legacy(m)),
+            MavMessage::MISSION_REQUEST_LIST(_) => self.on_request_list(ctx, who, list),
+            MavMessage::MISSION_REQUEST_INT(m) => {
+                self.on_request_item(ctx, who, list, m.seq, false)
+            }
+            MavMessage::MISSION_REQUEST(m) => self.on_request_item(ctx, who, list, m.seq, true),
+            MavMessage::MISSION_CLEAR_ALL(_) => self.on_clear(ctx, who, list),
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(m) => {
+                self.on_partial(ctx, who, list, m.start_index, m.end_index)
+            }
             _ => {}
         }
+    }
+
+    fn handle_item(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, item: &RawItem) {
+        self.on_raw_item(ctx, from, item);
     }
 
     fn tick(&mut self, ctx: &mut Ctx<'_>) {
@@ -345,20 +607,20 @@ impl Component for MissionServer {
             return;
         }
         let to = (rx.system, rx.component);
+        let list = rx.list;
         if rx.sends > self.cfg.retries {
-            self.receiving = None;
-            self.stats.uploads_failed += 1;
-            ctx.send(mission_ack(
+            return self.fail(
+                ctx,
                 to,
+                list,
                 MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-            ));
-            return;
+            );
         }
         rx.sends += 1;
         rx.resend_at = ctx.now + self.cfg.item_timeout;
-        let next = rx.items.len() as u16;
+        let next = rx.next;
         self.stats.re_requests += 1;
-        self.request(ctx, to, next);
+        self.request(ctx, to, list, next);
     }
 
     fn deadline(&self) -> Option<Instant> {
@@ -373,6 +635,7 @@ mod tests {
     use mavlink::dialects::ardupilotmega::{MISSION_ITEM_INT_DATA, MISSION_REQUEST_LIST_DATA};
 
     use super::*;
+    use crate::link::convert::RawItem;
     use crate::link::sim::store::MissionStore;
     use crate::link::testutil::{gcs_header, mission};
 
@@ -401,6 +664,17 @@ mod tests {
                 out: &mut self.out,
             };
             self.server.handle(&mut ctx, &gcs_header(), &msg);
+            self.out.drain(..).collect()
+        }
+        fn feed_raw(&mut self, raw: &RawItem) -> Vec<MavMessage> {
+            let mut ctx = Ctx {
+                now: self.now,
+                system: 1,
+                component: 1,
+                store: &mut self.store,
+                out: &mut self.out,
+            };
+            self.server.handle_item(&mut ctx, &gcs_header(), raw);
             self.out.drain(..).collect()
         }
         fn tick(&mut self) -> Vec<MavMessage> {
@@ -496,7 +770,7 @@ mod tests {
     }
 
     #[test]
-    fn re_requests_then_cancels_keeping_the_old_mission() {
+    fn re_requests_then_cancels_leaving_what_was_written() {
         let mut b = Bench::new(MissionServerConfig::default());
         let items = mission(3);
         b.feed(count(3));
@@ -545,6 +819,231 @@ mod tests {
         assert_eq!(
             ack_of(&b.feed(list)),
             Some(MavMissionResult::MAV_MISSION_DENIED)
+        );
+    }
+
+    fn typed_count(n: u16, t: MavMissionType) -> MavMessage {
+        MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: n,
+            target_system: 1,
+            target_component: 1,
+            mission_type: t,
+            opaque_id: 0,
+        })
+    }
+
+    fn typed_item(item: &MissionItem, t: MavMissionType) -> MavMessage {
+        let mut d: MISSION_ITEM_INT_DATA = item_to_mavlink(item, 1, 1).unwrap();
+        d.mission_type = t;
+        MavMessage::MISSION_ITEM_INT(d)
+    }
+
+    fn upload(b: &mut Bench, items: &[MissionItem]) -> Option<MavMissionResult> {
+        b.feed(count(items.len() as u16));
+        let mut last = None;
+        for seq in 0..items.len() as u16 {
+            last = ack_of(&b.feed(item(items, seq)));
+        }
+        last
+    }
+
+    #[test]
+    fn count_truncates_and_items_overwrite_one_by_one_unless_keep_on_failure() {
+        let old = mission(6);
+        let mut new = mission(4);
+        for i in &mut new {
+            i.alt_m += 100.0;
+        }
+        for keep in [false, true] {
+            let mut b = Bench::new(MissionServerConfig {
+                keep_on_failure: keep,
+                ..Default::default()
+            });
+            assert_eq!(
+                upload(&mut b, &old),
+                Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+            );
+            // A 4-item upload that dies after 2 items.
+            b.feed(count(4));
+            b.feed(item(&new, 0));
+            b.feed(item(&new, 1));
+            loop {
+                b.now = b.server.deadline().unwrap();
+                if ack_of(&b.tick()).is_some() {
+                    break;
+                }
+            }
+            let stored = b.store.items();
+            if keep {
+                assert_eq!(stored.len(), 6);
+                assert_eq!(stored[1].alt_m, old[1].alt_m);
+            } else {
+                // ArduPilot: cut to 4 at MISSION_COUNT, items 0 and 1 new, 2 and 3 old.
+                assert_eq!(stored.len(), 4);
+                assert_eq!(stored[1].alt_m, new[1].alt_m);
+                assert_eq!(stored[2].alt_m, old[2].alt_m);
+            }
+        }
+    }
+
+    #[test]
+    fn write_partial_list_replaces_items_and_may_append_one() {
+        let mut b = Bench::new(MissionServerConfig::default());
+        let items = mission(4);
+        upload(&mut b, &items);
+        let partial = |start: i16, end: i16| {
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(
+                mavlink::dialects::ardupilotmega::MISSION_WRITE_PARTIAL_LIST_DATA {
+                    target_system: 1,
+                    target_component: 1,
+                    start_index: start,
+                    end_index: end,
+                    mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                },
+            )
+        };
+        assert_eq!(
+            ack_of(&b.feed(partial(2, 9))),
+            Some(MavMissionResult::MAV_MISSION_ERROR)
+        );
+        assert_eq!(
+            ack_of(&b.feed(partial(3, 2))),
+            Some(MavMissionResult::MAV_MISSION_ERROR)
+        );
+        let mut longer = mission(5);
+        longer[2].alt_m = 321.0;
+        assert_eq!(request_of(&b.feed(partial(2, 4))), Some(2));
+        assert_eq!(request_of(&b.feed(item(&longer, 2))), Some(3));
+        assert_eq!(request_of(&b.feed(item(&longer, 3))), Some(4));
+        assert_eq!(
+            ack_of(&b.feed(item(&longer, 4))),
+            Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+        );
+        assert_eq!(b.store.len(), 5);
+        assert_eq!(b.store.items()[2].alt_m, 321.0);
+        assert_eq!(b.store.items()[1].alt_m, items[1].alt_m);
+    }
+
+    #[test]
+    #[allow(deprecated)]
+    fn legacy_requests_get_legacy_items_as_ardupilot_reports_them() {
+        let mut b = Bench::new(MissionServerConfig::default());
+        let mut items = mission(3);
+        items[2].autocontinue = false;
+        upload(&mut b, &items);
+        let legacy =
+            MavMessage::MISSION_REQUEST(mavlink::dialects::ardupilotmega::MISSION_REQUEST_DATA {
+                seq: 2,
+                target_system: 1,
+                target_component: 1,
+                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            });
+        let out = b.feed(legacy);
+        let [MavMessage::MISSION_ITEM(i)] = &out[..] else {
+            panic!("expected MISSION_ITEM, got {out:?}");
+        };
+        assert_eq!(i.seq, 2);
+        assert!((f64::from(i.x) - items[2].lat_deg).abs() < 1e-5);
+        // ArduPilot reports autocontinue 1, and no current item until one is set.
+        assert_eq!((i.autocontinue, i.current), (1, 0));
+    }
+
+    #[test]
+    fn unknown_commands_and_frames_get_arducopters_answers() {
+        let mut b = Bench::new(MissionServerConfig::default());
+        let items = mission(3);
+        for (command, frame, expected) in [
+            (65_000, 3, MavMissionResult::MAV_MISSION_UNSUPPORTED),
+            (16, 99, MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME),
+        ] {
+            b.feed(count(3));
+            b.feed(item(&items, 0));
+            let mut odd = items[1].clone();
+            odd.command = crate::mission::Command(command);
+            odd.frame = crate::mission::Frame(frame);
+            let raw = RawItem {
+                item: odd,
+                target_system: 1,
+                target_component: 1,
+                mission_type: 0,
+                int: true,
+            };
+            assert_eq!(ack_of(&b.feed_raw(&raw)), Some(expected));
+            assert!(!b.server.is_receiving());
+        }
+    }
+
+    #[test]
+    fn fences_are_stored_served_and_checked_like_ardupilot() {
+        let fence = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        let vertex = |seq: u16, n: f32| MissionItem {
+            seq,
+            frame: crate::mission::Frame::GLOBAL,
+            command: crate::mission::Command(FENCE_POLYGON_EXCLUSION),
+            current: false,
+            autocontinue: true,
+            params: [n, 0.0, 0.0, 0.0],
+            lat_deg: 46.5 + f64::from(seq) * 1e-3,
+            lon_deg: 8.25 + f64::from(seq % 2) * 1e-3,
+            alt_m: 0.0,
+        };
+        let mut b = Bench::new(MissionServerConfig::default());
+        // A 4-vertex exclusion polygon: accepted, then served back.
+        b.feed(typed_count(4, fence));
+        let mut last = None;
+        for seq in 0..4 {
+            last = ack_of(&b.feed(typed_item(&vertex(seq, 4.0), fence)));
+        }
+        assert_eq!(last, Some(MavMissionResult::MAV_MISSION_ACCEPTED));
+        assert_eq!(b.store.list(List::Fence).len(), 4);
+        let list = MavMessage::MISSION_REQUEST_LIST(MISSION_REQUEST_LIST_DATA {
+            target_system: 1,
+            target_component: 1,
+            mission_type: fence,
+        });
+        assert!(
+            matches!(&b.feed(list)[..], [MavMessage::MISSION_COUNT(c)] if c.count == 4 && c.mission_type == fence)
+        );
+        // Three vertices that claim a polygon of 4: refused, the old fence kept.
+        b.feed(typed_count(3, fence));
+        for seq in 0..3 {
+            last = ack_of(&b.feed(typed_item(&vertex(seq, 4.0), fence)));
+        }
+        assert_eq!(last, Some(MavMissionResult::MAV_MISSION_ERROR));
+        assert_eq!(b.store.list(List::Fence).len(), 4);
+        assert!(validate_fence(&[vertex(0, 2.0), vertex(1, 2.0)]).is_err());
+        // A waypoint is no fence item; the mission is untouched.
+        b.feed(typed_count(1, fence));
+        let mut wp = mission(2)[1].clone();
+        wp.seq = 0;
+        assert_eq!(
+            ack_of(&b.feed(typed_item(&wp, fence))),
+            Some(MavMissionResult::MAV_MISSION_UNSUPPORTED)
+        );
+        assert_eq!(b.store.len(), 1);
+    }
+
+    #[test]
+    fn rally_points_are_stored_and_served() {
+        let rally = MavMissionType::MAV_MISSION_TYPE_RALLY;
+        let mut b = Bench::new(MissionServerConfig::default());
+        let mut point = mission(2)[1].clone();
+        point.seq = 0;
+        point.command = crate::mission::Command(RALLY_POINT);
+        b.feed(typed_count(1, rally));
+        assert_eq!(
+            ack_of(&b.feed(typed_item(&point, rally))),
+            Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+        );
+        assert_eq!(b.store.list(List::Rally).len(), 1);
+        let req = MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+            seq: 0,
+            target_system: 1,
+            target_component: 1,
+            mission_type: rally,
+        });
+        assert!(
+            matches!(&b.feed(req)[..], [MavMessage::MISSION_ITEM_INT(i)] if i.mission_type == rally)
         );
     }
 }

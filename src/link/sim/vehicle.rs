@@ -14,9 +14,11 @@ use mavlink::dialects::ardupilotmega::{
 };
 use mavlink::MavHeader;
 
+use super::commands::Commands;
 use super::fly::{FlyConfig, Flyer};
 use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
 use super::store::{HomePosition, MissionStore};
+use crate::link::convert::RawItem;
 
 /// What a component sees while it handles an input.
 #[derive(Debug)]
@@ -44,6 +46,8 @@ impl Ctx<'_> {
 pub trait Component {
     /// Handles a received message (from the sender `from`).
     fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage);
+    /// Handles a received mission item the dialect cannot represent (ignored by default).
+    fn handle_item(&mut self, _ctx: &mut Ctx<'_>, _from: &MavHeader, _item: &RawItem) {}
     /// Looks at the time (called at or after [`Component::deadline`], and at other times).
     fn tick(&mut self, ctx: &mut Ctx<'_>);
     /// When the component next needs a tick.
@@ -53,28 +57,39 @@ pub trait Component {
 /// Sends the vehicle's HEARTBEAT: an ArduCopter quadrotor; armed and in AUTO while the flying
 /// sim flies (see [`Heartbeat::set_flight`]), else disarmed in STABILIZE, standby.
 ///
-/// Besides the periodic one, a heartbeat goes out at once when a ground station we have not
-/// heard before sends its own: over `udpin` the vehicle cannot reach a ground station before
-/// hearing from it, and this spares the ground station a wait of up to one period.
+/// Besides the periodic one, a heartbeat goes out at once whenever a ground station sends its
+/// own (at most one such answer per [`Heartbeat::ANSWER_GAP`]): ArduPilot streams to every link,
+/// but over `udpin` the sim reaches only the address it heard last, so a ground station that just
+/// started (a new socket with the same ids as the one before) would otherwise wait up to a
+/// period to find the vehicle.
 #[derive(Debug)]
 pub struct Heartbeat {
     period: Duration,
     next: Instant,
-    known: Vec<(u32, u8)>,
+    last_answer: Option<Instant>,
     armed: bool,
     custom_mode: u32,
 }
 
 impl Heartbeat {
+    /// The shortest time between two heartbeats sent in answer to ground stations' ones.
+    pub const ANSWER_GAP: Duration = Duration::from_millis(10);
+
     /// A heartbeat every `period`, the first one at `now`.
     pub fn new(period: Duration, now: Instant) -> Heartbeat {
         Heartbeat {
             period,
             next: now,
-            known: Vec::new(),
+            last_answer: None,
             armed: false,
             custom_mode: 0,
         }
+    }
+
+    /// Sends a heartbeat now (asked for by REQUEST_MESSAGE).
+    pub fn send_now(&mut self, ctx: &mut Ctx<'_>) {
+        self.next = ctx.now;
+        self.tick(ctx);
     }
 
     /// What the next heartbeats report: armed or not, and ArduCopter's `custom_mode` (0
@@ -86,16 +101,16 @@ impl Heartbeat {
 }
 
 impl Component for Heartbeat {
-    fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage) {
-        let peer = (from.system_id, from.component_id);
-        if matches!(msg, MavMessage::HEARTBEAT(_)) && !self.known.contains(&peer) {
-            // Bounded: a flood of made-up ids must not grow this without end.
-            if self.known.len() >= 64 {
-                self.known.remove(0);
-            }
-            self.known.push(peer);
-            self.next = ctx.now;
-            self.tick(ctx);
+    fn handle(&mut self, ctx: &mut Ctx<'_>, _from: &MavHeader, msg: &MavMessage) {
+        if !matches!(msg, MavMessage::HEARTBEAT(_)) {
+            return;
+        }
+        let due = self
+            .last_answer
+            .is_none_or(|t| ctx.now.saturating_duration_since(t) >= Self::ANSWER_GAP);
+        if due {
+            self.last_answer = Some(ctx.now);
+            self.send_now(ctx);
         }
     }
 
@@ -170,6 +185,7 @@ pub struct SimVehicle {
     store: MissionStore,
     heartbeat: Heartbeat,
     mission: MissionServer,
+    commands: Commands,
     out: VecDeque<MavMessage>,
     frozen: bool,
     fly: Option<Flyer>,
@@ -182,6 +198,7 @@ impl SimVehicle {
             store: MissionStore::new(cfg.home),
             heartbeat: Heartbeat::new(cfg.heartbeat_period, now),
             mission: MissionServer::new(cfg.mission),
+            commands: Commands::new(cfg.fly.is_some()),
             out: VecDeque::new(),
             frozen: false,
             fly: cfg.fly.map(|f| Flyer::new(f, now)),
@@ -202,11 +219,15 @@ impl SimVehicle {
         };
         f(&mut self.heartbeat, &mut ctx);
         f(&mut self.mission, &mut ctx);
+        f(&mut self.commands, &mut ctx);
         if let Some(fly) = self.fly.as_mut() {
             f(fly, &mut ctx);
             // The heartbeat tells the truth about the flight (armed, AUTO) from the next one on.
             let (armed, mode) = fly.heartbeat_state();
             self.heartbeat.set_flight(armed, mode);
+        }
+        if self.commands.take_heartbeat_request() {
+            self.heartbeat.send_now(&mut ctx);
         }
         if let Some(limit) = self.cfg.freeze_after_items {
             if self.mission.stats().items_received >= limit {
@@ -224,6 +245,11 @@ impl SimVehicle {
             return;
         }
         self.each(now, |c, ctx| c.handle(ctx, from, msg));
+    }
+
+    /// Handles a received mission item whose command or frame the dialect does not define.
+    pub fn handle_item(&mut self, from: &MavHeader, item: &RawItem, now: Instant) {
+        self.each(now, |c, ctx| c.handle_item(ctx, from, item));
     }
 
     /// Looks at the time.
@@ -414,5 +440,30 @@ mod tests {
         assert!(v.poll_transmit().is_none());
         assert!(v.is_frozen());
         assert_eq!(v.deadline(), None);
+    }
+
+    #[test]
+    fn a_new_ground_station_gets_a_heartbeat_at_once_even_with_the_same_ids() {
+        let t0 = Instant::now();
+        let mut v = SimVehicle::new(VehicleConfig::default(), t0);
+        v.tick(t0);
+        while v.poll_transmit().is_some() {}
+        let gcs_hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA::DEFAULT);
+        // One ground station, then another process with the same ids 300 ms later.
+        for at in [
+            t0 + Duration::from_millis(10),
+            t0 + Duration::from_millis(310),
+        ] {
+            v.handle(&gcs_header(), &gcs_hb, at);
+            let out: Vec<_> = std::iter::from_fn(|| v.poll_transmit()).collect();
+            assert!(
+                out.iter().any(|m| matches!(m, MavMessage::HEARTBEAT(_))),
+                "no heartbeat at {:?}",
+                at - t0
+            );
+        }
+        // A flood is answered at most every ANSWER_GAP.
+        v.handle(&gcs_header(), &gcs_hb, t0 + Duration::from_millis(315));
+        assert!(v.poll_transmit().is_none());
     }
 }
