@@ -2,29 +2,44 @@
 //!
 //! Set `ANTPLAN_SITL` to its endpoint, e.g. `tcpout:127.0.0.1:5760` for ArduPilot's
 //! `sim_vehicle.py -v ArduCopter` (or `udpin:0.0.0.0:14550` behind its MAVProxy), or
-//! `udpin:0.0.0.0:14550` for PX4's `make px4_sitl gz_x500`. Skipped (with a message) otherwise.
-//! The vehicle's mission is replaced and then cleared.
+//! `udpin:0.0.0.0:14550` for PX4's `make px4_sitl gz_x500`; or set `ANTPLAN_SITL_BIN` to an
+//! `arducopter` SITL binary, which the test then starts itself (`tests/sitl_support`). Skipped
+//! (with a message) otherwise. The vehicle's mission is replaced and then cleared.
 
 mod link_support;
+mod sitl_support;
 
 use std::time::Duration;
 
 use antplan::link::ops::{self, HomeItem, UploadOptions};
 use antplan::link::{Endpoint, TransferConfig};
 use link_support::{connect_to, mission};
+use sitl_support::{Sitl, SitlOptions};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn upload_verify_download_clear_on_sitl() {
-    let Ok(spec) = std::env::var("ANTPLAN_SITL") else {
-        eprintln!(
-            "skipping upload_verify_download_clear_on_sitl: set ANTPLAN_SITL=ENDPOINT to run it"
-        );
-        return;
+    let items = mission(25);
+    // A running SITL, or one we start at the mission's home (kept alive until the end).
+    let (_sitl, mut link, vehicle) = match std::env::var("ANTPLAN_SITL") {
+        Ok(spec) => {
+            let endpoint: Endpoint = spec.parse().unwrap_or_else(|e| panic!("ANTPLAN_SITL: {e}"));
+            let (link, vehicle) = connect_to(&endpoint, None)
+                .await
+                .unwrap_or_else(|e| panic!("{e}"));
+            (None, link, vehicle)
+        }
+        Err(_) => {
+            let Some(bin) = sitl_support::sitl_bin_or_skip(
+                "upload_verify_download_clear_on_sitl (or set ANTPLAN_SITL=ENDPOINT)",
+            ) else {
+                return;
+            };
+            let home = &items[0];
+            let opts = SitlOptions::at(home.lat_deg, home.lon_deg, f64::from(home.alt_m));
+            let (sitl, link, vehicle) = Sitl::start(&bin, &opts).await;
+            (Some(sitl), link, vehicle)
+        }
     };
-    let endpoint: Endpoint = spec.parse().unwrap_or_else(|e| panic!("ANTPLAN_SITL: {e}"));
-    let (mut link, vehicle) = connect_to(&endpoint, None)
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
     eprintln!("SITL vehicle: {}", vehicle.describe());
     // The protocol's own timeouts: SITL answers like a real vehicle.
     let transfer = TransferConfig::default();
@@ -34,7 +49,6 @@ async fn upload_verify_download_clear_on_sitl() {
         home_item: HomeItem::Auto,
         rules: None,
     };
-    let items = mission(25);
     let report = ops::upload(&mut link, &vehicle, &items, &opts, &mut |_, _| {})
         .await
         .unwrap_or_else(|e| panic!("{e}"));

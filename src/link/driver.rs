@@ -49,9 +49,14 @@ impl Default for LinkConfig {
 /// A message as received: the sender's header and the message.
 pub type Received = (MavHeader, MavMessage);
 
+/// Answers to messages the vehicle sends on its own (e.g. TERRAIN_REQUEST → TERRAIN_DATA, see
+/// [`super::terrain_server`]): called for every received message, its answers are sent at once.
+pub type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send>;
+
 /// An open MAVLink 2 link to a vehicle.
 pub struct Link {
     endpoint: Endpoint,
+    responder: Option<Responder>,
     conn: Arc<AsyncConnection<MavMessage>>,
     rx: mpsc::Receiver<Received>,
     identity: Identity,
@@ -184,6 +189,7 @@ impl Link {
         tracing::info!(%endpoint, signed = cfg.signing.is_some(), "link open");
         Ok(Link {
             endpoint: endpoint.clone(),
+            responder: None,
             conn,
             rx,
             identity: cfg.identity,
@@ -248,16 +254,28 @@ impl Link {
             })
     }
 
-    /// The next message, or `None` at `deadline`.
+    /// Answers the vehicle's own requests with `responder` from now on (`None` stops), during
+    /// transfers too.
+    pub fn set_responder(&mut self, responder: Option<Responder>) {
+        self.responder = responder;
+    }
+
+    /// The next message, or `None` at `deadline`. The responder's answers to it are sent first.
     pub async fn recv_until(&mut self, deadline: Instant) -> Result<Option<Received>, LinkError> {
         let sleep = tokio::time::sleep_until(tokio::time::Instant::from_std(deadline));
-        tokio::select! {
+        let received = tokio::select! {
             r = self.rx.recv() => match r {
-                Some(received) => Ok(Some(received)),
-                None => Err(self.closed()),
+                Some(received) => received,
+                None => return Err(self.closed()),
             },
-            () = sleep => Ok(None),
+            () = sleep => return Ok(None),
+        };
+        if let Some(responder) = self.responder.as_mut() {
+            for answer in responder(&received.1) {
+                self.send(&answer).await?;
+            }
         }
+        Ok(Some(received))
     }
 
     /// Waits for an autopilot's heartbeat (the first one, or system `select`'s).

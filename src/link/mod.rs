@@ -17,6 +17,7 @@ pub mod machine;
 pub mod ops;
 pub mod readback;
 pub mod signing;
+pub mod terrain_server;
 pub mod sim;
 pub mod upload;
 pub mod vehicle;

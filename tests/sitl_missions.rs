@@ -1,0 +1,155 @@
+//! SITL tier: every bundled mission uploaded, verified, downloaded and cleared by the `antplan`
+//! binary on a fresh ArduCopter SITL whose home is the mission's start; a 500-item mission
+//! through the library. The same uploads go to `antplan sim` for the README's comparison.
+//!
+//! Runs when `ANTPLAN_SITL_BIN` is set (`.ci/run` does when `../shared/sitl/arducopter` exists);
+//! skipped with a message otherwise.
+
+mod link_support;
+mod sitl_support;
+
+use std::fmt::Write as _;
+
+use antplan::link::ops::{self, HomeItem, UploadOptions};
+use antplan::link::verify::compare;
+use antplan::link::{CompareRules, TransferConfig};
+use antplan::mission::MissionItem;
+use link_support::{antplan, mission, SimProcess};
+use sitl_support::mission::{bundled, plan};
+use sitl_support::{out_dir, sitl_bin_or_skip, Sitl, SitlOptions};
+
+/// Seconds of the upload and of the readback, from `antplan upload --json`.
+fn upload_with_binary(file: &std::path::Path, to: &str) -> (f64, f64, usize) {
+    let (code, out, err) = antplan(&["upload", &file.display().to_string(), "--to", to, "--json"]);
+    assert_eq!(code, 0, "antplan upload {} --to {to}: {err}", file.display());
+    let doc: serde_json::Value = serde_json::from_str(&out).expect("upload --json");
+    assert_eq!(doc["verified"], true, "{out}");
+    (
+        doc["upload_s"].as_f64().expect("upload_s"),
+        doc["verify_s"].as_f64().expect("verify_s"),
+        doc["items"].as_u64().expect("items") as usize,
+    )
+}
+
+/// Downloads with the binary and parses the `.waypoints` it writes.
+fn download_with_binary(from: &str, dir: &std::path::Path, name: &str) -> Vec<MissionItem> {
+    let path = dir.join(format!("{name}.down.waypoints"));
+    let (code, _, err) = antplan(&["download", "--from", from, "-o", &path.display().to_string()]);
+    assert_eq!(code, 0, "antplan download --from {from}: {err}");
+    let text = std::fs::read_to_string(&path).expect("the downloaded file");
+    antplan::mission::import::parse_mission_file("down.waypoints", &text).expect("a WPL file")
+}
+
+/// The items read back match the ones sent, under ArduPilot's comparison rules (seq 0 by its
+/// command only: ArduPilot stores its own home there; positions to 1e-7°, altitudes as f32).
+fn assert_same(sent: &[MissionItem], got: &[MissionItem]) {
+    let rules = CompareRules::for_autopilot(3, 2);
+    if let Err(e) = compare(sent, got, &rules) {
+        panic!("the vehicle's mission differs from the one sent: {e}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
+    let Some(bin) = sitl_bin_or_skip("every_bundled_mission_uploads_verifies_downloads_and_clears")
+    else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let mut table = String::from("| mission | items | SITL upload + readback s | sim upload + readback s |\n| --- | ---: | ---: | ---: |\n");
+    for path in bundled() {
+        let planned = plan(&path, dir.path());
+        let (lat, lon, alt) = planned.home();
+        let (sitl, link, _vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
+        // The binary talks to SERIAL1; our own link stays on SERIAL0 (one client per port).
+        let to = sitl.serial1().to_string();
+        let file = planned.waypoints.clone();
+        let (up, back, n) =
+            tokio::task::spawn_blocking(move || upload_with_binary(&file, &to)).await.unwrap();
+        assert_eq!(n, planned.items.len());
+        let to = sitl.serial1().to_string();
+        let d = dir.path().to_path_buf();
+        let name = planned.name.clone();
+        let got = tokio::task::spawn_blocking(move || download_with_binary(&to, &d, &name))
+            .await
+            .unwrap();
+        assert_same(&planned.items, &got);
+        let to = sitl.serial1().to_string();
+        let (code, _, err) = tokio::task::spawn_blocking(move || antplan(&["clear", "--to", &to]))
+            .await
+            .unwrap();
+        assert_eq!(code, 0, "antplan clear: {err}");
+        let to = sitl.serial1().to_string();
+        let d = dir.path().to_path_buf();
+        let after = tokio::task::spawn_blocking(move || download_with_binary(&to, &d, "cleared"))
+            .await
+            .unwrap();
+        // ArduPilot keeps its home at seq 0.
+        assert!(after.len() <= 1, "{} items after a clear", after.len());
+        drop(link);
+        drop(sitl);
+
+        // The same upload to `antplan sim`, with the same (default) protocol timeouts.
+        let sim = SimProcess::start(&[]);
+        let file = planned.waypoints.clone();
+        let to = sim.endpoint.clone();
+        let (sim_up, sim_back, _) =
+            tokio::task::spawn_blocking(move || upload_with_binary(&file, &to)).await.unwrap();
+        sim.stop();
+        eprintln!(
+            "{}: {n} items; SITL {up:.2} + {back:.2} s, sim {sim_up:.2} + {sim_back:.2} s",
+            planned.name
+        );
+        let _ = writeln!(
+            table,
+            "| {} | {n} | {up:.2} + {back:.2} | {sim_up:.2} + {sim_back:.2} |",
+            planned.name
+        );
+    }
+    eprintln!("{table}");
+    std::fs::write(out_dir().join("upload-times.md"), table).unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn five_hundred_items_upload_verify_download_clear() {
+    let Some(bin) = sitl_bin_or_skip("five_hundred_items_upload_verify_download_clear") else {
+        return;
+    };
+    let items = mission(500);
+    let home = &items[0];
+    let (sitl, mut link, vehicle) = Sitl::start(
+        &bin,
+        &SitlOptions::at(home.lat_deg, home.lon_deg, f64::from(home.alt_m)),
+    )
+    .await;
+    let transfer = TransferConfig::default();
+    let opts = UploadOptions {
+        transfer,
+        verify: true,
+        home_item: HomeItem::Auto,
+        rules: None,
+    };
+    let report = ops::upload(&mut link, &vehicle, &items, &opts, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()));
+    let verified = report.verified.as_ref().expect("verified");
+    assert_eq!(verified.items, 500);
+    eprintln!(
+        "500 items on SITL: {:.2} s upload + {:.2} s readback, {} retries",
+        report.upload_time.as_secs_f64(),
+        report.verify_time.as_secs_f64(),
+        report.retries()
+    );
+    let got = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(got.items.len(), 500);
+    assert_same(&items, &got.items);
+    ops::clear(&mut link, &vehicle, transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    let after = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert!(after.items.len() <= 1, "{} items after a clear", after.items.len());
+}

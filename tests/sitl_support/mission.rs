@@ -1,0 +1,110 @@
+//! A bundled mission as the SITL tests use it: its items as `antplan export` builds them (the
+//! binary, so that the tests fly exactly what a user would upload), its terrain grid as the
+//! library loads it, and what the flight checks need (clearance, no-fly zones).
+
+use std::path::{Path, PathBuf};
+
+use antplan::mission::{Command, MissionFile, MissionItem};
+use antplan::terrain::Grid;
+
+/// A planned mission.
+pub struct Planned {
+    /// The mission's name (file stem).
+    pub name: String,
+    /// The mission file.
+    pub path: PathBuf,
+    /// Its settings.
+    pub file: MissionFile,
+    /// The items, seq 0 = home (MAV_FRAME_GLOBAL, the start's terrain elevation).
+    pub items: Vec<MissionItem>,
+    /// The mission's terrain, heights as our grid has them (before obstacles are added).
+    pub grid: Grid,
+    /// The `.waypoints` file the items were read from.
+    pub waypoints: PathBuf,
+}
+
+impl Planned {
+    /// Home: (lat, lon, metres AMSL) of seq 0, the start at its terrain's elevation.
+    pub fn home(&self) -> (f64, f64, f64) {
+        let h = &self.items[0];
+        (h.lat_deg, h.lon_deg, f64::from(h.alt_m))
+    }
+
+    /// The seqs of the navigation items after home (take-off, waypoints, landing), in order.
+    pub fn nav_seqs(&self) -> Vec<u16> {
+        self.items[1..]
+            .iter()
+            .filter(|i| is_nav(i.command))
+            .map(|i| i.seq)
+            .collect()
+    }
+}
+
+/// Whether a command moves the vehicle (a NAV_* command with a position).
+pub fn is_nav(c: Command) -> bool {
+    matches!(
+        c,
+        Command::NAV_WAYPOINT
+            | Command::NAV_TAKEOFF
+            | Command::NAV_LAND
+            | Command::NAV_RETURN_TO_LAUNCH
+    )
+}
+
+/// The bundled missions (`missions/*.yaml`), sorted by name.
+pub fn bundled() -> Vec<PathBuf> {
+    let mut out: Vec<PathBuf> = std::fs::read_dir(super::root().join("missions"))
+        .expect("missions/")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "yaml"))
+        .collect();
+    out.sort();
+    out
+}
+
+/// Plans `mission` with `antplan export` into `dir` and loads what the checks need.
+pub fn plan(mission: &Path, dir: &Path) -> Planned {
+    let name = mission
+        .file_stem()
+        .expect("a file name")
+        .to_string_lossy()
+        .into_owned();
+    let waypoints = dir.join(format!("{name}.waypoints"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_antplan"))
+        .arg("export")
+        .arg(mission)
+        .arg("-o")
+        .arg(&waypoints)
+        .arg("-q")
+        .output()
+        .expect("antplan export runs");
+    assert!(
+        out.status.success(),
+        "antplan export {}: {}",
+        mission.display(),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&waypoints).expect("the exported file");
+    let items = antplan::mission::import::parse_mission_file(&format!("{name}.waypoints"), &text)
+        .expect("antplan reads what it wrote");
+    let file = MissionFile::from_yaml(&std::fs::read_to_string(mission).expect("mission file"))
+        .expect("a valid mission file");
+    let grid = load_grid(&mission.parent().expect("a folder").join(&file.terrain));
+    Planned {
+        name,
+        path: mission.to_path_buf(),
+        file,
+        items,
+        grid,
+        waypoints,
+    }
+}
+
+/// Loads a terrain file (YAML or DEM) through the library.
+pub fn load_grid(path: &Path) -> Grid {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let dir = path.parent().expect("a folder").to_path_buf();
+    let mut fetch = |rel: &str| std::fs::read(dir.join(rel));
+    antplan::terrain::load(&path.display().to_string(), &bytes, &mut fetch)
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
