@@ -31,13 +31,12 @@ fn upload_with_binary(file: &std::path::Path, to: &str) -> (f64, f64, usize) {
     )
 }
 
-/// Downloads with the binary and parses the `.waypoints` it writes.
-fn download_with_binary(from: &str, dir: &std::path::Path, name: &str) -> Vec<MissionItem> {
+/// Downloads with the binary into a `.waypoints` file and returns its text.
+fn download_with_binary(from: &str, dir: &std::path::Path, name: &str) -> String {
     let path = dir.join(format!("{name}.down.waypoints"));
     let (code, _, err) = antplan(&["download", "--from", from, "-o", &path.display().to_string()]);
     assert_eq!(code, 0, "antplan download --from {from}: {err}");
-    let text = std::fs::read_to_string(&path).expect("the downloaded file");
-    antplan::mission::import::parse_mission_file("down.waypoints", &text).expect("a WPL file")
+    std::fs::read_to_string(&path).expect("the downloaded file")
 }
 
 /// The items read back match the ones sent, under ArduPilot's comparison rules (seq 0 by its
@@ -73,6 +72,8 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
         let got = tokio::task::spawn_blocking(move || download_with_binary(&to, &d, &name))
             .await
             .unwrap();
+        let got = antplan::mission::import::parse_mission_file("down.waypoints", &got)
+            .expect("a WPL file");
         assert_same(&planned.items, &got);
         let to = sitl.serial1().to_string();
         let (code, _, err) = tokio::task::spawn_blocking(move || antplan(&["clear", "--to", &to]))
@@ -84,8 +85,9 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
         let after = tokio::task::spawn_blocking(move || download_with_binary(&to, &d, "cleared"))
             .await
             .unwrap();
-        // ArduPilot keeps its home at seq 0.
-        assert!(after.len() <= 1, "{} items after a clear", after.len());
+        // ArduPilot keeps its home at seq 0 (a WPL file: one header line, one line per item).
+        let left = after.lines().skip(1).filter(|l| !l.trim().is_empty()).count();
+        assert!(left <= 1, "{left} items after a clear:\n{after}");
         drop(link);
         drop(sitl);
 
