@@ -11,21 +11,47 @@ mod sitl_support;
 use std::time::Duration;
 
 use antplan::link::ops::{self, HomeItem, UploadOptions};
-use antplan::link::TransferConfig;
+use antplan::link::{terrain_server, TransferConfig};
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
 use sitl_support::track::{assert_flight, check, save};
 use sitl_support::{out_dir, root, sitl_bin_or_skip, Sitl, SitlOptions};
 
-/// Plans `name`, starts SITL at its start, uploads it (verified), flies it and checks the track.
-async fn fly(name: &str, timeout: Duration) {
+/// What SITL's simulated ground is during a flight.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Ground {
+    /// Flat at home, the start's terrain elevation: for missions that never fly below it.
+    FlatAtStart,
+    /// Flat at the grid's lowest elevation, with home there: for small grids (AP_Terrain's 100 m
+    /// spacing does not fit them) whose missions fly below the start; SITL's ground then lies
+    /// under all of our terrain, and the checks are against our grid as always.
+    FlatAtLowest,
+    /// Our DEM: antplan answers the vehicle's TERRAIN_REQUESTs from the mission's grid
+    /// (`antplan::link::terrain_server`) and the flight waits until the vehicle reports terrain
+    /// under every item; SITL's ground (SIM_TERRAIN, on by default) follows that database.
+    Dem,
+}
+
+/// Plans `name`, starts SITL at its start (speed-up `speedup`), uploads it (verified), flies it
+/// and checks the track.
+async fn fly(name: &str, speedup: u32, ground: Ground, timeout: Duration) {
+    let serve_terrain = ground == Ground::Dem;
     let Some(bin) = sitl_bin_or_skip(&format!("flight of {name}")) else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
     let planned = plan(&root().join(format!("missions/{name}.yaml")), dir.path());
-    let (lat, lon, alt) = planned.home();
-    let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
+    let (lat, lon, mut alt) = planned.home();
+    if ground == Ground::FlatAtLowest {
+        alt = planned.grid.heights().iter().copied().fold(f64::INFINITY, f64::min);
+    }
+    let mut sitl_opts = SitlOptions::at(lat, lon, alt);
+    sitl_opts.speedup = speedup;
+    let (sitl, mut link, vehicle) = Sitl::start(&bin, &sitl_opts).await;
+    if serve_terrain {
+        let grid = planned.grid.clone();
+        link.set_responder(Some(Box::new(move |msg| terrain_server::answer(msg, &grid))));
+    }
     let opts = UploadOptions {
         transfer: TransferConfig::default(),
         verify: true,
@@ -36,6 +62,18 @@ async fn fly(name: &str, timeout: Duration) {
         .await
         .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()));
     let mut gcs = Gcs::new(&mut link, vehicle);
+    gcs.request_streams().await;
+    if serve_terrain {
+        let checks = terrain_server::checks_for(&planned.items);
+        gcs.wait_for_terrain(&checks, Duration::from_secs(90)).await;
+        let (lat, lon) = (planned.items[0].lat_e7(), planned.items[0].lon_e7());
+        eprintln!(
+            "{name}: terrain loaded from our grid: {} TERRAIN_REQUESTs, report {:?}, at home {:?} (home {alt:.1} m)",
+            gcs.rec.terrain_requests,
+            gcs.rec.terrain_report,
+            gcs.rec.terrain_at.get(&(lat, lon))
+        );
+    }
     gcs.arm_and_start().await;
     gcs.record_until_disarmed(timeout).await;
     let rec = gcs.rec;
@@ -58,10 +96,20 @@ async fn fly(name: &str, timeout: Duration) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn paper_10x10_flies_on_sitl() {
-    fly("paper-10x10", Duration::from_secs(120)).await;
+    fly("paper-10x10", 10, Ground::FlatAtStart, Duration::from_secs(120)).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn paper_30x30_flies_on_sitl() {
-    fly("paper-30x30", Duration::from_secs(180)).await;
+    fly("paper-30x30", 10, Ground::FlatAtStart, Duration::from_secs(180)).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn trap_30x30_flies_on_sitl() {
+    fly("trap-30x30", 10, Ground::FlatAtLowest, Duration::from_secs(180)).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn alps_valley_flies_over_its_dem_on_sitl() {
+    fly("alps-valley", 20, Ground::Dem, Duration::from_secs(300)).await;
 }

@@ -3,9 +3,10 @@
 //! exactly the mission sent (read independently over the loss-free SERIAL0), or fail with an
 //! error: never a wrong mission reported as verified.
 //!
-//! SITL runs at speed-up 1 here: ArduPilot's own mission-protocol timers run on simulated time,
-//! and a speed-up would shrink its re-request and give-up timeouts below what a lossy radio link
-//! sees. Runs when `ANTPLAN_SITL_BIN` is set; skipped with a message otherwise.
+//! SITL runs at speed-up 5 here. ArduPilot's own mission-protocol timers run on simulated time, so
+//! its re-requests and its give-up come 5 times sooner in wall time than on a real vehicle, while
+//! ours keep their wall-clock defaults: a harder test than a real link, and a faster one.
+//! Runs when `ANTPLAN_SITL_BIN` is set; skipped with a message otherwise.
 
 mod link_support;
 mod sitl_support;
@@ -27,7 +28,7 @@ async fn uploads_through_loss(drop: f64, seed: u64) {
     let missions = [mission(12), mission(40)];
     let home = &missions[0][0];
     let mut opts = SitlOptions::at(home.lat_deg, home.lon_deg, f64::from(home.alt_m));
-    opts.speedup = 1;
+    opts.speedup = 5;
     opts.extra = vec![
         "--serial1".into(),
         format!("udpclient:127.0.0.1:{}", proxy.vehicle_port),

@@ -74,6 +74,9 @@ pub struct Recorder {
     pub terrain_requests: usize,
     /// The last TERRAIN_REPORT: (terrain height at the vehicle, pending blocks, loaded blocks).
     pub terrain_report: Option<(f32, u16, u16)>,
+    /// TERRAIN_REPORT per position (1e-7°): its `spacing` (0 while the vehicle has no terrain
+    /// there) and terrain height (metres AMSL).
+    pub terrain_at: std::collections::HashMap<(i32, i32), (u16, f32)>,
 }
 
 impl Recorder {
@@ -136,6 +139,8 @@ impl Recorder {
             MavMessage::TERRAIN_REQUEST(_) => self.terrain_requests += 1,
             MavMessage::TERRAIN_REPORT(r) => {
                 self.terrain_report = Some((r.terrain_height, r.pending, r.loaded));
+                self.terrain_at
+                    .insert((r.lat, r.lon), (r.spacing, r.terrain_height));
             }
             _ => {}
         }
@@ -291,7 +296,6 @@ impl<'a> Gcs<'a> {
     /// Waits for the pre-arm checks, GPS and EKF, switches to GUIDED, arms and starts the
     /// mission (MAV_CMD_MISSION_START switches to AUTO).
     pub async fn arm_and_start(&mut self) {
-        self.request_streams().await;
         self.wait_for("pre-arm checks passing", Duration::from_secs(120), |r| {
             r.prearm_ok && r.gps_3d && r.ekf_ok()
         })
@@ -321,6 +325,43 @@ impl<'a> Gcs<'a> {
         assert_eq!(r, MavResult::MAV_RESULT_ACCEPTED, "mission start: {}", self.rec.said());
         self.wait_for("AUTO", Duration::from_secs(10), |r| r.mode == AUTO)
             .await;
+    }
+
+    /// Sends `checks` (TERRAIN_CHECKs) every 2 s until the vehicle reports terrain at each of
+    /// their positions (`timeout` at most): it then holds the terrain the mission flies over.
+    pub async fn wait_for_terrain(&mut self, checks: &[MavMessage], timeout: Duration) {
+        let deadline = Instant::now() + timeout;
+        let positions: Vec<(i32, i32)> = checks
+            .iter()
+            .filter_map(|m| match m {
+                MavMessage::TERRAIN_CHECK(c) => Some((c.lat, c.lon)),
+                _ => None,
+            })
+            .collect();
+        loop {
+            let missing: Vec<_> = positions
+                .iter()
+                .filter(|p| self.rec.terrain_at.get(p).is_none_or(|(spacing, _)| *spacing == 0))
+                .collect();
+            if missing.is_empty() {
+                return;
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the vehicle has no terrain at {} of {} mission positions after {:.0} s \
+                 ({} TERRAIN_REQUESTs; last report {:?}): {}",
+                missing.len(),
+                positions.len(),
+                timeout.as_secs_f64(),
+                self.rec.terrain_requests,
+                self.rec.terrain_report,
+                self.rec.said()
+            );
+            for check in checks {
+                self.link.send(check).await.expect("send TERRAIN_CHECK");
+            }
+            self.pump_until(Instant::now() + Duration::from_secs(2)).await;
+        }
     }
 
     /// Records the flight until the vehicle has been in the air, landed and disarmed
