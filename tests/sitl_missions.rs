@@ -14,6 +14,7 @@ use antplan::link::ops::{self, HomeItem, UploadOptions};
 use antplan::link::verify::compare;
 use antplan::link::{CompareRules, TransferConfig};
 use antplan::mission::MissionItem;
+use antplan::link::sim::SimConfig;
 use link_support::{antplan, mission, SimProcess};
 use sitl_support::mission::{bundled, plan};
 use sitl_support::{out_dir, sitl_bin_or_skip, Sitl, SitlOptions};
@@ -55,7 +56,10 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let mut table = String::from("| mission | items | SITL upload + readback s | sim upload + readback s |\n| --- | ---: | ---: | ---: |\n");
+    let mut table = String::from(
+        "| mission | items | SITL upload + readback, ms | `antplan sim` upload + readback, ms |\n\
+         | --- | ---: | ---: | ---: |\n",
+    );
     for path in bundled() {
         let planned = plan(&path, dir.path());
         let (lat, lon, alt) = planned.home();
@@ -98,14 +102,15 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
         let (sim_up, sim_back, _) =
             tokio::task::spawn_blocking(move || upload_with_binary(&file, &to)).await.unwrap();
         sim.stop();
-        eprintln!(
-            "{}: {n} items; SITL {up:.2} + {back:.2} s, sim {sim_up:.2} + {sim_back:.2} s",
-            planned.name
-        );
+        let ms = |s: f64| s * 1000.0;
         let _ = writeln!(
             table,
-            "| {} | {n} | {up:.2} + {back:.2} | {sim_up:.2} + {sim_back:.2} |",
-            planned.name
+            "| {} | {n} | {:.1} + {:.1} | {:.1} + {:.1} |",
+            planned.name,
+            ms(up),
+            ms(back),
+            ms(sim_up),
+            ms(sim_back)
         );
     }
     eprintln!("{table}");
@@ -136,12 +141,21 @@ async fn five_hundred_items_upload_verify_download_clear() {
         .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()));
     let verified = report.verified.as_ref().expect("verified");
     assert_eq!(verified.items, 500);
-    eprintln!(
-        "500 items on SITL: {:.2} s upload + {:.2} s readback, {} retries",
-        report.upload_time.as_secs_f64(),
-        report.verify_time.as_secs_f64(),
-        report.retries()
+    // The same upload to the embedded simulated vehicle, for the README's comparison.
+    let sim = link_support::spawn(SimConfig::new("udpin:127.0.0.1:0".parse().unwrap())).await;
+    let (mut sim_link, sim_vehicle) = link_support::connect(&sim).await;
+    let on_sim = ops::upload(&mut sim_link, &sim_vehicle, &items, &opts, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("sim: {e}"));
+    let line = format!(
+        "| 500-item mission | 500 | {:.1} + {:.1} | {:.1} + {:.1} |\n",
+        report.upload_time.as_secs_f64() * 1000.0,
+        report.verify_time.as_secs_f64() * 1000.0,
+        on_sim.upload_time.as_secs_f64() * 1000.0,
+        on_sim.verify_time.as_secs_f64() * 1000.0
     );
+    eprint!("{line}");
+    std::fs::write(out_dir().join("upload-times-500.md"), line).unwrap();
     let got = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
         .await
         .unwrap_or_else(|e| panic!("{e}"));

@@ -9,10 +9,11 @@ use std::time::Duration;
 
 use antplan::link::convert::check_encodable;
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
-use antplan::link::{Endpoint, Vehicle};
+use antplan::link::{terrain_server, Endpoint, Vehicle};
 use antplan::mission::check::check_items;
 use antplan::mission::{self, MissionItem};
 use antplan::planner::Algorithm;
+use antplan::terrain::Grid;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
@@ -81,8 +82,9 @@ fn is_mission_file(path: &Path) -> bool {
     )
 }
 
-/// Plans and builds a mission file's items; warnings go to stderr.
-fn items_from_mission(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
+/// Plans and builds a mission file's items; warnings go to stderr. Also returns the mission's
+/// terrain, from which the vehicle's TERRAIN_REQUESTs are answered while we are linked.
+fn items_from_mission(args: &UploadArgs) -> anyhow::Result<(Vec<MissionItem>, Grid)> {
     if args.terrain.is_some() {
         bail!(
             "--terrain applies to .waypoints and .plan files; {} is a mission file, built over its own terrain",
@@ -104,16 +106,18 @@ fn items_from_mission(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
         built.counts.smoothed,
         built.items.len()
     );
-    Ok(built.items)
+    Ok((built.items, m.grid))
 }
 
-/// Reads a mission file as it is and, with `--terrain`, refuses it if it flies too low.
-fn items_from_file(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
+/// Reads a mission file as it is and, with `--terrain`, refuses it if it flies too low (and
+/// returns that terrain, to answer the vehicle's TERRAIN_REQUESTs from).
+fn items_from_file(args: &UploadArgs) -> anyhow::Result<(Vec<MissionItem>, Option<Grid>)> {
     if args.algorithm.is_some() || args.seed.is_some() {
         bail!("--algorithm and --seed apply to mission files (.yaml), not to .waypoints / .plan files");
     }
     let path = &args.file;
     let items = super::load::read_mission_items(path)?;
+    let mut checked_over = None;
     if let Some(terrain) = &args.terrain {
         if !(args.clearance.is_finite() && args.clearance >= 0.0) {
             bail!(
@@ -163,8 +167,9 @@ fn items_from_file(args: &UploadArgs) -> anyhow::Result<Vec<MissionItem>> {
                 l.min_clearance_m, l.leg, args.clearance
             );
         }
+        checked_over = Some(grid);
     }
-    Ok(items)
+    Ok((items, checked_over))
 }
 
 #[derive(Serialize)]
@@ -211,8 +216,9 @@ fn total(r: &UploadReport) -> Duration {
 
 /// Runs `antplan upload`.
 pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
-    let items = if is_mission_file(&args.file) {
-        items_from_mission(&args)?
+    let (items, terrain) = if is_mission_file(&args.file) {
+        let (items, grid) = items_from_mission(&args)?;
+        (items, Some(grid))
     } else {
         items_from_file(&args)?
     };
@@ -227,6 +233,11 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
     let rt = runtime()?;
     let (vehicle, report) = rt.block_on(async {
         let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
+        if let Some(grid) = terrain {
+            // An autopilot without terrain of its own (ArduPilot without an SD card, SITL) asks
+            // the ground station: answer from the terrain the mission was built over.
+            link.set_responder(Some(Box::new(move |msg| terrain_server::answer(msg, &grid))));
+        }
         if !args.json {
             eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
         }
