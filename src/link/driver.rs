@@ -51,7 +51,7 @@ pub type Received = (MavHeader, MavMessage);
 
 /// Answers to messages the vehicle sends on its own (e.g. TERRAIN_REQUEST → TERRAIN_DATA, see
 /// [`super::terrain_server`]): called for every received message, its answers are sent at once.
-pub type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send>;
+pub type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync>;
 
 /// An open MAVLink 2 link to a vehicle.
 pub struct Link {
