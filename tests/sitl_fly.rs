@@ -43,14 +43,21 @@ async fn fly(name: &str, speedup: u32, ground: Ground, timeout: Duration) {
     let planned = plan(&root().join(format!("missions/{name}.yaml")), dir.path());
     let (lat, lon, mut alt) = planned.home();
     if ground == Ground::FlatAtLowest {
-        alt = planned.grid.heights().iter().copied().fold(f64::INFINITY, f64::min);
+        alt = planned
+            .grid
+            .heights()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
     }
     let mut sitl_opts = SitlOptions::at(lat, lon, alt);
     sitl_opts.speedup = speedup;
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &sitl_opts).await;
     if serve_terrain {
         let grid = planned.grid.clone();
-        link.set_responder(Some(Box::new(move |msg| terrain_server::answer(msg, &grid))));
+        link.set_responder(Some(Box::new(move |msg| {
+            terrain_server::answer(msg, &grid)
+        })));
     }
     let opts = UploadOptions {
         transfer: TransferConfig::default(),
@@ -96,17 +103,35 @@ async fn fly(name: &str, speedup: u32, ground: Ground, timeout: Duration) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn paper_10x10_flies_on_sitl() {
-    fly("paper-10x10", 10, Ground::FlatAtStart, Duration::from_secs(120)).await;
+    fly(
+        "paper-10x10",
+        10,
+        Ground::FlatAtStart,
+        Duration::from_secs(120),
+    )
+    .await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn paper_30x30_flies_on_sitl() {
-    fly("paper-30x30", 10, Ground::FlatAtStart, Duration::from_secs(180)).await;
+    fly(
+        "paper-30x30",
+        10,
+        Ground::FlatAtStart,
+        Duration::from_secs(180),
+    )
+    .await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn trap_30x30_flies_on_sitl() {
-    fly("trap-30x30", 10, Ground::FlatAtLowest, Duration::from_secs(180)).await;
+    fly(
+        "trap-30x30",
+        10,
+        Ground::FlatAtLowest,
+        Duration::from_secs(180),
+    )
+    .await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -34,7 +34,9 @@ async fn uploads_through_loss(drop: f64, seed: u64) {
         format!("udpclient:127.0.0.1:{}", proxy.vehicle_port),
     ];
     let (sitl, mut clean, vehicle) = Sitl::start(&bin, &opts).await;
-    let endpoint: Endpoint = format!("udpout:127.0.0.1:{}", proxy.gcs_port).parse().unwrap();
+    let endpoint: Endpoint = format!("udpout:127.0.0.1:{}", proxy.gcs_port)
+        .parse()
+        .unwrap();
     let mut lossy = Link::connect(&endpoint, LinkConfig::default())
         .await
         .expect("a UDP link");
@@ -61,12 +63,20 @@ async fn uploads_through_loss(drop: f64, seed: u64) {
             let result =
                 ops::upload(&mut lossy, &lossy_vehicle, items, &upload, &mut |_, _| {}).await;
             // What the vehicle holds, read over the loss-free TCP port.
-            let held = ops::download(&mut clean, &vehicle, TransferConfig::default(), &mut |_, _| {})
-                .await
-                .unwrap_or_else(|e| panic!("the loss-free readback: {e}"));
+            let held = ops::download(
+                &mut clean,
+                &vehicle,
+                TransferConfig::default(),
+                &mut |_, _| {},
+            )
+            .await
+            .unwrap_or_else(|e| panic!("the loss-free readback: {e}"));
             match result {
                 Ok(report) => {
-                    assert!(report.verified.is_some(), "an upload with verify came back unverified");
+                    assert!(
+                        report.verified.is_some(),
+                        "an upload with verify came back unverified"
+                    );
                     if let Err(e) = compare(items, &held.items, &rules) {
                         panic!("reported verified, but the vehicle holds another mission: {e}");
                     }

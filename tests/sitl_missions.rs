@@ -11,10 +11,10 @@ mod sitl_support;
 use std::fmt::Write as _;
 
 use antplan::link::ops::{self, HomeItem, UploadOptions};
+use antplan::link::sim::SimConfig;
 use antplan::link::verify::compare;
 use antplan::link::{CompareRules, TransferConfig};
 use antplan::mission::MissionItem;
-use antplan::link::sim::SimConfig;
 use link_support::{antplan, mission, SimProcess};
 use sitl_support::mission::{bundled, plan};
 use sitl_support::{out_dir, sitl_bin_or_skip, Sitl, SitlOptions};
@@ -22,7 +22,12 @@ use sitl_support::{out_dir, sitl_bin_or_skip, Sitl, SitlOptions};
 /// Seconds of the upload and of the readback, from `antplan upload --json`.
 fn upload_with_binary(file: &std::path::Path, to: &str) -> (f64, f64, usize) {
     let (code, out, err) = antplan(&["upload", &file.display().to_string(), "--to", to, "--json"]);
-    assert_eq!(code, 0, "antplan upload {} --to {to}: {err}", file.display());
+    assert_eq!(
+        code,
+        0,
+        "antplan upload {} --to {to}: {err}",
+        file.display()
+    );
     let doc: serde_json::Value = serde_json::from_str(&out).expect("upload --json");
     assert_eq!(doc["verified"], true, "{out}");
     (
@@ -35,7 +40,13 @@ fn upload_with_binary(file: &std::path::Path, to: &str) -> (f64, f64, usize) {
 /// Downloads with the binary into a `.waypoints` file and returns its text.
 fn download_with_binary(from: &str, dir: &std::path::Path, name: &str) -> String {
     let path = dir.join(format!("{name}.down.waypoints"));
-    let (code, _, err) = antplan(&["download", "--from", from, "-o", &path.display().to_string()]);
+    let (code, _, err) = antplan(&[
+        "download",
+        "--from",
+        from,
+        "-o",
+        &path.display().to_string(),
+    ]);
     assert_eq!(code, 0, "antplan download --from {from}: {err}");
     std::fs::read_to_string(&path).expect("the downloaded file")
 }
@@ -67,8 +78,9 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
         // The binary talks to SERIAL1; our own link stays on SERIAL0 (one client per port).
         let to = sitl.serial1().to_string();
         let file = planned.waypoints.clone();
-        let (up, back, n) =
-            tokio::task::spawn_blocking(move || upload_with_binary(&file, &to)).await.unwrap();
+        let (up, back, n) = tokio::task::spawn_blocking(move || upload_with_binary(&file, &to))
+            .await
+            .unwrap();
         assert_eq!(n, planned.items.len());
         let to = sitl.serial1().to_string();
         let d = dir.path().to_path_buf();
@@ -90,7 +102,11 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
             .await
             .unwrap();
         // ArduPilot keeps its home at seq 0 (a WPL file: one header line, one line per item).
-        let left = after.lines().skip(1).filter(|l| !l.trim().is_empty()).count();
+        let left = after
+            .lines()
+            .skip(1)
+            .filter(|l| !l.trim().is_empty())
+            .count();
         assert!(left <= 1, "{left} items after a clear:\n{after}");
         drop(link);
         drop(sitl);
@@ -100,7 +116,9 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
         let file = planned.waypoints.clone();
         let to = sim.endpoint.clone();
         let (sim_up, sim_back, _) =
-            tokio::task::spawn_blocking(move || upload_with_binary(&file, &to)).await.unwrap();
+            tokio::task::spawn_blocking(move || upload_with_binary(&file, &to))
+                .await
+                .unwrap();
         sim.stop();
         let ms = |s: f64| s * 1000.0;
         let _ = writeln!(
@@ -167,5 +185,9 @@ async fn five_hundred_items_upload_verify_download_clear() {
     let after = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
         .await
         .unwrap_or_else(|e| panic!("{e}"));
-    assert!(after.items.len() <= 1, "{} items after a clear", after.items.len());
+    assert!(
+        after.items.len() <= 1,
+        "{} items after a clear",
+        after.items.len()
+    );
 }

@@ -236,7 +236,9 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         if let Some(grid) = terrain {
             // An autopilot without terrain of its own (ArduPilot without an SD card, SITL) asks
             // the ground station: answer from the terrain the mission was built over.
-            link.set_responder(Some(Box::new(move |msg| terrain_server::answer(msg, &grid))));
+            link.set_responder(Some(Box::new(move |msg| {
+                terrain_server::answer(msg, &grid)
+            })));
         }
         if !args.json {
             eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);

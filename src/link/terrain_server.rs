@@ -93,7 +93,8 @@ pub fn answer_request(request: &TERRAIN_REQUEST_DATA, grid: &Grid) -> Vec<MavMes
     (0..MASK_BITS)
         .filter(|bit| request.mask & (1u64 << bit) != 0)
         .filter_map(|bit| {
-            let data = sub_block_heights(grid, request.lat, request.lon, request.grid_spacing, bit)?;
+            let data =
+                sub_block_heights(grid, request.lat, request.lon, request.grid_spacing, bit)?;
             Some(MavMessage::TERRAIN_DATA(TERRAIN_DATA_DATA {
                 lat: request.lat,
                 lon: request.lon,
@@ -159,8 +160,13 @@ mod tests {
     }
 
     fn corner_e7(grid: &Grid, row: usize, col: usize) -> (i32, i32) {
-        let p = grid.cell_centre(crate::terrain::Cell::new(row, col)).unwrap();
-        ((p.lat_deg * 1e7).round() as i32, (p.lon_deg * 1e7).round() as i32)
+        let p = grid
+            .cell_centre(crate::terrain::Cell::new(row, col))
+            .unwrap();
+        (
+            (p.lat_deg * 1e7).round() as i32,
+            (p.lon_deg * 1e7).round() as i32,
+        )
     }
 
     #[test]
@@ -222,7 +228,14 @@ mod tests {
             .collect();
         assert_eq!(bits, [0]);
         // No spacing, no answer.
-        assert!(answer_request(&TERRAIN_REQUEST_DATA { grid_spacing: 0, ..request }, &grid).is_empty());
+        assert!(answer_request(
+            &TERRAIN_REQUEST_DATA {
+                grid_spacing: 0,
+                ..request
+            },
+            &grid
+        )
+        .is_empty());
         assert!(answer(&MavMessage::TERRAIN_REQUEST(request), &grid).len() == 4);
     }
 
@@ -232,7 +245,9 @@ mod tests {
         // is that divided by cos(46.75°).
         let (lat, lon) = offset_e7(467_500_000, 86_000_000, 1000.0, 1000.0);
         assert_eq!(lat, 467_500_000 + 89_832);
-        let scale = ((467_500_000.0 + 89_832.0 / 2.0) * 1e-7f64).to_radians().cos();
+        let scale = ((467_500_000.0 + 89_832.0 / 2.0) * 1e-7f64)
+            .to_radians()
+            .cos();
         assert_eq!(lon, 86_000_000 + (1000.0 * E7_PER_M / scale) as i64);
     }
 

@@ -86,8 +86,12 @@ impl Recorder {
             return;
         }
         match msg {
-            MavMessage::HEARTBEAT(hb) if Vehicle::from_heartbeat(vehicle.system, 1, hb).is_some() => {
-                self.armed = hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+            MavMessage::HEARTBEAT(hb)
+                if Vehicle::from_heartbeat(vehicle.system, 1, hb).is_some() =>
+            {
+                self.armed = hb
+                    .base_mode
+                    .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
                 self.was_armed |= self.armed;
                 self.mode = hb.custom_mode;
             }
@@ -200,7 +204,12 @@ impl<'a> Gcs<'a> {
     }
 
     /// Waits (at most `timeout`) until `done` holds for what the vehicle said.
-    pub async fn wait_for(&mut self, what: &str, timeout: Duration, done: impl Fn(&Recorder) -> bool) {
+    pub async fn wait_for(
+        &mut self,
+        what: &str,
+        timeout: Duration,
+        done: impl Fn(&Recorder) -> bool,
+    ) {
         let deadline = Instant::now() + timeout;
         while !done(&self.rec) {
             assert!(
@@ -268,7 +277,10 @@ impl<'a> Gcs<'a> {
             req_message_rate: 4,
             start_stop: 1,
         });
-        self.link.send(&msg).await.expect("send REQUEST_DATA_STREAM");
+        self.link
+            .send(&msg)
+            .await
+            .expect("send REQUEST_DATA_STREAM");
         for (id, interval_us) in [(33.0, 200_000.0), (245.0, 500_000.0)] {
             let r = self
                 .command(
@@ -276,7 +288,11 @@ impl<'a> Gcs<'a> {
                     [id, interval_us, 0.0, 0.0, 0.0, 0.0, 0.0],
                 )
                 .await;
-            assert_eq!(r, MavResult::MAV_RESULT_ACCEPTED, "message interval of {id}");
+            assert_eq!(
+                r,
+                MavResult::MAV_RESULT_ACCEPTED,
+                "message interval of {id}"
+            );
         }
     }
 
@@ -288,7 +304,12 @@ impl<'a> Gcs<'a> {
                 [1.0, mode as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
             )
             .await;
-        assert_eq!(r, MavResult::MAV_RESULT_ACCEPTED, "mode {mode}: {}", self.rec.said());
+        assert_eq!(
+            r,
+            MavResult::MAV_RESULT_ACCEPTED,
+            "mode {mode}: {}",
+            self.rec.said()
+        );
         self.wait_for("mode change", Duration::from_secs(10), |r| r.mode == mode)
             .await;
     }
@@ -314,15 +335,23 @@ impl<'a> Gcs<'a> {
             if r == MavResult::MAV_RESULT_ACCEPTED {
                 break;
             }
-            assert!(Instant::now() < deadline, "arming refused ({r:?}): {}", self.rec.said());
-            self.pump_until(Instant::now() + Duration::from_secs(1)).await;
+            assert!(
+                Instant::now() < deadline,
+                "arming refused ({r:?}): {}",
+                self.rec.said()
+            );
+            self.pump_until(Instant::now() + Duration::from_secs(1))
+                .await;
         }
         self.wait_for("armed heartbeat", Duration::from_secs(10), |r| r.armed)
             .await;
-        let r = self
-            .command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7])
-            .await;
-        assert_eq!(r, MavResult::MAV_RESULT_ACCEPTED, "mission start: {}", self.rec.said());
+        let r = self.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]).await;
+        assert_eq!(
+            r,
+            MavResult::MAV_RESULT_ACCEPTED,
+            "mission start: {}",
+            self.rec.said()
+        );
         self.wait_for("AUTO", Duration::from_secs(10), |r| r.mode == AUTO)
             .await;
     }
@@ -341,7 +370,12 @@ impl<'a> Gcs<'a> {
         loop {
             let missing: Vec<_> = positions
                 .iter()
-                .filter(|p| self.rec.terrain_at.get(p).is_none_or(|(spacing, _)| *spacing == 0))
+                .filter(|p| {
+                    self.rec
+                        .terrain_at
+                        .get(p)
+                        .is_none_or(|(spacing, _)| *spacing == 0)
+                })
                 .collect();
             if missing.is_empty() {
                 return;
@@ -360,7 +394,8 @@ impl<'a> Gcs<'a> {
             for check in checks {
                 self.link.send(check).await.expect("send TERRAIN_CHECK");
             }
-            self.pump_until(Instant::now() + Duration::from_secs(2)).await;
+            self.pump_until(Instant::now() + Duration::from_secs(2))
+                .await;
         }
     }
 

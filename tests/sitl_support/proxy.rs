@@ -80,7 +80,13 @@ impl LossProxy {
                 gcs_peer.clone(),
                 seed,
             ),
-            half(gcs.clone(), vehicle.clone(), gcs_peer, vehicle_peer, seed ^ 0x9e37),
+            half(
+                gcs.clone(),
+                vehicle.clone(),
+                gcs_peer,
+                vehicle_peer,
+                seed ^ 0x9e37,
+            ),
         ];
         LossProxy {
             vehicle_port: vehicle.local_addr().expect("addr").port(),

@@ -120,7 +120,8 @@ pub fn check(plan: &Planned, rec: &Recorder) -> Summary {
             .map(|w| dist_to_segment(p, w[0], w[1]))
             .fold(f64::INFINITY, f64::min);
         let descending = land.is_some_and(|l| {
-            s.current_seq == last.seq && ((p.0 - l.0).powi(2) + (p.1 - l.1).powi(2)).sqrt() < DESCENT_RADIUS_M
+            s.current_seq == last.seq
+                && ((p.0 - l.0).powi(2) + (p.1 - l.1).powi(2)).sqrt() < DESCENT_RADIUS_M
         });
         let cell = plan.grid.cell_of(ll(s.lat_deg, s.lon_deg));
         points.push(Checked {
@@ -167,7 +168,13 @@ pub fn assert_flight(plan: &Planned, rec: &Recorder, summary: &Summary) {
         .currents
         .iter()
         .position(|&s| s == last)
-        .unwrap_or_else(|| panic!("the final item {last} never became current: {:?}; {}", rec.currents, rec.said()));
+        .unwrap_or_else(|| {
+            panic!(
+                "the final item {last} never became current: {:?}; {}",
+                rec.currents,
+                rec.said()
+            )
+        });
     let currents = &rec.currents[..=upto];
     assert!(
         currents.windows(2).all(|w| w[0] < w[1]),
@@ -198,7 +205,11 @@ pub fn assert_flight(plan: &Planned, rec: &Recorder, summary: &Summary) {
             );
         }
     }
-    assert!(rec.was_in_air && !rec.armed, "not landed and disarmed: {}", rec.said());
+    assert!(
+        rec.was_in_air && !rec.armed,
+        "not landed and disarmed: {}",
+        rec.said()
+    );
     let clearance = plan.file.clearance_m;
     assert!(
         summary.min_clearance_m >= clearance - CLEARANCE_TOLERANCE_M,
@@ -210,8 +221,14 @@ pub fn assert_flight(plan: &Planned, rec: &Recorder, summary: &Summary) {
         "{:.1} m from the planned legs (tolerance {CROSS_TRACK_TOLERANCE_M} m)",
         summary.max_cross_track_m
     );
-    assert_eq!(summary.over_obstacles, 0, "cruising samples over obstacle cells");
-    assert_eq!(summary.in_no_fly, 0, "cruising samples inside a no-fly zone");
+    assert_eq!(
+        summary.over_obstacles, 0,
+        "cruising samples over obstacle cells"
+    );
+    assert_eq!(
+        summary.in_no_fly, 0,
+        "cruising samples inside a no-fly zone"
+    );
     let end = summary.points.last().expect("samples").sample;
     let goal = plan.items.last().expect("items");
     if goal.command == Command::NAV_LAND {
