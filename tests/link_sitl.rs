@@ -9,10 +9,7 @@
 mod link_support;
 mod sitl_support;
 
-use std::time::Duration;
-
-use antplan::link::ops::{self, HomeItem, UploadOptions};
-use antplan::link::{Endpoint, TransferConfig};
+use antplan::link::Endpoint;
 use link_support::{connect_to, mission};
 use sitl_support::{Sitl, SitlOptions};
 
@@ -41,40 +38,13 @@ async fn upload_verify_download_clear_on_sitl() {
         }
     };
     eprintln!("SITL vehicle: {}", vehicle.describe());
-    // The protocol's own timeouts: SITL answers like a real vehicle.
-    let transfer = TransferConfig::default();
-    let opts = UploadOptions {
-        transfer,
-        verify: true,
-        home_item: HomeItem::Auto,
-        rules: None,
-    };
-    let report = ops::upload(&mut link, &vehicle, &items, &opts, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    let verified = report.verified.expect("verified");
+    let report = sitl_support::upload_download_clear(&mut link, &vehicle, &items).await;
+    let verified = report.verified.as_ref().expect("verified");
     eprintln!(
         "SITL: {} items verified ({}), {} retries, {:.2} s",
         verified.items,
         verified.rules,
-        report.outcome.repeats + report.verify_retries,
+        report.retries(),
         (report.upload_time + report.verify_time).as_secs_f64()
-    );
-    let got = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(got.items.len(), report.items.len());
-    ops::clear(&mut link, &vehicle, transfer, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    tokio::time::sleep(Duration::from_millis(200)).await;
-    let after = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    // ArduPilot keeps home; PX4 keeps nothing.
-    assert!(
-        after.items.len() <= 1,
-        "{} items after a clear",
-        after.items.len()
     );
 }

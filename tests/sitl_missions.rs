@@ -10,10 +10,10 @@ mod sitl_support;
 
 use std::fmt::Write as _;
 
-use antplan::link::ops::{self, HomeItem, UploadOptions};
+use antplan::link::ops;
 use antplan::link::sim::SimConfig;
 use antplan::link::verify::compare;
-use antplan::link::{CompareRules, TransferConfig};
+use antplan::link::CompareRules;
 use antplan::mission::MissionItem;
 use link_support::{antplan, mission, SimProcess};
 use sitl_support::mission::{bundled, plan};
@@ -142,29 +142,25 @@ async fn five_hundred_items_upload_verify_download_clear() {
     };
     let items = mission(500);
     let home = &items[0];
-    let (sitl, mut link, vehicle) = Sitl::start(
+    let (_sitl, mut link, vehicle) = Sitl::start(
         &bin,
         &SitlOptions::at(home.lat_deg, home.lon_deg, f64::from(home.alt_m)),
     )
     .await;
-    let transfer = TransferConfig::default();
-    let opts = UploadOptions {
-        transfer,
-        verify: true,
-        home_item: HomeItem::Auto,
-        rules: None,
-    };
-    let report = ops::upload(&mut link, &vehicle, &items, &opts, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()));
-    let verified = report.verified.as_ref().expect("verified");
-    assert_eq!(verified.items, 500);
+    let report = sitl_support::upload_download_clear(&mut link, &vehicle, &items).await;
+    assert_eq!(report.items.len(), 500);
     // The same upload to the embedded simulated vehicle, for the README's comparison.
     let sim = link_support::spawn(SimConfig::new("udpin:127.0.0.1:0".parse().unwrap())).await;
     let (mut sim_link, sim_vehicle) = link_support::connect(&sim).await;
-    let on_sim = ops::upload(&mut sim_link, &sim_vehicle, &items, &opts, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("sim: {e}"));
+    let on_sim = ops::upload(
+        &mut sim_link,
+        &sim_vehicle,
+        &items,
+        &sitl_support::upload_options(),
+        &mut |_, _| {},
+    )
+    .await
+    .unwrap_or_else(|e| panic!("sim: {e}"));
     let line = format!(
         "| 500-item mission | 500 | {:.1} + {:.1} | {:.1} + {:.1} |\n",
         report.upload_time.as_secs_f64() * 1000.0,
@@ -174,20 +170,4 @@ async fn five_hundred_items_upload_verify_download_clear() {
     );
     eprint!("{line}");
     std::fs::write(out_dir().join("upload-times-500.md"), line).unwrap();
-    let got = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(got.items.len(), 500);
-    assert_same(&items, &got.items);
-    ops::clear(&mut link, &vehicle, transfer, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    let after = ops::download(&mut link, &vehicle, transfer, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}"));
-    assert!(
-        after.items.len() <= 1,
-        "{} items after a clear",
-        after.items.len()
-    );
 }

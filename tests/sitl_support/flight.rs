@@ -282,36 +282,36 @@ impl<'a> Gcs<'a> {
             .await
             .expect("send REQUEST_DATA_STREAM");
         for (id, interval_us) in [(33.0, 200_000.0), (245.0, 500_000.0)] {
-            let r = self
-                .command(
-                    MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
-                    [id, interval_us, 0.0, 0.0, 0.0, 0.0, 0.0],
-                )
-                .await;
-            assert_eq!(
-                r,
-                MavResult::MAV_RESULT_ACCEPTED,
-                "message interval of {id}"
-            );
+            self.accepted(
+                &format!("message interval of {id}"),
+                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                [id, interval_us, 0.0, 0.0, 0.0, 0.0, 0.0],
+            )
+            .await;
         }
     }
 
     /// Sets an ArduCopter mode and waits for the heartbeat to show it.
     pub async fn set_mode(&mut self, mode: u32) {
-        let r = self
-            .command(
-                MavCmd::MAV_CMD_DO_SET_MODE,
-                [1.0, mode as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
-            )
+        self.accepted(
+            &format!("mode {mode}"),
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [1.0, mode as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
+        )
+        .await;
+        self.wait_for("mode change", Duration::from_secs(10), |r| r.mode == mode)
             .await;
+    }
+
+    /// Sends a command and asserts that the vehicle accepted it.
+    pub async fn accepted(&mut self, what: &str, command: MavCmd, params: [f32; 7]) {
+        let r = self.command(command, params).await;
         assert_eq!(
             r,
             MavResult::MAV_RESULT_ACCEPTED,
-            "mode {mode}: {}",
+            "{what}: {}",
             self.rec.said()
         );
-        self.wait_for("mode change", Duration::from_secs(10), |r| r.mode == mode)
-            .await;
     }
 
     /// Waits for the pre-arm checks, GPS and EKF, switches to GUIDED, arms and starts the
@@ -345,13 +345,8 @@ impl<'a> Gcs<'a> {
         }
         self.wait_for("armed heartbeat", Duration::from_secs(10), |r| r.armed)
             .await;
-        let r = self.command(MavCmd::MAV_CMD_MISSION_START, [0.0; 7]).await;
-        assert_eq!(
-            r,
-            MavResult::MAV_RESULT_ACCEPTED,
-            "mission start: {}",
-            self.rec.said()
-        );
+        self.accepted("mission start", MavCmd::MAV_CMD_MISSION_START, [0.0; 7])
+            .await;
         self.wait_for("AUTO", Duration::from_secs(10), |r| r.mode == AUTO)
             .await;
     }

@@ -17,6 +17,56 @@ pub mod track;
 
 pub use instance::{Sitl, SitlOptions};
 
+use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
+use antplan::link::{Link, TransferConfig, Vehicle};
+use antplan::mission::MissionItem;
+
+/// The protocol's default timeouts and a verified upload: a SITL answers like a real vehicle.
+pub fn upload_options() -> UploadOptions {
+    UploadOptions {
+        transfer: TransferConfig::default(),
+        verify: true,
+        home_item: HomeItem::Auto,
+        rules: None,
+    }
+}
+
+/// Uploads `items` (verified), downloads them and compares, clears, and checks that at most
+/// home is left (ArduPilot keeps it; PX4 keeps nothing). Returns the upload's report.
+pub async fn upload_download_clear(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    items: &[MissionItem],
+) -> UploadReport {
+    let opts = upload_options();
+    let report = ops::upload(link, vehicle, items, &opts, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("upload: {e}"));
+    let verified = report.verified.as_ref().expect("verified");
+    assert_eq!(verified.items, report.items.len());
+    let got = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("download: {e}"));
+    let rules = antplan::link::CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type);
+    if let Err(e) = antplan::link::verify::compare(&report.items, &got.items, &rules) {
+        panic!("the downloaded mission differs from the one sent: {e}");
+    }
+    ops::clear(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("clear: {e}"));
+    // A moment for a vehicle that clears its store after acknowledging.
+    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    let after = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("download after the clear: {e}"));
+    assert!(
+        after.items.len() <= 1,
+        "{} items after a clear",
+        after.items.len()
+    );
+    report
+}
+
 /// The SITL binary to start, from `ANTPLAN_SITL_BIN`; `None` (after printing why `test` is skipped)
 /// when it is not set. A set variable that names no file is an error, not a skip.
 pub fn sitl_bin_or_skip(test: &str) -> Option<std::path::PathBuf> {
