@@ -55,8 +55,10 @@ async fn fly(name: &str, speedup: u32, ground: Ground, timeout: Duration) {
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &sitl_opts).await;
     if serve_terrain {
         let grid = planned.grid.clone();
+        // Nearest-edge answers: ArduPilot asks for its current block first and would keep asking
+        // for the sub-blocks off a grid whose start is near its edge (bigtujunga-200).
         link.set_responder(Some(Box::new(move |msg| {
-            terrain_server::answer(msg, &grid)
+            terrain_server::answer(msg, &grid, terrain_server::OffGrid::NearestEdge)
         })));
     }
     let opts = UploadOptions {
@@ -137,4 +139,9 @@ async fn trap_30x30_flies_on_sitl() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn alps_valley_flies_over_its_dem_on_sitl() {
     fly("alps-valley", 20, Ground::Dem, Duration::from_secs(300)).await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bigtujunga_200_flies_over_its_dem_on_sitl() {
+    fly("bigtujunga-200", 20, Ground::Dem, Duration::from_secs(400)).await;
 }

@@ -67,9 +67,11 @@ async fn request_through(responder: bool) -> (Vec<u8>, Vec<MavMessage>) {
         grid_spacing: 30,
         mask: 0b1_0000_0011,
     };
-    let expected = terrain_server::answer_request(&request, &g);
+    let expected = terrain_server::answer_request(&request, &g, terrain_server::OffGrid::Skip);
     if responder {
-        gcs.set_responder(Some(Box::new(move |m| terrain_server::answer(m, &g))));
+        gcs.set_responder(Some(Box::new(move |m| {
+            terrain_server::answer(m, &g, terrain_server::OffGrid::Skip)
+        })));
     }
     let pump = tokio::spawn(async move {
         let end = Instant::now() + Duration::from_secs(4);

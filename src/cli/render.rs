@@ -8,7 +8,8 @@ use antplan::mission;
 use antplan::planner::trials::TrialSummary;
 use antplan::planner::Algorithm;
 use antplan::render::{
-    convergence_svg, encode, map_svg, ImageFormat, MapScene, Metric, PathLayer, Size, WaypointMark,
+    convergence_svg, encode, map_svg, ImageFormat, MapScene, Metric, PathLayer, Size, TrackLayer,
+    WaypointMark,
 };
 use anyhow::{bail, Context};
 
@@ -39,6 +40,41 @@ pub struct RenderArgs {
     /// Picture height, pixels (200..=8192).
     #[arg(long, default_value_t = 760)]
     pub height: u32,
+    /// Draw a flown track over the plan: a GeoJSON LineString (a FeatureCollection's first
+    /// feature, a Feature or a bare geometry) of [lon, lat, alt] points, as the SITL flight tests
+    /// write them.
+    #[arg(long, value_name = "GEOJSON")]
+    pub track: Option<PathBuf>,
+    /// The track's legend text.
+    #[arg(long, value_name = "TEXT", default_value = "flown", requires = "track")]
+    pub track_label: String,
+}
+
+/// Reads a GeoJSON LineString's positions as (lat, lon) degrees.
+fn read_track(path: &Path) -> anyhow::Result<Vec<antplan::geo::LatLon>> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the track", path.display()))?;
+    let doc: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    let geometry = match doc["type"].as_str() {
+        Some("FeatureCollection") => &doc["features"][0]["geometry"],
+        Some("Feature") => &doc["geometry"],
+        _ => &doc,
+    };
+    if geometry["type"] != "LineString" {
+        bail!("{}: no GeoJSON LineString", path.display());
+    }
+    let coords = geometry["coordinates"]
+        .as_array()
+        .with_context(|| format!("{}: a LineString without coordinates", path.display()))?;
+    coords
+        .iter()
+        .enumerate()
+        .map(|(i, c)| match (c[0].as_f64(), c[1].as_f64()) {
+            (Some(lon_deg), Some(lat_deg)) => Ok(antplan::geo::LatLon { lat_deg, lon_deg }),
+            _ => bail!("{}: position {i} is not [lon, lat, ...]", path.display()),
+        })
+        .collect()
 }
 
 /// The format an output path names by its extension.
@@ -87,6 +123,22 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             first.algorithm.name()
         )
     })?;
+    let track = match &args.track {
+        None => None,
+        Some(path) => {
+            let georef = m
+                .grid
+                .georef()
+                .with_context(|| format!("--track: {} has no georeference", m.grid.name()))?;
+            Some(TrackLayer {
+                label: args.track_label.clone(),
+                points: read_track(path)?
+                    .into_iter()
+                    .map(|p| georef.to_cell_coords(p))
+                    .collect(),
+            })
+        }
+    };
     let scene = MapScene {
         title: format!("{} (waypoints: {})", m.name, first.algorithm.name()),
         grid: &m.grid,
@@ -101,6 +153,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
                 cell: w.cell,
             })
             .collect(),
+        track,
     };
     let svg = map_svg(&scene, size).with_context(|| args.mission.display().to_string())?;
     let bytes = encode(&svg, size, format)?;

@@ -237,7 +237,7 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
             // An autopilot without terrain of its own (ArduPilot without an SD card, SITL) asks
             // the ground station: answer from the terrain the mission was built over.
             link.set_responder(Some(Box::new(move |msg| {
-                terrain_server::answer(msg, &grid)
+                terrain_server::answer(msg, &grid, terrain_server::OffGrid::Skip)
             })));
         }
         if !args.json {

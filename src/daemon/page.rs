@@ -198,6 +198,7 @@ pub fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<
                 cell: cell(w.cell),
             })
             .collect(),
+        track: None,
     };
     let size = Size::new(MAP_WIDTH_PX, MAP_HEIGHT_PX).map_err(|e| MapError::Render {
         id: id.clone(),

@@ -12,9 +12,13 @@
 //! with its 6378100 m radius, longitude scaled at the mid latitude), as MAVProxy's terrain module
 //! does.
 //!
-//! A sub-block with any point off the grid is not answered: the vehicle then knows it has no data
-//! there, which is safer than an invented height. A height is the grid's cell value under the
-//! point (obstacle cells included: an obstacle is still ground), rounded to the metre.
+//! By default ([`OffGrid::Skip`]) a sub-block with any point off the grid is not answered: the
+//! vehicle then knows it has no data there, which is safer than an invented height. ArduPilot
+//! asks for its current block's missing sub-blocks before anything else, though, so a vehicle
+//! near the grid's edge keeps asking for those and never gets to the rest: [`OffGrid::NearestEdge`]
+//! answers them with the nearest edge cell's height, for tests on a simulator. A height is the
+//! grid's cell value under the point (obstacle cells included: an obstacle is still ground),
+//! rounded to the metre.
 
 use mavlink::dialects::ardupilotmega::{
     MavMessage, TERRAIN_CHECK_DATA, TERRAIN_DATA_DATA, TERRAIN_REQUEST_DATA,
@@ -33,6 +37,35 @@ pub const SUB_BLOCK: u8 = 4;
 /// The bits a TERRAIN_REQUEST mask can carry (7 × 8 = 56).
 pub const MASK_BITS: u8 = BLOCKS_NORTH * BLOCKS_EAST;
 
+/// What to answer for points off the grid.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum OffGrid {
+    /// Leave the sub-block unanswered (the vehicle keeps no height it was not given).
+    #[default]
+    Skip,
+    /// Use the nearest edge cell's height: only for simulators, whose ground then continues the
+    /// grid's edge.
+    NearestEdge,
+}
+
+/// The cell under `p`, or with [`OffGrid::NearestEdge`] the nearest one.
+fn cell_for(grid: &Grid, p: LatLon, off_grid: OffGrid) -> Option<crate::terrain::Cell> {
+    match off_grid {
+        OffGrid::Skip => grid.cell_of(p),
+        OffGrid::NearestEdge => {
+            let (r, c) = grid.georef()?.to_cell_coords(p);
+            if !(r.is_finite() && c.is_finite()) {
+                return None;
+            }
+            let clamp = |v: f64, n: usize| v.max(0.0).min(n as f64 - 1.0) as usize;
+            Some(crate::terrain::Cell::new(
+                clamp(r, grid.rows()),
+                clamp(c, grid.cols()),
+            ))
+        }
+    }
+}
+
 /// 1e-7° per metre on ArduPilot's sphere (`LOCATION_SCALING_FACTOR_INV`).
 const E7_PER_M: f64 = 89.832_049_533_689_22;
 
@@ -47,14 +80,15 @@ pub fn offset_e7(lat_e7: i32, lon_e7: i32, north_m: f64, east_m: f64) -> (i64, i
 }
 
 /// The 16 heights (metres AMSL) of sub-block `bit` of the block at (`lat_e7`, `lon_e7`) with
-/// `spacing_m` between points, or `None` when a point is off the grid (or `bit` ≥ 56, or the
-/// spacing is 0).
+/// `spacing_m` between points, or `None` when a point is off the grid under [`OffGrid::Skip`]
+/// (or `bit` ≥ 56, or the spacing is 0).
 pub fn sub_block_heights(
     grid: &Grid,
     lat_e7: i32,
     lon_e7: i32,
     spacing_m: u16,
     bit: u8,
+    off_grid: OffGrid,
 ) -> Option<[i16; 16]> {
     if bit >= MASK_BITS || spacing_m == 0 {
         return None;
@@ -77,7 +111,7 @@ pub fn sub_block_heights(
                 lat_deg: lat as f64 * 1e-7,
                 lon_deg: lon as f64 * 1e-7,
             };
-            let h = grid.height_m(grid.cell_of(p)?).round();
+            let h = grid.height_m(cell_for(grid, p, off_grid)?).round();
             if !(f64::from(i16::MIN)..=f64::from(i16::MAX)).contains(&h) {
                 return None;
             }
@@ -88,13 +122,23 @@ pub fn sub_block_heights(
 }
 
 /// The TERRAIN_DATA answers to a TERRAIN_REQUEST: one per requested sub-block that lies wholly
-/// on `grid` (at most 56).
-pub fn answer_request(request: &TERRAIN_REQUEST_DATA, grid: &Grid) -> Vec<MavMessage> {
+/// on `grid`, or every requested one with [`OffGrid::NearestEdge`] (at most 56).
+pub fn answer_request(
+    request: &TERRAIN_REQUEST_DATA,
+    grid: &Grid,
+    off_grid: OffGrid,
+) -> Vec<MavMessage> {
     (0..MASK_BITS)
         .filter(|bit| request.mask & (1u64 << bit) != 0)
         .filter_map(|bit| {
-            let data =
-                sub_block_heights(grid, request.lat, request.lon, request.grid_spacing, bit)?;
+            let data = sub_block_heights(
+                grid,
+                request.lat,
+                request.lon,
+                request.grid_spacing,
+                bit,
+                off_grid,
+            )?;
             Some(MavMessage::TERRAIN_DATA(TERRAIN_DATA_DATA {
                 lat: request.lat,
                 lon: request.lon,
@@ -108,9 +152,9 @@ pub fn answer_request(request: &TERRAIN_REQUEST_DATA, grid: &Grid) -> Vec<MavMes
 
 /// The answers to any message from the vehicle: TERRAIN_DATA for a TERRAIN_REQUEST, nothing for
 /// every other message.
-pub fn answer(msg: &MavMessage, grid: &Grid) -> Vec<MavMessage> {
+pub fn answer(msg: &MavMessage, grid: &Grid, off_grid: OffGrid) -> Vec<MavMessage> {
     match msg {
-        MavMessage::TERRAIN_REQUEST(request) => answer_request(request, grid),
+        MavMessage::TERRAIN_REQUEST(request) => answer_request(request, grid, off_grid),
         _ => Vec::new(),
     }
 }
@@ -175,7 +219,7 @@ mod tests {
         // A block corner at the centre of cell (90, 10) (rows grow southwards), 10 m spacing:
         // one point per cell, so x north is one row up, y east one column right.
         let (lat, lon) = corner_e7(&grid, 90, 10);
-        let data = sub_block_heights(&grid, lat, lon, 10, 0).expect("on the grid");
+        let data = sub_block_heights(&grid, lat, lon, 10, 0, OffGrid::Skip).expect("on the grid");
         for x in 0..4usize {
             for y in 0..4usize {
                 let want = 500 + 2 * (10 + y as i16) - (90 - x as i16);
@@ -183,7 +227,7 @@ mod tests {
             }
         }
         // Bit 9 = one sub-block north (9 / 8) and one east (9 % 8): 4 rows up, 4 columns right.
-        let data = sub_block_heights(&grid, lat, lon, 10, 9).expect("on the grid");
+        let data = sub_block_heights(&grid, lat, lon, 10, 9, OffGrid::Skip).expect("on the grid");
         assert_eq!(data[0], 500 + 2 * 14 - 86);
     }
 
@@ -200,7 +244,7 @@ mod tests {
             // bit 63 is outside the 56 bits a request can hold.
             mask: 1 | 2 | (1 << 7) | (1 << 55) | (1 << 63),
         };
-        let answers = answer_request(&request, &grid);
+        let answers = answer_request(&request, &grid, OffGrid::Skip);
         let bits: Vec<u8> = answers
             .iter()
             .map(|m| match m {
@@ -219,24 +263,32 @@ mod tests {
             mask: 1 | (1 << 3),
             ..request
         };
-        let bits: Vec<u8> = answer_request(&far, &grid)
-            .iter()
-            .map(|m| match m {
-                MavMessage::TERRAIN_DATA(d) => d.gridbit,
-                _ => unreachable!(),
-            })
-            .collect();
-        assert_eq!(bits, [0]);
+        let bits = |off_grid| -> Vec<u8> {
+            answer_request(&far, &grid, off_grid)
+                .iter()
+                .map(|m| match m {
+                    MavMessage::TERRAIN_DATA(d) => d.gridbit,
+                    _ => unreachable!(),
+                })
+                .collect()
+        };
+        assert_eq!(bits(OffGrid::Skip), [0]);
+        // Nearest edge answers it too, with the east edge's heights (column 99).
+        assert_eq!(bits(OffGrid::NearestEdge), [0, 3]);
+        let edge = sub_block_heights(&grid, lat, lon, 100, 3, OffGrid::NearestEdge).unwrap();
+        assert_eq!(edge[0], 500 + 2 * 99 - 90);
         // No spacing, no answer.
         assert!(answer_request(
             &TERRAIN_REQUEST_DATA {
                 grid_spacing: 0,
                 ..request
             },
-            &grid
+            &grid,
+            OffGrid::NearestEdge
         )
         .is_empty());
-        assert!(answer(&MavMessage::TERRAIN_REQUEST(request), &grid).len() == 4);
+        let all = answer(&MavMessage::TERRAIN_REQUEST(request), &grid, OffGrid::Skip);
+        assert_eq!(all.len(), 4);
     }
 
     #[test]

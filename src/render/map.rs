@@ -66,7 +66,21 @@ pub struct MapScene<'a> {
     pub paths: Vec<PathLayer>,
     /// The waypoints of the mission built from one of the paths.
     pub waypoints: Vec<WaypointMark>,
+    /// A flown track to draw over the plan (e.g. a SITL flight), if any.
+    pub track: Option<TrackLayer>,
 }
+
+/// A recorded track: points in fractional grid coordinates.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackLayer {
+    /// Its legend text.
+    pub label: String,
+    /// (row, col) in cells, fractional: (0, 0) is the north-west corner of cell (0, 0).
+    pub points: Vec<(f64, f64)>,
+}
+
+/// The track's colour (a red that reads over the terrain and the planners' colours).
+const TRACK_COLOUR: &str = "#d62728";
 
 impl MapScene<'_> {
     fn check(&self) -> Result<(), RenderError> {
@@ -124,7 +138,7 @@ pub fn map_svg(scene: &MapScene<'_>, size: Size) -> Result<String, RenderError> 
     let (w, h) = (f64::from(size.width_px), f64::from(size.height_px));
     let georef = g.cell_size_m();
     let cell_m = georef.unwrap_or((1.0, 1.0));
-    let legend_rows = scene.paths.len() + 1;
+    let legend_rows = scene.paths.len() + 1 + usize::from(scene.track.is_some());
     let bottom_px = SCALE_ROW_PX + LEGEND_ROW_PX * legend_rows as f64 + 8.0;
     let (area_w, area_h) = (
         (w - 2.0 * SIDE_PX - BAR_PANEL_PX).max(10.0),
@@ -221,6 +235,21 @@ pub fn map_svg(scene: &MapScene<'_>, size: Size) -> Result<String, RenderError> 
         let _ = writeln!(
             s,
             r##"<polyline class="route" points="{}" fill="none" stroke="#111" stroke-width="1.6" stroke-dasharray="6 4" stroke-linejoin="round"/>"##,
+            pts.join(" ")
+        );
+    }
+
+    // The flown track, thin and solid over the dashed route.
+    if let Some(track) = &scene.track {
+        let pts: Vec<String> = track
+            .points
+            .iter()
+            .filter(|(r, c)| r.is_finite() && c.is_finite())
+            .map(|&(r, c)| format!("{:.1},{:.1}", f.x + c * f.cell_w, f.y + r * f.cell_h))
+            .collect();
+        let _ = writeln!(
+            s,
+            r#"<polyline class="track" points="{}" fill="none" stroke="{TRACK_COLOUR}" stroke-width="1.4" stroke-linejoin="round"/>"#,
             pts.join(" ")
         );
     }
@@ -397,7 +426,18 @@ fn legend(s: &mut String, scene: &MapScene<'_>, x: f64, y: f64, metres: bool, wp
             if p.turns == 1 { "" } else { "s" }
         );
     }
-    let yy = y + scene.paths.len() as f64 * LEGEND_ROW_PX;
+    let mut yy = y + scene.paths.len() as f64 * LEGEND_ROW_PX;
+    if let Some(track) = &scene.track {
+        let _ = writeln!(
+            s,
+            r#"<g class="legend-entry"><line x1="{x:.1}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="{TRACK_COLOUR}" stroke-width="2"/><text x="{:.1}" y="{:.1}" font-size="12">{}</text></g>"#,
+            x + 26.0,
+            x + 34.0,
+            yy + 4.0,
+            esc(&track.label)
+        );
+        yy += LEGEND_ROW_PX;
+    }
     s.push_str(&marker(x + 6.0, yy, "S", "white", "black"));
     let _ = write!(
         s,
@@ -458,6 +498,7 @@ mod tests {
                     cell: Cell::new(4, 4),
                 },
             ],
+            track: None,
         }
     }
 
@@ -470,10 +511,40 @@ mod tests {
         assert!(svg.contains("diag &lt;test&gt;"));
         assert_eq!(svg.matches(r#"class="waypoint""#).count(), 2);
         assert_eq!(svg.matches(r#"class="route""#).count(), 1);
+        assert_eq!(svg.matches(r#"class="track""#).count(), 0);
         assert!(svg.contains(r#"class="scale-bar""#));
         assert!(
             svg.contains("1 cell<"),
             "a 5-cell map gets a 1-cell scale bar"
+        );
+    }
+
+    #[test]
+    fn a_track_is_drawn_with_its_legend() {
+        let g = Grid::flat(5, 5);
+        let mut sc = scene(&g);
+        sc.track = Some(TrackLayer {
+            label: "flown <SITL>".into(),
+            points: vec![(0.5, 0.5), (2.5, 2.6), (f64::NAN, 1.0), (4.5, 4.5)],
+        });
+        let svg = map_svg(&sc, Size::new(400, 400).unwrap()).unwrap();
+        assert_eq!(svg.matches(r#"class="track""#).count(), 1);
+        assert!(svg.contains("flown &lt;SITL&gt;"));
+        let line = svg
+            .lines()
+            .find(|l| l.contains(r#"class="track""#))
+            .unwrap();
+        let points = line
+            .split("points=\"")
+            .nth(1)
+            .unwrap()
+            .split('"')
+            .next()
+            .unwrap();
+        assert_eq!(
+            points.split(' ').count(),
+            3,
+            "the non-finite point is left out"
         );
     }
 
@@ -510,6 +581,7 @@ mod tests {
                 goal: Cell::new(rows - 1, cols - 1),
                 paths,
                 waypoints: diag.iter().map(|&cell| WaypointMark { seq: 1, cell }).collect(),
+                track: None,
             };
             let svg = map_svg(&scene, Size::new(w, h).unwrap()).unwrap();
             proptest::prop_assert_eq!(svg.matches(r#"class="path""#).count(), layers);

@@ -20,7 +20,7 @@ mod svg;
 
 pub use convergence::{convergence_svg, Metric};
 pub use error::RenderError;
-pub use map::{map_svg, mission_svg, MapScene, PathLayer, WaypointMark};
+pub use map::{map_svg, mission_svg, MapScene, PathLayer, TrackLayer, WaypointMark};
 pub use raster::svg_to_png;
 
 /// The size of a picture in pixels (SVG user units are pixels too).

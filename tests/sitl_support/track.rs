@@ -101,13 +101,23 @@ fn planned_path(items: &[MissionItem]) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Where the vehicle lands: a final NAV_LAND's position, or home after a NAV_RETURN_TO_LAUNCH.
+fn finish_point(items: &[MissionItem]) -> Option<(f64, f64)> {
+    let last = items.last()?;
+    match last.command {
+        Command::NAV_LAND => Some((last.lat_deg, last.lon_deg)),
+        Command::NAV_RETURN_TO_LAUNCH => Some((items[0].lat_deg, items[0].lon_deg)),
+        _ => None,
+    }
+}
+
 /// Checks every recorded sample against `plan` and its grid.
 pub fn check(plan: &Planned, rec: &Recorder) -> Summary {
     let items = &plan.items;
     let origin = ll(items[0].lat_deg, items[0].lon_deg);
     let path = planned_path(items);
     let last = items.last().expect("a mission");
-    let land = (last.command == Command::NAV_LAND).then(|| enu(origin, last.lat_deg, last.lon_deg));
+    let land = finish_point(items).map(|(lat, lon)| enu(origin, lat, lon));
     let takeoff_seq = items
         .iter()
         .find(|i| i.command == Command::NAV_TAKEOFF)
@@ -230,14 +240,12 @@ pub fn assert_flight(plan: &Planned, rec: &Recorder, summary: &Summary) {
         "cruising samples inside a no-fly zone"
     );
     let end = summary.points.last().expect("samples").sample;
-    let goal = plan.items.last().expect("items");
-    if goal.command == Command::NAV_LAND {
-        let origin = ll(goal.lat_deg, goal.lon_deg);
-        let (e, n) = enu(origin, end.lat_deg, end.lon_deg);
+    if let Some((lat, lon)) = finish_point(&plan.items) {
+        let (e, n) = enu(ll(lat, lon), end.lat_deg, end.lon_deg);
+        let off = (e * e + n * n).sqrt();
         assert!(
-            (e * e + n * n).sqrt() < DESCENT_RADIUS_M,
-            "landed {:.1} m from the landing point",
-            (e * e + n * n).sqrt()
+            off < DESCENT_RADIUS_M,
+            "landed {off:.1} m from the landing point"
         );
     }
 }
