@@ -19,6 +19,15 @@ $ANTPLAN render missions/paper-30x30.yaml -o $out/map-paper-30x30.png \
 $ANTPLAN render missions/bigtujunga-valley.yaml -o $out/map-bigtujunga-valley.png \
   --algorithms refined,improved,astar --width 800 --height 560
 
+# Planned vs flown on ArduCopter SITL: tracks recorded by `cargo test --test sitl_fly` (saved in
+# target/tmp/sitl/; the alps one thinned to every 10th position) and kept here as GeoJSON.
+$ANTPLAN render missions/paper-30x30.yaml -o $out/sitl-paper-30x30.png --algorithms refined \
+  --width 720 --height 700 --track $out/sitl-paper-30x30-track.geojson \
+  --track-label "flown on ArduCopter SITL (GLOBAL_POSITION_INT, 5 Hz)"
+$ANTPLAN render missions/alps-valley.yaml -o $out/sitl-alps-valley.png --algorithms refined \
+  --width 800 --height 760 --track $out/sitl-alps-valley-track.geojson \
+  --track-label "flown on ArduCopter SITL over this DEM (antplan's terrain answers)"
+
 # The paper's Figures 6-9 (10x10) and 11-14 (30x30): 30 seeded runs, as in the paper.
 for m in paper-10x10 paper-30x30; do
   $ANTPLAN bench missions/$m.yaml --runs 30 --algorithms refined,improved,baseline \

@@ -79,8 +79,8 @@ pub struct TrackLayer {
     pub points: Vec<(f64, f64)>,
 }
 
-/// The track's colour (a red that reads over the terrain and the planners' colours).
-const TRACK_COLOUR: &str = "#d62728";
+/// The track's colour: a blue that reads over the terrain and next to the planners' colours.
+const TRACK_COLOUR: &str = "#1f3cff";
 
 impl MapScene<'_> {
     fn check(&self) -> Result<(), RenderError> {
@@ -249,7 +249,7 @@ pub fn map_svg(scene: &MapScene<'_>, size: Size) -> Result<String, RenderError> 
             .collect();
         let _ = writeln!(
             s,
-            r#"<polyline class="track" points="{}" fill="none" stroke="{TRACK_COLOUR}" stroke-width="1.4" stroke-linejoin="round"/>"#,
+            r#"<polyline class="track" points="{}" fill="none" stroke="{TRACK_COLOUR}" stroke-width="1.8" stroke-linejoin="round"/>"#,
             pts.join(" ")
         );
     }
