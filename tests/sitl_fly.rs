@@ -138,10 +138,10 @@ async fn trap_30x30_flies_on_sitl() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn alps_valley_flies_over_its_dem_on_sitl() {
-    fly("alps-valley", 20, Ground::Dem, Duration::from_secs(300)).await;
+    fly("alps-valley", 40, Ground::Dem, Duration::from_secs(300)).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bigtujunga_200_flies_over_its_dem_on_sitl() {
-    fly("bigtujunga-200", 20, Ground::Dem, Duration::from_secs(400)).await;
+    fly("bigtujunga-200", 40, Ground::Dem, Duration::from_secs(400)).await;
 }
