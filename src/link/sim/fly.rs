@@ -346,6 +346,13 @@ impl Flyer {
         self.model.as_ref()
     }
 
+    /// What the heartbeat reports: armed, and ArduCopter's `custom_mode` (AUTO while in AUTO or
+    /// flying, else STABILIZE).
+    pub fn heartbeat_state(&self) -> (bool, u32) {
+        let auto = self.auto || self.flying();
+        (self.armed, if auto { COPTER_AUTO } else { 0 })
+    }
+
     fn start(&mut self, ctx: &mut Ctx<'_>, first: u16) -> bool {
         let mut model = FlightModel::new(ctx.store.items().to_vec(), self.cfg.default_speed_m_s);
         let Some(event) = model.start(first) else {
@@ -449,7 +456,9 @@ impl Component for Flyer {
                             1
                         };
                         let result = if self.start(ctx, first) {
+                            // ArduCopter switches to AUTO and arms to start a mission.
                             self.armed = true;
+                            self.auto = true;
                             MavResult::MAV_RESULT_ACCEPTED
                         } else {
                             // No mission beyond home: nothing to fly.
@@ -517,7 +526,7 @@ impl Component for Flyer {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     fn item(seq: u16, command: Command, lat: f64, lon: f64, alt: f32) -> MissionItem {
@@ -618,7 +627,8 @@ mod tests {
         }
     }
 
-    fn command(command: MavCmd, param1: f32, param2: f32) -> MavMessage {
+    /// A COMMAND_LONG to system 1, component 1.
+    pub(crate) fn command(command: MavCmd, param1: f32, param2: f32) -> MavMessage {
         MavMessage::COMMAND_LONG(mavlink::dialects::ardupilotmega::COMMAND_LONG_DATA {
             target_system: 1,
             target_component: 1,
