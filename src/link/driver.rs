@@ -50,9 +50,14 @@ impl Default for LinkConfig {
 /// A message as received: the sender's header and the message.
 pub type Received = (MavHeader, MavMessage);
 
+/// Answers to messages the vehicle sends on its own (e.g. TERRAIN_REQUEST → TERRAIN_DATA, see
+/// [`super::terrain_server`]): called for every received message, its answers are sent at once.
+pub type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync>;
+
 /// An open MAVLink 2 link to a vehicle.
 pub struct Link {
     endpoint: Endpoint,
+    responder: Option<Responder>,
     conn: Arc<AsyncConnection<MavMessage>>,
     rx: mpsc::Receiver<Incoming>,
     identity: Identity,
@@ -225,6 +230,7 @@ impl Link {
         tracing::info!(%endpoint, signed = cfg.signing.is_some(), "link open");
         Ok(Link {
             endpoint: endpoint.clone(),
+            responder: None,
             conn,
             rx,
             identity: cfg.identity,
@@ -289,8 +295,14 @@ impl Link {
             })
     }
 
+    /// Answers the vehicle's own requests with `responder` from now on (`None` stops), during
+    /// transfers too.
+    pub fn set_responder(&mut self, responder: Option<Responder>) {
+        self.responder = responder;
+    }
+
     /// The next message, or `None` at `deadline` (mission items outside the dialect are
-    /// skipped here; transfers see them).
+    /// skipped here; transfers see them). The responder's answers to it are sent first.
     pub async fn recv_until(&mut self, deadline: Instant) -> Result<Option<Received>, LinkError> {
         loop {
             match self.recv_incoming_until(deadline).await? {
@@ -306,13 +318,21 @@ impl Link {
         deadline: Instant,
     ) -> Result<Option<Incoming>, LinkError> {
         let sleep = tokio::time::sleep_until(tokio::time::Instant::from_std(deadline));
-        tokio::select! {
+        let incoming = tokio::select! {
             r = self.rx.recv() => match r {
-                Some(incoming) => Ok(Some(incoming)),
-                None => Err(self.closed()),
+                Some(incoming) => incoming,
+                None => return Err(self.closed()),
             },
-            () = sleep => Ok(None),
+            () = sleep => return Ok(None),
+        };
+        let answers = match (self.responder.as_mut(), &incoming) {
+            (Some(responder), Incoming::Message(_, msg)) => responder(msg),
+            _ => Vec::new(),
+        };
+        for answer in answers {
+            self.send(&answer).await?;
         }
+        Ok(Some(incoming))
     }
 
     /// Waits for an autopilot's heartbeat (the first one, or system `select`'s).

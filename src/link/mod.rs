@@ -19,6 +19,7 @@ pub mod ops;
 pub mod readback;
 pub mod signing;
 pub mod sim;
+pub mod terrain_server;
 pub mod upload;
 pub mod upload_verify;
 pub mod vehicle;

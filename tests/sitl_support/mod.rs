@@ -1,0 +1,103 @@
+//! Shared helpers of the SITL tier (`tests/sitl_*.rs`): a real ArduCopter SITL per test, started
+//! fresh (new EEPROM in a temp dir, home at the mission's start, free ports) and killed when its
+//! guard drops, also on a panic; a ground station's flight (streams, pre-arm wait, arm, AUTO) and
+//! the checks of the flown track against our terrain grid.
+//!
+//! Opt-in, so that the README's `cargo test` stays light: the tests run when `ANTPLAN_SITL_BIN`
+//! names an `arducopter` SITL binary (`.ci/run` sets it when `../shared/sitl/arducopter` exists),
+//! and are skipped with a message otherwise.
+
+#![allow(dead_code)]
+
+pub mod flight;
+pub mod instance;
+pub mod mission;
+pub mod proxy;
+pub mod track;
+
+pub use instance::{Sitl, SitlOptions};
+
+use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
+use antplan::link::{Link, TransferConfig, Vehicle};
+use antplan::mission::MissionItem;
+
+/// The protocol's default timeouts and a verified upload: a SITL answers like a real vehicle.
+pub fn upload_options() -> UploadOptions {
+    UploadOptions {
+        transfer: TransferConfig::default(),
+        verify: true,
+        home_item: HomeItem::Auto,
+        rules: None,
+    }
+}
+
+/// Uploads `items` (verified), downloads them and compares, clears, and checks that at most
+/// home is left (ArduPilot keeps it; PX4 keeps nothing). Returns the upload's report.
+pub async fn upload_download_clear(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    items: &[MissionItem],
+) -> UploadReport {
+    let opts = upload_options();
+    let report = ops::upload(link, vehicle, items, &opts, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("upload: {e}"));
+    let verified = report.verified.as_ref().expect("verified");
+    assert_eq!(verified.items, report.items.len());
+    let got = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("download: {e}"));
+    let rules = antplan::link::CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type);
+    if let Err(e) = antplan::link::verify::compare(&report.items, &got.items, &rules) {
+        panic!("the downloaded mission differs from the one sent: {e}");
+    }
+    ops::clear(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("clear: {e}"));
+    // A moment for a vehicle that clears its store after acknowledging.
+    tokio::time::sleep(std::time::Duration::from_millis(200)).await;
+    let after = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .unwrap_or_else(|e| panic!("download after the clear: {e}"));
+    assert!(
+        after.items.len() <= 1,
+        "{} items after a clear",
+        after.items.len()
+    );
+    report
+}
+
+/// The SITL binary to start, from `ANTPLAN_SITL_BIN`; `None` (after printing why `test` is skipped)
+/// when it is not set. A set variable that names no file is an error, not a skip.
+pub fn sitl_bin_or_skip(test: &str) -> Option<std::path::PathBuf> {
+    match std::env::var_os("ANTPLAN_SITL_BIN") {
+        None => {
+            eprintln!(
+                "skipping {test}: set ANTPLAN_SITL_BIN=PATH/arducopter to run the SITL tier \
+                 (.ci/run does when ../shared/sitl/arducopter exists)"
+            );
+            None
+        }
+        Some(p) => {
+            let p = std::path::PathBuf::from(p);
+            assert!(
+                p.is_file(),
+                "ANTPLAN_SITL_BIN={}: no such file",
+                p.display()
+            );
+            Some(p)
+        }
+    }
+}
+
+/// Where the SITL tests write what they record (tracks, logs): `target/tmp/sitl/`.
+pub fn out_dir() -> std::path::PathBuf {
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("sitl");
+    std::fs::create_dir_all(&dir).expect("target/tmp/sitl");
+    dir
+}
+
+/// The project's root (where `missions/` is).
+pub fn root() -> &'static std::path::Path {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+}
