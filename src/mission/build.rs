@@ -21,6 +21,7 @@
 use serde::Serialize;
 
 use crate::geo::LatLon;
+use crate::mission::band::{band_profile, BandError};
 use crate::mission::check::{check_items, ItemCheck, LegCheck, RtlCheck, CLEARANCE_TOLERANCE_M};
 use crate::mission::corridor::{corridor, GridPoint};
 use crate::mission::profile::{safe_altitudes, ProfileError};
@@ -135,6 +136,102 @@ pub fn alt_up_f32(alt_m: f64) -> f32 {
     f
 }
 
+/// Item count and the seq of the item that flies to each of `n` waypoints. Layout: 0 home, 1 take-off
+/// (the start waypoint), [2 speed], then waypoints 1.., then the finish.
+fn layout(n: usize, mission: &MissionFile) -> Result<(usize, Vec<u16>), MissionError> {
+    let speed_items = usize::from(mission.cruise_speed_m_s.is_some());
+    let count = 2 + speed_items + (n - 1) + 1;
+    if count > usize::from(u16::MAX) {
+        return Err(MissionError::TooManyItems { count });
+    }
+    let first_wp_seq = 2 + speed_items;
+    let seqs = (0..n)
+        .map(|k| {
+            if k == 0 {
+                1
+            } else {
+                (first_wp_seq + k - 1) as u16
+            }
+        })
+        .collect();
+    Ok((count, seqs))
+}
+
+/// The banded profile (`max_agl_m`): the waypoints with the cuts the band needs, their positions
+/// (corners keep theirs; cuts are rounded to 1e-7°), cells, seqs and altitudes.
+#[allow(clippy::type_complexity)]
+fn banded(
+    grid: &Grid,
+    mission: &MissionFile,
+    max_agl_m: f64,
+    wps: &[Cell],
+    positions: &[LatLon],
+    points: &[GridPoint],
+) -> Result<(Vec<Cell>, Vec<LatLon>, usize, Vec<u16>, Vec<f64>), MissionError> {
+    let georef = grid.georef().ok_or(MissionError::NoGeoreference)?;
+    let band = band_profile(
+        grid,
+        points,
+        mission.clearance_m,
+        max_agl_m,
+        mission.max_altitude_m,
+    )
+    .map_err(|e| match e {
+        BandError::LeavesGrid { leg } => MissionError::LegLeavesGrid {
+            leg: leg + 1,
+            from_seq: 0,
+            to_seq: 0,
+        },
+        BandError::NoRoom {
+            leg,
+            high_cell,
+            high_terrain_m,
+            low_cell,
+            low_terrain_m,
+            floor_m,
+            top_m,
+        } => MissionError::OutOfBand {
+            leg: leg + 1,
+            from: wps[leg],
+            to: wps[leg + 1],
+            high_cell,
+            high_terrain_m,
+            low_cell,
+            low_terrain_m,
+            floor_m,
+            top_m,
+            max_agl_m,
+        },
+    })?;
+    let last = band.len() - 1;
+    let mut cells = Vec::with_capacity(band.len());
+    let mut pos = Vec::with_capacity(band.len());
+    for (k, b) in band.iter().enumerate() {
+        let input = if k == last { wps.len() - 1 } else { b.leg };
+        if b.corner {
+            cells.push(wps[input]);
+            pos.push(positions[input]);
+        } else {
+            let p = georef.to_latlon(b.point.row, b.point.col);
+            let p = LatLon {
+                lat_deg: round_e7(p.lat_deg),
+                lon_deg: round_e7(p.lon_deg),
+            };
+            // A cut is on the leg, inside the grid; its cell is where the check will place it.
+            cells.push(grid.cell_of(p).unwrap_or(wps[b.leg]));
+            pos.push(p);
+        }
+    }
+    let (count, seqs) = layout(band.len(), mission)?;
+    Ok((
+        cells,
+        pos,
+        count,
+        seqs,
+        band.iter().map(|b| b.alt_m).collect(),
+    ))
+}
+
 fn leg_seqs(seqs: &[u16], leg: usize) -> (u16, u16) {
     (seqs[leg], seqs[leg + 1])
 }
@@ -176,23 +273,7 @@ pub fn build(
         smoothed: wps.len(),
     };
 
-    // Item layout: 0 home, 1 take-off (the start waypoint), [2 speed], then waypoints 1.., then finish.
-    let speed_items = usize::from(mission.cruise_speed_m_s.is_some());
-    let count = 2 + speed_items + (wps.len() - 1) + 1;
-    if count > usize::from(u16::MAX) {
-        return Err(MissionError::TooManyItems { count });
-    }
-    let first_wp_seq = 2 + speed_items;
-    // seq of the item that flies to waypoint k.
-    let wp_seq: Vec<u16> = (0..wps.len())
-        .map(|k| {
-            if k == 0 {
-                1
-            } else {
-                (first_wp_seq + k - 1) as u16
-            }
-        })
-        .collect();
+    let (count, wp_seq) = layout(wps.len(), mission)?;
 
     // Positions as written, and where they fall on the grid.
     let positions: Vec<LatLon> = wps
@@ -236,7 +317,10 @@ pub fn build(
         }
     }
 
-    let alts = safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m).map_err(
+    let alts = if mission.max_agl_m.is_some() {
+        Vec::new()
+    } else {
+        safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m).map_err(
         |e| match e {
             ProfileError::LeavesGrid { leg } => {
                 let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
@@ -262,7 +346,12 @@ pub fn build(
                 }
             }
         },
-    )?;
+    )?
+    };
+    let (wps, positions, count, wp_seq, alts) = match mission.max_agl_m {
+        Some(max_agl_m) => banded(grid, mission, max_agl_m, &wps, &positions, &points)?,
+        None => (wps, positions, count, wp_seq, alts),
+    };
 
     let home_terrain = grid.height_m(wps[0]);
     let frame = match mission.altitude.mode {
@@ -362,6 +451,17 @@ pub fn build(
             from_seq: leg.from_seq,
             to_seq: leg.to_seq,
             clearance_m: leg.min_clearance_m,
+        });
+    }
+    if let Some(leg) = mission
+        .max_agl_m
+        .and_then(|m| report.too_high(m).next())
+    {
+        return Err(MissionError::SelfCheckAgl {
+            leg: leg.leg,
+            from_seq: leg.from_seq,
+            to_seq: leg.to_seq,
+            agl_m: leg.max_agl_m,
         });
     }
     if let Some(leg) = report.legs.iter().find(|l| !l.obstacle_cells.is_empty()) {

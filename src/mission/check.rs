@@ -27,7 +27,7 @@
 use serde::Serialize;
 
 use crate::geo::LatLon;
-use crate::mission::corridor::{corridor, GridPoint};
+use crate::mission::corridor::{corridor, corridor_with_radius, GridPoint};
 use crate::mission::validate::{validate_items, ItemError};
 use crate::mission::{Command, Frame, MissionItem};
 use crate::terrain::{Cell, Grid};
@@ -139,7 +139,16 @@ pub struct LegCheck {
     pub worst_alt_amsl_m: f64,
     /// Obstacle cells of the terrain within half a cell of the leg.
     pub obstacle_cells: Vec<Cell>,
+    /// The highest height above the ground directly below the leg, metres (where the leg runs along
+    /// a cell edge or through a corner, above the lowest cell it touches).
+    pub max_agl_m: f64,
+    /// The cell under the leg where it is highest above the ground.
+    pub max_agl_cell: Cell,
 }
+
+/// Slack when comparing a height above ground with a `max_agl_m`, metres (as
+/// [`CLEARANCE_TOLERANCE_M`]).
+pub const AGL_TOLERANCE_M: f64 = CLEARANCE_TOLERANCE_M;
 
 /// What a straight return to launch from the last position would need.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -184,6 +193,18 @@ impl CheckReport {
     /// Legs that pass within half a cell of an obstacle.
     pub fn over_obstacles(&self) -> impl Iterator<Item = &LegCheck> {
         self.legs.iter().filter(|l| !l.obstacle_cells.is_empty())
+    }
+    /// Legs higher than `max_agl_m` above the ground directly below them.
+    pub fn too_high(&self, max_agl_m: f64) -> impl Iterator<Item = &LegCheck> {
+        self.legs
+            .iter()
+            .filter(move |l| l.max_agl_m > max_agl_m + AGL_TOLERANCE_M)
+    }
+    /// The leg highest above the ground.
+    pub fn highest(&self) -> Option<&LegCheck> {
+        self.legs
+            .iter()
+            .max_by(|a, b| a.max_agl_m.total_cmp(&b.max_agl_m))
     }
     /// Whether every leg keeps the clearance and avoids obstacles.
     pub fn passed(&self) -> bool {
@@ -252,7 +273,27 @@ impl Checker<'_> {
             worst_terrain_m: from.1.terrain_m,
             worst_alt_amsl_m: a,
             obstacle_cells: Vec::new(),
+            max_agl_m: f64::NEG_INFINITY,
+            max_agl_cell: from.1.cell,
         };
+        // Directly below: the cells the leg itself touches.
+        let under = corridor_with_radius(
+            from.1.point,
+            to.1.point,
+            self.grid.rows(),
+            self.grid.cols(),
+            0.0,
+        );
+        for cc in &under.cells {
+            let h = self.grid.height_m(cc.cell);
+            for t in [cc.t_enter, cc.t_exit] {
+                let agl = (1.0 - t) * a + t * b - h;
+                if agl > out.max_agl_m {
+                    out.max_agl_m = agl;
+                    out.max_agl_cell = cc.cell;
+                }
+            }
+        }
         for cc in &cor.cells {
             let h = self.grid.height_m(cc.cell);
             for t in [cc.t_enter, cc.t_exit] {
@@ -653,6 +694,11 @@ mod tests {
         assert_eq!(r.items[2].alt_amsl_m, Some(560.0));
         assert!((r.legs[0].min_clearance_m - 60.0).abs() < 1e-9);
         assert!(r.passed());
+        // Highest above the ground directly below: over the flat cells, not the ridge.
+        assert!((r.legs[0].max_agl_m - 160.0).abs() < 1e-9, "{:?}", r.legs[0]);
+        assert_ne!(r.legs[0].max_agl_cell, Cell::new(0, 5));
+        assert_eq!(r.too_high(150.0).count(), 1);
+        assert_eq!(r.too_high(160.0).count(), 0);
     }
 
     #[test]

@@ -11,6 +11,7 @@
 //! planner: {algorithm: refined, ants: 50, iterations: 30, seed: 1}
 //! clearance_m: 30
 //! max_altitude_m: 2500                 # optional ceiling: higher terrain becomes an obstacle
+//! max_agl_m: 120                       # optional: at most this high above the ground below
 //! altitude: {mode: amsl}               # amsl | relative | terrain
 //! smoothing: none                      # none | line-of-sight
 //! finish: land                         # land | rtl
@@ -182,6 +183,12 @@ pub struct MissionFile {
     /// Ceiling, metres AMSL: terrain higher than `max_altitude_m - clearance_m` becomes an obstacle.
     #[serde(default)]
     pub max_altitude_m: Option<f64>,
+    /// Optional top of the height band, metres above the ground directly below every point of every
+    /// leg (EU open category: 120 m; FAA Part 107: 400 ft = 121.92 m, so write 121.9). Legs that cannot
+    /// stay under it are split into waypoints that follow the terrain; a mission where the floor
+    /// (`clearance_m` above the highest terrain within half a cell) is above it somewhere is refused.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_agl_m: Option<f64>,
     /// Altitude reference of the exported items.
     #[serde(default)]
     pub altitude: AltitudeConfig,
@@ -217,6 +224,8 @@ pub const MAX_CLEARANCE_M: f64 = 1000.0;
 /// The range of `max_altitude_m`, metres AMSL: from the lowest dry land to far above any UAV's
 /// ceiling.
 pub const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
+/// The range of `max_agl_m`, metres above ground (it must also exceed `clearance_m`).
+pub const MAX_AGL_RANGE_M: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
 /// Largest `cruise_speed_m_s`, metres per second.
 pub const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
 /// Largest `hold_s`, seconds.
@@ -277,6 +286,19 @@ impl MissionFile {
                         "{c} m AMSL is not within {} ..= {} m",
                         CEILING_RANGE_M.start(),
                         CEILING_RANGE_M.end()
+                    ),
+                );
+            }
+        }
+        if let Some(m) = self.max_agl_m {
+            if !(MAX_AGL_RANGE_M.contains(&m) && m > self.clearance_m) {
+                return bad(
+                    "max_agl_m",
+                    &format!(
+                        "{m} m is not within {} ..= {} m and above clearance_m {} m",
+                        MAX_AGL_RANGE_M.start(),
+                        MAX_AGL_RANGE_M.end(),
+                        self.clearance_m
                     ),
                 );
             }
@@ -393,6 +415,9 @@ mod tests {
             ("clearance_m: .nan", "clearance_m"),
             ("max_altitude_m: 1e308", "max_altitude_m"),
             ("max_altitude_m: -1e300", "max_altitude_m"),
+            ("max_agl_m: 20", "max_agl_m"),
+            ("max_agl_m: .nan", "max_agl_m"),
+            ("max_agl_m: 1e9", "max_agl_m"),
             ("cruise_speed_m_s: 1e6", "cruise_speed_m_s"),
             ("hold_s: 1e12", "hold_s"),
             ("acceptance_radius_m: .inf", "acceptance_radius_m"),

@@ -91,12 +91,25 @@ pub struct Corridor {
 /// A leg of zero length is a point: its corridor is the cells within the margin of it, each with the
 /// interval `[0, 1]`. Non-finite points give an empty corridor that leaves the grid.
 pub fn corridor(a: GridPoint, b: GridPoint, rows: usize, cols: usize) -> Corridor {
+    corridor_with_radius(a, b, rows, cols, RADIUS_CELLS)
+}
+
+/// The cells that come within `radius_cells` of the straight leg from `a` to `b`, with the same
+/// intervals as [`corridor`]. Radius 0 gives the cells directly under the leg (a leg along a cell
+/// edge or through a corner is under every cell it touches).
+pub fn corridor_with_radius(
+    a: GridPoint,
+    b: GridPoint,
+    rows: usize,
+    cols: usize,
+    radius_cells: f64,
+) -> Corridor {
     let mut out = Corridor::default();
     if !(a.is_finite() && b.is_finite()) {
         out.leaves_grid = true;
         return out;
     }
-    let r = RADIUS_CELLS;
+    let r = radius_cells.max(0.0);
     let row_lo = (a.row.min(b.row) - r).floor();
     let row_hi = (a.row.max(b.row) + r).floor();
     // A leg longer than the planet has no business here; refuse instead of looping for ever.
@@ -301,6 +314,21 @@ mod tests {
         let dy = (y0 - p.row).max(p.row - (y0 + 1.0)).max(0.0);
         let dx = (x0 - p.col).max(p.col - (x0 + 1.0)).max(0.0);
         dy.hypot(dx)
+    }
+
+    #[test]
+    fn radius_zero_is_the_cells_under_the_leg() {
+        let c = corridor_with_radius(
+            GridPoint { row: 0.5, col: 0.5 },
+            GridPoint { row: 0.5, col: 2.5 },
+            3,
+            3,
+            0.0,
+        );
+        assert_eq!(cells(&c), vec![(0, 0), (0, 1), (0, 2)]);
+        // Cell 1 lies under the leg from column 1 to 2, t = 0.25 ..= 0.75.
+        let mid = c.cells.iter().find(|c| c.cell == Cell::new(0, 1)).unwrap();
+        assert!((mid.t_enter - 0.25).abs() < 1e-12 && (mid.t_exit - 0.75).abs() < 1e-12);
     }
 
     proptest! {

@@ -72,6 +72,31 @@ pub enum MissionError {
         /// The ceiling, metres AMSL.
         ceiling_m: f64,
     },
+    /// No altitude is both `clearance_m` above the highest terrain within half a cell and at most
+    /// `max_agl_m` above the ground directly below (a cliff taller than the band).
+    #[error("leg {leg} ({from} → {to}) cannot stay in the band: {floor_m:.1} m AMSL is needed to clear cell {high_cell} (terrain {high_terrain_m:.1} m + clearance) but max_agl_m {max_agl_m:.1} m above cell {low_cell} (terrain {low_terrain_m:.1} m) allows at most {top_m:.1} m AMSL")]
+    OutOfBand {
+        /// Leg number of the planned path, from 1.
+        leg: usize,
+        /// The cell the leg leaves.
+        from: Cell,
+        /// The cell the leg reaches.
+        to: Cell,
+        /// The highest cell within half a cell there.
+        high_cell: Cell,
+        /// Its terrain, metres AMSL.
+        high_terrain_m: f64,
+        /// The lowest cell directly below there.
+        low_cell: Cell,
+        /// Its terrain, metres AMSL.
+        low_terrain_m: f64,
+        /// The floor there, metres AMSL.
+        floor_m: f64,
+        /// The highest altitude the band (and the ceiling) allows there, metres AMSL.
+        top_m: f64,
+        /// The mission's `max_agl_m`, metres.
+        max_agl_m: f64,
+    },
     /// More items than MAVLink's 16-bit sequence numbers can count.
     #[error("the mission would have {count} items, more than MAVLink's 65535")]
     TooManyItems {
@@ -89,6 +114,18 @@ pub enum MissionError {
         to_seq: u16,
         /// The clearance found, metres.
         clearance_m: f64,
+    },
+    /// The items failed the independent height-band check (a bug: please report it).
+    #[error("internal error: the built mission fails its own max_agl_m check on leg {leg} (seq {from_seq} → seq {to_seq}): {agl_m:.3} m above the ground")]
+    SelfCheckAgl {
+        /// Leg number, from 1.
+        leg: usize,
+        /// Item the leg leaves.
+        from_seq: u16,
+        /// Item the leg reaches.
+        to_seq: u16,
+        /// The height above ground found, metres.
+        agl_m: f64,
     },
     /// The independent clearance check could not run on the built items (a bug: please report it).
     #[error("internal error: checking the built mission failed: {0}")]

@@ -6,6 +6,7 @@
 //! * [`waypoints`]: planned cells → turning points → line-of-sight smoothing;
 //! * [`corridor`]: the cells a leg flies over, with the paper's half-cell margin;
 //! * [`profile`]: waypoint altitudes that keep every point of every leg clear of the terrain;
+//! * [`band`]: the same inside a height band above the ground (`max_agl_m`), splitting legs;
 //! * [`build()`]: all of it together, a planned path → [`BuiltMission`];
 //! * [`check`]: the clearance of any mission (ours or another tool's) over a terrain;
 //! * [`export`]: QGC WPL 110, QGroundControl `.plan`, GeoJSON and CSV writers (to `impl Write`);
@@ -17,6 +18,7 @@
 //!
 //! Pure and synchronous: no files, no sockets.
 
+pub mod band;
 mod build;
 pub mod check;
 mod config;
@@ -34,7 +36,7 @@ pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCou
 pub use config::{
     AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile,
     NoFlyZone, Place, Smoothing, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_CLEARANCE_M,
-    MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
+    MAX_AGL_RANGE_M, MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

@@ -1,0 +1,377 @@
+//! Waypoint altitudes inside a height band over the terrain (`max_agl_m`), splitting legs where the
+//! band forces the vehicle to follow the ground.
+//!
+//! Two limits hold at every point of every leg:
+//!
+//! * the floor: `clearance_m` above the highest terrain within half a cell ([`corridor`]), as
+//!   [`crate::mission::profile`] keeps it;
+//! * the band's top: at most `max_agl_m` above the ground directly below (and never above the
+//!   ceiling `max_altitude_m`).
+//!
+//! Each leg is cut at every parameter where either limit changes: where a corridor cell starts or
+//! stops being within half a cell, and where the leg passes from one cell to the next. Between two
+//! cuts (a *piece*) both limits are constants, and the altitude is linear, so a piece is in the band
+//! exactly when both of its ends are. Every cut thus gets a box `[lo, hi]`, the intersection of its two
+//! pieces' limits; when a box is empty, no altitude satisfies both limits there and the leg is refused
+//! with the cell and the numbers.
+//!
+//! Altitudes are chosen lazily, which needs the least climb any profile in the boxes needs: take off to
+//! the lowest altitude the first box allows, then keep the altitude as long as the next box holds it,
+//! and climb (or descend) only to its nearest edge. Finally the cuts that a straight line between their
+//! neighbours does not need are dropped again (within one leg only, so the path keeps its turns): what
+//! stays are the waypoints where the band forces a change of gradient.
+//!
+//! Robustness: cut positions are later rounded to MAVLink's 1e-7° (under 1 cm) and altitudes rounded up
+//! to the centimetre. The floor is therefore taken from a corridor slightly wider than the check's
+//! ([`FLOOR_RADIUS_CELLS`]), the ground below from the cells within [`GROUND_RADIUS_CELLS`] of the leg,
+//! and the top is lowered by [`TOP_MARGIN_M`].
+
+use crate::mission::corridor::{
+    corridor, corridor_with_radius, CorridorCell, GridPoint, MARGIN_CELLS,
+};
+use crate::terrain::{Cell, Grid};
+
+/// Radius of the corridor the floor is taken from, cells: the check's half cell plus room for the
+/// rounding of cut positions.
+pub const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS + 0.005;
+/// Cells within this distance of a leg count as "directly below" for the band's top, cells.
+pub const GROUND_RADIUS_CELLS: f64 = 0.02;
+/// The band's top is lowered by this much, metres, so that rounding altitudes up to the centimetre
+/// stays inside it.
+pub const TOP_MARGIN_M: f64 = 0.02;
+
+/// Why no profile fits in the band. Legs are 0-based here: leg `i` joins points `i` and `i + 1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BandError {
+    /// The corridor of leg `leg` reaches beyond the grid.
+    LeavesGrid {
+        /// 0-based leg index.
+        leg: usize,
+    },
+    /// Somewhere on leg `leg` the floor is above the band's top.
+    NoRoom {
+        /// 0-based leg index.
+        leg: usize,
+        /// The highest cell within half a cell there.
+        high_cell: Cell,
+        /// Its terrain, metres AMSL.
+        high_terrain_m: f64,
+        /// The lowest cell directly below there.
+        low_cell: Cell,
+        /// Its terrain, metres AMSL.
+        low_terrain_m: f64,
+        /// The floor there, metres AMSL.
+        floor_m: f64,
+        /// The band's top there (also capped by the ceiling), metres AMSL.
+        top_m: f64,
+    },
+}
+
+/// One waypoint of a banded profile.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BandPoint {
+    /// Where it is, fractional cell coordinates.
+    pub point: GridPoint,
+    /// Its altitude, metres AMSL.
+    pub alt_m: f64,
+    /// Whether it is one of the input points (a turn of the path), not a cut added inside a leg.
+    pub corner: bool,
+    /// The 0-based input leg it starts (the last point: the last leg).
+    pub leg: usize,
+}
+
+/// The limits of one piece and where they come from.
+#[derive(Debug, Clone, Copy)]
+struct Piece {
+    lo: f64,
+    hi: f64,
+    high: (Cell, f64),
+    low: (Cell, f64),
+}
+
+/// A cut: leg, parameter on it, and whether it is an input point.
+#[derive(Debug, Clone, Copy)]
+struct Cut {
+    leg: usize,
+    t: f64,
+    corner: bool,
+}
+
+fn pieces_of_leg(
+    grid: &Grid,
+    a: GridPoint,
+    b: GridPoint,
+    clearance_m: f64,
+    top_m: impl Fn(f64) -> f64,
+) -> Option<(Vec<f64>, Vec<Piece>)> {
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let floor = corridor_with_radius(a, b, rows, cols, FLOOR_RADIUS_CELLS);
+    let below = corridor_with_radius(a, b, rows, cols, GROUND_RADIUS_CELLS);
+    // Off-grid cells of the slightly wider corridors are rounding room only: the grid's edge is the
+    // check's corridor's business.
+    if corridor(a, b, rows, cols).leaves_grid {
+        return None;
+    }
+    let mut ts: Vec<f64> = vec![0.0, 1.0];
+    for cc in floor.cells.iter().chain(&below.cells) {
+        ts.push(cc.t_enter.clamp(0.0, 1.0));
+        ts.push(cc.t_exit.clamp(0.0, 1.0));
+    }
+    ts.sort_by(f64::total_cmp);
+    ts.dedup_by(|x, y| (*x - *y).abs() < 1e-12);
+    let pieces = ts
+        .windows(2)
+        .map(|w| {
+            let (s, e) = (w[0], w[1]);
+            // Every interval end is a cut, so a cell covers a whole piece or none of its inside; a
+            // cell touched at a single parameter (a corner) counts for the pieces on both sides.
+            let touches = |c: &&CorridorCell| {
+                let overlap = c.t_exit.min(e) - c.t_enter.max(s);
+                if c.t_exit - c.t_enter <= 1e-12 {
+                    overlap >= -1e-12
+                } else {
+                    overlap > 1e-12
+                }
+            };
+            let high = floor
+                .cells
+                .iter()
+                .filter(touches)
+                .map(|c| (c.cell, grid.height_m(c.cell)))
+                .max_by(|x, y| x.1.total_cmp(&y.1))
+                .unwrap_or((Cell::new(0, 0), f64::NEG_INFINITY));
+            let low = below
+                .cells
+                .iter()
+                .filter(touches)
+                .map(|c| (c.cell, grid.height_m(c.cell)))
+                .min_by(|x, y| x.1.total_cmp(&y.1))
+                .unwrap_or((Cell::new(0, 0), f64::INFINITY));
+            Piece {
+                lo: high.1 + clearance_m,
+                hi: top_m(low.1) - TOP_MARGIN_M,
+                high,
+                low,
+            }
+        })
+        .collect();
+    Some((ts, pieces))
+}
+
+/// The banded profile of the path through `points` (input waypoints in order, at least two): see the
+/// module documentation. `max_agl_m` is the band's top above the ground directly below, `ceiling_m`
+/// the optional `max_altitude_m`, both in metres.
+pub fn band_profile(
+    grid: &Grid,
+    points: &[GridPoint],
+    clearance_m: f64,
+    max_agl_m: f64,
+    ceiling_m: Option<f64>,
+) -> Result<Vec<BandPoint>, BandError> {
+    let top = |ground_m: f64| (ground_m + max_agl_m).min(ceiling_m.unwrap_or(f64::INFINITY));
+    let mut cuts: Vec<Cut> = Vec::new();
+    let mut pieces: Vec<Piece> = Vec::new();
+    for (leg, w) in points.windows(2).enumerate() {
+        let (ts, ps) = pieces_of_leg(grid, w[0], w[1], clearance_m, top)
+            .ok_or(BandError::LeavesGrid { leg })?;
+        for &t in &ts[..ts.len() - 1] {
+            cuts.push(Cut {
+                leg,
+                t,
+                corner: t == 0.0,
+            });
+        }
+        pieces.extend(ps);
+    }
+    if let Some(last) = points.len().checked_sub(2) {
+        cuts.push(Cut {
+            leg: last,
+            t: 1.0,
+            corner: true,
+        });
+    }
+    // Cut k lies between piece k - 1 and piece k.
+    let no_room = |k: usize, p: &Piece, q: &Piece| {
+        let (high, low) = if p.high.1 >= q.high.1 {
+            (p.high, if p.low.1 <= q.low.1 { p.low } else { q.low })
+        } else {
+            (q.high, if p.low.1 <= q.low.1 { p.low } else { q.low })
+        };
+        BandError::NoRoom {
+            leg: cuts[k].leg,
+            high_cell: high.0,
+            high_terrain_m: high.1,
+            low_cell: low.0,
+            low_terrain_m: low.1,
+            floor_m: p.lo.max(q.lo),
+            top_m: p.hi.min(q.hi),
+        }
+    };
+    let mut alt = Vec::with_capacity(cuts.len());
+    for k in 0..cuts.len() {
+        let p = &pieces[k.saturating_sub(1)];
+        let q = &pieces[k.min(pieces.len() - 1)];
+        let (lo, hi) = (p.lo.max(q.lo), p.hi.min(q.hi));
+        if lo > hi {
+            return Err(no_room(k, p, q));
+        }
+        let prev = alt.last().copied().unwrap_or(lo);
+        alt.push(f64::clamp(prev, lo, hi));
+    }
+    Ok(simplify(&cuts, &pieces, &alt, points))
+}
+
+/// Drops cuts inside a leg that the straight line between the kept neighbours does not need.
+fn simplify(cuts: &[Cut], pieces: &[Piece], alt: &[f64], points: &[GridPoint]) -> Vec<BandPoint> {
+    // The parameter of cut `j` on leg `leg` (a corner that starts the next leg ends this one).
+    let t_on = |j: usize, leg: usize| if cuts[j].leg == leg { cuts[j].t } else { 1.0 };
+    let fits = |i: usize, j: usize| {
+        let leg = cuts[i].leg;
+        let (ti, tj) = (t_on(i, leg), t_on(j, leg));
+        let line = |t: f64| alt[i] + (alt[j] - alt[i]) * (t - ti) / (tj - ti);
+        (i..j).all(|p| {
+            let pc = &pieces[p];
+            [t_on(p, leg), t_on(p + 1, leg)]
+                .iter()
+                .all(|&t| (pc.lo..=pc.hi).contains(&line(t)))
+        })
+    };
+    let point = |k: usize| {
+        let c = cuts[k];
+        if c.t == 1.0 {
+            points[c.leg + 1]
+        } else {
+            points[c.leg].lerp(points[c.leg + 1], c.t)
+        }
+    };
+    let mut out = Vec::new();
+    let mut i = 0;
+    loop {
+        out.push(BandPoint {
+            point: point(i),
+            alt_m: alt[i],
+            corner: cuts[i].corner,
+            leg: cuts[i].leg,
+        });
+        if i + 1 >= cuts.len() {
+            break;
+        }
+        let mut j = i + 1;
+        while !cuts[j].corner && j + 1 < cuts.len() && fits(i, j + 1) {
+            j += 1;
+        }
+        i = j;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid(rows: usize, cols: usize, h: Vec<f64>) -> Grid {
+        Grid::new("t", rows, cols, h, vec![false; rows * cols], None).unwrap()
+    }
+
+    /// Samples the banded path densely: the lowest clearance (over the cells within half a cell) and
+    /// the highest height above the cell directly below, independent of the band code.
+    fn sample(g: &Grid, pts: &[BandPoint]) -> (f64, f64) {
+        let (mut low, mut high) = (f64::INFINITY, f64::NEG_INFINITY);
+        for w in pts.windows(2) {
+            let n = 2000;
+            for k in 0..=n {
+                let t = k as f64 / n as f64;
+                let p = w[0].point.lerp(w[1].point, t);
+                let alt = w[0].alt_m + (w[1].alt_m - w[0].alt_m) * t;
+                let below = g.height_m(Cell::new(p.row as usize, p.col as usize));
+                high = high.max(alt - below);
+                for r in 0..g.rows() {
+                    for c in 0..g.cols() {
+                        let dy = (r as f64 - p.row).max(p.row - (r as f64 + 1.0)).max(0.0);
+                        let dx = (c as f64 - p.col).max(p.col - (c as f64 + 1.0)).max(0.0);
+                        if dy.hypot(dx) < 0.49 {
+                            low = low.min(alt - g.height_m(Cell::new(r, c)));
+                        }
+                    }
+                }
+            }
+        }
+        (low, high)
+    }
+
+    #[test]
+    fn a_valley_is_followed_down_and_up_again() {
+        // A valley 400 m deep in the middle of a 21-cell leg, its slopes 50 m a cell.
+        let h: Vec<f64> = (0..21)
+            .map(|k: i32| -(50.0 * k.min(20 - k) as f64).min(400.0))
+            .collect();
+        let g = grid(1, 21, h);
+        let pts = [
+            GridPoint::centre(Cell::new(0, 0)),
+            GridPoint::centre(Cell::new(0, 20)),
+        ];
+        let b = band_profile(&g, &pts, 30.0, 120.0, None).unwrap();
+        assert!(b.len() > 2, "the leg must be split: {b:?}");
+        let (low, high) = sample(&g, &b);
+        assert!(low >= 30.0 - 1e-6, "{low}");
+        assert!(high <= 120.0 + 1e-6, "{high}");
+        assert!(b.first().unwrap().corner && b.last().unwrap().corner);
+    }
+
+    #[test]
+    fn a_cliff_taller_than_the_band_is_refused_with_its_cells() {
+        let g = grid(1, 4, vec![0.0, 0.0, 500.0, 500.0]);
+        let pts = [
+            GridPoint::centre(Cell::new(0, 0)),
+            GridPoint::centre(Cell::new(0, 3)),
+        ];
+        match band_profile(&g, &pts, 30.0, 120.0, None).unwrap_err() {
+            BandError::NoRoom {
+                leg,
+                high_cell,
+                high_terrain_m,
+                low_cell,
+                low_terrain_m,
+                floor_m,
+                top_m,
+            } => {
+                assert_eq!(leg, 0);
+                assert_eq!((high_cell.row, high_terrain_m), (0, 500.0));
+                assert_eq!((low_cell.row, low_terrain_m), (0, 0.0));
+                assert_eq!((floor_m, top_m), (530.0, 120.0 - TOP_MARGIN_M));
+                assert!(floor_m > top_m, "{floor_m} {top_m}");
+            }
+            e => panic!("{e:?}"),
+        }
+    }
+
+    #[test]
+    fn flat_ground_keeps_one_leg() {
+        let g = grid(1, 8, vec![100.0; 8]);
+        let pts = [
+            GridPoint::centre(Cell::new(0, 0)),
+            GridPoint::centre(Cell::new(0, 7)),
+        ];
+        let b = band_profile(&g, &pts, 30.0, 120.0, None).unwrap();
+        assert_eq!(b.len(), 2, "{b:?}");
+        assert!((b[0].alt_m - 130.0).abs() < 1e-9);
+    }
+
+    proptest::proptest! {
+        /// Random terrain and paths: whenever a profile is returned, it is in the band everywhere.
+        #[test]
+        fn a_returned_profile_is_in_the_band(
+            heights in proptest::collection::vec(0.0f64..150.0, 36),
+            pts in proptest::collection::vec((0usize..6, 0usize..6), 2..5),
+        ) {
+            let g = grid(6, 6, heights);
+            let pts: Vec<GridPoint> =
+                pts.iter().map(|&(r, c)| GridPoint::centre(Cell::new(r, c))).collect();
+            if let Ok(b) = band_profile(&g, &pts, 30.0, 200.0, None) {
+                let (low, high) = sample(&g, &b);
+                proptest::prop_assert!(low >= 30.0 - 1e-6, "{}", low);
+                proptest::prop_assert!(high <= 200.0 + 1e-6, "{}", high);
+            }
+        }
+    }
+}
