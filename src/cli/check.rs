@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use antplan::mission::check::{check_items, CheckReport};
+use antplan::mission::check::{check_items, CheckReport, AGL_TOLERANCE_M};
 use antplan::mission::MAX_CLEARANCE_M;
 use anyhow::{bail, Context};
 use serde::Serialize;
@@ -26,7 +26,8 @@ for NAV_RETURN_TO_LAUNCH the altitude a straight return needs is reported.
 Items are validated as `upload` validates them (frames, commands, coordinates): what cannot be \
 uploaded is not checked.
 
-Exit status: 0 all legs clear, 1 a leg below --clearance or within half a cell of an obstacle, 2 bad input.")]
+Exit status: 0 all legs clear, 1 a leg below --clearance, above --max-agl or within half a cell of an \
+obstacle, 2 bad input.")]
 pub struct CheckArgs {
     /// The mission to check: a QGC WPL 110 .waypoints or a QGroundControl .plan file, from any tool.
     pub file: PathBuf,
@@ -36,6 +37,10 @@ pub struct CheckArgs {
     /// Minimum clearance in metres above the highest terrain within half a cell of every leg.
     #[arg(long, value_name = "M", default_value_t = DEFAULT_CLEARANCE_M)]
     pub clearance: f64,
+    /// Also fail (exit 1) when any point of a leg is more than M metres above the ground directly
+    /// below it (e.g. 120 for the EU open category, 121.9 for the FAA's 400 ft).
+    #[arg(long, value_name = "M")]
+    pub max_agl: Option<f64>,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -48,7 +53,9 @@ struct CheckJson<'a> {
     passed: bool,
     legs_too_low: usize,
     legs_over_obstacles: usize,
+    legs_too_high: usize,
     lowest_clearance_m: Option<f64>,
+    highest_agl_m: Option<f64>,
     report: &'a CheckReport,
 }
 
@@ -62,9 +69,14 @@ fn down(x: f64) -> f64 {
     }
 }
 
-fn table(r: &CheckReport) -> String {
+/// A height above ground for display, rounded up to the decimetre (never looks lower than it is).
+fn up(x: f64) -> f64 {
+    -down(-x)
+}
+
+fn table(r: &CheckReport, max_agl: Option<f64>) -> String {
     let mut s = String::from(
-        "leg   from → to     alt from → to (m AMSL)   lowest clearance  over cell         terrain (m)\n",
+        "leg   from → to     alt from → to (m AMSL)   lowest clearance  over cell         terrain (m)  highest AGL\n",
     );
     for l in &r.legs {
         let flag =
@@ -72,11 +84,13 @@ fn table(r: &CheckReport) -> String {
                 "  TOO LOW"
             } else if !l.obstacle_cells.is_empty() {
                 "  OBSTACLE"
+            } else if max_agl.is_some_and(|m| l.max_agl_m > m + AGL_TOLERANCE_M) {
+                "  TOO HIGH"
             } else {
                 ""
             };
         s.push_str(&format!(
-            "{:>3}  {:>5} → {:<5}  {:>9.1} → {:<9.1}      {:>9.1} m      {:<16}  {:>9.1}{flag}\n",
+            "{:>3}  {:>5} → {:<5}  {:>9.1} → {:<9.1}      {:>9.1} m      {:<16}  {:>9.1}  {:>9.1} m{flag}\n",
             l.leg,
             l.from_seq,
             l.to_seq,
@@ -84,7 +98,8 @@ fn table(r: &CheckReport) -> String {
             l.to_alt_amsl_m,
             down(l.min_clearance_m),
             format!("{}", l.worst_cell),
-            l.worst_terrain_m
+            l.worst_terrain_m,
+            up(l.max_agl_m)
         ));
     }
     s
@@ -98,6 +113,11 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             args.clearance
         );
     }
+    if let Some(m) = args.max_agl {
+        if !(m > 0.0 && m <= 10_000.0) {
+            bail!("--max-agl {m}: must be within 0 < M ≤ 10000 m");
+        }
+    }
     let path = &args.file;
     let items = super::load::read_mission_items(path)?;
     let grid = load_terrain_file(&args.terrain)
@@ -107,7 +127,12 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
 
     let too_low: Vec<_> = report.too_low().collect();
     let obstacles: Vec<_> = report.over_obstacles().collect();
+    let too_high: Vec<_> = args
+        .max_agl
+        .map(|m| report.too_high(m).collect())
+        .unwrap_or_default();
     let lowest = report.lowest();
+    let highest = report.highest();
     if args.json {
         let doc = CheckJson {
             file: path.display().to_string(),
@@ -115,7 +140,9 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             passed: report.passed(),
             legs_too_low: too_low.len(),
             legs_over_obstacles: obstacles.len(),
+            legs_too_high: too_high.len(),
             lowest_clearance_m: lowest.map(|l| l.min_clearance_m),
+            highest_agl_m: highest.map(|l| l.max_agl_m),
             report: &report,
         };
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -132,7 +159,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
         if report.legs.is_empty() {
             println!("no legs: the mission never flies from one position to another");
         } else {
-            print!("{}", table(&report));
+            print!("{}", table(&report, args.max_agl));
         }
         if let Some(l) = lowest {
             println!(
@@ -147,11 +174,26 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
                 args.clearance
             );
         }
+        if let Some(h) = highest {
+            println!(
+                "highest above ground {:.1} m on leg {} (seq {} → seq {}) over {}{}",
+                up(h.max_agl_m),
+                h.leg,
+                h.from_seq,
+                h.to_seq,
+                h.max_agl_cell,
+                args.max_agl.map_or(String::new(), |m| format!(
+                    "; {} of {} legs above {m} m",
+                    too_high.len(),
+                    report.legs.len()
+                ))
+            );
+        }
         for n in &report.notes {
             println!("note: {n}");
         }
     }
-    if !too_low.is_empty() || !obstacles.is_empty() {
+    if !too_low.is_empty() || !obstacles.is_empty() || !too_high.is_empty() {
         let mut parts: Vec<String> = too_low
             .iter()
             .take(5)
@@ -190,6 +232,29 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             msg.push_str(&format!(
                 "{} leg(s) within half a cell of an obstacle: {o}",
                 obstacles.len()
+            ));
+        }
+        if let (false, Some(m)) = (too_high.is_empty(), args.max_agl) {
+            let o = too_high
+                .iter()
+                .take(5)
+                .map(|l| {
+                    format!(
+                        "leg {} (seq {} → seq {}) {:.1} m",
+                        l.leg,
+                        l.from_seq,
+                        l.to_seq,
+                        up(l.max_agl_m)
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join(", ");
+            if !msg.is_empty() {
+                msg.push_str("; ");
+            }
+            msg.push_str(&format!(
+                "{} leg(s) above {m} m over the ground: {o}",
+                too_high.len()
             ));
         }
         return Err(JobFailed(format!("{}: {msg}", path.display())).into());

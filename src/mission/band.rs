@@ -36,8 +36,8 @@ use crate::terrain::{Cell, Grid};
 pub const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS + 0.005;
 /// Cells within this distance of a leg count as "directly below" for the band's top, cells.
 pub const GROUND_RADIUS_CELLS: f64 = 0.02;
-/// The band's top is lowered by this much, metres, so that rounding altitudes up to the centimetre
-/// stays inside it.
+/// The band's top above ground is lowered by this much, metres, so that rounding altitudes up to the
+/// centimetre stays inside it (the ceiling is kept as the profile keeps it).
 pub const TOP_MARGIN_M: f64 = 0.02;
 
 /// Why no profile fits in the band. Legs are 0-based here: leg `i` joins points `i` and `i + 1`.
@@ -149,13 +149,44 @@ fn pieces_of_leg(
                 .unwrap_or((Cell::new(0, 0), f64::INFINITY));
             Piece {
                 lo: high.1 + clearance_m,
-                hi: top_m(low.1) - TOP_MARGIN_M,
+                hi: top_m(low.1),
                 high,
                 low,
             }
         })
         .collect();
     Some((ts, pieces))
+}
+
+/// Marks as obstacles the cells under which the band has no room: those with a neighbour (one of the
+/// 8 cells within half a cell of any point above it) higher than its own terrain plus `max_agl_m`
+/// less `clearance_m` (and [`TOP_MARGIN_M`]). A path that keeps the half-cell margin from every
+/// obstacle then always has an altitude in the band: the planner goes around such cliffs instead of
+/// the mission being refused. Returns how many cells became obstacles.
+pub fn block_cliffs(grid: &mut Grid, clearance_m: f64, max_agl_m: f64) -> usize {
+    let room = max_agl_m - clearance_m - TOP_MARGIN_M;
+    let (rows, cols) = (grid.rows(), grid.cols());
+    let mut cliffs = Vec::new();
+    for r in 0..rows {
+        for c in 0..cols {
+            let cell = Cell::new(r, c);
+            if grid.is_blocked(cell) {
+                continue;
+            }
+            let h = grid.height_m(cell);
+            let high = (r.saturating_sub(1)..=(r + 1).min(rows - 1))
+                .flat_map(|nr| (c.saturating_sub(1)..=(c + 1).min(cols - 1)).map(move |nc| (nr, nc)))
+                .map(|(nr, nc)| grid.height_m(Cell::new(nr, nc)))
+                .fold(h, f64::max);
+            if high - h > room {
+                cliffs.push(cell);
+            }
+        }
+    }
+    for &cell in &cliffs {
+        grid.set_blocked(cell, true);
+    }
+    cliffs.len()
 }
 
 /// The banded profile of the path through `points` (input waypoints in order, at least two): see the
@@ -168,7 +199,7 @@ pub fn band_profile(
     max_agl_m: f64,
     ceiling_m: Option<f64>,
 ) -> Result<Vec<BandPoint>, BandError> {
-    let top = |ground_m: f64| (ground_m + max_agl_m).min(ceiling_m.unwrap_or(f64::INFINITY));
+    let top = |ground_m: f64| (ground_m + max_agl_m - TOP_MARGIN_M).min(ceiling_m.unwrap_or(f64::INFINITY));
     let mut cuts: Vec<Cut> = Vec::new();
     let mut pieces: Vec<Piece> = Vec::new();
     for (leg, w) in points.windows(2).enumerate() {
@@ -355,6 +386,13 @@ mod tests {
         let b = band_profile(&g, &pts, 30.0, 120.0, None).unwrap();
         assert_eq!(b.len(), 2, "{b:?}");
         assert!((b[0].alt_m - 130.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_foot_of_a_cliff_becomes_an_obstacle() {
+        let mut g = grid(1, 4, vec![0.0, 0.0, 500.0, 500.0]);
+        assert_eq!(block_cliffs(&mut g, 30.0, 120.0), 1);
+        assert!(g.is_blocked(Cell::new(0, 1)) && !g.is_blocked(Cell::new(0, 2)));
     }
 
     proptest::proptest! {

@@ -11,6 +11,7 @@
 //! [`PreparedMission::plan`] and [`PreparedMission::build`] are its steps, for callers that plan
 //! more than once over the same prepared grid.
 
+use crate::mission::band::block_cliffs;
 use crate::mission::validate::{validate_items, ItemError};
 use crate::mission::{self, BuiltMission, MissionConfigError, MissionError, MissionFile, Place};
 use crate::planner::{self, Budget, PlanError, PlanResult, PlannerConfig};
@@ -62,6 +63,8 @@ pub struct PreparedMission {
     pub goal: Cell,
     /// Cells that became obstacles because of `max_altitude_m`.
     pub ceiling_obstacles: usize,
+    /// Cells that became obstacles because of `max_agl_m` (feet of cliffs taller than the band).
+    pub band_obstacles: usize,
     /// Per no-fly zone (its label), the cells it made obstacles.
     pub no_fly_obstacles: Vec<(String, usize)>,
 }
@@ -83,6 +86,7 @@ enum Blocked {
     Free,
     Terrain,
     Ceiling,
+    Band,
     Zone(String),
 }
 
@@ -131,6 +135,12 @@ fn refuse_blocked(
             file.clearance_m,
             file.max_altitude_m.unwrap_or(f64::NAN)
         ),
+        Blocked::Band => format!(
+            "{cell} is on an obstacle: a neighbour within half a cell is more than max_agl_m ({:.1} m) less clearance_m ({:.1} m) higher than its terrain ({:.1} m): no altitude above it is in the band",
+            file.max_agl_m.unwrap_or(f64::NAN),
+            file.clearance_m,
+            grid.height_m(cell),
+        ),
         Blocked::Zone(zone) => format!("{cell} is on an obstacle: it is inside no-fly zone `{zone}`"),
     };
     Err(PipelineError::Place { what, reason })
@@ -161,6 +171,15 @@ pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<PreparedMission, Pi
             }
         }
     }
+    let mut band_obstacles = 0;
+    if let Some(max_agl_m) = file.max_agl_m {
+        band_obstacles = block_cliffs(&mut grid, file.clearance_m, max_agl_m);
+        for (w, c) in why.iter_mut().zip([start, goal]) {
+            if *w == Blocked::Free && grid.is_blocked(c) {
+                *w = Blocked::Band;
+            }
+        }
+    }
     let mut no_fly_obstacles = Vec::with_capacity(file.no_fly.len());
     for (i, zone) in file.no_fly.iter().enumerate() {
         let label = zone.name.clone().unwrap_or_else(|| format!("no_fly[{i}]"));
@@ -184,6 +203,7 @@ pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<PreparedMission, Pi
         start,
         goal,
         ceiling_obstacles,
+        band_obstacles,
         no_fly_obstacles,
     })
 }
