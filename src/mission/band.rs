@@ -175,7 +175,9 @@ pub fn block_cliffs(grid: &mut Grid, clearance_m: f64, max_agl_m: f64) -> usize 
             }
             let h = grid.height_m(cell);
             let high = (r.saturating_sub(1)..=(r + 1).min(rows - 1))
-                .flat_map(|nr| (c.saturating_sub(1)..=(c + 1).min(cols - 1)).map(move |nc| (nr, nc)))
+                .flat_map(|nr| {
+                    (c.saturating_sub(1)..=(c + 1).min(cols - 1)).map(move |nc| (nr, nc))
+                })
                 .map(|(nr, nc)| grid.height_m(Cell::new(nr, nc)))
                 .fold(h, f64::max);
             if high - h > room {
@@ -199,7 +201,9 @@ pub fn band_profile(
     max_agl_m: f64,
     ceiling_m: Option<f64>,
 ) -> Result<Vec<BandPoint>, BandError> {
-    let top = |ground_m: f64| (ground_m + max_agl_m - TOP_MARGIN_M).min(ceiling_m.unwrap_or(f64::INFINITY));
+    let top = |ground_m: f64| {
+        (ground_m + max_agl_m - TOP_MARGIN_M).min(ceiling_m.unwrap_or(f64::INFINITY))
+    };
     let mut cuts: Vec<Cut> = Vec::new();
     let mut pieces: Vec<Piece> = Vec::new();
     for (leg, w) in points.windows(2).enumerate() {

@@ -320,33 +320,33 @@ pub fn build(
     let alts = if mission.max_agl_m.is_some() {
         Vec::new()
     } else {
-        safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m).map_err(
-        |e| match e {
-            ProfileError::LeavesGrid { leg } => {
-                let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
-                MissionError::LegLeavesGrid {
-                    leg: leg + 1,
-                    from_seq,
-                    to_seq,
+        safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m).map_err(|e| {
+            match e {
+                ProfileError::LeavesGrid { leg } => {
+                    let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
+                    MissionError::LegLeavesGrid {
+                        leg: leg + 1,
+                        from_seq,
+                        to_seq,
+                    }
                 }
-            }
-            ProfileError::AboveCeiling {
-                leg,
-                needed_m,
-                terrain_m,
-            } => {
-                let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
-                MissionError::AboveCeiling {
-                    leg: leg + 1,
-                    from_seq,
-                    to_seq,
+                ProfileError::AboveCeiling {
+                    leg,
                     needed_m,
                     terrain_m,
-                    ceiling_m: mission.max_altitude_m.unwrap_or(f64::INFINITY),
+                } => {
+                    let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
+                    MissionError::AboveCeiling {
+                        leg: leg + 1,
+                        from_seq,
+                        to_seq,
+                        needed_m,
+                        terrain_m,
+                        ceiling_m: mission.max_altitude_m.unwrap_or(f64::INFINITY),
+                    }
                 }
             }
-        },
-    )?
+        })?
     };
     let (wps, positions, count, wp_seq, alts) = match mission.max_agl_m {
         Some(max_agl_m) => banded(grid, mission, max_agl_m, &wps, &positions, &points)?,
@@ -453,10 +453,7 @@ pub fn build(
             clearance_m: leg.min_clearance_m,
         });
     }
-    if let Some(leg) = mission
-        .max_agl_m
-        .and_then(|m| report.too_high(m).next())
-    {
+    if let Some(leg) = mission.max_agl_m.and_then(|m| report.too_high(m).next()) {
         return Err(MissionError::SelfCheckAgl {
             leg: leg.leg,
             from_seq: leg.from_seq,

@@ -695,7 +695,11 @@ mod tests {
         assert!((r.legs[0].min_clearance_m - 60.0).abs() < 1e-9);
         assert!(r.passed());
         // Highest above the ground directly below: over the flat cells, not the ridge.
-        assert!((r.legs[0].max_agl_m - 160.0).abs() < 1e-9, "{:?}", r.legs[0]);
+        assert!(
+            (r.legs[0].max_agl_m - 160.0).abs() < 1e-9,
+            "{:?}",
+            r.legs[0]
+        );
         assert_ne!(r.legs[0].max_agl_cell, Cell::new(0, 5));
         assert_eq!(r.too_high(150.0).count(), 1);
         assert_eq!(r.too_high(160.0).count(), 0);

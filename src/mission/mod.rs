@@ -35,8 +35,8 @@ pub mod waypoints;
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
     AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile,
-    NoFlyZone, Place, Smoothing, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_CLEARANCE_M,
-    MAX_AGL_RANGE_M, MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
+    NoFlyZone, Place, Smoothing, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M,
+    MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};
