@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use antplan::mission::check::{check_items, CheckReport, AGL_TOLERANCE_M};
+use antplan::mission::check::{check_items, CheckReport, LegCheck, AGL_TOLERANCE_M};
 use antplan::mission::MAX_CLEARANCE_M;
 use anyhow::{bail, Context};
 use serde::Serialize;
@@ -105,6 +105,27 @@ fn table(r: &CheckReport, max_agl: Option<f64>) -> String {
     s
 }
 
+/// The first five of `legs` with a figure in metres each, and how many more.
+fn leg_list(legs: &[&LegCheck], metres: impl Fn(&LegCheck) -> f64) -> String {
+    let mut parts: Vec<String> = legs
+        .iter()
+        .take(5)
+        .map(|l| {
+            format!(
+                "leg {} (seq {} → seq {}) {:.1} m",
+                l.leg,
+                l.from_seq,
+                l.to_seq,
+                metres(l)
+            )
+        })
+        .collect();
+    if legs.len() > 5 {
+        parts.push(format!("and {} more", legs.len() - 5));
+    }
+    parts.join(", ")
+}
+
 /// Runs `antplan check`.
 pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     if !(args.clearance >= 0.0 && args.clearance <= MAX_CLEARANCE_M) {
@@ -194,29 +215,13 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if !too_low.is_empty() || !obstacles.is_empty() || !too_high.is_empty() {
-        let mut parts: Vec<String> = too_low
-            .iter()
-            .take(5)
-            .map(|l| {
-                format!(
-                    "leg {} (seq {} → seq {}) {:.1} m",
-                    l.leg,
-                    l.from_seq,
-                    l.to_seq,
-                    down(l.min_clearance_m)
-                )
-            })
-            .collect();
-        if too_low.len() > 5 {
-            parts.push(format!("and {} more", too_low.len() - 5));
-        }
         let mut msg = String::new();
         if !too_low.is_empty() {
             msg = format!(
                 "{} leg(s) below {} m clearance: {}",
                 too_low.len(),
                 args.clearance,
-                parts.join(", ")
+                leg_list(&too_low, |l| down(l.min_clearance_m))
             );
         }
         if !obstacles.is_empty() {
@@ -235,20 +240,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             ));
         }
         if let (false, Some(m)) = (too_high.is_empty(), args.max_agl) {
-            let o = too_high
-                .iter()
-                .take(5)
-                .map(|l| {
-                    format!(
-                        "leg {} (seq {} → seq {}) {:.1} m",
-                        l.leg,
-                        l.from_seq,
-                        l.to_seq,
-                        up(l.max_agl_m)
-                    )
-                })
-                .collect::<Vec<_>>()
-                .join(", ");
+            let o = leg_list(&too_high, |l| up(l.max_agl_m));
             if !msg.is_empty() {
                 msg.push_str("; ");
             }
