@@ -343,6 +343,19 @@ impl<'a> Colony<'a> {
         rng: &mut R,
         budget: &Budget,
     ) -> Result<ColonyOutcome, Stopped> {
+        self.run_from(None, rng, budget)
+    }
+
+    /// [`Colony::run`] with `known` (a valid simple path from the start to the goal, if any) as the
+    /// best-so-far before the first iteration (reported as iteration 0 while no ant beats it): with
+    /// the elite deposit and the window re-optimisation on, the colony refines around it, and the
+    /// result is never worse by S.
+    pub fn run_from<R: Rng + ?Sized>(
+        &mut self,
+        known: Option<Walk>,
+        rng: &mut R,
+        budget: &Budget,
+    ) -> Result<ColonyOutcome, Stopped> {
         let cfg = self.cfg;
         let bounds = self.features.bounded_pheromone.then_some(Bounds {
             min: cfg.tau_min,
@@ -351,6 +364,10 @@ impl<'a> Colony<'a> {
         let mut rho = cfg.rho;
         let mut lanes: [Lane; 2] = Default::default();
         let mut tally = Tally::default();
+        if let Some(walk) = known {
+            tally.score = Some(self.score(&walk));
+            tally.best = walk;
+        }
         // Grown as iterations run: an iteration count from the input must not allocate up front.
         let mut convergence = Vec::with_capacity(cfg.iterations.min(1024));
         for t in 1..=cfg.iterations {

@@ -5,13 +5,14 @@
 //! [`heuristic`]; Eq. (5) in [`adaptive`]; Eq. (6) in [`transition`]; Eq. (7) in [`index`];
 //! Eqs. (8)-(11) and the shrinking ρ in [`pheromone`]; the colony loop of Section 5.1 in [`colony`]
 //! and one ant's walk (its Step 3) in [`ant`];
-//! the product's additions in [`refined`]; the optimum in [`astar`].
+//! the product's additions in [`refined`], and at DEM scale in [`corridor`]; the optimum in [`astar`].
 
 pub mod adaptive;
 pub mod ant;
 pub mod astar;
 pub mod budget;
 pub mod colony;
+pub mod corridor;
 mod error;
 pub mod heuristic;
 pub mod index;
@@ -93,6 +94,10 @@ pub fn plan_within<R: Rng + ?Sized>(
             let (path, _) = astar::shortest_path_within_budget(grid, start, goal, budget)?
                 .ok_or(PlanError::Unreachable { start, goal })?;
             (path, 0, 0, Vec::new())
+        }
+        Algorithm::Refined if corridor::applies(grid) => {
+            let out = corridor::plan(grid, start, goal, cfg, rng, budget)?;
+            (out.best, out.best_iteration, out.dead_ends, out.convergence)
         }
         alg => {
             let (features, distances) = match alg {

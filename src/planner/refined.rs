@@ -142,7 +142,7 @@ pub fn reoptimise(
 }
 
 /// Cuts every loop of a path: when a cell comes back, everything between its two visits goes.
-fn remove_loops(path: &mut Vec<Cell>) {
+pub(crate) fn remove_loops(path: &mut Vec<Cell>) {
     let mut seen = std::collections::HashMap::with_capacity(path.len());
     let mut out: Vec<Cell> = Vec::with_capacity(path.len());
     for c in path.iter() {
