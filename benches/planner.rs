@@ -1,5 +1,7 @@
-//! Planner speed: one plan of paper-30x30 (50 ants × 30 iterations) per algorithm, and one plan on
-//! a real-terrain mission of at least 200 × 200 cells. Run with `cargo bench --bench planner`.
+//! Planner speed: one plan of paper-30x30 (50 ants × 30 iterations) per algorithm, one plan on
+//! a real-terrain mission of at least 200 × 200 cells, and the DEM scale: the full SRTM tile
+//! (1201 × 1201) and a 600 × 600 crop of it ([`dem_problem`]), refined next to A*, one thread.
+//! Run with `cargo bench --bench planner`; only the DEM groups: `cargo bench --bench planner -- N46E008`.
 
 use std::path::Path;
 
@@ -7,6 +9,8 @@ use antplan::mission::{MissionFile, Place};
 use antplan::planner::{plan_seeded, Algorithm, PlannerConfig};
 use antplan::terrain::{self, Cell, Grid};
 use criterion::{criterion_group, criterion_main, Criterion};
+
+mod dem_problem;
 
 /// Loads a mission's grid and its start/goal cells (row/col or lat/lon), as the CLI does.
 fn mission(path: &str) -> (Grid, Cell, Cell, PlannerConfig) {
@@ -74,5 +78,31 @@ fn bench_planner(c: &mut Criterion) {
     );
 }
 
-criterion_group!(benches, bench_planner);
+/// The DEM groups: few samples of a short measurement, so that both fit in a minute or two.
+fn bench_dem(c: &mut Criterion) {
+    for size in [Some(600), None] {
+        let (grid, start, goal) = dem_problem::dem_problem(size);
+        let mut g = c.benchmark_group(format!(
+            "plan N46E008 {}x{} ({:.0} % blocked)",
+            grid.rows(),
+            grid.cols(),
+            100.0 * grid.blocked_count() as f64 / grid.len() as f64
+        ));
+        g.sample_size(10)
+            .warm_up_time(std::time::Duration::from_secs(1))
+            .measurement_time(std::time::Duration::from_secs(4));
+        for alg in [Algorithm::Refined, Algorithm::Astar] {
+            let cfg = PlannerConfig {
+                algorithm: alg,
+                ..PlannerConfig::default()
+            };
+            g.bench_function(alg.name(), |b| {
+                b.iter(|| plan_seeded(&grid, start, goal, &cfg).expect("plans"))
+            });
+        }
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench_planner, bench_dem);
 criterion_main!(benches);

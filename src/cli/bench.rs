@@ -4,13 +4,14 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use antplan::planner::trials::{run_trials, TrialSummary};
-use antplan::planner::{astar, Algorithm};
+use antplan::planner::trials::{run_trials_within, TrialSummary};
+use antplan::planner::{astar, Algorithm, Budget};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use super::load::load_mission;
+use super::plan::PLAN_TIME_LIMIT;
 
 /// Run planners with seeds 1..=runs on all cores and compare them with the A* optimum.
 #[derive(Debug, clap::Args)]
@@ -70,16 +71,36 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
         .num_threads(threads)
         .build()
         .context("cannot start the trial threads")?;
+    // The first run to finish gives an estimate of the whole; said when it is long.
+    let started = std::time::Instant::now();
+    let first = std::sync::Once::new();
+    let progress = || {
+        first.call_once(|| {
+            let each = started.elapsed().as_secs_f64();
+            let all = each * total as f64 / threads.min(total as usize) as f64;
+            if all > 10.0 {
+                bar.suspend(|| {
+                    eprintln!(
+                        "the first run took {each:.1} s: all {total} runs will take about {all:.0} s \
+                         on {threads} threads (each run stops at {} s)",
+                        PLAN_TIME_LIMIT.as_secs()
+                    )
+                });
+            }
+        });
+        bar.inc(1)
+    };
     let summaries = pool
         .install(|| {
-            run_trials(
+            run_trials_within(
                 &m.grid,
                 m.start,
                 m.goal,
                 &m.file.planner,
                 &args.algorithms,
                 args.runs as usize,
-                &|| bar.inc(1),
+                &progress,
+                &|| Budget::time_limit(PLAN_TIME_LIMIT),
             )
         })
         .with_context(|| format!("{}", args.mission.display()))?;

@@ -68,9 +68,19 @@ pub fn plan_mission(
     if let Some(s) = seed {
         cfg.seed = s;
     }
-    planner::plan_seeded(&m.grid, m.start, m.goal, &cfg)
-        .with_context(|| format!("{}", m.path.display()))
+    planner::plan_seeded_within(
+        &m.grid,
+        m.start,
+        m.goal,
+        &cfg,
+        &planner::Budget::time_limit(PLAN_TIME_LIMIT),
+    )
+    .with_context(|| format!("{}", m.path.display()))
 }
+
+/// How long one plan of the command line may take: the paper's colonies walk the whole grid, and
+/// on a DEM tile they would run for hours; past this the command fails and says how far it got.
+pub const PLAN_TIME_LIMIT: std::time::Duration = std::time::Duration::from_secs(600);
 
 /// Runs `antplan plan`.
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {

@@ -318,7 +318,13 @@ impl<'a> Colony<'a> {
         };
         let [a, b] = lanes;
         let (mut pa, mut pb) = (take(a), take(b));
+        let mut rounds = 0usize;
         while pa.is_some() || pb.is_some() {
+            // One ant on a huge map can walk for long (up to twice the cells): stoppable mid-walk.
+            rounds += 1;
+            if rounds.is_multiple_of(STEPS_PER_CHECK) {
+                budget.check(t - 1, "iterations")?;
+            }
             if let Some(p) = &mut pa {
                 if !tables.step(p, a, rng) {
                     arrive(&mut a.walk);
@@ -430,6 +436,8 @@ impl<'a> Colony<'a> {
 
 /// Ants launched between two looks at the budget within an iteration.
 pub const ANTS_PER_CHECK: usize = 256;
+/// Rounds of steps (one step of each walking ant) between two looks at the budget mid-walk.
+pub const STEPS_PER_CHECK: usize = 1 << 16;
 
 /// [`Colony::score`], with the parts it needs.
 fn score_walk(grid: &Grid, cfg: &PlannerConfig, walk: &Walk) -> PathScore {

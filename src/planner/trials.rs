@@ -5,7 +5,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::planner::{plan_seeded, Algorithm, PlanError, PlanResult, PlannerConfig};
+use crate::planner::{plan_seeded_within, Algorithm, Budget, PlanError, PlanResult, PlannerConfig};
 use crate::terrain::{Cell, Grid};
 
 /// The statistics of one algorithm over all runs.
@@ -84,6 +84,31 @@ pub fn run_trials(
     runs: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<TrialSummary>, PlanError> {
+    run_trials_within(
+        grid,
+        start,
+        goal,
+        base,
+        algorithms,
+        runs,
+        progress,
+        &Budget::unlimited,
+    )
+}
+
+/// [`run_trials`] with each run planned within the [`Budget`] `budget()` returns as it starts
+/// (e.g. a time limit per run); the first run stopped stops the trials with its error.
+#[allow(clippy::too_many_arguments)]
+pub fn run_trials_within(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    base: &PlannerConfig,
+    algorithms: &[Algorithm],
+    runs: usize,
+    progress: &(dyn Fn() + Sync),
+    budget: &(dyn Fn() -> Budget + Sync),
+) -> Result<Vec<TrialSummary>, PlanError> {
     crate::planner::check_problem(grid, start, goal, base)?;
     let optimal_length_cells =
         crate::planner::astar::shortest_path(grid, start, goal).map_or(f64::NAN, |(_, len)| len);
@@ -99,7 +124,7 @@ pub fn run_trials(
                 seed,
                 ..base.clone()
             };
-            let r = plan_seeded(grid, start, goal, &cfg);
+            let r = plan_seeded_within(grid, start, goal, &cfg, &budget());
             progress();
             r
         })
