@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use antplan::planner::{self, astar, Algorithm, PlanResult};
+use antplan::mission::BuiltMission;
+use antplan::planner::{astar, Algorithm, Budget, PlanResult};
 use anyhow::Context;
 use serde::Serialize;
 
@@ -68,19 +69,32 @@ pub fn plan_mission(
     if let Some(s) = seed {
         cfg.seed = s;
     }
-    planner::plan_seeded_within(
-        &m.grid,
-        m.start,
-        m.goal,
-        &cfg,
-        &planner::Budget::time_limit(PLAN_TIME_LIMIT),
-    )
-    .with_context(|| format!("{}", m.path.display()))
+    m.prepared
+        .plan_within(&cfg, &Budget::time_limit(PLAN_TIME_LIMIT))
+        .with_context(|| format!("{}", m.path.display()))
 }
 
 /// How long one plan of the command line may take: the paper's colonies walk the whole grid, and
 /// on a DEM tile they would run for hours; past this the command fails and says how far it got.
 pub const PLAN_TIME_LIMIT: std::time::Duration = std::time::Duration::from_secs(600);
+
+/// Builds the mission of `m` from a path planned for it (items validated as an upload would).
+pub fn build_mission(m: &LoadedMission, plan: &PlanResult) -> anyhow::Result<BuiltMission> {
+    m.prepared
+        .build(plan, &m.file)
+        .with_context(|| m.path.display().to_string())
+}
+
+/// Plans and builds `m`: what `export` and `upload` send.
+pub fn plan_and_build(
+    m: &LoadedMission,
+    algorithm: Option<Algorithm>,
+    seed: Option<u64>,
+) -> anyhow::Result<(PlanResult, BuiltMission)> {
+    let plan = plan_mission(m, algorithm, seed)?;
+    let built = build_mission(m, &plan)?;
+    Ok((plan, built))
+}
 
 /// Runs `antplan plan`.
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {

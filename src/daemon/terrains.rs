@@ -13,7 +13,8 @@ use super::error::DaemonError;
 use super::paths::Roots;
 use crate::terrain::{self, Grid};
 
-/// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder.
+/// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder; every
+/// file through [`crate::files::read_terrain`] (regular files only, with a size limit).
 pub fn load_terrain_file(path: &Path) -> Result<Grid, String> {
     load(path, None)
 }
@@ -35,23 +36,22 @@ pub const NOT_ALLOWED: &str =
     "not a regular file under the missions folder or a configured terrain's folder";
 
 fn load(path: &Path, roots: Option<&Roots>) -> Result<Grid, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
-    let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-    let mut fetch = |rel: &str| {
-        let p = dir.join(rel);
-        match roots {
-            None => std::fs::read(p),
-            Some(r) => match r.check(&p) {
-                Some(allowed) => std::fs::read(allowed),
-                None => Err(std::io::Error::new(
-                    std::io::ErrorKind::PermissionDenied,
-                    NOT_ALLOWED,
-                )),
-            },
-        }
+    let bytes = crate::files::read_terrain(path).map_err(|e| e.to_string())?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut plain = crate::files::terrain_fetch(dir);
+    let mut fetch = |rel: &str| match roots {
+        None => plain(rel),
+        Some(r) => match r.check(&dir.join(rel)) {
+            Some(allowed) => crate::files::read_terrain(&allowed)
+                .map_err(|e| std::io::Error::new(e.io_kind(), e.to_string())),
+            None => Err(std::io::Error::new(
+                std::io::ErrorKind::PermissionDenied,
+                NOT_ALLOWED,
+            )),
+        },
     };
     let name = path.display().to_string();
-    terrain::load(&name, &bytes, &mut fetch).map_err(|e| e.to_string())
+    terrain::load(&name, &bytes, &mut fetch).map_err(|e| e.full_message())
 }
 
 fn mtime(path: &Path) -> Option<SystemTime> {

@@ -46,11 +46,20 @@ pub enum EncodeError {
         /// The value in degrees (or raw for pass-through commands).
         value: f64,
     },
+    /// An item that fails the mission layer's validation (the one `check` and the daemon make too).
+    #[error(transparent)]
+    Invalid(#[from] crate::mission::validate::ItemError),
+}
+
+/// Whether the ardupilotmega dialect defines a command (one it does not can still arrive in a
+/// vehicle's mission, see [`RawItem`]).
+pub fn command_in_dialect(command: Command) -> bool {
+    MavCmd::from_u16(command.0).is_some()
 }
 
 /// Commands whose `x`/`y` are not latitude/longitude and travel unscaled.
 fn raw_xy(command: u16) -> bool {
-    matches!(command, 202 | 203 | 1000 | 42703)
+    crate::mission::validate::raw_xy(Command(command))
 }
 
 fn scale_xy(command: u16) -> f64 {
@@ -103,8 +112,102 @@ pub fn item_to_mavlink(
     })
 }
 
-/// Checks that every item of a mission can be encoded, without building the messages.
+/// The legacy MISSION_ITEM for `item` (float coordinates, about 1 m precision at f32), as
+/// ArduPilot answers a legacy MISSION_REQUEST.
+#[allow(deprecated)]
+pub fn item_to_legacy(
+    item: &MissionItem,
+    target_system: u8,
+    target_component: u8,
+) -> Result<MISSION_ITEM_DATA, EncodeError> {
+    let int = item_to_mavlink(item, target_system, target_component)?;
+    Ok(MISSION_ITEM_DATA {
+        param1: int.param1,
+        param2: int.param2,
+        param3: int.param3,
+        param4: int.param4,
+        x: item.lat_deg as f32,
+        y: item.lon_deg as f32,
+        z: int.z,
+        seq: int.seq,
+        command: int.command,
+        target_system,
+        target_component,
+        frame: int.frame,
+        current: int.current,
+        autocontinue: int.autocontinue,
+        mission_type: int.mission_type,
+    })
+}
+
+/// A mission item decoded from the raw fields of a MISSION_ITEM_INT or MISSION_ITEM whose
+/// command or frame the dialect does not define (the `mavlink` crate refuses to parse those):
+/// the numbers are kept as they are, so such an item can be answered or reported rather than
+/// dropped.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawItem {
+    /// The item, command and frame as numbers.
+    pub item: MissionItem,
+    /// The system it is addressed to.
+    pub target_system: u8,
+    /// The component it is addressed to.
+    pub target_component: u8,
+    /// Its MAV_MISSION_TYPE number.
+    pub mission_type: u8,
+    /// Whether it came as MISSION_ITEM_INT (integer coordinates) rather than MISSION_ITEM.
+    pub int: bool,
+}
+
+/// The MAVLink message ids of MISSION_ITEM and MISSION_ITEM_INT.
+pub const MISSION_ITEM_ID: u32 = 39;
+/// See [`MISSION_ITEM_ID`].
+pub const MISSION_ITEM_INT_ID: u32 = 73;
+
+/// Decodes a MISSION_ITEM (`msg_id` 39) or MISSION_ITEM_INT (73) payload field by field; `None`
+/// for any other message. MAVLink 2 trims trailing zero bytes, so a short payload is read as if
+/// zero-padded (to 38 bytes, the longest these messages are).
+pub fn decode_raw_item(msg_id: u32, payload: &[u8]) -> Option<RawItem> {
+    let int = match msg_id {
+        MISSION_ITEM_INT_ID => true,
+        MISSION_ITEM_ID => false,
+        _ => return None,
+    };
+    let mut p = [0u8; 38];
+    let n = payload.len().min(p.len());
+    p[..n].copy_from_slice(&payload[..n]);
+    let f32_at = |i: usize| f32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+    let i32_at = |i: usize| i32::from_le_bytes([p[i], p[i + 1], p[i + 2], p[i + 3]]);
+    let u16_at = |i: usize| u16::from_le_bytes([p[i], p[i + 1]]);
+    let command = u16_at(30);
+    let (lat_deg, lon_deg) = if int {
+        let scale = scale_xy(command);
+        (f64::from(i32_at(16)) / scale, f64::from(i32_at(20)) / scale)
+    } else {
+        (f64::from(f32_at(16)), f64::from(f32_at(20)))
+    };
+    Some(RawItem {
+        item: MissionItem {
+            seq: u16_at(28),
+            frame: Frame(p[34]),
+            command: Command(command),
+            current: p[35] != 0,
+            autocontinue: p[36] != 0,
+            params: [f32_at(0), f32_at(4), f32_at(8), f32_at(12)],
+            lat_deg,
+            lon_deg,
+            alt_m: f32_at(24),
+        },
+        target_system: p[32],
+        target_component: p[33],
+        mission_type: p[37],
+        int,
+    })
+}
+
+/// Checks that every item of a mission is valid ([`crate::mission::validate::validate_items`]) and
+/// can be encoded, without building the messages.
 pub fn check_encodable(items: &[MissionItem]) -> Result<(), EncodeError> {
+    crate::mission::validate::validate_items(items)?;
     items
         .iter()
         .try_for_each(|item| item_to_mavlink(item, 0, 0).map(|_| ()))
@@ -270,5 +373,32 @@ mod tests {
             item_to_mavlink(&c, 1, 1),
             Err(EncodeError::UnknownFrame { seq: 6, frame: 99 })
         ));
+    }
+
+    #[test]
+    fn items_outside_the_dialect_are_decoded_from_their_raw_fields() {
+        use mavlink::{Message, MessageData};
+        let a = item(7, 16, 3);
+        let mut payload = vec![0u8; 64];
+        let data = item_to_mavlink(&a, 255, 190).unwrap();
+        let len = data.ser(mavlink::MavlinkVersion::V2, &mut payload);
+        payload.truncate(len);
+        // Command 65000 at bytes 30-31: the dialect (and so the mavlink crate) refuses it.
+        payload[30..32].copy_from_slice(&65_000u16.to_le_bytes());
+        assert!(
+            MavMessage::parse(mavlink::MavlinkVersion::V2, MISSION_ITEM_INT_ID, &payload).is_err()
+        );
+        let raw = decode_raw_item(MISSION_ITEM_INT_ID, &payload).unwrap();
+        assert_eq!(raw.item.command, Command(65_000));
+        assert_eq!((raw.item.seq, raw.item.frame), (7, Frame(3)));
+        assert_eq!(raw.item.lat_e7(), a.lat_e7());
+        assert_eq!(raw.item.alt_m, a.alt_m);
+        assert_eq!(
+            (raw.target_system, raw.target_component, raw.mission_type),
+            (255, 190, 0)
+        );
+        assert!(raw.int);
+        assert!(decode_raw_item(0, &payload).is_none());
+        assert_eq!(Command(65_000).name(), "unknown command 65000");
     }
 }

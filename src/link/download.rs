@@ -18,7 +18,7 @@ use mavlink::dialects::ardupilotmega::{
     MISSION_REQUEST_LIST_DATA,
 };
 
-use super::convert::{is_mission_message, item_from_legacy, item_from_mavlink};
+use super::convert::{command_in_dialect, is_mission_message, item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
 use super::machine::{Input, Machine, Peers, Progress, RetransmitTimer, TransferConfig};
 use crate::mission::MissionItem;
@@ -253,15 +253,35 @@ impl Machine for Download {
             return;
         }
         let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
-        if let Input::Message(from, msg) = input {
-            if from.system_id == u32::from(self.peers.target_system)
+        let heard = match input {
+            Input::Message(from, msg) => is_mission_message(msg).then_some(from),
+            Input::Item(from, _) => Some(from),
+            Input::Tick => None,
+        };
+        if heard.is_some_and(|from| {
+            from.system_id == u32::from(self.peers.target_system)
                 && from.component_id == self.peers.target_component
-                && is_mission_message(msg)
-            {
-                self.last_heard = now;
-            }
+        }) {
+            self.last_heard = now;
         }
         match input {
+            // An item with a command (or frame) our dialect does not know: keep its numbers.
+            Input::Item(from, raw) => {
+                if raw.mission_type == 0
+                    && self
+                        .peers
+                        .is_for_us(from, raw.target_system, raw.target_component)
+                {
+                    if !command_in_dialect(raw.item.command) {
+                        tracing::warn!(
+                            seq = raw.item.seq,
+                            command = raw.item.command.0,
+                            "the vehicle's mission holds a command our dialect does not know"
+                        );
+                    }
+                    self.on_item(raw.item.clone(), !raw.int, now)
+                }
+            }
             Input::Message(from, msg) => match msg {
                 MavMessage::MISSION_COUNT(c)
                     if c.mission_type == mission
@@ -627,5 +647,31 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn a_command_the_dialect_does_not_know_is_kept_and_the_download_completes() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(3);
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(3), t0);
+        feed(&mut d, &h, item(&items, 0), t0);
+        let mut odd = items[1].clone();
+        odd.command = crate::mission::Command(65_000);
+        let raw = crate::link::convert::RawItem {
+            item: odd,
+            target_system: 255,
+            target_component: 190,
+            mission_type: 0,
+            int: true,
+        };
+        d.handle(Input::Item(&h, &raw), t0);
+        assert_eq!(requested(&drain(&mut d)), [2]);
+        feed(&mut d, &h, item(&items, 2), t0);
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(got.items[1].command.0, 65_000);
+        assert_eq!(got.items[1].lat_e7(), items[1].lat_e7());
     }
 }

@@ -31,7 +31,9 @@ use rand_pcg::Pcg64Mcg;
 
 pub use budget::{Budget, StopReason, Stopped};
 pub use error::PlanError;
-pub use params::{Algorithm, ParamError, PlannerConfig};
+pub use params::{
+    Algorithm, ParamError, PlannerConfig, MAX_ANTS, MAX_ITERATIONS, MAX_WALKS, MAX_WORK,
+};
 pub use result::{IterationStats, PlanResult};
 
 use crate::terrain::{Cell, Grid};
@@ -44,7 +46,7 @@ pub fn check_problem(
     goal: Cell,
     cfg: &PlannerConfig,
 ) -> Result<(), PlanError> {
-    cfg.validate()?;
+    cfg.validate_for_grid(grid.len())?;
     for (what, cell) in [("start", start), ("goal", goal)] {
         if !grid.contains(cell) {
             return Err(PlanError::Outside {
