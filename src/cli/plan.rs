@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use antplan::mission::BuiltMission;
-use antplan::planner::{astar, Algorithm, PlanResult};
+use antplan::planner::{astar, Algorithm, Budget, PlanResult};
 use anyhow::Context;
 use serde::Serialize;
 
@@ -70,9 +70,13 @@ pub fn plan_mission(
         cfg.seed = s;
     }
     m.prepared
-        .plan(&cfg)
+        .plan_within(&cfg, &Budget::time_limit(PLAN_TIME_LIMIT))
         .with_context(|| format!("{}", m.path.display()))
 }
+
+/// How long one plan of the command line may take: the paper's colonies walk the whole grid, and
+/// on a DEM tile they would run for hours; past this the command fails and says how far it got.
+pub const PLAN_TIME_LIMIT: std::time::Duration = std::time::Duration::from_secs(600);
 
 /// Builds the mission of `m` from a path planned for it (items validated as an upload would).
 pub fn build_mission(m: &LoadedMission, plan: &PlanResult) -> anyhow::Result<BuiltMission> {

@@ -318,7 +318,13 @@ impl<'a> Colony<'a> {
         };
         let [a, b] = lanes;
         let (mut pa, mut pb) = (take(a), take(b));
+        let mut rounds = 0usize;
         while pa.is_some() || pb.is_some() {
+            // One ant on a huge map can walk for long (up to twice the cells): stoppable mid-walk.
+            rounds += 1;
+            if rounds.is_multiple_of(STEPS_PER_CHECK) {
+                budget.check(t - 1, "iterations")?;
+            }
             if let Some(p) = &mut pa {
                 if !tables.step(p, a, rng) {
                     arrive(&mut a.walk);
@@ -343,6 +349,19 @@ impl<'a> Colony<'a> {
         rng: &mut R,
         budget: &Budget,
     ) -> Result<ColonyOutcome, Stopped> {
+        self.run_from(None, rng, budget)
+    }
+
+    /// [`Colony::run`] with `known` (a valid simple path from the start to the goal, if any) as the
+    /// best-so-far before the first iteration (reported as iteration 0 while no ant beats it): with
+    /// the elite deposit and the window re-optimisation on, the colony refines around it, and the
+    /// result is never worse by S.
+    pub fn run_from<R: Rng + ?Sized>(
+        &mut self,
+        known: Option<Walk>,
+        rng: &mut R,
+        budget: &Budget,
+    ) -> Result<ColonyOutcome, Stopped> {
         let cfg = self.cfg;
         let bounds = self.features.bounded_pheromone.then_some(Bounds {
             min: cfg.tau_min,
@@ -351,6 +370,10 @@ impl<'a> Colony<'a> {
         let mut rho = cfg.rho;
         let mut lanes: [Lane; 2] = Default::default();
         let mut tally = Tally::default();
+        if let Some(walk) = known {
+            tally.score = Some(self.score(&walk));
+            tally.best = walk;
+        }
         // Grown as iterations run: an iteration count from the input must not allocate up front.
         let mut convergence = Vec::with_capacity(cfg.iterations.min(1024));
         for t in 1..=cfg.iterations {
@@ -413,6 +436,8 @@ impl<'a> Colony<'a> {
 
 /// Ants launched between two looks at the budget within an iteration.
 pub const ANTS_PER_CHECK: usize = 256;
+/// Rounds of steps (one step of each walking ant) between two looks at the budget mid-walk.
+pub const STEPS_PER_CHECK: usize = 1 << 16;
 
 /// [`Colony::score`], with the parts it needs.
 fn score_walk(grid: &Grid, cfg: &PlannerConfig, walk: &Walk) -> PathScore {
