@@ -180,3 +180,27 @@ fn a_start_at_the_foot_of_a_cliff_taller_than_the_band_is_refused() {
     );
     assert!(!dir.path().join("alps.waypoints").exists());
 }
+
+#[test]
+fn the_export_summary_counts_the_waypoints_the_band_adds() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = mission(dir.path(), "bigtujunga-200", 30.0, "max_agl_m: 120\n");
+    let wpl = dir.path().join("band.waypoints");
+    let out = antplan(&["export", m.to_str().unwrap(), "-o", wpl.to_str().unwrap()]);
+    assert!(out.status.success(), "{out:?}");
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let added: usize = said
+        .split(" where the height band follows the terrain")
+        .next()
+        .and_then(|s| s.rsplit("(+").next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no band count in: {said}"));
+    // Home, take-off, the speed item and the landing come on top of the waypoints after the first.
+    let text = std::fs::read_to_string(&wpl).unwrap();
+    let items = text.lines().count() - 1;
+    assert!(added > 0 && items > added, "{added} added, {items} items: {said}");
+}

@@ -75,6 +75,8 @@ fn upload_a_planned_mission_file_as_json() {
     let doc: serde_json::Value = serde_json::from_str(&out).expect("one JSON object");
     assert_eq!(doc["verified"], true);
     assert_eq!(doc["acknowledged"], true);
+    // A lossless link: one whole upload, no restart.
+    assert_eq!(doc["attempts"], 1);
     assert_eq!(doc["vehicle"]["autopilot"], 3);
     assert!(doc["items"].as_u64().unwrap() >= 4);
     assert!(doc["seconds"].as_f64().unwrap() > 0.0);

@@ -79,8 +79,14 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 }
 
 fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest: &str) -> String {
+    // The height band (max_agl_m) cuts legs into more waypoints after smoothing: say so, or the
+    // item count would not add up.
+    let band = match b.waypoints.len().saturating_sub(b.counts.smoothed) {
+        0 => String::new(),
+        n => format!(" (+{n} where the height band follows the terrain)"),
+    };
     let mut s = format!(
-        "{name}: {} path of {} cells → {} turning points → {} waypoints; {} items",
+        "{name}: {} path of {} cells → {} turning points → {} waypoints{band}; {} items",
         plan.algorithm,
         b.counts.cells,
         b.counts.turning_points,

@@ -196,6 +196,8 @@ struct UploadJson {
     acknowledged: bool,
     verified: bool,
     rules: Option<String>,
+    /// Whole uploads made (1 when the vehicle never gave up and no restart was needed).
+    attempts: u32,
     retries: u32,
     repeats_answered: u32,
     count_resends: u32,
@@ -284,6 +286,7 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
             acknowledged: report.outcome.acknowledged,
             verified: report.verified.is_some(),
             rules: report.verified.as_ref().map(|v| v.rules.clone()),
+            attempts: report.attempts,
             retries: report.retries(),
             repeats_answered: report.outcome.repeats,
             count_resends: report.outcome.count_resends,
