@@ -202,5 +202,8 @@ fn the_export_summary_counts_the_waypoints_the_band_adds() {
     // Home, take-off, the speed item and the landing come on top of the waypoints after the first.
     let text = std::fs::read_to_string(&wpl).unwrap();
     let items = text.lines().count() - 1;
-    assert!(added > 0 && items > added, "{added} added, {items} items: {said}");
+    assert!(
+        added > 0 && items > added,
+        "{added} added, {items} items: {said}"
+    );
 }
