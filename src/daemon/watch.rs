@@ -68,6 +68,14 @@ fn has_result(path: &Path, modified: Option<SystemTime>) -> bool {
     }
 }
 
+/// Whether the file at `stamp` is to be taken now. A result's mtime tells what an earlier run
+/// finished; for a file taken in this run the stamp it was taken at decides, since a fix written in
+/// the same clock tick as the result has no newer mtime than the result.
+fn due(settle: &mut Settle, path: &Path, stamp: Stamp, now: Instant, settle_for: Duration) -> bool {
+    let done_before = !settle.was_taken(path) && has_result(path, stamp.1);
+    !done_before && settle.ready(path, stamp, now, settle_for)
+}
+
 /// What the folder's poller remembers between two listings.
 #[derive(Debug, Default)]
 pub struct Settle {
@@ -90,6 +98,11 @@ impl Settle {
                 settle.is_zero()
             }
         }
+    }
+
+    /// Whether this run has taken `path` (at any stamp).
+    pub fn was_taken(&self, path: &Path) -> bool {
+        self.taken.contains_key(path)
     }
 
     /// Marks a file taken at `stamp`.
@@ -133,8 +146,7 @@ pub async fn watch(shared: Arc<Shared>, dir: PathBuf) {
             }
             present.insert(path.clone());
             let stamp = (meta.len(), meta.modified().ok());
-            if has_result(&path, stamp.1) || !settle.ready(&path, stamp, Instant::now(), settle_for)
-            {
+            if !due(&mut settle, &path, stamp, Instant::now(), settle_for) {
                 continue;
             }
             settle.take(&path, stamp);
@@ -259,5 +271,38 @@ mod tests {
         assert!(s.ready(p, changed, t0 + ms(11000), settle));
         // No settle time: at first sight.
         assert!(Settle::default().ready(p, whole, t0, Duration::ZERO));
+    }
+
+    #[test]
+    fn a_file_fixed_in_the_same_clock_tick_as_its_result_is_taken_again() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("m.yaml");
+        std::fs::write(&file, "start: nowhere\n").unwrap();
+        let stamp_of = |p: &Path| {
+            let m = std::fs::metadata(p).unwrap();
+            (m.len(), m.modified().ok())
+        };
+        let mut settle = Settle::default();
+        let t0 = Instant::now();
+        assert!(due(&mut settle, &file, stamp_of(&file), t0, Duration::ZERO));
+        settle.take(&file, stamp_of(&file));
+        // Its (failed) result, then the fix, both with the same mtime.
+        std::fs::write(result_path(&file), "{}").unwrap();
+        std::fs::write(&file, "terrain: t\nstart: {row: 0, col: 0}\n").unwrap();
+        let tick = std::fs::metadata(result_path(&file))
+            .unwrap()
+            .modified()
+            .unwrap();
+        std::fs::File::options()
+            .write(true)
+            .open(&file)
+            .unwrap()
+            .set_modified(tick)
+            .unwrap();
+        assert!(has_result(&file, Some(tick)), "the mtimes tie");
+        assert!(due(&mut settle, &file, stamp_of(&file), t0, Duration::ZERO));
+        // A new run (nothing taken yet) trusts the result for an unchanged file.
+        let mut fresh = Settle::default();
+        assert!(!due(&mut fresh, &file, stamp_of(&file), t0, Duration::ZERO));
     }
 }
