@@ -5,15 +5,17 @@ use std::collections::VecDeque;
 use std::time::Instant;
 
 use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MavMissionType, MISSION_CLEAR_ALL_DATA,
+    MavMessage, MavMissionResult, MISSION_CLEAR_ALL_DATA,
 };
 
 use super::error::{AckContext, TransferError};
+use super::list::MissionList;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 
 /// The clear state machine. [`Clear::new`] queues MISSION_CLEAR_ALL.
 #[derive(Debug)]
 pub struct Clear {
+    list: MissionList,
     peers: Peers,
     cfg: TransferConfig,
     sends: u32,
@@ -25,7 +27,14 @@ pub struct Clear {
 impl Clear {
     /// Starts clearing the vehicle's mission.
     pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
+        Clear::of_list(MissionList::Mission, peers, cfg, now)
+    }
+
+    /// Starts clearing the vehicle's `list` (MISSION_CLEAR_ALL with its `mission_type`; only
+    /// an ACK of that type answers it).
+    pub fn of_list(list: MissionList, peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
         let mut c = Clear {
+            list,
             peers,
             cfg,
             sends: 1,
@@ -42,7 +51,7 @@ impl Clear {
             .push_back(MavMessage::MISSION_CLEAR_ALL(MISSION_CLEAR_ALL_DATA {
                 target_system: self.peers.target_system,
                 target_component: self.peers.target_component,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                mission_type: self.list.mav_type(),
             }));
     }
 
@@ -61,7 +70,7 @@ impl Machine for Clear {
         };
         match input {
             Input::Message(from, MavMessage::MISSION_ACK(a))
-                if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                if a.mission_type == self.list.mav_type()
                     && self
                         .peers
                         .is_for_us(from, a.target_system, a.target_component) =>
@@ -114,10 +123,10 @@ impl Machine for Clear {
 
 #[cfg(test)]
 mod tests {
-    use mavlink::dialects::ardupilotmega::MISSION_ACK_DATA;
+    use mavlink::dialects::ardupilotmega::{MavMissionType, MISSION_ACK_DATA};
 
     use super::*;
-    use crate::link::testutil::{peers, vehicle_header};
+    use crate::link::testutil::{peers, typed, vehicle_header};
 
     fn ack(result: MavMissionResult) -> MavMessage {
         MavMessage::MISSION_ACK(MISSION_ACK_DATA {
@@ -169,5 +178,37 @@ mod tests {
             c.poll_outcome(),
             Some(Err(TransferError::NoAnswer { attempts: 6, .. }))
         ));
+    }
+
+    #[test]
+    fn clearing_the_rally_points_waits_for_a_rally_ack_through_loss() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let rally_t = MavMissionType::MAV_MISSION_TYPE_RALLY;
+        let mut c = Clear::of_list(MissionList::Rally, peers(), TransferConfig::default(), t0);
+        assert!(
+            matches!(c.poll_transmit(), Some(MavMessage::MISSION_CLEAR_ALL(m)) if m.mission_type == rally_t)
+        );
+        // The mission's ACK does not answer it; the request is lost once and sent again.
+        c.handle(
+            Input::Message(&h, &ack(MavMissionResult::MAV_MISSION_ACCEPTED)),
+            t0,
+        );
+        assert!(c.poll_outcome().is_none());
+        let at = c.deadline().unwrap();
+        c.handle(Input::Tick, at);
+        assert!(
+            matches!(c.poll_transmit(), Some(MavMessage::MISSION_CLEAR_ALL(m)) if m.mission_type == rally_t)
+        );
+        let fence_ack = typed(
+            ack(MavMissionResult::MAV_MISSION_ACCEPTED),
+            MavMissionType::MAV_MISSION_TYPE_FENCE,
+        );
+        c.handle(Input::Message(&h, &fence_ack), at);
+        assert!(c.poll_outcome().is_none());
+        let rally_ack = typed(ack(MavMissionResult::MAV_MISSION_ACCEPTED), rally_t);
+        c.handle(Input::Message(&h, &rally_ack), at);
+        assert_eq!(c.poll_outcome(), Some(Ok(())));
+        assert_eq!(c.progress().retries, 1);
     }
 }

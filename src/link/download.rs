@@ -14,12 +14,13 @@ use std::collections::VecDeque;
 use std::time::Instant;
 
 use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_REQUEST_INT_DATA,
+    MavMessage, MavMissionResult, MISSION_ACK_DATA, MISSION_REQUEST_INT_DATA,
     MISSION_REQUEST_LIST_DATA,
 };
 
 use super::convert::{command_in_dialect, is_mission_message, item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
+use super::list::MissionList;
 use super::machine::{Input, Machine, Peers, Progress, RetransmitTimer, TransferConfig};
 use crate::mission::MissionItem;
 
@@ -53,6 +54,7 @@ enum State {
 /// The download state machine. [`Download::new`] queues MISSION_REQUEST_LIST.
 #[derive(Debug)]
 pub struct Download {
+    list: MissionList,
     peers: Peers,
     cfg: TransferConfig,
     state: State,
@@ -71,7 +73,14 @@ pub struct Download {
 impl Download {
     /// Starts a download of the vehicle's mission (mission_type MISSION).
     pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
+        Download::of_list(MissionList::Mission, peers, cfg, now)
+    }
+
+    /// Starts a download of the vehicle's `list`: every message carries its `mission_type`,
+    /// and messages about another list are not about this download.
+    pub fn of_list(list: MissionList, peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
         let mut d = Download {
+            list,
             peers,
             cfg,
             state: State::Listing {
@@ -96,7 +105,7 @@ impl Download {
             MISSION_REQUEST_LIST_DATA {
                 target_system: self.peers.target_system,
                 target_component: self.peers.target_component,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                mission_type: self.list.mav_type(),
             },
         ));
     }
@@ -107,7 +116,7 @@ impl Download {
                 seq,
                 target_system: self.peers.target_system,
                 target_component: self.peers.target_component,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                mission_type: self.list.mav_type(),
             }));
     }
 
@@ -117,7 +126,7 @@ impl Download {
                 target_system: self.peers.target_system,
                 target_component: self.peers.target_component,
                 mavtype: MavMissionResult::MAV_MISSION_ACCEPTED,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                mission_type: self.list.mav_type(),
                 opaque_id: 0,
             }));
     }
@@ -252,7 +261,7 @@ impl Machine for Download {
         if self.state == State::Finished {
             return;
         }
-        let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+        let mission = self.list.mav_type();
         let heard = match input {
             Input::Message(from, msg) => is_mission_message(msg).then_some(from),
             Input::Item(from, _) => Some(from),
@@ -267,7 +276,7 @@ impl Machine for Download {
         match input {
             // An item with a command (or frame) our dialect does not know: keep its numbers.
             Input::Item(from, raw) => {
-                if raw.mission_type == 0
+                if raw.mission_type == self.list.number()
                     && self
                         .peers
                         .is_for_us(from, raw.target_system, raw.target_component)
@@ -392,12 +401,14 @@ impl Machine for Download {
 mod tests {
     use std::time::Duration;
 
-    use mavlink::dialects::ardupilotmega::{MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA};
+    use mavlink::dialects::ardupilotmega::{
+        MavMissionType, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
+    };
     use mavlink::MavHeader;
 
     use super::*;
     use crate::link::convert::item_to_mavlink;
-    use crate::link::testutil::{mission, peers, vehicle_header};
+    use crate::link::testutil::{fence, mission, peers, rally, typed, vehicle_header};
 
     fn count(n: u16) -> MavMessage {
         MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
@@ -673,5 +684,74 @@ mod tests {
         let got = d.poll_outcome().unwrap().unwrap();
         assert_eq!(got.items[1].command.0, 65_000);
         assert_eq!(got.items[1].lat_e7(), items[1].lat_e7());
+    }
+
+    #[test]
+    fn a_fence_download_ignores_the_mission_and_survives_loss() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = fence();
+        let n = items.len() as u16;
+        let fence_t = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        let mut d = Download::of_list(MissionList::Fence, peers(), TransferConfig::default(), t0);
+        assert!(
+            matches!(&drain(&mut d)[..], [MavMessage::MISSION_REQUEST_LIST(l)] if l.mission_type == fence_t)
+        );
+        // The mission's count and items are not the fence's.
+        assert!(feed(&mut d, &h, count(3), t0).is_empty());
+        let out = feed(&mut d, &h, typed(count(n), fence_t), t0);
+        assert!(
+            matches!(&out[..], [MavMessage::MISSION_REQUEST_INT(r)] if r.seq == 0 && r.mission_type == fence_t)
+        );
+        assert!(feed(&mut d, &h, item(&mission(1), 0), t0).is_empty());
+        let mut now = t0;
+        for seq in 0..n {
+            if seq == 2 {
+                // Item 2 is lost twice: requested again, typed.
+                for _ in 0..2 {
+                    now = d.deadline().unwrap();
+                    d.handle(Input::Tick, now);
+                    let again = drain(&mut d);
+                    assert!(
+                        matches!(&again[..], [MavMessage::MISSION_REQUEST_INT(r)] if r.seq == 2 && r.mission_type == fence_t)
+                    );
+                }
+            }
+            feed(&mut d, &h, typed(item(&items, seq), fence_t), now);
+        }
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(got.items.len(), items.len());
+        assert_eq!(got.retries, 2);
+        assert_eq!(got.items[7].command.0, 5004);
+        assert_eq!(got.items[7].params[0], 30.0);
+    }
+
+    #[test]
+    fn a_rally_download_acks_with_the_rally_type_and_reads_raw_items_of_its_type() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = rally();
+        let rally_t = MavMissionType::MAV_MISSION_TYPE_RALLY;
+        let mut d = Download::of_list(MissionList::Rally, peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, typed(count(2), rally_t), t0);
+        // A raw item of the mission is not ours; one of the rally list is.
+        let mut raw = crate::link::convert::RawItem {
+            item: items[0].clone(),
+            target_system: 255,
+            target_component: 190,
+            mission_type: 0,
+            int: true,
+        };
+        d.handle(Input::Item(&h, &raw), t0);
+        assert!(drain(&mut d).is_empty());
+        raw.mission_type = 2;
+        d.handle(Input::Item(&h, &raw), t0);
+        assert_eq!(requested(&drain(&mut d)), [1]);
+        let out = feed(&mut d, &h, typed(item(&items, 1), rally_t), t0);
+        assert!(
+            matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mission_type == rally_t)
+        );
+        assert_eq!(d.poll_outcome().unwrap().unwrap().items.len(), 2);
     }
 }

@@ -21,11 +21,12 @@ use std::collections::VecDeque;
 use std::time::Instant;
 
 use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MavMissionType, MISSION_ITEM_INT_DATA,
+    MavMessage, MavMissionResult, MISSION_ITEM_INT_DATA,
 };
 
 use super::download::{Download, Downloaded};
 use super::error::TransferError;
+use super::list::MissionList;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 use super::verify::{compare, CompareRules};
 use crate::mission::MissionItem;
@@ -72,6 +73,7 @@ enum Stage {
 /// A download that keeps answering the upload's item requests.
 #[derive(Debug)]
 pub struct Readback {
+    list: MissionList,
     stage: Stage,
     peers: Peers,
     cfg: TransferConfig,
@@ -91,15 +93,27 @@ pub struct Readback {
 }
 
 impl Readback {
-    /// Starts reading back; `wire` are the items just uploaded.
+    /// Starts reading back the mission; `wire` are the items just uploaded.
     pub fn new(
         peers: Peers,
         cfg: TransferConfig,
         wire: Vec<MISSION_ITEM_INT_DATA>,
         now: Instant,
     ) -> Readback {
+        Readback::of_list(MissionList::Mission, peers, cfg, wire, now)
+    }
+
+    /// Starts reading back the vehicle's `list`; `wire` are its items just uploaded.
+    pub fn of_list(
+        list: MissionList,
+        peers: Peers,
+        cfg: TransferConfig,
+        wire: Vec<MISSION_ITEM_INT_DATA>,
+        now: Instant,
+    ) -> Readback {
         let mut readback = Readback {
-            stage: Stage::Reading(Box::new(Download::new(peers, cfg, now))),
+            list,
+            stage: Stage::Reading(Box::new(Download::of_list(list, peers, cfg, now))),
             peers,
             cfg,
             wire,
@@ -156,7 +170,9 @@ impl Readback {
             rereads = self.rereads,
             "the vehicle was still transferring: reading its mission again"
         );
-        self.stage = Stage::Reading(Box::new(Download::new(self.peers, self.cfg, now)));
+        self.stage = Stage::Reading(Box::new(Download::of_list(
+            self.list, self.peers, self.cfg, now,
+        )));
         self.pump_at(now);
     }
 
@@ -212,7 +228,7 @@ impl Machine for Readback {
             return;
         }
         if let Input::Message(from, msg) = input {
-            let mission = MavMissionType::MAV_MISSION_TYPE_MISSION;
+            let mission = self.list.mav_type();
             let ours = |ts: u8, tc: u8| self.peers.is_for_us(from, ts, tc);
             let seq = match msg {
                 MavMessage::MISSION_REQUEST_INT(r)
@@ -320,12 +336,13 @@ impl Machine for Readback {
 #[cfg(test)]
 mod tests {
     use mavlink::dialects::ardupilotmega::{
-        MavMissionResult, MISSION_ACK_DATA, MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA,
+        MavMissionResult, MavMissionType, MISSION_ACK_DATA, MISSION_COUNT_DATA,
+        MISSION_REQUEST_INT_DATA,
     };
 
     use super::*;
     use crate::link::convert::item_to_mavlink;
-    use crate::link::testutil::{mission, peers, vehicle_header};
+    use crate::link::testutil::{fence, mission, peers, typed, vehicle_header};
 
     #[test]
     fn answers_a_late_request_while_the_vehicle_is_busy_then_reads_back() {
@@ -382,6 +399,76 @@ mod tests {
         }
         let outcome = r.poll_outcome().unwrap().unwrap();
         assert_eq!(outcome.downloaded.items.len(), 2);
+        assert_eq!(outcome.late_answers, 1);
+    }
+
+    #[test]
+    fn a_fence_readback_answers_late_fence_requests_only() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let fence_t = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        let items = fence();
+        let wire: Vec<_> = items
+            .iter()
+            .map(|i| {
+                let mut w = item_to_mavlink(i, 1, 1).unwrap();
+                w.mission_type = fence_t;
+                w
+            })
+            .collect();
+        let mut r = Readback::of_list(
+            MissionList::Fence,
+            peers(),
+            TransferConfig::default(),
+            wire.clone(),
+            t0,
+        );
+        assert!(
+            matches!(r.poll_transmit(), Some(MavMessage::MISSION_REQUEST_LIST(l)) if l.mission_type == fence_t)
+        );
+        let request = |seq: u16, t: MavMissionType| {
+            MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+                seq,
+                target_system: 255,
+                target_component: 190,
+                mission_type: t,
+            })
+        };
+        // A mission request is not the fence upload's.
+        r.handle(
+            Input::Message(&h, &request(8, MavMissionType::MAV_MISSION_TYPE_MISSION)),
+            t0,
+        );
+        assert!(r.poll_transmit().is_none());
+        // The vehicle lost our last fence item and asks again (its list request answer lost).
+        r.handle(Input::Message(&h, &request(8, fence_t)), t0);
+        assert!(
+            matches!(r.poll_transmit(), Some(MavMessage::MISSION_ITEM_INT(i)) if i.seq == 8 && i.mission_type == fence_t)
+        );
+        let at = r.deadline().unwrap();
+        r.handle(Input::Tick, at);
+        assert!(matches!(
+            r.poll_transmit(),
+            Some(MavMessage::MISSION_REQUEST_LIST(_))
+        ));
+        let count = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+            count: wire.len() as u16,
+            target_system: 255,
+            target_component: 190,
+            mission_type: fence_t,
+            opaque_id: 0,
+        });
+        r.handle(Input::Message(&h, &count), at);
+        for w in &wire {
+            while r.poll_transmit().is_some() {}
+            let mut back = w.clone();
+            back.target_system = 255;
+            back.target_component = 190;
+            let msg = typed(MavMessage::MISSION_ITEM_INT(back), fence_t);
+            r.handle(Input::Message(&h, &msg), at);
+        }
+        let outcome = r.poll_outcome().unwrap().unwrap();
+        assert_eq!(outcome.downloaded.items.len(), items.len());
         assert_eq!(outcome.late_answers, 1);
     }
 }

@@ -53,3 +53,97 @@ pub fn mission(n: usize) -> Vec<MissionItem> {
         })
         .collect()
 }
+
+/// A fence item (seq set by the caller's order) in MAV_FRAME_GLOBAL.
+fn fence_item(seq: u16, command: u16, param1: f32, lat_deg: f64, lon_deg: f64) -> MissionItem {
+    MissionItem {
+        seq,
+        frame: Frame::GLOBAL,
+        command: Command(command),
+        current: false,
+        autocontinue: true,
+        params: [param1, 0.0, 0.0, 0.0],
+        lat_deg,
+        lon_deg,
+        alt_m: 0.0,
+    }
+}
+
+/// A geofence as ArduPilot stores it: a 4-vertex inclusion polygon around (46.5, 8.25), a
+/// 3-vertex exclusion polygon inside it, an exclusion circle of 30 m, and a return point.
+pub fn fence() -> Vec<MissionItem> {
+    let (lat, lon) = (46.5, 8.25);
+    let d = 0.01;
+    let mut items = Vec::new();
+    for (a, b) in [(-d, -d), (-d, d), (d, d), (d, -d)] {
+        items.push(fence_item(0, 5001, 4.0, lat + a, lon + b));
+    }
+    for (a, b) in [(0.001, 0.001), (0.001, 0.003), (0.003, 0.002)] {
+        items.push(fence_item(0, 5002, 3.0, lat + a, lon + b));
+    }
+    items.push(fence_item(0, 5004, 30.0, lat - 0.004, lon - 0.004));
+    items.push(fence_item(0, 5000, 0.0, lat, lon));
+    for (i, item) in items.iter_mut().enumerate() {
+        item.seq = i as u16;
+    }
+    items
+}
+
+/// Two rally points 40 m and 55 m above home, in MAV_FRAME_GLOBAL_RELATIVE_ALT.
+pub fn rally() -> Vec<MissionItem> {
+    [(46.502, 8.252, 40.0), (46.498, 8.247, 55.0)]
+        .into_iter()
+        .enumerate()
+        .map(|(i, (lat_deg, lon_deg, alt_m))| MissionItem {
+            seq: i as u16,
+            frame: Frame::GLOBAL_RELATIVE_ALT,
+            command: Command(5100),
+            current: false,
+            autocontinue: true,
+            params: [0.0; 4],
+            lat_deg,
+            lon_deg,
+            alt_m,
+        })
+        .collect()
+}
+
+/// `msg` with its `mission_type` set to `t` (for mission protocol messages).
+pub fn typed(
+    msg: mavlink::dialects::ardupilotmega::MavMessage,
+    t: mavlink::dialects::ardupilotmega::MavMissionType,
+) -> mavlink::dialects::ardupilotmega::MavMessage {
+    use mavlink::dialects::ardupilotmega::MavMessage as M;
+    match msg {
+        M::MISSION_COUNT(mut m) => {
+            m.mission_type = t;
+            M::MISSION_COUNT(m)
+        }
+        M::MISSION_REQUEST_INT(mut m) => {
+            m.mission_type = t;
+            M::MISSION_REQUEST_INT(m)
+        }
+        #[allow(deprecated)]
+        M::MISSION_REQUEST(mut m) => {
+            m.mission_type = t;
+            M::MISSION_REQUEST(m)
+        }
+        M::MISSION_ITEM_INT(mut m) => {
+            m.mission_type = t;
+            M::MISSION_ITEM_INT(m)
+        }
+        M::MISSION_ACK(mut m) => {
+            m.mission_type = t;
+            M::MISSION_ACK(m)
+        }
+        M::MISSION_REQUEST_LIST(mut m) => {
+            m.mission_type = t;
+            M::MISSION_REQUEST_LIST(m)
+        }
+        M::MISSION_CLEAR_ALL(mut m) => {
+            m.mission_type = t;
+            M::MISSION_CLEAR_ALL(m)
+        }
+        other => other,
+    }
+}

@@ -12,11 +12,12 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MavMissionType, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
+    MavMessage, MavMissionResult, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
 };
 
 use super::convert::item_to_mavlink;
 use super::error::{AckContext, TransferError};
+use super::list::MissionList;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 use crate::mission::MissionItem;
 
@@ -53,6 +54,7 @@ enum State {
 /// The upload state machine. Create it with [`Upload::new`]; it queues MISSION_COUNT at once.
 #[derive(Debug)]
 pub struct Upload {
+    list: MissionList,
     peers: Peers,
     cfg: TransferConfig,
     wire: Vec<MISSION_ITEM_INT_DATA>,
@@ -70,8 +72,20 @@ pub struct Upload {
 }
 
 impl Upload {
-    /// Prepares the upload of `items` (seq 0, 1, 2, ...) and queues MISSION_COUNT.
+    /// Prepares the upload of the mission `items` (seq 0, 1, 2, ...) and queues MISSION_COUNT.
     pub fn new(
+        items: Vec<MissionItem>,
+        peers: Peers,
+        cfg: TransferConfig,
+        now: Instant,
+    ) -> Result<Upload, TransferError> {
+        Upload::of_list(MissionList::Mission, items, peers, cfg, now)
+    }
+
+    /// Prepares the upload of `items` (seq 0, 1, 2, ...) as the vehicle's `list` and queues
+    /// MISSION_COUNT; every message carries that list's `mission_type`.
+    pub fn of_list(
+        list: MissionList,
         items: Vec<MissionItem>,
         peers: Peers,
         cfg: TransferConfig,
@@ -92,9 +106,15 @@ impl Upload {
         }
         let wire = items
             .iter()
-            .map(|item| item_to_mavlink(item, peers.target_system, peers.target_component))
+            .map(|item| {
+                item_to_mavlink(item, peers.target_system, peers.target_component).map(|mut w| {
+                    w.mission_type = list.mav_type();
+                    w
+                })
+            })
             .collect::<Result<Vec<_>, _>>()?;
         let mut upload = Upload {
+            list,
             peers,
             cfg,
             times_sent: vec![0; items.len()],
@@ -148,9 +168,14 @@ impl Upload {
                 count: self.items.len() as u16,
                 target_system: self.peers.target_system,
                 target_component: self.peers.target_component,
-                mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+                mission_type: self.list.mav_type(),
                 opaque_id: 0,
             }));
+    }
+
+    /// The list being uploaded.
+    pub fn list(&self) -> MissionList {
+        self.list
     }
 
     fn finish(&mut self, result: Result<(), TransferError>) {
@@ -249,7 +274,7 @@ impl Machine for Upload {
         match input {
             Input::Message(from, msg) => match msg {
                 MavMessage::MISSION_REQUEST_INT(r)
-                    if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                    if r.mission_type == self.list.mav_type()
                         && self
                             .peers
                             .is_for_us(from, r.target_system, r.target_component) =>
@@ -257,7 +282,7 @@ impl Machine for Upload {
                     self.on_request(r.seq, now)
                 }
                 MavMessage::MISSION_REQUEST(r)
-                    if r.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                    if r.mission_type == self.list.mav_type()
                         && self
                             .peers
                             .is_for_us(from, r.target_system, r.target_component) =>
@@ -267,7 +292,7 @@ impl Machine for Upload {
                     self.on_request(r.seq, now)
                 }
                 MavMessage::MISSION_ACK(a)
-                    if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION
+                    if a.mission_type == self.list.mav_type()
                         && self
                             .peers
                             .is_for_us(from, a.target_system, a.target_component) =>
@@ -346,12 +371,12 @@ mod tests {
     use std::time::Duration;
 
     use mavlink::dialects::ardupilotmega::{
-        MISSION_ACK_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA,
+        MavMissionType, MISSION_ACK_DATA, MISSION_REQUEST_DATA, MISSION_REQUEST_INT_DATA,
     };
     use mavlink::MavHeader;
 
     use super::*;
-    use crate::link::testutil::{mission, peers, vehicle_header};
+    use crate::link::testutil::{fence, mission, peers, rally, typed, vehicle_header};
 
     fn request(seq: u16) -> MavMessage {
         MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
@@ -664,5 +689,73 @@ mod tests {
             Upload::new(items, peers(), TransferConfig::default(), t0),
             Err(TransferError::Encode(_))
         ));
+    }
+
+    #[test]
+    fn a_fence_upload_speaks_only_the_fence_type() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = fence();
+        let n = items.len();
+        let mut u =
+            Upload::of_list(MissionList::Fence, items, peers(), TransferConfig::default(), t0)
+                .unwrap();
+        let out = drain(&mut u);
+        assert!(
+            matches!(&out[..], [MavMessage::MISSION_COUNT(c)] if c.count as usize == n && c.mission_type == MavMissionType::MAV_MISSION_TYPE_FENCE)
+        );
+        // Requests and ACKs of the mission are not about this upload.
+        assert!(feed(&mut u, &h, request(0), t0).is_empty());
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_NO_SPACE), t0);
+        assert!(u.poll_outcome().is_none());
+        let fence_t = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        for seq in 0..n as u16 {
+            let out = feed(&mut u, &h, typed(request(seq), fence_t), t0);
+            assert!(
+                matches!(&out[..], [MavMessage::MISSION_ITEM_INT(i)] if i.seq == seq && i.mission_type == fence_t && i.command as u16 >= 5000)
+            );
+        }
+        feed(
+            &mut u,
+            &h,
+            typed(ack(MavMissionResult::MAV_MISSION_ACCEPTED), fence_t),
+            t0,
+        );
+        assert!(u.poll_outcome().unwrap().unwrap().acknowledged);
+    }
+
+    #[test]
+    fn a_rally_upload_resends_its_count_on_loss_and_names_its_failure() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let rally_t = MavMissionType::MAV_MISSION_TYPE_RALLY;
+        let mut u =
+            Upload::of_list(MissionList::Rally, rally(), peers(), TransferConfig::default(), t0)
+                .unwrap();
+        drain(&mut u);
+        // The COUNT is lost twice: it goes out again, typed.
+        for _ in 0..2 {
+            let at = u.deadline().unwrap();
+            u.handle(Input::Tick, at);
+            assert!(
+                matches!(&drain(&mut u)[..], [MavMessage::MISSION_COUNT(c)] if c.mission_type == rally_t)
+            );
+        }
+        feed(&mut u, &h, typed(request(0), rally_t), t0);
+        // The request for item 1 is lost: the vehicle asks again, and the repeat is counted.
+        feed(&mut u, &h, typed(request(1), rally_t), t0);
+        feed(&mut u, &h, typed(request(1), rally_t), t0);
+        feed(
+            &mut u,
+            &h,
+            typed(ack(MavMissionResult::MAV_MISSION_INVALID_PARAM7), rally_t),
+            t0,
+        );
+        let err = u.poll_outcome().unwrap().unwrap_err().to_string();
+        assert!(
+            err.contains("INVALID_PARAM7") && err.contains("NAV_RALLY_POINT"),
+            "{err}"
+        );
+        assert_eq!(u.progress().retries, 3);
     }
 }

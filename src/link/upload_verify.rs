@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionResult, MISSION_ITEM_INT_DATA};
 
 use super::error::TransferError;
+use super::list::MissionList;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 use super::readback::Readback;
 use super::upload::{Upload, UploadOutcome};
@@ -92,6 +93,7 @@ enum Running {
 /// Upload, readback and restarts (see the module documentation).
 #[derive(Debug)]
 pub struct UploadVerify {
+    list: MissionList,
     peers: Peers,
     cfg: TransferConfig,
     items: Vec<MissionItem>,
@@ -128,8 +130,8 @@ fn vehicle_gave_up(e: &TransferError) -> bool {
 }
 
 impl UploadVerify {
-    /// Starts uploading `items` (seq 0, 1, ...); with `rules`, the mission is read back and
-    /// compared under them.
+    /// Starts uploading the mission `items` (seq 0, 1, ...); with `rules`, the mission is read
+    /// back and compared under them.
     pub fn new(
         items: Vec<MissionItem>,
         peers: Peers,
@@ -138,9 +140,24 @@ impl UploadVerify {
         policy: RestartPolicy,
         now: Instant,
     ) -> Result<UploadVerify, TransferError> {
-        let first = Self::attempt(&items, peers, cfg, rules.is_some(), now)?;
+        UploadVerify::of_list(MissionList::Mission, items, peers, cfg, rules, policy, now)
+    }
+
+    /// Starts uploading `items` (seq 0, 1, ...) as the vehicle's `list`; with `rules`, that list
+    /// is read back and compared under them.
+    pub fn of_list(
+        list: MissionList,
+        items: Vec<MissionItem>,
+        peers: Peers,
+        cfg: TransferConfig,
+        rules: Option<CompareRules>,
+        policy: RestartPolicy,
+        now: Instant,
+    ) -> Result<UploadVerify, TransferError> {
+        let first = Self::attempt(list, &items, peers, cfg, rules.is_some(), now)?;
         let wire = first.wire_items().to_vec();
         let mut machine = UploadVerify {
+            list,
             peers,
             cfg,
             items,
@@ -166,13 +183,14 @@ impl UploadVerify {
     }
 
     fn attempt(
+        list: MissionList,
         items: &[MissionItem],
         peers: Peers,
         cfg: TransferConfig,
         verify: bool,
         now: Instant,
     ) -> Result<Upload, TransferError> {
-        let upload = Upload::new(items.to_vec(), peers, cfg, now)?;
+        let upload = Upload::of_list(list, items.to_vec(), peers, cfg, now)?;
         // The readback settles a lost final ACK: wait one timeout for it, not the whole window.
         Ok(if verify {
             upload.with_ack_grace(cfg.timeout)
@@ -272,8 +290,13 @@ impl UploadVerify {
                         };
                         self.close_phase(now);
                         self.readback_attempt = 1;
-                        let mut readback =
-                            Readback::new(self.peers, self.cfg, self.wire.clone(), now);
+                        let mut readback = Readback::of_list(
+                            self.list,
+                            self.peers,
+                            self.cfg,
+                            self.wire.clone(),
+                            now,
+                        );
                         if !outcome.acknowledged {
                             readback = readback.unacknowledged(self.items.clone(), rules);
                         }
@@ -334,7 +357,8 @@ impl UploadVerify {
                     Err(e @ TransferError::NoAnswer { .. }) if self.readback_attempt < 3 => {
                         tracing::warn!(error = %e, "readback got no answer; asking again");
                         self.readback_attempt += 1;
-                        self.running = Running::Reading(Box::new(Readback::new(
+                        self.running = Running::Reading(Box::new(Readback::of_list(
+                            self.list,
                             self.peers,
                             self.cfg,
                             self.wire.clone(),
@@ -349,6 +373,7 @@ impl UploadVerify {
                 if now >= *until {
                     self.close_phase(now);
                     match Self::attempt(
+                        self.list,
                         &self.items,
                         self.peers,
                         self.cfg,

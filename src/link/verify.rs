@@ -20,11 +20,25 @@
 //!   location (NAV_* and a few DO_* ones).
 //! * [`CompareRules::generic`] (PX4 and others): every field of every item, params within a
 //!   relative 1e-4 (PX4 converts yaw between degrees and radians).
-//! * [`CompareRules::exact`] (our simulated vehicle, which stores items as received): every field,
-//!   including seq 0 and the autocontinue flag, params bit for bit (NaN equals NaN).
+//! * [`CompareRules::exact`] (a vehicle that stores items as received): every field, including
+//!   seq 0 and the autocontinue flag, params bit for bit (NaN equals NaN).
+//!
+//! The geofence and the rally points ([`CompareRules::for_list`]) have no home at seq 0. Under the
+//! ArduPilot rules they are compared as ArduPilot stores them:
+//!
+//! * Fence (`MissionItemProtocol_Fence::get_item_as_mission_item`, `AC_PolyFence_loader`): only
+//!   the type, the position (1e-7°) and one number survive: a polygon vertex's vertex count
+//!   (param 1, a `uint8_t`), a circle's radius (param 1, a float since 4.1; older versions, and
+//!   `CIRCLE_*_INT` storage, keep whole metres). Every item comes back in frame 0 with altitude 0
+//!   and params 2–4 zero, so frame, altitude and params 2–4 are not compared (the upload accepts
+//!   the GLOBAL, RELATIVE_ALT and TERRAIN_ALT frames and their INT twins).
+//! * Rally (`MissionItemProtocol_Rally`, `RallyLocation`): position, and the altitude as an
+//!   `int16_t` of whole metres (the float is truncated); the frame is the one sent (relative to
+//!   home unless the point's `alt_frame` says otherwise); params are not stored.
 
 use std::fmt;
 
+use super::list::MissionList;
 use crate::mission::{Command, Frame, MissionItem};
 
 /// How seq 0 is compared.
@@ -59,6 +73,9 @@ pub struct CompareRules {
     pub params: ParamRule,
     /// Whether the autocontinue flag is compared (ArduPilot always reports 1).
     pub autocontinue: bool,
+    /// The list compared (the fence and the rally points have no home, and ArduPilot stores
+    /// their items differently).
+    pub list: MissionList,
 }
 
 impl CompareRules {
@@ -68,6 +85,7 @@ impl CompareRules {
             home: HomeRule::Full,
             params: ParamRule::Exact,
             autocontinue: true,
+            list: MissionList::Mission,
         }
     }
 
@@ -77,6 +95,7 @@ impl CompareRules {
             home: HomeRule::Full,
             params: ParamRule::Tolerant,
             autocontinue: true,
+            list: MissionList::Mission,
         }
     }
 
@@ -86,6 +105,7 @@ impl CompareRules {
             home: HomeRule::CommandOnly,
             params: ParamRule::ArduPilot { fixed_wing },
             autocontinue: false,
+            list: MissionList::Mission,
         }
     }
 
@@ -100,11 +120,31 @@ impl CompareRules {
         }
     }
 
+    /// The same rules for another of the vehicle's lists.
+    pub fn for_list(self, list: MissionList) -> CompareRules {
+        CompareRules { list, ..self }
+    }
+
+    fn stores_as_ardupilot(&self) -> bool {
+        matches!(self.params, ParamRule::ArduPilot { .. })
+    }
+
     /// One line describing the rules, for reports.
     pub fn describe(&self) -> String {
-        let home = match self.home {
-            HomeRule::Full => "seq 0 compared in full",
-            HomeRule::CommandOnly => "seq 0 (home) compared by command only",
+        if self.list != MissionList::Mission && self.stores_as_ardupilot() {
+            return match self.list {
+                MissionList::Fence => "fence as ArduPilot stores it: command, lat/lon to 1e-7°, \
+                                       vertex count or radius (param 1)"
+                    .to_string(),
+                _ => "rally points as ArduPilot stores them: command, frame, lat/lon to 1e-7°, \
+                      altitude in whole metres"
+                    .to_string(),
+            };
+        }
+        let home = match (self.list.has_home(), self.home) {
+            (false, _) => "no home item",
+            (true, HomeRule::Full) => "seq 0 compared in full",
+            (true, HomeRule::CommandOnly) => "seq 0 (home) compared by command only",
         };
         let params = match self.params {
             ParamRule::Exact => "params exact",
@@ -272,7 +312,93 @@ fn ardupilot_keeps_params(command: u16) -> bool {
     matches!(command, 16 | 20 | 21 | 22 | 178)
 }
 
-/// Compares a mission as uploaded with the vehicle's copy.
+fn same_position(s: &MissionItem, g: &MissionItem) -> [bool; 2] {
+    [
+        (i64::from(s.lat_e7()) - i64::from(g.lat_e7())).abs() <= 1,
+        (i64::from(s.lon_e7()) - i64::from(g.lon_e7())).abs() <= 1,
+    ]
+}
+
+fn same_alt(a: f32, b: f32) -> bool {
+    (a.is_nan() && b.is_nan())
+        || (f64::from(a) - f64::from(b)).abs() <= 0.01 + 1e-6 * f64::from(a.abs())
+}
+
+/// A fence or rally item against ArduPilot's stored copy (see the module documentation); calls
+/// `diff(field, sent, got, alternative)` for each difference and returns the params left out.
+fn compare_stored_list(
+    s: &MissionItem,
+    g: &MissionItem,
+    list: MissionList,
+    diff: &mut dyn FnMut(Field, String, String, Option<String>),
+) -> usize {
+    let [same_lat, same_lon] = same_position(s, g);
+    if !same_lat {
+        diff(
+            Field::Latitude,
+            format!("{:.7}", s.lat_deg),
+            format!("{:.7}", g.lat_deg),
+            None,
+        );
+    }
+    if !same_lon {
+        diff(
+            Field::Longitude,
+            format!("{:.7}", s.lon_deg),
+            format!("{:.7}", g.lon_deg),
+            None,
+        );
+    }
+    let (a, b) = (s.params[0], g.params[0]);
+    let mut not_compared = 0;
+    match (list, s.command.0) {
+        // Polygon vertices: the vertex count, a uint8_t.
+        (MissionList::Fence, 5001 | 5002) => {
+            if !same_f32_exact(a, b) {
+                diff(Field::Param(1), format!("{a}"), format!("{b}"), None);
+            }
+        }
+        // Circles: the radius, a float (whole metres in older storage).
+        (MissionList::Fence, 5003 | 5004) => {
+            if !(same_f32_tolerant(a, b) || same_f32_exact(a.trunc(), b)) {
+                diff(
+                    Field::Param(1),
+                    format!("{a} m"),
+                    format!("{b} m"),
+                    Some(format!("older ArduPilot stores {} m", a.trunc())),
+                );
+            }
+        }
+        (MissionList::Rally, _) => {
+            if s.frame.canonical() != g.frame.canonical() {
+                diff(
+                    Field::Frame,
+                    s.frame.0.to_string(),
+                    g.frame.0.to_string(),
+                    None,
+                );
+            }
+            // RallyLocation::alt is an int16_t of metres: the float is truncated.
+            let stored = s.alt_m.trunc().clamp(f32::from(i16::MIN), f32::from(i16::MAX));
+            if !(same_alt(s.alt_m, g.alt_m) || same_alt(stored, g.alt_m)) {
+                diff(
+                    Field::Altitude,
+                    format!("{:.2} m", s.alt_m),
+                    format!("{:.2} m", g.alt_m),
+                    Some(format!("ArduPilot stores {stored} m")),
+                );
+            }
+            not_compared += usize::from(!same_f32_exact(a, b));
+        }
+        _ => not_compared += usize::from(!same_f32_exact(a, b)),
+    }
+    not_compared
+        + (1..4)
+            .filter(|&i| !same_f32_exact(s.params[i], g.params[i]))
+            .count()
+}
+
+/// Compares a list as uploaded with the vehicle's copy (the list is the rules' [`CompareRules::list`]).
 pub fn compare(
     sent: &[MissionItem],
     got: &[MissionItem],
@@ -295,10 +421,14 @@ pub fn compare(
             diff(Field::Command, s.command.name(), g.command.name(), None);
             continue;
         }
-        if s.seq == 0 && rules.home == HomeRule::CommandOnly {
+        if s.seq == 0 && rules.home == HomeRule::CommandOnly && rules.list.has_home() {
             continue;
         }
-        let ardupilot = matches!(rules.params, ParamRule::ArduPilot { .. });
+        let ardupilot = rules.stores_as_ardupilot();
+        if ardupilot && rules.list != MissionList::Mission {
+            params_not_compared += compare_stored_list(s, g, rules.list, &mut diff);
+            continue;
+        }
         let has_location = !ardupilot || ardupilot_has_location(s.command.0);
         if has_location {
             let frame_sent = s.frame.canonical();
@@ -405,7 +535,77 @@ pub fn compare(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::link::testutil::mission;
+    use crate::link::testutil::{fence, mission, rally};
+
+    /// A fence item as ArduPilot reports it: frame 0, altitude 0, params 2–4 zero.
+    fn as_ardupilot_fence(items: &[MissionItem]) -> Vec<MissionItem> {
+        items
+            .iter()
+            .map(|i| MissionItem {
+                frame: Frame::GLOBAL,
+                alt_m: 0.0,
+                params: [i.params[0], 0.0, 0.0, 0.0],
+                autocontinue: false,
+                ..i.clone()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_fence_is_compared_as_ardupilot_stores_it() {
+        let mut sent = fence();
+        for item in &mut sent {
+            item.frame = Frame::GLOBAL_RELATIVE_ALT;
+            item.alt_m = 25.0;
+            item.params[2] = 7.0;
+        }
+        let rules = CompareRules::ardupilot(false).for_list(MissionList::Fence);
+        let got = as_ardupilot_fence(&sent);
+        let report = compare(&sent, &got, &rules).unwrap();
+        assert_eq!(report.items, sent.len());
+        assert!(report.rules.contains("fence"), "{}", report.rules);
+        // Exact rules see the lost frame and altitude.
+        assert!(compare(&sent, &got, &CompareRules::exact().for_list(MissionList::Fence)).is_err());
+        // Seq 0 is no home: a moved first vertex is caught.
+        let mut moved = got.clone();
+        moved[0].lat_deg += 1e-5;
+        let err = compare(&sent, &moved, &rules).unwrap_err().to_string();
+        assert!(
+            err.contains("item 0 (NAV_FENCE_POLYGON_VERTEX_INCLUSION): latitude"),
+            "{err}"
+        );
+        // A wrong vertex count and a wrong radius are caught; a truncated radius is not wrong.
+        let mut bad = got.clone();
+        bad[4].params[0] = 4.0;
+        bad[7].params[0] = 12.0;
+        let err = compare(&sent, &bad, &rules).unwrap_err();
+        assert_eq!(err.differences.len(), 2, "{err}");
+        let mut sent_frac = sent.clone();
+        sent_frac[7].params[0] = 30.6;
+        assert!(compare(&sent_frac, &got, &rules).is_ok());
+        assert!(compare(&sent_frac, &bad, &rules).is_err());
+    }
+
+    #[test]
+    fn rally_points_keep_whole_metres_and_their_frame() {
+        let mut sent = rally();
+        sent[0].alt_m = 40.7;
+        sent[1].params = [1.0, 2.0, 3.0, 4.0];
+        let rules = CompareRules::ardupilot(false).for_list(MissionList::Rally);
+        let mut got = sent.clone();
+        got[0].alt_m = 40.0;
+        got[1].params = [0.0; 4];
+        let report = compare(&sent, &got, &rules).unwrap();
+        assert_eq!(report.params_not_compared, 4);
+        got[0].alt_m = 39.0;
+        got[1].frame = Frame::GLOBAL;
+        let err = compare(&sent, &got, &rules).unwrap_err().to_string();
+        assert!(
+            err.contains("altitude uploaded 40.70 m, ArduPilot stores 40 m, read back 39.00 m"),
+            "{err}"
+        );
+        assert!(err.contains("item 1 (NAV_RALLY_POINT): frame"), "{err}");
+    }
 
     #[test]
     fn identical_missions_match_under_every_rule() {
