@@ -451,7 +451,8 @@ mod tests {
     use super::*;
     use crate::link::sim::virtual_link::{run_virtual, seeded_loss, Direction};
     use crate::link::sim::{HomePosition, MissionServerConfig, SimVehicle, VehicleConfig};
-    use crate::link::testutil::{gcs_header, mission, peers};
+    use crate::link::sim::List;
+    use crate::link::testutil::{fence, gcs_header, mission, peers, rally};
 
     fn vehicle(mission: MissionServerConfig, t0: Instant) -> SimVehicle {
         SimVehicle::new(
@@ -595,5 +596,67 @@ mod tests {
         assert_eq!(p.backoff(3), Duration::from_millis(500));
         assert_eq!(p.backoff(5), Duration::from_millis(1500));
         assert_eq!(p.backoff(40), Duration::from_millis(1500));
+    }
+
+    /// A fence and the rally points verify through the same machine at 30 % loss, under the
+    /// ArduPilot rules (the sim stores them as ArduPilot does), and leave the mission alone.
+    #[test]
+    fn fence_and_rally_verify_by_type_at_30_percent_loss() {
+        for (list, items, stored) in [
+            (MissionList::Fence, fence(), List::Fence),
+            (MissionList::Rally, rally(), List::Rally),
+        ] {
+            for seed in 0..10 {
+                let t0 = Instant::now();
+                let mut v = vehicle(MissionServerConfig::default(), t0);
+                let mut m = UploadVerify::of_list(
+                    list,
+                    items.clone(),
+                    peers(),
+                    TransferConfig::default(),
+                    Some(CompareRules::ardupilot(false).for_list(list)),
+                    RestartPolicy::default(),
+                    t0,
+                )
+                .unwrap();
+                let mut drop = seeded_loss(0.3, seed);
+                let run = run(&mut m, &mut v, &mut drop, 600);
+                let done = run
+                    .outcome
+                    .unwrap()
+                    .unwrap_or_else(|e| panic!("{list}, seed {seed}: {e}"));
+                assert!(
+                    matches!(done.verified, Some(Ok(_))),
+                    "{list}, seed {seed}: {:?}",
+                    done.verified
+                );
+                assert_eq!(v.store().list(stored).len(), items.len());
+                // The mission is only home, as before.
+                assert_eq!(v.store().len(), 1);
+            }
+        }
+    }
+
+    #[test]
+    fn a_fence_the_vehicle_refuses_is_not_retried() {
+        let t0 = Instant::now();
+        let mut v = vehicle(MissionServerConfig::default(), t0);
+        let mut items = fence();
+        // A polygon that says 4 vertices but has 3 in a row: ArduPilot refuses the whole fence.
+        items[3].command = crate::mission::Command(5000);
+        let mut m = UploadVerify::of_list(
+            MissionList::Fence,
+            items,
+            peers(),
+            TransferConfig::default(),
+            Some(CompareRules::ardupilot(false).for_list(MissionList::Fence)),
+            RestartPolicy::default(),
+            t0,
+        )
+        .unwrap();
+        let run = run(&mut m, &mut v, &mut |_, _| false, 60);
+        let err = run.outcome.unwrap().unwrap_err();
+        assert!(err.to_string().contains("ERROR"), "{err}");
+        assert!(v.store().list(List::Fence).is_empty());
     }
 }

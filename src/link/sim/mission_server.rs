@@ -195,6 +195,13 @@ fn validate(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
             if !(FENCE_RETURN_POINT..=FENCE_CIRCLE_EXCLUSION).contains(&command) {
                 return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
             }
+            // MissionItemProtocol_Fence: GLOBAL, RELATIVE_ALT, TERRAIN_ALT and their INT twins.
+            if !matches!(item.frame.0, 0 | 3 | 5 | 6 | 10 | 11) {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+            }
+            if !item.params[0].is_finite() {
+                return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM1);
+            }
             if (FENCE_POLYGON_INCLUSION..=FENCE_POLYGON_EXCLUSION).contains(&command)
                 && item.params[0] > 255.0
             {
@@ -206,8 +213,47 @@ fn validate(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
             if command != RALLY_POINT {
                 return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED);
             }
+            // ArduPilot 4.5+ keeps the altitude frame in RallyLocation::alt_frame.
+            if !matches!(item.frame.0, 0 | 3 | 5 | 6 | 10 | 11) {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME);
+            }
+            // RallyLocation::alt is an int16_t of metres.
+            if !(f32::from(i16::MIN)..=f32::from(i16::MAX)).contains(&item.alt_m) {
+                return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7);
+            }
             check_position(item)
         }
+    }
+}
+
+/// What ArduPilot keeps of a fence or rally item (the mission is kept as received): a fence item
+/// its type, position and param 1 (vertex count as a `uint8_t`, or radius), reported in frame 0
+/// at altitude 0 (`MissionItemProtocol_Fence::get_item_as_mission_item`); a rally point its
+/// position, frame and altitude truncated to whole metres (`RallyLocation`), no params.
+pub fn stored_as_ardupilot(list: List, item: MissionItem) -> MissionItem {
+    match list {
+        List::Mission => item,
+        List::Fence => {
+            let p1 = match item.command.0 {
+                FENCE_POLYGON_INCLUSION | FENCE_POLYGON_EXCLUSION => {
+                    f32::from(item.params[0] as u8)
+                }
+                FENCE_CIRCLE_INCLUSION | FENCE_CIRCLE_EXCLUSION => item.params[0],
+                _ => 0.0,
+            };
+            MissionItem {
+                frame: crate::mission::Frame::GLOBAL,
+                params: [p1, 0.0, 0.0, 0.0],
+                alt_m: 0.0,
+                ..item
+            }
+        }
+        List::Rally => MissionItem {
+            frame: item.frame.canonical(),
+            params: [0.0; 4],
+            alt_m: item.alt_m.trunc(),
+            ..item
+        },
     }
 }
 
@@ -382,6 +428,7 @@ impl MissionServer {
         if let Err(result) = validate(list, &item) {
             return self.fail(ctx, from, list, result);
         }
+        let item = stored_as_ardupilot(list, item);
         match rx.held.as_mut() {
             Some(held) => held.push(item),
             None => {
