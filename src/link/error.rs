@@ -128,6 +128,42 @@ pub enum TransferError {
     /// More than 65535 items.
     #[error("a mission holds at most 65535 items, this one has {0}")]
     TooLong(usize),
+    /// A parameter operation got no PARAM_VALUE with its name.
+    #[error(
+        "no PARAM_VALUE for {name} after {attempts} {request}s {timeout:?} apart (does the \
+         vehicle have this parameter?)"
+    )]
+    ParamNoAnswer {
+        /// The parameter.
+        name: String,
+        /// PARAM_SET or PARAM_REQUEST_READ.
+        request: &'static str,
+        /// How many times it was sent.
+        attempts: u32,
+        /// The wait after each.
+        timeout: Duration,
+    },
+    /// The vehicle kept another value than the one set.
+    #[error("{name} was set to {requested}, but the vehicle holds {got}")]
+    ParamNotSet {
+        /// The parameter.
+        name: String,
+        /// The value sent.
+        requested: f32,
+        /// The value the vehicle reported.
+        got: f32,
+    },
+    /// A parameter name MAVLink cannot carry (empty, over 16 bytes, not ASCII).
+    #[error("{0:?} is not a parameter name (1 to 16 ASCII characters)")]
+    BadParamName(String),
+    /// A value that is not a finite number.
+    #[error("{name}: {value} is not a value a parameter can take")]
+    BadParamValue {
+        /// The parameter.
+        name: String,
+        /// The value.
+        value: f32,
+    },
 }
 
 impl TransferError {
@@ -265,7 +301,9 @@ impl LinkError {
                 LinkError::Transfer {
                     error: TransferError::Encode(_)
                         | TransferError::BadSequence { .. }
-                        | TransferError::TooLong(_),
+                        | TransferError::TooLong(_)
+                        | TransferError::BadParamName(_)
+                        | TransferError::BadParamValue { .. },
                     ..
                 }
             )

@@ -17,6 +17,7 @@ pub mod flight_state;
 pub mod list;
 pub mod machine;
 pub mod ops;
+pub mod params;
 pub mod readback;
 pub mod signing;
 pub mod sim;

@@ -1,5 +1,6 @@
 //! The operations a ground station runs over a [`Link`]: upload with verification, download,
-//! clear. Each one composes the sans-IO machines; the CLI and the tests call these.
+//! clear, for each of the vehicle's lists (mission, fence, rally points), and parameters
+//! ([`set_params`], [`read_params`]). Each one composes the sans-IO machines; the CLI and the tests call these.
 
 use std::time::{Duration, Instant};
 
@@ -8,6 +9,8 @@ use super::download::{Download, Downloaded};
 use super::driver::Link;
 
 use super::error::LinkError;
+use super::list::MissionList;
+use super::params::{ParamOp, ParamReport, Params};
 use super::machine::{Machine, Progress, TransferConfig};
 use super::upload::UploadOutcome;
 use super::upload_verify::{RestartPolicy, Stage, UploadVerify};
@@ -160,12 +163,34 @@ pub async fn upload(
     opts: &UploadOptions,
     observe: &mut dyn FnMut(Phase, Progress),
 ) -> Result<UploadReport, LinkError> {
-    let (to_send, home_stripped) = items_for_vehicle(items, vehicle, opts.home_item);
+    upload_list(link, vehicle, MissionList::Mission, items, opts, observe).await
+}
+
+/// Uploads `items` as the vehicle's `list` (mission, fence or rally points) exactly as
+/// [`upload`] uploads the mission: restarts, readback and comparison (the rules of
+/// [`UploadOptions::rules`], or the vehicle's, for that list: see
+/// [`CompareRules::for_list`]), and on failure what the vehicle now holds of that list. Only the
+/// mission has a home item: `opts.home_item` applies to it alone.
+pub async fn upload_list(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    list: MissionList,
+    items: &[MissionItem],
+    opts: &UploadOptions,
+    observe: &mut dyn FnMut(Phase, Progress),
+) -> Result<UploadReport, LinkError> {
+    let (to_send, home_stripped) = if list.has_home() {
+        items_for_vehicle(items, vehicle, opts.home_item)
+    } else {
+        (items.to_vec(), false)
+    };
     let peers = link.peers(vehicle);
     let rules = opts
         .rules
-        .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
-    let mut machine = UploadVerify::new(
+        .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type))
+        .for_list(list);
+    let mut machine = UploadVerify::of_list(
+        list,
         to_send.clone(),
         peers,
         opts.transfer,
@@ -188,7 +213,9 @@ pub async fn upload(
         .await;
     let done = match result {
         Ok(done) => done,
-        Err(e) => return Err(with_holdings(link, vehicle, &to_send, &rules, opts, e).await),
+        Err(e) => {
+            return Err(with_holdings(link, vehicle, list, &to_send, &rules, opts, e).await)
+        }
     };
     let verified = match done.verified {
         None => None,
@@ -215,6 +242,7 @@ pub async fn upload(
 async fn with_holdings(
     link: &mut Link,
     vehicle: &Vehicle,
+    list: MissionList,
     sent: &[MissionItem],
     rules: &CompareRules,
     opts: &UploadOptions,
@@ -223,8 +251,9 @@ async fn with_holdings(
     if error.is_bad_input() || !matches!(error, LinkError::Transfer { .. }) {
         return error;
     }
-    let holds = match download(link, vehicle, opts.transfer, &mut |_, _| {}).await {
-        Ok(d) => describe_holdings(sent, &d.items, rules),
+    let holds = match download_list(link, vehicle, list, opts.transfer, &mut |_, _| {}).await {
+        Ok(d) if list.has_home() => describe_holdings(sent, &d.items, rules),
+        Ok(d) => describe_list_holdings(list, sent, &d.items, rules),
         Err(e) => format!(
             "what the vehicle holds now could not be read back ({e}): do not assume its previous \
              mission is intact"
@@ -276,6 +305,39 @@ pub fn describe_holdings(
     }
 }
 
+/// What a vehicle holds of its fence or rally points after a failed upload, in words (no home
+/// item: ArduPilot keeps the old fence until a fence upload completes, and overwrites rally
+/// points one by one).
+pub fn describe_list_holdings(
+    list: MissionList,
+    sent: &[MissionItem],
+    got: &[MissionItem],
+    rules: &CompareRules,
+) -> String {
+    let n = got.len();
+    if compare(sent, got, rules).is_ok() {
+        return format!("the vehicle now holds the uploaded {list} ({n} items)");
+    }
+    let same = sent
+        .iter()
+        .zip(got)
+        .take_while(|(s, g)| {
+            compare(std::slice::from_ref(*s), std::slice::from_ref(*g), rules).is_ok()
+        })
+        .count();
+    match (n, same) {
+        (0, _) => format!("the vehicle now holds no {list}"),
+        (_, 0) => format!(
+            "the vehicle now holds {n} {list} items, none of them the uploaded ones (its previous \
+             {list}, or what is left of it)"
+        ),
+        _ => format!(
+            "the vehicle now holds {n} {list} items, the first {same} as uploaded (a partial \
+             {list}: do not rely on it)"
+        ),
+    }
+}
+
 /// Downloads the vehicle's mission.
 pub async fn download(
     link: &mut Link,
@@ -283,10 +345,23 @@ pub async fn download(
     transfer: TransferConfig,
     observe: &mut dyn FnMut(Phase, Progress),
 ) -> Result<Downloaded, LinkError> {
+    download_list(link, vehicle, MissionList::Mission, transfer, observe).await
+}
+
+/// Downloads one of the vehicle's lists (the mission with its home at seq 0 on ArduPilot; the
+/// fence and the rally points as the vehicle stores them).
+pub async fn download_list(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    list: MissionList,
+    transfer: TransferConfig,
+    observe: &mut dyn FnMut(Phase, Progress),
+) -> Result<Downloaded, LinkError> {
     let peers = link.peers(vehicle);
-    link.run(Download::new(peers, transfer, Instant::now()), &mut |p| {
-        observe(Phase::Download, p)
-    })
+    link.run(
+        Download::of_list(list, peers, transfer, Instant::now()),
+        &mut |p| observe(Phase::Download, p),
+    )
     .await
 }
 
@@ -297,11 +372,65 @@ pub async fn clear(
     transfer: TransferConfig,
     observe: &mut dyn FnMut(Phase, Progress),
 ) -> Result<(), LinkError> {
+    clear_list(link, vehicle, MissionList::Mission, transfer, observe).await
+}
+
+/// Clears one of the vehicle's lists (MISSION_CLEAR_ALL with its `mission_type`; ArduPilot keeps
+/// the mission's home).
+pub async fn clear_list(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    list: MissionList,
+    transfer: TransferConfig,
+    observe: &mut dyn FnMut(Phase, Progress),
+) -> Result<(), LinkError> {
     let peers = link.peers(vehicle);
-    link.run(Clear::new(peers, transfer, Instant::now()), &mut |p| {
-        observe(Phase::Clear, p)
-    })
+    link.run(
+        Clear::of_list(list, peers, transfer, Instant::now()),
+        &mut |p| observe(Phase::Clear, p),
+    )
     .await
+}
+
+/// Sets vehicle parameters, one after another, each confirmed by the vehicle's PARAM_VALUE echo
+/// (see [`super::params`]): the reports say what the vehicle now holds. Fails on the first
+/// parameter the vehicle does not confirm (unknown to it, or holding another value), with the
+/// ones before it already set.
+pub async fn set_params(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    params: &[(&str, f32)],
+    transfer: TransferConfig,
+) -> Result<Vec<ParamReport>, LinkError> {
+    let ops = params
+        .iter()
+        .map(|(name, value)| ParamOp::Set(name.to_string(), *value))
+        .collect();
+    run_params(link, vehicle, ops, transfer).await
+}
+
+/// Reads vehicle parameters by name (PARAM_REQUEST_READ), one after another.
+pub async fn read_params(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    names: &[&str],
+    transfer: TransferConfig,
+) -> Result<Vec<ParamReport>, LinkError> {
+    let ops = names.iter().map(|n| ParamOp::Read(n.to_string())).collect();
+    run_params(link, vehicle, ops, transfer).await
+}
+
+async fn run_params(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    ops: Vec<ParamOp>,
+    transfer: TransferConfig,
+) -> Result<Vec<ParamReport>, LinkError> {
+    let peers = link.peers(vehicle);
+    let signed = link.is_signed();
+    let machine = Params::new(ops, peers, transfer, Instant::now())
+        .map_err(|error| LinkError::Transfer { error, signed })?;
+    link.run(machine, &mut |_| {}).await
 }
 
 #[cfg(test)]
