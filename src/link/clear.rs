@@ -4,9 +4,7 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MISSION_CLEAR_ALL_DATA,
-};
+use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionResult, MISSION_CLEAR_ALL_DATA};
 
 use super::error::{AckContext, TransferError};
 use super::list::MissionList;

@@ -749,9 +749,7 @@ mod tests {
         d.handle(Input::Item(&h, &raw), t0);
         assert_eq!(requested(&drain(&mut d)), [1]);
         let out = feed(&mut d, &h, typed(item(&items, 1), rally_t), t0);
-        assert!(
-            matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mission_type == rally_t)
-        );
+        assert!(matches!(&out[..], [MavMessage::MISSION_ACK(a)] if a.mission_type == rally_t));
         assert_eq!(d.poll_outcome().unwrap().unwrap().items.len(), 2);
     }
 }

@@ -23,7 +23,8 @@ pub enum MissionList {
 
 impl MissionList {
     /// The three lists, mission first.
-    pub const ALL: [MissionList; 3] = [MissionList::Mission, MissionList::Fence, MissionList::Rally];
+    pub const ALL: [MissionList; 3] =
+        [MissionList::Mission, MissionList::Fence, MissionList::Rally];
 
     /// The `mission_type` of this list's messages.
     pub fn mav_type(self) -> MavMissionType {

@@ -10,8 +10,8 @@ use super::driver::Link;
 
 use super::error::LinkError;
 use super::list::MissionList;
-use super::params::{ParamOp, ParamReport, Params};
 use super::machine::{Machine, Progress, TransferConfig};
+use super::params::{ParamOp, ParamReport, Params};
 use super::upload::UploadOutcome;
 use super::upload_verify::{RestartPolicy, Stage, UploadVerify};
 use super::vehicle::Vehicle;
@@ -213,9 +213,7 @@ pub async fn upload_list(
         .await;
     let done = match result {
         Ok(done) => done,
-        Err(e) => {
-            return Err(with_holdings(link, vehicle, list, &to_send, &rules, opts, e).await)
-        }
+        Err(e) => return Err(with_holdings(link, vehicle, list, &to_send, &rules, opts, e).await),
     };
     let verified = match done.verified {
         None => None,

@@ -339,7 +339,10 @@ mod tests {
         );
         // Another parameter's value is not the echo.
         p.handle(
-            Input::Message(&h, &value("FENCE_TYPE", 7.0, MavParamType::MAV_PARAM_TYPE_INT8)),
+            Input::Message(
+                &h,
+                &value("FENCE_TYPE", 7.0, MavParamType::MAV_PARAM_TYPE_INT8),
+            ),
             t0,
         );
         assert!(drain(&mut p).is_empty());
@@ -350,16 +353,24 @@ mod tests {
             ),
             t0,
         );
-        assert!(matches!(&drain(&mut p)[..], [MavMessage::PARAM_SET(s)] if id_text(&s.param_id[..]) == "FENCE_ENABLE"));
+        assert!(
+            matches!(&drain(&mut p)[..], [MavMessage::PARAM_SET(s)] if id_text(&s.param_id[..]) == "FENCE_ENABLE")
+        );
         p.handle(
-            Input::Message(&h, &value("FENCE_ENABLE", 1.0, MavParamType::MAV_PARAM_TYPE_INT8)),
+            Input::Message(
+                &h,
+                &value("FENCE_ENABLE", 1.0, MavParamType::MAV_PARAM_TYPE_INT8),
+            ),
             t0,
         );
         assert!(
             matches!(&drain(&mut p)[..], [MavMessage::PARAM_REQUEST_READ(r)] if id_text(&r.param_id[..]) == "FENCE_MARGIN" && r.param_index == -1)
         );
         p.handle(
-            Input::Message(&h, &value("FENCE_MARGIN", 2.0, MavParamType::MAV_PARAM_TYPE_REAL32)),
+            Input::Message(
+                &h,
+                &value("FENCE_MARGIN", 2.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+            ),
             t0,
         );
         let reports = p.poll_outcome().unwrap().unwrap();
@@ -382,7 +393,10 @@ mod tests {
         p.handle(Input::Tick, at);
         assert!(matches!(&drain(&mut p)[..], [MavMessage::PARAM_SET(_)]));
         p.handle(
-            Input::Message(&h, &value("FENCE_ALT_MAX", 100.0, MavParamType::MAV_PARAM_TYPE_REAL32)),
+            Input::Message(
+                &h,
+                &value("FENCE_ALT_MAX", 100.0, MavParamType::MAV_PARAM_TYPE_REAL32),
+            ),
             at,
         );
         assert_eq!(p.poll_outcome().unwrap().unwrap()[0].attempts, 2);
@@ -410,7 +424,10 @@ mod tests {
         drain(&mut p);
         while let Some(at) = p.deadline() {
             p.handle(
-                Input::Message(&h, &value("FENCE_TYPE", 7.0, MavParamType::MAV_PARAM_TYPE_INT8)),
+                Input::Message(
+                    &h,
+                    &value("FENCE_TYPE", 7.0, MavParamType::MAV_PARAM_TYPE_INT8),
+                ),
                 at,
             );
             p.handle(Input::Tick, at);
@@ -438,7 +455,13 @@ mod tests {
             assert!(Params::new(vec![op], peers(), cfg, t0).is_err());
         }
         // Sixteen bytes is the most, and fits.
-        assert!(Params::new(vec![ParamOp::Read("ABCDEFGHIJKLMNOP".into())], peers(), cfg, t0).is_ok());
+        assert!(Params::new(
+            vec![ParamOp::Read("ABCDEFGHIJKLMNOP".into())],
+            peers(),
+            cfg,
+            t0
+        )
+        .is_ok());
         // Nothing to do is done at once.
         let mut p = Params::new(Vec::new(), peers(), cfg, t0).unwrap();
         assert_eq!(p.poll_outcome(), Some(Ok(Vec::new())));
@@ -448,7 +471,11 @@ mod tests {
     fn the_fence_is_switched_on_last_with_the_bits_it_needs() {
         assert_eq!(
             fence_enable_params(Some(120.0)),
-            [("FENCE_ALT_MAX", 120.0), ("FENCE_TYPE", 5.0), ("FENCE_ENABLE", 1.0)]
+            [
+                ("FENCE_ALT_MAX", 120.0),
+                ("FENCE_TYPE", 5.0),
+                ("FENCE_ENABLE", 1.0)
+            ]
         );
         assert_eq!(
             fence_enable_params(None),

@@ -20,9 +20,7 @@
 use std::collections::VecDeque;
 use std::time::Instant;
 
-use mavlink::dialects::ardupilotmega::{
-    MavMessage, MavMissionResult, MISSION_ITEM_INT_DATA,
-};
+use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionResult, MISSION_ITEM_INT_DATA};
 
 use super::download::{Download, Downloaded};
 use super::error::TransferError;

@@ -697,9 +697,14 @@ mod tests {
         let h = vehicle_header();
         let items = fence();
         let n = items.len();
-        let mut u =
-            Upload::of_list(MissionList::Fence, items, peers(), TransferConfig::default(), t0)
-                .unwrap();
+        let mut u = Upload::of_list(
+            MissionList::Fence,
+            items,
+            peers(),
+            TransferConfig::default(),
+            t0,
+        )
+        .unwrap();
         let out = drain(&mut u);
         assert!(
             matches!(&out[..], [MavMessage::MISSION_COUNT(c)] if c.count as usize == n && c.mission_type == MavMissionType::MAV_MISSION_TYPE_FENCE)
@@ -729,9 +734,14 @@ mod tests {
         let t0 = Instant::now();
         let h = vehicle_header();
         let rally_t = MavMissionType::MAV_MISSION_TYPE_RALLY;
-        let mut u =
-            Upload::of_list(MissionList::Rally, rally(), peers(), TransferConfig::default(), t0)
-                .unwrap();
+        let mut u = Upload::of_list(
+            MissionList::Rally,
+            rally(),
+            peers(),
+            TransferConfig::default(),
+            t0,
+        )
+        .unwrap();
         drain(&mut u);
         // The COUNT is lost twice: it goes out again, typed.
         for _ in 0..2 {

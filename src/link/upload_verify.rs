@@ -450,8 +450,8 @@ mod tests {
 
     use super::*;
     use crate::link::sim::virtual_link::{run_virtual, seeded_loss, Direction};
-    use crate::link::sim::{HomePosition, MissionServerConfig, SimVehicle, VehicleConfig};
     use crate::link::sim::List;
+    use crate::link::sim::{HomePosition, MissionServerConfig, SimVehicle, VehicleConfig};
     use crate::link::testutil::{fence, gcs_header, mission, peers, rally};
 
     fn vehicle(mission: MissionServerConfig, t0: Instant) -> SimVehicle {

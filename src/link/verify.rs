@@ -379,7 +379,10 @@ fn compare_stored_list(
                 );
             }
             // RallyLocation::alt is an int16_t of metres: the float is truncated.
-            let stored = s.alt_m.trunc().clamp(f32::from(i16::MIN), f32::from(i16::MAX));
+            let stored = s
+                .alt_m
+                .trunc()
+                .clamp(f32::from(i16::MIN), f32::from(i16::MAX));
             if !(same_alt(s.alt_m, g.alt_m) || same_alt(stored, g.alt_m)) {
                 diff(
                     Field::Altitude,
@@ -565,7 +568,12 @@ mod tests {
         assert_eq!(report.items, sent.len());
         assert!(report.rules.contains("fence"), "{}", report.rules);
         // Exact rules see the lost frame and altitude.
-        assert!(compare(&sent, &got, &CompareRules::exact().for_list(MissionList::Fence)).is_err());
+        assert!(compare(
+            &sent,
+            &got,
+            &CompareRules::exact().for_list(MissionList::Fence)
+        )
+        .is_err());
         // Seq 0 is no home: a moved first vertex is caught.
         let mut moved = got.clone();
         moved[0].lat_deg += 1e-5;

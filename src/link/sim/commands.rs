@@ -19,7 +19,8 @@ const AUTOPILOT_VERSION_ID: f32 = 148.0;
 const MISSION_CURRENT_ID: f32 = 42.0;
 
 /// What the sim can do, for AUTOPILOT_VERSION: mission items as floats and integers, MAVLink 2,
-/// fences and rally points. Not COMMAND_INT, parameters or FTP, which it does not serve.
+/// fences and rally points. Not COMMAND_INT or FTP, which it does not serve (its few parameters are
+/// served as plain floats, see [`super::params`]).
 pub fn capabilities() -> MavProtocolCapability {
     MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT

@@ -27,6 +27,10 @@ use crate::mission::{Command, Frame, MissionItem};
 const M_PER_DEG: f64 = 111_320.0;
 /// ArduCopter's custom mode number of AUTO.
 const COPTER_AUTO: u32 = 3;
+/// ArduCopter's custom mode number of RTL.
+pub const COPTER_RTL: u32 = 6;
+/// ArduCopter's custom mode number of LAND.
+pub const COPTER_LAND: u32 = 9;
 
 /// Settings of the flying sim.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -277,6 +281,51 @@ impl FlightModel {
         }
     }
 
+    /// Abandons the mission and returns home: climbs to `rtl_alt_m` above home first when lower
+    /// (ArduCopter's RTL_ALT), flies over home, descends and lands there.
+    pub fn return_home(&mut self, rtl_alt_m: f64) {
+        let here = self.position;
+        let cruise = here.alt_m.max(self.home.alt_m + rtl_alt_m.max(0.0));
+        let home = self.home;
+        self.legs.clear();
+        for to in [
+            Position {
+                alt_m: cruise,
+                ..here
+            },
+            Position {
+                alt_m: cruise,
+                ..home
+            },
+            home,
+        ] {
+            self.legs.push_back(Leg {
+                to,
+                radius_m: 0.5,
+                seq: None,
+            });
+        }
+        self.next_item = self.items.len();
+        self.flying = true;
+    }
+
+    /// Abandons the mission and lands where the vehicle is (on home's altitude: the sim has no
+    /// ground).
+    pub fn land_here(&mut self) {
+        let to = Position {
+            alt_m: self.home.alt_m,
+            ..self.position
+        };
+        self.legs.clear();
+        self.legs.push_back(Leg {
+            to,
+            radius_m: 0.2,
+            seq: None,
+        });
+        self.next_item = self.items.len();
+        self.flying = true;
+    }
+
     /// Advances the simulation by `dt_s` simulated seconds.
     pub fn tick(&mut self, dt_s: f64) -> Vec<FlightEvent> {
         let mut events = Vec::new();
@@ -325,6 +374,8 @@ pub struct Flyer {
     next_report: Option<Instant>,
     armed: bool,
     auto: bool,
+    /// A mode the vehicle switched to on its own (RTL or LAND after a fence breach).
+    failsafe_mode: Option<u32>,
 }
 
 impl Flyer {
@@ -338,7 +389,31 @@ impl Flyer {
             next_report: None,
             armed: false,
             auto: false,
+            failsafe_mode: None,
         }
+    }
+
+    /// When the flight started (the vehicle's boot, for reports).
+    pub fn started_at(&self) -> Instant {
+        self.started_at
+    }
+
+    /// Switches to RTL (`rtl_alt_m` above home) or LAND, as ArduCopter does on a fence breach.
+    pub fn failsafe(&mut self, action: super::fence_breach::FenceAction, rtl_alt_m: f64) {
+        let Some(model) = self.model.as_mut().filter(|m| m.is_flying()) else {
+            return;
+        };
+        match action {
+            super::fence_breach::FenceAction::Rtl => {
+                model.return_home(rtl_alt_m);
+                self.failsafe_mode = Some(COPTER_RTL);
+            }
+            super::fence_breach::FenceAction::Land => {
+                model.land_here();
+                self.failsafe_mode = Some(COPTER_LAND);
+            }
+        }
+        self.auto = false;
     }
 
     /// The flight, once one was started.
@@ -349,6 +424,9 @@ impl Flyer {
     /// What the heartbeat reports: armed, and ArduCopter's `custom_mode` (AUTO while in AUTO or
     /// flying, else STABILIZE).
     pub fn heartbeat_state(&self) -> (bool, u32) {
+        if let Some(mode) = self.failsafe_mode {
+            return (self.armed, mode);
+        }
         let auto = self.auto || self.flying();
         (self.armed, if auto { COPTER_AUTO } else { 0 })
     }
@@ -360,6 +438,7 @@ impl Flyer {
         };
         tracing::info!(items = ctx.store.len(), first, "sim: flying the mission");
         self.model = Some(model);
+        self.failsafe_mode = None;
         self.last_tick = Some(ctx.now);
         self.next_report = Some(ctx.now);
         self.emit(ctx, event);
@@ -472,6 +551,7 @@ impl Component for Flyer {
                     }
                     MavCmd::MAV_CMD_DO_SET_MODE => {
                         self.auto = c.param2 as u32 == COPTER_AUTO;
+                        self.failsafe_mode = None;
                         self.ack(ctx, from, c.command, MavResult::MAV_RESULT_ACCEPTED);
                         self.maybe_auto_start(ctx);
                     }

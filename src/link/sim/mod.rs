@@ -7,9 +7,13 @@
 //! module only moves its messages over a `mavlink` connection.
 
 mod commands;
+pub mod fence_breach;
+#[cfg(test)]
+mod fence_flight_tests;
 pub mod fly;
 mod loss;
 mod mission_server;
+pub mod params;
 mod store;
 mod vehicle;
 pub mod virtual_link;

@@ -15,8 +15,10 @@ use mavlink::dialects::ardupilotmega::{
 use mavlink::MavHeader;
 
 use super::commands::Commands;
+use super::fence_breach::{FenceMonitor, FenceParams};
 use super::fly::{FlyConfig, Flyer};
 use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
+use super::params::ParamServer;
 use super::store::{HomePosition, MissionStore};
 use crate::link::convert::RawItem;
 
@@ -186,6 +188,8 @@ pub struct SimVehicle {
     heartbeat: Heartbeat,
     mission: MissionServer,
     commands: Commands,
+    params: ParamServer,
+    fence: FenceMonitor,
     out: VecDeque<MavMessage>,
     frozen: bool,
     fly: Option<Flyer>,
@@ -199,6 +203,8 @@ impl SimVehicle {
             heartbeat: Heartbeat::new(cfg.heartbeat_period, now),
             mission: MissionServer::new(cfg.mission),
             commands: Commands::new(cfg.fly.is_some()),
+            params: ParamServer::default(),
+            fence: FenceMonitor::default(),
             out: VecDeque::new(),
             frozen: false,
             fly: cfg.fly.map(|f| Flyer::new(f, now)),
@@ -220,8 +226,21 @@ impl SimVehicle {
         f(&mut self.heartbeat, &mut ctx);
         f(&mut self.mission, &mut ctx);
         f(&mut self.commands, &mut ctx);
+        f(&mut self.params, &mut ctx);
         if let Some(fly) = self.fly.as_mut() {
             f(fly, &mut ctx);
+            if let Some(model) = fly.model() {
+                let params = FenceParams::from_table(&self.params);
+                let (at, home, airborne) = (model.position(), model.home(), model.is_flying());
+                if let Some(action) =
+                    self.fence
+                        .check(&mut ctx, &params, at, home, airborne, fly.started_at())
+                {
+                    // RTL_ALT is in centimetres.
+                    let rtl_alt_m = f64::from(self.params.get("RTL_ALT").unwrap_or(1500.0)) / 100.0;
+                    fly.failsafe(action, rtl_alt_m);
+                }
+            }
             // The heartbeat tells the truth about the flight (armed, AUTO) from the next one on.
             let (armed, mode) = fly.heartbeat_state();
             self.heartbeat.set_flight(armed, mode);
@@ -280,6 +299,16 @@ impl SimVehicle {
     /// The stored mission (seq 0 = home).
     pub fn store(&self) -> &MissionStore {
         &self.store
+    }
+
+    /// The parameter table.
+    pub fn params(&self) -> &ParamServer {
+        &self.params
+    }
+
+    /// Fence breaches so far (flying sim).
+    pub fn fence_breaches(&self) -> u16 {
+        self.fence.count()
     }
 
     /// The mission protocol's counters.
