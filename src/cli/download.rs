@@ -1,31 +1,39 @@
 //! `antplan download`: read the mission from a vehicle and write it as QGC WPL 110 (to a file or
-//! to stdout). Exit status 0 on success, 1 when the transfer fails, 2 for bad input.
+//! to stdout), or, with `--list fence|rally`, the geofence or the rally points as a listing or
+//! JSON. Exit status 0 on success, 1 when the transfer fails, 2 for bad input.
 
 use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use antplan::link::ops::{self, items_from_vehicle, HomeItem};
-use antplan::link::Endpoint;
+use antplan::link::{Endpoint, MissionList};
 use antplan::mission::export::write_wpl;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
 use super::link_args::{failure, parse_endpoint, parse_home_item, runtime, Bar, LinkArgs};
 
-/// Download the mission from a vehicle.
+/// Download the mission (or the fence, or the rally points) from a vehicle.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
 The mission is written as QGC WPL 110 (seq 0 = home), to -o FILE or to stdout. A vehicle without \
 a home item (PX4) gets a placeholder home (0, 0, 0) at seq 0, so that the file has the usual \
 layout and uploads back unchanged.
 
+--list fence or --list rally reads that list instead (MAV_MISSION_TYPE_FENCE, _RALLY): a \
+listing on stdout, or JSON to -o FILE.json. They are shown as the vehicle stores them (ArduPilot: \
+fence items in frame 0 at altitude 0, rally altitudes in whole metres).
+
 Exit status: 0 downloaded, 1 the transfer failed, 2 bad input.")]
 pub struct DownloadArgs {
     /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT).
     #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
     pub from: Endpoint,
-    /// Write the mission here (.waypoints) instead of stdout.
+    /// Which list: mission, fence or rally.
+    #[arg(long, default_value = "mission", value_parser = parse_list, value_name = "LIST")]
+    pub list: MissionList,
+    /// Write the mission here (.waypoints; .json for a fence or rally list) instead of stdout.
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Print a JSON summary on stdout (the mission then needs -o).
@@ -40,10 +48,16 @@ pub struct DownloadArgs {
     pub link: LinkArgs,
 }
 
+fn parse_list(s: &str) -> Result<MissionList, String> {
+    s.parse()
+        .map_err(|e: antplan::link::list::UnknownList| e.to_string())
+}
+
 #[derive(Serialize)]
 struct DownloadJson {
     endpoint: String,
     vehicle: String,
+    list: MissionList,
     items: usize,
     retries: u32,
     output: Option<String>,
@@ -57,7 +71,15 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             .extension()
             .and_then(|e| e.to_str())
             .map(|e| e.to_ascii_lowercase());
-        if !matches!(
+        if args.list != MissionList::Mission {
+            if ext.as_deref() != Some("json") {
+                bail!(
+                    "{}: a {} list is written as JSON; name the file .json",
+                    out.display(),
+                    args.list
+                );
+            }
+        } else if !matches!(
             ext.as_deref(),
             Some("waypoints" | "txt" | "wpl" | "mission")
         ) {
@@ -77,9 +99,10 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
         let (mut link, vehicle) = args.link.connect(&args.from, signing).await?;
         eprintln!("vehicle: {} on {}", vehicle.describe(), args.from);
         let mut bar = Bar::new();
-        let result = ops::download(
+        let result = ops::download_list(
             &mut link,
             &vehicle,
+            args.list,
             args.link.transfer(),
             &mut |phase, p| bar.update(phase, p),
         )
@@ -87,7 +110,7 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
         bar.finish();
         let downloaded = result
             .map_err(failure)
-            .with_context(|| format!("download from {}", args.from))?;
+            .with_context(|| format!("{} download from {}", args.list, args.from))?;
         anyhow::Ok((vehicle, downloaded))
     })?;
     let retries = downloaded.retries;
@@ -105,9 +128,21 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    let items = items_from_vehicle(downloaded.items, &vehicle, args.home_item);
-    let mut text = Vec::new();
-    write_wpl(&mut text, &items)?;
+    let (items, text) = match args.list {
+        MissionList::Mission => {
+            let items = items_from_vehicle(downloaded.items, &vehicle, args.home_item);
+            let mut text = Vec::new();
+            write_wpl(&mut text, &items)?;
+            (items, text)
+        }
+        list => {
+            let text = match &args.output {
+                Some(_) => super::list_listing::to_json(list, &downloaded.items)? + "\n",
+                None => super::list_listing::listing(list, &downloaded.items),
+            };
+            (downloaded.items, text.into_bytes())
+        }
+    };
     match &args.output {
         Some(path) => std::fs::write(path, &text)
             .with_context(|| format!("{}: cannot write", path.display()))?,
@@ -119,6 +154,7 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
         let doc = DownloadJson {
             endpoint: args.from.to_string(),
             vehicle: vehicle.describe(),
+            list: args.list,
             items: items.len(),
             retries,
             output: args.output.as_ref().map(|p| p.display().to_string()),
@@ -126,8 +162,12 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
         };
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
+        let what = match args.list {
+            MissionList::Mission => String::new(),
+            list => format!("{list} "),
+        };
         eprintln!(
-            "downloaded {} items ({} retries){}",
+            "downloaded {} {what}items ({} retries){}",
             items.len(),
             retries,
             args.output

@@ -11,6 +11,7 @@ mod demo;
 mod download;
 mod export;
 mod link_args;
+mod list_listing;
 mod load;
 mod plan;
 mod render;

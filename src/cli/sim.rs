@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use antplan::link::sim::{HomePosition, Sim, SimConfig, SimSnapshot, VehicleConfig};
+use antplan::link::sim::{HomePosition, List, Sim, SimConfig, SimSnapshot, VehicleConfig};
 use antplan::link::{Endpoint, SigningKey};
 use anyhow::{bail, Context};
 
@@ -150,7 +150,41 @@ async fn terminated() {
 fn report_changes(before: &SimSnapshot, now: &SimSnapshot, keep_old: bool) {
     let (b, n) = (&before.mission_stats, &now.mission_stats);
     let mut out = std::io::stdout().lock();
-    if n.uploads_completed > b.uploads_completed {
+    let stored = n.uploads_completed > b.uploads_completed;
+    match n.last_completed {
+        Some(List::Fence) if stored => {
+            let _ = writeln!(
+                out,
+                "fence stored: {} items (upload {})",
+                now.fence.len(),
+                n.uploads_completed
+            );
+        }
+        Some(List::Rally) if stored => {
+            let _ = writeln!(
+                out,
+                "rally points stored: {} (upload {})",
+                now.rally.len(),
+                n.uploads_completed
+            );
+        }
+        _ => {}
+    }
+    if !stored && !before.fence.is_empty() && now.fence.is_empty() {
+        let _ = writeln!(out, "fence cleared");
+    }
+    if !stored && !before.rally.is_empty() && now.rally.is_empty() {
+        let _ = writeln!(out, "rally points cleared");
+    }
+    for (name, value) in &now.params {
+        if !before.params.is_empty() && !before.params.contains(&(name.clone(), *value)) {
+            let _ = writeln!(out, "parameter set: {name} = {value}");
+        }
+    }
+    if now.fence_breaches > before.fence_breaches {
+        let _ = writeln!(out, "fence breached ({} so far)", now.fence_breaches);
+    }
+    if stored && matches!(n.last_completed, Some(List::Mission) | None) {
         let _ = writeln!(
             out,
             "mission stored: {} items, home included (upload {})",

@@ -87,6 +87,8 @@ pub struct MissionStats {
     pub re_requests: u64,
     /// Items sent for downloads.
     pub items_sent: u64,
+    /// The list of the last upload completed.
+    pub last_completed: Option<List>,
 }
 
 #[derive(Debug, Clone)]
@@ -372,6 +374,7 @@ impl MissionServer {
             ctx.store.clear_list(list);
             self.completed = Some((from.0, from.1, list, None));
             self.stats.uploads_completed += 1;
+            self.stats.last_completed = Some(list);
             ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
             return;
         }
@@ -468,6 +471,7 @@ impl MissionServer {
         }
         self.completed = Some((from.0, from.1, list, Some(done.last)));
         self.stats.uploads_completed += 1;
+        self.stats.last_completed = Some(list);
         ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
     }
 

@@ -1,6 +1,7 @@
 //! The embedded simulated vehicle: an ArduCopter-like MAVLink 2 endpoint that heartbeats as a
-//! quadrotor and serves the vehicle side of mission upload, download and clear, with seeded loss
-//! injection, an optional fixed home, message signing and a "freeze" fault.
+//! quadrotor and serves the vehicle side of mission, fence and rally upload, download and clear,
+//! a few parameters, and (flying) fence breaches, with seeded loss injection, an optional fixed
+//! home, message signing and a "freeze" fault.
 //!
 //! [`Sim::spawn`] starts it on a tokio runtime and returns a [`SimHandle`] with the bound address,
 //! a snapshot of its state and a shutdown. The protocol logic is the sans-IO [`SimVehicle`]; this
@@ -75,6 +76,14 @@ impl SimConfig {
 pub struct SimSnapshot {
     /// The stored mission (seq 0 = home).
     pub mission: Vec<MissionItem>,
+    /// The stored geofence items, as the vehicle keeps them.
+    pub fence: Vec<MissionItem>,
+    /// The stored rally points, as the vehicle keeps them.
+    pub rally: Vec<MissionItem>,
+    /// The parameters (name, value), in index order.
+    pub params: Vec<(String, f32)>,
+    /// Fence breaches so far (flying sim).
+    pub fence_breaches: u16,
     /// Mission protocol counters.
     pub mission_stats: MissionStats,
     /// Messages dropped by the loss injection.
@@ -159,6 +168,7 @@ struct Runner {
     loss: Loss,
     shared: Arc<Mutex<SimSnapshot>>,
     published_generation: Option<u64>,
+    published_param_sets: Option<u64>,
     connections: u64,
     header: MavHeader,
 }
@@ -176,8 +186,23 @@ impl Runner {
         let generation = self.vehicle.store().generation();
         if self.published_generation != Some(generation) {
             s.mission = self.vehicle.store().items().to_vec();
+            s.fence = self.vehicle.store().list(List::Fence).to_vec();
+            s.rally = self.vehicle.store().list(List::Rally).to_vec();
             self.published_generation = Some(generation);
         }
+        if s.params.len() != self.vehicle.params().all().len()
+            || self.published_param_sets != Some(self.vehicle.params().sets())
+        {
+            s.params = self
+                .vehicle
+                .params()
+                .all()
+                .iter()
+                .map(|p| (p.name.to_string(), p.value))
+                .collect();
+            self.published_param_sets = Some(self.vehicle.params().sets());
+        }
+        s.fence_breaches = self.vehicle.fence_breaches();
         s.mission_stats = self.vehicle.mission_stats();
         s.loss = self.loss.stats();
         s.frozen = self.vehicle.is_frozen();
@@ -253,6 +278,7 @@ impl Sim {
             loss: Loss::new(cfg.drop_probability, cfg.seed),
             shared: shared.clone(),
             published_generation: None,
+            published_param_sets: None,
             connections: 0,
             header: MavHeader {
                 system_id: u32::from(cfg.vehicle.system),
