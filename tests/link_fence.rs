@@ -62,7 +62,7 @@ fn transfer() -> TransferConfig {
     }
 }
 
-fn cli<'a>(args: &[&'a str]) -> (i32, String, String) {
+fn cli(args: &[&str]) -> (i32, String, String) {
     let all: Vec<&str> = args.iter().copied().chain(FAST.iter().copied()).collect();
     antplan(&all)
 }
