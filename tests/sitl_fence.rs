@@ -107,6 +107,16 @@ async fn fence_rally_and_fence_params_on_sitl() {
     };
     let (_sitl, mut link, vehicle) =
         Sitl::start(&bin, &SitlOptions::at(HOME.0, HOME.1, HOME.2)).await;
+    let mission_before = ops::download(
+        &mut link,
+        &vehicle,
+        TransferConfig::default(),
+        &mut |_, _| {},
+    )
+    .await
+    .unwrap()
+    .items
+    .len();
     let sitl_back = round_trip(&mut link, &vehicle).await;
 
     // The same through our simulated vehicle: it must store what ArduPilot stores.
@@ -133,11 +143,7 @@ async fn fence_rally_and_fence_params_on_sitl() {
     for d in &differences {
         eprintln!("sim vs SITL: {d}");
     }
-    // Autocontinue aside (the sim reports 1, as for the mission), they agree.
-    assert!(
-        differences.iter().all(|d| d.contains("autocontinue")),
-        "{differences:#?}"
-    );
+    assert!(differences.is_empty(), "{differences:#?}");
 
     let set = ops::set_params(
         &mut link,
@@ -206,5 +212,9 @@ async fn fence_rally_and_fence_params_on_sitl() {
     )
     .await
     .unwrap();
-    assert_eq!(mission.items.len(), 1, "only home, as before");
+    assert_eq!(
+        mission.items.len(),
+        mission_before,
+        "the mission is untouched"
+    );
 }

@@ -17,7 +17,7 @@
 //! * Download: MISSION_REQUEST_LIST → MISSION_COUNT; MISSION_REQUEST_INT → MISSION_ITEM_INT,
 //!   legacy MISSION_REQUEST → legacy MISSION_ITEM (float coordinates), as ArduPilot answers; a seq
 //!   beyond the list → INVALID_SEQUENCE. Items come back as ArduPilot reports them: autocontinue
-//!   1, `current` only on the current item (none until one is set). Refused (DENIED) while an
+//!   1 (0 for fence and rally items), `current` only on the current item (none until one is set). Refused (DENIED) while an
 //!   upload is in progress, unless [`MissionServerConfig::list_during_upload`] (a strict vehicle
 //!   that lists its stored mission at any time).
 //! * Clear: MISSION_CLEAR_ALL → ACCEPTED (home stays at seq 0); ERROR while receiving.
@@ -515,9 +515,11 @@ impl MissionServer {
             ctx.send(ack(from, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, t));
             return;
         };
-        // As ArduPilot reports items: autocontinue 1, current only on the current item.
+        // As ArduPilot reports items: autocontinue 1 in the mission (0 in the fence and rally
+        // lists, whose items it sends zero-initialised: checked on ArduCopter 4.7 SITL), current
+        // only on the current item.
         let item = MissionItem {
-            autocontinue: true,
+            autocontinue: list == List::Mission,
             current: list == List::Mission && ctx.store.current() == Some(seq),
             ..stored.clone()
         };
