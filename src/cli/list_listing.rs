@@ -86,11 +86,11 @@ pub fn listing(list: MissionList, items: &[MissionItem]) -> String {
             5100 => format!("{:.1} m {}", i.alt_m, frame_name(i.frame.0)),
             _ => String::new(),
         };
-        let _ = writeln!(
-            out,
+        let line = format!(
             "{:>4}  {:<24}  {:>12.7} {:>12.7}  {detail}",
             i.seq, kind, i.lat_deg, i.lon_deg
         );
+        let _ = writeln!(out, "{}", line.trim_end());
     }
     out
 }
