@@ -473,4 +473,26 @@ mod tests {
             4
         );
     }
+
+    #[test]
+    fn fence_and_rally_holdings_are_described_without_a_home() {
+        use crate::link::testutil::fence;
+        let rules = CompareRules::ardupilot(false).for_list(MissionList::Fence);
+        let sent = fence();
+        let list = MissionList::Fence;
+        assert_eq!(
+            describe_list_holdings(list, &sent, &sent, &rules),
+            "the vehicle now holds the uploaded fence (9 items)"
+        );
+        assert_eq!(
+            describe_list_holdings(list, &sent, &[], &rules),
+            "the vehicle now holds no fence"
+        );
+        assert!(describe_list_holdings(list, &sent, &sent[..4], &rules)
+            .contains("4 fence items, the first 4 as uploaded"));
+        let mut other = sent.clone();
+        other[0].lat_deg += 0.5;
+        assert!(describe_list_holdings(list, &sent, &other, &rules)
+            .contains("none of them the uploaded ones"));
+    }
 }

@@ -13,7 +13,9 @@
 //!   again for a repeated last item. Another ground station trying to upload meanwhile gets
 //!   DENIED.
 //! * MISSION_WRITE_PARTIAL_LIST (start ≤ end ≤ the list's length, else ERROR): items start..=end
-//!   are requested and replace the stored ones (or append one at the end).
+//!   are requested and replace the stored ones (or append one at the end); for the fence only
+//!   stored items can be replaced (end < length), and the edited fence is checked whole and
+//!   stored at the end, as ArduPilot's `MissionItemProtocol_Fence` does.
 //! * Download: MISSION_REQUEST_LIST → MISSION_COUNT; MISSION_REQUEST_INT → MISSION_ITEM_INT,
 //!   legacy MISSION_REQUEST → legacy MISSION_ITEM (float coordinates), as ArduPilot answers; a seq
 //!   beyond the list → INVALID_SEQUENCE. Items come back as ArduPilot reports them: autocontinue
@@ -342,8 +344,21 @@ impl MissionServer {
         ctx.send(ack(to, result, type_of(list)));
     }
 
-    fn start(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, first: u16, last: u16) {
-        let held = (list == List::Fence || self.cfg.keep_on_failure).then(Vec::new);
+    fn start(
+        &mut self,
+        ctx: &mut Ctx<'_>,
+        from: (u8, u8),
+        list: List,
+        (first, last): (u16, u16),
+        partial: bool,
+    ) {
+        let held = if list == List::Fence && partial {
+            // A partial fence update edits a copy of the stored fence, written whole at the end
+            // (MissionItemProtocol_Fence::allocate_update_resources, complete).
+            Some(ctx.store.list(List::Fence).to_vec())
+        } else {
+            (list == List::Fence || self.cfg.keep_on_failure).then(Vec::new)
+        };
         self.receiving = Some(Receiving {
             system: from.0,
             component: from.1,
@@ -382,7 +397,7 @@ impl MissionServer {
             // ArduPilot: the new count applies at once; items are then overwritten one by one.
             ctx.store.truncate(list, usize::from(count));
         }
-        self.start(ctx, from, list, 0, count - 1);
+        self.start(ctx, from, list, (0, count - 1), false);
     }
 
     fn on_partial(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, start: i16, end: i16) {
@@ -396,16 +411,23 @@ impl MissionServer {
             ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
             return;
         };
-        if list == List::Fence
-            || usize::from(first) > len
-            || usize::from(last) > len
+        // The fence's partial update only replaces stored items (ArduPilot allocates the
+        // stored count); the other lists may also append one at the end.
+        let end = if list == List::Fence {
+            len.saturating_sub(1)
+        } else {
+            len
+        };
+        if (list == List::Fence && len == 0)
+            || usize::from(first) > end
+            || usize::from(last) > end
             || last < first
         {
             ctx.send(ack(from, MavMissionResult::MAV_MISSION_ERROR, t));
             return;
         }
         self.receiving = None;
-        self.start(ctx, from, list, first, last);
+        self.start(ctx, from, list, (first, last), true);
     }
 
     fn on_item(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, item: MissionItem) {
@@ -433,7 +455,10 @@ impl MissionServer {
         }
         let item = stored_as_ardupilot(list, item);
         match rx.held.as_mut() {
-            Some(held) => held.push(item),
+            Some(held) => match held.get_mut(usize::from(item.seq)) {
+                Some(slot) if list == List::Fence => *slot = item,
+                _ => held.push(item),
+            },
             None => {
                 if !ctx.store.write(list, item) {
                     return self.fail(ctx, from, list, MavMissionResult::MAV_MISSION_ERROR);
@@ -461,7 +486,7 @@ impl MissionServer {
                     return;
                 }
             }
-            if done.first == 0 {
+            if done.first == 0 || list == List::Fence {
                 ctx.store.replace_list(list, held);
             } else {
                 for item in held {
@@ -1098,5 +1123,82 @@ mod tests {
         assert!(
             matches!(&b.feed(req)[..], [MavMessage::MISSION_ITEM_INT(i)] if i.mission_type == rally)
         );
+    }
+
+    #[test]
+    fn partial_fence_and_rally_updates_are_served_as_ardupilot_serves_them() {
+        use crate::link::testutil::{fence, rally};
+        let fence_t = MavMissionType::MAV_MISSION_TYPE_FENCE;
+        let rally_t = MavMissionType::MAV_MISSION_TYPE_RALLY;
+        let partial = |start: i16, end: i16, t: MavMissionType| {
+            MavMessage::MISSION_WRITE_PARTIAL_LIST(
+                mavlink::dialects::ardupilotmega::MISSION_WRITE_PARTIAL_LIST_DATA {
+                    start_index: start,
+                    end_index: end,
+                    target_system: 1,
+                    target_component: 1,
+                    mission_type: t,
+                },
+            )
+        };
+        let mut b = Bench::new(MissionServerConfig::default());
+        // Nothing stored yet: a partial fence update has nothing to edit.
+        assert_eq!(
+            ack_of(&b.feed(partial(0, 0, fence_t))),
+            Some(MavMissionResult::MAV_MISSION_ERROR)
+        );
+        let items = fence();
+        b.feed(typed_count(items.len() as u16, fence_t));
+        for i in &items {
+            b.feed(typed_item(i, fence_t));
+        }
+        assert_eq!(b.store.list(List::Fence).len(), 9);
+        // Move the circle (seq 7) and the return point (seq 8): the rest stays.
+        let mut moved = items.clone();
+        moved[7].lat_deg += 1e-3;
+        moved[8].lon_deg += 1e-3;
+        assert_eq!(request_of(&b.feed(partial(7, 8, fence_t))), Some(7));
+        assert_eq!(request_of(&b.feed(typed_item(&moved[7], fence_t))), Some(8));
+        assert_eq!(
+            ack_of(&b.feed(typed_item(&moved[8], fence_t))),
+            Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+        );
+        let stored = b.store.list(List::Fence);
+        assert_eq!(stored.len(), 9);
+        assert_eq!(
+            (stored[7].lat_deg, stored[8].lon_deg),
+            (moved[7].lat_deg, moved[8].lon_deg)
+        );
+        assert_eq!(stored[0].lat_deg, items[0].lat_deg);
+        // Appending is not a fence edit; breaking a polygon is refused whole.
+        assert_eq!(
+            ack_of(&b.feed(partial(9, 9, fence_t))),
+            Some(MavMissionResult::MAV_MISSION_ERROR)
+        );
+        let mut broken = items[1].clone();
+        broken.params[0] = 3.0;
+        b.feed(partial(1, 1, fence_t));
+        assert_eq!(
+            ack_of(&b.feed(typed_item(&broken, fence_t))),
+            Some(MavMissionResult::MAV_MISSION_ERROR)
+        );
+        assert_eq!(b.store.list(List::Fence)[1].params[0], 4.0);
+        // Rally points: replace one, append one.
+        let points = rally();
+        b.feed(typed_count(2, rally_t));
+        for p in &points {
+            b.feed(typed_item(p, rally_t));
+        }
+        let mut third = points[1].clone();
+        third.seq = 2;
+        third.alt_m = 70.0;
+        assert_eq!(request_of(&b.feed(partial(2, 2, rally_t))), Some(2));
+        assert_eq!(
+            ack_of(&b.feed(typed_item(&third, rally_t))),
+            Some(MavMissionResult::MAV_MISSION_ACCEPTED)
+        );
+        assert_eq!(b.store.list(List::Rally).len(), 3);
+        assert_eq!(b.store.list(List::Rally)[2].alt_m, 70.0);
+        assert_eq!(b.store.len(), 1, "the mission is untouched");
     }
 }
