@@ -57,6 +57,7 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
         prepared,
         plan,
         built,
+        ..
     } = pipeline::run_within(file, grid, budget).map_err(|e| e.to_string())?;
     let (start, goal) = (prepared.start, prepared.goal);
     let summary = PlanSummary {

@@ -21,6 +21,15 @@
 //! no_fly:
 //!   - name: school
 //!     polygon: [{lat_deg: .., lon_deg: ..}, ...]
+//! fence:                               # optional: geofence for the vehicle (see crate::mission::fence)
+//!   enable: false                      # true: also set FENCE_* parameters on upload
+//!   inclusion: {polygon: [...]}        # or {circle: {center: {lat_deg, lon_deg}, radius_m}}; default: the terrain
+//!   exclude_no_fly: true               # every no_fly polygon is an exclusion polygon too
+//!   exclusion_circles: [{center: {lat_deg: .., lon_deg: ..}, radius_m: 20}]
+//!   margin_m: 2                        # ArduPilot FENCE_MARGIN
+//!   return_point: {lat_deg: .., lon_deg: ..}
+//! rally:                               # optional rally points, altitude above home
+//!   - {name: field, lat_deg: .., lon_deg: .., alt_m: 40}
 //! ```
 
 use serde::{Deserialize, Serialize};
@@ -154,6 +163,79 @@ pub enum InFlight {
     Replace,
 }
 
+/// A circle in a mission file: `{center: {lat_deg, lon_deg}, radius_m}`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CircleConfig {
+    /// The centre.
+    pub center: LatLon,
+    /// The radius, metres (0 < r ≤ [`MAX_FENCE_RADIUS_M`]).
+    pub radius_m: f64,
+}
+
+/// The `fence.inclusion` key: exactly one of `polygon` or `circle`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InclusionConfig {
+    /// An inclusion polygon (3 ..= [`MAX_FENCE_VERTICES`] vertices, the polygon closes itself).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polygon: Option<Vec<LatLon>>,
+    /// An inclusion circle.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub circle: Option<CircleConfig>,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_fence_margin_m() -> f64 {
+    // ArduPilot's FENCE_MARGIN default (AC_Fence.cpp: AC_FENCE_MARGIN_DEFAULT 2.0f).
+    2.0
+}
+
+/// The `fence:` block: the geofence the vehicle itself enforces.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FenceConfig {
+    /// Also set the vehicle's FENCE_* parameters (FENCE_ENABLE, FENCE_TYPE, FENCE_ALT_MAX from
+    /// `max_altitude_m`, FENCE_MARGIN) on upload. Default false: a ground station does not change a
+    /// vehicle's parameters unasked; the fence items are uploaded either way.
+    #[serde(default)]
+    pub enable: bool,
+    /// The inclusion fence; default: the terrain's extent, a quarter cell inside its edge.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inclusion: Option<InclusionConfig>,
+    /// Every `no_fly` polygon becomes an exclusion polygon too. Default true.
+    #[serde(default = "default_true")]
+    pub exclude_no_fly: bool,
+    /// More exclusion zones, as circles.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exclusion_circles: Vec<CircleConfig>,
+    /// How far the path must stay inside the inclusion fence and outside every exclusion zone,
+    /// metres (ArduPilot FENCE_MARGIN; default 2).
+    #[serde(default = "default_fence_margin_m")]
+    pub margin_m: f64,
+    /// Where the vehicle goes on a breach when FENCE_ACTION says so (MAV_CMD_NAV_FENCE_RETURN_POINT).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub return_point: Option<LatLon>,
+}
+
+/// A rally point: `{name, lat_deg, lon_deg, alt_m}`, `alt_m` above home as ArduPilot keeps them
+/// (AP_Rally stores rally altitudes relative to home unless a flag says otherwise).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RallyPointConfig {
+    /// A name for messages.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub name: Option<String>,
+    /// Latitude, degrees.
+    pub lat_deg: f64,
+    /// Longitude, degrees.
+    pub lon_deg: f64,
+    /// Altitude above home (the start's terrain), metres.
+    pub alt_m: f64,
+}
+
 fn default_clearance_m() -> f64 {
     30.0
 }
@@ -210,6 +292,12 @@ pub struct MissionFile {
     /// No-fly zones, rasterised onto the grid as obstacles.
     #[serde(default)]
     pub no_fly: Vec<NoFlyZone>,
+    /// The geofence the vehicle enforces (uploaded as MAV_MISSION_TYPE_FENCE); none by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fence: Option<FenceConfig>,
+    /// Rally points (uploaded as MAV_MISSION_TYPE_RALLY): where RTL goes instead of home.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub rally: Vec<RallyPointConfig>,
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
     pub vehicle: Option<String>,
@@ -232,6 +320,19 @@ pub const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
 pub const MAX_HOLD_S: f64 = 3600.0;
 /// Largest `acceptance_radius_m`, metres.
 pub const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
+/// Most vertices of one fence polygon: ArduPilot stores a polygon's vertex count in one byte
+/// (AC_PolyFence_loader.cpp: `fence_storage.write_uint8(offset, vertex_count)`).
+pub const MAX_FENCE_VERTICES: usize = 255;
+/// Largest fence circle radius, metres.
+pub const MAX_FENCE_RADIUS_M: f64 = 100_000.0;
+/// Most exclusion circles in `fence.exclusion_circles`.
+pub const MAX_FENCE_CIRCLES: usize = 100;
+/// Largest `fence.margin_m`, metres.
+pub const MAX_FENCE_MARGIN_M: f64 = 1000.0;
+/// Most rally points (ArduPilot's RALLY_TOTAL is bounded by its storage; 100 is far above any board's).
+pub const MAX_RALLY_POINTS: usize = 100;
+/// The range of a rally point's `alt_m`, metres above home.
+pub const RALLY_ALT_RANGE_M: std::ops::RangeInclusive<f64> = -1000.0..=10_000.0;
 
 /// A mission file that does not parse or does not make sense.
 #[derive(Debug, thiserror::Error)]
@@ -332,6 +433,7 @@ impl MissionFile {
                 return bad(&format!("no_fly[{i}].polygon"), "needs at least 3 vertices");
             }
         }
+        self.validate_fence()?;
         for place in [("start", &self.start), ("goal", &self.goal)] {
             if let Place::LatLon(p) = place.1 {
                 if !(p.lat_deg.abs() <= 90.0 && p.lon_deg.abs() <= 180.0) {
@@ -343,6 +445,135 @@ impl MissionFile {
             }
         }
         self.planner.validate().map_err(MissionConfigError::planner)
+    }
+}
+
+/// Whether a position is a valid WGS84 latitude/longitude.
+fn valid_latlon(p: &LatLon) -> bool {
+    p.lat_deg.abs() <= 90.0 && p.lon_deg.abs() <= 180.0
+}
+
+impl MissionFile {
+    /// The ranges of the `fence:` and `rally:` keys (the geometry, such as a polygon that crosses
+    /// itself, is checked when the fence is built: [`crate::mission::fence::FencePlan::from_mission`]).
+    fn validate_fence(&self) -> Result<(), MissionConfigError> {
+        let bad = |key: String, reason: String| Err(MissionConfigError::Invalid { key, reason });
+        let circle = |key: &str, c: &CircleConfig| {
+            if !valid_latlon(&c.center) {
+                return bad(
+                    format!("{key}.center"),
+                    "latitude must be within ±90° and longitude within ±180°".into(),
+                );
+            }
+            if !(c.radius_m > 0.0 && c.radius_m <= MAX_FENCE_RADIUS_M) {
+                return bad(
+                    format!("{key}.radius_m"),
+                    format!(
+                        "{} m is not within 0 < radius_m ≤ {MAX_FENCE_RADIUS_M} m",
+                        c.radius_m
+                    ),
+                );
+            }
+            Ok(())
+        };
+        if let Some(f) = &self.fence {
+            if !(f.margin_m >= 0.0 && f.margin_m <= MAX_FENCE_MARGIN_M) {
+                return bad(
+                    "fence.margin_m".into(),
+                    format!(
+                        "{} m is not within 0 ..= {MAX_FENCE_MARGIN_M} m",
+                        f.margin_m
+                    ),
+                );
+            }
+            if let Some(inc) = &f.inclusion {
+                match (&inc.polygon, &inc.circle) {
+                    (Some(poly), None) => {
+                        if !(3..=MAX_FENCE_VERTICES).contains(&poly.len()) {
+                            return bad(
+                                "fence.inclusion.polygon".into(),
+                                format!(
+                                    "has {} vertices: ArduPilot takes 3 ..= {MAX_FENCE_VERTICES}",
+                                    poly.len()
+                                ),
+                            );
+                        }
+                        if let Some(i) = poly.iter().position(|p| !valid_latlon(p)) {
+                            return bad(
+                                format!("fence.inclusion.polygon[{i}]"),
+                                "latitude must be within ±90° and longitude within ±180°".into(),
+                            );
+                        }
+                    }
+                    (None, Some(c)) => circle("fence.inclusion.circle", c)?,
+                    _ => {
+                        return bad(
+                            "fence.inclusion".into(),
+                            "give either {polygon: [...]} or {circle: {center, radius_m}}".into(),
+                        )
+                    }
+                }
+            }
+            if f.exclusion_circles.len() > MAX_FENCE_CIRCLES {
+                return bad(
+                    "fence.exclusion_circles".into(),
+                    format!(
+                        "{} circles: at most {MAX_FENCE_CIRCLES}",
+                        f.exclusion_circles.len()
+                    ),
+                );
+            }
+            for (i, c) in f.exclusion_circles.iter().enumerate() {
+                circle(&format!("fence.exclusion_circles[{i}]"), c)?;
+            }
+            if let Some(p) = &f.return_point {
+                if !valid_latlon(p) {
+                    return bad(
+                        "fence.return_point".into(),
+                        "latitude must be within ±90° and longitude within ±180°".into(),
+                    );
+                }
+            }
+            if f.exclude_no_fly {
+                for (i, z) in self.no_fly.iter().enumerate() {
+                    if z.polygon.len() > MAX_FENCE_VERTICES {
+                        return bad(
+                            format!("no_fly[{i}].polygon"),
+                            format!(
+                                "has {} vertices: as a fence exclusion polygon ArduPilot takes at most {MAX_FENCE_VERTICES} (or set fence.exclude_no_fly: false)",
+                                z.polygon.len()
+                            ),
+                        );
+                    }
+                }
+            }
+        }
+        if self.rally.len() > MAX_RALLY_POINTS {
+            return bad(
+                "rally".into(),
+                format!("{} points: at most {MAX_RALLY_POINTS}", self.rally.len()),
+            );
+        }
+        for (i, r) in self.rally.iter().enumerate() {
+            if !(r.lat_deg.abs() <= 90.0 && r.lon_deg.abs() <= 180.0) {
+                return bad(
+                    format!("rally[{i}]"),
+                    "latitude must be within ±90° and longitude within ±180°".into(),
+                );
+            }
+            if !RALLY_ALT_RANGE_M.contains(&r.alt_m) {
+                return bad(
+                    format!("rally[{i}].alt_m"),
+                    format!(
+                        "{} m is not within {} ..= {} m above home",
+                        r.alt_m,
+                        RALLY_ALT_RANGE_M.start(),
+                        RALLY_ALT_RANGE_M.end()
+                    ),
+                );
+            }
+        }
+        Ok(())
     }
 }
 
@@ -442,6 +673,46 @@ mod tests {
         .to_string();
         assert!(e.contains("unknown field `x\\u{1b}[2J`"), "{e}");
         assert!(!e.contains('\u{1b}'), "{e}");
+    }
+
+    #[test]
+    fn fence_keys_take_defaults_and_are_range_checked() {
+        let base = "terrain: t.yaml\nstart: {row: 0, col: 1}\ngoal: {row: 1, col: 1}\n";
+        let m = MissionFile::from_yaml(&format!(
+            "{base}fence: {{}}\nrally: [{{lat_deg: 47, lon_deg: 8, alt_m: 30}}]\n"
+        ))
+        .unwrap();
+        let f = m.fence.unwrap();
+        assert!(!f.enable && f.exclude_no_fly && f.inclusion.is_none());
+        assert_eq!(f.margin_m, 2.0);
+        assert_eq!(m.rally.len(), 1);
+        for (extra, key) in [
+            ("fence: {margin_m: -1}", "fence.margin_m"),
+            ("fence: {inclusion: {}}", "fence.inclusion"),
+            (
+                "fence: {inclusion: {polygon: [{lat_deg: 1, lon_deg: 1}]}}",
+                "fence.inclusion.polygon",
+            ),
+            (
+                "fence: {inclusion: {circle: {center: {lat_deg: 1, lon_deg: 1}, radius_m: 0}}}",
+                "fence.inclusion.circle.radius_m",
+            ),
+            (
+                "fence: {exclusion_circles: [{center: {lat_deg: 91, lon_deg: 1}, radius_m: 5}]}",
+                "fence.exclusion_circles[0].center",
+            ),
+            ("fence: {return_point: {lat_deg: 1, lon_deg: 200}}", "fence.return_point"),
+            ("rally: [{lat_deg: 1, lon_deg: 1, alt_m: .nan}]", "rally[0].alt_m"),
+        ] {
+            let e = MissionFile::from_yaml(&format!("{base}{extra}\n"))
+                .unwrap_err()
+                .to_string();
+            assert!(e.starts_with(&format!("{key}: ")), "{extra}: {e}");
+        }
+        let e = MissionFile::from_yaml(&format!("{base}fence: {{margn_m: 3}}\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("margn_m"), "{e}");
     }
 
     #[test]

@@ -8,6 +8,7 @@
 //! * [`profile`]: waypoint altitudes that keep every point of every leg clear of the terrain;
 //! * [`band`]: the same inside a height band above the ground (`max_agl_m`), splitting legs;
 //! * [`build()`]: all of it together, a planned path → [`BuiltMission`];
+//! * [`fence`]: the geofence and rally points the vehicle enforces, and their check against the path;
 //! * [`check`]: the clearance of any mission (ours or another tool's) over a terrain;
 //! * [`export`]: QGC WPL 110, QGroundControl `.plan`, GeoJSON and CSV writers (to `impl Write`);
 //! * [`import`]: WPL and `.plan` parsers (from `&str`);
@@ -25,6 +26,7 @@ mod config;
 pub mod corridor;
 mod error;
 pub mod export;
+pub mod fence;
 pub mod import;
 mod item;
 pub mod pipeline;
@@ -34,9 +36,11 @@ pub mod waypoints;
 
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
-    AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile,
-    NoFlyZone, Place, Smoothing, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M,
-    MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
+    AltitudeConfig, AltitudeMode, CellRef, CircleConfig, FenceConfig, Finish, InFlight,
+    InclusionConfig, MissionConfigError, MissionFile, NoFlyZone, Place, RallyPointConfig,
+    Smoothing, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M, MAX_CLEARANCE_M,
+    MAX_CRUISE_SPEED_M_S, MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M, MAX_FENCE_RADIUS_M,
+    MAX_FENCE_VERTICES, MAX_HOLD_S, MAX_RALLY_POINTS, RALLY_ALT_RANGE_M,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

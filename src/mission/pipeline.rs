@@ -12,6 +12,7 @@
 //! more than once over the same prepared grid.
 
 use crate::mission::band::block_cliffs;
+use crate::mission::fence::{self, FenceError, FencePlan, FenceReport};
 use crate::mission::validate::{validate_items, ItemError};
 use crate::mission::{self, BuiltMission, MissionConfigError, MissionError, MissionFile, Place};
 use crate::planner::{self, Budget, PlanError, PlanResult, PlannerConfig};
@@ -46,6 +47,9 @@ pub enum PipelineError {
     /// The planned path could not become a safe mission.
     #[error("{0}")]
     Build(MissionError),
+    /// The fence cannot be built, or the path, a rally point or the return point conflicts with it.
+    #[error("{0}")]
+    Fence(FenceError),
     /// The built items fail the item validation (a bug: please report it).
     #[error("internal error: the built mission fails the item validation: {0}")]
     Items(ItemError),
@@ -67,6 +71,13 @@ pub struct PreparedMission {
     pub band_obstacles: usize,
     /// Per no-fly zone (its label), the cells it made obstacles.
     pub no_fly_obstacles: Vec<(String, usize)>,
+    /// The mission's fence and rally points (`fence:`, `rally:`), already checked against the
+    /// terrain (rally points and return point); the path is checked in [`PreparedMission::build`].
+    pub fence: Option<FencePlan>,
+    /// Home's ground (the start cell's terrain), metres AMSL.
+    pub home_ground_m: f64,
+    /// The mission's `clearance_m`.
+    pub clearance_m: f64,
 }
 
 /// A planned and built mission.
@@ -78,6 +89,10 @@ pub struct PlannedMission {
     pub plan: PlanResult,
     /// The mission built from it (items validated).
     pub built: BuiltMission,
+    /// The fence and rally points, when the mission has them.
+    pub fence: Option<FencePlan>,
+    /// How the path sits in the fence (no violations: a conflict is an error).
+    pub fence_report: Option<FenceReport>,
 }
 
 /// Why a start or goal cell is an obstacle.
@@ -198,6 +213,15 @@ pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<PreparedMission, Pi
     }
     refuse_blocked(&grid, file, "start", start, &why[0])?;
     refuse_blocked(&grid, file, "goal", goal, &why[1])?;
+    let home_ground_m = grid.height_m(start);
+    let fence = FencePlan::from_mission(file, &grid).map_err(PipelineError::Fence)?;
+    if let Some(f) = &fence {
+        // Before any planning: what does not depend on the path.
+        let v = f.check_points(&grid, Some(home_ground_m), file.clearance_m);
+        if !v.is_empty() {
+            return Err(PipelineError::Fence(FenceError::Conflicts(v)));
+        }
+    }
     Ok(PreparedMission {
         grid,
         start,
@@ -205,6 +229,9 @@ pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<PreparedMission, Pi
         ceiling_obstacles,
         band_obstacles,
         no_fly_obstacles,
+        fence,
+        home_ground_m,
+        clearance_m: file.clearance_m,
     })
 }
 
@@ -238,7 +265,26 @@ impl PreparedMission {
     ) -> Result<BuiltMission, PipelineError> {
         let built = mission::build(&self.grid, &plan.cells, file).map_err(PipelineError::Build)?;
         validate_items(&built.items).map_err(PipelineError::Items)?;
+        if let Some(r) = self.fence_report(&built) {
+            if !r.violations.is_empty() {
+                return Err(PipelineError::Fence(FenceError::Conflicts(r.violations)));
+            }
+        }
         Ok(built)
+    }
+
+    /// How a built mission's path sits in the fence, `None` without a fence: home and every leg
+    /// inside the inclusion zones and outside the exclusion zones by the margin, and the rally
+    /// points (see [`crate::mission::fence::check`]).
+    pub fn fence_report(&self, built: &BuiltMission) -> Option<FenceReport> {
+        let f = self.fence.as_ref()?;
+        let legs = fence::check::legs_of(&built.info, &built.legs);
+        Some(f.check_path(
+            &self.grid,
+            Some((built.home.0, self.home_ground_m)),
+            &legs,
+            self.clearance_m,
+        ))
     }
 }
 
@@ -256,7 +302,10 @@ pub fn run_within(
     let prepared = prepare(file, grid)?;
     let plan = prepared.plan_within(&file.planner, budget)?;
     let built = prepared.build(&plan, file)?;
+    let fence_report = prepared.fence_report(&built);
     Ok(PlannedMission {
+        fence: prepared.fence.clone(),
+        fence_report,
         prepared,
         plan,
         built,

@@ -1,0 +1,472 @@
+//! The geofence and the rally points a vehicle enforces: built from the mission file and its
+//! terrain ([`FencePlan::from_mission`]), written as MAVLink items ([`FencePlan::fence_items`],
+//! [`FencePlan::rally_items`]) and checked against the planned path ([`check`]).
+//!
+//! The encoding follows the MAVLink spec (common.xml, MAV_CMD 5000-5004 and 5100) and ArduPilot's
+//! loader (libraries/AC_Fence/AC_PolyFence_loader.cpp, `validate_fence`):
+//!
+//! * MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION (5001) / _EXCLUSION (5002): one item per vertex,
+//!   param1 the polygon's vertex count on every vertex (ArduPilot refuses a vertex whose count
+//!   differs from its polygon's first: "Unexpected vertex count"), param2 the inclusion group (0;
+//!   inclusion only). The vertices of a polygon are consecutive items and the polygon closes itself
+//!   (the first vertex is not repeated). At least 3 vertices ("Invalid vertex count") and at most
+//!   255 (the count is stored in one byte). ArduPilot accepts either winding (its crossing-number
+//!   test, `Polygon_outside`, does not care); it does not look for crossing edges, but the inside
+//!   of a polygon that crosses itself is not what its author meant, so we refuse one.
+//! * MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION (5003) / _EXCLUSION (5004): param1 the radius in metres
+//!   (positive: "Non-positive circle radius"), param2 the inclusion group (0).
+//! * MAV_CMD_NAV_FENCE_RETURN_POINT (5000): at most one ("Multiple return points").
+//! * Fence items are in MAV_FRAME_GLOBAL with altitude 0 (altitude limits are parameters,
+//!   FENCE_ALT_MAX/FENCE_ALT_MIN), `current` and `autocontinue` 0, as pymavlink's fence loader
+//!   (mavwp.py `MissionItemProtocol_Fence`) writes them; seq counts from 0 (no home item).
+//! * MAV_CMD_NAV_RALLY_POINT (5100) items are in MAV_FRAME_GLOBAL_RELATIVE_ALT: ArduPilot keeps
+//!   rally altitudes above home (AP_Rally).
+//! * Several inclusion zones are intersected (ArduPilot's default; FENCE_OPTIONS bit 1 makes it a
+//!   union): a position is inside the fence when it is inside every inclusion zone and outside every
+//!   exclusion zone.
+
+pub mod check;
+pub mod geometry;
+
+use serde::Serialize;
+
+use crate::geo::LatLon;
+use crate::mission::{Command, Frame, MissionFile, MissionItem};
+use crate::terrain::Grid;
+use geometry::{Projection, Xy};
+
+pub use check::{FenceLeg, FenceReport, FenceViolation, PathApproach};
+
+/// MAV_CMD_NAV_FENCE_RETURN_POINT.
+pub const FENCE_RETURN_POINT: Command = Command(5000);
+/// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION.
+pub const FENCE_POLYGON_VERTEX_INCLUSION: Command = Command(5001);
+/// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION.
+pub const FENCE_POLYGON_VERTEX_EXCLUSION: Command = Command(5002);
+/// MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION.
+pub const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
+/// MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION.
+pub const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
+/// MAV_CMD_NAV_RALLY_POINT.
+pub const NAV_RALLY_POINT: Command = Command(5100);
+
+/// The shape of a fence zone.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "shape", rename_all = "snake_case")]
+pub enum FenceShape {
+    /// A simple polygon, closed implicitly, in the order given.
+    Polygon {
+        /// The vertices (3 ..= 255).
+        vertices: Vec<LatLon>,
+    },
+    /// A circle.
+    Circle {
+        /// The centre.
+        center: LatLon,
+        /// The radius, metres.
+        radius_m: f64,
+    },
+}
+
+/// One inclusion or exclusion zone.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FenceZone {
+    /// A name for messages: `terrain`, `inclusion`, a no-fly zone's name, `exclusion_circles[i]`.
+    pub name: String,
+    /// Inclusion (stay inside) or exclusion (stay outside).
+    pub inclusion: bool,
+    /// Its shape.
+    #[serde(flatten)]
+    pub shape: FenceShape,
+}
+
+/// A rally point.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RallyPoint {
+    /// A name for messages (`rally[i]` when the file gives none).
+    pub name: String,
+    /// Its position.
+    pub position: LatLon,
+    /// Altitude above home, metres.
+    pub alt_m: f64,
+}
+
+/// A mission's fence and rally points.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FencePlan {
+    /// Whether the mission asks for the FENCE_* parameters to be set (`fence.enable`).
+    pub enable: bool,
+    /// How far the path must stay from every boundary, metres (ArduPilot FENCE_MARGIN).
+    pub margin_m: f64,
+    /// The zones: inclusion first, then exclusions.
+    pub zones: Vec<FenceZone>,
+    /// The breach return point.
+    pub return_point: Option<LatLon>,
+    /// The rally points.
+    pub rally: Vec<RallyPoint>,
+}
+
+/// Why a fence could not be built or does not fit the mission.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FenceError {
+    /// The default inclusion fence is the terrain's extent, which needs positions.
+    #[error("fence: the terrain has no georeference, so its extent cannot be the inclusion fence (give fence.inclusion, or georeference the terrain)")]
+    NoGeoreference,
+    /// A polygon whose edges cross or touch.
+    #[error("fence zone `{zone}`: edges {first} and {second} cross or touch: a fence polygon must be simple (ArduPilot would take it, but its inside is not what was meant)")]
+    SelfCrossing {
+        /// The zone.
+        zone: String,
+        /// First edge (edge i runs from vertex i to vertex i + 1), from 0.
+        first: usize,
+        /// Second edge.
+        second: usize,
+    },
+    /// A polygon of no area.
+    #[error("fence zone `{zone}` has no area (its vertices are in one line)")]
+    ZeroArea {
+        /// The zone.
+        zone: String,
+    },
+    /// A polygon of fewer than 3 or more than 255 distinct vertices.
+    #[error("fence zone `{zone}` has {count} vertices: ArduPilot takes 3 ..= 255")]
+    VertexCount {
+        /// The zone.
+        zone: String,
+        /// Its distinct vertices.
+        count: usize,
+    },
+    /// The path, a rally point or the return point conflicts with the fence.
+    #[error("{}", check::describe(.0))]
+    Conflicts(Vec<FenceViolation>),
+}
+
+fn circle_zone(name: String, inclusion: bool, c: &crate::mission::CircleConfig) -> FenceZone {
+    FenceZone {
+        name,
+        inclusion,
+        shape: FenceShape::Circle {
+            center: c.center,
+            radius_m: c.radius_m,
+        },
+    }
+}
+
+fn polygon_zone(name: String, inclusion: bool, mut vertices: Vec<LatLon>) -> FenceZone {
+    // A repeated first vertex at the end (GeoJSON style) is dropped: fence polygons close themselves.
+    if vertices.len() > 3 && vertices.first() == vertices.last() {
+        vertices.pop();
+    }
+    FenceZone {
+        name,
+        inclusion,
+        shape: FenceShape::Polygon { vertices },
+    }
+}
+
+/// The terrain's extent a quarter cell inside its outer edge, counter-clockwise: a vehicle that
+/// breaches it is still over known terrain, and the path (at least half a cell inside the edge:
+/// the planner's corridor keeps half a cell from it) is a quarter cell inside it.
+fn terrain_extent(grid: &Grid) -> Option<Vec<LatLon>> {
+    let g = grid.georef()?;
+    let (r, c) = (grid.rows() as f64 - 0.25, grid.cols() as f64 - 0.25);
+    Some(vec![
+        g.to_latlon(r, 0.25),
+        g.to_latlon(r, c),
+        g.to_latlon(0.25, c),
+        g.to_latlon(0.25, 0.25),
+    ])
+}
+
+impl FencePlan {
+    /// The fence and rally points of `file` over `grid`, `None` when the file has neither a `fence:`
+    /// block nor rally points. The zones' geometry is checked here (simple polygons of 3 ..= 255
+    /// vertices with an area); how the path, the rally points and the return point sit in it is
+    /// [`FencePlan::check_points`]'s and [`FencePlan::check_path`]'s job.
+    pub fn from_mission(file: &MissionFile, grid: &Grid) -> Result<Option<FencePlan>, FenceError> {
+        if file.fence.is_none() && file.rally.is_empty() {
+            return Ok(None);
+        }
+        let mut zones = Vec::new();
+        let mut plan = FencePlan {
+            enable: false,
+            margin_m: 2.0,
+            zones: Vec::new(),
+            return_point: None,
+            rally: Vec::new(),
+        };
+        if let Some(f) = &file.fence {
+            plan.enable = f.enable;
+            plan.margin_m = f.margin_m;
+            plan.return_point = f.return_point;
+            match &f.inclusion {
+                Some(inc) => {
+                    if let Some(poly) = &inc.polygon {
+                        zones.push(polygon_zone("inclusion".into(), true, poly.clone()));
+                    } else if let Some(c) = &inc.circle {
+                        zones.push(circle_zone("inclusion".into(), true, c));
+                    }
+                }
+                None => zones.push(polygon_zone(
+                    "terrain".into(),
+                    true,
+                    terrain_extent(grid).ok_or(FenceError::NoGeoreference)?,
+                )),
+            }
+            if f.exclude_no_fly {
+                for (i, z) in file.no_fly.iter().enumerate() {
+                    let name = z.name.clone().unwrap_or_else(|| format!("no_fly[{i}]"));
+                    zones.push(polygon_zone(name, false, z.polygon.clone()));
+                }
+            }
+            for (i, c) in f.exclusion_circles.iter().enumerate() {
+                zones.push(circle_zone(format!("exclusion_circles[{i}]"), false, c));
+            }
+        }
+        plan.zones = zones;
+        plan.rally = file
+            .rally
+            .iter()
+            .enumerate()
+            .map(|(i, r)| RallyPoint {
+                name: r.name.clone().unwrap_or_else(|| format!("rally[{i}]")),
+                position: LatLon {
+                    lat_deg: r.lat_deg,
+                    lon_deg: r.lon_deg,
+                },
+                alt_m: r.alt_m,
+            })
+            .collect();
+        plan.validate_geometry()?;
+        Ok(Some(plan))
+    }
+
+    /// Checks every polygon: 3 ..= 255 vertices, an area, no crossing edges.
+    pub fn validate_geometry(&self) -> Result<(), FenceError> {
+        let pr = self.projection();
+        for z in &self.zones {
+            if let FenceShape::Polygon { vertices } = &z.shape {
+                if !(3..=crate::mission::MAX_FENCE_VERTICES).contains(&vertices.len()) {
+                    return Err(FenceError::VertexCount {
+                        zone: z.name.clone(),
+                        count: vertices.len(),
+                    });
+                }
+                let xy: Vec<Xy> = vertices.iter().map(|p| pr.xy(*p)).collect();
+                if let Some((first, second)) = geometry::self_crossing(&xy) {
+                    return Err(FenceError::SelfCrossing {
+                        zone: z.name.clone(),
+                        first,
+                        second,
+                    });
+                }
+                if geometry::signed_area2(&xy).abs() < 1e-6 {
+                    return Err(FenceError::ZeroArea {
+                        zone: z.name.clone(),
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The plane the fence is checked on: around the first zone's first position (or the first
+    /// rally point), as ArduPilot projects around its EKF origin.
+    pub fn projection(&self) -> Projection {
+        let first = self
+            .zones
+            .iter()
+            .find_map(|z| match &z.shape {
+                FenceShape::Polygon { vertices } => vertices.first().copied(),
+                FenceShape::Circle { center, .. } => Some(*center),
+            })
+            .or_else(|| self.rally.first().map(|r| r.position))
+            .or(self.return_point)
+            .unwrap_or(LatLon {
+                lat_deg: 0.0,
+                lon_deg: 0.0,
+            });
+        Projection::new(first)
+    }
+
+    /// Vertices of every fence polygon.
+    pub fn vertex_count(&self) -> usize {
+        self.zones
+            .iter()
+            .map(|z| match &z.shape {
+                FenceShape::Polygon { vertices } => vertices.len(),
+                FenceShape::Circle { .. } => 0,
+            })
+            .sum()
+    }
+
+    /// Fence polygons.
+    pub fn polygon_count(&self) -> usize {
+        self.zones
+            .iter()
+            .filter(|z| matches!(z.shape, FenceShape::Polygon { .. }))
+            .count()
+    }
+
+    /// Fence circles.
+    pub fn circle_count(&self) -> usize {
+        self.zones.len() - self.polygon_count()
+    }
+
+    /// The fence as MAV_MISSION_TYPE_FENCE items, seq from 0: the return point, then every polygon's
+    /// vertices (inclusion first, in the zones' order), then the circles.
+    pub fn fence_items(&self) -> Vec<MissionItem> {
+        let mut items = Vec::with_capacity(self.vertex_count() + self.zones.len() + 1);
+        let item = |command: Command, params: [f32; 4], p: LatLon| MissionItem {
+            seq: 0,
+            frame: Frame::GLOBAL,
+            command,
+            current: false,
+            autocontinue: false,
+            params,
+            lat_deg: crate::mission::round_e7(p.lat_deg),
+            lon_deg: crate::mission::round_e7(p.lon_deg),
+            alt_m: 0.0,
+        };
+        if let Some(r) = self.return_point {
+            items.push(item(FENCE_RETURN_POINT, [0.0; 4], r));
+        }
+        for z in &self.zones {
+            if let FenceShape::Polygon { vertices } = &z.shape {
+                let cmd = if z.inclusion {
+                    FENCE_POLYGON_VERTEX_INCLUSION
+                } else {
+                    FENCE_POLYGON_VERTEX_EXCLUSION
+                };
+                let n = vertices.len() as f32;
+                for v in vertices {
+                    items.push(item(cmd, [n, 0.0, 0.0, 0.0], *v));
+                }
+            }
+        }
+        for z in &self.zones {
+            if let FenceShape::Circle { center, radius_m } = &z.shape {
+                let cmd = if z.inclusion {
+                    FENCE_CIRCLE_INCLUSION
+                } else {
+                    FENCE_CIRCLE_EXCLUSION
+                };
+                items.push(item(cmd, [*radius_m as f32, 0.0, 0.0, 0.0], *center));
+            }
+        }
+        for (i, it) in items.iter_mut().enumerate() {
+            it.seq = i as u16;
+        }
+        items
+    }
+
+    /// The rally points as MAV_MISSION_TYPE_RALLY items, seq from 0, altitudes above home.
+    pub fn rally_items(&self) -> Vec<MissionItem> {
+        self.rally
+            .iter()
+            .enumerate()
+            .map(|(i, r)| MissionItem {
+                seq: i as u16,
+                frame: Frame::GLOBAL_RELATIVE_ALT,
+                command: NAV_RALLY_POINT,
+                current: false,
+                autocontinue: false,
+                params: [0.0; 4],
+                lat_deg: crate::mission::round_e7(r.position.lat_deg),
+                lon_deg: crate::mission::round_e7(r.position.lon_deg),
+                alt_m: r.alt_m as f32,
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geo::Georef;
+
+    pub(crate) fn grid() -> Grid {
+        Grid::new(
+            "t",
+            10,
+            10,
+            vec![100.0; 100],
+            vec![false; 100],
+            Some(Georef::LocalTangent {
+                origin: LatLon {
+                    lat_deg: 47.0,
+                    lon_deg: 8.0,
+                },
+                cell_size_m: 10.0,
+            }),
+        )
+        .unwrap()
+    }
+
+    fn file(extra: &str) -> MissionFile {
+        MissionFile::from_yaml(&format!(
+            "terrain: t\nstart: {{row: 0, col: 0}}\ngoal: {{row: 9, col: 9}}\n{extra}"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn no_fence_no_plan() {
+        assert_eq!(FencePlan::from_mission(&file(""), &grid()).unwrap(), None);
+    }
+
+    #[test]
+    fn the_default_inclusion_is_the_terrain_and_no_fly_zones_are_exclusions() {
+        let g = grid();
+        let c = g.georef().unwrap();
+        let tri = [(2.0, 2.0), (2.0, 4.0), (4.0, 3.0)]
+            .map(|(r, c2)| c.to_latlon(r, c2))
+            .map(|p| format!("{{lat_deg: {}, lon_deg: {}}}", p.lat_deg, p.lon_deg))
+            .join(", ");
+        let f = file(&format!(
+            "no_fly: [{{name: school, polygon: [{tri}]}}]\nfence: {{return_point: {{lat_deg: 46.9999, lon_deg: 8.0002}}, exclusion_circles: [{{center: {{lat_deg: 46.9996, lon_deg: 8.0008}}, radius_m: 5}}]}}\nrally: [{{lat_deg: 46.9997, lon_deg: 8.0004, alt_m: 40}}]\n"
+        ));
+        let plan = FencePlan::from_mission(&f, &g).unwrap().unwrap();
+        assert_eq!(plan.zones.len(), 3);
+        assert_eq!(plan.zones[0].name, "terrain");
+        assert!(plan.zones[0].inclusion && !plan.zones[1].inclusion);
+        assert_eq!(plan.zones[1].name, "school");
+        let items = plan.fence_items();
+        // return point + 4 terrain vertices + 3 school vertices + 1 circle
+        assert_eq!(items.len(), 9);
+        assert_eq!(items[0].command, FENCE_RETURN_POINT);
+        assert!(items[1..5]
+            .iter()
+            .all(|i| i.command == FENCE_POLYGON_VERTEX_INCLUSION && i.params[0] == 4.0));
+        assert!(items[5..8]
+            .iter()
+            .all(|i| i.command == FENCE_POLYGON_VERTEX_EXCLUSION && i.params[0] == 3.0));
+        assert_eq!(items[8].command, FENCE_CIRCLE_EXCLUSION);
+        assert_eq!(items[8].params[0], 5.0);
+        assert!(items
+            .iter()
+            .enumerate()
+            .all(|(i, it)| it.seq as usize == i && it.frame == Frame::GLOBAL));
+        let r = plan.rally_items();
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].frame, Frame::GLOBAL_RELATIVE_ALT);
+        assert_eq!(r[0].command, NAV_RALLY_POINT);
+        assert_eq!(r[0].alt_m, 40.0);
+        // The terrain extent runs counter-clockwise (east → north).
+        let pr = plan.projection();
+        if let FenceShape::Polygon { vertices } = &plan.zones[0].shape {
+            let xy: Vec<_> = vertices.iter().map(|p| pr.xy(*p)).collect();
+            assert!(geometry::signed_area2(&xy) > 0.0);
+        }
+    }
+
+    #[test]
+    fn a_crossing_inclusion_polygon_is_refused() {
+        let f = file("fence: {inclusion: {polygon: [{lat_deg: 47, lon_deg: 8}, {lat_deg: 47.001, lon_deg: 8.001}, {lat_deg: 47, lon_deg: 8.001}, {lat_deg: 47.001, lon_deg: 8}]}}\n");
+        let e = FencePlan::from_mission(&f, &grid()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "fence zone `inclusion`: edges 0 and 2 cross or touch: a fence polygon must be simple (ArduPilot would take it, but its inside is not what was meant)"
+        );
+    }
+}
