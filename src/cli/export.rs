@@ -5,7 +5,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use antplan::mission::export::{self, Format};
+use antplan::mission::export::{self, Extras, Format};
+use antplan::mission::fence::FenceReport;
 use antplan::mission::BuiltMission;
 use antplan::planner::{Algorithm, PlanResult};
 use anyhow::{bail, Context};
@@ -19,6 +20,8 @@ use super::plan::plan_and_build;
 Items: seq 0 home (the start), NAV_TAKEOFF, DO_CHANGE_SPEED (when cruise_speed_m_s is set), a NAV_WAYPOINT \
 per turning point, then NAV_LAND at the goal or NAV_RETURN_TO_LAUNCH (finish: land | rtl). Every point of \
 every leg is at least clearance_m above the highest terrain within half a cell of it.
+
+With a `fence:` block or `rally:` points the .plan carries them (geoFence, rallyPoints), GeoJSON has a polygon per fence zone and no-fly zone and a point per rally point, and `--format wpl -o X.waypoints` also writes X.fence.txt and X.rally.txt (QGC WPL 110 fence and rally items, which MAVProxy's `fence load` and `rally load` read).
 
 Examples:
   antplan export missions/paper-30x30.yaml -o paper.waypoints
@@ -78,7 +81,23 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     result.with_context(|| format!("{}: cannot write", path.display()))
 }
 
-fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest: &str) -> String {
+/// `X.waypoints` → `X.fence.txt` (`kind` = `fence` or `rally`).
+pub fn side_file(path: &Path, kind: &str) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "mission".into());
+    path.with_file_name(format!("{stem}.{kind}.txt"))
+}
+
+fn summary(
+    name: &str,
+    plan: &PlanResult,
+    b: &BuiltMission,
+    fence: Option<&FenceReport>,
+    format: Format,
+    dest: &str,
+) -> String {
     // The height band (max_agl_m) cuts legs into more waypoints after smoothing: say so, or the
     // item count would not add up.
     let band = match b.waypoints.len().saturating_sub(b.counts.smoothed) {
@@ -104,6 +123,9 @@ fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest
             l.worst_terrain_m
         ));
     }
+    if let Some(f) = fence {
+        s.push_str(&format!("; {}", f.summary()));
+    }
     s.push_str(&format!("; wrote {format} to {dest}"));
     s
 }
@@ -113,11 +135,34 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
     let format = choose_format(args.format.as_deref(), args.output.as_deref())?;
     let m = load_mission(&args.mission)?;
     let (plan, built) = plan_and_build(&m, args.algorithm, args.seed)?;
+    let fence_report = m.prepared.fence_report(&built);
+    let extras = Extras {
+        fence: m.prepared.fence.as_ref(),
+        no_fly: &m.file.no_fly,
+    };
     let mut bytes = Vec::new();
-    export::write(format, &built, &mut bytes).context("formatting the mission")?;
+    export::write_with(format, &built, &extras, &mut bytes).context("formatting the mission")?;
+    let mut also = Vec::new();
     let dest = match &args.output {
         Some(path) => {
             write_atomically(path, &bytes)?;
+            if let (Format::Wpl, Some(f)) = (format, &m.prepared.fence) {
+                // WPL has no fence section: MAVProxy's fence and rally files beside it.
+                if !f.zones.is_empty() || f.return_point.is_some() {
+                    let mut b = Vec::new();
+                    export::write_fence_wpl(&mut b, f).context("formatting the fence")?;
+                    let p = side_file(path, "fence");
+                    write_atomically(&p, &b)?;
+                    also.push(format!("fence to {}", p.display()));
+                }
+                if !f.rally.is_empty() {
+                    let mut b = Vec::new();
+                    export::write_rally_wpl(&mut b, f).context("formatting the rally points")?;
+                    let p = side_file(path, "rally");
+                    write_atomically(&p, &b)?;
+                    also.push(format!("rally points to {}", p.display()));
+                }
+            }
             path.display().to_string()
         }
         None => {
@@ -129,7 +174,14 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
         }
     };
     if !args.quiet {
-        eprintln!("{}", summary(&m.name, &plan, &built, format, &dest));
+        let mut line = summary(&m.name, &plan, &built, fence_report.as_ref(), format, &dest);
+        if !also.is_empty() {
+            line.push_str(&format!(", {}", also.join(", ")));
+        }
+        if format == Format::Wpl && args.output.is_none() && m.prepared.fence.is_some() {
+            line.push_str(" (the fence and rally files need --output)");
+        }
+        eprintln!("{line}");
         for w in &built.warnings {
             eprintln!("warning: {w}");
         }

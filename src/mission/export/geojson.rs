@@ -5,17 +5,68 @@
 //! about 50 m in the Alps and −35 m in California) is stated in the path's `altitude_reference`.
 //! Items without a position (DO_CHANGE_SPEED, RTL) are features with a `null` geometry. Metres are
 //! given to the millimetre, clearances rounded down.
+//!
+//! With a fence, no-fly zones or rally points ([`super::Extras`]) these follow the path and the
+//! items: a 2-D `Polygon` per fence zone (`kind` `fence-inclusion` / `fence-exclusion`, circles
+//! as 64-gons with `circle_center` and `radius_m` in their properties) and per no-fly zone
+//! (`kind` `no-fly`), exterior rings counter-clockwise and closed as RFC 7946 § 3.1.6 asks (the
+//! right-hand rule), and a `Point` per rally point (`kind` `rally`, `alt_m` above home).
 
 use std::io::{self, Write};
 
 use serde_json::{json, Value};
 
 use super::plan::f32_json;
-use super::{mm, mm_down};
+use super::{mm, mm_down, Extras};
+use crate::geo::LatLon;
+use crate::mission::fence::geometry::{signed_area2, Projection, Xy};
+use crate::mission::fence::FenceShape;
 use crate::mission::BuiltMission;
 
-/// Writes the mission as a GeoJSON FeatureCollection.
-pub fn write_geojson<W: Write + ?Sized>(w: &mut W, m: &BuiltMission) -> io::Result<()> {
+/// Vertices of the polygon that stands for a fence circle.
+pub const CIRCLE_VERTICES: usize = 64;
+
+/// A closed ring `[[lon, lat], ...]`, counter-clockwise (RFC 7946's right-hand rule for exteriors).
+fn ring(vertices: &[LatLon]) -> Value {
+    let Some(first) = vertices.first() else {
+        return json!([]);
+    };
+    let pr = Projection::new(*first);
+    let xy: Vec<Xy> = vertices.iter().map(|p| pr.xy(*p)).collect();
+    let mut v: Vec<LatLon> = vertices.to_vec();
+    if signed_area2(&xy) < 0.0 {
+        v.reverse();
+    }
+    if v.first() != v.last() {
+        v.push(v[0]);
+    }
+    json!(v
+        .iter()
+        .map(|p| json!([p.lon_deg, p.lat_deg]))
+        .collect::<Vec<_>>())
+}
+
+/// A circle as a counter-clockwise polygon of [`CIRCLE_VERTICES`] vertices on it.
+fn circle_vertices(center: LatLon, radius_m: f64) -> Vec<LatLon> {
+    let pr = Projection::new(center);
+    (0..CIRCLE_VERTICES)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / CIRCLE_VERTICES as f64;
+            pr.latlon(Xy {
+                x: radius_m * a.cos(),
+                y: radius_m * a.sin(),
+            })
+        })
+        .collect()
+}
+
+/// Writes the mission as a GeoJSON FeatureCollection, with the fence, no-fly zones and rally
+/// points of `extras`.
+pub fn write_geojson<W: Write + ?Sized>(
+    w: &mut W,
+    m: &BuiltMission,
+    extras: &Extras<'_>,
+) -> io::Result<()> {
     let num = |x: f64| serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number);
     let path: Vec<Value> = m
         .flown_path()
@@ -64,6 +115,51 @@ pub fn write_geojson<W: Write + ?Sized>(w: &mut W, m: &BuiltMission) -> io::Resu
                 "terrain_m": info.terrain_m.map_or(Value::Null, |t| num(mm(t))),
                 "clearance_m": info.clearance_m.map_or(Value::Null, |c| num(mm_down(c))),
             },
+        }));
+    }
+    if let Some(f) = extras.fence {
+        for z in &f.zones {
+            let kind = if z.inclusion {
+                "fence-inclusion"
+            } else {
+                "fence-exclusion"
+            };
+            let (verts, mut props) = match &z.shape {
+                FenceShape::Polygon { vertices } => (vertices.clone(), json!({})),
+                FenceShape::Circle { center, radius_m } => (
+                    circle_vertices(*center, *radius_m),
+                    json!({"circle_center": [num(center.lon_deg), num(center.lat_deg)], "radius_m": num(*radius_m)}),
+                ),
+            };
+            props["kind"] = json!(kind);
+            props["name"] = json!(z.name);
+            props["margin_m"] = num(f.margin_m);
+            features.push(json!({
+                "type": "Feature",
+                "geometry": {"type": "Polygon", "coordinates": [ring(&verts)]},
+                "properties": props,
+            }));
+        }
+        if let Some(r) = f.return_point {
+            features.push(json!({
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [num(r.lon_deg), num(r.lat_deg)]},
+                "properties": {"kind": "fence-return-point"},
+            }));
+        }
+        for r in &f.rally {
+            features.push(json!({
+                "type": "Feature",
+                "geometry": {"type": "Point", "coordinates": [num(r.position.lon_deg), num(r.position.lat_deg)]},
+                "properties": {"kind": "rally", "name": r.name, "alt_m": num(r.alt_m), "altitude_reference": "metres above home"},
+            }));
+        }
+    }
+    for (i, z) in extras.no_fly.iter().enumerate() {
+        features.push(json!({
+            "type": "Feature",
+            "geometry": {"type": "Polygon", "coordinates": [ring(&z.polygon)]},
+            "properties": {"kind": "no-fly", "name": z.name.clone().unwrap_or_else(|| format!("no_fly[{i}]"))},
         }));
     }
     let doc = json!({"type": "FeatureCollection", "features": features});

@@ -16,7 +16,17 @@ pub use geojson::write_geojson;
 pub use plan::{write_plan, PlanOptions};
 pub use wpl::write_wpl;
 
-use crate::mission::BuiltMission;
+use crate::mission::fence::FencePlan;
+use crate::mission::{BuiltMission, NoFlyZone};
+
+/// What a mission has beside its items, for the formats that carry it.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Extras<'a> {
+    /// The fence and rally points (`.plan` `geoFence`/`rallyPoints`, GeoJSON features).
+    pub fence: Option<&'a FencePlan>,
+    /// The no-fly zones (GeoJSON features).
+    pub no_fly: &'a [NoFlyZone],
+}
 
 /// An export format.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -83,14 +93,46 @@ impl std::str::FromStr for Format {
     }
 }
 
-/// Writes `mission` in `format`.
+/// Writes `mission` in `format`, without fence, rally points or no-fly zones.
 pub fn write(format: Format, mission: &BuiltMission, w: &mut dyn Write) -> io::Result<()> {
+    write_with(format, mission, &Extras::default(), w)
+}
+
+/// Writes `mission` in `format` with what `extras` holds where the format carries it (`.plan`:
+/// fence and rally points; GeoJSON: fence zones, no-fly zones and rally points; WPL has no room
+/// for them: [`write_fence_wpl`] and [`write_rally_wpl`] write them as files of their own).
+pub fn write_with(
+    format: Format,
+    mission: &BuiltMission,
+    extras: &Extras<'_>,
+    w: &mut dyn Write,
+) -> io::Result<()> {
     match format {
         Format::Wpl => write_wpl(w, &mission.items),
-        Format::Plan => write_plan(w, &mission.items, &PlanOptions::for_mission(mission)),
-        Format::GeoJson => write_geojson(w, mission),
+        Format::Plan => {
+            let opts = PlanOptions {
+                fence: extras.fence.cloned(),
+                ..PlanOptions::for_mission(mission)
+            };
+            write_plan(w, &mission.items, &opts)
+        }
+        Format::GeoJson => write_geojson(w, mission, extras),
         Format::Csv => write_csv(w, mission),
     }
+}
+
+/// The fence as QGC WPL 110 lines of MAV_MISSION_TYPE_FENCE items (seq from 0, no home): the file
+/// MAVProxy's `fence load` reads today (pymavlink mavwp.py `MissionItemProtocol_Fence.load` takes
+/// this format; its older "lat lon" per line format holds only one inclusion polygon and a return
+/// point, no exclusions or circles).
+pub fn write_fence_wpl<W: Write + ?Sized>(w: &mut W, fence: &FencePlan) -> io::Result<()> {
+    write_wpl(w, &fence.fence_items())
+}
+
+/// The rally points as QGC WPL 110 lines of MAV_MISSION_TYPE_RALLY items (seq from 0): what
+/// MAVProxy's `rally load` reads (mavwp.py `MissionItemProtocol_Rally.load`).
+pub fn write_rally_wpl<W: Write + ?Sized>(w: &mut W, fence: &FencePlan) -> io::Result<()> {
+    write_wpl(w, &fence.rally_items())
 }
 
 /// Metres for display, to the millimetre (altitudes are `f32` values widened to `f64`: without this a

@@ -8,9 +8,18 @@
 //!              "items": [{"type": "SimpleItem", "command": 22, "frame": 0, "autoContinue": true,
 //!                         "doJumpId": 1, "params": [0, 0, 0, 0, lat, lon, alt],
 //!                         "Altitude": alt, "AltitudeMode": 2, "AMSLAltAboveTerrain": alt}, ...]},
-//!  "geoFence": {"version": 2, "circles": [], "polygons": []},
-//!  "rallyPoints": {"version": 2, "points": []}}
+//!  "geoFence": {"version": 2,
+//!               "polygons": [{"inclusion": true, "polygon": [[lat, lon], ...], "version": 1}],
+//!               "circles": [{"inclusion": false, "circle": {"center": [lat, lon], "radius": r},
+//!                            "version": 1}],
+//!               "breachReturn": [lat, lon, alt]},
+//!  "rallyPoints": {"version": 2, "points": [[lat, lon, alt], ...]}}
 //! ```
+//!
+//! The fence and rally keys are those QGC's `GeoFenceController::save` (`breachReturn` only when
+//! there is a return point), `QGCFencePolygon`/`QGCMapPolygon::saveToJson`,
+//! `QGCFenceCircle`/`QGCMapCircle::saveToJson` and `RallyPointController::save` write; rally
+//! altitudes are above home, as QGC and ArduPilot keep them.
 //!
 //! * Home (seq 0) is `plannedHomePosition`, not an item; item `k` of `items` is seq `k + 1`, which is
 //!   also its `doJumpId`.
@@ -23,6 +32,7 @@ use std::io::{self, Write};
 
 use serde_json::{json, Value};
 
+use crate::mission::fence::{FencePlan, FenceShape};
 use crate::mission::{BuiltMission, Frame, MissionItem};
 
 /// The mission-level fields of a `.plan`.
@@ -38,6 +48,8 @@ pub struct PlanOptions {
     pub hover_speed_m_s: f64,
     /// Per item (same order as the items), its altitude in metres AMSL when known.
     pub amsl_alt_m: Vec<Option<f64>>,
+    /// The fence and rally points for `geoFence` and `rallyPoints` (empty lists without).
+    pub fence: Option<FencePlan>,
 }
 
 impl Default for PlanOptions {
@@ -48,6 +60,7 @@ impl Default for PlanOptions {
             cruise_speed_m_s: 15.0,
             hover_speed_m_s: 5.0,
             amsl_alt_m: Vec::new(),
+            fence: None,
         }
     }
 }
@@ -87,6 +100,53 @@ fn qgc_alt_mode(frame: Frame) -> Option<u8> {
         Frame::GLOBAL_TERRAIN_ALT => Some(4),
         _ => None,
     }
+}
+
+/// `[lat, lon]`.
+fn latlon(p: crate::geo::LatLon) -> Value {
+    json!([f64_json(p.lat_deg), f64_json(p.lon_deg)])
+}
+
+/// The `geoFence` object.
+fn geo_fence(f: Option<&FencePlan>) -> Value {
+    let mut polygons = Vec::new();
+    let mut circles = Vec::new();
+    for z in f.map_or(&[][..], |f| &f.zones) {
+        match &z.shape {
+            FenceShape::Polygon { vertices } => polygons.push(json!({
+                "inclusion": z.inclusion,
+                "polygon": vertices.iter().map(|v| latlon(*v)).collect::<Vec<_>>(),
+                "version": 1,
+            })),
+            FenceShape::Circle { center, radius_m } => circles.push(json!({
+                "circle": {"center": latlon(*center), "radius": f64_json(*radius_m)},
+                "inclusion": z.inclusion,
+                "version": 1,
+            })),
+        }
+    }
+    let mut v = json!({"version": 2, "circles": circles, "polygons": polygons});
+    if let Some(r) = f.and_then(|f| f.return_point) {
+        // QGC requires an altitude here; ArduPilot's return point has none (FENCE_RET_ALT).
+        v["breachReturn"] = json!([f64_json(r.lat_deg), f64_json(r.lon_deg), 0.0]);
+    }
+    v
+}
+
+/// The `rallyPoints` object.
+fn rally_points(f: Option<&FencePlan>) -> Value {
+    let points: Vec<Value> = f
+        .map_or(&[][..], |f| &f.rally)
+        .iter()
+        .map(|r| {
+            json!([
+                f64_json(r.position.lat_deg),
+                f64_json(r.position.lon_deg),
+                f64_json(r.alt_m)
+            ])
+        })
+        .collect();
+    json!({"version": 2, "points": points})
 }
 
 /// Writes `items` (seq 0 = home) as a QGroundControl `.plan`.
@@ -152,8 +212,8 @@ pub fn write_plan<W: Write + ?Sized>(
             "plannedHomePosition": home,
             "items": json_items,
         },
-        "geoFence": {"version": 2, "circles": [], "polygons": []},
-        "rallyPoints": {"version": 2, "points": []},
+        "geoFence": geo_fence(opts.fence.as_ref()),
+        "rallyPoints": rally_points(opts.fence.as_ref()),
     });
     serde_json::to_writer_pretty(&mut *w, &doc).map_err(io::Error::other)?;
     w.write_all(b"\n")

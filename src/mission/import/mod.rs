@@ -7,10 +7,12 @@
 
 mod error;
 mod plan;
+mod plan_fence;
 mod wpl;
 
 pub use error::ImportError;
 pub use plan::parse_plan;
+pub use plan_fence::parse_plan_fence;
 pub use wpl::parse_wpl;
 
 use crate::geo::LatLon;

@@ -5,7 +5,8 @@
 //! `SimpleItem`s with `command`, `frame` and `params` (7 numbers or `null` for NaN; QGC's older form
 //! with 4 params and a `coordinate` array is accepted); `autoContinue` defaults to true. Complex items
 //! (surveys, corridor scans, landing patterns) are refused with their index: QGC must expand them first
-//! (upload the plan, or save it as `.waypoints`). Geofence and rally points are ignored.
+//! (upload the plan, or save it as `.waypoints`). Geofence and rally points are read by
+//! [`super::parse_plan_fence`].
 
 use serde_json::{Map, Value};
 
@@ -16,14 +17,14 @@ use crate::mission::validate::{
 };
 use crate::mission::{Command, Frame, MissionItem};
 
-fn bad(key: impl Into<String>, reason: impl Into<String>) -> ImportError {
+pub(super) fn bad(key: impl Into<String>, reason: impl Into<String>) -> ImportError {
     ImportError::Plan {
         key: key.into(),
         reason: reason.into(),
     }
 }
 
-fn kind(v: &Value) -> &'static str {
+pub(super) fn kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",
         Value::Bool(_) => "a boolean",
@@ -39,12 +40,12 @@ fn get<'a>(obj: &'a Map<String, Value>, path: &str, key: &str) -> Result<&'a Val
         .ok_or_else(|| bad(format!("{path}.{key}"), "missing"))
 }
 
-fn object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, ImportError> {
+pub(super) fn object<'a>(v: &'a Value, key: &str) -> Result<&'a Map<String, Value>, ImportError> {
     v.as_object()
         .ok_or_else(|| bad(key, format!("expected an object, found {}", kind(v))))
 }
 
-fn number(v: &Value, key: &str) -> Result<f64, ImportError> {
+pub(super) fn number(v: &Value, key: &str) -> Result<f64, ImportError> {
     v.as_f64()
         .ok_or_else(|| bad(key, format!("expected a number, found {}", kind(v))))
 }
