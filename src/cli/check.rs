@@ -5,7 +5,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use antplan::mission::check::{check_items, CheckReport, LegCheck, AGL_TOLERANCE_M};
-use antplan::mission::MAX_CLEARANCE_M;
+use antplan::mission::fence::{check::describe, FenceReport};
+use antplan::mission::import::{home_of, FileKind};
+use antplan::mission::{MAX_CLEARANCE_M, MAX_FENCE_MARGIN_M};
 use anyhow::{bail, Context};
 use serde::Serialize;
 
@@ -26,8 +28,13 @@ for NAV_RETURN_TO_LAUNCH the altitude a straight return needs is reported.
 Items are validated as `upload` validates them (frames, commands, coordinates): what cannot be \
 uploaded is not checked.
 
-Exit status: 0 all legs clear, 1 a leg below --clearance, above --max-agl or within half a cell of an \
-obstacle, 2 bad input.")]
+Fence: with --fence FENCE.plan, or when FILE is a .plan with a geoFence or rallyPoints of its own, home \
+and every leg must be inside every inclusion zone and outside every exclusion zone by --fence-margin \
+(ArduPilot FENCE_MARGIN), and every rally point inside the fence by the margin, on the terrain and at \
+least --clearance above its cell and the eight around it (its altitude is above home).
+
+Exit status: 0 all legs clear, 1 a leg below --clearance, above --max-agl, within half a cell of an \
+obstacle or in conflict with the fence, 2 bad input.")]
 pub struct CheckArgs {
     /// The mission to check: a QGC WPL 110 .waypoints or a QGroundControl .plan file, from any tool.
     pub file: PathBuf,
@@ -41,6 +48,13 @@ pub struct CheckArgs {
     /// below it (e.g. 120 for the EU open category, 121.9 for the FAA's 400 ft).
     #[arg(long, value_name = "M")]
     pub max_agl: Option<f64>,
+    /// Check against the geofence and rally points of this QGroundControl .plan (its geoFence and
+    /// rallyPoints) instead of FILE's own.
+    #[arg(long, value_name = "FENCE.plan")]
+    pub fence: Option<PathBuf>,
+    /// The fence margin in metres (ArduPilot FENCE_MARGIN; a .plan does not hold it).
+    #[arg(long, value_name = "M", default_value_t = 2.0)]
+    pub fence_margin: f64,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -56,6 +70,8 @@ struct CheckJson<'a> {
     legs_too_high: usize,
     lowest_clearance_m: Option<f64>,
     highest_agl_m: Option<f64>,
+    fence_violations: usize,
+    fence: Option<&'a FenceReport>,
     report: &'a CheckReport,
 }
 
@@ -139,12 +155,57 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             bail!("--max-agl {m}: must be within 0 < M ≤ 10000 m");
         }
     }
+    if !(args.fence_margin >= 0.0 && args.fence_margin <= MAX_FENCE_MARGIN_M) {
+        bail!(
+            "--fence-margin {}: must be within 0 ..= {MAX_FENCE_MARGIN_M} m",
+            args.fence_margin
+        );
+    }
     let path = &args.file;
     let items = super::load::read_mission_items(path)?;
+    let fence = match &args.fence {
+        Some(f) => Some(
+            super::load::read_plan_fence(f, args.fence_margin)?.with_context(|| {
+                format!(
+                    "{}: --fence: the file has no geoFence or rallyPoints",
+                    f.display()
+                )
+            })?,
+        ),
+        None => {
+            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+            let head = std::fs::read(path).unwrap_or_default();
+            let head = String::from_utf8_lossy(&head[..head.len().min(64)]).into_owned();
+            if FileKind::detect(&name.unwrap_or_default(), &head) == Some(FileKind::Plan) {
+                super::load::read_plan_fence(path, args.fence_margin)?
+            } else {
+                None
+            }
+        }
+    };
     let grid = load_terrain_file(&args.terrain)
         .with_context(|| format!("{}: terrain", args.terrain.display()))?;
     let report = check_items(&grid, &items, args.clearance)
         .with_context(|| format!("{} over {}", path.display(), args.terrain.display()))?;
+    let fence_report = fence.as_ref().map(|f| {
+        let home = home_of(&items).map(|h| {
+            let ground = report.items.first().and_then(|i| i.terrain_m);
+            (h, ground)
+        });
+        let legs = antplan::mission::fence::check::legs_of(&report.items, &report.legs);
+        let mut r = f.check_path(
+            &grid,
+            home.map(|(h, g)| (h, g.unwrap_or(f64::NAN))),
+            &legs,
+            args.clearance,
+        );
+        if home.is_some_and(|(_, g)| g.is_none()) {
+            // Without home's ground the rally altitudes cannot be resolved: leave them out.
+            r.violations.retain(|v| !v.reason.contains("above home"));
+        }
+        r
+    });
+    let fence_violations = fence_report.as_ref().map_or(0, |r| r.violations.len());
 
     let too_low: Vec<_> = report.too_low().collect();
     let obstacles: Vec<_> = report.over_obstacles().collect();
@@ -164,6 +225,8 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             legs_too_high: too_high.len(),
             lowest_clearance_m: lowest.map(|l| l.min_clearance_m),
             highest_agl_m: highest.map(|l| l.max_agl_m),
+            fence_violations,
+            fence: fence_report.as_ref(),
             report: &report,
         };
         println!("{}", serde_json::to_string_pretty(&doc)?);
@@ -210,11 +273,18 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
                 ))
             );
         }
+        if let Some(f) = &fence_report {
+            println!("{}", f.summary());
+            for v in &f.violations {
+                println!("FENCE: {v}");
+            }
+        }
         for n in &report.notes {
             println!("note: {n}");
         }
     }
-    if !too_low.is_empty() || !obstacles.is_empty() || !too_high.is_empty() {
+    if !too_low.is_empty() || !obstacles.is_empty() || !too_high.is_empty() || fence_violations > 0
+    {
         let mut msg = String::new();
         if !too_low.is_empty() {
             msg = format!(
@@ -248,6 +318,12 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
                 "{} leg(s) above {m} m over the ground: {o}",
                 too_high.len()
             ));
+        }
+        if let Some(f) = fence_report.as_ref().filter(|f| !f.violations.is_empty()) {
+            if !msg.is_empty() {
+                msg.push_str("; ");
+            }
+            msg.push_str(&describe(&f.violations));
         }
         return Err(JobFailed(format!("{}: {msg}", path.display())).into());
     }

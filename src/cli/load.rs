@@ -75,6 +75,17 @@ pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
     })
 }
 
+/// The geofence and rally points of a `.plan` file (QGC's `geoFence` and `rallyPoints`), `None`
+/// when it has neither; `margin_m` is the margin to check them with.
+pub fn read_plan_fence(
+    path: &Path,
+    margin_m: f64,
+) -> anyhow::Result<Option<antplan::mission::fence::FencePlan>> {
+    let text = read_text(path)?;
+    antplan::mission::import::parse_plan_fence(&text, margin_m)
+        .with_context(|| path.display().to_string())
+}
+
 /// Reads a `.waypoints` or `.plan` file (ours or another tool's) into mission items; errors name the
 /// file and the line or key.
 pub fn read_mission_items(path: &Path) -> anyhow::Result<Vec<MissionItem>> {

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use antplan::mission::fence::FenceReport;
 use antplan::mission::BuiltMission;
 use antplan::planner::{astar, Algorithm, Budget, PlanResult};
 use anyhow::Context;
@@ -44,6 +45,9 @@ struct PlanJson<'a> {
     dead_ends: usize,
     elapsed_ms: f64,
     optimal_length_cells: f64,
+    /// With a `fence:` block or rally points: their counts and the path's closest approach.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fence: Option<FenceReport>,
     convergence: Vec<ConvergenceJson>,
 }
 
@@ -103,6 +107,14 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let optimal = astar::shortest_path(&m.grid, m.start, m.goal)
         .map(|(_, len)| len)
         .unwrap_or(f64::NAN);
+    // The fence is checked against the built mission's legs (a conflict fails here as in export).
+    let fence = match &m.prepared.fence {
+        Some(_) => {
+            let built = build_mission(&m, &r)?;
+            m.prepared.fence_report(&built)
+        }
+        None => None,
+    };
     if args.json {
         let j = PlanJson {
             mission: &m.name,
@@ -120,6 +132,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             dead_ends: r.dead_ends,
             elapsed_ms: r.elapsed.as_secs_f64() * 1e3,
             optimal_length_cells: optimal,
+            fence,
             convergence: r
                 .convergence
                 .iter()
@@ -165,5 +178,8 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     }
     println!("elapsed    {:.2} ms", r.elapsed.as_secs_f64() * 1e3);
     println!("cells      {}", r.cells.len());
+    if let Some(f) = &fence {
+        println!("{}", f.summary().replacen("fence ", "fence      ", 1));
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -701,8 +701,14 @@ mod tests {
                 "fence: {exclusion_circles: [{center: {lat_deg: 91, lon_deg: 1}, radius_m: 5}]}",
                 "fence.exclusion_circles[0].center",
             ),
-            ("fence: {return_point: {lat_deg: 1, lon_deg: 200}}", "fence.return_point"),
-            ("rally: [{lat_deg: 1, lon_deg: 1, alt_m: .nan}]", "rally[0].alt_m"),
+            (
+                "fence: {return_point: {lat_deg: 1, lon_deg: 200}}",
+                "fence.return_point",
+            ),
+            (
+                "rally: [{lat_deg: 1, lon_deg: 1, alt_m: .nan}]",
+                "rally[0].alt_m",
+            ),
         ] {
             let e = MissionFile::from_yaml(&format!("{base}{extra}\n"))
                 .unwrap_err()

@@ -401,7 +401,15 @@ mod tests {
         }
     }
 
-    fn square(g: &Grid, name: &str, inclusion: bool, r0: f64, c0: f64, r1: f64, c1: f64) -> FenceZone {
+    fn square(
+        g: &Grid,
+        name: &str,
+        inclusion: bool,
+        r0: f64,
+        c0: f64,
+        r1: f64,
+        c1: f64,
+    ) -> FenceZone {
         FenceZone {
             name: name.into(),
             inclusion,

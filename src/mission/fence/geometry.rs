@@ -219,8 +219,11 @@ mod tests {
             0.0
         );
         assert!(
-            (point_segment(Xy { x: 0.0, y: 5.0 }, Xy { x: 3.0, y: 0.0 }, Xy { x: 3.0, y: 1.0 })
-                - (9.0f64 + 16.0).sqrt())
+            (point_segment(
+                Xy { x: 0.0, y: 5.0 },
+                Xy { x: 3.0, y: 0.0 },
+                Xy { x: 3.0, y: 1.0 }
+            ) - (9.0f64 + 16.0).sqrt())
             .abs()
                 < 1e-12
         );

@@ -28,25 +28,40 @@ fn position(v: &Value, key: &str, with_alt: bool) -> Result<(LatLon, f64), Impor
     if a.len() != want && !(a.len() == 3 && !with_alt) {
         return Err(bad(
             key,
-            format!("expected [latitude, longitude{}]", if with_alt { ", altitude" } else { "" }),
+            format!(
+                "expected [latitude, longitude{}]",
+                if with_alt { ", altitude" } else { "" }
+            ),
         ));
     }
     let lat = number(&a[0], key)?;
     let lon = number(&a[1], key)?;
     if !(lat.abs() <= 90.0 && lon.abs() <= 180.0) {
-        return Err(bad(key, format!("({lat}, {lon}) is not a latitude and longitude")));
+        return Err(bad(
+            key,
+            format!("({lat}, {lon}) is not a latitude and longitude"),
+        ));
     }
     let alt = if with_alt { number(&a[2], key)? } else { 0.0 };
     if !alt.is_finite() {
         return Err(bad(key, "the altitude is not a number"));
     }
-    Ok((LatLon { lat_deg: lat, lon_deg: lon }, alt))
+    Ok((
+        LatLon {
+            lat_deg: lat,
+            lon_deg: lon,
+        },
+        alt,
+    ))
 }
 
 fn inclusion(o: &Map<String, Value>, key: &str) -> Result<bool, ImportError> {
     match o.get("inclusion") {
         Some(Value::Bool(b)) => Ok(*b),
-        Some(v) => Err(bad(format!("{key}.inclusion"), format!("expected a boolean, found {}", kind(v)))),
+        Some(v) => Err(bad(
+            format!("{key}.inclusion"),
+            format!("expected a boolean, found {}", kind(v)),
+        )),
         None => Err(bad(format!("{key}.inclusion"), "missing")),
     }
 }
@@ -82,9 +97,18 @@ pub fn parse_plan_fence(text: &str, margin_m: f64) -> Result<Option<FencePlan>, 
                 let o = object(p, &key)?;
                 let inc = inclusion(o, &key)?;
                 let vkey = format!("{key}.polygon");
-                let verts = array(o.get("polygon").ok_or_else(|| bad(&vkey, "missing"))?, &vkey)?;
+                let verts = array(
+                    o.get("polygon").ok_or_else(|| bad(&vkey, "missing"))?,
+                    &vkey,
+                )?;
                 if verts.len() > MAX_FENCE_VERTICES + 1 {
-                    return Err(bad(&vkey, format!("{} vertices: ArduPilot takes at most {MAX_FENCE_VERTICES}", verts.len())));
+                    return Err(bad(
+                        &vkey,
+                        format!(
+                            "{} vertices: ArduPilot takes at most {MAX_FENCE_VERTICES}",
+                            verts.len()
+                        ),
+                    ));
                 }
                 let vertices = verts
                     .iter()
@@ -104,22 +128,32 @@ pub fn parse_plan_fence(text: &str, margin_m: f64) -> Result<Option<FencePlan>, 
                 let ckey = format!("{key}.circle");
                 let circle = object(o.get("circle").ok_or_else(|| bad(&ckey, "missing"))?, &ckey)?;
                 let center = position(
-                    circle.get("center").ok_or_else(|| bad(format!("{ckey}.center"), "missing"))?,
+                    circle
+                        .get("center")
+                        .ok_or_else(|| bad(format!("{ckey}.center"), "missing"))?,
                     &format!("{ckey}.center"),
                     false,
                 )?
                 .0;
                 let radius = number(
-                    circle.get("radius").ok_or_else(|| bad(format!("{ckey}.radius"), "missing"))?,
+                    circle
+                        .get("radius")
+                        .ok_or_else(|| bad(format!("{ckey}.radius"), "missing"))?,
                     &format!("{ckey}.radius"),
                 )?;
                 if !(radius > 0.0 && radius <= MAX_FENCE_RADIUS_M) {
-                    return Err(bad(format!("{ckey}.radius"), format!("{radius} m is not within 0 < radius ≤ {MAX_FENCE_RADIUS_M} m")));
+                    return Err(bad(
+                        format!("{ckey}.radius"),
+                        format!("{radius} m is not within 0 < radius ≤ {MAX_FENCE_RADIUS_M} m"),
+                    ));
                 }
                 plan.zones.push(FenceZone {
                     name: format!("circles[{i}]"),
                     inclusion: inc,
-                    shape: FenceShape::Circle { center, radius_m: radius },
+                    shape: FenceShape::Circle {
+                        center,
+                        radius_m: radius,
+                    },
                 });
             }
             // Inclusion zones first, as the mission's own fence has them.
@@ -133,7 +167,10 @@ pub fn parse_plan_fence(text: &str, margin_m: f64) -> Result<Option<FencePlan>, 
         let r = object(r, "rallyPoints")?;
         let pts = array(r.get("points").unwrap_or(&empty), "rallyPoints.points")?;
         if pts.len() > MAX_RALLY_POINTS {
-            return Err(bad("rallyPoints.points", format!("{} points: at most {MAX_RALLY_POINTS}", pts.len())));
+            return Err(bad(
+                "rallyPoints.points",
+                format!("{} points: at most {MAX_RALLY_POINTS}", pts.len()),
+            ));
         }
         for (i, p) in pts.iter().enumerate() {
             let (position, alt_m) = position(p, &format!("rallyPoints.points[{i}]"), true)?;
