@@ -219,7 +219,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
         let doc = CheckJson {
             file: path.display().to_string(),
             terrain: args.terrain.display().to_string(),
-            passed: report.passed(),
+            passed: report.passed() && fence_violations == 0,
             legs_too_low: too_low.len(),
             legs_over_obstacles: obstacles.len(),
             legs_too_high: too_high.len(),
