@@ -24,8 +24,13 @@ fn array<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>, ImportError> {
 
 fn position(v: &Value, key: &str, with_alt: bool) -> Result<(LatLon, f64), ImportError> {
     let a = array(v, key)?;
-    let want = if with_alt { 3 } else { 2 };
-    if a.len() != want && !(a.len() == 3 && !with_alt) {
+    // [lat, lon] (a third value, an altitude, is allowed and ignored where none is needed).
+    let ok = if with_alt {
+        a.len() == 3
+    } else {
+        a.len() == 2 || a.len() == 3
+    };
+    if !ok {
         return Err(bad(
             key,
             format!(
