@@ -202,7 +202,8 @@ pub struct FenceConfig {
     /// vehicle's parameters unasked; the fence items are uploaded either way.
     #[serde(default)]
     pub enable: bool,
-    /// The inclusion fence; default: the terrain's extent, a quarter cell inside its edge.
+    /// The inclusion fence; default: the terrain's extent, up to a quarter cell inside its edge
+    /// (less on cells under 10 m, so that the path stays `margin_m` inside it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub inclusion: Option<InclusionConfig>,
     /// Every `no_fly` polygon becomes an exclusion polygon too. Default true.

@@ -478,6 +478,31 @@ mod tests {
         assert_eq!(bad.violations.len(), 1);
     }
 
+    proptest::proptest! {
+        /// A leg at distance d (in cells of 10 m) inside an inclusion square, or outside an exclusion
+        /// square, is refused exactly when d is under the margin, and the closest approach is d.
+        #[test]
+        fn the_margin_decides(d in 0.01f64..2.4, margin in 0.0f64..20.0, inclusion in proptest::bool::ANY) {
+            let g = grid();
+            let mut p = if inclusion {
+                plan(vec![square(&g, "z", true, 2.0, 2.0, 8.0, 8.0)])
+            } else {
+                plan(vec![square(&g, "z", false, 2.0, 2.0, 8.0, 8.0)])
+            };
+            p.margin_m = margin;
+            let row = if inclusion { 8.0 - d } else { 8.0 + d };
+            let r = p.check_path(&g, None, &[leg(&g, (row, 4.5), (row, 5.5))], 30.0);
+            let got = r.closest.unwrap().distance_m;
+            // The sphere of ArduPilot and the WGS84 grid differ by a few tenths of a percent.
+            proptest::prop_assert!((got - 10.0 * d).abs() < 0.005 * 10.0 * d + 1e-6, "{} vs {}", got, 10.0 * d);
+            if got < margin - 1e-3 {
+                proptest::prop_assert_eq!(r.violations.len(), 1);
+            } else if got > margin + 1e-3 {
+                proptest::prop_assert!(r.violations.is_empty(), "{:?}", r.violations);
+            }
+        }
+    }
+
     #[test]
     fn rally_points_must_clear_the_terrain_and_sit_inside() {
         let g = grid();

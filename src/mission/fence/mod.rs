@@ -164,17 +164,22 @@ fn polygon_zone(name: String, inclusion: bool, mut vertices: Vec<LatLon>) -> Fen
     }
 }
 
-/// The terrain's extent a quarter cell inside its outer edge, counter-clockwise: a vehicle that
-/// breaches it is still over known terrain, and the path (at least half a cell inside the edge:
-/// the planner's corridor keeps half a cell from it) is a quarter cell inside it.
-fn terrain_extent(grid: &Grid) -> Option<Vec<LatLon>> {
+/// The terrain's extent, inset from its outer edge by up to a quarter cell, counter-clockwise: a
+/// vehicle that breaches it is still over known terrain. The path keeps half a cell (less the
+/// corridor's 1 % graze tolerance) from the edge, so the inset is at most what leaves the path
+/// `margin_m` inside the fence: a quarter cell on cells of 10 m with the default 2 m margin, less on
+/// smaller cells, none on cells under about 4 margins.
+fn terrain_extent(grid: &Grid, margin_m: f64) -> Option<Vec<LatLon>> {
     let g = grid.georef()?;
-    let (r, c) = (grid.rows() as f64 - 0.25, grid.cols() as f64 - 0.25);
+    let cell_m = grid.cell_size_m().map_or(f64::NAN, |(ew, ns)| ew.min(ns));
+    let inset = ((0.49 * cell_m - margin_m) / cell_m).clamp(0.0, 0.25);
+    let inset = if inset.is_finite() { inset } else { 0.0 };
+    let (r, c) = (grid.rows() as f64 - inset, grid.cols() as f64 - inset);
     Some(vec![
-        g.to_latlon(r, 0.25),
+        g.to_latlon(r, inset),
         g.to_latlon(r, c),
-        g.to_latlon(0.25, c),
-        g.to_latlon(0.25, 0.25),
+        g.to_latlon(inset, c),
+        g.to_latlon(inset, inset),
     ])
 }
 
@@ -210,7 +215,7 @@ impl FencePlan {
                 None => zones.push(polygon_zone(
                     "terrain".into(),
                     true,
-                    terrain_extent(grid).ok_or(FenceError::NoGeoreference)?,
+                    terrain_extent(grid, f.margin_m).ok_or(FenceError::NoGeoreference)?,
                 )),
             }
             if f.exclude_no_fly {
@@ -458,6 +463,35 @@ mod tests {
             let xy: Vec<_> = vertices.iter().map(|p| pr.xy(*p)).collect();
             assert!(geometry::signed_area2(&xy) > 0.0);
         }
+    }
+
+    #[test]
+    fn the_terrain_inset_leaves_the_path_the_margin() {
+        let g = grid();
+        let plan = FencePlan::from_mission(&file("fence: {}\n"), &g)
+            .unwrap()
+            .unwrap();
+        let FenceShape::Polygon { vertices } = &plan.zones[0].shape else {
+            panic!()
+        };
+        // 10 m cells, 2 m margin: a quarter cell.
+        assert_eq!(vertices[3], g.georef().unwrap().to_latlon(0.25, 0.25));
+        // 4 m cells: half a cell less the tolerance is under the margin, no inset at all.
+        let mut small = g.clone();
+        small.set_georef(Some(Georef::LocalTangent {
+            origin: LatLon {
+                lat_deg: 47.0,
+                lon_deg: 8.0,
+            },
+            cell_size_m: 4.0,
+        }));
+        let plan = FencePlan::from_mission(&file("fence: {}\n"), &small)
+            .unwrap()
+            .unwrap();
+        let FenceShape::Polygon { vertices } = &plan.zones[0].shape else {
+            panic!()
+        };
+        assert_eq!(vertices[3], small.georef().unwrap().to_latlon(0.0, 0.0));
     }
 
     #[test]
