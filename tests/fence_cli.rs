@@ -264,6 +264,23 @@ fn check_with_another_files_fence_fails_a_path_that_crosses_it() {
     assert!(e.contains("exclusion zone `polygons["), "{e}");
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("FENCE: leg "), "{table}");
+    // The same fence as MAVProxy's fence file (QGC WPL 110 fence items) says the same.
+    let fwp = dir.path().join("fence.waypoints");
+    assert!(export("missions/fenced-30x30.yaml", &fwp).status.success());
+    let out = antplan(&[
+        "check",
+        wp.to_str().unwrap(),
+        "--terrain",
+        "terrain/paper-30x30.yaml",
+        "--fence",
+        dir.path().join("fence.fence.txt").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("enters exclusion zone `fence item 7`"),
+        "{}",
+        stderr(&out)
+    );
     // A wider margin than any approach fails the fenced mission's own .plan too.
     let out = antplan(&[
         "check",

@@ -49,7 +49,8 @@ pub struct CheckArgs {
     #[arg(long, value_name = "M")]
     pub max_agl: Option<f64>,
     /// Check against the geofence and rally points of this QGroundControl .plan (its geoFence and
-    /// rallyPoints) instead of FILE's own.
+    /// rallyPoints), or the fence items of this QGC WPL 110 fence file (MAVProxy's `fence save`,
+    /// antplan's X.fence.txt), instead of FILE's own.
     #[arg(long, value_name = "FENCE.plan")]
     pub fence: Option<PathBuf>,
     /// The fence margin in metres (ArduPilot FENCE_MARGIN; a .plan does not hold it).
@@ -165,7 +166,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     let items = super::load::read_mission_items(path)?;
     let fence = match &args.fence {
         Some(f) => Some(
-            super::load::read_plan_fence(f, args.fence_margin)?.with_context(|| {
+            super::load::read_fence_file(f, args.fence_margin)?.with_context(|| {
                 format!(
                     "{}: --fence: the file has no geoFence or rallyPoints",
                     f.display()

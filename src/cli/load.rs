@@ -86,6 +86,30 @@ pub fn read_plan_fence(
         .with_context(|| path.display().to_string())
 }
 
+/// The geofence of a `--fence` file: a `.plan`'s `geoFence` and `rallyPoints`, or a QGC WPL 110
+/// file of fence items (MAVProxy's `fence save`, our `X.fence.txt`); `None` when it holds none.
+pub fn read_fence_file(
+    path: &Path,
+    margin_m: f64,
+) -> anyhow::Result<Option<antplan::mission::fence::FencePlan>> {
+    let text = read_text(path)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    use antplan::mission::import::FileKind;
+    match FileKind::detect(&name, &text) {
+        Some(FileKind::Wpl) => {
+            let items = antplan::mission::import::parse_wpl(&text)
+                .with_context(|| path.display().to_string())?;
+            let plan = antplan::mission::fence::FencePlan::from_items(&items, &[], margin_m)
+                .with_context(|| path.display().to_string())?;
+            Ok((!plan.zones.is_empty() || plan.return_point.is_some()).then_some(plan))
+        }
+        _ => read_plan_fence(path, margin_m),
+    }
+}
+
 /// Reads a `.waypoints` or `.plan` file (ours or another tool's) into mission items; errors name the
 /// file and the line or key.
 pub fn read_mission_items(path: &Path) -> anyhow::Result<Vec<MissionItem>> {

@@ -136,6 +136,14 @@ pub enum FenceError {
         /// Its distinct vertices.
         count: usize,
     },
+    /// A fence or rally item that ArduPilot would refuse (AC_PolyFence_loader.cpp `validate_fence`).
+    #[error("fence item seq {seq}: {reason}")]
+    BadItem {
+        /// The item's seq.
+        seq: u16,
+        /// What is wrong.
+        reason: String,
+    },
     /// The path, a rally point or the return point conflicts with the fence.
     #[error("{}", check::describe(.0))]
     Conflicts(Vec<FenceViolation>),
@@ -365,6 +373,128 @@ impl FencePlan {
         items
     }
 
+    /// A fence read back from MAV_MISSION_TYPE_FENCE and MAV_MISSION_TYPE_RALLY items (a vehicle's
+    /// download, or a MAVProxy fence file), checked as ArduPilot's `validate_fence` checks an upload:
+    /// a polygon's vertices are consecutive items of one command carrying the same count (≥ 3) in
+    /// param1, circles have a positive radius, at most one return point. Rally items must be
+    /// NAV_RALLY_POINT in MAV_FRAME_GLOBAL_RELATIVE_ALT (altitude above home). Zones are named
+    /// `fence item N` after their first item's seq.
+    pub fn from_items(
+        fence: &[MissionItem],
+        rally: &[MissionItem],
+        margin_m: f64,
+    ) -> Result<FencePlan, FenceError> {
+        let bad = |seq: u16, reason: String| FenceError::BadItem { seq, reason };
+        let pos = |it: &MissionItem| LatLon {
+            lat_deg: it.lat_deg,
+            lon_deg: it.lon_deg,
+        };
+        let mut plan = FencePlan {
+            enable: false,
+            margin_m,
+            zones: Vec::new(),
+            return_point: None,
+            rally: Vec::new(),
+        };
+        let mut k = 0;
+        while k < fence.len() {
+            let it = &fence[k];
+            if !(it.lat_deg.abs() <= 90.0 && it.lon_deg.abs() <= 180.0) {
+                return Err(bad(it.seq, "bad latitude or longitude".into()));
+            }
+            match it.command {
+                FENCE_POLYGON_VERTEX_INCLUSION | FENCE_POLYGON_VERTEX_EXCLUSION => {
+                    let n = it.params[0];
+                    if !(n >= 3.0
+                        && n <= crate::mission::MAX_FENCE_VERTICES as f32
+                        && n.fract() == 0.0)
+                    {
+                        return Err(bad(
+                            it.seq,
+                            format!("invalid vertex count {n} in param1 (3 ..= 255)"),
+                        ));
+                    }
+                    let n = n as usize;
+                    let group = fence.get(k..k + n).ok_or_else(|| {
+                        bad(
+                            it.seq,
+                            format!(
+                                "a polygon of {n} vertices, but only {} items follow",
+                                fence.len() - k
+                            ),
+                        )
+                    })?;
+                    if let Some(g) = group
+                        .iter()
+                        .find(|g| g.command != it.command || g.params[0] != it.params[0])
+                    {
+                        return Err(bad(
+                            g.seq,
+                            format!("expected vertex {} of the {n}-vertex polygon that starts at seq {}", g.seq - it.seq + 1, it.seq),
+                        ));
+                    }
+                    plan.zones.push(FenceZone {
+                        name: format!("fence item {}", it.seq),
+                        inclusion: it.command == FENCE_POLYGON_VERTEX_INCLUSION,
+                        shape: FenceShape::Polygon {
+                            vertices: group.iter().map(pos).collect(),
+                        },
+                    });
+                    k += n;
+                    continue;
+                }
+                FENCE_CIRCLE_INCLUSION | FENCE_CIRCLE_EXCLUSION => {
+                    let r = f64::from(it.params[0]);
+                    if !(r > 0.0 && r <= crate::mission::MAX_FENCE_RADIUS_M) {
+                        return Err(bad(
+                            it.seq,
+                            format!(
+                                "circle radius {r} m in param1 is not positive (or above 100 km)"
+                            ),
+                        ));
+                    }
+                    plan.zones.push(FenceZone {
+                        name: format!("fence item {}", it.seq),
+                        inclusion: it.command == FENCE_CIRCLE_INCLUSION,
+                        shape: FenceShape::Circle {
+                            center: pos(it),
+                            radius_m: r,
+                        },
+                    });
+                }
+                FENCE_RETURN_POINT => {
+                    if plan.return_point.is_some() {
+                        return Err(bad(
+                            it.seq,
+                            "a second return point (ArduPilot takes one)".into(),
+                        ));
+                    }
+                    plan.return_point = Some(pos(it));
+                }
+                c => {
+                    return Err(bad(it.seq, format!("{} is not a fence command", c.name())));
+                }
+            }
+            k += 1;
+        }
+        plan.zones.sort_by_key(|z| !z.inclusion);
+        for it in rally {
+            if it.command != NAV_RALLY_POINT || it.frame.canonical() != Frame::GLOBAL_RELATIVE_ALT {
+                return Err(bad(
+                    it.seq,
+                    format!("rally items are NAV_RALLY_POINT in MAV_FRAME_GLOBAL_RELATIVE_ALT, not {} in frame {}", it.command.name(), it.frame.0),
+                ));
+            }
+            plan.rally.push(RallyPoint {
+                name: format!("rally item {}", it.seq),
+                position: pos(it),
+                alt_m: f64::from(it.alt_m),
+            });
+        }
+        plan.validate_geometry()?;
+        Ok(plan)
+    }
+
     /// The rally points as MAV_MISSION_TYPE_RALLY items, seq from 0, altitudes above home.
     pub fn rally_items(&self) -> Vec<MissionItem> {
         self.rally
@@ -492,6 +622,44 @@ mod tests {
             panic!()
         };
         assert_eq!(vertices[3], small.georef().unwrap().to_latlon(0.0, 0.0));
+    }
+
+    #[test]
+    fn items_read_back_give_the_same_fence_and_bad_items_are_named() {
+        let g = grid();
+        let c = g.georef().unwrap();
+        let tri = [(2.0, 2.0), (2.0, 4.0), (4.0, 3.0)]
+            .map(|(r, c2)| c.to_latlon(r, c2))
+            .map(|p| format!("{{lat_deg: {}, lon_deg: {}}}", p.lat_deg, p.lon_deg))
+            .join(", ");
+        let f = file(&format!(
+            "no_fly: [{{name: school, polygon: [{tri}]}}]\nfence: {{return_point: {{lat_deg: 46.9999, lon_deg: 8.0002}}, exclusion_circles: [{{center: {{lat_deg: 46.9996, lon_deg: 8.0008}}, radius_m: 5}}]}}\nrally: [{{lat_deg: 46.9997, lon_deg: 8.0004, alt_m: 40}}]\n"
+        ));
+        let plan = FencePlan::from_mission(&f, &g).unwrap().unwrap();
+        let back = FencePlan::from_items(&plan.fence_items(), &plan.rally_items(), 2.0).unwrap();
+        assert_eq!(back.fence_items(), plan.fence_items());
+        assert_eq!(back.rally_items(), plan.rally_items());
+        let mut items = plan.fence_items();
+        items[6].params[0] = 4.0;
+        let e = FencePlan::from_items(&items, &[], 2.0).unwrap_err();
+        assert!(
+            e.to_string().starts_with(
+                "fence item seq 6: expected vertex 2 of the 3-vertex polygon that starts at seq 5"
+            ),
+            "{e}"
+        );
+        let mut items = plan.fence_items();
+        items[8].params[0] = 0.0;
+        let e = FencePlan::from_items(&items, &[], 2.0).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("fence item seq 8: circle radius 0 m"),
+            "{e}"
+        );
+        let mut items = plan.fence_items();
+        items.push(items[0].clone());
+        let e = FencePlan::from_items(&items, &[], 2.0).unwrap_err();
+        assert!(e.to_string().contains("a second return point"), "{e}");
     }
 
     #[test]
