@@ -120,3 +120,25 @@ pub fn read_mission_items(path: &Path) -> anyhow::Result<Vec<MissionItem>> {
         .unwrap_or_default();
     parse_mission_file(&name, &text).with_context(|| path.display().to_string())
 }
+
+/// Reads a `.waypoints` or `.plan` file once: its mission items and, for a `.plan`, its
+/// `geoFence` and `rallyPoints` (`None` when it has neither, and for a `.waypoints` file), checked
+/// with `margin_m`.
+pub fn read_mission_items_and_fence(
+    path: &Path,
+    margin_m: f64,
+) -> anyhow::Result<(Vec<MissionItem>, Option<antplan::mission::fence::FencePlan>)> {
+    let text = read_text(path)?;
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let items = parse_mission_file(&name, &text).with_context(|| path.display().to_string())?;
+    use antplan::mission::import::FileKind;
+    let fence = match FileKind::detect(&name, &text) {
+        Some(FileKind::Plan) => antplan::mission::import::parse_plan_fence(&text, margin_m)
+            .with_context(|| path.display().to_string())?,
+        _ => None,
+    };
+    Ok((items, fence))
+}

@@ -8,9 +8,11 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use antplan::link::convert::check_encodable;
+use antplan::link::fence_upload::{self, FenceUploadReport};
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
 use antplan::link::{terrain_server, Endpoint, Vehicle};
 use antplan::mission::check::check_items;
+use antplan::mission::fence::FencePlan;
 use antplan::mission::MissionItem;
 use antplan::planner::Algorithm;
 use antplan::terrain::Grid;
@@ -37,6 +39,13 @@ sends), or tcpout:127.0.0.1:5762 (SITL's second serial port; MAVProxy holds 5760
 
 Seq 0 is home. ArduPilot expects it and replaces it with its own home, so the readback compares \
 seq 0 by its command only; PX4 has no home item, so seq 0 is left out for it (--home-item).
+
+A mission file with a `fence:` block or `rally:` points (or a .plan with a geoFence or \
+rallyPoints) also uploads the fence (MAV_MISSION_TYPE_FENCE) and the rally points \
+(MAV_MISSION_TYPE_RALLY) after the mission, each verified by reading it back; with \
+`fence: {enable: true}` it then sets FENCE_ALT_MAX (the ceiling above home), FENCE_TYPE and \
+FENCE_ENABLE, each confirmed by the vehicle's PARAM_VALUE echo. Nothing else changes a \
+vehicle's parameters.
 
 A vehicle whose heartbeat says armed may be flying its mission: the upload is refused (exit 1, \
 nothing sent) unless --in-flight is given.
@@ -89,9 +98,17 @@ fn is_mission_file(path: &Path) -> bool {
     )
 }
 
-/// Plans and builds a mission file's items; warnings go to stderr. Also returns the mission's
-/// terrain, from which the vehicle's TERRAIN_REQUESTs are answered while we are linked.
-fn items_from_mission(args: &UploadArgs) -> anyhow::Result<(Vec<MissionItem>, Grid)> {
+/// What goes to the vehicle: the mission, and its fence and rally points when it has them.
+struct ToUpload {
+    items: Vec<MissionItem>,
+    /// The terrain the vehicle's TERRAIN_REQUESTs are answered from while we are linked.
+    terrain: Option<Grid>,
+    /// The fence and rally points, and FENCE_ALT_MAX (metres above home) for `enable: true`.
+    fence: Option<(FencePlan, Option<f32>)>,
+}
+
+/// Plans and builds a mission file's items; warnings go to stderr.
+fn items_from_mission(args: &UploadArgs) -> anyhow::Result<ToUpload> {
     if args.terrain.is_some() {
         bail!(
             "--terrain applies to .waypoints and .plan files; {} is a mission file, built over its own terrain",
@@ -111,17 +128,27 @@ fn items_from_mission(args: &UploadArgs) -> anyhow::Result<(Vec<MissionItem>, Gr
         built.counts.smoothed,
         built.items.len()
     );
-    Ok((built.items, m.grid.clone()))
+    let fence = m.prepared.fence.clone().map(|plan| {
+        let alt_max = fence_upload::alt_max_above_home_m(m.file.max_altitude_m, built.home.1);
+        (plan, alt_max)
+    });
+    Ok(ToUpload {
+        items: built.items,
+        terrain: Some(m.grid.clone()),
+        fence,
+    })
 }
 
 /// Reads a mission file as it is and, with `--terrain`, refuses it if it flies too low (and
-/// returns that terrain, to answer the vehicle's TERRAIN_REQUESTs from).
-fn items_from_file(args: &UploadArgs) -> anyhow::Result<(Vec<MissionItem>, Option<Grid>)> {
+/// answers the vehicle's TERRAIN_REQUESTs from that terrain). A `.plan`'s `geoFence` and
+/// `rallyPoints` go up with its mission, as QGroundControl uploads them.
+fn items_from_file(args: &UploadArgs) -> anyhow::Result<ToUpload> {
     if args.algorithm.is_some() || args.seed.is_some() {
         bail!("--algorithm and --seed apply to mission files (.yaml), not to .waypoints / .plan files");
     }
     let path = &args.file;
-    let items = super::load::read_mission_items(path)?;
+    let (items, fence) = super::load::read_mission_items_and_fence(path, DEFAULT_FENCE_MARGIN_M)?;
+    let fence = fence.map(|plan| (plan, None));
     let mut checked_over = None;
     if let Some(terrain) = &args.terrain {
         if !(args.clearance.is_finite() && args.clearance >= 0.0) {
@@ -174,8 +201,16 @@ fn items_from_file(args: &UploadArgs) -> anyhow::Result<(Vec<MissionItem>, Optio
         }
         checked_over = Some(grid);
     }
-    Ok((items, checked_over))
+    Ok(ToUpload {
+        items,
+        terrain: checked_over,
+        fence,
+    })
 }
+
+/// The margin a `.plan`'s fence is checked with (ArduPilot's FENCE_MARGIN default; a `.plan` does
+/// not hold one).
+const DEFAULT_FENCE_MARGIN_M: f64 = 2.0;
 
 #[derive(Serialize)]
 struct VehicleJson {
@@ -205,6 +240,15 @@ struct UploadJson {
     upload_s: f64,
     verify_s: f64,
     seconds: f64,
+    /// Fence items uploaded and verified (absent: the mission has no fence).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fence_items: Option<usize>,
+    /// Rally points uploaded and verified (absent: the mission has none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rally_points: Option<usize>,
+    /// FENCE_* parameters set (`fence: {enable: true}`), as the vehicle confirmed them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    params_set: Vec<antplan::link::params::ParamReport>,
 }
 
 fn vehicle_json(v: &Vehicle) -> VehicleJson {
@@ -221,11 +265,22 @@ fn total(r: &UploadReport) -> Duration {
     r.upload_time + r.verify_time
 }
 
+/// How many items of a fence report's list went up, `None` when the list was not uploaded.
+fn fence_count(
+    f: &Option<FenceUploadReport>,
+    list: impl Fn(&FenceUploadReport) -> &Option<UploadReport>,
+) -> Option<usize> {
+    f.as_ref().and_then(|f| list(f).as_ref()).map(|r| r.items.len())
+}
+
 /// Runs `antplan upload`.
 pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
-    let (items, terrain) = if is_mission_file(&args.file) {
-        let (items, grid) = items_from_mission(&args)?;
-        (items, Some(grid))
+    let ToUpload {
+        items,
+        terrain,
+        fence,
+    } = if is_mission_file(&args.file) {
+        items_from_mission(&args)?
     } else {
         items_from_file(&args)?
     };
@@ -238,7 +293,7 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         rules: None,
     };
     let rt = runtime()?;
-    let (vehicle, report) = rt.block_on(async {
+    let (vehicle, report, fence_report) = rt.block_on(async {
         let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
         if let Some(grid) = terrain {
             // An autopilot without terrain of its own (ArduPilot without an SD card, SITL) asks
@@ -273,7 +328,26 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         let report = result
             .map_err(failure)
             .with_context(|| format!("upload of {} to {}", args.file.display(), args.to))?;
-        anyhow::Ok((vehicle, report))
+        let fence_report = match &fence {
+            // Only after the mission is on the vehicle and verified: a fence without its mission
+            // would fence in a path the vehicle does not fly.
+            Some((plan, alt_max)) => {
+                let mut bar = Bar::new();
+                let r = fence_upload::upload_fence_and_rally(
+                    &mut link,
+                    &vehicle,
+                    plan,
+                    *alt_max,
+                    &opts,
+                    &mut |phase, p| bar.update(phase, p),
+                )
+                .await;
+                bar.finish();
+                Some(r.map_err(|e| anyhow::Error::new(JobFailed(e.to_string())))?)
+            }
+            None => None,
+        };
+        anyhow::Ok((vehicle, report, fence_report))
     })?;
 
     if args.json {
@@ -294,6 +368,12 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
             upload_s: report.upload_time.as_secs_f64(),
             verify_s: report.verify_time.as_secs_f64(),
             seconds: total(&report).as_secs_f64(),
+            fence_items: fence_count(&fence_report, |f| &f.fence),
+            rally_points: fence_count(&fence_report, |f| &f.rally),
+            params_set: fence_report
+                .as_ref()
+                .map(|f| f.params.clone())
+                .unwrap_or_default(),
         };
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {
@@ -342,6 +422,9 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
             report.verify_time.as_secs_f64(),
             total(&report).as_secs_f64()
         );
+        for line in fence_report.iter().flat_map(FenceUploadReport::lines) {
+            println!("{line}");
+        }
     }
     if report.verified.is_none() && !report.outcome.acknowledged {
         return Err(anyhow::Error::new(JobFailed(

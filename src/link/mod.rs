@@ -13,6 +13,7 @@ pub mod download;
 pub mod driver;
 pub mod endpoint;
 pub mod error;
+pub mod fence_upload;
 pub mod flight_state;
 pub mod list;
 pub mod machine;
