@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use antplan::mission::export::{self, Format};
+use antplan::mission::flight_time::format_duration;
 use antplan::mission::BuiltMission;
 use antplan::planner::{Algorithm, PlanResult};
 use anyhow::{bail, Context};
@@ -81,9 +82,10 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest: &str) -> String {
     // The height band (max_agl_m) cuts legs into more waypoints after smoothing: say so, or the
     // item count would not add up.
-    let band = match b.waypoints.len().saturating_sub(b.counts.smoothed) {
-        0 => String::new(),
-        n => format!(" (+{n} where the height band follows the terrain)"),
+    let band = match (b.waypoints.len().saturating_sub(b.counts.smoothed), b.max_agl_m) {
+        (0, _) => String::new(),
+        (n, Some(_)) => format!(" (+{n} where the height band follows the terrain)"),
+        (n, None) => format!(" (+{n} where the profile changes gradient inside a leg)"),
     };
     let mut s = format!(
         "{name}: {} path of {} cells → {} turning points → {} waypoints{band}; {} items",
@@ -104,6 +106,18 @@ fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest
             l.worst_terrain_m
         ));
     }
+    let f = &b.flight;
+    s.push_str(&format!(
+        "; flight {:.0} m, climb {:.0} m, descent {:.0} m, {} ({:.0} s at {} m/s, climb {} m/s, descent {} m/s)",
+        f.horizontal_m,
+        f.climb_m,
+        f.descent_m,
+        format_duration(f.total_s),
+        f.total_s,
+        f.speeds.horizontal_m_s,
+        f.speeds.climb_m_s,
+        f.speeds.descent_m_s,
+    ));
     s.push_str(&format!("; wrote {format} to {dest}"));
     s
 }

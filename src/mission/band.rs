@@ -191,23 +191,53 @@ pub fn block_cliffs(grid: &mut Grid, clearance_m: f64, max_agl_m: f64) -> usize 
     cliffs.len()
 }
 
-/// The banded profile of the path through `points` (input waypoints in order, at least two): see the
-/// module documentation. `max_agl_m` is the band's top above the ground directly below, `ceiling_m`
-/// the optional `max_altitude_m`, both in metres.
-pub fn band_profile(
+/// The boxes of a path: every cut with its `[lo, hi]` (metres AMSL) and the limits of the pieces
+/// between cuts. Cut `k` lies between piece `k - 1` and piece `k`.
+#[derive(Debug, Clone)]
+pub(crate) struct Boxes {
+    cuts: Vec<Cut>,
+    pieces: Vec<Piece>,
+    /// Per cut, the lowest and highest altitude allowed there, metres AMSL.
+    pub(crate) bounds: Vec<(f64, f64)>,
+}
+
+impl Boxes {
+    /// The cuts' positions, fractional cell coordinates.
+    pub(crate) fn points(&self, points: &[GridPoint]) -> Vec<GridPoint> {
+        (0..self.cuts.len())
+            .map(|k| cut_point(&self.cuts, points, k))
+            .collect()
+    }
+
+    /// The profile with altitude `alt[k]` at cut `k` (each inside its box), simplified: see
+    /// [`band_profile`].
+    pub(crate) fn profile(&self, alt: &[f64], points: &[GridPoint]) -> Vec<BandPoint> {
+        simplify(&self.cuts, &self.pieces, alt, points)
+    }
+}
+
+fn cut_point(cuts: &[Cut], points: &[GridPoint], k: usize) -> GridPoint {
+    let c = cuts[k];
+    if c.t == 1.0 {
+        points[c.leg + 1]
+    } else {
+        points[c.leg].lerp(points[c.leg + 1], c.t)
+    }
+}
+
+/// The boxes of the path through `points` (at least two) for the floor `clearance_m` above the
+/// terrain within half a cell and the top `top_m(ground)` over the ground directly below (metres
+/// AMSL): see the module documentation. Fails on the first empty box.
+pub(crate) fn boxes(
     grid: &Grid,
     points: &[GridPoint],
     clearance_m: f64,
-    max_agl_m: f64,
-    ceiling_m: Option<f64>,
-) -> Result<Vec<BandPoint>, BandError> {
-    let top = |ground_m: f64| {
-        (ground_m + max_agl_m - TOP_MARGIN_M).min(ceiling_m.unwrap_or(f64::INFINITY))
-    };
+    top_m: impl Fn(f64) -> f64 + Copy,
+) -> Result<Boxes, BandError> {
     let mut cuts: Vec<Cut> = Vec::new();
     let mut pieces: Vec<Piece> = Vec::new();
     for (leg, w) in points.windows(2).enumerate() {
-        let (ts, ps) = pieces_of_leg(grid, w[0], w[1], clearance_m, top)
+        let (ts, ps) = pieces_of_leg(grid, w[0], w[1], clearance_m, top_m)
             .ok_or(BandError::LeavesGrid { leg })?;
         for &t in &ts[..ts.len() - 1] {
             cuts.push(Cut {
@@ -225,7 +255,6 @@ pub fn band_profile(
             corner: true,
         });
     }
-    // Cut k lies between piece k - 1 and piece k.
     let no_room = |k: usize, p: &Piece, q: &Piece| {
         let (high, low) = if p.high.1 >= q.high.1 {
             (p.high, if p.low.1 <= q.low.1 { p.low } else { q.low })
@@ -242,7 +271,7 @@ pub fn band_profile(
             top_m: p.hi.min(q.hi),
         }
     };
-    let mut alt = Vec::with_capacity(cuts.len());
+    let mut bounds = Vec::with_capacity(cuts.len());
     for k in 0..cuts.len() {
         let p = &pieces[k.saturating_sub(1)];
         let q = &pieces[k.min(pieces.len() - 1)];
@@ -250,10 +279,54 @@ pub fn band_profile(
         if lo > hi {
             return Err(no_room(k, p, q));
         }
+        bounds.push((lo, hi));
+    }
+    Ok(Boxes {
+        cuts,
+        pieces,
+        bounds,
+    })
+}
+
+/// The lazy altitudes in `bounds`: start at the lowest altitude of the first box, then keep the
+/// altitude while the next box holds it, else move to its nearest edge. This needs the least climb
+/// of any profile in the boxes that starts at the first box's bottom.
+pub(crate) fn lazy(bounds: &[(f64, f64)]) -> Vec<f64> {
+    let mut alt: Vec<f64> = Vec::with_capacity(bounds.len());
+    for &(lo, hi) in bounds {
         let prev = alt.last().copied().unwrap_or(lo);
         alt.push(f64::clamp(prev, lo, hi));
     }
-    Ok(simplify(&cuts, &pieces, &alt, points))
+    alt
+}
+
+/// The top of the band over ground `ground_m`: `max_agl_m` above it less [`TOP_MARGIN_M`], capped
+/// by the ceiling; without a band, the ceiling or no limit.
+pub(crate) fn band_top(max_agl_m: Option<f64>, ceiling_m: Option<f64>) -> impl Fn(f64) -> f64 + Copy {
+    move |ground_m: f64| {
+        let band = max_agl_m.map_or(f64::INFINITY, |m| ground_m + m - TOP_MARGIN_M);
+        band.min(ceiling_m.unwrap_or(f64::INFINITY))
+    }
+}
+
+/// The banded profile of the path through `points` (input waypoints in order, at least two): see the
+/// module documentation. `max_agl_m` is the band's top above the ground directly below, `ceiling_m`
+/// the optional `max_altitude_m`, both in metres.
+pub fn band_profile(
+    grid: &Grid,
+    points: &[GridPoint],
+    clearance_m: f64,
+    max_agl_m: f64,
+    ceiling_m: Option<f64>,
+) -> Result<Vec<BandPoint>, BandError> {
+    let b = boxes(
+        grid,
+        points,
+        clearance_m,
+        band_top(Some(max_agl_m), ceiling_m),
+    )?;
+    let alt = lazy(&b.bounds);
+    Ok(b.profile(&alt, points))
 }
 
 /// Drops cuts inside a leg that the straight line between the kept neighbours does not need.
@@ -271,14 +344,7 @@ fn simplify(cuts: &[Cut], pieces: &[Piece], alt: &[f64], points: &[GridPoint]) -
                 .all(|&t| (pc.lo..=pc.hi).contains(&line(t)))
         })
     };
-    let point = |k: usize| {
-        let c = cuts[k];
-        if c.t == 1.0 {
-            points[c.leg + 1]
-        } else {
-            points[c.leg].lerp(points[c.leg + 1], c.t)
-        }
-    };
+    let point = |k: usize| cut_point(cuts, points, k);
     let mut out = Vec::new();
     let mut i = 0;
     loop {

@@ -24,10 +24,13 @@ use crate::geo::LatLon;
 use crate::mission::band::{band_profile, BandError};
 use crate::mission::check::{check_items, ItemCheck, LegCheck, RtlCheck, CLEARANCE_TOLERANCE_M};
 use crate::mission::corridor::{corridor, GridPoint};
+use crate::mission::energy::{energy_profile, Gradients};
+use crate::mission::flight_time::{flight_time, FlightEnd, FlightSpeeds, FlightTime};
 use crate::mission::profile::{safe_altitudes, ProfileError};
 use crate::mission::waypoints::{dedup, smooth_line_of_sight, turning_points};
 use crate::mission::{
-    AltitudeMode, Command, Finish, Frame, MissionError, MissionFile, MissionItem, Smoothing,
+    AltitudeMode, Command, Finish, Frame, MissionError, MissionFile, MissionItem, ProfileKind,
+    Smoothing,
 };
 use crate::terrain::{Cell, Grid};
 
@@ -82,6 +85,10 @@ pub struct BuiltMission {
     pub cruise_speed_m_s: Option<f64>,
     /// Things the operator must know before flying.
     pub warnings: Vec<String>,
+    /// Distance, climb, descent and time, per leg and in total.
+    pub flight: FlightTime,
+    /// The height band's top above ground, when the mission sets one, metres.
+    pub max_agl_m: Option<f64>,
 }
 
 impl BuiltMission {
@@ -157,31 +164,69 @@ fn layout(n: usize, mission: &MissionFile) -> Result<(usize, Vec<u16>), MissionE
     Ok((count, seqs))
 }
 
-/// The banded profile (`max_agl_m`): the waypoints with the cuts the band needs, their positions
-/// (corners keep theirs; cuts are rounded to 1e-7°), cells, seqs and altitudes.
+/// A profile with cuts ([`band_profile`] for `lowest` with `max_agl_m`, [`energy_profile`] for
+/// `energy`): the waypoints with the cuts it adds, their positions (corners keep theirs; cuts are
+/// rounded to 1e-7°), cells, seqs and altitudes.
 #[allow(clippy::type_complexity)]
 fn banded(
     grid: &Grid,
     mission: &MissionFile,
-    max_agl_m: f64,
     wps: &[Cell],
     positions: &[LatLon],
     points: &[GridPoint],
 ) -> Result<(Vec<Cell>, Vec<LatLon>, usize, Vec<u16>, Vec<f64>), MissionError> {
     let georef = grid.georef().ok_or(MissionError::NoGeoreference)?;
-    let band = band_profile(
-        grid,
-        points,
-        mission.clearance_m,
-        max_agl_m,
-        mission.max_altitude_m,
-    )
+    let band = match mission.altitude.profile {
+        ProfileKind::Lowest => band_profile(
+            grid,
+            points,
+            mission.clearance_m,
+            mission.max_agl_m.unwrap_or(f64::INFINITY),
+            mission.max_altitude_m,
+        ),
+        ProfileKind::Energy => {
+            let v = mission.horizontal_m_s();
+            energy_profile(
+                grid,
+                points,
+                mission.clearance_m,
+                mission.max_agl_m,
+                mission.max_altitude_m,
+                grid.cell_size_m().ok_or(MissionError::NoGeoreference)?,
+                Gradients {
+                    up: mission.climb_m_s() / v,
+                    down: mission.descent_m_s() / v,
+                },
+            )
+        }
+    }
     .map_err(|e| match e {
         BandError::LeavesGrid { leg } => MissionError::LegLeavesGrid {
             leg: leg + 1,
             from_seq: 0,
             to_seq: 0,
         },
+        BandError::NoRoom {
+            leg,
+            high_terrain_m,
+            floor_m,
+            ..
+        } if mission.max_agl_m.is_none() => {
+            let seqs = layout(wps.len(), mission).map(|l| l.1).unwrap_or_default();
+            let (from_seq, to_seq) = if leg + 1 < seqs.len() {
+                leg_seqs(&seqs, leg)
+            } else {
+                (0, 0)
+            };
+            MissionError::AboveCeiling {
+                leg: leg + 1,
+                from_seq,
+                to_seq,
+                needed_m: floor_m,
+                terrain_m: high_terrain_m,
+                ceiling_m: mission.max_altitude_m.unwrap_or(f64::INFINITY),
+            }
+        }
         BandError::NoRoom {
             leg,
             high_cell,
@@ -200,7 +245,7 @@ fn banded(
             low_terrain_m,
             floor_m,
             top_m,
-            max_agl_m,
+            max_agl_m: mission.max_agl_m.unwrap_or(f64::INFINITY),
         },
     })?;
     let last = band.len() - 1;
@@ -317,7 +362,8 @@ pub fn build(
         }
     }
 
-    let alts = if mission.max_agl_m.is_some() {
+    let lowest = mission.altitude.profile == ProfileKind::Lowest && mission.max_agl_m.is_none();
+    let alts = if !lowest {
         Vec::new()
     } else {
         safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m).map_err(|e| {
@@ -348,9 +394,10 @@ pub fn build(
             }
         })?
     };
-    let (wps, positions, count, wp_seq, alts) = match mission.max_agl_m {
-        Some(max_agl_m) => banded(grid, mission, max_agl_m, &wps, &positions, &points)?,
-        None => (wps, positions, count, wp_seq, alts),
+    let (wps, positions, count, wp_seq, alts) = if lowest {
+        (wps, positions, count, wp_seq, alts)
+    } else {
+        banded(grid, mission, &wps, &positions, &points)?
     };
 
     let home_terrain = grid.height_m(wps[0]);
@@ -473,7 +520,7 @@ pub fn build(
         });
     }
 
-    let waypoints = (0..wps.len())
+    let waypoints: Vec<Waypoint> = (0..wps.len())
         .map(|k| Waypoint {
             seq: wp_seq[k],
             cell: wps[k],
@@ -525,7 +572,48 @@ pub fn build(
         }
     }
 
+    let speeds = FlightSpeeds {
+        horizontal_m_s: mission.horizontal_m_s(),
+        climb_m_s: mission.climb_m_s(),
+        descent_m_s: mission.descent_m_s(),
+        land_m_s: mission.land_m_s(),
+    };
+    let end = match (&mission.finish, &report.rtl) {
+        (Finish::Rtl, Some(rtl)) => FlightEnd::Rtl {
+            home: positions[0],
+            terrain_m: home_terrain,
+            rtl_amsl_m: rtl.needed_amsl_m,
+        },
+        (Finish::Rtl, None) => FlightEnd::Rtl {
+            home: positions[0],
+            terrain_m: home_terrain,
+            rtl_amsl_m: f64::NEG_INFINITY,
+        },
+        (Finish::Land, _) => FlightEnd::Land {
+            terrain_m: grid.height_m(*wps.last().unwrap_or(&wps[0])),
+        },
+    };
+    let flown: Vec<(u16, LatLon, f64)> = waypoints
+        .iter()
+        .map(|w: &Waypoint| (w.seq, w.position, w.alt_amsl_m))
+        .collect();
+    let flight = flight_time(home_terrain, &flown, mission.hold_s, end, speeds);
+    if let Some(max_s) = mission.max_flight_time_s.filter(|&m| flight.total_s > m) {
+        return Err(MissionError::TooLong {
+            time_s: flight.total_s,
+            max_s,
+            horizontal_m: flight.horizontal_m,
+            climb_m: flight.climb_m,
+            descent_m: flight.descent_m,
+            horizontal_m_s: speeds.horizontal_m_s,
+            climb_m_s: speeds.climb_m_s,
+            descent_m_s: speeds.descent_m_s,
+        });
+    }
+
     Ok(BuiltMission {
+        flight,
+        max_agl_m: mission.max_agl_m,
         items,
         info: report.items,
         legs: report.legs,
@@ -629,6 +717,7 @@ mod tests {
         let amsl = build(&g, &straight(), &m).unwrap();
         m.altitude = AltitudeConfig {
             mode: AltitudeMode::Relative,
+            ..AltitudeConfig::default()
         };
         let rel = build(&g, &straight(), &m).unwrap();
         m.altitude.mode = AltitudeMode::Terrain;

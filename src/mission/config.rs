@@ -12,7 +12,9 @@
 //! clearance_m: 30
 //! max_altitude_m: 2500                 # optional ceiling: higher terrain becomes an obstacle
 //! max_agl_m: 120                       # optional: at most this high above the ground below
-//! altitude: {mode: amsl}               # amsl | relative | terrain
+//! altitude: {mode: amsl, profile: energy} # amsl | relative | terrain; energy | lowest
+//! speeds: {climb_m_s: 2.5, descent_m_s: 1.5} # optional: the vehicle's speeds (ArduCopter's defaults)
+//! max_flight_time_s: 900               # optional: refuse longer missions
 //! smoothing: none                      # none | line-of-sight
 //! finish: land                         # land | rtl
 //! cruise_speed_m_s: 8                  # optional: adds DO_CHANGE_SPEED
@@ -101,6 +103,20 @@ pub enum AltitudeMode {
     Terrain,
 }
 
+/// How waypoint altitudes are chosen between the floor (`clearance_m` above the terrain within half
+/// a cell) and the top (`max_altitude_m`, and the `max_agl_m` band when set).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ProfileKind {
+    /// The least energy: climb once, as little as the path needs, never re-climb what was given
+    /// away, descend towards the goal ([`crate::mission::energy`]).
+    #[default]
+    Energy,
+    /// Every waypoint at its lowest safe altitude (the profile of antplan 0.x): follows the terrain
+    /// up and down.
+    Lowest,
+}
+
 /// The `altitude:` block.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -108,6 +124,46 @@ pub struct AltitudeConfig {
     /// Altitude reference of the exported items.
     #[serde(default)]
     pub mode: AltitudeMode,
+    /// How altitudes are chosen: `energy` (default) or `lowest`.
+    #[serde(default)]
+    pub profile: ProfileKind,
+}
+
+/// ArduCopter's default horizontal waypoint speed, m/s (AC_WPNav.cpp: `WPNAV_SPEED` 1000 cm/s).
+pub const DEFAULT_HORIZONTAL_M_S: f64 = 10.0;
+/// ArduCopter's default climb speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_UP`
+/// 250 cm/s); the auto take-off climbs at it too.
+pub const DEFAULT_CLIMB_M_S: f64 = 2.5;
+/// ArduCopter's default descent speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_DN`
+/// 150 cm/s); LAND descends at it down to `LAND_ALT_LOW`.
+pub const DEFAULT_DESCENT_M_S: f64 = 1.5;
+/// ArduCopter's final landing speed, m/s (`LAND_SPEED` 50 cm/s below `LAND_ALT_LOW`).
+pub const DEFAULT_LAND_M_S: f64 = 0.5;
+/// ArduCopter's `LAND_ALT_LOW` default, metres above the ground: where LAND slows to `LAND_SPEED`.
+pub const LAND_ALT_LOW_M: f64 = 10.0;
+/// The range of every `speeds:` value, m/s.
+pub const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
+/// Largest `max_flight_time_s`, seconds (a day).
+pub const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
+
+/// The `speeds:` block: the vehicle's speeds for the flight time and the profile's gradients. Every
+/// key optional; the defaults are ArduCopter's.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Speeds {
+    /// Horizontal speed between waypoints, m/s, when `cruise_speed_m_s` is not set (the vehicle's
+    /// `WPNAV_SPEED`). Default 10.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub horizontal_m_s: Option<f64>,
+    /// Climb speed, m/s (`WPNAV_SPEED_UP`; the take-off too). Default 2.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub climb_m_s: Option<f64>,
+    /// Descent speed, m/s (`WPNAV_SPEED_DN`; LAND above `LAND_ALT_LOW`). Default 1.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub descent_m_s: Option<f64>,
+    /// Final landing speed, m/s, over the last `LAND_ALT_LOW` 10 m (`LAND_SPEED`). Default 0.5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub land_m_s: Option<f64>,
 }
 
 /// How the planned cells become legs.
@@ -210,6 +266,13 @@ pub struct MissionFile {
     /// No-fly zones, rasterised onto the grid as obstacles.
     #[serde(default)]
     pub no_fly: Vec<NoFlyZone>,
+    /// The vehicle's speeds, for the flight time and the profile.
+    #[serde(default)]
+    pub speeds: Speeds,
+    /// Optional limit on the flight time (take-off to touch-down), seconds: a longer mission is
+    /// refused with its figures.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_flight_time_s: Option<f64>,
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
     pub vehicle: Option<String>,
@@ -327,6 +390,31 @@ impl MissionFile {
                 ),
             );
         }
+        for (key, v) in [
+            ("speeds.horizontal_m_s", self.speeds.horizontal_m_s),
+            ("speeds.climb_m_s", self.speeds.climb_m_s),
+            ("speeds.descent_m_s", self.speeds.descent_m_s),
+            ("speeds.land_m_s", self.speeds.land_m_s),
+        ] {
+            if let Some(v) = v.filter(|v| !SPEED_RANGE_M_S.contains(v)) {
+                return bad(
+                    key,
+                    &format!(
+                        "{v} m/s is not within {} ..= {} m/s",
+                        SPEED_RANGE_M_S.start(),
+                        SPEED_RANGE_M_S.end()
+                    ),
+                );
+            }
+        }
+        if let Some(t) = self.max_flight_time_s {
+            if !(t > 0.0 && t <= MAX_FLIGHT_TIME_S) {
+                return bad(
+                    "max_flight_time_s",
+                    &format!("{t} s is not within 0 < max_flight_time_s ≤ {MAX_FLIGHT_TIME_S} s"),
+                );
+            }
+        }
         for (i, z) in self.no_fly.iter().enumerate() {
             if z.polygon.len() < 3 {
                 return bad(&format!("no_fly[{i}].polygon"), "needs at least 3 vertices");
@@ -343,6 +431,28 @@ impl MissionFile {
             }
         }
         self.planner.validate().map_err(MissionConfigError::planner)
+    }
+}
+
+impl MissionFile {
+    /// The horizontal speed the flight time assumes, m/s: `cruise_speed_m_s`, else
+    /// `speeds.horizontal_m_s`, else [`DEFAULT_HORIZONTAL_M_S`].
+    pub fn horizontal_m_s(&self) -> f64 {
+        self.cruise_speed_m_s
+            .or(self.speeds.horizontal_m_s)
+            .unwrap_or(DEFAULT_HORIZONTAL_M_S)
+    }
+    /// The climb speed, m/s (`speeds.climb_m_s` or [`DEFAULT_CLIMB_M_S`]).
+    pub fn climb_m_s(&self) -> f64 {
+        self.speeds.climb_m_s.unwrap_or(DEFAULT_CLIMB_M_S)
+    }
+    /// The descent speed, m/s (`speeds.descent_m_s` or [`DEFAULT_DESCENT_M_S`]).
+    pub fn descent_m_s(&self) -> f64 {
+        self.speeds.descent_m_s.unwrap_or(DEFAULT_DESCENT_M_S)
+    }
+    /// The final landing speed, m/s (`speeds.land_m_s` or [`DEFAULT_LAND_M_S`]).
+    pub fn land_m_s(&self) -> f64 {
+        self.speeds.land_m_s.unwrap_or(DEFAULT_LAND_M_S)
     }
 }
 
@@ -420,6 +530,10 @@ mod tests {
             ("max_agl_m: 1e9", "max_agl_m"),
             ("cruise_speed_m_s: 1e6", "cruise_speed_m_s"),
             ("hold_s: 1e12", "hold_s"),
+            ("speeds: {climb_m_s: 0}", "speeds.climb_m_s"),
+            ("speeds: {descent_m_s: .nan}", "speeds.descent_m_s"),
+            ("max_flight_time_s: -1", "max_flight_time_s"),
+            ("max_flight_time_s: 1e9", "max_flight_time_s"),
             ("acceptance_radius_m: .inf", "acceptance_radius_m"),
             ("planner: {iterations: 1000000000}", "planner.iterations"),
             ("planner: {ants: 1000000000}", "planner.ants"),

@@ -97,6 +97,26 @@ pub enum MissionError {
         /// The mission's `max_agl_m`, metres.
         max_agl_m: f64,
     },
+    /// The flight takes longer than the mission's `max_flight_time_s`.
+    #[error("the flight takes {time_s:.0} s ({horizontal_m:.0} m, climb {climb_m:.0} m, descent {descent_m:.0} m at {horizontal_m_s} m/s, climb {climb_m_s} m/s, descent {descent_m_s} m/s), more than max_flight_time_s {max_s:.0} s")]
+    TooLong {
+        /// The flight time, seconds.
+        time_s: f64,
+        /// The limit, seconds.
+        max_s: f64,
+        /// Horizontal distance, metres.
+        horizontal_m: f64,
+        /// Total climb, metres.
+        climb_m: f64,
+        /// Total descent, metres.
+        descent_m: f64,
+        /// Horizontal speed assumed, m/s.
+        horizontal_m_s: f64,
+        /// Climb speed assumed, m/s.
+        climb_m_s: f64,
+        /// Descent speed assumed, m/s.
+        descent_m_s: f64,
+    },
     /// More items than MAVLink's 16-bit sequence numbers can count.
     #[error("the mission would have {count} items, more than MAVLink's 65535")]
     TooManyItems {

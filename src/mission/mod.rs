@@ -7,6 +7,8 @@
 //! * [`corridor`]: the cells a leg flies over, with the paper's half-cell margin;
 //! * [`profile`]: waypoint altitudes that keep every point of every leg clear of the terrain;
 //! * [`band`]: the same inside a height band above the ground (`max_agl_m`), splitting legs;
+//! * [`energy`]: the default profile, the least climb and time inside the same boxes;
+//! * [`flight_time`]: distance, climb, descent and time per leg and in total;
 //! * [`build()`]: all of it together, a planned path → [`BuiltMission`];
 //! * [`check`]: the clearance of any mission (ours or another tool's) over a terrain;
 //! * [`export`]: QGC WPL 110, QGroundControl `.plan`, GeoJSON and CSV writers (to `impl Write`);
@@ -23,8 +25,10 @@ mod build;
 pub mod check;
 mod config;
 pub mod corridor;
+pub mod energy;
 mod error;
 pub mod export;
+pub mod flight_time;
 pub mod import;
 mod item;
 pub mod pipeline;
@@ -35,7 +39,8 @@ pub mod waypoints;
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
     AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile,
-    NoFlyZone, Place, Smoothing, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M,
+    NoFlyZone, Place, ProfileKind, Smoothing, Speeds, DEFAULT_CLIMB_M_S, DEFAULT_DESCENT_M_S,
+    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, LAND_ALT_LOW_M, MAX_FLIGHT_TIME_S, SPEED_RANGE_M_S, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M,
     MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
 };
 pub use error::MissionError;
