@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use antplan::mission::flight_time::format_duration;
 use antplan::mission::BuiltMission;
 use antplan::planner::{astar, Algorithm, Budget, PlanResult};
 use anyhow::Context;
@@ -44,7 +45,54 @@ struct PlanJson<'a> {
     dead_ends: usize,
     elapsed_ms: f64,
     optimal_length_cells: f64,
+    /// The built mission's flight (None on a terrain without georeference, which cannot be
+    /// built).
+    flight: Option<FlightJson>,
     convergence: Vec<ConvergenceJson>,
+}
+
+/// The flight of the built mission in `plan --json`.
+#[derive(Debug, Serialize)]
+struct FlightJson {
+    waypoints: usize,
+    horizontal_m: f64,
+    climb_m: f64,
+    descent_m: f64,
+    time_s: f64,
+    takeoff_m: f64,
+    max_altitude_amsl_m: f64,
+    speeds: antplan::mission::flight_time::FlightSpeeds,
+    legs: Vec<antplan::mission::flight_time::FlightLeg>,
+}
+
+impl FlightJson {
+    fn of(b: &BuiltMission) -> Self {
+        let f = &b.flight;
+        FlightJson {
+            waypoints: b.waypoints.len(),
+            horizontal_m: f.horizontal_m,
+            climb_m: f.climb_m,
+            descent_m: f.descent_m,
+            time_s: f.total_s,
+            takeoff_m: f.takeoff_m,
+            max_altitude_amsl_m: b
+                .waypoints
+                .iter()
+                .map(|w| w.alt_amsl_m)
+                .fold(f64::NEG_INFINITY, f64::max),
+            speeds: f.speeds,
+            legs: f.legs.clone(),
+        }
+    }
+}
+
+/// Builds the mission of a plan for `plan`'s report: `None` on a terrain without georeference (no
+/// positions to build), the build's error otherwise (a mission that `export` would refuse).
+fn built_for_report(m: &LoadedMission, plan: &PlanResult) -> anyhow::Result<Option<BuiltMission>> {
+    if m.grid.georef().is_none() {
+        return Ok(None);
+    }
+    build_mission(m, plan).map(Some)
 }
 
 #[derive(Debug, Serialize)]
@@ -103,6 +151,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let optimal = astar::shortest_path(&m.grid, m.start, m.goal)
         .map(|(_, len)| len)
         .unwrap_or(f64::NAN);
+    let built = built_for_report(&m, &r)?;
     if args.json {
         let j = PlanJson {
             mission: &m.name,
@@ -120,6 +169,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
             dead_ends: r.dead_ends,
             elapsed_ms: r.elapsed.as_secs_f64() * 1e3,
             optimal_length_cells: optimal,
+            flight: built.as_ref().map(FlightJson::of),
             convergence: r
                 .convergence
                 .iter()
@@ -152,6 +202,20 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         optimal,
         ((r.length_cells / optimal - 1.0) * 100.0).max(0.0)
     );
+    if let Some(b) = &built {
+        let f = &b.flight;
+        println!(
+            "flight     {:.0} m, climb {:.0} m, descent {:.0} m, {} ({:.0} s at {} m/s, climb {} m/s, descent {} m/s)",
+            f.horizontal_m,
+            f.climb_m,
+            f.descent_m,
+            format_duration(f.total_s),
+            f.total_s,
+            f.speeds.horizontal_m_s,
+            f.speeds.climb_m_s,
+            f.speeds.descent_m_s
+        );
+    }
     println!("height SD  {:.3} m", r.height_sd_m);
     println!("turns      {}", r.turns);
     println!("index S    {:.3}", r.index);

@@ -7,8 +7,8 @@ use std::process::ExitCode;
 use antplan::planner::trials::TrialSummary;
 use antplan::planner::Algorithm;
 use antplan::render::{
-    convergence_svg, encode, map_svg, ImageFormat, MapScene, Metric, PathLayer, Size, TrackLayer,
-    WaypointMark,
+    convergence_svg, encode, map_svg, profile_svg, ElevationProfile, ImageFormat, MapScene, Metric,
+    PathLayer, Size, TrackLayer, WaypointMark,
 };
 use anyhow::{bail, Context};
 
@@ -21,7 +21,8 @@ use super::plan::{build_mission, plan_mission};
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Examples:
   antplan render missions/paper-30x30.yaml -o paper.png --algorithms improved,baseline,astar
-  antplan render missions/alps-valley.yaml -o alps.svg --width 1200 --height 1000")]
+  antplan render missions/alps-valley.yaml -o alps.svg --width 1200 --height 1000
+  antplan render missions/alps-valley.yaml --profile -o alps-profile.png")]
 pub struct RenderArgs {
     /// The mission file (missions/*.yaml).
     pub mission: PathBuf,
@@ -36,9 +37,14 @@ pub struct RenderArgs {
     /// Picture width, pixels (240..=8192).
     #[arg(long, default_value_t = 800)]
     pub width: u32,
-    /// Picture height, pixels (200..=8192).
-    #[arg(long, default_value_t = 760)]
-    pub height: u32,
+    /// Picture height, pixels (200..=8192). Default 760, 440 with --profile.
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Draw the elevation profile instead of the map: distance along the path against metres AMSL,
+    /// the terrain under the path and the highest within half a cell, the band [floor, top], the
+    /// altitude flown and the waypoints (of the first algorithm's mission).
+    #[arg(long, conflicts_with = "track")]
+    pub profile: bool,
     /// Draw a flown track over the plan: a GeoJSON LineString (a FeatureCollection's first
     /// feature, a Feature or a bare geometry) of [lon, lat, alt] points, as the SITL flight tests
     /// write them.
@@ -95,8 +101,32 @@ fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 /// Runs `antplan render`.
 pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
     let format = format_of(&args.output)?;
-    let size = Size::new(args.width, args.height)?;
+    let height = args.height.unwrap_or(if args.profile { 440 } else { 760 });
+    let size = Size::new(args.width, height)?;
     let m = load_mission(&args.mission)?;
+    if args.profile {
+        let a = args
+            .algorithms
+            .first()
+            .copied()
+            .unwrap_or(m.file.planner.algorithm);
+        let r = plan_mission(&m, Some(a), None)
+            .with_context(|| format!("planning with {}", a.name()))?;
+        let built = build_mission(&m, &r)?;
+        let p = ElevationProfile::of(&m.grid, &built, m.file.max_altitude_m);
+        let svg = profile_svg(&m.name, &p, size)
+            .with_context(|| args.mission.display().to_string())?;
+        let bytes = encode(&svg, size, format)?;
+        write_file(&args.output, &bytes)?;
+        eprintln!(
+            "wrote {} ({}x{} px, {} bytes)",
+            args.output.display(),
+            size.width_px,
+            size.height_px,
+            bytes.len()
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut algorithms = if args.algorithms.is_empty() {
         vec![m.file.planner.algorithm, Algorithm::Astar]
     } else {

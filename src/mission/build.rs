@@ -682,7 +682,9 @@ mod tests {
 
     #[test]
     fn straight_mission_layout() {
-        let m = mission("cruise_speed_m_s: 8\nhold_s: 2\nacceptance_radius_m: 3\n");
+        let m = mission(
+            "cruise_speed_m_s: 8\nhold_s: 2\nacceptance_radius_m: 3\naltitude: {profile: lowest}\n",
+        );
         let b = build(&grid(), &straight(), &m).unwrap();
         let cmds: Vec<u16> = b.items.iter().map(|i| i.command.0).collect();
         assert_eq!(cmds, vec![16, 22, 178, 16, 21]);
@@ -708,6 +710,34 @@ mod tests {
         assert!(b.lowest_leg().unwrap().min_clearance_m >= 30.0);
         assert_eq!(b.legs[0].worst_cell, Cell::new(1, 5));
         assert_eq!(b.home.1, 400.0);
+    }
+
+    #[test]
+    fn the_energy_profile_climbs_over_the_ridge_and_comes_down_to_the_goal() {
+        let m = mission("cruise_speed_m_s: 8\n");
+        let b = build(&grid(), &straight(), &m).unwrap();
+        let alts: Vec<f64> = b.waypoints.iter().map(|w| w.alt_amsl_m).collect();
+        // Over the ridge cell (1, 5) and its half-cell neighbours at 630 m, not at both ends.
+        assert!(b.waypoints.len() > 2, "{alts:?}");
+        assert!(alts.iter().all(|&a| a >= 430.0 && a <= 630.01), "{alts:?}");
+        assert!(*alts.last().unwrap() < 630.0, "comes down towards the goal: {alts:?}");
+        assert!(b.lowest_leg().unwrap().min_clearance_m >= 30.0 - 1e-6);
+        // The least climb: from home's ground (400 m) to the ridge's floor (630 m), once.
+        assert!((b.flight.climb_m - 230.0).abs() < 0.02, "{:?}", b.flight);
+        assert_eq!(b.flight.speeds.horizontal_m_s, 8.0);
+        assert_eq!(b.flight.speeds.climb_m_s, 2.5);
+    }
+
+    #[test]
+    fn a_flight_over_max_flight_time_is_refused_with_its_figures() {
+        let m = mission("max_flight_time_s: 30\n");
+        let e = build(&grid(), &straight(), &m).unwrap_err();
+        assert!(matches!(e, MissionError::TooLong { max_s: 30.0, .. }), "{e:?}");
+        let text = e.to_string();
+        assert!(text.contains("more than max_flight_time_s 30 s"), "{text}");
+        assert!(text.contains("climb 2.5 m/s"), "{text}");
+        let m = mission("max_flight_time_s: 3600\n");
+        assert!(build(&grid(), &straight(), &m).is_ok());
     }
 
     #[test]

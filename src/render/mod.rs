@@ -3,6 +3,8 @@
 //! * [`map`] draws a mission: the terrain as a shaded colour map with an elevation colour bar and a
 //!   distance scale bar, obstacles, start and goal, one path per algorithm with a legend, and the
 //!   mission's numbered waypoints ([`map_svg`], [`mission_svg`]).
+//! * [`profile`] draws a mission's elevation profile: terrain under the path, the band, the altitude
+//!   flown ([`profile_svg`] of an [`ElevationProfile`]).
 //! * [`convergence`] draws the paper's convergence figures (Figures 6-9 and 11-14) from
 //!   [`crate::planner::trials::TrialSummary::convergence`].
 //! * [`raster`] turns any of these SVGs into a PNG with resvg and the DejaVu Sans font that the
@@ -14,6 +16,7 @@ pub mod colour;
 pub mod convergence;
 mod error;
 pub mod map;
+pub mod profile;
 pub mod raster;
 pub mod scale;
 mod svg;
@@ -21,6 +24,7 @@ mod svg;
 pub use convergence::{convergence_svg, Metric};
 pub use error::RenderError;
 pub use map::{map_svg, mission_svg, MapScene, PathLayer, TrackLayer, WaypointMark};
+pub use profile::{profile_svg, ElevationProfile};
 pub use raster::svg_to_png;
 
 /// The size of a picture in pixels (SVG user units are pixels too).
