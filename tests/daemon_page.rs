@@ -164,6 +164,29 @@ fn the_map_of_a_job_is_the_picture_antplan_render_draws() {
     );
     assert_eq!(svg.matches("class=\"path\"").count(), 1);
 
+    // The elevation profile: the picture `antplan render --profile` draws.
+    let (head, profile) = get_raw(addr, &format!("/missions/{id}/profile.svg"), "");
+    assert!(head.starts_with("http/1.1 200"), "{head}");
+    assert!(head.contains("content-type: image/svg+xml"), "{head}");
+    let out_profile = dir.path().join("profile.svg");
+    let out = Command::new(BIN)
+        .args(["render", file.to_str().unwrap(), "--profile", "-o"])
+        .arg(&out_profile)
+        .args(["--algorithms", "astar"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        profile,
+        std::fs::read_to_string(&out_profile).unwrap(),
+        "the daemon's profile differs from `antplan render --profile`"
+    );
+    assert!(profile.contains("altitude flown"), "{profile}");
+
     let (head, body) = get_raw(addr, "/missions/no-such-job/map.svg", "");
     assert!(head.starts_with("http/1.1 404"), "{head}");
     assert!(body.contains("no job"), "{body}");
@@ -173,6 +196,9 @@ fn the_map_of_a_job_is_the_picture_antplan_render_draws() {
     let id = submit(addr, None, &bad);
     assert_eq!(wait_final(addr, None, &id)["state"], "failed");
     let (head, body) = get_raw(addr, &format!("/missions/{id}/map.svg"), "");
+    assert!(head.starts_with("http/1.1 409"), "{head}");
+    assert!(body.contains("not planned yet"), "{body}");
+    let (head, body) = get_raw(addr, &format!("/missions/{id}/profile.svg"), "");
     assert!(head.starts_with("http/1.1 409"), "{head}");
     assert!(body.contains("not planned yet"), "{body}");
 }

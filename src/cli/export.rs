@@ -82,7 +82,10 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
 fn summary(name: &str, plan: &PlanResult, b: &BuiltMission, format: Format, dest: &str) -> String {
     // The height band (max_agl_m) cuts legs into more waypoints after smoothing: say so, or the
     // item count would not add up.
-    let band = match (b.waypoints.len().saturating_sub(b.counts.smoothed), b.max_agl_m) {
+    let band = match (
+        b.waypoints.len().saturating_sub(b.counts.smoothed),
+        b.max_agl_m,
+    ) {
         (0, _) => String::new(),
         (n, Some(_)) => format!(" (+{n} where the height band follows the terrain)"),
         (n, None) => format!(" (+{n} where the profile changes gradient inside a leg)"),

@@ -114,8 +114,8 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("planning with {}", a.name()))?;
         let built = build_mission(&m, &r)?;
         let p = ElevationProfile::of(&m.grid, &built, m.file.max_altitude_m);
-        let svg = profile_svg(&m.name, &p, size)
-            .with_context(|| args.mission.display().to_string())?;
+        let svg =
+            profile_svg(&m.name, &p, size).with_context(|| args.mission.display().to_string())?;
         let bytes = encode(&svg, size, format)?;
         write_file(&args.output, &bytes)?;
         eprintln!(

@@ -8,6 +8,7 @@
 //! | `GET /vehicles` | link state, armed, mode, last heartbeat, position, current item, items reached |
 //! | `POST /vehicles/{name}/start` | MAV_CMD_MISSION_START → `200`, `409` not connected, `502` refused |
 //! | `GET /missions/{id}/map.svg` | the job's map (`image/svg+xml`); `404` unknown, `409` not planned yet |
+//! | `GET /missions/{id}/profile.svg` | the job's elevation profile (`image/svg+xml`); `404`, `409` as the map |
 //! | `GET /` | the status page (HTML, inline CSS and JS; see [`super::page`]) |
 //! | `GET /health` | liveness and what is loaded |
 //!
@@ -46,6 +47,10 @@ pub fn router(shared: Arc<Shared>) -> Router {
         .route("/missions", post(post_mission).get(list_missions))
         .route("/missions/{id}", get(get_mission))
         .route("/missions/{id}/map.svg", get(super::page::map_handler))
+        .route(
+            "/missions/{id}/profile.svg",
+            get(super::page::profile_handler),
+        )
         .route("/vehicles", get(list_vehicles))
         .route("/vehicles/{name}/start", post(start_vehicle))
         .fallback(|| async { error(StatusCode::NOT_FOUND, "no such route") })

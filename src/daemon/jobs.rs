@@ -187,6 +187,10 @@ pub struct JobSummary {
     pub items: usize,
     /// The planned path's length, metres, once planned.
     pub length_m: Option<f64>,
+    /// Total climb, metres, once planned.
+    pub climb_m: Option<f64>,
+    /// Flight time, seconds, once planned.
+    pub flight_time_s: Option<f64>,
 }
 
 /// Seconds since the Unix epoch.
@@ -371,6 +375,8 @@ impl Jobs {
                 created_unix_s: r.created_unix_s,
                 items: r.items.len(),
                 length_m: r.plan.as_ref().map(|p| p.length_m),
+                climb_m: r.plan.as_ref().and_then(|p| p.climb_m),
+                flight_time_s: r.plan.as_ref().and_then(|p| p.flight_time_s),
             })
             .collect();
         v.sort_by(|a, b| {

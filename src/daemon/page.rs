@@ -1,4 +1,5 @@
-//! The daemon's status page (`GET /`) and each job's map (`GET /missions/{id}/map.svg`).
+//! The daemon's status page (`GET /`), each job's map (`GET /missions/{id}/map.svg`) and elevation
+//! profile (`GET /missions/{id}/profile.svg`, drawn from the [`ElevationProfile`] in the record).
 //!
 //! A job keeps a [`JobMap`] in its record once planned: the terrain it used (a configured name or
 //! a file), the cells the mission's ceiling and no-fly zones made obstacles, the planned path and
@@ -24,13 +25,17 @@ use super::jobs::JobRecord;
 use super::terrains::load_terrain_file_within;
 use super::Shared;
 use crate::planner::Algorithm;
-use crate::render::{map_svg, MapScene, PathLayer, Size, WaypointMark};
+use crate::render::{
+    map_svg, profile_svg, ElevationProfile, MapScene, PathLayer, Size, WaypointMark,
+};
 use crate::terrain::{Cell, Grid};
 
 /// Width of the map SVG, pixels (the `antplan render` default).
 pub const MAP_WIDTH_PX: u32 = 800;
 /// Height of the map SVG, pixels (the `antplan render` default).
 pub const MAP_HEIGHT_PX: u32 = 760;
+/// Height of the profile SVG, pixels (the `antplan render --profile` default).
+pub const PROFILE_HEIGHT_PX: u32 = 440;
 
 /// The terrain a job was planned on.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
@@ -75,6 +80,9 @@ pub struct PlannedPath {
     /// Cells the mission's ceiling and no-fly zones turned into obstacles, as runs
     /// `[first row-major index, count]` (compact for the large regions a ceiling makes).
     pub added_obstacles: Vec<[usize; 2]>,
+    /// The elevation profile (`GET /missions/{id}/profile.svg`); absent in older records.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub profile: Option<ElevationProfile>,
 }
 
 /// What a job's record keeps to redraw its map.
@@ -247,9 +255,42 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     draw_job_map(&record, &map, grid)
 }
 
+/// A job's elevation profile as SVG, drawn from its record alone.
+pub fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
+    let record = sh
+        .jobs
+        .get(id)
+        .ok_or_else(|| MapError::UnknownJob(id.into()))?;
+    let Some(profile) = record.map.as_ref().and_then(|m| m.planned.profile.as_ref()) else {
+        return Err(MapError::NotPlanned {
+            id: id.into(),
+            state: serde_json::to_value(record.state)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_string))
+                .unwrap_or_default(),
+        });
+    };
+    let size = Size::new(MAP_WIDTH_PX, PROFILE_HEIGHT_PX).map_err(|e| MapError::Render {
+        id: id.into(),
+        message: e.to_string(),
+    })?;
+    profile_svg(&record.mission, profile, size).map_err(|e| MapError::Render {
+        id: id.into(),
+        message: e.to_string(),
+    })
+}
+
 /// `GET /missions/{id}/map.svg`.
 pub async fn map_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
-    let answer = tokio::task::spawn_blocking(move || job_map_svg(&sh, &id)).await;
+    svg_answer(tokio::task::spawn_blocking(move || job_map_svg(&sh, &id)).await)
+}
+
+/// `GET /missions/{id}/profile.svg`.
+pub async fn profile_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
+    svg_answer(tokio::task::spawn_blocking(move || job_profile_svg(&sh, &id)).await)
+}
+
+fn svg_answer(answer: Result<Result<String, MapError>, tokio::task::JoinError>) -> Response {
     match answer {
         Ok(Ok(svg)) => (
             [
@@ -333,6 +374,11 @@ mod tests {
                 lowest_clearance_m: None,
                 planning_ms: 0.0,
                 warnings: vec![],
+                horizontal_m: None,
+                climb_m: None,
+                descent_m: None,
+                flight_time_s: None,
+                legs: vec![],
             }),
             items: vec![],
             progress: None,
@@ -361,6 +407,7 @@ mod tests {
                     },
                 ],
                 added_obstacles: vec![[2, 1]],
+                profile: None,
             },
         }
     }

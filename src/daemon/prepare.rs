@@ -36,6 +36,22 @@ pub struct PlanSummary {
     pub planning_ms: f64,
     /// The builder's warnings.
     pub warnings: Vec<String>,
+    /// Horizontal distance flown, metres (absent in older records).
+    #[serde(default)]
+    pub horizontal_m: Option<f64>,
+    /// Total climb, take-off included, metres.
+    #[serde(default)]
+    pub climb_m: Option<f64>,
+    /// Total descent, landing included, metres.
+    #[serde(default)]
+    pub descent_m: Option<f64>,
+    /// Flight time from take-off to touch-down, seconds
+    /// ([`crate::mission::flight_time`]).
+    #[serde(default)]
+    pub flight_time_s: Option<f64>,
+    /// Per leg: distance, climb, descent, time.
+    #[serde(default)]
+    pub legs: Vec<crate::mission::flight_time::FlightLeg>,
 }
 
 /// A planned and built mission.
@@ -72,6 +88,11 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
         lowest_clearance_m: built.lowest_leg().map(|l| l.min_clearance_m),
         planning_ms: plan.elapsed.as_secs_f64() * 1000.0,
         warnings: built.warnings.clone(),
+        horizontal_m: Some(built.flight.horizontal_m),
+        climb_m: Some(built.flight.climb_m),
+        descent_m: Some(built.flight.descent_m),
+        flight_time_s: Some(built.flight.total_s),
+        legs: built.flight.legs.clone(),
     };
     let planned = super::page::PlannedPath {
         algorithm: plan.algorithm,
@@ -91,6 +112,11 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
             &terrain_obstacles,
             prepared.grid.obstacles(),
         ),
+        profile: Some(crate::render::ElevationProfile::of(
+            &prepared.grid,
+            &built,
+            file.max_altitude_m,
+        )),
     };
     Ok(Prepared {
         summary,

@@ -27,13 +27,13 @@
 //! and the top is lowered by [`TOP_MARGIN_M`].
 
 use crate::mission::corridor::{
-    corridor, corridor_with_radius, CorridorCell, GridPoint, MARGIN_CELLS,
+    corridor, corridor_with_radius, CorridorCell, GridPoint, GRAZE_TOLERANCE_CELLS, MARGIN_CELLS,
 };
 use crate::terrain::{Cell, Grid};
 
-/// Radius of the corridor the floor is taken from, cells: the check's half cell plus room for the
-/// rounding of cut positions.
-pub const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS + 0.005;
+/// Radius of the corridor the floor is taken from, cells: the check's corridor (half a cell less its
+/// graze tolerance) plus room for the rounding of cut positions.
+pub const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.005;
 /// Cells within this distance of a leg count as "directly below" for the band's top, cells.
 pub const GROUND_RADIUS_CELLS: f64 = 0.02;
 /// The band's top above ground is lowered by this much, metres, so that rounding altitudes up to the
@@ -109,7 +109,8 @@ fn pieces_of_leg(
     let below = corridor_with_radius(a, b, rows, cols, GROUND_RADIUS_CELLS);
     // Off-grid cells of the slightly wider corridors are rounding room only: the grid's edge is the
     // check's corridor's business.
-    if corridor(a, b, rows, cols).leaves_grid {
+    let exact = corridor(a, b, rows, cols);
+    if exact.leaves_grid {
         return None;
     }
     let mut ts: Vec<f64> = vec![0.0, 1.0];
@@ -147,12 +148,24 @@ fn pieces_of_leg(
                 .map(|c| (c.cell, grid.height_m(c.cell)))
                 .min_by(|x, y| x.1.total_cmp(&y.1))
                 .unwrap_or((Cell::new(0, 0), f64::INFINITY));
-            Piece {
-                lo: high.1 + clearance_m,
-                hi: top_m(low.1),
-                high,
-                low,
-            }
+            let hi = top_m(low.1);
+            // A cell only in the rounding room (beyond the check's half cell) raises the floor no
+            // higher than the top: it may be an obstacle (ground above the ceiling) that the path
+            // keeps its half-cell margin from, and no altitude clears it under the ceiling.
+            let exact_high = exact
+                .cells
+                .iter()
+                .filter(touches)
+                .map(|c| (c.cell, grid.height_m(c.cell)))
+                .max_by(|x, y| x.1.total_cmp(&y.1))
+                .unwrap_or((Cell::new(0, 0), f64::NEG_INFINITY));
+            let lo = (exact_high.1 + clearance_m).max((high.1 + clearance_m).min(hi));
+            let high = if exact_high.1 + clearance_m >= lo {
+                exact_high
+            } else {
+                high
+            };
+            Piece { lo, hi, high, low }
         })
         .collect();
     Some((ts, pieces))
@@ -302,7 +315,10 @@ pub(crate) fn lazy(bounds: &[(f64, f64)]) -> Vec<f64> {
 
 /// The top of the band over ground `ground_m`: `max_agl_m` above it less [`TOP_MARGIN_M`], capped
 /// by the ceiling; without a band, the ceiling or no limit.
-pub(crate) fn band_top(max_agl_m: Option<f64>, ceiling_m: Option<f64>) -> impl Fn(f64) -> f64 + Copy {
+pub(crate) fn band_top(
+    max_agl_m: Option<f64>,
+    ceiling_m: Option<f64>,
+) -> impl Fn(f64) -> f64 + Copy {
     move |ground_m: f64| {
         let band = max_agl_m.map_or(f64::INFINITY, |m| ground_m + m - TOP_MARGIN_M);
         band.min(ceiling_m.unwrap_or(f64::INFINITY))

@@ -720,7 +720,10 @@ mod tests {
         // Over the ridge cell (1, 5) and its half-cell neighbours at 630 m, not at both ends.
         assert!(b.waypoints.len() > 2, "{alts:?}");
         assert!(alts.iter().all(|&a| a >= 430.0 && a <= 630.01), "{alts:?}");
-        assert!(*alts.last().unwrap() < 630.0, "comes down towards the goal: {alts:?}");
+        assert!(
+            *alts.last().unwrap() < 630.0,
+            "comes down towards the goal: {alts:?}"
+        );
         assert!(b.lowest_leg().unwrap().min_clearance_m >= 30.0 - 1e-6);
         // The least climb: from home's ground (400 m) to the ridge's floor (630 m), once.
         assert!((b.flight.climb_m - 230.0).abs() < 0.02, "{:?}", b.flight);
@@ -732,7 +735,10 @@ mod tests {
     fn a_flight_over_max_flight_time_is_refused_with_its_figures() {
         let m = mission("max_flight_time_s: 30\n");
         let e = build(&grid(), &straight(), &m).unwrap_err();
-        assert!(matches!(e, MissionError::TooLong { max_s: 30.0, .. }), "{e:?}");
+        assert!(
+            matches!(e, MissionError::TooLong { max_s: 30.0, .. }),
+            "{e:?}"
+        );
         let text = e.to_string();
         assert!(text.contains("more than max_flight_time_s 30 s"), "{text}");
         assert!(text.contains("climb 2.5 m/s"), "{text}");

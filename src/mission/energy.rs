@@ -186,7 +186,10 @@ mod tests {
         let g = grid(1, 61, h);
         let b = energy_profile(&g, &ends(61), 30.0, None, None, (100.0, 100.0), G).unwrap();
         let last = b.last().unwrap().alt_m;
-        assert!((last - 30.0).abs() < 1e-9, "ends at the goal's floor: {b:?}");
+        assert!(
+            (last - 30.0).abs() < 1e-9,
+            "ends at the goal's floor: {b:?}"
+        );
         // The descent is no steeper than 0.15 where the plain leaves room.
         for w in b.windows(2).filter(|w| w[0].point.col >= 4.0) {
             let run = (w[1].point.col - w[0].point.col) * 100.0;
@@ -200,8 +203,7 @@ mod tests {
             .map(|k: i32| -(50.0 * k.min(20 - k) as f64).min(400.0))
             .collect();
         let g = grid(1, 21, h);
-        let b =
-            energy_profile(&g, &ends(21), 30.0, Some(120.0), None, (100.0, 100.0), G).unwrap();
+        let b = energy_profile(&g, &ends(21), 30.0, Some(120.0), None, (100.0, 100.0), G).unwrap();
         let lazy = crate::mission::band::band_profile(&g, &ends(21), 30.0, 120.0, None).unwrap();
         let up = climb_descent(b.iter().map(|p| p.alt_m)).0;
         let least = climb_descent(lazy.iter().map(|p| p.alt_m)).0;

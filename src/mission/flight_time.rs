@@ -18,14 +18,14 @@
 //! at waypoints are not modelled: the figures are what the speeds allow, a lower bound by a few
 //! seconds per waypoint, the numbers a planner compares and a `max_flight_time_s` checks.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::geo::enu::geodetic_to_enu;
 use crate::geo::LatLon;
 use crate::mission::LAND_ALT_LOW_M;
 
 /// The speeds the flight time assumes, m/s.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FlightSpeeds {
     /// Horizontal speed between waypoints.
     pub horizontal_m_s: f64,
@@ -38,7 +38,7 @@ pub struct FlightSpeeds {
 }
 
 /// One leg of the flight.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FlightLeg {
     /// Leg number from 1 (leg 1 leaves the take-off point).
     pub leg: usize,
@@ -194,7 +194,8 @@ pub fn flight_time(
             let alt = last.2.max(rtl_amsl_m);
             let h = horizontal_m(last.1, home);
             let d = (alt - terrain_m).max(0.0);
-            let t = climb / speeds.climb_m_s + h / speeds.horizontal_m_s + landing_time_s(d, &speeds);
+            let t =
+                climb / speeds.climb_m_s + h / speeds.horizontal_m_s + landing_time_s(d, &speeds);
             (h, climb, d, t)
         }
     };
@@ -258,7 +259,11 @@ mod tests {
 
     #[test]
     fn a_whole_flight_adds_up() {
-        let wps = [(1, p(0.0), 150.0), (3, p(1000.0), 200.0), (4, p(2000.0), 170.0)];
+        let wps = [
+            (1, p(0.0), 150.0),
+            (3, p(1000.0), 200.0),
+            (4, p(2000.0), 170.0),
+        ];
         let f = flight_time(100.0, &wps, 2.0, FlightEnd::Land { terrain_m: 130.0 }, S);
         assert_eq!(f.takeoff_s, 20.0);
         assert_eq!(f.legs.len(), 2);
@@ -283,7 +288,10 @@ mod tests {
         assert_eq!(f.finish_climb_m, 50.0);
         assert!((f.finish_horizontal_m - 1000.0).abs() < 2.0);
         assert_eq!(f.finish_descent_m, 100.0);
-        assert!((f.finish_s - (20.0 + 100.0 + 90.0 / 1.5 + 20.0)).abs() < 0.3, "{f:?}");
+        assert!(
+            (f.finish_s - (20.0 + 100.0 + 90.0 / 1.5 + 20.0)).abs() < 0.3,
+            "{f:?}"
+        );
     }
 
     #[test]

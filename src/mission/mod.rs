@@ -39,9 +39,10 @@ pub mod waypoints;
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
     AltitudeConfig, AltitudeMode, CellRef, Finish, InFlight, MissionConfigError, MissionFile,
-    NoFlyZone, Place, ProfileKind, Smoothing, Speeds, DEFAULT_CLIMB_M_S, DEFAULT_DESCENT_M_S,
-    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, LAND_ALT_LOW_M, MAX_FLIGHT_TIME_S, SPEED_RANGE_M_S, CEILING_RANGE_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M,
-    MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S, MAX_HOLD_S,
+    NoFlyZone, Place, ProfileKind, Smoothing, Speeds, CEILING_RANGE_M, DEFAULT_CLIMB_M_S,
+    DEFAULT_DESCENT_M_S, DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, LAND_ALT_LOW_M,
+    MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M, MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S,
+    MAX_FLIGHT_TIME_S, MAX_HOLD_S, SPEED_RANGE_M_S,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

@@ -196,7 +196,10 @@ pub fn profile_svg(title: &str, p: &ElevationProfile, size: Size) -> Result<Stri
         }
     }
     y_lo = y_lo.min(p.home_ground_m);
-    if let Some(c) = p.ceiling_m.filter(|c| *c < y_hi + 0.25 * (y_hi - y_lo).max(10.0)) {
+    if let Some(c) = p
+        .ceiling_m
+        .filter(|c| *c < y_hi + 0.25 * (y_hi - y_lo).max(10.0))
+    {
         y_hi = y_hi.max(c);
     }
     let pad = ((y_hi - y_lo) * 0.06).max(5.0);
@@ -253,7 +256,10 @@ pub fn profile_svg(title: &str, p: &ElevationProfile, size: Size) -> Result<Stri
                 )
                 .collect();
             chart
-                .draw_series(std::iter::once(Polygon::new(band, band_col.mix(0.12).filled())))
+                .draw_series(std::iter::once(Polygon::new(
+                    band,
+                    band_col.mix(0.12).filled(),
+                )))
                 .map_err(chart_err)?
                 .label(match (p.max_agl_m, p.ceiling_m) {
                     (Some(m), Some(c)) => format!("band: floor to {m:.0} m AGL, ceiling {c:.0} m"),
