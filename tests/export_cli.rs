@@ -76,7 +76,7 @@ fn every_format_on_every_bundled_mission() {
                     assert_eq!(v["type"], "FeatureCollection");
                 }
                 _ => assert!(text.starts_with(
-                    "seq,command,frame,lat_deg,lon_deg,alt_m,terrain_m,clearance_m\n"
+                    "seq,command,frame,lat_deg,lon_deg,alt_m,terrain_m,clearance_m,elapsed_s,distance_m,climbed_m,descended_m\n"
                 )),
             }
         }

@@ -40,6 +40,10 @@ pub const GROUND_RADIUS_CELLS: f64 = 0.02;
 /// centimetre stays inside it (the ceiling is kept as the profile keeps it).
 pub const TOP_MARGIN_M: f64 = 0.02;
 
+/// How far above the target profile [`Boxes::funnel`] may end a line, metres: enough to drop the
+/// waypoints a centimetre-scale kink of the floor would need.
+pub const FUNNEL_RISE_M: f64 = 0.5;
+
 /// Why no profile fits in the band. Legs are 0-based here: leg `i` joins points `i` and `i + 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BandError {
@@ -226,6 +230,63 @@ impl Boxes {
     /// [`band_profile`].
     pub(crate) fn profile(&self, alt: &[f64], points: &[GridPoint]) -> Vec<BandPoint> {
         simplify(&self.cuts, &self.pieces, alt, points)
+    }
+
+    /// A profile of few waypoints through (or just above) `target` (one altitude per cut, each
+    /// inside its box): from each kept cut, the farthest cut of the same leg that one straight line
+    /// from it reaches inside every piece in between (the funnel of feasible gradients) at the
+    /// target's altitude there or at most [`FUNNEL_RISE_M`] above it. Corners are always kept. Every
+    /// line stays inside the pieces' limits, as [`simplify`] keeps them; the climb exceeds the
+    /// target's by at most [`FUNNEL_RISE_M`] per waypoint.
+    pub(crate) fn funnel(&self, target: &[f64], points: &[GridPoint]) -> Vec<BandPoint> {
+        let (cuts, pieces) = (&self.cuts, &self.pieces);
+        let t_on = |j: usize, leg: usize| if cuts[j].leg == leg { cuts[j].t } else { 1.0 };
+        let mut out = Vec::new();
+        let (mut i, mut a) = (0, target[0]);
+        loop {
+            out.push(BandPoint {
+                point: cut_point(cuts, points, i),
+                alt_m: a,
+                corner: cuts[i].corner,
+                leg: cuts[i].leg,
+            });
+            if i + 1 >= cuts.len() {
+                break;
+            }
+            let leg = cuts[i].leg;
+            let ti = t_on(i, leg);
+            let (mut smin, mut smax) = (f64::NEG_INFINITY, f64::INFINITY);
+            let (blo, bhi) = self.bounds[i + 1];
+            let (mut best_j, mut best_a) = (i + 1, target[i + 1].clamp(blo, bhi));
+            for j in i + 1..cuts.len() {
+                let p = &pieces[j - 1];
+                let tj = t_on(j, leg);
+                for t in [t_on(j - 1, leg), tj] {
+                    let d = t - ti;
+                    if d > 1e-12 {
+                        smin = smin.max((p.lo - a) / d);
+                        smax = smax.min((p.hi - a) / d);
+                    }
+                }
+                if smin > smax {
+                    break;
+                }
+                let d = tj - ti;
+                let (blo, bhi) = self.bounds[j];
+                let (elo, ehi) = ((a + smin * d).max(blo), (a + smax * d).min(bhi));
+                // The line may end on the target or up to FUNNEL_RISE_M above it, never below.
+                if elo <= ehi && target[j] <= ehi && target[j] + FUNNEL_RISE_M >= elo {
+                    best_j = j;
+                    best_a = target[j].max(elo);
+                }
+                if cuts[j].corner {
+                    break;
+                }
+            }
+            i = best_j;
+            a = best_a;
+        }
+        out
     }
 }
 

@@ -31,10 +31,20 @@
 //! pinches the ramp); the profile then falls back to the profile of pass 1 with pass 3 applied, or to
 //! the lazy profile itself, whichever is first to need no more climb than the lazy one. Without a
 //! band and a ceiling, the result climbs to what the path needs and no higher, and never re-climbs.
+//!
+//! Waypoints: a profile that hugs the floor would need a waypoint at every cell boundary. Inside
+//! each leg the result is therefore drawn as the fewest straight lines that stay in the boxes
+//! ([`crate::mission::band`]'s funnel), each ending at the altitude nearest the profile above,
+//! unless those lines need more than [`FUNNEL_SLACK`] more climb (then the exact profile, simplified
+//! as the band's).
 
 use crate::mission::band::{band_top, boxes, lazy, BandError, BandPoint};
 use crate::mission::corridor::GridPoint;
 use crate::terrain::Grid;
+
+/// How much more climb than the least the straight lines of [`crate::mission::band`]'s funnel may
+/// need (a fraction): in exchange for far fewer waypoints than a profile that hugs the floor.
+pub const FUNNEL_SLACK: f64 = 0.02;
 
 /// The gradients the vehicle flies without slowing down, metres of height per metre of distance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -111,14 +121,26 @@ pub fn energy_profile(
         s.push(along);
     }
     let x = lazy(&b.bounds);
-    let least = climb_descent(x.iter().copied()).0;
+    // Climb counted from the lazy take-off altitude, so that taking off higher counts as climb.
+    let x0 = x[0];
+    let climb_of = |alt: &mut dyn Iterator<Item = f64>| {
+        let Some(first) = alt.next() else { return 0.0 };
+        (first - x0).max(0.0) + climb_descent(std::iter::once(first).chain(alt)).0
+    };
+    let least = climb_of(&mut x.iter().copied());
     let y = climb_early(&b.bounds, &s, &x, gradients.up);
     let alt = [y, x.clone()]
         .into_iter()
         .map(|y| descend_to_goal(&b.bounds, &s, &y, gradients.down))
         .chain(std::iter::once(x))
-        .find(|z| climb_descent(z.iter().copied()).0 <= least + 1e-6)
+        .find(|z| climb_of(&mut z.iter().copied()) <= least + 1e-6)
         .unwrap_or_else(|| lazy(&b.bounds));
+    // Few waypoints: the funnel's straight lines near the profile, unless they climb more than
+    // [`FUNNEL_SLACK`] over the least.
+    let few = b.funnel(&alt, points);
+    if climb_of(&mut few.iter().map(|p| p.alt_m)) <= least * (1.0 + FUNNEL_SLACK) + 1e-6 {
+        return Ok(few);
+    }
     Ok(b.profile(&alt, points))
 }
 
@@ -169,7 +191,8 @@ mod tests {
         let alts: Vec<f64> = b.iter().map(|p| p.alt_m).collect();
         let (up, _) = climb_descent(alts.iter().copied());
         // Take-off at 630 m, and the 800 m side needs 830 m: 200 m of climb, once.
-        assert!((up - 200.0).abs() < 1e-6, "{alts:?}");
+        assert!(up <= 200.0 * (1.0 + FUNNEL_SLACK) + 1e-6, "{alts:?}");
+        assert!(up >= 200.0 - 1e-6, "{alts:?}");
         // Over the valley floor it stays at 630 m or above (no dive).
         assert!(alt_at(&b, 20.0) >= 630.0 - 1e-9, "{alts:?}");
         // Climbing starts before the far side, at most at the vehicle's gradient of 0.25.
@@ -207,7 +230,7 @@ mod tests {
         let lazy = crate::mission::band::band_profile(&g, &ends(21), 30.0, 120.0, None).unwrap();
         let up = climb_descent(b.iter().map(|p| p.alt_m)).0;
         let least = climb_descent(lazy.iter().map(|p| p.alt_m)).0;
-        assert!(up <= least + 1e-6, "{up} > {least}");
+        assert!(up <= least * (1.0 + FUNNEL_SLACK) + 1e-6, "{up} > {least}");
     }
 
     proptest::proptest! {
@@ -227,7 +250,7 @@ mod tests {
                 let least = climb_descent(lazy(&bx.bounds)).0;
                 let e = energy_profile(&g, &pts, 30.0, band, Some(900.0), (30.0, 30.0), G).unwrap();
                 let up = climb_descent(e.iter().map(|p| p.alt_m)).0;
-                proptest::prop_assert!(up <= least + 1e-6, "{} > {}", up, least);
+                proptest::prop_assert!(up <= least * (1.0 + FUNNEL_SLACK) + 1e-6, "{} > {}", up, least);
                 proptest::prop_assert!(e.iter().all(|p| p.alt_m <= 900.0 + 1e-9));
             }
         }
