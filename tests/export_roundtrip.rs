@@ -134,8 +134,12 @@ fn mission_layout_follows_the_spec() {
         let wps = cmds.iter().filter(|c| **c == Command::NAV_WAYPOINT).count() - 1;
         assert_eq!(
             wps,
-            m.counts.smoothed - 1,
+            m.waypoints.len() - 1,
             "one NAV_WAYPOINT per waypoint after the start"
+        );
+        assert!(
+            m.waypoints.len() >= m.counts.smoothed,
+            "the profile only adds waypoints"
         );
         assert!(
             m.counts.turning_points < m.counts.cells / 2,
@@ -158,21 +162,30 @@ fn csv_and_geojson_agree_with_the_items() {
         assert_eq!(rows.next(), Some(CSV_HEADER));
         let rows: Vec<Vec<&str>> = rows.map(|r| r.split(',').collect()).collect();
         assert_eq!(rows.len(), m.items.len());
+        let mut elapsed = 0.0;
         for (row, (it, info)) in rows.iter().zip(m.items.iter().zip(&m.info)) {
-            assert_eq!(row.len(), 8);
+            assert_eq!(row.len(), 12);
+            // The flight so far: time never goes back; the last row is the whole flight.
+            if let Ok(t) = row[8].parse::<f64>() {
+                assert!(t >= elapsed, "{row:?}");
+                elapsed = t;
+            } else {
+                assert_eq!(it.command, Command::DO_CHANGE_SPEED, "{row:?}");
+            }
             assert_eq!(row[0], it.seq.to_string());
             assert_eq!(row[1], it.command.0.to_string());
             if info.position.is_some() {
                 assert_eq!(row[3].parse::<f64>().unwrap(), it.lat_deg);
                 assert_eq!(row[5].parse::<f32>().unwrap(), it.alt_m);
             } else {
-                assert_eq!(&row[3..], ["", "", "", "", ""]);
+                assert_eq!(&row[3..8], ["", "", "", "", ""]);
             }
             if let Some(c) = info.clearance_m {
                 let shown: f64 = row[7].parse().unwrap();
                 assert!(shown <= c + 1e-6 && c - shown < 0.011, "{shown} vs {c}");
             }
         }
+        assert!((elapsed - m.flight.total_s).abs() < 0.051, "{elapsed} vs {:?}", m.flight);
 
         let gj: serde_json::Value = serde_json::from_str(&export_text(Format::GeoJson, m)).unwrap();
         assert_eq!(gj["type"], "FeatureCollection");
