@@ -19,6 +19,16 @@ $ANTPLAN render missions/paper-30x30.yaml -o $out/map-paper-30x30.png \
 $ANTPLAN render missions/bigtujunga-valley.yaml -o $out/map-bigtujunga-valley.png \
   --algorithms refined,improved,astar --width 800 --height 560
 
+# Elevation profiles: the Alps crossing with the energy profile (default) and the lowest one, and
+# bigtujunga-200 in a 120 m band (clearance 30 m).
+$ANTPLAN render missions/alps-valley.yaml --profile -o $out/profile-alps-valley.png --width 800 --height 440
+sed "s|^terrain: ../|terrain: $PWD/|" missions/alps-valley.yaml > "$tmp/alps-lowest.yaml"
+echo "altitude: {profile: lowest}" >> "$tmp/alps-lowest.yaml"
+$ANTPLAN render "$tmp/alps-lowest.yaml" --profile -o $out/profile-alps-valley-lowest.png --width 800 --height 440
+sed "s|^terrain: ../|terrain: $PWD/|; s|^clearance_m: 60|clearance_m: 30|" missions/bigtujunga-200.yaml > "$tmp/bt-band.yaml"
+echo "max_agl_m: 120" >> "$tmp/bt-band.yaml"
+$ANTPLAN render "$tmp/bt-band.yaml" --profile -o $out/profile-bigtujunga-200-band.png --width 800 --height 440
+
 # Planned vs flown on ArduCopter SITL: tracks recorded by `cargo test --test sitl_fly` (saved in
 # target/tmp/sitl/; the alps one thinned to every 10th position) and kept here as GeoJSON.
 $ANTPLAN render missions/paper-30x30.yaml -o $out/sitl-paper-30x30.png --algorithms refined \
