@@ -185,7 +185,11 @@ fn csv_and_geojson_agree_with_the_items() {
                 assert!(shown <= c + 1e-6 && c - shown < 0.011, "{shown} vs {c}");
             }
         }
-        assert!((elapsed - m.flight.total_s).abs() < 0.051, "{elapsed} vs {:?}", m.flight);
+        assert!(
+            (elapsed - m.flight.total_s).abs() < 0.051,
+            "{elapsed} vs {:?}",
+            m.flight
+        );
 
         let gj: serde_json::Value = serde_json::from_str(&export_text(Format::GeoJson, m)).unwrap();
         assert_eq!(gj["type"], "FeatureCollection");

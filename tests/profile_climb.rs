@@ -245,14 +245,19 @@ fn every_bundled_mission_climbs_near_the_least_it_needs() {
         let (up, least) = assert_near_least(name, "", None);
         eprintln!("{name}: climb {up:.1} m, least {least:.1} m");
     }
+    // The terrain frame (MAV_FRAME_GLOBAL_TERRAIN_ALT) keeps working and is checked the same way.
+    assert_near_least("alps-valley", "altitude: {mode: terrain}\n", None);
 }
 
 #[test]
 fn banded_missions_climb_near_the_least_the_band_allows() {
     // alps-valley and bigtujunga-valley are refused at 120 m (cliffs taller than the band: see
     // tests/band_cli.rs), so is bigtujunga-200 with its own 60 m clearance (its start is at the foot
-    // of one); with 30 m it fits.
-    for extra in ["max_agl_m: 120\nclearance_m: 30\n"] {
+    // of one); with 30 m it fits, in AMSL and in terrain-relative altitudes (checked the same way).
+    for extra in [
+        "max_agl_m: 120\nclearance_m: 30\n",
+        "max_agl_m: 120\nclearance_m: 30\naltitude: {mode: terrain}\n",
+    ] {
         let (up, least) = assert_near_least("bigtujunga-200", extra, Some(120.0));
         eprintln!("bigtujunga-200 {extra:?}: climb {up:.1} m, least {least:.1} m");
     }

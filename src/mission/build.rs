@@ -719,7 +719,10 @@ mod tests {
         let alts: Vec<f64> = b.waypoints.iter().map(|w| w.alt_amsl_m).collect();
         // Over the ridge cell (1, 5) and its half-cell neighbours at 630 m, not at both ends.
         assert!(b.waypoints.len() > 2, "{alts:?}");
-        assert!(alts.iter().all(|&a| a >= 430.0 && a <= 630.01), "{alts:?}");
+        assert!(
+            alts.iter().all(|a| (430.0..=630.01).contains(a)),
+            "{alts:?}"
+        );
         assert!(
             *alts.last().unwrap() < 630.0,
             "comes down towards the goal: {alts:?}"

@@ -24,7 +24,10 @@ from pathlib import Path
 
 from pymavlink import mavwp
 
-CSV_HEADER = ["seq", "command", "frame", "lat_deg", "lon_deg", "alt_m", "terrain_m", "clearance_m"]
+CSV_HEADER = [
+    "seq", "command", "frame", "lat_deg", "lon_deg", "alt_m", "terrain_m", "clearance_m",
+    "elapsed_s", "distance_m", "climbed_m", "descended_m",
+]
 
 
 def check_pair(wpl: Path, csv_path: Path) -> list:
