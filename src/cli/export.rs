@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use antplan::mission::export::{self, Extras, Format};
 use antplan::mission::fence::FenceReport;
+use antplan::mission::flight_time::format_duration;
 use antplan::mission::BuiltMission;
 use antplan::planner::{Algorithm, PlanResult};
 use anyhow::{bail, Context};
@@ -100,9 +101,13 @@ fn summary(
 ) -> String {
     // The height band (max_agl_m) cuts legs into more waypoints after smoothing: say so, or the
     // item count would not add up.
-    let band = match b.waypoints.len().saturating_sub(b.counts.smoothed) {
-        0 => String::new(),
-        n => format!(" (+{n} where the height band follows the terrain)"),
+    let band = match (
+        b.waypoints.len().saturating_sub(b.counts.smoothed),
+        b.max_agl_m,
+    ) {
+        (0, _) => String::new(),
+        (n, Some(_)) => format!(" (+{n} where the height band follows the terrain)"),
+        (n, None) => format!(" (+{n} where the profile changes gradient inside a leg)"),
     };
     let mut s = format!(
         "{name}: {} path of {} cells → {} turning points → {} waypoints{band}; {} items",
@@ -123,6 +128,18 @@ fn summary(
             l.worst_terrain_m
         ));
     }
+    let f = &b.flight;
+    s.push_str(&format!(
+        "; flight {:.0} m, climb {:.0} m, descent {:.0} m, {} ({:.0} s at {} m/s, climb {} m/s, descent {} m/s)",
+        f.horizontal_m,
+        f.climb_m,
+        f.descent_m,
+        format_duration(f.total_s),
+        f.total_s,
+        f.speeds.horizontal_m_s,
+        f.speeds.climb_m_s,
+        f.speeds.descent_m_s,
+    ));
     if let Some(f) = fence {
         s.push_str(&format!("; {}", f.summary()));
     }

@@ -27,18 +27,22 @@
 //! and the top is lowered by [`TOP_MARGIN_M`].
 
 use crate::mission::corridor::{
-    corridor, corridor_with_radius, CorridorCell, GridPoint, MARGIN_CELLS,
+    corridor, corridor_with_radius, CorridorCell, GridPoint, GRAZE_TOLERANCE_CELLS, MARGIN_CELLS,
 };
 use crate::terrain::{Cell, Grid};
 
-/// Radius of the corridor the floor is taken from, cells: the check's half cell plus room for the
-/// rounding of cut positions.
-pub const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS + 0.005;
+/// Radius of the corridor the floor is taken from, cells: the check's corridor (half a cell less its
+/// graze tolerance) plus room for the rounding of cut positions.
+pub const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.005;
 /// Cells within this distance of a leg count as "directly below" for the band's top, cells.
 pub const GROUND_RADIUS_CELLS: f64 = 0.02;
 /// The band's top above ground is lowered by this much, metres, so that rounding altitudes up to the
 /// centimetre stays inside it (the ceiling is kept as the profile keeps it).
 pub const TOP_MARGIN_M: f64 = 0.02;
+
+/// How far above the target profile [`Boxes::funnel`] may end a line, metres: enough to drop the
+/// waypoints a centimetre-scale kink of the floor would need.
+pub const FUNNEL_RISE_M: f64 = 0.5;
 
 /// Why no profile fits in the band. Legs are 0-based here: leg `i` joins points `i` and `i + 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -109,7 +113,8 @@ fn pieces_of_leg(
     let below = corridor_with_radius(a, b, rows, cols, GROUND_RADIUS_CELLS);
     // Off-grid cells of the slightly wider corridors are rounding room only: the grid's edge is the
     // check's corridor's business.
-    if corridor(a, b, rows, cols).leaves_grid {
+    let exact = corridor(a, b, rows, cols);
+    if exact.leaves_grid {
         return None;
     }
     let mut ts: Vec<f64> = vec![0.0, 1.0];
@@ -147,12 +152,24 @@ fn pieces_of_leg(
                 .map(|c| (c.cell, grid.height_m(c.cell)))
                 .min_by(|x, y| x.1.total_cmp(&y.1))
                 .unwrap_or((Cell::new(0, 0), f64::INFINITY));
-            Piece {
-                lo: high.1 + clearance_m,
-                hi: top_m(low.1),
-                high,
-                low,
-            }
+            let hi = top_m(low.1);
+            // A cell only in the rounding room (beyond the check's half cell) raises the floor no
+            // higher than the top: it may be an obstacle (ground above the ceiling) that the path
+            // keeps its half-cell margin from, and no altitude clears it under the ceiling.
+            let exact_high = exact
+                .cells
+                .iter()
+                .filter(touches)
+                .map(|c| (c.cell, grid.height_m(c.cell)))
+                .max_by(|x, y| x.1.total_cmp(&y.1))
+                .unwrap_or((Cell::new(0, 0), f64::NEG_INFINITY));
+            let lo = (exact_high.1 + clearance_m).max((high.1 + clearance_m).min(hi));
+            let high = if exact_high.1 + clearance_m >= lo {
+                exact_high
+            } else {
+                high
+            };
+            Piece { lo, hi, high, low }
         })
         .collect();
     Some((ts, pieces))
@@ -191,23 +208,110 @@ pub fn block_cliffs(grid: &mut Grid, clearance_m: f64, max_agl_m: f64) -> usize 
     cliffs.len()
 }
 
-/// The banded profile of the path through `points` (input waypoints in order, at least two): see the
-/// module documentation. `max_agl_m` is the band's top above the ground directly below, `ceiling_m`
-/// the optional `max_altitude_m`, both in metres.
-pub fn band_profile(
+/// The boxes of a path: every cut with its `[lo, hi]` (metres AMSL) and the limits of the pieces
+/// between cuts. Cut `k` lies between piece `k - 1` and piece `k`.
+#[derive(Debug, Clone)]
+pub(crate) struct Boxes {
+    cuts: Vec<Cut>,
+    pieces: Vec<Piece>,
+    /// Per cut, the lowest and highest altitude allowed there, metres AMSL.
+    pub(crate) bounds: Vec<(f64, f64)>,
+}
+
+impl Boxes {
+    /// The cuts' positions, fractional cell coordinates.
+    pub(crate) fn points(&self, points: &[GridPoint]) -> Vec<GridPoint> {
+        (0..self.cuts.len())
+            .map(|k| cut_point(&self.cuts, points, k))
+            .collect()
+    }
+
+    /// The profile with altitude `alt[k]` at cut `k` (each inside its box), simplified: see
+    /// [`band_profile`].
+    pub(crate) fn profile(&self, alt: &[f64], points: &[GridPoint]) -> Vec<BandPoint> {
+        simplify(&self.cuts, &self.pieces, alt, points)
+    }
+
+    /// A profile of few waypoints through (or just above) `target` (one altitude per cut, each
+    /// inside its box): from each kept cut, the farthest cut of the same leg that one straight line
+    /// from it reaches inside every piece in between (the funnel of feasible gradients) at the
+    /// target's altitude there or at most [`FUNNEL_RISE_M`] above it. Corners are always kept. Every
+    /// line stays inside the pieces' limits, as [`simplify`] keeps them; the climb exceeds the
+    /// target's by at most [`FUNNEL_RISE_M`] per waypoint.
+    pub(crate) fn funnel(&self, target: &[f64], points: &[GridPoint]) -> Vec<BandPoint> {
+        let (cuts, pieces) = (&self.cuts, &self.pieces);
+        let t_on = |j: usize, leg: usize| if cuts[j].leg == leg { cuts[j].t } else { 1.0 };
+        let mut out = Vec::new();
+        let (mut i, mut a) = (0, target[0]);
+        loop {
+            out.push(BandPoint {
+                point: cut_point(cuts, points, i),
+                alt_m: a,
+                corner: cuts[i].corner,
+                leg: cuts[i].leg,
+            });
+            if i + 1 >= cuts.len() {
+                break;
+            }
+            let leg = cuts[i].leg;
+            let ti = t_on(i, leg);
+            let (mut smin, mut smax) = (f64::NEG_INFINITY, f64::INFINITY);
+            let (blo, bhi) = self.bounds[i + 1];
+            let (mut best_j, mut best_a) = (i + 1, target[i + 1].clamp(blo, bhi));
+            for j in i + 1..cuts.len() {
+                let p = &pieces[j - 1];
+                let tj = t_on(j, leg);
+                for t in [t_on(j - 1, leg), tj] {
+                    let d = t - ti;
+                    if d > 1e-12 {
+                        smin = smin.max((p.lo - a) / d);
+                        smax = smax.min((p.hi - a) / d);
+                    }
+                }
+                if smin > smax {
+                    break;
+                }
+                let d = tj - ti;
+                let (blo, bhi) = self.bounds[j];
+                let (elo, ehi) = ((a + smin * d).max(blo), (a + smax * d).min(bhi));
+                // The line may end on the target or up to FUNNEL_RISE_M above it, never below.
+                if elo <= ehi && target[j] <= ehi && target[j] + FUNNEL_RISE_M >= elo {
+                    best_j = j;
+                    best_a = target[j].max(elo);
+                }
+                if cuts[j].corner {
+                    break;
+                }
+            }
+            i = best_j;
+            a = best_a;
+        }
+        out
+    }
+}
+
+fn cut_point(cuts: &[Cut], points: &[GridPoint], k: usize) -> GridPoint {
+    let c = cuts[k];
+    if c.t == 1.0 {
+        points[c.leg + 1]
+    } else {
+        points[c.leg].lerp(points[c.leg + 1], c.t)
+    }
+}
+
+/// The boxes of the path through `points` (at least two) for the floor `clearance_m` above the
+/// terrain within half a cell and the top `top_m(ground)` over the ground directly below (metres
+/// AMSL): see the module documentation. Fails on the first empty box.
+pub(crate) fn boxes(
     grid: &Grid,
     points: &[GridPoint],
     clearance_m: f64,
-    max_agl_m: f64,
-    ceiling_m: Option<f64>,
-) -> Result<Vec<BandPoint>, BandError> {
-    let top = |ground_m: f64| {
-        (ground_m + max_agl_m - TOP_MARGIN_M).min(ceiling_m.unwrap_or(f64::INFINITY))
-    };
+    top_m: impl Fn(f64) -> f64 + Copy,
+) -> Result<Boxes, BandError> {
     let mut cuts: Vec<Cut> = Vec::new();
     let mut pieces: Vec<Piece> = Vec::new();
     for (leg, w) in points.windows(2).enumerate() {
-        let (ts, ps) = pieces_of_leg(grid, w[0], w[1], clearance_m, top)
+        let (ts, ps) = pieces_of_leg(grid, w[0], w[1], clearance_m, top_m)
             .ok_or(BandError::LeavesGrid { leg })?;
         for &t in &ts[..ts.len() - 1] {
             cuts.push(Cut {
@@ -225,7 +329,6 @@ pub fn band_profile(
             corner: true,
         });
     }
-    // Cut k lies between piece k - 1 and piece k.
     let no_room = |k: usize, p: &Piece, q: &Piece| {
         let (high, low) = if p.high.1 >= q.high.1 {
             (p.high, if p.low.1 <= q.low.1 { p.low } else { q.low })
@@ -242,7 +345,7 @@ pub fn band_profile(
             top_m: p.hi.min(q.hi),
         }
     };
-    let mut alt = Vec::with_capacity(cuts.len());
+    let mut bounds = Vec::with_capacity(cuts.len());
     for k in 0..cuts.len() {
         let p = &pieces[k.saturating_sub(1)];
         let q = &pieces[k.min(pieces.len() - 1)];
@@ -250,10 +353,57 @@ pub fn band_profile(
         if lo > hi {
             return Err(no_room(k, p, q));
         }
+        bounds.push((lo, hi));
+    }
+    Ok(Boxes {
+        cuts,
+        pieces,
+        bounds,
+    })
+}
+
+/// The lazy altitudes in `bounds`: start at the lowest altitude of the first box, then keep the
+/// altitude while the next box holds it, else move to its nearest edge. This needs the least climb
+/// of any profile in the boxes that starts at the first box's bottom.
+pub(crate) fn lazy(bounds: &[(f64, f64)]) -> Vec<f64> {
+    let mut alt: Vec<f64> = Vec::with_capacity(bounds.len());
+    for &(lo, hi) in bounds {
         let prev = alt.last().copied().unwrap_or(lo);
         alt.push(f64::clamp(prev, lo, hi));
     }
-    Ok(simplify(&cuts, &pieces, &alt, points))
+    alt
+}
+
+/// The top of the band over ground `ground_m`: `max_agl_m` above it less [`TOP_MARGIN_M`], capped
+/// by the ceiling; without a band, the ceiling or no limit.
+pub(crate) fn band_top(
+    max_agl_m: Option<f64>,
+    ceiling_m: Option<f64>,
+) -> impl Fn(f64) -> f64 + Copy {
+    move |ground_m: f64| {
+        let band = max_agl_m.map_or(f64::INFINITY, |m| ground_m + m - TOP_MARGIN_M);
+        band.min(ceiling_m.unwrap_or(f64::INFINITY))
+    }
+}
+
+/// The banded profile of the path through `points` (input waypoints in order, at least two): see the
+/// module documentation. `max_agl_m` is the band's top above the ground directly below, `ceiling_m`
+/// the optional `max_altitude_m`, both in metres.
+pub fn band_profile(
+    grid: &Grid,
+    points: &[GridPoint],
+    clearance_m: f64,
+    max_agl_m: f64,
+    ceiling_m: Option<f64>,
+) -> Result<Vec<BandPoint>, BandError> {
+    let b = boxes(
+        grid,
+        points,
+        clearance_m,
+        band_top(Some(max_agl_m), ceiling_m),
+    )?;
+    let alt = lazy(&b.bounds);
+    Ok(b.profile(&alt, points))
 }
 
 /// Drops cuts inside a leg that the straight line between the kept neighbours does not need.
@@ -271,14 +421,7 @@ fn simplify(cuts: &[Cut], pieces: &[Piece], alt: &[f64], points: &[GridPoint]) -
                 .all(|&t| (pc.lo..=pc.hi).contains(&line(t)))
         })
     };
-    let point = |k: usize| {
-        let c = cuts[k];
-        if c.t == 1.0 {
-            points[c.leg + 1]
-        } else {
-            points[c.leg].lerp(points[c.leg + 1], c.t)
-        }
-    };
+    let point = |k: usize| cut_point(cuts, points, k);
     let mut out = Vec::new();
     let mut i = 0;
     loop {
