@@ -1,6 +1,13 @@
-//! SITL tier: the daemon with an ArduCopter SITL vehicle: a mission submitted over HTTP is
-//! planned, uploaded and verified (the job ends `done` with its readback), and the vehicle then
-//! holds it, read independently over SITL's other serial port.
+//! SITL tier: the daemon with an ArduCopter SITL vehicle (on SITL's SERIAL1; the test's own link
+//! is SERIAL0):
+//! - a mission submitted over HTTP is planned, uploaded and verified (the job ends `done` with
+//!   its readback), and the vehicle then holds it;
+//! - the interlock: while the vehicle is armed and flying a mission in AUTO, a job for it is
+//!   `held` and nothing is uploaded (the mission downloaded meanwhile is the one it flies); once
+//!   it has landed and disarmed the job goes on and ends `done`, verified;
+//! - terrain answers: after a job for a DEM mission the daemon answers the vehicle's
+//!   TERRAIN_REQUESTs from that terrain, and the vehicle reports terrain (none pending) at every
+//!   item, its heights those of our grid.
 //!
 //! Runs when `ANTPLAN_SITL_BIN` is set; skipped with a message otherwise.
 
@@ -9,30 +16,142 @@ mod sitl_support;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use antplan::daemon::client::request;
+use antplan::geo::LatLon;
 use antplan::link::ops;
-use antplan::link::TransferConfig;
+use antplan::link::{terrain_server, CompareRules, TransferConfig};
+use antplan::terrain::Grid;
 use serde_json::Value;
+use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
-use sitl_support::{root, sitl_bin_or_skip, Sitl, SitlOptions};
+use sitl_support::{root, sitl_bin_or_skip, upload_options, Sitl, SitlOptions};
 
 /// The daemon process, killed on drop.
-struct Daemon(Child);
+struct Daemon {
+    child: Child,
+    addr: SocketAddr,
+}
 
 impl Drop for Daemon {
     fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
+        let _ = self.child.kill();
+        let _ = self.child.wait();
     }
 }
 
-fn get(addr: SocketAddr, path: &str) -> Value {
-    request(addr, "GET", path, None, None, Duration::from_secs(10))
+impl Daemon {
+    /// Starts `antplan daemon` in `dir` with the vehicle `sitl` on `sitl`'s SERIAL1 and the
+    /// named `terrains` (name, path).
+    fn start(dir: &Path, sitl: &Sitl, terrains: &[(&str, &str)]) -> Daemon {
+        let mut config = format!(
+            "listen: 127.0.0.1\nport: 0\nstate_dir: state\nwatch_dir: watch\nmissions_dir: {}\nterrains:\n",
+            root().join("missions").display()
+        );
+        for (name, path) in terrains {
+            config += &format!("  {name}: {}\n", root().join(path).display());
+        }
+        config += &format!(
+            "vehicles:\n  - {{name: sitl, endpoint: '{}'}}\n",
+            sitl.serial1()
+        );
+        let cfg = dir.join("daemon.yaml");
+        std::fs::write(&cfg, config).unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_antplan"))
+            .args(["daemon", "--config", cfg.to_str().unwrap()])
+            .current_dir(dir)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("the daemon starts");
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut first)
+            .unwrap();
+        let addr = first
+            .trim()
+            .strip_prefix("antplan daemon: API on http://")
+            .unwrap_or_else(|| panic!("the daemon's first line: {first:?}"))
+            .parse()
+            .unwrap();
+        Daemon { child, addr }
+    }
+
+    /// GET `path` (off the runtime's threads).
+    async fn get(&self, path: &str) -> Value {
+        let (addr, path) = (self.addr, path.to_string());
+        tokio::task::spawn_blocking(move || {
+            request(addr, "GET", &path, None, None, Duration::from_secs(10))
+                .unwrap()
+                .json()
+        })
+        .await
         .unwrap()
-        .json()
+    }
+
+    /// Submits a mission (YAML) and returns the job's id.
+    async fn submit(&self, body: String) -> String {
+        let addr = self.addr;
+        let answer = tokio::task::spawn_blocking(move || {
+            request(
+                addr,
+                "POST",
+                "/missions",
+                None,
+                Some(("application/yaml", body.as_bytes())),
+                Duration::from_secs(10),
+            )
+            .unwrap()
+        })
+        .await
+        .unwrap();
+        assert_eq!(answer.status, 202, "{}", answer.body);
+        answer.json()["id"].as_str().unwrap().to_string()
+    }
+
+    /// Polls job `id` until it has ended (`timeout` at most).
+    async fn wait_ended(&self, id: &str, timeout: Duration) -> Value {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let job = self.get(&format!("/missions/{id}")).await;
+            if ended(&job) {
+                return job;
+            }
+            assert!(Instant::now() < deadline, "job {id} stuck: {job}");
+            tokio::time::sleep(Duration::from_millis(200)).await;
+        }
+    }
+}
+
+fn ended(job: &Value) -> bool {
+    matches!(
+        job["state"].as_str().unwrap_or(""),
+        "done" | "failed" | "interrupted" | "cancelled"
+    )
+}
+
+/// A job for `sitl` on the paper-30x30 terrain, across it.
+fn paper_job(name: &str) -> String {
+    format!(
+        "name: {name}\nterrain: paper-30x30\nstart: {{row: 0, col: 0}}\n\
+         goal: {{row: 29, col: 29}}\ncruise_speed_m_s: 8\nvehicle: sitl\n"
+    )
+}
+
+/// Asserts that `job` ended `done` with a readback of all its items; returns the item count.
+fn assert_done_verified(job: &Value, sitl: &Sitl) -> usize {
+    assert_eq!(job["state"], "done", "{job}\n{}", sitl.log_tail());
+    let items = job["items"].as_array().expect("items").len();
+    assert!(items >= 3, "{job}");
+    assert_eq!(
+        job["readback"]["items"].as_u64(),
+        Some(items as u64),
+        "{job}"
+    );
+    items
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -46,74 +165,14 @@ async fn a_daemon_job_for_a_sitl_vehicle_ends_done_with_a_verified_readback() {
     let planned = plan(&root().join("missions/paper-30x30.yaml"), dir.path());
     let (lat, lon, alt) = planned.home();
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
-    let config = format!(
-        "listen: 127.0.0.1\nport: 0\nstate_dir: state\nwatch_dir: watch\nmissions_dir: {}\n\
-         terrains:\n  paper-30x30: {}\nvehicles:\n  - {{name: sitl, endpoint: '{}'}}\n",
-        root().join("missions").display(),
-        root().join("terrain/paper-30x30.yaml").display(),
-        sitl.serial1()
+    let daemon = Daemon::start(
+        dir.path(),
+        &sitl,
+        &[("paper-30x30", "terrain/paper-30x30.yaml")],
     );
-    let cfg = dir.path().join("daemon.yaml");
-    std::fs::write(&cfg, config).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(["daemon", "--config", cfg.to_str().unwrap()])
-        .current_dir(dir.path())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("the daemon starts");
-    let mut first = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    let _daemon = Daemon(child);
-    let addr: SocketAddr = first
-        .trim()
-        .strip_prefix("antplan daemon: API on http://")
-        .unwrap_or_else(|| panic!("the daemon's first line: {first:?}"))
-        .parse()
-        .unwrap();
-    let body = "name: sitl-job\nterrain: paper-30x30\nstart: {row: 0, col: 0}\n\
-                goal: {row: 29, col: 29}\ncruise_speed_m_s: 8\nvehicle: sitl\n";
-    let answer = tokio::task::spawn_blocking(move || {
-        request(
-            addr,
-            "POST",
-            "/missions",
-            None,
-            Some(("application/yaml", body.as_bytes())),
-            Duration::from_secs(10),
-        )
-        .unwrap()
-    })
-    .await
-    .unwrap();
-    assert_eq!(answer.status, 202, "{}", answer.body);
-    let id = answer.json()["id"].as_str().unwrap().to_string();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    let job = loop {
-        let path = format!("/missions/{id}");
-        let job = tokio::task::spawn_blocking(move || get(addr, &path))
-            .await
-            .unwrap();
-        let state = job["state"].as_str().unwrap_or("").to_string();
-        if matches!(
-            state.as_str(),
-            "done" | "failed" | "interrupted" | "cancelled"
-        ) {
-            break job;
-        }
-        assert!(Instant::now() < deadline, "job {id} stuck: {job}");
-        tokio::time::sleep(Duration::from_millis(200)).await;
-    };
-    assert_eq!(job["state"], "done", "{job}\n{}", sitl.log_tail());
-    let items = job["items"].as_array().expect("items").len();
-    assert!(items >= 3, "{job}");
-    assert_eq!(
-        job["readback"]["items"].as_u64(),
-        Some(items as u64),
-        "{job}"
-    );
+    let id = daemon.submit(paper_job("sitl-job")).await;
+    let job = daemon.wait_ended(&id, Duration::from_secs(60)).await;
+    let items = assert_done_verified(&job, &sitl);
     // The vehicle holds what the job says, read over SERIAL0.
     let held = ops::download(
         &mut link,
@@ -125,4 +184,227 @@ async fn a_daemon_job_for_a_sitl_vehicle_ends_done_with_a_verified_readback() {
     .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(held.items.len(), items, "{job}");
     eprintln!("daemon job {id} on SITL: done, {items} items verified");
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_for_an_armed_sitl_in_auto_is_held_until_it_lands_and_disarms() {
+    let Some(bin) = sitl_bin_or_skip("a_job_for_an_armed_sitl_in_auto_is_held") else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // The shortest bundled flight; the job is another mission (paper-30x30), so that an upload
+    // during the flight would show in the vehicle's mission.
+    let flying = plan(&root().join("missions/paper-10x10.yaml"), dir.path());
+    let (lat, lon, alt) = flying.home();
+    let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
+    let flown = ops::upload(
+        &mut link,
+        &vehicle,
+        &flying.items,
+        &upload_options(),
+        &mut |_, _| {},
+    )
+    .await
+    .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()))
+    .items;
+    let mut gcs = Gcs::new(&mut link, vehicle);
+    gcs.request_streams().await;
+    gcs.arm_and_start().await;
+    // The daemon meets a vehicle already armed in AUTO.
+    let daemon = Daemon::start(
+        dir.path(),
+        &sitl,
+        &[("paper-30x30", "terrain/paper-30x30.yaml")],
+    );
+    let id = daemon.submit(paper_job("while-flying")).await;
+    let rules = CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type);
+    let mut states: Vec<String> = Vec::new();
+    let mut checked_while_held = false;
+    let deadline = Instant::now() + Duration::from_secs(180);
+    // Until it has landed and disarmed: the job is never past `held`.
+    while !(gcs.rec.was_in_air && !gcs.rec.armed) {
+        assert!(
+            Instant::now() < deadline,
+            "the flight did not end: {}",
+            gcs.rec.said()
+        );
+        gcs.pump_until(Instant::now() + Duration::from_millis(300))
+            .await;
+        let job = daemon.get(&format!("/missions/{id}")).await;
+        let state = job["state"].as_str().unwrap_or("").to_string();
+        if states.last() != Some(&state) {
+            states.push(state.clone());
+        }
+        if !gcs.rec.armed {
+            continue;
+        }
+        assert!(
+            matches!(state.as_str(), "planning" | "queued" | "held"),
+            "job {state} while the vehicle is armed in mode {}: {job}",
+            gcs.rec.mode
+        );
+        if state == "held" && !checked_while_held {
+            let reason = job["reason"].as_str().unwrap_or("");
+            assert!(reason.contains("armed"), "{job}");
+            // Nothing was uploaded: the vehicle still holds the mission it flies.
+            let held = ops::download(
+                gcs.link,
+                &vehicle,
+                TransferConfig::default(),
+                &mut |_, _| {},
+            )
+            .await
+            .unwrap_or_else(|e| panic!("download during the flight: {e}"));
+            if let Err(e) = antplan::link::verify::compare(&flown, &held.items, &rules) {
+                panic!("the vehicle's mission changed while the job was held: {e}");
+            }
+            let view = daemon.get("/vehicles").await;
+            assert_eq!(view["vehicles"][0]["armed"], true, "{view}");
+            checked_while_held = true;
+        }
+    }
+    assert!(
+        checked_while_held,
+        "the job was never seen held while armed: states {states:?}; {}",
+        gcs.rec.said()
+    );
+    assert_eq!(gcs.rec.mode, sitl_support::flight::AUTO, "landed in AUTO");
+    let job = daemon.wait_ended(&id, Duration::from_secs(60)).await;
+    let items = assert_done_verified(&job, &sitl);
+    let held = ops::download(
+        gcs.link,
+        &vehicle,
+        TransferConfig::default(),
+        &mut |_, _| {},
+    )
+    .await
+    .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(held.items.len(), items, "{job}");
+    eprintln!(
+        "interlock on SITL: job states {states:?} while flying {} items; then done, {items} items verified",
+        flown.len()
+    );
+}
+
+/// The lowest and highest height of `grid` within `radius_m` of `p` (`None` off the grid).
+fn heights_near(grid: &Grid, p: LatLon, radius_m: f64) -> Option<(f64, f64)> {
+    let georef = grid.georef()?;
+    let (r, c) = georef.to_cell_coords(p);
+    let (cell_a, cell_b) = grid.cell_size_m()?;
+    let n = (radius_m / cell_a.min(cell_b)).ceil() as i64;
+    let (r, c) = (r.round() as i64, c.round() as i64);
+    let mut range: Option<(f64, f64)> = None;
+    for dr in -n..=n {
+        for dc in -n..=n {
+            let (rr, cc) = (r + dr, c + dc);
+            if rr < 0 || cc < 0 || rr >= grid.rows() as i64 || cc >= grid.cols() as i64 {
+                return None;
+            }
+            let h = grid.height_m(antplan::terrain::Cell::new(rr as usize, cc as usize));
+            range = Some(range.map_or((h, h), |(lo, hi)| (lo.min(h), hi.max(h))));
+        }
+    }
+    range
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
+    let Some(bin) = sitl_bin_or_skip("the_daemon_answers_terrain_requests_from_its_last_mission")
+    else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    // alps-valley over a wider crop of its SRTM tile: ArduPilot asks for the 3 × 3 blocks of
+    // 2.8 × 3.2 km around itself, and the bundled crop ends 400 m west of the start; the daemon
+    // leaves sub-blocks off the grid unanswered, so they would stay pending.
+    std::fs::copy(
+        root().join("terrain/N46E008.hgt"),
+        dir.path().join("N46E008.hgt"),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("alps-wide.yaml"),
+        "name: alps-wide\nsource:\n  path: N46E008.hgt\n\
+         crop: {north_lat_deg: 46.85, south_lat_deg: 46.65, west_lon_deg: 8.45, east_lon_deg: 8.80}\n\
+         voids: obstacle\n",
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(root().join("missions/alps-valley.yaml")).unwrap();
+    let with_terrain = |terrain: &str| -> String {
+        text.lines()
+            .map(|l| {
+                if l.starts_with("terrain:") {
+                    format!("terrain: {terrain}")
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let mission = dir.path().join("alps-wide-valley.yaml");
+    std::fs::write(&mission, with_terrain("alps-wide.yaml")).unwrap();
+    let planned = plan(&mission, dir.path());
+    let (lat, lon, alt) = planned.home();
+    let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
+    let wide = dir.path().join("alps-wide.yaml");
+    let daemon = Daemon::start(dir.path(), &sitl, &[("alps", wide.to_str().unwrap())]);
+    // The same mission, over the daemon's named terrain.
+    let body = with_terrain("alps") + "\nvehicle: sitl\n";
+    let id = daemon.submit(body).await;
+    let job = daemon.wait_ended(&id, Duration::from_secs(120)).await;
+    assert_done_verified(&job, &sitl);
+    // Our own link asks for no streams, so the vehicle's TERRAIN_REQUESTs go to the daemon's
+    // link only; TERRAIN_CHECKs on ours are answered with TERRAIN_REPORTs.
+    let checks = terrain_server::checks_for(&planned.items);
+    let mut gcs = Gcs::new(&mut link, vehicle);
+    gcs.wait_for_terrain(&checks, Duration::from_secs(90)).await;
+    let deadline = Instant::now() + Duration::from_secs(120);
+    while gcs
+        .rec
+        .terrain_report
+        .is_none_or(|(_, pending, _)| pending != 0)
+    {
+        assert!(
+            Instant::now() < deadline,
+            "terrain still pending: {:?}",
+            gcs.rec.terrain_report
+        );
+        for c in &checks {
+            gcs.link.send(c).await.unwrap();
+        }
+        gcs.pump_until(Instant::now() + Duration::from_secs(1))
+            .await;
+    }
+    let vehicles = &daemon.get("/vehicles").await["vehicles"];
+    assert_eq!(
+        vehicles[0]["terrain_answers_from"],
+        planned.grid.name(),
+        "{vehicles}"
+    );
+    let sent = vehicles[0]["terrain_data_sent"].as_u64().unwrap_or(0);
+    assert!(sent > 0, "{vehicles}");
+    // The vehicle interpolates between its 100 m points: its height lies within our grid's
+    // heights around the point (a metre of rounding either way).
+    for check in &checks {
+        let mavlink::dialects::ardupilotmega::MavMessage::TERRAIN_CHECK(c) = check else {
+            continue;
+        };
+        let (_, height) = gcs.rec.terrain_at[&(c.lat, c.lon)];
+        let p = LatLon {
+            lat_deg: f64::from(c.lat) * 1e-7,
+            lon_deg: f64::from(c.lon) * 1e-7,
+        };
+        let (lo, hi) = heights_near(&planned.grid, p, 150.0).expect("on the grid");
+        assert!(
+            (lo - 1.0..=hi + 1.0).contains(&f64::from(height)),
+            "the vehicle's terrain at {p:?} is {height} m; our grid has {lo}..{hi} m there"
+        );
+    }
+    let (lat_e7, lon_e7) = (planned.items[0].lat_e7(), planned.items[0].lon_e7());
+    eprintln!(
+        "daemon terrain answers on SITL: {sent} TERRAIN_DATA sent, report {:?}, at home {:?} (our grid {alt:.1} m)",
+        gcs.rec.terrain_report,
+        gcs.rec.terrain_at.get(&(lat_e7, lon_e7))
+    );
 }

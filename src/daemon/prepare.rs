@@ -47,6 +47,9 @@ pub struct Prepared {
     pub items: Vec<MissionItem>,
     /// The path and the mission's obstacles, for the job's map.
     pub planned: super::page::PlannedPath,
+    /// The terrain the mission was planned over (its heights answer the vehicle's terrain
+    /// requests once the mission is uploaded).
+    pub grid: std::sync::Arc<Grid>,
 }
 
 /// Runs the pipeline for `file` over `grid` within `budget` (ceiling, no-fly zones, start and goal, plan, build);
@@ -96,6 +99,7 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
         summary,
         items: built.items,
         planned,
+        grid: std::sync::Arc::new(prepared.grid),
     })
 }
 

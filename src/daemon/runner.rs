@@ -212,7 +212,15 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
                 return finish(shared, id, state, Some(why));
             }
         }
-        let answer = upload(shared, id, handle, prepared.items.clone(), in_flight).await;
+        let answer = upload(
+            shared,
+            id,
+            handle,
+            prepared.items.clone(),
+            in_flight,
+            prepared.grid.clone(),
+        )
+        .await;
         match answer {
             // Armed between our look and the transfer: hold again (within the same time).
             Some(UploadResult::Armed(flight)) => {
@@ -308,6 +316,7 @@ async fn upload(
     handle: &VehicleHandle,
     items: Vec<crate::mission::MissionItem>,
     in_flight: InFlight,
+    terrain: Arc<Grid>,
 ) -> Option<UploadResult> {
     let (reply, answer) = oneshot::channel();
     let jobs = shared.jobs.clone();
@@ -329,6 +338,7 @@ async fn upload(
         job: id.to_string(),
         items,
         in_flight,
+        terrain: Some(terrain),
         observe,
         reply,
     };

@@ -3,6 +3,13 @@
 //! and GLOBAL_POSITION_INT, and the commands other tasks send it over a channel ([`VehicleCommand`]):
 //! an upload (one at a time: the channel is the vehicle's queue) or a mission start.
 //!
+//! Terrain answers: once a mission is uploaded and verified, the task answers the vehicle's
+//! TERRAIN_REQUESTs from that mission's terrain grid (`crate::link::terrain_server`, sub-blocks off
+//! the grid left unanswered) on this link and on every reopened one, until another mission is
+//! verified: ArduPilot without terrain of its own asks the ground station, and it asks on a link
+//! only once that link has asked for data streams, which the task does on every link it opens
+//! (REQUEST_DATA_STREAM, as MAVProxy and QGroundControl do).
+//!
 //! The interlock: an upload to a vehicle whose last heartbeat says armed is refused here, right
 //! before the transfer, with [`UploadResult::Armed`] (the job then waits, `held`), unless the
 //! mission says `in_flight: replace`.
@@ -10,6 +17,7 @@
 //! Everything else reads the shared [`VehicleStatus`]. Each vehicle task runs on its own thread
 //! (a current-thread runtime), so a busy link never delays the API or another vehicle.
 
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -22,10 +30,12 @@ use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
 
 use crate::link::ops::{self, Phase, UploadOptions, UploadReport};
+use crate::link::terrain_server::{self, OffGrid};
 use crate::link::{
     Endpoint, FlightState, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle,
 };
 use crate::mission::{InFlight, MissionItem};
+use crate::terrain::Grid;
 
 /// How long an upload waits for the vehicle's first heartbeat before failing.
 const CONNECT_WAIT: Duration = Duration::from_secs(10);
@@ -58,6 +68,9 @@ pub enum VehicleCommand {
         items: Vec<MissionItem>,
         /// Whether an armed vehicle's mission may be replaced.
         in_flight: InFlight,
+        /// The mission's terrain: once verified, the vehicle's TERRAIN_REQUESTs are answered
+        /// from it (`None`: no terrain answers after this mission).
+        terrain: Option<Arc<Grid>>,
         /// Progress.
         observe: Observer,
         /// The result.
@@ -134,6 +147,10 @@ pub struct VehicleStatus {
     pub items_reached: Vec<u16>,
     /// The job whose transfer runs now.
     pub transfer_job: Option<String>,
+    /// The terrain the vehicle's TERRAIN_REQUESTs are answered from (the last verified mission's).
+    pub terrain: Option<String>,
+    /// TERRAIN_DATA messages sent from it.
+    pub terrain_data_sent: Arc<AtomicU64>,
 }
 
 /// [`VehicleStatus`] as `GET /vehicles` shows it.
@@ -167,6 +184,10 @@ pub struct VehicleView {
     pub items_reached: Vec<u16>,
     /// The job transferring now.
     pub transfer_job: Option<String>,
+    /// The terrain TERRAIN_REQUESTs are answered from: the last uploaded and verified mission's.
+    pub terrain_answers_from: Option<String>,
+    /// TERRAIN_DATA messages sent to the vehicle from it (since the daemon started).
+    pub terrain_data_sent: u64,
 }
 
 impl VehicleStatus {
@@ -183,6 +204,8 @@ impl VehicleStatus {
             mission_total: None,
             items_reached: Vec::new(),
             transfer_job: None,
+            terrain: None,
+            terrain_data_sent: Arc::new(AtomicU64::new(0)),
         }
     }
 
@@ -203,6 +226,8 @@ impl VehicleStatus {
             mission_total: self.mission_total,
             items_reached: self.items_reached.clone(),
             transfer_job: self.transfer_job.clone(),
+            terrain_answers_from: self.terrain.clone(),
+            terrain_data_sent: self.terrain_data_sent.load(Ordering::Relaxed),
         }
     }
 }
@@ -242,6 +267,8 @@ struct Task {
     s: VehicleSettings,
     status: Arc<Mutex<VehicleStatus>>,
     shutdown: CancellationToken,
+    /// The terrain the vehicle's requests are answered from (set on every link opened).
+    terrain: Mutex<Option<Arc<Grid>>>,
 }
 
 fn set(status: &Mutex<VehicleStatus>, f: impl FnOnce(&mut VehicleStatus)) {
@@ -264,6 +291,7 @@ pub fn spawn(
         s,
         status: status.clone(),
         shutdown,
+        terrain: Mutex::new(None),
     };
     // The link's transfer futures hold `&mut dyn FnMut` observers (not `Send`), so each vehicle
     // gets its own thread with a current-thread runtime; it talks to the rest of the daemon only
@@ -306,6 +334,7 @@ impl Task {
             match opened {
                 Ok(mut link) => {
                     backoff = Duration::from_millis(500);
+                    self.answer_terrain(&mut link);
                     set(&self.status, |st| {
                         st.link = LinkState::Connecting;
                         st.link_error = None;
@@ -350,7 +379,11 @@ impl Task {
     /// Serves commands and telemetry until the link fails or the daemon stops.
     async fn serve(&self, link: &mut Link, rx: &mut mpsc::Receiver<VehicleCommand>) -> Served {
         let opened_at = Instant::now();
+        let mut streams_requested = false;
         loop {
+            if !streams_requested {
+                streams_requested = self.request_streams(link, opened_at).await;
+            }
             let deadline = Instant::now() + Duration::from_millis(250);
             tokio::select! {
                 biased;
@@ -397,6 +430,61 @@ impl Task {
                 return Served::Reconnect("no heartbeat on the TCP link".into());
             }
         }
+    }
+
+    /// Answers the vehicle's TERRAIN_REQUESTs on `link` from the last verified mission's terrain
+    /// (none before the first). Sub-blocks off the grid stay unanswered: the vehicle then knows it
+    /// has no height there rather than holding an invented one.
+    fn answer_terrain(&self, link: &mut Link) {
+        let grid = self.terrain.lock().ok().and_then(|g| g.clone());
+        let Some(grid) = grid else {
+            link.set_responder(None);
+            return;
+        };
+        let sent = self
+            .status
+            .lock()
+            .map(|s| s.terrain_data_sent.clone())
+            .unwrap_or_default();
+        link.set_responder(Some(Box::new(move |msg| {
+            let answers = terrain_server::answer(msg, &grid, OffGrid::Skip);
+            sent.fetch_add(answers.len() as u64, Ordering::Relaxed);
+            answers
+        })));
+    }
+
+    /// Once the vehicle's first heartbeat on this link has come: asks an ArduPilot for its data
+    /// streams (REQUEST_DATA_STREAM, all streams at 4 Hz, as MAVProxy and QGroundControl do on
+    /// connecting); it sends positions, MISSION_CURRENT and its TERRAIN_REQUESTs on a link only
+    /// then. PX4 streams by itself. `true` once done (or nothing to do).
+    #[allow(deprecated)]
+    async fn request_streams(&self, link: &mut Link, opened_at: Instant) -> bool {
+        let vehicle = self
+            .status
+            .lock()
+            .ok()
+            .and_then(|s| s.last_heartbeat.filter(|t| *t >= opened_at).and(s.vehicle));
+        let Some(vehicle) = vehicle else {
+            return false;
+        };
+        if vehicle.autopilot
+            != mavlink::dialects::ardupilotmega::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA as u8
+        {
+            return true;
+        }
+        let msg = MavMessage::REQUEST_DATA_STREAM(
+            mavlink::dialects::ardupilotmega::REQUEST_DATA_STREAM_DATA {
+                target_system: vehicle.system,
+                target_component: vehicle.component,
+                req_stream_id: mavlink::dialects::ardupilotmega::MavDataStream::MAV_DATA_STREAM_ALL,
+                req_message_rate: 4,
+                start_stop: 1,
+            },
+        );
+        if let Err(e) = link.send(&msg).await {
+            tracing::warn!(vehicle = %self.s.name, error = %e, "REQUEST_DATA_STREAM not sent");
+        }
+        true
     }
 
     fn telemetry(&self, system: u32, component: u8, msg: &MavMessage) {
@@ -486,6 +574,7 @@ impl Task {
                 job,
                 items,
                 in_flight,
+                terrain,
                 mut observe,
                 reply,
             } => {
@@ -530,6 +619,13 @@ impl Task {
                 match result {
                     Some(Ok(report)) => {
                         tracing::info!(vehicle = %self.s.name, %job, "upload verified");
+                        // The vehicle flies this mission now: its terrain is the one to answer from.
+                        let name = terrain.as_ref().map(|g| g.name().to_string());
+                        if let Ok(mut t) = self.terrain.lock() {
+                            *t = terrain;
+                        }
+                        set(&self.status, |st| st.terrain = name);
+                        self.answer_terrain(link);
                         let _ = reply.send(UploadResult::Verified(Box::new(report)));
                         None
                     }
