@@ -130,6 +130,7 @@ async fn every_command_gets_an_ack_and_set_current_gets_mission_current() {
 }
 
 #[tokio::test]
+#[allow(deprecated)] // The sim asks with MISSION_REQUEST, as ArduPilot does.
 async fn an_item_with_an_unknown_command_is_refused_not_ignored() {
     let sim = spawn(sim_config(0.0, 0)).await;
     let sock = client(&sim).await;
@@ -144,7 +145,7 @@ async fn an_item_with_an_unknown_command_is_refused_not_ignored() {
     let out = receive(&sock, wait).await;
     assert!(
         out.iter()
-            .any(|m| matches!(m, MavMessage::MISSION_REQUEST_INT(r) if r.seq == 0)),
+            .any(|m| matches!(m, MavMessage::MISSION_REQUEST(r) if r.seq == 0)),
         "{out:?}"
     );
     let home = MISSION_ITEM_INT_DATA {

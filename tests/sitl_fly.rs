@@ -2,6 +2,9 @@
 //! flown track against the plan and OUR terrain grid (see `sitl_support::track` for the stated
 //! tolerances). The tracks are saved in `target/tmp/sitl/` as CSV and GeoJSON.
 //!
+//! `bigtujunga-valley` flies as a crop of itself (every leg, then a landing at the goal instead
+//! of its long return to launch).
+//!
 //! Runs when `ANTPLAN_SITL_BIN` is set (`.ci/run` does when `../shared/sitl/arducopter` exists);
 //! skipped with a message otherwise.
 
@@ -12,6 +15,7 @@ use std::time::Duration;
 
 use antplan::link::ops::{self, HomeItem, UploadOptions};
 use antplan::link::{terrain_server, TransferConfig};
+use antplan::mission::{Command, MissionItem};
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
 use sitl_support::track::{assert_flight, check, save};
@@ -32,15 +36,54 @@ enum Ground {
     Dem,
 }
 
+/// How the planned mission is flown.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Crop {
+    /// As planned.
+    Whole,
+    /// Every leg as planned, but a final return to launch replaced by a landing at the last
+    /// waypoint: for a long mission whose return (and its descent of hundreds of metres at
+    /// ArduCopter's 1.5 m/s) would take most of the flight.
+    LandAtGoal,
+}
+
+/// Replaces a final NAV_RETURN_TO_LAUNCH by a NAV_LAND at the last waypoint's position.
+fn land_at_goal(items: &mut [MissionItem]) {
+    let goal = items
+        .iter()
+        .rev()
+        .find(|i| i.command == Command::NAV_WAYPOINT)
+        .map(|i| (i.lat_deg, i.lon_deg, i.frame))
+        .expect("a waypoint");
+    let last = items.last_mut().expect("items");
+    assert_eq!(
+        last.command,
+        Command::NAV_RETURN_TO_LAUNCH,
+        "the mission ends with a return to launch"
+    );
+    last.command = Command::NAV_LAND;
+    (last.lat_deg, last.lon_deg, last.frame) = goal;
+    last.alt_m = 0.0;
+    last.params = [0.0; 4];
+}
+
 /// Plans `name`, starts SITL at its start (speed-up `speedup`), uploads it (verified), flies it
 /// and checks the track.
 async fn fly(name: &str, speedup: u32, ground: Ground, timeout: Duration) {
+    fly_cropped(name, Crop::Whole, speedup, ground, timeout).await
+}
+
+/// [`fly`], with the mission cropped as `crop` says.
+async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeout: Duration) {
     let serve_terrain = ground == Ground::Dem;
     let Some(bin) = sitl_bin_or_skip(&format!("flight of {name}")) else {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let planned = plan(&root().join(format!("missions/{name}.yaml")), dir.path());
+    let mut planned = plan(&root().join(format!("missions/{name}.yaml")), dir.path());
+    if crop == Crop::LandAtGoal {
+        land_at_goal(&mut planned.items);
+    }
     let (lat, lon, mut alt) = planned.home();
     if ground == Ground::FlatAtLowest {
         alt = planned
@@ -144,4 +187,19 @@ async fn alps_valley_flies_over_its_dem_on_sitl() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bigtujunga_200_flies_over_its_dem_on_sitl() {
     fly("bigtujunga-200", 40, Ground::Dem, Duration::from_secs(400)).await;
+}
+
+/// bigtujunga-valley (two legs of 10 km up the valley) over its DEM with its return to launch
+/// replaced by a landing at the goal: the whole mission with its return took 4466 s of simulated
+/// time (a 700 m descent at ArduCopter's 1.5 m/s among it).
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn bigtujunga_valley_flies_over_its_dem_on_sitl_landing_at_its_goal() {
+    fly_cropped(
+        "bigtujunga-valley",
+        Crop::LandAtGoal,
+        40,
+        Ground::Dem,
+        Duration::from_secs(400),
+    )
+    .await;
 }

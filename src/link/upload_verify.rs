@@ -464,6 +464,7 @@ mod tests {
     /// The reported case: a strict vehicle that lists its old mission while it is still
     /// receiving, re-requesting every 1 s; the last item is lost, then its first re-request.
     #[test]
+    #[allow(deprecated)] // The sim asks for items with MISSION_REQUEST, as ArduPilot does.
     fn a_readback_that_disagrees_mid_upload_is_not_final() {
         let t0 = Instant::now();
         let mut v = vehicle(
@@ -483,7 +484,7 @@ mod tests {
                 item_lost = true;
                 true
             }
-            (Direction::Down, MavMessage::MISSION_REQUEST_INT(r))
+            (Direction::Down, MavMessage::MISSION_REQUEST(r))
                 if r.seq == 5 && item_lost && !request_lost =>
             {
                 request_lost = true;

@@ -102,18 +102,25 @@ impl Commands {
                 return;
             }
             MAV_CMD_REQUEST_MESSAGE => {
-                if params[0] == AUTOPILOT_VERSION_ID {
-                    Self::autopilot_version(ctx);
-                    MavResult::MAV_RESULT_ACCEPTED
-                } else if params[0] == HEARTBEAT_ID {
-                    self.heartbeat_wanted = true;
-                    MavResult::MAV_RESULT_ACCEPTED
-                } else if params[0] == MISSION_CURRENT_ID {
-                    Self::mission_current(ctx);
+                // ArduPilot acknowledges first and sends the message after
+                // (GCS_MAVLINK::handle_command_request_message queues it); seen on SITL by
+                // tests/sitl_sim_diff.rs.
+                let id = params[0];
+                let known = [AUTOPILOT_VERSION_ID, HEARTBEAT_ID, MISSION_CURRENT_ID].contains(&id);
+                let result = if known {
                     MavResult::MAV_RESULT_ACCEPTED
                 } else {
                     MavResult::MAV_RESULT_UNSUPPORTED
+                };
+                command_ack(ctx, from, command, result);
+                if id == AUTOPILOT_VERSION_ID {
+                    Self::autopilot_version(ctx);
+                } else if id == HEARTBEAT_ID {
+                    self.heartbeat_wanted = true;
+                } else if id == MISSION_CURRENT_ID {
+                    Self::mission_current(ctx);
                 }
+                return;
             }
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
                 if params[0] == 1.0 {

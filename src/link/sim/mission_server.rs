@@ -6,7 +6,7 @@
 //!   arrive, so an upload that fails half-way leaves a mix of new and old items
 //!   ([`MissionServerConfig::keep_on_failure`] instead keeps the whole old mission until the
 //!   upload completes, as some other autopilots do). The vehicle requests each item with
-//!   MISSION_REQUEST_INT, re-requests after `item_timeout`, gives up after `retries` re-requests
+//!   MISSION_REQUEST (the legacy message, as ArduPilot), re-requests after `item_timeout`, gives up after `retries` re-requests
 //!   (OPERATION_CANCELLED), answers an out-of-sequence item with INVALID_SEQUENCE, an item it
 //!   cannot store with ArduCopter's answer (UNSUPPORTED for a command it does not know,
 //!   UNSUPPORTED_FRAME, INVALID_PARAMn; the upload ends there), and the last item with ACCEPTED,
@@ -31,9 +31,11 @@ use std::time::{Duration, Instant};
 
 #[allow(deprecated)] // ArduPilot answers the legacy MISSION_REQUEST with MISSION_ITEM.
 use mavlink::dialects::ardupilotmega::MISSION_ITEM_DATA;
+#[allow(deprecated)] // ArduPilot asks for upload items with the legacy MISSION_REQUEST.
+use mavlink::dialects::ardupilotmega::MISSION_REQUEST_DATA;
 use mavlink::dialects::ardupilotmega::{
     MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType, MISSION_ACK_DATA,
-    MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA,
+    MISSION_COUNT_DATA,
 };
 use mavlink::MavHeader;
 use num_traits::FromPrimitive;
@@ -272,8 +274,12 @@ impl MissionServer {
         self.receiving.is_some()
     }
 
+    /// Asks for item `seq` with the legacy MISSION_REQUEST, as ArduPilot does for every list
+    /// (MissionItemProtocol's queued_request_send; it takes MISSION_ITEM_INT answers all the
+    /// same): seen on ArduCopter 4.7 SITL by tests/sitl_sim_diff.rs.
+    #[allow(deprecated)]
     fn request(&self, ctx: &mut Ctx<'_>, to: (u8, u8), list: List, seq: u16) {
-        ctx.send(MavMessage::MISSION_REQUEST_INT(MISSION_REQUEST_INT_DATA {
+        ctx.send(MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
             seq,
             target_system: to.0,
             target_component: to.1,
@@ -461,6 +467,16 @@ impl MissionServer {
             return;
         }
         let Some(stored) = ctx.store.list(list).get(usize::from(seq)) else {
+            // As ArduPilot: the count first, "to educate the GCS on the actual size of the
+            // mission" (MissionItemProtocol::handle_mission_request_int), then the error.
+            let count = u16::try_from(ctx.store.list(list).len()).unwrap_or(u16::MAX);
+            ctx.send(MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+                count,
+                target_system: from.0,
+                target_component: from.1,
+                mission_type: t,
+                ..Default::default()
+            }));
             ctx.send(ack(from, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, t));
             return;
         };
@@ -632,7 +648,9 @@ impl Component for MissionServer {
 mod tests {
     use std::collections::VecDeque;
 
-    use mavlink::dialects::ardupilotmega::{MISSION_ITEM_INT_DATA, MISSION_REQUEST_LIST_DATA};
+    use mavlink::dialects::ardupilotmega::{
+        MISSION_ITEM_INT_DATA, MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA,
+    };
 
     use super::*;
     use crate::link::convert::RawItem;
@@ -712,9 +730,10 @@ mod tests {
         })
     }
 
+    #[allow(deprecated)]
     fn request_of(out: &[MavMessage]) -> Option<u16> {
         out.iter().find_map(|m| match m {
-            MavMessage::MISSION_REQUEST_INT(r) => Some(r.seq),
+            MavMessage::MISSION_REQUEST(r) => Some(r.seq),
             _ => None,
         })
     }
