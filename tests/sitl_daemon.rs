@@ -196,7 +196,9 @@ async fn a_job_for_an_armed_sitl_in_auto_is_held_until_it_lands_and_disarms() {
     // during the flight would show in the vehicle's mission.
     let flying = plan(&root().join("missions/paper-10x10.yaml"), dir.path());
     let (lat, lon, alt) = flying.home();
-    let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
+    let mut opts = SitlOptions::at(lat, lon, alt);
+    opts.speedup = 30;
+    let (sitl, mut link, vehicle) = Sitl::start(&bin, &opts).await;
     let flown = ops::upload(
         &mut link,
         &vehicle,

@@ -150,7 +150,7 @@ async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeo
 async fn paper_10x10_flies_on_sitl() {
     fly(
         "paper-10x10",
-        10,
+        30,
         Ground::FlatAtStart,
         Duration::from_secs(120),
     )
@@ -161,7 +161,7 @@ async fn paper_10x10_flies_on_sitl() {
 async fn paper_30x30_flies_on_sitl() {
     fly(
         "paper-30x30",
-        10,
+        30,
         Ground::FlatAtStart,
         Duration::from_secs(180),
     )
@@ -172,7 +172,7 @@ async fn paper_30x30_flies_on_sitl() {
 async fn trap_30x30_flies_on_sitl() {
     fly(
         "trap-30x30",
-        10,
+        30,
         Ground::FlatAtLowest,
         Duration::from_secs(180),
     )

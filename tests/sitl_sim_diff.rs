@@ -289,7 +289,7 @@ fn command(command: MavCmd, param1: f32) -> Vec<u8> {
 /// Runs every probe against `peer`, in order: (probe name, what the vehicle answered).
 #[allow(deprecated)] // MISSION_REQUEST, MISSION_SET_CURRENT and the partial lists on purpose.
 async fn probes(peer: &mut Peer) -> Vec<(&'static str, Vec<String>)> {
-    let q = Duration::from_millis(400);
+    let q = Duration::from_millis(250);
     let max = Duration::from_secs(3);
     let mut out = Vec::new();
     let mission = four_items();
