@@ -224,7 +224,7 @@ async fn a_job_for_an_armed_sitl_in_auto_is_held_until_it_lands_and_disarms() {
     let mut checked_while_held = false;
     let deadline = Instant::now() + Duration::from_secs(180);
     // Until it has landed and disarmed: the job is never past `held`.
-    while !(gcs.rec.was_in_air && !gcs.rec.armed) {
+    while !gcs.rec.was_in_air || gcs.rec.armed {
         assert!(
             Instant::now() < deadline,
             "the flight did not end: {}",
