@@ -21,11 +21,12 @@
 use serde::Serialize;
 
 use crate::geo::LatLon;
+use crate::mission::any_angle::smooth_any_angle;
 use crate::mission::band::{band_profile, BandError};
 use crate::mission::check::{check_items, ItemCheck, LegCheck, RtlCheck, CLEARANCE_TOLERANCE_M};
 use crate::mission::corridor::{corridor, GridPoint};
 use crate::mission::profile::{safe_altitudes, ProfileError};
-use crate::mission::waypoints::{dedup, smooth_line_of_sight, turning_points};
+use crate::mission::waypoints::{dedup, turning_points};
 use crate::mission::{
     AltitudeMode, Command, Finish, Frame, MissionError, MissionFile, MissionItem, Smoothing,
 };
@@ -265,7 +266,7 @@ pub fn build(
     let turns = turning_points(&distinct);
     let wps = match mission.smoothing {
         Smoothing::None => turns.clone(),
-        Smoothing::LineOfSight => turning_points(&smooth_line_of_sight(grid, &distinct)),
+        Smoothing::LineOfSight => turning_points(&smooth_any_angle(grid, &distinct)),
     };
     let counts = WaypointCounts {
         cells: cells.len(),

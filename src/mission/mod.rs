@@ -4,6 +4,7 @@
 //! * [`config`](MissionFile): the mission file (`missions/*.yaml`);
 //! * [`item`](MissionItem): MAVLink mission items;
 //! * [`waypoints`]: planned cells → turning points → line-of-sight smoothing;
+//! * [`any_angle`]: the `line-of-sight` smoothing's any-angle pass (legs off the planned cells);
 //! * [`corridor`]: the cells a leg flies over, with the paper's half-cell margin;
 //! * [`profile`]: waypoint altitudes that keep every point of every leg clear of the terrain;
 //! * [`band`]: the same inside a height band above the ground (`max_agl_m`), splitting legs;
@@ -18,6 +19,7 @@
 //!
 //! Pure and synchronous: no files, no sockets.
 
+pub mod any_angle;
 pub mod band;
 mod build;
 pub mod check;
