@@ -1,4 +1,4 @@
-//! Planner speed: one plan of paper-30x30 (50 ants × 30 iterations) per algorithm, one plan on
+//! Planner speed: one plan of paper-30x30 and of trap-30x30 (50 ants × 30 iterations) per algorithm, one plan on
 //! a real-terrain mission of at least 200 × 200 cells, and the DEM scale: the full SRTM tile
 //! (1201 × 1201) and a 600 × 600 crop of it ([`dem_problem`]), refined next to A*, one thread.
 //! Run with `cargo bench --bench planner`; only the DEM groups: `cargo bench --bench planner -- N46E008`.
@@ -70,6 +70,7 @@ fn group(c: &mut Criterion, mission_path: &str, algorithms: &[Algorithm], sample
 
 fn bench_planner(c: &mut Criterion) {
     group(c, "missions/paper-30x30.yaml", &Algorithm::ALL, 50);
+    group(c, "missions/trap-30x30.yaml", &Algorithm::ALL, 50);
     group(
         c,
         "missions/bigtujunga-200.yaml",

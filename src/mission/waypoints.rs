@@ -3,9 +3,10 @@
 //! The planner returns every cell it walks (hundreds on a large map). A vehicle only needs the cells
 //! where the path turns: collinear runs merge into one leg.
 //!
-//! Line-of-sight smoothing (`smoothing: line-of-sight`) then replaces stair-steps with straight legs,
-//! greedily: from each anchor it takes the farthest later path cell that a straight leg can reach
-//! while
+//! [`smooth_line_of_sight`] replaces stair-steps with straight legs between cells of the planned
+//! path, greedily (`smoothing: line-of-sight` runs the any-angle pass of
+//! [`any_angle`](crate::mission::any_angle), which keeps this result when it is no longer): from each
+//! anchor it takes the farthest later path cell that a straight leg can reach while
 //!
 //! * keeping the paper's half-cell margin from obstacle cells (no obstacle in the leg's
 //!   [`corridor`](crate::mission::corridor)) and staying on the grid, and

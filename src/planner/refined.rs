@@ -1,4 +1,4 @@
-//! The product's default planner: the paper's improved colony plus three additions, each of which the
+//! The product's default planner: the paper's improved colony plus four additions, each of which the
 //! reproduction showed to be needed to land next to the optimum:
 //!
 //! 1. **Geodesic distances.** φ (Eq. 2) and μ (Eq. 5) measure the distance to the goal and from the
@@ -24,8 +24,6 @@ use crate::terrain::{Cell, Grid};
 pub struct ShortcutScratch {
     /// 1 + the position on the path being cut of each cell index, 0 off the path (and left all 0).
     position: Vec<u32>,
-    /// Per cell of the path: its furthest neighbour along the path, packed as position << 3 | direction.
-    furthest: Vec<u32>,
     path: Vec<u32>,
     dirs: Vec<Direction>,
 }
@@ -40,7 +38,6 @@ pub fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut ShortcutScratc
     }
     let ShortcutScratch {
         position,
-        furthest,
         path: out,
         dirs,
     } = scratch;
@@ -49,25 +46,21 @@ pub fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut ShortcutScratc
     for (k, i) in path.iter().enumerate() {
         position[*i as usize] = k as u32 + 1;
     }
-    // For every cell at once (independent, so the processor overlaps them), the neighbour furthest
-    // along the path, at least the next cell: position and direction packed into one key, so the
-    // largest key wins without a branch.
-    furthest.clear();
-    furthest.extend(path.iter().map(|i| {
-        let key: [u32; 8] =
-            std::array::from_fn(|d| position[next[*i as usize][d] as usize] << 3 | d as u32);
-        let max = u32::max;
-        max(
-            max(max(key[0], key[1]), max(key[2], key[3])),
-            max(max(key[4], key[5]), max(key[6], key[7])),
-        )
-    }));
     out.clear();
     dirs.clear();
     let mut k = 0;
     out.push(path[0]);
     while k + 1 < path.len() {
-        let key = furthest[k];
+        // The neighbour furthest along the path, at least the next cell: position and direction
+        // packed into one key, so that the largest key wins without a branch. Only for the cells
+        // the cut path lands on (often half the walk or less); the eight loads are independent.
+        let row = &next[path[k] as usize];
+        let key: [u32; 8] = std::array::from_fn(|d| position[row[d] as usize] << 3 | d as u32);
+        let max = u32::max;
+        let key = max(
+            max(max(key[0], key[1]), max(key[2], key[3])),
+            max(max(key[4], key[5]), max(key[6], key[7])),
+        );
         debug_assert!(key >> 3 > k as u32 + 1, "the next cell is a neighbour");
         k = (key >> 3) as usize - 1;
         out.push(path[k]);
