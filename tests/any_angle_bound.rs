@@ -87,7 +87,7 @@ impl<'a> Obstacles<'a> {
 
     /// The exposed octagon vertices.
     fn nodes(&self) -> Vec<Node> {
-        let (rows, cols) = (self.grid.rows(), self.grid.cols());
+        let cols = self.grid.cols();
         let mut out = Vec::new();
         for i in (0..self.grid.len()).filter(|i| self.grid.obstacles()[*i]) {
             let (r, c) = ((i / cols) as isize, (i % cols) as isize);
@@ -115,7 +115,6 @@ impl<'a> Obstacles<'a> {
                 }
             }
         }
-        let _ = rows;
         out
     }
 
