@@ -73,14 +73,20 @@ async fn mission_fence_and_rally_go_up_verified_and_params_stay_unless_asked() {
     // Return point + 6 inclusion + 4 school + 3 heliport vertices + 1 circle.
     assert_eq!(j["fence_items"], 15, "{out}");
     assert_eq!(j["rally_points"], 2, "{out}");
-    assert!(j.get("params_set").is_none(), "enable: false sets nothing: {out}");
+    assert!(
+        j.get("params_set").is_none(),
+        "enable: false sets nothing: {out}"
+    );
     let before = fence_params(&to).await;
     assert_eq!(before.0, 0.0, "FENCE_ENABLE untouched");
 
     for (list, count) in [("fence", "15 fence items"), ("rally", "2 rally items")] {
         let (code, out, err) = cli(&["download", "--from", &to, "--list", list]);
         assert_eq!(code, 0, "{out}\n{err}");
-        assert!(format!("{out}{err}").contains(count), "{list}: {out}\n{err}");
+        assert!(
+            format!("{out}{err}").contains(count),
+            "{list}: {out}\n{err}"
+        );
     }
 
     // enable: true with a ceiling: the altitude fence is the ceiling above home.
@@ -90,8 +96,14 @@ async fn mission_fence_and_rally_go_up_verified_and_params_stay_unless_asked() {
     });
     let (code, out, err) = cli(&["upload", enabled.to_str().unwrap(), "--to", &to]);
     assert_eq!(code, 0, "{out}\n{err}");
-    assert!(out.contains("fence: 15 items uploaded and verified"), "{out}");
-    assert!(out.contains("rally: 2 items uploaded and verified"), "{out}");
+    assert!(
+        out.contains("fence: 15 items uploaded and verified"),
+        "{out}"
+    );
+    assert!(
+        out.contains("rally: 2 items uploaded and verified"),
+        "{out}"
+    );
     let line = out
         .lines()
         .find(|l| l.starts_with("fence enabled:"))
@@ -105,8 +117,19 @@ async fn mission_fence_and_rally_go_up_verified_and_params_stay_unless_asked() {
     // ceiling.
     let (code, csv, err) = antplan(&["export", enabled.to_str().unwrap(), "--format", "csv"]);
     assert_eq!(code, 0, "{err}");
-    let home_m: f32 = csv.lines().nth(1).unwrap().split(',').nth(5).unwrap().parse().unwrap();
-    assert!((alt_max + home_m - 1400.0).abs() < 0.01, "FENCE_ALT_MAX {alt_max}, home {home_m}");
+    let home_m: f32 = csv
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(5)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(
+        (alt_max + home_m - 1400.0).abs() < 0.01,
+        "FENCE_ALT_MAX {alt_max}, home {home_m}"
+    );
     sim.stop();
 }
 
@@ -127,8 +150,17 @@ async fn a_plan_files_geofence_and_rally_points_go_up_with_its_mission() {
     let sim = lossy_sim("22");
     let (code, out, err) = cli(&["upload", plan.to_str().unwrap(), "--to", &sim.endpoint]);
     assert_eq!(code, 0, "{out}\n{err}");
-    assert!(out.contains("fence: 15 items uploaded and verified"), "{out}");
-    assert!(out.contains("rally: 2 items uploaded and verified"), "{out}");
-    assert!(!out.contains("fence enabled"), "a .plan never changes parameters: {out}");
+    assert!(
+        out.contains("fence: 15 items uploaded and verified"),
+        "{out}"
+    );
+    assert!(
+        out.contains("rally: 2 items uploaded and verified"),
+        "{out}"
+    );
+    assert!(
+        !out.contains("fence enabled"),
+        "a .plan never changes parameters: {out}"
+    );
     sim.stop();
 }

@@ -270,7 +270,9 @@ fn fence_count(
     f: &Option<FenceUploadReport>,
     list: impl Fn(&FenceUploadReport) -> &Option<UploadReport>,
 ) -> Option<usize> {
-    f.as_ref().and_then(|f| list(f).as_ref()).map(|r| r.items.len())
+    f.as_ref()
+        .and_then(|f| list(f).as_ref())
+        .map(|r| r.items.len())
 }
 
 /// Runs `antplan upload`.

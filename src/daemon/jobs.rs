@@ -134,6 +134,15 @@ pub struct Readback {
     pub upload_s: f64,
     /// Readback time, seconds.
     pub verify_s: f64,
+    /// Fence items uploaded and verified after the mission (`None`: the mission has no fence).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fence_items: Option<usize>,
+    /// Rally points uploaded and verified after the mission (`None`: it has none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rally_points: Option<usize>,
+    /// FENCE_* parameters set for `fence: {enable: true}`, as `NAME=value`, each confirmed.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fence_params: Vec<String>,
 }
 
 /// One job.

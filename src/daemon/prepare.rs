@@ -66,6 +66,9 @@ pub struct Prepared {
     /// The terrain the mission was planned over (its heights answer the vehicle's terrain
     /// requests once the mission is uploaded).
     pub grid: std::sync::Arc<Grid>,
+    /// The mission's fence and rally points (uploaded after it) and FENCE_ALT_MAX, metres above
+    /// home, for `fence: {enable: true}`.
+    pub fence: Option<(crate::mission::fence::FencePlan, Option<f32>)>,
 }
 
 /// Runs the pipeline for `file` over `grid` within `budget` (ceiling, no-fly zones, start and goal, plan, build);
@@ -76,6 +79,7 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
         prepared,
         plan,
         built,
+        fence,
         ..
     } = pipeline::run_within(file, grid, budget).map_err(|e| e.to_string())?;
     let (start, goal) = (prepared.start, prepared.goal);
@@ -122,8 +126,14 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
             file.max_altitude_m,
         )),
     };
+    let fence = fence.map(|plan| {
+        let alt_max =
+            crate::link::fence_upload::alt_max_above_home_m(file.max_altitude_m, built.home.1);
+        (plan, alt_max)
+    });
     Ok(Prepared {
         summary,
+        fence,
         items: built.items,
         planned,
         grid: std::sync::Arc::new(prepared.grid),

@@ -219,6 +219,7 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
             prepared.items.clone(),
             in_flight,
             prepared.grid.clone(),
+            prepared.fence.clone(),
         )
         .await;
         match answer {
@@ -317,6 +318,7 @@ async fn upload(
     items: Vec<crate::mission::MissionItem>,
     in_flight: InFlight,
     terrain: Arc<Grid>,
+    fence: Option<(crate::mission::fence::FencePlan, Option<f32>)>,
 ) -> Option<UploadResult> {
     let (reply, answer) = oneshot::channel();
     let jobs = shared.jobs.clone();
@@ -339,6 +341,7 @@ async fn upload(
         items,
         in_flight,
         terrain: Some(terrain),
+        fence,
         observe,
         reply,
     };
@@ -355,8 +358,14 @@ async fn upload(
 /// Ends the job from the vehicle task's answer.
 fn conclude(shared: &Shared, id: &str, answer: Option<UploadResult>) {
     match answer {
-        Some(UploadResult::Verified(report)) => {
+        Some(UploadResult::Verified(report, fenced)) => {
+            let fenced = fenced.as_deref();
             let readback = report.verified.as_ref().map(|v| Readback {
+                fence_items: fenced.and_then(|f| f.fence.as_ref()).map(|r| r.items.len()),
+                rally_points: fenced.and_then(|f| f.rally.as_ref()).map(|r| r.items.len()),
+                fence_params: fenced
+                    .map(|f| f.params.iter().map(|p| format!("{}={}", p.name, p.value)).collect())
+                    .unwrap_or_default(),
                 items: v.items,
                 rules: v.rules.clone(),
                 params_not_compared: v.params_not_compared,

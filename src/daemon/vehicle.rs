@@ -29,11 +29,13 @@ use serde::Serialize;
 use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
 
+use crate::link::fence_upload::{upload_fence_and_rally, FenceUploadError, FenceUploadReport};
 use crate::link::ops::{self, Phase, UploadOptions, UploadReport};
 use crate::link::terrain_server::{self, OffGrid};
 use crate::link::{
     Endpoint, FlightState, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle,
 };
+use crate::mission::fence::FencePlan;
 use crate::mission::{InFlight, MissionItem};
 use crate::terrain::Grid;
 
@@ -48,14 +50,23 @@ pub type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
 /// How an upload ended.
 #[derive(Debug)]
 pub enum UploadResult {
-    /// Uploaded and verified.
-    Verified(Box<UploadReport>),
+    /// Uploaded and verified, with the fence and rally points when the mission has them.
+    Verified(Box<UploadReport>, Option<Box<FenceUploadReport>>),
     /// It failed (the reason).
     Failed(String),
     /// The daemon's shutdown cancelled it (OPERATION_CANCELLED was sent).
     Cancelled,
     /// Not started: the vehicle is armed and the mission does not say `in_flight: replace`.
     Armed(FlightState),
+}
+
+/// Why a job's transfer failed: its mission, or (after the mission verified) its fence.
+#[derive(Debug, thiserror::Error)]
+enum Failure {
+    #[error("{0}")]
+    Mission(crate::link::LinkError),
+    #[error("{0}")]
+    Fence(FenceUploadError),
 }
 
 /// What other tasks ask a vehicle task.
@@ -71,6 +82,9 @@ pub enum VehicleCommand {
         /// The mission's terrain: once verified, the vehicle's TERRAIN_REQUESTs are answered
         /// from it (`None`: no terrain answers after this mission).
         terrain: Option<Arc<Grid>>,
+        /// The mission's fence and rally points, uploaded and verified after it, and
+        /// FENCE_ALT_MAX (metres above home) for `fence: {enable: true}`.
+        fence: Option<(FencePlan, Option<f32>)>,
         /// Progress.
         observe: Observer,
         /// The result.
@@ -575,6 +589,7 @@ impl Task {
                 items,
                 in_flight,
                 terrain,
+                fence,
                 mut observe,
                 reply,
             } => {
@@ -611,13 +626,36 @@ impl Task {
                     });
                     observe(phase, p);
                 };
+                let transfer = async {
+                    let report = ops::upload(link, &vehicle, &items, &opts, &mut observe_all)
+                        .await
+                        .map_err(Failure::Mission)?;
+                    // Only once the mission is verified: a fence without its mission would fence
+                    // in a path the vehicle does not fly.
+                    let fenced = match &fence {
+                        Some((plan, alt_max)) => Some(Box::new(
+                            upload_fence_and_rally(
+                                link,
+                                &vehicle,
+                                plan,
+                                *alt_max,
+                                &opts,
+                                &mut observe_all,
+                            )
+                            .await
+                            .map_err(Failure::Fence)?,
+                        )),
+                        None => None,
+                    };
+                    Ok((report, fenced))
+                };
                 let result = tokio::select! {
-                    r = ops::upload(link, &vehicle, &items, &opts, &mut observe_all) => Some(r),
+                    r = transfer => Some(r),
                     () = self.shutdown.cancelled() => None,
                 };
                 set(&self.status, |st| st.transfer_job = None);
                 match result {
-                    Some(Ok(report)) => {
+                    Some(Ok((report, fenced))) => {
                         tracing::info!(vehicle = %self.s.name, %job, "upload verified");
                         // The vehicle flies this mission now: its terrain is the one to answer from.
                         let name = terrain.as_ref().map(|g| g.name().to_string());
@@ -626,12 +664,17 @@ impl Task {
                         }
                         set(&self.status, |st| st.terrain = name);
                         self.answer_terrain(link);
-                        let _ = reply.send(UploadResult::Verified(Box::new(report)));
+                        let _ = reply.send(UploadResult::Verified(Box::new(report), fenced));
                         None
                     }
                     Some(Err(e)) => {
                         tracing::warn!(vehicle = %self.s.name, %job, error = %e, "upload failed");
-                        let closed = matches!(e, crate::link::LinkError::Closed { .. });
+                        let closed = match &e {
+                            Failure::Mission(e) => {
+                                matches!(e, crate::link::LinkError::Closed { .. })
+                            }
+                            Failure::Fence(e) => e.is_closed(),
+                        };
                         let _ = reply.send(UploadResult::Failed(e.to_string()));
                         closed
                             .then(|| Served::Reconnect("the link closed during a transfer".into()))

@@ -43,7 +43,11 @@ impl FenceUploadReport {
                         v.items,
                         v.rules
                     ),
-                    None => format!("{}: {} items uploaded, not verified", list.name(), r.items.len()),
+                    None => format!(
+                        "{}: {} items uploaded, not verified",
+                        list.name(),
+                        r.items.len()
+                    ),
                 });
             }
         }

@@ -42,7 +42,13 @@ pub mod waypoints;
 
 pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
-    AltitudeConfig, AltitudeMode, CellRef, CircleConfig, FenceConfig, Finish, InFlight, InclusionConfig, MissionConfigError, MissionFile, NoFlyZone, Place, ProfileKind, RallyPointConfig, Smoothing, Speeds, CEILING_RANGE_M, DEFAULT_CLIMB_M_S, DEFAULT_DESCENT_M_S, DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, LAND_ALT_LOW_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M, MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S, MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M, MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES, MAX_FLIGHT_TIME_S, MAX_HOLD_S, MAX_RALLY_POINTS, RALLY_ALT_RANGE_M, SPEED_RANGE_M_S,
+    AltitudeConfig, AltitudeMode, CellRef, CircleConfig, FenceConfig, Finish, InFlight,
+    InclusionConfig, MissionConfigError, MissionFile, NoFlyZone, Place, ProfileKind,
+    RallyPointConfig, Smoothing, Speeds, CEILING_RANGE_M, DEFAULT_CLIMB_M_S, DEFAULT_DESCENT_M_S,
+    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, LAND_ALT_LOW_M, MAX_ACCEPTANCE_RADIUS_M,
+    MAX_AGL_RANGE_M, MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S, MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M,
+    MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES, MAX_FLIGHT_TIME_S, MAX_HOLD_S, MAX_RALLY_POINTS,
+    RALLY_ALT_RANGE_M, SPEED_RANGE_M_S,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};
