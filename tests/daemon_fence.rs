@@ -40,6 +40,13 @@ fn a_fenced_job_uploads_mission_fence_and_rally_and_records_them() {
     assert!(params[0].starts_with("FENCE_ALT_MAX="), "{params:?}");
     assert_eq!(&params[1..], ["FENCE_TYPE=5", "FENCE_ENABLE=1"]);
 
+    // The job's map draws the fence and the rally points.
+    let map = http(addr, "GET", &format!("/missions/{id}/map.svg"), None);
+    assert_eq!(map.status, 200);
+    assert_eq!(map.body.matches(r#"class="fence-inclusion""#).count(), 1);
+    assert_eq!(map.body.matches(r#"class="fence-exclusion""#).count(), 3);
+    assert_eq!(map.body.matches(r#"class="rally""#).count(), 2);
+
     // Without a fence nothing of the kind is recorded.
     let id = submit(addr, &mission("sim1", "paper-10x10"));
     let job = wait_job(addr, &id, |s| s == "done" || s == "failed");

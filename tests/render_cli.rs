@@ -131,6 +131,43 @@ fn the_default_draws_the_missions_algorithm_and_astar() {
 }
 
 #[test]
+fn a_fenced_mission_draws_its_fence_and_rally_points_and_others_none() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("map.svg");
+    for (mission, zones) in [
+        ("fenced-30x30", (1, 3, 2, 1)),
+        ("paper-30x30", (0, 0, 0, 0)),
+    ] {
+        let o = antplan(&[
+            "render",
+            &format!("missions/{mission}.yaml"),
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let svg = std::fs::read_to_string(&out).unwrap();
+        let count = |class: &str| svg.matches(&format!(r#"class="{class}""#)).count();
+        // One inclusion polygon; two no-fly polygons and a circle excluded; two rally points;
+        // the return point.
+        assert_eq!(
+            (
+                count("fence-inclusion"),
+                count("fence-exclusion"),
+                count("rally"),
+                count("return-point")
+            ),
+            zones,
+            "{mission}"
+        );
+        assert_eq!(
+            svg.contains(">rally (2)<"),
+            zones.2 == 2,
+            "{mission}: legend"
+        );
+    }
+}
+
+#[test]
 fn bad_requests_exit_2_with_a_reason() {
     let dir = tempfile::tempdir().unwrap();
     let jpg = dir.path().join("map.jpg");

@@ -67,6 +67,9 @@ fn land_at_goal(items: &mut [MissionItem]) {
     last.params = [0.0; 4];
 }
 
+/// How far the flown time (arm to disarm, simulated) may be from the mission's estimate.
+const FLIGHT_TIME_RATIO: std::ops::RangeInclusive<f64> = 0.9..=1.6;
+
 /// Plans `name`, starts SITL at its start (speed-up `speedup`), uploads it (verified), flies it
 /// and checks the track.
 async fn fly(name: &str, speedup: u32, ground: Ground, timeout: Duration) {
@@ -143,6 +146,21 @@ async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeo
         summary.max_cross_track_m
     );
     assert_flight(&planned, &rec, &summary);
+    if crop == Crop::Whole {
+        // The estimate has no acceleration, no corner slow-down and no landing detection delay:
+        // ArduCopter is slower, most on missions of many short legs.
+        let ratio = summary.flight_s / planned.estimate_s;
+        eprintln!(
+            "{name}: flown {:.0} s against the estimate {:.0} s: ratio {ratio:.2}",
+            summary.flight_s, planned.estimate_s
+        );
+        assert!(
+            FLIGHT_TIME_RATIO.contains(&ratio),
+            "{name}: flown {:.0} s, estimated {:.0} s: ratio {ratio:.2} outside {FLIGHT_TIME_RATIO:?}",
+            summary.flight_s,
+            planned.estimate_s
+        );
+    }
     drop(sitl);
 }
 

@@ -16,6 +16,8 @@ $ANTPLAN render missions/paper-10x10.yaml -o $out/map-paper-10x10.png \
   --algorithms improved,baseline,astar --width 640 --height 620
 $ANTPLAN render missions/paper-30x30.yaml -o $out/map-paper-30x30.png \
   --algorithms improved,baseline,astar --width 720 --height 700
+$ANTPLAN render missions/fenced-30x30.yaml -o $out/map-fenced-30x30.png \
+  --algorithms refined --width 720 --height 700
 $ANTPLAN render missions/bigtujunga-valley.yaml -o $out/map-bigtujunga-valley.png \
   --algorithms refined,improved,astar --width 800 --height 560
 

@@ -180,6 +180,11 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             })
             .collect(),
         track,
+        fence: m.prepared.fence.as_ref().and_then(|f| {
+            m.grid
+                .georef()
+                .map(|g| antplan::render::FenceLayer::of_plan(f, g))
+        }),
     };
     let svg = map_svg(&scene, size).with_context(|| args.mission.display().to_string())?;
     let bytes = encode(&svg, size, format)?;

@@ -83,6 +83,9 @@ pub struct PlannedPath {
     /// The elevation profile (`GET /missions/{id}/profile.svg`); absent in older records.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profile: Option<ElevationProfile>,
+    /// The geofence and rally points, drawn on the map; absent without them (and in older records).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fence: Option<crate::render::FenceLayer>,
 }
 
 /// What a job's record keeps to redraw its map.
@@ -207,6 +210,7 @@ pub fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<
             })
             .collect(),
         track: None,
+        fence: p.fence.clone(),
     };
     let size = Size::new(MAP_WIDTH_PX, MAP_HEIGHT_PX).map_err(|e| MapError::Render {
         id: id.clone(),
@@ -408,6 +412,7 @@ mod tests {
                 ],
                 added_obstacles: vec![[2, 1]],
                 profile: None,
+                fence: None,
             },
         }
     }

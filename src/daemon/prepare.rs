@@ -125,6 +125,12 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
             &built,
             file.max_altitude_m,
         )),
+        fence: fence.as_ref().and_then(|f| {
+            prepared
+                .grid
+                .georef()
+                .map(|g| crate::render::FenceLayer::of_plan(f, g))
+        }),
     };
     let fence = fence.map(|plan| {
         let alt_max =

@@ -7,6 +7,7 @@
 use std::fmt::Write as _;
 
 use super::colour::{algorithm_colour, height_range_m, hex, ramp, terrain_rgba, OBSTACLE};
+use super::fence_layer::{FenceLayer, EXCLUSION_COLOUR, INCLUSION_COLOUR, RALLY_COLOUR};
 use super::raster::FONT_FAMILY;
 use super::scale::{distance_label, length_label, nice_floor, ticks};
 use super::svg::{esc, png_data_url, upscale};
@@ -68,6 +69,8 @@ pub struct MapScene<'a> {
     pub waypoints: Vec<WaypointMark>,
     /// A flown track to draw over the plan (e.g. a SITL flight), if any.
     pub track: Option<TrackLayer>,
+    /// The mission's geofence and rally points, if it has them.
+    pub fence: Option<FenceLayer>,
 }
 
 /// A recorded track: points in fractional grid coordinates.
@@ -138,7 +141,9 @@ pub fn map_svg(scene: &MapScene<'_>, size: Size) -> Result<String, RenderError> 
     let (w, h) = (f64::from(size.width_px), f64::from(size.height_px));
     let georef = g.cell_size_m();
     let cell_m = georef.unwrap_or((1.0, 1.0));
-    let legend_rows = scene.paths.len() + 1 + usize::from(scene.track.is_some());
+    let fence = scene.fence.as_ref().filter(|l| !l.is_empty());
+    let legend_rows =
+        scene.paths.len() + 1 + usize::from(scene.track.is_some()) + usize::from(fence.is_some());
     let bottom_px = SCALE_ROW_PX + LEGEND_ROW_PX * legend_rows as f64 + 8.0;
     let (area_w, area_h) = (
         (w - 2.0 * SIDE_PX - BAR_PANEL_PX).max(10.0),
@@ -198,6 +203,11 @@ pub fn map_svg(scene: &MapScene<'_>, size: Size) -> Result<String, RenderError> 
         r##"<rect x="{:.2}" y="{:.2}" width="{map_w:.2}" height="{map_h:.2}" fill="none" stroke="#222" stroke-width="1"/>"##,
         f.x, f.y
     );
+
+    // The fence under the paths: the path must be seen inside it.
+    if let Some(layer) = fence {
+        layer.draw(&mut s, |(r, c)| (f.x + c * f.cell_w, f.y + r * f.cell_h));
+    }
 
     // Paths: the first widest, each over a white halo so it reads on any terrain.
     let base = (f.cell_w.min(f.cell_h) * 0.3).clamp(1.5, 4.0);
@@ -438,6 +448,29 @@ fn legend(s: &mut String, scene: &MapScene<'_>, x: f64, y: f64, metres: bool, wp
         );
         yy += LEGEND_ROW_PX;
     }
+    if let Some(layer) = scene.fence.as_ref().filter(|l| !l.is_empty()) {
+        let _ = writeln!(
+            s,
+            r##"<g class="legend-entry"><line x1="{x:.1}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="{INCLUSION_COLOUR}" stroke-width="2" stroke-dasharray="8 3"/><text x="{:.1}" y="{:.1}" font-size="12">fence</text><line x1="{:.1}" y1="{yy:.1}" x2="{:.1}" y2="{yy:.1}" stroke="{EXCLUSION_COLOUR}" stroke-width="2" stroke-dasharray="8 3"/><text x="{:.1}" y="{:.1}" font-size="12">exclusion</text><polygon points="{:.1},{:.1} {:.1},{:.1} {:.1},{:.1}" fill="{RALLY_COLOUR}" stroke="#111"/><text x="{:.1}" y="{:.1}" font-size="12">rally ({})</text></g>"##,
+            x + 26.0,
+            x + 34.0,
+            yy + 4.0,
+            x + 74.0,
+            x + 100.0,
+            x + 108.0,
+            yy + 4.0,
+            x + 176.0,
+            yy - 6.0,
+            x + 171.0,
+            yy + 4.0,
+            x + 181.0,
+            yy + 4.0,
+            x + 188.0,
+            yy + 4.0,
+            layer.rally.len()
+        );
+        yy += LEGEND_ROW_PX;
+    }
     s.push_str(&marker(x + 6.0, yy, "S", "white", "black"));
     let _ = write!(
         s,
@@ -499,6 +532,7 @@ mod tests {
                 },
             ],
             track: None,
+            fence: None,
         }
     }
 
@@ -582,6 +616,7 @@ mod tests {
                 paths,
                 waypoints: diag.iter().map(|&cell| WaypointMark { seq: 1, cell }).collect(),
                 track: None,
+            fence: None,
             };
             let svg = map_svg(&scene, Size::new(w, h).unwrap()).unwrap();
             proptest::prop_assert_eq!(svg.matches(r#"class="path""#).count(), layers);

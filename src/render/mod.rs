@@ -15,6 +15,7 @@
 pub mod colour;
 pub mod convergence;
 mod error;
+pub mod fence_layer;
 pub mod map;
 pub mod profile;
 pub mod raster;
@@ -23,6 +24,7 @@ mod svg;
 
 pub use convergence::{convergence_svg, Metric};
 pub use error::RenderError;
+pub use fence_layer::FenceLayer;
 pub use map::{map_svg, mission_svg, MapScene, PathLayer, TrackLayer, WaypointMark};
 pub use profile::{profile_svg, ElevationProfile};
 pub use raster::svg_to_png;

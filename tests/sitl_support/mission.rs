@@ -21,6 +21,9 @@ pub struct Planned {
     pub grid: Grid,
     /// The `.waypoints` file the items were read from.
     pub waypoints: PathBuf,
+    /// The mission's flight time estimate, seconds from take-off to touch-down
+    /// (`antplan plan --json`'s `flight.time_s`: cruise, climb and descent speeds, no acceleration).
+    pub estimate_s: f64,
 }
 
 impl Planned {
@@ -90,7 +93,18 @@ pub fn plan(mission: &Path, dir: &Path) -> Planned {
     let file = MissionFile::from_yaml(&std::fs::read_to_string(mission).expect("mission file"))
         .expect("a valid mission file");
     let grid = load_grid(&mission.parent().expect("a folder").join(&file.terrain));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_antplan"))
+        .arg("plan")
+        .arg(mission)
+        .arg("--json")
+        .output()
+        .expect("antplan plan runs");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("plan --json");
+    let estimate_s = json["flight"]["time_s"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("no flight.time_s: {json}"));
     Planned {
+        estimate_s,
         name,
         path: mission.to_path_buf(),
         file,

@@ -47,7 +47,7 @@ fn ring(vertices: &[LatLon]) -> Value {
 }
 
 /// A circle as a counter-clockwise polygon of [`CIRCLE_VERTICES`] vertices on it.
-fn circle_vertices(center: LatLon, radius_m: f64) -> Vec<LatLon> {
+pub fn circle_vertices(center: LatLon, radius_m: f64) -> Vec<LatLon> {
     let pr = Projection::new(center);
     (0..CIRCLE_VERTICES)
         .map(|k| {

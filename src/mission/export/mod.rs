@@ -12,7 +12,7 @@ mod wpl;
 use std::io::{self, Write};
 
 pub use csv::{write_csv, CSV_HEADER};
-pub use geojson::write_geojson;
+pub use geojson::{circle_vertices, write_geojson, CIRCLE_VERTICES};
 pub use plan::{write_plan, PlanOptions};
 pub use wpl::write_wpl;
 
