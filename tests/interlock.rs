@@ -205,7 +205,19 @@ fn upload_refuses_an_armed_vehicle_unless_in_flight_is_given() {
         "{}",
         String::from_utf8_lossy(&out.stdout)
     );
-    let out = upload(&["--in-flight"]);
+    // Another mission for the replacement, so that its verified readback cannot be the first
+    // one still held (under load a vehicle may give up an upload and keep an identical mission).
+    let other = repo().join("missions/paper-30x30.yaml");
+    let out = Command::new(BIN)
+        .args([
+            "upload",
+            other.to_str().unwrap(),
+            "--to",
+            &endpoint,
+            "--in-flight",
+        ])
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
     assert!(
@@ -214,22 +226,17 @@ fn upload_refuses_an_armed_vehicle_unless_in_flight_is_given() {
         ),
         "{err}"
     );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let items: usize = stdout
+        .split("uploaded ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{stdout}"));
+    let stored = format!("mission stored: {items} items");
     let deadline = Instant::now() + WAIT;
-    while sim
-        .lines()
-        .iter()
-        .filter(|l| l.starts_with("mission stored"))
-        .count()
-        < 2
-    {
-        assert!(Instant::now() < deadline, "{:?}", sim.lines());
+    while !sim.lines().iter().any(|l| l.starts_with(&stored)) {
+        assert!(Instant::now() < deadline, "{stored}: {:?}", sim.lines());
         std::thread::sleep(Duration::from_millis(50));
     }
-    assert_eq!(
-        sim.lines()
-            .iter()
-            .filter(|l| l.starts_with("mission stored"))
-            .count(),
-        2
-    );
 }
