@@ -8,11 +8,10 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use antplan::link::convert::check_encodable;
-use antplan::link::fence_upload::{self, FenceUploadReport};
+use antplan::link::fence_upload::{self, FenceToUpload, FenceUploadReport};
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
 use antplan::link::{terrain_server, Endpoint, Vehicle};
 use antplan::mission::check::check_items;
-use antplan::mission::fence::FencePlan;
 use antplan::mission::MissionItem;
 use antplan::planner::Algorithm;
 use antplan::terrain::Grid;
@@ -103,8 +102,8 @@ struct ToUpload {
     items: Vec<MissionItem>,
     /// The terrain the vehicle's TERRAIN_REQUESTs are answered from while we are linked.
     terrain: Option<Grid>,
-    /// The fence and rally points, and FENCE_ALT_MAX (metres above home) for `enable: true`.
-    fence: Option<(FencePlan, Option<f32>)>,
+    /// The fence and rally points, and FENCE_ALT_MAX for `enable: true`.
+    fence: Option<FenceToUpload>,
 }
 
 /// Plans and builds a mission file's items; warnings go to stderr.
@@ -128,10 +127,11 @@ fn items_from_mission(args: &UploadArgs) -> anyhow::Result<ToUpload> {
         built.counts.smoothed,
         built.items.len()
     );
-    let fence = m.prepared.fence.clone().map(|plan| {
-        let alt_max = fence_upload::alt_max_above_home_m(m.file.max_altitude_m, built.home.1);
-        (plan, alt_max)
-    });
+    let fence = FenceToUpload::for_mission(
+        m.prepared.fence.as_ref(),
+        m.file.max_altitude_m,
+        built.home.1,
+    );
     Ok(ToUpload {
         items: built.items,
         terrain: Some(m.grid.clone()),
@@ -148,7 +148,10 @@ fn items_from_file(args: &UploadArgs) -> anyhow::Result<ToUpload> {
     }
     let path = &args.file;
     let (items, fence) = super::load::read_mission_items_and_fence(path, DEFAULT_FENCE_MARGIN_M)?;
-    let fence = fence.map(|plan| (plan, None));
+    let fence = fence.map(|plan| FenceToUpload {
+        plan,
+        alt_max_m: None,
+    });
     let mut checked_over = None;
     if let Some(terrain) = &args.terrain {
         if !(args.clearance.is_finite() && args.clearance >= 0.0) {
@@ -333,13 +336,12 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         let fence_report = match &fence {
             // Only after the mission is on the vehicle and verified: a fence without its mission
             // would fence in a path the vehicle does not fly.
-            Some((plan, alt_max)) => {
+            Some(fence) => {
                 let mut bar = Bar::new();
                 let r = fence_upload::upload_fence_and_rally(
                     &mut link,
                     &vehicle,
-                    plan,
-                    *alt_max,
+                    fence,
                     &opts,
                     &mut |phase, p| bar.update(phase, p),
                 )

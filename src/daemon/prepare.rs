@@ -66,9 +66,8 @@ pub struct Prepared {
     /// The terrain the mission was planned over (its heights answer the vehicle's terrain
     /// requests once the mission is uploaded).
     pub grid: std::sync::Arc<Grid>,
-    /// The mission's fence and rally points (uploaded after it) and FENCE_ALT_MAX, metres above
-    /// home, for `fence: {enable: true}`.
-    pub fence: Option<(crate::mission::fence::FencePlan, Option<f32>)>,
+    /// The mission's fence and rally points, uploaded after it.
+    pub fence: Option<crate::link::fence_upload::FenceToUpload>,
 }
 
 /// Runs the pipeline for `file` over `grid` within `budget` (ceiling, no-fly zones, start and goal, plan, build);
@@ -132,11 +131,11 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
                 .map(|g| crate::render::FenceLayer::of_plan(f, g))
         }),
     };
-    let fence = fence.map(|plan| {
-        let alt_max =
-            crate::link::fence_upload::alt_max_above_home_m(file.max_altitude_m, built.home.1);
-        (plan, alt_max)
-    });
+    let fence = crate::link::fence_upload::FenceToUpload::for_mission(
+        fence.as_ref(),
+        file.max_altitude_m,
+        built.home.1,
+    );
     Ok(Prepared {
         summary,
         fence,

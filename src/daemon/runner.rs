@@ -318,7 +318,7 @@ async fn upload(
     items: Vec<crate::mission::MissionItem>,
     in_flight: InFlight,
     terrain: Arc<Grid>,
-    fence: Option<(crate::mission::fence::FencePlan, Option<f32>)>,
+    fence: Option<crate::link::fence_upload::FenceToUpload>,
 ) -> Option<UploadResult> {
     let (reply, answer) = oneshot::channel();
     let jobs = shared.jobs.clone();

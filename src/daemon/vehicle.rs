@@ -29,13 +29,14 @@ use serde::Serialize;
 use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
 
-use crate::link::fence_upload::{upload_fence_and_rally, FenceUploadError, FenceUploadReport};
+use crate::link::fence_upload::{
+    upload_fence_and_rally, FenceToUpload, FenceUploadError, FenceUploadReport,
+};
 use crate::link::ops::{self, Phase, UploadOptions, UploadReport};
 use crate::link::terrain_server::{self, OffGrid};
 use crate::link::{
     Endpoint, FlightState, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle,
 };
-use crate::mission::fence::FencePlan;
 use crate::mission::{InFlight, MissionItem};
 use crate::terrain::Grid;
 
@@ -82,9 +83,8 @@ pub enum VehicleCommand {
         /// The mission's terrain: once verified, the vehicle's TERRAIN_REQUESTs are answered
         /// from it (`None`: no terrain answers after this mission).
         terrain: Option<Arc<Grid>>,
-        /// The mission's fence and rally points, uploaded and verified after it, and
-        /// FENCE_ALT_MAX (metres above home) for `fence: {enable: true}`.
-        fence: Option<(FencePlan, Option<f32>)>,
+        /// The mission's fence and rally points, uploaded and verified after it.
+        fence: Option<FenceToUpload>,
         /// Progress.
         observe: Observer,
         /// The result.
@@ -633,17 +633,10 @@ impl Task {
                     // Only once the mission is verified: a fence without its mission would fence
                     // in a path the vehicle does not fly.
                     let fenced = match &fence {
-                        Some((plan, alt_max)) => Some(Box::new(
-                            upload_fence_and_rally(
-                                link,
-                                &vehicle,
-                                plan,
-                                *alt_max,
-                                &opts,
-                                &mut observe_all,
-                            )
-                            .await
-                            .map_err(Failure::Fence)?,
+                        Some(f) => Some(Box::new(
+                            upload_fence_and_rally(link, &vehicle, f, &opts, &mut observe_all)
+                                .await
+                                .map_err(Failure::Fence)?,
                         )),
                         None => None,
                     };

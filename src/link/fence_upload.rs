@@ -106,17 +106,42 @@ pub fn alt_max_above_home_m(max_altitude_m: Option<f64>, home_elevation_m: f64) 
     max_altitude_m.map(|c| (c - home_elevation_m) as f32)
 }
 
-/// Uploads `plan`'s fence and rally points (each verified by readback with `opts`), then, when
-/// `plan.enable`, sets FENCE_ALT_MAX (`alt_max_m` above home, when given), FENCE_TYPE and
+/// What goes to the vehicle after a mission: its fence and rally points, and the altitude fence
+/// for `fence: {enable: true}`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FenceToUpload {
+    /// The fence and rally points.
+    pub plan: FencePlan,
+    /// FENCE_ALT_MAX, metres above home (`None`: no ceiling, or a file that holds none).
+    pub alt_max_m: Option<f32>,
+}
+
+impl FenceToUpload {
+    /// For a mission built over its terrain: `None` when it has neither fence nor rally points.
+    pub fn for_mission(
+        plan: Option<&FencePlan>,
+        max_altitude_m: Option<f64>,
+        home_elevation_m: f64,
+    ) -> Option<FenceToUpload> {
+        plan.map(|plan| FenceToUpload {
+            plan: plan.clone(),
+            alt_max_m: alt_max_above_home_m(max_altitude_m, home_elevation_m),
+        })
+    }
+}
+
+/// Uploads `fence.plan`'s fence and rally points (each verified by readback with `opts`), then,
+/// when `plan.enable`, sets FENCE_ALT_MAX (`alt_max_m` above home, when given), FENCE_TYPE and
 /// FENCE_ENABLE. Stops at the first failure.
 pub async fn upload_fence_and_rally(
     link: &mut Link,
     vehicle: &Vehicle,
-    plan: &FencePlan,
-    alt_max_m: Option<f32>,
+    fence: &FenceToUpload,
     opts: &UploadOptions,
     observe: &mut dyn FnMut(Phase, Progress),
 ) -> Result<FenceUploadReport, FenceUploadError> {
+    let FenceToUpload { plan, alt_max_m } = fence;
+    let alt_max_m = *alt_max_m;
     let mut report = FenceUploadReport {
         fence: None,
         rally: None,
