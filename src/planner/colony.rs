@@ -12,12 +12,13 @@
 use rand::Rng;
 
 use crate::planner::adaptive::adaptive_factor;
-use crate::planner::ant::{Frame, Lane, Ready, Tables};
+use crate::planner::ant::{Frame, Lane, Pos, Ready, Tables};
 use crate::planner::budget::{Budget, Stopped};
 use crate::planner::heuristic::{euclid, CellHeuristic, Heading, HeuristicParams};
 use crate::planner::index::PathScore;
 use crate::planner::moves::{neighbour_table, Direction};
 use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
+use crate::planner::pockets::on_simple_paths;
 use crate::planner::refined::{reoptimise, shortcut, ShortcutScratch};
 use crate::planner::transition::weight;
 use crate::planner::{IterationStats, PlannerConfig};
@@ -40,6 +41,9 @@ pub struct Features {
     pub elite_deposit: bool,
     /// Refined: the best-so-far path is re-optimised window by window each iteration ([`reoptimise`]).
     pub window_reoptimise: bool,
+    /// Refined: moves into cells on no simple start–goal path ([`crate::planner::pockets`]) are
+    /// closed before any ant walks: the same paths, without the dead ends they lead into.
+    pub prune_pockets: bool,
 }
 
 impl Features {
@@ -52,6 +56,7 @@ impl Features {
         shortcut_paths: false,
         elite_deposit: false,
         window_reoptimise: false,
+        prune_pockets: false,
     };
     /// Li Li et al.'s multi-heuristic algorithm \[25\] as the paper describes it.
     pub const BASELINE: Features = Features {
@@ -62,6 +67,7 @@ impl Features {
         shortcut_paths: false,
         elite_deposit: false,
         window_reoptimise: false,
+        prune_pockets: false,
     };
     /// The product's refined colony: the improved algorithm plus the shortcut and the elite deposit
     /// (and geodesic [`Distances`], chosen by the caller).
@@ -69,6 +75,7 @@ impl Features {
         shortcut_paths: true,
         elite_deposit: true,
         window_reoptimise: true,
+        prune_pockets: true,
         ..Features::IMPROVED
     };
 }
@@ -202,9 +209,13 @@ impl<'a> Colony<'a> {
             }
         }
         let frame = Frame::new(grid.cols());
+        let useful = features
+            .prune_pockets
+            .then(|| on_simple_paths(&next, start, goal));
+        let enterable = |j: u32| j < n as u32 && useful.as_ref().is_none_or(|u| u[j as usize]);
         let mut feasible = vec![0u8; frame.padded_len(grid.rows())];
         for (i, row) in next.iter().enumerate() {
-            feasible[frame.pad(i)] = (0..8).fold(0, |m, k| m | u8::from(row[k] < n as u32) << k);
+            feasible[frame.pad(i)] = (0..8).fold(0, |m, k| m | u8::from(enterable(row[k])) << k);
         }
         let mut colony = Self {
             grid,
@@ -262,7 +273,7 @@ impl<'a> Colony<'a> {
         score_walk(self.grid, self.cfg, walk)
     }
 
-    /// One iteration's ants (Step 3). Two walk at once, taking one step each in turn: ants are
+    /// One iteration's ants (Step 3). [`LANES`] walk at once, taking one step each in turn: ants are
     /// independent given the pheromone, and one ant's steps each wait on the one before, so the
     /// other's fill the processor meanwhile. The turns are in a fixed order, so the seed fixes every
     /// draw. As each arrives, its path is tightened (refined), scored by Eq. (7), deposits Q/S
@@ -270,7 +281,40 @@ impl<'a> Colony<'a> {
     fn iteration<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
-        lanes: &mut [Lane; 2],
+        lanes: &mut [Lane; LANES],
+        tally: &mut Tally,
+        t: usize,
+        budget: &Budget,
+    ) -> Result<(), Stopped> {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: this processor has AVX2, checked just above.
+            return unsafe { self.iteration_avx2(rng, lanes, tally, t, budget) };
+        }
+        self.iteration_body(rng, lanes, tally, t, budget)
+    }
+
+    /// [`Colony::iteration`] compiled for AVX2: a step's eight weights fit two vector registers
+    /// rather than four (the build targets baseline x86-64). Lane for lane the same IEEE operations
+    /// (no fused multiply-add), so every seed gives the same path as without it.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn iteration_avx2<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        lanes: &mut [Lane; LANES],
+        tally: &mut Tally,
+        t: usize,
+        budget: &Budget,
+    ) -> Result<(), Stopped> {
+        self.iteration_body(rng, lanes, tally, t, budget)
+    }
+
+    #[inline(always)]
+    fn iteration_body<R: Rng + ?Sized>(
+        &mut self,
+        rng: &mut R,
+        lanes: &mut [Lane; LANES],
         tally: &mut Tally,
         t: usize,
         budget: &Budget,
@@ -316,25 +360,23 @@ impl<'a> Colony<'a> {
                 tables.launch(lane)
             })
         };
-        let [a, b] = lanes;
-        let (mut pa, mut pb) = (take(a), take(b));
+        let mut walking: [Option<Pos>; LANES] = [None; LANES];
+        for (p, lane) in walking.iter_mut().zip(lanes.iter_mut()) {
+            *p = take(lane);
+        }
         let mut rounds = 0usize;
-        while pa.is_some() || pb.is_some() {
+        while walking.iter().any(Option::is_some) {
             // One ant on a huge map can walk for long (up to twice the cells): stoppable mid-walk.
             rounds += 1;
             if rounds.is_multiple_of(STEPS_PER_CHECK) {
                 budget.check(t - 1, "iterations")?;
             }
-            if let Some(p) = &mut pa {
-                if !tables.step(p, a, rng) {
-                    arrive(&mut a.walk);
-                    pa = take(a);
-                }
-            }
-            if let Some(p) = &mut pb {
-                if !tables.step(p, b, rng) {
-                    arrive(&mut b.walk);
-                    pb = take(b);
+            for (p, lane) in walking.iter_mut().zip(lanes.iter_mut()) {
+                if let Some(q) = p {
+                    if !tables.step(q, lane, rng) {
+                        arrive(&mut lane.walk);
+                        *p = take(lane);
+                    }
                 }
             }
         }
@@ -368,7 +410,7 @@ impl<'a> Colony<'a> {
             max: cfg.tau_max,
         });
         let mut rho = cfg.rho;
-        let mut lanes: [Lane; 2] = Default::default();
+        let mut lanes: [Lane; LANES] = Default::default();
         let mut tally = Tally::default();
         if let Some(walk) = known {
             tally.score = Some(self.score(&walk));
@@ -433,6 +475,10 @@ impl<'a> Colony<'a> {
         })
     }
 }
+
+/// Ants of one iteration that walk interleaved. Measured (criterion, trap-30x30 refined, same
+/// machine and hour): two beat four, 7.2 ms against 7.9 ms.
+const LANES: usize = 2;
 
 /// Ants launched between two looks at the budget within an iteration.
 pub const ANTS_PER_CHECK: usize = 256;

@@ -19,6 +19,7 @@ pub mod index;
 pub mod moves;
 mod params;
 pub mod pheromone;
+pub mod pockets;
 pub mod refined;
 mod result;
 pub mod transition;
