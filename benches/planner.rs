@@ -1,10 +1,13 @@
 //! Planner speed: one plan of paper-30x30 and of trap-30x30 (50 ants × 30 iterations) per algorithm, one plan on
 //! a real-terrain mission of at least 200 × 200 cells, and the DEM scale: the full SRTM tile
-//! (1201 × 1201) and a 600 × 600 crop of it ([`dem_problem`]), refined next to A*, one thread.
+//! (1201 × 1201) and a 600 × 600 crop of it ([`dem_problem`]), refined next to A*, one thread; and
+//! the smoothing of the tile's refined path (`smoothing: line-of-sight`).
 //! Run with `cargo bench --bench planner`; only the DEM groups: `cargo bench --bench planner -- N46E008`.
 
 use std::path::Path;
 
+use antplan::mission::any_angle::smooth_any_angle;
+use antplan::mission::waypoints::smooth_line_of_sight;
 use antplan::mission::{MissionFile, Place};
 use antplan::planner::{plan_seeded, Algorithm, PlannerConfig};
 use antplan::terrain::{self, Cell, Grid};
@@ -105,5 +108,28 @@ fn bench_dem(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_planner, bench_dem);
+/// `smoothing: line-of-sight` on the full tile: the greedy string pull of the refined path and the
+/// any-angle pass that starts from it (what `antplan export` adds to the plan).
+fn bench_smoothing(c: &mut Criterion) {
+    let (grid, start, goal) = dem_problem::dem_problem(None);
+    let path = plan_seeded(&grid, start, goal, &PlannerConfig::default())
+        .expect("plans")
+        .cells;
+    let mut g = c.benchmark_group(format!(
+        "smooth N46E008 {}x{} (refined path of {} cells)",
+        grid.rows(),
+        grid.cols(),
+        path.len()
+    ));
+    g.sample_size(10)
+        .warm_up_time(std::time::Duration::from_secs(1))
+        .measurement_time(std::time::Duration::from_secs(4));
+    g.bench_function("greedy line of sight", |b| {
+        b.iter(|| smooth_line_of_sight(&grid, &path))
+    });
+    g.bench_function("any-angle", |b| b.iter(|| smooth_any_angle(&grid, &path)));
+    g.finish();
+}
+
+criterion_group!(benches, bench_planner, bench_dem, bench_smoothing);
 criterion_main!(benches);

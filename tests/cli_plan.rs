@@ -69,9 +69,19 @@ fn plan_json_has_every_field_and_a_valid_path() {
                 assert!((len - opt).abs() < 1e-9);
                 assert!(conv.is_empty());
             } else {
-                assert_eq!(conv.len(), 30);
+                // Refined stops after `stall_iterations` without a better path; the paper's run all.
+                let best = v["best_iteration"].as_u64().unwrap() as usize;
+                if alg == "refined" {
+                    assert!(
+                        (best..=30).contains(&conv.len()),
+                        "{mission}: {}",
+                        conv.len()
+                    );
+                } else {
+                    assert_eq!(conv.len(), 30);
+                }
                 assert!(conv[0].get("best_length_cells").is_some());
-                assert!(conv[29].get("best_index").is_some());
+                assert!(conv[conv.len() - 1].get("best_index").is_some());
             }
         }
     }

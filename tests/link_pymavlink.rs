@@ -47,10 +47,11 @@ struct PyVehicle {
 }
 
 impl PyVehicle {
-    fn start(out: &Path) -> PyVehicle {
+    fn start(out: &Path, extra: &[&str]) -> PyVehicle {
         let mut child = Command::new("python3")
             .arg(python_dir().join("vehicle_pymavlink.py"))
             .args(["--out", out.to_str().unwrap(), "--duration", "120"])
+            .args(extra)
             .env("MAVLINK20", "1")
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -108,7 +109,7 @@ fn our_uploader_against_a_pymavlink_vehicle() {
     }
     let dir = tempfile::tempdir().unwrap();
     let stored = dir.path().join("stored.json");
-    let vehicle = PyVehicle::start(&stored);
+    let vehicle = PyVehicle::start(&stored, &[]);
     let items = mission(40);
     let file = write_waypoints(dir.path(), "m.waypoints", &items);
     let to = format!("udpout:127.0.0.1:{}", vehicle.port);
@@ -132,6 +133,50 @@ fn our_uploader_against_a_pymavlink_vehicle() {
     // What the independent vehicle stored, field by field.
     compare(&items, &stored_by_script(&stored), &CompareRules::exact())
         .unwrap_or_else(|m| panic!("the pymavlink vehicle stored something else: {m}"));
+}
+
+#[test]
+fn no_verify_without_the_missions_ack_sends_no_fence() {
+    if !pymavlink_or_skip("no_verify_without_the_missions_ack_sends_no_fence") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (stored, log) = (
+        dir.path().join("stored.json"),
+        dir.path().join("counts.txt"),
+    );
+    let vehicle = PyVehicle::start(&stored, &["--no-final-ack", "--log", log.to_str().unwrap()]);
+    let to = format!("udpout:127.0.0.1:{}", vehicle.port);
+    let mission = concat!(env!("CARGO_MANIFEST_DIR"), "/missions/fenced-30x30.yaml");
+    let (code, out, err) = antplan(&[
+        "upload",
+        mission,
+        "--to",
+        &to,
+        "--no-verify",
+        "--timeout",
+        "0.5",
+        "--item-timeout",
+        "0.05",
+        "--retries",
+        "4",
+        "--item-retries",
+        "20",
+    ]);
+    assert_eq!(code, 1, "{out}\n{err}");
+    assert!(
+        err.contains("MISSION_ACK never came")
+            && err.contains("fence and rally points were not sent"),
+        "{err}"
+    );
+    // Every mission item reached the vehicle, and nothing of the fence or rally types was offered.
+    assert!(stored.exists(), "the vehicle stored the mission");
+    let counts = std::fs::read_to_string(&log).unwrap();
+    assert!(counts.lines().count() >= 1, "{counts}");
+    assert!(
+        counts.lines().all(|l| l.starts_with("COUNT type=0 ")),
+        "a fence or rally MISSION_COUNT was sent: {counts}"
+    );
 }
 
 #[test]

@@ -228,11 +228,16 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     println!("turns      {}", r.turns);
     println!("index S    {:.3}", r.index);
     if r.algorithm != Algorithm::Astar {
-        println!(
-            "best at    iteration {} of {}",
-            r.best_iteration,
-            r.convergence.len()
-        );
+        let run = r.convergence.len();
+        let cfg = &m.file.planner;
+        if run < cfg.iterations {
+            println!(
+                "best at    iteration {} of {run} run (stopped: no better path for {} iterations; {} configured)",
+                r.best_iteration, cfg.stall_iterations, cfg.iterations
+            );
+        } else {
+            println!("best at    iteration {} of {run}", r.best_iteration);
+        }
         println!("dead ends  {} (ants stepped back)", r.dead_ends);
     }
     println!("elapsed    {:.2} ms", r.elapsed.as_secs_f64() * 1e3);

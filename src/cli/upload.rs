@@ -333,10 +333,11 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         let report = result
             .map_err(failure)
             .with_context(|| format!("upload of {} to {}", args.file.display(), args.to))?;
+        // Only after the mission is on the vehicle (verified, or acknowledged under --no-verify):
+        // a fence without its mission would fence in a path the vehicle does not fly.
+        let stored = report.verified.is_some() || report.outcome.acknowledged;
         let fence_report = match &fence {
-            // Only after the mission is on the vehicle and verified: a fence without its mission
-            // would fence in a path the vehicle does not fly.
-            Some(fence) => {
+            Some(fence) if stored => {
                 let mut bar = Bar::new();
                 let r = fence_upload::upload_fence_and_rally(
                     &mut link,
@@ -349,7 +350,7 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
                 bar.finish();
                 Some(r.map_err(|e| anyhow::Error::new(JobFailed(e.to_string())))?)
             }
-            None => None,
+            _ => None,
         };
         anyhow::Ok((vehicle, report, fence_report))
     })?;
@@ -431,12 +432,16 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         }
     }
     if report.verified.is_none() && !report.outcome.acknowledged {
-        return Err(anyhow::Error::new(JobFailed(
+        return Err(anyhow::Error::new(JobFailed(format!(
             "every item was delivered but the vehicle's MISSION_ACK never came, and --no-verify \
-             was given: whether the vehicle stored the mission is unknown (run without --no-verify, \
-             or `antplan download`)"
-                .to_string(),
-        )));
+             was given: whether the vehicle stored the mission is unknown{} (run without --no-verify, \
+             or `antplan download`)",
+            if fence.is_some() {
+                "; the fence and rally points were not sent"
+            } else {
+                ""
+            }
+        ))));
     }
     Ok(ExitCode::SUCCESS)
 }

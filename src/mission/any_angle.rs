@@ -135,11 +135,11 @@ impl Sight {
         let mut last = usize::MAX;
         for k in 0..=n {
             let t = k as f64 / n as f64;
-            let (r, c) = ((ay + dy * t).floor(), (ax + dx * t).floor());
-            // Between two centres on the grid every sample is on it.
+            // Between two centres on the grid every sample is on it, so non-negative: `as`
+            // truncates like floor (which, without SSE4.1, is a call into libm).
             let (r, c) = (
-                (r.max(0.0) as usize).min(self.rows - 1),
-                (c.max(0.0) as usize).min(self.cols - 1),
+                ((ay + dy * t) as usize).min(self.rows - 1),
+                ((ax + dx * t) as usize).min(self.cols - 1),
             );
             let i = r * self.cols + c;
             if i == last || !self.near[i] {

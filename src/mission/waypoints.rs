@@ -119,8 +119,11 @@ pub fn smooth_line_of_sight(grid: &Grid, cells: &[Cell]) -> Vec<Cell> {
         }
         let mut next = anchor + 1;
         for j in (anchor + 2..=last).rev() {
-            let lt = leg_terrain(grid, cells[anchor], cells[j]);
             let replaced_high = prefix_high[j - anchor - 1];
+            if under_leg_fails(grid, cells[anchor], cells[j], replaced_high) {
+                continue;
+            }
+            let lt = leg_terrain(grid, cells[anchor], cells[j]);
             if lt.obstacle.is_none() && !lt.leaves_grid && lt.highest_m <= replaced_high {
                 next = j;
                 break;
@@ -132,12 +135,50 @@ pub fn smooth_line_of_sight(grid: &Grid, cells: &[Cell]) -> Vec<Cell> {
     out
 }
 
+/// Whether a cell directly under the straight leg between the centres of `a` and `b` is an
+/// obstacle or higher than `max_high_m`. Every cell under the leg is in its corridor, so a `true`
+/// here is a leg that [`leg_terrain`] would refuse too, found in a fraction of its work: the leg is
+/// sampled from `a` at most half a cell apart (a sample's cell is under the leg) and the first bad
+/// cell ends it. Those long legs that the greedy pull tries first and that fail are most of them.
+fn under_leg_fails(grid: &Grid, a: Cell, b: Cell, max_high_m: f64) -> bool {
+    let (r0, c0) = (a.row as f64 + 0.5, a.col as f64 + 0.5);
+    let (dr, dc) = (b.row as f64 - a.row as f64, b.col as f64 - a.col as f64);
+    let steps = (2.0 * dr.abs().max(dc.abs())).ceil() as usize;
+    if steps == 0 {
+        return false;
+    }
+    (0..=steps).any(|k| {
+        let t = k as f64 / steps as f64;
+        // Between two cell centres of the grid, so non-negative: `as` truncates like floor.
+        let cell = Cell::new((r0 + dr * t) as usize, (c0 + dc * t) as usize);
+        grid.is_blocked(cell) || grid.height_m(cell) > max_high_m
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     fn c(row: usize, col: usize) -> Cell {
         Cell::new(row, col)
+    }
+
+    proptest::proptest! {
+        /// The quick refusal is never wrong: a leg it refuses, the exact corridor refuses too.
+        #[test]
+        fn under_leg_refusals_are_corridor_refusals(
+            blocked in proptest::collection::vec(proptest::bool::weighted(0.08), 144),
+            heights in proptest::collection::vec(0.0f64..100.0, 144),
+            (ar, ac, br, bc) in (0usize..12, 0usize..12, 0usize..12, 0usize..12),
+            max_high_m in 0.0f64..110.0,
+        ) {
+            let g = Grid::new("random", 12, 12, heights, blocked, None).unwrap();
+            let (a, b) = (c(ar, ac), c(br, bc));
+            if under_leg_fails(&g, a, b, max_high_m) {
+                let lt = leg_terrain(&g, a, b);
+                proptest::prop_assert!(lt.obstacle.is_some() || lt.highest_m > max_high_m);
+            }
+        }
     }
 
     #[test]

@@ -44,6 +44,8 @@ pub struct Features {
     /// Refined: moves into cells on no simple start–goal path ([`crate::planner::pockets`]) are
     /// closed before any ant walks: the same paths, without the dead ends they lead into.
     pub prune_pockets: bool,
+    /// Refined: the run stops once the best has not improved for `cfg.stall_iterations` iterations.
+    pub stop_on_stall: bool,
 }
 
 impl Features {
@@ -57,6 +59,7 @@ impl Features {
         elite_deposit: false,
         window_reoptimise: false,
         prune_pockets: false,
+        stop_on_stall: false,
     };
     /// Li Li et al.'s multi-heuristic algorithm \[25\] as the paper describes it.
     pub const BASELINE: Features = Features {
@@ -68,6 +71,7 @@ impl Features {
         elite_deposit: false,
         window_reoptimise: false,
         prune_pockets: false,
+        stop_on_stall: false,
     };
     /// The product's refined colony: the improved algorithm plus the shortcut and the elite deposit
     /// (and geodesic [`Distances`], chosen by the caller).
@@ -76,6 +80,7 @@ impl Features {
         elite_deposit: true,
         window_reoptimise: true,
         prune_pockets: true,
+        stop_on_stall: true,
         ..Features::IMPROVED
     };
 }
@@ -122,7 +127,7 @@ pub struct ColonyOutcome {
     pub best_iteration: usize,
     /// Steps back out of dead ends, summed over all ants.
     pub dead_ends: usize,
-    /// Best-so-far per iteration.
+    /// Best-so-far per iteration run: `cfg.iterations` entries, fewer after a stop on a stall.
     pub convergence: Vec<IterationStats>,
 }
 
@@ -385,7 +390,8 @@ impl<'a> Colony<'a> {
 
     /// Runs `cfg.iterations` iterations of `cfg.ants` ants and returns the best path by S (Eq. 7),
     /// or [`Stopped`] once `budget` runs out (checked before each iteration and every
-    /// [`ANTS_PER_CHECK`] ants).
+    /// [`ANTS_PER_CHECK`] ants). With [`Features::stop_on_stall`], the iterations end early once
+    /// the best has not improved for `cfg.stall_iterations` of them.
     pub fn run<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
@@ -460,6 +466,12 @@ impl<'a> Colony<'a> {
                 best_height_sd_m: bs.height_sd_m,
                 best_turns: bs.turns,
             });
+            if self.features.stop_on_stall
+                && cfg.stall_iterations > 0
+                && t - tally.iteration >= cfg.stall_iterations
+            {
+                break;
+            }
         }
         Ok(ColonyOutcome {
             best: tally
@@ -549,6 +561,37 @@ mod tests {
             let a = colony.score(&walk);
             let b = score(&grid, &cells, cfg.x, cfg.y, cfg.z);
             assert!((a.index - b.index).abs() < 1e-9 && a.turns == b.turns);
+        }
+    }
+
+    #[test]
+    fn refined_stops_on_a_stall_and_the_paper_colonies_never_do() {
+        // A flat open grid: the first iteration's best is the optimum, nothing beats it after.
+        let grid = Grid::flat(12, 12);
+        let (start, goal) = (Cell::new(0, 0), Cell::new(11, 11));
+        let run = |features: Features, stall: usize| {
+            let cfg = PlannerConfig {
+                iterations: 30,
+                stall_iterations: stall,
+                ..PlannerConfig::default()
+            };
+            let d = crate::planner::refined::geodesic_distances(&grid, start, goal);
+            let mut colony = Colony::new(&grid, start, goal, &cfg, features, &d);
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            colony.run(&mut rng, &Budget::unlimited()).unwrap()
+        };
+        let stopped = run(Features::REFINED, 5);
+        assert_eq!(stopped.convergence.len(), stopped.best_iteration + 5);
+        assert!(stopped.convergence.len() < 30);
+        let full = run(Features::REFINED, 0);
+        assert_eq!(full.convergence.len(), 30);
+        assert_eq!(full.best_iteration, stopped.best_iteration);
+        assert_eq!(
+            full.best, stopped.best,
+            "the best found before the stall is kept"
+        );
+        for paper in [Features::IMPROVED, Features::BASELINE] {
+            assert_eq!(run(paper, 5).convergence.len(), 30);
         }
     }
 }

@@ -106,7 +106,7 @@ pub fn plan<R: Rng + ?Sized>(
         };
         cfg.iterations
     ];
-    let (mut best_iteration, mut dead_ends) = (0, 0);
+    let (mut best_iteration, mut dead_ends, mut iterations_run) = (0, 0, 0);
     for (k, seg) in segments.iter().enumerate() {
         let stopped = |s: Stopped| Stopped {
             done: k,
@@ -125,13 +125,24 @@ pub fn plan<R: Rng + ?Sized>(
         path.extend(out.best.iter().skip(1).map(|c| crop.global(*c)));
         best_iteration = best_iteration.max(out.best_iteration);
         dead_ends += out.dead_ends;
-        for (sum, s) in convergence.iter_mut().zip(&out.convergence) {
-            sum.iteration = s.iteration;
+        iterations_run = iterations_run.max(out.convergence.len());
+        // A segment that stopped on a stall keeps its final best for the iterations it skipped.
+        let skipped = cfg.iterations.saturating_sub(out.convergence.len());
+        let last = out.convergence.last().copied();
+        let per_iteration = out.convergence.iter().copied().chain(
+            last.into_iter()
+                .flat_map(|s| std::iter::repeat_n(s, skipped)),
+        );
+        for (sum, s) in convergence.iter_mut().zip(per_iteration) {
             sum.best_length_cells += s.best_length_cells;
             sum.best_index += s.best_index;
             sum.best_height_sd_m = sum.best_height_sd_m.max(s.best_height_sd_m);
             sum.best_turns += s.best_turns;
         }
+    }
+    convergence.truncate(iterations_run);
+    for (t, s) in convergence.iter_mut().enumerate() {
+        s.iteration = t + 1;
     }
     // Segments may cross one another near their joins: cut the loops.
     remove_loops(&mut path);

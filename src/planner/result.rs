@@ -48,7 +48,8 @@ pub struct PlanResult {
     /// Wall-clock time of the run.
     #[serde(serialize_with = "serialize_ms")]
     pub elapsed: Duration,
-    /// Best-so-far statistics per iteration (empty for A*).
+    /// Best-so-far statistics per iteration run (empty for A*); refined may stop before
+    /// `iterations` on a stall (`stall_iterations`).
     pub convergence: Vec<IterationStats>,
 }
 

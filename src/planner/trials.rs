@@ -156,6 +156,8 @@ fn summarise(algorithm: Algorithm, rs: &[&PlanResult], optimal: f64) -> TrialSum
         0.0
     };
     let iterations = rs.iter().map(|r| r.convergence.len()).max().unwrap_or(0);
+    // A run that stopped on a stall keeps its final best over the iterations it did not run.
+    let at = |r: &PlanResult, i: usize| r.convergence.get(i).or(r.convergence.last()).copied();
     let band = |f: &dyn Fn(&PlanResult, usize) -> Option<f64>, it: usize| {
         let v: Vec<f64> = rs.iter().filter_map(|r| f(r, it)).collect();
         let m = v.len().max(1) as f64;
@@ -168,16 +170,10 @@ fn summarise(algorithm: Algorithm, rs: &[&PlanResult], optimal: f64) -> TrialSum
     let convergence = (0..iterations)
         .map(|it| ConvergenceBand {
             iteration: it + 1,
-            length_cells: band(
-                &|r, i| r.convergence.get(i).map(|s| s.best_length_cells),
-                it,
-            ),
-            height_sd_m: band(&|r, i| r.convergence.get(i).map(|s| s.best_height_sd_m), it),
-            turns: band(
-                &|r, i| r.convergence.get(i).map(|s| s.best_turns as f64),
-                it,
-            ),
-            index: band(&|r, i| r.convergence.get(i).map(|s| s.best_index), it),
+            length_cells: band(&|r, i| at(r, i).map(|s| s.best_length_cells), it),
+            height_sd_m: band(&|r, i| at(r, i).map(|s| s.best_height_sd_m), it),
+            turns: band(&|r, i| at(r, i).map(|s| s.best_turns as f64), it),
+            index: band(&|r, i| at(r, i).map(|s| s.best_index), it),
         })
         .collect();
     TrialSummary {

@@ -9,7 +9,12 @@ does), re-requests after 250 ms, acknowledges with MISSION_ACK; it answers MISSI
 MISSION_REQUEST(_INT) for downloads, and MISSION_CLEAR_ALL. After each completed upload it writes
 the stored mission to --out as JSON (seq, frame, command, params, x, y, z).
 
+With --no-final-ack it stores a completed upload but never sends its MISSION_ACK (a vehicle whose
+ACK was lost on the link); --log FILE appends one line per MISSION_COUNT heard, `COUNT type=T count=N`,
+of any mission type (it serves only the mission type itself).
+
 Usage: MAVLINK20=1 python3 vehicle_pymavlink.py --out mission.json [--port 0] [--duration 60]
+       [--no-final-ack] [--log counts.txt]
 """
 
 import argparse
@@ -31,6 +36,8 @@ def main():
     ap.add_argument("--out", required=True, help="where to write the stored mission (JSON)")
     ap.add_argument("--duration", type=float, default=60.0, help="exit after this many seconds")
     ap.add_argument("--sysid", type=int, default=1)
+    ap.add_argument("--no-final-ack", action="store_true", help="never acknowledge a completed upload")
+    ap.add_argument("--log", help="append a line per MISSION_COUNT heard to this file")
     args = ap.parse_args()
 
     m = mavutil.mavlink_connection(
@@ -86,6 +93,9 @@ def main():
                 heard = True
                 next_hb = 0.0
             continue
+        if t == "MISSION_COUNT" and args.log:
+            with open(args.log, "a") as f:
+                f.write(f"COUNT type={getattr(msg, 'mission_type', MISSION)} count={msg.count}\n")
         if getattr(msg, "mission_type", MISSION) != MISSION:
             continue
         if getattr(msg, "target_system", args.sysid) not in (0, args.sysid):
@@ -129,7 +139,10 @@ def main():
                         ],
                         f,
                     )
-                mav.mission_ack_send(src_sys, src_comp, mavutil.mavlink.MAV_MISSION_ACCEPTED, MISSION)
+                if not args.no_final_ack:
+                    mav.mission_ack_send(
+                        src_sys, src_comp, mavutil.mavlink.MAV_MISSION_ACCEPTED, MISSION
+                    )
             else:
                 receiving = (sysid, compid, count, items, time.time(), 0)
                 request(sysid, compid, len(items))
