@@ -135,6 +135,45 @@ fn a_30x30_mission_has_tens_of_items() {
     assert!(smooth < turns && turns < cells, "{err}");
 }
 
+/// No waypoint of a bundled mission lies within `MIN_CUT_GAP_M` (3 m) of the next: none inside
+/// the one before it's acceptance radius, which the vehicle would take as a vertical step.
+#[test]
+fn no_bundled_mission_has_a_waypoint_metres_from_the_next() {
+    use antplan::mission::band::MIN_CUT_GAP_M;
+    use antplan::mission::Command as Cmd;
+    for stem in [
+        "paper-10x10",
+        "paper-30x30",
+        "trap-30x30",
+        "fenced-30x30",
+        "alps-valley",
+        "bigtujunga-200",
+        "bigtujunga-valley",
+    ] {
+        let mission = format!("missions/{stem}.yaml");
+        let items = parse_wpl(&ok(&antplan(&["export", &mission, "-f", "wpl"]))).unwrap();
+        // Seq 0 is home, at the take-off spot.
+        let wps: Vec<_> = items
+            .iter()
+            .skip(1)
+            .filter(|i| i.command == Cmd::NAV_WAYPOINT)
+            .collect();
+        assert!(wps.len() >= 2, "{stem}");
+        for w in wps.windows(2) {
+            let north_m = (w[1].lat_deg - w[0].lat_deg) * 111_320.0;
+            let east_m =
+                (w[1].lon_deg - w[0].lon_deg) * 111_320.0 * w[0].lat_deg.to_radians().cos();
+            let d = north_m.hypot(east_m);
+            assert!(
+                d >= MIN_CUT_GAP_M,
+                "{stem}: seq {} and {} are {d:.2} m apart",
+                w[0].seq,
+                w[1].seq
+            );
+        }
+    }
+}
+
 /// `antplan export missions/paper-30x30.yaml --format wpl --seed 1` against the committed golden file;
 /// `UPDATE_GOLDEN=1 cargo test --test export_cli` rewrites it.
 #[test]

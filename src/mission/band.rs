@@ -13,7 +13,9 @@
 //! cuts (a *piece*) both limits are constants, and the altitude is linear, so a piece is in the band
 //! exactly when both of its ends are. Every cut thus gets a box `[lo, hi]`, the intersection of its two
 //! pieces' limits; when a box is empty, no altitude satisfies both limits there and the leg is refused
-//! with the cell and the numbers.
+//! with the cell and the numbers. A cut within [`MIN_CUT_GAP_M`] of either end of its leg is dropped
+//! where the two pieces beside it can take one box (the higher floor, the lower top): no waypoint
+//! then lands centimetres from a turn, and the joined limits are stricter than both.
 //!
 //! Altitudes are chosen lazily, which needs the least climb any profile in the boxes needs: take off to
 //! the lowest altitude the first box allows, then keep the altitude as long as the next box holds it,
@@ -39,6 +41,13 @@ pub const GROUND_RADIUS_CELLS: f64 = 0.02;
 /// The band's top above ground is lowered by this much, metres, so that rounding altitudes up to the
 /// centimetre stays inside it (the ceiling is kept as the profile keeps it).
 pub const TOP_MARGIN_M: f64 = 0.02;
+
+/// A cut closer than this to either end of its leg (metres along the leg) is merged into the piece
+/// beside it, the two pieces' limits joined (the higher floor, the lower top), when that leaves
+/// room. A profile waypoint centimetres from a turn, with a step of altitude between them, is no
+/// waypoint to fly: it lies inside the turn's acceptance radius (ArduCopter's WPNAV_RADIUS is 2 m
+/// by default), so the vehicle would take the step as a vertical move at the turn.
+pub const MIN_CUT_GAP_M: f64 = 3.0;
 
 /// How far above the target profile [`Boxes::funnel`] may end a line, metres: enough to drop the
 /// waypoints a centimetre-scale kink of the floor would need.
@@ -172,7 +181,52 @@ fn pieces_of_leg(
             Piece { lo, hi, high, low }
         })
         .collect();
+    // Without a georeference there are no metres to measure (and no waypoints to fly).
+    let gap = grid.cell_size_m().map_or(0.0, |(east_m, north_m)| {
+        MIN_CUT_GAP_M / ((b.col - a.col) * east_m).hypot((b.row - a.row) * north_m)
+    });
+    let (ts, pieces) = merge_cuts_near_ends(ts, pieces, gap);
     Some((ts, pieces))
+}
+
+/// The limits that hold over both pieces (the higher floor, the lower top), if any altitude meets them.
+fn join(p: &Piece, q: &Piece) -> Option<Piece> {
+    let (lo, hi) = (p.lo.max(q.lo), p.hi.min(q.hi));
+    (lo <= hi).then_some(Piece {
+        lo,
+        hi,
+        high: if p.high.1 >= q.high.1 { p.high } else { q.high },
+        low: if p.low.1 <= q.low.1 { p.low } else { q.low },
+    })
+}
+
+/// Drops the inner cuts of a leg that lie less than `gap` (a leg parameter) from its start or its
+/// end, joining the pieces on both sides of each ([`MIN_CUT_GAP_M`]); a cut whose pieces cannot
+/// be joined stays. The joined limits are stricter than both, so any profile they allow was allowed.
+fn merge_cuts_near_ends(
+    mut ts: Vec<f64>,
+    mut pieces: Vec<Piece>,
+    gap: f64,
+) -> (Vec<f64>, Vec<Piece>) {
+    if !gap.is_finite() {
+        return (ts, pieces);
+    }
+    while ts.len() > 2 && ts[1] - ts[0] < gap {
+        let Some(j) = join(&pieces[0], &pieces[1]) else {
+            break;
+        };
+        pieces.splice(0..2, [j]);
+        ts.remove(1);
+    }
+    while ts.len() > 2 && ts[ts.len() - 1] - ts[ts.len() - 2] < gap {
+        let n = pieces.len();
+        let Some(j) = join(&pieces[n - 2], &pieces[n - 1]) else {
+            break;
+        };
+        pieces.splice(n - 2..n, [j]);
+        ts.remove(ts.len() - 2);
+    }
+    (ts, pieces)
 }
 
 /// Marks as obstacles the cells under which the band has no room: those with a neighbour (one of the
@@ -521,6 +575,43 @@ mod tests {
             }
             e => panic!("{e:?}"),
         }
+    }
+
+    #[test]
+    fn cuts_next_to_a_turn_join_their_pieces_unless_no_altitude_meets_both() {
+        let piece = |lo: f64, hi: f64| Piece {
+            lo,
+            hi,
+            high: (Cell::new(0, 0), lo),
+            low: (Cell::new(0, 0), lo),
+        };
+        // Cuts 0.01 after the start and 0.005 before the end; the middle one is far from both.
+        let ts = vec![0.0, 0.01, 0.5, 0.995, 1.0];
+        let pieces = vec![
+            piece(10.0, 90.0),
+            piece(20.0, 80.0),
+            piece(15.0, 85.0),
+            piece(30.0, 70.0),
+        ];
+        let (t, p) = merge_cuts_near_ends(ts.clone(), pieces.clone(), 0.02);
+        assert_eq!(t, vec![0.0, 0.5, 1.0]);
+        assert_eq!(
+            (p[0].lo, p[0].hi),
+            (20.0, 80.0),
+            "the higher floor, the lower top"
+        );
+        assert_eq!((p[1].lo, p[1].hi), (30.0, 70.0));
+        // A floor above the other piece's top: no altitude meets both, the cut stays.
+        let tight = vec![
+            piece(10.0, 25.0),
+            piece(30.0, 80.0),
+            piece(15.0, 85.0),
+            piece(30.0, 70.0),
+        ];
+        let (t, _) = merge_cuts_near_ends(ts.clone(), tight, 0.02);
+        assert_eq!(t, vec![0.0, 0.01, 0.5, 1.0]);
+        // A gap of 0 (no georeference) changes nothing.
+        assert_eq!(merge_cuts_near_ends(ts.clone(), pieces, 0.0).0, ts);
     }
 
     #[test]
