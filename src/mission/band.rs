@@ -110,12 +110,15 @@ struct Cut {
     corner: bool,
 }
 
+/// The cuts (leg parameters, from 0 to 1) and pieces of the leg from `a` to `b`; with
+/// `merge_near_ends`, the cuts within [`MIN_CUT_GAP_M`] of its ends are merged where they can be.
 fn pieces_of_leg(
     grid: &Grid,
     a: GridPoint,
     b: GridPoint,
     clearance_m: f64,
     top_m: impl Fn(f64) -> f64,
+    merge_near_ends: bool,
 ) -> Option<(Vec<f64>, Vec<Piece>)> {
     let (rows, cols) = (grid.rows(), grid.cols());
     let floor = corridor_with_radius(a, b, rows, cols, FLOOR_RADIUS_CELLS);
@@ -182,9 +185,12 @@ fn pieces_of_leg(
         })
         .collect();
     // Without a georeference there are no metres to measure (and no waypoints to fly).
-    let gap = grid.cell_size_m().map_or(0.0, |(east_m, north_m)| {
-        MIN_CUT_GAP_M / ((b.col - a.col) * east_m).hypot((b.row - a.row) * north_m)
-    });
+    let gap = grid
+        .cell_size_m()
+        .filter(|_| merge_near_ends)
+        .map_or(0.0, |(east_m, north_m)| {
+            MIN_CUT_GAP_M / ((b.col - a.col) * east_m).hypot((b.row - a.row) * north_m)
+        });
     let (ts, pieces) = merge_cuts_near_ends(ts, pieces, gap);
     Some((ts, pieces))
 }
@@ -356,16 +362,32 @@ fn cut_point(cuts: &[Cut], points: &[GridPoint], k: usize) -> GridPoint {
 /// The boxes of the path through `points` (at least two) for the floor `clearance_m` above the
 /// terrain within half a cell and the top `top_m(ground)` over the ground directly below (metres
 /// AMSL): see the module documentation. Fails on the first empty box.
+///
+/// Cuts near the turns are merged ([`MIN_CUT_GAP_M`]) unless that leaves a box empty that was not:
+/// a joined piece is stricter than both, and with its neighbour across a cut (or across a turn,
+/// in the next leg) it may have no altitude in common; the boxes are then those without merging,
+/// so merging never refuses a mission.
 pub(crate) fn boxes(
     grid: &Grid,
     points: &[GridPoint],
     clearance_m: f64,
     top_m: impl Fn(f64) -> f64 + Copy,
 ) -> Result<Boxes, BandError> {
+    boxes_with(grid, points, clearance_m, top_m, true)
+        .or_else(|_| boxes_with(grid, points, clearance_m, top_m, false))
+}
+
+fn boxes_with(
+    grid: &Grid,
+    points: &[GridPoint],
+    clearance_m: f64,
+    top_m: impl Fn(f64) -> f64 + Copy,
+    merge_near_turns: bool,
+) -> Result<Boxes, BandError> {
     let mut cuts: Vec<Cut> = Vec::new();
     let mut pieces: Vec<Piece> = Vec::new();
     for (leg, w) in points.windows(2).enumerate() {
-        let (ts, ps) = pieces_of_leg(grid, w[0], w[1], clearance_m, top_m)
+        let (ts, ps) = pieces_of_leg(grid, w[0], w[1], clearance_m, top_m, merge_near_turns)
             .ok_or(BandError::LeavesGrid { leg })?;
         for &t in &ts[..ts.len() - 1] {
             cuts.push(Cut {
@@ -647,6 +669,39 @@ mod tests {
                 let (low, high) = sample(&g, &b);
                 proptest::prop_assert!(low >= 30.0 - 1e-6, "{}", low);
                 proptest::prop_assert!(high <= 200.0 + 1e-6, "{}", high);
+            }
+        }
+    }
+
+    proptest::proptest! {
+        // A merge that would refuse a path is rare (one input in a few thousand): enough cases to
+        // meet one.
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(8000))]
+
+        /// The same on 6 m cells, where the 3 m around each turn merges cuts: the profile stays in
+        /// the band, and merging never refuses a path that the boxes without it allow.
+        #[test]
+        fn merged_cuts_keep_the_profile_in_the_band_and_refuse_nothing(
+            // Up to 190 m of relief under 170 m of room: some paths have none.
+            heights in proptest::collection::vec(0.0f64..190.0, 36),
+            pts in proptest::collection::vec((0usize..6, 0usize..6), 2..5),
+        ) {
+            let georef = crate::geo::Georef::LocalTangent {
+                origin: crate::geo::LatLon { lat_deg: 46.5, lon_deg: 8.5 },
+                cell_size_m: 6.0,
+            };
+            let g = Grid::new("t", 6, 6, heights, vec![false; 36], Some(georef)).unwrap();
+            let pts: Vec<GridPoint> =
+                pts.iter().map(|&(r, c)| GridPoint::centre(Cell::new(r, c))).collect();
+            let top = band_top(Some(200.0), None);
+            let plain = boxes_with(&g, &pts, 30.0, top, false);
+            match band_profile(&g, &pts, 30.0, 200.0, None) {
+                Ok(b) => {
+                    let (low, high) = sample(&g, &b);
+                    proptest::prop_assert!(low >= 30.0 - 1e-6, "{}", low);
+                    proptest::prop_assert!(high <= 200.0 + 1e-6, "{}", high);
+                }
+                Err(e) => proptest::prop_assert!(plain.is_err(), "refused only when merged: {:?}", e),
             }
         }
     }
