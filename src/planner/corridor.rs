@@ -17,6 +17,7 @@ use crate::planner::budget::{Budget, Stopped};
 use crate::planner::colony::{Colony, ColonyOutcome, Features, Walk};
 use crate::planner::moves::Direction;
 use crate::planner::refined::{geodesic_distances, remove_loops};
+use crate::planner::result::best_after;
 use crate::planner::{astar, IterationStats, PlanError, PlannerConfig};
 use crate::terrain::{Cell, Grid};
 
@@ -96,16 +97,15 @@ pub fn plan<R: Rng + ?Sized>(
         .ok_or(PlanError::Unreachable { start, goal })?;
     let segments: Vec<&[Cell]> = segments(&guide).collect();
     let mut path: Vec<Cell> = vec![start];
-    let mut convergence = vec![
-        IterationStats {
-            iteration: 0,
+    let mut convergence: Vec<IterationStats> = (1..=cfg.iterations)
+        .map(|iteration| IterationStats {
+            iteration,
             best_length_cells: 0.0,
             best_index: 0.0,
             best_height_sd_m: 0.0,
             best_turns: 0,
-        };
-        cfg.iterations
-    ];
+        })
+        .collect();
     let (mut best_iteration, mut dead_ends, mut iterations_run) = (0, 0, 0);
     for (k, seg) in segments.iter().enumerate() {
         let stopped = |s: Stopped| Stopped {
@@ -126,13 +126,7 @@ pub fn plan<R: Rng + ?Sized>(
         best_iteration = best_iteration.max(out.best_iteration);
         dead_ends += out.dead_ends;
         iterations_run = iterations_run.max(out.convergence.len());
-        // A segment that stopped on a stall keeps its final best for the iterations it skipped.
-        let skipped = cfg.iterations.saturating_sub(out.convergence.len());
-        let last = out.convergence.last().copied();
-        let per_iteration = out.convergence.iter().copied().chain(
-            last.into_iter()
-                .flat_map(|s| std::iter::repeat_n(s, skipped)),
-        );
+        let per_iteration = (0..cfg.iterations).filter_map(|i| best_after(&out.convergence, i));
         for (sum, s) in convergence.iter_mut().zip(per_iteration) {
             sum.best_length_cells += s.best_length_cells;
             sum.best_index += s.best_index;
@@ -141,9 +135,6 @@ pub fn plan<R: Rng + ?Sized>(
         }
     }
     convergence.truncate(iterations_run);
-    for (t, s) in convergence.iter_mut().enumerate() {
-        s.iteration = t + 1;
-    }
     // Segments may cross one another near their joins: cut the loops.
     remove_loops(&mut path);
     let score = crate::planner::index::score(grid, &path, cfg.x, cfg.y, cfg.z);

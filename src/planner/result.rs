@@ -22,6 +22,13 @@ pub struct IterationStats {
     pub best_turns: usize,
 }
 
+/// The best-so-far after the 0-based iteration `i` of a run's `convergence`: a run that stopped on a
+/// stall (`stall_iterations`) keeps its final best over the iterations it did not run. `None` only
+/// for a run without iterations (A*).
+pub(crate) fn best_after(convergence: &[IterationStats], i: usize) -> Option<IterationStats> {
+    convergence.get(i).or(convergence.last()).copied()
+}
+
 /// A planned path and how it was found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PlanResult {

@@ -5,6 +5,7 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
+use crate::planner::result::best_after;
 use crate::planner::{plan_seeded_within, Algorithm, Budget, PlanError, PlanResult, PlannerConfig};
 use crate::terrain::{Cell, Grid};
 
@@ -156,8 +157,7 @@ fn summarise(algorithm: Algorithm, rs: &[&PlanResult], optimal: f64) -> TrialSum
         0.0
     };
     let iterations = rs.iter().map(|r| r.convergence.len()).max().unwrap_or(0);
-    // A run that stopped on a stall keeps its final best over the iterations it did not run.
-    let at = |r: &PlanResult, i: usize| r.convergence.get(i).or(r.convergence.last()).copied();
+    let at = |r: &PlanResult, i: usize| best_after(&r.convergence, i);
     let band = |f: &dyn Fn(&PlanResult, usize) -> Option<f64>, it: usize| {
         let v: Vec<f64> = rs.iter().filter_map(|r| f(r, it)).collect();
         let m = v.len().max(1) as f64;
