@@ -274,6 +274,7 @@ fn load_mission(name: &str) -> (MissionFile, Grid) {
     let mpath = root.join("missions").join(format!("{name}.yaml"));
     let mut file = MissionFile::from_yaml(&std::fs::read_to_string(&mpath).unwrap()).unwrap();
     file.smoothing = Smoothing::LineOfSight;
+    file.resolve_defaults();
     let tpath = mpath.parent().unwrap().join(&file.terrain);
     let dir = tpath.parent().unwrap().to_path_buf();
     let tname = tpath.file_name().unwrap().to_string_lossy().into_owned();

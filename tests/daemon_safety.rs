@@ -216,7 +216,7 @@ fn a_planner_past_its_time_limit_fails_its_job_and_the_daemon_serves_the_next() 
     // Legal parameters, but far more work than half a second.
     let slow = mission("sim1", "paper-30x30").replace(
         "planner: {algorithm: astar}",
-        "planner: {algorithm: refined, ants: 1000, iterations: 1000}",
+        "planner: {algorithm: refined, ants: 1000, iterations: 1000, stall_iterations: 0}",
     );
     let id = submit(addr, &slow);
     let job = wait_job(addr, &id, |s| s == "done" || s == "failed");

@@ -230,11 +230,21 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     if r.algorithm != Algorithm::Astar {
         let run = r.convergence.len();
         let cfg = &m.file.planner;
+        // Iteration 0 is the path refined starts from, before any ant walks.
+        let start = if r.best_iteration == 0 {
+            "the starting path; "
+        } else {
+            ""
+        };
         if run < cfg.iterations {
             println!(
-                "best at    iteration {} of {run} run (stopped: no better path for {} iterations; {} configured)",
-                r.best_iteration, cfg.stall_iterations, cfg.iterations
+                "best at    iteration {} of {run} run ({start}stopped: no better path for {} iterations; {} configured)",
+                r.best_iteration,
+                run - r.best_iteration,
+                cfg.iterations
             );
+        } else if r.best_iteration == 0 {
+            println!("best at    iteration 0 of {run} (the starting path)");
         } else {
             println!("best at    iteration {} of {run}", r.best_iteration);
         }

@@ -37,7 +37,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::geo::LatLon;
-use crate::planner::PlannerConfig;
+use crate::planner::{PlannerConfig, StartPath};
 use crate::terrain::Cell;
 
 /// A start or goal: a grid cell, or a WGS84 position that the grid's georeference maps to a cell.
@@ -416,11 +416,22 @@ pub enum MissionConfigError {
 }
 
 impl MissionFile {
-    /// Parses and validates a mission file's text.
+    /// Parses and validates a mission file's text, and resolves its defaults
+    /// ([`MissionFile::resolve_defaults`]).
     pub fn from_yaml(text: &str) -> Result<Self, MissionConfigError> {
-        let m: MissionFile = serde_yaml::from_str(text)?;
+        let mut m: MissionFile = serde_yaml::from_str(text)?;
         m.validate()?;
+        m.resolve_defaults();
         Ok(m)
+    }
+
+    /// Fills in the defaults that depend on other keys: with `smoothing: line-of-sight`, an unset
+    /// `planner.start_path` becomes `none`, since line-of-sight flies a staircase of steps
+    /// straighter than the fewest-turn L (see [`StartPath`]). [`MissionFile::from_yaml`] calls it.
+    pub fn resolve_defaults(&mut self) {
+        if self.smoothing == Smoothing::LineOfSight {
+            self.planner.start_path.get_or_insert(StartPath::None);
+        }
     }
 
     /// Checks the ranges that serde cannot: `0 < clearance_m ≤` [`MAX_CLEARANCE_M`], `max_altitude_m`

@@ -21,7 +21,7 @@ use crate::planner::pheromone::{next_rho, Bounds, Pheromone};
 use crate::planner::pockets::on_simple_paths;
 use crate::planner::refined::{reoptimise, shortcut, ShortcutScratch};
 use crate::planner::transition::weight;
-use crate::planner::{IterationStats, PlannerConfig};
+use crate::planner::{IterationStats, PlannerConfig, DEFAULT_STALL_ITERATIONS};
 use crate::terrain::{Cell, Grid};
 
 /// Which parts of the algorithm are on.
@@ -257,6 +257,11 @@ impl<'a> Colony<'a> {
         }
     }
 
+    /// The grid's feasible moves ([`neighbour_table`]).
+    pub fn neighbour_table(&self) -> &[[u32; 8]] {
+        &self.next
+    }
+
     /// The pheromone field (for tests and diagnostics).
     pub fn pheromone(&self) -> &Pheromone {
         &self.pheromone
@@ -391,7 +396,7 @@ impl<'a> Colony<'a> {
     /// Runs `cfg.iterations` iterations of `cfg.ants` ants and returns the best path by S (Eq. 7),
     /// or [`Stopped`] once `budget` runs out (checked before each iteration and every
     /// [`ANTS_PER_CHECK`] ants). With [`Features::stop_on_stall`], the iterations end early once
-    /// the best has not improved for `cfg.stall_iterations` of them.
+    /// the best has not improved for `cfg.stall_iterations` of them (unset: 0, every iteration).
     pub fn run<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
@@ -403,7 +408,8 @@ impl<'a> Colony<'a> {
     /// [`Colony::run`] with `known` (a valid simple path from the start to the goal, if any) as the
     /// best-so-far before the first iteration (reported as iteration 0 while no ant beats it): with
     /// the elite deposit and the window re-optimisation on, the colony refines around it, and the
-    /// result is never worse by S.
+    /// result is never worse by S. An unset `cfg.stall_iterations` is then
+    /// [`DEFAULT_STALL_ITERATIONS`].
     pub fn run_from<R: Rng + ?Sized>(
         &mut self,
         known: Option<Walk>,
@@ -418,6 +424,11 @@ impl<'a> Colony<'a> {
         let mut rho = cfg.rho;
         let mut lanes: [Lane; LANES] = Default::default();
         let mut tally = Tally::default();
+        let stall = cfg.stall_iterations.unwrap_or(if known.is_some() {
+            DEFAULT_STALL_ITERATIONS
+        } else {
+            0
+        });
         if let Some(walk) = known {
             tally.score = Some(self.score(&walk));
             tally.best = walk;
@@ -466,10 +477,7 @@ impl<'a> Colony<'a> {
                 best_height_sd_m: bs.height_sd_m,
                 best_turns: bs.turns,
             });
-            if self.features.stop_on_stall
-                && cfg.stall_iterations > 0
-                && t - tally.iteration >= cfg.stall_iterations
-            {
+            if self.features.stop_on_stall && stall > 0 && t - tally.iteration >= stall {
                 break;
             }
         }
@@ -572,7 +580,7 @@ mod tests {
         let run = |features: Features, stall: usize| {
             let cfg = PlannerConfig {
                 iterations: 30,
-                stall_iterations: stall,
+                stall_iterations: Some(stall),
                 ..PlannerConfig::default()
             };
             let d = crate::planner::refined::geodesic_distances(&grid, start, goal);

@@ -24,6 +24,7 @@ pub mod refined;
 mod result;
 pub mod transition;
 pub mod trials;
+pub mod turn_astar;
 
 use std::time::Instant;
 
@@ -33,7 +34,8 @@ use rand_pcg::Pcg64Mcg;
 pub use budget::{Budget, StopReason, Stopped};
 pub use error::PlanError;
 pub use params::{
-    Algorithm, ParamError, PlannerConfig, MAX_ANTS, MAX_ITERATIONS, MAX_WALKS, MAX_WORK,
+    Algorithm, ParamError, PlannerConfig, StartPath, DEFAULT_STALL_ITERATIONS, MAX_ANTS,
+    MAX_ITERATIONS, MAX_WALKS, MAX_WORK,
 };
 pub use result::{IterationStats, PlanResult};
 
@@ -116,7 +118,24 @@ pub fn plan_within<R: Rng + ?Sized>(
                 ),
             };
             let mut colony = Colony::new(grid, start, goal, cfg, features, &distances);
-            let out = colony.run(rng, budget)?;
+            // Refined starts from the exact optimum of S without its height term, so that the
+            // ants only ever improve on it (by σ_h, or by turns and length where σ_h pays for it).
+            let least_turns =
+                cfg.start_path.unwrap_or(StartPath::LeastTurns) == StartPath::LeastTurns;
+            let known = if alg == Algorithm::Refined && least_turns {
+                turn_astar::least_length_and_turns(
+                    colony.neighbour_table(),
+                    grid.index(start),
+                    grid.index(goal),
+                    cfg.x,
+                    cfg.z,
+                    &distances.to_goal,
+                    budget,
+                )?
+            } else {
+                None
+            };
+            let out = colony.run_from(known, rng, budget)?;
             (out.best, out.best_iteration, out.dead_ends, out.convergence)
         }
     };

@@ -92,7 +92,6 @@ defaults! {
     b: f64 = 1.0;
     sigma: f64 = 0.95;
     elite: f64 = 15.0;
-    stall_iterations: usize = 0;
 }
 
 /// Planner parameters. Every field is optional in a mission file; names follow the paper's symbols.
@@ -174,11 +173,35 @@ pub struct PlannerConfig {
     /// Refined only: how many ants' worth of pheromone (Q/S each) the best-so-far path deposits per iteration.
     #[serde(default = "default_values::elite")]
     pub elite: f64,
+    /// Refined only: the path the colony starts from, as its best-so-far before any ant walks
+    /// (unset: [`StartPath::LeastTurns`]; a mission with `smoothing: line-of-sight` leaves it
+    /// unset as [`StartPath::None`], see [`StartPath`]).
+    #[serde(default)]
+    pub start_path: Option<StartPath>,
     /// Refined only: the colony stops once its best path has not improved for this many iterations
-    /// in a row; 0 (the default) runs every iteration. A trade of quality for time: with 15,
-    /// paper-30x30 plans in two thirds of the time, but 3 of 30 seeds keep a worse index S.
-    #[serde(default = "default_values::stall_iterations")]
-    pub stall_iterations: usize,
+    /// in a row; 0 runs every iteration. Unset: [`DEFAULT_STALL_ITERATIONS`] when the colony starts
+    /// from a known path (`start_path: least-turns`, or the guide's piece at DEM scale), which the
+    /// ants rarely beat late (on the 30 × 30 maps, 1 seed of 60 finds a better S after iteration
+    /// 10: in iteration 30, by 0.003 %); else 0.
+    #[serde(default)]
+    pub stall_iterations: Option<usize>,
+}
+
+/// `stall_iterations` when unset and the colony starts from a known path.
+pub const DEFAULT_STALL_ITERATIONS: usize = 10;
+
+/// What refined starts from (`start_path`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum StartPath {
+    /// The exact optimum of S without its height term, `x · length + z · turns`
+    /// ([`crate::planner::turn_astar`]): the ants only ever improve on it. Its steps are ordered
+    /// for the fewest turns, so on open ground it is an L of straight and diagonal steps: what
+    /// `smoothing: none` flies, with the fewest waypoints.
+    LeastTurns,
+    /// Nothing: the colony's first iteration gives its first best. The ants' paths are as short
+    /// but turn more, which line-of-sight smoothing flies straighter than an L.
+    None,
 }
 
 impl Default for PlannerConfig {

@@ -1,6 +1,11 @@
-//! The product's default planner: the paper's improved colony plus four additions, each of which the
+//! The product's default planner: the paper's improved colony plus five additions, each of which the
 //! reproduction showed to be needed to land next to the optimum:
 //!
+//! 0. **A known best to start from.** Before any ant walks, the colony's best-so-far is the exact
+//!    optimum of S without its height term, `x · length + z · turns`
+//!    ([`crate::planner::turn_astar`]); the ants and the steps below only ever improve on it (by the
+//!    heights' spread σ_h, Eq. 7), and the run stops once `stall_iterations` pass without a better
+//!    best. At DEM scale ([`crate::planner::corridor`]) the A* guide's piece plays that part.
 //! 1. **Geodesic distances.** φ (Eq. 2) and μ (Eq. 5) measure the distance to the goal and from the
 //!    start along feasible moves (a Dijkstra distance field), not in a straight line, so concave
 //!    obstacles facing the start no longer lure the ants into them.
