@@ -3,37 +3,12 @@
 //! Prints each seed's index S both ways and how many seeds the stop leaves with a worse S.
 //! Run: `cargo run --release --example stall_ab [K] [least-turns|none]` (K defaults to 10).
 
-use std::path::Path;
-
-use antplan::mission::{MissionFile, Place};
 use antplan::planner::{plan_seeded, Algorithm, PlannerConfig, StartPath};
-use antplan::terrain::{self, Cell, Grid};
 
-/// Loads a mission's grid and its start/goal cells, as the CLI does.
-fn mission(path: &str) -> (Grid, Cell, Cell, PlannerConfig) {
-    let mpath = Path::new(env!("CARGO_MANIFEST_DIR")).join(path);
-    let m =
-        MissionFile::from_yaml(&std::fs::read_to_string(&mpath).expect("mission")).expect("valid");
-    let tpath = mpath.parent().expect("dir").join(&m.terrain);
-    let dir = tpath.parent().expect("dir").to_path_buf();
-    let name = tpath
-        .file_name()
-        .expect("name")
-        .to_string_lossy()
-        .into_owned();
-    let bytes = std::fs::read(&tpath).expect("terrain");
-    let mut grid = terrain::load(&name, &bytes, &mut |p: &str| std::fs::read(dir.join(p)))
-        .expect("terrain loads");
-    if let Some(c) = m.max_altitude_m {
-        grid.block_above_ceiling(c, m.clearance_m);
-    }
-    let cell = |p: Place| match p {
-        Place::Cell(c) => Cell::from(c),
-        Place::LatLon(ll) => grid.cell_of(ll).expect("on the grid"),
-    };
-    let (s, g) = (cell(m.start), cell(m.goal));
-    (grid, s, g, m.planner)
-}
+#[path = "../benches/mission_file.rs"]
+mod mission_file;
+
+use mission_file::mission;
 
 fn main() {
     let stall: usize = std::env::args()
