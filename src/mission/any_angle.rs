@@ -8,9 +8,6 @@
 //!
 //! 1. **Theta\*** (Nash, Daniel, Koenig & Felner 2007) over the cells within [`BAND_CELLS`] of the
 //!    planned path: a cell's parent may be any earlier cell it sees, so legs take any direction.
-//!    Where the result comes near the band's edge, Theta\* searches again in a band around the
-//!    result (at most [`BAND_ROUNDS`] searches in all), so that a planned path far from the taut
-//!    one (an L of straight and diagonal steps, as long as a staircase) still smooths to it.
 //! 2. **Tightening**: each interior waypoint moves to the cell centre nearby (within
 //!    [`NUDGE_CELLS`]) that shortens its two legs most, and drops out when its neighbours see each
 //!    other, until nothing changes (at most [`NUDGE_ROUNDS`] sweeps).
@@ -39,10 +36,6 @@ use crate::terrain::{Cell, Grid};
 
 /// Cells (Chebyshev distance) around the planned path in which the search may route.
 pub const BAND_CELLS: usize = 12;
-/// Most Theta\* searches, each in a band around the result of the one before.
-pub const BAND_ROUNDS: usize = 4;
-/// A result that comes this close (cells) to its band's edge is searched again around itself.
-const EDGE_CELLS: usize = 2;
 /// How far (cells, Chebyshev) tightening may move a waypoint in one step.
 pub const NUDGE_CELLS: usize = 2;
 /// Most sweeps of tightening.
@@ -61,31 +54,10 @@ pub fn smooth_any_angle(grid: &Grid, cells: &[Cell]) -> Vec<Cell> {
         return greedy;
     }
     let sight = Sight::new(grid, &cells);
-    let Some(theta) = theta_star(&sight, &cells, &band_around(&sight, &cells, BAND_CELLS)) else {
+    let Some(theta) = theta_star(&sight, &cells) else {
         return greedy;
     };
-    let mut tight = tighten(&sight, theta);
-    // A planned path far from the taut one (the fewest-turn order of its steps is an L, up to
-    // tens of cells off the straight line) leaves the result on the band's edge: search again
-    // in a band around the result itself, while it touches the edge and gets shorter.
-    let mut centre = cells;
-    for _ in 1..BAND_ROUNDS {
-        let inner = band_around(&sight, &centre, BAND_CELLS - EDGE_CELLS);
-        let under = cells_under(&tight);
-        if under.iter().all(|c| inner[c.row * sight.cols + c.col]) {
-            break;
-        }
-        let Some(again) = theta_star(&sight, &under, &band_around(&sight, &under, BAND_CELLS))
-        else {
-            break;
-        };
-        let again = tighten(&sight, again);
-        if sight.path_m(&again) >= sight.path_m(&tight) - 1e-9 {
-            break;
-        }
-        tight = again;
-        centre = under;
-    }
+    let tight = tighten(&sight, theta);
     if sight.path_m(&tight) < sight.path_m(&greedy) - 1e-9 {
         tight
     } else {
@@ -238,48 +210,18 @@ fn segment_meets_box(p: (f64, f64), q: (f64, f64), y0: f64, y1: f64, x0: f64, x1
 
 /// Theta\* from the path's first cell to its last over the band around it. `None` only if the goal
 /// is not reached, which the planned path (inside the band, every step seeing) rules out.
-/// The cells within `radius` (Chebyshev) of a cell of `path`.
-fn band_around(sight: &Sight, path: &[Cell], radius: usize) -> Vec<bool> {
-    let (rows, cols) = (sight.rows, sight.cols);
-    let mut band = vec![false; rows * cols];
-    for c in path {
-        for r in c.row.saturating_sub(radius)..=(c.row + radius).min(rows - 1) {
-            let row = &mut band[r * cols..(r + 1) * cols];
-            let lo = c.col.saturating_sub(radius);
-            row[lo..=(c.col + radius).min(cols - 1)].fill(true);
-        }
-    }
-    band
-}
-
-/// The cells under the legs of a path of cell centres, in order (sampled every quarter cell), each
-/// once in a row: a chain of 8-neighbours from the first cell to the last.
-fn cells_under(path: &[Cell]) -> Vec<Cell> {
-    let mut out: Vec<Cell> = Vec::with_capacity(path.len());
-    for w in path.windows(2) {
-        let (ay, ax) = (w[0].row as f64 + 0.5, w[0].col as f64 + 0.5);
-        let (dy, dx) = (
-            w[1].row as f64 - w[0].row as f64,
-            w[1].col as f64 - w[0].col as f64,
-        );
-        let n = ((dy.abs().max(dx.abs()) * 4.0).ceil() as usize).max(1);
-        for k in 0..=n {
-            let t = k as f64 / n as f64;
-            // Centres are on the grid, so every sample is: `as` truncates like floor.
-            let c = Cell::new((ay + dy * t) as usize, (ax + dx * t) as usize);
-            if out.last() != Some(&c) {
-                out.push(c);
-            }
-        }
-    }
-    out
-}
-
-/// Theta* from the first cell of `path` to its last through the cells of `band`.
-fn theta_star(sight: &Sight, path: &[Cell], band: &[bool]) -> Option<Vec<Cell>> {
+fn theta_star(sight: &Sight, path: &[Cell]) -> Option<Vec<Cell>> {
     let (rows, cols) = (sight.rows, sight.cols);
     let idx = |c: Cell| c.row * cols + c.col;
     let at = |i: usize| Cell::new(i / cols, i % cols);
+    let mut band = vec![false; rows * cols];
+    for c in path {
+        for r in c.row.saturating_sub(BAND_CELLS)..=(c.row + BAND_CELLS).min(rows - 1) {
+            let row = &mut band[r * cols..(r + 1) * cols];
+            let lo = c.col.saturating_sub(BAND_CELLS);
+            row[lo..=(c.col + BAND_CELLS).min(cols - 1)].fill(true);
+        }
+    }
     let (start, goal) = (path[0], *path.last()?);
     let mut g = vec![f64::INFINITY; rows * cols];
     let mut parent = vec![u32::MAX; rows * cols];
