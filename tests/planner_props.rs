@@ -1,8 +1,10 @@
 //! Property tests of the planners on random grids: every path is connected, in bounds, free of
-//! obstacles, cuts no corner, runs from start to goal, is never shorter than A*, and the same seed
-//! gives the same path.
+//! obstacles, cuts no corner, runs from start to goal, is never shorter than A*, refined never scores
+//! worse than the least-turns path it starts from, and the same seed gives the same path.
 
-use antplan::planner::{astar, moves, plan_seeded, Algorithm, PlanError, PlannerConfig};
+use antplan::planner::{
+    astar, index, moves, plan_seeded, turn_astar, Algorithm, Budget, PlanError, PlannerConfig,
+};
 use antplan::terrain::{Cell, Grid};
 use proptest::prelude::*;
 
@@ -55,6 +57,36 @@ proptest! {
                 (o, r) => prop_assert!(false, "A* {:?} but {:?} gave {:?}", o.is_some(), alg, r.map(|r| r.length_cells)),
             }
         }
+    }
+
+    /// Refined starts from the least x·length + z·turns path: its index S is never above that
+    /// path's, and its length + turns part is never below it.
+    #[test]
+    fn refined_never_scores_worse_than_its_start_path(grid in grid_strategy(), seed in 0u64..1000) {
+        let start = Cell::new(0, 0);
+        let goal = Cell::new(grid.rows() - 1, grid.cols() - 1);
+        let cfg = small_cfg(Algorithm::Refined, seed);
+        let Ok(r) = plan_seeded(&grid, start, goal, &cfg) else { return Ok(()) };
+        let known = turn_astar::least_length_and_turns(
+            &moves::neighbour_table(&grid),
+            grid.index(start),
+            grid.index(goal),
+            cfg.x,
+            cfg.z,
+            &astar::distance_field(&grid, goal),
+            &Budget::unlimited(),
+        )
+        .unwrap()
+        .expect("reachable, since refined planned");
+        let cells: Vec<Cell> = known.path.iter().map(|i| grid.cell_at(*i as usize)).collect();
+        prop_assert!(moves::is_valid_path(&grid, &cells), "{:?}", cells);
+        let s = index::score(&grid, &cells, cfg.x, cfg.y, cfg.z);
+        prop_assert!(r.index <= s.index + 1e-9, "refined S {} above its start's {}", r.index, s.index);
+        let additive = |l: f64, t: usize| cfg.x * l + cfg.z * t as f64;
+        prop_assert!(
+            additive(r.length_cells, r.turns) >= additive(s.length_cells, s.turns) - 1e-5,
+            "refined's x·L + z·T below the exact optimum's"
+        );
     }
 
     #[test]

@@ -175,7 +175,9 @@ pub struct PlannerConfig {
     pub elite: f64,
     /// Refined only: the path the colony starts from, as its best-so-far before any ant walks
     /// (unset: [`StartPath::LeastTurns`]; a mission with `smoothing: line-of-sight` leaves it
-    /// unset as [`StartPath::None`], see [`StartPath`]).
+    /// unset as [`StartPath::None`], see [`StartPath`]). At DEM scale
+    /// ([`crate::planner::corridor::CORRIDOR_MIN_CELLS`] cells or more) each piece's colony starts
+    /// from the A* guide's piece, whatever this says.
     #[serde(default)]
     pub start_path: Option<StartPath>,
     /// Refined only: the colony stops once its best path has not improved for this many iterations
