@@ -1,7 +1,7 @@
 //! The daemon binary end to end: simulated vehicles (`antplan sim`), a temporary configuration,
 //! the HTTP API on 127.0.0.1, the watch folder, restarts and SIGTERM. Every wait is bounded.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -2,7 +2,7 @@
 //! mission, then the fence and the rally points, each verified by readback, and with
 //! `fence: {enable: true}` sets the FENCE_* parameters; the job record says what went up.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use daemon_support::*;
 

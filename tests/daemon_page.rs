@@ -1,10 +1,10 @@
 //! The daemon's status page and job maps end to end: the daemon binary with a simulated vehicle
 //! (`antplan sim`) on 127.0.0.1, `GET /missions/{id}/map.svg` against `antplan render`, and `GET /`
 //! in a real headless Chromium whose DOM, after the page's script ran, must show the vehicle, the
-//! job and its path. Without Chromium the browser test is skipped with a message, unless `CI` is
-//! set: then it fails. Every wait is bounded.
+//! job and its path. The browser test is `#[ignore]`d (it needs Chromium);
+//! `.ci/run` installs Chromium and runs it. Every wait is bounded.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::io::Read;
 use std::net::SocketAddr;
@@ -222,14 +222,9 @@ fn the_page_needs_the_token_like_the_rest_of_the_api() {
 }
 
 #[test]
+#[ignore = "needs Chromium (apt-get install -y chromium)"]
 fn the_status_page_shows_vehicles_jobs_and_the_map_in_a_real_browser() {
-    let Some(exe) = chromium() else {
-        if std::env::var_os("CI").is_some() {
-            panic!("CI is set but chromium is not installed (apt-get install -y chromium)");
-        }
-        eprintln!("SKIPPED: chromium is not installed (apt-get install -y chromium); CI is unset");
-        return;
-    };
+    let exe = chromium().expect("chromium is not installed (apt-get install -y chromium)");
     let dir = tempfile::tempdir().unwrap();
     let (_vehicle, endpoint) = sim(&[]);
     let (_d, addr) = daemon(dir.path(), &endpoint, "");

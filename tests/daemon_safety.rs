@@ -3,7 +3,7 @@
 //! case-insensitive, and a planner past its time limit fails its job while the daemon serves the
 //! next one. Every wait is bounded.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::io::Write;
 use std::net::SocketAddr;

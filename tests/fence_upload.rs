@@ -4,7 +4,7 @@
 //! FENCE_ENABLE, each confirmed; without it no parameter changes; a `.plan`'s geoFence and
 //! rallyPoints go up with its mission.
 
-mod link_support;
+use crate::link_support;
 
 use link_support::{antplan, SimProcess, FAST, SIM_FAST};
 

@@ -3,7 +3,7 @@
 //! disarms, unless the mission says `in_flight: replace`; `antplan upload` refuses an armed
 //! vehicle (exit 1) unless given `--in-flight`. Every wait is bounded.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -1,7 +1,7 @@
 //! The real binary: `antplan sim` in one process, `antplan upload | download | clear` in others,
 //! over UDP on 127.0.0.1. Exit statuses: 0 verified, 1 failed transfer, 2 bad input.
 
-mod link_support;
+use crate::link_support;
 
 use antplan::link::verify::{compare, CompareRules};
 use antplan::mission::import::parse_mission_file;

@@ -1,7 +1,7 @@
 //! Faults end in clear errors, never in a hang: no vehicle, a vehicle that stops answering or
 //! dies mid-upload, signing keys that do not match, malformed endpoints.
 
-mod link_support;
+use crate::link_support;
 
 use std::time::Duration;
 

@@ -3,7 +3,7 @@
 //! the library's operations, parameters set and read, then `antplan download --list` and
 //! `antplan clear --list` by type, and the mission untouched throughout.
 
-mod link_support;
+use crate::link_support;
 
 use std::time::Duration;
 

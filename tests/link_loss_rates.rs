@@ -4,7 +4,7 @@
 //! once. Prints the success rate, the attempts and the time per upload. Run with
 //! `cargo test --release --test link_loss_rates -- --ignored --nocapture` (a few minutes).
 
-mod link_support;
+use crate::link_support;
 
 use std::time::Instant;
 

@@ -1,10 +1,10 @@
 //! Interoperability with pymavlink, an independent MAVLink implementation: our uploader against a
 //! pymavlink vehicle, and a pymavlink ground station against our simulated vehicle.
 //!
-//! Skipped with a message only when `python3 -c "import pymavlink"` fails and `CI` is unset;
-//! under CI a missing pymavlink is a failure (`.ci/requirements.txt` pins it).
+//! `#[ignore]`d, since they need python3 with pymavlink (`.ci/requirements.txt` pins it); `.ci/run`
+//! runs them, and asked for without pymavlink they fail with what to install.
 
-mod link_support;
+use crate::link_support;
 
 use std::io::BufRead;
 use std::path::Path;
@@ -18,26 +18,19 @@ fn python_dir() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/python"))
 }
 
-/// Whether the pymavlink tests can run; panics under CI when they cannot.
-fn pymavlink_or_skip(test: &str) -> bool {
+/// Fails the test with what to install when python3 cannot import pymavlink. The tests are
+/// `#[ignore]`d (a plain `cargo test` lists them as ignored); asked for, they must run.
+fn require_pymavlink() {
     let ok = Command::new("python3")
         .args(["-c", "import pymavlink"])
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .status()
         .is_ok_and(|s| s.success());
-    if ok {
-        return true;
-    }
-    let ci = std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "false" && v != "0");
     assert!(
-        !ci,
-        "{test}: pymavlink is not importable under CI (pip install -r .ci/requirements.txt)"
+        ok,
+        "python3 cannot import pymavlink (pip install -r .ci/requirements.txt)"
     );
-    eprintln!(
-        "skipping {test}: python3 cannot import pymavlink (pip install -r .ci/requirements.txt)"
-    );
-    false
 }
 
 /// The pymavlink vehicle script as a child process; killed when dropped.
@@ -103,10 +96,9 @@ fn stored_by_script(path: &Path) -> Vec<MissionItem> {
 }
 
 #[test]
+#[ignore = "needs python3 with pymavlink (pip install -r .ci/requirements.txt)"]
 fn our_uploader_against_a_pymavlink_vehicle() {
-    if !pymavlink_or_skip("our_uploader_against_a_pymavlink_vehicle") {
-        return;
-    }
+    require_pymavlink();
     let dir = tempfile::tempdir().unwrap();
     let stored = dir.path().join("stored.json");
     let vehicle = PyVehicle::start(&stored, &[]);
@@ -136,10 +128,9 @@ fn our_uploader_against_a_pymavlink_vehicle() {
 }
 
 #[test]
+#[ignore = "needs python3 with pymavlink (pip install -r .ci/requirements.txt)"]
 fn no_verify_without_the_missions_ack_sends_no_fence() {
-    if !pymavlink_or_skip("no_verify_without_the_missions_ack_sends_no_fence") {
-        return;
-    }
+    require_pymavlink();
     let dir = tempfile::tempdir().unwrap();
     let (stored, log) = (
         dir.path().join("stored.json"),
@@ -180,10 +171,9 @@ fn no_verify_without_the_missions_ack_sends_no_fence() {
 }
 
 #[test]
+#[ignore = "needs python3 with pymavlink (pip install -r .ci/requirements.txt)"]
 fn a_pymavlink_ground_station_against_our_sim() {
-    if !pymavlink_or_skip("a_pymavlink_ground_station_against_our_sim") {
-        return;
-    }
+    require_pymavlink();
     for (drop, items) in [("0", "60"), ("0.1", "40")] {
         let args: Vec<&str> = SIM_FAST
             .iter()

@@ -2,7 +2,7 @@
 //! MAVLink 2 frames: what a strict ground station or a vehicle outside our dialect would send
 //! (commands, fences, items with a command no dialect defines).
 
-mod link_support;
+use crate::link_support;
 
 use std::time::Duration;
 

@@ -3,17 +3,18 @@
 //! Set `ANTPLAN_SITL` to its endpoint, e.g. `tcpout:127.0.0.1:5760` for ArduPilot's
 //! `sim_vehicle.py -v ArduCopter` (or `udpin:0.0.0.0:14550` behind its MAVProxy), or
 //! `udpin:0.0.0.0:14550` for PX4's `make px4_sitl gz_x500`; or set `ANTPLAN_SITL_BIN` to an
-//! `arducopter` SITL binary, which the test then starts itself (`tests/sitl_support`). Skipped
-//! (with a message) otherwise. The vehicle's mission is replaced and then cleared.
+//! `arducopter` SITL binary, which the test then starts itself (`tests/sitl_support`). `#[ignore]`d
+//! (run with `--include-ignored`). The vehicle's mission is replaced and then cleared.
 
-mod link_support;
-mod sitl_support;
+use crate::link_support;
+use crate::sitl_support;
 
 use antplan::link::Endpoint;
 use link_support::{connect_to, mission};
 use sitl_support::{Sitl, SitlOptions};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn upload_verify_download_clear_on_sitl() {
     let items = mission(25);
     // A running SITL, or one we start at the mission's home (kept alive until the end).
@@ -26,11 +27,7 @@ async fn upload_verify_download_clear_on_sitl() {
             (None, link, vehicle)
         }
         Err(_) => {
-            let Some(bin) = sitl_support::sitl_bin_or_skip(
-                "upload_verify_download_clear_on_sitl (or set ANTPLAN_SITL=ENDPOINT)",
-            ) else {
-                return;
-            };
+            let bin = sitl_support::sitl_bin();
             let home = &items[0];
             let opts = SitlOptions::at(home.lat_deg, home.lon_deg, f64::from(home.alt_m));
             let (sitl, link, vehicle) = Sitl::start(&bin, &opts).await;

@@ -1,7 +1,7 @@
 //! Upload, verify, download and clear against the embedded simulated vehicle over real UDP and
 //! TCP sockets on 127.0.0.1, with loss injection in both directions.
 
-mod link_support;
+use crate::link_support;
 
 use antplan::link::ops::{self, HomeItem, UploadOptions};
 use antplan::link::sim::HomePosition;

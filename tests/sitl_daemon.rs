@@ -9,10 +9,9 @@
 //!   TERRAIN_REQUESTs from that terrain, and the vehicle reports terrain (none pending) at every
 //!   item, its heights those of our grid.
 //!
-//! Runs when `ANTPLAN_SITL_BIN` is set; skipped with a message otherwise.
+//! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
-mod link_support;
-mod sitl_support;
+use crate::sitl_support;
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -28,7 +27,7 @@ use antplan::terrain::Grid;
 use serde_json::Value;
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
-use sitl_support::{root, sitl_bin_or_skip, upload_options, Sitl, SitlOptions};
+use sitl_support::{root, sitl_bin, upload_options, Sitl, SitlOptions};
 
 /// The daemon process, killed on drop.
 struct Daemon {
@@ -155,12 +154,9 @@ fn assert_done_verified(job: &Value, sitl: &Sitl) -> usize {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_daemon_job_for_a_sitl_vehicle_ends_done_with_a_verified_readback() {
-    let Some(bin) =
-        sitl_bin_or_skip("a_daemon_job_for_a_sitl_vehicle_ends_done_with_a_verified_readback")
-    else {
-        return;
-    };
+    let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     let planned = plan(&root().join("missions/paper-30x30.yaml"), dir.path());
     let (lat, lon, alt) = planned.home();
@@ -187,10 +183,9 @@ async fn a_daemon_job_for_a_sitl_vehicle_ends_done_with_a_verified_readback() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_job_for_an_armed_sitl_in_auto_is_held_until_it_lands_and_disarms() {
-    let Some(bin) = sitl_bin_or_skip("a_job_for_an_armed_sitl_in_auto_is_held") else {
-        return;
-    };
+    let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     // The shortest bundled flight; the job is another mission (paper-30x30), so that an upload
     // during the flight would show in the vehicle's mission.
@@ -310,11 +305,9 @@ fn heights_near(grid: &Grid, p: LatLon, radius_m: f64) -> Option<(f64, f64)> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
-    let Some(bin) = sitl_bin_or_skip("the_daemon_answers_terrain_requests_from_its_last_mission")
-    else {
-        return;
-    };
+    let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     // alps-valley over a wider crop of its SRTM tile: ArduPilot asks for the 3 × 3 blocks of
     // 2.8 × 3.2 km around itself, and the bundled crop ends 400 m west of the start; the daemon

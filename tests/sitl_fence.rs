@@ -5,8 +5,8 @@
 //! difference is printed: the sim must store what ArduPilot stores), FENCE_ALT_MAX set and
 //! confirmed by its PARAM_VALUE echo, then both lists cleared by type with the mission untouched.
 
-mod link_support;
-mod sitl_support;
+use crate::link_support;
+use crate::sitl_support;
 
 use antplan::link::ops::{self, HomeItem, UploadOptions};
 use antplan::link::sim::{Sim, SimConfig};
@@ -101,10 +101,9 @@ async fn round_trip(link: &mut Link, vehicle: &Vehicle) -> [Vec<MissionItem>; 2]
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn fence_rally_and_fence_params_on_sitl() {
-    let Some(bin) = sitl_support::sitl_bin_or_skip("fence_rally_and_fence_params_on_sitl") else {
-        return;
-    };
+    let bin = sitl_support::sitl_bin();
     let (_sitl, mut link, vehicle) =
         Sitl::start(&bin, &SitlOptions::at(HOME.0, HOME.1, HOME.2)).await;
     let mission_before = ops::download(

@@ -6,10 +6,9 @@
 //! of its long return to launch).
 //!
 //! Runs when `ANTPLAN_SITL_BIN` is set (`.ci/run` does when `../shared/sitl/arducopter` exists);
-//! skipped with a message otherwise.
+//! `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
-mod link_support;
-mod sitl_support;
+use crate::sitl_support;
 
 use std::time::Duration;
 
@@ -19,7 +18,7 @@ use antplan::mission::{Command, MissionItem};
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
 use sitl_support::track::{assert_flight, check, save};
-use sitl_support::{out_dir, root, sitl_bin_or_skip, Sitl, SitlOptions};
+use sitl_support::{out_dir, root, sitl_bin, Sitl, SitlOptions};
 
 /// What SITL's simulated ground is during a flight.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -79,9 +78,7 @@ async fn fly(name: &str, speedup: u32, ground: Ground, timeout: Duration) {
 /// [`fly`], with the mission cropped as `crop` says.
 async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeout: Duration) {
     let serve_terrain = ground == Ground::Dem;
-    let Some(bin) = sitl_bin_or_skip(&format!("flight of {name}")) else {
-        return;
-    };
+    let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     let mut planned = plan(&root().join(format!("missions/{name}.yaml")), dir.path());
     if crop == Crop::LandAtGoal {
@@ -165,6 +162,7 @@ async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeo
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn paper_10x10_flies_on_sitl() {
     fly(
         "paper-10x10",
@@ -176,6 +174,7 @@ async fn paper_10x10_flies_on_sitl() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn paper_30x30_flies_on_sitl() {
     fly(
         "paper-30x30",
@@ -187,6 +186,7 @@ async fn paper_30x30_flies_on_sitl() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn trap_30x30_flies_on_sitl() {
     fly(
         "trap-30x30",
@@ -198,11 +198,13 @@ async fn trap_30x30_flies_on_sitl() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn alps_valley_flies_over_its_dem_on_sitl() {
     fly("alps-valley", 40, Ground::Dem, Duration::from_secs(300)).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn bigtujunga_200_flies_over_its_dem_on_sitl() {
     fly("bigtujunga-200", 40, Ground::Dem, Duration::from_secs(400)).await;
 }
@@ -211,6 +213,7 @@ async fn bigtujunga_200_flies_over_its_dem_on_sitl() {
 /// replaced by a landing at the goal: the whole mission with its return took 4466 s of simulated
 /// time (a 700 m descent at ArduCopter's 1.5 m/s among it).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn bigtujunga_valley_flies_over_its_dem_on_sitl_landing_at_its_goal() {
     fly_cropped(
         "bigtujunga-valley",

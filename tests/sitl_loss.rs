@@ -6,10 +6,10 @@
 //! SITL runs at speed-up 5 here. ArduPilot's own mission-protocol timers run on simulated time, so
 //! its re-requests and its give-up come 5 times sooner in wall time than on a real vehicle, while
 //! ours keep their wall-clock defaults: a harder test than a real link, and a faster one.
-//! Runs when `ANTPLAN_SITL_BIN` is set; skipped with a message otherwise.
+//! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
-mod link_support;
-mod sitl_support;
+use crate::link_support;
+use crate::sitl_support;
 
 use std::time::Duration;
 
@@ -18,12 +18,10 @@ use antplan::link::verify::compare;
 use antplan::link::{CompareRules, Endpoint, Link, LinkConfig, TransferConfig, VehicleSelect};
 use link_support::mission;
 use sitl_support::proxy::LossProxy;
-use sitl_support::{sitl_bin_or_skip, Sitl, SitlOptions};
+use sitl_support::{sitl_bin, Sitl, SitlOptions};
 
 async fn uploads_through_loss(drop: f64, seed: u64) {
-    let Some(bin) = sitl_bin_or_skip(&format!("uploads at {:.0} % loss", drop * 100.0)) else {
-        return;
-    };
+    let bin = sitl_bin();
     let proxy = LossProxy::start(drop, seed);
     let missions = [mission(12), mission(40)];
     let home = &missions[0][0];
@@ -115,11 +113,13 @@ async fn uploads_through_loss(drop: f64, seed: u64) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn uploads_through_10_percent_loss_verify() {
     uploads_through_loss(0.10, 10).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn uploads_through_30_percent_loss_verify_or_fail_cleanly() {
     uploads_through_loss(0.30, 30).await;
 }

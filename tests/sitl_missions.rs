@@ -3,10 +3,10 @@
 //! through the library. The same uploads go to `antplan sim` for the README's comparison.
 //!
 //! Runs when `ANTPLAN_SITL_BIN` is set (`.ci/run` does when `../shared/sitl/arducopter` exists);
-//! skipped with a message otherwise.
+//! `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
-mod link_support;
-mod sitl_support;
+use crate::link_support;
+use crate::sitl_support;
 
 use std::fmt::Write as _;
 
@@ -17,7 +17,7 @@ use antplan::link::CompareRules;
 use antplan::mission::MissionItem;
 use link_support::{antplan, mission, SimProcess};
 use sitl_support::mission::{bundled, plan};
-use sitl_support::{out_dir, sitl_bin_or_skip, Sitl, SitlOptions};
+use sitl_support::{out_dir, sitl_bin, Sitl, SitlOptions};
 
 /// Seconds of the upload and of the readback, from `antplan upload --json`.
 fn upload_with_binary(file: &std::path::Path, to: &str) -> (f64, f64, usize) {
@@ -61,11 +61,9 @@ fn assert_same(sent: &[MissionItem], got: &[MissionItem]) {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
-    let Some(bin) = sitl_bin_or_skip("every_bundled_mission_uploads_verifies_downloads_and_clears")
-    else {
-        return;
-    };
+    let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     let mut table = String::from(
         "| mission | items | SITL upload + readback, ms | `antplan sim` upload + readback, ms |\n\
@@ -136,10 +134,9 @@ async fn every_bundled_mission_uploads_verifies_downloads_and_clears() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn five_hundred_items_upload_verify_download_clear() {
-    let Some(bin) = sitl_bin_or_skip("five_hundred_items_upload_verify_download_clear") else {
-        return;
-    };
+    let bin = sitl_bin();
     let items = mission(500);
     let home = &items[0];
     let (_sitl, mut link, vehicle) = Sitl::start(

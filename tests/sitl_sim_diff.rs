@@ -10,10 +10,9 @@
 //! lists (one `probe` name in backticks at the start of each bullet), so that list cannot go
 //! stale.
 //!
-//! Runs when `ANTPLAN_SITL_BIN` is set; skipped with a message otherwise.
+//! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
-mod link_support;
-mod sitl_support;
+use crate::sitl_support;
 
 use std::collections::BTreeSet;
 use std::io::{BufRead, BufReader};
@@ -22,7 +21,7 @@ use std::time::Duration;
 
 use mavlink::dialects::ardupilotmega::*;
 use mavlink::{MavlinkVersion, Message, MessageData};
-use sitl_support::{root, sitl_bin_or_skip, Sitl, SitlOptions};
+use sitl_support::{root, sitl_bin, Sitl, SitlOptions};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 use tokio::time::Instant;
@@ -542,11 +541,9 @@ fn known_differences() -> BTreeSet<String> {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn the_sim_answers_the_protocol_probes_as_arducopter_sitl_does() {
-    let Some(bin) = sitl_bin_or_skip("the_sim_answers_the_protocol_probes_as_arducopter_sitl_does")
-    else {
-        return;
-    };
+    let bin = sitl_bin();
     let sim = start_sim();
     let mut peer = Peer::connect(&sim.1).await;
     let sim_answers = probes(&mut peer).await;

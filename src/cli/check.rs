@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use antplan::mission::check::{check_items, CheckReport, LegCheck, AGL_TOLERANCE_M};
+use antplan::mission::check::{check_items, CheckReport, LegCheck};
 use antplan::mission::fence::{check::describe, FenceReport};
 use antplan::mission::import::{home_of, FileKind};
 use antplan::mission::{MAX_CLEARANCE_M, MAX_FENCE_MARGIN_M};
@@ -96,16 +96,15 @@ fn table(r: &CheckReport, max_agl: Option<f64>) -> String {
         "leg   from → to     alt from → to (m AMSL)   lowest clearance  over cell         terrain (m)  highest AGL\n",
     );
     for l in &r.legs {
-        let flag =
-            if l.min_clearance_m < r.clearance_m - antplan::mission::check::CLEARANCE_TOLERANCE_M {
-                "  TOO LOW"
-            } else if !l.obstacle_cells.is_empty() {
-                "  OBSTACLE"
-            } else if max_agl.is_some_and(|m| l.max_agl_m > m + AGL_TOLERANCE_M) {
-                "  TOO HIGH"
-            } else {
-                ""
-            };
+        let flag = if l.is_too_low(r.clearance_m) {
+            "  TOO LOW"
+        } else if !l.obstacle_cells.is_empty() {
+            "  OBSTACLE"
+        } else if max_agl.is_some_and(|m| l.is_too_high(m)) {
+            "  TOO HIGH"
+        } else {
+            ""
+        };
         s.push_str(&format!(
             "{:>3}  {:>5} → {:<5}  {:>9.1} → {:<9.1}      {:>9.1} m      {:<16}  {:>9.1}  {:>9.1} m{flag}\n",
             l.leg,

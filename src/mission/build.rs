@@ -23,7 +23,7 @@ use serde::Serialize;
 use crate::geo::LatLon;
 use crate::mission::any_angle::smooth_any_angle;
 use crate::mission::band::{band_profile, BandError};
-use crate::mission::check::{check_items, ItemCheck, LegCheck, RtlCheck, CLEARANCE_TOLERANCE_M};
+use crate::mission::check::{check_items, CheckReport, ItemCheck, LegCheck, RtlCheck};
 use crate::mission::corridor::{corridor, GridPoint};
 use crate::mission::energy::{energy_profile, Gradients};
 use crate::mission::flight_time::{flight_time, FlightEnd, FlightSpeeds, FlightTime};
@@ -489,26 +489,7 @@ pub fn build(
 
     // The independent check, by the code that checks other tools' files.
     let report = check_items(grid, &items, mission.clearance_m)?;
-    if let Some(leg) = report
-        .legs
-        .iter()
-        .find(|l| l.min_clearance_m < mission.clearance_m - CLEARANCE_TOLERANCE_M)
-    {
-        return Err(MissionError::SelfCheck {
-            leg: leg.leg,
-            from_seq: leg.from_seq,
-            to_seq: leg.to_seq,
-            clearance_m: leg.min_clearance_m,
-        });
-    }
-    if let Some(leg) = mission.max_agl_m.and_then(|m| report.too_high(m).next()) {
-        return Err(MissionError::SelfCheckAgl {
-            leg: leg.leg,
-            from_seq: leg.from_seq,
-            to_seq: leg.to_seq,
-            agl_m: leg.max_agl_m,
-        });
-    }
+    self_check(&report, mission.max_agl_m)?;
     if let Some(leg) = report.legs.iter().find(|l| !l.obstacle_cells.is_empty()) {
         let k = wp_seq.iter().position(|&s| s == leg.from_seq).unwrap_or(0);
         return Err(MissionError::LegCrossesObstacle {
@@ -629,9 +610,74 @@ pub fn build(
     })
 }
 
+/// The build's last guard: the items it made, checked by [`check_items`] (the code that checks
+/// other tools' files), must keep the clearance on every leg and, with a `max_agl_m` ceiling in
+/// metres, stay under it. The rules themselves are [`LegCheck::is_too_low`] and
+/// [`LegCheck::is_too_high`]; a failure here is a planner or profile bug, never a user's input.
+fn self_check(report: &CheckReport, max_agl_m: Option<f64>) -> Result<(), MissionError> {
+    if let Some(leg) = report.too_low().next() {
+        return Err(MissionError::SelfCheck {
+            leg: leg.leg,
+            from_seq: leg.from_seq,
+            to_seq: leg.to_seq,
+            clearance_m: leg.min_clearance_m,
+        });
+    }
+    if let Some(leg) = max_agl_m.and_then(|m| report.too_high(m).next()) {
+        return Err(MissionError::SelfCheckAgl {
+            leg: leg.leg,
+            from_seq: leg.from_seq,
+            to_seq: leg.to_seq,
+            agl_m: leg.max_agl_m,
+        });
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A report of one leg with `min_clearance_m` and `max_agl_m`, asked for 30 m.
+    fn one_leg(min_clearance_m: f64, max_agl_m: f64) -> CheckReport {
+        CheckReport {
+            clearance_m: 30.0,
+            items: vec![],
+            legs: vec![LegCheck {
+                leg: 1,
+                from_seq: 1,
+                to_seq: 2,
+                from_alt_amsl_m: 100.0,
+                to_alt_amsl_m: 100.0,
+                min_clearance_m,
+                worst_cell: Cell::new(0, 0),
+                worst_terrain_m: 0.0,
+                worst_alt_amsl_m: 100.0,
+                obstacle_cells: vec![],
+                max_agl_m,
+                max_agl_cell: Cell::new(0, 0),
+            }],
+            rtl: None,
+            notes: vec![],
+        }
+    }
+
+    #[test]
+    fn the_self_check_refuses_a_leg_just_under_the_clearance_or_over_the_ceiling() {
+        assert!(self_check(&one_leg(30.0, 120.0), Some(120.0)).is_ok());
+        assert!(matches!(
+            self_check(&one_leg(29.99, 50.0), None),
+            Err(MissionError::SelfCheck { to_seq: 2, .. })
+        ));
+        assert!(matches!(
+            self_check(&one_leg(40.0, 120.01), Some(120.0)),
+            Err(MissionError::SelfCheckAgl { to_seq: 2, .. })
+        ));
+        assert!(
+            self_check(&one_leg(40.0, 500.0), None).is_ok(),
+            "no ceiling asked"
+        );
+    }
     use crate::geo::Georef;
     use crate::mission::AltitudeConfig;
 

@@ -150,6 +150,21 @@ pub struct LegCheck {
 /// [`CLEARANCE_TOLERANCE_M`]).
 pub const AGL_TOLERANCE_M: f64 = CLEARANCE_TOLERANCE_M;
 
+impl LegCheck {
+    /// The clearance rule, the one place it is decided (the build's self-check, `antplan check`
+    /// and the reports all ask here): the leg is too low when its lowest clearance is below
+    /// `clearance_m` metres by more than [`CLEARANCE_TOLERANCE_M`].
+    pub fn is_too_low(&self, clearance_m: f64) -> bool {
+        self.min_clearance_m < clearance_m - CLEARANCE_TOLERANCE_M
+    }
+
+    /// The ceiling rule: the leg is too high when it flies more than `max_agl_m` metres above the
+    /// ground directly below it, by more than [`AGL_TOLERANCE_M`].
+    pub fn is_too_high(&self, max_agl_m: f64) -> bool {
+        self.max_agl_m > max_agl_m + AGL_TOLERANCE_M
+    }
+}
+
 /// What a straight return to launch from the last position would need.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RtlCheck {
@@ -187,8 +202,7 @@ impl CheckReport {
     }
     /// Legs below the clearance asked for.
     pub fn too_low(&self) -> impl Iterator<Item = &LegCheck> {
-        let want = self.clearance_m - CLEARANCE_TOLERANCE_M;
-        self.legs.iter().filter(move |l| l.min_clearance_m < want)
+        self.legs.iter().filter(|l| l.is_too_low(self.clearance_m))
     }
     /// Legs that pass within half a cell of an obstacle.
     pub fn over_obstacles(&self) -> impl Iterator<Item = &LegCheck> {
@@ -196,9 +210,7 @@ impl CheckReport {
     }
     /// Legs higher than `max_agl_m` above the ground directly below them.
     pub fn too_high(&self, max_agl_m: f64) -> impl Iterator<Item = &LegCheck> {
-        self.legs
-            .iter()
-            .filter(move |l| l.max_agl_m > max_agl_m + AGL_TOLERANCE_M)
+        self.legs.iter().filter(move |l| l.is_too_high(max_agl_m))
     }
     /// The leg highest above the ground.
     pub fn highest(&self) -> Option<&LegCheck> {
@@ -624,6 +636,61 @@ mod tests {
             lon_deg: p.lon_deg,
             alt_m: alt,
         }
+    }
+
+    /// A leg from col 0 to col 9 of [`grid`] at `alt_m` AMSL all along (frame GLOBAL).
+    fn level_leg(alt_m: f32) -> CheckReport {
+        let g = grid();
+        let items = vec![
+            item(
+                0,
+                Frame::GLOBAL,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 0)),
+                alt_m,
+            ),
+            item(
+                1,
+                Frame::GLOBAL,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 0)),
+                alt_m,
+            ),
+            item(
+                2,
+                Frame::GLOBAL,
+                Command::NAV_WAYPOINT,
+                Some(at(&g, 9)),
+                alt_m,
+            ),
+        ];
+        check_items(&g, &items, 30.0).unwrap()
+    }
+
+    #[test]
+    fn the_clearance_rule_at_its_boundary() {
+        // The ridge of `grid` peaks at 500 m: 530 m AMSL is exactly the 30 m asked for.
+        let highest = grid().heights().iter().copied().fold(f64::MIN, f64::max);
+        assert_eq!(highest, 500.0);
+        let at = level_leg(530.0);
+        assert!(at.passed(), "{:?}", at.legs);
+        let under = level_leg(529.99);
+        let low: Vec<_> = under.too_low().map(|l| l.to_seq).collect();
+        assert_eq!(low, [2], "{:?}", under.legs);
+        assert!(!under.passed());
+    }
+
+    #[test]
+    fn the_leg_predicates_at_their_boundaries() {
+        let mut leg = level_leg(530.0).legs[0].clone();
+        leg.min_clearance_m = 30.0;
+        assert!(!leg.is_too_low(30.0));
+        leg.min_clearance_m = 30.0 - 0.01;
+        assert!(leg.is_too_low(30.0));
+        leg.max_agl_m = 120.0;
+        assert!(!leg.is_too_high(120.0));
+        leg.max_agl_m = 120.01;
+        assert!(leg.is_too_high(120.0));
     }
 
     #[test]

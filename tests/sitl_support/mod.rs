@@ -1,11 +1,11 @@
-//! Shared helpers of the SITL tier (`tests/sitl_*.rs`): a real ArduCopter SITL per test, started
+//! Shared helpers of the SITL tier (`tests/sitl.rs`): a real ArduCopter SITL per test, started
 //! fresh (new EEPROM in a temp dir, home at the mission's start, free ports) and killed when its
 //! guard drops, also on a panic; a ground station's flight (streams, pre-arm wait, arm, AUTO) and
 //! the checks of the flown track against our terrain grid.
 //!
-//! Opt-in, so that the README's `cargo test` stays light: the tests run when `ANTPLAN_SITL_BIN`
-//! names an `arducopter` SITL binary (`.ci/run` sets it when `../shared/sitl/arducopter` exists),
-//! and are skipped with a message otherwise.
+//! Opt-in, so that the README's `cargo test` stays light: every SITL test is `#[ignore]`d (listed
+//! as ignored, never a silent `ok`) and runs with `--include-ignored` when `ANTPLAN_SITL_BIN` names
+//! an `arducopter` SITL binary (`.ci/run` sets it when `../shared/sitl/arducopter` exists).
 
 #![allow(dead_code)]
 
@@ -67,27 +67,23 @@ pub async fn upload_download_clear(
     report
 }
 
-/// The SITL binary to start, from `ANTPLAN_SITL_BIN`; `None` (after printing why `test` is skipped)
-/// when it is not set. A set variable that names no file is an error, not a skip.
-pub fn sitl_bin_or_skip(test: &str) -> Option<std::path::PathBuf> {
-    match std::env::var_os("ANTPLAN_SITL_BIN") {
-        None => {
-            eprintln!(
-                "skipping {test}: set ANTPLAN_SITL_BIN=PATH/arducopter to run the SITL tier \
-                 (.ci/run does when ../shared/sitl/arducopter exists)"
-            );
-            None
-        }
-        Some(p) => {
-            let p = std::path::PathBuf::from(p);
-            assert!(
-                p.is_file(),
-                "ANTPLAN_SITL_BIN={}: no such file",
-                p.display()
-            );
-            Some(p)
-        }
-    }
+/// The SITL binary to start, from `ANTPLAN_SITL_BIN`. The SITL tests are `#[ignore]`d, so this
+/// runs only when they are asked for (`--include-ignored`): then a missing or wrong variable fails
+/// the test with what to set, never passes it unrun.
+pub fn sitl_bin() -> std::path::PathBuf {
+    let p = std::env::var_os("ANTPLAN_SITL_BIN").unwrap_or_else(|| {
+        panic!(
+            "the SITL tier needs ANTPLAN_SITL_BIN=PATH/arducopter \
+             (.ci/run sets it when ../shared/sitl/arducopter exists)"
+        )
+    });
+    let p = std::path::PathBuf::from(p);
+    assert!(
+        p.is_file(),
+        "ANTPLAN_SITL_BIN={}: no such file",
+        p.display()
+    );
+    p
 }
 
 /// Where the SITL tests write what they record (tracks, logs): `target/tmp/sitl/`.
