@@ -14,3 +14,4 @@ mod sitl_fly;
 mod sitl_loss;
 mod sitl_missions;
 mod sitl_sim_diff;
+mod sitl_storage;

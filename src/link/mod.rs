@@ -7,6 +7,7 @@
 //! the clock; [`ops`] composes both into what a ground station does; [`sim`] is the vehicle side,
 //! sans-IO too ([`sim::SimVehicle`]) with its own thin runner.
 
+mod ardupilot_storage;
 pub mod clear;
 pub mod convert;
 pub mod download;

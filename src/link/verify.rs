@@ -11,13 +11,14 @@
 //! Three rule sets, chosen from the vehicle's heartbeat ([`CompareRules::for_autopilot`]):
 //!
 //! * [`CompareRules::ardupilot`]: seq 0 is home, and ArduPilot overwrites it on upload with its own
-//!   home, so only seq 0's command is compared. Params are compared as ArduPilot stores them: it
-//!   keeps only some (NAV_WAYPOINT keeps the hold time in whole seconds on copters, the acceptance
-//!   and pass radii in whole metres up to 255 on planes; NAV_TAKEOFF and NAV_LAND keep param 1;
-//!   DO_CHANGE_SPEED keeps its speed type, speed and throttle) and reports the others as 0, so
-//!   those are not compared; params of commands outside that list are not compared either (the
-//!   report counts them). Frame and position are compared for commands ArduPilot stores with a
-//!   location (NAV_* and a few DO_* ones).
+//!   home, so only seq 0's command is compared. Every param is compared with what ArduPilot
+//!   reads back for it ([`super::ardupilot_storage`], from `AP_Mission`'s conversions): a kept
+//!   float as sent, a kept integer truncated to its C type (NAV_LOITER_TIME's seconds, DO_JUMP's
+//!   target and repeat count, DO_SET_SERVO's channel and PWM, ...), a direction as -1 or 1, a
+//!   param it does not keep as 0. Only the params of commands outside that table are not compared
+//!   (the report counts them). Frame and position are compared for the commands ArduPilot stores
+//!   with a location (`AP_Mission::stored_in_location`); the others (NAV_RETURN_TO_LAUNCH,
+//!   DO_JUMP, ...) come back in frame 0 at 0, 0, 0.
 //! * [`CompareRules::generic`] (PX4 and others): every field of every item, params within a
 //!   relative 1e-4 (PX4 converts yaw between degrees and radians).
 //! * [`CompareRules::exact`] (a vehicle that stores items as received): every field, including
@@ -38,6 +39,7 @@
 
 use std::fmt;
 
+use super::ardupilot_storage::{stored_param, stores_location};
 use super::list::MissionList;
 use crate::mission::{Command, Frame, MissionItem};
 
@@ -269,34 +271,12 @@ pub struct VerifyReport {
     pub rules: String,
 }
 
-/// Commands ArduPilot stores with a location (`AP_Mission::stored_in_location`, roughly: the NAV
-/// commands and the DO commands that carry a position).
-fn ardupilot_has_location(command: u16) -> bool {
-    command < 100 || matches!(command, 179 | 189 | 195 | 201)
-}
-
 fn same_f32_exact(a: f32, b: f32) -> bool {
     (a.is_nan() && b.is_nan()) || a == b
 }
 
 fn same_f32_tolerant(a: f32, b: f32) -> bool {
     (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-4 * a.abs().max(1.0)
-}
-
-/// ArduPilot's stored value of a param for the params it keeps: `Some(expected readback)`, or
-/// `None` when it does not keep that param.
-fn ardupilot_param(command: u16, index: usize, value: f32, fixed_wing: bool) -> Option<f32> {
-    // `as` saturates and maps NaN to 0, close to what ArduPilot's C conversions do in practice.
-    let u16_of = |v: f32| f32::from(v as u16);
-    match (command, index) {
-        (16, 0) if !fixed_wing => Some(u16_of(value)),
-        (16, 1 | 2) if fixed_wing => Some(f32::from((value as u16).min(255))),
-        (21 | 22, 0) => Some(u16_of(value)),
-        (178, 0) => Some(f32::from(value as u8)),
-        (178, 1) => Some(value),
-        (178, 2) => Some(f32::from(value as i8)),
-        _ => None,
-    }
 }
 
 /// Who stores params by [`ParamRule::ArduPilot`], for mismatch messages.
@@ -306,10 +286,6 @@ fn ardupilot_name(fixed_wing: bool) -> &'static str {
     } else {
         "ArduCopter"
     }
-}
-
-fn ardupilot_keeps_params(command: u16) -> bool {
-    matches!(command, 16 | 20 | 21 | 22 | 178)
 }
 
 fn same_position(s: &MissionItem, g: &MissionItem) -> [bool; 2] {
@@ -432,7 +408,7 @@ pub fn compare(
             params_not_compared += compare_stored_list(s, g, rules.list, &mut diff);
             continue;
         }
-        let has_location = !ardupilot || ardupilot_has_location(s.command.0);
+        let has_location = !ardupilot || stores_location(s.command.0);
         if has_location {
             let frame_sent = s.frame.canonical();
             let frame_got = g.frame.canonical();
@@ -488,15 +464,13 @@ pub fn compare(
                 ParamRule::Exact => (false, None),
                 ParamRule::Tolerant => (same_f32_tolerant(a, b), None),
                 ParamRule::ArduPilot { fixed_wing } => {
-                    match ardupilot_param(s.command.0, i, a, fixed_wing) {
+                    match stored_param(s.command.0, i, a, fixed_wing) {
                         Some(expected) => (
                             same_f32_tolerant(a, b) || same_f32_tolerant(expected, b),
                             Some(format!("{} stores {expected}", ardupilot_name(fixed_wing))),
                         ),
                         None => {
-                            if !ardupilot_keeps_params(s.command.0) {
-                                params_not_compared += 1;
-                            }
+                            params_not_compared += 1;
                             (true, None)
                         }
                     }
@@ -700,6 +674,54 @@ mod tests {
                 .contains("item 2 (DO_CHANGE_SPEED): param 2"),
             "{err}"
         );
+    }
+
+    /// Issue 23's false "verified": ArduPilot keeps these params exactly, so a vehicle that
+    /// reads back another value holds another mission.
+    #[test]
+    fn a_kept_param_read_back_changed_is_a_mismatch_under_the_ardupilot_rules() {
+        for (command, index, sent, got) in [
+            (19, 0, 129.0, 29.0), // NAV_LOITER_TIME seconds
+            (18, 0, 3.0, 2.0),    // NAV_LOITER_TURNS turns
+            (177, 0, 3.0, 2.0),   // DO_JUMP target
+            (177, 1, 5.0, 1.0),   // DO_JUMP repeat count
+            (112, 0, 12.0, 2.0),  // CONDITION_DELAY seconds
+            (183, 0, 9.0, 8.0),   // DO_SET_SERVO channel
+            (183, 1, 1900.0, 1100.0),
+        ] {
+            let mut items = mission(3);
+            items[1].command = Command(command);
+            items[1].params = [0.0; 4];
+            items[1].params[index] = sent;
+            let mut back = items.clone();
+            back[1].params[index] = got;
+            let err = compare(&items, &back, &CompareRules::ardupilot(false)).expect_err(&format!(
+                "command {command} p{} {sent} read back {got}",
+                index + 1
+            ));
+            assert!(
+                err.to_string()
+                    .contains(&format!("param {} uploaded {sent}", index + 1)),
+                "{err}"
+            );
+            assert!(compare(&items, &items, &CompareRules::ardupilot(false)).is_ok());
+        }
+    }
+
+    /// ArduPilot stores no frame or position for NAV_RETURN_TO_LAUNCH: uploaded in frame 3, it
+    /// reads back in frame 0 at 0, 0, 0, and that is the same mission.
+    #[test]
+    fn rtl_in_a_relative_frame_verifies_against_ardupilots_frame_0() {
+        let mut sent = mission(3);
+        sent[2].command = Command::NAV_RETURN_TO_LAUNCH;
+        sent[2].frame = Frame::GLOBAL_RELATIVE_ALT;
+        let mut got = sent.clone();
+        got[2].frame = Frame::GLOBAL;
+        got[2].lat_deg = 0.0;
+        got[2].lon_deg = 0.0;
+        got[2].alt_m = 0.0;
+        assert!(compare(&sent, &got, &CompareRules::ardupilot(false)).is_ok());
+        assert!(compare(&sent, &got, &CompareRules::generic()).is_err());
     }
 
     #[test]
