@@ -220,10 +220,11 @@ fn upload_refuses_an_armed_vehicle_unless_in_flight_is_given() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
+    // Armed on the ground in STABILIZE: not flying its mission, so no mode change, but the
+    // mission is read back and its current item set.
     assert!(
-        err.contains(
-            "warning: the vehicle is armed (STABILIZE); replacing its mission (--in-flight)"
-        ),
+        err.contains("in flight (STABILIZE, not flying its mission)")
+            && err.contains("in flight: set_current done in "),
         "{err}"
     );
     let stdout = String::from_utf8_lossy(&out.stdout);

@@ -211,6 +211,11 @@ fn report_changes(before: &SimSnapshot, now: &SimSnapshot, keep_old: bool) {
             }
         );
     }
+    // The flying vehicle's journal, in order: mode changes, the item flown, items reached,
+    // STATUSTEXTs, mission transfers begun (MISSION_COUNT) and ended (MISSION_ACK).
+    for entry in now.journal.since(before.journal.total()) {
+        let _ = writeln!(out, "flight: {entry}");
+    }
     if now.frozen && !before.frozen {
         let _ = writeln!(
             out,

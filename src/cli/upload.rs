@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use antplan::link::convert::check_encodable;
 use antplan::link::fence_upload::{self, FenceToUpload, FenceUploadReport};
+use antplan::link::inflight::{self, Hold, StepRecord};
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
 use antplan::link::{terrain_server, Endpoint, Vehicle};
 use antplan::mission::check::check_items;
@@ -252,6 +253,9 @@ struct UploadJson {
     /// FENCE_* parameters set (`fence: {enable: true}`), as the vehicle confirmed them.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     params_set: Vec<antplan::link::params::ParamReport>,
+    /// The in-flight sequence's steps with their times (`--in-flight` on an armed vehicle).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    in_flight_steps: Vec<StepRecord>,
 }
 
 fn vehicle_json(v: &Vehicle) -> VehicleJson {
@@ -276,6 +280,75 @@ fn fence_count(
     f.as_ref()
         .and_then(|f| list(f).as_ref())
         .map(|r| r.items.len())
+}
+
+/// Replaces the mission of an armed vehicle by the in-flight sequence (no item written while it
+/// is in AUTO, see `antplan::link::inflight`); every step confirmed goes to stderr with its time.
+async fn upload_in_flight(
+    args: &UploadArgs,
+    link: &mut antplan::link::Link,
+    vehicle: &Vehicle,
+    items: &[MissionItem],
+    opts: &UploadOptions,
+) -> anyhow::Result<UploadReport> {
+    if !opts.verify {
+        bail!("--no-verify with --in-flight: in flight the mission is always read back before the vehicle flies it");
+    }
+    let hold = match inflight::preconditions(&vehicle.flight) {
+        Ok(Some(hold)) => hold,
+        Ok(None) => bail!("the vehicle is not armed: no in-flight sequence to run"),
+        Err(e) => return Err(anyhow::Error::new(JobFailed(e.to_string()))),
+    };
+    match hold {
+        Hold::Guided => eprintln!(
+            "in flight ({}): GUIDED (holding at the stopping point), upload, read back, set the \
+             current item, AUTO; no item is written while the vehicle is in AUTO",
+            vehicle.flight.mode()
+        ),
+        Hold::Keep(_) => eprintln!(
+            "in flight ({}, not flying its mission): upload, read back and set the current item; \
+             its mode is left as it is (no AUTO)",
+            vehicle.flight.mode()
+        ),
+    }
+    // Steps, not a progress bar: each line says what the vehicle confirmed, and when.
+    let mut printed = 0;
+    let result = ops::replace_in_flight(link, vehicle, items, opts, hold, &mut |steps, _| {
+        for s in steps.iter().skip(printed) {
+            eprintln!(
+                "in flight: {} done in {:.2} s: {}",
+                s.step, s.took_s, s.note
+            );
+        }
+        printed = printed.max(steps.len());
+    })
+    .await;
+    let what = || {
+        format!(
+            "in-flight replacement on {} with {}",
+            args.to,
+            args.file.display()
+        )
+    };
+    match result.map_err(failure).with_context(what)? {
+        Ok(report) => Ok(report),
+        Err(failed) => {
+            let done: Vec<String> = failed
+                .steps
+                .iter()
+                .map(|s| format!("{} {:.2} s", s.step, s.took_s))
+                .collect();
+            Err(anyhow::Error::new(JobFailed(format!(
+                "{}: {failed} (steps done: {})",
+                what(),
+                if done.is_empty() {
+                    "none".to_string()
+                } else {
+                    done.join(", ")
+                }
+            ))))
+        }
+    }
 }
 
 /// Runs `antplan upload`.
@@ -310,7 +383,7 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         if !args.json {
             eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
         }
-        if vehicle.flight.armed {
+        let report = if vehicle.flight.armed {
             if !args.in_flight {
                 return Err(anyhow::Error::new(JobFailed(format!(
                     "{} is armed ({}): it may be flying its mission, which an upload would replace; \
@@ -319,20 +392,18 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
                     vehicle.flight.mode()
                 ))));
             }
-            eprintln!(
-                "warning: the vehicle is armed ({}); replacing its mission (--in-flight)",
-                vehicle.flight.mode()
-            );
-        }
-        let mut bar = Bar::new();
-        let result = ops::upload(&mut link, &vehicle, &items, &opts, &mut |phase, p| {
-            bar.update(phase, p)
-        })
-        .await;
-        bar.finish();
-        let report = result
-            .map_err(failure)
-            .with_context(|| format!("upload of {} to {}", args.file.display(), args.to))?;
+            upload_in_flight(&args, &mut link, &vehicle, &items, &opts).await?
+        } else {
+            let mut bar = Bar::new();
+            let result = ops::upload(&mut link, &vehicle, &items, &opts, &mut |phase, p| {
+                bar.update(phase, p)
+            })
+            .await;
+            bar.finish();
+            result
+                .map_err(failure)
+                .with_context(|| format!("upload of {} to {}", args.file.display(), args.to))?
+        };
         // Only after the mission is on the vehicle (verified, or acknowledged under --no-verify):
         // a fence without its mission would fence in a path the vehicle does not fly.
         let stored = report.verified.is_some() || report.outcome.acknowledged;
@@ -379,6 +450,7 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
                 .as_ref()
                 .map(|f| f.params.clone())
                 .unwrap_or_default(),
+            in_flight_steps: report.in_flight.clone(),
         };
         println!("{}", serde_json::to_string_pretty(&doc)?);
     } else {

@@ -143,6 +143,10 @@ pub struct Readback {
     /// FENCE_* parameters set for `fence: {enable: true}`, as `NAME=value`, each confirmed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub fence_params: Vec<String>,
+    /// The in-flight sequence's steps (`in_flight: replace` on an armed vehicle), each as
+    /// `step`, `took_s` and `note`; empty for an ordinary upload.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub in_flight_steps: Vec<crate::link::inflight::StepRecord>,
 }
 
 /// One job.

@@ -373,6 +373,7 @@ fn conclude(shared: &Shared, id: &str, answer: Option<UploadResult>) {
                 retries: report.retries(),
                 upload_s: report.upload_time.as_secs_f64(),
                 verify_s: report.verify_time.as_secs_f64(),
+                in_flight_steps: report.in_flight.clone(),
             });
             let verified = readback.is_some();
             shared.jobs.update(id, |r| r.readback = readback);

@@ -12,7 +12,9 @@
 //!
 //! The interlock: an upload to a vehicle whose last heartbeat says armed is refused here, right
 //! before the transfer, with [`UploadResult::Armed`] (the job then waits, `held`), unless the
-//! mission says `in_flight: replace`.
+//! mission says `in_flight: replace`; then the mission goes up by the in-flight sequence
+//! (`crate::link::inflight`: GUIDED, upload, readback, current item, AUTO), never while the
+//! vehicle flies AUTO.
 //!
 //! Everything else reads the shared [`VehicleStatus`]. Each vehicle task runs on its own thread
 //! (a current-thread runtime), so a busy link never delays the API or another vehicle.
@@ -68,6 +70,38 @@ enum Failure {
     Mission(crate::link::LinkError),
     #[error("{0}")]
     Fence(FenceUploadError),
+    #[error("in flight: {failure}{steps}", failure = .0, steps = steps_done(&.0.steps))]
+    InFlight(crate::link::inflight::InFlightFailure),
+}
+
+/// The steps an in-flight failure had confirmed, for the job's reason.
+fn steps_done(steps: &[crate::link::inflight::StepRecord]) -> String {
+    if steps.is_empty() {
+        return " (no step confirmed)".into();
+    }
+    let done: Vec<String> = steps
+        .iter()
+        .map(|s| format!("{} {:.2} s", s.step, s.took_s))
+        .collect();
+    format!(" (steps confirmed: {})", done.join(", "))
+}
+
+/// The daemon's last gate before a transfer, on the freshest heartbeat: a disarmed vehicle gets
+/// an ordinary upload (`Ok(None)`); an armed one is refused (`Err`, the answer to send) unless
+/// the mission says `in_flight: replace` and the in-flight sequence applies to it
+/// (`Ok(Some(hold))`: never an item written while it flies AUTO).
+fn armed_gate(
+    flight: &FlightState,
+    in_flight: InFlight,
+) -> Result<Option<crate::link::inflight::Hold>, UploadResult> {
+    if !flight.armed {
+        return Ok(None);
+    }
+    if in_flight == InFlight::Hold {
+        return Err(UploadResult::Armed(*flight));
+    }
+    crate::link::inflight::preconditions(flight)
+        .map_err(|e| UploadResult::Failed(format!("in flight: {e}")))
 }
 
 /// What other tasks ask a vehicle task.
@@ -601,13 +635,16 @@ impl Task {
                     }
                 };
                 // The last check before the transfer, on the freshest heartbeat.
-                if vehicle.flight.armed {
-                    if in_flight == InFlight::Hold {
+                let in_flight_hold = match armed_gate(&vehicle.flight, in_flight) {
+                    Ok(hold) => hold,
+                    Err(refusal) => {
                         tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "upload not started: the vehicle is armed");
-                        let _ = reply.send(UploadResult::Armed(vehicle.flight));
+                        let _ = reply.send(refusal);
                         return None;
                     }
-                    tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "replacing the mission of an armed vehicle (in_flight: replace)");
+                };
+                if in_flight_hold.is_some() {
+                    tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "replacing the mission of an armed vehicle (in_flight: replace): in-flight sequence");
                 }
                 set(&self.status, |st| st.transfer_job = Some(job.clone()));
                 tracing::info!(vehicle = %self.s.name, %job, items = items.len(), "upload starts");
@@ -627,9 +664,27 @@ impl Task {
                     observe(phase, p);
                 };
                 let transfer = async {
-                    let report = ops::upload(link, &vehicle, &items, &opts, &mut observe_all)
-                        .await
-                        .map_err(Failure::Mission)?;
+                    let report = match in_flight_hold {
+                        None => ops::upload(link, &vehicle, &items, &opts, &mut observe_all)
+                            .await
+                            .map_err(Failure::Mission)?,
+                        Some(hold) => {
+                            let mut on_step = |_: &[crate::link::inflight::StepRecord], p| {
+                                observe_all(Phase::Upload, p)
+                            };
+                            ops::replace_in_flight(
+                                link,
+                                &vehicle,
+                                &items,
+                                &opts,
+                                hold,
+                                &mut on_step,
+                            )
+                            .await
+                            .map_err(Failure::Mission)?
+                            .map_err(Failure::InFlight)?
+                        }
+                    };
                     // Only once the mission is verified: a fence without its mission would fence
                     // in a path the vehicle does not fly.
                     let fenced = match &fence {
@@ -667,6 +722,7 @@ impl Task {
                                 matches!(e, crate::link::LinkError::Closed { .. })
                             }
                             Failure::Fence(e) => e.is_closed(),
+                            Failure::InFlight(_) => false,
                         };
                         let _ = reply.send(UploadResult::Failed(e.to_string()));
                         closed
@@ -765,5 +821,111 @@ fn refuse(cmd: VehicleCommand, why: &str) {
         VehicleCommand::Start { reply } => {
             let _ = reply.send(Err(why.to_string()));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::sim::{FlyConfig, Sim, SimConfig, VehicleConfig};
+    use crate::link::VehicleSelect;
+    use crate::mission::{Command, Frame};
+
+    /// Home and `n - 1` waypoints.
+    fn mission(n: usize) -> Vec<MissionItem> {
+        (0..n)
+            .map(|i| MissionItem {
+                seq: i as u16,
+                frame: Frame::GLOBAL_RELATIVE_ALT,
+                command: Command::NAV_WAYPOINT,
+                current: i == 0,
+                autocontinue: true,
+                params: [0.0; 4],
+                lat_deg: 46.5 + i as f64 * 1e-4,
+                lon_deg: 8.25,
+                alt_m: 50.0,
+            })
+            .collect()
+    }
+
+    /// Arms the sim as a pilot's ground station would.
+    async fn arm(endpoint: &Endpoint) {
+        let mut link = Link::connect(endpoint, LinkConfig::default())
+            .await
+            .unwrap();
+        let v = link
+            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
+            .await
+            .unwrap();
+        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            target_system: v.system,
+            target_component: v.component,
+            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            param1: 1.0,
+            ..Default::default()
+        }))
+        .await
+        .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while let Some((_, msg)) = link.recv_until(deadline).await.unwrap() {
+            if matches!(msg, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM)
+            {
+                return;
+            }
+        }
+        panic!("no COMMAND_ACK for ARM_DISARM");
+    }
+
+    /// The vehicle task's own gate, without the job runner's wait before it: an armed vehicle
+    /// gets nothing unless the mission says `in_flight: replace`.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn the_vehicle_task_refuses_an_armed_vehicle_right_before_the_transfer() {
+        let mut cfg = SimConfig::new("udpin:127.0.0.1:0".parse().unwrap());
+        cfg.vehicle = VehicleConfig {
+            fly: Some(FlyConfig::default()),
+            ..VehicleConfig::default()
+        };
+        let sim = Sim::spawn(cfg).await.unwrap();
+        arm(&sim.gcs_endpoint()).await;
+        let tracker = tokio_util::task::TaskTracker::new();
+        let shutdown = CancellationToken::new();
+        let handle = spawn(
+            VehicleSettings {
+                name: "sim1".into(),
+                endpoint: sim.gcs_endpoint(),
+                target_system: 1,
+                signing: None,
+                heartbeat_timeout: Duration::from_secs(5),
+            },
+            shutdown.clone(),
+            &tracker,
+        );
+        let upload = |in_flight| {
+            let (reply, answer) = oneshot::channel();
+            let cmd = VehicleCommand::Upload {
+                job: "j1".into(),
+                items: mission(5),
+                in_flight,
+                terrain: None,
+                fence: None,
+                observe: Box::new(|_, _| {}),
+                reply,
+            };
+            (cmd, answer)
+        };
+        let (cmd, answer) = upload(InFlight::Hold);
+        handle.commands.send(cmd).await.unwrap();
+        let answer = tokio::time::timeout(Duration::from_secs(30), answer)
+            .await
+            .unwrap()
+            .unwrap();
+        assert!(
+            matches!(&answer, UploadResult::Armed(f) if f.armed),
+            "{answer:?}"
+        );
+        let s = sim.snapshot();
+        assert_eq!(s.mission_stats.items_received, 0, "{:?}", s.mission_stats);
+        assert_eq!(s.mission.len(), 1);
+        shutdown.cancel();
     }
 }

@@ -15,6 +15,7 @@ pub mod endpoint;
 pub mod error;
 pub mod fence_upload;
 pub mod flight_state;
+pub mod inflight;
 pub mod list;
 pub mod machine;
 pub mod ops;

@@ -9,6 +9,7 @@ use super::download::{Download, Downloaded};
 use super::driver::Link;
 
 use super::error::LinkError;
+use super::inflight::{Hold, InFlightConfig, InFlightFailure, InFlightReplace, StepRecord};
 use super::list::MissionList;
 use super::machine::{Machine, Progress, TransferConfig};
 use super::params::{ParamOp, ParamReport, Params};
@@ -76,6 +77,9 @@ pub struct UploadReport {
     pub upload_time: Duration,
     /// Time spent reading back.
     pub verify_time: Duration,
+    /// The in-flight sequence's steps, when the mission replaced the one a vehicle flew
+    /// ([`replace_in_flight`]); empty for an ordinary upload.
+    pub in_flight: Vec<StepRecord>,
 }
 
 impl UploadReport {
@@ -232,7 +236,67 @@ pub async fn upload_list(
         verified,
         upload_time: done.upload_time,
         verify_time: done.verify_time,
+        in_flight: Vec::new(),
     })
+}
+
+/// Replaces the mission of an armed vehicle without writing one item while it is in AUTO: the
+/// sequence of [`super::inflight`] (GUIDED, upload, readback, current item, AUTO; or, for
+/// [`Hold::Keep`], the same without the mode changes). `observe` sees every step confirmed, as it
+/// is, and the transfer's progress. `Ok(Err(failure))`: a step failed, and the failure says where
+/// that leaves the vehicle; `Err`: the link itself failed (the vehicle then holds in GUIDED if the
+/// sequence got that far, see the last step observed).
+pub async fn replace_in_flight(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    items: &[MissionItem],
+    opts: &UploadOptions,
+    hold: Hold,
+    observe: &mut dyn FnMut(&[StepRecord], Progress),
+) -> Result<Result<UploadReport, InFlightFailure>, LinkError> {
+    let (to_send, home_stripped) = items_for_vehicle(items, vehicle, opts.home_item);
+    let rules = opts
+        .rules
+        .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
+    let cfg = InFlightConfig {
+        transfer: opts.transfer,
+        ..InFlightConfig::default()
+    };
+    let peers = link.peers(vehicle);
+    let mut machine =
+        match InFlightReplace::new(to_send.clone(), peers, cfg, rules, hold, Instant::now()) {
+            Ok(m) => m,
+            Err(error) => {
+                return Ok(Err(InFlightFailure {
+                    error,
+                    steps: Vec::new(),
+                    left: "nothing was sent to the vehicle".into(),
+                }))
+            }
+        };
+    let mut seen = 0;
+    let outcome = link
+        .run_with(&mut machine, &mut |m: &InFlightReplace| {
+            if m.steps().len() != seen || m.step().is_some() {
+                seen = m.steps().len();
+                observe(m.steps(), m.progress());
+            }
+        })
+        .await?;
+    Ok(outcome.map(|done| {
+        observe(&done.steps, Progress::default());
+        UploadReport {
+            items: to_send,
+            home_stripped,
+            outcome: done.upload.outcome,
+            attempts: done.upload.attempts,
+            verify_retries: done.upload.verify_retries,
+            verified: Some(done.verified),
+            upload_time: done.upload.upload_time,
+            verify_time: done.upload.verify_time,
+            in_flight: done.steps,
+        }
+    }))
 }
 
 /// Wraps an upload's failure with what the vehicle holds now, read back (bounded by the usual

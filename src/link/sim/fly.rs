@@ -1,6 +1,8 @@
 //! The simulated vehicle flies: on MAV_CMD_MISSION_START (or once armed and in AUTO) it follows the
 //! stored mission at the mission's cruise speed and reports GLOBAL_POSITION_INT, MISSION_CURRENT and
-//! MISSION_ITEM_REACHED, then lands (NAV_LAND) or returns home (NAV_RETURN_TO_LAUNCH).
+//! MISSION_ITEM_REACHED, then lands (NAV_LAND) or returns home (NAV_RETURN_TO_LAUNCH). In flight it
+//! takes ArduCopter's modes (GUIDED, BRAKE, LOITER, RTL, LAND, back to AUTO) and reacts to mission
+//! writes and current-item sets as ArduCopter 4.7 does (see [`Flyer`]).
 //!
 //! Two layers: [`FlightModel`] is the kinematics (pure: items in, `tick(dt)` → [`FlightEvent`]s),
 //! [`Flyer`] is the sim [`Component`] that feeds it commands and wall-clock time and turns its
@@ -15,8 +17,9 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavMessage, MavResult, MissionState, GLOBAL_POSITION_INT_DATA, MISSION_CURRENT_DATA,
-    MISSION_ITEM_REACHED_DATA,
+    MavCmd, MavFrame, MavMessage, MavResult, MavSeverity, MissionState, PositionTargetTypemask,
+    GLOBAL_POSITION_INT_DATA, MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA,
+    SET_POSITION_TARGET_GLOBAL_INT_DATA, STATUSTEXT_DATA,
 };
 use mavlink::MavHeader;
 
@@ -25,8 +28,6 @@ use crate::mission::{Command, Frame, MissionItem};
 
 /// Metres per degree of latitude (spherical approximation, adequate over one leg).
 const M_PER_DEG: f64 = 111_320.0;
-/// ArduCopter's custom mode number of AUTO.
-const COPTER_AUTO: u32 = 3;
 /// ArduCopter's custom mode number of RTL.
 pub const COPTER_RTL: u32 = 6;
 /// ArduCopter's custom mode number of LAND.
@@ -94,6 +95,8 @@ pub struct FlightModel {
     legs: VecDeque<Leg>,
     flying: bool,
     current: u16,
+    /// Where the vehicle holds off the mission (GUIDED, BRAKE, LOITER): it flies there and stays.
+    hold: Option<Position>,
 }
 
 fn resolve_alt(item: &MissionItem, home: &Position) -> f64 {
@@ -142,6 +145,7 @@ impl FlightModel {
             legs: VecDeque::new(),
             flying: false,
             current: 0,
+            hold: None,
         }
     }
 
@@ -154,10 +158,46 @@ impl FlightModel {
         }
         self.next_item = first;
         self.legs.clear();
+        self.hold = None;
         self.flying = true;
         let mut events = Vec::new();
         self.load_next(&mut events);
         events.into_iter().next()
+    }
+
+    /// The items the mission goes on with, from the next item loaded on (the legs being flown
+    /// stay: ArduCopter keeps the command it has loaded until it restarts it).
+    pub fn set_items(&mut self, items: Vec<MissionItem>) {
+        self.items = items;
+    }
+
+    /// The items the vehicle flies.
+    pub fn items(&self) -> &[MissionItem] {
+        &self.items
+    }
+
+    /// Flies item `seq` (at least 1) from where the vehicle is, and the items after it: a
+    /// restarted command, a resumed mission, a new current item.
+    pub fn restart_at(&mut self, seq: u16) -> Vec<FlightEvent> {
+        self.next_item = usize::from(seq.max(1));
+        self.legs.clear();
+        self.hold = None;
+        self.flying = true;
+        let mut events = Vec::new();
+        self.load_next(&mut events);
+        events
+    }
+
+    /// Leaves the mission and holds at `at` (flown to in a straight line, then kept).
+    pub fn hold_at(&mut self, at: Position) {
+        self.legs.clear();
+        self.hold = Some(at);
+        self.flying = true;
+    }
+
+    /// Where the vehicle holds, when it does.
+    pub fn holding(&self) -> Option<Position> {
+        self.hold
     }
 
     /// Whether the vehicle is flying the mission.
@@ -306,6 +346,7 @@ impl FlightModel {
             });
         }
         self.next_item = self.items.len();
+        self.hold = None;
         self.flying = true;
     }
 
@@ -323,6 +364,7 @@ impl FlightModel {
             seq: None,
         });
         self.next_item = self.items.len();
+        self.hold = None;
         self.flying = true;
     }
 
@@ -333,6 +375,10 @@ impl FlightModel {
             return events;
         }
         let mut budget_m = self.speed_m_s * dt_s;
+        if let Some(to) = self.hold {
+            self.move_towards(to, budget_m);
+            return events;
+        }
         // Several short legs may end within one tick; the loop is bounded by the item count.
         for _ in 0..=self.items.len() * 2 + 2 {
             let Some(leg) = self.legs.front().copied() else {
@@ -353,18 +399,76 @@ impl FlightModel {
                 }
                 continue;
             }
-            let f = budget_m / dist;
-            self.position.alt_m += u * f;
-            self.position.lat_deg += n * f / M_PER_DEG;
-            let cos = self.position.lat_deg.to_radians().cos().max(1e-6);
-            self.position.lon_deg += e * f / (M_PER_DEG * cos);
+            self.move_towards(leg.to, budget_m);
             break;
         }
         events
     }
+
+    /// Moves at most `budget_m` straight towards `to`.
+    fn move_towards(&mut self, to: Position, budget_m: f64) {
+        let (n, e, u) = offset(&self.position, &to);
+        let dist = (n * n + e * e + u * u).sqrt();
+        if dist <= budget_m {
+            self.position = to;
+            return;
+        }
+        let f = budget_m / dist;
+        self.position.alt_m += u * f;
+        self.position.lat_deg += n * f / M_PER_DEG;
+        let cos = self.position.lat_deg.to_radians().cos().max(1e-6);
+        self.position.lon_deg += e * f / (M_PER_DEG * cos);
+    }
 }
 
-/// The sim component that flies the stored mission.
+/// Where the mission stands, as ArduPilot's `AP_Mission` state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Run {
+    /// Never started.
+    Idle,
+    /// Flown in AUTO.
+    Running,
+    /// Left for another mode; AUTO resumes it.
+    Stopped,
+    /// Flown to its end.
+    Complete,
+}
+
+/// ArduCopter's flight modes the sim flies (`Mode::Number`); any other is refused.
+pub mod copter_mode {
+    /// STABILIZE: the vehicle's mode at boot.
+    pub const STABILIZE: u32 = 0;
+    /// ALT_HOLD.
+    pub const ALT_HOLD: u32 = 2;
+    /// AUTO: flies the stored mission.
+    pub const AUTO: u32 = 3;
+    /// GUIDED: holds at its stopping point, or flies to a SET_POSITION_TARGET_GLOBAL_INT.
+    pub const GUIDED: u32 = 4;
+    /// LOITER.
+    pub const LOITER: u32 = 5;
+    /// RTL.
+    pub const RTL: u32 = 6;
+    /// LAND.
+    pub const LAND: u32 = 9;
+    /// POSHOLD.
+    pub const POSHOLD: u32 = 16;
+    /// BRAKE: stops and holds.
+    pub const BRAKE: u32 = 17;
+}
+
+/// ArduCopter's text when a mission write changes the command it flies in AUTO
+/// (`ModeAuto::run`, after `AP_Mission_ChangeDetector` saw the change).
+pub const MISSION_CHANGED_TEXT: &str = "Auto mission changed, restarted command";
+
+/// RTL_ALT's default, metres (a mode change to RTL; the fence failsafe reads the parameter).
+const DEFAULT_RTL_ALT_M: f64 = 15.0;
+
+/// The sim component that flies the stored mission, in ArduCopter's modes: AUTO flies the
+/// mission (restarting the command it flies whenever a write changes the items from the current
+/// one on, as ArduCopter does), GUIDED, BRAKE, LOITER, POSHOLD and ALT_HOLD hold where the vehicle
+/// is (GUIDED also flies to a SET_POSITION_TARGET_GLOBAL_INT), RTL and LAND leave the mission.
+/// Back in AUTO the mission resumes at its current item, or at item 1 after it completed or
+/// after it changed without a current item set since (DO_SET_MISSION_CURRENT).
 #[derive(Debug)]
 pub struct Flyer {
     cfg: FlyConfig,
@@ -373,13 +477,20 @@ pub struct Flyer {
     last_tick: Option<Instant>,
     next_report: Option<Instant>,
     armed: bool,
-    auto: bool,
-    /// A mode the vehicle switched to on its own (RTL or LAND after a fence breach).
-    failsafe_mode: Option<u32>,
+    /// ArduCopter's custom mode number.
+    mode: u32,
+    run: Run,
+    /// Where AUTO resumes a stopped mission.
+    resume_at: Option<u16>,
+    /// The mission changed while stopped and no current item was set since: AUTO starts over.
+    restart_from_first: bool,
+    /// The store's counters last seen (its mission, its current item).
+    seen_mission: u64,
+    seen_current: u64,
 }
 
 impl Flyer {
-    /// A vehicle on the ground, disarmed.
+    /// A vehicle on the ground, disarmed, in STABILIZE.
     pub fn new(cfg: FlyConfig, now: Instant) -> Flyer {
         Flyer {
             cfg,
@@ -388,8 +499,12 @@ impl Flyer {
             last_tick: None,
             next_report: None,
             armed: false,
-            auto: false,
-            failsafe_mode: None,
+            mode: copter_mode::STABILIZE,
+            run: Run::Idle,
+            resume_at: None,
+            restart_from_first: false,
+            seen_mission: 0,
+            seen_current: 0,
         }
     }
 
@@ -406,14 +521,16 @@ impl Flyer {
         match action {
             super::fence_breach::FenceAction::Rtl => {
                 model.return_home(rtl_alt_m);
-                self.failsafe_mode = Some(COPTER_RTL);
+                self.mode = COPTER_RTL;
             }
             super::fence_breach::FenceAction::Land => {
                 model.land_here();
-                self.failsafe_mode = Some(COPTER_LAND);
+                self.mode = COPTER_LAND;
             }
         }
-        self.auto = false;
+        if self.run == Run::Running {
+            self.run = Run::Stopped;
+        }
     }
 
     /// The flight, once one was started.
@@ -421,14 +538,9 @@ impl Flyer {
         self.model.as_ref()
     }
 
-    /// What the heartbeat reports: armed, and ArduCopter's `custom_mode` (AUTO while in AUTO or
-    /// flying, else STABILIZE).
+    /// What the heartbeat reports: armed, and ArduCopter's `custom_mode`.
     pub fn heartbeat_state(&self) -> (bool, u32) {
-        if let Some(mode) = self.failsafe_mode {
-            return (self.armed, mode);
-        }
-        let auto = self.auto || self.flying();
-        (self.armed, if auto { COPTER_AUTO } else { 0 })
+        (self.armed, self.mode)
     }
 
     fn start(&mut self, ctx: &mut Ctx<'_>, first: u16) -> bool {
@@ -438,7 +550,9 @@ impl Flyer {
         };
         tracing::info!(items = ctx.store.len(), first, "sim: flying the mission");
         self.model = Some(model);
-        self.failsafe_mode = None;
+        self.run = Run::Running;
+        self.resume_at = None;
+        self.restart_from_first = false;
         self.last_tick = Some(ctx.now);
         self.next_report = Some(ctx.now);
         self.emit(ctx, event);
@@ -447,13 +561,20 @@ impl Flyer {
 
     fn emit(&mut self, ctx: &mut Ctx<'_>, event: FlightEvent) {
         match event {
-            FlightEvent::Current(_) => self.send_current(ctx),
+            FlightEvent::Current(seq) => {
+                // The store's current item is the one flown (downloads and MISSION_CURRENT
+                // answers say so); not a ground station's set.
+                ctx.store.set_current(seq);
+                self.seen_current = ctx.store.current_sets();
+                self.send_current(ctx)
+            }
             FlightEvent::Reached(seq) => ctx.send(MavMessage::MISSION_ITEM_REACHED(
                 MISSION_ITEM_REACHED_DATA { seq },
             )),
             FlightEvent::Finished => {
                 tracing::info!("sim: mission complete");
                 self.armed = false;
+                self.run = Run::Complete;
                 self.send_position(ctx);
                 self.send_current(ctx);
                 self.next_report = None;
@@ -461,17 +582,29 @@ impl Flyer {
         }
     }
 
+    fn emit_all(&mut self, ctx: &mut Ctx<'_>, events: Vec<FlightEvent>) {
+        for e in events {
+            self.emit(ctx, e);
+        }
+    }
+
     fn send_current(&self, ctx: &mut Ctx<'_>) {
         let Some(m) = &self.model else {
             return;
         };
+        // A stopped mission reports where AUTO will resume it (ArduPilot's current command).
+        let seq = match self.run {
+            Run::Stopped => self.resume_at.unwrap_or(m.current()),
+            _ => m.current(),
+        };
         ctx.send(MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
-            seq: m.current(),
+            seq,
             total: u16::try_from(ctx.store.len().saturating_sub(1)).unwrap_or(u16::MAX),
-            mission_state: if m.is_flying() {
-                MissionState::MISSION_STATE_ACTIVE
-            } else {
-                MissionState::MISSION_STATE_COMPLETE
+            mission_state: match self.run {
+                Run::Running => MissionState::MISSION_STATE_ACTIVE,
+                Run::Stopped => MissionState::MISSION_STATE_PAUSED,
+                Run::Complete => MissionState::MISSION_STATE_COMPLETE,
+                Run::Idle => MissionState::MISSION_STATE_NOT_STARTED,
             },
             ..Default::default()
         }));
@@ -504,9 +637,164 @@ impl Flyer {
     }
 
     fn maybe_auto_start(&mut self, ctx: &mut Ctx<'_>) {
-        if self.armed && self.auto && !self.flying() {
+        if self.armed && self.mode == copter_mode::AUTO && !self.flying() {
             self.start(ctx, 1);
         }
+    }
+
+    /// Reacts to what the mission server and the command component changed in the store: a
+    /// mission write, a current item set by a ground station.
+    fn watch_store(&mut self, ctx: &mut Ctx<'_>) {
+        if ctx.store.mission_changes() != self.seen_mission {
+            self.seen_mission = ctx.store.mission_changes();
+            self.mission_changed(ctx);
+        }
+        if ctx.store.current_sets() != self.seen_current {
+            self.seen_current = ctx.store.current_sets();
+            if let Some(seq) = ctx.store.current() {
+                self.current_set(ctx, seq);
+            }
+        }
+    }
+
+    /// ArduCopter in AUTO: a change of the items from the one flown on restarts that command,
+    /// which flies whatever item sits at its index now; an index beyond the new mission keeps
+    /// the old target. Off AUTO the mission does not run: AUTO will start it over unless a
+    /// current item is set first.
+    fn mission_changed(&mut self, ctx: &mut Ctx<'_>) {
+        let running = self.run == Run::Running && self.mode == copter_mode::AUTO;
+        let Some(model) = self.model.as_mut().filter(|m| m.is_flying() && running) else {
+            if self.run != Run::Idle {
+                self.restart_from_first = true;
+            }
+            return;
+        };
+        let new = ctx.store.items().to_vec();
+        let at = usize::from(model.current());
+        let changed = model.items().get(at..) != new.get(at..);
+        let exists = at < new.len();
+        model.set_items(new);
+        if changed && exists {
+            let events = model.restart_at(at as u16);
+            ctx.send(MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                severity: MavSeverity::MAV_SEVERITY_CRITICAL,
+                text: MISSION_CHANGED_TEXT.into(),
+                ..Default::default()
+            }));
+            self.emit_all(ctx, events);
+        }
+    }
+
+    /// DO_SET_MISSION_CURRENT / MISSION_SET_CURRENT: in AUTO the vehicle flies to that item at
+    /// once; otherwise AUTO resumes there (also after the mission completed or changed).
+    fn current_set(&mut self, ctx: &mut Ctx<'_>, seq: u16) {
+        let running = self.run == Run::Running && self.mode == copter_mode::AUTO;
+        match self.model.as_mut().filter(|m| m.is_flying() && running) {
+            Some(model) => {
+                model.set_items(ctx.store.items().to_vec());
+                let events = model.restart_at(seq);
+                self.emit_all(ctx, events);
+            }
+            None => {
+                self.resume_at = Some(seq);
+                self.restart_from_first = false;
+                if self.run == Run::Complete {
+                    self.run = Run::Stopped;
+                }
+            }
+        }
+    }
+
+    /// A mode change asked for by a ground station: the result to acknowledge.
+    fn set_mode(&mut self, ctx: &mut Ctx<'_>, mode: u32) -> MavResult {
+        use copter_mode::*;
+        if ![
+            STABILIZE, ALT_HOLD, AUTO, GUIDED, LOITER, RTL, LAND, POSHOLD, BRAKE,
+        ]
+        .contains(&mode)
+        {
+            return MavResult::MAV_RESULT_FAILED;
+        }
+        let airborne = self.flying();
+        if !airborne {
+            self.mode = mode;
+            self.maybe_auto_start(ctx);
+            return MavResult::MAV_RESULT_ACCEPTED;
+        }
+        if mode == AUTO && ctx.store.len() <= 1 {
+            // ModeAuto::init: no mission beyond home, no AUTO.
+            return MavResult::MAV_RESULT_FAILED;
+        }
+        let Some(model) = self.model.as_mut() else {
+            return MavResult::MAV_RESULT_FAILED;
+        };
+        match mode {
+            AUTO if self.mode != AUTO || self.run != Run::Running => {
+                let first = match self.run {
+                    Run::Stopped if !self.restart_from_first => {
+                        self.resume_at.unwrap_or(model.current())
+                    }
+                    _ => 1,
+                };
+                model.set_items(ctx.store.items().to_vec());
+                let events = model.restart_at(first);
+                self.mode = AUTO;
+                self.run = Run::Running;
+                self.resume_at = None;
+                self.restart_from_first = false;
+                self.emit_all(ctx, events);
+                return MavResult::MAV_RESULT_ACCEPTED;
+            }
+            AUTO => {}
+            RTL => model.return_home(DEFAULT_RTL_ALT_M),
+            LAND => model.land_here(),
+            // GUIDED's and BRAKE's stopping point: a point mass stops where it is.
+            _ => {
+                if model.holding().is_none() || mode != self.mode {
+                    let here = model.position();
+                    model.hold_at(here);
+                }
+            }
+        }
+        if mode != AUTO && self.run == Run::Running {
+            self.run = Run::Stopped;
+            self.resume_at = self.model.as_ref().map(FlightModel::current);
+        }
+        self.mode = mode;
+        MavResult::MAV_RESULT_ACCEPTED
+    }
+
+    /// GUIDED's position target (ArduCopter ignores one outside GUIDED, or without a position).
+    // MAV_FRAME_GLOBAL_INT is superseded by MAV_FRAME_GLOBAL, but ground stations still send it.
+    #[allow(deprecated)]
+    fn position_target(&mut self, m: &SET_POSITION_TARGET_GLOBAL_INT_DATA) {
+        let ignore = PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE
+            | PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Y_IGNORE;
+        if self.mode != copter_mode::GUIDED || m.type_mask.intersects(ignore) {
+            return;
+        }
+        let Some(model) = self.model.as_mut().filter(|m| m.is_flying()) else {
+            return;
+        };
+        let here = model.position();
+        let alt_m = if m
+            .type_mask
+            .contains(PositionTargetTypemask::POSITION_TARGET_TYPEMASK_Z_IGNORE)
+        {
+            here.alt_m
+        } else if m.coordinate_frame == MavFrame::MAV_FRAME_GLOBAL_INT
+            || m.coordinate_frame == MavFrame::MAV_FRAME_GLOBAL
+        {
+            f64::from(m.alt)
+        } else {
+            // Relative and terrain frames: above home (the sim knows no terrain).
+            model.home().alt_m + f64::from(m.alt)
+        };
+        model.hold_at(Position {
+            lat_deg: f64::from(m.lat_int) / 1e7,
+            lon_deg: f64::from(m.lon_int) / 1e7,
+            alt_m,
+        });
     }
 }
 
@@ -514,6 +802,7 @@ impl Component for Flyer {
     // SET_MODE is deprecated, but MAVProxy and older ground stations still send it for AUTO.
     #[allow(deprecated)]
     fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage) {
+        self.watch_store(ctx);
         match msg {
             MavMessage::COMMAND_LONG(c) => {
                 let ours = (c.target_system == 0 || c.target_system == ctx.system)
@@ -528,10 +817,22 @@ impl Component for Flyer {
                         } else {
                             1
                         };
-                        let result = if self.start(ctx, first) {
+                        let started = if self.flying() && ctx.store.len() > 1 {
+                            let items = ctx.store.items().to_vec();
+                            let events = self.model.as_mut().map(|m| {
+                                m.set_items(items);
+                                m.restart_at(first)
+                            });
+                            self.run = Run::Running;
+                            self.emit_all(ctx, events.unwrap_or_default());
+                            true
+                        } else {
+                            self.start(ctx, first)
+                        };
+                        let result = if started {
                             // ArduCopter switches to AUTO and arms to start a mission.
                             self.armed = true;
-                            self.auto = true;
+                            self.mode = copter_mode::AUTO;
                             MavResult::MAV_RESULT_ACCEPTED
                         } else {
                             // No mission beyond home: nothing to fly.
@@ -550,23 +851,32 @@ impl Component for Flyer {
                         self.maybe_auto_start(ctx);
                     }
                     MavCmd::MAV_CMD_DO_SET_MODE => {
-                        self.auto = c.param2 as u32 == COPTER_AUTO;
-                        self.failsafe_mode = None;
-                        self.ack(ctx, from, c.command, MavResult::MAV_RESULT_ACCEPTED);
-                        self.maybe_auto_start(ctx);
+                        let result = if c.param2.is_finite() && c.param2 >= 0.0 {
+                            self.set_mode(ctx, c.param2 as u32)
+                        } else {
+                            MavResult::MAV_RESULT_FAILED
+                        };
+                        self.ack(ctx, from, c.command, result);
                     }
                     _ => {}
                 }
             }
             MavMessage::SET_MODE(m) if m.target_system == ctx.system => {
-                self.auto = m.custom_mode == COPTER_AUTO;
-                self.maybe_auto_start(ctx);
+                self.set_mode(ctx, m.custom_mode);
+            }
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(m)
+                if (m.target_system == 0 || m.target_system == ctx.system) =>
+            {
+                self.position_target(m);
             }
             _ => {}
         }
+        // A command above may have set the current item or the mission changed meanwhile.
+        self.watch_store(ctx);
     }
 
     fn tick(&mut self, ctx: &mut Ctx<'_>) {
+        self.watch_store(ctx);
         let Some(next) = self.next_report else {
             return;
         };
@@ -585,9 +895,7 @@ impl Component for Flyer {
             None => Vec::new(),
         };
         let finished = events.contains(&FlightEvent::Finished);
-        for e in events {
-            self.emit(ctx, e);
-        }
+        self.emit_all(ctx, events);
         if !finished {
             self.send_position(ctx);
             self.send_current(ctx);
@@ -815,7 +1123,7 @@ pub(super) mod tests {
             Some(&command(
                 MavCmd::MAV_CMD_DO_SET_MODE,
                 1.0,
-                COPTER_AUTO as f32,
+                copter_mode::AUTO as f32,
             )),
         );
         assert!(f.model().is_some_and(FlightModel::is_flying));

@@ -12,6 +12,7 @@ pub mod fence_breach;
 #[cfg(test)]
 mod fence_flight_tests;
 pub mod fly;
+pub mod journal;
 mod loss;
 mod mission_server;
 pub mod params;
@@ -92,6 +93,8 @@ pub struct SimSnapshot {
     pub frozen: bool,
     /// Ground-station connections served (TCP) or 1 once a UDP peer was heard.
     pub connections: u64,
+    /// What the flying vehicle did, in order (see [`journal`]).
+    pub journal: journal::Journal,
 }
 
 /// A running simulated vehicle. Dropping it stops the vehicle.
@@ -207,6 +210,9 @@ impl Runner {
         s.loss = self.loss.stats();
         s.frozen = self.vehicle.is_frozen();
         s.connections = self.connections;
+        if s.journal.total() != self.vehicle.journal().total() {
+            s.journal = self.vehicle.journal().clone();
+        }
     }
 
     async fn transmit(&mut self, conn: &AsyncConnection<MavMessage>) {

@@ -43,6 +43,11 @@ pub struct MissionStore {
     rally: Vec<MissionItem>,
     /// The current mission item, once one was set (ArduPilot reports none before).
     current: Option<u16>,
+    /// Incremented by every change of the mission alone (not the fence or rally points): what
+    /// the flying vehicle watches to restart its command as ArduCopter does.
+    mission_changes: u64,
+    /// Incremented by every [`MissionStore::set_current`] that succeeded.
+    current_sets: u64,
 }
 
 /// Which of the vehicle's lists a transfer is about (MAV_MISSION_TYPE 0, 1, 2).
@@ -72,6 +77,8 @@ impl MissionStore {
             fence: Vec::new(),
             rally: Vec::new(),
             current: None,
+            mission_changes: 0,
+            current_sets: 0,
         }
     }
 
@@ -97,7 +104,10 @@ impl MissionStore {
     /// Shortens a list to at most `len` items (ArduPilot at MISSION_COUNT; home stays).
     pub fn truncate(&mut self, list: List, len: usize) {
         match list {
-            List::Mission => self.items.truncate(len.max(1)),
+            List::Mission => {
+                self.items.truncate(len.max(1));
+                self.mission_changes += 1;
+            }
             List::Fence => self.fence.truncate(len),
             List::Rally => self.rally.truncate(len),
         }
@@ -132,6 +142,9 @@ impl MissionStore {
         } else {
             return false;
         }
+        if list == List::Mission {
+            self.mission_changes += 1;
+        }
         self.generation += 1;
         true
     }
@@ -147,7 +160,18 @@ impl MissionStore {
             return false;
         }
         self.current = Some(seq);
+        self.current_sets += 1;
         true
+    }
+
+    /// A counter that changes whenever the mission (not the fence or rally points) does.
+    pub fn mission_changes(&self) -> u64 {
+        self.mission_changes
+    }
+
+    /// A counter that changes whenever the current item is set.
+    pub fn current_sets(&self) -> u64 {
+        self.current_sets
     }
 
     /// The items, seq 0 = home.
@@ -181,6 +205,7 @@ impl MissionStore {
             items[0] = home_item(home);
         }
         self.items = items;
+        self.mission_changes += 1;
         self.generation += 1;
     }
 
@@ -188,6 +213,7 @@ impl MissionStore {
     pub fn clear(&mut self) {
         self.items.truncate(1);
         self.current = None;
+        self.mission_changes += 1;
         self.generation += 1;
     }
 

@@ -10,13 +10,14 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::{
-    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+    MavAutopilot, MavMessage, MavMissionType, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use mavlink::MavHeader;
 
 use super::commands::Commands;
 use super::fence_breach::{FenceMonitor, FenceParams};
 use super::fly::{FlyConfig, Flyer};
+use super::journal::Journal;
 use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
 use super::params::ParamServer;
 use super::store::{HomePosition, MissionStore};
@@ -193,6 +194,9 @@ pub struct SimVehicle {
     out: VecDeque<MavMessage>,
     frozen: bool,
     fly: Option<Flyer>,
+    journal: Journal,
+    /// The flight state and current item last journaled.
+    journaled: (Option<(bool, u32)>, Option<u16>),
 }
 
 impl SimVehicle {
@@ -208,6 +212,8 @@ impl SimVehicle {
             out: VecDeque::new(),
             frozen: false,
             fly: cfg.fly.map(|f| Flyer::new(f, now)),
+            journal: Journal::default(),
+            journaled: (None, None),
             cfg,
         }
     }
@@ -216,6 +222,7 @@ impl SimVehicle {
         if self.frozen {
             return;
         }
+        let queued = self.out.len();
         let mut ctx = Ctx {
             now,
             system: self.cfg.system,
@@ -255,6 +262,52 @@ impl SimVehicle {
                 self.out.clear();
             }
         }
+        if self.fly.is_some() {
+            self.journal_flight(queued);
+        }
+    }
+
+    /// Journals what the flying vehicle just did: its mode, the item it flies, items reached,
+    /// its STATUSTEXTs and mission ACKs (the messages queued from `queued` on).
+    fn journal_flight(&mut self, queued: usize) {
+        for msg in self.out.iter().skip(queued) {
+            match msg {
+                MavMessage::MISSION_CURRENT(c) if self.journaled.1 != Some(c.seq) => {
+                    self.journaled.1 = Some(c.seq);
+                    self.journal.push(format!("current {}", c.seq));
+                }
+                MavMessage::MISSION_ITEM_REACHED(r) => {
+                    self.journal.push(format!("reached {}", r.seq))
+                }
+                MavMessage::STATUSTEXT(t) => self
+                    .journal
+                    .push(format!("statustext {}", t.text.to_str().unwrap_or("?"))),
+                MavMessage::MISSION_ACK(a)
+                    if a.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION =>
+                {
+                    self.journal.push(format!("mission ack {:?}", a.mavtype))
+                }
+                _ => {}
+            }
+        }
+        let state = self.fly.as_ref().map(Flyer::heartbeat_state);
+        if state.is_some() && state != self.journaled.0 {
+            self.journaled.0 = state;
+            if let Some((armed, custom_mode)) = state {
+                let flight = crate::link::FlightState {
+                    armed,
+                    firmware: crate::link::flight_state::Firmware::Copter,
+                    custom_mode,
+                    custom_mode_enabled: true,
+                };
+                self.journal.push(format!("mode {}", flight.describe()));
+            }
+        }
+    }
+
+    /// What the flying vehicle did, in order (empty without `fly`).
+    pub fn journal(&self) -> &Journal {
+        &self.journal
     }
 
     /// Handles a received message.
@@ -262,6 +315,11 @@ impl SimVehicle {
         // Our own messages echoed back (a broadcast link) are not for us.
         if from.system_id == u32::from(self.cfg.system) && from.component_id == self.cfg.component {
             return;
+        }
+        if let MavMessage::MISSION_COUNT(c) = msg {
+            if self.fly.is_some() && c.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION {
+                self.journal.push(format!("mission count {}", c.count));
+            }
         }
         self.each(now, |c, ctx| c.handle(ctx, from, msg));
     }

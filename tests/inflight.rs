@@ -1,0 +1,181 @@
+//! In-flight replacement through the binary against the flying sim (`antplan sim --fly`), which
+//! behaves as ArduCopter 4.7 in flight: a mission write in AUTO restarts the command flown. The
+//! sim's journal (its `flight: ` lines) says, in order, every mode, MISSION_COUNT, MISSION_ACK,
+//! STATUSTEXT, current item and item reached; the test asserts from it that no item was written
+//! while the vehicle flew AUTO, that the current item was set before AUTO, and that the new
+//! mission's items were then reached in order. Every wait is bounded.
+
+mod daemon_support;
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use antplan::link::sim::journal::writes_in_auto;
+use antplan::link::{Endpoint, Link, LinkConfig, VehicleSelect};
+use daemon_support::*;
+use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, COMMAND_LONG_DATA};
+
+/// The sim's journal so far (its `flight: ` lines without the prefix).
+fn journal(sim: &Proc) -> Vec<String> {
+    sim.lines()
+        .iter()
+        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
+        .collect()
+}
+
+/// Waits until the journal has an entry `pred` accepts; returns its index.
+fn wait_entry(sim: &Proc, what: &str, pred: impl Fn(&str) -> bool) -> usize {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(i) = journal(sim).iter().position(|e| pred(e)) {
+            return i;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "never {what}: {:#?}",
+            journal(sim)
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Sends MAV_CMD_MISSION_START, as a pilot's ground station would.
+fn start_mission(endpoint: &str) {
+    let endpoint: Endpoint = endpoint.parse().unwrap();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let mut link = Link::connect(&endpoint, LinkConfig::default())
+            .await
+            .unwrap();
+        let v = link
+            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
+            .await
+            .unwrap();
+        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            target_system: v.system,
+            target_component: v.component,
+            command: MavCmd::MAV_CMD_MISSION_START,
+            ..Default::default()
+        }))
+        .await
+        .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while let Some((_, msg)) = link.recv_until(deadline).await.unwrap() {
+            if matches!(msg, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_MISSION_START)
+            {
+                return;
+            }
+        }
+        panic!("no COMMAND_ACK for MISSION_START");
+    });
+}
+
+fn upload(endpoint: &str, mission: &str, extra: &[&str]) -> std::process::Output {
+    let file = repo().join("missions").join(mission);
+    let mut args = vec!["upload", file.to_str().unwrap(), "--to", endpoint];
+    args.extend_from_slice(extra);
+    Command::new(BIN).args(&args).output().unwrap()
+}
+
+#[test]
+fn a_mission_replaced_in_flight_is_never_written_in_auto_and_is_flown_in_order() {
+    let (sim, endpoint) = sim(&["--fly", "--speedup", "4"]);
+    let out = upload(&endpoint, "paper-30x30.yaml", &[]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    start_mission(&endpoint);
+    // Well into the flight: past the take-off, on a leg.
+    wait_entry(&sim, "at item 4", |e| e == "current 4");
+
+    let out = upload(&endpoint, "paper-10x10.yaml", &["--in-flight"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{err}\n{stdout}");
+    // The vehicle lands at the end of the new mission and disarms (it booted disarmed: the
+    // second such entry).
+    let deadline = Instant::now() + WAIT;
+    let disarmed = |j: &[String]| {
+        j.iter()
+            .enumerate()
+            .filter(|(_, e)| e.starts_with("mode disarmed"))
+            .nth(1)
+            .map(|(i, _)| i)
+    };
+    let landed = loop {
+        if let Some(i) = disarmed(&journal(&sim)) {
+            break i;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "never landed: {:#?}",
+            journal(&sim)
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let j = journal(&sim);
+    let violations = writes_in_auto(j.iter().map(String::as_str));
+    assert!(violations.is_empty(), "{violations:?}\n{j:#?}");
+    for step in ["guided", "upload", "verify", "set_current", "auto"] {
+        assert!(
+            err.contains(&format!("in flight: {step} done in ")),
+            "{step}: {err}"
+        );
+    }
+    // The readback equals the plan: the binary compared what it sent with what it read.
+    let items: usize = stdout
+        .split("uploaded ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{stdout}"));
+    assert!(
+        stdout.contains(&format!("verified: {items} items read back match")),
+        "{stdout}"
+    );
+    let first: u16 = err
+        .split("set_current done in ")
+        .nth(1)
+        .and_then(|r| r.split("item ").nth(1))
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{err}"));
+
+    // From the replacement's MISSION_COUNT on: GUIDED, the transfer, the current item, AUTO.
+    let count = j
+        .iter()
+        .rposition(|e| e == &format!("mission count {items}"))
+        .unwrap_or_else(|| panic!("{j:#?}"));
+    let guided = j[..count]
+        .iter()
+        .rposition(|e| e.starts_with("mode "))
+        .unwrap();
+    assert_eq!(j[guided], "mode armed, GUIDED", "{j:#?}");
+    let auto = count
+        + j[count..]
+            .iter()
+            .position(|e| e == "mode armed, AUTO")
+            .unwrap_or_else(|| panic!("{j:#?}"));
+    assert!(
+        j[count..auto].contains(&format!("current {first}")),
+        "the current item was not set before AUTO: {j:#?}"
+    );
+    // Then every new item is reached, in order, up to the last one.
+    let reached: Vec<u16> = j[auto..landed]
+        .iter()
+        .filter_map(|e| e.strip_prefix("reached ")?.parse().ok())
+        .collect();
+    assert_eq!(reached.first(), Some(&first), "{j:#?}");
+    assert_eq!(
+        reached.last().map(|&s| usize::from(s)),
+        Some(items - 1),
+        "{j:#?}"
+    );
+    assert!(reached.windows(2).all(|w| w[0] < w[1]), "{reached:?}");
+}
