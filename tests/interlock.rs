@@ -68,6 +68,29 @@ fn a_job_for_a_flying_vehicle_is_held_until_it_lands_unless_it_asks_to_replace()
     let third = submit(addr, &replace);
     let job = wait_job(addr, &third, |s| s == "done" || s == "failed");
     assert_done_and_verified(&job);
+    // By the in-flight sequence: never a write in AUTO, every step in the record with its time.
+    let steps: Vec<&str> = job["readback"]["in_flight_steps"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{job}"))
+        .iter()
+        .map(|s| s["step"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        ["guided", "upload", "verify", "set_current", "auto"],
+        "{job}"
+    );
+    assert!(
+        job["readback"]["in_flight_steps"][0]["took_s"].is_f64(),
+        "{job}"
+    );
+    let j: Vec<String> = sim
+        .lines()
+        .iter()
+        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
+        .collect();
+    let found = antplan::link::sim::journal::writes_in_auto(j.iter().map(String::as_str));
+    assert!(found.is_empty(), "{found:?}");
     let stored = |sim: &Proc| {
         sim.lines()
             .iter()

@@ -1136,4 +1136,159 @@ pub(super) mod tests {
         );
         assert_eq!(ack_result(&out), Some(MavResult::MAV_RESULT_DENIED));
     }
+
+    /// A flyer flying `mission(NAV_LAND)` until it heads for item `seq`; returns the time then.
+    fn flying_to(f: &mut Flyer, store: &mut crate::link::sim::MissionStore, seq: u16) -> Instant {
+        let mut now = Instant::now();
+        store.replace(mission(Command::NAV_LAND));
+        feed(
+            f,
+            store,
+            now,
+            Some(&command(MavCmd::MAV_CMD_MISSION_START, 0.0, 0.0)),
+        );
+        for _ in 0..10_000 {
+            if f.model().is_some_and(|m| m.current() == seq) {
+                // Half a second into the leg.
+                now += Duration::from_millis(500);
+                feed(f, store, now, None);
+                return now;
+            }
+            now += Duration::from_millis(200);
+            feed(f, store, now, None);
+        }
+        panic!("never headed for item {seq}");
+    }
+
+    fn mode(custom_mode: u32) -> MavMessage {
+        command(MavCmd::MAV_CMD_DO_SET_MODE, 1.0, custom_mode as f32)
+    }
+
+    fn current_of(out: &[MavMessage]) -> Option<u16> {
+        out.iter().rev().find_map(|m| match m {
+            MavMessage::MISSION_CURRENT(c) => Some(c.seq),
+            _ => None,
+        })
+    }
+
+    fn position(f: &Flyer) -> Position {
+        f.model().unwrap().position()
+    }
+
+    fn metres(a: Position, b: Position) -> f64 {
+        let (n, e, u) = offset(&a, &b);
+        (n * n + e * e + u * u).sqrt()
+    }
+
+    #[test]
+    fn guided_holds_flies_to_a_target_and_auto_resumes_at_the_current_item() {
+        let mut f = Flyer::new(FlyConfig::default(), Instant::now());
+        let mut store = crate::link::sim::MissionStore::new(None);
+        let mut now = flying_to(&mut f, &mut store, 3);
+        let out = feed(&mut f, &mut store, now, Some(&mode(copter_mode::GUIDED)));
+        assert_eq!(ack_result(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
+        assert_eq!(f.heartbeat_state(), (true, copter_mode::GUIDED));
+        let held = position(&f);
+        for _ in 0..25 {
+            now += Duration::from_millis(200);
+            feed(&mut f, &mut store, now, None);
+        }
+        assert!(metres(held, position(&f)) < 1e-6, "GUIDED holds");
+        // A position target 50 m east of home, 20 m up.
+        let target =
+            MavMessage::SET_POSITION_TARGET_GLOBAL_INT(SET_POSITION_TARGET_GLOBAL_INT_DATA {
+                target_system: 1,
+                target_component: 1,
+                lat_int: 460_000_000,
+                lon_int: 80_006_460,
+                alt: 20.0,
+                coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT,
+                type_mask: PositionTargetTypemask::empty(),
+                ..Default::default()
+            });
+        feed(&mut f, &mut store, now, Some(&target));
+        for _ in 0..200 {
+            now += Duration::from_millis(200);
+            feed(&mut f, &mut store, now, None);
+        }
+        let at = position(&f);
+        assert!(
+            (at.lon_deg - 8.000646).abs() < 1e-7 && (at.alt_m - 520.0).abs() < 1e-6,
+            "{at:?}"
+        );
+        // BRAKE stops, AUTO goes on with item 3.
+        feed(&mut f, &mut store, now, Some(&mode(copter_mode::BRAKE)));
+        assert_eq!(f.heartbeat_state(), (true, copter_mode::BRAKE));
+        let out = feed(&mut f, &mut store, now, Some(&mode(copter_mode::AUTO)));
+        assert_eq!(ack_result(&out), Some(MavResult::MAV_RESULT_ACCEPTED));
+        assert_eq!(current_of(&out), Some(3));
+        assert_eq!(f.heartbeat_state(), (true, copter_mode::AUTO));
+    }
+
+    #[test]
+    fn auto_after_a_mission_change_starts_over_unless_a_current_item_was_set() {
+        for set_current in [None, Some(4)] {
+            let mut f = Flyer::new(FlyConfig::default(), Instant::now());
+            let mut store = crate::link::sim::MissionStore::new(None);
+            let now = flying_to(&mut f, &mut store, 4);
+            feed(&mut f, &mut store, now, Some(&mode(copter_mode::GUIDED)));
+            let mut other = mission(Command::NAV_RETURN_TO_LAUNCH);
+            other[3].lon_deg += 1e-3;
+            store.replace(other);
+            if let Some(seq) = set_current {
+                assert!(store.set_current(seq));
+            }
+            feed(&mut f, &mut store, now, None);
+            let out = feed(&mut f, &mut store, now, Some(&mode(copter_mode::AUTO)));
+            // Item 1 is DO_CHANGE_SPEED: the first item flown from the start is the take-off.
+            assert_eq!(
+                current_of(&out),
+                Some(set_current.unwrap_or(2)),
+                "{set_current:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_write_in_auto_restarts_the_command_and_a_shorter_mission_keeps_the_target() {
+        let mut f = Flyer::new(FlyConfig::default(), Instant::now());
+        let mut store = crate::link::sim::MissionStore::new(None);
+        let mut now = flying_to(&mut f, &mut store, 4);
+        let restarted = |out: &[MavMessage]| {
+            out.iter().any(|m| matches!(m, MavMessage::STATUSTEXT(t) if t.text.to_str().unwrap_or("") == MISSION_CHANGED_TEXT))
+        };
+        // Writing an item before the current one changes nothing flown.
+        let mut earlier = store.items()[3].clone();
+        earlier.alt_m += 5.0;
+        store.write(crate::link::sim::List::Mission, earlier);
+        now += Duration::from_millis(200);
+        assert!(!restarted(&feed(&mut f, &mut store, now, None)));
+        // Moving item 4 while it is flown: restarted, the vehicle heads for the new item 4.
+        let mut moved = store.items()[4].clone();
+        moved.lat_deg += 2e-3;
+        let new_target = Position {
+            lat_deg: moved.lat_deg,
+            lon_deg: moved.lon_deg,
+            alt_m: 540.0,
+        };
+        store.write(crate::link::sim::List::Mission, moved);
+        now += Duration::from_millis(200);
+        assert!(restarted(&feed(&mut f, &mut store, now, None)));
+        let before = metres(position(&f), new_target);
+        now += Duration::from_millis(1000);
+        feed(&mut f, &mut store, now, None);
+        assert!(metres(position(&f), new_target) < before - 5.0);
+        // A mission shorter than the current index (MISSION_COUNT 3): no restart, same target.
+        store.truncate(crate::link::sim::List::Mission, 3);
+        now += Duration::from_millis(200);
+        assert!(!restarted(&feed(&mut f, &mut store, now, None)));
+        let before = metres(position(&f), new_target);
+        now += Duration::from_millis(1000);
+        feed(&mut f, &mut store, now, None);
+        assert!(
+            metres(position(&f), new_target) < before - 5.0,
+            "still heading for the old item 4"
+        );
+        assert_eq!(f.model().unwrap().current(), 4);
+    }
 }
