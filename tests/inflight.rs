@@ -11,9 +11,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use antplan::link::sim::journal::writes_in_auto;
-use antplan::link::{Endpoint, Link, LinkConfig, VehicleSelect};
 use daemon_support::*;
-use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, COMMAND_LONG_DATA};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
 
 /// The sim's journal so far (its `flight: ` lines without the prefix).
 fn journal(sim: &Proc) -> Vec<String> {
@@ -41,36 +40,8 @@ fn wait_entry(sim: &Proc, what: &str, pred: impl Fn(&str) -> bool) -> usize {
 
 /// Sends MAV_CMD_MISSION_START, as a pilot's ground station would.
 fn start_mission(endpoint: &str) {
-    let endpoint: Endpoint = endpoint.parse().unwrap();
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
-        let mut link = Link::connect(&endpoint, LinkConfig::default())
-            .await
-            .unwrap();
-        let v = link
-            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
-            .await
-            .unwrap();
-        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            target_system: v.system,
-            target_component: v.component,
-            command: MavCmd::MAV_CMD_MISSION_START,
-            ..Default::default()
-        }))
-        .await
-        .unwrap();
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while let Some((_, msg)) = link.recv_until(deadline).await.unwrap() {
-            if matches!(msg, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_MISSION_START)
-            {
-                return;
-            }
-        }
-        panic!("no COMMAND_ACK for MISSION_START");
-    });
+    let result = command_ack(endpoint, MavCmd::MAV_CMD_MISSION_START, 0.0);
+    assert_eq!(result, MavResult::MAV_RESULT_ACCEPTED);
 }
 
 fn upload(endpoint: &str, mission: &str, extra: &[&str]) -> std::process::Output {

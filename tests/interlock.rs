@@ -8,9 +8,8 @@ mod daemon_support;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use antplan::link::{Endpoint, Link, LinkConfig, VehicleSelect};
 use daemon_support::*;
-use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, MavResult, COMMAND_LONG_DATA};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
 
 /// The vehicle as `GET /vehicles` shows it.
 fn vehicle(addr: std::net::SocketAddr) -> serde_json::Value {
@@ -160,40 +159,9 @@ fn a_held_job_fails_after_the_held_timeout_and_uploads_nothing() {
 
 /// Arms (or disarms) the sim with COMMAND_LONG, as a pilot's ground station would.
 fn arm(endpoint: &str, on: bool) {
-    let endpoint: Endpoint = endpoint.parse().unwrap();
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
-        let mut link = Link::connect(&endpoint, LinkConfig::default())
-            .await
-            .unwrap();
-        let v = link
-            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
-            .await
-            .unwrap();
-        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            target_system: v.system,
-            target_component: v.component,
-            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            param1: if on { 1.0 } else { 0.0 },
-            ..Default::default()
-        }))
-        .await
-        .unwrap();
-        let deadline = std::time::Instant::now() + Duration::from_secs(10);
-        loop {
-            let got = link.recv_until(deadline).await.unwrap();
-            let Some((_, msg)) = got else {
-                panic!("no COMMAND_ACK for ARM_DISARM")
-            };
-            if let MavMessage::COMMAND_ACK(a) = msg {
-                assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
-                break;
-            }
-        }
-    });
+    let param1 = if on { 1.0 } else { 0.0 };
+    let result = command_ack(endpoint, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, param1);
+    assert_eq!(result, MavResult::MAV_RESULT_ACCEPTED);
 }
 
 #[test]

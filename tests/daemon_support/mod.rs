@@ -218,3 +218,46 @@ pub fn get_raw(addr: SocketAddr, path: &str, headers: &str) -> (String, String) 
     let (head, body) = raw.split_once("\r\n\r\n").unwrap();
     (head.to_ascii_lowercase(), body.to_string())
 }
+
+/// Sends COMMAND_LONG `command` (param1 `param1`) to the vehicle at `endpoint`, as a pilot's
+/// ground station would, and returns its COMMAND_ACK result (10 s at most).
+pub fn command_ack(
+    endpoint: &str,
+    command: mavlink::dialects::ardupilotmega::MavCmd,
+    param1: f32,
+) -> mavlink::dialects::ardupilotmega::MavResult {
+    use antplan::link::{Endpoint, Link, LinkConfig, VehicleSelect};
+    use mavlink::dialects::ardupilotmega::{MavMessage, COMMAND_LONG_DATA};
+    let endpoint: Endpoint = endpoint.parse().unwrap();
+    let rt = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .unwrap();
+    rt.block_on(async {
+        let mut link = Link::connect(&endpoint, LinkConfig::default())
+            .await
+            .unwrap();
+        let v = link
+            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
+            .await
+            .unwrap();
+        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            target_system: v.system,
+            target_component: v.component,
+            command,
+            param1,
+            ..Default::default()
+        }))
+        .await
+        .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while let Some((_, msg)) = link.recv_until(deadline).await.unwrap() {
+            if let MavMessage::COMMAND_ACK(a) = msg {
+                if a.command == command {
+                    return a.result;
+                }
+            }
+        }
+        panic!("no COMMAND_ACK for {command:?}");
+    })
+}
