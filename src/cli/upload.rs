@@ -48,7 +48,8 @@ FENCE_ENABLE, each confirmed by the vehicle's PARAM_VALUE echo. Nothing else cha
 vehicle's parameters.
 
 A vehicle whose heartbeat says armed may be flying its mission: the upload is refused (exit 1, \
-nothing sent) unless --in-flight is given.
+nothing sent) unless --in-flight is given; then no mission item is written while the vehicle is in \
+AUTO (GUIDED, upload, readback, current item, AUTO; each step on stderr with its time).
 
 Exit status: 0 uploaded and verified, 1 the transfer failed, the readback differs or the vehicle \
 is armed, 2 bad input.")]
@@ -77,7 +78,9 @@ pub struct UploadArgs {
     /// Minimum clearance in metres for --terrain.
     #[arg(long, value_name = "M", default_value_t = super::check::DEFAULT_CLEARANCE_M, requires = "terrain")]
     pub clearance: f64,
-    /// Upload even if the vehicle is armed, replacing the mission it may be flying.
+    /// Replace the mission of an armed vehicle: an ArduCopter in AUTO is switched to GUIDED (it
+    /// holds), the mission uploaded, read back, its first item after the take-off made current,
+    /// then AUTO; no item is ever written in AUTO. Refused for PX4 and other vehicles in AUTO.
     #[arg(long)]
     pub in_flight: bool,
     /// Send seq 0 (home): auto (to ArduPilot, not to PX4 and others), send, or strip.
