@@ -8,9 +8,8 @@ use crate::daemon_support;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use antplan::link::{Endpoint, Link, LinkConfig, VehicleSelect};
 use daemon_support::*;
-use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, MavResult, COMMAND_LONG_DATA};
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
 
 /// The vehicle as `GET /vehicles` shows it.
 fn vehicle(addr: std::net::SocketAddr) -> serde_json::Value {
@@ -68,6 +67,29 @@ fn a_job_for_a_flying_vehicle_is_held_until_it_lands_unless_it_asks_to_replace()
     let third = submit(addr, &replace);
     let job = wait_job(addr, &third, |s| s == "done" || s == "failed");
     assert_done_and_verified(&job);
+    // By the in-flight sequence: never a write in AUTO, every step in the record with its time.
+    let steps: Vec<&str> = job["readback"]["in_flight_steps"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{job}"))
+        .iter()
+        .map(|s| s["step"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        ["guided", "upload", "verify", "set_current", "auto"],
+        "{job}"
+    );
+    assert!(
+        job["readback"]["in_flight_steps"][0]["took_s"].is_f64(),
+        "{job}"
+    );
+    let j: Vec<String> = sim
+        .lines()
+        .iter()
+        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
+        .collect();
+    let found = antplan::link::sim::journal::writes_in_auto(j.iter().map(String::as_str));
+    assert!(found.is_empty(), "{found:?}");
     let stored = |sim: &Proc| {
         sim.lines()
             .iter()
@@ -137,40 +159,9 @@ fn a_held_job_fails_after_the_held_timeout_and_uploads_nothing() {
 
 /// Arms (or disarms) the sim with COMMAND_LONG, as a pilot's ground station would.
 fn arm(endpoint: &str, on: bool) {
-    let endpoint: Endpoint = endpoint.parse().unwrap();
-    let rt = tokio::runtime::Builder::new_current_thread()
-        .enable_all()
-        .build()
-        .unwrap();
-    rt.block_on(async {
-        let mut link = Link::connect(&endpoint, LinkConfig::default())
-            .await
-            .unwrap();
-        let v = link
-            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
-            .await
-            .unwrap();
-        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            target_system: v.system,
-            target_component: v.component,
-            command: MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            param1: if on { 1.0 } else { 0.0 },
-            ..Default::default()
-        }))
-        .await
-        .unwrap();
-        let deadline = std::time::Instant::now() + Duration::from_secs(10);
-        loop {
-            let got = link.recv_until(deadline).await.unwrap();
-            let Some((_, msg)) = got else {
-                panic!("no COMMAND_ACK for ARM_DISARM")
-            };
-            if let MavMessage::COMMAND_ACK(a) = msg {
-                assert_eq!(a.result, MavResult::MAV_RESULT_ACCEPTED);
-                break;
-            }
-        }
-    });
+    let param1 = if on { 1.0 } else { 0.0 };
+    let result = command_ack(endpoint, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, param1);
+    assert_eq!(result, MavResult::MAV_RESULT_ACCEPTED);
 }
 
 #[test]
@@ -220,10 +211,11 @@ fn upload_refuses_an_armed_vehicle_unless_in_flight_is_given() {
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(0), "{err}");
+    // Armed on the ground in STABILIZE: not flying its mission, so no mode change, but the
+    // mission is read back and its current item set.
     assert!(
-        err.contains(
-            "warning: the vehicle is armed (STABILIZE); replacing its mission (--in-flight)"
-        ),
+        err.contains("in flight (STABILIZE, not flying its mission)")
+            && err.contains("in flight: set_current done in "),
         "{err}"
     );
     let stdout = String::from_utf8_lossy(&out.stdout);
