@@ -5,7 +5,7 @@
 //! while the vehicle flew AUTO, that the current item was set before AUTO, and that the new
 //! mission's items were then reached in order. Every wait is bounded.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -28,6 +28,7 @@ mod geo_ecef;
 mod geo_local_tangent;
 mod geo_roundtrip;
 mod geo_utm;
+mod inflight;
 mod input_validation;
 mod interlock;
 mod link_cli;

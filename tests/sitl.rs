@@ -11,6 +11,7 @@ mod link_sitl;
 mod sitl_daemon;
 mod sitl_fence;
 mod sitl_fly;
+mod sitl_inflight;
 mod sitl_loss;
 mod sitl_missions;
 mod sitl_sim_diff;

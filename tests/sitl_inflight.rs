@@ -7,10 +7,10 @@
 //! the first one after the take-off, lands and disarms. The mode checks are the sequence's own:
 //! it confirms GUIDED by HEARTBEAT before the first MISSION_COUNT and aborts on any other mode.
 //!
-//! Runs when `ANTPLAN_SITL_BIN` is set; skipped with a message otherwise.
+//! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
-mod link_support;
-mod sitl_support;
+use crate::link_support;
+use crate::sitl_support;
 
 use std::time::Duration;
 
@@ -19,13 +19,12 @@ use antplan::link::ops;
 use antplan::mission::Command;
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
-use sitl_support::{root, sitl_bin_or_skip, upload_options, Sitl, SitlOptions};
+use sitl_support::{root, sitl_bin, upload_options, Sitl, SitlOptions};
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_mission_replaced_in_flight_on_sitl_is_never_written_in_auto() {
-    let Some(bin) = sitl_bin_or_skip("in-flight replacement") else {
-        return;
-    };
+    let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     let planned = plan(&root().join("missions/paper-30x30.yaml"), dir.path());
     let (lat, lon, alt) = planned.home();
