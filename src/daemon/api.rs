@@ -10,7 +10,10 @@
 //! | `GET /missions/{id}/map.svg` | the job's map (`image/svg+xml`); `404` unknown, `409` not planned yet |
 //! | `GET /missions/{id}/profile.svg` | the job's elevation profile (`image/svg+xml`); `404`, `409` as the map |
 //! | `GET /` | the status page (HTML, inline CSS and JS; see [`super::page`]) |
-//! | `GET /health` | liveness and what is loaded |
+//! | `GET /health` | liveness and what is loaded; `503` while job records cannot be saved |
+//!
+//! Before anything else, [`super::origin::admit`] refuses a foreign `Host` (421) or `Origin` (403)
+//! and a state change without a JSON or YAML `Content-Type` (415).
 //!
 //! With a bearer token in the configuration every route needs `Authorization: Bearer TOKEN` (the
 //! scheme in any case, RFC 7235). A mission's terrain file follows the path rule of
@@ -18,7 +21,7 @@
 
 use std::sync::Arc;
 
-use axum::body::Bytes;
+use axum::body::{Body, Bytes};
 use axum::extract::{Path, Request, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::middleware::{self, Next};
@@ -55,7 +58,29 @@ pub fn router(shared: Arc<Shared>) -> Router {
         .route("/vehicles/{name}/start", post(start_vehicle))
         .fallback(|| async { error(StatusCode::NOT_FOUND, "no such route") })
         .layer(middleware::from_fn_with_state(shared.clone(), auth))
+        // Outermost: a request from a foreign page or name is refused before anything else.
+        .layer(middleware::from_fn_with_state(
+            Arc::new(super::origin::Served::new(
+                shared.config.listen,
+                &shared.config.allowed_hosts,
+            )),
+            admit,
+        ))
         .with_state(shared)
+}
+
+async fn admit(
+    State(served): State<Arc<super::origin::Served>>,
+    req: Request,
+    next: Next,
+) -> Response {
+    match super::origin::admit(req.method(), req.headers(), &served) {
+        Ok(()) => next.run(req).await,
+        Err(r) => {
+            tracing::warn!(method = %req.method(), path = %req.uri().path(), reason = %r.reason, "request refused");
+            error(r.status, r.reason)
+        }
+    }
 }
 
 /// Compares without stopping at the first difference, so timing does not reveal the token.
@@ -90,15 +115,25 @@ async fn auth(State(sh): State<Arc<Shared>>, req: Request, next: Next) -> Respon
     next.run(req).await
 }
 
+/// `200 ok`, or `503` while the daemon stops or cannot save job records (`reason` says why).
 async fn health(State(sh): State<Arc<Shared>>) -> Response {
-    Json(json!({
-        "status": if sh.shutdown.is_cancelled() { "stopping" } else { "ok" },
+    let problem = sh.jobs.store_problem();
+    let (code, status) = match (&problem, sh.shutdown.is_cancelled()) {
+        (_, true) => (StatusCode::OK, "stopping"),
+        (Some(_), false) => (StatusCode::SERVICE_UNAVAILABLE, "degraded"),
+        (None, false) => (StatusCode::OK, "ok"),
+    };
+    let mut body = json!({
+        "status": status,
         "version": env!("CARGO_PKG_VERSION"),
         "vehicles": sh.vehicles.keys().collect::<Vec<_>>(),
         "jobs": sh.jobs.list().len(),
         "terrains": sh.terrains.list(),
-    }))
-    .into_response()
+    });
+    if let Some(p) = problem {
+        body["reason"] = json!(p);
+    }
+    (code, Json(body)).into_response()
 }
 
 /// Resolves the mission's vehicle: its `vehicle:` key, or the only configured vehicle.
@@ -159,20 +194,60 @@ pub fn terrain_of(
     }
 }
 
-async fn post_mission(State(sh): State<Arc<Shared>>, body: Bytes) -> Response {
+/// The largest mission body the API reads, bytes (axum's default body limit).
+const MAX_BODY_BYTES: usize = 2 * 1024 * 1024;
+
+/// Reads a request's body within `body_timeout_s` and [`MAX_BODY_BYTES`]: a client that sends
+/// it slowly (or never) gets `408` instead of holding a connection and a task.
+async fn read_body(sh: &Shared, body: Body) -> Result<Bytes, Response> {
+    let limit = std::time::Duration::from_secs_f64(sh.config.body_timeout_s);
+    match tokio::time::timeout(limit, axum::body::to_bytes(body, MAX_BODY_BYTES)).await {
+        Ok(Ok(b)) => Ok(b),
+        Ok(Err(e)) => Err(error(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            format!("the body was not read whole (at most {MAX_BODY_BYTES} bytes): {e}"),
+        )),
+        Err(_) => Err(error(
+            StatusCode::REQUEST_TIMEOUT,
+            format!(
+                "the body did not arrive within {} s (body_timeout_s)",
+                sh.config.body_timeout_s
+            ),
+        )),
+    }
+}
+
+async fn post_mission(State(sh): State<Arc<Shared>>, body: Body) -> Response {
     if sh.shutdown.is_cancelled() {
         return error(
             StatusCode::SERVICE_UNAVAILABLE,
             "the daemon is shutting down",
         );
     }
-    let Ok(text) = std::str::from_utf8(&body) else {
-        return error(StatusCode::BAD_REQUEST, "the body is not UTF-8 text");
+    if let Some(p) = sh.jobs.store_problem() {
+        return error(StatusCode::SERVICE_UNAVAILABLE, format!("no new jobs: {p}"));
+    }
+    let body = match read_body(&sh, body).await {
+        Ok(b) => b,
+        Err(r) => return r,
     };
-    // JSON is YAML: one parser takes both, with the same validation as mission files.
-    let file = match MissionFile::from_yaml(text) {
-        Ok(f) => f,
-        Err(e) => return error(StatusCode::BAD_REQUEST, format!("mission: {e}")),
+    // JSON is YAML: one parser takes both, with the same validation as mission files. On a
+    // blocking thread: a hostile body must not hold up the API's own threads.
+    let parsed = tokio::task::spawn_blocking(move || {
+        std::str::from_utf8(&body)
+            .map_err(|_| "the body is not UTF-8 text".to_string())
+            .and_then(|text| MissionFile::from_yaml(text).map_err(|e| format!("mission: {e}")))
+    })
+    .await;
+    let file = match parsed {
+        Ok(Ok(f)) => f,
+        Ok(Err(e)) => return error(StatusCode::BAD_REQUEST, e),
+        Err(e) => {
+            return error(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                format!("the mission parser crashed: {e}"),
+            )
+        }
     };
     let vehicle = match vehicle_of(&sh, &file) {
         Ok(v) => v,
@@ -231,6 +306,11 @@ async fn list_missions(State(sh): State<Arc<Shared>>) -> Response {
 
 async fn get_mission(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
     match sh.jobs.get(&id) {
+        Some(r) if sh.jobs.is_unsaved(&id) => {
+            let mut v = json!(r);
+            v["not_saved"] = json!(sh.jobs.store_problem());
+            Json(v).into_response()
+        }
         Some(r) => Json(r).into_response(),
         None => error(StatusCode::NOT_FOUND, format!("no job `{id}`")),
     }

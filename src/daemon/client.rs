@@ -38,7 +38,8 @@ pub fn request(
     if let Some(t) = token {
         head.push_str(&format!("Authorization: Bearer {t}\r\n"));
     }
-    let (ctype, bytes) = body.unwrap_or(("text/plain", b""));
+    // Without a body, still a type the API takes for a state change (see `super::origin`).
+    let (ctype, bytes) = body.unwrap_or(("application/json", b""));
     head.push_str(&format!(
         "Content-Type: {ctype}\r\nContent-Length: {}\r\n\r\n",
         bytes.len()

@@ -37,6 +37,12 @@ fn default_watch_settle_s() -> f64 {
 fn yes() -> bool {
     true
 }
+fn default_header_timeout_s() -> f64 {
+    10.0
+}
+fn default_body_timeout_s() -> f64 {
+    30.0
+}
 
 /// How the daemon writes its logs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -117,11 +123,29 @@ pub struct DaemonConfig {
     /// terrain's folder); `false`: configured terrain names only.
     #[serde(default = "yes")]
     pub terrain_files: bool,
+    /// Host names (or IP literals, IPv6 in brackets) the API answers to besides `localhost`,
+    /// `127.0.0.1`, `[::1]` and `listen` (see [`super::origin`]): the names clients reach it by
+    /// through a proxy or on the network.
+    #[serde(default)]
+    pub allowed_hosts: Vec<String>,
+    /// Seconds a connection may take to send a request's headers (also the idle time allowed
+    /// between requests on a kept-alive connection) before it is closed.
+    #[serde(default = "default_header_timeout_s")]
+    pub header_timeout_s: f64,
+    /// Seconds a request may take to send its body before it is refused (408).
+    #[serde(default = "default_body_timeout_s")]
+    pub body_timeout_s: f64,
+    /// Open API connections at most; more are closed at once. Default: the open-file limit
+    /// (RLIMIT_NOFILE) less a headroom for vehicle links, terrains and job records.
+    #[serde(default)]
+    pub max_connections: Option<usize>,
 }
 
 impl DaemonConfig {
     /// Parses and validates a configuration.
     pub fn from_yaml(text: &str) -> Result<DaemonConfig, DaemonError> {
+        crate::mission::nesting::check_nesting(text)
+            .map_err(|e| DaemonError::Config(e.to_string()))?;
         let cfg: DaemonConfig =
             serde_yaml::from_str(text).map_err(|e| DaemonError::Config(e.to_string()))?;
         cfg.validate()?;
@@ -145,6 +169,10 @@ impl DaemonConfig {
             plan_time_limit_s: default_plan_time_limit_s(),
             watch_settle_s: default_watch_settle_s(),
             terrain_files: true,
+            allowed_hosts: Vec::new(),
+            header_timeout_s: default_header_timeout_s(),
+            body_timeout_s: default_body_timeout_s(),
+            max_connections: None,
         }
     }
 
@@ -154,6 +182,8 @@ impl DaemonConfig {
         for (key, value, max) in [
             ("held_timeout_s", self.held_timeout_s, 7.0 * 86400.0),
             ("plan_time_limit_s", self.plan_time_limit_s, 86400.0),
+            ("header_timeout_s", self.header_timeout_s, 3600.0),
+            ("body_timeout_s", self.body_timeout_s, 3600.0),
         ] {
             if !(value.is_finite() && value > 0.0 && value <= max) {
                 return Err(DaemonError::Config(format!(
@@ -208,6 +238,20 @@ impl DaemonConfig {
             v.endpoint
                 .parse::<Endpoint>()
                 .map_err(|e| DaemonError::Config(format!("vehicle `{}`: {e}", v.name)))?;
+        }
+        if let Some(h) = self
+            .allowed_hosts
+            .iter()
+            .find(|h| !super::origin::valid_host_entry(h))
+        {
+            return Err(DaemonError::Config(format!(
+                "allowed_hosts `{h}`: a host name or IP address (IPv6 in brackets), without scheme or port"
+            )));
+        }
+        if self.max_connections == Some(0) {
+            return Err(DaemonError::Config(
+                "max_connections 0: expected at least 1".into(),
+            ));
         }
         for name in self.terrains.keys() {
             if name.is_empty() {

@@ -41,6 +41,18 @@ pub enum DaemonError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The state folder exists but does not take new files.
+    #[error(
+        "state folder {} is not writable ({source}): job records could not be saved; make it \
+         writable by the daemon's user, or set state_dir to a writable folder",
+        path.display()
+    )]
+    StateNotWritable {
+        /// The folder (`state_dir/jobs`).
+        path: PathBuf,
+        /// The I/O error of the probe.
+        source: std::io::Error,
+    },
     /// The API's address could not be bound.
     #[error("cannot listen on {address}: {source}")]
     Bind {

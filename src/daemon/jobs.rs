@@ -231,12 +231,28 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     Ok(())
 }
 
+/// Creates and removes a file in `dir`: whether the daemon can save records there (a folder
+/// can be listed and still refuse new files: permissions, a read-only mount).
+pub fn probe_writable(dir: &Path) -> std::io::Result<()> {
+    let probe = dir.join(format!(".write-probe-{}", std::process::id()));
+    std::fs::File::create(&probe)?.write_all(b"probe")?;
+    std::fs::remove_file(&probe)
+}
+
+/// The records not on disk, and why, while the state folder refuses writes.
+#[derive(Debug, Default)]
+struct Unsaved {
+    ids: std::collections::BTreeSet<String>,
+    error: Option<String>,
+}
+
 /// The job records.
 #[derive(Debug)]
 pub struct Jobs {
     dir: PathBuf,
     records: Mutex<BTreeMap<String, JobRecord>>,
     counter: AtomicU64,
+    unsaved: Mutex<Unsaved>,
 }
 
 impl Jobs {
@@ -249,6 +265,10 @@ impl Jobs {
             source,
         };
         std::fs::create_dir_all(&dir).map_err(folder)?;
+        probe_writable(&dir).map_err(|source| DaemonError::StateNotWritable {
+            path: dir.clone(),
+            source,
+        })?;
         let mut records = BTreeMap::new();
         for entry in std::fs::read_dir(&dir).map_err(folder)? {
             let Ok(entry) = entry else { continue };
@@ -273,6 +293,7 @@ impl Jobs {
             dir,
             records: Mutex::new(records),
             counter: AtomicU64::new(0),
+            unsaved: Mutex::new(Unsaved::default()),
         };
         let unfinished: Vec<(String, JobState)> = jobs
             .lock()
@@ -300,14 +321,71 @@ impl Jobs {
         self.records.lock().unwrap_or_else(|e| e.into_inner())
     }
 
+    fn unsaved(&self) -> std::sync::MutexGuard<'_, Unsaved> {
+        self.unsaved.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Saves a record (called with the records locked). A failed write is logged, remembered
+    /// (see [`Jobs::store_problem`]) and tried again by [`Jobs::retry_unsaved`].
     fn persist(&self, r: &JobRecord) {
         let path = self.dir.join(format!("{}.json", r.id));
         let result = serde_json::to_vec_pretty(r)
             .map_err(std::io::Error::other)
             .and_then(|b| write_atomic(&path, &b));
-        if let Err(e) = result {
-            tracing::error!(job = %r.id, path = %path.display(), error = %e, "job record not saved");
+        let mut u = self.unsaved();
+        match result {
+            Ok(()) => {
+                u.ids.remove(&r.id);
+                if u.ids.is_empty() {
+                    u.error = None;
+                }
+            }
+            Err(e) => {
+                tracing::error!(job = %r.id, path = %path.display(), error = %e, "job record not saved; retrying every second");
+                u.ids.insert(r.id.clone());
+                u.error = Some(format!(
+                    "job records cannot be saved in {}: {e}",
+                    self.dir.display()
+                ));
+            }
         }
+    }
+
+    /// Checks that the state folder takes files and writes again every record whose last save
+    /// failed. The daemon calls it every second.
+    pub fn retry_unsaved(&self) {
+        if let Err(e) = probe_writable(&self.dir) {
+            self.unsaved().error = Some(format!(
+                "the state folder {} is not writable: {e}",
+                self.dir.display()
+            ));
+            return;
+        }
+        let map = self.lock();
+        let ids: Vec<String> = self.unsaved().ids.iter().cloned().collect();
+        for id in ids {
+            match map.get(&id) {
+                Some(r) => self.persist(r),
+                None => {
+                    self.unsaved().ids.remove(&id);
+                }
+            }
+        }
+        let mut u = self.unsaved();
+        if u.ids.is_empty() {
+            u.error = None;
+        }
+    }
+
+    /// Why job records cannot be saved, while they cannot (the last write or probe failed);
+    /// `None` when every record is on disk.
+    pub fn store_problem(&self) -> Option<String> {
+        self.unsaved().error.clone()
+    }
+
+    /// Whether job `id`'s latest state is only in memory (its last save failed).
+    pub fn is_unsaved(&self, id: &str) -> bool {
+        self.unsaved().ids.contains(id)
     }
 
     /// Creates a queued job and saves it.
@@ -400,6 +478,40 @@ impl Jobs {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // As root, permission bits stop nothing: the folder is replaced by a regular file instead.
+    #[test]
+    fn a_failed_record_write_is_shown_and_retried() {
+        let dir = tempfile::tempdir().unwrap();
+        let jobs = Jobs::open(dir.path()).unwrap();
+        let folder = dir.path().join("jobs");
+        let away = dir.path().join("away");
+        std::fs::rename(&folder, &away).unwrap();
+        std::fs::write(&folder, b"").unwrap();
+        let a = jobs.create("m".into(), "v".into(), JobSource::Api);
+        assert!(jobs.is_unsaved(&a.id));
+        let problem = jobs.store_problem().unwrap();
+        assert!(problem.contains("cannot be saved"), "{problem}");
+        jobs.retry_unsaved();
+        assert!(jobs.store_problem().unwrap().contains("not writable"));
+        std::fs::remove_file(&folder).unwrap();
+        std::fs::rename(&away, &folder).unwrap();
+        jobs.retry_unsaved();
+        assert_eq!(jobs.store_problem(), None);
+        assert!(!jobs.is_unsaved(&a.id));
+        let saved: JobRecord =
+            serde_json::from_slice(&std::fs::read(folder.join(format!("{}.json", a.id))).unwrap())
+                .unwrap();
+        assert_eq!(saved, a);
+    }
+
+    #[test]
+    fn a_folder_that_takes_no_file_is_refused_at_open() {
+        let dir = tempfile::tempdir().unwrap();
+        std::os::unix::fs::symlink("/proc/self/fdinfo", dir.path().join("jobs")).unwrap();
+        let e = Jobs::open(dir.path()).unwrap_err();
+        assert!(matches!(e, DaemonError::StateNotWritable { .. }), "{e}");
+    }
 
     #[test]
     fn records_survive_a_restart_and_running_ones_become_interrupted() {

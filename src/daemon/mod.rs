@@ -6,7 +6,8 @@
 //! Structure: [`config`] (typed configuration), [`terrains`] (shared grids), [`jobs`] (records and
 //! their persistence), [`prepare`] (plan + build, pure), [`runner`] (a job's steps), [`vehicle`]
 //! (one task per link; others talk to it through messages), [`api`] (axum routes), [`page`]
-//! (the status page and job maps), [`watch`]
+//! (the status page and job maps), [`origin`] (which requests are taken at all), [`serve`] (the
+//! connections: timeouts and a cap), [`watch`]
 //! (the folder), [`paths`] (which files a submitted mission may name), [`client`] (a tiny HTTP
 //! client for the demo and tests).
 //!
@@ -19,10 +20,12 @@ pub mod client;
 pub mod config;
 pub mod error;
 pub mod jobs;
+pub mod origin;
 pub mod page;
 pub mod paths;
 pub mod prepare;
 pub mod runner;
+pub mod serve;
 pub mod terrains;
 pub mod vehicle;
 pub mod watch;
@@ -130,6 +133,7 @@ pub async fn start(
     let terrains = tokio::task::spawn_blocking(move || Terrains::load_all(&files))
         .await
         .map_err(|e| DaemonError::Config(format!("terrain loading crashed: {e}")))??;
+    let cap = serve::cap_for_process(config.max_connections, config.vehicles.len())?;
     let jobs = Jobs::open(&config.state_dir)?;
     if let Some(w) = &config.watch_dir {
         std::fs::create_dir_all(w).map_err(|source| DaemonError::Folder {
@@ -167,13 +171,24 @@ pub async fn start(
     if let Some(dir) = shared.config.watch_dir.clone() {
         tracker.spawn(watch::watch(shared.clone(), dir));
     }
-    tracker.spawn(reload_terrains(shared.clone()));
-    tracing::info!(%addr, vehicles = shared.vehicles.len(), "daemon API listening");
+    tracker.spawn(every_second(shared.clone(), |sh| {
+        sh.terrains.reload_changed();
+    }));
+    // The state folder checked, and the records whose write failed saved again.
+    tracker.spawn(every_second(shared.clone(), |sh| sh.jobs.retry_unsaved()));
+    tracing::info!(%addr, vehicles = shared.vehicles.len(), max_connections = cap, "daemon API listening");
     let app = api::router(shared.clone());
+    let header_timeout = Duration::from_secs_f64(shared.config.header_timeout_s);
     let task = tokio::spawn(async move {
-        let served = axum::serve(listener, app)
-            .with_graceful_shutdown(shutdown.clone().cancelled_owned())
-            .await;
+        serve::serve(
+            listener,
+            app,
+            header_timeout,
+            cap,
+            shutdown.clone(),
+            tracker.clone(),
+        )
+        .await;
         // The server also ends when the token is cancelled; make sure the others see it too.
         shutdown.cancel();
         tracing::info!("shutting down: no new jobs; cancelling transfers in flight");
@@ -188,18 +203,20 @@ pub async fn start(
             );
         }
         drop(shared);
-        served.map_err(DaemonError::Server)
+        Ok(())
     });
     Ok(Daemon { addr, task })
 }
 
-async fn reload_terrains(shared: Arc<Shared>) {
+/// Runs `work` on a blocking thread every second until the shutdown.
+async fn every_second(shared: Arc<Shared>, work: impl Fn(&Shared) + Send + Sync + 'static) {
+    let work = Arc::new(work);
     loop {
         tokio::select! {
             () = tokio::time::sleep(Duration::from_secs(1)) => {}
             () = shared.shutdown.cancelled() => break,
         }
-        let t = shared.terrains.clone();
-        let _ = tokio::task::spawn_blocking(move || t.reload_changed()).await;
+        let (sh, w) = (shared.clone(), work.clone());
+        let _ = tokio::task::spawn_blocking(move || w(&sh)).await;
     }
 }

@@ -405,6 +405,9 @@ pub enum MissionConfigError {
     /// of the quoted input escaped).
     #[error("{}", crate::escape::escape_control(&.0.to_string()))]
     Yaml(serde_yaml::Error),
+    /// Nested too deep to be parsed at all ([`crate::mission::nesting`]).
+    #[error("{0}")]
+    Nesting(#[from] super::nesting::TooDeep),
     /// A value out of range.
     #[error("{key}: {reason}")]
     Invalid {
@@ -419,6 +422,7 @@ impl MissionFile {
     /// Parses and validates a mission file's text, and resolves its defaults
     /// ([`MissionFile::resolve_defaults`]).
     pub fn from_yaml(text: &str) -> Result<Self, MissionConfigError> {
+        super::nesting::check_nesting(text)?;
         let mut m: MissionFile = serde_yaml::from_str(text)?;
         m.validate()?;
         m.resolve_defaults();

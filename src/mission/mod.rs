@@ -15,6 +15,7 @@
 //! * [`check`]: the clearance of any mission (ours or another tool's) over a terrain;
 //! * [`export`]: QGC WPL 110, QGroundControl `.plan`, GeoJSON and CSV writers (to `impl Write`);
 //! * [`import`]: WPL and `.plan` parsers (from `&str`);
+//! * [`nesting`]: the nesting bound every mission and daemon configuration text passes first;
 //! * [`validate`]: the one validation of mission items (used by the parsers, `check`, `upload` and
 //!   the daemon);
 //! * [`pipeline`]: mission file + terrain grid → validated, planned, built mission, the one path the
@@ -35,6 +36,7 @@ pub mod fence;
 pub mod flight_time;
 pub mod import;
 mod item;
+pub mod nesting;
 pub mod pipeline;
 pub mod profile;
 pub mod validate;
