@@ -167,15 +167,41 @@ fn a_deeply_nested_mission_is_refused_at_once_while_the_api_answers() {
         vec!["plan", file.to_str().unwrap()],
         vec!["daemon", "--config", file.to_str().unwrap()],
     ] {
-        let out = Command::new(BIN)
-            .args(&args)
-            .stdin(Stdio::null())
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        let (code, err) = run_bounded(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
         assert!(err.contains("nested more than 64"), "{args:?}: {err}");
     }
+}
+
+/// Runs the binary with `args` for at most 20 s (killed after that): its exit code (`None`
+/// when killed) and its stderr.
+fn run_bounded(args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new(BIN)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        let _ = stderr.read_to_string(&mut text);
+        text
+    });
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let code = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status.code();
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    (code, reader.join().unwrap())
 }
 
 /// Opens a connection and sends the start of a request, never its end.
@@ -344,13 +370,8 @@ fn an_unwritable_state_folder_stops_the_start_and_then_new_jobs() {
     let jobs = dir.path().join("state/jobs");
     std::fs::create_dir(dir.path().join("state")).unwrap();
     std::os::unix::fs::symlink("/proc/self/fdinfo", &jobs).unwrap();
-    let out = Command::new(BIN)
-        .args(["daemon", "--config", cfg.to_str().unwrap()])
-        .stdin(Stdio::null())
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
+    let (code, err) = run_bounded(&["daemon", "--config", cfg.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("is not writable"), "{err}");
     assert!(err.contains(&jobs.display().to_string()), "{err}");
     assert!(err.contains("state_dir"), "{err}");
