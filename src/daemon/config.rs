@@ -330,12 +330,33 @@ mod tests {
             "plan_time_limit_s: -1",
             "plan_time_limit_s: 1e9",
             "watch_settle_s: -0.5",
+            "header_timeout_s: 0",
+            "body_timeout_s: .inf",
+            "max_connections: 0",
+            "allowed_hosts: ['gcs.local:8750']",
+            "allowed_hosts: ['http://gcs.local']",
         ] {
             let key = bad.split(':').next().unwrap();
             let err = DaemonConfig::from_yaml(bad).unwrap_err().to_string();
             assert!(err.contains(key), "{bad}: {err}");
         }
         assert!(DaemonConfig::from_yaml("watch_settle_s: 0\nterrain_files: false\n").is_ok());
+        let cfg = DaemonConfig::from_yaml(
+            "allowed_hosts: [gcs.local, '[fe80::1]']\nmax_connections: 1\nheader_timeout_s: 0.5\n",
+        )
+        .unwrap();
+        assert_eq!(cfg.allowed_hosts.len(), 2);
+        assert_eq!(
+            (
+                cfg.max_connections,
+                cfg.header_timeout_s,
+                cfg.body_timeout_s
+            ),
+            (Some(1), 0.5, 30.0)
+        );
+        let deep = format!("port: {}1{}\n", "[".repeat(70), "]".repeat(70));
+        let err = DaemonConfig::from_yaml(&deep).unwrap_err().to_string();
+        assert!(err.contains("nested more than 64"), "{err}");
     }
 
     #[test]
