@@ -275,7 +275,13 @@ mod tests {
     #[test]
     fn the_bundled_files_pass() {
         for text in [
+            include_str!("../../missions/alps-valley.yaml"),
+            include_str!("../../missions/bigtujunga-200.yaml"),
+            include_str!("../../missions/bigtujunga-valley.yaml"),
+            include_str!("../../missions/fenced-30x30.yaml"),
+            include_str!("../../missions/paper-10x10.yaml"),
             include_str!("../../missions/paper-30x30.yaml"),
+            include_str!("../../missions/trap-30x30.yaml"),
             include_str!("../../config/daemon.yaml"),
         ] {
             assert_eq!(check_nesting(text), Ok(()));
