@@ -2,7 +2,7 @@
 //! refuses writes: the real binary on 127.0.0.1 (no vehicle behind its endpoint: nothing here
 //! needs one), raw requests, and bounded waits everywhere.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};

@@ -15,6 +15,7 @@ mod cli_plan;
 mod daemon_api;
 mod daemon_demo;
 mod daemon_fence;
+mod daemon_hostile;
 mod daemon_page;
 mod daemon_safety;
 mod daemon_signals;
