@@ -9,7 +9,6 @@
 //!
 //! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
-use crate::link_support;
 use crate::sitl_support;
 
 use std::time::Duration;
