@@ -25,14 +25,18 @@ heartbeat_timeout_s: 3
 # The interlock: a job whose vehicle is armed waits (`held`) until it disarms, at most this long,
 # then fails with nothing uploaded. A mission with `in_flight: replace` is uploaded anyway.
 held_timeout_s: 1800
-# A job's planner stops after this long (the job fails with the reason).
+# A job's planner stops after this long, counted from when it starts planning (the job fails with
+# the reason).
 plan_time_limit_s: 60
+# Jobs planning at once (default: the cores); the others wait `queued`, in line (queue_position).
+# plan_workers: 2
 
 # Job records (one JSON file per job, written atomically) survive restarts here.
 state_dir: ../target/antplan-daemon/state
-# Mission files dropped here are planned and uploaded once; the result goes to NAME.result.json.
+# Mission files dropped here are planned and uploaded once per content (SHA-256); the result of
+# x.yaml goes to x.yaml.result.json.
 watch_dir: ../target/antplan-daemon/watch
-# A watched file is read once its size and mtime have not changed for this long (write it as a
+# A watched file is read once its size, mtime and inode have not changed for this long (write it as a
 # dotfile, *.tmp or *.part, or elsewhere on the same filesystem, then rename it into place).
 watch_settle_s: 2
 # Relative `terrain:` paths of submitted missions resolve against this folder.

@@ -163,7 +163,7 @@ fn a_file_dropped_in_the_watch_folder_is_uploaded_once_with_its_result_beside_it
     std::fs::write(&tmp, mission("sim1", "paper-30x30")).unwrap();
     std::fs::rename(&tmp, watch.join("drop.yaml")).unwrap();
     std::fs::write(watch.join("broken.yaml"), "start: nowhere\n").unwrap();
-    let result = watch.join("drop.result.json");
+    let result = watch.join("drop.yaml.result.json");
     let deadline = Instant::now() + WAIT;
     let job = loop {
         if let Ok(text) = std::fs::read_to_string(&result) {
@@ -174,7 +174,7 @@ fn a_file_dropped_in_the_watch_folder_is_uploaded_once_with_its_result_beside_it
     };
     assert_done_and_verified(&job);
     wait_stored(&vehicle, job["items"].as_array().unwrap().len());
-    let broken = watch.join("broken.result.json");
+    let broken = watch.join("broken.yaml.result.json");
     while !broken.exists() {
         assert!(Instant::now() < deadline, "no result for the broken file");
         std::thread::sleep(Duration::from_millis(50));

@@ -7,28 +7,9 @@ mod daemon_support;
 
 use std::io::Write;
 use std::net::SocketAddr;
-use std::path::Path;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use daemon_support::*;
-use serde_json::Value;
-
-/// Waits for `path` to hold a JSON result for which `done` holds.
-fn wait_result(path: &Path, done: impl Fn(&Value) -> bool) -> Value {
-    let deadline = Instant::now() + WAIT;
-    loop {
-        if let Some(v) = std::fs::read_to_string(path)
-            .ok()
-            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        {
-            if done(&v) {
-                return v;
-            }
-        }
-        assert!(Instant::now() < deadline, "no result in {}", path.display());
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
 
 #[test]
 fn the_watch_folder_plans_the_finished_file_never_its_first_half() {
@@ -51,7 +32,7 @@ fn the_watch_folder_plans_the_finished_file_never_its_first_half() {
     f.write_all(b"clearance_m: 80\nmax_altitude_m: 2000\n")
         .unwrap();
     drop(f);
-    let job = wait_result(&watch.join("split.result.json"), |_| true);
+    let job = wait_result(&watch.join("split.yaml.result.json"), |_| true);
     assert_done_and_verified(&job);
     let lowest = job["plan"]["lowest_clearance_m"].as_f64().unwrap();
     assert!(lowest >= 80.0 - 0.01, "planned from the first half: {job}");
@@ -60,27 +41,31 @@ fn the_watch_folder_plans_the_finished_file_never_its_first_half() {
     // Changed after its result was written: a new job, and the result is replaced.
     let id = job["id"].as_str().unwrap().to_string();
     std::fs::write(&path, mission("sim1", "paper-10x10")).unwrap();
-    let again = wait_result(&watch.join("split.result.json"), |v| v["id"] != id.as_str());
+    let again = wait_result(&watch.join("split.yaml.result.json"), |v| {
+        v["id"] != id.as_str()
+    });
     assert_done_and_verified(&again);
     assert_eq!(again["plan"]["goal"], serde_json::json!([9, 9]), "{again}");
 
     // A file that does not parse fails; once fixed it is taken again and its result replaced.
     let broken = watch.join("fixed.yaml");
     std::fs::write(&broken, "start: nowhere\n").unwrap();
-    let r = wait_result(&watch.join("fixed.result.json"), |_| true);
+    let r = wait_result(&watch.join("fixed.yaml.result.json"), |_| true);
     assert_eq!(r["state"], "failed", "{r}");
     // A partial file and a dotfile are never read, however long they stay.
     std::fs::write(watch.join("next.yaml.part"), "start: nowhere\n").unwrap();
     std::fs::write(watch.join(".hidden.yaml"), "start: nowhere\n").unwrap();
     std::fs::write(&broken, mission("sim1", "paper-10x10")).unwrap();
-    let r = wait_result(&watch.join("fixed.result.json"), |v| v["state"] != "failed");
+    let r = wait_result(&watch.join("fixed.yaml.result.json"), |v| {
+        v["state"] != "failed"
+    });
     assert_done_and_verified(&r);
     // The atomic rename: the whole file appears at once.
     std::fs::rename(watch.join("next.yaml.part"), watch.join("next.yaml")).unwrap();
-    let r = wait_result(&watch.join("next.result.json"), |_| true);
+    let r = wait_result(&watch.join("next.yaml.result.json"), |_| true);
     assert_eq!(r["state"], "failed");
-    assert!(!watch.join(".hidden.result.json").exists());
-    assert!(!watch.join("next.yaml.result.json").exists());
+    assert!(!watch.join(".hidden.yaml.result.json").exists());
+    assert!(!watch.join("next.yaml.part.result.json").exists());
 }
 
 /// A POST whose terrain is `terrain`: its status and error.

@@ -135,6 +135,89 @@ fn a_held_job_fails_after_the_held_timeout_and_uploads_nothing() {
     );
 }
 
+/// The jobs `GET /missions` lists, oldest first.
+fn jobs(addr: std::net::SocketAddr) -> Vec<serde_json::Value> {
+    http(addr, "GET", "/missions", None).json()["jobs"]
+        .as_array()
+        .unwrap()
+        .clone()
+}
+
+/// Waits until the `n`-th job (0 = oldest) exists and `until` holds for it.
+fn wait_nth(
+    addr: std::net::SocketAddr,
+    n: usize,
+    until: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(j) = jobs(addr).get(n).filter(|j| until(j)) {
+            return j.clone();
+        }
+        assert!(Instant::now() < deadline, "{:?}", jobs(addr));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn armed_outside_auto_holds_the_job_and_a_watched_file_replaced_meanwhile_uploads_only_its_new_content(
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let (sim, endpoint) = sim(&["--fly"]);
+    // Armed on the ground, in STABILIZE: not flying a mission, and still never written over.
+    arm(&endpoint, true);
+    let cfg = config(
+        dir.path(),
+        &[("sim1", &endpoint)],
+        "watch_settle_s: 0.2
+",
+    );
+    let (_d, addr) = daemon(&cfg);
+    let watch = dir.path().join("watch");
+    let survey = watch.join("survey.yaml");
+    std::fs::write(&survey, mission("sim1", "paper-10x10")).unwrap();
+    let old = wait_nth(addr, 0, |j| j["state"] == "held");
+    let reason = old["reason"].as_str().unwrap();
+    assert!(reason.contains("is armed (STABILIZE)"), "{reason}");
+
+    // Replaced while its job is held: the new content is a second job, held too.
+    let staged = dir.path().join("survey.yaml");
+    std::fs::write(&staged, mission("sim1", "paper-30x30")).unwrap();
+    std::fs::rename(&staged, &survey).unwrap();
+    let new = wait_nth(addr, 1, |j| j["state"] == "held");
+    assert_eq!(jobs(addr)[0]["state"], "held");
+
+    // Disarmed: only the new content goes up; the old job is cancelled, saying why.
+    arm(&endpoint, false);
+    let new_id = new["id"].as_str().unwrap();
+    let done = wait_job(addr, new_id, |s| s == "done" || s == "failed");
+    assert_done_and_verified(&done);
+    let old = wait_job(addr, old["id"].as_str().unwrap(), |s| s != "held");
+    assert_eq!(old["state"], "cancelled", "{old}");
+    assert!(
+        old["reason"].as_str().unwrap().contains("was replaced"),
+        "{old}"
+    );
+    // The file's result is the new content's (written just after its job ends).
+    let deadline = Instant::now() + WAIT;
+    loop {
+        let result = std::fs::read_to_string(watch.join("survey.yaml.result.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+        match result {
+            Some(r) if r["id"] == new_id => break,
+            r => assert!(Instant::now() < deadline, "{r:?}"),
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let stored: Vec<String> = sim
+        .lines()
+        .into_iter()
+        .filter(|l| l.starts_with("mission stored"))
+        .collect();
+    assert_eq!(stored.len(), 1, "{stored:?}");
+}
+
 /// Arms (or disarms) the sim with COMMAND_LONG, as a pilot's ground station would.
 fn arm(endpoint: &str, on: bool) {
     let endpoint: Endpoint = endpoint.parse().unwrap();

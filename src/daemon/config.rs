@@ -110,6 +110,9 @@ pub struct DaemonConfig {
     /// Seconds a job's planner may run before the job fails.
     #[serde(default = "default_plan_time_limit_s")]
     pub plan_time_limit_s: f64,
+    /// Jobs planning at once, 1-256 (default: the cores); the others wait `queued` in line.
+    #[serde(default)]
+    pub plan_workers: Option<usize>,
     /// Seconds a watched file's size and modification time must stay the same before it is read.
     #[serde(default = "default_watch_settle_s")]
     pub watch_settle_s: f64,
@@ -143,6 +146,7 @@ impl DaemonConfig {
             heartbeat_timeout_s: default_heartbeat_timeout_s(),
             held_timeout_s: default_held_timeout_s(),
             plan_time_limit_s: default_plan_time_limit_s(),
+            plan_workers: None,
             watch_settle_s: default_watch_settle_s(),
             terrain_files: true,
         }
@@ -160,6 +164,11 @@ impl DaemonConfig {
                     "{key} {value}: expected seconds in (0, {max}]"
                 )));
             }
+        }
+        if let Some(n) = self.plan_workers.filter(|n| !(1..=256).contains(n)) {
+            return Err(DaemonError::Config(format!(
+                "plan_workers {n}: expected 1 to 256"
+            )));
         }
         if !(self.watch_settle_s.is_finite() && (0.0..=600.0).contains(&self.watch_settle_s)) {
             return Err(DaemonError::Config(format!(

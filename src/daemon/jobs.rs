@@ -37,7 +37,8 @@ pub enum JobState {
     Failed,
     /// Was running when the daemon stopped without finishing it.
     Interrupted,
-    /// Stopped by the daemon's shutdown (a transfer cancelled with OPERATION_CANCELLED).
+    /// Stopped by the daemon's shutdown (a transfer cancelled with OPERATION_CANCELLED), or a
+    /// watch-folder job whose file was replaced before its upload.
     Cancelled,
 }
 
@@ -61,6 +62,9 @@ pub enum JobSource {
     Watch {
         /// The file.
         path: String,
+        /// The SHA-256 of the content taken (hex), which tells whether the file still holds it.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sha256: Option<String>,
     },
 }
 
@@ -158,6 +162,9 @@ pub struct JobRecord {
     pub source: JobSource,
     /// Its state.
     pub state: JobState,
+    /// While `queued` for a planning slot: its place in line, 1 = next (see [`super::queue`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub queue_position: Option<usize>,
     /// Why it failed, was cancelled or interrupted.
     pub reason: Option<String>,
     /// When it was accepted, Unix seconds.
@@ -188,6 +195,9 @@ pub struct JobSummary {
     pub vehicle: String,
     /// Its state.
     pub state: JobState,
+    /// While `queued` for a planning slot: its place in line, 1 = next.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub queue_position: Option<usize>,
     /// Why it failed.
     pub reason: Option<String>,
     /// When it was accepted, Unix seconds.
@@ -289,6 +299,7 @@ impl Jobs {
             };
             jobs.update(&id, |r| {
                 r.state = JobState::Interrupted;
+                r.queue_position = None;
                 r.reason = Some(reason.into());
             });
         }
@@ -322,6 +333,7 @@ impl Jobs {
             vehicle,
             source,
             state: JobState::Queued,
+            queue_position: None,
             reason: None,
             created_unix_s: now,
             updated_unix_s: now,
@@ -380,6 +392,7 @@ impl Jobs {
                 mission: r.mission.clone(),
                 vehicle: r.vehicle.clone(),
                 state: r.state,
+                queue_position: r.queue_position,
                 reason: r.reason.clone(),
                 created_unix_s: r.created_unix_s,
                 items: r.items.len(),

@@ -22,6 +22,7 @@ pub mod jobs;
 pub mod page;
 pub mod paths;
 pub mod prepare;
+pub mod queue;
 pub mod runner;
 pub mod terrains;
 pub mod vehicle;
@@ -59,6 +60,8 @@ pub struct Shared {
     pub terrains: Arc<Terrains>,
     /// The job records.
     pub jobs: Arc<Jobs>,
+    /// The planning slots ([`queue`]).
+    pub planning: Arc<queue::PlanQueue>,
     /// The vehicles by name.
     pub vehicles: BTreeMap<String, VehicleHandle>,
     /// Cancelled at shutdown.
@@ -157,6 +160,7 @@ pub async fn start(
         .collect();
     let shared = Arc::new(Shared {
         roots: paths::Roots::of(&config),
+        planning: queue::PlanQueue::new(config.plan_workers.unwrap_or_else(queue::default_workers)),
         config,
         terrains: Arc::new(terrains),
         jobs: Arc::new(jobs),

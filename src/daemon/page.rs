@@ -80,12 +80,19 @@ pub struct PlannedPath {
     /// Cells the mission's ceiling and no-fly zones turned into obstacles, as runs
     /// `[first row-major index, count]` (compact for the large regions a ceiling makes).
     pub added_obstacles: Vec<[usize; 2]>,
+    /// Runs past [`super::prepare::MAX_RECORDED_RUNS`], counted but not kept (nor drawn).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub added_obstacles_omitted: usize,
     /// The elevation profile (`GET /missions/{id}/profile.svg`); absent in older records.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profile: Option<ElevationProfile>,
     /// The geofence and rally points, drawn on the map; absent without them (and in older records).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub fence: Option<crate::render::FenceLayer>,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// What a job's record keeps to redraw its map.
@@ -362,6 +369,7 @@ mod tests {
             vehicle: "v".into(),
             source: JobSource::Api,
             state: JobState::Done,
+            queue_position: None,
             reason: None,
             created_unix_s: 0.0,
             updated_unix_s: 0.0,
@@ -411,6 +419,7 @@ mod tests {
                     },
                 ],
                 added_obstacles: vec![[2, 1]],
+                added_obstacles_omitted: 0,
                 profile: None,
                 fence: None,
             },

@@ -2,6 +2,8 @@
 //! submitted mission over an already-loaded grid → items, the summary the API shows and the job's
 //! map (pure: no files, no sockets; it runs on `spawn_blocking`).
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 use crate::mission::pipeline;
@@ -65,22 +67,44 @@ pub struct Prepared {
     pub planned: super::page::PlannedPath,
     /// The terrain the mission was planned over (its heights answer the vehicle's terrain
     /// requests once the mission is uploaded).
-    pub grid: std::sync::Arc<Grid>,
+    pub grid: Arc<Grid>,
     /// The mission's fence and rally points, uploaded after it.
     pub fence: Option<crate::link::fence_upload::FenceToUpload>,
 }
 
-/// Runs the pipeline for `file` over `grid` within `budget` (ceiling, no-fly zones, start and goal, plan, build);
-/// the error is the pipeline's message, the same the CLI prints.
-pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepared, String> {
-    let terrain_obstacles = grid.obstacles().to_vec();
+/// The most runs of added obstacles a job record keeps for its map: a striped terrain under a
+/// ceiling adds a run per stripe and row (500 000 on 1000 x 1000 cells, 22 MB of record), so the
+/// runs past these 4096 (64 KiB) are counted in `added_obstacles_omitted`, not kept.
+pub const MAX_RECORDED_RUNS: usize = 4096;
+
+/// The runs of cells blocked in `after` but not in `before`, the first [`MAX_RECORDED_RUNS`] of
+/// them, and how many more there are.
+fn recorded_runs(before: &[bool], after: &[bool]) -> (Vec<[usize; 2]>, usize) {
+    let mut runs = super::page::added_obstacle_runs(before, after);
+    let omitted = runs.len().saturating_sub(MAX_RECORDED_RUNS);
+    runs.truncate(MAX_RECORDED_RUNS);
+    runs.shrink_to_fit();
+    (runs, omitted)
+}
+
+/// Runs the pipeline for `file` over `terrain` within `budget` (ceiling, no-fly zones, start and
+/// goal, plan, build); the error is the pipeline's message, the same the CLI prints. The job
+/// plans over its own copy (the mission adds its obstacles to it) and keeps the shared grid when
+/// the mission added none.
+pub fn prepare(
+    file: &MissionFile,
+    terrain: Arc<Grid>,
+    budget: &Budget,
+) -> Result<Prepared, String> {
     let pipeline::PlannedMission {
         prepared,
         plan,
         built,
         fence,
         ..
-    } = pipeline::run_within(file, grid, budget).map_err(|e| e.to_string())?;
+    } = pipeline::run_within(file, Grid::clone(&terrain), budget).map_err(|e| e.to_string())?;
+    let (added_obstacles, added_obstacles_omitted) =
+        recorded_runs(terrain.obstacles(), prepared.grid.obstacles());
     let (start, goal) = (prepared.start, prepared.goal);
     let summary = PlanSummary {
         algorithm: plan.algorithm.name().to_string(),
@@ -115,10 +139,8 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
                 cell: [w.cell.row, w.cell.col],
             })
             .collect(),
-        added_obstacles: super::page::added_obstacle_runs(
-            &terrain_obstacles,
-            prepared.grid.obstacles(),
-        ),
+        added_obstacles,
+        added_obstacles_omitted,
         profile: Some(crate::render::ElevationProfile::of(
             &prepared.grid,
             &built,
@@ -141,7 +163,11 @@ pub fn prepare(file: &MissionFile, grid: Grid, budget: &Budget) -> Result<Prepar
         fence,
         items: built.items,
         planned,
-        grid: std::sync::Arc::new(prepared.grid),
+        grid: if prepared.grid.obstacles() == terrain.obstacles() {
+            terrain
+        } else {
+            Arc::new(prepared.grid)
+        },
     })
 }
 
@@ -160,11 +186,98 @@ mod tests {
             "terrain: x\nstart: {row: 0, col: 0}\ngoal: {row: 9, col: 9}\nplanner: {algorithm: astar}\n",
         )
         .unwrap();
-        let p = prepare(&file, grid(), &Budget::unlimited()).unwrap();
+        let p = prepare(&file, Arc::new(grid()), &Budget::unlimited()).unwrap();
         assert_eq!(p.items.len(), p.summary.items);
         assert!(p.items.len() >= 3);
         assert_eq!(p.summary.goal, [9, 9]);
         assert_eq!(p.summary.algorithm, "astar");
+    }
+
+    /// A grid of 10 m cells near 47° N, 8° E.
+    fn georeferenced(name: &str, rows: usize, cols: usize, heights: Vec<f64>) -> Grid {
+        let georef = crate::geo::Georef::LocalTangent {
+            origin: crate::geo::LatLon {
+                lat_deg: 47.0,
+                lon_deg: 8.0,
+            },
+            cell_size_m: 10.0,
+        };
+        Grid::new(
+            name,
+            rows,
+            cols,
+            heights,
+            vec![false; rows * cols],
+            Some(georef),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_mission_adding_no_obstacle_keeps_the_shared_grid_and_one_adding_some_its_own() {
+        // 10 x 10 cells at 0 m, a 1000 m hill at (5, 5).
+        let mut heights = vec![0.0; 100];
+        heights[55] = 1000.0;
+        let g = Arc::new(georeferenced("hill", 10, 10, heights));
+        let file = |extra: &str| {
+            MissionFile::from_yaml(&format!(
+                "terrain: x\nstart: {{row: 0, col: 0}}\ngoal: {{row: 9, col: 9}}\nplanner: {{algorithm: astar}}\n{extra}"
+            ))
+            .unwrap()
+        };
+        let p = prepare(&file(""), g.clone(), &Budget::unlimited()).unwrap();
+        assert!(Arc::ptr_eq(&p.grid, &g), "no copy kept");
+        let p = prepare(
+            &file("max_altitude_m: 500\n"),
+            g.clone(),
+            &Budget::unlimited(),
+        )
+        .unwrap();
+        assert!(!Arc::ptr_eq(&p.grid, &g));
+        assert_eq!(p.planned.added_obstacles, [[55, 1]]);
+        let hill = crate::terrain::Cell::new(5, 5);
+        assert!(p.grid.is_blocked(hill));
+        assert!(!g.is_blocked(hill), "the shared grid unchanged");
+    }
+
+    #[test]
+    fn a_record_keeps_at_most_the_cap_of_obstacle_runs_and_counts_the_rest() {
+        // Every other cell blocked: one run per blocked cell.
+        let n = 2 * (MAX_RECORDED_RUNS + 10);
+        let before = vec![false; n];
+        let after: Vec<bool> = (0..n).map(|i| i % 2 == 0).collect();
+        let (runs, omitted) = recorded_runs(&before, &after);
+        assert_eq!(runs.len(), MAX_RECORDED_RUNS);
+        assert_eq!(omitted, 10);
+        assert_eq!(runs[1], [2, 1]);
+        // At the cap: all kept, none omitted.
+        let (runs, omitted) = recorded_runs(
+            &before[..2 * MAX_RECORDED_RUNS],
+            &after[..2 * MAX_RECORDED_RUNS],
+        );
+        assert_eq!((runs.len(), omitted), (MAX_RECORDED_RUNS, 0));
+    }
+
+    #[test]
+    fn a_striped_terrain_under_a_ceiling_makes_a_bounded_record() {
+        // 200 x 200 cells, every other column a 1000 m wall: 20 000 runs under a ceiling.
+        let (rows, cols) = (200, 200);
+        let heights = (0..rows * cols)
+            .map(|i| if (i % cols) % 2 == 1 { 1000.0 } else { 0.0 })
+            .collect();
+        let g = georeferenced("striped", rows, cols, heights);
+        let file = MissionFile::from_yaml(
+            "terrain: x\nstart: {row: 0, col: 0}\ngoal: {row: 199, col: 0}\nplanner: {algorithm: astar}\nmax_altitude_m: 500\nclearance_m: 30\n",
+        )
+        .unwrap();
+        let p = prepare(&file, Arc::new(g), &Budget::unlimited()).unwrap();
+        assert_eq!(p.planned.added_obstacles.len(), MAX_RECORDED_RUNS);
+        assert_eq!(
+            p.planned.added_obstacles_omitted,
+            rows * cols / 2 - MAX_RECORDED_RUNS
+        );
+        let bytes = serde_json::to_vec_pretty(&p.planned).unwrap().len();
+        assert!(bytes < 400_000, "{bytes} bytes");
     }
 
     #[test]
@@ -173,7 +286,7 @@ mod tests {
             "terrain: x\nstart: {row: 50, col: 0}\ngoal: {row: 9, col: 9}\n",
         )
         .unwrap();
-        let err = prepare(&file, grid(), &Budget::unlimited()).unwrap_err();
+        let err = prepare(&file, Arc::new(grid()), &Budget::unlimited()).unwrap_err();
         assert!(err.contains("outside"), "{err}");
     }
 
@@ -186,7 +299,7 @@ mod tests {
             h + 10.0
         ))
         .unwrap();
-        let err = prepare(&file, g, &Budget::unlimited()).unwrap_err();
+        let err = prepare(&file, Arc::new(g), &Budget::unlimited()).unwrap_err();
         assert!(
             err.starts_with("start (row 0, col 0) is on an obstacle: its terrain"),
             "{err}"

@@ -1,5 +1,6 @@
-//! Running a job: plan on `spawn_blocking`, hand the items to the vehicle's task, record every
-//! step in the job store, and for a watch-folder job write `NAME.result.json` beside the file.
+//! Running a job: wait for a planning slot ([`super::queue`]), plan on `spawn_blocking`, hand the
+//! items to the vehicle's task, record every step in the job store, and for a watch-folder job
+//! write `FILE.result.json` beside the file (unless the file was replaced meanwhile).
 //!
 //! A job survives anything its input does: the planner runs within `plan_time_limit_s` (a
 //! [`Budget`] it checks, plus a stop flag), and a panic anywhere in the job fails that job, not the
@@ -80,11 +81,26 @@ pub fn submit(shared: &Arc<Shared>, sub: Submission) -> JobRecord {
         match (result_path, sh.jobs.get(&id)) {
             // A job the shutdown cancelled leaves no result, so the next start takes the file again.
             (Some(_), Some(r)) if r.state == JobState::Cancelled => {}
-            (Some(path), Some(r)) => write_result(&path, &r),
+            (Some(path), Some(r)) => match replaced(&r.source).await {
+                // The file's result is its new content's.
+                Some(why) => {
+                    tracing::warn!(job = %id, path = %path.display(), %why, "result not written")
+                }
+                None => write_result(&path, &r),
+            },
             _ => {}
         }
     });
     record
+}
+
+/// [`super::watch::replaced`] off the async threads.
+async fn replaced(source: &JobSource) -> Option<String> {
+    let source = source.clone();
+    tokio::task::spawn_blocking(move || super::watch::replaced(&source))
+        .await
+        .ok()
+        .flatten()
 }
 
 /// Writes a watch-folder job's result beside its file.
@@ -130,7 +146,16 @@ fn finish(shared: &Shared, id: &str, state: JobState, reason: Option<String>) {
     }
 }
 
-async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
+/// Waits `queued` for a planning slot, then plans within `plan_time_limit_s`, counted from
+/// the slot; `None` once the job has ended (failed or cancelled).
+async fn plan(shared: &Arc<Shared>, id: &str, sub: &Submission) -> Option<Prepared> {
+    let slot = tokio::select! {
+        s = shared.planning.slot(&shared.jobs, id) => s,
+        () = shared.shutdown.cancelled() => {
+            finish(shared, id, JobState::Cancelled, Some("the daemon shut down while the job waited to plan".into()));
+            return None;
+        }
+    };
     shared.jobs.update(id, |r| r.state = JobState::Planning);
     let file = sub.file.clone();
     let terrain = sub.terrain.clone();
@@ -140,9 +165,11 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
     let budget = Budget::time_limit(limit).with_stop(stop.clone());
     let roots = shared.roots.clone();
     let planning = tokio::task::spawn_blocking(move || -> Result<Prepared, String> {
+        // Held until the planner returns, also when the job gave up on it.
+        let _slot = slot;
         let grid = match terrain {
-            TerrainSource::Named(g) => Grid::clone(&g),
-            TerrainSource::File(p) => load_terrain_file_within(&p, &roots)?,
+            TerrainSource::Named(g) => g,
+            TerrainSource::File(p) => Arc::new(load_terrain_file_within(&p, &roots)?),
         };
         prepare(&file, grid, &budget)
     });
@@ -151,7 +178,7 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
         () = shared.shutdown.cancelled() => {
             stop.store(true, std::sync::atomic::Ordering::Relaxed);
             finish(shared, id, JobState::Cancelled, Some("the daemon shut down while planning".into()));
-            return;
+            return None;
         }
         () = tokio::time::sleep(limit + PLAN_GRACE) => {
             stop.store(true, std::sync::atomic::Ordering::Relaxed);
@@ -160,20 +187,22 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
                 PLAN_GRACE.as_secs(),
                 limit.as_secs_f64()
             );
-            return finish(shared, id, JobState::Failed, Some(why));
+            finish(shared, id, JobState::Failed, Some(why));
+            return None;
         }
     };
-    let prepared = match prepared {
-        Ok(Ok(p)) => p,
-        Ok(Err(e)) => return finish(shared, id, JobState::Failed, Some(format!("planning: {e}"))),
-        Err(e) => {
-            return finish(
-                shared,
-                id,
-                JobState::Failed,
-                Some(format!("the planner crashed: {e}")),
-            )
-        }
+    let why = match prepared {
+        Ok(Ok(p)) => return Some(p),
+        Ok(Err(e)) => format!("planning: {e}"),
+        Err(e) => format!("the planner crashed: {e}"),
+    };
+    finish(shared, id, JobState::Failed, Some(why));
+    None
+}
+
+async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
+    let Some(prepared) = plan(shared, id, &sub).await else {
+        return;
     };
     if let Err(e) = crate::link::convert::check_encodable(&prepared.items) {
         return finish(shared, id, JobState::Failed, Some(e.to_string()));
@@ -211,6 +240,12 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
             {
                 return finish(shared, id, state, Some(why));
             }
+        }
+        if let Some(why) = replaced(&sub.source).await {
+            let why = format!(
+                "{why}: this version is not uploaded; the file's result is the new version's"
+            );
+            return finish(shared, id, JobState::Cancelled, Some(why));
         }
         let answer = upload(
             shared,

@@ -151,6 +151,23 @@ pub fn submit(addr: SocketAddr, body: &str) -> String {
     a.json()["id"].as_str().unwrap().to_string()
 }
 
+/// Waits for `path` (a watch-folder result) to hold JSON for which `done` holds.
+pub fn wait_result(path: &Path, done: impl Fn(&Value) -> bool) -> Value {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(v) = std::fs::read_to_string(path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        {
+            if done(&v) {
+                return v;
+            }
+        }
+        assert!(Instant::now() < deadline, "no result in {}", path.display());
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 /// Polls a job until `until(state)` holds; returns the record.
 pub fn wait_job(addr: SocketAddr, id: &str, until: impl Fn(&str) -> bool) -> Value {
     let deadline = Instant::now() + WAIT;

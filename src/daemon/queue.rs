@@ -1,0 +1,200 @@
+//! The planning queue: at most `plan_workers` jobs plan at once (default: the machine's cores),
+//! the others wait `queued`, first come first served, their place shown on their record
+//! (`queue_position`, 1 = next). A job's `plan_time_limit_s` starts when it leaves the queue, so a
+//! batch submitted at once plans one slot at a time instead of every job at once sharing the cores.
+
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex, MutexGuard};
+
+use tokio::sync::Notify;
+
+use super::jobs::Jobs;
+
+/// The default number of planning workers: the cores this process may use.
+pub fn default_workers() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+#[derive(Debug, Default)]
+struct State {
+    /// Jobs planning now.
+    running: usize,
+    /// Jobs waiting, first in line first.
+    waiting: VecDeque<String>,
+}
+
+/// The planning slots and the jobs waiting for one.
+#[derive(Debug)]
+pub struct PlanQueue {
+    workers: usize,
+    state: Mutex<State>,
+    /// Told when a slot frees or the line changes.
+    changed: Notify,
+}
+
+/// A planning slot, held until dropped (move it to the thread that plans, so that a planner given
+/// up on still counts until it really stops).
+#[derive(Debug)]
+pub struct Slot {
+    queue: Arc<PlanQueue>,
+}
+
+impl Drop for Slot {
+    fn drop(&mut self) {
+        self.queue.lock().running -= 1;
+        self.queue.changed.notify_waiters();
+    }
+}
+
+/// A job in line; leaves the line when dropped (its wait was cancelled) before it got a slot.
+struct InLine<'a> {
+    queue: &'a PlanQueue,
+    jobs: &'a Jobs,
+    id: &'a str,
+}
+
+impl Drop for InLine<'_> {
+    fn drop(&mut self) {
+        let mut st = self.queue.lock();
+        if let Some(i) = st.waiting.iter().position(|j| j == self.id) {
+            st.waiting.remove(i);
+            renumber(&st, self.jobs, i);
+            drop(st);
+            self.queue.changed.notify_waiters();
+        }
+    }
+}
+
+/// Writes the places of the jobs from `from` on in line on their records.
+fn renumber(st: &State, jobs: &Jobs, from: usize) {
+    for (i, id) in st.waiting.iter().enumerate().skip(from) {
+        jobs.update(id, |r| r.queue_position = Some(i + 1));
+    }
+}
+
+impl PlanQueue {
+    /// A queue with `workers` slots (at least 1).
+    pub fn new(workers: usize) -> Arc<PlanQueue> {
+        Arc::new(PlanQueue {
+            workers: workers.max(1),
+            state: Mutex::new(State::default()),
+            changed: Notify::new(),
+        })
+    }
+
+    fn lock(&self) -> MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Waits in line for a slot for job `id`, its place on its record meanwhile (cleared once it
+    /// has the slot). Cancel-safe: a wait dropped leaves the line.
+    pub async fn slot(self: &Arc<Self>, jobs: &Jobs, id: &str) -> Slot {
+        let mut line = Some(InLine {
+            queue: self,
+            jobs,
+            id,
+        });
+        {
+            let mut st = self.lock();
+            st.waiting.push_back(id.to_string());
+            let place = st.waiting.len();
+            jobs.update(id, |r| r.queue_position = Some(place));
+        }
+        loop {
+            let notified = self.changed.notified();
+            tokio::pin!(notified);
+            // Registered before the look, so a slot freed in between still wakes this wait.
+            notified.as_mut().enable();
+            {
+                let mut st = self.lock();
+                if st.running < self.workers && st.waiting.front().map(String::as_str) == Some(id) {
+                    st.waiting.pop_front();
+                    st.running += 1;
+                    if let Some(l) = line.take() {
+                        std::mem::forget(l);
+                    }
+                    renumber(&st, jobs, 0);
+                    drop(st);
+                    jobs.update(id, |r| r.queue_position = None);
+                    // The next in line may have a free slot too.
+                    self.changed.notify_waiters();
+                    return Slot {
+                        queue: self.clone(),
+                    };
+                }
+            }
+            notified.await;
+        }
+    }
+
+    /// Jobs planning now and jobs waiting.
+    pub fn load(&self) -> (usize, usize) {
+        let st = self.lock();
+        (st.running, st.waiting.len())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::jobs::JobSource;
+    use std::time::Duration;
+
+    fn job(jobs: &Jobs) -> String {
+        jobs.create("m".into(), "v".into(), JobSource::Api).id
+    }
+
+    fn place(jobs: &Jobs, id: &str) -> Option<usize> {
+        jobs.get(id).unwrap().queue_position
+    }
+
+    #[tokio::test]
+    async fn at_most_the_workers_plan_and_the_others_wait_in_order_with_their_place() {
+        let dir = tempfile::tempdir().unwrap();
+        let jobs = Arc::new(Jobs::open(dir.path()).unwrap());
+        let q = PlanQueue::new(2);
+        let ids: Vec<String> = (0..5).map(|_| job(&jobs)).collect();
+        let (a, b) = (q.slot(&jobs, &ids[0]).await, q.slot(&jobs, &ids[1]).await);
+        assert_eq!(place(&jobs, &ids[0]), None, "planning: no place");
+        let mut waits = Vec::new();
+        for id in &ids[2..] {
+            let (q2, jobs, id) = (q.clone(), jobs.clone(), id.clone());
+            waits.push(tokio::spawn(async move { q2.slot(&jobs, &id).await }));
+            // In submission order.
+            while q_waiting(&q) < waits.len() {
+                tokio::task::yield_now().await;
+            }
+        }
+        assert_eq!(q.load(), (2, 3), "two slots: the third job waits");
+        assert_eq!(
+            ids[2..].iter().map(|i| place(&jobs, i)).collect::<Vec<_>>(),
+            [Some(1), Some(2), Some(3)]
+        );
+        // A wait given up (the shutdown) leaves the line; the ones behind move up.
+        let third = waits.remove(1);
+        third.abort();
+        let _ = third.await;
+        assert_eq!(q.load(), (2, 2));
+        assert_eq!(place(&jobs, &ids[4]), Some(2));
+        drop(a);
+        let c = tokio::time::timeout(Duration::from_secs(5), waits.remove(0))
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(place(&jobs, &ids[2]), None);
+        assert_eq!(place(&jobs, &ids[4]), Some(1));
+        assert_eq!(q.load(), (2, 1));
+        drop((b, c));
+        let e = tokio::time::timeout(Duration::from_secs(5), waits.remove(0))
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(q.load(), (1, 0));
+        drop(e);
+        assert_eq!(q.load(), (0, 0));
+    }
+
+    fn q_waiting(q: &PlanQueue) -> usize {
+        q.load().1
+    }
+}
