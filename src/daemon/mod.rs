@@ -4,7 +4,8 @@
 //! and verifies them one at a time per vehicle (vehicles in parallel), and persists job records.
 //!
 //! Structure: [`config`] (typed configuration), [`terrains`] (shared grids), [`jobs`] (records and
-//! their persistence), [`prepare`] (plan + build, pure), [`runner`] (a job's steps), [`vehicle`]
+//! their persistence), [`prepare`] (plan + build, pure), [`queue`] (the planning slots),
+//! [`runner`] (a job's steps), [`vehicle`]
 //! (one task per link; others talk to it through messages), [`api`] (axum routes), [`page`]
 //! (the status page and job maps), [`watch`]
 //! (the folder), [`paths`] (which files a submitted mission may name), [`client`] (a tiny HTTP

@@ -11,7 +11,7 @@ use tokio::sync::Notify;
 use super::jobs::Jobs;
 
 /// The default number of planning workers: the cores this process may use.
-pub fn default_workers() -> usize {
+pub(super) fn default_workers() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
 }
 
@@ -128,7 +128,8 @@ impl PlanQueue {
     }
 
     /// Jobs planning now and jobs waiting.
-    pub fn load(&self) -> (usize, usize) {
+    #[cfg(test)]
+    fn load(&self) -> (usize, usize) {
         let st = self.lock();
         (st.running, st.waiting.len())
     }
@@ -160,10 +161,14 @@ mod tests {
         for id in &ids[2..] {
             let (q2, jobs, id) = (q.clone(), jobs.clone(), id.clone());
             waits.push(tokio::spawn(async move { q2.slot(&jobs, &id).await }));
-            // In submission order.
-            while q_waiting(&q) < waits.len() {
+            // In submission order: each in line before the next comes.
+            for _ in 0..1000 {
+                if q_waiting(&q) == waits.len() {
+                    break;
+                }
                 tokio::task::yield_now().await;
             }
+            assert_eq!(q_waiting(&q), waits.len(), "two slots: the others wait");
         }
         assert_eq!(q.load(), (2, 3), "two slots: the third job waits");
         assert_eq!(
@@ -196,5 +201,27 @@ mod tests {
 
     fn q_waiting(q: &PlanQueue) -> usize {
         q.load().1
+    }
+
+    #[test]
+    fn plan_workers_is_one_to_256_and_defaults_to_the_cores() {
+        use crate::daemon::DaemonConfig;
+        assert_eq!(
+            DaemonConfig::from_yaml("port: 1\n").unwrap().plan_workers,
+            None
+        );
+        assert!(default_workers() >= 1);
+        for ok in [1, 256] {
+            let cfg = DaemonConfig::from_yaml(&format!("plan_workers: {ok}\n")).unwrap();
+            assert_eq!(cfg.plan_workers, Some(ok));
+        }
+        for bad in [0, 257] {
+            let err = DaemonConfig::from_yaml(&format!("plan_workers: {bad}\n")).unwrap_err();
+            assert!(err.to_string().contains("plan_workers"), "{err}");
+        }
+        assert!(
+            DaemonConfig::from_yaml("plan_worker: 2\n").is_err(),
+            "unknown keys refused"
+        );
     }
 }

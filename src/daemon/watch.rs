@@ -72,7 +72,7 @@ fn is_candidate(path: &Path) -> bool {
 /// What tells cheaply that a file may have changed: size, mtime, inode and change time (the
 /// change time moves on every write and rename and cannot be set back, unlike the mtime).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Stamp {
+struct Stamp {
     len: u64,
     modified: Option<SystemTime>,
     inode: u64,
@@ -81,7 +81,7 @@ pub struct Stamp {
 
 impl Stamp {
     /// The stamp of a file's metadata.
-    pub fn of(meta: &std::fs::Metadata) -> Stamp {
+    fn of(meta: &std::fs::Metadata) -> Stamp {
         use std::os::unix::fs::MetadataExt;
         Stamp {
             len: meta.len(),
@@ -105,7 +105,7 @@ fn hex(d: &Digest) -> String {
 
 /// What was read of a settled file.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Content {
+enum Content {
     /// Its bytes (at most [`MAX_MISSION_BYTES`]).
     Bytes(Vec<u8>),
     /// Why it could not be read (too large, not a regular file, an I/O error).
@@ -114,7 +114,7 @@ pub enum Content {
 
 /// What [`Settle::decide`] says of a file.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub enum Decision {
+enum Decision {
     /// Still changing, or not yet unchanged for the settle time.
     Wait,
     /// Its content was taken before (in this run, or its result records it): never again.
@@ -125,7 +125,7 @@ pub enum Decision {
 
 /// What the folder's poller remembers between two listings.
 #[derive(Debug, Default)]
-pub struct Settle {
+struct Settle {
     /// Files seen changing: their stamp and since when it has been the same.
     seen: BTreeMap<PathBuf, (Stamp, Instant)>,
     /// Files looked at: the stamp they had then and their content's digest (`None`: refused).
@@ -137,7 +137,7 @@ impl Settle {
     /// `read` reads it (called only once it has been unchanged for `settle`); `recorded` says
     /// whether its result on disk is for a content (asked only the first time this run sees the
     /// file). The same content is never taken twice, a new content always once.
-    pub fn decide(
+    fn decide(
         &mut self,
         path: &Path,
         stamp: Stamp,
@@ -181,7 +181,7 @@ impl Settle {
     }
 
     /// Forgets the files that are gone.
-    pub fn retain(&mut self, present: &std::collections::BTreeSet<PathBuf>) {
+    fn retain(&mut self, present: &std::collections::BTreeSet<PathBuf>) {
         self.seen.retain(|p, _| present.contains(p));
         self.taken.retain(|p, _| present.contains(p));
     }
@@ -232,7 +232,7 @@ fn recorded_on_disk(path: &Path, d: &Digest) -> bool {
 
 /// Why a watch-folder job's file no longer holds the content it was taken with (`None`: it
 /// does, it is gone, or the job is not a watch-folder job). Blocking (reads the file).
-pub fn replaced(source: &JobSource) -> Option<String> {
+pub(super) fn replaced(source: &JobSource) -> Option<String> {
     let JobSource::Watch {
         path,
         sha256: Some(taken),
