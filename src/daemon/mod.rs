@@ -4,7 +4,8 @@
 //! and verifies them one at a time per vehicle (vehicles in parallel), and persists job records.
 //!
 //! Structure: [`config`] (typed configuration), [`terrains`] (shared grids), [`jobs`] (records and
-//! their persistence), [`prepare`] (plan + build, pure), [`runner`] (a job's steps), [`vehicle`]
+//! their persistence), [`prepare`] (plan + build, pure), [`queue`] (the planning slots),
+//! [`runner`] (a job's steps), [`vehicle`]
 //! (one task per link; others talk to it through messages), [`api`] (axum routes), [`page`]
 //! (the status page and job maps), [`origin`] (which requests are taken at all), [`serve`] (the
 //! connections: timeouts and a cap), [`watch`]
@@ -24,6 +25,7 @@ pub mod origin;
 pub mod page;
 pub mod paths;
 pub mod prepare;
+pub mod queue;
 pub mod runner;
 pub mod serve;
 pub mod terrains;
@@ -62,6 +64,8 @@ pub struct Shared {
     pub terrains: Arc<Terrains>,
     /// The job records.
     pub jobs: Arc<Jobs>,
+    /// The planning slots ([`queue`]).
+    pub planning: Arc<queue::PlanQueue>,
     /// The vehicles by name.
     pub vehicles: BTreeMap<String, VehicleHandle>,
     /// Cancelled at shutdown.
@@ -161,6 +165,7 @@ pub async fn start(
         .collect();
     let shared = Arc::new(Shared {
         roots: paths::Roots::of(&config),
+        planning: queue::PlanQueue::new(config.plan_workers.unwrap_or_else(queue::default_workers)),
         config,
         terrains: Arc::new(terrains),
         jobs: Arc::new(jobs),
