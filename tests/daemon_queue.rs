@@ -3,7 +3,7 @@
 //! when it starts planning; the jobs waiting show `queued` with their place in line. Every wait
 //! is bounded.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::time::Instant;
 

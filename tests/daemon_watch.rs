@@ -3,7 +3,7 @@
 //! taken twice however often it is touched, and `x.yaml` and `x.json` each get their own job and
 //! result (`FILE.result.json`, never taken as a mission). Every wait is bounded.
 
-mod daemon_support;
+use crate::daemon_support;
 
 use std::net::SocketAddr;
 use std::path::Path;

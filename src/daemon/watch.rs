@@ -254,6 +254,8 @@ struct Folder {
     settle: Settle,
     /// The last job taken from each file.
     jobs: BTreeMap<PathBuf, String>,
+    /// Why the folder is not being taken from (job records cannot be saved), once logged.
+    paused: Option<String>,
 }
 
 /// Watches `dir` until the shutdown. Each listing runs on a blocking thread (it reads files).
@@ -279,6 +281,21 @@ pub async fn watch(shared: Arc<Shared>, dir: PathBuf) {
 }
 
 fn list_once(shared: &Arc<Shared>, dir: &Path, folder: &mut Folder, settle_for: Duration) {
+    // As `POST /missions` is refused: a job whose record cannot be saved is not started. The files
+    // stay and are taken once the state folder is writable again.
+    let problem = shared.jobs.store_problem();
+    if problem != folder.paused {
+        match &problem {
+            Some(p) => {
+                tracing::error!(problem = %p, "watch folder paused: no new jobs until job records can be saved")
+            }
+            None => tracing::info!("watch folder resumed: job records can be saved again"),
+        }
+        folder.paused = problem;
+    }
+    if folder.paused.is_some() {
+        return;
+    }
     let Ok(entries) = std::fs::read_dir(dir) else {
         return;
     };
