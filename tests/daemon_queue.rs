@@ -5,7 +5,7 @@
 
 use crate::daemon_support;
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use daemon_support::*;
 
@@ -32,8 +32,16 @@ fn ten_jobs_at_once_all_plan_within_a_limit_one_job_meets_and_show_their_place_i
     let (_d, addr) = daemon(&cfg);
     let ids: Vec<String> = (0..10).map(|n| submit(addr, &slow_mission(n))).collect();
 
-    // In line: the last one waits, and the waiting ones hold places 1, 2, ... in order.
-    let last = http(addr, "GET", &format!("/missions/{}", ids[9]), None).json();
+    // In line: the last one waits, and the waiting ones hold places 1, 2, ... in order. A job
+    // is `queued` from its POST on and takes its place once its task starts: wait for that.
+    let deadline = Instant::now() + Duration::from_secs(3);
+    let last = loop {
+        let last = http(addr, "GET", &format!("/missions/{}", ids[9]), None).json();
+        if !last["queue_position"].is_null() || Instant::now() >= deadline {
+            break last;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
     assert_eq!(last["state"], "queued", "{last}");
     assert!(last["queue_position"].as_u64().unwrap() >= 1, "{last}");
     let listed = http(addr, "GET", "/missions", None).json();

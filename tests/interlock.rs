@@ -232,12 +232,9 @@ fn armed_outside_auto_holds_the_job_and_a_watched_file_replaced_meanwhile_upload
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let stored: Vec<String> = sim
-        .lines()
-        .into_iter()
-        .filter(|l| l.starts_with("mission stored"))
-        .collect();
-    assert_eq!(stored.len(), 1, "{stored:?}");
+    // The old content never went up: its job has no readback (the new job's is verified above).
+    assert!(old["readback"].is_null(), "{old}");
+    drop(sim);
 }
 
 /// Arms (or disarms) the sim with COMMAND_LONG, as a pilot's ground station would.
