@@ -16,7 +16,7 @@ use crate::mission::fence::{self, FenceError, FencePlan, FenceReport};
 use crate::mission::validate::{validate_items, ItemError};
 use crate::mission::{self, BuiltMission, MissionConfigError, MissionError, MissionFile, Place};
 use crate::planner::{self, Budget, PlanError, PlanResult, PlannerConfig};
-use crate::terrain::{rasterise_no_fly, Cell, Grid, TerrainError};
+use crate::terrain::{rasterise_no_fly_within, Cell, Grid, TerrainError};
 
 /// Why a mission file could not become a mission. The message of each says everything (no
 /// `source()` chain to print as well), so that it can be shown as it is.
@@ -163,7 +163,16 @@ fn refuse_blocked(
 
 /// Validates `file` against `grid` (planner bounds included), applies its ceiling and no-fly zones
 /// and places start and goal: everything before planning.
-pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<PreparedMission, PipelineError> {
+pub fn prepare(file: &MissionFile, grid: Grid) -> Result<PreparedMission, PipelineError> {
+    prepare_within(file, grid, &Budget::unlimited())
+}
+
+/// [`prepare`] whose no-fly rasterising stops at `budget` with [`PlanError::Stopped`].
+pub fn prepare_within(
+    file: &MissionFile,
+    mut grid: Grid,
+    budget: &Budget,
+) -> Result<PreparedMission, PipelineError> {
     file.validate().map_err(PipelineError::Invalid)?;
     file.planner
         .validate_for_grid(grid.len())
@@ -198,12 +207,15 @@ pub fn prepare(file: &MissionFile, mut grid: Grid) -> Result<PreparedMission, Pi
     let mut no_fly_obstacles = Vec::with_capacity(file.no_fly.len());
     for (i, zone) in file.no_fly.iter().enumerate() {
         let label = zone.name.clone().unwrap_or_else(|| format!("no_fly[{i}]"));
-        let n = rasterise_no_fly(&mut grid, &zone.polygon).map_err(|e: TerrainError| {
-            PipelineError::NoFly {
-                zone: label.clone(),
-                message: e.full_message(),
-            }
-        })?;
+        let n = rasterise_no_fly_within(&mut grid, &zone.polygon, budget).map_err(
+            |e: TerrainError| match e {
+                TerrainError::Stopped(s) => PipelineError::Plan(PlanError::Stopped(s)),
+                e => PipelineError::NoFly {
+                    zone: label.clone(),
+                    message: e.full_message(),
+                },
+            },
+        )?;
         for (w, c) in why.iter_mut().zip([start, goal]) {
             if *w == Blocked::Free && grid.is_blocked(c) {
                 *w = Blocked::Zone(label.clone());
@@ -293,13 +305,13 @@ pub fn run(file: &MissionFile, grid: Grid) -> Result<PlannedMission, PipelineErr
     run_within(file, grid, &Budget::unlimited())
 }
 
-/// [`run`] whose planning stops at `budget` (the daemon's time limit).
+/// [`run`] whose no-fly rasterising and planning stop at `budget` (the daemon's time limit).
 pub fn run_within(
     file: &MissionFile,
     grid: Grid,
     budget: &Budget,
 ) -> Result<PlannedMission, PipelineError> {
-    let prepared = prepare(file, grid)?;
+    let prepared = prepare_within(file, grid, budget)?;
     let plan = prepared.plan_within(&file.planner, budget)?;
     let built = prepared.build(&plan, file)?;
     let fence_report = prepared.fence_report(&built);

@@ -218,6 +218,9 @@ pub enum TerrainError {
         /// What is wrong.
         message: String,
     },
+    /// Rasterising a no-fly polygon ran past the planning budget (its time limit or stop flag).
+    #[error("no-fly polygon: {0}")]
+    Stopped(#[from] crate::planner::budget::Stopped),
 }
 
 impl TerrainError {

@@ -6,17 +6,26 @@
 //! boundary lies wholly inside (its centre is inside) or wholly holds it (the edges touch the cell).
 //!
 //! Edges are taken as the geodesic-like great-ellipse arcs between vertices, not as straight lines in the
-//! grid's projection: each edge is densified to quarter-cell steps along the ECEF chord projected onto
+//! grid's projection: each edge is followed in quarter-cell steps along the ECEF chord projected onto
 //! the ellipsoid, so a long edge across a degree grid bulges the way it does on the ground.
+//!
+//! Cost: the steps are taken only where the edge can touch a cell (within a cell of the grid); an
+//! edge's stretches north, south or east of the grid are left out, and those west of it stand as one
+//! straight segment (only the rows they cross matter), found by halving the edge's step range. The
+//! cells themselves are marked by [`scanline`](super::scanline), so the work is about the edge
+//! length within the grid plus the rows crossed, not the polygon's size, and the memory is two grid
+//! layers. A [`Budget`] stops it.
+
+use nalgebra::Vector3;
 
 use crate::geo::ecef::{ecef_to_geodetic, geodetic_to_ecef};
 use crate::geo::{Georef, LatLon};
+use crate::planner::Budget;
+use crate::terrain::scanline::{Reach, Scanline};
 use crate::terrain::{Cell, Grid, TerrainError};
 
-/// Tolerance in cells: a point this close to a cell border counts as touching both cells.
-const EPS_CELLS: f64 = 1e-9;
-/// Most densification steps per edge: bounds the work for polygons far larger than the grid.
-const MAX_STEPS_PER_EDGE: usize = 100_000;
+/// Work units (points computed, segments rasterised) between two looks at the budget.
+const CHECK_EVERY: usize = 4096;
 /// Most vertices of one polygon: bounds the self-intersection test (quadratic in the vertices).
 pub const MAX_VERTICES: usize = 10_000;
 
@@ -29,6 +38,16 @@ pub const MAX_VERTICES: usize = 10_000;
 /// whose edges cross or touch each other, one with zero area, and one that does not touch the grid at
 /// all (a zone meant for another terrain). A polygon partly outside the grid blocks the cells it covers.
 pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, TerrainError> {
+    rasterise_no_fly_within(grid, polygon, &Budget::unlimited())
+}
+
+/// [`rasterise_no_fly`] that stops at `budget` with [`TerrainError::Stopped`] (the grid is then
+/// unchanged).
+pub fn rasterise_no_fly_within(
+    grid: &mut Grid,
+    polygon: &[LatLon],
+    budget: &Budget,
+) -> Result<usize, TerrainError> {
     let georef = grid
         .georef()
         .cloned()
@@ -42,15 +61,16 @@ pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, Te
         .enumerate()
         .map(|(i, p)| to_cells(&georef, *p, i))
         .collect::<Result<Vec<_>, _>>()?;
-    check_simple(&plane_of(&polygon))?;
-    let ring = cell_space_ring(&georef, &polygon)?;
-    let mut hit = vec![false; grid.len()];
-    let (rows, cols) = (grid.rows(), grid.cols());
-    for (i, a) in ring.iter().enumerate() {
-        let b = ring[(i + 1) % ring.len()];
-        mark_segment(&mut hit, rows, cols, *a, b);
+    check_simple(&plane_of(&polygon), budget)?;
+    let mut work = Work { budget, done: 0 };
+    let mut scan = Scanline::new(grid.rows(), grid.cols());
+    for (i, a) in polygon.iter().enumerate() {
+        let j = (i + 1) % polygon.len();
+        let edge = Edge::new(&georef, *a, polygon[j], vertices[i], vertices[j], i);
+        edge.follow(&mut scan, &mut work)?;
     }
-    fill_interior(&mut hit, rows, cols, &ring);
+    let hit = scan.finish();
+    let (rows, cols) = (grid.rows(), grid.cols());
     if !hit.contains(&true) {
         let (r0, r1) = span(vertices.iter().map(|v| v.0));
         let (c0, c1) = span(vertices.iter().map(|v| v.1));
@@ -133,7 +153,7 @@ fn plane_of(polygon: &[LatLon]) -> Vec<(f64, f64)> {
 }
 
 /// Refuses a polygon (vertices on a plane, no repeats) with zero area or edges that cross.
-fn check_simple(v: &[(f64, f64)]) -> Result<(), TerrainError> {
+fn check_simple(v: &[(f64, f64)], budget: &Budget) -> Result<(), TerrainError> {
     let n = v.len();
     // Zero area: every vertex within a billionth of the polygon's size of one line.
     let d2 = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).powi(2) + (a.1 - b.1).powi(2);
@@ -151,6 +171,10 @@ fn check_simple(v: &[(f64, f64)]) -> Result<(), TerrainError> {
         });
     }
     for i in 0..n {
+        // Quadratic: n − i pairs per row of the triangle.
+        if i % 64 == 0 {
+            budget.check(i * n, "no-fly edge pairs")?;
+        }
         let (a, b) = (v[i], v[(i + 1) % n]);
         for j in i + 1..n {
             let (c, d) = (v[j], v[(j + 1) % n]);
@@ -207,27 +231,108 @@ fn validate(polygon: &[LatLon]) -> Result<(), TerrainError> {
     })
 }
 
-/// The polygon in fractional cell coordinates (row, col), edges densified to quarter-cell steps.
-fn cell_space_ring(georef: &Georef, polygon: &[LatLon]) -> Result<Vec<(f64, f64)>, TerrainError> {
-    let mut ring = Vec::with_capacity(polygon.len());
-    for (i, a) in polygon.iter().enumerate() {
-        let b = polygon[(i + 1) % polygon.len()];
-        let ca = to_cells(georef, *a, i)?;
-        let cb = to_cells(georef, b, (i + 1) % polygon.len())?;
+/// Counts the work and looks at the budget every [`CHECK_EVERY`] units.
+struct Work<'a> {
+    budget: &'a Budget,
+    done: usize,
+}
+
+impl Work<'_> {
+    fn add(&mut self, units: usize) -> Result<(), TerrainError> {
+        let before = self.done / CHECK_EVERY;
+        self.done += units;
+        if self.done / CHECK_EVERY != before {
+            self.budget.check(self.done, "no-fly steps")?;
+        }
+        Ok(())
+    }
+}
+
+/// One polygon edge as the great-ellipse arc between its vertices, in `steps` equal steps of the
+/// ECEF chord (a quarter cell or less each): step `s` is the chord's point `s / steps` projected
+/// onto the ellipsoid, in cell coordinates.
+struct Edge<'a> {
+    georef: &'a Georef,
+    ea: Vector3<f64>,
+    eb: Vector3<f64>,
+    a: (f64, f64),
+    b: (f64, f64),
+    steps: u64,
+    vertex: usize,
+}
+
+impl<'a> Edge<'a> {
+    fn new(
+        georef: &'a Georef,
+        a: LatLon,
+        b: LatLon,
+        ca: (f64, f64),
+        cb: (f64, f64),
+        vertex: usize,
+    ) -> Edge<'a> {
         let len_cells = (cb.0 - ca.0).hypot(cb.1 - ca.1);
-        let steps = ((len_cells * 4.0).ceil() as usize).clamp(1, MAX_STEPS_PER_EDGE);
-        ring.push(ca);
-        if steps > 1 {
-            let ea = geodetic_to_ecef(a.lat_deg, a.lon_deg, 0.0);
-            let eb = geodetic_to_ecef(b.lat_deg, b.lon_deg, 0.0);
-            for s in 1..steps {
-                let t = s as f64 / steps as f64;
-                let (lat_deg, lon_deg, _) = ecef_to_geodetic(&(ea + (eb - ea) * t));
-                ring.push(to_cells(georef, LatLon { lat_deg, lon_deg }, i)?);
-            }
+        // At most 2^62 steps: an edge of a billion billion cells is a far larger polygon than
+        // any grid, and the halving below stays within u64.
+        let steps = (len_cells * 4.0).ceil().clamp(1.0, (1u64 << 62) as f64) as u64;
+        Edge {
+            georef,
+            ea: geodetic_to_ecef(a.lat_deg, a.lon_deg, 0.0),
+            eb: geodetic_to_ecef(b.lat_deg, b.lon_deg, 0.0),
+            a: ca,
+            b: cb,
+            steps,
+            vertex,
         }
     }
-    Ok(ring)
+
+    fn point(&self, s: u64) -> Result<(f64, f64), TerrainError> {
+        if s == 0 {
+            return Ok(self.a);
+        }
+        if s == self.steps {
+            return Ok(self.b);
+        }
+        let t = s as f64 / self.steps as f64;
+        let (lat_deg, lon_deg, _) = ecef_to_geodetic(&(self.ea + (self.eb - self.ea) * t));
+        to_cells(self.georef, LatLon { lat_deg, lon_deg }, self.vertex)
+    }
+
+    /// Feeds the edge's steps to `scan` where they can touch a cell, halving the step range
+    /// elsewhere (see the module header).
+    fn follow(&self, scan: &mut Scanline, work: &mut Work) -> Result<(), TerrainError> {
+        // Step ranges still to look at; a depth-first stack of at most 63 halvings × 2.
+        let mut todo = vec![(0u64, self.a, self.steps, self.b)];
+        while let Some((s0, p0, s1, p1)) = todo.pop() {
+            work.add(1)?;
+            if s1 - s0 == 1 {
+                scan.add_segment(p0, p1);
+                continue;
+            }
+            let sm = s0 + (s1 - s0) / 2;
+            let pm = self.point(sm)?;
+            // How far the arc strays from its chord, with room: the box holds the arc's piece.
+            let bulge = (pm.0 - (p0.0 + p1.0) / 2.0).hypot(pm.1 - (p0.1 + p1.1) / 2.0);
+            let margin = 2.0 * bulge + 1.0;
+            let lo = (
+                p0.0.min(p1.0).min(pm.0) - margin,
+                p0.1.min(p1.1).min(pm.1) - margin,
+            );
+            let hi = (
+                p0.0.max(p1.0).max(pm.0) + margin,
+                p0.1.max(p1.1).max(pm.1) + margin,
+            );
+            match scan.reach(lo, hi) {
+                Reach::Nothing => {}
+                Reach::WholeRows => scan.add_segment(p0, p1),
+                Reach::Cells => {
+                    // The first half on top, so that the steps are fed in order.
+                    todo.push((sm, pm, s1, p1));
+                    todo.push((s0, p0, sm, pm));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 fn to_cells(georef: &Georef, p: LatLon, vertex: usize) -> Result<(f64, f64), TerrainError> {
@@ -241,73 +346,6 @@ fn to_cells(georef: &Georef, p: LatLon, vertex: usize) -> Result<(f64, f64), Ter
                 p.lat_deg, p.lon_deg
             ),
         })
-    }
-}
-
-/// Clamped cell-index range `floor(lo − ε) ..= floor(hi + ε)` within `0..n`, or `None` if it misses.
-fn index_range(lo: f64, hi: f64, n: usize) -> Option<(usize, usize)> {
-    let a = (lo - EPS_CELLS).floor();
-    let b = (hi + EPS_CELLS).floor();
-    if b < 0.0 || a >= n as f64 {
-        return None;
-    }
-    Some((a.max(0.0) as usize, b.min(n as f64 - 1.0) as usize))
-}
-
-/// Marks every cell the closed segment `a`–`b` (row, col) touches.
-fn mark_segment(hit: &mut [bool], rows: usize, cols: usize, a: (f64, f64), b: (f64, f64)) {
-    let Some((r_lo, r_hi)) = index_range(a.0.min(b.0), a.0.max(b.0), rows) else {
-        return;
-    };
-    for r in r_lo..=r_hi {
-        // Part of the segment within the row band [r − ε, r + 1 + ε].
-        let (band_lo, band_hi) = (r as f64 - EPS_CELLS, r as f64 + 1.0 + EPS_CELLS);
-        let dr = b.0 - a.0;
-        let (t0, t1) = if dr.abs() < 1e-15 {
-            (0.0, 1.0)
-        } else {
-            let ta = (band_lo - a.0) / dr;
-            let tb = (band_hi - a.0) / dr;
-            (ta.min(tb).max(0.0), ta.max(tb).min(1.0))
-        };
-        if t0 > t1 {
-            continue;
-        }
-        let c0 = a.1 + (b.1 - a.1) * t0;
-        let c1 = a.1 + (b.1 - a.1) * t1;
-        if let Some((c_lo, c_hi)) = index_range(c0.min(c1), c0.max(c1), cols) {
-            for c in c_lo..=c_hi {
-                hit[r * cols + c] = true;
-            }
-        }
-    }
-}
-
-/// Marks every cell whose centre is inside the ring (even-odd rule), row by row.
-fn fill_interior(hit: &mut [bool], rows: usize, cols: usize, ring: &[(f64, f64)]) {
-    let mut xs: Vec<f64> = Vec::new();
-    for r in 0..rows {
-        let y = r as f64 + 0.5;
-        xs.clear();
-        for (i, a) in ring.iter().enumerate() {
-            let b = ring[(i + 1) % ring.len()];
-            // Half-open rule so a vertex on the scan line counts once.
-            if (a.0 <= y) != (b.0 <= y) {
-                xs.push(a.1 + (y - a.0) / (b.0 - a.0) * (b.1 - a.1));
-            }
-        }
-        xs.sort_by(f64::total_cmp);
-        for pair in xs.chunks_exact(2) {
-            // Centres c + 0.5 within [x0, x1].
-            let first = (pair[0] - 0.5).ceil().max(0.0);
-            let last = (pair[1] - 0.5).floor().min(cols as f64 - 1.0);
-            if first > last {
-                continue;
-            }
-            for c in first as usize..=last as usize {
-                hit[r * cols + c] = true;
-            }
-        }
     }
 }
 
@@ -449,6 +487,108 @@ mod tests {
         let n = rasterise_no_fly(&mut g, &[ll(0.5, 0.25), ll(0.5, 0.35), ll(0.45, 0.3)]).unwrap();
         assert!(n >= 4, "{:?}", blocked(&g));
         assert!(g.is_blocked(Cell::new(4, 2)) && g.is_blocked(Cell::new(5, 2)));
+    }
+
+    /// Every step of every edge fed to the scanline, none left out: the reference the halving
+    /// in [`Edge::follow`] must equal.
+    fn every_step(grid: &Grid, polygon: &[LatLon]) -> Vec<bool> {
+        let georef = grid.georef().unwrap();
+        let mut scan = Scanline::new(grid.rows(), grid.cols());
+        for (i, a) in polygon.iter().enumerate() {
+            let j = (i + 1) % polygon.len();
+            let (ca, cb) = (
+                to_cells(georef, *a, i).unwrap(),
+                to_cells(georef, polygon[j], j).unwrap(),
+            );
+            let edge = Edge::new(georef, *a, polygon[j], ca, cb, i);
+            let mut prev = edge.point(0).unwrap();
+            for s in 1..=edge.steps {
+                let p = edge.point(s).unwrap();
+                scan.add_segment(prev, p);
+                prev = p;
+            }
+        }
+        scan.finish()
+    }
+
+    #[test]
+    fn leaving_out_the_steps_off_the_grid_changes_no_cell() {
+        // Long edges far past every side of the grid, curved ones (east-west arcs at 60° bulge
+        // poleward by many cells) among them, and short ones inside it.
+        let polygons = [
+            vec![
+                ll(3.0, -2.0),
+                ll(3.0, 0.55),
+                ll(0.45, 0.55),
+                ll(0.45, 2.0),
+                ll(-2.0, 2.0),
+                ll(-2.0, -2.0),
+            ],
+            vec![ll(0.95, -3.0), ll(0.37, 0.41), ll(0.05, 4.0), ll(-1.0, 0.2)],
+            vec![
+                ll(0.52, -1.0),
+                ll(0.58, 0.33),
+                ll(0.63, -0.9),
+                ll(0.71, 0.77),
+                ll(0.8, -1.0),
+            ],
+        ];
+        for polygon in &polygons {
+            let mut g = grid_10x10();
+            rasterise_no_fly(&mut g, polygon).unwrap();
+            assert_eq!(
+                g.obstacles(),
+                &every_step(&grid_10x10(), polygon)[..],
+                "{polygon:?}"
+            );
+        }
+        let mut high = Grid::flat(20, 30);
+        high.set_georef(Some(Georef::Geographic {
+            nw_corner: ll(60.2, 10.0),
+            cell_lat_deg: 0.01,
+            cell_lon_deg: 0.01,
+        }));
+        // Its north edge runs 5° along 60.1° N: the arc rises some 5 cells north of the chord.
+        let polygon = [ll(60.1, 7.0), ll(60.1, 12.0), ll(59.5, 12.0), ll(59.5, 7.0)];
+        let mut g = high.clone();
+        rasterise_no_fly(&mut g, &polygon).unwrap();
+        assert_eq!(g.obstacles(), &every_step(&high, &polygon)[..]);
+        assert!(!g.is_blocked(Cell::new(0, 0)) && g.is_blocked(Cell::new(19, 0)));
+    }
+
+    #[test]
+    fn the_budget_stops_a_comb_of_long_edges() {
+        use std::sync::atomic::AtomicBool;
+        use std::sync::Arc;
+        // Five teeth from far south to far north of the grid, 150 cells long.
+        let mut comb = vec![ll(-10.0, 0.0)];
+        for k in 0..5 {
+            let x = k as f64 / 5.0 + 0.02;
+            comb.extend([
+                ll(5.0, x),
+                ll(5.0, x + 0.05),
+                ll(-5.0, x + 0.05),
+                ll(-5.0, x + 0.2),
+            ]);
+        }
+        comb.pop();
+        comb.push(ll(-10.0, 1.0));
+        let mut g = grid_10x10();
+        let flag = Arc::new(AtomicBool::new(true));
+        let e = rasterise_no_fly_within(&mut g, &comb, &Budget::unlimited().with_stop(flag))
+            .unwrap_err();
+        assert!(matches!(e, TerrainError::Stopped(_)), "{e}");
+        assert_eq!(g.blocked_count(), 0);
+        let e = rasterise_no_fly_within(
+            &mut g,
+            &comb,
+            &Budget::time_limit(std::time::Duration::ZERO),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("time limit 0 s"), "{e}");
+        // Unlimited, the teeth block every other column.
+        assert_eq!(rasterise_no_fly(&mut g, &comb).unwrap(), 50);
+        assert!((0..10).all(|c| g.is_blocked(Cell::new(4, c)) == (c % 2 == 0)));
     }
 
     #[test]
