@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use antplan::escape::{escape_control, escape_lines};
 use antplan::mission::check::{check_items, CheckReport, LegCheck, AGL_TOLERANCE_M};
 use antplan::mission::fence::{check::describe, FenceReport};
 use antplan::mission::import::{home_of, FileKind};
@@ -234,9 +235,9 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     } else {
         println!(
             "{}: {} items over {} ({}×{} cells), clearance {} m",
-            path.display(),
+            escape_control(&path.display().to_string()),
             items.len(),
-            args.terrain.display(),
+            escape_control(&args.terrain.display().to_string()),
             grid.rows(),
             grid.cols(),
             args.clearance
@@ -244,7 +245,7 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
         if report.legs.is_empty() {
             println!("no legs: the mission never flies from one position to another");
         } else {
-            print!("{}", table(&report, args.max_agl));
+            print!("{}", escape_lines(&table(&report, args.max_agl)));
         }
         if let Some(l) = lowest {
             println!(
@@ -275,13 +276,13 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             );
         }
         if let Some(f) = &fence_report {
-            println!("{}", f.summary());
+            println!("{}", escape_control(&f.summary()));
             for v in &f.violations {
-                println!("FENCE: {v}");
+                println!("FENCE: {}", escape_control(&v.to_string()));
             }
         }
         for n in &report.notes {
-            println!("note: {n}");
+            println!("note: {}", escape_control(n));
         }
     }
     if !too_low.is_empty() || !obstacles.is_empty() || !too_high.is_empty() || fence_violations > 0

@@ -6,6 +6,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use antplan::escape::escape_control;
 use antplan::link::ops::{self, items_from_vehicle, HomeItem};
 use antplan::link::{Endpoint, MissionList};
 use antplan::mission::export::write_wpl;
@@ -13,6 +14,7 @@ use anyhow::{bail, Context};
 use serde::Serialize;
 
 use super::link_args::{failure, parse_endpoint, parse_home_item, runtime, Bar, LinkArgs};
+use super::JobFailed;
 
 /// Download the mission (or the fence, or the rally points) from a vehicle.
 #[derive(Debug, clap::Args)]
@@ -97,7 +99,11 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
     let rt = runtime()?;
     let (vehicle, downloaded) = rt.block_on(async {
         let (mut link, vehicle) = args.link.connect(&args.from, signing).await?;
-        eprintln!("vehicle: {} on {}", vehicle.describe(), args.from);
+        eprintln!(
+            "vehicle: {} on {}",
+            escape_control(&vehicle.describe()),
+            args.from
+        );
         let mut bar = Bar::new();
         let result = ops::download_list(
             &mut link,
@@ -130,7 +136,11 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
     }
     let (items, text) = match args.list {
         MissionList::Mission => {
-            let items = items_from_vehicle(downloaded.items, &vehicle, args.home_item);
+            // A placeholder home on a full list would make it one item too long for a file.
+            let items =
+                items_from_vehicle(downloaded.items, &vehicle, args.home_item).map_err(|e| {
+                    JobFailed(format!("{} download from {}: {e}", args.list, args.from))
+                })?;
             let mut text = Vec::new();
             write_wpl(&mut text, &items)?;
             (items, text)
@@ -172,7 +182,7 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             retries,
             args.output
                 .as_ref()
-                .map(|p| format!(" to {}", p.display()))
+                .map(|p| format!(" to {}", escape_control(&p.display().to_string())))
                 .unwrap_or_default()
         );
     }

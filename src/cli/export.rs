@@ -5,6 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use antplan::escape::escape_control;
 use antplan::mission::export::{self, Extras, Format};
 use antplan::mission::fence::FenceReport;
 use antplan::mission::flight_time::format_duration;
@@ -198,9 +199,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
         if format == Format::Wpl && args.output.is_none() && m.prepared.fence.is_some() {
             line.push_str(" (the fence and rally files need --output)");
         }
-        eprintln!("{line}");
+        eprintln!("{}", escape_control(&line));
         for w in &built.warnings {
-            eprintln!("warning: {w}");
+            eprintln!("warning: {}", escape_control(w));
         }
     }
     Ok(ExitCode::SUCCESS)

@@ -119,6 +119,7 @@ impl LinkArgs {
             connect_timeout: self.heartbeat_timeout,
             ..LinkConfig::default()
         };
+        resolve(endpoint, self.heartbeat_timeout).await?;
         let mut link = Link::connect(endpoint, cfg).await.map_err(failure)?;
         let select = match self.target_system {
             Some(n) => VehicleSelect::System(n),
@@ -130,6 +131,26 @@ impl LinkArgs {
             .map_err(failure)?;
         Ok((link, vehicle))
     }
+}
+
+/// Refuses, as bad input (exit status 2), an endpoint whose host does not resolve within
+/// `timeout`: a typo in a host name is the user's to fix, not a failed transfer.
+async fn resolve(endpoint: &Endpoint, timeout: Duration) -> anyhow::Result<()> {
+    let quoted = |s: &str| antplan::escape::quote_input(s, 120);
+    let why =
+        match tokio::time::timeout(timeout, tokio::net::lookup_host(endpoint.host_port())).await {
+            Ok(Ok(mut addrs)) => match addrs.next() {
+                Some(_) => return Ok(()),
+                None => "resolves to no address".to_string(),
+            },
+            Ok(Err(e)) => format!("does not resolve ({e})"),
+            Err(_) => format!("did not resolve within {:.1} s", timeout.as_secs_f64()),
+        };
+    anyhow::bail!(
+        "endpoint `{}`: host `{}` {why}",
+        quoted(&endpoint.to_string()),
+        quoted(&endpoint.host)
+    )
 }
 
 /// A link error as the CLI reports it: bad input (exit 2) or a failed job (exit 1).

@@ -3,6 +3,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use antplan::escape::escape_control;
 use antplan::mission::fence::FenceReport;
 use antplan::mission::flight_time::format_duration;
 use antplan::mission::BuiltMission;
@@ -196,7 +197,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let g = &m.grid;
     println!(
         "mission    {} ({}×{} cells, {} obstacles)",
-        m.name,
+        escape_control(&m.name),
         g.rows(),
         g.cols(),
         g.blocked_count()
@@ -253,7 +254,10 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     println!("elapsed    {:.2} ms", r.elapsed.as_secs_f64() * 1e3);
     println!("cells      {}", r.cells.len());
     if let Some(f) = &fence {
-        println!("{}", f.summary().replacen("fence ", "fence      ", 1));
+        println!(
+            "{}",
+            escape_control(&f.summary().replacen("fence ", "fence      ", 1))
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

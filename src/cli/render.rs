@@ -4,6 +4,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
+use antplan::escape::escape_control;
 use antplan::planner::trials::TrialSummary;
 use antplan::planner::Algorithm;
 use antplan::render::{
@@ -120,7 +121,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         write_file(&args.output, &bytes)?;
         eprintln!(
             "wrote {} ({}x{} px, {} bytes)",
-            args.output.display(),
+            escape_control(&args.output.display().to_string()),
             size.width_px,
             size.height_px,
             bytes.len()
@@ -191,7 +192,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
     write_file(&args.output, &bytes)?;
     eprintln!(
         "wrote {} ({}x{} px, {} bytes)",
-        args.output.display(),
+        escape_control(&args.output.display().to_string()),
         size.width_px,
         size.height_px,
         bytes.len()
@@ -215,7 +216,7 @@ pub fn write_bench_plots(
         for format in [ImageFormat::Png, ImageFormat::Svg] {
             let path = dir.join(format!("{}.{}", metric.file_stem(), format.extension()));
             write_file(&path, &encode(&svg, size, format)?)?;
-            eprintln!("wrote {}", path.display());
+            eprintln!("wrote {}", escape_control(&path.display().to_string()));
         }
     }
     Ok(())

@@ -117,11 +117,11 @@ fn items_from_mission(args: &UploadArgs) -> anyhow::Result<ToUpload> {
     let m = load_mission(&args.file)?;
     let (_, built) = plan_and_build(&m, args.algorithm, args.seed)?;
     for w in &built.warnings {
-        eprintln!("warning: {w}");
+        eprintln!("warning: {}", antplan::escape::escape_control(w));
     }
     eprintln!(
         "{}: {} cells → {} turning points → {} waypoints → {} items",
-        m.name,
+        antplan::escape::escape_control(&m.name),
         built.counts.cells,
         built.counts.turning_points,
         built.counts.smoothed,
@@ -290,6 +290,11 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         items_from_file(&args)?
     };
     check_encodable(&items).with_context(|| args.file.display().to_string())?;
+    // Every list sized before the first byte goes: a mission must not go without its fence.
+    antplan::mission::list_size::list_count("mission", items.len())
+        .map(drop)
+        .and_then(|()| fence.as_ref().map_or(Ok(()), FenceToUpload::check_sizes))
+        .with_context(|| args.file.display().to_string())?;
     let signing = args.link.signing()?;
     let opts = UploadOptions {
         transfer: args.link.transfer(),

@@ -17,6 +17,7 @@ use super::prepare::{prepare, Prepared};
 use super::terrains::load_terrain_file_within;
 use super::vehicle::{UploadResult, VehicleCommand, VehicleHandle};
 use super::Shared;
+use crate::escape::escape_control;
 use crate::link::ops::Phase;
 use crate::link::FlightState;
 use crate::mission::{InFlight, MissionFile};
@@ -60,7 +61,7 @@ pub fn submit(shared: &Arc<Shared>, sub: Submission) -> JobRecord {
     let record = shared
         .jobs
         .create(sub.name.clone(), sub.vehicle.clone(), sub.source.clone());
-    tracing::info!(job = %record.id, mission = %sub.name, vehicle = %sub.vehicle, "job accepted");
+    tracing::info!(job = %record.id, mission = %escape_control(&sub.name), vehicle = %escape_control(&sub.vehicle), "job accepted");
     let sh = shared.clone();
     let id = record.id.clone();
     shared.tracker.spawn(async move {

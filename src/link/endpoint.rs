@@ -78,6 +78,16 @@ pub enum EndpointError {
     /// Port 0 on a transport that sends to its peer.
     #[error("endpoint `{0}`: port 0 only makes sense for udpin/tcpin (any free port)")]
     ZeroPort(String),
+    /// A host that is neither a host name, an IPv4 address nor a bracketed IPv6 address.
+    #[error("endpoint `{input}`: host `{host}` {why}; {GRAMMAR}")]
+    BadHost {
+        /// The whole string.
+        input: String,
+        /// The host text.
+        host: String,
+        /// What is wrong with it.
+        why: &'static str,
+    },
 }
 
 const GRAMMAR: &str =
@@ -110,13 +120,72 @@ impl fmt::Display for Endpoint {
     }
 }
 
+/// The user's text as an error quotes it: cut to 120 characters, control characters escaped.
+fn quoted(text: &str) -> String {
+    crate::escape::quote_input(text, 120)
+}
+
+/// Longest host name (RFC 1035: 253 characters written out).
+const MAX_HOST_CHARS: usize = 253;
+
+/// Splits `HOST:PORT` (the part after the scheme) into a host, brackets taken off an IPv6
+/// address, and the port text; refuses an unclosed bracket, a bare IPv6 address, an empty host
+/// and characters no host name or address has.
+fn split_host_port<'a>(input: &str, rest: &'a str) -> Result<(&'a str, &'a str), EndpointError> {
+    let bad = |host: &str, why| EndpointError::BadHost {
+        input: quoted(input),
+        host: quoted(host),
+        why,
+    };
+    if let Some(bracketed) = rest.strip_prefix('[') {
+        let Some((host, after)) = bracketed.split_once(']') else {
+            return Err(bad(rest, "opens `[` and never closes it"));
+        };
+        let Some(port_text) = after.strip_prefix(':') else {
+            return Err(EndpointError::MissingPort(quoted(input)));
+        };
+        if host.is_empty() {
+            return Err(EndpointError::EmptyHost(quoted(input)));
+        }
+        if host.parse::<std::net::Ipv6Addr>().is_err() {
+            return Err(bad(host, "in brackets is not an IPv6 address"));
+        }
+        return Ok((host, port_text));
+    }
+    let Some((host, port_text)) = rest.rsplit_once(':') else {
+        return Err(EndpointError::MissingPort(quoted(input)));
+    };
+    if host.is_empty() {
+        return Err(EndpointError::EmptyHost(quoted(input)));
+    }
+    if host.contains(':') {
+        return Err(bad(
+            host,
+            "holds `:`: write an IPv6 address in brackets, e.g. [::1]:14550",
+        ));
+    }
+    if host.chars().count() > MAX_HOST_CHARS {
+        return Err(bad(host, "is longer than 253 characters"));
+    }
+    if !host
+        .chars()
+        .all(|c| c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '_'))
+    {
+        return Err(bad(
+            host,
+            "holds characters no host name or address has (letters, digits, `.`, `-`, `_`)",
+        ));
+    }
+    Ok((host, port_text))
+}
+
 impl FromStr for Endpoint {
     type Err = EndpointError;
 
     fn from_str(input: &str) -> Result<Self, Self::Err> {
         let s = input.trim();
         let Some((scheme, rest)) = s.split_once(':') else {
-            return Err(EndpointError::MissingScheme(input.to_string()));
+            return Err(EndpointError::MissingScheme(quoted(input)));
         };
         let transport = match scheme.to_ascii_lowercase().as_str() {
             "udpin" => Transport::UdpIn,
@@ -125,29 +194,18 @@ impl FromStr for Endpoint {
             "tcpin" => Transport::TcpIn,
             _ => {
                 return Err(EndpointError::UnknownScheme {
-                    input: input.to_string(),
-                    scheme: scheme.to_string(),
+                    input: quoted(input),
+                    scheme: quoted(scheme),
                 })
             }
         };
-        let Some((host, port_text)) = rest.rsplit_once(':') else {
-            return Err(EndpointError::MissingPort(input.to_string()));
-        };
-        // `[::1]:14550` → `::1`; a bare IPv6 address without brackets is ambiguous and refused
-        // by the port check below unless its last group happens to be a port.
-        let host = host
-            .strip_prefix('[')
-            .and_then(|h| h.strip_suffix(']'))
-            .unwrap_or(host);
-        if host.is_empty() {
-            return Err(EndpointError::EmptyHost(input.to_string()));
-        }
+        let (host, port_text) = split_host_port(input, rest)?;
         let port: u16 = port_text.parse().map_err(|_| EndpointError::BadPort {
-            input: input.to_string(),
-            port: port_text.to_string(),
+            input: quoted(input),
+            port: quoted(port_text),
         })?;
         if port == 0 && !transport.binds() {
-            return Err(EndpointError::ZeroPort(input.to_string()));
+            return Err(EndpointError::ZeroPort(quoted(input)));
         }
         Ok(Endpoint::new(transport, host, port))
     }
@@ -182,10 +240,43 @@ mod tests {
             ("tcpout:host:99999", "port"),
             ("tcpout:host:abc", "port"),
             ("udpout:127.0.0.1:0", "port 0"),
+            ("udpout:[::1", "never closes"),
+            ("udpout:[::1:14550", "never closes"),
+            ("udpout:[]:14550", "empty host"),
+            ("udpout:[::1]", "no port"),
+            ("udpout:[::1]14550", "no port"),
+            ("udpout:[nonsense]:14550", "not an IPv6 address"),
+            ("udpout:::1:14550", "holds `:`"),
+            ("udpout:a b:14550", "characters no host name"),
+            ("udpout::14550", "empty host"),
+            ("udpout:host:65536", "port `65536`"),
+            ("udpout:host:-1", "port `-1`"),
+            ("udpout:host:", "port ``"),
+            ("tcpout:host:0", "port 0"),
+            ("ftp:host:21", "unknown scheme `ftp`"),
         ] {
             let err = s.parse::<Endpoint>().unwrap_err().to_string();
             assert!(err.contains(what), "{s}: {err}");
         }
+        // The input is quoted in the message, escaped.
+        let err = "udpout:[::1".parse::<Endpoint>().unwrap_err().to_string();
+        assert!(
+            err.starts_with("endpoint `udpout:[::1`: host `[::1` "),
+            "{err}"
+        );
+        let err = "udpout:\u{1b}[31m:1"
+            .parse::<Endpoint>()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("`udpout:\\u{1b}[31m:1`") && !err.contains('\u{1b}'),
+            "{err}"
+        );
+        let long = format!("udpout:{}:14550", "a".repeat(254));
+        let err = long.parse::<Endpoint>().unwrap_err().to_string();
+        assert!(err.contains("longer than 253"), "{err}");
+        let ok = format!("udpout:{}:14550", "a".repeat(253));
+        assert!(ok.parse::<Endpoint>().is_ok());
         let err = "bogus".parse::<Endpoint>().unwrap_err().to_string();
         assert!(err.contains("udpin:HOST:PORT"), "{err}");
     }

@@ -9,6 +9,7 @@
 //! nothing of is left as the vehicle holds it.
 
 use crate::mission::fence::FencePlan;
+use crate::mission::list_size::ListTooLong;
 
 use super::list::MissionList;
 use super::machine::Progress;
@@ -85,6 +86,10 @@ pub enum FenceUploadError {
          (the vehicle may not enforce it): {0}"
     )]
     Params(LinkError),
+    /// The fence or the rally points do not fit a MAVLink list ([`FenceToUpload::check_sizes`]
+    /// refuses this before the mission goes).
+    #[error("the mission was uploaded, but {0}")]
+    TooLong(#[from] ListTooLong),
 }
 
 impl FenceUploadError {
@@ -128,6 +133,14 @@ impl FenceToUpload {
             alt_max_m: alt_max_above_home_m(max_altitude_m, home_elevation_m),
         })
     }
+
+    /// Refuses a fence or rally list longer than MAVLink can count: called before the mission is
+    /// sent, so that a mission never goes without the fence that must follow it.
+    pub fn check_sizes(&self) -> Result<(), ListTooLong> {
+        self.plan.fence_items()?;
+        self.plan.rally_items()?;
+        Ok(())
+    }
 }
 
 /// Uploads `fence.plan`'s fence and rally points (each verified by readback with `opts`), then,
@@ -148,7 +161,7 @@ pub async fn upload_fence_and_rally(
         params: Vec::new(),
     };
     if !plan.zones.is_empty() {
-        let items = plan.fence_items();
+        let items = plan.fence_items()?;
         let r = ops::upload_list(link, vehicle, MissionList::Fence, &items, opts, observe)
             .await
             .map_err(|error| FenceUploadError::List {
@@ -158,7 +171,7 @@ pub async fn upload_fence_and_rally(
         report.fence = Some(r);
     }
     if !plan.rally.is_empty() {
-        let items = plan.rally_items();
+        let items = plan.rally_items()?;
         let r = ops::upload_list(link, vehicle, MissionList::Rally, &items, opts, observe)
             .await
             .map_err(|error| FenceUploadError::List {

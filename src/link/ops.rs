@@ -4,6 +4,8 @@
 
 use std::time::{Duration, Instant};
 
+use crate::mission::list_size::{number_items, ListTooLong};
+
 use super::clear::Clear;
 use super::download::{Download, Downloaded};
 use super::driver::Link;
@@ -120,14 +122,14 @@ pub fn items_from_vehicle(
     items: Vec<MissionItem>,
     vehicle: &Vehicle,
     home_item: HomeItem,
-) -> Vec<MissionItem> {
+) -> Result<Vec<MissionItem>, ListTooLong> {
     let stripped = match home_item {
         HomeItem::Auto => !vehicle.is_ardupilot(),
         HomeItem::Send => false,
         HomeItem::Strip => true,
     };
     if !stripped {
-        return items;
+        return Ok(items);
     }
     let home = MissionItem {
         seq: 0,
@@ -140,13 +142,14 @@ pub fn items_from_vehicle(
         lon_deg: 0.0,
         alt_m: 0.0,
     };
-    std::iter::once(home)
-        .chain(items.into_iter().enumerate().map(|(i, item)| MissionItem {
-            seq: i as u16 + 1,
+    let mut out: Vec<MissionItem> = std::iter::once(home)
+        .chain(items.into_iter().map(|item| MissionItem {
             current: false,
             ..item
         }))
-        .collect()
+        .collect();
+    number_items("mission", &mut out)?;
+    Ok(out)
 }
 
 /// Uploads `items` (seq 0 = home) to `vehicle`, then, with `verify`, reads the mission back and
@@ -464,12 +467,14 @@ mod tests {
         assert_eq!(sent.len(), 4);
         // A PX4 download gets a placeholder home back at seq 0.
         let (stripped, _) = items_for_vehicle(&items, &px4, HomeItem::Auto);
-        let back = items_from_vehicle(stripped, &px4, HomeItem::Auto);
+        let back = items_from_vehicle(stripped, &px4, HomeItem::Auto).unwrap();
         assert_eq!(back.len(), 4);
         assert_eq!((back[0].lat_deg, back[0].seq, back[3].seq), (0.0, 0, 3));
         assert_eq!(back[1].lat_deg, items[1].lat_deg);
         assert_eq!(
-            items_from_vehicle(items.clone(), &ardupilot, HomeItem::Auto).len(),
+            items_from_vehicle(items.clone(), &ardupilot, HomeItem::Auto)
+                .unwrap()
+                .len(),
             4
         );
     }

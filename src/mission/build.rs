@@ -149,19 +149,13 @@ pub fn alt_up_f32(alt_m: f64) -> f32 {
 fn layout(n: usize, mission: &MissionFile) -> Result<(usize, Vec<u16>), MissionError> {
     let speed_items = usize::from(mission.cruise_speed_m_s.is_some());
     let count = 2 + speed_items + (n - 1) + 1;
-    if count > usize::from(u16::MAX) {
-        return Err(MissionError::TooManyItems { count });
-    }
+    let too_many = || MissionError::TooManyItems { count };
+    crate::mission::list_size::list_count("mission", count).map_err(|_| too_many())?;
     let first_wp_seq = 2 + speed_items;
     let seqs = (0..n)
-        .map(|k| {
-            if k == 0 {
-                1
-            } else {
-                (first_wp_seq + k - 1) as u16
-            }
-        })
-        .collect();
+        .map(|k| u16::try_from(if k == 0 { 1 } else { first_wp_seq + k - 1 }))
+        .collect::<Result<_, _>>()
+        .map_err(|_| too_many())?;
     Ok((count, seqs))
 }
 
@@ -471,7 +465,9 @@ pub fn build(
         ));
     }
     let last = *positions.last().unwrap_or(&positions[0]);
-    let finish_seq = items.len() as u16;
+    let finish_seq = u16::try_from(items.len()).map_err(|_| MissionError::TooManyItems {
+        count: items.len() + 1,
+    })?;
     items.push(match mission.finish {
         Finish::Land => positional(finish_seq, Command::NAV_LAND, [0.0; 4], last, 0.0),
         Finish::Rtl => MissionItem {

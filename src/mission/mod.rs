@@ -35,6 +35,7 @@ pub mod fence;
 pub mod flight_time;
 pub mod import;
 mod item;
+pub mod list_size;
 pub mod pipeline;
 pub mod profile;
 pub mod validate;

@@ -126,13 +126,13 @@ pub fn write_with(
 /// this format; its older "lat lon" per line format holds only one inclusion polygon and a return
 /// point, no exclusions or circles).
 pub fn write_fence_wpl<W: Write + ?Sized>(w: &mut W, fence: &FencePlan) -> io::Result<()> {
-    write_wpl(w, &fence.fence_items())
+    write_wpl(w, &fence.fence_items().map_err(io::Error::other)?)
 }
 
 /// The rally points as QGC WPL 110 lines of MAV_MISSION_TYPE_RALLY items (seq from 0): what
 /// MAVProxy's `rally load` reads (mavwp.py `MissionItemProtocol_Rally.load`).
 pub fn write_rally_wpl<W: Write + ?Sized>(w: &mut W, fence: &FencePlan) -> io::Result<()> {
-    write_wpl(w, &fence.rally_items())
+    write_wpl(w, &fence.rally_items().map_err(io::Error::other)?)
 }
 
 /// Metres for display, to the millimetre (altitudes are `f32` values widened to `f64`: without this a

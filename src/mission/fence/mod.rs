@@ -31,9 +31,15 @@ pub mod geometry;
 use serde::Serialize;
 
 use crate::geo::LatLon;
+use crate::mission::list_size::{list_count, number_items, ListTooLong};
 use crate::mission::{Command, Frame, MissionFile, MissionItem};
 use crate::terrain::Grid;
 use geometry::{Projection, Xy};
+
+/// The fence's name in size errors.
+const FENCE_LIST: &str = "fence";
+/// The rally points' name in size errors.
+const RALLY_LIST: &str = "rally point list";
 
 pub use check::{FenceLeg, FenceReport, FenceViolation, PathApproach};
 
@@ -109,6 +115,9 @@ pub struct FencePlan {
 /// Why a fence could not be built or does not fit the mission.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FenceError {
+    /// More fence items (or rally points) than a MAVLink list can hold.
+    #[error("{0}")]
+    TooLong(#[from] ListTooLong),
     /// The default inclusion fence is the terrain's extent, which needs positions.
     #[error("fence: the terrain has no georeference, so its extent cannot be the inclusion fence (give fence.inclusion, or georeference the terrain)")]
     NoGeoreference,
@@ -256,6 +265,9 @@ impl FencePlan {
 
     /// Checks every polygon: 3 ..= 255 vertices, an area, no crossing edges.
     pub fn validate_geometry(&self) -> Result<(), FenceError> {
+        // First the sizes: cheap, and nothing else is worth checking on a fence that cannot be sent.
+        list_count(FENCE_LIST, self.fence_item_count())?;
+        list_count(RALLY_LIST, self.rally.len())?;
         let pr = self.projection();
         for z in &self.zones {
             if let FenceShape::Polygon { vertices } = &z.shape {
@@ -326,10 +338,18 @@ impl FencePlan {
         self.zones.len() - self.polygon_count()
     }
 
+    /// How many MAV_MISSION_TYPE_FENCE items [`FencePlan::fence_items`] gives: one per polygon
+    /// vertex and circle, one for the return point.
+    pub fn fence_item_count(&self) -> usize {
+        self.vertex_count() + self.circle_count() + usize::from(self.return_point.is_some())
+    }
+
     /// The fence as MAV_MISSION_TYPE_FENCE items, seq from 0: the return point, then every polygon's
-    /// vertices (inclusion first, in the zones' order), then the circles.
-    pub fn fence_items(&self) -> Vec<MissionItem> {
-        let mut items = Vec::with_capacity(self.vertex_count() + self.zones.len() + 1);
+    /// vertices (inclusion first, in the zones' order), then the circles. Refused when there are
+    /// more than a MAVLink list holds (a plan built here was checked already).
+    pub fn fence_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
+        list_count(FENCE_LIST, self.fence_item_count())?;
+        let mut items = Vec::with_capacity(self.fence_item_count());
         let item = |command: Command, params: [f32; 4], p: LatLon| MissionItem {
             seq: 0,
             frame: Frame::GLOBAL,
@@ -367,10 +387,8 @@ impl FencePlan {
                 items.push(item(cmd, [*radius_m as f32, 0.0, 0.0, 0.0], *center));
             }
         }
-        for (i, it) in items.iter_mut().enumerate() {
-            it.seq = i as u16;
-        }
-        items
+        number_items(FENCE_LIST, &mut items)?;
+        Ok(items)
     }
 
     /// A fence read back from MAV_MISSION_TYPE_FENCE and MAV_MISSION_TYPE_RALLY items (a vehicle's
@@ -495,13 +513,15 @@ impl FencePlan {
         Ok(plan)
     }
 
-    /// The rally points as MAV_MISSION_TYPE_RALLY items, seq from 0, altitudes above home.
-    pub fn rally_items(&self) -> Vec<MissionItem> {
-        self.rally
+    /// The rally points as MAV_MISSION_TYPE_RALLY items, seq from 0, altitudes above home; refused
+    /// when there are more than a MAVLink list holds.
+    pub fn rally_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
+        list_count(RALLY_LIST, self.rally.len())?;
+        let mut items: Vec<MissionItem> = self
+            .rally
             .iter()
-            .enumerate()
-            .map(|(i, r)| MissionItem {
-                seq: i as u16,
+            .map(|r| MissionItem {
+                seq: 0,
                 frame: Frame::GLOBAL_RELATIVE_ALT,
                 command: NAV_RALLY_POINT,
                 current: false,
@@ -511,7 +531,9 @@ impl FencePlan {
                 lon_deg: crate::mission::round_e7(r.position.lon_deg),
                 alt_m: r.alt_m as f32,
             })
-            .collect()
+            .collect();
+        number_items(RALLY_LIST, &mut items)?;
+        Ok(items)
     }
 }
 
@@ -566,7 +588,7 @@ mod tests {
         assert_eq!(plan.zones[0].name, "terrain");
         assert!(plan.zones[0].inclusion && !plan.zones[1].inclusion);
         assert_eq!(plan.zones[1].name, "school");
-        let items = plan.fence_items();
+        let items = plan.fence_items().unwrap();
         // return point + 4 terrain vertices + 3 school vertices + 1 circle
         assert_eq!(items.len(), 9);
         assert_eq!(items[0].command, FENCE_RETURN_POINT);
@@ -582,7 +604,7 @@ mod tests {
             .iter()
             .enumerate()
             .all(|(i, it)| it.seq as usize == i && it.frame == Frame::GLOBAL));
-        let r = plan.rally_items();
+        let r = plan.rally_items().unwrap();
         assert_eq!(r.len(), 1);
         assert_eq!(r[0].frame, Frame::GLOBAL_RELATIVE_ALT);
         assert_eq!(r[0].command, NAV_RALLY_POINT);
@@ -636,10 +658,15 @@ mod tests {
             "no_fly: [{{name: school, polygon: [{tri}]}}]\nfence: {{return_point: {{lat_deg: 46.9999, lon_deg: 8.0002}}, exclusion_circles: [{{center: {{lat_deg: 46.9996, lon_deg: 8.0008}}, radius_m: 5}}]}}\nrally: [{{lat_deg: 46.9997, lon_deg: 8.0004, alt_m: 40}}]\n"
         ));
         let plan = FencePlan::from_mission(&f, &g).unwrap().unwrap();
-        let back = FencePlan::from_items(&plan.fence_items(), &plan.rally_items(), 2.0).unwrap();
-        assert_eq!(back.fence_items(), plan.fence_items());
-        assert_eq!(back.rally_items(), plan.rally_items());
-        let mut items = plan.fence_items();
+        let back = FencePlan::from_items(
+            &plan.fence_items().unwrap(),
+            &plan.rally_items().unwrap(),
+            2.0,
+        )
+        .unwrap();
+        assert_eq!(back.fence_items().unwrap(), plan.fence_items().unwrap());
+        assert_eq!(back.rally_items().unwrap(), plan.rally_items().unwrap());
+        let mut items = plan.fence_items().unwrap();
         items[6].params[0] = 4.0;
         let e = FencePlan::from_items(&items, &[], 2.0).unwrap_err();
         assert!(
@@ -648,7 +675,7 @@ mod tests {
             ),
             "{e}"
         );
-        let mut items = plan.fence_items();
+        let mut items = plan.fence_items().unwrap();
         items[8].params[0] = 0.0;
         let e = FencePlan::from_items(&items, &[], 2.0).unwrap_err();
         assert!(
@@ -656,7 +683,7 @@ mod tests {
                 .starts_with("fence item seq 8: circle radius 0 m"),
             "{e}"
         );
-        let mut items = plan.fence_items();
+        let mut items = plan.fence_items().unwrap();
         items.push(items[0].clone());
         let e = FencePlan::from_items(&items, &[], 2.0).unwrap_err();
         assert!(e.to_string().contains("a second return point"), "{e}");

@@ -248,7 +248,12 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
             };
         }
         let item = MissionItem {
-            seq: (k + 1) as u16,
+            seq: u16::try_from(k + 1).map_err(|_| {
+                bad(
+                    "mission.items",
+                    format!("item {k}: more than MAVLink can count"),
+                )
+            })?,
             frame,
             command,
             current: false,
