@@ -392,6 +392,30 @@ mod tests {
     }
 
     #[test]
+    fn the_budget_stops_the_no_fly_zones_as_a_stopped_plan() {
+        let g = grid();
+        let c = g.georef().unwrap().to_latlon(3.5, 3.5);
+        let d = 0.00003;
+        let f = mission(&format!(
+            "no_fly:\n  - polygon: [{{lat_deg: {}, lon_deg: {}}}, {{lat_deg: {}, lon_deg: {}}}, {{lat_deg: {}, lon_deg: {}}}]\n",
+            c.lat_deg + d, c.lon_deg - d, c.lat_deg + d, c.lon_deg + d, c.lat_deg - d, c.lon_deg
+        ));
+        let budget = Budget::time_limit(std::time::Duration::ZERO);
+        let e = run_within(&f, grid(), &budget).unwrap_err();
+        assert!(
+            matches!(e, PipelineError::Plan(PlanError::Stopped(_))),
+            "{e}"
+        );
+        // Stopped in the zone's rasterising, not later by the planner.
+        assert_eq!(
+            e.to_string(),
+            "stopped after 0 no-fly edge pairs: time limit 0 s",
+            "{e}"
+        );
+        assert!(run_within(&f, grid(), &Budget::unlimited()).is_ok());
+    }
+
+    #[test]
     fn a_start_off_the_grid_is_refused() {
         let f = MissionFile::from_yaml(
             "terrain: t\nstart: {row: 50, col: 0}\ngoal: {row: 5, col: 5}\n",

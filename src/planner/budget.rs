@@ -1,6 +1,7 @@
 //! How long a plan may take: a deadline and/or a stop flag another thread can raise, checked by the
 //! planner's loops (once per colony iteration, every few ants, every few thousand A* expansions,
-//! once per re-optimisation window). Pure apart from reading the clock: no threads, no I/O.
+//! once per re-optimisation window) and by the no-fly rasterising before them (every few thousand
+//! edge steps, see `terrain::nofly`). Pure apart from reading the clock: no threads, no I/O.
 //!
 //! A stopped plan is an error ([`Stopped`], as [`crate::planner::PlanError::Stopped`]), never a
 //! shorter "best so far" path: the caller asked for the configured search, not a part of it.
