@@ -23,7 +23,7 @@ fn tile_grid() -> Grid {
 
 /// A comb of about `vertices` vertices over the tile: a base at 40° N, teeth up to 70° N.
 pub fn comb(vertices: usize) -> Vec<LatLon> {
-    let teeth = (vertices / 4).max(1);
+    let teeth = ((vertices - 1) / 4).max(1);
     let w = 1.0 / teeth as f64;
     let ll = |lat_deg, lon_deg| LatLon { lat_deg, lon_deg };
     let mut p = vec![ll(40.0, 8.0)];

@@ -189,6 +189,9 @@ fn a_hostile_mission_name_is_escaped_in_every_summary() {
         let (code, _, err) = antplan(&["export", m, "--format", "wpl", "--algorithm", "astar"]);
         assert_eq!(code, 0, "{err}");
         assert_escaped(&err, raw, escaped);
+        let (code, stdout, err) = antplan(&["bench", m, "--runs", "1", "--algorithms", "astar"]);
+        assert_eq!(code, 0, "{err}");
+        assert_escaped(&stdout, raw, escaped);
         // --json keeps the name as it is: JSON escapes it itself.
         let (code, stdout, err) = antplan(&["plan", m, "--algorithm", "astar", "--json"]);
         assert_eq!(code, 0, "{err}");

@@ -123,7 +123,7 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     }
     print!(
         "{}",
-        table(&m.name, args.runs, threads, optimal, &summaries)
+        antplan::escape::escape_lines(&table(&m.name, args.runs, threads, optimal, &summaries))
     );
     Ok(ExitCode::SUCCESS)
 }
