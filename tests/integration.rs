@@ -31,6 +31,7 @@ mod geo_ecef;
 mod geo_local_tangent;
 mod geo_roundtrip;
 mod geo_utm;
+mod hostile_core;
 mod inflight;
 mod input_validation;
 mod interlock;

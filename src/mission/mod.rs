@@ -36,6 +36,7 @@ pub mod fence;
 pub mod flight_time;
 pub mod import;
 mod item;
+pub mod list_size;
 pub mod nesting;
 pub mod pipeline;
 pub mod profile;
