@@ -250,22 +250,8 @@ impl FlightState {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use mavlink::dialects::ardupilotmega::MavState;
 
-    fn hb(autopilot: MavAutopilot, t: MavType, armed: bool, custom_mode: u32) -> HEARTBEAT_DATA {
-        let mut base_mode = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
-        if armed {
-            base_mode |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
-        }
-        HEARTBEAT_DATA {
-            custom_mode,
-            mavtype: t,
-            autopilot,
-            base_mode,
-            system_status: MavState::MAV_STATE_ACTIVE,
-            mavlink_version: 3,
-        }
-    }
+    use crate::link::testutil::heartbeat as hb;
 
     const AP: MavAutopilot = MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA;
 

@@ -1180,18 +1180,12 @@ mod tests {
     }
 
     fn hb(autopilot: MavAutopilot, t: MavType, armed: bool, custom_mode: u32) -> FlightState {
-        let mut base_mode = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
-        if armed {
-            base_mode |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
-        }
-        FlightState::from_heartbeat(&HEARTBEAT_DATA {
-            custom_mode,
-            mavtype: t,
+        FlightState::from_heartbeat(&crate::link::testutil::heartbeat(
             autopilot,
-            base_mode,
-            system_status: MavState::MAV_STATE_ACTIVE,
-            mavlink_version: 3,
-        })
+            t,
+            armed,
+            custom_mode,
+        ))
     }
 
     #[test]

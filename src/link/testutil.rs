@@ -1,5 +1,8 @@
 //! Shared fixtures for the link layer's unit tests.
 
+use mavlink::dialects::ardupilotmega::{
+    MavAutopilot, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
+};
 use mavlink::MavHeader;
 
 use super::machine::Peers;
@@ -145,5 +148,27 @@ pub fn typed(
             M::MISSION_CLEAR_ALL(m)
         }
         other => other,
+    }
+}
+
+/// A HEARTBEAT of `autopilot`'s vehicle of type `t`, armed or not, in flight mode `custom_mode`
+/// (`MAV_MODE_FLAG_CUSTOM_MODE_ENABLED` set).
+pub fn heartbeat(
+    autopilot: MavAutopilot,
+    t: MavType,
+    armed: bool,
+    custom_mode: u32,
+) -> HEARTBEAT_DATA {
+    let mut base_mode = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+    if armed {
+        base_mode |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+    }
+    HEARTBEAT_DATA {
+        custom_mode,
+        mavtype: t,
+        autopilot,
+        base_mode,
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
     }
 }
