@@ -46,6 +46,7 @@ mod planner_props;
 mod profile_climb;
 mod readme_samples;
 mod render_cli;
+mod replan;
 mod terrain_answers_link;
 mod terrain_formats;
 mod terrain_fuzz;

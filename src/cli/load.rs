@@ -32,7 +32,7 @@ impl std::ops::Deref for LoadedMission {
 }
 
 /// The UTF-8 text of a file read through [`files::read_mission`].
-fn read_text(path: &Path) -> anyhow::Result<String> {
+pub fn read_text(path: &Path) -> anyhow::Result<String> {
     let bytes = files::read_mission(path)?;
     String::from_utf8(bytes)
         .map_err(|_| anyhow::anyhow!("{}: not a text file (not UTF-8)", path.display()))

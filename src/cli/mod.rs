@@ -15,6 +15,7 @@ mod list_listing;
 mod load;
 mod plan;
 mod render;
+mod replan;
 mod sim;
 mod terrain_file;
 mod upload;
@@ -51,6 +52,8 @@ pub enum Command {
     Check(check::CheckArgs),
     /// Upload a mission to a vehicle over MAVLink 2 and verify it by reading it back.
     Upload(upload::UploadArgs),
+    /// Re-plan a flying ArduCopter's mission around new no-fly zones, in flight.
+    Replan(replan::ReplanArgs),
     /// Download the mission from a vehicle.
     Download(download::DownloadArgs),
     /// Clear the mission on a vehicle.
@@ -72,6 +75,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Render(a) => render::run(a),
         Command::Check(a) => check::run(a),
         Command::Upload(a) => upload::run(a),
+        Command::Replan(a) => replan::run(a),
         Command::Download(a) => download::run(a),
         Command::Clear(a) => clear::run(a),
         Command::Sim(a) => sim::run(a),

@@ -52,6 +52,12 @@ const NAV_LAST: u16 = 95;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Step {
+    /// A re-plan's first step: GUIDED to the commit point on the current leg.
+    Commit,
+    /// A re-plan that found a new zone inside the stopping distance: BRAKE where it is.
+    Brake,
+    /// A re-plan's planning from the commit point.
+    Plan,
     /// Switching to GUIDED (the vehicle then holds at its stopping point).
     Guided,
     /// Sending the mission.
@@ -62,11 +68,17 @@ pub enum Step {
     SetCurrent,
     /// Switching back to AUTO.
     Auto,
+    /// A re-plan's last step: the vehicle flies the new mission's first item.
+    Resumed,
 }
 
 impl std::fmt::Display for Step {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(match self {
+            Step::Commit => "commit",
+            Step::Brake => "brake",
+            Step::Plan => "plan",
+            Step::Resumed => "resumed",
             Step::Guided => "guided",
             Step::Upload => "upload",
             Step::Verify => "verify",

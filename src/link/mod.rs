@@ -9,6 +9,7 @@
 
 mod ardupilot_storage;
 pub mod clear;
+pub mod commit;
 pub mod convert;
 pub mod download;
 pub mod driver;
@@ -22,8 +23,10 @@ pub mod machine;
 pub mod ops;
 pub mod params;
 pub mod readback;
+pub mod replan;
 pub mod signing;
 pub mod sim;
+pub mod snapshot;
 pub mod terrain_server;
 pub mod upload;
 pub mod upload_verify;

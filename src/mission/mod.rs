@@ -40,6 +40,7 @@ pub mod list_size;
 pub mod nesting;
 pub mod pipeline;
 pub mod profile;
+pub mod replan;
 pub mod validate;
 pub mod waypoints;
 

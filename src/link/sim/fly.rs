@@ -17,9 +17,10 @@ use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavFrame, MavMessage, MavResult, MavSeverity, MissionState, PositionTargetTypemask,
-    GLOBAL_POSITION_INT_DATA, MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA,
-    SET_POSITION_TARGET_GLOBAL_INT_DATA, STATUSTEXT_DATA,
+    EkfStatusFlags, GpsFixType, MavCmd, MavFrame, MavMessage, MavResult, MavSeverity, MissionState,
+    PositionTargetTypemask, EKF_STATUS_REPORT_DATA, GLOBAL_POSITION_INT_DATA, GPS_RAW_INT_DATA,
+    MISSION_CURRENT_DATA, MISSION_ITEM_REACHED_DATA, SET_POSITION_TARGET_GLOBAL_INT_DATA,
+    STATUSTEXT_DATA,
 };
 use mavlink::MavHeader;
 
@@ -616,7 +617,12 @@ impl Flyer {
         };
         let p = m.position();
         let e7 = |deg: f64| (deg * 1e7).round() as i32;
-        let elapsed = ctx.now.saturating_duration_since(self.started_at);
+        // The vehicle's clock runs at the speed-up, as SITL's does: positions and their
+        // timestamps agree on the speed flown.
+        let elapsed = ctx
+            .now
+            .saturating_duration_since(self.started_at)
+            .mul_f64(self.cfg.speedup.max(0.0));
         ctx.send(MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
             time_boot_ms: u32::try_from(elapsed.as_millis()).unwrap_or(u32::MAX),
             lat: e7(p.lat_deg),
@@ -624,6 +630,28 @@ impl Flyer {
             alt: (p.alt_m * 1000.0).round() as i32,
             relative_alt: ((p.alt_m - m.home().alt_m) * 1000.0).round() as i32,
             hdg: u16::MAX,
+            ..Default::default()
+        }));
+        // A healthy navigation, as ArduCopter reports it in its EXTENDED_STATUS stream: a
+        // ground station's in-flight checks want both before they trust the position.
+        ctx.send(MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+            time_usec: elapsed.as_micros() as u64,
+            fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+            lat: e7(p.lat_deg),
+            lon: e7(p.lon_deg),
+            alt: (p.alt_m * 1000.0).round() as i32,
+            satellites_visible: 12,
+            ..Default::default()
+        }));
+        ctx.send(MavMessage::EKF_STATUS_REPORT(EKF_STATUS_REPORT_DATA {
+            flags: EkfStatusFlags::EKF_ATTITUDE
+                | EkfStatusFlags::EKF_VELOCITY_HORIZ
+                | EkfStatusFlags::EKF_VELOCITY_VERT
+                | EkfStatusFlags::EKF_POS_HORIZ_REL
+                | EkfStatusFlags::EKF_POS_HORIZ_ABS
+                | EkfStatusFlags::EKF_POS_VERT_ABS
+                | EkfStatusFlags::EKF_PRED_POS_HORIZ_REL
+                | EkfStatusFlags::EKF_PRED_POS_HORIZ_ABS,
             ..Default::default()
         }));
     }

@@ -1,0 +1,224 @@
+//! `antplan replan`: re-plan the mission an ArduCopter flies around new no-fly zones (and/or to a
+//! new goal), in flight, without one mission item written while it is in AUTO (see
+//! `antplan::link::replan`). Exit status 0 once the vehicle flies the verified new mission, 1 when
+//! a step failed or the vehicle braked, 2 for bad input.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use antplan::geo::LatLon;
+use antplan::link::ops::UploadOptions;
+use antplan::link::replan::{replan_in_flight, ReplanInputs};
+use antplan::link::{terrain_server, Endpoint};
+use antplan::mission::export::write_wpl;
+use antplan::mission::pipeline;
+use antplan::mission::replan::{replan, Origin, ReplanRequest, StopModel};
+use antplan::planner::Budget;
+use anyhow::{bail, Context};
+
+use super::link_args::{parse_endpoint, runtime, LinkArgs};
+use super::load::{read_mission_file, read_mission_items, read_text};
+use super::terrain_file::load_terrain_file;
+use super::JobFailed;
+
+/// Re-plan a flying ArduCopter's mission around new no-fly zones, in flight.
+#[derive(Debug, clap::Args)]
+#[command(after_help = "\
+MISSION is the mission file the vehicle flies (its terrain, clearance, ceiling, band, fence and \
+speeds hold for the new mission). REQUEST is a YAML or JSON file with `no_fly:` (new zones, as in \
+a mission file), `goal:` (a new goal) or both, and optionally `margin_m:`.
+
+The steps, each checked before the next: the vehicle must be an armed ArduCopter flying the \
+mission in AUTO with a healthy position (EKF, 3-D GPS fix, positions at 10 Hz asked for); it must \
+hold the mission planned from MISSION (or --expect): downloaded and compared first. A commit \
+point C on the current leg, the stopping distance ahead: GUIDED to C. The new mission is planned \
+from C ([home, C, path, landing]), checked leg by leg for clearance and against the new zones, \
+uploaded, read back and compared; its item 1 (C) made current; then AUTO. No mission item is \
+written while the vehicle is in AUTO; AUTO only after a verified readback. A new zone within the \
+stopping distance: BRAKE, and the pilot decides. A lost link: the vehicle holds at C in GUIDED, \
+and the upload is redone when it is heard again.
+
+Exit status: 0 the vehicle flies the new mission, 1 a step failed or the vehicle braked (the \
+message says where the vehicle was left), 2 bad input.")]
+pub struct ReplanArgs {
+    /// The mission file the vehicle flies.
+    pub mission: PathBuf,
+    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT).
+    #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
+    pub to: Endpoint,
+    /// The re-plan request: new `no_fly` zones and/or a new `goal`.
+    #[arg(long, value_name = "REQUEST")]
+    pub request: PathBuf,
+    /// What the vehicle holds, if not the mission planned from MISSION (a .waypoints or .plan,
+    /// e.g. the `-o` of an earlier re-plan).
+    #[arg(long, value_name = "FILE")]
+    pub expect: Option<PathBuf>,
+    /// Write the new mission (QGC WPL 110) here once verified: the --expect of a next re-plan.
+    #[arg(short, long, value_name = "FILE")]
+    pub output: Option<PathBuf>,
+    /// How long to wait for a leg with room for the commit point, seconds.
+    #[arg(long, value_name = "S", default_value_t = 60.0)]
+    pub wait_s: f64,
+    /// The time from the decision to the vehicle braking, seconds, for the stopping distance
+    /// (latency + v²/(2 × 2.5 m/s²), WPNAV_ACCEL's default). For SITL at a speed-up of N, give N
+    /// times the real latency.
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub stop_latency_s: f64,
+    /// MAVLink options.
+    #[command(flatten)]
+    pub link: LinkArgs,
+}
+
+/// Runs `antplan replan`.
+pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
+    if !(args.wait_s.is_finite() && (0.0..=3600.0).contains(&args.wait_s)) {
+        bail!("--wait-s {}: must be within 0..=3600", args.wait_s);
+    }
+    if !(args.stop_latency_s.is_finite() && (0.0..=60.0).contains(&args.stop_latency_s)) {
+        bail!(
+            "--stop-latency-s {}: must be within 0..=60",
+            args.stop_latency_s
+        );
+    }
+    let file = read_mission_file(&args.mission)?;
+    let request = ReplanRequest::from_yaml(&read_text(&args.request)?)
+        .with_context(|| args.request.display().to_string())?;
+    let dir = args.mission.parent().unwrap_or(std::path::Path::new("."));
+    let grid = load_terrain_file(&dir.join(&file.terrain))
+        .with_context(|| format!("{}: terrain `{}`", args.mission.display(), file.terrain))?;
+    let expected = match &args.expect {
+        Some(path) => read_mission_items(path)?,
+        None => {
+            pipeline::run(&file, grid.clone())
+                .with_context(|| args.mission.display().to_string())?
+                .built
+                .items
+        }
+    };
+    let Some(home) = expected.first().cloned() else {
+        bail!("the expected mission is empty");
+    };
+    let home_at = LatLon {
+        lat_deg: home.lat_deg,
+        lon_deg: home.lon_deg,
+    };
+    let Some(home_cell) = grid.cell_of(home_at) else {
+        bail!(
+            "the expected mission's home ({:.7}, {:.7}) is outside the terrain",
+            home.lat_deg,
+            home.lon_deg
+        );
+    };
+    let home_ground_m = grid.height_m(home_cell);
+    let margin_m = request.margin_for(&file);
+    let signing = args.link.signing()?;
+    let opts = UploadOptions {
+        transfer: args.link.transfer(),
+        verify: true,
+        home_item: antplan::link::HomeItem::Auto,
+        rules: None,
+    };
+    let inputs = ReplanInputs {
+        expected: &expected,
+        grid: &grid,
+        zones: &request.no_fly,
+        margin_m,
+        clearance_m: file.clearance_m,
+        ceiling_m: file.max_altitude_m,
+        stop: StopModel {
+            latency_s: args.stop_latency_s,
+            ..StopModel::default()
+        },
+        wait_for_room: Duration::from_secs_f64(args.wait_s),
+    };
+    let rt = runtime()?;
+    let mut new_mission = None;
+    let result = rt.block_on(async {
+        let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
+        let answers = grid.clone();
+        link.set_responder(Some(Box::new(move |msg| {
+            terrain_server::answer(msg, &answers, terrain_server::OffGrid::Skip)
+        })));
+        eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
+        let mut plan = |at, c: &_| {
+            let origin = Origin {
+                file: &file,
+                home: &home,
+                home_ground_m,
+            };
+            let r = replan(
+                origin,
+                grid.clone(),
+                at,
+                c,
+                &request,
+                &Budget::unlimited(),
+            )?;
+            for w in &r.warnings {
+                eprintln!("warning: {}", antplan::escape::escape_control(w));
+            }
+            if let Some((zone, d)) = &r.closest_zone {
+                eprintln!(
+                    "replan: {} items from the commit point; closest to a new zone: {d:.1} m from `{}`",
+                    r.items.len(),
+                    antplan::escape::escape_control(zone)
+                );
+            }
+            new_mission = Some(r.items.clone());
+            Ok(r.items)
+        };
+        let mut printed = 0;
+        let mut show = |steps: &[antplan::link::inflight::StepRecord]| {
+            for s in steps.iter().skip(printed) {
+                eprintln!("replan: {} done in {:.2} s: {}", s.step, s.took_s, s.note);
+            }
+            printed = printed.max(steps.len());
+        };
+        Ok::<_, anyhow::Error>(
+            replan_in_flight(&mut link, &vehicle, &inputs, &opts, &mut plan, &mut show).await,
+        )
+    })?;
+    match result {
+        Ok(report) => {
+            if let (Some(path), Some(items)) = (&args.output, &new_mission) {
+                let mut out = Vec::new();
+                write_wpl(&mut out, items).context("writing the new mission")?;
+                std::fs::write(path, out).with_context(|| path.display().to_string())?;
+            }
+            let c = report.commit;
+            println!(
+                "re-planned in flight: commit point ({:.7}, {:.7}) at {:.1} m AMSL, {:.0} m ahead \
+                 (stopping distance {:.0} m at {:.1} m/s); {} items uploaded, verified: {} items \
+                 read back match; upload attempts {}; the vehicle flies the new mission",
+                c.position.lat_deg,
+                c.position.lon_deg,
+                c.alt_amsl_m,
+                c.ahead_m,
+                c.stopping_m,
+                report.fix.speed_m_s,
+                report.upload.items.len(),
+                report.upload.verified.as_ref().map_or(0, |v| v.items),
+                report.attempts
+            );
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(failed) => {
+            let done: Vec<String> = failed
+                .steps
+                .iter()
+                .map(|s| format!("{} {:.2} s", s.step, s.took_s))
+                .collect();
+            Err(anyhow::Error::new(JobFailed(format!(
+                "re-plan of {} on {}: {failed} (steps done: {})",
+                args.mission.display(),
+                args.to,
+                if done.is_empty() {
+                    "none".into()
+                } else {
+                    done.join(", ")
+                }
+            ))))
+        }
+    }
+}

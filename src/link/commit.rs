@@ -1,0 +1,364 @@
+//! Taking an ArduCopter off its mission to a commit point (GUIDED with a position target), or
+//! braking where it is (BRAKE), as a sans-IO state machine: the first step of an in-flight
+//! re-plan (`crate::link::replan`).
+//!
+//! GUIDED stops the mission (`ModeAuto::exit` calls `mission.stop()`), so nothing the re-plan
+//! writes afterwards restarts a command. The mode is confirmed by its COMMAND_ACK and by a
+//! HEARTBEAT in it; then the target goes as SET_POSITION_TARGET_GLOBAL_INT (absolute altitude),
+//! twice, since MAVLink acknowledges no position target. Should both be lost, ArduCopter's
+//! GUIDED holds at its stopping point, which lies on the same leg before the target: the way
+//! checked for the target holds for it too.
+
+use std::collections::VecDeque;
+use std::time::Instant;
+
+use mavlink::dialects::ardupilotmega::{
+    MavCmd, MavFrame, MavMessage, MavResult, PositionTargetTypemask, COMMAND_LONG_DATA,
+    SET_POSITION_TARGET_GLOBAL_INT_DATA,
+};
+use mavlink::MavHeader;
+
+use super::error::TransferError;
+use super::flight_state::FlightState;
+use super::inflight::{InFlightConfig, InFlightError, Step, StepRecord};
+use super::machine::{Input, Machine, Peers, Progress};
+use crate::geo::LatLon;
+
+/// ArduCopter's GUIDED, AUTO and BRAKE (`Mode::Number`).
+const COPTER_GUIDED: u32 = 4;
+const COPTER_AUTO: u32 = 3;
+const COPTER_BRAKE: u32 = 17;
+
+/// Where to go: a point (GUIDED) or nowhere (BRAKE).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Target {
+    /// GUIDED to this position, metres AMSL.
+    Point(LatLon, f64),
+    /// BRAKE where the vehicle is.
+    Brake,
+}
+
+/// Goes to a commit point, or brakes (see the module documentation).
+#[derive(Debug)]
+pub struct GoTo {
+    peers: Peers,
+    cfg: InFlightConfig,
+    target: Target,
+    tries: u32,
+    resend_at: Instant,
+    acked: bool,
+    started: Instant,
+    outbox: VecDeque<MavMessage>,
+    outcome: Option<Result<StepRecord, InFlightError>>,
+}
+
+impl GoTo {
+    /// Starts: sends the mode command.
+    pub fn new(peers: Peers, cfg: InFlightConfig, target: Target, now: Instant) -> GoTo {
+        let mut m = GoTo {
+            peers,
+            cfg,
+            target,
+            tries: 1,
+            resend_at: now + cfg.command_timeout,
+            acked: false,
+            started: now,
+            outbox: VecDeque::new(),
+            outcome: None,
+        };
+        m.send_mode(0);
+        m
+    }
+
+    fn step(&self) -> Step {
+        match self.target {
+            Target::Point(..) => Step::Commit,
+            Target::Brake => Step::Brake,
+        }
+    }
+
+    fn mode(&self) -> u32 {
+        match self.target {
+            Target::Point(..) => COPTER_GUIDED,
+            Target::Brake => COPTER_BRAKE,
+        }
+    }
+
+    fn send_mode(&mut self, confirmation: u8) {
+        self.outbox
+            .push_back(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                target_system: self.peers.target_system,
+                target_component: self.peers.target_component,
+                command: MavCmd::MAV_CMD_DO_SET_MODE,
+                confirmation,
+                param1: 1.0,
+                param2: self.mode() as f32,
+                ..Default::default()
+            }));
+    }
+
+    fn finish(&mut self, r: Result<StepRecord, InFlightError>) {
+        if self.outcome.is_none() {
+            self.outcome = Some(r);
+        }
+    }
+
+    fn on_heartbeat(&mut self, flight: FlightState, now: Instant) {
+        if flight.custom_mode == COPTER_AUTO || self.outcome.is_some() {
+            // Still AUTO until the command takes effect.
+            return;
+        }
+        if flight.custom_mode != self.mode() {
+            return self.finish(Err(InFlightError::ModeChanged {
+                step: self.step(),
+                mode: flight.mode(),
+            }));
+        }
+        if !self.acked {
+            return;
+        }
+        let took_s = now.saturating_duration_since(self.started).as_secs_f64();
+        let note = match self.target {
+            Target::Point(p, alt) => {
+                // Twice: a position target is never acknowledged.
+                for _ in 0..2 {
+                    self.outbox.push_back(position_target(self.peers, p, alt));
+                }
+                format!(
+                    "GUIDED acknowledged and reported by HEARTBEAT; position target ({:.7}, {:.7}) at \
+                     {alt:.1} m AMSL sent",
+                    p.lat_deg, p.lon_deg
+                )
+            }
+            Target::Brake => "BRAKE acknowledged and reported by HEARTBEAT".into(),
+        };
+        tracing::info!(step = %self.step(), took_s, %note, "in-flight step confirmed");
+        self.finish(Ok(StepRecord {
+            step: self.step(),
+            took_s,
+            note,
+        }));
+    }
+}
+
+/// SET_POSITION_TARGET_GLOBAL_INT to `p` at `alt_amsl_m`, position only.
+#[allow(deprecated)] // MAV_FRAME_GLOBAL_INT: what ArduPilot 4.x takes for an absolute altitude.
+pub fn position_target(peers: Peers, p: LatLon, alt_amsl_m: f64) -> MavMessage {
+    use PositionTargetTypemask as T;
+    MavMessage::SET_POSITION_TARGET_GLOBAL_INT(SET_POSITION_TARGET_GLOBAL_INT_DATA {
+        target_system: peers.target_system,
+        target_component: peers.target_component,
+        coordinate_frame: MavFrame::MAV_FRAME_GLOBAL_INT,
+        type_mask: T::POSITION_TARGET_TYPEMASK_VX_IGNORE
+            | T::POSITION_TARGET_TYPEMASK_VY_IGNORE
+            | T::POSITION_TARGET_TYPEMASK_VZ_IGNORE
+            | T::POSITION_TARGET_TYPEMASK_AX_IGNORE
+            | T::POSITION_TARGET_TYPEMASK_AY_IGNORE
+            | T::POSITION_TARGET_TYPEMASK_AZ_IGNORE
+            | T::POSITION_TARGET_TYPEMASK_YAW_IGNORE
+            | T::POSITION_TARGET_TYPEMASK_YAW_RATE_IGNORE,
+        lat_int: (p.lat_deg * 1e7).round() as i32,
+        lon_int: (p.lon_deg * 1e7).round() as i32,
+        alt: alt_amsl_m as f32,
+        ..Default::default()
+    })
+}
+
+impl Machine for GoTo {
+    type Output = Result<StepRecord, InFlightError>;
+
+    fn handle(&mut self, input: Input<'_>, now: Instant) {
+        match input {
+            Input::Message(from, MavMessage::HEARTBEAT(hb)) if is_autopilot(&self.peers, from) => {
+                self.on_heartbeat(FlightState::from_heartbeat(hb), now)
+            }
+            Input::Message(from, MavMessage::COMMAND_ACK(a))
+                if self
+                    .peers
+                    .is_for_us(from, a.target_system, a.target_component)
+                    && a.command == MavCmd::MAV_CMD_DO_SET_MODE =>
+            {
+                match a.result {
+                    MavResult::MAV_RESULT_ACCEPTED => self.acked = true,
+                    MavResult::MAV_RESULT_IN_PROGRESS => {}
+                    result => self.finish(Err(InFlightError::Refused {
+                        step: self.step(),
+                        command: match self.target {
+                            Target::Point(..) => "DO_SET_MODE GUIDED",
+                            Target::Brake => "DO_SET_MODE BRAKE",
+                        },
+                        result,
+                    })),
+                }
+            }
+            Input::Tick if self.outcome.is_none() && now >= self.resend_at => {
+                if self.tries >= self.cfg.command_tries {
+                    let step = self.step();
+                    return self.finish(Err(InFlightError::NotConfirmed {
+                        step,
+                        tries: self.tries,
+                        waited_for: "COMMAND_ACK and a HEARTBEAT in the mode",
+                    }));
+                }
+                let confirmation = u8::try_from(self.tries).unwrap_or(u8::MAX);
+                self.tries += 1;
+                self.resend_at = now + self.cfg.command_timeout;
+                self.send_mode(confirmation);
+            }
+            _ => {}
+        }
+    }
+
+    fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.outbox.pop_front()
+    }
+
+    fn deadline(&self) -> Option<Instant> {
+        // Finished once the outcome is set and the targets are sent.
+        (self.outcome.is_none() || !self.outbox.is_empty()).then_some(self.resend_at)
+    }
+
+    fn poll_outcome(&mut self) -> Option<Result<Self::Output, TransferError>> {
+        if !self.outbox.is_empty() {
+            return None;
+        }
+        self.outcome.take().map(Ok)
+    }
+
+    fn progress(&self) -> Progress {
+        Progress::default()
+    }
+}
+
+fn is_autopilot(peers: &Peers, from: &MavHeader) -> bool {
+    from.system_id == u32::from(peers.target_system) && from.component_id == peers.target_component
+}
+
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    use mavlink::dialects::ardupilotmega::{MavAutopilot, MavType, COMMAND_ACK_DATA};
+
+    use super::*;
+    use crate::link::testutil::{heartbeat, peers};
+
+    fn vehicle() -> MavHeader {
+        MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        }
+    }
+
+    fn hb(mode: u32) -> MavMessage {
+        MavMessage::HEARTBEAT(heartbeat(
+            MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            MavType::MAV_TYPE_QUADROTOR,
+            true,
+            mode,
+        ))
+    }
+
+    fn ack(result: MavResult) -> MavMessage {
+        let p = peers();
+        MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+            command: MavCmd::MAV_CMD_DO_SET_MODE,
+            result,
+            target_system: p.own_system,
+            target_component: p.own_component,
+            ..Default::default()
+        })
+    }
+
+    fn drain(m: &mut GoTo) -> Vec<MavMessage> {
+        std::iter::from_fn(|| m.poll_transmit()).collect()
+    }
+
+    const C: LatLon = LatLon {
+        lat_deg: 47.1,
+        lon_deg: 8.2,
+    };
+
+    #[test]
+    fn guided_is_confirmed_by_ack_and_heartbeat_before_the_target_goes() {
+        let t0 = Instant::now();
+        let mut m = GoTo::new(
+            peers(),
+            InFlightConfig::default(),
+            Target::Point(C, 512.5),
+            t0,
+        );
+        let sent = drain(&mut m);
+        assert!(matches!(&sent[..], [MavMessage::COMMAND_LONG(c)] if c.param2 == 4.0));
+        // A heartbeat in GUIDED before the ACK is not enough; still AUTO is not a change.
+        m.handle(Input::Message(&vehicle(), &hb(COPTER_AUTO)), t0);
+        m.handle(Input::Message(&vehicle(), &hb(COPTER_GUIDED)), t0);
+        assert!(drain(&mut m).is_empty() && m.poll_outcome().is_none());
+        m.handle(
+            Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_ACCEPTED)),
+            t0,
+        );
+        m.handle(Input::Message(&vehicle(), &hb(COPTER_GUIDED)), t0);
+        let targets = drain(&mut m);
+        assert_eq!(targets.len(), 2);
+        let MavMessage::SET_POSITION_TARGET_GLOBAL_INT(t) = &targets[0] else {
+            panic!("{targets:?}")
+        };
+        assert_eq!(
+            (t.lat_int, t.lon_int, t.alt),
+            (471_000_000, 82_000_000, 512.5)
+        );
+        let done = m.poll_outcome().unwrap().unwrap().unwrap();
+        assert_eq!(done.step, Step::Commit);
+    }
+
+    #[test]
+    fn a_pilot_mode_or_a_refusal_or_silence_ends_it_with_the_reason() {
+        let t0 = Instant::now();
+        let mut m = GoTo::new(peers(), InFlightConfig::default(), Target::Brake, t0);
+        drain(&mut m);
+        m.handle(Input::Message(&vehicle(), &hb(5)), t0);
+        let e = m.poll_outcome().unwrap().unwrap().unwrap_err();
+        assert!(
+            matches!(
+                e,
+                InFlightError::ModeChanged {
+                    step: Step::Brake,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+
+        let mut m = GoTo::new(peers(), InFlightConfig::default(), Target::Brake, t0);
+        drain(&mut m);
+        m.handle(
+            Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_DENIED)),
+            t0,
+        );
+        assert!(matches!(
+            m.poll_outcome().unwrap().unwrap(),
+            Err(InFlightError::Refused { .. })
+        ));
+
+        let cfg = InFlightConfig::default();
+        let mut m = GoTo::new(peers(), cfg, Target::Brake, t0);
+        let mut now = t0;
+        let mut sends = drain(&mut m).len();
+        for _ in 0..10 {
+            now += cfg.command_timeout + Duration::from_millis(1);
+            m.handle(Input::Tick, now);
+            sends += drain(&mut m).len();
+            if let Some(r) = m.poll_outcome() {
+                assert!(matches!(
+                    r.unwrap(),
+                    Err(InFlightError::NotConfirmed { .. })
+                ));
+                assert_eq!(sends as u32, cfg.command_tries);
+                return;
+            }
+        }
+        panic!("never gave up");
+    }
+}

@@ -1,0 +1,508 @@
+//! An in-flight re-plan over a link: an ArduCopter flying its mission in AUTO is taken to a
+//! commit point C on its leg, a new mission is planned from C around new no-fly zones, uploaded
+//! and read back while the vehicle holds in GUIDED, and the vehicle resumes in AUTO at C. Each
+//! step is checked before the next:
+//!
+//! 1. **preconditions**: a fresh position stream ([`Snapshot`], asked for at 10 Hz with
+//!    SET_MESSAGE_INTERVAL), an armed ArduCopter in AUTO, the mission running; the vehicle holds
+//!    the mission the re-plan starts from (downloaded and compared: someone else may have changed
+//!    it);
+//! 2. **commit** ([`crate::mission::replan::commit`]): C the stopping distance ahead on the leg and
+//!    the way to it clear of the new zones, then GUIDED to C ([`GoTo`]); a zone inside the
+//!    stopping distance: BRAKE where it is, and stop there; no room left on the leg: wait for the
+//!    next leg (bounded);
+//! 3. **plan**: the caller's planner from C (pure, [`crate::mission::replan::replan`]);
+//! 4. **guided, upload, verify, set_current, auto**: [`super::ops::replace_in_flight`], no item
+//!    written in AUTO, AUTO only from a verified readback. A link lost meanwhile: the vehicle
+//!    holds in GUIDED at C; once it is heard again the sequence is redone from the upload (at
+//!    most [`UPLOAD_ATTEMPTS`] times), never AUTO without a verified readback. A mode the pilot
+//!    chose ends it;
+//! 5. **resumed**: the vehicle flies the new mission's first item (MISSION_CURRENT past C, or C
+//!    reached).
+
+use std::time::{Duration, Instant};
+
+use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, COMMAND_LONG_DATA};
+
+use super::commit::{GoTo, Target};
+use super::error::LinkError;
+use super::flight_state::Firmware;
+use super::inflight::{Hold, InFlightConfig, InFlightError, Step, StepRecord};
+use super::ops::{self, UploadOptions, UploadReport};
+use super::snapshot::{Fix, Snapshot};
+use super::verify::{compare, CompareRules};
+use super::{Link, Vehicle};
+use crate::mission::replan::{
+    commit_point, current_leg, way_to_commit, Commit, CommitPoint, ReplanError, StopModel,
+    VehicleAt,
+};
+use crate::mission::{MissionItem, NoFlyZone};
+use crate::terrain::Grid;
+
+/// The caller's planner: the new mission from where the vehicle is and C.
+pub type PlanFromCommit<'a> =
+    dyn FnMut(VehicleAt, &CommitPoint) -> Result<Vec<MissionItem>, ReplanError> + 'a;
+
+/// Uploads tried before the re-plan gives up (the vehicle then holds in GUIDED).
+pub const UPLOAD_ATTEMPTS: u32 = 3;
+/// How long a fresh fix is waited for.
+const FIX_WAIT: Duration = Duration::from_secs(5);
+/// How long the vehicle is waited for after a lost link, per attempt.
+const RECONNECT_WAIT: Duration = Duration::from_secs(60);
+
+/// What the re-plan starts from.
+#[derive(Debug, Clone, Copy)]
+pub struct ReplanInputs<'a> {
+    /// The mission the vehicle should hold (seq 0 = home): the last one verified on it.
+    pub expected: &'a [MissionItem],
+    /// The mission's terrain.
+    pub grid: &'a Grid,
+    /// The new zones.
+    pub zones: &'a [NoFlyZone],
+    /// Margin from the new zones, metres.
+    pub margin_m: f64,
+    /// The mission's clearance, metres (checked on the way to C before the vehicle goes).
+    pub clearance_m: f64,
+    /// The mission's ceiling (`max_altitude_m`), metres AMSL.
+    pub ceiling_m: Option<f64>,
+    /// How the vehicle stops.
+    pub stop: StopModel,
+    /// How long to wait for a leg with room for the commit point.
+    pub wait_for_room: Duration,
+}
+
+/// A re-plan done: the vehicle flies the new mission.
+#[derive(Debug, Clone)]
+pub struct ReplanReport {
+    /// Every step, in order, with its time.
+    pub steps: Vec<StepRecord>,
+    /// The fix the commit point was chosen from.
+    pub fix: Fix,
+    /// The commit point.
+    pub commit: CommitPoint,
+    /// The upload and its readback.
+    pub upload: UploadReport,
+    /// Uploads tried.
+    pub attempts: u32,
+}
+
+/// Why a re-plan stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplanStop {
+    /// Not started: what is missing.
+    #[error("not started: {0}")]
+    Precondition(String),
+    /// Not started: the vehicle holds another mission.
+    #[error("not started: the vehicle holds another mission than the one to re-plan from: {0}")]
+    OtherMission(String),
+    /// A new zone inside the stopping distance: the vehicle braked.
+    #[error(
+        "the new zone `{zone}` is {distance_m:.1} m from the vehicle's way, within its stopping \
+         distance ({stopping_m:.1} m): braked"
+    )]
+    Braked {
+        /// The zone.
+        zone: String,
+        /// Metres.
+        distance_m: f64,
+        /// Metres.
+        stopping_m: f64,
+    },
+    /// A step the vehicle did not confirm or refused.
+    #[error("{0}")]
+    Step(InFlightError),
+    /// The planning from C failed.
+    #[error("{0}")]
+    Plan(ReplanError),
+    /// The link failed.
+    #[error("{0}")]
+    Link(LinkError),
+}
+
+/// A re-plan that stopped: why, the steps done, where that leaves the vehicle.
+#[derive(Debug)]
+pub struct ReplanFailure {
+    /// Why.
+    pub error: ReplanStop,
+    /// Steps done before.
+    pub steps: Vec<StepRecord>,
+    /// The vehicle's situation, in words.
+    pub left: String,
+}
+
+impl std::fmt::Display for ReplanFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}; {}", self.error, self.left)
+    }
+}
+
+impl std::error::Error for ReplanFailure {}
+
+/// Asks for GLOBAL_POSITION_INT at 10 Hz and the navigation health at 2 Hz (ArduPilot answers
+/// SET_MESSAGE_INTERVAL for any message it streams; the ACK is not waited for).
+async fn ask_streams(link: &Link, vehicle: &Vehicle) -> Result<(), LinkError> {
+    let peers = link.peers(vehicle);
+    for (id, interval_us) in [
+        (33.0, 100_000.0),
+        (42.0, 500_000.0),
+        (193.0, 500_000.0),
+        (24.0, 500_000.0),
+    ] {
+        link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            target_system: peers.target_system,
+            target_component: peers.target_component,
+            command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            param1: id,
+            param2: interval_us,
+            ..Default::default()
+        }))
+        .await?;
+    }
+    Ok(())
+}
+
+/// Waits (at most [`FIX_WAIT`]) for a usable fix of an armed ArduCopter in AUTO.
+async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanStop> {
+    let peers = link.peers(vehicle);
+    let mut snap = Snapshot::default();
+    let deadline = Instant::now() + FIX_WAIT;
+    let mut why = "nothing heard from the vehicle".to_string();
+    while let Some((header, msg)) = link.recv_until(deadline).await.map_err(ReplanStop::Link)? {
+        snap.observe(&peers, &header, &msg, Instant::now());
+        match snap.fix(Instant::now()) {
+            Ok(fix) => {
+                if !fix.flight.armed {
+                    return Err(ReplanStop::Precondition("the vehicle is not armed".into()));
+                }
+                if fix.flight.firmware != Firmware::Copter {
+                    return Err(ReplanStop::Precondition(format!(
+                        "the vehicle is not an ArduCopter ({}): in-flight re-planning is built \
+                         for ArduCopter's GUIDED and AUTO",
+                        fix.flight.mode()
+                    )));
+                }
+                if !fix.flight.in_auto() {
+                    return Err(ReplanStop::Precondition(format!(
+                        "the vehicle is in {}, not flying its mission in AUTO",
+                        fix.flight.mode()
+                    )));
+                }
+                return Ok(fix);
+            }
+            Err(e) => why = e.0,
+        }
+    }
+    Err(ReplanStop::Precondition(format!(
+        "no usable position after {} s: {why}",
+        FIX_WAIT.as_secs()
+    )))
+}
+
+/// Runs the re-plan (see the module documentation). `plan` makes the new mission from where the
+/// vehicle is and C; `observe` sees the steps as they are done.
+pub async fn replan_in_flight(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    inputs: &ReplanInputs<'_>,
+    opts: &UploadOptions,
+    plan: &mut PlanFromCommit<'_>,
+    observe: &mut dyn FnMut(&[StepRecord]),
+) -> Result<ReplanReport, ReplanFailure> {
+    let mut steps: Vec<StepRecord> = Vec::new();
+    let fail = |error: ReplanStop, steps: &[StepRecord], left: &str| ReplanFailure {
+        error,
+        steps: steps.to_vec(),
+        left: left.to_string(),
+    };
+    const UNTOUCHED: &str = "nothing was sent: the vehicle flies its mission as before";
+    let rules = opts
+        .rules
+        .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
+
+    ask_streams(link, vehicle)
+        .await
+        .map_err(|e| fail(ReplanStop::Link(e), &steps, UNTOUCHED))?;
+    fix_in_auto(link, vehicle)
+        .await
+        .map_err(|e| fail(e, &steps, UNTOUCHED))?;
+    let started = Instant::now();
+    let held = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .map_err(|e| fail(ReplanStop::Link(e), &steps, UNTOUCHED))?;
+    if let Err(m) = compare(inputs.expected, &held.items, &rules) {
+        return Err(fail(
+            ReplanStop::OtherMission(m.to_string()),
+            &steps,
+            UNTOUCHED,
+        ));
+    }
+    if held.items.len() != inputs.expected.len() {
+        return Err(fail(
+            ReplanStop::OtherMission(format!(
+                "{} items on the vehicle, {} expected",
+                held.items.len(),
+                inputs.expected.len()
+            )),
+            &steps,
+            UNTOUCHED,
+        ));
+    }
+    steps.push(StepRecord {
+        step: Step::Verify,
+        took_s: started.elapsed().as_secs_f64(),
+        note: format!(
+            "the vehicle holds the {} items the re-plan starts from",
+            held.items.len()
+        ),
+    });
+    observe(&steps);
+
+    // The commit point, from a fix taken after the download.
+    let room_deadline = Instant::now() + inputs.wait_for_room;
+    let (fix, c) = loop {
+        let fix = fix_in_auto(link, vehicle)
+            .await
+            .map_err(|e| fail(e, &steps, UNTOUCHED))?;
+        let leg = current_leg(inputs.grid, inputs.expected, fix.current)
+            .map_err(|e| fail(ReplanStop::Plan(e), &steps, UNTOUCHED))?;
+        match commit_point(
+            &leg,
+            fix.position,
+            fix.speed_m_s,
+            inputs.zones,
+            inputs.margin_m,
+            &inputs.stop,
+        ) {
+            Commit::At(c) => {
+                // The straight way to C (past a turn it cuts the corner) must keep the clearance;
+                // if not now, then maybe from further along: wait as for room.
+                let here = VehicleAt {
+                    position: fix.position,
+                    alt_amsl_m: fix.alt_amsl_m,
+                };
+                let Some(home) = inputs.expected.first() else {
+                    break (fix, c);
+                };
+                match way_to_commit(
+                    inputs.grid,
+                    home,
+                    here,
+                    &c,
+                    inputs.clearance_m,
+                    inputs.ceiling_m,
+                ) {
+                    Ok(c) => break (fix, c),
+                    Err(e) if Instant::now() >= room_deadline => {
+                        return Err(fail(ReplanStop::Plan(e), &steps, UNTOUCHED))
+                    }
+                    Err(e) => {
+                        tracing::info!(error = %e, "no safe way to a commit point yet; waiting")
+                    }
+                }
+            }
+            Commit::Brake {
+                zone,
+                distance_m,
+                stopping_m,
+            } => {
+                let cfg = InFlightConfig {
+                    transfer: opts.transfer,
+                    ..InFlightConfig::default()
+                };
+                let go = GoTo::new(link.peers(vehicle), cfg, Target::Brake, Instant::now());
+                let braked = link.run(go, &mut |_| {}).await;
+                let left = match braked {
+                    Ok(Ok(step)) => {
+                        steps.push(step);
+                        observe(&steps);
+                        "the vehicle holds in BRAKE where it stopped: the pilot decides from here"
+                    }
+                    _ => "BRAKE was commanded but not confirmed: check the vehicle's mode now",
+                };
+                return Err(fail(
+                    ReplanStop::Braked {
+                        zone,
+                        distance_m,
+                        stopping_m,
+                    },
+                    &steps,
+                    left,
+                ));
+            }
+            Commit::NoRoom { left_m, needed_m } => {
+                if Instant::now() >= room_deadline {
+                    return Err(fail(
+                        ReplanStop::Precondition(format!(
+                            "no leg with room for a commit point within {} s ({left_m:.0} m left \
+                             on the leg to item {}, {needed_m:.0} m needed)",
+                            inputs.wait_for_room.as_secs(),
+                            leg.to_seq
+                        )),
+                        &steps,
+                        UNTOUCHED,
+                    ));
+                }
+                tracing::info!(left_m, needed_m, "no room for a commit point yet; waiting");
+            }
+        }
+    };
+
+    let here = VehicleAt {
+        position: fix.position,
+        alt_amsl_m: fix.alt_amsl_m,
+    };
+    let cfg = InFlightConfig {
+        transfer: opts.transfer,
+        ..InFlightConfig::default()
+    };
+    let target = Target::Point(c.position, c.alt_amsl_m);
+    let go = GoTo::new(link.peers(vehicle), cfg, target, Instant::now());
+    const AT_C: &str = "the vehicle holds in GUIDED at the commit point (or its stopping point \
+                        before it); AUTO was not commanded";
+    match link.run(go, &mut |_| {}).await {
+        Ok(Ok(step)) => steps.push(step),
+        Ok(Err(e)) => {
+            return Err(fail(
+                ReplanStop::Step(e),
+                &steps,
+                "the vehicle may be in GUIDED, holding at its stopping point on the leg, or still \
+                 in AUTO: check its mode",
+            ))
+        }
+        Err(e) => {
+            return Err(fail(
+                ReplanStop::Link(e),
+                &steps,
+                "the link failed while the vehicle was asked for GUIDED: check its mode",
+            ))
+        }
+    }
+    observe(&steps);
+
+    let t = Instant::now();
+    let items = plan(here, &c).map_err(|e| fail(ReplanStop::Plan(e), &steps, AT_C))?;
+    steps.push(StepRecord {
+        step: Step::Plan,
+        took_s: t.elapsed().as_secs_f64(),
+        note: format!("{} items from the commit point", items.len()),
+    });
+    observe(&steps);
+
+    let (upload, attempts) =
+        upload_until_verified(link, vehicle, &items, opts, &mut steps, observe)
+            .await
+            .map_err(|(error, left)| fail(error, &steps, left))?;
+
+    let t = Instant::now();
+    let note = resumed(link, vehicle, &fix, &c).await.map_err(|e| {
+        fail(
+            e,
+            &steps,
+            "the vehicle is in AUTO on the verified new mission but was not seen flying past the \
+             commit point: watch it",
+        )
+    })?;
+    steps.push(StepRecord {
+        step: Step::Resumed,
+        took_s: t.elapsed().as_secs_f64(),
+        note,
+    });
+    observe(&steps);
+    Ok(ReplanReport {
+        steps,
+        fix,
+        commit: c,
+        upload,
+        attempts,
+    })
+}
+
+/// The in-flight sequence from GUIDED on, redone after a lost link once the vehicle is heard again.
+async fn upload_until_verified(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    items: &[MissionItem],
+    opts: &UploadOptions,
+    steps: &mut Vec<StepRecord>,
+    observe: &mut dyn FnMut(&[StepRecord]),
+) -> Result<(UploadReport, u32), (ReplanStop, &'static str)> {
+    const HOLDS: &str = "the vehicle holds in GUIDED at the commit point; AUTO was not commanded \
+                         (what it holds now is not a verified mission: do not select AUTO)";
+    let base = steps.len();
+    let mut attempt = 0;
+    loop {
+        attempt += 1;
+        let mut show = |s: &[StepRecord], _| {
+            steps.truncate(base);
+            steps.extend_from_slice(s);
+            observe(steps);
+        };
+        let error =
+            match ops::replace_in_flight(link, vehicle, items, opts, Hold::Guided, &mut show).await
+            {
+                Ok(Ok(report)) => {
+                    steps.truncate(base);
+                    steps.extend(report.in_flight.iter().cloned());
+                    return Ok((report, attempt));
+                }
+                Ok(Err(failed)) => {
+                    if matches!(failed.error, InFlightError::ModeChanged { .. }) {
+                        return Err((
+                            ReplanStop::Step(failed.error),
+                            "the vehicle left GUIDED (a pilot or a failsafe): the re-plan stopped",
+                        ));
+                    }
+                    ReplanStop::Step(failed.error)
+                }
+                Err(e) => ReplanStop::Link(e),
+            };
+        tracing::warn!(attempt, %error, "in-flight upload failed");
+        if attempt >= UPLOAD_ATTEMPTS {
+            return Err((error, HOLDS));
+        }
+        // Redo once the vehicle is heard again (it holds at C meanwhile).
+        if link
+            .wait_for_vehicle(super::VehicleSelect::System(vehicle.system), RECONNECT_WAIT)
+            .await
+            .is_err()
+        {
+            return Err((error, HOLDS));
+        }
+    }
+}
+
+/// Waits until the vehicle flies past C: MISSION_CURRENT beyond item 1, or item 1 reached.
+async fn resumed(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    fix: &Fix,
+    c: &CommitPoint,
+) -> Result<String, ReplanStop> {
+    let peers = link.peers(vehicle);
+    let d = crate::mission::fence::geometry::Projection::new(fix.position)
+        .xy(c.position)
+        .dist(crate::mission::fence::geometry::Xy { x: 0.0, y: 0.0 });
+    let wait = Duration::from_secs_f64(30.0 + 3.0 * d / fix.speed_m_s.max(1.0));
+    let deadline = Instant::now() + wait;
+    while let Some((h, msg)) = link.recv_until(deadline).await.map_err(ReplanStop::Link)? {
+        if h.system_id != u32::from(peers.target_system) {
+            continue;
+        }
+        match msg {
+            MavMessage::MISSION_CURRENT(m) if m.seq > 1 => {
+                return Ok(format!(
+                    "the vehicle flies item {} (past the commit point)",
+                    m.seq
+                ))
+            }
+            MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 1 => {
+                return Ok("the commit point (item 1) reached in AUTO".into())
+            }
+            _ => {}
+        }
+    }
+    Err(ReplanStop::Precondition(format!(
+        "not seen past the commit point within {} s",
+        wait.as_secs()
+    )))
+}

@@ -1,0 +1,270 @@
+use super::*;
+use crate::geo::Georef;
+use crate::mission::fence::geometry::Projection;
+
+const ORIGIN: LatLon = LatLon {
+    lat_deg: 47.0,
+    lon_deg: 8.0,
+};
+
+/// 20 × 20 cells of 20 m, flat at 100 m.
+fn grid() -> Grid {
+    Grid::new(
+        "flat",
+        20,
+        20,
+        vec![100.0; 400],
+        vec![false; 400],
+        Some(Georef::LocalTangent {
+            origin: ORIGIN,
+            cell_size_m: 20.0,
+        }),
+    )
+    .unwrap()
+}
+
+/// Along the top row, west to east.
+fn mission(extra: &str) -> MissionFile {
+    MissionFile::from_yaml(&format!(
+        "terrain: t\nstart: {{row: 1, col: 0}}\ngoal: {{row: 1, col: 19}}\nplanner: {{algorithm: astar}}\nclearance_m: 30\n{extra}"
+    ))
+    .unwrap()
+}
+
+fn centre(row: f64, col: f64) -> LatLon {
+    grid().georef().unwrap().to_latlon(row + 0.5, col + 0.5)
+}
+
+/// A square zone of `half_m` around the centre of cell (row, col).
+fn zone(row: f64, col: f64, half_m: f64) -> NoFlyZone {
+    let pr = Projection::new(centre(row, col));
+    let p = |x, y| pr.latlon(crate::mission::fence::geometry::Xy { x, y });
+    NoFlyZone {
+        name: Some("fire".into()),
+        polygon: vec![
+            p(-half_m, -half_m),
+            p(half_m, -half_m),
+            p(half_m, half_m),
+            p(-half_m, half_m),
+        ],
+    }
+}
+
+/// The original mission, the leg to its first waypoint after the take-off, and the commit point
+/// for a vehicle at (1, 3) flying 5 m/s.
+fn setup(extra: &str) -> (MissionFile, PlannedMission, CommitPoint) {
+    let file = mission(extra);
+    let planned = pipeline::run(&file, grid()).unwrap();
+    let current = planned
+        .built
+        .items
+        .iter()
+        .position(|i| i.command == Command::NAV_WAYPOINT && i.seq > 0)
+        .unwrap() as u16;
+    let leg = current_leg(&grid(), &planned.built.items, current).unwrap();
+    let Commit::At(c) = commit_point(&leg, centre(1.0, 3.0), 5.0, &[], 2.0, &StopModel::default())
+    else {
+        panic!()
+    };
+    (file, planned, c)
+}
+
+fn request(zones: Vec<NoFlyZone>) -> ReplanRequest {
+    ReplanRequest {
+        no_fly: zones,
+        goal: None,
+        margin_m: None,
+    }
+}
+
+fn vehicle(c: &CommitPoint) -> VehicleAt {
+    VehicleAt {
+        position: centre(1.0, 3.0),
+        alt_amsl_m: c.alt_amsl_m,
+    }
+}
+
+#[test]
+fn the_new_mission_starts_at_c_has_no_take_off_and_avoids_the_zone() {
+    let (file, planned, c) = setup("");
+    let req = request(vec![zone(1.0, 10.0, 15.0)]);
+    let r = replan(
+        Origin {
+            file: &file,
+            home: &planned.built.items[0],
+            home_ground_m: planned.built.home.1,
+        },
+        grid(),
+        vehicle(&c),
+        &c,
+        &req,
+        &Budget::unlimited(),
+    )
+    .unwrap();
+    let cmds: Vec<Command> = r.items.iter().map(|i| i.command).collect();
+    assert!(!cmds.contains(&Command::NAV_TAKEOFF), "{cmds:?}");
+    assert_eq!(cmds.last(), Some(&Command::NAV_LAND));
+    assert_eq!(r.items[0], planned.built.items[0]);
+    assert!((r.items[1].lat_deg - c.position.lat_deg).abs() < 1e-7);
+    assert!((r.items[1].lon_deg - c.position.lon_deg).abs() < 1e-7);
+    assert!(r
+        .items
+        .iter()
+        .enumerate()
+        .all(|(s, i)| usize::from(i.seq) == s));
+    let (zone, d) = r.closest_zone.unwrap();
+    assert_eq!(zone, "fire");
+    assert!(d >= DEFAULT_MARGIN_M, "{d}");
+    // The straight path along row 1 went through the zone; the new one does not.
+    assert!(r.items.len() > 4, "{:?}", r.items);
+    assert!(
+        r.warnings.iter().any(|w| w.contains("not by a fence")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+#[test]
+fn relative_altitudes_stay_measured_from_the_original_home() {
+    let (file, planned, c) = setup("altitude: {mode: relative}\n");
+    let req = request(vec![zone(1.0, 10.0, 15.0)]);
+    // The terrain is flat: every relative altitude over it is its AMSL altitude less 100 m.
+    let r = replan(
+        Origin {
+            file: &file,
+            home: &planned.built.items[0],
+            home_ground_m: planned.built.home.1,
+        },
+        grid(),
+        vehicle(&c),
+        &c,
+        &req,
+        &Budget::unlimited(),
+    )
+    .unwrap();
+    let wp = r
+        .items
+        .iter()
+        .skip(2)
+        .find(|i| i.command == Command::NAV_WAYPOINT)
+        .unwrap();
+    assert_eq!(wp.frame.canonical(), Frame::GLOBAL_RELATIVE_ALT);
+    assert!((f64::from(wp.alt_m) - 30.0).abs() < 0.05, "{wp:?}");
+    // Had the home ground been taken 10 m lower, every relative altitude would be 10 m higher.
+    let shifted = replan(
+        Origin {
+            file: &file,
+            home: &planned.built.items[0],
+            home_ground_m: planned.built.home.1 - 10.0,
+        },
+        grid(),
+        vehicle(&c),
+        &c,
+        &req,
+        &Budget::unlimited(),
+    )
+    .unwrap();
+    let wp2 = shifted.items.iter().find(|i| i.seq == wp.seq).unwrap();
+    assert!((f64::from(wp2.alt_m) - f64::from(wp.alt_m) - 10.0).abs() < 0.05);
+}
+
+#[test]
+fn a_vehicle_way_below_the_clearance_is_refused() {
+    let (file, planned, c) = setup("");
+    let mut low = vehicle(&c);
+    // 29.9 m above the flat ground: the leg from it to C is under the 30 m clearance.
+    low.alt_amsl_m = 129.9;
+    let mut at_c = c;
+    at_c.alt_amsl_m = 129.9;
+    let e = replan(
+        Origin {
+            file: &file,
+            home: &planned.built.items[0],
+            home_ground_m: planned.built.home.1,
+        },
+        grid(),
+        low,
+        &at_c,
+        &request(vec![zone(1.0, 10.0, 15.0)]),
+        &Budget::unlimited(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("less than the clearance 30 m"), "{e}");
+    // At 130 m it passes.
+    low.alt_amsl_m = 130.0;
+    at_c.alt_amsl_m = 130.0;
+    replan(
+        Origin {
+            file: &file,
+            home: &planned.built.items[0],
+            home_ground_m: planned.built.home.1,
+        },
+        grid(),
+        low,
+        &at_c,
+        &request(vec![zone(1.0, 10.0, 15.0)]),
+        &Budget::unlimited(),
+    )
+    .unwrap();
+}
+
+#[test]
+fn a_lost_link_return_through_a_new_zone_is_warned() {
+    let mut file = mission("");
+    file.goal = Place::Cell(crate::mission::CellRef { row: 18, col: 1 });
+    let planned = pipeline::run(&file, grid()).unwrap();
+    let leg = current_leg(&grid(), &planned.built.items, 3).unwrap();
+    let Commit::At(c) = commit_point(&leg, leg.from, 0.0, &[], 2.0, &StopModel::default()) else {
+        panic!()
+    };
+    // A zone between home (1, 0) and the south: a return from the goal crosses it.
+    let req = request(vec![zone(10.0, 0.6, 12.0)]);
+    let r = replan(
+        Origin {
+            file: &file,
+            home: &planned.built.items[0],
+            home_ground_m: planned.built.home.1,
+        },
+        grid(),
+        VehicleAt {
+            position: leg.from,
+            alt_amsl_m: c.alt_amsl_m,
+        },
+        &c,
+        &req,
+        &Budget::unlimited(),
+    )
+    .unwrap();
+    assert!(
+        r.warnings.iter().any(|w| w.contains("lost-link return")),
+        "{:?}",
+        r.warnings
+    );
+}
+
+#[test]
+fn the_leg_is_refused_on_take_off_and_landing() {
+    let planned = pipeline::run(&mission(""), grid()).unwrap();
+    let items = &planned.built.items;
+    let takeoff = items
+        .iter()
+        .position(|i| i.command == Command::NAV_TAKEOFF)
+        .unwrap() as u16;
+    let land = (items.len() - 1) as u16;
+    for seq in [takeoff, land, 200] {
+        let e = current_leg(&grid(), items, seq).unwrap_err();
+        assert!(matches!(e, ReplanError::NotOnLeg(_)), "{e}");
+    }
+}
+
+#[test]
+fn a_request_must_ask_for_something_and_keep_its_bounds() {
+    assert!(ReplanRequest::from_yaml("{}").is_err());
+    assert!(ReplanRequest::from_yaml("goal: {row: 1, col: 2}\nmargin_m: -1\n").is_err());
+    assert!(ReplanRequest::from_yaml("goal: {row: 1, col: 2}\nbogus: 1\n").is_err());
+    let r = ReplanRequest::from_yaml("goal: {row: 1, col: 2}\nmargin_m: 0\n").unwrap();
+    assert_eq!(r.margin_for(&mission("")), 0.0);
+    let r = ReplanRequest::from_yaml("goal: {row: 1, col: 2}\n").unwrap();
+    assert_eq!(r.margin_for(&mission("")), DEFAULT_MARGIN_M);
+}

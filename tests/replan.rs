@@ -1,0 +1,289 @@
+//! `antplan replan` through the binary against the flying sim (`antplan sim --fly`, which behaves
+//! as ArduCopter 4.7 in flight: a mission write in AUTO restarts the command flown). The copter
+//! flies paper-30x30; a zone is declared across its path ahead; the journal (`flight: ` lines)
+//! must show GUIDED before the first MISSION_COUNT, no write in AUTO, C made current before AUTO,
+//! then C and every new item reached in order, the landing and the disarm; every leg of the new
+//! mission stays outside the zone by the margin. A zone inside the stopping distance brakes; a
+//! vehicle holding another mission is left alone. Every wait is bounded.
+
+use crate::daemon_support;
+
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use antplan::geo::LatLon;
+use antplan::link::sim::journal::writes_in_auto;
+use antplan::mission::import::parse_wpl;
+use antplan::mission::replan::commit::closest_zone;
+use antplan::mission::{MissionItem, NoFlyZone};
+use daemon_support::*;
+use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
+
+fn journal(sim: &Proc) -> Vec<String> {
+    sim.lines()
+        .iter()
+        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
+        .collect()
+}
+
+fn wait_entry(sim: &Proc, what: &str, pred: impl Fn(&str) -> bool) -> usize {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(i) = journal(sim).iter().position(|e| pred(e)) {
+            return i;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "never {what}: {:#?}",
+            journal(sim)
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn mission() -> std::path::PathBuf {
+    repo().join("missions/paper-30x30.yaml")
+}
+
+/// The bundled mission as planned (the same seed gives the same items).
+fn planned(dir: &Path) -> Vec<MissionItem> {
+    let out = dir.join("p.waypoints");
+    let o = Command::new(BIN)
+        .args([
+            "export",
+            mission().to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    parse_wpl(&std::fs::read_to_string(out).unwrap()).unwrap()
+}
+
+fn at(i: &MissionItem) -> LatLon {
+    LatLon {
+        lat_deg: i.lat_deg,
+        lon_deg: i.lon_deg,
+    }
+}
+
+/// A square zone of `half_deg` around the point `t` of the way from item `a` to item `b`.
+fn zone(items: &[MissionItem], a: usize, b: usize, t: f64, half_deg: f64) -> NoFlyZone {
+    let (p, q) = (at(&items[a]), at(&items[b]));
+    let c = LatLon {
+        lat_deg: p.lat_deg + t * (q.lat_deg - p.lat_deg),
+        lon_deg: p.lon_deg + t * (q.lon_deg - p.lon_deg),
+    };
+    let v = |dlat: f64, dlon: f64| LatLon {
+        lat_deg: c.lat_deg + dlat,
+        lon_deg: c.lon_deg + dlon,
+    };
+    NoFlyZone {
+        name: Some("fire".into()),
+        polygon: vec![
+            v(-half_deg, -half_deg),
+            v(-half_deg, half_deg),
+            v(half_deg, half_deg),
+            v(half_deg, -half_deg),
+        ],
+    }
+}
+
+fn request(dir: &Path, zone: &NoFlyZone) -> std::path::PathBuf {
+    let path = dir.join("request.yaml");
+    let body =
+        serde_yaml::to_string(&serde_json::json!({ "no_fly": [zone], "margin_m": 3.0 })).unwrap();
+    std::fs::write(&path, body).unwrap();
+    path
+}
+
+/// Flies the bundled mission on a fresh sim until it heads for item `seq`.
+fn flying_until(seq: u16) -> (Proc, String) {
+    let (sim, endpoint) = sim(&["--fly"]);
+    let out = Command::new(BIN)
+        .args(["upload", mission().to_str().unwrap(), "--to", &endpoint])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        command_ack(&endpoint, MavCmd::MAV_CMD_MISSION_START, 0.0),
+        MavResult::MAV_RESULT_ACCEPTED
+    );
+    wait_entry(&sim, &format!("at item {seq}"), |e| {
+        e == format!("current {seq}")
+    });
+    (sim, endpoint)
+}
+
+fn replan(endpoint: &str, request: &Path, extra: &[&str]) -> std::process::Output {
+    let mut args: Vec<String> = vec![
+        "replan".into(),
+        mission().to_str().unwrap().to_string(),
+        "--to".into(),
+        endpoint.to_string(),
+        "--request".into(),
+        request.to_str().unwrap().to_string(),
+        "--stop-latency-s".into(),
+        "1".into(),
+    ];
+    args.extend(extra.iter().map(|s| s.to_string()));
+    Command::new(BIN).args(&args[..]).output().unwrap()
+}
+
+#[test]
+fn a_zone_across_the_path_ahead_is_flown_around_without_a_write_in_auto() {
+    let dir = tempfile::tempdir().unwrap();
+    let items = planned(dir.path());
+    // Across the path well ahead of item 4: on the long leg from item 12 to 13.
+    let z = zone(&items, 12, 13, 0.6, 0.00008);
+    let req = request(dir.path(), &z);
+    let (sim, endpoint) = flying_until(4);
+    let new = dir.path().join("new.waypoints");
+    let out = replan(&endpoint, &req, &["-o", new.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{err}\n{stdout}");
+    for step in [
+        "verify",
+        "commit",
+        "plan",
+        "guided",
+        "upload",
+        "set_current",
+        "auto",
+        "resumed",
+    ] {
+        assert!(
+            err.contains(&format!("replan: {step} done in ")),
+            "{step}: {err}"
+        );
+    }
+    assert!(
+        stdout.contains("the vehicle flies the new mission"),
+        "{stdout}"
+    );
+
+    // Lands at the end of the new mission and disarms (it booted disarmed: the second entry).
+    let deadline = Instant::now() + WAIT * 2;
+    let landed = loop {
+        let j = journal(&sim);
+        if let Some((i, _)) = j
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| e.starts_with("mode disarmed"))
+            .nth(1)
+        {
+            break i;
+        }
+        assert!(Instant::now() < deadline, "never landed: {j:#?}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    let j = journal(&sim);
+    let violations = writes_in_auto(j.iter().map(String::as_str));
+    assert!(violations.is_empty(), "{violations:?}\n{j:#?}");
+
+    let new_items = parse_wpl(&std::fs::read_to_string(&new).unwrap()).unwrap();
+    let count = j
+        .iter()
+        .rposition(|e| e == &format!("mission count {}", new_items.len()))
+        .unwrap_or_else(|| panic!("{j:#?}"));
+    let guided = j[..count]
+        .iter()
+        .rposition(|e| e.starts_with("mode "))
+        .unwrap();
+    assert_eq!(j[guided], "mode armed, GUIDED", "{j:#?}");
+    let auto = count
+        + j[count..]
+            .iter()
+            .position(|e| e == "mode armed, AUTO")
+            .unwrap_or_else(|| panic!("{j:#?}"));
+    assert!(j[count..auto].contains(&"current 1".to_string()), "{j:#?}");
+    let reached: Vec<usize> = j[auto..landed]
+        .iter()
+        .filter_map(|e| e.strip_prefix("reached ")?.parse().ok())
+        .collect();
+    assert_eq!(reached.first(), Some(&1), "{j:#?}");
+    assert_eq!(reached.last(), Some(&(new_items.len() - 1)), "{j:#?}");
+    assert!(reached.windows(2).all(|w| w[0] < w[1]), "{reached:?}");
+    // The new mission: C first, no take-off, every leg outside the zone by the margin.
+    assert!(new_items.iter().all(|i| i.command.0 != 22), "{new_items:?}");
+    let points: Vec<LatLon> = new_items[1..]
+        .iter()
+        .filter(|i| i.lat_deg != 0.0)
+        .map(at)
+        .collect();
+    for w in points.windows(2) {
+        let (_, d) = closest_zone(std::slice::from_ref(&z), w[0], w[1]).unwrap();
+        assert!(d >= 3.0, "a leg {d:.2} m from the zone: {new_items:?}");
+    }
+    // The old path crossed it.
+    let old: Vec<LatLon> = items[3..]
+        .iter()
+        .filter(|i| i.lat_deg != 0.0)
+        .map(at)
+        .collect();
+    assert!(old
+        .windows(2)
+        .any(|w| closest_zone(std::slice::from_ref(&z), w[0], w[1])
+            .unwrap()
+            .1
+            == 0.0));
+}
+
+#[test]
+fn a_zone_inside_the_stopping_distance_brakes() {
+    let dir = tempfile::tempdir().unwrap();
+    let items = planned(dir.path());
+    let (sim, endpoint) = flying_until(13);
+    // On the long leg the vehicle flies, 36 m from its start: within the way to C.
+    let z = zone(&items, 12, 13, 0.3, 0.00004);
+    let req = request(dir.path(), &z);
+    let out = replan(&endpoint, &req, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("within its stopping distance") && err.contains("braked"),
+        "{err}"
+    );
+    assert!(err.contains("holds in BRAKE"), "{err}");
+    let j = journal(&sim);
+    assert!(j.contains(&"mode armed, BRAKE".to_string()), "{j:#?}");
+    let last_count = j.iter().rposition(|e| e.starts_with("mission count "));
+    let brake = j.iter().rposition(|e| e == "mode armed, BRAKE").unwrap();
+    assert!(last_count.is_none_or(|c| c < brake), "{j:#?}");
+}
+
+#[test]
+fn a_vehicle_holding_another_mission_is_left_alone() {
+    let dir = tempfile::tempdir().unwrap();
+    let items = planned(dir.path());
+    let z = zone(&items, 12, 13, 0.6, 0.00008);
+    let req = request(dir.path(), &z);
+    let (sim, endpoint) = flying_until(4);
+    let before = journal(&sim).len();
+    // What the re-plan expects differs from what the vehicle holds in one altitude.
+    let mut other = items.clone();
+    other[5].alt_m += 1.0;
+    let expect = dir.path().join("other.waypoints");
+    let mut text = Vec::new();
+    antplan::mission::export::write_wpl(&mut text, &other).unwrap();
+    std::fs::write(&expect, text).unwrap();
+    let out = replan(&endpoint, &req, &["--expect", expect.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains("holds another mission"), "{err}");
+    assert!(err.contains("nothing was sent"), "{err}");
+    let j = journal(&sim);
+    assert!(
+        !j[before..]
+            .iter()
+            .any(|e| e.starts_with("mode ") || e.starts_with("mission count")),
+        "{j:#?}"
+    );
+}
