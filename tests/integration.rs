@@ -11,6 +11,7 @@ mod any_angle_bound;
 mod band_cli;
 mod check_cli;
 mod check_foreign;
+mod cli_conventions;
 mod cli_plan;
 mod daemon_api;
 mod daemon_demo;

@@ -6,6 +6,7 @@
 mod bench;
 mod check;
 mod clear;
+mod completions;
 mod daemon;
 mod demo;
 mod download;
@@ -13,6 +14,7 @@ mod export;
 mod link_args;
 mod list_listing;
 mod load;
+mod man;
 mod plan;
 mod render;
 mod sim;
@@ -23,10 +25,18 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// The version `--version` prints: the crate's and the git revision it was built from (`build.rs`).
+const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("ANTPLAN_GIT_REV"),
+    ")"
+);
+
 /// antplan: plans UAV paths over terrain with an improved ant colony algorithm, turns them into
 /// MAVLink missions at a safe altitude and uploads them to an autopilot.
 #[derive(Debug, Parser)]
-#[command(name = "antplan", version, about, long_about = None, propagate_version = true)]
+#[command(name = "antplan", version = VERSION, about, long_about = None, propagate_version = true)]
 pub struct Cli {
     /// Log filter when RUST_LOG is unset (error, warn, info, debug, trace).
     #[arg(long, global = true, default_value = "warn")]
@@ -61,6 +71,10 @@ pub enum Command {
     Daemon(daemon::DaemonArgs),
     /// Run the whole chain in one process: flying sim, daemon, HTTP submission, flight.
     Demo(demo::DemoArgs),
+    /// Print the shell completion script (bash, zsh, fish, powershell, elvish).
+    Completions(completions::CompletionsArgs),
+    /// Print the manual page (roff), or write one per subcommand with -o DIR.
+    Man(man::ManArgs),
 }
 
 /// Runs the chosen subcommand.
@@ -77,6 +91,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sim(a) => sim::run(a),
         Command::Daemon(a) => daemon::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Completions(a) => completions::run(a),
+        Command::Man(a) => man::run(a),
     }
 }
 
