@@ -26,6 +26,7 @@ mod daemon_watch;
 mod export_cli;
 mod export_props;
 mod export_roundtrip;
+mod export_terrain;
 mod fence_cli;
 mod fence_upload;
 mod geo_ecef;

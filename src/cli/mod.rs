@@ -11,6 +11,7 @@ mod daemon;
 mod demo;
 mod download;
 mod export;
+mod export_terrain;
 mod link_args;
 mod list_listing;
 mod load;
@@ -55,6 +56,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Plan a mission and write it for a dry run (QGC WPL 110, QGroundControl .plan, GeoJSON, CSV).
     Export(export::ExportArgs),
+    /// Write the mission area's terrain for ArduPilot's SD card (NxxEyyy.DAT terrain files).
+    ExportTerrain(export_terrain::ExportTerrainArgs),
     /// Draw a mission (terrain, obstacles, each algorithm's path, waypoints) as PNG or SVG.
     Render(render::RenderArgs),
     /// Check a .waypoints or .plan file's clearance over every leg against a terrain.
@@ -83,6 +86,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plan(a) => plan::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
+        Command::ExportTerrain(a) => export_terrain::run(a),
         Command::Render(a) => render::run(a),
         Command::Check(a) => check::run(a),
         Command::Upload(a) => upload::run(a),

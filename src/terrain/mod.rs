@@ -78,6 +78,7 @@ pub mod asc;
 pub mod bounds;
 mod crs;
 pub mod csv;
+pub mod dat;
 pub mod downsample;
 mod error;
 pub mod geotiff;
