@@ -16,3 +16,4 @@ mod sitl_loss;
 mod sitl_missions;
 mod sitl_sim_diff;
 mod sitl_storage;
+mod sitl_terrain_dat;

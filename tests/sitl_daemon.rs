@@ -20,13 +20,12 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use antplan::daemon::client::request;
-use antplan::geo::LatLon;
 use antplan::link::ops;
 use antplan::link::{terrain_server, CompareRules, TransferConfig};
-use antplan::terrain::Grid;
 use serde_json::Value;
 use sitl_support::flight::Gcs;
-use sitl_support::mission::plan;
+use sitl_support::mission::{alps_valley_over, alps_wide_valley, plan};
+use sitl_support::track::assert_reported_terrain_near;
 use sitl_support::{root, sitl_bin, upload_options, Sitl, SitlOptions};
 
 /// The daemon process, killed on drop.
@@ -283,69 +282,22 @@ async fn a_job_for_an_armed_sitl_in_auto_is_held_until_it_lands_and_disarms() {
     );
 }
 
-/// The lowest and highest height of `grid` within `radius_m` of `p` (`None` off the grid).
-fn heights_near(grid: &Grid, p: LatLon, radius_m: f64) -> Option<(f64, f64)> {
-    let georef = grid.georef()?;
-    let (r, c) = georef.to_cell_coords(p);
-    let (cell_a, cell_b) = grid.cell_size_m()?;
-    let n = (radius_m / cell_a.min(cell_b)).ceil() as i64;
-    let (r, c) = (r.round() as i64, c.round() as i64);
-    let mut range: Option<(f64, f64)> = None;
-    for dr in -n..=n {
-        for dc in -n..=n {
-            let (rr, cc) = (r + dr, c + dc);
-            if rr < 0 || cc < 0 || rr >= grid.rows() as i64 || cc >= grid.cols() as i64 {
-                return None;
-            }
-            let h = grid.height_m(antplan::terrain::Cell::new(rr as usize, cc as usize));
-            range = Some(range.map_or((h, h), |(lo, hi)| (lo.min(h), hi.max(h))));
-        }
-    }
-    range
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
     let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     // alps-valley over a wider crop of its SRTM tile: ArduPilot asks for the 3 × 3 blocks of
-    // 2.8 × 3.2 km around itself, and the bundled crop ends 400 m west of the start; the daemon
-    // leaves sub-blocks off the grid unanswered, so they would stay pending.
-    std::fs::copy(
-        root().join("terrain/N46E008.hgt"),
-        dir.path().join("N46E008.hgt"),
-    )
-    .unwrap();
-    std::fs::write(
-        dir.path().join("alps-wide.yaml"),
-        "name: alps-wide\nsource:\n  path: N46E008.hgt\n\
-         crop: {north_lat_deg: 46.85, south_lat_deg: 46.65, west_lon_deg: 8.45, east_lon_deg: 8.80}\n\
-         voids: obstacle\n",
-    )
-    .unwrap();
-    let text = std::fs::read_to_string(root().join("missions/alps-valley.yaml")).unwrap();
-    let with_terrain = |terrain: &str| -> String {
-        text.lines()
-            .map(|l| {
-                if l.starts_with("terrain:") {
-                    format!("terrain: {terrain}")
-                } else {
-                    l.to_string()
-                }
-            })
-            .collect::<Vec<_>>()
-            .join("\n")
-    };
-    let mission = dir.path().join("alps-wide-valley.yaml");
-    std::fs::write(&mission, with_terrain("alps-wide.yaml")).unwrap();
+    // 2.8 × 3.2 km around itself; the daemon leaves sub-blocks off the grid unanswered, so over
+    // the bundled crop they would stay pending.
+    let mission = alps_wide_valley(dir.path());
     let planned = plan(&mission, dir.path());
     let (lat, lon, alt) = planned.home();
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
     let wide = dir.path().join("alps-wide.yaml");
     let daemon = Daemon::start(dir.path(), &sitl, &[("alps", wide.to_str().unwrap())]);
     // The same mission, over the daemon's named terrain.
-    let body = with_terrain("alps") + "\nvehicle: sitl\n";
+    let body = alps_valley_over("alps") + "\nvehicle: sitl\n";
     let id = daemon.submit(body).await;
     let job = daemon.wait_ended(&id, Duration::from_secs(120)).await;
     assert_done_verified(&job, &sitl);
@@ -354,23 +306,8 @@ async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
     let checks = terrain_server::checks_for(&planned.items);
     let mut gcs = Gcs::new(&mut link, vehicle);
     gcs.wait_for_terrain(&checks, Duration::from_secs(90)).await;
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while gcs
-        .rec
-        .terrain_report
-        .is_none_or(|(_, pending, _)| pending != 0)
-    {
-        assert!(
-            Instant::now() < deadline,
-            "terrain still pending: {:?}",
-            gcs.rec.terrain_report
-        );
-        for c in &checks {
-            gcs.link.send(c).await.unwrap();
-        }
-        gcs.pump_until(Instant::now() + Duration::from_secs(1))
-            .await;
-    }
+    gcs.wait_for_nothing_pending(&checks, Duration::from_secs(120))
+        .await;
     let vehicles = &daemon.get("/vehicles").await["vehicles"];
     assert_eq!(
         vehicles[0]["terrain_answers_from"],
@@ -379,23 +316,7 @@ async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
     );
     let sent = vehicles[0]["terrain_data_sent"].as_u64().unwrap_or(0);
     assert!(sent > 0, "{vehicles}");
-    // The vehicle interpolates between its 100 m points: its height lies within our grid's
-    // heights around the point (a metre of rounding either way).
-    for check in &checks {
-        let mavlink::dialects::ardupilotmega::MavMessage::TERRAIN_CHECK(c) = check else {
-            continue;
-        };
-        let (_, height) = gcs.rec.terrain_at[&(c.lat, c.lon)];
-        let p = LatLon {
-            lat_deg: f64::from(c.lat) * 1e-7,
-            lon_deg: f64::from(c.lon) * 1e-7,
-        };
-        let (lo, hi) = heights_near(&planned.grid, p, 150.0).expect("on the grid");
-        assert!(
-            (lo - 1.0..=hi + 1.0).contains(&f64::from(height)),
-            "the vehicle's terrain at {p:?} is {height} m; our grid has {lo}..{hi} m there"
-        );
-    }
+    assert_reported_terrain_near(&planned.grid, &gcs.rec.terrain_at, &checks);
     let (lat_e7, lon_e7) = (planned.items[0].lat_e7(), planned.items[0].lon_e7());
     eprintln!(
         "daemon terrain answers on SITL: {sent} TERRAIN_DATA sent, report {:?}, at home {:?} (our grid {alt:.1} m)",

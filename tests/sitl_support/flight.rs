@@ -394,6 +394,30 @@ impl<'a> Gcs<'a> {
         }
     }
 
+    /// Sends `checks` (TERRAIN_CHECKs) every second until a TERRAIN_REPORT says no terrain is
+    /// pending (`timeout` at most): every block the vehicle wants is loaded.
+    pub async fn wait_for_nothing_pending(&mut self, checks: &[MavMessage], timeout: Duration) {
+        let deadline = Instant::now() + timeout;
+        while self
+            .rec
+            .terrain_report
+            .is_none_or(|(_, pending, _)| pending != 0)
+        {
+            assert!(
+                Instant::now() < deadline,
+                "terrain still pending after {:.0} s: {:?} (height, pending, loaded), {} TERRAIN_REQUESTs",
+                timeout.as_secs_f64(),
+                self.rec.terrain_report,
+                self.rec.terrain_requests
+            );
+            for c in checks {
+                self.link.send(c).await.expect("send TERRAIN_CHECK");
+            }
+            self.pump_until(Instant::now() + Duration::from_secs(1))
+                .await;
+        }
+    }
+
     /// Records the flight until the vehicle has been in the air, landed and disarmed
     /// (`timeout` of wall time at most).
     pub async fn record_until_disarmed(&mut self, timeout: Duration) {

@@ -23,6 +23,9 @@ pub struct SitlOptions {
     pub speedup: u32,
     /// More arguments for `arducopter` (e.g. `--serial1 udpclient:127.0.0.1:PORT`).
     pub extra: Vec<String>,
+    /// A folder of terrain files (`NxxEyyy.DAT`) copied into the run folder's `terrain/`, where
+    /// SITL's AP_Terrain reads and writes them, before SITL starts.
+    pub terrain: Option<PathBuf>,
 }
 
 impl SitlOptions {
@@ -32,6 +35,7 @@ impl SitlOptions {
             home: (lat_deg, lon_deg, alt_m, 0.0),
             speedup: 10,
             extra: Vec::new(),
+            terrain: None,
         }
     }
 }
@@ -104,6 +108,15 @@ impl Sitl {
             .prefix(&format!("antplan-sitl-I{instance}."))
             .tempdir()
             .expect("a temp dir");
+        if let Some(from) = &opts.terrain {
+            let to = dir.path().join("terrain");
+            std::fs::create_dir_all(&to).expect("terrain/");
+            for entry in std::fs::read_dir(from).expect("the terrain folder") {
+                let path = entry.expect("an entry").path();
+                std::fs::copy(&path, to.join(path.file_name().expect("a file name")))
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            }
+        }
         let log = File::create(dir.path().join("sitl.log")).expect("sitl.log");
         let (lat, lon, alt, hdg) = opts.home;
         let child = Command::new(bin)

@@ -122,3 +122,41 @@ pub fn load_grid(path: &Path) -> Grid {
     antplan::terrain::load(&path.display().to_string(), &bytes, &mut fetch)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
+
+/// The alps-valley mission with its `terrain:` line naming `terrain` instead.
+pub fn alps_valley_over(terrain: &str) -> String {
+    let text = std::fs::read_to_string(super::root().join("missions/alps-valley.yaml"))
+        .expect("missions/alps-valley.yaml");
+    text.lines()
+        .map(|l| {
+            if l.starts_with("terrain:") {
+                format!("terrain: {terrain}")
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// Writes into `dir` a wider crop of alps-valley's SRTM tile (`alps-wide.yaml`, 46.65..46.85°N
+/// 8.45..8.80°E, beside a copy of `N46E008.hgt`) and alps-valley over it
+/// (`alps-wide-valley.yaml`); returns the mission's path. The bundled crop ends 400 m west of the
+/// start, closer than the blocks ArduPilot reads and asks for around itself (2.8 × 3.2 km).
+pub fn alps_wide_valley(dir: &Path) -> PathBuf {
+    std::fs::copy(
+        super::root().join("terrain/N46E008.hgt"),
+        dir.join("N46E008.hgt"),
+    )
+    .expect("copy N46E008.hgt");
+    std::fs::write(
+        dir.join("alps-wide.yaml"),
+        "name: alps-wide\nsource:\n  path: N46E008.hgt\n\
+         crop: {north_lat_deg: 46.85, south_lat_deg: 46.65, west_lon_deg: 8.45, east_lon_deg: 8.80}\n\
+         voids: obstacle\n",
+    )
+    .expect("write alps-wide.yaml");
+    let mission = dir.join("alps-wide-valley.yaml");
+    std::fs::write(&mission, alps_valley_over("alps-wide.yaml")).expect("write the mission");
+    mission
+}

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use antplan::geo::{enu::geodetic_to_enu, LatLon};
 use antplan::mission::{Command, MissionItem};
+use antplan::terrain::Grid;
 
 use super::flight::{Recorder, Sample};
 use super::mission::Planned;
@@ -300,4 +301,50 @@ pub fn save(dir: &Path, name: &str, summary: &Summary) {
         serde_json::to_string_pretty(&geojson).expect("json"),
     )
     .expect("write the GeoJSON track");
+}
+
+/// The lowest and highest height of `grid` within `radius_m` of `p` (`None` off the grid).
+pub fn heights_near(grid: &Grid, p: LatLon, radius_m: f64) -> Option<(f64, f64)> {
+    let georef = grid.georef()?;
+    let (r, c) = georef.to_cell_coords(p);
+    let (cell_a, cell_b) = grid.cell_size_m()?;
+    let n = (radius_m / cell_a.min(cell_b)).ceil() as i64;
+    let (r, c) = (r.round() as i64, c.round() as i64);
+    let mut range: Option<(f64, f64)> = None;
+    for dr in -n..=n {
+        for dc in -n..=n {
+            let (rr, cc) = (r + dr, c + dc);
+            if rr < 0 || cc < 0 || rr >= grid.rows() as i64 || cc >= grid.cols() as i64 {
+                return None;
+            }
+            let h = grid.height_m(antplan::terrain::Cell::new(rr as usize, cc as usize));
+            range = Some(range.map_or((h, h), |(lo, hi)| (lo.min(h), hi.max(h))));
+        }
+    }
+    range
+}
+
+/// Asserts that the vehicle's TERRAIN_REPORT height at each TERRAIN_CHECK of `checks` lies
+/// within `grid`'s heights 150 m around it, a metre of rounding either way: the vehicle
+/// interpolates between its 100 m points.
+pub fn assert_reported_terrain_near(
+    grid: &Grid,
+    reported: &std::collections::HashMap<(i32, i32), (u16, f32)>,
+    checks: &[mavlink::dialects::ardupilotmega::MavMessage],
+) {
+    for check in checks {
+        let mavlink::dialects::ardupilotmega::MavMessage::TERRAIN_CHECK(c) = check else {
+            continue;
+        };
+        let (_, height) = reported[&(c.lat, c.lon)];
+        let p = LatLon {
+            lat_deg: f64::from(c.lat) * 1e-7,
+            lon_deg: f64::from(c.lon) * 1e-7,
+        };
+        let (lo, hi) = heights_near(grid, p, 150.0).expect("on the grid");
+        assert!(
+            (lo - 1.0..=hi + 1.0).contains(&f64::from(height)),
+            "the vehicle's terrain at {p:?} is {height} m; our grid has {lo}..{hi} m there"
+        );
+    }
 }
