@@ -75,7 +75,7 @@ fn the_dat_files_hold_the_terrain_grid_where_ardupilot_looks() {
         )),
         "{stdout}"
     );
-    // The crop ends 400 m west of the start and 500 m east of the goal: blocks there are left out
+    // The crop ends about 400 m west of the start and east of the goal: blocks there are left out
     // and said to be, with the items they would have held.
     assert!(!stdout.contains("; 0 left out"), "{stdout}");
     assert!(

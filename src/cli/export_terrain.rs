@@ -197,8 +197,8 @@ pub fn run(args: ExportTerrainArgs) -> anyhow::Result<ExitCode> {
         let path = args.output.join(dat::file_name(*lat, *lon));
         write_atomically(&path, &bytes)?;
         lines.push(format!(
-            "wrote {}: {} blocks, {} bytes",
-            path.display(),
+            "  {}: {} blocks, {} bytes",
+            dat::file_name(*lat, *lon),
             file_blocks.len(),
             bytes.len()
         ));
@@ -214,11 +214,10 @@ pub fn run(args: ExportTerrainArgs) -> anyhow::Result<ExitCode> {
     )];
     out.extend(lines);
     out.push(format!(
-        "{} blocks of 28 x 32 points at {} m in {} file(s); {} left out (not wholly on the terrain grid: \
-         the vehicle asks a ground station for them)",
+        "{} blocks of 28 x 32 points at {} m; {} left out (not wholly on the terrain grid: the vehicle \
+         asks a ground station for them)",
         blocks.written(),
         args.spacing_m,
-        blocks.files.len(),
         blocks.left_out.len()
     ));
     out.push(format!(
@@ -245,6 +244,12 @@ pub fn run(args: ExportTerrainArgs) -> anyhow::Result<ExitCode> {
             uncovered.join(", ")
         ));
     }
+    let n = paths.len();
+    out.push(format!(
+        "wrote {n} file{} to {}",
+        if n == 1 { "" } else { "s" },
+        args.output.display()
+    ));
     for line in out {
         println!("{}", escape_control(&line));
     }
