@@ -34,8 +34,10 @@
 //! # Heights
 //!
 //! A point's height is the height of the grid cell under it, rounded to the metre: the cell value
-//! the planner flew over and the one `link::terrain_server` answers TERRAIN_REQUESTs with (no
-//! interpolation: ArduPilot interpolates between the points itself). A block is written only when
+//! the planner flew over, by the rule `link::terrain_server` answers TERRAIN_REQUESTs with (no
+//! interpolation: ArduPilot interpolates between the points itself). The server places a point
+//! from the block's corner, as MAVProxy does; here it is placed from the degree's corner, as the
+//! vehicle reads it, which can be tens of metres further east deep in a degree. A block is written only when
 //! every one of its 896 points is on the grid; one that is not is left out, never filled in.
 
 use std::collections::BTreeMap;
@@ -809,6 +811,25 @@ mod tests {
         let mid = (460_000_000 + dlat / 2) as f64 * 1e-7;
         let want = 80_000_000 + (44_800.0 * 89.83204953368922 / mid.to_radians().cos()) as i32;
         assert!((lon - want).abs() <= 1, "{lon} {want}");
+    }
+
+    /// ArduPilot's `DEG_TO_RAD` is `M_PI / 180.0f` in single precision (AP_Math/definitions.h):
+    /// the cosine of the mid latitude with it puts block (39, 26) of N46E008 one 1e-7° west of
+    /// where a double-precision conversion would (…711); 50 of the degree's 1 288 corners at
+    /// 100 m differ so.
+    #[test]
+    fn the_longitude_scale_uses_ardupilots_single_precision_deg_to_rad() {
+        let id = BlockId {
+            lat_degrees: 46,
+            lon_degrees: 8,
+            grid_idx_x: 39,
+            grid_idx_y: 26,
+        };
+        assert_eq!(id.corner(100), (468_408_279, 89_486_710));
+        let dlat = (93_600.0 * LATLON_TO_M_INV) as i32;
+        let mid = f64::from(460_000_000 + dlat / 2) * 1e-7;
+        let dlon = (72_800.0 * LATLON_TO_M_INV / mid.to_radians().cos()) as i32;
+        assert_eq!(80_000_000 + dlon, 89_486_711);
     }
 
     /// `east_blocks` by hand: at 46°N one degree of longitude is 1e7 × 0.0111318845 ×
