@@ -37,7 +37,7 @@
 //! the planner flew over, by the rule `link::terrain_server` answers TERRAIN_REQUESTs with (no
 //! interpolation: ArduPilot interpolates between the points itself). The server places a point
 //! from the block's corner, as MAVProxy does; here it is placed from the degree's corner, as the
-//! vehicle reads it, which can be tens of metres further east deep in a degree. A block is written only when
+//! vehicle reads it: the two differ east–west by up to about 25 m at 46°N. A block is written only when
 //! every one of its 896 points is on the grid; one that is not is left out, never filled in.
 
 use std::collections::BTreeMap;
