@@ -36,7 +36,25 @@ fn watched() -> Vec<PathBuf> {
     out
 }
 
+/// Whether the package's folder is the top of its git checkout: a source tarball unpacked inside
+/// another repository must not take that repository's revision.
+fn own_checkout() -> bool {
+    let (Some(top), Ok(here)) = (
+        git(&["rev-parse", "--show-toplevel"]),
+        std::env::var("CARGO_MANIFEST_DIR"),
+    ) else {
+        return false;
+    };
+    match (std::fs::canonicalize(top), std::fs::canonicalize(here)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    }
+}
+
 fn revision() -> String {
+    if !own_checkout() {
+        return "unknown".to_string();
+    }
     let Some(hash) = git(&["rev-parse", "--short", "HEAD"]).filter(|h| !h.is_empty()) else {
         return "unknown".to_string();
     };

@@ -91,6 +91,36 @@ fn every_shell_gets_a_script_naming_the_subcommands() {
 }
 
 #[test]
+fn the_help_of_the_new_commands_says_where_their_output_goes() {
+    let help = String::from_utf8(antplan(&["completions", "--help"]).stdout).unwrap();
+    for want in [
+        "bash, zsh, fish, powershell or elvish",
+        "antplan completions bash > ~/.local/share/bash-completion/completions/antplan",
+        "antplan completions fish > ~/.config/fish/completions/antplan.fish",
+    ] {
+        assert!(help.contains(want), "`{want}` missing from:\n{help}");
+    }
+    let help = String::from_utf8(antplan(&["man", "--help"]).stdout).unwrap();
+    for want in [
+        "antplan man | man -l -",
+        "antplan-SUBCOMMAND.1",
+        "-o, --output <DIR>",
+    ] {
+        assert!(help.contains(want), "`{want}` missing from:\n{help}");
+    }
+    let help = String::from_utf8(antplan(&["export-terrain", "--help"]).stdout).unwrap();
+    for want in [
+        "APM/TERRAIN",
+        "TERRAIN_SPACING",
+        "--spacing-m",
+        "--margin-m",
+        "left out",
+    ] {
+        assert!(help.contains(want), "`{want}` missing from:\n{help}");
+    }
+}
+
+#[test]
 fn the_man_page_is_roff_with_every_subcommand() {
     let page = String::from_utf8(antplan(&["man"]).stdout).unwrap();
     assert!(
