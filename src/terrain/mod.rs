@@ -18,6 +18,8 @@
 //! A bare DEM loads whole, voids as obstacles. A terrain YAML adds cropping, downsampling, void policy,
 //! obstacle masks and no-fly polygons.
 //!
+//! The other way, [`dat`] writes a grid's heights as ArduPilot's SD-card terrain files (`NxxEyyy.DAT`).
+//!
 //! # Terrain YAML
 //!
 //! Paths are relative to the YAML; unknown keys are an error.
