@@ -17,3 +17,4 @@ mod sitl_missions;
 mod sitl_replan;
 mod sitl_sim_diff;
 mod sitl_storage;
+mod sitl_terrain_dat;

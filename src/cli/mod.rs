@@ -6,13 +6,16 @@
 mod bench;
 mod check;
 mod clear;
+mod completions;
 mod daemon;
 mod demo;
 mod download;
 mod export;
+mod export_terrain;
 mod link_args;
 mod list_listing;
 mod load;
+mod man;
 mod plan;
 mod render;
 mod replan;
@@ -24,10 +27,18 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// The version `--version` prints: the crate's and the git revision it was built from (`build.rs`).
+const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (",
+    env!("ANTPLAN_GIT_REV"),
+    ")"
+);
+
 /// antplan: plans UAV paths over terrain with an improved ant colony algorithm, turns them into
 /// MAVLink missions at a safe altitude and uploads them to an autopilot.
 #[derive(Debug, Parser)]
-#[command(name = "antplan", version, about, long_about = None, propagate_version = true)]
+#[command(name = "antplan", version = VERSION, about, long_about = None, propagate_version = true)]
 pub struct Cli {
     /// Log filter when RUST_LOG is unset (error, warn, info, debug, trace).
     #[arg(long, global = true, default_value = "warn")]
@@ -46,6 +57,8 @@ pub enum Command {
     Bench(bench::BenchArgs),
     /// Plan a mission and write it for a dry run (QGC WPL 110, QGroundControl .plan, GeoJSON, CSV).
     Export(export::ExportArgs),
+    /// Write the mission area's terrain for ArduPilot's SD card (NxxEyyy.DAT terrain files).
+    ExportTerrain(export_terrain::ExportTerrainArgs),
     /// Draw a mission (terrain, obstacles, each algorithm's path, waypoints) as PNG or SVG.
     Render(render::RenderArgs),
     /// Check a .waypoints or .plan file's clearance over every leg against a terrain.
@@ -64,6 +77,10 @@ pub enum Command {
     Daemon(daemon::DaemonArgs),
     /// Run the whole chain in one process: flying sim, daemon, HTTP submission, flight.
     Demo(demo::DemoArgs),
+    /// Print the shell completion script (bash, zsh, fish, powershell, elvish).
+    Completions(completions::CompletionsArgs),
+    /// Print the manual page (roff), or write one per subcommand with -o DIR.
+    Man(man::ManArgs),
 }
 
 /// Runs the chosen subcommand.
@@ -72,6 +89,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Plan(a) => plan::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
+        Command::ExportTerrain(a) => export_terrain::run(a),
         Command::Render(a) => render::run(a),
         Command::Check(a) => check::run(a),
         Command::Upload(a) => upload::run(a),
@@ -81,6 +99,8 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Sim(a) => sim::run(a),
         Command::Daemon(a) => daemon::run(a),
         Command::Demo(a) => demo::run(a),
+        Command::Completions(a) => completions::run(a),
+        Command::Man(a) => man::run(a),
     }
 }
 
