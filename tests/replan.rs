@@ -287,3 +287,20 @@ fn a_vehicle_holding_another_mission_is_left_alone() {
         "{j:#?}"
     );
 }
+
+#[test]
+fn the_readme_request_sample_is_a_valid_request() {
+    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let section = readme
+        .split("### Re-planning in flight")
+        .nth(1)
+        .expect("the README's re-plan section");
+    let block = section
+        .split("```yaml\n")
+        .nth(1)
+        .and_then(|b| b.split("```").next())
+        .expect("its request sample");
+    let r = antplan::mission::replan::ReplanRequest::from_yaml(block).unwrap();
+    assert_eq!(r.no_fly.len(), 1);
+    assert_eq!(r.margin_m, Some(3.0));
+}
