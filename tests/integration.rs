@@ -19,6 +19,7 @@ mod daemon_fence;
 mod daemon_hostile;
 mod daemon_page;
 mod daemon_queue;
+mod daemon_replan;
 mod daemon_safety;
 mod daemon_signals;
 mod daemon_validation;

@@ -7,6 +7,7 @@
 //! | `GET /missions/{id}` | one job: state, reason, plan summary, items, progress, readback |
 //! | `GET /vehicles` | link state, armed, mode, last heartbeat, position, current item, items reached |
 //! | `POST /vehicles/{name}/start` | MAV_CMD_MISSION_START → `200`, `409` not connected, `502` refused |
+//! | `POST /vehicles/{name}/replan` | new `no_fly` zones and/or `goal` (YAML or JSON) → `202 {id, state, url}`: an in-flight re-plan job ([`super::replan`]); `400` bad body; `404` unknown vehicle |
 //! | `GET /missions/{id}/map.svg` | the job's map (`image/svg+xml`); `404` unknown, `409` not planned yet |
 //! | `GET /missions/{id}/profile.svg` | the job's elevation profile (`image/svg+xml`); `404`, `409` as the map |
 //! | `GET /` | the status page (HTML, inline CSS and JS; see [`super::page`]) |
@@ -56,6 +57,7 @@ pub fn router(shared: Arc<Shared>) -> Router {
         )
         .route("/vehicles", get(list_vehicles))
         .route("/vehicles/{name}/start", post(start_vehicle))
+        .route("/vehicles/{name}/replan", post(replan_vehicle))
         .fallback(|| async { error(StatusCode::NOT_FOUND, "no such route") })
         .layer(middleware::from_fn_with_state(shared.clone(), auth))
         // Outermost: a request from a foreign page or name is refused before anything else.
@@ -288,6 +290,11 @@ async fn post_mission(State(sh): State<Arc<Shared>>, body: Body) -> Response {
             result_path: None,
         },
     );
+    accepted(&r)
+}
+
+/// `202` with the job's id and URL.
+fn accepted(r: &super::jobs::JobRecord) -> Response {
     let url = format!("/missions/{}", r.id);
     let mut resp = (
         StatusCode::ACCEPTED,
@@ -298,6 +305,46 @@ async fn post_mission(State(sh): State<Arc<Shared>>, body: Body) -> Response {
         resp.headers_mut().insert(header::LOCATION, v);
     }
     resp
+}
+
+async fn replan_vehicle(
+    State(sh): State<Arc<Shared>>,
+    Path(name): Path<String>,
+    body: Body,
+) -> Response {
+    if sh.shutdown.is_cancelled() {
+        return error(
+            StatusCode::SERVICE_UNAVAILABLE,
+            "the daemon is shutting down",
+        );
+    }
+    if let Some(p) = sh.jobs.store_problem() {
+        return error(StatusCode::SERVICE_UNAVAILABLE, format!("no new jobs: {p}"));
+    }
+    if !sh.vehicles.contains_key(&name) {
+        return error(StatusCode::NOT_FOUND, format!("unknown vehicle `{name}`"));
+    }
+    let body = match read_body(&sh, body).await {
+        Ok(b) => b,
+        Err(r) => return r,
+    };
+    let parsed = tokio::task::spawn_blocking(move || {
+        std::str::from_utf8(&body)
+            .map_err(|_| "the body is not UTF-8 text".to_string())
+            .and_then(|text| {
+                crate::mission::replan::ReplanRequest::from_yaml(text)
+                    .map_err(|e| format!("re-plan request: {e}"))
+            })
+    })
+    .await;
+    match parsed {
+        Ok(Ok(request)) => accepted(&super::replan::submit_replan(&sh, &name, request)),
+        Ok(Err(e)) => error(StatusCode::BAD_REQUEST, e),
+        Err(e) => error(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("the request parser crashed: {e}"),
+        ),
+    }
 }
 
 async fn list_missions(State(sh): State<Arc<Shared>>) -> Response {

@@ -58,6 +58,8 @@ impl JobState {
 pub enum JobSource {
     /// `POST /missions`.
     Api,
+    /// `POST /vehicles/{name}/replan`: an in-flight re-plan of the vehicle's mission.
+    Replan,
     /// A file dropped in the watch folder.
     Watch {
         /// The file.
@@ -186,6 +188,9 @@ pub struct JobRecord {
     /// What the map needs (`GET /missions/{id}/map.svg`), once planned; absent in older records.
     #[serde(default)]
     pub map: Option<super::page::JobMap>,
+    /// An in-flight re-plan's steps as they are done (`step`, `took_s`, `note`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub steps: Vec<crate::link::inflight::StepRecord>,
 }
 
 /// A job in `GET /missions`: the record without its items.
@@ -424,6 +429,7 @@ impl Jobs {
             progress: None,
             readback: None,
             map: None,
+            steps: Vec::new(),
         };
         let mut map = self.lock();
         self.persist(&r);
@@ -441,6 +447,7 @@ impl Jobs {
             r.plan.is_some(),
             r.readback.is_some(),
             r.reason.clone(),
+            r.steps.len(),
         );
         f(r);
         r.updated_unix_s = unix_now();
@@ -449,6 +456,7 @@ impl Jobs {
             r.plan.is_some(),
             r.readback.is_some(),
             r.reason.clone(),
+            r.steps.len(),
         );
         let copy = r.clone();
         // Saved under the lock, so that two updates cannot reach the disk out of order.

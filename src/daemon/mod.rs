@@ -26,6 +26,7 @@ pub mod page;
 pub mod paths;
 pub mod prepare;
 pub mod queue;
+pub mod replan;
 pub mod runner;
 pub mod serve;
 pub mod terrains;

@@ -396,6 +396,7 @@ mod tests {
             progress: None,
             readback: None,
             map: None,
+            steps: Vec::new(),
         }
     }
 

@@ -70,6 +70,8 @@ pub struct Prepared {
     pub grid: Arc<Grid>,
     /// The mission's fence and rally points, uploaded after it.
     pub fence: Option<crate::link::fence_upload::FenceToUpload>,
+    /// The terrain as loaded, without the mission's obstacles (an in-flight re-plan starts from it).
+    pub terrain: Arc<Grid>,
 }
 
 /// The most runs of added obstacles a job record keeps for its map: a striped terrain under a
@@ -164,10 +166,11 @@ pub fn prepare(
         items: built.items,
         planned,
         grid: if prepared.grid.obstacles() == terrain.obstacles() {
-            terrain
+            terrain.clone()
         } else {
             Arc::new(prepared.grid)
         },
+        terrain,
     })
 }
 

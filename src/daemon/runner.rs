@@ -252,10 +252,14 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
             shared,
             id,
             handle,
-            prepared.items.clone(),
+            &prepared,
             in_flight,
-            prepared.grid.clone(),
-            prepared.fence.clone(),
+            super::replan::FlownMission {
+                job: id.to_string(),
+                file: sub.file.clone(),
+                terrain: prepared.terrain.clone(),
+                items: prepared.items.clone(),
+            },
         )
         .await;
         match answer {
@@ -351,10 +355,9 @@ async fn upload(
     shared: &Shared,
     id: &str,
     handle: &VehicleHandle,
-    items: Vec<crate::mission::MissionItem>,
+    prepared: &Prepared,
     in_flight: InFlight,
-    terrain: Arc<Grid>,
-    fence: Option<crate::link::fence_upload::FenceToUpload>,
+    flown: super::replan::FlownMission,
 ) -> Option<UploadResult> {
     let (reply, answer) = oneshot::channel();
     let jobs = shared.jobs.clone();
@@ -374,10 +377,11 @@ async fn upload(
     });
     let cmd = VehicleCommand::Upload {
         job: id.to_string(),
-        items,
+        items: prepared.items.clone(),
         in_flight,
-        terrain: Some(terrain),
-        fence,
+        terrain: Some(prepared.grid.clone()),
+        fence: prepared.fence.clone(),
+        flown: Some(Box::new(flown)),
         observe,
         reply,
     };

@@ -39,8 +39,11 @@ use crate::link::terrain_server::{self, OffGrid};
 use crate::link::{
     Endpoint, FlightState, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle,
 };
+use crate::mission::replan::ReplanRequest;
 use crate::mission::{InFlight, MissionItem};
 use crate::terrain::Grid;
+
+use super::replan::{FlownMission, ReplanResult, StepObserver};
 
 /// How long an upload waits for the vehicle's first heartbeat before failing.
 const CONNECT_WAIT: Duration = Duration::from_secs(10);
@@ -119,10 +122,23 @@ pub enum VehicleCommand {
         terrain: Option<Arc<Grid>>,
         /// The mission's fence and rally points, uploaded and verified after it.
         fence: Option<FenceToUpload>,
+        /// The mission as a re-plan would start from it, once verified.
+        flown: Option<Box<FlownMission>>,
         /// Progress.
         observe: Observer,
         /// The result.
         reply: oneshot::Sender<UploadResult>,
+    },
+    /// Re-plan the mission the vehicle flies (the last one verified here), in flight.
+    Replan {
+        /// The job, for logs.
+        job: String,
+        /// New zones and/or goal.
+        request: Box<ReplanRequest>,
+        /// Steps as they are done.
+        observe: StepObserver,
+        /// The result.
+        reply: oneshot::Sender<ReplanResult>,
     },
     /// Send MAV_CMD_MISSION_START.
     Start {
@@ -139,6 +155,9 @@ impl std::fmt::Debug for VehicleCommand {
                 .field("job", job)
                 .field("items", &items.len())
                 .finish(),
+            VehicleCommand::Replan { job, .. } => {
+                f.debug_struct("Replan").field("job", job).finish()
+            }
             VehicleCommand::Start { .. } => f.write_str("Start"),
         }
     }
@@ -317,6 +336,8 @@ struct Task {
     shutdown: CancellationToken,
     /// The terrain the vehicle's requests are answered from (set on every link opened).
     terrain: Mutex<Option<Arc<Grid>>>,
+    /// The last mission verified on the vehicle by this daemon: what a re-plan starts from.
+    flown: Mutex<Option<FlownMission>>,
 }
 
 fn set(status: &Mutex<VehicleStatus>, f: impl FnOnce(&mut VehicleStatus)) {
@@ -340,6 +361,7 @@ pub fn spawn(
         status: status.clone(),
         shutdown,
         terrain: Mutex::new(None),
+        flown: Mutex::new(None),
     };
     // The link's transfer futures hold `&mut dyn FnMut` observers (not `Send`), so each vehicle
     // gets its own thread with a current-thread runtime; it talks to the rest of the daemon only
@@ -624,6 +646,7 @@ impl Task {
                 in_flight,
                 terrain,
                 fence,
+                flown,
                 mut observe,
                 reply,
             } => {
@@ -711,6 +734,9 @@ impl Task {
                             *t = terrain;
                         }
                         set(&self.status, |st| st.terrain = name);
+                        if let Ok(mut f) = self.flown.lock() {
+                            *f = flown.map(|b| *b);
+                        }
                         self.answer_terrain(link);
                         let _ = reply.send(UploadResult::Verified(Box::new(report), fenced));
                         None
@@ -743,6 +769,57 @@ impl Task {
                         }
                         tracing::warn!(vehicle = %self.s.name, %job, "upload cancelled by the shutdown");
                         let _ = reply.send(UploadResult::Cancelled);
+                        Some(Served::Stop)
+                    }
+                }
+            }
+            VehicleCommand::Replan {
+                job,
+                request,
+                mut observe,
+                reply,
+            } => {
+                let from = self.flown.lock().ok().and_then(|f| f.clone());
+                let Some(from) = from else {
+                    let _ = reply.send(ReplanResult::Failed {
+                        reason: format!(
+                            "no mission was verified on vehicle `{}` by this daemon since it \
+                             started: a re-plan starts from the mission the vehicle flies; \
+                             nothing was sent",
+                            self.s.name
+                        ),
+                        steps: Vec::new(),
+                    });
+                    return None;
+                };
+                let vehicle = match self.vehicle(link).await {
+                    Ok(v) => v,
+                    Err(e) => {
+                        let _ = reply.send(ReplanResult::Failed {
+                            reason: format!("{e}; nothing was sent"),
+                            steps: Vec::new(),
+                        });
+                        return None;
+                    }
+                };
+                set(&self.status, |st| st.transfer_job = Some(job.clone()));
+                tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "in-flight re-plan starts");
+                let run = super::replan::run_on_link(link, &vehicle, &from, &request, &mut observe);
+                let result = tokio::select! {
+                    r = run => Some(r),
+                    () = self.shutdown.cancelled() => None,
+                };
+                set(&self.status, |st| st.transfer_job = None);
+                match result {
+                    Some((result, next)) => {
+                        if let (Some(next), Ok(mut f)) = (next, self.flown.lock()) {
+                            *f = Some(next);
+                        }
+                        let _ = reply.send(result);
+                        None
+                    }
+                    None => {
+                        drop(reply);
                         Some(Served::Stop)
                     }
                 }
@@ -817,6 +894,12 @@ fn refuse(cmd: VehicleCommand, why: &str) {
     match cmd {
         VehicleCommand::Upload { reply, .. } => {
             let _ = reply.send(UploadResult::Failed(why.to_string()));
+        }
+        VehicleCommand::Replan { reply, .. } => {
+            let _ = reply.send(ReplanResult::Failed {
+                reason: format!("{why}; nothing was sent"),
+                steps: Vec::new(),
+            });
         }
         VehicleCommand::Start { reply } => {
             let _ = reply.send(Err(why.to_string()));
@@ -908,6 +991,7 @@ mod tests {
                 in_flight,
                 terrain: None,
                 fence: None,
+                flown: None,
                 observe: Box::new(|_, _| {}),
                 reply,
             };

@@ -178,7 +178,8 @@ pub struct VehicleAt {
 pub const MAX_COMMIT_RAISE_M: f64 = 30.0;
 
 /// The vehicle's straight way to C (GUIDED flies it, cutting the corner when C lies past a turn)
-/// checked for `clearance_m` over `grid`, before the vehicle is sent there; C raised (by the
+/// checked for `clearance_m` and the terrain's obstacles over `grid`, before the vehicle is sent
+/// there; C raised (by the
 /// shortfall, at most [`MAX_COMMIT_RAISE_M`], never above `ceiling_m`) when the straight way
 /// would fly lower than the path. `home` is the mission's seq 0. Returns C as it is to be flown.
 pub fn way_to_commit(
@@ -211,6 +212,13 @@ pub fn way_to_commit(
             point(2, c.position, c.alt_amsl_m),
         ];
         let report = check_items(grid, &way, clearance_m).map_err(ReplanError::Check)?;
+        if let Some(leg) = report.over_obstacles().next() {
+            return Err(ReplanError::Unsafe(format!(
+                "the straight way from the vehicle to the commit point passes within half a cell \
+                 of the obstacle {}",
+                leg.obstacle_cells[0]
+            )));
+        }
         let Some(short) = report
             .too_low()
             .next()

@@ -268,3 +268,41 @@ fn a_request_must_ask_for_something_and_keep_its_bounds() {
     let r = ReplanRequest::from_yaml("goal: {row: 1, col: 2}\n").unwrap();
     assert_eq!(r.margin_for(&mission("")), DEFAULT_MARGIN_M);
 }
+
+#[test]
+fn the_way_to_c_is_refused_over_an_obstacle_or_below_the_clearance() {
+    let (_, planned, c) = setup("");
+    let home = &planned.built.items[0];
+    let v = vehicle(&c);
+    assert!(way_to_commit(&grid(), home, v, &c, 30.0, None).is_ok());
+    // An obstacle on the way.
+    let mut blocked = vec![false; 400];
+    blocked[20 + 4] = true;
+    let g = Grid::new(
+        "flat",
+        20,
+        20,
+        vec![100.0; 400],
+        blocked,
+        grid().georef().cloned(),
+    )
+    .unwrap();
+    let e = way_to_commit(&g, home, v, &c, 30.0, None)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("obstacle"), "{e}");
+    // C 0.1 m short of the clearance: raised, and the way then keeps it.
+    let mut high = v;
+    high.alt_amsl_m = 130.0;
+    let mut at_c = c;
+    at_c.alt_amsl_m = 129.9;
+    let raised = way_to_commit(&grid(), home, high, &at_c, 30.0, None).unwrap();
+    assert!(raised.alt_amsl_m > 129.9, "{raised:?}");
+    // Not above the ceiling.
+    let e = way_to_commit(&grid(), home, high, &at_c, 30.0, Some(129.95)).unwrap_err();
+    assert!(e.to_string().contains("cannot be raised"), "{e}");
+    // The vehicle itself too low: no raise of C helps.
+    let mut low = v;
+    low.alt_amsl_m = 129.9;
+    assert!(way_to_commit(&grid(), home, low, &at_c, 30.0, None).is_err());
+}

@@ -1,0 +1,260 @@
+//! In-flight re-plans in the daemon: `POST /vehicles/{name}/replan` makes a job of its own
+//! ([`submit_replan`]), which the vehicle's task runs on its link ([`run_on_link`]) from the last
+//! mission this daemon verified on that vehicle ([`FlownMission`]): the sequence of
+//! `crate::link::replan` (fresh fix, the vehicle still holds that mission, commit point, GUIDED,
+//! plan from C, upload and readback in GUIDED, AUTO, resumed). Every step goes into the job record
+//! as it is done; once verified, the new mission is the one the next re-plan starts from.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use tokio::sync::oneshot;
+
+use super::jobs::{ItemRecord, JobRecord, JobSource, JobState, Readback};
+use super::vehicle::VehicleCommand;
+use super::Shared;
+use crate::link::inflight::StepRecord;
+use crate::link::ops::UploadOptions;
+use crate::link::replan::{replan_in_flight, ReplanInputs};
+use crate::link::{Link, Vehicle};
+use crate::mission::replan::{replan, Origin, ReplanRequest, StopModel};
+use crate::mission::{MissionFile, MissionItem};
+use crate::planner::Budget;
+use crate::terrain::Grid;
+
+/// How long a re-plan waits for a leg with room for its commit point.
+const WAIT_FOR_ROOM: Duration = Duration::from_secs(60);
+/// The planner's time limit from C (the vehicle holds at C meanwhile).
+const PLAN_LIMIT: Duration = Duration::from_secs(30);
+
+/// A mission this daemon verified on a vehicle: what a re-plan starts from.
+#[derive(Debug, Clone)]
+pub struct FlownMission {
+    /// The job that uploaded it.
+    pub job: String,
+    /// Its mission file (for a re-planned mission: the original with start C and the new zones).
+    pub file: MissionFile,
+    /// Its terrain, as loaded (without the mission's obstacles).
+    pub terrain: Arc<Grid>,
+    /// The items verified on the vehicle, seq 0 = home.
+    pub items: Vec<MissionItem>,
+}
+
+/// Called with the steps done so far.
+pub type StepObserver = Box<dyn FnMut(&[StepRecord]) + Send>;
+
+/// How a re-plan ended.
+#[derive(Debug)]
+pub enum ReplanResult {
+    /// The vehicle flies the verified new mission.
+    Done {
+        /// Every step.
+        steps: Vec<StepRecord>,
+        /// The new mission's items.
+        items: Vec<MissionItem>,
+        /// The readback, for the record.
+        readback: Box<Readback>,
+    },
+    /// It stopped: why (with where the vehicle was left) and the steps done.
+    Failed {
+        /// Why, and the vehicle's situation.
+        reason: String,
+        /// Steps done.
+        steps: Vec<StepRecord>,
+    },
+}
+
+/// Runs a re-plan on the vehicle task's `link`. Returns the result and, when it verified, the
+/// mission the vehicle now flies.
+pub async fn run_on_link(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    flown: &FlownMission,
+    request: &ReplanRequest,
+    observe: &mut StepObserver,
+) -> (ReplanResult, Option<FlownMission>) {
+    let file = &flown.file;
+    let Some(home) = flown.items.first() else {
+        return (
+            ReplanResult::Failed {
+                reason: "the mission to re-plan from is empty".into(),
+                steps: Vec::new(),
+            },
+            None,
+        );
+    };
+    let home_ground_m = crate::geo::LatLon {
+        lat_deg: home.lat_deg,
+        lon_deg: home.lon_deg,
+    };
+    let home_ground_m = flown
+        .terrain
+        .cell_of(home_ground_m)
+        .map_or(f64::from(home.alt_m), |c| flown.terrain.height_m(c));
+    let inputs = ReplanInputs {
+        expected: &flown.items,
+        grid: &flown.terrain,
+        zones: &request.no_fly,
+        margin_m: request.margin_for(file),
+        clearance_m: file.clearance_m,
+        ceiling_m: file.max_altitude_m,
+        stop: StopModel::default(),
+        wait_for_room: WAIT_FOR_ROOM,
+    };
+    let opts = UploadOptions {
+        verify: true,
+        ..UploadOptions::default()
+    };
+    let mut replanned: Option<(MissionFile, Vec<MissionItem>)> = None;
+    let mut plan = |at, c: &_| {
+        let r = replan(
+            Origin {
+                file,
+                home,
+                home_ground_m,
+            },
+            Grid::clone(&flown.terrain),
+            at,
+            c,
+            request,
+            &Budget::time_limit(PLAN_LIMIT),
+        )?;
+        for w in &r.warnings {
+            tracing::warn!(warning = %w, "re-plan");
+        }
+        replanned = Some((r.file.clone(), r.items.clone()));
+        Ok(r.items)
+    };
+    let mut show = |steps: &[StepRecord]| observe(steps);
+    match replan_in_flight(link, vehicle, &inputs, &opts, &mut plan, &mut show).await {
+        Ok(report) => {
+            let items = report.upload.items.clone();
+            let readback = Box::new(Readback {
+                items: report.upload.verified.as_ref().map_or(0, |v| v.items),
+                rules: report
+                    .upload
+                    .verified
+                    .as_ref()
+                    .map(|v| v.rules.clone())
+                    .unwrap_or_default(),
+                params_not_compared: report
+                    .upload
+                    .verified
+                    .as_ref()
+                    .map_or(0, |v| v.params_not_compared),
+                acknowledged: report.upload.outcome.acknowledged,
+                retries: report.upload.retries(),
+                upload_s: report.upload.upload_time.as_secs_f64(),
+                verify_s: report.upload.verify_time.as_secs_f64(),
+                fence_items: None,
+                rally_points: None,
+                fence_params: Vec::new(),
+                in_flight_steps: report.upload.in_flight.clone(),
+            });
+            let next = replanned.map(|(file, planned)| FlownMission {
+                job: flown.job.clone(),
+                file,
+                terrain: flown.terrain.clone(),
+                items: planned,
+            });
+            (
+                ReplanResult::Done {
+                    steps: report.steps,
+                    items,
+                    readback,
+                },
+                next,
+            )
+        }
+        Err(failed) => (
+            ReplanResult::Failed {
+                reason: failed.to_string(),
+                steps: failed.steps,
+            },
+            None,
+        ),
+    }
+}
+
+/// Creates the re-plan job for vehicle `name` and starts it; returns the queued record.
+pub fn submit_replan(shared: &Arc<Shared>, name: &str, request: ReplanRequest) -> JobRecord {
+    let record = shared.jobs.create(
+        format!("re-plan on {name}"),
+        name.to_string(),
+        JobSource::Replan,
+    );
+    tracing::info!(job = %record.id, vehicle = %crate::escape::escape_control(name), zones = request.no_fly.len(), "re-plan accepted");
+    let sh = shared.clone();
+    let id = record.id.clone();
+    let name = name.to_string();
+    shared.tracker.spawn(async move {
+        let (sh2, id2) = (sh.clone(), id.clone());
+        let run = async move { run_job(&sh2, &id2, &name, request).await };
+        if let Err(why) = super::runner::guarded(run).await {
+            sh.jobs.update(&id, |r| {
+                r.state = JobState::Failed;
+                r.reason = Some(format!("internal error: {why}"));
+            });
+        }
+    });
+    record
+}
+
+async fn run_job(shared: &Shared, id: &str, name: &str, request: ReplanRequest) {
+    let end = |state: JobState, reason: Option<String>| {
+        if let Some(r) = shared.jobs.update(id, |r| {
+            r.state = state;
+            r.reason = reason;
+        }) {
+            tracing::info!(job = %id, state = ?r.state, reason = r.reason.as_deref().unwrap_or(""), "re-plan ended");
+        }
+    };
+    let Some(handle) = shared.vehicles.get(name) else {
+        return end(JobState::Failed, Some(format!("no vehicle `{name}`")));
+    };
+    shared.jobs.update(id, |r| r.state = JobState::Uploading);
+    let jobs = shared.jobs.clone();
+    let job = id.to_string();
+    let observe: StepObserver = Box::new(move |steps: &[StepRecord]| {
+        jobs.update(&job, |r| r.steps = steps.to_vec());
+    });
+    let (reply, answer) = oneshot::channel();
+    let cmd = VehicleCommand::Replan {
+        job: id.to_string(),
+        request: Box::new(request),
+        observe,
+        reply,
+    };
+    let sent = tokio::select! {
+        r = handle.commands.send(cmd) => r.is_ok(),
+        () = shared.shutdown.cancelled() => false,
+    };
+    if !sent {
+        return end(
+            JobState::Cancelled,
+            Some("the daemon shut down before the re-plan started; nothing was sent".into()),
+        );
+    }
+    match answer.await {
+        Ok(ReplanResult::Done {
+            steps,
+            items,
+            readback,
+        }) => {
+            shared.jobs.update(id, |r| {
+                r.steps = steps;
+                r.items = items.iter().map(ItemRecord::from).collect();
+                r.readback = Some(*readback);
+            });
+            end(JobState::Done, None)
+        }
+        Ok(ReplanResult::Failed { reason, steps }) => {
+            shared.jobs.update(id, |r| r.steps = steps);
+            end(JobState::Failed, Some(format!("re-plan: {reason}")))
+        }
+        Err(_) => end(
+            JobState::Cancelled,
+            Some("the vehicle task stopped (the daemon shut down) during the re-plan: check the vehicle's mode".into()),
+        ),
+    }
+}
