@@ -1,9 +1,10 @@
-//! SITL tier: an in-flight re-plan on ArduCopter SITL (`antplan::link::replan`). The copter flies
-//! paper-30x30 in AUTO; a zone is declared across its path ahead; the re-plan must confirm every
-//! step (the vehicle holds the mission, commit, plan, GUIDED, upload, verify, current item, AUTO,
-//! resumed), ArduCopter must never say "Auto mission changed", and after AUTO every recorded
-//! position stays outside the zone by the margin, the new items are reached in order from C, it
-//! lands and disarms.
+//! SITL tier: in-flight re-plans on ArduCopter SITL (`antplan::link::replan`). The copter flies
+//! paper-30x30 in AUTO; a zone is declared across its path ahead; the re-plan runs over UDP through
+//! the loss proxy (`--serial1`), while the test records the flight over the loss-free SERIAL0 the
+//! whole time. The re-plan must confirm every step; ArduCopter must never say "Auto mission
+//! changed"; every recorded position stays outside the zone by the margin; the new items are
+//! reached in order; it lands and disarms. Variants: no loss, 10 % loss each way, and a zone
+//! inside the stopping distance (BRAKE, nothing uploaded).
 //!
 //! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
@@ -13,72 +14,71 @@ use std::time::Duration;
 
 use antplan::geo::LatLon;
 use antplan::link::inflight::Step;
-use antplan::link::replan::{replan_in_flight, ReplanInputs};
+use antplan::link::ops::UploadOptions;
+use antplan::link::replan::{
+    replan_in_flight, ReplanFailure, ReplanInputs, ReplanReport, ReplanStop,
+};
+use antplan::link::{Endpoint, Link, LinkConfig, TransferConfig, VehicleSelect};
 use antplan::mission::replan::commit::closest_zone;
 use antplan::mission::replan::{replan, Origin, ReplanRequest, StopModel};
-use antplan::mission::NoFlyZone;
+use antplan::mission::{MissionItem, NoFlyZone};
 use antplan::planner::Budget;
-use sitl_support::flight::Gcs;
-use sitl_support::mission::plan;
+use sitl_support::flight::{Gcs, Recorder};
+use sitl_support::mission::{plan, Planned};
+use sitl_support::proxy::LossProxy;
 use sitl_support::{root, sitl_bin, upload_options, Sitl, SitlOptions};
 
 const SPEEDUP: u32 = 3;
 const MARGIN_M: f64 = 3.0;
+/// ArduCopter's BRAKE.
+const BRAKE: u32 = 17;
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
-async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
-    let bin = sitl_bin();
-    let dir = tempfile::tempdir().unwrap();
-    let planned = plan(&root().join("missions/paper-30x30.yaml"), dir.path());
-    let (lat, lon, alt) = planned.home();
-    let mut sitl_opts = SitlOptions::at(lat, lon, alt);
-    sitl_opts.speedup = SPEEDUP;
-    let (sitl, mut link, vehicle) = Sitl::start(&bin, &sitl_opts).await;
-    let opts = upload_options();
-    antplan::link::ops::upload(&mut link, &vehicle, &planned.items, &opts, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()));
-
-    // A zone on the long leg from item 12 to 13, 85 % along.
-    let (a, b) = (&planned.items[12], &planned.items[13]);
-    let t = 0.85;
+/// A square zone of `half_deg` at `t` along the leg from item `a` to item `b`.
+fn zone_on(items: &[MissionItem], a: usize, b: usize, t: f64, half_deg: f64) -> NoFlyZone {
+    let (p, q) = (&items[a], &items[b]);
     let (clat, clon) = (
-        a.lat_deg + t * (b.lat_deg - a.lat_deg),
-        a.lon_deg + t * (b.lon_deg - a.lon_deg),
+        p.lat_deg + t * (q.lat_deg - p.lat_deg),
+        p.lon_deg + t * (q.lon_deg - p.lon_deg),
     );
-    let h = 0.00005;
-    let zone = NoFlyZone {
+    NoFlyZone {
         name: Some("fire".into()),
-        polygon: [(-h, -h), (-h, h), (h, h), (h, -h)]
+        polygon: [(-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (1.0, -1.0)]
             .iter()
             .map(|(dlat, dlon)| LatLon {
-                lat_deg: clat + dlat,
-                lon_deg: clon + dlon,
+                lat_deg: clat + dlat * half_deg,
+                lon_deg: clon + dlon * half_deg,
             })
             .collect(),
-    };
-    let request = ReplanRequest {
-        no_fly: vec![zone.clone()],
-        goal: None,
-        margin_m: Some(MARGIN_M),
-    };
+    }
+}
 
-    let mut gcs = Gcs::new(&mut link, vehicle);
-    gcs.request_streams().await;
-    gcs.arm_and_start().await;
-    gcs.wait_for("item 10", Duration::from_secs(120), |r| r.current_seq >= 10)
-        .await;
-    let before = std::mem::take(&mut gcs.rec);
-    drop(gcs);
+fn positions(items: &[MissionItem]) -> Vec<LatLon> {
+    items
+        .iter()
+        .skip(1)
+        .filter(|i| i.lat_deg != 0.0)
+        .map(|i| LatLon {
+            lat_deg: i.lat_deg,
+            lon_deg: i.lon_deg,
+        })
+        .collect()
+}
 
-    let file = planned.file.clone();
-    let grid = planned.grid.clone();
+/// Runs the re-plan over `link`; returns it and the new items.
+async fn run_replan(
+    link: &mut Link,
+    planned: &Planned,
+    request: &ReplanRequest,
+) -> (Result<ReplanReport, ReplanFailure>, Vec<MissionItem>) {
+    let vehicle = link
+        .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(20))
+        .await
+        .expect("the vehicle through the proxy");
+    let file = &planned.file;
     let home = planned.items[0].clone();
-    let home_ground_m = f64::from(home.alt_m);
     let inputs = ReplanInputs {
         expected: &planned.items,
-        grid: &grid,
+        grid: &planned.grid,
         zones: &request.no_fly,
         margin_m: MARGIN_M,
         clearance_m: file.clearance_m,
@@ -89,26 +89,34 @@ async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
         },
         wait_for_room: Duration::from_secs(30),
     };
+    let opts = UploadOptions {
+        transfer: TransferConfig {
+            retries: 20,
+            item_retries: 40,
+            ..TransferConfig::default()
+        },
+        ..upload_options()
+    };
     let mut new_items = Vec::new();
     let mut plan_from = |at, c: &_| {
         let r = replan(
             Origin {
-                file: &file,
+                file,
                 home: &home,
-                home_ground_m,
+                home_ground_m: f64::from(home.alt_m),
             },
-            grid.clone(),
+            planned.grid.clone(),
             at,
             c,
-            &request,
+            request,
             &Budget::unlimited(),
         )?;
         new_items = r.items.clone();
         Ok(r.items)
     };
     let mut seen = 0;
-    let report = replan_in_flight(
-        &mut link,
+    let r = replan_in_flight(
+        link,
         &vehicle,
         &inputs,
         &opts,
@@ -120,8 +128,98 @@ async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
             seen = seen.max(steps.len());
         },
     )
+    .await;
+    (r, new_items)
+}
+
+/// Flies paper-30x30 on SITL, and once it heads for item `trigger`, re-plans around `zone` over the
+/// proxy (dropping `drop` each way) while recording over SERIAL0 until it lands (or `until` holds).
+async fn fly_and_replan(
+    drop: f64,
+    trigger: u16,
+    zone: impl Fn(&[MissionItem]) -> NoFlyZone,
+    until: impl Fn(&Recorder) -> bool,
+) -> (
+    Planned,
+    NoFlyZone,
+    Result<ReplanReport, ReplanFailure>,
+    Vec<MissionItem>,
+    Recorder,
+    Sitl,
+) {
+    let bin = sitl_bin();
+    let dir = tempfile::tempdir().unwrap();
+    let planned = plan(&root().join("missions/paper-30x30.yaml"), dir.path());
+    let proxy = LossProxy::start(drop, 7);
+    let (lat, lon, alt) = planned.home();
+    let mut sitl_opts = SitlOptions::at(lat, lon, alt);
+    sitl_opts.speedup = SPEEDUP;
+    sitl_opts.extra = vec![
+        "--serial1".into(),
+        format!("udpclient:127.0.0.1:{}", proxy.vehicle_port),
+    ];
+    let (sitl, mut clean, vehicle) = Sitl::start(&bin, &sitl_opts).await;
+    antplan::link::ops::upload(
+        &mut clean,
+        &vehicle,
+        &planned.items,
+        &upload_options(),
+        &mut |_, _| {},
+    )
     .await
-    .unwrap_or_else(|f| panic!("{f}\n{}", sitl.log_tail()));
+    .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()));
+    let zone = zone(&planned.items);
+    let request = ReplanRequest {
+        no_fly: vec![zone.clone()],
+        goal: None,
+        margin_m: Some(MARGIN_M),
+    };
+    let endpoint: Endpoint = format!("udpout:127.0.0.1:{}", proxy.gcs_port)
+        .parse()
+        .unwrap();
+    let mut lossy = Link::connect(&endpoint, LinkConfig::default())
+        .await
+        .unwrap();
+
+    let mut gcs = Gcs::new(&mut clean, vehicle);
+    gcs.request_streams().await;
+    gcs.arm_and_start().await;
+    gcs.wait_for("the trigger item", Duration::from_secs(120), |r| {
+        r.current_seq >= trigger
+    })
+    .await;
+    let record = async {
+        gcs.wait_for("the end of the flight", Duration::from_secs(240), &until)
+            .await;
+    };
+    let ((result, new_items), ()) =
+        tokio::join!(run_replan(&mut lossy, &planned, &request), record);
+    let rec = std::mem::take(&mut gcs.rec);
+    eprintln!(
+        "currents {:?}, reached {:?}, {} positions; dropped {} datagrams",
+        rec.currents,
+        rec.reached,
+        rec.samples.len(),
+        proxy
+            .counters
+            .dropped
+            .load(std::sync::atomic::Ordering::Relaxed)
+    );
+    (planned, zone, result, new_items, rec, sitl)
+}
+
+fn landed(r: &Recorder) -> bool {
+    r.was_armed && r.was_in_air && !r.armed
+}
+
+/// The checks of a re-plan flown to its landing.
+fn assert_flown_around(
+    planned: &Planned,
+    zone: &NoFlyZone,
+    report: &ReplanReport,
+    new_items: &[MissionItem],
+    rec: &Recorder,
+) {
     let steps: Vec<Step> = report.steps.iter().map(|s| s.step).collect();
     assert_eq!(
         steps,
@@ -137,44 +235,18 @@ async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
             Step::Resumed
         ]
     );
-    // The old path crossed the zone, the new one keeps the margin.
-    let pts = |items: &[antplan::mission::MissionItem]| -> Vec<LatLon> {
-        items
-            .iter()
-            .skip(1)
-            .filter(|i| i.lat_deg != 0.0)
-            .map(|i| LatLon {
-                lat_deg: i.lat_deg,
-                lon_deg: i.lon_deg,
-            })
-            .collect()
-    };
-    let z = std::slice::from_ref(&zone);
-    assert!(pts(&planned.items)
-        .windows(2)
-        .any(|w| closest_zone(z, w[0], w[1]).unwrap().1 == 0.0));
-
-    let mut gcs = Gcs::new(&mut link, vehicle);
-    gcs.record_until_disarmed(Duration::from_secs(240)).await;
-    let rec = gcs.rec;
-    eprintln!(
-        "before: currents {:?}; after: currents {:?}, reached {:?}; {} positions",
-        before.currents,
-        rec.currents,
-        rec.reached,
-        rec.samples.len()
+    let z = std::slice::from_ref(zone);
+    assert!(
+        positions(&planned.items)
+            .windows(2)
+            .any(|w| closest_zone(z, w[0], w[1]).unwrap().1 == 0.0),
+        "the old path did not cross the zone"
     );
     assert!(
-        !before
-            .texts
-            .iter()
-            .chain(rec.texts.iter())
-            .any(|t| t.contains("Auto mission changed")),
-        "{:?} {:?}",
-        before.texts,
+        !rec.texts.iter().any(|t| t.contains("Auto mission changed")),
+        "{:?}",
         rec.texts
     );
-    // Every position after the resume, as straight hops between samples, keeps the margin.
     let track: Vec<LatLon> = rec
         .samples
         .iter()
@@ -183,27 +255,92 @@ async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
             lon_deg: s.lon_deg,
         })
         .collect();
-    assert!(track.len() > 10, "{}", track.len());
+    assert!(track.len() > 100, "{}", track.len());
     for w in track.windows(2) {
         let d = closest_zone(z, w[0], w[1]).unwrap().1;
         assert!(d >= MARGIN_M, "the track came {d:.2} m from the zone");
     }
-    // The new items from C (1) on, in order, up to the one before the landing.
-    assert!(
-        rec.reached.windows(2).all(|w| w[0] < w[1]),
-        "{:?}",
-        rec.reached
-    );
+    // The new mission's items reached (after the last step back in the list: the old mission's
+    // ended at a higher seq) are in order, from right after C to the one before the landing
+    // (ArduCopter reports reaching its DO items too, and none for its landing).
+    let n = new_items.len();
+    let from = (1..rec.reached.len())
+        .rev()
+        .find(|&i| rec.reached[i] < rec.reached[i - 1])
+        .unwrap_or(0);
+    let after = &rec.reached[from..];
+    assert!(after.first().is_some_and(|&s| s <= 3), "{:?}", rec.reached);
+    assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
     assert_eq!(
-        rec.reached.last().map(|&s| usize::from(s)),
-        Some(new_items.len() - 2),
-        "{:?}",
-        rec.reached
+        after.last().map(|&s| usize::from(s)),
+        Some(n - 2),
+        "{after:?}"
     );
     assert!(
-        rec.currents.contains(&((new_items.len() - 1) as u16)),
+        rec.currents.contains(&((n - 1) as u16)),
         "{:?}",
         rec.currents
     );
-    drop(sitl);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
+async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
+    let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
+        0.0,
+        10,
+        |items| zone_on(items, 12, 13, 0.85, 0.00005),
+        landed,
+    )
+    .await;
+    let report = result.unwrap_or_else(|f| panic!("{f}\n{}", sitl.log_tail()));
+    assert_eq!(report.attempts, 1);
+    assert_flown_around(&planned, &zone, &report, &new_items, &rec);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
+async fn a_replan_through_ten_percent_loss_on_sitl_is_flown_around() {
+    let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
+        0.1,
+        10,
+        |items| zone_on(items, 12, 13, 0.85, 0.00005),
+        landed,
+    )
+    .await;
+    let report = result.unwrap_or_else(|f| panic!("{f}\n{}", sitl.log_tail()));
+    assert_flown_around(&planned, &zone, &report, &new_items, &rec);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
+async fn a_zone_inside_the_stopping_distance_on_sitl_brakes() {
+    // Flying the long leg 12 → 13 (127 m), a zone 25 m along it: inside the way to any C.
+    let (_, _, result, new_items, rec, sitl) = fly_and_replan(
+        0.0,
+        13,
+        |items| zone_on(items, 12, 13, 0.35, 0.00004),
+        |r| r.mode == BRAKE || landed(r),
+    )
+    .await;
+    let failed = match result {
+        Err(f) => f,
+        Ok(_) => panic!("the re-plan went ahead\n{}", sitl.log_tail()),
+    };
+    assert!(
+        matches!(failed.error, ReplanStop::Braked { .. }),
+        "{failed}"
+    );
+    assert_eq!(
+        failed.steps.last().map(|s| s.step),
+        Some(Step::Brake),
+        "{failed}"
+    );
+    assert!(new_items.is_empty(), "nothing was planned");
+    assert_eq!(rec.mode, BRAKE);
+    assert!(
+        !rec.texts.iter().any(|t| t.contains("Auto mission changed")),
+        "{:?}",
+        rec.texts
+    );
 }

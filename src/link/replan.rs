@@ -167,7 +167,23 @@ async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanSt
     let mut snap = Snapshot::default();
     let deadline = Instant::now() + FIX_WAIT;
     let mut why = "nothing heard from the vehicle".to_string();
-    while let Some((header, msg)) = link.recv_until(deadline).await.map_err(ReplanStop::Link)? {
+    // Asked again every second without a fix: on a lossy link the request itself may be lost.
+    let mut ask_at = Instant::now();
+    loop {
+        if Instant::now() >= ask_at {
+            ask_streams(link, vehicle).await.map_err(ReplanStop::Link)?;
+            ask_at = Instant::now() + Duration::from_secs(1);
+        }
+        let Some((header, msg)) = link
+            .recv_until(deadline.min(ask_at))
+            .await
+            .map_err(ReplanStop::Link)?
+        else {
+            if Instant::now() >= deadline {
+                break;
+            }
+            continue;
+        };
         snap.observe(&peers, &header, &msg, Instant::now());
         match snap.fix(Instant::now()) {
             Ok(fix) => {
@@ -190,6 +206,9 @@ async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanSt
                 return Ok(fix);
             }
             Err(e) => why = e.0,
+        }
+        if Instant::now() >= deadline {
+            break;
         }
     }
     Err(ReplanStop::Precondition(format!(
@@ -219,9 +238,6 @@ pub async fn replan_in_flight(
         .rules
         .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
 
-    ask_streams(link, vehicle)
-        .await
-        .map_err(|e| fail(ReplanStop::Link(e), &steps, UNTOUCHED))?;
     fix_in_auto(link, vehicle)
         .await
         .map_err(|e| fail(e, &steps, UNTOUCHED))?;
