@@ -224,7 +224,8 @@ fn malformed_and_unresolvable_endpoints_exit_2_quoting_the_input() {
         ("udpout:127.0.0.1:0", "port 0"),
         ("udpout:127.0.0.1:65536", "not a number from 1 to 65535"),
         ("udpout:127.0.0.1:fourteen", "not a number from 1 to 65535"),
-        ("serial:/dev/ttyACM0:57600", "unknown scheme"),
+        ("file:/tmp/flight.tlog", "unknown scheme"),
+        ("serial:/dev/ttyACM0:57601", "not a standard rate"),
         ("udpout:no-such-host.invalid:14550", "does not resolve"),
     ] {
         for cmd in ["upload", "download", "clear"] {

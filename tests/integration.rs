@@ -40,6 +40,7 @@ mod link_faults;
 mod link_fence;
 mod link_loss_rates;
 mod link_pymavlink;
+mod link_serial;
 mod link_sim_probes;
 mod link_transfer;
 mod planner_props;

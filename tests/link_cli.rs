@@ -145,7 +145,7 @@ fn bad_input_exits_2() {
     for (args, what) in [
         (vec!["upload", f, "--to", "udp:127.0.0.1"], "no port"),
         (
-            vec!["upload", f, "--to", "serial:/dev/ttyACM0:57600"],
+            vec!["upload", f, "--to", "file:/tmp/flight.tlog"],
             "unknown scheme",
         ),
         (vec!["download", "--from", "udpout:127.0.0.1:0"], "port 0"),

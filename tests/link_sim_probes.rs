@@ -67,7 +67,9 @@ async fn receive(sock: &UdpSocket, wait: Duration) -> Vec<MavMessage> {
 
 async fn client(sim: &antplan::link::sim::SimHandle) -> UdpSocket {
     let sock = UdpSocket::bind("127.0.0.1:0").await.unwrap();
-    sock.connect(sim.address()).await.unwrap();
+    sock.connect(sim.address().expect("a UDP sim"))
+        .await
+        .unwrap();
     sock
 }
 

@@ -263,8 +263,8 @@ async fn upload_over_tcp() {
     cfg.listen = "tcpin:127.0.0.1:0".parse().unwrap();
     let sim = spawn(cfg).await;
     assert_eq!(
-        sim.gcs_endpoint().transport,
-        antplan::link::Transport::TcpOut
+        sim.gcs_endpoint().transport(),
+        Some(antplan::link::Transport::TcpOut)
     );
     for round in 0..2 {
         // A second connection after the first closed: the vehicle accepts it and keeps its

@@ -19,7 +19,7 @@ first one the vehicle refuses.
 
 Exit status: 0 cleared, 1 refused or no answer, 2 bad input.")]
 pub struct ClearArgs {
-    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT).
+    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT; serial:PATH:BAUD[:rtscts]).
     #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
     pub to: Endpoint,
     /// Which list: mission, fence, rally or all.

@@ -296,7 +296,7 @@ fn demo(args: &DemoArgs, state: &Path) -> anyhow::Result<()> {
         .context("simulated vehicle")?;
         say(format!(
             "antplan demo: simulated ArduCopter on {} (flying at ×{} speed)",
-            sim.address(),
+            sim.endpoint(),
             args.speedup
         ));
         let mut cfg = DaemonConfig::empty(state.to_path_buf());

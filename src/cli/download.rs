@@ -29,7 +29,7 @@ fence items in frame 0 at altitude 0, rally altitudes in whole metres).
 
 Exit status: 0 downloaded, 1 the transfer failed, 2 bad input.")]
 pub struct DownloadArgs {
-    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT).
+    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT; serial:PATH:BAUD[:rtscts]).
     #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
     pub from: Endpoint,
     /// Which list: mission, fence or rally.

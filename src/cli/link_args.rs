@@ -137,19 +137,21 @@ impl LinkArgs {
 /// `timeout`: a typo in a host name is the user's to fix, not a failed transfer.
 async fn resolve(endpoint: &Endpoint, timeout: Duration) -> anyhow::Result<()> {
     let quoted = |s: &str| antplan::escape::quote_input(s, 120);
-    let why =
-        match tokio::time::timeout(timeout, tokio::net::lookup_host(endpoint.host_port())).await {
-            Ok(Ok(mut addrs)) => match addrs.next() {
-                Some(_) => return Ok(()),
-                None => "resolves to no address".to_string(),
-            },
-            Ok(Err(e)) => format!("does not resolve ({e})"),
-            Err(_) => format!("did not resolve within {:.1} s", timeout.as_secs_f64()),
-        };
+    let Endpoint::Net(net) = endpoint else {
+        return Ok(());
+    };
+    let why = match tokio::time::timeout(timeout, tokio::net::lookup_host(net.host_port())).await {
+        Ok(Ok(mut addrs)) => match addrs.next() {
+            Some(_) => return Ok(()),
+            None => "resolves to no address".to_string(),
+        },
+        Ok(Err(e)) => format!("does not resolve ({e})"),
+        Err(_) => format!("did not resolve within {:.1} s", timeout.as_secs_f64()),
+    };
     anyhow::bail!(
         "endpoint `{}`: host `{}` {why}",
         quoted(&endpoint.to_string()),
-        quoted(&endpoint.host)
+        quoted(&net.host)
     )
 }
 

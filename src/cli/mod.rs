@@ -14,6 +14,7 @@ mod link_args;
 mod list_listing;
 mod load;
 mod plan;
+mod ports;
 mod render;
 mod sim;
 mod terrain_file;
@@ -55,6 +56,8 @@ pub enum Command {
     Download(download::DownloadArgs),
     /// Clear the mission on a vehicle.
     Clear(clear::ClearArgs),
+    /// List the serial ports (telemetry radios, flight controllers on USB).
+    Ports(ports::PortsArgs),
     /// Run the embedded simulated vehicle (an ArduCopter-like MAVLink endpoint).
     Sim(sim::SimArgs),
     /// Run the ground-station daemon: vehicle links, HTTP control API, watch folder.
@@ -74,6 +77,7 @@ pub fn run(cli: Cli) -> anyhow::Result<ExitCode> {
         Command::Upload(a) => upload::run(a),
         Command::Download(a) => download::run(a),
         Command::Clear(a) => clear::run(a),
+        Command::Ports(a) => ports::run(a),
         Command::Sim(a) => sim::run(a),
         Command::Daemon(a) => daemon::run(a),
         Command::Demo(a) => demo::run(a),

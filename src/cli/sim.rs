@@ -8,7 +8,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use antplan::link::sim::{HomePosition, List, Sim, SimConfig, SimSnapshot, VehicleConfig};
-use antplan::link::{Endpoint, SigningKey};
+use antplan::link::{Endpoint, FlowControl, SigningKey};
 use anyhow::{bail, Context};
 
 use super::link_args::{parse_endpoint, parse_secs, runtime};
@@ -71,8 +71,9 @@ antplan upload mission.yaml --to udpout:127.0.0.1:14560.
 
 Runs until Ctrl-C, SIGTERM or --duration; exit status 2 for bad arguments or an address in use.")]
 pub struct SimArgs {
-    /// Where to listen (udpin:HOST:PORT, tcpin:HOST:PORT; port 0 picks a free one) or whom to
-    /// reach (udpout:, tcpout:, like a PX4 SITL sending to a ground station on 14550).
+    /// Where to listen (udpin:HOST:PORT, tcpin:HOST:PORT; port 0 picks a free one), whom to
+    /// reach (udpout:, tcpout:, like a PX4 SITL sending to a ground station on 14550), or a
+    /// serial port (serial:PATH:BAUD[:rtscts]).
     #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
     pub listen: Endpoint,
     /// Drop each mission message, in and out, with this probability (0 to 1).
@@ -268,18 +269,20 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             .with_context(|| format!("simulated vehicle on {}", args.listen))?;
         {
             let mut out = std::io::stdout().lock();
-            let bound = Endpoint::new(
-                args.listen.transport,
-                sim.address().ip().to_string(),
-                sim.address().port(),
-            );
+            let reach = match sim.endpoint() {
+                Endpoint::Serial(s) => format!(
+                    "ground stations use --to serial:PATH:{}{} on the other end of the line",
+                    s.baud,
+                    if s.flow_control == FlowControl::RtsCts { ":rtscts" } else { "" }
+                ),
+                Endpoint::Net(_) => format!("ground stations use --to {}", sim.gcs_endpoint()),
+            };
             writeln!(
                 out,
-                "antplan sim: ArduCopter quadrotor, system {} component {}, on {}; ground stations use --to {}",
+                "antplan sim: ArduCopter quadrotor, system {} component {}, on {}; {reach}",
                 args.sysid,
                 args.compid,
-                bound,
-                sim.gcs_endpoint()
+                sim.endpoint(),
             )?;
             if args.drop_probability > 0.0 {
                 writeln!(

@@ -32,7 +32,9 @@ FILE is a mission file (.yaml: planned, then built into items at a safe altitude
 to send as it is (.waypoints QGC WPL 110, or a QGroundControl .plan).
 
 Endpoints: udpin:HOST:PORT (listen; the vehicle's address is learnt from its first packet), \
-udpout:HOST:PORT (send to), tcpout:HOST:PORT (connect to), tcpin:HOST:PORT. \
+udpout:HOST:PORT (send to), tcpout:HOST:PORT (connect to), tcpin:HOST:PORT, \
+serial:PATH:BAUD (a telemetry radio or a flight controller's USB port, e.g. \
+serial:/dev/ttyUSB0:57600; add :rtscts for RTS/CTS flow control; `antplan ports` lists the ports). \
 ArduPilot SITL started by sim_vehicle.py: udpin:127.0.0.1:14550 or :14551 (where its MAVProxy \
 sends), or tcpout:127.0.0.1:5762 (SITL's second serial port; MAVProxy holds 5760; with \
 --no-mavproxy use 5760). PX4 SITL: udpin:0.0.0.0:14550.
@@ -56,7 +58,7 @@ is armed, 2 bad input.")]
 pub struct UploadArgs {
     /// The mission: a mission file (.yaml), or a .waypoints / .plan file to upload as it is.
     pub file: PathBuf,
-    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT).
+    /// Where the vehicle is (udpin:, udpout:, tcpout:, tcpin:HOST:PORT; serial:PATH:BAUD[:rtscts]).
     #[arg(long, value_parser = parse_endpoint, value_name = "ENDPOINT")]
     pub to: Endpoint,
     /// Do not read the mission back (the upload then succeeds on the vehicle's ACK alone).

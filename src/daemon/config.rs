@@ -61,7 +61,8 @@ pub enum LogFormat {
 pub struct VehicleEntry {
     /// The name jobs use (`vehicle:` in a mission file).
     pub name: String,
-    /// Where it is: `udpout:HOST:PORT`, `udpin:HOST:PORT`, `tcpout:HOST:PORT`, `tcpin:HOST:PORT`.
+    /// Where it is: `udpout:HOST:PORT`, `udpin:HOST:PORT`, `tcpout:HOST:PORT`, `tcpin:HOST:PORT`,
+    /// `serial:PATH:BAUD[:rtscts]`.
     pub endpoint: String,
     /// The autopilot's MAVLink system id.
     #[serde(default = "one")]

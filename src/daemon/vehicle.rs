@@ -471,8 +471,8 @@ impl Task {
             // reopen: our heartbeats keep going out and the next one from the vehicle brings
             // the state back to connected.
             let tcp = matches!(
-                self.s.endpoint.transport,
-                Transport::TcpOut | Transport::TcpIn
+                self.s.endpoint.transport(),
+                Some(Transport::TcpOut | Transport::TcpIn)
             );
             if tcp && silent > timeout * 2 {
                 return Served::Reconnect("no heartbeat on the TCP link".into());

@@ -1,4 +1,4 @@
-//! The tokio driver: opens a MAVLink 2 connection with the `mavlink` crate, sends our heartbeat at
+//! The tokio driver: opens a MAVLink 2 connection ([`super::connection`]), sends our heartbeat at
 //! 1 Hz, finds the vehicle from its heartbeat and runs the sans-IO transfer machines over the link.
 //!
 //! A receive task owns the reading half of the connection and forwards every decoded message
@@ -12,12 +12,13 @@ use mavlink::dialects::ardupilotmega::{
     MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use mavlink::error::MessageReadError;
-use mavlink::{AsyncConnection, AsyncMavConnection, MAVLinkMessageRaw, MavHeader, Message};
+use mavlink::{MAVLinkMessageRaw, MavHeader, Message};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
+use super::connection::{open_connection, Connection};
 use super::convert::{decode_raw_item, RawItem};
-use super::endpoint::{Endpoint, Transport};
+use super::endpoint::Endpoint;
 use super::error::LinkError;
 use super::machine::{Input, Machine, Peers, Progress};
 use super::signing::SigningKey;
@@ -58,7 +59,7 @@ pub type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync
 pub struct Link {
     endpoint: Endpoint,
     responder: Option<Responder>,
-    conn: Arc<AsyncConnection<MavMessage>>,
+    conn: Arc<Connection>,
     rx: mpsc::Receiver<Incoming>,
     identity: Identity,
     signed: bool,
@@ -74,46 +75,6 @@ impl std::fmt::Debug for Link {
             .field("signed", &self.signed)
             .finish()
     }
-}
-
-/// Opens a `mavlink` connection for an endpoint, with our protocol settings. `signing` applies
-/// to both directions.
-pub(crate) async fn open_connection(
-    endpoint: &Endpoint,
-    signing: Option<&SigningKey>,
-    connect_timeout: Duration,
-) -> Result<AsyncConnection<MavMessage>, LinkError> {
-    let address = endpoint.to_string();
-    let open = mavlink::connect_async::<MavMessage>(&address);
-    let result = match endpoint.transport {
-        // A TCP connect (or a tcpin waiting for its client) can hang: bound it.
-        Transport::TcpOut | Transport::TcpIn => {
-            match tokio::time::timeout(connect_timeout, open).await {
-                Ok(r) => r,
-                Err(_) => Err(std::io::Error::new(
-                    std::io::ErrorKind::TimedOut,
-                    format!(
-                        "no TCP connection within {:.1} s",
-                        connect_timeout.as_secs_f64()
-                    ),
-                )),
-            }
-        }
-        Transport::UdpIn | Transport::UdpOut => open.await,
-    };
-    let mut conn = result.map_err(|source| LinkError::Open {
-        endpoint: endpoint.clone(),
-        source,
-    })?;
-    configure(&mut conn, signing);
-    Ok(conn)
-}
-
-/// MAVLink 2 out; MAVLink 1 accepted in only when unsigned (v1 frames cannot carry a signature).
-pub(crate) fn configure(conn: &mut AsyncConnection<MavMessage>, signing: Option<&SigningKey>) {
-    conn.set_protocol_version(mavlink::MavlinkVersion::V2);
-    conn.set_allow_recv_any_version(signing.is_none());
-    conn.setup_signing(signing.map(|k| k.config(0)));
 }
 
 /// What the receive task forwards: a message of the dialect, or a mission item the dialect
@@ -156,7 +117,7 @@ fn decode(raw: &MAVLinkMessageRaw) -> Option<Incoming> {
 /// except mission items, which are decoded from their raw fields ([`Incoming::Item`]); an I/O
 /// error or end of stream ends the task and is recorded.
 pub(crate) fn spawn_receiver(
-    conn: Arc<AsyncConnection<MavMessage>>,
+    conn: Arc<Connection>,
     closed_reason: Arc<Mutex<Option<String>>>,
 ) -> (mpsc::Receiver<Incoming>, JoinHandle<()>) {
     let (tx, rx) = mpsc::channel(4096);

@@ -1,12 +1,15 @@
 //! MAVLink endpoint strings in the grammar rust-mavlink and MAVProxy share: `udpin:HOST:PORT`,
-//! `udpout:HOST:PORT`, `tcpout:HOST:PORT` and `tcpin:HOST:PORT`.
+//! `udpout:HOST:PORT`, `tcpout:HOST:PORT`, `tcpin:HOST:PORT` and `serial:PATH:BAUD` (the serial
+//! grammar is [`super::serial_endpoint`]'s).
 //!
-//! Parsing is pure; resolving the host and opening sockets happens in the driver.
+//! Parsing is pure; resolving the host and opening sockets and ports happens in the driver.
 
 use std::fmt;
 use std::str::FromStr;
 
-/// How a link reaches its peer.
+pub use super::serial_endpoint::{FlowControl, SerialEndpoint, SerialEndpointError};
+
+/// How a network link reaches its peer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Transport {
     /// Bind HOST:PORT and answer whoever sends to it (the peer is learnt from the first packet).
@@ -36,9 +39,18 @@ impl Transport {
     }
 }
 
-/// A parsed endpoint: a transport, a host (name or IP address) and a port.
+/// A parsed endpoint: a network address or a serial port.
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
-pub struct Endpoint {
+pub enum Endpoint {
+    /// UDP or TCP.
+    Net(NetEndpoint),
+    /// A serial port (a telemetry radio, a flight controller's USB port).
+    Serial(SerialEndpoint),
+}
+
+/// A network endpoint: a transport, a host (name or IP address) and a port.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct NetEndpoint {
     /// The transport.
     pub transport: Transport,
     /// Host name or IP address; IPv6 addresses are kept without their brackets.
@@ -53,7 +65,7 @@ pub enum EndpointError {
     /// No `scheme:` prefix.
     #[error("endpoint `{0}` has no scheme; {GRAMMAR}")]
     MissingScheme(String),
-    /// A scheme we do not speak (serial, file, udpbcast are not supported for missions).
+    /// A scheme we do not speak (file, udpbcast are not supported for missions).
     #[error("endpoint `{input}`: unknown scheme `{scheme}`; {GRAMMAR}")]
     UnknownScheme {
         /// The whole string.
@@ -78,6 +90,9 @@ pub enum EndpointError {
     /// Port 0 on a transport that sends to its peer.
     #[error("endpoint `{0}`: port 0 only makes sense for udpin/tcpin (any free port)")]
     ZeroPort(String),
+    /// A malformed `serial:` endpoint.
+    #[error(transparent)]
+    Serial(#[from] SerialEndpointError),
     /// A host that is neither a host name, an IPv4 address nor a bracketed IPv6 address.
     #[error("endpoint `{input}`: host `{host}` {why}; {GRAMMAR}")]
     BadHost {
@@ -91,19 +106,37 @@ pub enum EndpointError {
 }
 
 const GRAMMAR: &str =
-    "expected udpin:HOST:PORT, udpout:HOST:PORT, tcpout:HOST:PORT or tcpin:HOST:PORT \
-                       (e.g. udpin:0.0.0.0:14550, tcpout:127.0.0.1:5760)";
+    "expected udpin:HOST:PORT, udpout:HOST:PORT, tcpout:HOST:PORT, tcpin:HOST:PORT or \
+     serial:PATH:BAUD (e.g. udpin:0.0.0.0:14550, tcpout:127.0.0.1:5760, serial:/dev/ttyUSB0:57600)";
 
 impl Endpoint {
-    /// Builds an endpoint; see [`FromStr`] for the string form.
+    /// Builds a network endpoint; see [`FromStr`] for the string form.
     pub fn new(transport: Transport, host: impl Into<String>, port: u16) -> Endpoint {
-        Endpoint {
+        Endpoint::Net(NetEndpoint {
             transport,
             host: host.into(),
             port,
+        })
+    }
+
+    /// The network transport, `None` for a serial port.
+    pub fn transport(&self) -> Option<Transport> {
+        match self {
+            Endpoint::Net(n) => Some(n.transport),
+            Endpoint::Serial(_) => None,
         }
     }
 
+    /// The scheme as written in the endpoint string.
+    pub fn scheme(&self) -> &'static str {
+        match self {
+            Endpoint::Net(n) => n.transport.scheme(),
+            Endpoint::Serial(_) => "serial",
+        }
+    }
+}
+
+impl NetEndpoint {
     /// `HOST:PORT` with brackets around IPv6 addresses, as socket APIs expect.
     pub fn host_port(&self) -> String {
         if self.host.contains(':') {
@@ -114,9 +147,18 @@ impl Endpoint {
     }
 }
 
-impl fmt::Display for Endpoint {
+impl fmt::Display for NetEndpoint {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}:{}", self.transport.scheme(), self.host_port())
+    }
+}
+
+impl fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Endpoint::Net(n) => n.fmt(f),
+            Endpoint::Serial(s) => s.fmt(f),
+        }
     }
 }
 
@@ -188,6 +230,7 @@ impl FromStr for Endpoint {
             return Err(EndpointError::MissingScheme(quoted(input)));
         };
         let transport = match scheme.to_ascii_lowercase().as_str() {
+            "serial" => return Ok(Endpoint::Serial(SerialEndpoint::parse(input, rest)?)),
             "udpin" => Transport::UdpIn,
             "udpout" | "udp" => Transport::UdpOut,
             "tcpout" | "tcp" => Transport::TcpOut,
@@ -217,23 +260,29 @@ mod tests {
 
     #[test]
     fn parses_the_usual_endpoints() {
+        let net = |s: &str| match s.parse::<Endpoint>().unwrap() {
+            Endpoint::Net(n) => n,
+            other => panic!("{s}: {other:?}"),
+        };
         let e: Endpoint = "udpin:0.0.0.0:14550".parse().unwrap();
         assert_eq!(e, Endpoint::new(Transport::UdpIn, "0.0.0.0", 14550));
         let e: Endpoint = "tcpout:127.0.0.1:5760".parse().unwrap();
-        assert_eq!(e.transport, Transport::TcpOut);
+        assert_eq!(e.transport(), Some(Transport::TcpOut));
         assert_eq!(e.to_string(), "tcpout:127.0.0.1:5760");
-        let e: Endpoint = "udpout:localhost:14550".parse().unwrap();
-        assert_eq!(e.host, "localhost");
-        let e: Endpoint = "udpin:[::1]:0".parse().unwrap();
+        assert_eq!(net("udpout:localhost:14550").host, "localhost");
+        let e = net("udpin:[::1]:0");
         assert_eq!(e.host, "::1");
         assert_eq!(e.to_string(), "udpin:[::1]:0");
+        let e: Endpoint = "SERIAL:/dev/ttyUSB0:57600:rtscts".parse().unwrap();
+        assert_eq!(e.transport(), None);
+        assert_eq!(e.to_string(), "serial:/dev/ttyUSB0:57600:rtscts");
     }
 
     #[test]
     fn refuses_malformed_strings_with_the_grammar() {
         for (s, what) in [
             ("127.0.0.1", "no scheme"),
-            ("serial:/dev/ttyACM0:57600", "unknown scheme"),
+            ("serial:/dev/ttyACM0:57601", "not a standard rate"),
             ("udpin::14550", "empty host"),
             ("udpin:14550", "no port"),
             ("udpout:", "no port"),

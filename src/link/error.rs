@@ -9,6 +9,7 @@ use mavlink::dialects::ardupilotmega::MavMissionResult;
 
 use super::convert::{result_meaning, result_name, EncodeError};
 use super::endpoint::{Endpoint, EndpointError};
+use super::serial::SerialError;
 use super::signing::KeyError;
 use super::verify::Mismatch;
 use crate::mission::Command;
@@ -198,6 +199,9 @@ pub enum LinkError {
         /// The I/O error.
         source: std::io::Error,
     },
+    /// The serial port could not be opened (the message says what to do).
+    #[error(transparent)]
+    Serial(#[from] SerialError),
     /// No autopilot heartbeat within the timeout.
     #[error("{}", no_heartbeat_message(endpoint, *waited, *target_system, *signed, *other_heartbeats))]
     NoHeartbeat {
@@ -280,6 +284,13 @@ fn no_heartbeat_message(
     } else {
         s.push_str("; check the endpoint, that the vehicle is running, and --heartbeat-timeout");
     }
+    if let Endpoint::Serial(serial) = endpoint {
+        s.push_str(&format!(
+            "; on a serial line, check that the radio or autopilot port runs at {} baud \
+             (ArduPilot: SERIALn_BAUD) and speaks MAVLink (SERIALn_PROTOCOL = 2)",
+            serial.baud
+        ));
+    }
     s
 }
 
@@ -296,6 +307,7 @@ impl LinkError {
     /// Whether the error is bad input (endpoint, key file) rather than a job that ran and failed.
     pub fn is_bad_input(&self) -> bool {
         matches!(self, LinkError::Endpoint(_) | LinkError::Key(_))
+            || matches!(self, LinkError::Serial(e) if e.is_bad_input())
             || matches!(
                 self,
                 LinkError::Transfer {

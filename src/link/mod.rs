@@ -9,6 +9,7 @@
 
 mod ardupilot_storage;
 pub mod clear;
+mod connection;
 pub mod convert;
 pub mod download;
 pub mod driver;
@@ -22,6 +23,8 @@ pub mod machine;
 pub mod ops;
 pub mod params;
 pub mod readback;
+pub mod serial;
+mod serial_endpoint;
 pub mod signing;
 pub mod sim;
 pub mod terrain_server;
@@ -34,7 +37,10 @@ pub mod verify;
 mod testutil;
 
 pub use driver::{Link, LinkConfig};
-pub use endpoint::{Endpoint, EndpointError, Transport};
+pub use endpoint::{
+    Endpoint, EndpointError, FlowControl, NetEndpoint, SerialEndpoint, SerialEndpointError,
+    Transport,
+};
 pub use error::{LinkError, TransferError};
 pub use flight_state::FlightState;
 pub use list::MissionList;

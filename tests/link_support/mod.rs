@@ -3,6 +3,8 @@
 
 #![allow(dead_code)]
 
+pub mod pty;
+
 use std::time::Duration;
 
 use antplan::link::sim::{Sim, SimConfig, SimHandle};
@@ -126,9 +128,14 @@ pub struct SimProcess {
 impl SimProcess {
     /// Starts `antplan sim --listen udpin:127.0.0.1:0 ARGS...` and reads where it listens.
     pub fn start(args: &[&str]) -> SimProcess {
+        SimProcess::start_on("udpin:127.0.0.1:0", args)
+    }
+
+    /// Starts `antplan sim --listen LISTEN ARGS...` and reads its first line.
+    pub fn start_on(listen: &str, args: &[&str]) -> SimProcess {
         use std::io::BufRead;
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_antplan"))
-            .args(["sim", "--listen", "udpin:127.0.0.1:0"])
+            .args(["sim", "--listen", listen])
             .args(args)
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::null())

@@ -25,7 +25,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use mavlink::dialects::ardupilotmega::MavMessage;
-use mavlink::{AsyncConnectable, AsyncConnection, AsyncMavConnection, MavHeader};
+use mavlink::{AsyncConnectable, MavHeader};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
@@ -38,7 +38,8 @@ pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
 pub use store::{home_item, HomePosition, List, MissionStore};
 pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};
 
-use super::driver::{configure, open_connection, spawn_receiver, Incoming};
+use super::connection::{open_connection, Connection};
+use super::driver::{spawn_receiver, Incoming};
 use super::endpoint::{Endpoint, Transport};
 use super::error::LinkError;
 use super::signing::SigningKey;
@@ -100,24 +101,41 @@ pub struct SimSnapshot {
 /// A running simulated vehicle. Dropping it stops the vehicle.
 #[derive(Debug)]
 pub struct SimHandle {
-    address: SocketAddr,
-    transport: Transport,
+    address: Option<SocketAddr>,
+    listen: Endpoint,
     shared: Arc<Mutex<SimSnapshot>>,
     shutdown: watch::Sender<bool>,
     task: Option<JoinHandle<()>>,
 }
 
 impl SimHandle {
-    /// The bound address (udpin, tcpin) or the peer's address (udpout, tcpout).
-    pub fn address(&self) -> SocketAddr {
+    /// The bound address (udpin, tcpin) or the peer's address (udpout, tcpout); `None` on a
+    /// serial port.
+    pub fn address(&self) -> Option<SocketAddr> {
         self.address
+    }
+
+    /// Where the vehicle is: its endpoint with the port it bound (`udpin:127.0.0.1:0` becomes
+    /// the port the system picked).
+    pub fn endpoint(&self) -> Endpoint {
+        match (self.address, self.listen.transport()) {
+            (Some(address), Some(transport)) => {
+                Endpoint::new(transport, address.ip().to_string(), address.port())
+            }
+            _ => self.listen.clone(),
+        }
     }
 
     /// The endpoint a ground station on this machine uses to reach the vehicle (`udpout:` for a
     /// `udpin` vehicle, `tcpout:` for `tcpin`, `udpin:`/`tcpin:` on the peer address otherwise).
-    /// A wildcard bind address (0.0.0.0, ::) becomes the loopback address.
+    /// A wildcard bind address (0.0.0.0, ::) becomes the loopback address. On a serial port,
+    /// the vehicle's own endpoint: the ground station opens the other end of the line at the
+    /// same baud and flow control.
     pub fn gcs_endpoint(&self) -> Endpoint {
-        let mut ip = self.address.ip();
+        let (Some(address), Some(transport)) = (self.address, self.listen.transport()) else {
+            return self.listen.clone();
+        };
+        let mut ip = address.ip();
         if ip.is_unspecified() {
             ip = if ip.is_ipv4() {
                 std::net::Ipv4Addr::LOCALHOST.into()
@@ -125,13 +143,13 @@ impl SimHandle {
                 std::net::Ipv6Addr::LOCALHOST.into()
             };
         }
-        let transport = match self.transport {
+        let transport = match transport {
             Transport::UdpIn => Transport::UdpOut,
             Transport::TcpIn => Transport::TcpOut,
             Transport::UdpOut => Transport::UdpIn,
             Transport::TcpOut => Transport::TcpIn,
         };
-        Endpoint::new(transport, ip.to_string(), self.address.port())
+        Endpoint::new(transport, ip.to_string(), address.port())
     }
 
     /// The vehicle's state now.
@@ -215,7 +233,7 @@ impl Runner {
         }
     }
 
-    async fn transmit(&mut self, conn: &AsyncConnection<MavMessage>) {
+    async fn transmit(&mut self, conn: &Connection) {
         while let Some(msg) = self.vehicle.poll_transmit() {
             if self.loss.drop_outgoing(&msg) {
                 continue;
@@ -227,11 +245,7 @@ impl Runner {
     }
 
     /// Serves one connection until it closes or the shutdown comes.
-    async fn serve(
-        &mut self,
-        conn: AsyncConnection<MavMessage>,
-        shutdown: &mut watch::Receiver<bool>,
-    ) -> Ended {
+    async fn serve(&mut self, conn: Connection, shutdown: &mut watch::Receiver<bool>) -> Ended {
         let conn = Arc::new(conn);
         let closed = Arc::new(Mutex::new(None));
         let (mut rx, receiver): (tokio::sync::mpsc::Receiver<Incoming>, _) =
@@ -298,21 +312,28 @@ impl Sim {
             source,
         };
         let signing = cfg.signing.clone();
-        let (address, task) = match cfg.listen.transport {
-            Transport::UdpIn => {
-                let socket = std::net::UdpSocket::bind(cfg.listen.host_port()).map_err(open_err)?;
+        // The network endpoint to bind or reach; `None` for a serial port (opened like an
+        // outgoing link: one peer, on the other end of the line).
+        let net = match &cfg.listen {
+            Endpoint::Net(net) => Some(net.clone()),
+            Endpoint::Serial(_) => None,
+        };
+        let host_port = net.as_ref().map(|n| n.host_port()).unwrap_or_default();
+        let (address, task) = match net.as_ref().map(|n| n.transport) {
+            Some(Transport::UdpIn) => {
+                let socket = std::net::UdpSocket::bind(&host_port).map_err(open_err)?;
                 let address = socket.local_addr().map_err(open_err)?;
                 let udp = mavlink::UdpConfig::from_socket(socket, mavlink::UdpMode::Udpin)
                     .map_err(open_err)?;
-                let mut conn = udp.connect_async::<MavMessage>().await.map_err(open_err)?;
-                configure(&mut conn, signing.as_ref());
+                let conn = udp.connect_async::<MavMessage>().await.map_err(open_err)?;
+                let conn = Connection::net(conn, signing.as_ref());
                 let task = tokio::spawn(async move {
                     runner.serve(conn, &mut shutdown_rx).await;
                 });
-                (address, task)
+                (Some(address), task)
             }
-            Transport::TcpIn => {
-                let listener = tokio::net::TcpListener::bind(cfg.listen.host_port())
+            Some(Transport::TcpIn) => {
+                let listener = tokio::net::TcpListener::bind(&host_port)
                     .await
                     .map_err(open_err)?;
                 let address = listener.local_addr().map_err(open_err)?;
@@ -336,14 +357,13 @@ impl Sim {
                             Ok(tcp) => tcp.connect_async::<MavMessage>().await,
                             Err(e) => Err(e),
                         };
-                        let mut conn = match conn {
-                            Ok(c) => c,
+                        let conn = match conn {
+                            Ok(c) => Connection::net(c, signing.as_ref()),
                             Err(e) => {
                                 tracing::warn!(error = %e, "sim: cannot use the connection");
                                 continue;
                             }
                         };
-                        configure(&mut conn, signing.as_ref());
                         runner.connections += 1;
                         if let Ended::Shutdown = runner.serve(conn, &mut shutdown_rx).await {
                             break;
@@ -351,19 +371,24 @@ impl Sim {
                         tracing::info!("sim: ground station disconnected");
                     }
                 });
-                (address, task)
+                (Some(address), task)
             }
-            Transport::UdpOut | Transport::TcpOut => {
-                let address = tokio::net::lookup_host(cfg.listen.host_port())
-                    .await
-                    .map_err(open_err)?
-                    .next()
-                    .ok_or_else(|| {
-                        open_err(std::io::Error::new(
-                            std::io::ErrorKind::NotFound,
-                            "the host has no address",
-                        ))
-                    })?;
+            Some(Transport::UdpOut | Transport::TcpOut) | None => {
+                let address = match net {
+                    Some(_) => Some(
+                        tokio::net::lookup_host(&host_port)
+                            .await
+                            .map_err(open_err)?
+                            .next()
+                            .ok_or_else(|| {
+                                open_err(std::io::Error::new(
+                                    std::io::ErrorKind::NotFound,
+                                    "the host has no address",
+                                ))
+                            })?,
+                    ),
+                    None => None,
+                };
                 let conn = open_connection(
                     &cfg.listen,
                     signing.as_ref(),
@@ -378,15 +403,15 @@ impl Sim {
             }
         };
         tracing::info!(
-            %address,
-            transport = cfg.listen.transport.scheme(),
+            endpoint = %cfg.listen,
+            ?address,
             drop = cfg.drop_probability,
             signed = cfg.signing.is_some(),
             "simulated vehicle running"
         );
         Ok(SimHandle {
             address,
-            transport: cfg.listen.transport,
+            listen: cfg.listen,
             shared,
             shutdown: shutdown_tx,
             task: Some(task),
