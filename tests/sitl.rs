@@ -14,5 +14,6 @@ mod sitl_fly;
 mod sitl_inflight;
 mod sitl_loss;
 mod sitl_missions;
+mod sitl_serial;
 mod sitl_sim_diff;
 mod sitl_storage;
