@@ -36,6 +36,7 @@ mod inflight;
 mod input_validation;
 mod interlock;
 mod link_cli;
+mod link_datagrams;
 mod link_faults;
 mod link_fence;
 mod link_loss_rates;

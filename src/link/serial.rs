@@ -6,16 +6,16 @@
 //! opened here with `tokio-serial` and framed with the crate's public reader and writer.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicU8, Ordering};
 
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::error::{MessageReadError, MessageWriteError};
-use mavlink::{AsyncMavlinkReader, MAVLinkMessageRaw, MavHeader, MavlinkVersion, SigningData};
-use tokio::io::{ReadHalf, WriteHalf};
+use mavlink::{AsyncMavlinkReader, MAVLinkMessageRaw, MavHeader, MavlinkVersion};
+use tokio::io::{AsyncWriteExt, ReadHalf, WriteHalf};
 use tokio::sync::Mutex;
 use tokio_serial::SerialStream;
 
 use super::endpoint::{FlowControl, SerialEndpoint};
+use super::framing::Framer;
 use super::signing::SigningKey;
 
 /// Why a serial port could not be opened, each with what to do about it.
@@ -220,14 +220,13 @@ fn open_port(endpoint: &SerialEndpoint) -> Result<SerialStream, SerialError> {
 pub struct SerialConnection {
     reader: Mutex<AsyncMavlinkReader<ReadHalf<SerialStream>>>,
     writer: Mutex<WriteHalf<SerialStream>>,
-    sequence: AtomicU8,
-    signing: Option<SigningData>,
+    framer: Framer,
 }
 
 impl std::fmt::Debug for SerialConnection {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SerialConnection")
-            .field("signed", &self.signing.is_some())
+            .field("signed", &self.framer.signing().is_some())
             .finish()
     }
 }
@@ -246,8 +245,7 @@ impl SerialConnection {
         Ok(SerialConnection {
             reader: Mutex::new(AsyncMavlinkReader::with_capacity(capacity, reader)),
             writer: Mutex::new(writer),
-            sequence: AtomicU8::new(0),
-            signing: signing.map(|k| SigningData::from_config(k.config(0))),
+            framer: Framer::new(signing),
         })
     }
 
@@ -255,7 +253,7 @@ impl SerialConnection {
     /// or goes away.
     pub async fn recv_raw(&self) -> Result<MAVLinkMessageRaw, MessageReadError> {
         let mut reader = self.reader.lock().await;
-        match &self.signing {
+        match self.framer.signing() {
             Some(signing) => {
                 reader
                     .read_raw_message_signed::<MavMessage>(MavlinkVersion::V2, Some(signing))
@@ -272,19 +270,9 @@ impl SerialConnection {
         msg: &MavMessage,
     ) -> Result<usize, MessageWriteError> {
         let mut writer = self.writer.lock().await;
-        // Taken with the writer locked, so sequence numbers follow the order on the wire.
-        let header = MavHeader {
-            sequence: self.sequence.fetch_add(1, Ordering::Relaxed),
-            ..*header
-        };
-        mavlink::write_versioned_msg_async_signed(
-            &mut *writer,
-            MavlinkVersion::V2,
-            header,
-            msg,
-            self.signing.as_ref(),
-        )
-        .await
+        let bytes = self.framer.encode(header, msg)?;
+        writer.write_all(&bytes).await?;
+        Ok(bytes.len())
     }
 }
 

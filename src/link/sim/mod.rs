@@ -38,11 +38,12 @@ pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
 pub use store::{home_item, HomePosition, List, MissionStore};
 pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};
 
-use super::connection::{open_connection, Connection};
+use super::connection::{open_connection, resolve, Connection};
 use super::driver::{spawn_receiver, Incoming};
 use super::endpoint::{Endpoint, Transport};
 use super::error::LinkError;
 use super::signing::SigningKey;
+use super::udp::UdpConnection;
 use crate::mission::MissionItem;
 
 /// Everything about a simulated vehicle.
@@ -322,11 +323,9 @@ impl Sim {
         let (address, task) = match net.as_ref().map(|n| n.transport) {
             Some(Transport::UdpIn) => {
                 let socket = std::net::UdpSocket::bind(&host_port).map_err(open_err)?;
-                let address = socket.local_addr().map_err(open_err)?;
-                let udp = mavlink::UdpConfig::from_socket(socket, mavlink::UdpMode::Udpin)
-                    .map_err(open_err)?;
-                let conn = udp.connect_async::<MavMessage>().await.map_err(open_err)?;
-                let conn = Connection::net(conn, signing.as_ref());
+                let udp = UdpConnection::listen(socket, signing.as_ref()).map_err(open_err)?;
+                let address = udp.local_addr().map_err(open_err)?;
+                let conn = Connection::Udp(udp);
                 let task = tokio::spawn(async move {
                     runner.serve(conn, &mut shutdown_rx).await;
                 });
@@ -358,7 +357,7 @@ impl Sim {
                             Err(e) => Err(e),
                         };
                         let conn = match conn {
-                            Ok(c) => Connection::net(c, signing.as_ref()),
+                            Ok(c) => Connection::tcp(c, signing.as_ref()),
                             Err(e) => {
                                 tracing::warn!(error = %e, "sim: cannot use the connection");
                                 continue;
@@ -374,19 +373,8 @@ impl Sim {
                 (Some(address), task)
             }
             Some(Transport::UdpOut | Transport::TcpOut) | None => {
-                let address = match net {
-                    Some(_) => Some(
-                        tokio::net::lookup_host(&host_port)
-                            .await
-                            .map_err(open_err)?
-                            .next()
-                            .ok_or_else(|| {
-                                open_err(std::io::Error::new(
-                                    std::io::ErrorKind::NotFound,
-                                    "the host has no address",
-                                ))
-                            })?,
-                    ),
+                let address = match &net {
+                    Some(net) => Some(resolve(net).await.map_err(open_err)?),
                     None => None,
                 };
                 let conn = open_connection(
