@@ -40,6 +40,7 @@ mod link_datagrams;
 mod link_faults;
 mod link_fence;
 mod link_loss_rates;
+mod link_partners;
 mod link_pymavlink;
 mod link_serial;
 mod link_sim_probes;

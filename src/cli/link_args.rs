@@ -54,6 +54,10 @@ pub struct LinkArgs {
     /// Talk to the autopilot with this system id (default: the first autopilot heard).
     #[arg(long, value_name = "N")]
     pub target_system: Option<u8>,
+    /// Talk to this component of the vehicle (default 1, MAV_COMP_ID_AUTOPILOT1: heartbeats of
+    /// gimbals, cameras and companion computers are never taken for the vehicle).
+    #[arg(long, value_name = "N")]
+    pub target_component: Option<u8>,
     /// Seconds to wait for the vehicle's heartbeat (and for a TCP connection).
     #[arg(long, default_value = "10", value_parser = parse_secs, value_name = "S")]
     pub heartbeat_timeout: Duration,
@@ -121,9 +125,10 @@ impl LinkArgs {
         };
         resolve(endpoint, self.heartbeat_timeout).await?;
         let mut link = Link::connect(endpoint, cfg).await.map_err(failure)?;
-        let select = match self.target_system {
-            Some(n) => VehicleSelect::System(n),
-            None => VehicleSelect::First,
+        let select = match (self.target_system, self.target_component) {
+            (system, Some(component)) => VehicleSelect::Component { system, component },
+            (Some(n), None) => VehicleSelect::System(n),
+            (None, None) => VehicleSelect::First,
         };
         let vehicle = link
             .wait_for_vehicle(select, self.heartbeat_timeout)

@@ -22,7 +22,7 @@ use super::endpoint::Endpoint;
 use super::error::LinkError;
 use super::machine::{Input, Machine, Peers, Progress};
 use super::signing::SigningKey;
-use super::vehicle::{Identity, Vehicle, VehicleSelect};
+use super::vehicle::{Identity, Vehicle, VehicleSelect, AUTOPILOT_COMPONENT};
 
 /// How a [`Link`] presents itself.
 #[derive(Debug, Clone)]
@@ -65,7 +65,15 @@ pub struct Link {
     signed: bool,
     closed_reason: Arc<Mutex<Option<String>>>,
     tasks: Vec<JoinHandle<()>>,
+    /// The vehicle picked (system, component), once one is.
+    vehicle: Option<(u8, u8)>,
+    /// Other autopilots warned about (at most [`MAX_WARNED`]).
+    warned: Vec<(u32, u8)>,
 }
+
+/// How many other autopilots are warned about, each once: a bound on what a crowded (or
+/// hostile) link can make us remember.
+const MAX_WARNED: usize = 16;
 
 impl std::fmt::Debug for Link {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -198,6 +206,8 @@ impl Link {
             signed: cfg.signing.is_some(),
             closed_reason,
             tasks: vec![receiver, heartbeat],
+            vehicle: None,
+            warned: Vec::new(),
         })
     }
 
@@ -286,6 +296,9 @@ impl Link {
             },
             () = sleep => return Ok(None),
         };
+        if let Incoming::Message(header, MavMessage::HEARTBEAT(hb)) = &incoming {
+            self.note_heartbeat(header, hb);
+        }
         let answers = match (self.responder.as_mut(), &incoming) {
             (Some(responder), Incoming::Message(_, msg)) => responder(msg),
             _ => Vec::new(),
@@ -294,6 +307,35 @@ impl Link {
             self.send(&answer).await?;
         }
         Ok(Some(incoming))
+    }
+
+    /// Warns, once per autopilot, when another autopilot than the vehicle picked heartbeats on
+    /// the link: our messages go to the one picked, but a user who meant the other should know.
+    fn note_heartbeat(&mut self, header: &MavHeader, hb: &HEARTBEAT_DATA) {
+        let Some((system, component)) = self.vehicle else {
+            return;
+        };
+        let key = (header.system_id, header.component_id);
+        if key == (u32::from(system), component)
+            || header.component_id != AUTOPILOT_COMPONENT
+            || self.warned.contains(&key)
+            || self.warned.len() >= MAX_WARNED
+        {
+            return;
+        }
+        let Ok(other_system) = u8::try_from(header.system_id) else {
+            return;
+        };
+        let Some(other) = Vehicle::from_heartbeat(other_system, header.component_id, hb) else {
+            return;
+        };
+        self.warned.push(key);
+        tracing::warn!(
+            "a second autopilot is on {}: {}; talking to system {system} component {component} \
+             (--target-system and --target-component pick another)",
+            self.endpoint,
+            other.describe()
+        );
     }
 
     /// Waits for an autopilot's heartbeat (the first one, or system `select`'s).
@@ -313,25 +355,19 @@ impl Link {
                 others += 1;
                 continue;
             };
-            let wanted = match select {
-                VehicleSelect::First => system != self.identity.system,
-                VehicleSelect::System(n) => system == n,
-            };
-            match Vehicle::from_heartbeat(system, component, hb) {
-                Some(vehicle) if wanted => {
+            match select.pick(self.identity.system, system, component, hb) {
+                Some(vehicle) => {
                     tracing::info!(vehicle = %vehicle.describe(), "vehicle found");
+                    self.vehicle = Some((vehicle.system, vehicle.component));
                     return Ok(vehicle);
                 }
-                _ => others += 1,
+                None => others += 1,
             }
         }
         Err(LinkError::NoHeartbeat {
             endpoint: self.endpoint.clone(),
             waited: timeout,
-            target_system: match select {
-                VehicleSelect::First => None,
-                VehicleSelect::System(n) => Some(n),
-            },
+            target_system: select.system(),
             signed: self.signed,
             other_heartbeats: others,
         })

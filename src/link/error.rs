@@ -273,7 +273,8 @@ fn no_heartbeat_message(
     };
     if other > 0 {
         s.push_str(&format!(
-            " ({other} heartbeats from other systems or ground stations were ignored)"
+            " ({other} heartbeats from other systems, from components that are not an autopilot \
+             (gimbals, cameras: --target-component picks one) or from ground stations were ignored)"
         ));
     }
     if signed {

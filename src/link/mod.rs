@@ -49,5 +49,5 @@ pub use list::MissionList;
 pub use machine::{Input, Machine, Peers, Progress, TransferConfig};
 pub use ops::{HomeItem, Phase, UploadOptions, UploadReport};
 pub use signing::{KeyError, SigningKey};
-pub use vehicle::{Identity, Vehicle, VehicleSelect};
+pub use vehicle::{Identity, Vehicle, VehicleSelect, AUTOPILOT_COMPONENT};
 pub use verify::{CompareRules, Mismatch, VerifyReport};
