@@ -208,3 +208,41 @@ fn silence_on_a_serial_line_points_at_the_baud_rate_and_the_protocol() {
         "{err}"
     );
 }
+
+#[test]
+fn the_daemon_flies_a_job_over_a_serial_vehicle_while_another_port_is_missing() {
+    use crate::daemon_support::{
+        assert_done_and_verified, config, daemon, http, mission, submit, wait_job, wait_link,
+    };
+    let (vehicle_end, gcs_end) = (open_pty(), open_pty());
+    let sim = SimProcess::start_on(&format!("serial:{}:57600", vehicle_end.path), &[]);
+    let gcs_port = format!("serial:{}:57600", gcs_end.path);
+    let _relay = Relay::start(vehicle_end, gcs_end, RADIO);
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = config(
+        dir.path(),
+        &[
+            ("radio", gcs_port.as_str()),
+            ("unplugged", "serial:/dev/ttyNOPE9:57600"),
+        ],
+        "",
+    );
+    let (d, addr) = daemon(&cfg);
+    wait_link(addr, "connected");
+    let id = submit(addr, &mission("radio", "paper-10x10"));
+    let job = wait_job(addr, &id, |s| s == "done" || s == "failed");
+    assert_done_and_verified(&job);
+    let vehicles = http(addr, "GET", "/vehicles", None).json();
+    let unplugged = &vehicles["vehicles"][1];
+    assert_eq!(unplugged["name"], "unplugged", "{vehicles}");
+    assert_ne!(unplugged["link"], "connected", "{vehicles}");
+    assert!(
+        unplugged["link_error"]
+            .as_str()
+            .is_some_and(|e| e.contains("/dev/ttyNOPE9 does not exist")),
+        "{vehicles}"
+    );
+    assert!(d.terminate().success());
+    let log = sim.stop();
+    assert!(log.contains("mission stored"), "{log}");
+}
