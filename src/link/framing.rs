@@ -21,8 +21,6 @@ use super::signing::SigningKey;
 
 const STX_V1: u8 = 0xFE;
 const STX_V2: u8 = 0xFD;
-/// MAVLink 2 incompatibility flags we understand: signed, 32-bit system id.
-const KNOWN_IFLAGS: u8 = 0x01 | 0x02;
 
 /// Our side of a connection's framing: the sequence counter and the signing state.
 pub(crate) struct Framer {
@@ -106,7 +104,7 @@ fn frame_at(bytes: &[u8]) -> Option<(MAVLinkMessageRaw, usize)> {
         STX_V2 => {
             // The header must be there before the flags and length can be trusted.
             let iflags = *bytes.get(2)?;
-            if iflags & !KNOWN_IFLAGS != 0 || bytes.len() < 12 {
+            if iflags & !mavlink::consts::v2::SUPPORTED_IFLAGS != 0 || bytes.len() < 12 {
                 return None;
             }
             let mut raw = MAVLinkV2MessageRaw::new();
@@ -191,6 +189,14 @@ mod tests {
         bad[12] ^= 0x10;
         bad.extend(hb());
         assert_eq!(framer.frames(&bad).0.len(), 1);
+        // The longest frame a header can claim (signed, 32-bit system id, 255 bytes), over a
+        // datagram of frame markers: nothing decodes, nothing panics.
+        let mut markers = vec![STX_V2, 255, 0x03];
+        markers.resize(2000, STX_V2);
+        let (frames, valid) = framer.frames(&markers);
+        assert!(frames.is_empty() && !valid);
+        let (frames, valid) = framer.frames(&[STX_V1; 600]);
+        assert!(frames.is_empty() && !valid);
     }
 
     #[test]
