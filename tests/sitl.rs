@@ -15,6 +15,7 @@ mod sitl_inflight;
 mod sitl_loss;
 mod sitl_missions;
 mod sitl_replan;
+mod sitl_serial;
 mod sitl_sim_diff;
 mod sitl_storage;
 mod sitl_terrain_dat;

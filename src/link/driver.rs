@@ -1,4 +1,4 @@
-//! The tokio driver: opens a MAVLink 2 connection with the `mavlink` crate, sends our heartbeat at
+//! The tokio driver: opens a MAVLink 2 connection ([`super::connection`]), sends our heartbeat at
 //! 1 Hz, finds the vehicle from its heartbeat and runs the sans-IO transfer machines over the link.
 //!
 //! A receive task owns the reading half of the connection and forwards every decoded message
@@ -12,16 +12,17 @@ use mavlink::dialects::ardupilotmega::{
     MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
 };
 use mavlink::error::MessageReadError;
-use mavlink::{AsyncConnection, AsyncMavConnection, MAVLinkMessageRaw, MavHeader, Message};
+use mavlink::{MAVLinkMessageRaw, MavHeader, Message};
 use tokio::sync::mpsc;
 use tokio::task::JoinHandle;
 
+use super::connection::{open_connection, Connection};
 use super::convert::{decode_raw_item, RawItem};
-use super::endpoint::{Endpoint, Transport};
+use super::endpoint::Endpoint;
 use super::error::LinkError;
 use super::machine::{Input, Machine, Peers, Progress};
 use super::signing::SigningKey;
-use super::vehicle::{Identity, Vehicle, VehicleSelect};
+use super::vehicle::{Identity, Vehicle, VehicleSelect, AUTOPILOT_COMPONENT};
 
 /// How a [`Link`] presents itself.
 #[derive(Debug, Clone)]
@@ -58,13 +59,21 @@ pub type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync
 pub struct Link {
     endpoint: Endpoint,
     responder: Option<Responder>,
-    conn: Arc<AsyncConnection<MavMessage>>,
+    conn: Arc<Connection>,
     rx: mpsc::Receiver<Incoming>,
     identity: Identity,
     signed: bool,
     closed_reason: Arc<Mutex<Option<String>>>,
     tasks: Vec<JoinHandle<()>>,
+    /// The vehicle picked (system, component), once one is.
+    vehicle: Option<(u8, u8)>,
+    /// Other autopilots warned about (at most [`MAX_WARNED`]).
+    warned: Vec<(u32, u8)>,
 }
+
+/// How many other autopilots are warned about, each once: a bound on what a crowded (or
+/// hostile) link can make us remember.
+const MAX_WARNED: usize = 16;
 
 impl std::fmt::Debug for Link {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -74,46 +83,6 @@ impl std::fmt::Debug for Link {
             .field("signed", &self.signed)
             .finish()
     }
-}
-
-/// Opens a `mavlink` connection for an endpoint, with our protocol settings. `signing` applies
-/// to both directions.
-pub(crate) async fn open_connection(
-    endpoint: &Endpoint,
-    signing: Option<&SigningKey>,
-    connect_timeout: Duration,
-) -> Result<AsyncConnection<MavMessage>, LinkError> {
-    let address = endpoint.to_string();
-    let open = mavlink::connect_async::<MavMessage>(&address);
-    let result = match endpoint.transport {
-        // A TCP connect (or a tcpin waiting for its client) can hang: bound it.
-        Transport::TcpOut | Transport::TcpIn => {
-            match tokio::time::timeout(connect_timeout, open).await {
-                Ok(r) => r,
-                Err(_) => Err(std::io::Error::new(
-                    std::io::ErrorKind::TimedOut,
-                    format!(
-                        "no TCP connection within {:.1} s",
-                        connect_timeout.as_secs_f64()
-                    ),
-                )),
-            }
-        }
-        Transport::UdpIn | Transport::UdpOut => open.await,
-    };
-    let mut conn = result.map_err(|source| LinkError::Open {
-        endpoint: endpoint.clone(),
-        source,
-    })?;
-    configure(&mut conn, signing);
-    Ok(conn)
-}
-
-/// MAVLink 2 out; MAVLink 1 accepted in only when unsigned (v1 frames cannot carry a signature).
-pub(crate) fn configure(conn: &mut AsyncConnection<MavMessage>, signing: Option<&SigningKey>) {
-    conn.set_protocol_version(mavlink::MavlinkVersion::V2);
-    conn.set_allow_recv_any_version(signing.is_none());
-    conn.setup_signing(signing.map(|k| k.config(0)));
 }
 
 /// What the receive task forwards: a message of the dialect, or a mission item the dialect
@@ -156,7 +125,7 @@ fn decode(raw: &MAVLinkMessageRaw) -> Option<Incoming> {
 /// except mission items, which are decoded from their raw fields ([`Incoming::Item`]); an I/O
 /// error or end of stream ends the task and is recorded.
 pub(crate) fn spawn_receiver(
-    conn: Arc<AsyncConnection<MavMessage>>,
+    conn: Arc<Connection>,
     closed_reason: Arc<Mutex<Option<String>>>,
 ) -> (mpsc::Receiver<Incoming>, JoinHandle<()>) {
     let (tx, rx) = mpsc::channel(4096);
@@ -237,6 +206,8 @@ impl Link {
             signed: cfg.signing.is_some(),
             closed_reason,
             tasks: vec![receiver, heartbeat],
+            vehicle: None,
+            warned: Vec::new(),
         })
     }
 
@@ -325,6 +296,9 @@ impl Link {
             },
             () = sleep => return Ok(None),
         };
+        if let Incoming::Message(header, MavMessage::HEARTBEAT(hb)) = &incoming {
+            self.note_heartbeat(header, hb);
+        }
         let answers = match (self.responder.as_mut(), &incoming) {
             (Some(responder), Incoming::Message(_, msg)) => responder(msg),
             _ => Vec::new(),
@@ -333,6 +307,35 @@ impl Link {
             self.send(&answer).await?;
         }
         Ok(Some(incoming))
+    }
+
+    /// Warns, once per autopilot, when another autopilot than the vehicle picked heartbeats on
+    /// the link: our messages go to the one picked, but a user who meant the other should know.
+    fn note_heartbeat(&mut self, header: &MavHeader, hb: &HEARTBEAT_DATA) {
+        let Some((system, component)) = self.vehicle else {
+            return;
+        };
+        let key = (header.system_id, header.component_id);
+        if key == (u32::from(system), component)
+            || header.component_id != AUTOPILOT_COMPONENT
+            || self.warned.contains(&key)
+            || self.warned.len() >= MAX_WARNED
+        {
+            return;
+        }
+        let Ok(other_system) = u8::try_from(header.system_id) else {
+            return;
+        };
+        let Some(other) = Vehicle::from_heartbeat(other_system, header.component_id, hb) else {
+            return;
+        };
+        self.warned.push(key);
+        tracing::warn!(
+            "a second autopilot is on {}: {}; talking to system {system} component {component} \
+             (--target-system and --target-component pick another)",
+            self.endpoint,
+            other.describe()
+        );
     }
 
     /// Waits for an autopilot's heartbeat (the first one, or system `select`'s).
@@ -352,25 +355,19 @@ impl Link {
                 others += 1;
                 continue;
             };
-            let wanted = match select {
-                VehicleSelect::First => system != self.identity.system,
-                VehicleSelect::System(n) => system == n,
-            };
-            match Vehicle::from_heartbeat(system, component, hb) {
-                Some(vehicle) if wanted => {
+            match select.pick(self.identity.system, system, component, hb) {
+                Some(vehicle) => {
                     tracing::info!(vehicle = %vehicle.describe(), "vehicle found");
+                    self.vehicle = Some((vehicle.system, vehicle.component));
                     return Ok(vehicle);
                 }
-                _ => others += 1,
+                None => others += 1,
             }
         }
         Err(LinkError::NoHeartbeat {
             endpoint: self.endpoint.clone(),
             waited: timeout,
-            target_system: match select {
-                VehicleSelect::First => None,
-                VehicleSelect::System(n) => Some(n),
-            },
+            target_system: select.system(),
             signed: self.signed,
             other_heartbeats: others,
         })

@@ -10,6 +10,7 @@
 mod ardupilot_storage;
 pub mod clear;
 pub mod commit;
+mod connection;
 pub mod convert;
 pub mod download;
 pub mod driver;
@@ -17,6 +18,7 @@ pub mod endpoint;
 pub mod error;
 pub mod fence_upload;
 pub mod flight_state;
+mod framing;
 pub mod inflight;
 pub mod list;
 pub mod machine;
@@ -24,10 +26,13 @@ pub mod ops;
 pub mod params;
 pub mod readback;
 pub mod replan;
+pub mod serial;
+mod serial_endpoint;
 pub mod signing;
 pub mod sim;
 pub mod snapshot;
 pub mod terrain_server;
+mod udp;
 pub mod upload;
 pub mod upload_verify;
 pub mod vehicle;
@@ -37,12 +42,15 @@ pub mod verify;
 mod testutil;
 
 pub use driver::{Link, LinkConfig};
-pub use endpoint::{Endpoint, EndpointError, Transport};
+pub use endpoint::{
+    Endpoint, EndpointError, FlowControl, NetEndpoint, SerialEndpoint, SerialEndpointError,
+    Transport,
+};
 pub use error::{LinkError, TransferError};
 pub use flight_state::FlightState;
 pub use list::MissionList;
 pub use machine::{Input, Machine, Peers, Progress, TransferConfig};
 pub use ops::{HomeItem, Phase, UploadOptions, UploadReport};
 pub use signing::{KeyError, SigningKey};
-pub use vehicle::{Identity, Vehicle, VehicleSelect};
+pub use vehicle::{Identity, Vehicle, VehicleSelect, AUTOPILOT_COMPONENT};
 pub use verify::{CompareRules, Mismatch, VerifyReport};
