@@ -69,6 +69,7 @@ async fn run_replan(
     link: &mut Link,
     planned: &Planned,
     request: &ReplanRequest,
+    cut: Option<(&LossProxy, Duration)>,
 ) -> (Result<ReplanReport, ReplanFailure>, Vec<MissionItem>) {
     let vehicle = link
         .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(20))
@@ -115,6 +116,7 @@ async fn run_replan(
         Ok(r.items)
     };
     let mut seen = 0;
+    let mut cut = cut;
     let r = replan_in_flight(
         link,
         &vehicle,
@@ -126,6 +128,13 @@ async fn run_replan(
                 eprintln!("replan: {} done in {:.2} s: {}", s.step, s.took_s, s.note);
             }
             seen = seen.max(steps.len());
+            // Once planned, before the upload: the link goes for a while.
+            if steps.last().is_some_and(|s| s.step == Step::Plan) {
+                if let Some((proxy, d)) = cut.take() {
+                    eprintln!("link cut for {} s", d.as_secs());
+                    proxy.cut_for(d);
+                }
+            }
         },
     )
     .await;
@@ -136,6 +145,7 @@ async fn run_replan(
 /// proxy (dropping `drop` each way) while recording over SERIAL0 until it lands (or `until` holds).
 async fn fly_and_replan(
     drop: f64,
+    cut: Option<Duration>,
     trigger: u16,
     zone: impl Fn(&[MissionItem]) -> NoFlyZone,
     until: impl Fn(&Recorder) -> bool,
@@ -192,8 +202,10 @@ async fn fly_and_replan(
         gcs.wait_for("the end of the flight", Duration::from_secs(240), &until)
             .await;
     };
-    let ((result, new_items), ()) =
-        tokio::join!(run_replan(&mut lossy, &planned, &request), record);
+    let ((result, new_items), ()) = tokio::join!(
+        run_replan(&mut lossy, &planned, &request, cut.map(|d| (&proxy, d))),
+        record
+    );
     let rec = std::mem::take(&mut gcs.rec);
     eprintln!(
         "currents {:?}, reached {:?}, {} positions; dropped {} datagrams",
@@ -220,7 +232,12 @@ fn assert_flown_around(
     new_items: &[MissionItem],
     rec: &Recorder,
 ) {
-    let steps: Vec<Step> = report.steps.iter().map(|s| s.step).collect();
+    let steps: Vec<Step> = report
+        .steps
+        .iter()
+        .map(|s| s.step)
+        .filter(|&s| s != Step::Retry)
+        .collect();
     assert_eq!(
         steps,
         [
@@ -288,6 +305,7 @@ fn assert_flown_around(
 async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
     let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
         0.0,
+        None,
         10,
         |items| zone_on(items, 12, 13, 0.85, 0.00005),
         landed,
@@ -303,6 +321,7 @@ async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
 async fn a_replan_through_ten_percent_loss_on_sitl_is_flown_around() {
     let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
         0.1,
+        None,
         10,
         |items| zone_on(items, 12, 13, 0.85, 0.00005),
         landed,
@@ -318,6 +337,7 @@ async fn a_zone_inside_the_stopping_distance_on_sitl_brakes() {
     // Flying the long leg 12 → 13 (127 m), a zone 25 m along it: inside the way to any C.
     let (_, _, result, new_items, rec, sitl) = fly_and_replan(
         0.0,
+        None,
         13,
         |items| zone_on(items, 12, 13, 0.35, 0.00004),
         |r| r.mode == BRAKE || landed(r),
@@ -343,4 +363,46 @@ async fn a_zone_inside_the_stopping_distance_on_sitl_brakes() {
         "{:?}",
         rec.texts
     );
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
+async fn a_link_cut_for_12_s_before_the_upload_holds_at_c_then_resumes() {
+    let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
+        0.0,
+        Some(Duration::from_secs(12)),
+        10,
+        |items| zone_on(items, 12, 13, 0.85, 0.00005),
+        landed,
+    )
+    .await;
+    let report = result.unwrap_or_else(|f| panic!("{f}\n{}", sitl.log_tail()));
+    // The first attempt did not get GUIDED confirmed through the outage; the second went through.
+    assert!(report.attempts >= 2, "{}", report.attempts);
+    assert!(
+        report.steps.iter().any(|s| s.step == Step::Retry),
+        "{:?}",
+        report.steps
+    );
+    // Hovering at C meanwhile: at least 10 s of positions within 3 m of it.
+    let pr = antplan::mission::fence::geometry::Projection::new(report.commit.position);
+    let near: Vec<u32> = rec
+        .samples
+        .iter()
+        .filter(|s| {
+            pr.xy(LatLon {
+                lat_deg: s.lat_deg,
+                lon_deg: s.lon_deg,
+            })
+            .dist(antplan::mission::fence::geometry::Xy { x: 0.0, y: 0.0 })
+                < 3.0
+        })
+        .map(|s| s.time_boot_ms)
+        .collect();
+    let held_ms = near.last().zip(near.first()).map_or(0, |(b, a)| b - a);
+    assert!(
+        held_ms >= 10_000 * SPEEDUP,
+        "near C for {held_ms} ms of vehicle time"
+    );
+    assert_flown_around(&planned, &zone, &report, &new_items, &rec);
 }

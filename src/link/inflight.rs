@@ -70,6 +70,9 @@ pub enum Step {
     Auto,
     /// A re-plan's last step: the vehicle flies the new mission's first item.
     Resumed,
+    /// A re-plan's upload attempt that failed (the link lost, a step not confirmed): the vehicle
+    /// holds in GUIDED and the sequence is redone once it is heard again.
+    Retry,
 }
 
 impl std::fmt::Display for Step {
@@ -79,6 +82,7 @@ impl std::fmt::Display for Step {
             Step::Brake => "brake",
             Step::Plan => "plan",
             Step::Resumed => "resumed",
+            Step::Retry => "retry",
             Step::Guided => "guided",
             Step::Upload => "upload",
             Step::Verify => "verify",

@@ -444,10 +444,11 @@ async fn upload_until_verified(
 ) -> Result<(UploadReport, u32), (ReplanStop, &'static str)> {
     const HOLDS: &str = "the vehicle holds in GUIDED at the commit point; AUTO was not commanded \
                          (what it holds now is not a verified mission: do not select AUTO)";
-    let base = steps.len();
+    let mut base = steps.len();
     let mut attempt = 0;
     loop {
         attempt += 1;
+        let started = Instant::now();
         let mut show = |s: &[StepRecord], _| {
             steps.truncate(base);
             steps.extend_from_slice(s);
@@ -473,6 +474,15 @@ async fn upload_until_verified(
                 Err(e) => ReplanStop::Link(e),
             };
         tracing::warn!(attempt, %error, "in-flight upload failed");
+        // The attempt stays in the record, whatever it had confirmed.
+        steps.truncate(base);
+        steps.push(StepRecord {
+            step: Step::Retry,
+            took_s: started.elapsed().as_secs_f64(),
+            note: format!("attempt {attempt} of {UPLOAD_ATTEMPTS} failed: {error}"),
+        });
+        observe(steps);
+        base = steps.len();
         if attempt >= UPLOAD_ATTEMPTS {
             return Err((error, HOLDS));
         }

@@ -7,7 +7,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use rand::{Rng, SeedableRng};
 
@@ -29,6 +29,8 @@ pub struct LossProxy {
     /// What it did.
     pub counters: Arc<Counters>,
     stop: Arc<AtomicBool>,
+    /// Until when every datagram is dropped (an outage), both ways.
+    cut_until: Arc<Mutex<Option<Instant>>>,
     threads: Vec<JoinHandle<()>>,
 }
 
@@ -44,6 +46,7 @@ impl LossProxy {
         let vehicle_peer = Arc::new(Mutex::new(None::<SocketAddr>));
         let gcs_peer = Arc::new(Mutex::new(None::<SocketAddr>));
         let stop = Arc::new(AtomicBool::new(false));
+        let cut_until = Arc::new(Mutex::new(None::<Instant>));
         let counters = Arc::new(Counters::default());
         let half = |from: Arc<UdpSocket>,
                     to: Arc<UdpSocket>,
@@ -52,6 +55,7 @@ impl LossProxy {
                     seed: u64| {
             let stop = stop.clone();
             let counters = counters.clone();
+            let cut_until = cut_until.clone();
             std::thread::spawn(move || {
                 let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
                 let mut buf = [0u8; 2048];
@@ -63,7 +67,11 @@ impl LossProxy {
                     let Some(dst) = *to_peer.lock().expect("lock") else {
                         continue;
                     };
-                    if rng.random::<f64>() < drop {
+                    let cut = cut_until
+                        .lock()
+                        .expect("lock")
+                        .is_some_and(|t| Instant::now() < t);
+                    if cut || rng.random::<f64>() < drop {
                         counters.dropped.fetch_add(1, Ordering::Relaxed);
                     } else {
                         let _ = to.send_to(&buf[..n], dst);
@@ -93,8 +101,14 @@ impl LossProxy {
             gcs_port: gcs.local_addr().expect("addr").port(),
             counters,
             stop,
+            cut_until,
             threads,
         }
+    }
+
+    /// Drops every datagram, both ways, for `d` from now (a link outage).
+    pub fn cut_for(&self, d: Duration) {
+        *self.cut_until.lock().expect("lock") = Some(Instant::now() + d);
     }
 
     /// The measured drop rate so far.
