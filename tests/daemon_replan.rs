@@ -12,13 +12,6 @@ use antplan::link::sim::journal::writes_in_auto;
 use daemon_support::*;
 use serde_json::Value;
 
-fn journal(sim: &Proc) -> Vec<String> {
-    sim.lines()
-        .iter()
-        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
-        .collect()
-}
-
 /// The longest leg between waypoints from seq 5 on: (from seq, to seq).
 fn longest_leg(items: &[Value]) -> (usize, usize) {
     let pos = |i: &Value| {
@@ -118,6 +111,21 @@ fn a_zone_declared_through_the_api_mid_flight_is_flown_around() {
         ],
         "{done}"
     );
+    // The job list (and the status page, which shows it) has the steps too.
+    let list = http(addr, "GET", "/missions", None).json();
+    let listed = list["jobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|j| j["id"] == rid.as_str())
+        .unwrap()
+        .clone();
+    assert!(
+        listed["steps"]
+            .as_array()
+            .is_some_and(|s| s.len() == 9 && s[8].as_str().unwrap().starts_with("resumed ")),
+        "{listed}"
+    );
     let n = done["items"].as_array().unwrap().len();
     assert_eq!(done["readback"]["items"].as_u64(), Some(n as u64), "{done}");
     assert!(done["items"]
@@ -127,20 +135,7 @@ fn a_zone_declared_through_the_api_mid_flight_is_flown_around() {
         .all(|i| i["command"] != 22));
 
     // It lands at the end of the new mission (the second disarm: it booted disarmed).
-    let deadline = Instant::now() + WAIT * 2;
-    while journal(&sim)
-        .iter()
-        .filter(|e| e.starts_with("mode disarmed"))
-        .count()
-        < 2
-    {
-        assert!(
-            Instant::now() < deadline,
-            "never landed: {:#?}",
-            journal(&sim)
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    wait_disarmed(&sim, 2, WAIT * 2);
     let j = journal(&sim);
     let violations = writes_in_auto(j.iter().map(String::as_str));
     assert!(violations.is_empty(), "{violations:?}\n{j:#?}");

@@ -8,35 +8,10 @@
 use crate::daemon_support;
 
 use std::process::Command;
-use std::time::{Duration, Instant};
 
 use antplan::link::sim::journal::writes_in_auto;
 use daemon_support::*;
 use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
-
-/// The sim's journal so far (its `flight: ` lines without the prefix).
-fn journal(sim: &Proc) -> Vec<String> {
-    sim.lines()
-        .iter()
-        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
-        .collect()
-}
-
-/// Waits until the journal has an entry `pred` accepts; returns its index.
-fn wait_entry(sim: &Proc, what: &str, pred: impl Fn(&str) -> bool) -> usize {
-    let deadline = Instant::now() + WAIT;
-    loop {
-        if let Some(i) = journal(sim).iter().position(|e| pred(e)) {
-            return i;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "never {what}: {:#?}",
-            journal(sim)
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
 
 /// Sends MAV_CMD_MISSION_START, as a pilot's ground station would.
 fn start_mission(endpoint: &str) {
@@ -71,25 +46,7 @@ fn a_mission_replaced_in_flight_is_never_written_in_auto_and_is_flown_in_order()
     assert_eq!(out.status.code(), Some(0), "{err}\n{stdout}");
     // The vehicle lands at the end of the new mission and disarms (it booted disarmed: the
     // second such entry).
-    let deadline = Instant::now() + WAIT;
-    let disarmed = |j: &[String]| {
-        j.iter()
-            .enumerate()
-            .filter(|(_, e)| e.starts_with("mode disarmed"))
-            .nth(1)
-            .map(|(i, _)| i)
-    };
-    let landed = loop {
-        if let Some(i) = disarmed(&journal(&sim)) {
-            break i;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "never landed: {:#?}",
-            journal(&sim)
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let landed = wait_disarmed(&sim, 2, WAIT);
     let j = journal(&sim);
     let violations = writes_in_auto(j.iter().map(String::as_str));
     assert!(violations.is_empty(), "{violations:?}\n{j:#?}");

@@ -10,7 +10,6 @@ use crate::daemon_support;
 
 use std::path::Path;
 use std::process::Command;
-use std::time::{Duration, Instant};
 
 use antplan::geo::LatLon;
 use antplan::link::sim::journal::writes_in_auto;
@@ -19,28 +18,6 @@ use antplan::mission::replan::commit::closest_zone;
 use antplan::mission::{MissionItem, NoFlyZone};
 use daemon_support::*;
 use mavlink::dialects::ardupilotmega::{MavCmd, MavResult};
-
-fn journal(sim: &Proc) -> Vec<String> {
-    sim.lines()
-        .iter()
-        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
-        .collect()
-}
-
-fn wait_entry(sim: &Proc, what: &str, pred: impl Fn(&str) -> bool) -> usize {
-    let deadline = Instant::now() + WAIT;
-    loop {
-        if let Some(i) = journal(sim).iter().position(|e| pred(e)) {
-            return i;
-        }
-        assert!(
-            Instant::now() < deadline,
-            "never {what}: {:#?}",
-            journal(sim)
-        );
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
 
 fn mission() -> std::path::PathBuf {
     repo().join("missions/paper-30x30.yaml")
@@ -170,20 +147,7 @@ fn a_zone_across_the_path_ahead_is_flown_around_without_a_write_in_auto() {
     );
 
     // Lands at the end of the new mission and disarms (it booted disarmed: the second entry).
-    let deadline = Instant::now() + WAIT * 2;
-    let landed = loop {
-        let j = journal(&sim);
-        if let Some((i, _)) = j
-            .iter()
-            .enumerate()
-            .filter(|(_, e)| e.starts_with("mode disarmed"))
-            .nth(1)
-        {
-            break i;
-        }
-        assert!(Instant::now() < deadline, "never landed: {j:#?}");
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let landed = wait_disarmed(&sim, 2, WAIT * 2);
     let j = journal(&sim);
     let violations = writes_in_auto(j.iter().map(String::as_str));
     assert!(violations.is_empty(), "{violations:?}\n{j:#?}");

@@ -324,3 +324,163 @@ async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
         gcs.rec.terrain_at.get(&(lat_e7, lon_e7))
     );
 }
+
+/// The longest leg between waypoints from seq 5 on of a job's items: (from seq, to seq).
+fn longest_leg(items: &[Value]) -> (usize, usize) {
+    let pos = |i: &Value| {
+        (
+            i["lat_deg"].as_f64().unwrap(),
+            i["lon_deg"].as_f64().unwrap(),
+        )
+    };
+    let wps: Vec<usize> = (5..items.len())
+        .filter(|&s| items[s]["command"] == 16)
+        .collect();
+    let len = |w: &[usize]| {
+        let ((la, lo), (lb, lob)) = (pos(&items[w[0]]), pos(&items[w[1]]));
+        (la - lb).hypot((lo - lob) * 0.68)
+    };
+    wps.windows(2)
+        .max_by(|a, b| len(a).total_cmp(&len(b)))
+        .map(|w| (w[0], w[1]))
+        .unwrap()
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
+async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
+    use antplan::geo::LatLon;
+    use antplan::mission::replan::commit::closest_zone;
+    use antplan::mission::NoFlyZone;
+
+    let bin = sitl_bin();
+    let dir = tempfile::tempdir().unwrap();
+    let planned = plan(&root().join("missions/paper-30x30.yaml"), dir.path());
+    let (lat, lon, alt) = planned.home();
+    let mut opts = SitlOptions::at(lat, lon, alt);
+    opts.speedup = 3;
+    let (sitl, mut link, vehicle) = Sitl::start(&bin, &opts).await;
+    let daemon = Daemon::start(
+        dir.path(),
+        &sitl,
+        &[("paper-30x30", "terrain/paper-30x30.yaml")],
+    );
+    let id = daemon.submit(paper_job("to-replan")).await;
+    let job = daemon.wait_ended(&id, Duration::from_secs(60)).await;
+    assert_done_verified(&job, &sitl);
+    let items = job["items"].as_array().unwrap().clone();
+    let (a, b) = longest_leg(&items);
+    let at = |s: usize| LatLon {
+        lat_deg: items[s]["lat_deg"].as_f64().unwrap(),
+        lon_deg: items[s]["lon_deg"].as_f64().unwrap(),
+    };
+    let (p, q) = (at(a), at(b));
+    let c = LatLon {
+        lat_deg: p.lat_deg + 0.6 * (q.lat_deg - p.lat_deg),
+        lon_deg: p.lon_deg + 0.6 * (q.lon_deg - p.lon_deg),
+    };
+    let h = 0.00005;
+    let zone = NoFlyZone {
+        name: Some("fire".into()),
+        polygon: [(-h, -h), (-h, h), (h, h), (h, -h)]
+            .iter()
+            .map(|(dlat, dlon)| LatLon {
+                lat_deg: c.lat_deg + dlat,
+                lon_deg: c.lon_deg + dlon,
+            })
+            .collect(),
+    };
+    let body = serde_json::json!({ "no_fly": [zone], "margin_m": 3.0 }).to_string();
+
+    let mut gcs = Gcs::new(&mut link, vehicle);
+    gcs.request_streams().await;
+    gcs.arm_and_start().await;
+    gcs.wait_for(
+        "the leg before the long one",
+        Duration::from_secs(120),
+        |r| usize::from(r.current_seq) + 1 >= a,
+    )
+    .await;
+    let addr = daemon.addr;
+    let answer = tokio::task::spawn_blocking(move || {
+        request(
+            addr,
+            "POST",
+            "/vehicles/sitl/replan",
+            None,
+            Some(("application/json", body.as_bytes())),
+            Duration::from_secs(10),
+        )
+        .unwrap()
+    })
+    .await
+    .unwrap();
+    assert_eq!(answer.status, 202, "{}", answer.body);
+    let rid = answer.json()["id"].as_str().unwrap().to_string();
+    let landed = |r: &sitl_support::flight::Recorder| r.was_armed && r.was_in_air && !r.armed;
+    let (replan, ()) = tokio::join!(daemon.wait_ended(&rid, Duration::from_secs(120)), async {
+        gcs.wait_for("the landing", Duration::from_secs(240), landed)
+            .await
+    });
+    assert_eq!(replan["state"], "done", "{replan}\n{}", sitl.log_tail());
+    let steps: Vec<&str> = replan["steps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["step"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        steps,
+        [
+            "verify",
+            "commit",
+            "plan",
+            "guided",
+            "upload",
+            "verify",
+            "set_current",
+            "auto",
+            "resumed"
+        ],
+        "{replan}"
+    );
+    let n = replan["items"].as_array().unwrap().len();
+    assert_eq!(replan["readback"]["items"].as_u64(), Some(n as u64));
+    let rec = &gcs.rec;
+    assert!(
+        !rec.texts.iter().any(|t| t.contains("Auto mission changed")),
+        "{:?}",
+        rec.texts
+    );
+    let z = std::slice::from_ref(&zone);
+    let track: Vec<LatLon> = rec
+        .samples
+        .iter()
+        .map(|s| LatLon {
+            lat_deg: s.lat_deg,
+            lon_deg: s.lon_deg,
+        })
+        .collect();
+    assert!(track.len() > 100, "{}", track.len());
+    for w in track.windows(2) {
+        let d = closest_zone(z, w[0], w[1]).unwrap().1;
+        assert!(d >= 3.0, "the track came {d:.2} m from the zone");
+    }
+    let from = (1..rec.reached.len())
+        .rev()
+        .find(|&i| rec.reached[i] < rec.reached[i - 1])
+        .unwrap_or(0);
+    let after = &rec.reached[from..];
+    assert!(after.first().is_some_and(|&s| s <= 3), "{:?}", rec.reached);
+    assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
+    assert_eq!(
+        after.last().map(|&s| usize::from(s)),
+        Some(n - 2),
+        "{after:?}"
+    );
+    eprintln!(
+        "daemon re-plan on SITL: {} steps, {n} items, {} positions outside the zone",
+        steps.len(),
+        track.len()
+    );
+}

@@ -3,8 +3,9 @@
 //! the loss proxy (`--serial1`), while the test records the flight over the loss-free SERIAL0 the
 //! whole time. The re-plan must confirm every step; ArduCopter must never say "Auto mission
 //! changed"; every recorded position stays outside the zone by the margin; the new items are
-//! reached in order; it lands and disarms. Variants: no loss, 10 % loss each way, and a zone
-//! inside the stopping distance (BRAKE, nothing uploaded).
+//! reached in order; it lands and disarms. Variants: 10 % loss each way, the link cut for 12 s
+//! after planning, and a zone inside the stopping distance (BRAKE, nothing uploaded). Without
+//! loss, through the daemon's API: `tests/sitl_daemon.rs`.
 //!
 //! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
 
@@ -298,22 +299,6 @@ fn assert_flown_around(
         "{:?}",
         rec.currents
     );
-}
-
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
-async fn a_zone_declared_mid_flight_on_sitl_is_flown_around() {
-    let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
-        0.0,
-        None,
-        10,
-        |items| zone_on(items, 12, 13, 0.85, 0.00005),
-        landed,
-    )
-    .await;
-    let report = result.unwrap_or_else(|f| panic!("{f}\n{}", sitl.log_tail()));
-    assert_eq!(report.attempts, 1);
-    assert_flown_around(&planned, &zone, &report, &new_items, &rec);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -203,22 +203,11 @@ pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
             );
             Ok(ExitCode::SUCCESS)
         }
-        Err(failed) => {
-            let done: Vec<String> = failed
-                .steps
-                .iter()
-                .map(|s| format!("{} {:.2} s", s.step, s.took_s))
-                .collect();
-            Err(anyhow::Error::new(JobFailed(format!(
-                "re-plan of {} on {}: {failed} (steps done: {})",
-                args.mission.display(),
-                args.to,
-                if done.is_empty() {
-                    "none".into()
-                } else {
-                    done.join(", ")
-                }
-            ))))
-        }
+        Err(failed) => Err(anyhow::Error::new(JobFailed(format!(
+            "re-plan of {} on {}: {failed} (steps done: {})",
+            args.mission.display(),
+            args.to,
+            antplan::link::inflight::describe_steps(&failed.steps)
+        )))),
     }
 }

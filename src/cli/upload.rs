@@ -337,22 +337,11 @@ async fn upload_in_flight(
     };
     match result.map_err(failure).with_context(what)? {
         Ok(report) => Ok(report),
-        Err(failed) => {
-            let done: Vec<String> = failed
-                .steps
-                .iter()
-                .map(|s| format!("{} {:.2} s", s.step, s.took_s))
-                .collect();
-            Err(anyhow::Error::new(JobFailed(format!(
-                "{}: {failed} (steps done: {})",
-                what(),
-                if done.is_empty() {
-                    "none".to_string()
-                } else {
-                    done.join(", ")
-                }
-            ))))
-        }
+        Err(failed) => Err(anyhow::Error::new(JobFailed(format!(
+            "{}: {failed} (steps done: {})",
+            what(),
+            inflight::describe_steps(&failed.steps)
+        )))),
     }
 }
 

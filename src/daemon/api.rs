@@ -219,15 +219,22 @@ async fn read_body(sh: &Shared, body: Body) -> Result<Bytes, Response> {
     }
 }
 
-async fn post_mission(State(sh): State<Arc<Shared>>, body: Body) -> Response {
+/// `503` while the daemon stops or cannot save job records: no new job then.
+fn no_new_jobs(sh: &Shared) -> Option<Response> {
     if sh.shutdown.is_cancelled() {
-        return error(
+        return Some(error(
             StatusCode::SERVICE_UNAVAILABLE,
             "the daemon is shutting down",
-        );
+        ));
     }
-    if let Some(p) = sh.jobs.store_problem() {
-        return error(StatusCode::SERVICE_UNAVAILABLE, format!("no new jobs: {p}"));
+    sh.jobs
+        .store_problem()
+        .map(|p| error(StatusCode::SERVICE_UNAVAILABLE, format!("no new jobs: {p}")))
+}
+
+async fn post_mission(State(sh): State<Arc<Shared>>, body: Body) -> Response {
+    if let Some(r) = no_new_jobs(&sh) {
+        return r;
     }
     let body = match read_body(&sh, body).await {
         Ok(b) => b,
@@ -312,14 +319,8 @@ async fn replan_vehicle(
     Path(name): Path<String>,
     body: Body,
 ) -> Response {
-    if sh.shutdown.is_cancelled() {
-        return error(
-            StatusCode::SERVICE_UNAVAILABLE,
-            "the daemon is shutting down",
-        );
-    }
-    if let Some(p) = sh.jobs.store_problem() {
-        return error(StatusCode::SERVICE_UNAVAILABLE, format!("no new jobs: {p}"));
+    if let Some(r) = no_new_jobs(&sh) {
+        return r;
     }
     if !sh.vehicles.contains_key(&name) {
         return error(StatusCode::NOT_FOUND, format!("unknown vehicle `{name}`"));

@@ -219,6 +219,9 @@ pub struct JobSummary {
     pub climb_m: Option<f64>,
     /// Flight time, seconds, once planned.
     pub flight_time_s: Option<f64>,
+    /// An in-flight re-plan's steps so far, as `step took_s`.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub steps: Vec<String>,
 }
 
 /// Seconds since the Unix epoch.
@@ -489,6 +492,11 @@ impl Jobs {
                 length_m: r.plan.as_ref().map(|p| p.length_m),
                 climb_m: r.plan.as_ref().and_then(|p| p.climb_m),
                 flight_time_s: r.plan.as_ref().and_then(|p| p.flight_time_s),
+                steps: r
+                    .steps
+                    .iter()
+                    .map(|s| format!("{} {:.1} s", s.step, s.took_s))
+                    .collect(),
             })
             .collect();
         v.sort_by(|a, b| {

@@ -225,11 +225,7 @@ async fn run_job(shared: &Shared, id: &str, name: &str, request: ReplanRequest) 
         observe,
         reply,
     };
-    let sent = tokio::select! {
-        r = handle.commands.send(cmd) => r.is_ok(),
-        () = shared.shutdown.cancelled() => false,
-    };
-    if !sent {
+    if !handle.send(cmd, &shared.shutdown).await {
         return end(
             JobState::Cancelled,
             Some("the daemon shut down before the re-plan started; nothing was sent".into()),

@@ -385,11 +385,7 @@ async fn upload(
         observe,
         reply,
     };
-    let sent = tokio::select! {
-        r = handle.commands.send(cmd) => r.is_ok(),
-        () = shared.shutdown.cancelled() => false,
-    };
-    if !sent {
+    if !handle.send(cmd, &shared.shutdown).await {
         return None;
     }
     answer.await.ok()

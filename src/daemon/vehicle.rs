@@ -82,11 +82,10 @@ fn steps_done(steps: &[crate::link::inflight::StepRecord]) -> String {
     if steps.is_empty() {
         return " (no step confirmed)".into();
     }
-    let done: Vec<String> = steps
-        .iter()
-        .map(|s| format!("{} {:.2} s", s.step, s.took_s))
-        .collect();
-    format!(" (steps confirmed: {})", done.join(", "))
+    format!(
+        " (steps confirmed: {})",
+        crate::link::inflight::describe_steps(steps)
+    )
 }
 
 /// The daemon's last gate before a transfer, on the freshest heartbeat: a disarmed vehicle gets
@@ -309,6 +308,15 @@ pub struct VehicleHandle {
 }
 
 impl VehicleHandle {
+    /// Queues `cmd` for the vehicle's task; `false` when the task has stopped or `shutdown` came
+    /// first (the command was not queued).
+    pub async fn send(&self, cmd: VehicleCommand, shutdown: &CancellationToken) -> bool {
+        tokio::select! {
+            r = self.commands.send(cmd) => r.is_ok(),
+            () = shutdown.cancelled() => false,
+        }
+    }
+
     /// A copy of the status.
     pub fn view(&self) -> Option<VehicleView> {
         self.status.lock().ok().map(|s| s.view())

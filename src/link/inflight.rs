@@ -103,6 +103,18 @@ pub struct StepRecord {
     pub note: String,
 }
 
+/// The steps done, in words for a message: `guided 0.21 s, upload 0.03 s`, or `none`.
+pub fn describe_steps(steps: &[StepRecord]) -> String {
+    if steps.is_empty() {
+        return "none".into();
+    }
+    let done: Vec<String> = steps
+        .iter()
+        .map(|s| format!("{} {:.2} s", s.step, s.took_s))
+        .collect();
+    done.join(", ")
+}
+
 /// Whether the sequence takes the vehicle out of AUTO and back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Hold {

@@ -161,6 +161,32 @@ async fn ask_streams(link: &Link, vehicle: &Vehicle) -> Result<(), LinkError> {
     Ok(())
 }
 
+/// What the vehicle does when the ground station's link is lost (ArduCopter's FS_GCS_ENABLE and
+/// RTL_ALT), in words for the record: a return to launch flies straight home, perhaps through a
+/// new zone. Unreadable parameters are said so, not fatal.
+async fn lost_link_behaviour(link: &mut Link, vehicle: &Vehicle, opts: &UploadOptions) -> String {
+    let read = ops::read_params(link, vehicle, &["FS_GCS_ENABLE", "RTL_ALT"], opts.transfer).await;
+    let Ok(params) = read else {
+        return "its lost-link failsafe (FS_GCS_ENABLE) could not be read".into();
+    };
+    let value = |name: &str| params.iter().find(|p| p.name == name).map(|p| p.value);
+    let action = match value("FS_GCS_ENABLE").map(|v| v.round() as i32) {
+        Some(0) => "disabled (the vehicle goes on with its mission)",
+        Some(1) => "RTL (straight home)",
+        Some(2) => "continue in AUTO, else RTL",
+        Some(3) => "SmartRTL (back along its path), else RTL",
+        Some(4) => "SmartRTL, else land",
+        Some(5) => "land where it is",
+        Some(6) => "the mission's DO_LAND_START, else RTL",
+        Some(7) => "brake, else land",
+        Some(_) => "a value this version does not know",
+        None => "not reported",
+    };
+    let rtl_alt =
+        value("RTL_ALT").map_or("unknown".to_string(), |cm| format!("{:.1} m", cm / 100.0));
+    format!("lost-link failsafe FS_GCS_ENABLE: {action}, RTL_ALT {rtl_alt}")
+}
+
 /// Waits (at most [`FIX_WAIT`]) for a usable fix of an armed ArduCopter in AUTO.
 async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanStop> {
     let peers = link.peers(vehicle);
@@ -263,11 +289,12 @@ pub async fn replan_in_flight(
             UNTOUCHED,
         ));
     }
+    let lost_link = lost_link_behaviour(link, vehicle, opts).await;
     steps.push(StepRecord {
         step: Step::Verify,
         took_s: started.elapsed().as_secs_f64(),
         note: format!(
-            "the vehicle holds the {} items the re-plan starts from",
+            "the vehicle holds the {} items the re-plan starts from; {lost_link}",
             held.items.len()
         ),
     });

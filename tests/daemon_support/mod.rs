@@ -278,3 +278,46 @@ pub fn command_ack(
         panic!("no COMMAND_ACK for {command:?}");
     })
 }
+
+/// The flying sim's journal so far (its `flight: ` lines without the prefix).
+pub fn journal(sim: &Proc) -> Vec<String> {
+    sim.lines()
+        .iter()
+        .filter_map(|l| l.strip_prefix("flight: ").map(str::to_string))
+        .collect()
+}
+
+/// Waits (at most `WAIT`) until the journal has an entry `pred` accepts; returns its index.
+pub fn wait_entry(sim: &Proc, what: &str, pred: impl Fn(&str) -> bool) -> usize {
+    let deadline = Instant::now() + WAIT;
+    loop {
+        if let Some(i) = journal(sim).iter().position(|e| pred(e)) {
+            return i;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "never {what}: {:#?}",
+            journal(sim)
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// Waits (at most `timeout`) for the sim's `n`th "mode disarmed" entry (it boots disarmed: the
+/// second one ends its first flight); returns its index in the journal.
+pub fn wait_disarmed(sim: &Proc, n: usize, timeout: Duration) -> usize {
+    let deadline = Instant::now() + timeout;
+    loop {
+        let j = journal(sim);
+        if let Some((i, _)) = j
+            .iter()
+            .enumerate()
+            .filter(|(_, e)| e.starts_with("mode disarmed"))
+            .nth(n - 1)
+        {
+            return i;
+        }
+        assert!(Instant::now() < deadline, "never landed: {j:#?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}

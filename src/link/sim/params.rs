@@ -38,7 +38,8 @@ const fn param(name: &'static str, param_type: MavParamType, value: f32) -> Para
 
 /// ArduCopter 4.x defaults (`AC_Fence.cpp`, `AC_WPNav.cpp`, `Parameters.cpp`): the fence off,
 /// FENCE_TYPE 7 (altitude, circle, polygon), FENCE_ACTION 1 (RTL or land), a 100 m ceiling, a
-/// 300 m circle; waypoint speeds in cm/s; RTL_ALT 15 m in cm.
+/// 300 m circle; waypoint speeds in cm/s; RTL_ALT 15 m in cm; FS_GCS_ENABLE 0 (the GCS
+/// failsafe off).
 pub fn ardu_copter_defaults() -> Vec<Param> {
     use MavParamType::{
         MAV_PARAM_TYPE_INT32 as I32, MAV_PARAM_TYPE_INT8 as I8, MAV_PARAM_TYPE_REAL32 as F,
@@ -55,6 +56,7 @@ pub fn ardu_copter_defaults() -> Vec<Param> {
         param("WPNAV_SPEED_UP", F, 250.0),
         param("WPNAV_SPEED_DN", F, 150.0),
         param("RTL_ALT", I32, 1500.0),
+        param("FS_GCS_ENABLE", I8, 0.0),
     ]
 }
 
@@ -269,7 +271,7 @@ mod tests {
             target_component: 1,
         });
         let all = values(&feed(&mut p, list));
-        assert_eq!(all.len(), 11);
+        assert_eq!(all.len(), 12);
         assert!(all.iter().enumerate().all(|(i, v)| usize::from(v.2) == i));
         assert!(all.iter().any(|v| v.0 == "WPNAV_SPEED_UP" && v.1 == 250.0));
     }

@@ -69,6 +69,23 @@ fn setup(extra: &str) -> (MissionFile, PlannedMission, CommitPoint) {
     (file, planned, c)
 }
 
+/// [`replan`] of `file` from `c`, home's ground `shift_m` off the original's.
+fn replan_from(
+    file: &MissionFile,
+    planned: &PlannedMission,
+    shift_m: f64,
+    v: VehicleAt,
+    c: &CommitPoint,
+    req: &ReplanRequest,
+) -> Result<Replanned, ReplanError> {
+    let origin = Origin {
+        file,
+        home: &planned.built.items[0],
+        home_ground_m: planned.built.home.1 + shift_m,
+    };
+    replan(origin, grid(), v, c, req, &Budget::unlimited())
+}
+
 fn request(zones: Vec<NoFlyZone>) -> ReplanRequest {
     ReplanRequest {
         no_fly: zones,
@@ -88,19 +105,7 @@ fn vehicle(c: &CommitPoint) -> VehicleAt {
 fn the_new_mission_starts_at_c_has_no_take_off_and_avoids_the_zone() {
     let (file, planned, c) = setup("");
     let req = request(vec![zone(1.0, 10.0, 15.0)]);
-    let r = replan(
-        Origin {
-            file: &file,
-            home: &planned.built.items[0],
-            home_ground_m: planned.built.home.1,
-        },
-        grid(),
-        vehicle(&c),
-        &c,
-        &req,
-        &Budget::unlimited(),
-    )
-    .unwrap();
+    let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &req).unwrap();
     let cmds: Vec<Command> = r.items.iter().map(|i| i.command).collect();
     assert!(!cmds.contains(&Command::NAV_TAKEOFF), "{cmds:?}");
     assert_eq!(cmds.last(), Some(&Command::NAV_LAND));
@@ -129,19 +134,7 @@ fn relative_altitudes_stay_measured_from_the_original_home() {
     let (file, planned, c) = setup("altitude: {mode: relative}\n");
     let req = request(vec![zone(1.0, 10.0, 15.0)]);
     // The terrain is flat: every relative altitude over it is its AMSL altitude less 100 m.
-    let r = replan(
-        Origin {
-            file: &file,
-            home: &planned.built.items[0],
-            home_ground_m: planned.built.home.1,
-        },
-        grid(),
-        vehicle(&c),
-        &c,
-        &req,
-        &Budget::unlimited(),
-    )
-    .unwrap();
+    let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &req).unwrap();
     let wp = r
         .items
         .iter()
@@ -151,19 +144,7 @@ fn relative_altitudes_stay_measured_from_the_original_home() {
     assert_eq!(wp.frame.canonical(), Frame::GLOBAL_RELATIVE_ALT);
     assert!((f64::from(wp.alt_m) - 30.0).abs() < 0.05, "{wp:?}");
     // Had the home ground been taken 10 m lower, every relative altitude would be 10 m higher.
-    let shifted = replan(
-        Origin {
-            file: &file,
-            home: &planned.built.items[0],
-            home_ground_m: planned.built.home.1 - 10.0,
-        },
-        grid(),
-        vehicle(&c),
-        &c,
-        &req,
-        &Budget::unlimited(),
-    )
-    .unwrap();
+    let shifted = replan_from(&file, &planned, -10.0, vehicle(&c), &c, &req).unwrap();
     let wp2 = shifted.items.iter().find(|i| i.seq == wp.seq).unwrap();
     assert!((f64::from(wp2.alt_m) - f64::from(wp.alt_m) - 10.0).abs() < 0.05);
 }
@@ -176,17 +157,13 @@ fn a_vehicle_way_below_the_clearance_is_refused() {
     low.alt_amsl_m = 129.9;
     let mut at_c = c;
     at_c.alt_amsl_m = 129.9;
-    let e = replan(
-        Origin {
-            file: &file,
-            home: &planned.built.items[0],
-            home_ground_m: planned.built.home.1,
-        },
-        grid(),
+    let e = replan_from(
+        &file,
+        &planned,
+        0.0,
         low,
         &at_c,
         &request(vec![zone(1.0, 10.0, 15.0)]),
-        &Budget::unlimited(),
     )
     .unwrap_err()
     .to_string();
@@ -194,17 +171,13 @@ fn a_vehicle_way_below_the_clearance_is_refused() {
     // At 130 m it passes.
     low.alt_amsl_m = 130.0;
     at_c.alt_amsl_m = 130.0;
-    replan(
-        Origin {
-            file: &file,
-            home: &planned.built.items[0],
-            home_ground_m: planned.built.home.1,
-        },
-        grid(),
+    replan_from(
+        &file,
+        &planned,
+        0.0,
         low,
         &at_c,
         &request(vec![zone(1.0, 10.0, 15.0)]),
-        &Budget::unlimited(),
     )
     .unwrap();
 }
@@ -220,20 +193,16 @@ fn a_lost_link_return_through_a_new_zone_is_warned() {
     };
     // A zone between home (1, 0) and the south: a return from the goal crosses it.
     let req = request(vec![zone(10.0, 0.6, 12.0)]);
-    let r = replan(
-        Origin {
-            file: &file,
-            home: &planned.built.items[0],
-            home_ground_m: planned.built.home.1,
-        },
-        grid(),
+    let r = replan_from(
+        &file,
+        &planned,
+        0.0,
         VehicleAt {
             position: leg.from,
             alt_amsl_m: c.alt_amsl_m,
         },
         &c,
         &req,
-        &Budget::unlimited(),
     )
     .unwrap();
     assert!(
