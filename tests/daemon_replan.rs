@@ -12,29 +12,6 @@ use antplan::link::sim::journal::writes_in_auto;
 use daemon_support::*;
 use serde_json::Value;
 
-/// The longest leg between waypoints from seq 5 on: (from seq, to seq).
-fn longest_leg(items: &[Value]) -> (usize, usize) {
-    let pos = |i: &Value| {
-        (
-            i["lat_deg"].as_f64().unwrap(),
-            i["lon_deg"].as_f64().unwrap(),
-        )
-    };
-    let wps: Vec<usize> = (5..items.len())
-        .filter(|&s| items[s]["command"] == 16)
-        .collect();
-    wps.windows(2)
-        .max_by(|a, b| {
-            let d = |w: &[usize]| {
-                let ((la, lo), (lb, lob)) = (pos(&items[w[0]]), pos(&items[w[1]]));
-                (la - lb).hypot((lo - lob) * 0.68)
-            };
-            d(a).total_cmp(&d(b))
-        })
-        .map(|w| (w[0], w[1]))
-        .unwrap()
-}
-
 fn zone_body(items: &[Value], (a, b): (usize, usize)) -> String {
     let t = 0.6;
     let (la, lo) = (
@@ -64,7 +41,7 @@ fn a_zone_declared_through_the_api_mid_flight_is_flown_around() {
     let job = wait_job(addr, &id, |s| s == "done" || s == "failed");
     assert_done_and_verified(&job);
     let items = job["items"].as_array().unwrap().clone();
-    let leg = longest_leg(&items);
+    let leg = crate::link_support::longest_leg(&items);
     let start = http(addr, "POST", "/vehicles/v/start", Some("{}"));
     assert_eq!(start.status, 200, "{}", start.body);
     // Before the long leg: the re-plan waits for room on a leg if it must.

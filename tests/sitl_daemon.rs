@@ -325,32 +325,10 @@ async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
     );
 }
 
-/// The longest leg between waypoints from seq 5 on of a job's items: (from seq, to seq).
-fn longest_leg(items: &[Value]) -> (usize, usize) {
-    let pos = |i: &Value| {
-        (
-            i["lat_deg"].as_f64().unwrap(),
-            i["lon_deg"].as_f64().unwrap(),
-        )
-    };
-    let wps: Vec<usize> = (5..items.len())
-        .filter(|&s| items[s]["command"] == 16)
-        .collect();
-    let len = |w: &[usize]| {
-        let ((la, lo), (lb, lob)) = (pos(&items[w[0]]), pos(&items[w[1]]));
-        (la - lb).hypot((lo - lob) * 0.68)
-    };
-    wps.windows(2)
-        .max_by(|a, b| len(a).total_cmp(&len(b)))
-        .map(|w| (w[0], w[1]))
-        .unwrap()
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
     use antplan::geo::LatLon;
-    use antplan::mission::replan::commit::closest_zone;
     use antplan::mission::NoFlyZone;
 
     let bin = sitl_bin();
@@ -369,7 +347,7 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
     let job = daemon.wait_ended(&id, Duration::from_secs(60)).await;
     assert_done_verified(&job, &sitl);
     let items = job["items"].as_array().unwrap().clone();
-    let (a, b) = longest_leg(&items);
+    let (a, b) = crate::link_support::longest_leg(&items);
     let at = |s: usize| LatLon {
         lat_deg: items[s]["lat_deg"].as_f64().unwrap(),
         lon_deg: items[s]["lon_deg"].as_f64().unwrap(),
@@ -446,41 +424,11 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
     );
     let n = replan["items"].as_array().unwrap().len();
     assert_eq!(replan["readback"]["items"].as_u64(), Some(n as u64));
-    let rec = &gcs.rec;
-    assert!(
-        !rec.texts.iter().any(|t| t.contains("Auto mission changed")),
-        "{:?}",
-        rec.texts
-    );
-    let z = std::slice::from_ref(&zone);
-    let track: Vec<LatLon> = rec
-        .samples
-        .iter()
-        .map(|s| LatLon {
-            lat_deg: s.lat_deg,
-            lon_deg: s.lon_deg,
-        })
-        .collect();
-    assert!(track.len() > 100, "{}", track.len());
-    for w in track.windows(2) {
-        let d = closest_zone(z, w[0], w[1]).unwrap().1;
-        assert!(d >= 3.0, "the track came {d:.2} m from the zone");
-    }
-    let from = (1..rec.reached.len())
-        .rev()
-        .find(|&i| rec.reached[i] < rec.reached[i - 1])
-        .unwrap_or(0);
-    let after = &rec.reached[from..];
-    assert!(after.first().is_some_and(|&s| s <= 3), "{:?}", rec.reached);
-    assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
-    assert_eq!(
-        after.last().map(|&s| usize::from(s)),
-        Some(n - 2),
-        "{after:?}"
-    );
+    let positions = sitl_support::replan::assert_track_outside(&gcs.rec, &zone, 3.0);
+    sitl_support::replan::assert_new_items_in_order(&gcs.rec, n);
     eprintln!(
         "daemon re-plan on SITL: {} steps, {n} items, {} positions outside the zone",
         steps.len(),
-        track.len()
+        positions
     );
 }

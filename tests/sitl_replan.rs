@@ -260,45 +260,8 @@ fn assert_flown_around(
             .any(|w| closest_zone(z, w[0], w[1]).unwrap().1 == 0.0),
         "the old path did not cross the zone"
     );
-    assert!(
-        !rec.texts.iter().any(|t| t.contains("Auto mission changed")),
-        "{:?}",
-        rec.texts
-    );
-    let track: Vec<LatLon> = rec
-        .samples
-        .iter()
-        .map(|s| LatLon {
-            lat_deg: s.lat_deg,
-            lon_deg: s.lon_deg,
-        })
-        .collect();
-    assert!(track.len() > 100, "{}", track.len());
-    for w in track.windows(2) {
-        let d = closest_zone(z, w[0], w[1]).unwrap().1;
-        assert!(d >= MARGIN_M, "the track came {d:.2} m from the zone");
-    }
-    // The new mission's items reached (after the last step back in the list: the old mission's
-    // ended at a higher seq) are in order, from right after C to the one before the landing
-    // (ArduCopter reports reaching its DO items too, and none for its landing).
-    let n = new_items.len();
-    let from = (1..rec.reached.len())
-        .rev()
-        .find(|&i| rec.reached[i] < rec.reached[i - 1])
-        .unwrap_or(0);
-    let after = &rec.reached[from..];
-    assert!(after.first().is_some_and(|&s| s <= 3), "{:?}", rec.reached);
-    assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
-    assert_eq!(
-        after.last().map(|&s| usize::from(s)),
-        Some(n - 2),
-        "{after:?}"
-    );
-    assert!(
-        rec.currents.contains(&((n - 1) as u16)),
-        "{:?}",
-        rec.currents
-    );
+    sitl_support::replan::assert_track_outside(rec, zone, MARGIN_M);
+    sitl_support::replan::assert_new_items_in_order(rec, new_items.len());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -231,3 +231,26 @@ pub fn write_waypoints(
     std::fs::write(&path, text).unwrap();
     path
 }
+
+/// The longest leg between NAV_WAYPOINTs from seq 5 on of a job record's `items` (JSON):
+/// (from seq, to seq). Where a re-plan test declares its zone.
+pub fn longest_leg(items: &[serde_json::Value]) -> (usize, usize) {
+    let pos = |i: &serde_json::Value| {
+        (
+            i["lat_deg"].as_f64().unwrap(),
+            i["lon_deg"].as_f64().unwrap(),
+        )
+    };
+    let wps: Vec<usize> = (5..items.len())
+        .filter(|&s| items[s]["command"] == 16)
+        .collect();
+    // Degrees of longitude shortened as at 47° N: only the order of the lengths matters.
+    let len = |w: &[usize]| {
+        let ((la, lo), (lb, lob)) = (pos(&items[w[0]]), pos(&items[w[1]]));
+        (la - lb).hypot((lo - lob) * 0.68)
+    };
+    wps.windows(2)
+        .max_by(|a, b| len(a).total_cmp(&len(b)))
+        .map(|w| (w[0], w[1]))
+        .expect("two waypoints from seq 5 on")
+}

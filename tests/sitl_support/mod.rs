@@ -13,6 +13,7 @@ pub mod flight;
 pub mod instance;
 pub mod mission;
 pub mod proxy;
+pub mod replan;
 pub mod track;
 
 pub use instance::{Sitl, SitlOptions};
