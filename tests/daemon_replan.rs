@@ -32,7 +32,7 @@ fn zone_body(items: &[Value], (a, b): (usize, usize)) -> String {
 
 #[test]
 fn a_zone_declared_through_the_api_mid_flight_is_flown_around() {
-    let (sim, endpoint) = sim(&["--fly"]);
+    let (sim, endpoint) = sim(&["--fly", "--speedup", "3"]);
     let dir = tempfile::tempdir().unwrap();
     let cfg = config(dir.path(), &[("v", &endpoint)], "");
     let (_daemon, addr) = daemon(&cfg);

@@ -76,9 +76,9 @@ fn request(dir: &Path, zone: &NoFlyZone) -> std::path::PathBuf {
     path
 }
 
-/// Flies the bundled mission on a fresh sim until it heads for item `seq`.
-fn flying_until(seq: u16) -> (Proc, String) {
-    let (sim, endpoint) = sim(&["--fly"]);
+/// Flies the bundled mission on a fresh sim (at `speedup`) until it heads for item `seq`.
+fn flying_until(seq: u16, speedup: &str) -> (Proc, String) {
+    let (sim, endpoint) = sim(&["--fly", "--speedup", speedup]);
     let out = Command::new(BIN)
         .args(["upload", mission().to_str().unwrap(), "--to", &endpoint])
         .output()
@@ -120,7 +120,7 @@ fn a_zone_across_the_path_ahead_is_flown_around_without_a_write_in_auto() {
     // Across the path well ahead of item 4: on the long leg from item 12 to 13.
     let z = zone(&items, 12, 13, 0.6, 0.00008);
     let req = request(dir.path(), &z);
-    let (sim, endpoint) = flying_until(4);
+    let (sim, endpoint) = flying_until(4, "3");
     let new = dir.path().join("new.waypoints");
     let out = replan(&endpoint, &req, &["-o", new.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);
@@ -204,7 +204,7 @@ fn a_zone_across_the_path_ahead_is_flown_around_without_a_write_in_auto() {
 fn a_zone_inside_the_stopping_distance_brakes() {
     let dir = tempfile::tempdir().unwrap();
     let items = planned(dir.path());
-    let (sim, endpoint) = flying_until(13);
+    let (sim, endpoint) = flying_until(13, "1");
     // On the long leg the vehicle flies, 36 m from its start: within the way to C.
     let z = zone(&items, 12, 13, 0.3, 0.00004);
     let req = request(dir.path(), &z);
@@ -229,7 +229,7 @@ fn a_vehicle_holding_another_mission_is_left_alone() {
     let items = planned(dir.path());
     let z = zone(&items, 12, 13, 0.6, 0.00008);
     let req = request(dir.path(), &z);
-    let (sim, endpoint) = flying_until(4);
+    let (sim, endpoint) = flying_until(4, "3");
     let before = journal(&sim).len();
     // What the re-plan expects differs from what the vehicle holds in one altitude.
     let mut other = items.clone();
