@@ -73,21 +73,7 @@ fn a_zone_declared_through_the_api_mid_flight_is_flown_around() {
         .iter()
         .map(|s| s["step"].as_str().unwrap())
         .collect();
-    assert_eq!(
-        steps,
-        [
-            "verify",
-            "commit",
-            "plan",
-            "guided",
-            "upload",
-            "verify",
-            "set_current",
-            "auto",
-            "resumed"
-        ],
-        "{done}"
-    );
+    assert_eq!(steps, crate::link_support::REPLAN_STEPS, "{done}");
     // The job list (and the status page, which shows it) has the steps too.
     let list = http(addr, "GET", "/missions", None).json();
     let listed = list["jobs"]
@@ -120,9 +106,9 @@ fn a_zone_declared_through_the_api_mid_flight_is_flown_around() {
         .iter()
         .rposition(|e| e == &format!("mission count {n}"))
         .unwrap_or_else(|| panic!("{j:#?}"));
-    let reached: Vec<usize> = j[count..]
-        .iter()
-        .filter_map(|e| e.strip_prefix("reached ")?.parse().ok())
+    let reached: Vec<usize> = reached_in(&j, count, j.len())
+        .into_iter()
+        .map(usize::from)
         .collect();
     assert_eq!(reached.first(), Some(&1), "{j:#?}");
     assert_eq!(reached.last(), Some(&(n - 1)), "{j:#?}");

@@ -76,29 +76,9 @@ fn a_mission_replaced_in_flight_is_never_written_in_auto_and_is_flown_in_order()
         .unwrap_or_else(|| panic!("{err}"));
 
     // From the replacement's MISSION_COUNT on: GUIDED, the transfer, the current item, AUTO.
-    let count = j
-        .iter()
-        .rposition(|e| e == &format!("mission count {items}"))
-        .unwrap_or_else(|| panic!("{j:#?}"));
-    let guided = j[..count]
-        .iter()
-        .rposition(|e| e.starts_with("mode "))
-        .unwrap();
-    assert_eq!(j[guided], "mode armed, GUIDED", "{j:#?}");
-    let auto = count
-        + j[count..]
-            .iter()
-            .position(|e| e == "mode armed, AUTO")
-            .unwrap_or_else(|| panic!("{j:#?}"));
-    assert!(
-        j[count..auto].contains(&format!("current {first}")),
-        "the current item was not set before AUTO: {j:#?}"
-    );
+    let auto = assert_replaced_out_of_auto(&j, items, first);
     // Then every new item is reached, in order, up to the last one.
-    let reached: Vec<u16> = j[auto..landed]
-        .iter()
-        .filter_map(|e| e.strip_prefix("reached ")?.parse().ok())
-        .collect();
+    let reached = reached_in(&j, auto, landed);
     assert_eq!(reached.first(), Some(&first), "{j:#?}");
     assert_eq!(
         reached.last().map(|&s| usize::from(s)),

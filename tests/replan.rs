@@ -153,24 +153,10 @@ fn a_zone_across_the_path_ahead_is_flown_around_without_a_write_in_auto() {
     assert!(violations.is_empty(), "{violations:?}\n{j:#?}");
 
     let new_items = parse_wpl(&std::fs::read_to_string(&new).unwrap()).unwrap();
-    let count = j
-        .iter()
-        .rposition(|e| e == &format!("mission count {}", new_items.len()))
-        .unwrap_or_else(|| panic!("{j:#?}"));
-    let guided = j[..count]
-        .iter()
-        .rposition(|e| e.starts_with("mode "))
-        .unwrap();
-    assert_eq!(j[guided], "mode armed, GUIDED", "{j:#?}");
-    let auto = count
-        + j[count..]
-            .iter()
-            .position(|e| e == "mode armed, AUTO")
-            .unwrap_or_else(|| panic!("{j:#?}"));
-    assert!(j[count..auto].contains(&"current 1".to_string()), "{j:#?}");
-    let reached: Vec<usize> = j[auto..landed]
-        .iter()
-        .filter_map(|e| e.strip_prefix("reached ")?.parse().ok())
+    let auto = assert_replaced_out_of_auto(&j, new_items.len(), 1);
+    let reached: Vec<usize> = reached_in(&j, auto, landed)
+        .into_iter()
+        .map(usize::from)
         .collect();
     assert_eq!(reached.first(), Some(&1), "{j:#?}");
     assert_eq!(reached.last(), Some(&(new_items.len() - 1)), "{j:#?}");

@@ -407,21 +407,7 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
         .iter()
         .map(|s| s["step"].as_str().unwrap())
         .collect();
-    assert_eq!(
-        steps,
-        [
-            "verify",
-            "commit",
-            "plan",
-            "guided",
-            "upload",
-            "verify",
-            "set_current",
-            "auto",
-            "resumed"
-        ],
-        "{replan}"
-    );
+    assert_eq!(steps, crate::link_support::REPLAN_STEPS, "{replan}");
     let n = replan["items"].as_array().unwrap().len();
     assert_eq!(replan["readback"]["items"].as_u64(), Some(n as u64));
     let positions = sitl_support::replan::assert_track_outside(&gcs.rec, &zone, 3.0);

@@ -117,6 +117,9 @@ pub enum ReplanStop {
     /// The link failed.
     #[error("{0}")]
     Link(LinkError),
+    /// AUTO was confirmed but the vehicle was not seen flying past C.
+    #[error("{0}")]
+    NotResumed(String),
 }
 
 /// A re-plan that stopped: why, the steps done, where that leaves the vehicle.
@@ -554,7 +557,7 @@ async fn resumed(
             _ => {}
         }
     }
-    Err(ReplanStop::Precondition(format!(
+    Err(ReplanStop::NotResumed(format!(
         "not seen past the commit point within {} s",
         wait.as_secs()
     )))

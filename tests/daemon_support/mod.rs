@@ -321,3 +321,35 @@ pub fn wait_disarmed(sim: &Proc, n: usize, timeout: Duration) -> usize {
         std::thread::sleep(Duration::from_millis(50));
     }
 }
+
+/// In a flying sim's journal `j`: the last MISSION_COUNT of an `items`-item mission came in
+/// GUIDED, and item `first` was made current before the next AUTO; returns that AUTO's index.
+pub fn assert_replaced_out_of_auto(j: &[String], items: usize, first: u16) -> usize {
+    let count = j
+        .iter()
+        .rposition(|e| e == &format!("mission count {items}"))
+        .unwrap_or_else(|| panic!("{j:#?}"));
+    let guided = j[..count]
+        .iter()
+        .rposition(|e| e.starts_with("mode "))
+        .unwrap();
+    assert_eq!(j[guided], "mode armed, GUIDED", "{j:#?}");
+    let auto = count
+        + j[count..]
+            .iter()
+            .position(|e| e == "mode armed, AUTO")
+            .unwrap_or_else(|| panic!("{j:#?}"));
+    assert!(
+        j[count..auto].contains(&format!("current {first}")),
+        "the current item was not set before AUTO: {j:#?}"
+    );
+    auto
+}
+
+/// The items reached in `j[from..to]`, in order.
+pub fn reached_in(j: &[String], from: usize, to: usize) -> Vec<u16> {
+    j[from..to]
+        .iter()
+        .filter_map(|e| e.strip_prefix("reached ")?.parse().ok())
+        .collect()
+}

@@ -254,3 +254,16 @@ pub fn longest_leg(items: &[serde_json::Value]) -> (usize, usize) {
         .map(|w| (w[0], w[1]))
         .expect("two waypoints from seq 5 on")
 }
+
+/// The steps of an in-flight re-plan that went through, in the order a job record lists them.
+pub const REPLAN_STEPS: [&str; 9] = [
+    "verify",
+    "commit",
+    "plan",
+    "guided",
+    "upload",
+    "verify",
+    "set_current",
+    "auto",
+    "resumed",
+];
