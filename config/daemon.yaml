@@ -20,6 +20,7 @@ vehicles:
     endpoint: udpout:127.0.0.1:14560
     target_system: 1
     # signing_key_file: keys/sim1.key
+    # stop_latency_s: 1             # an in-flight re-plan's link latency (2+ over a radio)
 
 heartbeat_timeout_s: 3
 # The interlock: a job whose vehicle is armed waits (`held`) until it disarms, at most this long,

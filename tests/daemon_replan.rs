@@ -96,6 +96,26 @@ fn a_zone_declared_through_the_api_mid_flight_is_flown_around() {
         .unwrap()
         .iter()
         .all(|i| i["command"] != 22));
+    // The new plan is the job's: it starts at C (item 1), not at the mission's start, the
+    // warnings say what the fence lacks, and its map shows the new zone's cells and the new path.
+    let plan = &done["plan"];
+    assert_ne!(plan["start"], job["plan"]["start"], "{plan}");
+    assert_eq!(plan["items"].as_u64(), Some(n as u64), "{plan}");
+    assert!(
+        plan["warnings"]
+            .as_array()
+            .is_some_and(|w| w.iter().any(|w| w.as_str().unwrap().contains("new zones"))),
+        "{plan}"
+    );
+    let runs = |j: &Value| j["map"]["added_obstacles"].as_array().map_or(0, Vec::len);
+    assert!(runs(&done) > runs(&job), "{}", done["map"]);
+    let svg = http(addr, "GET", &format!("/missions/{rid}/map.svg"), None);
+    assert_eq!(svg.status, 200, "{}", svg.body);
+    assert!(
+        svg.body.starts_with("<svg") || svg.body.contains("<svg"),
+        "{}",
+        svg.body
+    );
 
     // It lands at the end of the new mission (the second disarm: it booted disarmed).
     wait_disarmed(&sim, 2, WAIT * 2);

@@ -48,6 +48,7 @@ fn the_daemon_validates_as_the_cli_does() {
             endpoint: sim.gcs_endpoint().to_string(),
             target_system: 1,
             signing_key_file: None,
+            stop_latency_s: 1.0,
         });
         let token = CancellationToken::new();
         let d = daemon::start(cfg, token.clone()).await.unwrap();

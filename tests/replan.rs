@@ -69,25 +69,32 @@ fn zone(items: &[MissionItem], a: usize, b: usize, t: f64, half_deg: f64) -> NoF
 }
 
 fn request(dir: &Path, zone: &NoFlyZone) -> std::path::PathBuf {
+    request_with(
+        dir,
+        serde_json::json!({ "no_fly": [zone], "margin_m": 3.0 }),
+    )
+}
+
+fn request_with(dir: &Path, body: serde_json::Value) -> std::path::PathBuf {
     let path = dir.join("request.yaml");
-    let body =
-        serde_yaml::to_string(&serde_json::json!({ "no_fly": [zone], "margin_m": 3.0 })).unwrap();
-    std::fs::write(&path, body).unwrap();
+    std::fs::write(&path, serde_yaml::to_string(&body).unwrap()).unwrap();
     path
+}
+
+/// Runs the binary with `args`; it must succeed.
+fn run_ok(args: &[&str]) {
+    let out = Command::new(BIN).args(args).output().unwrap();
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// Flies the bundled mission on a fresh sim (at `speedup`) until it heads for item `seq`.
 fn flying_until(seq: u16, speedup: &str) -> (Proc, String) {
     let (sim, endpoint) = sim(&["--fly", "--speedup", speedup]);
-    let out = Command::new(BIN)
-        .args(["upload", mission().to_str().unwrap(), "--to", &endpoint])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    run_ok(&["upload", mission().to_str().unwrap(), "--to", &endpoint]);
     assert_eq!(
         command_ack(&endpoint, MavCmd::MAV_CMD_MISSION_START, 0.0),
         MavResult::MAV_RESULT_ACCEPTED
@@ -184,6 +191,67 @@ fn a_zone_across_the_path_ahead_is_flown_around_without_a_write_in_auto() {
             .unwrap()
             .1
             == 0.0));
+}
+
+#[test]
+fn a_zone_added_to_the_fence_is_uploaded_at_c_in_guided_before_the_new_mission() {
+    let dir = tempfile::tempdir().unwrap();
+    let items = planned(dir.path());
+    let z = zone(&items, 12, 13, 0.6, 0.00008);
+    let req = request_with(
+        dir.path(),
+        serde_json::json!({ "no_fly": [z], "margin_m": 3.0, "add_to_fence": true }),
+    );
+    let (sim, endpoint) = flying_until(4, "3");
+    let before = journal(&sim).len();
+    let out = replan(&endpoint, &req, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("replan: fence done in "), "{err}");
+    assert!(
+        err.contains("the new zones go to the vehicle's fence as exclusions"),
+        "{err}"
+    );
+    // In the journal: GUIDED (to C), then the fence, then the mission, then AUTO.
+    let j = journal(&sim)[before..].to_vec();
+    let at = |p: &dyn Fn(&str) -> bool| j.iter().position(|e| p(e));
+    let guided = at(&|e| e == "mode armed, GUIDED").unwrap_or_else(|| panic!("{j:#?}"));
+    let fence = at(&|e| e.starts_with("fence count ")).unwrap_or_else(|| panic!("{j:#?}"));
+    let mission = at(&|e| e.starts_with("mission count ")).unwrap_or_else(|| panic!("{j:#?}"));
+    let auto = at(&|e| e == "mode armed, AUTO").unwrap_or_else(|| panic!("{j:#?}"));
+    assert!(
+        guided < fence && fence < mission && mission < auto,
+        "{j:#?}"
+    );
+    // The vehicle's fence holds the zone's four vertices as an exclusion polygon.
+    let json = dir.path().join("fence.json");
+    run_ok(&[
+        "download",
+        "--list",
+        "fence",
+        "--from",
+        &endpoint,
+        "-o",
+        json.to_str().unwrap(),
+    ]);
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let exclusion: Vec<&serde_json::Value> = doc["items"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|i| i["command"] == 5002)
+        .collect();
+    assert_eq!(exclusion.len(), 4, "{doc}");
+    for p in &z.polygon {
+        assert!(
+            exclusion.iter().any(|v| {
+                (v["lat_deg"].as_f64().unwrap() - p.lat_deg).abs() < 1e-6
+                    && (v["lon_deg"].as_f64().unwrap() - p.lon_deg).abs() < 1e-6
+            }),
+            "{p:?} not in {doc}"
+        );
+    }
 }
 
 #[test]

@@ -411,10 +411,22 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
     let n = replan["items"].as_array().unwrap().len();
     assert_eq!(replan["readback"]["items"].as_u64(), Some(n as u64));
     let positions = sitl_support::replan::assert_track_outside(&gcs.rec, &zone, 3.0);
+    // From C (item 1) on, the track follows the new path.
+    let new_path: Vec<LatLon> = replan["items"].as_array().unwrap()[1..]
+        .iter()
+        .filter(|i| i["lat_deg"].as_f64() != Some(0.0))
+        .map(|i| LatLon {
+            lat_deg: i["lat_deg"].as_f64().unwrap(),
+            lon_deg: i["lon_deg"].as_f64().unwrap(),
+        })
+        .collect();
+    let worst = sitl_support::replan::assert_track_follows(&gcs.rec, new_path[0], &new_path);
     sitl_support::replan::assert_new_items_in_order(&gcs.rec, n);
     eprintln!(
-        "daemon re-plan on SITL: {} steps, {n} items, {} positions outside the zone",
+        "daemon re-plan on SITL: {} steps, {n} items, {} positions outside the zone, within {:.2} m of the new path from C (at item {})",
         steps.len(),
-        positions
+        positions,
+        worst.0,
+        worst.1
     );
 }

@@ -17,7 +17,7 @@ use antplan::geo::LatLon;
 use antplan::link::inflight::Step;
 use antplan::link::ops::UploadOptions;
 use antplan::link::replan::{
-    replan_in_flight, ReplanFailure, ReplanInputs, ReplanReport, ReplanStop,
+    replan_in_flight, NewMission, ReplanFailure, ReplanInputs, ReplanReport, ReplanStop,
 };
 use antplan::link::{Endpoint, Link, LinkConfig, TransferConfig, VehicleSelect};
 use antplan::mission::replan::commit::closest_zone;
@@ -114,7 +114,7 @@ async fn run_replan(
             &Budget::unlimited(),
         )?;
         new_items = r.items.clone();
-        Ok(r.items)
+        Ok(NewMission::of(&r, f64::from(home.alt_m)))
     };
     let mut seen = 0;
     let mut cut = cut;
@@ -142,22 +142,42 @@ async fn run_replan(
     (r, new_items)
 }
 
-/// Flies paper-30x30 on SITL, and once it heads for item `trigger`, re-plans around `zone` over the
-/// proxy (dropping `drop` each way) while recording over SERIAL0 until it lands (or `until` holds).
+/// A flight with a re-plan, recorded.
+struct Flown {
+    planned: Planned,
+    zone: NoFlyZone,
+    result: Result<ReplanReport, ReplanFailure>,
+    new_items: Vec<MissionItem>,
+    rec: Recorder,
+    /// The vehicle's fence list after the flight.
+    fence: Vec<MissionItem>,
+    sitl: Sitl,
+}
+
+impl Flown {
+    /// The re-plan's report (the re-plan must have succeeded: else the failure and SITL's log).
+    fn take_report(&mut self) -> ReplanReport {
+        let none = Err(ReplanFailure {
+            error: ReplanStop::NotResumed("taken".into()),
+            steps: Vec::new(),
+            left: String::new(),
+        });
+        std::mem::replace(&mut self.result, none)
+            .unwrap_or_else(|e| panic!("{e}\n{}", self.sitl.log_tail()))
+    }
+}
+
+/// Flies paper-30x30 on SITL, and once it heads for item `trigger`, re-plans around `zone` (and
+/// adds it to the fence with `add_to_fence`) over the proxy (dropping `drop` each way) while
+/// recording over SERIAL0 until it lands (or `until` holds).
 async fn fly_and_replan(
     drop: f64,
     cut: Option<Duration>,
     trigger: u16,
     zone: impl Fn(&[MissionItem]) -> NoFlyZone,
+    add_to_fence: bool,
     until: impl Fn(&Recorder) -> bool,
-) -> (
-    Planned,
-    NoFlyZone,
-    Result<ReplanReport, ReplanFailure>,
-    Vec<MissionItem>,
-    Recorder,
-    Sitl,
-) {
+) -> Flown {
     let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
     let planned = plan(&root().join("missions/paper-30x30.yaml"), dir.path());
@@ -184,6 +204,7 @@ async fn fly_and_replan(
         no_fly: vec![zone.clone()],
         goal: None,
         margin_m: Some(MARGIN_M),
+        add_to_fence,
     };
     let endpoint: Endpoint = format!("udpout:127.0.0.1:{}", proxy.gcs_port)
         .parse()
@@ -218,41 +239,82 @@ async fn fly_and_replan(
             .dropped
             .load(std::sync::atomic::Ordering::Relaxed)
     );
-    (planned, zone, result, new_items, rec, sitl)
+    let fence = antplan::link::ops::download_list(
+        gcs.link,
+        &gcs.vehicle,
+        antplan::link::list::MissionList::Fence,
+        TransferConfig::default(),
+        &mut |_, _| {},
+    )
+    .await
+    .unwrap_or_else(|e| panic!("the fence list: {e}"))
+    .items;
+    Flown {
+        planned,
+        zone,
+        result,
+        new_items,
+        rec,
+        fence,
+        sitl,
+    }
 }
 
 fn landed(r: &Recorder) -> bool {
     r.was_armed && r.was_in_air && !r.armed
 }
 
-/// The checks of a re-plan flown to its landing.
-fn assert_flown_around(
-    planned: &Planned,
-    zone: &NoFlyZone,
-    report: &ReplanReport,
-    new_items: &[MissionItem],
-    rec: &Recorder,
-) {
+/// The checks of a re-plan flown to its landing (with the new zone added to the fence when the
+/// steps say so).
+fn assert_flown_around(f: &Flown, report: &ReplanReport) {
+    let Flown {
+        planned,
+        zone,
+        new_items,
+        rec,
+        ..
+    } = f;
     let steps: Vec<Step> = report
         .steps
         .iter()
         .map(|s| s.step)
         .filter(|&s| s != Step::Retry)
         .collect();
-    assert_eq!(
-        steps,
-        [
-            Step::Verify,
-            Step::Commit,
-            Step::Plan,
-            Step::Guided,
-            Step::Upload,
-            Step::Verify,
-            Step::SetCurrent,
-            Step::Auto,
-            Step::Resumed
-        ]
-    );
+    let fenced = steps.contains(&Step::Fence);
+    let mut expected = vec![Step::Verify, Step::Commit, Step::Plan];
+    if fenced {
+        expected.push(Step::Fence);
+    }
+    expected.extend([
+        Step::Guided,
+        Step::Upload,
+        Step::Verify,
+        Step::SetCurrent,
+        Step::Auto,
+        Step::Resumed,
+    ]);
+    assert_eq!(steps, expected);
+    // The vehicle's fence: the zone's four vertices as an exclusion polygon, or none at all
+    // (paper-30x30 has no fence).
+    let exclusion: Vec<&MissionItem> = f
+        .fence
+        .iter()
+        .filter(|i| i.command == antplan::mission::fence::FENCE_POLYGON_VERTEX_EXCLUSION)
+        .collect();
+    if fenced {
+        assert_eq!(exclusion.len(), zone.polygon.len(), "{:?}", f.fence);
+        for p in &zone.polygon {
+            assert!(
+                exclusion
+                    .iter()
+                    .any(|v| (v.lat_deg - p.lat_deg).abs() < 1e-6
+                        && (v.lon_deg - p.lon_deg).abs() < 1e-6),
+                "{p:?} not in {exclusion:?}"
+            );
+        }
+    } else {
+        assert!(f.fence.is_empty(), "{:?}", f.fence);
+    }
     let z = std::slice::from_ref(zone);
     assert!(
         positions(&planned.items)
@@ -261,33 +323,51 @@ fn assert_flown_around(
         "the old path did not cross the zone"
     );
     sitl_support::replan::assert_track_outside(rec, zone, MARGIN_M);
+    let worst = sitl_support::replan::assert_track_follows(
+        rec,
+        report.fix.position,
+        &positions(new_items)[..],
+    );
+    eprintln!(
+        "the track kept within {:.2} m of the way through C (at item {})",
+        worst.0, worst.1
+    );
     sitl_support::replan::assert_new_items_in_order(rec, new_items.len());
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_replan_through_ten_percent_loss_on_sitl_is_flown_around() {
-    let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
+    // With the zone added to the vehicle's fence too.
+    let mut f = fly_and_replan(
         0.1,
         None,
         10,
         |items| zone_on(items, 12, 13, 0.85, 0.00005),
+        true,
         landed,
     )
     .await;
-    let report = result.unwrap_or_else(|f| panic!("{f}\n{}", sitl.log_tail()));
-    assert_flown_around(&planned, &zone, &report, &new_items, &rec);
+    let report = f.take_report();
+    assert_flown_around(&f, &report);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_zone_inside_the_stopping_distance_on_sitl_brakes() {
     // Flying the long leg 12 → 13 (127 m), a zone 25 m along it: inside the way to any C.
-    let (_, _, result, new_items, rec, sitl) = fly_and_replan(
+    let Flown {
+        result,
+        new_items,
+        rec,
+        sitl,
+        ..
+    } = fly_and_replan(
         0.0,
         None,
         13,
         |items| zone_on(items, 12, 13, 0.35, 0.00004),
+        false,
         |r| r.mode == BRAKE || landed(r),
     )
     .await;
@@ -316,15 +396,16 @@ async fn a_zone_inside_the_stopping_distance_on_sitl_brakes() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_link_cut_for_12_s_before_the_upload_holds_at_c_then_resumes() {
-    let (planned, zone, result, new_items, rec, sitl) = fly_and_replan(
+    let mut f = fly_and_replan(
         0.0,
         Some(Duration::from_secs(12)),
         10,
         |items| zone_on(items, 12, 13, 0.85, 0.00005),
+        false,
         landed,
     )
     .await;
-    let report = result.unwrap_or_else(|f| panic!("{f}\n{}", sitl.log_tail()));
+    let report = f.take_report();
     // The first attempt did not get GUIDED confirmed through the outage; the second went through.
     assert!(report.attempts >= 2, "{}", report.attempts);
     assert!(
@@ -334,7 +415,8 @@ async fn a_link_cut_for_12_s_before_the_upload_holds_at_c_then_resumes() {
     );
     // Hovering at C meanwhile: at least 10 s of positions within 3 m of it.
     let pr = antplan::mission::fence::geometry::Projection::new(report.commit.position);
-    let near: Vec<u32> = rec
+    let near: Vec<u32> = f
+        .rec
         .samples
         .iter()
         .filter(|s| {
@@ -352,5 +434,5 @@ async fn a_link_cut_for_12_s_before_the_upload_holds_at_c_then_resumes() {
         held_ms >= 10_000 * SPEEDUP,
         "near C for {held_ms} ms of vehicle time"
     );
-    assert_flown_around(&planned, &zone, &report, &new_items, &rec);
+    assert_flown_around(&f, &report);
 }

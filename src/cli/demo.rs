@@ -312,6 +312,7 @@ fn demo(args: &DemoArgs, state: &Path) -> anyhow::Result<()> {
             endpoint: sim.gcs_endpoint().to_string(),
             target_system: 1,
             signing_key_file: None,
+            stop_latency_s: antplan::mission::replan::StopModel::default().latency_s,
         });
         let token = CancellationToken::new();
         let d = daemon::start(cfg, token.clone()).await.context("daemon")?;

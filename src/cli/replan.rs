@@ -75,12 +75,12 @@ pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
     if !(args.wait_s.is_finite() && (0.0..=3600.0).contains(&args.wait_s)) {
         bail!("--wait-s {}: must be within 0..=3600", args.wait_s);
     }
-    if !(args.stop_latency_s.is_finite() && (0.0..=60.0).contains(&args.stop_latency_s)) {
+    let Some(stop) = StopModel::with_latency(args.stop_latency_s) else {
         bail!(
             "--stop-latency-s {}: must be within 0..=60",
             args.stop_latency_s
         );
-    }
+    };
     let file = read_mission_file(&args.mission)?;
     let request = ReplanRequest::from_yaml(&read_text(&args.request)?)
         .with_context(|| args.request.display().to_string())?;
@@ -126,10 +126,7 @@ pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
         margin_m,
         clearance_m: file.clearance_m,
         ceiling_m: file.max_altitude_m,
-        stop: StopModel {
-            latency_s: args.stop_latency_s,
-            ..StopModel::default()
-        },
+        stop,
         wait_for_room: Duration::from_secs_f64(args.wait_s),
     };
     let rt = runtime()?;
@@ -166,7 +163,7 @@ pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
                 );
             }
             new_mission = Some(r.items.clone());
-            Ok(r.items)
+            Ok(antplan::link::replan::NewMission::of(&r, home_ground_m))
         };
         let mut printed = 0;
         let mut show = |steps: &[antplan::link::inflight::StepRecord]| {

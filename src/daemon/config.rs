@@ -70,6 +70,15 @@ pub struct VehicleEntry {
     /// A MAVLink 2 signing key file (32 raw bytes, or a passphrase), relative to the config file.
     #[serde(default)]
     pub signing_key_file: Option<PathBuf>,
+    /// For an in-flight re-plan: the time from the decision to the vehicle braking over this
+    /// link (radio latency, queues, command handling), seconds, within 0..=60; the commit point is
+    /// chosen that much farther ahead at the vehicle's speed. Default 1 (a radio: 2 or more).
+    #[serde(default = "default_stop_latency_s")]
+    pub stop_latency_s: f64,
+}
+
+fn default_stop_latency_s() -> f64 {
+    crate::mission::replan::StopModel::default().latency_s
 }
 
 fn one() -> u8 {
@@ -245,6 +254,12 @@ impl DaemonConfig {
                     v.name
                 )));
             }
+            if crate::mission::replan::StopModel::with_latency(v.stop_latency_s).is_none() {
+                return Err(DaemonError::Config(format!(
+                    "vehicle `{}`: stop_latency_s {}: expected seconds in [0, 60]",
+                    v.name, v.stop_latency_s
+                )));
+            }
             v.endpoint
                 .parse::<Endpoint>()
                 .map_err(|e| DaemonError::Config(format!("vehicle `{}`: {e}", v.name)))?;
@@ -320,6 +335,24 @@ mod tests {
         )
         .unwrap_err();
         assert!(err.to_string().contains("twice"), "{err}");
+    }
+
+    #[test]
+    fn a_vehicles_stop_latency_is_seconds_within_0_to_60() {
+        let with = |l: &str| {
+            DaemonConfig::from_yaml(&format!(
+                "vehicles: [{{name: a, endpoint: 'udpout:127.0.0.1:1', stop_latency_s: {l}}}]\n"
+            ))
+        };
+        assert_eq!(with("60").unwrap().vehicles[0].stop_latency_s, 60.0);
+        assert_eq!(with("0").unwrap().vehicles[0].stop_latency_s, 0.0);
+        for bad in ["60.01", "-0.01", ".nan"] {
+            let err = with(bad).unwrap_err();
+            assert!(err.to_string().contains("stop_latency_s"), "{bad}: {err}");
+        }
+        let cfg =
+            DaemonConfig::from_yaml("vehicles: [{name: a, endpoint: 'udpout:127.0.0.1:1'}]\n");
+        assert_eq!(cfg.unwrap().vehicles[0].stop_latency_s, 1.0);
     }
 
     #[test]

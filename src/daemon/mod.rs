@@ -132,6 +132,8 @@ pub async fn start(
             target_system: v.target_system,
             signing,
             heartbeat_timeout: Duration::from_secs_f64(config.heartbeat_timeout_s),
+            stop: crate::mission::replan::StopModel::with_latency(v.stop_latency_s)
+                .unwrap_or_default(),
         });
     }
     let files = config.terrains.clone();

@@ -98,13 +98,48 @@ pub fn prepare(
     terrain: Arc<Grid>,
     budget: &Budget,
 ) -> Result<Prepared, String> {
+    let planned =
+        pipeline::run_within(file, Grid::clone(&terrain), budget).map_err(|e| e.to_string())?;
+    let (summary, path) = describe(file, &planned, &terrain);
+    let pipeline::PlannedMission {
+        prepared,
+        built,
+        fence,
+        ..
+    } = planned;
+    let fence = crate::link::fence_upload::FenceToUpload::for_mission(
+        fence.as_ref(),
+        file.max_altitude_m,
+        built.home.1,
+    );
+    Ok(Prepared {
+        summary,
+        fence,
+        items: built.items,
+        planned: path,
+        grid: if prepared.grid.obstacles() == terrain.obstacles() {
+            terrain.clone()
+        } else {
+            Arc::new(prepared.grid)
+        },
+        terrain,
+    })
+}
+
+/// What the API shows of a planned mission (`file` over `terrain`, the grid before the mission's
+/// obstacles): its summary and what its map is redrawn from. A re-plan is shown the same way.
+pub fn describe(
+    file: &MissionFile,
+    planned: &pipeline::PlannedMission,
+    terrain: &Grid,
+) -> (PlanSummary, super::page::PlannedPath) {
     let pipeline::PlannedMission {
         prepared,
         plan,
         built,
         fence,
         ..
-    } = pipeline::run_within(file, Grid::clone(&terrain), budget).map_err(|e| e.to_string())?;
+    } = planned;
     let (added_obstacles, added_obstacles_omitted) =
         recorded_runs(terrain.obstacles(), prepared.grid.obstacles());
     let (start, goal) = (prepared.start, prepared.goal);
@@ -127,7 +162,7 @@ pub fn prepare(
         flight_time_s: Some(built.flight.total_s),
         legs: built.flight.legs.clone(),
     };
-    let planned = super::page::PlannedPath {
+    let path = super::page::PlannedPath {
         algorithm: plan.algorithm,
         path: plan.cells.iter().map(|c| [c.row, c.col]).collect(),
         length_cells: plan.length_cells,
@@ -145,7 +180,7 @@ pub fn prepare(
         added_obstacles_omitted,
         profile: Some(crate::render::ElevationProfile::of(
             &prepared.grid,
-            &built,
+            built,
             file.max_altitude_m,
         )),
         fence: fence.as_ref().and_then(|f| {
@@ -155,23 +190,7 @@ pub fn prepare(
                 .map(|g| crate::render::FenceLayer::of_plan(f, g))
         }),
     };
-    let fence = crate::link::fence_upload::FenceToUpload::for_mission(
-        fence.as_ref(),
-        file.max_altitude_m,
-        built.home.1,
-    );
-    Ok(Prepared {
-        summary,
-        fence,
-        items: built.items,
-        planned,
-        grid: if prepared.grid.obstacles() == terrain.obstacles() {
-            terrain.clone()
-        } else {
-            Arc::new(prepared.grid)
-        },
-        terrain,
-    })
+    (summary, path)
 }
 
 #[cfg(test)]

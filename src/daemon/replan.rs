@@ -3,19 +3,24 @@
 //! mission this daemon verified on that vehicle ([`FlownMission`]): the sequence of
 //! `crate::link::replan` (fresh fix, the vehicle still holds that mission, commit point, GUIDED,
 //! plan from C, upload and readback in GUIDED, AUTO, resumed). Every step goes into the job record
-//! as it is done; once verified, the new mission is the one the next re-plan starts from.
+//! as it is done, and the new plan (its summary and its map: the new zones as obstacles, the path
+//! from C) as soon as it is made; once verified, the new mission is the one the next re-plan
+//! starts from.
 
+use std::cell::RefCell;
 use std::sync::Arc;
 use std::time::Duration;
 
 use tokio::sync::oneshot;
 
 use super::jobs::{ItemRecord, JobRecord, JobSource, JobState, Readback};
+use super::page::{JobMap, PlannedPath, TerrainRef};
+use super::prepare::PlanSummary;
 use super::vehicle::VehicleCommand;
 use super::Shared;
 use crate::link::inflight::StepRecord;
 use crate::link::ops::UploadOptions;
-use crate::link::replan::{replan_in_flight, ReplanInputs};
+use crate::link::replan::{replan_in_flight, NewMission, ReplanInputs};
 use crate::link::{Link, Vehicle};
 use crate::mission::replan::{replan, Origin, ReplanRequest, StopModel};
 use crate::mission::{MissionFile, MissionItem};
@@ -36,12 +41,35 @@ pub struct FlownMission {
     pub file: MissionFile,
     /// Its terrain, as loaded (without the mission's obstacles).
     pub terrain: Arc<Grid>,
+    /// Where that terrain comes from, for the re-plan's map.
+    pub terrain_ref: TerrainRef,
     /// The items verified on the vehicle, seq 0 = home.
     pub items: Vec<MissionItem>,
 }
 
-/// Called with the steps done so far.
-pub type StepObserver = Box<dyn FnMut(&[StepRecord]) + Send>;
+/// What a re-plan tells its job while it runs.
+#[derive(Debug)]
+pub enum ReplanProgress<'a> {
+    /// The steps done so far.
+    Steps(&'a [StepRecord]),
+    /// The new plan from C, before it is uploaded.
+    Planned(&'a ShownPlan),
+}
+
+/// A re-plan's new mission as the API shows it: its summary (the re-plan's warnings among the
+/// builder's) and its map.
+#[derive(Debug, Clone)]
+pub struct ShownPlan {
+    /// The summary.
+    pub summary: PlanSummary,
+    /// The map: the terrain, the new zones as obstacles, the path from C.
+    pub map: JobMap,
+    /// The new items, seq 0 = home.
+    pub items: Vec<MissionItem>,
+}
+
+/// Called as the re-plan goes on.
+pub type StepObserver = Box<dyn for<'a> FnMut(ReplanProgress<'a>) + Send>;
 
 /// How a re-plan ended.
 #[derive(Debug)]
@@ -64,13 +92,15 @@ pub enum ReplanResult {
     },
 }
 
-/// Runs a re-plan on the vehicle task's `link`. Returns the result and, when it verified, the
+/// Runs a re-plan on the vehicle task's `link`, with the vehicle's stop model (its link's
+/// latency). Returns the result and, when it verified, the
 /// mission the vehicle now flies.
 pub async fn run_on_link(
     link: &mut Link,
     vehicle: &Vehicle,
     flown: &FlownMission,
     request: &ReplanRequest,
+    stop: StopModel,
     observe: &mut StepObserver,
 ) -> (ReplanResult, Option<FlownMission>) {
     let file = &flown.file;
@@ -98,14 +128,15 @@ pub async fn run_on_link(
         margin_m: request.margin_for(file),
         clearance_m: file.clearance_m,
         ceiling_m: file.max_altitude_m,
-        stop: StopModel::default(),
+        stop,
         wait_for_room: WAIT_FOR_ROOM,
     };
     let opts = UploadOptions {
         verify: true,
         ..UploadOptions::default()
     };
-    let mut replanned: Option<(MissionFile, Vec<MissionItem>)> = None;
+    let replanned: RefCell<Option<(MissionFile, Vec<MissionItem>)>> = RefCell::new(None);
+    let shown: RefCell<Option<ShownPlan>> = RefCell::new(None);
     let mut plan = |at, c: &_| {
         let r = replan(
             Origin {
@@ -122,10 +153,18 @@ pub async fn run_on_link(
         for w in &r.warnings {
             tracing::warn!(warning = %w, "re-plan");
         }
-        replanned = Some((r.file.clone(), r.items.clone()));
-        Ok(r.items)
+        let (mut summary, path) = super::prepare::describe(&r.file, &r.planned, &flown.terrain);
+        summary.warnings.extend(r.warnings.iter().cloned());
+        *shown.borrow_mut() = Some(shown_plan(summary, path, flown, &r.items));
+        *replanned.borrow_mut() = Some((r.file.clone(), r.items.clone()));
+        Ok(NewMission::of(&r, home_ground_m))
     };
-    let mut show = |steps: &[StepRecord]| observe(steps);
+    let mut show = |steps: &[StepRecord]| {
+        if let Some(p) = shown.borrow_mut().take() {
+            observe(ReplanProgress::Planned(&p));
+        }
+        observe(ReplanProgress::Steps(steps));
+    };
     match replan_in_flight(link, vehicle, &inputs, &opts, &mut plan, &mut show).await {
         Ok(report) => {
             let items = report.upload.items.clone();
@@ -151,10 +190,11 @@ pub async fn run_on_link(
                 fence_params: Vec::new(),
                 in_flight_steps: report.upload.in_flight.clone(),
             });
-            let next = replanned.map(|(file, planned)| FlownMission {
+            let next = replanned.into_inner().map(|(file, planned)| FlownMission {
                 job: flown.job.clone(),
                 file,
                 terrain: flown.terrain.clone(),
+                terrain_ref: flown.terrain_ref.clone(),
                 items: planned,
             });
             (
@@ -173,6 +213,22 @@ pub async fn run_on_link(
             },
             None,
         ),
+    }
+}
+
+fn shown_plan(
+    summary: PlanSummary,
+    planned: PlannedPath,
+    flown: &FlownMission,
+    items: &[MissionItem],
+) -> ShownPlan {
+    ShownPlan {
+        summary,
+        map: JobMap {
+            terrain: flown.terrain_ref.clone(),
+            planned,
+        },
+        items: items.to_vec(),
     }
 }
 
@@ -215,8 +271,15 @@ async fn run_job(shared: &Shared, id: &str, name: &str, request: ReplanRequest) 
     shared.jobs.update(id, |r| r.state = JobState::Uploading);
     let jobs = shared.jobs.clone();
     let job = id.to_string();
-    let observe: StepObserver = Box::new(move |steps: &[StepRecord]| {
-        jobs.update(&job, |r| r.steps = steps.to_vec());
+    let observe: StepObserver = Box::new(move |p: ReplanProgress<'_>| {
+        jobs.update(&job, |r| match p {
+            ReplanProgress::Steps(steps) => r.steps = steps.to_vec(),
+            ReplanProgress::Planned(plan) => {
+                r.plan = Some(plan.summary.clone());
+                r.map = Some(plan.map.clone());
+                r.items = plan.items.iter().map(ItemRecord::from).collect();
+            }
+        });
     });
     let (reply, answer) = oneshot::channel();
     let cmd = VehicleCommand::Replan {

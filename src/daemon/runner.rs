@@ -208,19 +208,20 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
     if let Err(e) = crate::link::convert::check_encodable(&prepared.items) {
         return finish(shared, id, JobState::Failed, Some(e.to_string()));
     }
+    let terrain_ref = match &sub.terrain {
+        TerrainSource::Named(_) => super::page::TerrainRef::Named {
+            name: sub.file.terrain.clone(),
+        },
+        TerrainSource::File(p) => super::page::TerrainRef::File {
+            path: p.display().to_string(),
+        },
+    };
     shared.jobs.update(id, |r| {
         r.state = JobState::Queued;
         r.plan = Some(prepared.summary.clone());
         r.items = prepared.items.iter().map(ItemRecord::from).collect();
         r.map = Some(super::page::JobMap {
-            terrain: match &sub.terrain {
-                TerrainSource::Named(_) => super::page::TerrainRef::Named {
-                    name: sub.file.terrain.clone(),
-                },
-                TerrainSource::File(p) => super::page::TerrainRef::File {
-                    path: p.display().to_string(),
-                },
-            },
+            terrain: terrain_ref.clone(),
             planned: prepared.planned.clone(),
         });
     });
@@ -258,6 +259,7 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
                 job: id.to_string(),
                 file: sub.file.clone(),
                 terrain: prepared.terrain.clone(),
+                terrain_ref: terrain_ref.clone(),
                 items: prepared.items.clone(),
             },
         )

@@ -336,6 +336,8 @@ pub struct VehicleSettings {
     pub signing: Option<SigningKey>,
     /// Lost after this long without a heartbeat.
     pub heartbeat_timeout: Duration,
+    /// How an in-flight re-plan over this link models the vehicle's stop.
+    pub stop: crate::mission::replan::StopModel,
 }
 
 struct Task {
@@ -812,7 +814,14 @@ impl Task {
                 };
                 set(&self.status, |st| st.transfer_job = Some(job.clone()));
                 tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "in-flight re-plan starts");
-                let run = super::replan::run_on_link(link, &vehicle, &from, &request, &mut observe);
+                let run = super::replan::run_on_link(
+                    link,
+                    &vehicle,
+                    &from,
+                    &request,
+                    self.s.stop,
+                    &mut observe,
+                );
                 let result = tokio::select! {
                     r = run => Some(r),
                     () = self.shutdown.cancelled() => None,
@@ -987,6 +996,7 @@ mod tests {
                 target_system: 1,
                 signing: None,
                 heartbeat_timeout: Duration::from_secs(5),
+                stop: crate::mission::replan::StopModel::default(),
             },
             shutdown.clone(),
             &tracker,

@@ -58,6 +58,9 @@ pub enum Step {
     Brake,
     /// A re-plan's planning from the commit point.
     Plan,
+    /// A re-plan's fence with the new zones as exclusions (`add_to_fence`), uploaded and read
+    /// back while the vehicle holds at the commit point.
+    Fence,
     /// Switching to GUIDED (the vehicle then holds at its stopping point).
     Guided,
     /// Sending the mission.
@@ -81,6 +84,7 @@ impl std::fmt::Display for Step {
             Step::Commit => "commit",
             Step::Brake => "brake",
             Step::Plan => "plan",
+            Step::Fence => "fence",
             Step::Resumed => "resumed",
             Step::Retry => "retry",
             Step::Guided => "guided",

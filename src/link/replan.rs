@@ -12,12 +12,14 @@
 //!    stopping distance: BRAKE where it is, and stop there; no room left on the leg: wait for the
 //!    next leg (bounded);
 //! 3. **plan**: the caller's planner from C (pure, [`crate::mission::replan::replan`]);
-//! 4. **guided, upload, verify, set_current, auto**: [`super::ops::replace_in_flight`], no item
+//! 4. **fence** (asked for with `add_to_fence`): the fence with the new zones as exclusions,
+//!    uploaded and read back while the vehicle holds at C in GUIDED;
+//! 5. **guided, upload, verify, set_current, auto**: [`super::ops::replace_in_flight`], no item
 //!    written in AUTO, AUTO only from a verified readback. A link lost meanwhile: the vehicle
 //!    holds in GUIDED at C; once it is heard again the sequence is redone from the upload (at
 //!    most [`UPLOAD_ATTEMPTS`] times), never AUTO without a verified readback. A mode the pilot
 //!    chose ends it;
-//! 5. **resumed**: the vehicle flies the new mission's first item (MISSION_CURRENT past C, or C
+//! 6. **resumed**: the vehicle flies the new mission's first item (MISSION_CURRENT past C, or C
 //!    reached).
 
 use std::time::{Duration, Instant};
@@ -26,6 +28,7 @@ use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, COMMAND_LONG_DATA};
 
 use super::commit::{GoTo, Target};
 use super::error::LinkError;
+use super::fence_upload::{upload_fence_and_rally, FenceToUpload, FenceUploadError};
 use super::flight_state::Firmware;
 use super::inflight::{Hold, InFlightConfig, InFlightError, Step, StepRecord};
 use super::ops::{self, UploadOptions, UploadReport};
@@ -33,15 +36,39 @@ use super::snapshot::{Fix, Snapshot};
 use super::verify::{compare, CompareRules};
 use super::{Link, Vehicle};
 use crate::mission::replan::{
-    commit_point, current_leg, way_to_commit, Commit, CommitPoint, ReplanError, StopModel,
-    VehicleAt,
+    commit_point, current_leg, way_to_commit, Commit, CommitPoint, ReplanError, Replanned,
+    StopModel, VehicleAt,
 };
 use crate::mission::{MissionItem, NoFlyZone};
 use crate::terrain::Grid;
 
+/// What the caller's planner made from C.
+#[derive(Debug, Clone)]
+pub struct NewMission {
+    /// The items to upload, seq 0 = home.
+    pub items: Vec<MissionItem>,
+    /// The fence to upload before them (`add_to_fence`), if any.
+    pub fence: Option<FenceToUpload>,
+}
+
+impl NewMission {
+    /// What goes to the vehicle of a re-plan: its items, and its fence (`add_to_fence`) with
+    /// FENCE_ALT_MAX measured from the original home's ground (`home_ground_m`, metres AMSL).
+    pub fn of(r: &Replanned, home_ground_m: f64) -> NewMission {
+        NewMission {
+            items: r.items.clone(),
+            fence: FenceToUpload::for_mission(
+                r.fence.as_ref(),
+                r.file.max_altitude_m,
+                home_ground_m,
+            ),
+        }
+    }
+}
+
 /// The caller's planner: the new mission from where the vehicle is and C.
 pub type PlanFromCommit<'a> =
-    dyn FnMut(VehicleAt, &CommitPoint) -> Result<Vec<MissionItem>, ReplanError> + 'a;
+    dyn FnMut(VehicleAt, &CommitPoint) -> Result<NewMission, ReplanError> + 'a;
 
 /// Uploads tried before the re-plan gives up (the vehicle then holds in GUIDED).
 pub const UPLOAD_ATTEMPTS: u32 = 3;
@@ -111,6 +138,9 @@ pub enum ReplanStop {
     /// A step the vehicle did not confirm or refused.
     #[error("{0}")]
     Step(InFlightError),
+    /// The fence with the new zones did not go through.
+    #[error("the fence with the new zones: {0}")]
+    Fence(FenceUploadError),
     /// The planning from C failed.
     #[error("{0}")]
     Plan(ReplanError),
@@ -426,18 +456,17 @@ pub async fn replan_in_flight(
     observe(&steps);
 
     let t = Instant::now();
-    let items = plan(here, &c).map_err(|e| fail(ReplanStop::Plan(e), &steps, AT_C))?;
+    let new = plan(here, &c).map_err(|e| fail(ReplanStop::Plan(e), &steps, AT_C))?;
     steps.push(StepRecord {
         step: Step::Plan,
         took_s: t.elapsed().as_secs_f64(),
-        note: format!("{} items from the commit point", items.len()),
+        note: format!("{} items from the commit point", new.items.len()),
     });
     observe(&steps);
 
-    let (upload, attempts) =
-        upload_until_verified(link, vehicle, &items, opts, &mut steps, observe)
-            .await
-            .map_err(|(error, left)| fail(error, &steps, left))?;
+    let (upload, attempts) = upload_until_verified(link, vehicle, &new, opts, &mut steps, observe)
+        .await
+        .map_err(|(error, left)| fail(error, &steps, left))?;
 
     let t = Instant::now();
     let note = resumed(link, vehicle, &fix, &c).await.map_err(|e| {
@@ -463,11 +492,12 @@ pub async fn replan_in_flight(
     })
 }
 
-/// The in-flight sequence from GUIDED on, redone after a lost link once the vehicle is heard again.
+/// The fence (once verified, not again) and the in-flight sequence from GUIDED on, redone after
+/// a lost link once the vehicle is heard again.
 async fn upload_until_verified(
     link: &mut Link,
     vehicle: &Vehicle,
-    items: &[MissionItem],
+    new: &NewMission,
     opts: &UploadOptions,
     steps: &mut Vec<StepRecord>,
     observe: &mut dyn FnMut(&[StepRecord]),
@@ -476,9 +506,36 @@ async fn upload_until_verified(
                          (what it holds now is not a verified mission: do not select AUTO)";
     let mut base = steps.len();
     let mut attempt = 0;
+    let mut fence = new.fence.as_ref();
     loop {
         attempt += 1;
         let started = Instant::now();
+        if let Some(f) = fence {
+            match upload_fence_and_rally(link, vehicle, f, opts, &mut |_, _| {}).await {
+                Ok(report) => {
+                    steps.push(StepRecord {
+                        step: Step::Fence,
+                        took_s: started.elapsed().as_secs_f64(),
+                        note: report.lines().join("; "),
+                    });
+                    observe(steps);
+                    base = steps.len();
+                    fence = None;
+                }
+                Err(e) => {
+                    let error = ReplanStop::Fence(e);
+                    match retry_after(link, vehicle, attempt, started, &error, steps, observe).await
+                    {
+                        Ok(()) => {
+                            base = steps.len();
+                            continue;
+                        }
+                        Err(()) => return Err((error, HOLDS)),
+                    }
+                }
+            }
+        }
+        let items = &new.items[..];
         let mut show = |s: &[StepRecord], _| {
             steps.truncate(base);
             steps.extend_from_slice(s);
@@ -503,28 +560,43 @@ async fn upload_until_verified(
                 }
                 Err(e) => ReplanStop::Link(e),
             };
-        tracing::warn!(attempt, %error, "in-flight upload failed");
         // The attempt stays in the record, whatever it had confirmed.
         steps.truncate(base);
-        steps.push(StepRecord {
-            step: Step::Retry,
-            took_s: started.elapsed().as_secs_f64(),
-            note: format!("attempt {attempt} of {UPLOAD_ATTEMPTS} failed: {error}"),
-        });
-        observe(steps);
-        base = steps.len();
-        if attempt >= UPLOAD_ATTEMPTS {
-            return Err((error, HOLDS));
-        }
-        // Redo once the vehicle is heard again (it holds at C meanwhile).
-        if link
-            .wait_for_vehicle(super::VehicleSelect::System(vehicle.system), RECONNECT_WAIT)
+        if retry_after(link, vehicle, attempt, started, &error, steps, observe)
             .await
             .is_err()
         {
             return Err((error, HOLDS));
         }
+        base = steps.len();
     }
+}
+
+/// Records the failed `attempt` as a `retry` step; `Ok` once the vehicle is heard again (it holds
+/// at C meanwhile) and another attempt is allowed.
+async fn retry_after(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    attempt: u32,
+    started: Instant,
+    error: &ReplanStop,
+    steps: &mut Vec<StepRecord>,
+    observe: &mut dyn FnMut(&[StepRecord]),
+) -> Result<(), ()> {
+    tracing::warn!(attempt, %error, "in-flight upload failed");
+    steps.push(StepRecord {
+        step: Step::Retry,
+        took_s: started.elapsed().as_secs_f64(),
+        note: format!("attempt {attempt} of {UPLOAD_ATTEMPTS} failed: {error}"),
+    });
+    observe(steps);
+    if attempt >= UPLOAD_ATTEMPTS {
+        return Err(());
+    }
+    link.wait_for_vehicle(super::VehicleSelect::System(vehicle.system), RECONNECT_WAIT)
+        .await
+        .map(|_| ())
+        .map_err(|_| ())
 }
 
 /// Waits until the vehicle flies past C: MISSION_CURRENT beyond item 1, or item 1 reached.

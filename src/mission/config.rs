@@ -277,6 +277,21 @@ pub struct FenceConfig {
     pub return_point: Option<LatLon>,
 }
 
+impl FenceConfig {
+    /// The `fence:` block with every default: the terrain's extent as the inclusion fence, the
+    /// mission's no-fly zones as exclusions, not enabled, the default margin.
+    pub fn defaults() -> FenceConfig {
+        FenceConfig {
+            enable: false,
+            inclusion: None,
+            exclude_no_fly: true,
+            exclusion_circles: Vec::new(),
+            margin_m: default_fence_margin_m(),
+            return_point: None,
+        }
+    }
+}
+
 /// A rally point: `{name, lat_deg, lon_deg, alt_m}`, `alt_m` above home as ArduPilot keeps them
 /// (AP_Rally stores rally altitudes relative to home unless a flag says otherwise).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

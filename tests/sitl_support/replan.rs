@@ -6,6 +6,48 @@ use antplan::mission::replan::commit::closest_zone;
 use antplan::mission::NoFlyZone;
 
 use super::flight::Recorder;
+use super::track::{dist_to_segment, enu};
+
+/// How far (horizontally) the track may stray from the way vehicle → C → new path: the issue's
+/// bound (the GUIDED strategy measured 1.2 m on SITL).
+pub const FOLLOW_TOLERANCE_M: f64 = 3.0;
+
+/// From the moment of the fix (`from`, the vehicle's position when C was chosen) to the landing,
+/// every recorded position is within [`FOLLOW_TOLERANCE_M`] of the way `from` → `new_path` (C
+/// first): it never heads back to an old item or home. Returns the largest distance (metres) and
+/// the item flown there.
+pub fn assert_track_follows(rec: &Recorder, from: LatLon, new_path: &[LatLon]) -> (f64, u16) {
+    let way: Vec<(f64, f64)> = std::iter::once(from)
+        .chain(new_path.iter().copied())
+        .map(|p| enu(from, p.lat_deg, p.lon_deg))
+        .collect();
+    let start = rec
+        .samples
+        .iter()
+        .position(|s| {
+            let (x, y) = enu(from, s.lat_deg, s.lon_deg);
+            x.hypot(y) < FOLLOW_TOLERANCE_M
+        })
+        .expect("the vehicle was never near where the re-plan found it");
+    let mut worst = (0.0_f64, 0);
+    for s in &rec.samples[start..] {
+        let p = enu(from, s.lat_deg, s.lon_deg);
+        let d = way
+            .windows(2)
+            .map(|w| dist_to_segment(p, w[0], w[1]))
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            d <= FOLLOW_TOLERANCE_M,
+            "at {} ms (item {}) the track was {d:.2} m from the way through C",
+            s.time_boot_ms,
+            s.current_seq
+        );
+        if d > worst.0 {
+            worst = (d, s.current_seq);
+        }
+    }
+    worst
+}
 
 /// Every straight hop between two recorded positions keeps `margin_m` from `zone`; returns how
 /// many positions there were (more than 100).

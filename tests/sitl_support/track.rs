@@ -57,12 +57,14 @@ fn ll(lat_deg: f64, lon_deg: f64) -> LatLon {
     LatLon { lat_deg, lon_deg }
 }
 
-fn enu(origin: LatLon, lat: f64, lon: f64) -> (f64, f64) {
+/// East/north metres of `lat`, `lon` from `origin`.
+pub fn enu(origin: LatLon, lat: f64, lon: f64) -> (f64, f64) {
     let v = geodetic_to_enu(origin, ll(lat, lon), 0.0);
     (v.x, v.y)
 }
 
-fn dist_to_segment(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
+/// Distance from `p` to the segment `a`-`b`, in the units of its arguments.
+pub fn dist_to_segment(p: (f64, f64), a: (f64, f64), b: (f64, f64)) -> f64 {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let len2 = dx * dx + dy * dy;
     let t = if len2 > 0.0 {

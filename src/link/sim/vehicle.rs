@@ -317,8 +317,16 @@ impl SimVehicle {
             return;
         }
         if let MavMessage::MISSION_COUNT(c) = msg {
-            if self.fly.is_some() && c.mission_type == MavMissionType::MAV_MISSION_TYPE_MISSION {
-                self.journal.push(format!("mission count {}", c.count));
+            if self.fly.is_some() {
+                match c.mission_type {
+                    MavMissionType::MAV_MISSION_TYPE_MISSION => {
+                        self.journal.push(format!("mission count {}", c.count))
+                    }
+                    MavMissionType::MAV_MISSION_TYPE_FENCE => {
+                        self.journal.push(format!("fence count {}", c.count))
+                    }
+                    _ => {}
+                }
             }
         }
         self.each(now, |c, ctx| c.handle(ctx, from, msg));

@@ -35,6 +35,18 @@ impl Default for StopModel {
 }
 
 impl StopModel {
+    /// The latencies accepted from a user (`--stop-latency-s`, a daemon vehicle's
+    /// `stop_latency_s`), seconds: a link slower than a minute is no link to re-plan over.
+    pub const LATENCY_RANGE_S: std::ops::RangeInclusive<f64> = 0.0..=60.0;
+
+    /// The default model with `latency_s` (seconds), or `None` outside [`Self::LATENCY_RANGE_S`].
+    pub fn with_latency(latency_s: f64) -> Option<StopModel> {
+        (latency_s.is_finite() && Self::LATENCY_RANGE_S.contains(&latency_s)).then(|| StopModel {
+            latency_s,
+            ..StopModel::default()
+        })
+    }
+
     /// The distance the vehicle needs to stop from `speed_m_s`, metres.
     pub fn stopping_m(&self, speed_m_s: f64) -> f64 {
         let v = speed_m_s.max(0.0);

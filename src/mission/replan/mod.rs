@@ -16,9 +16,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::geo::LatLon;
 use crate::mission::check::{check_items, CheckError};
+use crate::mission::fence::FencePlan;
 use crate::mission::pipeline::{self, PipelineError, PlannedMission};
 use crate::mission::{
-    Command, Frame, MissionConfigError, MissionFile, MissionItem, NoFlyZone, Place,
+    Command, FenceConfig, Frame, MissionConfigError, MissionFile, MissionItem, NoFlyZone, Place,
 };
 use crate::planner::Budget;
 use crate::terrain::Grid;
@@ -47,6 +48,13 @@ pub struct ReplanRequest {
     /// mission's `fence.margin_m`, else [`DEFAULT_MARGIN_M`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin_m: Option<f64>,
+    /// Also add the new zones to the vehicle's fence as exclusion polygons: the mission's fence
+    /// (its inclusion, its no-fly zones, rally points) with the new zones, uploaded and read back
+    /// while the vehicle holds at C in GUIDED, before the new mission. A mission without a
+    /// `fence:` gets the default one (the terrain's extent, the no-fly zones as exclusions),
+    /// stored but not enabled (FENCE_ENABLE stays as the vehicle has it). Default false.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub add_to_fence: bool,
 }
 
 impl ReplanRequest {
@@ -262,6 +270,9 @@ pub struct Replanned {
     pub closest_zone: Option<(String, f64)>,
     /// Things the operator must know (a lost-link return through a new zone, the fence).
     pub warnings: Vec<String>,
+    /// With `add_to_fence`: the fence to upload before the new mission (the new zones among its
+    /// exclusions).
+    pub fence: Option<FencePlan>,
 }
 
 /// The mission file to plan from C: the original with start C, the new zones added, the goal
@@ -273,6 +284,15 @@ pub fn replanned_file(original: &MissionFile, c: &CommitPoint, req: &ReplanReque
         file.goal = goal;
     }
     file.no_fly.extend(req.no_fly.iter().cloned());
+    if req.add_to_fence && !req.no_fly.is_empty() {
+        file.fence = Some(match file.fence.take() {
+            Some(f) => FenceConfig {
+                exclude_no_fly: true,
+                ..f
+            },
+            None => FenceConfig::defaults(),
+        });
+    }
     file
 }
 
@@ -352,7 +372,12 @@ pub fn replan(
             }
         }
     }
-    let warnings = warnings(&req.no_fly, home, &points[1..], margin_m, original);
+    let warnings = warnings(req, home, &points[1..], margin_m, original);
+    let fence = if req.add_to_fence && !req.no_fly.is_empty() {
+        planned.fence.clone()
+    } else {
+        None
+    };
     Ok(Replanned {
         items,
         file,
@@ -360,6 +385,7 @@ pub fn replan(
         margin_m,
         closest_zone,
         warnings,
+        fence,
     })
 }
 
@@ -421,12 +447,13 @@ fn renumber(items: &mut [MissionItem]) {
 /// first) from a point of the new path through a new zone; and the fence, which does not hold the
 /// new zones.
 fn warnings(
-    zones: &[NoFlyZone],
+    req: &ReplanRequest,
     home: &MissionItem,
     points: &[LatLon],
     margin_m: f64,
     original: &MissionFile,
 ) -> Vec<String> {
+    let zones = &req.no_fly[..];
     let mut out = Vec::new();
     let home_at = LatLon {
         lat_deg: home.lat_deg,
@@ -452,14 +479,29 @@ fn warnings(
             commit::zone_label(zones, i)
         ));
     }
-    if !zones.is_empty() {
+    if !zones.is_empty() && req.add_to_fence {
+        out.push(match &original.fence {
+            Some(f) if f.enable => "the new zones go to the vehicle's fence as exclusions, \
+                uploaded and read back before the new mission; the mission's fence parameters \
+                (FENCE_ENABLE, FENCE_TYPE) are set again"
+                .into(),
+            _ => "the new zones go to the vehicle's fence as exclusions, uploaded and read back \
+                before the new mission, but the mission does not enable the fence (`fence: \
+                {enable: true}`): they hold only if FENCE_ENABLE and FENCE_TYPE on the vehicle \
+                already say so"
+                .into(),
+        });
+    } else if !zones.is_empty() {
         let fenced = original.fence.as_ref().is_some_and(|f| f.exclude_no_fly);
         out.push(if fenced {
-            "the vehicle's fence was uploaded without the new zones: add them to the mission \
-             file's no_fly (they become exclusions) and upload its fence once landed"
+            "the vehicle's fence does not hold the new zones: re-plan with `add_to_fence: true` \
+             to upload them as exclusions, or add them to the mission file's no_fly and upload \
+             its fence once landed"
                 .into()
         } else {
-            "the new zones are avoided by the path only, not by a fence on the vehicle".into()
+            "the new zones are avoided by the path only, not by a fence on the vehicle (re-plan \
+             with `add_to_fence: true` to upload them as exclusions)"
+                .into()
         });
     }
     out

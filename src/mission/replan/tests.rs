@@ -91,6 +91,7 @@ fn request(zones: Vec<NoFlyZone>) -> ReplanRequest {
         no_fly: zones,
         goal: None,
         margin_m: None,
+        add_to_fence: false,
     }
 }
 
@@ -274,4 +275,62 @@ fn the_way_to_c_is_refused_over_an_obstacle_or_below_the_clearance() {
     let mut low = v;
     low.alt_amsl_m = 129.9;
     assert!(way_to_commit(&grid(), home, low, &at_c, 30.0, None).is_err());
+}
+
+fn exclusion_names(fence: &FencePlan) -> Vec<&str> {
+    fence
+        .zones
+        .iter()
+        .filter(|z| !z.inclusion)
+        .map(|z| z.name.as_str())
+        .collect()
+}
+
+#[test]
+fn add_to_fence_puts_the_new_zones_among_the_fence_exclusions() {
+    let (file, planned, c) = setup("");
+    let mut req = request(vec![zone(1.0, 10.0, 15.0)]);
+    // Not asked: no fence, and the warning says how to ask.
+    let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &req).unwrap();
+    assert!(r.fence.is_none());
+    assert!(
+        r.warnings.iter().any(|w| w.contains("add_to_fence: true")),
+        "{:?}",
+        r.warnings
+    );
+    // Asked, no `fence:` in the mission: the default fence (the terrain's inclusion), not
+    // enabled, with the new zone as an exclusion.
+    req.add_to_fence = true;
+    let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &req).unwrap();
+    let fence = r.fence.expect("a fence to upload");
+    assert!(!fence.enable);
+    let exclusions = exclusion_names(&fence);
+    assert_eq!(exclusions, ["fire"]);
+    assert!(fence.zones[0].inclusion);
+    assert!(
+        r.warnings
+            .iter()
+            .any(|w| w.contains("does not enable the fence")),
+        "{:?}",
+        r.warnings
+    );
+    // A mission whose fence left its no-fly zones out: they (and the new zone) are in now, and
+    // its `enable` is kept.
+    let (file, planned, c) = setup(
+        "no_fly: [{name: old, polygon: [{lat_deg: 46.9976, lon_deg: 8.0013}, {lat_deg: 46.9976, lon_deg: 8.0016}, {lat_deg: 46.9974, lon_deg: 8.0016}]}]\nfence: {enable: true, exclude_no_fly: false}\n",
+    );
+    let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &req).unwrap();
+    let fence = r.fence.expect("a fence to upload");
+    assert!(fence.enable);
+    let exclusions = exclusion_names(&fence);
+    assert_eq!(exclusions, ["old", "fire"]);
+    // A goal-only request has no zone to add.
+    let goal_only = ReplanRequest {
+        no_fly: Vec::new(),
+        goal: Some(Place::Cell(crate::mission::CellRef { row: 3, col: 19 })),
+        margin_m: None,
+        add_to_fence: true,
+    };
+    let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &goal_only).unwrap();
+    assert!(r.fence.is_none());
 }
