@@ -10,6 +10,7 @@ mod sitl_support;
 mod link_sitl;
 mod sitl_daemon;
 mod sitl_fence;
+mod sitl_flight_diff;
 mod sitl_fly;
 mod sitl_inflight;
 mod sitl_loss;

@@ -21,7 +21,7 @@ use std::time::Duration;
 
 use mavlink::dialects::ardupilotmega::*;
 use mavlink::{MavlinkVersion, Message, MessageData};
-use sitl_support::{root, sitl_bin, Sitl, SitlOptions};
+use sitl_support::{sitl_bin, Sitl, SitlOptions};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tokio::net::TcpStream;
 use tokio::time::Instant;
@@ -523,23 +523,6 @@ fn start_sim() -> SimProcess {
     SimProcess(child, addr)
 }
 
-/// The probe names README's "Known differences of the sim" lists.
-fn known_differences() -> BTreeSet<String> {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let start = readme
-        .find("#### Known differences of the sim")
-        .expect("README has a \"Known differences of the sim\" subsection");
-    let section = &readme[start..];
-    let section = &section[section.find('\n').unwrap_or(0)..];
-    let end = section.find("\n#").unwrap_or(section.len());
-    section[..end]
-        .lines()
-        .filter_map(|l| l.strip_prefix("* `"))
-        .filter_map(|l| l.split('`').next())
-        .map(str::to_string)
-        .collect()
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn the_sim_answers_the_protocol_probes_as_arducopter_sitl_does() {
@@ -576,7 +559,7 @@ async fn the_sim_answers_the_protocol_probes_as_arducopter_sitl_does() {
     eprintln!("probes ArduCopter leaves unanswered: {silent:?}");
     assert_eq!(
         differ,
-        known_differences(),
+        sitl_support::known_sim_differences(false),
         "the probes whose answers differ (left) are not those README lists under \
          \"Known differences of the sim\" (right)\n{}",
         sitl.log_tail()

@@ -98,3 +98,22 @@ pub fn out_dir() -> std::path::PathBuf {
 pub fn root() -> &'static std::path::Path {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
 }
+
+/// The probe names README's "Known differences of the sim" lists (one `probe` name in backticks
+/// at the start of each bullet): the flight probes (`flight_` names) or the protocol ones.
+pub fn known_sim_differences(flight: bool) -> std::collections::BTreeSet<String> {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let start = readme
+        .find("#### Known differences of the sim")
+        .expect("README has a \"Known differences of the sim\" subsection");
+    let section = &readme[start..];
+    let section = &section[section.find('\n').unwrap_or(0)..];
+    let end = section.find("\n#").unwrap_or(section.len());
+    section[..end]
+        .lines()
+        .filter_map(|l| l.strip_prefix("* `"))
+        .filter_map(|l| l.split('`').next())
+        .filter(|name| name.starts_with("flight_") == flight)
+        .map(str::to_string)
+        .collect()
+}

@@ -123,6 +123,10 @@ impl Commands {
                 }
                 return;
             }
+            // A flying sim streams its position and status at its own fixed period
+            // (`FlyConfig::report_period`): the interval is acknowledged as ArduPilot does for
+            // a message it sends, not honoured.
+            MAV_CMD_SET_MESSAGE_INTERVAL if self.flies => MavResult::MAV_RESULT_ACCEPTED,
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
                 if params[0] == 1.0 {
                     Self::autopilot_version(ctx);

@@ -469,7 +469,8 @@ const DEFAULT_RTL_ALT_M: f64 = 15.0;
 /// one on, as ArduCopter does), GUIDED, BRAKE, LOITER, POSHOLD and ALT_HOLD hold where the vehicle
 /// is (GUIDED also flies to a SET_POSITION_TARGET_GLOBAL_INT), RTL and LAND leave the mission.
 /// Back in AUTO the mission resumes at its current item, or at item 1 after it completed or
-/// after it changed without a current item set since (DO_SET_MISSION_CURRENT).
+/// after it changed to a mission without that item and no current item was set since
+/// (DO_SET_MISSION_CURRENT).
 #[derive(Debug)]
 pub struct Flyer {
     cfg: FlyConfig,
@@ -483,7 +484,9 @@ pub struct Flyer {
     run: Run,
     /// Where AUTO resumes a stopped mission.
     resume_at: Option<u16>,
-    /// The mission changed while stopped and no current item was set since: AUTO starts over.
+    /// The mission changed while stopped and no current item was set since: AUTO resumes at the
+    /// same index if the new mission still has it, else starts over at item 1 (as ArduCopter 4.7
+    /// SITL does: `tests/sitl_flight_diff.rs`).
     restart_from_first: bool,
     /// The store's counters last seen (its mission, its current item).
     seen_mission: u64,
@@ -759,8 +762,14 @@ impl Flyer {
         match mode {
             AUTO if self.mode != AUTO || self.run != Run::Running => {
                 let first = match self.run {
-                    Run::Stopped if !self.restart_from_first => {
-                        self.resume_at.unwrap_or(model.current())
+                    Run::Stopped => {
+                        let at = self.resume_at.unwrap_or(model.current());
+                        let gone = usize::from(at) >= ctx.store.len();
+                        if self.restart_from_first && gone {
+                            1
+                        } else {
+                            at
+                        }
                     }
                     _ => 1,
                 };
@@ -1254,25 +1263,36 @@ pub(super) mod tests {
     }
 
     #[test]
-    fn auto_after_a_mission_change_starts_over_unless_a_current_item_was_set() {
-        for set_current in [None, Some(4)] {
+    fn auto_after_a_mission_change_resumes_at_its_index_unless_the_new_mission_lacks_it() {
+        // (items kept, current item set, first item flown): ArduCopter 4.7 SITL resumes at the
+        // index it flew when the new mission still has it, else starts over
+        // (tests/sitl_flight_diff.rs).
+        for (keep, set_current, first) in [
+            (None, None, 4),
+            (None, Some(3), 3),
+            // Item 1 is DO_CHANGE_SPEED: the first item flown from the start is the take-off.
+            (Some(4), None, 2),
+            (Some(4), Some(3), 3),
+        ] {
             let mut f = Flyer::new(FlyConfig::default(), Instant::now());
             let mut store = crate::link::sim::MissionStore::new(None);
             let now = flying_to(&mut f, &mut store, 4);
             feed(&mut f, &mut store, now, Some(&mode(copter_mode::GUIDED)));
             let mut other = mission(Command::NAV_RETURN_TO_LAUNCH);
             other[3].lon_deg += 1e-3;
+            if let Some(n) = keep {
+                other.truncate(n);
+            }
             store.replace(other);
             if let Some(seq) = set_current {
                 assert!(store.set_current(seq));
             }
             feed(&mut f, &mut store, now, None);
             let out = feed(&mut f, &mut store, now, Some(&mode(copter_mode::AUTO)));
-            // Item 1 is DO_CHANGE_SPEED: the first item flown from the start is the take-off.
             assert_eq!(
                 current_of(&out),
-                Some(set_current.unwrap_or(2)),
-                "{set_current:?}"
+                Some(first),
+                "{keep:?} items, current {set_current:?}"
             );
         }
     }
