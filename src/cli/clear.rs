@@ -34,13 +34,13 @@ pub struct ClearArgs {
 #[derive(Debug, Clone)]
 pub struct Lists(Vec<MissionList>);
 
-fn parse_lists(s: &str) -> Result<Lists, String> {
+fn parse_lists(s: &str) -> anyhow::Result<Lists> {
     if s.eq_ignore_ascii_case("all") {
         return Ok(Lists(MissionList::ALL.to_vec()));
     }
     s.parse()
         .map(|l| Lists(vec![l]))
-        .map_err(|e: antplan::link::list::UnknownList| format!("{e} (or all)"))
+        .map_err(|e: antplan::link::list::UnknownList| anyhow::anyhow!("{e} (or all)"))
 }
 
 /// Runs `antplan clear`.

@@ -33,11 +33,11 @@ pub struct DaemonArgs {
     pub log_format: Option<LogFormat>,
 }
 
-fn parse_log_format(s: &str) -> Result<LogFormat, String> {
+fn parse_log_format(s: &str) -> anyhow::Result<LogFormat> {
     match s {
         "text" => Ok(LogFormat::Text),
         "json" => Ok(LogFormat::Json),
-        _ => Err(format!("`{s}`: expected text or json")),
+        _ => anyhow::bail!("`{s}`: expected text or json"),
     }
 }
 

@@ -50,9 +50,8 @@ pub struct DownloadArgs {
     pub link: LinkArgs,
 }
 
-fn parse_list(s: &str) -> Result<MissionList, String> {
+fn parse_list(s: &str) -> Result<MissionList, antplan::link::list::UnknownList> {
     s.parse()
-        .map_err(|e: antplan::link::list::UnknownList| e.to_string())
 }
 
 #[derive(Serialize)]

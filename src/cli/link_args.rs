@@ -16,29 +16,29 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use super::JobFailed;
 
 /// Parses an endpoint for clap (a malformed one is a usage error, exit status 2).
-pub fn parse_endpoint(s: &str) -> Result<Endpoint, String> {
-    s.parse::<Endpoint>().map_err(|e| e.to_string())
+pub fn parse_endpoint(s: &str) -> Result<Endpoint, antplan::link::EndpointError> {
+    s.parse::<Endpoint>()
 }
 
 /// Parses a duration in seconds (`1.5`, `0.25`) for clap.
-pub fn parse_secs(s: &str) -> Result<Duration, String> {
+pub fn parse_secs(s: &str) -> anyhow::Result<Duration> {
     let secs: f64 = s
         .trim()
         .parse()
-        .map_err(|_| format!("`{s}` is not a number of seconds"))?;
+        .map_err(|_| anyhow::anyhow!("`{s}` is not a number of seconds"))?;
     if !(secs.is_finite() && secs > 0.0 && secs <= 3600.0) {
-        return Err(format!("`{s}`: expected seconds in (0, 3600]"));
+        anyhow::bail!("`{s}`: expected seconds in (0, 3600]");
     }
     Ok(Duration::from_secs_f64(secs))
 }
 
 /// Parses `auto`, `send` or `strip` for `--home-item`.
-pub fn parse_home_item(s: &str) -> Result<HomeItem, String> {
+pub fn parse_home_item(s: &str) -> anyhow::Result<HomeItem> {
     match s {
         "auto" => Ok(HomeItem::Auto),
         "send" => Ok(HomeItem::Send),
         "strip" => Ok(HomeItem::Strip),
-        _ => Err(format!("`{s}`: expected auto, send or strip")),
+        _ => anyhow::bail!("`{s}`: expected auto, send or strip"),
     }
 }
 

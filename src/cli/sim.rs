@@ -13,29 +13,27 @@ use anyhow::{bail, Context};
 
 use super::link_args::{parse_endpoint, parse_secs, runtime};
 
-fn parse_probability(s: &str) -> Result<f64, String> {
+fn parse_probability(s: &str) -> anyhow::Result<f64> {
     let p: f64 = s
         .trim()
         .parse()
-        .map_err(|_| format!("`{s}` is not a number"))?;
+        .map_err(|_| anyhow::anyhow!("`{s}` is not a number"))?;
     if !(0.0..=1.0).contains(&p) {
-        return Err(format!("`{s}`: a probability is between 0 and 1"));
+        bail!("`{s}`: a probability is between 0 and 1");
     }
     Ok(p)
 }
 
-fn parse_home(s: &str) -> Result<HomePosition, String> {
+fn parse_home(s: &str) -> anyhow::Result<HomePosition> {
     let parts: Vec<&str> = s.split(',').map(str::trim).collect();
     let [lat, lon, alt] = parts[..] else {
-        return Err(format!(
-            "`{s}`: expected LAT,LON,ALT_M (degrees, degrees, metres AMSL)"
-        ));
+        bail!("`{s}`: expected LAT,LON,ALT_M (degrees, degrees, metres AMSL)");
     };
-    let num = |t: &str, what: &str| -> Result<f64, String> {
+    let num = |t: &str, what: &str| -> anyhow::Result<f64> {
         t.parse::<f64>()
             .ok()
             .filter(|v| v.is_finite())
-            .ok_or_else(|| format!("`{s}`: {what} `{t}` is not a number"))
+            .ok_or_else(|| anyhow::anyhow!("`{s}`: {what} `{t}` is not a number"))
     };
     let (lat, lon, alt) = (
         num(lat, "latitude")?,
@@ -43,9 +41,7 @@ fn parse_home(s: &str) -> Result<HomePosition, String> {
         num(alt, "altitude")?,
     );
     if lat.abs() > 90.0 || lon.abs() > 180.0 {
-        return Err(format!(
-            "`{s}`: latitude within ±90°, longitude within ±180°"
-        ));
+        bail!("`{s}`: latitude within ±90°, longitude within ±180°");
     }
     Ok(HomePosition {
         lat_deg: lat,

@@ -32,6 +32,7 @@ use axum::{Json, Router};
 use serde_json::json;
 use tokio::sync::oneshot;
 
+use super::error::UnknownTerrain;
 use super::jobs::JobSource;
 use super::runner::{submit, Submission, TerrainSource};
 use super::vehicle::VehicleCommand;
@@ -166,7 +167,7 @@ pub fn terrain_of(
     sh: &Shared,
     file: &MissionFile,
     extra_dir: Option<&std::path::Path>,
-) -> Result<TerrainSource, String> {
+) -> Result<TerrainSource, UnknownTerrain> {
     if let Some(g) = sh.terrains.get(&file.terrain) {
         return Ok(TerrainSource::Named(g));
     }
@@ -177,23 +178,22 @@ pub fn terrain_of(
         .map(|t| t.name)
         .collect::<Vec<_>>()
         .join(", ");
+    let terrain = file.terrain.clone();
     if !sh.config.terrain_files {
-        return Err(format!(
-            "terrain `{}` is not a configured terrain ({names}); this daemon takes configured terrain names only",
-            file.terrain
-        ));
+        return Err(UnknownTerrain::NamesOnly { terrain, names });
     }
     let bases: Vec<&std::path::Path> = extra_dir
         .into_iter()
         .chain(sh.config.missions_dir.as_deref())
         .collect();
-    match sh.roots.resolve(&file.terrain, &bases) {
-        Some(p) => Ok(TerrainSource::File(p)),
-        None => Err(format!(
-            "terrain `{}` is neither a configured terrain ({names}) nor a regular file under the missions folder or a configured terrain's folder",
-            file.terrain
-        )),
-    }
+    sh.roots
+        .resolve(&file.terrain, &bases)
+        .map(TerrainSource::File)
+        .map_err(|refused| UnknownTerrain::Refused {
+            terrain,
+            names,
+            refused,
+        })
 }
 
 /// The largest mission body the API reads, bytes (axum's default body limit).
@@ -276,7 +276,7 @@ async fn post_mission(State(sh): State<Arc<Shared>>, body: Body) -> Response {
     }
     let terrain = match terrain_of(&sh, &file, None) {
         Ok(t) => t,
-        Err(e) => return error(StatusCode::BAD_REQUEST, e),
+        Err(e) => return error(StatusCode::BAD_REQUEST, e.to_string()),
     };
     // The work bound that needs the grid's size: known now for a configured terrain.
     if let TerrainSource::Named(g) = &terrain {
@@ -402,7 +402,7 @@ async fn start_vehicle(
             Json(json!({ "vehicle": name, "command": "MAV_CMD_MISSION_START", "result": result }))
                 .into_response()
         }
-        Ok(Err(e)) => error(StatusCode::BAD_GATEWAY, e),
+        Ok(Err(e)) => error(StatusCode::BAD_GATEWAY, e.to_string()),
         Err(_) => error(
             StatusCode::SERVICE_UNAVAILABLE,
             "the daemon is shutting down",

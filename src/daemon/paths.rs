@@ -11,6 +11,11 @@ use std::path::{Component, Path, PathBuf};
 
 use super::config::DaemonConfig;
 
+/// The path rule's one refusal: the same words whether the file exists or not, quoting none of it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("not a regular file under the missions folder or a configured terrain's folder")]
+pub struct Refused;
+
 /// The canonical folders a mission's files may be in.
 #[derive(Debug, Clone, Default)]
 pub struct Roots {
@@ -48,22 +53,29 @@ impl Roots {
     }
 
     /// The canonical path of `path` when it is a regular file inside a root.
-    pub fn check(&self, path: &Path) -> Option<PathBuf> {
-        let canonical = path.canonicalize().ok()?;
+    pub fn check(&self, path: &Path) -> Result<PathBuf, Refused> {
+        let canonical = path.canonicalize().map_err(|_| Refused)?;
         let inside = self.roots.iter().any(|r| canonical.starts_with(r));
         let regular = std::fs::metadata(&canonical).is_ok_and(|m| m.is_file());
-        (inside && regular).then_some(canonical)
+        if inside && regular {
+            Ok(canonical)
+        } else {
+            Err(Refused)
+        }
     }
 
     /// Resolves a mission's relative `terrain:` against `bases` in order: the first that gives an
-    /// allowed regular file. `None` for an absolute path, a missing file and a file outside the
-    /// roots alike.
-    pub fn resolve(&self, relative: &str, bases: &[&Path]) -> Option<PathBuf> {
+    /// allowed regular file. [`Refused`] for an absolute path, a missing file and a file outside
+    /// the roots alike.
+    pub fn resolve(&self, relative: &str, bases: &[&Path]) -> Result<PathBuf, Refused> {
         let rel = Path::new(relative);
         if rel.is_absolute() || rel.components().any(|c| matches!(c, Component::Prefix(_))) {
-            return None;
+            return Err(Refused);
         }
-        bases.iter().find_map(|b| self.check(&b.join(rel)))
+        bases
+            .iter()
+            .find_map(|b| self.check(&b.join(rel)).ok())
+            .ok_or(Refused)
     }
 }
 
@@ -88,7 +100,7 @@ mod tests {
         let bases = [missions.as_path()];
         assert_eq!(
             roots.resolve("../terrain/t.csv", &bases),
-            Some(terrain.join("t.csv").canonicalize().unwrap())
+            Ok(terrain.join("t.csv").canonicalize().unwrap())
         );
         for refused in [
             "../secret/s.csv",
@@ -99,7 +111,7 @@ mod tests {
             "../terrain",
             "/etc/passwd",
         ] {
-            assert_eq!(roots.resolve(refused, &bases), None, "{refused}");
+            assert_eq!(roots.resolve(refused, &bases), Err(Refused), "{refused}");
         }
     }
 }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::pipeline;
+use crate::mission::pipeline::{self, PipelineError};
 use crate::mission::{MissionFile, MissionItem};
 use crate::planner::Budget;
 use crate::terrain::Grid;
@@ -90,21 +90,21 @@ fn recorded_runs(before: &[bool], after: &[bool]) -> (Vec<[usize; 2]>, usize) {
 }
 
 /// Runs the pipeline for `file` over `terrain` within `budget` (ceiling, no-fly zones, start and
-/// goal, plan, build); the error is the pipeline's message, the same the CLI prints. The job
+/// goal, plan, build); the error is the pipeline's, the message the CLI prints. The job
 /// plans over its own copy (the mission adds its obstacles to it) and keeps the shared grid when
 /// the mission added none.
 pub fn prepare(
     file: &MissionFile,
     terrain: Arc<Grid>,
     budget: &Budget,
-) -> Result<Prepared, String> {
+) -> Result<Prepared, PipelineError> {
     let pipeline::PlannedMission {
         prepared,
         plan,
         built,
         fence,
         ..
-    } = pipeline::run_within(file, Grid::clone(&terrain), budget).map_err(|e| e.to_string())?;
+    } = pipeline::run_within(file, Grid::clone(&terrain), budget)?;
     let (added_obstacles, added_obstacles_omitted) =
         recorded_runs(terrain.obstacles(), prepared.grid.obstacles());
     let (start, goal) = (prepared.start, prepared.goal);
@@ -289,7 +289,9 @@ mod tests {
             "terrain: x\nstart: {row: 50, col: 0}\ngoal: {row: 9, col: 9}\n",
         )
         .unwrap();
-        let err = prepare(&file, Arc::new(grid()), &Budget::unlimited()).unwrap_err();
+        let err = prepare(&file, Arc::new(grid()), &Budget::unlimited())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("outside"), "{err}");
     }
 
@@ -302,7 +304,9 @@ mod tests {
             h + 10.0
         ))
         .unwrap();
-        let err = prepare(&file, Arc::new(g), &Budget::unlimited()).unwrap_err();
+        let err = prepare(&file, Arc::new(g), &Budget::unlimited())
+            .unwrap_err()
+            .to_string();
         assert!(
             err.starts_with("start (row 0, col 0) is on an obstacle: its terrain"),
             "{err}"

@@ -13,9 +13,10 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::oneshot;
 
+use super::error::{PlanningError, TaskEnded};
 use super::jobs::{ItemRecord, JobRecord, JobSource, JobState, Readback, TransferProgress};
 use super::prepare::{prepare, Prepared};
-use super::terrains::load_terrain_file_within;
+use super::terrains::load_within;
 use super::vehicle::{UploadResult, VehicleCommand, VehicleHandle};
 use super::Shared;
 use crate::escape::escape_control;
@@ -117,17 +118,17 @@ pub fn write_result(path: &std::path::Path, r: &JobRecord) {
 
 /// Runs `job` as its own task, so that a panic in it comes back as `Err` (with the panic's
 /// message) instead of leaving the job unfinished.
-pub async fn guarded<F>(job: F) -> Result<(), String>
+pub async fn guarded<F>(job: F) -> Result<(), TaskEnded>
 where
     F: std::future::Future<Output = ()> + Send + 'static,
 {
     tokio::spawn(job).await.map_err(panic_message)
 }
 
-/// The message of a task's panic (or why it did not finish).
-fn panic_message(e: tokio::task::JoinError) -> String {
+/// A task's panic and its message (or why it did not finish).
+fn panic_message(e: tokio::task::JoinError) -> TaskEnded {
     if !e.is_panic() {
-        return format!("the job's task ended early: {e}");
+        return TaskEnded::Early(e.to_string());
     }
     let payload = e.into_panic();
     let text = payload
@@ -135,7 +136,7 @@ fn panic_message(e: tokio::task::JoinError) -> String {
         .map(|s| s.to_string())
         .or_else(|| payload.downcast_ref::<String>().cloned())
         .unwrap_or_else(|| "(no message)".into());
-    format!("the job panicked: {text}")
+    TaskEnded::Panicked(text)
 }
 
 fn finish(shared: &Shared, id: &str, state: JobState, reason: Option<String>) {
@@ -165,14 +166,14 @@ async fn plan(shared: &Arc<Shared>, id: &str, sub: &Submission) -> Option<Prepar
     let stop = Arc::new(AtomicBool::new(false));
     let budget = Budget::time_limit(limit).with_stop(stop.clone());
     let roots = shared.roots.clone();
-    let planning = tokio::task::spawn_blocking(move || -> Result<Prepared, String> {
+    let planning = tokio::task::spawn_blocking(move || -> Result<Prepared, PlanningError> {
         // Held until the planner returns, also when the job gave up on it.
         let _slot = slot;
         let grid = match terrain {
             TerrainSource::Named(g) => g,
-            TerrainSource::File(p) => Arc::new(load_terrain_file_within(&p, &roots)?),
+            TerrainSource::File(p) => Arc::new(load_within(&p, &roots)?),
         };
-        prepare(&file, grid, &budget)
+        Ok(prepare(&file, grid, &budget)?)
     });
     let prepared = tokio::select! {
         r = planning => r,
@@ -443,9 +444,9 @@ mod tests {
     #[tokio::test]
     async fn a_panicking_job_comes_back_as_an_error_with_its_message() {
         let r = guarded(async { panic!("bad input {}", 42) }).await;
-        assert_eq!(r.unwrap_err(), "the job panicked: bad input 42");
+        assert_eq!(r.unwrap_err().to_string(), "the job panicked: bad input 42");
         let r = guarded(async { panic!("static") }).await;
-        assert_eq!(r.unwrap_err(), "the job panicked: static");
+        assert_eq!(r.unwrap_err(), TaskEnded::Panicked("static".into()));
         assert!(guarded(async {}).await.is_ok());
     }
 }

@@ -9,49 +9,55 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, RwLock};
 use std::time::SystemTime;
 
-use super::error::DaemonError;
+use super::error::{DaemonError, TerrainFileError};
 use super::paths::Roots;
 use crate::terrain::{self, Grid};
 
 /// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder; every
 /// file through [`crate::files::read_terrain`] (regular files only, with a size limit).
-pub fn load_terrain_file(path: &Path) -> Result<Grid, String> {
+pub fn load_terrain_file(path: &Path) -> Result<Grid, TerrainFileError> {
     load(path, None)
 }
 
 /// [`load_terrain_file`] for a submitted mission's terrain: the file and the files a YAML names
 /// must pass the path rule (see [`super::paths`]); one that does not is refused without reading it.
-pub fn load_terrain_file_within(path: &Path, roots: &Roots) -> Result<Grid, String> {
-    let allowed = roots.check(path).ok_or_else(|| {
-        format!(
-            "{}: {NOT_ALLOWED}",
-            path.file_name().unwrap_or_default().to_string_lossy()
-        )
-    })?;
+pub fn load_within(path: &Path, roots: &Roots) -> Result<Grid, TerrainFileError> {
+    let allowed = roots
+        .check(path)
+        .map_err(|refused| TerrainFileError::Refused {
+            file: path
+                .file_name()
+                .unwrap_or_default()
+                .to_string_lossy()
+                .into_owned(),
+            refused,
+        })?;
     load(&allowed, Some(roots))
 }
 
-/// Why a file is refused, the same whether it exists or not.
-pub const NOT_ALLOWED: &str =
-    "not a regular file under the missions folder or a configured terrain's folder";
+/// [`load_within`] with its error as text, for the job map's page (`super::page`, which keeps its
+/// `MapError` message a string).
+pub fn load_terrain_file_within(path: &Path, roots: &Roots) -> Result<Grid, String> {
+    load_within(path, roots).map_err(|e| e.to_string())
+}
 
-fn load(path: &Path, roots: Option<&Roots>) -> Result<Grid, String> {
-    let bytes = crate::files::read_terrain(path).map_err(|e| e.to_string())?;
+fn load(path: &Path, roots: Option<&Roots>) -> Result<Grid, TerrainFileError> {
+    let bytes = crate::files::read_terrain(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut plain = crate::files::terrain_fetch(dir);
     let mut fetch = |rel: &str| match roots {
         None => plain(rel),
         Some(r) => match r.check(&dir.join(rel)) {
-            Some(allowed) => crate::files::read_terrain(&allowed)
+            Ok(allowed) => crate::files::read_terrain(&allowed)
                 .map_err(|e| std::io::Error::new(e.io_kind(), e.to_string())),
-            None => Err(std::io::Error::new(
+            Err(refused) => Err(std::io::Error::new(
                 std::io::ErrorKind::PermissionDenied,
-                NOT_ALLOWED,
+                refused,
             )),
         },
     };
     let name = path.display().to_string();
-    terrain::load(&name, &bytes, &mut fetch).map_err(|e| e.full_message())
+    terrain::load(&name, &bytes, &mut fetch).map_err(TerrainFileError::Load)
 }
 
 fn mtime(path: &Path) -> Option<SystemTime> {
@@ -92,10 +98,10 @@ impl Terrains {
     pub fn load_all(files: &BTreeMap<String, PathBuf>) -> Result<Terrains, DaemonError> {
         let mut entries = BTreeMap::new();
         for (name, path) in files {
-            let grid = load_terrain_file(path).map_err(|message| DaemonError::Terrain {
+            let grid = load_terrain_file(path).map_err(|error| DaemonError::Terrain {
                 name: name.clone(),
                 path: path.clone(),
-                message,
+                error: Box::new(error),
             })?;
             tracing::info!(terrain = %name, rows = grid.rows(), cols = grid.cols(), "terrain loaded");
             entries.insert(
@@ -219,6 +225,39 @@ mod tests {
             .unwrap();
         assert!(t.reload_changed().is_empty());
         assert_eq!(t.get("t").unwrap().rows(), 4, "the previous grid is kept");
+    }
+
+    #[test]
+    fn the_path_rule_refuses_in_its_one_text_without_reading_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let (inside, outside) = (dir.path().join("in"), dir.path().join("out"));
+        std::fs::create_dir_all(&inside).unwrap();
+        std::fs::create_dir_all(&outside).unwrap();
+        write_grid(&inside.join("t.csv"), 100.0);
+        write_grid(&outside.join("t.csv"), 31337.0);
+        let roots = Roots::new(&[&inside]);
+        assert_eq!(
+            load_within(&inside.join("t.csv"), &roots).unwrap().rows(),
+            3
+        );
+        for refused in [outside.join("t.csv"), inside.join("missing.csv")] {
+            let e = load_within(&refused, &roots).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    TerrainFileError::Refused {
+                        refused: super::super::paths::Refused,
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+            let name = refused.file_name().unwrap().to_string_lossy().into_owned();
+            assert_eq!(
+                e.to_string(),
+                format!("{name}: {}", super::super::paths::Refused)
+            );
+        }
     }
 
     #[test]

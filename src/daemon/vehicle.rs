@@ -31,9 +31,7 @@ use serde::Serialize;
 use tokio::sync::{mpsc, oneshot};
 use tokio_util::sync::CancellationToken;
 
-use crate::link::fence_upload::{
-    upload_fence_and_rally, FenceToUpload, FenceUploadError, FenceUploadReport,
-};
+use crate::link::fence_upload::{upload_fence_and_rally, FenceToUpload, FenceUploadReport};
 use crate::link::ops::{self, Phase, UploadOptions, UploadReport};
 use crate::link::terrain_server::{self, OffGrid};
 use crate::link::{
@@ -43,10 +41,13 @@ use crate::mission::replan::ReplanRequest;
 use crate::mission::{InFlight, MissionItem};
 use crate::terrain::Grid;
 
+use super::error::VehicleError;
 use super::replan::{FlownMission, ReplanResult, StepObserver};
 
 /// How long an upload waits for the vehicle's first heartbeat before failing.
 const CONNECT_WAIT: Duration = Duration::from_secs(10);
+/// COMMAND_LONGs of a MISSION_START (confirmation 0, 1, 2) before it gives up.
+const START_TRIES: u8 = 3;
 /// Items reached kept in the status (the most recent ones).
 const REACHED_KEPT: usize = 256;
 
@@ -59,33 +60,11 @@ pub enum UploadResult {
     /// Uploaded and verified, with the fence and rally points when the mission has them.
     Verified(Box<UploadReport>, Option<Box<FenceUploadReport>>),
     /// It failed (the reason).
-    Failed(String),
+    Failed(VehicleError),
     /// The daemon's shutdown cancelled it (OPERATION_CANCELLED was sent).
     Cancelled,
     /// Not started: the vehicle is armed and the mission does not say `in_flight: replace`.
     Armed(FlightState),
-}
-
-/// Why a job's transfer failed: its mission, or (after the mission verified) its fence.
-#[derive(Debug, thiserror::Error)]
-enum Failure {
-    #[error("{0}")]
-    Mission(crate::link::LinkError),
-    #[error("{0}")]
-    Fence(FenceUploadError),
-    #[error("in flight: {failure}{steps}", failure = .0, steps = steps_done(&.0.steps))]
-    InFlight(crate::link::inflight::InFlightFailure),
-}
-
-/// The steps an in-flight failure had confirmed, for the job's reason.
-fn steps_done(steps: &[crate::link::inflight::StepRecord]) -> String {
-    if steps.is_empty() {
-        return " (no step confirmed)".into();
-    }
-    format!(
-        " (steps confirmed: {})",
-        crate::link::inflight::describe_steps(steps)
-    )
 }
 
 /// The daemon's last gate before a transfer, on the freshest heartbeat: a disarmed vehicle gets
@@ -103,7 +82,7 @@ fn armed_gate(
         return Err(UploadResult::Armed(*flight));
     }
     crate::link::inflight::preconditions(flight)
-        .map_err(|e| UploadResult::Failed(format!("in flight: {e}")))
+        .map_err(|e| UploadResult::Failed(VehicleError::InFlightRefused(e)))
 }
 
 /// What other tasks ask a vehicle task.
@@ -142,7 +121,7 @@ pub enum VehicleCommand {
     /// Send MAV_CMD_MISSION_START.
     Start {
         /// The vehicle's answer, or why there was none.
-        reply: oneshot::Sender<Result<String, String>>,
+        reply: oneshot::Sender<Result<&'static str, VehicleError>>,
     },
 }
 
@@ -438,7 +417,7 @@ impl Task {
             }
             // Commands that arrive while the link is down are answered, not left waiting.
             while let Ok(cmd) = rx.try_recv() {
-                refuse(cmd, "the vehicle's link is down");
+                refuse(cmd, VehicleError::LinkDown);
             }
             tokio::select! {
                 () = tokio::time::sleep(backoff) => {}
@@ -616,7 +595,7 @@ impl Task {
     }
 
     /// Waits (serving telemetry) for the vehicle's heartbeat.
-    async fn vehicle(&self, link: &mut Link) -> Result<Vehicle, String> {
+    async fn vehicle(&self, link: &mut Link) -> Result<Vehicle, VehicleError> {
         let deadline = Instant::now() + CONNECT_WAIT;
         loop {
             if let Some(v) = self.status.lock().ok().and_then(|s| {
@@ -627,12 +606,11 @@ impl Task {
                 return Ok(v);
             }
             if Instant::now() >= deadline || self.shutdown.is_cancelled() {
-                return Err(format!(
-                    "no heartbeat from system {} on {} within {} s",
-                    self.s.target_system,
-                    self.s.endpoint,
-                    CONNECT_WAIT.as_secs()
-                ));
+                return Err(VehicleError::NoHeartbeat {
+                    system: self.s.target_system,
+                    endpoint: self.s.endpoint.clone(),
+                    wait_s: CONNECT_WAIT.as_secs(),
+                });
             }
             match link
                 .recv_until(Instant::now() + Duration::from_millis(100))
@@ -640,7 +618,7 @@ impl Task {
             {
                 Ok(Some((h, msg))) => self.telemetry(h.system_id, h.component_id, &msg),
                 Ok(None) => {}
-                Err(e) => return Err(e.to_string()),
+                Err(e) => return Err(e.into()),
             }
         }
     }
@@ -696,9 +674,9 @@ impl Task {
                 };
                 let transfer = async {
                     let report = match in_flight_hold {
-                        None => ops::upload(link, &vehicle, &items, &opts, &mut observe_all)
-                            .await
-                            .map_err(Failure::Mission)?,
+                        None => {
+                            ops::upload(link, &vehicle, &items, &opts, &mut observe_all).await?
+                        }
                         Some(hold) => {
                             let mut on_step = |_: &[crate::link::inflight::StepRecord], p| {
                                 observe_all(Phase::Upload, p)
@@ -711,9 +689,8 @@ impl Task {
                                 hold,
                                 &mut on_step,
                             )
-                            .await
-                            .map_err(Failure::Mission)?
-                            .map_err(Failure::InFlight)?
+                            .await?
+                            .map_err(VehicleError::InFlight)?
                         }
                     };
                     // Only once the mission is verified: a fence without its mission would fence
@@ -721,12 +698,11 @@ impl Task {
                     let fenced = match &fence {
                         Some(f) => Some(Box::new(
                             upload_fence_and_rally(link, &vehicle, f, &opts, &mut observe_all)
-                                .await
-                                .map_err(Failure::Fence)?,
+                                .await?,
                         )),
                         None => None,
                     };
-                    Ok((report, fenced))
+                    Ok::<_, VehicleError>((report, fenced))
                 };
                 let result = tokio::select! {
                     r = transfer => Some(r),
@@ -751,14 +727,8 @@ impl Task {
                     }
                     Some(Err(e)) => {
                         tracing::warn!(vehicle = %self.s.name, %job, error = %e, "upload failed");
-                        let closed = match &e {
-                            Failure::Mission(e) => {
-                                matches!(e, crate::link::LinkError::Closed { .. })
-                            }
-                            Failure::Fence(e) => e.is_closed(),
-                            Failure::InFlight(_) => false,
-                        };
-                        let _ = reply.send(UploadResult::Failed(e.to_string()));
+                        let closed = e.link_closed();
+                        let _ = reply.send(UploadResult::Failed(e));
                         closed
                             .then(|| Served::Reconnect("the link closed during a transfer".into()))
                     }
@@ -845,7 +815,7 @@ impl Task {
     }
 
     /// MAV_CMD_MISSION_START by COMMAND_LONG, resent (confirmation + 1) until COMMAND_ACK.
-    async fn start(&self, link: &mut Link) -> Result<String, String> {
+    async fn start(&self, link: &mut Link) -> Result<&'static str, VehicleError> {
         let vehicle = self
             .status
             .lock()
@@ -855,8 +825,8 @@ impl Task {
                     .then_some(s.vehicle)
                     .flatten()
             })
-            .ok_or_else(|| "the vehicle is not connected".to_string())?;
-        for confirmation in 0..3u8 {
+            .ok_or(VehicleError::NotConnected)?;
+        for confirmation in 0..START_TRIES {
             let cmd = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
                 target_system: vehicle.system,
                 target_component: vehicle.component,
@@ -867,12 +837,12 @@ impl Task {
                 param2: 0.0,
                 ..Default::default()
             });
-            link.send(&cmd).await.map_err(|e| e.to_string())?;
+            link.send(&cmd).await?;
             let deadline = Instant::now() + Duration::from_millis(1500);
             loop {
                 let received = tokio::select! {
-                    r = link.recv_until(deadline) => r.map_err(|e| e.to_string())?,
-                    () = self.shutdown.cancelled() => return Err("the daemon is shutting down".into()),
+                    r = link.recv_until(deadline) => r?,
+                    () = self.shutdown.cancelled() => return Err(VehicleError::ShuttingDown),
                 };
                 let Some((h, msg)) = received else { break };
                 if let MavMessage::COMMAND_ACK(a) = &msg {
@@ -880,16 +850,16 @@ impl Task {
                         && a.command == MavCmd::MAV_CMD_MISSION_START
                     {
                         return match a.result {
-                            MavResult::MAV_RESULT_ACCEPTED => Ok("accepted".into()),
-                            MavResult::MAV_RESULT_IN_PROGRESS => Ok("in progress".into()),
-                            other => Err(format!("the vehicle refused MISSION_START: {other:?}")),
+                            MavResult::MAV_RESULT_ACCEPTED => Ok("accepted"),
+                            MavResult::MAV_RESULT_IN_PROGRESS => Ok("in progress"),
+                            other => Err(VehicleError::StartRefused(other)),
                         };
                     }
                 }
                 self.telemetry(h.system_id, h.component_id, &msg);
             }
         }
-        Err("no COMMAND_ACK for MISSION_START after 3 tries".into())
+        Err(VehicleError::NoStartAck { tries: START_TRIES })
     }
 }
 
@@ -898,10 +868,11 @@ enum Served {
     Reconnect(String),
 }
 
-fn refuse(cmd: VehicleCommand, why: &str) {
+/// Answers a command that cannot start.
+fn refuse(cmd: VehicleCommand, why: VehicleError) {
     match cmd {
         VehicleCommand::Upload { reply, .. } => {
-            let _ = reply.send(UploadResult::Failed(why.to_string()));
+            let _ = reply.send(UploadResult::Failed(why));
         }
         VehicleCommand::Replan { reply, .. } => {
             let _ = reply.send(ReplanResult::Failed {
@@ -910,7 +881,7 @@ fn refuse(cmd: VehicleCommand, why: &str) {
             });
         }
         VehicleCommand::Start { reply } => {
-            let _ = reply.send(Err(why.to_string()));
+            let _ = reply.send(Err(why));
         }
     }
 }

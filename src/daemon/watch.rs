@@ -395,7 +395,7 @@ fn take(shared: &Arc<Shared>, path: &Path, content: Content, d: Option<Digest>) 
     };
     let terrain = match terrain_of(shared, &file, path.parent()) {
         Ok(t) => t,
-        Err(e) => return refuse(e),
+        Err(e) => return refuse(e.to_string()),
     };
     let name = file.name.clone().unwrap_or_else(|| {
         path.file_stem()

@@ -62,9 +62,14 @@ struct PlaceRepr {
     lon_deg: Option<f64>,
 }
 
+/// A place with neither pair of keys complete, or both.
+#[derive(Debug, thiserror::Error)]
+#[error("a place is either {{row, col}} or {{lat_deg, lon_deg}}")]
+struct PlaceKeys;
+
 impl TryFrom<PlaceRepr> for Place {
-    type Error = String;
-    fn try_from(p: PlaceRepr) -> Result<Self, String> {
+    type Error = PlaceKeys;
+    fn try_from(p: PlaceRepr) -> Result<Self, PlaceKeys> {
         match p {
             PlaceRepr {
                 row: Some(row),
@@ -78,7 +83,7 @@ impl TryFrom<PlaceRepr> for Place {
                 lat_deg: Some(lat_deg),
                 lon_deg: Some(lon_deg),
             } => Ok(Place::LatLon(LatLon { lat_deg, lon_deg })),
-            _ => Err("a place is either {row, col} or {lat_deg, lon_deg}".into()),
+            _ => Err(PlaceKeys),
         }
     }
 }

@@ -22,7 +22,7 @@ pub enum ItemError {
         /// The item's seq.
         seq: u16,
         /// What is wrong.
-        reason: String,
+        reason: ItemProblem,
     },
     /// Items not numbered 0, 1, 2, ... in order.
     #[error(
@@ -100,87 +100,123 @@ pub enum Field {
     Param(usize),
 }
 
-/// Checks one item; the reason names the field (the caller adds the seq, line or key).
-pub fn validate_item(item: &MissionItem) -> Result<(), String> {
-    item_problem(item).map_or(Ok(()), |(_, reason)| Err(reason))
+/// What is wrong with one item (the caller adds the seq, line or key); [`ItemProblem::field`] says
+/// which field it is about.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ItemProblem {
+    /// A frame number that is no MAV_FRAME.
+    #[error("frame {0} is not a MAV_FRAME")]
+    Frame(u8),
+    /// A command number that is no MAV_CMD of the dialect.
+    #[error("command {0} is not a MAV_CMD of the ardupilotmega dialect")]
+    Command(u16),
+    /// Param 1..=4 infinite.
+    #[error("param {param} is {value}: not a number")]
+    InfiniteParam {
+        /// 1..=4.
+        param: usize,
+        /// Its value.
+        value: f32,
+    },
+    /// The x or y (param 5 or 6) of a command whose x/y travel raw, beyond an `i32`.
+    #[error("{} {value} does not fit a 32-bit integer", xy_name(*.param))]
+    RawXy {
+        /// 5 or 6.
+        param: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// A local frame's x or y (param 5 or 6) beyond MAVLink's scaled `i32`.
+    #[error("{} {value} does not fit MAVLink's integer coordinate", xy_name(*.param))]
+    LocalXy {
+        /// 5 or 6.
+        param: usize,
+        /// Its value.
+        value: f64,
+    },
+    /// A latitude beyond ±90° (or NaN), degrees.
+    #[error("latitude {0} is not within ±90°")]
+    Latitude(f64),
+    /// A longitude beyond ±180° (or NaN), degrees.
+    #[error("longitude {0} is not within ±180°")]
+    Longitude(f64),
+    /// An infinite altitude, metres.
+    #[error("altitude {0} is not a number")]
+    InfiniteAltitude(f32),
+    /// NaN altitude on a command that needs one at its position.
+    #[error("altitude NaN: {} needs an altitude at its position", .0.name())]
+    NoAltitude(Command),
 }
 
-/// What is wrong with one item, if anything, and in which field ([`validate_item`] with the field,
-/// for parsers that can point at it).
-pub fn item_problem(item: &MissionItem) -> Option<(Field, String)> {
-    check_item(item).err()
+/// Param 5 or 6 as the messages name it.
+fn xy_name(param: usize) -> &'static str {
+    if param == 5 {
+        "param 5 (x)"
+    } else {
+        "param 6 (y)"
+    }
 }
 
-fn check_item(item: &MissionItem) -> Result<(), (Field, String)> {
+impl ItemProblem {
+    /// The field the problem is about.
+    pub fn field(&self) -> Field {
+        match self {
+            ItemProblem::Frame(_) => Field::Frame,
+            ItemProblem::Command(_) => Field::Command,
+            ItemProblem::InfiniteParam { param, .. }
+            | ItemProblem::RawXy { param, .. }
+            | ItemProblem::LocalXy { param, .. } => Field::Param(*param),
+            ItemProblem::Latitude(_) => Field::Param(5),
+            ItemProblem::Longitude(_) => Field::Param(6),
+            ItemProblem::InfiniteAltitude(_) | ItemProblem::NoAltitude(_) => Field::Param(7),
+        }
+    }
+}
+
+/// Checks one item.
+pub fn validate_item(item: &MissionItem) -> Result<(), ItemProblem> {
     if MavFrame::from_u8(item.frame.0).is_none() {
-        return Err((
-            Field::Frame,
-            format!("frame {} is not a MAV_FRAME", item.frame.0),
-        ));
+        return Err(ItemProblem::Frame(item.frame.0));
     }
     if MavCmd::from_u16(item.command.0).is_none() {
-        return Err((
-            Field::Command,
-            format!(
-                "command {} is not a MAV_CMD of the ardupilotmega dialect",
-                item.command.0
-            ),
-        ));
+        return Err(ItemProblem::Command(item.command.0));
     }
-    for (i, p) in item.params.iter().enumerate() {
-        if p.is_infinite() {
-            return Err((
-                Field::Param(i + 1),
-                format!("param {} is {p}: not a number", i + 1),
-            ));
+    for (i, &value) in item.params.iter().enumerate() {
+        if value.is_infinite() {
+            return Err(ItemProblem::InfiniteParam {
+                param: i + 1,
+                value,
+            });
         }
     }
     let (lat, lon) = (item.lat_deg, item.lon_deg);
     if raw_xy(item.command) {
-        for (k, what, v) in [(5, "param 5 (x)", lat), (6, "param 6 (y)", lon)] {
-            if !fits_i32(v, 1.0) {
-                return Err((
-                    Field::Param(k),
-                    format!("{what} {v} does not fit a 32-bit integer"),
-                ));
+        for (param, value) in [(5, lat), (6, lon)] {
+            if !fits_i32(value, 1.0) {
+                return Err(ItemProblem::RawXy { param, value });
             }
         }
     } else if is_global(item.frame) || item.frame == Frame::MISSION {
         if !(lat.is_finite() && lat.abs() <= 90.0) {
-            return Err((
-                Field::Param(5),
-                format!("latitude {lat} is not within ±90°"),
-            ));
+            return Err(ItemProblem::Latitude(lat));
         }
         if !(lon.is_finite() && lon.abs() <= 180.0) {
-            return Err((
-                Field::Param(6),
-                format!("longitude {lon} is not within ±180°"),
-            ));
+            return Err(ItemProblem::Longitude(lon));
         }
     } else {
-        for (k, what, v) in [(5, "param 5 (x)", lat), (6, "param 6 (y)", lon)] {
-            if !fits_i32(v, 1e7) {
-                return Err((
-                    Field::Param(k),
-                    format!("{what} {v} does not fit MAVLink's integer coordinate"),
-                ));
+        for (param, value) in [(5, lat), (6, lon)] {
+            if !fits_i32(value, 1e7) {
+                return Err(ItemProblem::LocalXy { param, value });
             }
         }
     }
     let alt = item.alt_m;
     if alt.is_infinite() {
-        return Err((Field::Param(7), format!("altitude {alt} is not a number")));
+        return Err(ItemProblem::InfiniteAltitude(alt));
     }
     let position = has_location(item.command) || item.seq == 0;
     if alt.is_nan() && position && is_global(item.frame) && !nan_means_default(item.command, 7) {
-        return Err((
-            Field::Param(7),
-            format!(
-                "altitude NaN: {} needs an altitude at its position",
-                item.command.name()
-            ),
-        ));
+        return Err(ItemProblem::NoAltitude(item.command));
     }
     Ok(())
 }
@@ -224,7 +260,7 @@ mod tests {
     }
 
     fn reason(i: MissionItem) -> String {
-        validate_item(&i).unwrap_err()
+        validate_item(&i).unwrap_err().to_string()
     }
 
     #[test]
@@ -240,6 +276,33 @@ mod tests {
         let mut i = item(1, 3, 16, 47.0, 8.0, 50.0);
         i.params[1] = f32::INFINITY;
         assert!(reason(i).starts_with("param 2 is inf"));
+    }
+
+    #[test]
+    fn each_problem_names_its_field() {
+        let field = |i: MissionItem| validate_item(&i).unwrap_err().field();
+        assert_eq!(field(item(1, 99, 16, 0.0, 0.0, 0.0)), Field::Frame);
+        assert_eq!(field(item(1, 3, 65000, 0.0, 0.0, 0.0)), Field::Command);
+        let mut i = item(1, 3, 16, 47.0, 8.0, 50.0);
+        i.params[2] = f32::NEG_INFINITY;
+        assert_eq!(field(i), Field::Param(3));
+        // Latitude at ±90° passes, just beyond fails; longitude likewise at ±180°.
+        validate_item(&item(1, 3, 16, -90.0, 180.0, 50.0)).unwrap();
+        assert_eq!(
+            field(item(1, 3, 16, 90.000_001, 8.0, 50.0)),
+            Field::Param(5)
+        );
+        assert_eq!(
+            field(item(1, 3, 16, 47.0, -180.000_001, 50.0)),
+            Field::Param(6)
+        );
+        assert_eq!(field(item(1, 2, 203, 0.0, 3e9, 0.0)), Field::Param(6));
+        assert_eq!(field(item(1, 1, 16, 300.0, 0.0, 10.0)), Field::Param(5));
+        assert_eq!(
+            field(item(1, 3, 16, 47.0, 8.0, f32::INFINITY)),
+            Field::Param(7)
+        );
+        assert_eq!(field(item(1, 3, 16, 47.0, 8.0, f32::NAN)), Field::Param(7));
     }
 
     #[test]

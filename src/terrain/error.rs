@@ -236,3 +236,34 @@ impl TerrainError {
         out
     }
 }
+
+/// What is wrong with a terrain YAML's `crs:` or `crop:` block (the caller adds the file).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BlockError {
+    /// A UTM zone outside 1..=60.
+    #[error("crs.utm_zone {0} is not 1..=60")]
+    UtmZone(u8),
+    /// An EPSG code the converter does not know.
+    #[error("crs.epsg {0} is not supported (4326, 326zz, 327zz, 269zz)")]
+    Epsg(u32),
+    /// Neither (or a mix) of the two ways to name a CRS.
+    #[error("crs needs either `utm_zone` and `hemisphere`, or `epsg`")]
+    CrsKeys,
+    /// Some but not all of the cell keys.
+    #[error("crop by cells needs all of `row`, `col`, `rows`, `cols`")]
+    CropCellKeys,
+    /// Some but not all of the box keys.
+    #[error("crop by a box needs all of `north_lat_deg`, `south_lat_deg`, `west_lon_deg`, `east_lon_deg`")]
+    CropBoxKeys,
+    /// A box edge that is not finite, or a latitude beyond ±90°.
+    #[error("crop box edges must be finite, latitudes within ±90")]
+    CropBoxRange,
+    /// Cell keys and box keys together.
+    #[error(
+        "crop is either by cells (row/col/rows/cols) or by a box (…_lat_deg/…_lon_deg), not both"
+    )]
+    CropBoth,
+    /// A `crop:` with no key.
+    #[error("crop is empty")]
+    CropEmpty,
+}

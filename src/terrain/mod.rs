@@ -95,7 +95,7 @@ pub mod voids;
 pub mod window;
 
 pub use crs::Crs;
-pub use error::TerrainError;
+pub use error::{BlockError, TerrainError};
 pub use grid::{Cell, Grid};
 pub use load::{load, load_with_report, load_yaml, Fetch, LoadReport};
 pub use nofly::{rasterise_no_fly, rasterise_no_fly_within};

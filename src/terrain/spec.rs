@@ -7,7 +7,7 @@ use crate::geo::{Georef, LatLon};
 use crate::terrain::bounds::{UTM_EASTING_RANGE_M, UTM_NORTHING_RANGE_M};
 use crate::terrain::voids::VoidPolicy;
 use crate::terrain::window::{CellWindow, LatLonBox};
-use crate::terrain::{Crs, TerrainError};
+use crate::terrain::{BlockError, Crs, TerrainError};
 
 /// A terrain YAML file as written. Parse with [`TerrainFile::from_yaml`], which also validates it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -161,7 +161,7 @@ pub struct CrsSpec {
 
 impl CrsSpec {
     /// The CRS, or what is wrong with the block.
-    pub fn crs(&self) -> Result<Crs, String> {
+    pub fn crs(&self) -> Result<Crs, BlockError> {
         match (self.utm_zone, self.hemisphere, self.epsg) {
             (Some(zone), Some(h), None) => {
                 if (1..=60).contains(&zone) {
@@ -170,13 +170,11 @@ impl CrsSpec {
                         northern: h == Hemisphere::North,
                     })
                 } else {
-                    Err(format!("crs.utm_zone {zone} is not 1..=60"))
+                    Err(BlockError::UtmZone(zone))
                 }
             }
-            (None, None, Some(code)) => Crs::from_epsg(code).ok_or_else(|| {
-                format!("crs.epsg {code} is not supported (4326, 326zz, 327zz, 269zz)")
-            }),
-            _ => Err("crs needs either `utm_zone` and `hemisphere`, or `epsg`".into()),
+            (None, None, Some(code)) => Crs::from_epsg(code).ok_or(BlockError::Epsg(code)),
+            _ => Err(BlockError::CrsKeys),
         }
     }
 }
@@ -223,7 +221,7 @@ pub enum Crop {
 
 impl CropSpec {
     /// The crop, or what is wrong with the block.
-    pub fn crop(&self) -> Result<Crop, String> {
+    pub fn crop(&self) -> Result<Crop, BlockError> {
         let cells = [self.row, self.col, self.rows, self.cols];
         let deg = [
             self.north_lat_deg,
@@ -235,22 +233,33 @@ impl CropSpec {
         let any_deg = deg.iter().any(Option::is_some);
         match (any_cells, any_deg) {
             (true, false) => match cells {
-                [Some(row), Some(col), Some(rows), Some(cols)] => Ok(Crop::Cells(CellWindow { row, col, rows, cols })),
-                _ => Err("crop by cells needs all of `row`, `col`, `rows`, `cols`".into()),
+                [Some(row), Some(col), Some(rows), Some(cols)] => Ok(Crop::Cells(CellWindow {
+                    row,
+                    col,
+                    rows,
+                    cols,
+                })),
+                _ => Err(BlockError::CropCellKeys),
             },
             (false, true) => match deg {
                 [Some(n), Some(s), Some(w), Some(e)] => {
-                    if [n, s, w, e].iter().any(|v| !v.is_finite()) || n.abs() > 90.0 || s.abs() > 90.0 {
-                        return Err("crop box edges must be finite, latitudes within ±90".into());
+                    if [n, s, w, e].iter().any(|v| !v.is_finite())
+                        || n.abs() > 90.0
+                        || s.abs() > 90.0
+                    {
+                        return Err(BlockError::CropBoxRange);
                     }
-                    Ok(Crop::Box(LatLonBox { north_lat_deg: n, south_lat_deg: s, west_lon_deg: w, east_lon_deg: e }))
+                    Ok(Crop::Box(LatLonBox {
+                        north_lat_deg: n,
+                        south_lat_deg: s,
+                        west_lon_deg: w,
+                        east_lon_deg: e,
+                    }))
                 }
-                _ => Err(
-                    "crop by a box needs all of `north_lat_deg`, `south_lat_deg`, `west_lon_deg`, `east_lon_deg`".into(),
-                ),
+                _ => Err(BlockError::CropBoxKeys),
             },
-            (true, true) => Err("crop is either by cells (row/col/rows/cols) or by a box (…_lat_deg/…_lon_deg), not both".into()),
-            (false, false) => Err("crop is empty".into()),
+            (true, true) => Err(BlockError::CropBoth),
+            (false, false) => Err(BlockError::CropEmpty),
         }
     }
 }
@@ -322,9 +331,9 @@ impl TerrainFile {
             .as_ref()
             .map(|c| c.crop())
             .transpose()
-            .map_err(|message| TerrainError::Config {
+            .map_err(|e| TerrainError::Config {
                 file: file.to_string(),
-                message,
+                message: e.to_string(),
             })
     }
 

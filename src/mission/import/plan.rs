@@ -12,9 +12,7 @@ use serde_json::{Map, Value};
 
 use super::ImportError;
 use crate::escape::quote_input;
-use crate::mission::validate::{
-    has_location, item_problem, nan_means_default, validate_item, Field,
-};
+use crate::mission::validate::{has_location, nan_means_default, validate_item, Field};
 use crate::mission::{Command, Frame, MissionItem};
 
 pub(super) fn bad(key: impl Into<String>, reason: impl Into<String>) -> ImportError {
@@ -142,7 +140,7 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
         "mission.plannedHomePosition",
     )?;
     let home_item = MissionItem::home(home[0], home[1], home[2] as f32);
-    validate_item(&home_item).map_err(|r| bad("mission.plannedHomePosition", r))?;
+    validate_item(&home_item).map_err(|r| bad("mission.plannedHomePosition", r.to_string()))?;
     let list = get(mission, "mission", "items")?;
     let list = list.as_array().ok_or_else(|| {
         bad(
@@ -263,8 +261,8 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
             lon_deg: p[5],
             alt_m: p[6] as f32,
         };
-        if let Some((field, reason)) = item_problem(&item) {
-            let key = match field {
+        if let Err(problem) = validate_item(&item) {
+            let key = match problem.field() {
                 Field::Frame => format!("{path}.frame"),
                 Field::Command => format!("{path}.command"),
                 Field::Param(i) if with_coordinate && i >= 5 => {
@@ -272,7 +270,7 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
                 }
                 Field::Param(i) => format!("{pkey}[{}]", i - 1),
             };
-            return Err(bad(key, reason));
+            return Err(bad(key, problem.to_string()));
         }
         items.push(item);
     }

@@ -131,7 +131,10 @@ pub fn parse_wpl(text: &str) -> Result<Vec<MissionItem>, ImportError> {
             lon_deg,
             alt_m,
         };
-        validate_item(&item).map_err(|reason| ImportError::Wpl { line, reason })?;
+        validate_item(&item).map_err(|problem| ImportError::Wpl {
+            line,
+            reason: problem.to_string(),
+        })?;
         items.push(item);
     }
     if items.is_empty() {
