@@ -8,7 +8,7 @@ use std::path::Path;
 
 use antplan::mission::any_angle::smooth_any_angle;
 use antplan::mission::waypoints::smooth_line_of_sight;
-use antplan::planner::{plan_seeded, Algorithm, PlannerConfig};
+use antplan::planner::{plan, Algorithm, Budget, PlannerConfig};
 use criterion::{criterion_group, criterion_main, Criterion};
 
 mod dem_problem;
@@ -36,7 +36,7 @@ fn group(c: &mut Criterion, mission_path: &str, algorithms: &[Algorithm], sample
             ..base.clone()
         };
         g.bench_function(alg.name(), |b| {
-            b.iter(|| plan_seeded(&grid, start, goal, &cfg).expect("plans"))
+            b.iter(|| plan(&grid, start, goal, &cfg, &Budget::unlimited()).expect("plans"))
         });
     }
     g.finish();
@@ -72,7 +72,7 @@ fn bench_dem(c: &mut Criterion) {
                 ..PlannerConfig::default()
             };
             g.bench_function(alg.name(), |b| {
-                b.iter(|| plan_seeded(&grid, start, goal, &cfg).expect("plans"))
+                b.iter(|| plan(&grid, start, goal, &cfg, &Budget::unlimited()).expect("plans"))
             });
         }
         g.finish();
@@ -83,9 +83,15 @@ fn bench_dem(c: &mut Criterion) {
 /// any-angle pass that starts from it (what `antplan export` adds to the plan).
 fn bench_smoothing(c: &mut Criterion) {
     let (grid, start, goal) = dem_problem::dem_problem(None);
-    let path = plan_seeded(&grid, start, goal, &PlannerConfig::default())
-        .expect("plans")
-        .cells;
+    let path = plan(
+        &grid,
+        start,
+        goal,
+        &PlannerConfig::default(),
+        &Budget::unlimited(),
+    )
+    .expect("plans")
+    .cells;
     let mut g = c.benchmark_group(format!(
         "smooth N46E008 {}x{} (refined path of {} cells)",
         grid.rows(),

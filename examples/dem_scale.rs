@@ -7,7 +7,7 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
 use std::time::{Duration, Instant};
 
-use antplan::planner::{plan_seeded, Algorithm, PlannerConfig};
+use antplan::planner::{Algorithm, Budget, PlannerConfig, Problem};
 
 #[path = "../benches/dem_problem.rs"]
 mod dem_problem;
@@ -84,7 +84,9 @@ fn main() {
                 let base = IN_USE.load(Relaxed);
                 PEAK.store(base, Relaxed);
                 let (t0, u0) = (Instant::now(), user_cpu());
-                let r = plan_seeded(&grid, start, goal, &cfg).expect("plans");
+                let r = Problem::new(&grid, start, goal, &cfg)
+                    .and_then(|p| p.plan(&Budget::unlimited()))
+                    .expect("plans");
                 let (wall, user) = (t0.elapsed(), user_cpu() - u0);
                 let peak = PEAK.load(Relaxed) - base;
                 if *alg == Algorithm::Astar {

@@ -3,7 +3,7 @@
 //! Prints each seed's index S both ways and how many seeds the stop leaves with a worse S.
 //! Run: `cargo run --release --example stall_ab [K] [least-turns|none]` (K defaults to 10).
 
-use antplan::planner::{plan_seeded, Algorithm, PlannerConfig, StartPath};
+use antplan::planner::{Algorithm, Budget, PlannerConfig, Problem, StartPath};
 
 #[path = "../benches/mission_file.rs"]
 mod mission_file;
@@ -34,8 +34,12 @@ fn main() {
                 stall_iterations: Some(stall),
                 ..full.clone()
             };
-            let a = plan_seeded(&grid, s, g, &full).expect("plans");
-            let b = plan_seeded(&grid, s, g, &stop).expect("plans");
+            let plan = |cfg: &PlannerConfig| {
+                Problem::new(&grid, s, g, cfg)
+                    .and_then(|p| p.plan(&Budget::unlimited()))
+                    .expect("plans")
+            };
+            let (a, b) = (plan(&full), plan(&stop));
             s_full += a.index / 30.0;
             s_stop += b.index / 30.0;
             let flag = if b.index > a.index + 1e-9 {

@@ -3,10 +3,21 @@
 //! worse than the least-turns path it starts from, and the same seed gives the same path.
 
 use antplan::planner::{
-    astar, index, moves, plan_seeded, turn_astar, Algorithm, Budget, PlanError, PlannerConfig,
+    astar, index, moves, turn_astar, Algorithm, Budget, PlanError, PlanResult, PlannerConfig,
+    Problem,
 };
 use antplan::terrain::{Cell, Grid};
 use proptest::prelude::*;
+
+/// One plan, seeded by `cfg.seed`.
+fn plan_seeded(
+    grid: &Grid,
+    start: Cell,
+    goal: Cell,
+    cfg: &PlannerConfig,
+) -> Result<PlanResult, PlanError> {
+    antplan::planner::plan(grid, start, goal, cfg, &Budget::unlimited())
+}
 
 fn grid_strategy() -> impl Strategy<Value = Grid> {
     (3usize..14, 3usize..14).prop_flat_map(|(rows, cols)| {
@@ -148,7 +159,6 @@ fn planning_errors_are_named() {
 
 #[test]
 fn trials_do_not_depend_on_the_thread_count() {
-    use antplan::planner::trials::run_trials;
     let mut grid = Grid::flat(10, 10);
     for r in 2..9 {
         grid.set_blocked(Cell::new(r, 4), true);
@@ -165,16 +175,10 @@ fn trials_do_not_depend_on_the_thread_count() {
             .build()
             .unwrap()
             .install(|| {
-                run_trials(
-                    &grid,
-                    Cell::new(9, 0),
-                    Cell::new(9, 9),
-                    &cfg,
-                    &algs,
-                    8,
-                    &|| {},
-                )
-                .unwrap()
+                Problem::new(&grid, Cell::new(9, 0), Cell::new(9, 9), &cfg)
+                    .unwrap()
+                    .trials(&algs, 8, &|| {}, &Budget::unlimited)
+                    .unwrap()
             })
     };
     let (one, two) = (run(1), run(2));

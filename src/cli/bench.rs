@@ -4,8 +4,8 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use antplan::planner::trials::{run_trials_within, TrialSummary};
-use antplan::planner::{astar, Algorithm, Budget};
+use antplan::planner::trials::TrialSummary;
+use antplan::planner::{Algorithm, Budget};
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
@@ -57,8 +57,11 @@ struct BenchJson<'a> {
 /// Runs `antplan bench`.
 pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     let m = load_mission(&args.mission)?;
-    let (_, optimal) = astar::shortest_path(&m.grid, m.start, m.goal)
-        .with_context(|| format!("{}: the goal cannot be reached", args.mission.display()))?;
+    let problem = m
+        .prepared
+        .problem(&m.file.planner)
+        .with_context(|| format!("{}", args.mission.display()))?;
+    let optimal = problem.optimal_length_cells();
     let total = args.runs * args.algorithms.len() as u64;
     let bar = ProgressBar::new(total).with_style(
         ProgressStyle::with_template("{spinner} {bar:40} {pos}/{len} runs  {elapsed} ({eta} left)")
@@ -92,16 +95,9 @@ pub fn run(args: BenchArgs) -> anyhow::Result<ExitCode> {
     };
     let summaries = pool
         .install(|| {
-            run_trials_within(
-                &m.grid,
-                m.start,
-                m.goal,
-                &m.file.planner,
-                &args.algorithms,
-                args.runs as usize,
-                &progress,
-                &|| Budget::time_limit(PLAN_TIME_LIMIT),
-            )
+            problem.trials(&args.algorithms, args.runs as usize, &progress, &|| {
+                Budget::time_limit(PLAN_TIME_LIMIT)
+            })
         })
         .with_context(|| format!("{}", args.mission.display()))?;
     bar.finish_and_clear();

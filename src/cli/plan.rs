@@ -7,7 +7,7 @@ use antplan::escape::escape_control;
 use antplan::mission::fence::FenceReport;
 use antplan::mission::flight_time::format_duration;
 use antplan::mission::BuiltMission;
-use antplan::planner::{astar, Algorithm, Budget, PlanResult};
+use antplan::planner::{Algorithm, Budget, PlanResult, Problem};
 use anyhow::Context;
 use serde::Serialize;
 
@@ -109,12 +109,12 @@ struct ConvergenceJson {
     best_turns: usize,
 }
 
-/// Plans `m` with its planner block, overridden by `algorithm` and `seed` where given.
-pub fn plan_mission(
+/// The problem of `m` with its planner block, overridden by `algorithm` and `seed` where given.
+fn problem_of(
     m: &LoadedMission,
     algorithm: Option<Algorithm>,
     seed: Option<u64>,
-) -> anyhow::Result<PlanResult> {
+) -> anyhow::Result<Problem<'_>> {
     let mut cfg = m.file.planner.clone();
     if let Some(a) = algorithm {
         cfg.algorithm = a;
@@ -123,8 +123,24 @@ pub fn plan_mission(
         cfg.seed = s;
     }
     m.prepared
-        .plan_within(&cfg, &Budget::time_limit(PLAN_TIME_LIMIT))
+        .problem(&cfg)
         .with_context(|| format!("{}", m.path.display()))
+}
+
+/// Plans `problem` of `m` within [`PLAN_TIME_LIMIT`].
+fn plan_problem(m: &LoadedMission, problem: &Problem<'_>) -> anyhow::Result<PlanResult> {
+    problem
+        .plan(&Budget::time_limit(PLAN_TIME_LIMIT))
+        .with_context(|| format!("{}", m.path.display()))
+}
+
+/// Plans `m` with its planner block, overridden by `algorithm` and `seed` where given.
+pub fn plan_mission(
+    m: &LoadedMission,
+    algorithm: Option<Algorithm>,
+    seed: Option<u64>,
+) -> anyhow::Result<PlanResult> {
+    plan_problem(m, &problem_of(m, algorithm, seed)?)
 }
 
 /// How long one plan of the command line may take: the paper's colonies walk the whole grid, and
@@ -152,10 +168,10 @@ pub fn plan_and_build(
 /// Runs `antplan plan`.
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let m = load_mission(&args.mission)?;
-    let r = plan_mission(&m, args.algorithm, args.seed)?;
-    let optimal = astar::shortest_path(&m.grid, m.start, m.goal)
-        .map(|(_, len)| len)
-        .unwrap_or(f64::NAN);
+    let problem = problem_of(&m, args.algorithm, args.seed)?;
+    let r = plan_problem(&m, &problem)?;
+    // The plan's own search when it ran A* (the A* plan, the corridor's guide), else one search.
+    let optimal = problem.optimal_length_cells();
     let built = built_for_report(&m, &r)?;
     // The fence is checked against the built mission's legs (a conflict fails in the build, as in
     // export).

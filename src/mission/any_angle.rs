@@ -338,7 +338,7 @@ fn tighten(sight: &Sight, mut path: Vec<Cell>) -> Vec<Cell> {
 mod tests {
     use super::*;
     use crate::mission::corridor::{corridor, GridPoint};
-    use crate::planner::{plan_seeded, Algorithm, PlannerConfig};
+    use crate::planner::{Algorithm, Budget, PlannerConfig, Problem};
     use proptest::prelude::*;
 
     fn c(row: usize, col: usize) -> Cell {
@@ -432,7 +432,7 @@ mod tests {
             g.set_blocked(s, false);
             g.set_blocked(t, false);
             let cfg = PlannerConfig { algorithm: Algorithm::Astar, ..PlannerConfig::default() };
-            let Ok(plan) = plan_seeded(&g, s, t, &cfg) else { return Ok(()) };
+            let Ok(plan) = Problem::new(&g, s, t, &cfg).and_then(|p| p.plan(&Budget::unlimited())) else { return Ok(()) };
             let any = smooth_any_angle(&g, &plan.cells);
             prop_assert_eq!((any[0], *any.last().unwrap()), (s, t));
             prop_assert!(legs_keep_margin(&g, &any), "{:?}", any);

@@ -15,7 +15,7 @@ use crate::mission::band::block_cliffs;
 use crate::mission::fence::{self, FenceError, FencePlan, FenceReport};
 use crate::mission::validate::{validate_items, ItemError};
 use crate::mission::{self, BuiltMission, MissionConfigError, MissionError, MissionFile, Place};
-use crate::planner::{self, Budget, PlanError, PlanResult, PlannerConfig};
+use crate::planner::{Budget, PlanError, PlanResult, PlannerConfig, Problem};
 use crate::terrain::{rasterise_no_fly_within, Cell, Grid, TerrainError};
 
 /// Why a mission file could not become a mission. The message of each says everything (no
@@ -261,12 +261,13 @@ impl PreparedMission {
         cfg: &PlannerConfig,
         budget: &Budget,
     ) -> Result<PlanResult, PipelineError> {
-        planner::plan_seeded_within(&self.grid, self.start, self.goal, cfg, budget).map_err(|e| {
-            match e {
-                PlanError::Params(p) => PipelineError::Invalid(MissionConfigError::planner(p)),
-                e => PipelineError::Plan(e),
-            }
-        })
+        self.problem(cfg)?.plan(budget).map_err(plan_error)
+    }
+
+    /// The planning problem from start to goal with `cfg`, checked (a command that also compares
+    /// with the optimum plans from it, so that A* runs once).
+    pub fn problem(&self, cfg: &PlannerConfig) -> Result<Problem<'_>, PipelineError> {
+        Problem::new(&self.grid, self.start, self.goal, cfg).map_err(plan_error)
     }
 
     /// Builds the mission of `file` for a planned path, and validates its items as an upload would.
@@ -297,6 +298,14 @@ impl PreparedMission {
             &legs,
             self.clearance_m,
         ))
+    }
+}
+
+/// A planner parameter is the mission file's error; the rest are the plan's.
+fn plan_error(e: PlanError) -> PipelineError {
+    match e {
+        PlanError::Params(p) => PipelineError::Invalid(MissionConfigError::planner(p)),
+        e => PipelineError::Plan(e),
     }
 }
 

@@ -114,7 +114,7 @@ mod tests {
 
     #[test]
     fn every_planner_stops_at_its_deadline_with_a_typed_error() {
-        use crate::planner::{plan_seeded_within, Algorithm, PlanError, PlannerConfig};
+        use crate::planner::{Algorithm, PlanError, PlannerConfig, Problem};
         use crate::terrain::Cell;
         let grid = flat(60, 60);
         let (start, goal) = (Cell::new(0, 0), Cell::new(59, 59));
@@ -130,14 +130,10 @@ mod tests {
                 iterations: 5,
                 ..PlannerConfig::default()
             };
-            let err = plan_seeded_within(
-                &grid,
-                start,
-                goal,
-                &cfg,
-                &Budget::time_limit(Duration::ZERO),
-            )
-            .unwrap_err();
+            let problem = Problem::new(&grid, start, goal, &cfg).unwrap();
+            let err = problem
+                .plan(&Budget::time_limit(Duration::ZERO))
+                .unwrap_err();
             let PlanError::Stopped(s) = &err else {
                 panic!("{algorithm:?}: {err}");
             };
@@ -148,7 +144,7 @@ mod tests {
             );
             assert!(err.to_string().starts_with("stopped after 0 "), "{err}");
             // Unlimited, the same problem plans.
-            assert!(plan_seeded_within(&grid, start, goal, &cfg, &Budget::unlimited()).is_ok());
+            assert!(problem.plan(&Budget::unlimited()).is_ok());
         }
     }
 

@@ -18,7 +18,7 @@ use crate::planner::colony::{Colony, ColonyOutcome, Features, Walk};
 use crate::planner::moves::Direction;
 use crate::planner::refined::{geodesic_distances, remove_loops};
 use crate::planner::result::best_after;
-use crate::planner::{astar, IterationStats, PlanError, PlannerConfig};
+use crate::planner::{IterationStats, PlanError, Problem};
 use crate::terrain::{Cell, Grid};
 
 /// Grids of at least this many cells (about 320 × 320) plan by corridor segments.
@@ -82,20 +82,17 @@ impl Crop {
     }
 }
 
-/// Plans `start` → `goal` on a large grid by corridor segments (see the module). The caller has
-/// checked the problem. `budget` is checked by A* and by every segment's colony; a stop reports
-/// the segments done.
+/// Plans the problem's start → goal on a large grid by corridor segments of `guide`, its A*
+/// optimum (see the module). `budget` is checked by every segment's colony; a stop reports the
+/// segments done.
 pub fn plan<R: Rng + ?Sized>(
-    grid: &Grid,
-    start: Cell,
-    goal: Cell,
-    cfg: &PlannerConfig,
+    problem: &Problem<'_>,
+    guide: &[Cell],
     rng: &mut R,
     budget: &Budget,
 ) -> Result<ColonyOutcome, PlanError> {
-    let (guide, _) = astar::shortest_path_within_budget(grid, start, goal, budget)?
-        .ok_or(PlanError::Unreachable { start, goal })?;
-    let segments: Vec<&[Cell]> = segments(&guide).collect();
+    let (grid, start, cfg) = (problem.grid(), problem.start(), problem.config());
+    let segments: Vec<&[Cell]> = segments(guide).collect();
     let mut path: Vec<Cell> = vec![start];
     let mut convergence: Vec<IterationStats> = (1..=cfg.iterations)
         .map(|iteration| IterationStats {
@@ -173,7 +170,7 @@ fn walk_of(grid: &Grid, cells: impl Iterator<Item = Cell>) -> Walk {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::planner::{moves, plan_seeded, plan_seeded_within, Algorithm};
+    use crate::planner::{self, astar, moves, Algorithm, PlannerConfig};
     use std::time::Duration;
 
     /// A 320 × 320 grid (above [`CORRIDOR_MIN_CELLS`]) with hills and walls the path must go round.
@@ -203,7 +200,7 @@ mod tests {
             iterations: 5,
             ..PlannerConfig::default()
         };
-        let a = plan_seeded(&g, start, goal, &cfg).unwrap();
+        let a = planner::plan(&g, start, goal, &cfg, &Budget::unlimited()).unwrap();
         assert_eq!(a.algorithm, Algorithm::Refined);
         assert!(moves::is_valid_path(&g, &a.cells));
         assert_eq!((a.cells[0], *a.cells.last().unwrap()), (start, goal));
@@ -216,7 +213,8 @@ mod tests {
         );
         assert_eq!(a.convergence.len(), 5);
         // Seeded: the same seed, the same path.
-        assert_eq!(plan_seeded(&g, start, goal, &cfg).unwrap().cells, a.cells);
+        let again = planner::plan(&g, start, goal, &cfg, &Budget::unlimited()).unwrap();
+        assert_eq!(again.cells, a.cells);
     }
 
     #[test]
@@ -236,7 +234,7 @@ mod tests {
     #[test]
     fn a_large_plan_stops_at_its_deadline() {
         let (g, start, goal) = large();
-        let err = plan_seeded_within(
+        let err = planner::plan(
             &g,
             start,
             goal,

@@ -6,8 +6,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::planner::result::best_after;
-use crate::planner::{plan_seeded_within, Algorithm, Budget, PlanError, PlanResult, PlannerConfig};
-use crate::terrain::{Cell, Grid};
+use crate::planner::{Algorithm, Budget, PlanError, PlanResult, Problem};
 
 /// The statistics of one algorithm over all runs.
 #[derive(Debug, Clone, Serialize)]
@@ -74,69 +73,41 @@ pub struct ConvergenceBand {
     pub index: Band,
 }
 
-/// Runs `algorithms` × seeds 1..=`runs` on one problem; `progress` is called once per finished run
-/// (from any thread). Each summary compares with the A* optimum.
-pub fn run_trials(
-    grid: &Grid,
-    start: Cell,
-    goal: Cell,
-    base: &PlannerConfig,
-    algorithms: &[Algorithm],
-    runs: usize,
-    progress: &(dyn Fn() + Sync),
-) -> Result<Vec<TrialSummary>, PlanError> {
-    run_trials_within(
-        grid,
-        start,
-        goal,
-        base,
-        algorithms,
-        runs,
-        progress,
-        &Budget::unlimited,
-    )
-}
-
-/// [`run_trials`] with each run planned within the [`Budget`] `budget()` returns as it starts
-/// (e.g. a time limit per run); the first run stopped stops the trials with its error.
-#[allow(clippy::too_many_arguments)]
-pub fn run_trials_within(
-    grid: &Grid,
-    start: Cell,
-    goal: Cell,
-    base: &PlannerConfig,
-    algorithms: &[Algorithm],
-    runs: usize,
-    progress: &(dyn Fn() + Sync),
-    budget: &(dyn Fn() -> Budget + Sync),
-) -> Result<Vec<TrialSummary>, PlanError> {
-    crate::planner::check_problem(grid, start, goal, base)?;
-    let optimal_length_cells =
-        crate::planner::astar::shortest_path(grid, start, goal).map_or(f64::NAN, |(_, len)| len);
-    let jobs: Vec<(Algorithm, u64)> = algorithms
-        .iter()
-        .flat_map(|a| (1..=runs as u64).map(move |s| (*a, s)))
-        .collect();
-    let results: Vec<PlanResult> = jobs
-        .par_iter()
-        .map(|&(algorithm, seed)| {
-            let cfg = PlannerConfig {
-                algorithm,
-                seed,
-                ..base.clone()
-            };
-            let r = plan_seeded_within(grid, start, goal, &cfg, &budget());
-            progress();
-            r
-        })
-        .collect::<Result<_, _>>()?;
-    Ok(algorithms
-        .iter()
-        .map(|a| {
-            let rs: Vec<&PlanResult> = results.iter().filter(|r| r.algorithm == *a).collect();
-            summarise(*a, &rs, optimal_length_cells)
-        })
-        .collect())
+impl Problem<'_> {
+    /// Runs `algorithms` × seeds 1..=`runs` on this problem (its configuration the base of every
+    /// run), each run planned within the [`Budget`] `budget()` returns as it starts (e.g. a time
+    /// limit per run); the first run stopped stops the trials with its error. `progress` is called
+    /// once per finished run (from any thread). Each summary compares with the A* optimum.
+    pub fn trials(
+        &self,
+        algorithms: &[Algorithm],
+        runs: usize,
+        progress: &(dyn Fn() + Sync),
+        budget: &(dyn Fn() -> Budget + Sync),
+    ) -> Result<Vec<TrialSummary>, PlanError> {
+        let optimal_length_cells = self.optimal_length_cells();
+        let jobs: Vec<(Algorithm, u64)> = algorithms
+            .iter()
+            .flat_map(|a| (1..=runs as u64).map(move |s| (*a, s)))
+            .collect();
+        let results: Vec<PlanResult> = jobs
+            .par_iter()
+            .map(|&(algorithm, seed)| {
+                let r = self
+                    .variant(algorithm, seed)
+                    .and_then(|run| run.plan(&budget()));
+                progress();
+                r
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(algorithms
+            .iter()
+            .map(|a| {
+                let rs: Vec<&PlanResult> = results.iter().filter(|r| r.algorithm == *a).collect();
+                summarise(*a, &rs, optimal_length_cells)
+            })
+            .collect())
+    }
 }
 
 fn summarise(algorithm: Algorithm, rs: &[&PlanResult], optimal: f64) -> TrialSummary {
