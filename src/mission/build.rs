@@ -22,7 +22,7 @@ use serde::Serialize;
 
 use crate::geo::LatLon;
 use crate::mission::any_angle::smooth_any_angle;
-use crate::mission::band::{band_profile, BandError};
+use crate::mission::band::{band_profile, BandError, BandPoint};
 use crate::mission::check::{check_items, CheckReport, ItemCheck, LegCheck, RtlCheck};
 use crate::mission::corridor::{corridor, GridPoint};
 use crate::mission::energy::{energy_profile, Gradients};
@@ -159,43 +159,134 @@ fn layout(n: usize, mission: &MissionFile) -> Result<(usize, Vec<u16>), MissionE
     Ok((count, seqs))
 }
 
-/// A profile with cuts ([`band_profile`] for `lowest` with `max_agl_m`, [`energy_profile`] for
-/// `energy`): the waypoints with the cuts it adds, their positions (corners keep theirs; cuts are
-/// rounded to 1e-7°), cells, seqs and altitudes.
-#[allow(clippy::type_complexity)]
-fn banded(
-    grid: &Grid,
-    mission: &MissionFile,
-    wps: &[Cell],
-    positions: &[LatLon],
-    points: &[GridPoint],
-) -> Result<(Vec<Cell>, Vec<LatLon>, usize, Vec<u16>, Vec<f64>), MissionError> {
-    let georef = grid.georef().ok_or(MissionError::NoGeoreference)?;
-    let band = match mission.altitude.profile {
-        ProfileKind::Lowest => band_profile(
-            grid,
-            points,
-            mission.clearance_m,
-            mission.max_agl_m.unwrap_or(f64::INFINITY),
-            mission.max_altitude_m,
-        ),
-        ProfileKind::Energy => {
-            let v = mission.horizontal_m_s();
-            energy_profile(
-                grid,
-                points,
-                mission.clearance_m,
-                mission.max_agl_m,
-                mission.max_altitude_m,
-                grid.cell_size_m().ok_or(MissionError::NoGeoreference)?,
-                Gradients {
-                    up: mission.climb_m_s() / v,
-                    down: mission.descent_m_s() / v,
-                },
-            )
+/// A waypoint placed on the grid, before its altitude: its cell, its position as written (the cell
+/// centre rounded to 1e-7°) and where that position falls on the grid.
+#[derive(Debug, Clone, Copy)]
+struct Placed {
+    cell: Cell,
+    position: LatLon,
+    point: GridPoint,
+}
+
+/// A waypoint with its profile altitude: what the items are written from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ProfiledWaypoint {
+    /// Its cell (a cut's: the cell its position falls in).
+    cell: Cell,
+    /// Its position, rounded to 1e-7°.
+    position: LatLon,
+    /// The profile's altitude, metres AMSL (before rounding up to the centimetre).
+    alt_m: f64,
+}
+
+/// How the altitudes are made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Profile {
+    /// `lowest` without `max_agl_m`: the lowest safe altitude at each waypoint, no cuts
+    /// ([`safe_altitudes`]).
+    Lowest,
+    /// `lowest` with `max_agl_m`: a height band, with cuts where the band must step
+    /// ([`band_profile`]).
+    Band,
+    /// `energy`: climbs and descents within the vehicle's gradients, with cuts
+    /// ([`energy_profile`]).
+    Energy,
+}
+
+impl Profile {
+    fn of(mission: &MissionFile) -> Profile {
+        match (mission.altitude.profile, mission.max_agl_m) {
+            (ProfileKind::Lowest, None) => Profile::Lowest,
+            (ProfileKind::Lowest, Some(_)) => Profile::Band,
+            (ProfileKind::Energy, _) => Profile::Energy,
         }
     }
-    .map_err(|e| match e {
+
+    /// The waypoints with their altitudes (and, for a band or an energy profile, the cuts it
+    /// adds). `seqs` are the items of the waypoints as placed, for the errors.
+    fn apply(
+        self,
+        grid: &Grid,
+        mission: &MissionFile,
+        placed: &[Placed],
+        seqs: &[u16],
+    ) -> Result<Vec<ProfiledWaypoint>, MissionError> {
+        let points: Vec<GridPoint> = placed.iter().map(|p| p.point).collect();
+        let band = match self {
+            Profile::Lowest => {
+                let alts =
+                    safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m)
+                        .map_err(|e| profile_error(e, mission, seqs))?;
+                return Ok(placed
+                    .iter()
+                    .zip(alts)
+                    .map(|(p, alt_m)| ProfiledWaypoint {
+                        cell: p.cell,
+                        position: p.position,
+                        alt_m,
+                    })
+                    .collect());
+            }
+            Profile::Band => band_profile(
+                grid,
+                &points,
+                mission.clearance_m,
+                mission.max_agl_m.unwrap_or(f64::INFINITY),
+                mission.max_altitude_m,
+            ),
+            Profile::Energy => {
+                let v = mission.horizontal_m_s();
+                energy_profile(
+                    grid,
+                    &points,
+                    mission.clearance_m,
+                    mission.max_agl_m,
+                    mission.max_altitude_m,
+                    grid.cell_size_m().ok_or(MissionError::NoGeoreference)?,
+                    Gradients {
+                        up: mission.climb_m_s() / v,
+                        down: mission.descent_m_s() / v,
+                    },
+                )
+            }
+        }
+        .map_err(|e| band_error(e, mission, placed))?;
+        with_cuts(grid, placed, &band)
+    }
+}
+
+/// A [`safe_altitudes`] error as the mission's: legs from 1, with the items they join.
+fn profile_error(e: ProfileError, mission: &MissionFile, seqs: &[u16]) -> MissionError {
+    match e {
+        ProfileError::LeavesGrid { leg } => {
+            let (from_seq, to_seq) = leg_seqs(seqs, leg);
+            MissionError::LegLeavesGrid {
+                leg: leg + 1,
+                from_seq,
+                to_seq,
+            }
+        }
+        ProfileError::AboveCeiling {
+            leg,
+            needed_m,
+            terrain_m,
+        } => {
+            let (from_seq, to_seq) = leg_seqs(seqs, leg);
+            MissionError::AboveCeiling {
+                leg: leg + 1,
+                from_seq,
+                to_seq,
+                needed_m,
+                terrain_m,
+                ceiling_m: mission.max_altitude_m.unwrap_or(f64::INFINITY),
+            }
+        }
+    }
+}
+
+/// A band's or an energy profile's error as the mission's.
+fn band_error(e: BandError, mission: &MissionFile, placed: &[Placed]) -> MissionError {
+    match e {
         BandError::LeavesGrid { leg } => MissionError::LegLeavesGrid {
             leg: leg + 1,
             from_seq: 0,
@@ -207,7 +298,9 @@ fn banded(
             floor_m,
             ..
         } if mission.max_agl_m.is_none() => {
-            let seqs = layout(wps.len(), mission).map(|l| l.1).unwrap_or_default();
+            let seqs = layout(placed.len(), mission)
+                .map(|l| l.1)
+                .unwrap_or_default();
             let (from_seq, to_seq) = if leg + 1 < seqs.len() {
                 leg_seqs(&seqs, leg)
             } else {
@@ -232,8 +325,8 @@ fn banded(
             top_m,
         } => MissionError::OutOfBand {
             leg: leg + 1,
-            from: wps[leg],
-            to: wps[leg + 1],
+            from: placed[leg].cell,
+            to: placed[leg + 1].cell,
             high_cell,
             high_terrain_m,
             low_cell,
@@ -242,48 +335,58 @@ fn banded(
             top_m,
             max_agl_m: mission.max_agl_m.unwrap_or(f64::INFINITY),
         },
-    })?;
-    let last = band.len() - 1;
-    let mut cells = Vec::with_capacity(band.len());
-    let mut pos = Vec::with_capacity(band.len());
-    for (k, b) in band.iter().enumerate() {
-        let input = if k == last { wps.len() - 1 } else { b.leg };
-        if b.corner {
-            cells.push(wps[input]);
-            pos.push(positions[input]);
-        } else {
-            let p = georef.to_latlon(b.point.row, b.point.col);
-            let p = LatLon {
-                lat_deg: round_e7(p.lat_deg),
-                lon_deg: round_e7(p.lon_deg),
-            };
-            // A cut is on the leg, inside the grid; its cell is where the check will place it.
-            cells.push(grid.cell_of(p).unwrap_or(wps[b.leg]));
-            pos.push(p);
-        }
     }
-    let (count, seqs) = layout(band.len(), mission)?;
-    Ok((
-        cells,
-        pos,
-        count,
-        seqs,
-        band.iter().map(|b| b.alt_m).collect(),
-    ))
+}
+
+/// The waypoints of a profile with cuts: corners keep their cell and position; a cut is rounded
+/// to 1e-7° and takes the cell its position falls in.
+fn with_cuts(
+    grid: &Grid,
+    placed: &[Placed],
+    band: &[BandPoint],
+) -> Result<Vec<ProfiledWaypoint>, MissionError> {
+    let georef = grid.georef().ok_or(MissionError::NoGeoreference)?;
+    let last = band.len() - 1;
+    Ok(band
+        .iter()
+        .enumerate()
+        .map(|(k, b)| {
+            let input = if k == last { placed.len() - 1 } else { b.leg };
+            let (cell, position) = if b.corner {
+                (placed[input].cell, placed[input].position)
+            } else {
+                let p = rounded(georef.to_latlon(b.point.row, b.point.col));
+                // A cut is on the leg, inside the grid; its cell is where the check will place it.
+                (grid.cell_of(p).unwrap_or(placed[b.leg].cell), p)
+            };
+            ProfiledWaypoint {
+                cell,
+                position,
+                alt_m: b.alt_m,
+            }
+        })
+        .collect())
+}
+
+/// A position rounded to MAVLink's 1e-7°.
+fn rounded(p: LatLon) -> LatLon {
+    LatLon {
+        lat_deg: round_e7(p.lat_deg),
+        lon_deg: round_e7(p.lon_deg),
+    }
 }
 
 fn leg_seqs(seqs: &[u16], leg: usize) -> (u16, u16) {
     (seqs[leg], seqs[leg + 1])
 }
 
-/// Builds the mission for the planned `cells` (start first, goal last) over `grid` with the options
-/// of `mission` (clearance, ceiling, altitude mode, smoothing, finish, speed, hold time, acceptance
-/// radius). See the module documentation.
-pub fn build(
+/// The waypoint cells of a path: its turning points, smoothed as the mission asks, with the
+/// path's sizes at each stage.
+fn waypoint_cells(
     grid: &Grid,
     cells: &[Cell],
     mission: &MissionFile,
-) -> Result<BuiltMission, MissionError> {
+) -> Result<(Vec<Cell>, WaypointCounts), MissionError> {
     for (index, &cell) in cells.iter().enumerate() {
         if !grid.contains(cell) {
             return Err(MissionError::CellOffGrid {
@@ -300,8 +403,7 @@ pub fn build(
             distinct: distinct.len(),
         });
     }
-    let georef = grid.georef().ok_or(MissionError::NoGeoreference)?;
-
+    grid.georef().ok_or(MissionError::NoGeoreference)?;
     let turns = turning_points(&distinct);
     let wps = match mission.smoothing {
         Smoothing::None => turns.clone(),
@@ -312,32 +414,28 @@ pub fn build(
         turning_points: turns.len(),
         smoothed: wps.len(),
     };
+    Ok((wps, counts))
+}
 
-    let (count, wp_seq) = layout(wps.len(), mission)?;
-
-    // Positions as written, and where they fall on the grid.
-    let positions: Vec<LatLon> = wps
+/// Places the waypoint cells (positions as written, and where they fall on the grid) and checks
+/// that every leg keeps the half-cell margin from obstacles.
+fn place(grid: &Grid, wps: &[Cell], seqs: &[u16]) -> Result<Vec<Placed>, MissionError> {
+    let georef = grid.georef().ok_or(MissionError::NoGeoreference)?;
+    let placed: Vec<Placed> = wps
         .iter()
-        .map(|&c| {
-            let p = georef.to_latlon(c.row as f64 + 0.5, c.col as f64 + 0.5);
-            LatLon {
-                lat_deg: round_e7(p.lat_deg),
-                lon_deg: round_e7(p.lon_deg),
+        .map(|&cell| {
+            let position = rounded(georef.to_latlon(cell.row as f64 + 0.5, cell.col as f64 + 0.5));
+            let (row, col) = georef.to_cell_coords(position);
+            Placed {
+                cell,
+                position,
+                point: GridPoint { row, col },
             }
         })
         .collect();
-    let points: Vec<GridPoint> = positions
-        .iter()
-        .map(|&p| {
-            let (row, col) = georef.to_cell_coords(p);
-            GridPoint { row, col }
-        })
-        .collect();
-
-    // Every leg must keep the half-cell margin from obstacles.
-    for (i, w) in points.windows(2).enumerate() {
-        let cor = corridor(w[0], w[1], grid.rows(), grid.cols());
-        let (from_seq, to_seq) = leg_seqs(&wp_seq, i);
+    for (i, w) in placed.windows(2).enumerate() {
+        let cor = corridor(w[0].point, w[1].point, grid.rows(), grid.cols());
+        let (from_seq, to_seq) = leg_seqs(seqs, i);
         if cor.leaves_grid {
             return Err(MissionError::LegLeavesGrid {
                 leg: i + 1,
@@ -350,63 +448,100 @@ pub fn build(
                 leg: i + 1,
                 from_seq,
                 to_seq,
-                from: wps[i],
-                to: wps[i + 1],
+                from: w[0].cell,
+                to: w[1].cell,
                 obstacle: cc.cell,
             });
         }
     }
+    Ok(placed)
+}
 
-    let lowest = mission.altitude.profile == ProfileKind::Lowest && mission.max_agl_m.is_none();
-    let alts = if !lowest {
-        Vec::new()
-    } else {
-        safe_altitudes(grid, &points, mission.clearance_m, mission.max_altitude_m).map_err(|e| {
-            match e {
-                ProfileError::LeavesGrid { leg } => {
-                    let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
-                    MissionError::LegLeavesGrid {
-                        leg: leg + 1,
-                        from_seq,
-                        to_seq,
-                    }
-                }
-                ProfileError::AboveCeiling {
-                    leg,
-                    needed_m,
-                    terrain_m,
-                } => {
-                    let (from_seq, to_seq) = leg_seqs(&wp_seq, leg);
-                    MissionError::AboveCeiling {
-                        leg: leg + 1,
-                        from_seq,
-                        to_seq,
-                        needed_m,
-                        terrain_m,
-                        ceiling_m: mission.max_altitude_m.unwrap_or(f64::INFINITY),
-                    }
-                }
-            }
-        })?
-    };
-    let (wps, positions, count, wp_seq, alts) = if lowest {
-        (wps, positions, count, wp_seq, alts)
-    } else {
-        banded(grid, mission, &wps, &positions, &points)?
-    };
+/// Builds the mission for the planned `cells` (start first, goal last) over `grid` with the options
+/// of `mission` (clearance, ceiling, altitude mode, smoothing, finish, speed, hold time, acceptance
+/// radius). See the module documentation.
+pub fn build(
+    grid: &Grid,
+    cells: &[Cell],
+    mission: &MissionFile,
+) -> Result<BuiltMission, MissionError> {
+    let (wps, counts) = waypoint_cells(grid, cells, mission)?;
+    let (_, placed_seqs) = layout(wps.len(), mission)?;
+    let placed = place(grid, &wps, &placed_seqs)?;
+    let route = Profile::of(mission).apply(grid, mission, &placed, &placed_seqs)?;
+    let (count, seqs) = layout(route.len(), mission)?;
+    let home_terrain = grid.height_m(route[0].cell);
+    let items = items(grid, mission, &route, &seqs, count, home_terrain)?;
 
-    let home_terrain = grid.height_m(wps[0]);
+    // The independent check, by the code that checks other tools' files.
+    let report = check_items(grid, &items, mission.clearance_m)?;
+    self_check(&report, mission.max_agl_m)?;
+    if let Some(leg) = report.legs.iter().find(|l| !l.obstacle_cells.is_empty()) {
+        let k = seqs.iter().position(|&s| s == leg.from_seq).unwrap_or(0);
+        return Err(MissionError::LegCrossesObstacle {
+            leg: leg.leg,
+            from_seq: leg.from_seq,
+            to_seq: leg.to_seq,
+            from: route[k].cell,
+            to: route[(k + 1).min(route.len() - 1)].cell,
+            obstacle: leg.obstacle_cells[0],
+        });
+    }
+
+    let waypoints: Vec<Waypoint> = route
+        .iter()
+        .zip(&seqs)
+        .map(|(w, &seq)| Waypoint {
+            seq,
+            cell: w.cell,
+            position: w.position,
+            terrain_m: grid.height_m(w.cell),
+            alt_amsl_m: report.items[usize::from(seq)].alt_amsl_m.unwrap_or(w.alt_m),
+        })
+        .collect();
+    let warnings = warnings(mission, home_terrain, &report);
+    let home = (route[0].position, home_terrain);
+    let goal_terrain_m = grid.height_m(route[route.len() - 1].cell);
+    let flight = flight(mission, home, goal_terrain_m, &report, &waypoints)?;
+
+    Ok(BuiltMission {
+        flight,
+        max_agl_m: mission.max_agl_m,
+        items,
+        info: report.items,
+        legs: report.legs,
+        waypoints,
+        counts,
+        altitude_mode: mission.altitude.mode,
+        clearance_m: mission.clearance_m,
+        home,
+        rtl: report.rtl,
+        cruise_speed_m_s: mission.cruise_speed_m_s,
+        warnings,
+    })
+}
+
+/// The items of `route` (home, take-off, the speed change, the waypoints, the finish) at `seqs`,
+/// altitudes in the mission's frame and never below the profile.
+fn items(
+    grid: &Grid,
+    mission: &MissionFile,
+    route: &[ProfiledWaypoint],
+    seqs: &[u16],
+    count: usize,
+    home_terrain: f64,
+) -> Result<Vec<MissionItem>, MissionError> {
     let frame = match mission.altitude.mode {
         AltitudeMode::Amsl => Frame::GLOBAL,
         AltitudeMode::Relative => Frame::GLOBAL_RELATIVE_ALT,
         AltitudeMode::Terrain => Frame::GLOBAL_TERRAIN_ALT,
     };
-    // The item altitude of waypoint k in the mission's frame, never below the profile.
-    let item_alt = |k: usize| -> f32 {
+    // The item altitude of waypoint `w` in the mission's frame, never below the profile.
+    let item_alt = |w: &ProfiledWaypoint| -> f32 {
         match mission.altitude.mode {
-            AltitudeMode::Amsl => alt_up_f32(alts[k]),
-            AltitudeMode::Relative => alt_up_f32(alts[k] - home_terrain),
-            AltitudeMode::Terrain => alt_up_f32(alts[k] - grid.height_m(wps[k])),
+            AltitudeMode::Amsl => alt_up_f32(w.alt_m),
+            AltitudeMode::Relative => alt_up_f32(w.alt_m - home_terrain),
+            AltitudeMode::Terrain => alt_up_f32(w.alt_m - grid.height_m(w.cell)),
         }
     };
     let positional =
@@ -421,33 +556,38 @@ pub fn build(
             lon_deg: p.lon_deg,
             alt_m,
         };
-
+    let unplaced = |seq: u16, command: Command, params: [f32; 4]| MissionItem {
+        seq,
+        frame: Frame::MISSION,
+        command,
+        current: false,
+        autocontinue: true,
+        params,
+        lat_deg: 0.0,
+        lon_deg: 0.0,
+        alt_m: 0.0,
+    };
+    let start = &route[0];
     let mut items = Vec::with_capacity(count);
     items.push(MissionItem::home(
-        positions[0].lat_deg,
-        positions[0].lon_deg,
+        start.position.lat_deg,
+        start.position.lon_deg,
         home_terrain as f32,
     ));
     items.push(positional(
         1,
         Command::NAV_TAKEOFF,
         [0.0; 4],
-        positions[0],
-        item_alt(0),
+        start.position,
+        item_alt(start),
     ));
     if let Some(v) = mission.cruise_speed_m_s {
-        items.push(MissionItem {
-            seq: 2,
-            frame: Frame::MISSION,
-            command: Command::DO_CHANGE_SPEED,
-            current: false,
-            autocontinue: true,
-            // Ground speed, the speed, throttle unchanged, absolute.
-            params: [1.0, v as f32, -1.0, 0.0],
-            lat_deg: 0.0,
-            lon_deg: 0.0,
-            alt_m: 0.0,
-        });
+        // Ground speed, the speed, throttle unchanged, absolute.
+        items.push(unplaced(
+            2,
+            Command::DO_CHANGE_SPEED,
+            [1.0, v as f32, -1.0, 0.0],
+        ));
     }
     let wp_params = [
         mission.hold_s as f32,
@@ -455,61 +595,29 @@ pub fn build(
         0.0,
         0.0,
     ];
-    for k in 1..wps.len() {
+    for (w, &seq) in route.iter().zip(seqs).skip(1) {
         items.push(positional(
-            wp_seq[k],
+            seq,
             Command::NAV_WAYPOINT,
             wp_params,
-            positions[k],
-            item_alt(k),
+            w.position,
+            item_alt(w),
         ));
     }
-    let last = *positions.last().unwrap_or(&positions[0]);
+    let last = route[route.len() - 1].position;
     let finish_seq = u16::try_from(items.len()).map_err(|_| MissionError::TooManyItems {
         count: items.len() + 1,
     })?;
     items.push(match mission.finish {
         Finish::Land => positional(finish_seq, Command::NAV_LAND, [0.0; 4], last, 0.0),
-        Finish::Rtl => MissionItem {
-            seq: finish_seq,
-            frame: Frame::MISSION,
-            command: Command::NAV_RETURN_TO_LAUNCH,
-            current: false,
-            autocontinue: true,
-            params: [0.0; 4],
-            lat_deg: 0.0,
-            lon_deg: 0.0,
-            alt_m: 0.0,
-        },
+        Finish::Rtl => unplaced(finish_seq, Command::NAV_RETURN_TO_LAUNCH, [0.0; 4]),
     });
+    Ok(items)
+}
 
-    // The independent check, by the code that checks other tools' files.
-    let report = check_items(grid, &items, mission.clearance_m)?;
-    self_check(&report, mission.max_agl_m)?;
-    if let Some(leg) = report.legs.iter().find(|l| !l.obstacle_cells.is_empty()) {
-        let k = wp_seq.iter().position(|&s| s == leg.from_seq).unwrap_or(0);
-        return Err(MissionError::LegCrossesObstacle {
-            leg: leg.leg,
-            from_seq: leg.from_seq,
-            to_seq: leg.to_seq,
-            from: wps[k],
-            to: wps[(k + 1).min(wps.len() - 1)],
-            obstacle: leg.obstacle_cells[0],
-        });
-    }
-
-    let waypoints: Vec<Waypoint> = (0..wps.len())
-        .map(|k| Waypoint {
-            seq: wp_seq[k],
-            cell: wps[k],
-            position: positions[k],
-            terrain_m: grid.height_m(wps[k]),
-            alt_amsl_m: report.items[usize::from(wp_seq[k])]
-                .alt_amsl_m
-                .unwrap_or(alts[k]),
-        })
-        .collect();
-
+/// What the operator must know before flying: the altitude reference's caveat and, for
+/// `finish: rtl`, the RTL altitude the return needs.
+fn warnings(mission: &MissionFile, home_terrain: f64, report: &CheckReport) -> Vec<String> {
     let mut warnings = Vec::new();
     match mission.altitude.mode {
         AltitudeMode::Amsl => {}
@@ -549,33 +657,40 @@ pub fn build(
             None => warnings.push("finish: rtl: the return home was not checked".into()),
         }
     }
+    warnings
+}
 
+/// Distance, climb, descent and time of the flight from `home` (position, terrain metres AMSL)
+/// through `waypoints`; a flight over `max_flight_time_s` is refused with its figures.
+fn flight(
+    mission: &MissionFile,
+    home: (LatLon, f64),
+    goal_terrain_m: f64,
+    report: &CheckReport,
+    waypoints: &[Waypoint],
+) -> Result<FlightTime, MissionError> {
     let speeds = FlightSpeeds {
         horizontal_m_s: mission.horizontal_m_s(),
         climb_m_s: mission.climb_m_s(),
         descent_m_s: mission.descent_m_s(),
         land_m_s: mission.land_m_s(),
     };
+    let (position, terrain_m) = home;
     let end = match (&mission.finish, &report.rtl) {
-        (Finish::Rtl, Some(rtl)) => FlightEnd::Rtl {
-            home: positions[0],
-            terrain_m: home_terrain,
-            rtl_amsl_m: rtl.needed_amsl_m,
-        },
-        (Finish::Rtl, None) => FlightEnd::Rtl {
-            home: positions[0],
-            terrain_m: home_terrain,
-            rtl_amsl_m: f64::NEG_INFINITY,
+        (Finish::Rtl, rtl) => FlightEnd::Rtl {
+            home: position,
+            terrain_m,
+            rtl_amsl_m: rtl.as_ref().map_or(f64::NEG_INFINITY, |r| r.needed_amsl_m),
         },
         (Finish::Land, _) => FlightEnd::Land {
-            terrain_m: grid.height_m(*wps.last().unwrap_or(&wps[0])),
+            terrain_m: goal_terrain_m,
         },
     };
     let flown: Vec<(u16, LatLon, f64)> = waypoints
         .iter()
-        .map(|w: &Waypoint| (w.seq, w.position, w.alt_amsl_m))
+        .map(|w| (w.seq, w.position, w.alt_amsl_m))
         .collect();
-    let flight = flight_time(home_terrain, &flown, mission.hold_s, end, speeds);
+    let flight = flight_time(terrain_m, &flown, mission.hold_s, end, speeds);
     if let Some(max_s) = mission.max_flight_time_s.filter(|&m| flight.total_s > m) {
         return Err(MissionError::TooLong {
             time_s: flight.total_s,
@@ -588,22 +703,7 @@ pub fn build(
             descent_m_s: speeds.descent_m_s,
         });
     }
-
-    Ok(BuiltMission {
-        flight,
-        max_agl_m: mission.max_agl_m,
-        items,
-        info: report.items,
-        legs: report.legs,
-        waypoints,
-        counts,
-        altitude_mode: mission.altitude.mode,
-        clearance_m: mission.clearance_m,
-        home: (positions[0], home_terrain),
-        rtl: report.rtl,
-        cruise_speed_m_s: mission.cruise_speed_m_s,
-        warnings,
-    })
+    Ok(flight)
 }
 
 /// The build's last guard: the items it made, checked by [`check_items`] (the code that checks
