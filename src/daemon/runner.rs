@@ -17,7 +17,7 @@ use super::error::{PlanningError, TaskEnded};
 use super::jobs::{ItemRecord, JobRecord, JobSource, JobState, Readback, TransferProgress};
 use super::prepare::{prepare, Prepared};
 use super::terrains::load_within;
-use super::vehicle::{UploadResult, VehicleCommand, VehicleHandle};
+use super::vehicle::{Upload, UploadResult, VehicleCommand, VehicleHandle};
 use super::Shared;
 use crate::escape::escape_control;
 use crate::link::ops::Phase;
@@ -376,7 +376,7 @@ async fn upload(
             });
         });
     });
-    let cmd = VehicleCommand::Upload {
+    let upload = Upload {
         job: id.to_string(),
         items: prepared.items.clone(),
         in_flight,
@@ -384,8 +384,8 @@ async fn upload(
         fence: prepared.fence.clone(),
         flown: Some(Box::new(flown)),
         observe,
-        reply,
     };
+    let cmd = VehicleCommand::Upload { upload, reply };
     if !handle.send(cmd, &shared.shutdown).await {
         return None;
     }

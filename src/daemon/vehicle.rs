@@ -85,25 +85,31 @@ fn armed_gate(
         .map_err(|e| UploadResult::Failed(VehicleError::InFlightRefused(e)))
 }
 
+/// A mission to upload and verify.
+pub struct Upload {
+    /// The job, for logs.
+    pub job: String,
+    /// The items, seq 0 = home.
+    pub items: Vec<MissionItem>,
+    /// Whether an armed vehicle's mission may be replaced.
+    pub in_flight: InFlight,
+    /// The mission's terrain: once verified, the vehicle's TERRAIN_REQUESTs are answered from it
+    /// (`None`: no terrain answers after this mission).
+    pub terrain: Option<Arc<Grid>>,
+    /// The mission's fence and rally points, uploaded and verified after it.
+    pub fence: Option<FenceToUpload>,
+    /// The mission as a re-plan would start from it, once verified.
+    pub flown: Option<Box<FlownMission>>,
+    /// Progress.
+    pub observe: Observer,
+}
+
 /// What other tasks ask a vehicle task.
 pub enum VehicleCommand {
     /// Upload and verify a mission.
     Upload {
-        /// The job, for logs.
-        job: String,
-        /// The items, seq 0 = home.
-        items: Vec<MissionItem>,
-        /// Whether an armed vehicle's mission may be replaced.
-        in_flight: InFlight,
-        /// The mission's terrain: once verified, the vehicle's TERRAIN_REQUESTs are answered
-        /// from it (`None`: no terrain answers after this mission).
-        terrain: Option<Arc<Grid>>,
-        /// The mission's fence and rally points, uploaded and verified after it.
-        fence: Option<FenceToUpload>,
-        /// The mission as a re-plan would start from it, once verified.
-        flown: Option<Box<FlownMission>>,
-        /// Progress.
-        observe: Observer,
+        /// What to upload.
+        upload: Upload,
         /// The result.
         reply: oneshot::Sender<UploadResult>,
     },
@@ -128,10 +134,10 @@ pub enum VehicleCommand {
 impl std::fmt::Debug for VehicleCommand {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            VehicleCommand::Upload { job, items, .. } => f
+            VehicleCommand::Upload { upload, .. } => f
                 .debug_struct("Upload")
-                .field("job", job)
-                .field("items", &items.len())
+                .field("job", &upload.job)
+                .field("items", &upload.items.len())
                 .finish(),
             VehicleCommand::Replan { job, .. } => {
                 f.debug_struct("Replan").field("job", job).finish()
@@ -626,182 +632,13 @@ impl Task {
     /// Runs one command; `Some` when the link must be reopened or the task stop.
     async fn command(&self, link: &mut Link, cmd: VehicleCommand) -> Option<Served> {
         match cmd {
-            VehicleCommand::Upload {
-                job,
-                items,
-                in_flight,
-                terrain,
-                fence,
-                flown,
-                mut observe,
-                reply,
-            } => {
-                let vehicle = match self.vehicle(link).await {
-                    Ok(v) => v,
-                    Err(e) => {
-                        let _ = reply.send(UploadResult::Failed(e));
-                        return None;
-                    }
-                };
-                // The last check before the transfer, on the freshest heartbeat.
-                let in_flight_hold = match armed_gate(&vehicle.flight, in_flight) {
-                    Ok(hold) => hold,
-                    Err(refusal) => {
-                        tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "upload not started: the vehicle is armed");
-                        let _ = reply.send(refusal);
-                        return None;
-                    }
-                };
-                if in_flight_hold.is_some() {
-                    tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "replacing the mission of an armed vehicle (in_flight: replace): in-flight sequence");
-                }
-                set(&self.status, |st| st.transfer_job = Some(job.clone()));
-                tracing::info!(vehicle = %self.s.name, %job, items = items.len(), "upload starts");
-                let opts = UploadOptions {
-                    verify: true,
-                    ..UploadOptions::default()
-                };
-                let status = self.status.clone();
-                let mut observe_all = |phase: Phase, p: Progress| {
-                    // Every transfer event is a message from the vehicle: the link is alive even
-                    // though the transfer loop, not this task, reads its heartbeats meanwhile.
-                    set(&status, |st| {
-                        if st.link == LinkState::Connected {
-                            st.last_heartbeat = Some(Instant::now());
-                        }
-                    });
-                    observe(phase, p);
-                };
-                let transfer = async {
-                    let report = match in_flight_hold {
-                        None => {
-                            ops::upload(link, &vehicle, &items, &opts, &mut observe_all).await?
-                        }
-                        Some(hold) => {
-                            let mut on_step = |_: &[crate::link::inflight::StepRecord], p| {
-                                observe_all(Phase::Upload, p)
-                            };
-                            ops::replace_in_flight(
-                                link,
-                                &vehicle,
-                                &items,
-                                &opts,
-                                hold,
-                                &mut on_step,
-                            )
-                            .await?
-                            .map_err(VehicleError::InFlight)?
-                        }
-                    };
-                    // Only once the mission is verified: a fence without its mission would fence
-                    // in a path the vehicle does not fly.
-                    let fenced = match &fence {
-                        Some(f) => Some(Box::new(
-                            upload_fence_and_rally(link, &vehicle, f, &opts, &mut observe_all)
-                                .await?,
-                        )),
-                        None => None,
-                    };
-                    Ok::<_, VehicleError>((report, fenced))
-                };
-                let result = tokio::select! {
-                    r = transfer => Some(r),
-                    () = self.shutdown.cancelled() => None,
-                };
-                set(&self.status, |st| st.transfer_job = None);
-                match result {
-                    Some(Ok((report, fenced))) => {
-                        tracing::info!(vehicle = %self.s.name, %job, "upload verified");
-                        // The vehicle flies this mission now: its terrain is the one to answer from.
-                        let name = terrain.as_ref().map(|g| g.name().to_string());
-                        if let Ok(mut t) = self.terrain.lock() {
-                            *t = terrain;
-                        }
-                        set(&self.status, |st| st.terrain = name);
-                        if let Ok(mut f) = self.flown.lock() {
-                            *f = flown.map(|b| *b);
-                        }
-                        self.answer_terrain(link);
-                        let _ = reply.send(UploadResult::Verified(Box::new(report), fenced));
-                        None
-                    }
-                    Some(Err(e)) => {
-                        tracing::warn!(vehicle = %self.s.name, %job, error = %e, "upload failed");
-                        let closed = e.link_closed();
-                        let _ = reply.send(UploadResult::Failed(e));
-                        closed
-                            .then(|| Served::Reconnect("the link closed during a transfer".into()))
-                    }
-                    None => {
-                        // Tell the vehicle to drop the partial upload (it keeps its previous
-                        // mission), as QGroundControl does when a transfer is abandoned.
-                        let ack = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
-                            target_system: vehicle.system,
-                            target_component: vehicle.component,
-                            mavtype: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-                            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
-                            ..Default::default()
-                        });
-                        if let Err(e) = link.send(&ack).await {
-                            tracing::warn!(vehicle = %self.s.name, error = %e, "cancel not sent");
-                        }
-                        tracing::warn!(vehicle = %self.s.name, %job, "upload cancelled by the shutdown");
-                        let _ = reply.send(UploadResult::Cancelled);
-                        Some(Served::Stop)
-                    }
-                }
-            }
+            VehicleCommand::Upload { upload, reply } => self.upload(link, upload, reply).await,
             VehicleCommand::Replan {
                 job,
                 request,
-                mut observe,
+                observe,
                 reply,
-            } => {
-                let from = self.flown.lock().ok().and_then(|f| f.clone());
-                let Some(from) = from else {
-                    let _ = reply.send(ReplanResult::Failed {
-                        reason: format!(
-                            "no mission was verified on vehicle `{}` by this daemon since it \
-                             started: a re-plan starts from the mission the vehicle flies; \
-                             nothing was sent",
-                            self.s.name
-                        ),
-                        steps: Vec::new(),
-                    });
-                    return None;
-                };
-                let vehicle = match self.vehicle(link).await {
-                    Ok(v) => v,
-                    Err(e) => {
-                        let _ = reply.send(ReplanResult::Failed {
-                            reason: format!("{e}; nothing was sent"),
-                            steps: Vec::new(),
-                        });
-                        return None;
-                    }
-                };
-                set(&self.status, |st| st.transfer_job = Some(job.clone()));
-                tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "in-flight re-plan starts");
-                let run = super::replan::run_on_link(link, &vehicle, &from, &request, &mut observe);
-                let result = tokio::select! {
-                    r = run => Some(r),
-                    () = self.shutdown.cancelled() => None,
-                };
-                set(&self.status, |st| st.transfer_job = None);
-                match result {
-                    Some((result, next)) => {
-                        if let (Some(next), Ok(mut f)) = (next, self.flown.lock()) {
-                            *f = Some(next);
-                        }
-                        let _ = reply.send(result);
-                        None
-                    }
-                    None => {
-                        drop(reply);
-                        Some(Served::Stop)
-                    }
-                }
-            }
+            } => self.replan(link, &job, &request, observe, reply).await,
             VehicleCommand::Start { reply } => {
                 let r = self.start(link).await;
                 if r.is_ok() {
@@ -810,6 +647,188 @@ impl Task {
                 }
                 let _ = reply.send(r);
                 None
+            }
+        }
+    }
+
+    /// Uploads and verifies a mission (and its fence), after the armed gate on the freshest
+    /// heartbeat; the answer goes to `reply`.
+    async fn upload(
+        &self,
+        link: &mut Link,
+        mut cmd: Upload,
+        reply: oneshot::Sender<UploadResult>,
+    ) -> Option<Served> {
+        let job = cmd.job.clone();
+        let vehicle = match self.vehicle(link).await {
+            Ok(v) => v,
+            Err(e) => {
+                let _ = reply.send(UploadResult::Failed(e));
+                return None;
+            }
+        };
+        // The last check before the transfer, on the freshest heartbeat.
+        let hold = match armed_gate(&vehicle.flight, cmd.in_flight) {
+            Ok(hold) => hold,
+            Err(refusal) => {
+                tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "upload not started: the vehicle is armed");
+                let _ = reply.send(refusal);
+                return None;
+            }
+        };
+        if hold.is_some() {
+            tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "replacing the mission of an armed vehicle (in_flight: replace): in-flight sequence");
+        }
+        set(&self.status, |st| st.transfer_job = Some(job.clone()));
+        tracing::info!(vehicle = %self.s.name, %job, items = cmd.items.len(), "upload starts");
+        let result = tokio::select! {
+            r = self.transfer(link, &vehicle, &mut cmd, hold) => Some(r),
+            () = self.shutdown.cancelled() => None,
+        };
+        set(&self.status, |st| st.transfer_job = None);
+        match result {
+            Some(Ok((report, fenced))) => {
+                tracing::info!(vehicle = %self.s.name, %job, "upload verified");
+                // The vehicle flies this mission now: its terrain is the one to answer from.
+                let name = cmd.terrain.as_ref().map(|g| g.name().to_string());
+                if let Ok(mut t) = self.terrain.lock() {
+                    *t = cmd.terrain;
+                }
+                set(&self.status, |st| st.terrain = name);
+                if let Ok(mut f) = self.flown.lock() {
+                    *f = cmd.flown.map(|b| *b);
+                }
+                self.answer_terrain(link);
+                let _ = reply.send(UploadResult::Verified(Box::new(report), fenced));
+                None
+            }
+            Some(Err(e)) => {
+                tracing::warn!(vehicle = %self.s.name, %job, error = %e, "upload failed");
+                let closed = e.link_closed();
+                let _ = reply.send(UploadResult::Failed(e));
+                closed.then(|| Served::Reconnect("the link closed during a transfer".into()))
+            }
+            None => {
+                self.cancel_upload(link, &vehicle).await;
+                tracing::warn!(vehicle = %self.s.name, %job, "upload cancelled by the shutdown");
+                let _ = reply.send(UploadResult::Cancelled);
+                Some(Served::Stop)
+            }
+        }
+    }
+
+    /// The transfer of an upload: the mission (by the in-flight sequence under `hold`), then,
+    /// once it is verified, its fence and rally points.
+    async fn transfer(
+        &self,
+        link: &mut Link,
+        vehicle: &Vehicle,
+        cmd: &mut Upload,
+        hold: Option<crate::link::inflight::Hold>,
+    ) -> Result<(UploadReport, Option<Box<FenceUploadReport>>), VehicleError> {
+        let opts = UploadOptions {
+            verify: true,
+            ..UploadOptions::default()
+        };
+        let status = self.status.clone();
+        let observe = &mut cmd.observe;
+        let mut observe_all = |phase: Phase, p: Progress| {
+            // Every transfer event is a message from the vehicle: the link is alive even
+            // though the transfer loop, not this task, reads its heartbeats meanwhile.
+            set(&status, |st| {
+                if st.link == LinkState::Connected {
+                    st.last_heartbeat = Some(Instant::now());
+                }
+            });
+            observe(phase, p);
+        };
+        let report = match hold {
+            None => ops::upload(link, vehicle, &cmd.items, &opts, &mut observe_all).await?,
+            Some(hold) => {
+                let mut on_step =
+                    |_: &[crate::link::inflight::StepRecord], p| observe_all(Phase::Upload, p);
+                ops::replace_in_flight(link, vehicle, &cmd.items, &opts, hold, &mut on_step)
+                    .await?
+                    .map_err(VehicleError::InFlight)?
+            }
+        };
+        // Only once the mission is verified: a fence without its mission would fence in a path
+        // the vehicle does not fly.
+        let fenced = match &cmd.fence {
+            Some(f) => Some(Box::new(
+                upload_fence_and_rally(link, vehicle, f, &opts, &mut observe_all).await?,
+            )),
+            None => None,
+        };
+        Ok((report, fenced))
+    }
+
+    /// Tells the vehicle to drop a partial upload (it keeps its previous mission), as
+    /// QGroundControl does when a transfer is abandoned.
+    async fn cancel_upload(&self, link: &mut Link, vehicle: &Vehicle) {
+        let ack = MavMessage::MISSION_ACK(MISSION_ACK_DATA {
+            target_system: vehicle.system,
+            target_component: vehicle.component,
+            mavtype: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+            mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+            ..Default::default()
+        });
+        if let Err(e) = link.send(&ack).await {
+            tracing::warn!(vehicle = %self.s.name, error = %e, "cancel not sent");
+        }
+    }
+
+    /// Re-plans the mission the vehicle flies (the last one verified here), in flight.
+    async fn replan(
+        &self,
+        link: &mut Link,
+        job: &str,
+        request: &ReplanRequest,
+        mut observe: StepObserver,
+        reply: oneshot::Sender<ReplanResult>,
+    ) -> Option<Served> {
+        let from = self.flown.lock().ok().and_then(|f| f.clone());
+        let Some(from) = from else {
+            let _ = reply.send(ReplanResult::Failed {
+                reason: format!(
+                    "no mission was verified on vehicle `{}` by this daemon since it \
+                     started: a re-plan starts from the mission the vehicle flies; \
+                     nothing was sent",
+                    self.s.name
+                ),
+                steps: Vec::new(),
+            });
+            return None;
+        };
+        let vehicle = match self.vehicle(link).await {
+            Ok(v) => v,
+            Err(e) => {
+                let _ = reply.send(ReplanResult::Failed {
+                    reason: format!("{e}; nothing was sent"),
+                    steps: Vec::new(),
+                });
+                return None;
+            }
+        };
+        set(&self.status, |st| st.transfer_job = Some(job.to_string()));
+        tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "in-flight re-plan starts");
+        let run = super::replan::run_on_link(link, &vehicle, &from, request, &mut observe);
+        let result = tokio::select! {
+            r = run => Some(r),
+            () = self.shutdown.cancelled() => None,
+        };
+        set(&self.status, |st| st.transfer_job = None);
+        match result {
+            Some((result, next)) => {
+                if let (Some(next), Ok(mut f)) = (next, self.flown.lock()) {
+                    *f = Some(next);
+                }
+                let _ = reply.send(result);
+                None
+            }
+            None => {
+                drop(reply);
+                Some(Served::Stop)
             }
         }
     }
@@ -964,7 +983,7 @@ mod tests {
         );
         let upload = |in_flight| {
             let (reply, answer) = oneshot::channel();
-            let cmd = VehicleCommand::Upload {
+            let upload = Upload {
                 job: "j1".into(),
                 items: mission(5),
                 in_flight,
@@ -972,8 +991,8 @@ mod tests {
                 fence: None,
                 flown: None,
                 observe: Box::new(|_, _| {}),
-                reply,
             };
+            let cmd = VehicleCommand::Upload { upload, reply };
             (cmd, answer)
         };
         let (cmd, answer) = upload(InFlight::Hold);

@@ -340,10 +340,7 @@ impl TerrainFile {
     /// Where the heights come from, validated: exactly one of `heights_csv` and `source`, and a
     /// consistent georeference.
     pub fn heights_source(&self, file: &str) -> Result<HeightsSource, TerrainError> {
-        let config = |message: &str| TerrainError::Config {
-            file: file.to_string(),
-            message: message.to_string(),
-        };
+        let config = |message: &str| config_error(file, message);
         let placed = [
             self.origin.is_some(),
             self.utm.is_some(),
@@ -362,129 +359,153 @@ impl TerrainFile {
                          a DEM `source` carries its own placement (give an .asc its `source.crs`)",
                     ));
                 }
-                let format = match src.format.or_else(|| DemFormat::from_name(&src.path)) {
-                    Some(f) => f,
-                    None => {
-                        return Err(config(&format!(
-                            "source.path `{}`: cannot tell the format from the extension; set source.format \
-                             (asc, hgt, geotiff)",
-                            src.path
-                        )))
-                    }
-                };
-                let crs = src
-                    .crs
-                    .as_ref()
-                    .map(|c| c.crs())
-                    .transpose()
-                    .map_err(|m| config(&format!("source.{m}")))?;
-                match format {
-                    DemFormat::Hgt if crs.is_some() => return Err(config(
-                        "source.crs: an .hgt tile is always WGS84 degrees; use `tile` to place it",
-                    )),
-                    DemFormat::Asc | DemFormat::Geotiff if src.tile.is_some() => {
-                        return Err(config("source.tile is for .hgt files only"))
-                    }
-                    _ => {}
-                }
-                Ok(HeightsSource::Dem {
-                    path: src.path.clone(),
-                    format,
-                    crs,
-                    tile: src.tile.clone(),
-                })
+                dem_source(src, file)
             }
             (Some(path), None) => {
                 if placed > 1 {
                     return Err(config("give at most one of `origin`, `utm`, `geographic`"));
                 }
-                let size = match self.cell_size_m {
-                    Some(s) if !(s.is_finite() && s > 0.0) => {
-                        return Err(config(&format!(
-                            "cell_size_m {s} must be a positive number of metres"
-                        )))
-                    }
-                    s => s,
-                };
-                let georef = if let Some(o) = self.origin {
-                    let Some(cell_size_m) = size else {
-                        return Err(config("`origin` needs `cell_size_m`"));
-                    };
-                    if !(o.lat_deg.abs() < 90.0 && o.lon_deg.abs() <= 180.0) {
-                        return Err(config(
-                            "origin: latitude must be within ±90 (exclusive), longitude ±180",
-                        ));
-                    }
-                    Some(Georef::LocalTangent {
-                        origin: o,
-                        cell_size_m,
-                    })
-                } else if let Some(u) = self.utm {
-                    let Some(cell_size_m) = size else {
-                        return Err(config("`utm` needs `cell_size_m`"));
-                    };
-                    if !(1..=60).contains(&u.zone) {
-                        return Err(config(&format!("utm.zone {} is not 1..=60", u.zone)));
-                    }
-                    if !(u.nw_easting_m.is_finite() && u.nw_northing_m.is_finite()) {
-                        return Err(config("utm: easting and northing must be finite"));
-                    }
-                    if !UTM_EASTING_RANGE_M.contains(&u.nw_easting_m) {
-                        return Err(config(&format!(
-                            "utm.nw_easting_m {} m is not a UTM easting ({} ..= {} m)",
-                            u.nw_easting_m,
-                            UTM_EASTING_RANGE_M.start(),
-                            UTM_EASTING_RANGE_M.end()
-                        )));
-                    }
-                    if !UTM_NORTHING_RANGE_M.contains(&u.nw_northing_m) {
-                        return Err(config(&format!(
-                            "utm.nw_northing_m {} m is not a UTM northing ({} ..= {} m)",
-                            u.nw_northing_m,
-                            UTM_NORTHING_RANGE_M.start(),
-                            UTM_NORTHING_RANGE_M.end()
-                        )));
-                    }
-                    Some(Georef::Utm {
-                        zone: u.zone,
-                        northern: u.hemisphere == Hemisphere::North,
-                        nw_easting_m: u.nw_easting_m,
-                        nw_northing_m: u.nw_northing_m,
-                        cell_size_m,
-                    })
-                } else if let Some(g) = self.geographic {
-                    if size.is_some() {
-                        return Err(config("`geographic` grids give `cell_lat_deg`/`cell_lon_deg`, not `cell_size_m`"));
-                    }
-                    let ok = |v: f64| v.is_finite() && v > 0.0 && v <= 10.0;
-                    if !(ok(g.cell_lat_deg) && ok(g.cell_lon_deg)) {
-                        return Err(config(
-                            "geographic: cell_lat_deg and cell_lon_deg must be in (0, 10]",
-                        ));
-                    }
-                    if !(g.nw_corner.lat_deg.abs() <= 90.0 && g.nw_corner.lon_deg.abs() <= 180.0) {
-                        return Err(config(
-                            "geographic.nw_corner is not a valid latitude/longitude",
-                        ));
-                    }
-                    Some(Georef::Geographic {
-                        nw_corner: g.nw_corner,
-                        cell_lat_deg: g.cell_lat_deg,
-                        cell_lon_deg: g.cell_lon_deg,
-                    })
-                } else {
-                    if size.is_some() {
-                        return Err(config("`cell_size_m` needs `origin` or `utm`"));
-                    }
-                    None
-                };
                 Ok(HeightsSource::Csv {
                     path: path.clone(),
-                    georef,
+                    georef: self.csv_georef(file)?,
                 })
             }
         }
     }
+
+    /// The georeference of a `heights_csv` grid (at most one of `origin`, `utm`, `geographic`).
+    fn csv_georef(&self, file: &str) -> Result<Option<Georef>, TerrainError> {
+        let config = |message: &str| config_error(file, message);
+        let size = match self.cell_size_m {
+            Some(s) if !(s.is_finite() && s > 0.0) => {
+                return Err(config(&format!(
+                    "cell_size_m {s} must be a positive number of metres"
+                )))
+            }
+            s => s,
+        };
+        let georef = if let Some(o) = self.origin {
+            let Some(cell_size_m) = size else {
+                return Err(config("`origin` needs `cell_size_m`"));
+            };
+            if !(o.lat_deg.abs() < 90.0 && o.lon_deg.abs() <= 180.0) {
+                return Err(config(
+                    "origin: latitude must be within ±90 (exclusive), longitude ±180",
+                ));
+            }
+            Some(Georef::LocalTangent {
+                origin: o,
+                cell_size_m,
+            })
+        } else if let Some(u) = self.utm {
+            let Some(cell_size_m) = size else {
+                return Err(config("`utm` needs `cell_size_m`"));
+            };
+            if !(1..=60).contains(&u.zone) {
+                return Err(config(&format!("utm.zone {} is not 1..=60", u.zone)));
+            }
+            if !(u.nw_easting_m.is_finite() && u.nw_northing_m.is_finite()) {
+                return Err(config("utm: easting and northing must be finite"));
+            }
+            if !UTM_EASTING_RANGE_M.contains(&u.nw_easting_m) {
+                return Err(config(&format!(
+                    "utm.nw_easting_m {} m is not a UTM easting ({} ..= {} m)",
+                    u.nw_easting_m,
+                    UTM_EASTING_RANGE_M.start(),
+                    UTM_EASTING_RANGE_M.end()
+                )));
+            }
+            if !UTM_NORTHING_RANGE_M.contains(&u.nw_northing_m) {
+                return Err(config(&format!(
+                    "utm.nw_northing_m {} m is not a UTM northing ({} ..= {} m)",
+                    u.nw_northing_m,
+                    UTM_NORTHING_RANGE_M.start(),
+                    UTM_NORTHING_RANGE_M.end()
+                )));
+            }
+            Some(Georef::Utm {
+                zone: u.zone,
+                northern: u.hemisphere == Hemisphere::North,
+                nw_easting_m: u.nw_easting_m,
+                nw_northing_m: u.nw_northing_m,
+                cell_size_m,
+            })
+        } else if let Some(g) = self.geographic {
+            if size.is_some() {
+                return Err(config(
+                    "`geographic` grids give `cell_lat_deg`/`cell_lon_deg`, not `cell_size_m`",
+                ));
+            }
+            let ok = |v: f64| v.is_finite() && v > 0.0 && v <= 10.0;
+            if !(ok(g.cell_lat_deg) && ok(g.cell_lon_deg)) {
+                return Err(config(
+                    "geographic: cell_lat_deg and cell_lon_deg must be in (0, 10]",
+                ));
+            }
+            if !(g.nw_corner.lat_deg.abs() <= 90.0 && g.nw_corner.lon_deg.abs() <= 180.0) {
+                return Err(config(
+                    "geographic.nw_corner is not a valid latitude/longitude",
+                ));
+            }
+            Some(Georef::Geographic {
+                nw_corner: g.nw_corner,
+                cell_lat_deg: g.cell_lat_deg,
+                cell_lon_deg: g.cell_lon_deg,
+            })
+        } else {
+            if size.is_some() {
+                return Err(config("`cell_size_m` needs `origin` or `utm`"));
+            }
+            None
+        };
+        Ok(georef)
+    }
+}
+
+/// A `TerrainError::Config` of `file`.
+fn config_error(file: &str, message: &str) -> TerrainError {
+    TerrainError::Config {
+        file: file.to_string(),
+        message: message.to_string(),
+    }
+}
+
+/// A DEM `source:` validated: its format (given, or by the extension), its CRS and tile.
+fn dem_source(src: &DemSource, file: &str) -> Result<HeightsSource, TerrainError> {
+    let config = |message: &str| config_error(file, message);
+    let format = match src.format.or_else(|| DemFormat::from_name(&src.path)) {
+        Some(f) => f,
+        None => {
+            return Err(config(&format!(
+                "source.path `{}`: cannot tell the format from the extension; set source.format \
+                 (asc, hgt, geotiff)",
+                src.path
+            )))
+        }
+    };
+    let crs = src
+        .crs
+        .as_ref()
+        .map(|c| c.crs())
+        .transpose()
+        .map_err(|m| config(&format!("source.{m}")))?;
+    match format {
+        DemFormat::Hgt if crs.is_some() => {
+            return Err(config(
+                "source.crs: an .hgt tile is always WGS84 degrees; use `tile` to place it",
+            ))
+        }
+        DemFormat::Asc | DemFormat::Geotiff if src.tile.is_some() => {
+            return Err(config("source.tile is for .hgt files only"))
+        }
+        _ => {}
+    }
+    Ok(HeightsSource::Dem {
+        path: src.path.clone(),
+        format,
+        crs,
+        tile: src.tile.clone(),
+    })
 }
 
 #[cfg(test)]

@@ -158,123 +158,135 @@ pub fn parse_plan(text: &str) -> Result<Vec<MissionItem>, ImportError> {
     let mut items = Vec::with_capacity(list.len() + 1);
     items.push(home_item);
     for (k, v) in list.iter().enumerate() {
-        let path = format!("mission.items[{k}]");
-        let obj = object(v, &path)?;
-        match obj.get("type") {
-            Some(Value::String(t)) if t == "SimpleItem" => {}
-            Some(Value::String(t)) if t == "ComplexItem" => {
-                let which = obj
-                    .get("complexItemType")
-                    .and_then(Value::as_str)
-                    .unwrap_or("unknown");
-                return Err(bad(
-                    format!("{path}.type"),
-                    format!("complex item `{}` is not supported: let QGroundControl expand it (save the plan as .waypoints)", quote_input(which, 40)),
-                ));
-            }
-            Some(t) => {
-                return Err(bad(
-                    format!("{path}.type"),
-                    format!("expected \"SimpleItem\", found {t}"),
-                ))
-            }
-            None => return Err(bad(format!("{path}.type"), "missing")),
-        }
-        let command = Command(integer(
-            get(obj, &path, "command")?,
-            &format!("{path}.command"),
-            "a MAV_CMD number",
-        )?);
-        let frame = Frame(integer(
-            get(obj, &path, "frame")?,
-            &format!("{path}.frame"),
-            "a MAV_FRAME number",
-        )?);
-        let autocontinue = match obj.get("autoContinue") {
-            None => true,
-            Some(Value::Bool(b)) => *b,
-            Some(v) => {
-                return Err(bad(
-                    format!("{path}.autoContinue"),
-                    format!("expected true or false, found {v}"),
-                ))
-            }
-        };
-        let pkey = format!("{path}.params");
-        let params = get(obj, &path, "params")?;
-        let params = params.as_array().ok_or_else(|| {
-            bad(
-                &pkey,
-                format!("expected an array of 7 numbers, found {}", kind(params)),
-            )
-        })?;
-        let mut given: [Option<f64>; 7] = [None; 7];
-        let with_coordinate = params.len() == 4;
-        match params.len() {
-            7 => {
-                for (i, v) in params.iter().enumerate() {
-                    given[i] = number_or_null(v, &format!("{pkey}[{i}]"))?;
-                }
-            }
-            // QGC's older items: 4 params and a coordinate.
-            4 if obj.contains_key("coordinate") => {
-                for (i, v) in params.iter().enumerate() {
-                    given[i] = number_or_null(v, &format!("{pkey}[{i}]"))?;
-                }
-                let c = triple(
-                    get(obj, &path, "coordinate")?,
-                    &format!("{path}.coordinate"),
-                )?;
-                for (g, v) in given[4..].iter_mut().zip(c) {
-                    *g = Some(v);
-                }
-            }
-            n => {
-                return Err(bad(
-                    &pkey,
-                    format!(
-                        "expected 7 values (param 1-4, latitude, longitude, altitude), found {n}"
-                    ),
-                ))
-            }
-        }
-        let mut p = [0f64; 7];
-        for (i, g) in given.iter().enumerate() {
-            p[i] = match g {
-                Some(v) => *v,
-                None => null_param(command, i, &format!("{pkey}[{i}]"))?,
-            };
-        }
-        let item = MissionItem {
-            seq: u16::try_from(k + 1).map_err(|_| {
-                bad(
-                    "mission.items",
-                    format!("item {k}: more than MAVLink can count"),
-                )
-            })?,
-            frame,
-            command,
-            current: false,
-            autocontinue,
-            params: [p[0] as f32, p[1] as f32, p[2] as f32, p[3] as f32],
-            lat_deg: p[4],
-            lon_deg: p[5],
-            alt_m: p[6] as f32,
-        };
-        if let Err(problem) = validate_item(&item) {
-            let key = match problem.field() {
-                Field::Frame => format!("{path}.frame"),
-                Field::Command => format!("{path}.command"),
-                Field::Param(i) if with_coordinate && i >= 5 => {
-                    format!("{path}.coordinate[{}]", i - 5)
-                }
-                Field::Param(i) => format!("{pkey}[{}]", i - 1),
-            };
-            return Err(bad(key, problem.to_string()));
-        }
-        items.push(item);
+        items.push(plan_item(k, v)?);
     }
     Ok(items)
+}
+
+/// Item `k` of `mission.items` (seq `k + 1`), validated as an upload would.
+fn plan_item(k: usize, v: &Value) -> Result<MissionItem, ImportError> {
+    let path = format!("mission.items[{k}]");
+    let obj = object(v, &path)?;
+    match obj.get("type") {
+        Some(Value::String(t)) if t == "SimpleItem" => {}
+        Some(Value::String(t)) if t == "ComplexItem" => {
+            let which = obj
+                .get("complexItemType")
+                .and_then(Value::as_str)
+                .unwrap_or("unknown");
+            return Err(bad(
+                format!("{path}.type"),
+                format!("complex item `{}` is not supported: let QGroundControl expand it (save the plan as .waypoints)", quote_input(which, 40)),
+            ));
+        }
+        Some(t) => {
+            return Err(bad(
+                format!("{path}.type"),
+                format!("expected \"SimpleItem\", found {t}"),
+            ))
+        }
+        None => return Err(bad(format!("{path}.type"), "missing")),
+    }
+    let command = Command(integer(
+        get(obj, &path, "command")?,
+        &format!("{path}.command"),
+        "a MAV_CMD number",
+    )?);
+    let frame = Frame(integer(
+        get(obj, &path, "frame")?,
+        &format!("{path}.frame"),
+        "a MAV_FRAME number",
+    )?);
+    let autocontinue = match obj.get("autoContinue") {
+        None => true,
+        Some(Value::Bool(b)) => *b,
+        Some(v) => {
+            return Err(bad(
+                format!("{path}.autoContinue"),
+                format!("expected true or false, found {v}"),
+            ))
+        }
+    };
+    let pkey = format!("{path}.params");
+    let (p, with_coordinate) = params(obj, &path, &pkey, command)?;
+    let item = MissionItem {
+        seq: u16::try_from(k + 1).map_err(|_| {
+            bad(
+                "mission.items",
+                format!("item {k}: more than MAVLink can count"),
+            )
+        })?,
+        frame,
+        command,
+        current: false,
+        autocontinue,
+        params: [p[0] as f32, p[1] as f32, p[2] as f32, p[3] as f32],
+        lat_deg: p[4],
+        lon_deg: p[5],
+        alt_m: p[6] as f32,
+    };
+    if let Err(problem) = validate_item(&item) {
+        let key = match problem.field() {
+            Field::Frame => format!("{path}.frame"),
+            Field::Command => format!("{path}.command"),
+            Field::Param(i) if with_coordinate && i >= 5 => {
+                format!("{path}.coordinate[{}]", i - 5)
+            }
+            Field::Param(i) => format!("{pkey}[{}]", i - 1),
+        };
+        return Err(bad(key, problem.to_string()));
+    }
+    Ok(item)
+}
+
+/// An item's seven params (param 1-4, latitude, longitude, altitude; a null where MAVLink gives
+/// it a meaning), and whether they came as four params and a `coordinate`.
+fn params(
+    obj: &serde_json::Map<String, Value>,
+    path: &str,
+    pkey: &str,
+    command: Command,
+) -> Result<([f64; 7], bool), ImportError> {
+    let params = get(obj, path, "params")?;
+    let params = params.as_array().ok_or_else(|| {
+        bad(
+            pkey,
+            format!("expected an array of 7 numbers, found {}", kind(params)),
+        )
+    })?;
+    let mut given: [Option<f64>; 7] = [None; 7];
+    let with_coordinate = params.len() == 4;
+    match params.len() {
+        7 => {
+            for (i, v) in params.iter().enumerate() {
+                given[i] = number_or_null(v, &format!("{pkey}[{i}]"))?;
+            }
+        }
+        // QGC's older items: 4 params and a coordinate.
+        4 if obj.contains_key("coordinate") => {
+            for (i, v) in params.iter().enumerate() {
+                given[i] = number_or_null(v, &format!("{pkey}[{i}]"))?;
+            }
+            let c = triple(get(obj, path, "coordinate")?, &format!("{path}.coordinate"))?;
+            for (g, v) in given[4..].iter_mut().zip(c) {
+                *g = Some(v);
+            }
+        }
+        n => {
+            return Err(bad(
+                pkey,
+                format!("expected 7 values (param 1-4, latitude, longitude, altitude), found {n}"),
+            ))
+        }
+    }
+    let mut p = [0f64; 7];
+    for (i, g) in given.iter().enumerate() {
+        p[i] = match g {
+            Some(v) => *v,
+            None => null_param(command, i, &format!("{pkey}[{i}]"))?,
+        };
+    }
+    Ok((p, with_coordinate))
 }
 
 #[cfg(test)]
