@@ -4,23 +4,13 @@
 //! taller than the band is refused with the numbers.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use antplan::mission::import::parse_wpl;
 use antplan::mission::Command as Cmd;
 use antplan::terrain::{Cell, Grid};
 
-fn antplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use crate::common::{antplan, root};
 
 /// A copy of a bundled mission with its terrain path made absolute and the `clearance_m` and
 /// `extra` keys given.

@@ -2,23 +2,8 @@
 //! (exit 1, naming the legs); every altitude mode resolves back to the same profile; bad input exits 2.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn antplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use crate::common::{antplan, root, stderr};
 
 /// Writes a copy of the paper 30×30 mission with `extra` keys and exports it; returns the file.
 fn export(dir: &std::path::Path, name: &str, extra: &str, ext: &str) -> PathBuf {

@@ -4,11 +4,7 @@
 use std::process::{Command, Output};
 
 fn antplan(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs");
+    let out = crate::common::antplan(args);
     assert!(
         out.status.success(),
         "antplan {args:?}: exit {:?}: {}",

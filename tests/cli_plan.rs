@@ -1,15 +1,9 @@
 //! The `antplan plan` and `antplan bench` binaries on the bundled missions and on bad input.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn antplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
+use crate::common::antplan;
 
 fn json(out: &Output) -> serde_json::Value {
     assert!(

@@ -1,18 +1,12 @@
 //! `antplan export` as a user runs it: every format on the bundled missions (synthetic and real
 //! terrain), standard output versus `-o`, the golden WPL file, and bad input (exit 2, one line).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
 use antplan::mission::import::{parse_plan, parse_wpl};
 
-fn antplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
+use crate::common::{antplan, root};
 
 fn ok(out: &Output) -> String {
     assert!(
@@ -33,10 +27,6 @@ fn bad_input(out: &Output, needle: &str) {
     assert!(lines[0].starts_with("error: "), "{err}");
     assert!(lines[0].contains(needle), "`{needle}` not in: {err}");
     assert!(!err.contains("panicked"), "{err}");
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
 #[test]

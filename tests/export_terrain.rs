@@ -4,17 +4,10 @@
 //! and empty exports refused with nothing written.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
 use antplan::terrain::dat;
 
-fn antplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
+use crate::common::antplan;
 
 fn load_grid(path: &str) -> antplan::terrain::Grid {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(path);

@@ -3,28 +3,10 @@
 //! or cross themselves, physical values out of range, escape sequences in quoted input, and a demo
 //! run from another folder. Each case gets a clear error (exit 2) or a safe refusal.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn antplan_in(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
-fn antplan(args: &[&str]) -> Output {
-    antplan_in(&repo(), args)
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use crate::common::{antplan, antplan_in, root, stderr};
 
 /// Exit 2 with every needle in stderr, no raw escape character, and no part of the message twice.
 fn refused(out: &Output, needles: &[&str]) -> String {
@@ -192,7 +174,7 @@ fn wpl_with(line: &str) -> String {
 fn check_refuses_what_upload_refuses() {
     // check passed these (exit 0) while upload refused them (exit 2).
     let dir = tempfile::tempdir().unwrap();
-    let terrain = repo().join("terrain/paper-30x30.yaml");
+    let terrain = root().join("terrain/paper-30x30.yaml");
     for (line, says) in [
         (
             "2\t0\t2\t178\t1\t8\t-1\t0\tnan\t0\t0\t1",
@@ -239,7 +221,7 @@ fn check_refuses_what_upload_refuses() {
 fn a_plan_item_without_a_position_is_refused_by_its_json_path() {
     // Uploaded and verified as 0°, 0° before; a null altitude as 0 m AMSL.
     let dir = tempfile::tempdir().unwrap();
-    let terrain = repo().join("terrain/paper-30x30.yaml");
+    let terrain = root().join("terrain/paper-30x30.yaml");
     let plan = |params: &str| {
         format!(
             r#"{{"fileType": "Plan", "mission": {{"plannedHomePosition": [47.397697, 8.5456602, 418.9], "items": [
@@ -279,10 +261,10 @@ fn a_plan_item_without_a_position_is_refused_by_its_json_path() {
 #[test]
 fn no_fly_zones_must_touch_the_terrain_and_be_simple() {
     // The README's example once missed paper-30x30 entirely and was silently ignored.
-    let m = repo().join("missions/paper-30x30.yaml");
+    let m = root().join("missions/paper-30x30.yaml");
     let base = std::fs::read_to_string(&m).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let terrain = repo().join("terrain/paper-30x30.yaml");
+    let terrain = root().join("terrain/paper-30x30.yaml");
     let with = |zone: &str| {
         let p = dir.path().join("m.yaml");
         let text = base.replace(
@@ -312,7 +294,7 @@ fn no_fly_zones_must_touch_the_terrain_and_be_simple() {
     let out = with("[{lat_deg: 47.3990, lon_deg: 8.5470}, {lat_deg: 47.3990, lon_deg: 8.5480}, {lat_deg: 47.3970, lon_deg: 8.5475}]");
     assert!(out.status.success(), "{}", stderr(&out));
     // The README's example now lies on the terrain.
-    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
     let line = readme
         .lines()
         .find(|l| l.trim_start().starts_with("polygon: [{lat_deg: 47.39"))
@@ -387,7 +369,7 @@ fn quoted_input_is_escaped() {
         wpl_with("2\t0\t2\t178\t1\t8\t-1\t0\t\u{1b}[2J\u{1b}]0;owned\u{7}\t0\t0\t1"),
     )
     .unwrap();
-    let terrain = repo().join("terrain/paper-30x30.yaml");
+    let terrain = root().join("terrain/paper-30x30.yaml");
     refused(
         &antplan(&[
             "check",

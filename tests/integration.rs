@@ -4,6 +4,7 @@
 //! (pymavlink, Chromium) are `#[ignore]`d with the reason; `.ci/run` runs them with
 //! `--include-ignored`. The SITL tier is the other binary, `tests/sitl.rs`.
 
+mod common;
 mod daemon_support;
 mod link_support;
 

@@ -10,23 +10,12 @@
 //! the true one: the bound is, if anything, stricter than stated.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use antplan::mission::import::parse_wpl;
 use antplan::mission::{Command as Cmd, Frame};
 use antplan::terrain::{Cell, Grid};
 
-fn antplan(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(args)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .expect("the binary runs")
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use crate::common::{antplan, root};
 
 /// The mission's key `key` as a number, if the file has it at the top level.
 fn key(text: &str, key: &str) -> Option<f64> {

@@ -1,22 +1,9 @@
 //! `antplan render` and `antplan bench --plot` through the real binary: every shipped mission gives a
 //! PNG of the requested size and an SVG with one tagged path per algorithm; bad requests exit 2.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-const BIN: &str = env!("CARGO_BIN_EXE_antplan");
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn antplan(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(root())
-        .output()
-        .expect("the antplan binary runs")
-}
+use crate::common::antplan;
 
 /// Decodes a PNG fully and returns its size and colour type.
 fn decode_png(path: &Path) -> (u32, u32, png::ColorType, Vec<u8>) {
