@@ -777,6 +777,18 @@ mod tests {
     use crate::geo::Georef;
     use crate::mission::AltitudeConfig;
 
+    #[test]
+    fn the_profile_is_lowest_only_without_a_band() {
+        let of = |yaml: &str| Profile::of(&mission(yaml));
+        assert_eq!(of(""), Profile::Energy);
+        assert_eq!(of("max_agl_m: 120\n"), Profile::Energy);
+        assert_eq!(of("altitude: {profile: lowest}\n"), Profile::Lowest);
+        assert_eq!(
+            of("altitude: {profile: lowest}\nmax_agl_m: 120\n"),
+            Profile::Band
+        );
+    }
+
     fn mission(yaml: &str) -> MissionFile {
         MissionFile::from_yaml(&format!(
             "terrain: t.yaml\nstart: {{row: 0, col: 0}}\ngoal: {{row: 0, col: 9}}\n{yaml}"
