@@ -22,7 +22,7 @@ use axum::response::{Html, IntoResponse, Response};
 use serde::{Deserialize, Serialize};
 
 use super::jobs::JobRecord;
-use super::terrains::load_terrain_file_within;
+use super::terrains::load_within;
 use super::Shared;
 use crate::planner::Algorithm;
 use crate::render::{
@@ -255,11 +255,9 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
             }
         },
         TerrainRef::File { path } => {
-            load_terrain_file_within(std::path::Path::new(path), &sh.roots).map_err(|message| {
-                MapError::Terrain {
-                    id: id.into(),
-                    message,
-                }
+            load_within(std::path::Path::new(path), &sh.roots).map_err(|e| MapError::Terrain {
+                id: id.into(),
+                message: e.to_string(),
             })?
         }
     };

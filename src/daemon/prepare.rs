@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::mission::pipeline;
+use crate::mission::pipeline::{self, PipelineError};
 use crate::mission::{MissionFile, MissionItem};
 use crate::planner::Budget;
 use crate::terrain::Grid;
@@ -90,16 +90,15 @@ fn recorded_runs(before: &[bool], after: &[bool]) -> (Vec<[usize; 2]>, usize) {
 }
 
 /// Runs the pipeline for `file` over `terrain` within `budget` (ceiling, no-fly zones, start and
-/// goal, plan, build); the error is the pipeline's message, the same the CLI prints. The job
+/// goal, plan, build); the error is the pipeline's, the message the CLI prints. The job
 /// plans over its own copy (the mission adds its obstacles to it) and keeps the shared grid when
 /// the mission added none.
 pub fn prepare(
     file: &MissionFile,
     terrain: Arc<Grid>,
     budget: &Budget,
-) -> Result<Prepared, String> {
-    let planned =
-        pipeline::run_within(file, Grid::clone(&terrain), budget).map_err(|e| e.to_string())?;
+) -> Result<Prepared, PipelineError> {
+    let planned = pipeline::run_within(file, Grid::clone(&terrain), budget)?;
     let (summary, path) = describe(file, &planned, &terrain);
     let pipeline::PlannedMission {
         prepared,
@@ -308,7 +307,9 @@ mod tests {
             "terrain: x\nstart: {row: 50, col: 0}\ngoal: {row: 9, col: 9}\n",
         )
         .unwrap();
-        let err = prepare(&file, Arc::new(grid()), &Budget::unlimited()).unwrap_err();
+        let err = prepare(&file, Arc::new(grid()), &Budget::unlimited())
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("outside"), "{err}");
     }
 
@@ -321,7 +322,9 @@ mod tests {
             h + 10.0
         ))
         .unwrap();
-        let err = prepare(&file, Arc::new(g), &Budget::unlimited()).unwrap_err();
+        let err = prepare(&file, Arc::new(g), &Budget::unlimited())
+            .unwrap_err()
+            .to_string();
         assert!(
             err.starts_with("start (row 0, col 0) is on an obstacle: its terrain"),
             "{err}"
