@@ -60,11 +60,11 @@ mod terrain_geotiff;
 mod terrain_real;
 
 /// `autotests = false` (Cargo.toml) builds only the files declared as modules: a test file that is
-/// not declared in this file or in `tests/sitl.rs` would never run, silently.
+/// not declared in this file, `tests/sitl.rs` or `tests/px4.rs` would never run, silently.
 #[test]
 fn every_test_file_is_a_module_of_a_test_binary() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests");
-    let roots = ["integration.rs", "sitl.rs"]
+    let roots = ["integration.rs", "sitl.rs", "px4.rs"]
         .map(|r| std::fs::read_to_string(dir.join(r)).expect("read a test root"));
     let mut missing = Vec::new();
     for entry in std::fs::read_dir(&dir).expect("read tests/") {
@@ -76,7 +76,7 @@ fn every_test_file_is_a_module_of_a_test_binary() {
         let Some(stem) = name.strip_suffix(".rs") else {
             continue;
         };
-        if stem == "integration" || stem == "sitl" {
+        if ["integration", "sitl", "px4"].contains(&stem) {
             continue;
         }
         let line = format!("mod {stem};");

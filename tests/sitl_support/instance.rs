@@ -53,10 +53,15 @@ pub struct Sitl {
 const FIRST_INSTANCE: u16 = 20;
 const INSTANCES: u16 = 40;
 
-/// Takes an exclusive, non-blocking `flock` on a per-instance file: the kernel drops it when the
-/// process dies, so a crashed run never leaves the instance locked.
 fn lock_instance(n: u16) -> Option<File> {
-    let path = std::env::temp_dir().join(format!("antplan-sitl-I{n}.lock"));
+    lock_file(&format!("antplan-sitl-I{n}.lock"))
+}
+
+/// Takes an exclusive, non-blocking `flock` on the file `name` in the temp dir (one per instance
+/// number; the PX4 tier uses it too): the kernel drops it when the process dies, so a crashed run
+/// never leaves the instance locked.
+pub fn lock_file(name: &str) -> Option<File> {
+    let path = std::env::temp_dir().join(name);
     let file = File::options()
         .create(true)
         .truncate(false)

@@ -16,6 +16,8 @@ pub mod proxy;
 pub mod replan;
 pub mod track;
 
+// Unused in the PX4 tier, which borrows `mission` from here.
+#[allow(unused_imports)]
 pub use instance::{Sitl, SitlOptions};
 
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
