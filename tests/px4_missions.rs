@@ -9,12 +9,40 @@ use crate::px4_support;
 use crate::sitl_support;
 
 use antplan::mission::import::parse_mission_file;
+use antplan::mission::MissionItem;
 use px4_support::{antplan_ok, assert_same_after_home, download};
-use sitl_support::mission::{bundled, plan};
+use sitl_support::mission::{bundled, plan, Planned};
 
 /// Mission items in a WPL file after its header and home row.
 fn items_after_home(wpl: &str) -> usize {
     wpl.lines().skip(2).filter(|l| !l.trim().is_empty()).count()
+}
+
+/// A download from PX4 is a QGC WPL file as a ground station writes one: no `_INT` frames (PX4
+/// reads items back in frames 5/6), and seq 0 is PX4's HOME_POSITION (the mission's start, where
+/// the instance was started), not a placeholder.
+fn assert_wpl_layout(planned: &Planned, got: &[MissionItem], text: &str) {
+    let int_frames: Vec<(u16, u8)> = got
+        .iter()
+        .filter(|i| i.frame.canonical() != i.frame)
+        .map(|i| (i.seq, i.frame.0))
+        .collect();
+    assert!(
+        int_frames.is_empty(),
+        "{}: _INT frames (seq, frame) in the file: {int_frames:?}\n{text}",
+        planned.name
+    );
+    let (lat, lon, alt) = planned.home();
+    let home = &got[0];
+    let off_m = (home.lat_deg - lat).abs().max((home.lon_deg - lon).abs()) * 111_320.0;
+    assert!(
+        off_m < 1.0 && (f64::from(home.alt_m) - alt).abs() < 1.0,
+        "{}: home row {:.7}, {:.7}, {:.1} m, not PX4's home {lat:.7}, {lon:.7}, {alt:.1} m\n{text}",
+        planned.name,
+        home.lat_deg,
+        home.lon_deg,
+        home.alt_m
+    );
 }
 
 #[test]
@@ -40,6 +68,7 @@ fn every_bundled_mission_uploads_verifies_downloads_and_clears_on_px4() {
         let text = download(to, dir.path(), &planned.name);
         let got = parse_mission_file("down.waypoints", &text).expect("a WPL file");
         assert_same_after_home(&planned.items, &got);
+        assert_wpl_layout(&planned, &got, &text);
 
         antplan_ok(&["clear", "--to", to]);
         let after = download(to, dir.path(), "cleared");

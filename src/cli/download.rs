@@ -7,7 +7,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use antplan::escape::escape_control;
-use antplan::link::ops::{self, items_from_vehicle, HomeItem};
+use antplan::link::home_row::{request_home_position, HomeRowSource};
+use antplan::link::ops::{self, items_from_vehicle, strips_home, HomeItem};
 use antplan::link::{Endpoint, MissionList};
 use antplan::mission::export::write_wpl;
 use anyhow::{bail, Context};
@@ -19,9 +20,10 @@ use super::JobFailed;
 /// Download the mission (or the fence, or the rally points) from a vehicle.
 #[derive(Debug, clap::Args)]
 #[command(after_help = "\
-The mission is written as QGC WPL 110 (seq 0 = home), to -o FILE or to stdout. A vehicle without \
-a home item (PX4) gets a placeholder home (0, 0, 0) at seq 0, so that the file has the usual \
-layout and uploads back unchanged.
+The mission is written as QGC WPL 110 (seq 0 = home, frames 0/3/10 for the _INT frames 5/6/11 a \
+vehicle reads back), to -o FILE or to stdout. A vehicle without a home item (PX4) gets a home row \
+at seq 0 made from its HOME_POSITION (asked for, 2 s at most), else from the first item with a \
+position (said on stderr), so that the file has the usual layout and uploads back unchanged.
 
 --list fence or --list rally reads that list instead (MAV_MISSION_TYPE_FENCE, _RALLY): a \
 listing on stdout, or JSON to -o FILE.json. They are shown as the vehicle stores them (ArduPilot: \
@@ -55,6 +57,9 @@ fn parse_list(s: &str) -> Result<MissionList, String> {
         .map_err(|e: antplan::link::list::UnknownList| e.to_string())
 }
 
+/// How long a download waits for the HOME_POSITION it asked for (PX4 answers within milliseconds).
+const HOME_POSITION_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+
 #[derive(Serialize)]
 struct DownloadJson {
     endpoint: String,
@@ -62,6 +67,9 @@ struct DownloadJson {
     list: MissionList,
     items: usize,
     retries: u32,
+    /// Where seq 0 came from, for a vehicle without a home item (PX4).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    home_row: Option<String>,
     output: Option<String>,
     seconds: f64,
 }
@@ -97,7 +105,7 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
     let signing = args.link.signing()?;
     let started = std::time::Instant::now();
     let rt = runtime()?;
-    let (vehicle, downloaded) = rt.block_on(async {
+    let (vehicle, downloaded, home) = rt.block_on(async {
         let (mut link, vehicle) = args.link.connect(&args.from, signing).await?;
         eprintln!(
             "vehicle: {} on {}",
@@ -117,7 +125,16 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
         let downloaded = result
             .map_err(failure)
             .with_context(|| format!("{} download from {}", args.list, args.from))?;
-        anyhow::Ok((vehicle, downloaded))
+        // A vehicle without a home item: its HOME_POSITION for the file's home row.
+        let home = if args.list == MissionList::Mission && strips_home(&vehicle, args.home_item) {
+            request_home_position(&mut link, &vehicle, HOME_POSITION_WAIT)
+                .await
+                .map_err(failure)
+                .with_context(|| format!("HOME_POSITION from {}", args.from))?
+        } else {
+            None
+        };
+        anyhow::Ok((vehicle, downloaded, home))
     })?;
     let retries = downloaded.retries;
     if downloaded.legacy_items > 0 {
@@ -134,13 +151,17 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
+    let mut home_row = None;
     let (items, text) = match args.list {
         MissionList::Mission => {
-            // A placeholder home on a full list would make it one item too long for a file.
-            let items =
-                items_from_vehicle(downloaded.items, &vehicle, args.home_item).map_err(|e| {
-                    JobFailed(format!("{} download from {}: {e}", args.list, args.from))
-                })?;
+            // A home row on a full list would make it one item too long for a file.
+            let (items, source) =
+                items_from_vehicle(downloaded.items, &vehicle, args.home_item, home).map_err(
+                    |e| JobFailed(format!("{} download from {}: {e}", args.list, args.from)),
+                )?;
+            if source != HomeRowSource::Vehicle {
+                home_row = Some(source.describe());
+            }
             let mut text = Vec::new();
             write_wpl(&mut text, &items)?;
             (items, text)
@@ -167,6 +188,7 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             list: args.list,
             items: items.len(),
             retries,
+            home_row,
             output: args.output.as_ref().map(|p| p.display().to_string()),
             seconds: started.elapsed().as_secs_f64(),
         };
@@ -176,6 +198,9 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             MissionList::Mission => String::new(),
             list => format!("{list} "),
         };
+        if let Some(from) = &home_row {
+            eprintln!("home row (seq 0): {from}");
+        }
         eprintln!(
             "downloaded {} {what}items ({} retries){}",
             items.len(),

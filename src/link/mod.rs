@@ -19,6 +19,7 @@ pub mod error;
 pub mod fence_upload;
 pub mod flight_state;
 mod framing;
+pub mod home_row;
 pub mod inflight;
 pub mod list;
 pub mod machine;

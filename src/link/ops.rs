@@ -11,6 +11,7 @@ use super::download::{Download, Downloaded};
 use super::driver::Link;
 
 use super::error::LinkError;
+use super::home_row::{self, HomePosition, HomeRowSource};
 use super::inflight::{Hold, InFlightConfig, InFlightFailure, InFlightReplace, StepRecord};
 use super::list::MissionList;
 use super::machine::{Machine, Progress, TransferConfig};
@@ -92,6 +93,17 @@ impl UploadReport {
     }
 }
 
+/// Whether `vehicle` keeps no home item at seq 0 under `home_item` (PX4 under
+/// [`HomeItem::Auto`], any vehicle under [`HomeItem::Strip`]): uploads leave home out, downloads
+/// make the file's home row ([`super::home_row`]).
+pub fn strips_home(vehicle: &Vehicle, home_item: HomeItem) -> bool {
+    match home_item {
+        HomeItem::Auto => !vehicle.is_ardupilot(),
+        HomeItem::Send => false,
+        HomeItem::Strip => true,
+    }
+}
+
 /// The items as they go to `vehicle`: home stripped (and the rest renumbered from 0) when
 /// `home_item` says so. Returns the items and whether home was stripped.
 pub fn items_for_vehicle(
@@ -99,12 +111,7 @@ pub fn items_for_vehicle(
     vehicle: &Vehicle,
     home_item: HomeItem,
 ) -> (Vec<MissionItem>, bool) {
-    let strip = match home_item {
-        HomeItem::Auto => !vehicle.is_ardupilot(),
-        HomeItem::Send => false,
-        HomeItem::Strip => true,
-    };
-    if !strip || items.is_empty() {
+    if !strips_home(vehicle, home_item) || items.is_empty() {
         return (items.to_vec(), false);
     }
     let rest = items[1..]
@@ -119,33 +126,21 @@ pub fn items_for_vehicle(
     (rest, true)
 }
 
-/// The inverse of [`items_for_vehicle`] for a download: a vehicle without a home item (PX4 under
-/// [`HomeItem::Auto`], any vehicle under [`HomeItem::Strip`]) gets a placeholder home at seq 0
-/// (0°, 0°, 0 m, which ground stations read as "no home") so that the list has the WPL layout.
+/// The inverse of [`items_for_vehicle`] for a download, as a QGC WPL file holds it: the frames a
+/// WPL file uses ([`home_row::wpl_frames`]), and for a vehicle without a home item
+/// ([`strips_home`]) a home row at seq 0 made from `home` (the vehicle's HOME_POSITION) or the
+/// first item with a position ([`home_row::home_row`]). Returns where seq 0 came from.
 pub fn items_from_vehicle(
-    items: Vec<MissionItem>,
+    mut items: Vec<MissionItem>,
     vehicle: &Vehicle,
     home_item: HomeItem,
-) -> Result<Vec<MissionItem>, ListTooLong> {
-    let stripped = match home_item {
-        HomeItem::Auto => !vehicle.is_ardupilot(),
-        HomeItem::Send => false,
-        HomeItem::Strip => true,
-    };
-    if !stripped {
-        return Ok(items);
+    home: Option<HomePosition>,
+) -> Result<(Vec<MissionItem>, HomeRowSource), ListTooLong> {
+    home_row::wpl_frames(&mut items);
+    if !strips_home(vehicle, home_item) {
+        return Ok((items, HomeRowSource::Vehicle));
     }
-    let home = MissionItem {
-        seq: 0,
-        frame: crate::mission::Frame::GLOBAL,
-        command: crate::mission::Command::NAV_WAYPOINT,
-        current: true,
-        autocontinue: true,
-        params: [0.0; 4],
-        lat_deg: 0.0,
-        lon_deg: 0.0,
-        alt_m: 0.0,
-    };
+    let (home, source) = home_row::home_row(home, &items);
     let mut out: Vec<MissionItem> = std::iter::once(home)
         .chain(items.into_iter().map(|item| MissionItem {
             current: false,
@@ -153,7 +148,7 @@ pub fn items_from_vehicle(
         }))
         .collect();
     number_items("mission", &mut out)?;
-    Ok(out)
+    Ok((out, source))
 }
 
 /// Uploads `items` (seq 0 = home) to `vehicle`, then, with `verify`, reads the mission back and
@@ -529,18 +524,19 @@ mod tests {
         assert!(sent[0].current && !sent[1].current);
         let (sent, _) = items_for_vehicle(&items, &px4, HomeItem::Send);
         assert_eq!(sent.len(), 4);
-        // A PX4 download gets a placeholder home back at seq 0.
+        // A PX4 download gets a home row back at seq 0: without HOME_POSITION, item 1's.
         let (stripped, _) = items_for_vehicle(&items, &px4, HomeItem::Auto);
-        let back = items_from_vehicle(stripped, &px4, HomeItem::Auto).unwrap();
+        let (back, from) = items_from_vehicle(stripped, &px4, HomeItem::Auto, None).unwrap();
         assert_eq!(back.len(), 4);
-        assert_eq!((back[0].lat_deg, back[0].seq, back[3].seq), (0.0, 0, 3));
-        assert_eq!(back[1].lat_deg, items[1].lat_deg);
+        assert_eq!(from, HomeRowSource::FirstItem(1));
         assert_eq!(
-            items_from_vehicle(items.clone(), &ardupilot, HomeItem::Auto)
-                .unwrap()
-                .len(),
-            4
+            (back[0].lat_deg, back[0].seq, back[3].seq),
+            (items[1].lat_deg, 0, 3)
         );
+        assert_eq!(back[1].lat_deg, items[1].lat_deg);
+        let (back, from) =
+            items_from_vehicle(items.clone(), &ardupilot, HomeItem::Auto, None).unwrap();
+        assert_eq!((back.len(), from), (4, HomeRowSource::Vehicle));
     }
 
     #[test]
