@@ -8,4 +8,5 @@ mod link_support;
 mod px4_support;
 mod sitl_support;
 
+mod px4_fence;
 mod px4_missions;

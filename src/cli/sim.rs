@@ -9,6 +9,7 @@ use std::time::Duration;
 
 use antplan::link::sim::{HomePosition, List, Sim, SimConfig, SimSnapshot, VehicleConfig};
 use antplan::link::{Endpoint, FlowControl, SigningKey};
+use antplan::mission::MissionItem;
 use anyhow::{bail, Context};
 
 use super::link_args::{parse_endpoint, parse_secs, runtime};
@@ -152,24 +153,26 @@ fn report_changes(before: &SimSnapshot, now: &SimSnapshot, keep_old: bool) {
     let (b, n) = (&before.mission_stats, &now.mission_stats);
     let mut out = std::io::stdout().lock();
     let stored = n.uploads_completed > b.uploads_completed;
-    match n.last_completed {
-        Some(List::Fence) if stored => {
-            let _ = writeln!(
-                out,
-                "fence stored: {} items (upload {})",
-                now.fence.len(),
-                n.uploads_completed
-            );
-        }
-        Some(List::Rally) if stored => {
-            let _ = writeln!(
-                out,
-                "rally points stored: {} (upload {})",
-                now.rally.len(),
-                n.uploads_completed
-            );
-        }
-        _ => {}
+    // Two uploads may complete between snapshots (a fence, then its rally points): a list that
+    // changed to a non-empty one in that time was stored too.
+    let changed = |list: List, was: &[MissionItem], is: &[MissionItem]| {
+        stored && (n.last_completed == Some(list) || (!is.is_empty() && was != is))
+    };
+    if changed(List::Fence, &before.fence, &now.fence) {
+        let _ = writeln!(
+            out,
+            "fence stored: {} items (upload {})",
+            now.fence.len(),
+            n.uploads_completed
+        );
+    }
+    if changed(List::Rally, &before.rally, &now.rally) {
+        let _ = writeln!(
+            out,
+            "rally points stored: {} (upload {})",
+            now.rally.len(),
+            n.uploads_completed
+        );
     }
     if !stored && !before.fence.is_empty() && now.fence.is_empty() {
         let _ = writeln!(out, "fence cleared");

@@ -345,6 +345,80 @@ async fn upload_in_flight(
     }
 }
 
+/// Before anything goes to a PX4: refuses (exit status 2, nothing uploaded) a fence or rally list
+/// PX4 would store but not use, or refuse ([`antplan::mission::fence::px4`]), with NAV_ACC_RAD read
+/// from the vehicle (its default, 10 m, when it does not answer).
+async fn refuse_what_px4_would_not_use(
+    link: &mut antplan::link::Link,
+    vehicle: &antplan::link::Vehicle,
+    plan: &antplan::mission::fence::FencePlan,
+    items: &[MissionItem],
+    opts: &UploadOptions,
+) -> anyhow::Result<()> {
+    use antplan::mission::fence::px4;
+    let read = ops::read_params(link, vehicle, &["NAV_ACC_RAD"], opts.transfer).await;
+    let nav_acc_rad_m = match read.as_deref() {
+        Ok([p, ..]) => p.bytewise_value(),
+        _ => {
+            eprintln!(
+                "warning: NAV_ACC_RAD could not be read from {}: PX4's fence margin taken as 2 × {} m",
+                vehicle.describe(),
+                px4::DEFAULT_NAV_ACC_RAD_M
+            );
+            px4::DEFAULT_NAV_ACC_RAD_M
+        }
+    };
+    let home = antplan::mission::import::home_of(items);
+    let refused = px4::refusals(plan, home, &px4::path_legs(items), nav_acc_rad_m);
+    if refused.is_empty() {
+        return Ok(());
+    }
+    let why: Vec<String> = refused.iter().map(ToString::to_string).collect();
+    bail!(
+        "refused for {}: {}; nothing was uploaded",
+        vehicle.describe(),
+        why.join("; ")
+    )
+}
+
+/// After a mission upload: says loudly when the vehicle still holds a fence or rally points this
+/// mission did not upload (`uploaded`: whether it sent the fence, the rally points). They stay
+/// live with the new mission; the user decides (`antplan clear --list fence|rally`): a fence set
+/// by someone else's tool is not ours to drop.
+async fn warn_of_old_lists(
+    link: &mut antplan::link::Link,
+    vehicle: &antplan::link::Vehicle,
+    uploaded: (bool, bool),
+    opts: &UploadOptions,
+) {
+    use antplan::link::MissionList;
+    for (list, sent) in [
+        (MissionList::Fence, uploaded.0),
+        (MissionList::Rally, uploaded.1),
+    ] {
+        if sent {
+            continue;
+        }
+        match ops::download_list(link, vehicle, list, opts.transfer, &mut |_, _| {}).await {
+            Ok(d) if d.items.is_empty() => {}
+            Ok(d) => eprintln!(
+                "WARNING: {} still holds {} {}(s) from an earlier upload, and this mission has none: \
+                 they stay live with it (`antplan clear --to {} --list {}` removes them)",
+                vehicle.describe(),
+                d.items.len(),
+                list.item_noun(),
+                link.endpoint(),
+                list
+            ),
+            Err(e) => eprintln!(
+                "warning: whether {} still holds a {} from an earlier upload is unknown: {e}",
+                vehicle.describe(),
+                list.name()
+            ),
+        }
+    }
+}
+
 /// Runs `antplan upload`.
 pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
     let ToUpload {
@@ -381,6 +455,9 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         }
         if !args.json {
             eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
+        }
+        if let (true, Some(fence)) = (vehicle.is_px4(), &fence) {
+            refuse_what_px4_would_not_use(&mut link, &vehicle, &fence.plan, &items, &opts).await?;
         }
         let report = if vehicle.flight.armed {
             if !args.in_flight {
@@ -422,6 +499,12 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
             }
             _ => None,
         };
+        let stored_lists = fence_report.as_ref().map_or((false, false), |f| {
+            (f.fence.is_some(), f.rally.is_some())
+        });
+        if stored {
+            warn_of_old_lists(&mut link, &vehicle, stored_lists, &opts).await;
+        }
         anyhow::Ok((vehicle, report, fence_report))
     })?;
 

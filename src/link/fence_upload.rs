@@ -7,6 +7,11 @@
 //! What is uploaded follows the mission file: the fence list when it has a `fence:` block (it then
 //! always has an inclusion zone), the rally list when it has rally points. A list the mission says
 //! nothing of is left as the vehicle holds it.
+//!
+//! PX4 has no FENCE_* parameters: it enforces an uploaded fence by GF_ACTION, which is read and
+//! reported instead. It acknowledges and reads back a fence it then drops ("Geofence invalid,
+//! doesn't contain Home position"), so after a fence upload to PX4 its STATUSTEXT is watched for
+//! [`PX4_STATUS_WAIT`]: a fence stored but not used fails with PX4's words.
 
 use crate::mission::fence::FencePlan;
 use crate::mission::list_size::ListTooLong;
@@ -24,8 +29,13 @@ pub struct FenceUploadReport {
     pub fence: Option<UploadReport>,
     /// The rally upload (`None`: the mission has no rally points).
     pub rally: Option<UploadReport>,
-    /// The FENCE_* parameters set, as the vehicle confirmed them (empty unless `enable: true`).
+    /// The FENCE_* parameters set, as the vehicle confirmed them (empty unless `enable: true`
+    /// on ArduPilot).
     pub params: Vec<ParamReport>,
+    /// PX4's GF_ACTION after a fence upload to PX4 (`None`: not PX4, no fence, or unreadable).
+    pub gf_action: Option<f32>,
+    /// What PX4 said about the fence after its upload (STATUSTEXT naming the geofence or RTL).
+    pub px4_said: Vec<String>,
 }
 
 impl FenceUploadReport {
@@ -51,6 +61,15 @@ impl FenceUploadReport {
                     ),
                 });
             }
+        }
+        if let Some(a) = self.gf_action {
+            out.push(format!(
+                "fence: PX4 enforces it by GF_ACTION={a} ({})",
+                gf_action_name(a)
+            ));
+        }
+        for text in &self.px4_said {
+            out.push(format!("PX4 says: {text}"));
         }
         if !self.params.is_empty() {
             let set: Vec<String> = self
@@ -86,6 +105,9 @@ pub enum FenceUploadError {
          (the vehicle may not enforce it): {0}"
     )]
     Params(LinkError),
+    /// PX4 stored the fence and said it does not use it.
+    #[error("the fence was uploaded and read back, but PX4 does not use it: \"{0}\"")]
+    NotLive(String),
     /// The fence or the rally points do not fit a MAVLink list ([`FenceToUpload::check_sizes`]
     /// refuses this before the mission goes).
     #[error("the mission was uploaded, but {0}")]
@@ -103,6 +125,53 @@ impl FenceUploadError {
             } | FenceUploadError::Params(LinkError::Closed { .. })
         )
     }
+}
+
+/// How long PX4's STATUSTEXT is watched after a fence upload (it validates the fence when its
+/// navigator reloads it, within a second in the SIH).
+pub const PX4_STATUS_WAIT: std::time::Duration = std::time::Duration::from_secs(3);
+
+/// PX4's GF_ACTION in words (0 none, 1 warning, 2 Hold, 3 Return, 4 terminate, 5 land).
+pub fn gf_action_name(value: f32) -> &'static str {
+    match value.round() as i32 {
+        0 => "none: PX4 does not act on a breach",
+        1 => "warning only",
+        2 => "Hold mode",
+        3 => "Return mode",
+        4 => "flight termination",
+        5 => "Land mode",
+        _ => "a value this version does not know",
+    }
+}
+
+/// Whether a PX4 STATUSTEXT says the fence is not used ("Geofence invalid, ...").
+pub fn says_fence_not_used(text: &str) -> bool {
+    text.to_ascii_lowercase().contains("geofence invalid")
+}
+
+/// Whether a PX4 STATUSTEXT is about the geofence (kept for the report).
+fn about_fence(text: &str) -> bool {
+    let t = text.to_ascii_lowercase();
+    t.contains("geofence") || t.contains("fence")
+}
+
+/// The STATUSTEXTs `vehicle` sends within `wait` that are about the fence.
+pub async fn px4_fence_statustext(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    wait: std::time::Duration,
+) -> Result<Vec<String>, LinkError> {
+    let deadline = std::time::Instant::now() + wait;
+    let mut said = Vec::new();
+    while let Some((header, msg)) = link.recv_until(deadline).await? {
+        if let mavlink::dialects::ardupilotmega::MavMessage::STATUSTEXT(t) = msg {
+            let text = t.text.to_str().unwrap_or("").trim().to_string();
+            if header.system_id == u32::from(vehicle.system) && about_fence(&text) {
+                said.push(text);
+            }
+        }
+    }
+    Ok(said)
 }
 
 /// FENCE_ALT_MAX for a ceiling: ArduPilot measures it above home, which the mission takes at the
@@ -159,7 +228,10 @@ pub async fn upload_fence_and_rally(
         fence: None,
         rally: None,
         params: Vec::new(),
+        gf_action: None,
+        px4_said: Vec::new(),
     };
+    let px4 = vehicle.is_px4();
     if !plan.zones.is_empty() {
         let items = plan.fence_items()?;
         let r = ops::upload_list(link, vehicle, MissionList::Fence, &items, opts, observe)
@@ -169,6 +241,23 @@ pub async fn upload_fence_and_rally(
                 error,
             })?;
         report.fence = Some(r);
+        if px4 {
+            let said = px4_fence_statustext(link, vehicle, PX4_STATUS_WAIT)
+                .await
+                .map_err(|error| FenceUploadError::List {
+                    list: MissionList::Fence,
+                    error,
+                })?;
+            if let Some(t) = said.iter().find(|t| says_fence_not_used(t)) {
+                return Err(FenceUploadError::NotLive(t.clone()));
+            }
+            report.px4_said = said;
+            // Unreadable is not fatal: the fence is stored; the line is then left out.
+            report.gf_action = ops::read_params(link, vehicle, &["GF_ACTION"], opts.transfer)
+                .await
+                .ok()
+                .and_then(|p| p.first().map(|p| p.bytewise_value() as f32));
+        }
     }
     if !plan.rally.is_empty() {
         let items = plan.rally_items()?;
@@ -180,7 +269,8 @@ pub async fn upload_fence_and_rally(
             })?;
         report.rally = Some(r);
     }
-    if plan.enable {
+    // ArduPilot's switches; PX4 enforces an uploaded fence by GF_ACTION (read above).
+    if plan.enable && !px4 {
         let wanted = params::fence_enable_params(alt_max_m);
         report.params = ops::set_params(link, vehicle, &wanted, opts.transfer)
             .await
@@ -192,6 +282,18 @@ pub async fn upload_fence_and_rally(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn px4s_words_for_a_fence_it_drops_are_recognised() {
+        assert!(says_fence_not_used(
+            "Geofence invalid, doesn't contain Home position"
+        ));
+        assert!(!says_fence_not_used(
+            "RTL destination breaches geofence, will fly directly"
+        ));
+        assert!(gf_action_name(0.0).starts_with("none"));
+        assert_eq!(gf_action_name(2.0), "Hold mode");
+    }
 
     #[test]
     fn the_altitude_fence_is_measured_above_home() {

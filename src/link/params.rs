@@ -56,6 +56,24 @@ pub struct ParamReport {
     pub attempts: u32,
 }
 
+impl ParamReport {
+    /// The value as a number on a vehicle that encodes parameters bytewise (PX4,
+    /// MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE): an integer parameter's `param_value` holds
+    /// the integer's bits, not its value (GF_ACTION 2 arrives as the float 2.8e-45).
+    pub fn bytewise_value(&self) -> f64 {
+        let bits = self.value.to_bits();
+        match self.param_type.as_str() {
+            "INT32" => f64::from(bits as i32),
+            "UINT32" => f64::from(bits),
+            "INT16" => f64::from(bits as u16 as i16),
+            "UINT16" => f64::from(bits as u16),
+            "INT8" => f64::from(bits as u8 as i8),
+            "UINT8" => f64::from(bits as u8),
+            _ => f64::from(self.value),
+        }
+    }
+}
+
 /// Whether a vehicle's value is the one asked for: equal as f32 (within a relative 1e-6), or, for
 /// an integer parameter, equal to the requested value rounded as the vehicle would store it.
 fn same_value(requested: f32, got: f32) -> bool {
@@ -308,6 +326,23 @@ mod tests {
 
     use super::*;
     use crate::link::testutil::{peers, vehicle_header};
+
+    #[test]
+    fn px4s_integer_parameters_are_read_from_their_bits() {
+        let report = |value: f32, t: &str| ParamReport {
+            name: "GF_ACTION".into(),
+            requested: None,
+            value,
+            param_type: t.into(),
+            attempts: 1,
+        };
+        assert_eq!(report(f32::from_bits(2), "INT32").bytewise_value(), 2.0);
+        assert_eq!(
+            report(f32::from_bits(-1i32 as u32), "INT32").bytewise_value(),
+            -1.0
+        );
+        assert_eq!(report(10.0, "REAL32").bytewise_value(), 10.0);
+    }
 
     fn value(name: &str, v: f32, t: MavParamType) -> MavMessage {
         MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {

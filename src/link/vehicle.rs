@@ -162,6 +162,11 @@ impl Vehicle {
         self.autopilot == 3
     }
 
+    /// Whether the autopilot is PX4 (MAV_AUTOPILOT_PX4).
+    pub fn is_px4(&self) -> bool {
+        self.autopilot == 12
+    }
+
     /// A short description: "ArduPilot quadrotor (system 1, component 1)".
     pub fn describe(&self) -> String {
         let autopilot = match self.autopilot {

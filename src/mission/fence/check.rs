@@ -280,6 +280,32 @@ impl FencePlan {
         out
     }
 
+    /// `home` and every leg against the zones at `margin_m` from each boundary instead of the
+    /// plan's margin (an autopilot's own margin, e.g. PX4's, see [`super::px4`]); at margin 0
+    /// only what is outside an inclusion zone or inside an exclusion zone.
+    pub fn home_and_legs_at(
+        &self,
+        home: Option<LatLon>,
+        legs: &[FenceLeg],
+        margin_m: f64,
+    ) -> Vec<FenceViolation> {
+        let at = FencePlan {
+            margin_m,
+            ..self.clone()
+        };
+        let (pr, planes) = at.planes();
+        let mut out = Vec::new();
+        if let Some(h) = home {
+            let p = pr.xy(h);
+            at.segment_violations(&planes, "home (seq 0)", p, p, &mut out);
+        }
+        for l in legs {
+            let subject = format!("leg {} (seq {} → seq {})", l.leg, l.from_seq, l.to_seq);
+            at.segment_violations(&planes, &subject, pr.xy(l.from), pr.xy(l.to), &mut out);
+        }
+        out
+    }
+
     /// Checks `home` and every leg of a path against the fence (see the module's rules), and the
     /// points with [`FencePlan::check_points`].
     pub fn check_path(

@@ -27,6 +27,7 @@
 
 pub mod check;
 pub mod geometry;
+pub mod px4;
 
 use serde::Serialize;
 
