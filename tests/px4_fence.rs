@@ -103,6 +103,16 @@ fn a_fence_inside_px4s_margin_is_refused_and_one_outside_it_goes_up_live() {
         err.contains("still holds 5 fence item(s)") && err.contains("still holds 2 rally point(s)"),
         "{err}"
     );
+
+    // A second client over udpout (PX4 answers the udpin address that wrote first) is told why.
+    let out_to = format!("udpout:127.0.0.1:{}", 18570 + px4.instance);
+    let (code, _, err) =
+        crate::link_support::antplan(&["download", "--from", &out_to, "--heartbeat-timeout", "3"]);
+    assert_eq!(code, 1, "{err}");
+    assert!(
+        err.contains("PX4 answers only the first address") && err.contains("udpin:"),
+        "{err}"
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -285,6 +285,16 @@ fn no_heartbeat_message(
     } else {
         s.push_str("; check the endpoint, that the vehicle is running, and --heartbeat-timeout");
     }
+    if let Endpoint::Net(net) = endpoint {
+        if net.transport == super::endpoint::Transport::UdpOut {
+            s.push_str(
+                "; over udpout: PX4 answers only the first address that writes to it, so a second \
+                 client (another ground station, or an earlier run from another port) gets no \
+                 heartbeat: listen where the vehicle sends instead, with udpin: (PX4 SITL instance \
+                 N sends to udpin:127.0.0.1:14550+N), as QGroundControl does",
+            );
+        }
+    }
     if let Endpoint::Serial(serial) = endpoint {
         s.push_str(&format!(
             "; on a serial line, check that the radio or autopilot port runs at {} baud \
@@ -320,5 +330,22 @@ impl LinkError {
                     ..
                 }
             )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_silent_udpout_suggests_udpin_for_px4() {
+        let msg = |e: &str| {
+            no_heartbeat_message(&e.parse().unwrap(), Duration::from_secs(10), None, false, 0)
+        };
+        let out = msg("udpout:127.0.0.1:18570");
+        assert!(out.contains("PX4 answers only the first address"), "{out}");
+        assert!(out.contains("udpin:127.0.0.1:14550+N"), "{out}");
+        assert!(!msg("udpin:127.0.0.1:14550").contains("PX4 answers"));
+        assert!(!msg("tcpout:127.0.0.1:5760").contains("PX4 answers"));
     }
 }
