@@ -9,4 +9,5 @@ mod px4_support;
 mod sitl_support;
 
 mod px4_fence;
+mod px4_fly;
 mod px4_missions;

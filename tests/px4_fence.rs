@@ -10,10 +10,7 @@
 use crate::px4_support;
 use crate::sitl_support;
 
-use std::time::Duration;
-
 use antplan::link::fence_upload::{upload_fence_and_rally, FenceToUpload, FenceUploadError};
-use antplan::link::{Link, LinkConfig, VehicleSelect};
 use antplan::mission::fence::FencePlan;
 use px4_support::{antplan_ok, download};
 use sitl_support::mission::plan;
@@ -128,17 +125,7 @@ async fn a_fence_without_px4s_home_inside_is_reported_not_live() {
         .expect("fenced-30x30 has a fence");
     // PX4's home 500 m south of the fence (its southern edge is 300 m south of the start).
     let (lat, lon, alt) = planned.home();
-    let px4 = tokio::task::spawn_blocking(move || px4_support::start((lat - 0.0045, lon, alt)))
-        .await
-        .unwrap();
-    let endpoint = px4.endpoint.parse().unwrap();
-    let mut link = Link::connect(&endpoint, LinkConfig::default())
-        .await
-        .expect("the link");
-    let vehicle = link
-        .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
-        .await
-        .expect("PX4's heartbeat");
+    let (px4, mut link, vehicle) = px4_support::start_linked((lat - 0.0045, lon, alt)).await;
     let upload = FenceToUpload {
         plan: fence,
         alt_max_m: None,

@@ -15,6 +15,9 @@ pub use instance::Px4;
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
+use std::time::Duration;
+
+use antplan::link::{Link, LinkConfig, Vehicle, VehicleSelect};
 
 /// The folder holding `run-px4.sh`, `bin/` and `etc/`, from `ANTPLAN_PX4_DIR`. The PX4 tests are
 /// `#[ignore]`d, so this runs only when they are asked for: then a missing or wrong variable fails
@@ -86,6 +89,23 @@ fn relinked(from: &Path) -> tempfile::TempDir {
 /// Starts a PX4 with home at `(lat, lon, alt AMSL)`.
 pub fn start(home: (f64, f64, f64)) -> Px4 {
     Px4::start(px4_dir(), home)
+}
+
+/// Starts a PX4 ([`start`]) and links to it over its udpin endpoint (the test then holds the port:
+/// the binary cannot talk to this PX4 meanwhile).
+pub async fn start_linked(home: (f64, f64, f64)) -> (Px4, Link, Vehicle) {
+    let px4 = tokio::task::spawn_blocking(move || start(home))
+        .await
+        .expect("PX4 started");
+    let endpoint = px4.endpoint.parse().expect("an endpoint");
+    let mut link = Link::connect(&endpoint, LinkConfig::default())
+        .await
+        .expect("the link");
+    let vehicle = link
+        .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
+        .await
+        .expect("PX4's heartbeat");
+    (px4, link, vehicle)
 }
 
 /// The items read back match the ones sent, seq 0 (home) left out of both: PX4 keeps no home

@@ -322,8 +322,17 @@ impl<'a> Gcs<'a> {
         })
         .await;
         self.set_mode(GUIDED).await;
-        // A check can still fail at the moment of arming (ArduCopter re-runs them): try again
-        // for a while, as a pilot would.
+        self.arm().await;
+        self.accepted("mission start", MavCmd::MAV_CMD_MISSION_START, [0.0; 7])
+            .await;
+        self.wait_for("AUTO", Duration::from_secs(10), |r| r.mode == AUTO)
+            .await;
+    }
+
+    /// Arms (retried for 60 s at most while refused) and waits for the armed heartbeat.
+    pub async fn arm(&mut self) {
+        // A check can still fail at the moment of arming (ArduCopter re-runs them; PX4 waits for
+        // its estimator): try again for a while, as a pilot would.
         let deadline = Instant::now() + Duration::from_secs(60);
         loop {
             let r = self
@@ -344,10 +353,6 @@ impl<'a> Gcs<'a> {
                 .await;
         }
         self.wait_for("armed heartbeat", Duration::from_secs(10), |r| r.armed)
-            .await;
-        self.accepted("mission start", MavCmd::MAV_CMD_MISSION_START, [0.0; 7])
-            .await;
-        self.wait_for("AUTO", Duration::from_secs(10), |r| r.mode == AUTO)
             .await;
     }
 
