@@ -422,6 +422,7 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
         .collect();
     let worst = sitl_support::replan::assert_track_follows(&gcs.rec, new_path[0], &new_path);
     sitl_support::replan::assert_new_items_in_order(&gcs.rec, n);
+    sitl_support::replan::assert_one_hold_in_guided(&gcs.rec);
     eprintln!(
         "daemon re-plan on SITL: {} steps, {n} items, {} positions outside the zone, within {:.2} m of the new path from C (at item {})",
         steps.len(),

@@ -333,6 +333,7 @@ fn assert_flown_around(f: &Flown, report: &ReplanReport) {
         worst.0, worst.1
     );
     sitl_support::replan::assert_new_items_in_order(rec, new_items.len());
+    sitl_support::replan::assert_one_hold_in_guided(rec);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -60,6 +60,8 @@ pub struct Recorder {
     pub current_seq: u16,
     /// MISSION_CURRENT's seqs, each change once, while armed.
     pub currents: Vec<u16>,
+    /// HEARTBEAT custom modes while armed, each change once.
+    pub modes: Vec<u32>,
     /// MISSION_ITEM_REACHED seqs, in order.
     pub reached: Vec<u16>,
     /// Positions while armed.
@@ -94,6 +96,9 @@ impl Recorder {
                     .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
                 self.was_armed |= self.armed;
                 self.mode = hb.custom_mode;
+                if self.armed && self.modes.last() != Some(&self.mode) {
+                    self.modes.push(self.mode);
+                }
             }
             MavMessage::SYS_STATUS(s) => {
                 self.prearm_ok = s
@@ -266,7 +271,7 @@ impl<'a> Gcs<'a> {
     }
 
     /// Asks for every data stream at 4 Hz (as MAVProxy and QGroundControl do: ArduPilot sends its
-    /// TERRAIN_REQUESTs only then) and positions at 5 Hz, landed state at 2 Hz (simulated time).
+    /// TERRAIN_REQUESTs only then) and positions at 10 Hz, landed state at 2 Hz (simulated time).
     /// REQUEST_DATA_STREAM is deprecated in MAVLink but is what those ground stations send.
     #[allow(deprecated)]
     pub async fn request_streams(&mut self) {
@@ -281,7 +286,7 @@ impl<'a> Gcs<'a> {
             .send(&msg)
             .await
             .expect("send REQUEST_DATA_STREAM");
-        for (id, interval_us) in [(33.0, 200_000.0), (245.0, 500_000.0)] {
+        for (id, interval_us) in [(33.0, 100_000.0), (245.0, 500_000.0)] {
             self.accepted(
                 &format!("message interval of {id}"),
                 MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,

@@ -5,7 +5,7 @@ use antplan::geo::LatLon;
 use antplan::mission::replan::commit::closest_zone;
 use antplan::mission::NoFlyZone;
 
-use super::flight::Recorder;
+use super::flight::{Recorder, AUTO, GUIDED};
 use super::track::{dist_to_segment, enu};
 
 /// How far (horizontally) the track may stray from the way vehicle → C → new path: the issue's
@@ -96,4 +96,12 @@ pub fn assert_new_items_in_order(rec: &Recorder, n: usize) {
         "{:?}",
         rec.currents
     );
+}
+
+/// While armed the modes were GUIDED (arming), AUTO (the mission), GUIDED (held for the re-plan)
+/// and AUTO (the new mission) and nothing else: the vehicle was never back in AUTO while the new
+/// mission was written (the re-plan sends MISSION_COUNT only once GUIDED is confirmed, and AUTO
+/// only after the readback).
+pub fn assert_one_hold_in_guided(rec: &Recorder) {
+    assert_eq!(rec.modes, [GUIDED, AUTO, GUIDED, AUTO], "modes while armed");
 }
