@@ -355,19 +355,25 @@ async fn the_sim_flies_the_in_flight_probes_as_arducopter_sitl_does() {
     let bin = sitl_bin();
     let sim = start_flying_sim();
     let endpoint: Endpoint = sim.1.parse().unwrap();
-    let mut link = Link::connect(&endpoint, LinkConfig::default())
-        .await
-        .unwrap();
-    let vehicle = link
-        .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
-        .await
-        .unwrap();
-    let sim_answers = fly(&mut link, vehicle, false).await;
-    drop(link);
-    let mut opts = SitlOptions::at(HOME.0, HOME.1, HOME.2);
-    opts.speedup = SPEEDUP;
-    let (sitl, mut link, vehicle) = Sitl::start(&bin, &opts).await;
-    let sitl_answers = fly(&mut link, vehicle, true).await;
+    // Both flights at once: the vehicles are independent and most of the time is waiting.
+    let on_sim = async {
+        let mut link = Link::connect(&endpoint, LinkConfig::default())
+            .await
+            .unwrap();
+        let vehicle = link
+            .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
+            .await
+            .unwrap();
+        fly(&mut link, vehicle, false).await
+    };
+    let on_sitl = async {
+        let mut opts = SitlOptions::at(HOME.0, HOME.1, HOME.2);
+        opts.speedup = SPEEDUP;
+        let (sitl, mut link, vehicle) = Sitl::start(&bin, &opts).await;
+        let answers = fly(&mut link, vehicle, true).await;
+        (sitl, answers)
+    };
+    let (sim_answers, (sitl, sitl_answers)) = tokio::join!(on_sim, on_sitl);
     let mut differ = BTreeSet::new();
     for ((name, sim), (_, real)) in sim_answers.iter().zip(&sitl_answers) {
         let same = sim == real;
