@@ -15,8 +15,6 @@
 use crate::sitl_support;
 
 use std::collections::BTreeSet;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command as Process, Stdio};
 use std::time::{Duration, Instant};
 
 use antplan::geo::{enu::geodetic_to_enu, LatLon};
@@ -305,56 +303,13 @@ async fn fly(link: &mut Link, vehicle: Vehicle, prearm: bool) -> Vec<(&'static s
     out
 }
 
-/// `antplan sim --fly` on a free TCP port; killed on drop.
-struct FlyingSim(Child, String);
-
-impl Drop for FlyingSim {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start_flying_sim() -> FlyingSim {
-    let mut child = Process::new(env!("CARGO_BIN_EXE_antplan"))
-        .args([
-            "sim",
-            "--fly",
-            "--speedup",
-            &SPEEDUP.to_string(),
-            "--listen",
-            "tcpin:127.0.0.1:0",
-            "--duration",
-            "600",
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("antplan sim starts");
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let mut first = String::new();
-    out.read_line(&mut first).unwrap();
-    std::thread::spawn(move || {
-        let mut line = String::new();
-        while out.read_line(&mut line).is_ok_and(|n| n > 0) {
-            line.clear();
-        }
-    });
-    let addr = first
-        .split("--to ")
-        .nth(1)
-        .unwrap_or_else(|| panic!("antplan sim's first line: {first:?}"))
-        .trim()
-        .to_string();
-    FlyingSim(child, addr)
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn the_sim_flies_the_in_flight_probes_as_arducopter_sitl_does() {
     let bin = sitl_bin();
-    let sim = start_flying_sim();
-    let endpoint: Endpoint = sim.1.parse().unwrap();
+    let speedup = SPEEDUP.to_string();
+    let sim = sitl_support::SimProcess::start(&["--fly", "--speedup", &speedup]);
+    let endpoint: Endpoint = sim.endpoint.parse().unwrap();
     // Both flights at once: the vehicles are independent and most of the time is waiting.
     let on_sim = async {
         let mut link = Link::connect(&endpoint, LinkConfig::default())

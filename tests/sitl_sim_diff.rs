@@ -15,8 +15,6 @@
 use crate::sitl_support;
 
 use std::collections::BTreeSet;
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
 use std::time::Duration;
 
 use mavlink::dialects::ardupilotmega::*;
@@ -487,48 +485,12 @@ async fn probes(peer: &mut Peer) -> Vec<(&'static str, Vec<String>)> {
     out
 }
 
-/// `antplan sim` on a free TCP port; killed on drop.
-struct SimProcess(Child, String);
-
-impl Drop for SimProcess {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start_sim() -> SimProcess {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_antplan"))
-        .args(["sim", "--listen", "tcpin:127.0.0.1:0", "--duration", "300"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("antplan sim starts");
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let mut first = String::new();
-    out.read_line(&mut first).unwrap();
-    // The sim reports what changes on stdout: keep reading it, or it dies of a closed pipe.
-    std::thread::spawn(move || {
-        let mut line = String::new();
-        while out.read_line(&mut line).is_ok_and(|n| n > 0) {
-            line.clear();
-        }
-    });
-    let addr = first
-        .split("--to tcpout:")
-        .nth(1)
-        .unwrap_or_else(|| panic!("antplan sim's first line: {first:?}"))
-        .trim()
-        .to_string();
-    SimProcess(child, addr)
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn the_sim_answers_the_protocol_probes_as_arducopter_sitl_does() {
     let bin = sitl_bin();
-    let sim = start_sim();
-    let mut peer = Peer::connect(&sim.1).await;
+    let sim = sitl_support::SimProcess::start(&[]);
+    let mut peer = Peer::connect(sim.endpoint.trim_start_matches("tcpout:")).await;
     let sim_answers = probes(&mut peer).await;
     drop(peer);
     let (sitl, link, _vehicle) =

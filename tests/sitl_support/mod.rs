@@ -119,3 +119,49 @@ pub fn known_sim_differences(flight: bool) -> std::collections::BTreeSet<String>
         .map(str::to_string)
         .collect()
 }
+
+/// `antplan sim` (with `args`) listening on a free TCP port for 600 s; killed on drop.
+pub struct SimProcess {
+    child: std::process::Child,
+    /// Where a ground station reaches it: `tcpout:127.0.0.1:PORT`.
+    pub endpoint: String,
+}
+
+impl SimProcess {
+    /// Starts it and reads its endpoint from its first line.
+    pub fn start(args: &[&str]) -> SimProcess {
+        use std::io::BufRead;
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_antplan"))
+            .arg("sim")
+            .args(args)
+            .args(["--listen", "tcpin:127.0.0.1:0", "--duration", "600"])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("antplan sim starts");
+        let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+        let mut first = String::new();
+        out.read_line(&mut first).unwrap();
+        // The sim reports what changes on stdout: keep reading it, or it dies of a closed pipe.
+        std::thread::spawn(move || {
+            let mut line = String::new();
+            while out.read_line(&mut line).is_ok_and(|n| n > 0) {
+                line.clear();
+            }
+        });
+        let endpoint = first
+            .split("--to ")
+            .nth(1)
+            .unwrap_or_else(|| panic!("antplan sim's first line: {first:?}"))
+            .trim()
+            .to_string();
+        SimProcess { child, endpoint }
+    }
+}
+
+impl Drop for SimProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}

@@ -95,6 +95,15 @@ fn request(zones: Vec<NoFlyZone>) -> ReplanRequest {
     }
 }
 
+/// One of the re-plan's warnings contains `text`.
+fn assert_warns(r: &Replanned, text: &str) {
+    assert!(
+        r.warnings.iter().any(|w| w.contains(text)),
+        "no warning with {text:?}: {:?}",
+        r.warnings
+    );
+}
+
 fn vehicle(c: &CommitPoint) -> VehicleAt {
     VehicleAt {
         position: centre(1.0, 3.0),
@@ -118,16 +127,12 @@ fn the_new_mission_starts_at_c_has_no_take_off_and_avoids_the_zone() {
         .iter()
         .enumerate()
         .all(|(s, i)| usize::from(i.seq) == s));
-    let (zone, d) = r.closest_zone.unwrap();
+    let (zone, d) = r.closest_zone.clone().unwrap();
     assert_eq!(zone, "fire");
     assert!(d >= DEFAULT_MARGIN_M, "{d}");
     // The straight path along row 1 went through the zone; the new one does not.
     assert!(r.items.len() > 4, "{:?}", r.items);
-    assert!(
-        r.warnings.iter().any(|w| w.contains("not by a fence")),
-        "{:?}",
-        r.warnings
-    );
+    assert_warns(&r, "not by a fence");
 }
 
 #[test]
@@ -206,11 +211,7 @@ fn a_lost_link_return_through_a_new_zone_is_warned() {
         &req,
     )
     .unwrap();
-    assert!(
-        r.warnings.iter().any(|w| w.contains("lost-link return")),
-        "{:?}",
-        r.warnings
-    );
+    assert_warns(&r, "lost-link return");
 }
 
 #[test]
@@ -293,27 +294,17 @@ fn add_to_fence_puts_the_new_zones_among_the_fence_exclusions() {
     // Not asked: no fence, and the warning says how to ask.
     let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &req).unwrap();
     assert!(r.fence.is_none());
-    assert!(
-        r.warnings.iter().any(|w| w.contains("add_to_fence: true")),
-        "{:?}",
-        r.warnings
-    );
+    assert_warns(&r, "add_to_fence: true");
     // Asked, no `fence:` in the mission: the default fence (the terrain's inclusion), not
     // enabled, with the new zone as an exclusion.
     req.add_to_fence = true;
     let r = replan_from(&file, &planned, 0.0, vehicle(&c), &c, &req).unwrap();
-    let fence = r.fence.expect("a fence to upload");
+    let fence = r.fence.clone().expect("a fence to upload");
     assert!(!fence.enable);
     let exclusions = exclusion_names(&fence);
     assert_eq!(exclusions, ["fire"]);
     assert!(fence.zones[0].inclusion);
-    assert!(
-        r.warnings
-            .iter()
-            .any(|w| w.contains("does not enable the fence")),
-        "{:?}",
-        r.warnings
-    );
+    assert_warns(&r, "does not enable the fence");
     // A mission whose fence left its no-fly zones out: they (and the new zone) are in now, and
     // its `enable` is kept.
     let (file, planned, c) = setup(
