@@ -6,9 +6,11 @@ use std::process::ExitCode;
 
 use antplan::escape::{escape_control, escape_lines};
 use antplan::mission::check::{check_items, CheckReport, LegCheck};
-use antplan::mission::fence::{check::describe, FenceReport};
+use antplan::mission::fence::{check::describe, FencePlan, FenceReport};
 use antplan::mission::import::{home_of, FileKind};
+use antplan::mission::MissionItem;
 use antplan::mission::{MAX_CLEARANCE_M, MAX_FENCE_MARGIN_M};
+use antplan::terrain::Grid;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
@@ -143,8 +145,8 @@ fn leg_list(legs: &[&LegCheck], metres: impl Fn(&LegCheck) -> f64) -> String {
     parts.join(", ")
 }
 
-/// Runs `antplan check`.
-pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
+/// The flag ranges `antplan check` takes.
+fn check_flags(args: &CheckArgs) -> anyhow::Result<()> {
     if !(args.clearance >= 0.0 && args.clearance <= MAX_CLEARANCE_M) {
         bail!(
             "--clearance {}: must be within 0 ..= {MAX_CLEARANCE_M} m",
@@ -162,80 +164,114 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             args.fence_margin
         );
     }
-    let path = &args.file;
-    let items = super::load::read_mission_items(path)?;
-    let fence = match &args.fence {
-        Some(f) => Some(
-            super::load::read_fence_file(f, args.fence_margin)?.with_context(|| {
-                format!(
-                    "{}: --fence: the file has no geoFence or rallyPoints",
-                    f.display()
-                )
-            })?,
-        ),
-        None => {
-            let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-            let head = std::fs::read(path).unwrap_or_default();
-            let head = String::from_utf8_lossy(&head[..head.len().min(64)]).into_owned();
-            if FileKind::detect(&name.unwrap_or_default(), &head) == Some(FileKind::Plan) {
-                super::load::read_plan_fence(path, args.fence_margin)?
-            } else {
-                None
-            }
-        }
-    };
-    let grid = load_terrain_file(&args.terrain)
-        .with_context(|| format!("{}: terrain", args.terrain.display()))?;
-    let report = check_items(&grid, &items, args.clearance)
-        .with_context(|| format!("{} over {}", path.display(), args.terrain.display()))?;
-    let fence_report = fence.as_ref().map(|f| {
-        let home = home_of(&items).map(|h| {
-            let ground = report.items.first().and_then(|i| i.terrain_m);
-            (h, ground)
-        });
-        let legs = antplan::mission::fence::check::legs_of(&report.items, &report.legs);
-        let mut r = f.check_path(
-            &grid,
-            home.map(|(h, g)| (h, g.unwrap_or(f64::NAN))),
-            &legs,
-            args.clearance,
-        );
-        if home.is_some_and(|(_, g)| g.is_none()) {
-            // Without home's ground the rally altitudes cannot be resolved: leave them out.
-            r.violations.retain(|v| !v.reason.contains("above home"));
-        }
-        r
-    });
-    let fence_violations = fence_report.as_ref().map_or(0, |r| r.violations.len());
+    Ok(())
+}
 
-    let too_low: Vec<_> = report.too_low().collect();
-    let obstacles: Vec<_> = report.over_obstacles().collect();
-    let too_high: Vec<_> = args
-        .max_agl
-        .map(|m| report.too_high(m).collect())
-        .unwrap_or_default();
-    let lowest = report.lowest();
-    let highest = report.highest();
-    if args.json {
-        let doc = CheckJson {
-            file: path.display().to_string(),
-            terrain: args.terrain.display().to_string(),
-            passed: report.passed() && fence_violations == 0,
-            legs_too_low: too_low.len(),
-            legs_over_obstacles: obstacles.len(),
-            legs_too_high: too_high.len(),
-            lowest_clearance_m: lowest.map(|l| l.min_clearance_m),
-            highest_agl_m: highest.map(|l| l.max_agl_m),
-            fence_violations,
-            fence: fence_report.as_ref(),
-            report: &report,
-        };
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+/// The fence to check against: `--fence`, else the file's own when it is a `.plan`.
+fn fence_to_check(args: &CheckArgs) -> anyhow::Result<Option<FencePlan>> {
+    let path = &args.file;
+    if let Some(f) = &args.fence {
+        let fence = super::load::read_fence_file(f, args.fence_margin)?.with_context(|| {
+            format!(
+                "{}: --fence: the file has no geoFence or rallyPoints",
+                f.display()
+            )
+        })?;
+        return Ok(Some(fence));
+    }
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
+    let head = std::fs::read(path).unwrap_or_default();
+    let head = String::from_utf8_lossy(&head[..head.len().min(64)]).into_owned();
+    if FileKind::detect(&name.unwrap_or_default(), &head) == Some(FileKind::Plan) {
+        Ok(super::load::read_plan_fence(path, args.fence_margin)?)
     } else {
+        Ok(None)
+    }
+}
+
+/// Home and every leg against the fence (rally altitudes left out when home's ground is unknown).
+fn check_fence(
+    fence: &FencePlan,
+    grid: &Grid,
+    items: &[MissionItem],
+    report: &CheckReport,
+    clearance_m: f64,
+) -> FenceReport {
+    let home = home_of(items).map(|h| {
+        let ground = report.items.first().and_then(|i| i.terrain_m);
+        (h, ground)
+    });
+    let legs = antplan::mission::fence::check::legs_of(&report.items, &report.legs);
+    let mut r = fence.check_path(
+        grid,
+        home.map(|(h, g)| (h, g.unwrap_or(f64::NAN))),
+        &legs,
+        clearance_m,
+    );
+    if home.is_some_and(|(_, g)| g.is_none()) {
+        // Without home's ground the rally altitudes cannot be resolved: leave them out.
+        r.violations.retain(|v| !v.reason.contains("above home"));
+    }
+    r
+}
+
+/// What the check found, leg by leg.
+struct Findings<'r> {
+    report: &'r CheckReport,
+    fence: Option<FenceReport>,
+    too_low: Vec<&'r LegCheck>,
+    obstacles: Vec<&'r LegCheck>,
+    too_high: Vec<&'r LegCheck>,
+}
+
+impl<'r> Findings<'r> {
+    fn new(report: &'r CheckReport, fence: Option<FenceReport>, max_agl: Option<f64>) -> Self {
+        Findings {
+            report,
+            fence,
+            too_low: report.too_low().collect(),
+            obstacles: report.over_obstacles().collect(),
+            too_high: max_agl
+                .map(|m| report.too_high(m).collect())
+                .unwrap_or_default(),
+        }
+    }
+
+    fn fence_violations(&self) -> usize {
+        self.fence.as_ref().map_or(0, |r| r.violations.len())
+    }
+
+    fn passed(&self) -> bool {
+        self.too_low.is_empty()
+            && self.obstacles.is_empty()
+            && self.too_high.is_empty()
+            && self.fence_violations() == 0
+    }
+
+    /// The JSON document of `--json`.
+    fn json(&self, args: &CheckArgs) -> CheckJson<'_> {
+        CheckJson {
+            file: args.file.display().to_string(),
+            terrain: args.terrain.display().to_string(),
+            passed: self.report.passed() && self.fence_violations() == 0,
+            legs_too_low: self.too_low.len(),
+            legs_over_obstacles: self.obstacles.len(),
+            legs_too_high: self.too_high.len(),
+            lowest_clearance_m: self.report.lowest().map(|l| l.min_clearance_m),
+            highest_agl_m: self.report.highest().map(|l| l.max_agl_m),
+            fence_violations: self.fence_violations(),
+            fence: self.fence.as_ref(),
+            report: self.report,
+        }
+    }
+
+    /// The table and its summary lines.
+    fn print(&self, args: &CheckArgs, items: usize, grid: &Grid) {
+        let report = self.report;
         println!(
             "{}: {} items over {} ({}×{} cells), clearance {} m",
-            escape_control(&path.display().to_string()),
-            items.len(),
+            escape_control(&args.file.display().to_string()),
+            items,
             escape_control(&args.terrain.display().to_string()),
             grid.rows(),
             grid.cols(),
@@ -244,9 +280,9 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
         if report.legs.is_empty() {
             println!("no legs: the mission never flies from one position to another");
         } else {
-            print!("{}", escape_lines(&table(&report, args.max_agl)));
+            print!("{}", escape_lines(&table(report, args.max_agl)));
         }
-        if let Some(l) = lowest {
+        if let Some(l) = report.lowest() {
             println!(
                 "lowest clearance {:.1} m on leg {} (seq {} → seq {}) over {}; {} of {} legs below {} m",
                 down(l.min_clearance_m),
@@ -254,12 +290,12 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
                 l.from_seq,
                 l.to_seq,
                 l.worst_cell,
-                too_low.len(),
+                self.too_low.len(),
                 report.legs.len(),
                 args.clearance
             );
         }
-        if let Some(h) = highest {
+        if let Some(h) = report.highest() {
             println!(
                 "highest above ground {:.1} m on leg {} (seq {} → seq {}) over {}{}",
                 up(h.max_agl_m),
@@ -269,12 +305,12 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
                 h.max_agl_cell,
                 args.max_agl.map_or(String::new(), |m| format!(
                     "; {} of {} legs above {m} m",
-                    too_high.len(),
+                    self.too_high.len(),
                     report.legs.len()
                 ))
             );
         }
-        if let Some(f) = &fence_report {
+        if let Some(f) = &self.fence {
             println!("{}", escape_control(&f.summary()));
             for v in &f.violations {
                 println!("FENCE: {}", escape_control(&v.to_string()));
@@ -284,49 +320,66 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
             println!("note: {}", escape_control(n));
         }
     }
-    if !too_low.is_empty() || !obstacles.is_empty() || !too_high.is_empty() || fence_violations > 0
-    {
-        let mut msg = String::new();
-        if !too_low.is_empty() {
-            msg = format!(
+
+    /// Why the check failed, each kind of finding with its first legs.
+    fn failure(&self, args: &CheckArgs) -> String {
+        let mut parts = Vec::new();
+        if !self.too_low.is_empty() {
+            parts.push(format!(
                 "{} leg(s) below {} m clearance: {}",
-                too_low.len(),
+                self.too_low.len(),
                 args.clearance,
-                leg_list(&too_low, |l| down(l.min_clearance_m))
-            );
+                leg_list(&self.too_low, |l| down(l.min_clearance_m))
+            ));
         }
-        if !obstacles.is_empty() {
-            let o = obstacles
+        if !self.obstacles.is_empty() {
+            let o = self
+                .obstacles
                 .iter()
                 .take(5)
                 .map(|l| format!("leg {} (seq {} → seq {})", l.leg, l.from_seq, l.to_seq))
                 .collect::<Vec<_>>()
                 .join(", ");
-            if !msg.is_empty() {
-                msg.push_str("; ");
-            }
-            msg.push_str(&format!(
+            parts.push(format!(
                 "{} leg(s) within half a cell of an obstacle: {o}",
-                obstacles.len()
+                self.obstacles.len()
             ));
         }
-        if let (false, Some(m)) = (too_high.is_empty(), args.max_agl) {
-            let o = leg_list(&too_high, |l| up(l.max_agl_m));
-            if !msg.is_empty() {
-                msg.push_str("; ");
-            }
-            msg.push_str(&format!(
+        if let (false, Some(m)) = (self.too_high.is_empty(), args.max_agl) {
+            let o = leg_list(&self.too_high, |l| up(l.max_agl_m));
+            parts.push(format!(
                 "{} leg(s) above {m} m over the ground: {o}",
-                too_high.len()
+                self.too_high.len()
             ));
         }
-        if let Some(f) = fence_report.as_ref().filter(|f| !f.violations.is_empty()) {
-            if !msg.is_empty() {
-                msg.push_str("; ");
-            }
-            msg.push_str(&describe(&f.violations));
+        if let Some(f) = self.fence.as_ref().filter(|f| !f.violations.is_empty()) {
+            parts.push(describe(&f.violations));
         }
-        return Err(JobFailed(format!("{}: {msg}", path.display())).into());
+        format!("{}: {}", args.file.display(), parts.join("; "))
+    }
+}
+
+/// Runs `antplan check`.
+pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
+    check_flags(&args)?;
+    let path = &args.file;
+    let items = super::load::read_mission_items(path)?;
+    let fence = fence_to_check(&args)?;
+    let grid = load_terrain_file(&args.terrain)
+        .with_context(|| format!("{}: terrain", args.terrain.display()))?;
+    let report = check_items(&grid, &items, args.clearance)
+        .with_context(|| format!("{} over {}", path.display(), args.terrain.display()))?;
+    let fence_report = fence
+        .as_ref()
+        .map(|f| check_fence(f, &grid, &items, &report, args.clearance));
+    let findings = Findings::new(&report, fence_report, args.max_agl);
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&findings.json(&args))?);
+    } else {
+        findings.print(&args, items.len(), &grid);
+    }
+    if !findings.passed() {
+        return Err(JobFailed(findings.failure(&args)).into());
     }
     Ok(ExitCode::SUCCESS)
 }

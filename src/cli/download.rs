@@ -7,10 +7,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use antplan::escape::escape_control;
-use antplan::link::home_row::{request_home_position, HomeRowSource};
+use antplan::link::download::Downloaded;
+use antplan::link::home_row::{request_home_position, HomePosition, HomeRowSource};
 use antplan::link::ops::{self, items_from_vehicle, strips_home, HomeItem};
-use antplan::link::{Endpoint, MissionList};
+use antplan::link::{Endpoint, MissionList, Vehicle};
 use antplan::mission::export::write_wpl;
+use antplan::mission::MissionItem;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
@@ -73,8 +75,8 @@ struct DownloadJson {
     seconds: f64,
 }
 
-/// Runs `antplan download`.
-pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
+/// The output file's extension must say what it will hold.
+fn check_output_name(args: &DownloadArgs) -> anyhow::Result<()> {
     if let Some(out) = &args.output {
         let ext = out
             .extension()
@@ -101,41 +103,45 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
     if args.json && args.output.is_none() {
         bail!("--json prints a summary on stdout: give -o FILE for the mission itself");
     }
+    Ok(())
+}
+
+/// Connects and downloads the list; for a mission from a vehicle without a home item, also its
+/// HOME_POSITION (for the file's home row).
+async fn fetch(args: &DownloadArgs) -> anyhow::Result<(Vehicle, Downloaded, Option<HomePosition>)> {
     let signing = args.link.signing()?;
-    let started = std::time::Instant::now();
-    let rt = runtime()?;
-    let (vehicle, downloaded, home) = rt.block_on(async {
-        let (mut link, vehicle) = args.link.connect(&args.from, signing).await?;
-        eprintln!(
-            "vehicle: {} on {}",
-            escape_control(&vehicle.describe()),
-            args.from
-        );
-        let mut bar = Bar::new();
-        let result = ops::download_list(
-            &mut link,
-            &vehicle,
-            args.list,
-            args.link.transfer(),
-            &mut |phase, p| bar.update(phase, p),
-        )
-        .await;
-        bar.finish();
-        let downloaded = result
+    let (mut link, vehicle) = args.link.connect(&args.from, signing).await?;
+    eprintln!(
+        "vehicle: {} on {}",
+        escape_control(&vehicle.describe()),
+        args.from
+    );
+    let mut bar = Bar::new();
+    let result = ops::download_list(
+        &mut link,
+        &vehicle,
+        args.list,
+        args.link.transfer(),
+        &mut |phase, p| bar.update(phase, p),
+    )
+    .await;
+    bar.finish();
+    let downloaded = result
+        .map_err(failure)
+        .with_context(|| format!("{} download from {}", args.list, args.from))?;
+    let home = if args.list == MissionList::Mission && strips_home(&vehicle, args.home_item) {
+        request_home_position(&mut link, &vehicle, HOME_POSITION_WAIT)
+            .await
             .map_err(failure)
-            .with_context(|| format!("{} download from {}", args.list, args.from))?;
-        // A vehicle without a home item: its HOME_POSITION for the file's home row.
-        let home = if args.list == MissionList::Mission && strips_home(&vehicle, args.home_item) {
-            request_home_position(&mut link, &vehicle, HOME_POSITION_WAIT)
-                .await
-                .map_err(failure)
-                .with_context(|| format!("HOME_POSITION from {}", args.from))?
-        } else {
-            None
-        };
-        anyhow::Ok((vehicle, downloaded, home))
-    })?;
-    let retries = downloaded.retries;
+            .with_context(|| format!("HOME_POSITION from {}", args.from))?
+    } else {
+        None
+    };
+    Ok((vehicle, downloaded, home))
+}
+
+/// Says on stderr what the file cannot show: legacy float items, commands outside the dialect.
+fn warn_about(downloaded: &Downloaded) {
     if downloaded.legacy_items > 0 {
         eprintln!(
             "warning: {} items came as legacy MISSION_ITEM (float coordinates, about 1 m precision)",
@@ -150,34 +156,58 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             );
         }
     }
-    let mut home_row = None;
-    let (items, text) = match args.list {
-        MissionList::Mission => {
-            // A home row on a full list would make it one item too long for a file.
-            let (items, source) =
-                items_from_vehicle(downloaded.items, &vehicle, args.home_item, home).map_err(
-                    |e| JobFailed(format!("{} download from {}: {e}", args.list, args.from)),
-                )?;
-            if source != HomeRowSource::Vehicle {
-                home_row = Some(source.describe());
-            }
-            let mut text = Vec::new();
-            write_wpl(&mut text, &items)?;
-            (items, text)
-        }
-        list => {
-            let text = match &args.output {
-                Some(_) => super::list_listing::to_json(list, &downloaded.items)? + "\n",
-                None => super::list_listing::listing(list, &downloaded.items),
-            };
-            (downloaded.items, text.into_bytes())
-        }
-    };
+}
+
+/// What is written: the items, their text, and where the home row came from when the vehicle
+/// has no home item.
+struct Written {
+    items: Vec<MissionItem>,
+    text: Vec<u8>,
+    home_row: Option<String>,
+}
+
+fn render(
+    args: &DownloadArgs,
+    downloaded: Downloaded,
+    vehicle: &Vehicle,
+    home: Option<HomePosition>,
+) -> anyhow::Result<Written> {
+    if args.list != MissionList::Mission {
+        let text = match &args.output {
+            Some(_) => super::list_listing::to_json(args.list, &downloaded.items)? + "\n",
+            None => super::list_listing::listing(args.list, &downloaded.items),
+        };
+        return Ok(Written {
+            items: downloaded.items,
+            text: text.into_bytes(),
+            home_row: None,
+        });
+    }
+    // A home row on a full list would make it one item too long for a file.
+    let (items, source) = items_from_vehicle(downloaded.items, vehicle, args.home_item, home)
+        .map_err(|e| JobFailed(format!("{} download from {}: {e}", args.list, args.from)))?;
+    let mut text = Vec::new();
+    write_wpl(&mut text, &items)?;
+    Ok(Written {
+        items,
+        text,
+        home_row: (source != HomeRowSource::Vehicle).then(|| source.describe()),
+    })
+}
+
+/// Runs `antplan download`.
+pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
+    check_output_name(&args)?;
+    let started = std::time::Instant::now();
+    let (vehicle, downloaded, home) = runtime()?.block_on(fetch(&args))?;
+    let retries = downloaded.retries;
+    warn_about(&downloaded);
+    let written = render(&args, downloaded, &vehicle, home)?;
     match &args.output {
-        Some(path) => std::fs::write(path, &text)
+        Some(path) => std::fs::write(path, &written.text)
             .with_context(|| format!("{}: cannot write", path.display()))?,
         None => std::io::stdout()
-            .write_all(&text)
+            .write_all(&written.text)
             .context("cannot write to stdout")?,
     }
     if args.json {
@@ -185,9 +215,9 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             endpoint: args.from.to_string(),
             vehicle: vehicle.describe(),
             list: args.list,
-            items: items.len(),
+            items: written.items.len(),
             retries,
-            home_row,
+            home_row: written.home_row,
             output: args.output.as_ref().map(|p| p.display().to_string()),
             seconds: started.elapsed().as_secs_f64(),
         };
@@ -197,12 +227,12 @@ pub fn run(args: DownloadArgs) -> anyhow::Result<ExitCode> {
             MissionList::Mission => String::new(),
             list => format!("{list} "),
         };
-        if let Some(from) = &home_row {
+        if let Some(from) = &written.home_row {
             eprintln!("home row (seq 0): {from}");
         }
         eprintln!(
             "downloaded {} {what}items ({} retries){}",
-            items.len(),
+            written.items.len(),
             retries,
             args.output
                 .as_ref()

@@ -7,14 +7,19 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
+use antplan::escape::escape_control;
 use antplan::geo::LatLon;
+use antplan::link::inflight::{describe_steps, StepRecord};
 use antplan::link::ops::UploadOptions;
-use antplan::link::replan::{replan_in_flight, ReplanInputs};
+use antplan::link::replan::{replan_in_flight, NewMission, ReplanInputs, ReplanReport};
 use antplan::link::{terrain_server, Endpoint};
 use antplan::mission::export::write_wpl;
-use antplan::mission::pipeline;
-use antplan::mission::replan::{replan, Origin, ReplanRequest, StopModel};
+use antplan::mission::replan::{
+    replan, CommitPoint, Origin, ReplanError, ReplanRequest, Replanned, StopModel, VehicleAt,
+};
+use antplan::mission::{pipeline, MissionFile, MissionItem};
 use antplan::planner::Budget;
+use antplan::terrain::Grid;
 use anyhow::{bail, Context};
 
 use super::link_args::{parse_endpoint, runtime, LinkArgs};
@@ -70,6 +75,106 @@ pub struct ReplanArgs {
     pub link: LinkArgs,
 }
 
+/// The mission the re-plan starts from, read and checked before the vehicle is contacted.
+struct Start {
+    file: MissionFile,
+    request: ReplanRequest,
+    grid: Grid,
+    /// What the vehicle should hold (seq 0 = home).
+    expected: Vec<MissionItem>,
+    /// The ground at the expected mission's home, metres AMSL.
+    home_ground_m: f64,
+}
+
+impl Start {
+    fn load(args: &ReplanArgs) -> anyhow::Result<Start> {
+        let file = read_mission_file(&args.mission)?;
+        let request = ReplanRequest::from_yaml(&read_text(&args.request)?)
+            .with_context(|| args.request.display().to_string())?;
+        let dir = args.mission.parent().unwrap_or(std::path::Path::new("."));
+        let grid = load_terrain_file(&dir.join(&file.terrain))
+            .with_context(|| format!("{}: terrain `{}`", args.mission.display(), file.terrain))?;
+        let expected = match &args.expect {
+            Some(path) => read_mission_items(path)?,
+            None => {
+                pipeline::run(&file, grid.clone())
+                    .with_context(|| args.mission.display().to_string())?
+                    .built
+                    .items
+            }
+        };
+        let Some(home) = expected.first() else {
+            bail!("the expected mission is empty");
+        };
+        let home_at = LatLon {
+            lat_deg: home.lat_deg,
+            lon_deg: home.lon_deg,
+        };
+        let Some(home_cell) = grid.cell_of(home_at) else {
+            bail!(
+                "the expected mission's home ({:.7}, {:.7}) is outside the terrain",
+                home.lat_deg,
+                home.lon_deg
+            );
+        };
+        let home_ground_m = grid.height_m(home_cell);
+        Ok(Start {
+            file,
+            request,
+            grid,
+            expected,
+            home_ground_m,
+        })
+    }
+
+    /// The new mission from C, its warnings and closest zone said on stderr.
+    fn plan_from(&self, at: VehicleAt, c: &CommitPoint) -> Result<Replanned, ReplanError> {
+        let origin = Origin {
+            file: &self.file,
+            home: &self.expected[0],
+            home_ground_m: self.home_ground_m,
+        };
+        let r = replan(
+            origin,
+            self.grid.clone(),
+            at,
+            c,
+            &self.request,
+            &Budget::unlimited(),
+        )?;
+        for w in &r.warnings {
+            eprintln!("warning: {}", escape_control(w));
+        }
+        if let Some((zone, d)) = &r.closest_zone {
+            eprintln!(
+                "replan: {} items from the commit point; closest to a new zone: {d:.1} m from `{}`",
+                r.items.len(),
+                escape_control(zone)
+            );
+        }
+        Ok(r)
+    }
+}
+
+/// The one line said when the vehicle flies the verified new mission.
+fn print_report(report: &ReplanReport) {
+    let c = &report.commit;
+    println!(
+        "re-planned in flight: commit point ({:.7}, {:.7}) at {:.1} m AMSL, {:.0} m ahead \
+         (stopping distance {:.0} m at {:.1} m/s); {} items uploaded, verified: {} items \
+         read back match; upload attempts {}; the vehicle flies the new mission",
+        c.position.lat_deg,
+        c.position.lon_deg,
+        c.alt_amsl_m,
+        c.ahead_m,
+        c.stopping_m,
+        report.fix.speed_m_s,
+        report.upload.items.len(),
+        report.upload.verified.as_ref().map_or(0, |v| v.items),
+        report.attempts
+    );
+}
+
 /// Runs `antplan replan`.
 pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
     if !(args.wait_s.is_finite() && (0.0..=3600.0).contains(&args.wait_s)) {
@@ -81,37 +186,7 @@ pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
             args.stop_latency_s
         );
     };
-    let file = read_mission_file(&args.mission)?;
-    let request = ReplanRequest::from_yaml(&read_text(&args.request)?)
-        .with_context(|| args.request.display().to_string())?;
-    let dir = args.mission.parent().unwrap_or(std::path::Path::new("."));
-    let grid = load_terrain_file(&dir.join(&file.terrain))
-        .with_context(|| format!("{}: terrain `{}`", args.mission.display(), file.terrain))?;
-    let expected = match &args.expect {
-        Some(path) => read_mission_items(path)?,
-        None => {
-            pipeline::run(&file, grid.clone())
-                .with_context(|| args.mission.display().to_string())?
-                .built
-                .items
-        }
-    };
-    let Some(home) = expected.first().cloned() else {
-        bail!("the expected mission is empty");
-    };
-    let home_at = LatLon {
-        lat_deg: home.lat_deg,
-        lon_deg: home.lon_deg,
-    };
-    let Some(home_cell) = grid.cell_of(home_at) else {
-        bail!(
-            "the expected mission's home ({:.7}, {:.7}) is outside the terrain",
-            home.lat_deg,
-            home.lon_deg
-        );
-    };
-    let home_ground_m = grid.height_m(home_cell);
-    let margin_m = request.margin_for(&file);
+    let start = Start::load(&args)?;
     let signing = args.link.signing()?;
     let opts = UploadOptions {
         transfer: args.link.transfer(),
@@ -120,53 +195,30 @@ pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
         rules: None,
     };
     let inputs = ReplanInputs {
-        expected: &expected,
-        grid: &grid,
-        zones: &request.no_fly,
-        margin_m,
-        clearance_m: file.clearance_m,
-        ceiling_m: file.max_altitude_m,
+        expected: &start.expected,
+        grid: &start.grid,
+        zones: &start.request.no_fly,
+        margin_m: start.request.margin_for(&start.file),
+        clearance_m: start.file.clearance_m,
+        ceiling_m: start.file.max_altitude_m,
         stop,
         wait_for_room: Duration::from_secs_f64(args.wait_s),
     };
-    let rt = runtime()?;
     let mut new_mission = None;
-    let result = rt.block_on(async {
+    let result = runtime()?.block_on(async {
         let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
-        let answers = grid.clone();
+        let answers = start.grid.clone();
         link.set_responder(Some(Box::new(move |msg| {
             terrain_server::answer(msg, &answers, terrain_server::OffGrid::Skip)
         })));
         eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
         let mut plan = |at, c: &_| {
-            let origin = Origin {
-                file: &file,
-                home: &home,
-                home_ground_m,
-            };
-            let r = replan(
-                origin,
-                grid.clone(),
-                at,
-                c,
-                &request,
-                &Budget::unlimited(),
-            )?;
-            for w in &r.warnings {
-                eprintln!("warning: {}", antplan::escape::escape_control(w));
-            }
-            if let Some((zone, d)) = &r.closest_zone {
-                eprintln!(
-                    "replan: {} items from the commit point; closest to a new zone: {d:.1} m from `{}`",
-                    r.items.len(),
-                    antplan::escape::escape_control(zone)
-                );
-            }
+            let r = start.plan_from(at, c)?;
             new_mission = Some(r.items.clone());
-            Ok(antplan::link::replan::NewMission::of(&r, home_ground_m))
+            Ok(NewMission::of(&r, start.home_ground_m))
         };
         let mut printed = 0;
-        let mut show = |steps: &[antplan::link::inflight::StepRecord]| {
+        let mut show = |steps: &[StepRecord]| {
             for s in steps.iter().skip(printed) {
                 eprintln!("replan: {} done in {:.2} s: {}", s.step, s.took_s, s.note);
             }
@@ -183,28 +235,14 @@ pub fn run(args: ReplanArgs) -> anyhow::Result<ExitCode> {
                 write_wpl(&mut out, items).context("writing the new mission")?;
                 std::fs::write(path, out).with_context(|| path.display().to_string())?;
             }
-            let c = report.commit;
-            println!(
-                "re-planned in flight: commit point ({:.7}, {:.7}) at {:.1} m AMSL, {:.0} m ahead \
-                 (stopping distance {:.0} m at {:.1} m/s); {} items uploaded, verified: {} items \
-                 read back match; upload attempts {}; the vehicle flies the new mission",
-                c.position.lat_deg,
-                c.position.lon_deg,
-                c.alt_amsl_m,
-                c.ahead_m,
-                c.stopping_m,
-                report.fix.speed_m_s,
-                report.upload.items.len(),
-                report.upload.verified.as_ref().map_or(0, |v| v.items),
-                report.attempts
-            );
+            print_report(&report);
             Ok(ExitCode::SUCCESS)
         }
         Err(failed) => Err(anyhow::Error::new(JobFailed(format!(
             "re-plan of {} on {}: {failed} (steps done: {})",
             args.mission.display(),
             args.to,
-            antplan::link::inflight::describe_steps(&failed.steps)
+            describe_steps(&failed.steps)
         )))),
     }
 }

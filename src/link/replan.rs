@@ -276,6 +276,15 @@ async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanSt
     )))
 }
 
+/// What the vehicle is left doing when a re-plan stops before anything was sent.
+const UNTOUCHED: &str = "nothing was sent: the vehicle flies its mission as before";
+/// What the vehicle is left doing when a re-plan stops while it holds at C.
+const AT_C: &str = "the vehicle holds in GUIDED at the commit point (or its stopping point before \
+                    it); AUTO was not commanded";
+
+/// Why a step stopped the re-plan, and the vehicle's situation then, in words.
+type Stopped = (ReplanStop, &'static str);
+
 /// Runs the re-plan (see the module documentation). `plan` makes the new mission from where the
 /// vehicle is and C; `observe` sees the steps as they are done.
 pub async fn replan_in_flight(
@@ -287,176 +296,44 @@ pub async fn replan_in_flight(
     observe: &mut dyn FnMut(&[StepRecord]),
 ) -> Result<ReplanReport, ReplanFailure> {
     let mut steps: Vec<StepRecord> = Vec::new();
-    let fail = |error: ReplanStop, steps: &[StepRecord], left: &str| ReplanFailure {
+    let fail = |(error, left): Stopped, steps: &[StepRecord]| ReplanFailure {
         error,
         steps: steps.to_vec(),
         left: left.to_string(),
     };
-    const UNTOUCHED: &str = "nothing was sent: the vehicle flies its mission as before";
-    let rules = opts
-        .rules
-        .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
 
     fix_in_auto(link, vehicle)
         .await
-        .map_err(|e| fail(e, &steps, UNTOUCHED))?;
-    let started = Instant::now();
-    let held = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
+        .map_err(|e| fail((e, UNTOUCHED), &steps))?;
+    let holds = vehicle_holds_expected(link, vehicle, inputs, opts)
         .await
-        .map_err(|e| fail(ReplanStop::Link(e), &steps, UNTOUCHED))?;
-    if let Err(m) = compare(inputs.expected, &held.items, &rules) {
-        return Err(fail(
-            ReplanStop::OtherMission(m.to_string()),
-            &steps,
-            UNTOUCHED,
-        ));
-    }
-    if held.items.len() != inputs.expected.len() {
-        return Err(fail(
-            ReplanStop::OtherMission(format!(
-                "{} items on the vehicle, {} expected",
-                held.items.len(),
-                inputs.expected.len()
-            )),
-            &steps,
-            UNTOUCHED,
-        ));
-    }
-    let lost_link = lost_link_behaviour(link, vehicle, opts).await;
-    steps.push(StepRecord {
-        step: Step::Verify,
-        took_s: started.elapsed().as_secs_f64(),
-        note: format!(
-            "the vehicle holds the {} items the re-plan starts from; {lost_link}",
-            held.items.len()
-        ),
-    });
+        .map_err(|e| fail((e, UNTOUCHED), &steps))?;
+    steps.push(holds);
     observe(&steps);
 
-    // The commit point, from a fix taken after the download.
-    let room_deadline = Instant::now() + inputs.wait_for_room;
-    let (fix, c) = loop {
-        let fix = fix_in_auto(link, vehicle)
-            .await
-            .map_err(|e| fail(e, &steps, UNTOUCHED))?;
-        let leg = current_leg(inputs.grid, inputs.expected, fix.current)
-            .map_err(|e| fail(ReplanStop::Plan(e), &steps, UNTOUCHED))?;
-        match commit_point(
-            &leg,
-            fix.position,
-            fix.speed_m_s,
-            inputs.zones,
-            inputs.margin_m,
-            &inputs.stop,
-        ) {
-            Commit::At(c) => {
-                // The straight way to C (past a turn it cuts the corner) must keep the clearance;
-                // if not now, then maybe from further along: wait as for room.
-                let here = VehicleAt {
-                    position: fix.position,
-                    alt_amsl_m: fix.alt_amsl_m,
-                };
-                let Some(home) = inputs.expected.first() else {
-                    break (fix, c);
-                };
-                match way_to_commit(
-                    inputs.grid,
-                    home,
-                    here,
-                    &c,
-                    inputs.clearance_m,
-                    inputs.ceiling_m,
-                ) {
-                    Ok(c) => break (fix, c),
-                    Err(e) if Instant::now() >= room_deadline => {
-                        return Err(fail(ReplanStop::Plan(e), &steps, UNTOUCHED))
-                    }
-                    Err(e) => {
-                        tracing::info!(error = %e, "no safe way to a commit point yet; waiting")
-                    }
-                }
+    let (fix, c) = match choose_commit(link, vehicle, inputs, opts).await {
+        Ok(chosen) => chosen,
+        Err((stopped, braked)) => {
+            if let Some(step) = braked {
+                steps.push(step);
+                observe(&steps);
             }
-            Commit::Brake {
-                zone,
-                distance_m,
-                stopping_m,
-            } => {
-                let cfg = InFlightConfig {
-                    transfer: opts.transfer,
-                    ..InFlightConfig::default()
-                };
-                let go = GoTo::new(link.peers(vehicle), cfg, Target::Brake, Instant::now());
-                let braked = link.run(go, &mut |_| {}).await;
-                let left = match braked {
-                    Ok(Ok(step)) => {
-                        steps.push(step);
-                        observe(&steps);
-                        "the vehicle holds in BRAKE where it stopped: the pilot decides from here"
-                    }
-                    _ => "BRAKE was commanded but not confirmed: check the vehicle's mode now",
-                };
-                return Err(fail(
-                    ReplanStop::Braked {
-                        zone,
-                        distance_m,
-                        stopping_m,
-                    },
-                    &steps,
-                    left,
-                ));
-            }
-            Commit::NoRoom { left_m, needed_m } => {
-                if Instant::now() >= room_deadline {
-                    return Err(fail(
-                        ReplanStop::Precondition(format!(
-                            "no leg with room for a commit point within {} s ({left_m:.0} m left \
-                             on the leg to item {}, {needed_m:.0} m needed)",
-                            inputs.wait_for_room.as_secs(),
-                            leg.to_seq
-                        )),
-                        &steps,
-                        UNTOUCHED,
-                    ));
-                }
-                tracing::info!(left_m, needed_m, "no room for a commit point yet; waiting");
-            }
+            return Err(fail(stopped, &steps));
         }
     };
-
     let here = VehicleAt {
         position: fix.position,
         alt_amsl_m: fix.alt_amsl_m,
     };
-    let cfg = InFlightConfig {
-        transfer: opts.transfer,
-        ..InFlightConfig::default()
-    };
-    let target = Target::Point(c.position, c.alt_amsl_m);
-    let go = GoTo::new(link.peers(vehicle), cfg, target, Instant::now());
-    const AT_C: &str = "the vehicle holds in GUIDED at the commit point (or its stopping point \
-                        before it); AUTO was not commanded";
-    match link.run(go, &mut |_| {}).await {
-        Ok(Ok(step)) => steps.push(step),
-        Ok(Err(e)) => {
-            return Err(fail(
-                ReplanStop::Step(e),
-                &steps,
-                "the vehicle may be in GUIDED, holding at its stopping point on the leg, or still \
-                 in AUTO: check its mode",
-            ))
-        }
-        Err(e) => {
-            return Err(fail(
-                ReplanStop::Link(e),
-                &steps,
-                "the link failed while the vehicle was asked for GUIDED: check its mode",
-            ))
-        }
-    }
+    steps.push(
+        go_to_commit(link, vehicle, opts, &c)
+            .await
+            .map_err(|e| fail(e, &steps))?,
+    );
     observe(&steps);
 
     let t = Instant::now();
-    let new = plan(here, &c).map_err(|e| fail(ReplanStop::Plan(e), &steps, AT_C))?;
+    let new = plan(here, &c).map_err(|e| fail((ReplanStop::Plan(e), AT_C), &steps))?;
     steps.push(StepRecord {
         step: Step::Plan,
         took_s: t.elapsed().as_secs_f64(),
@@ -466,16 +343,13 @@ pub async fn replan_in_flight(
 
     let (upload, attempts) = upload_until_verified(link, vehicle, &new, opts, &mut steps, observe)
         .await
-        .map_err(|(error, left)| fail(error, &steps, left))?;
+        .map_err(|e| fail(e, &steps))?;
 
     let t = Instant::now();
     let note = resumed(link, vehicle, &fix, &c).await.map_err(|e| {
-        fail(
-            e,
-            &steps,
-            "the vehicle is in AUTO on the verified new mission but was not seen flying past the \
-             commit point: watch it",
-        )
+        let left = "the vehicle is in AUTO on the verified new mission but was not seen flying \
+                    past the commit point: watch it";
+        fail((e, left), &steps)
     })?;
     steps.push(StepRecord {
         step: Step::Resumed,
@@ -492,6 +366,178 @@ pub async fn replan_in_flight(
     })
 }
 
+/// Step 1's last check: the vehicle holds the mission the re-plan starts from (downloaded and
+/// compared: someone else may have changed it). Its record says the lost-link behaviour too.
+async fn vehicle_holds_expected(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    inputs: &ReplanInputs<'_>,
+    opts: &UploadOptions,
+) -> Result<StepRecord, ReplanStop> {
+    let rules = opts
+        .rules
+        .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
+    let started = Instant::now();
+    let held = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
+        .await
+        .map_err(ReplanStop::Link)?;
+    if let Err(m) = compare(inputs.expected, &held.items, &rules) {
+        return Err(ReplanStop::OtherMission(m.to_string()));
+    }
+    if held.items.len() != inputs.expected.len() {
+        return Err(ReplanStop::OtherMission(format!(
+            "{} items on the vehicle, {} expected",
+            held.items.len(),
+            inputs.expected.len()
+        )));
+    }
+    let lost_link = lost_link_behaviour(link, vehicle, opts).await;
+    Ok(StepRecord {
+        step: Step::Verify,
+        took_s: started.elapsed().as_secs_f64(),
+        note: format!(
+            "the vehicle holds the {} items the re-plan starts from; {lost_link}",
+            held.items.len()
+        ),
+    })
+}
+
+/// Step 2: the commit point, from a fix taken after the download, waiting (bounded by
+/// `wait_for_room`) for a leg with room and a safe straight way to it. A new zone inside the
+/// stopping distance brakes the vehicle: the error then comes with the BRAKE step if confirmed.
+async fn choose_commit(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    inputs: &ReplanInputs<'_>,
+    opts: &UploadOptions,
+) -> Result<(Fix, CommitPoint), (Stopped, Option<StepRecord>)> {
+    let room_deadline = Instant::now() + inputs.wait_for_room;
+    loop {
+        let fix = fix_in_auto(link, vehicle)
+            .await
+            .map_err(|e| ((e, UNTOUCHED), None))?;
+        let leg = current_leg(inputs.grid, inputs.expected, fix.current)
+            .map_err(|e| ((ReplanStop::Plan(e), UNTOUCHED), None))?;
+        let commit = commit_point(
+            &leg,
+            fix.position,
+            fix.speed_m_s,
+            inputs.zones,
+            inputs.margin_m,
+            &inputs.stop,
+        );
+        let waited_out = Instant::now() >= room_deadline;
+        match commit {
+            Commit::At(c) => {
+                // The straight way to C (past a turn it cuts the corner) must keep the clearance;
+                // if not now, then maybe from further along: wait as for room.
+                let here = VehicleAt {
+                    position: fix.position,
+                    alt_amsl_m: fix.alt_amsl_m,
+                };
+                let Some(home) = inputs.expected.first() else {
+                    return Ok((fix, c));
+                };
+                match way_to_commit(
+                    inputs.grid,
+                    home,
+                    here,
+                    &c,
+                    inputs.clearance_m,
+                    inputs.ceiling_m,
+                ) {
+                    Ok(c) => return Ok((fix, c)),
+                    Err(e) if waited_out => return Err(((ReplanStop::Plan(e), UNTOUCHED), None)),
+                    Err(e) => {
+                        tracing::info!(error = %e, "no safe way to a commit point yet; waiting")
+                    }
+                }
+            }
+            Commit::Brake {
+                zone,
+                distance_m,
+                stopping_m,
+            } => {
+                let braked = brake(link, vehicle, opts).await;
+                let left = match braked {
+                    Some(_) => {
+                        "the vehicle holds in BRAKE where it stopped: the pilot decides from here"
+                    }
+                    None => "BRAKE was commanded but not confirmed: check the vehicle's mode now",
+                };
+                let error = ReplanStop::Braked {
+                    zone,
+                    distance_m,
+                    stopping_m,
+                };
+                return Err(((error, left), braked));
+            }
+            Commit::NoRoom { left_m, needed_m } if waited_out => {
+                let error = ReplanStop::Precondition(format!(
+                    "no leg with room for a commit point within {} s ({left_m:.0} m left on the \
+                     leg to item {}, {needed_m:.0} m needed)",
+                    inputs.wait_for_room.as_secs(),
+                    leg.to_seq
+                ));
+                return Err(((error, UNTOUCHED), None));
+            }
+            Commit::NoRoom { left_m, needed_m } => {
+                tracing::info!(left_m, needed_m, "no room for a commit point yet; waiting");
+            }
+        }
+    }
+}
+
+/// The in-flight step machine's settings for a re-plan.
+fn in_flight_config(opts: &UploadOptions) -> InFlightConfig {
+    InFlightConfig {
+        transfer: opts.transfer,
+        ..InFlightConfig::default()
+    }
+}
+
+/// BRAKE where the vehicle is: its step when confirmed.
+async fn brake(link: &mut Link, vehicle: &Vehicle, opts: &UploadOptions) -> Option<StepRecord> {
+    let go = GoTo::new(
+        link.peers(vehicle),
+        in_flight_config(opts),
+        Target::Brake,
+        Instant::now(),
+    );
+    match link.run(go, &mut |_| {}).await {
+        Ok(Ok(step)) => Some(step),
+        _ => None,
+    }
+}
+
+/// GUIDED to C, confirmed.
+async fn go_to_commit(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    opts: &UploadOptions,
+    c: &CommitPoint,
+) -> Result<StepRecord, Stopped> {
+    let target = Target::Point(c.position, c.alt_amsl_m);
+    let go = GoTo::new(
+        link.peers(vehicle),
+        in_flight_config(opts),
+        target,
+        Instant::now(),
+    );
+    match link.run(go, &mut |_| {}).await {
+        Ok(Ok(step)) => Ok(step),
+        Ok(Err(e)) => Err((
+            ReplanStop::Step(e),
+            "the vehicle may be in GUIDED, holding at its stopping point on the leg, or still in \
+             AUTO: check its mode",
+        )),
+        Err(e) => Err((
+            ReplanStop::Link(e),
+            "the link failed while the vehicle was asked for GUIDED: check its mode",
+        )),
+    }
+}
+
 /// The fence (once verified, not again) and the in-flight sequence from GUIDED on, redone after
 /// a lost link once the vehicle is heard again.
 async fn upload_until_verified(
@@ -501,7 +547,7 @@ async fn upload_until_verified(
     opts: &UploadOptions,
     steps: &mut Vec<StepRecord>,
     observe: &mut dyn FnMut(&[StepRecord]),
-) -> Result<(UploadReport, u32), (ReplanStop, &'static str)> {
+) -> Result<(UploadReport, u32), Stopped> {
     const HOLDS: &str = "the vehicle holds in GUIDED at the commit point; AUTO was not commanded \
                          (what it holds now is not a verified mission: do not select AUTO)";
     let mut base = steps.len();

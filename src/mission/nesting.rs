@@ -50,149 +50,189 @@ fn blank(b: Option<&u8>) -> bool {
 /// Refuses `text` when its collections nest deeper than [`MAX_NESTING`]. Linear in the text's
 /// length; allocates at most [`MAX_NESTING`] + 1 indentation entries.
 pub fn check_nesting(text: &str) -> Result<(), TooDeep> {
-    // The columns of the open block nodes, increasing.
-    let mut block: Vec<usize> = Vec::new();
-    let mut mode = Mode::TokenStart;
+    let mut scan = Scan {
+        block: Vec::new(),
+        mode: Mode::TokenStart,
+    };
     // The parser skips a byte order mark; so does the scan, or line 1 would read as plain text.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     for (index, line) in text.as_bytes().split(|&b| b == b'\n').enumerate() {
-        let too_deep = || TooDeep {
+        scan.line(line).map_err(|Deeper| TooDeep {
             line: index + 1,
             limit: MAX_NESTING,
-        };
+        })?;
+    }
+    Ok(())
+}
+
+/// The limit passed on the line being scanned.
+struct Deeper;
+
+/// What to do after a byte.
+enum Next {
+    /// Go on at this index.
+    At(usize),
+    /// The rest of the line is a comment.
+    EndOfLine,
+}
+
+/// The scan's state between bytes and lines.
+struct Scan {
+    /// The columns of the open block nodes, increasing.
+    block: Vec<usize>,
+    mode: Mode,
+}
+
+impl Scan {
+    /// Counts a level more (`levels` levels above the open block nodes).
+    fn within(&self, levels: usize) -> Result<(), Deeper> {
+        if self.block.len() + levels > MAX_NESTING {
+            Err(Deeper)
+        } else {
+            Ok(())
+        }
+    }
+
+    fn line(&mut self, line: &[u8]) -> Result<(), Deeper> {
         let mut i = 0;
-        if matches!(mode, Mode::TokenStart | Mode::AfterNode) {
+        if matches!(self.mode, Mode::TokenStart | Mode::AfterNode) {
             let indent = line.iter().take_while(|&&b| b == b' ').count();
             let rest = &line[indent..];
             if rest.iter().all(|&b| blank(Some(&b))) || rest.first() == Some(&b'#') {
-                continue;
+                return Ok(());
             }
             if rest.first() == Some(&b'%') {
-                continue; // a directive
+                return Ok(()); // a directive
             }
-            while block.last().is_some_and(|&c| c >= indent) {
-                block.pop();
+            while self.block.last().is_some_and(|&c| c >= indent) {
+                self.block.pop();
             }
-            block.push(indent);
-            if block.len() > MAX_NESTING {
-                return Err(too_deep());
-            }
-            mode = Mode::TokenStart;
+            self.block.push(indent);
+            self.within(0)?;
+            self.mode = Mode::TokenStart;
             i = indent;
         }
         while i < line.len() {
-            let b = line[i];
-            let next = line.get(i + 1);
-            match mode {
-                Mode::Quoted { quote, then } => {
-                    if quote == b'"' && b == b'\\' {
-                        i += 1; // the escaped byte
-                    } else if b == quote {
-                        if quote == b'\'' && next == Some(&b'\'') {
-                            i += 1; // `''` is a quote inside
-                        } else {
-                            mode = match then {
-                                QuoteReturn::Block => Mode::AfterNode,
-                                QuoteReturn::Flow(depth) => Mode::Flow {
-                                    depth,
-                                    plain: false,
-                                },
-                            };
-                        }
-                    }
-                }
-                Mode::Flow { depth, plain } => match b {
-                    b'[' | b'{' => {
-                        if block.len() + depth + 1 > MAX_NESTING {
-                            return Err(too_deep());
-                        }
-                        mode = Mode::Flow {
-                            depth: depth + 1,
-                            plain: false,
-                        };
-                    }
-                    b']' | b'}' => {
-                        mode = if depth > 1 {
-                            Mode::Flow {
-                                depth: depth - 1,
-                                plain: false,
-                            }
-                        } else {
-                            Mode::AfterNode
-                        };
-                    }
-                    b',' => {
-                        mode = Mode::Flow {
-                            depth,
-                            plain: false,
-                        }
-                    }
-                    // A plain scalar goes on through `a:b`; `: `, `:,` and the like end it.
-                    b':' if !plain || blank(next) || next.is_some_and(|n| b",[]{}".contains(n)) => {
-                        mode = Mode::Flow {
-                            depth,
-                            plain: false,
-                        };
-                    }
-                    b'#' if i == 0 || blank(Some(&line[i - 1])) => break,
-                    b' ' | b'\t' | b'\r' => {}
-                    // A quote opens a string only where a token starts (`[a'b` is plain text).
-                    b'"' | b'\'' if !plain => {
-                        mode = Mode::Quoted {
-                            quote: b,
-                            then: QuoteReturn::Flow(depth),
-                        };
-                    }
-                    _ => mode = Mode::Flow { depth, plain: true },
-                },
-                Mode::TokenStart => match b {
-                    b' ' | b'\t' | b'\r' | b',' | b']' | b'}' => {}
-                    b'#' => break,
-                    b'[' | b'{' => {
-                        if block.len() + 1 > MAX_NESTING {
-                            return Err(too_deep());
-                        }
-                        mode = Mode::Flow {
-                            depth: 1,
-                            plain: false,
-                        };
-                    }
-                    b'"' | b'\'' => {
-                        mode = Mode::Quoted {
-                            quote: b,
-                            then: QuoteReturn::Block,
-                        };
-                    }
-                    b'-' | b'?' | b':' if blank(next) => {
-                        block.push(i + 1);
-                        if block.len() > MAX_NESTING {
-                            return Err(too_deep());
-                        }
-                    }
-                    b'-' if line[i..].starts_with(b"---") && blank(line.get(i + 3)) => i += 2,
-                    b'.' if line[i..].starts_with(b"...") && blank(line.get(i + 3)) => i += 2,
-                    b'&' | b'!' | b'*' => {
-                        // An anchor, tag or alias: its name, then a token may follow.
-                        while i + 1 < line.len() && !blank(line.get(i + 1)) {
-                            i += 1;
-                        }
-                    }
-                    _ => mode = Mode::AfterNode,
-                },
-                Mode::AfterNode => match b {
-                    b':' if blank(next) => mode = Mode::TokenStart,
-                    b'#' if i == 0 || blank(Some(&line[i - 1])) => break,
-                    _ => {}
-                },
+            let next = match self.mode {
+                Mode::Quoted { quote, then } => self.quoted(line, i, quote, then),
+                Mode::Flow { depth, plain } => self.flow(line, i, depth, plain)?,
+                Mode::TokenStart => self.token_start(line, i)?,
+                Mode::AfterNode => self.after_node(line, i),
+            };
+            match next {
+                Next::At(at) => i = at + 1,
+                Next::EndOfLine => break,
             }
-            i += 1;
         }
         // A plain scalar or a closed node ends with its line; the next line starts afresh.
-        if mode == Mode::AfterNode {
-            mode = Mode::TokenStart;
+        if self.mode == Mode::AfterNode {
+            self.mode = Mode::TokenStart;
         }
+        Ok(())
     }
-    Ok(())
+
+    fn quoted(&mut self, line: &[u8], i: usize, quote: u8, then: QuoteReturn) -> Next {
+        let b = line[i];
+        if quote == b'"' && b == b'\\' {
+            return Next::At(i + 1); // the escaped byte
+        }
+        if b == quote {
+            if quote == b'\'' && line.get(i + 1) == Some(&b'\'') {
+                return Next::At(i + 1); // `''` is a quote inside
+            }
+            self.mode = match then {
+                QuoteReturn::Block => Mode::AfterNode,
+                QuoteReturn::Flow(depth) => Mode::Flow {
+                    depth,
+                    plain: false,
+                },
+            };
+        }
+        Next::At(i)
+    }
+
+    fn flow(&mut self, line: &[u8], i: usize, depth: usize, plain: bool) -> Result<Next, Deeper> {
+        let b = line[i];
+        let next = line.get(i + 1);
+        let token = |depth| Mode::Flow {
+            depth,
+            plain: false,
+        };
+        match b {
+            b'[' | b'{' => {
+                self.within(depth + 1)?;
+                self.mode = token(depth + 1);
+            }
+            b']' | b'}' => {
+                self.mode = if depth > 1 {
+                    token(depth - 1)
+                } else {
+                    Mode::AfterNode
+                };
+            }
+            b',' => self.mode = token(depth),
+            // A plain scalar goes on through `a:b`; `: `, `:,` and the like end it.
+            b':' if !plain || blank(next) || next.is_some_and(|n| b",[]{}".contains(n)) => {
+                self.mode = token(depth);
+            }
+            b'#' if i == 0 || blank(Some(&line[i - 1])) => return Ok(Next::EndOfLine),
+            b' ' | b'\t' | b'\r' => {}
+            // A quote opens a string only where a token starts (`[a'b` is plain text).
+            b'"' | b'\'' if !plain => {
+                self.mode = Mode::Quoted {
+                    quote: b,
+                    then: QuoteReturn::Flow(depth),
+                };
+            }
+            _ => self.mode = Mode::Flow { depth, plain: true },
+        }
+        Ok(Next::At(i))
+    }
+
+    fn token_start(&mut self, line: &[u8], mut i: usize) -> Result<Next, Deeper> {
+        let b = line[i];
+        let next = line.get(i + 1);
+        match b {
+            b' ' | b'\t' | b'\r' | b',' | b']' | b'}' => {}
+            b'#' => return Ok(Next::EndOfLine),
+            b'[' | b'{' => {
+                self.within(1)?;
+                self.mode = Mode::Flow {
+                    depth: 1,
+                    plain: false,
+                };
+            }
+            b'"' | b'\'' => {
+                self.mode = Mode::Quoted {
+                    quote: b,
+                    then: QuoteReturn::Block,
+                };
+            }
+            b'-' | b'?' | b':' if blank(next) => {
+                self.block.push(i + 1);
+                self.within(0)?;
+            }
+            b'-' if line[i..].starts_with(b"---") && blank(line.get(i + 3)) => i += 2,
+            b'.' if line[i..].starts_with(b"...") && blank(line.get(i + 3)) => i += 2,
+            b'&' | b'!' | b'*' => {
+                // An anchor, tag or alias: its name, then a token may follow.
+                while i + 1 < line.len() && !blank(line.get(i + 1)) {
+                    i += 1;
+                }
+            }
+            _ => self.mode = Mode::AfterNode,
+        }
+        Ok(Next::At(i))
+    }
+
+    fn after_node(&mut self, line: &[u8], i: usize) -> Next {
+        match line[i] {
+            b':' if blank(line.get(i + 1)) => self.mode = Mode::TokenStart,
+            b'#' if i == 0 || blank(Some(&line[i - 1])) => return Next::EndOfLine,
+            _ => {}
+        }
+        Next::At(i)
+    }
 }
 
 #[cfg(test)]

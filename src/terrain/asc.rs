@@ -41,137 +41,171 @@ impl AscGrid {
     }
 }
 
+/// The header's keys as read (each at most once).
 #[derive(Default)]
 struct Header {
     ncols: Option<usize>,
     nrows: Option<usize>,
+    /// The x value and whether it is a cell centre (`xllcenter`).
     x: Option<(f64, bool)>,
+    /// The y value and whether it is a cell centre (`yllcenter`).
     y: Option<(f64, bool)>,
     cellsize: Option<f64>,
     nodata: Option<f64>,
 }
 
-/// Parses an ESRI ASCII grid; `file` names it in errors.
-pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
-    let err = |line: usize, message: String| TerrainError::AscHeader {
+/// The ASCII grid's lines, numbered from 0, with look-ahead (the header ends at the first line
+/// whose first token is not a key).
+type Lines<'t> = std::iter::Peekable<std::iter::Enumerate<std::str::Lines<'t>>>;
+
+/// A header error at a 1-based line.
+fn header_error(file: &str, line: usize, message: String) -> TerrainError {
+    TerrainError::AscHeader {
         file: file.to_string(),
         line,
         message,
-    };
-    let mut h = Header::default();
-    let mut lines = text.lines().enumerate().peekable();
-    // Header: lines whose first token is a key (starts with a letter).
-    while let Some(&(i, line)) = lines.peek() {
-        let mut it = line.split_whitespace();
-        let Some(key) = it.next() else {
+    }
+}
+
+impl Header {
+    /// Reads the header lines (those whose first token starts with a letter), leaving `lines`
+    /// at the first data line.
+    fn read(file: &str, lines: &mut Lines<'_>) -> Result<Header, TerrainError> {
+        let mut h = Header::default();
+        while let Some(&(i, line)) = lines.peek() {
+            let mut it = line.split_whitespace();
+            let Some(key) = it.next() else {
+                lines.next();
+                continue;
+            };
+            if !key.starts_with(|c: char| c.is_ascii_alphabetic()) {
+                break;
+            }
             lines.next();
-            continue;
-        };
-        if !key.starts_with(|c: char| c.is_ascii_alphabetic()) {
-            break;
+            let shown_key = quote_input(key, 40);
+            let Some(val) = it.next() else {
+                return Err(header_error(
+                    file,
+                    i + 1,
+                    format!("`{shown_key}` has no value"),
+                ));
+            };
+            if it.next().is_some() {
+                let message = format!("`{shown_key}` has more than one value");
+                return Err(header_error(file, i + 1, message));
+            }
+            h.set(key, val)
+                .map_err(|message| header_error(file, i + 1, message))?;
         }
-        lines.next();
+        Ok(h)
+    }
+
+    /// Sets one key from its value; the error is the message for the key's line.
+    fn set(&mut self, key: &str, val: &str) -> Result<(), String> {
         let shown_key = quote_input(key, 40);
-        let Some(val) = it.next() else {
-            return Err(err(i + 1, format!("`{shown_key}` has no value")));
-        };
-        if it.next().is_some() {
-            return Err(err(i + 1, format!("`{shown_key}` has more than one value")));
-        }
         let shown_val = quote_input(val, 40);
         let num = || {
             val.parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    err(
-                        i + 1,
-                        format!("`{shown_key}` value `{shown_val}` is not a number"),
-                    )
-                })
+                .ok_or_else(|| format!("`{shown_key}` value `{shown_val}` is not a number"))
         };
         let count = || {
             val.parse::<usize>().ok().filter(|v| *v > 0).ok_or_else(|| {
-                err(
-                    i + 1,
-                    format!("`{shown_key}` value `{shown_val}` is not a positive integer"),
-                )
+                format!("`{shown_key}` value `{shown_val}` is not a positive integer")
             })
         };
-        let dup = |set: bool| {
+        let once = |set: bool| {
             if set {
-                Err(err(i + 1, format!("`{shown_key}` given twice")))
+                Err(format!("`{shown_key}` given twice"))
             } else {
                 Ok(())
             }
         };
         match key.to_ascii_lowercase().as_str() {
             "ncols" => {
-                dup(h.ncols.is_some())?;
-                h.ncols = Some(count()?)
+                once(self.ncols.is_some())?;
+                self.ncols = Some(count()?)
             }
             "nrows" => {
-                dup(h.nrows.is_some())?;
-                h.nrows = Some(count()?)
+                once(self.nrows.is_some())?;
+                self.nrows = Some(count()?)
             }
             "xllcorner" | "xllcenter" => {
-                dup(h.x.is_some())?;
-                h.x = Some((num()?, key.eq_ignore_ascii_case("xllcenter")))
+                once(self.x.is_some())?;
+                self.x = Some((num()?, key.eq_ignore_ascii_case("xllcenter")))
             }
             "yllcorner" | "yllcenter" => {
-                dup(h.y.is_some())?;
-                h.y = Some((num()?, key.eq_ignore_ascii_case("yllcenter")))
+                once(self.y.is_some())?;
+                self.y = Some((num()?, key.eq_ignore_ascii_case("yllcenter")))
             }
             "cellsize" => {
-                dup(h.cellsize.is_some())?;
+                once(self.cellsize.is_some())?;
                 let v = num()?;
                 if v <= 0.0 {
-                    return Err(err(
-                        i + 1,
-                        format!("cellsize `{shown_val}` must be positive"),
-                    ));
+                    return Err(format!("cellsize `{shown_val}` must be positive"));
                 }
-                h.cellsize = Some(v)
+                self.cellsize = Some(v)
             }
             "nodata_value" => {
-                dup(h.nodata.is_some())?;
-                h.nodata = Some(num()?)
+                once(self.nodata.is_some())?;
+                self.nodata = Some(num()?)
             }
             "dx" | "dy" => {
-                return Err(err(
-                    i + 1,
+                return Err(
                     "non-square cells (dx/dy) are not supported; resample to square cells".into(),
-                ))
+                )
             }
-            _ => return Err(err(i + 1, format!("unknown header key `{shown_key}`"))),
+            _ => return Err(format!("unknown header key `{shown_key}`")),
         }
+        Ok(())
     }
-    let first_data_line = lines
-        .peek()
-        .map_or(text.lines().count() + 1, |(i, _)| i + 1);
-    let missing = |k: &str| err(first_data_line, format!("the header has no `{k}`"));
-    let ncols = h.ncols.ok_or_else(|| missing("ncols"))?;
-    let nrows = h.nrows.ok_or_else(|| missing("nrows"))?;
-    let (x, x_centre) = h.x.ok_or_else(|| missing("xllcorner or xllcenter"))?;
-    let (y, y_centre) = h.y.ok_or_else(|| missing("yllcorner or yllcenter"))?;
-    let cell = h.cellsize.ok_or_else(|| missing("cellsize"))?;
-    check_size(file, nrows, ncols)?;
-    let expected = nrows * ncols;
+}
 
-    let mut heights = Vec::with_capacity(expected.min(text.len() / 2 + 1));
+/// One data token: a height in metres, NaN for NODATA; anything else is refused with its place.
+fn height(
+    file: &str,
+    (line, column): (usize, usize),
+    tok: &str,
+    nodata: Option<f64>,
+) -> Result<f64, TerrainError> {
+    let bad = |what| TerrainError::BadValue {
+        file: file.to_string(),
+        line,
+        column,
+        text: quote_input(tok, 40),
+        what,
+    };
+    let v: f64 = tok.parse().map_err(|_| bad("not a number"))?;
+    if nodata == Some(v) {
+        Ok(f64::NAN)
+    } else if !v.is_finite() {
+        Err(bad("not finite"))
+    } else if !ELEVATION_RANGE_M.contains(&v) {
+        Err(bad("outside the Earth's elevations (-500 ..= 9000 m)"))
+    } else {
+        Ok(v)
+    }
+}
+
+/// Reads the `nrows × ncols` heights after the header; a count that differs names the odd
+/// line (one row per line but one), the row count, or the value count.
+fn read_heights(
+    file: &str,
+    lines: Lines<'_>,
+    (nrows, ncols): (usize, usize),
+    nodata: Option<f64>,
+    size_hint: usize,
+) -> Result<Vec<f64>, TerrainError> {
+    let expected = nrows * ncols;
+    let mut heights = Vec::with_capacity(expected.min(size_hint));
     let mut row_per_line = true;
     let mut first_odd_line: Option<(usize, usize)> = None;
     let mut data_lines = 0usize;
     for (i, line) in lines {
         let mut n = 0;
         for (j, tok) in line.split_whitespace().enumerate() {
-            let v: f64 = tok.parse().map_err(|_| TerrainError::BadValue {
-                file: file.to_string(),
-                line: i + 1,
-                column: j + 1,
-                text: quote_input(tok, 40),
-                what: "not a number",
-            })?;
+            let v = height(file, (i + 1, j + 1), tok, nodata)?;
             if heights.len() == expected {
                 return Err(TerrainError::BadValue {
                     file: file.to_string(),
@@ -181,27 +215,6 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
                     what: "beyond the nrows × ncols values the header declares",
                 });
             }
-            let v = if h.nodata == Some(v) {
-                f64::NAN
-            } else if !v.is_finite() {
-                return Err(TerrainError::BadValue {
-                    file: file.to_string(),
-                    line: i + 1,
-                    column: j + 1,
-                    text: quote_input(tok, 40),
-                    what: "not finite",
-                });
-            } else if !ELEVATION_RANGE_M.contains(&v) {
-                return Err(TerrainError::BadValue {
-                    file: file.to_string(),
-                    line: i + 1,
-                    column: j + 1,
-                    text: quote_input(tok, 40),
-                    what: "outside the Earth's elevations (-500 ..= 9000 m)",
-                });
-            } else {
-                v
-            };
             heights.push(v);
             n += 1;
         }
@@ -213,27 +226,45 @@ pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
             }
         }
     }
-    if heights.len() != expected {
-        // One row per line except one: name that line; otherwise count rows.
-        return Err(match first_odd_line {
-            Some((line, found)) if data_lines <= nrows => TerrainError::Ragged {
-                file: file.to_string(),
-                line,
-                found,
-                expected: ncols,
-            },
-            _ if row_per_line => TerrainError::RowCount {
-                file: file.to_string(),
-                found: data_lines,
-                expected: nrows,
-            },
-            _ => TerrainError::LayerSize {
-                layer: "heights",
-                expected,
-                found: heights.len(),
-            },
-        });
+    if heights.len() == expected {
+        return Ok(heights);
     }
+    Err(match first_odd_line {
+        Some((line, found)) if data_lines <= nrows => TerrainError::Ragged {
+            file: file.to_string(),
+            line,
+            found,
+            expected: ncols,
+        },
+        _ if row_per_line => TerrainError::RowCount {
+            file: file.to_string(),
+            found: data_lines,
+            expected: nrows,
+        },
+        _ => TerrainError::LayerSize {
+            layer: "heights",
+            expected,
+            found: heights.len(),
+        },
+    })
+}
+
+/// Parses an ESRI ASCII grid; `file` names it in errors.
+pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
+    let mut lines = text.lines().enumerate().peekable();
+    let h = Header::read(file, &mut lines)?;
+    let first_data_line = lines
+        .peek()
+        .map_or(text.lines().count() + 1, |(i, _)| i + 1);
+    let missing = |k: &str| header_error(file, first_data_line, format!("the header has no `{k}`"));
+    let ncols = h.ncols.ok_or_else(|| missing("ncols"))?;
+    let nrows = h.nrows.ok_or_else(|| missing("nrows"))?;
+    let (x, x_centre) = h.x.ok_or_else(|| missing("xllcorner or xllcenter"))?;
+    let (y, y_centre) = h.y.ok_or_else(|| missing("yllcorner or yllcenter"))?;
+    let cell = h.cellsize.ok_or_else(|| missing("cellsize"))?;
+    check_size(file, nrows, ncols)?;
+    // A value takes at least two bytes ("1 "): no larger allocation than the text can fill.
+    let heights = read_heights(file, lines, (nrows, ncols), h.nodata, text.len() / 2 + 1)?;
     let west = if x_centre { x - cell / 2.0 } else { x };
     let south = if y_centre { y - cell / 2.0 } else { y };
     Ok(AscGrid {
