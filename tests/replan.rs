@@ -307,12 +307,12 @@ fn a_vehicle_holding_another_mission_is_left_alone() {
 }
 
 #[test]
-fn the_readme_request_sample_is_a_valid_request() {
-    let readme = std::fs::read_to_string(repo().join("README.md")).unwrap();
-    let section = readme
-        .split("### Re-planning in flight")
+fn the_documented_request_sample_is_a_valid_request() {
+    let page = std::fs::read_to_string(repo().join("docs/link.md")).unwrap();
+    let section = page
+        .split("## Re-planning in flight")
         .nth(1)
-        .expect("the README's re-plan section");
+        .expect("docs/link.md's re-plan section");
     let block = section
         .split("```yaml\n")
         .nth(1)

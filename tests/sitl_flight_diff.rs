@@ -7,7 +7,7 @@
 //! reduced to what ArduCopter makes deterministic (mode, the item flown, whether it said "Auto
 //! mission changed", whether it got there or stopped) and compared.
 //!
-//! The probes whose answers differ must be exactly the `flight_` names README's "Known
+//! The probes whose answers differ must be exactly the `flight_` names docs/sitl.md's "Known
 //! differences of the sim" lists.
 //!
 //! Runs when `ANTPLAN_SITL_BIN` is set; `#[ignore]`d otherwise (see `tests/sitl.rs`).
@@ -343,7 +343,7 @@ async fn the_sim_flies_the_in_flight_probes_as_arducopter_sitl_does() {
     assert_eq!(
         differ,
         known_sim_differences(true),
-        "the flight probes whose answers differ (left) are not the `flight_` ones README lists \
+        "the flight probes whose answers differ (left) are not the `flight_` ones docs/sitl.md lists \
          under \"Known differences of the sim\" (right)\n{}",
         sitl.log_tail()
     );

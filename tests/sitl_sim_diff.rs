@@ -6,7 +6,7 @@
 //! reduced to what ArduPilot makes deterministic (message type, result codes, seq, counts,
 //! commands, mission type; not timing, nor how often an item is re-requested) and compared.
 //!
-//! The probes whose answers differ must be exactly those README's "Known differences of the sim"
+//! The probes whose answers differ must be exactly those docs/sitl.md's "Known differences of the sim"
 //! lists (one `probe` name in backticks at the start of each bullet), so that list cannot go
 //! stale.
 //!
@@ -522,7 +522,7 @@ async fn the_sim_answers_the_protocol_probes_as_arducopter_sitl_does() {
     assert_eq!(
         differ,
         sitl_support::known_sim_differences(false),
-        "the probes whose answers differ (left) are not those README lists under \
+        "the probes whose answers differ (left) are not those docs/sitl.md lists under \
          \"Known differences of the sim\" (right)\n{}",
         sitl.log_tail()
     );

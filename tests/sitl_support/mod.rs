@@ -101,14 +101,14 @@ pub fn root() -> &'static std::path::Path {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// The probe names README's "Known differences of the sim" lists (one `probe` name in backticks
+/// The probe names docs/sitl.md's "Known differences of the sim" lists (one `probe` name in backticks
 /// at the start of each bullet): the flight probes (`flight_` names) or the protocol ones.
 pub fn known_sim_differences(flight: bool) -> std::collections::BTreeSet<String> {
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let start = readme
-        .find("#### Known differences of the sim")
-        .expect("README has a \"Known differences of the sim\" subsection");
-    let section = &readme[start..];
+    let page = std::fs::read_to_string(root().join("docs/sitl.md")).unwrap();
+    let start = page
+        .find("## Known differences of the sim")
+        .expect("docs/sitl.md has a \"Known differences of the sim\" section");
+    let section = &page[start..];
     let section = &section[section.find('\n').unwrap_or(0)..];
     let end = section.find("\n#").unwrap_or(section.len());
     section[..end]
