@@ -288,6 +288,8 @@ fn ardupilot_name(fixed_wing: bool) -> &'static str {
     }
 }
 
+/// The readback's position tolerance, for every list: latitude and longitude within 1e-7° (one
+/// unit of the `_INT` encoding).
 fn same_position(s: &MissionItem, g: &MissionItem) -> [bool; 2] {
     [
         (i64::from(s.lat_e7()) - i64::from(g.lat_e7())).abs() <= 1,
@@ -295,6 +297,8 @@ fn same_position(s: &MissionItem, g: &MissionItem) -> [bool; 2] {
     ]
 }
 
+/// The readback's altitude tolerance, for every list: 1 cm, plus f32's rounding at high
+/// altitudes.
 fn same_alt(a: f32, b: f32) -> bool {
     (a.is_nan() && b.is_nan())
         || (f64::from(a) - f64::from(b)).abs() <= 0.01 + 1e-6 * f64::from(a.abs())
@@ -306,7 +310,7 @@ fn compare_stored_list(
     s: &MissionItem,
     g: &MissionItem,
     list: MissionList,
-    diff: &mut dyn FnMut(Field, String, String, Option<String>),
+    diff: &mut Diff<'_>,
 ) -> usize {
     let [same_lat, same_lon] = same_position(s, g);
     if !same_lat {
@@ -377,6 +381,129 @@ fn compare_stored_list(
             .count()
 }
 
+/// Where an item's differences go: `diff(field, sent, got, alternative)`.
+type Diff<'a> = dyn FnMut(Field, String, String, Option<String>) + 'a;
+
+/// A mission item's frame, position and altitude against the vehicle's copy.
+fn compare_location(s: &MissionItem, g: &MissionItem, ardupilot: bool, diff: &mut Diff<'_>) {
+    let frame_sent = s.frame.canonical();
+    let frame_got = g.frame.canonical();
+    // ArduPilot stores a location sent in MISSION frame as absolute and reports GLOBAL; a vehicle
+    // that keeps the frame as sent (our sim) is just as right.
+    let same_frame = frame_sent == frame_got
+        || (ardupilot && frame_sent == Frame::MISSION && frame_got == Frame::GLOBAL);
+    if !same_frame {
+        diff(
+            Field::Frame,
+            s.frame.0.to_string(),
+            g.frame.0.to_string(),
+            None,
+        );
+    }
+    let [same_lat, same_lon] = same_position(s, g);
+    if !same_lat {
+        diff(
+            Field::Latitude,
+            format!("{:.7}", s.lat_deg),
+            format!("{:.7}", g.lat_deg),
+            None,
+        );
+    }
+    if !same_lon {
+        diff(
+            Field::Longitude,
+            format!("{:.7}", s.lon_deg),
+            format!("{:.7}", g.lon_deg),
+            None,
+        );
+    }
+    if !same_alt(s.alt_m, g.alt_m) {
+        diff(
+            Field::Altitude,
+            format!("{:.2} m", s.alt_m),
+            format!("{:.2} m", g.alt_m),
+            None,
+        );
+    }
+}
+
+/// A mission item's four params against the vehicle's copy, by the rules; returns the params
+/// the rules leave out (stored in a way we cannot predict).
+fn compare_params(
+    s: &MissionItem,
+    g: &MissionItem,
+    rules: &CompareRules,
+    diff: &mut Diff<'_>,
+) -> usize {
+    let mut not_compared = 0;
+    for i in 0..4 {
+        let (a, b) = (s.params[i], g.params[i]);
+        // A readback identical to what was sent is right under every rule: a vehicle that
+        // heartbeats as ArduPilot may still keep params exactly as sent.
+        if same_f32_exact(a, b) {
+            continue;
+        }
+        let (same, alternative) = match rules.params {
+            ParamRule::Exact => (false, None),
+            ParamRule::Tolerant => (same_f32_tolerant(a, b), None),
+            ParamRule::ArduPilot { fixed_wing } => {
+                match stored_param(s.command.0, i, a, fixed_wing) {
+                    Some(expected) => (
+                        same_f32_tolerant(a, b) || same_f32_tolerant(expected, b),
+                        Some(format!("{} stores {expected}", ardupilot_name(fixed_wing))),
+                    ),
+                    None => {
+                        not_compared += 1;
+                        (true, None)
+                    }
+                }
+            }
+        };
+        if !same {
+            diff(
+                Field::Param(i as u8 + 1),
+                format!("{a}"),
+                format!("{b}"),
+                alternative,
+            );
+        }
+    }
+    not_compared
+}
+
+/// One item against the vehicle's copy; returns the params the rules leave out.
+fn compare_item(
+    s: &MissionItem,
+    g: &MissionItem,
+    rules: &CompareRules,
+    diff: &mut Diff<'_>,
+) -> usize {
+    if s.command != g.command {
+        diff(Field::Command, s.command.name(), g.command.name(), None);
+        return 0;
+    }
+    if s.seq == 0 && rules.home == HomeRule::CommandOnly && rules.list.has_home() {
+        return 0;
+    }
+    let ardupilot = rules.stores_as_ardupilot();
+    if ardupilot && rules.list != MissionList::Mission {
+        return compare_stored_list(s, g, rules.list, diff);
+    }
+    if !ardupilot || stores_location(s.command.0) {
+        compare_location(s, g, ardupilot, diff);
+    }
+    let not_compared = compare_params(s, g, rules, diff);
+    if rules.autocontinue && s.autocontinue != g.autocontinue {
+        diff(
+            Field::Autocontinue,
+            s.autocontinue.to_string(),
+            g.autocontinue.to_string(),
+            None,
+        );
+    }
+    not_compared
+}
+
 /// Compares a list as uploaded with the vehicle's copy (the list is the rules' [`CompareRules::list`]).
 pub fn compare(
     sent: &[MissionItem],
@@ -396,103 +523,7 @@ pub fn compare(
                 alternative,
             })
         };
-        if s.command != g.command {
-            diff(Field::Command, s.command.name(), g.command.name(), None);
-            continue;
-        }
-        if s.seq == 0 && rules.home == HomeRule::CommandOnly && rules.list.has_home() {
-            continue;
-        }
-        let ardupilot = rules.stores_as_ardupilot();
-        if ardupilot && rules.list != MissionList::Mission {
-            params_not_compared += compare_stored_list(s, g, rules.list, &mut diff);
-            continue;
-        }
-        let has_location = !ardupilot || stores_location(s.command.0);
-        if has_location {
-            let frame_sent = s.frame.canonical();
-            let frame_got = g.frame.canonical();
-            // ArduPilot stores a location sent in MISSION frame as absolute and reports GLOBAL;
-            // a vehicle that keeps the frame as sent (our sim) is just as right.
-            let same_frame = frame_sent == frame_got
-                || (ardupilot && frame_sent == Frame::MISSION && frame_got == Frame::GLOBAL);
-            if !same_frame {
-                diff(
-                    Field::Frame,
-                    s.frame.0.to_string(),
-                    g.frame.0.to_string(),
-                    None,
-                );
-            }
-            if (i64::from(s.lat_e7()) - i64::from(g.lat_e7())).abs() > 1 {
-                diff(
-                    Field::Latitude,
-                    format!("{:.7}", s.lat_deg),
-                    format!("{:.7}", g.lat_deg),
-                    None,
-                );
-            }
-            if (i64::from(s.lon_e7()) - i64::from(g.lon_e7())).abs() > 1 {
-                diff(
-                    Field::Longitude,
-                    format!("{:.7}", s.lon_deg),
-                    format!("{:.7}", g.lon_deg),
-                    None,
-                );
-            }
-            // 1 cm, plus f32's rounding at high altitudes.
-            let same_alt = (s.alt_m.is_nan() && g.alt_m.is_nan())
-                || (f64::from(s.alt_m) - f64::from(g.alt_m)).abs()
-                    <= 0.01 + 1e-6 * f64::from(s.alt_m.abs());
-            if !same_alt {
-                diff(
-                    Field::Altitude,
-                    format!("{:.2} m", s.alt_m),
-                    format!("{:.2} m", g.alt_m),
-                    None,
-                );
-            }
-        }
-        for i in 0..4 {
-            let (a, b) = (s.params[i], g.params[i]);
-            // A readback identical to what was sent is right under every rule: a vehicle that
-            // heartbeats as ArduPilot may still keep params exactly as sent.
-            if same_f32_exact(a, b) {
-                continue;
-            }
-            let (same, alternative) = match rules.params {
-                ParamRule::Exact => (false, None),
-                ParamRule::Tolerant => (same_f32_tolerant(a, b), None),
-                ParamRule::ArduPilot { fixed_wing } => {
-                    match stored_param(s.command.0, i, a, fixed_wing) {
-                        Some(expected) => (
-                            same_f32_tolerant(a, b) || same_f32_tolerant(expected, b),
-                            Some(format!("{} stores {expected}", ardupilot_name(fixed_wing))),
-                        ),
-                        None => {
-                            params_not_compared += 1;
-                            (true, None)
-                        }
-                    }
-                }
-            };
-            if !same {
-                diff(
-                    Field::Param(i as u8 + 1),
-                    format!("{a}"),
-                    format!("{b}"),
-                    alternative,
-                );
-            }
-        }
-        if rules.autocontinue && s.autocontinue != g.autocontinue {
-            diff(
-                Field::Autocontinue,
-                s.autocontinue.to_string(),
-                g.autocontinue.to_string(),
-                None,
-            );
-        }
+        params_not_compared += compare_item(s, g, rules, &mut diff);
     }
     if differences.is_empty() && sent.len() == got.len() {
         Ok(VerifyReport {
@@ -622,6 +653,22 @@ mod tests {
         got[1].lat_deg += 1e-7;
         got[2].alt_m += 0.009;
         assert!(compare(&sent, &got, &CompareRules::exact()).is_ok());
+        // Just past each: two units of 1e-7°, 1.2 cm (the f32 allowance at these altitudes is
+        // 0.1 mm).
+        let mut lat = sent.clone();
+        lat[1].lat_deg += 2e-7;
+        let m = compare(&sent, &lat, &CompareRules::exact()).unwrap_err();
+        assert_eq!(m.differences[0].field, Field::Latitude, "{m}");
+        let mut alt = sent.clone();
+        alt[2].alt_m += 0.012;
+        let m = compare(&sent, &alt, &CompareRules::exact()).unwrap_err();
+        assert_eq!(m.differences[0].field, Field::Altitude, "{m}");
+        // The fence and rally rules use the same tolerances.
+        let rally_sent = rally();
+        let mut rally_got = rally_sent.clone();
+        rally_got[1].lat_deg += 2e-7;
+        let rules = CompareRules::ardupilot(false).for_list(MissionList::Rally);
+        assert!(compare(&rally_sent, &rally_got, &rules).is_err());
     }
 
     #[test]
