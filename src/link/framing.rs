@@ -74,18 +74,18 @@ impl Framer {
         }
     }
 
-    /// The acceptable frames of one datagram, in order, and whether it held any CRC-valid frame
-    /// at all (signed or not). Each candidate start byte is tried once and a frame is checked
-    /// within its own bytes, so the work is bounded by 280 × the datagram's length, and nothing
-    /// is carried over to the next datagram.
-    pub(crate) fn frames(&self, datagram: &[u8]) -> (Vec<MAVLinkMessageRaw>, bool) {
+    /// The acceptable frames of one datagram, in order, and the senders (system, component) of
+    /// every CRC-valid frame in it, signed or not, in order, repeats included. Each candidate
+    /// start byte is tried once and a frame is checked within its own bytes, so the work is
+    /// bounded by 280 × the datagram's length, and nothing is carried over to the next datagram.
+    pub(crate) fn frames(&self, datagram: &[u8]) -> (Vec<MAVLinkMessageRaw>, Vec<(u32, u8)>) {
         let mut out = Vec::new();
-        let mut any = false;
+        let mut senders = Vec::new();
         let mut at = 0;
         while at < datagram.len() {
             match frame_at(&datagram[at..]) {
                 Some((frame, len)) => {
-                    any = true;
+                    senders.push((frame.system_id(), frame.component_id()));
                     if self.accepts(&frame) {
                         out.push(frame);
                     }
@@ -94,7 +94,7 @@ impl Framer {
                 None => at += 1,
             }
         }
-        (out, any)
+        (out, senders)
     }
 }
 
@@ -182,7 +182,7 @@ mod tests {
         assert!(frames.iter().all(|f| name_of(f) == "HEARTBEAT"));
         // A frame cut by the end of its datagram is dropped there, never completed by the next.
         let whole = hb();
-        assert!(!framer.frames(&whole[..whole.len() - 1]).1);
+        assert!(framer.frames(&whole[..whole.len() - 1]).1.is_empty());
         assert_eq!(framer.frames(&whole).0.len(), 1);
         // One flipped bit fails the CRC; the frame after it still decodes.
         let mut bad = hb();
@@ -193,10 +193,10 @@ mod tests {
         // datagram of frame markers: nothing decodes, nothing panics.
         let mut markers = vec![STX_V2, 255, 0x03];
         markers.resize(2000, STX_V2);
-        let (frames, valid) = framer.frames(&markers);
-        assert!(frames.is_empty() && !valid);
-        let (frames, valid) = framer.frames(&[STX_V1; 600]);
-        assert!(frames.is_empty() && !valid);
+        let (frames, senders) = framer.frames(&markers);
+        assert!(frames.is_empty() && senders.is_empty());
+        let (frames, senders) = framer.frames(&[STX_V1; 600]);
+        assert!(frames.is_empty() && senders.is_empty());
     }
 
     #[test]
@@ -206,8 +206,9 @@ mod tests {
         let ours = signed.encode(&header(), &heartbeat()).unwrap();
         let receiver = Framer::new(Some(&key));
         assert_eq!(receiver.frames(&ours).0.len(), 1);
-        let (frames, valid) = receiver.frames(&hb());
-        assert!(frames.is_empty() && valid, "unsigned accepted");
+        let (frames, senders) = receiver.frames(&hb());
+        assert!(frames.is_empty(), "unsigned accepted");
+        assert_eq!(senders, [(1, 1)], "its sender is still heard");
         let other = Framer::new(Some(&SigningKey::from_passphrase("other")));
         assert!(other.frames(&ours).0.is_empty(), "wrong key accepted");
         assert_eq!(Framer::new(None).frames(&ours).0.len(), 1);

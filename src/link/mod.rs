@@ -34,6 +34,7 @@ pub mod sim;
 pub mod snapshot;
 pub mod terrain_server;
 mod udp;
+mod udp_routes;
 pub mod upload;
 pub mod upload_verify;
 pub mod vehicle;

@@ -2,9 +2,11 @@
 //! stream): each datagram is decoded on its own ([`super::framing`]), so junk in one never holds
 //! back the frames of the next.
 //!
-//! `udpin` binds and answers the address that sent the last MAVLink frame (as the crate and
-//! MAVProxy do, who also follow junk); `udpout`
-//! sends to its peer from an ephemeral port and takes datagrams from anyone.
+//! `udpin` binds and keeps one reply address per system/component heard ([`super::udp_routes`]):
+//! each message goes to the address of the system/component it targets, broadcasts to all (the
+//! crate and MAVProxy answer whoever sent last, so two autopilots or a camera on one port got
+//! each other's messages). `udpout` sends to its peer from an ephemeral port and takes
+//! datagrams from anyone.
 
 use std::collections::VecDeque;
 use std::net::SocketAddr;
@@ -12,30 +14,36 @@ use std::sync::Mutex as StdMutex;
 
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::error::{MessageReadError, MessageWriteError};
-use mavlink::{MAVLinkMessageRaw, MavHeader};
+use mavlink::{MAVLinkMessageRaw, MavHeader, Message};
 use tokio::net::UdpSocket;
 use tokio::sync::Mutex;
 
 use super::framing::Framer;
 use super::signing::SigningKey;
+use super::udp_routes::Routes;
 
 /// The largest UDP payload (IPv4: 65 535 − 8 − 20).
 const MAX_DATAGRAM: usize = 65_507;
 
+/// Where a connection sends.
+enum Peer {
+    /// Always there (udpout).
+    Fixed(SocketAddr),
+    /// Where each target was heard (udpin; nowhere until someone is).
+    Learnt(StdMutex<Routes>),
+}
+
 /// A MAVLink connection over one UDP socket.
 pub(crate) struct UdpConnection {
     socket: UdpSocket,
-    /// Where we send: fixed for udpout, the last sender for udpin (`None` until one is heard).
-    peer: StdMutex<Option<SocketAddr>>,
-    /// Whether the peer is learnt from what arrives (udpin).
-    learns_peer: bool,
+    peer: Peer,
     /// Frames of the last datagram not yet handed out, and the receive buffer.
     inbox: Mutex<(VecDeque<MAVLinkMessageRaw>, Vec<u8>)>,
     framer: Framer,
 }
 
 impl UdpConnection {
-    /// Listens on a bound socket (udpin): replies go to whoever sent last.
+    /// Listens on a bound socket (udpin): each message goes where its target was heard.
     pub(crate) fn listen(
         socket: std::net::UdpSocket,
         signing: Option<&SigningKey>,
@@ -64,8 +72,10 @@ impl UdpConnection {
         socket.set_nonblocking(true)?;
         Ok(UdpConnection {
             socket: UdpSocket::from_std(socket)?,
-            learns_peer: peer.is_none(),
-            peer: StdMutex::new(peer),
+            peer: match peer {
+                Some(addr) => Peer::Fixed(addr),
+                None => Peer::Learnt(StdMutex::new(Routes::default())),
+            },
             inbox: Mutex::new((VecDeque::new(), vec![0; MAX_DATAGRAM])),
             framer: Framer::new(signing),
         })
@@ -85,28 +95,46 @@ impl UdpConnection {
                 return Ok(frame);
             }
             let (n, from) = self.socket.recv_from(buf).await?;
-            let (frames, valid) = self.framer.frames(&buf[..n]);
+            let (frames, senders) = self.framer.frames(&buf[..n]);
             // Any MAVLink sender is answered (a wrongly signed one too, so that it hears our
             // signed traffic and its user learns the key is wrong); junk is not.
-            if self.learns_peer && valid {
-                if let Ok(mut peer) = self.peer.lock() {
-                    *peer = Some(from);
+            if let Peer::Learnt(routes) = &self.peer {
+                if let Ok(mut routes) = routes.lock() {
+                    for (system, component) in senders {
+                        routes.learn(system, component, from);
+                    }
                 }
             }
             queue.extend(frames);
         }
     }
 
-    /// Sends one message in one datagram; nothing (0 bytes) while a udpin has heard no one.
+    /// Sends one message in one datagram to each of its destinations; nothing (0 bytes) while a
+    /// udpin has heard no one. Returns the bytes of one datagram.
     pub(crate) async fn send(
         &self,
         header: &MavHeader,
         msg: &MavMessage,
     ) -> Result<usize, MessageWriteError> {
-        let Some(peer) = self.peer.lock().ok().and_then(|p| *p) else {
-            return Ok(0);
+        let destinations = match &self.peer {
+            Peer::Fixed(addr) => vec![*addr],
+            Peer::Learnt(routes) => routes
+                .lock()
+                .map(|r| {
+                    r.destinations(
+                        msg.target_system_id().unwrap_or(0),
+                        msg.target_component_id().unwrap_or(0),
+                    )
+                })
+                .unwrap_or_default(),
         };
+        if destinations.is_empty() {
+            return Ok(0);
+        }
         let bytes = self.framer.encode(header, msg)?;
-        Ok(self.socket.send_to(&bytes, peer).await?)
+        for addr in destinations {
+            self.socket.send_to(&bytes, addr).await?;
+        }
+        Ok(bytes.len())
     }
 }
