@@ -43,6 +43,7 @@ mod link_cli;
 mod link_datagrams;
 mod link_faults;
 mod link_fence;
+mod link_hostile;
 mod link_loss_rates;
 mod link_partners;
 mod link_pymavlink;

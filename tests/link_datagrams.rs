@@ -6,21 +6,11 @@
 use std::time::Duration;
 
 use antplan::link::{Endpoint, Link, LinkConfig, VehicleSelect};
-use mavlink::dialects::ardupilotmega::{
-    MavAutopilot, MavMessage, MavModeFlag, MavState, MavType, HEARTBEAT_DATA,
-};
 use mavlink::{MavHeader, MavlinkVersion};
 
 fn heartbeat_frame() -> Vec<u8> {
     let mut out = Vec::new();
-    let hb = MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: MavType::MAV_TYPE_QUADROTOR,
-        autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
-        base_mode: MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-        system_status: MavState::MAV_STATE_STANDBY,
-        mavlink_version: 3,
-    });
+    let hb = crate::link_support::double::autopilot_heartbeat();
     let header = MavHeader {
         system_id: 1,
         component_id: 1,

@@ -119,6 +119,8 @@ fn target_component_picks_a_component_that_is_not_the_autopilot() {
     // Found, and asked for its mission (which this component does not answer).
     assert_eq!(code, 1, "{err}");
     assert!(err.contains("no answer to MISSION_REQUEST_LIST"), "{err}");
+    // Nobody signs here: the error does not send the user after a key.
+    assert!(!err.contains("signing"), "{err}");
 }
 
 #[test]

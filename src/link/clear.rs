@@ -8,13 +8,14 @@ use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionResult, MISSION_CLE
 
 use super::error::{AckContext, TransferError};
 use super::list::MissionList;
-use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use super::machine::{Input, Machine, Partner, Peers, Progress, TransferConfig};
 
 /// The clear state machine. [`Clear::new`] queues MISSION_CLEAR_ALL.
 #[derive(Debug)]
 pub struct Clear {
     list: MissionList,
     peers: Peers,
+    partner: Partner,
     cfg: TransferConfig,
     sends: u32,
     resend_at: Option<Instant>,
@@ -34,6 +35,7 @@ impl Clear {
         let mut c = Clear {
             list,
             peers,
+            partner: Partner::new(peers),
             cfg,
             sends: 1,
             resend_at: Some(now + cfg.timeout),
@@ -70,8 +72,8 @@ impl Machine for Clear {
             Input::Message(from, MavMessage::MISSION_ACK(a))
                 if a.mission_type == self.list.mav_type()
                     && self
-                        .peers
-                        .is_for_us(from, a.target_system, a.target_component) =>
+                        .partner
+                        .accepts(from, a.target_system, a.target_component) =>
             {
                 match a.mavtype {
                     MavMissionResult::MAV_MISSION_ACCEPTED => self.finish(Ok(())),

@@ -9,6 +9,11 @@
 //! while a live one on a lossy link is never abandoned for a handful of unlucky losses (at 10 %
 //! loss each way, a fixed 5 retries lose one item in 20 000, so one 500-item readback in 40).
 //! Items that arrive out of sequence are dropped and the expected one is requested again.
+//!
+//! The window is measured from the last progress (the count, or a new item), not from the last
+//! message: a vehicle that keeps answering with another item (item 0 forever) is live but gets
+//! nowhere, and fails with [`TransferError::DownloadStalled`] once the window passes without a
+//! new item.
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -21,7 +26,7 @@ use mavlink::dialects::ardupilotmega::{
 use super::convert::{command_in_dialect, is_mission_message, item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
 use super::list::MissionList;
-use super::machine::{Input, Machine, Peers, Progress, RetransmitTimer, TransferConfig};
+use super::machine::{Input, Machine, Partner, Peers, Progress, RetransmitTimer, TransferConfig};
 use crate::mission::MissionItem;
 
 /// A downloaded mission.
@@ -56,11 +61,14 @@ enum State {
 pub struct Download {
     list: MissionList,
     peers: Peers,
+    partner: Partner,
     cfg: TransferConfig,
     state: State,
     rto: RetransmitTimer,
     /// The last mission message from the vehicle.
     last_heard: Instant,
+    /// When the count or the last new item arrived.
+    last_progress: Instant,
     items: Vec<MissionItem>,
     legacy_items: usize,
     retries: u32,
@@ -82,6 +90,7 @@ impl Download {
         let mut d = Download {
             list,
             peers,
+            partner: Partner::new(peers),
             cfg,
             state: State::Listing {
                 sends: 1,
@@ -89,6 +98,7 @@ impl Download {
             },
             rto: RetransmitTimer::new(cfg.min_item_timeout, cfg.item_timeout),
             last_heard: now,
+            last_progress: now,
             items: Vec::new(),
             legacy_items: 0,
             retries: 0,
@@ -165,6 +175,7 @@ impl Download {
                     self.finish(Ok(()));
                 } else {
                     self.queue_request(0);
+                    self.last_progress = now;
                     self.state = State::Fetching {
                         count,
                         sends: 1,
@@ -209,6 +220,7 @@ impl Download {
             self.rto.sample(now.saturating_duration_since(asked_at));
         }
         self.items.push(item);
+        self.last_progress = now;
         if self.items.len() == usize::from(count) {
             self.queue_ack();
             self.finish(Ok(()));
@@ -267,10 +279,7 @@ impl Machine for Download {
             Input::Item(from, _) => Some(from),
             Input::Tick => None,
         };
-        if heard.is_some_and(|from| {
-            from.system_id == u32::from(self.peers.target_system)
-                && from.component_id == self.peers.target_component
-        }) {
+        if heard.is_some_and(|from| self.partner.is_vehicle(from)) {
             self.last_heard = now;
         }
         match input {
@@ -278,8 +287,8 @@ impl Machine for Download {
             Input::Item(from, raw) => {
                 if raw.mission_type == self.list.number()
                     && self
-                        .peers
-                        .is_for_us(from, raw.target_system, raw.target_component)
+                        .partner
+                        .accepts(from, raw.target_system, raw.target_component)
                 {
                     if !command_in_dialect(raw.item.command) {
                         tracing::warn!(
@@ -295,32 +304,32 @@ impl Machine for Download {
                 MavMessage::MISSION_COUNT(c)
                     if c.mission_type == mission
                         && self
-                            .peers
-                            .is_for_us(from, c.target_system, c.target_component) =>
+                            .partner
+                            .accepts(from, c.target_system, c.target_component) =>
                 {
                     self.on_count(c.count, now)
                 }
                 MavMessage::MISSION_ITEM_INT(i)
                     if i.mission_type == mission
                         && self
-                            .peers
-                            .is_for_us(from, i.target_system, i.target_component) =>
+                            .partner
+                            .accepts(from, i.target_system, i.target_component) =>
                 {
                     self.on_item(item_from_mavlink(i), false, now)
                 }
                 MavMessage::MISSION_ITEM(i)
                     if i.mission_type == mission
                         && self
-                            .peers
-                            .is_for_us(from, i.target_system, i.target_component) =>
+                            .partner
+                            .accepts(from, i.target_system, i.target_component) =>
                 {
                     self.on_item(item_from_legacy(i), true, now)
                 }
                 MavMessage::MISSION_ACK(a)
                     if a.mission_type == mission
                         && self
-                            .peers
-                            .is_for_us(from, a.target_system, a.target_component) =>
+                            .partner
+                            .accepts(from, a.target_system, a.target_component) =>
                 {
                     self.on_ack(a.mavtype)
                 }
@@ -351,12 +360,21 @@ impl Machine for Download {
                 } if now >= resend_at => {
                     let seq = self.next_seq();
                     let silent = now.saturating_duration_since(self.last_heard);
-                    if sends > self.cfg.item_retries && silent >= self.cfg.silence_window() {
+                    let stalled = now.saturating_duration_since(self.last_progress);
+                    let window = self.cfg.silence_window();
+                    if sends > self.cfg.item_retries && silent >= window {
                         self.finish(Err(TransferError::ItemTimeout {
                             seq,
                             total: count,
                             attempts: sends,
                             waited: silent,
+                        }));
+                    } else if sends > self.cfg.item_retries && stalled >= window {
+                        self.finish(Err(TransferError::DownloadStalled {
+                            seq,
+                            total: count,
+                            attempts: sends,
+                            waited: stalled,
                         }));
                     } else {
                         self.retries += 1;
@@ -443,6 +461,16 @@ mod tests {
     fn feed(d: &mut Download, h: &MavHeader, m: MavMessage, now: Instant) -> Vec<MavMessage> {
         d.handle(Input::Message(h, &m), now);
         drain(d)
+    }
+
+    /// A download of `items` that has the count and item 0, requesting item 1.
+    fn at_item_1(items: &[MissionItem], cfg: TransferConfig, t0: Instant) -> Download {
+        let h = vehicle_header();
+        let mut d = Download::new(peers(), cfg, t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(items.len() as u16), t0);
+        feed(&mut d, &h, item(items, 0), t0);
+        d
     }
 
     fn requested(out: &[MavMessage]) -> Vec<u16> {
@@ -547,6 +575,75 @@ mod tests {
         feed(&mut d, &h, item(&items, 1), now);
         feed(&mut d, &h, item(&items, 2), now);
         assert_eq!(d.poll_outcome().unwrap().unwrap().retries, 12);
+    }
+
+    #[test]
+    fn a_vehicle_that_answers_item_0_forever_fails_after_the_window_without_progress() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(3);
+        let mut d = at_item_1(&items, TransferConfig::default(), t0);
+        // Every request for item 1 is answered with item 0: traffic, no progress.
+        let (mut now, mut requests, mut outcome) = (t0, 1, None);
+        while outcome.is_none() {
+            now = d.deadline().unwrap();
+            d.handle(Input::Tick, now);
+            requests += requested(&drain(&mut d)).len();
+            feed(&mut d, &h, item(&items, 0), now);
+            outcome = d.poll_outcome();
+            // Not a moment before the window.
+            assert!(outcome.is_none() || now >= t0 + Duration::from_millis(7500));
+        }
+        assert_eq!(now - t0, Duration::from_millis(7500));
+        let err = outcome.unwrap().unwrap_err();
+        assert!(
+            matches!(
+                err,
+                TransferError::DownloadStalled {
+                    seq: 1,
+                    total: 3,
+                    ..
+                }
+            ),
+            "{err}"
+        );
+        assert!(!err.is_silence());
+        assert!(requests > 6);
+    }
+
+    #[test]
+    fn another_ground_station_s_items_are_not_ours_once_the_vehicle_serves_us() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(3);
+        let to_other_gcs = |m: MavMessage| match m {
+            MavMessage::MISSION_ITEM_INT(mut i) => {
+                i.target_component = 0;
+                MavMessage::MISSION_ITEM_INT(i)
+            }
+            MavMessage::MISSION_ACK(mut a) => {
+                a.target_component = 0;
+                MavMessage::MISSION_ACK(a)
+            }
+            other => other,
+        };
+        let mut d = at_item_1(&items, TransferConfig::default(), t0);
+        // Item 1 and a DENIED meant for a GCS at 255/0: not ours.
+        let mut other = items[1].clone();
+        other.alt_m += 50.0;
+        let wrong = to_other_gcs(item(&[items[0].clone(), other], 1));
+        assert!(feed(&mut d, &h, wrong, t0).is_empty());
+        feed(
+            &mut d,
+            &h,
+            to_other_gcs(ack(MavMissionResult::MAV_MISSION_DENIED)),
+            t0,
+        );
+        assert!(d.poll_outcome().is_none());
+        feed(&mut d, &h, item(&items, 1), t0);
+        feed(&mut d, &h, item(&items, 2), t0);
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(got.items[1].alt_m, items[1].alt_m);
     }
 
     #[test]
@@ -665,10 +762,7 @@ mod tests {
         let t0 = Instant::now();
         let h = vehicle_header();
         let items = mission(3);
-        let mut d = Download::new(peers(), TransferConfig::default(), t0);
-        drain(&mut d);
-        feed(&mut d, &h, count(3), t0);
-        feed(&mut d, &h, item(&items, 0), t0);
+        let mut d = at_item_1(&items, TransferConfig::default(), t0);
         let mut odd = items[1].clone();
         odd.command = crate::mission::Command(65_000);
         let raw = crate::link::convert::RawItem {

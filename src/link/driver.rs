@@ -5,6 +5,7 @@
 //! into a channel, so the transfer loop can wait on "a message or the machine's deadline" without
 //! cancelling a read half-way through a frame.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -64,6 +65,8 @@ pub struct Link {
     identity: Identity,
     signed: bool,
     closed_reason: Arc<Mutex<Option<String>>>,
+    /// A signed frame was heard (the vehicle signs, whether we do or not).
+    peer_signs: Arc<AtomicBool>,
     tasks: Vec<JoinHandle<()>>,
     /// The vehicle picked (system, component), once one is.
     vehicle: Option<(u8, u8)>,
@@ -127,12 +130,18 @@ fn decode(raw: &MAVLinkMessageRaw) -> Option<Incoming> {
 pub(crate) fn spawn_receiver(
     conn: Arc<Connection>,
     closed_reason: Arc<Mutex<Option<String>>>,
+    heard_signed: Arc<AtomicBool>,
 ) -> (mpsc::Receiver<Incoming>, JoinHandle<()>) {
     let (tx, rx) = mpsc::channel(4096);
     let task = tokio::spawn(async move {
         loop {
             match conn.recv_raw().await {
                 Ok(raw) => {
+                    if let MAVLinkMessageRaw::V2(v2) = &raw {
+                        if v2.incompatibility_flags() & mavlink::consts::v2::IFLAG_SIGNED != 0 {
+                            heard_signed.store(true, Ordering::Relaxed);
+                        }
+                    }
                     let Some(incoming) = decode(&raw) else {
                         continue;
                     };
@@ -178,7 +187,9 @@ impl Link {
         let conn =
             Arc::new(open_connection(endpoint, cfg.signing.as_ref(), cfg.connect_timeout).await?);
         let closed_reason = Arc::new(Mutex::new(None));
-        let (rx, receiver) = spawn_receiver(conn.clone(), closed_reason.clone());
+        let peer_signs = Arc::new(AtomicBool::new(false));
+        let (rx, receiver) =
+            spawn_receiver(conn.clone(), closed_reason.clone(), peer_signs.clone());
         let header = MavHeader {
             system_id: u32::from(cfg.identity.system),
             component_id: cfg.identity.component,
@@ -205,6 +216,7 @@ impl Link {
             identity: cfg.identity,
             signed: cfg.signing.is_some(),
             closed_reason,
+            peer_signs,
             tasks: vec![receiver, heartbeat],
             vehicle: None,
             warned: Vec::new(),
@@ -219,6 +231,13 @@ impl Link {
     /// Whether we sign our messages.
     pub fn is_signed(&self) -> bool {
         self.signed
+    }
+
+    /// Whether signing is in use on this link: we sign, or a signed frame was heard (a vehicle
+    /// that signs ignores what we send unsigned or with another key). Only then do errors
+    /// that look like silence suggest checking the key.
+    pub fn signing_in_use(&self) -> bool {
+        self.signed || self.peer_signs.load(Ordering::Relaxed)
     }
 
     /// Our identity.
@@ -368,7 +387,7 @@ impl Link {
             endpoint: self.endpoint.clone(),
             waited: timeout,
             target_system: select.system(),
-            signed: self.signed,
+            signed: self.signing_in_use(),
             other_heartbeats: others,
         })
     }
@@ -398,7 +417,7 @@ impl Link {
                 observe(machine);
                 return outcome.map_err(|error| LinkError::Transfer {
                     error,
-                    signed: self.signed,
+                    signed: self.signing_in_use(),
                 });
             }
             // A finished machine always has an outcome; a running one always has a deadline.

@@ -50,8 +50,7 @@ impl fmt::Display for AckContext {
 pub enum TransferError {
     /// A request was sent `attempts` times without an answer.
     #[error(
-        "no answer to {request} after {attempts} attempts {timeout:?} apart (is the vehicle there, \
-         and is the signing key right?)"
+        "no answer to {request} after {attempts} attempts {timeout:?} apart (is the vehicle there?)"
     )]
     NoAnswer {
         /// The message we sent (MISSION_COUNT, MISSION_REQUEST_LIST, MISSION_CLEAR_ALL).
@@ -73,6 +72,62 @@ pub enum TransferError {
         delivered: usize,
         /// Items in the mission.
         total: usize,
+    },
+    /// The vehicle kept the upload going without asking for any new item for the whole window
+    /// (e.g. requesting item 0 forever): it will not get further, and starting again cannot
+    /// help.
+    #[error(
+        "the vehicle made no progress for {waited:?}: it kept asking for items already sent \
+         (last item {seq}, sent {sends} times) after {delivered} of {total} items"
+    )]
+    UploadStalled {
+        /// The time without a new item asked for.
+        waited: Duration,
+        /// The item it asked for last.
+        seq: u16,
+        /// How many times that item was sent.
+        sends: u32,
+        /// Distinct items sent at least once.
+        delivered: usize,
+        /// Items in the mission.
+        total: usize,
+    },
+    /// The vehicle asked for an item beyond the count of the upload it was serving.
+    #[error(
+        "the vehicle asked for item {seq} of a {count}-item upload (a vehicle bug: starting \
+         again cannot help)"
+    )]
+    BeyondCount {
+        /// The item asked for.
+        seq: u16,
+        /// The count we announced.
+        count: usize,
+    },
+    /// The vehicle acknowledged the upload (ACCEPTED) before asking for every item.
+    #[error(
+        "the vehicle acknowledged the upload after asking for only {delivered} of {total} items: \
+         it cannot hold the mission sent (a vehicle bug: starting again cannot help)"
+    )]
+    EarlyAccept {
+        /// Distinct items asked for.
+        delivered: usize,
+        /// Items in the mission.
+        total: usize,
+    },
+    /// A download's vehicle kept answering without ever sending the item requested.
+    #[error(
+        "the vehicle made no progress for {waited:?}: it answers, but not with item {seq} of \
+         {total} ({attempts} requests)"
+    )]
+    DownloadStalled {
+        /// The item.
+        seq: u16,
+        /// The mission's length.
+        total: u16,
+        /// Requests sent for it.
+        attempts: u32,
+        /// The time without a new item.
+        waited: Duration,
     },
     /// A download's item requests went unanswered.
     #[error(
@@ -233,11 +288,11 @@ pub enum LinkError {
         reason: String,
     },
     /// The transfer failed.
-    #[error("{error}{}", if *signed && error.is_silence() { " — with --signing-key, a wrong key looks exactly like this: check that the vehicle uses the same key" } else { "" })]
+    #[error("{error}{}", if *signed && error.is_silence() { " — signing is in use on this link: a missing or wrong signing key (--signing-key) looks exactly like this: check that the vehicle uses the same key" } else { "" })]
     Transfer {
         /// What failed.
         error: TransferError,
-        /// Whether we sign.
+        /// Whether signing is in use (we sign, or the vehicle does).
         signed: bool,
     },
     /// An upload failed; `holds` says what the vehicle's mission is now (read back after the

@@ -49,6 +49,69 @@ impl Peers {
     }
 }
 
+/// Components of the vehicle's system whose mission replies a transfer takes as the vehicle's,
+/// besides the autopilot's own: 0 (a router or an autopilot that sends as "all components") and
+/// 190 (MAV_COMP_ID_MISSIONPLANNER: a companion computer that serves the mission for the
+/// autopilot), as MAVSDK does.
+const MISSION_SERVER_COMPONENTS: [u8; 2] = [0, 190];
+
+/// Who a mission transfer listens to, and whether a message is addressed to it: one per
+/// transfer, since what it accepts depends on what the vehicle has shown during that transfer.
+///
+/// A message counts when it comes from the vehicle's system, from the target component or one of
+/// [`MISSION_SERVER_COMPONENTS`], and is addressed to us. "To us" is exactly our system and
+/// component, or, until the vehicle has addressed this transfer exactly once, a broadcast (system
+/// or component 0, as some autopilots address ground stations). Once the vehicle has shown it
+/// knows our component, a message to component 0 is another ground station's: a second one at
+/// 255/0 (pymavlink's and dronekit's default) polling the mission gets ArduPilot's DENIED
+/// addressed to 255/0, which must not end our upload.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Partner {
+    peers: Peers,
+    /// The vehicle has addressed a mission message of this transfer to our exact component.
+    engaged: bool,
+}
+
+impl Partner {
+    /// A partner for one transfer with `peers.target_*`.
+    pub fn new(peers: Peers) -> Partner {
+        Partner {
+            peers,
+            engaged: false,
+        }
+    }
+
+    /// The peers.
+    pub fn peers(&self) -> Peers {
+        self.peers
+    }
+
+    /// Whether `from` speaks for the vehicle in a mission transfer: its system, and its target
+    /// component or one of [`MISSION_SERVER_COMPONENTS`].
+    pub fn is_vehicle(&self, from: &MavHeader) -> bool {
+        from.system_id == u32::from(self.peers.target_system)
+            && (from.component_id == self.peers.target_component
+                || MISSION_SERVER_COMPONENTS.contains(&from.component_id))
+    }
+
+    /// Whether a mission message of this transfer's list, from `from` and addressed to
+    /// `target_system`/`target_component`, is ours (see [`Partner`]); an exactly addressed one
+    /// makes broadcasts someone else's from then on.
+    pub fn accepts(&mut self, from: &MavHeader, target_system: u8, target_component: u8) -> bool {
+        let p = self.peers;
+        if !self.is_vehicle(from) {
+            return false;
+        }
+        if (target_system, target_component) == (p.own_system, p.own_component) {
+            self.engaged = true;
+            return true;
+        }
+        !self.engaged
+            && (target_system == 0 || target_system == p.own_system)
+            && (target_component == 0 || target_component == p.own_component)
+    }
+}
+
 /// Timeouts and retry counts of the mission protocol ("Timeouts and Retries" in the MAVLink
 /// mission protocol: 1500 ms by default, 250 ms for mission items, at most 5 retries).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

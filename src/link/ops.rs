@@ -202,7 +202,7 @@ pub async fn upload_list(
     )
     .map_err(|error| LinkError::Transfer {
         error,
-        signed: link.is_signed(),
+        signed: link.signing_in_use(),
     })?;
     let result = link
         .run_with(&mut machine, &mut |m: &UploadVerify| {

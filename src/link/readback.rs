@@ -25,7 +25,7 @@ use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionResult, MISSION_ITE
 use super::download::{Download, Downloaded};
 use super::error::TransferError;
 use super::list::MissionList;
-use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use super::machine::{Input, Machine, Partner, Peers, Progress, TransferConfig};
 use super::verify::{compare, CompareRules};
 use crate::mission::MissionItem;
 
@@ -74,6 +74,8 @@ pub struct Readback {
     list: MissionList,
     stage: Stage,
     peers: Peers,
+    /// Who the late item requests and the upload's ACK come from.
+    partner: Partner,
     cfg: TransferConfig,
     wire: Vec<MISSION_ITEM_INT_DATA>,
     expected: Option<Expected>,
@@ -113,6 +115,7 @@ impl Readback {
             list,
             stage: Stage::Reading(Box::new(Download::of_list(list, peers, cfg, now))),
             peers,
+            partner: Partner::new(peers),
             cfg,
             wire,
             expected: None,
@@ -227,7 +230,8 @@ impl Machine for Readback {
         }
         if let Input::Message(from, msg) = input {
             let mission = self.list.mav_type();
-            let ours = |ts: u8, tc: u8| self.peers.is_for_us(from, ts, tc);
+            let partner = &mut self.partner;
+            let mut ours = |ts: u8, tc: u8| partner.accepts(from, ts, tc);
             let seq = match msg {
                 MavMessage::MISSION_REQUEST_INT(r)
                     if r.mission_type == mission && ours(r.target_system, r.target_component) =>
@@ -249,7 +253,11 @@ impl Machine for Readback {
                 return;
             }
             if let MavMessage::MISSION_ACK(a) = msg {
-                if a.mission_type == mission && ours(a.target_system, a.target_component) {
+                if a.mission_type == mission
+                    && self
+                        .partner
+                        .accepts(from, a.target_system, a.target_component)
+                {
                     match a.mavtype {
                         MavMissionResult::MAV_MISSION_ACCEPTED if self.expected.is_some() => {
                             // The upload's final ACK, late: what we read from now on is final.

@@ -7,6 +7,16 @@
 //! MISSION_ACK, or with `retries × timeout` without any mission message from the vehicle. If that
 //! silence comes after every item was delivered, the final ACK was probably lost: the upload is
 //! reported as delivered but unacknowledged, and the readback decides.
+//!
+//! The transfer is bounded by progress, not by traffic: once the same window passes without a
+//! request for a new item, a vehicle that kept asking for items already sent (more than
+//! `retries` times since its last new item: item 0 forever) fails with
+//! [`TransferError::UploadStalled`], which is not worth starting again; one that asked only a
+//! few times (its requests were lost on a bad link) counts as silent, as before. Once the vehicle has started asking for this upload's
+//! items, a request beyond the count or an ACCEPTED before every item was asked for fails at
+//! once ([`TransferError::BeyondCount`], [`TransferError::EarlyAccept`]): retrying cannot make
+//! that vehicle's answer right. Before its first request such messages may be stale answers to
+//! an earlier transfer, and are ignored.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -15,10 +25,10 @@ use mavlink::dialects::ardupilotmega::{
     MavMessage, MavMissionResult, MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA,
 };
 
-use super::convert::item_to_mavlink;
+use super::convert::{is_mission_message, item_to_mavlink};
 use super::error::{AckContext, TransferError};
 use super::list::MissionList;
-use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use super::machine::{Input, Machine, Partner, Peers, Progress, TransferConfig};
 use crate::mission::MissionItem;
 
 /// How an upload ended when it did not fail.
@@ -44,9 +54,11 @@ enum State {
         sends: u32,
         resend_at: Instant,
     },
-    /// The vehicle is requesting items; give up at `silence_until`.
+    /// The vehicle is requesting items; give up at `silence_until` (no mission message) or at
+    /// `progress_until` (no new item asked for).
     Transferring {
         silence_until: Instant,
+        progress_until: Instant,
     },
     Finished,
 }
@@ -56,12 +68,17 @@ enum State {
 pub struct Upload {
     list: MissionList,
     peers: Peers,
+    partner: Partner,
     cfg: TransferConfig,
     wire: Vec<MISSION_ITEM_INT_DATA>,
     items: Vec<MissionItem>,
     times_sent: Vec<u32>,
     delivered: usize,
     last_sent: Option<u16>,
+    /// Requests for items already sent since the last new one.
+    repeats_since_progress: u32,
+    /// The last mission message from the vehicle.
+    last_heard: Instant,
     state: State,
     /// With a readback to follow: how long to wait for the final ACK once every item was
     /// delivered, instead of the whole silence window.
@@ -116,12 +133,15 @@ impl Upload {
         let mut upload = Upload {
             list,
             peers,
+            partner: Partner::new(peers),
             cfg,
             times_sent: vec![0; items.len()],
             wire,
             items,
             delivered: 0,
             last_sent: None,
+            repeats_since_progress: 0,
+            last_heard: now,
             state: State::Announcing {
                 sends: 1,
                 resend_at: now + cfg.timeout,
@@ -189,8 +209,14 @@ impl Upload {
 
     fn on_request(&mut self, seq: u16, now: Instant) {
         let Some(wire) = self.wire.get(usize::from(seq)) else {
-            // A request beyond the count we announced: a stale transfer on the vehicle's side.
-            // It is not ours to answer; the vehicle's own timeout will sort it out.
+            if let State::Transferring { .. } = self.state {
+                return self.finish(Err(TransferError::BeyondCount {
+                    seq,
+                    count: self.items.len(),
+                }));
+            }
+            // Before the vehicle asked for any of our items: a stale transfer on its side, not
+            // ours to answer; its own timeout will sort it out.
             tracing::warn!(
                 seq,
                 count = self.items.len(),
@@ -199,18 +225,26 @@ impl Upload {
             return;
         };
         let sent = &mut self.times_sent[usize::from(seq)];
-        if *sent == 0 {
+        let new_item = *sent == 0;
+        if new_item {
             self.delivered += 1;
+            self.repeats_since_progress = 0;
         } else {
             self.stats.repeats += 1;
+            self.repeats_since_progress += 1;
         }
         *sent += 1;
         self.stats.items_sent += 1;
         self.last_sent = Some(seq);
         self.outbox
             .push_back(MavMessage::MISSION_ITEM_INT(wire.clone()));
+        let progress_until = match self.state {
+            State::Transferring { progress_until, .. } if !new_item => progress_until,
+            _ => self.quiet_deadline(now),
+        };
         self.state = State::Transferring {
             silence_until: self.quiet_deadline(now),
+            progress_until,
         };
     }
 
@@ -220,9 +254,16 @@ impl Upload {
                 if self.all_delivered() {
                     self.stats.acknowledged = true;
                     self.finish(Ok(()));
+                } else if let State::Transferring { .. } = self.state {
+                    // The vehicle is serving this upload and calls it complete without having
+                    // asked for everything.
+                    self.finish(Err(TransferError::EarlyAccept {
+                        delivered: self.delivered,
+                        total: self.items.len(),
+                    }));
                 } else {
-                    // An ACCEPTED before we delivered every item cannot be about this upload
-                    // (a late ACK of an earlier one): ignore it.
+                    // Before the vehicle asked for any item, an ACCEPTED cannot be about this
+                    // upload (a late ACK of an earlier one): ignore it.
                     tracing::debug!(
                         delivered = self.delivered,
                         total = self.items.len(),
@@ -235,9 +276,10 @@ impl Upload {
                 // moved on (ArduPilot answers that with INVALID_SEQUENCE): it waits for the item it
                 // wants and will request it again.
                 self.stats.invalid_sequence_tolerated += 1;
-                if let State::Transferring { .. } = self.state {
+                if let State::Transferring { progress_until, .. } = self.state {
                     self.state = State::Transferring {
                         silence_until: self.quiet_deadline(now),
+                        progress_until,
                     };
                 }
             }
@@ -271,21 +313,26 @@ impl Machine for Upload {
         if self.state == State::Finished {
             return;
         }
+        if let Input::Message(from, msg) = input {
+            if is_mission_message(msg) && self.partner.is_vehicle(from) {
+                self.last_heard = now;
+            }
+        }
         match input {
             Input::Message(from, msg) => match msg {
                 MavMessage::MISSION_REQUEST_INT(r)
                     if r.mission_type == self.list.mav_type()
                         && self
-                            .peers
-                            .is_for_us(from, r.target_system, r.target_component) =>
+                            .partner
+                            .accepts(from, r.target_system, r.target_component) =>
                 {
                     self.on_request(r.seq, now)
                 }
                 MavMessage::MISSION_REQUEST(r)
                     if r.mission_type == self.list.mav_type()
                         && self
-                            .peers
-                            .is_for_us(from, r.target_system, r.target_component) =>
+                            .partner
+                            .accepts(from, r.target_system, r.target_component) =>
                 {
                     // Deprecated, but ArduPilot still sends it during uploads; the answer is the
                     // same MISSION_ITEM_INT.
@@ -294,8 +341,8 @@ impl Machine for Upload {
                 MavMessage::MISSION_ACK(a)
                     if a.mission_type == self.list.mav_type()
                         && self
-                            .peers
-                            .is_for_us(from, a.target_system, a.target_component) =>
+                            .partner
+                            .accepts(from, a.target_system, a.target_component) =>
                 {
                     self.on_ack(a.mavtype, now)
                 }
@@ -319,15 +366,29 @@ impl Machine for Upload {
                         };
                     }
                 }
-                State::Transferring { silence_until } if now >= silence_until => {
+                State::Transferring {
+                    silence_until,
+                    progress_until,
+                } if now >= silence_until.min(progress_until) => {
                     if self.all_delivered() {
                         tracing::info!(
                             "every item was delivered but no MISSION_ACK came: the readback decides"
                         );
                         self.finish(Ok(()));
-                    } else {
+                    } else if now >= silence_until
+                        || self.repeats_since_progress <= self.cfg.retries
+                    {
                         self.finish(Err(TransferError::VehicleSilent {
+                            waited: now.saturating_duration_since(self.last_heard),
+                            delivered: self.delivered,
+                            total: self.items.len(),
+                        }));
+                    } else {
+                        let seq = self.last_sent.unwrap_or(0);
+                        self.finish(Err(TransferError::UploadStalled {
                             waited: self.cfg.silence_window(),
+                            seq,
+                            sends: self.times_sent[usize::from(seq)],
                             delivered: self.delivered,
                             total: self.items.len(),
                         }));
@@ -347,7 +408,10 @@ impl Machine for Upload {
     fn deadline(&self) -> Option<Instant> {
         match self.state {
             State::Announcing { resend_at, .. } => Some(resend_at),
-            State::Transferring { silence_until } => Some(silence_until),
+            State::Transferring {
+                silence_until,
+                progress_until,
+            } => Some(silence_until.min(progress_until)),
             State::Finished => None,
         }
     }
@@ -516,38 +580,159 @@ mod tests {
     }
 
     #[test]
-    fn keeps_waiting_while_the_vehicle_keeps_the_transfer_alive() {
+    fn progress_not_traffic_bounds_the_upload() {
         let t0 = Instant::now();
         let h = vehicle_header();
         let cfg = TransferConfig::default();
         let mut u = Upload::new(mission(3), peers(), cfg, t0).unwrap();
         drain(&mut u);
-        // The vehicle re-requests item 0 every 7 s for a minute: far more than 5 retries, but
-        // never 7.5 s of silence.
-        let mut now = t0;
-        for _ in 0..9 {
-            now += Duration::from_secs(7);
-            u.handle(Input::Tick, now);
-            drain(&mut u);
-            assert_eq!(feed(&mut u, &h, request(0), now).len(), 1);
+        feed(&mut u, &h, request(0), t0);
+        // Item 1 arrives at 1 s: the window runs from there.
+        let t1 = t0 + Duration::from_secs(1);
+        feed(&mut u, &h, request(1), t1);
+        // Then the vehicle asks for item 1 again every 100 ms, forever: traffic, no progress.
+        let mut now = t1;
+        while now < t1 + Duration::from_millis(7400) {
+            now += Duration::from_millis(100);
+            assert_eq!(feed(&mut u, &h, request(1), now).len(), 1);
         }
-        assert!(u.poll_outcome().is_none());
-        // Then it goes silent: failure once the silence window passes, naming the progress.
-        now += Duration::from_millis(7499);
-        u.handle(Input::Tick, now);
-        assert!(u.poll_outcome().is_none());
-        now += Duration::from_millis(2);
-        u.handle(Input::Tick, now);
+        u.handle(Input::Tick, t1 + Duration::from_millis(7499));
+        assert!(u.poll_outcome().is_none(), "stopped before the window");
+        assert_eq!(u.deadline(), Some(t1 + Duration::from_millis(7500)));
+        u.handle(Input::Tick, t1 + Duration::from_millis(7500));
         let err = u.poll_outcome().unwrap().unwrap_err();
         assert_eq!(
             err,
-            TransferError::VehicleSilent {
+            TransferError::UploadStalled {
                 waited: Duration::from_millis(7500),
-                delivered: 1,
+                seq: 1,
+                sends: 75,
+                delivered: 2,
                 total: 3
             }
         );
+        assert!(
+            !err.is_silence(),
+            "a talking vehicle is not a signing problem"
+        );
+
+        // The boundary: `retries` (5) repeats since the last new item is a bad link (silence,
+        // started again by the verified upload), one more is a stuck vehicle.
+        for (repeats, stalled) in [(5, false), (6, true)] {
+            let mut u = Upload::new(mission(3), peers(), cfg, t0).unwrap();
+            drain(&mut u);
+            feed(&mut u, &h, request(0), t0);
+            for i in 0..repeats {
+                feed(
+                    &mut u,
+                    &h,
+                    request(0),
+                    t0 + Duration::from_millis(1000 * (i + 1)),
+                );
+            }
+            u.handle(Input::Tick, t0 + Duration::from_millis(7500));
+            let err = u.poll_outcome().unwrap().unwrap_err();
+            assert_eq!(
+                matches!(err, TransferError::UploadStalled { .. }),
+                stalled,
+                "{repeats}: {err}"
+            );
+            assert_eq!(err.is_silence(), !stalled, "{repeats}: {err}");
+        }
+    }
+
+    #[test]
+    fn a_silent_vehicle_is_still_reported_as_silent() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        u.handle(Input::Tick, t0 + Duration::from_millis(7500));
+        let err = u.poll_outcome().unwrap().unwrap_err();
+        assert!(
+            matches!(err, TransferError::VehicleSilent { delivered: 1, .. }),
+            "{err}"
+        );
         assert!(err.to_string().contains("1 of 3 items"), "{err}");
+    }
+
+    #[test]
+    fn a_request_beyond_the_count_fails_at_once_once_the_vehicle_serves_us() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        // Before its first request: possibly a stale transfer, ignored.
+        assert!(feed(&mut u, &h, request(3), t0).is_empty());
+        assert!(u.poll_outcome().is_none());
+        feed(&mut u, &h, request(0), t0);
+        // The last item is fine; one past it is not.
+        assert_eq!(sent_seq(&feed(&mut u, &h, request(2), t0)[0]), 2);
+        assert!(feed(&mut u, &h, request(3), t0).is_empty());
+        let err = u.poll_outcome().unwrap().unwrap_err();
+        assert_eq!(err, TransferError::BeyondCount { seq: 3, count: 3 });
+        assert!(
+            err.to_string().contains("item 3 of a 3-item upload"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_second_ground_station_s_messages_are_not_ours_once_the_vehicle_serves_us() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let to_other_gcs = |m: MavMessage| match m {
+            MavMessage::MISSION_ACK(mut a) => {
+                a.target_component = 0;
+                MavMessage::MISSION_ACK(a)
+            }
+            MavMessage::MISSION_REQUEST_INT(mut r) => {
+                r.target_component = 0;
+                MavMessage::MISSION_REQUEST_INT(r)
+            }
+            other => other,
+        };
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        // ArduPilot's DENIED to a GCS at 255/0 polling the mission, and a request for it.
+        let denied = to_other_gcs(ack(MavMissionResult::MAV_MISSION_DENIED));
+        assert!(feed(&mut u, &h, denied.clone(), t0).is_empty());
+        assert!(feed(&mut u, &h, to_other_gcs(request(1)), t0).is_empty());
+        assert!(
+            u.poll_outcome().is_none(),
+            "another GCS's DENIED ended our upload"
+        );
+        feed(&mut u, &h, request(1), t0);
+        feed(&mut u, &h, request(2), t0);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        assert!(u.poll_outcome().unwrap().unwrap().acknowledged);
+        // A vehicle that addresses ground stations with component 0 from the start is heard.
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        assert_eq!(feed(&mut u, &h, to_other_gcs(request(0)), t0).len(), 1);
+        feed(&mut u, &h, denied, t0);
+        assert!(u.poll_outcome().unwrap().is_err());
+    }
+
+    #[test]
+    fn replies_from_the_vehicle_s_mission_components_are_the_vehicle_s() {
+        let t0 = Instant::now();
+        for (component, served) in [(1, true), (0, true), (190, true), (154, false)] {
+            let h = MavHeader {
+                system_id: 1,
+                component_id: component,
+                sequence: 0,
+            };
+            let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+            drain(&mut u);
+            assert_eq!(
+                feed(&mut u, &h, request(0), t0).len() == 1,
+                served,
+                "{component}"
+            );
+        }
     }
 
     #[test]
@@ -650,14 +835,27 @@ mod tests {
     }
 
     #[test]
-    fn an_early_accepted_ack_is_ignored() {
+    fn an_early_accepted_fails_once_the_vehicle_serves_us() {
         let t0 = Instant::now();
         let h = vehicle_header();
-        let mut u = Upload::new(mission(2), peers(), TransferConfig::default(), t0).unwrap();
+        let accepted = || ack(MavMissionResult::MAV_MISSION_ACCEPTED);
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
         drain(&mut u);
-        feed(&mut u, &h, request(0), t0);
-        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        // Before the first request: a late ACK of an earlier upload, ignored.
+        feed(&mut u, &h, accepted(), t0);
         assert!(u.poll_outcome().is_none());
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(1), t0);
+        // One item short of the end.
+        feed(&mut u, &h, accepted(), t0);
+        let err = u.poll_outcome().unwrap().unwrap_err();
+        assert_eq!(
+            err,
+            TransferError::EarlyAccept {
+                delivered: 2,
+                total: 3
+            }
+        );
     }
 
     #[test]

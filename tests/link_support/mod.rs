@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+pub mod double;
 pub mod pty;
 
 use std::time::Duration;

@@ -250,7 +250,7 @@ impl Runner {
         let conn = Arc::new(conn);
         let closed = Arc::new(Mutex::new(None));
         let (mut rx, receiver): (tokio::sync::mpsc::Receiver<Incoming>, _) =
-            spawn_receiver(conn.clone(), closed);
+            spawn_receiver(conn.clone(), closed, Arc::default());
         let ended = loop {
             self.vehicle.tick(Instant::now());
             self.transmit(&conn).await;
