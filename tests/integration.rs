@@ -40,6 +40,7 @@ mod inflight;
 mod input_validation;
 mod interlock;
 mod link_cli;
+mod link_daemon;
 mod link_datagrams;
 mod link_faults;
 mod link_fence;
