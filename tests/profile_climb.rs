@@ -238,18 +238,51 @@ fn every_bundled_mission_climbs_near_the_least_it_needs() {
     assert_near_least("alps-valley", "altitude: {mode: terrain}\n", None);
 }
 
+/// A vehicle that climbs and descends along its legs at 100 m per metre of cruise: the slope rule
+/// (`antplan::mission::slope`) then raises nothing over these terrains, and the profiles are
+/// compared alone.
+const STEEP_VEHICLE: &str =
+    "cruise_speed_m_s: 1\nspeeds: {climb_m_s: 100, descent_m_s: 100, leg_vertical_m_s: 100}\n";
+
 #[test]
 fn banded_missions_climb_near_the_least_the_band_allows() {
     // alps-valley and bigtujunga-valley are refused at 120 m (cliffs taller than the band: see
     // tests/band_cli.rs), so is bigtujunga-200 with its own 60 m clearance (its start is at the foot
     // of one); with 30 m it fits, in AMSL and in terrain-relative altitudes (checked the same way).
+    // Inside a 120 m band over its cliffs no leg keeps a 1 m/s climb at 15 m/s (the band wins,
+    // see `a_band_the_slope_rule_cannot_keep_is_built_as_profiled_with_a_warning`): the band is
+    // compared with a vehicle that climbs steeply, whose rule raises nothing.
     for extra in [
-        "max_agl_m: 120\nclearance_m: 30\n",
-        "max_agl_m: 120\nclearance_m: 30\naltitude: {mode: terrain}\n",
+        format!("max_agl_m: 120\nclearance_m: 30\n{STEEP_VEHICLE}"),
+        format!("max_agl_m: 120\nclearance_m: 30\naltitude: {{mode: terrain}}\n{STEEP_VEHICLE}"),
     ] {
+        let extra = extra.as_str();
         let (up, least) = assert_near_least("bigtujunga-200", extra, Some(120.0));
         eprintln!("bigtujunga-200 {extra:?}: climb {up:.1} m, least {least:.1} m");
     }
+}
+
+#[test]
+fn a_band_the_slope_rule_cannot_keep_is_built_as_profiled_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let (m, terrain, _, _) = mission(
+        dir.path(),
+        "bigtujunga-200",
+        "max_agl_m: 120\nclearance_m: 30\n",
+    );
+    let wpl = dir.path().join("band.waypoints");
+    let out = antplan(&["export", m.to_str().unwrap(), "-o", wpl.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains(
+            "warning: seq 1: keeping every leg within the vehicle's climb 1 m/s and descent 1 m/s at 15 m/s"
+        ) && err.contains("above the max_agl_m")
+            && err.contains("leg(s) stay steeper than that: seq "),
+        "{err}"
+    );
+    // The band and the clearance hold all the same.
+    check(&wpl, &terrain, 30.0, Some(120.0));
 }
 
 #[test]
@@ -257,7 +290,9 @@ fn the_lowest_profile_climbs_far_more_on_the_alps() {
     // The old profile, kept as `altitude: {profile: lowest}`, dives into the Reuss valley and
     // climbs back out: the measurement the energy profile is for.
     let dir = tempfile::tempdir().unwrap();
-    let (m, terrain, _, _) = mission(dir.path(), "alps-valley", "altitude: {profile: lowest}\n");
+    // With the slope rule the lowest profile cannot dive as steeply (see STEEP_VEHICLE).
+    let lowest = format!("altitude: {{profile: lowest}}\n{STEEP_VEHICLE}");
+    let (m, terrain, _, _) = mission(dir.path(), "alps-valley", &lowest);
     let wpl = dir.path().join("low.waypoints");
     let out = antplan(&[
         "export",
@@ -274,7 +309,7 @@ fn the_lowest_profile_climbs_far_more_on_the_alps() {
     check(&wpl, &terrain, 60.0, None);
     let grid = load_grid(&terrain);
     let low = climb(&flown(&grid, &std::fs::read_to_string(&wpl).unwrap()));
-    let (energy, _) = assert_near_least("alps-valley", "", None);
+    let (energy, _) = assert_near_least("alps-valley", STEEP_VEHICLE, None);
     assert!(
         low > 3.0 * energy,
         "lowest {low:.0} m, energy {energy:.0} m"

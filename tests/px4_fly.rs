@@ -1,9 +1,19 @@
-//! PX4 tier: `paper-10x10` flown on PX4 SIH as a ground station flies a mission in Mission mode:
-//! uploaded and verified through the library (the test's own link holds PX4's udpin port), the
-//! position and landed-state streams asked for, armed, MAV_CMD_MISSION_START (PX4 switches to
-//! AUTO.MISSION), then every navigation item reached in order (MISSION_ITEM_REACHED), landed and
-//! disarmed, within a bounded wait. It fails today (PX4 misses item 4 and flies on; README, PX4):
-//! `.ci/run` skips it; run by hand with `--include-ignored px4_fly`.
+//! PX4 tier: the bundled 30 x 30 missions (`paper-30x30`, `fenced-30x30`) and `paper-10x10` flown
+//! on PX4 SIH as a ground station flies a mission in Mission mode: uploaded and verified through
+//! the library (the test's own link holds PX4's udpin port), the position and landed-state streams
+//! asked for, armed, MAV_CMD_MISSION_START (PX4 switches to AUTO.MISSION), then every navigation
+//! item reached in order (MISSION_ITEM_REACHED), landed and disarmed within a bounded wait, never
+//! out of AUTO.MISSION (no Hold, no failsafe mode) and no STATUSTEXT saying "failsafe".
+//! (`fenced-30x30` flies its mission items only: its fence is inside PX4's margin, which
+//! `antplan upload` refuses, see `px4_fence`.)
+//!
+//! The flown track is checked as on ArduCopter (`sitl_support::track`): the lowest clearance over
+//! our grid within 5 m of `clearance_m`, at most 10 m from the planned legs, never over an
+//! obstacle cell or in a no-fly zone.
+//!
+//! Every flight prints PX4's limits read over the link and, per waypoint, how close PX4 came to it
+//! (horizontally, and its height against the waypoint's there): the measurement the profile's
+//! limits come from (README, PX4).
 //!
 //! Runs when `ANTPLAN_PX4_DIR` is set; `#[ignore]`d otherwise (see `tests/px4.rs`).
 
@@ -12,25 +22,79 @@ use crate::sitl_support;
 
 use std::time::{Duration, Instant};
 
-use antplan::link::ops;
+use antplan::link::{ops, TransferConfig};
+use antplan::mission::{Command, MissionItem};
 use mavlink::dialects::ardupilotmega::MavCmd;
-use sitl_support::flight::Gcs;
-use sitl_support::mission::plan;
+use sitl_support::flight::{Gcs, Sample};
+use sitl_support::mission::{plan, Planned};
+use sitl_support::track;
 
 /// PX4's custom_mode for AUTO.MISSION: main mode AUTO (4) in bits 16-23, sub mode MISSION (4) in
 /// bits 24-31.
 const PX4_AUTO_MISSION: u32 = (4 << 16) | (4 << 24);
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-#[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
-async fn paper_10x10_flies_to_its_end_in_mission_mode_on_px4() {
+/// The PX4 parameters the flight depends on (printed with every flight).
+const LIMITS: [&str; 7] = [
+    "MPC_XY_CRUISE",
+    "MPC_XY_VEL_MAX",
+    "MPC_Z_V_AUTO_UP",
+    "MPC_Z_V_AUTO_DN",
+    "NAV_ACC_RAD",
+    "NAV_MC_ALT_RAD",
+    "MPC_LAND_SPEED",
+];
+
+/// Metres between two positions (equirectangular: legs of tens of metres).
+fn horizontal_m(s: &Sample, it: &MissionItem) -> f64 {
+    let north_m = (s.lat_deg - it.lat_deg) * 111_320.0;
+    let east_m = (s.lon_deg - it.lon_deg) * 111_320.0 * it.lat_deg.to_radians().cos();
+    north_m.hypot(east_m)
+}
+
+/// Per waypoint (file seq): the closest horizontal approach while PX4 flew to it, and PX4's height
+/// against the waypoint's at that sample.
+fn approaches(planned: &Planned, samples: &[Sample]) -> String {
+    let mut out = String::new();
+    for it in planned.items[1..]
+        .iter()
+        .filter(|i| i.command == Command::NAV_WAYPOINT)
+    {
+        let px4_seq = it.seq - 1;
+        let closest = samples
+            .iter()
+            .filter(|s| s.current_seq == px4_seq)
+            .min_by(|a, b| horizontal_m(a, it).total_cmp(&horizontal_m(b, it)));
+        match closest {
+            Some(s) => out.push_str(&format!(
+                "\n  seq {:>2} ({:.2} m AMSL): closest {:.2} m, {:+.2} m vertically",
+                it.seq,
+                it.alt_m,
+                horizontal_m(s, it),
+                s.alt_amsl_m - f64::from(it.alt_m)
+            )),
+            None => out.push_str(&format!("\n  seq {:>2}: never flown to", it.seq)),
+        }
+    }
+    out
+}
+
+/// Flies the bundled mission `name` on PX4 SIH and checks the flight (see the file's header).
+async fn flies_to_its_end(name: &str) {
     let dir = tempfile::tempdir().unwrap();
     let planned = plan(
-        &sitl_support::root().join("missions/paper-10x10.yaml"),
+        &sitl_support::root().join(format!("missions/{name}.yaml")),
         dir.path(),
     );
     let home = planned.home();
     let (px4, mut link, vehicle) = px4_support::start_linked(home).await;
+    let limits = ops::read_params(&mut link, &vehicle, &LIMITS, TransferConfig::default())
+        .await
+        .unwrap_or_else(|e| panic!("PX4's limits: {e}"));
+    let limits: Vec<String> = limits
+        .iter()
+        .map(|p| format!("{} {}", p.name, p.bytewise_value()))
+        .collect();
+    eprintln!("{name}: PX4 {}", limits.join(", "));
     let report = ops::upload(
         &mut link,
         &vehicle,
@@ -51,38 +115,32 @@ async fn paper_10x10_flies_to_its_end_in_mission_mode_on_px4() {
         r.mode == PX4_AUTO_MISSION
     })
     .await;
-    // About 60 s of flight at 1x; a missed item leaves PX4 in the air for good (see the README).
-    let deadline = Instant::now() + Duration::from_secs(150);
+    let modes_from = gcs.rec.modes.len() - 1;
+    // Twice the estimate and a minute for take-off and landing: a missed item leaves PX4 flying
+    // on along the leg (README, PX4), which this bounds.
+    let wait = Duration::from_secs_f64(2.0 * planned.estimate_s + 60.0);
+    let deadline = Instant::now() + wait;
     while (gcs.rec.armed || !gcs.rec.was_in_air) && Instant::now() < deadline {
         gcs.pump_until(Instant::now() + Duration::from_millis(500))
             .await;
     }
-    if gcs.rec.armed {
-        // Where PX4 is against the item it is flying to (file seq = PX4's + 1, altitudes AMSL).
-        let current = gcs.rec.current_seq;
-        let target = &planned.items[usize::from(current) + 1];
-        let last = gcs.rec.samples.last().expect("positions while armed");
-        let north_m = (last.lat_deg - target.lat_deg) * 111_320.0;
-        let east_m =
-            (last.lon_deg - target.lon_deg) * 111_320.0 * target.lat_deg.to_radians().cos();
-        panic!(
-            "not landed within 150 s: PX4 flies to its item {current} (file seq {}, {:.7}, {:.7} at \
-             {:.2} m AMSL) and is {:.1} m from it horizontally, {:+.2} m vertically \
-             ({:.2} m AMSL); MISSION_ITEM_REACHED {:?}; {}",
-            current + 1,
-            target.lat_deg,
-            target.lon_deg,
-            target.alt_m,
-            north_m.hypot(east_m),
-            last.alt_amsl_m - f64::from(target.alt_m),
-            last.alt_amsl_m,
-            gcs.rec.reached,
-            gcs.rec.said()
-        );
-    }
+    let track = approaches(&planned, &gcs.rec.samples);
+    eprintln!("{name}: per waypoint:{track}");
+    assert!(
+        !gcs.rec.armed,
+        "{name}: not landed within {} s (estimate {:.0} s): PX4 flies to its item {}; \
+         MISSION_ITEM_REACHED {:?}; {}; per waypoint:{track}",
+        wait.as_secs(),
+        planned.estimate_s,
+        gcs.rec.current_seq,
+        gcs.rec.reached,
+        gcs.rec.said()
+    );
 
-    // PX4's seqs are the file's less one (no home item).
-    let want: Vec<u16> = planned.nav_seqs().iter().map(|s| s - 1).collect();
+    // PX4's seqs are the file's less one (no home item). PX4 sends no MISSION_ITEM_REACHED for
+    // its take-off (measured: the first is the speed change's, item 1); the items after it show
+    // that it was flown.
+    let want: Vec<u16> = planned.nav_seqs()[1..].iter().map(|s| s - 1).collect();
     let reached = gcs.rec.reached.clone();
     let in_order = want
         .iter()
@@ -95,8 +153,78 @@ async fn paper_10x10_flies_to_its_end_in_mission_mode_on_px4() {
         .is_some();
     assert!(
         in_order,
-        "navigation items {want:?} not all reached in order: MISSION_ITEM_REACHED {reached:?}; {}",
+        "{name}: navigation items {want:?} not all reached in order: MISSION_ITEM_REACHED \
+         {reached:?}; {}",
+        gcs.rec.said()
+    );
+    // Clearance over our grid and cross-track, by the ArduCopter tier's checks, with the samples'
+    // seqs as the file counts them.
+    let mut shifted = sitl_support::flight::Recorder::default();
+    shifted.samples = gcs
+        .rec
+        .samples
+        .iter()
+        .map(|s| Sample {
+            current_seq: s.current_seq + 1,
+            ..*s
+        })
+        .collect();
+    let summary = track::check(&planned, &shifted);
+    eprintln!(
+        "{name}: lowest clearance {:.1} m over our grid (clearance_m {}), max cross-track {:.1} m, \
+         {} samples over obstacles, {} in no-fly zones",
+        summary.min_clearance_m,
+        planned.file.clearance_m,
+        summary.max_cross_track_m,
+        summary.over_obstacles,
+        summary.in_no_fly
+    );
+    assert!(
+        summary.min_clearance_m >= planned.file.clearance_m - track::CLEARANCE_TOLERANCE_M,
+        "{name}: flew {:.1} m above our terrain",
+        summary.min_clearance_m
+    );
+    assert!(
+        summary.max_cross_track_m <= track::CROSS_TRACK_TOLERANCE_M,
+        "{name}: {:.1} m from the planned legs",
+        summary.max_cross_track_m
+    );
+    assert_eq!(
+        (summary.over_obstacles, summary.in_no_fly),
+        (0, 0),
+        "{name}: cruising samples over obstacles or in no-fly zones"
+    );
+    let modes = &gcs.rec.modes[modes_from..];
+    assert!(
+        modes.iter().all(|&m| m == PX4_AUTO_MISSION),
+        "{name}: left AUTO.MISSION while armed (custom modes {modes:?}); {}",
+        gcs.rec.said()
+    );
+    assert!(
+        !gcs.rec
+            .texts
+            .iter()
+            .any(|t| t.to_ascii_lowercase().contains("failsafe")),
+        "{name}: a failsafe: {}",
         gcs.rec.said()
     );
     drop(px4);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
+async fn paper_10x10_flies_to_its_end_in_mission_mode_on_px4() {
+    flies_to_its_end("paper-10x10").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
+async fn paper_30x30_flies_to_its_end_in_mission_mode_on_px4() {
+    flies_to_its_end("paper-30x30").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
+async fn fenced_30x30_flies_to_its_end_in_mission_mode_on_px4() {
+    flies_to_its_end("fenced-30x30").await;
 }

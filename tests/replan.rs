@@ -258,9 +258,10 @@ fn a_zone_added_to_the_fence_is_uploaded_at_c_in_guided_before_the_new_mission()
 fn a_zone_inside_the_stopping_distance_brakes() {
     let dir = tempfile::tempdir().unwrap();
     let items = planned(dir.path());
-    let (sim, endpoint) = flying_until(13, "1");
-    // On the long leg the vehicle flies, 36 m from its start: within the way to C.
-    let z = zone(&items, 12, 13, 0.3, 0.00004);
+    // On the long leg (seq 8 → 9, 127 m) the vehicle flies, 38 m from its start: within the way
+    // to C, with the rest of the mission (five legs) still ahead.
+    let (sim, endpoint) = flying_until(9, "1");
+    let z = zone(&items, 8, 9, 0.3, 0.00004);
     let req = request(dir.path(), &z);
     let out = replan(&endpoint, &req, &[]);
     let err = String::from_utf8_lossy(&out.stderr);

@@ -345,6 +345,88 @@ async fn upload_in_flight(
     }
 }
 
+/// The vehicle's cruise, climb and descent speed parameters, and the factor that makes each m/s:
+/// PX4's in m/s, ArduPilot's in cm/s.
+fn speed_params(vehicle: &antplan::link::Vehicle) -> Option<([&'static str; 3], f64)> {
+    if vehicle.is_px4() {
+        Some((["MPC_XY_CRUISE", "MPC_Z_V_AUTO_UP", "MPC_Z_V_AUTO_DN"], 1.0))
+    } else if vehicle.is_ardupilot() {
+        Some((["WPNAV_SPEED", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN"], 0.01))
+    } else {
+        None
+    }
+}
+
+/// Before anything goes: the legs steeper than the vehicle climbs or descends at the mission's
+/// cruise speed (its DO_CHANGE_SPEED, else the vehicle's cruise), by the speeds read from the
+/// vehicle ([`speed_params`]) and the one slope rule ([`antplan::mission::slope`]). A PX4 misses
+/// such a waypoint (it arrives outside `NAV_MC_ALT_RAD` and flies on along the leg): refused, exit
+/// status 2, nothing uploaded. ArduPilot slows down along such a leg and flies it straight: a
+/// warning. The file is not re-planned here: what goes up is what the user gave, or nothing. A
+/// vehicle that does not answer is warned of, and the mission goes as it is.
+async fn refuse_steeper_than_the_vehicle(
+    link: &mut antplan::link::Link,
+    vehicle: &antplan::link::Vehicle,
+    items: &[MissionItem],
+    opts: &UploadOptions,
+) -> anyhow::Result<()> {
+    use antplan::mission::slope::{steep_item_legs, SlopeLimits};
+    let Some((names, per_m_s)) = speed_params(vehicle) else {
+        return Ok(());
+    };
+    let read = ops::read_params(link, vehicle, &names, opts.transfer).await;
+    let speeds: Vec<f64> = match read.as_deref() {
+        Ok(got) if got.len() == 3 => got.iter().map(|p| p.bytewise_value() * per_m_s).collect(),
+        _ => {
+            eprintln!(
+                "warning: {} could not be read from {}: the legs' slopes were not checked against the vehicle's speeds",
+                names.join(", "),
+                vehicle.describe()
+            );
+            return Ok(());
+        }
+    };
+    let limits = SlopeLimits {
+        horizontal_m_s: speeds[0],
+        climb_m_s: speeds[1],
+        descent_m_s: speeds[2],
+    };
+    if !(limits.horizontal_m_s > 0.0 && limits.climb_m_s > 0.0 && limits.descent_m_s > 0.0) {
+        eprintln!(
+            "warning: {} reports {} = {:?}: the legs' slopes were not checked",
+            vehicle.describe(),
+            names.join(", "),
+            speeds
+        );
+        return Ok(());
+    }
+    let steep = steep_item_legs(items, limits);
+    if steep.is_empty() {
+        return Ok(());
+    }
+    let why: Vec<String> = steep.iter().map(ToString::to_string).collect();
+    let what = format!(
+        "{} leg(s) steeper than {} flies ({} {}, {} {}, {} {} m/s): {}",
+        steep.len(),
+        vehicle.describe(),
+        names[0],
+        limits.horizontal_m_s,
+        names[1],
+        limits.climb_m_s,
+        names[2],
+        limits.descent_m_s,
+        why.join("; ")
+    );
+    if vehicle.is_px4() {
+        bail!(
+            "refused: {what}; PX4 would reach such a waypoint outside its NAV_MC_ALT_RAD and fly on \
+             past it; nothing was uploaded (plan the mission with these speeds in its `speeds:`)"
+        );
+    }
+    eprintln!("warning: {what}; it slows down along them, so the flight takes longer than planned");
+    Ok(())
+}
+
 /// Before anything goes to a PX4: refuses (exit status 2, nothing uploaded) a fence or rally list
 /// PX4 would store but not use, or refuse ([`antplan::mission::fence::px4`]), with NAV_ACC_RAD read
 /// from the vehicle (its default, 10 m, when it does not answer).
@@ -420,6 +502,184 @@ async fn warn_of_old_lists(
 }
 
 /// Runs `antplan upload`.
+/// What went up: the vehicle, the mission's upload report and the fence's.
+struct Sent {
+    vehicle: Vehicle,
+    report: UploadReport,
+    fence_report: Option<FenceUploadReport>,
+}
+
+/// Connects, refuses what the vehicle would not fly or use, uploads the mission (in flight only
+/// with `--in-flight`), then its fence and rally points once the mission is stored.
+async fn send(
+    args: &UploadArgs,
+    items: &[MissionItem],
+    terrain: Option<Grid>,
+    fence: Option<&FenceToUpload>,
+    opts: &UploadOptions,
+    signing: Option<antplan::link::SigningKey>,
+) -> anyhow::Result<Sent> {
+    let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
+    if let Some(grid) = terrain {
+        // An autopilot without terrain of its own (ArduPilot without an SD card, SITL) asks
+        // the ground station: answer from the terrain the mission was built over.
+        link.set_responder(Some(Box::new(move |msg| {
+            terrain_server::answer(msg, &grid, terrain_server::OffGrid::Skip)
+        })));
+    }
+    if !args.json {
+        eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
+    }
+    refuse_steeper_than_the_vehicle(&mut link, &vehicle, &items, &opts).await?;
+    if let (true, Some(fence)) = (vehicle.is_px4(), &fence) {
+        refuse_what_px4_would_not_use(&mut link, &vehicle, &fence.plan, &items, &opts).await?;
+    }
+    let report = if vehicle.flight.armed {
+        if !args.in_flight {
+            return Err(anyhow::Error::new(JobFailed(format!(
+                "{} is armed ({}): it may be flying its mission, which an upload would replace; \
+                 nothing was uploaded (disarm it, or give --in-flight to replace the mission anyway)",
+                vehicle.describe(),
+                vehicle.flight.mode()
+            ))));
+        }
+        upload_in_flight(&args, &mut link, &vehicle, &items, &opts).await?
+    } else {
+        let mut bar = Bar::new();
+        let result = ops::upload(&mut link, &vehicle, &items, &opts, &mut |phase, p| {
+            bar.update(phase, p)
+        })
+        .await;
+        bar.finish();
+        result
+            .map_err(failure)
+            .with_context(|| format!("upload of {} to {}", args.file.display(), args.to))?
+    };
+    // Only after the mission is on the vehicle (verified, or acknowledged under --no-verify):
+    // a fence without its mission would fence in a path the vehicle does not fly.
+    let stored = report.verified.is_some() || report.outcome.acknowledged;
+    let fence_report = match &fence {
+        Some(fence) if stored => {
+            let mut bar = Bar::new();
+            let r = fence_upload::upload_fence_and_rally(
+                &mut link,
+                &vehicle,
+                fence,
+                &opts,
+                &mut |phase, p| bar.update(phase, p),
+            )
+            .await;
+            bar.finish();
+            Some(r.map_err(|e| anyhow::Error::new(JobFailed(e.to_string())))?)
+        }
+        _ => None,
+    };
+    let stored_lists = fence_report
+        .as_ref()
+        .map_or((false, false), |f| (f.fence.is_some(), f.rally.is_some()));
+    if stored {
+        warn_of_old_lists(&mut link, &vehicle, stored_lists, &opts).await;
+    }
+    Ok(Sent {
+        vehicle,
+        report,
+        fence_report,
+    })
+}
+
+/// The `--json` document of an upload.
+fn print_json(args: &UploadArgs, sent: &Sent) -> anyhow::Result<()> {
+    let Sent {
+        vehicle,
+        report,
+        fence_report,
+    } = sent;
+    let doc = UploadJson {
+        file: args.file.display().to_string(),
+        endpoint: args.to.to_string(),
+        vehicle: vehicle_json(&vehicle),
+        items: report.items.len(),
+        home_stripped: report.home_stripped,
+        acknowledged: report.outcome.acknowledged,
+        verified: report.verified.is_some(),
+        rules: report.verified.as_ref().map(|v| v.rules.clone()),
+        attempts: report.attempts,
+        retries: report.retries(),
+        repeats_answered: report.outcome.repeats,
+        count_resends: report.outcome.count_resends,
+        readback_retries: report.verify_retries,
+        upload_s: report.upload_time.as_secs_f64(),
+        verify_s: report.verify_time.as_secs_f64(),
+        seconds: total(&report).as_secs_f64(),
+        fence_items: fence_count(&fence_report, |f| &f.fence),
+        rally_points: fence_count(&fence_report, |f| &f.rally),
+        params_set: fence_report
+            .as_ref()
+            .map(|f| f.params.clone())
+            .unwrap_or_default(),
+        in_flight_steps: report.in_flight.clone(),
+    };
+    println!("{}", serde_json::to_string_pretty(&doc)?);
+    Ok(())
+}
+
+/// What an upload did, as lines on stdout.
+fn print_text(sent: &Sent) {
+    let Sent {
+        vehicle,
+        report,
+        fence_report,
+    } = sent;
+    println!(
+        "uploaded {} items{} to {}",
+        report.items.len(),
+        if report.home_stripped {
+            " (home left out)"
+        } else {
+            ""
+        },
+        vehicle.describe()
+    );
+    match &report.verified {
+        Some(v) => {
+            let mut line = format!("verified: {} items read back match ({})", v.items, v.rules);
+            if v.params_not_compared > 0 {
+                line.push_str(&format!(
+                    "; {} params of commands ArduPilot stores in its own format not compared",
+                    v.params_not_compared
+                ));
+            }
+            println!("{line}");
+            if !report.outcome.acknowledged {
+                println!(
+                    "note: the vehicle's final MISSION_ACK did not arrive; the readback shows the mission was stored"
+                );
+            }
+        }
+        None => println!(
+            "not verified (--no-verify): {}",
+            if report.outcome.acknowledged {
+                "the vehicle acknowledged the mission"
+            } else {
+                "the vehicle did not acknowledge the mission"
+            }
+        ),
+    }
+    println!(
+        "retries: {} ({} repeated requests answered, {} MISSION_COUNT resent, {} readback requests resent); {:.2} s upload + {:.2} s readback = {:.2} s",
+        report.retries(),
+        report.outcome.repeats,
+        report.outcome.count_resends,
+        report.verify_retries,
+        report.upload_time.as_secs_f64(),
+        report.verify_time.as_secs_f64(),
+        total(&report).as_secs_f64()
+    );
+    for line in fence_report.iter().flat_map(FenceUploadReport::lines) {
+        println!("{line}");
+    }
+}
+
 pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
     let ToUpload {
         items,
@@ -443,148 +703,13 @@ pub fn run(args: UploadArgs) -> anyhow::Result<ExitCode> {
         home_item: args.home_item,
         rules: None,
     };
-    let rt = runtime()?;
-    let (vehicle, report, fence_report) = rt.block_on(async {
-        let (mut link, vehicle) = args.link.connect(&args.to, signing).await?;
-        if let Some(grid) = terrain {
-            // An autopilot without terrain of its own (ArduPilot without an SD card, SITL) asks
-            // the ground station: answer from the terrain the mission was built over.
-            link.set_responder(Some(Box::new(move |msg| {
-                terrain_server::answer(msg, &grid, terrain_server::OffGrid::Skip)
-            })));
-        }
-        if !args.json {
-            eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
-        }
-        if let (true, Some(fence)) = (vehicle.is_px4(), &fence) {
-            refuse_what_px4_would_not_use(&mut link, &vehicle, &fence.plan, &items, &opts).await?;
-        }
-        let report = if vehicle.flight.armed {
-            if !args.in_flight {
-                return Err(anyhow::Error::new(JobFailed(format!(
-                    "{} is armed ({}): it may be flying its mission, which an upload would replace; \
-                     nothing was uploaded (disarm it, or give --in-flight to replace the mission anyway)",
-                    vehicle.describe(),
-                    vehicle.flight.mode()
-                ))));
-            }
-            upload_in_flight(&args, &mut link, &vehicle, &items, &opts).await?
-        } else {
-            let mut bar = Bar::new();
-            let result = ops::upload(&mut link, &vehicle, &items, &opts, &mut |phase, p| {
-                bar.update(phase, p)
-            })
-            .await;
-            bar.finish();
-            result
-                .map_err(failure)
-                .with_context(|| format!("upload of {} to {}", args.file.display(), args.to))?
-        };
-        // Only after the mission is on the vehicle (verified, or acknowledged under --no-verify):
-        // a fence without its mission would fence in a path the vehicle does not fly.
-        let stored = report.verified.is_some() || report.outcome.acknowledged;
-        let fence_report = match &fence {
-            Some(fence) if stored => {
-                let mut bar = Bar::new();
-                let r = fence_upload::upload_fence_and_rally(
-                    &mut link,
-                    &vehicle,
-                    fence,
-                    &opts,
-                    &mut |phase, p| bar.update(phase, p),
-                )
-                .await;
-                bar.finish();
-                Some(r.map_err(|e| anyhow::Error::new(JobFailed(e.to_string())))?)
-            }
-            _ => None,
-        };
-        let stored_lists = fence_report.as_ref().map_or((false, false), |f| {
-            (f.fence.is_some(), f.rally.is_some())
-        });
-        if stored {
-            warn_of_old_lists(&mut link, &vehicle, stored_lists, &opts).await;
-        }
-        anyhow::Ok((vehicle, report, fence_report))
-    })?;
-
+    let sent = runtime()?.block_on(send(&args, &items, terrain, fence.as_ref(), &opts, signing))?;
     if args.json {
-        let doc = UploadJson {
-            file: args.file.display().to_string(),
-            endpoint: args.to.to_string(),
-            vehicle: vehicle_json(&vehicle),
-            items: report.items.len(),
-            home_stripped: report.home_stripped,
-            acknowledged: report.outcome.acknowledged,
-            verified: report.verified.is_some(),
-            rules: report.verified.as_ref().map(|v| v.rules.clone()),
-            attempts: report.attempts,
-            retries: report.retries(),
-            repeats_answered: report.outcome.repeats,
-            count_resends: report.outcome.count_resends,
-            readback_retries: report.verify_retries,
-            upload_s: report.upload_time.as_secs_f64(),
-            verify_s: report.verify_time.as_secs_f64(),
-            seconds: total(&report).as_secs_f64(),
-            fence_items: fence_count(&fence_report, |f| &f.fence),
-            rally_points: fence_count(&fence_report, |f| &f.rally),
-            params_set: fence_report
-                .as_ref()
-                .map(|f| f.params.clone())
-                .unwrap_or_default(),
-            in_flight_steps: report.in_flight.clone(),
-        };
-        println!("{}", serde_json::to_string_pretty(&doc)?);
+        print_json(&args, &sent)?;
     } else {
-        println!(
-            "uploaded {} items{} to {}",
-            report.items.len(),
-            if report.home_stripped {
-                " (home left out)"
-            } else {
-                ""
-            },
-            vehicle.describe()
-        );
-        match &report.verified {
-            Some(v) => {
-                let mut line = format!("verified: {} items read back match ({})", v.items, v.rules);
-                if v.params_not_compared > 0 {
-                    line.push_str(&format!(
-                        "; {} params of commands ArduPilot stores in its own format not compared",
-                        v.params_not_compared
-                    ));
-                }
-                println!("{line}");
-                if !report.outcome.acknowledged {
-                    println!(
-                        "note: the vehicle's final MISSION_ACK did not arrive; the readback shows the mission was stored"
-                    );
-                }
-            }
-            None => println!(
-                "not verified (--no-verify): {}",
-                if report.outcome.acknowledged {
-                    "the vehicle acknowledged the mission"
-                } else {
-                    "the vehicle did not acknowledge the mission"
-                }
-            ),
-        }
-        println!(
-            "retries: {} ({} repeated requests answered, {} MISSION_COUNT resent, {} readback requests resent); {:.2} s upload + {:.2} s readback = {:.2} s",
-            report.retries(),
-            report.outcome.repeats,
-            report.outcome.count_resends,
-            report.verify_retries,
-            report.upload_time.as_secs_f64(),
-            report.verify_time.as_secs_f64(),
-            total(&report).as_secs_f64()
-        );
-        for line in fence_report.iter().flat_map(FenceUploadReport::lines) {
-            println!("{line}");
-        }
+        print_text(&sent);
     }
+    let Sent { report, .. } = sent;
     if report.verified.is_none() && !report.outcome.acknowledged {
         return Err(anyhow::Error::new(JobFailed(format!(
             "every item was delivered but the vehicle's MISSION_ACK never came, and --no-verify \

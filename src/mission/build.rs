@@ -23,11 +23,13 @@ use serde::Serialize;
 use crate::geo::LatLon;
 use crate::mission::any_angle::smooth_any_angle;
 use crate::mission::band::{band_profile, BandError, BandPoint};
+use crate::mission::check::AGL_TOLERANCE_M;
 use crate::mission::check::{check_items, CheckReport, ItemCheck, LegCheck, RtlCheck};
 use crate::mission::corridor::{corridor, GridPoint};
-use crate::mission::energy::{energy_profile, Gradients};
-use crate::mission::flight_time::{flight_time, FlightEnd, FlightSpeeds, FlightTime};
+use crate::mission::energy::energy_profile;
+use crate::mission::flight_time::{flight_time, horizontal_m, FlightEnd, FlightSpeeds, FlightTime};
 use crate::mission::profile::{safe_altitudes, ProfileError};
+use crate::mission::slope::{raise_to_slopes, SlopeLimits, SteepLeg};
 use crate::mission::waypoints::{dedup, turning_points};
 use crate::mission::{
     AltitudeMode, Command, Finish, Frame, MissionError, MissionFile, MissionItem, ProfileKind,
@@ -234,25 +236,170 @@ impl Profile {
                 mission.max_agl_m.unwrap_or(f64::INFINITY),
                 mission.max_altitude_m,
             ),
-            Profile::Energy => {
-                let v = mission.horizontal_m_s();
-                energy_profile(
-                    grid,
-                    &points,
-                    mission.clearance_m,
-                    mission.max_agl_m,
-                    mission.max_altitude_m,
-                    grid.cell_size_m().ok_or(MissionError::NoGeoreference)?,
-                    Gradients {
-                        up: mission.climb_m_s() / v,
-                        down: mission.descent_m_s() / v,
-                    },
-                )
-            }
+            Profile::Energy => energy_profile(
+                grid,
+                &points,
+                mission.clearance_m,
+                mission.max_agl_m,
+                mission.max_altitude_m,
+                grid.cell_size_m().ok_or(MissionError::NoGeoreference)?,
+                mission.slope_limits().gradients(),
+            ),
         }
         .map_err(|e| band_error(e, mission, placed))?;
         with_cuts(grid, placed, &band)
     }
+}
+
+/// Raises the profile's altitudes until no leg is steeper than the vehicle climbs or descends at
+/// its cruise speed ([`raise_to_slopes`]; raising keeps the clearance), and refuses a raise above
+/// the ceiling or the `max_agl_m` band at a waypoint. `seqs` are the waypoints' items. Returns
+/// whether any altitude was raised.
+fn within_slopes(
+    grid: &Grid,
+    mission: &MissionFile,
+    route: &mut [ProfiledWaypoint],
+    seqs: &[u16],
+) -> Result<bool, MissionError> {
+    let limits = mission.slope_limits();
+    let legs: Vec<f64> = route
+        .windows(2)
+        .map(|w| horizontal_m(w[0].position, w[1].position))
+        .collect();
+    let mut alt: Vec<f64> = route.iter().map(|w| w.alt_m).collect();
+    raise_to_slopes(&mut alt, &legs, limits.gradients());
+    let mut raised = false;
+    for ((w, a), &seq) in route.iter_mut().zip(alt).zip(seqs) {
+        let ceiling = mission.max_altitude_m.map(|c| (c, "max_altitude_m"));
+        let band = mission
+            .max_agl_m
+            .map(|m| (grid.height_m(w.cell) + m, "max_agl_m"));
+        for (top_m, what) in ceiling.into_iter().chain(band) {
+            // Only a raise can break a top the profile kept.
+            if a > w.alt_m && a > top_m + AGL_TOLERANCE_M {
+                return Err(MissionError::SlopeAboveTop {
+                    seq,
+                    needed_m: a,
+                    top_m,
+                    what,
+                    horizontal_m_s: limits.horizontal_m_s,
+                    climb_m_s: limits.climb_m_s,
+                    descent_m_s: limits.descent_m_s,
+                });
+            }
+        }
+        raised |= a > w.alt_m;
+        w.alt_m = a;
+    }
+    Ok(raised)
+}
+
+/// The route's items and their independent check, with the slope rule kept where it could be.
+struct Sloped {
+    route: Vec<ProfiledWaypoint>,
+    items: Vec<MissionItem>,
+    report: CheckReport,
+    /// Why the slope rule could not be kept, and the legs steeper than it (a warning).
+    steep: Option<String>,
+}
+
+/// The items of `profiled` raised to the slope rule ([`within_slopes`]) and checked
+/// ([`self_check`]; a built leg still steeper than the rule is a bug). Where the raise would
+/// leave the mission's ceiling or `max_agl_m` band (a band over cliffs at cruise speed), the
+/// tops win: the items are built as profiled and the steeper legs come back as a warning, since
+/// ArduPilot slows down along such a leg and flies it straight, and a PX4 is refused them at
+/// upload (`antplan upload` checks every file's slopes against the vehicle's speeds).
+fn sloped(
+    grid: &Grid,
+    mission: &MissionFile,
+    profiled: Vec<ProfiledWaypoint>,
+    seqs: &[u16],
+    count: usize,
+    home_terrain: f64,
+) -> Result<Sloped, MissionError> {
+    let limits = mission.slope_limits();
+    let mut route = profiled.clone();
+    let conflict = match within_slopes(grid, mission, &mut route, seqs) {
+        Ok(raised) => {
+            let items = items(grid, mission, &route, seqs, count, home_terrain)?;
+            let report = check_items(grid, &items, mission.clearance_m)?;
+            match self_check(&report, mission.max_agl_m) {
+                // Above the band between waypoints only because the slope rule raised them.
+                Err(MissionError::SelfCheckAgl {
+                    leg,
+                    from_seq,
+                    to_seq,
+                    agl_m,
+                }) if raised => MissionError::SlopeAboveBand {
+                    leg,
+                    from_seq,
+                    to_seq,
+                    agl_m,
+                    horizontal_m_s: limits.horizontal_m_s,
+                    climb_m_s: limits.climb_m_s,
+                    descent_m_s: limits.descent_m_s,
+                },
+                Err(e) => return Err(e),
+                Ok(()) => {
+                    if let Some(steep) = steep_legs(&items, &report, limits).first() {
+                        return Err(MissionError::SelfCheckSlope(*steep));
+                    }
+                    return Ok(Sloped {
+                        route,
+                        items,
+                        report,
+                        steep: None,
+                    });
+                }
+            }
+        }
+        Err(e @ MissionError::SlopeAboveTop { .. }) => e,
+        Err(e) => return Err(e),
+    };
+    let items = items(grid, mission, &profiled, seqs, count, home_terrain)?;
+    let report = check_items(grid, &items, mission.clearance_m)?;
+    self_check(&report, mission.max_agl_m)?;
+    let steep: Vec<String> = steep_legs(&items, &report, limits)
+        .iter()
+        .map(ToString::to_string)
+        .collect();
+    let steep = (!steep.is_empty()).then(|| {
+        format!(
+            "{conflict}; so {} leg(s) stay steeper than that: {} (ArduPilot slows down along them; \
+             `antplan upload` refuses them for a PX4, which would miss such a waypoint): lower \
+             cruise_speed_m_s, or give the vehicle's real speeds in speeds:",
+            steep.len(),
+            steep.join("; ")
+        )
+    });
+    Ok(Sloped {
+        route: profiled,
+        items,
+        report,
+        steep,
+    })
+}
+
+/// The legs of the built `items` (checked in `report`) that break the slope rule of `limits`.
+fn steep_legs(items: &[MissionItem], report: &CheckReport, limits: SlopeLimits) -> Vec<SteepLeg> {
+    let at = |seq: u16| {
+        let i = &items[usize::from(seq)];
+        LatLon {
+            lat_deg: i.lat_deg,
+            lon_deg: i.lon_deg,
+        }
+    };
+    report
+        .legs
+        .iter()
+        .filter_map(|l| {
+            limits.steep_leg(
+                (l.from_seq, l.to_seq),
+                horizontal_m(at(l.from_seq), at(l.to_seq)),
+                l.to_alt_amsl_m - l.from_alt_amsl_m,
+            )
+        })
+        .collect()
 }
 
 /// A [`safe_altitudes`] error as the mission's: legs from 1, with the items they join.
@@ -468,14 +615,15 @@ pub fn build(
     let (wps, counts) = waypoint_cells(grid, cells, mission)?;
     let (_, placed_seqs) = layout(wps.len(), mission)?;
     let placed = place(grid, &wps, &placed_seqs)?;
-    let route = Profile::of(mission).apply(grid, mission, &placed, &placed_seqs)?;
-    let (count, seqs) = layout(route.len(), mission)?;
-    let home_terrain = grid.height_m(route[0].cell);
-    let items = items(grid, mission, &route, &seqs, count, home_terrain)?;
-
-    // The independent check, by the code that checks other tools' files.
-    let report = check_items(grid, &items, mission.clearance_m)?;
-    self_check(&report, mission.max_agl_m)?;
+    let profiled = Profile::of(mission).apply(grid, mission, &placed, &placed_seqs)?;
+    let (count, seqs) = layout(profiled.len(), mission)?;
+    let home_terrain = grid.height_m(profiled[0].cell);
+    let Sloped {
+        route,
+        items,
+        report,
+        steep,
+    } = sloped(grid, mission, profiled, &seqs, count, home_terrain)?;
     if let Some(leg) = report.legs.iter().find(|l| !l.obstacle_cells.is_empty()) {
         let k = seqs.iter().position(|&s| s == leg.from_seq).unwrap_or(0);
         return Err(MissionError::LegCrossesObstacle {
@@ -499,7 +647,8 @@ pub fn build(
             alt_amsl_m: report.items[usize::from(seq)].alt_amsl_m.unwrap_or(w.alt_m),
         })
         .collect();
-    let warnings = warnings(mission, home_terrain, &report);
+    let mut warnings = warnings(mission, home_terrain, &report);
+    warnings.extend(steep);
     let home = (route[0].position, home_terrain);
     let goal_terrain_m = grid.height_m(route[route.len() - 1].cell);
     let flight = flight(mission, home, goal_terrain_m, &report, &waypoints)?;

@@ -13,13 +13,13 @@
 //! max_altitude_m: 2500                 # optional ceiling: higher terrain becomes an obstacle
 //! max_agl_m: 120                       # optional: at most this high above the ground below
 //! altitude: {mode: amsl, profile: energy} # amsl | relative | terrain; energy | lowest
-//! speeds: {climb_m_s: 2.5, descent_m_s: 1.5} # optional: the vehicle's speeds (ArduCopter's defaults)
+//! speeds: {climb_m_s: 2.5, descent_m_s: 1.5, leg_vertical_m_s: 1} # optional: the vehicle's speeds (ArduCopter's defaults; legs at most 1 m/s up or down)
 //! max_flight_time_s: 900               # optional: refuse longer missions
 //! smoothing: none                      # none | line-of-sight
 //! finish: land                         # land | rtl
 //! cruise_speed_m_s: 8                  # optional: adds DO_CHANGE_SPEED
 //! hold_s: 0
-//! acceptance_radius_m: 2
+//! acceptance_radius_m: 0              # 0: the autopilot's own (PX4 NAV_ACC_RAD, ArduCopter WPNAV_RADIUS)
 //! no_fly:
 //!   - name: school
 //!     polygon: [{lat_deg: .., lon_deg: ..}, ...]
@@ -155,6 +155,13 @@ pub const DEFAULT_DESCENT_M_S: f64 = 1.5;
 pub const DEFAULT_LAND_M_S: f64 = 0.5;
 /// ArduCopter's `LAND_ALT_LOW` default, metres above the ground: where LAND slows to `LAND_SPEED`.
 pub const LAND_ALT_LOW_M: f64 = 10.0;
+/// The fastest a leg climbs or descends at the cruise speed by default, m/s (`speeds.leg_vertical_m_s`):
+/// below both autopilots' own limits (ArduCopter 2.5 up / 1.5 down, PX4 `MPC_Z_V_AUTO_UP` 3 /
+/// `MPC_Z_V_AUTO_DN` 1.5), because PX4 reaches a waypoint only within `NAV_MC_ALT_RAD` (0.8 m)
+/// of its altitude and, measured on PX4 SIH at 8 m/s, overshoots it by about 0.75 s × the
+/// vertical speed a climb ends with (1.6-1.8 m at 2.5 m/s: missed, and it flies on; 0.66 m at
+/// 1 m/s: reached).
+pub const DEFAULT_LEG_VERTICAL_M_S: f64 = 1.0;
 /// The range of every `speeds:` value, m/s.
 pub const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
 /// Largest `max_flight_time_s`, seconds (a day).
@@ -178,6 +185,11 @@ pub struct Speeds {
     /// Final landing speed, m/s, over the last `LAND_ALT_LOW` 10 m (`LAND_SPEED`). Default 0.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub land_m_s: Option<f64>,
+    /// The fastest a leg between waypoints climbs or descends at the horizontal speed, m/s (the
+    /// legs' slope, with `climb_m_s` and `descent_m_s` when lower; not the take-off's nor the
+    /// landing's). Default [`DEFAULT_LEG_VERTICAL_M_S`], 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub leg_vertical_m_s: Option<f64>,
 }
 
 /// How the planned cells become legs.
@@ -316,8 +328,12 @@ pub struct RallyPointConfig {
 fn default_clearance_m() -> f64 {
     30.0
 }
+/// 0: each autopilot's own waypoint radius (PX4 `NAV_ACC_RAD`, 10 m; ArduCopter `WPNAV_RADIUS`).
+/// PX4 counts a waypoint reached only within the radius horizontally and `NAV_MC_ALT_RAD` (0.8 m)
+/// vertically at once; measured on PX4 SIH at 8 m/s, a 2 m or 5 m radius leaves it too short a
+/// window to settle its altitude in (it misses the waypoint and flies on), its own 10 m does not.
 fn default_acceptance_radius_m() -> f64 {
-    2.0
+    0.0
 }
 
 /// A parsed mission file. Use [`MissionFile::from_yaml`], which also validates it.
@@ -363,7 +379,8 @@ pub struct MissionFile {
     /// Hold time at each waypoint, seconds (NAV_WAYPOINT param 1).
     #[serde(default)]
     pub hold_s: f64,
-    /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2). Default 2.
+    /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2). Default 0: the
+    /// autopilot's own (PX4 `NAV_ACC_RAD`, ArduCopter `WPNAV_RADIUS`).
     #[serde(default = "default_acceptance_radius_m")]
     pub acceptance_radius_m: f64,
     /// No-fly zones, rasterised onto the grid as obstacles.
@@ -532,6 +549,7 @@ impl MissionFile {
             ("speeds.climb_m_s", self.speeds.climb_m_s),
             ("speeds.descent_m_s", self.speeds.descent_m_s),
             ("speeds.land_m_s", self.speeds.land_m_s),
+            ("speeds.leg_vertical_m_s", self.speeds.leg_vertical_m_s),
         ] {
             if let Some(v) = v.filter(|v| !SPEED_RANGE_M_S.contains(v)) {
                 return bad(
@@ -708,6 +726,21 @@ impl MissionFile {
         self.cruise_speed_m_s
             .or(self.speeds.horizontal_m_s)
             .unwrap_or(DEFAULT_HORIZONTAL_M_S)
+    }
+    /// The speeds that bound a leg's slope ([`crate::mission::slope`]): [`Self::horizontal_m_s`],
+    /// and [`Self::climb_m_s`] and [`Self::descent_m_s`] each at most `speeds.leg_vertical_m_s`
+    /// ([`DEFAULT_LEG_VERTICAL_M_S`]). The flight time takes a leg at the slower of its horizontal
+    /// and vertical times with the same speeds, so a leg within them takes its horizontal time.
+    pub fn slope_limits(&self) -> crate::mission::slope::SlopeLimits {
+        let leg_m_s = self
+            .speeds
+            .leg_vertical_m_s
+            .unwrap_or(DEFAULT_LEG_VERTICAL_M_S);
+        crate::mission::slope::SlopeLimits {
+            horizontal_m_s: self.horizontal_m_s(),
+            climb_m_s: self.climb_m_s().min(leg_m_s),
+            descent_m_s: self.descent_m_s().min(leg_m_s),
+        }
     }
     /// The climb speed, m/s (`speeds.climb_m_s` or [`DEFAULT_CLIMB_M_S`]).
     pub fn climb_m_s(&self) -> f64 {

@@ -147,6 +147,48 @@ pub enum MissionError {
         /// The height above ground found, metres.
         agl_m: f64,
     },
+    /// Keeping every leg within the vehicle's climb and descent at its cruise speed needs a
+    /// waypoint above the ceiling (`max_altitude_m`, or `max_agl_m` above its ground): the build
+    /// keeps the tops and reports this, with the steeper legs, as a warning.
+    #[error("seq {seq}: keeping every leg within the vehicle's climb {climb_m_s} m/s and descent {descent_m_s} m/s at {horizontal_m_s} m/s needs {needed_m:.1} m AMSL, above the {what} {top_m:.1} m")]
+    SlopeAboveTop {
+        /// The waypoint's item.
+        seq: u16,
+        /// The altitude the slope rule needs there, metres AMSL.
+        needed_m: f64,
+        /// The highest it may fly there, metres AMSL.
+        top_m: f64,
+        /// Which limit that is (`max_altitude_m` or `max_agl_m`).
+        what: &'static str,
+        /// The horizontal speed, m/s.
+        horizontal_m_s: f64,
+        /// The climb speed, m/s.
+        climb_m_s: f64,
+        /// The descent speed, m/s.
+        descent_m_s: f64,
+    },
+    /// Keeping every leg within the vehicle's climb and descent took leg `leg` above `max_agl_m`
+    /// between its waypoints: a warning, as [`MissionError::SlopeAboveTop`].
+    #[error("leg {leg} (seq {from_seq} → seq {to_seq}): keeping every leg within the vehicle's climb {climb_m_s} m/s and descent {descent_m_s} m/s at {horizontal_m_s} m/s takes it {agl_m:.1} m above the ground, above max_agl_m")]
+    SlopeAboveBand {
+        /// Leg number, from 1.
+        leg: usize,
+        /// Item the leg leaves.
+        from_seq: u16,
+        /// Item the leg reaches.
+        to_seq: u16,
+        /// The height above ground it would fly, metres.
+        agl_m: f64,
+        /// The horizontal speed, m/s.
+        horizontal_m_s: f64,
+        /// The climb speed, m/s.
+        climb_m_s: f64,
+        /// The descent speed, m/s.
+        descent_m_s: f64,
+    },
+    /// A leg of the built items is steeper than the slope rule allows (a bug: please report it).
+    #[error("internal error: the built mission fails its own slope check: {0}")]
+    SelfCheckSlope(crate::mission::slope::SteepLeg),
     /// The independent clearance check could not run on the built items (a bug: please report it).
     #[error("internal error: checking the built mission failed: {0}")]
     Check(CheckError),

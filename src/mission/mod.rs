@@ -10,6 +10,7 @@
 //! * [`band`]: the same inside a height band above the ground (`max_agl_m`), splitting legs;
 //! * [`energy`]: the default profile, the least climb and time inside the same boxes;
 //! * [`flight_time`]: distance, climb, descent and time per leg and in total;
+//! * [`slope`]: the steepest leg the vehicle flies at its cruise speed, and the raise that keeps it;
 //! * [`build()`]: all of it together, a planned path → [`BuiltMission`];
 //! * [`fence`]: the geofence and rally points the vehicle enforces, and their check against the path;
 //! * [`check`]: the clearance of any mission (ours or another tool's) over a terrain;
@@ -41,6 +42,7 @@ pub mod nesting;
 pub mod pipeline;
 pub mod profile;
 pub mod replan;
+pub mod slope;
 pub mod validate;
 pub mod waypoints;
 
@@ -49,10 +51,10 @@ pub use config::{
     AltitudeConfig, AltitudeMode, CellRef, CircleConfig, FenceConfig, Finish, InFlight,
     InclusionConfig, MissionConfigError, MissionFile, NoFlyZone, Place, ProfileKind,
     RallyPointConfig, Smoothing, Speeds, CEILING_RANGE_M, DEFAULT_CLIMB_M_S, DEFAULT_DESCENT_M_S,
-    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, LAND_ALT_LOW_M, MAX_ACCEPTANCE_RADIUS_M,
-    MAX_AGL_RANGE_M, MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S, MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M,
-    MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES, MAX_FLIGHT_TIME_S, MAX_HOLD_S, MAX_RALLY_POINTS,
-    RALLY_ALT_RANGE_M, SPEED_RANGE_M_S,
+    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, DEFAULT_LEG_VERTICAL_M_S, LAND_ALT_LOW_M,
+    MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M, MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S,
+    MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M, MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES,
+    MAX_FLIGHT_TIME_S, MAX_HOLD_S, MAX_RALLY_POINTS, RALLY_ALT_RANGE_M, SPEED_RANGE_M_S,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};
