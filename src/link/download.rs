@@ -300,41 +300,14 @@ impl Machine for Download {
                     self.on_item(raw.item.clone(), !raw.int, now)
                 }
             }
-            Input::Message(from, msg) => match msg {
-                MavMessage::MISSION_COUNT(c)
-                    if c.mission_type == mission
-                        && self
-                            .partner
-                            .accepts(from, c.target_system, c.target_component) =>
-                {
-                    self.on_count(c.count, now)
-                }
-                MavMessage::MISSION_ITEM_INT(i)
-                    if i.mission_type == mission
-                        && self
-                            .partner
-                            .accepts(from, i.target_system, i.target_component) =>
-                {
-                    self.on_item(item_from_mavlink(i), false, now)
-                }
-                MavMessage::MISSION_ITEM(i)
-                    if i.mission_type == mission
-                        && self
-                            .partner
-                            .accepts(from, i.target_system, i.target_component) =>
-                {
-                    self.on_item(item_from_legacy(i), true, now)
-                }
-                MavMessage::MISSION_ACK(a)
-                    if a.mission_type == mission
-                        && self
-                            .partner
-                            .accepts(from, a.target_system, a.target_component) =>
-                {
-                    self.on_ack(a.mavtype)
-                }
+            Input::Message(from, msg) if self.partner.is_ours(from, msg, mission) => match msg {
+                MavMessage::MISSION_COUNT(c) => self.on_count(c.count, now),
+                MavMessage::MISSION_ITEM_INT(i) => self.on_item(item_from_mavlink(i), false, now),
+                MavMessage::MISSION_ITEM(i) => self.on_item(item_from_legacy(i), true, now),
+                MavMessage::MISSION_ACK(a) => self.on_ack(a.mavtype),
                 _ => {}
             },
+            Input::Message(..) => {}
             Input::Tick => match self.state {
                 State::Listing { sends, resend_at } if now >= resend_at => {
                     if sends > self.cfg.retries {

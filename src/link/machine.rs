@@ -7,7 +7,7 @@
 
 use std::time::{Duration, Instant};
 
-use mavlink::dialects::ardupilotmega::MavMessage;
+use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionType};
 use mavlink::MavHeader;
 
 use super::convert::RawItem;
@@ -94,6 +94,15 @@ impl Partner {
                 || MISSION_SERVER_COMPONENTS.contains(&from.component_id))
     }
 
+    /// Whether `msg` is a mission-protocol message of the list `list`, from the vehicle and
+    /// addressed to us ([`Partner::accepts`]): the one guard every machine's arms share.
+    pub fn is_ours(&mut self, from: &MavHeader, msg: &MavMessage, list: MavMissionType) -> bool {
+        let Some((mission_type, target_system, target_component)) = mission_address(msg) else {
+            return false;
+        };
+        mission_type == list && self.accepts(from, target_system, target_component)
+    }
+
     /// Whether a mission message of this transfer's list, from `from` and addressed to
     /// `target_system`/`target_component`, is ours (see [`Partner`]); an exactly addressed one
     /// makes broadcasts someone else's from then on.
@@ -110,6 +119,23 @@ impl Partner {
             && (target_system == 0 || target_system == p.own_system)
             && (target_component == 0 || target_component == p.own_component)
     }
+}
+
+/// The list and addressee (mission type, target system, target component) of a mission transfer's
+/// message (MISSION_COUNT, MISSION_ITEM(_INT), MISSION_REQUEST(_INT), MISSION_ACK); `None` for
+/// any other message. (MISSION_ITEM and MISSION_REQUEST are deprecated, and still sent by
+/// ArduPilot.)
+#[allow(deprecated)]
+fn mission_address(msg: &MavMessage) -> Option<(MavMissionType, u8, u8)> {
+    Some(match msg {
+        MavMessage::MISSION_COUNT(m) => (m.mission_type, m.target_system, m.target_component),
+        MavMessage::MISSION_ITEM_INT(m) => (m.mission_type, m.target_system, m.target_component),
+        MavMessage::MISSION_ITEM(m) => (m.mission_type, m.target_system, m.target_component),
+        MavMessage::MISSION_REQUEST_INT(m) => (m.mission_type, m.target_system, m.target_component),
+        MavMessage::MISSION_REQUEST(m) => (m.mission_type, m.target_system, m.target_component),
+        MavMessage::MISSION_ACK(m) => (m.mission_type, m.target_system, m.target_component),
+        _ => return None,
+    })
 }
 
 /// Timeouts and retry counts of the mission protocol ("Timeouts and Retries" in the MAVLink

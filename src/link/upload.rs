@@ -10,9 +10,9 @@
 //!
 //! The transfer is bounded by progress, not by traffic: once the same window passes without a
 //! request for a new item, a vehicle that kept asking for items already sent (more than
-//! `retries` times since its last new item: item 0 forever) fails with
-//! [`TransferError::UploadStalled`], which is not worth starting again; one that asked only a
-//! few times (its requests were lost on a bad link) counts as silent, as before. Once the vehicle has started asking for this upload's
+//! `2 × retries` times since its last new item: item 0 forever) fails with
+//! [`TransferError::UploadStalled`], which is not worth starting again; one that asked fewer
+//! times (our answers were lost on a bad link) counts as silent, and is started again. Once the vehicle has started asking for this upload's
 //! items, a request beyond the count or an ACCEPTED before every item was asked for fails at
 //! once ([`TransferError::BeyondCount`], [`TransferError::EarlyAccept`]): retrying cannot make
 //! that vehicle's answer right. Before its first request such messages may be stale answers to
@@ -86,6 +86,15 @@ pub struct Upload {
     outbox: VecDeque<MavMessage>,
     outcome: Option<Result<UploadOutcome, TransferError>>,
     stats: UploadOutcome,
+}
+
+/// The most repeats of items already sent, within one window without a new item, that still
+/// count as a bad link rather than a stuck vehicle: `2 × retries` (10 by default). ArduPilot asks
+/// again once a second and gives up after 8 s, PX4 after its own few retries, so over a link that
+/// loses our answers neither repeats more than about 7 times in the 7.5 s window; a vehicle
+/// asking for item 0 forever repeats with every answer.
+fn stall_repeats(cfg: TransferConfig) -> u32 {
+    cfg.retries.saturating_mul(2)
 }
 
 impl Upload {
@@ -319,35 +328,17 @@ impl Machine for Upload {
             }
         }
         match input {
-            Input::Message(from, msg) => match msg {
-                MavMessage::MISSION_REQUEST_INT(r)
-                    if r.mission_type == self.list.mav_type()
-                        && self
-                            .partner
-                            .accepts(from, r.target_system, r.target_component) =>
-                {
-                    self.on_request(r.seq, now)
-                }
-                MavMessage::MISSION_REQUEST(r)
-                    if r.mission_type == self.list.mav_type()
-                        && self
-                            .partner
-                            .accepts(from, r.target_system, r.target_component) =>
-                {
+            Input::Message(from, msg) if self.partner.is_ours(from, msg, self.list.mav_type()) => {
+                match msg {
+                    MavMessage::MISSION_REQUEST_INT(r) => self.on_request(r.seq, now),
                     // Deprecated, but ArduPilot still sends it during uploads; the answer is the
                     // same MISSION_ITEM_INT.
-                    self.on_request(r.seq, now)
+                    MavMessage::MISSION_REQUEST(r) => self.on_request(r.seq, now),
+                    MavMessage::MISSION_ACK(a) => self.on_ack(a.mavtype, now),
+                    _ => {}
                 }
-                MavMessage::MISSION_ACK(a)
-                    if a.mission_type == self.list.mav_type()
-                        && self
-                            .partner
-                            .accepts(from, a.target_system, a.target_component) =>
-                {
-                    self.on_ack(a.mavtype, now)
-                }
-                _ => {}
-            },
+            }
+            Input::Message(..) => {}
             Input::Item(..) => {}
             Input::Tick => match self.state {
                 State::Announcing { sends, resend_at } if now >= resend_at => {
@@ -376,7 +367,7 @@ impl Machine for Upload {
                         );
                         self.finish(Ok(()));
                     } else if now >= silence_until
-                        || self.repeats_since_progress <= self.cfg.retries
+                        || self.repeats_since_progress <= stall_repeats(self.cfg)
                     {
                         self.finish(Err(TransferError::VehicleSilent {
                             waited: now.saturating_duration_since(self.last_heard),
@@ -616,9 +607,10 @@ mod tests {
             "a talking vehicle is not a signing problem"
         );
 
-        // The boundary: `retries` (5) repeats since the last new item is a bad link (silence,
-        // started again by the verified upload), one more is a stuck vehicle.
-        for (repeats, stalled) in [(5, false), (6, true)] {
+        // The boundary: `2 × retries` (10) repeats since the last new item is a bad link
+        // (silence, started again by the verified upload), one more is a stuck vehicle.
+        assert_eq!(stall_repeats(cfg), 10);
+        for (repeats, stalled) in [(10, false), (11, true)] {
             let mut u = Upload::new(mission(3), peers(), cfg, t0).unwrap();
             drain(&mut u);
             feed(&mut u, &h, request(0), t0);
@@ -627,7 +619,7 @@ mod tests {
                     &mut u,
                     &h,
                     request(0),
-                    t0 + Duration::from_millis(1000 * (i + 1)),
+                    t0 + Duration::from_millis(600 * (i + 1)),
                 );
             }
             u.handle(Input::Tick, t0 + Duration::from_millis(7500));

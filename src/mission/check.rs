@@ -399,50 +399,78 @@ pub fn check_items(
         return Err(CheckError::NoGeoreference);
     }
     let (home_item, rest) = items.split_first().ok_or(CheckError::Empty)?;
-    let ck = Checker { grid };
-    let mut report = CheckReport {
-        clearance_m,
-        items: Vec::with_capacity(items.len()),
-        legs: Vec::new(),
-        rtl: None,
-        notes: Vec::new(),
-    };
+    let mut walk = Walk::start(Checker { grid }, home_item, clearance_m)?;
+    for item in rest {
+        walk.item(item)?;
+    }
+    Ok(walk.report)
+}
 
-    let home = match position_of(home_item)? {
-        Some(p) => Some(ck.spot(home_item.seq, p)?),
-        None => None,
-    };
-    let home_alt = match (home, home_item.frame.canonical()) {
-        (Some(h), f) if f == Frame::GLOBAL_RELATIVE_ALT => {
-            Some(h.terrain_m + f64::from(home_item.alt_m))
+/// The vehicle's way through a mission's items, in file order, and the report so far.
+struct Walk<'a> {
+    ck: Checker<'a>,
+    report: CheckReport,
+    home: Option<Spot>,
+    /// Where the vehicle is (home before the take-off).
+    here: Option<Spot>,
+    /// The item that put the vehicle where it is and its altitude, m AMSL; `None` on the ground.
+    airborne: Option<(u16, f64)>,
+    /// The item that ends the mission (a landing, an RTL), once reached.
+    finished: Option<u16>,
+    noted_loiter: bool,
+}
+
+impl<'a> Walk<'a> {
+    /// The walk at home (seq 0): its position and altitude, when it has them.
+    fn start(
+        ck: Checker<'a>,
+        home_item: &MissionItem,
+        clearance_m: f64,
+    ) -> Result<Self, CheckError> {
+        let home = match position_of(home_item)? {
+            Some(p) => Some(ck.spot(home_item.seq, p)?),
+            None => None,
+        };
+        let home_alt = match (home, home_item.frame.canonical()) {
+            (Some(h), f) if f == Frame::GLOBAL_RELATIVE_ALT || f == Frame::GLOBAL_TERRAIN_ALT => {
+                Some(h.terrain_m + f64::from(home_item.alt_m))
+            }
+            (Some(_), f) if f == Frame::GLOBAL => Some(f64::from(home_item.alt_m)),
+            _ => None,
+        };
+        let mut report = CheckReport {
+            clearance_m,
+            items: Vec::new(),
+            legs: Vec::new(),
+            rtl: None,
+            notes: Vec::new(),
+        };
+        report.items.push(ItemCheck {
+            seq: home_item.seq,
+            position: home.map(|h| h.pos),
+            cell: home.map(|h| h.cell),
+            terrain_m: home.map(|h| h.terrain_m),
+            alt_amsl_m: home_alt,
+            clearance_m: None,
+        });
+        if home.is_none() {
+            report
+                .notes
+                .push("home (seq 0) has no position: take-offs at 0, 0 and relative altitudes cannot be placed".into());
         }
-        (Some(h), f) if f == Frame::GLOBAL_TERRAIN_ALT => {
-            Some(h.terrain_m + f64::from(home_item.alt_m))
-        }
-        (Some(_), f) if f == Frame::GLOBAL => Some(f64::from(home_item.alt_m)),
-        _ => None,
-    };
-    report.items.push(ItemCheck {
-        seq: home_item.seq,
-        position: home.map(|h| h.pos),
-        cell: home.map(|h| h.cell),
-        terrain_m: home.map(|h| h.terrain_m),
-        alt_amsl_m: home_alt,
-        clearance_m: None,
-    });
-    if home.is_none() {
-        report
-            .notes
-            .push("home (seq 0) has no position: take-offs at 0, 0 and relative altitudes cannot be placed".into());
+        Ok(Walk {
+            ck,
+            report,
+            home,
+            here: home,
+            airborne: None,
+            finished: None,
+            noted_loiter: false,
+        })
     }
 
-    // Where the vehicle is: position and altitude (None while on the ground).
-    let mut here: Option<Spot> = home;
-    let mut airborne: Option<(u16, f64)> = None;
-    let mut finished: Option<u16> = None;
-    let mut noted_loiter = false;
-
-    for item in rest {
+    /// One item after home.
+    fn item(&mut self, item: &MissionItem) -> Result<(), CheckError> {
         let seq = item.seq;
         let mut entry = ItemCheck {
             seq,
@@ -452,126 +480,129 @@ pub fn check_items(
             alt_amsl_m: None,
             clearance_m: None,
         };
-        if let Some(end) = finished {
-            if report.items.last().is_some_and(|l| l.seq == end) {
-                report.notes.push(format!(
+        let cmd = item.command;
+        if let Some(end) = self.finished {
+            if self.report.items.last().is_some_and(|l| l.seq == end) {
+                self.report.notes.push(format!(
                     "items after seq {end} are never reached: the mission ends there"
                 ));
             }
-            report.items.push(entry);
-            continue;
-        }
-        let cmd = item.command;
-        let positional = is_takeoff(cmd) || flies_to_position(cmd) || is_land(cmd);
-        if positional {
-            let target = match position_of(item)? {
-                Some(p) => ck.spot(seq, p)?,
-                None => match here {
-                    Some(h) => h,
-                    None => return Err(CheckError::NoHome { seq }),
-                },
-            };
-            entry.position = Some(target.pos);
-            entry.cell = Some(target.cell);
-            entry.terrain_m = Some(target.terrain_m);
-            if is_land(cmd) {
-                // Flies to the landing spot at the current altitude, then descends.
-                if let Some((from_seq, alt)) = airborne {
-                    if let Some(from) = here {
-                        let leg = ck.leg(
-                            (from_seq, &from, alt),
-                            (seq, &target, alt),
-                            report.legs.len() + 1,
-                        )?;
-                        entry.clearance_m = Some(leg.min_clearance_m);
-                        report.legs.push(leg);
-                    }
-                    entry.alt_amsl_m = Some(alt);
-                }
-                finished = Some(seq);
-            } else {
-                let alt = resolve_alt(item, &target, home.as_ref())?;
-                entry.alt_amsl_m = Some(alt);
-                match (airborne, here) {
-                    (Some((from_seq, from_alt)), Some(from)) if !is_takeoff(cmd) => {
-                        let leg = ck.leg(
-                            (from_seq, &from, from_alt),
-                            (seq, &target, alt),
-                            report.legs.len() + 1,
-                        )?;
-                        entry.clearance_m = Some(leg.min_clearance_m);
-                        report.legs.push(leg);
-                    }
-                    _ => {
-                        if !is_takeoff(cmd) && airborne.is_none() {
-                            report.notes.push(format!(
-                                "seq {seq}: no NAV_TAKEOFF before it: the mission is taken to start there"
-                            ));
-                        }
-                        if is_takeoff(cmd) && airborne.is_some() {
-                            report.notes.push(format!(
-                                "seq {seq}: a second take-off, taken as a vertical climb in place"
-                            ));
-                        }
-                        entry.clearance_m = Some(ck.point_clearance(&target, alt));
-                    }
-                }
-                if matches!(cmd.0, 17..=19 | 31) && !noted_loiter {
-                    report.notes.push(
-                        "loiter radii are not checked: loiters are taken as their centre point"
-                            .into(),
-                    );
-                    noted_loiter = true;
-                }
-                airborne = Some((seq, alt));
-                here = Some(target);
-            }
+        } else if is_takeoff(cmd) || flies_to_position(cmd) || is_land(cmd) {
+            self.positional(item, &mut entry)?;
         } else if cmd == Command::NAV_RETURN_TO_LAUNCH {
-            if let (Some(h), Some(from), Some(_)) = (home, here, airborne) {
-                match ck.highest_between(&from, &h) {
-                    Some((high, obstacles)) => {
-                        let needed = high + clearance_m;
-                        report.rtl = Some(RtlCheck {
-                            seq,
-                            needed_amsl_m: needed,
-                            needed_above_home_m: needed - h.terrain_m,
-                            obstacle_cells: obstacles,
-                        });
-                        report.notes.push(format!(
-                            "seq {seq}: RTL flies home at the autopilot's RTL altitude, which the file does not hold: \
-                             a straight return needs {needed:.1} m AMSL, {:.1} m above home (ArduPilot RTL_ALT ≥ {:.0} cm){}",
-                            needed - h.terrain_m,
-                            ((needed - h.terrain_m) * 100.0).ceil(),
-                            if obstacles > 0 {
-                                format!("; it passes within half a cell of {obstacles} obstacle cell(s)")
-                            } else {
-                                String::new()
-                            }
-                        ));
-                    }
-                    None => report
-                        .notes
-                        .push(format!("seq {seq}: the straight return home leaves the terrain and was not checked")),
-                }
-            } else {
-                report.notes.push(format!(
-                    "seq {seq}: RTL without a known home or before take-off: not checked"
-                ));
-            }
-            finished = Some(seq);
+            self.rtl(seq);
         } else if cmd.0 == DO_JUMP {
-            report.notes.push(format!(
+            self.report.notes.push(format!(
                 "seq {seq}: DO_JUMP is not followed: legs are checked in file order only"
             ));
         } else if cmd.0 < 100 {
-            report.notes.push(format!(
+            self.report.notes.push(format!(
                 "seq {seq}: {} is not modelled: the check assumes the vehicle stays where it is",
                 cmd.name()
             ));
         }
-        report.items.push(entry);
+        self.report.items.push(entry);
+        Ok(())
     }
-    Ok(report)
+
+    /// A take-off, a landing or an item that flies to a position (at 0, 0: where the vehicle is).
+    fn positional(&mut self, item: &MissionItem, entry: &mut ItemCheck) -> Result<(), CheckError> {
+        let (seq, cmd) = (item.seq, item.command);
+        let target = match position_of(item)? {
+            Some(p) => self.ck.spot(seq, p)?,
+            None => self.here.ok_or(CheckError::NoHome { seq })?,
+        };
+        entry.position = Some(target.pos);
+        entry.cell = Some(target.cell);
+        entry.terrain_m = Some(target.terrain_m);
+        if is_land(cmd) {
+            // Flies to the landing spot at the current altitude, then descends.
+            if let Some((from_seq, alt)) = self.airborne {
+                if let Some(from) = self.here {
+                    let leg = self.leg((from_seq, &from, alt), (seq, &target, alt))?;
+                    entry.clearance_m = Some(leg);
+                }
+                entry.alt_amsl_m = Some(alt);
+            }
+            self.finished = Some(seq);
+            return Ok(());
+        }
+        let alt = resolve_alt(item, &target, self.home.as_ref())?;
+        entry.alt_amsl_m = Some(alt);
+        match (self.airborne, self.here) {
+            (Some((from_seq, from_alt)), Some(from)) if !is_takeoff(cmd) => {
+                entry.clearance_m =
+                    Some(self.leg((from_seq, &from, from_alt), (seq, &target, alt))?);
+            }
+            _ => {
+                if !is_takeoff(cmd) && self.airborne.is_none() {
+                    self.report.notes.push(format!(
+                        "seq {seq}: no NAV_TAKEOFF before it: the mission is taken to start there"
+                    ));
+                }
+                if is_takeoff(cmd) && self.airborne.is_some() {
+                    self.report.notes.push(format!(
+                        "seq {seq}: a second take-off, taken as a vertical climb in place"
+                    ));
+                }
+                entry.clearance_m = Some(self.ck.point_clearance(&target, alt));
+            }
+        }
+        if matches!(cmd.0, 17..=19 | 31) && !self.noted_loiter {
+            self.report.notes.push(
+                "loiter radii are not checked: loiters are taken as their centre point".into(),
+            );
+            self.noted_loiter = true;
+        }
+        self.airborne = Some((seq, alt));
+        self.here = Some(target);
+        Ok(())
+    }
+
+    /// The leg from `from` to `to` (seq, spot, m AMSL) into the report; its lowest clearance.
+    fn leg(&mut self, from: (u16, &Spot, f64), to: (u16, &Spot, f64)) -> Result<f64, CheckError> {
+        let leg = self.ck.leg(from, to, self.report.legs.len() + 1)?;
+        let lowest = leg.min_clearance_m;
+        self.report.legs.push(leg);
+        Ok(lowest)
+    }
+
+    /// NAV_RETURN_TO_LAUNCH at `seq`: the altitude a straight return home needs, as a note.
+    fn rtl(&mut self, seq: u16) {
+        let notes = &mut self.report.notes;
+        if let (Some(h), Some(from), Some(_)) = (self.home, self.here, self.airborne) {
+            match self.ck.highest_between(&from, &h) {
+                Some((high, obstacles)) => {
+                    let needed = high + self.report.clearance_m;
+                    self.report.rtl = Some(RtlCheck {
+                        seq,
+                        needed_amsl_m: needed,
+                        needed_above_home_m: needed - h.terrain_m,
+                        obstacle_cells: obstacles,
+                    });
+                    notes.push(format!(
+                        "seq {seq}: RTL flies home at the autopilot's RTL altitude, which the file does not hold: \
+                         a straight return needs {needed:.1} m AMSL, {:.1} m above home (ArduPilot RTL_ALT ≥ {:.0} cm){}",
+                        needed - h.terrain_m,
+                        ((needed - h.terrain_m) * 100.0).ceil(),
+                        if obstacles > 0 {
+                            format!("; it passes within half a cell of {obstacles} obstacle cell(s)")
+                        } else {
+                            String::new()
+                        }
+                    ));
+                }
+                None => notes.push(format!(
+                    "seq {seq}: the straight return home leaves the terrain and was not checked"
+                )),
+            }
+        } else {
+            notes.push(format!(
+                "seq {seq}: RTL without a known home or before take-off: not checked"
+            ));
+        }
+        self.finished = Some(seq);
+    }
 }
 
 /// An item's altitude in metres AMSL.
