@@ -8,6 +8,7 @@ mod link_support;
 mod px4_support;
 mod sitl_support;
 
+mod px4_daemon;
 mod px4_fence;
 mod px4_fly;
 mod px4_missions;

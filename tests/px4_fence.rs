@@ -61,7 +61,7 @@ fn a_fence_inside_px4s_margin_is_refused_and_one_outside_it_goes_up_live() {
     let dir = tempfile::tempdir().unwrap();
     let fenced = sitl_support::root().join("missions/fenced-30x30.yaml");
     let planned = plan(&fenced, dir.path());
-    let px4 = px4_support::start(planned.home());
+    let px4 = px4_support::start_for_small_radii(planned.home());
     let to = px4.endpoint.as_str();
 
     // fenced-30x30 keeps 2 m (its margin_m): home is 3 m inside the inclusion edge.

@@ -95,6 +95,8 @@ async fn flies_to_its_end(name: &str) {
         .map(|p| format!("{} {}", p.name, p.bytewise_value()))
         .collect();
     eprintln!("{name}: PX4 {}", limits.join(", "));
+    // Our 2 m radius: PX4 follows the corners, and needs NAV_MC_ALT_RAD 4 m to reach them.
+    px4_support::allow_small_radii(&mut link, &vehicle).await;
     let report = ops::upload(
         &mut link,
         &vehicle,
@@ -159,16 +161,18 @@ async fn flies_to_its_end(name: &str) {
     );
     // Clearance over our grid and cross-track, by the ArduCopter tier's checks, with the samples'
     // seqs as the file counts them.
-    let mut shifted = sitl_support::flight::Recorder::default();
-    shifted.samples = gcs
-        .rec
-        .samples
-        .iter()
-        .map(|s| Sample {
-            current_seq: s.current_seq + 1,
-            ..*s
-        })
-        .collect();
+    let shifted = sitl_support::flight::Recorder {
+        samples: gcs
+            .rec
+            .samples
+            .iter()
+            .map(|s| Sample {
+                current_seq: s.current_seq + 1,
+                ..*s
+            })
+            .collect(),
+        ..Default::default()
+    };
     let summary = track::check(&planned, &shifted);
     eprintln!(
         "{name}: lowest clearance {:.1} m over our grid (clearance_m {}), max cross-track {:.1} m, \

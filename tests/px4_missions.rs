@@ -51,7 +51,7 @@ fn every_bundled_mission_uploads_verifies_downloads_and_clears_on_px4() {
     let dir = tempfile::tempdir().unwrap();
     for path in bundled() {
         let planned = plan(&path, dir.path());
-        let px4 = px4_support::start(planned.home());
+        let px4 = px4_support::start_for_small_radii(planned.home());
         let to = px4.endpoint.as_str();
         let file = planned.waypoints.display().to_string();
         let out = antplan_ok(&["upload", &file, "--to", to, "--json"]);
@@ -84,4 +84,30 @@ fn every_bundled_mission_uploads_verifies_downloads_and_clears_on_px4() {
             planned.items.len() - 1
         );
     }
+}
+
+#[test]
+#[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
+fn waypoints_a_px4_would_miss_are_refused_until_its_vertical_acceptance_allows_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let mission = sitl_support::root().join("missions/paper-10x10.yaml");
+    let planned = plan(&mission, dir.path());
+    let px4 = px4_support::start(planned.home());
+    let to = px4.endpoint.as_str();
+    let file = planned.waypoints.display().to_string();
+    // PX4's defaults: NAV_MC_ALT_RAD 0.8 m, below what our 2 m radius needs.
+    let (code, out, err) = crate::link_support::antplan(&["upload", &file, "--to", to]);
+    assert_eq!(code, 2, "{out}\n{err}");
+    assert!(
+        err.contains("have an acceptance radius of 2 m") && err.contains("NAV_MC_ALT_RAD 0.8 m"),
+        "{err}"
+    );
+    assert!(err.contains("nothing was uploaded"), "{err}");
+    let after = download(to, dir.path(), "refused");
+    assert_eq!(after.lines().count(), 2, "a mission went up:\n{after}");
+    // As the refusal says: NAV_MC_ALT_RAD 4, and the same file goes up.
+    px4_support::allow_small_radii_on(&px4);
+    let out = antplan_ok(&["upload", &file, "--to", to, "--json"]);
+    let doc: serde_json::Value = serde_json::from_str(&out).expect("upload --json");
+    assert_eq!(doc["verified"], true, "{out}");
 }

@@ -13,123 +13,17 @@
 
 use crate::sitl_support;
 
-use std::io::{BufRead, BufReader};
-use std::net::SocketAddr;
-use std::path::Path;
-use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use antplan::daemon::client::request;
 use antplan::link::ops;
 use antplan::link::{terrain_server, CompareRules, TransferConfig};
 use serde_json::Value;
+use sitl_support::daemon::Daemon;
 use sitl_support::flight::Gcs;
 use sitl_support::mission::{alps_valley_over, alps_wide_valley, plan};
 use sitl_support::track::assert_reported_terrain_near;
 use sitl_support::{root, sitl_bin, upload_options, Sitl, SitlOptions};
-
-/// The daemon process, killed on drop.
-struct Daemon {
-    child: Child,
-    addr: SocketAddr,
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-impl Daemon {
-    /// Starts `antplan daemon` in `dir` with the vehicle `sitl` on `sitl`'s SERIAL1 and the
-    /// named `terrains` (name, path).
-    fn start(dir: &Path, sitl: &Sitl, terrains: &[(&str, &str)]) -> Daemon {
-        let mut config = format!(
-            "listen: 127.0.0.1\nport: 0\nstate_dir: state\nwatch_dir: watch\nmissions_dir: {}\nterrains:\n",
-            root().join("missions").display()
-        );
-        for (name, path) in terrains {
-            config += &format!("  {name}: {}\n", root().join(path).display());
-        }
-        config += &format!(
-            "vehicles:\n  - {{name: sitl, endpoint: '{}'}}\n",
-            sitl.serial1()
-        );
-        let cfg = dir.join("daemon.yaml");
-        std::fs::write(&cfg, config).unwrap();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_antplan"))
-            .args(["daemon", "--config", cfg.to_str().unwrap()])
-            .current_dir(dir)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("the daemon starts");
-        let mut first = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut first)
-            .unwrap();
-        let addr = first
-            .trim()
-            .strip_prefix("antplan daemon: API on http://")
-            .unwrap_or_else(|| panic!("the daemon's first line: {first:?}"))
-            .parse()
-            .unwrap();
-        Daemon { child, addr }
-    }
-
-    /// GET `path` (off the runtime's threads).
-    async fn get(&self, path: &str) -> Value {
-        let (addr, path) = (self.addr, path.to_string());
-        tokio::task::spawn_blocking(move || {
-            request(addr, "GET", &path, None, None, Duration::from_secs(10))
-                .unwrap()
-                .json()
-        })
-        .await
-        .unwrap()
-    }
-
-    /// Submits a mission (YAML) and returns the job's id.
-    async fn submit(&self, body: String) -> String {
-        let addr = self.addr;
-        let answer = tokio::task::spawn_blocking(move || {
-            request(
-                addr,
-                "POST",
-                "/missions",
-                None,
-                Some(("application/yaml", body.as_bytes())),
-                Duration::from_secs(10),
-            )
-            .unwrap()
-        })
-        .await
-        .unwrap();
-        assert_eq!(answer.status, 202, "{}", answer.body);
-        answer.json()["id"].as_str().unwrap().to_string()
-    }
-
-    /// Polls job `id` until it has ended (`timeout` at most).
-    async fn wait_ended(&self, id: &str, timeout: Duration) -> Value {
-        let deadline = Instant::now() + timeout;
-        loop {
-            let job = self.get(&format!("/missions/{id}")).await;
-            if ended(&job) {
-                return job;
-            }
-            assert!(Instant::now() < deadline, "job {id} stuck: {job}");
-            tokio::time::sleep(Duration::from_millis(200)).await;
-        }
-    }
-}
-
-fn ended(job: &Value) -> bool {
-    matches!(
-        job["state"].as_str().unwrap_or(""),
-        "done" | "failed" | "interrupted" | "cancelled"
-    )
-}
 
 /// A job for `sitl` on the paper-30x30 terrain, across it.
 fn paper_job(name: &str) -> String {
@@ -162,7 +56,8 @@ async fn a_daemon_job_for_a_sitl_vehicle_ends_done_with_a_verified_readback() {
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
     let daemon = Daemon::start(
         dir.path(),
-        &sitl,
+        "sitl",
+        &sitl.serial1().to_string(),
         &[("paper-30x30", "terrain/paper-30x30.yaml")],
     );
     let id = daemon.submit(paper_job("sitl-job")).await;
@@ -209,7 +104,8 @@ async fn a_job_for_an_armed_sitl_in_auto_is_held_until_it_lands_and_disarms() {
     // The daemon meets a vehicle already armed in AUTO.
     let daemon = Daemon::start(
         dir.path(),
-        &sitl,
+        "sitl",
+        &sitl.serial1().to_string(),
         &[("paper-30x30", "terrain/paper-30x30.yaml")],
     );
     let id = daemon.submit(paper_job("while-flying")).await;
@@ -295,7 +191,12 @@ async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
     let (lat, lon, alt) = planned.home();
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
     let wide = dir.path().join("alps-wide.yaml");
-    let daemon = Daemon::start(dir.path(), &sitl, &[("alps", wide.to_str().unwrap())]);
+    let daemon = Daemon::start(
+        dir.path(),
+        "sitl",
+        &sitl.serial1().to_string(),
+        &[("alps", wide.to_str().unwrap())],
+    );
     // The same mission, over the daemon's named terrain.
     let body = alps_valley_over("alps") + "\nvehicle: sitl\n";
     let id = daemon.submit(body).await;
@@ -340,7 +241,8 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &opts).await;
     let daemon = Daemon::start(
         dir.path(),
-        &sitl,
+        "sitl",
+        &sitl.serial1().to_string(),
         &[("paper-30x30", "terrain/paper-30x30.yaml")],
     );
     let id = daemon.submit(paper_job("to-replan")).await;

@@ -343,8 +343,8 @@ async fn a_replan_through_ten_percent_loss_on_sitl_is_flown_around() {
     let mut f = fly_and_replan(
         0.1,
         None,
-        10,
-        |items| zone_on(items, 12, 13, 0.85, 0.00005),
+        6,
+        |items| zone_on(items, 8, 9, 0.85, 0.00005),
         true,
         landed,
     )
@@ -356,7 +356,7 @@ async fn a_replan_through_ten_percent_loss_on_sitl_is_flown_around() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
 async fn a_zone_inside_the_stopping_distance_on_sitl_brakes() {
-    // Flying the long leg 12 → 13 (127 m), a zone 25 m along it: inside the way to any C.
+    // Flying the long leg 8 → 9 (127 m), a zone 44 m along it: inside the way to any C.
     let Flown {
         result,
         new_items,
@@ -366,8 +366,8 @@ async fn a_zone_inside_the_stopping_distance_on_sitl_brakes() {
     } = fly_and_replan(
         0.0,
         None,
-        13,
-        |items| zone_on(items, 12, 13, 0.35, 0.00004),
+        9,
+        |items| zone_on(items, 8, 9, 0.35, 0.00004),
         false,
         |r| r.mode == BRAKE || landed(r),
     )
@@ -400,8 +400,8 @@ async fn a_link_cut_for_12_s_before_the_upload_holds_at_c_then_resumes() {
     let mut f = fly_and_replan(
         0.0,
         Some(Duration::from_secs(12)),
-        10,
-        |items| zone_on(items, 12, 13, 0.85, 0.00005),
+        6,
+        |items| zone_on(items, 8, 9, 0.85, 0.00005),
         false,
         landed,
     )

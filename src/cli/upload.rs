@@ -11,7 +11,7 @@ use antplan::link::convert::check_encodable;
 use antplan::link::fence_upload::{self, FenceToUpload, FenceUploadReport};
 use antplan::link::inflight::{self, Hold, StepRecord};
 use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
-use antplan::link::{terrain_server, Endpoint, Vehicle};
+use antplan::link::{preflight, terrain_server, Endpoint, Vehicle};
 use antplan::mission::check::check_items;
 use antplan::mission::MissionItem;
 use antplan::planner::Algorithm;
@@ -345,124 +345,6 @@ async fn upload_in_flight(
     }
 }
 
-/// The vehicle's cruise, climb and descent speed parameters, and the factor that makes each m/s:
-/// PX4's in m/s, ArduPilot's in cm/s.
-fn speed_params(vehicle: &antplan::link::Vehicle) -> Option<([&'static str; 3], f64)> {
-    if vehicle.is_px4() {
-        Some((["MPC_XY_CRUISE", "MPC_Z_V_AUTO_UP", "MPC_Z_V_AUTO_DN"], 1.0))
-    } else if vehicle.is_ardupilot() {
-        Some((["WPNAV_SPEED", "WPNAV_SPEED_UP", "WPNAV_SPEED_DN"], 0.01))
-    } else {
-        None
-    }
-}
-
-/// Before anything goes: the legs steeper than the vehicle climbs or descends at the mission's
-/// cruise speed (its DO_CHANGE_SPEED, else the vehicle's cruise), by the speeds read from the
-/// vehicle ([`speed_params`]) and the one slope rule ([`antplan::mission::slope`]). A PX4 misses
-/// such a waypoint (it arrives outside `NAV_MC_ALT_RAD` and flies on along the leg): refused, exit
-/// status 2, nothing uploaded. ArduPilot slows down along such a leg and flies it straight: a
-/// warning. The file is not re-planned here: what goes up is what the user gave, or nothing. A
-/// vehicle that does not answer is warned of, and the mission goes as it is.
-async fn refuse_steeper_than_the_vehicle(
-    link: &mut antplan::link::Link,
-    vehicle: &antplan::link::Vehicle,
-    items: &[MissionItem],
-    opts: &UploadOptions,
-) -> anyhow::Result<()> {
-    use antplan::mission::slope::{steep_item_legs, SlopeLimits};
-    let Some((names, per_m_s)) = speed_params(vehicle) else {
-        return Ok(());
-    };
-    let read = ops::read_params(link, vehicle, &names, opts.transfer).await;
-    let speeds: Vec<f64> = match read.as_deref() {
-        Ok(got) if got.len() == 3 => got.iter().map(|p| p.bytewise_value() * per_m_s).collect(),
-        _ => {
-            eprintln!(
-                "warning: {} could not be read from {}: the legs' slopes were not checked against the vehicle's speeds",
-                names.join(", "),
-                vehicle.describe()
-            );
-            return Ok(());
-        }
-    };
-    let limits = SlopeLimits {
-        horizontal_m_s: speeds[0],
-        climb_m_s: speeds[1],
-        descent_m_s: speeds[2],
-    };
-    if !(limits.horizontal_m_s > 0.0 && limits.climb_m_s > 0.0 && limits.descent_m_s > 0.0) {
-        eprintln!(
-            "warning: {} reports {} = {:?}: the legs' slopes were not checked",
-            vehicle.describe(),
-            names.join(", "),
-            speeds
-        );
-        return Ok(());
-    }
-    let steep = steep_item_legs(items, limits);
-    if steep.is_empty() {
-        return Ok(());
-    }
-    let why: Vec<String> = steep.iter().map(ToString::to_string).collect();
-    let what = format!(
-        "{} leg(s) steeper than {} flies ({} {}, {} {}, {} {} m/s): {}",
-        steep.len(),
-        vehicle.describe(),
-        names[0],
-        limits.horizontal_m_s,
-        names[1],
-        limits.climb_m_s,
-        names[2],
-        limits.descent_m_s,
-        why.join("; ")
-    );
-    if vehicle.is_px4() {
-        bail!(
-            "refused: {what}; PX4 would reach such a waypoint outside its NAV_MC_ALT_RAD and fly on \
-             past it; nothing was uploaded (plan the mission with these speeds in its `speeds:`)"
-        );
-    }
-    eprintln!("warning: {what}; it slows down along them, so the flight takes longer than planned");
-    Ok(())
-}
-
-/// Before anything goes to a PX4: refuses (exit status 2, nothing uploaded) a fence or rally list
-/// PX4 would store but not use, or refuse ([`antplan::mission::fence::px4`]), with NAV_ACC_RAD read
-/// from the vehicle (its default, 10 m, when it does not answer).
-async fn refuse_what_px4_would_not_use(
-    link: &mut antplan::link::Link,
-    vehicle: &antplan::link::Vehicle,
-    plan: &antplan::mission::fence::FencePlan,
-    items: &[MissionItem],
-    opts: &UploadOptions,
-) -> anyhow::Result<()> {
-    use antplan::mission::fence::px4;
-    let read = ops::read_params(link, vehicle, &["NAV_ACC_RAD"], opts.transfer).await;
-    let nav_acc_rad_m = match read.as_deref() {
-        Ok([p, ..]) => p.bytewise_value(),
-        _ => {
-            eprintln!(
-                "warning: NAV_ACC_RAD could not be read from {}: PX4's fence margin taken as 2 × {} m",
-                vehicle.describe(),
-                px4::DEFAULT_NAV_ACC_RAD_M
-            );
-            px4::DEFAULT_NAV_ACC_RAD_M
-        }
-    };
-    let home = antplan::mission::import::home_of(items);
-    let refused = px4::refusals(plan, home, &px4::path_legs(items), nav_acc_rad_m);
-    if refused.is_empty() {
-        return Ok(());
-    }
-    let why: Vec<String> = refused.iter().map(ToString::to_string).collect();
-    bail!(
-        "refused for {}: {}; nothing was uploaded",
-        vehicle.describe(),
-        why.join("; ")
-    )
-}
-
 /// After a mission upload: says loudly when the vehicle still holds a fence or rally points this
 /// mission did not upload (`uploaded`: whether it sent the fence, the rally points). They stay
 /// live with the new mission; the user decides (`antplan clear --list fence|rally`): a fence set
@@ -530,9 +412,10 @@ async fn send(
     if !args.json {
         eprintln!("vehicle: {} on {}", vehicle.describe(), args.to);
     }
-    refuse_steeper_than_the_vehicle(&mut link, &vehicle, &items, &opts).await?;
-    if let (true, Some(fence)) = (vehicle.is_px4(), &fence) {
-        refuse_what_px4_would_not_use(&mut link, &vehicle, &fence.plan, &items, &opts).await?;
+    // What this autopilot would refuse, not use, or fly other than planned (its own parameters).
+    let fence_plan = fence.map(|f| &f.plan);
+    for w in preflight::check(&mut link, &vehicle, items, fence_plan, opts.transfer).await? {
+        eprintln!("warning: {w}");
     }
     let report = if vehicle.flight.armed {
         if !args.in_flight {
@@ -543,10 +426,10 @@ async fn send(
                 vehicle.flight.mode()
             ))));
         }
-        upload_in_flight(&args, &mut link, &vehicle, &items, &opts).await?
+        upload_in_flight(args, &mut link, &vehicle, items, opts).await?
     } else {
         let mut bar = Bar::new();
-        let result = ops::upload(&mut link, &vehicle, &items, &opts, &mut |phase, p| {
+        let result = ops::upload(&mut link, &vehicle, items, opts, &mut |phase, p| {
             bar.update(phase, p)
         })
         .await;
@@ -565,7 +448,7 @@ async fn send(
                 &mut link,
                 &vehicle,
                 fence,
-                &opts,
+                opts,
                 &mut |phase, p| bar.update(phase, p),
             )
             .await;
@@ -578,7 +461,7 @@ async fn send(
         .as_ref()
         .map_or((false, false), |f| (f.fence.is_some(), f.rally.is_some()));
     if stored {
-        warn_of_old_lists(&mut link, &vehicle, stored_lists, &opts).await;
+        warn_of_old_lists(&mut link, &vehicle, stored_lists, opts).await;
     }
     Ok(Sent {
         vehicle,
@@ -597,7 +480,7 @@ fn print_json(args: &UploadArgs, sent: &Sent) -> anyhow::Result<()> {
     let doc = UploadJson {
         file: args.file.display().to_string(),
         endpoint: args.to.to_string(),
-        vehicle: vehicle_json(&vehicle),
+        vehicle: vehicle_json(vehicle),
         items: report.items.len(),
         home_stripped: report.home_stripped,
         acknowledged: report.outcome.acknowledged,
@@ -610,9 +493,9 @@ fn print_json(args: &UploadArgs, sent: &Sent) -> anyhow::Result<()> {
         readback_retries: report.verify_retries,
         upload_s: report.upload_time.as_secs_f64(),
         verify_s: report.verify_time.as_secs_f64(),
-        seconds: total(&report).as_secs_f64(),
-        fence_items: fence_count(&fence_report, |f| &f.fence),
-        rally_points: fence_count(&fence_report, |f| &f.rally),
+        seconds: total(report).as_secs_f64(),
+        fence_items: fence_count(fence_report, |f| &f.fence),
+        rally_points: fence_count(fence_report, |f| &f.rally),
         params_set: fence_report
             .as_ref()
             .map(|f| f.params.clone())
@@ -673,7 +556,7 @@ fn print_text(sent: &Sent) {
         report.verify_retries,
         report.upload_time.as_secs_f64(),
         report.verify_time.as_secs_f64(),
-        total(&report).as_secs_f64()
+        total(report).as_secs_f64()
     );
     for line in fence_report.iter().flat_map(FenceUploadReport::lines) {
         println!("{line}");

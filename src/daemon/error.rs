@@ -167,6 +167,9 @@ pub enum VehicleError {
     /// The link failed, or the mission's transfer did.
     #[error(transparent)]
     Link(#[from] LinkError),
+    /// What the autopilot would refuse, not use, or miss (nothing was sent).
+    #[error(transparent)]
+    Refused(#[from] crate::link::preflight::Refused),
     /// The fence or rally transfer failed (after the mission verified).
     #[error(transparent)]
     Fence(#[from] FenceUploadError),

@@ -33,6 +33,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::link::fence_upload::{upload_fence_and_rally, FenceToUpload, FenceUploadReport};
 use crate::link::ops::{self, Phase, UploadOptions, UploadReport};
+use crate::link::preflight;
 use crate::link::terrain_server::{self, OffGrid};
 use crate::link::{
     Endpoint, FlightState, Link, LinkConfig, Progress, SigningKey, Transport, Vehicle,
@@ -680,6 +681,21 @@ impl Task {
         };
         if hold.is_some() {
             tracing::warn!(vehicle = %self.s.name, %job, flight = %vehicle.flight.describe(), "replacing the mission of an armed vehicle (in_flight: replace): in-flight sequence");
+        }
+        // What this autopilot would refuse, not use, or fly other than planned (its parameters).
+        let fence_plan = cmd.fence.as_ref().map(|f| &f.plan);
+        let transfer = crate::link::TransferConfig::default();
+        match preflight::check(link, &vehicle, &cmd.items, fence_plan, transfer).await {
+            Ok(warnings) => {
+                for w in warnings {
+                    tracing::warn!(vehicle = %self.s.name, %job, "{w}");
+                }
+            }
+            Err(refused) => {
+                tracing::warn!(vehicle = %self.s.name, %job, error = %refused, "upload refused");
+                let _ = reply.send(UploadResult::Failed(VehicleError::Refused(refused)));
+                return None;
+            }
         }
         set(&self.status, |st| st.transfer_job = Some(job.clone()));
         tracing::info!(vehicle = %self.s.name, %job, items = cmd.items.len(), "upload starts");

@@ -25,6 +25,7 @@ pub mod list;
 pub mod machine;
 pub mod ops;
 pub mod params;
+pub mod preflight;
 pub mod readback;
 pub mod replan;
 pub mod serial;

@@ -304,14 +304,8 @@ fn same_alt(a: f32, b: f32) -> bool {
         || (f64::from(a) - f64::from(b)).abs() <= 0.01 + 1e-6 * f64::from(a.abs())
 }
 
-/// A fence or rally item against ArduPilot's stored copy (see the module documentation); calls
-/// `diff(field, sent, got, alternative)` for each difference and returns the params left out.
-fn compare_stored_list(
-    s: &MissionItem,
-    g: &MissionItem,
-    list: MissionList,
-    diff: &mut Diff<'_>,
-) -> usize {
+/// An item's latitude and longitude against the vehicle's copy ([`same_position`]).
+fn compare_position(s: &MissionItem, g: &MissionItem, diff: &mut Diff<'_>) {
     let [same_lat, same_lon] = same_position(s, g);
     if !same_lat {
         diff(
@@ -329,6 +323,17 @@ fn compare_stored_list(
             None,
         );
     }
+}
+
+/// A fence or rally item against ArduPilot's stored copy (see the module documentation); calls
+/// `diff(field, sent, got, alternative)` for each difference and returns the params left out.
+fn compare_stored_list(
+    s: &MissionItem,
+    g: &MissionItem,
+    list: MissionList,
+    diff: &mut Diff<'_>,
+) -> usize {
+    compare_position(s, g, diff);
     let (a, b) = (s.params[0], g.params[0]);
     let mut not_compared = 0;
     match (list, s.command.0) {
@@ -400,23 +405,7 @@ fn compare_location(s: &MissionItem, g: &MissionItem, ardupilot: bool, diff: &mu
             None,
         );
     }
-    let [same_lat, same_lon] = same_position(s, g);
-    if !same_lat {
-        diff(
-            Field::Latitude,
-            format!("{:.7}", s.lat_deg),
-            format!("{:.7}", g.lat_deg),
-            None,
-        );
-    }
-    if !same_lon {
-        diff(
-            Field::Longitude,
-            format!("{:.7}", s.lon_deg),
-            format!("{:.7}", g.lon_deg),
-            None,
-        );
-    }
+    compare_position(s, g, diff);
     if !same_alt(s.alt_m, g.alt_m) {
         diff(
             Field::Altitude,

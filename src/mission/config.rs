@@ -19,7 +19,7 @@
 //! finish: land                         # land | rtl
 //! cruise_speed_m_s: 8                  # optional: adds DO_CHANGE_SPEED
 //! hold_s: 0
-//! acceptance_radius_m: 0              # 0: the autopilot's own (PX4 NAV_ACC_RAD, ArduCopter WPNAV_RADIUS)
+//! acceptance_radius_m: 2              # 0: the autopilot's own (PX4 NAV_ACC_RAD, ArduCopter WPNAV_RADIUS)
 //! no_fly:
 //!   - name: school
 //!     polygon: [{lat_deg: .., lon_deg: ..}, ...]
@@ -328,12 +328,12 @@ pub struct RallyPointConfig {
 fn default_clearance_m() -> f64 {
     30.0
 }
-/// 0: each autopilot's own waypoint radius (PX4 `NAV_ACC_RAD`, 10 m; ArduCopter `WPNAV_RADIUS`).
-/// PX4 counts a waypoint reached only within the radius horizontally and `NAV_MC_ALT_RAD` (0.8 m)
-/// vertically at once; measured on PX4 SIH at 8 m/s, a 2 m or 5 m radius leaves it too short a
-/// window to settle its altitude in (it misses the waypoint and flies on), its own 10 m does not.
+/// 2 m, ArduCopter's `WPNAV_RADIUS`: small enough that the vehicle follows the planned corners.
+/// PX4's own radius (0 here: `NAV_ACC_RAD`, 10 m) cuts each corner by up to 7 m at a right angle,
+/// over what the corner passes beside; at 2 m a PX4 needs `NAV_MC_ALT_RAD` of 4 m to reach the
+/// waypoints ([`crate::mission::acceptance`], which `antplan upload` checks).
 fn default_acceptance_radius_m() -> f64 {
-    0.0
+    2.0
 }
 
 /// A parsed mission file. Use [`MissionFile::from_yaml`], which also validates it.
@@ -379,8 +379,8 @@ pub struct MissionFile {
     /// Hold time at each waypoint, seconds (NAV_WAYPOINT param 1).
     #[serde(default)]
     pub hold_s: f64,
-    /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2). Default 0: the
-    /// autopilot's own (PX4 `NAV_ACC_RAD`, ArduCopter `WPNAV_RADIUS`).
+    /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2; 0: the autopilot's own,
+    /// PX4 `NAV_ACC_RAD`). Default 2 (see `default_acceptance_radius_m`).
     #[serde(default = "default_acceptance_radius_m")]
     pub acceptance_radius_m: f64,
     /// No-fly zones, rasterised onto the grid as obstacles.

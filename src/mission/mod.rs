@@ -10,6 +10,7 @@
 //! * [`band`]: the same inside a height band above the ground (`max_agl_m`), splitting legs;
 //! * [`energy`]: the default profile, the least climb and time inside the same boxes;
 //! * [`flight_time`]: distance, climb, descent and time per leg and in total;
+//! * [`acceptance`]: whether a PX4 reaches the waypoints at their acceptance radius;
 //! * [`slope`]: the steepest leg the vehicle flies at its cruise speed, and the raise that keeps it;
 //! * [`build()`]: all of it together, a planned path → [`BuiltMission`];
 //! * [`fence`]: the geofence and rally points the vehicle enforces, and their check against the path;
@@ -24,6 +25,7 @@
 //!
 //! Pure and synchronous: no files, no sockets.
 
+pub mod acceptance;
 pub mod any_angle;
 pub mod band;
 mod build;

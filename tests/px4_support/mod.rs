@@ -97,6 +97,12 @@ pub async fn start_linked(home: (f64, f64, f64)) -> (Px4, Link, Vehicle) {
     let px4 = tokio::task::spawn_blocking(move || start(home))
         .await
         .expect("PX4 started");
+    let (link, vehicle) = link_to(&px4).await;
+    (px4, link, vehicle)
+}
+
+/// A link to a running `px4` over its udpin endpoint, once its heartbeat is heard.
+async fn link_to(px4: &Px4) -> (Link, Vehicle) {
     let endpoint = px4.endpoint.parse().expect("an endpoint");
     let mut link = Link::connect(&endpoint, LinkConfig::default())
         .await
@@ -105,7 +111,41 @@ pub async fn start_linked(home: (f64, f64, f64)) -> (Px4, Link, Vehicle) {
         .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(10))
         .await
         .expect("PX4's heartbeat");
-    (px4, link, vehicle)
+    (link, vehicle)
+}
+
+/// Sets `NAV_MC_ALT_RAD` to what a PX4 needs to reach waypoints of our default 2 m radius
+/// (`antplan::mission::acceptance`), as the refusal tells a user to.
+pub async fn allow_small_radii(link: &mut Link, vehicle: &Vehicle) {
+    let alt_rad = antplan::mission::acceptance::PX4_ALT_RAD_FOR_SMALL_RADII_M as f32;
+    antplan::link::ops::set_params(
+        link,
+        vehicle,
+        &[("NAV_MC_ALT_RAD", alt_rad)],
+        antplan::link::TransferConfig::default(),
+    )
+    .await
+    .unwrap_or_else(|e| panic!("set NAV_MC_ALT_RAD: {e}"));
+}
+
+/// Sets `NAV_MC_ALT_RAD` on a running `px4` ([`allow_small_radii`]) over a link that is closed
+/// again, so that the binary can talk to it next.
+pub fn allow_small_radii_on(px4: &Px4) {
+    tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()
+        .expect("a runtime")
+        .block_on(async {
+            let (mut link, vehicle) = link_to(px4).await;
+            allow_small_radii(&mut link, &vehicle).await;
+        });
+}
+
+/// Starts a PX4 ([`start`]) ready for our 2 m radius ([`allow_small_radii_on`]).
+pub fn start_for_small_radii(home: (f64, f64, f64)) -> Px4 {
+    let px4 = start(home);
+    allow_small_radii_on(&px4);
+    px4
 }
 
 /// The items read back match the ones sent, seq 0 (home) left out of both: PX4 keeps no home

@@ -9,6 +9,7 @@
 
 #![allow(dead_code)]
 
+pub mod daemon;
 pub mod flight;
 pub mod instance;
 pub mod mission;
