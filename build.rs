@@ -15,8 +15,10 @@ fn git(args: &[&str]) -> Option<String> {
 }
 
 /// The files whose change means another revision or another dirty state: HEAD, the branch's ref
-/// (loose or packed), the index, and our sources. A worktree's git dir differs from the common
-/// one, so both are asked for.
+/// (loose or packed), and our sources. Not the index: `git status` (here, in the tests, in an
+/// editor) rewrites it to refresh its stat cache, and every rewrite would rebuild the crate and
+/// every test binary (five minutes of a fresh clone's CI). A worktree's git dir differs from the
+/// common one, so both are asked for.
 fn watched() -> Vec<PathBuf> {
     let mut out = vec![
         PathBuf::from("src"),
@@ -25,7 +27,6 @@ fn watched() -> Vec<PathBuf> {
     ];
     if let Some(dir) = git(&["rev-parse", "--git-dir"]) {
         out.push(Path::new(&dir).join("HEAD"));
-        out.push(Path::new(&dir).join("index"));
     }
     if let Some(common) = git(&["rev-parse", "--git-common-dir"]) {
         out.push(Path::new(&common).join("packed-refs"));
@@ -59,7 +60,8 @@ fn revision() -> String {
         return "unknown".to_string();
     };
     // Untracked files do not change what was built from the revision's files.
-    match git(&["status", "--porcelain", "--untracked-files=no"]) {
+    // --no-optional-locks: a status that never rewrites the index.
+    match git(&["--no-optional-locks", "status", "--porcelain", "--untracked-files=no"]) {
         Some(s) if s.is_empty() => hash,
         Some(_) => format!("{hash}-dirty"),
         None => hash,

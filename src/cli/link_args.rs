@@ -67,7 +67,8 @@ pub struct LinkArgs {
     #[arg(long, value_name = "FILE")]
     pub signing_key: Option<PathBuf>,
     /// Seconds before MISSION_COUNT, MISSION_REQUEST_LIST or MISSION_CLEAR_ALL is sent again;
-    /// an upload gives up after --retries × this without any mission message from the vehicle.
+    /// an upload gives up after --retries × this without a request for a new item (a vehicle
+    /// that only repeats requests makes no progress).
     #[arg(long, default_value = "1.5", value_parser = parse_secs, value_name = "S")]
     pub timeout: Duration,
     /// Seconds before a download requests an item again, at most: the wait adapts to the
@@ -81,8 +82,8 @@ pub struct LinkArgs {
     /// Resends of a request before giving up (raise it on lossy links).
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub retries: u32,
-    /// Re-requests of one item in a download, at least, before giving up: the download goes on
-    /// as long as the vehicle sent a mission message within --retries × --timeout.
+    /// Re-requests of one item in a download, at least, before giving up: after them it gives up
+    /// once --retries × --timeout passes with the vehicle silent or sending no new item.
     #[arg(long, default_value_t = 5, value_name = "N")]
     pub item_retries: u32,
 }

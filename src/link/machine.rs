@@ -154,11 +154,11 @@ pub struct TransferConfig {
     pub min_item_timeout: Duration,
     /// How many times a request (COUNT, REQUEST_LIST, CLEAR_ALL) is sent again before giving up.
     /// During an upload the vehicle drives the retries; we give up after `retries × timeout`
-    /// without any mission message from it.
+    /// without a request for a new item (see [`crate::link::upload`]).
     pub retries: u32,
     /// How many times a download requests the same item again, at least, before giving up; it
-    /// gives up only once the vehicle has also been silent for the silence window (see
-    /// [`TransferConfig::silence_window`]).
+    /// gives up only once the silence window (see [`TransferConfig::silence_window`]) has also
+    /// passed with the vehicle silent or sending no new item.
     pub item_retries: u32,
 }
 
