@@ -61,7 +61,12 @@ fn revision() -> String {
     };
     // Untracked files do not change what was built from the revision's files.
     // --no-optional-locks: a status that never rewrites the index.
-    match git(&["--no-optional-locks", "status", "--porcelain", "--untracked-files=no"]) {
+    match git(&[
+        "--no-optional-locks",
+        "status",
+        "--porcelain",
+        "--untracked-files=no",
+    ]) {
         Some(s) if s.is_empty() => hash,
         Some(_) => format!("{hash}-dirty"),
         None => hash,

@@ -363,13 +363,22 @@ fn sloped(
         .iter()
         .map(ToString::to_string)
         .collect();
+    // The first few legs with their figures, and how many more: a band over a ridge line makes
+    // dozens.
+    const SHOWN: usize = 5;
     let steep = (!steep.is_empty()).then(|| {
+        let more = steep.len().saturating_sub(SHOWN);
         format!(
-            "{conflict}; so {} leg(s) stay steeper than that: {} (ArduPilot slows down along them; \
-             `antplan upload` refuses them for a PX4, which would miss such a waypoint): lower \
-             cruise_speed_m_s, or give the vehicle's real speeds in speeds:",
+            "{conflict}; so {} leg(s) stay steeper than that: {}{} (ArduPilot slows down along \
+             them; `antplan upload` refuses them for a PX4, which would miss such a waypoint): \
+             lower cruise_speed_m_s, or give the vehicle's real speeds in speeds:",
             steep.len(),
-            steep.join("; ")
+            steep[..steep.len().min(SHOWN)].join("; "),
+            if more > 0 {
+                format!("; and {more} more")
+            } else {
+                String::new()
+            }
         )
     });
     Ok(Sloped {
