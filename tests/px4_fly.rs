@@ -44,11 +44,14 @@ const LIMITS: [&str; 7] = [
     "MPC_LAND_SPEED",
 ];
 
-/// Metres between two positions (equirectangular: legs of tens of metres).
+/// Metres between a recorded position and an item's (the library's distance, as the flight time
+/// and the slope rule measure legs).
 fn horizontal_m(s: &Sample, it: &MissionItem) -> f64 {
-    let north_m = (s.lat_deg - it.lat_deg) * 111_320.0;
-    let east_m = (s.lon_deg - it.lon_deg) * 111_320.0 * it.lat_deg.to_radians().cos();
-    north_m.hypot(east_m)
+    let at = |lat_deg, lon_deg| antplan::geo::LatLon { lat_deg, lon_deg };
+    antplan::mission::flight_time::horizontal_m(
+        at(s.lat_deg, s.lon_deg),
+        at(it.lat_deg, it.lon_deg),
+    )
 }
 
 /// Per waypoint (file seq): the closest horizontal approach while PX4 flew to it, and PX4's height

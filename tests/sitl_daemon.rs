@@ -15,7 +15,6 @@ use crate::sitl_support;
 
 use std::time::{Duration, Instant};
 
-use antplan::daemon::client::request;
 use antplan::link::ops;
 use antplan::link::{terrain_server, CompareRules, TransferConfig};
 use serde_json::Value;
@@ -281,22 +280,9 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
         |r| usize::from(r.current_seq) + 1 >= a,
     )
     .await;
-    let addr = daemon.addr;
-    let answer = tokio::task::spawn_blocking(move || {
-        request(
-            addr,
-            "POST",
-            "/vehicles/sitl/replan",
-            None,
-            Some(("application/json", body.as_bytes())),
-            Duration::from_secs(10),
-        )
-        .unwrap()
-    })
-    .await
-    .unwrap();
-    assert_eq!(answer.status, 202, "{}", answer.body);
-    let rid = answer.json()["id"].as_str().unwrap().to_string();
+    let rid = daemon
+        .post("/vehicles/sitl/replan", "application/json", body)
+        .await;
     let landed = |r: &sitl_support::flight::Recorder| r.was_armed && r.was_in_air && !r.armed;
     let (replan, ()) = tokio::join!(daemon.wait_ended(&rid, Duration::from_secs(120)), async {
         gcs.wait_for("the landing", Duration::from_secs(240), landed)

@@ -14,13 +14,12 @@
 
 use crate::mission::{Command, MissionItem};
 
-/// PX4's default `NAV_ACC_RAD`, metres: the radius of an item whose param 2 is 0.
-pub const PX4_DEFAULT_NAV_ACC_RAD_M: f64 = 10.0;
 /// The smallest acceptance radius within which PX4 settles its altitude to its default
 /// `NAV_MC_ALT_RAD`, metres (measured: 10 m reached, 5 m and 2 m missed).
 pub const PX4_SETTLING_RADIUS_M: f64 = 10.0;
-/// The `NAV_MC_ALT_RAD` a PX4 needs to reach waypoints of a smaller radius, metres (measured: off
-/// by up to 3.5 m at a 2 m radius).
+/// The `NAV_MC_ALT_RAD` a PX4 needs to reach waypoints of a smaller radius, metres (measured at a
+/// 2 m radius: 0.5-3.5 m off the altitude at the closest approach, once 5.1 m, every waypoint
+/// reached in the three flights with 4 m; a larger margin is not yet measured).
 pub const PX4_ALT_RAD_FOR_SMALL_RADII_M: f64 = 4.0;
 
 /// The acceptance parameters a PX4 reports, metres.

@@ -15,8 +15,7 @@ use super::root;
 /// The daemon process, killed on drop.
 pub struct Daemon {
     child: Child,
-    /// The API's address.
-    pub addr: SocketAddr,
+    addr: SocketAddr,
 }
 
 impl Drop for Daemon {
@@ -74,14 +73,19 @@ impl Daemon {
 
     /// Submits a mission (YAML) and returns the job's id.
     pub async fn submit(&self, body: String) -> String {
-        let addr = self.addr;
+        self.post("/missions", "application/yaml", body).await
+    }
+
+    /// POSTs `body` as `content_type` to `path`, expects 202 Accepted, and returns the job's id.
+    pub async fn post(&self, path: &str, content_type: &'static str, body: String) -> String {
+        let (addr, path) = (self.addr, path.to_string());
         let answer = tokio::task::spawn_blocking(move || {
             request(
                 addr,
                 "POST",
-                "/missions",
+                &path,
                 None,
-                Some(("application/yaml", body.as_bytes())),
+                Some((content_type, body.as_bytes())),
                 Duration::from_secs(10),
             )
             .unwrap()
