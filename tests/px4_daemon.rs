@@ -32,8 +32,10 @@ async fn a_daemon_job_for_a_px4_is_refused_what_it_would_miss_and_done_once_it_c
         .await
         .unwrap();
     let terrains = [("paper-10x10", "terrain/paper-10x10.yaml")];
+    // PX4 SIH instance N is MAVLink system N + 1.
+    let system = u8::try_from(px4.instance + 1).expect("a system id");
 
-    let daemon = Daemon::start(dir.path(), "px4", &px4.endpoint, &terrains);
+    let daemon = Daemon::start(dir.path(), ("px4", &px4.endpoint, system), &terrains);
     let id = daemon.submit(paper_job("px4-refused")).await;
     let job = daemon.wait_ended(&id, Duration::from_secs(60)).await;
     assert_eq!(job["state"], "failed", "{job}");
@@ -53,7 +55,7 @@ async fn a_daemon_job_for_a_px4_is_refused_what_it_would_miss_and_done_once_it_c
     .await
     .unwrap();
 
-    let daemon = Daemon::start(dir.path(), "px4", &px4.endpoint, &terrains);
+    let daemon = Daemon::start(dir.path(), ("px4", &px4.endpoint, system), &terrains);
     let id = daemon.submit(paper_job("px4-done")).await;
     let job = daemon.wait_ended(&id, Duration::from_secs(60)).await;
     assert_eq!(job["state"], "done", "{job}");

@@ -55,8 +55,7 @@ async fn a_daemon_job_for_a_sitl_vehicle_ends_done_with_a_verified_readback() {
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &SitlOptions::at(lat, lon, alt)).await;
     let daemon = Daemon::start(
         dir.path(),
-        "sitl",
-        &sitl.serial1().to_string(),
+        ("sitl", &sitl.serial1().to_string(), 1),
         &[("paper-30x30", "terrain/paper-30x30.yaml")],
     );
     let id = daemon.submit(paper_job("sitl-job")).await;
@@ -103,8 +102,7 @@ async fn a_job_for_an_armed_sitl_in_auto_is_held_until_it_lands_and_disarms() {
     // The daemon meets a vehicle already armed in AUTO.
     let daemon = Daemon::start(
         dir.path(),
-        "sitl",
-        &sitl.serial1().to_string(),
+        ("sitl", &sitl.serial1().to_string(), 1),
         &[("paper-30x30", "terrain/paper-30x30.yaml")],
     );
     let id = daemon.submit(paper_job("while-flying")).await;
@@ -192,8 +190,7 @@ async fn the_daemon_answers_terrain_requests_from_its_last_mission() {
     let wide = dir.path().join("alps-wide.yaml");
     let daemon = Daemon::start(
         dir.path(),
-        "sitl",
-        &sitl.serial1().to_string(),
+        ("sitl", &sitl.serial1().to_string(), 1),
         &[("alps", wide.to_str().unwrap())],
     );
     // The same mission, over the daemon's named terrain.
@@ -240,8 +237,7 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &opts).await;
     let daemon = Daemon::start(
         dir.path(),
-        "sitl",
-        &sitl.serial1().to_string(),
+        ("sitl", &sitl.serial1().to_string(), 1),
         &[("paper-30x30", "terrain/paper-30x30.yaml")],
     );
     let id = daemon.submit(paper_job("to-replan")).await;

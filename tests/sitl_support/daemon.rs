@@ -27,8 +27,13 @@ impl Drop for Daemon {
 
 impl Daemon {
     /// Starts `antplan daemon` in `dir` with one vehicle, `name` on `endpoint` (a SITL's
-    /// SERIAL1, a PX4's udpin port), and the named `terrains` (name, path).
-    pub fn start(dir: &Path, name: &str, endpoint: &str, terrains: &[(&str, &str)]) -> Daemon {
+    /// SERIAL1, a PX4's udpin port) with MAVLink system id `system`, and the named `terrains`
+    /// (name, path).
+    pub fn start(
+        dir: &Path,
+        (name, endpoint, system): (&str, &str, u8),
+        terrains: &[(&str, &str)],
+    ) -> Daemon {
         let mut config = format!(
             "listen: 127.0.0.1\nport: 0\nstate_dir: state\nwatch_dir: watch\nmissions_dir: {}\nterrains:\n",
             root().join("missions").display()
@@ -36,7 +41,9 @@ impl Daemon {
         for (name, path) in terrains {
             config += &format!("  {name}: {}\n", root().join(path).display());
         }
-        config += &format!("vehicles:\n  - {{name: {name}, endpoint: '{endpoint}'}}\n");
+        config += &format!(
+            "vehicles:\n  - {{name: {name}, endpoint: '{endpoint}', target_system: {system}}}\n"
+        );
         let cfg = dir.join("daemon.yaml");
         std::fs::write(&cfg, config).unwrap();
         let mut child = Command::new(env!("CARGO_BIN_EXE_antplan"))
