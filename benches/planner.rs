@@ -1,15 +1,18 @@
 //! Planner speed: one plan of paper-30x30 and of trap-30x30 (50 ants × 30 iterations) per algorithm, one plan on
 //! a real-terrain mission of at least 200 × 200 cells, and the DEM scale: the full SRTM tile
-//! (1201 × 1201) and a 600 × 600 crop of it ([`dem_problem`]), refined next to A*, one thread; and
-//! the smoothing of the tile's refined path (`smoothing: line-of-sight`).
-//! Run with `cargo bench --bench planner`; only the DEM groups: `cargo bench --bench planner -- N46E008`.
+//! (1201 × 1201) and a 600 × 600 crop of it ([`dem_problem`]), refined next to A*, one thread; a
+//! 2 × 2 tile set (2401 × 2401, across two seams); and the smoothing of the tile's refined path
+//! (`smoothing: line-of-sight`). Run with `cargo bench --bench planner`; only the DEM groups:
+//! `cargo bench --bench planner -- N46E008`; only the tile set: `cargo bench --bench planner -- 2x2`.
 
 use std::path::Path;
 
 use antplan::mission::any_angle::smooth_any_angle;
 use antplan::mission::waypoints::smooth_line_of_sight;
 use antplan::planner::{plan, Algorithm, Budget, PlannerConfig};
-use criterion::{criterion_group, criterion_main, Criterion};
+use antplan::terrain::{Cell, Grid};
+use criterion::measurement::WallTime;
+use criterion::{criterion_group, criterion_main, BenchmarkGroup, Criterion};
 
 mod dem_problem;
 mod mission_file;
@@ -53,30 +56,54 @@ fn bench_planner(c: &mut Criterion) {
     );
 }
 
-/// The DEM groups: few samples of a short measurement, so that both fit in a minute or two.
+/// A group `title` timing refined and A* on `grid` from `start` to `goal` over `measure_s` seconds
+/// each (few samples: the DEM groups fit in a minute or two); more may be added before `finish`.
+fn plan_group<'a>(
+    c: &'a mut Criterion,
+    title: &str,
+    grid: &Grid,
+    (start, goal): (Cell, Cell),
+    measure_s: u64,
+) -> BenchmarkGroup<'a, WallTime> {
+    let mut g = c.benchmark_group(format!(
+        "{title} {}x{} ({:.0} % blocked)",
+        grid.rows(),
+        grid.cols(),
+        100.0 * grid.blocked_count() as f64 / grid.len() as f64
+    ));
+    g.sample_size(10)
+        .warm_up_time(std::time::Duration::from_secs(1))
+        .measurement_time(std::time::Duration::from_secs(measure_s));
+    for alg in [Algorithm::Refined, Algorithm::Astar] {
+        let cfg = PlannerConfig {
+            algorithm: alg,
+            ..PlannerConfig::default()
+        };
+        g.bench_function(alg.name(), |b| {
+            b.iter(|| plan(grid, start, goal, &cfg, &Budget::unlimited()).expect("plans"))
+        });
+    }
+    g
+}
+
+/// The DEM groups: the tile and its centre crop.
 fn bench_dem(c: &mut Criterion) {
     for size in [Some(600), None] {
         let (grid, start, goal) = dem_problem::dem_problem(size);
-        let mut g = c.benchmark_group(format!(
-            "plan N46E008 {}x{} ({:.0} % blocked)",
-            grid.rows(),
-            grid.cols(),
-            100.0 * grid.blocked_count() as f64 / grid.len() as f64
-        ));
-        g.sample_size(10)
-            .warm_up_time(std::time::Duration::from_secs(1))
-            .measurement_time(std::time::Duration::from_secs(4));
-        for alg in [Algorithm::Refined, Algorithm::Astar] {
-            let cfg = PlannerConfig {
-                algorithm: alg,
-                ..PlannerConfig::default()
-            };
-            g.bench_function(alg.name(), |b| {
-                b.iter(|| plan(&grid, start, goal, &cfg, &Budget::unlimited()).expect("plans"))
-            });
-        }
-        g.finish();
+        plan_group(c, "plan N46E008", &grid, (start, goal), 4).finish();
     }
+}
+
+/// The 2 × 2 tile set (2401 × 2401 cells, [`dem_problem::tile_set_problem`]): planning across both
+/// seams, refined next to A*; and the tile-set read itself.
+fn bench_tile_set(c: &mut Criterion) {
+    let (grid, start, goal) = dem_problem::tile_set_problem();
+    let mut g = plan_group(c, "plan 2x2 tile set", &grid, (start, goal), 8);
+    let dir = dem_problem::tile_set_folder();
+    g.bench_function("read the set", |b| {
+        b.iter(|| dem_problem::load_tile_set(dir.path()).1)
+    });
+    g.finish();
 }
 
 /// `smoothing: line-of-sight` on the full tile: the greedy string pull of the refined path and the
@@ -108,5 +135,11 @@ fn bench_smoothing(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_planner, bench_dem, bench_smoothing);
+criterion_group!(
+    benches,
+    bench_planner,
+    bench_dem,
+    bench_tile_set,
+    bench_smoothing
+);
 criterion_main!(benches);

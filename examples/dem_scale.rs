@@ -1,7 +1,8 @@
 //! Measures the planners on the DEM problem of the benchmarks (`benches/dem_problem.rs`): time
 //! (wall and user CPU of this process), path length against A*, the spread over 10 seeds and the
 //! planner's peak heap per cell (a counting allocator; the grid itself is not counted, and the
-//! process's max RSS is printed too). Run: `cargo run --release --example dem_scale [600|1201]`.
+//! process's max RSS is printed too). Run: `cargo run --release --example dem_scale [600|1201|2x2]`
+//! (`2x2`: the 2 × 2 tile set of `dem_problem::tile_set_problem`, its read measured too).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering::Relaxed};
@@ -52,9 +53,11 @@ fn max_rss_mb() -> f64 {
 }
 
 fn main() {
+    // None: the whole tile; Some(0): the 2 × 2 tile set; Some(n): an n × n crop of the tile.
     let sizes: Vec<Option<usize>> = match std::env::args().nth(1).as_deref() {
         Some("1201") => vec![None],
-        Some(n) => vec![Some(n.parse().expect("a crop size"))],
+        Some("2x2") => vec![Some(0)],
+        Some(n) => vec![Some(n.parse().expect("a crop size, 1201 or 2x2"))],
         None => vec![Some(600), None],
     };
     let algorithms: Vec<Algorithm> = match std::env::args().nth(2) {
@@ -62,7 +65,26 @@ fn main() {
         None => vec![Algorithm::Astar, Algorithm::Refined],
     };
     for size in sizes {
-        let (grid, start, goal) = dem_problem::dem_problem(size);
+        let (grid, start, goal) = if size == Some(0) {
+            let dir = dem_problem::tile_set_folder();
+            let base = IN_USE.load(Relaxed);
+            PEAK.store(base, Relaxed);
+            let (u0, t0) = (user_cpu(), Instant::now());
+            let (grid, report) = dem_problem::load_tile_set(dir.path());
+            println!(
+                "  the 2x2 tile set read: {:.3} s wall, {:.3} s user, peak heap {:.1} B/cell (the grid \
+                 included), {} tiles, {} seam samples compared, {} differing",
+                t0.elapsed().as_secs_f64(),
+                (user_cpu() - u0).as_secs_f64(),
+                (PEAK.load(Relaxed) - base) as f64 / grid.len() as f64,
+                report.tiles_read,
+                report.seam_compared,
+                report.seam_differing
+            );
+            dem_problem::with_ceiling_start_goal(grid)
+        } else {
+            dem_problem::dem_problem(size)
+        };
         let n = grid.len();
         println!(
             "{} ({}x{}, {:.1} % blocked) from {start} to {goal}",

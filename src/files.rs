@@ -83,13 +83,14 @@ fn kind_of(ft: &std::fs::FileType) -> &'static str {
     }
 }
 
-/// Reads the regular file `path` whole, refusing anything else and anything over `limit_bytes`
-/// (`what` names the kind of file in the error, e.g. "a mission file").
-pub fn read_limited(
+/// Opens the regular file `path` for reading, refusing anything else and anything over
+/// `limit_bytes` (checked before the open, which must not wait on a FIFO, and again through the
+/// handle, in case the path was replaced in between).
+fn open_regular(
     path: &Path,
     limit_bytes: u64,
     what: &'static str,
-) -> Result<Vec<u8>, FileError> {
+) -> Result<std::fs::File, FileError> {
     let io = |source| FileError::Io {
         path: path.to_path_buf(),
         source,
@@ -110,7 +111,6 @@ pub fn read_limited(
         }
         Ok(())
     };
-    // Before opening: opening a FIFO for reading would wait for a writer.
     regular(&std::fs::metadata(path).map_err(io)?)?;
     let mut options = std::fs::OpenOptions::new();
     options.read(true);
@@ -120,8 +120,22 @@ pub fn read_limited(
         options.custom_flags(libc::O_NONBLOCK);
     }
     let file = options.open(path).map_err(io)?;
-    // Again through the handle: the path may have been replaced in between.
     regular(&file.metadata().map_err(io)?)?;
+    Ok(file)
+}
+
+/// Reads the regular file `path` whole, refusing anything else and anything over `limit_bytes`
+/// (`what` names the kind of file in the error, e.g. "a mission file").
+pub fn read_limited(
+    path: &Path,
+    limit_bytes: u64,
+    what: &'static str,
+) -> Result<Vec<u8>, FileError> {
+    let io = |source| FileError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let file = open_regular(path, limit_bytes, what)?;
     let mut bytes = Vec::new();
     // One byte more than the limit tells a file that grew past it while we read.
     file.take(limit_bytes.saturating_add(1))
@@ -147,11 +161,83 @@ pub fn read_mission(path: &Path) -> Result<Vec<u8>, FileError> {
     read_limited(path, MISSION_MAX_BYTES, "a mission file")
 }
 
-/// The `fetch` of [`crate::terrain::load`] for a terrain YAML in `dir`: each named file through
-/// [`read_terrain`], relative to `dir`.
-pub fn terrain_fetch(dir: &Path) -> impl FnMut(&str) -> std::io::Result<Vec<u8>> + '_ {
-    move |rel: &str| {
-        read_terrain(&dir.join(rel)).map_err(|e| std::io::Error::new(e.io_kind(), e.to_string()))
+/// The files a terrain YAML in `dir` names (relative to `dir`), for [`crate::terrain::load`]: each
+/// through [`read_terrain`]'s checks (regular files, [`TERRAIN_MAX_BYTES`]), and a tile set's tiles
+/// read only in the parts asked for. A path `rule` (the daemon's allowed roots) may refuse a path
+/// before it is touched.
+pub struct TerrainDir<'a> {
+    dir: &'a Path,
+    rule: Box<PathRule<'a>>,
+}
+
+/// A path rule of [`TerrainDir::with_rule`]: the path to read for a joined path, or why not.
+pub type PathRule<'a> = dyn FnMut(&Path) -> std::io::Result<PathBuf> + 'a;
+
+impl<'a> TerrainDir<'a> {
+    /// Every file under `dir`, as named.
+    pub fn new(dir: &'a Path) -> Self {
+        Self::with_rule(dir, |p| Ok(p.to_path_buf()))
+    }
+
+    /// Files under `dir` that `rule` allows: it gets the joined path and returns the path to read
+    /// (or an error, given to the loader as the file's I/O error).
+    pub fn with_rule(
+        dir: &'a Path,
+        rule: impl FnMut(&Path) -> std::io::Result<PathBuf> + 'a,
+    ) -> Self {
+        Self {
+            dir,
+            rule: Box::new(rule),
+        }
+    }
+
+    fn path(&mut self, rel: &str) -> std::io::Result<PathBuf> {
+        (self.rule)(&self.dir.join(rel))
+    }
+}
+
+fn as_io(e: FileError) -> std::io::Error {
+    std::io::Error::new(e.io_kind(), e.to_string())
+}
+
+impl crate::terrain::TerrainFiles for TerrainDir<'_> {
+    fn read(&mut self, rel: &str) -> std::io::Result<Vec<u8>> {
+        read_terrain(&self.path(rel)?).map_err(as_io)
+    }
+
+    fn size(&mut self, rel: &str) -> std::io::Result<Option<u64>> {
+        let path = self.path(rel)?;
+        match std::fs::metadata(&path) {
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(e),
+            Ok(_) => open_regular(&path, TERRAIN_MAX_BYTES, "a terrain file")
+                .and_then(|f| {
+                    f.metadata().map_err(|source| FileError::Io {
+                        path: path.clone(),
+                        source,
+                    })
+                })
+                .map(|m| Some(m.len()))
+                .map_err(as_io),
+        }
+    }
+
+    fn read_range(&mut self, rel: &str, offset: u64, len: usize) -> std::io::Result<Vec<u8>> {
+        use std::io::{Seek, SeekFrom};
+        let path = self.path(rel)?;
+        let mut file = open_regular(&path, TERRAIN_MAX_BYTES, "a terrain file").map_err(as_io)?;
+        let size = file.metadata()?.len();
+        if offset.checked_add(len as u64).is_none_or(|end| end > size) {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::UnexpectedEof,
+                format!("{len} bytes at {offset} are past the end of the file ({size} bytes)"),
+            ));
+        }
+        // Bounded by the file's size, itself under the limit.
+        let mut bytes = vec![0; len];
+        file.seek(SeekFrom::Start(offset))?;
+        file.read_exact(&mut bytes)?;
+        Ok(bytes)
     }
 }
 
@@ -190,6 +276,31 @@ mod tests {
             e.contains("is a FIFO (named pipe), not a regular file"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_terrain_dir_sizes_reads_ranges_and_keeps_its_rule() {
+        use crate::terrain::TerrainFiles;
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("t.hgt"), b"0123456789").unwrap();
+        std::fs::create_dir(dir.path().join("sub")).unwrap();
+        let mut files = TerrainDir::new(dir.path());
+        assert_eq!(files.size("t.hgt").unwrap(), Some(10));
+        assert_eq!(files.size("none.hgt").unwrap(), None);
+        assert!(files.size("sub").is_err(), "a folder is not a missing file");
+        assert_eq!(files.read_range("t.hgt", 2, 3).unwrap(), b"234");
+        let e = files.read_range("t.hgt", 8, 3).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::UnexpectedEof);
+        assert!(files.read_range("t.hgt", u64::MAX, 2).is_err());
+        let mut ruled = TerrainDir::with_rule(dir.path(), |p| {
+            Err(std::io::Error::new(
+                std::io::ErrorKind::PermissionDenied,
+                format!("{} is outside", p.display()),
+            ))
+        });
+        let e = ruled.size("t.hgt").unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::PermissionDenied);
+        assert!(ruled.read_range("t.hgt", 0, 1).is_err());
     }
 
     #[test]

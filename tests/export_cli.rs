@@ -38,6 +38,7 @@ fn every_format_on_every_bundled_mission() {
         "missions/trap-30x30.yaml",
         "missions/alps-valley.yaml",
         "missions/bigtujunga-valley.yaml",
+        "missions/esteron-seam.yaml",
     ] {
         let stem = Path::new(mission).file_stem().unwrap().to_str().unwrap();
         let mut items = Vec::new();
@@ -139,6 +140,7 @@ fn no_bundled_mission_has_a_waypoint_metres_from_the_next() {
         "alps-valley",
         "bigtujunga-200",
         "bigtujunga-valley",
+        "esteron-seam",
     ] {
         let mission = format!("missions/{stem}.yaml");
         let items = parse_wpl(&ok(&antplan(&["export", &mission, "-f", "wpl"]))).unwrap();

@@ -61,6 +61,7 @@ mod terrain_formats;
 mod terrain_fuzz;
 mod terrain_geotiff;
 mod terrain_real;
+mod terrain_tiles;
 
 /// `autotests = false` (Cargo.toml) builds only the files declared as modules: a test file that is
 /// not declared in this file, `tests/sitl.rs` or `tests/px4.rs` would never run, silently.

@@ -54,7 +54,7 @@ fn mission(dir: &Path, name: &str, extra: &str) -> (PathBuf, PathBuf, f64, Optio
 
 fn load_grid(path: &Path) -> Grid {
     let bytes = antplan::files::read_terrain(path).unwrap();
-    let mut fetch = antplan::files::terrain_fetch(path.parent().unwrap());
+    let mut fetch = antplan::files::TerrainDir::new(path.parent().unwrap());
     antplan::terrain::load(&path.display().to_string(), &bytes, &mut fetch).unwrap()
 }
 

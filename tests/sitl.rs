@@ -19,4 +19,3 @@ mod sitl_replan;
 mod sitl_serial;
 mod sitl_sim_diff;
 mod sitl_storage;
-mod sitl_terrain_dat;

@@ -17,7 +17,7 @@ use antplan::link::{terrain_server, TransferConfig};
 use antplan::mission::{Command, MissionItem};
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
-use sitl_support::track::{assert_flight, check, save};
+use sitl_support::track::{assert_flight, assert_reported_terrain_near, check, save};
 use sitl_support::{out_dir, root, sitl_bin, Sitl, SitlOptions};
 
 /// What SITL's simulated ground is during a flight.
@@ -33,6 +33,11 @@ enum Ground {
     /// (`antplan::link::terrain_server`) and the flight waits until the vehicle reports terrain
     /// under every item; SITL's ground (SIM_TERRAIN, on by default) follows that database.
     Dem,
+    /// Our DEM as `antplan export-terrain` writes it for the SD card, in SITL's `terrain/` folder
+    /// before it starts; nobody answers TERRAIN_REQUESTs, and the flight waits until the vehicle
+    /// reports terrain under every item with nothing pending, at the card's spacing and within our
+    /// grid's heights around each.
+    Dat,
 }
 
 /// How the planned mission is flown.
@@ -80,7 +85,8 @@ async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeo
     let serve_terrain = ground == Ground::Dem;
     let bin = sitl_bin();
     let dir = tempfile::tempdir().unwrap();
-    let mut planned = plan(&root().join(format!("missions/{name}.yaml")), dir.path());
+    let mission = root().join(format!("missions/{name}.yaml"));
+    let mut planned = plan(&mission, dir.path());
     if crop == Crop::LandAtGoal {
         land_at_goal(&mut planned.items);
     }
@@ -95,6 +101,9 @@ async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeo
     }
     let mut sitl_opts = SitlOptions::at(lat, lon, alt);
     sitl_opts.speedup = speedup;
+    if ground == Ground::Dat {
+        sitl_opts.terrain = Some(export_terrain(&mission, dir.path()));
+    }
     let (sitl, mut link, vehicle) = Sitl::start(&bin, &sitl_opts).await;
     if serve_terrain {
         let grid = planned.grid.clone();
@@ -115,6 +124,24 @@ async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeo
         .unwrap_or_else(|e| panic!("{e}\n{}", sitl.log_tail()));
     let mut gcs = Gcs::new(&mut link, vehicle);
     gcs.request_streams().await;
+    if ground == Ground::Dat {
+        let checks = terrain_server::checks_for(&planned.items);
+        gcs.wait_for_terrain(&checks, Duration::from_secs(90)).await;
+        gcs.wait_for_nothing_pending(&checks, Duration::from_secs(60))
+            .await;
+        // Fresh reports at every position, now that nothing is pending: the card's spacing, and
+        // heights within our grid's around each.
+        gcs.rec.terrain_at.clear();
+        gcs.wait_for_terrain(&checks, Duration::from_secs(30)).await;
+        for (spacing, _) in gcs.rec.terrain_at.values() {
+            assert_eq!(*spacing, 100, "{:?}", gcs.rec.terrain_at);
+        }
+        assert_reported_terrain_near(&planned.grid, &gcs.rec.terrain_at, &checks);
+        eprintln!(
+            "{name}: terrain from the exported DAT files, nothing answered: {} TERRAIN_REQUESTs, report {:?}",
+            gcs.rec.terrain_requests, gcs.rec.terrain_report
+        );
+    }
     if serve_terrain {
         let checks = terrain_server::checks_for(&planned.items);
         gcs.wait_for_terrain(&checks, Duration::from_secs(90)).await;
@@ -159,6 +186,43 @@ async fn fly_cropped(name: &str, crop: Crop, speedup: u32, ground: Ground, timeo
         );
     }
     drop(sitl);
+}
+
+/// `antplan export-terrain MISSION -o DIR/terrain`: the DAT files of the mission's area (every block
+/// written: none left out).
+fn export_terrain(mission: &std::path::Path, dir: &std::path::Path) -> std::path::PathBuf {
+    let terrain = dir.join("terrain");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_antplan"))
+        .arg("export-terrain")
+        .arg(mission)
+        .arg("-o")
+        .arg(&terrain)
+        .output()
+        .expect("antplan export-terrain runs");
+    let summary = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{summary}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(summary.contains("; 0 left out"), "{summary}");
+    eprint!("{summary}");
+    terrain
+}
+
+/// esteron-seam over its tile set (two SRTM3 tiles, across 7°E) with our terrain answers.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
+async fn esteron_seam_flies_over_its_tile_set_on_sitl() {
+    fly("esteron-seam", 40, Ground::Dem, Duration::from_secs(300)).await;
+}
+
+/// esteron-seam again, with the terrain from the DAT files `antplan export-terrain` wrote (one per
+/// tile, N43E006.DAT and N43E007.DAT) and no ground station answering for terrain.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_SITL_BIN=PATH/arducopter (the SITL tier; .ci/run sets it)"]
+async fn esteron_seam_flies_over_its_exported_dat_files_on_sitl() {
+    fly("esteron-seam", 40, Ground::Dat, Duration::from_secs(300)).await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -10,7 +10,7 @@ use tiff::encoder::{colortype, TiffEncoder};
 use tiff::tags::Tag;
 
 /// GeoKeyDirectory with (key, value) pairs stored inline.
-fn geokeys(keys: &[(u16, u16)]) -> Vec<u16> {
+pub(crate) fn geokeys(keys: &[(u16, u16)]) -> Vec<u16> {
     let mut v = vec![1, 1, 0, keys.len() as u16];
     for &(k, val) in keys {
         v.extend_from_slice(&[k, 0, 1, val]);
@@ -18,12 +18,12 @@ fn geokeys(keys: &[(u16, u16)]) -> Vec<u16> {
     v
 }
 
-struct Tags<'a> {
-    scale: Option<[f64; 3]>,
-    tiepoint: Option<[f64; 6]>,
-    transform: Option<[f64; 16]>,
-    keys: Option<Vec<u16>>,
-    nodata: Option<&'a str>,
+pub(crate) struct Tags<'a> {
+    pub(crate) scale: Option<[f64; 3]>,
+    pub(crate) tiepoint: Option<[f64; 6]>,
+    pub(crate) transform: Option<[f64; 16]>,
+    pub(crate) keys: Option<Vec<u16>>,
+    pub(crate) nodata: Option<&'a str>,
 }
 
 fn utm_tags(point: bool) -> Tags<'static> {
@@ -42,7 +42,7 @@ fn utm_tags(point: bool) -> Tags<'static> {
     }
 }
 
-fn write_i16(w: u32, h: u32, data: &[i16], tags: &Tags, rows_per_strip: u32) -> Vec<u8> {
+pub(crate) fn write_i16(w: u32, h: u32, data: &[i16], tags: &Tags, rows_per_strip: u32) -> Vec<u8> {
     let mut buf = Cursor::new(Vec::new());
     {
         let mut enc = TiffEncoder::new(&mut buf).unwrap();

@@ -1,6 +1,8 @@
 //! `antplan check`: the clearance of a `.waypoints` or `.plan` file, ours or another tool's, over a
 //! terrain, leg by leg. Exit status 1 when a leg is too low or passes an obstacle, 2 for bad input.
 
+use antplan::mission::area::items_area;
+use antplan::mission::DEFAULT_TERRAIN_MARGIN_M;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -14,7 +16,7 @@ use antplan::terrain::Grid;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
-use super::terrain_file::load_terrain_file;
+use super::terrain_file::load_terrain_for;
 use super::JobFailed;
 
 /// The default of `--clearance`: the mission files' default `clearance_m`.
@@ -365,7 +367,9 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     let path = &args.file;
     let items = super::load::read_mission_items(path)?;
     let fence = fence_to_check(&args)?;
-    let grid = load_terrain_file(&args.terrain)
+    // A tile set is read around the file's positions.
+    let area = items_area(&items, DEFAULT_TERRAIN_MARGIN_M);
+    let grid = load_terrain_for(&args.terrain, area.as_ref())
         .with_context(|| format!("{}: terrain", args.terrain.display()))?;
     let report = check_items(&grid, &items, args.clearance)
         .with_context(|| format!("{} over {}", path.display(), args.terrain.display()))?;

@@ -2,6 +2,7 @@
 //! (`NxxEyyy.DAT`, [`antplan::terrain::dat`]) for the mission's area, from the mission's own
 //! terrain; then read the files back and check every point against the grid.
 
+use std::borrow::Cow;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -10,11 +11,14 @@ use antplan::geo::LatLon;
 use antplan::mission::fence::FenceShape;
 use antplan::planner::Algorithm;
 use antplan::terrain::dat::{self, Area, AreaBlocks, POINTS_EAST, POINTS_NORTH};
+use antplan::terrain::window::LatLonBox;
+use antplan::terrain::Grid;
 use anyhow::{bail, Context};
 
 use super::export::write_atomically;
 use super::load::{load_mission, LoadedMission};
 use super::plan::plan_and_build;
+use super::terrain_file::load_terrain_for;
 use super::JobFailed;
 
 /// Write the mission area's terrain for ArduPilot's SD card (AP_Terrain's NxxEyyy.DAT files).
@@ -26,7 +30,8 @@ half-written); blocks of 28 x 32 points at --spacing-m, which must be the vehicl
 (blocks of another spacing are ignored). The area is the box around the planned waypoints, the start, \
 the goal and the fence, plus --margin-m. A point's height is the terrain cell's under it, rounded to \
 the metre. A block not wholly on the terrain grid is left out, never filled in: the vehicle asks a \
-ground station for it. The files are read back and every point checked against the grid.
+ground station for it. The files are read back and every point checked against the grid. A tile-set terrain is read again for \
+the blocks, within the tiles the mission's own area uses.
 
 Examples:
   antplan export-terrain missions/alps-valley.yaml -o /media/sdcard/APM/TERRAIN
@@ -132,9 +137,56 @@ fn mission_area(m: &LoadedMission, items: &[antplan::mission::MissionItem]) -> O
     Some(area)
 }
 
+/// The terrain the blocks are sampled from: the mission's grid, or for a tile set (read for the
+/// mission's own area) the set read again for `area` and the blocks that meet it, within the
+/// whole-degree tiles the mission's area was read from, so that the blocks around the mission lie
+/// wholly on it.
+fn terrain_for_blocks<'a>(
+    m: &'a LoadedMission,
+    area: &Area,
+    spacing_m: u16,
+) -> anyhow::Result<Cow<'a, Grid>> {
+    if m.tiles_read == 0 {
+        return Ok(Cow::Borrowed(&m.prepared.grid));
+    }
+    let block_m = (POINTS_EAST as f64).hypot(POINTS_NORTH as f64) * f64::from(spacing_m);
+    let wide = area.grown(block_m);
+    // Within the whole-degree tiles the mission's own area was read from (the set has them; a
+    // block beyond them is left out, as off any other terrain).
+    let grid = &m.prepared.grid;
+    let Some(g) = grid.georef() else {
+        bail!("{}: the terrain has no georeference", m.path.display());
+    };
+    let nw = g.to_latlon(0.0, 0.0);
+    let se = g.to_latlon(grid.rows() as f64, grid.cols() as f64);
+    const INSET_DEG: f64 = 1e-3;
+    let hull = (
+        (se.lat_deg + INSET_DEG).floor(),
+        (nw.lat_deg - INSET_DEG).ceil(),
+        (nw.lon_deg + INSET_DEG).floor(),
+        (se.lon_deg - INSET_DEG).ceil(),
+    );
+    let path = m
+        .path
+        .parent()
+        .unwrap_or(std::path::Path::new("."))
+        .join(&m.file.terrain);
+    let grid = load_terrain_for(
+        &path,
+        Some(&LatLonBox {
+            north_lat_deg: wide.north_deg.min(hull.1),
+            south_lat_deg: wide.south_deg.max(hull.0),
+            west_lon_deg: wide.west_deg.max(hull.2),
+            east_lon_deg: wide.east_deg.min(hull.3),
+        }),
+    )
+    .with_context(|| format!("{}: terrain `{}`", m.path.display(), m.file.terrain))?;
+    Ok(Cow::Owned(grid))
+}
+
 /// Reads every written file back and checks each block's points against the grid; returns the
 /// points checked.
-fn read_back(m: &LoadedMission, blocks: &AreaBlocks, paths: &[PathBuf]) -> anyhow::Result<usize> {
+fn read_back(grid: &Grid, blocks: &AreaBlocks, paths: &[PathBuf]) -> anyhow::Result<usize> {
     let mut points = 0;
     for (path, written) in paths.iter().zip(blocks.files.values()) {
         let bytes =
@@ -151,7 +203,7 @@ fn read_back(m: &LoadedMission, blocks: &AreaBlocks, paths: &[PathBuf]) -> anyho
             .into());
         }
         for block in &back {
-            if let Some((x, y, got, want)) = dat::mismatches(&m.prepared.grid, block).first() {
+            if let Some((x, y, got, want)) = dat::mismatches(grid, block).first() {
                 return Err(JobFailed(format!(
                     "{}: block ({}, {}) point ({x}, {y}) holds {got} m, the terrain grid {want:?}",
                     path.display(),
@@ -176,7 +228,8 @@ pub fn run(args: ExportTerrainArgs) -> anyhow::Result<ExitCode> {
         bail!("{}: the mission has no positions", args.mission.display());
     };
     let area = core.grown(margin);
-    let blocks = dat::blocks_for_area(&m.prepared.grid, &area, args.spacing_m)
+    let grid = terrain_for_blocks(&m, &area, args.spacing_m)?;
+    let blocks = dat::blocks_for_area(&grid, &area, args.spacing_m)
         .with_context(|| args.mission.display().to_string())?;
     if blocks.written() == 0 {
         bail!(
@@ -204,7 +257,7 @@ pub fn run(args: ExportTerrainArgs) -> anyhow::Result<ExitCode> {
         ));
         paths.push(path);
     }
-    let points = read_back(&m, &blocks, &paths)?;
+    let points = read_back(&grid, &blocks, &paths)?;
     if args.quiet {
         return Ok(ExitCode::SUCCESS);
     }

@@ -9,7 +9,7 @@ use antplan::mission::pipeline::{self, PreparedMission};
 use antplan::mission::{MissionFile, MissionItem};
 use anyhow::Context;
 
-use super::terrain_file::load_terrain_file;
+use super::terrain_file::load_terrain_with_report;
 
 /// A mission ready to plan: the validated file and its prepared grid, start and goal.
 #[derive(Debug, Clone)]
@@ -22,6 +22,8 @@ pub struct LoadedMission {
     pub name: String,
     /// The terrain with the ceiling's and the no-fly zones' obstacles added, start and goal.
     pub prepared: PreparedMission,
+    /// Tiles read when the terrain is a tile set (read for the mission's area), else 0.
+    pub tiles_read: usize,
 }
 
 impl std::ops::Deref for LoadedMission {
@@ -49,7 +51,8 @@ pub fn read_mission_file(path: &Path) -> anyhow::Result<MissionFile> {
 pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
     let file = read_mission_file(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let grid = load_terrain_file(&dir.join(&file.terrain))
+    let area = antplan::mission::area::terrain_area(&file);
+    let (grid, report) = load_terrain_with_report(&dir.join(&file.terrain), area.as_ref())
         .with_context(|| format!("{}: terrain `{}`", path.display(), file.terrain))?;
     let prepared = pipeline::prepare(&file, grid).with_context(|| path.display().to_string())?;
     if file.max_altitude_m.is_some() {
@@ -72,6 +75,7 @@ pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
         path: path.to_path_buf(),
         name,
         prepared,
+        tiles_read: report.tiles_read,
     })
 }
 

@@ -24,7 +24,7 @@ use anyhow::{bail, Context};
 
 use super::link_args::{parse_endpoint, runtime, LinkArgs};
 use super::load::{read_mission_file, read_mission_items, read_text};
-use super::terrain_file::load_terrain_file;
+use super::terrain_file::load_terrain_for;
 use super::JobFailed;
 
 /// Re-plan a flying ArduCopter's mission around new no-fly zones, in flight.
@@ -92,7 +92,8 @@ impl Start {
         let request = ReplanRequest::from_yaml(&read_text(&args.request)?)
             .with_context(|| args.request.display().to_string())?;
         let dir = args.mission.parent().unwrap_or(std::path::Path::new("."));
-        let grid = load_terrain_file(&dir.join(&file.terrain))
+        let area = antplan::mission::area::terrain_area(&file);
+        let grid = load_terrain_for(&dir.join(&file.terrain), area.as_ref())
             .with_context(|| format!("{}: terrain `{}`", args.mission.display(), file.terrain))?;
         let expected = match &args.expect {
             Some(path) => read_mission_items(path)?,

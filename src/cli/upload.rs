@@ -3,6 +3,8 @@
 //! (or an acknowledged one with `--no-verify`), 1 for a transfer that failed or did not verify,
 //! 2 for bad input.
 
+use antplan::mission::area::items_area;
+use antplan::mission::DEFAULT_TERRAIN_MARGIN_M;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Duration;
@@ -22,7 +24,7 @@ use serde::Serialize;
 use super::link_args::{failure, parse_endpoint, parse_home_item, runtime, Bar, LinkArgs};
 use super::load::load_mission;
 use super::plan::plan_and_build;
-use super::terrain_file::load_terrain_file;
+use super::terrain_file::load_terrain_for;
 use super::JobFailed;
 
 /// Upload a mission to a vehicle over MAVLink 2 and verify it by reading it back.
@@ -166,7 +168,8 @@ fn items_from_file(args: &UploadArgs) -> anyhow::Result<ToUpload> {
                 args.clearance
             );
         }
-        let grid = load_terrain_file(terrain)
+        let area = items_area(&items, DEFAULT_TERRAIN_MARGIN_M);
+        let grid = load_terrain_for(terrain, area.as_ref())
             .with_context(|| format!("{}: terrain", terrain.display()))?;
         let report = check_items(&grid, &items, args.clearance)
             .with_context(|| format!("{} over {}", path.display(), terrain.display()))?;

@@ -38,7 +38,7 @@ pub const MAP_HEIGHT_PX: u32 = 760;
 pub const PROFILE_HEIGHT_PX: u32 = 440;
 
 /// The terrain a job was planned on.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", tag = "kind")]
 pub enum TerrainRef {
     /// A terrain of the daemon's configuration, by name.
@@ -50,6 +50,9 @@ pub enum TerrainRef {
     File {
         /// Its path on the daemon's machine.
         path: String,
+        /// The mission's area, for a tile set read for it ([`crate::mission::area`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        area: Option<crate::terrain::window::LatLonBox>,
     },
 }
 
@@ -254,10 +257,12 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
                 })
             }
         },
-        TerrainRef::File { path } => {
-            load_within(std::path::Path::new(path), &sh.roots).map_err(|e| MapError::Terrain {
-                id: id.into(),
-                message: e.to_string(),
+        TerrainRef::File { path, area } => {
+            load_within(std::path::Path::new(path), &sh.roots, area.as_ref()).map_err(|e| {
+                MapError::Terrain {
+                    id: id.into(),
+                    message: e.to_string(),
+                }
             })?
         }
     };

@@ -171,7 +171,11 @@ async fn plan(shared: &Arc<Shared>, id: &str, sub: &Submission) -> Option<Prepar
         let _slot = slot;
         let grid = match terrain {
             TerrainSource::Named(g) => g,
-            TerrainSource::File(p) => Arc::new(load_within(&p, &roots)?),
+            TerrainSource::File(p) => Arc::new(load_within(
+                &p,
+                &roots,
+                crate::mission::area::terrain_area(&file).as_ref(),
+            )?),
         };
         Ok(prepare(&file, grid, &budget)?)
     });
@@ -215,6 +219,7 @@ async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
         },
         TerrainSource::File(p) => super::page::TerrainRef::File {
             path: p.display().to_string(),
+            area: crate::mission::area::terrain_area(&sub.file),
         },
     };
     shared.jobs.update(id, |r| {

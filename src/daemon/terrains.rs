@@ -11,17 +11,23 @@ use std::time::SystemTime;
 
 use super::error::{DaemonError, TerrainFileError};
 use super::paths::Roots;
+use crate::terrain::window::LatLonBox;
 use crate::terrain::{self, Grid};
 
 /// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder; every
 /// file through [`crate::files::read_terrain`] (regular files only, with a size limit).
 pub fn load_terrain_file(path: &Path) -> Result<Grid, TerrainFileError> {
-    load(path, None)
+    load(path, None, None)
 }
 
 /// [`load_terrain_file`] for a submitted mission's terrain: the file and the files a YAML names
 /// must pass the path rule (see [`super::paths`]); one that does not is refused without reading it.
-pub fn load_within(path: &Path, roots: &Roots) -> Result<Grid, TerrainFileError> {
+/// A tile set without a `crop` is read for the mission's `area` ([`crate::mission::area`]).
+pub fn load_within(
+    path: &Path,
+    roots: &Roots,
+    area: Option<&LatLonBox>,
+) -> Result<Grid, TerrainFileError> {
     let allowed = roots
         .check(path)
         .map_err(|refused| TerrainFileError::Refused {
@@ -32,26 +38,26 @@ pub fn load_within(path: &Path, roots: &Roots) -> Result<Grid, TerrainFileError>
                 .into_owned(),
             refused,
         })?;
-    load(&allowed, Some(roots))
+    load(&allowed, Some(roots), area)
 }
 
-fn load(path: &Path, roots: Option<&Roots>) -> Result<Grid, TerrainFileError> {
+fn load(
+    path: &Path,
+    roots: Option<&Roots>,
+    area: Option<&LatLonBox>,
+) -> Result<Grid, TerrainFileError> {
     let bytes = crate::files::read_terrain(path)?;
     let dir = path.parent().unwrap_or(Path::new("."));
-    let mut plain = crate::files::terrain_fetch(dir);
-    let mut fetch = |rel: &str| match roots {
-        None => plain(rel),
-        Some(r) => match r.check(&dir.join(rel)) {
-            Ok(allowed) => crate::files::read_terrain(&allowed)
-                .map_err(|e| std::io::Error::new(e.io_kind(), e.to_string())),
-            Err(refused) => Err(std::io::Error::new(
-                std::io::ErrorKind::PermissionDenied,
-                refused,
-            )),
-        },
-    };
+    let mut fetch = crate::files::TerrainDir::with_rule(dir, |joined| match roots {
+        None => Ok(joined.to_path_buf()),
+        Some(r) => r
+            .check(joined)
+            .map_err(|refused| std::io::Error::new(std::io::ErrorKind::PermissionDenied, refused)),
+    });
     let name = path.display().to_string();
-    terrain::load(&name, &bytes, &mut fetch).map_err(TerrainFileError::Load)
+    terrain::load_for_area(&name, &bytes, &mut fetch, area)
+        .map(|(grid, _)| grid)
+        .map_err(TerrainFileError::Load)
 }
 
 fn mtime(path: &Path) -> Option<SystemTime> {
@@ -231,11 +237,13 @@ mod tests {
         write_grid(&outside.join("t.csv"), 31337.0);
         let roots = Roots::new(&[&inside]);
         assert_eq!(
-            load_within(&inside.join("t.csv"), &roots).unwrap().rows(),
+            load_within(&inside.join("t.csv"), &roots, None)
+                .unwrap()
+                .rows(),
             3
         );
         for refused in [outside.join("t.csv"), inside.join("missing.csv")] {
-            let e = load_within(&refused, &roots).unwrap_err();
+            let e = load_within(&refused, &roots, None).unwrap_err();
             assert!(
                 matches!(
                     e,

@@ -15,6 +15,7 @@
 //! altitude: {mode: amsl, profile: energy} # amsl | relative | terrain; energy | lowest
 //! speeds: {climb_m_s: 2.5, descent_m_s: 1.5, leg_vertical_m_s: 1} # optional: the vehicle's speeds (ArduCopter's defaults; legs at most 1 m/s up or down)
 //! max_flight_time_s: 900               # optional: refuse longer missions
+//! terrain_margin_m: 1000               # a tile-set terrain without crop: how far around the mission it reaches
 //! smoothing: none                      # none | line-of-sight
 //! finish: land                         # land | rtl
 //! cruise_speed_m_s: 8                  # optional: adds DO_CHANGE_SPEED
@@ -399,6 +400,11 @@ pub struct MissionFile {
     /// refused with its figures.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub max_flight_time_s: Option<f64>,
+    /// For a terrain that is a tile set without a `crop`: how far around the mission's places,
+    /// zones, fence and rally points the terrain reaches, metres (the planner's room to go around;
+    /// [`crate::mission::area`]). Default [`DEFAULT_TERRAIN_MARGIN_M`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub terrain_margin_m: Option<f64>,
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
     pub vehicle: Option<String>,
@@ -407,6 +413,11 @@ pub struct MissionFile {
     #[serde(default)]
     pub in_flight: InFlight,
 }
+
+/// `terrain_margin_m` when the mission does not set it, metres.
+pub const DEFAULT_TERRAIN_MARGIN_M: f64 = 1000.0;
+/// The range of `terrain_margin_m`, metres.
+pub const TERRAIN_MARGIN_RANGE_M: std::ops::RangeInclusive<f64> = 0.0..=50_000.0;
 
 /// Largest `clearance_m`, metres: more is a typo, not a clearance.
 pub const MAX_CLEARANCE_M: f64 = 1000.0;
@@ -558,6 +569,18 @@ impl MissionFile {
                         "{v} m/s is not within {} ..= {} m/s",
                         SPEED_RANGE_M_S.start(),
                         SPEED_RANGE_M_S.end()
+                    ),
+                );
+            }
+        }
+        if let Some(m) = self.terrain_margin_m {
+            if !TERRAIN_MARGIN_RANGE_M.contains(&m) {
+                return bad(
+                    "terrain_margin_m",
+                    &format!(
+                        "{m} m is not within {} ..= {} m",
+                        TERRAIN_MARGIN_RANGE_M.start(),
+                        TERRAIN_MARGIN_RANGE_M.end()
                     ),
                 );
             }
@@ -832,6 +855,9 @@ mod tests {
             ("hold_s: 1e12", "hold_s"),
             ("speeds: {climb_m_s: 0}", "speeds.climb_m_s"),
             ("speeds: {descent_m_s: .nan}", "speeds.descent_m_s"),
+            ("terrain_margin_m: -1", "terrain_margin_m"),
+            ("terrain_margin_m: 50001", "terrain_margin_m"),
+            ("terrain_margin_m: .nan", "terrain_margin_m"),
             ("max_flight_time_s: -1", "max_flight_time_s"),
             ("max_flight_time_s: 1e9", "max_flight_time_s"),
             ("acceptance_radius_m: .inf", "acceptance_radius_m"),

@@ -2,6 +2,7 @@
 //! file a ground station or an autopilot reads.
 //!
 //! * [`config`](MissionFile): the mission file (`missions/*.yaml`);
+//! * [`area`]: the area of its terrain a mission needs (a tile set is read for it);
 //! * [`item`](MissionItem): MAVLink mission items;
 //! * [`waypoints`]: planned cells → turning points → line-of-sight smoothing;
 //! * [`any_angle`]: the `line-of-sight` smoothing's any-angle pass (legs off the planned cells);
@@ -27,6 +28,7 @@
 
 pub mod acceptance;
 pub mod any_angle;
+pub mod area;
 pub mod band;
 mod build;
 pub mod check;
@@ -53,10 +55,11 @@ pub use config::{
     AltitudeConfig, AltitudeMode, CellRef, CircleConfig, FenceConfig, Finish, InFlight,
     InclusionConfig, MissionConfigError, MissionFile, NoFlyZone, Place, ProfileKind,
     RallyPointConfig, Smoothing, Speeds, CEILING_RANGE_M, DEFAULT_CLIMB_M_S, DEFAULT_DESCENT_M_S,
-    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, DEFAULT_LEG_VERTICAL_M_S, LAND_ALT_LOW_M,
-    MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M, MAX_CLEARANCE_M, MAX_CRUISE_SPEED_M_S,
-    MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M, MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES,
-    MAX_FLIGHT_TIME_S, MAX_HOLD_S, MAX_RALLY_POINTS, RALLY_ALT_RANGE_M, SPEED_RANGE_M_S,
+    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, DEFAULT_LEG_VERTICAL_M_S, DEFAULT_TERRAIN_MARGIN_M,
+    LAND_ALT_LOW_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M, MAX_CLEARANCE_M,
+    MAX_CRUISE_SPEED_M_S, MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M, MAX_FENCE_RADIUS_M,
+    MAX_FENCE_VERTICES, MAX_FLIGHT_TIME_S, MAX_HOLD_S, MAX_RALLY_POINTS, RALLY_ALT_RANGE_M,
+    SPEED_RANGE_M_S,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

@@ -212,6 +212,58 @@ pub enum TerrainError {
         /// What is wrong.
         message: String,
     },
+    /// Tiles of a tile set that the area needs and the folder lacks.
+    #[error("the tile set `{folder}` lacks {} tile(s) that the area (lat {south_lat_deg:.5}..{north_lat_deg:.5}, lon {west_lon_deg:.5}..{east_lon_deg:.5}) needs: {}", missing.len(), missing.join(", "))]
+    MissingTiles {
+        /// The folder as the terrain YAML names it.
+        folder: String,
+        /// The file names looked for, like `N43E007.hgt`.
+        missing: Vec<String>,
+        /// South edge of the area, degrees.
+        south_lat_deg: f64,
+        /// North edge of the area, degrees.
+        north_lat_deg: f64,
+        /// West edge of the area, degrees.
+        west_lon_deg: f64,
+        /// East edge of the area, degrees.
+        east_lon_deg: f64,
+    },
+    /// Tiles of one set at different resolutions (SRTM3 beside SRTM1).
+    #[error("the tile set mixes resolutions: {first} has {first_side}² samples, {second} {second_side}²; a set is all SRTM3 (1201²) or all SRTM1 (3601²)")]
+    TileResolutions {
+        /// A tile.
+        first: String,
+        /// Its samples per side.
+        first_side: usize,
+        /// A tile of another resolution.
+        second: String,
+        /// Its samples per side.
+        second_side: usize,
+    },
+    /// A GeoTIFF tile of a set that is not in the SRTM layout its name implies.
+    #[error("{file}: not a tile of the set: {what}")]
+    TileLayout {
+        /// The tile.
+        file: String,
+        /// What differs.
+        what: String,
+    },
+    /// An area that spans more tiles than a terrain may hold.
+    #[error("the area spans {tiles} tiles of `{folder}`; a terrain may span at most {limit}: give the terrain a smaller `crop` (or the mission a smaller `terrain_margin_m`)")]
+    TooManyTiles {
+        /// The folder.
+        folder: String,
+        /// Tiles the area meets.
+        tiles: usize,
+        /// The limit.
+        limit: usize,
+    },
+    /// A tile set loaded with no area to cut from it.
+    #[error("{file}: a tile set is read for an area: give the terrain a `crop` box, or load it for a mission whose start and goal are by lat_deg/lon_deg (the area is then the mission's, plus its terrain_margin_m)")]
+    TileSetNeedsArea {
+        /// The terrain YAML.
+        file: String,
+    },
     /// A no-fly polygon that cannot be rasterised.
     #[error("no-fly polygon: {message}")]
     NoFly {

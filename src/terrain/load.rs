@@ -2,16 +2,20 @@
 //! a terrain YAML, fetches the files it names through the caller's `fetch`.
 
 use crate::terrain::bounds::{check_elevations, check_georef};
+use crate::terrain::fetch::TerrainFiles;
 use crate::terrain::raster::Raster;
 use crate::terrain::spec::{extension, Crop, DemFormat, HeightsSource, TerrainFile};
+use crate::terrain::tileset;
 use crate::terrain::voids::{fill_voids, VoidPolicy};
+use crate::terrain::window::LatLonBox;
 use crate::terrain::window::{crop, crop_values, window_of_box};
 use crate::terrain::{
     asc, csv, downsample, geotiff, hgt, rasterise_no_fly, Crs, Grid, TerrainError,
 };
 
-/// Resolves a path named inside a terrain YAML (as written there, relative to the YAML) to its bytes.
-pub type Fetch<'a> = dyn FnMut(&str) -> std::io::Result<Vec<u8>> + 'a;
+/// The files a terrain YAML names (paths as written there, relative to the YAML): any
+/// `FnMut(&str) -> io::Result<Vec<u8>>`, or a [`TerrainFiles`] that reads parts of them.
+pub type Fetch<'a> = dyn TerrainFiles + 'a;
 
 /// What a load did beyond the grid itself, for the user's information.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -26,6 +30,12 @@ pub struct LoadReport {
     pub mask_obstacles: usize,
     /// Cells of the final grid that the terrain's own no-fly polygons blocked.
     pub no_fly_obstacles: usize,
+    /// Tiles read, for a tile set.
+    pub tiles_read: usize,
+    /// Seam samples (of a tile set) that two tiles both held a value for.
+    pub seam_compared: usize,
+    /// Of those, the samples where the tiles disagreed (the higher value kept).
+    pub seam_differing: usize,
 }
 
 /// Loads a terrain file. `name` is the file's name (its extension picks the format: `.yaml`/`.yml`
@@ -43,9 +53,20 @@ pub fn load_with_report(
     bytes: &[u8],
     fetch: &mut Fetch<'_>,
 ) -> Result<(Grid, LoadReport), TerrainError> {
+    load_for_area(name, bytes, fetch, None)
+}
+
+/// [`load_with_report`] for a mission whose `area` (the box its places, zones and fence need, plus
+/// its margin) cuts a tile set that has no `crop` of its own; other terrains load whole as ever.
+pub fn load_for_area(
+    name: &str,
+    bytes: &[u8],
+    fetch: &mut Fetch<'_>,
+    area: Option<&LatLonBox>,
+) -> Result<(Grid, LoadReport), TerrainError> {
     let stem = file_stem(name);
     match extension(name).as_str() {
-        "yaml" | "yml" => load_yaml(name, text_of(name, bytes)?, fetch),
+        "yaml" | "yml" => load_yaml(name, text_of(name, bytes)?, fetch, area),
         "csv" => {
             let layer = csv::parse_heights(name, text_of(name, bytes)?)?;
             let report = LoadReport {
@@ -77,23 +98,35 @@ pub fn load_with_report(
     }
 }
 
-/// Loads a terrain YAML (`file` names it; `text` is its content).
+/// Loads a terrain YAML (`file` names it; `text` is its content); `area` cuts a tile set without a
+/// `crop` (see [`load_for_area`]).
 pub fn load_yaml(
     file: &str,
     text: &str,
     fetch: &mut Fetch<'_>,
+    area: Option<&LatLonBox>,
 ) -> Result<(Grid, LoadReport), TerrainError> {
     let spec = TerrainFile::from_yaml(file, text)?;
-    let mut get = |path: &str| {
-        fetch(path).map_err(|source| TerrainError::Fetch {
-            path: path.to_string(),
-            by: file.to_string(),
-            source,
-        })
-    };
+    let mut crop_spec = spec.crop(file)?;
+    let mut tiles = None;
     let (raster, source_name) = match spec.heights_source(file)? {
+        HeightsSource::Tiles { folder, format } => {
+            let area = match (crop_spec, area) {
+                (Some(Crop::Box(b)), _) => b,
+                (None, Some(a)) => *a,
+                _ => {
+                    return Err(TerrainError::TileSetNeedsArea {
+                        file: file.to_string(),
+                    })
+                }
+            };
+            let t = tileset::read_area(&folder, format, file, &area, fetch)?;
+            crop_spec = Some(Crop::Cells(t.window));
+            tiles = Some((t.tiles_read.len(), t.seams));
+            (t.raster, folder)
+        }
         HeightsSource::Csv { path, georef } => {
-            let bytes = get(&path)?;
+            let bytes = get(fetch, file, &path)?;
             let layer = csv::parse_heights(&path, text_of(&path, &bytes)?)?;
             (
                 Raster::new(&path, layer.rows, layer.cols, layer.values, georef)?,
@@ -106,7 +139,7 @@ pub fn load_yaml(
             crs,
             tile,
         } => {
-            let bytes = get(&path)?;
+            let bytes = get(fetch, file, &path)?;
             (read_dem(&path, &bytes, format, crs, tile.as_deref())?, path)
         }
     };
@@ -115,16 +148,21 @@ pub fn load_yaml(
         name,
         &source_name,
         raster,
-        spec.crop(file)?,
+        crop_spec,
         spec.downsample,
         spec.voids,
     )?;
+    if let Some((read, seams)) = tiles {
+        report.tiles_read = read;
+        report.seam_compared = seams.compared;
+        report.seam_differing = seams.differing;
+    }
 
     if let Some(path) = &spec.obstacles_csv {
-        let bytes = get(path)?;
+        let bytes = get(fetch, file, path)?;
         let mask = csv::parse_mask(path, text_of(path, &bytes)?)?;
         if (mask.rows, mask.cols) != (grid.rows(), grid.cols()) {
-            let resampled = spec.crop.is_some() || spec.downsample > 1;
+            let resampled = spec.crop.is_some() || tiles.is_some() || spec.downsample > 1;
             return Err(TerrainError::LayersDisagree {
                 first: if resampled {
                     format!("{source_name} after crop/downsample")
@@ -157,6 +195,15 @@ pub fn load_yaml(
             })?;
     }
     Ok((grid, report))
+}
+
+/// A file the YAML `by` names, whole.
+fn get(fetch: &mut Fetch<'_>, by: &str, path: &str) -> Result<Vec<u8>, TerrainError> {
+    fetch.read(path).map_err(|source| TerrainError::Fetch {
+        path: path.to_string(),
+        by: by.to_string(),
+        source,
+    })
 }
 
 fn read_dem(

@@ -16,7 +16,13 @@
 //! | `.tif`, `.tiff` | GeoTIFF DEM ([`geotiff`]) | EPSG:4326, UTM 326zz/327zz/269zz |
 //!
 //! A bare DEM loads whole, voids as obstacles. A terrain YAML adds cropping, downsampling, void policy,
-//! obstacle masks and no-fly polygons.
+//! obstacle masks and no-fly polygons; or names a folder of SRTM tiles ([`tileset`]) read as one
+//! terrain for an area, across the tiles' shared edges ([`seam`]).
+//!
+//! ```yaml
+//! tiles: {folder: srtm3-provence}   # N43E006.hgt, N43E007.hgt, ...; format: geotiff for N43E006.tif
+//! # crop: {north_lat_deg: .., ...}  # the area; without it, the mission's (see `load_for_area`)
+//! ```
 //!
 //! The other way, [`dat`] writes a grid's heights as ArduPilot's SD-card terrain files (`NxxEyyy.DAT`).
 //!
@@ -83,6 +89,7 @@ pub mod csv;
 pub mod dat;
 pub mod downsample;
 mod error;
+mod fetch;
 pub mod geotiff;
 mod grid;
 pub mod hgt;
@@ -90,14 +97,17 @@ mod load;
 mod nofly;
 pub mod raster;
 mod scanline;
+pub mod seam;
 pub mod spec;
+pub mod tileset;
 pub mod voids;
 pub mod window;
 
 pub use crs::Crs;
 pub use error::{BlockError, TerrainError};
+pub use fetch::TerrainFiles;
 pub use grid::{Cell, Grid};
-pub use load::{load, load_with_report, load_yaml, Fetch, LoadReport};
+pub use load::{load, load_for_area, load_with_report, load_yaml, Fetch, LoadReport};
 pub use nofly::{rasterise_no_fly, rasterise_no_fly_within};
 pub use raster::Raster;
 pub use spec::TerrainFile;

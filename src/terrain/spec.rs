@@ -38,6 +38,9 @@ pub struct TerrainFile {
     /// A DEM file instead of `heights_csv`.
     #[serde(default)]
     pub source: Option<DemSource>,
+    /// A folder of SRTM tiles instead of `heights_csv` or `source`, read for an area.
+    #[serde(default)]
+    pub tiles: Option<TileSetSource>,
     /// Optional crop window, applied to the source before downsampling.
     #[serde(default)]
     pub crop: Option<CropSpec>,
@@ -142,6 +145,18 @@ pub struct DemSource {
     /// For `.hgt` files not named like `N46E008`: the tile name giving its south-west corner.
     #[serde(default)]
     pub tile: Option<String>,
+}
+
+/// `tiles:` — a folder of SRTM `.hgt` tiles under their standard names (`N43E006.hgt`), read as one
+/// terrain for an area: the terrain's `crop` box, or the area of the mission that loads it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TileSetSource {
+    /// The folder, relative to the YAML.
+    pub folder: String,
+    /// `hgt` (default) or `geotiff` (`N43E006.tif` in the SRTM layout).
+    #[serde(default)]
+    pub format: crate::terrain::tileset::TileFormat,
 }
 
 /// `crs:` — `{utm_zone: 10, hemisphere: north}` or `{epsg: 26910}` (4326, 326zz, 327zz, 269zz).
@@ -285,6 +300,13 @@ pub enum HeightsSource {
         /// Its georeference.
         georef: Option<Georef>,
     },
+    /// A folder of SRTM tiles.
+    Tiles {
+        /// The folder as written.
+        folder: String,
+        /// Their format.
+        format: crate::terrain::tileset::TileFormat,
+    },
     /// A DEM file.
     Dem {
         /// The file as written.
@@ -349,9 +371,34 @@ impl TerrainFile {
         .iter()
         .filter(|b| **b)
         .count();
+        if let Some(tiles) = &self.tiles {
+            if self.heights_csv.is_some() || self.source.is_some() {
+                return Err(config(
+                    "give one of `heights_csv`, `source` and `tiles`, not several",
+                ));
+            }
+            if placed > 0 || self.cell_size_m.is_some() {
+                return Err(config(
+                    "`origin`, `utm`, `geographic` and `cell_size_m` place a `heights_csv` grid; \
+                     SRTM `tiles` are placed by their names",
+                ));
+            }
+            if matches!(self.crop(file)?, Some(Crop::Cells(_))) {
+                return Err(config(
+                    "a tile set is cropped by a latitude/longitude box (north_lat_deg, ...), not by \
+                     rows and columns",
+                ));
+            }
+            return Ok(HeightsSource::Tiles {
+                folder: tiles.folder.clone(),
+                format: tiles.format,
+            });
+        }
         match (&self.heights_csv, &self.source) {
             (Some(_), Some(_)) => Err(config("give either `heights_csv` or `source`, not both")),
-            (None, None) => Err(config("no heights: give `heights_csv` or `source`")),
+            (None, None) => Err(config(
+                "no heights: give `heights_csv`, `source` or `tiles`",
+            )),
             (None, Some(src)) => {
                 if placed > 0 || self.cell_size_m.is_some() {
                     return Err(config(

@@ -1,7 +1,7 @@
 //! Crop windows: the part of a raster a terrain keeps, given as rows/columns or as a latitude/longitude
 //! box.
 
-use crate::geo::LatLon;
+use crate::geo::{Georef, LatLon};
 use crate::terrain::raster::Raster;
 use crate::terrain::TerrainError;
 
@@ -19,7 +19,8 @@ pub struct CellWindow {
 }
 
 /// A latitude/longitude box, degrees.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct LatLonBox {
     /// Northern edge, degrees.
     pub north_lat_deg: f64,
@@ -38,6 +39,22 @@ const EPS_CELLS: f64 = 1e-6;
 /// sampled densely, so this holds on UTM grids where the box is curved). Errors when the box is
 /// malformed, needs a georeference the raster lacks, or reaches beyond the raster.
 pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, TerrainError> {
+    let georef = raster
+        .georef
+        .as_ref()
+        .ok_or_else(|| TerrainError::NoGeoreference {
+            what: "a latitude/longitude crop box".into(),
+        })?;
+    window_in(georef, raster.rows, raster.cols, b)
+}
+
+/// [`window_of_box`] on a grid of `rows × cols` cells placed by `georef`.
+pub fn window_in(
+    georef: &Georef,
+    rows: usize,
+    cols: usize,
+    b: &LatLonBox,
+) -> Result<CellWindow, TerrainError> {
     let crop = |message: String| TerrainError::Crop { message };
     // Written so that NaN edges fail too.
     let ordered = b.north_lat_deg > b.south_lat_deg && b.east_lon_deg > b.west_lon_deg;
@@ -47,12 +64,6 @@ pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, Terra
             b.north_lat_deg, b.south_lat_deg, b.east_lon_deg, b.west_lon_deg
         )));
     }
-    let georef = raster
-        .georef
-        .as_ref()
-        .ok_or_else(|| TerrainError::NoGeoreference {
-            what: "a latitude/longitude crop box".into(),
-        })?;
     let (mut r_lo, mut r_hi, mut c_lo, mut c_hi) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
     const STEPS: usize = 64;
     for k in 0..=STEPS {
@@ -87,7 +98,8 @@ pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, Terra
             c_hi = c_hi.max(c);
         }
     }
-    let (rows, cols) = (raster.rows as f64, raster.cols as f64);
+    let (n_rows, n_cols) = (rows, cols);
+    let (rows, cols) = (rows as f64, cols as f64);
     if r_lo < -EPS_CELLS || c_lo < -EPS_CELLS || r_hi > rows + EPS_CELLS || c_hi > cols + EPS_CELLS
     {
         let nw = georef.to_latlon(0.0, 0.0);
@@ -95,27 +107,18 @@ pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, Terra
         return Err(crop(format!(
             "the box reaches beyond the source, which spans lat {:.6}..{:.6}, lon {:.6}..{:.6} \
              (box cells rows {:.1}..{:.1}, cols {:.1}..{:.1} of {}×{})",
-            se.lat_deg,
-            nw.lat_deg,
-            nw.lon_deg,
-            se.lon_deg,
-            r_lo,
-            r_hi,
-            c_lo,
-            c_hi,
-            raster.rows,
-            raster.cols
+            se.lat_deg, nw.lat_deg, nw.lon_deg, se.lon_deg, r_lo, r_hi, c_lo, c_hi, n_rows, n_cols
         )));
     }
     // At least one cell, inside the raster, even for a box that is a sliver on an edge.
-    let row = ((r_lo + EPS_CELLS).floor().max(0.0) as usize).min(raster.rows - 1);
-    let col = ((c_lo + EPS_CELLS).floor().max(0.0) as usize).min(raster.cols - 1);
+    let row = ((r_lo + EPS_CELLS).floor().max(0.0) as usize).min(n_rows - 1);
+    let col = ((c_lo + EPS_CELLS).floor().max(0.0) as usize).min(n_cols - 1);
     let row_end = ((r_hi - EPS_CELLS).ceil().max(0.0) as usize)
         .max(row + 1)
-        .min(raster.rows);
+        .min(n_rows);
     let col_end = ((c_hi - EPS_CELLS).ceil().max(0.0) as usize)
         .max(col + 1)
-        .min(raster.cols);
+        .min(n_cols);
     Ok(CellWindow {
         row,
         col,

@@ -92,7 +92,10 @@ pub fn plan(mission: &Path, dir: &Path) -> Planned {
         .expect("antplan reads what it wrote");
     let file = MissionFile::from_yaml(&std::fs::read_to_string(mission).expect("mission file"))
         .expect("a valid mission file");
-    let grid = load_grid(&mission.parent().expect("a folder").join(&file.terrain));
+    let grid = load_grid(
+        &mission.parent().expect("a folder").join(&file.terrain),
+        antplan::mission::area::terrain_area(&file).as_ref(),
+    );
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_antplan"))
         .arg("plan")
         .arg(mission)
@@ -114,12 +117,13 @@ pub fn plan(mission: &Path, dir: &Path) -> Planned {
     }
 }
 
-/// Loads a terrain file (YAML or DEM) through the library.
-pub fn load_grid(path: &Path) -> Grid {
+/// Loads a terrain file (YAML or DEM) through the library; a tile set for the mission's `area`.
+pub fn load_grid(path: &Path, area: Option<&antplan::terrain::window::LatLonBox>) -> Grid {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let dir = path.parent().expect("a folder").to_path_buf();
-    let mut fetch = |rel: &str| std::fs::read(dir.join(rel));
-    antplan::terrain::load(&path.display().to_string(), &bytes, &mut fetch)
+    let mut files = antplan::files::TerrainDir::new(&dir);
+    antplan::terrain::load_for_area(&path.display().to_string(), &bytes, &mut files, area)
+        .map(|(grid, _)| grid)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
