@@ -47,11 +47,6 @@ impl Raster {
         })
     }
 
-    /// Number of void (NaN) cells.
-    pub fn void_count(&self) -> usize {
-        self.heights_m.iter().filter(|h| h.is_nan()).count()
-    }
-
     /// Height of row `r`, column `c` (NaN for a void); `None` off the raster.
     pub fn get(&self, r: usize, c: usize) -> Option<f64> {
         if r < self.rows && c < self.cols {
@@ -59,17 +54,6 @@ impl Raster {
         } else {
             None
         }
-    }
-
-    /// Lowest and highest valid height, metres; `None` when every cell is a void.
-    pub fn min_max_m(&self) -> Option<(f64, f64)> {
-        self.heights_m
-            .iter()
-            .filter(|h| !h.is_nan())
-            .fold(None, |acc, &h| match acc {
-                None => Some((h, h)),
-                Some((lo, hi)) => Some((lo.min(h), hi.max(h))),
-            })
     }
 }
 
