@@ -32,6 +32,39 @@ pub struct PlanQueue {
     changed: Notify,
 }
 
+impl Ticket {
+    /// Waits for the slot, first in line first; the job's place stays on its record meanwhile
+    /// (cleared once it has the slot). Cancel-safe: a wait dropped leaves the line.
+    pub async fn slot(mut self) -> Slot {
+        let queue = self.queue.clone();
+        loop {
+            let notified = queue.changed.notified();
+            tokio::pin!(notified);
+            // Registered before the look, so a slot freed in between still wakes this wait.
+            notified.as_mut().enable();
+            {
+                let mut st = queue.lock();
+                if st.running < queue.workers
+                    && st.waiting.front().map(String::as_str) == Some(self.id.as_str())
+                {
+                    st.waiting.pop_front();
+                    st.running += 1;
+                    self.served = true;
+                    renumber(&st, &self.jobs, 0);
+                    drop(st);
+                    self.jobs.update(&self.id, |r| r.queue_position = None);
+                    // The next in line may have a free slot too.
+                    queue.changed.notify_waiters();
+                    return Slot {
+                        queue: queue.clone(),
+                    };
+                }
+            }
+            notified.await;
+        }
+    }
+}
+
 /// A planning slot, held until dropped (move it to the thread that plans, so that a planner given
 /// up on still counts until it really stops).
 #[derive(Debug)]
@@ -46,19 +79,26 @@ impl Drop for Slot {
     }
 }
 
-/// A job in line; leaves the line when dropped (its wait was cancelled) before it got a slot.
-struct InLine<'a> {
-    queue: &'a PlanQueue,
-    jobs: &'a Jobs,
-    id: &'a str,
+/// A job's place in line, taken when it is submitted ([`PlanQueue::enter`]), so that jobs plan in
+/// the order they were submitted whatever order their tasks start in; it leaves the line when
+/// dropped before it got its slot (the wait was cancelled).
+pub struct Ticket {
+    queue: Arc<PlanQueue>,
+    jobs: Arc<Jobs>,
+    id: String,
+    /// Whether the slot was taken (then the job is no longer in line).
+    served: bool,
 }
 
-impl Drop for InLine<'_> {
+impl Drop for Ticket {
     fn drop(&mut self) {
+        if self.served {
+            return;
+        }
         let mut st = self.queue.lock();
-        if let Some(i) = st.waiting.iter().position(|j| j == self.id) {
+        if let Some(i) = st.waiting.iter().position(|j| *j == self.id) {
             st.waiting.remove(i);
-            renumber(&st, self.jobs, i);
+            renumber(&st, &self.jobs, i);
             drop(st);
             self.queue.changed.notify_waiters();
         }
@@ -86,45 +126,24 @@ impl PlanQueue {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Waits in line for a slot for job `id`, its place on its record meanwhile (cleared once it
-    /// has the slot). Cancel-safe: a wait dropped leaves the line.
-    pub async fn slot(self: &Arc<Self>, jobs: &Jobs, id: &str) -> Slot {
-        let mut line = Some(InLine {
-            queue: self,
-            jobs,
-            id,
-        });
-        {
-            let mut st = self.lock();
-            st.waiting.push_back(id.to_string());
-            let place = st.waiting.len();
-            jobs.update(id, |r| r.queue_position = Some(place));
+    /// Puts job `id` at the end of the line, its place on its record (see [`Ticket::slot`]).
+    pub fn enter(self: &Arc<Self>, jobs: &Arc<Jobs>, id: &str) -> Ticket {
+        let mut st = self.lock();
+        st.waiting.push_back(id.to_string());
+        let place = st.waiting.len();
+        jobs.update(id, |r| r.queue_position = Some(place));
+        Ticket {
+            queue: self.clone(),
+            jobs: jobs.clone(),
+            id: id.to_string(),
+            served: false,
         }
-        loop {
-            let notified = self.changed.notified();
-            tokio::pin!(notified);
-            // Registered before the look, so a slot freed in between still wakes this wait.
-            notified.as_mut().enable();
-            {
-                let mut st = self.lock();
-                if st.running < self.workers && st.waiting.front().map(String::as_str) == Some(id) {
-                    st.waiting.pop_front();
-                    st.running += 1;
-                    if let Some(l) = line.take() {
-                        std::mem::forget(l);
-                    }
-                    renumber(&st, jobs, 0);
-                    drop(st);
-                    jobs.update(id, |r| r.queue_position = None);
-                    // The next in line may have a free slot too.
-                    self.changed.notify_waiters();
-                    return Slot {
-                        queue: self.clone(),
-                    };
-                }
-            }
-            notified.await;
-        }
+    }
+
+    /// [`PlanQueue::enter`] and [`Ticket::slot`] at once.
+    #[cfg(test)]
+    async fn slot(self: &Arc<Self>, jobs: &Arc<Jobs>, id: &str) -> Slot {
+        self.enter(jobs, id).slot().await
     }
 
     /// Jobs planning now and jobs waiting.
@@ -201,6 +220,42 @@ mod tests {
 
     fn q_waiting(q: &PlanQueue) -> usize {
         q.load().1
+    }
+
+    #[tokio::test]
+    async fn the_line_is_the_order_jobs_entered_it_not_the_order_they_start_waiting() {
+        let dir = tempfile::tempdir().unwrap();
+        let jobs = Arc::new(Jobs::open(dir.path()).unwrap());
+        let q = PlanQueue::new(1);
+        let ids: Vec<String> = (0..3).map(|_| job(&jobs)).collect();
+        let busy = q.slot(&jobs, &ids[0]).await;
+        // Submitted in order 1, 2; the task of 2 starts waiting before the task of 1.
+        let (first, second) = (q.enter(&jobs, &ids[1]), q.enter(&jobs, &ids[2]));
+        assert_eq!(
+            (place(&jobs, &ids[1]), place(&jobs, &ids[2])),
+            (Some(1), Some(2))
+        );
+        let second = tokio::spawn(second.slot());
+        tokio::task::yield_now().await;
+        let first = tokio::spawn(first.slot());
+        tokio::task::yield_now().await;
+        drop(busy);
+        let slot = tokio::time::timeout(Duration::from_secs(5), first)
+            .await
+            .expect("the first in line gets the slot")
+            .unwrap();
+        assert!(!second.is_finished(), "the second waits for the first");
+        assert_eq!(place(&jobs, &ids[2]), Some(1));
+        drop(slot);
+        tokio::time::timeout(Duration::from_secs(5), second)
+            .await
+            .expect("then the second")
+            .unwrap();
+        // A ticket dropped before its slot leaves the line.
+        let gone = q.enter(&jobs, &job(&jobs));
+        assert_eq!(q_waiting(&q), 1);
+        drop(gone);
+        assert_eq!(q_waiting(&q), 0);
     }
 
     #[test]

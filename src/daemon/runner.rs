@@ -16,6 +16,7 @@ use tokio::sync::oneshot;
 use super::error::{PlanningError, TaskEnded};
 use super::jobs::{ItemRecord, JobRecord, JobSource, JobState, Readback, TransferProgress};
 use super::prepare::{prepare, Prepared};
+use super::queue::Ticket;
 use super::terrains::load_within;
 use super::vehicle::{Upload, UploadResult, VehicleCommand, VehicleHandle};
 use super::Shared;
@@ -66,10 +67,12 @@ pub fn submit(shared: &Arc<Shared>, sub: Submission) -> JobRecord {
     tracing::info!(job = %record.id, mission = %escape_control(&sub.name), vehicle = %escape_control(&sub.vehicle), "job accepted");
     let sh = shared.clone();
     let id = record.id.clone();
+    // The place in line is taken now: jobs plan in the order they were submitted.
+    let ticket = shared.planning.enter(&shared.jobs, &id);
     shared.tracker.spawn(async move {
         let result_path = sub.result_path.clone();
         let (sh2, id2) = (sh.clone(), id.clone());
-        if let Err(why) = guarded(async move { run(&sh2, &id2, sub).await }).await {
+        if let Err(why) = guarded(async move { run(&sh2, &id2, sub, ticket).await }).await {
             tracing::error!(job = %id, error = %why, "job panicked");
             finish(
                 &sh,
@@ -150,9 +153,14 @@ fn finish(shared: &Shared, id: &str, state: JobState, reason: Option<String>) {
 
 /// Waits `queued` for a planning slot, then plans within `plan_time_limit_s`, counted from
 /// the slot; `None` once the job has ended (failed or cancelled).
-async fn plan(shared: &Arc<Shared>, id: &str, sub: &Submission) -> Option<Prepared> {
+async fn plan(
+    shared: &Arc<Shared>,
+    id: &str,
+    sub: &Submission,
+    ticket: Ticket,
+) -> Option<Prepared> {
     let slot = tokio::select! {
-        s = shared.planning.slot(&shared.jobs, id) => s,
+        s = ticket.slot() => s,
         () = shared.shutdown.cancelled() => {
             finish(shared, id, JobState::Cancelled, Some("the daemon shut down while the job waited to plan".into()));
             return None;
@@ -206,8 +214,8 @@ async fn plan(shared: &Arc<Shared>, id: &str, sub: &Submission) -> Option<Prepar
     None
 }
 
-async fn run(shared: &Arc<Shared>, id: &str, sub: Submission) {
-    let Some(prepared) = plan(shared, id, &sub).await else {
+async fn run(shared: &Arc<Shared>, id: &str, sub: Submission, ticket: Ticket) {
+    let Some(prepared) = plan(shared, id, &sub, ticket).await else {
         return;
     };
     if let Err(e) = crate::link::convert::check_encodable(&prepared.items) {

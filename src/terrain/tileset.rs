@@ -104,11 +104,6 @@ pub fn read_area(
     area: &LatLonBox,
     files: &mut dyn TerrainFiles,
 ) -> Result<TileArea, TerrainError> {
-    let fetch_error = |path: &str, source| TerrainError::Fetch {
-        path: path.to_string(),
-        by: by.to_string(),
-        source,
-    };
     let edges = [
         area.south_lat_deg,
         area.north_lat_deg,
@@ -133,131 +128,42 @@ pub fn read_area(
             limit: MAX_TILES,
         });
     }
-    let mut tiles = Vec::with_capacity(count);
-    for (row, lat) in lats.clone().rev().enumerate() {
-        for (col, lon) in lons.clone().enumerate() {
-            let name = tile_file_name(lat, lon, format);
-            let mut file = None;
-            for candidate in [name.clone(), name.to_ascii_lowercase()] {
-                let path = join(folder, &candidate);
-                if let Some(size) = files.size(&path).map_err(|e| fetch_error(&path, e))? {
-                    let side = match format {
-                        TileFormat::Hgt => Some(side_of(&path, size)?),
-                        TileFormat::Geotiff => None,
-                    };
-                    file = Some((path.clone(), side));
-                    break;
-                }
-            }
-            tiles.push(Tile {
-                row,
-                col,
-                name,
-                file,
-            });
-        }
-    }
-    // Samples per degree, from the tiles present; SRTM3 when none is (the error then lists them all).
-    // A GeoTIFF tells by decoding: the first is kept for the merge below.
-    let mut decoded: Option<(usize, Raster)> = None;
-    let first = tiles.iter().position(|t| t.file.is_some());
-    let side = match (first, format) {
-        (None, _) => 1201,
-        (Some(i), TileFormat::Hgt) => tiles[i].file.as_ref().and_then(|f| f.1).unwrap_or(1201),
-        (Some(i), TileFormat::Geotiff) => {
-            let (path, _) = tiles[i].file.clone().unwrap_or_default();
-            let raster = decode_tiff(&path, &tiles[i], files, &fetch_error)?;
-            let side = raster.rows;
-            decoded = Some((i, raster));
-            side
-        }
+    let mut set = Set {
+        folder,
+        format,
+        by,
+        files,
+        tiles: Vec::with_capacity(count),
+        decoded: None,
     };
-    if let Some((path, Some(other))) = tiles
-        .iter()
-        .filter_map(|t| t.file.as_ref())
-        .find(|f| f.1.is_some_and(|s| s != side))
-    {
-        return Err(TerrainError::TileResolutions {
-            first: tiles[first.unwrap_or(0)].file.clone().unwrap_or_default().0,
-            first_side: side,
-            second: path.clone(),
-            second_side: *other,
-        });
-    }
+    set.look_up(&lats, &lons)?;
+    let side = set.samples_per_side()?;
     let n = side - 1;
     let step = 1.0 / n as f64;
     // The lattice's north-west sample: the northernmost tiles' north edge, the westernmost's west.
-    let north = f64::from(*lats.end() + 1);
-    let west = f64::from(*lons.start());
-    let (rows, cols) = (lats.count() * n + 1, lons.count() * n + 1);
     let lattice = Georef::Geographic {
         nw_corner: LatLon {
-            lat_deg: north + step / 2.0,
-            lon_deg: west - step / 2.0,
+            lat_deg: f64::from(*lats.end() + 1) + step / 2.0,
+            lon_deg: f64::from(*lons.start()) - step / 2.0,
         },
         cell_lat_deg: step,
         cell_lon_deg: step,
     };
+    let (rows, cols) = (lats.count() * n + 1, lons.count() * n + 1);
     let window = window_in(&lattice, rows, cols, area)?;
     check_size(folder, window.rows, window.cols)?;
-
-    let missing: Vec<String> = tiles
-        .iter()
-        .filter(|t| t.file.is_none() && needed(t, &tiles, &window, n))
-        .map(|t| t.name.clone())
-        .collect();
-    if !missing.is_empty() {
-        return Err(TerrainError::MissingTiles {
-            folder: join(folder, ""),
-            missing,
-            south_lat_deg: area.south_lat_deg,
-            north_lat_deg: area.north_lat_deg,
-            west_lon_deg: area.west_lon_deg,
-            east_lon_deg: area.east_lon_deg,
-        });
-    }
+    set.check_present(&window, n, area)?;
 
     let padded = pad(&window, FILL_MARGIN_SAMPLES, rows, cols);
     let mut heights = vec![f64::NAN; padded.rows * padded.cols];
     let mut seams = SeamReport::default();
     let mut tiles_read = Vec::new();
-    for (i, tile) in tiles.iter().enumerate() {
-        let Some((path, _)) = &tile.file else {
+    for i in 0..set.tiles.len() {
+        let Some(part) = intersect(&footprint(&set.tiles[i], n), &padded) else {
             continue;
         };
-        let Some(part) = intersect(&footprint(tile, n), &padded) else {
+        let Some((path, values)) = set.part_of(i, &part, side)? else {
             continue;
-        };
-        let (first_row, first_col) = (part.row - tile.row * n, part.col - tile.col * n);
-        let values = match format {
-            TileFormat::Hgt => {
-                // The tile's rows that the part covers, whole: one contiguous read.
-                let row_bytes = side * 2;
-                let bytes = files
-                    .read_range(path, (first_row * row_bytes) as u64, part.rows * row_bytes)
-                    .map_err(|e| fetch_error(path, e))?;
-                hgt_part(&bytes, side, first_col, part.cols)
-            }
-            TileFormat::Geotiff => {
-                let raster = match decoded.take() {
-                    Some((j, r)) if j == i => r,
-                    _ => decode_tiff(path, tile, files, &fetch_error)?,
-                };
-                if raster.rows != side {
-                    return Err(TerrainError::TileResolutions {
-                        first: tiles[first.unwrap_or(0)].file.clone().unwrap_or_default().0,
-                        first_side: side,
-                        second: path.clone(),
-                        second_side: raster.rows,
-                    });
-                }
-                let w = CellWindow {
-                    row: first_row,
-                    col: first_col,
-                    ..part
-                };
-                crate::terrain::window::crop_values(&raster.heights_m, side, &w)
-            }
         };
         for (r, line) in values.chunks_exact(part.cols).enumerate() {
             let out = (part.row + r - padded.row) * padded.cols + (part.col - padded.col);
@@ -265,7 +171,7 @@ pub fn read_area(
                 seams.merge(kept, *v);
             }
         }
-        tiles_read.push(path.clone());
+        tiles_read.push(path);
     }
     let raster = Raster::new(
         folder,
@@ -286,6 +192,184 @@ pub fn read_area(
     })
 }
 
+/// The tiles an area meets, looked up in their folder, and the files that reach them.
+struct Set<'a> {
+    folder: &'a str,
+    format: TileFormat,
+    /// The terrain YAML naming the folder, for errors.
+    by: &'a str,
+    files: &'a mut dyn TerrainFiles,
+    /// Row-major from the north-west.
+    tiles: Vec<Tile>,
+    /// The first GeoTIFF, decoded to learn the resolution: (its index, its raster).
+    decoded: Option<(usize, Raster)>,
+}
+
+impl Set<'_> {
+    fn fetch_error(&self, path: &str, source: std::io::Error) -> TerrainError {
+        TerrainError::Fetch {
+            path: path.to_string(),
+            by: self.by.to_string(),
+            source,
+        }
+    }
+
+    /// Finds each tile of `lats` × `lons` (south-west corners) under its name or in lower case.
+    fn look_up(
+        &mut self,
+        lats: &std::ops::RangeInclusive<i32>,
+        lons: &std::ops::RangeInclusive<i32>,
+    ) -> Result<(), TerrainError> {
+        for (row, lat) in lats.clone().rev().enumerate() {
+            for (col, lon) in lons.clone().enumerate() {
+                let name = tile_file_name(lat, lon, self.format);
+                let mut file = None;
+                for candidate in [name.clone(), name.to_ascii_lowercase()] {
+                    let path = join(self.folder, &candidate);
+                    let size = self
+                        .files
+                        .size(&path)
+                        .map_err(|e| self.fetch_error(&path, e))?;
+                    if let Some(size) = size {
+                        let side = match self.format {
+                            TileFormat::Hgt => Some(side_of(&path, size)?),
+                            TileFormat::Geotiff => None,
+                        };
+                        file = Some((path, side));
+                        break;
+                    }
+                }
+                self.tiles.push(Tile {
+                    row,
+                    col,
+                    name,
+                    file,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    /// Samples per tile side, the same for every tile present (a GeoTIFF tells by decoding: the
+    /// first is kept for [`Set::part_of`]); SRTM3 when none is present (the error then lists them).
+    fn samples_per_side(&mut self) -> Result<usize, TerrainError> {
+        let Some(first) = self.tiles.iter().position(|t| t.file.is_some()) else {
+            return Ok(1201);
+        };
+        let side = match self.format {
+            TileFormat::Hgt => self.tiles[first].file.as_ref().and_then(|f| f.1),
+            TileFormat::Geotiff => None,
+        };
+        let side = match side {
+            Some(s) => s,
+            None => {
+                let raster = self.decode(first)?;
+                let side = raster.rows;
+                self.decoded = Some((first, raster));
+                side
+            }
+        };
+        let other = self.tiles.iter().find_map(|t| match &t.file {
+            Some((path, Some(s))) if *s != side => Some((path.clone(), *s)),
+            _ => None,
+        });
+        match other {
+            Some((path, s)) => Err(self.resolutions(&path, side, s)),
+            None => Ok(side),
+        }
+    }
+
+    fn resolutions(&self, path: &str, side: usize, other: usize) -> TerrainError {
+        let first = self.tiles.iter().find_map(|t| t.file.as_ref());
+        TerrainError::TileResolutions {
+            first: first.map(|f| f.0.clone()).unwrap_or_default(),
+            first_side: side,
+            second: path.to_string(),
+            second_side: other,
+        }
+    }
+
+    /// Refuses an area that needs a tile the folder lacks, naming every such tile.
+    fn check_present(
+        &self,
+        window: &CellWindow,
+        n: usize,
+        area: &LatLonBox,
+    ) -> Result<(), TerrainError> {
+        let missing: Vec<String> = self
+            .tiles
+            .iter()
+            .filter(|t| t.file.is_none() && needed(t, &self.tiles, window, n))
+            .map(|t| t.name.clone())
+            .collect();
+        if missing.is_empty() {
+            return Ok(());
+        }
+        Err(TerrainError::MissingTiles {
+            folder: join(self.folder, ""),
+            missing,
+            south_lat_deg: area.south_lat_deg,
+            north_lat_deg: area.north_lat_deg,
+            west_lon_deg: area.west_lon_deg,
+            east_lon_deg: area.east_lon_deg,
+        })
+    }
+
+    /// The values of tile `i` in `part` (lattice samples, row-major), with its path; `None` for a
+    /// tile the folder lacks.
+    fn part_of(
+        &mut self,
+        i: usize,
+        part: &CellWindow,
+        side: usize,
+    ) -> Result<Option<(String, Vec<f64>)>, TerrainError> {
+        let tile = &self.tiles[i];
+        let Some((path, _)) = tile.file.clone() else {
+            return Ok(None);
+        };
+        let n = side - 1;
+        let (first_row, first_col) = (part.row - tile.row * n, part.col - tile.col * n);
+        let values = match self.format {
+            TileFormat::Hgt => {
+                // The tile's rows that the part covers, whole: one contiguous read.
+                let row_bytes = side * 2;
+                let bytes = self
+                    .files
+                    .read_range(&path, (first_row * row_bytes) as u64, part.rows * row_bytes)
+                    .map_err(|e| self.fetch_error(&path, e))?;
+                hgt_part(&bytes, side, first_col, part.cols)
+            }
+            TileFormat::Geotiff => {
+                let raster = match self.decoded.take() {
+                    Some((j, r)) if j == i => r,
+                    _ => self.decode(i)?,
+                };
+                if raster.rows != side {
+                    return Err(self.resolutions(&path, side, raster.rows));
+                }
+                let w = CellWindow {
+                    row: first_row,
+                    col: first_col,
+                    ..*part
+                };
+                crate::terrain::window::crop_values(&raster.heights_m, side, &w)
+            }
+        };
+        Ok(Some((path, values)))
+    }
+
+    /// Tile `i`'s GeoTIFF, decoded whole and checked by [`decode_tiff`].
+    fn decode(&mut self, i: usize) -> Result<Raster, TerrainError> {
+        let tile = &self.tiles[i];
+        let path = tile.file.as_ref().map(|f| f.0.clone()).unwrap_or_default();
+        let bytes = self
+            .files
+            .read(&path)
+            .map_err(|e| self.fetch_error(&path, e))?;
+        decode_tiff(&path, &self.tiles[i].name, &bytes)
+    }
+}
+
 /// The samples `first_col .. first_col + cols` of each row of an `.hgt` tile's `bytes` (whole rows
 /// of `side` samples), metres, voids as NaN.
 fn hgt_part(bytes: &[u8], side: usize, first_col: usize, cols: usize) -> Vec<f64> {
@@ -299,17 +383,11 @@ fn hgt_part(bytes: &[u8], side: usize, first_col: usize, cols: usize) -> Vec<f64
         .collect()
 }
 
-/// Decodes the GeoTIFF tile at `path` and checks that it has the SRTM layout where its name puts
-/// it: `(n + 1)²` samples of `1 / n`° (n = 1200 or 3600) in EPSG:4326, centred on the whole
+/// Decodes the GeoTIFF tile `bytes` (at `path`, named `name`) and checks that it has the SRTM
+/// layout where its name puts it: `(n + 1)²` samples of `1 / n`° (n = 1200 or 3600) in EPSG:4326, centred on the whole
 /// degrees at its edges.
-fn decode_tiff(
-    path: &str,
-    tile: &Tile,
-    files: &mut dyn TerrainFiles,
-    fetch_error: &dyn Fn(&str, std::io::Error) -> TerrainError,
-) -> Result<Raster, TerrainError> {
-    let bytes = files.read(path).map_err(|e| fetch_error(path, e))?;
-    let raster = crate::terrain::geotiff::parse(path, &bytes, None)?.raster;
+fn decode_tiff(path: &str, name: &str, bytes: &[u8]) -> Result<Raster, TerrainError> {
+    let raster = crate::terrain::geotiff::parse(path, bytes, None)?.raster;
     let layout = |what: String| TerrainError::TileLayout {
         file: path.to_string(),
         what,
@@ -332,7 +410,7 @@ fn decode_tiff(
             "not in latitude/longitude degrees (EPSG:4326)".into(),
         ));
     };
-    let (lat, lon) = crate::terrain::hgt::tile_corner(&tile.name).unwrap_or((0, 0));
+    let (lat, lon) = crate::terrain::hgt::tile_corner(name).unwrap_or((0, 0));
     let want = (
         f64::from(lat) + 1.0 + step / 2.0,
         f64::from(lon) - step / 2.0,
