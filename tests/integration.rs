@@ -48,6 +48,7 @@ mod link_hostile;
 mod link_loss_rates;
 mod link_partners;
 mod link_pymavlink;
+mod link_radio;
 mod link_serial;
 mod link_sim_probes;
 mod link_transfer;

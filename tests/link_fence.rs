@@ -59,6 +59,7 @@ fn transfer() -> TransferConfig {
         min_item_timeout: Duration::from_millis(2),
         retries: 20,
         item_retries: 40,
+        pipeline: 1,
     }
 }
 

@@ -23,6 +23,7 @@ fn transfer() -> TransferConfig {
         min_item_timeout: Duration::from_millis(5),
         retries: 5,
         item_retries: 5,
+        pipeline: 1,
     }
 }
 
@@ -34,7 +35,7 @@ async fn upload_to(vehicle: &double::Double, verify: bool) -> Result<(), antplan
         home_item: HomeItem::Send,
         rules: Some(CompareRules::exact()),
     };
-    ops::upload(&mut link, &v, &mission(6), &options, &mut |_, _| {})
+    ops::upload(&mut link, &v, &mission(20), &options, &mut |_, _| {})
         .await
         .map(|_| ())
 }
@@ -122,12 +123,12 @@ async fn a_request_beyond_the_count_fails_at_once_without_starting_again() {
         1,
         Box::new(|_, msg| match msg {
             MavMessage::MISSION_COUNT(_) => vec![request(0)],
-            MavMessage::MISSION_ITEM_INT(i) => vec![request(i.seq + 10)],
+            MavMessage::MISSION_ITEM_INT(i) => vec![request(i.seq + 30)],
             _ => Vec::new(),
         }),
     );
     let err = fails_at_once(&vehicle).await;
-    assert_eq!(err, TransferError::BeyondCount { seq: 10, count: 6 });
+    assert_eq!(err, TransferError::BeyondCount { seq: 30, count: 20 });
 }
 
 #[tokio::test]
@@ -144,11 +145,13 @@ async fn an_accepted_before_the_last_item_fails_at_once_without_starting_again()
         }),
     );
     let err = fails_at_once(&vehicle).await;
+    // ArduPilot's items go out ahead of its requests (8 at first): the vehicle has not been
+    // sent items 8-19 and cannot hold them.
     assert_eq!(
         err,
         TransferError::EarlyAccept {
             delivered: 3,
-            total: 6
+            total: 20
         }
     );
 }

@@ -57,6 +57,12 @@ fn every_bundled_mission_uploads_verifies_downloads_and_clears_on_px4() {
         let out = antplan_ok(&["upload", &file, "--to", to, "--json"]);
         let doc: serde_json::Value = serde_json::from_str(&out).expect("upload --json");
         assert_eq!(doc["verified"], true, "{}: {out}", planned.name);
+        // PX4 reports its CRC32 of the stored list at upload and readback: they agreed.
+        assert!(
+            doc["mission_checksum"].as_u64().is_some_and(|c| c != 0),
+            "{}: {out}",
+            planned.name
+        );
         assert_eq!(doc["home_stripped"], true, "{}: {out}", planned.name);
         assert_eq!(
             doc["items"],

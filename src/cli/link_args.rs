@@ -71,12 +71,13 @@ pub struct LinkArgs {
     /// that only repeats requests makes no progress).
     #[arg(long, default_value = "1.5", value_parser = parse_secs, value_name = "S")]
     pub timeout: Duration,
-    /// Seconds before a download requests an item again, at most: the wait adapts to the
-    /// measured round trip (as TCP's retransmission timer) between --min-item-timeout and this.
+    /// Seconds before a download first requests an item again: the wait then adapts to the
+    /// measured round trip (as TCP's retransmission timer) between
+    /// --min-item-timeout and --timeout.
     #[arg(long, default_value = "0.25", value_parser = parse_secs, value_name = "S")]
     pub item_timeout: Duration,
-    /// The shortest wait before a download requests an item again (set it to --item-timeout for
-    /// a fixed wait).
+    /// The shortest wait before a download requests an item again (set it, --item-timeout and
+    /// --timeout alike for a fixed wait).
     #[arg(long, default_value = "0.02", value_parser = parse_secs, value_name = "S")]
     pub min_item_timeout: Duration,
     /// Resends of a request before giving up (raise it on lossy links).
@@ -97,6 +98,7 @@ impl LinkArgs {
             min_item_timeout: self.min_item_timeout.min(self.item_timeout),
             retries: self.retries,
             item_retries: self.item_retries,
+            pipeline: 1,
         }
     }
 

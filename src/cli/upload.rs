@@ -243,6 +243,10 @@ struct UploadJson {
     acknowledged: bool,
     verified: bool,
     rules: Option<String>,
+    /// The vehicle's mission checksum (MAVLink `opaque_id`, PX4's CRC32 of the list), reported
+    /// the same at upload and readback (absent: the vehicle reports none, as ArduPilot).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    mission_checksum: Option<u32>,
     /// Whole uploads made (1 when the vehicle never gave up and no restart was needed).
     attempts: u32,
     retries: u32,
@@ -489,6 +493,7 @@ fn print_json(args: &UploadArgs, sent: &Sent) -> anyhow::Result<()> {
         acknowledged: report.outcome.acknowledged,
         verified: report.verified.is_some(),
         rules: report.verified.as_ref().map(|v| v.rules.clone()),
+        mission_checksum: report.verified.as_ref().and_then(|v| v.checksum),
         attempts: report.attempts,
         retries: report.retries(),
         repeats_answered: report.outcome.repeats,
@@ -533,6 +538,11 @@ fn print_text(sent: &Sent) {
                 line.push_str(&format!(
                     "; {} params of commands ArduPilot stores in its own format not compared",
                     v.params_not_compared
+                ));
+            }
+            if let Some(id) = v.checksum {
+                line.push_str(&format!(
+                    "; the vehicle's mission checksum {id:#010x} the same at upload and readback"
                 ));
             }
             println!("{line}");

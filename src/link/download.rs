@@ -1,22 +1,26 @@
 //! Mission download, ground-station side, as a sans-IO state machine.
 //!
 //! MISSION_REQUEST_LIST (sent again every `timeout`, at most `retries` times) → MISSION_COUNT →
-//! MISSION_REQUEST_INT for each item in order → our MISSION_ACK. Here the ground station drives
-//! the retries: an item is requested again after the item timeout (adapted to the measured round
-//! trip, see [`RetransmitTimer`]), and the download gives up on it only once it was requested
-//! `1 + item_retries` times *and* the vehicle has sent no mission message for the silence window
-//! (`retries × timeout`, 7.5 s by default). A dead vehicle is thus reported within that window,
-//! while a live one on a lossy link is never abandoned for a handful of unlucky losses (at 10 %
-//! loss each way, a fixed 5 retries lose one item in 20 000, so one 500-item readback in 40).
-//! Items that arrive out of sequence are dropped and the expected one is requested again.
+//! MISSION_REQUEST_INT for the items → our MISSION_ACK. The items are requested in order, several
+//! at a time where the autopilot answers requests in any order (ArduPilot: up to
+//! [`TransferConfig::pipeline`], as many as the link carries, see [`Window`]), one at a
+//! time otherwise; they are kept by sequence number whatever order they arrive in. Here the
+//! ground station drives the retries: an item is requested again after the item timeout (adapted
+//! to the measured round trip and to the requests queued ahead, see [`RetransmitTimer`]), and the
+//! download gives up on it only once it was requested `1 + item_retries` times *and* the vehicle
+//! has sent no mission message for the silence window (`retries × timeout`, 7.5 s by default). A
+//! dead vehicle is thus reported within that window, while a live one on a lossy link is never
+//! abandoned for a handful of unlucky losses (at 10 % loss each way, a fixed 5 retries lose one
+//! item in 20 000, so one 500-item readback in 40). An item nobody asked for (past what was
+//! requested) is dropped and the first missing one requested again.
 //!
 //! The window is measured from the last progress (the count, or a new item), not from the last
 //! message: a vehicle that keeps answering with another item (item 0 forever) is live but gets
 //! nowhere, and fails with [`TransferError::DownloadStalled`] once the window passes without a
 //! new item.
 
-use std::collections::VecDeque;
-use std::time::Instant;
+use std::collections::{BTreeMap, VecDeque};
+use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::{
     MavMessage, MavMissionResult, MISSION_ACK_DATA, MISSION_REQUEST_INT_DATA,
@@ -26,7 +30,9 @@ use mavlink::dialects::ardupilotmega::{
 use super::convert::{command_in_dialect, is_mission_message, item_from_legacy, item_from_mavlink};
 use super::error::{AckContext, TransferError};
 use super::list::MissionList;
-use super::machine::{Input, Machine, Partner, Peers, Progress, RetransmitTimer, TransferConfig};
+use super::machine::{
+    Input, Machine, Partner, Peers, Progress, RetransmitTimer, TransferConfig, Window,
+};
 use crate::mission::MissionItem;
 
 /// A downloaded mission.
@@ -38,22 +44,31 @@ pub struct Downloaded {
     pub retries: u32,
     /// Items that came as legacy MISSION_ITEM (float coordinates, about 1 m precision).
     pub legacy_items: usize,
+    /// The list's checksum from MISSION_COUNT (`opaque_id`; 0: none reported).
+    pub mission_id: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum State {
     Listing {
         sends: u32,
+        sent_at: Instant,
         resend_at: Instant,
     },
     Fetching {
         count: u16,
-        sends: u32,
-        /// When the current item was first requested (for round-trip samples).
-        asked_at: Instant,
-        resend_at: Instant,
     },
     Finished,
+}
+
+/// One item request in flight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Ask {
+    /// Times it was sent.
+    sends: u32,
+    /// When it was last sent (a round-trip sample when `sends` is 1: Karn's rule).
+    sent_at: Instant,
+    resend_at: Instant,
 }
 
 /// The download state machine. [`Download::new`] queues MISSION_REQUEST_LIST.
@@ -65,13 +80,29 @@ pub struct Download {
     cfg: TransferConfig,
     state: State,
     rto: RetransmitTimer,
+    window: Window,
     /// The last mission message from the vehicle.
     last_heard: Instant,
     /// When the count or the last new item arrived.
     last_progress: Instant,
-    items: Vec<MissionItem>,
+    /// One slot per item of the count, filled as items arrive.
+    slots: Vec<Option<MissionItem>>,
+    received: usize,
+    /// Requests in flight, by sequence number.
+    asks: BTreeMap<u16, Ask>,
+    /// The first item never requested.
+    next_new: u16,
+    /// When the last loss was taken into account (see [`Download::on_item_timeouts`]).
+    loss_seen_at: Instant,
+    /// When the last new item arrived.
+    last_item_at: Option<Instant>,
+    /// The measured time between items arriving back to back (the link's rate: how long each
+    /// request queued ahead of another delays its answer), smoothed.
+    item_gap: Duration,
     legacy_items: usize,
     retries: u32,
+    /// The count's `opaque_id`.
+    mission_id: u32,
     /// The progress, kept when the items move into the outcome.
     progress: Progress,
     outbox: VecDeque<MavMessage>,
@@ -94,14 +125,23 @@ impl Download {
             cfg,
             state: State::Listing {
                 sends: 1,
+                sent_at: now,
                 resend_at: now + cfg.timeout,
             },
-            rto: RetransmitTimer::new(cfg.min_item_timeout, cfg.item_timeout),
+            rto: RetransmitTimer::new(cfg.min_item_timeout, cfg.item_timeout, cfg.timeout),
+            window: Window::new(cfg.pipeline),
             last_heard: now,
             last_progress: now,
-            items: Vec::new(),
+            slots: Vec::new(),
+            received: 0,
+            asks: BTreeMap::new(),
+            next_new: 0,
+            loss_seen_at: now,
+            last_item_at: None,
+            item_gap: Duration::ZERO,
             legacy_items: 0,
             retries: 0,
+            mission_id: 0,
             progress: Progress::default(),
             outbox: VecDeque::new(),
             outcome: None,
@@ -141,50 +181,76 @@ impl Download {
             }));
     }
 
-    fn next_seq(&self) -> u16 {
-        self.items.len() as u16
+    /// The first item not received yet (for errors: where the download stands).
+    fn first_missing(&self) -> u16 {
+        let seq = self.slots.iter().position(Option::is_none);
+        seq.map_or(self.slots.len(), |s| s) as u16
+    }
+
+    /// Requests new items while the window has room. Each waits the retransmission timeout
+    /// plus the measured item gap for every request ahead of it: on a rate-capped radio the
+    /// answers queue behind each other, and the 32nd answer of a burst comes a quarter of a
+    /// second after the first.
+    fn fill_window(&mut self, count: u16, now: Instant) {
+        while self.asks.len() < usize::from(self.window.size()) && self.next_new < count {
+            let seq = self.next_new;
+            self.next_new += 1;
+            self.queue_request(seq);
+            let queued = self.item_gap.saturating_mul(self.asks.len() as u32);
+            self.asks.insert(
+                seq,
+                Ask {
+                    sends: 1,
+                    sent_at: now,
+                    resend_at: now + self.rto.timeout() + queued,
+                },
+            );
+        }
     }
 
     fn finish(&mut self, result: Result<(), TransferError>) {
         self.progress = self.current_progress();
         self.state = State::Finished;
+        let items = std::mem::take(&mut self.slots).into_iter().flatten();
         self.outcome = Some(result.map(|()| Downloaded {
-            items: std::mem::take(&mut self.items),
+            items: items.collect(),
             retries: self.retries,
             legacy_items: self.legacy_items,
+            mission_id: self.mission_id,
         }));
     }
 
     fn current_progress(&self) -> Progress {
         let total = match self.state {
-            State::Fetching { count, .. } => usize::from(count),
-            _ => self.items.len(),
+            State::Fetching { count } => usize::from(count),
+            _ => self.received,
         };
         Progress {
-            done: self.items.len(),
+            done: self.received,
             total,
             retries: self.retries,
         }
     }
 
-    fn on_count(&mut self, count: u16, now: Instant) {
+    fn on_count(&mut self, count: u16, opaque_id: u32, now: Instant) {
         match self.state {
-            State::Listing { .. } => {
+            State::Listing { sent_at, .. } => {
+                self.mission_id = opaque_id;
+                // The first round-trip sample, before any item is requested: the list
+                // request's wait (1.5 s) outlasts a radio's round trip, so the count answers the
+                // last request sent (an answer to an earlier one would have come before it).
+                self.rto.sample(now.saturating_duration_since(sent_at));
                 if count == 0 {
                     self.queue_ack();
                     self.finish(Ok(()));
                 } else {
-                    self.queue_request(0);
                     self.last_progress = now;
-                    self.state = State::Fetching {
-                        count,
-                        sends: 1,
-                        asked_at: now,
-                        resend_at: now + self.rto.timeout(),
-                    };
+                    self.slots = vec![None; usize::from(count)];
+                    self.state = State::Fetching { count };
+                    self.fill_window(count, now);
                 }
             }
-            State::Fetching { count: first, .. } if first != count => {
+            State::Fetching { count: first } if first != count => {
                 self.finish(Err(TransferError::CountChanged { first, then: count }));
             }
             // The same count again answers a MISSION_REQUEST_LIST we repeated: nothing new.
@@ -193,45 +259,52 @@ impl Download {
     }
 
     fn on_item(&mut self, item: MissionItem, legacy: bool, now: Instant) {
-        let State::Fetching {
-            count,
-            sends,
-            asked_at,
-            ..
-        } = self.state
-        else {
+        let State::Fetching { count } = self.state else {
             return;
         };
-        let expected = self.next_seq();
-        if item.seq != expected {
-            if item.seq > expected {
-                // We missed the one we wanted (or the vehicle skipped ahead): ask again now.
-                self.retries += 1;
-                self.queue_request(expected);
+        let Some(ask) = self.asks.remove(&item.seq) else {
+            if item.seq >= self.next_new {
+                // Past what we asked for: we missed what we wanted (or the vehicle skipped
+                // ahead). Ask for the first missing item again now.
+                if let Some((&seq, ask)) = self.asks.iter_mut().next() {
+                    ask.sends += 1;
+                    ask.sent_at = now;
+                    ask.resend_at = now + self.rto.timeout();
+                    self.retries += 1;
+                    self.queue_request(seq);
+                }
             }
-            // A stale duplicate (seq < expected) answers a request we had repeated: drop it.
+            // Else a stale duplicate of an item we hold (it answers a request we repeated).
             return;
-        }
+        };
         if legacy {
             self.legacy_items += 1;
         }
-        if sends == 1 {
-            // Karn: only a request sent once gives an unambiguous round trip.
-            self.rto.sample(now.saturating_duration_since(asked_at));
+        if ask.sends == 1 {
+            // Karn: only a request sent once gives an unambiguous round trip. Items queued
+            // behind others come later by their place in line: the round trip is what the
+            // first of a burst sees, the gap what each one behind it adds.
+            let ahead = self.asks.range(..item.seq).count() as u32;
+            let rtt = now.saturating_duration_since(ask.sent_at);
+            self.rto
+                .sample(rtt.saturating_sub(self.item_gap.saturating_mul(ahead)));
+            self.window.answered();
         }
-        self.items.push(item);
+        if let (Some(last), false) = (self.last_item_at, self.asks.is_empty()) {
+            // Back to back (more were in flight): the gap measures the link's rate.
+            let gap = now.saturating_duration_since(last);
+            self.item_gap = (self.item_gap * 3 + gap) / 4;
+        }
+        self.last_item_at = Some(now);
+        let seq = usize::from(item.seq);
+        self.slots[seq] = Some(item);
+        self.received += 1;
         self.last_progress = now;
-        if self.items.len() == usize::from(count) {
+        if self.received == usize::from(count) {
             self.queue_ack();
             self.finish(Ok(()));
         } else {
-            self.queue_request(self.next_seq());
-            self.state = State::Fetching {
-                count,
-                sends: 1,
-                asked_at: now,
-                resend_at: now + self.rto.timeout(),
-            };
+            self.fill_window(count, now);
         }
     }
 
@@ -254,12 +327,82 @@ impl Download {
                 context: AckContext::Request("MISSION_REQUEST_LIST"),
             })),
             (error, _) => {
-                let seq = self.next_seq();
+                let seq = self.first_missing();
                 self.finish(Err(TransferError::Rejected {
                     result: error,
                     context: AckContext::Download { seq },
                 }))
             }
+        }
+    }
+
+    fn on_list_timeout(&mut self, sends: u32, now: Instant) {
+        if sends > self.cfg.retries {
+            self.finish(Err(TransferError::NoAnswer {
+                request: "MISSION_REQUEST_LIST",
+                attempts: sends,
+                timeout: self.cfg.timeout,
+            }));
+        } else {
+            self.retries += 1;
+            self.queue_list();
+            self.state = State::Listing {
+                sends: sends + 1,
+                sent_at: now,
+                resend_at: now + self.cfg.timeout,
+            };
+        }
+    }
+
+    /// Requests again every item whose wait has passed, or gives up on the first one that has
+    /// used its retries with the vehicle silent (or making no progress) for the window.
+    fn on_item_timeouts(&mut self, count: u16, now: Instant) {
+        let due: Vec<(u16, Ask)> = (self.asks.iter())
+            .filter(|(_, a)| now >= a.resend_at)
+            .map(|(&seq, &a)| (seq, a))
+            .collect();
+        if due.is_empty() {
+            return;
+        }
+        let silent = now.saturating_duration_since(self.last_heard);
+        let stalled = now.saturating_duration_since(self.last_progress);
+        let window = self.cfg.silence_window();
+        if let Some(&(seq, ask)) = due.iter().find(|(_, a)| a.sends > self.cfg.item_retries) {
+            let (total, attempts) = (count, ask.sends);
+            if silent >= window {
+                let waited = silent;
+                return self.finish(Err(TransferError::ItemTimeout {
+                    seq,
+                    total,
+                    attempts,
+                    waited,
+                }));
+            }
+            if stalled >= window {
+                let waited = stalled;
+                return self.finish(Err(TransferError::DownloadStalled {
+                    seq,
+                    total,
+                    attempts,
+                    waited,
+                }));
+            }
+        }
+        // One loss event for requests sent since the last one was seen (TCP's "once per
+        // window"): the window halves once, however many requests a burst of loss caught.
+        if due.iter().any(|(_, a)| a.sent_at >= self.loss_seen_at) {
+            self.window.lost();
+            self.loss_seen_at = now;
+        }
+        let wait = self.rto.timeout();
+        for (seq, _) in due {
+            if let Some(ask) = self.asks.get_mut(&seq) {
+                ask.sends += 1;
+                ask.sent_at = now;
+                ask.resend_at = now + wait;
+            }
+            self.retries += 1;
+            self.queue_request(seq);
         }
     }
 }
@@ -301,7 +444,7 @@ impl Machine for Download {
                 }
             }
             Input::Message(from, msg) if self.partner.is_ours(from, msg, mission) => match msg {
-                MavMessage::MISSION_COUNT(c) => self.on_count(c.count, now),
+                MavMessage::MISSION_COUNT(c) => self.on_count(c.count, c.opaque_id, now),
                 MavMessage::MISSION_ITEM_INT(i) => self.on_item(item_from_mavlink(i), false, now),
                 MavMessage::MISSION_ITEM(i) => self.on_item(item_from_legacy(i), true, now),
                 MavMessage::MISSION_ACK(a) => self.on_ack(a.mavtype),
@@ -309,57 +452,10 @@ impl Machine for Download {
             },
             Input::Message(..) => {}
             Input::Tick => match self.state {
-                State::Listing { sends, resend_at } if now >= resend_at => {
-                    if sends > self.cfg.retries {
-                        self.finish(Err(TransferError::NoAnswer {
-                            request: "MISSION_REQUEST_LIST",
-                            attempts: sends,
-                            timeout: self.cfg.timeout,
-                        }));
-                    } else {
-                        self.retries += 1;
-                        self.queue_list();
-                        self.state = State::Listing {
-                            sends: sends + 1,
-                            resend_at: now + self.cfg.timeout,
-                        };
-                    }
-                }
-                State::Fetching {
-                    count,
-                    sends,
-                    asked_at,
-                    resend_at,
-                } if now >= resend_at => {
-                    let seq = self.next_seq();
-                    let silent = now.saturating_duration_since(self.last_heard);
-                    let stalled = now.saturating_duration_since(self.last_progress);
-                    let window = self.cfg.silence_window();
-                    if sends > self.cfg.item_retries && silent >= window {
-                        self.finish(Err(TransferError::ItemTimeout {
-                            seq,
-                            total: count,
-                            attempts: sends,
-                            waited: silent,
-                        }));
-                    } else if sends > self.cfg.item_retries && stalled >= window {
-                        self.finish(Err(TransferError::DownloadStalled {
-                            seq,
-                            total: count,
-                            attempts: sends,
-                            waited: stalled,
-                        }));
-                    } else {
-                        self.retries += 1;
-                        self.queue_request(seq);
-                        self.state = State::Fetching {
-                            count,
-                            sends: sends + 1,
-                            asked_at,
-                            resend_at: now + self.rto.timeout(),
-                        };
-                    }
-                }
+                State::Listing {
+                    sends, resend_at, ..
+                } if now >= resend_at => self.on_list_timeout(sends, now),
+                State::Fetching { count } => self.on_item_timeouts(count, now),
                 _ => {}
             },
         }
@@ -371,7 +467,8 @@ impl Machine for Download {
 
     fn deadline(&self) -> Option<Instant> {
         match self.state {
-            State::Listing { resend_at, .. } | State::Fetching { resend_at, .. } => Some(resend_at),
+            State::Listing { resend_at, .. } => Some(resend_at),
+            State::Fetching { .. } => self.asks.values().map(|a| a.resend_at).min(),
             State::Finished => None,
         }
     }
@@ -482,6 +579,22 @@ mod tests {
     }
 
     #[test]
+    fn the_count_s_checksum_is_kept() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(1);
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        let MavMessage::MISSION_COUNT(mut c) = count(1) else {
+            unreachable!()
+        };
+        c.opaque_id = 0x5eed_f00d;
+        feed(&mut d, &h, MavMessage::MISSION_COUNT(c), t0);
+        feed(&mut d, &h, item(&items, 0), t0);
+        assert_eq!(d.poll_outcome().unwrap().unwrap().mission_id, 0x5eed_f00d);
+    }
+
+    #[test]
     fn an_empty_mission_is_acked_at_once() {
         let t0 = Instant::now();
         let mut d = Download::new(peers(), TransferConfig::default(), t0);
@@ -498,30 +611,137 @@ mod tests {
         let cfg = TransferConfig::default();
         let mut d = Download::new(peers(), cfg, t0);
         drain(&mut d);
-        feed(&mut d, &h, count(2), t0);
-        assert_eq!(d.deadline(), Some(t0 + Duration::from_millis(250)));
+        // A radio's 0.6 s round trip: the wait starts at SRTT + 4·RTTVAR = 1.8 s, capped at the
+        // 1.5 s timeout (the protocol's 250 ms would ask for every item three times).
+        let t1 = t0 + Duration::from_millis(600);
+        feed(&mut d, &h, count(2), t1);
+        assert_eq!(d.deadline(), Some(t1 + Duration::from_millis(1500)));
         let mut requests = 1;
-        let mut at = t0;
+        let mut at = t1;
         while d.deadline().is_some() {
             at = d.deadline().unwrap();
             d.handle(Input::Tick, at);
             requests += requested(&drain(&mut d)).len();
         }
-        // A silent vehicle: a request every 250 ms until both 1 + 5 requests went out and 7.5 s
-        // passed without a mission message from it.
-        assert_eq!(requests, 30);
-        assert_eq!(at - t0, Duration::from_millis(7500));
+        // A silent vehicle: a request every 1.5 s until both 1 + 5 requests went out and 7.5 s
+        // passed without a mission message from it (at the first deadline after both: 9 s).
+        assert_eq!(requests, 6);
+        assert_eq!(at - t1, Duration::from_millis(9000));
         let err = d.poll_outcome().unwrap().unwrap_err();
         assert!(matches!(
             err,
             TransferError::ItemTimeout {
                 seq: 0,
                 total: 2,
-                attempts: 30,
+                attempts: 6,
                 ..
             }
         ));
-        assert!(err.to_string().contains("after 30 requests"), "{err}");
+        assert!(err.to_string().contains("after 6 requests"), "{err}");
+    }
+
+    #[test]
+    fn before_any_answer_the_protocol_s_item_timeout_applies() {
+        // The count of a repeated list request gives the first sample from the last one sent.
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut d = Download::new(peers(), TransferConfig::default(), t0);
+        drain(&mut d);
+        let relisted = d.deadline().unwrap();
+        d.handle(Input::Tick, relisted);
+        assert!(matches!(
+            &drain(&mut d)[..],
+            [MavMessage::MISSION_REQUEST_LIST(_)]
+        ));
+        let t1 = relisted + Duration::from_millis(2);
+        feed(&mut d, &h, count(2), t1);
+        // 2 ms + 4 × 1 ms, under the 20 ms floor.
+        assert_eq!(d.deadline(), Some(t1 + Duration::from_millis(20)));
+    }
+
+    /// A download with ArduPilot's pipelining.
+    fn pipelined() -> TransferConfig {
+        TransferConfig::default().for_autopilot(3)
+    }
+
+    #[test]
+    fn pipelines_requests_within_the_window_and_keeps_items_by_seq() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(20);
+        let mut d = Download::new(peers(), pipelined(), t0);
+        drain(&mut d);
+        // The initial window: 8 requests at once.
+        assert_eq!(
+            requested(&feed(&mut d, &h, count(20), t0)),
+            (0..8).collect::<Vec<_>>()
+        );
+        // Answers out of order are kept; each grows the window by one, so two new requests
+        // follow each answer.
+        assert_eq!(requested(&feed(&mut d, &h, item(&items, 3), t0)), [8, 9]);
+        assert_eq!(requested(&feed(&mut d, &h, item(&items, 0), t0)), [10, 11]);
+        // A duplicate changes nothing.
+        assert!(feed(&mut d, &h, item(&items, 3), t0).is_empty());
+        let mut pending: Vec<u16> = (1..20).filter(|s| *s != 3).collect();
+        pending.reverse();
+        while let Some(seq) = pending.pop() {
+            feed(&mut d, &h, item(&items, seq), t0);
+        }
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(
+            got.items.iter().map(|i| i.seq).collect::<Vec<_>>(),
+            (0..20).collect::<Vec<_>>()
+        );
+        assert_eq!(got.retries, 0);
+    }
+
+    #[test]
+    fn a_lost_item_in_the_pipeline_is_asked_again_alone_and_halves_the_window() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let items = mission(40);
+        let mut d = Download::new(peers(), pipelined(), t0);
+        drain(&mut d);
+        feed(&mut d, &h, count(40), t0);
+        // Items 1..8 answered, item 0 lost: the window grew to 15 meanwhile.
+        let t1 = t0 + Duration::from_millis(2);
+        let mut asked: Vec<u16> = (0..8).collect();
+        for seq in 1..8 {
+            asked.extend(requested(&feed(&mut d, &h, item(&items, seq), t1)));
+        }
+        assert_eq!(asked, (0..22).collect::<Vec<_>>());
+        // Only item 0 is due first (the count came at once: the 20 ms floor).
+        let due = d.deadline().unwrap();
+        assert_eq!(due, t0 + Duration::from_millis(20));
+        d.handle(Input::Tick, due);
+        assert_eq!(requested(&drain(&mut d)), [0]);
+        assert_eq!(d.window.size(), 7);
+        for seq in 0..40 {
+            if !(1..8).contains(&seq) {
+                feed(&mut d, &h, item(&items, seq), due);
+            }
+        }
+        let got = d.poll_outcome().unwrap().unwrap();
+        assert_eq!(got.items.len(), 40);
+        assert_eq!(got.retries, 1);
+    }
+
+    #[test]
+    fn only_ardupilot_gets_pipeline() {
+        let cfg = TransferConfig::default();
+        assert_eq!(cfg.pipeline, 1);
+        assert_eq!(cfg.for_autopilot(3).pipeline, 32);
+        // PX4 (12) and the rest: one at a time, even when configured otherwise.
+        let wide = TransferConfig {
+            pipeline: 64,
+            ..cfg
+        };
+        assert_eq!(wide.for_autopilot(12).pipeline, 1);
+        assert_eq!(wide.for_autopilot(3).pipeline, 64);
+        let mut d = Download::new(peers(), cfg.for_autopilot(12), Instant::now());
+        drain(&mut d);
+        let out = feed(&mut d, &vehicle_header(), count(5), Instant::now());
+        assert_eq!(requested(&out), [0]);
     }
 
     #[test]

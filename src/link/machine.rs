@@ -143,14 +143,15 @@ fn mission_address(msg: &MavMessage) -> Option<(MavMissionType, u8, u8)> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct TransferConfig {
     /// How long to wait for the answer to MISSION_COUNT, MISSION_REQUEST_LIST or
-    /// MISSION_CLEAR_ALL before sending it again; also the unit of the upload's silence window.
+    /// MISSION_CLEAR_ALL before sending it again; also the unit of the upload's silence window,
+    /// and the longest wait before a download requests an item again.
     pub timeout: Duration,
-    /// How long a download waits for a MISSION_ITEM_INT before requesting it again, at most:
-    /// once round trips have been measured the wait adapts to them (see [`RetransmitTimer`]),
-    /// never below `min_item_timeout`.
+    /// How long a download first waits for a MISSION_ITEM_INT before requesting it again: once
+    /// round trips have been measured the wait adapts to them (see [`RetransmitTimer`]), between
+    /// `min_item_timeout` and `timeout`.
     pub item_timeout: Duration,
-    /// The shortest wait before a download requests an item again (equal to `item_timeout`:
-    /// no adaptation).
+    /// The shortest wait before a download requests an item again (equal to `item_timeout`
+    /// and `timeout`: a fixed wait).
     pub min_item_timeout: Duration,
     /// How many times a request (COUNT, REQUEST_LIST, CLEAR_ALL) is sent again before giving up.
     /// During an upload the vehicle drives the retries; we give up after `retries × timeout`
@@ -160,7 +161,21 @@ pub struct TransferConfig {
     /// gives up only once the silence window (see [`TransferConfig::silence_window`]) has also
     /// passed with the vehicle silent or sending no new item.
     pub item_retries: u32,
+    /// How many messages a transfer keeps in flight (1: one at a time, as the protocol
+    /// describes and every autopilot accepts): a download's item requests, and an upload's
+    /// items sent ahead of the vehicle's requests, each within a [`Window`] that grows while the
+    /// link keeps up. [`TransferConfig::for_autopilot`] raises it to [`ARDUPILOT_PIPELINE`] for
+    /// ArduPilot, which answers requests for any item in any order and takes an item it has
+    /// not requested yet when it is the next one (MissionItemProtocol::handle_mission_item
+    /// checks only the sequence); PX4 answers only the next item or the previous one again (a
+    /// lost request would end a pipelined download there).
+    pub pipeline: u16,
 }
+
+/// The messages in flight of a transfer with ArduPilot, at most (see [`Window`]): enough to
+/// fill a 57 600-baud radio with a 0.6 s round trip (about 115 items/s × 0.6 s = 69 items,
+/// halved because telemetry shares the radio) without queueing a whole mission at once.
+pub const ARDUPILOT_PIPELINE: u16 = 32;
 
 impl Default for TransferConfig {
     fn default() -> Self {
@@ -170,6 +185,7 @@ impl Default for TransferConfig {
             min_item_timeout: Duration::from_millis(20),
             retries: 5,
             item_retries: 5,
+            pipeline: 1,
         }
     }
 }
@@ -180,28 +196,50 @@ impl TransferConfig {
     pub fn silence_window(&self) -> Duration {
         self.timeout.saturating_mul(self.retries.max(1))
     }
+
+    /// The configuration for a vehicle whose heartbeat names `autopilot` (MAV_AUTOPILOT):
+    /// transfers pipelined for ArduPilot (3), one message at a time for every other autopilot.
+    /// A configuration that already allows a deeper pipeline keeps it.
+    pub fn for_autopilot(self, autopilot: u8) -> TransferConfig {
+        const ARDUPILOTMEGA: u8 = 3;
+        let pipeline = if autopilot == ARDUPILOTMEGA {
+            self.pipeline.max(ARDUPILOT_PIPELINE)
+        } else {
+            1
+        };
+        TransferConfig { pipeline, ..self }
+    }
 }
 
 /// The wait before a request is sent again, adapted to the measured round trip as TCP does
 /// (RFC 6298: RTO = SRTT + 4·RTTVAR, from samples of requests answered without a resend, Karn's
-/// rule), clamped between a floor and the configured timeout; the configured timeout until the
-/// first sample. On a link with a 2 ms round trip a lost item then costs the floor, not 250 ms;
-/// on a slow radio link the wait grows back towards the configured timeout.
+/// rule), clamped between a floor and a ceiling; an initial wait until the first sample. On a
+/// link with a 2 ms round trip a lost item then costs the floor, not 250 ms; on a radio with a
+/// 0.6 s round trip the wait grows past it instead of asking for every item three times.
+///
+/// A wait below the round trip would never see an answer to a request sent once, so the first
+/// sample must come from a request with a longer wait: the download takes it from its
+/// MISSION_REQUEST_LIST (1.5 s) and the count. Losses do not lengthen the wait (TCP doubles
+/// it): the mission links lose at random more than they congest, a longer wait would leave
+/// fewer requests within the silence window, and the download's [`Window`] answers congestion.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RetransmitTimer {
     srtt_s: Option<f64>,
     rttvar_s: f64,
     min: Duration,
+    initial: Duration,
     max: Duration,
 }
 
 impl RetransmitTimer {
-    /// A timer between `min` and `max` (`max` until the first sample).
-    pub fn new(min: Duration, max: Duration) -> RetransmitTimer {
+    /// A timer between `min` and `max`, `initial` until the first sample.
+    pub fn new(min: Duration, initial: Duration, max: Duration) -> RetransmitTimer {
+        let max = max.max(min);
         RetransmitTimer {
             srtt_s: None,
             rttvar_s: 0.0,
-            min: min.min(max),
+            min,
+            initial: initial.clamp(min, max),
             max,
         }
     }
@@ -224,13 +262,51 @@ impl RetransmitTimer {
     /// The current wait.
     pub fn timeout(&self) -> Duration {
         match self.srtt_s {
-            None => self.max,
-            Some(srtt) => {
-                // 1 ms clock granularity, as RFC 6298's G.
-                let rto = srtt + (4.0 * self.rttvar_s).max(0.001);
-                Duration::from_secs_f64(rto).clamp(self.min, self.max)
-            }
+            None => self.initial,
+            // 1 ms clock granularity, as RFC 6298's G.
+            Some(srtt) => Duration::from_secs_f64(srtt + (4.0 * self.rttvar_s).max(0.001))
+                .clamp(self.min, self.max),
         }
+    }
+}
+
+/// How many item requests a download keeps in flight: TCP's congestion window in whole
+/// requests. It starts at [`Window::INITIAL`] (at most the configured ceiling), grows by one for
+/// each item answered to a request sent once (doubling per round trip while the link keeps up)
+/// and halves when a request has to be sent again (the link lost or queued too much). So the
+/// download fills what the link carries, measured, instead of a fixed guess.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Window {
+    size: u16,
+    max: u16,
+}
+
+impl Window {
+    /// Requests in flight before anything is measured.
+    pub const INITIAL: u16 = 8;
+
+    /// A window of at most `max` requests (at least 1).
+    pub fn new(max: u16) -> Window {
+        let max = max.max(1);
+        Window {
+            size: Window::INITIAL.min(max),
+            max,
+        }
+    }
+
+    /// The requests that may be in flight now.
+    pub fn size(&self) -> u16 {
+        self.size
+    }
+
+    /// An item came back for a request sent once.
+    pub fn answered(&mut self) {
+        self.size = self.size.saturating_add(1).min(self.max);
+    }
+
+    /// A request had to be sent again.
+    pub fn lost(&mut self) {
+        self.size = (self.size / 2).max(1);
     }
 }
 
@@ -264,4 +340,50 @@ pub trait Machine {
 
     /// Where the transfer is.
     fn progress(&self) -> Progress;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_wait_follows_the_round_trip_within_its_bounds() {
+        let ms = Duration::from_millis;
+        let mut t = RetransmitTimer::new(ms(20), ms(250), ms(1500));
+        assert_eq!(t.timeout(), ms(250));
+        // A radio: 0.6 s. SRTT + 4·RTTVAR = 1.8 s, capped at 1.5 s; then it settles towards
+        // the round trip as the variance decays.
+        t.sample(ms(600));
+        assert_eq!(t.timeout(), ms(1500));
+        for _ in 0..40 {
+            t.sample(ms(600));
+        }
+        let settled = t.timeout();
+        assert!(settled > ms(600) && settled < ms(700), "{settled:?}");
+        // A fast link: the floor.
+        let mut t = RetransmitTimer::new(ms(20), ms(250), ms(1500));
+        t.sample(ms(1));
+        assert_eq!(t.timeout(), ms(20));
+    }
+
+    #[test]
+    fn the_window_grows_by_answers_and_halves_by_losses() {
+        let mut w = Window::new(32);
+        assert_eq!(w.size(), Window::INITIAL);
+        for _ in 0..100 {
+            w.answered();
+        }
+        assert_eq!(w.size(), 32);
+        w.lost();
+        assert_eq!(w.size(), 16);
+        for _ in 0..10 {
+            w.lost();
+        }
+        assert_eq!(w.size(), 1);
+        // One at a time stays one at a time.
+        let mut w = Window::new(1);
+        w.answered();
+        assert_eq!(w.size(), 1);
+        assert_eq!(Window::new(0).size(), 1);
+    }
 }

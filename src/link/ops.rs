@@ -195,7 +195,7 @@ pub async fn upload_list(
         list,
         to_send.clone(),
         peers,
-        opts.transfer,
+        opts.transfer.for_autopilot(vehicle.autopilot),
         opts.verify.then_some(rules),
         RestartPolicy::default(),
         Instant::now(),
@@ -257,7 +257,7 @@ pub async fn replace_in_flight(
         .rules
         .unwrap_or_else(|| CompareRules::for_autopilot(vehicle.autopilot, vehicle.mav_type));
     let cfg = InFlightConfig {
-        transfer: opts.transfer,
+        transfer: opts.transfer.for_autopilot(vehicle.autopilot),
         ..InFlightConfig::default()
     };
     let peers = link.peers(vehicle);
@@ -419,7 +419,12 @@ pub async fn download_list(
 ) -> Result<Downloaded, LinkError> {
     let peers = link.peers(vehicle);
     link.run(
-        Download::of_list(list, peers, transfer, Instant::now()),
+        Download::of_list(
+            list,
+            peers,
+            transfer.for_autopilot(vehicle.autopilot),
+            Instant::now(),
+        ),
         &mut |p| observe(Phase::Download, p),
     )
     .await

@@ -279,6 +279,7 @@ impl Machine for Readback {
                                     items: Vec::new(),
                                     retries: self.retries,
                                     legacy_items: 0,
+                                    mission_id: 0,
                                 }),
                                 true,
                             );

@@ -1,19 +1,26 @@
 //! Mission upload, ground-station side, as a sans-IO state machine.
 //!
-//! MISSION_COUNT goes out and is sent again every `timeout` until the vehicle requests its first
-//! item (at most `retries` times). From then on the vehicle drives: every MISSION_REQUEST_INT (and
-//! legacy MISSION_REQUEST) is answered with the MISSION_ITEM_INT it asks for, in whatever order,
-//! repeats included; nothing is ever pushed unasked. The transfer ends with the vehicle's
-//! MISSION_ACK, or with `retries × timeout` without any mission message from the vehicle. If that
-//! silence comes after every item was delivered, the final ACK was probably lost: the upload is
-//! reported as delivered but unacknowledged, and the readback decides.
+//! MISSION_COUNT goes out and is sent again every `timeout` until the vehicle requests item 0
+//! (at most `retries` times; a request for another item before it is an earlier transfer's).
+//! From then on the vehicle drives: every MISSION_REQUEST_INT (and legacy MISSION_REQUEST) is
+//! answered with the MISSION_ITEM_INT it asks for, in whatever order, repeats included. With
+//! ArduPilot ([`TransferConfig::pipeline`] above 1) the items are streamed: up to a window of
+//! items goes out ahead of the requests, since ArduPilot takes the next item whether or not it
+//! asked for it yet; each request then confirms the items before it, a repeated request or an
+//! INVALID_SEQUENCE (an item that arrived before a lost one) sends the missing item again, and
+//! the items sent before it again after it (go-back-N). Over a radio with a 0.6 s round trip
+//! this is the difference between one item per round trip (100 items: 65 s) and the radio's
+//! byte rate (4 s). Every other autopilot gets nothing unasked. The transfer ends with the
+//! vehicle's MISSION_ACK, or with `retries × timeout` without any mission message from the
+//! vehicle. If that silence comes after every item was delivered, the final ACK was probably
+//! lost: the upload is reported as delivered but unacknowledged, and the readback decides.
 //!
 //! The transfer is bounded by progress, not by traffic: once the same window passes without a
 //! request for a new item, a vehicle that kept asking for items already sent (more than
 //! `2 × retries` times since its last new item: item 0 forever) fails with
 //! [`TransferError::UploadStalled`], which is not worth starting again; one that asked fewer
-//! times (our answers were lost on a bad link) counts as silent, and is started again. Once the vehicle has started asking for this upload's
-//! items, a request beyond the count or an ACCEPTED before every item was asked for fails at
+//! times (our answers were lost on a bad link) counts as silent, and is started again. Once the
+//! vehicle has started asking for this upload's items, a request beyond the count or an ACCEPTED before every item was asked for fails at
 //! once ([`TransferError::BeyondCount`], [`TransferError::EarlyAccept`]): retrying cannot make
 //! that vehicle's answer right. Before its first request such messages may be stale answers to
 //! an earlier transfer, and are ignored.
@@ -28,7 +35,7 @@ use mavlink::dialects::ardupilotmega::{
 use super::convert::{is_mission_message, item_to_mavlink};
 use super::error::{AckContext, TransferError};
 use super::list::MissionList;
-use super::machine::{Input, Machine, Partner, Peers, Progress, TransferConfig};
+use super::machine::{Input, Machine, Partner, Peers, Progress, TransferConfig, Window};
 use crate::mission::MissionItem;
 
 /// How an upload ended when it did not fail.
@@ -45,6 +52,8 @@ pub struct UploadOutcome {
     pub count_resends: u32,
     /// INVALID_SEQUENCE ACKs tolerated because they answered a repeated item.
     pub invalid_sequence_tolerated: u32,
+    /// The mission checksum of the accepting MISSION_ACK (`opaque_id`; 0: none reported).
+    pub mission_id: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -73,8 +82,22 @@ pub struct Upload {
     wire: Vec<MISSION_ITEM_INT_DATA>,
     items: Vec<MissionItem>,
     times_sent: Vec<u32>,
+    /// When each item was last sent.
+    sent_at: Vec<Option<Instant>>,
     delivered: usize,
     last_sent: Option<u16>,
+    /// The highest item the vehicle has requested: it holds every item before it.
+    asked: Option<u16>,
+    /// Items sent ahead of the vehicle's requests (ArduPilot, see [`Upload::streaming`]).
+    streaming: bool,
+    /// The first item never sent.
+    next_new: u16,
+    /// Items ahead of the vehicle's requests, at most.
+    window: Window,
+    /// The item sent again at once after an INVALID_SEQUENCE (once per item).
+    fast_resent: Option<u16>,
+    /// When the last request arrived (streaming: a repeat crossing a copy sent after it).
+    asked_at: Instant,
     /// Requests for items already sent since the last new one.
     repeats_since_progress: u32,
     /// The last mission message from the vehicle.
@@ -86,6 +109,9 @@ pub struct Upload {
     outbox: VecDeque<MavMessage>,
     outcome: Option<Result<UploadOutcome, TransferError>>,
     stats: UploadOutcome,
+    /// An INVALID_SEQUENCE no resend of ours explains, and when it becomes final: see
+    /// [`Upload::doubt`].
+    doubted: Option<(TransferError, Instant)>,
 }
 
 /// The most repeats of items already sent, within one window without a new item, that still
@@ -145,10 +171,17 @@ impl Upload {
             partner: Partner::new(peers),
             cfg,
             times_sent: vec![0; items.len()],
+            sent_at: vec![None; items.len()],
             wire,
             items,
             delivered: 0,
             last_sent: None,
+            asked: None,
+            streaming: cfg.pipeline > 1,
+            next_new: 0,
+            window: Window::new(cfg.pipeline),
+            fast_resent: None,
+            asked_at: now,
             repeats_since_progress: 0,
             last_heard: now,
             state: State::Announcing {
@@ -158,12 +191,14 @@ impl Upload {
             ack_grace: None,
             outbox: VecDeque::new(),
             outcome: None,
+            doubted: None,
             stats: UploadOutcome {
                 acknowledged: false,
                 items_sent: 0,
                 repeats: 0,
                 count_resends: 0,
                 invalid_sequence_tolerated: 0,
+                mission_id: 0,
             },
         };
         upload.queue_count();
@@ -212,12 +247,45 @@ impl Upload {
         self.outcome = Some(result.map(|()| self.stats.clone()));
     }
 
+    /// Whether the vehicle has every item: each one sent and, when streaming, the last one
+    /// requested (the vehicle asks for items in order, so it holds all before it).
     fn all_delivered(&self) -> bool {
-        self.delivered == self.items.len()
+        let n = self.items.len();
+        self.delivered == n && (!self.streaming || n == 0 || self.asked == Some((n - 1) as u16))
+    }
+
+    /// Items the vehicle is known to hold or to have asked for (for progress and errors).
+    fn confirmed(&self) -> usize {
+        if self.streaming {
+            self.asked
+                .map_or(0, |a| usize::from(a) + 1)
+                .min(self.delivered)
+        } else {
+            self.delivered
+        }
+    }
+
+    fn send_item(&mut self, seq: u16, now: Instant) {
+        let i = usize::from(seq);
+        if self.times_sent[i] == 0 {
+            self.delivered += 1;
+        }
+        self.times_sent[i] += 1;
+        self.sent_at[i] = Some(now);
+        self.stats.items_sent += 1;
+        self.last_sent = Some(seq);
+        self.next_new = self.next_new.max(seq + 1);
+        self.outbox
+            .push_back(MavMessage::MISSION_ITEM_INT(self.wire[i].clone()));
     }
 
     fn on_request(&mut self, seq: u16, now: Instant) {
-        let Some(wire) = self.wire.get(usize::from(seq)) else {
+        if self.doubted.take().is_some() {
+            // The vehicle asks on: the INVALID_SEQUENCE answered a copy of an item the link
+            // duplicated or delayed, and the vehicle waits for the one it wants.
+            self.stats.invalid_sequence_tolerated += 1;
+        }
+        if usize::from(seq) >= self.wire.len() {
             if let State::Transferring { .. } = self.state {
                 return self.finish(Err(TransferError::BeyondCount {
                     seq,
@@ -232,21 +300,50 @@ impl Upload {
                 "vehicle requested an item beyond the mission"
             );
             return;
+        }
+        if seq != 0 && matches!(self.state, State::Announcing { .. }) {
+            // Every transfer starts at item 0: a request for another before any request of
+            // ours is the vehicle still serving an earlier attempt (whose COUNT we gave up
+            // on). Answering it would let that transfer finish with our items under its count;
+            // our MISSION_COUNT, sent again, starts it over.
+            tracing::debug!(seq, "ignoring a request of an earlier transfer");
+            return;
+        }
+        let new_item = if self.streaming {
+            self.asked.is_none_or(|a| seq > a)
+        } else {
+            self.times_sent[usize::from(seq)] == 0
         };
-        let sent = &mut self.times_sent[usize::from(seq)];
-        let new_item = *sent == 0;
+        if self.streaming && self.asked.is_some_and(|a| seq < a) {
+            // A stale repeat of a request the vehicle has moved past (its 1 s timer crossed
+            // our resend): answering it would only draw an INVALID_SEQUENCE.
+            return;
+        }
+        let needs_sending = !self.streaming || self.stream_needs(seq, new_item);
         if new_item {
-            self.delivered += 1;
+            if let (true, Some(before)) = (self.streaming, self.asked) {
+                // The request for `seq` confirms every item from the last one asked for.
+                for _ in before..seq {
+                    self.window.answered();
+                }
+            }
+            self.asked = Some(seq);
+            self.fast_resent = None;
             self.repeats_since_progress = 0;
         } else {
             self.stats.repeats += 1;
             self.repeats_since_progress += 1;
         }
-        *sent += 1;
-        self.stats.items_sent += 1;
-        self.last_sent = Some(seq);
-        self.outbox
-            .push_back(MavMessage::MISSION_ITEM_INT(wire.clone()));
+        self.asked_at = now;
+        if needs_sending {
+            if self.streaming && self.times_sent[usize::from(seq)] > 0 {
+                self.window.lost();
+            }
+            self.send_item(seq, now);
+        }
+        if self.streaming {
+            self.send_ahead(seq, now);
+        }
         let progress_until = match self.state {
             State::Transferring { progress_until, .. } if !new_item => progress_until,
             _ => self.quiet_deadline(now),
@@ -257,17 +354,64 @@ impl Upload {
         };
     }
 
-    fn on_ack(&mut self, result: MavMissionResult, now: Instant) {
+    /// Streaming: whether the vehicle's request for `seq` needs an answer. On a link that keeps
+    /// order an item arrives after every item sent before it, so:
+    /// * a first request for an item sent after the last copy of the one before it needs
+    ///   nothing (it is on its way, behind that copy); one sent before that copy reached the
+    ///   vehicle first and was refused (INVALID_SEQUENCE), or was lost with it: send it again;
+    /// * a repeated request (ArduPilot asks again after 1 s without the item) needs a copy
+    ///   unless one went out since its previous request: that copy and this request crossed,
+    ///   and answering both would only queue duplicates on a slow radio.
+    fn stream_needs(&self, seq: u16, first_request: bool) -> bool {
+        let i = usize::from(seq);
+        let Some(sent) = self.sent_at[i] else {
+            return true;
+        };
+        if first_request {
+            i > 0 && self.sent_at[i - 1].is_some_and(|before| sent < before)
+        } else {
+            sent <= self.asked_at
+        }
+    }
+
+    /// Streaming: sends the items within the window ahead of `asked` that are not on their way:
+    /// new ones, and (go-back-N) those sent before the last copy of the item ahead of them.
+    fn send_ahead(&mut self, asked: u16, now: Instant) {
+        let end = (self.wire.len() as u16).min(asked.saturating_add(self.window.size()));
+        for seq in asked.saturating_add(1)..end {
+            let i = usize::from(seq);
+            let behind = self.sent_at[i - 1]
+                .is_some_and(|before| self.sent_at[i].is_none_or(|sent| sent < before));
+            if self.sent_at[i].is_none() || behind {
+                self.send_item(seq, now);
+            }
+        }
+    }
+
+    fn on_ack(&mut self, result: MavMissionResult, opaque_id: u32, now: Instant) {
         match result {
             MavMissionResult::MAV_MISSION_ACCEPTED => {
-                if self.all_delivered() {
-                    self.stats.acknowledged = true;
+                // Every item sent (streaming: the request for the last one may have been lost
+                // while the item itself arrived).
+                if self.delivered == self.items.len() {
+                    // Streaming, an ACCEPTED before the request for the last item is either
+                    // those requests lost or a vehicle that accepts early: unacknowledged, and
+                    // the readback decides.
+                    self.stats.acknowledged = self.all_delivered();
+                    self.stats.mission_id = opaque_id;
+                    if !self.stats.acknowledged {
+                        tracing::info!(
+                            asked = ?self.asked,
+                            total = self.items.len(),
+                            "ACCEPTED before the last item was asked for: the readback decides"
+                        );
+                    }
                     self.finish(Ok(()));
                 } else if let State::Transferring { .. } = self.state {
                     // The vehicle is serving this upload and calls it complete without having
                     // asked for everything.
                     self.finish(Err(TransferError::EarlyAccept {
-                        delivered: self.delivered,
+                        delivered: self.confirmed(),
                         total: self.items.len(),
                     }));
                 } else {
@@ -278,6 +422,20 @@ impl Upload {
                         total = self.items.len(),
                         "ignoring an early MISSION_ACK ACCEPTED"
                     );
+                }
+            }
+            MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
+                if self.streaming && matches!(self.state, State::Transferring { .. }) =>
+            {
+                // An item sent ahead reached the vehicle before the one it waits for (lost or
+                // delayed): send that one again at once, once, rather than wait for its 1 s
+                // re-request.
+                self.stats.invalid_sequence_tolerated += 1;
+                if let Some(wanted) = self.asked.filter(|a| self.fast_resent != Some(*a)) {
+                    self.fast_resent = Some(wanted);
+                    self.window.lost();
+                    self.send_item(wanted, now);
+                    self.send_ahead(wanted, now);
                 }
             }
             MavMissionResult::MAV_MISSION_INVALID_SEQUENCE if self.answered_a_resend() => {
@@ -293,18 +451,42 @@ impl Upload {
                 }
             }
             error => {
-                let context = match self.last_sent {
+                // Streaming, the vehicle refuses the item it waits for, not the last one sent.
+                let refused = if self.streaming {
+                    self.asked
+                } else {
+                    self.last_sent
+                };
+                let context = match refused {
                     Some(seq) => AckContext::Item {
                         seq,
                         command: self.items[usize::from(seq)].command,
                     },
                     None => AckContext::Request("MISSION_COUNT"),
                 };
-                self.finish(Err(TransferError::Rejected {
+                let rejected = TransferError::Rejected {
                     result: error,
                     context,
-                }));
+                };
+                if error == MavMissionResult::MAV_MISSION_INVALID_SEQUENCE
+                    && matches!(self.state, State::Transferring { .. })
+                {
+                    self.doubt(rejected, now);
+                } else {
+                    self.finish(Err(rejected));
+                }
             }
+        }
+    }
+
+    /// An INVALID_SEQUENCE during the transfer that no resend of ours explains: a link that
+    /// duplicates or delays datagrams delivers a copy of an item after the vehicle moved on, and
+    /// ArduPilot answers it so but keeps the transfer (MissionItemProtocol::handle_mission_item
+    /// returns without resetting). So it is final only if the vehicle asks for nothing more
+    /// within `timeout` (ArduPilot asks again within 1 s); a request clears it.
+    fn doubt(&mut self, rejected: TransferError, now: Instant) {
+        if self.doubted.is_none() {
+            self.doubted = Some((rejected, now + self.cfg.timeout));
         }
     }
 
@@ -334,12 +516,17 @@ impl Machine for Upload {
                     // Deprecated, but ArduPilot still sends it during uploads; the answer is the
                     // same MISSION_ITEM_INT.
                     MavMessage::MISSION_REQUEST(r) => self.on_request(r.seq, now),
-                    MavMessage::MISSION_ACK(a) => self.on_ack(a.mavtype, now),
+                    MavMessage::MISSION_ACK(a) => self.on_ack(a.mavtype, a.opaque_id, now),
                     _ => {}
                 }
             }
             Input::Message(..) => {}
             Input::Item(..) => {}
+            Input::Tick if self.doubted.as_ref().is_some_and(|(_, at)| now >= *at) => {
+                if let Some((rejected, _)) = self.doubted.take() {
+                    self.finish(Err(rejected));
+                }
+            }
             Input::Tick => match self.state {
                 State::Announcing { sends, resend_at } if now >= resend_at => {
                     if sends > self.cfg.retries {
@@ -371,7 +558,7 @@ impl Machine for Upload {
                     {
                         self.finish(Err(TransferError::VehicleSilent {
                             waited: now.saturating_duration_since(self.last_heard),
-                            delivered: self.delivered,
+                            delivered: self.confirmed(),
                             total: self.items.len(),
                         }));
                     } else {
@@ -380,7 +567,7 @@ impl Machine for Upload {
                             waited: self.cfg.silence_window(),
                             seq,
                             sends: self.times_sent[usize::from(seq)],
-                            delivered: self.delivered,
+                            delivered: self.confirmed(),
                             total: self.items.len(),
                         }));
                     }
@@ -397,12 +584,17 @@ impl Machine for Upload {
     }
 
     fn deadline(&self) -> Option<Instant> {
+        let doubted = self.doubted.as_ref().map(|(_, at)| *at);
         match self.state {
             State::Announcing { resend_at, .. } => Some(resend_at),
             State::Transferring {
                 silence_until,
                 progress_until,
-            } => Some(silence_until.min(progress_until)),
+            } => Some(
+                silence_until
+                    .min(progress_until)
+                    .min(doubted.unwrap_or(silence_until)),
+            ),
             State::Finished => None,
         }
     }
@@ -413,7 +605,7 @@ impl Machine for Upload {
 
     fn progress(&self) -> Progress {
         Progress {
-            done: self.delivered,
+            done: self.confirmed(),
             total: self.items.len(),
             retries: self.stats.repeats + self.stats.count_resends,
         }
@@ -478,13 +670,31 @@ mod tests {
     }
 
     #[test]
+    fn the_accepting_ack_s_checksum_is_kept() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = Upload::new(mission(1), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        let MavMessage::MISSION_ACK(mut a) = ack(MavMissionResult::MAV_MISSION_ACCEPTED) else {
+            unreachable!()
+        };
+        a.opaque_id = 0xc0ff_ee00;
+        feed(&mut u, &h, MavMessage::MISSION_ACK(a), t0);
+        assert_eq!(u.poll_outcome().unwrap().unwrap().mission_id, 0xc0ff_ee00);
+    }
+
+    #[test]
     fn answers_requests_in_any_order_and_finishes_on_ack() {
         let t0 = Instant::now();
         let h = vehicle_header();
         let mut u = Upload::new(mission(4), peers(), TransferConfig::default(), t0).unwrap();
         let out = drain(&mut u);
         assert!(matches!(&out[..], [MavMessage::MISSION_COUNT(c)] if c.count == 4));
-        for seq in [2, 0, 3, 1] {
+        // Before the first request for item 0, a request for another is an earlier transfer's
+        // (a vehicle still serving a COUNT we gave up on): not answered.
+        assert!(feed(&mut u, &h, request(2), t0).is_empty());
+        for seq in [0, 3, 1, 2] {
             let out = feed(&mut u, &h, request(seq), t0);
             assert_eq!(out.len(), 1);
             assert_eq!(sent_seq(&out[0]), seq);
@@ -793,7 +1003,8 @@ mod tests {
     fn invalid_sequence_after_a_resend_is_tolerated_but_not_otherwise() {
         let t0 = Instant::now();
         let h = vehicle_header();
-        // Without any resend, INVALID_SEQUENCE is a real error.
+        // Without any resend, INVALID_SEQUENCE is a real error once the vehicle asks for
+        // nothing more within the timeout (1.5 s), not a moment before.
         let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
         drain(&mut u);
         feed(&mut u, &h, request(0), t0);
@@ -803,7 +1014,30 @@ mod tests {
             ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
             t0,
         );
-        assert!(u.poll_outcome().unwrap().is_err());
+        assert!(u.poll_outcome().is_none());
+        let final_at = t0 + Duration::from_millis(1500);
+        assert_eq!(u.deadline(), Some(final_at));
+        u.handle(Input::Tick, final_at - Duration::from_millis(1));
+        assert!(u.poll_outcome().is_none());
+        u.handle(Input::Tick, final_at);
+        let err = u.poll_outcome().unwrap().unwrap_err();
+        assert!(err.to_string().contains("INVALID_SEQUENCE"), "{err}");
+
+        // A link that duplicated item 0: the copy draws INVALID_SEQUENCE, the vehicle asks on.
+        let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(1), t0);
+        feed(
+            &mut u,
+            &h,
+            ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE),
+            t0,
+        );
+        feed(&mut u, &h, request(2), t0 + Duration::from_millis(1400));
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        let outcome = u.poll_outcome().unwrap().unwrap();
+        assert_eq!(outcome.invalid_sequence_tolerated, 1);
 
         // After a repeated request (our duplicate answer arrived late), it is not.
         let mut u = Upload::new(mission(3), peers(), TransferConfig::default(), t0).unwrap();
@@ -957,5 +1191,174 @@ mod tests {
             "{err}"
         );
         assert_eq!(u.progress().retries, 3);
+    }
+
+    /// ArduPilot's pipeline: items sent ahead of the requests.
+    fn streaming(n: usize, t0: Instant) -> Upload {
+        let cfg = TransferConfig::default().for_autopilot(3);
+        Upload::new(mission(n), peers(), cfg, t0).unwrap()
+    }
+
+    fn seqs(out: &[MavMessage]) -> Vec<u16> {
+        out.iter().map(sent_seq).collect()
+    }
+
+    #[test]
+    fn streaming_sends_the_window_ahead_and_answers_only_repeats_again() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = streaming(40, t0);
+        drain(&mut u);
+        // The first request: item 0 and 7 more (the initial window of 8).
+        assert_eq!(
+            seqs(&feed(&mut u, &h, request(0), t0)),
+            (0..8).collect::<Vec<_>>()
+        );
+        // The request for 1 says the vehicle holds 0: item 1 is on its way, not sent again;
+        // the window grows by one, so two new items follow.
+        assert_eq!(seqs(&feed(&mut u, &h, request(1), t0)), [8, 9]);
+        assert_eq!(u.progress().done, 2);
+        // The same request again (ArduPilot's 1 s re-request): item 1 was lost. Sent again,
+        // and the window halves (9 -> 4): nothing new until the vehicle is 4 behind.
+        assert_eq!(seqs(&feed(&mut u, &h, request(1), t0)), [1]);
+        assert_eq!(u.stats.repeats, 1);
+        assert!(feed(&mut u, &h, request(2), t0).is_empty());
+        // A stale request for an item the vehicle has moved past is not answered.
+        assert!(feed(&mut u, &h, request(1), t0).is_empty());
+        for seq in 3..40 {
+            feed(&mut u, &h, request(seq), t0);
+        }
+        assert_eq!(u.delivered, 40);
+        let out = feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        assert!(out.is_empty());
+        let outcome = u.poll_outcome().unwrap().unwrap();
+        assert!(outcome.acknowledged);
+        // 40 items and the one resent, nothing else.
+        assert_eq!(outcome.items_sent, 41);
+    }
+
+    #[test]
+    fn streaming_goes_back_for_the_items_sent_before_a_lost_one_was_sent_again() {
+        let t0 = Instant::now();
+        let ms = Duration::from_millis;
+        let h = vehicle_header();
+        let mut u = streaming(40, t0);
+        drain(&mut u);
+        assert_eq!(
+            seqs(&feed(&mut u, &h, request(0), t0)),
+            (0..8).collect::<Vec<_>>()
+        );
+        assert_eq!(seqs(&feed(&mut u, &h, request(1), t0 + ms(10))), [8, 9]);
+        // Item 1 was lost; ArduPilot asks again after 1 s: sent again, the window halves
+        // (9 -> 4), and the items behind it in the window go again too: they went out before
+        // this copy of 1, so they would reach the vehicle first and be refused (go-back-N).
+        let t1 = t0 + ms(1010);
+        assert_eq!(seqs(&feed(&mut u, &h, request(1), t1)), [1, 2, 3, 4]);
+        // The request for 2: item 2 is on its way behind that copy; the window grows to 5 and
+        // takes in items 5 and 6, sent first before the copies ahead of them.
+        let t2 = t1 + ms(650);
+        assert_eq!(seqs(&feed(&mut u, &h, request(2), t2)), [5, 6]);
+        // A repeat of an older request changes nothing.
+        assert!(feed(&mut u, &h, request(1), t2).is_empty());
+    }
+
+    #[test]
+    fn streaming_does_not_answer_a_repeat_that_crossed_a_copy() {
+        let t0 = Instant::now();
+        let ms = Duration::from_millis;
+        let h = vehicle_header();
+        let mut u = streaming(20, t0);
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(1), t0 + ms(10));
+        // Item 1 was lost, item 2 arrived first: INVALID_SEQUENCE, item 1 sent again at once
+        // with the items behind it in the halved window (9 -> 4).
+        let invalid = ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE);
+        assert_eq!(seqs(&feed(&mut u, &h, invalid, t0 + ms(20))), [1, 2, 3, 4]);
+        // ArduPilot's own repeat, sent before our copy reached it: a copy is on its way.
+        assert!(feed(&mut u, &h, request(1), t0 + ms(1010)).is_empty());
+        // Its next repeat, a second later, means that copy was lost too (window 4 -> 2).
+        assert_eq!(seqs(&feed(&mut u, &h, request(1), t0 + ms(2010))), [1, 2]);
+    }
+
+    #[test]
+    fn streaming_resends_the_wanted_item_once_on_invalid_sequence() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = streaming(20, t0);
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(1), t0);
+        // Item 2 was lost: items 3.. reach the vehicle first and draw INVALID_SEQUENCE.
+        feed(&mut u, &h, request(2), t0);
+        let invalid = ack(MavMissionResult::MAV_MISSION_INVALID_SEQUENCE);
+        assert_eq!(seqs(&feed(&mut u, &h, invalid.clone(), t0)), [2]);
+        // The rest of the burst changes nothing: item 2 is on its way again.
+        for _ in 0..5 {
+            assert!(feed(&mut u, &h, invalid.clone(), t0).is_empty());
+        }
+        assert!(u.poll_outcome().is_none());
+        for seq in 3..20 {
+            feed(&mut u, &h, request(seq), t0);
+        }
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        let outcome = u.poll_outcome().unwrap().unwrap();
+        assert_eq!(outcome.invalid_sequence_tolerated, 6);
+    }
+
+    #[test]
+    fn streaming_leaves_an_accept_before_the_last_request_to_the_readback() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = streaming(6, t0);
+        drain(&mut u);
+        // All 6 sent at once; the requests for 1..5 are lost (or the vehicle accepts early):
+        // not a failure, not acknowledged either. The readback decides.
+        assert_eq!(seqs(&feed(&mut u, &h, request(0), t0)).len(), 6);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        assert!(!u.poll_outcome().unwrap().unwrap().acknowledged);
+        // With the last item asked for, the same ACK acknowledges.
+        let mut u = streaming(6, t0);
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, request(5), t0);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        assert!(u.poll_outcome().unwrap().unwrap().acknowledged);
+        // One at a time, the same ACK is a vehicle's bug: it asked for 1 of 6.
+        let mut u = Upload::new(mission(6), peers(), TransferConfig::default(), t0).unwrap();
+        drain(&mut u);
+        feed(&mut u, &h, request(0), t0);
+        feed(&mut u, &h, ack(MavMissionResult::MAV_MISSION_ACCEPTED), t0);
+        assert!(matches!(
+            u.poll_outcome().unwrap(),
+            Err(TransferError::EarlyAccept {
+                delivered: 1,
+                total: 6
+            })
+        ));
+    }
+
+    #[test]
+    fn a_vehicle_asking_for_item_0_forever_stalls_a_streaming_upload_too() {
+        let t0 = Instant::now();
+        let h = vehicle_header();
+        let mut u = streaming(10, t0);
+        drain(&mut u);
+        let (mut now, mut outcome) = (t0, None);
+        while outcome.is_none() && now < t0 + Duration::from_secs(60) {
+            feed(&mut u, &h, request(0), now);
+            now += Duration::from_millis(250);
+            u.handle(Input::Tick, now);
+            outcome = u.poll_outcome();
+        }
+        // The progress window (7.5 s) without a request for a new item.
+        assert_eq!(now - t0, Duration::from_millis(7500));
+        assert!(
+            matches!(
+                outcome,
+                Some(Err(TransferError::UploadStalled { seq: 0, .. }))
+            ),
+            "{outcome:?}"
+        );
     }
 }

@@ -21,7 +21,7 @@ use super::list::MissionList;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 use super::readback::Readback;
 use super::upload::{Upload, UploadOutcome};
-use super::verify::{compare, CompareRules, Mismatch, VerifyReport};
+use super::verify::{compare, compare_checksums, CompareRules, Mismatch, VerifyReport};
 use crate::mission::MissionItem;
 
 /// How often a verified upload starts again.
@@ -338,7 +338,14 @@ impl UploadVerify {
                             };
                             return self.restart_or_fail(now, e);
                         }
-                        match compare(&self.items, &rb.downloaded.items, &rules) {
+                        let accepted = self.last.as_ref().map_or(0, |l| l.mission_id);
+                        let verdict = compare_checksums(
+                            compare(&self.items, &rb.downloaded.items, &rules),
+                            accepted,
+                            rb.downloaded.mission_id,
+                            self.items.len(),
+                        );
+                        match verdict {
                             Ok(report) => self.finish(now, Ok(Some(Ok(report)))),
                             Err(mismatch)
                                 if !acknowledged && self.attempt < self.policy.attempts =>
@@ -527,15 +534,22 @@ mod tests {
         assert_eq!(v.store().len(), 6);
     }
 
-    #[test]
-    fn every_seed_verifies_at_30_percent_loss() {
-        for n in [6, 19, 40] {
+    /// Uploads and verifies `(items, loss)` for 20 seeds each, with `cfg`, to a vehicle with
+    /// `server`, and checks the vehicle holds them all.
+    fn assert_every_seed_verifies(
+        cases: &[(usize, f64)],
+        cfg: TransferConfig,
+        server: MissionServerConfig,
+    ) {
+        for &(n, loss) in cases {
             for seed in 0..20 {
                 let t0 = Instant::now();
-                let mut v = vehicle(MissionServerConfig::default(), t0);
-                let mut m = machine(n, CompareRules::ardupilot(false), t0);
-                let mut drop = seeded_loss(0.3, seed);
-                let run = run(&mut m, &mut v, &mut drop, 600);
+                let mut v = vehicle(server, t0);
+                let rules = Some(CompareRules::ardupilot(false));
+                let policy = RestartPolicy::default();
+                let mut m = UploadVerify::new(mission(n), peers(), cfg, rules, policy, t0).unwrap();
+                let mut drop = seeded_loss(loss, seed);
+                let run = run(&mut m, &mut v, &mut drop, 900);
                 let done = run
                     .outcome
                     .unwrap()
@@ -545,8 +559,34 @@ mod tests {
                     "{n} items, seed {seed}: {:?}",
                     done.verified
                 );
+                assert_eq!(v.store().len(), n);
             }
         }
+    }
+
+    #[test]
+    fn every_seed_verifies_at_30_percent_loss() {
+        let cases = [(6, 0.3), (19, 0.3), (40, 0.3)];
+        assert_every_seed_verifies(&cases, TransferConfig::default(), Default::default());
+    }
+
+    /// The same with ArduPilot's pipeline: items sent ahead of the requests, several item
+    /// requests in flight in the readback, and the vehicle's re-requests at ArduPilot's 1 s for
+    /// 8 s (at 30 % loss each way a long mission loses the same item 8 times in a row in about
+    /// one upload in two, and the vehicle cancels, pipelined or not: 120 items at 10 %).
+    #[test]
+    fn every_seed_verifies_pipelined_at_30_percent_loss() {
+        let ardupilot = MissionServerConfig {
+            item_timeout: Duration::from_secs(1),
+            retries: 8,
+            ..MissionServerConfig::default()
+        };
+        let cases = [(6, 0.3), (19, 0.3), (120, 0.1)];
+        assert_every_seed_verifies(
+            &cases,
+            TransferConfig::default().for_autopilot(3),
+            ardupilot,
+        );
     }
 
     #[test]

@@ -237,6 +237,9 @@ pub struct Mismatch {
     pub got_count: usize,
     /// The fields that differ, in item order.
     pub differences: Vec<Difference>,
+    /// The mission checksums that differ (see [`compare_checksums`]): when the vehicle accepted
+    /// the upload, and with the list read back.
+    pub checksums: Option<(u32, u32)>,
 }
 
 impl fmt::Display for Mismatch {
@@ -247,6 +250,12 @@ impl fmt::Display for Mismatch {
             parts.push(format!(
                 "the vehicle holds {} items, {} were uploaded",
                 self.got_count, self.sent_count
+            ));
+        }
+        if let Some((accepted, read)) = self.checksums {
+            parts.push(format!(
+                "the vehicle reported mission checksum {accepted:#010x} when it accepted the \
+                 upload and {read:#010x} with the list read back: its list changed in between"
             ));
         }
         parts.extend(self.differences.iter().take(SHOWN).map(|d| d.to_string()));
@@ -269,6 +278,8 @@ pub struct VerifyReport {
     pub params_not_compared: usize,
     /// The rules, in words.
     pub rules: String,
+    /// The vehicle's mission checksum, when it reported the same one at upload and readback.
+    pub checksum: Option<u32>,
 }
 
 fn same_f32_exact(a: f32, b: f32) -> bool {
@@ -519,13 +530,48 @@ pub fn compare(
             items: sent.len(),
             params_not_compared,
             rules: rules.describe(),
+            checksum: None,
         })
     } else {
         Err(Mismatch {
             sent_count: sent.len(),
             got_count: got.len(),
             differences,
+            checksums: None,
         })
+    }
+}
+
+/// Adds the vehicle's mission checksums to a comparison: `accepted` from the MISSION_ACK that
+/// accepted the upload, `read` from the MISSION_COUNT of the readback (MAVLink's `opaque_id`;
+/// PX4 reports a CRC32 of the stored list, ArduPilot and the sim 0, "none"). Where both are
+/// reported they must be equal, or the list read back is not the one the upload stored (another
+/// ground station replaced it in between), however alike the items look.
+pub fn compare_checksums(
+    verdict: Result<VerifyReport, Mismatch>,
+    accepted: u32,
+    read: u32,
+    sent_count: usize,
+) -> Result<VerifyReport, Mismatch> {
+    if accepted == 0 || read == 0 {
+        return verdict;
+    }
+    match verdict {
+        Ok(report) if accepted == read => Ok(VerifyReport {
+            checksum: Some(read),
+            ..report
+        }),
+        Ok(report) => Err(Mismatch {
+            sent_count,
+            got_count: report.items,
+            differences: Vec::new(),
+            checksums: Some((accepted, read)),
+        }),
+        Err(mismatch) if accepted != read => Err(Mismatch {
+            checksums: Some((accepted, read)),
+            ..mismatch
+        }),
+        Err(mismatch) => Err(mismatch),
     }
 }
 
@@ -811,5 +857,22 @@ mod tests {
             CompareRules::ardupilot(true)
         );
         assert_eq!(CompareRules::for_autopilot(12, 2), CompareRules::generic());
+    }
+
+    #[test]
+    fn reported_checksums_must_agree() {
+        let items = mission(4);
+        let same = || compare(&items, &items, &CompareRules::exact());
+        // None reported (ArduPilot): the items decide.
+        assert!(compare_checksums(same(), 0, 0, 4).is_ok());
+        assert!(compare_checksums(same(), 0x1234, 0, 4).is_ok());
+        // Equal: verified, and said.
+        let report = compare_checksums(same(), 0xdead_beef, 0xdead_beef, 4).unwrap();
+        assert_eq!(report.checksum, Some(0xdead_beef));
+        // One bit apart: the list read back is not the one accepted, whatever the items say.
+        let err = compare_checksums(same(), 0xdead_beef, 0xdead_beee, 4).unwrap_err();
+        assert_eq!(err.checksums, Some((0xdead_beef, 0xdead_beee)));
+        assert!(err.to_string().contains("0xdeadbeef"), "{err}");
+        assert!(err.to_string().contains("changed in between"), "{err}");
     }
 }

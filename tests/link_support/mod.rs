@@ -4,6 +4,7 @@
 #![allow(dead_code)]
 
 pub mod double;
+pub mod emulator;
 pub mod pty;
 
 use std::time::Duration;
@@ -26,6 +27,7 @@ pub fn fast_transfer() -> TransferConfig {
         min_item_timeout: Duration::from_millis(2),
         retries: 20,
         item_retries: 40,
+        pipeline: 1,
     }
 }
 
