@@ -3,28 +3,11 @@
 
 use std::path::PathBuf;
 
-use crate::common::{antplan, root, stderr};
+use crate::common::{antplan, export_paper_30x30, stderr};
 
-/// Writes a copy of the paper 30×30 mission with `extra` keys and exports it; returns the file.
+/// Exports a copy of the paper 30×30 mission at 40 m clearance with `extra` keys.
 fn export(dir: &std::path::Path, name: &str, extra: &str, ext: &str) -> PathBuf {
-    let m = dir.join(format!("{name}.yaml"));
-    std::fs::write(
-        &m,
-        format!(
-            "terrain: {}\nstart: {{row: 0, col: 0}}\ngoal: {{row: 29, col: 29}}\nclearance_m: 40\n{extra}",
-            root().join("terrain/paper-30x30.yaml").display()
-        ),
-    )
-    .unwrap();
-    let out_file = dir.join(format!("{name}.{ext}"));
-    let out = antplan(&[
-        "export",
-        m.to_str().unwrap(),
-        "-o",
-        out_file.to_str().unwrap(),
-    ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    out_file
+    export_paper_30x30(dir, name, &format!("clearance_m: 40\n{extra}"), ext)
 }
 
 fn check_json(

@@ -111,6 +111,44 @@ fn waypoints_a_px4_would_miss_are_refused_until_its_vertical_acceptance_allows_t
     assert!(err.contains("nothing was uploaded"), "{err}");
     let after = download(to, dir.path(), "refused");
     assert_eq!(after.lines().count(), 2, "a mission went up:\n{after}");
+    // `check --autopilot px4` says the same before any link, from PX4's defaults (those of
+    // this PX4): the same rules, the same words.
+    let terrain = sitl_support::root().join("terrain/paper-10x10.yaml");
+    let terrain = terrain.to_str().unwrap();
+    let check = ["check", &file, "--terrain", terrain, "--autopilot", "px4"];
+    let (code, offline, _) = crate::link_support::antplan(&check);
+    assert_eq!(code, 1, "{offline}");
+    let said = |text: &str, after: &str, before: &str| {
+        let from = text.find(after).map(|i| i + after.len());
+        let said = from.and_then(|i| text[i..].split(before).next().map(str::to_string));
+        said.unwrap_or_else(|| panic!("no `{after}` in {text}"))
+    };
+    assert_eq!(
+        said(&offline, "would refuse it: ", "\n"),
+        said(&err, "): ", "; nothing was uploaded"),
+        "check --autopilot px4 and upload disagree"
+    );
+    // A frame PX4 refuses whatever its parameters is refused before it is sent, with the rest.
+    let text = std::fs::read_to_string(&planned.waypoints).unwrap();
+    let terrain_framed: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| match i {
+            0 | 1 => format!("{l}\n"),
+            _ => format!("{}\n", l.replacen("\t0\t16\t", "\t10\t16\t", 1)),
+        })
+        .collect();
+    let framed = dir.path().join("terrain-frame.waypoints");
+    std::fs::write(&framed, terrain_framed).unwrap();
+    let framed = framed.display().to_string();
+    let (code, out, err) = crate::link_support::antplan(&["upload", &framed, "--to", to]);
+    assert_eq!(code, 2, "{out}\n{err}");
+    assert!(
+        err.contains("frame 10 (terrain-relative): PX4 refuses it")
+            && err.contains("have an acceptance radius of 2 m")
+            && err.contains("nothing was uploaded"),
+        "{err}"
+    );
     // As the refusal says: NAV_MC_ALT_RAD 4, and the same file goes up.
     px4_support::allow_small_radii_on(&px4);
     let out = antplan_ok(&["upload", &file, "--to", to, "--json"]);

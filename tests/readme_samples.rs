@@ -1,7 +1,8 @@
 //! The README's and the reference pages' (`docs/*.md`) samples are what the binary prints today:
 //! each fenced block after a `<!-- sample: antplan ... -->` comment must appear, line for line and
 //! in one run, in the output (stdout, then stderr) of the last command of the comment. Commands are
-//! joined by ` && `; `$TMP` is a fresh temporary folder. And every relative link of those pages
+//! joined by ` && `; `$TMP` is a fresh temporary folder; each must succeed, except the last where
+//! the comment says `<!-- sample (exit N): ... -->`, which must exit with N. And every relative link of those pages
 //! leads somewhere: the file exists, and an anchor names a heading of it.
 
 use std::path::{Path, PathBuf};
@@ -18,7 +19,7 @@ fn samples(readme: &str) -> Vec<(String, Vec<String>)> {
     while let Some(line) = lines.next() {
         let Some(cmd) = line
             .trim()
-            .strip_prefix("<!-- sample:")
+            .strip_prefix("<!-- sample")
             .and_then(|l| l.strip_suffix("-->"))
         else {
             continue;
@@ -38,9 +39,26 @@ fn samples(readme: &str) -> Vec<(String, Vec<String>)> {
     out
 }
 
-fn run(cmds: &str, tmp: &Path) -> Vec<String> {
+/// Runs the sample's commands (`: antplan ...` or `(exit N): antplan ...`); the last one's output.
+fn run(sample: &str, tmp: &Path) -> Vec<String> {
+    let (want, cmds) = match sample.split_once(':') {
+        Some(("", cmds)) => (0, cmds),
+        Some((exit, cmds)) => {
+            let n = exit
+                .trim()
+                .strip_prefix("(exit ")
+                .and_then(|e| e.strip_suffix(')'))
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| {
+                    panic!("a sample comment: `sample:` or `sample (exit N):`: {sample}")
+                });
+            (n, cmds)
+        }
+        None => panic!("a sample comment without `:`: {sample}"),
+    };
+    let cmds: Vec<&str> = cmds.trim().split(" && ").collect();
     let mut last = Vec::new();
-    for cmd in cmds.split(" && ") {
+    for (i, cmd) in cmds.iter().enumerate() {
         let cmd = cmd.replace("$TMP", tmp.to_str().unwrap());
         let mut words = cmd.split_whitespace();
         assert_eq!(words.next(), Some("antplan"), "{cmd}");
@@ -49,8 +67,10 @@ fn run(cmds: &str, tmp: &Path) -> Vec<String> {
             .current_dir(repo())
             .output()
             .unwrap();
-        assert!(
-            out.status.success(),
+        let want = if i + 1 == cmds.len() { want } else { 0 };
+        assert_eq!(
+            out.status.code(),
+            Some(want),
             "{cmd}: {}",
             String::from_utf8_lossy(&out.stderr)
         );

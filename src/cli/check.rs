@@ -16,6 +16,7 @@ use antplan::terrain::Grid;
 use anyhow::{bail, Context};
 use serde::Serialize;
 
+use super::autopilot_args::{AutopilotArgs, AutopilotFindings};
 use super::terrain_file::load_terrain_for;
 use super::JobFailed;
 
@@ -38,8 +39,16 @@ and every leg must be inside every inclusion zone and outside every exclusion zo
 (ArduPilot FENCE_MARGIN), and every rally point inside the fence by the margin, on the terrain and at \
 least --clearance above its cell and the eight around it (its altitude is above home).
 
+With --autopilot px4: also what a PX4 would refuse (terrain-relative frames, LOITER_TURNS, \
+SPLINE_WAYPOINT, CONDITION_YAW, DO_SET_SERVO), store but not use (a fence that does not contain home, \
+more than 64 fence items or 32 rally points, home or a leg within 2 × NAV_ACC_RAD of an inclusion \
+edge) or fly other than planned (legs steeper than MPC_Z_V_AUTO_UP/DN at MPC_XY_CRUISE or the file's \
+DO_CHANGE_SPEED, waypoints of a radius below 10 m with NAV_MC_ALT_RAD below 4 m), with PX4's default \
+parameters or those given, e.g. --param NAV_MC_ALT_RAD=4: `upload` applies the same rules with the \
+parameters it reads from the vehicle.
+
 Exit status: 0 all legs clear, 1 a leg below --clearance, above --max-agl, within half a cell of an \
-obstacle or in conflict with the fence, 2 bad input.")]
+obstacle, in conflict with the fence or refused by --autopilot, 2 bad input.")]
 pub struct CheckArgs {
     /// The mission to check: a QGC WPL 110 .waypoints or a QGroundControl .plan file, from any tool.
     pub file: PathBuf,
@@ -64,6 +73,8 @@ pub struct CheckArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub autopilot: AutopilotArgs,
 }
 
 #[derive(Serialize)]
@@ -78,6 +89,11 @@ struct CheckJson<'a> {
     highest_agl_m: Option<f64>,
     fence_violations: usize,
     fence: Option<&'a FenceReport>,
+    /// `--autopilot`: what it would do with the file (a line), and each refusal.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    autopilot: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    autopilot_refusals: Option<Vec<String>>,
     report: &'a CheckReport,
 }
 
@@ -166,7 +182,7 @@ fn check_flags(args: &CheckArgs) -> anyhow::Result<()> {
             args.fence_margin
         );
     }
-    Ok(())
+    args.autopilot.validate()
 }
 
 /// The fence to check against: `--fence`, else the file's own when it is a `.plan`.
@@ -221,16 +237,23 @@ fn check_fence(
 struct Findings<'r> {
     report: &'r CheckReport,
     fence: Option<FenceReport>,
+    autopilot: Option<AutopilotFindings>,
     too_low: Vec<&'r LegCheck>,
     obstacles: Vec<&'r LegCheck>,
     too_high: Vec<&'r LegCheck>,
 }
 
 impl<'r> Findings<'r> {
-    fn new(report: &'r CheckReport, fence: Option<FenceReport>, max_agl: Option<f64>) -> Self {
+    fn new(
+        report: &'r CheckReport,
+        fence: Option<FenceReport>,
+        autopilot: Option<AutopilotFindings>,
+        max_agl: Option<f64>,
+    ) -> Self {
         Findings {
             report,
             fence,
+            autopilot,
             too_low: report.too_low().collect(),
             obstacles: report.over_obstacles().collect(),
             too_high: max_agl
@@ -248,6 +271,11 @@ impl<'r> Findings<'r> {
             && self.obstacles.is_empty()
             && self.too_high.is_empty()
             && self.fence_violations() == 0
+            && self.autopilot_refusals() == 0
+    }
+
+    fn autopilot_refusals(&self) -> usize {
+        self.autopilot.as_ref().map_or(0, |a| a.refusals.len())
     }
 
     /// The JSON document of `--json`.
@@ -255,7 +283,9 @@ impl<'r> Findings<'r> {
         CheckJson {
             file: args.file.display().to_string(),
             terrain: args.terrain.display().to_string(),
-            passed: self.report.passed() && self.fence_violations() == 0,
+            passed: self.report.passed()
+                && self.fence_violations() == 0
+                && self.autopilot_refusals() == 0,
             legs_too_low: self.too_low.len(),
             legs_over_obstacles: self.obstacles.len(),
             legs_too_high: self.too_high.len(),
@@ -263,6 +293,11 @@ impl<'r> Findings<'r> {
             highest_agl_m: self.report.highest().map(|l| l.max_agl_m),
             fence_violations: self.fence_violations(),
             fence: self.fence.as_ref(),
+            autopilot: self.autopilot.as_ref().map(AutopilotFindings::summary),
+            autopilot_refusals: self
+                .autopilot
+                .as_ref()
+                .map(|a| a.refusals.iter().map(ToString::to_string).collect()),
             report: self.report,
         }
     }
@@ -318,6 +353,9 @@ impl<'r> Findings<'r> {
                 println!("FENCE: {}", escape_control(&v.to_string()));
             }
         }
+        if let Some(a) = &self.autopilot {
+            println!("{}", escape_control(&a.summary()));
+        }
         for n in &report.notes {
             println!("note: {}", escape_control(n));
         }
@@ -357,6 +395,9 @@ impl<'r> Findings<'r> {
         if let Some(f) = self.fence.as_ref().filter(|f| !f.violations.is_empty()) {
             parts.push(describe(&f.violations));
         }
+        if let Some(a) = self.autopilot.as_ref().filter(|a| !a.refusals.is_empty()) {
+            parts.push(a.summary());
+        }
         format!("{}: {}", args.file.display(), parts.join("; "))
     }
 }
@@ -376,7 +417,8 @@ pub fn run(args: CheckArgs) -> anyhow::Result<ExitCode> {
     let fence_report = fence
         .as_ref()
         .map(|f| check_fence(f, &grid, &items, &report, args.clearance));
-    let findings = Findings::new(&report, fence_report, args.max_agl);
+    let autopilot = args.autopilot.check(&items, fence.as_ref())?;
+    let findings = Findings::new(&report, fence_report, autopilot, args.max_agl);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&findings.json(&args))?);
     } else {

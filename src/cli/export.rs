@@ -13,8 +13,10 @@ use antplan::mission::BuiltMission;
 use antplan::planner::{Algorithm, PlanResult};
 use anyhow::{bail, Context};
 
+use super::autopilot_args::AutopilotArgs;
 use super::load::load_mission;
 use super::plan::plan_and_build;
+use super::JobFailed;
 
 /// Plan a mission and write its items for a dry run or another ground station.
 #[derive(Debug, clap::Args)]
@@ -25,8 +27,13 @@ every leg is at least clearance_m above the highest terrain within half a cell o
 
 With a `fence:` block or `rally:` points the .plan carries them (geoFence, rallyPoints), GeoJSON has a polygon per fence zone and no-fly zone and a point per rally point, and `--format wpl -o X.waypoints` also writes X.fence.txt and X.rally.txt (QGC WPL 110 fence and rally items, which MAVProxy's `fence load` and `rally load` read).
 
+With --autopilot px4 the mission is checked by the rules `upload` applies to a PX4 (see `antplan \
+check --help`), with PX4's default parameters or those of --param; what a PX4 would refuse, store but \
+not use or fly other than planned fails the export (exit status 1), and nothing is written.
+
 Examples:
   antplan export missions/paper-30x30.yaml -o paper.waypoints
+  antplan export missions/paper-30x30.yaml --autopilot px4 --param NAV_MC_ALT_RAD=4 -o paper.plan
   antplan export missions/paper-30x30.yaml --format geojson --algorithm astar > paper.geojson")]
 pub struct ExportArgs {
     /// The mission file (missions/*.yaml).
@@ -48,6 +55,8 @@ pub struct ExportArgs {
     /// Print no summary or warnings on standard error.
     #[arg(long, short = 'q')]
     pub quiet: bool,
+    #[command(flatten)]
+    pub autopilot: AutopilotArgs,
 }
 
 fn choose_format(format: Option<&str>, output: Option<&Path>) -> anyhow::Result<Format> {
@@ -151,8 +160,20 @@ fn summary(
 /// Runs `antplan export`.
 pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
     let format = choose_format(args.format.as_deref(), args.output.as_deref())?;
+    args.autopilot.validate()?;
     let m = load_mission(&args.mission)?;
     let (plan, built) = plan_and_build(&m, args.algorithm, args.seed)?;
+    let autopilot = args
+        .autopilot
+        .check(&built.items, m.prepared.fence.as_ref())?;
+    if let Some(a) = autopilot.as_ref().filter(|a| !a.refusals.is_empty()) {
+        return Err(JobFailed(format!(
+            "{}: {}; nothing was written",
+            args.mission.display(),
+            a.summary()
+        ))
+        .into());
+    }
     let fence_report = m.prepared.fence_report(&built);
     let extras = Extras {
         fence: m.prepared.fence.as_ref(),
@@ -195,6 +216,9 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
         let mut line = summary(&m.name, &plan, &built, fence_report.as_ref(), format, &dest);
         if !also.is_empty() {
             line.push_str(&format!(", {}", also.join(", ")));
+        }
+        if let Some(a) = &autopilot {
+            line.push_str(&format!("; {}", a.summary()));
         }
         if format == Format::Wpl && args.output.is_none() && m.prepared.fence.is_some() {
             line.push_str(" (the fence and rally files need --output)");

@@ -3,6 +3,7 @@
 //! Exit status: 0 on success, 1 when the job ran and failed (a transfer that did not verify, a
 //! mission that flies too low), 2 for bad input (files, arguments, missions).
 
+mod autopilot_args;
 mod bench;
 mod check;
 mod clear;

@@ -153,6 +153,15 @@ pub struct Readback {
     /// `step`, `took_s` and `note`; empty for an ordinary upload.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub in_flight_steps: Vec<crate::link::inflight::StepRecord>,
+    /// What the autopilot will fly other than planned, read from its parameters right before
+    /// the upload (legs steeper than it climbs or descends at its cruise speed, which it flies
+    /// slower); empty when nothing.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vehicle_warnings: Vec<String>,
+    /// The vehicle's mission checksum, the same at upload and readback (PX4; `None`: the
+    /// vehicle reports none, as ArduPilot).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mission_checksum: Option<u32>,
 }
 
 /// One job.

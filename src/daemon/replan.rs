@@ -189,6 +189,8 @@ pub async fn run_on_link(
                 rally_points: None,
                 fence_params: Vec::new(),
                 in_flight_steps: report.upload.in_flight.clone(),
+                vehicle_warnings: Vec::new(),
+                mission_checksum: report.upload.verified.as_ref().and_then(|v| v.checksum),
             });
             let next = replanned.into_inner().map(|(file, planned)| FlownMission {
                 job: flown.job.clone(),

@@ -410,7 +410,7 @@ async fn upload(
 /// Ends the job from the vehicle task's answer.
 fn conclude(shared: &Shared, id: &str, answer: Option<UploadResult>) {
     match answer {
-        Some(UploadResult::Verified(report, fenced)) => {
+        Some(UploadResult::Verified(report, fenced, vehicle_warnings)) => {
             let fenced = fenced.as_deref();
             let readback = report.verified.as_ref().map(|v| Readback {
                 fence_items: fenced.and_then(|f| f.fence.as_ref()).map(|r| r.items.len()),
@@ -426,6 +426,8 @@ fn conclude(shared: &Shared, id: &str, answer: Option<UploadResult>) {
                 upload_s: report.upload_time.as_secs_f64(),
                 verify_s: report.verify_time.as_secs_f64(),
                 in_flight_steps: report.in_flight.clone(),
+                vehicle_warnings: vehicle_warnings.clone(),
+                mission_checksum: v.checksum,
             });
             let verified = readback.is_some();
             shared.jobs.update(id, |r| r.readback = readback);

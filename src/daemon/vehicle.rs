@@ -58,8 +58,13 @@ pub type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
 /// How an upload ended.
 #[derive(Debug)]
 pub enum UploadResult {
-    /// Uploaded and verified, with the fence and rally points when the mission has them.
-    Verified(Box<UploadReport>, Option<Box<FenceUploadReport>>),
+    /// Uploaded and verified, with the fence and rally points when the mission has them, and
+    /// what the autopilot's parameters say it will fly other than planned (preflight warnings).
+    Verified(
+        Box<UploadReport>,
+        Option<Box<FenceUploadReport>>,
+        Vec<String>,
+    ),
     /// It failed (the reason).
     Failed(VehicleError),
     /// The daemon's shutdown cancelled it (OPERATION_CANCELLED was sent).
@@ -685,18 +690,24 @@ impl Task {
         // What this autopilot would refuse, not use, or fly other than planned (its parameters).
         let fence_plan = cmd.fence.as_ref().map(|f| &f.plan);
         let transfer = crate::link::TransferConfig::default();
-        match preflight::check(link, &vehicle, &cmd.items, fence_plan, transfer).await {
+        let warnings = match preflight::check(link, &vehicle, &cmd.items, fence_plan, transfer)
+            .await
+        {
             Ok(warnings) => {
-                for w in warnings {
+                for w in &warnings {
                     tracing::warn!(vehicle = %self.s.name, %job, "{w}");
                 }
+                warnings
+                    .iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<String>>()
             }
             Err(refused) => {
                 tracing::warn!(vehicle = %self.s.name, %job, error = %refused, "upload refused");
                 let _ = reply.send(UploadResult::Failed(VehicleError::Refused(refused)));
                 return None;
             }
-        }
+        };
         set(&self.status, |st| st.transfer_job = Some(job.clone()));
         tracing::info!(vehicle = %self.s.name, %job, items = cmd.items.len(), "upload starts");
         let result = tokio::select! {
@@ -717,7 +728,7 @@ impl Task {
                     *f = cmd.flown.map(|b| *b);
                 }
                 self.answer_terrain(link);
-                let _ = reply.send(UploadResult::Verified(Box::new(report), fenced));
+                let _ = reply.send(UploadResult::Verified(Box::new(report), fenced, warnings));
                 None
             }
             Some(Err(e)) => {

@@ -20,10 +20,12 @@
 //! `2 × retries` times since its last new item: item 0 forever) fails with
 //! [`TransferError::UploadStalled`], which is not worth starting again; one that asked fewer
 //! times (our answers were lost on a bad link) counts as silent, and is started again. Once the
-//! vehicle has started asking for this upload's items, a request beyond the count or an ACCEPTED before every item was asked for fails at
-//! once ([`TransferError::BeyondCount`], [`TransferError::EarlyAccept`]): retrying cannot make
-//! that vehicle's answer right. Before its first request such messages may be stale answers to
-//! an earlier transfer, and are ignored.
+//! vehicle has started asking for this upload's items, a request beyond the count or an ACCEPTED
+//! before every item was sent fails at once ([`TransferError::BeyondCount`],
+//! [`TransferError::EarlyAccept`]): retrying cannot make that vehicle's answer right (streaming,
+//! an ACCEPTED after every item was sent but before the request for the last one counts as
+//! unacknowledged: the requests may have been lost, and the readback decides). Before its first
+//! request such messages may be stale answers to an earlier transfer, and are ignored.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -88,7 +90,7 @@ pub struct Upload {
     last_sent: Option<u16>,
     /// The highest item the vehicle has requested: it holds every item before it.
     asked: Option<u16>,
-    /// Items sent ahead of the vehicle's requests (ArduPilot, see [`Upload::streaming`]).
+    /// Items sent ahead of the vehicle's requests (ArduPilot, see the module documentation).
     streaming: bool,
     /// The first item never sent.
     next_new: u16,

@@ -45,6 +45,7 @@ pub mod list_size;
 pub mod nesting;
 pub mod pipeline;
 pub mod profile;
+pub mod px4;
 pub mod replan;
 pub mod slope;
 pub mod validate;

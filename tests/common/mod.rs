@@ -27,3 +27,26 @@ pub fn antplan(args: &[&str]) -> Output {
 pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
+
+/// Writes a copy of the bundled paper 30×30 mission's terrain, start and goal with `extra` YAML
+/// keys into `dir` and exports it to `dir/name.ext`; returns the exported file.
+pub fn export_paper_30x30(dir: &Path, name: &str, extra: &str, ext: &str) -> PathBuf {
+    let m = dir.join(format!("{name}.yaml"));
+    std::fs::write(
+        &m,
+        format!(
+            "terrain: {}\nstart: {{row: 0, col: 0}}\ngoal: {{row: 29, col: 29}}\n{extra}",
+            root().join("terrain/paper-30x30.yaml").display()
+        ),
+    )
+    .unwrap();
+    let out_file = dir.join(format!("{name}.{ext}"));
+    let out = antplan(&[
+        "export",
+        m.to_str().unwrap(),
+        "-o",
+        out_file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    out_file
+}
