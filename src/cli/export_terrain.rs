@@ -10,7 +10,7 @@ use antplan::escape::escape_control;
 use antplan::geo::LatLon;
 use antplan::mission::fence::FenceShape;
 use antplan::planner::Algorithm;
-use antplan::terrain::dat::{self, Area, AreaBlocks, POINTS_EAST, POINTS_NORTH};
+use antplan::terrain::dat::{self, AreaBlocks, POINTS_EAST, POINTS_NORTH};
 use antplan::terrain::window::LatLonBox;
 use antplan::terrain::Grid;
 use anyhow::{bail, Context};
@@ -96,7 +96,7 @@ fn check_spacing(m: &LoadedMission, spacing_m: u16) -> anyhow::Result<(f64, f64)
 
 /// The positions the mission's area is the box of: every item with a position (home, take-off,
 /// waypoints, landing), start, goal, fence zones (a circle's box), return point and rally points.
-fn mission_area(m: &LoadedMission, items: &[antplan::mission::MissionItem]) -> Option<Area> {
+fn mission_area(m: &LoadedMission, items: &[antplan::mission::MissionItem]) -> Option<LatLonBox> {
     let grid = &m.prepared.grid;
     let mut points: Vec<LatLon> = items
         .iter()
@@ -114,27 +114,15 @@ fn mission_area(m: &LoadedMission, items: &[antplan::mission::MissionItem]) -> O
             match &z.shape {
                 FenceShape::Polygon { vertices } => points.extend(vertices.iter().copied()),
                 FenceShape::Circle { center, radius_m } => {
-                    circles.push(Area::around([*center])?.grown(*radius_m));
+                    circles.push(LatLonBox::around([*center])?.grown(*radius_m));
                 }
             }
         }
         points.extend(f.return_point);
         points.extend(f.rally.iter().map(|r| r.position));
     }
-    let mut area = Area::around(points)?;
-    for c in circles {
-        area = Area::around([
-            LatLon {
-                lat_deg: area.south_deg.min(c.south_deg),
-                lon_deg: area.west_deg.min(c.west_deg),
-            },
-            LatLon {
-                lat_deg: area.north_deg.max(c.north_deg),
-                lon_deg: area.east_deg.max(c.east_deg),
-            },
-        ])?;
-    }
-    Some(area)
+    let area = LatLonBox::around(points)?;
+    Some(circles.into_iter().fold(area, LatLonBox::union))
 }
 
 /// The terrain the blocks are sampled from: the mission's grid, or for a tile set (read for the
@@ -143,7 +131,7 @@ fn mission_area(m: &LoadedMission, items: &[antplan::mission::MissionItem]) -> O
 /// wholly on it.
 fn terrain_for_blocks<'a>(
     m: &'a LoadedMission,
-    area: &Area,
+    area: &LatLonBox,
     spacing_m: u16,
 ) -> anyhow::Result<Cow<'a, Grid>> {
     if m.tiles_read == 0 {
@@ -174,10 +162,10 @@ fn terrain_for_blocks<'a>(
     let grid = load_terrain_for(
         &path,
         Some(&LatLonBox {
-            north_lat_deg: wide.north_deg.min(hull.1),
-            south_lat_deg: wide.south_deg.max(hull.0),
-            west_lon_deg: wide.west_deg.max(hull.2),
-            east_lon_deg: wide.east_deg.min(hull.3),
+            north_lat_deg: wide.north_lat_deg.min(hull.1),
+            south_lat_deg: wide.south_lat_deg.max(hull.0),
+            west_lon_deg: wide.west_lon_deg.max(hull.2),
+            east_lon_deg: wide.east_lon_deg.min(hull.3),
         }),
     )
     .with_context(|| format!("{}: terrain `{}`", m.path.display(), m.file.terrain))?;

@@ -2,16 +2,11 @@
 //! latitude/longitude), no-fly zones, fence and rally points, grown by `terrain_margin_m`. A tile-set
 //! terrain without a `crop` of its own is read for this box ([`crate::terrain::load_for_area`]).
 
-use crate::geo::wgs84::{meridional_radius_m, prime_vertical_radius_m};
 use crate::geo::LatLon;
 use crate::mission::config::DEFAULT_TERRAIN_MARGIN_M;
 use crate::mission::validate::{has_location, is_global};
 use crate::mission::{MissionFile, MissionItem, Place};
 use crate::terrain::window::LatLonBox;
-
-/// The latitude to which the box's longitude margin is computed: beyond it a margin in degrees of
-/// longitude grows without bound (and no SRTM tile lies there).
-const MAX_LAT_DEG: f64 = 89.0;
 
 /// The box, degrees, holding every position the mission names, grown by its `terrain_margin_m`
 /// (default [`DEFAULT_TERRAIN_MARGIN_M`]) on every side; `None` when it names none (start and goal
@@ -75,36 +70,10 @@ pub fn items_area(items: &[MissionItem], margin_m: f64) -> Option<LatLonBox> {
 
 /// The box holding every point's circle (centre, radius in metres) grown by `margin_m`.
 fn grown(points: impl IntoIterator<Item = (LatLon, f64)>, margin_m: f64) -> Option<LatLonBox> {
-    let mut area: Option<LatLonBox> = None;
-    for (p, radius_m) in points {
-        let (dlat, dlon) = degrees_of(radius_m + margin_m, p.lat_deg);
-        let b = LatLonBox {
-            north_lat_deg: (p.lat_deg + dlat).min(90.0),
-            south_lat_deg: (p.lat_deg - dlat).max(-90.0),
-            west_lon_deg: (p.lon_deg - dlon).max(-180.0),
-            east_lon_deg: (p.lon_deg + dlon).min(180.0),
-        };
-        area = Some(match area {
-            None => b,
-            Some(a) => LatLonBox {
-                north_lat_deg: a.north_lat_deg.max(b.north_lat_deg),
-                south_lat_deg: a.south_lat_deg.min(b.south_lat_deg),
-                west_lon_deg: a.west_lon_deg.min(b.west_lon_deg),
-                east_lon_deg: a.east_lon_deg.max(b.east_lon_deg),
-            },
-        });
-    }
-    area
-}
-
-/// Degrees of latitude and of longitude that `m` metres span at least, around latitude `lat_deg`
-/// (the longitude at the box's pole-most edge, where a degree is shortest).
-fn degrees_of(m: f64, lat_deg: f64) -> (f64, f64) {
-    let lat = lat_deg.to_radians();
-    let dlat = (m / meridional_radius_m(lat)).to_degrees();
-    let edge = (lat_deg.abs() + dlat).min(MAX_LAT_DEG).to_radians();
-    let dlon = (m / (prime_vertical_radius_m(edge) * edge.cos())).to_degrees();
-    (dlat, dlon)
+    points
+        .into_iter()
+        .filter_map(|(p, radius_m)| Some(LatLonBox::around([p])?.grown(radius_m + margin_m)))
+        .reduce(LatLonBox::union)
 }
 
 #[cfg(test)]

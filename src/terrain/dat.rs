@@ -43,7 +43,7 @@
 use std::collections::BTreeMap;
 use std::io::Write;
 
-use crate::geo::LatLon;
+use crate::geo::{LatLon, LatLonBox};
 use crate::terrain::Grid;
 
 /// Bytes per block on the card.
@@ -494,73 +494,6 @@ pub fn mismatches(grid: &Grid, block: &Block) -> Vec<(usize, usize, i16, Option<
     out
 }
 
-/// A latitude/longitude box, degrees.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Area {
-    /// South edge.
-    pub south_deg: f64,
-    /// North edge.
-    pub north_deg: f64,
-    /// West edge.
-    pub west_deg: f64,
-    /// East edge (not across the antimeridian: east ≥ west).
-    pub east_deg: f64,
-}
-
-impl std::fmt::Display for Area {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let ns = |v: f64| if v < 0.0 { 'S' } else { 'N' };
-        let ew = |v: f64| if v < 0.0 { 'W' } else { 'E' };
-        write!(
-            f,
-            "{:.4}°{}..{:.4}°{} {:.4}°{}..{:.4}°{}",
-            self.south_deg.abs(),
-            ns(self.south_deg),
-            self.north_deg.abs(),
-            ns(self.north_deg),
-            self.west_deg.abs(),
-            ew(self.west_deg),
-            self.east_deg.abs(),
-            ew(self.east_deg)
-        )
-    }
-}
-
-impl Area {
-    /// The box around `points`; `None` for no points.
-    pub fn around(points: impl IntoIterator<Item = LatLon>) -> Option<Area> {
-        let mut it = points.into_iter();
-        let p = it.next()?;
-        let mut a = Area {
-            south_deg: p.lat_deg,
-            north_deg: p.lat_deg,
-            west_deg: p.lon_deg,
-            east_deg: p.lon_deg,
-        };
-        for p in it {
-            a.south_deg = a.south_deg.min(p.lat_deg);
-            a.north_deg = a.north_deg.max(p.lat_deg);
-            a.west_deg = a.west_deg.min(p.lon_deg);
-            a.east_deg = a.east_deg.max(p.lon_deg);
-        }
-        Some(a)
-    }
-
-    /// The box grown by at least `margin_m` on every side (ArduPilot's sphere; longitudes scaled
-    /// at the edge nearer a pole, so the margin is never short).
-    pub fn grown(&self, margin_m: f64) -> Area {
-        let dlat = margin_m * LATLON_TO_M_INV * 1e-7;
-        let far = (self.north_deg.abs().max(self.south_deg.abs()) + dlat).min(89.0);
-        let dlon = dlat / far.to_radians().cos();
-        Area {
-            south_deg: self.south_deg - dlat,
-            north_deg: self.north_deg + dlat,
-            west_deg: self.west_deg - dlon,
-            east_deg: self.east_deg + dlon,
-        }
-    }
-}
-
 /// The blocks of an area, by file.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct AreaBlocks {
@@ -592,29 +525,38 @@ impl AreaBlocks {
 
 /// Every block ArduPilot would read a height of `area` from at `spacing_m`, each sampled from
 /// `grid` ([`height_at`]) when all its points are on it and left out otherwise.
-pub fn blocks_for_area(grid: &Grid, area: &Area, spacing_m: u16) -> Result<AreaBlocks, DatError> {
+pub fn blocks_for_area(
+    grid: &Grid,
+    area: &LatLonBox,
+    spacing_m: u16,
+) -> Result<AreaBlocks, DatError> {
     if spacing_m == 0 {
         return Err(DatError::ZeroSpacing);
     }
-    let finite = [area.south_deg, area.north_deg, area.west_deg, area.east_deg]
-        .iter()
-        .all(|v| v.is_finite());
+    let finite = [
+        area.south_lat_deg,
+        area.north_lat_deg,
+        area.west_lon_deg,
+        area.east_lon_deg,
+    ]
+    .iter()
+    .all(|v| v.is_finite());
     if !finite
-        || area.south_deg > area.north_deg
-        || area.west_deg > area.east_deg
-        || area.south_deg < -89.0
-        || area.north_deg > 89.0
-        || area.west_deg < -180.0
-        || area.east_deg >= 180.0
+        || area.south_lat_deg > area.north_lat_deg
+        || area.west_lon_deg > area.east_lon_deg
+        || area.south_lat_deg < -89.0
+        || area.north_lat_deg > 89.0
+        || area.west_lon_deg < -180.0
+        || area.east_lon_deg >= 180.0
     {
         return Err(DatError::BadArea(area.to_string()));
     }
     let to_e7 = |v: f64| (v * 1e7).round() as i32;
     let (south, north, west, east) = (
-        to_e7(area.south_deg),
-        to_e7(area.north_deg),
-        to_e7(area.west_deg),
-        to_e7(area.east_deg),
+        to_e7(area.south_lat_deg),
+        to_e7(area.north_lat_deg),
+        to_e7(area.west_lon_deg),
+        to_e7(area.east_lon_deg),
     );
     // Per degree square the area meets: the range of block indices at its clipped corners (north
     // grows with latitude; east with longitude and, for a given longitude, is extreme at a corner).
@@ -876,11 +818,11 @@ mod tests {
     fn an_area_gives_whole_blocks_and_leaves_out_those_off_the_grid() {
         // 12 km from 46.80°N 8.55°E south-east; a 1 km box in its middle.
         let grid = grid_around(46.80, 8.55, 12_000.0);
-        let area = Area {
-            south_deg: 46.75,
-            north_deg: 46.76,
-            west_deg: 8.60,
-            east_deg: 8.61,
+        let area = LatLonBox {
+            south_lat_deg: 46.75,
+            north_lat_deg: 46.76,
+            west_lon_deg: 8.60,
+            east_lon_deg: 8.61,
         };
         let blocks = blocks_for_area(&grid, &area, 100).unwrap();
         assert!(blocks.written() >= 1);
@@ -920,11 +862,11 @@ mod tests {
     #[test]
     fn a_point_off_the_grid_leaves_its_block_out() {
         let grid = grid_around(46.80, 8.55, 12_000.0);
-        let area = Area {
-            south_deg: 46.75,
-            north_deg: 46.75,
-            west_deg: 8.60,
-            east_deg: 8.60,
+        let area = LatLonBox {
+            south_lat_deg: 46.75,
+            north_lat_deg: 46.75,
+            west_lon_deg: 8.60,
+            east_lon_deg: 8.60,
         };
         let id = BlockId::containing(467_500_000, 86_000_000, 100).unwrap();
         assert!(sample(&grid, id, 100).is_some());

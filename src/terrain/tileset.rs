@@ -89,8 +89,16 @@ struct Tile {
     col: usize,
     /// The standard name, for messages.
     name: String,
-    /// The path read and (for `.hgt`, from its size) the samples per side, when present.
-    file: Option<(String, Option<usize>)>,
+    /// Its file, when the folder has it.
+    file: Option<TileFile>,
+}
+
+/// A tile's file in the folder.
+struct TileFile {
+    /// The path read.
+    path: String,
+    /// Samples per side, from the size of a `.hgt` (a GeoTIFF tells only when decoded).
+    side: Option<usize>,
 }
 
 /// Reads `area` of the tile set in `folder` (a path as the terrain YAML `by` writes it) through
@@ -235,7 +243,7 @@ impl Set<'_> {
                             TileFormat::Hgt => Some(side_of(&path, size)?),
                             TileFormat::Geotiff => None,
                         };
-                        file = Some((path, side));
+                        file = Some(TileFile { path, side });
                         break;
                     }
                 }
@@ -257,7 +265,7 @@ impl Set<'_> {
             return Ok(1201);
         };
         let side = match self.format {
-            TileFormat::Hgt => self.tiles[first].file.as_ref().and_then(|f| f.1),
+            TileFormat::Hgt => self.tiles[first].file.as_ref().and_then(|f| f.side),
             TileFormat::Geotiff => None,
         };
         let side = match side {
@@ -270,7 +278,10 @@ impl Set<'_> {
             }
         };
         let other = self.tiles.iter().find_map(|t| match &t.file {
-            Some((path, Some(s))) if *s != side => Some((path.clone(), *s)),
+            Some(TileFile {
+                path,
+                side: Some(s),
+            }) if *s != side => Some((path.clone(), *s)),
             _ => None,
         });
         match other {
@@ -282,7 +293,7 @@ impl Set<'_> {
     fn resolutions(&self, path: &str, side: usize, other: usize) -> TerrainError {
         let first = self.tiles.iter().find_map(|t| t.file.as_ref());
         TerrainError::TileResolutions {
-            first: first.map(|f| f.0.clone()).unwrap_or_default(),
+            first: first.map(|f| f.path.clone()).unwrap_or_default(),
             first_side: side,
             second: path.to_string(),
             second_side: other,
@@ -324,7 +335,7 @@ impl Set<'_> {
         side: usize,
     ) -> Result<Option<(String, Vec<f64>)>, TerrainError> {
         let tile = &self.tiles[i];
-        let Some((path, _)) = tile.file.clone() else {
+        let Some(path) = tile.file.as_ref().map(|f| f.path.clone()) else {
             return Ok(None);
         };
         let n = side - 1;
@@ -361,7 +372,11 @@ impl Set<'_> {
     /// Tile `i`'s GeoTIFF, decoded whole and checked by [`decode_tiff`].
     fn decode(&mut self, i: usize) -> Result<Raster, TerrainError> {
         let tile = &self.tiles[i];
-        let path = tile.file.as_ref().map(|f| f.0.clone()).unwrap_or_default();
+        let path = tile
+            .file
+            .as_ref()
+            .map(|f| f.path.clone())
+            .unwrap_or_default();
         let bytes = self
             .files
             .read(&path)

@@ -18,19 +18,7 @@ pub struct CellWindow {
     pub cols: usize,
 }
 
-/// A latitude/longitude box, degrees.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LatLonBox {
-    /// Northern edge, degrees.
-    pub north_lat_deg: f64,
-    /// Southern edge, degrees.
-    pub south_lat_deg: f64,
-    /// Western edge, degrees.
-    pub west_lon_deg: f64,
-    /// Eastern edge, degrees.
-    pub east_lon_deg: f64,
-}
+pub use crate::geo::LatLonBox;
 
 /// Tolerance in cells for a box edge that falls on a cell border (floating-point round-off).
 const EPS_CELLS: f64 = 1e-6;
