@@ -53,6 +53,7 @@ mod link_pymavlink;
 mod link_radio;
 mod link_serial;
 mod link_sim_probes;
+mod link_sim_px4;
 mod link_transfer;
 mod planner_props;
 mod profile_climb;

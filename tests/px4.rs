@@ -12,3 +12,4 @@ mod px4_daemon;
 mod px4_fence;
 mod px4_fly;
 mod px4_missions;
+mod px4_sim_diff;

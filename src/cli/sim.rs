@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 
-use antplan::link::sim::{HomePosition, List, Sim, SimConfig, SimSnapshot, VehicleConfig};
+use antplan::link::sim::{
+    HomePosition, List, Personality, Sim, SimConfig, SimSnapshot, VehicleConfig,
+};
 use antplan::link::{Endpoint, FlowControl, SigningKey};
 use antplan::mission::MissionItem;
 use anyhow::{bail, Context};
@@ -62,6 +64,15 @@ mission instead); it requests each item, re-requests after --item-timeout, gives
 --retries, answers NO_SPACE above --capacity, refuses items it cannot store with ArduCopter's \
 MISSION_ACK, and keeps home at seq 0. Downloads report autocontinue 1 and mark only the current \
 item current, as ArduPilot does. Every COMMAND_LONG is answered with a COMMAND_ACK.
+
+With --autopilot px4 it answers as PX4 SIH does instead: it heartbeats as PX4 (ground stations send \
+it no home item), requests items with MISSION_REQUEST_INT, refuses frames other than GLOBAL, \
+GLOBAL_RELATIVE_ALT and MISSION (UNSUPPORTED_FRAME) and LOITER_TURNS, SPLINE_WAYPOINT, CONDITION_YAW \
+and DO_SET_SERVO (UNSUPPORTED), keeps the whole old mission when an upload fails, reads items back \
+in the _INT frames, reports a mission checksum (opaque_id), stores at most 64 fence items and 32 \
+rally points, and serves PX4's parameters (MPC_XY_CRUISE 5, MPC_Z_V_AUTO_UP 3, MPC_Z_V_AUTO_DN 1.5, \
+NAV_ACC_RAD 10, NAV_MC_ALT_RAD 0.8, GF_ACTION 2, integers bytewise). It does not fly (no --fly) and \
+has no home item (no --home).
 
 Example: antplan sim --listen udpin:127.0.0.1:14560 --drop 0.1 --seed 7, then \
 antplan upload mission.yaml --to udpout:127.0.0.1:14560.
@@ -120,6 +131,10 @@ pub struct SimArgs {
     /// Stop after this many seconds (default: run until Ctrl-C or SIGTERM).
     #[arg(long, value_parser = parse_secs, value_name = "S")]
     pub duration: Option<Duration>,
+    /// Answer as this autopilot: ardupilot (ArduCopter 4.7) or px4 (PX4's mission and parameter
+    /// protocols; see below).
+    #[arg(long, default_value = "ardupilot", value_name = "AUTOPILOT")]
+    pub autopilot: Personality,
 }
 
 async fn terminated() {
@@ -234,6 +249,13 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
     if args.capacity == 0 {
         bail!("--capacity must be at least 1 (home)");
     }
+    let px4 = args.autopilot == Personality::Px4;
+    if px4 && args.fly {
+        bail!("--autopilot px4 --fly: the PX4 personality answers the mission and parameter protocols but does not fly (fly on PX4 SIH: docs/sitl.md, PX4)");
+    }
+    if px4 && args.home.is_some() {
+        bail!("--autopilot px4 --home: PX4 keeps no home item in its mission (ground stations send it none)");
+    }
     let signing = args
         .signing_key
         .as_deref()
@@ -248,6 +270,7 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             speedup: args.speedup,
             ..antplan::link::sim::FlyConfig::default()
         }),
+        personality: args.autopilot,
         ..VehicleConfig::default()
     };
     vehicle.mission.capacity = args.capacity;
@@ -278,7 +301,8 @@ pub fn run(args: SimArgs) -> anyhow::Result<ExitCode> {
             };
             writeln!(
                 out,
-                "antplan sim: ArduCopter quadrotor, system {} component {}, on {}; {reach}",
+                "antplan sim: {} quadrotor, system {} component {}, on {}; {reach}",
+                if px4 { "PX4" } else { "ArduCopter" },
                 args.sysid,
                 args.compid,
                 sim.endpoint(),

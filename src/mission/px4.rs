@@ -196,9 +196,27 @@ fn join<T: std::fmt::Display>(xs: &[T]) -> String {
         .join("; ")
 }
 
-/// The rule, the one place it is decided: the items of `items` (seq 0 = home) whose frame or
-/// command PX4 refuses, grouped by what it refuses, in order of the first. Home's frame is not
-/// checked: PX4 is sent no home item.
+/// What PX4 refuses of one item, the one place it is decided: its frame first (PX4's
+/// UNSUPPORTED_FRAME: only GLOBAL, GLOBAL_RELATIVE_ALT, MISSION and the two `_INT` forms), then
+/// its command ([`UNSUPPORTED_COMMANDS`]: UNSUPPORTED). The simulated vehicle's PX4 personality
+/// answers by this rule, and the PX4 tier compares it with PX4's own answers.
+pub fn refused(item: &MissionItem) -> Vec<Unsupported> {
+    let mut out = Vec::new();
+    let frame_ok = matches!(
+        item.frame.canonical(),
+        Frame::GLOBAL | Frame::GLOBAL_RELATIVE_ALT | Frame::MISSION
+    );
+    if !frame_ok {
+        out.push(Unsupported::Frame(item.frame));
+    }
+    if UNSUPPORTED_COMMANDS.contains(&item.command) {
+        out.push(Unsupported::Command(item.command));
+    }
+    out
+}
+
+/// The items of `items` (seq 0 = home) that PX4 refuses ([`refused`]), grouped by what it
+/// refuses, in order of the first. Home's frame is not checked: PX4 is sent no home item.
 pub fn unsupported_items(items: &[MissionItem]) -> Vec<UnsupportedItems> {
     let mut out: Vec<UnsupportedItems> = Vec::new();
     let mut add = |what: Unsupported, seq: u16| match out.iter_mut().find(|u| u.what == what) {
@@ -209,15 +227,8 @@ pub fn unsupported_items(items: &[MissionItem]) -> Vec<UnsupportedItems> {
         }),
     };
     for it in items.iter().skip(1) {
-        let frame_ok = matches!(
-            it.frame.canonical(),
-            Frame::GLOBAL | Frame::GLOBAL_RELATIVE_ALT | Frame::MISSION
-        );
-        if !frame_ok {
-            add(Unsupported::Frame(it.frame), it.seq);
-        }
-        if UNSUPPORTED_COMMANDS.contains(&it.command) {
-            add(Unsupported::Command(it.command), it.seq);
+        for what in refused(it) {
+            add(what, it.seq);
         }
     }
     out

@@ -105,18 +105,25 @@ pub fn root() -> &'static std::path::Path {
 /// The probe names docs/sitl.md's "Known differences of the sim" lists (one `probe` name in backticks
 /// at the start of each bullet): the flight probes (`flight_` names) or the protocol ones.
 pub fn known_sim_differences(flight: bool) -> std::collections::BTreeSet<String> {
+    listed_differences("Known differences of the sim")
+        .into_iter()
+        .filter(|name| name.starts_with("flight_") == flight)
+        .collect()
+}
+
+/// The probe names in backticks at the start of the bullets of docs/sitl.md's section `heading`.
+pub fn listed_differences(heading: &str) -> std::collections::BTreeSet<String> {
     let page = std::fs::read_to_string(root().join("docs/sitl.md")).unwrap();
     let start = page
-        .find("## Known differences of the sim")
-        .expect("docs/sitl.md has a \"Known differences of the sim\" section");
-    let section = &page[start..];
+        .find(&format!("\n## {heading}\n"))
+        .unwrap_or_else(|| panic!("docs/sitl.md has a \"{heading}\" section"));
+    let section = &page[start + 1..];
     let section = &section[section.find('\n').unwrap_or(0)..];
     let end = section.find("\n#").unwrap_or(section.len());
     section[..end]
         .lines()
         .filter_map(|l| l.strip_prefix("* `"))
         .filter_map(|l| l.split('`').next())
-        .filter(|name| name.starts_with("flight_") == flight)
         .map(str::to_string)
         .collect()
 }

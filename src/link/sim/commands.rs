@@ -11,6 +11,7 @@ use mavlink::dialects::ardupilotmega::{
 };
 use mavlink::MavHeader;
 
+use super::personality::Personality;
 use super::vehicle::{Component, Ctx};
 
 /// The message ids REQUEST_MESSAGE can ask for.
@@ -47,6 +48,8 @@ pub struct Commands {
     flies: bool,
     /// A REQUEST_MESSAGE for HEARTBEAT arrived: the vehicle sends one now.
     heartbeat_wanted: bool,
+    /// The autopilot it answers as (its AUTOPILOT_VERSION).
+    personality: Personality,
 }
 
 impl Commands {
@@ -55,6 +58,15 @@ impl Commands {
         Commands {
             flies,
             heartbeat_wanted: false,
+            personality: Personality::Ardupilot,
+        }
+    }
+
+    /// The same, reporting the version and capabilities of `personality`.
+    pub fn answering_as(self, personality: Personality) -> Commands {
+        Commands {
+            personality,
+            ..self
         }
     }
 
@@ -63,18 +75,29 @@ impl Commands {
         std::mem::take(&mut self.heartbeat_wanted)
     }
 
-    fn autopilot_version(ctx: &mut Ctx<'_>) {
-        ctx.send(MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
-            capabilities: capabilities(),
+    fn autopilot_version(&self, ctx: &mut Ctx<'_>) {
+        let (capabilities, flight_sw_version) = match self.personality {
             // 4.7.0 official, as the SITL it imitates (major.minor.patch.type).
-            flight_sw_version: (4 << 24) | (7 << 16) | 0xff,
+            Personality::Ardupilot => (capabilities(), (4 << 24) | (7 << 16) | 0xff),
+            // PX4 SIH's own: 1.8.0 beta (the fork's tag), parameters bytewise.
+            Personality::Px4 => (
+                capabilities()
+                    | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE,
+                (1 << 24) | (8 << 16) | 0x80,
+            ),
+        };
+        ctx.send(MavMessage::AUTOPILOT_VERSION(AUTOPILOT_VERSION_DATA {
+            capabilities,
+            flight_sw_version,
             uid: u64::from(ctx.system),
             ..Default::default()
         }));
     }
 
-    fn mission_current(ctx: &mut Ctx<'_>) {
-        let total = ctx.store.len().saturating_sub(1);
+    fn mission_current(&self, ctx: &mut Ctx<'_>) {
+        // ArduPilot's total leaves home out; PX4 keeps none.
+        let home = usize::from(self.personality == Personality::Ardupilot);
+        let total = ctx.store.len().saturating_sub(home);
         ctx.send(MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
             seq: ctx.store.current().unwrap_or(0),
             total: u16::try_from(total).unwrap_or(u16::MAX),
@@ -115,11 +138,11 @@ impl Commands {
                 };
                 command_ack(ctx, from, command, result);
                 if id == AUTOPILOT_VERSION_ID {
-                    Self::autopilot_version(ctx);
+                    self.autopilot_version(ctx);
                 } else if id == HEARTBEAT_ID {
                     self.heartbeat_wanted = true;
                 } else if id == MISSION_CURRENT_ID {
-                    Self::mission_current(ctx);
+                    self.mission_current(ctx);
                 }
                 return;
             }
@@ -129,7 +152,7 @@ impl Commands {
             MAV_CMD_SET_MESSAGE_INTERVAL if self.flies => MavResult::MAV_RESULT_ACCEPTED,
             MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
                 if params[0] == 1.0 {
-                    Self::autopilot_version(ctx);
+                    self.autopilot_version(ctx);
                 }
                 MavResult::MAV_RESULT_ACCEPTED
             }
@@ -140,7 +163,7 @@ impl Commands {
                     && seq <= f32::from(u16::MAX)
                     && ctx.store.set_current(seq as u16);
                 if ok {
-                    Self::mission_current(ctx);
+                    self.mission_current(ctx);
                     MavResult::MAV_RESULT_ACCEPTED
                 } else {
                     MavResult::MAV_RESULT_DENIED
@@ -167,7 +190,7 @@ impl Component for Commands {
                 // ArduPilot answers with MISSION_CURRENT, the current item unchanged when the
                 // seq does not exist.
                 ctx.store.set_current(m.seq);
-                Self::mission_current(ctx);
+                self.mission_current(ctx);
             }
             _ => {}
         }

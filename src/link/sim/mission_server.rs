@@ -42,6 +42,7 @@ use mavlink::dialects::ardupilotmega::{
 use mavlink::MavHeader;
 use num_traits::FromPrimitive;
 
+use super::personality::{self, Personality};
 use super::store::List;
 use super::vehicle::{Component, Ctx};
 use crate::link::convert::{
@@ -115,6 +116,10 @@ struct Receiving {
 #[derive(Debug)]
 pub struct MissionServer {
     cfg: MissionServerConfig,
+    /// The autopilot whose answers it gives ([`Personality`]: PX4 requests with
+    /// MISSION_REQUEST_INT, refuses by its own item rule, reads back in the `_INT` frames, reports
+    /// a checksum, stores at most 64 fence items and 32 rally points).
+    personality: Personality,
     receiving: Option<Receiving>,
     /// The last completed upload: (system, component, list, last seq), to answer a repeated last
     /// item.
@@ -129,12 +134,21 @@ fn sender(from: &MavHeader) -> Option<(u8, u8)> {
 }
 
 fn ack(to: (u8, u8), result: MavMissionResult, mission_type: MavMissionType) -> MavMessage {
+    ack_with(to, result, mission_type, 0)
+}
+
+fn ack_with(
+    to: (u8, u8),
+    result: MavMissionResult,
+    mission_type: MavMissionType,
+    opaque_id: u32,
+) -> MavMessage {
     MavMessage::MISSION_ACK(MISSION_ACK_DATA {
         target_system: to.0,
         target_component: to.1,
         mavtype: result,
         mission_type,
-        opaque_id: 0,
+        opaque_id,
     })
 }
 
@@ -174,6 +188,22 @@ fn check_position(item: &MissionItem) -> Result<(), MavMissionResult> {
         return Err(MavMissionResult::MAV_MISSION_INVALID_PARAM7);
     }
     Ok(())
+}
+
+/// Checks an item as PX4 does before storing it ([`crate::mission::px4::refused`]: the frame,
+/// then the command), then as ArduCopter does.
+fn validate_px4(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
+    use crate::mission::px4::Unsupported;
+    if list == List::Mission {
+        match crate::mission::px4::refused(item).first() {
+            Some(Unsupported::Frame(_)) => {
+                return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED_FRAME)
+            }
+            Some(Unsupported::Command(_)) => return Err(MavMissionResult::MAV_MISSION_UNSUPPORTED),
+            None => {}
+        }
+    }
+    validate(list, item)
 }
 
 /// Checks an item as ArduCopter does before storing it: the command first (one it does not know
@@ -304,10 +334,11 @@ pub fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
 }
 
 impl MissionServer {
-    /// A server with no transfer in progress.
-    pub fn new(cfg: MissionServerConfig) -> MissionServer {
+    /// A server answering as `personality`, with no transfer in progress.
+    pub fn new(cfg: MissionServerConfig, personality: Personality) -> MissionServer {
         MissionServer {
             cfg,
+            personality,
             receiving: None,
             completed: None,
             stats: MissionStats::default(),
@@ -326,9 +357,21 @@ impl MissionServer {
 
     /// Asks for item `seq` with the legacy MISSION_REQUEST, as ArduPilot does for every list
     /// (MissionItemProtocol's queued_request_send; it takes MISSION_ITEM_INT answers all the
-    /// same): seen on ArduCopter 4.7 SITL by tests/sitl_sim_diff.rs.
+    /// same): seen on ArduCopter 4.7 SITL by tests/sitl_sim_diff.rs; PX4 asks with
+    /// MISSION_REQUEST_INT.
     #[allow(deprecated)]
     fn request(&self, ctx: &mut Ctx<'_>, to: (u8, u8), list: List, seq: u16) {
+        if self.personality == Personality::Px4 {
+            ctx.send(MavMessage::MISSION_REQUEST_INT(
+                mavlink::dialects::ardupilotmega::MISSION_REQUEST_INT_DATA {
+                    seq,
+                    target_system: to.0,
+                    target_component: to.1,
+                    mission_type: type_of(list),
+                },
+            ));
+            return;
+        }
         ctx.send(MavMessage::MISSION_REQUEST(MISSION_REQUEST_DATA {
             seq,
             target_system: to.0,
@@ -363,7 +406,7 @@ impl MissionServer {
             // (MissionItemProtocol_Fence::allocate_update_resources, complete).
             Some(ctx.store.list(List::Fence).to_vec())
         } else {
-            (list == List::Fence || self.cfg.keep_on_failure).then(Vec::new)
+            (list == List::Fence || self.double_buffered()).then(Vec::new)
         };
         self.receiving = Some(Receiving {
             system: from.0,
@@ -387,7 +430,7 @@ impl MissionServer {
         }
         // The same ground station may restart its upload.
         self.receiving = None;
-        if count > self.cfg.capacity {
+        if count > self.capacity(list) {
             ctx.send(ack(from, MavMissionResult::MAV_MISSION_NO_SPACE, t));
             return;
         }
@@ -396,10 +439,16 @@ impl MissionServer {
             self.completed = Some((from.0, from.1, list, None));
             self.stats.uploads_completed += 1;
             self.stats.last_completed = Some(list);
-            ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
+            let id = self.checksum(ctx, list);
+            ctx.send(ack_with(
+                from,
+                MavMissionResult::MAV_MISSION_ACCEPTED,
+                t,
+                id,
+            ));
             return;
         }
-        if list != List::Fence && !self.cfg.keep_on_failure {
+        if list != List::Fence && !self.double_buffered() {
             // ArduPilot: the new count applies at once; items are then overwritten one by one.
             ctx.store.truncate(list, usize::from(count));
         }
@@ -456,7 +505,11 @@ impl MissionServer {
             ctx.send(ack(from, MavMissionResult::MAV_MISSION_INVALID_SEQUENCE, t));
             return;
         }
-        if let Err(result) = validate(list, &item) {
+        let valid = match self.personality {
+            Personality::Ardupilot => validate(list, &item),
+            Personality::Px4 => validate_px4(list, &item),
+        };
+        if let Err(result) = valid {
             return self.fail(ctx, from, list, result);
         }
         let item = stored_as_ardupilot(list, item);
@@ -503,7 +556,41 @@ impl MissionServer {
         self.completed = Some((from.0, from.1, list, Some(done.last)));
         self.stats.uploads_completed += 1;
         self.stats.last_completed = Some(list);
-        ctx.send(ack(from, MavMissionResult::MAV_MISSION_ACCEPTED, t));
+        let id = self.checksum(ctx, list);
+        ctx.send(ack_with(
+            from,
+            MavMissionResult::MAV_MISSION_ACCEPTED,
+            t,
+            id,
+        ));
+    }
+
+    /// Most items of `list` it stores: the configured capacity; for PX4 also its fence and rally
+    /// slots.
+    fn capacity(&self, list: List) -> u16 {
+        use crate::mission::fence::px4::{MAX_FENCE_ITEMS, MAX_RALLY_POINTS};
+        let slots = match (self.personality, list) {
+            (Personality::Px4, List::Fence) => MAX_FENCE_ITEMS,
+            (Personality::Px4, List::Rally) => MAX_RALLY_POINTS,
+            _ => usize::from(u16::MAX),
+        };
+        self.cfg
+            .capacity
+            .min(u16::try_from(slots).unwrap_or(u16::MAX))
+    }
+
+    /// Whether a failed upload keeps the whole old list: `keep_on_failure`, and always for PX4,
+    /// whose storage is double-buffered.
+    fn double_buffered(&self) -> bool {
+        self.cfg.keep_on_failure || self.personality == Personality::Px4
+    }
+
+    /// The list's checksum as the vehicle reports it (`opaque_id`): PX4's, 0 for ArduPilot.
+    fn checksum(&self, ctx: &Ctx<'_>, list: List) -> u32 {
+        match self.personality {
+            Personality::Ardupilot => 0,
+            Personality::Px4 => personality::checksum(ctx.store.list(list)),
+        }
     }
 
     fn downloads_refused(&self) -> bool {
@@ -524,7 +611,7 @@ impl MissionServer {
             target_system: from.0,
             target_component: from.1,
             mission_type: type_of(list),
-            opaque_id: 0,
+            opaque_id: self.checksum(ctx, list),
         }));
     }
 
@@ -563,6 +650,10 @@ impl MissionServer {
             autocontinue: list == List::Mission,
             current: list == List::Mission && ctx.store.current() == Some(seq),
             ..stored.clone()
+        };
+        let item = match self.personality {
+            Personality::Ardupilot => item,
+            Personality::Px4 => personality::px4_reported(item),
         };
         let answer = if legacy {
             item_to_legacy(&item, from.0, from.1).map(|mut d: MISSION_ITEM_DATA| {
@@ -745,7 +836,7 @@ mod tests {
     impl Bench {
         fn new(cfg: MissionServerConfig) -> Bench {
             Bench {
-                server: MissionServer::new(cfg),
+                server: MissionServer::new(cfg, Personality::Ardupilot),
                 store: MissionStore::new(None),
                 out: VecDeque::new(),
                 now: Instant::now(),

@@ -16,6 +16,7 @@ pub mod journal;
 mod loss;
 mod mission_server;
 pub mod params;
+mod personality;
 mod store;
 mod vehicle;
 pub mod virtual_link;
@@ -35,6 +36,7 @@ pub use fly::FlyConfig;
 pub use loss::{Loss, LossStats};
 pub use mission_server::validate_fence;
 pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
+pub use personality::Personality;
 pub use store::{home_item, HomePosition, List, MissionStore};
 pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};
 

@@ -9,7 +9,8 @@
 //!   PARAM_VALUE of the stored value; an unknown name, or a value that is not finite, is ignored.
 //! * PARAM_REQUEST_LIST → every parameter, in index order, with the count.
 //!
-//! Values travel as plain floats (ArduPilot does not use MAVLink's byte-wise encoding).
+//! Values travel as plain floats (ArduPilot does not use MAVLink's byte-wise encoding), or, for
+//! the PX4 personality, integers bytewise (their bits in `param_value`), as PX4 sends them.
 
 use mavlink::dialects::ardupilotmega::{MavMessage, MavParamType, PARAM_VALUE_DATA};
 use mavlink::MavHeader;
@@ -74,6 +75,8 @@ fn stored(t: MavParamType, value: f32) -> f32 {
 #[derive(Debug, Clone)]
 pub struct ParamServer {
     params: Vec<Param>,
+    /// Integer values sent as their bits (PX4's MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE).
+    bytewise: bool,
     /// PARAM_SETs that changed a value.
     sets: u64,
 }
@@ -87,7 +90,17 @@ impl Default for ParamServer {
 impl ParamServer {
     /// A table holding `params`.
     pub fn new(params: Vec<Param>) -> ParamServer {
-        ParamServer { params, sets: 0 }
+        ParamServer {
+            params,
+            bytewise: false,
+            sets: 0,
+        }
+    }
+
+    /// The same, sending integer values bytewise (their bits in `param_value`) as PX4 does, or
+    /// as plain floats as ArduPilot does.
+    pub fn bytewise(self, bytewise: bool) -> ParamServer {
+        ParamServer { bytewise, ..self }
     }
 
     /// A parameter's value by name.
@@ -122,8 +135,20 @@ impl ParamServer {
         for (d, s) in id.iter_mut().zip(p.name.bytes()) {
             *d = s;
         }
+        let param_value = match p.param_type {
+            MavParamType::MAV_PARAM_TYPE_INT32 if self.bytewise => {
+                f32::from_bits(p.value as i32 as u32)
+            }
+            MavParamType::MAV_PARAM_TYPE_INT16 if self.bytewise => {
+                f32::from_bits(u32::from(p.value as i16 as u16))
+            }
+            MavParamType::MAV_PARAM_TYPE_INT8 if self.bytewise => {
+                f32::from_bits(u32::from(p.value as i8 as u8))
+            }
+            _ => p.value,
+        };
         Some(MavMessage::PARAM_VALUE(PARAM_VALUE_DATA {
-            param_value: p.value,
+            param_value,
             param_count: self.params.len() as u16,
             param_index: index as u16,
             param_id: id.into(),
@@ -133,6 +158,20 @@ impl ParamServer {
 
     fn index_of(&self, name: &str) -> Option<usize> {
         self.params.iter().position(|p| p.name == name)
+    }
+}
+
+/// The value of a bytewise `param_value` of type `t` (an integer's bits; a float as it is).
+fn from_bytewise(t: MavParamType, v: f32) -> f32 {
+    let bits = v.to_bits();
+    match t {
+        MavParamType::MAV_PARAM_TYPE_INT32 => bits as i32 as f32,
+        MavParamType::MAV_PARAM_TYPE_UINT32 => bits as f32,
+        MavParamType::MAV_PARAM_TYPE_INT16 => f32::from(bits as u16 as i16),
+        MavParamType::MAV_PARAM_TYPE_UINT16 => f32::from(bits as u16),
+        MavParamType::MAV_PARAM_TYPE_INT8 => f32::from(bits as u8 as i8),
+        MavParamType::MAV_PARAM_TYPE_UINT8 => f32::from(bits as u8),
+        _ => v,
     }
 }
 
@@ -155,7 +194,12 @@ impl Component for ParamServer {
             }
             MavMessage::PARAM_SET(s) if for_vehicle(ctx, s.target_system, s.target_component) => {
                 let name = id_text(&s.param_id[..]);
-                match self.set(&name, s.param_value) {
+                let value = if self.bytewise {
+                    from_bytewise(s.param_type, s.param_value)
+                } else {
+                    s.param_value
+                };
+                match self.set(&name, value) {
                     Some(value) => {
                         tracing::info!(%name, value, "sim: parameter set");
                         self.index_of(&name)

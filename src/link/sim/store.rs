@@ -29,7 +29,8 @@ pub fn home_item(home: HomePosition) -> MissionItem {
     }
 }
 
-/// The mission in the vehicle's storage. Never empty: seq 0 is home.
+/// The mission in the vehicle's storage: seq 0 is home, as ArduPilot keeps it (never empty), or,
+/// for a vehicle that keeps no home item (PX4: [`MissionStore::without_home`]), the first item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MissionStore {
     items: Vec<MissionItem>,
@@ -48,6 +49,8 @@ pub struct MissionStore {
     mission_changes: u64,
     /// Incremented by every [`MissionStore::set_current`] that succeeded.
     current_sets: u64,
+    /// Whether seq 0 is home (kept by a clear and a truncation), as ArduPilot keeps it.
+    keeps_home: bool,
 }
 
 /// Which of the vehicle's lists a transfer is about (MAV_MISSION_TYPE 0, 1, 2).
@@ -79,7 +82,22 @@ impl MissionStore {
             current: None,
             mission_changes: 0,
             current_sets: 0,
+            keeps_home: true,
         }
+    }
+
+    /// An empty store whose mission holds no home item, as PX4 keeps it (a clear leaves nothing).
+    pub fn without_home() -> MissionStore {
+        MissionStore {
+            items: Vec::new(),
+            keeps_home: false,
+            ..MissionStore::new(None)
+        }
+    }
+
+    /// The fewest items the mission keeps: home, or nothing.
+    fn kept(&self) -> usize {
+        usize::from(self.keeps_home)
     }
 
     /// The items of a list (the mission with home at seq 0).
@@ -105,7 +123,7 @@ impl MissionStore {
     pub fn truncate(&mut self, list: List, len: usize) {
         match list {
             List::Mission => {
-                self.items.truncate(len.max(1));
+                self.items.truncate(len.max(self.kept()));
                 self.mission_changes += 1;
             }
             List::Fence => self.fence.truncate(len),
@@ -184,7 +202,7 @@ impl MissionStore {
         self.items.len()
     }
 
-    /// Always false: home is always there.
+    /// Whether the mission holds no item (never with home at seq 0).
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
@@ -209,9 +227,9 @@ impl MissionStore {
         self.generation += 1;
     }
 
-    /// Removes everything but home.
+    /// Removes everything but home (everything, without home).
     pub fn clear(&mut self) {
-        self.items.truncate(1);
+        self.items.truncate(self.kept());
         self.current = None;
         self.mission_changes += 1;
         self.generation += 1;

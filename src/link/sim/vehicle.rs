@@ -20,6 +20,7 @@ use super::fly::{FlyConfig, Flyer};
 use super::journal::Journal;
 use super::mission_server::{MissionServer, MissionServerConfig, MissionStats};
 use super::params::ParamServer;
+use super::personality::Personality;
 use super::store::{HomePosition, MissionStore};
 use crate::link::convert::RawItem;
 
@@ -72,6 +73,7 @@ pub struct Heartbeat {
     last_answer: Option<Instant>,
     armed: bool,
     custom_mode: u32,
+    autopilot: MavAutopilot,
 }
 
 impl Heartbeat {
@@ -86,7 +88,13 @@ impl Heartbeat {
             last_answer: None,
             armed: false,
             custom_mode: 0,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
         }
+    }
+
+    /// The same, reporting `autopilot` (ArduPilot's by default).
+    pub fn with_autopilot(self, autopilot: MavAutopilot) -> Heartbeat {
+        Heartbeat { autopilot, ..self }
     }
 
     /// Sends a heartbeat now (asked for by REQUEST_MESSAGE).
@@ -130,7 +138,7 @@ impl Component for Heartbeat {
         ctx.send(MavMessage::HEARTBEAT(HEARTBEAT_DATA {
             custom_mode: self.custom_mode,
             mavtype: MavType::MAV_TYPE_QUADROTOR,
-            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            autopilot: self.autopilot,
             base_mode,
             system_status: if self.armed {
                 MavState::MAV_STATE_ACTIVE
@@ -165,6 +173,8 @@ pub struct VehicleConfig {
     pub freeze_after_items: Option<u64>,
     /// Fly the stored mission on MISSION_START (`None`: the vehicle stays on the ground).
     pub fly: Option<FlyConfig>,
+    /// The autopilot it answers as (its heartbeat, mission protocol and parameters).
+    pub personality: Personality,
 }
 
 impl Default for VehicleConfig {
@@ -177,6 +187,7 @@ impl Default for VehicleConfig {
             home: None,
             freeze_after_items: None,
             fly: None,
+            personality: Personality::Ardupilot,
         }
     }
 }
@@ -203,11 +214,16 @@ impl SimVehicle {
     /// A vehicle holding only home; its first heartbeat is due at `now`.
     pub fn new(cfg: VehicleConfig, now: Instant) -> SimVehicle {
         SimVehicle {
-            store: MissionStore::new(cfg.home),
-            heartbeat: Heartbeat::new(cfg.heartbeat_period, now),
-            mission: MissionServer::new(cfg.mission),
-            commands: Commands::new(cfg.fly.is_some()),
-            params: ParamServer::default(),
+            store: match cfg.personality {
+                Personality::Ardupilot => MissionStore::new(cfg.home),
+                Personality::Px4 => MissionStore::without_home(),
+            },
+            heartbeat: Heartbeat::new(cfg.heartbeat_period, now)
+                .with_autopilot(cfg.personality.autopilot()),
+            mission: MissionServer::new(cfg.mission, cfg.personality),
+            commands: Commands::new(cfg.fly.is_some()).answering_as(cfg.personality),
+            params: ParamServer::new(cfg.personality.params())
+                .bytewise(cfg.personality.params_bytewise()),
             fence: FenceMonitor::default(),
             out: VecDeque::new(),
             frozen: false,
