@@ -7,8 +7,7 @@
 //! from C) as soon as it is made; once verified, the new mission is the one the next re-plan
 //! starts from.
 
-use std::cell::RefCell;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use tokio::sync::oneshot;
@@ -135,32 +134,42 @@ pub async fn run_on_link(
         verify: true,
         ..UploadOptions::default()
     };
-    let replanned: RefCell<Option<(MissionFile, Vec<MissionItem>)>> = RefCell::new(None);
-    let shown: RefCell<Option<ShownPlan>> = RefCell::new(None);
+    // Filled by the planner, read by the observer and at the end (both run on this task; a
+    // Mutex only because the transfer future must be Send).
+    let replanned: Mutex<Option<(MissionFile, Vec<MissionItem>)>> = Mutex::new(None);
+    let shown: Mutex<Option<ShownPlan>> = Mutex::new(None);
+    fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+        m.lock().unwrap_or_else(|e| e.into_inner())
+    }
     let mut plan = |at, c: &_| {
-        let r = replan(
-            Origin {
-                file,
-                home,
-                home_ground_m,
-            },
-            Grid::clone(&flown.terrain),
-            at,
-            c,
-            request,
-            &Budget::time_limit(PLAN_LIMIT),
-        )?;
+        // Planning is CPU work of up to PLAN_LIMIT inside the vehicle's task: off the async
+        // workers' queue, so that the API and the other vehicles go on meanwhile.
+        let r = off_the_runtime(|| {
+            replan(
+                Origin {
+                    file,
+                    home,
+                    home_ground_m,
+                },
+                Grid::clone(&flown.terrain),
+                at,
+                c,
+                request,
+                &Budget::time_limit(PLAN_LIMIT),
+            )
+        })?;
         for w in &r.warnings {
             tracing::warn!(warning = %w, "re-plan");
         }
         let (mut summary, path) = super::prepare::describe(&r.file, &r.planned, &flown.terrain);
         summary.warnings.extend(r.warnings.iter().cloned());
-        *shown.borrow_mut() = Some(shown_plan(summary, path, flown, &r.items));
-        *replanned.borrow_mut() = Some((r.file.clone(), r.items.clone()));
+        *lock(&shown) = Some(shown_plan(summary, path, flown, &r.items));
+        *lock(&replanned) = Some((r.file.clone(), r.items.clone()));
         Ok(NewMission::of(&r, home_ground_m))
     };
     let mut show = |steps: &[StepRecord]| {
-        if let Some(p) = shown.borrow_mut().take() {
+        let planned = lock(&shown).take();
+        if let Some(p) = planned {
             observe(ReplanProgress::Planned(&p));
         }
         observe(ReplanProgress::Steps(steps));
@@ -192,13 +201,16 @@ pub async fn run_on_link(
                 vehicle_warnings: Vec::new(),
                 mission_checksum: report.upload.verified.as_ref().and_then(|v| v.checksum),
             });
-            let next = replanned.into_inner().map(|(file, planned)| FlownMission {
-                job: flown.job.clone(),
-                file,
-                terrain: flown.terrain.clone(),
-                terrain_ref: flown.terrain_ref.clone(),
-                items: planned,
-            });
+            let next = replanned
+                .into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .map(|(file, planned)| FlownMission {
+                    job: flown.job.clone(),
+                    file,
+                    terrain: flown.terrain.clone(),
+                    terrain_ref: flown.terrain_ref.clone(),
+                    items: planned,
+                });
             (
                 ReplanResult::Done {
                     steps: report.steps,
@@ -317,5 +329,16 @@ async fn run_job(shared: &Shared, id: &str, name: &str, request: ReplanRequest) 
             JobState::Cancelled,
             Some("the vehicle task stopped (the daemon shut down) during the re-plan: check the vehicle's mode".into()),
         ),
+    }
+}
+
+/// Runs blocking work `f` from an async task: with [`tokio::task::block_in_place`] on a
+/// multi-thread runtime (the daemon's: its other tasks move to another worker meanwhile), as it
+/// is on any other.
+fn off_the_runtime<R>(f: impl FnOnce() -> R) -> R {
+    use tokio::runtime::{Handle, RuntimeFlavor};
+    match Handle::try_current().map(|h| h.runtime_flavor()) {
+        Ok(RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
+        _ => f(),
     }
 }

@@ -16,8 +16,11 @@
 //! (`crate::link::inflight`: GUIDED, upload, readback, current item, AUTO), never while the
 //! vehicle flies AUTO.
 //!
-//! Everything else reads the shared [`VehicleStatus`]. Each vehicle task runs on its own thread
-//! (a current-thread runtime), so a busy link never delays the API or another vehicle.
+//! Everything else reads the shared [`VehicleStatus`]. Each vehicle task is an ordinary task of
+//! the daemon's runtime, tracked by its `TaskTracker` (so that shutdown waits for it): it only
+//! awaits its link, the channel and the token; the one piece of CPU work it does (an in-flight
+//! re-plan's planner) runs off the async workers, so a busy link never delays the API or another
+//! vehicle.
 
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -364,21 +367,9 @@ pub fn spawn(
         terrain: Mutex::new(None),
         flown: Mutex::new(None),
     };
-    // The link's transfer futures hold `&mut dyn FnMut` observers (not `Send`), so each vehicle
-    // gets its own thread with a current-thread runtime; it talks to the rest of the daemon only
-    // through the channel, the status and the token, which work across runtimes.
-    tracker.spawn_blocking(move || {
-        let name = task.s.name.clone();
-        match tokio::runtime::Builder::new_current_thread()
-            .enable_all()
-            .build()
-        {
-            Ok(rt) => rt.block_on(task.run(rx)),
-            Err(e) => {
-                tracing::error!(vehicle = %name, error = %e, "cannot start the vehicle's runtime")
-            }
-        }
-    });
+    // One task owns the vehicle's link; the rest of the daemon talks to it through the channel,
+    // the status and the token.
+    tracker.spawn(task.run(rx));
     VehicleHandle {
         status,
         commands: tx,

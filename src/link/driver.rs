@@ -396,7 +396,7 @@ impl Link {
     pub async fn run<M: Machine>(
         &mut self,
         mut machine: M,
-        observe: &mut dyn FnMut(Progress),
+        observe: &mut (dyn FnMut(Progress) + Send),
     ) -> Result<M::Output, LinkError> {
         self.run_with(&mut machine, &mut |m: &M| observe(m.progress()))
             .await
@@ -407,7 +407,7 @@ impl Link {
     pub async fn run_with<M: Machine>(
         &mut self,
         machine: &mut M,
-        observe: &mut dyn FnMut(&M),
+        observe: &mut (dyn FnMut(&M) + Send),
     ) -> Result<M::Output, LinkError> {
         loop {
             while let Some(msg) = machine.poll_transmit() {

@@ -220,7 +220,7 @@ pub async fn upload_fence_and_rally(
     vehicle: &Vehicle,
     fence: &FenceToUpload,
     opts: &UploadOptions,
-    observe: &mut dyn FnMut(Phase, Progress),
+    observe: &mut (dyn FnMut(Phase, Progress) + Send),
 ) -> Result<FenceUploadReport, FenceUploadError> {
     let FenceToUpload { plan, alt_max_m } = fence;
     let alt_max_m = *alt_max_m;

@@ -163,7 +163,7 @@ pub async fn upload(
     vehicle: &Vehicle,
     items: &[MissionItem],
     opts: &UploadOptions,
-    observe: &mut dyn FnMut(Phase, Progress),
+    observe: &mut (dyn FnMut(Phase, Progress) + Send),
 ) -> Result<UploadReport, LinkError> {
     upload_list(link, vehicle, MissionList::Mission, items, opts, observe).await
 }
@@ -179,7 +179,7 @@ pub async fn upload_list(
     list: MissionList,
     items: &[MissionItem],
     opts: &UploadOptions,
-    observe: &mut dyn FnMut(Phase, Progress),
+    observe: &mut (dyn FnMut(Phase, Progress) + Send),
 ) -> Result<UploadReport, LinkError> {
     let (to_send, home_stripped) = if list.has_home() {
         items_for_vehicle(items, vehicle, opts.home_item)
@@ -250,7 +250,7 @@ pub async fn replace_in_flight(
     items: &[MissionItem],
     opts: &UploadOptions,
     hold: Hold,
-    observe: &mut dyn FnMut(&[StepRecord], Progress),
+    observe: &mut (dyn FnMut(&[StepRecord], Progress) + Send),
 ) -> Result<Result<UploadReport, InFlightFailure>, LinkError> {
     let (to_send, home_stripped) = items_for_vehicle(items, vehicle, opts.home_item);
     let rules = opts
@@ -403,7 +403,7 @@ pub async fn download(
     link: &mut Link,
     vehicle: &Vehicle,
     transfer: TransferConfig,
-    observe: &mut dyn FnMut(Phase, Progress),
+    observe: &mut (dyn FnMut(Phase, Progress) + Send),
 ) -> Result<Downloaded, LinkError> {
     download_list(link, vehicle, MissionList::Mission, transfer, observe).await
 }
@@ -415,7 +415,7 @@ pub async fn download_list(
     vehicle: &Vehicle,
     list: MissionList,
     transfer: TransferConfig,
-    observe: &mut dyn FnMut(Phase, Progress),
+    observe: &mut (dyn FnMut(Phase, Progress) + Send),
 ) -> Result<Downloaded, LinkError> {
     let peers = link.peers(vehicle);
     link.run(
@@ -435,7 +435,7 @@ pub async fn clear(
     link: &mut Link,
     vehicle: &Vehicle,
     transfer: TransferConfig,
-    observe: &mut dyn FnMut(Phase, Progress),
+    observe: &mut (dyn FnMut(Phase, Progress) + Send),
 ) -> Result<(), LinkError> {
     clear_list(link, vehicle, MissionList::Mission, transfer, observe).await
 }
@@ -447,7 +447,7 @@ pub async fn clear_list(
     vehicle: &Vehicle,
     list: MissionList,
     transfer: TransferConfig,
-    observe: &mut dyn FnMut(Phase, Progress),
+    observe: &mut (dyn FnMut(Phase, Progress) + Send),
 ) -> Result<(), LinkError> {
     let peers = link.peers(vehicle);
     link.run(

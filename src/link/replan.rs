@@ -68,7 +68,7 @@ impl NewMission {
 
 /// The caller's planner: the new mission from where the vehicle is and C.
 pub type PlanFromCommit<'a> =
-    dyn FnMut(VehicleAt, &CommitPoint) -> Result<NewMission, ReplanError> + 'a;
+    dyn FnMut(VehicleAt, &CommitPoint) -> Result<NewMission, ReplanError> + Send + 'a;
 
 /// Uploads tried before the re-plan gives up (the vehicle then holds in GUIDED).
 pub const UPLOAD_ATTEMPTS: u32 = 3;
@@ -293,7 +293,7 @@ pub async fn replan_in_flight(
     inputs: &ReplanInputs<'_>,
     opts: &UploadOptions,
     plan: &mut PlanFromCommit<'_>,
-    observe: &mut dyn FnMut(&[StepRecord]),
+    observe: &mut (dyn FnMut(&[StepRecord]) + Send),
 ) -> Result<ReplanReport, ReplanFailure> {
     let mut steps: Vec<StepRecord> = Vec::new();
     let fail = |(error, left): Stopped, steps: &[StepRecord]| ReplanFailure {
@@ -546,7 +546,7 @@ async fn upload_until_verified(
     new: &NewMission,
     opts: &UploadOptions,
     steps: &mut Vec<StepRecord>,
-    observe: &mut dyn FnMut(&[StepRecord]),
+    observe: &mut (dyn FnMut(&[StepRecord]) + Send),
 ) -> Result<(UploadReport, u32), Stopped> {
     const HOLDS: &str = "the vehicle holds in GUIDED at the commit point; AUTO was not commanded \
                          (what it holds now is not a verified mission: do not select AUTO)";
@@ -627,7 +627,7 @@ async fn retry_after(
     started: Instant,
     error: &ReplanStop,
     steps: &mut Vec<StepRecord>,
-    observe: &mut dyn FnMut(&[StepRecord]),
+    observe: &mut (dyn FnMut(&[StepRecord]) + Send),
 ) -> Result<(), ()> {
     tracing::warn!(attempt, %error, "in-flight upload failed");
     steps.push(StepRecord {
