@@ -361,9 +361,10 @@ impl Jobs {
     /// (see [`Jobs::store_problem`]) and tried again by [`Jobs::retry_unsaved`].
     fn persist(&self, r: &JobRecord) {
         let path = self.dir.join(format!("{}.json", r.id));
+        // The write and its fsyncs block: off the async workers (an update comes from any task).
         let result = serde_json::to_vec_pretty(r)
             .map_err(std::io::Error::other)
-            .and_then(|b| write_atomic(&path, &b));
+            .and_then(|b| super::off_the_runtime(|| write_atomic(&path, &b)));
         let mut u = self.unsaved();
         match result {
             Ok(()) => {
@@ -386,7 +387,7 @@ impl Jobs {
     /// Checks that the state folder takes files and writes again every record whose last save
     /// failed. The daemon calls it every second.
     pub fn retry_unsaved(&self) {
-        if let Err(e) = probe_writable(&self.dir) {
+        if let Err(e) = super::off_the_runtime(|| probe_writable(&self.dir)) {
             self.unsaved().error = Some(format!(
                 "the state folder {} is not writable: {e}",
                 self.dir.display()

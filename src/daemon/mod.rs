@@ -228,3 +228,36 @@ async fn every_second(shared: Arc<Shared>, work: impl Fn(&Shared) + Send + Sync 
         let _ = tokio::task::spawn_blocking(move || w(&sh)).await;
     }
 }
+
+/// Runs blocking work `f` (planning, a file written and synced) from async code: under
+/// [`tokio::task::block_in_place`] on a multi-thread runtime (the daemon's: the worker's other
+/// tasks move to another worker meanwhile), as it is anywhere else.
+pub(crate) fn off_the_runtime<R>(f: impl FnOnce() -> R) -> R {
+    use tokio::runtime::{Handle, RuntimeFlavor};
+    match Handle::try_current().map(|h| h.runtime_flavor()) {
+        Ok(RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
+        _ => f(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::off_the_runtime;
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn blocking_work_runs_from_a_worker_and_from_a_blocking_thread() {
+        assert_eq!(off_the_runtime(|| 1), 1);
+        let from_pool = tokio::task::spawn_blocking(|| off_the_runtime(|| 2)).await;
+        assert_eq!(from_pool.unwrap(), 2);
+    }
+
+    #[tokio::test(flavor = "current_thread")]
+    async fn and_on_a_current_thread_runtime_it_simply_runs() {
+        assert_eq!(off_the_runtime(|| 3), 3);
+    }
+
+    #[test]
+    fn and_outside_any_runtime() {
+        assert_eq!(off_the_runtime(|| 4), 4);
+    }
+}

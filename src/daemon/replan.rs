@@ -144,7 +144,7 @@ pub async fn run_on_link(
     let mut plan = |at, c: &_| {
         // Planning is CPU work of up to PLAN_LIMIT inside the vehicle's task: off the async
         // workers' queue, so that the API and the other vehicles go on meanwhile.
-        let r = off_the_runtime(|| {
+        let r = super::off_the_runtime(|| {
             replan(
                 Origin {
                     file,
@@ -329,16 +329,5 @@ async fn run_job(shared: &Shared, id: &str, name: &str, request: ReplanRequest) 
             JobState::Cancelled,
             Some("the vehicle task stopped (the daemon shut down) during the re-plan: check the vehicle's mode".into()),
         ),
-    }
-}
-
-/// Runs blocking work `f` from an async task: with [`tokio::task::block_in_place`] on a
-/// multi-thread runtime (the daemon's: its other tasks move to another worker meanwhile), as it
-/// is on any other.
-fn off_the_runtime<R>(f: impl FnOnce() -> R) -> R {
-    use tokio::runtime::{Handle, RuntimeFlavor};
-    match Handle::try_current().map(|h| h.runtime_flavor()) {
-        Ok(RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),
-        _ => f(),
     }
 }
