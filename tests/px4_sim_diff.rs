@@ -5,8 +5,8 @@
 //! bundled mission uploaded, verified with PX4's checksum and read back in PX4's frames, an item
 //! in the terrain frame and each command PX4 refuses (the rule of `antplan::mission::px4`, which
 //! `check --autopilot px4` applies too) with what is left stored after the refusal (PX4's storage
-//! is double-buffered), a command beside them accepted, and a clear. Each answer is reduced to
-//! what PX4 makes deterministic and compared, probe by probe.
+//! is double-buffered), a command beside them accepted, a fence with rally points, and a clear.
+//! Each answer is reduced to what PX4 makes deterministic and compared, probe by probe.
 //!
 //! Runs when `ANTPLAN_PX4_DIR` is set; `#[ignore]`d otherwise (see `tests/px4.rs`).
 
@@ -14,9 +14,11 @@ use crate::link_support;
 use crate::px4_support;
 use crate::sitl_support;
 
+use antplan::link::fence_upload::{upload_fence_and_rally, FenceToUpload};
 use antplan::link::ops::{self, UploadOptions};
 use antplan::link::sim::{Personality, SimConfig};
 use antplan::link::{Link, TransferConfig, Vehicle};
+use antplan::mission::fence::FencePlan;
 use antplan::mission::{Command, Frame, MissionItem};
 
 /// What the vehicle answered an upload of `items` (not verified): `accepted`, or the
@@ -60,11 +62,12 @@ fn with_first_waypoint(items: &[MissionItem], f: impl Fn(&mut MissionItem)) -> V
     out
 }
 
-/// The probes and each one's reduced answer.
+/// The probes and each one's reduced answer; `fence` is uploaded with its rally points.
 async fn probes(
     link: &mut Link,
     vehicle: &Vehicle,
     items: &[MissionItem],
+    fence: &FenceToUpload,
 ) -> Vec<(String, String)> {
     let mut out = Vec::new();
     out.push(("heartbeat".into(), format!("px4 {}", vehicle.is_px4())));
@@ -126,6 +129,24 @@ async fn probes(
         .unwrap_or_else(|e| format!("failed: {e}"));
     out.push(("readback_frames".into(), frames));
 
+    let fenced = upload_fence_and_rally(
+        link,
+        vehicle,
+        fence,
+        &sitl_support::upload_options(),
+        &mut |_, _| {},
+    )
+    .await
+    .map(|r| {
+        let list = |u: &Option<ops::UploadReport>| {
+            u.as_ref()
+                .map(|u| format!("{} items, verified {}", u.items.len(), u.verified.is_some()))
+        };
+        format!("fence {:?}, rally {:?}", list(&r.fence), list(&r.rally))
+    })
+    .unwrap_or_else(|e| format!("failed: {e}"));
+    out.push(("fence_and_rally".into(), fenced));
+
     for (frame, name) in [
         (Frame::GLOBAL_TERRAIN_ALT, "terrain_frame"),
         (Frame::GLOBAL_TERRAIN_ALT_INT, "terrain_frame_int"),
@@ -162,16 +183,27 @@ async fn the_sims_px4_personality_answers_the_probes_as_px4_sih_does() {
         &sitl_support::root().join("missions/paper-30x30.yaml"),
         dir.path(),
     );
+    // fenced-30x30's fence and rally points (home, the same start, inside its inclusion zone).
+    let fenced = sitl_support::mission::plan(
+        &sitl_support::root().join("missions/fenced-30x30.yaml"),
+        dir.path(),
+    );
+    let fence = FenceToUpload {
+        plan: FencePlan::from_mission(&fenced.file, &fenced.grid)
+            .expect("the fence builds")
+            .expect("fenced-30x30 has a fence"),
+        alt_max_m: None,
+    };
 
     let mut cfg = SimConfig::new("udpin:127.0.0.1:0".parse().unwrap());
     cfg.vehicle.personality = Personality::Px4;
     let sim = link_support::spawn(cfg).await;
     let (mut link, vehicle) = link_support::connect(&sim).await;
-    let from_sim = probes(&mut link, &vehicle, &planned.items).await;
+    let from_sim = probes(&mut link, &vehicle, &planned.items, &fence).await;
     drop(link);
 
     let (px4, mut link, vehicle) = px4_support::start_linked(planned.home()).await;
-    let from_px4 = probes(&mut link, &vehicle, &planned.items).await;
+    let from_px4 = probes(&mut link, &vehicle, &planned.items, &fence).await;
     drop(link);
     drop(px4);
 

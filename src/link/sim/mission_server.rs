@@ -28,6 +28,10 @@
 //!   its polygon has and there are exactly that many in a row, circles have a positive radius;
 //!   anything else is refused with ERROR and the old fence kept. Rally: NAV_RALLY_POINT only,
 //!   written item by item like the mission.
+//! * As PX4 ([`Personality::Px4`], see [`super::Personality`]): items are requested with
+//!   MISSION_REQUEST_INT and checked by PX4's rule first, every upload is double-buffered, items
+//!   read back in the `_INT` frames, ACCEPTED and MISSION_COUNT carry the list's checksum, and
+//!   the fence and rally lists hold PX4's 64 and 32 items.
 
 use std::time::{Duration, Instant};
 
