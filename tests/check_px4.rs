@@ -139,6 +139,10 @@ fn export_for_px4_writes_nothing_it_would_refuse() {
     assert_eq!(code, Some(0), "{err}");
     assert!(err.contains("would fly it as planned"), "{err}");
     assert!(out_file.exists());
+    // A .plan for PX4 says so (MAV_AUTOPILOT_PX4), so that QGroundControl opens it for PX4.
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_file).unwrap()).unwrap();
+    assert_eq!(plan["mission"]["firmwareType"], 12, "{plan}");
 }
 
 #[test]

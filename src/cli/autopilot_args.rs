@@ -60,6 +60,11 @@ impl AutopilotArgs {
         Ok(params)
     }
 
+    /// The MAV_AUTOPILOT of `--autopilot` (PX4: 12), for a `.plan`'s `firmwareType`.
+    pub fn firmware_type(&self) -> Option<u8> {
+        self.autopilot.map(|Autopilot::Px4| 12)
+    }
+
     /// Checks `--param` before any work starts (a bad one is an error, exit status 2).
     pub fn validate(&self) -> anyhow::Result<()> {
         self.px4_params().map(|_| ())

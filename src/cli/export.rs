@@ -29,7 +29,8 @@ With a `fence:` block or `rally:` points the .plan carries them (geoFence, rally
 
 With --autopilot px4 the mission is checked by the rules `upload` applies to a PX4 (see `antplan \
 check --help`), with PX4's default parameters or those of --param; what a PX4 would refuse, store but \
-not use or fly other than planned fails the export (exit status 1), and nothing is written.
+not use or fly other than planned fails the export (exit status 1), and nothing is written; a .plan \
+written for PX4 says firmwareType 12 (MAV_AUTOPILOT_PX4), so that QGroundControl opens it for PX4.
 
 Examples:
   antplan export missions/paper-30x30.yaml -o paper.waypoints
@@ -178,6 +179,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
     let extras = Extras {
         fence: m.prepared.fence.as_ref(),
         no_fly: &m.file.no_fly,
+        firmware_type: args.autopilot.firmware_type(),
     };
     let mut bytes = Vec::new();
     export::write_with(format, &built, &extras, &mut bytes).context("formatting the mission")?;

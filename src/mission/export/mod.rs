@@ -26,6 +26,9 @@ pub struct Extras<'a> {
     pub fence: Option<&'a FencePlan>,
     /// The no-fly zones (GeoJSON features).
     pub no_fly: &'a [NoFlyZone],
+    /// The MAV_AUTOPILOT a `.plan` says it is for (`firmwareType`; `None`: 3, ArduPilot; 12 is
+    /// PX4), so that QGroundControl opens it for that firmware.
+    pub firmware_type: Option<u8>,
 }
 
 /// An export format.
@@ -110,9 +113,11 @@ pub fn write_with(
     match format {
         Format::Wpl => write_wpl(w, &mission.items),
         Format::Plan => {
+            let defaults = PlanOptions::for_mission(mission);
             let opts = PlanOptions {
                 fence: extras.fence.cloned(),
-                ..PlanOptions::for_mission(mission)
+                firmware_type: extras.firmware_type.unwrap_or(defaults.firmware_type),
+                ..defaults
             };
             write_plan(w, &mission.items, &opts)
         }
