@@ -124,7 +124,7 @@ pub struct TransferProgress {
 }
 
 /// The verified readback.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Readback {
     /// Items read back and compared (all of them matched).
     pub items: usize,
@@ -162,6 +162,40 @@ pub struct Readback {
     /// vehicle reports none, as ArduPilot).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mission_checksum: Option<u32>,
+}
+
+impl Readback {
+    /// What a verified upload's report says (`None` when it was not read back), with the fence
+    /// and rally points uploaded after it and the vehicle's preflight warnings.
+    pub fn of(
+        report: &crate::link::ops::UploadReport,
+        fenced: Option<&crate::link::fence_upload::FenceUploadReport>,
+        vehicle_warnings: Vec<String>,
+    ) -> Option<Readback> {
+        let v = report.verified.as_ref()?;
+        Some(Readback {
+            items: v.items,
+            rules: v.rules.clone(),
+            params_not_compared: v.params_not_compared,
+            acknowledged: report.outcome.acknowledged,
+            retries: report.retries(),
+            upload_s: report.upload_time.as_secs_f64(),
+            verify_s: report.verify_time.as_secs_f64(),
+            fence_items: fenced.and_then(|f| f.fence.as_ref()).map(|r| r.items.len()),
+            rally_points: fenced.and_then(|f| f.rally.as_ref()).map(|r| r.items.len()),
+            fence_params: fenced
+                .map(|f| {
+                    f.params
+                        .iter()
+                        .map(|p| format!("{}={}", p.name, p.value))
+                        .collect()
+                })
+                .unwrap_or_default(),
+            in_flight_steps: report.in_flight.clone(),
+            vehicle_warnings,
+            mission_checksum: v.checksum,
+        })
+    }
 }
 
 /// One job.

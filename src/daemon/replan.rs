@@ -177,30 +177,9 @@ pub async fn run_on_link(
     match replan_in_flight(link, vehicle, &inputs, &opts, &mut plan, &mut show).await {
         Ok(report) => {
             let items = report.upload.items.clone();
-            let readback = Box::new(Readback {
-                items: report.upload.verified.as_ref().map_or(0, |v| v.items),
-                rules: report
-                    .upload
-                    .verified
-                    .as_ref()
-                    .map(|v| v.rules.clone())
-                    .unwrap_or_default(),
-                params_not_compared: report
-                    .upload
-                    .verified
-                    .as_ref()
-                    .map_or(0, |v| v.params_not_compared),
-                acknowledged: report.upload.outcome.acknowledged,
-                retries: report.upload.retries(),
-                upload_s: report.upload.upload_time.as_secs_f64(),
-                verify_s: report.upload.verify_time.as_secs_f64(),
-                fence_items: None,
-                rally_points: None,
-                fence_params: Vec::new(),
-                in_flight_steps: report.upload.in_flight.clone(),
-                vehicle_warnings: Vec::new(),
-                mission_checksum: report.upload.verified.as_ref().and_then(|v| v.checksum),
-            });
+            // A re-plan ends only with its upload read back and compared.
+            let readback =
+                Box::new(Readback::of(&report.upload, None, Vec::new()).unwrap_or_default());
             let next = replanned
                 .into_inner()
                 .unwrap_or_else(|e| e.into_inner())

@@ -411,24 +411,7 @@ async fn upload(
 fn conclude(shared: &Shared, id: &str, answer: Option<UploadResult>) {
     match answer {
         Some(UploadResult::Verified(report, fenced, vehicle_warnings)) => {
-            let fenced = fenced.as_deref();
-            let readback = report.verified.as_ref().map(|v| Readback {
-                fence_items: fenced.and_then(|f| f.fence.as_ref()).map(|r| r.items.len()),
-                rally_points: fenced.and_then(|f| f.rally.as_ref()).map(|r| r.items.len()),
-                fence_params: fenced
-                    .map(|f| f.params.iter().map(|p| format!("{}={}", p.name, p.value)).collect())
-                    .unwrap_or_default(),
-                items: v.items,
-                rules: v.rules.clone(),
-                params_not_compared: v.params_not_compared,
-                acknowledged: report.outcome.acknowledged,
-                retries: report.retries(),
-                upload_s: report.upload_time.as_secs_f64(),
-                verify_s: report.verify_time.as_secs_f64(),
-                in_flight_steps: report.in_flight.clone(),
-                vehicle_warnings: vehicle_warnings.clone(),
-                mission_checksum: v.checksum,
-            });
+            let readback = Readback::of(&report, fenced.as_deref(), vehicle_warnings);
             let verified = readback.is_some();
             shared.jobs.update(id, |r| r.readback = readback);
             if verified {

@@ -51,18 +51,24 @@ pub struct Px4Params {
     pub acceptance: Option<Px4Acceptance>,
 }
 
+/// PX4's default speeds ([`defaults`]).
+const DEFAULT_SPEEDS: SlopeLimits = SlopeLimits {
+    horizontal_m_s: defaults::MPC_XY_CRUISE_M_S,
+    climb_m_s: defaults::MPC_Z_V_AUTO_UP_M_S,
+    descent_m_s: defaults::MPC_Z_V_AUTO_DN_M_S,
+};
+
+/// PX4's default acceptance ([`defaults`]).
+const DEFAULT_ACCEPTANCE: Px4Acceptance = Px4Acceptance {
+    nav_acc_rad_m: defaults::NAV_ACC_RAD_M,
+    nav_mc_alt_rad_m: defaults::NAV_MC_ALT_RAD_M,
+};
+
 impl Px4Params {
     /// PX4's own defaults ([`defaults`]): what a PX4 nobody has tuned does.
     pub const DEFAULTS: Px4Params = Px4Params {
-        speeds: Some(SlopeLimits {
-            horizontal_m_s: defaults::MPC_XY_CRUISE_M_S,
-            climb_m_s: defaults::MPC_Z_V_AUTO_UP_M_S,
-            descent_m_s: defaults::MPC_Z_V_AUTO_DN_M_S,
-        }),
-        acceptance: Some(Px4Acceptance {
-            nav_acc_rad_m: defaults::NAV_ACC_RAD_M,
-            nav_mc_alt_rad_m: defaults::NAV_MC_ALT_RAD_M,
-        }),
+        speeds: Some(DEFAULT_SPEEDS),
+        acceptance: Some(DEFAULT_ACCEPTANCE),
     };
 
     /// The parameter names this module reads, in the order of [`Px4Params::set`]'s names.
@@ -78,12 +84,8 @@ impl Px4Params {
     /// unknown name is an error that lists the known ones. A parameter of a group not yet known
     /// starts the group from PX4's defaults.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
-        let speeds = self
-            .speeds
-            .get_or_insert(Px4Params::DEFAULTS.speeds.unwrap());
-        let acceptance = self
-            .acceptance
-            .get_or_insert(Px4Params::DEFAULTS.acceptance.unwrap());
+        let speeds = self.speeds.get_or_insert(DEFAULT_SPEEDS);
+        let acceptance = self.acceptance.get_or_insert(DEFAULT_ACCEPTANCE);
         match name {
             "MPC_XY_CRUISE" => speeds.horizontal_m_s = value,
             "MPC_Z_V_AUTO_UP" => speeds.climb_m_s = value,
