@@ -274,6 +274,34 @@ mod tests {
     }
 
     #[test]
+    fn bytewise_integers_travel_as_their_bits_both_ways() {
+        let mut p = ParamServer::new(vec![param(
+            "GF_ACTION",
+            MavParamType::MAV_PARAM_TYPE_INT32,
+            2.0,
+        )])
+        .bytewise(true);
+        let read = MavMessage::PARAM_REQUEST_READ(PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            target_system: 1,
+            target_component: 1,
+            param_id: id("GF_ACTION"),
+        });
+        let got = values(&feed(&mut p, read));
+        assert_eq!(got[0].1.to_bits(), 2, "GF_ACTION 2 sent as the bits of 2");
+        let set = MavMessage::PARAM_SET(PARAM_SET_DATA {
+            param_value: f32::from_bits(1),
+            target_system: 1,
+            target_component: 1,
+            param_id: id("GF_ACTION"),
+            param_type: MavParamType::MAV_PARAM_TYPE_INT32,
+        });
+        let got = values(&feed(&mut p, set));
+        assert_eq!(p.get("GF_ACTION"), Some(1.0));
+        assert_eq!(got[0].1.to_bits(), 1);
+    }
+
+    #[test]
     fn reads_sets_and_lists_as_ardupilot_does() {
         let mut p = ParamServer::default();
         let read = |name: &str, index: i16| {
