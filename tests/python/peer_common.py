@@ -3,6 +3,7 @@ reader, the item comparison and the one JSON line they print."""
 
 import json
 import math
+import signal
 
 # MAV_FRAME_*_INT aliases read as their plain frame (same meaning, deprecated ids).
 FRAME_ALIASES = {5: 0, 6: 3, 11: 10}
@@ -129,3 +130,21 @@ def parse_arguments(description, after_heartbeat, log, argv=None):
     if args.timeout <= 0 or args.settle < 0:
         parser.error("--timeout must be > 0 and --settle >= 0")
     return args
+
+
+def _exit_on_signal(signum, _frame):
+    raise SystemExit(128 + signum)
+
+
+def main(run, version, emit_line, description, after_heartbeat, log, argv=None):
+    """A peer's whole command: parses its arguments (`parse_arguments`), makes SIGTERM and
+    SIGHUP unwind like Ctrl-C (so that the tool under test is stopped on the way out), and runs
+    `run(args)`; a UsageError is one JSON line (`emit_line` with `version()`) and status 2."""
+    args = parse_arguments(description, after_heartbeat, log, argv)
+    for sig in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, _exit_on_signal)
+    try:
+        return run(args)
+    except UsageError as e:
+        emit_line(version(), 0, None, None, False, str(e))
+        return 2

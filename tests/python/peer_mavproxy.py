@@ -393,23 +393,12 @@ def run(args):
     return 0 if not diffs else 1
 
 
-def _exit_on_signal(signum, _frame):
-    raise SystemExit(128 + signum)
-
-
 def main(argv=None):
-    args = peer_common.parse_arguments(
+    return peer_common.main(
+        run, mavproxy_version, emit,
         "Time MAVProxy's mission upload (wp load) and readback (wp list) "
         "and check that the readback equals the file; prints one JSON line.",
         "after the first autopilot HEARTBEAT", "MAVProxy's output", argv)
-    # SIGTERM/SIGHUP unwind like Ctrl-C, so that MAVProxy is stopped on the way out.
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, _exit_on_signal)
-    try:
-        return run(args)
-    except UsageError as e:
-        emit(mavproxy_version(), 0, None, None, False, str(e))
-        return 2
 
 
 if __name__ == "__main__":

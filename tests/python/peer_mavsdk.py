@@ -41,8 +41,6 @@ usage error or when MAVSDK is missing or unusable.
     python3 peer_mavsdk.py --endpoint tcp:127.0.0.1:5812 --waypoints m.waypoints
 """
 
-import json
-import signal
 import sys
 import threading
 import time
@@ -54,7 +52,7 @@ GLOBAL_FRAMES = {0, 3, 10, 5, 6, 11}
 
 import peer_common  # noqa: E402  (beside this file)
 from peer_common import (  # noqa: E402
-    UsageError, compare_items, parse_endpoint, read_waypoints,
+    compare_items, parse_endpoint, read_waypoints,
 )
 
 
@@ -197,23 +195,13 @@ def run(args):
     return 0 if not diffs else 1
 
 
-def _exit_on_signal(signum, _frame):
-    raise SystemExit(128 + signum)
-
-
 def main(argv=None):
-    args = peer_common.parse_arguments(
+    return peer_common.main(
+        run, mavsdk_version, emit,
         "Time MAVSDK's mission upload (mission_raw.upload_mission) and readback "
         "(mission_raw.download_mission) and check that the readback equals the file; "
         "prints one JSON line.",
         "after the autopilot is found", "MAVSDK's log", argv)
-    for sig in (signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, _exit_on_signal)
-    try:
-        return run(args)
-    except UsageError as e:
-        emit(mavsdk_version(), 0, None, None, False, str(e))
-        return 2
 
 
 if __name__ == "__main__":
