@@ -102,29 +102,23 @@ pub fn px4_reported(item: MissionItem) -> MissionItem {
     MissionItem { frame, ..item }
 }
 
-/// A checksum of a stored list, as PX4 reports one in `opaque_id` (its own is a CRC32 of the
-/// items; ground stations only compare it between the upload and the readback): FNV-1a over each
-/// item's fields, never 0 (0 means "no checksum").
+/// A checksum of a stored list, as PX4 reports one in `opaque_id`: a CRC-32 over each item's
+/// fields (PX4's own is a CRC-32 of its items too; ground stations only compare it between the
+/// upload and the readback), never 0 (0 means "no checksum").
 pub fn checksum(items: &[MissionItem]) -> u32 {
-    let mut h: u32 = 0x811c_9dc5;
-    let mut eat = |bytes: &[u8]| {
-        for b in bytes {
-            h ^= u32::from(*b);
-            h = h.wrapping_mul(0x0100_0193);
-        }
-    };
+    let mut crc = crc32fast::Hasher::new();
     for it in items {
-        eat(&it.seq.to_le_bytes());
-        eat(&[it.frame.0]);
-        eat(&it.command.0.to_le_bytes());
+        crc.update(&it.seq.to_le_bytes());
+        crc.update(&[it.frame.0]);
+        crc.update(&it.command.0.to_le_bytes());
         for p in it.params {
-            eat(&p.to_bits().to_le_bytes());
+            crc.update(&p.to_bits().to_le_bytes());
         }
-        eat(&it.lat_e7().to_le_bytes());
-        eat(&it.lon_e7().to_le_bytes());
-        eat(&it.alt_m.to_bits().to_le_bytes());
+        crc.update(&it.lat_e7().to_le_bytes());
+        crc.update(&it.lon_e7().to_le_bytes());
+        crc.update(&it.alt_m.to_bits().to_le_bytes());
     }
-    h.max(1)
+    crc.finalize().max(1)
 }
 
 #[cfg(test)]
