@@ -5,9 +5,10 @@
 //!
 //! Target (issue 23): antplan's upload + verify in at most 0.8 × the fastest peer's time.
 //!
-//! Run with `cargo bench --bench radio_link` (about 5 minutes: each tool runs once, a transfer
-//! takes 60-130 s). The peers run when their Python packages are installed
-//! (`pip install mavsdk==4.1.0 MAVProxy==1.8.75`, see `.ci/run`) and are reported as skipped
+//! Run with `cargo bench --bench radio_link` (about 2 minutes: each tool runs once; antplan
+//! takes about 10 s, MAVProxy about 80 s). The peers run when their Python packages are installed
+//! (`pip install mavsdk==4.1.0 pyserial` and `pip install --no-deps MAVProxy==1.8.75`, which
+//! `.ci/run` does not install: this is a measurement, not a test) and are reported as skipped
 //! otherwise; `RADIO_RUNS=N` repeats each tool N times, `RADIO_ITEMS=N` changes the size,
 //! `RADIO_TOOLS=antplan,mavsdk,mavproxy` picks the tools, `RADIO_BURSTS=1` adds Gilbert-Elliott
 //! burst loss each way (about 4 % of datagrams, in bursts of 4 on average), `RADIO_VERBOSE=1`
