@@ -1,4 +1,5 @@
-//! Reading input files at the edge: regular files only, never more than a size limit.
+//! Files at the edge: input read from regular files only, never more than a size limit; output
+//! written whole or not at all ([`write_atomic`]).
 //!
 //! Every file the CLI reads (mission files, terrains and the files a terrain YAML names, WPL and
 //! `.plan` files) and the daemon's terrain loader go through [`read_limited`]. A FIFO, a device
@@ -8,7 +9,7 @@
 //! The file is opened with `O_NONBLOCK` (so that a path swapped for a FIFO after the check still
 //! cannot block the open) and checked again through the opened handle.
 
-use std::io::Read;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// Most bytes of a terrain file (a DEM, a heights CSV, a terrain YAML or a mask it names): 1 GiB.
@@ -241,9 +242,66 @@ impl crate::terrain::TerrainFiles for TerrainDir<'_> {
     }
 }
 
+/// Writes `bytes` to `path` whole or not at all: a temporary file beside it (named for this
+/// process and write, so concurrent writers never share one), fsync, rename over `path`, fsync of
+/// the folder (so the rename itself survives a power cut). On failure the temporary file is
+/// removed and `path` keeps what it held.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    static WRITES: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let Some(name) = path.file_name() else {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a file name",
+        ));
+    };
+    let n = WRITES.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = dir.join(format!(
+        ".{}.{}-{n}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let written = std::fs::File::create(&tmp).and_then(|mut f| {
+        f.write_all(bytes)?;
+        f.sync_all()
+    });
+    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(e);
+    }
+    if let Ok(d) = std::fs::File::open(dir) {
+        let _ = d.sync_all();
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn write_atomic_replaces_whole_and_a_failed_write_keeps_the_old_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.waypoints");
+        std::fs::write(&path, b"old").unwrap();
+        write_atomic(&path, b"new contents").unwrap();
+        assert_eq!(std::fs::read(&path).unwrap(), b"new contents");
+        // A folder in the way of the rename: the write fails, the folder stays, nothing is left.
+        let blocked = dir.path().join("sub");
+        std::fs::create_dir(&blocked).unwrap();
+        std::fs::write(blocked.join("x"), b"x").unwrap();
+        assert!(write_atomic(&blocked, b"never").is_err());
+        assert!(blocked.is_dir());
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        assert_eq!(names.len(), 2, "no temporary file left: {names:?}");
+        assert!(write_atomic(&dir.path().join("missing/out"), b"x").is_err());
+    }
 
     #[test]
     fn reads_a_regular_file_and_refuses_one_over_the_limit() {

@@ -5,63 +5,15 @@
 
 use crate::link_support;
 
-use std::time::Duration;
-
 use antplan::link::ops::{self, HomeItem, UploadOptions};
 use antplan::link::verify::{compare, CompareRules};
-use antplan::link::{Endpoint, MissionList, TransferConfig};
+use antplan::link::{Endpoint, MissionList};
 use antplan::mission::import::parse_mission_file;
-use antplan::mission::{Command, Frame, MissionItem};
-use link_support::{antplan, connect_to, mission, write_waypoints, SimProcess, FAST, SIM_FAST};
-
-fn item(seq: u16, command: u16, p1: f32, lat_deg: f64, lon_deg: f64, alt_m: f32) -> MissionItem {
-    MissionItem {
-        seq,
-        frame: Frame::GLOBAL_RELATIVE_ALT,
-        command: Command(command),
-        current: false,
-        autocontinue: true,
-        params: [p1, 0.0, 0.0, 0.0],
-        lat_deg,
-        lon_deg,
-        alt_m,
-    }
-}
-
-/// An inclusion square, an exclusion triangle, an exclusion circle and a return point.
-fn fence() -> Vec<MissionItem> {
-    let mut items = Vec::new();
-    for (a, b) in [(-0.01, -0.01), (-0.01, 0.01), (0.01, 0.01), (0.01, -0.01)] {
-        items.push(item(0, 5001, 4.0, 46.5 + a, 8.25 + b, 0.0));
-    }
-    for (a, b) in [(0.001, 0.001), (0.001, 0.003), (0.003, 0.002)] {
-        items.push(item(0, 5002, 3.0, 46.5 + a, 8.25 + b, 0.0));
-    }
-    items.push(item(0, 5004, 30.5, 46.496, 8.246, 0.0));
-    items.push(item(0, 5000, 0.0, 46.5, 8.25, 0.0));
-    for (i, it) in items.iter_mut().enumerate() {
-        it.seq = i as u16;
-    }
-    items
-}
-
-fn rally() -> Vec<MissionItem> {
-    vec![
-        item(0, 5100, 0.0, 46.502, 8.252, 40.0),
-        item(1, 5100, 0.0, 46.498, 8.247, 55.5),
-    ]
-}
-
-fn transfer() -> TransferConfig {
-    TransferConfig {
-        timeout: Duration::from_millis(50),
-        item_timeout: Duration::from_millis(5),
-        min_item_timeout: Duration::from_millis(2),
-        retries: 20,
-        item_retries: 40,
-        pipeline: 1,
-    }
-}
+use antplan::mission::Frame;
+use link_support::{
+    antplan, connect_to, fast_transfer, fence_around, mission, rally_around, write_waypoints,
+    SimProcess, FAST, SIM_FAST,
+};
 
 fn cli(args: &[&str]) -> (i32, String, String) {
     let all: Vec<&str> = args.iter().copied().chain(FAST.iter().copied()).collect();
@@ -90,12 +42,15 @@ async fn fence_and_rally_upload_verify_download_and_clear_by_type() {
     {
         let (mut link, vehicle) = connect_to(&endpoint, None).await.expect("vehicle");
         let opts = UploadOptions {
-            transfer: transfer(),
+            transfer: fast_transfer(),
             verify: true,
             home_item: HomeItem::Auto,
             rules: None,
         };
-        for (list, items) in [(MissionList::Fence, fence()), (MissionList::Rally, rally())] {
+        for (list, items) in [
+            (MissionList::Fence, fence_around(46.5, 8.25)),
+            (MissionList::Rally, rally_around(46.5, 8.25)),
+        ] {
             let report = ops::upload_list(&mut link, &vehicle, list, &items, &opts, &mut |_, _| {})
                 .await
                 .unwrap_or_else(|e| panic!("{list}: {e}"));
@@ -113,7 +68,7 @@ async fn fence_and_rally_upload_verify_download_and_clear_by_type() {
                 ("FENCE_TYPE", 5.0),
                 ("FENCE_ENABLE", 1.0),
             ],
-            transfer(),
+            fast_transfer(),
         )
         .await
         .expect("parameters set");
@@ -123,12 +78,12 @@ async fn fence_and_rally_upload_verify_download_and_clear_by_type() {
             &mut link,
             &vehicle,
             &["FENCE_MARGIN", "FENCE_ALT_MAX"],
-            transfer(),
+            fast_transfer(),
         )
         .await
         .expect("parameters read");
         assert_eq!((read[0].value, read[1].value), (2.0, 120.0));
-        let err = ops::read_params(&mut link, &vehicle, &["NO_SUCH_PARAM"], transfer())
+        let err = ops::read_params(&mut link, &vehicle, &["NO_SUCH_PARAM"], fast_transfer())
             .await
             .unwrap_err();
         assert!(err.to_string().contains("NO_SUCH_PARAM"), "{err}");
@@ -139,12 +94,17 @@ async fn fence_and_rally_upload_verify_download_and_clear_by_type() {
             &mut link,
             &vehicle,
             MissionList::Fence,
-            transfer(),
+            fast_transfer(),
             &mut |_, _| {},
         )
         .await
         .unwrap();
-        compare(&fence(), &got.items, &rules.for_list(MissionList::Fence)).unwrap();
+        compare(
+            &fence_around(46.5, 8.25),
+            &got.items,
+            &rules.for_list(MissionList::Fence),
+        )
+        .unwrap();
         assert!(got
             .items
             .iter()
@@ -153,12 +113,17 @@ async fn fence_and_rally_upload_verify_download_and_clear_by_type() {
             &mut link,
             &vehicle,
             MissionList::Rally,
-            transfer(),
+            fast_transfer(),
             &mut |_, _| {},
         )
         .await
         .unwrap();
-        compare(&rally(), &got.items, &rules.for_list(MissionList::Rally)).unwrap();
+        compare(
+            &rally_around(46.5, 8.25),
+            &got.items,
+            &rules.for_list(MissionList::Rally),
+        )
+        .unwrap();
         assert_eq!(got.items[1].alt_m, 55.0, "whole metres");
     }
     // (The link is closed: over udpin the sim answers whoever spoke last.)

@@ -12,49 +12,11 @@ use antplan::link::ops::{self, HomeItem, UploadOptions};
 use antplan::link::sim::{Sim, SimConfig};
 use antplan::link::verify::{compare, CompareRules};
 use antplan::link::{Link, MissionList, TransferConfig, Vehicle};
-use antplan::mission::{Command, Frame, MissionItem};
-use link_support::connect_to;
+use antplan::mission::MissionItem;
+use link_support::{connect_to, fence_around, rally_around};
 use sitl_support::{Sitl, SitlOptions};
 
 const HOME: (f64, f64, f64) = (46.5, 8.25, 500.0);
-
-fn item(seq: u16, command: u16, p1: f32, lat_deg: f64, lon_deg: f64, alt_m: f32) -> MissionItem {
-    MissionItem {
-        seq,
-        frame: Frame::GLOBAL_RELATIVE_ALT,
-        command: Command(command),
-        current: false,
-        autocontinue: true,
-        params: [p1, 0.0, 0.0, 0.0],
-        lat_deg,
-        lon_deg,
-        alt_m,
-    }
-}
-
-fn fence() -> Vec<MissionItem> {
-    let (lat, lon, _) = HOME;
-    let mut items = Vec::new();
-    for (a, b) in [(-0.01, -0.01), (-0.01, 0.01), (0.01, 0.01), (0.01, -0.01)] {
-        items.push(item(0, 5001, 4.0, lat + a, lon + b, 0.0));
-    }
-    for (a, b) in [(0.001, 0.001), (0.001, 0.003), (0.003, 0.002)] {
-        items.push(item(0, 5002, 3.0, lat + a, lon + b, 0.0));
-    }
-    items.push(item(0, 5004, 30.5, lat - 0.004, lon - 0.004, 0.0));
-    items.push(item(0, 5000, 0.0, lat, lon, 0.0));
-    for (i, it) in items.iter_mut().enumerate() {
-        it.seq = i as u16;
-    }
-    items
-}
-
-fn rally() -> Vec<MissionItem> {
-    vec![
-        item(0, 5100, 0.0, 46.502, 8.252, 40.0),
-        item(1, 5100, 0.0, 46.498, 8.247, 55.5),
-    ]
-}
 
 fn opts() -> UploadOptions {
     UploadOptions {
@@ -68,9 +30,12 @@ fn opts() -> UploadOptions {
 /// Uploads fence and rally (verified), reads them back.
 async fn round_trip(link: &mut Link, vehicle: &Vehicle) -> [Vec<MissionItem>; 2] {
     let mut back = [Vec::new(), Vec::new()];
-    for (k, (list, items)) in [(MissionList::Fence, fence()), (MissionList::Rally, rally())]
-        .into_iter()
-        .enumerate()
+    for (k, (list, items)) in [
+        (MissionList::Fence, fence_around(HOME.0, HOME.1)),
+        (MissionList::Rally, rally_around(HOME.0, HOME.1)),
+    ]
+    .into_iter()
+    .enumerate()
     {
         let report = ops::upload_list(link, vehicle, list, &items, &opts(), &mut |_, _| {})
             .await

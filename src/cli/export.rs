@@ -8,14 +8,14 @@ use std::process::ExitCode;
 use antplan::escape::escape_control;
 use antplan::mission::export::{self, Extras, Format};
 use antplan::mission::fence::FenceReport;
-use antplan::mission::flight_time::format_duration;
 use antplan::mission::BuiltMission;
-use antplan::planner::{Algorithm, PlanResult};
+use antplan::planner::PlanResult;
 use anyhow::{bail, Context};
 
 use super::autopilot_args::AutopilotArgs;
 use super::load::load_mission;
 use super::plan::plan_and_build;
+use super::planner_args::PlannerArgs;
 use super::JobFailed;
 
 /// Plan a mission and write its items for a dry run or another ground station.
@@ -47,12 +47,8 @@ pub struct ExportArgs {
     /// Write to FILE (replaced whole, never left half-written) instead of standard output.
     #[arg(long, short = 'o', value_name = "FILE")]
     pub output: Option<PathBuf>,
-    /// Override the mission's planner: refined (default), improved (the paper), baseline (Li Li [25]) or astar.
-    #[arg(long)]
-    pub algorithm: Option<Algorithm>,
-    /// Override the mission's RNG seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub planner: PlannerArgs,
     /// Print no summary or warnings on standard error.
     #[arg(long, short = 'q')]
     pub quiet: bool,
@@ -75,22 +71,10 @@ fn choose_format(format: Option<&str>, output: Option<&Path>) -> anyhow::Result<
     }
 }
 
-/// Writes `bytes` to `path` through a temporary file in the same folder, renamed over it at the end.
+/// Writes `bytes` to `path` whole or not at all ([`antplan::files::write_atomic`]).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    let dir = path
-        .parent()
-        .filter(|d| !d.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .with_context(|| format!("{}: not a file name", path.display()))?
-        .to_string_lossy();
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
-    let result = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result.with_context(|| format!("{}: cannot write", path.display()))
+    antplan::files::write_atomic(path, bytes)
+        .with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// `X.waypoints` → `X.fence.txt` (`kind` = `fence` or `rally`).
@@ -139,18 +123,7 @@ fn summary(
             l.worst_terrain_m
         ));
     }
-    let f = &b.flight;
-    s.push_str(&format!(
-        "; flight {:.0} m, climb {:.0} m, descent {:.0} m, {} ({:.0} s at {} m/s, climb {} m/s, descent {} m/s)",
-        f.horizontal_m,
-        f.climb_m,
-        f.descent_m,
-        format_duration(f.total_s),
-        f.total_s,
-        f.speeds.horizontal_m_s,
-        f.speeds.climb_m_s,
-        f.speeds.descent_m_s,
-    ));
+    s.push_str(&format!("; flight {}", b.flight.summary()));
     if let Some(f) = fence {
         s.push_str(&format!("; {}", f.summary()));
     }
@@ -163,7 +136,7 @@ pub fn run(args: ExportArgs) -> anyhow::Result<ExitCode> {
     let format = choose_format(args.format.as_deref(), args.output.as_deref())?;
     args.autopilot.validate()?;
     let m = load_mission(&args.mission)?;
-    let (plan, built) = plan_and_build(&m, args.algorithm, args.seed)?;
+    let (plan, built) = plan_and_build(&m, args.planner)?;
     let autopilot = args
         .autopilot
         .check(&built.items, m.prepared.fence.as_ref())?;

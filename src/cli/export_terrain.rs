@@ -9,7 +9,6 @@ use std::process::ExitCode;
 use antplan::escape::escape_control;
 use antplan::geo::LatLon;
 use antplan::mission::fence::FenceShape;
-use antplan::planner::Algorithm;
 use antplan::terrain::dat::{self, AreaBlocks, POINTS_EAST, POINTS_NORTH};
 use antplan::terrain::window::LatLonBox;
 use antplan::terrain::Grid;
@@ -18,6 +17,7 @@ use anyhow::{bail, Context};
 use super::export::write_atomically;
 use super::load::{load_mission, LoadedMission};
 use super::plan::plan_and_build;
+use super::planner_args::PlannerArgs;
 use super::terrain_file::load_terrain_for;
 use super::JobFailed;
 
@@ -50,12 +50,8 @@ pub struct ExportTerrainArgs {
     /// around itself a vehicle asks for while a ground station is linked].
     #[arg(long, value_name = "M")]
     pub margin_m: Option<f64>,
-    /// Override the mission's planner: refined (default), improved, baseline or astar.
-    #[arg(long)]
-    pub algorithm: Option<Algorithm>,
-    /// Override the mission's RNG seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub planner: PlannerArgs,
     /// Print nothing but errors.
     #[arg(long, short = 'q')]
     pub quiet: bool,
@@ -211,7 +207,7 @@ pub fn run(args: ExportTerrainArgs) -> anyhow::Result<ExitCode> {
     let margin = margin_m(args.margin_m, args.spacing_m)?;
     let m = load_mission(&args.mission)?;
     check_spacing(&m, args.spacing_m)?;
-    let (_, built) = plan_and_build(&m, args.algorithm, args.seed)?;
+    let (_, built) = plan_and_build(&m, args.planner)?;
     let Some(core) = mission_area(&m, &built.items) else {
         bail!("{}: the mission has no positions", args.mission.display());
     };

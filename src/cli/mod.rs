@@ -18,6 +18,7 @@ mod list_listing;
 mod load;
 mod man;
 mod plan;
+mod planner_args;
 mod ports;
 mod render;
 mod replan;

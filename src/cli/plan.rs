@@ -5,25 +5,21 @@ use std::process::ExitCode;
 
 use antplan::escape::escape_control;
 use antplan::mission::fence::FenceReport;
-use antplan::mission::flight_time::format_duration;
 use antplan::mission::BuiltMission;
 use antplan::planner::{Algorithm, Budget, PlanResult, Problem};
 use anyhow::Context;
 use serde::Serialize;
 
 use super::load::{load_mission, LoadedMission};
+use super::planner_args::PlannerArgs;
 
 /// Plan a path for a mission file and print a summary, or one JSON object with `--json`.
 #[derive(Debug, clap::Args)]
 pub struct PlanArgs {
     /// The mission file (missions/*.yaml).
     pub mission: PathBuf,
-    /// Override the mission's planner: refined (default), improved (the paper), baseline (Li Li [25]) or astar.
-    #[arg(long)]
-    pub algorithm: Option<Algorithm>,
-    /// Override the mission's RNG seed.
-    #[arg(long)]
-    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub planner: PlannerArgs,
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
@@ -109,21 +105,10 @@ struct ConvergenceJson {
     best_turns: usize,
 }
 
-/// The problem of `m` with its planner block, overridden by `algorithm` and `seed` where given.
-fn problem_of(
-    m: &LoadedMission,
-    algorithm: Option<Algorithm>,
-    seed: Option<u64>,
-) -> anyhow::Result<Problem<'_>> {
-    let mut cfg = m.file.planner.clone();
-    if let Some(a) = algorithm {
-        cfg.algorithm = a;
-    }
-    if let Some(s) = seed {
-        cfg.seed = s;
-    }
+/// The problem of `m` with its planner block, overridden by `planner` where given.
+fn problem_of(m: &LoadedMission, planner: PlannerArgs) -> anyhow::Result<Problem<'_>> {
     m.prepared
-        .problem(&cfg)
+        .problem(&planner.applied_to(&m.file.planner))
         .with_context(|| format!("{}", m.path.display()))
 }
 
@@ -134,13 +119,9 @@ fn plan_problem(m: &LoadedMission, problem: &Problem<'_>) -> anyhow::Result<Plan
         .with_context(|| format!("{}", m.path.display()))
 }
 
-/// Plans `m` with its planner block, overridden by `algorithm` and `seed` where given.
-pub fn plan_mission(
-    m: &LoadedMission,
-    algorithm: Option<Algorithm>,
-    seed: Option<u64>,
-) -> anyhow::Result<PlanResult> {
-    plan_problem(m, &problem_of(m, algorithm, seed)?)
+/// Plans `m` with its planner block, overridden by `planner` where given.
+pub fn plan_mission(m: &LoadedMission, planner: PlannerArgs) -> anyhow::Result<PlanResult> {
+    plan_problem(m, &problem_of(m, planner)?)
 }
 
 /// How long one plan of the command line may take: the paper's colonies walk the whole grid, and
@@ -157,10 +138,9 @@ pub fn build_mission(m: &LoadedMission, plan: &PlanResult) -> anyhow::Result<Bui
 /// Plans and builds `m`: what `export` and `upload` send.
 pub fn plan_and_build(
     m: &LoadedMission,
-    algorithm: Option<Algorithm>,
-    seed: Option<u64>,
+    planner: PlannerArgs,
 ) -> anyhow::Result<(PlanResult, BuiltMission)> {
-    let plan = plan_mission(m, algorithm, seed)?;
+    let plan = plan_mission(m, planner)?;
     let built = build_mission(m, &plan)?;
     Ok((plan, built))
 }
@@ -168,7 +148,7 @@ pub fn plan_and_build(
 /// Runs `antplan plan`.
 pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
     let m = load_mission(&args.mission)?;
-    let problem = problem_of(&m, args.algorithm, args.seed)?;
+    let problem = problem_of(&m, args.planner)?;
     let r = plan_problem(&m, &problem)?;
     // The plan's own search when it ran A* (the A* plan, the corridor's guide), else one search.
     let optimal = problem.optimal_length_cells();
@@ -228,18 +208,7 @@ pub fn run(args: PlanArgs) -> anyhow::Result<ExitCode> {
         ((r.length_cells / optimal - 1.0) * 100.0).max(0.0)
     );
     if let Some(b) = &built {
-        let f = &b.flight;
-        println!(
-            "flight     {:.0} m, climb {:.0} m, descent {:.0} m, {} ({:.0} s at {} m/s, climb {} m/s, descent {} m/s)",
-            f.horizontal_m,
-            f.climb_m,
-            f.descent_m,
-            format_duration(f.total_s),
-            f.total_s,
-            f.speeds.horizontal_m_s,
-            f.speeds.climb_m_s,
-            f.speeds.descent_m_s
-        );
+        println!("flight     {}", b.flight.summary());
     }
     println!("height SD  {:.3} m", r.height_sd_m);
     println!("turns      {}", r.turns);

@@ -13,8 +13,10 @@ use antplan::render::{
 };
 use anyhow::{bail, Context};
 
+use super::export::write_atomically;
 use super::load::load_mission;
 use super::plan::{build_mission, plan_mission};
+use super::planner_args::PlannerArgs;
 
 /// Draw a mission: shaded terrain with an elevation colour bar and a distance scale bar, obstacles,
 /// start (S) and goal (G), each algorithm's path with its length and turns, and the waypoints of
@@ -95,8 +97,18 @@ fn format_of(path: &Path) -> anyhow::Result<ImageFormat> {
     }
 }
 
-fn write_file(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
-    std::fs::write(path, bytes).with_context(|| format!("{}: cannot write", path.display()))
+/// Encodes `svg` as `format` and writes it to `output` whole, saying so on standard error.
+fn write_picture(output: &Path, svg: &str, size: Size, format: ImageFormat) -> anyhow::Result<()> {
+    let bytes = encode(svg, size, format)?;
+    write_atomically(output, &bytes)?;
+    eprintln!(
+        "wrote {} ({}x{} px, {} bytes)",
+        escape_control(&output.display().to_string()),
+        size.width_px,
+        size.height_px,
+        bytes.len()
+    );
+    Ok(())
 }
 
 /// Runs `antplan render`.
@@ -111,21 +123,13 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
             .first()
             .copied()
             .unwrap_or(m.file.planner.algorithm);
-        let r = plan_mission(&m, Some(a), None)
+        let r = plan_mission(&m, PlannerArgs::algorithm(a))
             .with_context(|| format!("planning with {}", a.name()))?;
         let built = build_mission(&m, &r)?;
         let p = ElevationProfile::of(&m.grid, &built, m.file.max_altitude_m);
         let svg =
             profile_svg(&m.name, &p, size).with_context(|| args.mission.display().to_string())?;
-        let bytes = encode(&svg, size, format)?;
-        write_file(&args.output, &bytes)?;
-        eprintln!(
-            "wrote {} ({}x{} px, {} bytes)",
-            escape_control(&args.output.display().to_string()),
-            size.width_px,
-            size.height_px,
-            bytes.len()
-        );
+        write_picture(&args.output, &svg, size, format)?;
         return Ok(ExitCode::SUCCESS);
     }
     let mut algorithms = if args.algorithms.is_empty() {
@@ -142,7 +146,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
     let mut paths = Vec::with_capacity(algorithms.len());
     let mut first_plan = None;
     for a in &algorithms {
-        let r = plan_mission(&m, Some(*a), None)
+        let r = plan_mission(&m, PlannerArgs::algorithm(*a))
             .with_context(|| format!("planning with {}", a.name()))?;
         paths.push(PathLayer::from_plan(&r));
         first_plan.get_or_insert(r);
@@ -188,15 +192,7 @@ pub fn run(args: RenderArgs) -> anyhow::Result<ExitCode> {
         }),
     };
     let svg = map_svg(&scene, size).with_context(|| args.mission.display().to_string())?;
-    let bytes = encode(&svg, size, format)?;
-    write_file(&args.output, &bytes)?;
-    eprintln!(
-        "wrote {} ({}x{} px, {} bytes)",
-        escape_control(&args.output.display().to_string()),
-        size.width_px,
-        size.height_px,
-        bytes.len()
-    );
+    write_picture(&args.output, &svg, size, format)?;
     Ok(ExitCode::SUCCESS)
 }
 
@@ -215,8 +211,7 @@ pub fn write_bench_plots(
             .with_context(|| format!("{}: {} chart", dir.display(), metric.file_stem()))?;
         for format in [ImageFormat::Png, ImageFormat::Svg] {
             let path = dir.join(format!("{}.{}", metric.file_stem(), format.extension()));
-            write_file(&path, &encode(&svg, size, format)?)?;
-            eprintln!("wrote {}", escape_control(&path.display().to_string()));
+            write_picture(&path, &svg, size, format)?;
         }
     }
     Ok(())

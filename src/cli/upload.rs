@@ -16,7 +16,6 @@ use antplan::link::ops::{self, HomeItem, UploadOptions, UploadReport};
 use antplan::link::{preflight, terrain_server, Endpoint, Vehicle};
 use antplan::mission::check::check_items;
 use antplan::mission::MissionItem;
-use antplan::planner::Algorithm;
 use antplan::terrain::Grid;
 use anyhow::{bail, Context};
 use serde::Serialize;
@@ -24,6 +23,7 @@ use serde::Serialize;
 use super::link_args::{failure, parse_endpoint, parse_home_item, runtime, Bar, LinkArgs};
 use super::load::load_mission;
 use super::plan::plan_and_build;
+use super::planner_args::PlannerArgs;
 use super::terrain_file::load_terrain_for;
 use super::JobFailed;
 
@@ -69,12 +69,8 @@ pub struct UploadArgs {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     pub json: bool,
-    /// Override the mission file's planner (mission files only).
-    #[arg(long)]
-    pub algorithm: Option<Algorithm>,
-    /// Override the mission file's RNG seed (mission files only).
-    #[arg(long)]
-    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub planner: PlannerArgs,
     /// Check a .waypoints / .plan file against this terrain first and refuse it if a leg flies
     /// lower than --clearance (a mission file is always built over its own terrain).
     #[arg(long, value_name = "TERRAIN")]
@@ -123,7 +119,7 @@ fn items_from_mission(args: &UploadArgs) -> anyhow::Result<ToUpload> {
         );
     }
     let m = load_mission(&args.file)?;
-    let (_, built) = plan_and_build(&m, args.algorithm, args.seed)?;
+    let (_, built) = plan_and_build(&m, args.planner)?;
     for w in &built.warnings {
         eprintln!("warning: {}", antplan::escape::escape_control(w));
     }
@@ -151,7 +147,7 @@ fn items_from_mission(args: &UploadArgs) -> anyhow::Result<ToUpload> {
 /// answers the vehicle's TERRAIN_REQUESTs from that terrain). A `.plan`'s `geoFence` and
 /// `rallyPoints` go up with its mission, as QGroundControl uploads them.
 fn items_from_file(args: &UploadArgs) -> anyhow::Result<ToUpload> {
-    if args.algorithm.is_some() || args.seed.is_some() {
+    if args.planner.is_given() {
         bail!("--algorithm and --seed apply to mission files (.yaml), not to .waypoints / .plan files");
     }
     let path = &args.file;

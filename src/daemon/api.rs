@@ -201,6 +201,32 @@ const MAX_BODY_BYTES: usize = 2 * 1024 * 1024;
 
 /// Reads a request's body within `body_timeout_s` and [`MAX_BODY_BYTES`]: a client that sends
 /// it slowly (or never) gets `408` instead of holding a connection and a task.
+/// Reads `body` ([`read_body`]) and parses it as UTF-8 text with `parse`, on a blocking thread: a
+/// hostile body must not hold up the API's own threads. JSON is YAML, so one parser takes both,
+/// with the same validation as files. A refusal is 400 with `what: ` and the parser's words.
+async fn parse_body<T: Send + 'static>(
+    sh: &Shared,
+    body: Body,
+    what: &'static str,
+    parse: fn(&str) -> Result<T, String>,
+) -> Result<T, Response> {
+    let body = read_body(sh, body).await?;
+    let parsed = tokio::task::spawn_blocking(move || {
+        std::str::from_utf8(&body)
+            .map_err(|_| "the body is not UTF-8 text".to_string())
+            .and_then(|text| parse(text).map_err(|e| format!("{what}: {e}")))
+    })
+    .await;
+    match parsed {
+        Ok(Ok(v)) => Ok(v),
+        Ok(Err(e)) => Err(error(StatusCode::BAD_REQUEST, e)),
+        Err(e) => Err(error(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            format!("the {what} parser crashed: {e}"),
+        )),
+    }
+}
+
 async fn read_body(sh: &Shared, body: Body) -> Result<Bytes, Response> {
     let limit = std::time::Duration::from_secs_f64(sh.config.body_timeout_s);
     match tokio::time::timeout(limit, axum::body::to_bytes(body, MAX_BODY_BYTES)).await {
@@ -236,27 +262,13 @@ async fn post_mission(State(sh): State<Arc<Shared>>, body: Body) -> Response {
     if let Some(r) = no_new_jobs(&sh) {
         return r;
     }
-    let body = match read_body(&sh, body).await {
-        Ok(b) => b,
-        Err(r) => return r,
-    };
-    // JSON is YAML: one parser takes both, with the same validation as mission files. On a
-    // blocking thread: a hostile body must not hold up the API's own threads.
-    let parsed = tokio::task::spawn_blocking(move || {
-        std::str::from_utf8(&body)
-            .map_err(|_| "the body is not UTF-8 text".to_string())
-            .and_then(|text| MissionFile::from_yaml(text).map_err(|e| format!("mission: {e}")))
+    let file = match parse_body(&sh, body, "mission", |text| {
+        MissionFile::from_yaml(text).map_err(|e| e.to_string())
     })
-    .await;
-    let file = match parsed {
-        Ok(Ok(f)) => f,
-        Ok(Err(e)) => return error(StatusCode::BAD_REQUEST, e),
-        Err(e) => {
-            return error(
-                StatusCode::INTERNAL_SERVER_ERROR,
-                format!("the mission parser crashed: {e}"),
-            )
-        }
+    .await
+    {
+        Ok(f) => f,
+        Err(r) => return r,
     };
     let vehicle = match vehicle_of(&sh, &file) {
         Ok(v) => v,
@@ -325,26 +337,13 @@ async fn replan_vehicle(
     if !sh.vehicles.contains_key(&name) {
         return error(StatusCode::NOT_FOUND, format!("unknown vehicle `{name}`"));
     }
-    let body = match read_body(&sh, body).await {
-        Ok(b) => b,
-        Err(r) => return r,
-    };
-    let parsed = tokio::task::spawn_blocking(move || {
-        std::str::from_utf8(&body)
-            .map_err(|_| "the body is not UTF-8 text".to_string())
-            .and_then(|text| {
-                crate::mission::replan::ReplanRequest::from_yaml(text)
-                    .map_err(|e| format!("re-plan request: {e}"))
-            })
+    match parse_body(&sh, body, "re-plan request", |text| {
+        crate::mission::replan::ReplanRequest::from_yaml(text).map_err(|e| e.to_string())
     })
-    .await;
-    match parsed {
-        Ok(Ok(request)) => accepted(&super::replan::submit_replan(&sh, &name, request)),
-        Ok(Err(e)) => error(StatusCode::BAD_REQUEST, e),
-        Err(e) => error(
-            StatusCode::INTERNAL_SERVER_ERROR,
-            format!("the request parser crashed: {e}"),
-        ),
+    .await
+    {
+        Ok(request) => accepted(&super::replan::submit_replan(&sh, &name, request)),
+        Err(r) => r,
     }
 }
 

@@ -275,27 +275,6 @@ pub fn unix_now() -> f64 {
         .unwrap_or(0.0)
 }
 
-/// Writes `bytes` to `path` atomically: a temporary file beside it, fsync, rename, fsync of the
-/// folder (so the rename itself survives a power cut).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = dir.join(format!(".{name}.tmp"));
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(&tmp, path)?;
-    if let Ok(d) = std::fs::File::open(dir) {
-        let _ = d.sync_all();
-    }
-    Ok(())
-}
-
 /// Creates and removes a file in `dir`: whether the daemon can save records there (a folder
 /// can be listed and still refuse new files: permissions, a read-only mount).
 pub fn probe_writable(dir: &Path) -> std::io::Result<()> {
@@ -398,7 +377,7 @@ impl Jobs {
         // The write and its fsyncs block: off the async workers (an update comes from any task).
         let result = serde_json::to_vec_pretty(r)
             .map_err(std::io::Error::other)
-            .and_then(|b| super::off_the_runtime(|| write_atomic(&path, &b)));
+            .and_then(|b| super::off_the_runtime(|| crate::files::write_atomic(&path, &b)));
         let mut u = self.unsaved();
         match result {
             Ok(()) => {

@@ -239,13 +239,7 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
         .get(id)
         .ok_or_else(|| MapError::UnknownJob(id.into()))?;
     let Some(map) = record.map.clone() else {
-        return Err(MapError::NotPlanned {
-            id: id.into(),
-            state: serde_json::to_value(record.state)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default(),
-        });
+        return Err(not_planned(id, &record));
     };
     let grid = match &map.terrain {
         TerrainRef::Named { name } => match sh.terrains.get(name) {
@@ -269,6 +263,17 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     draw_job_map(&record, &map, grid)
 }
 
+/// The refusal to draw job `id`, not (yet) planned: its state as the API names it.
+fn not_planned(id: &str, record: &JobRecord) -> MapError {
+    MapError::NotPlanned {
+        id: id.into(),
+        state: serde_json::to_value(record.state)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default(),
+    }
+}
+
 /// A job's elevation profile as SVG, drawn from its record alone.
 pub fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     let record = sh
@@ -276,13 +281,7 @@ pub fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
         .get(id)
         .ok_or_else(|| MapError::UnknownJob(id.into()))?;
     let Some(profile) = record.map.as_ref().and_then(|m| m.planned.profile.as_ref()) else {
-        return Err(MapError::NotPlanned {
-            id: id.into(),
-            state: serde_json::to_value(record.state)
-                .ok()
-                .and_then(|v| v.as_str().map(str::to_string))
-                .unwrap_or_default(),
-        });
+        return Err(not_planned(id, &record));
     };
     let size = Size::new(MAP_WIDTH_PX, PROFILE_HEIGHT_PX).map_err(|e| MapError::Render {
         id: id.into(),

@@ -112,7 +112,7 @@ async fn replaced(source: &JobSource) -> Option<String> {
 pub fn write_result(path: &std::path::Path, r: &JobRecord) {
     let result = serde_json::to_vec_pretty(r)
         .map_err(std::io::Error::other)
-        .and_then(|b| super::off_the_runtime(|| super::jobs::write_atomic(path, &b)));
+        .and_then(|b| super::off_the_runtime(|| crate::files::write_atomic(path, &b)));
     match result {
         Ok(()) => tracing::info!(path = %path.display(), state = ?r.state, "result written"),
         Err(e) => tracing::error!(path = %path.display(), error = %e, "result not written"),

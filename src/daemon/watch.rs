@@ -356,7 +356,7 @@ fn fail(path: &Path, d: Option<Digest>, reason: String) {
         "updated_unix_s": unix_now(),
     });
     let bytes = serde_json::to_vec_pretty(&doc).unwrap_or_default();
-    if let Err(e) = super::jobs::write_atomic(&result_path(path), &bytes) {
+    if let Err(e) = crate::files::write_atomic(&result_path(path), &bytes) {
         tracing::error!(file = %path.display(), error = %e, "result not written");
     }
 }

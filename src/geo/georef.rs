@@ -77,16 +77,11 @@ impl Georef {
                 cell_size_m,
             },
             Georef::Geographic {
-                nw_corner,
                 cell_lat_deg,
                 cell_lon_deg,
+                ..
             } => Georef::Geographic {
-                nw_corner: LatLon {
-                    lat_deg: nw_corner.lat_deg - r * cell_lat_deg,
-                    lon_deg: crate::geo::convert::wrap_lon_deg(
-                        nw_corner.lon_deg + c * cell_lon_deg,
-                    ),
-                },
+                nw_corner: self.to_latlon(r, c),
                 cell_lat_deg,
                 cell_lon_deg,
             },

@@ -325,6 +325,17 @@ async fn with_holdings(
     }
 }
 
+/// How many of the first items the vehicle holds (`got`) are the uploaded ones (`sent`), by the
+/// readback's rules.
+fn same_first_items(sent: &[MissionItem], got: &[MissionItem], rules: &CompareRules) -> usize {
+    sent.iter()
+        .zip(got)
+        .take_while(|(s, g)| {
+            compare(std::slice::from_ref(*s), std::slice::from_ref(*g), rules).is_ok()
+        })
+        .count()
+}
+
 /// What a vehicle holds after a failed upload, in words: how many items, and how many of the
 /// first ones are the uploaded ones.
 pub fn describe_holdings(
@@ -332,13 +343,7 @@ pub fn describe_holdings(
     got: &[MissionItem],
     rules: &CompareRules,
 ) -> String {
-    let same = sent
-        .iter()
-        .zip(got)
-        .take_while(|(s, g)| {
-            compare(std::slice::from_ref(*s), std::slice::from_ref(*g), rules).is_ok()
-        })
-        .count();
+    let same = same_first_items(sent, got, rules);
     let n = got.len();
     if n == sent.len() && same == n {
         format!("the vehicle now holds the uploaded mission ({n} items)")
@@ -378,13 +383,7 @@ pub fn describe_list_holdings(
     if compare(sent, got, rules).is_ok() {
         return format!("the vehicle now holds the uploaded {list} ({n} items)");
     }
-    let same = sent
-        .iter()
-        .zip(got)
-        .take_while(|(s, g)| {
-            compare(std::slice::from_ref(*s), std::slice::from_ref(*g), rules).is_ok()
-        })
-        .count();
+    let same = same_first_items(sent, got, rules);
     match (n, same) {
         (0, _) => format!("the vehicle now holds no {list}"),
         (_, 0) => format!(

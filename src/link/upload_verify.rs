@@ -19,7 +19,7 @@ use mavlink::dialects::ardupilotmega::{MavMessage, MavMissionResult, MISSION_ITE
 use super::error::TransferError;
 use super::list::MissionList;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
-use super::readback::Readback;
+use super::readback::{Readback, ReadbackOutcome};
 use super::upload::{Upload, UploadOutcome};
 use super::verify::{compare, compare_checksums, CompareRules, Mismatch, VerifyReport};
 use crate::mission::MissionItem;
@@ -280,100 +280,16 @@ impl UploadVerify {
                 while let Some(m) = upload.poll_transmit() {
                     self.outbox.push_back(m);
                 }
-                match upload.poll_outcome() {
-                    None => {}
-                    Some(Ok(outcome)) => {
-                        self.add_up(&outcome);
-                        self.last = Some(outcome.clone());
-                        let Some(rules) = self.rules else {
-                            return self.finish(now, Ok(None));
-                        };
-                        self.close_phase(now);
-                        self.readback_attempt = 1;
-                        let mut readback = Readback::of_list(
-                            self.list,
-                            self.peers,
-                            self.cfg,
-                            self.wire.clone(),
-                            now,
-                        );
-                        if !outcome.acknowledged {
-                            readback = readback.unacknowledged(self.items.clone(), rules);
-                        }
-                        self.running = Running::Reading(Box::new(readback));
-                        self.pump(now);
-                    }
-                    Some(Err(e)) if vehicle_gave_up(&e) => self.restart_or_fail(now, e),
-                    // A vehicle that does not even answer a fresh MISSION_COUNT is gone: report
-                    // why the first attempt ended, which says more than the silence after it.
-                    Some(Err(e @ TransferError::NoAnswer { .. })) => {
-                        let first = self.first_failure.take();
-                        self.finish(now, Err(first.unwrap_or(e)))
-                    }
-                    Some(Err(e)) => self.finish(now, Err(e)),
+                if let Some(result) = upload.poll_outcome() {
+                    self.on_uploaded(now, result);
                 }
             }
             Running::Reading(readback) => {
                 while let Some(m) = readback.poll_transmit() {
                     self.outbox.push_back(m);
                 }
-                let Some(result) = readback.poll_outcome() else {
-                    return;
-                };
-                let rules = self.rules.unwrap_or_else(CompareRules::exact);
-                match result {
-                    Ok(rb) => {
-                        self.verify_retries += rb.downloaded.retries;
-                        self.totals.repeats += rb.late_answers;
-                        if rb.acknowledged {
-                            if let Some(last) = self.last.as_mut() {
-                                last.acknowledged = true;
-                            }
-                        }
-                        let acknowledged = self.last.as_ref().is_some_and(|l| l.acknowledged);
-                        if rb.upload_cancelled {
-                            let e = TransferError::Rejected {
-                                result: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
-                                context: super::error::AckContext::Request("the readback"),
-                            };
-                            return self.restart_or_fail(now, e);
-                        }
-                        let accepted = self.last.as_ref().map_or(0, |l| l.mission_id);
-                        let verdict = compare_checksums(
-                            compare(&self.items, &rb.downloaded.items, &rules),
-                            accepted,
-                            rb.downloaded.mission_id,
-                            self.items.len(),
-                        );
-                        match verdict {
-                            Ok(report) => self.finish(now, Ok(Some(Ok(report)))),
-                            Err(mismatch)
-                                if !acknowledged && self.attempt < self.policy.attempts =>
-                            {
-                                tracing::warn!(%mismatch, "unacknowledged upload did not stick; starting it again");
-                                self.close_phase(now);
-                                self.attempt += 1;
-                                self.running = Running::Backoff {
-                                    until: now + self.policy.backoff(self.attempt),
-                                };
-                            }
-                            Err(mismatch) => self.finish(now, Ok(Some(Err(mismatch)))),
-                        }
-                    }
-                    // A readback only reads: on a lossy link, asking again is always safe.
-                    Err(e @ TransferError::NoAnswer { .. }) if self.readback_attempt < 3 => {
-                        tracing::warn!(error = %e, "readback got no answer; asking again");
-                        self.readback_attempt += 1;
-                        self.running = Running::Reading(Box::new(Readback::of_list(
-                            self.list,
-                            self.peers,
-                            self.cfg,
-                            self.wire.clone(),
-                            now,
-                        )));
-                        self.pump(now);
-                    }
-                    Err(e) => self.finish(now, Err(e)),
+                if let Some(result) = readback.poll_outcome() {
+                    self.on_read_back(now, result);
                 }
             }
             Running::Backoff { until } => {
@@ -396,6 +312,93 @@ impl UploadVerify {
                 }
             }
             Running::Finished => {}
+        }
+    }
+
+    /// An upload attempt ended: read the list back (or finish without), start again or fail.
+    fn on_uploaded(&mut self, now: Instant, result: Result<UploadOutcome, TransferError>) {
+        match result {
+            Ok(outcome) => {
+                self.add_up(&outcome);
+                self.last = Some(outcome.clone());
+                let Some(rules) = self.rules else {
+                    return self.finish(now, Ok(None));
+                };
+                self.close_phase(now);
+                self.readback_attempt = 1;
+                let mut readback =
+                    Readback::of_list(self.list, self.peers, self.cfg, self.wire.clone(), now);
+                if !outcome.acknowledged {
+                    readback = readback.unacknowledged(self.items.clone(), rules);
+                }
+                self.running = Running::Reading(Box::new(readback));
+                self.pump(now);
+            }
+            Err(e) if vehicle_gave_up(&e) => self.restart_or_fail(now, e),
+            // A vehicle that does not even answer a fresh MISSION_COUNT is gone: report
+            // why the first attempt ended, which says more than the silence after it.
+            Err(e @ TransferError::NoAnswer { .. }) => {
+                let first = self.first_failure.take();
+                self.finish(now, Err(first.unwrap_or(e)))
+            }
+            Err(e) => self.finish(now, Err(e)),
+        }
+    }
+
+    /// The readback ended: the verdict, another upload attempt, or another readback.
+    fn on_read_back(&mut self, now: Instant, result: Result<ReadbackOutcome, TransferError>) {
+        let rules = self.rules.unwrap_or_else(CompareRules::exact);
+        match result {
+            Ok(rb) => {
+                self.verify_retries += rb.downloaded.retries;
+                self.totals.repeats += rb.late_answers;
+                if rb.acknowledged {
+                    if let Some(last) = self.last.as_mut() {
+                        last.acknowledged = true;
+                    }
+                }
+                let acknowledged = self.last.as_ref().is_some_and(|l| l.acknowledged);
+                if rb.upload_cancelled {
+                    let e = TransferError::Rejected {
+                        result: MavMissionResult::MAV_MISSION_OPERATION_CANCELLED,
+                        context: super::error::AckContext::Request("the readback"),
+                    };
+                    return self.restart_or_fail(now, e);
+                }
+                let accepted = self.last.as_ref().map_or(0, |l| l.mission_id);
+                let verdict = compare_checksums(
+                    compare(&self.items, &rb.downloaded.items, &rules),
+                    accepted,
+                    rb.downloaded.mission_id,
+                    self.items.len(),
+                );
+                match verdict {
+                    Ok(report) => self.finish(now, Ok(Some(Ok(report)))),
+                    Err(mismatch) if !acknowledged && self.attempt < self.policy.attempts => {
+                        tracing::warn!(%mismatch, "unacknowledged upload did not stick; starting it again");
+                        self.close_phase(now);
+                        self.attempt += 1;
+                        self.running = Running::Backoff {
+                            until: now + self.policy.backoff(self.attempt),
+                        };
+                    }
+                    Err(mismatch) => self.finish(now, Ok(Some(Err(mismatch)))),
+                }
+            }
+            // A readback only reads: on a lossy link, asking again is always safe.
+            Err(e @ TransferError::NoAnswer { .. }) if self.readback_attempt < 3 => {
+                tracing::warn!(error = %e, "readback got no answer; asking again");
+                self.readback_attempt += 1;
+                self.running = Running::Reading(Box::new(Readback::of_list(
+                    self.list,
+                    self.peers,
+                    self.cfg,
+                    self.wire.clone(),
+                    now,
+                )));
+                self.pump(now);
+            }
+            Err(e) => self.finish(now, Err(e)),
         }
     }
 }

@@ -65,19 +65,28 @@ pub enum BandError {
     NoRoom {
         /// 0-based leg index.
         leg: usize,
-        /// The highest cell within half a cell there.
-        high_cell: Cell,
-        /// Its terrain, metres AMSL.
-        high_terrain_m: f64,
-        /// The lowest cell directly below there.
-        low_cell: Cell,
-        /// Its terrain, metres AMSL.
-        low_terrain_m: f64,
-        /// The floor there, metres AMSL.
-        floor_m: f64,
-        /// The band's top there (also capped by the ceiling), metres AMSL.
-        top_m: f64,
+        /// The ground that sets the floor and the ground that sets the top there.
+        conflict: BandConflict,
     },
+}
+
+/// A place where no altitude fits in the band: the floor (clearance above the highest ground
+/// within half a cell) is above the top (`max_agl_m` above the lowest ground directly below, or
+/// the ceiling).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BandConflict {
+    /// The highest cell within half a cell there.
+    pub high_cell: Cell,
+    /// Its terrain, metres AMSL.
+    pub high_terrain_m: f64,
+    /// The lowest cell directly below there.
+    pub low_cell: Cell,
+    /// Its terrain, metres AMSL.
+    pub low_terrain_m: f64,
+    /// The floor there, metres AMSL.
+    pub floor_m: f64,
+    /// The band's top there (also capped by the ceiling), metres AMSL.
+    pub top_m: f64,
 }
 
 /// One waypoint of a banded profile.
@@ -413,12 +422,14 @@ fn boxes_with(
         };
         BandError::NoRoom {
             leg: cuts[k].leg,
-            high_cell: high.0,
-            high_terrain_m: high.1,
-            low_cell: low.0,
-            low_terrain_m: low.1,
-            floor_m: p.lo.max(q.lo),
-            top_m: p.hi.min(q.hi),
+            conflict: BandConflict {
+                high_cell: high.0,
+                high_terrain_m: high.1,
+                low_cell: low.0,
+                low_terrain_m: low.1,
+                floor_m: p.lo.max(q.lo),
+                top_m: p.hi.min(q.hi),
+            },
         }
     };
     let mut bounds = Vec::with_capacity(cuts.len());
@@ -582,12 +593,15 @@ mod tests {
         match band_profile(&g, &pts, 30.0, 120.0, None).unwrap_err() {
             BandError::NoRoom {
                 leg,
-                high_cell,
-                high_terrain_m,
-                low_cell,
-                low_terrain_m,
-                floor_m,
-                top_m,
+                conflict:
+                    BandConflict {
+                        high_cell,
+                        high_terrain_m,
+                        low_cell,
+                        low_terrain_m,
+                        floor_m,
+                        top_m,
+                    },
             } => {
                 assert_eq!(leg, 0);
                 assert_eq!((high_cell.row, high_terrain_m), (0, 500.0));

@@ -440,55 +440,37 @@ fn profile_error(e: ProfileError, mission: &MissionFile, seqs: &[u16]) -> Missio
     }
 }
 
-/// A band's or an energy profile's error as the mission's.
+/// A band's or an energy profile's error as the mission's: legs from 1, with the items or cells
+/// they join.
 fn band_error(e: BandError, mission: &MissionFile, placed: &[Placed]) -> MissionError {
+    let seqs = layout(placed.len(), mission)
+        .map(|l| l.1)
+        .unwrap_or_default();
     match e {
-        BandError::LeavesGrid { leg } => MissionError::LegLeavesGrid {
-            leg: leg + 1,
-            from_seq: 0,
-            to_seq: 0,
-        },
-        BandError::NoRoom {
-            leg,
-            high_terrain_m,
-            floor_m,
-            ..
-        } if mission.max_agl_m.is_none() => {
-            let seqs = layout(placed.len(), mission)
-                .map(|l| l.1)
-                .unwrap_or_default();
-            let (from_seq, to_seq) = if leg + 1 < seqs.len() {
-                leg_seqs(&seqs, leg)
-            } else {
-                (0, 0)
-            };
+        BandError::LeavesGrid { leg } => {
+            let (from_seq, to_seq) = leg_seqs(&seqs, leg);
+            MissionError::LegLeavesGrid {
+                leg: leg + 1,
+                from_seq,
+                to_seq,
+            }
+        }
+        BandError::NoRoom { leg, conflict } if mission.max_agl_m.is_none() => {
+            let (from_seq, to_seq) = leg_seqs(&seqs, leg);
             MissionError::AboveCeiling {
                 leg: leg + 1,
                 from_seq,
                 to_seq,
-                needed_m: floor_m,
-                terrain_m: high_terrain_m,
+                needed_m: conflict.floor_m,
+                terrain_m: conflict.high_terrain_m,
                 ceiling_m: mission.max_altitude_m.unwrap_or(f64::INFINITY),
             }
         }
-        BandError::NoRoom {
-            leg,
-            high_cell,
-            high_terrain_m,
-            low_cell,
-            low_terrain_m,
-            floor_m,
-            top_m,
-        } => MissionError::OutOfBand {
+        BandError::NoRoom { leg, conflict } => MissionError::OutOfBand {
             leg: leg + 1,
             from: placed[leg].cell,
             to: placed[leg + 1].cell,
-            high_cell,
-            high_terrain_m,
-            low_cell,
-            low_terrain_m,
-            floor_m,
-            top_m,
+            conflict,
             max_agl_m: mission.max_agl_m.unwrap_or(f64::INFINITY),
         },
     }
@@ -532,8 +514,12 @@ fn rounded(p: LatLon) -> LatLon {
     }
 }
 
+/// The seqs of the items leg `leg` (0-based) joins; (0, 0) for a leg the layout does not have.
 fn leg_seqs(seqs: &[u16], leg: usize) -> (u16, u16) {
-    (seqs[leg], seqs[leg + 1])
+    match (seqs.get(leg), seqs.get(leg + 1)) {
+        (Some(&a), Some(&b)) => (a, b),
+        _ => (0, 0),
+    }
 }
 
 /// The waypoint cells of a path: its turning points, smoothed as the mission asks, with the

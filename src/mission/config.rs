@@ -491,12 +491,29 @@ impl MissionFile {
     /// of 3 vertices or more, start and goal positions within ±90° / ±180°, and the planner block
     /// (see [`crate::planner::PlannerConfig::validate`]).
     pub fn validate(&self) -> Result<(), MissionConfigError> {
-        let bad = |key: &str, reason: &str| {
-            Err(MissionConfigError::Invalid {
-                key: key.into(),
-                reason: reason.into(),
-            })
-        };
+        self.validate_heights()?;
+        self.validate_flight()?;
+        for (i, z) in self.no_fly.iter().enumerate() {
+            if z.polygon.len() < 3 {
+                return bad(&format!("no_fly[{i}].polygon"), "needs at least 3 vertices");
+            }
+        }
+        self.validate_fence()?;
+        for place in [("start", &self.start), ("goal", &self.goal)] {
+            if let Place::LatLon(p) = place.1 {
+                if !valid_latlon(p) {
+                    return bad(
+                        place.0,
+                        "latitude must be within ±90° and longitude within ±180°",
+                    );
+                }
+            }
+        }
+        self.planner.validate().map_err(MissionConfigError::planner)
+    }
+
+    /// `clearance_m`, `max_altitude_m` and `max_agl_m` within their ranges.
+    fn validate_heights(&self) -> Result<(), MissionConfigError> {
         if !(self.clearance_m > 0.0 && self.clearance_m <= MAX_CLEARANCE_M) {
             return bad(
                 "clearance_m",
@@ -531,6 +548,11 @@ impl MissionFile {
                 );
             }
         }
+        Ok(())
+    }
+
+    /// Speeds, hold time, acceptance radius, terrain margin and flight time within their ranges.
+    fn validate_flight(&self) -> Result<(), MissionConfigError> {
         if let Some(v) = self.cruise_speed_m_s {
             if !(v > 0.0 && v <= MAX_CRUISE_SPEED_M_S) {
                 return bad(
@@ -593,24 +615,16 @@ impl MissionFile {
                 );
             }
         }
-        for (i, z) in self.no_fly.iter().enumerate() {
-            if z.polygon.len() < 3 {
-                return bad(&format!("no_fly[{i}].polygon"), "needs at least 3 vertices");
-            }
-        }
-        self.validate_fence()?;
-        for place in [("start", &self.start), ("goal", &self.goal)] {
-            if let Place::LatLon(p) = place.1 {
-                if !(p.lat_deg.abs() <= 90.0 && p.lon_deg.abs() <= 180.0) {
-                    return bad(
-                        place.0,
-                        "latitude must be within ±90° and longitude within ±180°",
-                    );
-                }
-            }
-        }
-        self.planner.validate().map_err(MissionConfigError::planner)
+        Ok(())
     }
+}
+
+/// The refusal of `key`'s value, for `reason`.
+fn bad(key: &str, reason: &str) -> Result<(), MissionConfigError> {
+    Err(MissionConfigError::Invalid {
+        key: key.into(),
+        reason: reason.into(),
+    })
 }
 
 /// Whether a position is a valid WGS84 latitude/longitude.

@@ -1,5 +1,6 @@
 //! Why a planned path could not become a mission.
 
+use crate::mission::band::BandConflict;
 use crate::mission::check::CheckError;
 use crate::terrain::Cell;
 
@@ -74,7 +75,11 @@ pub enum MissionError {
     },
     /// No altitude is both `clearance_m` above the highest terrain within half a cell and at most
     /// `max_agl_m` above the ground directly below (a cliff taller than the band).
-    #[error("leg {leg} ({from} → {to}) cannot stay in the band: {floor_m:.1} m AMSL is needed to clear cell {high_cell} (terrain {high_terrain_m:.1} m + clearance) but max_agl_m {max_agl_m:.1} m above cell {low_cell} (terrain {low_terrain_m:.1} m) allows at most {top_m:.1} m AMSL")]
+    #[error(
+        "leg {leg} ({from} → {to}) cannot stay in the band: {:.1} m AMSL is needed to clear cell {} (terrain {:.1} m + clearance) but max_agl_m {max_agl_m:.1} m above cell {} (terrain {:.1} m) allows at most {:.1} m AMSL",
+        .conflict.floor_m, .conflict.high_cell, .conflict.high_terrain_m, .conflict.low_cell,
+        .conflict.low_terrain_m, .conflict.top_m
+    )]
     OutOfBand {
         /// Leg number of the planned path, from 1.
         leg: usize,
@@ -82,18 +87,8 @@ pub enum MissionError {
         from: Cell,
         /// The cell the leg reaches.
         to: Cell,
-        /// The highest cell within half a cell there.
-        high_cell: Cell,
-        /// Its terrain, metres AMSL.
-        high_terrain_m: f64,
-        /// The lowest cell directly below there.
-        low_cell: Cell,
-        /// Its terrain, metres AMSL.
-        low_terrain_m: f64,
-        /// The floor there, metres AMSL.
-        floor_m: f64,
-        /// The highest altitude the band (and the ceiling) allows there, metres AMSL.
-        top_m: f64,
+        /// The ground that sets the floor and the top where they cross.
+        conflict: BandConflict,
         /// The mission's `max_agl_m`, metres.
         max_agl_m: f64,
     },

@@ -215,6 +215,24 @@ pub fn flight_time(
     }
 }
 
+impl FlightTime {
+    /// One line for a person, e.g. `2940 m, climb 80 m, descent 80 m, 10 min 27 s (627 s at 8 m/s,
+    /// climb 2.5 m/s, descent 1.5 m/s)`.
+    pub fn summary(&self) -> String {
+        format!(
+            "{:.0} m, climb {:.0} m, descent {:.0} m, {} ({:.0} s at {} m/s, climb {} m/s, descent {} m/s)",
+            self.horizontal_m,
+            self.climb_m,
+            self.descent_m,
+            format_duration(self.total_s),
+            self.total_s,
+            self.speeds.horizontal_m_s,
+            self.speeds.climb_m_s,
+            self.speeds.descent_m_s,
+        )
+    }
+}
+
 /// `1234.5` s as `20 min 34 s`.
 pub fn format_duration(s: f64) -> String {
     let s = s.max(0.0).round() as u64;

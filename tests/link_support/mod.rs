@@ -270,3 +270,51 @@ pub const REPLAN_STEPS: [&str; 9] = [
     "auto",
     "resumed",
 ];
+
+/// A fence or rally item: `command` with param 1 `p1` at a position, relative altitude.
+pub fn fence_item(
+    seq: u16,
+    command: u16,
+    p1: f32,
+    lat_deg: f64,
+    lon_deg: f64,
+    alt_m: f32,
+) -> MissionItem {
+    MissionItem {
+        seq,
+        frame: Frame::GLOBAL_RELATIVE_ALT,
+        command: Command(command),
+        current: false,
+        autocontinue: true,
+        params: [p1, 0.0, 0.0, 0.0],
+        lat_deg,
+        lon_deg,
+        alt_m,
+    }
+}
+
+/// A fence around (`lat`, `lon`): an inclusion square of ±0.01°, an exclusion triangle north-east,
+/// an exclusion circle of 30.5 m south-west and the return point at the centre.
+pub fn fence_around(lat: f64, lon: f64) -> Vec<MissionItem> {
+    let mut items = Vec::new();
+    for (a, b) in [(-0.01, -0.01), (-0.01, 0.01), (0.01, 0.01), (0.01, -0.01)] {
+        items.push(fence_item(0, 5001, 4.0, lat + a, lon + b, 0.0));
+    }
+    for (a, b) in [(0.001, 0.001), (0.001, 0.003), (0.003, 0.002)] {
+        items.push(fence_item(0, 5002, 3.0, lat + a, lon + b, 0.0));
+    }
+    items.push(fence_item(0, 5004, 30.5, lat - 0.004, lon - 0.004, 0.0));
+    items.push(fence_item(0, 5000, 0.0, lat, lon, 0.0));
+    for (i, it) in items.iter_mut().enumerate() {
+        it.seq = i as u16;
+    }
+    items
+}
+
+/// Two rally points near (`lat`, `lon`), at 40 and 55.5 m.
+pub fn rally_around(lat: f64, lon: f64) -> Vec<MissionItem> {
+    vec![
+        fence_item(0, 5100, 0.0, lat + 0.002, lon + 0.002, 40.0),
+        fence_item(1, 5100, 0.0, lat - 0.002, lon - 0.003, 55.5),
+    ]
+}

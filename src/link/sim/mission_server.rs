@@ -440,16 +440,7 @@ impl MissionServer {
         }
         if count == 0 {
             ctx.store.clear_list(list);
-            self.completed = Some((from.0, from.1, list, None));
-            self.stats.uploads_completed += 1;
-            self.stats.last_completed = Some(list);
-            let id = self.checksum(ctx, list);
-            ctx.send(ack_with(
-                from,
-                MavMissionResult::MAV_MISSION_ACCEPTED,
-                t,
-                id,
-            ));
+            self.accept(ctx, from, list, None);
             return;
         }
         if list != List::Fence && !self.double_buffered() {
@@ -557,14 +548,20 @@ impl MissionServer {
                 }
             }
         }
-        self.completed = Some((from.0, from.1, list, Some(done.last)));
+        self.accept(ctx, from, list, Some(done.last));
+    }
+
+    /// An upload of `list` from `from` is stored: remember it (a repeated last item, `last`, is
+    /// acknowledged again), count it and answer ACCEPTED with the list's checksum.
+    fn accept(&mut self, ctx: &mut Ctx<'_>, from: (u8, u8), list: List, last: Option<u16>) {
+        self.completed = Some((from.0, from.1, list, last));
         self.stats.uploads_completed += 1;
         self.stats.last_completed = Some(list);
         let id = self.checksum(ctx, list);
         ctx.send(ack_with(
             from,
             MavMissionResult::MAV_MISSION_ACCEPTED,
-            t,
+            type_of(list),
             id,
         ));
     }

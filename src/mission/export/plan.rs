@@ -222,21 +222,10 @@ pub fn write_plan<W: Write + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mission::Command;
 
     #[test]
     fn shape_matches_qgc() {
-        let home = MissionItem {
-            seq: 0,
-            frame: Frame::GLOBAL,
-            command: Command::NAV_WAYPOINT,
-            current: true,
-            autocontinue: true,
-            params: [0.0; 4],
-            lat_deg: 47.1,
-            lon_deg: 8.2,
-            alt_m: 400.0,
-        };
+        let home = MissionItem::home(47.1, 8.2, 400.0);
         let wp = MissionItem {
             seq: 1,
             frame: Frame::GLOBAL_RELATIVE_ALT,

@@ -202,6 +202,17 @@ fn terrain_extent(grid: &Grid, margin_m: f64) -> Option<Vec<LatLon>> {
 }
 
 impl FencePlan {
+    /// No zones, no return point, no rally points, not enabled; `margin_m` to check with.
+    pub fn empty(margin_m: f64) -> FencePlan {
+        FencePlan {
+            enable: false,
+            margin_m,
+            zones: Vec::new(),
+            return_point: None,
+            rally: Vec::new(),
+        }
+    }
+
     /// The fence and rally points of `file` over `grid`, `None` when the file has neither a `fence:`
     /// block nor rally points. The zones' geometry is checked here (simple polygons of 3 ..= 255
     /// vertices with an area); how the path, the rally points and the return point sit in it is
@@ -211,13 +222,7 @@ impl FencePlan {
             return Ok(None);
         }
         let mut zones = Vec::new();
-        let mut plan = FencePlan {
-            enable: false,
-            margin_m: 2.0,
-            zones: Vec::new(),
-            return_point: None,
-            rally: Vec::new(),
-        };
+        let mut plan = FencePlan::empty(2.0);
         if let Some(f) = &file.fence {
             plan.enable = f.enable;
             plan.margin_m = f.margin_m;
@@ -408,13 +413,7 @@ impl FencePlan {
             lat_deg: it.lat_deg,
             lon_deg: it.lon_deg,
         };
-        let mut plan = FencePlan {
-            enable: false,
-            margin_m,
-            zones: Vec::new(),
-            return_point: None,
-            rally: Vec::new(),
-        };
+        let mut plan = FencePlan::empty(margin_m);
         let mut k = 0;
         while k < fence.len() {
             let it = &fence[k];

@@ -78,13 +78,7 @@ pub fn parse_plan_fence(text: &str, margin_m: f64) -> Result<Option<FencePlan>, 
     let doc: Value = serde_json::from_str(text).map_err(|e| ImportError::Json(e.to_string()))?;
     let empty = Value::Array(Vec::new());
     let root = object(&doc, "(document)")?;
-    let mut plan = FencePlan {
-        enable: false,
-        margin_m,
-        zones: Vec::new(),
-        return_point: None,
-        rally: Vec::new(),
-    };
+    let mut plan = FencePlan::empty(margin_m);
     if let Some(g) = root.get("geoFence") {
         let g = object(g, "geoFence")?;
         let version = g.get("version").and_then(Value::as_u64);
