@@ -4,8 +4,12 @@
 //! asked for, armed, MAV_CMD_MISSION_START (PX4 switches to AUTO.MISSION), then every navigation
 //! item reached in order (MISSION_ITEM_REACHED), landed and disarmed within a bounded wait, never
 //! out of AUTO.MISSION (no Hold, no failsafe mode) and no STATUSTEXT saying "failsafe".
-//! (`fenced-30x30` flies its mission items only: its fence is inside PX4's margin, which
-//! `antplan upload` refuses, see `px4_fence`.)
+//! `fenced-30x30` flies with its fence and rally points live: its home is 2.99 m inside the
+//! inclusion fence, inside PX4's margin at its default NAV_ACC_RAD (2 x 10 m, which `antplan
+//! upload` refuses, see `px4_fence`), so NAV_ACC_RAD is set to 1.4 m first (margin 2.8 m), as the
+//! refusal tells a user; PX4's rules are then checked as the upload's preflight checks them, the
+//! fence uploaded and reported live (no "Geofence invalid", no "RTL destination breaches
+//! geofence"), and the flight must never leave AUTO.MISSION (GF_ACTION would Hold it).
 //!
 //! The flown track is checked as on ArduCopter (`sitl_support::track`): the lowest clearance over
 //! our grid within 5 m of `clearance_m`, at most 10 m from the planned legs, never over an
@@ -22,7 +26,9 @@ use crate::sitl_support;
 
 use std::time::{Duration, Instant};
 
-use antplan::link::{ops, TransferConfig};
+use antplan::link::fence_upload::{self, FenceToUpload};
+use antplan::link::{ops, Link, TransferConfig, Vehicle};
+use antplan::mission::fence::{px4 as px4_fence, FencePlan};
 use antplan::mission::{Command, MissionItem};
 use mavlink::dialects::ardupilotmega::MavCmd;
 use sitl_support::flight::{Gcs, Sample};
@@ -110,6 +116,7 @@ async fn flies_to_its_end(name: &str) {
     .await
     .unwrap_or_else(|e| panic!("upload: {e}"));
     assert!(report.home_stripped && report.verified.is_some());
+    upload_fence_live(&mut link, &vehicle, &planned, name).await;
 
     let mut gcs = Gcs::new(&mut link, vehicle);
     gcs.request_streams().await;
@@ -216,6 +223,58 @@ async fn flies_to_its_end(name: &str) {
         gcs.rec.said()
     );
     drop(px4);
+}
+
+/// NAV_ACC_RAD for which PX4's inclusion margin (2 x NAV_ACC_RAD, 2.8 m) leaves `fenced-30x30`'s
+/// home (2.99 m inside) and legs inside it.
+const FENCED_NAV_ACC_RAD_M: f32 = 1.4;
+
+/// The mission's fence and rally points, when it has them: PX4's fence rules checked with
+/// [`FENCED_NAV_ACC_RAD_M`] (set on the vehicle first) as `antplan upload`'s preflight checks
+/// them, then uploaded and verified, and PX4's words asserted: the fence is used.
+async fn upload_fence_live(link: &mut Link, vehicle: &Vehicle, planned: &Planned, name: &str) {
+    let Some(plan) = FencePlan::from_mission(&planned.file, &planned.grid).unwrap() else {
+        return;
+    };
+    ops::set_params(
+        link,
+        vehicle,
+        &[("NAV_ACC_RAD", FENCED_NAV_ACC_RAD_M)],
+        TransferConfig::default(),
+    )
+    .await
+    .unwrap_or_else(|e| panic!("set NAV_ACC_RAD: {e}"));
+    let home = antplan::geo::LatLon {
+        lat_deg: planned.items[0].lat_deg,
+        lon_deg: planned.items[0].lon_deg,
+    };
+    let legs = px4_fence::path_legs(&planned.items);
+    let refusals = px4_fence::refusals(&plan, Some(home), &legs, f64::from(FENCED_NAV_ACC_RAD_M));
+    assert!(
+        refusals.is_empty(),
+        "{name}: PX4 would refuse the fence: {refusals:?}"
+    );
+    let fence = FenceToUpload::for_mission(Some(&plan), planned.file.max_altitude_m, 0.0).unwrap();
+    let report = fence_upload::upload_fence_and_rally(
+        link,
+        vehicle,
+        &fence,
+        &sitl_support::upload_options(),
+        &mut |_, _| {},
+    )
+    .await
+    .unwrap_or_else(|e| panic!("{name}: the fence: {e}"));
+    eprintln!("{name}: fence {}", report.lines().join("; "));
+    assert!(report.fence.as_ref().is_some_and(|r| r.verified.is_some()));
+    assert!(report.rally.as_ref().is_some_and(|r| r.verified.is_some()));
+    assert!(
+        !report.px4_said.iter().any(|t| {
+            let t = t.to_ascii_lowercase();
+            t.contains("breaches geofence") || t.contains("geofence invalid")
+        }),
+        "{name}: PX4 does not use the fence as planned: {:?}",
+        report.px4_said
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -65,6 +65,9 @@ pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
     for (zone, cells) in &prepared.no_fly_obstacles {
         tracing::info!(zone = %zone, cells, "no-fly zone rasterised");
     }
+    for (zone, cells) in &prepared.fence_obstacles {
+        tracing::info!(zone = %zone, cells, "cells kept out by the fence margin");
+    }
     let name = file.name.clone().unwrap_or_else(|| {
         path.file_stem()
             .map(|s| s.to_string_lossy().into_owned())

@@ -15,7 +15,7 @@ use crate::mission::band::block_cliffs;
 use crate::mission::fence::{self, FenceError, FencePlan, FenceReport};
 use crate::mission::validate::{validate_items, ItemError};
 use crate::mission::{self, BuiltMission, MissionConfigError, MissionError, MissionFile, Place};
-use crate::planner::{Budget, PlanError, PlanResult, PlannerConfig, Problem};
+use crate::planner::{astar, Budget, PlanError, PlanResult, PlannerConfig, Problem};
 use crate::terrain::{rasterise_no_fly_within, Cell, Grid, TerrainError};
 
 /// Why a mission file could not become a mission. The message of each says everything (no
@@ -71,6 +71,10 @@ pub struct PreparedMission {
     pub band_obstacles: usize,
     /// Per no-fly zone (its label), the cells it made obstacles.
     pub no_fly_obstacles: Vec<(String, usize)>,
+    /// Per fence zone (its name), the cells kept out so that the path keeps `fence.margin_m`
+    /// from it ([`crate::mission::fence::keep_out`]); the terrain's own extent, the fence when
+    /// none is given, keeps its margin by the half-cell corridor and is not listed.
+    pub fence_obstacles: Vec<(String, usize)>,
     /// The mission's fence and rally points (`fence:`, `rally:`), already checked against the
     /// terrain (rally points and return point); the path is checked in [`PreparedMission::build`].
     pub fence: Option<FencePlan>,
@@ -227,12 +231,14 @@ pub fn prepare_within(
     refuse_blocked(&grid, file, "goal", goal, &why[1])?;
     let home_ground_m = grid.height_m(start);
     let fence = FencePlan::from_mission(file, &grid).map_err(PipelineError::Fence)?;
+    let mut fence_obstacles = Vec::new();
     if let Some(f) = &fence {
         // Before any planning: what does not depend on the path.
         let v = f.check_points(&grid, Some(home_ground_m), file.clearance_m);
         if !v.is_empty() {
             return Err(PipelineError::Fence(FenceError::Conflicts(v)));
         }
+        fence_obstacles = keep_fence_margin(&mut grid, file, f, [start, goal], budget)?;
     }
     Ok(PreparedMission {
         grid,
@@ -241,10 +247,59 @@ pub fn prepare_within(
         ceiling_obstacles,
         band_obstacles,
         no_fly_obstacles,
+        fence_obstacles,
         fence,
         home_ground_m,
         clearance_m: file.clearance_m,
     })
+}
+
+/// Blocks the cells each zone of `fence` keeps out at its margin
+/// ([`fence::keep_out::block_kept_out`]; the terrain's own extent, the fence when the file gives no
+/// inclusion zone, keeps its margin by the half-cell corridor and is left out), so that the path
+/// keeps the margin by construction; returns the cells per zone. A zone whose cells would wall the
+/// goal off (a start or goal closer to its boundary than a cell) keeps none: the path then passes
+/// it as without them, and the built legs are checked against the margin all the same
+/// ([`PreparedMission::build`]).
+fn keep_fence_margin(
+    grid: &mut Grid,
+    file: &MissionFile,
+    fence: &FencePlan,
+    [start, goal]: [Cell; 2],
+    budget: &Budget,
+) -> Result<Vec<(String, usize)>, PipelineError> {
+    let given = file.fence.as_ref().is_some_and(|c| c.inclusion.is_some());
+    let pr = fence.projection();
+    let mut per_zone = Vec::new();
+    for (i, zone) in fence.zones.iter().enumerate() {
+        if i == 0 && zone.inclusion && !given {
+            continue;
+        }
+        let cells = fence::keep_out::block_kept_out(
+            grid,
+            zone,
+            fence.margin_m,
+            &pr,
+            &[start, goal],
+            budget,
+        )
+        .map_err(|s| PipelineError::Plan(PlanError::Stopped(s)))?;
+        if !cells.is_empty() && !astar::reachable(grid, start, goal) {
+            tracing::info!(
+                zone = %zone.name,
+                cells = cells.len(),
+                margin_m = fence.margin_m,
+                "the cells this zone's margin keeps out wall the goal off; planning without them (the legs are still checked against the margin)"
+            );
+            for c in &cells {
+                grid.set_blocked(*c, false);
+            }
+            per_zone.push((zone.name.clone(), 0));
+        } else {
+            per_zone.push((zone.name.clone(), cells.len()));
+        }
+    }
+    Ok(per_zone)
 }
 
 impl PreparedMission {
@@ -364,6 +419,59 @@ mod tests {
             "terrain: t\nstart: {{row: 0, col: 0}}\ngoal: {{row: 5, col: 5}}\nplanner: {{algorithm: astar}}\n{extra}"
         ))
         .unwrap()
+    }
+
+    /// A flat 12 × 12 grid of 10 m cells, start (0, 0), goal (11, 11), A*, an inclusion circle of
+    /// 500 m and an exclusion circle of 10 m at the grid's centre, kept `margin_m` from.
+    fn circle_mission(margin_m: f64) -> (MissionFile, Grid) {
+        let g = Grid::new(
+            "t",
+            12,
+            12,
+            vec![0.0; 144],
+            vec![false; 144],
+            grid().georef().cloned(),
+        )
+        .unwrap();
+        let c = g.georef().unwrap().to_latlon(6.0, 6.0);
+        let f = MissionFile::from_yaml(&format!(
+            "terrain: t\nstart: {{row: 0, col: 0}}\ngoal: {{row: 11, col: 11}}\nplanner: {{algorithm: astar}}\n\
+             fence:\n  inclusion: {{circle: {{center: {{lat_deg: {lat}, lon_deg: {lon}}}, radius_m: 500}}}}\n\
+             \x20 exclusion_circles:\n    - {{center: {{lat_deg: {lat}, lon_deg: {lon}}}, radius_m: 10}}\n  margin_m: {margin_m}\n",
+            lat = c.lat_deg,
+            lon = c.lon_deg
+        ))
+        .unwrap();
+        (f, g)
+    }
+
+    #[test]
+    fn the_path_keeps_the_fence_margin_by_construction() {
+        // The diagonal passes through the circle; with 15 m kept out of it the path goes round.
+        let (f, g) = circle_mission(15.0);
+        let m = run(&f, g).unwrap();
+        assert_eq!(m.prepared.fence_obstacles.len(), 2);
+        assert_eq!(m.prepared.fence_obstacles[0], ("inclusion".to_string(), 0));
+        assert!(m.prepared.fence_obstacles[1].1 > 0);
+        let closest = m.fence_report.unwrap().closest.unwrap();
+        assert!(closest.distance_m >= 15.0, "{closest:?}");
+    }
+
+    #[test]
+    fn a_zone_whose_margin_walls_the_goal_off_keeps_no_cells() {
+        // 60 m kept out of the circle covers the grid's middle from edge to edge: the zone keeps
+        // none, and the path, planned as without it, is refused by the fence check.
+        let (f, g) = circle_mission(60.0);
+        let p = prepare(&f, g.clone()).unwrap();
+        assert_eq!(
+            p.fence_obstacles,
+            vec![
+                ("inclusion".to_string(), 0),
+                ("exclusion_circles[0]".to_string(), 0)
+            ]
+        );
+        assert_eq!(p.grid.blocked_count(), g.blocked_count());
+        assert!(matches!(run(&f, g), Err(PipelineError::Fence(_))));
     }
 
     #[test]

@@ -27,6 +27,7 @@
 
 pub mod check;
 pub mod geometry;
+pub mod keep_out;
 pub mod px4;
 
 use serde::Serialize;
