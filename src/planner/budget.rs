@@ -87,9 +87,56 @@ impl Budget {
     }
 }
 
+/// Counts work against a [`Budget`] and looks at it once every [`Meter::EVERY`] units: a loop
+/// over cells or steps stays cheap, and still stops within a few thousand units of the budget.
+#[derive(Debug)]
+pub struct Meter<'a> {
+    budget: &'a Budget,
+    unit: &'static str,
+    done: usize,
+}
+
+impl<'a> Meter<'a> {
+    /// Units of work between two looks at the budget.
+    pub const EVERY: usize = 4096;
+
+    /// A meter of `unit`s (named in the stop's message) against `budget`.
+    pub fn new(budget: &'a Budget, unit: &'static str) -> Meter<'a> {
+        Meter {
+            budget,
+            unit,
+            done: 0,
+        }
+    }
+
+    /// Adds `units` of work; `Err` once the budget is spent (looked at when the count passes a
+    /// multiple of [`Meter::EVERY`]).
+    pub fn add(&mut self, units: usize) -> Result<(), Stopped> {
+        let before = self.done / Self::EVERY;
+        self.done += units;
+        if self.done / Self::EVERY != before {
+            self.budget.check(self.done, self.unit)?;
+        }
+        Ok(())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_meter_looks_at_the_budget_once_a_multiple_of_every_is_passed() {
+        let spent = Budget::time_limit(Duration::ZERO);
+        std::thread::sleep(Duration::from_millis(1));
+        let mut m = Meter::new(&spent, "cells");
+        assert!(m.add(Meter::EVERY - 1).is_ok(), "not looked at yet");
+        let e = m.add(1).unwrap_err();
+        assert_eq!((e.done, e.unit), (Meter::EVERY, "cells"));
+        assert!(Meter::new(&Budget::unlimited(), "cells")
+            .add(10 * Meter::EVERY)
+            .is_ok());
+    }
 
     #[test]
     fn unlimited_never_stops() {

@@ -28,7 +28,7 @@ pub mod transition;
 pub mod trials;
 pub mod turn_astar;
 
-pub use budget::{Budget, StopReason, Stopped};
+pub use budget::{Budget, Meter, StopReason, Stopped};
 pub use error::PlanError;
 pub use params::{
     Algorithm, ParamError, PlannerConfig, StartPath, DEFAULT_STALL_ITERATIONS, MAX_ANTS,

@@ -20,12 +20,10 @@ use nalgebra::Vector3;
 
 use crate::geo::ecef::{ecef_to_geodetic, geodetic_to_ecef};
 use crate::geo::{Georef, LatLon};
-use crate::planner::Budget;
+use crate::planner::{Budget, Meter};
 use crate::terrain::scanline::{Reach, Scanline};
 use crate::terrain::{Cell, Grid, TerrainError};
 
-/// Work units (points computed, segments rasterised) between two looks at the budget.
-const CHECK_EVERY: usize = 4096;
 /// Most vertices of one polygon: bounds the self-intersection test (quadratic in the vertices).
 pub const MAX_VERTICES: usize = 10_000;
 
@@ -62,7 +60,7 @@ pub fn rasterise_no_fly_within(
         .map(|(i, p)| to_cells(&georef, *p, i))
         .collect::<Result<Vec<_>, _>>()?;
     check_simple(&plane_of(&polygon), budget)?;
-    let mut work = Work { budget, done: 0 };
+    let mut work = Meter::new(budget, "no-fly steps");
     let mut scan = Scanline::new(grid.rows(), grid.cols());
     for (i, a) in polygon.iter().enumerate() {
         let j = (i + 1) % polygon.len();
@@ -231,23 +229,6 @@ fn validate(polygon: &[LatLon]) -> Result<(), TerrainError> {
     })
 }
 
-/// Counts the work and looks at the budget every [`CHECK_EVERY`] units.
-struct Work<'a> {
-    budget: &'a Budget,
-    done: usize,
-}
-
-impl Work<'_> {
-    fn add(&mut self, units: usize) -> Result<(), TerrainError> {
-        let before = self.done / CHECK_EVERY;
-        self.done += units;
-        if self.done / CHECK_EVERY != before {
-            self.budget.check(self.done, "no-fly steps")?;
-        }
-        Ok(())
-    }
-}
-
 /// One polygon edge as the great-ellipse arc between its vertices, in `steps` equal steps of the
 /// ECEF chord (a quarter cell or less each): step `s` is the chord's point `s / steps` projected
 /// onto the ellipsoid, in cell coordinates.
@@ -299,7 +280,7 @@ impl<'a> Edge<'a> {
 
     /// Feeds the edge's steps to `scan` where they can touch a cell, halving the step range
     /// elsewhere (see the module header).
-    fn follow(&self, scan: &mut Scanline, work: &mut Work) -> Result<(), TerrainError> {
+    fn follow(&self, scan: &mut Scanline, work: &mut Meter) -> Result<(), TerrainError> {
         // Step ranges still to look at; a depth-first stack of at most 63 halvings × 2.
         let mut todo = vec![(0u64, self.a, self.steps, self.b)];
         while let Some((s0, p0, s1, p1)) = todo.pop() {

@@ -22,11 +22,8 @@ use std::collections::HashSet;
 use super::geometry::{self, Projection, Xy};
 use super::{FenceShape, FenceZone};
 use crate::geo::Georef;
-use crate::planner::{Budget, Stopped};
+use crate::planner::{Budget, Meter, Stopped};
 use crate::terrain::{Cell, Grid};
-
-/// Work units (cells measured, steps taken) between two looks at the budget.
-const CHECK_EVERY: usize = 4096;
 
 /// Whether a cell whose square is at `distance_m` from a zone's wrong side is kept out at
 /// `margin_m`: closer than the margin (at exactly the margin it is free, as the check passes a
@@ -55,7 +52,7 @@ pub fn block_kept_out(
         rows: grid.rows(),
         cols: grid.cols(),
     };
-    let mut work = Work { budget, done: 0 };
+    let mut work = Meter::new(budget, "fence keep-out cells");
     let out = match &zone.shape {
         FenceShape::Circle { center, radius_m } => circle_cells(
             &squares,
@@ -78,22 +75,6 @@ pub fn block_kept_out(
         }
     }
     Ok(blocked)
-}
-
-struct Work<'a> {
-    budget: &'a Budget,
-    done: usize,
-}
-
-impl Work<'_> {
-    fn add(&mut self, units: usize) -> Result<(), Stopped> {
-        let before = self.done / CHECK_EVERY;
-        self.done += units;
-        if self.done / CHECK_EVERY != before {
-            self.budget.check(self.done, "fence keep-out cells")?;
-        }
-        Ok(())
-    }
 }
 
 /// The grid's cell squares on the fence's plane.
@@ -164,7 +145,7 @@ fn circle_cells(
     radius_m: f64,
     inclusion: bool,
     margin_m: f64,
-    work: &mut Work<'_>,
+    work: &mut Meter<'_>,
 ) -> Result<Vec<Cell>, Stopped> {
     let mut out = Vec::new();
     let cells: Box<dyn Iterator<Item = Cell>> = if inclusion {
@@ -195,7 +176,7 @@ fn polygon_cells(
     poly: &[Xy],
     inclusion: bool,
     margin_m: f64,
-    work: &mut Work<'_>,
+    work: &mut Meter<'_>,
 ) -> Result<Vec<Cell>, Stopped> {
     // The band: every cell whose square comes closer than the margin to an edge (every cell an
     // edge crosses is at distance 0).
