@@ -12,7 +12,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// Most bytes of a terrain file (a DEM, a heights CSV, a terrain YAML or a mask it names): 1 GiB.
-pub const TERRAIN_MAX_BYTES: u64 = 1 << 30;
+pub(crate) const TERRAIN_MAX_BYTES: u64 = 1 << 30;
 /// Most bytes of a mission file (`.yaml`), a QGC WPL `.waypoints` or a QGroundControl `.plan`:
 /// 8 MiB (a WPL of MAVLink's 65 535 items is about 5 MiB).
 pub const MISSION_MAX_BYTES: u64 = 8 << 20;
@@ -51,7 +51,7 @@ pub enum FileError {
 impl FileError {
     /// The I/O error kind behind this error ([`std::io::ErrorKind::InvalidInput`] for a file that is
     /// not regular or too large).
-    pub fn io_kind(&self) -> std::io::ErrorKind {
+    pub(crate) fn io_kind(&self) -> std::io::ErrorKind {
         match self {
             FileError::Io { source, .. } => source.kind(),
             _ => std::io::ErrorKind::InvalidInput,
@@ -171,7 +171,7 @@ pub struct TerrainDir<'a> {
 }
 
 /// A path rule of [`TerrainDir::with_rule`]: the path to read for a joined path, or why not.
-pub type PathRule<'a> = dyn FnMut(&Path) -> std::io::Result<PathBuf> + 'a;
+pub(crate) type PathRule<'a> = dyn FnMut(&Path) -> std::io::Result<PathBuf> + 'a;
 
 impl<'a> TerrainDir<'a> {
     /// Every file under `dir`, as named.
@@ -181,7 +181,7 @@ impl<'a> TerrainDir<'a> {
 
     /// Files under `dir` that `rule` allows: it gets the joined path and returns the path to read
     /// (or an error, given to the loader as the file's I/O error).
-    pub fn with_rule(
+    pub(crate) fn with_rule(
         dir: &'a Path,
         rule: impl FnMut(&Path) -> std::io::Result<PathBuf> + 'a,
     ) -> Self {

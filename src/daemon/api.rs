@@ -45,7 +45,7 @@ fn error(status: StatusCode, message: impl Into<String>) -> Response {
 }
 
 /// The router.
-pub fn router(shared: Arc<Shared>) -> Router {
+pub(crate) fn router(shared: Arc<Shared>) -> Router {
     Router::new()
         .route("/", get(super::page::page_handler))
         .route("/health", get(health))
@@ -163,7 +163,7 @@ fn vehicle_of(sh: &Shared, file: &MissionFile) -> Result<String, Response> {
 /// Resolves the terrain: a configured name, else (with `terrain_files`) a file by the path rule of
 /// [`super::paths`], relative to `extra_dir` (the watched file's folder), then `missions_dir`.
 /// A missing file and one outside the allowed folders get the same answer.
-pub fn terrain_of(
+pub(crate) fn terrain_of(
     sh: &Shared,
     file: &MissionFile,
     extra_dir: Option<&std::path::Path>,

@@ -109,7 +109,7 @@ pub struct DaemonConfig {
     pub state_dir: PathBuf,
     /// A folder watched for mission files to plan and upload (none by default).
     #[serde(default)]
-    pub watch_dir: Option<PathBuf>,
+    pub(crate) watch_dir: Option<PathBuf>,
     /// The folder a submitted mission's relative `terrain:` path is resolved against (default:
     /// the config file's folder).
     #[serde(default)]
@@ -135,7 +135,7 @@ pub struct DaemonConfig {
     /// Whether a submitted mission may name a terrain file (under `missions_dir` or a configured
     /// terrain's folder); `false`: configured terrain names only.
     #[serde(default = "yes")]
-    pub terrain_files: bool,
+    pub(crate) terrain_files: bool,
     /// Host names (or IP literals, IPv6 in brackets) the API answers to besides `localhost`,
     /// `127.0.0.1`, `[::1]` and `listen` (see [`super::origin`]): the names clients reach it by
     /// through a proxy or on the network.
@@ -151,7 +151,7 @@ pub struct DaemonConfig {
     /// Open API connections at most; more are closed at once. Default: the open-file limit
     /// (RLIMIT_NOFILE) less a headroom for vehicle links, terrains and job records.
     #[serde(default)]
-    pub max_connections: Option<usize>,
+    pub(crate) max_connections: Option<usize>,
 }
 
 impl DaemonConfig {

@@ -96,7 +96,7 @@ pub enum TerrainFileError {
 
 /// Why a mission's `terrain:` names nothing the daemon may load.
 #[derive(Debug, thiserror::Error)]
-pub enum UnknownTerrain {
+pub(crate) enum UnknownTerrain {
     /// Not a configured name, and `terrain_files` is off.
     #[error(
         "terrain `{terrain}` is not a configured terrain ({names}); this daemon takes configured \
@@ -122,7 +122,7 @@ pub enum UnknownTerrain {
 
 /// Why a job's planning failed.
 #[derive(Debug, thiserror::Error)]
-pub enum PlanningError {
+pub(crate) enum PlanningError {
     /// Its terrain file did not load.
     #[error(transparent)]
     Terrain(#[from] TerrainFileError),
@@ -133,7 +133,7 @@ pub enum PlanningError {
 
 /// A job's task that did not finish: it panicked or was cancelled.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum TaskEnded {
+pub(crate) enum TaskEnded {
     /// It panicked, with this message.
     #[error("the job panicked: {0}")]
     Panicked(String),
@@ -144,7 +144,7 @@ pub enum TaskEnded {
 
 /// Why a vehicle task did not do what it was asked (an upload, a start).
 #[derive(Debug, thiserror::Error)]
-pub enum VehicleError {
+pub(crate) enum VehicleError {
     /// No heartbeat within the wait.
     #[error("no heartbeat from system {system} on {endpoint} within {wait_s} s")]
     NoHeartbeat {
@@ -192,7 +192,7 @@ pub enum VehicleError {
 
 impl VehicleError {
     /// Whether the link closed (the vehicle task then reopens it).
-    pub fn link_closed(&self) -> bool {
+    pub(crate) fn link_closed(&self) -> bool {
         match self {
             VehicleError::Link(e) => matches!(e, LinkError::Closed { .. }),
             VehicleError::Fence(e) => e.is_closed(),

@@ -19,7 +19,7 @@ use crate::mission::MissionItem;
 /// Where a job is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum JobState {
+pub(crate) enum JobState {
     /// Accepted; waiting for the planner or for the vehicle.
     Queued,
     /// The planner runs.
@@ -44,7 +44,7 @@ pub enum JobState {
 
 impl JobState {
     /// Whether the job has ended.
-    pub fn is_final(self) -> bool {
+    pub(crate) fn is_final(self) -> bool {
         matches!(
             self,
             JobState::Done | JobState::Failed | JobState::Interrupted | JobState::Cancelled
@@ -55,7 +55,7 @@ impl JobState {
 /// Where a job came from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", tag = "kind")]
-pub enum JobSource {
+pub(crate) enum JobSource {
     /// `POST /missions`.
     Api,
     /// `POST /vehicles/{name}/replan`: an in-flight re-plan of the vehicle's mission.
@@ -72,7 +72,7 @@ pub enum JobSource {
 
 /// A mission item as job records store it (NaN params, "unused", become `null`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ItemRecord {
+pub(crate) struct ItemRecord {
     /// Position in the mission; 0 = home.
     pub seq: u16,
     /// MAV_FRAME.
@@ -114,7 +114,7 @@ impl From<&MissionItem> for ItemRecord {
 
 /// Transfer progress.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TransferProgress {
+pub(crate) struct TransferProgress {
     /// Items sent (uploading) or read back (verifying).
     pub done: usize,
     /// Items in the transfer.
@@ -125,7 +125,7 @@ pub struct TransferProgress {
 
 /// The verified readback.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Readback {
+pub(crate) struct Readback {
     /// Items read back and compared (all of them matched).
     pub items: usize,
     /// The comparison rules, in words.
@@ -200,7 +200,7 @@ impl Readback {
 
 /// One job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct JobRecord {
+pub(crate) struct JobRecord {
     /// Its id.
     pub id: String,
     /// The mission's name.
@@ -217,9 +217,9 @@ pub struct JobRecord {
     /// Why it failed, was cancelled or interrupted.
     pub reason: Option<String>,
     /// When it was accepted, Unix seconds.
-    pub created_unix_s: f64,
+    pub(crate) created_unix_s: f64,
     /// When it last changed, Unix seconds.
-    pub updated_unix_s: f64,
+    pub(crate) updated_unix_s: f64,
     /// The plan, once planned.
     pub plan: Option<PlanSummary>,
     /// The items, once built.
@@ -238,7 +238,7 @@ pub struct JobRecord {
 
 /// A job in `GET /missions`: the record without its items.
 #[derive(Debug, Clone, Serialize)]
-pub struct JobSummary {
+pub(crate) struct JobSummary {
     /// Its id.
     pub id: String,
     /// The mission's name.
@@ -253,7 +253,7 @@ pub struct JobSummary {
     /// Why it failed.
     pub reason: Option<String>,
     /// When it was accepted, Unix seconds.
-    pub created_unix_s: f64,
+    pub(crate) created_unix_s: f64,
     /// Mission items.
     pub items: usize,
     /// The planned path's length, metres, once planned.
@@ -261,14 +261,14 @@ pub struct JobSummary {
     /// Total climb, metres, once planned.
     pub climb_m: Option<f64>,
     /// Flight time, seconds, once planned.
-    pub flight_time_s: Option<f64>,
+    pub(crate) flight_time_s: Option<f64>,
     /// An in-flight re-plan's steps so far, as `step took_s`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub steps: Vec<String>,
 }
 
 /// Seconds since the Unix epoch.
-pub fn unix_now() -> f64 {
+pub(crate) fn unix_now() -> f64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_secs_f64())
@@ -277,7 +277,7 @@ pub fn unix_now() -> f64 {
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, fsync, rename, fsync of the
 /// folder (so the rename itself survives a power cut).
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path.parent().unwrap_or(Path::new("."));
     let name = path
         .file_name()
@@ -298,7 +298,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// Creates and removes a file in `dir`: whether the daemon can save records there (a folder
 /// can be listed and still refuse new files: permissions, a read-only mount).
-pub fn probe_writable(dir: &Path) -> std::io::Result<()> {
+pub(crate) fn probe_writable(dir: &Path) -> std::io::Result<()> {
     let probe = dir.join(format!(".write-probe-{}", std::process::id()));
     std::fs::File::create(&probe)?.write_all(b"probe")?;
     std::fs::remove_file(&probe)
@@ -313,7 +313,7 @@ struct Unsaved {
 
 /// The job records.
 #[derive(Debug)]
-pub struct Jobs {
+pub(crate) struct Jobs {
     dir: PathBuf,
     records: Mutex<BTreeMap<String, JobRecord>>,
     counter: AtomicU64,
@@ -420,7 +420,7 @@ impl Jobs {
 
     /// Checks that the state folder takes files and writes again every record whose last save
     /// failed. The daemon calls it every second.
-    pub fn retry_unsaved(&self) {
+    pub(crate) fn retry_unsaved(&self) {
         if let Err(e) = super::off_the_runtime(|| probe_writable(&self.dir)) {
             self.unsaved().error = Some(format!(
                 "the state folder {} is not writable: {e}",
@@ -446,12 +446,12 @@ impl Jobs {
 
     /// Why job records cannot be saved, while they cannot (the last write or probe failed);
     /// `None` when every record is on disk.
-    pub fn store_problem(&self) -> Option<String> {
+    pub(crate) fn store_problem(&self) -> Option<String> {
         self.unsaved().error.clone()
     }
 
     /// Whether job `id`'s latest state is only in memory (its last save failed).
-    pub fn is_unsaved(&self, id: &str) -> bool {
+    pub(crate) fn is_unsaved(&self, id: &str) -> bool {
         self.unsaved().ids.contains(id)
     }
 

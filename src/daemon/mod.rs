@@ -16,22 +16,22 @@
 //! cancels a transfer in flight (MISSION_ACK OPERATION_CANCELLED, job `cancelled`) and waits for
 //! every task (a [`TaskTracker`]) at most [`SHUTDOWN_WAIT`].
 
-pub mod api;
+pub(crate) mod api;
 pub mod client;
-pub mod config;
+pub(crate) mod config;
 pub mod error;
-pub mod jobs;
-pub mod origin;
-pub mod page;
+pub(crate) mod jobs;
+pub(crate) mod origin;
+pub(crate) mod page;
 pub mod paths;
-pub mod prepare;
-pub mod queue;
-pub mod replan;
-pub mod runner;
-pub mod serve;
-pub mod terrains;
-pub mod vehicle;
-pub mod watch;
+pub(crate) mod prepare;
+pub(crate) mod queue;
+pub(crate) mod replan;
+pub(crate) mod runner;
+pub(crate) mod serve;
+pub(crate) mod terrains;
+pub(crate) mod vehicle;
+pub(crate) mod watch;
 
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
@@ -44,7 +44,6 @@ use tokio_util::task::TaskTracker;
 
 pub use config::{DaemonConfig, LogFormat, VehicleEntry};
 pub use error::DaemonError;
-pub use jobs::{JobRecord, JobState};
 
 use crate::link::{Endpoint, SigningKey};
 use jobs::Jobs;
@@ -52,11 +51,11 @@ use terrains::Terrains;
 use vehicle::{VehicleHandle, VehicleSettings};
 
 /// The longest the daemon waits for its tasks after the shutdown is asked.
-pub const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
+pub(crate) const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
 
 /// What every task of the daemon shares.
 #[derive(Debug)]
-pub struct Shared {
+pub(crate) struct Shared {
     /// The configuration, paths resolved.
     pub config: DaemonConfig,
     /// The folders a submitted mission's files may be in.
@@ -72,7 +71,7 @@ pub struct Shared {
     /// Cancelled at shutdown.
     pub shutdown: CancellationToken,
     /// Every task the daemon spawned.
-    pub tracker: TaskTracker,
+    pub(crate) tracker: TaskTracker,
 }
 
 /// A running daemon.

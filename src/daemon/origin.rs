@@ -25,7 +25,7 @@ const ACCEPTED_TYPES: [&str; 5] = [
 
 /// Why a request was refused: the status and the reason given in the answer.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Refusal {
+pub(crate) struct Refusal {
     /// 421, 403 or 415.
     pub status: StatusCode,
     /// What was wrong, for the `error` of the answer.
@@ -34,7 +34,7 @@ pub struct Refusal {
 
 /// The host names the daemon answers to, lower-case, IPv6 literals in brackets.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Served {
+pub(crate) struct Served {
     names: Vec<String>,
 }
 
@@ -82,7 +82,7 @@ fn host_name(authority: &str) -> &str {
 
 /// Whether `value` is a valid `allowed_hosts` entry: a host name or IP literal (IPv6 in
 /// brackets), without scheme, port, path or spaces.
-pub fn valid_host_entry(value: &str) -> bool {
+pub(crate) fn valid_host_entry(value: &str) -> bool {
     !value.is_empty()
         && value.len() <= 253
         && host_name(value) == value
@@ -96,7 +96,7 @@ fn refuse(status: StatusCode, reason: String) -> Result<(), Refusal> {
 }
 
 /// Decides whether the API takes a request (see the module's rules): `Ok` or the refusal.
-pub fn admit(method: &Method, headers: &HeaderMap, served: &Served) -> Result<(), Refusal> {
+pub(crate) fn admit(method: &Method, headers: &HeaderMap, served: &Served) -> Result<(), Refusal> {
     let host = headers.get(header::HOST).map(|v| v.to_str().unwrap_or(""));
     match host {
         Some(h) if served.serves(h) => {}

@@ -31,16 +31,16 @@ use crate::render::{
 use crate::terrain::{Cell, Grid};
 
 /// Width of the map SVG, pixels (the `antplan render` default).
-pub const MAP_WIDTH_PX: u32 = 800;
+pub(crate) const MAP_WIDTH_PX: u32 = 800;
 /// Height of the map SVG, pixels (the `antplan render` default).
-pub const MAP_HEIGHT_PX: u32 = 760;
+pub(crate) const MAP_HEIGHT_PX: u32 = 760;
 /// Height of the profile SVG, pixels (the `antplan render --profile` default).
-pub const PROFILE_HEIGHT_PX: u32 = 440;
+pub(crate) const PROFILE_HEIGHT_PX: u32 = 440;
 
 /// The terrain a job was planned on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", tag = "kind")]
-pub enum TerrainRef {
+pub(crate) enum TerrainRef {
     /// A terrain of the daemon's configuration, by name.
     Named {
         /// Its name.
@@ -58,7 +58,7 @@ pub enum TerrainRef {
 
 /// A numbered waypoint of a job's mission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct WaypointCell {
+pub(crate) struct WaypointCell {
     /// The mission item that flies to it.
     pub seq: u16,
     /// Its cell `[row, col]`.
@@ -67,7 +67,7 @@ pub struct WaypointCell {
 
 /// The planned path and what the mission added to the terrain: all a map needs besides the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlannedPath {
+pub(crate) struct PlannedPath {
     /// The planner that made the path.
     pub algorithm: Algorithm,
     /// The path's cells `[row, col]`, start first.
@@ -85,7 +85,7 @@ pub struct PlannedPath {
     pub added_obstacles: Vec<[usize; 2]>,
     /// Runs past [`super::prepare::MAX_RECORDED_RUNS`], counted but not kept (nor drawn).
     #[serde(default, skip_serializing_if = "is_zero")]
-    pub added_obstacles_omitted: usize,
+    pub(crate) added_obstacles_omitted: usize,
     /// The elevation profile (`GET /missions/{id}/profile.svg`); absent in older records.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub profile: Option<ElevationProfile>,
@@ -100,7 +100,7 @@ fn is_zero(n: &usize) -> bool {
 
 /// What a job's record keeps to redraw its map.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct JobMap {
+pub(crate) struct JobMap {
     /// The terrain.
     pub terrain: TerrainRef,
     /// The path and the mission's obstacles.
@@ -109,7 +109,7 @@ pub struct JobMap {
 }
 
 /// Runs `[first index, count]` of the cells blocked in `after` but not in `before` (same length).
-pub fn added_obstacle_runs(before: &[bool], after: &[bool]) -> Vec<[usize; 2]> {
+pub(crate) fn added_obstacle_runs(before: &[bool], after: &[bool]) -> Vec<[usize; 2]> {
     let mut runs: Vec<[usize; 2]> = Vec::new();
     for (i, (b, a)) in before.iter().zip(after).enumerate() {
         if *a && !*b {
@@ -124,7 +124,7 @@ pub fn added_obstacle_runs(before: &[bool], after: &[bool]) -> Vec<[usize; 2]> {
 
 /// Why a job has no map.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum MapError {
+pub(crate) enum MapError {
     /// No such job.
     #[error("no job `{0}`")]
     UnknownJob(String),
@@ -172,7 +172,11 @@ fn cell(c: [usize; 2]) -> Cell {
 }
 
 /// Draws a job's map over `grid` (the terrain as configured, before the mission's obstacles).
-pub fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<String, MapError> {
+pub(crate) fn draw_job_map(
+    record: &JobRecord,
+    map: &JobMap,
+    mut grid: Grid,
+) -> Result<String, MapError> {
     let id = record.id.clone();
     let not_planned = || MapError::NotPlanned {
         id: id.clone(),
@@ -233,7 +237,7 @@ pub fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<
 }
 
 /// A job's map as SVG: finds the record and its terrain (loading a file terrain: blocking).
-pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
+pub(crate) fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     let record = sh
         .jobs
         .get(id)
@@ -270,7 +274,7 @@ pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
 }
 
 /// A job's elevation profile as SVG, drawn from its record alone.
-pub fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
+pub(crate) fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     let record = sh
         .jobs
         .get(id)
@@ -295,12 +299,15 @@ pub fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
 }
 
 /// `GET /missions/{id}/map.svg`.
-pub async fn map_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
+pub(crate) async fn map_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
     svg_answer(tokio::task::spawn_blocking(move || job_map_svg(&sh, &id)).await)
 }
 
 /// `GET /missions/{id}/profile.svg`.
-pub async fn profile_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
+pub(crate) async fn profile_handler(
+    State(sh): State<Arc<Shared>>,
+    Path(id): Path<String>,
+) -> Response {
     svg_answer(tokio::task::spawn_blocking(move || job_profile_svg(&sh, &id)).await)
 }
 
@@ -330,10 +337,10 @@ fn svg_answer(answer: Result<Result<String, MapError>, tokio::task::JoinError>) 
 }
 
 /// The status page's document.
-pub const PAGE_HTML: &str = include_str!("page.html");
+pub(crate) const PAGE_HTML: &str = include_str!("page.html");
 
 /// `GET /`.
-pub async fn page_handler() -> Response {
+pub(crate) async fn page_handler() -> Response {
     (
         [
             (header::CACHE_CONTROL, "no-store"),

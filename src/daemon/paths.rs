@@ -18,7 +18,7 @@ pub struct Refused;
 
 /// The canonical folders a mission's files may be in.
 #[derive(Debug, Clone, Default)]
-pub struct Roots {
+pub(crate) struct Roots {
     roots: Vec<PathBuf>,
 }
 

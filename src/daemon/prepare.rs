@@ -13,7 +13,7 @@ use crate::terrain::Grid;
 
 /// What the planner and the builder made of a mission, as the API shows it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlanSummary {
+pub(crate) struct PlanSummary {
     /// The planner that ran.
     pub algorithm: String,
     /// Its seed.
@@ -50,7 +50,7 @@ pub struct PlanSummary {
     /// Flight time from take-off to touch-down, seconds
     /// ([`crate::mission::flight_time`]).
     #[serde(default)]
-    pub flight_time_s: Option<f64>,
+    pub(crate) flight_time_s: Option<f64>,
     /// Per leg: distance, climb, descent, time.
     #[serde(default)]
     pub legs: Vec<crate::mission::flight_time::FlightLeg>,
@@ -58,7 +58,7 @@ pub struct PlanSummary {
 
 /// A planned and built mission.
 #[derive(Debug, Clone)]
-pub struct Prepared {
+pub(crate) struct Prepared {
     /// The summary.
     pub summary: PlanSummary,
     /// The items, seq 0 = home.
@@ -77,7 +77,7 @@ pub struct Prepared {
 /// The most runs of added obstacles a job record keeps for its map: a striped terrain under a
 /// ceiling adds a run per stripe and row (500 000 on 1000 x 1000 cells, 22 MB of record), so the
 /// runs past these 4096 (64 KiB) are counted in `added_obstacles_omitted`, not kept.
-pub const MAX_RECORDED_RUNS: usize = 4096;
+pub(crate) const MAX_RECORDED_RUNS: usize = 4096;
 
 /// The runs of cells blocked in `after` but not in `before`, the first [`MAX_RECORDED_RUNS`] of
 /// them, and how many more there are.

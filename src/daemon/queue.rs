@@ -25,7 +25,7 @@ struct State {
 
 /// The planning slots and the jobs waiting for one.
 #[derive(Debug)]
-pub struct PlanQueue {
+pub(crate) struct PlanQueue {
     workers: usize,
     state: Mutex<State>,
     /// Told when a slot frees or the line changes.
@@ -68,7 +68,7 @@ impl Ticket {
 /// A planning slot, held until dropped (move it to the thread that plans, so that a planner given
 /// up on still counts until it really stops).
 #[derive(Debug)]
-pub struct Slot {
+pub(crate) struct Slot {
     queue: Arc<PlanQueue>,
 }
 
@@ -82,7 +82,7 @@ impl Drop for Slot {
 /// A job's place in line, taken when it is submitted ([`PlanQueue::enter`]), so that jobs plan in
 /// the order they were submitted whatever order their tasks start in; it leaves the line when
 /// dropped before it got its slot (the wait was cancelled).
-pub struct Ticket {
+pub(crate) struct Ticket {
     queue: Arc<PlanQueue>,
     jobs: Arc<Jobs>,
     id: String,
@@ -127,7 +127,7 @@ impl PlanQueue {
     }
 
     /// Puts job `id` at the end of the line, its place on its record (see [`Ticket::slot`]).
-    pub fn enter(self: &Arc<Self>, jobs: &Arc<Jobs>, id: &str) -> Ticket {
+    pub(crate) fn enter(self: &Arc<Self>, jobs: &Arc<Jobs>, id: &str) -> Ticket {
         let mut st = self.lock();
         st.waiting.push_back(id.to_string());
         let place = st.waiting.len();

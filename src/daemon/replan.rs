@@ -33,7 +33,7 @@ const PLAN_LIMIT: Duration = Duration::from_secs(30);
 
 /// A mission this daemon verified on a vehicle: what a re-plan starts from.
 #[derive(Debug, Clone)]
-pub struct FlownMission {
+pub(crate) struct FlownMission {
     /// The job that uploaded it.
     pub job: String,
     /// Its mission file (for a re-planned mission: the original with start C and the new zones).
@@ -41,14 +41,14 @@ pub struct FlownMission {
     /// Its terrain, as loaded (without the mission's obstacles).
     pub terrain: Arc<Grid>,
     /// Where that terrain comes from, for the re-plan's map.
-    pub terrain_ref: TerrainRef,
+    pub(crate) terrain_ref: TerrainRef,
     /// The items verified on the vehicle, seq 0 = home.
     pub items: Vec<MissionItem>,
 }
 
 /// What a re-plan tells its job while it runs.
 #[derive(Debug)]
-pub enum ReplanProgress<'a> {
+pub(crate) enum ReplanProgress<'a> {
     /// The steps done so far.
     Steps(&'a [StepRecord]),
     /// The new plan from C, before it is uploaded.
@@ -58,7 +58,7 @@ pub enum ReplanProgress<'a> {
 /// A re-plan's new mission as the API shows it: its summary (the re-plan's warnings among the
 /// builder's) and its map.
 #[derive(Debug, Clone)]
-pub struct ShownPlan {
+pub(crate) struct ShownPlan {
     /// The summary.
     pub summary: PlanSummary,
     /// The map: the terrain, the new zones as obstacles, the path from C.
@@ -68,11 +68,11 @@ pub struct ShownPlan {
 }
 
 /// Called as the re-plan goes on.
-pub type StepObserver = Box<dyn for<'a> FnMut(ReplanProgress<'a>) + Send>;
+pub(crate) type StepObserver = Box<dyn for<'a> FnMut(ReplanProgress<'a>) + Send>;
 
 /// How a re-plan ended.
 #[derive(Debug)]
-pub enum ReplanResult {
+pub(crate) enum ReplanResult {
     /// The vehicle flies the verified new mission.
     Done {
         /// Every step.
@@ -94,7 +94,7 @@ pub enum ReplanResult {
 /// Runs a re-plan on the vehicle task's `link`, with the vehicle's stop model (its link's
 /// latency). Returns the result and, when it verified, the
 /// mission the vehicle now flies.
-pub async fn run_on_link(
+pub(crate) async fn run_on_link(
     link: &mut Link,
     vehicle: &Vehicle,
     flown: &FlownMission,
@@ -226,7 +226,7 @@ fn shown_plan(
 }
 
 /// Creates the re-plan job for vehicle `name` and starts it; returns the queued record.
-pub fn submit_replan(shared: &Arc<Shared>, name: &str, request: ReplanRequest) -> JobRecord {
+pub(crate) fn submit_replan(shared: &Arc<Shared>, name: &str, request: ReplanRequest) -> JobRecord {
     let record = shared.jobs.create(
         format!("re-plan on {name}"),
         name.to_string(),

@@ -35,7 +35,7 @@ const PLAN_GRACE: Duration = Duration::from_secs(5);
 
 /// The terrain of a job.
 #[derive(Debug, Clone)]
-pub enum TerrainSource {
+pub(crate) enum TerrainSource {
     /// A terrain of the configuration (shared, already loaded).
     Named(Arc<Grid>),
     /// A file to load for this job.
@@ -44,7 +44,7 @@ pub enum TerrainSource {
 
 /// A mission to run.
 #[derive(Debug, Clone)]
-pub struct Submission {
+pub(crate) struct Submission {
     /// The parsed, validated mission.
     pub file: MissionFile,
     /// Its name.
@@ -56,7 +56,7 @@ pub struct Submission {
     /// Where it came from.
     pub source: JobSource,
     /// Where to write the result (watch-folder jobs).
-    pub result_path: Option<PathBuf>,
+    pub(crate) result_path: Option<PathBuf>,
 }
 
 /// Creates the job and starts it; returns the queued record.
@@ -109,7 +109,7 @@ async fn replaced(source: &JobSource) -> Option<String> {
 }
 
 /// Writes a watch-folder job's result beside its file.
-pub fn write_result(path: &std::path::Path, r: &JobRecord) {
+pub(crate) fn write_result(path: &std::path::Path, r: &JobRecord) {
     let result = serde_json::to_vec_pretty(r)
         .map_err(std::io::Error::other)
         .and_then(|b| super::off_the_runtime(|| super::jobs::write_atomic(path, &b)));
@@ -121,7 +121,7 @@ pub fn write_result(path: &std::path::Path, r: &JobRecord) {
 
 /// Runs `job` as its own task, so that a panic in it comes back as `Err` (with the panic's
 /// message) instead of leaving the job unfinished.
-pub async fn guarded<F>(job: F) -> Result<(), TaskEnded>
+pub(crate) async fn guarded<F>(job: F) -> Result<(), TaskEnded>
 where
     F: std::future::Future<Output = ()> + Send + 'static,
 {

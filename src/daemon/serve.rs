@@ -47,7 +47,7 @@ fn open_file_limit() -> Option<u64> {
 /// The connection cap for `configured` (`max_connections`) under the descriptor limit `limit`
 /// with `vehicles` links: the configured value when it leaves the headroom free, else an error;
 /// by default the limit less the headroom, at most [`MAX_CAP`], at least 1.
-pub fn connection_cap(
+pub(crate) fn connection_cap(
     configured: Option<usize>,
     limit: Option<u64>,
     vehicles: usize,
@@ -70,14 +70,17 @@ pub fn connection_cap(
 }
 
 /// The cap for this process (see [`connection_cap`]).
-pub fn cap_for_process(configured: Option<usize>, vehicles: usize) -> Result<usize, DaemonError> {
+pub(crate) fn cap_for_process(
+    configured: Option<usize>,
+    vehicles: usize,
+) -> Result<usize, DaemonError> {
     connection_cap(configured, open_file_limit(), vehicles)
 }
 
 /// Serves `app` on `listener` until `shutdown`, each connection bounded by `header_timeout` and
 /// the number of connections by `cap`. Each connection is a task of `conns` (the daemon's, which
 /// it waits for at shutdown): at shutdown, a connection finishes its request and closes.
-pub async fn serve(
+pub(crate) async fn serve(
     listener: TcpListener,
     app: axum::Router,
     header_timeout: Duration,

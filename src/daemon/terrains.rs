@@ -16,14 +16,14 @@ use crate::terrain::{self, Grid};
 
 /// Reads a terrain file (YAML or DEM), resolving the files a YAML names against its folder; every
 /// file through [`crate::files::read_terrain`] (regular files only, with a size limit).
-pub fn load_terrain_file(path: &Path) -> Result<Grid, TerrainFileError> {
+pub(crate) fn load_terrain_file(path: &Path) -> Result<Grid, TerrainFileError> {
     load(path, None, None)
 }
 
 /// [`load_terrain_file`] for a submitted mission's terrain: the file and the files a YAML names
 /// must pass the path rule (see [`super::paths`]); one that does not is refused without reading it.
 /// A tile set without a `crop` is read for the mission's `area` ([`crate::mission::area`]).
-pub fn load_within(
+pub(crate) fn load_within(
     path: &Path,
     roots: &Roots,
     area: Option<&LatLonBox>,
@@ -74,13 +74,13 @@ struct Entry {
 
 /// The named terrain grids.
 #[derive(Debug, Default)]
-pub struct Terrains {
+pub(crate) struct Terrains {
     entries: RwLock<BTreeMap<String, Entry>>,
 }
 
 /// A terrain as `GET /health` lists it.
 #[derive(Debug, Clone, serde::Serialize)]
-pub struct TerrainInfo {
+pub(crate) struct TerrainInfo {
     /// Its name.
     pub name: String,
     /// Its file.
@@ -90,12 +90,12 @@ pub struct TerrainInfo {
     /// Columns.
     pub cols: usize,
     /// Loads so far (1 = never reloaded).
-    pub generation: u64,
+    pub(crate) generation: u64,
 }
 
 impl Terrains {
     /// Loads every terrain; the first that fails stops the start.
-    pub fn load_all(files: &BTreeMap<String, PathBuf>) -> Result<Terrains, DaemonError> {
+    pub(crate) fn load_all(files: &BTreeMap<String, PathBuf>) -> Result<Terrains, DaemonError> {
         let mut entries = BTreeMap::new();
         for (name, path) in files {
             let grid = load_terrain_file(path).map_err(|error| DaemonError::Terrain {
@@ -145,7 +145,7 @@ impl Terrains {
 
     /// Reloads every terrain whose file changed; returns the names reloaded. Blocking (file I/O
     /// and parsing): run it off the async workers.
-    pub fn reload_changed(&self) -> Vec<String> {
+    pub(crate) fn reload_changed(&self) -> Vec<String> {
         let changed: Vec<(String, PathBuf, Option<SystemTime>)> = match self.entries.read() {
             Ok(e) => e
                 .iter()

@@ -56,11 +56,11 @@ const START_TRIES: u8 = 3;
 const REACHED_KEPT: usize = 256;
 
 /// Called with the transfer's progress.
-pub type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
+pub(crate) type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
 
 /// How an upload ended.
 #[derive(Debug)]
-pub enum UploadResult {
+pub(crate) enum UploadResult {
     /// Uploaded and verified, with the fence and rally points when the mission has them, and
     /// what the autopilot's parameters say it will fly other than planned (preflight warnings).
     Verified(
@@ -114,7 +114,7 @@ pub struct Upload {
 }
 
 /// What other tasks ask a vehicle task.
-pub enum VehicleCommand {
+pub(crate) enum VehicleCommand {
     /// Upload and verify a mission.
     Upload {
         /// What to upload.
@@ -159,7 +159,7 @@ impl std::fmt::Debug for VehicleCommand {
 /// The state of a vehicle's link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
-pub enum LinkState {
+pub(crate) enum LinkState {
     /// Opening the link, or no heartbeat yet.
     Connecting,
     /// Heartbeats arrive.
@@ -170,7 +170,7 @@ pub enum LinkState {
 
 /// A position report.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PositionReport {
+pub(crate) struct PositionReport {
     /// Latitude, degrees.
     pub lat_deg: f64,
     /// Longitude, degrees.
@@ -183,7 +183,7 @@ pub struct PositionReport {
 
 /// What is known about a vehicle.
 #[derive(Debug, Clone)]
-pub struct VehicleStatus {
+pub(crate) struct VehicleStatus {
     /// Its configured name.
     pub name: String,
     /// Its endpoint.
@@ -195,18 +195,18 @@ pub struct VehicleStatus {
     /// The autopilot, from its heartbeat.
     pub vehicle: Option<Vehicle>,
     /// The last heartbeat's arrival.
-    pub last_heartbeat: Option<Instant>,
+    pub(crate) last_heartbeat: Option<Instant>,
     /// The last position.
     pub position: Option<PositionReport>,
     /// MISSION_CURRENT's seq.
     pub current_item: Option<u16>,
     /// MISSION_CURRENT's total (items after home).
-    pub mission_total: Option<u16>,
+    pub(crate) mission_total: Option<u16>,
     /// MISSION_ITEM_REACHED seqs since the last start through the daemon, oldest first (the
     /// last 256).
     pub items_reached: Vec<u16>,
     /// The job whose transfer runs now.
-    pub transfer_job: Option<String>,
+    pub(crate) transfer_job: Option<String>,
     /// The terrain the vehicle's TERRAIN_REQUESTs are answered from (the last verified mission's).
     pub terrain: Option<String>,
     /// TERRAIN_DATA messages sent from it.
@@ -215,7 +215,7 @@ pub struct VehicleStatus {
 
 /// [`VehicleStatus`] as `GET /vehicles` shows it.
 #[derive(Debug, Clone, Serialize)]
-pub struct VehicleView {
+pub(crate) struct VehicleView {
     /// Name.
     pub name: String,
     /// Endpoint.
@@ -239,11 +239,11 @@ pub struct VehicleView {
     /// The item being flown.
     pub current_item: Option<u16>,
     /// Items in the mission after home, as the vehicle reports.
-    pub mission_total: Option<u16>,
+    pub(crate) mission_total: Option<u16>,
     /// Items reached, oldest first.
     pub items_reached: Vec<u16>,
     /// The job transferring now.
-    pub transfer_job: Option<String>,
+    pub(crate) transfer_job: Option<String>,
     /// The terrain TERRAIN_REQUESTs are answered from: the last uploaded and verified mission's.
     pub terrain_answers_from: Option<String>,
     /// TERRAIN_DATA messages sent to the vehicle from it (since the daemon started).
@@ -294,7 +294,7 @@ impl VehicleStatus {
 
 /// A vehicle as the rest of the daemon holds it: its status and its command channel.
 #[derive(Debug, Clone)]
-pub struct VehicleHandle {
+pub(crate) struct VehicleHandle {
     /// The status.
     pub status: Arc<Mutex<VehicleStatus>>,
     /// Commands to its task.
@@ -319,7 +319,7 @@ impl VehicleHandle {
 
 /// What a vehicle task needs.
 #[derive(Debug, Clone)]
-pub struct VehicleSettings {
+pub(crate) struct VehicleSettings {
     /// Configured name.
     pub name: String,
     /// Endpoint.

@@ -28,12 +28,12 @@ use super::Shared;
 use crate::mission::MissionFile;
 
 /// How often the folder is listed.
-pub const POLL: Duration = Duration::from_millis(500);
+pub(crate) const POLL: Duration = Duration::from_millis(500);
 /// The largest mission file the folder takes, bytes (a mission file is a few hundred bytes).
-pub const MAX_MISSION_BYTES: u64 = 1 << 20;
+pub(crate) const MAX_MISSION_BYTES: u64 = 1 << 20;
 
 /// `dir/x.yaml.result.json` for `dir/x.yaml`.
-pub fn result_path(file: &Path) -> PathBuf {
+pub(crate) fn result_path(file: &Path) -> PathBuf {
     let name = file
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())

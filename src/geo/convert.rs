@@ -115,7 +115,7 @@ impl Georef {
 
     /// Like [`Georef::cell_size_m`], evaluated `row` cells south of the north-west corner (only geographic
     /// and UTM grids vary with it).
-    pub fn cell_size_at_m(&self, row: f64) -> (f64, f64) {
+    pub(crate) fn cell_size_at_m(&self, row: f64) -> (f64, f64) {
         match *self {
             Georef::LocalTangent { cell_size_m, .. } => (cell_size_m, cell_size_m),
             Georef::Utm {

@@ -20,7 +20,7 @@ pub struct EnuFrame {
 
 /// The rotation matrix taking ECEF difference vectors to ENU at geodetic `lat_deg`, `lon_deg` (degrees):
 /// its rows are the east, north and up unit vectors expressed in ECEF.
-pub fn ecef_to_enu_rotation(lat_deg: f64, lon_deg: f64) -> Matrix3<f64> {
+pub(crate) fn ecef_to_enu_rotation(lat_deg: f64, lon_deg: f64) -> Matrix3<f64> {
     let (sl, cl) = lat_deg.to_radians().sin_cos();
     let (so, co) = lon_deg.to_radians().sin_cos();
     Matrix3::new(
@@ -66,7 +66,7 @@ impl EnuFrame {
     }
 
     /// Geodetic position and ellipsoidal height (metres) of ENU coordinates (metres).
-    pub fn enu_to_geodetic(&self, enu: &Vector3<f64>) -> (LatLon, f64) {
+    pub(crate) fn enu_to_geodetic(&self, enu: &Vector3<f64>) -> (LatLon, f64) {
         let (lat_deg, lon_deg, h) = ecef_to_geodetic(&self.enu_to_ecef(enu));
         (LatLon { lat_deg, lon_deg }, h)
     }
@@ -75,7 +75,7 @@ impl EnuFrame {
     /// (east, north) metres: the exact inverse of "take the plane point (e, n, 0) and report its geodetic
     /// latitude and longitude". `None` when that normal is parallel to the plane (`p` a quarter of the
     /// Earth away).
-    pub fn plane_point_below(&self, p: LatLon) -> Option<(f64, f64)> {
+    pub(crate) fn plane_point_below(&self, p: LatLon) -> Option<(f64, f64)> {
         let foot = self.geodetic_to_enu(p, 0.0);
         let up_at_p = ecef_to_enu_rotation(p.lat_deg, p.lon_deg)
             .row(2)
@@ -98,7 +98,7 @@ pub fn geodetic_to_enu(origin: LatLon, p: LatLon, height_m: f64) -> Vector3<f64>
 
 /// Geodetic position and ellipsoidal height (metres) of ENU coordinates (metres) in the frame at
 /// `origin` (height 0). One-off form of [`EnuFrame::enu_to_geodetic`].
-pub fn enu_to_geodetic(origin: LatLon, enu: &Vector3<f64>) -> (LatLon, f64) {
+pub(crate) fn enu_to_geodetic(origin: LatLon, enu: &Vector3<f64>) -> (LatLon, f64) {
     EnuFrame::new(origin, 0.0).enu_to_geodetic(enu)
 }
 

@@ -95,7 +95,7 @@ impl Georef {
 
     /// The georeference of the grid whose cells are `factor × factor` blocks of this grid's cells, with
     /// the same north-west corner.
-    pub fn coarsened(&self, factor: usize) -> Georef {
+    pub(crate) fn coarsened(&self, factor: usize) -> Georef {
         let k = factor as f64;
         match *self {
             Georef::LocalTangent {

@@ -6,15 +6,15 @@
 //! (EPSG:269xx) as WGS84.
 
 /// Semi-major (equatorial) axis `a`, metres.
-pub const A_M: f64 = 6_378_137.0;
+pub(crate) const A_M: f64 = 6_378_137.0;
 /// Flattening `f = (a − b) / a`.
-pub const F: f64 = 1.0 / 298.257_223_563;
+pub(crate) const F: f64 = 1.0 / 298.257_223_563;
 /// Semi-minor (polar) axis `b = a (1 − f)`, metres.
-pub const B_M: f64 = A_M * (1.0 - F);
+pub(crate) const B_M: f64 = A_M * (1.0 - F);
 /// First eccentricity squared `e² = f (2 − f)`.
-pub const E2: f64 = F * (2.0 - F);
+pub(crate) const E2: f64 = F * (2.0 - F);
 /// Second eccentricity squared `e'² = e² / (1 − e²)`.
-pub const EP2: f64 = E2 / (1.0 - E2);
+pub(crate) const EP2: f64 = E2 / (1.0 - E2);
 
 /// Prime-vertical radius of curvature `N(φ) = a / √(1 − e² sin²φ)`, metres, at geodetic latitude
 /// `lat_rad` (radians).

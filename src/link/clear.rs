@@ -31,7 +31,12 @@ impl Clear {
 
     /// Starts clearing the vehicle's `list` (MISSION_CLEAR_ALL with its `mission_type`; only
     /// an ACK of that type answers it).
-    pub fn of_list(list: MissionList, peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
+    pub(crate) fn of_list(
+        list: MissionList,
+        peers: Peers,
+        cfg: TransferConfig,
+        now: Instant,
+    ) -> Clear {
         let mut c = Clear {
             list,
             peers,

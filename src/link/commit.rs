@@ -40,7 +40,7 @@ pub enum Target {
 
 /// Goes to a commit point, or brakes (see the module documentation).
 #[derive(Debug)]
-pub struct GoTo {
+pub(crate) struct GoTo {
     peers: Peers,
     cfg: InFlightConfig,
     target: Target,

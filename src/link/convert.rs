@@ -79,7 +79,7 @@ fn to_i32(seq: u16, what: &'static str, value: f64, scale: f64) -> Result<i32, E
 }
 
 /// The MISSION_ITEM_INT for `item`, addressed to `target_system`/`target_component`.
-pub fn item_to_mavlink(
+pub(crate) fn item_to_mavlink(
     item: &MissionItem,
     target_system: u8,
     target_component: u8,
@@ -115,7 +115,7 @@ pub fn item_to_mavlink(
 /// The legacy MISSION_ITEM for `item` (float coordinates, about 1 m precision at f32), as
 /// ArduPilot answers a legacy MISSION_REQUEST.
 #[allow(deprecated)]
-pub fn item_to_legacy(
+pub(crate) fn item_to_legacy(
     item: &MissionItem,
     target_system: u8,
     target_component: u8,
@@ -159,14 +159,14 @@ pub struct RawItem {
 }
 
 /// The MAVLink message ids of MISSION_ITEM and MISSION_ITEM_INT.
-pub const MISSION_ITEM_ID: u32 = 39;
+pub(crate) const MISSION_ITEM_ID: u32 = 39;
 /// See [`MISSION_ITEM_ID`].
-pub const MISSION_ITEM_INT_ID: u32 = 73;
+pub(crate) const MISSION_ITEM_INT_ID: u32 = 73;
 
 /// Decodes a MISSION_ITEM (`msg_id` 39) or MISSION_ITEM_INT (73) payload field by field; `None`
 /// for any other message. MAVLink 2 trims trailing zero bytes, so a short payload is read as if
 /// zero-padded (to 38 bytes, the longest these messages are).
-pub fn decode_raw_item(msg_id: u32, payload: &[u8]) -> Option<RawItem> {
+pub(crate) fn decode_raw_item(msg_id: u32, payload: &[u8]) -> Option<RawItem> {
     let int = match msg_id {
         MISSION_ITEM_INT_ID => true,
         MISSION_ITEM_ID => false,
@@ -214,7 +214,7 @@ pub fn check_encodable(items: &[MissionItem]) -> Result<(), EncodeError> {
 }
 
 /// Our item for a received MISSION_ITEM_INT.
-pub fn item_from_mavlink(m: &MISSION_ITEM_INT_DATA) -> MissionItem {
+pub(crate) fn item_from_mavlink(m: &MISSION_ITEM_INT_DATA) -> MissionItem {
     let command = m.command.to_u16().unwrap_or(0);
     let scale = scale_xy(command);
     MissionItem {
@@ -233,7 +233,7 @@ pub fn item_from_mavlink(m: &MISSION_ITEM_INT_DATA) -> MissionItem {
 /// Our item for a legacy MISSION_ITEM (float coordinates, ~1 m precision: only a fallback for
 /// vehicles that answer MISSION_REQUEST_INT with it).
 #[allow(deprecated)]
-pub fn item_from_legacy(m: &MISSION_ITEM_DATA) -> MissionItem {
+pub(crate) fn item_from_legacy(m: &MISSION_ITEM_DATA) -> MissionItem {
     MissionItem {
         seq: m.seq,
         frame: Frame(m.frame.to_u8().unwrap_or(0)),
@@ -249,7 +249,7 @@ pub fn item_from_legacy(m: &MISSION_ITEM_DATA) -> MissionItem {
 
 /// Whether a message belongs to the mission protocol.
 #[allow(deprecated)] // MISSION_REQUEST and MISSION_ITEM still travel.
-pub fn is_mission_message(msg: &MavMessage) -> bool {
+pub(crate) fn is_mission_message(msg: &MavMessage) -> bool {
     matches!(
         msg,
         MavMessage::MISSION_COUNT(_)
@@ -264,7 +264,7 @@ pub fn is_mission_message(msg: &MavMessage) -> bool {
 }
 
 /// The MAVLink name of a mission result without its `MAV_MISSION_` prefix (`NO_SPACE`, ...).
-pub fn result_name(result: MavMissionResult) -> &'static str {
+pub(crate) fn result_name(result: MavMissionResult) -> &'static str {
     use MavMissionResult::*;
     match result {
         MAV_MISSION_ACCEPTED => "ACCEPTED",
@@ -287,7 +287,7 @@ pub fn result_name(result: MavMissionResult) -> &'static str {
 }
 
 /// What a mission result means, for error messages.
-pub fn result_meaning(result: MavMissionResult) -> &'static str {
+pub(crate) fn result_meaning(result: MavMissionResult) -> &'static str {
     use MavMissionResult::*;
     match result {
         MAV_MISSION_ACCEPTED => "accepted",

@@ -117,7 +117,12 @@ impl Download {
 
     /// Starts a download of the vehicle's `list`: every message carries its `mission_type`,
     /// and messages about another list are not about this download.
-    pub fn of_list(list: MissionList, peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
+    pub(crate) fn of_list(
+        list: MissionList,
+        peers: Peers,
+        cfg: TransferConfig,
+        now: Instant,
+    ) -> Download {
         let mut d = Download {
             list,
             peers,

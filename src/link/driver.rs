@@ -50,11 +50,11 @@ impl Default for LinkConfig {
 }
 
 /// A message as received: the sender's header and the message.
-pub type Received = (MavHeader, MavMessage);
+pub(crate) type Received = (MavHeader, MavMessage);
 
 /// Answers to messages the vehicle sends on its own (e.g. TERRAIN_REQUEST → TERRAIN_DATA, see
 /// [`super::terrain_server`]): called for every received message, its answers are sent at once.
-pub type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync>;
+pub(crate) type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync>;
 
 /// An open MAVLink 2 link to a vehicle.
 pub struct Link {
@@ -93,7 +93,7 @@ impl std::fmt::Debug for Link {
 // Almost everything is a `Message`: boxing it would cost an allocation per message received.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
-pub enum Incoming {
+pub(crate) enum Incoming {
     /// A message, with the header of its sender.
     Message(MavHeader, MavMessage),
     /// A MISSION_ITEM_INT or MISSION_ITEM the `mavlink` crate refused to parse.
@@ -229,14 +229,14 @@ impl Link {
     }
 
     /// Whether we sign our messages.
-    pub fn is_signed(&self) -> bool {
+    pub(crate) fn is_signed(&self) -> bool {
         self.signed
     }
 
     /// Whether signing is in use on this link: we sign, or a signed frame was heard (a vehicle
     /// that signs ignores what we send unsigned or with another key). Only then do errors
     /// that look like silence suggest checking the key.
-    pub fn signing_in_use(&self) -> bool {
+    pub(crate) fn signing_in_use(&self) -> bool {
         self.signed || self.peer_signs.load(Ordering::Relaxed)
     }
 
@@ -404,7 +404,7 @@ impl Link {
 
     /// Runs a transfer machine to its end; `observe` sees the machine after every event (for
     /// machines with more to say than their [`Progress`]).
-    pub async fn run_with<M: Machine>(
+    pub(crate) async fn run_with<M: Machine>(
         &mut self,
         machine: &mut M,
         observe: &mut (dyn FnMut(&M) + Send),

@@ -7,7 +7,8 @@
 use std::fmt;
 use std::str::FromStr;
 
-pub use super::serial_endpoint::{FlowControl, SerialEndpoint, SerialEndpointError};
+pub use super::serial_endpoint::FlowControl;
+pub(crate) use super::serial_endpoint::{SerialEndpoint, SerialEndpointError};
 
 /// How a network link reaches its peer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -34,7 +35,7 @@ impl Transport {
     }
 
     /// Whether this side binds a local address (and so may use port 0 for "any free port").
-    pub fn binds(self) -> bool {
+    pub(crate) fn binds(self) -> bool {
         matches!(self, Transport::UdpIn | Transport::TcpIn)
     }
 }

@@ -224,7 +224,7 @@ pub enum TransferError {
 
 impl TransferError {
     /// Whether this looks like silence from the vehicle, the symptom of a wrong signing key.
-    pub fn is_silence(&self) -> bool {
+    pub(crate) fn is_silence(&self) -> bool {
         if let TransferError::Exhausted { last, .. } = self {
             return last.is_silence();
         }

@@ -11,7 +11,7 @@ use mavlink::dialects::ardupilotmega::{MavAutopilot, MavModeFlag, MavType, HEART
 
 /// Which table `custom_mode` is read with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Firmware {
+pub(crate) enum Firmware {
     /// ArduCopter (multirotors and helicopters).
     Copter,
     /// ArduPlane (fixed wing, VTOL).
@@ -33,11 +33,11 @@ pub struct FlightState {
     /// `MAV_MODE_FLAG_SAFETY_ARMED`: the motors may run; the vehicle may be flying.
     pub armed: bool,
     /// The firmware family `custom_mode` belongs to.
-    pub firmware: Firmware,
+    pub(crate) firmware: Firmware,
     /// The heartbeat's `custom_mode`.
     pub custom_mode: u32,
     /// Whether `MAV_MODE_FLAG_CUSTOM_MODE_ENABLED` was set (otherwise `custom_mode` means nothing).
-    pub custom_mode_enabled: bool,
+    pub(crate) custom_mode_enabled: bool,
 }
 
 const COPTER: &[(u32, &str)] = &[

@@ -26,7 +26,7 @@ pub struct HomePosition {
 
 impl HomePosition {
     /// From the message's fields (degrees × 1e7, millimetres AMSL).
-    pub fn from_message(m: &HOME_POSITION_DATA) -> HomePosition {
+    pub(crate) fn from_message(m: &HOME_POSITION_DATA) -> HomePosition {
         HomePosition {
             lat_deg: f64::from(m.latitude) * 1e-7,
             lon_deg: f64::from(m.longitude) * 1e-7,
@@ -102,7 +102,7 @@ pub fn home_row(home: Option<HomePosition>, items: &[MissionItem]) -> (MissionIt
 }
 
 /// The frames a QGC WPL file uses: each `_INT` frame as its float twin (5 -> 0, 6 -> 3, 11 -> 10).
-pub fn wpl_frames(items: &mut [MissionItem]) {
+pub(crate) fn wpl_frames(items: &mut [MissionItem]) {
     for item in items {
         item.frame = item.frame.canonical();
     }

@@ -200,7 +200,7 @@ impl std::error::Error for InFlightFailure {}
 
 /// A completed replacement.
 #[derive(Debug, Clone, PartialEq)]
-pub struct InFlightDone {
+pub(crate) struct InFlightDone {
     /// The steps, in order, with their times.
     pub steps: Vec<StepRecord>,
     /// The transfer and its readback.
@@ -208,23 +208,23 @@ pub struct InFlightDone {
     /// The comparison that verified the readback.
     pub verified: VerifyReport,
     /// The item made current (the vehicle flies it once in AUTO).
-    pub first_item: u16,
+    pub(crate) first_item: u16,
 }
 
 /// What the machine yields: it always finishes with one of these (a failed step is a result of
 /// its own, not a transfer error, so that the caller learns where the vehicle was left).
-pub type InFlightOutcome = Result<InFlightDone, InFlightFailure>;
+pub(crate) type InFlightOutcome = Result<InFlightDone, InFlightFailure>;
 
 /// Timing of the command steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct InFlightConfig {
+pub(crate) struct InFlightConfig {
     /// The mission transfer's timeouts and retries.
     pub transfer: TransferConfig,
     /// How long a command waits for its ACK and its confirmation before it is sent again (a
     /// heartbeat comes once a second: at least 1.5 s).
-    pub command_timeout: Duration,
+    pub(crate) command_timeout: Duration,
     /// Commands sent per step before giving up.
-    pub command_tries: u32,
+    pub(crate) command_tries: u32,
 }
 
 impl Default for InFlightConfig {
@@ -306,7 +306,7 @@ enum State {
 
 /// The in-flight replacement (see the module documentation).
 #[derive(Debug)]
-pub struct InFlightReplace {
+pub(crate) struct InFlightReplace {
     peers: Peers,
     cfg: InFlightConfig,
     hold: Hold,
@@ -386,7 +386,7 @@ impl InFlightReplace {
     }
 
     /// The item that will be made current.
-    pub fn first_item(&self) -> u16 {
+    pub(crate) fn first_item(&self) -> u16 {
         self.first_item
     }
 

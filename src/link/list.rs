@@ -45,7 +45,7 @@ impl MissionList {
     }
 
     /// The list of a `mission_type` (`None` for MAV_MISSION_TYPE_ALL and unknown numbers).
-    pub fn from_mav_type(t: MavMissionType) -> Option<MissionList> {
+    pub(crate) fn from_mav_type(t: MavMissionType) -> Option<MissionList> {
         match t {
             MavMissionType::MAV_MISSION_TYPE_MISSION => Some(MissionList::Mission),
             MavMissionType::MAV_MISSION_TYPE_FENCE => Some(MissionList::Fence),
@@ -55,7 +55,7 @@ impl MissionList {
     }
 
     /// Whether ArduPilot keeps a home item at seq 0 of this list (the mission only).
-    pub fn has_home(self) -> bool {
+    pub(crate) fn has_home(self) -> bool {
         self == MissionList::Mission
     }
 

@@ -30,9 +30,9 @@ pub enum Input<'a> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Peers {
     /// Our system id (the ground station's; messages addressed to another system are ignored).
-    pub own_system: u8,
+    pub(crate) own_system: u8,
     /// Our component id.
-    pub own_component: u8,
+    pub(crate) own_component: u8,
     /// The vehicle's system id.
     pub target_system: u8,
     /// The vehicle's (autopilot's) component id.
@@ -41,7 +41,12 @@ pub struct Peers {
 
 impl Peers {
     /// Whether a message comes from the target and, when it names a recipient, is for us.
-    pub fn is_for_us(&self, from: &MavHeader, target_system: u8, target_component: u8) -> bool {
+    pub(crate) fn is_for_us(
+        &self,
+        from: &MavHeader,
+        target_system: u8,
+        target_component: u8,
+    ) -> bool {
         from.system_id == u32::from(self.target_system)
             && from.component_id == self.target_component
             && (target_system == 0 || target_system == self.own_system)
@@ -66,7 +71,7 @@ const MISSION_SERVER_COMPONENTS: [u8; 2] = [0, 190];
 /// 255/0 (pymavlink's and dronekit's default) polling the mission gets ArduPilot's DENIED
 /// addressed to 255/0, which must not end our upload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Partner {
+pub(crate) struct Partner {
     peers: Peers,
     /// The vehicle has addressed a mission message of this transfer to our exact component.
     engaged: bool,
@@ -88,7 +93,7 @@ impl Partner {
 
     /// Whether `from` speaks for the vehicle in a mission transfer: its system, and its target
     /// component or one of [`MISSION_SERVER_COMPONENTS`].
-    pub fn is_vehicle(&self, from: &MavHeader) -> bool {
+    pub(crate) fn is_vehicle(&self, from: &MavHeader) -> bool {
         from.system_id == u32::from(self.peers.target_system)
             && (from.component_id == self.peers.target_component
                 || MISSION_SERVER_COMPONENTS.contains(&from.component_id))
@@ -96,7 +101,12 @@ impl Partner {
 
     /// Whether `msg` is a mission-protocol message of the list `list`, from the vehicle and
     /// addressed to us ([`Partner::accepts`]): the one guard every machine's arms share.
-    pub fn is_ours(&mut self, from: &MavHeader, msg: &MavMessage, list: MavMissionType) -> bool {
+    pub(crate) fn is_ours(
+        &mut self,
+        from: &MavHeader,
+        msg: &MavMessage,
+        list: MavMissionType,
+    ) -> bool {
         let Some((mission_type, target_system, target_component)) = mission_address(msg) else {
             return false;
         };
@@ -106,7 +116,12 @@ impl Partner {
     /// Whether a mission message of this transfer's list, from `from` and addressed to
     /// `target_system`/`target_component`, is ours (see [`Partner`]); an exactly addressed one
     /// makes broadcasts someone else's from then on.
-    pub fn accepts(&mut self, from: &MavHeader, target_system: u8, target_component: u8) -> bool {
+    pub(crate) fn accepts(
+        &mut self,
+        from: &MavHeader,
+        target_system: u8,
+        target_component: u8,
+    ) -> bool {
         let p = self.peers;
         if !self.is_vehicle(from) {
             return false;
@@ -175,7 +190,7 @@ pub struct TransferConfig {
 /// The messages in flight of a transfer with ArduPilot, at most (see [`Window`]): enough to
 /// fill a 57 600-baud radio with a 0.6 s round trip (about 115 items/s × 0.6 s = 69 items,
 /// halved because telemetry shares the radio) without queueing a whole mission at once.
-pub const ARDUPILOT_PIPELINE: u16 = 32;
+pub(crate) const ARDUPILOT_PIPELINE: u16 = 32;
 
 impl Default for TransferConfig {
     fn default() -> Self {
@@ -193,7 +208,7 @@ impl Default for TransferConfig {
 impl TransferConfig {
     /// How long an upload (or a download's item requests) waits for the vehicle's next mission
     /// message before giving up (`retries × timeout`, 7.5 s by default).
-    pub fn silence_window(&self) -> Duration {
+    pub(crate) fn silence_window(&self) -> Duration {
         self.timeout.saturating_mul(self.retries.max(1))
     }
 
@@ -223,7 +238,7 @@ impl TransferConfig {
 /// it): the mission links lose at random more than they congest, a longer wait would leave
 /// fewer requests within the silence window, and the download's [`Window`] answers congestion.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RetransmitTimer {
+pub(crate) struct RetransmitTimer {
     srtt_s: Option<f64>,
     rttvar_s: f64,
     min: Duration,
@@ -276,14 +291,14 @@ impl RetransmitTimer {
 /// and halves when a request has to be sent again (the link lost or queued too much). So the
 /// download fills what the link carries, measured, instead of a fixed guess.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Window {
+pub(crate) struct Window {
     size: u16,
     max: u16,
 }
 
 impl Window {
     /// Requests in flight before anything is measured.
-    pub const INITIAL: u16 = 8;
+    pub(crate) const INITIAL: u16 = 8;
 
     /// A window of at most `max` requests (at least 1).
     pub fn new(max: u16) -> Window {

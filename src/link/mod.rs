@@ -8,16 +8,16 @@
 //! sans-IO too ([`sim::SimVehicle`]) with its own thin runner.
 
 mod ardupilot_storage;
-pub mod clear;
+pub(crate) mod clear;
 pub mod commit;
 mod connection;
 pub mod convert;
 pub mod download;
-pub mod driver;
-pub mod endpoint;
+pub(crate) mod driver;
+pub(crate) mod endpoint;
 pub mod error;
 pub mod fence_upload;
-pub mod flight_state;
+pub(crate) mod flight_state;
 mod framing;
 pub mod home_row;
 pub mod inflight;
@@ -26,34 +26,31 @@ pub mod machine;
 pub mod ops;
 pub mod params;
 pub mod preflight;
-pub mod readback;
+pub(crate) mod readback;
 pub mod replan;
 pub mod serial;
 mod serial_endpoint;
-pub mod signing;
+pub(crate) mod signing;
 pub mod sim;
 pub mod snapshot;
 pub mod terrain_server;
 mod udp;
 mod udp_routes;
 pub mod upload;
-pub mod upload_verify;
-pub mod vehicle;
+pub(crate) mod upload_verify;
+pub(crate) mod vehicle;
 pub mod verify;
 
 #[cfg(test)]
 mod testutil;
 
 pub use driver::{Link, LinkConfig};
-pub use endpoint::{
-    Endpoint, EndpointError, FlowControl, NetEndpoint, SerialEndpoint, SerialEndpointError,
-    Transport,
-};
+pub use endpoint::{Endpoint, EndpointError, FlowControl, NetEndpoint, Transport};
 pub use error::{LinkError, TransferError};
 pub use flight_state::FlightState;
 pub use list::MissionList;
-pub use machine::{Input, Machine, Peers, Progress, TransferConfig};
+pub use machine::{Peers, Progress, TransferConfig};
 pub use ops::{HomeItem, Phase, UploadOptions, UploadReport};
 pub use signing::{KeyError, SigningKey};
-pub use vehicle::{Identity, Vehicle, VehicleSelect, AUTOPILOT_COMPONENT};
-pub use verify::{CompareRules, Mismatch, VerifyReport};
+pub use vehicle::{Identity, Vehicle, VehicleSelect};
+pub use verify::{CompareRules, Mismatch};

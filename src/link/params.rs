@@ -22,11 +22,11 @@ use super::error::TransferError;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 
 /// The longest parameter name MAVLink carries (16 bytes, no terminator when full).
-pub const MAX_NAME_LEN: usize = 16;
+pub(crate) const MAX_NAME_LEN: usize = 16;
 
 /// One thing to do with a parameter.
 #[derive(Debug, Clone, PartialEq)]
-pub enum ParamOp {
+pub(crate) enum ParamOp {
     /// Set it to this value and wait for the echo.
     Set(String, f32),
     /// Read it.
@@ -90,7 +90,7 @@ fn param_id(name: &str) -> [u8; MAX_NAME_LEN] {
 }
 
 /// A received `param_id` as text (up to the first NUL).
-pub fn id_text(id: &[u8]) -> String {
+pub(crate) fn id_text(id: &[u8]) -> String {
     let end = id.iter().position(|&b| b == 0).unwrap_or(id.len());
     String::from_utf8_lossy(&id[..end]).into_owned()
 }
@@ -104,7 +104,7 @@ fn type_name(t: MavParamType) -> String {
 
 /// The parameter machine. [`Params::new`] queues the first operation's message.
 #[derive(Debug)]
-pub struct Params {
+pub(crate) struct Params {
     peers: Peers,
     timeout: Duration,
     retries: u32,
@@ -292,15 +292,15 @@ impl Machine for Params {
 
 /// ArduPilot's FENCE_TYPE bits (`AC_Fence`: 1 maximum altitude, 2 circle around home, 4
 /// polygons and circles of the fence list, 8 minimum altitude).
-pub mod fence_type {
+pub(crate) mod fence_type {
     /// FENCE_ALT_MAX is enforced.
-    pub const ALT_MAX: u8 = 1;
+    pub(crate) const ALT_MAX: u8 = 1;
     /// The FENCE_RADIUS circle around home.
-    pub const CIRCLE: u8 = 2;
+    pub(crate) const CIRCLE: u8 = 2;
     /// The uploaded inclusion/exclusion polygons and circles.
-    pub const POLYGON: u8 = 4;
+    pub(crate) const POLYGON: u8 = 4;
     /// FENCE_ALT_MIN is enforced.
-    pub const ALT_MIN: u8 = 8;
+    pub(crate) const ALT_MIN: u8 = 8;
 }
 
 /// The parameters that make an ArduPilot vehicle enforce an uploaded fence: FENCE_TYPE with the
@@ -308,7 +308,7 @@ pub mod fence_type {
 /// home) when there is a ceiling, then FENCE_ENABLE 1 last, so the fence is switched on only
 /// once it is complete. Set them with [`super::ops::set_params`] only when the mission asks for
 /// it: a ground station does not change a vehicle's parameters unasked.
-pub fn fence_enable_params(alt_max_m: Option<f32>) -> Vec<(&'static str, f32)> {
+pub(crate) fn fence_enable_params(alt_max_m: Option<f32>) -> Vec<(&'static str, f32)> {
     let mut params = Vec::new();
     let mut bits = fence_type::POLYGON;
     if let Some(alt) = alt_max_m {

@@ -30,7 +30,7 @@ pub struct Refused {
     /// The vehicle, described.
     pub vehicle: String,
     /// Why, every rule it breaks (at least one).
-    pub reasons: Vec<Px4Refusal>,
+    pub(crate) reasons: Vec<Px4Refusal>,
 }
 
 fn join<T: std::fmt::Display>(xs: &[T]) -> String {

@@ -31,22 +31,22 @@ use crate::mission::MissionItem;
 
 /// How many times a provisional readback is read again after the vehicle showed it was still
 /// transferring.
-pub const MAX_REREADS: u32 = 3;
+pub(crate) const MAX_REREADS: u32 = 3;
 
 /// What a readback found.
 #[derive(Debug, Clone, PartialEq)]
-pub struct ReadbackOutcome {
+pub(crate) struct ReadbackOutcome {
     /// The mission as read (the last read, when it was read again).
     pub downloaded: Downloaded,
     /// Item requests of the upload answered during the readback.
-    pub late_answers: u32,
+    pub(crate) late_answers: u32,
     /// Whether the vehicle's ACCEPTED for the upload arrived during the readback.
     pub acknowledged: bool,
     /// The vehicle cancelled the upload (MISSION_ACK OPERATION_CANCELLED) during the readback:
     /// `downloaded` is then empty and the upload must start again.
-    pub upload_cancelled: bool,
+    pub(crate) upload_cancelled: bool,
     /// Times the mission was read again because the vehicle was still transferring.
-    pub rereads: u32,
+    pub(crate) rereads: u32,
 }
 
 /// What an unacknowledged upload sent: a readback that does not match it is provisional.
@@ -70,7 +70,7 @@ enum Stage {
 
 /// A download that keeps answering the upload's item requests.
 #[derive(Debug)]
-pub struct Readback {
+pub(crate) struct Readback {
     list: MissionList,
     stage: Stage,
     peers: Peers,
@@ -104,7 +104,7 @@ impl Readback {
     }
 
     /// Starts reading back the vehicle's `list`; `wire` are its items just uploaded.
-    pub fn of_list(
+    pub(crate) fn of_list(
         list: MissionList,
         peers: Peers,
         cfg: TransferConfig,
@@ -134,13 +134,17 @@ impl Readback {
 
     /// The upload was not acknowledged: a read that does not match `sent` under `rules` is
     /// provisional (see the module documentation).
-    pub fn unacknowledged(mut self, sent: Vec<MissionItem>, rules: CompareRules) -> Readback {
+    pub(crate) fn unacknowledged(
+        mut self,
+        sent: Vec<MissionItem>,
+        rules: CompareRules,
+    ) -> Readback {
         self.expected = Some(Expected { sent, rules });
         self
     }
 
     /// Item requests of the upload answered during the readback.
-    pub fn late_answers(&self) -> u32 {
+    pub(crate) fn late_answers(&self) -> u32 {
         self.late_answers
     }
 

@@ -217,7 +217,7 @@ fn open_port(endpoint: &SerialEndpoint) -> Result<SerialStream, SerialError> {
 
 /// A MAVLink connection over a serial port: MAVLink 2 out (signed with a key), v1 or v2 in as
 /// [`SerialConnection::open`] was told.
-pub struct SerialConnection {
+pub(crate) struct SerialConnection {
     reader: Mutex<AsyncMavlinkReader<ReadHalf<SerialStream>>>,
     writer: Mutex<WriteHalf<SerialStream>>,
     framer: Framer,
@@ -251,7 +251,7 @@ impl SerialConnection {
 
     /// The next CRC-valid frame (validly signed, with a key); an I/O error when the port fails
     /// or goes away.
-    pub async fn recv_raw(&self) -> Result<MAVLinkMessageRaw, MessageReadError> {
+    pub(crate) async fn recv_raw(&self) -> Result<MAVLinkMessageRaw, MessageReadError> {
         let mut reader = self.reader.lock().await;
         match self.framer.signing() {
             Some(signing) => {

@@ -17,9 +17,9 @@ use super::machine::Peers;
 use crate::geo::LatLon;
 
 /// Longest gap between the last two position reports.
-pub const MAX_POSITION_GAP: Duration = Duration::from_millis(500);
+pub(crate) const MAX_POSITION_GAP: Duration = Duration::from_millis(500);
 /// Oldest the last position report may be.
-pub const MAX_POSITION_AGE: Duration = Duration::from_millis(600);
+pub(crate) const MAX_POSITION_AGE: Duration = Duration::from_millis(600);
 
 /// One position report and when it came.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,7 +34,7 @@ struct Report {
 
 /// The vehicle's state as far as its messages told it.
 #[derive(Debug, Clone, Default)]
-pub struct Snapshot {
+pub(crate) struct Snapshot {
     flight: Option<FlightState>,
     current: Option<(u16, MissionState)>,
     last: Option<Report>,
@@ -61,7 +61,7 @@ pub struct Fix {
 /// Why there is no usable fix (yet).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]
-pub struct NoFix(pub String);
+pub(crate) struct NoFix(pub String);
 
 impl Snapshot {
     /// Takes in one message (others' messages are ignored).

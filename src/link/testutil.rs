@@ -19,7 +19,7 @@ pub fn peers() -> Peers {
 }
 
 /// The header of a message from vehicle 1/1.
-pub fn vehicle_header() -> MavHeader {
+pub(crate) fn vehicle_header() -> MavHeader {
     MavHeader {
         system_id: 1,
         component_id: 1,
@@ -28,7 +28,7 @@ pub fn vehicle_header() -> MavHeader {
 }
 
 /// The header of a message from the ground station 255/190.
-pub fn gcs_header() -> MavHeader {
+pub(crate) fn gcs_header() -> MavHeader {
     MavHeader {
         system_id: 255,
         component_id: 190,
@@ -112,7 +112,7 @@ pub fn rally() -> Vec<MissionItem> {
 }
 
 /// `msg` with its `mission_type` set to `t` (for mission protocol messages).
-pub fn typed(
+pub(crate) fn typed(
     msg: mavlink::dialects::ardupilotmega::MavMessage,
     t: mavlink::dialects::ardupilotmega::MavMissionType,
 ) -> mavlink::dialects::ardupilotmega::MavMessage {

@@ -53,7 +53,7 @@ pub struct UploadOutcome {
     /// MISSION_COUNT messages sent again.
     pub count_resends: u32,
     /// INVALID_SEQUENCE ACKs tolerated because they answered a repeated item.
-    pub invalid_sequence_tolerated: u32,
+    pub(crate) invalid_sequence_tolerated: u32,
     /// The mission checksum of the accepting MISSION_ACK (`opaque_id`; 0: none reported).
     pub mission_id: u32,
 }
@@ -138,7 +138,7 @@ impl Upload {
 
     /// Prepares the upload of `items` (seq 0, 1, 2, ...) as the vehicle's `list` and queues
     /// MISSION_COUNT; every message carries that list's `mission_type`.
-    pub fn of_list(
+    pub(crate) fn of_list(
         list: MissionList,
         items: Vec<MissionItem>,
         peers: Peers,
@@ -211,13 +211,13 @@ impl Upload {
     /// every item was delivered, `grace` without a mission message from the vehicle ends the
     /// upload as delivered-but-unacknowledged (the readback then runs while still answering any
     /// late item request, see [`super::readback::Readback`]).
-    pub fn with_ack_grace(mut self, grace: Duration) -> Upload {
+    pub(crate) fn with_ack_grace(mut self, grace: Duration) -> Upload {
         self.ack_grace = Some(grace);
         self
     }
 
     /// The items as sent on the wire (for answering late requests during a readback).
-    pub fn wire_items(&self) -> &[MISSION_ITEM_INT_DATA] {
+    pub(crate) fn wire_items(&self) -> &[MISSION_ITEM_INT_DATA] {
         &self.wire
     }
 

@@ -26,13 +26,13 @@ use crate::mission::MissionItem;
 
 /// How often a verified upload starts again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct RestartPolicy {
+pub(crate) struct RestartPolicy {
     /// Attempts in all (the first one included).
     pub attempts: u32,
     /// The wait before the first restart; it doubles for each further one.
-    pub first_backoff: Duration,
+    pub(crate) first_backoff: Duration,
     /// The longest wait between attempts.
-    pub max_backoff: Duration,
+    pub(crate) max_backoff: Duration,
 }
 
 impl Default for RestartPolicy {
@@ -47,7 +47,7 @@ impl Default for RestartPolicy {
 
 impl RestartPolicy {
     /// The wait before attempt `next` (2, 3, ...).
-    pub fn backoff(&self, next: u32) -> Duration {
+    pub(crate) fn backoff(&self, next: u32) -> Duration {
         let doublings = next.saturating_sub(2).min(16);
         self.first_backoff
             .saturating_mul(1 << doublings)
@@ -57,7 +57,7 @@ impl RestartPolicy {
 
 /// The phase a verified upload is in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Stage {
+pub(crate) enum Stage {
     /// Sending the mission (or waiting to start again).
     Upload,
     /// Reading it back.
@@ -66,7 +66,7 @@ pub enum Stage {
 
 /// How a verified upload ended, when the transfer itself did not fail.
 #[derive(Debug, Clone, PartialEq)]
-pub struct UploadVerifyOutcome {
+pub(crate) struct UploadVerifyOutcome {
     /// The last attempt's transfer, with the counters of all attempts added up.
     pub outcome: UploadOutcome,
     /// Attempts made (1 when nothing had to start again).
@@ -92,7 +92,7 @@ enum Running {
 
 /// Upload, readback and restarts (see the module documentation).
 #[derive(Debug)]
-pub struct UploadVerify {
+pub(crate) struct UploadVerify {
     list: MissionList,
     peers: Peers,
     cfg: TransferConfig,
@@ -145,7 +145,7 @@ impl UploadVerify {
 
     /// Starts uploading `items` (seq 0, 1, ...) as the vehicle's `list`; with `rules`, that list
     /// is read back and compared under them.
-    pub fn of_list(
+    pub(crate) fn of_list(
         list: MissionList,
         items: Vec<MissionItem>,
         peers: Peers,
@@ -200,7 +200,7 @@ impl UploadVerify {
     }
 
     /// The phase now.
-    pub fn stage(&self) -> Stage {
+    pub(crate) fn stage(&self) -> Stage {
         match self.running {
             Running::Reading(_) => Stage::Verify,
             Running::Finished => self.finished_as.0,

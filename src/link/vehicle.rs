@@ -25,7 +25,7 @@ impl Default for Identity {
 }
 
 /// MAV_COMP_ID_AUTOPILOT1: the component an autopilot speaks as (ArduPilot, PX4).
-pub const AUTOPILOT_COMPONENT: u8 = 1;
+pub(crate) const AUTOPILOT_COMPONENT: u8 = 1;
 
 /// Which vehicle to talk to. Only component [`AUTOPILOT_COMPONENT`] is taken for the vehicle
 /// unless another is asked for: a gimbal, a camera or a companion computer of the same system
@@ -67,7 +67,7 @@ impl VehicleSelect {
     /// The vehicle a heartbeat from `system`/`component` makes, if it is the one wanted: an
     /// autopilot's heartbeat ([`Vehicle::from_heartbeat`]) from the wanted component of the
     /// wanted system (for the first heard, any system but ours).
-    pub fn pick(
+    pub(crate) fn pick(
         self,
         own_system: u8,
         system: u8,

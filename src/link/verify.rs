@@ -92,7 +92,7 @@ impl CompareRules {
     }
 
     /// Every field, params within a small tolerance (PX4 and other autopilots).
-    pub fn generic() -> CompareRules {
+    pub(crate) fn generic() -> CompareRules {
         CompareRules {
             home: HomeRule::Full,
             params: ParamRule::Tolerant,
@@ -208,7 +208,7 @@ pub struct Difference {
     pub got: String,
     /// Another value the rules would have accepted, with who would store it that way
     /// ("ArduCopter stores 3"), when the rules know one.
-    pub alternative: Option<String>,
+    pub(crate) alternative: Option<String>,
 }
 
 impl fmt::Display for Difference {
@@ -232,14 +232,14 @@ impl fmt::Display for Difference {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mismatch {
     /// Items uploaded.
-    pub sent_count: usize,
+    pub(crate) sent_count: usize,
     /// Items read back.
-    pub got_count: usize,
+    pub(crate) got_count: usize,
     /// The fields that differ, in item order.
     pub differences: Vec<Difference>,
     /// The mission checksums that differ (see [`compare_checksums`]): when the vehicle accepted
     /// the upload, and with the list read back.
-    pub checksums: Option<(u32, u32)>,
+    pub(crate) checksums: Option<(u32, u32)>,
 }
 
 impl fmt::Display for Mismatch {
@@ -547,7 +547,7 @@ pub fn compare(
 /// PX4 reports a CRC32 of the stored list, ArduPilot and the sim 0, "none"). Where both are
 /// reported they must be equal, or the list read back is not the one the upload stored (another
 /// ground station replaced it in between), however alike the items look.
-pub fn compare_checksums(
+pub(crate) fn compare_checksums(
     verdict: Result<VerifyReport, Mismatch>,
     accepted: u32,
     read: u32,

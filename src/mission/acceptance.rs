@@ -16,7 +16,7 @@ use crate::mission::{Command, MissionItem};
 
 /// The smallest acceptance radius within which PX4 settles its altitude to its default
 /// `NAV_MC_ALT_RAD`, metres (measured: 10 m reached, 5 m and 2 m missed).
-pub const PX4_SETTLING_RADIUS_M: f64 = 10.0;
+pub(crate) const PX4_SETTLING_RADIUS_M: f64 = 10.0;
 /// The `NAV_MC_ALT_RAD` a PX4 needs to reach waypoints of a smaller radius, metres (measured at a
 /// 2 m radius: 0.5-3.5 m off the altitude at the closest approach, once 5.1 m, every waypoint
 /// reached in the three flights with 4 m; a larger margin is not yet measured).
@@ -26,20 +26,20 @@ pub const PX4_ALT_RAD_FOR_SMALL_RADII_M: f64 = 4.0;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Px4Acceptance {
     /// `NAV_ACC_RAD`: the horizontal radius of an item whose param 2 is 0.
-    pub nav_acc_rad_m: f64,
+    pub(crate) nav_acc_rad_m: f64,
     /// `NAV_MC_ALT_RAD`: the vertical acceptance of a multicopter.
-    pub nav_mc_alt_rad_m: f64,
+    pub(crate) nav_mc_alt_rad_m: f64,
 }
 
 /// Waypoints a PX4 would miss, with the figures that say why.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MissedWaypoints {
     /// The NAV_WAYPOINT items (file seqs) whose radius is below [`PX4_SETTLING_RADIUS_M`].
-    pub seqs: Vec<u16>,
+    pub(crate) seqs: Vec<u16>,
     /// The smallest of their radii, metres.
-    pub smallest_radius_m: f64,
+    pub(crate) smallest_radius_m: f64,
     /// The vehicle's `NAV_MC_ALT_RAD`, metres.
-    pub nav_mc_alt_rad_m: f64,
+    pub(crate) nav_mc_alt_rad_m: f64,
 }
 
 /// Metres to the centimetre, without trailing zeros (PX4's parameters are f32: 0.8 reads back as
@@ -77,7 +77,7 @@ impl std::fmt::Display for MissedWaypoints {
 /// waypoint's radius is its param 2, or `NAV_ACC_RAD` when that is 0 (or not a number); below
 /// [`PX4_SETTLING_RADIUS_M`] it needs `NAV_MC_ALT_RAD` of at least
 /// [`PX4_ALT_RAD_FOR_SMALL_RADII_M`].
-pub fn px4_would_miss(items: &[MissionItem], px4: Px4Acceptance) -> Option<MissedWaypoints> {
+pub(crate) fn px4_would_miss(items: &[MissionItem], px4: Px4Acceptance) -> Option<MissedWaypoints> {
     if px4.nav_mc_alt_rad_m >= PX4_ALT_RAD_FOR_SMALL_RADII_M {
         return None;
     }

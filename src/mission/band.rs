@@ -35,12 +35,12 @@ use crate::terrain::{Cell, Grid};
 
 /// Radius of the corridor the floor is taken from, cells: the check's corridor (half a cell less its
 /// graze tolerance) plus room for the rounding of cut positions.
-pub const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.005;
+pub(crate) const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.005;
 /// Cells within this distance of a leg count as "directly below" for the band's top, cells.
-pub const GROUND_RADIUS_CELLS: f64 = 0.02;
+pub(crate) const GROUND_RADIUS_CELLS: f64 = 0.02;
 /// The band's top above ground is lowered by this much, metres, so that rounding altitudes up to the
 /// centimetre stays inside it (the ceiling is kept as the profile keeps it).
-pub const TOP_MARGIN_M: f64 = 0.02;
+pub(crate) const TOP_MARGIN_M: f64 = 0.02;
 
 /// A cut closer than this to either end of its leg (metres along the leg) is merged into the piece
 /// beside it, the two pieces' limits joined (the higher floor, the lower top), when that leaves
@@ -51,11 +51,11 @@ pub const MIN_CUT_GAP_M: f64 = 3.0;
 
 /// How far above the target profile [`Boxes::funnel`] may end a line, metres: enough to drop the
 /// waypoints a centimetre-scale kink of the floor would need.
-pub const FUNNEL_RISE_M: f64 = 0.5;
+pub(crate) const FUNNEL_RISE_M: f64 = 0.5;
 
 /// Why no profile fits in the band. Legs are 0-based here: leg `i` joins points `i` and `i + 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum BandError {
+pub(crate) enum BandError {
     /// The corridor of leg `leg` reaches beyond the grid.
     LeavesGrid {
         /// 0-based leg index.
@@ -82,7 +82,7 @@ pub enum BandError {
 
 /// One waypoint of a banded profile.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BandPoint {
+pub(crate) struct BandPoint {
     /// Where it is, fractional cell coordinates.
     pub point: GridPoint,
     /// Its altitude, metres AMSL.
@@ -240,7 +240,7 @@ fn merge_cuts_near_ends(
 /// less `clearance_m` (and [`TOP_MARGIN_M`]). A path that keeps the half-cell margin from every
 /// obstacle then always has an altitude in the band: the planner goes around such cliffs instead of
 /// the mission being refused. Returns how many cells became obstacles.
-pub fn block_cliffs(grid: &mut Grid, clearance_m: f64, max_agl_m: f64) -> usize {
+pub(crate) fn block_cliffs(grid: &mut Grid, clearance_m: f64, max_agl_m: f64) -> usize {
     let room = max_agl_m - clearance_m - TOP_MARGIN_M;
     let (rows, cols) = (grid.rows(), grid.cols());
     let mut cliffs = Vec::new();
@@ -465,7 +465,7 @@ pub(crate) fn band_top(
 /// The banded profile of the path through `points` (input waypoints in order, at least two): see the
 /// module documentation. `max_agl_m` is the band's top above the ground directly below, `ceiling_m`
 /// the optional `max_altitude_m`, both in metres.
-pub fn band_profile(
+pub(crate) fn band_profile(
     grid: &Grid,
     points: &[GridPoint],
     clearance_m: f64,

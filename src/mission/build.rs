@@ -77,7 +77,7 @@ pub struct BuiltMission {
     /// Path sizes at each stage.
     pub counts: WaypointCounts,
     /// The altitude reference of the items.
-    pub altitude_mode: AltitudeMode,
+    pub(crate) altitude_mode: AltitudeMode,
     /// The clearance the mission asked for, metres.
     pub clearance_m: f64,
     /// Home (the start): position and terrain elevation, metres AMSL.
@@ -120,7 +120,7 @@ impl BuiltMission {
 
 /// Rounds degrees to MAVLink's integer 1e-7° (dividing, so that the value is the `f64` nearest to the
 /// decimal that an 8-decimal export writes).
-pub fn round_e7(deg: f64) -> f64 {
+pub(crate) fn round_e7(deg: f64) -> f64 {
     (deg * 1e7).round() / 1e7
 }
 
@@ -128,7 +128,7 @@ pub fn round_e7(deg: f64) -> f64 {
 /// centimetre at or above `alt_m` whose `f32` is not below `alt_m` (at most one centimetre more), so
 /// that files show at most two decimals, read back as the same `f32`, and never fly lower than the
 /// profile.
-pub fn alt_up_f32(alt_m: f64) -> f32 {
+pub(crate) fn alt_up_f32(alt_m: f64) -> f32 {
     let mut cm = (alt_m * 100.0).ceil();
     for _ in 0..64 {
         let f = (cm / 100.0) as f32;

@@ -136,7 +136,7 @@ pub struct LegCheck {
     /// Terrain elevation of that cell, metres AMSL.
     pub worst_terrain_m: f64,
     /// The vehicle's altitude there, metres AMSL.
-    pub worst_alt_amsl_m: f64,
+    pub(crate) worst_alt_amsl_m: f64,
     /// Obstacle cells of the terrain within half a cell of the leg.
     pub obstacle_cells: Vec<Cell>,
     /// The highest height above the ground directly below the leg, metres (where the leg runs along
@@ -148,7 +148,7 @@ pub struct LegCheck {
 
 /// Slack when comparing a height above ground with a `max_agl_m`, metres (as
 /// [`CLEARANCE_TOLERANCE_M`]).
-pub const AGL_TOLERANCE_M: f64 = CLEARANCE_TOLERANCE_M;
+pub(crate) const AGL_TOLERANCE_M: f64 = CLEARANCE_TOLERANCE_M;
 
 impl LegCheck {
     /// The clearance rule, the one place it is decided (the build's self-check, `antplan check`
@@ -171,7 +171,7 @@ pub struct RtlCheck {
     /// The NAV_RETURN_TO_LAUNCH item.
     pub seq: u16,
     /// Altitude the straight return needs, metres AMSL (highest terrain under it + clearance).
-    pub needed_amsl_m: f64,
+    pub(crate) needed_amsl_m: f64,
     /// The same above home's terrain: set the autopilot's RTL altitude (ArduPilot RTL_ALT) to at least this.
     pub needed_above_home_m: f64,
     /// Obstacle cells the straight return passes within half a cell of.

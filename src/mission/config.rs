@@ -145,28 +145,28 @@ pub struct AltitudeConfig {
 }
 
 /// ArduCopter's default horizontal waypoint speed, m/s (AC_WPNav.cpp: `WPNAV_SPEED` 1000 cm/s).
-pub const DEFAULT_HORIZONTAL_M_S: f64 = 10.0;
+pub(crate) const DEFAULT_HORIZONTAL_M_S: f64 = 10.0;
 /// ArduCopter's default climb speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_UP`
 /// 250 cm/s); the auto take-off climbs at it too.
-pub const DEFAULT_CLIMB_M_S: f64 = 2.5;
+pub(crate) const DEFAULT_CLIMB_M_S: f64 = 2.5;
 /// ArduCopter's default descent speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_DN`
 /// 150 cm/s); LAND descends at it down to `LAND_ALT_LOW`.
-pub const DEFAULT_DESCENT_M_S: f64 = 1.5;
+pub(crate) const DEFAULT_DESCENT_M_S: f64 = 1.5;
 /// ArduCopter's final landing speed, m/s (`LAND_SPEED` 50 cm/s below `LAND_ALT_LOW`).
-pub const DEFAULT_LAND_M_S: f64 = 0.5;
+pub(crate) const DEFAULT_LAND_M_S: f64 = 0.5;
 /// ArduCopter's `LAND_ALT_LOW` default, metres above the ground: where LAND slows to `LAND_SPEED`.
-pub const LAND_ALT_LOW_M: f64 = 10.0;
+pub(crate) const LAND_ALT_LOW_M: f64 = 10.0;
 /// The fastest a leg climbs or descends at the cruise speed by default, m/s (`speeds.leg_vertical_m_s`):
 /// below both autopilots' own limits (ArduCopter 2.5 up / 1.5 down, PX4 `MPC_Z_V_AUTO_UP` 3 /
 /// `MPC_Z_V_AUTO_DN` 1.5), because PX4 reaches a waypoint only within `NAV_MC_ALT_RAD` (0.8 m)
 /// of its altitude and, measured on PX4 SIH at 8 m/s, overshoots it by about 0.75 s × the
 /// vertical speed a climb ends with (1.6-1.8 m at 2.5 m/s: missed, and it flies on; 0.66 m at
 /// 1 m/s: reached).
-pub const DEFAULT_LEG_VERTICAL_M_S: f64 = 1.0;
+pub(crate) const DEFAULT_LEG_VERTICAL_M_S: f64 = 1.0;
 /// The range of every `speeds:` value, m/s.
-pub const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
+pub(crate) const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
 /// Largest `max_flight_time_s`, seconds (a day).
-pub const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
+pub(crate) const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
 
 /// The `speeds:` block: the vehicle's speeds for the flight time and the profile's gradients. Every
 /// key optional; the defaults are ArduCopter's.
@@ -185,7 +185,7 @@ pub struct Speeds {
     pub descent_m_s: Option<f64>,
     /// Final landing speed, m/s, over the last `LAND_ALT_LOW` 10 m (`LAND_SPEED`). Default 0.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub land_m_s: Option<f64>,
+    pub(crate) land_m_s: Option<f64>,
     /// The fastest a leg between waypoints climbs or descends at the horizontal speed, m/s (the
     /// legs' slope, with `climb_m_s` and `descent_m_s` when lower; not the take-off's nor the
     /// landing's). Default [`DEFAULT_LEG_VERTICAL_M_S`], 1.
@@ -379,7 +379,7 @@ pub struct MissionFile {
     pub cruise_speed_m_s: Option<f64>,
     /// Hold time at each waypoint, seconds (NAV_WAYPOINT param 1).
     #[serde(default)]
-    pub hold_s: f64,
+    pub(crate) hold_s: f64,
     /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2; 0: the autopilot's own,
     /// PX4 `NAV_ACC_RAD`). Default 2 (see `default_acceptance_radius_m`).
     #[serde(default = "default_acceptance_radius_m")]
@@ -399,12 +399,12 @@ pub struct MissionFile {
     /// Optional limit on the flight time (take-off to touch-down), seconds: a longer mission is
     /// refused with its figures.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_flight_time_s: Option<f64>,
+    pub(crate) max_flight_time_s: Option<f64>,
     /// For a terrain that is a tile set without a `crop`: how far around the mission's places,
     /// zones, fence and rally points the terrain reaches, metres (the planner's room to go around;
     /// [`crate::mission::area`]). Default [`DEFAULT_TERRAIN_MARGIN_M`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub terrain_margin_m: Option<f64>,
+    pub(crate) terrain_margin_m: Option<f64>,
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
     pub vehicle: Option<String>,
@@ -417,34 +417,34 @@ pub struct MissionFile {
 /// `terrain_margin_m` when the mission does not set it, metres.
 pub const DEFAULT_TERRAIN_MARGIN_M: f64 = 1000.0;
 /// The range of `terrain_margin_m`, metres.
-pub const TERRAIN_MARGIN_RANGE_M: std::ops::RangeInclusive<f64> = 0.0..=50_000.0;
+pub(crate) const TERRAIN_MARGIN_RANGE_M: std::ops::RangeInclusive<f64> = 0.0..=50_000.0;
 
 /// Largest `clearance_m`, metres: more is a typo, not a clearance.
 pub const MAX_CLEARANCE_M: f64 = 1000.0;
 /// The range of `max_altitude_m`, metres AMSL: from the lowest dry land to far above any UAV's
 /// ceiling.
-pub const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
+pub(crate) const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
 /// The range of `max_agl_m`, metres above ground (it must also exceed `clearance_m`).
-pub const MAX_AGL_RANGE_M: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
+pub(crate) const MAX_AGL_RANGE_M: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
 /// Largest `cruise_speed_m_s`, metres per second.
-pub const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
+pub(crate) const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
 /// Largest `hold_s`, seconds.
-pub const MAX_HOLD_S: f64 = 3600.0;
+pub(crate) const MAX_HOLD_S: f64 = 3600.0;
 /// Largest `acceptance_radius_m`, metres.
-pub const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
+pub(crate) const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
 /// Most vertices of one fence polygon: ArduPilot stores a polygon's vertex count in one byte
 /// (AC_PolyFence_loader.cpp: `fence_storage.write_uint8(offset, vertex_count)`).
-pub const MAX_FENCE_VERTICES: usize = 255;
+pub(crate) const MAX_FENCE_VERTICES: usize = 255;
 /// Largest fence circle radius, metres.
-pub const MAX_FENCE_RADIUS_M: f64 = 100_000.0;
+pub(crate) const MAX_FENCE_RADIUS_M: f64 = 100_000.0;
 /// Most exclusion circles in `fence.exclusion_circles`.
-pub const MAX_FENCE_CIRCLES: usize = 100;
+pub(crate) const MAX_FENCE_CIRCLES: usize = 100;
 /// Largest `fence.margin_m`, metres.
 pub const MAX_FENCE_MARGIN_M: f64 = 1000.0;
 /// Most rally points (ArduPilot's RALLY_TOTAL is bounded by its storage; 100 is far above any board's).
-pub const MAX_RALLY_POINTS: usize = 100;
+pub(crate) const MAX_RALLY_POINTS: usize = 100;
 /// The range of a rally point's `alt_m`, metres above home.
-pub const RALLY_ALT_RANGE_M: std::ops::RangeInclusive<f64> = -1000.0..=10_000.0;
+pub(crate) const RALLY_ALT_RANGE_M: std::ops::RangeInclusive<f64> = -1000.0..=10_000.0;
 
 /// A mission file that does not parse or does not make sense.
 #[derive(Debug, thiserror::Error)]
@@ -754,7 +754,7 @@ impl MissionFile {
     /// and [`Self::climb_m_s`] and [`Self::descent_m_s`] each at most `speeds.leg_vertical_m_s`
     /// ([`DEFAULT_LEG_VERTICAL_M_S`]). The flight time takes a leg at the slower of its horizontal
     /// and vertical times with the same speeds, so a leg within them takes its horizontal time.
-    pub fn slope_limits(&self) -> crate::mission::slope::SlopeLimits {
+    pub(crate) fn slope_limits(&self) -> crate::mission::slope::SlopeLimits {
         let leg_m_s = self
             .speeds
             .leg_vertical_m_s
@@ -774,7 +774,7 @@ impl MissionFile {
         self.speeds.descent_m_s.unwrap_or(DEFAULT_DESCENT_M_S)
     }
     /// The final landing speed, m/s (`speeds.land_m_s` or [`DEFAULT_LAND_M_S`]).
-    pub fn land_m_s(&self) -> f64 {
+    pub(crate) fn land_m_s(&self) -> f64 {
         self.speeds.land_m_s.unwrap_or(DEFAULT_LAND_M_S)
     }
 }

@@ -58,7 +58,7 @@ impl GridPoint {
     }
 
     /// The point a fraction `t` of the way from `self` to `other`.
-    pub fn lerp(self, other: GridPoint, t: f64) -> GridPoint {
+    pub(crate) fn lerp(self, other: GridPoint, t: f64) -> GridPoint {
         GridPoint {
             row: self.row + (other.row - self.row) * t,
             col: self.col + (other.col - self.col) * t,
@@ -72,9 +72,9 @@ pub struct CorridorCell {
     /// The cell.
     pub cell: Cell,
     /// First leg parameter (0..=1) at which the vehicle is within the margin of the cell.
-    pub t_enter: f64,
+    pub(crate) t_enter: f64,
     /// Last leg parameter (0..=1) at which the vehicle is within the margin of the cell.
-    pub t_exit: f64,
+    pub(crate) t_exit: f64,
 }
 
 /// The corridor of a leg on a `rows × cols` grid.
@@ -83,7 +83,7 @@ pub struct Corridor {
     /// The on-grid cells of the corridor, row by row, west to east.
     pub cells: Vec<CorridorCell>,
     /// Whether the corridor reaches beyond the grid (terrain unknown there).
-    pub leaves_grid: bool,
+    pub(crate) leaves_grid: bool,
 }
 
 /// The corridor of the straight leg from `a` to `b` on a grid of `rows × cols` cells.
@@ -97,7 +97,7 @@ pub fn corridor(a: GridPoint, b: GridPoint, rows: usize, cols: usize) -> Corrido
 /// The cells that come within `radius_cells` of the straight leg from `a` to `b`, with the same
 /// intervals as [`corridor`]. Radius 0 gives the cells directly under the leg (a leg along a cell
 /// edge or through a corner is under every cell it touches).
-pub fn corridor_with_radius(
+pub(crate) fn corridor_with_radius(
     a: GridPoint,
     b: GridPoint,
     rows: usize,

@@ -44,11 +44,11 @@ use crate::terrain::Grid;
 
 /// How much more climb than the least the straight lines of [`crate::mission::band`]'s funnel may
 /// need (a fraction): in exchange for far fewer waypoints than a profile that hugs the floor.
-pub const FUNNEL_SLACK: f64 = 0.02;
+pub(crate) const FUNNEL_SLACK: f64 = 0.02;
 
 /// The gradients the vehicle flies without slowing down, metres of height per metre of distance.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Gradients {
+pub(crate) struct Gradients {
     /// Climb speed / horizontal speed.
     pub up: f64,
     /// Descent speed / horizontal speed.
@@ -56,7 +56,7 @@ pub struct Gradients {
 }
 
 /// Total climb and total descent of a sequence of altitudes, metres.
-pub fn climb_descent(alt: impl IntoIterator<Item = f64>) -> (f64, f64) {
+pub(crate) fn climb_descent(alt: impl IntoIterator<Item = f64>) -> (f64, f64) {
     let mut it = alt.into_iter();
     let Some(mut prev) = it.next() else {
         return (0.0, 0.0);
@@ -100,7 +100,7 @@ fn descend_to_goal(bounds: &[(f64, f64)], s: &[f64], y: &[f64], g_dn: f64) -> Ve
 /// module documentation. `max_agl_m` is the optional band's top above the ground directly below,
 /// `ceiling_m` the optional `max_altitude_m`, both in metres; `cell_m` the (east-west, north-south)
 /// size of a cell in metres, for distances along the path.
-pub fn energy_profile(
+pub(crate) fn energy_profile(
     grid: &Grid,
     points: &[GridPoint],
     clearance_m: f64,

@@ -34,7 +34,7 @@ pub struct FlightSpeeds {
     /// Descent speed (landing above `LAND_ALT_LOW`).
     pub descent_m_s: f64,
     /// Landing speed over the last `LAND_ALT_LOW` metres.
-    pub land_m_s: f64,
+    pub(crate) land_m_s: f64,
 }
 
 /// One leg of the flight.
@@ -66,17 +66,17 @@ pub struct FlightTime {
     /// Vertical take-off: height, metres, and time, seconds.
     pub takeoff_m: f64,
     /// Take-off time, seconds.
-    pub takeoff_s: f64,
+    pub(crate) takeoff_s: f64,
     /// The legs between waypoints.
     pub legs: Vec<FlightLeg>,
     /// The finish: the return's horizontal distance (0 for a landing at the goal), metres.
-    pub finish_horizontal_m: f64,
+    pub(crate) finish_horizontal_m: f64,
     /// The finish's climb (an RTL to a higher altitude), metres.
-    pub finish_climb_m: f64,
+    pub(crate) finish_climb_m: f64,
     /// The final descent to the ground, metres.
-    pub finish_descent_m: f64,
+    pub(crate) finish_descent_m: f64,
     /// The finish's time (return and landing), seconds.
-    pub finish_s: f64,
+    pub(crate) finish_s: f64,
     /// Total horizontal distance, metres.
     pub horizontal_m: f64,
     /// Total climb, take-off included, metres.
@@ -88,7 +88,7 @@ pub struct FlightTime {
 }
 
 /// A leg's time at the given speeds, seconds (no hold).
-pub fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
+pub(crate) fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
     let vertical = if dz_m >= 0.0 {
         dz_m / s.climb_m_s
     } else {
@@ -98,7 +98,7 @@ pub fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
 }
 
 /// Time of a vertical landing from `height_m` above the ground, seconds.
-pub fn landing_time_s(height_m: f64, s: &FlightSpeeds) -> f64 {
+pub(crate) fn landing_time_s(height_m: f64, s: &FlightSpeeds) -> f64 {
     let h = height_m.max(0.0);
     let low = h.min(LAND_ALT_LOW_M);
     (h - low) / s.descent_m_s + low / s.land_m_s

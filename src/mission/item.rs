@@ -16,9 +16,9 @@ impl Frame {
     /// MAV_FRAME_GLOBAL_RELATIVE_ALT: altitude in metres above home.
     pub const GLOBAL_RELATIVE_ALT: Frame = Frame(3);
     /// MAV_FRAME_GLOBAL_INT (deprecated twin of GLOBAL with integer coordinates).
-    pub const GLOBAL_INT: Frame = Frame(5);
+    pub(crate) const GLOBAL_INT: Frame = Frame(5);
     /// MAV_FRAME_GLOBAL_RELATIVE_ALT_INT.
-    pub const GLOBAL_RELATIVE_ALT_INT: Frame = Frame(6);
+    pub(crate) const GLOBAL_RELATIVE_ALT_INT: Frame = Frame(6);
     /// MAV_FRAME_GLOBAL_TERRAIN_ALT: altitude in metres above the terrain.
     pub const GLOBAL_TERRAIN_ALT: Frame = Frame(10);
     /// MAV_FRAME_GLOBAL_TERRAIN_ALT_INT.

@@ -7,7 +7,7 @@
 use crate::mission::MissionItem;
 
 /// Most items of one list: the largest count a `u16` holds (seq 0 ..= 65 534).
-pub const MAX_LIST_ITEMS: usize = u16::MAX as usize;
+pub(crate) const MAX_LIST_ITEMS: usize = u16::MAX as usize;
 
 /// A list longer than MAVLink can count.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -27,7 +27,10 @@ pub fn list_count(list: &'static str, count: usize) -> Result<u16, ListTooLong> 
 }
 
 /// Numbers `items` seq 0, 1, 2, ... as the `list`'s items, once its length is known to fit.
-pub fn number_items(list: &'static str, items: &mut [MissionItem]) -> Result<(), ListTooLong> {
+pub(crate) fn number_items(
+    list: &'static str,
+    items: &mut [MissionItem],
+) -> Result<(), ListTooLong> {
     list_count(list, items.len())?;
     for (seq, item) in (0..=u16::MAX).zip(items.iter_mut()) {
         item.seq = seq;

@@ -34,7 +34,7 @@ mod build;
 pub mod check;
 mod config;
 pub mod corridor;
-pub mod energy;
+pub(crate) mod energy;
 mod error;
 pub mod export;
 pub mod fence;
@@ -44,23 +44,24 @@ mod item;
 pub mod list_size;
 pub mod nesting;
 pub mod pipeline;
-pub mod profile;
+pub(crate) mod profile;
 pub mod px4;
 pub mod replan;
 pub mod slope;
 pub mod validate;
 pub mod waypoints;
 
-pub use build::{alt_up_f32, build, round_e7, BuiltMission, Waypoint, WaypointCounts};
+pub(crate) use build::{alt_up_f32, round_e7};
+pub use build::{build, BuiltMission, Waypoint};
+#[cfg(test)]
+pub(crate) use config::AltitudeConfig;
 pub use config::{
-    AltitudeConfig, AltitudeMode, CellRef, CircleConfig, FenceConfig, Finish, InFlight,
-    InclusionConfig, MissionConfigError, MissionFile, NoFlyZone, Place, ProfileKind,
-    RallyPointConfig, Smoothing, Speeds, CEILING_RANGE_M, DEFAULT_CLIMB_M_S, DEFAULT_DESCENT_M_S,
-    DEFAULT_HORIZONTAL_M_S, DEFAULT_LAND_M_S, DEFAULT_LEG_VERTICAL_M_S, DEFAULT_TERRAIN_MARGIN_M,
-    LAND_ALT_LOW_M, MAX_ACCEPTANCE_RADIUS_M, MAX_AGL_RANGE_M, MAX_CLEARANCE_M,
-    MAX_CRUISE_SPEED_M_S, MAX_FENCE_CIRCLES, MAX_FENCE_MARGIN_M, MAX_FENCE_RADIUS_M,
-    MAX_FENCE_VERTICES, MAX_FLIGHT_TIME_S, MAX_HOLD_S, MAX_RALLY_POINTS, RALLY_ALT_RANGE_M,
-    SPEED_RANGE_M_S,
+    AltitudeMode, CellRef, Finish, MissionFile, NoFlyZone, Place, Smoothing,
+    DEFAULT_TERRAIN_MARGIN_M, MAX_CLEARANCE_M, MAX_FENCE_MARGIN_M,
+};
+pub(crate) use config::{
+    CircleConfig, FenceConfig, InFlight, MissionConfigError, ProfileKind, LAND_ALT_LOW_M,
+    MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES, MAX_RALLY_POINTS,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

@@ -11,7 +11,7 @@
 
 /// The deepest nesting a mission or daemon configuration may have (collections inside one
 /// another, counting both flow brackets and block indentation).
-pub const MAX_NESTING: usize = 64;
+pub(crate) const MAX_NESTING: usize = 64;
 
 /// A text nested deeper than [`MAX_NESTING`].
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
@@ -49,7 +49,7 @@ fn blank(b: Option<&u8>) -> bool {
 
 /// Refuses `text` when its collections nest deeper than [`MAX_NESTING`]. Linear in the text's
 /// length; allocates at most [`MAX_NESTING`] + 1 indentation entries.
-pub fn check_nesting(text: &str) -> Result<(), TooDeep> {
+pub(crate) fn check_nesting(text: &str) -> Result<(), TooDeep> {
     let mut scan = Scan {
         block: Vec::new(),
         mode: Mode::TokenStart,

@@ -68,7 +68,7 @@ pub struct PreparedMission {
     /// Cells that became obstacles because of `max_altitude_m`.
     pub ceiling_obstacles: usize,
     /// Cells that became obstacles because of `max_agl_m` (feet of cliffs taller than the band).
-    pub band_obstacles: usize,
+    pub(crate) band_obstacles: usize,
     /// Per no-fly zone (its label), the cells it made obstacles.
     pub no_fly_obstacles: Vec<(String, usize)>,
     /// The mission's fence and rally points (`fence:`, `rally:`), already checked against the
@@ -168,7 +168,7 @@ pub fn prepare(file: &MissionFile, grid: Grid) -> Result<PreparedMission, Pipeli
 }
 
 /// [`prepare`] whose no-fly rasterising stops at `budget` with [`PlanError::Stopped`].
-pub fn prepare_within(
+pub(crate) fn prepare_within(
     file: &MissionFile,
     mut grid: Grid,
     budget: &Budget,
@@ -256,7 +256,7 @@ impl PreparedMission {
 
     /// [`PreparedMission::plan`] that stops at `budget` (a deadline or a stop flag) with
     /// [`PlanError::Stopped`].
-    pub fn plan_within(
+    pub(crate) fn plan_within(
         &self,
         cfg: &PlannerConfig,
         budget: &Budget,
@@ -315,7 +315,7 @@ pub fn run(file: &MissionFile, grid: Grid) -> Result<PlannedMission, PipelineErr
 }
 
 /// [`run`] whose no-fly rasterising and planning stop at `budget` (the daemon's time limit).
-pub fn run_within(
+pub(crate) fn run_within(
     file: &MissionFile,
     grid: Grid,
     budget: &Budget,

@@ -23,7 +23,7 @@ use crate::terrain::Grid;
 
 /// Why no safe profile exists. Legs are 0-based here: leg `i` joins points `i` and `i + 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ProfileError {
+pub(crate) enum ProfileError {
     /// The corridor of leg `leg` reaches beyond the grid.
     LeavesGrid {
         /// 0-based leg index.
@@ -97,7 +97,7 @@ fn min_end(needs: &[Need], fixed: f64, free_weight: impl Fn(f64) -> f64) -> f64 
 /// Altitudes in metres AMSL for `points`, the waypoints of the path in order, such that every point of
 /// every leg is at least `clearance_m` above the highest terrain within half a cell of it, and none is
 /// above `ceiling_m` when given. See the module documentation for how.
-pub fn safe_altitudes(
+pub(crate) fn safe_altitudes(
     grid: &Grid,
     points: &[GridPoint],
     clearance_m: f64,

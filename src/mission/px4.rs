@@ -27,17 +27,17 @@ pub const UNSUPPORTED_COMMANDS: [Command; 4] =
     [Command(18), Command(82), Command(115), Command(183)];
 
 /// PX4's defaults of the parameters its rules read (PX4 main of August 2026).
-pub mod defaults {
+pub(crate) mod defaults {
     /// `MPC_XY_CRUISE`, m/s.
-    pub const MPC_XY_CRUISE_M_S: f64 = 5.0;
+    pub(crate) const MPC_XY_CRUISE_M_S: f64 = 5.0;
     /// `MPC_Z_V_AUTO_UP`, m/s.
-    pub const MPC_Z_V_AUTO_UP_M_S: f64 = 3.0;
+    pub(crate) const MPC_Z_V_AUTO_UP_M_S: f64 = 3.0;
     /// `MPC_Z_V_AUTO_DN`, m/s.
-    pub const MPC_Z_V_AUTO_DN_M_S: f64 = 1.5;
+    pub(crate) const MPC_Z_V_AUTO_DN_M_S: f64 = 1.5;
     /// `NAV_ACC_RAD`, metres.
-    pub const NAV_ACC_RAD_M: f64 = super::px4_fence::DEFAULT_NAV_ACC_RAD_M;
+    pub(crate) const NAV_ACC_RAD_M: f64 = super::px4_fence::DEFAULT_NAV_ACC_RAD_M;
     /// `NAV_MC_ALT_RAD`, metres.
-    pub const NAV_MC_ALT_RAD_M: f64 = 0.8;
+    pub(crate) const NAV_MC_ALT_RAD_M: f64 = 0.8;
 }
 
 /// The parameters PX4's rules need; `None` where they are not known (not readable over the
@@ -72,7 +72,7 @@ impl Px4Params {
     };
 
     /// The parameter names this module reads, in the order of [`Px4Params::set`]'s names.
-    pub const NAMES: [&'static str; 5] = [
+    pub(crate) const NAMES: [&'static str; 5] = [
         "MPC_XY_CRUISE",
         "MPC_Z_V_AUTO_UP",
         "MPC_Z_V_AUTO_DN",
@@ -125,7 +125,7 @@ pub struct UnsupportedItems {
     /// What PX4 refuses of them.
     pub what: Unsupported,
     /// Their seqs in the file (0 = home), in order.
-    pub seqs: Vec<u16>,
+    pub(crate) seqs: Vec<u16>,
 }
 
 impl std::fmt::Display for UnsupportedItems {
@@ -219,7 +219,7 @@ pub fn refused(item: &MissionItem) -> Vec<Unsupported> {
 
 /// The items of `items` (seq 0 = home) that PX4 refuses ([`refused`]), grouped by what it
 /// refuses, in order of the first. Home's frame is not checked: PX4 is sent no home item.
-pub fn unsupported_items(items: &[MissionItem]) -> Vec<UnsupportedItems> {
+pub(crate) fn unsupported_items(items: &[MissionItem]) -> Vec<UnsupportedItems> {
     let mut out: Vec<UnsupportedItems> = Vec::new();
     let mut add = |what: Unsupported, seq: u16| match out.iter_mut().find(|u| u.what == what) {
         Some(u) => u.seqs.push(seq),

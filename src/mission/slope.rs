@@ -23,7 +23,7 @@ use crate::mission::{Command, Frame, MissionItem};
 /// Slack of the slope rule, metres of height over a leg: items hold altitudes rounded up to the
 /// centimetre and positions rounded to 1e-7° (about 1 cm), so a leg planned at exactly the limit
 /// may come out a centimetre steeper.
-pub const SLOPE_TOLERANCE_M: f64 = 0.02;
+pub(crate) const SLOPE_TOLERANCE_M: f64 = 0.02;
 
 /// The speeds that bound a leg's slope, m/s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -46,11 +46,11 @@ pub struct SteepLeg {
     /// Horizontal length, metres.
     pub horizontal_m: f64,
     /// Height gained (negative: lost), metres.
-    pub rise_m: f64,
+    pub(crate) rise_m: f64,
     /// The vertical speed the leg needs at the cruise speed, m/s (negative: a descent).
-    pub needs_m_s: f64,
+    pub(crate) needs_m_s: f64,
     /// The vehicle's climb or descent speed it exceeds, m/s (negative for a descent).
-    pub limit_m_s: f64,
+    pub(crate) limit_m_s: f64,
 }
 
 impl std::fmt::Display for SteepLeg {
@@ -71,7 +71,7 @@ impl std::fmt::Display for SteepLeg {
 
 impl SlopeLimits {
     /// Height per metre of distance the vehicle climbs and descends at its cruise speed.
-    pub fn gradients(&self) -> Gradients {
+    pub(crate) fn gradients(&self) -> Gradients {
         Gradients {
             up: self.climb_m_s / self.horizontal_m_s,
             down: self.descent_m_s / self.horizontal_m_s,
@@ -83,7 +83,7 @@ impl SlopeLimits {
     /// cruise speed, beyond [`SLOPE_TOLERANCE_M`]; `None` when it is not. A move in place
     /// (`horizontal_m` 0: a take-off, a band's step) is vertical, flown at the climb or descent
     /// speed without a cruise to keep up with: not a slope.
-    pub fn excess_m(&self, horizontal_m: f64, rise_m: f64) -> Option<f64> {
+    pub(crate) fn excess_m(&self, horizontal_m: f64, rise_m: f64) -> Option<f64> {
         if horizontal_m <= 0.0 {
             return None;
         }
@@ -94,7 +94,7 @@ impl SlopeLimits {
     }
 
     /// The leg from `from_seq` to `to_seq` as a [`SteepLeg`] when it breaks the rule.
-    pub fn steep_leg(
+    pub(crate) fn steep_leg(
         &self,
         (from_seq, to_seq): (u16, u16),
         horizontal_m: f64,
@@ -124,7 +124,7 @@ impl SlopeLimits {
 /// home-relative altitudes; a terrain-relative item (whose height needs the ground) ends the chain.
 /// NAV_LAND flies to its position at the altitude it has (its descent is the landing's); the
 /// horizontal speed is `vehicle`'s cruise until a DO_CHANGE_SPEED sets another.
-pub fn steep_item_legs(items: &[MissionItem], vehicle: SlopeLimits) -> Vec<SteepLeg> {
+pub(crate) fn steep_item_legs(items: &[MissionItem], vehicle: SlopeLimits) -> Vec<SteepLeg> {
     let home_m = items.first().map_or(0.0, |h| f64::from(h.alt_m));
     let mut limits = vehicle;
     let mut last: Option<(u16, LatLon, f64)> = None;
@@ -170,7 +170,7 @@ pub fn steep_item_legs(items: &[MissionItem], vehicle: SlopeLimits) -> Vec<Steep
 /// at least as high as the next less what the vehicle climbs over the leg between; then forwards,
 /// each at least as high as the one before less what it descends. The second pass never makes a
 /// climb steeper (it raises the low end of descents only), so both hold at the end.
-pub fn raise_to_slopes(alt_m: &mut [f64], horizontal_m: &[f64], gradients: Gradients) {
+pub(crate) fn raise_to_slopes(alt_m: &mut [f64], horizontal_m: &[f64], gradients: Gradients) {
     debug_assert_eq!(horizontal_m.len() + 1, alt_m.len().max(1));
     // A move in place is vertical, not a slope (see `SlopeLimits::excess_m`): it bounds nothing.
     for k in (0..horizontal_m.len()).rev() {

@@ -43,7 +43,7 @@ pub enum ItemError {
 }
 
 /// Whether a frame's x/y are latitude/longitude (the non-INT and INT global frames).
-pub fn is_global(frame: Frame) -> bool {
+pub(crate) fn is_global(frame: Frame) -> bool {
     matches!(
         frame.canonical(),
         Frame::GLOBAL | Frame::GLOBAL_RELATIVE_ALT | Frame::GLOBAL_TERRAIN_ALT
@@ -53,13 +53,13 @@ pub fn is_global(frame: Frame) -> bool {
 /// The four commands whose x/y are not latitude/longitude and travel unscaled (`DO_DIGICAM_CONFIGURE`,
 /// `DO_DIGICAM_CONTROL`, `DO_GIMBAL_MANAGER_PITCHYAW`, `NAV_ATTITUDE_TIME`), as ArduPilot and
 /// MAVProxy treat them.
-pub fn raw_xy(command: Command) -> bool {
+pub(crate) fn raw_xy(command: Command) -> bool {
     matches!(command.0, 202 | 203 | 1000 | 42703)
 }
 
 /// Commands whose params 5-7 are a position (MAVLink's `hasLocation`): the NAV commands that fly to
 /// or around a point, the ROI commands, DO_REPOSITION and DO_SET_HOME.
-pub fn has_location(command: Command) -> bool {
+pub(crate) fn has_location(command: Command) -> bool {
     // NAV_WAYPOINT, LOITER_UNLIM, LOITER_TURNS, LOITER_TIME, LAND, TAKEOFF, FOLLOW, LOITER_TO_ALT,
     // NAV_ROI, PATHPLANNING, SPLINE_WAYPOINT, VTOL_TAKEOFF, VTOL_LAND, PAYLOAD_PLACE, DO_SET_HOME,
     // DO_REPOSITION, DO_SET_ROI_LOCATION, DO_SET_ROI.
@@ -76,7 +76,7 @@ pub fn has_location(command: Command) -> bool {
 ///   DO_REPOSITION: "NaN to use the current system yaw heading mode";
 /// * param 4 (xtrack) of LOITER_TURNS, LOITER_TIME and LOITER_TO_ALT: the system's default exit;
 /// * params 3 (approach altitude) and 7 (altitude) of NAV_VTOL_LAND: unspecified / system default.
-pub fn nan_means_default(command: Command, index: usize) -> bool {
+pub(crate) fn nan_means_default(command: Command, index: usize) -> bool {
     match index {
         4 => matches!(command.0, 16 | 17 | 18 | 19 | 21 | 22 | 31 | 84 | 85 | 192),
         3 | 7 => command.0 == 85,
@@ -174,7 +174,7 @@ impl ItemProblem {
 }
 
 /// Checks one item.
-pub fn validate_item(item: &MissionItem) -> Result<(), ItemProblem> {
+pub(crate) fn validate_item(item: &MissionItem) -> Result<(), ItemProblem> {
     if MavFrame::from_u8(item.frame.0).is_none() {
         return Err(ItemProblem::Frame(item.frame.0));
     }
@@ -222,7 +222,7 @@ pub fn validate_item(item: &MissionItem) -> Result<(), ItemProblem> {
 }
 
 /// Checks a whole mission (seq 0 = home): the count, the numbering and every item.
-pub fn validate_items(items: &[MissionItem]) -> Result<(), ItemError> {
+pub(crate) fn validate_items(items: &[MissionItem]) -> Result<(), ItemError> {
     if items.len() > usize::from(u16::MAX) {
         return Err(ItemError::TooMany { count: items.len() });
     }

@@ -62,17 +62,17 @@ pub fn turning_points(cells: &[Cell]) -> Vec<Cell> {
 
 /// What a straight leg between two cells flies over.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LegTerrain {
+pub(crate) struct LegTerrain {
     /// Highest terrain within the leg's corridor, metres AMSL.
-    pub highest_m: f64,
+    pub(crate) highest_m: f64,
     /// The first obstacle cell within the corridor, if any.
     pub obstacle: Option<Cell>,
     /// Whether the corridor reaches beyond the grid.
-    pub leaves_grid: bool,
+    pub(crate) leaves_grid: bool,
 }
 
 /// The terrain and obstacles under the straight leg between the centres of `a` and `b`.
-pub fn leg_terrain(grid: &Grid, a: Cell, b: Cell) -> LegTerrain {
+pub(crate) fn leg_terrain(grid: &Grid, a: Cell, b: Cell) -> LegTerrain {
     let cor = corridor(
         GridPoint::centre(a),
         GridPoint::centre(b),

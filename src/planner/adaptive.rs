@@ -5,7 +5,7 @@
 ///
 /// At the goal itself (`d_je == 0`) μ is +∞: in Eq. (6) the goal then takes all the probability, so
 /// an ant next to the goal always steps onto it.
-pub fn adaptive_factor(d_aj: f64, d_je: f64, a: f64, b: f64) -> f64 {
+pub(crate) fn adaptive_factor(d_aj: f64, d_je: f64, a: f64, b: f64) -> f64 {
     if d_je <= 0.0 {
         return f64::INFINITY;
     }

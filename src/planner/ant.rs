@@ -17,9 +17,9 @@ use crate::planner::transition::roulette_masked;
 /// One cell's weights of Eq. (6), τ^α·η^β·μ, for a move that turns (or leaves the start) and for
 /// one that keeps the previous direction; 0 when infeasible. Side by side: a step reads one block.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Ready {
+pub(crate) struct Ready {
     /// Weight of each move when it turns (on the start cell: with no heading).
-    pub turn: [f64; 8],
+    pub(crate) turn: [f64; 8],
     /// Weight of each move when it keeps the previous direction.
     pub straight: [f64; 8],
 }
@@ -51,12 +51,12 @@ impl Frame {
     }
 
     /// The padded index of cell index `i`.
-    pub fn pad(&self, i: usize) -> usize {
+    pub(crate) fn pad(&self, i: usize) -> usize {
         (i / self.cols + 1) * (self.cols + 2) + i % self.cols + 1
     }
 
     /// Cells of the padded grid of `rows` rows.
-    pub fn padded_len(&self, rows: usize) -> usize {
+    pub(crate) fn padded_len(&self, rows: usize) -> usize {
         (rows + 2) * (self.cols + 2)
     }
 }
@@ -80,17 +80,17 @@ static LANES: [[u64; 8]; 256] = {
 
 /// What every ant reads: the colony's tables for the walk, refreshed between iterations.
 #[derive(Debug, Clone)]
-pub struct Tables {
+pub(crate) struct Tables {
     /// The start's cell index.
     pub start: usize,
     /// The goal's cell index.
     pub goal: usize,
     /// Per cell: the direction of a move onto the goal when μ is infinite there (Eq. 5), else 8.
-    pub goal_dir: Vec<u8>,
+    pub(crate) goal_dir: Vec<u8>,
     /// Per cell: the weights of Eq. (6).
     pub ready: Vec<Ready>,
     /// Per padded cell: bit k set when move k is feasible.
-    pub feasible: Vec<u8>,
+    pub(crate) feasible: Vec<u8>,
     /// The grid's index arithmetic.
     pub frame: Frame,
 }
@@ -98,7 +98,7 @@ pub struct Tables {
 /// Where an ant stands: its cell index, its padded index and its heading (bit k set when the last
 /// step went in direction k; 0 at the start). Kept by value, so that it lives in registers.
 #[derive(Debug, Clone, Copy)]
-pub struct Pos {
+pub(crate) struct Pos {
     cur: usize,
     pc: usize,
     heading: usize,
@@ -106,9 +106,9 @@ pub struct Pos {
 
 /// One ant's buffers, reused from ant to ant: its walk and its tabu list.
 #[derive(Debug, Clone, Default)]
-pub struct Lane {
+pub(crate) struct Lane {
     /// The walk so far.
-    pub walk: Walk,
+    pub(crate) walk: Walk,
     /// Per padded cell: bit k set when move k is feasible and leads to a cell not yet visited.
     open: Vec<u8>,
 }

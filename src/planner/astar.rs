@@ -22,7 +22,7 @@ pub fn shortest_path(grid: &Grid, start: Cell, goal: Cell) -> Option<(Vec<Cell>,
 }
 
 /// [`shortest_path`] through cells for which `inside` holds only (start and goal must satisfy it).
-pub fn shortest_path_within(
+pub(crate) fn shortest_path_within(
     grid: &Grid,
     start: Cell,
     goal: Cell,
@@ -35,7 +35,7 @@ pub fn shortest_path_within(
 const EXPANSIONS_PER_CHECK: usize = 4096;
 
 /// [`shortest_path`] that stops with [`Stopped`] once `budget` runs out.
-pub fn shortest_path_within_budget(
+pub(crate) fn shortest_path_within_budget(
     grid: &Grid,
     start: Cell,
     goal: Cell,

@@ -25,7 +25,7 @@ pub struct Stopped {
     /// Work done when it stopped, in `unit`s.
     pub done: usize,
     /// What `done` counts: "iterations" (colony), "A* expansions".
-    pub unit: &'static str,
+    pub(crate) unit: &'static str,
     /// Why.
     pub reason: StopReason,
 }
@@ -64,7 +64,7 @@ impl Budget {
     }
 
     /// Also stops once `flag` is true.
-    pub fn with_stop(mut self, flag: Arc<AtomicBool>) -> Budget {
+    pub(crate) fn with_stop(mut self, flag: Arc<AtomicBool>) -> Budget {
         self.stop = Some(flag);
         self
     }

@@ -26,31 +26,31 @@ use crate::terrain::{Cell, Grid};
 
 /// Which parts of the algorithm are on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Features {
+pub(crate) struct Features {
     /// η includes 1/d(i, j) (Eq. 12); off for the baseline.
-    pub inverse_distance: bool,
+    pub(crate) inverse_distance: bool,
     /// The adaptive factor μ of Eq. (5) multiplies the weights of Eq. (6).
-    pub adaptive_factor: bool,
+    pub(crate) adaptive_factor: bool,
     /// Pheromone stays within [τ_min, τ_max] (Eqs. 10-11).
-    pub bounded_pheromone: bool,
+    pub(crate) bounded_pheromone: bool,
     /// ρ shrinks by σ each iteration down to ρ_min.
-    pub shrinking_evaporation: bool,
+    pub(crate) shrinking_evaporation: bool,
     /// Refined: every ant's path is tightened by [`shortcut`] before it is scored and deposited.
-    pub shortcut_paths: bool,
+    pub(crate) shortcut_paths: bool,
     /// Refined: the best-so-far path deposits `cfg.elite` ants' worth each iteration.
-    pub elite_deposit: bool,
+    pub(crate) elite_deposit: bool,
     /// Refined: the best-so-far path is re-optimised window by window each iteration ([`reoptimise`]).
-    pub window_reoptimise: bool,
+    pub(crate) window_reoptimise: bool,
     /// Refined: moves into cells on no simple start–goal path ([`crate::planner::pockets`]) are
     /// closed before any ant walks: the same paths, without the dead ends they lead into.
-    pub prune_pockets: bool,
+    pub(crate) prune_pockets: bool,
     /// Refined: the run stops once the best has not improved for `cfg.stall_iterations` iterations.
-    pub stop_on_stall: bool,
+    pub(crate) stop_on_stall: bool,
 }
 
 impl Features {
     /// The paper's improved algorithm.
-    pub const IMPROVED: Features = Features {
+    pub(crate) const IMPROVED: Features = Features {
         inverse_distance: true,
         adaptive_factor: true,
         bounded_pheromone: true,
@@ -62,7 +62,7 @@ impl Features {
         stop_on_stall: false,
     };
     /// Li Li et al.'s multi-heuristic algorithm \[25\] as the paper describes it.
-    pub const BASELINE: Features = Features {
+    pub(crate) const BASELINE: Features = Features {
         inverse_distance: false,
         adaptive_factor: false,
         bounded_pheromone: false,
@@ -75,7 +75,7 @@ impl Features {
     };
     /// The product's refined colony: the improved algorithm plus the shortcut and the elite deposit
     /// (and geodesic [`Distances`], chosen by the caller).
-    pub const REFINED: Features = Features {
+    pub(crate) const REFINED: Features = Features {
         shortcut_paths: true,
         elite_deposit: true,
         window_reoptimise: true,
@@ -87,16 +87,16 @@ impl Features {
 
 /// Distances the heuristics measure, in cells, per cell index.
 #[derive(Debug, Clone)]
-pub struct Distances {
+pub(crate) struct Distances {
     /// Distance from each cell to the goal (φ of Eq. 2, d_jE of Eq. 5).
-    pub to_goal: Vec<f64>,
+    pub(crate) to_goal: Vec<f64>,
     /// Distance from the start to each cell (d_Aj of Eq. 5).
-    pub from_start: Vec<f64>,
+    pub(crate) from_start: Vec<f64>,
 }
 
 impl Distances {
     /// Straight-line distances between cell centres, as the paper uses.
-    pub fn euclidean(grid: &Grid, start: Cell, goal: Cell) -> Self {
+    pub(crate) fn euclidean(grid: &Grid, start: Cell, goal: Cell) -> Self {
         let cells = (0..grid.len()).map(|i| grid.cell_at(i));
         Self {
             to_goal: cells.clone().map(|c| euclid(c, goal)).collect(),
@@ -111,14 +111,14 @@ pub struct Walk {
     /// Cell indices, start first.
     pub path: Vec<u32>,
     /// The direction of each step (`path.len() − 1` of them).
-    pub dirs: Vec<Direction>,
+    pub(crate) dirs: Vec<Direction>,
     /// Steps back out of dead ends.
     pub dead_ends: usize,
 }
 
 /// What a colony run found.
 #[derive(Debug, Clone)]
-pub struct ColonyOutcome {
+pub(crate) struct ColonyOutcome {
     /// The best path over all iterations (lowest S), start first.
     pub best: Vec<Cell>,
     /// Its measures.
@@ -133,7 +133,7 @@ pub struct ColonyOutcome {
 
 /// A run's colony: the fixed parts of Eq. (6) per cell and direction ([`Direction::ALL`] order), the
 /// pheromone, and the [`Tables`] the ants walk on.
-pub struct Colony<'a> {
+pub(crate) struct Colony<'a> {
     grid: &'a Grid,
     cfg: &'a PlannerConfig,
     features: Features,
@@ -263,12 +263,12 @@ impl<'a> Colony<'a> {
     }
 
     /// The pheromone field (for tests and diagnostics).
-    pub fn pheromone(&self) -> &Pheromone {
+    pub(crate) fn pheromone(&self) -> &Pheromone {
         &self.pheromone
     }
 
     /// One ant walks from the start to the goal (Step 3 of Section 5.1), reusing `walk`'s buffers.
-    pub fn walk<R: Rng + ?Sized>(&self, rng: &mut R, walk: &mut Walk) {
+    pub(crate) fn walk<R: Rng + ?Sized>(&self, rng: &mut R, walk: &mut Walk) {
         let tables = &self.tables;
         let mut lane = Lane::default();
         std::mem::swap(&mut lane.walk, walk);
@@ -410,7 +410,7 @@ impl<'a> Colony<'a> {
     /// the elite deposit and the window re-optimisation on, the colony refines around it, and the
     /// result is never worse by S. An unset `cfg.stall_iterations` is then
     /// [`DEFAULT_STALL_ITERATIONS`].
-    pub fn run_from<R: Rng + ?Sized>(
+    pub(crate) fn run_from<R: Rng + ?Sized>(
         &mut self,
         known: Option<Walk>,
         rng: &mut R,
@@ -501,9 +501,9 @@ impl<'a> Colony<'a> {
 const LANES: usize = 2;
 
 /// Ants launched between two looks at the budget within an iteration.
-pub const ANTS_PER_CHECK: usize = 256;
+pub(crate) const ANTS_PER_CHECK: usize = 256;
 /// Rounds of steps (one step of each walking ant) between two looks at the budget mid-walk.
-pub const STEPS_PER_CHECK: usize = 1 << 16;
+pub(crate) const STEPS_PER_CHECK: usize = 1 << 16;
 
 /// [`Colony::score`], with the parts it needs.
 fn score_walk(grid: &Grid, cfg: &PlannerConfig, walk: &Walk) -> PathScore {

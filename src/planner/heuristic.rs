@@ -15,13 +15,19 @@ const TIE_GUARD: f64 = 0.001;
 ///
 /// `dist_to_goal` is dis(j, E) for neighbour j, `max`/`min` its extremes over the feasible neighbours of i.
 /// The closest neighbour scores ≈ γ1·g1, the farthest 0.
-pub fn distance_correction(dist_to_goal: f64, max: f64, min: f64, gamma1: f64, g1: f64) -> f64 {
+pub(crate) fn distance_correction(
+    dist_to_goal: f64,
+    max: f64,
+    min: f64,
+    gamma1: f64,
+    g1: f64,
+) -> f64 {
     (max - dist_to_goal) / (max - min + TIE_GUARD) * gamma1 * g1
 }
 
 /// Where the ant came from, for the safety function of Eq. (3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Heading {
+pub(crate) enum Heading {
     /// The ant stands on the start cell: no previous direction.
     AtStart,
     /// The ant reached the current cell moving in this direction.
@@ -33,7 +39,7 @@ pub enum Heading {
 /// * u / J(allowed_i) at the start (no previous direction),
 /// * θ·u when the step i→j keeps the direction v→i,
 /// * (1 − θ)·u / J(allowed_i) when it turns.
-pub fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: f64) -> f64 {
+pub(crate) fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: f64) -> f64 {
     let j = allowed.max(1) as f64;
     match heading {
         Heading::AtStart => u / j,
@@ -46,7 +52,7 @@ pub fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: 
 ///
 /// `climb_m` is |h(i) − h(j)|, `max`/`min` its extremes over the feasible neighbours of i (metres).
 /// The gentlest step scores ≈ γ2 + g2, the steepest g2.
-pub fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64 {
+pub(crate) fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64 {
     (max - climb_m) / (max - min + TIE_GUARD) * gamma2 + g2
 }
 
@@ -62,21 +68,21 @@ pub fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) 
 
 /// The parameters Eqs. (2)-(4) and (12) need.
 #[derive(Debug, Clone, Copy)]
-pub struct HeuristicParams {
+pub(crate) struct HeuristicParams {
     /// γ1 of Eq. (2).
-    pub gamma1: f64,
+    pub(crate) gamma1: f64,
     /// g1 of Eq. (2).
-    pub g1: f64,
+    pub(crate) g1: f64,
     /// γ2 of Eq. (4).
-    pub gamma2: f64,
+    pub(crate) gamma2: f64,
     /// g2 of Eq. (4).
-    pub g2: f64,
+    pub(crate) g2: f64,
     /// u of Eq. (3).
     pub u: f64,
     /// θ of Eq. (3).
-    pub theta: f64,
+    pub(crate) theta: f64,
     /// Whether η includes 1/d(i, j) (the improved algorithm) or not (the baseline).
-    pub with_inverse_distance: bool,
+    pub(crate) with_inverse_distance: bool,
 }
 
 /// One cell's feasible moves and their η, computed once per plan.
@@ -84,7 +90,7 @@ pub struct HeuristicParams {
 /// Everything in η except r depends only on (i, j); r takes one of three values per cell. So a cell
 /// keeps, per direction, η for "straight on", "turning" and "at the start".
 #[derive(Debug, Clone, Copy)]
-pub struct CellHeuristic {
+pub(crate) struct CellHeuristic {
     /// The feasible moves as (direction, neighbour index, step length in cells), the first `count`.
     moves: [(Direction, u32, f64); 8],
     count: u8,
@@ -164,7 +170,7 @@ fn min_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Euclidean distance in cells between two cell centres.
 #[inline]
-pub fn euclid(a: Cell, b: Cell) -> f64 {
+pub(crate) fn euclid(a: Cell, b: Cell) -> f64 {
     let dr = a.row as f64 - b.row as f64;
     let dc = a.col as f64 - b.col as f64;
     dr.hypot(dc)

@@ -8,32 +8,30 @@
 //! the product's additions in [`refined`], and at DEM scale in [`corridor`]; the optimum in [`astar`].
 //! A [`Problem`] (grid, start, goal, configuration) is checked once and plans with any of them.
 
-pub mod adaptive;
-pub mod ant;
+pub(crate) mod adaptive;
+pub(crate) mod ant;
 pub mod astar;
 pub mod budget;
 pub mod colony;
-pub mod corridor;
+pub(crate) mod corridor;
 mod error;
-pub mod heuristic;
+pub(crate) mod heuristic;
 pub mod index;
 pub mod moves;
 mod params;
-pub mod pheromone;
-pub mod pockets;
+pub(crate) mod pheromone;
+pub(crate) mod pockets;
 mod problem;
-pub mod refined;
+pub(crate) mod refined;
 mod result;
-pub mod transition;
+pub(crate) mod transition;
 pub mod trials;
 pub mod turn_astar;
 
-pub use budget::{Budget, StopReason, Stopped};
+pub use budget::{Budget, Stopped};
 pub use error::PlanError;
-pub use params::{
-    Algorithm, ParamError, PlannerConfig, StartPath, DEFAULT_STALL_ITERATIONS, MAX_ANTS,
-    MAX_ITERATIONS, MAX_WALKS, MAX_WORK,
-};
+pub(crate) use params::DEFAULT_STALL_ITERATIONS;
+pub use params::{Algorithm, ParamError, PlannerConfig, StartPath};
 pub use problem::Problem;
 pub use result::{IterationStats, PlanResult};
 

@@ -81,13 +81,13 @@ impl Direction {
 
     /// Whether the direction is diagonal (odd in the paper's numbering).
     #[inline]
-    pub fn is_diagonal(self) -> bool {
+    pub(crate) fn is_diagonal(self) -> bool {
         (self as u8).is_multiple_of(2)
     }
 
     /// Step length in cells: 1 orthogonally, √2 diagonally (Eq. 1 for a feasible step).
     #[inline]
-    pub fn step_cells(self) -> f64 {
+    pub(crate) fn step_cells(self) -> f64 {
         if self.is_diagonal() {
             SQRT_2
         } else {
@@ -103,7 +103,7 @@ impl Direction {
     }
 
     /// For a diagonal, the two orthogonal directions beside it (Step 4); `None` for orthogonal ones.
-    pub fn flanks(self) -> Option<(Direction, Direction)> {
+    pub(crate) fn flanks(self) -> Option<(Direction, Direction)> {
         use Direction::*;
         // A table for the same reason as in [`Direction::offset`].
         const FLANKS: [Option<(Direction, Direction)>; 8] = [
@@ -122,7 +122,7 @@ impl Direction {
 
 /// The neighbour of `cell` in direction `d`, if it is on the grid (Step 2).
 #[inline]
-pub fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
+pub(crate) fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
     let (dr, dc) = d.offset();
     let r = cell.row.checked_add_signed(dr)?;
     let c = cell.col.checked_add_signed(dc)?;
@@ -131,7 +131,7 @@ pub fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
 
 /// `dis(i, j)` of Eq. (1) after Steps 1-4: the step length in cells, or `None` for ∞ (infeasible).
 #[inline]
-pub fn dis(grid: &Grid, cell: Cell, d: Direction) -> Option<f64> {
+pub(crate) fn dis(grid: &Grid, cell: Cell, d: Direction) -> Option<f64> {
     let next = neighbour(grid, cell, d)?;
     if grid.is_blocked(next) {
         return None;
@@ -190,7 +190,7 @@ pub fn is_valid_path(grid: &Grid, path: &[Cell]) -> bool {
 }
 
 /// Length of a path in cells (orthogonal 1, diagonal √2). Non-adjacent pairs count their Euclidean distance.
-pub fn path_length_cells(path: &[Cell]) -> f64 {
+pub(crate) fn path_length_cells(path: &[Cell]) -> f64 {
     path.windows(2)
         .map(|w| {
             let dr = w[1].row as f64 - w[0].row as f64;

@@ -190,7 +190,7 @@ pub struct PlannerConfig {
 }
 
 /// `stall_iterations` when unset and the colony starts from a known path.
-pub const DEFAULT_STALL_ITERATIONS: usize = 10;
+pub(crate) const DEFAULT_STALL_ITERATIONS: usize = 10;
 
 /// What refined starts from (`start_path`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -213,15 +213,15 @@ impl Default for PlannerConfig {
 }
 
 /// Most ants per iteration (`ants`).
-pub const MAX_ANTS: usize = 10_000;
+pub(crate) const MAX_ANTS: usize = 10_000;
 /// Most iterations (`iterations`).
-pub const MAX_ITERATIONS: usize = 10_000;
+pub(crate) const MAX_ITERATIONS: usize = 10_000;
 /// Most ant walks of one plan, `ants × iterations` (the paper's 50 × 30 is 1 500).
-pub const MAX_WALKS: usize = 1_000_000;
+pub(crate) const MAX_WALKS: usize = 1_000_000;
 /// Most `ants × iterations × cells` of one colony plan over a grid of `cells` cells: each walk may
 /// visit every cell and each iteration updates the pheromone of every cell's moves, so this bounds the
 /// planning time on large grids (50 × 30 over 200 × 200 cells is 6·10⁷).
-pub const MAX_WORK: u64 = 20_000_000_000;
+pub(crate) const MAX_WORK: u64 = 20_000_000_000;
 
 /// A planner parameter out of range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -236,7 +236,7 @@ pub struct ParamError {
 impl PlannerConfig {
     /// α in force: the configured value, else 2 for improved and baseline and 1 for refined
     /// (chosen by the sweeps reported in the README).
-    pub fn alpha(&self) -> f64 {
+    pub(crate) fn alpha(&self) -> f64 {
         self.alpha.unwrap_or(match self.algorithm {
             Algorithm::Refined => 1.0,
             _ => 2.0,
@@ -244,7 +244,7 @@ impl PlannerConfig {
     }
 
     /// β in force: the configured value, else 1 for improved and baseline and 3 for refined.
-    pub fn beta(&self) -> f64 {
+    pub(crate) fn beta(&self) -> f64 {
         self.beta.unwrap_or(match self.algorithm {
             Algorithm::Refined => 3.0,
             _ => 1.0,
@@ -253,7 +253,7 @@ impl PlannerConfig {
 
     /// [`PlannerConfig::validate`], and for the colony algorithms the work bound over a grid of
     /// `cells` cells: `ants × iterations × cells ≤` [`MAX_WORK`].
-    pub fn validate_for_grid(&self, cells: usize) -> Result<(), ParamError> {
+    pub(crate) fn validate_for_grid(&self, cells: usize) -> Result<(), ParamError> {
         self.validate()?;
         if self.algorithm == Algorithm::Astar {
             return Ok(());

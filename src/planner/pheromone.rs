@@ -6,7 +6,7 @@ use crate::planner::moves::Direction;
 
 /// Pheromone τ on each directed move (cell, direction), all starting at τ(0).
 #[derive(Debug, Clone)]
-pub struct Pheromone {
+pub(crate) struct Pheromone {
     tau: Vec<f64>,
     /// τ^α for each move, kept in step with `tau` so that an ant's step needs no power.
     tau_alpha: Vec<f64>,
@@ -16,7 +16,7 @@ pub struct Pheromone {
 
 /// The bounds of Eqs. (10)-(11).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bounds {
+pub(crate) struct Bounds {
     /// τ_min: no move's pheromone falls below it.
     pub min: f64,
     /// τ_max: no move's pheromone exceeds it.
@@ -36,7 +36,7 @@ impl Pheromone {
 
     /// \[τ\]^α of the eight moves from cell index `i`, in [`Direction::ALL`] order.
     #[inline]
-    pub fn weighted_row(&self, i: usize) -> &[f64; 8] {
+    pub(crate) fn weighted_row(&self, i: usize) -> &[f64; 8] {
         self.tau_alpha[i * 8..i * 8 + 8]
             .try_into()
             .expect("eight directions per cell")
@@ -56,7 +56,7 @@ impl Pheromone {
 
     /// Eq. (8): adds Δτ = Q / S_k to every move of an ant's path (given as cell indices, start first),
     /// to be applied by the next [`Pheromone::update`]. `weight` scales the deposit (1 for an ant).
-    pub fn deposit(&mut self, path: &[u32], dirs: &[Direction], amount: f64) {
+    pub(crate) fn deposit(&mut self, path: &[u32], dirs: &[Direction], amount: f64) {
         debug_assert_eq!(path.len(), dirs.len() + 1);
         for (i, d) in path.iter().zip(dirs) {
             self.delta[*i as usize * 8 + d.index()] += amount;
@@ -94,7 +94,7 @@ impl Pheromone {
 }
 
 /// The evaporation factor after an iteration: σ·ρ when that stays above ρ_min, else ρ_min.
-pub fn next_rho(rho: f64, sigma: f64, rho_min: f64) -> f64 {
+pub(crate) fn next_rho(rho: f64, sigma: f64, rho_min: f64) -> f64 {
     let shrunk = sigma * rho;
     if shrunk > rho_min {
         shrunk

@@ -16,7 +16,7 @@ const NONE: u32 = u32::MAX;
 /// Per cell index: whether the cell lies on some simple path from `start` to `goal` over the moves of
 /// `next` (a [`crate::planner::moves::neighbour_table`]; moves are symmetric). Cells the start cannot
 /// reach are false; `start` and `goal` are always true.
-pub fn on_simple_paths(next: &[[u32; 8]], start: usize, goal: usize) -> Vec<bool> {
+pub(crate) fn on_simple_paths(next: &[[u32; 8]], start: usize, goal: usize) -> Vec<bool> {
     let n = next.len();
     let mut useful = vec![false; n];
     if start >= n || goal >= n {

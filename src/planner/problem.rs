@@ -63,7 +63,11 @@ impl<'g> Problem<'g> {
 
     /// The same cells with `algorithm` and `seed` (the parameters checked again: their bounds
     /// depend on the algorithm). It searches its own optimum, so that a run's time is its own.
-    pub fn variant(&self, algorithm: Algorithm, seed: u64) -> Result<Problem<'g>, PlanError> {
+    pub(crate) fn variant(
+        &self,
+        algorithm: Algorithm,
+        seed: u64,
+    ) -> Result<Problem<'g>, PlanError> {
         let cfg = PlannerConfig {
             algorithm,
             seed,
@@ -109,7 +113,7 @@ impl<'g> Problem<'g> {
 
     /// [`Problem::plan`] drawing randomness from `rng` (the same RNG state gives the same path;
     /// the configuration's seed is then only reported).
-    pub fn plan_with_rng<R: Rng + ?Sized>(
+    pub(crate) fn plan_with_rng<R: Rng + ?Sized>(
         &self,
         rng: &mut R,
         budget: &Budget,

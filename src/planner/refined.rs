@@ -26,7 +26,7 @@ use crate::terrain::{Cell, Grid};
 
 /// Reusable buffers for [`shortcut`], which runs once per ant.
 #[derive(Debug, Clone, Default)]
-pub struct ShortcutScratch {
+pub(crate) struct ShortcutScratch {
     /// 1 + the position on the path being cut of each cell index, 0 off the path (and left all 0).
     position: Vec<u32>,
     path: Vec<u32>,
@@ -36,7 +36,7 @@ pub struct ShortcutScratch {
 /// Cuts every detour of a walk: from each cell, jumps to the last later cell of the path that is a
 /// feasible move away. The result is a valid path from the same start to the same goal, never longer.
 /// `next` is the grid's [`moves::neighbour_table`]; the walk must not repeat a cell.
-pub fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut ShortcutScratch) {
+pub(crate) fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut ShortcutScratch) {
     let path = &walk.path;
     if path.len() < 3 {
         return;
@@ -79,14 +79,14 @@ pub fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut ShortcutScratc
 }
 
 /// Cells per window of [`reoptimise`].
-pub const WINDOW_CELLS: usize = 16;
+pub(crate) const WINDOW_CELLS: usize = 16;
 /// Cells added around a window's bounding box in which [`reoptimise`] may reroute.
 const WINDOW_MARGIN: usize = 3;
 
 /// One sweep of window re-optimisation over a walk (cell indices). Returns the shorter walk, or
 /// `None` when no window could be shortened. The result is a valid simple path with the same ends.
 /// `next` is the grid's [`moves::neighbour_table`]. `budget` is checked once per window.
-pub fn reoptimise(
+pub(crate) fn reoptimise(
     grid: &Grid,
     next: &[[u32; 8]],
     walk: &Walk,
@@ -158,7 +158,7 @@ pub(crate) fn remove_loops(path: &mut Vec<Cell>) {
 
 /// Geodesic distances for φ and μ: shortest feasible-move distances to the goal and from the start.
 /// Cells that cannot reach the goal get a large finite distance, so that Eq. (2) stays finite.
-pub fn geodesic_distances(grid: &Grid, start: Cell, goal: Cell) -> Distances {
+pub(crate) fn geodesic_distances(grid: &Grid, start: Cell, goal: Cell) -> Distances {
     let cap = |mut v: Vec<f64>| {
         let far = 2.0 * grid.len() as f64;
         v.iter_mut()

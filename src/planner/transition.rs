@@ -4,13 +4,13 @@ use rand::Rng;
 
 /// One candidate's unnormalised weight in Eq. (6): \[τ_ij\]^α · \[η_ij\]^β · μ_ij (μ = 1 for the baseline).
 #[inline]
-pub fn weight(tau: f64, eta: f64, mu: f64, alpha: f64, beta: f64) -> f64 {
+pub(crate) fn weight(tau: f64, eta: f64, mu: f64, alpha: f64, beta: f64) -> f64 {
     pow(tau, alpha) * pow(eta, beta) * mu
 }
 
 /// x^e with fast paths for the small whole exponents that parameters usually take.
 #[inline]
-pub fn pow(x: f64, e: f64) -> f64 {
+pub(crate) fn pow(x: f64, e: f64) -> f64 {
     if e == 1.0 {
         x
     } else if e == 2.0 {
@@ -27,7 +27,7 @@ pub fn pow(x: f64, e: f64) -> f64 {
 }
 
 /// Eq. (6) normalised: each weight divided by their sum.
-pub fn probabilities(weights: &[f64]) -> Vec<f64> {
+pub(crate) fn probabilities(weights: &[f64]) -> Vec<f64> {
     let sum: f64 = weights.iter().sum();
     weights.iter().map(|w| w / sum).collect()
 }
@@ -35,7 +35,7 @@ pub fn probabilities(weights: &[f64]) -> Vec<f64> {
 /// [`roulette`] for finite weights whose `sum` the caller already has (the ant's inner loop).
 /// Degenerate sums (0, NaN, ∞) fall back to a uniform choice.
 #[inline]
-pub fn roulette_with_sum<R: Rng + ?Sized>(weights: &[f64], sum: f64, rng: &mut R) -> usize {
+pub(crate) fn roulette_with_sum<R: Rng + ?Sized>(weights: &[f64], sum: f64, rng: &mut R) -> usize {
     if !(sum.is_finite() && sum > 0.0) {
         return rng.random_range(0..weights.len());
     }
@@ -58,7 +58,11 @@ pub fn roulette_with_sum<R: Rng + ?Sized>(weights: &[f64], sum: f64, rng: &mut R
 /// [`roulette_with_sum`], which this matches but for ties within rounding. Degenerate weights
 /// (all 0, NaN, an overflowing sum) give a uniform choice among the candidates.
 #[inline]
-pub fn roulette_masked<R: Rng + ?Sized>(weights: &[f64; 8], open: u32, rng: &mut R) -> usize {
+pub(crate) fn roulette_masked<R: Rng + ?Sized>(
+    weights: &[f64; 8],
+    open: u32,
+    rng: &mut R,
+) -> usize {
     debug_assert!(open != 0 && open < 256);
     let w = weights;
     let (p01, p23, p45, p67) = (w[0] + w[1], w[2] + w[3], w[4] + w[5], w[6] + w[7]);
@@ -105,7 +109,7 @@ pub fn roulette_masked<R: Rng + ?Sized>(weights: &[f64; 8], open: u32, rng: &mut
 /// An infinite weight (μ at the goal) wins outright. If the weights carry no information (all zero,
 /// or a NaN from degenerate parameters), the choice is uniform, so an ant never stalls.
 /// `weights` must not be empty.
-pub fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
+pub(crate) fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
     debug_assert!(!weights.is_empty());
     if let Some(i) = weights.iter().position(|w| w.is_infinite()) {
         return i;

@@ -21,7 +21,7 @@ const RAMP: [(f64, Rgb); 6] = [
 pub const OBSTACLE: Rgb = [40, 40, 46];
 
 /// The colour of elevation fraction `t` (0 = lowest cell, 1 = highest); clamped.
-pub fn ramp(t: f64) -> Rgb {
+pub(crate) fn ramp(t: f64) -> Rgb {
     let t = if t.is_finite() {
         t.clamp(0.0, 1.0)
     } else {
@@ -40,12 +40,12 @@ pub fn ramp(t: f64) -> Rgb {
 }
 
 /// `c` as `#rrggbb`.
-pub fn hex(c: Rgb) -> String {
+pub(crate) fn hex(c: Rgb) -> String {
     format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])
 }
 
 /// The colour of an algorithm's path: strong hues that stand apart from the terrain ramp.
-pub fn algorithm_colour(a: Algorithm) -> Rgb {
+pub(crate) fn algorithm_colour(a: Algorithm) -> Rgb {
     match a {
         Algorithm::Improved => [214, 39, 40],
         Algorithm::Baseline => [31, 119, 180],
@@ -56,7 +56,7 @@ pub fn algorithm_colour(a: Algorithm) -> Rgb {
 
 /// The lowest and highest elevation of the free cells, metres AMSL (of all cells when every cell is
 /// an obstacle): obstacles are drawn in their own colour, so the ramp spans the ground one can fly over.
-pub fn height_range_m(grid: &Grid) -> (f64, f64) {
+pub(crate) fn height_range_m(grid: &Grid) -> (f64, f64) {
     let fold = |free_only: bool| {
         grid.heights()
             .iter()
@@ -76,7 +76,7 @@ pub fn height_range_m(grid: &Grid) -> (f64, f64) {
 
 /// Lambertian hill shade of every cell in 0..=1 (light from the north-west, 45° up), from the
 /// elevation gradient over cells of `cell_m` (east-west, north-south) metres. Flat ground is ~0.71.
-pub fn hillshade(grid: &Grid, cell_m: (f64, f64)) -> Vec<f64> {
+pub(crate) fn hillshade(grid: &Grid, cell_m: (f64, f64)) -> Vec<f64> {
     let (rows, cols) = (grid.rows(), grid.cols());
     let h = grid.heights();
     let at = |r: usize, c: usize| h[r * cols + c];
@@ -112,7 +112,7 @@ pub fn hillshade(grid: &Grid, cell_m: (f64, f64)) -> Vec<f64> {
 
 /// The terrain picture at one pixel per cell (row 0 on top), straight RGBA: the ramp colour of each
 /// cell shaded by [`hillshade`], obstacles in [`OBSTACLE`].
-pub fn terrain_rgba(grid: &Grid, cell_m: (f64, f64)) -> Vec<u8> {
+pub(crate) fn terrain_rgba(grid: &Grid, cell_m: (f64, f64)) -> Vec<u8> {
     let (lo, hi) = height_range_m(grid);
     let span = hi - lo;
     let shade = hillshade(grid, cell_m);

@@ -13,11 +13,11 @@ use crate::mission::export::circle_vertices;
 use crate::mission::fence::{FencePlan, FenceShape};
 
 /// Outline colour of an inclusion zone.
-pub const INCLUSION_COLOUR: &str = "#0b6e2e";
+pub(crate) const INCLUSION_COLOUR: &str = "#0b6e2e";
 /// Outline colour of an exclusion zone.
-pub const EXCLUSION_COLOUR: &str = "#c0182b";
+pub(crate) const EXCLUSION_COLOUR: &str = "#c0182b";
 /// Colour of the rally points.
-pub const RALLY_COLOUR: &str = "#f2c200";
+pub(crate) const RALLY_COLOUR: &str = "#f2c200";
 
 /// One fence zone's outline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

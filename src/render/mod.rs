@@ -12,22 +12,22 @@
 //!
 //! Everything here is pure: renderers return strings or bytes and never touch the filesystem.
 
-pub mod colour;
-pub mod convergence;
+pub(crate) mod colour;
+pub(crate) mod convergence;
 mod error;
 pub mod fence_layer;
-pub mod map;
+pub(crate) mod map;
 pub mod profile;
-pub mod raster;
-pub mod scale;
+pub(crate) mod raster;
+pub(crate) mod scale;
 mod svg;
 
 pub use convergence::{convergence_svg, Metric};
 pub use error::RenderError;
 pub use fence_layer::FenceLayer;
-pub use map::{map_svg, mission_svg, MapScene, PathLayer, TrackLayer, WaypointMark};
+pub use map::{map_svg, MapScene, PathLayer, TrackLayer, WaypointMark};
 pub use profile::{profile_svg, ElevationProfile};
-pub use raster::svg_to_png;
+pub(crate) use raster::svg_to_png;
 
 /// The size of a picture in pixels (SVG user units are pixels too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -19,17 +19,17 @@ use crate::mission::BuiltMission;
 use crate::terrain::{Cell, Grid};
 
 /// Most samples along the path.
-pub const MAX_SAMPLES: usize = 4000;
+pub(crate) const MAX_SAMPLES: usize = 4000;
 
 /// One sample along the path.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ProfileSample {
     /// Distance along the path from the start, metres.
-    pub s_m: f64,
+    pub(crate) s_m: f64,
     /// Terrain of the cell directly below, metres AMSL.
-    pub below_m: f64,
+    pub(crate) below_m: f64,
     /// Highest terrain within half a cell, metres AMSL.
-    pub high_m: f64,
+    pub(crate) high_m: f64,
     /// The altitude flown there, metres AMSL.
     pub alt_m: f64,
 }
@@ -40,7 +40,7 @@ pub struct ProfileWaypoint {
     /// Its item.
     pub seq: u16,
     /// Distance along the path, metres.
-    pub s_m: f64,
+    pub(crate) s_m: f64,
     /// Its altitude, metres AMSL.
     pub alt_m: f64,
 }
@@ -55,7 +55,7 @@ pub struct ElevationProfile {
     /// Home's ground (where the take-off starts), metres AMSL.
     pub home_ground_m: f64,
     /// The ground at the goal when the mission lands there, metres AMSL.
-    pub landing_ground_m: Option<f64>,
+    pub(crate) landing_ground_m: Option<f64>,
     /// `clearance_m`.
     pub clearance_m: f64,
     /// `max_agl_m`, when set.

@@ -9,7 +9,7 @@ use resvg::usvg::{self, fontdb, ImageHrefResolver};
 use super::{RenderError, Size};
 
 /// The font family every renderer here names first.
-pub const FONT_FAMILY: &str = "DejaVu Sans";
+pub(crate) const FONT_FAMILY: &str = "DejaVu Sans";
 
 /// The font database, built once: DejaVu Sans regular and bold, also answering for `sans-serif`.
 fn fonts() -> Arc<fontdb::Database> {
@@ -25,7 +25,7 @@ fn fonts() -> Arc<fontdb::Database> {
 }
 
 /// Rasterises `svg` to a PNG of exactly `size`, scaling the SVG's own canvas to fit.
-pub fn svg_to_png(svg: &str, size: Size) -> Result<Vec<u8>, RenderError> {
+pub(crate) fn svg_to_png(svg: &str, size: Size) -> Result<Vec<u8>, RenderError> {
     let opt = usvg::Options {
         font_family: FONT_FAMILY.to_owned(),
         fontdb: fonts(),
@@ -59,7 +59,11 @@ pub fn svg_to_png(svg: &str, size: Size) -> Result<Vec<u8>, RenderError> {
 
 /// Encodes 8-bit RGB pixels, row-major, as a compact PNG (adaptive filters, best compression: the
 /// README's pictures are committed, so bytes matter more than milliseconds).
-pub fn encode_rgb(width_px: u32, height_px: u32, rgb: &[u8]) -> Result<Vec<u8>, RenderError> {
+pub(crate) fn encode_rgb(
+    width_px: u32,
+    height_px: u32,
+    rgb: &[u8],
+) -> Result<Vec<u8>, RenderError> {
     let mut out = Vec::new();
     let mut enc = png::Encoder::new(&mut out, width_px, height_px);
     enc.set_color(png::ColorType::Rgb);
@@ -76,7 +80,11 @@ pub fn encode_rgb(width_px: u32, height_px: u32, rgb: &[u8]) -> Result<Vec<u8>, 
 }
 
 /// Encodes opaque RGBA pixels, row-major, as an RGB PNG (the alpha channel is dropped).
-pub fn rgba_to_png(width_px: u32, height_px: u32, rgba: &[u8]) -> Result<Vec<u8>, RenderError> {
+pub(crate) fn rgba_to_png(
+    width_px: u32,
+    height_px: u32,
+    rgba: &[u8],
+) -> Result<Vec<u8>, RenderError> {
     if rgba.len() != width_px as usize * height_px as usize * 4 {
         return Err(RenderError::Png(
             "pixel buffer does not match its size".into(),

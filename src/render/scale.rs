@@ -1,7 +1,7 @@
 //! Round numbers for axes and scale bars.
 
 /// The largest "nice" value (1, 2 or 5 times a power of ten) not above `x`; `x` must be positive.
-pub fn nice_floor(x: f64) -> f64 {
+pub(crate) fn nice_floor(x: f64) -> f64 {
     if !(x.is_finite() && x > 0.0) {
         return 1.0;
     }
@@ -18,7 +18,7 @@ pub fn nice_floor(x: f64) -> f64 {
 }
 
 /// Evenly spaced round ticks covering `lo..=hi`, about `count` of them (at least the two ends' ticks).
-pub fn ticks(lo: f64, hi: f64, count: usize) -> Vec<f64> {
+pub(crate) fn ticks(lo: f64, hi: f64, count: usize) -> Vec<f64> {
     if !(lo.is_finite() && hi.is_finite()) || hi <= lo {
         return vec![lo];
     }
@@ -29,7 +29,7 @@ pub fn ticks(lo: f64, hi: f64, count: usize) -> Vec<f64> {
 }
 
 /// A round distance in metres as a scale-bar label: `750 m`, `2 km`, `1.5 km`, `0.2 m`.
-pub fn distance_label(m: f64) -> String {
+pub(crate) fn distance_label(m: f64) -> String {
     if m >= 1000.0 {
         format!("{} km", trim(m / 1000.0))
     } else {
@@ -38,7 +38,7 @@ pub fn distance_label(m: f64) -> String {
 }
 
 /// A measured length in metres: `518 m` below a kilometre, `46.39 km` above.
-pub fn length_label(m: f64) -> String {
+pub(crate) fn length_label(m: f64) -> String {
     if m >= 1000.0 {
         format!("{:.2} km", m / 1000.0)
     } else {

@@ -6,7 +6,7 @@ use super::raster::rgba_to_png;
 use super::RenderError;
 
 /// `s` escaped for XML text and attribute values.
-pub fn esc(s: &str) -> String {
+pub(crate) fn esc(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
     for ch in s.chars() {
         match ch {
@@ -24,7 +24,11 @@ pub fn esc(s: &str) -> String {
 }
 
 /// A `data:image/png;base64,…` URL of straight RGBA pixels.
-pub fn png_data_url(width_px: u32, height_px: u32, rgba: &[u8]) -> Result<String, RenderError> {
+pub(crate) fn png_data_url(
+    width_px: u32,
+    height_px: u32,
+    rgba: &[u8],
+) -> Result<String, RenderError> {
     let png = rgba_to_png(width_px, height_px, rgba)?;
     Ok(format!(
         "data:image/png;base64,{}",
@@ -34,7 +38,7 @@ pub fn png_data_url(width_px: u32, height_px: u32, rgba: &[u8]) -> Result<String
 
 /// Upscales straight RGBA pixels by an integer factor, nearest neighbour, so that small grids stay
 /// crisp in every viewer (SVG viewers smooth embedded images otherwise).
-pub fn upscale(width_px: u32, height_px: u32, rgba: &[u8], k: u32) -> Vec<u8> {
+pub(crate) fn upscale(width_px: u32, height_px: u32, rgba: &[u8], k: u32) -> Vec<u8> {
     let (w, h, k) = (width_px as usize, height_px as usize, k.max(1) as usize);
     let mut out = Vec::with_capacity(w * h * k * k * 4);
     for r in 0..h {

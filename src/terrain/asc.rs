@@ -22,7 +22,7 @@ use crate::terrain::{Crs, TerrainError};
 
 /// A parsed ASCII grid: its raster (without georeference) and its header's placement.
 #[derive(Debug, Clone, PartialEq)]
-pub struct AscGrid {
+pub(crate) struct AscGrid {
     /// Heights (NaN for NODATA), no georeference.
     pub raster: Raster,
     /// x of the outer west edge (easting metres or longitude degrees, per the CRS).
@@ -30,7 +30,7 @@ pub struct AscGrid {
     /// y of the outer south edge.
     pub south: f64,
     /// Cell size in CRS units.
-    pub cell_size: f64,
+    pub(crate) cell_size: f64,
 }
 
 impl AscGrid {

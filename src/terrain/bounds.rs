@@ -11,18 +11,18 @@ use crate::terrain::{Cell, TerrainError};
 
 /// Elevations a terrain may hold, metres: from below the Dead Sea shore (−430 m) to above Everest
 /// (8 849 m). Voids (NODATA) are not elevations and are handled by the void policy.
-pub const ELEVATION_RANGE_M: RangeInclusive<f64> = -500.0..=9000.0;
+pub(crate) const ELEVATION_RANGE_M: RangeInclusive<f64> = -500.0..=9000.0;
 /// UTM eastings a grid may span, metres (the false easting is 500 000 m; a zone is at most about
 /// 670 km wide at the equator, and grids may reach a little past its edges).
-pub const UTM_EASTING_RANGE_M: RangeInclusive<f64> = 0.0..=1_000_000.0;
+pub(crate) const UTM_EASTING_RANGE_M: RangeInclusive<f64> = 0.0..=1_000_000.0;
 /// UTM northings a grid may span, metres (0 at the equator in the north, 10 000 000 m at the
 /// equator in the south).
-pub const UTM_NORTHING_RANGE_M: RangeInclusive<f64> = 0.0..=10_000_000.0;
+pub(crate) const UTM_NORTHING_RANGE_M: RangeInclusive<f64> = 0.0..=10_000_000.0;
 /// Largest cell edge, metres.
-pub const MAX_CELL_SIZE_M: f64 = 100_000.0;
+pub(crate) const MAX_CELL_SIZE_M: f64 = 100_000.0;
 
 /// Refuses a raster holding an elevation (not a void) outside [`ELEVATION_RANGE_M`], naming the cell.
-pub fn check_elevations(file: &str, raster: &Raster) -> Result<(), TerrainError> {
+pub(crate) fn check_elevations(file: &str, raster: &Raster) -> Result<(), TerrainError> {
     let bad = raster
         .heights_m
         .iter()
@@ -39,7 +39,7 @@ pub fn check_elevations(file: &str, raster: &Raster) -> Result<(), TerrainError>
 
 /// What is wrong with a georeference of a `rows × cols` grid, if anything: the corners must be
 /// valid coordinates of its CRS and the cells of a sane size.
-pub fn georef_problem(georef: &Georef, rows: usize, cols: usize) -> Option<String> {
+pub(crate) fn georef_problem(georef: &Georef, rows: usize, cols: usize) -> Option<String> {
     let (r, c) = (rows as f64, cols as f64);
     let cell_ok = |s: f64| s.is_finite() && s > 0.0 && s <= MAX_CELL_SIZE_M;
     match *georef {
@@ -119,7 +119,7 @@ pub fn georef_problem(georef: &Georef, rows: usize, cols: usize) -> Option<Strin
 }
 
 /// [`georef_problem`] as an error naming the file.
-pub fn check_georef(
+pub(crate) fn check_georef(
     file: &str,
     georef: &Georef,
     rows: usize,

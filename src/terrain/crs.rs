@@ -21,7 +21,7 @@ pub enum Crs {
 impl Crs {
     /// The CRS of an EPSG code: 4326, 326zz, 327zz or 269zz (zones 1..=23, NAD83 UTM north); `None` for
     /// any other code.
-    pub fn from_epsg(code: u32) -> Option<Crs> {
+    pub(crate) fn from_epsg(code: u32) -> Option<Crs> {
         match code {
             4326 => Some(Crs::Geographic),
             32601..=32660 => Some(Crs::Utm {

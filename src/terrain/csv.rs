@@ -11,7 +11,7 @@ use crate::terrain::TerrainError;
 
 /// A parsed CSV layer.
 #[derive(Debug, Clone, PartialEq)]
-pub struct CsvLayer<T> {
+pub(crate) struct CsvLayer<T> {
     /// Data lines.
     pub rows: usize,
     /// Values per line.
@@ -22,7 +22,7 @@ pub struct CsvLayer<T> {
 
 /// Parses a heights CSV (`file` names it in errors). Every value must be a finite number within the
 /// Earth's elevations ([`ELEVATION_RANGE_M`]).
-pub fn parse_heights(file: &str, text: &str) -> Result<CsvLayer<f64>, TerrainError> {
+pub(crate) fn parse_heights(file: &str, text: &str) -> Result<CsvLayer<f64>, TerrainError> {
     parse(file, text, |t| match t.parse::<f64>() {
         Ok(v) if ELEVATION_RANGE_M.contains(&v) => Ok(v),
         Ok(v) if v.is_finite() => Err("outside the Earth's elevations (-500 ..= 9000 m)"),
@@ -32,7 +32,7 @@ pub fn parse_heights(file: &str, text: &str) -> Result<CsvLayer<f64>, TerrainErr
 }
 
 /// Parses an obstacle-mask CSV: `0` free, `1` obstacle.
-pub fn parse_mask(file: &str, text: &str) -> Result<CsvLayer<bool>, TerrainError> {
+pub(crate) fn parse_mask(file: &str, text: &str) -> Result<CsvLayer<bool>, TerrainError> {
     parse(file, text, |t| match t {
         "0" => Ok(false),
         "1" => Ok(true),

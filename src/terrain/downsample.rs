@@ -9,7 +9,11 @@
 use crate::terrain::raster::Raster;
 
 /// Downsamples `raster` (heights without voids) and its row-major `blocked` mask by `factor` ≥ 1.
-pub fn downsample_max(raster: &Raster, blocked: &[bool], factor: usize) -> (Raster, Vec<bool>) {
+pub(crate) fn downsample_max(
+    raster: &Raster,
+    blocked: &[bool],
+    factor: usize,
+) -> (Raster, Vec<bool>) {
     let k = factor.max(1);
     if k == 1 {
         return (raster.clone(), blocked.to_vec());

@@ -291,7 +291,7 @@ impl TerrainError {
 
 /// What is wrong with a terrain YAML's `crs:` or `crop:` block (the caller adds the file).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum BlockError {
+pub(crate) enum BlockError {
     /// A UTM zone outside 1..=60.
     #[error("crs.utm_zone {0} is not 1..=60")]
     UtmZone(u8),

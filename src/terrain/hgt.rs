@@ -10,12 +10,12 @@ use crate::terrain::raster::Raster;
 use crate::terrain::TerrainError;
 
 /// The SRTM void value.
-pub const VOID: i16 = -32768;
+pub(crate) const VOID: i16 = -32768;
 
 /// The south-west corner (LAT0, LON0), whole degrees, of a tile name like `N46E008` or `s33w071`;
 /// the name may carry a path, an extension or a suffix after the seven tile characters
 /// (`N46E008.SRTMGL1.hgt`).
-pub fn tile_corner(name: &str) -> Option<(i32, i32)> {
+pub(crate) fn tile_corner(name: &str) -> Option<(i32, i32)> {
     let base = name.rsplit(['/', '\\']).next()?;
     let b = base.as_bytes();
     if b.len() < 7 {

@@ -82,33 +82,33 @@
 //! Heights are what the source holds (SRTM: metres above the EGM96 geoid). Horizontal positions are
 //! WGS84; NAD83 grids are taken as WGS84 (about 1–2 m apart, see [`crate::geo::wgs84`]).
 
-pub mod asc;
-pub mod bounds;
+pub(crate) mod asc;
+pub(crate) mod bounds;
 mod crs;
-pub mod csv;
+pub(crate) mod csv;
 pub mod dat;
-pub mod downsample;
+pub(crate) mod downsample;
 mod error;
 mod fetch;
 pub mod geotiff;
 mod grid;
-pub mod hgt;
+pub(crate) mod hgt;
 mod load;
 mod nofly;
-pub mod raster;
+pub(crate) mod raster;
 mod scanline;
-pub mod seam;
-pub mod spec;
-pub mod tileset;
-pub mod voids;
+pub(crate) mod seam;
+pub(crate) mod spec;
+pub(crate) mod tileset;
+pub(crate) mod voids;
 pub mod window;
 
 pub use crs::Crs;
-pub use error::{BlockError, TerrainError};
+pub(crate) use error::BlockError;
+pub use error::TerrainError;
 pub use fetch::TerrainFiles;
 pub use grid::{Cell, Grid};
-pub use load::{load, load_for_area, load_with_report, load_yaml, Fetch, LoadReport};
-pub use nofly::{rasterise_no_fly, rasterise_no_fly_within};
+pub use load::{load, load_for_area, load_with_report, LoadReport};
+pub use nofly::rasterise_no_fly;
+pub(crate) use nofly::rasterise_no_fly_within;
 pub use raster::Raster;
-pub use spec::TerrainFile;
-pub use voids::VoidPolicy;

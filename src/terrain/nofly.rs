@@ -27,7 +27,7 @@ use crate::terrain::{Cell, Grid, TerrainError};
 /// Work units (points computed, segments rasterised) between two looks at the budget.
 const CHECK_EVERY: usize = 4096;
 /// Most vertices of one polygon: bounds the self-intersection test (quadratic in the vertices).
-pub const MAX_VERTICES: usize = 10_000;
+pub(crate) const MAX_VERTICES: usize = 10_000;
 
 /// Marks every cell whose area meets the polygon (WGS84 degrees) as an obstacle; returns how many
 /// cells became obstacles. Needs a georeferenced grid.
@@ -43,7 +43,7 @@ pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, Te
 
 /// [`rasterise_no_fly`] that stops at `budget` with [`TerrainError::Stopped`] (the grid is then
 /// unchanged).
-pub fn rasterise_no_fly_within(
+pub(crate) fn rasterise_no_fly_within(
     grid: &mut Grid,
     polygon: &[LatLon],
     budget: &Budget,

@@ -6,7 +6,7 @@ use crate::terrain::TerrainError;
 
 /// Most cells a raster may hold (a 1-arc-second SRTM tile has 3601² ≈ 13 M): guards the allocation
 /// against a header that declares an absurd size.
-pub const MAX_CELLS: usize = 40_000_000;
+pub(crate) const MAX_CELLS: usize = 40_000_000;
 
 /// A decoded elevation raster: `rows × cols` row-major heights in metres (row 0 = north, column 0 =
 /// west), NaN where the source has no data (a void).
@@ -58,7 +58,7 @@ impl Raster {
 }
 
 /// Rejects empty rasters and rasters over [`MAX_CELLS`].
-pub fn check_size(file: &str, rows: usize, cols: usize) -> Result<(), TerrainError> {
+pub(crate) fn check_size(file: &str, rows: usize, cols: usize) -> Result<(), TerrainError> {
     if rows == 0 || cols == 0 {
         return Err(TerrainError::Empty);
     }

@@ -14,11 +14,11 @@
 //! segment crosses, whatever the segment's length or how far it runs off the grid.
 
 /// Tolerance in cells: a point this close to a cell border counts as touching both cells.
-pub const EPS_CELLS: f64 = 1e-9;
+pub(crate) const EPS_CELLS: f64 = 1e-9;
 
 /// What a piece of boundary in a box can change ([`Scanline::reach`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Reach {
+pub(crate) enum Reach {
     /// No cell: the piece may be left out.
     Nothing,
     /// Whole rows only: the straight segment between its ends stands for it.
@@ -29,7 +29,7 @@ pub enum Reach {
 
 /// A grid being rasterised: the cells touched so far and the row crossings.
 #[derive(Debug)]
-pub struct Scanline {
+pub(crate) struct Scanline {
     rows: usize,
     cols: usize,
     /// Cells a segment touches, row-major.
@@ -51,7 +51,7 @@ impl Scanline {
 
     /// Adds the closed segment `a`–`b` (row, col) of a polygon's boundary. The segments of every
     /// ring must be added, each once, for [`Scanline::finish`] to tell inside from outside.
-    pub fn add_segment(&mut self, a: (f64, f64), b: (f64, f64)) {
+    pub(crate) fn add_segment(&mut self, a: (f64, f64), b: (f64, f64)) {
         self.mark_touched(a, b);
         self.flip_crossings(a, b);
     }

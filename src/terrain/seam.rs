@@ -6,7 +6,7 @@
 /// What a seam sample becomes when two tiles hold it (`NaN` = a void in that tile): the higher of the
 /// two values, so that the clearance above the mosaic holds above either tile's ground; a void yields
 /// to a value, and two voids stay a void (filled, or an obstacle, as any void of the set).
-pub fn seam_value(first_m: f64, second_m: f64) -> f64 {
+pub(crate) fn seam_value(first_m: f64, second_m: f64) -> f64 {
     match (first_m.is_nan(), second_m.is_nan()) {
         (true, _) => second_m,
         (false, true) => first_m,
@@ -16,19 +16,19 @@ pub fn seam_value(first_m: f64, second_m: f64) -> f64 {
 
 /// What the seams of one load held, for the user's information.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct SeamReport {
+pub(crate) struct SeamReport {
     /// Seam samples that two tiles both held a value for (a corner shared by four tiles counts
     /// once per pair merged).
     pub compared: usize,
     /// Of those, the samples where the tiles disagreed.
     pub differing: usize,
     /// The largest disagreement, metres.
-    pub max_difference_m: f64,
+    pub(crate) max_difference_m: f64,
 }
 
 impl SeamReport {
     /// Merges `new_m` into the sample `kept_m` by [`seam_value`], counting a comparison.
-    pub fn merge(&mut self, kept_m: &mut f64, new_m: f64) {
+    pub(crate) fn merge(&mut self, kept_m: &mut f64, new_m: f64) {
         if !kept_m.is_nan() && !new_m.is_nan() {
             self.compared += 1;
             let d = (*kept_m - new_m).abs();

@@ -12,7 +12,7 @@ use crate::terrain::{BlockError, Crs, TerrainError};
 /// A terrain YAML file as written. Parse with [`TerrainFile::from_yaml`], which also validates it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TerrainFile {
+pub(crate) struct TerrainFile {
     /// The grid's name; the file stem when absent.
     #[serde(default)]
     pub name: Option<String>,
@@ -63,7 +63,7 @@ fn one() -> usize {
 /// Hemisphere of a UTM zone.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Hemisphere {
+pub(crate) enum Hemisphere {
     /// Northern (no false northing).
     North,
     /// Southern (false northing 10 000 km).
@@ -73,7 +73,7 @@ pub enum Hemisphere {
 /// `utm:` — a grid in a UTM zone.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct UtmPlacement {
+pub(crate) struct UtmPlacement {
     /// Zone 1..=60.
     pub zone: u8,
     /// `north` or `south`.
@@ -87,7 +87,7 @@ pub struct UtmPlacement {
 /// `geographic:` — a grid of degree cells.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GeographicPlacement {
+pub(crate) struct GeographicPlacement {
     /// The outer north-west corner of cell (0,0).
     pub nw_corner: LatLon,
     /// Cell height, degrees of latitude.
@@ -99,7 +99,7 @@ pub struct GeographicPlacement {
 /// DEM file formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum DemFormat {
+pub(crate) enum DemFormat {
     /// ESRI ASCII grid.
     Asc,
     /// SRTM `.hgt`.
@@ -110,7 +110,7 @@ pub enum DemFormat {
 
 impl DemFormat {
     /// The format a file name's extension implies.
-    pub fn from_name(name: &str) -> Option<DemFormat> {
+    pub(crate) fn from_name(name: &str) -> Option<DemFormat> {
         match extension(name).as_str() {
             "asc" => Some(DemFormat::Asc),
             "hgt" => Some(DemFormat::Hgt),
@@ -132,7 +132,7 @@ pub(crate) fn extension(name: &str) -> String {
 /// `source:` — a DEM file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DemSource {
+pub(crate) struct DemSource {
     /// `asc`, `hgt` or `geotiff`; from the path's extension when absent.
     #[serde(default)]
     pub format: Option<DemFormat>,
@@ -151,7 +151,7 @@ pub struct DemSource {
 /// terrain for an area: the terrain's `crop` box, or the area of the mission that loads it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TileSetSource {
+pub(crate) struct TileSetSource {
     /// The folder, relative to the YAML.
     pub folder: String,
     /// `hgt` (default) or `geotiff` (`N43E006.tif` in the SRTM layout).
@@ -162,7 +162,7 @@ pub struct TileSetSource {
 /// `crs:` — `{utm_zone: 10, hemisphere: north}` or `{epsg: 26910}` (4326, 326zz, 327zz, 269zz).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CrsSpec {
+pub(crate) struct CrsSpec {
     /// UTM zone 1..=60 (with `hemisphere`).
     #[serde(default)]
     pub utm_zone: Option<u8>,
@@ -198,7 +198,7 @@ impl CrsSpec {
 /// `{north_lat_deg, south_lat_deg, west_lon_deg, east_lon_deg}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CropSpec {
+pub(crate) struct CropSpec {
     /// First source row (north edge).
     #[serde(default)]
     pub row: Option<usize>,
@@ -282,7 +282,7 @@ impl CropSpec {
 /// A permanent no-fly polygon of a terrain.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct NoFlyPolygon {
+pub(crate) struct NoFlyPolygon {
     /// A name for messages.
     #[serde(default)]
     pub name: Option<String>,
@@ -292,7 +292,7 @@ pub struct NoFlyPolygon {
 
 /// Where the heights come from, validated.
 #[derive(Debug, Clone, PartialEq)]
-pub enum HeightsSource {
+pub(crate) enum HeightsSource {
     /// Our CSV, with an optional georeference from `origin`/`utm`/`geographic`.
     Csv {
         /// The CSV path as written.
@@ -361,7 +361,7 @@ impl TerrainFile {
 
     /// Where the heights come from, validated: exactly one of `heights_csv` and `source`, and a
     /// consistent georeference.
-    pub fn heights_source(&self, file: &str) -> Result<HeightsSource, TerrainError> {
+    pub(crate) fn heights_source(&self, file: &str) -> Result<HeightsSource, TerrainError> {
         let config = |message: &str| config_error(file, message);
         let placed = [
             self.origin.is_some(),

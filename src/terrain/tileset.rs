@@ -18,11 +18,11 @@ use crate::terrain::TerrainError;
 
 /// The most tiles an area may meet (an SRTM3 terrain of [`crate::terrain::raster::MAX_CELLS`] cells
 /// spans about 28 tiles; this bounds the files looked for before the cells are counted).
-pub const MAX_TILES: usize = 64;
+pub(crate) const MAX_TILES: usize = 64;
 
 /// Samples read around the area where the set has them, so that voids at the area's edge are
 /// filled from their true neighbours (as a single tile is filled over the whole tile).
-pub const FILL_MARGIN_SAMPLES: usize = 64;
+pub(crate) const FILL_MARGIN_SAMPLES: usize = 64;
 
 /// How far (degrees) beyond the area the tiles are looked at: more than half a sample, so that a
 /// cell centred on a whole degree, which the area's edge meets, finds its tiles.
@@ -31,7 +31,7 @@ const EDGE_SLACK_DEG: f64 = 1e-3;
 /// The formats of a tile set's tiles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum TileFormat {
+pub(crate) enum TileFormat {
     /// SRTM `.hgt` (the default): read in the rows needed.
     #[default]
     Hgt,
@@ -52,12 +52,12 @@ impl TileFormat {
 
 /// The standard file name of the SRTM tile whose south-west sample is at (`lat`, `lon`) degrees,
 /// e.g. `N43E006.hgt`, `S33W071.hgt`.
-pub fn tile_name(lat: i32, lon: i32) -> String {
+pub(crate) fn tile_name(lat: i32, lon: i32) -> String {
     tile_file_name(lat, lon, TileFormat::Hgt)
 }
 
 /// [`tile_name`] with the extension of `format`.
-pub fn tile_file_name(lat: i32, lon: i32, format: TileFormat) -> String {
+pub(crate) fn tile_file_name(lat: i32, lon: i32, format: TileFormat) -> String {
     format!(
         "{}{:02}{}{:03}.{}",
         if lat < 0 { 'S' } else { 'N' },
@@ -70,7 +70,7 @@ pub fn tile_file_name(lat: i32, lon: i32, format: TileFormat) -> String {
 
 /// An area of a tile set as one raster.
 #[derive(Debug, Clone, PartialEq)]
-pub struct TileArea {
+pub(crate) struct TileArea {
     /// The area and up to [`FILL_MARGIN_SAMPLES`] around it; samples no tile holds are voids.
     pub raster: Raster,
     /// The area's cells in `raster`: every cell the area meets.
@@ -105,7 +105,7 @@ struct TileFile {
 /// `files`. Errors name the tiles the area needs and the folder lacks, tiles of the wrong size or of
 /// mixed resolutions, and an area of more than [`MAX_TILES`] tiles or
 /// [`crate::terrain::raster::MAX_CELLS`] cells.
-pub fn read_area(
+pub(crate) fn read_area(
     folder: &str,
     format: TileFormat,
     by: &str,

@@ -10,7 +10,7 @@ use crate::terrain::TerrainError;
 /// What a void cell of the source becomes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum VoidPolicy {
+pub(crate) enum VoidPolicy {
     /// An obstacle: the planner keeps out of terrain nobody measured. Its height is still filled
     /// (as for `fill`) so that every height in the grid is a plausible elevation.
     #[default]
@@ -22,7 +22,7 @@ pub enum VoidPolicy {
 /// Fills every void (NaN) of `raster` in place, wave by wave from the valid cells: a void next to
 /// (8-neighbourhood) cells known before this wave takes the highest of them. Returns the void mask as it
 /// was (row-major, `true` = was a void). `file` names the source when everything is void.
-pub fn fill_voids(raster: &mut Raster, file: &str) -> Result<Vec<bool>, TerrainError> {
+pub(crate) fn fill_voids(raster: &mut Raster, file: &str) -> Result<Vec<bool>, TerrainError> {
     let (rows, cols) = (raster.rows, raster.cols);
     let h = &mut raster.heights_m;
     let was_void: Vec<bool> = h.iter().map(|v| v.is_nan()).collect();

@@ -26,7 +26,7 @@ const EPS_CELLS: f64 = 1e-6;
 /// The smallest cell window of `raster` holding every cell whose area meets `b` (the box's edges are
 /// sampled densely, so this holds on UTM grids where the box is curved). Errors when the box is
 /// malformed, needs a georeference the raster lacks, or reaches beyond the raster.
-pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, TerrainError> {
+pub(crate) fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, TerrainError> {
     let georef = raster
         .georef
         .as_ref()
@@ -37,7 +37,7 @@ pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, Terra
 }
 
 /// [`window_of_box`] on a grid of `rows × cols` cells placed by `georef`.
-pub fn window_in(
+pub(crate) fn window_in(
     georef: &Georef,
     rows: usize,
     cols: usize,
@@ -148,7 +148,7 @@ pub fn crop(raster: &Raster, w: &CellWindow) -> Result<Raster, TerrainError> {
 }
 
 /// The values of a row-major layer with `cols` columns inside `w`; the caller has checked that `w` fits.
-pub fn crop_values<T: Copy>(values: &[T], cols: usize, w: &CellWindow) -> Vec<T> {
+pub(crate) fn crop_values<T: Copy>(values: &[T], cols: usize, w: &CellWindow) -> Vec<T> {
     let mut out = Vec::with_capacity(w.rows * w.cols);
     for r in w.row..w.row + w.rows {
         let start = r * cols + w.col;

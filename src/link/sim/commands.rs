@@ -22,7 +22,7 @@ const MISSION_CURRENT_ID: f32 = 42.0;
 /// What the sim can do, for AUTOPILOT_VERSION: mission items as floats and integers, MAVLink 2,
 /// fences and rally points. Not COMMAND_INT or FTP, which it does not serve (its few parameters are
 /// served as plain floats, see [`super::params`]).
-pub fn capabilities() -> MavProtocolCapability {
+pub(crate) fn capabilities() -> MavProtocolCapability {
     MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2
@@ -63,7 +63,7 @@ impl Commands {
     }
 
     /// The same, reporting the version and capabilities of `personality`.
-    pub fn answering_as(self, personality: Personality) -> Commands {
+    pub(crate) fn answering_as(self, personality: Personality) -> Commands {
         Commands {
             personality,
             ..self
@@ -71,7 +71,7 @@ impl Commands {
     }
 
     /// Whether a heartbeat was asked for since the last call.
-    pub fn take_heartbeat_request(&mut self) -> bool {
+    pub(crate) fn take_heartbeat_request(&mut self) -> bool {
         std::mem::take(&mut self.heartbeat_wanted)
     }
 

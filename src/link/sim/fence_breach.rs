@@ -26,7 +26,7 @@ const STATUS_PERIOD: Duration = Duration::from_secs(1);
 
 /// What the vehicle does about a new breach.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FenceAction {
+pub(crate) enum FenceAction {
     /// Return to launch (ArduCopter mode 6).
     Rtl,
     /// Land where it is (mode 9).
@@ -35,22 +35,22 @@ pub enum FenceAction {
 
 /// The fence parameters the breach test reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FenceParams {
+pub(crate) struct FenceParams {
     /// FENCE_ENABLE ≠ 0.
     pub enabled: bool,
     /// FENCE_TYPE bits.
-    pub kinds: u8,
+    pub(crate) kinds: u8,
     /// FENCE_ALT_MAX, metres above home.
     pub alt_max_m: f64,
     /// FENCE_RADIUS, metres.
     pub radius_m: f64,
     /// FENCE_ACTION.
-    pub action: u8,
+    pub(crate) action: u8,
 }
 
 impl FenceParams {
     /// Reads them from the table (ArduCopter defaults where one is missing).
-    pub fn from_table(p: &ParamServer) -> FenceParams {
+    pub(crate) fn from_table(p: &ParamServer) -> FenceParams {
         let get = |name: &str, default: f32| f64::from(p.get(name).unwrap_or(default));
         FenceParams {
             enabled: get("FENCE_ENABLE", 0.0) != 0.0,
@@ -97,7 +97,7 @@ fn distance_m(lat0: f64, lon0: f64, lat: f64, lon: f64) -> f64 {
 
 /// The breach at `at` (AMSL) for a vehicle whose home is `home`, or `None`. Altitude first, as
 /// ArduPilot reports it.
-pub fn breach(
+pub(crate) fn breach(
     params: &FenceParams,
     fence: &[MissionItem],
     at: Position,
@@ -147,7 +147,7 @@ pub fn breach(
 
 /// Watches the flight for breaches and reports them (see the module documentation).
 #[derive(Debug, Default)]
-pub struct FenceMonitor {
+pub(crate) struct FenceMonitor {
     current: Option<FenceBreach>,
     last: Option<FenceBreach>,
     count: u16,

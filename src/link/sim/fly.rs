@@ -30,9 +30,9 @@ use crate::mission::{Command, Frame, MissionItem};
 /// Metres per degree of latitude (spherical approximation, adequate over one leg).
 const M_PER_DEG: f64 = 111_320.0;
 /// ArduCopter's custom mode number of RTL.
-pub const COPTER_RTL: u32 = 6;
+pub(crate) const COPTER_RTL: u32 = 6;
 /// ArduCopter's custom mode number of LAND.
-pub const COPTER_LAND: u32 = 9;
+pub(crate) const COPTER_LAND: u32 = 9;
 
 /// Settings of the flying sim.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,7 +57,7 @@ impl Default for FlyConfig {
 
 /// A position: degrees and metres above mean sea level.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Position {
+pub(crate) struct Position {
     /// Latitude, degrees.
     pub lat_deg: f64,
     /// Longitude, degrees.
@@ -68,7 +68,7 @@ pub struct Position {
 
 /// Something that happened during a [`FlightModel::tick`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FlightEvent {
+pub(crate) enum FlightEvent {
     /// The vehicle now heads for this item.
     Current(u16),
     /// The vehicle reached this navigation item.
@@ -87,7 +87,7 @@ struct Leg {
 
 /// The kinematics of a vehicle flying a mission (pure: no clock, no I/O).
 #[derive(Debug, Clone)]
-pub struct FlightModel {
+pub(crate) struct FlightModel {
     items: Vec<MissionItem>,
     home: Position,
     position: Position,
@@ -168,7 +168,7 @@ impl FlightModel {
 
     /// The items the mission goes on with, from the next item loaded on (the legs being flown
     /// stay: ArduCopter keeps the command it has loaded until it restarts it).
-    pub fn set_items(&mut self, items: Vec<MissionItem>) {
+    pub(crate) fn set_items(&mut self, items: Vec<MissionItem>) {
         self.items = items;
     }
 
@@ -179,7 +179,7 @@ impl FlightModel {
 
     /// Flies item `seq` (at least 1) from where the vehicle is, and the items after it: a
     /// restarted command, a resumed mission, a new current item.
-    pub fn restart_at(&mut self, seq: u16) -> Vec<FlightEvent> {
+    pub(crate) fn restart_at(&mut self, seq: u16) -> Vec<FlightEvent> {
         self.next_item = usize::from(seq.max(1));
         self.legs.clear();
         self.hold = None;
@@ -190,7 +190,7 @@ impl FlightModel {
     }
 
     /// Leaves the mission and holds at `at` (flown to in a straight line, then kept).
-    pub fn hold_at(&mut self, at: Position) {
+    pub(crate) fn hold_at(&mut self, at: Position) {
         self.legs.clear();
         self.hold = Some(at);
         self.flying = true;
@@ -202,7 +202,7 @@ impl FlightModel {
     }
 
     /// Whether the vehicle is flying the mission.
-    pub fn is_flying(&self) -> bool {
+    pub(crate) fn is_flying(&self) -> bool {
         self.flying
     }
 
@@ -324,7 +324,7 @@ impl FlightModel {
 
     /// Abandons the mission and returns home: climbs to `rtl_alt_m` above home first when lower
     /// (ArduCopter's RTL_ALT), flies over home, descends and lands there.
-    pub fn return_home(&mut self, rtl_alt_m: f64) {
+    pub(crate) fn return_home(&mut self, rtl_alt_m: f64) {
         let here = self.position;
         let cruise = here.alt_m.max(self.home.alt_m + rtl_alt_m.max(0.0));
         let home = self.home;
@@ -353,7 +353,7 @@ impl FlightModel {
 
     /// Abandons the mission and lands where the vehicle is (on home's altitude: the sim has no
     /// ground).
-    pub fn land_here(&mut self) {
+    pub(crate) fn land_here(&mut self) {
         let to = Position {
             alt_m: self.home.alt_m,
             ..self.position
@@ -436,30 +436,30 @@ enum Run {
 }
 
 /// ArduCopter's flight modes the sim flies (`Mode::Number`); any other is refused.
-pub mod copter_mode {
+pub(crate) mod copter_mode {
     /// STABILIZE: the vehicle's mode at boot.
     pub const STABILIZE: u32 = 0;
     /// ALT_HOLD.
-    pub const ALT_HOLD: u32 = 2;
+    pub(crate) const ALT_HOLD: u32 = 2;
     /// AUTO: flies the stored mission.
     pub const AUTO: u32 = 3;
     /// GUIDED: holds at its stopping point, or flies to a SET_POSITION_TARGET_GLOBAL_INT.
     pub const GUIDED: u32 = 4;
     /// LOITER.
-    pub const LOITER: u32 = 5;
+    pub(crate) const LOITER: u32 = 5;
     /// RTL.
-    pub const RTL: u32 = 6;
+    pub(crate) const RTL: u32 = 6;
     /// LAND.
     pub const LAND: u32 = 9;
     /// POSHOLD.
-    pub const POSHOLD: u32 = 16;
+    pub(crate) const POSHOLD: u32 = 16;
     /// BRAKE: stops and holds.
     pub const BRAKE: u32 = 17;
 }
 
 /// ArduCopter's text when a mission write changes the command it flies in AUTO
 /// (`ModeAuto::run`, after `AP_Mission_ChangeDetector` saw the change).
-pub const MISSION_CHANGED_TEXT: &str = "Auto mission changed, restarted command";
+pub(crate) const MISSION_CHANGED_TEXT: &str = "Auto mission changed, restarted command";
 
 /// RTL_ALT's default, metres (a mode change to RTL; the fence failsafe reads the parameter).
 const DEFAULT_RTL_ALT_M: f64 = 15.0;
@@ -472,7 +472,7 @@ const DEFAULT_RTL_ALT_M: f64 = 15.0;
 /// after it changed to a mission without that item and no current item was set since
 /// (DO_SET_MISSION_CURRENT).
 #[derive(Debug)]
-pub struct Flyer {
+pub(crate) struct Flyer {
     cfg: FlyConfig,
     model: Option<FlightModel>,
     started_at: Instant,
@@ -513,7 +513,7 @@ impl Flyer {
     }
 
     /// When the flight started (the vehicle's boot, for reports).
-    pub fn started_at(&self) -> Instant {
+    pub(crate) fn started_at(&self) -> Instant {
         self.started_at
     }
 
@@ -543,7 +543,7 @@ impl Flyer {
     }
 
     /// What the heartbeat reports: armed, and ArduCopter's `custom_mode`.
-    pub fn heartbeat_state(&self) -> (bool, u32) {
+    pub(crate) fn heartbeat_state(&self) -> (bool, u32) {
         (self.armed, self.mode)
     }
 

@@ -19,7 +19,7 @@ pub struct LossStats {
 
 /// A seeded loss model.
 #[derive(Debug, Clone)]
-pub struct Loss {
+pub(crate) struct Loss {
     probability: f64,
     rng: ChaCha8Rng,
     stats: LossStats,
@@ -44,7 +44,7 @@ impl Loss {
     }
 
     /// Whether to drop a received message.
-    pub fn drop_incoming(&mut self, msg: &MavMessage) -> bool {
+    pub(crate) fn drop_incoming(&mut self, msg: &MavMessage) -> bool {
         let d = self.draw(msg);
         self.stats.dropped_in += u64::from(d);
         d
@@ -52,21 +52,21 @@ impl Loss {
 
     /// Whether to drop a received mission item the dialect cannot represent (a mission message
     /// like any other).
-    pub fn drop_incoming_item(&mut self) -> bool {
+    pub(crate) fn drop_incoming_item(&mut self) -> bool {
         let d = self.probability > 0.0 && self.rng.random_bool(self.probability);
         self.stats.dropped_in += u64::from(d);
         d
     }
 
     /// Whether to drop a message instead of sending it.
-    pub fn drop_outgoing(&mut self, msg: &MavMessage) -> bool {
+    pub(crate) fn drop_outgoing(&mut self, msg: &MavMessage) -> bool {
         let d = self.draw(msg);
         self.stats.dropped_out += u64::from(d);
         d
     }
 
     /// The counts so far.
-    pub fn stats(&self) -> LossStats {
+    pub(crate) fn stats(&self) -> LossStats {
         self.stats
     }
 }

@@ -68,7 +68,7 @@ pub struct MissionServerConfig {
     pub keep_on_failure: bool,
     /// Answer downloads from the stored mission even while an upload is in progress (ArduPilot
     /// says DENIED; a strict test vehicle does not).
-    pub list_during_upload: bool,
+    pub(crate) list_during_upload: bool,
 }
 
 impl Default for MissionServerConfig {
@@ -118,7 +118,7 @@ struct Receiving {
 
 /// The mission protocol component of the simulated vehicle.
 #[derive(Debug)]
-pub struct MissionServer {
+pub(crate) struct MissionServer {
     cfg: MissionServerConfig,
     /// The autopilot whose answers it gives ([`Personality`]: PX4 requests with
     /// MISSION_REQUEST_INT, refuses by its own item rule, reads back in the `_INT` frames, reports
@@ -270,7 +270,7 @@ fn validate(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
 /// its type, position and param 1 (vertex count as a `uint8_t`, or radius), reported in frame 0
 /// at altitude 0 (`MissionItemProtocol_Fence::get_item_as_mission_item`); a rally point its
 /// position, frame and altitude truncated to whole metres (`RallyLocation`), no params.
-pub fn stored_as_ardupilot(list: List, item: MissionItem) -> MissionItem {
+pub(crate) fn stored_as_ardupilot(list: List, item: MissionItem) -> MissionItem {
     match list {
         List::Mission => item,
         List::Fence => {
@@ -300,7 +300,7 @@ pub fn stored_as_ardupilot(list: List, item: MissionItem) -> MissionItem {
 /// ArduPilot's check of a complete fence: polygons of at least 3 vertices, each vertex naming
 /// its polygon's vertex count, exactly that many vertices in a row; circles with a positive
 /// radius.
-pub fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
+pub(crate) fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
     let mut i = 0;
     while i < items.len() {
         let item = &items[i];
@@ -350,12 +350,12 @@ impl MissionServer {
     }
 
     /// The counters.
-    pub fn stats(&self) -> MissionStats {
+    pub(crate) fn stats(&self) -> MissionStats {
         self.stats
     }
 
     /// Whether an upload is in progress.
-    pub fn is_receiving(&self) -> bool {
+    pub(crate) fn is_receiving(&self) -> bool {
         self.receiving.is_some()
     }
 

@@ -8,10 +8,10 @@
 //! module only moves its messages over a `mavlink` connection.
 
 mod commands;
-pub mod fence_breach;
+pub(crate) mod fence_breach;
 #[cfg(test)]
 mod fence_flight_tests;
-pub mod fly;
+pub(crate) mod fly;
 pub mod journal;
 mod loss;
 mod mission_server;
@@ -19,7 +19,7 @@ pub mod params;
 mod personality;
 mod store;
 mod vehicle;
-pub mod virtual_link;
+pub(crate) mod virtual_link;
 
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
@@ -30,15 +30,16 @@ use mavlink::{AsyncConnectable, MavHeader};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
-pub use crate::link::convert::is_mission_message;
-pub use commands::capabilities;
 pub use fly::FlyConfig;
-pub use loss::{Loss, LossStats};
-pub use mission_server::validate_fence;
-pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
+pub(crate) use loss::Loss;
+pub use loss::LossStats;
+#[cfg(test)]
+pub(crate) use mission_server::MissionServerConfig;
+pub use mission_server::MissionStats;
 pub use personality::Personality;
 pub use store::{home_item, HomePosition, List, MissionStore};
-pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};
+pub(crate) use vehicle::SimVehicle;
+pub use vehicle::{Component, VehicleConfig};
 
 use super::connection::{open_connection, resolve, Connection};
 use super::driver::{spawn_receiver, Incoming};

@@ -41,7 +41,7 @@ const fn param(name: &'static str, param_type: MavParamType, value: f32) -> Para
 /// FENCE_TYPE 7 (altitude, circle, polygon), FENCE_ACTION 1 (RTL or land), a 100 m ceiling, a
 /// 300 m circle; waypoint speeds in cm/s; RTL_ALT 15 m in cm; FS_GCS_ENABLE 0 (the GCS
 /// failsafe off).
-pub fn ardu_copter_defaults() -> Vec<Param> {
+pub(crate) fn ardu_copter_defaults() -> Vec<Param> {
     use MavParamType::{
         MAV_PARAM_TYPE_INT32 as I32, MAV_PARAM_TYPE_INT8 as I8, MAV_PARAM_TYPE_REAL32 as F,
     };
@@ -73,7 +73,7 @@ fn stored(t: MavParamType, value: f32) -> f32 {
 
 /// The parameter table and its protocol component.
 #[derive(Debug, Clone)]
-pub struct ParamServer {
+pub(crate) struct ParamServer {
     params: Vec<Param>,
     /// Integer values sent as their bits (PX4's MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE).
     bytewise: bool,

@@ -66,7 +66,7 @@ impl Personality {
 
     /// Whether integer parameters travel bytewise (their bits in `param_value`), as PX4 sends
     /// them; ArduPilot sends every value as a plain float.
-    pub fn params_bytewise(self) -> bool {
+    pub(crate) fn params_bytewise(self) -> bool {
         self == Personality::Px4
     }
 }
@@ -93,7 +93,7 @@ fn px4_defaults() -> Vec<Param> {
 
 /// How PX4 reports a stored item: a positioned one in the `_INT` twin of its frame (GLOBAL 0 →
 /// 5, GLOBAL_RELATIVE_ALT 3 → 6), as PX4 SIH reads items back.
-pub fn px4_reported(item: MissionItem) -> MissionItem {
+pub(crate) fn px4_reported(item: MissionItem) -> MissionItem {
     let frame = match item.frame {
         Frame::GLOBAL => Frame::GLOBAL_INT,
         Frame::GLOBAL_RELATIVE_ALT => Frame::GLOBAL_RELATIVE_ALT_INT,

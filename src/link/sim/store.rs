@@ -87,7 +87,7 @@ impl MissionStore {
     }
 
     /// An empty store whose mission holds no home item, as PX4 keeps it (a clear leaves nothing).
-    pub fn without_home() -> MissionStore {
+    pub(crate) fn without_home() -> MissionStore {
         MissionStore {
             items: Vec::new(),
             keeps_home: false,
@@ -110,7 +110,7 @@ impl MissionStore {
     }
 
     /// Replaces a whole list (a completed upload of it).
-    pub fn replace_list(&mut self, list: List, items: Vec<MissionItem>) {
+    pub(crate) fn replace_list(&mut self, list: List, items: Vec<MissionItem>) {
         match list {
             List::Mission => self.replace(items),
             List::Fence => self.fence = items,
@@ -183,12 +183,12 @@ impl MissionStore {
     }
 
     /// A counter that changes whenever the mission (not the fence or rally points) does.
-    pub fn mission_changes(&self) -> u64 {
+    pub(crate) fn mission_changes(&self) -> u64 {
         self.mission_changes
     }
 
     /// A counter that changes whenever the current item is set.
-    pub fn current_sets(&self) -> u64 {
+    pub(crate) fn current_sets(&self) -> u64 {
         self.current_sets
     }
 
@@ -246,7 +246,7 @@ impl MissionStore {
     }
 
     /// A counter that changes whenever the mission does.
-    pub fn generation(&self) -> u64 {
+    pub(crate) fn generation(&self) -> u64 {
         self.generation
     }
 }

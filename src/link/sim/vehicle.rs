@@ -67,7 +67,7 @@ pub trait Component {
 /// started (a new socket with the same ids as the one before) would otherwise wait up to a
 /// period to find the vehicle.
 #[derive(Debug)]
-pub struct Heartbeat {
+pub(crate) struct Heartbeat {
     period: Duration,
     next: Instant,
     last_answer: Option<Instant>,
@@ -78,7 +78,7 @@ pub struct Heartbeat {
 
 impl Heartbeat {
     /// The shortest time between two heartbeats sent in answer to ground stations' ones.
-    pub const ANSWER_GAP: Duration = Duration::from_millis(10);
+    pub(crate) const ANSWER_GAP: Duration = Duration::from_millis(10);
 
     /// A heartbeat every `period`, the first one at `now`.
     pub fn new(period: Duration, now: Instant) -> Heartbeat {
@@ -93,19 +93,19 @@ impl Heartbeat {
     }
 
     /// The same, reporting `autopilot` (ArduPilot's by default).
-    pub fn with_autopilot(self, autopilot: MavAutopilot) -> Heartbeat {
+    pub(crate) fn with_autopilot(self, autopilot: MavAutopilot) -> Heartbeat {
         Heartbeat { autopilot, ..self }
     }
 
     /// Sends a heartbeat now (asked for by REQUEST_MESSAGE).
-    pub fn send_now(&mut self, ctx: &mut Ctx<'_>) {
+    pub(crate) fn send_now(&mut self, ctx: &mut Ctx<'_>) {
         self.next = ctx.now;
         self.tick(ctx);
     }
 
     /// What the next heartbeats report: armed or not, and ArduCopter's `custom_mode` (0
     /// STABILIZE, 3 AUTO).
-    pub fn set_flight(&mut self, armed: bool, custom_mode: u32) {
+    pub(crate) fn set_flight(&mut self, armed: bool, custom_mode: u32) {
         self.armed = armed;
         self.custom_mode = custom_mode;
     }
@@ -194,7 +194,7 @@ impl Default for VehicleConfig {
 
 /// The simulated vehicle.
 #[derive(Debug)]
-pub struct SimVehicle {
+pub(crate) struct SimVehicle {
     cfg: VehicleConfig,
     store: MissionStore,
     heartbeat: Heartbeat,
@@ -327,7 +327,7 @@ impl SimVehicle {
     }
 
     /// Handles a received message.
-    pub fn handle(&mut self, from: &MavHeader, msg: &MavMessage, now: Instant) {
+    pub(crate) fn handle(&mut self, from: &MavHeader, msg: &MavMessage, now: Instant) {
         // Our own messages echoed back (a broadcast link) are not for us.
         if from.system_id == u32::from(self.cfg.system) && from.component_id == self.cfg.component {
             return;
@@ -349,7 +349,7 @@ impl SimVehicle {
     }
 
     /// Handles a received mission item whose command or frame the dialect does not define.
-    pub fn handle_item(&mut self, from: &MavHeader, item: &RawItem, now: Instant) {
+    pub(crate) fn handle_item(&mut self, from: &MavHeader, item: &RawItem, now: Instant) {
         self.each(now, |c, ctx| c.handle_item(ctx, from, item));
     }
 
@@ -359,7 +359,7 @@ impl SimVehicle {
     }
 
     /// The next message to send.
-    pub fn poll_transmit(&mut self) -> Option<MavMessage> {
+    pub(crate) fn poll_transmit(&mut self) -> Option<MavMessage> {
         self.out.pop_front()
     }
 
@@ -399,7 +399,7 @@ impl SimVehicle {
     }
 
     /// Whether the fault injection froze the vehicle.
-    pub fn is_frozen(&self) -> bool {
+    pub(crate) fn is_frozen(&self) -> bool {
         self.frozen
     }
 

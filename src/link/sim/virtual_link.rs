@@ -16,7 +16,7 @@ use crate::link::machine::{Input, Machine};
 
 /// Which way a message travels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Direction {
+pub(crate) enum Direction {
     /// From the ground station to the vehicle.
     Up,
     /// From the vehicle to the ground station.
@@ -25,7 +25,7 @@ pub enum Direction {
 
 /// How a virtual transfer ended.
 #[derive(Debug)]
-pub struct VirtualRun<T> {
+pub(crate) struct VirtualRun<T> {
     /// The machine's outcome; `None` if it had none within the time limit.
     pub outcome: Option<Result<T, TransferError>>,
     /// Protocol time from the start to the outcome (or to the limit).
@@ -33,7 +33,10 @@ pub struct VirtualRun<T> {
 }
 
 /// A loss function dropping mission messages with the sim's seeded [`Loss`], both ways.
-pub fn seeded_loss(probability: f64, seed: u64) -> impl FnMut(Direction, &MavMessage) -> bool {
+pub(crate) fn seeded_loss(
+    probability: f64,
+    seed: u64,
+) -> impl FnMut(Direction, &MavMessage) -> bool {
     let mut loss = Loss::new(probability, seed);
     move |direction, msg| match direction {
         Direction::Up => loss.drop_incoming(msg),
@@ -43,7 +46,7 @@ pub fn seeded_loss(probability: f64, seed: u64) -> impl FnMut(Direction, &MavMes
 
 /// Runs `machine` (talking as `gcs`) against `vehicle` until the machine has an outcome or
 /// `limit` of protocol time has passed. `drop` decides which messages are lost.
-pub fn run_virtual<M: Machine>(
+pub(crate) fn run_virtual<M: Machine>(
     machine: &mut M,
     gcs: MavHeader,
     vehicle: &mut SimVehicle,

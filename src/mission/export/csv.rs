@@ -55,7 +55,7 @@ fn progress(m: &BuiltMission) -> Vec<Option<[f64; 4]>> {
 }
 
 /// Writes the mission as CSV.
-pub fn write_csv<W: Write + ?Sized>(w: &mut W, m: &BuiltMission) -> io::Result<()> {
+pub(crate) fn write_csv<W: Write + ?Sized>(w: &mut W, m: &BuiltMission) -> io::Result<()> {
     let mut out = String::with_capacity(64 + m.items.len() * 64);
     out.push_str(CSV_HEADER);
     out.push('\n');

@@ -24,7 +24,7 @@ use crate::mission::fence::FenceShape;
 use crate::mission::BuiltMission;
 
 /// Vertices of the polygon that stands for a fence circle.
-pub const CIRCLE_VERTICES: usize = 64;
+pub(crate) const CIRCLE_VERTICES: usize = 64;
 
 /// A closed ring `[[lon, lat], ...]`, counter-clockwise (RFC 7946's right-hand rule for exteriors).
 fn ring(vertices: &[LatLon]) -> Value {
@@ -47,7 +47,7 @@ fn ring(vertices: &[LatLon]) -> Value {
 }
 
 /// A circle as a counter-clockwise polygon of [`CIRCLE_VERTICES`] vertices on it.
-pub fn circle_vertices(center: LatLon, radius_m: f64) -> Vec<LatLon> {
+pub(crate) fn circle_vertices(center: LatLon, radius_m: f64) -> Vec<LatLon> {
     let pr = Projection::new(center);
     (0..CIRCLE_VERTICES)
         .map(|k| {
@@ -62,7 +62,7 @@ pub fn circle_vertices(center: LatLon, radius_m: f64) -> Vec<LatLon> {
 
 /// Writes the mission as a GeoJSON FeatureCollection, with the fence, no-fly zones and rally
 /// points of `extras`.
-pub fn write_geojson<W: Write + ?Sized>(
+pub(crate) fn write_geojson<W: Write + ?Sized>(
     w: &mut W,
     m: &BuiltMission,
     extras: &Extras<'_>,

@@ -11,9 +11,10 @@ mod wpl;
 
 use std::io::{self, Write};
 
-pub use csv::{write_csv, CSV_HEADER};
-pub use geojson::{circle_vertices, write_geojson, CIRCLE_VERTICES};
-pub use plan::{write_plan, PlanOptions};
+pub(crate) use csv::write_csv;
+pub use csv::CSV_HEADER;
+pub(crate) use geojson::{circle_vertices, write_geojson};
+pub(crate) use plan::{write_plan, PlanOptions};
 pub use wpl::write_wpl;
 
 use crate::mission::fence::FencePlan;

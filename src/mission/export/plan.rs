@@ -37,17 +37,17 @@ use crate::mission::{BuiltMission, Frame, MissionItem};
 
 /// The mission-level fields of a `.plan`.
 #[derive(Debug, Clone, PartialEq)]
-pub struct PlanOptions {
+pub(crate) struct PlanOptions {
     /// MAV_AUTOPILOT of the vehicle (3 = ArduPilot).
     pub firmware_type: u8,
     /// MAV_TYPE of the vehicle (2 = quadrotor).
-    pub vehicle_type: u8,
+    pub(crate) vehicle_type: u8,
     /// QGC's cruise speed (fixed wing), m/s, used for its time estimates.
     pub cruise_speed_m_s: f64,
     /// QGC's hover speed (multirotor), m/s, used for its time estimates.
-    pub hover_speed_m_s: f64,
+    pub(crate) hover_speed_m_s: f64,
     /// Per item (same order as the items), its altitude in metres AMSL when known.
-    pub amsl_alt_m: Vec<Option<f64>>,
+    pub(crate) amsl_alt_m: Vec<Option<f64>>,
     /// The fence and rally points for `geoFence` and `rallyPoints` (empty lists without).
     pub fence: Option<FencePlan>,
 }
@@ -150,7 +150,7 @@ fn rally_points(f: Option<&FencePlan>) -> Value {
 }
 
 /// Writes `items` (seq 0 = home) as a QGroundControl `.plan`.
-pub fn write_plan<W: Write + ?Sized>(
+pub(crate) fn write_plan<W: Write + ?Sized>(
     w: &mut W,
     items: &[MissionItem],
     opts: &PlanOptions,

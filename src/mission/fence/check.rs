@@ -26,7 +26,7 @@ use crate::mission::check::{ItemCheck, LegCheck};
 use crate::terrain::{Cell, Grid};
 
 /// Slack when comparing a distance with the margin, metres.
-pub const MARGIN_TOLERANCE_M: f64 = 1e-6;
+pub(crate) const MARGIN_TOLERANCE_M: f64 = 1e-6;
 
 /// One leg of a path for the check.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,7 +64,7 @@ pub fn legs_of(items: &[ItemCheck], legs: &[LegCheck]) -> Vec<FenceLeg> {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FenceViolation {
     /// What: `leg 3 (seq 4 → seq 5)`, `home (seq 0)`, `rally point `field``, `return point`.
-    pub subject: String,
+    pub(crate) subject: String,
     /// The zone concerned, when one is.
     pub zone: Option<String>,
     /// The distance to that zone's boundary, metres (0 when it crosses it), when it is about one.
@@ -226,7 +226,7 @@ impl FencePlan {
     /// Checks what does not depend on the path: the return point inside the fence, and every rally
     /// point inside it by the margin and at least `clearance_m` above the terrain (its cell and the
     /// eight around it) at home's ground (`home_ground_m`, metres AMSL) + its `alt_m`.
-    pub fn check_points(
+    pub(crate) fn check_points(
         &self,
         grid: &Grid,
         home_ground_m: Option<f64>,
@@ -283,7 +283,7 @@ impl FencePlan {
     /// `home` and every leg against the zones at `margin_m` from each boundary instead of the
     /// plan's margin (an autopilot's own margin, e.g. PX4's, see [`super::px4`]); at margin 0
     /// only what is outside an inclusion zone or inside an exclusion zone.
-    pub fn home_and_legs_at(
+    pub(crate) fn home_and_legs_at(
         &self,
         home: Option<LatLon>,
         legs: &[FenceLeg],

@@ -11,7 +11,7 @@ use crate::geo::LatLon;
 
 /// Metres per degree of latitude as ArduPilot's Location uses it (`LATLON_TO_M` = 0.011131884502145034
 /// m per 1e-7°).
-pub const METRES_PER_DEG: f64 = 111_318.845_021_450_34;
+pub(crate) const METRES_PER_DEG: f64 = 111_318.845_021_450_34;
 
 /// A point on the plane, metres east (`x`) and north (`y`) of the projection's reference.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -71,7 +71,7 @@ impl Projection {
     }
 
     /// The position of a plane point.
-    pub fn latlon(&self, q: Xy) -> LatLon {
+    pub(crate) fn latlon(&self, q: Xy) -> LatLon {
         LatLon {
             lat_deg: self.origin.lat_deg + q.y / METRES_PER_DEG,
             lon_deg: self.origin.lon_deg + q.x / (METRES_PER_DEG * self.lon_scale),
@@ -98,7 +98,7 @@ pub fn inside(poly: &[Xy], p: Xy) -> bool {
 }
 
 /// Distance from `p` to the segment `a`–`b`, metres.
-pub fn point_segment(p: Xy, a: Xy, b: Xy) -> f64 {
+pub(crate) fn point_segment(p: Xy, a: Xy, b: Xy) -> f64 {
     let ab = b.sub(a);
     let len2 = ab.dot(ab);
     let t = if len2 > 0.0 {
@@ -117,7 +117,7 @@ fn orient(a: Xy, b: Xy, c: Xy) -> f64 {
 }
 
 /// Whether the closed segments `a`–`b` and `c`–`d` meet (touching counts).
-pub fn segments_meet(a: Xy, b: Xy, c: Xy, d: Xy) -> bool {
+pub(crate) fn segments_meet(a: Xy, b: Xy, c: Xy, d: Xy) -> bool {
     let (d1, d2) = (orient(c, d, a), orient(c, d, b));
     let (d3, d4) = (orient(a, b, c), orient(a, b, d));
     if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
@@ -133,7 +133,7 @@ pub fn segments_meet(a: Xy, b: Xy, c: Xy, d: Xy) -> bool {
 }
 
 /// Distance between the segments `a`–`b` and `c`–`d`, metres (0 when they meet).
-pub fn segment_segment(a: Xy, b: Xy, c: Xy, d: Xy) -> f64 {
+pub(crate) fn segment_segment(a: Xy, b: Xy, c: Xy, d: Xy) -> f64 {
     if segments_meet(a, b, c, d) {
         return 0.0;
     }
@@ -145,7 +145,7 @@ pub fn segment_segment(a: Xy, b: Xy, c: Xy, d: Xy) -> f64 {
 
 /// Distance from the segment `a`–`b` to the boundary of `poly`, metres (0 when it crosses or
 /// touches an edge).
-pub fn segment_boundary(poly: &[Xy], a: Xy, b: Xy) -> f64 {
+pub(crate) fn segment_boundary(poly: &[Xy], a: Xy, b: Xy) -> f64 {
     let n = poly.len();
     (0..n)
         .map(|i| segment_segment(a, b, poly[i], poly[(i + 1) % n]))
@@ -153,14 +153,14 @@ pub fn segment_boundary(poly: &[Xy], a: Xy, b: Xy) -> f64 {
 }
 
 /// Twice the signed area of `poly`: positive when its vertices run counter-clockwise (east → north).
-pub fn signed_area2(poly: &[Xy]) -> f64 {
+pub(crate) fn signed_area2(poly: &[Xy]) -> f64 {
     let n = poly.len();
     (0..n).map(|i| poly[i].cross(poly[(i + 1) % n])).sum()
 }
 
 /// The first pair of edges (by index: edge `i` runs from vertex `i` to `i + 1`) of `poly` that
 /// meet although they are not neighbours, or neighbours that overlap: the polygon crosses itself.
-pub fn self_crossing(poly: &[Xy]) -> Option<(usize, usize)> {
+pub(crate) fn self_crossing(poly: &[Xy]) -> Option<(usize, usize)> {
     let n = poly.len();
     for i in 0..n {
         let (a, b) = (poly[i], poly[(i + 1) % n]);

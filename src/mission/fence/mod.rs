@@ -42,18 +42,20 @@ const FENCE_LIST: &str = "fence";
 /// The rally points' name in size errors.
 const RALLY_LIST: &str = "rally point list";
 
-pub use check::{FenceLeg, FenceReport, FenceViolation, PathApproach};
+pub use check::FenceReport;
+pub(crate) use check::FenceViolation;
+pub use check::PathApproach;
 
 /// MAV_CMD_NAV_FENCE_RETURN_POINT.
-pub const FENCE_RETURN_POINT: Command = Command(5000);
+pub(crate) const FENCE_RETURN_POINT: Command = Command(5000);
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION.
-pub const FENCE_POLYGON_VERTEX_INCLUSION: Command = Command(5001);
+pub(crate) const FENCE_POLYGON_VERTEX_INCLUSION: Command = Command(5001);
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION.
 pub const FENCE_POLYGON_VERTEX_EXCLUSION: Command = Command(5002);
 /// MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION.
-pub const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
+pub(crate) const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
 /// MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION.
-pub const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
+pub(crate) const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
 /// MAV_CMD_NAV_RALLY_POINT.
 pub const NAV_RALLY_POINT: Command = Command(5100);
 
@@ -265,7 +267,7 @@ impl FencePlan {
     }
 
     /// Checks every polygon: 3 ..= 255 vertices, an area, no crossing edges.
-    pub fn validate_geometry(&self) -> Result<(), FenceError> {
+    pub(crate) fn validate_geometry(&self) -> Result<(), FenceError> {
         // First the sizes: cheap, and nothing else is worth checking on a fence that cannot be sent.
         list_count(FENCE_LIST, self.fence_item_count())?;
         list_count(RALLY_LIST, self.rally.len())?;
@@ -298,7 +300,7 @@ impl FencePlan {
 
     /// The plane the fence is checked on: around the first zone's first position (or the first
     /// rally point), as ArduPilot projects around its EKF origin.
-    pub fn projection(&self) -> Projection {
+    pub(crate) fn projection(&self) -> Projection {
         let first = self
             .zones
             .iter()
@@ -316,7 +318,7 @@ impl FencePlan {
     }
 
     /// Vertices of every fence polygon.
-    pub fn vertex_count(&self) -> usize {
+    pub(crate) fn vertex_count(&self) -> usize {
         self.zones
             .iter()
             .map(|z| match &z.shape {
@@ -327,7 +329,7 @@ impl FencePlan {
     }
 
     /// Fence polygons.
-    pub fn polygon_count(&self) -> usize {
+    pub(crate) fn polygon_count(&self) -> usize {
         self.zones
             .iter()
             .filter(|z| matches!(z.shape, FenceShape::Polygon { .. }))
@@ -335,13 +337,13 @@ impl FencePlan {
     }
 
     /// Fence circles.
-    pub fn circle_count(&self) -> usize {
+    pub(crate) fn circle_count(&self) -> usize {
         self.zones.len() - self.polygon_count()
     }
 
     /// How many MAV_MISSION_TYPE_FENCE items [`FencePlan::fence_items`] gives: one per polygon
     /// vertex and circle, one for the return point.
-    pub fn fence_item_count(&self) -> usize {
+    pub(crate) fn fence_item_count(&self) -> usize {
         self.vertex_count() + self.circle_count() + usize::from(self.return_point.is_some())
     }
 
@@ -516,7 +518,7 @@ impl FencePlan {
 
     /// The rally points as MAV_MISSION_TYPE_RALLY items, seq from 0, altitudes above home; refused
     /// when there are more than a MAVLink list holds.
-    pub fn rally_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
+    pub(crate) fn rally_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
         list_count(RALLY_LIST, self.rally.len())?;
         let mut items: Vec<MissionItem> = self
             .rally

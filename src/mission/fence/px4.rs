@@ -18,11 +18,11 @@ use crate::geo::LatLon;
 use crate::mission::{Command, Frame, MissionItem};
 
 /// The fence items PX4 stores (its dataman's fence slots).
-pub const MAX_FENCE_ITEMS: usize = 64;
+pub(crate) const MAX_FENCE_ITEMS: usize = 64;
 /// The rally points PX4 stores (its dataman's safe-point slots).
-pub const MAX_RALLY_POINTS: usize = 32;
+pub(crate) const MAX_RALLY_POINTS: usize = 32;
 /// PX4's NAV_ACC_RAD default, metres: the margin is twice this where it cannot be read.
-pub const DEFAULT_NAV_ACC_RAD_M: f64 = 10.0;
+pub(crate) const DEFAULT_NAV_ACC_RAD_M: f64 = 10.0;
 
 /// Why PX4 would not use (or would refuse) a fence or its rally points.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -55,7 +55,7 @@ pub enum Px4FenceRefusal {
 }
 
 /// PX4 keeps `items` fence items (at most [`MAX_FENCE_ITEMS`]).
-pub fn fence_items_fit(items: usize) -> Result<(), Px4FenceRefusal> {
+pub(crate) fn fence_items_fit(items: usize) -> Result<(), Px4FenceRefusal> {
     if items > MAX_FENCE_ITEMS {
         return Err(Px4FenceRefusal::TooManyFenceItems { items });
     }
@@ -63,7 +63,7 @@ pub fn fence_items_fit(items: usize) -> Result<(), Px4FenceRefusal> {
 }
 
 /// PX4 keeps `points` rally points (at most [`MAX_RALLY_POINTS`]).
-pub fn rally_points_fit(points: usize) -> Result<(), Px4FenceRefusal> {
+pub(crate) fn rally_points_fit(points: usize) -> Result<(), Px4FenceRefusal> {
     if points > MAX_RALLY_POINTS {
         return Err(Px4FenceRefusal::TooManyRallyPoints { points });
     }
@@ -71,12 +71,15 @@ pub fn rally_points_fit(points: usize) -> Result<(), Px4FenceRefusal> {
 }
 
 /// How far inside an inclusion fence PX4 keeps a multicopter, metres: 2 × NAV_ACC_RAD.
-pub fn inclusion_margin_m(nav_acc_rad_m: f64) -> f64 {
+pub(crate) fn inclusion_margin_m(nav_acc_rad_m: f64) -> f64 {
     2.0 * nav_acc_rad_m
 }
 
 /// Home inside every inclusion zone (on the boundary counts as inside, as for the path).
-pub fn home_outside_inclusion(plan: &FencePlan, home: LatLon) -> Result<(), Px4FenceRefusal> {
+pub(crate) fn home_outside_inclusion(
+    plan: &FencePlan,
+    home: LatLon,
+) -> Result<(), Px4FenceRefusal> {
     let outside: Vec<FenceViolation> = plan
         .home_and_legs_at(Some(home), &[], 0.0)
         .into_iter()
@@ -95,7 +98,7 @@ pub fn home_outside_inclusion(plan: &FencePlan, home: LatLon) -> Result<(), Px4F
 
 /// Home and every leg at least [`inclusion_margin_m`] from every boundary (PX4's margin, or the
 /// mission's when that is larger).
-pub fn inside_margin(
+pub(crate) fn inside_margin(
     plan: &FencePlan,
     home: Option<LatLon>,
     legs: &[FenceLeg],
@@ -118,7 +121,7 @@ pub fn inside_margin(
 /// two consecutive items with a position (a NAV command below 100 other than RETURN_TO_LAUNCH, in
 /// a global frame, not at 0°, 0°, which means "here"); an item at the same place as the one before
 /// (a climb in place) adds no leg.
-pub fn path_legs(items: &[MissionItem]) -> Vec<FenceLeg> {
+pub(crate) fn path_legs(items: &[MissionItem]) -> Vec<FenceLeg> {
     let positioned = items.iter().filter(|i| {
         let nav = i.command.0 < 100 && i.command != Command::NAV_RETURN_TO_LAUNCH;
         let global = matches!(

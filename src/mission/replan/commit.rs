@@ -37,7 +37,7 @@ impl Default for StopModel {
 impl StopModel {
     /// The latencies accepted from a user (`--stop-latency-s`, a daemon vehicle's
     /// `stop_latency_s`), seconds: a link slower than a minute is no link to re-plan over.
-    pub const LATENCY_RANGE_S: std::ops::RangeInclusive<f64> = 0.0..=60.0;
+    pub(crate) const LATENCY_RANGE_S: std::ops::RangeInclusive<f64> = 0.0..=60.0;
 
     /// The default model with `latency_s` (seconds), or `None` outside [`Self::LATENCY_RANGE_S`].
     pub fn with_latency(latency_s: f64) -> Option<StopModel> {
@@ -57,7 +57,7 @@ impl StopModel {
 /// The leg the vehicle flies: from the previous position to the item it flies to, and the
 /// mission's positions after it (up to its landing or return).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Leg {
+pub(crate) struct Leg {
     /// The item it flies to (MISSION_CURRENT).
     pub to_seq: u16,
     /// Where the leg starts.
@@ -111,7 +111,7 @@ pub enum Commit {
 }
 
 /// A zone's label for messages: its `name`, or `no_fly[i]` (`i` counted in `zones`).
-pub fn zone_label(zones: &[NoFlyZone], i: usize) -> String {
+pub(crate) fn zone_label(zones: &[NoFlyZone], i: usize) -> String {
     zones[i]
         .name
         .clone()
@@ -140,7 +140,7 @@ pub fn closest_zone(zones: &[NoFlyZone], a: LatLon, b: LatLon) -> Option<(usize,
 
 /// Whether a segment `distance_m` from a zone keeps `margin_m`: the one rule for "clear of the
 /// new zones by the margin" (commit point, new legs, the lost-link return).
-pub fn keeps_margin(distance_m: f64, margin_m: f64) -> bool {
+pub(crate) fn keeps_margin(distance_m: f64, margin_m: f64) -> bool {
     distance_m >= margin_m
 }
 
@@ -148,7 +148,7 @@ pub fn keeps_margin(distance_m: f64, margin_m: f64) -> bool {
 /// the stopping distance plus the buffer ahead along the mission's path from the vehicle's
 /// projection on its leg (past a turn when the leg is shorter). The vehicle flies straight to it in
 /// GUIDED: that straight way must keep `margin_m` from every zone (see the module documentation).
-pub fn commit_point(
+pub(crate) fn commit_point(
     leg: &Leg,
     vehicle: LatLon,
     speed_m_s: f64,

@@ -24,14 +24,15 @@ use crate::mission::{
 use crate::planner::Budget;
 use crate::terrain::Grid;
 
-pub use commit::{commit_point, Commit, CommitPoint, Leg, StopModel};
+pub(crate) use commit::{commit_point, Leg};
+pub use commit::{Commit, CommitPoint, StopModel};
 
 /// Margin kept from a new zone when neither the request nor the mission's fence sets one, metres
 /// (a GPS's horizontal error is a few metres).
-pub const DEFAULT_MARGIN_M: f64 = 5.0;
+pub(crate) const DEFAULT_MARGIN_M: f64 = 5.0;
 
 /// Most new zones in one request.
-pub const MAX_NEW_ZONES: usize = 100;
+pub(crate) const MAX_NEW_ZONES: usize = 100;
 
 /// What a re-plan asks for: new no-fly zones and/or a new goal (a YAML or JSON body; the same for
 /// `antplan replan --request` and `POST /vehicles/NAME/replan`).
@@ -117,7 +118,11 @@ pub enum ReplanError {
 /// The leg the vehicle flies towards item `current` of `items` (seq 0 = home), with altitudes
 /// resolved over `grid`. Refused on the take-off, the landing, an RTL or an item without a
 /// position: no commit point there.
-pub fn current_leg(grid: &Grid, items: &[MissionItem], current: u16) -> Result<Leg, ReplanError> {
+pub(crate) fn current_leg(
+    grid: &Grid,
+    items: &[MissionItem],
+    current: u16,
+) -> Result<Leg, ReplanError> {
     let not = |why: String| Err(ReplanError::NotOnLeg(why));
     let Some(item) = items.get(usize::from(current)) else {
         return not(format!(
@@ -183,14 +188,14 @@ pub struct VehicleAt {
 }
 
 /// Most C may be raised above the path for the straight way to it to keep the clearance, metres.
-pub const MAX_COMMIT_RAISE_M: f64 = 30.0;
+pub(crate) const MAX_COMMIT_RAISE_M: f64 = 30.0;
 
 /// The vehicle's straight way to C (GUIDED flies it, cutting the corner when C lies past a turn)
 /// checked for `clearance_m` and the terrain's obstacles over `grid`, before the vehicle is sent
 /// there; C raised (by the
 /// shortfall, at most [`MAX_COMMIT_RAISE_M`], never above `ceiling_m`) when the straight way
 /// would fly lower than the path. `home` is the mission's seq 0. Returns C as it is to be flown.
-pub fn way_to_commit(
+pub(crate) fn way_to_commit(
     grid: &Grid,
     home: &MissionItem,
     vehicle: VehicleAt,
@@ -277,7 +282,11 @@ pub struct Replanned {
 
 /// The mission file to plan from C: the original with start C, the new zones added, the goal
 /// replaced when the request has one.
-pub fn replanned_file(original: &MissionFile, c: &CommitPoint, req: &ReplanRequest) -> MissionFile {
+pub(crate) fn replanned_file(
+    original: &MissionFile,
+    c: &CommitPoint,
+    req: &ReplanRequest,
+) -> MissionFile {
     let mut file = original.clone();
     file.start = Place::LatLon(c.position);
     if let Some(goal) = req.goal {
