@@ -43,6 +43,7 @@ impl Roots {
     }
 
     /// Roots from explicit folders (tests).
+    #[cfg(test)]
     pub fn new(folders: &[&Path]) -> Roots {
         Roots {
             roots: folders

@@ -98,6 +98,7 @@ pub fn geodetic_to_enu(origin: LatLon, p: LatLon, height_m: f64) -> Vector3<f64>
 
 /// Geodetic position and ellipsoidal height (metres) of ENU coordinates (metres) in the frame at
 /// `origin` (height 0). One-off form of [`EnuFrame::enu_to_geodetic`].
+#[cfg(test)]
 pub(crate) fn enu_to_geodetic(origin: LatLon, enu: &Vector3<f64>) -> (LatLon, f64) {
     EnuFrame::new(origin, 0.0).enu_to_geodetic(enu)
 }

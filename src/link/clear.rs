@@ -25,6 +25,7 @@ pub struct Clear {
 
 impl Clear {
     /// Starts clearing the vehicle's mission.
+    #[cfg(test)]
     pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
         Clear::of_list(MissionList::Mission, peers, cfg, now)
     }

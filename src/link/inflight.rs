@@ -386,6 +386,7 @@ impl InFlightReplace {
     }
 
     /// The item that will be made current.
+    #[cfg(test)]
     pub(crate) fn first_item(&self) -> u16 {
         self.first_item
     }

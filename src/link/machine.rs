@@ -86,11 +86,6 @@ impl Partner {
         }
     }
 
-    /// The peers.
-    pub fn peers(&self) -> Peers {
-        self.peers
-    }
-
     /// Whether `from` speaks for the vehicle in a mission transfer: its system, and its target
     /// component or one of [`MISSION_SERVER_COMPONENTS`].
     pub(crate) fn is_vehicle(&self, from: &MavHeader) -> bool {

@@ -295,12 +295,8 @@ impl Machine for Params {
 pub(crate) mod fence_type {
     /// FENCE_ALT_MAX is enforced.
     pub(crate) const ALT_MAX: u8 = 1;
-    /// The FENCE_RADIUS circle around home.
-    pub(crate) const CIRCLE: u8 = 2;
     /// The uploaded inclusion/exclusion polygons and circles.
     pub(crate) const POLYGON: u8 = 4;
-    /// FENCE_ALT_MIN is enforced.
-    pub(crate) const ALT_MIN: u8 = 8;
 }
 
 /// The parameters that make an ArduPilot vehicle enforce an uploaded fence: FENCE_TYPE with the

@@ -94,6 +94,7 @@ pub(crate) struct Readback {
 
 impl Readback {
     /// Starts reading back the mission; `wire` are the items just uploaded.
+    #[cfg(test)]
     pub fn new(
         peers: Peers,
         cfg: TransferConfig,
@@ -141,11 +142,6 @@ impl Readback {
     ) -> Readback {
         self.expected = Some(Expected { sent, rules });
         self
-    }
-
-    /// Item requests of the upload answered during the readback.
-    pub(crate) fn late_answers(&self) -> u32 {
-        self.late_answers
     }
 
     fn finish(&mut self, result: Result<Downloaded, TransferError>, cancelled: bool) {

@@ -40,6 +40,7 @@ pub enum KeyError {
 
 impl SigningKey {
     /// A key from its 32 secret bytes.
+    #[cfg(test)]
     pub(crate) fn from_bytes(bytes: [u8; 32]) -> SigningKey {
         SigningKey(bytes)
     }

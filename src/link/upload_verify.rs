@@ -208,11 +208,6 @@ impl UploadVerify {
         }
     }
 
-    /// Attempts started so far.
-    pub fn attempts(&self) -> u32 {
-        self.attempt
-    }
-
     fn add_up(&mut self, o: &UploadOutcome) {
         self.totals.items_sent += o.items_sent;
         self.totals.repeats += o.repeats;

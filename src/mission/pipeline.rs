@@ -68,7 +68,7 @@ pub struct PreparedMission {
     /// Cells that became obstacles because of `max_altitude_m`.
     pub ceiling_obstacles: usize,
     /// Cells that became obstacles because of `max_agl_m` (feet of cliffs taller than the band).
-    pub(crate) band_obstacles: usize,
+    pub band_obstacles: usize,
     /// Per no-fly zone (its label), the cells it made obstacles.
     pub no_fly_obstacles: Vec<(String, usize)>,
     /// The mission's fence and rally points (`fence:`, `rally:`), already checked against the

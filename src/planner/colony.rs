@@ -121,8 +121,6 @@ pub struct Walk {
 pub(crate) struct ColonyOutcome {
     /// The best path over all iterations (lowest S), start first.
     pub best: Vec<Cell>,
-    /// Its measures.
-    pub score: PathScore,
     /// The 1-based iteration that first found it.
     pub best_iteration: usize,
     /// Steps back out of dead ends, summed over all ants.
@@ -262,12 +260,8 @@ impl<'a> Colony<'a> {
         &self.next
     }
 
-    /// The pheromone field (for tests and diagnostics).
-    pub(crate) fn pheromone(&self) -> &Pheromone {
-        &self.pheromone
-    }
-
     /// One ant walks from the start to the goal (Step 3 of Section 5.1), reusing `walk`'s buffers.
+    #[cfg(test)]
     pub(crate) fn walk<R: Rng + ?Sized>(&self, rng: &mut R, walk: &mut Walk) {
         let tables = &self.tables;
         let mut lane = Lane::default();
@@ -397,6 +391,7 @@ impl<'a> Colony<'a> {
     /// or [`Stopped`] once `budget` runs out (checked before each iteration and every
     /// [`ANTS_PER_CHECK`] ants). With [`Features::stop_on_stall`], the iterations end early once
     /// the best has not improved for `cfg.stall_iterations` of them (unset: 0, every iteration).
+    #[cfg(test)]
     pub fn run<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
@@ -488,7 +483,6 @@ impl<'a> Colony<'a> {
                 .iter()
                 .map(|i| self.grid.cell_at(*i as usize))
                 .collect(),
-            score: tally.score.expect("at least one iteration ran"),
             best_iteration: tally.iteration,
             dead_ends: tally.dead_ends,
             convergence,

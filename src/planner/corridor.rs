@@ -134,10 +134,8 @@ pub fn plan<R: Rng + ?Sized>(
     convergence.truncate(iterations_run);
     // Segments may cross one another near their joins: cut the loops.
     remove_loops(&mut path);
-    let score = crate::planner::index::score(grid, &path, cfg.x, cfg.y, cfg.z);
     Ok(ColonyOutcome {
         best: path,
-        score,
         best_iteration,
         dead_ends,
         convergence,

@@ -44,12 +44,14 @@ impl Pheromone {
 
     /// \[τ\]^α of the move from cell index `i` in direction `d`: its pheromone factor in Eq. (6).
     #[inline]
+    #[cfg(test)]
     pub fn weighted(&self, i: usize, d: Direction) -> f64 {
         self.tau_alpha[i * 8 + d.index()]
     }
 
     /// τ of the move from cell index `i` in direction `d`.
     #[inline]
+    #[cfg(test)]
     pub fn get(&self, i: usize, d: Direction) -> f64 {
         self.tau[i * 8 + d.index()]
     }
@@ -83,11 +85,13 @@ impl Pheromone {
     }
 
     /// The largest τ on the grid (for diagnostics and tests).
+    #[cfg(test)]
     pub fn max(&self) -> f64 {
         self.tau.iter().copied().fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// The smallest τ on the grid (for diagnostics and tests).
+    #[cfg(test)]
     pub fn min(&self) -> f64 {
         self.tau.iter().copied().fold(f64::INFINITY, f64::min)
     }

@@ -52,6 +52,7 @@ impl TileFormat {
 
 /// The standard file name of the SRTM tile whose south-west sample is at (`lat`, `lon`) degrees,
 /// e.g. `N43E006.hgt`, `S33W071.hgt`.
+#[cfg(test)]
 pub(crate) fn tile_name(lat: i32, lon: i32) -> String {
     tile_file_name(lat, lon, TileFormat::Hgt)
 }

@@ -222,6 +222,7 @@ impl FlightModel {
     }
 
     /// The current speed, m/s.
+    #[cfg(test)]
     pub fn speed_m_s(&self) -> f64 {
         self.speed_m_s
     }

@@ -355,6 +355,7 @@ impl MissionServer {
     }
 
     /// Whether an upload is in progress.
+    #[cfg(test)]
     pub(crate) fn is_receiving(&self) -> bool {
         self.receiving.is_some()
     }

@@ -19,6 +19,7 @@ pub mod params;
 mod personality;
 mod store;
 mod vehicle;
+#[cfg(test)]
 pub(crate) mod virtual_link;
 
 use std::net::SocketAddr;

@@ -404,11 +404,13 @@ impl SimVehicle {
     }
 
     /// The vehicle's system id.
+    #[cfg(test)]
     pub fn system(&self) -> u8 {
         self.cfg.system
     }
 
     /// The vehicle's component id.
+    #[cfg(test)]
     pub fn component(&self) -> u8 {
         self.cfg.component
     }

@@ -28,8 +28,6 @@ pub(crate) enum Direction {
 pub(crate) struct VirtualRun<T> {
     /// The machine's outcome; `None` if it had none within the time limit.
     pub outcome: Option<Result<T, TransferError>>,
-    /// Protocol time from the start to the outcome (or to the limit).
-    pub elapsed: Duration,
 }
 
 /// A loss function dropping mission messages with the sim's seeded [`Loss`], both ways.
@@ -78,7 +76,6 @@ pub(crate) fn run_virtual<M: Machine>(
         if let Some(outcome) = machine.poll_outcome() {
             return VirtualRun {
                 outcome: Some(outcome),
-                elapsed: now - start,
             };
         }
         if moved {
@@ -98,8 +95,5 @@ pub(crate) fn run_virtual<M: Machine>(
         }
         vehicle.tick(now);
     }
-    VirtualRun {
-        outcome: None,
-        elapsed: now - start,
-    }
+    VirtualRun { outcome: None }
 }
