@@ -167,7 +167,7 @@ pub(crate) struct Readback {
 impl Readback {
     /// What a verified upload's report says (`None` when it was not read back), with the fence
     /// and rally points uploaded after it and the vehicle's preflight warnings.
-    pub fn of(
+    pub(crate) fn of(
         report: &crate::link::ops::UploadReport,
         fenced: Option<&crate::link::fence_upload::FenceUploadReport>,
         vehicle_warnings: Vec<String>,
@@ -323,7 +323,7 @@ pub(crate) struct Jobs {
 impl Jobs {
     /// Opens (creating) `state_dir/jobs`, loads every record and marks the unfinished ones
     /// interrupted. Unreadable records are logged and skipped (renamed `*.bad`), not fatal.
-    pub fn open(state_dir: &Path) -> Result<Jobs, DaemonError> {
+    pub(crate) fn open(state_dir: &Path) -> Result<Jobs, DaemonError> {
         let dir = state_dir.join("jobs");
         let folder = |source| DaemonError::Folder {
             path: dir.clone(),
@@ -456,7 +456,7 @@ impl Jobs {
     }
 
     /// Creates a queued job and saves it.
-    pub fn create(&self, mission: String, vehicle: String, source: JobSource) -> JobRecord {
+    pub(crate) fn create(&self, mission: String, vehicle: String, source: JobSource) -> JobRecord {
         let now = unix_now();
         let n = self.counter.fetch_add(1, Ordering::Relaxed);
         // Sortable by creation and unique across restarts (milliseconds + a counter).
@@ -486,7 +486,7 @@ impl Jobs {
 
     /// Changes a job and saves it when its state, plan or readback changed (progress alone is
     /// kept in memory: it changes on every item). Returns the record after the change.
-    pub fn update(&self, id: &str, f: impl FnOnce(&mut JobRecord)) -> Option<JobRecord> {
+    pub(crate) fn update(&self, id: &str, f: impl FnOnce(&mut JobRecord)) -> Option<JobRecord> {
         let mut map = self.lock();
         let r = map.get_mut(id)?;
         let before = (
@@ -515,12 +515,12 @@ impl Jobs {
     }
 
     /// One job.
-    pub fn get(&self, id: &str) -> Option<JobRecord> {
+    pub(crate) fn get(&self, id: &str) -> Option<JobRecord> {
         self.lock().get(id).cloned()
     }
 
     /// Every job, oldest first.
-    pub fn list(&self) -> Vec<JobSummary> {
+    pub(crate) fn list(&self) -> Vec<JobSummary> {
         let mut v: Vec<JobSummary> = self
             .lock()
             .values()

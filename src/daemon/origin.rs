@@ -41,7 +41,7 @@ pub(crate) struct Served {
 impl Served {
     /// The loopback names, the bind address `listen` and `extra` (the configured
     /// `allowed_hosts`).
-    pub fn new(listen: std::net::IpAddr, extra: &[String]) -> Served {
+    pub(crate) fn new(listen: std::net::IpAddr, extra: &[String]) -> Served {
         let bind = match listen {
             std::net::IpAddr::V4(a) => a.to_string(),
             std::net::IpAddr::V6(a) => format!("[{a}]"),

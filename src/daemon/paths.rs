@@ -24,7 +24,7 @@ pub(crate) struct Roots {
 
 impl Roots {
     /// The roots of a configuration (paths resolved). Folders that do not exist are left out.
-    pub fn of(config: &DaemonConfig) -> Roots {
+    pub(crate) fn of(config: &DaemonConfig) -> Roots {
         let folders = config
             .missions_dir
             .iter()
@@ -44,7 +44,7 @@ impl Roots {
 
     /// Roots from explicit folders (tests).
     #[cfg(test)]
-    pub fn new(folders: &[&Path]) -> Roots {
+    pub(crate) fn new(folders: &[&Path]) -> Roots {
         Roots {
             roots: folders
                 .iter()
@@ -54,7 +54,7 @@ impl Roots {
     }
 
     /// The canonical path of `path` when it is a regular file inside a root.
-    pub fn check(&self, path: &Path) -> Result<PathBuf, Refused> {
+    pub(crate) fn check(&self, path: &Path) -> Result<PathBuf, Refused> {
         let canonical = path.canonicalize().map_err(|_| Refused)?;
         let inside = self.roots.iter().any(|r| canonical.starts_with(r));
         let regular = std::fs::metadata(&canonical).is_ok_and(|m| m.is_file());
@@ -68,7 +68,7 @@ impl Roots {
     /// Resolves a mission's relative `terrain:` against `bases` in order: the first that gives an
     /// allowed regular file. [`Refused`] for an absolute path, a missing file and a file outside
     /// the roots alike.
-    pub fn resolve(&self, relative: &str, bases: &[&Path]) -> Result<PathBuf, Refused> {
+    pub(crate) fn resolve(&self, relative: &str, bases: &[&Path]) -> Result<PathBuf, Refused> {
         let rel = Path::new(relative);
         if rel.is_absolute() || rel.components().any(|c| matches!(c, Component::Prefix(_))) {
             return Err(Refused);

@@ -93,7 +93,7 @@ fn recorded_runs(before: &[bool], after: &[bool]) -> (Vec<[usize; 2]>, usize) {
 /// goal, plan, build); the error is the pipeline's, the message the CLI prints. The job
 /// plans over its own copy (the mission adds its obstacles to it) and keeps the shared grid when
 /// the mission added none.
-pub fn prepare(
+pub(crate) fn prepare(
     file: &MissionFile,
     terrain: Arc<Grid>,
     budget: &Budget,
@@ -127,7 +127,7 @@ pub fn prepare(
 
 /// What the API shows of a planned mission (`file` over `terrain`, the grid before the mission's
 /// obstacles): its summary and what its map is redrawn from. A re-plan is shown the same way.
-pub fn describe(
+pub(crate) fn describe(
     file: &MissionFile,
     planned: &pipeline::PlannedMission,
     terrain: &Grid,

@@ -35,7 +35,7 @@ pub(crate) struct PlanQueue {
 impl Ticket {
     /// Waits for the slot, first in line first; the job's place stays on its record meanwhile
     /// (cleared once it has the slot). Cancel-safe: a wait dropped leaves the line.
-    pub async fn slot(mut self) -> Slot {
+    pub(crate) async fn slot(mut self) -> Slot {
         let queue = self.queue.clone();
         loop {
             let notified = queue.changed.notified();
@@ -114,7 +114,7 @@ fn renumber(st: &State, jobs: &Jobs, from: usize) {
 
 impl PlanQueue {
     /// A queue with `workers` slots (at least 1).
-    pub fn new(workers: usize) -> Arc<PlanQueue> {
+    pub(crate) fn new(workers: usize) -> Arc<PlanQueue> {
         Arc::new(PlanQueue {
             workers: workers.max(1),
             state: Mutex::new(State::default()),

@@ -60,7 +60,7 @@ pub(crate) struct Submission {
 }
 
 /// Creates the job and starts it; returns the queued record.
-pub fn submit(shared: &Arc<Shared>, sub: Submission) -> JobRecord {
+pub(crate) fn submit(shared: &Arc<Shared>, sub: Submission) -> JobRecord {
     let record = shared
         .jobs
         .create(sub.name.clone(), sub.vehicle.clone(), sub.source.clone());

@@ -120,7 +120,7 @@ impl Terrains {
     }
 
     /// The grid named `name`.
-    pub fn get(&self, name: &str) -> Option<Arc<Grid>> {
+    pub(crate) fn get(&self, name: &str) -> Option<Arc<Grid>> {
         self.entries
             .read()
             .ok()
@@ -128,7 +128,7 @@ impl Terrains {
     }
 
     /// What is loaded.
-    pub fn list(&self) -> Vec<TerrainInfo> {
+    pub(crate) fn list(&self) -> Vec<TerrainInfo> {
         let Ok(e) = self.entries.read() else {
             return Vec::new();
         };

@@ -95,7 +95,7 @@ fn armed_gate(
 }
 
 /// A mission to upload and verify.
-pub struct Upload {
+pub(crate) struct Upload {
     /// The job, for logs.
     pub job: String,
     /// The items, seq 0 = home.
@@ -270,7 +270,7 @@ impl VehicleStatus {
     }
 
     /// The view for the API.
-    pub fn view(&self) -> VehicleView {
+    pub(crate) fn view(&self) -> VehicleView {
         VehicleView {
             name: self.name.clone(),
             endpoint: self.endpoint.clone(),
@@ -304,7 +304,7 @@ pub(crate) struct VehicleHandle {
 impl VehicleHandle {
     /// Queues `cmd` for the vehicle's task; `false` when the task has stopped or `shutdown` came
     /// first (the command was not queued).
-    pub async fn send(&self, cmd: VehicleCommand, shutdown: &CancellationToken) -> bool {
+    pub(crate) async fn send(&self, cmd: VehicleCommand, shutdown: &CancellationToken) -> bool {
         tokio::select! {
             r = self.commands.send(cmd) => r.is_ok(),
             () = shutdown.cancelled() => false,
@@ -312,7 +312,7 @@ impl VehicleHandle {
     }
 
     /// A copy of the status.
-    pub fn view(&self) -> Option<VehicleView> {
+    pub(crate) fn view(&self) -> Option<VehicleView> {
         self.status.lock().ok().map(|s| s.view())
     }
 }
@@ -352,7 +352,7 @@ fn set(status: &Mutex<VehicleStatus>, f: impl FnOnce(&mut VehicleStatus)) {
 
 /// Starts a vehicle's task; it ends on `shutdown` (cancelling a transfer in flight) or when every
 /// command sender is gone.
-pub fn spawn(
+pub(crate) fn spawn(
     s: VehicleSettings,
     shutdown: CancellationToken,
     tracker: &tokio_util::task::TaskTracker,

@@ -259,7 +259,7 @@ struct Folder {
 }
 
 /// Watches `dir` until the shutdown. Each listing runs on a blocking thread (it reads files).
-pub async fn watch(shared: Arc<Shared>, dir: PathBuf) {
+pub(crate) async fn watch(shared: Arc<Shared>, dir: PathBuf) {
     let settle_for = Duration::from_secs_f64(shared.config.watch_settle_s);
     let folder = Arc::new(std::sync::Mutex::new(Folder::default()));
     tracing::info!(dir = %dir.display(), settle_s = settle_for.as_secs_f64(), "watching for mission files");

@@ -12,7 +12,7 @@ use super::machine::{Input, Machine, Partner, Peers, Progress, TransferConfig};
 
 /// The clear state machine. [`Clear::new`] queues MISSION_CLEAR_ALL.
 #[derive(Debug)]
-pub struct Clear {
+pub(crate) struct Clear {
     list: MissionList,
     peers: Peers,
     partner: Partner,
@@ -26,7 +26,7 @@ pub struct Clear {
 impl Clear {
     /// Starts clearing the vehicle's mission.
     #[cfg(test)]
-    pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
+    pub(crate) fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
         Clear::of_list(MissionList::Mission, peers, cfg, now)
     }
 

@@ -54,7 +54,7 @@ pub(crate) struct GoTo {
 
 impl GoTo {
     /// Starts: sends the mode command.
-    pub fn new(peers: Peers, cfg: InFlightConfig, target: Target, now: Instant) -> GoTo {
+    pub(crate) fn new(peers: Peers, cfg: InFlightConfig, target: Target, now: Instant) -> GoTo {
         let mut m = GoTo {
             peers,
             cfg,

@@ -327,7 +327,7 @@ impl InFlightReplace {
     /// Starts replacing the mission with `items` (seq 0 = home, as they go to the vehicle),
     /// compared under `rules` once read back. Fails at once for a mission without an item to
     /// fly or that cannot be encoded.
-    pub fn new(
+    pub(crate) fn new(
         items: Vec<MissionItem>,
         peers: Peers,
         cfg: InFlightConfig,
@@ -367,7 +367,7 @@ impl InFlightReplace {
     }
 
     /// The step under way (`None` once finished).
-    pub fn step(&self) -> Option<Step> {
+    pub(crate) fn step(&self) -> Option<Step> {
         match &self.state {
             State::Guided(_) => Some(Step::Guided),
             State::Transfer(t) => Some(match t.stage() {
@@ -381,7 +381,7 @@ impl InFlightReplace {
     }
 
     /// The steps confirmed so far.
-    pub fn steps(&self) -> &[StepRecord] {
+    pub(crate) fn steps(&self) -> &[StepRecord] {
         &self.steps
     }
 

@@ -79,7 +79,7 @@ pub(crate) struct Partner {
 
 impl Partner {
     /// A partner for one transfer with `peers.target_*`.
-    pub fn new(peers: Peers) -> Partner {
+    pub(crate) fn new(peers: Peers) -> Partner {
         Partner {
             peers,
             engaged: false,
@@ -243,7 +243,7 @@ pub(crate) struct RetransmitTimer {
 
 impl RetransmitTimer {
     /// A timer between `min` and `max`, `initial` until the first sample.
-    pub fn new(min: Duration, initial: Duration, max: Duration) -> RetransmitTimer {
+    pub(crate) fn new(min: Duration, initial: Duration, max: Duration) -> RetransmitTimer {
         let max = max.max(min);
         RetransmitTimer {
             srtt_s: None,
@@ -255,7 +255,7 @@ impl RetransmitTimer {
     }
 
     /// Records the round trip of a request answered without a resend.
-    pub fn sample(&mut self, rtt: Duration) {
+    pub(crate) fn sample(&mut self, rtt: Duration) {
         let r = rtt.as_secs_f64();
         match self.srtt_s {
             None => {
@@ -270,7 +270,7 @@ impl RetransmitTimer {
     }
 
     /// The current wait.
-    pub fn timeout(&self) -> Duration {
+    pub(crate) fn timeout(&self) -> Duration {
         match self.srtt_s {
             None => self.initial,
             // 1 ms clock granularity, as RFC 6298's G.
@@ -296,7 +296,7 @@ impl Window {
     pub(crate) const INITIAL: u16 = 8;
 
     /// A window of at most `max` requests (at least 1).
-    pub fn new(max: u16) -> Window {
+    pub(crate) fn new(max: u16) -> Window {
         let max = max.max(1);
         Window {
             size: Window::INITIAL.min(max),
@@ -305,17 +305,17 @@ impl Window {
     }
 
     /// The requests that may be in flight now.
-    pub fn size(&self) -> u16 {
+    pub(crate) fn size(&self) -> u16 {
         self.size
     }
 
     /// An item came back for a request sent once.
-    pub fn answered(&mut self) {
+    pub(crate) fn answered(&mut self) {
         self.size = self.size.saturating_add(1).min(self.max);
     }
 
     /// A request had to be sent again.
-    pub fn lost(&mut self) {
+    pub(crate) fn lost(&mut self) {
         self.size = (self.size / 2).max(1);
     }
 }

@@ -123,7 +123,7 @@ impl Params {
     /// Runs `ops` in order, each sent again every `cfg.timeout` (at most `cfg.retries` times).
     /// Names longer than 16 bytes, empty or not ASCII are refused; so are values that are not
     /// finite.
-    pub fn new(
+    pub(crate) fn new(
         ops: Vec<ParamOp>,
         peers: Peers,
         cfg: TransferConfig,

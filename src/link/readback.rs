@@ -95,7 +95,7 @@ pub(crate) struct Readback {
 impl Readback {
     /// Starts reading back the mission; `wire` are the items just uploaded.
     #[cfg(test)]
-    pub fn new(
+    pub(crate) fn new(
         peers: Peers,
         cfg: TransferConfig,
         wire: Vec<MISSION_ITEM_INT_DATA>,

@@ -234,7 +234,7 @@ impl std::fmt::Debug for SerialConnection {
 impl SerialConnection {
     /// Opens the port. With `signing`, everything sent is signed and only validly signed
     /// MAVLink 2 frames are received; without, MAVLink 1 is accepted too.
-    pub fn open(
+    pub(crate) fn open(
         endpoint: &SerialEndpoint,
         signing: Option<&SigningKey>,
     ) -> Result<SerialConnection, SerialError> {
@@ -264,7 +264,7 @@ impl SerialConnection {
     }
 
     /// Sends one message as MAVLink 2 with the next sequence number.
-    pub async fn send(
+    pub(crate) async fn send(
         &self,
         header: &MavHeader,
         msg: &MavMessage,

@@ -65,7 +65,13 @@ pub(crate) struct NoFix(pub String);
 
 impl Snapshot {
     /// Takes in one message (others' messages are ignored).
-    pub fn observe(&mut self, peers: &Peers, from: &MavHeader, msg: &MavMessage, now: Instant) {
+    pub(crate) fn observe(
+        &mut self,
+        peers: &Peers,
+        from: &MavHeader,
+        msg: &MavMessage,
+        now: Instant,
+    ) {
         if from.system_id != u32::from(peers.target_system)
             || from.component_id != peers.target_component
         {
@@ -94,7 +100,7 @@ impl Snapshot {
     }
 
     /// The fix, or why there is none (see the module documentation). `now` is the caller's clock.
-    pub fn fix(&self, now: Instant) -> Result<Fix, NoFix> {
+    pub(crate) fn fix(&self, now: Instant) -> Result<Fix, NoFix> {
         let no = |s: &str| Err(NoFix(s.to_string()));
         let Some(flight) = self.flight else {
             return no("no HEARTBEAT from the vehicle");

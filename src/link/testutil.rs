@@ -9,7 +9,7 @@ use super::machine::Peers;
 use crate::mission::{Command, Frame, MissionItem};
 
 /// A ground station 255/190 talking to vehicle 1/1.
-pub fn peers() -> Peers {
+pub(super) fn peers() -> Peers {
     Peers {
         own_system: 255,
         own_component: 190,
@@ -37,7 +37,7 @@ pub(crate) fn gcs_header() -> MavHeader {
 }
 
 /// A mission of `n` items: home, then waypoints north-east of it.
-pub fn mission(n: usize) -> Vec<MissionItem> {
+pub(super) fn mission(n: usize) -> Vec<MissionItem> {
     (0..n)
         .map(|i| MissionItem {
             seq: i as u16,
@@ -74,7 +74,7 @@ fn fence_item(seq: u16, command: u16, param1: f32, lat_deg: f64, lon_deg: f64) -
 
 /// A geofence as ArduPilot stores it: a 4-vertex inclusion polygon around (46.5, 8.25), a
 /// 3-vertex exclusion polygon inside it, an exclusion circle of 30 m, and a return point.
-pub fn fence() -> Vec<MissionItem> {
+pub(super) fn fence() -> Vec<MissionItem> {
     let (lat, lon) = (46.5, 8.25);
     let d = 0.01;
     let mut items = Vec::new();
@@ -93,7 +93,7 @@ pub fn fence() -> Vec<MissionItem> {
 }
 
 /// Two rally points 40 m and 55 m above home, in MAV_FRAME_GLOBAL_RELATIVE_ALT.
-pub fn rally() -> Vec<MissionItem> {
+pub(super) fn rally() -> Vec<MissionItem> {
     [(46.502, 8.252, 40.0), (46.498, 8.247, 55.0)]
         .into_iter()
         .enumerate()
@@ -153,7 +153,7 @@ pub(crate) fn typed(
 
 /// A HEARTBEAT of `autopilot`'s vehicle of type `t`, armed or not, in flight mode `custom_mode`
 /// (`MAV_MODE_FLAG_CUSTOM_MODE_ENABLED` set).
-pub fn heartbeat(
+pub(super) fn heartbeat(
     autopilot: MavAutopilot,
     t: MavType,
     armed: bool,

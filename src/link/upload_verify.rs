@@ -132,7 +132,7 @@ fn vehicle_gave_up(e: &TransferError) -> bool {
 impl UploadVerify {
     /// Starts uploading the mission `items` (seq 0, 1, ...); with `rules`, the mission is read
     /// back and compared under them.
-    pub fn new(
+    pub(crate) fn new(
         items: Vec<MissionItem>,
         peers: Peers,
         cfg: TransferConfig,

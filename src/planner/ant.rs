@@ -28,7 +28,7 @@ pub(crate) struct Ready {
 /// to its index on the grid padded by one cell all round, so that every neighbour of a real cell has
 /// a slot.
 #[derive(Debug, Clone, Copy)]
-pub struct Frame {
+pub(crate) struct Frame {
     cols: usize,
     cell: [usize; 8],
     padded: [usize; 8],
@@ -36,7 +36,7 @@ pub struct Frame {
 
 impl Frame {
     /// The frame of a grid `cols` cells wide.
-    pub fn new(cols: usize) -> Self {
+    pub(crate) fn new(cols: usize) -> Self {
         let off = |width: usize| {
             Direction::ALL.map(|d| {
                 let (dr, dc) = d.offset();
@@ -115,7 +115,7 @@ pub(crate) struct Lane {
 
 impl Tables {
     /// Puts a new ant on the start of `lane`: an empty walk, every cell but the start open.
-    pub fn launch(&self, lane: &mut Lane) -> Pos {
+    pub(crate) fn launch(&self, lane: &mut Lane) -> Pos {
         let walk = &mut lane.walk;
         walk.path.clear();
         walk.dirs.clear();
@@ -154,7 +154,12 @@ impl Tables {
     /// One move by Eq. (6), or one step back out of a dead end (the dead end stays tabu). Returns
     /// false, moving nothing, once the ant stands on the goal.
     #[inline(always)]
-    pub fn step<R: Rng + ?Sized>(&self, pos: &mut Pos, lane: &mut Lane, rng: &mut R) -> bool {
+    pub(crate) fn step<R: Rng + ?Sized>(
+        &self,
+        pos: &mut Pos,
+        lane: &mut Lane,
+        rng: &mut R,
+    ) -> bool {
         let Pos { cur, pc, heading } = *pos;
         if cur == self.goal {
             return false;

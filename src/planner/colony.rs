@@ -161,7 +161,7 @@ struct Tally {
 
 impl<'a> Colony<'a> {
     /// Prepares a colony; the caller has checked start, goal, reachability and parameters.
-    pub fn new(
+    pub(crate) fn new(
         grid: &'a Grid,
         start: Cell,
         goal: Cell,
@@ -256,7 +256,7 @@ impl<'a> Colony<'a> {
     }
 
     /// The grid's feasible moves ([`neighbour_table`]).
-    pub fn neighbour_table(&self) -> &[[u32; 8]] {
+    pub(crate) fn neighbour_table(&self) -> &[[u32; 8]] {
         &self.next
     }
 
@@ -273,7 +273,7 @@ impl<'a> Colony<'a> {
 
     /// Eq. (7) for a walk, straight from its cell indices and directions (no allocation: this runs
     /// once per ant). Agrees with [`crate::planner::index::score`].
-    pub fn score(&self, walk: &Walk) -> PathScore {
+    pub(crate) fn score(&self, walk: &Walk) -> PathScore {
         score_walk(self.grid, self.cfg, walk)
     }
 
@@ -392,7 +392,7 @@ impl<'a> Colony<'a> {
     /// [`ANTS_PER_CHECK`] ants). With [`Features::stop_on_stall`], the iterations end early once
     /// the best has not improved for `cfg.stall_iterations` of them (unset: 0, every iteration).
     #[cfg(test)]
-    pub fn run<R: Rng + ?Sized>(
+    pub(crate) fn run<R: Rng + ?Sized>(
         &mut self,
         rng: &mut R,
         budget: &Budget,

@@ -29,7 +29,7 @@ pub(crate) const SEGMENT_CELLS: usize = 64;
 pub(crate) const SEGMENT_MARGIN: usize = 8;
 
 /// Whether the refined colony plans `grid` by corridor segments.
-pub fn applies(grid: &Grid) -> bool {
+pub(crate) fn applies(grid: &Grid) -> bool {
     grid.len() >= CORRIDOR_MIN_CELLS
 }
 
@@ -85,7 +85,7 @@ impl Crop {
 /// Plans the problem's start → goal on a large grid by corridor segments of `guide`, its A*
 /// optimum (see the module). `budget` is checked by every segment's colony; a stop reports the
 /// segments done.
-pub fn plan<R: Rng + ?Sized>(
+pub(crate) fn plan<R: Rng + ?Sized>(
     problem: &Problem<'_>,
     guide: &[Cell],
     rng: &mut R,

@@ -57,7 +57,7 @@ pub(crate) fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64)
 }
 
 /// Eq. (12): η = 1/d(i, j) + φ + h + r. The baseline \[25\] omits the 1/d term (`with_inverse_distance = false`).
-pub fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) -> f64 {
+pub(crate) fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) -> f64 {
     let inv = if with_inverse_distance {
         1.0 / d_cells
     } else {
@@ -102,7 +102,7 @@ impl CellHeuristic {
     /// The heuristics of cell index `i`, whose row of
     /// [`crate::planner::moves::neighbour_table`] is `next`;
     /// `dist_to_goal[j]` is the distance from cell j to the goal used by φ, in cells.
-    pub fn new(
+    pub(crate) fn new(
         grid: &Grid,
         i: usize,
         next: &[u32; 8],
@@ -146,13 +146,13 @@ impl CellHeuristic {
 
     /// The feasible moves: (direction, neighbour index, step length in cells).
     #[inline]
-    pub fn moves(&self) -> &[(Direction, u32, f64)] {
+    pub(crate) fn moves(&self) -> &[(Direction, u32, f64)] {
         &self.moves[..self.count as usize]
     }
 
     /// η(i, j) for the move in direction `step`, arriving with `heading`.
     #[inline]
-    pub fn eta(&self, step: Direction, heading: Heading) -> f64 {
+    pub(crate) fn eta(&self, step: Direction, heading: Heading) -> f64 {
         let e = &self.eta[step.index()];
         match heading {
             Heading::Moving(d) if d == step => e[0],

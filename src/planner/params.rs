@@ -64,7 +64,7 @@ impl std::str::FromStr for Algorithm {
 macro_rules! defaults {
     ($($name:ident: $ty:ty = $val:expr;)*) => {
         mod default_values {
-            $(pub fn $name() -> $ty { $val })*
+            $(pub(super) fn $name() -> $ty { $val })*
         }
     };
 }

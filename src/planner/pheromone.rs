@@ -25,7 +25,7 @@ pub(crate) struct Bounds {
 
 impl Pheromone {
     /// τ(0) = `tau0` on every move of a grid of `cells` cells; `alpha` is the exponent α of Eq. (6).
-    pub fn new(cells: usize, tau0: f64, alpha: f64) -> Self {
+    pub(crate) fn new(cells: usize, tau0: f64, alpha: f64) -> Self {
         Self {
             tau: vec![tau0; cells * 8],
             tau_alpha: vec![tau0.powf(alpha); cells * 8],
@@ -45,14 +45,14 @@ impl Pheromone {
     /// \[τ\]^α of the move from cell index `i` in direction `d`: its pheromone factor in Eq. (6).
     #[inline]
     #[cfg(test)]
-    pub fn weighted(&self, i: usize, d: Direction) -> f64 {
+    pub(crate) fn weighted(&self, i: usize, d: Direction) -> f64 {
         self.tau_alpha[i * 8 + d.index()]
     }
 
     /// τ of the move from cell index `i` in direction `d`.
     #[inline]
     #[cfg(test)]
-    pub fn get(&self, i: usize, d: Direction) -> f64 {
+    pub(crate) fn get(&self, i: usize, d: Direction) -> f64 {
         self.tau[i * 8 + d.index()]
     }
 
@@ -66,7 +66,7 @@ impl Pheromone {
     }
 
     /// Eq. (9): τ ← (1 − ρ)·τ + ΣΔτ, then, with `bounds`, clamps into [τ_min, τ_max] (Eqs. 10-11).
-    pub fn update(&mut self, rho: f64, bounds: Option<Bounds>) {
+    pub(crate) fn update(&mut self, rho: f64, bounds: Option<Bounds>) {
         let keep = 1.0 - rho;
         let alpha = self.alpha;
         for ((t, d), ta) in self
@@ -86,13 +86,13 @@ impl Pheromone {
 
     /// The largest τ on the grid (for diagnostics and tests).
     #[cfg(test)]
-    pub fn max(&self) -> f64 {
+    pub(crate) fn max(&self) -> f64 {
         self.tau.iter().copied().fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// The smallest τ on the grid (for diagnostics and tests).
     #[cfg(test)]
-    pub fn min(&self) -> f64 {
+    pub(crate) fn min(&self) -> f64 {
         self.tau.iter().copied().fold(f64::INFINITY, f64::min)
     }
 }

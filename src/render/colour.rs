@@ -4,7 +4,7 @@ use crate::planner::Algorithm;
 use crate::terrain::Grid;
 
 /// An sRGB colour, 8 bits per channel.
-pub type Rgb = [u8; 3];
+pub(crate) type Rgb = [u8; 3];
 
 /// Stops of the elevation ramp (fraction of the grid's height range, colour): lowland green, tan,
 /// brown, then snow, in the manner of a topographic map.
@@ -18,7 +18,7 @@ const RAMP: [(f64, Rgb); 6] = [
 ];
 
 /// Obstacles are drawn in this dark grey.
-pub const OBSTACLE: Rgb = [40, 40, 46];
+pub(crate) const OBSTACLE: Rgb = [40, 40, 46];
 
 /// The colour of elevation fraction `t` (0 = lowest cell, 1 = highest); clamped.
 pub(crate) fn ramp(t: f64) -> Rgb {

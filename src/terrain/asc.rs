@@ -35,7 +35,7 @@ pub(crate) struct AscGrid {
 
 impl AscGrid {
     /// The georeference of the grid in `crs`; `None` if the CRS cannot hold it.
-    pub fn georef(&self, crs: Crs) -> Option<Georef> {
+    pub(crate) fn georef(&self, crs: Crs) -> Option<Georef> {
         let north = self.south + self.raster.rows as f64 * self.cell_size;
         crs.georef(self.west, north, self.cell_size, self.cell_size)
     }
@@ -250,7 +250,7 @@ fn read_heights(
 }
 
 /// Parses an ESRI ASCII grid; `file` names it in errors.
-pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
+pub(crate) fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
     let mut lines = text.lines().enumerate().peekable();
     let h = Header::read(file, &mut lines)?;
     let first_data_line = lines

@@ -46,7 +46,7 @@ pub(crate) fn tile_corner(name: &str) -> Option<(i32, i32)> {
 
 /// Parses an `.hgt` tile. `file` names it in errors; `corner` is the tile's south-west corner, usually
 /// [`tile_corner`] of its name.
-pub fn parse(file: &str, bytes: &[u8], corner: (i32, i32)) -> Result<Raster, TerrainError> {
+pub(crate) fn parse(file: &str, bytes: &[u8], corner: (i32, i32)) -> Result<Raster, TerrainError> {
     let side = match bytes.len() {
         2_884_802 => 1201,
         25_934_402 => 3601,

@@ -40,7 +40,7 @@ pub(crate) struct Scanline {
 
 impl Scanline {
     /// An empty raster of `rows × cols` cells (the caller's grid, so its size is already bounded).
-    pub fn new(rows: usize, cols: usize) -> Scanline {
+    pub(super) fn new(rows: usize, cols: usize) -> Scanline {
         Scanline {
             rows,
             cols,
@@ -61,7 +61,7 @@ impl Scanline {
     /// crosses no row centre line west of a cell centre; one more than a cell west touches no
     /// cell, and its crossings flip whole rows, so that only which rows it crosses matters (any
     /// path between its ends crosses each row line as often, modulo 2, as the straight one).
-    pub fn reach(&self, lo: (f64, f64), hi: (f64, f64)) -> Reach {
+    pub(super) fn reach(&self, lo: (f64, f64), hi: (f64, f64)) -> Reach {
         if hi.0 < -1.0 || lo.0 > self.rows as f64 + 1.0 || lo.1 > self.cols as f64 + 1.0 {
             Reach::Nothing
         } else if hi.1 < -1.0 {
@@ -127,7 +127,7 @@ impl Scanline {
     }
 
     /// The cells the polygon meets, row-major: touched, or centre inside.
-    pub fn finish(mut self) -> Vec<bool> {
+    pub(super) fn finish(mut self) -> Vec<bool> {
         for row in 0..self.rows {
             let range = row * self.cols..(row + 1) * self.cols;
             let mut inside = false;

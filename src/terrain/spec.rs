@@ -176,7 +176,7 @@ pub(crate) struct CrsSpec {
 
 impl CrsSpec {
     /// The CRS, or what is wrong with the block.
-    pub fn crs(&self) -> Result<Crs, BlockError> {
+    pub(crate) fn crs(&self) -> Result<Crs, BlockError> {
         match (self.utm_zone, self.hemisphere, self.epsg) {
             (Some(zone), Some(h), None) => {
                 if (1..=60).contains(&zone) {
@@ -227,7 +227,7 @@ pub(crate) struct CropSpec {
 
 /// A validated crop.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Crop {
+pub(crate) enum Crop {
     /// Rows and columns of the source.
     Cells(CellWindow),
     /// A latitude/longitude box: every cell meeting it.
@@ -236,7 +236,7 @@ pub enum Crop {
 
 impl CropSpec {
     /// The crop, or what is wrong with the block.
-    pub fn crop(&self) -> Result<Crop, BlockError> {
+    pub(crate) fn crop(&self) -> Result<Crop, BlockError> {
         let cells = [self.row, self.col, self.rows, self.cols];
         let deg = [
             self.north_lat_deg,
@@ -322,7 +322,7 @@ pub(crate) enum HeightsSource {
 
 impl TerrainFile {
     /// Parses and validates a terrain YAML; `file` names it in errors.
-    pub fn from_yaml(file: &str, text: &str) -> Result<TerrainFile, TerrainError> {
+    pub(crate) fn from_yaml(file: &str, text: &str) -> Result<TerrainFile, TerrainError> {
         let t: TerrainFile = serde_yaml::from_str(text).map_err(|source| TerrainError::Yaml {
             file: file.to_string(),
             source,
@@ -348,7 +348,7 @@ impl TerrainFile {
     }
 
     /// The validated crop, if any.
-    pub fn crop(&self, file: &str) -> Result<Option<Crop>, TerrainError> {
+    pub(crate) fn crop(&self, file: &str) -> Result<Option<Crop>, TerrainError> {
         self.crop
             .as_ref()
             .map(|c| c.crop())

@@ -42,7 +42,7 @@ pub(crate) enum TileFormat {
 
 impl TileFormat {
     /// The file extension of its tiles.
-    pub fn extension(self) -> &'static str {
+    pub(crate) fn extension(self) -> &'static str {
         match self {
             TileFormat::Hgt => "hgt",
             TileFormat::Geotiff => "tif",

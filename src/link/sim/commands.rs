@@ -31,7 +31,7 @@ pub(crate) fn capabilities() -> MavProtocolCapability {
 }
 
 /// Queues the COMMAND_ACK of `command` for its sender `from`.
-pub fn command_ack(ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result: MavResult) {
+pub(super) fn command_ack(ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result: MavResult) {
     ctx.send(MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
         command,
         result,
@@ -43,7 +43,7 @@ pub fn command_ack(ctx: &mut Ctx<'_>, from: &MavHeader, command: MavCmd, result:
 
 /// The command component.
 #[derive(Debug)]
-pub struct Commands {
+pub(super) struct Commands {
     /// Whether a flight component answers the flight commands.
     flies: bool,
     /// A REQUEST_MESSAGE for HEARTBEAT arrived: the vehicle sends one now.
@@ -54,7 +54,7 @@ pub struct Commands {
 
 impl Commands {
     /// Answers every command; the flight commands only if `flies` is false (UNSUPPORTED then).
-    pub fn new(flies: bool) -> Commands {
+    pub(super) fn new(flies: bool) -> Commands {
         Commands {
             flies,
             heartbeat_wanted: false,

@@ -157,13 +157,13 @@ pub(crate) struct FenceMonitor {
 
 impl FenceMonitor {
     /// Breaches so far.
-    pub fn count(&self) -> u16 {
+    pub(crate) fn count(&self) -> u16 {
         self.count
     }
 
     /// Looks at the vehicle at `at` (flying when `airborne`); returns the action for a new
     /// breach. `boot` is when the vehicle started (for FENCE_STATUS's breach time).
-    pub fn check(
+    pub(crate) fn check(
         &mut self,
         ctx: &mut Ctx<'_>,
         params: &FenceParams,

@@ -124,7 +124,7 @@ fn offset(a: &Position, b: &Position) -> (f64, f64, f64) {
 
 impl FlightModel {
     /// A vehicle on the ground at home (seq 0 of `items`), ready to fly `items`.
-    pub fn new(items: Vec<MissionItem>, default_speed_m_s: f64) -> FlightModel {
+    pub(crate) fn new(items: Vec<MissionItem>, default_speed_m_s: f64) -> FlightModel {
         let home = items
             .first()
             .map(|h| Position {
@@ -152,7 +152,7 @@ impl FlightModel {
 
     /// Starts (or restarts) the mission at item `first` (1 = the first item after home).
     /// Returns the first event, or `None` when there is nothing to fly.
-    pub fn start(&mut self, first: u16) -> Option<FlightEvent> {
+    pub(crate) fn start(&mut self, first: u16) -> Option<FlightEvent> {
         let first = usize::from(first.max(1));
         if first >= self.items.len() {
             return None;
@@ -173,7 +173,7 @@ impl FlightModel {
     }
 
     /// The items the vehicle flies.
-    pub fn items(&self) -> &[MissionItem] {
+    pub(crate) fn items(&self) -> &[MissionItem] {
         &self.items
     }
 
@@ -197,7 +197,7 @@ impl FlightModel {
     }
 
     /// Where the vehicle holds, when it does.
-    pub fn holding(&self) -> Option<Position> {
+    pub(crate) fn holding(&self) -> Option<Position> {
         self.hold
     }
 
@@ -207,23 +207,23 @@ impl FlightModel {
     }
 
     /// Where the vehicle is.
-    pub fn position(&self) -> Position {
+    pub(crate) fn position(&self) -> Position {
         self.position
     }
 
     /// The item the vehicle heads for (0 before the start).
-    pub fn current(&self) -> u16 {
+    pub(crate) fn current(&self) -> u16 {
         self.current
     }
 
     /// Home (seq 0).
-    pub fn home(&self) -> Position {
+    pub(crate) fn home(&self) -> Position {
         self.home
     }
 
     /// The current speed, m/s.
     #[cfg(test)]
-    pub fn speed_m_s(&self) -> f64 {
+    pub(crate) fn speed_m_s(&self) -> f64 {
         self.speed_m_s
     }
 
@@ -371,7 +371,7 @@ impl FlightModel {
     }
 
     /// Advances the simulation by `dt_s` simulated seconds.
-    pub fn tick(&mut self, dt_s: f64) -> Vec<FlightEvent> {
+    pub(crate) fn tick(&mut self, dt_s: f64) -> Vec<FlightEvent> {
         let mut events = Vec::new();
         if !(self.flying && dt_s.is_finite() && dt_s > 0.0) {
             return events;
@@ -439,23 +439,23 @@ enum Run {
 /// ArduCopter's flight modes the sim flies (`Mode::Number`); any other is refused.
 pub(crate) mod copter_mode {
     /// STABILIZE: the vehicle's mode at boot.
-    pub const STABILIZE: u32 = 0;
+    pub(crate) const STABILIZE: u32 = 0;
     /// ALT_HOLD.
     pub(crate) const ALT_HOLD: u32 = 2;
     /// AUTO: flies the stored mission.
-    pub const AUTO: u32 = 3;
+    pub(crate) const AUTO: u32 = 3;
     /// GUIDED: holds at its stopping point, or flies to a SET_POSITION_TARGET_GLOBAL_INT.
-    pub const GUIDED: u32 = 4;
+    pub(crate) const GUIDED: u32 = 4;
     /// LOITER.
     pub(crate) const LOITER: u32 = 5;
     /// RTL.
     pub(crate) const RTL: u32 = 6;
     /// LAND.
-    pub const LAND: u32 = 9;
+    pub(crate) const LAND: u32 = 9;
     /// POSHOLD.
     pub(crate) const POSHOLD: u32 = 16;
     /// BRAKE: stops and holds.
-    pub const BRAKE: u32 = 17;
+    pub(crate) const BRAKE: u32 = 17;
 }
 
 /// ArduCopter's text when a mission write changes the command it flies in AUTO
@@ -496,7 +496,7 @@ pub(crate) struct Flyer {
 
 impl Flyer {
     /// A vehicle on the ground, disarmed, in STABILIZE.
-    pub fn new(cfg: FlyConfig, now: Instant) -> Flyer {
+    pub(crate) fn new(cfg: FlyConfig, now: Instant) -> Flyer {
         Flyer {
             cfg,
             model: None,
@@ -519,7 +519,7 @@ impl Flyer {
     }
 
     /// Switches to RTL (`rtl_alt_m` above home) or LAND, as ArduCopter does on a fence breach.
-    pub fn failsafe(&mut self, action: super::fence_breach::FenceAction, rtl_alt_m: f64) {
+    pub(crate) fn failsafe(&mut self, action: super::fence_breach::FenceAction, rtl_alt_m: f64) {
         let Some(model) = self.model.as_mut().filter(|m| m.is_flying()) else {
             return;
         };
@@ -539,7 +539,7 @@ impl Flyer {
     }
 
     /// The flight, once one was started.
-    pub fn model(&self) -> Option<&FlightModel> {
+    pub(crate) fn model(&self) -> Option<&FlightModel> {
         self.model.as_ref()
     }
 

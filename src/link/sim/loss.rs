@@ -27,7 +27,7 @@ pub(crate) struct Loss {
 
 impl Loss {
     /// Drops with `probability` (clamped to 0..=1), seeded with `seed`.
-    pub fn new(probability: f64, seed: u64) -> Loss {
+    pub(crate) fn new(probability: f64, seed: u64) -> Loss {
         Loss {
             probability: if probability.is_nan() {
                 0.0

@@ -339,7 +339,7 @@ pub(crate) fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
 
 impl MissionServer {
     /// A server answering as `personality`, with no transfer in progress.
-    pub fn new(cfg: MissionServerConfig, personality: Personality) -> MissionServer {
+    pub(super) fn new(cfg: MissionServerConfig, personality: Personality) -> MissionServer {
         MissionServer {
             cfg,
             personality,

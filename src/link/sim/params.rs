@@ -89,7 +89,7 @@ impl Default for ParamServer {
 
 impl ParamServer {
     /// A table holding `params`.
-    pub fn new(params: Vec<Param>) -> ParamServer {
+    pub(crate) fn new(params: Vec<Param>) -> ParamServer {
         ParamServer {
             params,
             bytewise: false,
@@ -99,17 +99,17 @@ impl ParamServer {
 
     /// The same, sending integer values bytewise (their bits in `param_value`) as PX4 does, or
     /// as plain floats as ArduPilot does.
-    pub fn bytewise(self, bytewise: bool) -> ParamServer {
+    pub(crate) fn bytewise(self, bytewise: bool) -> ParamServer {
         ParamServer { bytewise, ..self }
     }
 
     /// A parameter's value by name.
-    pub fn get(&self, name: &str) -> Option<f32> {
+    pub(crate) fn get(&self, name: &str) -> Option<f32> {
         self.params.iter().find(|p| p.name == name).map(|p| p.value)
     }
 
     /// Sets a known parameter as PARAM_SET would; returns the stored value.
-    pub fn set(&mut self, name: &str, value: f32) -> Option<f32> {
+    pub(crate) fn set(&mut self, name: &str, value: f32) -> Option<f32> {
         if !value.is_finite() {
             return None;
         }
@@ -120,12 +120,12 @@ impl ParamServer {
     }
 
     /// Every parameter, in index order.
-    pub fn all(&self) -> &[Param] {
+    pub(crate) fn all(&self) -> &[Param] {
         &self.params
     }
 
     /// PARAM_SETs applied.
-    pub fn sets(&self) -> u64 {
+    pub(crate) fn sets(&self) -> u64 {
         self.sets
     }
 

@@ -105,7 +105,7 @@ pub(crate) fn px4_reported(item: MissionItem) -> MissionItem {
 /// A checksum of a stored list, as PX4 reports one in `opaque_id`: a CRC-32 over each item's
 /// fields (PX4's own is a CRC-32 of its items too; ground stations only compare it between the
 /// upload and the readback), never 0 (0 means "no checksum").
-pub fn checksum(items: &[MissionItem]) -> u32 {
+pub(super) fn checksum(items: &[MissionItem]) -> u32 {
     let mut crc = crc32fast::Hasher::new();
     for it in items {
         crc.update(&it.seq.to_le_bytes());

@@ -81,7 +81,7 @@ impl Heartbeat {
     pub(crate) const ANSWER_GAP: Duration = Duration::from_millis(10);
 
     /// A heartbeat every `period`, the first one at `now`.
-    pub fn new(period: Duration, now: Instant) -> Heartbeat {
+    pub(super) fn new(period: Duration, now: Instant) -> Heartbeat {
         Heartbeat {
             period,
             next: now,
@@ -212,7 +212,7 @@ pub(crate) struct SimVehicle {
 
 impl SimVehicle {
     /// A vehicle holding only home; its first heartbeat is due at `now`.
-    pub fn new(cfg: VehicleConfig, now: Instant) -> SimVehicle {
+    pub(crate) fn new(cfg: VehicleConfig, now: Instant) -> SimVehicle {
         SimVehicle {
             store: match cfg.personality {
                 Personality::Ardupilot => MissionStore::new(cfg.home),
@@ -322,7 +322,7 @@ impl SimVehicle {
     }
 
     /// What the flying vehicle did, in order (empty without `fly`).
-    pub fn journal(&self) -> &Journal {
+    pub(crate) fn journal(&self) -> &Journal {
         &self.journal
     }
 
@@ -354,7 +354,7 @@ impl SimVehicle {
     }
 
     /// Looks at the time.
-    pub fn tick(&mut self, now: Instant) {
+    pub(crate) fn tick(&mut self, now: Instant) {
         self.each(now, |c, ctx| c.tick(ctx));
     }
 
@@ -364,7 +364,7 @@ impl SimVehicle {
     }
 
     /// When the vehicle next needs a tick (`None` once frozen).
-    pub fn deadline(&self) -> Option<Instant> {
+    pub(crate) fn deadline(&self) -> Option<Instant> {
         if self.frozen {
             return None;
         }
@@ -379,22 +379,22 @@ impl SimVehicle {
     }
 
     /// The stored mission (seq 0 = home).
-    pub fn store(&self) -> &MissionStore {
+    pub(crate) fn store(&self) -> &MissionStore {
         &self.store
     }
 
     /// The parameter table.
-    pub fn params(&self) -> &ParamServer {
+    pub(crate) fn params(&self) -> &ParamServer {
         &self.params
     }
 
     /// Fence breaches so far (flying sim).
-    pub fn fence_breaches(&self) -> u16 {
+    pub(crate) fn fence_breaches(&self) -> u16 {
         self.fence.count()
     }
 
     /// The mission protocol's counters.
-    pub fn mission_stats(&self) -> MissionStats {
+    pub(crate) fn mission_stats(&self) -> MissionStats {
         self.mission.stats()
     }
 
@@ -405,13 +405,13 @@ impl SimVehicle {
 
     /// The vehicle's system id.
     #[cfg(test)]
-    pub fn system(&self) -> u8 {
+    pub(crate) fn system(&self) -> u8 {
         self.cfg.system
     }
 
     /// The vehicle's component id.
     #[cfg(test)]
-    pub fn component(&self) -> u8 {
+    pub(crate) fn component(&self) -> u8 {
         self.cfg.component
     }
 }

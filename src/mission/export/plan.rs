@@ -68,7 +68,7 @@ impl Default for PlanOptions {
 impl PlanOptions {
     /// Options for a built mission: its cruise speed (QGC's defaults of 15 and 5 m/s otherwise) and the
     /// AMSL altitude of each item.
-    pub fn for_mission(m: &BuiltMission) -> Self {
+    pub(crate) fn for_mission(m: &BuiltMission) -> Self {
         Self {
             cruise_speed_m_s: m.cruise_speed_m_s.unwrap_or(15.0),
             hover_speed_m_s: m.cruise_speed_m_s.unwrap_or(5.0),
