@@ -91,13 +91,13 @@ fn one() -> u8 {
 pub struct DaemonConfig {
     /// The HTTP API's address. Anything but a loopback address needs `bearer_token`.
     #[serde(default = "default_listen")]
-    pub listen: IpAddr,
+    pub(crate) listen: IpAddr,
     /// The HTTP API's TCP port (0: any free port, logged at start).
     #[serde(default = "default_port")]
-    pub port: u16,
+    pub(crate) port: u16,
     /// When set, every request needs `Authorization: Bearer TOKEN`.
     #[serde(default)]
-    pub bearer_token: Option<String>,
+    pub(crate) bearer_token: Option<String>,
     /// Terrain grids by name → file (YAML or DEM), relative to the config file.
     #[serde(default)]
     pub terrains: BTreeMap<String, PathBuf>,
@@ -106,7 +106,7 @@ pub struct DaemonConfig {
     pub vehicles: Vec<VehicleEntry>,
     /// Where job records persist, relative to the config file.
     #[serde(default = "default_state_dir")]
-    pub state_dir: PathBuf,
+    pub(crate) state_dir: PathBuf,
     /// A folder watched for mission files to plan and upload (none by default).
     #[serde(default)]
     pub(crate) watch_dir: Option<PathBuf>,
@@ -119,19 +119,19 @@ pub struct DaemonConfig {
     pub log_format: LogFormat,
     /// Seconds without a heartbeat before a vehicle's link counts as lost.
     #[serde(default = "default_heartbeat_timeout_s")]
-    pub heartbeat_timeout_s: f64,
+    pub(crate) heartbeat_timeout_s: f64,
     /// Seconds a job waits (`held`) for its armed vehicle to disarm before it fails.
     #[serde(default = "default_held_timeout_s")]
-    pub held_timeout_s: f64,
+    pub(crate) held_timeout_s: f64,
     /// Seconds a job's planner may run before the job fails.
     #[serde(default = "default_plan_time_limit_s")]
-    pub plan_time_limit_s: f64,
+    pub(crate) plan_time_limit_s: f64,
     /// Jobs planning at once, 1-256 (default: the cores); the others wait `queued` in line.
     #[serde(default)]
-    pub plan_workers: Option<usize>,
+    pub(crate) plan_workers: Option<usize>,
     /// Seconds a watched file's size and modification time must stay the same before it is read.
     #[serde(default = "default_watch_settle_s")]
-    pub watch_settle_s: f64,
+    pub(crate) watch_settle_s: f64,
     /// Whether a submitted mission may name a terrain file (under `missions_dir` or a configured
     /// terrain's folder); `false`: configured terrain names only.
     #[serde(default = "yes")]
@@ -140,14 +140,14 @@ pub struct DaemonConfig {
     /// `127.0.0.1`, `[::1]` and `listen` (see [`super::origin`]): the names clients reach it by
     /// through a proxy or on the network.
     #[serde(default)]
-    pub allowed_hosts: Vec<String>,
+    pub(crate) allowed_hosts: Vec<String>,
     /// Seconds a connection may take to send a request's headers (also the idle time allowed
     /// between requests on a kept-alive connection) before it is closed.
     #[serde(default = "default_header_timeout_s")]
-    pub header_timeout_s: f64,
+    pub(crate) header_timeout_s: f64,
     /// Seconds a request may take to send its body before it is refused (408).
     #[serde(default = "default_body_timeout_s")]
-    pub body_timeout_s: f64,
+    pub(crate) body_timeout_s: f64,
     /// Open API connections at most; more are closed at once. Default: the open-file limit
     /// (RLIMIT_NOFILE) less a headroom for vehicle links, terrains and job records.
     #[serde(default)]
@@ -192,7 +192,7 @@ impl DaemonConfig {
 
     /// Checks everything that can be checked without I/O: the bind/token rule, endpoints,
     /// unique names, the timeouts.
-    pub fn validate(&self) -> Result<(), DaemonError> {
+    pub(crate) fn validate(&self) -> Result<(), DaemonError> {
         for (key, value, max) in [
             ("held_timeout_s", self.held_timeout_s, 7.0 * 86400.0),
             ("plan_time_limit_s", self.plan_time_limit_s, 86400.0),

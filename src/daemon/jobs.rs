@@ -74,25 +74,25 @@ pub(crate) enum JobSource {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct ItemRecord {
     /// Position in the mission; 0 = home.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// MAV_FRAME.
-    pub frame: u8,
+    pub(crate) frame: u8,
     /// MAV_CMD.
-    pub command: u16,
+    pub(crate) command: u16,
     /// The command's name.
-    pub command_name: String,
+    pub(crate) command_name: String,
     /// Whether it is the current item.
-    pub current: bool,
+    pub(crate) current: bool,
     /// Autocontinue.
-    pub autocontinue: bool,
+    pub(crate) autocontinue: bool,
     /// Params 1-4; `null` for NaN.
-    pub params: [Option<f32>; 4],
+    pub(crate) params: [Option<f32>; 4],
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude, metres in `frame`.
-    pub alt_m: f32,
+    pub(crate) alt_m: f32,
 }
 
 impl From<&MissionItem> for ItemRecord {
@@ -116,52 +116,52 @@ impl From<&MissionItem> for ItemRecord {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub(crate) struct TransferProgress {
     /// Items sent (uploading) or read back (verifying).
-    pub done: usize,
+    pub(crate) done: usize,
     /// Items in the transfer.
-    pub total: usize,
+    pub(crate) total: usize,
     /// Messages sent again so far.
-    pub retries: u32,
+    pub(crate) retries: u32,
 }
 
 /// The verified readback.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Readback {
     /// Items read back and compared (all of them matched).
-    pub items: usize,
+    pub(crate) items: usize,
     /// The comparison rules, in words.
-    pub rules: String,
+    pub(crate) rules: String,
     /// Params not compared (ArduPilot stores some commands in its own format).
-    pub params_not_compared: usize,
+    pub(crate) params_not_compared: usize,
     /// Whether the vehicle's final MISSION_ACK arrived.
-    pub acknowledged: bool,
+    pub(crate) acknowledged: bool,
     /// Retries of the whole transfer.
-    pub retries: u32,
+    pub(crate) retries: u32,
     /// Upload time, seconds.
-    pub upload_s: f64,
+    pub(crate) upload_s: f64,
     /// Readback time, seconds.
-    pub verify_s: f64,
+    pub(crate) verify_s: f64,
     /// Fence items uploaded and verified after the mission (`None`: the mission has no fence).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fence_items: Option<usize>,
+    pub(crate) fence_items: Option<usize>,
     /// Rally points uploaded and verified after the mission (`None`: it has none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rally_points: Option<usize>,
+    pub(crate) rally_points: Option<usize>,
     /// FENCE_* parameters set for `fence: {enable: true}`, as `NAME=value`, each confirmed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub fence_params: Vec<String>,
+    pub(crate) fence_params: Vec<String>,
     /// The in-flight sequence's steps (`in_flight: replace` on an armed vehicle), each as
     /// `step`, `took_s` and `note`; empty for an ordinary upload.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub in_flight_steps: Vec<crate::link::inflight::StepRecord>,
+    pub(crate) in_flight_steps: Vec<crate::link::inflight::StepRecord>,
     /// What the autopilot will fly other than planned, read from its parameters right before
     /// the upload (legs steeper than it climbs or descends at its cruise speed, which it flies
     /// slower); empty when nothing.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub vehicle_warnings: Vec<String>,
+    pub(crate) vehicle_warnings: Vec<String>,
     /// The vehicle's mission checksum, the same at upload and readback (PX4; `None`: the
     /// vehicle reports none, as ArduPilot).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mission_checksum: Option<u32>,
+    pub(crate) mission_checksum: Option<u32>,
 }
 
 impl Readback {
@@ -202,69 +202,69 @@ impl Readback {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct JobRecord {
     /// Its id.
-    pub id: String,
+    pub(crate) id: String,
     /// The mission's name.
-    pub mission: String,
+    pub(crate) mission: String,
     /// The vehicle it goes to.
-    pub vehicle: String,
+    pub(crate) vehicle: String,
     /// Where it came from.
-    pub source: JobSource,
+    pub(crate) source: JobSource,
     /// Its state.
-    pub state: JobState,
+    pub(crate) state: JobState,
     /// While `queued` for a planning slot: its place in line, 1 = next (see [`super::queue`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub queue_position: Option<usize>,
+    pub(crate) queue_position: Option<usize>,
     /// Why it failed, was cancelled or interrupted.
-    pub reason: Option<String>,
+    pub(crate) reason: Option<String>,
     /// When it was accepted, Unix seconds.
     pub(crate) created_unix_s: f64,
     /// When it last changed, Unix seconds.
     pub(crate) updated_unix_s: f64,
     /// The plan, once planned.
-    pub plan: Option<PlanSummary>,
+    pub(crate) plan: Option<PlanSummary>,
     /// The items, once built.
-    pub items: Vec<ItemRecord>,
+    pub(crate) items: Vec<ItemRecord>,
     /// The transfer's progress.
-    pub progress: Option<TransferProgress>,
+    pub(crate) progress: Option<TransferProgress>,
     /// The readback, once verified.
-    pub readback: Option<Readback>,
+    pub(crate) readback: Option<Readback>,
     /// What the map needs (`GET /missions/{id}/map.svg`), once planned; absent in older records.
     #[serde(default)]
-    pub map: Option<super::page::JobMap>,
+    pub(crate) map: Option<super::page::JobMap>,
     /// An in-flight re-plan's steps as they are done (`step`, `took_s`, `note`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub steps: Vec<crate::link::inflight::StepRecord>,
+    pub(crate) steps: Vec<crate::link::inflight::StepRecord>,
 }
 
 /// A job in `GET /missions`: the record without its items.
 #[derive(Debug, Clone, Serialize)]
 pub(crate) struct JobSummary {
     /// Its id.
-    pub id: String,
+    pub(crate) id: String,
     /// The mission's name.
-    pub mission: String,
+    pub(crate) mission: String,
     /// The vehicle.
-    pub vehicle: String,
+    pub(crate) vehicle: String,
     /// Its state.
-    pub state: JobState,
+    pub(crate) state: JobState,
     /// While `queued` for a planning slot: its place in line, 1 = next.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub queue_position: Option<usize>,
+    pub(crate) queue_position: Option<usize>,
     /// Why it failed.
-    pub reason: Option<String>,
+    pub(crate) reason: Option<String>,
     /// When it was accepted, Unix seconds.
     pub(crate) created_unix_s: f64,
     /// Mission items.
-    pub items: usize,
+    pub(crate) items: usize,
     /// The planned path's length, metres, once planned.
-    pub length_m: Option<f64>,
+    pub(crate) length_m: Option<f64>,
     /// Total climb, metres, once planned.
-    pub climb_m: Option<f64>,
+    pub(crate) climb_m: Option<f64>,
     /// Flight time, seconds, once planned.
     pub(crate) flight_time_s: Option<f64>,
     /// An in-flight re-plan's steps so far, as `step took_s`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub steps: Vec<String>,
+    pub(crate) steps: Vec<String>,
 }
 
 /// Seconds since the Unix epoch.

@@ -18,7 +18,7 @@
 
 pub(crate) mod api;
 pub mod client;
-pub(crate) mod config;
+pub mod config;
 pub mod error;
 pub(crate) mod jobs;
 pub(crate) mod origin;
@@ -57,19 +57,19 @@ pub(crate) const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
 #[derive(Debug)]
 pub(crate) struct Shared {
     /// The configuration, paths resolved.
-    pub config: DaemonConfig,
+    pub(crate) config: DaemonConfig,
     /// The folders a submitted mission's files may be in.
-    pub roots: paths::Roots,
+    pub(crate) roots: paths::Roots,
     /// The terrains.
-    pub terrains: Arc<Terrains>,
+    pub(crate) terrains: Arc<Terrains>,
     /// The job records.
-    pub jobs: Arc<Jobs>,
+    pub(crate) jobs: Arc<Jobs>,
     /// The planning slots ([`queue`]).
-    pub planning: Arc<queue::PlanQueue>,
+    pub(crate) planning: Arc<queue::PlanQueue>,
     /// The vehicles by name.
-    pub vehicles: BTreeMap<String, VehicleHandle>,
+    pub(crate) vehicles: BTreeMap<String, VehicleHandle>,
     /// Cancelled at shutdown.
-    pub shutdown: CancellationToken,
+    pub(crate) shutdown: CancellationToken,
     /// Every task the daemon spawned.
     pub(crate) tracker: TaskTracker,
 }
@@ -94,12 +94,6 @@ impl Daemon {
             Err(e) => Err(DaemonError::Server(std::io::Error::other(e.to_string()))),
         }
     }
-}
-
-/// Runs the daemon until `shutdown` is cancelled. `config` must have its paths resolved
-/// ([`DaemonConfig::resolve_paths`]).
-pub async fn run(config: DaemonConfig, shutdown: CancellationToken) -> Result<(), DaemonError> {
-    start(config, shutdown).await?.wait().await
 }
 
 /// Starts the daemon: validates the configuration, loads terrains and signing keys, opens the

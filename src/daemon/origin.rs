@@ -27,9 +27,9 @@ const ACCEPTED_TYPES: [&str; 5] = [
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub(crate) struct Refusal {
     /// 421, 403 or 415.
-    pub status: StatusCode,
+    pub(crate) status: StatusCode,
     /// What was wrong, for the `error` of the answer.
-    pub reason: String,
+    pub(crate) reason: String,
 }
 
 /// The host names the daemon answers to, lower-case, IPv6 literals in brackets.

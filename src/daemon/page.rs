@@ -60,38 +60,38 @@ pub(crate) enum TerrainRef {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub(crate) struct WaypointCell {
     /// The mission item that flies to it.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// Its cell `[row, col]`.
-    pub cell: [usize; 2],
+    pub(crate) cell: [usize; 2],
 }
 
 /// The planned path and what the mission added to the terrain: all a map needs besides the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct PlannedPath {
     /// The planner that made the path.
-    pub algorithm: Algorithm,
+    pub(crate) algorithm: Algorithm,
     /// The path's cells `[row, col]`, start first.
-    pub path: Vec<[usize; 2]>,
+    pub(crate) path: Vec<[usize; 2]>,
     /// Length in cells (diagonal steps count √2).
-    pub length_cells: f64,
+    pub(crate) length_cells: f64,
     /// Length over the grid, metres.
-    pub length_m: f64,
+    pub(crate) length_m: f64,
     /// Direction changes along the path.
-    pub turns: usize,
+    pub(crate) turns: usize,
     /// The mission's waypoints.
-    pub waypoints: Vec<WaypointCell>,
+    pub(crate) waypoints: Vec<WaypointCell>,
     /// Cells the mission's ceiling and no-fly zones turned into obstacles, as runs
     /// `[first row-major index, count]` (compact for the large regions a ceiling makes).
-    pub added_obstacles: Vec<[usize; 2]>,
+    pub(crate) added_obstacles: Vec<[usize; 2]>,
     /// Runs past [`super::prepare::MAX_RECORDED_RUNS`], counted but not kept (nor drawn).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub(crate) added_obstacles_omitted: usize,
     /// The elevation profile (`GET /missions/{id}/profile.svg`); absent in older records.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub profile: Option<ElevationProfile>,
+    pub(crate) profile: Option<ElevationProfile>,
     /// The geofence and rally points, drawn on the map; absent without them (and in older records).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fence: Option<crate::render::FenceLayer>,
+    pub(crate) fence: Option<crate::render::FenceLayer>,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -102,10 +102,10 @@ fn is_zero(n: &usize) -> bool {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct JobMap {
     /// The terrain.
-    pub terrain: TerrainRef,
+    pub(crate) terrain: TerrainRef,
     /// The path and the mission's obstacles.
     #[serde(flatten)]
-    pub planned: PlannedPath,
+    pub(crate) planned: PlannedPath,
 }
 
 /// Runs `[first index, count]` of the cells blocked in `after` but not in `before` (same length).

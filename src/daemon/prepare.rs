@@ -15,63 +15,63 @@ use crate::terrain::Grid;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub(crate) struct PlanSummary {
     /// The planner that ran.
-    pub algorithm: String,
+    pub(crate) algorithm: String,
     /// Its seed.
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Start cell `[row, col]`.
-    pub start: [usize; 2],
+    pub(crate) start: [usize; 2],
     /// Goal cell `[row, col]`.
-    pub goal: [usize; 2],
+    pub(crate) goal: [usize; 2],
     /// Cells of the path.
-    pub cells: usize,
+    pub(crate) cells: usize,
     /// Path length over the terrain, metres.
-    pub length_m: f64,
+    pub(crate) length_m: f64,
     /// Turning points, start and goal included.
-    pub turning_points: usize,
+    pub(crate) turning_points: usize,
     /// Waypoints after smoothing.
-    pub waypoints: usize,
+    pub(crate) waypoints: usize,
     /// Mission items, home included.
-    pub items: usize,
+    pub(crate) items: usize,
     /// The lowest clearance over any leg, metres.
-    pub lowest_clearance_m: Option<f64>,
+    pub(crate) lowest_clearance_m: Option<f64>,
     /// Planning time, milliseconds.
-    pub planning_ms: f64,
+    pub(crate) planning_ms: f64,
     /// The builder's warnings.
-    pub warnings: Vec<String>,
+    pub(crate) warnings: Vec<String>,
     /// Horizontal distance flown, metres (absent in older records).
     #[serde(default)]
-    pub horizontal_m: Option<f64>,
+    pub(crate) horizontal_m: Option<f64>,
     /// Total climb, take-off included, metres.
     #[serde(default)]
-    pub climb_m: Option<f64>,
+    pub(crate) climb_m: Option<f64>,
     /// Total descent, landing included, metres.
     #[serde(default)]
-    pub descent_m: Option<f64>,
+    pub(crate) descent_m: Option<f64>,
     /// Flight time from take-off to touch-down, seconds
     /// ([`crate::mission::flight_time`]).
     #[serde(default)]
     pub(crate) flight_time_s: Option<f64>,
     /// Per leg: distance, climb, descent, time.
     #[serde(default)]
-    pub legs: Vec<crate::mission::flight_time::FlightLeg>,
+    pub(crate) legs: Vec<crate::mission::flight_time::FlightLeg>,
 }
 
 /// A planned and built mission.
 #[derive(Debug, Clone)]
 pub(crate) struct Prepared {
     /// The summary.
-    pub summary: PlanSummary,
+    pub(crate) summary: PlanSummary,
     /// The items, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
     /// The path and the mission's obstacles, for the job's map.
-    pub planned: super::page::PlannedPath,
+    pub(crate) planned: super::page::PlannedPath,
     /// The terrain the mission was planned over (its heights answer the vehicle's terrain
     /// requests once the mission is uploaded).
-    pub grid: Arc<Grid>,
+    pub(crate) grid: Arc<Grid>,
     /// The mission's fence and rally points, uploaded after it.
-    pub fence: Option<crate::link::fence_upload::FenceToUpload>,
+    pub(crate) fence: Option<crate::link::fence_upload::FenceToUpload>,
     /// The terrain as loaded, without the mission's obstacles (an in-flight re-plan starts from it).
-    pub terrain: Arc<Grid>,
+    pub(crate) terrain: Arc<Grid>,
 }
 
 /// The most runs of added obstacles a job record keeps for its map: a striped terrain under a

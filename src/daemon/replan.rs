@@ -35,15 +35,15 @@ const PLAN_LIMIT: Duration = Duration::from_secs(30);
 #[derive(Debug, Clone)]
 pub(crate) struct FlownMission {
     /// The job that uploaded it.
-    pub job: String,
+    pub(crate) job: String,
     /// Its mission file (for a re-planned mission: the original with start C and the new zones).
-    pub file: MissionFile,
+    pub(crate) file: MissionFile,
     /// Its terrain, as loaded (without the mission's obstacles).
-    pub terrain: Arc<Grid>,
+    pub(crate) terrain: Arc<Grid>,
     /// Where that terrain comes from, for the re-plan's map.
     pub(crate) terrain_ref: TerrainRef,
     /// The items verified on the vehicle, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
 }
 
 /// What a re-plan tells its job while it runs.
@@ -60,11 +60,11 @@ pub(crate) enum ReplanProgress<'a> {
 #[derive(Debug, Clone)]
 pub(crate) struct ShownPlan {
     /// The summary.
-    pub summary: PlanSummary,
+    pub(crate) summary: PlanSummary,
     /// The map: the terrain, the new zones as obstacles, the path from C.
-    pub map: JobMap,
+    pub(crate) map: JobMap,
     /// The new items, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
 }
 
 /// Called as the re-plan goes on.

@@ -46,15 +46,15 @@ pub(crate) enum TerrainSource {
 #[derive(Debug, Clone)]
 pub(crate) struct Submission {
     /// The parsed, validated mission.
-    pub file: MissionFile,
+    pub(crate) file: MissionFile,
     /// Its name.
-    pub name: String,
+    pub(crate) name: String,
     /// The vehicle (a configured name).
-    pub vehicle: String,
+    pub(crate) vehicle: String,
     /// Its terrain.
-    pub terrain: TerrainSource,
+    pub(crate) terrain: TerrainSource,
     /// Where it came from.
-    pub source: JobSource,
+    pub(crate) source: JobSource,
     /// Where to write the result (watch-folder jobs).
     pub(crate) result_path: Option<PathBuf>,
 }

@@ -82,13 +82,13 @@ pub(crate) struct Terrains {
 #[derive(Debug, Clone, serde::Serialize)]
 pub(crate) struct TerrainInfo {
     /// Its name.
-    pub name: String,
+    pub(crate) name: String,
     /// Its file.
-    pub path: String,
+    pub(crate) path: String,
     /// Rows × columns.
-    pub rows: usize,
+    pub(crate) rows: usize,
     /// Columns.
-    pub cols: usize,
+    pub(crate) cols: usize,
     /// Loads so far (1 = never reloaded).
     pub(crate) generation: u64,
 }

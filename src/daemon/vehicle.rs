@@ -97,20 +97,20 @@ fn armed_gate(
 /// A mission to upload and verify.
 pub(crate) struct Upload {
     /// The job, for logs.
-    pub job: String,
+    pub(crate) job: String,
     /// The items, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
     /// Whether an armed vehicle's mission may be replaced.
-    pub in_flight: InFlight,
+    pub(crate) in_flight: InFlight,
     /// The mission's terrain: once verified, the vehicle's TERRAIN_REQUESTs are answered from it
     /// (`None`: no terrain answers after this mission).
-    pub terrain: Option<Arc<Grid>>,
+    pub(crate) terrain: Option<Arc<Grid>>,
     /// The mission's fence and rally points, uploaded and verified after it.
-    pub fence: Option<FenceToUpload>,
+    pub(crate) fence: Option<FenceToUpload>,
     /// The mission as a re-plan would start from it, once verified.
-    pub flown: Option<Box<FlownMission>>,
+    pub(crate) flown: Option<Box<FlownMission>>,
     /// Progress.
-    pub observe: Observer,
+    pub(crate) observe: Observer,
 }
 
 /// What other tasks ask a vehicle task.
@@ -172,82 +172,82 @@ pub(crate) enum LinkState {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub(crate) struct PositionReport {
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude, metres AMSL.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
     /// Altitude above home, metres.
-    pub relative_alt_m: f64,
+    pub(crate) relative_alt_m: f64,
 }
 
 /// What is known about a vehicle.
 #[derive(Debug, Clone)]
 pub(crate) struct VehicleStatus {
     /// Its configured name.
-    pub name: String,
+    pub(crate) name: String,
     /// Its endpoint.
-    pub endpoint: String,
+    pub(crate) endpoint: String,
     /// The link.
-    pub link: LinkState,
+    pub(crate) link: LinkState,
     /// Why the link is not up, when it is not.
-    pub link_error: Option<String>,
+    pub(crate) link_error: Option<String>,
     /// The autopilot, from its heartbeat.
-    pub vehicle: Option<Vehicle>,
+    pub(crate) vehicle: Option<Vehicle>,
     /// The last heartbeat's arrival.
     pub(crate) last_heartbeat: Option<Instant>,
     /// The last position.
-    pub position: Option<PositionReport>,
+    pub(crate) position: Option<PositionReport>,
     /// MISSION_CURRENT's seq.
-    pub current_item: Option<u16>,
+    pub(crate) current_item: Option<u16>,
     /// MISSION_CURRENT's total (items after home).
     pub(crate) mission_total: Option<u16>,
     /// MISSION_ITEM_REACHED seqs since the last start through the daemon, oldest first (the
     /// last 256).
-    pub items_reached: Vec<u16>,
+    pub(crate) items_reached: Vec<u16>,
     /// The job whose transfer runs now.
     pub(crate) transfer_job: Option<String>,
     /// The terrain the vehicle's TERRAIN_REQUESTs are answered from (the last verified mission's).
-    pub terrain: Option<String>,
+    pub(crate) terrain: Option<String>,
     /// TERRAIN_DATA messages sent from it.
-    pub terrain_data_sent: Arc<AtomicU64>,
+    pub(crate) terrain_data_sent: Arc<AtomicU64>,
 }
 
 /// [`VehicleStatus`] as `GET /vehicles` shows it.
 #[derive(Debug, Clone, Serialize)]
 pub(crate) struct VehicleView {
     /// Name.
-    pub name: String,
+    pub(crate) name: String,
     /// Endpoint.
-    pub endpoint: String,
+    pub(crate) endpoint: String,
     /// Link state.
-    pub link: LinkState,
+    pub(crate) link: LinkState,
     /// Why the link is down.
-    pub link_error: Option<String>,
+    pub(crate) link_error: Option<String>,
     /// The autopilot, in words.
-    pub autopilot: Option<String>,
+    pub(crate) autopilot: Option<String>,
     /// Whether the last heartbeat said armed (`MAV_MODE_FLAG_SAFETY_ARMED`).
-    pub armed: Option<bool>,
+    pub(crate) armed: Option<bool>,
     /// The flight mode of the last heartbeat ("AUTO", "STABILIZE", "AUTO.MISSION").
-    pub mode: Option<String>,
+    pub(crate) mode: Option<String>,
     /// Whether that mode flies the mission (ArduPilot AUTO, PX4 AUTO.MISSION).
-    pub in_auto: Option<bool>,
+    pub(crate) in_auto: Option<bool>,
     /// Seconds since the last heartbeat.
-    pub last_heartbeat_s_ago: Option<f64>,
+    pub(crate) last_heartbeat_s_ago: Option<f64>,
     /// The last position.
-    pub position: Option<PositionReport>,
+    pub(crate) position: Option<PositionReport>,
     /// The item being flown.
-    pub current_item: Option<u16>,
+    pub(crate) current_item: Option<u16>,
     /// Items in the mission after home, as the vehicle reports.
     pub(crate) mission_total: Option<u16>,
     /// Items reached, oldest first.
-    pub items_reached: Vec<u16>,
+    pub(crate) items_reached: Vec<u16>,
     /// The job transferring now.
     pub(crate) transfer_job: Option<String>,
     /// The terrain TERRAIN_REQUESTs are answered from: the last uploaded and verified mission's.
-    pub terrain_answers_from: Option<String>,
+    pub(crate) terrain_answers_from: Option<String>,
     /// TERRAIN_DATA messages sent to the vehicle from it (since the daemon started).
-    pub terrain_data_sent: u64,
+    pub(crate) terrain_data_sent: u64,
 }
 
 impl VehicleStatus {
@@ -296,9 +296,9 @@ impl VehicleStatus {
 #[derive(Debug, Clone)]
 pub(crate) struct VehicleHandle {
     /// The status.
-    pub status: Arc<Mutex<VehicleStatus>>,
+    pub(crate) status: Arc<Mutex<VehicleStatus>>,
     /// Commands to its task.
-    pub commands: mpsc::Sender<VehicleCommand>,
+    pub(crate) commands: mpsc::Sender<VehicleCommand>,
 }
 
 impl VehicleHandle {
@@ -321,17 +321,17 @@ impl VehicleHandle {
 #[derive(Debug, Clone)]
 pub(crate) struct VehicleSettings {
     /// Configured name.
-    pub name: String,
+    pub(crate) name: String,
     /// Endpoint.
-    pub endpoint: Endpoint,
+    pub(crate) endpoint: Endpoint,
     /// The autopilot's system id.
-    pub target_system: u8,
+    pub(crate) target_system: u8,
     /// Signing key.
-    pub signing: Option<SigningKey>,
+    pub(crate) signing: Option<SigningKey>,
     /// Lost after this long without a heartbeat.
-    pub heartbeat_timeout: Duration,
+    pub(crate) heartbeat_timeout: Duration,
     /// How an in-flight re-plan over this link models the vehicle's stop.
-    pub stop: crate::mission::replan::StopModel,
+    pub(crate) stop: crate::mission::replan::StopModel,
 }
 
 struct Task {

@@ -109,7 +109,8 @@ impl Georef {
     ///   (the georeference does not know how many rows follow; [`crate::terrain::Grid::cell_size_m`]
     ///   evaluates it at the grid's middle row instead). East-west is `N(φ) cos φ · Δλ`, north-south
     ///   `M(φ) · Δφ`.
-    pub fn cell_size_m(&self) -> (f64, f64) {
+    #[cfg(test)]
+    pub(crate) fn cell_size_m(&self) -> (f64, f64) {
         self.cell_size_at_m(0.0)
     }
 

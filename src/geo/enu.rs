@@ -45,11 +45,6 @@ impl EnuFrame {
         }
     }
 
-    /// The unit up vector (ellipsoid normal at the origin) in ECEF.
-    pub fn up(&self) -> Vector3<f64> {
-        self.rotation.row(2).transpose()
-    }
-
     /// ENU coordinates (east, north, up; metres) of an ECEF point (metres).
     pub fn ecef_to_enu(&self, ecef: &Vector3<f64>) -> Vector3<f64> {
         self.rotation * (ecef - self.origin_ecef)
@@ -61,7 +56,7 @@ impl EnuFrame {
     }
 
     /// ENU coordinates (metres) of a geodetic position `p` at `height_m` above the ellipsoid.
-    pub fn geodetic_to_enu(&self, p: LatLon, height_m: f64) -> Vector3<f64> {
+    pub(crate) fn geodetic_to_enu(&self, p: LatLon, height_m: f64) -> Vector3<f64> {
         self.ecef_to_enu(&geodetic_to_ecef(p.lat_deg, p.lon_deg, height_m))
     }
 

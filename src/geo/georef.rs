@@ -56,7 +56,7 @@ impl Georef {
     /// For a local tangent grid the new origin is the old plane's point at that corner and the new grid
     /// lies on the tangent plane there: the two planes differ by the Earth's curvature between the
     /// corners (sub-centimetre for shifts of a few kilometres).
-    pub fn shifted(&self, rows: usize, cols: usize) -> Georef {
+    pub(crate) fn shifted(&self, rows: usize, cols: usize) -> Georef {
         let (r, c) = (rows as f64, cols as f64);
         match *self {
             Georef::LocalTangent { cell_size_m, .. } => Georef::LocalTangent {

@@ -31,7 +31,7 @@ const COPTER_BRAKE: u32 = 17;
 
 /// Where to go: a point (GUIDED) or nowhere (BRAKE).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Target {
+pub(crate) enum Target {
     /// GUIDED to this position, metres AMSL.
     Point(LatLon, f64),
     /// BRAKE where the vehicle is.

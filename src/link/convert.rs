@@ -145,17 +145,17 @@ pub(crate) fn item_to_legacy(
 /// the numbers are kept as they are, so such an item can be answered or reported rather than
 /// dropped.
 #[derive(Debug, Clone, PartialEq)]
-pub struct RawItem {
+pub(crate) struct RawItem {
     /// The item, command and frame as numbers.
-    pub item: MissionItem,
+    pub(crate) item: MissionItem,
     /// The system it is addressed to.
-    pub target_system: u8,
+    pub(crate) target_system: u8,
     /// The component it is addressed to.
-    pub target_component: u8,
+    pub(crate) target_component: u8,
     /// Its MAV_MISSION_TYPE number.
-    pub mission_type: u8,
+    pub(crate) mission_type: u8,
     /// Whether it came as MISSION_ITEM_INT (integer coordinates) rather than MISSION_ITEM.
-    pub int: bool,
+    pub(crate) int: bool,
 }
 
 /// The MAVLink message ids of MISSION_ITEM and MISSION_ITEM_INT.

@@ -73,7 +73,7 @@ struct Ask {
 
 /// The download state machine. [`Download::new`] queues MISSION_REQUEST_LIST.
 #[derive(Debug)]
-pub struct Download {
+pub(crate) struct Download {
     list: MissionList,
     peers: Peers,
     partner: Partner,
@@ -111,7 +111,8 @@ pub struct Download {
 
 impl Download {
     /// Starts a download of the vehicle's mission (mission_type MISSION).
-    pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
+    #[cfg(test)]
+    pub(crate) fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
         Download::of_list(MissionList::Mission, peers, cfg, now)
     }
 

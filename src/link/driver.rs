@@ -240,11 +240,6 @@ impl Link {
         self.signed || self.peer_signs.load(Ordering::Relaxed)
     }
 
-    /// Our identity.
-    pub fn identity(&self) -> Identity {
-        self.identity
-    }
-
     /// The peers of a transfer with `vehicle`.
     pub fn peers(&self, vehicle: &Vehicle) -> Peers {
         Peers {
@@ -393,7 +388,7 @@ impl Link {
     }
 
     /// Runs a transfer machine to its end. `observe` sees the progress after every event.
-    pub async fn run<M: Machine>(
+    pub(crate) async fn run<M: Machine>(
         &mut self,
         mut machine: M,
         observe: &mut (dyn FnMut(Progress) + Send),

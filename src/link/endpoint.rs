@@ -25,7 +25,7 @@ pub enum Transport {
 
 impl Transport {
     /// The scheme as written in an endpoint string.
-    pub fn scheme(self) -> &'static str {
+    pub(crate) fn scheme(self) -> &'static str {
         match self {
             Transport::UdpIn => "udpin",
             Transport::UdpOut => "udpout",
@@ -53,11 +53,11 @@ pub enum Endpoint {
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct NetEndpoint {
     /// The transport.
-    pub transport: Transport,
+    pub(crate) transport: Transport,
     /// Host name or IP address; IPv6 addresses are kept without their brackets.
     pub host: String,
     /// UDP or TCP port; 0 only for the binding transports (the OS picks a free port).
-    pub port: u16,
+    pub(crate) port: u16,
 }
 
 /// Why an endpoint string was refused. Every message repeats the grammar.
@@ -125,14 +125,6 @@ impl Endpoint {
         match self {
             Endpoint::Net(n) => Some(n.transport),
             Endpoint::Serial(_) => None,
-        }
-    }
-
-    /// The scheme as written in the endpoint string.
-    pub fn scheme(&self) -> &'static str {
-        match self {
-            Endpoint::Net(n) => n.transport.scheme(),
-            Endpoint::Serial(_) => "serial",
         }
     }
 }

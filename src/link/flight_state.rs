@@ -35,7 +35,7 @@ pub struct FlightState {
     /// The firmware family `custom_mode` belongs to.
     pub(crate) firmware: Firmware,
     /// The heartbeat's `custom_mode`.
-    pub custom_mode: u32,
+    pub(crate) custom_mode: u32,
     /// Whether `MAV_MODE_FLAG_CUSTOM_MODE_ENABLED` was set (otherwise `custom_mode` means nothing).
     pub(crate) custom_mode_enabled: bool,
 }
@@ -180,7 +180,7 @@ fn firmware_of(autopilot: MavAutopilot, mav_type: MavType) -> Firmware {
 
 impl FlightState {
     /// The state a HEARTBEAT reports.
-    pub fn from_heartbeat(hb: &HEARTBEAT_DATA) -> FlightState {
+    pub(crate) fn from_heartbeat(hb: &HEARTBEAT_DATA) -> FlightState {
         FlightState {
             armed: hb
                 .base_mode
@@ -225,7 +225,7 @@ impl FlightState {
     }
 
     /// Whether the vehicle is in its mission-flying mode (ArduPilot AUTO, PX4 AUTO.MISSION).
-    pub fn in_auto(&self) -> bool {
+    pub(crate) fn in_auto(&self) -> bool {
         if !self.custom_mode_enabled {
             return false;
         }
@@ -238,7 +238,7 @@ impl FlightState {
     }
 
     /// "armed, AUTO" / "disarmed, STABILIZE": for messages and logs.
-    pub fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         format!(
             "{}, {}",
             if self.armed { "armed" } else { "disarmed" },

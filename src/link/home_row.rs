@@ -77,7 +77,10 @@ fn has_position(item: &MissionItem) -> bool {
 /// The home row for `items` (the vehicle's list, without home; seqs are the file's, from 1):
 /// `home` when the vehicle reported it, else the first item with a position (its altitude only
 /// when it is absolute, AMSL; 0 otherwise), else 0°, 0°, 0 m.
-pub fn home_row(home: Option<HomePosition>, items: &[MissionItem]) -> (MissionItem, HomeRowSource) {
+pub(crate) fn home_row(
+    home: Option<HomePosition>,
+    items: &[MissionItem],
+) -> (MissionItem, HomeRowSource) {
     let row = MissionItem::home;
     if let Some(h) = home {
         return (

@@ -183,11 +183,11 @@ pub enum InFlightError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct InFlightFailure {
     /// What went wrong.
-    pub error: InFlightError,
+    pub(crate) error: InFlightError,
     /// The steps confirmed before it.
     pub steps: Vec<StepRecord>,
     /// The vehicle's situation, in words ("holds in GUIDED ...").
-    pub left: String,
+    pub(crate) left: String,
 }
 
 impl std::fmt::Display for InFlightFailure {
@@ -202,11 +202,11 @@ impl std::error::Error for InFlightFailure {}
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct InFlightDone {
     /// The steps, in order, with their times.
-    pub steps: Vec<StepRecord>,
+    pub(crate) steps: Vec<StepRecord>,
     /// The transfer and its readback.
-    pub upload: UploadVerifyOutcome,
+    pub(crate) upload: UploadVerifyOutcome,
     /// The comparison that verified the readback.
-    pub verified: VerifyReport,
+    pub(crate) verified: VerifyReport,
     /// The item made current (the vehicle flies it once in AUTO).
     pub(crate) first_item: u16,
 }
@@ -219,7 +219,7 @@ pub(crate) type InFlightOutcome = Result<InFlightDone, InFlightFailure>;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct InFlightConfig {
     /// The mission transfer's timeouts and retries.
-    pub transfer: TransferConfig,
+    pub(crate) transfer: TransferConfig,
     /// How long a command waits for its ACK and its confirmation before it is sent again (a
     /// heartbeat comes once a second: at least 1.5 s).
     pub(crate) command_timeout: Duration,

@@ -27,7 +27,7 @@ impl MissionList {
         [MissionList::Mission, MissionList::Fence, MissionList::Rally];
 
     /// The `mission_type` of this list's messages.
-    pub fn mav_type(self) -> MavMissionType {
+    pub(crate) fn mav_type(self) -> MavMissionType {
         match self {
             MissionList::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
             MissionList::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
@@ -36,7 +36,7 @@ impl MissionList {
     }
 
     /// The `mission_type` number (0, 1, 2).
-    pub fn number(self) -> u8 {
+    pub(crate) fn number(self) -> u8 {
         match self {
             MissionList::Mission => 0,
             MissionList::Fence => 1,

@@ -15,7 +15,7 @@ use super::error::TransferError;
 
 /// One input to a machine.
 #[derive(Debug, Clone, Copy)]
-pub enum Input<'a> {
+pub(crate) enum Input<'a> {
     /// A message received from the link, with the header of its sender.
     Message(&'a MavHeader, &'a MavMessage),
     /// A mission item whose command or frame the dialect does not define, decoded from its raw
@@ -34,9 +34,9 @@ pub struct Peers {
     /// Our component id.
     pub(crate) own_component: u8,
     /// The vehicle's system id.
-    pub target_system: u8,
+    pub(crate) target_system: u8,
     /// The vehicle's (autopilot's) component id.
-    pub target_component: u8,
+    pub(crate) target_component: u8,
 }
 
 impl Peers {
@@ -210,7 +210,7 @@ impl TransferConfig {
     /// The configuration for a vehicle whose heartbeat names `autopilot` (MAV_AUTOPILOT):
     /// transfers pipelined for ArduPilot (3), one message at a time for every other autopilot.
     /// A configuration that already allows a deeper pipeline keeps it.
-    pub fn for_autopilot(self, autopilot: u8) -> TransferConfig {
+    pub(crate) fn for_autopilot(self, autopilot: u8) -> TransferConfig {
         const ARDUPILOTMEGA: u8 = 3;
         let pipeline = if autopilot == ARDUPILOTMEGA {
             self.pipeline.max(ARDUPILOT_PIPELINE)
@@ -332,7 +332,7 @@ pub struct Progress {
 }
 
 /// A mission transfer as a sans-IO state machine.
-pub trait Machine {
+pub(crate) trait Machine {
     /// What a successful transfer yields.
     type Output;
 

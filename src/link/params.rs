@@ -47,13 +47,13 @@ pub struct ParamReport {
     /// The name.
     pub name: String,
     /// The value asked for (`None` for a read).
-    pub requested: Option<f32>,
+    pub(crate) requested: Option<f32>,
     /// The value the vehicle holds, from its PARAM_VALUE.
     pub value: f32,
     /// Its type (MAV_PARAM_TYPE name without the prefix: `INT8`, `REAL32`, ...).
     pub param_type: String,
     /// Messages sent for it (1 when nothing was lost).
-    pub attempts: u32,
+    pub(crate) attempts: u32,
 }
 
 impl ParamReport {

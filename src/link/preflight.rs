@@ -28,7 +28,7 @@ use super::{Link, Vehicle};
 #[error("refused for {vehicle}: {}; nothing was uploaded", join(.reasons))]
 pub struct Refused {
     /// The vehicle, described.
-    pub vehicle: String,
+    pub(crate) vehicle: String,
     /// Why, every rule it breaks (at least one).
     pub(crate) reasons: Vec<Px4Refusal>,
 }

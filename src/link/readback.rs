@@ -37,11 +37,11 @@ pub(crate) const MAX_REREADS: u32 = 3;
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct ReadbackOutcome {
     /// The mission as read (the last read, when it was read again).
-    pub downloaded: Downloaded,
+    pub(crate) downloaded: Downloaded,
     /// Item requests of the upload answered during the readback.
     pub(crate) late_answers: u32,
     /// Whether the vehicle's ACCEPTED for the upload arrived during the readback.
-    pub acknowledged: bool,
+    pub(crate) acknowledged: bool,
     /// The vehicle cancelled the upload (MISSION_ACK OPERATION_CANCELLED) during the readback:
     /// `downloaded` is then empty and the upload must start again.
     pub(crate) upload_cancelled: bool,

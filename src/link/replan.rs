@@ -46,9 +46,9 @@ use crate::terrain::Grid;
 #[derive(Debug, Clone)]
 pub struct NewMission {
     /// The items to upload, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
     /// The fence to upload before them (`add_to_fence`), if any.
-    pub fence: Option<FenceToUpload>,
+    pub(crate) fence: Option<FenceToUpload>,
 }
 
 impl NewMission {

@@ -80,7 +80,7 @@ pub enum SerialError {
 impl SerialError {
     /// Whether the user named something that is not there to open (a typo, the wrong path):
     /// bad input, as an unresolvable host name is.
-    pub fn is_bad_input(&self) -> bool {
+    pub(crate) fn is_bad_input(&self) -> bool {
         matches!(
             self,
             SerialError::NotFound { .. } | SerialError::NotASerialPort { .. }

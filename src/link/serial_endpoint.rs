@@ -20,7 +20,7 @@ pub enum FlowControl {
 #[derive(Debug, Clone, PartialEq, Eq, Hash)]
 pub struct SerialEndpoint {
     /// The device path, e.g. `/dev/ttyUSB0` or `/dev/serial/by-id/usb-...` (may hold `:`).
-    pub path: String,
+    pub(crate) path: String,
     /// Bits per second, one of [`STANDARD_BAUDS`].
     pub baud: u32,
     /// Hardware flow control.
@@ -138,7 +138,7 @@ impl SerialEndpoint {
     /// Parses what follows `serial:` in `input` (the whole string, quoted in errors). The path
     /// may hold `:` (`/dev/serial/by-path/pci-0000:00:14.0-usb-0:2:1.0-port0`), so the baud and
     /// the option are taken from the right.
-    pub fn parse(input: &str, rest: &str) -> Result<SerialEndpoint, SerialEndpointError> {
+    pub(crate) fn parse(input: &str, rest: &str) -> Result<SerialEndpoint, SerialEndpointError> {
         let (rest, flow_control) = match rest.rsplit_once(':') {
             Some((before, option)) if option.eq_ignore_ascii_case(RTSCTS) => {
                 (before, FlowControl::RtsCts)

@@ -91,7 +91,7 @@ impl SigningKey {
 
     /// The `mavlink` crate's configuration: sign everything we send on `link_id`, and accept only
     /// correctly signed messages (unsigned ones are dropped, as a signed vehicle does).
-    pub fn config(&self, link_id: u8) -> mavlink::SigningConfig {
+    pub(crate) fn config(&self, link_id: u8) -> mavlink::SigningConfig {
         mavlink::SigningConfig::new(self.0, link_id, true, false)
     }
 }

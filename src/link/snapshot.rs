@@ -47,13 +47,13 @@ pub(crate) struct Snapshot {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fix {
     /// Armed state and mode.
-    pub flight: FlightState,
+    pub(crate) flight: FlightState,
     /// The item it flies (MISSION_CURRENT).
-    pub current: u16,
+    pub(crate) current: u16,
     /// Where it is.
     pub position: LatLon,
     /// Its altitude, metres AMSL.
-    pub alt_amsl_m: f64,
+    pub(crate) alt_amsl_m: f64,
     /// Its ground speed, m/s: the larger of the reported velocity and the last two positions'.
     pub speed_m_s: f64,
 }

@@ -55,7 +55,7 @@ pub struct UploadOutcome {
     /// INVALID_SEQUENCE ACKs tolerated because they answered a repeated item.
     pub(crate) invalid_sequence_tolerated: u32,
     /// The mission checksum of the accepting MISSION_ACK (`opaque_id`; 0: none reported).
-    pub mission_id: u32,
+    pub(crate) mission_id: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,7 +76,7 @@ enum State {
 
 /// The upload state machine. Create it with [`Upload::new`]; it queues MISSION_COUNT at once.
 #[derive(Debug)]
-pub struct Upload {
+pub(crate) struct Upload {
     list: MissionList,
     peers: Peers,
     partner: Partner,
@@ -127,7 +127,8 @@ fn stall_repeats(cfg: TransferConfig) -> u32 {
 
 impl Upload {
     /// Prepares the upload of the mission `items` (seq 0, 1, 2, ...) and queues MISSION_COUNT.
-    pub fn new(
+    #[cfg(test)]
+    pub(crate) fn new(
         items: Vec<MissionItem>,
         peers: Peers,
         cfg: TransferConfig,
@@ -237,11 +238,6 @@ impl Upload {
                 mission_type: self.list.mav_type(),
                 opaque_id: 0,
             }));
-    }
-
-    /// The list being uploaded.
-    pub fn list(&self) -> MissionList {
-        self.list
     }
 
     fn finish(&mut self, result: Result<(), TransferError>) {

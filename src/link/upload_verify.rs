@@ -28,7 +28,7 @@ use crate::mission::MissionItem;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct RestartPolicy {
     /// Attempts in all (the first one included).
-    pub attempts: u32,
+    pub(crate) attempts: u32,
     /// The wait before the first restart; it doubles for each further one.
     pub(crate) first_backoff: Duration,
     /// The longest wait between attempts.
@@ -68,18 +68,18 @@ pub(crate) enum Stage {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct UploadVerifyOutcome {
     /// The last attempt's transfer, with the counters of all attempts added up.
-    pub outcome: UploadOutcome,
+    pub(crate) outcome: UploadOutcome,
     /// Attempts made (1 when nothing had to start again).
-    pub attempts: u32,
+    pub(crate) attempts: u32,
     /// Readback requests sent again (all readbacks).
-    pub verify_retries: u32,
+    pub(crate) verify_retries: u32,
     /// The comparison: `Ok` verified, `Err` the vehicle holds something else. `None` without a
     /// readback.
-    pub verified: Option<Result<VerifyReport, Mismatch>>,
+    pub(crate) verified: Option<Result<VerifyReport, Mismatch>>,
     /// Time spent uploading (all attempts and backoffs).
-    pub upload_time: Duration,
+    pub(crate) upload_time: Duration,
     /// Time spent reading back.
-    pub verify_time: Duration,
+    pub(crate) verify_time: Duration,
 }
 
 #[derive(Debug)]

@@ -48,7 +48,7 @@ pub enum VehicleSelect {
 
 impl VehicleSelect {
     /// The system asked for, if any.
-    pub fn system(self) -> Option<u8> {
+    pub(crate) fn system(self) -> Option<u8> {
         match self {
             VehicleSelect::First => None,
             VehicleSelect::System(n) => Some(n),
@@ -57,7 +57,7 @@ impl VehicleSelect {
     }
 
     /// The component taken for the vehicle.
-    pub fn component(self) -> u8 {
+    pub(crate) fn component(self) -> u8 {
         match self {
             VehicleSelect::Component { component, .. } => component,
             _ => AUTOPILOT_COMPONENT,

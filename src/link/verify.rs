@@ -45,7 +45,7 @@ use crate::mission::{Command, Frame, MissionItem};
 
 /// How seq 0 is compared.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum HomeRule {
+pub(crate) enum HomeRule {
     /// Like every other item.
     Full,
     /// Only its command: the vehicle replaces home's position with its own (ArduPilot).
@@ -54,7 +54,7 @@ pub enum HomeRule {
 
 /// How params 1–4 are compared.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ParamRule {
+pub(crate) enum ParamRule {
     /// Bit for bit, NaN equal to NaN.
     Exact,
     /// Within a relative 1e-4 (at least 1e-4 absolute), NaN equal to NaN.
@@ -70,14 +70,14 @@ pub enum ParamRule {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct CompareRules {
     /// How seq 0 is compared.
-    pub home: HomeRule,
+    pub(crate) home: HomeRule,
     /// How params are compared.
-    pub params: ParamRule,
+    pub(crate) params: ParamRule,
     /// Whether the autocontinue flag is compared (ArduPilot always reports 1).
-    pub autocontinue: bool,
+    pub(crate) autocontinue: bool,
     /// The list compared (the fence and the rally points have no home, and ArduPilot stores
     /// their items differently).
-    pub list: MissionList,
+    pub(crate) list: MissionList,
 }
 
 impl CompareRules {
@@ -132,7 +132,7 @@ impl CompareRules {
     }
 
     /// One line describing the rules, for reports.
-    pub fn describe(&self) -> String {
+    pub(crate) fn describe(&self) -> String {
         if self.list != MissionList::Mission && self.stores_as_ardupilot() {
             return match self.list {
                 MissionList::Fence => "fence as ArduPilot stores it: command, lat/lon to 1e-7°, \
@@ -162,7 +162,7 @@ impl CompareRules {
 
 /// A field of an item.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Field {
+pub(crate) enum Field {
     /// The command.
     Command,
     /// The frame.
@@ -197,15 +197,15 @@ impl fmt::Display for Field {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Difference {
     /// The item.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// Its command as uploaded.
-    pub command: Command,
+    pub(crate) command: Command,
     /// The field.
-    pub field: Field,
+    pub(crate) field: Field,
     /// The value uploaded.
-    pub sent: String,
+    pub(crate) sent: String,
     /// The value read back.
-    pub got: String,
+    pub(crate) got: String,
     /// Another value the rules would have accepted, with who would store it that way
     /// ("ArduCopter stores 3"), when the rules know one.
     pub(crate) alternative: Option<String>,

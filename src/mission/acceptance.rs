@@ -24,7 +24,7 @@ pub const PX4_ALT_RAD_FOR_SMALL_RADII_M: f64 = 4.0;
 
 /// The acceptance parameters a PX4 reports, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Px4Acceptance {
+pub(crate) struct Px4Acceptance {
     /// `NAV_ACC_RAD`: the horizontal radius of an item whose param 2 is 0.
     pub(crate) nav_acc_rad_m: f64,
     /// `NAV_MC_ALT_RAD`: the vertical acceptance of a multicopter.

@@ -84,13 +84,13 @@ pub(crate) enum BandError {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct BandPoint {
     /// Where it is, fractional cell coordinates.
-    pub point: GridPoint,
+    pub(crate) point: GridPoint,
     /// Its altitude, metres AMSL.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
     /// Whether it is one of the input points (a turn of the path), not a cut added inside a leg.
-    pub corner: bool,
+    pub(crate) corner: bool,
     /// The 0-based input leg it starts (the last point: the last leg).
-    pub leg: usize,
+    pub(crate) leg: usize,
 }
 
 /// The limits of one piece and where they come from.

@@ -71,7 +71,7 @@ pub struct BuiltMission {
     /// Per item (same order): position, terrain, AMSL altitude, clearance of the leg ending there.
     pub info: Vec<ItemCheck>,
     /// Every leg with its lowest clearance.
-    pub legs: Vec<LegCheck>,
+    pub(crate) legs: Vec<LegCheck>,
     /// The waypoints, start first, goal last.
     pub waypoints: Vec<Waypoint>,
     /// Path sizes at each stage.
@@ -79,11 +79,11 @@ pub struct BuiltMission {
     /// The altitude reference of the items.
     pub(crate) altitude_mode: AltitudeMode,
     /// The clearance the mission asked for, metres.
-    pub clearance_m: f64,
+    pub(crate) clearance_m: f64,
     /// Home (the start): position and terrain elevation, metres AMSL.
     pub home: (LatLon, f64),
     /// What a straight return to launch needs, for `finish: rtl`.
-    pub rtl: Option<RtlCheck>,
+    pub(crate) rtl: Option<RtlCheck>,
     /// The cruise speed, when the mission sets one.
     pub cruise_speed_m_s: Option<f64>,
     /// Things the operator must know before flying.

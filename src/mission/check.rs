@@ -34,7 +34,7 @@ use crate::terrain::{Cell, Grid};
 
 /// Floating-point slack when comparing a clearance with the wanted one, metres (far below the
 /// centimetre resolution at which autopilots store altitudes).
-pub const CLEARANCE_TOLERANCE_M: f64 = 1e-6;
+pub(crate) const CLEARANCE_TOLERANCE_M: f64 = 1e-6;
 
 /// Why a mission could not be checked.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -102,11 +102,11 @@ impl From<ItemError> for CheckError {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ItemCheck {
     /// The item's seq.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// Where the vehicle is at this item, if the item has a position.
     pub position: Option<LatLon>,
     /// The terrain cell under it.
-    pub cell: Option<crate::terrain::Cell>,
+    pub(crate) cell: Option<crate::terrain::Cell>,
     /// Terrain elevation under it, metres AMSL.
     pub terrain_m: Option<f64>,
     /// Its altitude resolved to metres AMSL.
@@ -169,13 +169,13 @@ impl LegCheck {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RtlCheck {
     /// The NAV_RETURN_TO_LAUNCH item.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// Altitude the straight return needs, metres AMSL (highest terrain under it + clearance).
     pub(crate) needed_amsl_m: f64,
     /// The same above home's terrain: set the autopilot's RTL altitude (ArduPilot RTL_ALT) to at least this.
     pub needed_above_home_m: f64,
     /// Obstacle cells the straight return passes within half a cell of.
-    pub obstacle_cells: usize,
+    pub(crate) obstacle_cells: usize,
 }
 
 /// The result of [`check_items`].

@@ -94,9 +94,9 @@ impl TryFrom<PlaceRepr> for Place {
 #[serde(deny_unknown_fields)]
 pub struct CellRef {
     /// Row, 0 = north edge.
-    pub row: usize,
+    pub(crate) row: usize,
     /// Column, 0 = west edge.
-    pub col: usize,
+    pub(crate) col: usize,
 }
 
 impl From<CellRef> for Cell {
@@ -122,7 +122,7 @@ pub enum AltitudeMode {
 /// a cell) and the top (`max_altitude_m`, and the `max_agl_m` band when set).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum ProfileKind {
+pub(crate) enum ProfileKind {
     /// The least energy: climb once, as little as the path needs, never re-climb what was given
     /// away, descend towards the goal ([`crate::mission::energy`]).
     #[default]
@@ -141,7 +141,7 @@ pub struct AltitudeConfig {
     pub mode: AltitudeMode,
     /// How altitudes are chosen: `energy` (default) or `lowest`.
     #[serde(default)]
-    pub profile: ProfileKind,
+    pub(crate) profile: ProfileKind,
 }
 
 /// ArduCopter's default horizontal waypoint speed, m/s (AC_WPNav.cpp: `WPNAV_SPEED` 1000 cm/s).
@@ -172,17 +172,17 @@ pub(crate) const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
 /// key optional; the defaults are ArduCopter's.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Speeds {
+pub(crate) struct Speeds {
     /// Horizontal speed between waypoints, m/s, when `cruise_speed_m_s` is not set (the vehicle's
     /// `WPNAV_SPEED`). Default 10.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub horizontal_m_s: Option<f64>,
+    pub(crate) horizontal_m_s: Option<f64>,
     /// Climb speed, m/s (`WPNAV_SPEED_UP`; the take-off too). Default 2.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub climb_m_s: Option<f64>,
+    pub(crate) climb_m_s: Option<f64>,
     /// Descent speed, m/s (`WPNAV_SPEED_DN`; LAND above `LAND_ALT_LOW`). Default 1.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub descent_m_s: Option<f64>,
+    pub(crate) descent_m_s: Option<f64>,
     /// Final landing speed, m/s, over the last `LAND_ALT_LOW` 10 m (`LAND_SPEED`). Default 0.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(crate) land_m_s: Option<f64>,
@@ -190,7 +190,7 @@ pub struct Speeds {
     /// legs' slope, with `climb_m_s` and `descent_m_s` when lower; not the take-off's nor the
     /// landing's). Default [`DEFAULT_LEG_VERTICAL_M_S`], 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub leg_vertical_m_s: Option<f64>,
+    pub(crate) leg_vertical_m_s: Option<f64>,
 }
 
 /// How the planned cells become legs.
@@ -229,7 +229,7 @@ pub struct NoFlyZone {
 /// What the daemon does with a mission whose vehicle is armed (flying, or about to).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum InFlight {
+pub(crate) enum InFlight {
     /// Wait (job `held`) until the vehicle disarms; never replace a mission being flown.
     #[default]
     Hold,
@@ -240,23 +240,23 @@ pub enum InFlight {
 /// A circle in a mission file: `{center: {lat_deg, lon_deg}, radius_m}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CircleConfig {
+pub(crate) struct CircleConfig {
     /// The centre.
-    pub center: LatLon,
+    pub(crate) center: LatLon,
     /// The radius, metres (0 < r ≤ [`MAX_FENCE_RADIUS_M`]).
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
 }
 
 /// The `fence.inclusion` key: exactly one of `polygon` or `circle`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct InclusionConfig {
+pub(crate) struct InclusionConfig {
     /// An inclusion polygon (3 ..= [`MAX_FENCE_VERTICES`] vertices, the polygon closes itself).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub polygon: Option<Vec<LatLon>>,
+    pub(crate) polygon: Option<Vec<LatLon>>,
     /// An inclusion circle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub circle: Option<CircleConfig>,
+    pub(crate) circle: Option<CircleConfig>,
 }
 
 fn default_true() -> bool {
@@ -270,35 +270,35 @@ fn default_fence_margin_m() -> f64 {
 /// The `fence:` block: the geofence the vehicle itself enforces.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct FenceConfig {
+pub(crate) struct FenceConfig {
     /// Also set the vehicle's FENCE_* parameters (FENCE_ENABLE, FENCE_TYPE, FENCE_ALT_MAX from
     /// `max_altitude_m`, FENCE_MARGIN) on upload. Default false: a ground station does not change a
     /// vehicle's parameters unasked; the fence items are uploaded either way.
     #[serde(default)]
-    pub enable: bool,
+    pub(crate) enable: bool,
     /// The inclusion fence; default: the terrain's extent, up to a quarter cell inside its edge
     /// (less on cells under 10 m, so that the path stays `margin_m` inside it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub inclusion: Option<InclusionConfig>,
+    pub(crate) inclusion: Option<InclusionConfig>,
     /// Every `no_fly` polygon becomes an exclusion polygon too. Default true.
     #[serde(default = "default_true")]
-    pub exclude_no_fly: bool,
+    pub(crate) exclude_no_fly: bool,
     /// More exclusion zones, as circles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub exclusion_circles: Vec<CircleConfig>,
+    pub(crate) exclusion_circles: Vec<CircleConfig>,
     /// How far the path must stay inside the inclusion fence and outside every exclusion zone,
     /// metres (ArduPilot FENCE_MARGIN; default 2).
     #[serde(default = "default_fence_margin_m")]
-    pub margin_m: f64,
+    pub(crate) margin_m: f64,
     /// Where the vehicle goes on a breach when FENCE_ACTION says so (MAV_CMD_NAV_FENCE_RETURN_POINT).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub return_point: Option<LatLon>,
+    pub(crate) return_point: Option<LatLon>,
 }
 
 impl FenceConfig {
     /// The `fence:` block with every default: the terrain's extent as the inclusion fence, the
     /// mission's no-fly zones as exclusions, not enabled, the default margin.
-    pub fn defaults() -> FenceConfig {
+    pub(crate) fn defaults() -> FenceConfig {
         FenceConfig {
             enable: false,
             inclusion: None,
@@ -314,16 +314,16 @@ impl FenceConfig {
 /// (AP_Rally stores rally altitudes relative to home unless a flag says otherwise).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RallyPointConfig {
+pub(crate) struct RallyPointConfig {
     /// A name for messages.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
+    pub(crate) name: Option<String>,
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude above home (the start's terrain), metres.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 fn default_clearance_m() -> f64 {
@@ -364,7 +364,7 @@ pub struct MissionFile {
     /// stay under it are split into waypoints that follow the terrain; a mission where the floor
     /// (`clearance_m` above the highest terrain within half a cell) is above it somewhere is refused.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_agl_m: Option<f64>,
+    pub(crate) max_agl_m: Option<f64>,
     /// Altitude reference of the exported items.
     #[serde(default)]
     pub altitude: AltitudeConfig,
@@ -376,26 +376,26 @@ pub struct MissionFile {
     pub finish: Finish,
     /// Cruise speed in m/s; when set the mission starts with DO_CHANGE_SPEED.
     #[serde(default)]
-    pub cruise_speed_m_s: Option<f64>,
+    pub(crate) cruise_speed_m_s: Option<f64>,
     /// Hold time at each waypoint, seconds (NAV_WAYPOINT param 1).
     #[serde(default)]
     pub(crate) hold_s: f64,
     /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2; 0: the autopilot's own,
     /// PX4 `NAV_ACC_RAD`). Default 2 (see `default_acceptance_radius_m`).
     #[serde(default = "default_acceptance_radius_m")]
-    pub acceptance_radius_m: f64,
+    pub(crate) acceptance_radius_m: f64,
     /// No-fly zones, rasterised onto the grid as obstacles.
     #[serde(default)]
     pub no_fly: Vec<NoFlyZone>,
     /// The geofence the vehicle enforces (uploaded as MAV_MISSION_TYPE_FENCE); none by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fence: Option<FenceConfig>,
+    pub(crate) fence: Option<FenceConfig>,
     /// Rally points (uploaded as MAV_MISSION_TYPE_RALLY): where RTL goes instead of home.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub rally: Vec<RallyPointConfig>,
+    pub(crate) rally: Vec<RallyPointConfig>,
     /// The vehicle's speeds, for the flight time and the profile.
     #[serde(default)]
-    pub speeds: Speeds,
+    pub(crate) speeds: Speeds,
     /// Optional limit on the flight time (take-off to touch-down), seconds: a longer mission is
     /// refused with its figures.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -407,11 +407,11 @@ pub struct MissionFile {
     pub(crate) terrain_margin_m: Option<f64>,
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
-    pub vehicle: Option<String>,
+    pub(crate) vehicle: Option<String>,
     /// The daemon's interlock: `hold` (default) or `replace` a mission an armed vehicle flies
     /// (`antplan upload` takes `--in-flight` instead).
     #[serde(default)]
-    pub in_flight: InFlight,
+    pub(crate) in_flight: InFlight,
 }
 
 /// `terrain_margin_m` when the mission does not set it, metres.
@@ -490,7 +490,7 @@ impl MissionFile {
     /// within [`CEILING_RANGE_M`], speeds, hold times and radii within their bounds, no-fly polygons
     /// of 3 vertices or more, start and goal positions within ±90° / ±180°, and the planner block
     /// (see [`crate::planner::PlannerConfig::validate`]).
-    pub fn validate(&self) -> Result<(), MissionConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), MissionConfigError> {
         let bad = |key: &str, reason: &str| {
             Err(MissionConfigError::Invalid {
                 key: key.into(),
@@ -745,7 +745,7 @@ impl MissionFile {
 impl MissionFile {
     /// The horizontal speed the flight time assumes, m/s: `cruise_speed_m_s`, else
     /// `speeds.horizontal_m_s`, else [`DEFAULT_HORIZONTAL_M_S`].
-    pub fn horizontal_m_s(&self) -> f64 {
+    pub(crate) fn horizontal_m_s(&self) -> f64 {
         self.cruise_speed_m_s
             .or(self.speeds.horizontal_m_s)
             .unwrap_or(DEFAULT_HORIZONTAL_M_S)
@@ -766,11 +766,11 @@ impl MissionFile {
         }
     }
     /// The climb speed, m/s (`speeds.climb_m_s` or [`DEFAULT_CLIMB_M_S`]).
-    pub fn climb_m_s(&self) -> f64 {
+    pub(crate) fn climb_m_s(&self) -> f64 {
         self.speeds.climb_m_s.unwrap_or(DEFAULT_CLIMB_M_S)
     }
     /// The descent speed, m/s (`speeds.descent_m_s` or [`DEFAULT_DESCENT_M_S`]).
-    pub fn descent_m_s(&self) -> f64 {
+    pub(crate) fn descent_m_s(&self) -> f64 {
         self.speeds.descent_m_s.unwrap_or(DEFAULT_DESCENT_M_S)
     }
     /// The final landing speed, m/s (`speeds.land_m_s` or [`DEFAULT_LAND_M_S`]).
@@ -787,7 +787,7 @@ impl From<serde_yaml::Error> for MissionConfigError {
 
 impl MissionConfigError {
     /// A planner parameter's error, keyed `planner.KEY`.
-    pub fn planner(e: crate::planner::ParamError) -> Self {
+    pub(crate) fn planner(e: crate::planner::ParamError) -> Self {
         MissionConfigError::Invalid {
             key: format!("planner.{}", e.key),
             reason: e.reason,

@@ -36,16 +36,16 @@ const RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS;
 
 /// A point in fractional cell coordinates (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GridPoint {
+pub(crate) struct GridPoint {
     /// Rows from the north edge of the grid (the centre of row r is r + 0.5).
-    pub row: f64,
+    pub(crate) row: f64,
     /// Columns from the west edge of the grid (the centre of column c is c + 0.5).
-    pub col: f64,
+    pub(crate) col: f64,
 }
 
 impl GridPoint {
     /// The centre of `cell`.
-    pub fn centre(cell: Cell) -> Self {
+    pub(crate) fn centre(cell: Cell) -> Self {
         Self {
             row: cell.row as f64 + 0.5,
             col: cell.col as f64 + 0.5,
@@ -53,7 +53,7 @@ impl GridPoint {
     }
 
     /// Whether both coordinates are finite numbers.
-    pub fn is_finite(self) -> bool {
+    pub(crate) fn is_finite(self) -> bool {
         self.row.is_finite() && self.col.is_finite()
     }
 
@@ -68,9 +68,9 @@ impl GridPoint {
 
 /// A cell of a leg's corridor and when the vehicle is over it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CorridorCell {
+pub(crate) struct CorridorCell {
     /// The cell.
-    pub cell: Cell,
+    pub(crate) cell: Cell,
     /// First leg parameter (0..=1) at which the vehicle is within the margin of the cell.
     pub(crate) t_enter: f64,
     /// Last leg parameter (0..=1) at which the vehicle is within the margin of the cell.
@@ -79,9 +79,9 @@ pub struct CorridorCell {
 
 /// The corridor of a leg on a `rows × cols` grid.
 #[derive(Debug, Clone, PartialEq, Default)]
-pub struct Corridor {
+pub(crate) struct Corridor {
     /// The on-grid cells of the corridor, row by row, west to east.
-    pub cells: Vec<CorridorCell>,
+    pub(crate) cells: Vec<CorridorCell>,
     /// Whether the corridor reaches beyond the grid (terrain unknown there).
     pub(crate) leaves_grid: bool,
 }
@@ -90,7 +90,7 @@ pub struct Corridor {
 ///
 /// A leg of zero length is a point: its corridor is the cells within the margin of it, each with the
 /// interval `[0, 1]`. Non-finite points give an empty corridor that leaves the grid.
-pub fn corridor(a: GridPoint, b: GridPoint, rows: usize, cols: usize) -> Corridor {
+pub(crate) fn corridor(a: GridPoint, b: GridPoint, rows: usize, cols: usize) -> Corridor {
     corridor_with_radius(a, b, rows, cols, RADIUS_CELLS)
 }
 

@@ -50,9 +50,9 @@ pub(crate) const FUNNEL_SLACK: f64 = 0.02;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Gradients {
     /// Climb speed / horizontal speed.
-    pub up: f64,
+    pub(crate) up: f64,
     /// Descent speed / horizontal speed.
-    pub down: f64,
+    pub(crate) down: f64,
 }
 
 /// Total climb and total descent of a sequence of altitudes, metres.

@@ -49,13 +49,13 @@ pub struct FlightLeg {
     /// Horizontal distance, metres.
     pub horizontal_m: f64,
     /// Height gained, metres (0 on a descending leg).
-    pub climb_m: f64,
+    pub(crate) climb_m: f64,
     /// Height lost, metres (0 on a climbing leg).
-    pub descent_m: f64,
+    pub(crate) descent_m: f64,
     /// Time of the leg, seconds, the hold at its end included.
-    pub time_s: f64,
+    pub(crate) time_s: f64,
     /// Time from the start of the take-off to the end of this leg, seconds.
-    pub elapsed_s: f64,
+    pub(crate) elapsed_s: f64,
 }
 
 /// What the whole flight takes.
@@ -112,7 +112,7 @@ pub fn horizontal_m(a: LatLon, b: LatLon) -> f64 {
 
 /// How the flight ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum FlightEnd {
+pub(crate) enum FlightEnd {
     /// Lands at the last waypoint on ground `terrain_m` metres AMSL.
     Land {
         /// Ground under the goal, metres AMSL.
@@ -132,7 +132,7 @@ pub enum FlightEnd {
 /// The flight of a mission: take-off from `home_ground_m` (metres AMSL) to the first of `waypoints`
 /// (item seq, position, metres AMSL), the legs between them with `hold_s` at each waypoint after
 /// the first, and `end`. See the module documentation.
-pub fn flight_time(
+pub(crate) fn flight_time(
     home_ground_m: f64,
     waypoints: &[(u16, LatLon, f64)],
     hold_s: f64,

@@ -97,7 +97,7 @@ pub struct MissionItem {
 impl MissionItem {
     /// Seq 0, the home position as ArduPilot and the QGC WPL format keep it: a NAV_WAYPOINT in
     /// MAV_FRAME_GLOBAL marked current, altitude in metres AMSL.
-    pub fn home(lat_deg: f64, lon_deg: f64, alt_m: f32) -> Self {
+    pub(crate) fn home(lat_deg: f64, lon_deg: f64, alt_m: f32) -> Self {
         MissionItem {
             seq: 0,
             frame: Frame::GLOBAL,

@@ -16,9 +16,9 @@ pub(crate) const MAX_LIST_ITEMS: usize = u16::MAX as usize;
 )]
 pub struct ListTooLong {
     /// Which list: "mission", "fence", "rally point list".
-    pub list: &'static str,
+    pub(crate) list: &'static str,
     /// How many items it would have.
-    pub count: usize,
+    pub(crate) count: usize,
 }
 
 /// The MISSION_COUNT of a `list` of `count` items, or why there is none.

@@ -52,7 +52,7 @@ pub mod validate;
 pub mod waypoints;
 
 pub(crate) use build::{alt_up_f32, round_e7};
-pub use build::{build, BuiltMission, Waypoint};
+pub use build::{build, BuiltMission};
 #[cfg(test)]
 pub(crate) use config::AltitudeConfig;
 pub use config::{

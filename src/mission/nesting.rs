@@ -18,9 +18,9 @@ pub(crate) const MAX_NESTING: usize = 64;
 #[error("nested more than {limit} levels deep at line {line}: refused before parsing (no mission or configuration needs that many)")]
 pub struct TooDeep {
     /// The 1-based line where the limit was passed.
-    pub line: usize,
+    pub(crate) line: usize,
     /// The limit, [`MAX_NESTING`].
-    pub limit: usize,
+    pub(crate) limit: usize,
 }
 
 /// Where the scan is within the text.

@@ -8,7 +8,7 @@
 //!
 //! Pure: takes a parsed [`MissionFile`] and an already-loaded [`Grid`] (reading files is the
 //! caller's job). [`run`] is the whole chain in one call; [`prepare`] with
-//! [`PreparedMission::plan`] and [`PreparedMission::build`] are its steps, for callers that plan
+//! [`PreparedMission::problem`] and [`PreparedMission::build`] are its steps, for callers that plan
 //! more than once over the same prepared grid.
 
 use crate::mission::band::block_cliffs;
@@ -75,9 +75,9 @@ pub struct PreparedMission {
     /// terrain (rally points and return point); the path is checked in [`PreparedMission::build`].
     pub fence: Option<FencePlan>,
     /// Home's ground (the start cell's terrain), metres AMSL.
-    pub home_ground_m: f64,
+    pub(crate) home_ground_m: f64,
     /// The mission's `clearance_m`.
-    pub clearance_m: f64,
+    pub(crate) clearance_m: f64,
 }
 
 /// A planned and built mission.
@@ -86,13 +86,11 @@ pub struct PlannedMission {
     /// The prepared grid, start and goal.
     pub prepared: PreparedMission,
     /// The planner's result.
-    pub plan: PlanResult,
+    pub(crate) plan: PlanResult,
     /// The mission built from it (items validated).
     pub built: BuiltMission,
     /// The fence and rally points, when the mission has them.
-    pub fence: Option<FencePlan>,
-    /// How the path sits in the fence (no violations: a conflict is an error).
-    pub fence_report: Option<FenceReport>,
+    pub(crate) fence: Option<FencePlan>,
 }
 
 /// Why a start or goal cell is an obstacle.
@@ -249,12 +247,7 @@ pub(crate) fn prepare_within(
 
 impl PreparedMission {
     /// Plans from start to goal with `cfg` (the mission's planner block, or a variant of it), its
-    /// seed giving the RNG.
-    pub fn plan(&self, cfg: &PlannerConfig) -> Result<PlanResult, PipelineError> {
-        self.plan_within(cfg, &Budget::unlimited())
-    }
-
-    /// [`PreparedMission::plan`] that stops at `budget` (a deadline or a stop flag) with
+    /// seed giving the RNG; stops at `budget` (a deadline or a stop flag) with
     /// [`PlanError::Stopped`].
     pub(crate) fn plan_within(
         &self,
@@ -323,10 +316,8 @@ pub(crate) fn run_within(
     let prepared = prepare_within(file, grid, budget)?;
     let plan = prepared.plan_within(&file.planner, budget)?;
     let built = prepared.build(&plan, file)?;
-    let fence_report = prepared.fence_report(&built);
     Ok(PlannedMission {
         fence: prepared.fence.clone(),
-        fence_report,
         prepared,
         plan,
         built,

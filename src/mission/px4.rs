@@ -46,9 +46,9 @@ pub(crate) mod defaults {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Px4Params {
     /// `MPC_XY_CRUISE`, `MPC_Z_V_AUTO_UP`, `MPC_Z_V_AUTO_DN` (m/s).
-    pub speeds: Option<SlopeLimits>,
+    pub(crate) speeds: Option<SlopeLimits>,
     /// `NAV_ACC_RAD` and `NAV_MC_ALT_RAD` (metres).
-    pub acceptance: Option<Px4Acceptance>,
+    pub(crate) acceptance: Option<Px4Acceptance>,
 }
 
 /// PX4's default speeds ([`defaults`]).
@@ -112,7 +112,7 @@ impl Px4Params {
 
 /// What of an item PX4 refuses.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Unsupported {
+pub(crate) enum Unsupported {
     /// A frame other than GLOBAL, GLOBAL_RELATIVE_ALT, MISSION (and the two `_INT` forms).
     Frame(Frame),
     /// A command of [`UNSUPPORTED_COMMANDS`].
@@ -123,7 +123,7 @@ pub enum Unsupported {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct UnsupportedItems {
     /// What PX4 refuses of them.
-    pub what: Unsupported,
+    pub(crate) what: Unsupported,
     /// Their seqs in the file (0 = home), in order.
     pub(crate) seqs: Vec<u16>,
 }
@@ -202,7 +202,7 @@ fn join<T: std::fmt::Display>(xs: &[T]) -> String {
 /// UNSUPPORTED_FRAME: only GLOBAL, GLOBAL_RELATIVE_ALT, MISSION and the two `_INT` forms), then
 /// its command ([`UNSUPPORTED_COMMANDS`]: UNSUPPORTED). The simulated vehicle's PX4 personality
 /// answers by this rule, and the PX4 tier compares it with PX4's own answers.
-pub fn refused(item: &MissionItem) -> Vec<Unsupported> {
+pub(crate) fn refused(item: &MissionItem) -> Vec<Unsupported> {
     let mut out = Vec::new();
     let frame_ok = matches!(
         item.frame.canonical(),

@@ -29,22 +29,22 @@ pub(crate) const SLOPE_TOLERANCE_M: f64 = 0.02;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SlopeLimits {
     /// Horizontal (cruise) speed along a leg.
-    pub horizontal_m_s: f64,
+    pub(crate) horizontal_m_s: f64,
     /// Climb speed.
-    pub climb_m_s: f64,
+    pub(crate) climb_m_s: f64,
     /// Descent speed.
-    pub descent_m_s: f64,
+    pub(crate) descent_m_s: f64,
 }
 
 /// A leg steeper than the vehicle flies, with its figures.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct SteepLeg {
     /// Item the leg leaves.
-    pub from_seq: u16,
+    pub(crate) from_seq: u16,
     /// Item the leg reaches.
-    pub to_seq: u16,
+    pub(crate) to_seq: u16,
     /// Horizontal length, metres.
-    pub horizontal_m: f64,
+    pub(crate) horizontal_m: f64,
     /// Height gained (negative: lost), metres.
     pub(crate) rise_m: f64,
     /// The vertical speed the leg needs at the cruise speed, m/s (negative: a descent).

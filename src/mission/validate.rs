@@ -91,7 +91,7 @@ fn fits_i32(value: f64, scale: f64) -> bool {
 
 /// The field of an item that a problem is about.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Field {
+pub(crate) enum Field {
     /// The MAV_FRAME.
     Frame,
     /// The MAV_CMD.
@@ -159,7 +159,7 @@ fn xy_name(param: usize) -> &'static str {
 
 impl ItemProblem {
     /// The field the problem is about.
-    pub fn field(&self) -> Field {
+    pub(crate) fn field(&self) -> Field {
         match self {
             ItemProblem::Frame(_) => Field::Frame,
             ItemProblem::Command(_) => Field::Command,

@@ -18,7 +18,7 @@ use crate::mission::corridor::{corridor, GridPoint};
 use crate::terrain::{Cell, Grid};
 
 /// Removes consecutive duplicate cells.
-pub fn dedup(cells: &[Cell]) -> Vec<Cell> {
+pub(crate) fn dedup(cells: &[Cell]) -> Vec<Cell> {
     let mut out: Vec<Cell> = Vec::with_capacity(cells.len());
     for &c in cells {
         if out.last() != Some(&c) {
@@ -45,7 +45,7 @@ fn gcd(mut a: u64, mut b: u64) -> u64 {
 }
 
 /// The first cell, every cell where the direction changes, and the last cell.
-pub fn turning_points(cells: &[Cell]) -> Vec<Cell> {
+pub(crate) fn turning_points(cells: &[Cell]) -> Vec<Cell> {
     let cells = dedup(cells);
     if cells.len() <= 2 {
         return cells;
@@ -66,7 +66,7 @@ pub(crate) struct LegTerrain {
     /// Highest terrain within the leg's corridor, metres AMSL.
     pub(crate) highest_m: f64,
     /// The first obstacle cell within the corridor, if any.
-    pub obstacle: Option<Cell>,
+    pub(crate) obstacle: Option<Cell>,
     /// Whether the corridor reaches beyond the grid.
     pub(crate) leaves_grid: bool,
 }

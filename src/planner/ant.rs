@@ -21,7 +21,7 @@ pub(crate) struct Ready {
     /// Weight of each move when it turns (on the start cell: with no heading).
     pub(crate) turn: [f64; 8],
     /// Weight of each move when it keeps the previous direction.
-    pub straight: [f64; 8],
+    pub(crate) straight: [f64; 8],
 }
 
 /// Index arithmetic for the walk: a step in direction k adds `cell[k]` to a cell index and `padded[k]`
@@ -82,17 +82,17 @@ static LANES: [[u64; 8]; 256] = {
 #[derive(Debug, Clone)]
 pub(crate) struct Tables {
     /// The start's cell index.
-    pub start: usize,
+    pub(crate) start: usize,
     /// The goal's cell index.
-    pub goal: usize,
+    pub(crate) goal: usize,
     /// Per cell: the direction of a move onto the goal when μ is infinite there (Eq. 5), else 8.
     pub(crate) goal_dir: Vec<u8>,
     /// Per cell: the weights of Eq. (6).
-    pub ready: Vec<Ready>,
+    pub(crate) ready: Vec<Ready>,
     /// Per padded cell: bit k set when move k is feasible.
     pub(crate) feasible: Vec<u8>,
     /// The grid's index arithmetic.
-    pub frame: Frame,
+    pub(crate) frame: Frame,
 }
 
 /// Where an ant stands: its cell index, its padded index and its heading (bit k set when the last

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 /// Why a plan was stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum StopReason {
+pub(crate) enum StopReason {
     /// The time limit passed.
     TimeLimit(Duration),
     /// The stop flag was raised (the daemon is shutting down, or gave up on the job).
@@ -23,11 +23,11 @@ pub enum StopReason {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Stopped {
     /// Work done when it stopped, in `unit`s.
-    pub done: usize,
+    pub(crate) done: usize,
     /// What `done` counts: "iterations" (colony), "A* expansions".
     pub(crate) unit: &'static str,
     /// Why.
-    pub reason: StopReason,
+    pub(crate) reason: StopReason,
 }
 
 impl std::fmt::Display for Stopped {
@@ -71,7 +71,7 @@ impl Budget {
 
     /// `Err` once the flag is raised or the deadline passed; `done` and `unit` say how far the
     /// planner got, for the message.
-    pub fn check(&self, done: usize, unit: &'static str) -> Result<(), Stopped> {
+    pub(crate) fn check(&self, done: usize, unit: &'static str) -> Result<(), Stopped> {
         let stopped = |reason| Err(Stopped { done, unit, reason });
         if self
             .stop

@@ -113,20 +113,20 @@ pub struct Walk {
     /// The direction of each step (`path.len() − 1` of them).
     pub(crate) dirs: Vec<Direction>,
     /// Steps back out of dead ends.
-    pub dead_ends: usize,
+    pub(crate) dead_ends: usize,
 }
 
 /// What a colony run found.
 #[derive(Debug, Clone)]
 pub(crate) struct ColonyOutcome {
     /// The best path over all iterations (lowest S), start first.
-    pub best: Vec<Cell>,
+    pub(crate) best: Vec<Cell>,
     /// The 1-based iteration that first found it.
-    pub best_iteration: usize,
+    pub(crate) best_iteration: usize,
     /// Steps back out of dead ends, summed over all ants.
-    pub dead_ends: usize,
+    pub(crate) dead_ends: usize,
     /// Best-so-far per iteration run: `cfg.iterations` entries, fewer after a stop on a stall.
-    pub convergence: Vec<IterationStats>,
+    pub(crate) convergence: Vec<IterationStats>,
 }
 
 /// A run's colony: the fixed parts of Eq. (6) per cell and direction ([`Direction::ALL`] order), the

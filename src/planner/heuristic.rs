@@ -78,7 +78,7 @@ pub(crate) struct HeuristicParams {
     /// g2 of Eq. (4).
     pub(crate) g2: f64,
     /// u of Eq. (3).
-    pub u: f64,
+    pub(crate) u: f64,
     /// θ of Eq. (3).
     pub(crate) theta: f64,
     /// Whether η includes 1/d(i, j) (the improved algorithm) or not (the baseline).

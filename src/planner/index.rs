@@ -5,7 +5,7 @@ use crate::planner::moves::{path_length_cells, Direction};
 use crate::terrain::{Cell, Grid};
 
 /// F: the (population) standard deviation of the elevations of the cells walked, metres.
-pub fn height_sd_m(grid: &Grid, path: &[Cell]) -> f64 {
+pub(crate) fn height_sd_m(grid: &Grid, path: &[Cell]) -> f64 {
     if path.is_empty() {
         return 0.0;
     }
@@ -20,7 +20,7 @@ pub fn height_sd_m(grid: &Grid, path: &[Cell]) -> f64 {
 }
 
 /// T: the number of direction changes between consecutive steps.
-pub fn turns(path: &[Cell]) -> usize {
+pub(crate) fn turns(path: &[Cell]) -> usize {
     let dirs: Vec<Option<Direction>> = path
         .windows(2)
         .map(|w| Direction::between(w[0], w[1]))
@@ -34,7 +34,7 @@ pub struct PathScore {
     /// L, length in cells.
     pub length_cells: f64,
     /// F, height standard deviation, metres.
-    pub height_sd_m: f64,
+    pub(crate) height_sd_m: f64,
     /// T, turns.
     pub turns: usize,
     /// S = X·L + Y·F + Z·T.

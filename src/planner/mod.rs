@@ -28,12 +28,13 @@ pub(crate) mod transition;
 pub mod trials;
 pub mod turn_astar;
 
-pub use budget::{Budget, Stopped};
+pub use budget::Budget;
 pub use error::PlanError;
 pub(crate) use params::DEFAULT_STALL_ITERATIONS;
 pub use params::{Algorithm, ParamError, PlannerConfig, StartPath};
 pub use problem::Problem;
-pub use result::{IterationStats, PlanResult};
+pub(crate) use result::IterationStats;
+pub use result::PlanResult;
 
 use crate::terrain::{Cell, Grid};
 
@@ -50,7 +51,7 @@ pub fn plan(
 }
 
 /// Length of a path in metres over the grid's cells (1 m cells when the grid has no georeference).
-pub fn length_m(grid: &Grid, cells: &[Cell]) -> f64 {
+pub(crate) fn length_m(grid: &Grid, cells: &[Cell]) -> f64 {
     let (east_m, north_m) = grid.cell_size_m().unwrap_or((1.0, 1.0));
     cells
         .windows(2)

@@ -39,7 +39,7 @@ pub enum Direction {
 
 impl Direction {
     /// All directions in the paper's order 1..=8.
-    pub const ALL: [Direction; 8] = [
+    pub(crate) const ALL: [Direction; 8] = [
         Direction::NorthWest,
         Direction::North,
         Direction::NorthEast,
@@ -51,19 +51,20 @@ impl Direction {
     ];
 
     /// The paper's number of the direction, 1..=8 (Figure 1).
-    pub fn number(self) -> u8 {
+    #[cfg(test)]
+    pub(crate) fn number(self) -> u8 {
         self as u8 + 1
     }
 
     /// The index 0..8 used for per-direction tables.
     #[inline]
-    pub fn index(self) -> usize {
+    pub(crate) fn index(self) -> usize {
         self as usize
     }
 
     /// (row, col) offset of the neighbour in this direction.
     #[inline]
-    pub fn offset(self) -> (isize, isize) {
+    pub(crate) fn offset(self) -> (isize, isize) {
         // A table rather than a match: setup calls this for every move of the grid with directions
         // in turn, and a jump table mispredicts nearly every time.
         const OFFSETS: [(isize, isize); 8] = [
@@ -96,7 +97,7 @@ impl Direction {
     }
 
     /// The direction of the step from `from` to its neighbour `to`, if they are 8-neighbours.
-    pub fn between(from: Cell, to: Cell) -> Option<Direction> {
+    pub(crate) fn between(from: Cell, to: Cell) -> Option<Direction> {
         let dr = to.row as isize - from.row as isize;
         let dc = to.col as isize - from.col as isize;
         Direction::ALL.into_iter().find(|d| d.offset() == (dr, dc))

@@ -228,9 +228,9 @@ pub(crate) const MAX_WORK: u64 = 20_000_000_000;
 #[error("{key}: {reason}")]
 pub struct ParamError {
     /// The parameter's key, e.g. `ants`.
-    pub key: &'static str,
+    pub(crate) key: &'static str,
     /// What is wrong.
-    pub reason: String,
+    pub(crate) reason: String,
 }
 
 impl PlannerConfig {
@@ -275,7 +275,7 @@ impl PlannerConfig {
     /// Checks every range: 1 ≤ ants ≤ [`MAX_ANTS`], 1 ≤ iterations ≤ [`MAX_ITERATIONS`],
     /// ants × iterations ≤ [`MAX_WALKS`], finite positive constants, 0 < ρ_min ≤ ρ < 1,
     /// τ_min ≤ τ(0) ≤ τ_max.
-    pub fn validate(&self) -> Result<(), ParamError> {
+    pub(crate) fn validate(&self) -> Result<(), ParamError> {
         let err = |key: &'static str, reason: &str| {
             Err(ParamError {
                 key,

@@ -18,9 +18,9 @@ pub(crate) struct Pheromone {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Bounds {
     /// τ_min: no move's pheromone falls below it.
-    pub min: f64,
+    pub(crate) min: f64,
     /// τ_max: no move's pheromone exceeds it.
-    pub max: f64,
+    pub(crate) max: f64,
 }
 
 impl Pheromone {

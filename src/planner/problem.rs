@@ -82,22 +82,23 @@ impl<'g> Problem<'g> {
     }
 
     /// The grid.
-    pub fn grid(&self) -> &'g Grid {
+    pub(crate) fn grid(&self) -> &'g Grid {
         self.grid
     }
 
     /// The start cell.
-    pub fn start(&self) -> Cell {
+    pub(crate) fn start(&self) -> Cell {
         self.start
     }
 
     /// The goal cell.
-    pub fn goal(&self) -> Cell {
+    #[cfg(test)]
+    pub(crate) fn goal(&self) -> Cell {
         self.goal
     }
 
     /// The configuration.
-    pub fn config(&self) -> &PlannerConfig {
+    pub(crate) fn config(&self) -> &PlannerConfig {
         &self.cfg
     }
 
@@ -186,7 +187,7 @@ impl<'g> Problem<'g> {
 
     /// The shortest path (start and goal included) and its length in cells, searched by A* within
     /// `budget` the first time only.
-    pub fn optimum(&self, budget: &Budget) -> Result<(&[Cell], f64), PlanError> {
+    pub(crate) fn optimum(&self, budget: &Budget) -> Result<(&[Cell], f64), PlanError> {
         if let Some((path, len)) = self.optimum.get() {
             return Ok((path, *len));
         }

@@ -14,7 +14,7 @@ pub struct TrialSummary {
     /// The algorithm.
     pub algorithm: Algorithm,
     /// Number of runs (seeds 1..=runs).
-    pub runs: usize,
+    pub(crate) runs: usize,
     /// The best run: shortest path, ties broken by the lower index S.
     pub best_seed: u64,
     /// Its length in cells.
@@ -44,33 +44,33 @@ pub struct TrialSummary {
     /// Mean wall-clock time per run, milliseconds.
     pub mean_ms: f64,
     /// Per iteration: mean, min and max over runs of the best-so-far length, height SD, turns and index.
-    pub convergence: Vec<ConvergenceBand>,
+    pub(crate) convergence: Vec<ConvergenceBand>,
 }
 
 /// Mean, minimum and maximum over runs of one best-so-far measure at one iteration.
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
-pub struct Band {
+pub(crate) struct Band {
     /// Mean over runs.
-    pub mean: f64,
+    pub(crate) mean: f64,
     /// Minimum over runs.
-    pub min: f64,
+    pub(crate) min: f64,
     /// Maximum over runs.
-    pub max: f64,
+    pub(crate) max: f64,
 }
 
 /// The bands of the four measures at one iteration (the paper's Figures 6-9 and 11-14).
 #[derive(Debug, Clone, Serialize)]
-pub struct ConvergenceBand {
+pub(crate) struct ConvergenceBand {
     /// 1-based iteration.
-    pub iteration: usize,
+    pub(crate) iteration: usize,
     /// Best-so-far length, cells.
-    pub length_cells: Band,
+    pub(crate) length_cells: Band,
     /// Best-so-far height SD, metres.
-    pub height_sd_m: Band,
+    pub(crate) height_sd_m: Band,
     /// Best-so-far turns.
-    pub turns: Band,
+    pub(crate) turns: Band,
     /// Best-so-far index S.
-    pub index: Band,
+    pub(crate) index: Band,
 }
 
 impl Problem<'_> {

@@ -21,26 +21,26 @@ pub(crate) const RALLY_COLOUR: &str = "#f2c200";
 
 /// One fence zone's outline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FenceOutline {
+pub(crate) struct FenceOutline {
     /// The zone's name (for the SVG's `<title>`).
-    pub name: String,
+    pub(crate) name: String,
     /// Inclusion (the vehicle must stay inside) or exclusion.
-    pub inclusion: bool,
+    pub(crate) inclusion: bool,
     /// The outline's vertices as (row, col) in cells, fractional: (0, 0) is the north-west corner
     /// of cell (0, 0).
-    pub points: Vec<(f64, f64)>,
+    pub(crate) points: Vec<(f64, f64)>,
 }
 
 /// A mission's fence and rally points, ready to draw.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct FenceLayer {
     /// The zones, inclusion and exclusion.
-    pub zones: Vec<FenceOutline>,
+    pub(crate) zones: Vec<FenceOutline>,
     /// The rally points, (row, col) in cells.
-    pub rally: Vec<(f64, f64)>,
+    pub(crate) rally: Vec<(f64, f64)>,
     /// The breach return point, (row, col) in cells.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub return_point: Option<(f64, f64)>,
+    pub(crate) return_point: Option<(f64, f64)>,
 }
 
 impl FenceLayer {
@@ -70,13 +70,13 @@ impl FenceLayer {
     }
 
     /// Whether there is anything to draw.
-    pub fn is_empty(&self) -> bool {
+    pub(crate) fn is_empty(&self) -> bool {
         self.zones.is_empty() && self.rally.is_empty() && self.return_point.is_none()
     }
 
     /// Appends the layer's SVG to `s`; `px` maps (row, col) in cells to picture pixels. Points that
     /// are not finite (a position the grid's projection cannot reach) are left out.
-    pub fn draw(&self, s: &mut String, px: impl Fn((f64, f64)) -> (f64, f64)) {
+    pub(crate) fn draw(&self, s: &mut String, px: impl Fn((f64, f64)) -> (f64, f64)) {
         let finite = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite();
         // Exclusions first, filled, so inclusion outlines stay visible over them.
         let mut zones: Vec<&FenceOutline> = self.zones.iter().collect();

@@ -19,15 +19,15 @@ use crate::terrain::{Cell, Grid};
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathLayer {
     /// The algorithm (names and colours the path).
-    pub algorithm: Algorithm,
+    pub(crate) algorithm: Algorithm,
     /// The path's cells, start first.
-    pub cells: Vec<Cell>,
+    pub(crate) cells: Vec<Cell>,
     /// Length in cells (diagonal steps count √2).
-    pub length_cells: f64,
+    pub(crate) length_cells: f64,
     /// Length in metres over the ground (1 m cells without georeference).
-    pub length_m: f64,
+    pub(crate) length_m: f64,
     /// Number of turns.
-    pub turns: usize,
+    pub(crate) turns: usize,
 }
 
 impl PathLayer {

@@ -13,10 +13,10 @@
 //! Everything here is pure: renderers return strings or bytes and never touch the filesystem.
 
 pub(crate) mod colour;
-pub(crate) mod convergence;
+pub mod convergence;
 mod error;
 pub mod fence_layer;
-pub(crate) mod map;
+pub mod map;
 pub mod profile;
 pub(crate) mod raster;
 pub(crate) mod scale;
@@ -40,12 +40,12 @@ pub struct Size {
 
 impl Size {
     /// The smallest picture the renderers lay out: smaller ones cannot hold the legend.
-    pub const MIN: Size = Size {
+    pub(crate) const MIN: Size = Size {
         width_px: 240,
         height_px: 200,
     };
     /// The largest picture: 8192 × 8192 pixels (256 MiB of RGBA when rasterised).
-    pub const MAX: Size = Size {
+    pub(crate) const MAX: Size = Size {
         width_px: 8192,
         height_px: 8192,
     };

@@ -23,7 +23,7 @@ pub(crate) const MAX_SAMPLES: usize = 4000;
 
 /// One sample along the path.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ProfileSample {
+pub(crate) struct ProfileSample {
     /// Distance along the path from the start, metres.
     pub(crate) s_m: f64,
     /// Terrain of the cell directly below, metres AMSL.
@@ -31,43 +31,43 @@ pub struct ProfileSample {
     /// Highest terrain within half a cell, metres AMSL.
     pub(crate) high_m: f64,
     /// The altitude flown there, metres AMSL.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 /// A waypoint on the profile.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ProfileWaypoint {
+pub(crate) struct ProfileWaypoint {
     /// Its item.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// Distance along the path, metres.
     pub(crate) s_m: f64,
     /// Its altitude, metres AMSL.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 /// What the profile picture shows, in metres.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ElevationProfile {
     /// Samples in order along the path.
-    pub samples: Vec<ProfileSample>,
+    pub(crate) samples: Vec<ProfileSample>,
     /// The waypoints, start first.
-    pub waypoints: Vec<ProfileWaypoint>,
+    pub(crate) waypoints: Vec<ProfileWaypoint>,
     /// Home's ground (where the take-off starts), metres AMSL.
-    pub home_ground_m: f64,
+    pub(crate) home_ground_m: f64,
     /// The ground at the goal when the mission lands there, metres AMSL.
     pub(crate) landing_ground_m: Option<f64>,
     /// `clearance_m`.
-    pub clearance_m: f64,
+    pub(crate) clearance_m: f64,
     /// `max_agl_m`, when set.
-    pub max_agl_m: Option<f64>,
+    pub(crate) max_agl_m: Option<f64>,
     /// `max_altitude_m`, when set.
-    pub ceiling_m: Option<f64>,
+    pub(crate) ceiling_m: Option<f64>,
     /// Total climb, metres.
-    pub climb_m: f64,
+    pub(crate) climb_m: f64,
     /// Total descent, metres.
-    pub descent_m: f64,
+    pub(crate) descent_m: f64,
     /// Flight time, seconds.
-    pub time_s: f64,
+    pub(crate) time_s: f64,
 }
 
 /// The terrain directly below grid point (`row`, `col`) and the highest within half a cell.

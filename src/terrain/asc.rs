@@ -24,11 +24,11 @@ use crate::terrain::{Crs, TerrainError};
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct AscGrid {
     /// Heights (NaN for NODATA), no georeference.
-    pub raster: Raster,
+    pub(crate) raster: Raster,
     /// x of the outer west edge (easting metres or longitude degrees, per the CRS).
-    pub west: f64,
+    pub(crate) west: f64,
     /// y of the outer south edge.
-    pub south: f64,
+    pub(crate) south: f64,
     /// Cell size in CRS units.
     pub(crate) cell_size: f64,
 }

@@ -45,7 +45,7 @@ impl Crs {
     /// `cell_y` high in those units.
     ///
     /// UTM grids need square cells; `None` otherwise.
-    pub fn georef(&self, west: f64, north: f64, cell_x: f64, cell_y: f64) -> Option<Georef> {
+    pub(crate) fn georef(&self, west: f64, north: f64, cell_x: f64, cell_y: f64) -> Option<Georef> {
         match *self {
             Crs::Geographic => Some(Georef::Geographic {
                 nw_corner: LatLon {

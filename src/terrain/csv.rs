@@ -13,11 +13,11 @@ use crate::terrain::TerrainError;
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct CsvLayer<T> {
     /// Data lines.
-    pub rows: usize,
+    pub(crate) rows: usize,
     /// Values per line.
-    pub cols: usize,
+    pub(crate) cols: usize,
     /// Row-major values.
-    pub values: Vec<T>,
+    pub(crate) values: Vec<T>,
 }
 
 /// Parses a heights CSV (`file` names it in errors). Every value must be a finite number within the

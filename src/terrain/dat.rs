@@ -142,7 +142,7 @@ fn limit_latitude(lat_e7: i32) -> i32 {
 }
 
 /// `Location::offset_latlng`: the position `north_m`, `east_m` from (`lat_e7`, `lon_e7`).
-pub fn offset(lat_e7: i32, lon_e7: i32, north_m: f64, east_m: f64) -> (i32, i32) {
+pub(crate) fn offset(lat_e7: i32, lon_e7: i32, north_m: f64, east_m: f64) -> (i32, i32) {
     // C's float-to-integer conversions truncate towards zero, as Rust's `as` does.
     let dlat = (north_m * LATLON_TO_M_INV) as i32;
     let dlng = ((east_m * LATLON_TO_M_INV) / longitude_scale(lat_e7 + dlat / 2)) as i64;
@@ -224,7 +224,7 @@ impl BlockId {
 
     /// The position (1e-7°) of point `x` north, `y` east of the block's corner: where ArduPilot
     /// takes that height to be.
-    pub fn point(&self, x: usize, y: usize, spacing_m: u16) -> (i32, i32) {
+    pub(crate) fn point(&self, x: usize, y: usize, spacing_m: u16) -> (i32, i32) {
         let spacing = f64::from(spacing_m);
         let (lat, lon) = self.degree_corner();
         let north = f64::from(u32::from(self.grid_idx_x) * STEP_NORTH + x as u32) * spacing;
@@ -239,7 +239,7 @@ impl BlockId {
     }
 
     /// The name of the block's file: `N46E008.DAT`.
-    pub fn file_name(&self) -> String {
+    pub(crate) fn file_name(&self) -> String {
         file_name(self.lat_degrees, self.lon_degrees)
     }
 }
@@ -328,7 +328,10 @@ impl Block {
     /// Decodes the block in slot `index` of a file, checking it as ArduPilot's `read_block` does
     /// (version, spacing, CRC, corner) and that its place in the file is its own. `Ok(None)` for
     /// an empty slot (bitmap 0: ArduPilot's "not on the card").
-    pub fn decode(bytes: &[u8; BLOCK_BYTES], index: usize) -> Result<Option<Block>, DatError> {
+    pub(crate) fn decode(
+        bytes: &[u8; BLOCK_BYTES],
+        index: usize,
+    ) -> Result<Option<Block>, DatError> {
         let bad = |what: String| DatError::Block { index, what };
         let u16_at = |i: usize| u16::from_le_bytes([bytes[i], bytes[i + 1]]);
         let i32_at =

@@ -95,7 +95,7 @@ mod grid;
 pub(crate) mod hgt;
 mod load;
 mod nofly;
-pub(crate) mod raster;
+pub mod raster;
 mod scanline;
 pub(crate) mod seam;
 pub(crate) mod spec;

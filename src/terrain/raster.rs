@@ -17,14 +17,14 @@ pub struct Raster {
     /// Columns, west to east.
     pub cols: usize,
     /// Row-major heights in metres; NaN marks a void.
-    pub heights_m: Vec<f64>,
+    pub(crate) heights_m: Vec<f64>,
     /// Where the raster lies on the Earth, if the source says.
     pub georef: Option<Georef>,
 }
 
 impl Raster {
     /// A raster from parts; checks the size.
-    pub fn new(
+    pub(crate) fn new(
         file: &str,
         rows: usize,
         cols: usize,

@@ -19,9 +19,9 @@ pub(crate) fn seam_value(first_m: f64, second_m: f64) -> f64 {
 pub(crate) struct SeamReport {
     /// Seam samples that two tiles both held a value for (a corner shared by four tiles counts
     /// once per pair merged).
-    pub compared: usize,
+    pub(crate) compared: usize,
     /// Of those, the samples where the tiles disagreed.
-    pub differing: usize,
+    pub(crate) differing: usize,
     /// The largest disagreement, metres.
     pub(crate) max_difference_m: f64,
 }

@@ -15,45 +15,45 @@ use crate::terrain::{BlockError, Crs, TerrainError};
 pub(crate) struct TerrainFile {
     /// The grid's name; the file stem when absent.
     #[serde(default)]
-    pub name: Option<String>,
+    pub(crate) name: Option<String>,
     /// Local tangent plane georeference of a `heights_csv` grid: the outer north-west corner of cell
     /// (0,0); needs `cell_size_m`.
     #[serde(default)]
-    pub origin: Option<LatLon>,
+    pub(crate) origin: Option<LatLon>,
     /// Cell edge in metres of a `heights_csv` grid placed by `origin` or `utm`.
     #[serde(default)]
-    pub cell_size_m: Option<f64>,
+    pub(crate) cell_size_m: Option<f64>,
     /// UTM georeference of a `heights_csv` grid; needs `cell_size_m`.
     #[serde(default)]
-    pub utm: Option<UtmPlacement>,
+    pub(crate) utm: Option<UtmPlacement>,
     /// Latitude/longitude georeference of a `heights_csv` grid.
     #[serde(default)]
-    pub geographic: Option<GeographicPlacement>,
+    pub(crate) geographic: Option<GeographicPlacement>,
     /// Heights CSV, relative to the YAML: rows × cols numbers, metres AMSL, row 0 = north.
     #[serde(default)]
-    pub heights_csv: Option<String>,
+    pub(crate) heights_csv: Option<String>,
     /// Optional obstacle mask CSV of the final grid's size (after crop and downsample): 0/1, 1 = obstacle.
     #[serde(default)]
-    pub obstacles_csv: Option<String>,
+    pub(crate) obstacles_csv: Option<String>,
     /// A DEM file instead of `heights_csv`.
     #[serde(default)]
-    pub source: Option<DemSource>,
+    pub(crate) source: Option<DemSource>,
     /// A folder of SRTM tiles instead of `heights_csv` or `source`, read for an area.
     #[serde(default)]
-    pub tiles: Option<TileSetSource>,
+    pub(crate) tiles: Option<TileSetSource>,
     /// Optional crop window, applied to the source before downsampling.
     #[serde(default)]
-    pub crop: Option<CropSpec>,
+    pub(crate) crop: Option<CropSpec>,
     /// Downsample factor (≥ 1): a cell becomes a block of `downsample²` source cells, with the block's
     /// highest elevation. Default 1.
     #[serde(default = "one")]
-    pub downsample: usize,
+    pub(crate) downsample: usize,
     /// What source voids (NODATA) become: `obstacle` (default) or `fill`.
     #[serde(default)]
-    pub voids: VoidPolicy,
+    pub(crate) voids: VoidPolicy,
     /// Permanent no-fly polygons of this terrain, rasterised as obstacles.
     #[serde(default)]
-    pub no_fly: Vec<NoFlyPolygon>,
+    pub(crate) no_fly: Vec<NoFlyPolygon>,
 }
 
 fn one() -> usize {
@@ -75,13 +75,13 @@ pub(crate) enum Hemisphere {
 #[serde(deny_unknown_fields)]
 pub(crate) struct UtmPlacement {
     /// Zone 1..=60.
-    pub zone: u8,
+    pub(crate) zone: u8,
     /// `north` or `south`.
-    pub hemisphere: Hemisphere,
+    pub(crate) hemisphere: Hemisphere,
     /// Easting of the outer north-west corner of cell (0,0), metres.
-    pub nw_easting_m: f64,
+    pub(crate) nw_easting_m: f64,
     /// Northing of the outer north-west corner of cell (0,0), metres.
-    pub nw_northing_m: f64,
+    pub(crate) nw_northing_m: f64,
 }
 
 /// `geographic:` — a grid of degree cells.
@@ -89,11 +89,11 @@ pub(crate) struct UtmPlacement {
 #[serde(deny_unknown_fields)]
 pub(crate) struct GeographicPlacement {
     /// The outer north-west corner of cell (0,0).
-    pub nw_corner: LatLon,
+    pub(crate) nw_corner: LatLon,
     /// Cell height, degrees of latitude.
-    pub cell_lat_deg: f64,
+    pub(crate) cell_lat_deg: f64,
     /// Cell width, degrees of longitude.
-    pub cell_lon_deg: f64,
+    pub(crate) cell_lon_deg: f64,
 }
 
 /// DEM file formats.
@@ -135,16 +135,16 @@ pub(crate) fn extension(name: &str) -> String {
 pub(crate) struct DemSource {
     /// `asc`, `hgt` or `geotiff`; from the path's extension when absent.
     #[serde(default)]
-    pub format: Option<DemFormat>,
+    pub(crate) format: Option<DemFormat>,
     /// The file, relative to the YAML.
-    pub path: String,
+    pub(crate) path: String,
     /// The CRS: required for `.asc` (which has none), optional for GeoTIFFs without GeoKeys (and then it
     /// must agree with the file's).
     #[serde(default)]
-    pub crs: Option<CrsSpec>,
+    pub(crate) crs: Option<CrsSpec>,
     /// For `.hgt` files not named like `N46E008`: the tile name giving its south-west corner.
     #[serde(default)]
-    pub tile: Option<String>,
+    pub(crate) tile: Option<String>,
 }
 
 /// `tiles:` — a folder of SRTM `.hgt` tiles under their standard names (`N43E006.hgt`), read as one
@@ -153,10 +153,10 @@ pub(crate) struct DemSource {
 #[serde(deny_unknown_fields)]
 pub(crate) struct TileSetSource {
     /// The folder, relative to the YAML.
-    pub folder: String,
+    pub(crate) folder: String,
     /// `hgt` (default) or `geotiff` (`N43E006.tif` in the SRTM layout).
     #[serde(default)]
-    pub format: crate::terrain::tileset::TileFormat,
+    pub(crate) format: crate::terrain::tileset::TileFormat,
 }
 
 /// `crs:` — `{utm_zone: 10, hemisphere: north}` or `{epsg: 26910}` (4326, 326zz, 327zz, 269zz).
@@ -165,13 +165,13 @@ pub(crate) struct TileSetSource {
 pub(crate) struct CrsSpec {
     /// UTM zone 1..=60 (with `hemisphere`).
     #[serde(default)]
-    pub utm_zone: Option<u8>,
+    pub(crate) utm_zone: Option<u8>,
     /// `north` or `south` (with `utm_zone`).
     #[serde(default)]
-    pub hemisphere: Option<Hemisphere>,
+    pub(crate) hemisphere: Option<Hemisphere>,
     /// An EPSG code instead.
     #[serde(default)]
-    pub epsg: Option<u32>,
+    pub(crate) epsg: Option<u32>,
 }
 
 impl CrsSpec {
@@ -201,28 +201,28 @@ impl CrsSpec {
 pub(crate) struct CropSpec {
     /// First source row (north edge).
     #[serde(default)]
-    pub row: Option<usize>,
+    pub(crate) row: Option<usize>,
     /// First source column (west edge).
     #[serde(default)]
-    pub col: Option<usize>,
+    pub(crate) col: Option<usize>,
     /// Rows kept.
     #[serde(default)]
-    pub rows: Option<usize>,
+    pub(crate) rows: Option<usize>,
     /// Columns kept.
     #[serde(default)]
-    pub cols: Option<usize>,
+    pub(crate) cols: Option<usize>,
     /// North edge of the box, degrees.
     #[serde(default)]
-    pub north_lat_deg: Option<f64>,
+    pub(crate) north_lat_deg: Option<f64>,
     /// South edge of the box, degrees.
     #[serde(default)]
-    pub south_lat_deg: Option<f64>,
+    pub(crate) south_lat_deg: Option<f64>,
     /// West edge of the box, degrees.
     #[serde(default)]
-    pub west_lon_deg: Option<f64>,
+    pub(crate) west_lon_deg: Option<f64>,
     /// East edge of the box, degrees.
     #[serde(default)]
-    pub east_lon_deg: Option<f64>,
+    pub(crate) east_lon_deg: Option<f64>,
 }
 
 /// A validated crop.
@@ -285,9 +285,9 @@ impl CropSpec {
 pub(crate) struct NoFlyPolygon {
     /// A name for messages.
     #[serde(default)]
-    pub name: Option<String>,
+    pub(crate) name: Option<String>,
     /// Vertices in order (at least three); the polygon closes itself.
-    pub polygon: Vec<LatLon>,
+    pub(crate) polygon: Vec<LatLon>,
 }
 
 /// Where the heights come from, validated.

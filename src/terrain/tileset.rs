@@ -73,13 +73,13 @@ pub(crate) fn tile_file_name(lat: i32, lon: i32, format: TileFormat) -> String {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct TileArea {
     /// The area and up to [`FILL_MARGIN_SAMPLES`] around it; samples no tile holds are voids.
-    pub raster: Raster,
+    pub(crate) raster: Raster,
     /// The area's cells in `raster`: every cell the area meets.
-    pub window: CellWindow,
+    pub(crate) window: CellWindow,
     /// The tiles read, as looked up in the folder.
-    pub tiles_read: Vec<String>,
+    pub(crate) tiles_read: Vec<String>,
     /// What the seams inside `raster` held.
-    pub seams: SeamReport,
+    pub(crate) seams: SeamReport,
 }
 
 /// One tile the area meets: its place on the lattice and its file, if the folder has it.

@@ -7,15 +7,15 @@ use crate::terrain::TerrainError;
 
 /// A window of a raster in cells: rows `row .. row + rows`, columns `col .. col + cols`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct CellWindow {
+pub(crate) struct CellWindow {
     /// First row (north edge of the window).
-    pub row: usize,
+    pub(crate) row: usize,
     /// First column (west edge).
-    pub col: usize,
+    pub(crate) col: usize,
     /// Number of rows.
-    pub rows: usize,
+    pub(crate) rows: usize,
     /// Number of columns.
-    pub cols: usize,
+    pub(crate) cols: usize,
 }
 
 pub use crate::geo::LatLonBox;
@@ -117,7 +117,7 @@ pub(crate) fn window_in(
 
 /// The part of `raster` inside `w`, with its georeference moved to the window's corner. Errors when the
 /// window is empty or reaches beyond the raster.
-pub fn crop(raster: &Raster, w: &CellWindow) -> Result<Raster, TerrainError> {
+pub(crate) fn crop(raster: &Raster, w: &CellWindow) -> Result<Raster, TerrainError> {
     if w.rows == 0 || w.cols == 0 {
         return Err(TerrainError::Crop {
             message: "the window has no rows or no columns".into(),

@@ -37,13 +37,13 @@ pub(crate) enum FenceAction {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FenceParams {
     /// FENCE_ENABLE ≠ 0.
-    pub enabled: bool,
+    pub(crate) enabled: bool,
     /// FENCE_TYPE bits.
     pub(crate) kinds: u8,
     /// FENCE_ALT_MAX, metres above home.
-    pub alt_max_m: f64,
+    pub(crate) alt_max_m: f64,
     /// FENCE_RADIUS, metres.
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
     /// FENCE_ACTION.
     pub(crate) action: u8,
 }

@@ -59,11 +59,11 @@ impl Default for FlyConfig {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct Position {
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude, metres AMSL.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 /// Something that happened during a [`FlightModel::tick`].

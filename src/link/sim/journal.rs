@@ -18,7 +18,7 @@ pub struct Journal {
 
 impl Journal {
     /// Appends an event.
-    pub fn push(&mut self, entry: impl Into<String>) {
+    pub(crate) fn push(&mut self, entry: impl Into<String>) {
         if self.entries.len() >= KEPT {
             self.entries.pop_front();
             self.first += 1;

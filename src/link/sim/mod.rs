@@ -40,7 +40,7 @@ pub use mission_server::MissionStats;
 pub use personality::Personality;
 pub use store::{home_item, HomePosition, List, MissionStore};
 pub(crate) use vehicle::SimVehicle;
-pub use vehicle::{Component, VehicleConfig};
+pub use vehicle::VehicleConfig;
 
 use super::connection::{open_connection, resolve, Connection};
 use super::driver::{spawn_receiver, Incoming};

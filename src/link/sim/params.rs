@@ -20,13 +20,13 @@ use crate::link::params::id_text;
 
 /// One parameter: name, type, value.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Param {
+pub(crate) struct Param {
     /// The name (at most 16 characters).
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// How the vehicle stores it.
-    pub param_type: MavParamType,
+    pub(crate) param_type: MavParamType,
     /// The value.
-    pub value: f32,
+    pub(crate) value: f32,
 }
 
 const fn param(name: &'static str, param_type: MavParamType, value: f32) -> Param {

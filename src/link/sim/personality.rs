@@ -49,7 +49,7 @@ impl std::str::FromStr for Personality {
 
 impl Personality {
     /// The HEARTBEAT's `autopilot`.
-    pub fn autopilot(self) -> MavAutopilot {
+    pub(crate) fn autopilot(self) -> MavAutopilot {
         match self {
             Personality::Ardupilot => MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
             Personality::Px4 => MavAutopilot::MAV_AUTOPILOT_PX4,
@@ -57,7 +57,7 @@ impl Personality {
     }
 
     /// The parameter table it starts with.
-    pub fn params(self) -> Vec<Param> {
+    pub(crate) fn params(self) -> Vec<Param> {
         match self {
             Personality::Ardupilot => super::params::ardu_copter_defaults(),
             Personality::Px4 => px4_defaults(),

@@ -67,7 +67,7 @@ pub enum List {
 impl MissionStore {
     /// A store holding only home: `fixed_home` if given, else (0°, 0°, 0 m) as ArduPilot reports
     /// before it has a position.
-    pub fn new(fixed_home: Option<HomePosition>) -> MissionStore {
+    pub(crate) fn new(fixed_home: Option<HomePosition>) -> MissionStore {
         let home = fixed_home.unwrap_or(HomePosition {
             lat_deg: 0.0,
             lon_deg: 0.0,
@@ -101,7 +101,7 @@ impl MissionStore {
     }
 
     /// The items of a list (the mission with home at seq 0).
-    pub fn list(&self, list: List) -> &[MissionItem] {
+    pub(crate) fn list(&self, list: List) -> &[MissionItem] {
         match list {
             List::Mission => &self.items,
             List::Fence => &self.fence,
@@ -120,7 +120,7 @@ impl MissionStore {
     }
 
     /// Shortens a list to at most `len` items (ArduPilot at MISSION_COUNT; home stays).
-    pub fn truncate(&mut self, list: List, len: usize) {
+    pub(crate) fn truncate(&mut self, list: List, len: usize) {
         match list {
             List::Mission => {
                 self.items.truncate(len.max(self.kept()));
@@ -141,7 +141,7 @@ impl MissionStore {
     /// Writes item `seq` of a list in place: replaces it, or appends it when `seq` is the
     /// length. With a fixed home, the mission's seq 0 becomes that home. Returns false (and
     /// changes nothing) for a seq beyond the end.
-    pub fn write(&mut self, list: List, mut item: MissionItem) -> bool {
+    pub(crate) fn write(&mut self, list: List, mut item: MissionItem) -> bool {
         let seq = usize::from(item.seq);
         if list == List::Mission && seq == 0 {
             if let Some(home) = self.fixed_home {
@@ -168,12 +168,12 @@ impl MissionStore {
     }
 
     /// The current mission item, if one was set.
-    pub fn current(&self) -> Option<u16> {
+    pub(crate) fn current(&self) -> Option<u16> {
         self.current
     }
 
     /// Makes `seq` the current mission item; false (nothing changes) if there is no such item.
-    pub fn set_current(&mut self, seq: u16) -> bool {
+    pub(crate) fn set_current(&mut self, seq: u16) -> bool {
         if usize::from(seq) >= self.items.len() {
             return false;
         }
@@ -193,28 +193,18 @@ impl MissionStore {
     }
 
     /// The items, seq 0 = home.
-    pub fn items(&self) -> &[MissionItem] {
+    pub(crate) fn items(&self) -> &[MissionItem] {
         &self.items
     }
 
     /// Number of items, home included.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.items.len()
-    }
-
-    /// Whether the mission holds no item (never with home at seq 0).
-    pub fn is_empty(&self) -> bool {
-        self.items.is_empty()
-    }
-
-    /// Item `seq`.
-    pub fn get(&self, seq: u16) -> Option<&MissionItem> {
-        self.items.get(usize::from(seq))
     }
 
     /// Replaces the mission with a completed upload. With a fixed home, seq 0 becomes that home.
     /// An empty upload clears the mission (home stays).
-    pub fn replace(&mut self, mut items: Vec<MissionItem>) {
+    pub(crate) fn replace(&mut self, mut items: Vec<MissionItem>) {
         if items.is_empty() {
             self.clear();
             return;
@@ -228,7 +218,7 @@ impl MissionStore {
     }
 
     /// Removes everything but home (everything, without home).
-    pub fn clear(&mut self) {
+    pub(crate) fn clear(&mut self) {
         self.items.truncate(self.kept());
         self.current = None;
         self.mission_changes += 1;
@@ -236,7 +226,7 @@ impl MissionStore {
     }
 
     /// Empties a list (the mission keeps home).
-    pub fn clear_list(&mut self, list: List) {
+    pub(crate) fn clear_list(&mut self, list: List) {
         match list {
             List::Mission => self.clear(),
             List::Fence => self.fence.clear(),

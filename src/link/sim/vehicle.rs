@@ -26,28 +26,28 @@ use crate::link::convert::RawItem;
 
 /// What a component sees while it handles an input.
 #[derive(Debug)]
-pub struct Ctx<'a> {
+pub(crate) struct Ctx<'a> {
     /// The current time.
-    pub now: Instant,
+    pub(crate) now: Instant,
     /// The vehicle's system id.
-    pub system: u8,
+    pub(crate) system: u8,
     /// The vehicle's component id (the autopilot).
-    pub component: u8,
+    pub(crate) component: u8,
     /// The stored mission.
-    pub store: &'a mut MissionStore,
+    pub(crate) store: &'a mut MissionStore,
     /// Messages to send.
-    pub out: &'a mut VecDeque<MavMessage>,
+    pub(crate) out: &'a mut VecDeque<MavMessage>,
 }
 
 impl Ctx<'_> {
     /// Queues a message for sending.
-    pub fn send(&mut self, msg: MavMessage) {
+    pub(crate) fn send(&mut self, msg: MavMessage) {
         self.out.push_back(msg);
     }
 }
 
 /// A part of the simulated vehicle.
-pub trait Component {
+pub(crate) trait Component {
     /// Handles a received message (from the sender `from`).
     fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage);
     /// Handles a received mission item the dialect cannot represent (ignored by default).

@@ -27,7 +27,7 @@ pub(crate) enum Direction {
 #[derive(Debug)]
 pub(crate) struct VirtualRun<T> {
     /// The machine's outcome; `None` if it had none within the time limit.
-    pub outcome: Option<Result<T, TransferError>>,
+    pub(crate) outcome: Option<Result<T, TransferError>>,
 }
 
 /// A loss function dropping mission messages with the sim's seeded [`Loss`], both ways.

@@ -47,10 +47,10 @@ pub enum Format {
 
 impl Format {
     /// Every format.
-    pub const ALL: [Format; 4] = [Format::Wpl, Format::Plan, Format::GeoJson, Format::Csv];
+    pub(crate) const ALL: [Format; 4] = [Format::Wpl, Format::Plan, Format::GeoJson, Format::Csv];
 
     /// The name used on the command line.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Format::Wpl => "wpl",
             Format::Plan => "plan",
@@ -60,7 +60,8 @@ impl Format {
     }
 
     /// The usual file extension.
-    pub fn extension(self) -> &'static str {
+    #[cfg(test)]
+    pub(crate) fn extension(self) -> &'static str {
         match self {
             Format::Wpl => "waypoints",
             Format::Plan => "plan",

@@ -39,17 +39,17 @@ use crate::mission::{BuiltMission, Frame, MissionItem};
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct PlanOptions {
     /// MAV_AUTOPILOT of the vehicle (3 = ArduPilot).
-    pub firmware_type: u8,
+    pub(crate) firmware_type: u8,
     /// MAV_TYPE of the vehicle (2 = quadrotor).
     pub(crate) vehicle_type: u8,
     /// QGC's cruise speed (fixed wing), m/s, used for its time estimates.
-    pub cruise_speed_m_s: f64,
+    pub(crate) cruise_speed_m_s: f64,
     /// QGC's hover speed (multirotor), m/s, used for its time estimates.
     pub(crate) hover_speed_m_s: f64,
     /// Per item (same order as the items), its altitude in metres AMSL when known.
     pub(crate) amsl_alt_m: Vec<Option<f64>>,
     /// The fence and rally points for `geoFence` and `rallyPoints` (empty lists without).
-    pub fence: Option<FencePlan>,
+    pub(crate) fence: Option<FencePlan>,
 }
 
 impl Default for PlanOptions {

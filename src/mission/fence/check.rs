@@ -32,15 +32,15 @@ pub(crate) const MARGIN_TOLERANCE_M: f64 = 1e-6;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FenceLeg {
     /// Leg number, from 1.
-    pub leg: usize,
+    pub(crate) leg: usize,
     /// Item the leg leaves.
-    pub from_seq: u16,
+    pub(crate) from_seq: u16,
     /// Item the leg reaches.
-    pub to_seq: u16,
+    pub(crate) to_seq: u16,
     /// Where it starts.
-    pub from: LatLon,
+    pub(crate) from: LatLon,
     /// Where it ends.
-    pub to: LatLon,
+    pub(crate) to: LatLon,
 }
 
 /// The legs of a checked mission ([`crate::mission::check::check_items`]'s or a built mission's
@@ -66,9 +66,9 @@ pub struct FenceViolation {
     /// What: `leg 3 (seq 4 → seq 5)`, `home (seq 0)`, `rally point `field``, `return point`.
     pub(crate) subject: String,
     /// The zone concerned, when one is.
-    pub zone: Option<String>,
+    pub(crate) zone: Option<String>,
     /// The distance to that zone's boundary, metres (0 when it crosses it), when it is about one.
-    pub distance_m: Option<f64>,
+    pub(crate) distance_m: Option<f64>,
     /// What is wrong.
     pub reason: String,
 }
@@ -90,38 +90,38 @@ pub fn describe(v: &[FenceViolation]) -> String {
 
 /// The closest approach of the path to a fence boundary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PathApproach {
+pub(crate) struct PathApproach {
     /// The zone.
-    pub zone: String,
+    pub(crate) zone: String,
     /// Whether it is an inclusion zone.
-    pub inclusion: bool,
+    pub(crate) inclusion: bool,
     /// The leg, from 1.
-    pub leg: usize,
+    pub(crate) leg: usize,
     /// Item the leg leaves.
-    pub from_seq: u16,
+    pub(crate) from_seq: u16,
     /// Item the leg reaches.
-    pub to_seq: u16,
+    pub(crate) to_seq: u16,
     /// The distance, metres (0 when the leg crosses the boundary).
-    pub distance_m: f64,
+    pub(crate) distance_m: f64,
 }
 
 /// What [`FencePlan::check_path`] found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FenceReport {
     /// The fence margin checked, metres.
-    pub margin_m: f64,
+    pub(crate) margin_m: f64,
     /// Fence polygons.
-    pub polygons: usize,
+    pub(crate) polygons: usize,
     /// Their vertices.
-    pub vertices: usize,
+    pub(crate) vertices: usize,
     /// Fence circles.
-    pub circles: usize,
+    pub(crate) circles: usize,
     /// Rally points.
-    pub rally_points: usize,
+    pub(crate) rally_points: usize,
     /// Whether there is a return point.
-    pub return_point: bool,
+    pub(crate) return_point: bool,
     /// The closest approach of any leg to any zone's boundary.
-    pub closest: Option<PathApproach>,
+    pub(crate) closest: Option<PathApproach>,
     /// Everything that conflicts (empty: the fence fits).
     pub violations: Vec<FenceViolation>,
 }

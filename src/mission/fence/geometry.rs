@@ -82,7 +82,7 @@ impl Projection {
 /// Whether `p` is inside the polygon `poly` (closed implicitly; either winding), by the crossing
 /// number as ArduPilot's `Polygon_outside` counts it. Points on the boundary may go either way:
 /// callers that care measure the distance to the boundary too.
-pub fn inside(poly: &[Xy], p: Xy) -> bool {
+pub(crate) fn inside(poly: &[Xy], p: Xy) -> bool {
     let n = poly.len();
     let mut odd = false;
     for i in 0..n {

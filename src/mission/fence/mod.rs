@@ -44,7 +44,6 @@ const RALLY_LIST: &str = "rally point list";
 
 pub use check::FenceReport;
 pub(crate) use check::FenceViolation;
-pub use check::PathApproach;
 
 /// MAV_CMD_NAV_FENCE_RETURN_POINT.
 pub(crate) const FENCE_RETURN_POINT: Command = Command(5000);
@@ -57,7 +56,7 @@ pub(crate) const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
 /// MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION.
 pub(crate) const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
 /// MAV_CMD_NAV_RALLY_POINT.
-pub const NAV_RALLY_POINT: Command = Command(5100);
+pub(crate) const NAV_RALLY_POINT: Command = Command(5100);
 
 /// The shape of a fence zone.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -81,9 +80,9 @@ pub enum FenceShape {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FenceZone {
     /// A name for messages: `terrain`, `inclusion`, a no-fly zone's name, `exclusion_circles[i]`.
-    pub name: String,
+    pub(crate) name: String,
     /// Inclusion (stay inside) or exclusion (stay outside).
-    pub inclusion: bool,
+    pub(crate) inclusion: bool,
     /// Its shape.
     #[serde(flatten)]
     pub shape: FenceShape,
@@ -93,20 +92,20 @@ pub struct FenceZone {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RallyPoint {
     /// A name for messages (`rally[i]` when the file gives none).
-    pub name: String,
+    pub(crate) name: String,
     /// Its position.
     pub position: LatLon,
     /// Altitude above home, metres.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 /// A mission's fence and rally points.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FencePlan {
     /// Whether the mission asks for the FENCE_* parameters to be set (`fence.enable`).
-    pub enable: bool,
+    pub(crate) enable: bool,
     /// How far the path must stay from every boundary, metres (ArduPilot FENCE_MARGIN).
-    pub margin_m: f64,
+    pub(crate) margin_m: f64,
     /// The zones: inclusion first, then exclusions.
     pub zones: Vec<FenceZone>,
     /// The breach return point.
@@ -350,7 +349,7 @@ impl FencePlan {
     /// The fence as MAV_MISSION_TYPE_FENCE items, seq from 0: the return point, then every polygon's
     /// vertices (inclusion first, in the zones' order), then the circles. Refused when there are
     /// more than a MAVLink list holds (a plan built here was checked already).
-    pub fn fence_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
+    pub(crate) fn fence_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
         list_count(FENCE_LIST, self.fence_item_count())?;
         let mut items = Vec::with_capacity(self.fence_item_count());
         let item = |command: Command, params: [f32; 4], p: LatLon| MissionItem {

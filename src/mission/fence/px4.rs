@@ -155,7 +155,7 @@ pub(crate) fn path_legs(items: &[MissionItem]) -> Vec<FenceLeg> {
 
 /// Every rule above for `plan` with `home` (seq 0) and the path's `legs`; empty when PX4 would
 /// use the fence as uploaded. An empty fence (rally points only) has no zone to check.
-pub fn refusals(
+pub(crate) fn refusals(
     plan: &FencePlan,
     home: Option<LatLon>,
     legs: &[FenceLeg],

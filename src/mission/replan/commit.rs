@@ -48,7 +48,7 @@ impl StopModel {
     }
 
     /// The distance the vehicle needs to stop from `speed_m_s`, metres.
-    pub fn stopping_m(&self, speed_m_s: f64) -> f64 {
+    pub(crate) fn stopping_m(&self, speed_m_s: f64) -> f64 {
         let v = speed_m_s.max(0.0);
         self.latency_s * v + v * v / (2.0 * self.accel_m_s2)
     }
@@ -59,17 +59,17 @@ impl StopModel {
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Leg {
     /// The item it flies to (MISSION_CURRENT).
-    pub to_seq: u16,
+    pub(crate) to_seq: u16,
     /// Where the leg starts.
-    pub from: LatLon,
+    pub(crate) from: LatLon,
     /// Its altitude there, metres AMSL.
-    pub from_alt_amsl_m: f64,
+    pub(crate) from_alt_amsl_m: f64,
     /// Where the leg ends.
-    pub to: LatLon,
+    pub(crate) to: LatLon,
     /// Its altitude there, metres AMSL.
-    pub to_alt_amsl_m: f64,
+    pub(crate) to_alt_amsl_m: f64,
     /// The positions and altitudes (metres AMSL) of the navigation items after it.
-    pub then: Vec<(LatLon, f64)>,
+    pub(crate) then: Vec<(LatLon, f64)>,
 }
 
 /// The commit point.
@@ -84,7 +84,7 @@ pub struct CommitPoint {
     /// The stopping distance it is chosen for, metres.
     pub stopping_m: f64,
     /// The item the vehicle flew to when C was chosen.
-    pub to_seq: u16,
+    pub(crate) to_seq: u16,
 }
 
 /// Where the vehicle holds while the new mission is made.

@@ -182,9 +182,9 @@ pub(crate) fn current_leg(
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleAt {
     /// Position.
-    pub position: LatLon,
+    pub(crate) position: LatLon,
     /// Altitude, metres AMSL.
-    pub alt_amsl_m: f64,
+    pub(crate) alt_amsl_m: f64,
 }
 
 /// Most C may be raised above the path for the straight way to it to keep the clearance, metres.
@@ -266,18 +266,16 @@ pub struct Replanned {
     /// The items to upload: `[home, C, path, landing or RTL]`.
     pub items: Vec<MissionItem>,
     /// The mission file it was planned from (the original with start C, the new zones and goal).
-    pub file: MissionFile,
+    pub(crate) file: MissionFile,
     /// The planning and build behind it.
-    pub planned: PlannedMission,
-    /// The margin kept from the new zones, metres.
-    pub margin_m: f64,
+    pub(crate) planned: PlannedMission,
     /// The closest any leg from the vehicle on comes to a new zone: its label and metres.
     pub closest_zone: Option<(String, f64)>,
     /// Things the operator must know (a lost-link return through a new zone, the fence).
     pub warnings: Vec<String>,
     /// With `add_to_fence`: the fence to upload before the new mission (the new zones among its
     /// exclusions).
-    pub fence: Option<FencePlan>,
+    pub(crate) fence: Option<FencePlan>,
 }
 
 /// The mission file to plan from C: the original with start C, the new zones added, the goal
@@ -391,7 +389,6 @@ pub fn replan(
         items,
         file,
         planned,
-        margin_m,
         closest_zone,
         warnings,
         fence,
