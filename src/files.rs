@@ -12,7 +12,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// Most bytes of a terrain file (a DEM, a heights CSV, a terrain YAML or a mask it names): 1 GiB.
-pub(crate) const TERRAIN_MAX_BYTES: u64 = 1 << 30;
+const TERRAIN_MAX_BYTES: u64 = 1 << 30;
 /// Most bytes of a mission file (`.yaml`), a QGC WPL `.waypoints` or a QGroundControl `.plan`:
 /// 8 MiB (a WPL of MAVLink's 65 535 items is about 5 MiB).
 pub const MISSION_MAX_BYTES: u64 = 8 << 20;
@@ -171,7 +171,7 @@ pub struct TerrainDir<'a> {
 }
 
 /// A path rule of [`TerrainDir::with_rule`]: the path to read for a joined path, or why not.
-pub(crate) type PathRule<'a> = dyn FnMut(&Path) -> std::io::Result<PathBuf> + 'a;
+type PathRule<'a> = dyn FnMut(&Path) -> std::io::Result<PathBuf> + 'a;
 
 impl<'a> TerrainDir<'a> {
     /// Every file under `dir`, as named.

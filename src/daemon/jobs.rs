@@ -78,13 +78,13 @@ pub(crate) struct ItemRecord {
     /// MAV_FRAME.
     pub(crate) frame: u8,
     /// MAV_CMD.
-    pub(crate) command: u16,
+    command: u16,
     /// The command's name.
-    pub(crate) command_name: String,
+    command_name: String,
     /// Whether it is the current item.
     pub(crate) current: bool,
     /// Autocontinue.
-    pub(crate) autocontinue: bool,
+    autocontinue: bool,
     /// Params 1-4; `null` for NaN.
     pub(crate) params: [Option<f32>; 4],
     /// Latitude, degrees.
@@ -129,39 +129,39 @@ pub(crate) struct Readback {
     /// Items read back and compared (all of them matched).
     pub(crate) items: usize,
     /// The comparison rules, in words.
-    pub(crate) rules: String,
+    rules: String,
     /// Params not compared (ArduPilot stores some commands in its own format).
-    pub(crate) params_not_compared: usize,
+    params_not_compared: usize,
     /// Whether the vehicle's final MISSION_ACK arrived.
     pub(crate) acknowledged: bool,
     /// Retries of the whole transfer.
     pub(crate) retries: u32,
     /// Upload time, seconds.
-    pub(crate) upload_s: f64,
+    upload_s: f64,
     /// Readback time, seconds.
-    pub(crate) verify_s: f64,
+    verify_s: f64,
     /// Fence items uploaded and verified after the mission (`None`: the mission has no fence).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub(crate) fence_items: Option<usize>,
     /// Rally points uploaded and verified after the mission (`None`: it has none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(crate) rally_points: Option<usize>,
+    rally_points: Option<usize>,
     /// FENCE_* parameters set for `fence: {enable: true}`, as `NAME=value`, each confirmed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub(crate) fence_params: Vec<String>,
+    fence_params: Vec<String>,
     /// The in-flight sequence's steps (`in_flight: replace` on an armed vehicle), each as
     /// `step`, `took_s` and `note`; empty for an ordinary upload.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub(crate) in_flight_steps: Vec<crate::link::inflight::StepRecord>,
+    in_flight_steps: Vec<crate::link::inflight::StepRecord>,
     /// What the autopilot will fly other than planned, read from its parameters right before
     /// the upload (legs steeper than it climbs or descends at its cruise speed, which it flies
     /// slower); empty when nothing.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub(crate) vehicle_warnings: Vec<String>,
+    vehicle_warnings: Vec<String>,
     /// The vehicle's mission checksum, the same at upload and readback (PX4; `None`: the
     /// vehicle reports none, as ArduPilot).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(crate) mission_checksum: Option<u32>,
+    mission_checksum: Option<u32>,
 }
 
 impl Readback {
@@ -298,7 +298,7 @@ pub(crate) fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 
 /// Creates and removes a file in `dir`: whether the daemon can save records there (a folder
 /// can be listed and still refuse new files: permissions, a read-only mount).
-pub(crate) fn probe_writable(dir: &Path) -> std::io::Result<()> {
+fn probe_writable(dir: &Path) -> std::io::Result<()> {
     let probe = dir.join(format!(".write-probe-{}", std::process::id()));
     std::fs::File::create(&probe)?.write_all(b"probe")?;
     std::fs::remove_file(&probe)

@@ -16,20 +16,20 @@
 //! cancels a transfer in flight (MISSION_ACK OPERATION_CANCELLED, job `cancelled`) and waits for
 //! every task (a [`TaskTracker`]) at most [`SHUTDOWN_WAIT`].
 
-pub(crate) mod api;
+mod api;
 pub mod client;
 pub mod config;
 pub mod error;
-pub(crate) mod jobs;
-pub(crate) mod origin;
-pub(crate) mod page;
+mod jobs;
+mod origin;
+mod page;
 pub mod paths;
 pub(crate) mod prepare;
-pub(crate) mod queue;
-pub(crate) mod replan;
-pub(crate) mod runner;
+mod queue;
+mod replan;
+mod runner;
 pub(crate) mod serve;
-pub(crate) mod terrains;
+mod terrains;
 pub(crate) mod vehicle;
 pub(crate) mod watch;
 
@@ -51,7 +51,7 @@ use terrains::Terrains;
 use vehicle::{VehicleHandle, VehicleSettings};
 
 /// The longest the daemon waits for its tasks after the shutdown is asked.
-pub(crate) const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
+const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
 
 /// What every task of the daemon shares.
 #[derive(Debug)]
@@ -61,17 +61,17 @@ pub(crate) struct Shared {
     /// The folders a submitted mission's files may be in.
     pub(crate) roots: paths::Roots,
     /// The terrains.
-    pub(crate) terrains: Arc<Terrains>,
+    terrains: Arc<Terrains>,
     /// The job records.
-    pub(crate) jobs: Arc<Jobs>,
+    jobs: Arc<Jobs>,
     /// The planning slots ([`queue`]).
     pub(crate) planning: Arc<queue::PlanQueue>,
     /// The vehicles by name.
-    pub(crate) vehicles: BTreeMap<String, VehicleHandle>,
+    vehicles: BTreeMap<String, VehicleHandle>,
     /// Cancelled at shutdown.
-    pub(crate) shutdown: CancellationToken,
+    shutdown: CancellationToken,
     /// Every task the daemon spawned.
-    pub(crate) tracker: TaskTracker,
+    tracker: TaskTracker,
 }
 
 /// A running daemon.
@@ -225,7 +225,7 @@ async fn every_second(shared: Arc<Shared>, work: impl Fn(&Shared) + Send + Sync 
 /// Runs blocking work `f` (planning, a file written and synced) from async code: under
 /// [`tokio::task::block_in_place`] on a multi-thread runtime (the daemon's: the worker's other
 /// tasks move to another worker meanwhile), as it is anywhere else.
-pub(crate) fn off_the_runtime<R>(f: impl FnOnce() -> R) -> R {
+fn off_the_runtime<R>(f: impl FnOnce() -> R) -> R {
     use tokio::runtime::{Handle, RuntimeFlavor};
     match Handle::try_current().map(|h| h.runtime_flavor()) {
         Ok(RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),

@@ -31,11 +31,11 @@ use crate::render::{
 use crate::terrain::{Cell, Grid};
 
 /// Width of the map SVG, pixels (the `antplan render` default).
-pub(crate) const MAP_WIDTH_PX: u32 = 800;
+const MAP_WIDTH_PX: u32 = 800;
 /// Height of the map SVG, pixels (the `antplan render` default).
-pub(crate) const MAP_HEIGHT_PX: u32 = 760;
+const MAP_HEIGHT_PX: u32 = 760;
 /// Height of the profile SVG, pixels (the `antplan render --profile` default).
-pub(crate) const PROFILE_HEIGHT_PX: u32 = 440;
+const PROFILE_HEIGHT_PX: u32 = 440;
 
 /// The terrain a job was planned on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -124,7 +124,7 @@ pub(crate) fn added_obstacle_runs(before: &[bool], after: &[bool]) -> Vec<[usize
 
 /// Why a job has no map.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub(crate) enum MapError {
+enum MapError {
     /// No such job.
     #[error("no job `{0}`")]
     UnknownJob(String),
@@ -172,11 +172,7 @@ fn cell(c: [usize; 2]) -> Cell {
 }
 
 /// Draws a job's map over `grid` (the terrain as configured, before the mission's obstacles).
-pub(crate) fn draw_job_map(
-    record: &JobRecord,
-    map: &JobMap,
-    mut grid: Grid,
-) -> Result<String, MapError> {
+fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<String, MapError> {
     let id = record.id.clone();
     let not_planned = || MapError::NotPlanned {
         id: id.clone(),
@@ -237,7 +233,7 @@ pub(crate) fn draw_job_map(
 }
 
 /// A job's map as SVG: finds the record and its terrain (loading a file terrain: blocking).
-pub(crate) fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
+fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     let record = sh
         .jobs
         .get(id)
@@ -274,7 +270,7 @@ pub(crate) fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
 }
 
 /// A job's elevation profile as SVG, drawn from its record alone.
-pub(crate) fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
+fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     let record = sh
         .jobs
         .get(id)
@@ -337,7 +333,7 @@ fn svg_answer(answer: Result<Result<String, MapError>, tokio::task::JoinError>) 
 }
 
 /// The status page's document.
-pub(crate) const PAGE_HTML: &str = include_str!("page.html");
+const PAGE_HTML: &str = include_str!("page.html");
 
 /// `GET /`.
 pub(crate) async fn page_handler() -> Response {

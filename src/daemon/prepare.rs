@@ -77,7 +77,7 @@ pub(crate) struct Prepared {
 /// The most runs of added obstacles a job record keeps for its map: a striped terrain under a
 /// ceiling adds a run per stripe and row (500 000 on 1000 x 1000 cells, 22 MB of record), so the
 /// runs past these 4096 (64 KiB) are counted in `added_obstacles_omitted`, not kept.
-pub(crate) const MAX_RECORDED_RUNS: usize = 4096;
+const MAX_RECORDED_RUNS: usize = 4096;
 
 /// The runs of cells blocked in `after` but not in `before`, the first [`MAX_RECORDED_RUNS`] of
 /// them, and how many more there are.

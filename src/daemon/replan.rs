@@ -62,7 +62,7 @@ pub(crate) struct ShownPlan {
     /// The summary.
     pub(crate) summary: PlanSummary,
     /// The map: the terrain, the new zones as obstacles, the path from C.
-    pub(crate) map: JobMap,
+    map: JobMap,
     /// The new items, seq 0 = home.
     pub(crate) items: Vec<MissionItem>,
 }

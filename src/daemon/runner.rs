@@ -109,7 +109,7 @@ async fn replaced(source: &JobSource) -> Option<String> {
 }
 
 /// Writes a watch-folder job's result beside its file.
-pub(crate) fn write_result(path: &std::path::Path, r: &JobRecord) {
+fn write_result(path: &std::path::Path, r: &JobRecord) {
     let result = serde_json::to_vec_pretty(r)
         .map_err(std::io::Error::other)
         .and_then(|b| super::off_the_runtime(|| super::jobs::write_atomic(path, &b)));

@@ -47,7 +47,7 @@ fn open_file_limit() -> Option<u64> {
 /// The connection cap for `configured` (`max_connections`) under the descriptor limit `limit`
 /// with `vehicles` links: the configured value when it leaves the headroom free, else an error;
 /// by default the limit less the headroom, at most [`MAX_CAP`], at least 1.
-pub(crate) fn connection_cap(
+fn connection_cap(
     configured: Option<usize>,
     limit: Option<u64>,
     vehicles: usize,

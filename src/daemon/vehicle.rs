@@ -56,7 +56,7 @@ const START_TRIES: u8 = 3;
 const REACHED_KEPT: usize = 256;
 
 /// Called with the transfer's progress.
-pub(crate) type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
+type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
 
 /// How an upload ended.
 #[derive(Debug)]
@@ -178,7 +178,7 @@ pub(crate) struct PositionReport {
     /// Altitude, metres AMSL.
     pub(crate) alt_m: f64,
     /// Altitude above home, metres.
-    pub(crate) relative_alt_m: f64,
+    relative_alt_m: f64,
 }
 
 /// What is known about a vehicle.
@@ -191,26 +191,26 @@ pub(crate) struct VehicleStatus {
     /// The link.
     pub(crate) link: LinkState,
     /// Why the link is not up, when it is not.
-    pub(crate) link_error: Option<String>,
+    link_error: Option<String>,
     /// The autopilot, from its heartbeat.
     pub(crate) vehicle: Option<Vehicle>,
     /// The last heartbeat's arrival.
-    pub(crate) last_heartbeat: Option<Instant>,
+    last_heartbeat: Option<Instant>,
     /// The last position.
     pub(crate) position: Option<PositionReport>,
     /// MISSION_CURRENT's seq.
-    pub(crate) current_item: Option<u16>,
+    current_item: Option<u16>,
     /// MISSION_CURRENT's total (items after home).
-    pub(crate) mission_total: Option<u16>,
+    mission_total: Option<u16>,
     /// MISSION_ITEM_REACHED seqs since the last start through the daemon, oldest first (the
     /// last 256).
-    pub(crate) items_reached: Vec<u16>,
+    items_reached: Vec<u16>,
     /// The job whose transfer runs now.
-    pub(crate) transfer_job: Option<String>,
+    transfer_job: Option<String>,
     /// The terrain the vehicle's TERRAIN_REQUESTs are answered from (the last verified mission's).
     pub(crate) terrain: Option<String>,
     /// TERRAIN_DATA messages sent from it.
-    pub(crate) terrain_data_sent: Arc<AtomicU64>,
+    terrain_data_sent: Arc<AtomicU64>,
 }
 
 /// [`VehicleStatus`] as `GET /vehicles` shows it.
@@ -223,31 +223,31 @@ pub(crate) struct VehicleView {
     /// Link state.
     pub(crate) link: LinkState,
     /// Why the link is down.
-    pub(crate) link_error: Option<String>,
+    link_error: Option<String>,
     /// The autopilot, in words.
     pub(crate) autopilot: Option<String>,
     /// Whether the last heartbeat said armed (`MAV_MODE_FLAG_SAFETY_ARMED`).
-    pub(crate) armed: Option<bool>,
+    armed: Option<bool>,
     /// The flight mode of the last heartbeat ("AUTO", "STABILIZE", "AUTO.MISSION").
-    pub(crate) mode: Option<String>,
+    mode: Option<String>,
     /// Whether that mode flies the mission (ArduPilot AUTO, PX4 AUTO.MISSION).
     pub(crate) in_auto: Option<bool>,
     /// Seconds since the last heartbeat.
-    pub(crate) last_heartbeat_s_ago: Option<f64>,
+    last_heartbeat_s_ago: Option<f64>,
     /// The last position.
     pub(crate) position: Option<PositionReport>,
     /// The item being flown.
-    pub(crate) current_item: Option<u16>,
+    current_item: Option<u16>,
     /// Items in the mission after home, as the vehicle reports.
-    pub(crate) mission_total: Option<u16>,
+    mission_total: Option<u16>,
     /// Items reached, oldest first.
-    pub(crate) items_reached: Vec<u16>,
+    items_reached: Vec<u16>,
     /// The job transferring now.
-    pub(crate) transfer_job: Option<String>,
+    transfer_job: Option<String>,
     /// The terrain TERRAIN_REQUESTs are answered from: the last uploaded and verified mission's.
-    pub(crate) terrain_answers_from: Option<String>,
+    terrain_answers_from: Option<String>,
     /// TERRAIN_DATA messages sent to the vehicle from it (since the daemon started).
-    pub(crate) terrain_data_sent: u64,
+    terrain_data_sent: u64,
 }
 
 impl VehicleStatus {

@@ -28,9 +28,9 @@ use super::Shared;
 use crate::mission::MissionFile;
 
 /// How often the folder is listed.
-pub(crate) const POLL: Duration = Duration::from_millis(500);
+const POLL: Duration = Duration::from_millis(500);
 /// The largest mission file the folder takes, bytes (a mission file is a few hundred bytes).
-pub(crate) const MAX_MISSION_BYTES: u64 = 1 << 20;
+const MAX_MISSION_BYTES: u64 = 1 << 20;
 
 /// `dir/x.yaml.result.json` for `dir/x.yaml`.
 pub(crate) fn result_path(file: &Path) -> PathBuf {

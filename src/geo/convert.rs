@@ -110,7 +110,7 @@ impl Georef {
     ///   evaluates it at the grid's middle row instead). East-west is `N(φ) cos φ · Δλ`, north-south
     ///   `M(φ) · Δφ`.
     #[cfg(test)]
-    pub(crate) fn cell_size_m(&self) -> (f64, f64) {
+    fn cell_size_m(&self) -> (f64, f64) {
         self.cell_size_at_m(0.0)
     }
 

@@ -20,7 +20,7 @@ pub struct EnuFrame {
 
 /// The rotation matrix taking ECEF difference vectors to ENU at geodetic `lat_deg`, `lon_deg` (degrees):
 /// its rows are the east, north and up unit vectors expressed in ECEF.
-pub(crate) fn ecef_to_enu_rotation(lat_deg: f64, lon_deg: f64) -> Matrix3<f64> {
+fn ecef_to_enu_rotation(lat_deg: f64, lon_deg: f64) -> Matrix3<f64> {
     let (sl, cl) = lat_deg.to_radians().sin_cos();
     let (so, co) = lon_deg.to_radians().sin_cos();
     Matrix3::new(
@@ -56,7 +56,7 @@ impl EnuFrame {
     }
 
     /// ENU coordinates (metres) of a geodetic position `p` at `height_m` above the ellipsoid.
-    pub(crate) fn geodetic_to_enu(&self, p: LatLon, height_m: f64) -> Vector3<f64> {
+    fn geodetic_to_enu(&self, p: LatLon, height_m: f64) -> Vector3<f64> {
         self.ecef_to_enu(&geodetic_to_ecef(p.lat_deg, p.lon_deg, height_m))
     }
 

@@ -16,11 +16,11 @@ use crate::geo::wgs84::{A_M, F};
 use crate::geo::LatLon;
 
 /// UTM scale factor on the central meridian.
-pub(crate) const K0: f64 = 0.9996;
+const K0: f64 = 0.9996;
 /// False easting, metres.
-pub(crate) const FALSE_EASTING_M: f64 = 500_000.0;
+const FALSE_EASTING_M: f64 = 500_000.0;
 /// False northing of the southern hemisphere, metres.
-pub(crate) const FALSE_NORTHING_SOUTH_M: f64 = 10_000_000.0;
+const FALSE_NORTHING_SOUTH_M: f64 = 10_000_000.0;
 
 /// Third flattening `n = f / (2 − f)`.
 const N: f64 = F / (2.0 - F);

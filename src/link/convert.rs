@@ -159,9 +159,9 @@ pub(crate) struct RawItem {
 }
 
 /// The MAVLink message ids of MISSION_ITEM and MISSION_ITEM_INT.
-pub(crate) const MISSION_ITEM_ID: u32 = 39;
+const MISSION_ITEM_ID: u32 = 39;
 /// See [`MISSION_ITEM_ID`].
-pub(crate) const MISSION_ITEM_INT_ID: u32 = 73;
+const MISSION_ITEM_INT_ID: u32 = 73;
 
 /// Decodes a MISSION_ITEM (`msg_id` 39) or MISSION_ITEM_INT (73) payload field by field; `None`
 /// for any other message. MAVLink 2 trims trailing zero bytes, so a short payload is read as if

@@ -50,11 +50,11 @@ impl Default for LinkConfig {
 }
 
 /// A message as received: the sender's header and the message.
-pub(crate) type Received = (MavHeader, MavMessage);
+type Received = (MavHeader, MavMessage);
 
 /// Answers to messages the vehicle sends on its own (e.g. TERRAIN_REQUEST → TERRAIN_DATA, see
 /// [`super::terrain_server`]): called for every received message, its answers are sent at once.
-pub(crate) type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync>;
+type Responder = Box<dyn FnMut(&MavMessage) -> Vec<MavMessage> + Send + Sync>;
 
 /// An open MAVLink 2 link to a vehicle.
 pub struct Link {

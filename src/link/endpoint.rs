@@ -25,7 +25,7 @@ pub enum Transport {
 
 impl Transport {
     /// The scheme as written in an endpoint string.
-    pub(crate) fn scheme(self) -> &'static str {
+    fn scheme(self) -> &'static str {
         match self {
             Transport::UdpIn => "udpin",
             Transport::UdpOut => "udpout",
@@ -35,7 +35,7 @@ impl Transport {
     }
 
     /// Whether this side binds a local address (and so may use port 0 for "any free port").
-    pub(crate) fn binds(self) -> bool {
+    fn binds(self) -> bool {
         matches!(self, Transport::UdpIn | Transport::TcpIn)
     }
 }

@@ -33,9 +33,9 @@ pub struct FenceUploadReport {
     /// on ArduPilot).
     pub params: Vec<ParamReport>,
     /// PX4's GF_ACTION after a fence upload to PX4 (`None`: not PX4, no fence, or unreadable).
-    pub(crate) gf_action: Option<f32>,
+    gf_action: Option<f32>,
     /// What PX4 said about the fence after its upload (STATUSTEXT naming the geofence or RTL).
-    pub(crate) px4_said: Vec<String>,
+    px4_said: Vec<String>,
 }
 
 impl FenceUploadReport {
@@ -129,10 +129,10 @@ impl FenceUploadError {
 
 /// How long PX4's STATUSTEXT is watched after a fence upload (it validates the fence when its
 /// navigator reloads it, within a second in the SIH).
-pub(crate) const PX4_STATUS_WAIT: std::time::Duration = std::time::Duration::from_secs(3);
+const PX4_STATUS_WAIT: std::time::Duration = std::time::Duration::from_secs(3);
 
 /// PX4's GF_ACTION in words (0 none, 1 warning, 2 Hold, 3 Return, 4 terminate, 5 land).
-pub(crate) fn gf_action_name(value: f32) -> &'static str {
+fn gf_action_name(value: f32) -> &'static str {
     match value.round() as i32 {
         0 => "none: PX4 does not act on a breach",
         1 => "warning only",
@@ -145,7 +145,7 @@ pub(crate) fn gf_action_name(value: f32) -> &'static str {
 }
 
 /// Whether a PX4 STATUSTEXT says the fence is not used ("Geofence invalid, ...").
-pub(crate) fn says_fence_not_used(text: &str) -> bool {
+fn says_fence_not_used(text: &str) -> bool {
     text.to_ascii_lowercase().contains("geofence invalid")
 }
 
@@ -156,7 +156,7 @@ fn about_fence(text: &str) -> bool {
 }
 
 /// The STATUSTEXTs `vehicle` sends within `wait` that are about the fence.
-pub(crate) async fn px4_fence_statustext(
+async fn px4_fence_statustext(
     link: &mut Link,
     vehicle: &Vehicle,
     wait: std::time::Duration,
@@ -176,10 +176,7 @@ pub(crate) async fn px4_fence_statustext(
 
 /// FENCE_ALT_MAX for a ceiling: ArduPilot measures it above home, which the mission takes at the
 /// start cell's elevation. `None` without a ceiling.
-pub(crate) fn alt_max_above_home_m(
-    max_altitude_m: Option<f64>,
-    home_elevation_m: f64,
-) -> Option<f32> {
+fn alt_max_above_home_m(max_altitude_m: Option<f64>, home_elevation_m: f64) -> Option<f32> {
     max_altitude_m.map(|c| (c - home_elevation_m) as f32)
 }
 

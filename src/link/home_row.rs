@@ -26,7 +26,7 @@ pub struct HomePosition {
 
 impl HomePosition {
     /// From the message's fields (degrees × 1e7, millimetres AMSL).
-    pub(crate) fn from_message(m: &HOME_POSITION_DATA) -> HomePosition {
+    fn from_message(m: &HOME_POSITION_DATA) -> HomePosition {
         HomePosition {
             lat_deg: f64::from(m.latitude) * 1e-7,
             lon_deg: f64::from(m.longitude) * 1e-7,

@@ -208,12 +208,12 @@ pub(crate) struct InFlightDone {
     /// The comparison that verified the readback.
     pub(crate) verified: VerifyReport,
     /// The item made current (the vehicle flies it once in AUTO).
-    pub(crate) first_item: u16,
+    first_item: u16,
 }
 
 /// What the machine yields: it always finishes with one of these (a failed step is a result of
 /// its own, not a transfer error, so that the caller learns where the vehicle was left).
-pub(crate) type InFlightOutcome = Result<InFlightDone, InFlightFailure>;
+type InFlightOutcome = Result<InFlightDone, InFlightFailure>;
 
 /// Timing of the command steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -387,7 +387,7 @@ impl InFlightReplace {
 
     /// The item that will be made current.
     #[cfg(test)]
-    pub(crate) fn first_item(&self) -> u16 {
+    fn first_item(&self) -> u16 {
         self.first_item
     }
 

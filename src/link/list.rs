@@ -46,7 +46,7 @@ impl MissionList {
 
     /// The list of a `mission_type` (`None` for MAV_MISSION_TYPE_ALL and unknown numbers).
     #[cfg(test)]
-    pub(crate) fn from_mav_type(t: MavMissionType) -> Option<MissionList> {
+    fn from_mav_type(t: MavMissionType) -> Option<MissionList> {
         match t {
             MavMissionType::MAV_MISSION_TYPE_MISSION => Some(MissionList::Mission),
             MavMissionType::MAV_MISSION_TYPE_FENCE => Some(MissionList::Fence),

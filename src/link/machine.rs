@@ -185,7 +185,7 @@ pub struct TransferConfig {
 /// The messages in flight of a transfer with ArduPilot, at most (see [`Window`]): enough to
 /// fill a 57 600-baud radio with a 0.6 s round trip (about 115 items/s × 0.6 s = 69 items,
 /// halved because telemetry shares the radio) without queueing a whole mission at once.
-pub(crate) const ARDUPILOT_PIPELINE: u16 = 32;
+const ARDUPILOT_PIPELINE: u16 = 32;
 
 impl Default for TransferConfig {
     fn default() -> Self {
@@ -293,7 +293,7 @@ pub(crate) struct Window {
 
 impl Window {
     /// Requests in flight before anything is measured.
-    pub(crate) const INITIAL: u16 = 8;
+    const INITIAL: u16 = 8;
 
     /// A window of at most `max` requests (at least 1).
     pub(crate) fn new(max: u16) -> Window {

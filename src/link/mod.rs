@@ -8,7 +8,7 @@
 //! sans-IO too ([`sim::SimVehicle`]) with its own thin runner.
 
 mod ardupilot_storage;
-pub(crate) mod clear;
+mod clear;
 pub mod commit;
 mod connection;
 pub mod convert;
@@ -37,7 +37,7 @@ pub mod terrain_server;
 mod udp;
 mod udp_routes;
 pub mod upload;
-pub(crate) mod upload_verify;
+mod upload_verify;
 pub mod vehicle;
 pub mod verify;
 

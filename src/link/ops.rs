@@ -106,7 +106,7 @@ pub fn strips_home(vehicle: &Vehicle, home_item: HomeItem) -> bool {
 
 /// The items as they go to `vehicle`: home stripped (and the rest renumbered from 0) when
 /// `home_item` says so. Returns the items and whether home was stripped.
-pub(crate) fn items_for_vehicle(
+fn items_for_vehicle(
     items: &[MissionItem],
     vehicle: &Vehicle,
     home_item: HomeItem,
@@ -327,11 +327,7 @@ async fn with_holdings(
 
 /// What a vehicle holds after a failed upload, in words: how many items, and how many of the
 /// first ones are the uploaded ones.
-pub(crate) fn describe_holdings(
-    sent: &[MissionItem],
-    got: &[MissionItem],
-    rules: &CompareRules,
-) -> String {
+fn describe_holdings(sent: &[MissionItem], got: &[MissionItem], rules: &CompareRules) -> String {
     let same = sent
         .iter()
         .zip(got)
@@ -368,7 +364,7 @@ pub(crate) fn describe_holdings(
 /// What a vehicle holds of its fence or rally points after a failed upload, in words (no home
 /// item: ArduPilot keeps the old fence until a fence upload completes, and overwrites rally
 /// points one by one).
-pub(crate) fn describe_list_holdings(
+fn describe_list_holdings(
     list: MissionList,
     sent: &[MissionItem],
     got: &[MissionItem],

@@ -22,7 +22,7 @@ use super::error::TransferError;
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
 
 /// The longest parameter name MAVLink carries (16 bytes, no terminator when full).
-pub(crate) const MAX_NAME_LEN: usize = 16;
+const MAX_NAME_LEN: usize = 16;
 
 /// One thing to do with a parameter.
 #[derive(Debug, Clone, PartialEq)]
@@ -47,7 +47,7 @@ pub struct ParamReport {
     /// The name.
     pub name: String,
     /// The value asked for (`None` for a read).
-    pub(crate) requested: Option<f32>,
+    requested: Option<f32>,
     /// The value the vehicle holds, from its PARAM_VALUE.
     pub value: f32,
     /// Its type (MAV_PARAM_TYPE name without the prefix: `INT8`, `REAL32`, ...).
@@ -292,7 +292,7 @@ impl Machine for Params {
 
 /// ArduPilot's FENCE_TYPE bits (`AC_Fence`: 1 maximum altitude, 2 circle around home, 4
 /// polygons and circles of the fence list, 8 minimum altitude).
-pub(crate) mod fence_type {
+mod fence_type {
     /// FENCE_ALT_MAX is enforced.
     pub(crate) const ALT_MAX: u8 = 1;
     /// The uploaded inclusion/exclusion polygons and circles.

@@ -30,7 +30,7 @@ pub struct Refused {
     /// The vehicle, described.
     pub(crate) vehicle: String,
     /// Why, every rule it breaks (at least one).
-    pub(crate) reasons: Vec<Px4Refusal>,
+    reasons: Vec<Px4Refusal>,
 }
 
 fn join<T: std::fmt::Display>(xs: &[T]) -> String {

@@ -31,7 +31,7 @@ use crate::mission::MissionItem;
 
 /// How many times a provisional readback is read again after the vehicle showed it was still
 /// transferring.
-pub(crate) const MAX_REREADS: u32 = 3;
+const MAX_REREADS: u32 = 3;
 
 /// What a readback found.
 #[derive(Debug, Clone, PartialEq)]
@@ -46,7 +46,7 @@ pub(crate) struct ReadbackOutcome {
     /// `downloaded` is then empty and the upload must start again.
     pub(crate) upload_cancelled: bool,
     /// Times the mission was read again because the vehicle was still transferring.
-    pub(crate) rereads: u32,
+    rereads: u32,
 }
 
 /// What an unacknowledged upload sent: a readback that does not match it is provisional.

@@ -67,11 +67,11 @@ impl NewMission {
 }
 
 /// The caller's planner: the new mission from where the vehicle is and C.
-pub(crate) type PlanFromCommit<'a> =
+type PlanFromCommit<'a> =
     dyn FnMut(VehicleAt, &CommitPoint) -> Result<NewMission, ReplanError> + Send + 'a;
 
 /// Uploads tried before the re-plan gives up (the vehicle then holds in GUIDED).
-pub(crate) const UPLOAD_ATTEMPTS: u32 = 3;
+const UPLOAD_ATTEMPTS: u32 = 3;
 /// How long a fresh fix is waited for.
 const FIX_WAIT: Duration = Duration::from_secs(5);
 /// How long the vehicle is waited for after a lost link, per attempt.

@@ -33,7 +33,7 @@ const RTSCTS: &str = "rtscts";
 /// The rates ArduPilot's SERIALn_BAUD offers (and PX4's, and every USB serial adapter's), in
 /// bits per second. Anything else is almost always a typo (`5760`, `115000`) that would open the
 /// port at a rate no autopilot talks at and then just time out.
-pub(crate) const STANDARD_BAUDS: [u32; 16] = [
+const STANDARD_BAUDS: [u32; 16] = [
     1200, 2400, 4800, 9600, 19200, 38400, 57600, 111100, 115200, 230400, 256000, 460800, 500000,
     921600, 1500000, 2000000,
 ];

@@ -41,7 +41,7 @@ pub enum KeyError {
 impl SigningKey {
     /// A key from its 32 secret bytes.
     #[cfg(test)]
-    pub(crate) fn from_bytes(bytes: [u8; 32]) -> SigningKey {
+    fn from_bytes(bytes: [u8; 32]) -> SigningKey {
         SigningKey(bytes)
     }
 
@@ -54,7 +54,7 @@ impl SigningKey {
     /// Interprets the content of a key file: exactly 32 bytes are the raw secret (as written by
     /// `head -c 32 /dev/urandom > key`); anything else is a passphrase, with one trailing newline
     /// (`\n` or `\r\n`) removed, hashed with SHA-256. `path` only labels errors.
-    pub(crate) fn from_file_content(content: &[u8], path: &Path) -> Result<SigningKey, KeyError> {
+    fn from_file_content(content: &[u8], path: &Path) -> Result<SigningKey, KeyError> {
         if let Ok(raw) = <[u8; 32]>::try_from(content) {
             return Ok(SigningKey(raw));
         }
@@ -84,7 +84,7 @@ impl SigningKey {
 
     /// A short fingerprint (first 4 bytes of SHA-256 of the key, hex) that is safe to log and lets
     /// two people check that they hold the same key without revealing it.
-    pub(crate) fn fingerprint(&self) -> String {
+    fn fingerprint(&self) -> String {
         let digest = Sha256::digest(self.0);
         digest[..4].iter().map(|b| format!("{b:02x}")).collect()
     }

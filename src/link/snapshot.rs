@@ -17,9 +17,9 @@ use super::machine::Peers;
 use crate::geo::LatLon;
 
 /// Longest gap between the last two position reports.
-pub(crate) const MAX_POSITION_GAP: Duration = Duration::from_millis(500);
+const MAX_POSITION_GAP: Duration = Duration::from_millis(500);
 /// Oldest the last position report may be.
-pub(crate) const MAX_POSITION_AGE: Duration = Duration::from_millis(600);
+const MAX_POSITION_AGE: Duration = Duration::from_millis(600);
 
 /// One position report and when it came.
 #[derive(Debug, Clone, Copy, PartialEq)]

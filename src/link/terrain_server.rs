@@ -29,13 +29,13 @@ use crate::mission::MissionItem;
 use crate::terrain::Grid;
 
 /// Sub-blocks per grid block north–south (AP_Terrain's `TERRAIN_GRID_BLOCK_MUL_X`).
-pub(crate) const BLOCKS_NORTH: u8 = 7;
+const BLOCKS_NORTH: u8 = 7;
 /// Sub-blocks per grid block west–east (`TERRAIN_GRID_BLOCK_MUL_Y`).
-pub(crate) const BLOCKS_EAST: u8 = 8;
+const BLOCKS_EAST: u8 = 8;
 /// Points per sub-block side (`TERRAIN_GRID_MAVLINK_SIZE`).
-pub(crate) const SUB_BLOCK: u8 = 4;
+const SUB_BLOCK: u8 = 4;
 /// The bits a TERRAIN_REQUEST mask can carry (7 × 8 = 56).
-pub(crate) const MASK_BITS: u8 = BLOCKS_NORTH * BLOCKS_EAST;
+const MASK_BITS: u8 = BLOCKS_NORTH * BLOCKS_EAST;
 
 /// What to answer for points off the grid.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -82,7 +82,7 @@ pub fn offset_e7(lat_e7: i32, lon_e7: i32, north_m: f64, east_m: f64) -> (i64, i
 /// The 16 heights (metres AMSL) of sub-block `bit` of the block at (`lat_e7`, `lon_e7`) with
 /// `spacing_m` between points, or `None` when a point is off the grid under [`OffGrid::Skip`]
 /// (or `bit` ≥ 56, or the spacing is 0).
-pub(crate) fn sub_block_heights(
+fn sub_block_heights(
     grid: &Grid,
     lat_e7: i32,
     lon_e7: i32,

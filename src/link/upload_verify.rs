@@ -30,9 +30,9 @@ pub(crate) struct RestartPolicy {
     /// Attempts in all (the first one included).
     pub(crate) attempts: u32,
     /// The wait before the first restart; it doubles for each further one.
-    pub(crate) first_backoff: Duration,
+    first_backoff: Duration,
     /// The longest wait between attempts.
-    pub(crate) max_backoff: Duration,
+    max_backoff: Duration,
 }
 
 impl Default for RestartPolicy {
@@ -47,7 +47,7 @@ impl Default for RestartPolicy {
 
 impl RestartPolicy {
     /// The wait before attempt `next` (2, 3, ...).
-    pub(crate) fn backoff(&self, next: u32) -> Duration {
+    fn backoff(&self, next: u32) -> Duration {
         let doublings = next.saturating_sub(2).min(16);
         self.first_backoff
             .saturating_mul(1 << doublings)

@@ -74,7 +74,7 @@ pub struct CompareRules {
     /// How params are compared.
     pub(crate) params: ParamRule,
     /// Whether the autocontinue flag is compared (ArduPilot always reports 1).
-    pub(crate) autocontinue: bool,
+    autocontinue: bool,
     /// The list compared (the fence and the rally points have no home, and ArduPilot stores
     /// their items differently).
     pub(crate) list: MissionList,
@@ -92,7 +92,7 @@ impl CompareRules {
     }
 
     /// Every field, params within a small tolerance (PX4 and other autopilots).
-    pub(crate) fn generic() -> CompareRules {
+    fn generic() -> CompareRules {
         CompareRules {
             home: HomeRule::Full,
             params: ParamRule::Tolerant,
@@ -199,16 +199,16 @@ pub struct Difference {
     /// The item.
     pub(crate) seq: u16,
     /// Its command as uploaded.
-    pub(crate) command: Command,
+    command: Command,
     /// The field.
     pub(crate) field: Field,
     /// The value uploaded.
-    pub(crate) sent: String,
+    sent: String,
     /// The value read back.
-    pub(crate) got: String,
+    got: String,
     /// Another value the rules would have accepted, with who would store it that way
     /// ("ArduCopter stores 3"), when the rules know one.
-    pub(crate) alternative: Option<String>,
+    alternative: Option<String>,
 }
 
 impl fmt::Display for Difference {
@@ -232,14 +232,14 @@ impl fmt::Display for Difference {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Mismatch {
     /// Items uploaded.
-    pub(crate) sent_count: usize,
+    sent_count: usize,
     /// Items read back.
-    pub(crate) got_count: usize,
+    got_count: usize,
     /// The fields that differ, in item order.
     pub differences: Vec<Difference>,
     /// The mission checksums that differ (see [`compare_checksums`]): when the vehicle accepted
     /// the upload, and with the list read back.
-    pub(crate) checksums: Option<(u32, u32)>,
+    checksums: Option<(u32, u32)>,
 }
 
 impl fmt::Display for Mismatch {

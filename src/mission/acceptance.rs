@@ -16,7 +16,7 @@ use crate::mission::{Command, MissionItem};
 
 /// The smallest acceptance radius within which PX4 settles its altitude to its default
 /// `NAV_MC_ALT_RAD`, metres (measured: 10 m reached, 5 m and 2 m missed).
-pub(crate) const PX4_SETTLING_RADIUS_M: f64 = 10.0;
+const PX4_SETTLING_RADIUS_M: f64 = 10.0;
 /// The `NAV_MC_ALT_RAD` a PX4 needs to reach waypoints of a smaller radius, metres (measured at a
 /// 2 m radius: 0.5-3.5 m off the altitude at the closest approach, once 5.1 m, every waypoint
 /// reached in the three flights with 4 m; a larger margin is not yet measured).
@@ -35,9 +35,9 @@ pub(crate) struct Px4Acceptance {
 #[derive(Debug, Clone, PartialEq)]
 pub struct MissedWaypoints {
     /// The NAV_WAYPOINT items (file seqs) whose radius is below [`PX4_SETTLING_RADIUS_M`].
-    pub(crate) seqs: Vec<u16>,
+    seqs: Vec<u16>,
     /// The smallest of their radii, metres.
-    pub(crate) smallest_radius_m: f64,
+    smallest_radius_m: f64,
     /// The vehicle's `NAV_MC_ALT_RAD`, metres.
     pub(crate) nav_mc_alt_rad_m: f64,
 }

@@ -35,14 +35,14 @@ use crate::mission::waypoints::{dedup, leg_terrain, smooth_line_of_sight};
 use crate::terrain::{Cell, Grid};
 
 /// Cells (Chebyshev distance) around the planned path in which the search may route.
-pub(crate) const BAND_CELLS: usize = 12;
+const BAND_CELLS: usize = 12;
 /// How far (cells, Chebyshev) tightening may move a waypoint in one step.
-pub(crate) const NUDGE_CELLS: usize = 2;
+const NUDGE_CELLS: usize = 2;
 /// Most sweeps of tightening.
-pub(crate) const NUDGE_ROUNDS: usize = 16;
+const NUDGE_ROUNDS: usize = 16;
 /// A leg must stay this far (cells) from every cell it may not fly over: the corridor's radius
 /// (half a cell less its graze tolerance) plus 0.002 cells for the rounding of the positions.
-pub(crate) const SEE_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.002;
+const SEE_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.002;
 
 /// Any-angle smoothing of a planned path of cells (see the module documentation). The result
 /// starts and ends like the input; every leg between consecutive cells sees. Cells must be on the

@@ -35,12 +35,12 @@ use crate::terrain::{Cell, Grid};
 
 /// Radius of the corridor the floor is taken from, cells: the check's corridor (half a cell less its
 /// graze tolerance) plus room for the rounding of cut positions.
-pub(crate) const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.005;
+const FLOOR_RADIUS_CELLS: f64 = MARGIN_CELLS - GRAZE_TOLERANCE_CELLS + 0.005;
 /// Cells within this distance of a leg count as "directly below" for the band's top, cells.
-pub(crate) const GROUND_RADIUS_CELLS: f64 = 0.02;
+const GROUND_RADIUS_CELLS: f64 = 0.02;
 /// The band's top above ground is lowered by this much, metres, so that rounding altitudes up to the
 /// centimetre stays inside it (the ceiling is kept as the profile keeps it).
-pub(crate) const TOP_MARGIN_M: f64 = 0.02;
+const TOP_MARGIN_M: f64 = 0.02;
 
 /// A cut closer than this to either end of its leg (metres along the leg) is merged into the piece
 /// beside it, the two pieces' limits joined (the higher floor, the lower top), when that leaves
@@ -51,7 +51,7 @@ pub const MIN_CUT_GAP_M: f64 = 3.0;
 
 /// How far above the target profile [`Boxes::funnel`] may end a line, metres: enough to drop the
 /// waypoints a centimetre-scale kink of the floor would need.
-pub(crate) const FUNNEL_RISE_M: f64 = 0.5;
+const FUNNEL_RISE_M: f64 = 0.5;
 
 /// Why no profile fits in the band. Legs are 0-based here: leg `i` joins points `i` and `i + 1`.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -83,7 +83,7 @@ pub struct BuiltMission {
     /// Home (the start): position and terrain elevation, metres AMSL.
     pub home: (LatLon, f64),
     /// What a straight return to launch needs, for `finish: rtl`.
-    pub(crate) rtl: Option<RtlCheck>,
+    rtl: Option<RtlCheck>,
     /// The cruise speed, when the mission sets one.
     pub cruise_speed_m_s: Option<f64>,
     /// Things the operator must know before flying.

@@ -34,7 +34,7 @@ use crate::terrain::{Cell, Grid};
 
 /// Floating-point slack when comparing a clearance with the wanted one, metres (far below the
 /// centimetre resolution at which autopilots store altitudes).
-pub(crate) const CLEARANCE_TOLERANCE_M: f64 = 1e-6;
+const CLEARANCE_TOLERANCE_M: f64 = 1e-6;
 
 /// Why a mission could not be checked.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -145,15 +145,15 @@ pub struct AltitudeConfig {
 }
 
 /// ArduCopter's default horizontal waypoint speed, m/s (AC_WPNav.cpp: `WPNAV_SPEED` 1000 cm/s).
-pub(crate) const DEFAULT_HORIZONTAL_M_S: f64 = 10.0;
+const DEFAULT_HORIZONTAL_M_S: f64 = 10.0;
 /// ArduCopter's default climb speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_UP`
 /// 250 cm/s); the auto take-off climbs at it too.
-pub(crate) const DEFAULT_CLIMB_M_S: f64 = 2.5;
+const DEFAULT_CLIMB_M_S: f64 = 2.5;
 /// ArduCopter's default descent speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_DN`
 /// 150 cm/s); LAND descends at it down to `LAND_ALT_LOW`.
-pub(crate) const DEFAULT_DESCENT_M_S: f64 = 1.5;
+const DEFAULT_DESCENT_M_S: f64 = 1.5;
 /// ArduCopter's final landing speed, m/s (`LAND_SPEED` 50 cm/s below `LAND_ALT_LOW`).
-pub(crate) const DEFAULT_LAND_M_S: f64 = 0.5;
+const DEFAULT_LAND_M_S: f64 = 0.5;
 /// ArduCopter's `LAND_ALT_LOW` default, metres above the ground: where LAND slows to `LAND_SPEED`.
 pub(crate) const LAND_ALT_LOW_M: f64 = 10.0;
 /// The fastest a leg climbs or descends at the cruise speed by default, m/s (`speeds.leg_vertical_m_s`):
@@ -162,11 +162,11 @@ pub(crate) const LAND_ALT_LOW_M: f64 = 10.0;
 /// of its altitude and, measured on PX4 SIH at 8 m/s, overshoots it by about 0.75 s × the
 /// vertical speed a climb ends with (1.6-1.8 m at 2.5 m/s: missed, and it flies on; 0.66 m at
 /// 1 m/s: reached).
-pub(crate) const DEFAULT_LEG_VERTICAL_M_S: f64 = 1.0;
+const DEFAULT_LEG_VERTICAL_M_S: f64 = 1.0;
 /// The range of every `speeds:` value, m/s.
-pub(crate) const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
+const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
 /// Largest `max_flight_time_s`, seconds (a day).
-pub(crate) const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
+const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
 
 /// The `speeds:` block: the vehicle's speeds for the flight time and the profile's gradients. Every
 /// key optional; the defaults are ArduCopter's.
@@ -190,7 +190,7 @@ pub(crate) struct Speeds {
     /// legs' slope, with `climb_m_s` and `descent_m_s` when lower; not the take-off's nor the
     /// landing's). Default [`DEFAULT_LEG_VERTICAL_M_S`], 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub(crate) leg_vertical_m_s: Option<f64>,
+    leg_vertical_m_s: Option<f64>,
 }
 
 /// How the planned cells become legs.
@@ -417,34 +417,34 @@ pub struct MissionFile {
 /// `terrain_margin_m` when the mission does not set it, metres.
 pub const DEFAULT_TERRAIN_MARGIN_M: f64 = 1000.0;
 /// The range of `terrain_margin_m`, metres.
-pub(crate) const TERRAIN_MARGIN_RANGE_M: std::ops::RangeInclusive<f64> = 0.0..=50_000.0;
+const TERRAIN_MARGIN_RANGE_M: std::ops::RangeInclusive<f64> = 0.0..=50_000.0;
 
 /// Largest `clearance_m`, metres: more is a typo, not a clearance.
 pub const MAX_CLEARANCE_M: f64 = 1000.0;
 /// The range of `max_altitude_m`, metres AMSL: from the lowest dry land to far above any UAV's
 /// ceiling.
-pub(crate) const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
+const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
 /// The range of `max_agl_m`, metres above ground (it must also exceed `clearance_m`).
-pub(crate) const MAX_AGL_RANGE_M: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
+const MAX_AGL_RANGE_M: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
 /// Largest `cruise_speed_m_s`, metres per second.
-pub(crate) const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
+const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
 /// Largest `hold_s`, seconds.
-pub(crate) const MAX_HOLD_S: f64 = 3600.0;
+const MAX_HOLD_S: f64 = 3600.0;
 /// Largest `acceptance_radius_m`, metres.
-pub(crate) const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
+const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
 /// Most vertices of one fence polygon: ArduPilot stores a polygon's vertex count in one byte
 /// (AC_PolyFence_loader.cpp: `fence_storage.write_uint8(offset, vertex_count)`).
 pub(crate) const MAX_FENCE_VERTICES: usize = 255;
 /// Largest fence circle radius, metres.
 pub(crate) const MAX_FENCE_RADIUS_M: f64 = 100_000.0;
 /// Most exclusion circles in `fence.exclusion_circles`.
-pub(crate) const MAX_FENCE_CIRCLES: usize = 100;
+const MAX_FENCE_CIRCLES: usize = 100;
 /// Largest `fence.margin_m`, metres.
 pub const MAX_FENCE_MARGIN_M: f64 = 1000.0;
 /// Most rally points (ArduPilot's RALLY_TOTAL is bounded by its storage; 100 is far above any board's).
 pub(crate) const MAX_RALLY_POINTS: usize = 100;
 /// The range of a rally point's `alt_m`, metres above home.
-pub(crate) const RALLY_ALT_RANGE_M: std::ops::RangeInclusive<f64> = -1000.0..=10_000.0;
+const RALLY_ALT_RANGE_M: std::ops::RangeInclusive<f64> = -1000.0..=10_000.0;
 
 /// A mission file that does not parse or does not make sense.
 #[derive(Debug, thiserror::Error)]

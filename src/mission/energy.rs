@@ -44,7 +44,7 @@ use crate::terrain::Grid;
 
 /// How much more climb than the least the straight lines of [`crate::mission::band`]'s funnel may
 /// need (a fraction): in exchange for far fewer waypoints than a profile that hugs the floor.
-pub(crate) const FUNNEL_SLACK: f64 = 0.02;
+const FUNNEL_SLACK: f64 = 0.02;
 
 /// The gradients the vehicle flies without slowing down, metres of height per metre of distance.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,7 +56,7 @@ pub(crate) struct Gradients {
 }
 
 /// Total climb and total descent of a sequence of altitudes, metres.
-pub(crate) fn climb_descent(alt: impl IntoIterator<Item = f64>) -> (f64, f64) {
+fn climb_descent(alt: impl IntoIterator<Item = f64>) -> (f64, f64) {
     let mut it = alt.into_iter();
     let Some(mut prev) = it.next() else {
         return (0.0, 0.0);

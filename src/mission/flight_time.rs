@@ -53,7 +53,7 @@ pub struct FlightLeg {
     /// Height lost, metres (0 on a climbing leg).
     pub(crate) descent_m: f64,
     /// Time of the leg, seconds, the hold at its end included.
-    pub(crate) time_s: f64,
+    time_s: f64,
     /// Time from the start of the take-off to the end of this leg, seconds.
     pub(crate) elapsed_s: f64,
 }
@@ -70,13 +70,13 @@ pub struct FlightTime {
     /// The legs between waypoints.
     pub legs: Vec<FlightLeg>,
     /// The finish: the return's horizontal distance (0 for a landing at the goal), metres.
-    pub(crate) finish_horizontal_m: f64,
+    finish_horizontal_m: f64,
     /// The finish's climb (an RTL to a higher altitude), metres.
-    pub(crate) finish_climb_m: f64,
+    finish_climb_m: f64,
     /// The final descent to the ground, metres.
-    pub(crate) finish_descent_m: f64,
+    finish_descent_m: f64,
     /// The finish's time (return and landing), seconds.
-    pub(crate) finish_s: f64,
+    finish_s: f64,
     /// Total horizontal distance, metres.
     pub horizontal_m: f64,
     /// Total climb, take-off included, metres.
@@ -88,7 +88,7 @@ pub struct FlightTime {
 }
 
 /// A leg's time at the given speeds, seconds (no hold).
-pub(crate) fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
+fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
     let vertical = if dz_m >= 0.0 {
         dz_m / s.climb_m_s
     } else {
@@ -98,7 +98,7 @@ pub(crate) fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 
 }
 
 /// Time of a vertical landing from `height_m` above the ground, seconds.
-pub(crate) fn landing_time_s(height_m: f64, s: &FlightSpeeds) -> f64 {
+fn landing_time_s(height_m: f64, s: &FlightSpeeds) -> f64 {
     let h = height_m.max(0.0);
     let low = h.min(LAND_ALT_LOW_M);
     (h - low) / s.descent_m_s + low / s.land_m_s

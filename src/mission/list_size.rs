@@ -7,7 +7,7 @@
 use crate::mission::MissionItem;
 
 /// Most items of one list: the largest count a `u16` holds (seq 0 ..= 65 534).
-pub(crate) const MAX_LIST_ITEMS: usize = u16::MAX as usize;
+const MAX_LIST_ITEMS: usize = u16::MAX as usize;
 
 /// A list longer than MAVLink can count.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -34,7 +34,7 @@ mod build;
 pub mod check;
 mod config;
 pub mod corridor;
-pub(crate) mod energy;
+mod energy;
 mod error;
 pub mod export;
 pub mod fence;
@@ -54,7 +54,7 @@ pub mod waypoints;
 pub(crate) use build::{alt_up_f32, round_e7};
 pub use build::{build, BuiltMission};
 #[cfg(test)]
-pub(crate) use config::AltitudeConfig;
+use config::AltitudeConfig;
 pub use config::{
     AltitudeMode, CellRef, Finish, MissionFile, NoFlyZone, Place, Smoothing,
     DEFAULT_TERRAIN_MARGIN_M, MAX_CLEARANCE_M, MAX_FENCE_MARGIN_M,

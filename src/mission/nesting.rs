@@ -11,16 +11,16 @@
 
 /// The deepest nesting a mission or daemon configuration may have (collections inside one
 /// another, counting both flow brackets and block indentation).
-pub(crate) const MAX_NESTING: usize = 64;
+const MAX_NESTING: usize = 64;
 
 /// A text nested deeper than [`MAX_NESTING`].
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("nested more than {limit} levels deep at line {line}: refused before parsing (no mission or configuration needs that many)")]
 pub struct TooDeep {
     /// The 1-based line where the limit was passed.
-    pub(crate) line: usize,
+    line: usize,
     /// The limit, [`MAX_NESTING`].
-    pub(crate) limit: usize,
+    limit: usize,
 }
 
 /// Where the scan is within the text.

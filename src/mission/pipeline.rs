@@ -75,7 +75,7 @@ pub struct PreparedMission {
     /// terrain (rally points and return point); the path is checked in [`PreparedMission::build`].
     pub fence: Option<FencePlan>,
     /// Home's ground (the start cell's terrain), metres AMSL.
-    pub(crate) home_ground_m: f64,
+    home_ground_m: f64,
     /// The mission's `clearance_m`.
     pub(crate) clearance_m: f64,
 }
@@ -166,7 +166,7 @@ pub fn prepare(file: &MissionFile, grid: Grid) -> Result<PreparedMission, Pipeli
 }
 
 /// [`prepare`] whose no-fly rasterising stops at `budget` with [`PlanError::Stopped`].
-pub(crate) fn prepare_within(
+fn prepare_within(
     file: &MissionFile,
     mut grid: Grid,
     budget: &Budget,
@@ -249,7 +249,7 @@ impl PreparedMission {
     /// Plans from start to goal with `cfg` (the mission's planner block, or a variant of it), its
     /// seed giving the RNG; stops at `budget` (a deadline or a stop flag) with
     /// [`PlanError::Stopped`].
-    pub(crate) fn plan_within(
+    fn plan_within(
         &self,
         cfg: &PlannerConfig,
         budget: &Budget,

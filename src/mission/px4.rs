@@ -72,7 +72,7 @@ impl Px4Params {
     };
 
     /// The parameter names this module reads, in the order of [`Px4Params::set`]'s names.
-    pub(crate) const NAMES: [&'static str; 5] = [
+    const NAMES: [&'static str; 5] = [
         "MPC_XY_CRUISE",
         "MPC_Z_V_AUTO_UP",
         "MPC_Z_V_AUTO_DN",
@@ -123,9 +123,9 @@ pub(crate) enum Unsupported {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct UnsupportedItems {
     /// What PX4 refuses of them.
-    pub(crate) what: Unsupported,
+    what: Unsupported,
     /// Their seqs in the file (0 = home), in order.
-    pub(crate) seqs: Vec<u16>,
+    seqs: Vec<u16>,
 }
 
 impl std::fmt::Display for UnsupportedItems {
@@ -219,7 +219,7 @@ pub(crate) fn refused(item: &MissionItem) -> Vec<Unsupported> {
 
 /// The items of `items` (seq 0 = home) that PX4 refuses ([`refused`]), grouped by what it
 /// refuses, in order of the first. Home's frame is not checked: PX4 is sent no home item.
-pub(crate) fn unsupported_items(items: &[MissionItem]) -> Vec<UnsupportedItems> {
+fn unsupported_items(items: &[MissionItem]) -> Vec<UnsupportedItems> {
     let mut out: Vec<UnsupportedItems> = Vec::new();
     let mut add = |what: Unsupported, seq: u16| match out.iter_mut().find(|u| u.what == what) {
         Some(u) => u.seqs.push(seq),

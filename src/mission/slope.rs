@@ -23,7 +23,7 @@ use crate::mission::{Command, Frame, MissionItem};
 /// Slack of the slope rule, metres of height over a leg: items hold altitudes rounded up to the
 /// centimetre and positions rounded to 1e-7° (about 1 cm), so a leg planned at exactly the limit
 /// may come out a centimetre steeper.
-pub(crate) const SLOPE_TOLERANCE_M: f64 = 0.02;
+const SLOPE_TOLERANCE_M: f64 = 0.02;
 
 /// The speeds that bound a leg's slope, m/s.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -46,11 +46,11 @@ pub struct SteepLeg {
     /// Horizontal length, metres.
     pub(crate) horizontal_m: f64,
     /// Height gained (negative: lost), metres.
-    pub(crate) rise_m: f64,
+    rise_m: f64,
     /// The vertical speed the leg needs at the cruise speed, m/s (negative: a descent).
-    pub(crate) needs_m_s: f64,
+    needs_m_s: f64,
     /// The vehicle's climb or descent speed it exceeds, m/s (negative for a descent).
-    pub(crate) limit_m_s: f64,
+    limit_m_s: f64,
 }
 
 impl std::fmt::Display for SteepLeg {
@@ -83,7 +83,7 @@ impl SlopeLimits {
     /// cruise speed, beyond [`SLOPE_TOLERANCE_M`]; `None` when it is not. A move in place
     /// (`horizontal_m` 0: a take-off, a band's step) is vertical, flown at the climb or descent
     /// speed without a cruise to keep up with: not a slope.
-    pub(crate) fn excess_m(&self, horizontal_m: f64, rise_m: f64) -> Option<f64> {
+    fn excess_m(&self, horizontal_m: f64, rise_m: f64) -> Option<f64> {
         if horizontal_m <= 0.0 {
             return None;
         }

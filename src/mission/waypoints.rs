@@ -66,7 +66,7 @@ pub(crate) struct LegTerrain {
     /// Highest terrain within the leg's corridor, metres AMSL.
     pub(crate) highest_m: f64,
     /// The first obstacle cell within the corridor, if any.
-    pub(crate) obstacle: Option<Cell>,
+    obstacle: Option<Cell>,
     /// Whether the corridor reaches beyond the grid.
     pub(crate) leaves_grid: bool,
 }

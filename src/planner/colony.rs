@@ -28,24 +28,24 @@ use crate::terrain::{Cell, Grid};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Features {
     /// η includes 1/d(i, j) (Eq. 12); off for the baseline.
-    pub(crate) inverse_distance: bool,
+    inverse_distance: bool,
     /// The adaptive factor μ of Eq. (5) multiplies the weights of Eq. (6).
     pub(crate) adaptive_factor: bool,
     /// Pheromone stays within [τ_min, τ_max] (Eqs. 10-11).
-    pub(crate) bounded_pheromone: bool,
+    bounded_pheromone: bool,
     /// ρ shrinks by σ each iteration down to ρ_min.
-    pub(crate) shrinking_evaporation: bool,
+    shrinking_evaporation: bool,
     /// Refined: every ant's path is tightened by [`shortcut`] before it is scored and deposited.
-    pub(crate) shortcut_paths: bool,
+    shortcut_paths: bool,
     /// Refined: the best-so-far path deposits `cfg.elite` ants' worth each iteration.
-    pub(crate) elite_deposit: bool,
+    elite_deposit: bool,
     /// Refined: the best-so-far path is re-optimised window by window each iteration ([`reoptimise`]).
-    pub(crate) window_reoptimise: bool,
+    window_reoptimise: bool,
     /// Refined: moves into cells on no simple start–goal path ([`crate::planner::pockets`]) are
     /// closed before any ant walks: the same paths, without the dead ends they lead into.
-    pub(crate) prune_pockets: bool,
+    prune_pockets: bool,
     /// Refined: the run stops once the best has not improved for `cfg.stall_iterations` iterations.
-    pub(crate) stop_on_stall: bool,
+    stop_on_stall: bool,
 }
 
 impl Features {
@@ -273,7 +273,7 @@ impl<'a> Colony<'a> {
 
     /// Eq. (7) for a walk, straight from its cell indices and directions (no allocation: this runs
     /// once per ant). Agrees with [`crate::planner::index::score`].
-    pub(crate) fn score(&self, walk: &Walk) -> PathScore {
+    fn score(&self, walk: &Walk) -> PathScore {
         score_walk(self.grid, self.cfg, walk)
     }
 
@@ -495,9 +495,9 @@ impl<'a> Colony<'a> {
 const LANES: usize = 2;
 
 /// Ants launched between two looks at the budget within an iteration.
-pub(crate) const ANTS_PER_CHECK: usize = 256;
+const ANTS_PER_CHECK: usize = 256;
 /// Rounds of steps (one step of each walking ant) between two looks at the budget mid-walk.
-pub(crate) const STEPS_PER_CHECK: usize = 1 << 16;
+const STEPS_PER_CHECK: usize = 1 << 16;
 
 /// [`Colony::score`], with the parts it needs.
 fn score_walk(grid: &Grid, cfg: &PlannerConfig, walk: &Walk) -> PathScore {

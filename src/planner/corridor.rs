@@ -22,11 +22,11 @@ use crate::planner::{IterationStats, PlanError, Problem};
 use crate::terrain::{Cell, Grid};
 
 /// Grids of at least this many cells (about 320 × 320) plan by corridor segments.
-pub(crate) const CORRIDOR_MIN_CELLS: usize = 100_000;
+const CORRIDOR_MIN_CELLS: usize = 100_000;
 /// Guide-path cells per segment.
-pub(crate) const SEGMENT_CELLS: usize = 64;
+const SEGMENT_CELLS: usize = 64;
 /// Cells added around a segment's bounding box: room for the colony to leave the guide.
-pub(crate) const SEGMENT_MARGIN: usize = 8;
+const SEGMENT_MARGIN: usize = 8;
 
 /// Whether the refined colony plans `grid` by corridor segments.
 pub(crate) fn applies(grid: &Grid) -> bool {

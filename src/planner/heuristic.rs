@@ -15,13 +15,7 @@ const TIE_GUARD: f64 = 0.001;
 ///
 /// `dist_to_goal` is dis(j, E) for neighbour j, `max`/`min` its extremes over the feasible neighbours of i.
 /// The closest neighbour scores ≈ γ1·g1, the farthest 0.
-pub(crate) fn distance_correction(
-    dist_to_goal: f64,
-    max: f64,
-    min: f64,
-    gamma1: f64,
-    g1: f64,
-) -> f64 {
+fn distance_correction(dist_to_goal: f64, max: f64, min: f64, gamma1: f64, g1: f64) -> f64 {
     (max - dist_to_goal) / (max - min + TIE_GUARD) * gamma1 * g1
 }
 
@@ -39,7 +33,7 @@ pub(crate) enum Heading {
 /// * u / J(allowed_i) at the start (no previous direction),
 /// * θ·u when the step i→j keeps the direction v→i,
 /// * (1 − θ)·u / J(allowed_i) when it turns.
-pub(crate) fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: f64) -> f64 {
+fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: f64) -> f64 {
     let j = allowed.max(1) as f64;
     match heading {
         Heading::AtStart => u / j,
@@ -52,7 +46,7 @@ pub(crate) fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, 
 ///
 /// `climb_m` is |h(i) − h(j)|, `max`/`min` its extremes over the feasible neighbours of i (metres).
 /// The gentlest step scores ≈ γ2 + g2, the steepest g2.
-pub(crate) fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64 {
+fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64 {
     (max - climb_m) / (max - min + TIE_GUARD) * gamma2 + g2
 }
 

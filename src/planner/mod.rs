@@ -8,23 +8,23 @@
 //! the product's additions in [`refined`], and at DEM scale in [`corridor`]; the optimum in [`astar`].
 //! A [`Problem`] (grid, start, goal, configuration) is checked once and plans with any of them.
 
-pub(crate) mod adaptive;
-pub(crate) mod ant;
+mod adaptive;
+mod ant;
 pub mod astar;
 pub mod budget;
 pub mod colony;
 pub(crate) mod corridor;
 mod error;
-pub(crate) mod heuristic;
+mod heuristic;
 pub mod index;
 pub mod moves;
 mod params;
-pub(crate) mod pheromone;
-pub(crate) mod pockets;
+mod pheromone;
+mod pockets;
 mod problem;
-pub(crate) mod refined;
+mod refined;
 mod result;
-pub(crate) mod transition;
+mod transition;
 pub mod trials;
 pub mod turn_astar;
 
@@ -33,7 +33,7 @@ pub use error::PlanError;
 pub(crate) use params::DEFAULT_STALL_ITERATIONS;
 pub use params::{Algorithm, ParamError, PlannerConfig, StartPath};
 pub use problem::Problem;
-pub(crate) use result::IterationStats;
+use result::IterationStats;
 pub use result::PlanResult;
 
 use crate::terrain::{Cell, Grid};

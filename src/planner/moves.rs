@@ -104,7 +104,7 @@ impl Direction {
     }
 
     /// For a diagonal, the two orthogonal directions beside it (Step 4); `None` for orthogonal ones.
-    pub(crate) fn flanks(self) -> Option<(Direction, Direction)> {
+    fn flanks(self) -> Option<(Direction, Direction)> {
         use Direction::*;
         // A table for the same reason as in [`Direction::offset`].
         const FLANKS: [Option<(Direction, Direction)>; 8] = [
@@ -123,7 +123,7 @@ impl Direction {
 
 /// The neighbour of `cell` in direction `d`, if it is on the grid (Step 2).
 #[inline]
-pub(crate) fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
+fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
     let (dr, dc) = d.offset();
     let r = cell.row.checked_add_signed(dr)?;
     let c = cell.col.checked_add_signed(dc)?;
@@ -132,7 +132,7 @@ pub(crate) fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
 
 /// `dis(i, j)` of Eq. (1) after Steps 1-4: the step length in cells, or `None` for ∞ (infeasible).
 #[inline]
-pub(crate) fn dis(grid: &Grid, cell: Cell, d: Direction) -> Option<f64> {
+fn dis(grid: &Grid, cell: Cell, d: Direction) -> Option<f64> {
     let next = neighbour(grid, cell, d)?;
     if grid.is_blocked(next) {
         return None;

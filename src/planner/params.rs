@@ -213,15 +213,15 @@ impl Default for PlannerConfig {
 }
 
 /// Most ants per iteration (`ants`).
-pub(crate) const MAX_ANTS: usize = 10_000;
+const MAX_ANTS: usize = 10_000;
 /// Most iterations (`iterations`).
-pub(crate) const MAX_ITERATIONS: usize = 10_000;
+const MAX_ITERATIONS: usize = 10_000;
 /// Most ant walks of one plan, `ants × iterations` (the paper's 50 × 30 is 1 500).
-pub(crate) const MAX_WALKS: usize = 1_000_000;
+const MAX_WALKS: usize = 1_000_000;
 /// Most `ants × iterations × cells` of one colony plan over a grid of `cells` cells: each walk may
 /// visit every cell and each iteration updates the pheromone of every cell's moves, so this bounds the
 /// planning time on large grids (50 × 30 over 200 × 200 cells is 6·10⁷).
-pub(crate) const MAX_WORK: u64 = 20_000_000_000;
+const MAX_WORK: u64 = 20_000_000_000;
 
 /// A planner parameter out of range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -45,7 +45,7 @@ impl Pheromone {
     /// \[τ\]^α of the move from cell index `i` in direction `d`: its pheromone factor in Eq. (6).
     #[inline]
     #[cfg(test)]
-    pub(crate) fn weighted(&self, i: usize, d: Direction) -> f64 {
+    fn weighted(&self, i: usize, d: Direction) -> f64 {
         self.tau_alpha[i * 8 + d.index()]
     }
 

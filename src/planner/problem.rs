@@ -114,7 +114,7 @@ impl<'g> Problem<'g> {
 
     /// [`Problem::plan`] drawing randomness from `rng` (the same RNG state gives the same path;
     /// the configuration's seed is then only reported).
-    pub(crate) fn plan_with_rng<R: Rng + ?Sized>(
+    fn plan_with_rng<R: Rng + ?Sized>(
         &self,
         rng: &mut R,
         budget: &Budget,
@@ -187,7 +187,7 @@ impl<'g> Problem<'g> {
 
     /// The shortest path (start and goal included) and its length in cells, searched by A* within
     /// `budget` the first time only.
-    pub(crate) fn optimum(&self, budget: &Budget) -> Result<(&[Cell], f64), PlanError> {
+    fn optimum(&self, budget: &Budget) -> Result<(&[Cell], f64), PlanError> {
         if let Some((path, len)) = self.optimum.get() {
             return Ok((path, *len));
         }

@@ -79,7 +79,7 @@ pub(crate) fn shortcut(next: &[[u32; 8]], walk: &mut Walk, scratch: &mut Shortcu
 }
 
 /// Cells per window of [`reoptimise`].
-pub(crate) const WINDOW_CELLS: usize = 16;
+const WINDOW_CELLS: usize = 16;
 /// Cells added around a window's bounding box in which [`reoptimise`] may reroute.
 const WINDOW_MARGIN: usize = 3;
 

@@ -28,7 +28,7 @@ pub(crate) fn pow(x: f64, e: f64) -> f64 {
 
 /// Eq. (6) normalised: each weight divided by their sum.
 #[cfg(test)]
-pub(crate) fn probabilities(weights: &[f64]) -> Vec<f64> {
+fn probabilities(weights: &[f64]) -> Vec<f64> {
     let sum: f64 = weights.iter().sum();
     weights.iter().map(|w| w / sum).collect()
 }
@@ -37,7 +37,7 @@ pub(crate) fn probabilities(weights: &[f64]) -> Vec<f64> {
 /// Degenerate sums (0, NaN, ∞) fall back to a uniform choice.
 #[inline]
 #[cfg(test)]
-pub(crate) fn roulette_with_sum<R: Rng + ?Sized>(weights: &[f64], sum: f64, rng: &mut R) -> usize {
+fn roulette_with_sum<R: Rng + ?Sized>(weights: &[f64], sum: f64, rng: &mut R) -> usize {
     if !(sum.is_finite() && sum > 0.0) {
         return rng.random_range(0..weights.len());
     }
@@ -112,7 +112,7 @@ pub(crate) fn roulette_masked<R: Rng + ?Sized>(
 /// or a NaN from degenerate parameters), the choice is uniform, so an ant never stalls.
 /// `weights` must not be empty.
 #[cfg(test)]
-pub(crate) fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
+fn roulette<R: Rng + ?Sized>(weights: &[f64], rng: &mut R) -> usize {
     debug_assert!(!weights.is_empty());
     if let Some(i) = weights.iter().position(|w| w.is_infinite()) {
         return i;

@@ -4,7 +4,7 @@ use crate::planner::Algorithm;
 use crate::terrain::Grid;
 
 /// An sRGB colour, 8 bits per channel.
-pub(crate) type Rgb = [u8; 3];
+type Rgb = [u8; 3];
 
 /// Stops of the elevation ramp (fraction of the grid's height range, colour): lowland green, tan,
 /// brown, then snow, in the manner of a topographic map.
@@ -76,7 +76,7 @@ pub(crate) fn height_range_m(grid: &Grid) -> (f64, f64) {
 
 /// Lambertian hill shade of every cell in 0..=1 (light from the north-west, 45° up), from the
 /// elevation gradient over cells of `cell_m` (east-west, north-south) metres. Flat ground is ~0.71.
-pub(crate) fn hillshade(grid: &Grid, cell_m: (f64, f64)) -> Vec<f64> {
+fn hillshade(grid: &Grid, cell_m: (f64, f64)) -> Vec<f64> {
     let (rows, cols) = (grid.rows(), grid.cols());
     let h = grid.heights();
     let at = |r: usize, c: usize| h[r * cols + c];

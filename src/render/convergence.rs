@@ -41,7 +41,7 @@ impl Metric {
     }
 
     /// The axis label, with units.
-    pub(crate) fn label(self) -> &'static str {
+    fn label(self) -> &'static str {
         match self {
             Metric::Length => "best path length / cells",
             Metric::HeightSd => "height standard deviation / m",

@@ -21,7 +21,7 @@ pub(crate) const RALLY_COLOUR: &str = "#f2c200";
 
 /// One fence zone's outline.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub(crate) struct FenceOutline {
+struct FenceOutline {
     /// The zone's name (for the SVG's `<title>`).
     pub(crate) name: String,
     /// Inclusion (the vehicle must stay inside) or exclusion.
@@ -35,7 +35,7 @@ pub(crate) struct FenceOutline {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct FenceLayer {
     /// The zones, inclusion and exclusion.
-    pub(crate) zones: Vec<FenceOutline>,
+    zones: Vec<FenceOutline>,
     /// The rally points, (row, col) in cells.
     pub(crate) rally: Vec<(f64, f64)>,
     /// The breach return point, (row, col) in cells.

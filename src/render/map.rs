@@ -306,7 +306,7 @@ pub fn map_svg(scene: &MapScene<'_>, size: Size) -> Result<String, RenderError> 
 
 /// [`map_svg`], for callers that must show something: on error, a small SVG of `size` stating it.
 #[cfg(test)]
-pub(crate) fn mission_svg(scene: &MapScene<'_>, size: Size) -> String {
+fn mission_svg(scene: &MapScene<'_>, size: Size) -> String {
     map_svg(scene, size).unwrap_or_else(|e| {
         let (w, h) = (size.width_px, size.height_px);
         format!(

@@ -12,14 +12,14 @@
 //!
 //! Everything here is pure: renderers return strings or bytes and never touch the filesystem.
 
-pub(crate) mod colour;
+mod colour;
 pub mod convergence;
 mod error;
 pub mod fence_layer;
 pub mod map;
 pub mod profile;
 pub(crate) mod raster;
-pub(crate) mod scale;
+mod scale;
 mod svg;
 
 pub use convergence::{convergence_svg, Metric};
@@ -40,12 +40,12 @@ pub struct Size {
 
 impl Size {
     /// The smallest picture the renderers lay out: smaller ones cannot hold the legend.
-    pub(crate) const MIN: Size = Size {
+    const MIN: Size = Size {
         width_px: 240,
         height_px: 200,
     };
     /// The largest picture: 8192 × 8192 pixels (256 MiB of RGBA when rasterised).
-    pub(crate) const MAX: Size = Size {
+    const MAX: Size = Size {
         width_px: 8192,
         height_px: 8192,
     };

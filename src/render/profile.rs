@@ -19,17 +19,17 @@ use crate::mission::BuiltMission;
 use crate::terrain::{Cell, Grid};
 
 /// Most samples along the path.
-pub(crate) const MAX_SAMPLES: usize = 4000;
+const MAX_SAMPLES: usize = 4000;
 
 /// One sample along the path.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub(crate) struct ProfileSample {
+struct ProfileSample {
     /// Distance along the path from the start, metres.
-    pub(crate) s_m: f64,
+    s_m: f64,
     /// Terrain of the cell directly below, metres AMSL.
-    pub(crate) below_m: f64,
+    below_m: f64,
     /// Highest terrain within half a cell, metres AMSL.
-    pub(crate) high_m: f64,
+    high_m: f64,
     /// The altitude flown there, metres AMSL.
     pub(crate) alt_m: f64,
 }
@@ -40,7 +40,7 @@ pub(crate) struct ProfileWaypoint {
     /// Its item.
     pub(crate) seq: u16,
     /// Distance along the path, metres.
-    pub(crate) s_m: f64,
+    s_m: f64,
     /// Its altitude, metres AMSL.
     pub(crate) alt_m: f64,
 }
@@ -49,25 +49,25 @@ pub(crate) struct ProfileWaypoint {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ElevationProfile {
     /// Samples in order along the path.
-    pub(crate) samples: Vec<ProfileSample>,
+    samples: Vec<ProfileSample>,
     /// The waypoints, start first.
     pub(crate) waypoints: Vec<ProfileWaypoint>,
     /// Home's ground (where the take-off starts), metres AMSL.
-    pub(crate) home_ground_m: f64,
+    home_ground_m: f64,
     /// The ground at the goal when the mission lands there, metres AMSL.
-    pub(crate) landing_ground_m: Option<f64>,
+    landing_ground_m: Option<f64>,
     /// `clearance_m`.
     pub(crate) clearance_m: f64,
     /// `max_agl_m`, when set.
     pub(crate) max_agl_m: Option<f64>,
     /// `max_altitude_m`, when set.
-    pub(crate) ceiling_m: Option<f64>,
+    ceiling_m: Option<f64>,
     /// Total climb, metres.
     pub(crate) climb_m: f64,
     /// Total descent, metres.
     pub(crate) descent_m: f64,
     /// Flight time, seconds.
-    pub(crate) time_s: f64,
+    time_s: f64,
 }
 
 /// The terrain directly below grid point (`row`, `col`) and the highest within half a cell.

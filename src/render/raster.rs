@@ -59,11 +59,7 @@ pub(crate) fn svg_to_png(svg: &str, size: Size) -> Result<Vec<u8>, RenderError> 
 
 /// Encodes 8-bit RGB pixels, row-major, as a compact PNG (adaptive filters, best compression: the
 /// README's pictures are committed, so bytes matter more than milliseconds).
-pub(crate) fn encode_rgb(
-    width_px: u32,
-    height_px: u32,
-    rgb: &[u8],
-) -> Result<Vec<u8>, RenderError> {
+fn encode_rgb(width_px: u32, height_px: u32, rgb: &[u8]) -> Result<Vec<u8>, RenderError> {
     let mut out = Vec::new();
     let mut enc = png::Encoder::new(&mut out, width_px, height_px);
     enc.set_color(png::ColorType::Rgb);

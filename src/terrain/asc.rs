@@ -26,11 +26,11 @@ pub(crate) struct AscGrid {
     /// Heights (NaN for NODATA), no georeference.
     pub(crate) raster: Raster,
     /// x of the outer west edge (easting metres or longitude degrees, per the CRS).
-    pub(crate) west: f64,
+    west: f64,
     /// y of the outer south edge.
-    pub(crate) south: f64,
+    south: f64,
     /// Cell size in CRS units.
-    pub(crate) cell_size: f64,
+    cell_size: f64,
 }
 
 impl AscGrid {

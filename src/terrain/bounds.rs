@@ -19,7 +19,7 @@ pub(crate) const UTM_EASTING_RANGE_M: RangeInclusive<f64> = 0.0..=1_000_000.0;
 /// equator in the south).
 pub(crate) const UTM_NORTHING_RANGE_M: RangeInclusive<f64> = 0.0..=10_000_000.0;
 /// Largest cell edge, metres.
-pub(crate) const MAX_CELL_SIZE_M: f64 = 100_000.0;
+const MAX_CELL_SIZE_M: f64 = 100_000.0;
 
 /// Refuses a raster holding an elevation (not a void) outside [`ELEVATION_RANGE_M`], naming the cell.
 pub(crate) fn check_elevations(file: &str, raster: &Raster) -> Result<(), TerrainError> {
@@ -39,7 +39,7 @@ pub(crate) fn check_elevations(file: &str, raster: &Raster) -> Result<(), Terrai
 
 /// What is wrong with a georeference of a `rows × cols` grid, if anything: the corners must be
 /// valid coordinates of its CRS and the cells of a sane size.
-pub(crate) fn georef_problem(georef: &Georef, rows: usize, cols: usize) -> Option<String> {
+fn georef_problem(georef: &Georef, rows: usize, cols: usize) -> Option<String> {
     let (r, c) = (rows as f64, cols as f64);
     let cell_ok = |s: f64| s.is_finite() && s > 0.0 && s <= MAX_CELL_SIZE_M;
     match *georef {

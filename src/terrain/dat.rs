@@ -47,7 +47,7 @@ use crate::geo::{LatLon, LatLonBox};
 use crate::terrain::Grid;
 
 /// Bytes per block on the card.
-pub(crate) const BLOCK_BYTES: usize = 2048;
+const BLOCK_BYTES: usize = 2048;
 /// Bytes of the packed `grid_block` (the rest of a block is zeros); the CRC covers these.
 const DATA_BYTES: usize = 1821;
 /// Points per block north–south (`TERRAIN_GRID_BLOCK_SIZE_X`).
@@ -59,11 +59,11 @@ const STEP_NORTH: u32 = 24;
 /// Points from one block's corner to the next one's, east (`TERRAIN_GRID_BLOCK_SPACING_Y`).
 const STEP_EAST: u32 = 28;
 /// `TERRAIN_GRID_FORMAT_VERSION`.
-pub(crate) const FORMAT_VERSION: u16 = 1;
+const FORMAT_VERSION: u16 = 1;
 /// The bitmap of a block whose 56 sub-blocks all hold data.
-pub(crate) const FULL_BITMAP: u64 = (1 << 56) - 1;
+const FULL_BITMAP: u64 = (1 << 56) - 1;
 /// At most this many blocks for one area (256 MiB): bounds what an area and a margin can ask for.
-pub(crate) const MAX_BLOCKS: usize = 131_072;
+const MAX_BLOCKS: usize = 131_072;
 
 /// Metres per 1e-7° on ArduPilot's sphere (`LOCATION_SCALING_FACTOR`).
 const LATLON_TO_M: f64 = 0.011131884502145034;
@@ -194,7 +194,7 @@ pub struct BlockId {
 impl BlockId {
     /// The block ArduPilot reads the height at (`lat_e7`, `lon_e7`) from, at `spacing_m`
     /// (`calculate_grid_info`); `None` for a spacing of 0 or a position off the Earth.
-    pub(crate) fn containing(lat_e7: i32, lon_e7: i32, spacing_m: u16) -> Option<BlockId> {
+    fn containing(lat_e7: i32, lon_e7: i32, spacing_m: u16) -> Option<BlockId> {
         if spacing_m == 0 || !(-900_000_000..900_000_000).contains(&lat_e7) {
             return None;
         }
@@ -233,13 +233,13 @@ impl BlockId {
     }
 
     /// The block's byte offset in its file.
-    pub(crate) fn file_offset(&self, spacing_m: u16) -> u64 {
+    fn file_offset(&self, spacing_m: u16) -> u64 {
         let stride = u64::from(east_blocks(self.lat_degrees, self.lon_degrees, spacing_m));
         (stride * u64::from(self.grid_idx_x) + u64::from(self.grid_idx_y)) * BLOCK_BYTES as u64
     }
 
     /// The name of the block's file: `N46E008.DAT`.
-    pub(crate) fn file_name(&self) -> String {
+    fn file_name(&self) -> String {
         file_name(self.lat_degrees, self.lon_degrees)
     }
 }
@@ -257,7 +257,7 @@ pub fn file_name(lat_degrees: i8, lon_degrees: i16) -> String {
 
 /// `AP_Terrain::east_blocks`: blocks per row of a degree's file, its width in blocks plus two
 /// (0 for a spacing of 0).
-pub(crate) fn east_blocks(lat_degrees: i8, lon_degrees: i16, spacing_m: u16) -> u32 {
+fn east_blocks(lat_degrees: i8, lon_degrees: i16, spacing_m: u16) -> u32 {
     if spacing_m == 0 {
         return 0;
     }
@@ -275,7 +275,7 @@ pub(crate) fn east_blocks(lat_degrees: i8, lon_degrees: i16, spacing_m: u16) -> 
 
 /// CRC-16/CCITT as ArduPilot's `crc16_ccitt(buf, len, 0)` (XMODEM: polynomial 0x1021, initial 0,
 /// no reflection).
-pub(crate) fn crc16_ccitt(bytes: &[u8]) -> u16 {
+fn crc16_ccitt(bytes: &[u8]) -> u16 {
     let mut crc: u16 = 0;
     for &b in bytes {
         crc ^= u16::from(b) << 8;
@@ -328,10 +328,7 @@ impl Block {
     /// Decodes the block in slot `index` of a file, checking it as ArduPilot's `read_block` does
     /// (version, spacing, CRC, corner) and that its place in the file is its own. `Ok(None)` for
     /// an empty slot (bitmap 0: ArduPilot's "not on the card").
-    pub(crate) fn decode(
-        bytes: &[u8; BLOCK_BYTES],
-        index: usize,
-    ) -> Result<Option<Block>, DatError> {
+    fn decode(bytes: &[u8; BLOCK_BYTES], index: usize) -> Result<Option<Block>, DatError> {
         let bad = |what: String| DatError::Block { index, what };
         let u16_at = |i: usize| u16::from_le_bytes([bytes[i], bytes[i + 1]]);
         let i32_at =
@@ -470,7 +467,7 @@ pub fn read_file(bytes: &[u8]) -> Result<Vec<Block>, DatError> {
 }
 
 /// The height a point gets: the grid cell under it, rounded to the metre; `None` off the grid.
-pub(crate) fn height_at(grid: &Grid, lat_e7: i32, lon_e7: i32) -> Option<i16> {
+fn height_at(grid: &Grid, lat_e7: i32, lon_e7: i32) -> Option<i16> {
     let cell = grid.cell_of(LatLon {
         lat_deg: f64::from(lat_e7) * 1e-7,
         lon_deg: f64::from(lon_e7) * 1e-7,

@@ -15,7 +15,7 @@ use crate::terrain::{
 
 /// The files a terrain YAML names (paths as written there, relative to the YAML): any
 /// `FnMut(&str) -> io::Result<Vec<u8>>`, or a [`TerrainFiles`] that reads parts of them.
-pub(crate) type Fetch<'a> = dyn TerrainFiles + 'a;
+type Fetch<'a> = dyn TerrainFiles + 'a;
 
 /// What a load did beyond the grid itself, for the user's information.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -100,7 +100,7 @@ pub fn load_for_area(
 
 /// Loads a terrain YAML (`file` names it; `text` is its content); `area` cuts a tile set without a
 /// `crop` (see [`load_for_area`]).
-pub(crate) fn load_yaml(
+fn load_yaml(
     file: &str,
     text: &str,
     fetch: &mut Fetch<'_>,

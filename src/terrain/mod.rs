@@ -82,24 +82,24 @@
 //! Heights are what the source holds (SRTM: metres above the EGM96 geoid). Horizontal positions are
 //! WGS84; NAD83 grids are taken as WGS84 (about 1–2 m apart, see [`crate::geo::wgs84`]).
 
-pub(crate) mod asc;
+mod asc;
 pub(crate) mod bounds;
 mod crs;
-pub(crate) mod csv;
+mod csv;
 pub mod dat;
 pub(crate) mod downsample;
 mod error;
 mod fetch;
 pub mod geotiff;
 mod grid;
-pub(crate) mod hgt;
+mod hgt;
 mod load;
 mod nofly;
 pub mod raster;
 mod scanline;
-pub(crate) mod seam;
-pub(crate) mod spec;
-pub(crate) mod tileset;
+mod seam;
+mod spec;
+mod tileset;
 pub(crate) mod voids;
 pub mod window;
 

@@ -27,7 +27,7 @@ use crate::terrain::{Cell, Grid, TerrainError};
 /// Work units (points computed, segments rasterised) between two looks at the budget.
 const CHECK_EVERY: usize = 4096;
 /// Most vertices of one polygon: bounds the self-intersection test (quadratic in the vertices).
-pub(crate) const MAX_VERTICES: usize = 10_000;
+const MAX_VERTICES: usize = 10_000;
 
 /// Marks every cell whose area meets the polygon (WGS84 degrees) as an obstacle; returns how many
 /// cells became obstacles. Needs a georeferenced grid.

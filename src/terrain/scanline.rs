@@ -14,7 +14,7 @@
 //! segment crosses, whatever the segment's length or how far it runs off the grid.
 
 /// Tolerance in cells: a point this close to a cell border counts as touching both cells.
-pub(crate) const EPS_CELLS: f64 = 1e-9;
+const EPS_CELLS: f64 = 1e-9;
 
 /// What a piece of boundary in a box can change ([`Scanline::reach`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -6,7 +6,7 @@
 /// What a seam sample becomes when two tiles hold it (`NaN` = a void in that tile): the higher of the
 /// two values, so that the clearance above the mosaic holds above either tile's ground; a void yields
 /// to a value, and two voids stay a void (filled, or an obstacle, as any void of the set).
-pub(crate) fn seam_value(first_m: f64, second_m: f64) -> f64 {
+fn seam_value(first_m: f64, second_m: f64) -> f64 {
     match (first_m.is_nan(), second_m.is_nan()) {
         (true, _) => second_m,
         (false, true) => first_m,
@@ -23,7 +23,7 @@ pub(crate) struct SeamReport {
     /// Of those, the samples where the tiles disagreed.
     pub(crate) differing: usize,
     /// The largest disagreement, metres.
-    pub(crate) max_difference_m: f64,
+    max_difference_m: f64,
 }
 
 impl SeamReport {

@@ -19,19 +19,19 @@ pub(crate) struct TerrainFile {
     /// Local tangent plane georeference of a `heights_csv` grid: the outer north-west corner of cell
     /// (0,0); needs `cell_size_m`.
     #[serde(default)]
-    pub(crate) origin: Option<LatLon>,
+    origin: Option<LatLon>,
     /// Cell edge in metres of a `heights_csv` grid placed by `origin` or `utm`.
     #[serde(default)]
-    pub(crate) cell_size_m: Option<f64>,
+    cell_size_m: Option<f64>,
     /// UTM georeference of a `heights_csv` grid; needs `cell_size_m`.
     #[serde(default)]
-    pub(crate) utm: Option<UtmPlacement>,
+    utm: Option<UtmPlacement>,
     /// Latitude/longitude georeference of a `heights_csv` grid.
     #[serde(default)]
-    pub(crate) geographic: Option<GeographicPlacement>,
+    geographic: Option<GeographicPlacement>,
     /// Heights CSV, relative to the YAML: rows × cols numbers, metres AMSL, row 0 = north.
     #[serde(default)]
-    pub(crate) heights_csv: Option<String>,
+    heights_csv: Option<String>,
     /// Optional obstacle mask CSV of the final grid's size (after crop and downsample): 0/1, 1 = obstacle.
     #[serde(default)]
     pub(crate) obstacles_csv: Option<String>,
@@ -40,7 +40,7 @@ pub(crate) struct TerrainFile {
     pub(crate) source: Option<DemSource>,
     /// A folder of SRTM tiles instead of `heights_csv` or `source`, read for an area.
     #[serde(default)]
-    pub(crate) tiles: Option<TileSetSource>,
+    tiles: Option<TileSetSource>,
     /// Optional crop window, applied to the source before downsampling.
     #[serde(default)]
     pub(crate) crop: Option<CropSpec>,
@@ -63,7 +63,7 @@ fn one() -> usize {
 /// Hemisphere of a UTM zone.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub(crate) enum Hemisphere {
+enum Hemisphere {
     /// Northern (no false northing).
     North,
     /// Southern (false northing 10 000 km).
@@ -73,27 +73,27 @@ pub(crate) enum Hemisphere {
 /// `utm:` — a grid in a UTM zone.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct UtmPlacement {
+struct UtmPlacement {
     /// Zone 1..=60.
     pub(crate) zone: u8,
     /// `north` or `south`.
-    pub(crate) hemisphere: Hemisphere,
+    hemisphere: Hemisphere,
     /// Easting of the outer north-west corner of cell (0,0), metres.
-    pub(crate) nw_easting_m: f64,
+    nw_easting_m: f64,
     /// Northing of the outer north-west corner of cell (0,0), metres.
-    pub(crate) nw_northing_m: f64,
+    nw_northing_m: f64,
 }
 
 /// `geographic:` — a grid of degree cells.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct GeographicPlacement {
+struct GeographicPlacement {
     /// The outer north-west corner of cell (0,0).
-    pub(crate) nw_corner: LatLon,
+    nw_corner: LatLon,
     /// Cell height, degrees of latitude.
-    pub(crate) cell_lat_deg: f64,
+    cell_lat_deg: f64,
     /// Cell width, degrees of longitude.
-    pub(crate) cell_lon_deg: f64,
+    cell_lon_deg: f64,
 }
 
 /// DEM file formats.
@@ -135,25 +135,25 @@ pub(crate) fn extension(name: &str) -> String {
 pub(crate) struct DemSource {
     /// `asc`, `hgt` or `geotiff`; from the path's extension when absent.
     #[serde(default)]
-    pub(crate) format: Option<DemFormat>,
+    format: Option<DemFormat>,
     /// The file, relative to the YAML.
     pub(crate) path: String,
     /// The CRS: required for `.asc` (which has none), optional for GeoTIFFs without GeoKeys (and then it
     /// must agree with the file's).
     #[serde(default)]
-    pub(crate) crs: Option<CrsSpec>,
+    crs: Option<CrsSpec>,
     /// For `.hgt` files not named like `N46E008`: the tile name giving its south-west corner.
     #[serde(default)]
-    pub(crate) tile: Option<String>,
+    tile: Option<String>,
 }
 
 /// `tiles:` — a folder of SRTM `.hgt` tiles under their standard names (`N43E006.hgt`), read as one
 /// terrain for an area: the terrain's `crop` box, or the area of the mission that loads it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct TileSetSource {
+struct TileSetSource {
     /// The folder, relative to the YAML.
-    pub(crate) folder: String,
+    folder: String,
     /// `hgt` (default) or `geotiff` (`N43E006.tif` in the SRTM layout).
     #[serde(default)]
     pub(crate) format: crate::terrain::tileset::TileFormat,
@@ -162,21 +162,21 @@ pub(crate) struct TileSetSource {
 /// `crs:` — `{utm_zone: 10, hemisphere: north}` or `{epsg: 26910}` (4326, 326zz, 327zz, 269zz).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct CrsSpec {
+struct CrsSpec {
     /// UTM zone 1..=60 (with `hemisphere`).
     #[serde(default)]
-    pub(crate) utm_zone: Option<u8>,
+    utm_zone: Option<u8>,
     /// `north` or `south` (with `utm_zone`).
     #[serde(default)]
-    pub(crate) hemisphere: Option<Hemisphere>,
+    hemisphere: Option<Hemisphere>,
     /// An EPSG code instead.
     #[serde(default)]
-    pub(crate) epsg: Option<u32>,
+    epsg: Option<u32>,
 }
 
 impl CrsSpec {
     /// The CRS, or what is wrong with the block.
-    pub(crate) fn crs(&self) -> Result<Crs, BlockError> {
+    fn crs(&self) -> Result<Crs, BlockError> {
         match (self.utm_zone, self.hemisphere, self.epsg) {
             (Some(zone), Some(h), None) => {
                 if (1..=60).contains(&zone) {
@@ -213,16 +213,16 @@ pub(crate) struct CropSpec {
     pub(crate) cols: Option<usize>,
     /// North edge of the box, degrees.
     #[serde(default)]
-    pub(crate) north_lat_deg: Option<f64>,
+    north_lat_deg: Option<f64>,
     /// South edge of the box, degrees.
     #[serde(default)]
-    pub(crate) south_lat_deg: Option<f64>,
+    south_lat_deg: Option<f64>,
     /// West edge of the box, degrees.
     #[serde(default)]
-    pub(crate) west_lon_deg: Option<f64>,
+    west_lon_deg: Option<f64>,
     /// East edge of the box, degrees.
     #[serde(default)]
-    pub(crate) east_lon_deg: Option<f64>,
+    east_lon_deg: Option<f64>,
 }
 
 /// A validated crop.

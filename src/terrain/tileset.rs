@@ -18,11 +18,11 @@ use crate::terrain::TerrainError;
 
 /// The most tiles an area may meet (an SRTM3 terrain of [`crate::terrain::raster::MAX_CELLS`] cells
 /// spans about 28 tiles; this bounds the files looked for before the cells are counted).
-pub(crate) const MAX_TILES: usize = 64;
+const MAX_TILES: usize = 64;
 
 /// Samples read around the area where the set has them, so that voids at the area's edge are
 /// filled from their true neighbours (as a single tile is filled over the whole tile).
-pub(crate) const FILL_MARGIN_SAMPLES: usize = 64;
+const FILL_MARGIN_SAMPLES: usize = 64;
 
 /// How far (degrees) beyond the area the tiles are looked at: more than half a sample, so that a
 /// cell centred on a whole degree, which the area's edge meets, finds its tiles.
@@ -53,12 +53,12 @@ impl TileFormat {
 /// The standard file name of the SRTM tile whose south-west sample is at (`lat`, `lon`) degrees,
 /// e.g. `N43E006.hgt`, `S33W071.hgt`.
 #[cfg(test)]
-pub(crate) fn tile_name(lat: i32, lon: i32) -> String {
+fn tile_name(lat: i32, lon: i32) -> String {
     tile_file_name(lat, lon, TileFormat::Hgt)
 }
 
 /// [`tile_name`] with the extension of `format`.
-pub(crate) fn tile_file_name(lat: i32, lon: i32, format: TileFormat) -> String {
+fn tile_file_name(lat: i32, lon: i32, format: TileFormat) -> String {
     format!(
         "{}{:02}{}{:03}.{}",
         if lat < 0 { 'S' } else { 'N' },

@@ -22,7 +22,7 @@ const MISSION_CURRENT_ID: f32 = 42.0;
 /// What the sim can do, for AUTOPILOT_VERSION: mission items as floats and integers, MAVLink 2,
 /// fences and rally points. Not COMMAND_INT or FTP, which it does not serve (its few parameters are
 /// served as plain floats, see [`super::params`]).
-pub(crate) fn capabilities() -> MavProtocolCapability {
+fn capabilities() -> MavProtocolCapability {
     MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MISSION_INT
         | MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_MAVLINK2

@@ -37,15 +37,15 @@ pub(crate) enum FenceAction {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct FenceParams {
     /// FENCE_ENABLE ≠ 0.
-    pub(crate) enabled: bool,
+    enabled: bool,
     /// FENCE_TYPE bits.
-    pub(crate) kinds: u8,
+    kinds: u8,
     /// FENCE_ALT_MAX, metres above home.
-    pub(crate) alt_max_m: f64,
+    alt_max_m: f64,
     /// FENCE_RADIUS, metres.
     pub(crate) radius_m: f64,
     /// FENCE_ACTION.
-    pub(crate) action: u8,
+    action: u8,
 }
 
 impl FenceParams {
@@ -97,7 +97,7 @@ fn distance_m(lat0: f64, lon0: f64, lat: f64, lon: f64) -> f64 {
 
 /// The breach at `at` (AMSL) for a vehicle whose home is `home`, or `None`. Altitude first, as
 /// ArduPilot reports it.
-pub(crate) fn breach(
+fn breach(
     params: &FenceParams,
     fence: &[MissionItem],
     at: Position,

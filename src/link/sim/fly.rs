@@ -32,7 +32,7 @@ const M_PER_DEG: f64 = 111_320.0;
 /// ArduCopter's custom mode number of RTL.
 pub(crate) const COPTER_RTL: u32 = 6;
 /// ArduCopter's custom mode number of LAND.
-pub(crate) const COPTER_LAND: u32 = 9;
+const COPTER_LAND: u32 = 9;
 
 /// Settings of the flying sim.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -168,7 +168,7 @@ impl FlightModel {
 
     /// The items the mission goes on with, from the next item loaded on (the legs being flown
     /// stay: ArduCopter keeps the command it has loaded until it restarts it).
-    pub(crate) fn set_items(&mut self, items: Vec<MissionItem>) {
+    fn set_items(&mut self, items: Vec<MissionItem>) {
         self.items = items;
     }
 
@@ -179,7 +179,7 @@ impl FlightModel {
 
     /// Flies item `seq` (at least 1) from where the vehicle is, and the items after it: a
     /// restarted command, a resumed mission, a new current item.
-    pub(crate) fn restart_at(&mut self, seq: u16) -> Vec<FlightEvent> {
+    fn restart_at(&mut self, seq: u16) -> Vec<FlightEvent> {
         self.next_item = usize::from(seq.max(1));
         self.legs.clear();
         self.hold = None;
@@ -190,14 +190,14 @@ impl FlightModel {
     }
 
     /// Leaves the mission and holds at `at` (flown to in a straight line, then kept).
-    pub(crate) fn hold_at(&mut self, at: Position) {
+    fn hold_at(&mut self, at: Position) {
         self.legs.clear();
         self.hold = Some(at);
         self.flying = true;
     }
 
     /// Where the vehicle holds, when it does.
-    pub(crate) fn holding(&self) -> Option<Position> {
+    fn holding(&self) -> Option<Position> {
         self.hold
     }
 
@@ -223,7 +223,7 @@ impl FlightModel {
 
     /// The current speed, m/s.
     #[cfg(test)]
-    pub(crate) fn speed_m_s(&self) -> f64 {
+    fn speed_m_s(&self) -> f64 {
         self.speed_m_s
     }
 
@@ -325,7 +325,7 @@ impl FlightModel {
 
     /// Abandons the mission and returns home: climbs to `rtl_alt_m` above home first when lower
     /// (ArduCopter's RTL_ALT), flies over home, descends and lands there.
-    pub(crate) fn return_home(&mut self, rtl_alt_m: f64) {
+    fn return_home(&mut self, rtl_alt_m: f64) {
         let here = self.position;
         let cruise = here.alt_m.max(self.home.alt_m + rtl_alt_m.max(0.0));
         let home = self.home;
@@ -354,7 +354,7 @@ impl FlightModel {
 
     /// Abandons the mission and lands where the vehicle is (on home's altitude: the sim has no
     /// ground).
-    pub(crate) fn land_here(&mut self) {
+    fn land_here(&mut self) {
         let to = Position {
             alt_m: self.home.alt_m,
             ..self.position
@@ -437,7 +437,7 @@ enum Run {
 }
 
 /// ArduCopter's flight modes the sim flies (`Mode::Number`); any other is refused.
-pub(crate) mod copter_mode {
+mod copter_mode {
     /// STABILIZE: the vehicle's mode at boot.
     pub(crate) const STABILIZE: u32 = 0;
     /// ALT_HOLD.
@@ -460,7 +460,7 @@ pub(crate) mod copter_mode {
 
 /// ArduCopter's text when a mission write changes the command it flies in AUTO
 /// (`ModeAuto::run`, after `AP_Mission_ChangeDetector` saw the change).
-pub(crate) const MISSION_CHANGED_TEXT: &str = "Auto mission changed, restarted command";
+const MISSION_CHANGED_TEXT: &str = "Auto mission changed, restarted command";
 
 /// RTL_ALT's default, metres (a mode change to RTL; the fence failsafe reads the parameter).
 const DEFAULT_RTL_ALT_M: f64 = 15.0;

@@ -270,7 +270,7 @@ fn validate(list: List, item: &MissionItem) -> Result<(), MavMissionResult> {
 /// its type, position and param 1 (vertex count as a `uint8_t`, or radius), reported in frame 0
 /// at altitude 0 (`MissionItemProtocol_Fence::get_item_as_mission_item`); a rally point its
 /// position, frame and altitude truncated to whole metres (`RallyLocation`), no params.
-pub(crate) fn stored_as_ardupilot(list: List, item: MissionItem) -> MissionItem {
+fn stored_as_ardupilot(list: List, item: MissionItem) -> MissionItem {
     match list {
         List::Mission => item,
         List::Fence => {
@@ -300,7 +300,7 @@ pub(crate) fn stored_as_ardupilot(list: List, item: MissionItem) -> MissionItem 
 /// ArduPilot's check of a complete fence: polygons of at least 3 vertices, each vertex naming
 /// its polygon's vertex count, exactly that many vertices in a row; circles with a positive
 /// radius.
-pub(crate) fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
+fn validate_fence(items: &[MissionItem]) -> Result<(), String> {
     let mut i = 0;
     while i < items.len() {
         let item = &items[i];
@@ -356,7 +356,7 @@ impl MissionServer {
 
     /// Whether an upload is in progress.
     #[cfg(test)]
-    pub(crate) fn is_receiving(&self) -> bool {
+    fn is_receiving(&self) -> bool {
         self.receiving.is_some()
     }
 

@@ -8,10 +8,10 @@
 //! module only moves its messages over a `mavlink` connection.
 
 mod commands;
-pub(crate) mod fence_breach;
+mod fence_breach;
 #[cfg(test)]
 mod fence_flight_tests;
-pub(crate) mod fly;
+mod fly;
 pub mod journal;
 mod loss;
 mod mission_server;

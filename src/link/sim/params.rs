@@ -109,7 +109,7 @@ impl ParamServer {
     }
 
     /// Sets a known parameter as PARAM_SET would; returns the stored value.
-    pub(crate) fn set(&mut self, name: &str, value: f32) -> Option<f32> {
+    fn set(&mut self, name: &str, value: f32) -> Option<f32> {
         if !value.is_finite() {
             return None;
         }

@@ -218,7 +218,7 @@ impl MissionStore {
     }
 
     /// Removes everything but home (everything, without home).
-    pub(crate) fn clear(&mut self) {
+    fn clear(&mut self) {
         self.items.truncate(self.kept());
         self.current = None;
         self.mission_changes += 1;

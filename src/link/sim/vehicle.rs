@@ -67,7 +67,7 @@ pub(crate) trait Component {
 /// started (a new socket with the same ids as the one before) would otherwise wait up to a
 /// period to find the vehicle.
 #[derive(Debug)]
-pub(crate) struct Heartbeat {
+struct Heartbeat {
     period: Duration,
     next: Instant,
     last_answer: Option<Instant>,
@@ -78,7 +78,7 @@ pub(crate) struct Heartbeat {
 
 impl Heartbeat {
     /// The shortest time between two heartbeats sent in answer to ground stations' ones.
-    pub(crate) const ANSWER_GAP: Duration = Duration::from_millis(10);
+    const ANSWER_GAP: Duration = Duration::from_millis(10);
 
     /// A heartbeat every `period`, the first one at `now`.
     pub(super) fn new(period: Duration, now: Instant) -> Heartbeat {
@@ -93,19 +93,19 @@ impl Heartbeat {
     }
 
     /// The same, reporting `autopilot` (ArduPilot's by default).
-    pub(crate) fn with_autopilot(self, autopilot: MavAutopilot) -> Heartbeat {
+    fn with_autopilot(self, autopilot: MavAutopilot) -> Heartbeat {
         Heartbeat { autopilot, ..self }
     }
 
     /// Sends a heartbeat now (asked for by REQUEST_MESSAGE).
-    pub(crate) fn send_now(&mut self, ctx: &mut Ctx<'_>) {
+    fn send_now(&mut self, ctx: &mut Ctx<'_>) {
         self.next = ctx.now;
         self.tick(ctx);
     }
 
     /// What the next heartbeats report: armed or not, and ArduCopter's `custom_mode` (0
     /// STABILIZE, 3 AUTO).
-    pub(crate) fn set_flight(&mut self, armed: bool, custom_mode: u32) {
+    fn set_flight(&mut self, armed: bool, custom_mode: u32) {
         self.armed = armed;
         self.custom_mode = custom_mode;
     }

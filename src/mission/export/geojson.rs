@@ -24,7 +24,7 @@ use crate::mission::fence::FenceShape;
 use crate::mission::BuiltMission;
 
 /// Vertices of the polygon that stands for a fence circle.
-pub(crate) const CIRCLE_VERTICES: usize = 64;
+const CIRCLE_VERTICES: usize = 64;
 
 /// A closed ring `[[lon, lat], ...]`, counter-clockwise (RFC 7946's right-hand rule for exteriors).
 fn ring(vertices: &[LatLon]) -> Value {

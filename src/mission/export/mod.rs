@@ -144,12 +144,12 @@ pub fn write_rally_wpl<W: Write + ?Sized>(w: &mut W, fence: &FencePlan) -> io::R
 
 /// Metres for display, to the millimetre (altitudes are `f32` values widened to `f64`: without this a
 /// file would show 1305.47998046875 for 1305.48).
-pub(crate) fn mm(x: f64) -> f64 {
+fn mm(x: f64) -> f64 {
     no_neg_zero_f64((x * 1000.0).round() / 1000.0)
 }
 
 /// A clearance for display, rounded *down* to the millimetre so that it never looks better than it is.
-pub(crate) fn mm_down(x: f64) -> f64 {
+fn mm_down(x: f64) -> f64 {
     no_neg_zero_f64((x * 1000.0 + 1e-6).floor() / 1000.0)
 }
 
@@ -162,7 +162,7 @@ fn no_neg_zero_f64(x: f64) -> f64 {
 }
 
 /// `-0` prints as "-0": write zeros as zeros.
-pub(crate) fn no_neg_zero(x: f32) -> f32 {
+fn no_neg_zero(x: f32) -> f32 {
     if x == 0.0 {
         0.0
     } else {

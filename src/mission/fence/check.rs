@@ -26,7 +26,7 @@ use crate::mission::check::{ItemCheck, LegCheck};
 use crate::terrain::{Cell, Grid};
 
 /// Slack when comparing a distance with the margin, metres.
-pub(crate) const MARGIN_TOLERANCE_M: f64 = 1e-6;
+const MARGIN_TOLERANCE_M: f64 = 1e-6;
 
 /// One leg of a path for the check.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -64,11 +64,11 @@ pub fn legs_of(items: &[ItemCheck], legs: &[LegCheck]) -> Vec<FenceLeg> {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FenceViolation {
     /// What: `leg 3 (seq 4 → seq 5)`, `home (seq 0)`, `rally point `field``, `return point`.
-    pub(crate) subject: String,
+    subject: String,
     /// The zone concerned, when one is.
     pub(crate) zone: Option<String>,
     /// The distance to that zone's boundary, metres (0 when it crosses it), when it is about one.
-    pub(crate) distance_m: Option<f64>,
+    distance_m: Option<f64>,
     /// What is wrong.
     pub reason: String,
 }
@@ -90,7 +90,7 @@ pub fn describe(v: &[FenceViolation]) -> String {
 
 /// The closest approach of the path to a fence boundary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub(crate) struct PathApproach {
+struct PathApproach {
     /// The zone.
     pub(crate) zone: String,
     /// Whether it is an inclusion zone.
@@ -102,7 +102,7 @@ pub(crate) struct PathApproach {
     /// Item the leg reaches.
     pub(crate) to_seq: u16,
     /// The distance, metres (0 when the leg crosses the boundary).
-    pub(crate) distance_m: f64,
+    distance_m: f64,
 }
 
 /// What [`FencePlan::check_path`] found.
@@ -111,17 +111,17 @@ pub struct FenceReport {
     /// The fence margin checked, metres.
     pub(crate) margin_m: f64,
     /// Fence polygons.
-    pub(crate) polygons: usize,
+    polygons: usize,
     /// Their vertices.
-    pub(crate) vertices: usize,
+    vertices: usize,
     /// Fence circles.
-    pub(crate) circles: usize,
+    circles: usize,
     /// Rally points.
-    pub(crate) rally_points: usize,
+    rally_points: usize,
     /// Whether there is a return point.
     pub(crate) return_point: bool,
     /// The closest approach of any leg to any zone's boundary.
-    pub(crate) closest: Option<PathApproach>,
+    closest: Option<PathApproach>,
     /// Everything that conflicts (empty: the fence fits).
     pub violations: Vec<FenceViolation>,
 }

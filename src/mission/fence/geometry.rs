@@ -11,7 +11,7 @@ use crate::geo::LatLon;
 
 /// Metres per degree of latitude as ArduPilot's Location uses it (`LATLON_TO_M` = 0.011131884502145034
 /// m per 1e-7°).
-pub(crate) const METRES_PER_DEG: f64 = 111_318.845_021_450_34;
+const METRES_PER_DEG: f64 = 111_318.845_021_450_34;
 
 /// A point on the plane, metres east (`x`) and north (`y`) of the projection's reference.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -117,7 +117,7 @@ fn orient(a: Xy, b: Xy, c: Xy) -> f64 {
 }
 
 /// Whether the closed segments `a`–`b` and `c`–`d` meet (touching counts).
-pub(crate) fn segments_meet(a: Xy, b: Xy, c: Xy, d: Xy) -> bool {
+fn segments_meet(a: Xy, b: Xy, c: Xy, d: Xy) -> bool {
     let (d1, d2) = (orient(c, d, a), orient(c, d, b));
     let (d3, d4) = (orient(a, b, c), orient(a, b, d));
     if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
@@ -133,7 +133,7 @@ pub(crate) fn segments_meet(a: Xy, b: Xy, c: Xy, d: Xy) -> bool {
 }
 
 /// Distance between the segments `a`–`b` and `c`–`d`, metres (0 when they meet).
-pub(crate) fn segment_segment(a: Xy, b: Xy, c: Xy, d: Xy) -> f64 {
+fn segment_segment(a: Xy, b: Xy, c: Xy, d: Xy) -> f64 {
     if segments_meet(a, b, c, d) {
         return 0.0;
     }

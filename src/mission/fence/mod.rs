@@ -43,20 +43,20 @@ const FENCE_LIST: &str = "fence";
 const RALLY_LIST: &str = "rally point list";
 
 pub use check::FenceReport;
-pub(crate) use check::FenceViolation;
+use check::FenceViolation;
 
 /// MAV_CMD_NAV_FENCE_RETURN_POINT.
-pub(crate) const FENCE_RETURN_POINT: Command = Command(5000);
+const FENCE_RETURN_POINT: Command = Command(5000);
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION.
-pub(crate) const FENCE_POLYGON_VERTEX_INCLUSION: Command = Command(5001);
+const FENCE_POLYGON_VERTEX_INCLUSION: Command = Command(5001);
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION.
 pub const FENCE_POLYGON_VERTEX_EXCLUSION: Command = Command(5002);
 /// MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION.
-pub(crate) const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
+const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
 /// MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION.
-pub(crate) const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
+const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
 /// MAV_CMD_NAV_RALLY_POINT.
-pub(crate) const NAV_RALLY_POINT: Command = Command(5100);
+const NAV_RALLY_POINT: Command = Command(5100);
 
 /// The shape of a fence zone.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -299,7 +299,7 @@ impl FencePlan {
 
     /// The plane the fence is checked on: around the first zone's first position (or the first
     /// rally point), as ArduPilot projects around its EKF origin.
-    pub(crate) fn projection(&self) -> Projection {
+    fn projection(&self) -> Projection {
         let first = self
             .zones
             .iter()
@@ -317,7 +317,7 @@ impl FencePlan {
     }
 
     /// Vertices of every fence polygon.
-    pub(crate) fn vertex_count(&self) -> usize {
+    fn vertex_count(&self) -> usize {
         self.zones
             .iter()
             .map(|z| match &z.shape {
@@ -328,7 +328,7 @@ impl FencePlan {
     }
 
     /// Fence polygons.
-    pub(crate) fn polygon_count(&self) -> usize {
+    fn polygon_count(&self) -> usize {
         self.zones
             .iter()
             .filter(|z| matches!(z.shape, FenceShape::Polygon { .. }))
@@ -336,13 +336,13 @@ impl FencePlan {
     }
 
     /// Fence circles.
-    pub(crate) fn circle_count(&self) -> usize {
+    fn circle_count(&self) -> usize {
         self.zones.len() - self.polygon_count()
     }
 
     /// How many MAV_MISSION_TYPE_FENCE items [`FencePlan::fence_items`] gives: one per polygon
     /// vertex and circle, one for the return point.
-    pub(crate) fn fence_item_count(&self) -> usize {
+    fn fence_item_count(&self) -> usize {
         self.vertex_count() + self.circle_count() + usize::from(self.return_point.is_some())
     }
 

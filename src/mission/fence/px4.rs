@@ -55,7 +55,7 @@ pub enum Px4FenceRefusal {
 }
 
 /// PX4 keeps `items` fence items (at most [`MAX_FENCE_ITEMS`]).
-pub(crate) fn fence_items_fit(items: usize) -> Result<(), Px4FenceRefusal> {
+fn fence_items_fit(items: usize) -> Result<(), Px4FenceRefusal> {
     if items > MAX_FENCE_ITEMS {
         return Err(Px4FenceRefusal::TooManyFenceItems { items });
     }
@@ -63,7 +63,7 @@ pub(crate) fn fence_items_fit(items: usize) -> Result<(), Px4FenceRefusal> {
 }
 
 /// PX4 keeps `points` rally points (at most [`MAX_RALLY_POINTS`]).
-pub(crate) fn rally_points_fit(points: usize) -> Result<(), Px4FenceRefusal> {
+fn rally_points_fit(points: usize) -> Result<(), Px4FenceRefusal> {
     if points > MAX_RALLY_POINTS {
         return Err(Px4FenceRefusal::TooManyRallyPoints { points });
     }
@@ -71,15 +71,12 @@ pub(crate) fn rally_points_fit(points: usize) -> Result<(), Px4FenceRefusal> {
 }
 
 /// How far inside an inclusion fence PX4 keeps a multicopter, metres: 2 × NAV_ACC_RAD.
-pub(crate) fn inclusion_margin_m(nav_acc_rad_m: f64) -> f64 {
+fn inclusion_margin_m(nav_acc_rad_m: f64) -> f64 {
     2.0 * nav_acc_rad_m
 }
 
 /// Home inside every inclusion zone (on the boundary counts as inside, as for the path).
-pub(crate) fn home_outside_inclusion(
-    plan: &FencePlan,
-    home: LatLon,
-) -> Result<(), Px4FenceRefusal> {
+fn home_outside_inclusion(plan: &FencePlan, home: LatLon) -> Result<(), Px4FenceRefusal> {
     let outside: Vec<FenceViolation> = plan
         .home_and_legs_at(Some(home), &[], 0.0)
         .into_iter()
@@ -98,7 +95,7 @@ pub(crate) fn home_outside_inclusion(
 
 /// Home and every leg at least [`inclusion_margin_m`] from every boundary (PX4's margin, or the
 /// mission's when that is larger).
-pub(crate) fn inside_margin(
+fn inside_margin(
     plan: &FencePlan,
     home: Option<LatLon>,
     legs: &[FenceLeg],

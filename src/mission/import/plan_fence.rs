@@ -15,7 +15,7 @@ use crate::mission::fence::{FencePlan, FenceShape, FenceZone, RallyPoint};
 use crate::mission::{MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES, MAX_RALLY_POINTS};
 
 /// Most zones read from one file (bounds the work of the checks).
-pub(crate) const MAX_ZONES: usize = 1000;
+const MAX_ZONES: usize = 1000;
 
 fn array<'a>(v: &'a Value, key: &str) -> Result<&'a Vec<Value>, ImportError> {
     v.as_array()

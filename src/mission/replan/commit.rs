@@ -37,7 +37,7 @@ impl Default for StopModel {
 impl StopModel {
     /// The latencies accepted from a user (`--stop-latency-s`, a daemon vehicle's
     /// `stop_latency_s`), seconds: a link slower than a minute is no link to re-plan over.
-    pub(crate) const LATENCY_RANGE_S: std::ops::RangeInclusive<f64> = 0.0..=60.0;
+    const LATENCY_RANGE_S: std::ops::RangeInclusive<f64> = 0.0..=60.0;
 
     /// The default model with `latency_s` (seconds), or `None` outside [`Self::LATENCY_RANGE_S`].
     pub fn with_latency(latency_s: f64) -> Option<StopModel> {
@@ -48,7 +48,7 @@ impl StopModel {
     }
 
     /// The distance the vehicle needs to stop from `speed_m_s`, metres.
-    pub(crate) fn stopping_m(&self, speed_m_s: f64) -> f64 {
+    fn stopping_m(&self, speed_m_s: f64) -> f64 {
         let v = speed_m_s.max(0.0);
         self.latency_s * v + v * v / (2.0 * self.accel_m_s2)
     }

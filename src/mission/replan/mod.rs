@@ -29,10 +29,10 @@ pub use commit::{Commit, CommitPoint, StopModel};
 
 /// Margin kept from a new zone when neither the request nor the mission's fence sets one, metres
 /// (a GPS's horizontal error is a few metres).
-pub(crate) const DEFAULT_MARGIN_M: f64 = 5.0;
+const DEFAULT_MARGIN_M: f64 = 5.0;
 
 /// Most new zones in one request.
-pub(crate) const MAX_NEW_ZONES: usize = 100;
+const MAX_NEW_ZONES: usize = 100;
 
 /// What a re-plan asks for: new no-fly zones and/or a new goal (a YAML or JSON body; the same for
 /// `antplan replan --request` and `POST /vehicles/NAME/replan`).
@@ -188,7 +188,7 @@ pub struct VehicleAt {
 }
 
 /// Most C may be raised above the path for the straight way to it to keep the clearance, metres.
-pub(crate) const MAX_COMMIT_RAISE_M: f64 = 30.0;
+const MAX_COMMIT_RAISE_M: f64 = 30.0;
 
 /// The vehicle's straight way to C (GUIDED flies it, cutting the corner when C lies past a turn)
 /// checked for `clearance_m` and the terrain's obstacles over `grid`, before the vehicle is sent
@@ -280,11 +280,7 @@ pub struct Replanned {
 
 /// The mission file to plan from C: the original with start C, the new zones added, the goal
 /// replaced when the request has one.
-pub(crate) fn replanned_file(
-    original: &MissionFile,
-    c: &CommitPoint,
-    req: &ReplanRequest,
-) -> MissionFile {
+fn replanned_file(original: &MissionFile, c: &CommitPoint, req: &ReplanRequest) -> MissionFile {
     let mut file = original.clone();
     file.start = Place::LatLon(c.position);
     if let Some(goal) = req.goal {
