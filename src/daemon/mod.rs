@@ -18,12 +18,12 @@
 
 mod api;
 pub mod client;
-pub mod config;
-pub mod error;
+mod config;
+mod error;
 mod jobs;
 mod origin;
 mod page;
-pub mod paths;
+mod paths;
 pub(crate) mod prepare;
 mod queue;
 mod replan;

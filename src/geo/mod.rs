@@ -9,7 +9,7 @@
 //!
 //! All of it is pure arithmetic on `f64`: degrees for angles in public APIs, metres for lengths.
 
-pub mod convert;
+pub(crate) mod convert;
 pub mod ecef;
 pub mod enu;
 mod georef;

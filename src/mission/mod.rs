@@ -42,13 +42,13 @@ pub mod flight_time;
 pub mod import;
 mod item;
 pub mod list_size;
-pub mod nesting;
+pub(crate) mod nesting;
 pub mod pipeline;
 pub(crate) mod profile;
 pub mod px4;
 pub mod replan;
-pub mod slope;
-pub mod validate;
+pub(crate) mod slope;
+pub(crate) mod validate;
 pub mod waypoints;
 
 pub(crate) use build::{alt_up_f32, round_e7};

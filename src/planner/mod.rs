@@ -11,8 +11,8 @@
 mod adaptive;
 mod ant;
 pub mod astar;
-pub mod budget;
-pub mod colony;
+pub(crate) mod budget;
+mod colony;
 pub(crate) mod corridor;
 mod error;
 mod heuristic;

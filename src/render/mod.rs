@@ -13,11 +13,11 @@
 //! Everything here is pure: renderers return strings or bytes and never touch the filesystem.
 
 mod colour;
-pub mod convergence;
+mod convergence;
 mod error;
-pub mod fence_layer;
-pub mod map;
-pub mod profile;
+mod fence_layer;
+mod map;
+mod profile;
 pub(crate) mod raster;
 mod scale;
 mod svg;

@@ -95,7 +95,7 @@ mod grid;
 mod hgt;
 mod load;
 mod nofly;
-pub mod raster;
+mod raster;
 mod scanline;
 mod seam;
 mod spec;

@@ -15,7 +15,7 @@ mod fly;
 pub mod journal;
 mod loss;
 mod mission_server;
-pub mod params;
+mod params;
 mod personality;
 mod store;
 mod vehicle;
