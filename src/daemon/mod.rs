@@ -19,11 +19,11 @@
 mod api;
 pub mod client;
 mod config;
-mod error;
+pub mod error;
 mod jobs;
 mod origin;
 mod page;
-mod paths;
+pub mod paths;
 pub(crate) mod prepare;
 mod queue;
 mod replan;

@@ -7,8 +7,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-pub use super::serial_endpoint::FlowControl;
-pub(crate) use super::serial_endpoint::{SerialEndpoint, SerialEndpointError};
+pub use super::serial_endpoint::{FlowControl, SerialEndpoint, SerialEndpointError};
 
 /// How a network link reaches its peer.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

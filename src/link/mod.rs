@@ -15,7 +15,7 @@ pub mod convert;
 pub mod download;
 mod driver;
 mod endpoint;
-mod error;
+pub mod error;
 pub mod fence_upload;
 mod flight_state;
 mod framing;
@@ -32,11 +32,11 @@ pub mod serial;
 mod serial_endpoint;
 mod signing;
 pub mod sim;
-mod snapshot;
+pub mod snapshot;
 pub mod terrain_server;
 mod udp;
 mod udp_routes;
-mod upload;
+pub mod upload;
 mod upload_verify;
 mod vehicle;
 pub mod verify;
@@ -45,12 +45,15 @@ pub mod verify;
 mod testutil;
 
 pub use driver::{Link, LinkConfig};
-pub use endpoint::{Endpoint, EndpointError, FlowControl, NetEndpoint, Transport};
+pub use endpoint::{
+    Endpoint, EndpointError, FlowControl, NetEndpoint, SerialEndpoint, SerialEndpointError,
+    Transport,
+};
 pub use error::{LinkError, TransferError};
 pub use flight_state::FlightState;
 pub use list::MissionList;
 pub use machine::{Peers, Progress, TransferConfig};
 pub use ops::HomeItem;
-pub use signing::SigningKey;
+pub use signing::{KeyError, SigningKey};
 pub use vehicle::{Identity, Vehicle, VehicleSelect};
 pub use verify::CompareRules;

@@ -42,26 +42,24 @@ pub mod flight_time;
 pub mod import;
 mod item;
 pub mod list_size;
-pub(crate) mod nesting;
+pub mod nesting;
 pub mod pipeline;
 pub(crate) mod profile;
 pub mod px4;
 pub mod replan;
-pub(crate) mod slope;
-pub(crate) mod validate;
+pub mod slope;
+pub mod validate;
 pub mod waypoints;
 
 pub(crate) use build::{alt_up_f32, round_e7};
-pub use build::{build, BuiltMission};
-#[cfg(test)]
-use config::AltitudeConfig;
+pub use build::{build, BuiltMission, Waypoint, WaypointCounts};
 pub use config::{
-    AltitudeMode, CellRef, Finish, MissionFile, NoFlyZone, Place, Smoothing,
-    DEFAULT_TERRAIN_MARGIN_M, MAX_CLEARANCE_M, MAX_FENCE_MARGIN_M,
+    AltitudeConfig, AltitudeMode, CellRef, Finish, MissionConfigError, MissionFile, NoFlyZone,
+    Place, Smoothing, DEFAULT_TERRAIN_MARGIN_M, MAX_CLEARANCE_M, MAX_FENCE_MARGIN_M,
 };
 pub(crate) use config::{
-    CircleConfig, FenceConfig, InFlight, MissionConfigError, ProfileKind, LAND_ALT_LOW_M,
-    MAX_FENCE_RADIUS_M, MAX_FENCE_VERTICES, MAX_RALLY_POINTS,
+    CircleConfig, FenceConfig, InFlight, ProfileKind, LAND_ALT_LOW_M, MAX_FENCE_RADIUS_M,
+    MAX_FENCE_VERTICES, MAX_RALLY_POINTS,
 };
 pub use error::MissionError;
 pub use item::{Command, Frame, MissionItem};

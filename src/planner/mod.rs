@@ -12,7 +12,7 @@ mod adaptive;
 mod ant;
 pub mod astar;
 pub(crate) mod budget;
-mod colony;
+pub mod colony;
 pub(crate) mod corridor;
 mod error;
 mod heuristic;
@@ -33,10 +33,10 @@ pub use error::PlanError;
 pub(crate) use params::DEFAULT_STALL_ITERATIONS;
 pub use params::{Algorithm, ParamError, PlannerConfig, StartPath};
 pub use problem::Problem;
-use result::IterationStats;
-pub use result::PlanResult;
+pub use result::{IterationStats, PlanResult};
 
 use crate::terrain::{Cell, Grid};
+pub use budget::Stopped;
 
 /// One plan: [`Problem::new`], then [`Problem::plan`] within `budget` (for a caller that neither
 /// plans the problem again nor compares with the optimum).

@@ -34,9 +34,7 @@ use tokio::task::JoinHandle;
 pub use fly::FlyConfig;
 pub(crate) use loss::Loss;
 pub use loss::LossStats;
-#[cfg(test)]
-pub(crate) use mission_server::MissionServerConfig;
-pub use mission_server::MissionStats;
+pub use mission_server::{MissionServerConfig, MissionStats};
 pub use personality::Personality;
 pub use store::{home_item, HomePosition, List, MissionStore};
 pub(crate) use vehicle::SimVehicle;

@@ -27,7 +27,7 @@
 
 pub mod check;
 pub mod geometry;
-pub(crate) mod px4;
+pub mod px4;
 
 use serde::Serialize;
 
