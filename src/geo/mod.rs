@@ -5,7 +5,8 @@
 //! * [`enu`]: local east-north-up tangent frames (the frame of [`Georef::LocalTangent`] grids);
 //! * [`utm`]: Universal Transverse Mercator (Krüger series), the frame of [`Georef::Utm`] grids;
 //! * [`LatLonBox`]: an area in degrees, and the one way to grow it by metres;
-//! * `convert`: [`Georef::to_latlon`], [`Georef::to_cell_coords`], [`Georef::cell_size_m`].
+//! * `convert`: [`Georef::to_latlon`], [`Georef::to_cell_coords`] (a cell's ground size is
+//!   [`crate::terrain::Grid::cell_size_m`]).
 //!
 //! All of it is pure arithmetic on `f64`: degrees for angles in public APIs, metres for lengths.
 

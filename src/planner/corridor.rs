@@ -22,7 +22,7 @@ use crate::planner::{IterationStats, PlanError, Problem};
 use crate::terrain::{Cell, Grid};
 
 /// Grids of at least this many cells (about 320 × 320) plan by corridor segments.
-const CORRIDOR_MIN_CELLS: usize = 100_000;
+pub(crate) const CORRIDOR_MIN_CELLS: usize = 100_000;
 /// Guide-path cells per segment.
 const SEGMENT_CELLS: usize = 64;
 /// Cells added around a segment's bounding box: room for the colony to leave the guide.

@@ -2,7 +2,7 @@
 //!
 //! * [`map`] draws a mission: the terrain as a shaded colour map with an elevation colour bar and a
 //!   distance scale bar, obstacles, start and goal, one path per algorithm with a legend, and the
-//!   mission's numbered waypoints ([`map_svg`], [`mission_svg`]).
+//!   mission's numbered waypoints ([`map_svg`]).
 //! * [`profile`] draws a mission's elevation profile: terrain under the path, the band, the altitude
 //!   flown ([`profile_svg`] of an [`ElevationProfile`]).
 //! * [`convergence`] draws the paper's convergence figures (Figures 6-9 and 11-14) from

@@ -185,7 +185,9 @@ impl Grid {
         )
     }
     /// Approximate ground size of a cell as (east-west, north-south) metres, evaluated at the grid's
-    /// middle row (see [`Georef::cell_size_m`]); `None` without a georeference.
+    /// middle row, in metres on the ground (UTM grids: the cell size over the point scale factor;
+    /// geographic grids: the ellipsoid's arc lengths at that row's latitude); `None` without a
+    /// georeference.
     pub fn cell_size_m(&self) -> Option<(f64, f64)> {
         Some(self.georef.as_ref()?.cell_size_at_m(self.rows as f64 / 2.0))
     }
