@@ -101,7 +101,8 @@ pub struct DaemonConfig {
     /// Terrain grids by name → file (YAML or DEM), relative to the config file.
     #[serde(default)]
     pub terrains: BTreeMap<String, PathBuf>,
-    /// The vehicles.
+    /// The vehicles to link to, one link each, opened when the daemon starts; names must be
+    /// unique.
     #[serde(default)]
     pub vehicles: Vec<VehicleEntry>,
     /// Where job records persist, relative to the config file.

@@ -48,7 +48,8 @@ pub enum Phase {
     Clear,
 }
 
-/// Options of [`upload`].
+/// How [`upload`] uploads: its timeouts and retries, whether it reads the mission back and by
+/// which rules it compares, and whether home goes too.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct UploadOptions {
     /// Timeouts and retries.

@@ -44,7 +44,7 @@ impl ParamOp {
 /// What the vehicle reported for one parameter.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ParamReport {
-    /// The name.
+    /// The parameter's id as in PARAM_SET/PARAM_VALUE (at most 16 characters, e.g. `FENCE_ENABLE`).
     pub name: String,
     /// The value asked for (`None` for a read).
     requested: Option<f32>,

@@ -105,7 +105,7 @@ pub struct ReplanReport {
     pub steps: Vec<StepRecord>,
     /// The fix the commit point was chosen from.
     pub fix: Fix,
-    /// The commit point.
+    /// Where on its leg the vehicle stops for the new mission, chosen from `fix`.
     pub commit: CommitPoint,
     /// The upload and its readback.
     pub upload: UploadReport,

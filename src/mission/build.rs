@@ -53,7 +53,7 @@ pub struct WaypointCounts {
 pub struct Waypoint {
     /// The item that flies to it (the take-off for the start).
     pub seq: u16,
-    /// Its cell.
+    /// The path's grid cell it stands for (`position` is this cell's centre).
     pub cell: Cell,
     /// Its position (cell centre, rounded to 1e-7°).
     pub position: LatLon,

@@ -78,7 +78,7 @@ pub struct MissionItem {
     pub seq: u16,
     /// Coordinate frame of `lat_deg`/`lon_deg`/`alt_m`.
     pub frame: Frame,
-    /// The command.
+    /// The MAV_CMD the vehicle executes at this item (waypoint, take-off, land, ...).
     pub command: Command,
     /// Whether this is the current item (the WPL "current" column; true for home).
     pub current: bool,

@@ -61,9 +61,9 @@ pub enum PipelineError {
 pub struct PreparedMission {
     /// The terrain with every obstacle of the mission applied.
     pub grid: Grid,
-    /// The start cell.
+    /// The cell of the mission's `start`, not an obstacle.
     pub start: Cell,
-    /// The goal cell.
+    /// The cell of the mission's `goal`, not an obstacle.
     pub goal: Cell,
     /// Cells that became obstacles because of `max_altitude_m`.
     pub ceiling_obstacles: usize,

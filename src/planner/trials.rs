@@ -11,19 +11,19 @@ use crate::planner::{Algorithm, Budget, PlanError, PlanResult, Problem};
 /// The statistics of one algorithm over all runs.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrialSummary {
-    /// The algorithm.
+    /// The algorithm every run planned with.
     pub algorithm: Algorithm,
     /// Number of runs (seeds 1..=runs).
     pub(crate) runs: usize,
     /// The best run: shortest path, ties broken by the lower index S.
     pub best_seed: u64,
-    /// Its length in cells.
+    /// Its path length in cells: orthogonal step 1, diagonal √2.
     pub best_length_cells: f64,
     /// Its height standard deviation F, metres.
     pub best_height_sd_m: f64,
     /// Its turns T.
     pub best_turns: usize,
-    /// Its index S.
+    /// Its index S = X·L + Y·F + Z·T, Eq. (7) (lower is better).
     pub best_index: f64,
     /// The iteration at which that run found it.
     pub best_iteration: usize,

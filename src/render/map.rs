@@ -48,7 +48,7 @@ impl PathLayer {
 pub struct WaypointMark {
     /// The mission item sequence number that flies to it (what a ground station shows).
     pub seq: u16,
-    /// Its cell.
+    /// The grid cell the number is drawn on.
     pub cell: Cell,
 }
 
@@ -59,9 +59,9 @@ pub struct MapScene<'a> {
     pub title: String,
     /// The terrain, obstacles included.
     pub grid: &'a Grid,
-    /// The start cell.
+    /// The cell marked as the start.
     pub start: Cell,
-    /// The goal cell.
+    /// The cell marked as the goal.
     pub goal: Cell,
     /// The paths, drawn in this order (the first one widest, underneath).
     pub paths: Vec<PathLayer>,

@@ -161,7 +161,7 @@ pub struct VehicleConfig {
     pub system: u8,
     /// Component id (1, MAV_COMP_ID_AUTOPILOT1).
     pub component: u8,
-    /// Heartbeat period.
+    /// Time between the vehicle's HEARTBEATs (1 s by default, as SITL).
     pub heartbeat_period: Duration,
     /// The mission protocol's settings.
     pub mission: MissionServerConfig,

@@ -83,17 +83,18 @@ pub struct FenceZone {
     pub(crate) name: String,
     /// Inclusion (stay inside) or exclusion (stay outside).
     pub(crate) inclusion: bool,
-    /// Its shape.
+    /// Where the zone lies: a polygon's vertices or a circle's centre and radius.
     #[serde(flatten)]
     pub shape: FenceShape,
 }
 
-/// A rally point.
+/// A place the vehicle may return to instead of home (the mission's `rally:`, MAVLink's rally
+/// list).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RallyPoint {
     /// A name for messages (`rally[i]` when the file gives none).
     pub(crate) name: String,
-    /// Its position.
+    /// Its latitude and longitude, WGS84 degrees.
     pub position: LatLon,
     /// Altitude above home, metres.
     pub(crate) alt_m: f64,

@@ -72,7 +72,8 @@ pub(crate) struct Leg {
     pub(crate) then: Vec<(LatLon, f64)>,
 }
 
-/// The commit point.
+/// The commit point C: where on the current leg the vehicle stops while the new mission is
+/// planned, uploaded and read back (see the module documentation).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CommitPoint {
     /// Where.
