@@ -62,6 +62,12 @@ pub fn load_mission(path: &Path) -> anyhow::Result<LoadedMission> {
             "terrain above the ceiling became obstacles"
         );
     }
+    if prepared.band_obstacles > 0 {
+        tracing::info!(
+            cells = prepared.band_obstacles,
+            "feet of cliffs taller than the band became obstacles"
+        );
+    }
     for (zone, cells) in &prepared.no_fly_obstacles {
         tracing::info!(zone = %zone, cells, "no-fly zone rasterised");
     }

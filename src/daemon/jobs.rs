@@ -19,7 +19,7 @@ use crate::mission::MissionItem;
 /// Where a job is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum JobState {
+pub(crate) enum JobState {
     /// Accepted; waiting for the planner or for the vehicle.
     Queued,
     /// The planner runs.
@@ -44,7 +44,7 @@ pub enum JobState {
 
 impl JobState {
     /// Whether the job has ended.
-    pub fn is_final(self) -> bool {
+    pub(crate) fn is_final(self) -> bool {
         matches!(
             self,
             JobState::Done | JobState::Failed | JobState::Interrupted | JobState::Cancelled
@@ -55,7 +55,7 @@ impl JobState {
 /// Where a job came from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", tag = "kind")]
-pub enum JobSource {
+pub(crate) enum JobSource {
     /// `POST /missions`.
     Api,
     /// `POST /vehicles/{name}/replan`: an in-flight re-plan of the vehicle's mission.
@@ -72,27 +72,27 @@ pub enum JobSource {
 
 /// A mission item as job records store it (NaN params, "unused", become `null`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct ItemRecord {
+pub(crate) struct ItemRecord {
     /// Position in the mission; 0 = home.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// MAV_FRAME.
-    pub frame: u8,
+    pub(crate) frame: u8,
     /// MAV_CMD.
-    pub command: u16,
+    command: u16,
     /// The command's name.
-    pub command_name: String,
+    command_name: String,
     /// Whether it is the current item.
-    pub current: bool,
+    pub(crate) current: bool,
     /// Autocontinue.
-    pub autocontinue: bool,
+    autocontinue: bool,
     /// Params 1-4; `null` for NaN.
-    pub params: [Option<f32>; 4],
+    pub(crate) params: [Option<f32>; 4],
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude, metres in `frame`.
-    pub alt_m: f32,
+    pub(crate) alt_m: f32,
 }
 
 impl From<&MissionItem> for ItemRecord {
@@ -114,60 +114,60 @@ impl From<&MissionItem> for ItemRecord {
 
 /// Transfer progress.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct TransferProgress {
+pub(crate) struct TransferProgress {
     /// Items sent (uploading) or read back (verifying).
-    pub done: usize,
+    pub(crate) done: usize,
     /// Items in the transfer.
-    pub total: usize,
+    pub(crate) total: usize,
     /// Messages sent again so far.
-    pub retries: u32,
+    pub(crate) retries: u32,
 }
 
 /// The verified readback.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct Readback {
+pub(crate) struct Readback {
     /// Items read back and compared (all of them matched).
-    pub items: usize,
+    pub(crate) items: usize,
     /// The comparison rules, in words.
-    pub rules: String,
+    rules: String,
     /// Params not compared (ArduPilot stores some commands in its own format).
-    pub params_not_compared: usize,
+    params_not_compared: usize,
     /// Whether the vehicle's final MISSION_ACK arrived.
-    pub acknowledged: bool,
+    pub(crate) acknowledged: bool,
     /// Retries of the whole transfer.
-    pub retries: u32,
+    pub(crate) retries: u32,
     /// Upload time, seconds.
-    pub upload_s: f64,
+    upload_s: f64,
     /// Readback time, seconds.
-    pub verify_s: f64,
+    verify_s: f64,
     /// Fence items uploaded and verified after the mission (`None`: the mission has no fence).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fence_items: Option<usize>,
+    pub(crate) fence_items: Option<usize>,
     /// Rally points uploaded and verified after the mission (`None`: it has none).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub rally_points: Option<usize>,
+    rally_points: Option<usize>,
     /// FENCE_* parameters set for `fence: {enable: true}`, as `NAME=value`, each confirmed.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub fence_params: Vec<String>,
+    fence_params: Vec<String>,
     /// The in-flight sequence's steps (`in_flight: replace` on an armed vehicle), each as
     /// `step`, `took_s` and `note`; empty for an ordinary upload.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub in_flight_steps: Vec<crate::link::inflight::StepRecord>,
+    in_flight_steps: Vec<crate::link::inflight::StepRecord>,
     /// What the autopilot will fly other than planned, read from its parameters right before
     /// the upload (legs steeper than it climbs or descends at its cruise speed, which it flies
     /// slower); empty when nothing.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub vehicle_warnings: Vec<String>,
+    vehicle_warnings: Vec<String>,
     /// The vehicle's mission checksum, the same at upload and readback (PX4; `None`: the
     /// vehicle reports none, as ArduPilot).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub mission_checksum: Option<u32>,
+    mission_checksum: Option<u32>,
 }
 
 impl Readback {
     /// What a verified upload's report says (`None` when it was not read back), with the fence
     /// and rally points uploaded after it and the vehicle's preflight warnings.
-    pub fn of(
+    pub(crate) fn of(
         report: &crate::link::ops::UploadReport,
         fenced: Option<&crate::link::fence_upload::FenceUploadReport>,
         vehicle_warnings: Vec<String>,
@@ -200,75 +200,75 @@ impl Readback {
 
 /// One job.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct JobRecord {
+pub(crate) struct JobRecord {
     /// Its id.
-    pub id: String,
+    pub(crate) id: String,
     /// The mission's name.
-    pub mission: String,
+    pub(crate) mission: String,
     /// The vehicle it goes to.
-    pub vehicle: String,
+    pub(crate) vehicle: String,
     /// Where it came from.
-    pub source: JobSource,
+    pub(crate) source: JobSource,
     /// Its state.
-    pub state: JobState,
+    pub(crate) state: JobState,
     /// While `queued` for a planning slot: its place in line, 1 = next (see [`super::queue`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub queue_position: Option<usize>,
+    pub(crate) queue_position: Option<usize>,
     /// Why it failed, was cancelled or interrupted.
-    pub reason: Option<String>,
+    pub(crate) reason: Option<String>,
     /// When it was accepted, Unix seconds.
-    pub created_unix_s: f64,
+    pub(crate) created_unix_s: f64,
     /// When it last changed, Unix seconds.
-    pub updated_unix_s: f64,
+    pub(crate) updated_unix_s: f64,
     /// The plan, once planned.
-    pub plan: Option<PlanSummary>,
+    pub(crate) plan: Option<PlanSummary>,
     /// The items, once built.
-    pub items: Vec<ItemRecord>,
+    pub(crate) items: Vec<ItemRecord>,
     /// The transfer's progress.
-    pub progress: Option<TransferProgress>,
+    pub(crate) progress: Option<TransferProgress>,
     /// The readback, once verified.
-    pub readback: Option<Readback>,
+    pub(crate) readback: Option<Readback>,
     /// What the map needs (`GET /missions/{id}/map.svg`), once planned; absent in older records.
     #[serde(default)]
-    pub map: Option<super::page::JobMap>,
+    pub(crate) map: Option<super::page::JobMap>,
     /// An in-flight re-plan's steps as they are done (`step`, `took_s`, `note`).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub steps: Vec<crate::link::inflight::StepRecord>,
+    pub(crate) steps: Vec<crate::link::inflight::StepRecord>,
 }
 
 /// A job in `GET /missions`: the record without its items.
 #[derive(Debug, Clone, Serialize)]
-pub struct JobSummary {
+pub(crate) struct JobSummary {
     /// Its id.
-    pub id: String,
+    pub(crate) id: String,
     /// The mission's name.
-    pub mission: String,
+    pub(crate) mission: String,
     /// The vehicle.
-    pub vehicle: String,
+    pub(crate) vehicle: String,
     /// Its state.
-    pub state: JobState,
+    pub(crate) state: JobState,
     /// While `queued` for a planning slot: its place in line, 1 = next.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub queue_position: Option<usize>,
+    pub(crate) queue_position: Option<usize>,
     /// Why it failed.
-    pub reason: Option<String>,
+    pub(crate) reason: Option<String>,
     /// When it was accepted, Unix seconds.
-    pub created_unix_s: f64,
+    pub(crate) created_unix_s: f64,
     /// Mission items.
-    pub items: usize,
+    pub(crate) items: usize,
     /// The planned path's length, metres, once planned.
-    pub length_m: Option<f64>,
+    pub(crate) length_m: Option<f64>,
     /// Total climb, metres, once planned.
-    pub climb_m: Option<f64>,
+    pub(crate) climb_m: Option<f64>,
     /// Flight time, seconds, once planned.
-    pub flight_time_s: Option<f64>,
+    pub(crate) flight_time_s: Option<f64>,
     /// An in-flight re-plan's steps so far, as `step took_s`.
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub steps: Vec<String>,
+    pub(crate) steps: Vec<String>,
 }
 
 /// Seconds since the Unix epoch.
-pub fn unix_now() -> f64 {
+pub(crate) fn unix_now() -> f64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map(|d| d.as_secs_f64())
@@ -277,7 +277,7 @@ pub fn unix_now() -> f64 {
 
 /// Creates and removes a file in `dir`: whether the daemon can save records there (a folder
 /// can be listed and still refuse new files: permissions, a read-only mount).
-pub fn probe_writable(dir: &Path) -> std::io::Result<()> {
+fn probe_writable(dir: &Path) -> std::io::Result<()> {
     let probe = dir.join(format!(".write-probe-{}", std::process::id()));
     std::fs::File::create(&probe)?.write_all(b"probe")?;
     std::fs::remove_file(&probe)
@@ -292,7 +292,7 @@ struct Unsaved {
 
 /// The job records.
 #[derive(Debug)]
-pub struct Jobs {
+pub(crate) struct Jobs {
     dir: PathBuf,
     records: Mutex<BTreeMap<String, JobRecord>>,
     counter: AtomicU64,
@@ -302,7 +302,7 @@ pub struct Jobs {
 impl Jobs {
     /// Opens (creating) `state_dir/jobs`, loads every record and marks the unfinished ones
     /// interrupted. Unreadable records are logged and skipped (renamed `*.bad`), not fatal.
-    pub fn open(state_dir: &Path) -> Result<Jobs, DaemonError> {
+    pub(crate) fn open(state_dir: &Path) -> Result<Jobs, DaemonError> {
         let dir = state_dir.join("jobs");
         let folder = |source| DaemonError::Folder {
             path: dir.clone(),
@@ -399,7 +399,7 @@ impl Jobs {
 
     /// Checks that the state folder takes files and writes again every record whose last save
     /// failed. The daemon calls it every second.
-    pub fn retry_unsaved(&self) {
+    pub(crate) fn retry_unsaved(&self) {
         if let Err(e) = super::off_the_runtime(|| probe_writable(&self.dir)) {
             self.unsaved().error = Some(format!(
                 "the state folder {} is not writable: {e}",
@@ -425,17 +425,17 @@ impl Jobs {
 
     /// Why job records cannot be saved, while they cannot (the last write or probe failed);
     /// `None` when every record is on disk.
-    pub fn store_problem(&self) -> Option<String> {
+    pub(crate) fn store_problem(&self) -> Option<String> {
         self.unsaved().error.clone()
     }
 
     /// Whether job `id`'s latest state is only in memory (its last save failed).
-    pub fn is_unsaved(&self, id: &str) -> bool {
+    pub(crate) fn is_unsaved(&self, id: &str) -> bool {
         self.unsaved().ids.contains(id)
     }
 
     /// Creates a queued job and saves it.
-    pub fn create(&self, mission: String, vehicle: String, source: JobSource) -> JobRecord {
+    pub(crate) fn create(&self, mission: String, vehicle: String, source: JobSource) -> JobRecord {
         let now = unix_now();
         let n = self.counter.fetch_add(1, Ordering::Relaxed);
         // Sortable by creation and unique across restarts (milliseconds + a counter).
@@ -465,7 +465,7 @@ impl Jobs {
 
     /// Changes a job and saves it when its state, plan or readback changed (progress alone is
     /// kept in memory: it changes on every item). Returns the record after the change.
-    pub fn update(&self, id: &str, f: impl FnOnce(&mut JobRecord)) -> Option<JobRecord> {
+    pub(crate) fn update(&self, id: &str, f: impl FnOnce(&mut JobRecord)) -> Option<JobRecord> {
         let mut map = self.lock();
         let r = map.get_mut(id)?;
         let before = (
@@ -494,12 +494,12 @@ impl Jobs {
     }
 
     /// One job.
-    pub fn get(&self, id: &str) -> Option<JobRecord> {
+    pub(crate) fn get(&self, id: &str) -> Option<JobRecord> {
         self.lock().get(id).cloned()
     }
 
     /// Every job, oldest first.
-    pub fn list(&self) -> Vec<JobSummary> {
+    pub(crate) fn list(&self) -> Vec<JobSummary> {
         let mut v: Vec<JobSummary> = self
             .lock()
             .values()

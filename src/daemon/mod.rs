@@ -16,22 +16,22 @@
 //! cancels a transfer in flight (MISSION_ACK OPERATION_CANCELLED, job `cancelled`) and waits for
 //! every task (a [`TaskTracker`]) at most [`SHUTDOWN_WAIT`].
 
-pub mod api;
+mod api;
 pub mod client;
-pub mod config;
+mod config;
 pub mod error;
-pub mod jobs;
-pub mod origin;
-pub mod page;
+mod jobs;
+mod origin;
+mod page;
 pub mod paths;
-pub mod prepare;
-pub mod queue;
-pub mod replan;
-pub mod runner;
-pub mod serve;
-pub mod terrains;
-pub mod vehicle;
-pub mod watch;
+pub(crate) mod prepare;
+mod queue;
+mod replan;
+mod runner;
+pub(crate) mod serve;
+mod terrains;
+pub(crate) mod vehicle;
+pub(crate) mod watch;
 
 use std::collections::BTreeMap;
 use std::net::SocketAddr;
@@ -44,7 +44,6 @@ use tokio_util::task::TaskTracker;
 
 pub use config::{DaemonConfig, LogFormat, VehicleEntry};
 pub use error::DaemonError;
-pub use jobs::{JobRecord, JobState};
 
 use crate::link::{Endpoint, SigningKey};
 use jobs::Jobs;
@@ -52,27 +51,27 @@ use terrains::Terrains;
 use vehicle::{VehicleHandle, VehicleSettings};
 
 /// The longest the daemon waits for its tasks after the shutdown is asked.
-pub const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
+const SHUTDOWN_WAIT: Duration = Duration::from_secs(4);
 
 /// What every task of the daemon shares.
 #[derive(Debug)]
-pub struct Shared {
+pub(crate) struct Shared {
     /// The configuration, paths resolved.
-    pub config: DaemonConfig,
+    pub(crate) config: DaemonConfig,
     /// The folders a submitted mission's files may be in.
-    pub roots: paths::Roots,
+    pub(crate) roots: paths::Roots,
     /// The terrains.
-    pub terrains: Arc<Terrains>,
+    terrains: Arc<Terrains>,
     /// The job records.
-    pub jobs: Arc<Jobs>,
+    jobs: Arc<Jobs>,
     /// The planning slots ([`queue`]).
-    pub planning: Arc<queue::PlanQueue>,
+    pub(crate) planning: Arc<queue::PlanQueue>,
     /// The vehicles by name.
-    pub vehicles: BTreeMap<String, VehicleHandle>,
+    vehicles: BTreeMap<String, VehicleHandle>,
     /// Cancelled at shutdown.
-    pub shutdown: CancellationToken,
+    shutdown: CancellationToken,
     /// Every task the daemon spawned.
-    pub tracker: TaskTracker,
+    tracker: TaskTracker,
 }
 
 /// A running daemon.
@@ -95,12 +94,6 @@ impl Daemon {
             Err(e) => Err(DaemonError::Server(std::io::Error::other(e.to_string()))),
         }
     }
-}
-
-/// Runs the daemon until `shutdown` is cancelled. `config` must have its paths resolved
-/// ([`DaemonConfig::resolve_paths`]).
-pub async fn run(config: DaemonConfig, shutdown: CancellationToken) -> Result<(), DaemonError> {
-    start(config, shutdown).await?.wait().await
 }
 
 /// Starts the daemon: validates the configuration, loads terrains and signing keys, opens the
@@ -232,7 +225,7 @@ async fn every_second(shared: Arc<Shared>, work: impl Fn(&Shared) + Send + Sync 
 /// Runs blocking work `f` (planning, a file written and synced) from async code: under
 /// [`tokio::task::block_in_place`] on a multi-thread runtime (the daemon's: the worker's other
 /// tasks move to another worker meanwhile), as it is anywhere else.
-pub(crate) fn off_the_runtime<R>(f: impl FnOnce() -> R) -> R {
+fn off_the_runtime<R>(f: impl FnOnce() -> R) -> R {
     use tokio::runtime::{Handle, RuntimeFlavor};
     match Handle::try_current().map(|h| h.runtime_flavor()) {
         Ok(RuntimeFlavor::MultiThread) => tokio::task::block_in_place(f),

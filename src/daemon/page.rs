@@ -31,16 +31,16 @@ use crate::render::{
 use crate::terrain::{Cell, Grid};
 
 /// Width of the map SVG, pixels (the `antplan render` default).
-pub const MAP_WIDTH_PX: u32 = 800;
+const MAP_WIDTH_PX: u32 = 800;
 /// Height of the map SVG, pixels (the `antplan render` default).
-pub const MAP_HEIGHT_PX: u32 = 760;
+const MAP_HEIGHT_PX: u32 = 760;
 /// Height of the profile SVG, pixels (the `antplan render --profile` default).
-pub const PROFILE_HEIGHT_PX: u32 = 440;
+const PROFILE_HEIGHT_PX: u32 = 440;
 
 /// The terrain a job was planned on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase", tag = "kind")]
-pub enum TerrainRef {
+pub(crate) enum TerrainRef {
     /// A terrain of the daemon's configuration, by name.
     Named {
         /// Its name.
@@ -58,40 +58,40 @@ pub enum TerrainRef {
 
 /// A numbered waypoint of a job's mission.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct WaypointCell {
+pub(crate) struct WaypointCell {
     /// The mission item that flies to it.
-    pub seq: u16,
+    pub(crate) seq: u16,
     /// Its cell `[row, col]`.
-    pub cell: [usize; 2],
+    pub(crate) cell: [usize; 2],
 }
 
 /// The planned path and what the mission added to the terrain: all a map needs besides the grid.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlannedPath {
+pub(crate) struct PlannedPath {
     /// The planner that made the path.
-    pub algorithm: Algorithm,
+    pub(crate) algorithm: Algorithm,
     /// The path's cells `[row, col]`, start first.
-    pub path: Vec<[usize; 2]>,
+    pub(crate) path: Vec<[usize; 2]>,
     /// Length in cells (diagonal steps count √2).
-    pub length_cells: f64,
+    pub(crate) length_cells: f64,
     /// Length over the grid, metres.
-    pub length_m: f64,
+    pub(crate) length_m: f64,
     /// Direction changes along the path.
-    pub turns: usize,
+    pub(crate) turns: usize,
     /// The mission's waypoints.
-    pub waypoints: Vec<WaypointCell>,
+    pub(crate) waypoints: Vec<WaypointCell>,
     /// Cells the mission's ceiling and no-fly zones turned into obstacles, as runs
     /// `[first row-major index, count]` (compact for the large regions a ceiling makes).
-    pub added_obstacles: Vec<[usize; 2]>,
+    pub(crate) added_obstacles: Vec<[usize; 2]>,
     /// Runs past [`super::prepare::MAX_RECORDED_RUNS`], counted but not kept (nor drawn).
     #[serde(default, skip_serializing_if = "is_zero")]
-    pub added_obstacles_omitted: usize,
+    pub(crate) added_obstacles_omitted: usize,
     /// The elevation profile (`GET /missions/{id}/profile.svg`); absent in older records.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub profile: Option<ElevationProfile>,
+    pub(crate) profile: Option<ElevationProfile>,
     /// The geofence and rally points, drawn on the map; absent without them (and in older records).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fence: Option<crate::render::FenceLayer>,
+    pub(crate) fence: Option<crate::render::FenceLayer>,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -100,16 +100,16 @@ fn is_zero(n: &usize) -> bool {
 
 /// What a job's record keeps to redraw its map.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct JobMap {
+pub(crate) struct JobMap {
     /// The terrain.
-    pub terrain: TerrainRef,
+    pub(crate) terrain: TerrainRef,
     /// The path and the mission's obstacles.
     #[serde(flatten)]
-    pub planned: PlannedPath,
+    pub(crate) planned: PlannedPath,
 }
 
 /// Runs `[first index, count]` of the cells blocked in `after` but not in `before` (same length).
-pub fn added_obstacle_runs(before: &[bool], after: &[bool]) -> Vec<[usize; 2]> {
+pub(crate) fn added_obstacle_runs(before: &[bool], after: &[bool]) -> Vec<[usize; 2]> {
     let mut runs: Vec<[usize; 2]> = Vec::new();
     for (i, (b, a)) in before.iter().zip(after).enumerate() {
         if *a && !*b {
@@ -124,7 +124,7 @@ pub fn added_obstacle_runs(before: &[bool], after: &[bool]) -> Vec<[usize; 2]> {
 
 /// Why a job has no map.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-pub enum MapError {
+enum MapError {
     /// No such job.
     #[error("no job `{0}`")]
     UnknownJob(String),
@@ -172,7 +172,7 @@ fn cell(c: [usize; 2]) -> Cell {
 }
 
 /// Draws a job's map over `grid` (the terrain as configured, before the mission's obstacles).
-pub fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<String, MapError> {
+fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<String, MapError> {
     let id = record.id.clone();
     let not_planned = || MapError::NotPlanned {
         id: id.clone(),
@@ -233,7 +233,7 @@ pub fn draw_job_map(record: &JobRecord, map: &JobMap, mut grid: Grid) -> Result<
 }
 
 /// A job's map as SVG: finds the record and its terrain (loading a file terrain: blocking).
-pub fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
+fn job_map_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     let record = sh
         .jobs
         .get(id)
@@ -275,7 +275,7 @@ fn not_planned(id: &str, record: &JobRecord) -> MapError {
 }
 
 /// A job's elevation profile as SVG, drawn from its record alone.
-pub fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
+fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
     let record = sh
         .jobs
         .get(id)
@@ -294,12 +294,15 @@ pub fn job_profile_svg(sh: &Shared, id: &str) -> Result<String, MapError> {
 }
 
 /// `GET /missions/{id}/map.svg`.
-pub async fn map_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
+pub(crate) async fn map_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
     svg_answer(tokio::task::spawn_blocking(move || job_map_svg(&sh, &id)).await)
 }
 
 /// `GET /missions/{id}/profile.svg`.
-pub async fn profile_handler(State(sh): State<Arc<Shared>>, Path(id): Path<String>) -> Response {
+pub(crate) async fn profile_handler(
+    State(sh): State<Arc<Shared>>,
+    Path(id): Path<String>,
+) -> Response {
     svg_answer(tokio::task::spawn_blocking(move || job_profile_svg(&sh, &id)).await)
 }
 
@@ -329,10 +332,10 @@ fn svg_answer(answer: Result<Result<String, MapError>, tokio::task::JoinError>) 
 }
 
 /// The status page's document.
-pub const PAGE_HTML: &str = include_str!("page.html");
+const PAGE_HTML: &str = include_str!("page.html");
 
 /// `GET /`.
-pub async fn page_handler() -> Response {
+pub(crate) async fn page_handler() -> Response {
     (
         [
             (header::CACHE_CONTROL, "no-store"),

@@ -13,71 +13,71 @@ use crate::terrain::Grid;
 
 /// What the planner and the builder made of a mission, as the API shows it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PlanSummary {
+pub(crate) struct PlanSummary {
     /// The planner that ran.
-    pub algorithm: String,
+    pub(crate) algorithm: String,
     /// Its seed.
-    pub seed: u64,
+    pub(crate) seed: u64,
     /// Start cell `[row, col]`.
-    pub start: [usize; 2],
+    pub(crate) start: [usize; 2],
     /// Goal cell `[row, col]`.
-    pub goal: [usize; 2],
+    pub(crate) goal: [usize; 2],
     /// Cells of the path.
-    pub cells: usize,
+    pub(crate) cells: usize,
     /// Path length over the terrain, metres.
-    pub length_m: f64,
+    pub(crate) length_m: f64,
     /// Turning points, start and goal included.
-    pub turning_points: usize,
+    pub(crate) turning_points: usize,
     /// Waypoints after smoothing.
-    pub waypoints: usize,
+    pub(crate) waypoints: usize,
     /// Mission items, home included.
-    pub items: usize,
+    pub(crate) items: usize,
     /// The lowest clearance over any leg, metres.
-    pub lowest_clearance_m: Option<f64>,
+    pub(crate) lowest_clearance_m: Option<f64>,
     /// Planning time, milliseconds.
-    pub planning_ms: f64,
+    pub(crate) planning_ms: f64,
     /// The builder's warnings.
-    pub warnings: Vec<String>,
+    pub(crate) warnings: Vec<String>,
     /// Horizontal distance flown, metres (absent in older records).
     #[serde(default)]
-    pub horizontal_m: Option<f64>,
+    pub(crate) horizontal_m: Option<f64>,
     /// Total climb, take-off included, metres.
     #[serde(default)]
-    pub climb_m: Option<f64>,
+    pub(crate) climb_m: Option<f64>,
     /// Total descent, landing included, metres.
     #[serde(default)]
-    pub descent_m: Option<f64>,
+    pub(crate) descent_m: Option<f64>,
     /// Flight time from take-off to touch-down, seconds
     /// ([`crate::mission::flight_time`]).
     #[serde(default)]
-    pub flight_time_s: Option<f64>,
+    pub(crate) flight_time_s: Option<f64>,
     /// Per leg: distance, climb, descent, time.
     #[serde(default)]
-    pub legs: Vec<crate::mission::flight_time::FlightLeg>,
+    pub(crate) legs: Vec<crate::mission::flight_time::FlightLeg>,
 }
 
 /// A planned and built mission.
 #[derive(Debug, Clone)]
-pub struct Prepared {
+pub(crate) struct Prepared {
     /// The summary.
-    pub summary: PlanSummary,
+    pub(crate) summary: PlanSummary,
     /// The items, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
     /// The path and the mission's obstacles, for the job's map.
-    pub planned: super::page::PlannedPath,
+    pub(crate) planned: super::page::PlannedPath,
     /// The terrain the mission was planned over (its heights answer the vehicle's terrain
     /// requests once the mission is uploaded).
-    pub grid: Arc<Grid>,
+    pub(crate) grid: Arc<Grid>,
     /// The mission's fence and rally points, uploaded after it.
-    pub fence: Option<crate::link::fence_upload::FenceToUpload>,
+    pub(crate) fence: Option<crate::link::fence_upload::FenceToUpload>,
     /// The terrain as loaded, without the mission's obstacles (an in-flight re-plan starts from it).
-    pub terrain: Arc<Grid>,
+    pub(crate) terrain: Arc<Grid>,
 }
 
 /// The most runs of added obstacles a job record keeps for its map: a striped terrain under a
 /// ceiling adds a run per stripe and row (500 000 on 1000 x 1000 cells, 22 MB of record), so the
 /// runs past these 4096 (64 KiB) are counted in `added_obstacles_omitted`, not kept.
-pub const MAX_RECORDED_RUNS: usize = 4096;
+const MAX_RECORDED_RUNS: usize = 4096;
 
 /// The runs of cells blocked in `after` but not in `before`, the first [`MAX_RECORDED_RUNS`] of
 /// them, and how many more there are.
@@ -93,7 +93,7 @@ fn recorded_runs(before: &[bool], after: &[bool]) -> (Vec<[usize; 2]>, usize) {
 /// goal, plan, build); the error is the pipeline's, the message the CLI prints. The job
 /// plans over its own copy (the mission adds its obstacles to it) and keeps the shared grid when
 /// the mission added none.
-pub fn prepare(
+pub(crate) fn prepare(
     file: &MissionFile,
     terrain: Arc<Grid>,
     budget: &Budget,
@@ -127,7 +127,7 @@ pub fn prepare(
 
 /// What the API shows of a planned mission (`file` over `terrain`, the grid before the mission's
 /// obstacles): its summary and what its map is redrawn from. A re-plan is shown the same way.
-pub fn describe(
+pub(crate) fn describe(
     file: &MissionFile,
     planned: &pipeline::PlannedMission,
     terrain: &Grid,

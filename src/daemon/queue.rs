@@ -25,7 +25,7 @@ struct State {
 
 /// The planning slots and the jobs waiting for one.
 #[derive(Debug)]
-pub struct PlanQueue {
+pub(crate) struct PlanQueue {
     workers: usize,
     state: Mutex<State>,
     /// Told when a slot frees or the line changes.
@@ -35,7 +35,7 @@ pub struct PlanQueue {
 impl Ticket {
     /// Waits for the slot, first in line first; the job's place stays on its record meanwhile
     /// (cleared once it has the slot). Cancel-safe: a wait dropped leaves the line.
-    pub async fn slot(mut self) -> Slot {
+    pub(crate) async fn slot(mut self) -> Slot {
         let queue = self.queue.clone();
         loop {
             let notified = queue.changed.notified();
@@ -68,7 +68,7 @@ impl Ticket {
 /// A planning slot, held until dropped (move it to the thread that plans, so that a planner given
 /// up on still counts until it really stops).
 #[derive(Debug)]
-pub struct Slot {
+pub(crate) struct Slot {
     queue: Arc<PlanQueue>,
 }
 
@@ -82,7 +82,7 @@ impl Drop for Slot {
 /// A job's place in line, taken when it is submitted ([`PlanQueue::enter`]), so that jobs plan in
 /// the order they were submitted whatever order their tasks start in; it leaves the line when
 /// dropped before it got its slot (the wait was cancelled).
-pub struct Ticket {
+pub(crate) struct Ticket {
     queue: Arc<PlanQueue>,
     jobs: Arc<Jobs>,
     id: String,
@@ -114,7 +114,7 @@ fn renumber(st: &State, jobs: &Jobs, from: usize) {
 
 impl PlanQueue {
     /// A queue with `workers` slots (at least 1).
-    pub fn new(workers: usize) -> Arc<PlanQueue> {
+    pub(crate) fn new(workers: usize) -> Arc<PlanQueue> {
         Arc::new(PlanQueue {
             workers: workers.max(1),
             state: Mutex::new(State::default()),
@@ -127,7 +127,7 @@ impl PlanQueue {
     }
 
     /// Puts job `id` at the end of the line, its place on its record (see [`Ticket::slot`]).
-    pub fn enter(self: &Arc<Self>, jobs: &Arc<Jobs>, id: &str) -> Ticket {
+    pub(crate) fn enter(self: &Arc<Self>, jobs: &Arc<Jobs>, id: &str) -> Ticket {
         let mut st = self.lock();
         st.waiting.push_back(id.to_string());
         let place = st.waiting.len();

@@ -56,11 +56,11 @@ const START_TRIES: u8 = 3;
 const REACHED_KEPT: usize = 256;
 
 /// Called with the transfer's progress.
-pub type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
+type Observer = Box<dyn FnMut(Phase, Progress) + Send>;
 
 /// How an upload ended.
 #[derive(Debug)]
-pub enum UploadResult {
+pub(crate) enum UploadResult {
     /// Uploaded and verified, with the fence and rally points when the mission has them, and
     /// what the autopilot's parameters say it will fly other than planned (preflight warnings).
     Verified(
@@ -95,26 +95,26 @@ fn armed_gate(
 }
 
 /// A mission to upload and verify.
-pub struct Upload {
+pub(crate) struct Upload {
     /// The job, for logs.
-    pub job: String,
+    pub(crate) job: String,
     /// The items, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
     /// Whether an armed vehicle's mission may be replaced.
-    pub in_flight: InFlight,
+    pub(crate) in_flight: InFlight,
     /// The mission's terrain: once verified, the vehicle's TERRAIN_REQUESTs are answered from it
     /// (`None`: no terrain answers after this mission).
-    pub terrain: Option<Arc<Grid>>,
+    pub(crate) terrain: Option<Arc<Grid>>,
     /// The mission's fence and rally points, uploaded and verified after it.
-    pub fence: Option<FenceToUpload>,
+    pub(crate) fence: Option<FenceToUpload>,
     /// The mission as a re-plan would start from it, once verified.
-    pub flown: Option<Box<FlownMission>>,
+    pub(crate) flown: Option<Box<FlownMission>>,
     /// Progress.
-    pub observe: Observer,
+    pub(crate) observe: Observer,
 }
 
 /// What other tasks ask a vehicle task.
-pub enum VehicleCommand {
+pub(crate) enum VehicleCommand {
     /// Upload and verify a mission.
     Upload {
         /// What to upload.
@@ -159,7 +159,7 @@ impl std::fmt::Debug for VehicleCommand {
 /// The state of a vehicle's link.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
-pub enum LinkState {
+pub(crate) enum LinkState {
     /// Opening the link, or no heartbeat yet.
     Connecting,
     /// Heartbeats arrive.
@@ -170,84 +170,84 @@ pub enum LinkState {
 
 /// A position report.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PositionReport {
+pub(crate) struct PositionReport {
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude, metres AMSL.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
     /// Altitude above home, metres.
-    pub relative_alt_m: f64,
+    relative_alt_m: f64,
 }
 
 /// What is known about a vehicle.
 #[derive(Debug, Clone)]
-pub struct VehicleStatus {
+pub(crate) struct VehicleStatus {
     /// Its configured name.
-    pub name: String,
+    pub(crate) name: String,
     /// Its endpoint.
-    pub endpoint: String,
+    pub(crate) endpoint: String,
     /// The link.
-    pub link: LinkState,
+    pub(crate) link: LinkState,
     /// Why the link is not up, when it is not.
-    pub link_error: Option<String>,
+    link_error: Option<String>,
     /// The autopilot, from its heartbeat.
-    pub vehicle: Option<Vehicle>,
+    pub(crate) vehicle: Option<Vehicle>,
     /// The last heartbeat's arrival.
-    pub last_heartbeat: Option<Instant>,
+    last_heartbeat: Option<Instant>,
     /// The last position.
-    pub position: Option<PositionReport>,
+    pub(crate) position: Option<PositionReport>,
     /// MISSION_CURRENT's seq.
-    pub current_item: Option<u16>,
+    current_item: Option<u16>,
     /// MISSION_CURRENT's total (items after home).
-    pub mission_total: Option<u16>,
+    mission_total: Option<u16>,
     /// MISSION_ITEM_REACHED seqs since the last start through the daemon, oldest first (the
     /// last 256).
-    pub items_reached: Vec<u16>,
+    items_reached: Vec<u16>,
     /// The job whose transfer runs now.
-    pub transfer_job: Option<String>,
+    transfer_job: Option<String>,
     /// The terrain the vehicle's TERRAIN_REQUESTs are answered from (the last verified mission's).
-    pub terrain: Option<String>,
+    pub(crate) terrain: Option<String>,
     /// TERRAIN_DATA messages sent from it.
-    pub terrain_data_sent: Arc<AtomicU64>,
+    terrain_data_sent: Arc<AtomicU64>,
 }
 
 /// [`VehicleStatus`] as `GET /vehicles` shows it.
 #[derive(Debug, Clone, Serialize)]
-pub struct VehicleView {
+pub(crate) struct VehicleView {
     /// Name.
-    pub name: String,
+    pub(crate) name: String,
     /// Endpoint.
-    pub endpoint: String,
+    pub(crate) endpoint: String,
     /// Link state.
-    pub link: LinkState,
+    pub(crate) link: LinkState,
     /// Why the link is down.
-    pub link_error: Option<String>,
+    link_error: Option<String>,
     /// The autopilot, in words.
-    pub autopilot: Option<String>,
+    pub(crate) autopilot: Option<String>,
     /// Whether the last heartbeat said armed (`MAV_MODE_FLAG_SAFETY_ARMED`).
-    pub armed: Option<bool>,
+    armed: Option<bool>,
     /// The flight mode of the last heartbeat ("AUTO", "STABILIZE", "AUTO.MISSION").
-    pub mode: Option<String>,
+    mode: Option<String>,
     /// Whether that mode flies the mission (ArduPilot AUTO, PX4 AUTO.MISSION).
-    pub in_auto: Option<bool>,
+    pub(crate) in_auto: Option<bool>,
     /// Seconds since the last heartbeat.
-    pub last_heartbeat_s_ago: Option<f64>,
+    last_heartbeat_s_ago: Option<f64>,
     /// The last position.
-    pub position: Option<PositionReport>,
+    pub(crate) position: Option<PositionReport>,
     /// The item being flown.
-    pub current_item: Option<u16>,
+    current_item: Option<u16>,
     /// Items in the mission after home, as the vehicle reports.
-    pub mission_total: Option<u16>,
+    mission_total: Option<u16>,
     /// Items reached, oldest first.
-    pub items_reached: Vec<u16>,
+    items_reached: Vec<u16>,
     /// The job transferring now.
-    pub transfer_job: Option<String>,
+    transfer_job: Option<String>,
     /// The terrain TERRAIN_REQUESTs are answered from: the last uploaded and verified mission's.
-    pub terrain_answers_from: Option<String>,
+    terrain_answers_from: Option<String>,
     /// TERRAIN_DATA messages sent to the vehicle from it (since the daemon started).
-    pub terrain_data_sent: u64,
+    terrain_data_sent: u64,
 }
 
 impl VehicleStatus {
@@ -270,7 +270,7 @@ impl VehicleStatus {
     }
 
     /// The view for the API.
-    pub fn view(&self) -> VehicleView {
+    pub(crate) fn view(&self) -> VehicleView {
         VehicleView {
             name: self.name.clone(),
             endpoint: self.endpoint.clone(),
@@ -294,17 +294,17 @@ impl VehicleStatus {
 
 /// A vehicle as the rest of the daemon holds it: its status and its command channel.
 #[derive(Debug, Clone)]
-pub struct VehicleHandle {
+pub(crate) struct VehicleHandle {
     /// The status.
-    pub status: Arc<Mutex<VehicleStatus>>,
+    pub(crate) status: Arc<Mutex<VehicleStatus>>,
     /// Commands to its task.
-    pub commands: mpsc::Sender<VehicleCommand>,
+    pub(crate) commands: mpsc::Sender<VehicleCommand>,
 }
 
 impl VehicleHandle {
     /// Queues `cmd` for the vehicle's task; `false` when the task has stopped or `shutdown` came
     /// first (the command was not queued).
-    pub async fn send(&self, cmd: VehicleCommand, shutdown: &CancellationToken) -> bool {
+    pub(crate) async fn send(&self, cmd: VehicleCommand, shutdown: &CancellationToken) -> bool {
         tokio::select! {
             r = self.commands.send(cmd) => r.is_ok(),
             () = shutdown.cancelled() => false,
@@ -312,26 +312,26 @@ impl VehicleHandle {
     }
 
     /// A copy of the status.
-    pub fn view(&self) -> Option<VehicleView> {
+    pub(crate) fn view(&self) -> Option<VehicleView> {
         self.status.lock().ok().map(|s| s.view())
     }
 }
 
 /// What a vehicle task needs.
 #[derive(Debug, Clone)]
-pub struct VehicleSettings {
+pub(crate) struct VehicleSettings {
     /// Configured name.
-    pub name: String,
+    pub(crate) name: String,
     /// Endpoint.
-    pub endpoint: Endpoint,
+    pub(crate) endpoint: Endpoint,
     /// The autopilot's system id.
-    pub target_system: u8,
+    pub(crate) target_system: u8,
     /// Signing key.
-    pub signing: Option<SigningKey>,
+    pub(crate) signing: Option<SigningKey>,
     /// Lost after this long without a heartbeat.
-    pub heartbeat_timeout: Duration,
+    pub(crate) heartbeat_timeout: Duration,
     /// How an in-flight re-plan over this link models the vehicle's stop.
-    pub stop: crate::mission::replan::StopModel,
+    pub(crate) stop: crate::mission::replan::StopModel,
 }
 
 struct Task {
@@ -352,7 +352,7 @@ fn set(status: &Mutex<VehicleStatus>, f: impl FnOnce(&mut VehicleStatus)) {
 
 /// Starts a vehicle's task; it ends on `shutdown` (cancelling a transfer in flight) or when every
 /// command sender is gone.
-pub fn spawn(
+pub(crate) fn spawn(
     s: VehicleSettings,
     shutdown: CancellationToken,
     tracker: &tokio_util::task::TaskTracker,

@@ -28,12 +28,12 @@ use super::Shared;
 use crate::mission::MissionFile;
 
 /// How often the folder is listed.
-pub const POLL: Duration = Duration::from_millis(500);
+const POLL: Duration = Duration::from_millis(500);
 /// The largest mission file the folder takes, bytes (a mission file is a few hundred bytes).
-pub const MAX_MISSION_BYTES: u64 = 1 << 20;
+const MAX_MISSION_BYTES: u64 = 1 << 20;
 
 /// `dir/x.yaml.result.json` for `dir/x.yaml`.
-pub fn result_path(file: &Path) -> PathBuf {
+pub(crate) fn result_path(file: &Path) -> PathBuf {
     let name = file
         .file_name()
         .map(|s| s.to_string_lossy().into_owned())
@@ -259,7 +259,7 @@ struct Folder {
 }
 
 /// Watches `dir` until the shutdown. Each listing runs on a blocking thread (it reads files).
-pub async fn watch(shared: Arc<Shared>, dir: PathBuf) {
+pub(crate) async fn watch(shared: Arc<Shared>, dir: PathBuf) {
     let settle_for = Duration::from_secs_f64(shared.config.watch_settle_s);
     let folder = Arc::new(std::sync::Mutex::new(Folder::default()));
     tracing::info!(dir = %dir.display(), settle_s = settle_for.as_secs_f64(), "watching for mission files");

@@ -109,13 +109,14 @@ impl Georef {
     ///   (the georeference does not know how many rows follow; [`crate::terrain::Grid::cell_size_m`]
     ///   evaluates it at the grid's middle row instead). East-west is `N(φ) cos φ · Δλ`, north-south
     ///   `M(φ) · Δφ`.
-    pub fn cell_size_m(&self) -> (f64, f64) {
+    #[cfg(test)]
+    fn cell_size_m(&self) -> (f64, f64) {
         self.cell_size_at_m(0.0)
     }
 
     /// Like [`Georef::cell_size_m`], evaluated `row` cells south of the north-west corner (only geographic
     /// and UTM grids vary with it).
-    pub fn cell_size_at_m(&self, row: f64) -> (f64, f64) {
+    pub(crate) fn cell_size_at_m(&self, row: f64) -> (f64, f64) {
         match *self {
             Georef::LocalTangent { cell_size_m, .. } => (cell_size_m, cell_size_m),
             Georef::Utm {

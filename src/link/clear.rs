@@ -12,7 +12,7 @@ use super::machine::{Input, Machine, Partner, Peers, Progress, TransferConfig};
 
 /// The clear state machine. [`Clear::new`] queues MISSION_CLEAR_ALL.
 #[derive(Debug)]
-pub struct Clear {
+pub(crate) struct Clear {
     list: MissionList,
     peers: Peers,
     partner: Partner,
@@ -25,13 +25,19 @@ pub struct Clear {
 
 impl Clear {
     /// Starts clearing the vehicle's mission.
-    pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
+    #[cfg(test)]
+    pub(crate) fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
         Clear::of_list(MissionList::Mission, peers, cfg, now)
     }
 
     /// Starts clearing the vehicle's `list` (MISSION_CLEAR_ALL with its `mission_type`; only
     /// an ACK of that type answers it).
-    pub fn of_list(list: MissionList, peers: Peers, cfg: TransferConfig, now: Instant) -> Clear {
+    pub(crate) fn of_list(
+        list: MissionList,
+        peers: Peers,
+        cfg: TransferConfig,
+        now: Instant,
+    ) -> Clear {
         let mut c = Clear {
             list,
             peers,

@@ -31,7 +31,7 @@ const COPTER_BRAKE: u32 = 17;
 
 /// Where to go: a point (GUIDED) or nowhere (BRAKE).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Target {
+pub(crate) enum Target {
     /// GUIDED to this position, metres AMSL.
     Point(LatLon, f64),
     /// BRAKE where the vehicle is.
@@ -40,7 +40,7 @@ pub enum Target {
 
 /// Goes to a commit point, or brakes (see the module documentation).
 #[derive(Debug)]
-pub struct GoTo {
+pub(crate) struct GoTo {
     peers: Peers,
     cfg: InFlightConfig,
     target: Target,
@@ -54,7 +54,7 @@ pub struct GoTo {
 
 impl GoTo {
     /// Starts: sends the mode command.
-    pub fn new(peers: Peers, cfg: InFlightConfig, target: Target, now: Instant) -> GoTo {
+    pub(crate) fn new(peers: Peers, cfg: InFlightConfig, target: Target, now: Instant) -> GoTo {
         let mut m = GoTo {
             peers,
             cfg,

@@ -73,7 +73,7 @@ struct Ask {
 
 /// The download state machine. [`Download::new`] queues MISSION_REQUEST_LIST.
 #[derive(Debug)]
-pub struct Download {
+pub(crate) struct Download {
     list: MissionList,
     peers: Peers,
     partner: Partner,
@@ -111,13 +111,19 @@ pub struct Download {
 
 impl Download {
     /// Starts a download of the vehicle's mission (mission_type MISSION).
-    pub fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
+    #[cfg(test)]
+    pub(crate) fn new(peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
         Download::of_list(MissionList::Mission, peers, cfg, now)
     }
 
     /// Starts a download of the vehicle's `list`: every message carries its `mission_type`,
     /// and messages about another list are not about this download.
-    pub fn of_list(list: MissionList, peers: Peers, cfg: TransferConfig, now: Instant) -> Download {
+    pub(crate) fn of_list(
+        list: MissionList,
+        peers: Peers,
+        cfg: TransferConfig,
+        now: Instant,
+    ) -> Download {
         let mut d = Download {
             list,
             peers,

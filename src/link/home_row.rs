@@ -26,7 +26,7 @@ pub struct HomePosition {
 
 impl HomePosition {
     /// From the message's fields (degrees × 1e7, millimetres AMSL).
-    pub fn from_message(m: &HOME_POSITION_DATA) -> HomePosition {
+    fn from_message(m: &HOME_POSITION_DATA) -> HomePosition {
         HomePosition {
             lat_deg: f64::from(m.latitude) * 1e-7,
             lon_deg: f64::from(m.longitude) * 1e-7,
@@ -77,7 +77,10 @@ fn has_position(item: &MissionItem) -> bool {
 /// The home row for `items` (the vehicle's list, without home; seqs are the file's, from 1):
 /// `home` when the vehicle reported it, else the first item with a position (its altitude only
 /// when it is absolute, AMSL; 0 otherwise), else 0°, 0°, 0 m.
-pub fn home_row(home: Option<HomePosition>, items: &[MissionItem]) -> (MissionItem, HomeRowSource) {
+pub(crate) fn home_row(
+    home: Option<HomePosition>,
+    items: &[MissionItem],
+) -> (MissionItem, HomeRowSource) {
     let row = MissionItem::home;
     if let Some(h) = home {
         return (
@@ -102,7 +105,7 @@ pub fn home_row(home: Option<HomePosition>, items: &[MissionItem]) -> (MissionIt
 }
 
 /// The frames a QGC WPL file uses: each `_INT` frame as its float twin (5 -> 0, 6 -> 3, 11 -> 10).
-pub fn wpl_frames(items: &mut [MissionItem]) {
+pub(crate) fn wpl_frames(items: &mut [MissionItem]) {
     for item in items {
         item.frame = item.frame.canonical();
     }

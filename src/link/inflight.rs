@@ -183,11 +183,11 @@ pub enum InFlightError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct InFlightFailure {
     /// What went wrong.
-    pub error: InFlightError,
+    pub(crate) error: InFlightError,
     /// The steps confirmed before it.
     pub steps: Vec<StepRecord>,
     /// The vehicle's situation, in words ("holds in GUIDED ...").
-    pub left: String,
+    pub(crate) left: String,
 }
 
 impl std::fmt::Display for InFlightFailure {
@@ -200,31 +200,31 @@ impl std::error::Error for InFlightFailure {}
 
 /// A completed replacement.
 #[derive(Debug, Clone, PartialEq)]
-pub struct InFlightDone {
+pub(crate) struct InFlightDone {
     /// The steps, in order, with their times.
-    pub steps: Vec<StepRecord>,
+    pub(crate) steps: Vec<StepRecord>,
     /// The transfer and its readback.
-    pub upload: UploadVerifyOutcome,
+    pub(crate) upload: UploadVerifyOutcome,
     /// The comparison that verified the readback.
-    pub verified: VerifyReport,
+    pub(crate) verified: VerifyReport,
     /// The item made current (the vehicle flies it once in AUTO).
-    pub first_item: u16,
+    first_item: u16,
 }
 
 /// What the machine yields: it always finishes with one of these (a failed step is a result of
 /// its own, not a transfer error, so that the caller learns where the vehicle was left).
-pub type InFlightOutcome = Result<InFlightDone, InFlightFailure>;
+type InFlightOutcome = Result<InFlightDone, InFlightFailure>;
 
 /// Timing of the command steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct InFlightConfig {
+pub(crate) struct InFlightConfig {
     /// The mission transfer's timeouts and retries.
-    pub transfer: TransferConfig,
+    pub(crate) transfer: TransferConfig,
     /// How long a command waits for its ACK and its confirmation before it is sent again (a
     /// heartbeat comes once a second: at least 1.5 s).
-    pub command_timeout: Duration,
+    pub(crate) command_timeout: Duration,
     /// Commands sent per step before giving up.
-    pub command_tries: u32,
+    pub(crate) command_tries: u32,
 }
 
 impl Default for InFlightConfig {
@@ -306,7 +306,7 @@ enum State {
 
 /// The in-flight replacement (see the module documentation).
 #[derive(Debug)]
-pub struct InFlightReplace {
+pub(crate) struct InFlightReplace {
     peers: Peers,
     cfg: InFlightConfig,
     hold: Hold,
@@ -327,7 +327,7 @@ impl InFlightReplace {
     /// Starts replacing the mission with `items` (seq 0 = home, as they go to the vehicle),
     /// compared under `rules` once read back. Fails at once for a mission without an item to
     /// fly or that cannot be encoded.
-    pub fn new(
+    pub(crate) fn new(
         items: Vec<MissionItem>,
         peers: Peers,
         cfg: InFlightConfig,
@@ -367,7 +367,7 @@ impl InFlightReplace {
     }
 
     /// The step under way (`None` once finished).
-    pub fn step(&self) -> Option<Step> {
+    pub(crate) fn step(&self) -> Option<Step> {
         match &self.state {
             State::Guided(_) => Some(Step::Guided),
             State::Transfer(t) => Some(match t.stage() {
@@ -381,12 +381,13 @@ impl InFlightReplace {
     }
 
     /// The steps confirmed so far.
-    pub fn steps(&self) -> &[StepRecord] {
+    pub(crate) fn steps(&self) -> &[StepRecord] {
         &self.steps
     }
 
     /// The item that will be made current.
-    pub fn first_item(&self) -> u16 {
+    #[cfg(test)]
+    fn first_item(&self) -> u16 {
         self.first_item
     }
 

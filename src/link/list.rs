@@ -27,7 +27,7 @@ impl MissionList {
         [MissionList::Mission, MissionList::Fence, MissionList::Rally];
 
     /// The `mission_type` of this list's messages.
-    pub fn mav_type(self) -> MavMissionType {
+    pub(crate) fn mav_type(self) -> MavMissionType {
         match self {
             MissionList::Mission => MavMissionType::MAV_MISSION_TYPE_MISSION,
             MissionList::Fence => MavMissionType::MAV_MISSION_TYPE_FENCE,
@@ -36,7 +36,7 @@ impl MissionList {
     }
 
     /// The `mission_type` number (0, 1, 2).
-    pub fn number(self) -> u8 {
+    pub(crate) fn number(self) -> u8 {
         match self {
             MissionList::Mission => 0,
             MissionList::Fence => 1,
@@ -45,7 +45,8 @@ impl MissionList {
     }
 
     /// The list of a `mission_type` (`None` for MAV_MISSION_TYPE_ALL and unknown numbers).
-    pub fn from_mav_type(t: MavMissionType) -> Option<MissionList> {
+    #[cfg(test)]
+    fn from_mav_type(t: MavMissionType) -> Option<MissionList> {
         match t {
             MavMissionType::MAV_MISSION_TYPE_MISSION => Some(MissionList::Mission),
             MavMissionType::MAV_MISSION_TYPE_FENCE => Some(MissionList::Fence),
@@ -55,7 +56,7 @@ impl MissionList {
     }
 
     /// Whether ArduPilot keeps a home item at seq 0 of this list (the mission only).
-    pub fn has_home(self) -> bool {
+    pub(crate) fn has_home(self) -> bool {
         self == MissionList::Mission
     }
 

@@ -15,7 +15,7 @@ use super::error::TransferError;
 
 /// One input to a machine.
 #[derive(Debug, Clone, Copy)]
-pub enum Input<'a> {
+pub(crate) enum Input<'a> {
     /// A message received from the link, with the header of its sender.
     Message(&'a MavHeader, &'a MavMessage),
     /// A mission item whose command or frame the dialect does not define, decoded from its raw
@@ -30,18 +30,23 @@ pub enum Input<'a> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Peers {
     /// Our system id (the ground station's; messages addressed to another system are ignored).
-    pub own_system: u8,
+    pub(crate) own_system: u8,
     /// Our component id.
-    pub own_component: u8,
+    pub(crate) own_component: u8,
     /// The vehicle's system id.
-    pub target_system: u8,
+    pub(crate) target_system: u8,
     /// The vehicle's (autopilot's) component id.
-    pub target_component: u8,
+    pub(crate) target_component: u8,
 }
 
 impl Peers {
     /// Whether a message comes from the target and, when it names a recipient, is for us.
-    pub fn is_for_us(&self, from: &MavHeader, target_system: u8, target_component: u8) -> bool {
+    pub(crate) fn is_for_us(
+        &self,
+        from: &MavHeader,
+        target_system: u8,
+        target_component: u8,
+    ) -> bool {
         from.system_id == u32::from(self.target_system)
             && from.component_id == self.target_component
             && (target_system == 0 || target_system == self.own_system)
@@ -66,7 +71,7 @@ const MISSION_SERVER_COMPONENTS: [u8; 2] = [0, 190];
 /// 255/0 (pymavlink's and dronekit's default) polling the mission gets ArduPilot's DENIED
 /// addressed to 255/0, which must not end our upload.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Partner {
+pub(crate) struct Partner {
     peers: Peers,
     /// The vehicle has addressed a mission message of this transfer to our exact component.
     engaged: bool,
@@ -74,21 +79,16 @@ pub struct Partner {
 
 impl Partner {
     /// A partner for one transfer with `peers.target_*`.
-    pub fn new(peers: Peers) -> Partner {
+    pub(crate) fn new(peers: Peers) -> Partner {
         Partner {
             peers,
             engaged: false,
         }
     }
 
-    /// The peers.
-    pub fn peers(&self) -> Peers {
-        self.peers
-    }
-
     /// Whether `from` speaks for the vehicle in a mission transfer: its system, and its target
     /// component or one of [`MISSION_SERVER_COMPONENTS`].
-    pub fn is_vehicle(&self, from: &MavHeader) -> bool {
+    pub(crate) fn is_vehicle(&self, from: &MavHeader) -> bool {
         from.system_id == u32::from(self.peers.target_system)
             && (from.component_id == self.peers.target_component
                 || MISSION_SERVER_COMPONENTS.contains(&from.component_id))
@@ -96,7 +96,12 @@ impl Partner {
 
     /// Whether `msg` is a mission-protocol message of the list `list`, from the vehicle and
     /// addressed to us ([`Partner::accepts`]): the one guard every machine's arms share.
-    pub fn is_ours(&mut self, from: &MavHeader, msg: &MavMessage, list: MavMissionType) -> bool {
+    pub(crate) fn is_ours(
+        &mut self,
+        from: &MavHeader,
+        msg: &MavMessage,
+        list: MavMissionType,
+    ) -> bool {
         let Some((mission_type, target_system, target_component)) = mission_address(msg) else {
             return false;
         };
@@ -106,7 +111,12 @@ impl Partner {
     /// Whether a mission message of this transfer's list, from `from` and addressed to
     /// `target_system`/`target_component`, is ours (see [`Partner`]); an exactly addressed one
     /// makes broadcasts someone else's from then on.
-    pub fn accepts(&mut self, from: &MavHeader, target_system: u8, target_component: u8) -> bool {
+    pub(crate) fn accepts(
+        &mut self,
+        from: &MavHeader,
+        target_system: u8,
+        target_component: u8,
+    ) -> bool {
         let p = self.peers;
         if !self.is_vehicle(from) {
             return false;
@@ -175,7 +185,7 @@ pub struct TransferConfig {
 /// The messages in flight of a transfer with ArduPilot, at most (see [`Window`]): enough to
 /// fill a 57 600-baud radio with a 0.6 s round trip (about 115 items/s × 0.6 s = 69 items,
 /// halved because telemetry shares the radio) without queueing a whole mission at once.
-pub const ARDUPILOT_PIPELINE: u16 = 32;
+const ARDUPILOT_PIPELINE: u16 = 32;
 
 impl Default for TransferConfig {
     fn default() -> Self {
@@ -193,14 +203,14 @@ impl Default for TransferConfig {
 impl TransferConfig {
     /// How long an upload (or a download's item requests) waits for the vehicle's next mission
     /// message before giving up (`retries × timeout`, 7.5 s by default).
-    pub fn silence_window(&self) -> Duration {
+    pub(crate) fn silence_window(&self) -> Duration {
         self.timeout.saturating_mul(self.retries.max(1))
     }
 
     /// The configuration for a vehicle whose heartbeat names `autopilot` (MAV_AUTOPILOT):
     /// transfers pipelined for ArduPilot (3), one message at a time for every other autopilot.
     /// A configuration that already allows a deeper pipeline keeps it.
-    pub fn for_autopilot(self, autopilot: u8) -> TransferConfig {
+    pub(crate) fn for_autopilot(self, autopilot: u8) -> TransferConfig {
         const ARDUPILOTMEGA: u8 = 3;
         let pipeline = if autopilot == ARDUPILOTMEGA {
             self.pipeline.max(ARDUPILOT_PIPELINE)
@@ -223,7 +233,7 @@ impl TransferConfig {
 /// it): the mission links lose at random more than they congest, a longer wait would leave
 /// fewer requests within the silence window, and the download's [`Window`] answers congestion.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RetransmitTimer {
+pub(crate) struct RetransmitTimer {
     srtt_s: Option<f64>,
     rttvar_s: f64,
     min: Duration,
@@ -233,7 +243,7 @@ pub struct RetransmitTimer {
 
 impl RetransmitTimer {
     /// A timer between `min` and `max`, `initial` until the first sample.
-    pub fn new(min: Duration, initial: Duration, max: Duration) -> RetransmitTimer {
+    pub(crate) fn new(min: Duration, initial: Duration, max: Duration) -> RetransmitTimer {
         let max = max.max(min);
         RetransmitTimer {
             srtt_s: None,
@@ -245,7 +255,7 @@ impl RetransmitTimer {
     }
 
     /// Records the round trip of a request answered without a resend.
-    pub fn sample(&mut self, rtt: Duration) {
+    pub(crate) fn sample(&mut self, rtt: Duration) {
         let r = rtt.as_secs_f64();
         match self.srtt_s {
             None => {
@@ -260,7 +270,7 @@ impl RetransmitTimer {
     }
 
     /// The current wait.
-    pub fn timeout(&self) -> Duration {
+    pub(crate) fn timeout(&self) -> Duration {
         match self.srtt_s {
             None => self.initial,
             // 1 ms clock granularity, as RFC 6298's G.
@@ -276,17 +286,17 @@ impl RetransmitTimer {
 /// and halves when a request has to be sent again (the link lost or queued too much). So the
 /// download fills what the link carries, measured, instead of a fixed guess.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Window {
+pub(crate) struct Window {
     size: u16,
     max: u16,
 }
 
 impl Window {
     /// Requests in flight before anything is measured.
-    pub const INITIAL: u16 = 8;
+    const INITIAL: u16 = 8;
 
     /// A window of at most `max` requests (at least 1).
-    pub fn new(max: u16) -> Window {
+    pub(crate) fn new(max: u16) -> Window {
         let max = max.max(1);
         Window {
             size: Window::INITIAL.min(max),
@@ -295,17 +305,17 @@ impl Window {
     }
 
     /// The requests that may be in flight now.
-    pub fn size(&self) -> u16 {
+    pub(crate) fn size(&self) -> u16 {
         self.size
     }
 
     /// An item came back for a request sent once.
-    pub fn answered(&mut self) {
+    pub(crate) fn answered(&mut self) {
         self.size = self.size.saturating_add(1).min(self.max);
     }
 
     /// A request had to be sent again.
-    pub fn lost(&mut self) {
+    pub(crate) fn lost(&mut self) {
         self.size = (self.size / 2).max(1);
     }
 }
@@ -322,7 +332,7 @@ pub struct Progress {
 }
 
 /// A mission transfer as a sans-IO state machine.
-pub trait Machine {
+pub(crate) trait Machine {
     /// What a successful transfer yields.
     type Output;
 

@@ -8,37 +8,37 @@
 //! sans-IO too ([`sim::SimVehicle`]) with its own thin runner.
 
 mod ardupilot_storage;
-pub mod clear;
+mod clear;
 pub mod commit;
 mod connection;
 pub mod convert;
 pub mod download;
-pub mod driver;
-pub mod endpoint;
+mod driver;
+mod endpoint;
 pub mod error;
 pub mod fence_upload;
-pub mod flight_state;
+mod flight_state;
 mod framing;
 pub mod home_row;
 pub mod inflight;
 pub mod list;
-pub mod machine;
+mod machine;
 pub mod ops;
 pub mod params;
 pub mod preflight;
-pub mod readback;
+pub(crate) mod readback;
 pub mod replan;
 pub mod serial;
 mod serial_endpoint;
-pub mod signing;
+mod signing;
 pub mod sim;
 pub mod snapshot;
 pub mod terrain_server;
 mod udp;
 mod udp_routes;
 pub mod upload;
-pub mod upload_verify;
-pub mod vehicle;
+mod upload_verify;
+mod vehicle;
 pub mod verify;
 
 #[cfg(test)]
@@ -52,8 +52,8 @@ pub use endpoint::{
 pub use error::{LinkError, TransferError};
 pub use flight_state::FlightState;
 pub use list::MissionList;
-pub use machine::{Input, Machine, Peers, Progress, TransferConfig};
-pub use ops::{HomeItem, Phase, UploadOptions, UploadReport};
+pub use machine::{Peers, Progress, TransferConfig};
+pub use ops::HomeItem;
 pub use signing::{KeyError, SigningKey};
-pub use vehicle::{Identity, Vehicle, VehicleSelect, AUTOPILOT_COMPONENT};
-pub use verify::{CompareRules, Mismatch, VerifyReport};
+pub use vehicle::{Identity, Vehicle, VehicleSelect};
+pub use verify::CompareRules;

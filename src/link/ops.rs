@@ -48,7 +48,8 @@ pub enum Phase {
     Clear,
 }
 
-/// Options of [`upload`].
+/// How [`upload`] uploads: its timeouts and retries, whether it reads the mission back and by
+/// which rules it compares, and whether home goes too.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct UploadOptions {
     /// Timeouts and retries.
@@ -106,7 +107,7 @@ pub fn strips_home(vehicle: &Vehicle, home_item: HomeItem) -> bool {
 
 /// The items as they go to `vehicle`: home stripped (and the rest renumbered from 0) when
 /// `home_item` says so. Returns the items and whether home was stripped.
-pub fn items_for_vehicle(
+fn items_for_vehicle(
     items: &[MissionItem],
     vehicle: &Vehicle,
     home_item: HomeItem,
@@ -338,11 +339,7 @@ fn same_first_items(sent: &[MissionItem], got: &[MissionItem], rules: &CompareRu
 
 /// What a vehicle holds after a failed upload, in words: how many items, and how many of the
 /// first ones are the uploaded ones.
-pub fn describe_holdings(
-    sent: &[MissionItem],
-    got: &[MissionItem],
-    rules: &CompareRules,
-) -> String {
+fn describe_holdings(sent: &[MissionItem], got: &[MissionItem], rules: &CompareRules) -> String {
     let same = same_first_items(sent, got, rules);
     let n = got.len();
     if n == sent.len() && same == n {
@@ -373,7 +370,7 @@ pub fn describe_holdings(
 /// What a vehicle holds of its fence or rally points after a failed upload, in words (no home
 /// item: ArduPilot keeps the old fence until a fence upload completes, and overwrites rally
 /// points one by one).
-pub fn describe_list_holdings(
+fn describe_list_holdings(
     list: MissionList,
     sent: &[MissionItem],
     got: &[MissionItem],

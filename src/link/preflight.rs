@@ -28,9 +28,9 @@ use super::{Link, Vehicle};
 #[error("refused for {vehicle}: {}; nothing was uploaded", join(.reasons))]
 pub struct Refused {
     /// The vehicle, described.
-    pub vehicle: String,
+    pub(crate) vehicle: String,
     /// Why, every rule it breaks (at least one).
-    pub reasons: Vec<Px4Refusal>,
+    reasons: Vec<Px4Refusal>,
 }
 
 fn join<T: std::fmt::Display>(xs: &[T]) -> String {

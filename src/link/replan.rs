@@ -46,9 +46,9 @@ use crate::terrain::Grid;
 #[derive(Debug, Clone)]
 pub struct NewMission {
     /// The items to upload, seq 0 = home.
-    pub items: Vec<MissionItem>,
+    pub(crate) items: Vec<MissionItem>,
     /// The fence to upload before them (`add_to_fence`), if any.
-    pub fence: Option<FenceToUpload>,
+    pub(crate) fence: Option<FenceToUpload>,
 }
 
 impl NewMission {
@@ -67,11 +67,11 @@ impl NewMission {
 }
 
 /// The caller's planner: the new mission from where the vehicle is and C.
-pub type PlanFromCommit<'a> =
+type PlanFromCommit<'a> =
     dyn FnMut(VehicleAt, &CommitPoint) -> Result<NewMission, ReplanError> + Send + 'a;
 
 /// Uploads tried before the re-plan gives up (the vehicle then holds in GUIDED).
-pub const UPLOAD_ATTEMPTS: u32 = 3;
+const UPLOAD_ATTEMPTS: u32 = 3;
 /// How long a fresh fix is waited for.
 const FIX_WAIT: Duration = Duration::from_secs(5);
 /// How long the vehicle is waited for after a lost link, per attempt.
@@ -105,7 +105,7 @@ pub struct ReplanReport {
     pub steps: Vec<StepRecord>,
     /// The fix the commit point was chosen from.
     pub fix: Fix,
-    /// The commit point.
+    /// Where on its leg the vehicle stops for the new mission, chosen from `fix`.
     pub commit: CommitPoint,
     /// The upload and its readback.
     pub upload: UploadReport,

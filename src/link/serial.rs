@@ -80,7 +80,7 @@ pub enum SerialError {
 impl SerialError {
     /// Whether the user named something that is not there to open (a typo, the wrong path):
     /// bad input, as an unresolvable host name is.
-    pub fn is_bad_input(&self) -> bool {
+    pub(crate) fn is_bad_input(&self) -> bool {
         matches!(
             self,
             SerialError::NotFound { .. } | SerialError::NotASerialPort { .. }
@@ -217,7 +217,7 @@ fn open_port(endpoint: &SerialEndpoint) -> Result<SerialStream, SerialError> {
 
 /// A MAVLink connection over a serial port: MAVLink 2 out (signed with a key), v1 or v2 in as
 /// [`SerialConnection::open`] was told.
-pub struct SerialConnection {
+pub(crate) struct SerialConnection {
     reader: Mutex<AsyncMavlinkReader<ReadHalf<SerialStream>>>,
     writer: Mutex<WriteHalf<SerialStream>>,
     framer: Framer,
@@ -234,7 +234,7 @@ impl std::fmt::Debug for SerialConnection {
 impl SerialConnection {
     /// Opens the port. With `signing`, everything sent is signed and only validly signed
     /// MAVLink 2 frames are received; without, MAVLink 1 is accepted too.
-    pub fn open(
+    pub(crate) fn open(
         endpoint: &SerialEndpoint,
         signing: Option<&SigningKey>,
     ) -> Result<SerialConnection, SerialError> {
@@ -251,7 +251,7 @@ impl SerialConnection {
 
     /// The next CRC-valid frame (validly signed, with a key); an I/O error when the port fails
     /// or goes away.
-    pub async fn recv_raw(&self) -> Result<MAVLinkMessageRaw, MessageReadError> {
+    pub(crate) async fn recv_raw(&self) -> Result<MAVLinkMessageRaw, MessageReadError> {
         let mut reader = self.reader.lock().await;
         match self.framer.signing() {
             Some(signing) => {
@@ -264,7 +264,7 @@ impl SerialConnection {
     }
 
     /// Sends one message as MAVLink 2 with the next sequence number.
-    pub async fn send(
+    pub(crate) async fn send(
         &self,
         header: &MavHeader,
         msg: &MavMessage,

@@ -40,7 +40,8 @@ pub enum KeyError {
 
 impl SigningKey {
     /// A key from its 32 secret bytes.
-    pub fn from_bytes(bytes: [u8; 32]) -> SigningKey {
+    #[cfg(test)]
+    fn from_bytes(bytes: [u8; 32]) -> SigningKey {
         SigningKey(bytes)
     }
 
@@ -53,7 +54,7 @@ impl SigningKey {
     /// Interprets the content of a key file: exactly 32 bytes are the raw secret (as written by
     /// `head -c 32 /dev/urandom > key`); anything else is a passphrase, with one trailing newline
     /// (`\n` or `\r\n`) removed, hashed with SHA-256. `path` only labels errors.
-    pub fn from_file_content(content: &[u8], path: &Path) -> Result<SigningKey, KeyError> {
+    fn from_file_content(content: &[u8], path: &Path) -> Result<SigningKey, KeyError> {
         if let Ok(raw) = <[u8; 32]>::try_from(content) {
             return Ok(SigningKey(raw));
         }
@@ -83,14 +84,14 @@ impl SigningKey {
 
     /// A short fingerprint (first 4 bytes of SHA-256 of the key, hex) that is safe to log and lets
     /// two people check that they hold the same key without revealing it.
-    pub fn fingerprint(&self) -> String {
+    fn fingerprint(&self) -> String {
         let digest = Sha256::digest(self.0);
         digest[..4].iter().map(|b| format!("{b:02x}")).collect()
     }
 
     /// The `mavlink` crate's configuration: sign everything we send on `link_id`, and accept only
     /// correctly signed messages (unsigned ones are dropped, as a signed vehicle does).
-    pub fn config(&self, link_id: u8) -> mavlink::SigningConfig {
+    pub(crate) fn config(&self, link_id: u8) -> mavlink::SigningConfig {
         mavlink::SigningConfig::new(self.0, link_id, true, false)
     }
 }

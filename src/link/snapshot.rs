@@ -17,9 +17,9 @@ use super::machine::Peers;
 use crate::geo::LatLon;
 
 /// Longest gap between the last two position reports.
-pub const MAX_POSITION_GAP: Duration = Duration::from_millis(500);
+const MAX_POSITION_GAP: Duration = Duration::from_millis(500);
 /// Oldest the last position report may be.
-pub const MAX_POSITION_AGE: Duration = Duration::from_millis(600);
+const MAX_POSITION_AGE: Duration = Duration::from_millis(600);
 
 /// One position report and when it came.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -34,7 +34,7 @@ struct Report {
 
 /// The vehicle's state as far as its messages told it.
 #[derive(Debug, Clone, Default)]
-pub struct Snapshot {
+pub(crate) struct Snapshot {
     flight: Option<FlightState>,
     current: Option<(u16, MissionState)>,
     last: Option<Report>,
@@ -47,13 +47,13 @@ pub struct Snapshot {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Fix {
     /// Armed state and mode.
-    pub flight: FlightState,
+    pub(crate) flight: FlightState,
     /// The item it flies (MISSION_CURRENT).
-    pub current: u16,
+    pub(crate) current: u16,
     /// Where it is.
     pub position: LatLon,
     /// Its altitude, metres AMSL.
-    pub alt_amsl_m: f64,
+    pub(crate) alt_amsl_m: f64,
     /// Its ground speed, m/s: the larger of the reported velocity and the last two positions'.
     pub speed_m_s: f64,
 }
@@ -61,11 +61,17 @@ pub struct Fix {
 /// Why there is no usable fix (yet).
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("{0}")]
-pub struct NoFix(pub String);
+pub(crate) struct NoFix(pub String);
 
 impl Snapshot {
     /// Takes in one message (others' messages are ignored).
-    pub fn observe(&mut self, peers: &Peers, from: &MavHeader, msg: &MavMessage, now: Instant) {
+    pub(crate) fn observe(
+        &mut self,
+        peers: &Peers,
+        from: &MavHeader,
+        msg: &MavMessage,
+        now: Instant,
+    ) {
         if from.system_id != u32::from(peers.target_system)
             || from.component_id != peers.target_component
         {
@@ -94,7 +100,7 @@ impl Snapshot {
     }
 
     /// The fix, or why there is none (see the module documentation). `now` is the caller's clock.
-    pub fn fix(&self, now: Instant) -> Result<Fix, NoFix> {
+    pub(crate) fn fix(&self, now: Instant) -> Result<Fix, NoFix> {
         let no = |s: &str| Err(NoFix(s.to_string()));
         let Some(flight) = self.flight else {
             return no("no HEARTBEAT from the vehicle");

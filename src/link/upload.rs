@@ -53,9 +53,9 @@ pub struct UploadOutcome {
     /// MISSION_COUNT messages sent again.
     pub count_resends: u32,
     /// INVALID_SEQUENCE ACKs tolerated because they answered a repeated item.
-    pub invalid_sequence_tolerated: u32,
+    pub(crate) invalid_sequence_tolerated: u32,
     /// The mission checksum of the accepting MISSION_ACK (`opaque_id`; 0: none reported).
-    pub mission_id: u32,
+    pub(crate) mission_id: u32,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -76,7 +76,7 @@ enum State {
 
 /// The upload state machine. Create it with [`Upload::new`]; it queues MISSION_COUNT at once.
 #[derive(Debug)]
-pub struct Upload {
+pub(crate) struct Upload {
     list: MissionList,
     peers: Peers,
     partner: Partner,
@@ -127,7 +127,8 @@ fn stall_repeats(cfg: TransferConfig) -> u32 {
 
 impl Upload {
     /// Prepares the upload of the mission `items` (seq 0, 1, 2, ...) and queues MISSION_COUNT.
-    pub fn new(
+    #[cfg(test)]
+    pub(crate) fn new(
         items: Vec<MissionItem>,
         peers: Peers,
         cfg: TransferConfig,
@@ -138,7 +139,7 @@ impl Upload {
 
     /// Prepares the upload of `items` (seq 0, 1, 2, ...) as the vehicle's `list` and queues
     /// MISSION_COUNT; every message carries that list's `mission_type`.
-    pub fn of_list(
+    pub(crate) fn of_list(
         list: MissionList,
         items: Vec<MissionItem>,
         peers: Peers,
@@ -211,13 +212,13 @@ impl Upload {
     /// every item was delivered, `grace` without a mission message from the vehicle ends the
     /// upload as delivered-but-unacknowledged (the readback then runs while still answering any
     /// late item request, see [`super::readback::Readback`]).
-    pub fn with_ack_grace(mut self, grace: Duration) -> Upload {
+    pub(crate) fn with_ack_grace(mut self, grace: Duration) -> Upload {
         self.ack_grace = Some(grace);
         self
     }
 
     /// The items as sent on the wire (for answering late requests during a readback).
-    pub fn wire_items(&self) -> &[MISSION_ITEM_INT_DATA] {
+    pub(crate) fn wire_items(&self) -> &[MISSION_ITEM_INT_DATA] {
         &self.wire
     }
 
@@ -237,11 +238,6 @@ impl Upload {
                 mission_type: self.list.mav_type(),
                 opaque_id: 0,
             }));
-    }
-
-    /// The list being uploaded.
-    pub fn list(&self) -> MissionList {
-        self.list
     }
 
     fn finish(&mut self, result: Result<(), TransferError>) {

@@ -53,7 +53,7 @@ pub struct WaypointCounts {
 pub struct Waypoint {
     /// The item that flies to it (the take-off for the start).
     pub seq: u16,
-    /// Its cell.
+    /// The path's grid cell it stands for (`position` is this cell's centre).
     pub cell: Cell,
     /// Its position (cell centre, rounded to 1e-7°).
     pub position: LatLon,
@@ -71,19 +71,19 @@ pub struct BuiltMission {
     /// Per item (same order): position, terrain, AMSL altitude, clearance of the leg ending there.
     pub info: Vec<ItemCheck>,
     /// Every leg with its lowest clearance.
-    pub legs: Vec<LegCheck>,
+    pub(crate) legs: Vec<LegCheck>,
     /// The waypoints, start first, goal last.
     pub waypoints: Vec<Waypoint>,
     /// Path sizes at each stage.
     pub counts: WaypointCounts,
     /// The altitude reference of the items.
-    pub altitude_mode: AltitudeMode,
+    pub(crate) altitude_mode: AltitudeMode,
     /// The clearance the mission asked for, metres.
-    pub clearance_m: f64,
+    pub(crate) clearance_m: f64,
     /// Home (the start): position and terrain elevation, metres AMSL.
     pub home: (LatLon, f64),
     /// What a straight return to launch needs, for `finish: rtl`.
-    pub rtl: Option<RtlCheck>,
+    rtl: Option<RtlCheck>,
     /// The cruise speed, when the mission sets one.
     pub cruise_speed_m_s: Option<f64>,
     /// Things the operator must know before flying.
@@ -120,7 +120,7 @@ impl BuiltMission {
 
 /// Rounds degrees to MAVLink's integer 1e-7° (dividing, so that the value is the `f64` nearest to the
 /// decimal that an 8-decimal export writes).
-pub fn round_e7(deg: f64) -> f64 {
+pub(crate) fn round_e7(deg: f64) -> f64 {
     (deg * 1e7).round() / 1e7
 }
 
@@ -128,7 +128,7 @@ pub fn round_e7(deg: f64) -> f64 {
 /// centimetre at or above `alt_m` whose `f32` is not below `alt_m` (at most one centimetre more), so
 /// that files show at most two decimals, read back as the same `f32`, and never fly lower than the
 /// profile.
-pub fn alt_up_f32(alt_m: f64) -> f32 {
+pub(crate) fn alt_up_f32(alt_m: f64) -> f32 {
     let mut cm = (alt_m * 100.0).ceil();
     for _ in 0..64 {
         let f = (cm / 100.0) as f32;

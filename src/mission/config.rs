@@ -94,9 +94,9 @@ impl TryFrom<PlaceRepr> for Place {
 #[serde(deny_unknown_fields)]
 pub struct CellRef {
     /// Row, 0 = north edge.
-    pub row: usize,
+    pub(crate) row: usize,
     /// Column, 0 = west edge.
-    pub col: usize,
+    pub(crate) col: usize,
 }
 
 impl From<CellRef> for Cell {
@@ -122,7 +122,7 @@ pub enum AltitudeMode {
 /// a cell) and the top (`max_altitude_m`, and the `max_agl_m` band when set).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum ProfileKind {
+pub(crate) enum ProfileKind {
     /// The least energy: climb once, as little as the path needs, never re-climb what was given
     /// away, descend towards the goal ([`crate::mission::energy`]).
     #[default]
@@ -141,56 +141,56 @@ pub struct AltitudeConfig {
     pub mode: AltitudeMode,
     /// How altitudes are chosen: `energy` (default) or `lowest`.
     #[serde(default)]
-    pub profile: ProfileKind,
+    pub(crate) profile: ProfileKind,
 }
 
 /// ArduCopter's default horizontal waypoint speed, m/s (AC_WPNav.cpp: `WPNAV_SPEED` 1000 cm/s).
-pub const DEFAULT_HORIZONTAL_M_S: f64 = 10.0;
+const DEFAULT_HORIZONTAL_M_S: f64 = 10.0;
 /// ArduCopter's default climb speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_UP`
 /// 250 cm/s); the auto take-off climbs at it too.
-pub const DEFAULT_CLIMB_M_S: f64 = 2.5;
+const DEFAULT_CLIMB_M_S: f64 = 2.5;
 /// ArduCopter's default descent speed between waypoints, m/s (AC_WPNav.cpp: `WPNAV_SPEED_DN`
 /// 150 cm/s); LAND descends at it down to `LAND_ALT_LOW`.
-pub const DEFAULT_DESCENT_M_S: f64 = 1.5;
+const DEFAULT_DESCENT_M_S: f64 = 1.5;
 /// ArduCopter's final landing speed, m/s (`LAND_SPEED` 50 cm/s below `LAND_ALT_LOW`).
-pub const DEFAULT_LAND_M_S: f64 = 0.5;
+const DEFAULT_LAND_M_S: f64 = 0.5;
 /// ArduCopter's `LAND_ALT_LOW` default, metres above the ground: where LAND slows to `LAND_SPEED`.
-pub const LAND_ALT_LOW_M: f64 = 10.0;
+pub(crate) const LAND_ALT_LOW_M: f64 = 10.0;
 /// The fastest a leg climbs or descends at the cruise speed by default, m/s (`speeds.leg_vertical_m_s`):
 /// below both autopilots' own limits (ArduCopter 2.5 up / 1.5 down, PX4 `MPC_Z_V_AUTO_UP` 3 /
 /// `MPC_Z_V_AUTO_DN` 1.5), because PX4 reaches a waypoint only within `NAV_MC_ALT_RAD` (0.8 m)
 /// of its altitude and, measured on PX4 SIH at 8 m/s, overshoots it by about 0.75 s × the
 /// vertical speed a climb ends with (1.6-1.8 m at 2.5 m/s: missed, and it flies on; 0.66 m at
 /// 1 m/s: reached).
-pub const DEFAULT_LEG_VERTICAL_M_S: f64 = 1.0;
+const DEFAULT_LEG_VERTICAL_M_S: f64 = 1.0;
 /// The range of every `speeds:` value, m/s.
-pub const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
+const SPEED_RANGE_M_S: std::ops::RangeInclusive<f64> = 0.05..=100.0;
 /// Largest `max_flight_time_s`, seconds (a day).
-pub const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
+const MAX_FLIGHT_TIME_S: f64 = 86_400.0;
 
 /// The `speeds:` block: the vehicle's speeds for the flight time and the profile's gradients. Every
 /// key optional; the defaults are ArduCopter's.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Speeds {
+pub(crate) struct Speeds {
     /// Horizontal speed between waypoints, m/s, when `cruise_speed_m_s` is not set (the vehicle's
     /// `WPNAV_SPEED`). Default 10.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub horizontal_m_s: Option<f64>,
+    pub(crate) horizontal_m_s: Option<f64>,
     /// Climb speed, m/s (`WPNAV_SPEED_UP`; the take-off too). Default 2.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub climb_m_s: Option<f64>,
+    pub(crate) climb_m_s: Option<f64>,
     /// Descent speed, m/s (`WPNAV_SPEED_DN`; LAND above `LAND_ALT_LOW`). Default 1.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub descent_m_s: Option<f64>,
+    pub(crate) descent_m_s: Option<f64>,
     /// Final landing speed, m/s, over the last `LAND_ALT_LOW` 10 m (`LAND_SPEED`). Default 0.5.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub land_m_s: Option<f64>,
+    pub(crate) land_m_s: Option<f64>,
     /// The fastest a leg between waypoints climbs or descends at the horizontal speed, m/s (the
     /// legs' slope, with `climb_m_s` and `descent_m_s` when lower; not the take-off's nor the
     /// landing's). Default [`DEFAULT_LEG_VERTICAL_M_S`], 1.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub leg_vertical_m_s: Option<f64>,
+    leg_vertical_m_s: Option<f64>,
 }
 
 /// How the planned cells become legs.
@@ -229,7 +229,7 @@ pub struct NoFlyZone {
 /// What the daemon does with a mission whose vehicle is armed (flying, or about to).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
-pub enum InFlight {
+pub(crate) enum InFlight {
     /// Wait (job `held`) until the vehicle disarms; never replace a mission being flown.
     #[default]
     Hold,
@@ -240,23 +240,23 @@ pub enum InFlight {
 /// A circle in a mission file: `{center: {lat_deg, lon_deg}, radius_m}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CircleConfig {
+pub(crate) struct CircleConfig {
     /// The centre.
-    pub center: LatLon,
+    pub(crate) center: LatLon,
     /// The radius, metres (0 < r ≤ [`MAX_FENCE_RADIUS_M`]).
-    pub radius_m: f64,
+    pub(crate) radius_m: f64,
 }
 
 /// The `fence.inclusion` key: exactly one of `polygon` or `circle`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct InclusionConfig {
+pub(crate) struct InclusionConfig {
     /// An inclusion polygon (3 ..= [`MAX_FENCE_VERTICES`] vertices, the polygon closes itself).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub polygon: Option<Vec<LatLon>>,
+    pub(crate) polygon: Option<Vec<LatLon>>,
     /// An inclusion circle.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub circle: Option<CircleConfig>,
+    pub(crate) circle: Option<CircleConfig>,
 }
 
 fn default_true() -> bool {
@@ -270,35 +270,35 @@ fn default_fence_margin_m() -> f64 {
 /// The `fence:` block: the geofence the vehicle itself enforces.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct FenceConfig {
+pub(crate) struct FenceConfig {
     /// Also set the vehicle's FENCE_* parameters (FENCE_ENABLE, FENCE_TYPE, FENCE_ALT_MAX from
     /// `max_altitude_m`, FENCE_MARGIN) on upload. Default false: a ground station does not change a
     /// vehicle's parameters unasked; the fence items are uploaded either way.
     #[serde(default)]
-    pub enable: bool,
+    pub(crate) enable: bool,
     /// The inclusion fence; default: the terrain's extent, up to a quarter cell inside its edge
     /// (less on cells under 10 m, so that the path stays `margin_m` inside it).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub inclusion: Option<InclusionConfig>,
+    pub(crate) inclusion: Option<InclusionConfig>,
     /// Every `no_fly` polygon becomes an exclusion polygon too. Default true.
     #[serde(default = "default_true")]
-    pub exclude_no_fly: bool,
+    pub(crate) exclude_no_fly: bool,
     /// More exclusion zones, as circles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub exclusion_circles: Vec<CircleConfig>,
+    pub(crate) exclusion_circles: Vec<CircleConfig>,
     /// How far the path must stay inside the inclusion fence and outside every exclusion zone,
     /// metres (ArduPilot FENCE_MARGIN; default 2).
     #[serde(default = "default_fence_margin_m")]
-    pub margin_m: f64,
+    pub(crate) margin_m: f64,
     /// Where the vehicle goes on a breach when FENCE_ACTION says so (MAV_CMD_NAV_FENCE_RETURN_POINT).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub return_point: Option<LatLon>,
+    pub(crate) return_point: Option<LatLon>,
 }
 
 impl FenceConfig {
     /// The `fence:` block with every default: the terrain's extent as the inclusion fence, the
     /// mission's no-fly zones as exclusions, not enabled, the default margin.
-    pub fn defaults() -> FenceConfig {
+    pub(crate) fn defaults() -> FenceConfig {
         FenceConfig {
             enable: false,
             inclusion: None,
@@ -314,16 +314,16 @@ impl FenceConfig {
 /// (AP_Rally stores rally altitudes relative to home unless a flag says otherwise).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RallyPointConfig {
+pub(crate) struct RallyPointConfig {
     /// A name for messages.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub name: Option<String>,
+    pub(crate) name: Option<String>,
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude above home (the start's terrain), metres.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 fn default_clearance_m() -> f64 {
@@ -364,7 +364,7 @@ pub struct MissionFile {
     /// stay under it are split into waypoints that follow the terrain; a mission where the floor
     /// (`clearance_m` above the highest terrain within half a cell) is above it somewhere is refused.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_agl_m: Option<f64>,
+    pub(crate) max_agl_m: Option<f64>,
     /// Altitude reference of the exported items.
     #[serde(default)]
     pub altitude: AltitudeConfig,
@@ -376,75 +376,75 @@ pub struct MissionFile {
     pub finish: Finish,
     /// Cruise speed in m/s; when set the mission starts with DO_CHANGE_SPEED.
     #[serde(default)]
-    pub cruise_speed_m_s: Option<f64>,
+    pub(crate) cruise_speed_m_s: Option<f64>,
     /// Hold time at each waypoint, seconds (NAV_WAYPOINT param 1).
     #[serde(default)]
-    pub hold_s: f64,
+    pub(crate) hold_s: f64,
     /// Acceptance radius of each waypoint, metres (NAV_WAYPOINT param 2; 0: the autopilot's own,
     /// PX4 `NAV_ACC_RAD`). Default 2 (see `default_acceptance_radius_m`).
     #[serde(default = "default_acceptance_radius_m")]
-    pub acceptance_radius_m: f64,
+    pub(crate) acceptance_radius_m: f64,
     /// No-fly zones, rasterised onto the grid as obstacles.
     #[serde(default)]
     pub no_fly: Vec<NoFlyZone>,
     /// The geofence the vehicle enforces (uploaded as MAV_MISSION_TYPE_FENCE); none by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub fence: Option<FenceConfig>,
+    pub(crate) fence: Option<FenceConfig>,
     /// Rally points (uploaded as MAV_MISSION_TYPE_RALLY): where RTL goes instead of home.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub rally: Vec<RallyPointConfig>,
+    pub(crate) rally: Vec<RallyPointConfig>,
     /// The vehicle's speeds, for the flight time and the profile.
     #[serde(default)]
-    pub speeds: Speeds,
+    pub(crate) speeds: Speeds,
     /// Optional limit on the flight time (take-off to touch-down), seconds: a longer mission is
     /// refused with its figures.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_flight_time_s: Option<f64>,
+    pub(crate) max_flight_time_s: Option<f64>,
     /// For a terrain that is a tile set without a `crop`: how far around the mission's places,
     /// zones, fence and rally points the terrain reaches, metres (the planner's room to go around;
     /// [`crate::mission::area`]). Default [`DEFAULT_TERRAIN_MARGIN_M`].
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub terrain_margin_m: Option<f64>,
+    pub(crate) terrain_margin_m: Option<f64>,
     /// The daemon's vehicle name that should fly this mission (ignored by the CLI).
     #[serde(default)]
-    pub vehicle: Option<String>,
+    pub(crate) vehicle: Option<String>,
     /// The daemon's interlock: `hold` (default) or `replace` a mission an armed vehicle flies
     /// (`antplan upload` takes `--in-flight` instead).
     #[serde(default)]
-    pub in_flight: InFlight,
+    pub(crate) in_flight: InFlight,
 }
 
 /// `terrain_margin_m` when the mission does not set it, metres.
 pub const DEFAULT_TERRAIN_MARGIN_M: f64 = 1000.0;
 /// The range of `terrain_margin_m`, metres.
-pub const TERRAIN_MARGIN_RANGE_M: std::ops::RangeInclusive<f64> = 0.0..=50_000.0;
+const TERRAIN_MARGIN_RANGE_M: std::ops::RangeInclusive<f64> = 0.0..=50_000.0;
 
 /// Largest `clearance_m`, metres: more is a typo, not a clearance.
 pub const MAX_CLEARANCE_M: f64 = 1000.0;
 /// The range of `max_altitude_m`, metres AMSL: from the lowest dry land to far above any UAV's
 /// ceiling.
-pub const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
+const CEILING_RANGE_M: std::ops::RangeInclusive<f64> = -500.0..=20_000.0;
 /// The range of `max_agl_m`, metres above ground (it must also exceed `clearance_m`).
-pub const MAX_AGL_RANGE_M: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
+const MAX_AGL_RANGE_M: std::ops::RangeInclusive<f64> = 1.0..=10_000.0;
 /// Largest `cruise_speed_m_s`, metres per second.
-pub const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
+const MAX_CRUISE_SPEED_M_S: f64 = 100.0;
 /// Largest `hold_s`, seconds.
-pub const MAX_HOLD_S: f64 = 3600.0;
+const MAX_HOLD_S: f64 = 3600.0;
 /// Largest `acceptance_radius_m`, metres.
-pub const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
+const MAX_ACCEPTANCE_RADIUS_M: f64 = 1000.0;
 /// Most vertices of one fence polygon: ArduPilot stores a polygon's vertex count in one byte
 /// (AC_PolyFence_loader.cpp: `fence_storage.write_uint8(offset, vertex_count)`).
-pub const MAX_FENCE_VERTICES: usize = 255;
+pub(crate) const MAX_FENCE_VERTICES: usize = 255;
 /// Largest fence circle radius, metres.
-pub const MAX_FENCE_RADIUS_M: f64 = 100_000.0;
+pub(crate) const MAX_FENCE_RADIUS_M: f64 = 100_000.0;
 /// Most exclusion circles in `fence.exclusion_circles`.
-pub const MAX_FENCE_CIRCLES: usize = 100;
+const MAX_FENCE_CIRCLES: usize = 100;
 /// Largest `fence.margin_m`, metres.
 pub const MAX_FENCE_MARGIN_M: f64 = 1000.0;
 /// Most rally points (ArduPilot's RALLY_TOTAL is bounded by its storage; 100 is far above any board's).
-pub const MAX_RALLY_POINTS: usize = 100;
+pub(crate) const MAX_RALLY_POINTS: usize = 100;
 /// The range of a rally point's `alt_m`, metres above home.
-pub const RALLY_ALT_RANGE_M: std::ops::RangeInclusive<f64> = -1000.0..=10_000.0;
+const RALLY_ALT_RANGE_M: std::ops::RangeInclusive<f64> = -1000.0..=10_000.0;
 
 /// A mission file that does not parse or does not make sense.
 #[derive(Debug, thiserror::Error)]
@@ -490,7 +490,7 @@ impl MissionFile {
     /// within [`CEILING_RANGE_M`], speeds, hold times and radii within their bounds, no-fly polygons
     /// of 3 vertices or more, start and goal positions within ±90° / ±180°, and the planner block
     /// (see [`crate::planner::PlannerConfig::validate`]).
-    pub fn validate(&self) -> Result<(), MissionConfigError> {
+    pub(crate) fn validate(&self) -> Result<(), MissionConfigError> {
         self.validate_heights()?;
         self.validate_flight()?;
         for (i, z) in self.no_fly.iter().enumerate() {
@@ -759,7 +759,7 @@ impl MissionFile {
 impl MissionFile {
     /// The horizontal speed the flight time assumes, m/s: `cruise_speed_m_s`, else
     /// `speeds.horizontal_m_s`, else [`DEFAULT_HORIZONTAL_M_S`].
-    pub fn horizontal_m_s(&self) -> f64 {
+    pub(crate) fn horizontal_m_s(&self) -> f64 {
         self.cruise_speed_m_s
             .or(self.speeds.horizontal_m_s)
             .unwrap_or(DEFAULT_HORIZONTAL_M_S)
@@ -768,7 +768,7 @@ impl MissionFile {
     /// and [`Self::climb_m_s`] and [`Self::descent_m_s`] each at most `speeds.leg_vertical_m_s`
     /// ([`DEFAULT_LEG_VERTICAL_M_S`]). The flight time takes a leg at the slower of its horizontal
     /// and vertical times with the same speeds, so a leg within them takes its horizontal time.
-    pub fn slope_limits(&self) -> crate::mission::slope::SlopeLimits {
+    pub(crate) fn slope_limits(&self) -> crate::mission::slope::SlopeLimits {
         let leg_m_s = self
             .speeds
             .leg_vertical_m_s
@@ -780,15 +780,15 @@ impl MissionFile {
         }
     }
     /// The climb speed, m/s (`speeds.climb_m_s` or [`DEFAULT_CLIMB_M_S`]).
-    pub fn climb_m_s(&self) -> f64 {
+    pub(crate) fn climb_m_s(&self) -> f64 {
         self.speeds.climb_m_s.unwrap_or(DEFAULT_CLIMB_M_S)
     }
     /// The descent speed, m/s (`speeds.descent_m_s` or [`DEFAULT_DESCENT_M_S`]).
-    pub fn descent_m_s(&self) -> f64 {
+    pub(crate) fn descent_m_s(&self) -> f64 {
         self.speeds.descent_m_s.unwrap_or(DEFAULT_DESCENT_M_S)
     }
     /// The final landing speed, m/s (`speeds.land_m_s` or [`DEFAULT_LAND_M_S`]).
-    pub fn land_m_s(&self) -> f64 {
+    pub(crate) fn land_m_s(&self) -> f64 {
         self.speeds.land_m_s.unwrap_or(DEFAULT_LAND_M_S)
     }
 }
@@ -801,7 +801,7 @@ impl From<serde_yaml::Error> for MissionConfigError {
 
 impl MissionConfigError {
     /// A planner parameter's error, keyed `planner.KEY`.
-    pub fn planner(e: crate::planner::ParamError) -> Self {
+    pub(crate) fn planner(e: crate::planner::ParamError) -> Self {
         MissionConfigError::Invalid {
             key: format!("planner.{}", e.key),
             reason: e.reason,

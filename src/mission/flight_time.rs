@@ -34,7 +34,7 @@ pub struct FlightSpeeds {
     /// Descent speed (landing above `LAND_ALT_LOW`).
     pub descent_m_s: f64,
     /// Landing speed over the last `LAND_ALT_LOW` metres.
-    pub land_m_s: f64,
+    pub(crate) land_m_s: f64,
 }
 
 /// One leg of the flight.
@@ -49,13 +49,13 @@ pub struct FlightLeg {
     /// Horizontal distance, metres.
     pub horizontal_m: f64,
     /// Height gained, metres (0 on a descending leg).
-    pub climb_m: f64,
+    pub(crate) climb_m: f64,
     /// Height lost, metres (0 on a climbing leg).
-    pub descent_m: f64,
+    pub(crate) descent_m: f64,
     /// Time of the leg, seconds, the hold at its end included.
-    pub time_s: f64,
+    time_s: f64,
     /// Time from the start of the take-off to the end of this leg, seconds.
-    pub elapsed_s: f64,
+    pub(crate) elapsed_s: f64,
 }
 
 /// What the whole flight takes.
@@ -66,17 +66,17 @@ pub struct FlightTime {
     /// Vertical take-off: height, metres, and time, seconds.
     pub takeoff_m: f64,
     /// Take-off time, seconds.
-    pub takeoff_s: f64,
+    pub(crate) takeoff_s: f64,
     /// The legs between waypoints.
     pub legs: Vec<FlightLeg>,
     /// The finish: the return's horizontal distance (0 for a landing at the goal), metres.
-    pub finish_horizontal_m: f64,
+    finish_horizontal_m: f64,
     /// The finish's climb (an RTL to a higher altitude), metres.
-    pub finish_climb_m: f64,
+    finish_climb_m: f64,
     /// The final descent to the ground, metres.
-    pub finish_descent_m: f64,
+    finish_descent_m: f64,
     /// The finish's time (return and landing), seconds.
-    pub finish_s: f64,
+    finish_s: f64,
     /// Total horizontal distance, metres.
     pub horizontal_m: f64,
     /// Total climb, take-off included, metres.
@@ -88,7 +88,7 @@ pub struct FlightTime {
 }
 
 /// A leg's time at the given speeds, seconds (no hold).
-pub fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
+fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
     let vertical = if dz_m >= 0.0 {
         dz_m / s.climb_m_s
     } else {
@@ -98,7 +98,7 @@ pub fn leg_time_s(horizontal_m: f64, dz_m: f64, s: &FlightSpeeds) -> f64 {
 }
 
 /// Time of a vertical landing from `height_m` above the ground, seconds.
-pub fn landing_time_s(height_m: f64, s: &FlightSpeeds) -> f64 {
+fn landing_time_s(height_m: f64, s: &FlightSpeeds) -> f64 {
     let h = height_m.max(0.0);
     let low = h.min(LAND_ALT_LOW_M);
     (h - low) / s.descent_m_s + low / s.land_m_s
@@ -112,7 +112,7 @@ pub fn horizontal_m(a: LatLon, b: LatLon) -> f64 {
 
 /// How the flight ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum FlightEnd {
+pub(crate) enum FlightEnd {
     /// Lands at the last waypoint on ground `terrain_m` metres AMSL.
     Land {
         /// Ground under the goal, metres AMSL.
@@ -132,7 +132,7 @@ pub enum FlightEnd {
 /// The flight of a mission: take-off from `home_ground_m` (metres AMSL) to the first of `waypoints`
 /// (item seq, position, metres AMSL), the legs between them with `hold_s` at each waypoint after
 /// the first, and `end`. See the module documentation.
-pub fn flight_time(
+pub(crate) fn flight_time(
     home_ground_m: f64,
     waypoints: &[(u16, LatLon, f64)],
     hold_s: f64,

@@ -16,9 +16,9 @@ impl Frame {
     /// MAV_FRAME_GLOBAL_RELATIVE_ALT: altitude in metres above home.
     pub const GLOBAL_RELATIVE_ALT: Frame = Frame(3);
     /// MAV_FRAME_GLOBAL_INT (deprecated twin of GLOBAL with integer coordinates).
-    pub const GLOBAL_INT: Frame = Frame(5);
+    pub(crate) const GLOBAL_INT: Frame = Frame(5);
     /// MAV_FRAME_GLOBAL_RELATIVE_ALT_INT.
-    pub const GLOBAL_RELATIVE_ALT_INT: Frame = Frame(6);
+    pub(crate) const GLOBAL_RELATIVE_ALT_INT: Frame = Frame(6);
     /// MAV_FRAME_GLOBAL_TERRAIN_ALT: altitude in metres above the terrain.
     pub const GLOBAL_TERRAIN_ALT: Frame = Frame(10);
     /// MAV_FRAME_GLOBAL_TERRAIN_ALT_INT.
@@ -78,7 +78,7 @@ pub struct MissionItem {
     pub seq: u16,
     /// Coordinate frame of `lat_deg`/`lon_deg`/`alt_m`.
     pub frame: Frame,
-    /// The command.
+    /// The MAV_CMD the vehicle executes at this item (waypoint, take-off, land, ...).
     pub command: Command,
     /// Whether this is the current item (the WPL "current" column; true for home).
     pub current: bool,
@@ -97,7 +97,7 @@ pub struct MissionItem {
 impl MissionItem {
     /// Seq 0, the home position as ArduPilot and the QGC WPL format keep it: a NAV_WAYPOINT in
     /// MAV_FRAME_GLOBAL marked current, altitude in metres AMSL.
-    pub fn home(lat_deg: f64, lon_deg: f64, alt_m: f32) -> Self {
+    pub(crate) fn home(lat_deg: f64, lon_deg: f64, alt_m: f32) -> Self {
         MissionItem {
             seq: 0,
             frame: Frame::GLOBAL,

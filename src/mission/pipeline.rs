@@ -8,7 +8,7 @@
 //!
 //! Pure: takes a parsed [`MissionFile`] and an already-loaded [`Grid`] (reading files is the
 //! caller's job). [`run`] is the whole chain in one call; [`prepare`] with
-//! [`PreparedMission::plan`] and [`PreparedMission::build`] are its steps, for callers that plan
+//! [`PreparedMission::problem`] and [`PreparedMission::build`] are its steps, for callers that plan
 //! more than once over the same prepared grid.
 
 use crate::mission::band::block_cliffs;
@@ -61,9 +61,9 @@ pub enum PipelineError {
 pub struct PreparedMission {
     /// The terrain with every obstacle of the mission applied.
     pub grid: Grid,
-    /// The start cell.
+    /// The cell of the mission's `start`, not an obstacle.
     pub start: Cell,
-    /// The goal cell.
+    /// The cell of the mission's `goal`, not an obstacle.
     pub goal: Cell,
     /// Cells that became obstacles because of `max_altitude_m`.
     pub ceiling_obstacles: usize,
@@ -79,9 +79,9 @@ pub struct PreparedMission {
     /// terrain (rally points and return point); the path is checked in [`PreparedMission::build`].
     pub fence: Option<FencePlan>,
     /// Home's ground (the start cell's terrain), metres AMSL.
-    pub home_ground_m: f64,
+    home_ground_m: f64,
     /// The mission's `clearance_m`.
-    pub clearance_m: f64,
+    pub(crate) clearance_m: f64,
 }
 
 /// A planned and built mission.
@@ -90,13 +90,11 @@ pub struct PlannedMission {
     /// The prepared grid, start and goal.
     pub prepared: PreparedMission,
     /// The planner's result.
-    pub plan: PlanResult,
+    pub(crate) plan: PlanResult,
     /// The mission built from it (items validated).
     pub built: BuiltMission,
     /// The fence and rally points, when the mission has them.
-    pub fence: Option<FencePlan>,
-    /// How the path sits in the fence (no violations: a conflict is an error).
-    pub fence_report: Option<FenceReport>,
+    pub(crate) fence: Option<FencePlan>,
 }
 
 /// Why a start or goal cell is an obstacle.
@@ -172,7 +170,7 @@ pub fn prepare(file: &MissionFile, grid: Grid) -> Result<PreparedMission, Pipeli
 }
 
 /// [`prepare`] whose no-fly rasterising stops at `budget` with [`PlanError::Stopped`].
-pub fn prepare_within(
+fn prepare_within(
     file: &MissionFile,
     mut grid: Grid,
     budget: &Budget,
@@ -304,14 +302,9 @@ fn keep_fence_margin(
 
 impl PreparedMission {
     /// Plans from start to goal with `cfg` (the mission's planner block, or a variant of it), its
-    /// seed giving the RNG.
-    pub fn plan(&self, cfg: &PlannerConfig) -> Result<PlanResult, PipelineError> {
-        self.plan_within(cfg, &Budget::unlimited())
-    }
-
-    /// [`PreparedMission::plan`] that stops at `budget` (a deadline or a stop flag) with
+    /// seed giving the RNG; stops at `budget` (a deadline or a stop flag) with
     /// [`PlanError::Stopped`].
-    pub fn plan_within(
+    fn plan_within(
         &self,
         cfg: &PlannerConfig,
         budget: &Budget,
@@ -370,7 +363,7 @@ pub fn run(file: &MissionFile, grid: Grid) -> Result<PlannedMission, PipelineErr
 }
 
 /// [`run`] whose no-fly rasterising and planning stop at `budget` (the daemon's time limit).
-pub fn run_within(
+pub(crate) fn run_within(
     file: &MissionFile,
     grid: Grid,
     budget: &Budget,
@@ -378,10 +371,8 @@ pub fn run_within(
     let prepared = prepare_within(file, grid, budget)?;
     let plan = prepared.plan_within(&file.planner, budget)?;
     let built = prepared.build(&plan, file)?;
-    let fence_report = prepared.fence_report(&built);
     Ok(PlannedMission {
         fence: prepared.fence.clone(),
-        fence_report,
         prepared,
         plan,
         built,
@@ -453,7 +444,7 @@ mod tests {
         assert_eq!(m.prepared.fence_obstacles.len(), 2);
         assert_eq!(m.prepared.fence_obstacles[0], ("inclusion".to_string(), 0));
         assert!(m.prepared.fence_obstacles[1].1 > 0);
-        let closest = m.fence_report.unwrap().closest.unwrap();
+        let closest = m.prepared.fence_report(&m.built).unwrap().closest.unwrap();
         assert!(closest.distance_m >= 15.0, "{closest:?}");
     }
 

@@ -18,7 +18,7 @@ use crate::mission::corridor::{corridor, GridPoint};
 use crate::terrain::{Cell, Grid};
 
 /// Removes consecutive duplicate cells.
-pub fn dedup(cells: &[Cell]) -> Vec<Cell> {
+pub(crate) fn dedup(cells: &[Cell]) -> Vec<Cell> {
     let mut out: Vec<Cell> = Vec::with_capacity(cells.len());
     for &c in cells {
         if out.last() != Some(&c) {
@@ -45,7 +45,7 @@ fn gcd(mut a: u64, mut b: u64) -> u64 {
 }
 
 /// The first cell, every cell where the direction changes, and the last cell.
-pub fn turning_points(cells: &[Cell]) -> Vec<Cell> {
+pub(crate) fn turning_points(cells: &[Cell]) -> Vec<Cell> {
     let cells = dedup(cells);
     if cells.len() <= 2 {
         return cells;
@@ -62,17 +62,17 @@ pub fn turning_points(cells: &[Cell]) -> Vec<Cell> {
 
 /// What a straight leg between two cells flies over.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LegTerrain {
+pub(crate) struct LegTerrain {
     /// Highest terrain within the leg's corridor, metres AMSL.
-    pub highest_m: f64,
+    pub(crate) highest_m: f64,
     /// The first obstacle cell within the corridor, if any.
-    pub obstacle: Option<Cell>,
+    obstacle: Option<Cell>,
     /// Whether the corridor reaches beyond the grid.
-    pub leaves_grid: bool,
+    pub(crate) leaves_grid: bool,
 }
 
 /// The terrain and obstacles under the straight leg between the centres of `a` and `b`.
-pub fn leg_terrain(grid: &Grid, a: Cell, b: Cell) -> LegTerrain {
+pub(crate) fn leg_terrain(grid: &Grid, a: Cell, b: Cell) -> LegTerrain {
     let cor = corridor(
         GridPoint::centre(a),
         GridPoint::centre(b),

@@ -17,18 +17,18 @@ use crate::planner::transition::roulette_masked;
 /// One cell's weights of Eq. (6), τ^α·η^β·μ, for a move that turns (or leaves the start) and for
 /// one that keeps the previous direction; 0 when infeasible. Side by side: a step reads one block.
 #[derive(Debug, Clone, Copy, Default)]
-pub struct Ready {
+pub(crate) struct Ready {
     /// Weight of each move when it turns (on the start cell: with no heading).
-    pub turn: [f64; 8],
+    pub(crate) turn: [f64; 8],
     /// Weight of each move when it keeps the previous direction.
-    pub straight: [f64; 8],
+    pub(crate) straight: [f64; 8],
 }
 
 /// Index arithmetic for the walk: a step in direction k adds `cell[k]` to a cell index and `padded[k]`
 /// to its index on the grid padded by one cell all round, so that every neighbour of a real cell has
 /// a slot.
 #[derive(Debug, Clone, Copy)]
-pub struct Frame {
+pub(crate) struct Frame {
     cols: usize,
     cell: [usize; 8],
     padded: [usize; 8],
@@ -36,7 +36,7 @@ pub struct Frame {
 
 impl Frame {
     /// The frame of a grid `cols` cells wide.
-    pub fn new(cols: usize) -> Self {
+    pub(crate) fn new(cols: usize) -> Self {
         let off = |width: usize| {
             Direction::ALL.map(|d| {
                 let (dr, dc) = d.offset();
@@ -51,12 +51,12 @@ impl Frame {
     }
 
     /// The padded index of cell index `i`.
-    pub fn pad(&self, i: usize) -> usize {
+    pub(crate) fn pad(&self, i: usize) -> usize {
         (i / self.cols + 1) * (self.cols + 2) + i % self.cols + 1
     }
 
     /// Cells of the padded grid of `rows` rows.
-    pub fn padded_len(&self, rows: usize) -> usize {
+    pub(crate) fn padded_len(&self, rows: usize) -> usize {
         (rows + 2) * (self.cols + 2)
     }
 }
@@ -80,25 +80,25 @@ static LANES: [[u64; 8]; 256] = {
 
 /// What every ant reads: the colony's tables for the walk, refreshed between iterations.
 #[derive(Debug, Clone)]
-pub struct Tables {
+pub(crate) struct Tables {
     /// The start's cell index.
-    pub start: usize,
+    pub(crate) start: usize,
     /// The goal's cell index.
-    pub goal: usize,
+    pub(crate) goal: usize,
     /// Per cell: the direction of a move onto the goal when μ is infinite there (Eq. 5), else 8.
-    pub goal_dir: Vec<u8>,
+    pub(crate) goal_dir: Vec<u8>,
     /// Per cell: the weights of Eq. (6).
-    pub ready: Vec<Ready>,
+    pub(crate) ready: Vec<Ready>,
     /// Per padded cell: bit k set when move k is feasible.
-    pub feasible: Vec<u8>,
+    pub(crate) feasible: Vec<u8>,
     /// The grid's index arithmetic.
-    pub frame: Frame,
+    pub(crate) frame: Frame,
 }
 
 /// Where an ant stands: its cell index, its padded index and its heading (bit k set when the last
 /// step went in direction k; 0 at the start). Kept by value, so that it lives in registers.
 #[derive(Debug, Clone, Copy)]
-pub struct Pos {
+pub(crate) struct Pos {
     cur: usize,
     pc: usize,
     heading: usize,
@@ -106,16 +106,16 @@ pub struct Pos {
 
 /// One ant's buffers, reused from ant to ant: its walk and its tabu list.
 #[derive(Debug, Clone, Default)]
-pub struct Lane {
+pub(crate) struct Lane {
     /// The walk so far.
-    pub walk: Walk,
+    pub(crate) walk: Walk,
     /// Per padded cell: bit k set when move k is feasible and leads to a cell not yet visited.
     open: Vec<u8>,
 }
 
 impl Tables {
     /// Puts a new ant on the start of `lane`: an empty walk, every cell but the start open.
-    pub fn launch(&self, lane: &mut Lane) -> Pos {
+    pub(crate) fn launch(&self, lane: &mut Lane) -> Pos {
         let walk = &mut lane.walk;
         walk.path.clear();
         walk.dirs.clear();
@@ -154,7 +154,12 @@ impl Tables {
     /// One move by Eq. (6), or one step back out of a dead end (the dead end stays tabu). Returns
     /// false, moving nothing, once the ant stands on the goal.
     #[inline(always)]
-    pub fn step<R: Rng + ?Sized>(&self, pos: &mut Pos, lane: &mut Lane, rng: &mut R) -> bool {
+    pub(crate) fn step<R: Rng + ?Sized>(
+        &self,
+        pos: &mut Pos,
+        lane: &mut Lane,
+        rng: &mut R,
+    ) -> bool {
         let Pos { cur, pc, heading } = *pos;
         if cur == self.goal {
             return false;

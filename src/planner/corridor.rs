@@ -22,14 +22,14 @@ use crate::planner::{IterationStats, PlanError, Problem};
 use crate::terrain::{Cell, Grid};
 
 /// Grids of at least this many cells (about 320 × 320) plan by corridor segments.
-pub const CORRIDOR_MIN_CELLS: usize = 100_000;
+pub(crate) const CORRIDOR_MIN_CELLS: usize = 100_000;
 /// Guide-path cells per segment.
-pub const SEGMENT_CELLS: usize = 64;
+const SEGMENT_CELLS: usize = 64;
 /// Cells added around a segment's bounding box: room for the colony to leave the guide.
-pub const SEGMENT_MARGIN: usize = 8;
+const SEGMENT_MARGIN: usize = 8;
 
 /// Whether the refined colony plans `grid` by corridor segments.
-pub fn applies(grid: &Grid) -> bool {
+pub(crate) fn applies(grid: &Grid) -> bool {
     grid.len() >= CORRIDOR_MIN_CELLS
 }
 
@@ -85,7 +85,7 @@ impl Crop {
 /// Plans the problem's start → goal on a large grid by corridor segments of `guide`, its A*
 /// optimum (see the module). `budget` is checked by every segment's colony; a stop reports the
 /// segments done.
-pub fn plan<R: Rng + ?Sized>(
+pub(crate) fn plan<R: Rng + ?Sized>(
     problem: &Problem<'_>,
     guide: &[Cell],
     rng: &mut R,
@@ -134,10 +134,8 @@ pub fn plan<R: Rng + ?Sized>(
     convergence.truncate(iterations_run);
     // Segments may cross one another near their joins: cut the loops.
     remove_loops(&mut path);
-    let score = crate::planner::index::score(grid, &path, cfg.x, cfg.y, cfg.z);
     Ok(ColonyOutcome {
         best: path,
-        score,
         best_iteration,
         dead_ends,
         convergence,

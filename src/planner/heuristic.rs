@@ -15,13 +15,13 @@ const TIE_GUARD: f64 = 0.001;
 ///
 /// `dist_to_goal` is dis(j, E) for neighbour j, `max`/`min` its extremes over the feasible neighbours of i.
 /// The closest neighbour scores ≈ γ1·g1, the farthest 0.
-pub fn distance_correction(dist_to_goal: f64, max: f64, min: f64, gamma1: f64, g1: f64) -> f64 {
+fn distance_correction(dist_to_goal: f64, max: f64, min: f64, gamma1: f64, g1: f64) -> f64 {
     (max - dist_to_goal) / (max - min + TIE_GUARD) * gamma1 * g1
 }
 
 /// Where the ant came from, for the safety function of Eq. (3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Heading {
+pub(crate) enum Heading {
     /// The ant stands on the start cell: no previous direction.
     AtStart,
     /// The ant reached the current cell moving in this direction.
@@ -33,7 +33,7 @@ pub enum Heading {
 /// * u / J(allowed_i) at the start (no previous direction),
 /// * θ·u when the step i→j keeps the direction v→i,
 /// * (1 − θ)·u / J(allowed_i) when it turns.
-pub fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: f64) -> f64 {
+fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: f64) -> f64 {
     let j = allowed.max(1) as f64;
     match heading {
         Heading::AtStart => u / j,
@@ -46,12 +46,12 @@ pub fn safety(heading: Heading, step: Direction, allowed: usize, u: f64, theta: 
 ///
 /// `climb_m` is |h(i) − h(j)|, `max`/`min` its extremes over the feasible neighbours of i (metres).
 /// The gentlest step scores ≈ γ2 + g2, the steepest g2.
-pub fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64 {
+fn smoothness(climb_m: f64, max: f64, min: f64, gamma2: f64, g2: f64) -> f64 {
     (max - climb_m) / (max - min + TIE_GUARD) * gamma2 + g2
 }
 
 /// Eq. (12): η = 1/d(i, j) + φ + h + r. The baseline \[25\] omits the 1/d term (`with_inverse_distance = false`).
-pub fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) -> f64 {
+pub(crate) fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) -> f64 {
     let inv = if with_inverse_distance {
         1.0 / d_cells
     } else {
@@ -62,21 +62,21 @@ pub fn eta(d_cells: f64, phi: f64, h: f64, r: f64, with_inverse_distance: bool) 
 
 /// The parameters Eqs. (2)-(4) and (12) need.
 #[derive(Debug, Clone, Copy)]
-pub struct HeuristicParams {
+pub(crate) struct HeuristicParams {
     /// γ1 of Eq. (2).
-    pub gamma1: f64,
+    pub(crate) gamma1: f64,
     /// g1 of Eq. (2).
-    pub g1: f64,
+    pub(crate) g1: f64,
     /// γ2 of Eq. (4).
-    pub gamma2: f64,
+    pub(crate) gamma2: f64,
     /// g2 of Eq. (4).
-    pub g2: f64,
+    pub(crate) g2: f64,
     /// u of Eq. (3).
-    pub u: f64,
+    pub(crate) u: f64,
     /// θ of Eq. (3).
-    pub theta: f64,
+    pub(crate) theta: f64,
     /// Whether η includes 1/d(i, j) (the improved algorithm) or not (the baseline).
-    pub with_inverse_distance: bool,
+    pub(crate) with_inverse_distance: bool,
 }
 
 /// One cell's feasible moves and their η, computed once per plan.
@@ -84,7 +84,7 @@ pub struct HeuristicParams {
 /// Everything in η except r depends only on (i, j); r takes one of three values per cell. So a cell
 /// keeps, per direction, η for "straight on", "turning" and "at the start".
 #[derive(Debug, Clone, Copy)]
-pub struct CellHeuristic {
+pub(crate) struct CellHeuristic {
     /// The feasible moves as (direction, neighbour index, step length in cells), the first `count`.
     moves: [(Direction, u32, f64); 8],
     count: u8,
@@ -96,7 +96,7 @@ impl CellHeuristic {
     /// The heuristics of cell index `i`, whose row of
     /// [`crate::planner::moves::neighbour_table`] is `next`;
     /// `dist_to_goal[j]` is the distance from cell j to the goal used by φ, in cells.
-    pub fn new(
+    pub(crate) fn new(
         grid: &Grid,
         i: usize,
         next: &[u32; 8],
@@ -140,13 +140,13 @@ impl CellHeuristic {
 
     /// The feasible moves: (direction, neighbour index, step length in cells).
     #[inline]
-    pub fn moves(&self) -> &[(Direction, u32, f64)] {
+    pub(crate) fn moves(&self) -> &[(Direction, u32, f64)] {
         &self.moves[..self.count as usize]
     }
 
     /// η(i, j) for the move in direction `step`, arriving with `heading`.
     #[inline]
-    pub fn eta(&self, step: Direction, heading: Heading) -> f64 {
+    pub(crate) fn eta(&self, step: Direction, heading: Heading) -> f64 {
         let e = &self.eta[step.index()];
         match heading {
             Heading::Moving(d) if d == step => e[0],
@@ -164,7 +164,7 @@ fn min_max(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Euclidean distance in cells between two cell centres.
 #[inline]
-pub fn euclid(a: Cell, b: Cell) -> f64 {
+pub(crate) fn euclid(a: Cell, b: Cell) -> f64 {
     let dr = a.row as f64 - b.row as f64;
     let dc = a.col as f64 - b.col as f64;
     dr.hypot(dc)

@@ -8,36 +8,36 @@
 //! the product's additions in [`refined`], and at DEM scale in [`corridor`]; the optimum in [`astar`].
 //! A [`Problem`] (grid, start, goal, configuration) is checked once and plans with any of them.
 
-pub mod adaptive;
-pub mod ant;
+mod adaptive;
+mod ant;
 pub mod astar;
-pub mod budget;
+pub(crate) mod budget;
 pub mod colony;
-pub mod corridor;
+pub(crate) mod corridor;
 mod error;
-pub mod heuristic;
+mod heuristic;
 pub mod index;
 pub mod moves;
 mod params;
-pub mod pheromone;
-pub mod pockets;
+mod pheromone;
+mod pockets;
 mod problem;
-pub mod refined;
+mod refined;
 mod result;
-pub mod transition;
+mod transition;
 pub mod trials;
 pub mod turn_astar;
 
-pub use budget::{Budget, Meter, StopReason, Stopped};
+pub use budget::Budget;
+pub(crate) use budget::Meter;
 pub use error::PlanError;
-pub use params::{
-    Algorithm, ParamError, PlannerConfig, StartPath, DEFAULT_STALL_ITERATIONS, MAX_ANTS,
-    MAX_ITERATIONS, MAX_WALKS, MAX_WORK,
-};
+pub(crate) use params::DEFAULT_STALL_ITERATIONS;
+pub use params::{Algorithm, ParamError, PlannerConfig, StartPath};
 pub use problem::Problem;
 pub use result::{IterationStats, PlanResult};
 
 use crate::terrain::{Cell, Grid};
+pub use budget::Stopped;
 
 /// One plan: [`Problem::new`], then [`Problem::plan`] within `budget` (for a caller that neither
 /// plans the problem again nor compares with the optimum).
@@ -52,7 +52,7 @@ pub fn plan(
 }
 
 /// Length of a path in metres over the grid's cells (1 m cells when the grid has no georeference).
-pub fn length_m(grid: &Grid, cells: &[Cell]) -> f64 {
+pub(crate) fn length_m(grid: &Grid, cells: &[Cell]) -> f64 {
     let (east_m, north_m) = grid.cell_size_m().unwrap_or((1.0, 1.0));
     cells
         .windows(2)

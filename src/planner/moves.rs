@@ -39,7 +39,7 @@ pub enum Direction {
 
 impl Direction {
     /// All directions in the paper's order 1..=8.
-    pub const ALL: [Direction; 8] = [
+    pub(crate) const ALL: [Direction; 8] = [
         Direction::NorthWest,
         Direction::North,
         Direction::NorthEast,
@@ -51,19 +51,20 @@ impl Direction {
     ];
 
     /// The paper's number of the direction, 1..=8 (Figure 1).
-    pub fn number(self) -> u8 {
+    #[cfg(test)]
+    pub(crate) fn number(self) -> u8 {
         self as u8 + 1
     }
 
     /// The index 0..8 used for per-direction tables.
     #[inline]
-    pub fn index(self) -> usize {
+    pub(crate) fn index(self) -> usize {
         self as usize
     }
 
     /// (row, col) offset of the neighbour in this direction.
     #[inline]
-    pub fn offset(self) -> (isize, isize) {
+    pub(crate) fn offset(self) -> (isize, isize) {
         // A table rather than a match: setup calls this for every move of the grid with directions
         // in turn, and a jump table mispredicts nearly every time.
         const OFFSETS: [(isize, isize); 8] = [
@@ -81,13 +82,13 @@ impl Direction {
 
     /// Whether the direction is diagonal (odd in the paper's numbering).
     #[inline]
-    pub fn is_diagonal(self) -> bool {
+    pub(crate) fn is_diagonal(self) -> bool {
         (self as u8).is_multiple_of(2)
     }
 
     /// Step length in cells: 1 orthogonally, √2 diagonally (Eq. 1 for a feasible step).
     #[inline]
-    pub fn step_cells(self) -> f64 {
+    pub(crate) fn step_cells(self) -> f64 {
         if self.is_diagonal() {
             SQRT_2
         } else {
@@ -96,14 +97,14 @@ impl Direction {
     }
 
     /// The direction of the step from `from` to its neighbour `to`, if they are 8-neighbours.
-    pub fn between(from: Cell, to: Cell) -> Option<Direction> {
+    pub(crate) fn between(from: Cell, to: Cell) -> Option<Direction> {
         let dr = to.row as isize - from.row as isize;
         let dc = to.col as isize - from.col as isize;
         Direction::ALL.into_iter().find(|d| d.offset() == (dr, dc))
     }
 
     /// For a diagonal, the two orthogonal directions beside it (Step 4); `None` for orthogonal ones.
-    pub fn flanks(self) -> Option<(Direction, Direction)> {
+    fn flanks(self) -> Option<(Direction, Direction)> {
         use Direction::*;
         // A table for the same reason as in [`Direction::offset`].
         const FLANKS: [Option<(Direction, Direction)>; 8] = [
@@ -122,7 +123,7 @@ impl Direction {
 
 /// The neighbour of `cell` in direction `d`, if it is on the grid (Step 2).
 #[inline]
-pub fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
+fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
     let (dr, dc) = d.offset();
     let r = cell.row.checked_add_signed(dr)?;
     let c = cell.col.checked_add_signed(dc)?;
@@ -131,7 +132,7 @@ pub fn neighbour(grid: &Grid, cell: Cell, d: Direction) -> Option<Cell> {
 
 /// `dis(i, j)` of Eq. (1) after Steps 1-4: the step length in cells, or `None` for ∞ (infeasible).
 #[inline]
-pub fn dis(grid: &Grid, cell: Cell, d: Direction) -> Option<f64> {
+fn dis(grid: &Grid, cell: Cell, d: Direction) -> Option<f64> {
     let next = neighbour(grid, cell, d)?;
     if grid.is_blocked(next) {
         return None;
@@ -190,7 +191,7 @@ pub fn is_valid_path(grid: &Grid, path: &[Cell]) -> bool {
 }
 
 /// Length of a path in cells (orthogonal 1, diagonal √2). Non-adjacent pairs count their Euclidean distance.
-pub fn path_length_cells(path: &[Cell]) -> f64 {
+pub(crate) fn path_length_cells(path: &[Cell]) -> f64 {
     path.windows(2)
         .map(|w| {
             let dr = w[1].row as f64 - w[0].row as f64;

@@ -6,7 +6,7 @@ use crate::planner::moves::Direction;
 
 /// Pheromone τ on each directed move (cell, direction), all starting at τ(0).
 #[derive(Debug, Clone)]
-pub struct Pheromone {
+pub(crate) struct Pheromone {
     tau: Vec<f64>,
     /// τ^α for each move, kept in step with `tau` so that an ant's step needs no power.
     tau_alpha: Vec<f64>,
@@ -16,16 +16,16 @@ pub struct Pheromone {
 
 /// The bounds of Eqs. (10)-(11).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Bounds {
+pub(crate) struct Bounds {
     /// τ_min: no move's pheromone falls below it.
-    pub min: f64,
+    pub(crate) min: f64,
     /// τ_max: no move's pheromone exceeds it.
-    pub max: f64,
+    pub(crate) max: f64,
 }
 
 impl Pheromone {
     /// τ(0) = `tau0` on every move of a grid of `cells` cells; `alpha` is the exponent α of Eq. (6).
-    pub fn new(cells: usize, tau0: f64, alpha: f64) -> Self {
+    pub(crate) fn new(cells: usize, tau0: f64, alpha: f64) -> Self {
         Self {
             tau: vec![tau0; cells * 8],
             tau_alpha: vec![tau0.powf(alpha); cells * 8],
@@ -36,7 +36,7 @@ impl Pheromone {
 
     /// \[τ\]^α of the eight moves from cell index `i`, in [`Direction::ALL`] order.
     #[inline]
-    pub fn weighted_row(&self, i: usize) -> &[f64; 8] {
+    pub(crate) fn weighted_row(&self, i: usize) -> &[f64; 8] {
         self.tau_alpha[i * 8..i * 8 + 8]
             .try_into()
             .expect("eight directions per cell")
@@ -44,19 +44,21 @@ impl Pheromone {
 
     /// \[τ\]^α of the move from cell index `i` in direction `d`: its pheromone factor in Eq. (6).
     #[inline]
-    pub fn weighted(&self, i: usize, d: Direction) -> f64 {
+    #[cfg(test)]
+    fn weighted(&self, i: usize, d: Direction) -> f64 {
         self.tau_alpha[i * 8 + d.index()]
     }
 
     /// τ of the move from cell index `i` in direction `d`.
     #[inline]
-    pub fn get(&self, i: usize, d: Direction) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn get(&self, i: usize, d: Direction) -> f64 {
         self.tau[i * 8 + d.index()]
     }
 
     /// Eq. (8): adds Δτ = Q / S_k to every move of an ant's path (given as cell indices, start first),
     /// to be applied by the next [`Pheromone::update`]. `weight` scales the deposit (1 for an ant).
-    pub fn deposit(&mut self, path: &[u32], dirs: &[Direction], amount: f64) {
+    pub(crate) fn deposit(&mut self, path: &[u32], dirs: &[Direction], amount: f64) {
         debug_assert_eq!(path.len(), dirs.len() + 1);
         for (i, d) in path.iter().zip(dirs) {
             self.delta[*i as usize * 8 + d.index()] += amount;
@@ -64,7 +66,7 @@ impl Pheromone {
     }
 
     /// Eq. (9): τ ← (1 − ρ)·τ + ΣΔτ, then, with `bounds`, clamps into [τ_min, τ_max] (Eqs. 10-11).
-    pub fn update(&mut self, rho: f64, bounds: Option<Bounds>) {
+    pub(crate) fn update(&mut self, rho: f64, bounds: Option<Bounds>) {
         let keep = 1.0 - rho;
         let alpha = self.alpha;
         for ((t, d), ta) in self
@@ -83,18 +85,20 @@ impl Pheromone {
     }
 
     /// The largest τ on the grid (for diagnostics and tests).
-    pub fn max(&self) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn max(&self) -> f64 {
         self.tau.iter().copied().fold(f64::NEG_INFINITY, f64::max)
     }
 
     /// The smallest τ on the grid (for diagnostics and tests).
-    pub fn min(&self) -> f64 {
+    #[cfg(test)]
+    pub(crate) fn min(&self) -> f64 {
         self.tau.iter().copied().fold(f64::INFINITY, f64::min)
     }
 }
 
 /// The evaporation factor after an iteration: σ·ρ when that stays above ρ_min, else ρ_min.
-pub fn next_rho(rho: f64, sigma: f64, rho_min: f64) -> f64 {
+pub(crate) fn next_rho(rho: f64, sigma: f64, rho_min: f64) -> f64 {
     let shrunk = sigma * rho;
     if shrunk > rho_min {
         shrunk

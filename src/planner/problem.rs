@@ -63,7 +63,11 @@ impl<'g> Problem<'g> {
 
     /// The same cells with `algorithm` and `seed` (the parameters checked again: their bounds
     /// depend on the algorithm). It searches its own optimum, so that a run's time is its own.
-    pub fn variant(&self, algorithm: Algorithm, seed: u64) -> Result<Problem<'g>, PlanError> {
+    pub(crate) fn variant(
+        &self,
+        algorithm: Algorithm,
+        seed: u64,
+    ) -> Result<Problem<'g>, PlanError> {
         let cfg = PlannerConfig {
             algorithm,
             seed,
@@ -78,22 +82,23 @@ impl<'g> Problem<'g> {
     }
 
     /// The grid.
-    pub fn grid(&self) -> &'g Grid {
+    pub(crate) fn grid(&self) -> &'g Grid {
         self.grid
     }
 
     /// The start cell.
-    pub fn start(&self) -> Cell {
+    pub(crate) fn start(&self) -> Cell {
         self.start
     }
 
     /// The goal cell.
-    pub fn goal(&self) -> Cell {
+    #[cfg(test)]
+    pub(crate) fn goal(&self) -> Cell {
         self.goal
     }
 
     /// The configuration.
-    pub fn config(&self) -> &PlannerConfig {
+    pub(crate) fn config(&self) -> &PlannerConfig {
         &self.cfg
     }
 
@@ -109,7 +114,7 @@ impl<'g> Problem<'g> {
 
     /// [`Problem::plan`] drawing randomness from `rng` (the same RNG state gives the same path;
     /// the configuration's seed is then only reported).
-    pub fn plan_with_rng<R: Rng + ?Sized>(
+    fn plan_with_rng<R: Rng + ?Sized>(
         &self,
         rng: &mut R,
         budget: &Budget,
@@ -182,7 +187,7 @@ impl<'g> Problem<'g> {
 
     /// The shortest path (start and goal included) and its length in cells, searched by A* within
     /// `budget` the first time only.
-    pub fn optimum(&self, budget: &Budget) -> Result<(&[Cell], f64), PlanError> {
+    fn optimum(&self, budget: &Budget) -> Result<(&[Cell], f64), PlanError> {
         if let Some((path, len)) = self.optimum.get() {
             return Ok((path, *len));
         }

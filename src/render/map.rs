@@ -19,15 +19,15 @@ use crate::terrain::{Cell, Grid};
 #[derive(Debug, Clone, PartialEq)]
 pub struct PathLayer {
     /// The algorithm (names and colours the path).
-    pub algorithm: Algorithm,
+    pub(crate) algorithm: Algorithm,
     /// The path's cells, start first.
-    pub cells: Vec<Cell>,
+    pub(crate) cells: Vec<Cell>,
     /// Length in cells (diagonal steps count √2).
-    pub length_cells: f64,
+    pub(crate) length_cells: f64,
     /// Length in metres over the ground (1 m cells without georeference).
-    pub length_m: f64,
+    pub(crate) length_m: f64,
     /// Number of turns.
-    pub turns: usize,
+    pub(crate) turns: usize,
 }
 
 impl PathLayer {
@@ -48,7 +48,7 @@ impl PathLayer {
 pub struct WaypointMark {
     /// The mission item sequence number that flies to it (what a ground station shows).
     pub seq: u16,
-    /// Its cell.
+    /// The grid cell the number is drawn on.
     pub cell: Cell,
 }
 
@@ -59,9 +59,9 @@ pub struct MapScene<'a> {
     pub title: String,
     /// The terrain, obstacles included.
     pub grid: &'a Grid,
-    /// The start cell.
+    /// The cell marked as the start.
     pub start: Cell,
-    /// The goal cell.
+    /// The cell marked as the goal.
     pub goal: Cell,
     /// The paths, drawn in this order (the first one widest, underneath).
     pub paths: Vec<PathLayer>,
@@ -305,7 +305,8 @@ pub fn map_svg(scene: &MapScene<'_>, size: Size) -> Result<String, RenderError> 
 }
 
 /// [`map_svg`], for callers that must show something: on error, a small SVG of `size` stating it.
-pub fn mission_svg(scene: &MapScene<'_>, size: Size) -> String {
+#[cfg(test)]
+fn mission_svg(scene: &MapScene<'_>, size: Size) -> String {
     map_svg(scene, size).unwrap_or_else(|e| {
         let (w, h) = (size.width_px, size.height_px);
         format!(

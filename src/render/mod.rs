@@ -2,7 +2,7 @@
 //!
 //! * [`map`] draws a mission: the terrain as a shaded colour map with an elevation colour bar and a
 //!   distance scale bar, obstacles, start and goal, one path per algorithm with a legend, and the
-//!   mission's numbered waypoints ([`map_svg`], [`mission_svg`]).
+//!   mission's numbered waypoints ([`map_svg`]).
 //! * [`profile`] draws a mission's elevation profile: terrain under the path, the band, the altitude
 //!   flown ([`profile_svg`] of an [`ElevationProfile`]).
 //! * [`convergence`] draws the paper's convergence figures (Figures 6-9 and 11-14) from
@@ -12,22 +12,22 @@
 //!
 //! Everything here is pure: renderers return strings or bytes and never touch the filesystem.
 
-pub mod colour;
-pub mod convergence;
+mod colour;
+mod convergence;
 mod error;
-pub mod fence_layer;
-pub mod map;
-pub mod profile;
-pub mod raster;
-pub mod scale;
+mod fence_layer;
+mod map;
+mod profile;
+pub(crate) mod raster;
+mod scale;
 mod svg;
 
 pub use convergence::{convergence_svg, Metric};
 pub use error::RenderError;
 pub use fence_layer::FenceLayer;
-pub use map::{map_svg, mission_svg, MapScene, PathLayer, TrackLayer, WaypointMark};
+pub use map::{map_svg, MapScene, PathLayer, TrackLayer, WaypointMark};
 pub use profile::{profile_svg, ElevationProfile};
-pub use raster::svg_to_png;
+pub(crate) use raster::svg_to_png;
 
 /// The size of a picture in pixels (SVG user units are pixels too).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -40,12 +40,12 @@ pub struct Size {
 
 impl Size {
     /// The smallest picture the renderers lay out: smaller ones cannot hold the legend.
-    pub const MIN: Size = Size {
+    const MIN: Size = Size {
         width_px: 240,
         height_px: 200,
     };
     /// The largest picture: 8192 × 8192 pixels (256 MiB of RGBA when rasterised).
-    pub const MAX: Size = Size {
+    const MAX: Size = Size {
         width_px: 8192,
         height_px: 8192,
     };

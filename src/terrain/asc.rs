@@ -22,20 +22,20 @@ use crate::terrain::{Crs, TerrainError};
 
 /// A parsed ASCII grid: its raster (without georeference) and its header's placement.
 #[derive(Debug, Clone, PartialEq)]
-pub struct AscGrid {
+pub(crate) struct AscGrid {
     /// Heights (NaN for NODATA), no georeference.
-    pub raster: Raster,
+    pub(crate) raster: Raster,
     /// x of the outer west edge (easting metres or longitude degrees, per the CRS).
-    pub west: f64,
+    west: f64,
     /// y of the outer south edge.
-    pub south: f64,
+    south: f64,
     /// Cell size in CRS units.
-    pub cell_size: f64,
+    cell_size: f64,
 }
 
 impl AscGrid {
     /// The georeference of the grid in `crs`; `None` if the CRS cannot hold it.
-    pub fn georef(&self, crs: Crs) -> Option<Georef> {
+    pub(crate) fn georef(&self, crs: Crs) -> Option<Georef> {
         let north = self.south + self.raster.rows as f64 * self.cell_size;
         crs.georef(self.west, north, self.cell_size, self.cell_size)
     }
@@ -250,7 +250,7 @@ fn read_heights(
 }
 
 /// Parses an ESRI ASCII grid; `file` names it in errors.
-pub fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
+pub(crate) fn parse(file: &str, text: &str) -> Result<AscGrid, TerrainError> {
     let mut lines = text.lines().enumerate().peekable();
     let h = Header::read(file, &mut lines)?;
     let first_data_line = lines

@@ -21,7 +21,7 @@ pub enum Crs {
 impl Crs {
     /// The CRS of an EPSG code: 4326, 326zz, 327zz or 269zz (zones 1..=23, NAD83 UTM north); `None` for
     /// any other code.
-    pub fn from_epsg(code: u32) -> Option<Crs> {
+    pub(crate) fn from_epsg(code: u32) -> Option<Crs> {
         match code {
             4326 => Some(Crs::Geographic),
             32601..=32660 => Some(Crs::Utm {
@@ -45,7 +45,7 @@ impl Crs {
     /// `cell_y` high in those units.
     ///
     /// UTM grids need square cells; `None` otherwise.
-    pub fn georef(&self, west: f64, north: f64, cell_x: f64, cell_y: f64) -> Option<Georef> {
+    pub(crate) fn georef(&self, west: f64, north: f64, cell_x: f64, cell_y: f64) -> Option<Georef> {
         match *self {
             Crs::Geographic => Some(Georef::Geographic {
                 nw_corner: LatLon {

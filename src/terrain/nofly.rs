@@ -25,7 +25,7 @@ use crate::terrain::scanline::{Reach, Scanline};
 use crate::terrain::{Cell, Grid, TerrainError};
 
 /// Most vertices of one polygon: bounds the self-intersection test (quadratic in the vertices).
-pub const MAX_VERTICES: usize = 10_000;
+const MAX_VERTICES: usize = 10_000;
 
 /// Marks every cell whose area meets the polygon (WGS84 degrees) as an obstacle; returns how many
 /// cells became obstacles. Needs a georeferenced grid.
@@ -41,7 +41,7 @@ pub fn rasterise_no_fly(grid: &mut Grid, polygon: &[LatLon]) -> Result<usize, Te
 
 /// [`rasterise_no_fly`] that stops at `budget` with [`TerrainError::Stopped`] (the grid is then
 /// unchanged).
-pub fn rasterise_no_fly_within(
+pub(crate) fn rasterise_no_fly_within(
     grid: &mut Grid,
     polygon: &[LatLon],
     budget: &Budget,

@@ -6,7 +6,7 @@ use crate::terrain::TerrainError;
 
 /// Most cells a raster may hold (a 1-arc-second SRTM tile has 3601² ≈ 13 M): guards the allocation
 /// against a header that declares an absurd size.
-pub const MAX_CELLS: usize = 40_000_000;
+pub(crate) const MAX_CELLS: usize = 40_000_000;
 
 /// A decoded elevation raster: `rows × cols` row-major heights in metres (row 0 = north, column 0 =
 /// west), NaN where the source has no data (a void).
@@ -17,14 +17,14 @@ pub struct Raster {
     /// Columns, west to east.
     pub cols: usize,
     /// Row-major heights in metres; NaN marks a void.
-    pub heights_m: Vec<f64>,
+    pub(crate) heights_m: Vec<f64>,
     /// Where the raster lies on the Earth, if the source says.
     pub georef: Option<Georef>,
 }
 
 impl Raster {
     /// A raster from parts; checks the size.
-    pub fn new(
+    pub(crate) fn new(
         file: &str,
         rows: usize,
         cols: usize,
@@ -58,7 +58,7 @@ impl Raster {
 }
 
 /// Rejects empty rasters and rasters over [`MAX_CELLS`].
-pub fn check_size(file: &str, rows: usize, cols: usize) -> Result<(), TerrainError> {
+pub(crate) fn check_size(file: &str, rows: usize, cols: usize) -> Result<(), TerrainError> {
     if rows == 0 || cols == 0 {
         return Err(TerrainError::Empty);
     }

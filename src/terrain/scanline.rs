@@ -14,11 +14,11 @@
 //! segment crosses, whatever the segment's length or how far it runs off the grid.
 
 /// Tolerance in cells: a point this close to a cell border counts as touching both cells.
-pub const EPS_CELLS: f64 = 1e-9;
+const EPS_CELLS: f64 = 1e-9;
 
 /// What a piece of boundary in a box can change ([`Scanline::reach`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Reach {
+pub(crate) enum Reach {
     /// No cell: the piece may be left out.
     Nothing,
     /// Whole rows only: the straight segment between its ends stands for it.
@@ -29,7 +29,7 @@ pub enum Reach {
 
 /// A grid being rasterised: the cells touched so far and the row crossings.
 #[derive(Debug)]
-pub struct Scanline {
+pub(crate) struct Scanline {
     rows: usize,
     cols: usize,
     /// Cells a segment touches, row-major.
@@ -40,7 +40,7 @@ pub struct Scanline {
 
 impl Scanline {
     /// An empty raster of `rows × cols` cells (the caller's grid, so its size is already bounded).
-    pub fn new(rows: usize, cols: usize) -> Scanline {
+    pub(super) fn new(rows: usize, cols: usize) -> Scanline {
         Scanline {
             rows,
             cols,
@@ -51,7 +51,7 @@ impl Scanline {
 
     /// Adds the closed segment `a`–`b` (row, col) of a polygon's boundary. The segments of every
     /// ring must be added, each once, for [`Scanline::finish`] to tell inside from outside.
-    pub fn add_segment(&mut self, a: (f64, f64), b: (f64, f64)) {
+    pub(crate) fn add_segment(&mut self, a: (f64, f64), b: (f64, f64)) {
         self.mark_touched(a, b);
         self.flip_crossings(a, b);
     }
@@ -61,7 +61,7 @@ impl Scanline {
     /// crosses no row centre line west of a cell centre; one more than a cell west touches no
     /// cell, and its crossings flip whole rows, so that only which rows it crosses matters (any
     /// path between its ends crosses each row line as often, modulo 2, as the straight one).
-    pub fn reach(&self, lo: (f64, f64), hi: (f64, f64)) -> Reach {
+    pub(super) fn reach(&self, lo: (f64, f64), hi: (f64, f64)) -> Reach {
         if hi.0 < -1.0 || lo.0 > self.rows as f64 + 1.0 || lo.1 > self.cols as f64 + 1.0 {
             Reach::Nothing
         } else if hi.1 < -1.0 {
@@ -127,7 +127,7 @@ impl Scanline {
     }
 
     /// The cells the polygon meets, row-major: touched, or centre inside.
-    pub fn finish(mut self) -> Vec<bool> {
+    pub(super) fn finish(mut self) -> Vec<bool> {
         for row in 0..self.rows {
             let range = row * self.cols..(row + 1) * self.cols;
             let mut inside = false;

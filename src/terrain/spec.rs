@@ -12,48 +12,48 @@ use crate::terrain::{BlockError, Crs, TerrainError};
 /// A terrain YAML file as written. Parse with [`TerrainFile::from_yaml`], which also validates it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TerrainFile {
+pub(crate) struct TerrainFile {
     /// The grid's name; the file stem when absent.
     #[serde(default)]
-    pub name: Option<String>,
+    pub(crate) name: Option<String>,
     /// Local tangent plane georeference of a `heights_csv` grid: the outer north-west corner of cell
     /// (0,0); needs `cell_size_m`.
     #[serde(default)]
-    pub origin: Option<LatLon>,
+    origin: Option<LatLon>,
     /// Cell edge in metres of a `heights_csv` grid placed by `origin` or `utm`.
     #[serde(default)]
-    pub cell_size_m: Option<f64>,
+    cell_size_m: Option<f64>,
     /// UTM georeference of a `heights_csv` grid; needs `cell_size_m`.
     #[serde(default)]
-    pub utm: Option<UtmPlacement>,
+    utm: Option<UtmPlacement>,
     /// Latitude/longitude georeference of a `heights_csv` grid.
     #[serde(default)]
-    pub geographic: Option<GeographicPlacement>,
+    geographic: Option<GeographicPlacement>,
     /// Heights CSV, relative to the YAML: rows × cols numbers, metres AMSL, row 0 = north.
     #[serde(default)]
-    pub heights_csv: Option<String>,
+    heights_csv: Option<String>,
     /// Optional obstacle mask CSV of the final grid's size (after crop and downsample): 0/1, 1 = obstacle.
     #[serde(default)]
-    pub obstacles_csv: Option<String>,
+    pub(crate) obstacles_csv: Option<String>,
     /// A DEM file instead of `heights_csv`.
     #[serde(default)]
-    pub source: Option<DemSource>,
+    pub(crate) source: Option<DemSource>,
     /// A folder of SRTM tiles instead of `heights_csv` or `source`, read for an area.
     #[serde(default)]
-    pub tiles: Option<TileSetSource>,
+    tiles: Option<TileSetSource>,
     /// Optional crop window, applied to the source before downsampling.
     #[serde(default)]
-    pub crop: Option<CropSpec>,
+    pub(crate) crop: Option<CropSpec>,
     /// Downsample factor (≥ 1): a cell becomes a block of `downsample²` source cells, with the block's
     /// highest elevation. Default 1.
     #[serde(default = "one")]
-    pub downsample: usize,
+    pub(crate) downsample: usize,
     /// What source voids (NODATA) become: `obstacle` (default) or `fill`.
     #[serde(default)]
-    pub voids: VoidPolicy,
+    pub(crate) voids: VoidPolicy,
     /// Permanent no-fly polygons of this terrain, rasterised as obstacles.
     #[serde(default)]
-    pub no_fly: Vec<NoFlyPolygon>,
+    pub(crate) no_fly: Vec<NoFlyPolygon>,
 }
 
 fn one() -> usize {
@@ -63,7 +63,7 @@ fn one() -> usize {
 /// Hemisphere of a UTM zone.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Hemisphere {
+enum Hemisphere {
     /// Northern (no false northing).
     North,
     /// Southern (false northing 10 000 km).
@@ -73,33 +73,33 @@ pub enum Hemisphere {
 /// `utm:` — a grid in a UTM zone.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct UtmPlacement {
+struct UtmPlacement {
     /// Zone 1..=60.
-    pub zone: u8,
+    pub(crate) zone: u8,
     /// `north` or `south`.
-    pub hemisphere: Hemisphere,
+    hemisphere: Hemisphere,
     /// Easting of the outer north-west corner of cell (0,0), metres.
-    pub nw_easting_m: f64,
+    nw_easting_m: f64,
     /// Northing of the outer north-west corner of cell (0,0), metres.
-    pub nw_northing_m: f64,
+    nw_northing_m: f64,
 }
 
 /// `geographic:` — a grid of degree cells.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct GeographicPlacement {
+struct GeographicPlacement {
     /// The outer north-west corner of cell (0,0).
-    pub nw_corner: LatLon,
+    nw_corner: LatLon,
     /// Cell height, degrees of latitude.
-    pub cell_lat_deg: f64,
+    cell_lat_deg: f64,
     /// Cell width, degrees of longitude.
-    pub cell_lon_deg: f64,
+    cell_lon_deg: f64,
 }
 
 /// DEM file formats.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum DemFormat {
+pub(crate) enum DemFormat {
     /// ESRI ASCII grid.
     Asc,
     /// SRTM `.hgt`.
@@ -110,7 +110,7 @@ pub enum DemFormat {
 
 impl DemFormat {
     /// The format a file name's extension implies.
-    pub fn from_name(name: &str) -> Option<DemFormat> {
+    pub(crate) fn from_name(name: &str) -> Option<DemFormat> {
         match extension(name).as_str() {
             "asc" => Some(DemFormat::Asc),
             "hgt" => Some(DemFormat::Hgt),
@@ -132,51 +132,51 @@ pub(crate) fn extension(name: &str) -> String {
 /// `source:` — a DEM file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct DemSource {
+pub(crate) struct DemSource {
     /// `asc`, `hgt` or `geotiff`; from the path's extension when absent.
     #[serde(default)]
-    pub format: Option<DemFormat>,
+    format: Option<DemFormat>,
     /// The file, relative to the YAML.
-    pub path: String,
+    pub(crate) path: String,
     /// The CRS: required for `.asc` (which has none), optional for GeoTIFFs without GeoKeys (and then it
     /// must agree with the file's).
     #[serde(default)]
-    pub crs: Option<CrsSpec>,
+    crs: Option<CrsSpec>,
     /// For `.hgt` files not named like `N46E008`: the tile name giving its south-west corner.
     #[serde(default)]
-    pub tile: Option<String>,
+    tile: Option<String>,
 }
 
 /// `tiles:` — a folder of SRTM `.hgt` tiles under their standard names (`N43E006.hgt`), read as one
 /// terrain for an area: the terrain's `crop` box, or the area of the mission that loads it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct TileSetSource {
+struct TileSetSource {
     /// The folder, relative to the YAML.
-    pub folder: String,
+    folder: String,
     /// `hgt` (default) or `geotiff` (`N43E006.tif` in the SRTM layout).
     #[serde(default)]
-    pub format: crate::terrain::tileset::TileFormat,
+    pub(crate) format: crate::terrain::tileset::TileFormat,
 }
 
 /// `crs:` — `{utm_zone: 10, hemisphere: north}` or `{epsg: 26910}` (4326, 326zz, 327zz, 269zz).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CrsSpec {
+struct CrsSpec {
     /// UTM zone 1..=60 (with `hemisphere`).
     #[serde(default)]
-    pub utm_zone: Option<u8>,
+    utm_zone: Option<u8>,
     /// `north` or `south` (with `utm_zone`).
     #[serde(default)]
-    pub hemisphere: Option<Hemisphere>,
+    hemisphere: Option<Hemisphere>,
     /// An EPSG code instead.
     #[serde(default)]
-    pub epsg: Option<u32>,
+    epsg: Option<u32>,
 }
 
 impl CrsSpec {
     /// The CRS, or what is wrong with the block.
-    pub fn crs(&self) -> Result<Crs, BlockError> {
+    fn crs(&self) -> Result<Crs, BlockError> {
         match (self.utm_zone, self.hemisphere, self.epsg) {
             (Some(zone), Some(h), None) => {
                 if (1..=60).contains(&zone) {
@@ -198,36 +198,36 @@ impl CrsSpec {
 /// `{north_lat_deg, south_lat_deg, west_lon_deg, east_lon_deg}`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct CropSpec {
+pub(crate) struct CropSpec {
     /// First source row (north edge).
     #[serde(default)]
-    pub row: Option<usize>,
+    pub(crate) row: Option<usize>,
     /// First source column (west edge).
     #[serde(default)]
-    pub col: Option<usize>,
+    pub(crate) col: Option<usize>,
     /// Rows kept.
     #[serde(default)]
-    pub rows: Option<usize>,
+    pub(crate) rows: Option<usize>,
     /// Columns kept.
     #[serde(default)]
-    pub cols: Option<usize>,
+    pub(crate) cols: Option<usize>,
     /// North edge of the box, degrees.
     #[serde(default)]
-    pub north_lat_deg: Option<f64>,
+    north_lat_deg: Option<f64>,
     /// South edge of the box, degrees.
     #[serde(default)]
-    pub south_lat_deg: Option<f64>,
+    south_lat_deg: Option<f64>,
     /// West edge of the box, degrees.
     #[serde(default)]
-    pub west_lon_deg: Option<f64>,
+    west_lon_deg: Option<f64>,
     /// East edge of the box, degrees.
     #[serde(default)]
-    pub east_lon_deg: Option<f64>,
+    east_lon_deg: Option<f64>,
 }
 
 /// A validated crop.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Crop {
+pub(crate) enum Crop {
     /// Rows and columns of the source.
     Cells(CellWindow),
     /// A latitude/longitude box: every cell meeting it.
@@ -236,7 +236,7 @@ pub enum Crop {
 
 impl CropSpec {
     /// The crop, or what is wrong with the block.
-    pub fn crop(&self) -> Result<Crop, BlockError> {
+    pub(crate) fn crop(&self) -> Result<Crop, BlockError> {
         let cells = [self.row, self.col, self.rows, self.cols];
         let deg = [
             self.north_lat_deg,
@@ -282,17 +282,17 @@ impl CropSpec {
 /// A permanent no-fly polygon of a terrain.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct NoFlyPolygon {
+pub(crate) struct NoFlyPolygon {
     /// A name for messages.
     #[serde(default)]
-    pub name: Option<String>,
+    pub(crate) name: Option<String>,
     /// Vertices in order (at least three); the polygon closes itself.
-    pub polygon: Vec<LatLon>,
+    pub(crate) polygon: Vec<LatLon>,
 }
 
 /// Where the heights come from, validated.
 #[derive(Debug, Clone, PartialEq)]
-pub enum HeightsSource {
+pub(crate) enum HeightsSource {
     /// Our CSV, with an optional georeference from `origin`/`utm`/`geographic`.
     Csv {
         /// The CSV path as written.
@@ -322,7 +322,7 @@ pub enum HeightsSource {
 
 impl TerrainFile {
     /// Parses and validates a terrain YAML; `file` names it in errors.
-    pub fn from_yaml(file: &str, text: &str) -> Result<TerrainFile, TerrainError> {
+    pub(crate) fn from_yaml(file: &str, text: &str) -> Result<TerrainFile, TerrainError> {
         let t: TerrainFile = serde_yaml::from_str(text).map_err(|source| TerrainError::Yaml {
             file: file.to_string(),
             source,
@@ -348,7 +348,7 @@ impl TerrainFile {
     }
 
     /// The validated crop, if any.
-    pub fn crop(&self, file: &str) -> Result<Option<Crop>, TerrainError> {
+    pub(crate) fn crop(&self, file: &str) -> Result<Option<Crop>, TerrainError> {
         self.crop
             .as_ref()
             .map(|c| c.crop())
@@ -361,7 +361,7 @@ impl TerrainFile {
 
     /// Where the heights come from, validated: exactly one of `heights_csv` and `source`, and a
     /// consistent georeference.
-    pub fn heights_source(&self, file: &str) -> Result<HeightsSource, TerrainError> {
+    pub(crate) fn heights_source(&self, file: &str) -> Result<HeightsSource, TerrainError> {
         let config = |message: &str| config_error(file, message);
         let placed = [
             self.origin.is_some(),

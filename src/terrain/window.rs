@@ -7,15 +7,15 @@ use crate::terrain::TerrainError;
 
 /// A window of a raster in cells: rows `row .. row + rows`, columns `col .. col + cols`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct CellWindow {
+pub(crate) struct CellWindow {
     /// First row (north edge of the window).
-    pub row: usize,
+    pub(crate) row: usize,
     /// First column (west edge).
-    pub col: usize,
+    pub(crate) col: usize,
     /// Number of rows.
-    pub rows: usize,
+    pub(crate) rows: usize,
     /// Number of columns.
-    pub cols: usize,
+    pub(crate) cols: usize,
 }
 
 pub use crate::geo::LatLonBox;
@@ -26,7 +26,7 @@ const EPS_CELLS: f64 = 1e-6;
 /// The smallest cell window of `raster` holding every cell whose area meets `b` (the box's edges are
 /// sampled densely, so this holds on UTM grids where the box is curved). Errors when the box is
 /// malformed, needs a georeference the raster lacks, or reaches beyond the raster.
-pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, TerrainError> {
+pub(crate) fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, TerrainError> {
     let georef = raster
         .georef
         .as_ref()
@@ -37,7 +37,7 @@ pub fn window_of_box(raster: &Raster, b: &LatLonBox) -> Result<CellWindow, Terra
 }
 
 /// [`window_of_box`] on a grid of `rows × cols` cells placed by `georef`.
-pub fn window_in(
+pub(crate) fn window_in(
     georef: &Georef,
     rows: usize,
     cols: usize,
@@ -117,7 +117,7 @@ pub fn window_in(
 
 /// The part of `raster` inside `w`, with its georeference moved to the window's corner. Errors when the
 /// window is empty or reaches beyond the raster.
-pub fn crop(raster: &Raster, w: &CellWindow) -> Result<Raster, TerrainError> {
+pub(crate) fn crop(raster: &Raster, w: &CellWindow) -> Result<Raster, TerrainError> {
     if w.rows == 0 || w.cols == 0 {
         return Err(TerrainError::Crop {
             message: "the window has no rows or no columns".into(),
@@ -148,7 +148,7 @@ pub fn crop(raster: &Raster, w: &CellWindow) -> Result<Raster, TerrainError> {
 }
 
 /// The values of a row-major layer with `cols` columns inside `w`; the caller has checked that `w` fits.
-pub fn crop_values<T: Copy>(values: &[T], cols: usize, w: &CellWindow) -> Vec<T> {
+pub(crate) fn crop_values<T: Copy>(values: &[T], cols: usize, w: &CellWindow) -> Vec<T> {
     let mut out = Vec::with_capacity(w.rows * w.cols);
     for r in w.row..w.row + w.rows {
         let start = r * cols + w.col;

@@ -30,9 +30,9 @@ use crate::mission::{Command, Frame, MissionItem};
 /// Metres per degree of latitude (spherical approximation, adequate over one leg).
 const M_PER_DEG: f64 = 111_320.0;
 /// ArduCopter's custom mode number of RTL.
-pub const COPTER_RTL: u32 = 6;
+pub(crate) const COPTER_RTL: u32 = 6;
 /// ArduCopter's custom mode number of LAND.
-pub const COPTER_LAND: u32 = 9;
+const COPTER_LAND: u32 = 9;
 
 /// Settings of the flying sim.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -57,18 +57,18 @@ impl Default for FlyConfig {
 
 /// A position: degrees and metres above mean sea level.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Position {
+pub(crate) struct Position {
     /// Latitude, degrees.
-    pub lat_deg: f64,
+    pub(crate) lat_deg: f64,
     /// Longitude, degrees.
-    pub lon_deg: f64,
+    pub(crate) lon_deg: f64,
     /// Altitude, metres AMSL.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 /// Something that happened during a [`FlightModel::tick`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FlightEvent {
+pub(crate) enum FlightEvent {
     /// The vehicle now heads for this item.
     Current(u16),
     /// The vehicle reached this navigation item.
@@ -87,7 +87,7 @@ struct Leg {
 
 /// The kinematics of a vehicle flying a mission (pure: no clock, no I/O).
 #[derive(Debug, Clone)]
-pub struct FlightModel {
+pub(crate) struct FlightModel {
     items: Vec<MissionItem>,
     home: Position,
     position: Position,
@@ -124,7 +124,7 @@ fn offset(a: &Position, b: &Position) -> (f64, f64, f64) {
 
 impl FlightModel {
     /// A vehicle on the ground at home (seq 0 of `items`), ready to fly `items`.
-    pub fn new(items: Vec<MissionItem>, default_speed_m_s: f64) -> FlightModel {
+    pub(crate) fn new(items: Vec<MissionItem>, default_speed_m_s: f64) -> FlightModel {
         let home = items
             .first()
             .map(|h| Position {
@@ -152,7 +152,7 @@ impl FlightModel {
 
     /// Starts (or restarts) the mission at item `first` (1 = the first item after home).
     /// Returns the first event, or `None` when there is nothing to fly.
-    pub fn start(&mut self, first: u16) -> Option<FlightEvent> {
+    pub(crate) fn start(&mut self, first: u16) -> Option<FlightEvent> {
         let first = usize::from(first.max(1));
         if first >= self.items.len() {
             return None;
@@ -168,18 +168,18 @@ impl FlightModel {
 
     /// The items the mission goes on with, from the next item loaded on (the legs being flown
     /// stay: ArduCopter keeps the command it has loaded until it restarts it).
-    pub fn set_items(&mut self, items: Vec<MissionItem>) {
+    fn set_items(&mut self, items: Vec<MissionItem>) {
         self.items = items;
     }
 
     /// The items the vehicle flies.
-    pub fn items(&self) -> &[MissionItem] {
+    pub(crate) fn items(&self) -> &[MissionItem] {
         &self.items
     }
 
     /// Flies item `seq` (at least 1) from where the vehicle is, and the items after it: a
     /// restarted command, a resumed mission, a new current item.
-    pub fn restart_at(&mut self, seq: u16) -> Vec<FlightEvent> {
+    fn restart_at(&mut self, seq: u16) -> Vec<FlightEvent> {
         self.next_item = usize::from(seq.max(1));
         self.legs.clear();
         self.hold = None;
@@ -190,39 +190,40 @@ impl FlightModel {
     }
 
     /// Leaves the mission and holds at `at` (flown to in a straight line, then kept).
-    pub fn hold_at(&mut self, at: Position) {
+    fn hold_at(&mut self, at: Position) {
         self.legs.clear();
         self.hold = Some(at);
         self.flying = true;
     }
 
     /// Where the vehicle holds, when it does.
-    pub fn holding(&self) -> Option<Position> {
+    fn holding(&self) -> Option<Position> {
         self.hold
     }
 
     /// Whether the vehicle is flying the mission.
-    pub fn is_flying(&self) -> bool {
+    pub(crate) fn is_flying(&self) -> bool {
         self.flying
     }
 
     /// Where the vehicle is.
-    pub fn position(&self) -> Position {
+    pub(crate) fn position(&self) -> Position {
         self.position
     }
 
     /// The item the vehicle heads for (0 before the start).
-    pub fn current(&self) -> u16 {
+    pub(crate) fn current(&self) -> u16 {
         self.current
     }
 
     /// Home (seq 0).
-    pub fn home(&self) -> Position {
+    pub(crate) fn home(&self) -> Position {
         self.home
     }
 
     /// The current speed, m/s.
-    pub fn speed_m_s(&self) -> f64 {
+    #[cfg(test)]
+    fn speed_m_s(&self) -> f64 {
         self.speed_m_s
     }
 
@@ -324,7 +325,7 @@ impl FlightModel {
 
     /// Abandons the mission and returns home: climbs to `rtl_alt_m` above home first when lower
     /// (ArduCopter's RTL_ALT), flies over home, descends and lands there.
-    pub fn return_home(&mut self, rtl_alt_m: f64) {
+    fn return_home(&mut self, rtl_alt_m: f64) {
         let here = self.position;
         let cruise = here.alt_m.max(self.home.alt_m + rtl_alt_m.max(0.0));
         let home = self.home;
@@ -353,7 +354,7 @@ impl FlightModel {
 
     /// Abandons the mission and lands where the vehicle is (on home's altitude: the sim has no
     /// ground).
-    pub fn land_here(&mut self) {
+    fn land_here(&mut self) {
         let to = Position {
             alt_m: self.home.alt_m,
             ..self.position
@@ -370,7 +371,7 @@ impl FlightModel {
     }
 
     /// Advances the simulation by `dt_s` simulated seconds.
-    pub fn tick(&mut self, dt_s: f64) -> Vec<FlightEvent> {
+    pub(crate) fn tick(&mut self, dt_s: f64) -> Vec<FlightEvent> {
         let mut events = Vec::new();
         if !(self.flying && dt_s.is_finite() && dt_s > 0.0) {
             return events;
@@ -436,30 +437,30 @@ enum Run {
 }
 
 /// ArduCopter's flight modes the sim flies (`Mode::Number`); any other is refused.
-pub mod copter_mode {
+mod copter_mode {
     /// STABILIZE: the vehicle's mode at boot.
-    pub const STABILIZE: u32 = 0;
+    pub(crate) const STABILIZE: u32 = 0;
     /// ALT_HOLD.
-    pub const ALT_HOLD: u32 = 2;
+    pub(crate) const ALT_HOLD: u32 = 2;
     /// AUTO: flies the stored mission.
-    pub const AUTO: u32 = 3;
+    pub(crate) const AUTO: u32 = 3;
     /// GUIDED: holds at its stopping point, or flies to a SET_POSITION_TARGET_GLOBAL_INT.
-    pub const GUIDED: u32 = 4;
+    pub(crate) const GUIDED: u32 = 4;
     /// LOITER.
-    pub const LOITER: u32 = 5;
+    pub(crate) const LOITER: u32 = 5;
     /// RTL.
-    pub const RTL: u32 = 6;
+    pub(crate) const RTL: u32 = 6;
     /// LAND.
-    pub const LAND: u32 = 9;
+    pub(crate) const LAND: u32 = 9;
     /// POSHOLD.
-    pub const POSHOLD: u32 = 16;
+    pub(crate) const POSHOLD: u32 = 16;
     /// BRAKE: stops and holds.
-    pub const BRAKE: u32 = 17;
+    pub(crate) const BRAKE: u32 = 17;
 }
 
 /// ArduCopter's text when a mission write changes the command it flies in AUTO
 /// (`ModeAuto::run`, after `AP_Mission_ChangeDetector` saw the change).
-pub const MISSION_CHANGED_TEXT: &str = "Auto mission changed, restarted command";
+const MISSION_CHANGED_TEXT: &str = "Auto mission changed, restarted command";
 
 /// RTL_ALT's default, metres (a mode change to RTL; the fence failsafe reads the parameter).
 const DEFAULT_RTL_ALT_M: f64 = 15.0;
@@ -472,7 +473,7 @@ const DEFAULT_RTL_ALT_M: f64 = 15.0;
 /// after it changed to a mission without that item and no current item was set since
 /// (DO_SET_MISSION_CURRENT).
 #[derive(Debug)]
-pub struct Flyer {
+pub(crate) struct Flyer {
     cfg: FlyConfig,
     model: Option<FlightModel>,
     started_at: Instant,
@@ -495,7 +496,7 @@ pub struct Flyer {
 
 impl Flyer {
     /// A vehicle on the ground, disarmed, in STABILIZE.
-    pub fn new(cfg: FlyConfig, now: Instant) -> Flyer {
+    pub(crate) fn new(cfg: FlyConfig, now: Instant) -> Flyer {
         Flyer {
             cfg,
             model: None,
@@ -513,12 +514,12 @@ impl Flyer {
     }
 
     /// When the flight started (the vehicle's boot, for reports).
-    pub fn started_at(&self) -> Instant {
+    pub(crate) fn started_at(&self) -> Instant {
         self.started_at
     }
 
     /// Switches to RTL (`rtl_alt_m` above home) or LAND, as ArduCopter does on a fence breach.
-    pub fn failsafe(&mut self, action: super::fence_breach::FenceAction, rtl_alt_m: f64) {
+    pub(crate) fn failsafe(&mut self, action: super::fence_breach::FenceAction, rtl_alt_m: f64) {
         let Some(model) = self.model.as_mut().filter(|m| m.is_flying()) else {
             return;
         };
@@ -538,12 +539,12 @@ impl Flyer {
     }
 
     /// The flight, once one was started.
-    pub fn model(&self) -> Option<&FlightModel> {
+    pub(crate) fn model(&self) -> Option<&FlightModel> {
         self.model.as_ref()
     }
 
     /// What the heartbeat reports: armed, and ArduCopter's `custom_mode`.
-    pub fn heartbeat_state(&self) -> (bool, u32) {
+    pub(crate) fn heartbeat_state(&self) -> (bool, u32) {
         (self.armed, self.mode)
     }
 

@@ -8,18 +8,19 @@
 //! module only moves its messages over a `mavlink` connection.
 
 mod commands;
-pub mod fence_breach;
+mod fence_breach;
 #[cfg(test)]
 mod fence_flight_tests;
-pub mod fly;
+mod fly;
 pub mod journal;
 mod loss;
 mod mission_server;
-pub mod params;
+mod params;
 mod personality;
 mod store;
 mod vehicle;
-pub mod virtual_link;
+#[cfg(test)]
+pub(crate) mod virtual_link;
 
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
@@ -30,15 +31,14 @@ use mavlink::{AsyncConnectable, MavHeader};
 use tokio::sync::watch;
 use tokio::task::JoinHandle;
 
-pub use crate::link::convert::is_mission_message;
-pub use commands::capabilities;
 pub use fly::FlyConfig;
-pub use loss::{Loss, LossStats};
-pub use mission_server::validate_fence;
-pub use mission_server::{MissionServer, MissionServerConfig, MissionStats};
+pub(crate) use loss::Loss;
+pub use loss::LossStats;
+pub use mission_server::{MissionServerConfig, MissionStats};
 pub use personality::Personality;
 pub use store::{home_item, HomePosition, List, MissionStore};
-pub use vehicle::{Component, Ctx, Heartbeat, SimVehicle, VehicleConfig};
+pub(crate) use vehicle::SimVehicle;
+pub use vehicle::VehicleConfig;
 
 use super::connection::{open_connection, resolve, Connection};
 use super::driver::{spawn_receiver, Incoming};

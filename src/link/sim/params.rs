@@ -20,13 +20,13 @@ use crate::link::params::id_text;
 
 /// One parameter: name, type, value.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Param {
+pub(crate) struct Param {
     /// The name (at most 16 characters).
-    pub name: &'static str,
+    pub(crate) name: &'static str,
     /// How the vehicle stores it.
-    pub param_type: MavParamType,
+    pub(crate) param_type: MavParamType,
     /// The value.
-    pub value: f32,
+    pub(crate) value: f32,
 }
 
 const fn param(name: &'static str, param_type: MavParamType, value: f32) -> Param {
@@ -41,7 +41,7 @@ const fn param(name: &'static str, param_type: MavParamType, value: f32) -> Para
 /// FENCE_TYPE 7 (altitude, circle, polygon), FENCE_ACTION 1 (RTL or land), a 100 m ceiling, a
 /// 300 m circle; waypoint speeds in cm/s; RTL_ALT 15 m in cm; FS_GCS_ENABLE 0 (the GCS
 /// failsafe off).
-pub fn ardu_copter_defaults() -> Vec<Param> {
+pub(crate) fn ardu_copter_defaults() -> Vec<Param> {
     use MavParamType::{
         MAV_PARAM_TYPE_INT32 as I32, MAV_PARAM_TYPE_INT8 as I8, MAV_PARAM_TYPE_REAL32 as F,
     };
@@ -73,7 +73,7 @@ fn stored(t: MavParamType, value: f32) -> f32 {
 
 /// The parameter table and its protocol component.
 #[derive(Debug, Clone)]
-pub struct ParamServer {
+pub(crate) struct ParamServer {
     params: Vec<Param>,
     /// Integer values sent as their bits (PX4's MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE).
     bytewise: bool,
@@ -89,7 +89,7 @@ impl Default for ParamServer {
 
 impl ParamServer {
     /// A table holding `params`.
-    pub fn new(params: Vec<Param>) -> ParamServer {
+    pub(crate) fn new(params: Vec<Param>) -> ParamServer {
         ParamServer {
             params,
             bytewise: false,
@@ -99,17 +99,17 @@ impl ParamServer {
 
     /// The same, sending integer values bytewise (their bits in `param_value`) as PX4 does, or
     /// as plain floats as ArduPilot does.
-    pub fn bytewise(self, bytewise: bool) -> ParamServer {
+    pub(crate) fn bytewise(self, bytewise: bool) -> ParamServer {
         ParamServer { bytewise, ..self }
     }
 
     /// A parameter's value by name.
-    pub fn get(&self, name: &str) -> Option<f32> {
+    pub(crate) fn get(&self, name: &str) -> Option<f32> {
         self.params.iter().find(|p| p.name == name).map(|p| p.value)
     }
 
     /// Sets a known parameter as PARAM_SET would; returns the stored value.
-    pub fn set(&mut self, name: &str, value: f32) -> Option<f32> {
+    fn set(&mut self, name: &str, value: f32) -> Option<f32> {
         if !value.is_finite() {
             return None;
         }
@@ -120,12 +120,12 @@ impl ParamServer {
     }
 
     /// Every parameter, in index order.
-    pub fn all(&self) -> &[Param] {
+    pub(crate) fn all(&self) -> &[Param] {
         &self.params
     }
 
     /// PARAM_SETs applied.
-    pub fn sets(&self) -> u64 {
+    pub(crate) fn sets(&self) -> u64 {
         self.sets
     }
 

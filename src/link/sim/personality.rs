@@ -49,7 +49,7 @@ impl std::str::FromStr for Personality {
 
 impl Personality {
     /// The HEARTBEAT's `autopilot`.
-    pub fn autopilot(self) -> MavAutopilot {
+    pub(crate) fn autopilot(self) -> MavAutopilot {
         match self {
             Personality::Ardupilot => MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
             Personality::Px4 => MavAutopilot::MAV_AUTOPILOT_PX4,
@@ -57,7 +57,7 @@ impl Personality {
     }
 
     /// The parameter table it starts with.
-    pub fn params(self) -> Vec<Param> {
+    pub(crate) fn params(self) -> Vec<Param> {
         match self {
             Personality::Ardupilot => super::params::ardu_copter_defaults(),
             Personality::Px4 => px4_defaults(),
@@ -66,7 +66,7 @@ impl Personality {
 
     /// Whether integer parameters travel bytewise (their bits in `param_value`), as PX4 sends
     /// them; ArduPilot sends every value as a plain float.
-    pub fn params_bytewise(self) -> bool {
+    pub(crate) fn params_bytewise(self) -> bool {
         self == Personality::Px4
     }
 }
@@ -93,7 +93,7 @@ fn px4_defaults() -> Vec<Param> {
 
 /// How PX4 reports a stored item: a positioned one in the `_INT` twin of its frame (GLOBAL 0 →
 /// 5, GLOBAL_RELATIVE_ALT 3 → 6), as PX4 SIH reads items back.
-pub fn px4_reported(item: MissionItem) -> MissionItem {
+pub(crate) fn px4_reported(item: MissionItem) -> MissionItem {
     let frame = match item.frame {
         Frame::GLOBAL => Frame::GLOBAL_INT,
         Frame::GLOBAL_RELATIVE_ALT => Frame::GLOBAL_RELATIVE_ALT_INT,
@@ -105,7 +105,7 @@ pub fn px4_reported(item: MissionItem) -> MissionItem {
 /// A checksum of a stored list, as PX4 reports one in `opaque_id`: a CRC-32 over each item's
 /// fields (PX4's own is a CRC-32 of its items too; ground stations only compare it between the
 /// upload and the readback), never 0 (0 means "no checksum").
-pub fn checksum(items: &[MissionItem]) -> u32 {
+pub(super) fn checksum(items: &[MissionItem]) -> u32 {
     let mut crc = crc32fast::Hasher::new();
     for it in items {
         crc.update(&it.seq.to_le_bytes());

@@ -67,7 +67,7 @@ pub enum List {
 impl MissionStore {
     /// A store holding only home: `fixed_home` if given, else (0°, 0°, 0 m) as ArduPilot reports
     /// before it has a position.
-    pub fn new(fixed_home: Option<HomePosition>) -> MissionStore {
+    pub(crate) fn new(fixed_home: Option<HomePosition>) -> MissionStore {
         let home = fixed_home.unwrap_or(HomePosition {
             lat_deg: 0.0,
             lon_deg: 0.0,
@@ -87,7 +87,7 @@ impl MissionStore {
     }
 
     /// An empty store whose mission holds no home item, as PX4 keeps it (a clear leaves nothing).
-    pub fn without_home() -> MissionStore {
+    pub(crate) fn without_home() -> MissionStore {
         MissionStore {
             items: Vec::new(),
             keeps_home: false,
@@ -101,7 +101,7 @@ impl MissionStore {
     }
 
     /// The items of a list (the mission with home at seq 0).
-    pub fn list(&self, list: List) -> &[MissionItem] {
+    pub(crate) fn list(&self, list: List) -> &[MissionItem] {
         match list {
             List::Mission => &self.items,
             List::Fence => &self.fence,
@@ -110,7 +110,7 @@ impl MissionStore {
     }
 
     /// Replaces a whole list (a completed upload of it).
-    pub fn replace_list(&mut self, list: List, items: Vec<MissionItem>) {
+    pub(crate) fn replace_list(&mut self, list: List, items: Vec<MissionItem>) {
         match list {
             List::Mission => self.replace(items),
             List::Fence => self.fence = items,
@@ -120,7 +120,7 @@ impl MissionStore {
     }
 
     /// Shortens a list to at most `len` items (ArduPilot at MISSION_COUNT; home stays).
-    pub fn truncate(&mut self, list: List, len: usize) {
+    pub(crate) fn truncate(&mut self, list: List, len: usize) {
         match list {
             List::Mission => {
                 self.items.truncate(len.max(self.kept()));
@@ -141,7 +141,7 @@ impl MissionStore {
     /// Writes item `seq` of a list in place: replaces it, or appends it when `seq` is the
     /// length. With a fixed home, the mission's seq 0 becomes that home. Returns false (and
     /// changes nothing) for a seq beyond the end.
-    pub fn write(&mut self, list: List, mut item: MissionItem) -> bool {
+    pub(crate) fn write(&mut self, list: List, mut item: MissionItem) -> bool {
         let seq = usize::from(item.seq);
         if list == List::Mission && seq == 0 {
             if let Some(home) = self.fixed_home {
@@ -168,12 +168,12 @@ impl MissionStore {
     }
 
     /// The current mission item, if one was set.
-    pub fn current(&self) -> Option<u16> {
+    pub(crate) fn current(&self) -> Option<u16> {
         self.current
     }
 
     /// Makes `seq` the current mission item; false (nothing changes) if there is no such item.
-    pub fn set_current(&mut self, seq: u16) -> bool {
+    pub(crate) fn set_current(&mut self, seq: u16) -> bool {
         if usize::from(seq) >= self.items.len() {
             return false;
         }
@@ -183,38 +183,28 @@ impl MissionStore {
     }
 
     /// A counter that changes whenever the mission (not the fence or rally points) does.
-    pub fn mission_changes(&self) -> u64 {
+    pub(crate) fn mission_changes(&self) -> u64 {
         self.mission_changes
     }
 
     /// A counter that changes whenever the current item is set.
-    pub fn current_sets(&self) -> u64 {
+    pub(crate) fn current_sets(&self) -> u64 {
         self.current_sets
     }
 
     /// The items, seq 0 = home.
-    pub fn items(&self) -> &[MissionItem] {
+    pub(crate) fn items(&self) -> &[MissionItem] {
         &self.items
     }
 
     /// Number of items, home included.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.items.len()
-    }
-
-    /// Whether the mission holds no item (never with home at seq 0).
-    pub fn is_empty(&self) -> bool {
-        self.items.is_empty()
-    }
-
-    /// Item `seq`.
-    pub fn get(&self, seq: u16) -> Option<&MissionItem> {
-        self.items.get(usize::from(seq))
     }
 
     /// Replaces the mission with a completed upload. With a fixed home, seq 0 becomes that home.
     /// An empty upload clears the mission (home stays).
-    pub fn replace(&mut self, mut items: Vec<MissionItem>) {
+    pub(crate) fn replace(&mut self, mut items: Vec<MissionItem>) {
         if items.is_empty() {
             self.clear();
             return;
@@ -228,7 +218,7 @@ impl MissionStore {
     }
 
     /// Removes everything but home (everything, without home).
-    pub fn clear(&mut self) {
+    fn clear(&mut self) {
         self.items.truncate(self.kept());
         self.current = None;
         self.mission_changes += 1;
@@ -236,7 +226,7 @@ impl MissionStore {
     }
 
     /// Empties a list (the mission keeps home).
-    pub fn clear_list(&mut self, list: List) {
+    pub(crate) fn clear_list(&mut self, list: List) {
         match list {
             List::Mission => self.clear(),
             List::Fence => self.fence.clear(),
@@ -246,7 +236,7 @@ impl MissionStore {
     }
 
     /// A counter that changes whenever the mission does.
-    pub fn generation(&self) -> u64 {
+    pub(crate) fn generation(&self) -> u64 {
         self.generation
     }
 }

@@ -26,28 +26,28 @@ use crate::link::convert::RawItem;
 
 /// What a component sees while it handles an input.
 #[derive(Debug)]
-pub struct Ctx<'a> {
+pub(crate) struct Ctx<'a> {
     /// The current time.
-    pub now: Instant,
+    pub(crate) now: Instant,
     /// The vehicle's system id.
-    pub system: u8,
+    pub(crate) system: u8,
     /// The vehicle's component id (the autopilot).
-    pub component: u8,
+    pub(crate) component: u8,
     /// The stored mission.
-    pub store: &'a mut MissionStore,
+    pub(crate) store: &'a mut MissionStore,
     /// Messages to send.
-    pub out: &'a mut VecDeque<MavMessage>,
+    pub(crate) out: &'a mut VecDeque<MavMessage>,
 }
 
 impl Ctx<'_> {
     /// Queues a message for sending.
-    pub fn send(&mut self, msg: MavMessage) {
+    pub(crate) fn send(&mut self, msg: MavMessage) {
         self.out.push_back(msg);
     }
 }
 
 /// A part of the simulated vehicle.
-pub trait Component {
+pub(crate) trait Component {
     /// Handles a received message (from the sender `from`).
     fn handle(&mut self, ctx: &mut Ctx<'_>, from: &MavHeader, msg: &MavMessage);
     /// Handles a received mission item the dialect cannot represent (ignored by default).
@@ -67,7 +67,7 @@ pub trait Component {
 /// started (a new socket with the same ids as the one before) would otherwise wait up to a
 /// period to find the vehicle.
 #[derive(Debug)]
-pub struct Heartbeat {
+struct Heartbeat {
     period: Duration,
     next: Instant,
     last_answer: Option<Instant>,
@@ -78,10 +78,10 @@ pub struct Heartbeat {
 
 impl Heartbeat {
     /// The shortest time between two heartbeats sent in answer to ground stations' ones.
-    pub const ANSWER_GAP: Duration = Duration::from_millis(10);
+    const ANSWER_GAP: Duration = Duration::from_millis(10);
 
     /// A heartbeat every `period`, the first one at `now`.
-    pub fn new(period: Duration, now: Instant) -> Heartbeat {
+    pub(super) fn new(period: Duration, now: Instant) -> Heartbeat {
         Heartbeat {
             period,
             next: now,
@@ -93,19 +93,19 @@ impl Heartbeat {
     }
 
     /// The same, reporting `autopilot` (ArduPilot's by default).
-    pub fn with_autopilot(self, autopilot: MavAutopilot) -> Heartbeat {
+    fn with_autopilot(self, autopilot: MavAutopilot) -> Heartbeat {
         Heartbeat { autopilot, ..self }
     }
 
     /// Sends a heartbeat now (asked for by REQUEST_MESSAGE).
-    pub fn send_now(&mut self, ctx: &mut Ctx<'_>) {
+    fn send_now(&mut self, ctx: &mut Ctx<'_>) {
         self.next = ctx.now;
         self.tick(ctx);
     }
 
     /// What the next heartbeats report: armed or not, and ArduCopter's `custom_mode` (0
     /// STABILIZE, 3 AUTO).
-    pub fn set_flight(&mut self, armed: bool, custom_mode: u32) {
+    fn set_flight(&mut self, armed: bool, custom_mode: u32) {
         self.armed = armed;
         self.custom_mode = custom_mode;
     }
@@ -161,7 +161,7 @@ pub struct VehicleConfig {
     pub system: u8,
     /// Component id (1, MAV_COMP_ID_AUTOPILOT1).
     pub component: u8,
-    /// Heartbeat period.
+    /// Time between the vehicle's HEARTBEATs (1 s by default, as SITL).
     pub heartbeat_period: Duration,
     /// The mission protocol's settings.
     pub mission: MissionServerConfig,
@@ -194,7 +194,7 @@ impl Default for VehicleConfig {
 
 /// The simulated vehicle.
 #[derive(Debug)]
-pub struct SimVehicle {
+pub(crate) struct SimVehicle {
     cfg: VehicleConfig,
     store: MissionStore,
     heartbeat: Heartbeat,
@@ -212,7 +212,7 @@ pub struct SimVehicle {
 
 impl SimVehicle {
     /// A vehicle holding only home; its first heartbeat is due at `now`.
-    pub fn new(cfg: VehicleConfig, now: Instant) -> SimVehicle {
+    pub(crate) fn new(cfg: VehicleConfig, now: Instant) -> SimVehicle {
         SimVehicle {
             store: match cfg.personality {
                 Personality::Ardupilot => MissionStore::new(cfg.home),
@@ -322,12 +322,12 @@ impl SimVehicle {
     }
 
     /// What the flying vehicle did, in order (empty without `fly`).
-    pub fn journal(&self) -> &Journal {
+    pub(crate) fn journal(&self) -> &Journal {
         &self.journal
     }
 
     /// Handles a received message.
-    pub fn handle(&mut self, from: &MavHeader, msg: &MavMessage, now: Instant) {
+    pub(crate) fn handle(&mut self, from: &MavHeader, msg: &MavMessage, now: Instant) {
         // Our own messages echoed back (a broadcast link) are not for us.
         if from.system_id == u32::from(self.cfg.system) && from.component_id == self.cfg.component {
             return;
@@ -349,22 +349,22 @@ impl SimVehicle {
     }
 
     /// Handles a received mission item whose command or frame the dialect does not define.
-    pub fn handle_item(&mut self, from: &MavHeader, item: &RawItem, now: Instant) {
+    pub(crate) fn handle_item(&mut self, from: &MavHeader, item: &RawItem, now: Instant) {
         self.each(now, |c, ctx| c.handle_item(ctx, from, item));
     }
 
     /// Looks at the time.
-    pub fn tick(&mut self, now: Instant) {
+    pub(crate) fn tick(&mut self, now: Instant) {
         self.each(now, |c, ctx| c.tick(ctx));
     }
 
     /// The next message to send.
-    pub fn poll_transmit(&mut self) -> Option<MavMessage> {
+    pub(crate) fn poll_transmit(&mut self) -> Option<MavMessage> {
         self.out.pop_front()
     }
 
     /// When the vehicle next needs a tick (`None` once frozen).
-    pub fn deadline(&self) -> Option<Instant> {
+    pub(crate) fn deadline(&self) -> Option<Instant> {
         if self.frozen {
             return None;
         }
@@ -379,37 +379,39 @@ impl SimVehicle {
     }
 
     /// The stored mission (seq 0 = home).
-    pub fn store(&self) -> &MissionStore {
+    pub(crate) fn store(&self) -> &MissionStore {
         &self.store
     }
 
     /// The parameter table.
-    pub fn params(&self) -> &ParamServer {
+    pub(crate) fn params(&self) -> &ParamServer {
         &self.params
     }
 
     /// Fence breaches so far (flying sim).
-    pub fn fence_breaches(&self) -> u16 {
+    pub(crate) fn fence_breaches(&self) -> u16 {
         self.fence.count()
     }
 
     /// The mission protocol's counters.
-    pub fn mission_stats(&self) -> MissionStats {
+    pub(crate) fn mission_stats(&self) -> MissionStats {
         self.mission.stats()
     }
 
     /// Whether the fault injection froze the vehicle.
-    pub fn is_frozen(&self) -> bool {
+    pub(crate) fn is_frozen(&self) -> bool {
         self.frozen
     }
 
     /// The vehicle's system id.
-    pub fn system(&self) -> u8 {
+    #[cfg(test)]
+    pub(crate) fn system(&self) -> u8 {
         self.cfg.system
     }
 
     /// The vehicle's component id.
-    pub fn component(&self) -> u8 {
+    #[cfg(test)]
+    pub(crate) fn component(&self) -> u8 {
         self.cfg.component
     }
 }

@@ -11,9 +11,10 @@ mod wpl;
 
 use std::io::{self, Write};
 
-pub use csv::{write_csv, CSV_HEADER};
-pub use geojson::{circle_vertices, write_geojson, CIRCLE_VERTICES};
-pub use plan::{write_plan, PlanOptions};
+pub(crate) use csv::write_csv;
+pub use csv::CSV_HEADER;
+pub(crate) use geojson::{circle_vertices, write_geojson};
+pub(crate) use plan::{write_plan, PlanOptions};
 pub use wpl::write_wpl;
 
 use crate::mission::fence::FencePlan;
@@ -46,10 +47,10 @@ pub enum Format {
 
 impl Format {
     /// Every format.
-    pub const ALL: [Format; 4] = [Format::Wpl, Format::Plan, Format::GeoJson, Format::Csv];
+    pub(crate) const ALL: [Format; 4] = [Format::Wpl, Format::Plan, Format::GeoJson, Format::Csv];
 
     /// The name used on the command line.
-    pub fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             Format::Wpl => "wpl",
             Format::Plan => "plan",
@@ -59,7 +60,8 @@ impl Format {
     }
 
     /// The usual file extension.
-    pub fn extension(self) -> &'static str {
+    #[cfg(test)]
+    pub(crate) fn extension(self) -> &'static str {
         match self {
             Format::Wpl => "waypoints",
             Format::Plan => "plan",
@@ -142,12 +144,12 @@ pub fn write_rally_wpl<W: Write + ?Sized>(w: &mut W, fence: &FencePlan) -> io::R
 
 /// Metres for display, to the millimetre (altitudes are `f32` values widened to `f64`: without this a
 /// file would show 1305.47998046875 for 1305.48).
-pub(crate) fn mm(x: f64) -> f64 {
+fn mm(x: f64) -> f64 {
     no_neg_zero_f64((x * 1000.0).round() / 1000.0)
 }
 
 /// A clearance for display, rounded *down* to the millimetre so that it never looks better than it is.
-pub(crate) fn mm_down(x: f64) -> f64 {
+fn mm_down(x: f64) -> f64 {
     no_neg_zero_f64((x * 1000.0 + 1e-6).floor() / 1000.0)
 }
 
@@ -160,7 +162,7 @@ fn no_neg_zero_f64(x: f64) -> f64 {
 }
 
 /// `-0` prints as "-0": write zeros as zeros.
-pub(crate) fn no_neg_zero(x: f32) -> f32 {
+fn no_neg_zero(x: f32) -> f32 {
     if x == 0.0 {
         0.0
     } else {

@@ -26,21 +26,21 @@ use crate::mission::check::{ItemCheck, LegCheck};
 use crate::terrain::{Cell, Grid};
 
 /// Slack when comparing a distance with the margin, metres.
-pub const MARGIN_TOLERANCE_M: f64 = 1e-6;
+const MARGIN_TOLERANCE_M: f64 = 1e-6;
 
 /// One leg of a path for the check.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FenceLeg {
     /// Leg number, from 1.
-    pub leg: usize,
+    pub(crate) leg: usize,
     /// Item the leg leaves.
-    pub from_seq: u16,
+    pub(crate) from_seq: u16,
     /// Item the leg reaches.
-    pub to_seq: u16,
+    pub(crate) to_seq: u16,
     /// Where it starts.
-    pub from: LatLon,
+    pub(crate) from: LatLon,
     /// Where it ends.
-    pub to: LatLon,
+    pub(crate) to: LatLon,
 }
 
 /// The legs of a checked mission ([`crate::mission::check::check_items`]'s or a built mission's
@@ -64,11 +64,11 @@ pub fn legs_of(items: &[ItemCheck], legs: &[LegCheck]) -> Vec<FenceLeg> {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FenceViolation {
     /// What: `leg 3 (seq 4 → seq 5)`, `home (seq 0)`, `rally point `field``, `return point`.
-    pub subject: String,
+    subject: String,
     /// The zone concerned, when one is.
-    pub zone: Option<String>,
+    pub(crate) zone: Option<String>,
     /// The distance to that zone's boundary, metres (0 when it crosses it), when it is about one.
-    pub distance_m: Option<f64>,
+    distance_m: Option<f64>,
     /// What is wrong.
     pub reason: String,
 }
@@ -90,38 +90,38 @@ pub fn describe(v: &[FenceViolation]) -> String {
 
 /// The closest approach of the path to a fence boundary.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct PathApproach {
+pub(crate) struct PathApproach {
     /// The zone.
-    pub zone: String,
+    pub(crate) zone: String,
     /// Whether it is an inclusion zone.
-    pub inclusion: bool,
+    pub(crate) inclusion: bool,
     /// The leg, from 1.
-    pub leg: usize,
+    pub(crate) leg: usize,
     /// Item the leg leaves.
-    pub from_seq: u16,
+    pub(crate) from_seq: u16,
     /// Item the leg reaches.
-    pub to_seq: u16,
+    pub(crate) to_seq: u16,
     /// The distance, metres (0 when the leg crosses the boundary).
-    pub distance_m: f64,
+    pub(crate) distance_m: f64,
 }
 
 /// What [`FencePlan::check_path`] found.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FenceReport {
     /// The fence margin checked, metres.
-    pub margin_m: f64,
+    pub(crate) margin_m: f64,
     /// Fence polygons.
-    pub polygons: usize,
+    polygons: usize,
     /// Their vertices.
-    pub vertices: usize,
+    vertices: usize,
     /// Fence circles.
-    pub circles: usize,
+    circles: usize,
     /// Rally points.
-    pub rally_points: usize,
+    rally_points: usize,
     /// Whether there is a return point.
-    pub return_point: bool,
+    pub(crate) return_point: bool,
     /// The closest approach of any leg to any zone's boundary.
-    pub closest: Option<PathApproach>,
+    pub(crate) closest: Option<PathApproach>,
     /// Everything that conflicts (empty: the fence fits).
     pub violations: Vec<FenceViolation>,
 }
@@ -226,7 +226,7 @@ impl FencePlan {
     /// Checks what does not depend on the path: the return point inside the fence, and every rally
     /// point inside it by the margin and at least `clearance_m` above the terrain (its cell and the
     /// eight around it) at home's ground (`home_ground_m`, metres AMSL) + its `alt_m`.
-    pub fn check_points(
+    pub(crate) fn check_points(
         &self,
         grid: &Grid,
         home_ground_m: Option<f64>,
@@ -283,7 +283,7 @@ impl FencePlan {
     /// `home` and every leg against the zones at `margin_m` from each boundary instead of the
     /// plan's margin (an autopilot's own margin, e.g. PX4's, see [`super::px4`]); at margin 0
     /// only what is outside an inclusion zone or inside an exclusion zone.
-    pub fn home_and_legs_at(
+    pub(crate) fn home_and_legs_at(
         &self,
         home: Option<LatLon>,
         legs: &[FenceLeg],

@@ -43,20 +43,21 @@ const FENCE_LIST: &str = "fence";
 /// The rally points' name in size errors.
 const RALLY_LIST: &str = "rally point list";
 
-pub use check::{FenceLeg, FenceReport, FenceViolation, PathApproach};
+pub use check::FenceReport;
+use check::FenceViolation;
 
 /// MAV_CMD_NAV_FENCE_RETURN_POINT.
-pub const FENCE_RETURN_POINT: Command = Command(5000);
+const FENCE_RETURN_POINT: Command = Command(5000);
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_INCLUSION.
-pub const FENCE_POLYGON_VERTEX_INCLUSION: Command = Command(5001);
+const FENCE_POLYGON_VERTEX_INCLUSION: Command = Command(5001);
 /// MAV_CMD_NAV_FENCE_POLYGON_VERTEX_EXCLUSION.
 pub const FENCE_POLYGON_VERTEX_EXCLUSION: Command = Command(5002);
 /// MAV_CMD_NAV_FENCE_CIRCLE_INCLUSION.
-pub const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
+const FENCE_CIRCLE_INCLUSION: Command = Command(5003);
 /// MAV_CMD_NAV_FENCE_CIRCLE_EXCLUSION.
-pub const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
+const FENCE_CIRCLE_EXCLUSION: Command = Command(5004);
 /// MAV_CMD_NAV_RALLY_POINT.
-pub const NAV_RALLY_POINT: Command = Command(5100);
+const NAV_RALLY_POINT: Command = Command(5100);
 
 /// The shape of a fence zone.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -80,32 +81,33 @@ pub enum FenceShape {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FenceZone {
     /// A name for messages: `terrain`, `inclusion`, a no-fly zone's name, `exclusion_circles[i]`.
-    pub name: String,
+    pub(crate) name: String,
     /// Inclusion (stay inside) or exclusion (stay outside).
-    pub inclusion: bool,
-    /// Its shape.
+    pub(crate) inclusion: bool,
+    /// Where the zone lies: a polygon's vertices or a circle's centre and radius.
     #[serde(flatten)]
     pub shape: FenceShape,
 }
 
-/// A rally point.
+/// A place the vehicle may return to instead of home (the mission's `rally:`, MAVLink's rally
+/// list).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RallyPoint {
     /// A name for messages (`rally[i]` when the file gives none).
-    pub name: String,
-    /// Its position.
+    pub(crate) name: String,
+    /// Its latitude and longitude, WGS84 degrees.
     pub position: LatLon,
     /// Altitude above home, metres.
-    pub alt_m: f64,
+    pub(crate) alt_m: f64,
 }
 
 /// A mission's fence and rally points.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FencePlan {
     /// Whether the mission asks for the FENCE_* parameters to be set (`fence.enable`).
-    pub enable: bool,
+    pub(crate) enable: bool,
     /// How far the path must stay from every boundary, metres (ArduPilot FENCE_MARGIN).
-    pub margin_m: f64,
+    pub(crate) margin_m: f64,
     /// The zones: inclusion first, then exclusions.
     pub zones: Vec<FenceZone>,
     /// The breach return point.
@@ -271,7 +273,7 @@ impl FencePlan {
     }
 
     /// Checks every polygon: 3 ..= 255 vertices, an area, no crossing edges.
-    pub fn validate_geometry(&self) -> Result<(), FenceError> {
+    pub(crate) fn validate_geometry(&self) -> Result<(), FenceError> {
         // First the sizes: cheap, and nothing else is worth checking on a fence that cannot be sent.
         list_count(FENCE_LIST, self.fence_item_count())?;
         list_count(RALLY_LIST, self.rally.len())?;
@@ -304,7 +306,7 @@ impl FencePlan {
 
     /// The plane the fence is checked on: around the first zone's first position (or the first
     /// rally point), as ArduPilot projects around its EKF origin.
-    pub fn projection(&self) -> Projection {
+    pub(crate) fn projection(&self) -> Projection {
         let first = self
             .zones
             .iter()
@@ -322,7 +324,7 @@ impl FencePlan {
     }
 
     /// Vertices of every fence polygon.
-    pub fn vertex_count(&self) -> usize {
+    fn vertex_count(&self) -> usize {
         self.zones
             .iter()
             .map(|z| match &z.shape {
@@ -333,7 +335,7 @@ impl FencePlan {
     }
 
     /// Fence polygons.
-    pub fn polygon_count(&self) -> usize {
+    fn polygon_count(&self) -> usize {
         self.zones
             .iter()
             .filter(|z| matches!(z.shape, FenceShape::Polygon { .. }))
@@ -341,20 +343,20 @@ impl FencePlan {
     }
 
     /// Fence circles.
-    pub fn circle_count(&self) -> usize {
+    fn circle_count(&self) -> usize {
         self.zones.len() - self.polygon_count()
     }
 
     /// How many MAV_MISSION_TYPE_FENCE items [`FencePlan::fence_items`] gives: one per polygon
     /// vertex and circle, one for the return point.
-    pub fn fence_item_count(&self) -> usize {
+    fn fence_item_count(&self) -> usize {
         self.vertex_count() + self.circle_count() + usize::from(self.return_point.is_some())
     }
 
     /// The fence as MAV_MISSION_TYPE_FENCE items, seq from 0: the return point, then every polygon's
     /// vertices (inclusion first, in the zones' order), then the circles. Refused when there are
     /// more than a MAVLink list holds (a plan built here was checked already).
-    pub fn fence_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
+    pub(crate) fn fence_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
         list_count(FENCE_LIST, self.fence_item_count())?;
         let mut items = Vec::with_capacity(self.fence_item_count());
         let item = |command: Command, params: [f32; 4], p: LatLon| MissionItem {
@@ -516,7 +518,7 @@ impl FencePlan {
 
     /// The rally points as MAV_MISSION_TYPE_RALLY items, seq from 0, altitudes above home; refused
     /// when there are more than a MAVLink list holds.
-    pub fn rally_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
+    pub(crate) fn rally_items(&self) -> Result<Vec<MissionItem>, ListTooLong> {
         list_count(RALLY_LIST, self.rally.len())?;
         let mut items: Vec<MissionItem> = self
             .rally

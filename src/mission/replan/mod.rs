@@ -24,14 +24,15 @@ use crate::mission::{
 use crate::planner::Budget;
 use crate::terrain::Grid;
 
-pub use commit::{commit_point, Commit, CommitPoint, Leg, StopModel};
+pub(crate) use commit::{commit_point, Leg};
+pub use commit::{Commit, CommitPoint, StopModel};
 
 /// Margin kept from a new zone when neither the request nor the mission's fence sets one, metres
 /// (a GPS's horizontal error is a few metres).
-pub const DEFAULT_MARGIN_M: f64 = 5.0;
+const DEFAULT_MARGIN_M: f64 = 5.0;
 
 /// Most new zones in one request.
-pub const MAX_NEW_ZONES: usize = 100;
+const MAX_NEW_ZONES: usize = 100;
 
 /// What a re-plan asks for: new no-fly zones and/or a new goal (a YAML or JSON body; the same for
 /// `antplan replan --request` and `POST /vehicles/NAME/replan`).
@@ -117,7 +118,11 @@ pub enum ReplanError {
 /// The leg the vehicle flies towards item `current` of `items` (seq 0 = home), with altitudes
 /// resolved over `grid`. Refused on the take-off, the landing, an RTL or an item without a
 /// position: no commit point there.
-pub fn current_leg(grid: &Grid, items: &[MissionItem], current: u16) -> Result<Leg, ReplanError> {
+pub(crate) fn current_leg(
+    grid: &Grid,
+    items: &[MissionItem],
+    current: u16,
+) -> Result<Leg, ReplanError> {
     let not = |why: String| Err(ReplanError::NotOnLeg(why));
     let Some(item) = items.get(usize::from(current)) else {
         return not(format!(
@@ -177,20 +182,20 @@ pub fn current_leg(grid: &Grid, items: &[MissionItem], current: u16) -> Result<L
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct VehicleAt {
     /// Position.
-    pub position: LatLon,
+    pub(crate) position: LatLon,
     /// Altitude, metres AMSL.
-    pub alt_amsl_m: f64,
+    pub(crate) alt_amsl_m: f64,
 }
 
 /// Most C may be raised above the path for the straight way to it to keep the clearance, metres.
-pub const MAX_COMMIT_RAISE_M: f64 = 30.0;
+const MAX_COMMIT_RAISE_M: f64 = 30.0;
 
 /// The vehicle's straight way to C (GUIDED flies it, cutting the corner when C lies past a turn)
 /// checked for `clearance_m` and the terrain's obstacles over `grid`, before the vehicle is sent
 /// there; C raised (by the
 /// shortfall, at most [`MAX_COMMIT_RAISE_M`], never above `ceiling_m`) when the straight way
 /// would fly lower than the path. `home` is the mission's seq 0. Returns C as it is to be flown.
-pub fn way_to_commit(
+pub(crate) fn way_to_commit(
     grid: &Grid,
     home: &MissionItem,
     vehicle: VehicleAt,
@@ -261,23 +266,21 @@ pub struct Replanned {
     /// The items to upload: `[home, C, path, landing or RTL]`.
     pub items: Vec<MissionItem>,
     /// The mission file it was planned from (the original with start C, the new zones and goal).
-    pub file: MissionFile,
+    pub(crate) file: MissionFile,
     /// The planning and build behind it.
-    pub planned: PlannedMission,
-    /// The margin kept from the new zones, metres.
-    pub margin_m: f64,
+    pub(crate) planned: PlannedMission,
     /// The closest any leg from the vehicle on comes to a new zone: its label and metres.
     pub closest_zone: Option<(String, f64)>,
     /// Things the operator must know (a lost-link return through a new zone, the fence).
     pub warnings: Vec<String>,
     /// With `add_to_fence`: the fence to upload before the new mission (the new zones among its
     /// exclusions).
-    pub fence: Option<FencePlan>,
+    pub(crate) fence: Option<FencePlan>,
 }
 
 /// The mission file to plan from C: the original with start C, the new zones added, the goal
 /// replaced when the request has one.
-pub fn replanned_file(original: &MissionFile, c: &CommitPoint, req: &ReplanRequest) -> MissionFile {
+fn replanned_file(original: &MissionFile, c: &CommitPoint, req: &ReplanRequest) -> MissionFile {
     let mut file = original.clone();
     file.start = Place::LatLon(c.position);
     if let Some(goal) = req.goal {
@@ -382,7 +385,6 @@ pub fn replan(
         items,
         file,
         planned,
-        margin_m,
         closest_zone,
         warnings,
         fence,
