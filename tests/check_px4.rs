@@ -40,19 +40,19 @@ fn our_two_metre_radius_fails_on_px4_defaults_and_passes_at_nav_mc_alt_rad_4() {
         "{out}"
     );
     assert!(err.contains("would refuse it"), "{err}");
-    // The rule's boundary through the flag: 3.99 m is refused, 4 m flies.
+    // The rule's boundary through the flag: 7.99 m is refused, 8 m flies.
     let (code, out, _) = check(
         &file,
-        &["--autopilot", "px4", "--param", "NAV_MC_ALT_RAD=3.99"],
+        &["--autopilot", "px4", "--param", "NAV_MC_ALT_RAD=7.99"],
     );
     assert_eq!(code, Some(1), "{out}");
     let (code, out, err) = check(
         &file,
-        &["--autopilot", "px4", "--param", "NAV_MC_ALT_RAD=4"],
+        &["--autopilot", "px4", "--param", "NAV_MC_ALT_RAD=8"],
     );
     assert_eq!(code, Some(0), "{out}{err}");
     assert!(
-        out.contains("PX4 with its defaults but NAV_MC_ALT_RAD=4 would fly it as planned"),
+        out.contains("PX4 with its defaults but NAV_MC_ALT_RAD=8 would fly it as planned"),
         "{out}"
     );
     // In JSON: the line and each refusal.
@@ -112,7 +112,7 @@ fn export_for_px4_writes_nothing_it_would_refuse() {
             "--autopilot",
             "px4",
             "--param",
-            "NAV_MC_ALT_RAD=4",
+            "NAV_MC_ALT_RAD=8",
             "--param",
             &format!("NAV_ACC_RAD={nav_acc_rad}"),
             "-o",
@@ -150,7 +150,7 @@ fn bad_params_exit_2_before_any_work() {
     let dir = tempfile::tempdir().unwrap();
     let file = export_paper_30x30(dir.path(), "p", "", "waypoints");
     for (args, says) in [
-        (vec!["--param", "NAV_MC_ALT_RAD=4"], "--autopilot"),
+        (vec!["--param", "NAV_MC_ALT_RAD=8"], "--autopilot"),
         (
             vec!["--autopilot", "px4", "--param", "NAV_RADIUS=4"],
             "known: MPC_XY_CRUISE",

@@ -1,5 +1,6 @@
-//! PX4 tier: the bundled 30 x 30 missions (`paper-30x30`, `fenced-30x30`) and `paper-10x10` flown
-//! on PX4 SIH as a ground station flies a mission in Mission mode: uploaded and verified through
+//! PX4 tier: the bundled 30 x 30 missions (`paper-30x30`, `fenced-30x30`, `trap-30x30`) and
+//! `paper-10x10` flown on PX4 SIH (in lockstep at [`SPEEDUP`] times the clock's pace) as a ground
+//! station flies a mission in Mission mode: uploaded and verified through
 //! the library (the test's own link holds PX4's udpin port), the position and landed-state streams
 //! asked for, armed, MAV_CMD_MISSION_START (PX4 switches to AUTO.MISSION), then every navigation
 //! item reached in order (MISSION_ITEM_REACHED), landed and disarmed within a bounded wait, never
@@ -34,6 +35,11 @@ use mavlink::dialects::ardupilotmega::MavCmd;
 use sitl_support::flight::{Gcs, Sample};
 use sitl_support::mission::{plan, Planned};
 use sitl_support::track;
+
+/// Simulated seconds per second of the clock: the flights run in lockstep at three times the
+/// clock's pace (the bounds below are the clock's, so each flight has three times the simulated
+/// time they allow).
+const SPEEDUP: u32 = 3;
 
 /// PX4's custom_mode for AUTO.MISSION: main mode AUTO (4) in bits 16-23, sub mode MISSION (4) in
 /// bits 24-31.
@@ -94,8 +100,8 @@ async fn flies_to_its_end(name: &str) {
         &sitl_support::root().join(format!("missions/{name}.yaml")),
         dir.path(),
     );
-    let home = planned.home();
-    let (px4, mut link, vehicle) = px4_support::start_linked(home).await;
+    let (px4, mut link, vehicle) =
+        px4_support::start_linked_with(sih_home(&planned), SPEEDUP).await;
     let limits = ops::read_params(&mut link, &vehicle, &LIMITS, TransferConfig::default())
         .await
         .unwrap_or_else(|e| panic!("PX4's limits: {e}"));
@@ -104,7 +110,7 @@ async fn flies_to_its_end(name: &str) {
         .map(|p| format!("{} {}", p.name, p.bytewise_value()))
         .collect();
     eprintln!("{name}: PX4 {}", limits.join(", "));
-    // Our 2 m radius: PX4 follows the corners, and needs NAV_MC_ALT_RAD 4 m to reach them.
+    // Our 2 m radius: PX4 follows the corners, and needs NAV_MC_ALT_RAD 8 m to reach them.
     px4_support::allow_small_radii(&mut link, &vehicle).await;
     let report = ops::upload(
         &mut link,
@@ -225,6 +231,32 @@ async fn flies_to_its_end(name: &str) {
     drop(px4);
 }
 
+/// Where PX4 SIH starts: at the mission's home, on a ground at home's elevation or, for a
+/// mission that flies lower than its home (`trap-30x30` descends a valley 70 m below its start),
+/// at the lowest ground under its items less half a metre. SIH's world is flat at its home's
+/// altitude: a mission below it would meet SIH's ground in the air over our valley ("Landing
+/// detected" 111 m before a waypoint 17 m below home, measured).
+fn sih_home(planned: &Planned) -> (f64, f64, f64) {
+    let (lat, lon, home_m) = planned.home();
+    let lowest_m = planned
+        .items
+        .iter()
+        .filter(|i| i.lat_deg != 0.0 || i.lon_deg != 0.0)
+        .filter_map(|i| {
+            planned.grid.cell_of(antplan::geo::LatLon {
+                lat_deg: i.lat_deg,
+                lon_deg: i.lon_deg,
+            })
+        })
+        .map(|c| planned.grid.height_m(c))
+        .fold(home_m, f64::min);
+    if lowest_m < home_m {
+        (lat, lon, lowest_m - 0.5)
+    } else {
+        (lat, lon, home_m)
+    }
+}
+
 /// NAV_ACC_RAD for which PX4's inclusion margin (2 x NAV_ACC_RAD, 2.8 m) leaves `fenced-30x30`'s
 /// home (2.99 m inside) and legs inside it.
 const FENCED_NAV_ACC_RAD_M: f32 = 1.4;
@@ -293,4 +325,10 @@ async fn paper_30x30_flies_to_its_end_in_mission_mode_on_px4() {
 #[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
 async fn fenced_30x30_flies_to_its_end_in_mission_mode_on_px4() {
     flies_to_its_end("fenced-30x30").await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
+async fn trap_30x30_flies_to_its_end_in_mission_mode_on_px4() {
+    flies_to_its_end("trap-30x30").await;
 }

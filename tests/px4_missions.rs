@@ -149,7 +149,7 @@ fn waypoints_a_px4_would_miss_are_refused_until_its_vertical_acceptance_allows_t
             && err.contains("nothing was uploaded"),
         "{err}"
     );
-    // As the refusal says: NAV_MC_ALT_RAD 4, and the same file goes up.
+    // As the refusal says: NAV_MC_ALT_RAD 8, and the same file goes up.
     px4_support::allow_small_radii_on(&px4);
     let out = antplan_ok(&["upload", &file, "--to", to, "--json"]);
     let doc: serde_json::Value = serde_json::from_str(&out).expect("upload --json");

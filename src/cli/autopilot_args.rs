@@ -32,7 +32,7 @@ pub struct AutopilotArgs {
 
 /// What the autopilot of `--autopilot` would refuse, and the parameters taken.
 pub struct AutopilotFindings {
-    /// The autopilot and its parameters, described (`PX4 (defaults; NAV_MC_ALT_RAD 4)`).
+    /// The autopilot and its parameters, described (`PX4 (defaults; NAV_MC_ALT_RAD 8)`).
     pub vehicle: String,
     /// Every rule the mission breaks; empty when it flies as planned.
     pub refusals: Vec<Px4Refusal>,
@@ -45,7 +45,7 @@ impl AutopilotArgs {
         for p in &self.params {
             let (name, value) = p
                 .split_once('=')
-                .with_context(|| format!("--param {p}: give NAME=VALUE, e.g. NAV_MC_ALT_RAD=4"))?;
+                .with_context(|| format!("--param {p}: give NAME=VALUE, e.g. NAV_MC_ALT_RAD=8"))?;
             let value: f64 = value
                 .trim()
                 .parse()

@@ -44,7 +44,7 @@ SPLINE_WAYPOINT, CONDITION_YAW, DO_SET_SERVO), store but not use (a fence that d
 more than 64 fence items or 32 rally points, home or a leg within 2 × NAV_ACC_RAD of an inclusion \
 edge) or fly other than planned (legs steeper than MPC_Z_V_AUTO_UP/DN at MPC_XY_CRUISE or the file's \
 DO_CHANGE_SPEED, waypoints of a radius below 10 m with NAV_MC_ALT_RAD below 4 m), with PX4's default \
-parameters or those given, e.g. --param NAV_MC_ALT_RAD=4: `upload` applies the same rules with the \
+parameters or those given, e.g. --param NAV_MC_ALT_RAD=8: `upload` applies the same rules with the \
 parameters it reads from the vehicle.
 
 Exit status: 0 all legs clear, 1 a leg below --clearance, above --max-agl, within half a cell of an \

@@ -34,7 +34,7 @@ written for PX4 says firmwareType 12 (MAV_AUTOPILOT_PX4), so that QGroundControl
 
 Examples:
   antplan export missions/paper-30x30.yaml -o paper.waypoints
-  antplan export missions/paper-30x30.yaml --autopilot px4 --param NAV_MC_ALT_RAD=4 -o paper.plan
+  antplan export missions/paper-30x30.yaml --autopilot px4 --param NAV_MC_ALT_RAD=8 -o paper.plan
   antplan export missions/paper-30x30.yaml --format geojson --algorithm astar > paper.geojson")]
 pub struct ExportArgs {
     /// The mission file (missions/*.yaml).

@@ -17,10 +17,13 @@ use crate::mission::{Command, MissionItem};
 /// The smallest acceptance radius within which PX4 settles its altitude to its default
 /// `NAV_MC_ALT_RAD`, metres (measured: 10 m reached, 5 m and 2 m missed).
 const PX4_SETTLING_RADIUS_M: f64 = 10.0;
-/// The `NAV_MC_ALT_RAD` a PX4 needs to reach waypoints of a smaller radius, metres (measured at a
-/// 2 m radius: 0.5-3.5 m off the altitude at the closest approach, once 5.1 m, every waypoint
-/// reached in the three flights with 4 m; a larger margin is not yet measured).
-pub const PX4_ALT_RAD_FOR_SMALL_RADII_M: f64 = 4.0;
+/// The `NAV_MC_ALT_RAD` a PX4 needs to reach waypoints of a smaller radius, metres. Measured on
+/// PX4 SIH at a 2 m radius: with 4 m, paper-10x10, paper-30x30 and fenced-30x30 reached every
+/// waypoint (0.5-3.5 m off the altitude at the closest approach, once 5.1 m), but trap-30x30
+/// (waypoints 10 m apart, descending 1-1.25 m each) lagged up to 5.2 m above a descending
+/// waypoint, missed seq 12 and flew on 830 m; with 8 m all four reached every waypoint in order
+/// (trap-30x30 up to 4.2 m off).
+pub const PX4_ALT_RAD_FOR_SMALL_RADII_M: f64 = 8.0;
 
 /// The acceptance parameters a PX4 reports, metres.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -157,18 +160,18 @@ mod tests {
                 },
             )
         };
-        assert_eq!(with(4.0), None);
+        assert_eq!(with(8.0), None);
         assert!(with(0.800000011920929)
             .unwrap()
             .to_string()
             .contains("NAV_MC_ALT_RAD 0.8 m:"));
-        let missed = with(3.99).expect("below 4 m");
+        let missed = with(7.99).expect("below 8 m");
         assert_eq!(missed.seqs, vec![1, 2]);
         let text = missed.to_string();
         assert!(
             text.starts_with("2 waypoint(s) (seq 1, 2) have an acceptance radius of 2 m")
-                && text.contains("NAV_MC_ALT_RAD 3.99 m")
-                && text.contains("param set NAV_MC_ALT_RAD 4"),
+                && text.contains("NAV_MC_ALT_RAD 7.99 m")
+                && text.contains("param set NAV_MC_ALT_RAD 8"),
             "{text}"
         );
     }

@@ -49,6 +49,12 @@ impl Px4 {
     /// Starts PX4 SIH with home at `(lat, lon, alt AMSL)` on the first free instance of 0..=3
     /// (waiting up to two minutes for one), and returns once it is ready for takeoff.
     pub fn start(dir: &Path, home: (f64, f64, f64)) -> Px4 {
+        Px4::start_with(dir, home, 1)
+    }
+
+    /// [`Px4::start`] with simulated time running `speedup` times as fast as the clock (SIH is
+    /// lockstepped: a loaded machine slows the simulation, it does not change what it flies).
+    pub fn start_with(dir: &Path, home: (f64, f64, f64), speedup: u32) -> Px4 {
         let deadline = Instant::now() + FREE_WAIT;
         let (instance, lock) = loop {
             if let Some(found) = INSTANCES.clone().find_map(|n| {
@@ -69,6 +75,7 @@ impl Px4 {
         let mut launcher = Command::new(&script)
             .args(["-I", &instance.to_string()])
             .args(["--home", &format!("{lat:.7},{lon:.7},{alt:.2}")])
+            .args(["--speedup", &speedup.to_string()])
             .args(["--timeout", &READY_S.to_string(), "--foreground"])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())

@@ -94,7 +94,12 @@ pub fn start(home: (f64, f64, f64)) -> Px4 {
 /// Starts a PX4 ([`start`]) and links to it over its udpin endpoint (the test then holds the port:
 /// the binary cannot talk to this PX4 meanwhile).
 pub async fn start_linked(home: (f64, f64, f64)) -> (Px4, Link, Vehicle) {
-    let px4 = tokio::task::spawn_blocking(move || start(home))
+    start_linked_with(home, 1).await
+}
+
+/// [`start_linked`] with simulated time `speedup` times as fast ([`Px4::start_with`]).
+pub async fn start_linked_with(home: (f64, f64, f64), speedup: u32) -> (Px4, Link, Vehicle) {
+    let px4 = tokio::task::spawn_blocking(move || Px4::start_with(px4_dir(), home, speedup))
         .await
         .expect("PX4 started");
     let (link, vehicle) = link_to(&px4).await;
