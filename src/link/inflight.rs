@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 use super::error::TransferError;
 use super::flight_state::{Firmware, FlightState};
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
-use super::upload_verify::{RestartPolicy, Stage, UploadVerify, UploadVerifyOutcome};
+use super::upload_verify::{RestartPolicy, Stage, UploadVerify, UploadVerifyOutcome, Verification};
 use super::verify::{CompareRules, Mismatch, VerifyReport};
 use crate::mission::{Command, MissionItem};
 
@@ -548,9 +548,11 @@ impl InFlightReplace {
             Ok(done) => done,
         };
         let report = match &done.verified {
-            Some(Ok(report)) => report.clone(),
-            Some(Err(mismatch)) => return self.fail(InFlightError::Mismatch(mismatch.clone())),
-            None => {
+            Verification::Verified(report) => report.clone(),
+            Verification::Mismatched(mismatch) => {
+                return self.fail(InFlightError::Mismatch(mismatch.clone()))
+            }
+            Verification::NotRead => {
                 // Unreachable by construction (the transfer always has rules): still, no readback
                 // means no AUTO.
                 return self.fail(InFlightError::NotConfirmed {

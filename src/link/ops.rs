@@ -17,7 +17,7 @@ use super::list::MissionList;
 use super::machine::{Machine, Progress, TransferConfig};
 use super::params::{ParamOp, ParamReport, Params};
 use super::upload::UploadOutcome;
-use super::upload_verify::{RestartPolicy, Stage, UploadVerify};
+use super::upload_verify::{RestartPolicy, Stage, UploadVerify, Verification};
 use super::vehicle::Vehicle;
 use super::verify::{compare, CompareRules, VerifyReport};
 use crate::mission::MissionItem;
@@ -219,9 +219,9 @@ pub async fn upload_list(
         Err(e) => return Err(with_holdings(link, vehicle, list, &to_send, &rules, opts, e).await),
     };
     let verified = match done.verified {
-        None => None,
-        Some(Ok(report)) => Some(report),
-        Some(Err(mismatch)) => {
+        Verification::NotRead => None,
+        Verification::Verified(report) => Some(report),
+        Verification::Mismatched(mismatch) => {
             // The readback is what the vehicle holds: say so without reading it again.
             return Err(LinkError::Verify(mismatch));
         }

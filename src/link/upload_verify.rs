@@ -64,6 +64,17 @@ pub(crate) enum Stage {
     Verify,
 }
 
+/// What the readback of an upload found.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Verification {
+    /// No readback was asked for: the upload stands on the vehicle's ACK alone.
+    NotRead,
+    /// Read back, and every item matches by the rules.
+    Verified(VerifyReport),
+    /// Read back, and the vehicle holds something else.
+    Mismatched(Mismatch),
+}
+
 /// How a verified upload ended, when the transfer itself did not fail.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct UploadVerifyOutcome {
@@ -73,9 +84,8 @@ pub(crate) struct UploadVerifyOutcome {
     pub(crate) attempts: u32,
     /// Readback requests sent again (all readbacks).
     pub(crate) verify_retries: u32,
-    /// The comparison: `Ok` verified, `Err` the vehicle holds something else. `None` without a
-    /// readback.
-    pub(crate) verified: Option<Result<VerifyReport, Mismatch>>,
+    /// What the readback found.
+    pub(crate) verified: Verification,
     /// Time spent uploading (all attempts and backoffs).
     pub(crate) upload_time: Duration,
     /// Time spent reading back.
@@ -215,11 +225,7 @@ impl UploadVerify {
         self.totals.invalid_sequence_tolerated += o.invalid_sequence_tolerated;
     }
 
-    fn finish(
-        &mut self,
-        now: Instant,
-        result: Result<Option<Result<VerifyReport, Mismatch>>, TransferError>,
-    ) {
+    fn finish(&mut self, now: Instant, result: Result<Verification, TransferError>) {
         self.close_phase(now);
         self.finished_as = (self.stage(), self.progress());
         self.running = Running::Finished;
@@ -317,7 +323,7 @@ impl UploadVerify {
                 self.add_up(&outcome);
                 self.last = Some(outcome.clone());
                 let Some(rules) = self.rules else {
-                    return self.finish(now, Ok(None));
+                    return self.finish(now, Ok(Verification::NotRead));
                 };
                 self.close_phase(now);
                 self.readback_attempt = 1;
@@ -368,7 +374,7 @@ impl UploadVerify {
                     self.items.len(),
                 );
                 match verdict {
-                    Ok(report) => self.finish(now, Ok(Some(Ok(report)))),
+                    Ok(report) => self.finish(now, Ok(Verification::Verified(report))),
                     Err(mismatch) if !acknowledged && self.attempt < self.policy.attempts => {
                         tracing::warn!(%mismatch, "unacknowledged upload did not stick; starting it again");
                         self.close_phase(now);
@@ -377,7 +383,7 @@ impl UploadVerify {
                             until: now + self.policy.backoff(self.attempt),
                         };
                     }
-                    Err(mismatch) => self.finish(now, Ok(Some(Err(mismatch)))),
+                    Err(mismatch) => self.finish(now, Ok(Verification::Mismatched(mismatch))),
                 }
             }
             // A readback only reads: on a lossy link, asking again is always safe.
@@ -526,7 +532,11 @@ mod tests {
         let run = run(&mut m, &mut v, &mut drop, 120);
         assert!(item_lost && request_lost);
         let done = run.outcome.unwrap().unwrap();
-        assert!(matches!(done.verified, Some(Ok(_))), "{:?}", done.verified);
+        assert!(
+            matches!(done.verified, Verification::Verified(_)),
+            "{:?}",
+            done.verified
+        );
         // It took no new attempt: the readback waited for the vehicle to finish.
         assert_eq!(done.attempts, 1);
         assert_eq!(v.store().len(), 6);
@@ -553,7 +563,7 @@ mod tests {
                     .unwrap()
                     .unwrap_or_else(|e| panic!("{n} items, seed {seed}: {e}"));
                 assert!(
-                    matches!(done.verified, Some(Ok(_))),
+                    matches!(done.verified, Verification::Verified(_)),
                     "{n} items, seed {seed}: {:?}",
                     done.verified
                 );
@@ -624,7 +634,9 @@ mod tests {
         let run = run(&mut m, &mut v, &mut |_, _| false, 60);
         let done = run.outcome.unwrap().unwrap();
         assert_eq!(done.attempts, 1);
-        let mismatch = done.verified.unwrap().unwrap_err();
+        let Verification::Mismatched(mismatch) = done.verified else {
+            panic!("not a mismatch: {:?}", done.verified)
+        };
         assert!(mismatch.to_string().contains("item 0"), "{mismatch}");
     }
 
@@ -665,7 +677,7 @@ mod tests {
                     .unwrap()
                     .unwrap_or_else(|e| panic!("{list}, seed {seed}: {e}"));
                 assert!(
-                    matches!(done.verified, Some(Ok(_))),
+                    matches!(done.verified, Verification::Verified(_)),
                     "{list}, seed {seed}: {:?}",
                     done.verified
                 );

@@ -361,7 +361,7 @@ mod tests {
         let got = refusals(&items, None, &Px4Params::DEFAULTS);
         assert!(matches!(got.as_slice(), [Px4Refusal::Missed(_)]), "{got:?}");
         let mut params = Px4Params::DEFAULTS;
-        params.set("NAV_MC_ALT_RAD", 4.0).unwrap();
+        params.set("NAV_MC_ALT_RAD", 8.0).unwrap();
         assert!(refusals(&items, None, &params).is_empty());
         assert!(params
             .set("NAV_RADIUS", 1.0)

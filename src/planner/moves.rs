@@ -174,20 +174,26 @@ pub fn neighbour_table(grid: &Grid) -> Vec<[u32; 8]> {
         .collect()
 }
 
-/// Whether a path is a valid walk: consecutive cells are feasible moves and no cell repeats.
+/// Whether a path is a valid walk, decided from the rule as the paper states it rather than
+/// through [`dis`] or the move table (so that a test can catch them): not empty, every cell on the
+/// grid and free, no cell twice, consecutive cells a king's move apart, and a diagonal move only
+/// where both cells it passes between (the one in its start's row and the one in its start's
+/// column) are free.
 pub fn is_valid_path(grid: &Grid, path: &[Cell]) -> bool {
-    let Some(first) = path.first() else {
-        return false;
+    let free = |row: usize, col: usize| {
+        row < grid.rows() && col < grid.cols() && !grid.is_blocked(Cell::new(row, col))
     };
-    if !grid.contains(*first) || grid.is_blocked(*first) {
-        return false;
-    }
     let mut seen = std::collections::HashSet::with_capacity(path.len());
-    if !path.iter().all(|c| seen.insert(*c)) {
-        return false;
-    }
-    path.windows(2)
-        .all(|w| Direction::between(w[0], w[1]).is_some_and(|d| dis(grid, w[0], d).is_some()))
+    !path.is_empty()
+        && path.iter().all(|c| free(c.row, c.col) && seen.insert(*c))
+        && path.windows(2).all(|w| {
+            let (a, b) = (w[0], w[1]);
+            match (a.row.abs_diff(b.row), a.col.abs_diff(b.col)) {
+                (0, 1) | (1, 0) => true,
+                (1, 1) => free(a.row, b.col) && free(b.row, a.col),
+                _ => false,
+            }
+        })
 }
 
 /// Length of a path in cells (orthogonal 1, diagonal √2). Non-adjacent pairs count their Euclidean distance.
@@ -281,6 +287,31 @@ mod tests {
             dis(&other, Cell::new(1, 1), Direction::NorthEast),
             Some(SQRT_2)
         );
+    }
+
+    proptest::proptest! {
+        /// The move rule (Steps 1-4, [`dis`]) and the test oracle, written apart, agree on every
+        /// move from every free cell of random 5 × 5 grids.
+        #[test]
+        fn dis_agrees_with_the_oracle(mask in proptest::collection::vec(proptest::bool::weighted(0.35), 25)) {
+            let blocked: Vec<(usize, usize)> =
+                (0..25).filter(|i| mask[*i]).map(|i| (i / 5, i % 5)).collect();
+            let g = grid_with(5, 5, &blocked);
+            for i in 0..25 {
+                let cell = Cell::new(i / 5, i % 5);
+                if g.is_blocked(cell) {
+                    continue;
+                }
+                for d in Direction::ALL {
+                    let Some(next) = neighbour(&g, cell, d) else { continue };
+                    proptest::prop_assert_eq!(
+                        dis(&g, cell, d).is_some(),
+                        is_valid_path(&g, &[cell, next]),
+                        "{:?} {:?}", cell, d
+                    );
+                }
+            }
+        }
     }
 
     #[test]
