@@ -152,7 +152,7 @@ pub fn read_limited(
     Ok(bytes)
 }
 
-/// [`read_limited`] for a terrain file (DEM, heights CSV, terrain YAML), up to [`TERRAIN_MAX_BYTES`].
+/// [`read_limited`] for a terrain file (DEM, heights CSV, terrain YAML), up to `TERRAIN_MAX_BYTES`.
 pub fn read_terrain(path: &Path) -> Result<Vec<u8>, FileError> {
     read_limited(path, TERRAIN_MAX_BYTES, "a terrain file")
 }
@@ -163,7 +163,7 @@ pub fn read_mission(path: &Path) -> Result<Vec<u8>, FileError> {
 }
 
 /// The files a terrain YAML in `dir` names (relative to `dir`), for [`crate::terrain::load`]: each
-/// through [`read_terrain`]'s checks (regular files, [`TERRAIN_MAX_BYTES`]), and a tile set's tiles
+/// through [`read_terrain`]'s checks (regular files, `TERRAIN_MAX_BYTES`), and a tile set's tiles
 /// read only in the parts asked for. A path `rule` (the daemon's allowed roots) may refuse a path
 /// before it is touched.
 pub struct TerrainDir<'a> {

@@ -3,18 +3,18 @@
 //! missions over an HTTP API and from a watch folder, plans them on blocking threads, uploads
 //! and verifies them one at a time per vehicle (vehicles in parallel), and persists job records.
 //!
-//! Structure: [`config`] (typed configuration), [`terrains`] (shared grids), [`jobs`] (records and
-//! their persistence), [`prepare`] (plan + build, pure), [`queue`] (the planning slots),
-//! [`runner`] (a job's steps), [`vehicle`]
-//! (one task per link; others talk to it through messages), [`api`] (axum routes), [`page`]
-//! (the status page and job maps), [`origin`] (which requests are taken at all), [`serve`] (the
-//! connections: timeouts and a cap), [`watch`]
+//! Structure: `config` (typed configuration), `terrains` (shared grids), `jobs` (records and
+//! their persistence), `prepare` (plan + build, pure), `queue` (the planning slots),
+//! `runner` (a job's steps), `vehicle`
+//! (one task per link; others talk to it through messages), `api` (axum routes), `page`
+//! (the status page and job maps), `origin` (which requests are taken at all), `serve` (the
+//! connections: timeouts and a cap), `watch`
 //! (the folder), [`paths`] (which files a submitted mission may name), [`client`] (a tiny HTTP
 //! client for the demo and tests).
 //!
 //! Shutdown: cancelling the [`CancellationToken`] stops the HTTP server from taking requests,
 //! cancels a transfer in flight (MISSION_ACK OPERATION_CANCELLED, job `cancelled`) and waits for
-//! every task (a [`TaskTracker`]) at most [`SHUTDOWN_WAIT`].
+//! every task (a [`TaskTracker`]) at most `SHUTDOWN_WAIT`.
 
 mod api;
 pub mod client;

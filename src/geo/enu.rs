@@ -86,7 +86,7 @@ impl EnuFrame {
 }
 
 /// ENU coordinates (east, north, up; metres) of geodetic `p` at `height_m` above the ellipsoid, in the
-/// frame at `origin` (height 0). One-off form of [`EnuFrame::geodetic_to_enu`].
+/// frame at `origin` (height 0). One-off form of `EnuFrame::geodetic_to_enu`.
 pub fn geodetic_to_enu(origin: LatLon, p: LatLon, height_m: f64) -> Vector3<f64> {
     EnuFrame::new(origin, 0.0).geodetic_to_enu(p, height_m)
 }

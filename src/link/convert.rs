@@ -52,7 +52,7 @@ pub enum EncodeError {
 }
 
 /// Whether the ardupilotmega dialect defines a command (one it does not can still arrive in a
-/// vehicle's mission, see [`RawItem`]).
+/// vehicle's mission, see `RawItem`).
 pub fn command_in_dialect(command: Command) -> bool {
     MavCmd::from_u16(command.0).is_some()
 }
@@ -204,7 +204,7 @@ pub(crate) fn decode_raw_item(msg_id: u32, payload: &[u8]) -> Option<RawItem> {
     })
 }
 
-/// Checks that every item of a mission is valid ([`crate::mission::validate::validate_items`]) and
+/// Checks that every item of a mission is valid (`crate::mission::validate::validate_items`) and
 /// can be encoded, without building the messages.
 pub fn check_encodable(items: &[MissionItem]) -> Result<(), EncodeError> {
     crate::mission::validate::validate_items(items)?;

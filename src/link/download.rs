@@ -3,10 +3,10 @@
 //! MISSION_REQUEST_LIST (sent again every `timeout`, at most `retries` times) → MISSION_COUNT →
 //! MISSION_REQUEST_INT for the items → our MISSION_ACK. The items are requested in order, several
 //! at a time where the autopilot answers requests in any order (ArduPilot: up to
-//! [`TransferConfig::pipeline`], as many as the link carries, see [`Window`]), one at a
+//! [`TransferConfig::pipeline`], as many as the link carries, see `Window`), one at a
 //! time otherwise; they are kept by sequence number whatever order they arrive in. Here the
 //! ground station drives the retries: an item is requested again after the item timeout (adapted
-//! to the measured round trip and to the requests queued ahead, see [`RetransmitTimer`]), and the
+//! to the measured round trip and to the requests queued ahead, see `RetransmitTimer`), and the
 //! download gives up on it only once it was requested `1 + item_retries` times *and* the vehicle
 //! has sent no mission message for the silence window (`retries × timeout`, 7.5 s by default). A
 //! dead vehicle is thus reported within that window, while a live one on a lossy link is never

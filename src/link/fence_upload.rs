@@ -2,7 +2,7 @@
 //! (MAV_MISSION_TYPE_FENCE) and the rally points (MAV_MISSION_TYPE_RALLY) are uploaded and each
 //! verified by reading it back, exactly as the mission is ([`ops::upload_list`]); then, only when
 //! the mission says `fence: {enable: true}`, the FENCE_* parameters that make ArduPilot enforce
-//! it are set and confirmed by their PARAM_VALUE echo ([`params::fence_enable_params`]).
+//! it are set and confirmed by their PARAM_VALUE echo (`params::fence_enable_params`).
 //!
 //! What is uploaded follows the mission file: the fence list when it has a `fence:` block (it then
 //! always has an inclusion zone), the rally list when it has rally points. A list the mission says
@@ -11,7 +11,7 @@
 //! PX4 has no FENCE_* parameters: it enforces an uploaded fence by GF_ACTION, which is read and
 //! reported instead. It acknowledges and reads back a fence it then drops ("Geofence invalid,
 //! doesn't contain Home position"), so after a fence upload to PX4 its STATUSTEXT is watched for
-//! [`PX4_STATUS_WAIT`]: a fence stored but not used fails with PX4's words.
+//! `PX4_STATUS_WAIT`: a fence stored but not used fails with PX4's words.
 
 use crate::mission::fence::FencePlan;
 use crate::mission::list_size::ListTooLong;

@@ -2,7 +2,7 @@
 //! always starts with home, so the ground station makes that row from the vehicle's
 //! HOME_POSITION (asked for with MAV_CMD_REQUEST_MESSAGE), else from the first item with a
 //! position; and the frames a WPL file uses (the `_INT` frames a vehicle reads back as their
-//! float twins). The choice is pure ([`home_row`]); [`request_home_position`] asks the vehicle.
+//! float twins). The choice is pure (`home_row`); [`request_home_position`] asks the vehicle.
 
 use std::time::{Duration, Instant};
 

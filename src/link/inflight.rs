@@ -9,7 +9,7 @@
 //!
 //! 1. **guided**: DO_SET_MODE GUIDED, confirmed by its COMMAND_ACK and by a HEARTBEAT in GUIDED.
 //!    ArduCopter's GUIDED starts at the vehicle's stopping point, so the vehicle holds there;
-//! 2. **upload** and 3. **verify**: the whole mission ([`UploadVerify`]), read back and compared;
+//! 2. **upload** and 3. **verify**: the whole mission (`UploadVerify`), read back and compared;
 //! 4. **set_current**: DO_SET_MISSION_CURRENT to the first item to fly ([`first_item_to_fly`]),
 //!    confirmed by its ACK and by MISSION_CURRENT;
 //! 5. **auto**: DO_SET_MODE AUTO, confirmed by its ACK and a HEARTBEAT in AUTO.

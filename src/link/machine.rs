@@ -157,7 +157,7 @@ pub struct TransferConfig {
     /// and the longest wait before a download requests an item again.
     pub timeout: Duration,
     /// How long a download first waits for a MISSION_ITEM_INT before requesting it again: once
-    /// round trips have been measured the wait adapts to them (see [`RetransmitTimer`]), between
+    /// round trips have been measured the wait adapts to them (see `RetransmitTimer`), between
     /// `min_item_timeout` and `timeout`.
     pub item_timeout: Duration,
     /// The shortest wait before a download requests an item again (equal to `item_timeout`
@@ -168,13 +168,13 @@ pub struct TransferConfig {
     /// without a request for a new item (see [`crate::link::upload`]).
     pub retries: u32,
     /// How many times a download requests the same item again, at least, before giving up; it
-    /// gives up only once the silence window (see [`TransferConfig::silence_window`]) has also
+    /// gives up only once the silence window (see `TransferConfig::silence_window`) has also
     /// passed with the vehicle silent or sending no new item.
     pub item_retries: u32,
     /// How many messages a transfer keeps in flight (1: one at a time, as the protocol
     /// describes and every autopilot accepts): a download's item requests, and an upload's
-    /// items sent ahead of the vehicle's requests, each within a [`Window`] that grows while the
-    /// link keeps up. [`TransferConfig::for_autopilot`] raises it to [`ARDUPILOT_PIPELINE`] for
+    /// items sent ahead of the vehicle's requests, each within a `Window` that grows while the
+    /// link keeps up. `TransferConfig::for_autopilot` raises it to `ARDUPILOT_PIPELINE` for
     /// ArduPilot, which answers requests for any item in any order and takes an item it has
     /// not requested yet when it is the next one (MissionItemProtocol::handle_mission_item
     /// checks only the sequence); PX4 answers only the next item or the previous one again (a

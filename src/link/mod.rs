@@ -2,10 +2,10 @@
 //! (upload, download, clear), the readback comparison, the tokio driver that runs them over the
 //! `mavlink` crate's async connection, and the embedded simulated vehicle.
 //!
-//! Layering: [`upload`], [`download`], [`clear`] and [`verify`] are pure (messages and instants
-//! in, messages and deadlines out) and tested without sockets; [`driver`] owns the sockets and
+//! Layering: [`upload`], [`download`], `clear` and [`verify`] are pure (messages and instants
+//! in, messages and deadlines out) and tested without sockets; `driver` owns the sockets and
 //! the clock; [`ops`] composes both into what a ground station does; [`sim`] is the vehicle side,
-//! sans-IO too ([`sim::SimVehicle`]) with its own thin runner.
+//! sans-IO too (`sim::SimVehicle`) with its own thin runner.
 
 mod ardupilot_storage;
 mod clear;

@@ -127,10 +127,10 @@ fn items_for_vehicle(
     (rest, true)
 }
 
-/// The inverse of [`items_for_vehicle`] for a download, as a QGC WPL file holds it: the frames a
-/// WPL file uses ([`home_row::wpl_frames`]), and for a vehicle without a home item
+/// The inverse of `items_for_vehicle` for a download, as a QGC WPL file holds it: the frames a
+/// WPL file uses (`home_row::wpl_frames`), and for a vehicle without a home item
 /// ([`strips_home`]) a home row at seq 0 made from `home` (the vehicle's HOME_POSITION) or the
-/// first item with a position ([`home_row::home_row`]). Returns where seq 0 came from.
+/// first item with a position (`home_row::home_row`). Returns where seq 0 came from.
 pub fn items_from_vehicle(
     mut items: Vec<MissionItem>,
     vehicle: &Vehicle,
@@ -155,7 +155,7 @@ pub fn items_from_vehicle(
 /// Uploads `items` (seq 0 = home) to `vehicle`, then, with `verify`, reads the mission back and
 /// compares it. Succeeds only when the vehicle acknowledged the upload (without `verify`) or when
 /// the readback matches (with it; a lost final ACK does not matter then). An upload the vehicle
-/// gave up on starts again ([`UploadVerify`], with [`RestartPolicy::default`]). When the upload
+/// gave up on starts again (`UploadVerify`, with `RestartPolicy::default`). When the upload
 /// fails in the end, the vehicle's mission is read once more and the error says what it now
 /// holds ([`LinkError::UploadFailed`]): ArduPilot overwrites its mission item by item, so a
 /// failed upload may leave a mix of old and new items.

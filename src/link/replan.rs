@@ -3,12 +3,12 @@
 //! and read back while the vehicle holds in GUIDED, and the vehicle resumes in AUTO at C. Each
 //! step is checked before the next:
 //!
-//! 1. **preconditions**: a fresh position stream ([`Snapshot`], asked for at 10 Hz with
+//! 1. **preconditions**: a fresh position stream (`Snapshot`, asked for at 10 Hz with
 //!    SET_MESSAGE_INTERVAL), an armed ArduCopter in AUTO, the mission running; the vehicle holds
 //!    the mission the re-plan starts from (downloaded and compared: someone else may have changed
 //!    it);
 //! 2. **commit** ([`crate::mission::replan::commit`]): C the stopping distance ahead on the leg and
-//!    the way to it clear of the new zones, then GUIDED to C ([`GoTo`]); a zone inside the
+//!    the way to it clear of the new zones, then GUIDED to C (`GoTo`); a zone inside the
 //!    stopping distance: BRAKE where it is, and stop there; no room left on the leg: wait for the
 //!    next leg (bounded);
 //! 3. **plan**: the caller's planner from C (pure, [`crate::mission::replan::replan`]);
@@ -17,7 +17,7 @@
 //! 5. **guided, upload, verify, set_current, auto**: [`super::ops::replace_in_flight`], no item
 //!    written in AUTO, AUTO only from a verified readback. A link lost meanwhile: the vehicle
 //!    holds in GUIDED at C; once it is heard again the sequence is redone from the upload (at
-//!    most [`UPLOAD_ATTEMPTS`] times), never AUTO without a verified readback. A mode the pilot
+//!    most `UPLOAD_ATTEMPTS` times), never AUTO without a verified readback. A mode the pilot
 //!    chose ends it;
 //! 6. **resumed**: the vehicle flies the new mission's first item (MISSION_CURRENT past C, or C
 //!    reached).

@@ -21,7 +21,7 @@ pub enum FlowControl {
 pub struct SerialEndpoint {
     /// The device path, e.g. `/dev/ttyUSB0` or `/dev/serial/by-id/usb-...` (may hold `:`).
     pub(crate) path: String,
-    /// Bits per second, one of [`STANDARD_BAUDS`].
+    /// Bits per second, one of `STANDARD_BAUDS`.
     pub baud: u32,
     /// Hardware flow control.
     pub flow_control: FlowControl,

@@ -73,7 +73,7 @@ impl SigningKey {
         Ok(SigningKey::from_passphrase(text))
     }
 
-    /// Reads a key file (see [`SigningKey::from_file_content`]).
+    /// Reads a key file (see `SigningKey::from_file_content`).
     pub fn load(path: &Path) -> Result<SigningKey, KeyError> {
         let content = std::fs::read(path).map_err(|source| KeyError::Read {
             path: path.to_path_buf(),

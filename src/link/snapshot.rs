@@ -2,8 +2,8 @@
 //! armed state, the item it flies, its position, whether that position is real.
 //!
 //! ArduPilot re-sends its last position with a fresh timestamp when it has lost its navigation,
-//! so a position alone proves nothing: [`Snapshot::fix`] wants a recent GLOBAL_POSITION_INT
-//! stream (two reports at most [`MAX_POSITION_GAP`] apart, the last at most [`MAX_POSITION_AGE`]
+//! so a position alone proves nothing: `Snapshot::fix` wants a recent GLOBAL_POSITION_INT
+//! stream (two reports at most `MAX_POSITION_GAP` apart, the last at most `MAX_POSITION_AGE`
 //! old), an EKF_STATUS_REPORT with attitude, horizontal velocity and absolute horizontal position
 //! and not in constant-position mode, and a GPS_RAW_INT with a 3-D fix or better.
 

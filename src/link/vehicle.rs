@@ -27,7 +27,7 @@ impl Default for Identity {
 /// MAV_COMP_ID_AUTOPILOT1: the component an autopilot speaks as (ArduPilot, PX4).
 pub(crate) const AUTOPILOT_COMPONENT: u8 = 1;
 
-/// Which vehicle to talk to. Only component [`AUTOPILOT_COMPONENT`] is taken for the vehicle
+/// Which vehicle to talk to. Only component `AUTOPILOT_COMPONENT` is taken for the vehicle
 /// unless another is asked for: a gimbal, a camera or a companion computer of the same system
 /// heartbeats too, and may be heard first.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -143,7 +143,7 @@ pub struct Vehicle {
 impl Vehicle {
     /// The vehicle described by a heartbeat, if it is an autopilot's (not a ground station's,
     /// nor a peripheral's such as a gimbal, a camera or a companion computer: see
-    /// [`is_vehicle_type`]).
+    /// `is_vehicle_type`).
     pub fn from_heartbeat(system: u8, component: u8, hb: &HEARTBEAT_DATA) -> Option<Vehicle> {
         if hb.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID || !is_vehicle_type(hb.mavtype) {
             return None;

@@ -12,14 +12,14 @@
 //!
 //! * [`CompareRules::ardupilot`]: seq 0 is home, and ArduPilot overwrites it on upload with its own
 //!   home, so only seq 0's command is compared. Every param is compared with what ArduPilot
-//!   reads back for it ([`super::ardupilot_storage`], from `AP_Mission`'s conversions): a kept
+//!   reads back for it (`super::ardupilot_storage`, from `AP_Mission`'s conversions): a kept
 //!   float as sent, a kept integer truncated to its C type (NAV_LOITER_TIME's seconds, DO_JUMP's
 //!   target and repeat count, DO_SET_SERVO's channel and PWM, ...), a direction as -1 or 1, a
 //!   param it does not keep as 0. Only the params of commands outside that table are not compared
 //!   (the report counts them). Frame and position are compared for the commands ArduPilot stores
 //!   with a location (`AP_Mission::stored_in_location`); the others (NAV_RETURN_TO_LAUNCH,
 //!   DO_JUMP, ...) come back in frame 0 at 0, 0, 0.
-//! * [`CompareRules::generic`] (PX4 and others): every field of every item, params within a
+//! * `CompareRules::generic` (PX4 and others): every field of every item, params within a
 //!   relative 1e-4 (PX4 converts yaw between degrees and radians).
 //! * [`CompareRules::exact`] (a vehicle that stores items as received): every field, including
 //!   seq 0 and the autocontinue flag, params bit for bit (NaN equals NaN).
@@ -113,7 +113,7 @@ impl CompareRules {
 
     /// The rules for a vehicle's heartbeat: MAV_AUTOPILOT_ARDUPILOTMEGA (3) gets
     /// [`CompareRules::ardupilot`], with the fixed-wing packing for MAV_TYPE_FIXED_WING (1) and
-    /// the VTOL types (19–25); every other autopilot gets [`CompareRules::generic`].
+    /// the VTOL types (19–25); every other autopilot gets `CompareRules::generic`.
     pub fn for_autopilot(autopilot: u8, mav_type: u8) -> CompareRules {
         if autopilot == 3 {
             CompareRules::ardupilot(mav_type == 1 || (19..=25).contains(&mav_type))
@@ -504,7 +504,7 @@ fn compare_item(
     not_compared
 }
 
-/// Compares a list as uploaded with the vehicle's copy (the list is the rules' [`CompareRules::list`]).
+/// Compares a list as uploaded with the vehicle's copy (the list is the rules' `CompareRules::list`).
 pub fn compare(
     sent: &[MissionItem],
     got: &[MissionItem],

@@ -1,4 +1,4 @@
-//! Whether a PX4 reaches the mission's waypoints: the one rule ([`px4_would_miss`]) that
+//! Whether a PX4 reaches the mission's waypoints: the one rule (`px4_would_miss`) that
 //! `antplan upload` applies before a mission goes to a PX4.
 //!
 //! PX4 counts a waypoint reached only when it is within the item's acceptance radius (NAV_WAYPOINT

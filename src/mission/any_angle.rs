@@ -2,20 +2,20 @@
 //! grid path.
 //!
 //! Joining only cells of the planned path (the greedy string pull of
-//! [`smooth_line_of_sight`](crate::mission::waypoints::smooth_line_of_sight)) keeps the stair-steps'
+//! [`smooth_line_of_sight`]) keeps the stair-steps'
 //! detours wherever the path hugs an obstacle at an angle. This pass searches again around the
 //! planned path, any angle between cell centres:
 //!
-//! 1. **Theta\*** (Nash, Daniel, Koenig & Felner 2007) over the cells within [`BAND_CELLS`] of the
+//! 1. **Theta\*** (Nash, Daniel, Koenig & Felner 2007) over the cells within `BAND_CELLS` of the
 //!    planned path: a cell's parent may be any earlier cell it sees, so legs take any direction.
 //! 2. **Tightening**: each interior waypoint moves to the cell centre nearby (within
-//!    [`NUDGE_CELLS`]) that shortens its two legs most, and drops out when its neighbours see each
-//!    other, until nothing changes (at most [`NUDGE_ROUNDS`] sweeps).
+//!    `NUDGE_CELLS`) that shortens its two legs most, and drops out when its neighbours see each
+//!    other, until nothing changes (at most `NUDGE_ROUNDS` sweeps).
 //! 3. The shorter of that and the greedy string pull of the planned path is kept, so the pass is
 //!    never worse than joining the planned cells.
 //!
 //! A leg *sees* from one cell centre to another when no cell it comes within
-//! [`SEE_RADIUS_CELLS`] of is
+//! `SEE_RADIUS_CELLS` of is
 //!
 //! * an obstacle (the paper's half-cell margin, the rule of [`corridor`](crate::mission::corridor),
 //!   with a little to spare so that the positions' rounding to 1e-7° never brings a leg inside it), or

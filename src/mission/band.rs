@@ -3,8 +3,8 @@
 //!
 //! Two limits hold at every point of every leg:
 //!
-//! * the floor: `clearance_m` above the highest terrain within half a cell ([`corridor`]), as
-//!   [`crate::mission::profile`] keeps it;
+//! * the floor: `clearance_m` above the highest terrain within half a cell (`corridor`), as
+//!   `crate::mission::profile` keeps it;
 //! * the band's top: at most `max_agl_m` above the ground directly below (and never above the
 //!   ceiling `max_altitude_m`).
 //!
@@ -25,8 +25,8 @@
 //!
 //! Robustness: cut positions are later rounded to MAVLink's 1e-7° (under 1 cm) and altitudes rounded up
 //! to the centimetre. The floor is therefore taken from a corridor slightly wider than the check's
-//! ([`FLOOR_RADIUS_CELLS`]), the ground below from the cells within [`GROUND_RADIUS_CELLS`] of the leg,
-//! and the top is lowered by [`TOP_MARGIN_M`].
+//! (`FLOOR_RADIUS_CELLS`), the ground below from the cells within `GROUND_RADIUS_CELLS` of the leg,
+//! and the top is lowered by `TOP_MARGIN_M`.
 
 use crate::mission::corridor::{
     corridor, corridor_with_radius, CorridorCell, GridPoint, GRAZE_TOLERANCE_CELLS, MARGIN_CELLS,

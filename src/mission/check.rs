@@ -16,9 +16,9 @@
 //! * DO_JUMP loops are not followed (legs are checked in file order, with a note); other commands do
 //!   not move the vehicle.
 //!
-//! Each leg is sampled over every cell of its half-cell [`corridor`]: the lowest clearance of a leg
+//! Each leg is sampled over every cell of its half-cell `corridor`: the lowest clearance of a leg
 //! is the lowest `altitude − terrain` over those cells while the vehicle is over them. A leg is too
-//! low when that is below the wanted clearance by more than [`CLEARANCE_TOLERANCE_M`]. Legs that pass
+//! low when that is below the wanted clearance by more than `CLEARANCE_TOLERANCE_M`. Legs that pass
 //! within half a cell of an obstacle cell of the terrain are reported too.
 //!
 //! Items are first validated as `upload` validates them ([`crate::mission::validate`]): a mission
@@ -87,7 +87,7 @@ pub enum CheckError {
         /// Its MAV_FRAME.
         frame: u8,
     },
-    /// An item that fails [`crate::mission::validate::validate_items`] (what `upload` refuses).
+    /// An item that fails `crate::mission::validate::validate_items` (what `upload` refuses).
     #[error("{0}")]
     Item(ItemError),
 }
@@ -153,13 +153,13 @@ pub(crate) const AGL_TOLERANCE_M: f64 = CLEARANCE_TOLERANCE_M;
 impl LegCheck {
     /// The clearance rule, the one place it is decided (the build's self-check, `antplan check`
     /// and the reports all ask here): the leg is too low when its lowest clearance is below
-    /// `clearance_m` metres by more than [`CLEARANCE_TOLERANCE_M`].
+    /// `clearance_m` metres by more than `CLEARANCE_TOLERANCE_M`.
     pub fn is_too_low(&self, clearance_m: f64) -> bool {
         self.min_clearance_m < clearance_m - CLEARANCE_TOLERANCE_M
     }
 
     /// The ceiling rule: the leg is too high when it flies more than `max_agl_m` metres above the
-    /// ground directly below it, by more than [`AGL_TOLERANCE_M`].
+    /// ground directly below it, by more than `AGL_TOLERANCE_M`.
     pub fn is_too_high(&self, max_agl_m: f64) -> bool {
         self.max_agl_m > max_agl_m + AGL_TOLERANCE_M
     }

@@ -9,7 +9,7 @@
 //! * a diagonal step: the two cells and the two orthogonal neighbours whose shared corner it crosses,
 //!   the very cells the paper forbids to be obstacles (no corner cutting).
 //!
-//! Geometry is in fractional cell coordinates ([`GridPoint`]): `row` grows south, `col` east, the
+//! Geometry is in fractional cell coordinates (`GridPoint`): `row` grows south, `col` east, the
 //! outer north-west corner of cell (0,0) is (0, 0) and cell (r, c) is the square
 //! `[r, r+1] × [c, c+1]`. Distances are in cells, so on grids whose cells are not square on the ground
 //! (geographic grids away from the equator) the margin is half a cell in each direction.

@@ -7,9 +7,9 @@
 //! * [`waypoints`]: planned cells → turning points → line-of-sight smoothing;
 //! * [`any_angle`]: the `line-of-sight` smoothing's any-angle pass (legs off the planned cells);
 //! * [`corridor`]: the cells a leg flies over, with the paper's half-cell margin;
-//! * [`profile`]: waypoint altitudes that keep every point of every leg clear of the terrain;
+//! * `profile`: waypoint altitudes that keep every point of every leg clear of the terrain;
 //! * [`band`]: the same inside a height band above the ground (`max_agl_m`), splitting legs;
-//! * [`energy`]: the default profile, the least climb and time inside the same boxes;
+//! * `energy`: the default profile, the least climb and time inside the same boxes;
 //! * [`flight_time`]: distance, climb, descent and time per leg and in total;
 //! * [`acceptance`]: whether a PX4 reaches the waypoints at their acceptance radius;
 //! * [`slope`]: the steepest leg the vehicle flies at its cruise speed, and the raise that keeps it;

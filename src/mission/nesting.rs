@@ -1,5 +1,5 @@
 //! The nesting bound every YAML or JSON text of ours passes before a parser sees it: a byte scan,
-//! linear in the text, that refuses more than [`MAX_NESTING`] levels of collections. The YAML
+//! linear in the text, that refuses more than `MAX_NESTING` levels of collections. The YAML
 //! scanner's cost grows with the square of the nesting (a `name:` of 100 000 `[` took 44 s to
 //! refuse), and no mission or daemon configuration needs more than a dozen levels.
 //!
@@ -13,7 +13,7 @@
 /// another, counting both flow brackets and block indentation).
 const MAX_NESTING: usize = 64;
 
-/// A text nested deeper than [`MAX_NESTING`].
+/// A text nested deeper than `MAX_NESTING`.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("nested more than {limit} levels deep at line {line}: refused before parsing (no mission or configuration needs that many)")]
 pub struct TooDeep {

@@ -5,15 +5,15 @@
 //!
 //! Each rule is decided in one function, in the module that owns its subject:
 //!
-//! * items PX4 refuses whatever its parameters ([`unsupported_items`], here): frames other than
+//! * items PX4 refuses whatever its parameters (`unsupported_items`, here): frames other than
 //!   GLOBAL, GLOBAL_RELATIVE_ALT and MISSION (the terrain frame is UNSUPPORTED_FRAME, and PX4
 //!   sends no TERRAIN_REQUEST), and the commands it answers UNSUPPORTED (LOITER_TURNS,
 //!   SPLINE_WAYPOINT, CONDITION_YAW, DO_SET_SERVO), as PX4 SIH of August 2026 answers them;
 //! * legs steeper than it climbs or descends at its cruise speed
-//!   ([`crate::mission::slope::steep_item_legs`]);
+//!   (`crate::mission::slope::steep_item_legs`);
 //! * its fence rules ([`crate::mission::fence::px4::refusals`]);
 //! * waypoints it would miss at their acceptance radius
-//!   ([`crate::mission::acceptance::px4_would_miss`]).
+//!   (`crate::mission::acceptance::px4_would_miss`).
 
 use super::acceptance::{px4_would_miss, MissedWaypoints, Px4Acceptance};
 use super::fence::px4::{self as px4_fence, Px4FenceRefusal};
@@ -42,7 +42,7 @@ pub(crate) mod defaults {
 
 /// The parameters PX4's rules need; `None` where they are not known (not readable over the
 /// link): that rule is then left undone, except the fence margin, which takes 2 ×
-/// [`defaults::NAV_ACC_RAD_M`].
+/// `defaults::NAV_ACC_RAD_M`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Px4Params {
     /// `MPC_XY_CRUISE`, `MPC_Z_V_AUTO_UP`, `MPC_Z_V_AUTO_DN` (m/s).
@@ -65,7 +65,7 @@ const DEFAULT_ACCEPTANCE: Px4Acceptance = Px4Acceptance {
 };
 
 impl Px4Params {
-    /// PX4's own defaults ([`defaults`]): what a PX4 nobody has tuned does.
+    /// PX4's own defaults (`defaults`): what a PX4 nobody has tuned does.
     pub const DEFAULTS: Px4Params = Px4Params {
         speeds: Some(DEFAULT_SPEEDS),
         acceptance: Some(DEFAULT_ACCEPTANCE),
@@ -80,7 +80,7 @@ impl Px4Params {
         "NAV_MC_ALT_RAD",
     ];
 
-    /// Sets the parameter `name` (one of [`Px4Params::NAMES`], in PX4's units) to `value`; an
+    /// Sets the parameter `name` (one of `Px4Params::NAMES`, in PX4's units) to `value`; an
     /// unknown name is an error that lists the known ones. A parameter of a group not yet known
     /// starts the group from PX4's defaults.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {

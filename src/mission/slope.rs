@@ -1,5 +1,5 @@
-//! The steepest leg a vehicle flies: the one slope rule ([`SlopeLimits::excess_m`]) and the
-//! look-ahead raise that makes a profile keep it ([`raise_to_slopes`]).
+//! The steepest leg a vehicle flies: the one slope rule (`SlopeLimits::excess_m`) and the
+//! look-ahead raise that makes a profile keep it (`raise_to_slopes`).
 //!
 //! An autopilot flies a leg at its cruise speed horizontally and limits the vertical speed on its
 //! own (ArduCopter `WPNAV_SPEED_UP` / `WPNAV_SPEED_DN`, PX4 `MPC_Z_V_AUTO_UP` / `MPC_Z_V_AUTO_DN`).

@@ -6,7 +6,7 @@
 //! frame; in a local frame they must fit MAVLink's scaled 32-bit integers; the four commands whose
 //! x/y travel raw must fit as they are); params 1-4 are numbers or NaN, never infinite; and a
 //! command that flies to or points at a position has a finite altitude there (NaN only where
-//! MAVLink gives it a meaning). See [`nan_means_default`] for where NaN params mean something.
+//! MAVLink gives it a meaning). See `nan_means_default` for where NaN params mean something.
 
 use mavlink::dialects::ardupilotmega::{MavCmd, MavFrame};
 use num_traits::FromPrimitive;
@@ -100,7 +100,7 @@ pub(crate) enum Field {
     Param(usize),
 }
 
-/// What is wrong with one item (the caller adds the seq, line or key); [`ItemProblem::field`] says
+/// What is wrong with one item (the caller adds the seq, line or key); `ItemProblem::field` says
 /// which field it is about.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ItemProblem {

@@ -1,8 +1,8 @@
 //! The ant colony of Section 5.1: ants walk from the start to the goal choosing moves by Eq. (6),
 //! the colony deposits pheromone by Eqs. (7)-(9), and the best path over all iterations wins.
 //!
-//! One loop serves every variant; [`Features`] switches the paper's improvements on and off.
-//! The ants' walk itself (Step 3) is in [`crate::planner::ant`]; two ants of an iteration walk
+//! One loop serves every variant; `Features` switches the paper's improvements on and off.
+//! The ants' walk itself (Step 3) is in `crate::planner::ant`; two ants of an iteration walk
 //! interleaved.
 //!
 //! Dead ends: an ant whose every feasible neighbour is already on its tabu list steps back one cell

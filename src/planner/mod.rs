@@ -2,10 +2,10 @@
 //! the product's refined colony and the A* optimum. Pure and synchronous; the RNG is passed in.
 //!
 //! Where each equation lives: moves and Eq. (1) in [`moves`]; Eqs. (2)-(4) and (12) in
-//! [`heuristic`]; Eq. (5) in [`adaptive`]; Eq. (6) in [`transition`]; Eq. (7) in [`index`];
-//! Eqs. (8)-(11) and the shrinking ρ in [`pheromone`]; the colony loop of Section 5.1 in [`colony`]
-//! and one ant's walk (its Step 3) in [`ant`];
-//! the product's additions in [`refined`], and at DEM scale in [`corridor`]; the optimum in [`astar`].
+//! `heuristic`; Eq. (5) in `adaptive`; Eq. (6) in `transition`; Eq. (7) in [`index`];
+//! Eqs. (8)-(11) and the shrinking ρ in `pheromone`; the colony loop of Section 5.1 in [`colony`]
+//! and one ant's walk (its Step 3) in `ant`;
+//! the product's additions in `refined`, and at DEM scale in `corridor`; the optimum in [`astar`].
 //! A [`Problem`] (grid, start, goal, configuration) is checked once and plans with any of them.
 
 mod adaptive;

@@ -155,7 +155,7 @@ pub fn moves(grid: &Grid, cell: Cell) -> impl Iterator<Item = (Cell, Direction, 
     })
 }
 
-/// Every cell's feasible moves as a table, one row per cell index in [`Direction::ALL`] order: the
+/// Every cell's feasible moves as a table, one row per cell index in `Direction::ALL` order: the
 /// neighbour's index, or `grid.len()` where the move is infeasible (and on every row of an obstacle).
 /// The planner's hot loops look moves up here instead of re-checking Steps 1-4.
 pub fn neighbour_table(grid: &Grid) -> Vec<[u32; 8]> {
@@ -175,7 +175,7 @@ pub fn neighbour_table(grid: &Grid) -> Vec<[u32; 8]> {
 }
 
 /// Whether a path is a valid walk, decided from the rule as the paper states it rather than
-/// through [`dis`] or the move table (so that a test can catch them): not empty, every cell on the
+/// through `dis` or the move table (so that a test can catch them): not empty, every cell on the
 /// grid and free, no cell twice, consecutive cells a king's move apart, and a diagonal move only
 /// where both cells it passes between (the one in its start's row and the one in its start's
 /// column) are free.

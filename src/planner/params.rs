@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 #[serde(rename_all = "kebab-case")]
 pub enum Algorithm {
     /// The product's default: the paper's improved colony plus geodesic distances, a shortcut local
-    /// search, an elite deposit and window re-optimisation, see [`crate::planner::refined`].
+    /// search, an elite deposit and window re-optimisation, see `crate::planner::refined`.
     #[default]
     Refined,
     /// The paper's improved ant colony algorithm, as published.
@@ -110,10 +110,10 @@ pub struct PlannerConfig {
     /// RNG seed: the same seed gives the same path.
     #[serde(default = "default_values::seed")]
     pub seed: u64,
-    /// α, pheromone exponent in Eq. (6); unset takes the algorithm's tuned default ([`PlannerConfig::alpha`]).
+    /// α, pheromone exponent in Eq. (6); unset takes the algorithm's tuned default (`PlannerConfig::alpha`).
     #[serde(default)]
     pub alpha: Option<f64>,
-    /// β, heuristic exponent in Eq. (6); unset takes the algorithm's tuned default ([`PlannerConfig::beta`]).
+    /// β, heuristic exponent in Eq. (6); unset takes the algorithm's tuned default (`PlannerConfig::beta`).
     #[serde(default)]
     pub beta: Option<f64>,
     /// ρ, initial evaporation factor of Eq. (9).
@@ -176,12 +176,12 @@ pub struct PlannerConfig {
     /// Refined only: the path the colony starts from, as its best-so-far before any ant walks
     /// (unset: [`StartPath::LeastTurns`]; a mission with `smoothing: line-of-sight` leaves it
     /// unset as [`StartPath::None`], see [`StartPath`]). At DEM scale
-    /// ([`crate::planner::corridor::CORRIDOR_MIN_CELLS`] cells or more) each piece's colony starts
+    /// (`crate::planner::corridor::CORRIDOR_MIN_CELLS` cells or more) each piece's colony starts
     /// from the A* guide's piece, whatever this says.
     #[serde(default)]
     pub start_path: Option<StartPath>,
     /// Refined only: the colony stops once its best path has not improved for this many iterations
-    /// in a row; 0 runs every iteration. Unset: [`DEFAULT_STALL_ITERATIONS`] when the colony starts
+    /// in a row; 0 runs every iteration. Unset: `DEFAULT_STALL_ITERATIONS` when the colony starts
     /// from a known path (`start_path: least-turns`, or the guide's piece at DEM scale), which the
     /// ants rarely beat late (on the 30 × 30 maps, 1 seed of 60 finds a better S after iteration
     /// 10: in iteration 30, by 0.003 %); else 0.

@@ -2,7 +2,7 @@
 //! minimises `x · length + z · turns` under the move rules (Steps 1-4), by A* (the `pathfinding`
 //! crate) over (cell, direction of arrival) states. S also has `y · σ_h`, the standard deviation of
 //! the heights along the path, which no per-step cost can express: the refined colony starts from
-//! this path as its best-so-far and improves S from there (see [`crate::planner::refined`]).
+//! this path as its best-so-far and improves S from there (see `crate::planner::refined`).
 //!
 //! Equal-length 8-connected paths differ in how they order their straight and diagonal steps, and
 //! so in their turns: on paper-30x30 the optimal length comes with 10 to 18 turns. Ants find the

@@ -3,7 +3,7 @@
 /// Why a picture could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum RenderError {
-    /// The requested size is outside [`crate::render::Size::MIN`]..=[`crate::render::Size::MAX`].
+    /// The requested size is outside `crate::render::Size::MIN`..=`crate::render::Size::MAX`.
     #[error("picture size {width_px}x{height_px} px is outside 240x200..=8192x8192 px")]
     Size {
         /// Requested width, pixels.

@@ -1,13 +1,13 @@
 //! Pictures of missions and benchmarks: SVG written by this module, PNG rasterised from that SVG.
 //!
-//! * [`map`] draws a mission: the terrain as a shaded colour map with an elevation colour bar and a
+//! * `map` draws a mission: the terrain as a shaded colour map with an elevation colour bar and a
 //!   distance scale bar, obstacles, start and goal, one path per algorithm with a legend, and the
 //!   mission's numbered waypoints ([`map_svg`]).
-//! * [`profile`] draws a mission's elevation profile: terrain under the path, the band, the altitude
+//! * `profile` draws a mission's elevation profile: terrain under the path, the band, the altitude
 //!   flown ([`profile_svg`] of an [`ElevationProfile`]).
-//! * [`convergence`] draws the paper's convergence figures (Figures 6-9 and 11-14) from
-//!   [`crate::planner::trials::TrialSummary::convergence`].
-//! * [`raster`] turns any of these SVGs into a PNG with resvg and the DejaVu Sans font that the
+//! * `convergence` draws the paper's convergence figures (Figures 6-9 and 11-14) from
+//!   `crate::planner::trials::TrialSummary::convergence`.
+//! * `raster` turns any of these SVGs into a PNG with resvg and the DejaVu Sans font that the
 //!   `dejavu` crate embeds, so pictures look the same on every machine and need no system font.
 //!
 //! Everything here is pure: renderers return strings or bytes and never touch the filesystem.
@@ -50,7 +50,7 @@ impl Size {
         height_px: 8192,
     };
 
-    /// A size of `width_px` × `height_px`, checked against [`Size::MIN`] and [`Size::MAX`].
+    /// A size of `width_px` × `height_px`, checked against `Size::MIN` and `Size::MAX`.
     pub fn new(width_px: u32, height_px: u32) -> Result<Self, RenderError> {
         let ok = |v: u32, lo: u32, hi: u32| (lo..=hi).contains(&v);
         if ok(width_px, Self::MIN.width_px, Self::MAX.width_px)

@@ -78,7 +78,7 @@ pub enum DatError {
     /// The spacing is 0.
     #[error("a terrain spacing of 0 m")]
     ZeroSpacing,
-    /// The area would need more than [`MAX_BLOCKS`] blocks.
+    /// The area would need more than `MAX_BLOCKS` blocks.
     #[error("the area needs {blocks} terrain blocks at {spacing_m} m, more than {MAX_BLOCKS}: give a smaller margin or a coarser spacing")]
     TooManyBlocks {
         /// Blocks the area needs.
@@ -297,7 +297,7 @@ pub struct Block {
     pub id: BlockId,
     /// Metres between points.
     pub spacing_m: u16,
-    /// The sub-blocks holding data ([`FULL_BITMAP`] for ours).
+    /// The sub-blocks holding data (`FULL_BITMAP` for ours).
     pub bitmap: u64,
     /// Heights, metres AMSL: `heights_m[x][y]`, x north, y east of the corner.
     pub heights_m: [[i16; POINTS_EAST]; POINTS_NORTH],
@@ -478,7 +478,7 @@ fn height_at(grid: &Grid, lat_e7: i32, lon_e7: i32) -> Option<i16> {
         .then_some(h as i16)
 }
 
-/// The points of `block` whose height is not [`height_at`] its position on `grid`: (x, y, in the
+/// The points of `block` whose height is not `height_at` its position on `grid`: (x, y, in the
 /// block, grid's height or `None` off the grid).
 pub fn mismatches(grid: &Grid, block: &Block) -> Vec<(usize, usize, i16, Option<i16>)> {
     let mut out = Vec::new();
@@ -524,7 +524,7 @@ impl AreaBlocks {
 }
 
 /// Every block ArduPilot would read a height of `area` from at `spacing_m`, each sampled from
-/// `grid` ([`height_at`]) when all its points are on it and left out otherwise.
+/// `grid` (`height_at`) when all its points are on it and left out otherwise.
 pub fn blocks_for_area(
     grid: &Grid,
     area: &LatLonBox,

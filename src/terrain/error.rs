@@ -194,7 +194,7 @@ pub enum TerrainError {
         /// The file.
         file: String,
     },
-    /// An elevation outside the Earth's ([`crate::terrain::bounds::ELEVATION_RANGE_M`]).
+    /// An elevation outside the Earth's (`crate::terrain::bounds::ELEVATION_RANGE_M`).
     #[error("{file}: the elevation at {cell} is {value_m} m, outside the Earth's elevations ({} ..= {} m): a corrupt or misread file (mark voids as NODATA)", crate::terrain::bounds::ELEVATION_RANGE_M.start(), crate::terrain::bounds::ELEVATION_RANGE_M.end())]
     Elevation {
         /// The file.

@@ -10,14 +10,14 @@
 //! | extension | format | georeference |
 //! | --- | --- | --- |
 //! | `.yaml`, `.yml` | terrain YAML (below) | as the YAML says |
-//! | `.csv` | heights CSV ([`csv`]) | none |
-//! | `.asc` | ESRI ASCII grid ([`asc`]) | none (give a YAML with `source.crs`) |
-//! | `.hgt` | SRTM tile ([`hgt`]), named like `N46E008.hgt` | WGS84 degrees |
+//! | `.csv` | heights CSV (`csv`) | none |
+//! | `.asc` | ESRI ASCII grid (`asc`) | none (give a YAML with `source.crs`) |
+//! | `.hgt` | SRTM tile (`hgt`), named like `N46E008.hgt` | WGS84 degrees |
 //! | `.tif`, `.tiff` | GeoTIFF DEM ([`geotiff`]) | EPSG:4326, UTM 326zz/327zz/269zz |
 //!
 //! A bare DEM loads whole, voids as obstacles. A terrain YAML adds cropping, downsampling, void policy,
-//! obstacle masks and no-fly polygons; or names a folder of SRTM tiles ([`tileset`]) read as one
-//! terrain for an area, across the tiles' shared edges ([`seam`]).
+//! obstacle masks and no-fly polygons; or names a folder of SRTM tiles (`tileset`) read as one
+//! terrain for an area, across the tiles' shared edges (`seam`).
 //!
 //! ```yaml
 //! tiles: {folder: srtm3-provence}   # N43E006.hgt, N43E007.hgt, ...; format: geotiff for N43E006.tif
@@ -72,10 +72,10 @@
 //!
 //! # Bounds
 //!
-//! Elevations must be within −500 ..= 9 000 m ([`bounds::ELEVATION_RANGE_M`]; voids are not
+//! Elevations must be within −500 ..= 9 000 m (`bounds::ELEVATION_RANGE_M`; voids are not
 //! elevations), and a georeference must be valid for its CRS (latitudes within ±90°, UTM eastings
 //! 0 ..= 1 000 000 m and northings 0 ..= 10 000 000 m at every edge of the grid, cells of at most
-//! 100 km): [`bounds`]. A raster holds at most [`raster::MAX_CELLS`] cells.
+//! 100 km): `bounds`. A raster holds at most `raster::MAX_CELLS` cells.
 //!
 //! # Datums
 //!

@@ -31,7 +31,7 @@ const MAX_VERTICES: usize = 10_000;
 /// cells became obstacles. Needs a georeferenced grid.
 ///
 /// The polygon is closed implicitly (the last vertex joins the first; repeating the first vertex at the
-/// end is fine); it needs at least three distinct vertices (at most [`MAX_VERTICES`]) with finite
+/// end is fine); it needs at least three distinct vertices (at most `MAX_VERTICES`) with finite
 /// coordinates, latitudes in -90..=90. Refused, because the zone it meant cannot be told: a polygon
 /// whose edges cross or touch each other, one with zero area, and one that does not touch the grid at
 /// all (a zone meant for another terrain). A polygon partly outside the grid blocks the cells it covers.

@@ -4,7 +4,7 @@
 //! home, message signing and a "freeze" fault.
 //!
 //! [`Sim::spawn`] starts it on a tokio runtime and returns a [`SimHandle`] with the bound address,
-//! a snapshot of its state and a shutdown. The protocol logic is the sans-IO [`SimVehicle`]; this
+//! a snapshot of its state and a shutdown. The protocol logic is the sans-IO `SimVehicle`; this
 //! module only moves its messages over a `mavlink` connection.
 
 mod commands;

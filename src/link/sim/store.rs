@@ -30,7 +30,7 @@ pub fn home_item(home: HomePosition) -> MissionItem {
 }
 
 /// The mission in the vehicle's storage: seq 0 is home, as ArduPilot keeps it (never empty), or,
-/// for a vehicle that keeps no home item (PX4: [`MissionStore::without_home`]), the first item.
+/// for a vehicle that keeps no home item (PX4: `MissionStore::without_home`), the first item.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MissionStore {
     items: Vec<MissionItem>,

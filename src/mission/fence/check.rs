@@ -307,7 +307,7 @@ impl FencePlan {
     }
 
     /// Checks `home` and every leg of a path against the fence (see the module's rules), and the
-    /// points with [`FencePlan::check_points`].
+    /// points with `FencePlan::check_points`.
     pub fn check_path(
         &self,
         grid: &Grid,

@@ -1,6 +1,6 @@
 //! The geofence and the rally points a vehicle enforces: built from the mission file and its
-//! terrain ([`FencePlan::from_mission`]), written as MAVLink items ([`FencePlan::fence_items`],
-//! [`FencePlan::rally_items`]) and checked against the planned path ([`check`]).
+//! terrain ([`FencePlan::from_mission`]), written as MAVLink items (`FencePlan::fence_items`,
+//! `FencePlan::rally_items`) and checked against the planned path ([`check`]).
 //!
 //! The encoding follows the MAVLink spec (common.xml, MAV_CMD 5000-5004 and 5100) and ArduPilot's
 //! loader (libraries/AC_Fence/AC_PolyFence_loader.cpp, `validate_fence`):
@@ -219,7 +219,7 @@ impl FencePlan {
     /// The fence and rally points of `file` over `grid`, `None` when the file has neither a `fence:`
     /// block nor rally points. The zones' geometry is checked here (simple polygons of 3 ..= 255
     /// vertices with an area); how the path, the rally points and the return point sit in it is
-    /// [`FencePlan::check_points`]'s and [`FencePlan::check_path`]'s job.
+    /// `FencePlan::check_points`'s and [`FencePlan::check_path`]'s job.
     pub fn from_mission(file: &MissionFile, grid: &Grid) -> Result<Option<FencePlan>, FenceError> {
         if file.fence.is_none() && file.rally.is_empty() {
             return Ok(None);

@@ -5,12 +5,12 @@
 //! `../shared/px4-sitl/` behaves:
 //!
 //! * an inclusion fence that does not contain home is acknowledged and read back intact, then
-//!   dropped ("Geofence invalid, doesn't contain Home position"): [`home_outside_inclusion`];
-//! * at most 64 fence items and 32 rally points (its dataman slots): [`fence_items_fit`],
-//!   [`rally_points_fit`];
+//!   dropped ("Geofence invalid, doesn't contain Home position"): `home_outside_inclusion`;
+//! * at most 64 fence items and 32 rally points (its dataman slots): `fence_items_fit`,
+//!   `rally_points_fit`;
 //! * a multicopter is kept 2 × NAV_ACC_RAD inside an inclusion fence (20 m by default; a return
 //!   home that would leave it is flown "directly", breaching it): home and every leg must be at
-//!   least that far inside ([`inclusion_margin_m`], [`inside_margin`]).
+//!   least that far inside (`inclusion_margin_m`, `inside_margin`).
 
 use super::check::{FenceLeg, FenceViolation};
 use super::FencePlan;

@@ -3,7 +3,7 @@
 //! Both parsers return the items in MAVLink order with seq 0 = home, ArduPilot's layout (a `.plan`'s
 //! `plannedHomePosition` becomes item 0 and its items follow from seq 1), so the same mission gives the
 //! same items whichever file it came in. Errors say which line (WPL) or which item and key (`.plan`).
-//! Every item passes [`crate::mission::validate::validate_item`], the same check `upload` makes.
+//! Every item passes `crate::mission::validate::validate_item`, the same check `upload` makes.
 
 mod error;
 mod plan;

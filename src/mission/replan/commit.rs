@@ -39,7 +39,7 @@ impl StopModel {
     /// `stop_latency_s`), seconds: a link slower than a minute is no link to re-plan over.
     const LATENCY_RANGE_S: std::ops::RangeInclusive<f64> = 0.0..=60.0;
 
-    /// The default model with `latency_s` (seconds), or `None` outside [`Self::LATENCY_RANGE_S`].
+    /// The default model with `latency_s` (seconds), or `None` outside `Self::LATENCY_RANGE_S`.
     pub fn with_latency(latency_s: f64) -> Option<StopModel> {
         (latency_s.is_finite() && Self::LATENCY_RANGE_S.contains(&latency_s)).then(|| StopModel {
             latency_s,

@@ -7,7 +7,7 @@
 //! RTL]`: no NAV_TAKEOFF (the vehicle is airborne). Before anything goes to the vehicle, the whole
 //! way the vehicle will fly, from where it is through C to the end, is checked again by
 //! [`check_items`] (every leg keeps `clearance_m`) and against the new zones by the margin
-//! ([`commit::keeps_margin`]). Pure: the caller reads the vehicle and talks to it
+//! (`commit::keeps_margin`). Pure: the caller reads the vehicle and talks to it
 //! (`crate::link::replan`).
 
 pub mod commit;
@@ -46,7 +46,7 @@ pub struct ReplanRequest {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal: Option<Place>,
     /// How far every leg from the vehicle on stays outside the new zones, metres; default the
-    /// mission's `fence.margin_m`, else [`DEFAULT_MARGIN_M`].
+    /// mission's `fence.margin_m`, else `DEFAULT_MARGIN_M`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub margin_m: Option<f64>,
     /// Also add the new zones to the vehicle's fence as exclusion polygons: the mission's fence
@@ -90,7 +90,7 @@ impl ReplanRequest {
         Ok(r)
     }
 
-    /// The margin for `file`: the request's, the fence's, or [`DEFAULT_MARGIN_M`].
+    /// The margin for `file`: the request's, the fence's, or `DEFAULT_MARGIN_M`.
     pub fn margin_for(&self, file: &MissionFile) -> f64 {
         self.margin_m
             .or(file.fence.as_ref().map(|f| f.margin_m))
