@@ -184,6 +184,9 @@ fn polygon_cells(
     let reach = margin_m / cell_m + 2.0;
     let mut measured = HashSet::new();
     let mut band = HashSet::new();
+    // The band's bounding box (rows, then columns): a cell outside it is not in the band, which
+    // spares the set a lookup for most cells of a large grid.
+    let mut bounds: Option<[usize; 4]> = None;
     let n = poly.len();
     for i in 0..n {
         let (a, b) = (poly[i], poly[(i + 1) % n]);
@@ -205,6 +208,13 @@ fn polygon_cells(
                         .fold(f64::INFINITY, f64::min);
                     if kept_out(d, margin_m) {
                         band.insert(cell);
+                        let b = bounds.get_or_insert([cell.row, cell.row, cell.col, cell.col]);
+                        *b = [
+                            b[0].min(cell.row),
+                            b[1].max(cell.row),
+                            b[2].min(cell.col),
+                            b[3].max(cell.col),
+                        ];
                     }
                 }
             }
@@ -216,7 +226,10 @@ fn polygon_cells(
         let mut side: Option<bool> = None;
         for col in 0..sq.cols {
             let cell = Cell::new(row, col);
-            if band.contains(&cell) {
+            let in_band = bounds.is_some_and(|[r0, r1, c0, c1]| {
+                (r0..=r1).contains(&row) && (c0..=c1).contains(&col)
+            }) && band.contains(&cell);
+            if in_band {
                 out.push(cell);
                 side = None;
                 continue;
