@@ -132,6 +132,11 @@ async fn run_replan(
             // Once planned, before the upload: the link goes for a while.
             if steps.last().is_some_and(|s| s.step == Step::Plan) {
                 if let Some((proxy, d)) = cut.take() {
+                    // The commit's position target is in the proxy's socket now: a loaded proxy
+                    // thread could still drop it once cut (the vehicle would then hold at its
+                    // stopping point, not at C). Blocking here holds the re-plan back too, so
+                    // nothing of the upload passes before the cut.
+                    std::thread::sleep(Duration::from_millis(500));
                     eprintln!("link cut for {} s", d.as_secs());
                     proxy.cut_for(d);
                 }
@@ -414,26 +419,46 @@ async fn a_link_cut_for_12_s_before_the_upload_holds_at_c_then_resumes() {
         "{:?}",
         report.steps
     );
-    // Hovering at C meanwhile: at least 10 s of positions within 3 m of it.
+    // Held in GUIDED from the commit through the outage until AUTO: at least the cut's 12 s of
+    // wall time (the vehicle's own clock runs slower than 3 × on a loaded machine), at C (within
+    // 3 m) from its arrival on, and at C when AUTO resumed.
     let pr = antplan::mission::fence::geometry::Projection::new(report.commit.position);
-    let near: Vec<u32> = f
+    let from_c = |s: &sitl_support::flight::Sample| {
+        pr.xy(LatLon {
+            lat_deg: s.lat_deg,
+            lon_deg: s.lon_deg,
+        })
+        .dist(antplan::mission::fence::geometry::Xy { x: 0.0, y: 0.0 })
+    };
+    let hold: Vec<&sitl_support::flight::Sample> = f
         .rec
         .samples
         .iter()
-        .filter(|s| {
-            pr.xy(LatLon {
-                lat_deg: s.lat_deg,
-                lon_deg: s.lon_deg,
-            })
-            .dist(antplan::mission::fence::geometry::Xy { x: 0.0, y: 0.0 })
-                < 3.0
-        })
-        .map(|s| s.time_boot_ms)
+        .skip_while(|s| s.mode != sitl_support::flight::AUTO)
+        .skip_while(|s| s.mode == sitl_support::flight::AUTO)
+        .take_while(|s| s.mode == sitl_support::flight::GUIDED)
         .collect();
-    let held_ms = near.last().zip(near.first()).map_or(0, |(b, a)| b - a);
-    assert!(
-        held_ms >= 10_000 * SPEEDUP,
-        "near C for {held_ms} ms of vehicle time"
+    let (Some(first), Some(last)) = (hold.first(), hold.last()) else {
+        panic!("no position in GUIDED after AUTO: modes {:?}", f.rec.modes);
+    };
+    let held = last.at - first.at;
+    assert!(held >= Duration::from_secs(12), "GUIDED for {held:?} only");
+    let at_c: Vec<f64> = hold
+        .iter()
+        .map(|s| from_c(s))
+        .skip_while(|&d| d >= 3.0)
+        .collect();
+    let worst = at_c.iter().copied().fold(f64::NAN, f64::max);
+    eprintln!(
+        "GUIDED for {held:?}; at C for {} of {} positions, at most {worst:.2} m from it",
+        at_c.len(),
+        hold.len()
     );
+    let closest = hold.iter().map(|s| from_c(s)).fold(f64::INFINITY, f64::min);
+    assert!(
+        !at_c.is_empty(),
+        "never within 3 m of C in GUIDED (at best {closest:.1} m)"
+    );
+    assert!(worst < 3.0, "{worst:.2} m from C after reaching it");
     assert_flown_around(&f, &report);
 }

@@ -39,6 +39,10 @@ pub struct Sample {
     pub current_seq: u16,
     /// Whether the vehicle was armed.
     pub armed: bool,
+    /// HEARTBEAT's custom mode at that time.
+    pub mode: u32,
+    /// When the ground station received it (wall clock: a loaded SITL's clock runs slower).
+    pub at: std::time::Instant,
 }
 
 /// What we know of the vehicle, from everything it sent.
@@ -134,6 +138,8 @@ impl Recorder {
                 rel_alt_m: f64::from(p.relative_alt) * 1e-3,
                 current_seq: self.current_seq,
                 armed: self.armed,
+                mode: self.mode,
+                at: std::time::Instant::now(),
             }),
             MavMessage::STATUSTEXT(t) => {
                 let text = String::from_utf8_lossy(&t.text[..])
