@@ -54,7 +54,7 @@ async fn a_mission_replaced_in_flight_on_sitl_is_never_written_in_auto() {
         &vehicle,
         &shifted,
         &opts,
-        Hold::Guided,
+        Hold::OffMission(antplan::link::modes::Autopilot::ArduCopter),
         &mut |steps, _| {
             for s in steps.iter().skip(seen.len()) {
                 eprintln!(

@@ -27,43 +27,13 @@ use antplan::planner::Budget;
 use sitl_support::flight::{Gcs, Recorder};
 use sitl_support::mission::{plan, Planned};
 use sitl_support::proxy::LossProxy;
+use sitl_support::replan::{positions, zone_on};
 use sitl_support::{root, sitl_bin, upload_options, Sitl, SitlOptions};
 
 const SPEEDUP: u32 = 3;
 const MARGIN_M: f64 = 3.0;
 /// ArduCopter's BRAKE.
 const BRAKE: u32 = 17;
-
-/// A square zone of `half_deg` at `t` along the leg from item `a` to item `b`.
-fn zone_on(items: &[MissionItem], a: usize, b: usize, t: f64, half_deg: f64) -> NoFlyZone {
-    let (p, q) = (&items[a], &items[b]);
-    let (clat, clon) = (
-        p.lat_deg + t * (q.lat_deg - p.lat_deg),
-        p.lon_deg + t * (q.lon_deg - p.lon_deg),
-    );
-    NoFlyZone {
-        name: Some("fire".into()),
-        polygon: [(-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (1.0, -1.0)]
-            .iter()
-            .map(|(dlat, dlon)| LatLon {
-                lat_deg: clat + dlat * half_deg,
-                lon_deg: clon + dlon * half_deg,
-            })
-            .collect(),
-    }
-}
-
-fn positions(items: &[MissionItem]) -> Vec<LatLon> {
-    items
-        .iter()
-        .skip(1)
-        .filter(|i| i.lat_deg != 0.0)
-        .map(|i| LatLon {
-            lat_deg: i.lat_deg,
-            lon_deg: i.lon_deg,
-        })
-        .collect()
-}
 
 /// Runs the re-plan over `link`; returns it and the new items.
 async fn run_replan(

@@ -308,10 +308,12 @@ async fn upload_in_flight(
         Err(e) => return Err(anyhow::Error::new(JobFailed(e.to_string()))),
     };
     match hold {
-        Hold::Guided => eprintln!(
-            "in flight ({}): GUIDED (holding at the stopping point), upload, read back, set the \
-             current item, AUTO; no item is written while the vehicle is in AUTO",
-            vehicle.flight.mode()
+        Hold::OffMission(autopilot) => eprintln!(
+            "in flight ({}): {} (holding at the stopping point), upload, read back, set the \
+             current item, {}; no item is written while the vehicle flies its mission",
+            vehicle.flight.mode(),
+            autopilot.hold_name(),
+            autopilot.mission_name()
         ),
         Hold::Keep(_) => eprintln!(
             "in flight ({}, not flying its mission): upload, read back and set the current item; \

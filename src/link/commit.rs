@@ -1,6 +1,8 @@
-//! Taking an ArduCopter off its mission to a commit point (GUIDED with a position target), or
-//! braking where it is (BRAKE), as a sans-IO state machine: the first step of an in-flight
-//! re-plan (`crate::link::replan`).
+//! Taking a vehicle off its mission to a commit point, or braking where it is, as a sans-IO state
+//! machine: the first step of an in-flight re-plan (`crate::link::replan`). ArduCopter goes to
+//! GUIDED with a position target, or BRAKE; PX4 gets DO_REPOSITION (which switches it to Hold
+//! and flies it to the point, acknowledged by COMMAND_ACK), or Hold where it is (PX4's Hold
+//! brakes to its stopping point).
 //!
 //! GUIDED stops the mission (`ModeAuto::exit` calls `mission.stop()`), so nothing the re-plan
 //! writes afterwards restarts a command. The mode is confirmed by its COMMAND_ACK and by a
@@ -13,7 +15,7 @@ use std::collections::VecDeque;
 use std::time::Instant;
 
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavFrame, MavMessage, MavResult, PositionTargetTypemask, COMMAND_LONG_DATA,
+    MavCmd, MavFrame, MavMessage, MavResult, PositionTargetTypemask, COMMAND_INT_DATA,
     SET_POSITION_TARGET_GLOBAL_INT_DATA,
 };
 use mavlink::MavHeader;
@@ -22,14 +24,14 @@ use super::error::TransferError;
 use super::flight_state::FlightState;
 use super::inflight::{InFlightConfig, InFlightError, Step, StepRecord};
 use super::machine::{Input, Machine, Peers, Progress};
+use super::modes::{Autopilot, Mode};
 use crate::geo::LatLon;
 
-/// ArduCopter's GUIDED, AUTO and BRAKE (`Mode::Number`).
-const COPTER_GUIDED: u32 = 4;
-const COPTER_AUTO: u32 = 3;
-const COPTER_BRAKE: u32 = 17;
+/// DO_REPOSITION's param2 bit MAV_DO_REPOSITION_FLAGS_CHANGE_MODE: switch to the mode that holds
+/// at the point (PX4's Hold).
+const REPOSITION_CHANGE_MODE: f32 = 1.0;
 
-/// Where to go: a point (GUIDED) or nowhere (BRAKE).
+/// Where to go: a point (GUIDED, PX4's DO_REPOSITION) or nowhere (BRAKE, PX4's Hold).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum Target {
     /// GUIDED to this position, metres AMSL.
@@ -42,6 +44,7 @@ pub(crate) enum Target {
 #[derive(Debug)]
 pub(crate) struct GoTo {
     peers: Peers,
+    autopilot: Autopilot,
     cfg: InFlightConfig,
     target: Target,
     tries: u32,
@@ -53,10 +56,17 @@ pub(crate) struct GoTo {
 }
 
 impl GoTo {
-    /// Starts: sends the mode command.
-    pub(crate) fn new(peers: Peers, cfg: InFlightConfig, target: Target, now: Instant) -> GoTo {
+    /// Starts: sends the mode command (PX4 and a point: DO_REPOSITION).
+    pub(crate) fn new(
+        peers: Peers,
+        autopilot: Autopilot,
+        cfg: InFlightConfig,
+        target: Target,
+        now: Instant,
+    ) -> GoTo {
         let mut m = GoTo {
             peers,
+            autopilot,
             cfg,
             target,
             tries: 1,
@@ -66,7 +76,7 @@ impl GoTo {
             outbox: VecDeque::new(),
             outcome: None,
         };
-        m.send_mode(0);
+        m.send_command(0);
         m
     }
 
@@ -77,24 +87,43 @@ impl GoTo {
         }
     }
 
-    fn mode(&self) -> u32 {
+    fn mode(&self) -> Mode {
         match self.target {
-            Target::Point(..) => COPTER_GUIDED,
-            Target::Brake => COPTER_BRAKE,
+            Target::Point(..) => self.autopilot.hold(),
+            Target::Brake => self.autopilot.brake(),
         }
     }
 
-    fn send_mode(&mut self, confirmation: u8) {
-        self.outbox
-            .push_back(MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                target_system: self.peers.target_system,
-                target_component: self.peers.target_component,
-                command: MavCmd::MAV_CMD_DO_SET_MODE,
-                confirmation,
-                param1: 1.0,
-                param2: self.mode() as f32,
-                ..Default::default()
-            }));
+    /// PX4 goes to a point by DO_REPOSITION alone; everything else is a mode change.
+    fn repositions(&self) -> Option<(LatLon, f64)> {
+        match (self.autopilot, self.target) {
+            (Autopilot::Px4, Target::Point(p, alt)) => Some((p, alt)),
+            _ => None,
+        }
+    }
+
+    fn command_name(&self) -> &'static str {
+        match (self.autopilot, self.target) {
+            (Autopilot::Px4, Target::Point(..)) => "DO_REPOSITION",
+            (Autopilot::Px4, Target::Brake) => "DO_SET_MODE Hold",
+            (Autopilot::ArduCopter, Target::Point(..)) => "DO_SET_MODE GUIDED",
+            (Autopilot::ArduCopter, Target::Brake) => "DO_SET_MODE BRAKE",
+        }
+    }
+
+    fn expected_ack(&self) -> MavCmd {
+        match self.repositions() {
+            Some(_) => MavCmd::MAV_CMD_DO_REPOSITION,
+            None => MavCmd::MAV_CMD_DO_SET_MODE,
+        }
+    }
+
+    fn send_command(&mut self, confirmation: u8) {
+        let msg = match self.repositions() {
+            Some((p, alt)) => reposition(self.peers, p, alt),
+            None => self.mode().command(self.peers, confirmation),
+        };
+        self.outbox.push_back(msg);
     }
 
     fn finish(&mut self, r: Result<StepRecord, InFlightError>) {
@@ -104,11 +133,11 @@ impl GoTo {
     }
 
     fn on_heartbeat(&mut self, flight: FlightState, now: Instant) {
-        if flight.custom_mode == COPTER_AUTO || self.outcome.is_some() {
-            // Still AUTO until the command takes effect.
+        if self.autopilot.mission().is(&flight) || self.outcome.is_some() {
+            // Still in the mission until the command takes effect.
             return;
         }
-        if flight.custom_mode != self.mode() {
+        if !self.mode().is(&flight) {
             return self.finish(Err(InFlightError::ModeChanged {
                 step: self.step(),
                 mode: flight.mode(),
@@ -119,6 +148,11 @@ impl GoTo {
         }
         let took_s = now.saturating_duration_since(self.started).as_secs_f64();
         let note = match self.target {
+            Target::Point(p, alt) if self.repositions().is_some() => format!(
+                "DO_REPOSITION to ({:.7}, {:.7}) at {alt:.1} m AMSL acknowledged, Hold reported by \
+                 HEARTBEAT",
+                p.lat_deg, p.lon_deg
+            ),
             Target::Point(p, alt) => {
                 // Twice: a position target is never acknowledged.
                 for _ in 0..2 {
@@ -130,7 +164,10 @@ impl GoTo {
                     p.lat_deg, p.lon_deg
                 )
             }
-            Target::Brake => "BRAKE acknowledged and reported by HEARTBEAT".into(),
+            Target::Brake => format!(
+                "{} acknowledged and reported by HEARTBEAT",
+                self.mode().name
+            ),
         };
         tracing::info!(step = %self.step(), took_s, %note, "in-flight step confirmed");
         self.finish(Ok(StepRecord {
@@ -139,6 +176,24 @@ impl GoTo {
             note,
         }));
     }
+}
+
+/// DO_REPOSITION to `p` at `alt_amsl_m` (COMMAND_INT, MAV_FRAME_GLOBAL: AMSL), at the default
+/// speed and heading, switching to the mode that holds there.
+fn reposition(peers: Peers, p: LatLon, alt_amsl_m: f64) -> MavMessage {
+    MavMessage::COMMAND_INT(COMMAND_INT_DATA {
+        target_system: peers.target_system,
+        target_component: peers.target_component,
+        frame: MavFrame::MAV_FRAME_GLOBAL,
+        command: MavCmd::MAV_CMD_DO_REPOSITION,
+        param1: -1.0,
+        param2: REPOSITION_CHANGE_MODE,
+        param4: f32::NAN,
+        x: (p.lat_deg * 1e7).round() as i32,
+        y: (p.lon_deg * 1e7).round() as i32,
+        z: alt_amsl_m as f32,
+        ..Default::default()
+    })
 }
 
 /// SET_POSITION_TARGET_GLOBAL_INT to `p` at `alt_amsl_m`, position only.
@@ -176,17 +231,14 @@ impl Machine for GoTo {
                 if self
                     .peers
                     .is_for_us(from, a.target_system, a.target_component)
-                    && a.command == MavCmd::MAV_CMD_DO_SET_MODE =>
+                    && a.command == self.expected_ack() =>
             {
                 match a.result {
                     MavResult::MAV_RESULT_ACCEPTED => self.acked = true,
                     MavResult::MAV_RESULT_IN_PROGRESS => {}
                     result => self.finish(Err(InFlightError::Refused {
                         step: self.step(),
-                        command: match self.target {
-                            Target::Point(..) => "DO_SET_MODE GUIDED",
-                            Target::Brake => "DO_SET_MODE BRAKE",
-                        },
+                        command: self.command_name(),
                         result,
                     })),
                 }
@@ -203,7 +255,7 @@ impl Machine for GoTo {
                 let confirmation = u8::try_from(self.tries).unwrap_or(u8::MAX);
                 self.tries += 1;
                 self.resend_at = now + self.cfg.command_timeout;
-                self.send_mode(confirmation);
+                self.send_command(confirmation);
             }
             _ => {}
         }
@@ -251,6 +303,10 @@ mod tests {
         }
     }
 
+    const COPTER_AUTO: u32 = 3;
+    const COPTER_GUIDED: u32 = 4;
+    const AC: Autopilot = Autopilot::ArduCopter;
+
     fn hb(mode: u32) -> MavMessage {
         MavMessage::HEARTBEAT(heartbeat(
             MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
@@ -260,10 +316,23 @@ mod tests {
         ))
     }
 
+    fn px4_hb(mode: Mode) -> MavMessage {
+        MavMessage::HEARTBEAT(heartbeat(
+            MavAutopilot::MAV_AUTOPILOT_PX4,
+            MavType::MAV_TYPE_QUADROTOR,
+            true,
+            mode.custom_mode,
+        ))
+    }
+
     fn ack(result: MavResult) -> MavMessage {
+        ack_of(MavCmd::MAV_CMD_DO_SET_MODE, result)
+    }
+
+    fn ack_of(command: MavCmd, result: MavResult) -> MavMessage {
         let p = peers();
         MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
-            command: MavCmd::MAV_CMD_DO_SET_MODE,
+            command,
             result,
             target_system: p.own_system,
             target_component: p.own_component,
@@ -285,6 +354,7 @@ mod tests {
         let t0 = Instant::now();
         let mut m = GoTo::new(
             peers(),
+            AC,
             InFlightConfig::default(),
             Target::Point(C, 512.5),
             t0,
@@ -314,9 +384,73 @@ mod tests {
     }
 
     #[test]
+    fn px4_repositions_to_the_point_confirmed_by_its_ack_and_hold_and_brakes_in_hold() {
+        let t0 = Instant::now();
+        let px4 = Autopilot::Px4;
+        let mut m = GoTo::new(
+            peers(),
+            px4,
+            InFlightConfig::default(),
+            Target::Point(C, 512.5),
+            t0,
+        );
+        let sent = drain(&mut m);
+        let [MavMessage::COMMAND_INT(c)] = &sent[..] else {
+            panic!("{sent:?}")
+        };
+        assert_eq!(c.command, MavCmd::MAV_CMD_DO_REPOSITION);
+        assert_eq!((c.x, c.y, c.z), (471_000_000, 82_000_000, 512.5));
+        assert_eq!((c.param1, c.param2), (-1.0, 1.0));
+        assert_eq!(c.frame, MavFrame::MAV_FRAME_GLOBAL);
+        // Still in AUTO.MISSION is no change; a mode ACK is not the reposition's.
+        m.handle(Input::Message(&vehicle(), &px4_hb(px4.mission())), t0);
+        m.handle(
+            Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_ACCEPTED)),
+            t0,
+        );
+        m.handle(Input::Message(&vehicle(), &px4_hb(px4.hold())), t0);
+        assert!(m.poll_outcome().is_none());
+        m.handle(
+            Input::Message(
+                &vehicle(),
+                &ack_of(
+                    MavCmd::MAV_CMD_DO_REPOSITION,
+                    MavResult::MAV_RESULT_ACCEPTED,
+                ),
+            ),
+            t0,
+        );
+        m.handle(Input::Message(&vehicle(), &px4_hb(px4.hold())), t0);
+        assert!(drain(&mut m).is_empty(), "no position target for PX4");
+        let done = m.poll_outcome().unwrap().unwrap().unwrap();
+        assert_eq!(done.step, Step::Commit);
+        assert!(done.note.contains("DO_REPOSITION"), "{}", done.note);
+
+        let mut m = GoTo::new(peers(), px4, InFlightConfig::default(), Target::Brake, t0);
+        let sent = drain(&mut m);
+        assert!(
+            matches!(&sent[..], [MavMessage::COMMAND_LONG(c)] if (c.param2, c.param3) == (4.0, 3.0)),
+            "{sent:?}"
+        );
+        m.handle(
+            Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_ACCEPTED)),
+            t0,
+        );
+        // Position mode (a pilot) ends it.
+        m.handle(
+            Input::Message(&vehicle(), &px4_hb(Mode::px4_position())),
+            t0,
+        );
+        assert!(matches!(
+            m.poll_outcome().unwrap().unwrap(),
+            Err(InFlightError::ModeChanged { .. })
+        ));
+    }
+
+    #[test]
     fn a_pilot_mode_or_a_refusal_or_silence_ends_it_with_the_reason() {
         let t0 = Instant::now();
-        let mut m = GoTo::new(peers(), InFlightConfig::default(), Target::Brake, t0);
+        let mut m = GoTo::new(peers(), AC, InFlightConfig::default(), Target::Brake, t0);
         drain(&mut m);
         m.handle(Input::Message(&vehicle(), &hb(5)), t0);
         let e = m.poll_outcome().unwrap().unwrap().unwrap_err();
@@ -331,7 +465,7 @@ mod tests {
             "{e}"
         );
 
-        let mut m = GoTo::new(peers(), InFlightConfig::default(), Target::Brake, t0);
+        let mut m = GoTo::new(peers(), AC, InFlightConfig::default(), Target::Brake, t0);
         drain(&mut m);
         m.handle(
             Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_DENIED)),
@@ -343,7 +477,7 @@ mod tests {
         ));
 
         let cfg = InFlightConfig::default();
-        let mut m = GoTo::new(peers(), cfg, Target::Brake, t0);
+        let mut m = GoTo::new(peers(), AC, cfg, Target::Brake, t0);
         let mut now = t0;
         let mut sends = drain(&mut m).len();
         for _ in 0..10 {

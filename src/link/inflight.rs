@@ -19,9 +19,15 @@
 //! vehicle holding in GUIDED; a mode the pilot picks meanwhile aborts the sequence. Every step is
 //! recorded with its time ([`StepRecord`]).
 //!
-//! [`preconditions`] decides whether the sequence applies: an armed ArduCopter in AUTO. An armed
-//! vehicle in another mode does not fly its mission: the mission is replaced without a mode
-//! change ([`Hold::Keep`]). PX4 and other autopilots are refused for now.
+//! PX4 runs the same sequence with its own modes (`super::modes`): Hold (AUTO.LOITER) where
+//! ArduCopter uses GUIDED, AUTO.MISSION for AUTO, the current item in PX4's seqs (ours less one:
+//! it has no home item). PX4 stores an upload double-buffered, so a cut
+//! transfer cannot mix missions; but in Mission mode it would fly the new mission from its old
+//! index, which is why it too holds while the mission changes.
+//!
+//! [`preconditions`] decides whether the sequence applies: an armed ArduCopter in AUTO or PX4 in
+//! AUTO.MISSION. An armed vehicle in another mode does not fly its mission: the mission is
+//! replaced without a mode change ([`Hold::Keep`]). Other autopilots armed are refused.
 
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
@@ -36,15 +42,11 @@ use serde::{Deserialize, Serialize};
 use super::error::TransferError;
 use super::flight_state::{Firmware, FlightState};
 use super::machine::{Input, Machine, Peers, Progress, TransferConfig};
+use super::modes::{Autopilot, Mode};
 use super::upload_verify::{RestartPolicy, Stage, UploadVerify, UploadVerifyOutcome, Verification};
 use super::verify::{CompareRules, Mismatch, VerifyReport};
 use crate::mission::{Command, MissionItem};
 
-/// ArduCopter's GUIDED and AUTO (`Mode::Number`).
-const COPTER_GUIDED: u32 = 4;
-const COPTER_AUTO: u32 = 3;
-/// DO_SET_MODE's param1: `custom_mode` applies.
-const CUSTOM_MODE_ENABLED: f32 = 1.0;
 /// The last navigation command number (MAV_CMD_NAV_LAST): below it, a command moves the vehicle.
 const NAV_LAST: u16 = 95;
 
@@ -63,6 +65,8 @@ pub enum Step {
     Fence,
     /// Switching to GUIDED (the vehicle then holds at its stopping point).
     Guided,
+    /// Switching to PX4's Hold (the vehicle then holds at its stopping point).
+    Hold,
     /// Sending the mission.
     Upload,
     /// Reading it back and comparing.
@@ -88,6 +92,7 @@ impl std::fmt::Display for Step {
             Step::Resumed => "resumed",
             Step::Retry => "retry",
             Step::Guided => "guided",
+            Step::Hold => "hold",
             Step::Upload => "upload",
             Step::Verify => "verify",
             Step::SetCurrent => "set_current",
@@ -122,8 +127,9 @@ pub fn describe_steps(steps: &[StepRecord]) -> String {
 /// Whether the sequence takes the vehicle out of AUTO and back.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Hold {
-    /// GUIDED first, AUTO at the end (an ArduCopter flying its mission).
-    Guided,
+    /// The autopilot's hold mode first (ArduCopter's GUIDED, PX4's Hold), its mission mode at
+    /// the end (a vehicle flying its mission).
+    OffMission(Autopilot),
     /// The vehicle is armed in `custom_mode`, not flying its mission: upload, verify and set the
     /// current item without a mode change; the sequence aborts if the mode changes meanwhile.
     Keep(u32),
@@ -244,13 +250,8 @@ pub fn preconditions(flight: &FlightState) -> Result<Option<Hold>, InFlightError
         return Ok(None);
     }
     match flight.firmware {
-        Firmware::Copter if flight.in_auto() => Ok(Some(Hold::Guided)),
-        Firmware::Px4 => Err(InFlightError::Unsupported(format!(
-            "the vehicle is PX4, armed ({}): in-flight replacement is built for ArduCopter (PX4 \
-             holds in its Hold mode and resumes at its old index; not supported yet); nothing was \
-             uploaded",
-            flight.mode()
-        ))),
+        Firmware::Copter if flight.in_auto() => Ok(Some(Hold::OffMission(Autopilot::ArduCopter))),
+        Firmware::Px4 if flight.in_auto() => Ok(Some(Hold::OffMission(Autopilot::Px4))),
         Firmware::Other => Err(InFlightError::Unsupported(format!(
             "the vehicle is armed and its autopilot is not one antplan knows ({}): whether it \
              flies its mission cannot be told; nothing was uploaded",
@@ -258,7 +259,8 @@ pub fn preconditions(flight: &FlightState) -> Result<Option<Hold>, InFlightError
         ))),
         _ if flight.in_auto() => Err(InFlightError::Unsupported(format!(
             "the vehicle is armed in {}: in-flight replacement takes an ArduCopter out of AUTO \
-             and back; for this vehicle switch it out of AUTO first (a mission write in AUTO \
+             and back (a PX4 out of AUTO.MISSION and back); for this vehicle switch it out of \
+             AUTO first (a mission write in AUTO \
              restarts the command it flies); nothing was uploaded",
             flight.mode()
         ))),
@@ -271,15 +273,21 @@ pub fn preconditions(flight: &FlightState) -> Result<Option<Hold>, InFlightError
 /// home. DO items before it are not run (a DO_CHANGE_SPEED there leaves the vehicle at its
 /// present speed). `None` when the mission has no navigation item to fly.
 pub fn first_item_to_fly(items: &[MissionItem]) -> Option<u16> {
+    first_to_fly(items, 1)
+}
+
+/// [`first_item_to_fly`] of items whose first `home_items` are home (1 as ArduPilot stores a
+/// mission, 0 as PX4 does).
+fn first_to_fly(items: &[MissionItem], home_items: usize) -> Option<u16> {
     let is_nav = |i: &MissionItem| i.command.0 < NAV_LAST;
     let from = items
         .iter()
         .position(|i| i.command == Command::NAV_TAKEOFF)
-        .map_or(1, |t| t + 1);
+        .map_or(home_items, |t| t + 1);
     items
         .iter()
         .enumerate()
-        .skip(from.max(1))
+        .skip(from.max(home_items))
         .find(|(_, i)| is_nav(i) && i.command != Command::NAV_TAKEOFF)
         .map(|(seq, _)| seq as u16)
 }
@@ -310,6 +318,8 @@ pub(crate) struct InFlightReplace {
     peers: Peers,
     cfg: InFlightConfig,
     hold: Hold,
+    /// Whether the vehicle stores home at seq 0 (ArduPilot) or not (PX4).
+    home_on_vehicle: bool,
     first_item: u16,
     state: State,
     /// Kept until the transfer starts (built when GUIDED is confirmed).
@@ -324,18 +334,19 @@ pub(crate) struct InFlightReplace {
 }
 
 impl InFlightReplace {
-    /// Starts replacing the mission with `items` (seq 0 = home, as they go to the vehicle),
-    /// compared under `rules` once read back. Fails at once for a mission without an item to
-    /// fly or that cannot be encoded.
+    /// Starts replacing the mission with `items` (as they go to the vehicle: seq 0 = home, or
+    /// no home item when `home_on_vehicle` is false, as for PX4), compared under `rules` once
+    /// read back. Fails at once for a mission without an item to fly or that cannot be encoded.
     pub(crate) fn new(
         items: Vec<MissionItem>,
+        home_on_vehicle: bool,
         peers: Peers,
         cfg: InFlightConfig,
         rules: CompareRules,
         hold: Hold,
         now: Instant,
     ) -> Result<InFlightReplace, InFlightError> {
-        let first_item = first_item_to_fly(&items).ok_or_else(|| {
+        let first_item = first_to_fly(&items, usize::from(home_on_vehicle)).ok_or_else(|| {
             InFlightError::Unsupported(
                 "the mission has no navigation item to fly after its take-off; nothing was \
                  uploaded"
@@ -346,6 +357,7 @@ impl InFlightReplace {
             peers,
             cfg,
             hold,
+            home_on_vehicle,
             first_item,
             state: State::Finished,
             items_len: items.len(),
@@ -357,9 +369,9 @@ impl InFlightReplace {
             outcome: None,
         };
         match hold {
-            Hold::Guided => {
+            Hold::OffMission(autopilot) => {
                 m.state = State::Guided(m.pending(now));
-                m.send_mode(COPTER_GUIDED, 0);
+                m.send_mode(autopilot.hold(), 0);
             }
             Hold::Keep(_) => m.start_transfer(now)?,
         }
@@ -369,7 +381,7 @@ impl InFlightReplace {
     /// The step under way (`None` once finished).
     pub(crate) fn step(&self) -> Option<Step> {
         match &self.state {
-            State::Guided(_) => Some(Step::Guided),
+            State::Guided(_) => Some(self.hold_step()),
             State::Transfer(t) => Some(match t.stage() {
                 Stage::Upload => Step::Upload,
                 Stage::Verify => Step::Verify,
@@ -413,13 +425,24 @@ impl InFlightReplace {
             }));
     }
 
-    fn send_mode(&mut self, mode: u32, confirmation: u8) {
-        self.command(
-            MavCmd::MAV_CMD_DO_SET_MODE,
-            CUSTOM_MODE_ENABLED,
-            mode as f32,
-            confirmation,
-        );
+    fn send_mode(&mut self, mode: Mode, confirmation: u8) {
+        self.outbox
+            .push_back(mode.command(self.peers, confirmation));
+    }
+
+    /// The first step's name: GUIDED on ArduCopter, Hold on PX4.
+    fn hold_step(&self) -> Step {
+        match self.hold {
+            Hold::OffMission(Autopilot::Px4) => Step::Hold,
+            _ => Step::Guided,
+        }
+    }
+
+    fn is_px4(&self) -> bool {
+        match self.hold {
+            Hold::OffMission(a) => a == Autopilot::Px4,
+            Hold::Keep(_) => !self.home_on_vehicle,
+        }
     }
 
     fn send_set_current(&mut self, confirmation: u8) {
@@ -443,22 +466,25 @@ impl InFlightReplace {
 
     fn left(&self) -> String {
         match (&self.state, self.hold) {
-            (State::Guided(_), Hold::Guided) => {
-                "no mission item was written; the vehicle may be in GUIDED holding at its \
-                 stopping point or still in AUTO on its old mission (check its mode)"
-                    .into()
-            }
-            (State::Auto(..), _) => {
+            (State::Guided(_), Hold::OffMission(a)) => format!(
+                "no mission item was written; the vehicle may be in {} holding at its stopping \
+                 point or still in {} on its old mission (check its mode)",
+                a.hold().name,
+                a.mission().name
+            ),
+            (State::Auto(..), Hold::OffMission(a)) => format!(
                 "the new mission is on the vehicle and verified, its current item set; the \
-                 vehicle holds in GUIDED until AUTO is selected"
-                    .into()
-            }
-            (_, Hold::Guided) => {
-                "the vehicle holds in GUIDED at its stopping point; AUTO was not commanded \
-                 (what it holds now is not a verified mission: do not select AUTO before a good \
-                 upload)"
-                    .into()
-            }
+                 vehicle holds in {} until {} is selected",
+                a.hold().name,
+                a.mission().name
+            ),
+            (_, Hold::OffMission(a)) => format!(
+                "the vehicle holds in {} at its stopping point; {} was not commanded (what it \
+                 holds now is not a verified mission: do not select {} before a good upload)",
+                a.hold().name,
+                a.mission().name,
+                a.mission().name
+            ),
             (_, Hold::Keep(_)) => "the vehicle's mode was left as it was".into(),
         }
     }
@@ -510,7 +536,7 @@ impl InFlightReplace {
     /// The mode the vehicle must keep during the transfer and the current-item step.
     fn held_mode(&self) -> u32 {
         match self.hold {
-            Hold::Guided => COPTER_GUIDED,
+            Hold::OffMission(a) => a.hold().custom_mode,
             Hold::Keep(mode) => mode,
         }
     }
@@ -575,13 +601,19 @@ impl InFlightReplace {
     fn on_heartbeat(&mut self, flight: FlightState, now: Instant) {
         let mode = flight.custom_mode;
         let step = self.step();
+        let hold_step = self.hold_step();
+        // Keep has no mode change: its states below are Transfer and SetCurrent only.
+        let (hold, mission) = match self.hold {
+            Hold::OffMission(a) => (a.hold().custom_mode, a.mission().custom_mode),
+            Hold::Keep(m) => (m, m),
+        };
         match &mut self.state {
             State::Guided(p) => {
-                if mode == COPTER_GUIDED {
+                if mode == hold {
                     p.confirmed = true;
-                } else if mode != COPTER_AUTO {
+                } else if mode != mission {
                     return self.fail(InFlightError::ModeChanged {
-                        step: Step::Guided,
+                        step: hold_step,
                         mode: flight.mode(),
                     });
                 }
@@ -595,9 +627,9 @@ impl InFlightReplace {
                 }
             }
             State::Auto(p, _) => {
-                if mode == COPTER_AUTO {
+                if mode == mission {
                     p.confirmed = true;
-                } else if mode != COPTER_GUIDED {
+                } else if mode != hold {
                     return self.fail(InFlightError::ModeChanged {
                         step: Step::Auto,
                         mode: flight.mode(),
@@ -610,18 +642,31 @@ impl InFlightReplace {
     }
 
     fn on_ack(&mut self, command: MavCmd, result: MavResult, now: Instant) {
+        let px4 = self.is_px4();
         let (step, expected, name) = match &self.state {
             State::Guided(_) => (
-                Step::Guided,
+                self.hold_step(),
                 MavCmd::MAV_CMD_DO_SET_MODE,
-                "DO_SET_MODE GUIDED",
+                if px4 {
+                    "DO_SET_MODE Hold"
+                } else {
+                    "DO_SET_MODE GUIDED"
+                },
             ),
             State::SetCurrent(..) => (
                 Step::SetCurrent,
                 MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT,
                 "DO_SET_MISSION_CURRENT",
             ),
-            State::Auto(..) => (Step::Auto, MavCmd::MAV_CMD_DO_SET_MODE, "DO_SET_MODE AUTO"),
+            State::Auto(..) => (
+                Step::Auto,
+                MavCmd::MAV_CMD_DO_SET_MODE,
+                if px4 {
+                    "DO_SET_MODE AUTO.MISSION"
+                } else {
+                    "DO_SET_MODE AUTO"
+                },
+            ),
             _ => return,
         };
         if command != expected {
@@ -649,22 +694,35 @@ impl InFlightReplace {
     fn advance(&mut self, now: Instant) {
         match &self.state {
             State::Guided(p) if p.acked && p.confirmed => {
+                let name = match self.hold {
+                    Hold::OffMission(a) => a.hold().name,
+                    Hold::Keep(_) => "the mode",
+                };
                 self.record(
-                    Step::Guided,
+                    self.hold_step(),
                     now,
-                    "GUIDED acknowledged and reported by HEARTBEAT: the vehicle holds at its \
-                     stopping point"
-                        .into(),
+                    format!(
+                        "{name} acknowledged and reported by HEARTBEAT: the vehicle holds at its \
+                         stopping point"
+                    ),
                 );
                 if let Err(e) = self.start_transfer(now) {
                     self.fail(e);
                 }
             }
             State::SetCurrent(p, _) if p.acked && p.confirmed => {
-                let note = format!(
-                    "item {} acknowledged and reported by MISSION_CURRENT",
-                    self.first_item
-                );
+                let note = if self.is_px4() {
+                    format!(
+                        "item {} (PX4's seq {}) acknowledged and reported by MISSION_CURRENT",
+                        self.first_item + 1,
+                        self.first_item
+                    )
+                } else {
+                    format!(
+                        "item {} acknowledged and reported by MISSION_CURRENT",
+                        self.first_item
+                    )
+                };
                 self.record(Step::SetCurrent, now, note);
                 let State::SetCurrent(_, verified) =
                     std::mem::replace(&mut self.state, State::Finished)
@@ -672,18 +730,22 @@ impl InFlightReplace {
                     return;
                 };
                 match self.hold {
-                    Hold::Guided => {
+                    Hold::OffMission(a) => {
                         self.state = State::Auto(self.pending(now), verified);
-                        self.send_mode(COPTER_AUTO, 0);
+                        self.send_mode(a.mission(), 0);
                     }
                     Hold::Keep(_) => self.succeed(*verified),
                 }
             }
             State::Auto(p, _) if p.acked && p.confirmed => {
+                let name = match self.hold {
+                    Hold::OffMission(a) => a.mission().name,
+                    Hold::Keep(_) => "the mode",
+                };
                 self.record(
                     Step::Auto,
                     now,
-                    "AUTO acknowledged and reported by HEARTBEAT".into(),
+                    format!("{name} acknowledged and reported by HEARTBEAT"),
                 );
                 if let State::Auto(_, verified) =
                     std::mem::replace(&mut self.state, State::Finished)
@@ -709,14 +771,19 @@ impl InFlightReplace {
     fn on_tick(&mut self, now: Instant) {
         let tries_max = self.cfg.command_tries;
         let timeout = self.cfg.command_timeout;
+        let hold_step = self.hold_step();
         let (p, step, waited_for) = match &mut self.state {
-            State::Guided(p) => (p, Step::Guided, "COMMAND_ACK and a HEARTBEAT in GUIDED"),
+            State::Guided(p) => (p, hold_step, "COMMAND_ACK and a HEARTBEAT in the hold mode"),
             State::SetCurrent(p, _) => (
                 p,
                 Step::SetCurrent,
                 "COMMAND_ACK and MISSION_CURRENT at the item",
             ),
-            State::Auto(p, _) => (p, Step::Auto, "COMMAND_ACK and a HEARTBEAT in AUTO"),
+            State::Auto(p, _) => (
+                p,
+                Step::Auto,
+                "COMMAND_ACK and a HEARTBEAT in the mission mode",
+            ),
             _ => return,
         };
         if now < p.resend_at {
@@ -733,10 +800,16 @@ impl InFlightReplace {
         let confirmation = u8::try_from(p.tries).unwrap_or(u8::MAX);
         p.tries += 1;
         p.resend_at = now + timeout;
+        let Hold::OffMission(a) = self.hold else {
+            if step == Step::SetCurrent {
+                self.send_set_current(confirmation);
+            }
+            return;
+        };
         match step {
-            Step::Guided => self.send_mode(COPTER_GUIDED, confirmation),
+            Step::Guided | Step::Hold => self.send_mode(a.hold(), confirmation),
             Step::SetCurrent => self.send_set_current(confirmation),
-            _ => self.send_mode(COPTER_AUTO, confirmation),
+            _ => self.send_mode(a.mission(), confirmation),
         }
     }
 
@@ -973,10 +1046,11 @@ mod tests {
         fn replace(&mut self, items: Vec<MissionItem>) -> InFlightReplace {
             InFlightReplace::new(
                 items,
+                true,
                 peers(),
                 InFlightConfig::default(),
                 CompareRules::for_autopilot(3, 2),
-                Hold::Guided,
+                Hold::OffMission(Autopilot::ArduCopter),
                 self.now,
             )
             .unwrap()
@@ -999,7 +1073,7 @@ mod tests {
     fn commanded_auto(sent: &[MavMessage]) -> bool {
         sent.iter().any(|m| {
             matches!(m, MavMessage::COMMAND_LONG(c)
-                if c.command == MavCmd::MAV_CMD_DO_SET_MODE && c.param2 == COPTER_AUTO as f32)
+                if c.command == MavCmd::MAV_CMD_DO_SET_MODE && c.param2 == 3.0)
         })
     }
 
@@ -1230,7 +1304,7 @@ mod tests {
         assert_eq!(preconditions(&hb(ap, quad, false, 3)), Ok(None));
         assert_eq!(
             preconditions(&hb(ap, quad, true, 3)),
-            Ok(Some(Hold::Guided))
+            Ok(Some(Hold::OffMission(Autopilot::ArduCopter)))
         );
         assert_eq!(
             preconditions(&hb(ap, quad, true, 5)),
@@ -1242,8 +1316,15 @@ mod tests {
             true,
             (4 << 16) | (4 << 24),
         );
-        assert!(
-            matches!(preconditions(&px4), Err(InFlightError::Unsupported(w)) if w.contains("PX4"))
+        assert_eq!(
+            preconditions(&px4),
+            Ok(Some(Hold::OffMission(Autopilot::Px4)))
+        );
+        // PX4 in Hold: not flying its mission (and its storage is double-buffered).
+        let px4_hold = (4 << 16) | (3 << 24);
+        assert_eq!(
+            preconditions(&hb(MavAutopilot::MAV_AUTOPILOT_PX4, quad, true, px4_hold)),
+            Ok(Some(Hold::Keep(px4_hold)))
         );
         let plane = hb(ap, MavType::MAV_TYPE_FIXED_WING, true, 10);
         assert!(matches!(
@@ -1274,5 +1355,138 @@ mod tests {
             .collect();
         assert_eq!(first_item_to_fly(&no_takeoff), Some(1));
         assert_eq!(first_item_to_fly(&f[..2]), None);
+    }
+
+    /// A PX4 in AUTO.MISSION, sans IO: the mission messages go to the simulated vehicle as PX4
+    /// (no home item); DO_SET_MODE and DO_SET_MISSION_CURRENT are answered here as PX4 answers
+    /// them (COMMAND_ACK, then a HEARTBEAT in the main/sub mode asked for, or MISSION_CURRENT).
+    #[test]
+    fn px4_holds_in_hold_and_resumes_in_auto_mission_at_its_seq_for_our_first_item() {
+        use crate::link::sim::Personality;
+        let px4 = Autopilot::Px4;
+        let mut now = Instant::now();
+        let cfg = VehicleConfig {
+            personality: Personality::Px4,
+            ..VehicleConfig::default()
+        };
+        let mut v = SimVehicle::new(cfg, now);
+        // Ours as a re-plan makes them: home, waypoints from C (no take-off: the vehicle is
+        // airborne), landing; PX4 gets them without home.
+        let mut ours = flight(4, 0.0);
+        ours.remove(1);
+        let to_send: Vec<MissionItem> = ours[1..]
+            .iter()
+            .enumerate()
+            .map(|(i, it)| MissionItem {
+                seq: i as u16,
+                current: i == 0,
+                ..it.clone()
+            })
+            .collect();
+        let mut m = InFlightReplace::new(
+            to_send.clone(),
+            false,
+            peers(),
+            InFlightConfig::default(),
+            CompareRules::for_autopilot(12, 2),
+            Hold::OffMission(px4),
+            now,
+        )
+        .unwrap();
+        // Our first item to fly is 1 (C): PX4's 0.
+        assert_eq!(m.first_item(), 0);
+        let px4_hb = |mode: u32| {
+            MavMessage::HEARTBEAT(crate::link::testutil::heartbeat(
+                MavAutopilot::MAV_AUTOPILOT_PX4,
+                MavType::MAV_TYPE_QUADROTOR,
+                true,
+                mode,
+            ))
+        };
+        let ack = |command| {
+            MavMessage::COMMAND_ACK(mavlink::dialects::ardupilotmega::COMMAND_ACK_DATA {
+                command,
+                result: MavResult::MAV_RESULT_ACCEPTED,
+                target_system: peers().own_system,
+                target_component: peers().own_component,
+                ..Default::default()
+            })
+        };
+        let mut modes_asked = Vec::new();
+        let mut current_asked = Vec::new();
+        let mut mode = px4.mission().custom_mode;
+        let mut outcome = None;
+        for _ in 0..10_000 {
+            let mut answers = Vec::new();
+            while let Some(msg) = m.poll_transmit() {
+                match &msg {
+                    MavMessage::COMMAND_LONG(c) if c.command == MavCmd::MAV_CMD_DO_SET_MODE => {
+                        assert_eq!(c.param1, 1.0);
+                        modes_asked.push((c.param2, c.param3));
+                        mode = ((c.param2 as u32) << 16) | ((c.param3 as u32) << 24);
+                        answers.push(ack(c.command));
+                        answers.push(px4_hb(mode));
+                    }
+                    MavMessage::COMMAND_LONG(c)
+                        if c.command == MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT =>
+                    {
+                        // Nothing is made current while PX4 still flies its mission.
+                        assert_eq!(mode, px4.hold().custom_mode);
+                        current_asked.push(c.param1);
+                        answers.push(ack(c.command));
+                        answers.push(MavMessage::MISSION_CURRENT(
+                            mavlink::dialects::ardupilotmega::MISSION_CURRENT_DATA {
+                                seq: c.param1 as u16,
+                                ..Default::default()
+                            },
+                        ));
+                    }
+                    MavMessage::MISSION_COUNT(_) => {
+                        assert_eq!(mode, px4.hold().custom_mode, "written in Mission mode");
+                        v.handle(&gcs_header(), &msg, now);
+                    }
+                    _ => v.handle(&gcs_header(), &msg, now),
+                }
+            }
+            while let Some(msg) = v.poll_transmit() {
+                // The sim's own heartbeats are ArduPilot's: PX4's are the ones sent here.
+                if !matches!(msg, MavMessage::HEARTBEAT(_)) {
+                    answers.push(msg);
+                }
+            }
+            for a in &answers {
+                m.handle(Input::Message(&veh(), a), now);
+            }
+            if let Some(o) = m.poll_outcome() {
+                outcome = Some(o.unwrap());
+                break;
+            }
+            if answers.is_empty() {
+                now += Duration::from_millis(100);
+                v.tick(now);
+                m.handle(Input::Tick, now);
+            }
+        }
+        let done = outcome.expect("finished").expect("succeeded");
+        let steps: Vec<Step> = done.steps.iter().map(|s| s.step).collect();
+        assert_eq!(
+            steps,
+            [
+                Step::Hold,
+                Step::Upload,
+                Step::Verify,
+                Step::SetCurrent,
+                Step::Auto
+            ]
+        );
+        assert_eq!(modes_asked, [(4.0, 3.0), (4.0, 4.0)]);
+        assert_eq!(current_asked, [0.0]);
+        assert_eq!(done.first_item, 0);
+        assert_eq!(v.store().len(), to_send.len());
+        assert!(
+            done.steps[3].note.contains("item 1 (PX4's seq 0)"),
+            "{:?}",
+            done.steps[3]
+        );
     }
 }

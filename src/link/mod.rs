@@ -23,6 +23,7 @@ pub mod home_row;
 pub mod inflight;
 pub mod list;
 mod machine;
+pub mod modes;
 pub mod ops;
 pub mod params;
 pub mod preflight;

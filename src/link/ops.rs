@@ -107,7 +107,7 @@ pub fn strips_home(vehicle: &Vehicle, home_item: HomeItem) -> bool {
 
 /// The items as they go to `vehicle`: home stripped (and the rest renumbered from 0) when
 /// `home_item` says so. Returns the items and whether home was stripped.
-fn items_for_vehicle(
+pub(crate) fn items_for_vehicle(
     items: &[MissionItem],
     vehicle: &Vehicle,
     home_item: HomeItem,
@@ -240,11 +240,11 @@ pub async fn upload_list(
 }
 
 /// Replaces the mission of an armed vehicle without writing one item while it is in AUTO: the
-/// sequence of [`super::inflight`] (GUIDED, upload, readback, current item, AUTO; or, for
-/// [`Hold::Keep`], the same without the mode changes). `observe` sees every step confirmed, as it
+/// sequence of [`super::inflight`] (GUIDED or PX4's Hold, upload, readback, current item, AUTO or
+/// AUTO.MISSION; or, for [`Hold::Keep`], the same without the mode changes). `observe` sees every step confirmed, as it
 /// is, and the transfer's progress. `Ok(Err(failure))`: a step failed, and the failure says where
-/// that leaves the vehicle; `Err`: the link itself failed (the vehicle then holds in GUIDED if the
-/// sequence got that far, see the last step observed).
+/// that leaves the vehicle; `Err`: the link itself failed (the vehicle then holds in GUIDED or Hold
+/// if the sequence got that far, see the last step observed).
 pub async fn replace_in_flight(
     link: &mut Link,
     vehicle: &Vehicle,
@@ -262,17 +262,24 @@ pub async fn replace_in_flight(
         ..InFlightConfig::default()
     };
     let peers = link.peers(vehicle);
-    let mut machine =
-        match InFlightReplace::new(to_send.clone(), peers, cfg, rules, hold, Instant::now()) {
-            Ok(m) => m,
-            Err(error) => {
-                return Ok(Err(InFlightFailure {
-                    error,
-                    steps: Vec::new(),
-                    left: "nothing was sent to the vehicle".into(),
-                }))
-            }
-        };
+    let mut machine = match InFlightReplace::new(
+        to_send.clone(),
+        !home_stripped,
+        peers,
+        cfg,
+        rules,
+        hold,
+        Instant::now(),
+    ) {
+        Ok(m) => m,
+        Err(error) => {
+            return Ok(Err(InFlightFailure {
+                error,
+                steps: Vec::new(),
+                left: "nothing was sent to the vehicle".into(),
+            }))
+        }
+    };
     let mut seen = 0;
     let outcome = link
         .run_with(&mut machine, &mut |m: &InFlightReplace| {

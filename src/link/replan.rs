@@ -1,7 +1,9 @@
-//! An in-flight re-plan over a link: an ArduCopter flying its mission in AUTO is taken to a
-//! commit point C on its leg, a new mission is planned from C around new no-fly zones, uploaded
-//! and read back while the vehicle holds in GUIDED, and the vehicle resumes in AUTO at C. Each
-//! step is checked before the next:
+//! An in-flight re-plan over a link: an ArduCopter flying its mission in AUTO (a PX4 in
+//! AUTO.MISSION) is taken to a commit point C on its leg, a new mission is planned from C around
+//! new no-fly zones, uploaded and read back while the vehicle holds in GUIDED (PX4: Hold), and the
+//! vehicle resumes in AUTO (AUTO.MISSION) at C. PX4 goes to C by DO_REPOSITION, brakes in Hold,
+//! and counts its items from ours less one (`super::modes`). Each step is checked before the
+//! next:
 //!
 //! 1. **preconditions**: a fresh position stream (`Snapshot`, asked for at 10 Hz with
 //!    SET_MESSAGE_INTERVAL), an armed ArduCopter in AUTO, the mission running; the vehicle holds
@@ -29,8 +31,8 @@ use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, COMMAND_LONG_DATA};
 use super::commit::{GoTo, Target};
 use super::error::LinkError;
 use super::fence_upload::{upload_fence_and_rally, FenceToUpload, FenceUploadError};
-use super::flight_state::Firmware;
 use super::inflight::{Hold, InFlightConfig, InFlightError, Step, StepRecord};
+use super::modes::Autopilot;
 use super::ops::{self, UploadOptions, UploadReport};
 use super::snapshot::{Fix, Snapshot};
 use super::verify::{compare, CompareRules};
@@ -171,8 +173,10 @@ impl std::fmt::Display for ReplanFailure {
 
 impl std::error::Error for ReplanFailure {}
 
-/// Asks for GLOBAL_POSITION_INT at 10 Hz and the navigation health at 2 Hz (ArduPilot answers
-/// SET_MESSAGE_INTERVAL for any message it streams; the ACK is not waited for).
+/// Asks for GLOBAL_POSITION_INT at 10 Hz and the navigation health at 2 Hz: EKF_STATUS_REPORT
+/// (ArduPilot) or ESTIMATOR_STATUS (PX4), GPS_RAW_INT, MISSION_CURRENT (either answers
+/// SET_MESSAGE_INTERVAL for any message it streams; the ACK is not waited for, and the one of
+/// the other autopilot's message is a refusal).
 async fn ask_streams(link: &Link, vehicle: &Vehicle) -> Result<(), LinkError> {
     let peers = link.peers(vehicle);
     for (id, interval_us) in [
@@ -180,6 +184,7 @@ async fn ask_streams(link: &Link, vehicle: &Vehicle) -> Result<(), LinkError> {
         (42.0, 500_000.0),
         (193.0, 500_000.0),
         (24.0, 500_000.0),
+        (230.0, 500_000.0),
     ] {
         link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             target_system: peers.target_system,
@@ -197,7 +202,15 @@ async fn ask_streams(link: &Link, vehicle: &Vehicle) -> Result<(), LinkError> {
 /// What the vehicle does when the ground station's link is lost (ArduCopter's FS_GCS_ENABLE and
 /// RTL_ALT), in words for the record: a return to launch flies straight home, perhaps through a
 /// new zone. Unreadable parameters are said so, not fatal.
-async fn lost_link_behaviour(link: &mut Link, vehicle: &Vehicle, opts: &UploadOptions) -> String {
+async fn lost_link_behaviour(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    autopilot: Autopilot,
+    opts: &UploadOptions,
+) -> String {
+    if autopilot == Autopilot::Px4 {
+        return px4_lost_link_behaviour(link, vehicle, opts).await;
+    }
     let read = ops::read_params(link, vehicle, &["FS_GCS_ENABLE", "RTL_ALT"], opts.transfer).await;
     let Ok(params) = read else {
         return "its lost-link failsafe (FS_GCS_ENABLE) could not be read".into();
@@ -220,8 +233,45 @@ async fn lost_link_behaviour(link: &mut Link, vehicle: &Vehicle, opts: &UploadOp
     format!("lost-link failsafe FS_GCS_ENABLE: {action}, RTL_ALT {rtl_alt}")
 }
 
-/// Waits (at most [`FIX_WAIT`]) for a usable fix of an armed ArduCopter in AUTO.
-async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanStop> {
+/// PX4's lost-link failsafe (NAV_DLL_ACT after COM_DL_LOSS_T), in words for the record.
+async fn px4_lost_link_behaviour(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    opts: &UploadOptions,
+) -> String {
+    let read = ops::read_params(
+        link,
+        vehicle,
+        &["NAV_DLL_ACT", "COM_DL_LOSS_T"],
+        opts.transfer,
+    )
+    .await;
+    let Ok(params) = read else {
+        return "its lost-link failsafe (NAV_DLL_ACT) could not be read".into();
+    };
+    let value = |name: &str| {
+        params
+            .iter()
+            .find(|p| p.name == name)
+            .map(|p| p.bytewise_value())
+    };
+    let action = match value("NAV_DLL_ACT").map(|v| v.round() as i32) {
+        Some(0) => "disabled (the vehicle goes on with its mission)",
+        Some(1) => "Hold",
+        Some(2) => "Return (straight home)",
+        Some(3) => "Land where it is",
+        Some(5) => "Terminate",
+        Some(6) => "Disarm",
+        Some(_) => "a value this version does not know",
+        None => "not reported",
+    };
+    let after = value("COM_DL_LOSS_T").map_or("unknown".to_string(), |s| format!("{s:.0} s"));
+    format!("lost-link failsafe NAV_DLL_ACT: {action}, after COM_DL_LOSS_T {after}")
+}
+
+/// Waits (at most [`FIX_WAIT`]) for a usable fix of an armed ArduCopter in AUTO or PX4 in
+/// AUTO.MISSION; its `current` in our seqs (home at 0).
+async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<(Fix, Autopilot), ReplanStop> {
     let peers = link.peers(vehicle);
     let mut snap = Snapshot::default();
     let deadline = Instant::now() + FIX_WAIT;
@@ -249,20 +299,24 @@ async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanSt
                 if !fix.flight.armed {
                     return Err(ReplanStop::Precondition("the vehicle is not armed".into()));
                 }
-                if fix.flight.firmware != Firmware::Copter {
+                let Some(autopilot) = Autopilot::of(&fix.flight) else {
                     return Err(ReplanStop::Precondition(format!(
-                        "the vehicle is not an ArduCopter ({}): in-flight re-planning is built \
-                         for ArduCopter's GUIDED and AUTO",
+                        "the vehicle is neither an ArduCopter nor a PX4 ({}): in-flight \
+                         re-planning is built for ArduCopter's GUIDED and AUTO and PX4's Hold \
+                         and AUTO.MISSION",
                         fix.flight.mode()
                     )));
-                }
+                };
                 if !fix.flight.in_auto() {
                     return Err(ReplanStop::Precondition(format!(
-                        "the vehicle is in {}, not flying its mission in AUTO",
-                        fix.flight.mode()
+                        "the vehicle is in {}, not flying its mission in {}",
+                        fix.flight.mode(),
+                        autopilot.mission_name()
                     )));
                 }
-                return Ok(fix);
+                let mut fix = fix;
+                fix.current += autopilot.seq_offset();
+                return Ok((fix, autopilot));
             }
             Err(e) => why = e.0,
         }
@@ -279,8 +333,8 @@ async fn fix_in_auto(link: &mut Link, vehicle: &Vehicle) -> Result<Fix, ReplanSt
 /// What the vehicle is left doing when a re-plan stops before anything was sent.
 const UNTOUCHED: &str = "nothing was sent: the vehicle flies its mission as before";
 /// What the vehicle is left doing when a re-plan stops while it holds at C.
-const AT_C: &str = "the vehicle holds in GUIDED at the commit point (or its stopping point before \
-                    it); AUTO was not commanded";
+const AT_C: &str = "the vehicle holds in GUIDED (PX4: Hold) at the commit point (or its stopping \
+                    point before it); AUTO (AUTO.MISSION) was not commanded";
 
 /// Why a step stopped the re-plan, and the vehicle's situation then, in words.
 type Stopped = (ReplanStop, &'static str);
@@ -302,16 +356,16 @@ pub async fn replan_in_flight(
         left: left.to_string(),
     };
 
-    fix_in_auto(link, vehicle)
+    let (_, autopilot) = fix_in_auto(link, vehicle)
         .await
         .map_err(|e| fail((e, UNTOUCHED), &steps))?;
-    let holds = vehicle_holds_expected(link, vehicle, inputs, opts)
+    let holds = vehicle_holds_expected(link, vehicle, autopilot, inputs, opts)
         .await
         .map_err(|e| fail((e, UNTOUCHED), &steps))?;
     steps.push(holds);
     observe(&steps);
 
-    let (fix, c) = match choose_commit(link, vehicle, inputs, opts).await {
+    let (fix, c) = match choose_commit(link, vehicle, autopilot, inputs, opts).await {
         Ok(chosen) => chosen,
         Err((stopped, braked)) => {
             if let Some(step) = braked {
@@ -326,7 +380,7 @@ pub async fn replan_in_flight(
         alt_amsl_m: fix.alt_amsl_m,
     };
     steps.push(
-        go_to_commit(link, vehicle, opts, &c)
+        go_to_commit(link, vehicle, autopilot, opts, &c)
             .await
             .map_err(|e| fail(e, &steps))?,
     );
@@ -341,16 +395,20 @@ pub async fn replan_in_flight(
     });
     observe(&steps);
 
-    let (upload, attempts) = upload_until_verified(link, vehicle, &new, opts, &mut steps, observe)
-        .await
-        .map_err(|e| fail(e, &steps))?;
+    let (upload, attempts) =
+        upload_until_verified(link, vehicle, autopilot, &new, opts, &mut steps, observe)
+            .await
+            .map_err(|e| fail(e, &steps))?;
 
     let t = Instant::now();
-    let note = resumed(link, vehicle, &fix, &c).await.map_err(|e| {
-        let left = "the vehicle is in AUTO on the verified new mission but was not seen flying \
+    let note = resumed(link, vehicle, autopilot, &fix, &c)
+        .await
+        .map_err(|e| {
+            let left =
+                "the vehicle is in AUTO on the verified new mission but was not seen flying \
                     past the commit point: watch it";
-        fail((e, left), &steps)
-    })?;
+            fail((e, left), &steps)
+        })?;
     steps.push(StepRecord {
         step: Step::Resumed,
         took_s: t.elapsed().as_secs_f64(),
@@ -371,6 +429,7 @@ pub async fn replan_in_flight(
 async fn vehicle_holds_expected(
     link: &mut Link,
     vehicle: &Vehicle,
+    autopilot: Autopilot,
     inputs: &ReplanInputs<'_>,
     opts: &UploadOptions,
 ) -> Result<StepRecord, ReplanStop> {
@@ -381,17 +440,19 @@ async fn vehicle_holds_expected(
     let held = ops::download(link, vehicle, opts.transfer, &mut |_, _| {})
         .await
         .map_err(ReplanStop::Link)?;
-    if let Err(m) = compare(inputs.expected, &held.items, &rules) {
+    // As the vehicle stores it (PX4: no home item).
+    let (expected, _) = ops::items_for_vehicle(inputs.expected, vehicle, opts.home_item);
+    if let Err(m) = compare(&expected, &held.items, &rules) {
         return Err(ReplanStop::OtherMission(m.to_string()));
     }
-    if held.items.len() != inputs.expected.len() {
+    if held.items.len() != expected.len() {
         return Err(ReplanStop::OtherMission(format!(
             "{} items on the vehicle, {} expected",
             held.items.len(),
-            inputs.expected.len()
+            expected.len()
         )));
     }
-    let lost_link = lost_link_behaviour(link, vehicle, opts).await;
+    let lost_link = lost_link_behaviour(link, vehicle, autopilot, opts).await;
     Ok(StepRecord {
         step: Step::Verify,
         took_s: started.elapsed().as_secs_f64(),
@@ -408,12 +469,13 @@ async fn vehicle_holds_expected(
 async fn choose_commit(
     link: &mut Link,
     vehicle: &Vehicle,
+    autopilot: Autopilot,
     inputs: &ReplanInputs<'_>,
     opts: &UploadOptions,
 ) -> Result<(Fix, CommitPoint), (Stopped, Option<StepRecord>)> {
     let room_deadline = Instant::now() + inputs.wait_for_room;
     loop {
-        let fix = fix_in_auto(link, vehicle)
+        let (fix, _) = fix_in_auto(link, vehicle)
             .await
             .map_err(|e| ((e, UNTOUCHED), None))?;
         let leg = current_leg(inputs.grid, inputs.expected, fix.current)
@@ -458,12 +520,18 @@ async fn choose_commit(
                 distance_m,
                 stopping_m,
             } => {
-                let braked = brake(link, vehicle, opts).await;
-                let left = match braked {
-                    Some(_) => {
+                let braked = brake(link, vehicle, autopilot, opts).await;
+                let left = match (braked.is_some(), autopilot) {
+                    (true, Autopilot::ArduCopter) => {
                         "the vehicle holds in BRAKE where it stopped: the pilot decides from here"
                     }
-                    None => "BRAKE was commanded but not confirmed: check the vehicle's mode now",
+                    (true, Autopilot::Px4) => {
+                        "the vehicle holds in Hold where it stopped: the pilot decides from here"
+                    }
+                    (false, _) => {
+                        "a stop was commanded (BRAKE, PX4: Hold) but not confirmed: check the \
+                         vehicle's mode now"
+                    }
                 };
                 let error = ReplanStop::Braked {
                     zone,
@@ -496,10 +564,16 @@ fn in_flight_config(opts: &UploadOptions) -> InFlightConfig {
     }
 }
 
-/// BRAKE where the vehicle is: its step when confirmed.
-async fn brake(link: &mut Link, vehicle: &Vehicle, opts: &UploadOptions) -> Option<StepRecord> {
+/// BRAKE (PX4: Hold) where the vehicle is: its step when confirmed.
+async fn brake(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    autopilot: Autopilot,
+    opts: &UploadOptions,
+) -> Option<StepRecord> {
     let go = GoTo::new(
         link.peers(vehicle),
+        autopilot,
         in_flight_config(opts),
         Target::Brake,
         Instant::now(),
@@ -510,16 +584,18 @@ async fn brake(link: &mut Link, vehicle: &Vehicle, opts: &UploadOptions) -> Opti
     }
 }
 
-/// GUIDED to C, confirmed.
+/// GUIDED to C (PX4: DO_REPOSITION), confirmed.
 async fn go_to_commit(
     link: &mut Link,
     vehicle: &Vehicle,
+    autopilot: Autopilot,
     opts: &UploadOptions,
     c: &CommitPoint,
 ) -> Result<StepRecord, Stopped> {
     let target = Target::Point(c.position, c.alt_amsl_m);
     let go = GoTo::new(
         link.peers(vehicle),
+        autopilot,
         in_flight_config(opts),
         target,
         Instant::now(),
@@ -543,6 +619,7 @@ async fn go_to_commit(
 async fn upload_until_verified(
     link: &mut Link,
     vehicle: &Vehicle,
+    autopilot: Autopilot,
     new: &NewMission,
     opts: &UploadOptions,
     steps: &mut Vec<StepRecord>,
@@ -587,25 +664,32 @@ async fn upload_until_verified(
             steps.extend_from_slice(s);
             observe(steps);
         };
-        let error =
-            match ops::replace_in_flight(link, vehicle, items, opts, Hold::Guided, &mut show).await
-            {
-                Ok(Ok(report)) => {
-                    steps.truncate(base);
-                    steps.extend(report.in_flight.iter().cloned());
-                    return Ok((report, attempt));
+        let error = match ops::replace_in_flight(
+            link,
+            vehicle,
+            items,
+            opts,
+            Hold::OffMission(autopilot),
+            &mut show,
+        )
+        .await
+        {
+            Ok(Ok(report)) => {
+                steps.truncate(base);
+                steps.extend(report.in_flight.iter().cloned());
+                return Ok((report, attempt));
+            }
+            Ok(Err(failed)) => {
+                if matches!(failed.error, InFlightError::ModeChanged { .. }) {
+                    return Err((
+                        ReplanStop::Step(failed.error),
+                        "the vehicle left GUIDED (a pilot or a failsafe): the re-plan stopped",
+                    ));
                 }
-                Ok(Err(failed)) => {
-                    if matches!(failed.error, InFlightError::ModeChanged { .. }) {
-                        return Err((
-                            ReplanStop::Step(failed.error),
-                            "the vehicle left GUIDED (a pilot or a failsafe): the re-plan stopped",
-                        ));
-                    }
-                    ReplanStop::Step(failed.error)
-                }
-                Err(e) => ReplanStop::Link(e),
-            };
+                ReplanStop::Step(failed.error)
+            }
+            Err(e) => ReplanStop::Link(e),
+        };
         // The attempt stays in the record, whatever it had confirmed.
         steps.truncate(base);
         if retry_after(link, vehicle, attempt, started, &error, steps, observe)
@@ -649,6 +733,7 @@ async fn retry_after(
 async fn resumed(
     link: &mut Link,
     vehicle: &Vehicle,
+    autopilot: Autopilot,
     fix: &Fix,
     c: &CommitPoint,
 ) -> Result<String, ReplanStop> {
@@ -662,14 +747,16 @@ async fn resumed(
         if h.system_id != u32::from(peers.target_system) {
             continue;
         }
+        // In our seqs (PX4 counts from ours less one).
+        let ours = |seq: u16| seq + autopilot.seq_offset();
         match msg {
-            MavMessage::MISSION_CURRENT(m) if m.seq > 1 => {
+            MavMessage::MISSION_CURRENT(m) if ours(m.seq) > 1 => {
                 return Ok(format!(
                     "the vehicle flies item {} (past the commit point)",
-                    m.seq
+                    ours(m.seq)
                 ))
             }
-            MavMessage::MISSION_ITEM_REACHED(r) if r.seq == 1 => {
+            MavMessage::MISSION_ITEM_REACHED(r) if ours(r.seq) == 1 => {
                 return Ok("the commit point (item 1) reached in AUTO".into())
             }
             _ => {}

@@ -4,8 +4,9 @@
 //! ArduPilot re-sends its last position with a fresh timestamp when it has lost its navigation,
 //! so a position alone proves nothing: `Snapshot::fix` wants a recent GLOBAL_POSITION_INT
 //! stream (two reports at most `MAX_POSITION_GAP` apart, the last at most `MAX_POSITION_AGE`
-//! old), an EKF_STATUS_REPORT with attitude, horizontal velocity and absolute horizontal position
-//! and not in constant-position mode, and a GPS_RAW_INT with a 3-D fix or better.
+//! old), an EKF_STATUS_REPORT (PX4: ESTIMATOR_STATUS, the same flags) with attitude, horizontal
+//! velocity and absolute horizontal position and not in constant-position mode, and a GPS_RAW_INT
+//! with a 3-D fix or better.
 
 use std::time::{Duration, Instant};
 
@@ -81,6 +82,10 @@ impl Snapshot {
             MavMessage::HEARTBEAT(hb) => self.flight = Some(FlightState::from_heartbeat(hb)),
             MavMessage::MISSION_CURRENT(c) => self.current = Some((c.seq, c.mission_state)),
             MavMessage::EKF_STATUS_REPORT(e) => self.ekf = Some(e.flags),
+            // PX4's estimator report: the same flags, bit for bit.
+            MavMessage::ESTIMATOR_STATUS(e) => {
+                self.ekf = Some(EkfStatusFlags::from_bits_truncate(e.flags.bits()))
+            }
             MavMessage::GPS_RAW_INT(g) => self.gps = Some(g.fix_type),
             MavMessage::GLOBAL_POSITION_INT(p) => {
                 let r = Report {
@@ -137,7 +142,12 @@ impl Snapshot {
             | EkfStatusFlags::EKF_VELOCITY_HORIZ
             | EkfStatusFlags::EKF_POS_HORIZ_ABS;
         match self.ekf {
-            None => return no("no EKF_STATUS_REPORT: whether the position is real cannot be told"),
+            None => {
+                return no(
+                    "no EKF_STATUS_REPORT or ESTIMATOR_STATUS: whether the position is real \
+                     cannot be told",
+                )
+            }
             Some(f) if !f.contains(need) || f.contains(EkfStatusFlags::EKF_CONST_POS_MODE) => {
                 return Err(NoFix(format!(
                     "the EKF does not report a usable position (flags {:#x})",

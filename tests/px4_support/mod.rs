@@ -193,3 +193,29 @@ pub fn download(from: &str, dir: &Path, name: &str) -> String {
     ]);
     std::fs::read_to_string(&path).expect("the downloaded file")
 }
+
+/// Where PX4 SIH starts: at the mission's home, on a ground at home's elevation or, for a
+/// mission that flies lower than its home (`trap-30x30` descends a valley 70 m below its start),
+/// at the lowest ground under its items less half a metre. SIH's world is flat at its home's
+/// altitude: a mission below it would meet SIH's ground in the air over our valley ("Landing
+/// detected" 111 m before a waypoint 17 m below home, measured).
+pub fn sih_home(planned: &crate::sitl_support::mission::Planned) -> (f64, f64, f64) {
+    let (lat, lon, home_m) = planned.home();
+    let lowest_m = planned
+        .items
+        .iter()
+        .filter(|i| i.lat_deg != 0.0 || i.lon_deg != 0.0)
+        .filter_map(|i| {
+            planned.grid.cell_of(antplan::geo::LatLon {
+                lat_deg: i.lat_deg,
+                lon_deg: i.lon_deg,
+            })
+        })
+        .map(|c| planned.grid.height_m(c))
+        .fold(home_m, f64::min);
+    if lowest_m < home_m {
+        (lat, lon, lowest_m - 0.5)
+    } else {
+        (lat, lon, home_m)
+    }
+}

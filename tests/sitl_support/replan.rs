@@ -3,7 +3,7 @@
 
 use antplan::geo::LatLon;
 use antplan::mission::replan::commit::closest_zone;
-use antplan::mission::NoFlyZone;
+use antplan::mission::{MissionItem, NoFlyZone};
 
 use super::flight::{Recorder, AUTO, GUIDED};
 use super::track::{dist_to_segment, enu};
@@ -22,6 +22,16 @@ pub const FOLLOW_TOLERANCE_M: f64 = 6.0;
 /// first): it never heads back to an old item or home. Returns the largest distance (metres) and
 /// the item flown there.
 pub fn assert_track_follows(rec: &Recorder, from: LatLon, new_path: &[LatLon]) -> (f64, u16) {
+    assert_track_follows_within(rec, from, new_path, FOLLOW_TOLERANCE_M)
+}
+
+/// [`assert_track_follows`] within `tolerance_m` (PX4 follows corners its own way).
+pub fn assert_track_follows_within(
+    rec: &Recorder,
+    from: LatLon,
+    new_path: &[LatLon],
+    tolerance_m: f64,
+) -> (f64, u16) {
     let way: Vec<(f64, f64)> = std::iter::once(from)
         .chain(new_path.iter().copied())
         .map(|p| enu(from, p.lat_deg, p.lon_deg))
@@ -31,7 +41,7 @@ pub fn assert_track_follows(rec: &Recorder, from: LatLon, new_path: &[LatLon]) -
         .iter()
         .position(|s| {
             let (x, y) = enu(from, s.lat_deg, s.lon_deg);
-            x.hypot(y) < FOLLOW_TOLERANCE_M
+            x.hypot(y) < tolerance_m
         })
         .expect("the vehicle was never near where the re-plan found it");
     let mut worst = (0.0_f64, 0);
@@ -42,7 +52,7 @@ pub fn assert_track_follows(rec: &Recorder, from: LatLon, new_path: &[LatLon]) -
             .map(|w| dist_to_segment(p, w[0], w[1]))
             .fold(f64::INFINITY, f64::min);
         assert!(
-            d <= FOLLOW_TOLERANCE_M,
+            d <= tolerance_m,
             "at {} ms (item {}) the track was {d:.2} m from the way through C",
             s.time_boot_ms,
             s.current_seq
@@ -109,4 +119,36 @@ pub fn assert_new_items_in_order(rec: &Recorder, n: usize) {
 /// only after the readback).
 pub fn assert_one_hold_in_guided(rec: &Recorder) {
     assert_eq!(rec.modes, [GUIDED, AUTO, GUIDED, AUTO], "modes while armed");
+}
+
+/// A square zone of `half_deg` at `t` along the leg from item `a` to item `b`.
+pub fn zone_on(items: &[MissionItem], a: usize, b: usize, t: f64, half_deg: f64) -> NoFlyZone {
+    let (p, q) = (&items[a], &items[b]);
+    let (clat, clon) = (
+        p.lat_deg + t * (q.lat_deg - p.lat_deg),
+        p.lon_deg + t * (q.lon_deg - p.lon_deg),
+    );
+    NoFlyZone {
+        name: Some("fire".into()),
+        polygon: [(-1.0, -1.0), (-1.0, 1.0), (1.0, 1.0), (1.0, -1.0)]
+            .iter()
+            .map(|(dlat, dlon)| LatLon {
+                lat_deg: clat + dlat * half_deg,
+                lon_deg: clon + dlon * half_deg,
+            })
+            .collect(),
+    }
+}
+
+/// The positions of the items after home, those without one (a take-off at 0, 0) left out.
+pub fn positions(items: &[MissionItem]) -> Vec<LatLon> {
+    items
+        .iter()
+        .skip(1)
+        .filter(|i| i.lat_deg != 0.0)
+        .map(|i| LatLon {
+            lat_deg: i.lat_deg,
+            lon_deg: i.lon_deg,
+        })
+        .collect()
 }
