@@ -260,7 +260,10 @@ async fn upload_fence_live(link: &mut Link, vehicle: &Vehicle, planned: &Planned
         refusals.is_empty(),
         "{name}: PX4 would refuse the fence: {refusals:?}"
     );
-    let fence = FenceToUpload::for_mission(Some(&plan), planned.file.max_altitude_m, 0.0).unwrap();
+    // Home's ground: FENCE_ALT_MAX's reference (ArduPilot's; PX4 takes the fence as it is).
+    let home_ground_m = planned.home().2;
+    let fence = FenceToUpload::for_mission(Some(&plan), planned.file.max_altitude_m, home_ground_m)
+        .unwrap();
     let report = fence_upload::upload_fence_and_rally(
         link,
         vehicle,

@@ -33,13 +33,6 @@ const MARGIN_M: f64 = 3.0;
 /// mode in bits 24-31.
 const PX4_AUTO_MISSION: u32 = (4 << 16) | (4 << 24);
 const PX4_HOLD: u32 = (4 << 16) | (3 << 24);
-/// How far PX4's track may stray from the way through C (`assert_track_follows_within`). Measured
-/// 5.98, 9.59 and 9.71 m, each on the leg after the new path's 45° turn 30 m past the zone (every
-/// new waypoint itself reached within 0.5-2.2 m), against 2.8 m for ArduCopter: PX4 swings wide
-/// there, not yet explained. The bound says the vehicle flies the new path, not back to an old
-/// item (tens of metres off it); the safety bound is the zone's margin
-/// (`assert_track_outside`).
-const PX4_FOLLOW_TOLERANCE_M: f64 = 15.0;
 /// PX4's onboard (API) link of instance N sends to UDP 14540 + N (`px4-rc.mavlink`).
 const API_PORT: u16 = 14540;
 
@@ -203,11 +196,11 @@ async fn a_zone_declared_mid_flight_is_flown_around_on_px4_holding_in_hold() {
         "the old path did not cross the zone"
     );
     sitl_support::replan::assert_track_outside(&rec, &zone, MARGIN_M);
-    let worst = sitl_support::replan::assert_track_follows_within(
+    let worst = sitl_support::replan::assert_track_follows_in(
         &rec,
-        report.fix.position,
+        (PX4_AUTO_MISSION, PX4_HOLD),
         &positions(&new_items)[..],
-        PX4_FOLLOW_TOLERANCE_M,
+        sitl_support::replan::FOLLOW_TOLERANCE_M,
     );
     eprintln!(
         "the track kept within {:.2} m of the way through C (at PX4's item {})",

@@ -304,7 +304,7 @@ async fn a_zone_declared_through_the_api_mid_flight_is_flown_around_on_sitl() {
             lon_deg: i["lon_deg"].as_f64().unwrap(),
         })
         .collect();
-    let worst = sitl_support::replan::assert_track_follows(&gcs.rec, new_path[0], &new_path);
+    let worst = sitl_support::replan::assert_track_follows(&gcs.rec, &new_path);
     sitl_support::replan::assert_new_items_in_order(&gcs.rec, n);
     sitl_support::replan::assert_one_hold_in_guided(&gcs.rec);
     eprintln!(

@@ -298,11 +298,7 @@ fn assert_flown_around(f: &Flown, report: &ReplanReport) {
         "the old path did not cross the zone"
     );
     sitl_support::replan::assert_track_outside(rec, zone, MARGIN_M);
-    let worst = sitl_support::replan::assert_track_follows(
-        rec,
-        report.fix.position,
-        &positions(new_items)[..],
-    );
+    let worst = sitl_support::replan::assert_track_follows(rec, &positions(new_items)[..]);
     eprintln!(
         "the track kept within {:.2} m of the way through C (at item {})",
         worst.0, worst.1

@@ -1,8 +1,8 @@
 //! In-flight re-plans in the daemon: `POST /vehicles/{name}/replan` makes a job of its own
 //! ([`submit_replan`]), which the vehicle's task runs on its link ([`run_on_link`]) from the last
 //! mission this daemon verified on that vehicle ([`FlownMission`]): the sequence of
-//! `crate::link::replan` (fresh fix, the vehicle still holds that mission, commit point, GUIDED,
-//! plan from C, upload and readback in GUIDED, AUTO, resumed). Every step goes into the job record
+//! `crate::link::replan` (fresh fix, the vehicle still holds that mission, commit point, GUIDED
+//! (PX4: Hold), plan from C, upload and readback in GUIDED (Hold), AUTO (AUTO.MISSION), resumed). Every step goes into the job record
 //! as it is done, and the new plan (its summary and its map: the new zones as obstacles, the path
 //! from C) as soon as it is made; once verified, the new mission is the one the next re-plan
 //! starts from.

@@ -9,7 +9,10 @@
 //! HEARTBEAT in it; then the target goes as SET_POSITION_TARGET_GLOBAL_INT (absolute altitude),
 //! twice, since MAVLink acknowledges no position target. Should both be lost, ArduCopter's
 //! GUIDED holds at its stopping point, which lies on the same leg before the target: the way
-//! checked for the target holds for it too.
+//! checked for the target holds for it too. Should the vehicle have flown past the target while
+//! the mode change was confirmed (commands lost on a lossy link), the target is not sent
+//! ([`still_ahead`]): it would fly the vehicle back over a line nobody checked; the vehicle holds
+//! at its stopping point instead, and the re-plan starts from there.
 
 use std::collections::VecDeque;
 use std::time::Instant;
@@ -40,6 +43,32 @@ pub(crate) enum Target {
     Brake,
 }
 
+/// Below this speed (m/s) a vehicle hovers: a target ahead of it on its leg is ahead whatever its
+/// drift.
+const HOVER_M_S: f64 = 0.5;
+
+/// Whether `c` still lies ahead of a vehicle at `at` moving at `velocity_ne` (north, east, m/s):
+/// in front of the line across its motion through it. A hovering vehicle (under [`HOVER_M_S`])
+/// has everything ahead.
+pub(crate) fn still_ahead(at: LatLon, velocity_ne: (f64, f64), c: LatLon) -> bool {
+    let (north, east) = velocity_ne;
+    if north.hypot(east) < HOVER_M_S {
+        return true;
+    }
+    let d = crate::mission::fence::geometry::Projection::new(at).xy(c);
+    d.x * east + d.y * north > 0.0
+}
+
+/// A commit step confirmed.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct Committed {
+    /// The step, with what confirmed it.
+    pub(crate) step: StepRecord,
+    /// The vehicle had flown past the target when the mode was confirmed: no target was sent,
+    /// it holds at its stopping point (ArduCopter's GUIDED).
+    pub(crate) passed: bool,
+}
+
 /// Goes to a commit point, or brakes (see the module documentation).
 #[derive(Debug)]
 pub(crate) struct GoTo {
@@ -52,7 +81,9 @@ pub(crate) struct GoTo {
     acked: bool,
     started: Instant,
     outbox: VecDeque<MavMessage>,
-    outcome: Option<Result<StepRecord, InFlightError>>,
+    /// The autopilot's last GLOBAL_POSITION_INT: position and (north, east) velocity, m/s.
+    last_position: Option<(LatLon, (f64, f64))>,
+    outcome: Option<Result<Committed, InFlightError>>,
 }
 
 impl GoTo {
@@ -74,6 +105,7 @@ impl GoTo {
             acked: false,
             started: now,
             outbox: VecDeque::new(),
+            last_position: None,
             outcome: None,
         };
         m.send_command(0);
@@ -126,7 +158,7 @@ impl GoTo {
         self.outbox.push_back(msg);
     }
 
-    fn finish(&mut self, r: Result<StepRecord, InFlightError>) {
+    fn finish(&mut self, r: Result<Committed, InFlightError>) {
         if self.outcome.is_none() {
             self.outcome = Some(r);
         }
@@ -147,12 +179,27 @@ impl GoTo {
             return;
         }
         let took_s = now.saturating_duration_since(self.started).as_secs_f64();
+        let mut passed = false;
         let note = match self.target {
             Target::Point(p, alt) if self.repositions().is_some() => format!(
                 "DO_REPOSITION to ({:.7}, {:.7}) at {alt:.1} m AMSL acknowledged, Hold reported by \
                  HEARTBEAT",
                 p.lat_deg, p.lon_deg
             ),
+            Target::Point(p, _)
+                if self
+                    .last_position
+                    .is_some_and(|(at, v)| !still_ahead(at, v, p)) =>
+            {
+                passed = true;
+                format!(
+                    "GUIDED acknowledged and reported by HEARTBEAT {took_s:.2} s after it was \
+                     asked for, when the vehicle had flown past the commit point ({:.7}, {:.7}): \
+                     no position target sent (it would fly back over a line not checked); the \
+                     vehicle holds at its stopping point",
+                    p.lat_deg, p.lon_deg
+                )
+            }
             Target::Point(p, alt) => {
                 // Twice: a position target is never acknowledged.
                 for _ in 0..2 {
@@ -170,10 +217,13 @@ impl GoTo {
             ),
         };
         tracing::info!(step = %self.step(), took_s, %note, "in-flight step confirmed");
-        self.finish(Ok(StepRecord {
-            step: self.step(),
-            took_s,
-            note,
+        self.finish(Ok(Committed {
+            step: StepRecord {
+                step: self.step(),
+                took_s,
+                note,
+            },
+            passed,
         }));
     }
 }
@@ -220,10 +270,20 @@ pub fn position_target(peers: Peers, p: LatLon, alt_amsl_m: f64) -> MavMessage {
 }
 
 impl Machine for GoTo {
-    type Output = Result<StepRecord, InFlightError>;
+    type Output = Result<Committed, InFlightError>;
 
     fn handle(&mut self, input: Input<'_>, now: Instant) {
         match input {
+            Input::Message(from, MavMessage::GLOBAL_POSITION_INT(g))
+                if is_autopilot(&self.peers, from) =>
+            {
+                let at = LatLon {
+                    lat_deg: f64::from(g.lat) * 1e-7,
+                    lon_deg: f64::from(g.lon) * 1e-7,
+                };
+                let velocity = (f64::from(g.vx) / 100.0, f64::from(g.vy) / 100.0);
+                self.last_position = Some((at, velocity));
+            }
             Input::Message(from, MavMessage::HEARTBEAT(hb)) if is_autopilot(&self.peers, from) => {
                 self.on_heartbeat(FlightState::from_heartbeat(hb), now)
             }
@@ -380,7 +440,94 @@ mod tests {
             (471_000_000, 82_000_000, 512.5)
         );
         let done = m.poll_outcome().unwrap().unwrap().unwrap();
-        assert_eq!(done.step, Step::Commit);
+        assert_eq!(done.step.step, Step::Commit);
+        assert!(!done.passed);
+    }
+
+    fn position(at: LatLon, north_m_s: f64, east_m_s: f64) -> MavMessage {
+        MavMessage::GLOBAL_POSITION_INT(
+            mavlink::dialects::ardupilotmega::GLOBAL_POSITION_INT_DATA {
+                lat: (at.lat_deg * 1e7).round() as i32,
+                lon: (at.lon_deg * 1e7).round() as i32,
+                vx: (north_m_s * 100.0) as i16,
+                vy: (east_m_s * 100.0) as i16,
+                ..Default::default()
+            },
+        )
+    }
+
+    /// `m` metres north of C.
+    fn north_of_c(m: f64) -> LatLon {
+        LatLon {
+            lat_deg: C.lat_deg + m / 111_200.0,
+            lon_deg: C.lon_deg,
+        }
+    }
+
+    #[test]
+    fn a_commit_point_is_ahead_until_the_vehicle_reaches_it() {
+        // Flying south at 8 m/s: C ahead while north of it, behind once past.
+        assert!(still_ahead(north_of_c(0.1), (-8.0, 0.0), C));
+        assert!(!still_ahead(north_of_c(-0.1), (-8.0, 0.0), C));
+        // Flying north from the same place: behind.
+        assert!(!still_ahead(north_of_c(0.1), (8.0, 0.0), C));
+        // Abeam (east of it, flying south): not ahead.
+        let abeam = LatLon {
+            lat_deg: C.lat_deg,
+            lon_deg: C.lon_deg + 1e-4,
+        };
+        assert!(!still_ahead(abeam, (-8.0, 0.0), C));
+        // Hovering: ahead, just under the hover speed; judged by the motion at it.
+        assert!(still_ahead(north_of_c(-3.0), (0.49, 0.0), C));
+        assert!(!still_ahead(north_of_c(-3.0), (-0.5, 0.0), C));
+    }
+
+    #[test]
+    fn guided_confirmed_after_the_vehicle_passed_c_sends_no_target() {
+        let t0 = Instant::now();
+        let mut m = GoTo::new(
+            peers(),
+            AC,
+            InFlightConfig::default(),
+            Target::Point(C, 512.5),
+            t0,
+        );
+        drain(&mut m);
+        // Flying south, 2 m past C when GUIDED takes effect.
+        m.handle(
+            Input::Message(&vehicle(), &position(north_of_c(-2.0), -8.0, 0.0)),
+            t0,
+        );
+        m.handle(
+            Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_ACCEPTED)),
+            t0,
+        );
+        m.handle(Input::Message(&vehicle(), &hb(COPTER_GUIDED)), t0);
+        assert!(drain(&mut m).is_empty(), "no position target");
+        let done = m.poll_outcome().unwrap().unwrap().unwrap();
+        assert!(done.passed, "{}", done.step.note);
+        assert!(done.step.note.contains("flown past"), "{}", done.step.note);
+
+        // 2 m before it: the target goes.
+        let mut m = GoTo::new(
+            peers(),
+            AC,
+            InFlightConfig::default(),
+            Target::Point(C, 512.5),
+            t0,
+        );
+        drain(&mut m);
+        m.handle(
+            Input::Message(&vehicle(), &position(north_of_c(2.0), -8.0, 0.0)),
+            t0,
+        );
+        m.handle(
+            Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_ACCEPTED)),
+            t0,
+        );
+        m.handle(Input::Message(&vehicle(), &hb(COPTER_GUIDED)), t0);
+        assert_eq!(drain(&mut m).len(), 2);
+        assert!(!m.poll_outcome().unwrap().unwrap().unwrap().passed);
     }
 
     #[test]
@@ -423,8 +570,12 @@ mod tests {
         m.handle(Input::Message(&vehicle(), &px4_hb(px4.hold())), t0);
         assert!(drain(&mut m).is_empty(), "no position target for PX4");
         let done = m.poll_outcome().unwrap().unwrap().unwrap();
-        assert_eq!(done.step, Step::Commit);
-        assert!(done.note.contains("DO_REPOSITION"), "{}", done.note);
+        assert_eq!(done.step.step, Step::Commit);
+        assert!(
+            done.step.note.contains("DO_REPOSITION"),
+            "{}",
+            done.step.note
+        );
 
         let mut m = GoTo::new(peers(), px4, InFlightConfig::default(), Target::Brake, t0);
         let sent = drain(&mut m);

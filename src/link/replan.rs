@@ -10,7 +10,9 @@
 //!    the mission the re-plan starts from (downloaded and compared: someone else may have changed
 //!    it);
 //! 2. **commit** ([`crate::mission::replan::commit`]): C the stopping distance ahead on the leg and
-//!    the way to it clear of the new zones, then GUIDED to C (`GoTo`); a zone inside the
+//!    the way to it clear of the new zones, then GUIDED to C (`GoTo`; a vehicle that flew past C
+//!    before GUIDED took effect, as on a lossy link, is not sent back: it holds at its stopping
+//!    point, and once it has stopped that is C, its way checked as C's); a zone inside the
 //!    stopping distance: BRAKE where it is, and stop there; no room left on the leg: wait for the
 //!    next leg (bounded);
 //! 3. **plan**: the caller's planner from C (pure, [`crate::mission::replan::replan`]);
@@ -28,7 +30,7 @@ use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega::{MavCmd, MavMessage, COMMAND_LONG_DATA};
 
-use super::commit::{GoTo, Target};
+use super::commit::{Committed, GoTo, Target};
 use super::error::LinkError;
 use super::fence_upload::{upload_fence_and_rally, FenceToUpload, FenceUploadError};
 use super::inflight::{Hold, InFlightConfig, InFlightError, Step, StepRecord};
@@ -175,16 +177,19 @@ impl std::error::Error for ReplanFailure {}
 
 /// Asks for GLOBAL_POSITION_INT at 10 Hz and the navigation health at 2 Hz: EKF_STATUS_REPORT
 /// (ArduPilot) or ESTIMATOR_STATUS (PX4), GPS_RAW_INT, MISSION_CURRENT (either answers
-/// SET_MESSAGE_INTERVAL for any message it streams; the ACK is not waited for, and the one of
-/// the other autopilot's message is a refusal).
+/// SET_MESSAGE_INTERVAL for any message it streams; the ACK is not waited for).
 async fn ask_streams(link: &Link, vehicle: &Vehicle) -> Result<(), LinkError> {
     let peers = link.peers(vehicle);
+    // ArduPilot says "No ap_message for mavlink id (230)" to the pilot for PX4's message.
+    let health = match Autopilot::of(&vehicle.flight) {
+        Some(Autopilot::Px4) => 230.0,
+        _ => 193.0,
+    };
     for (id, interval_us) in [
         (33.0, 100_000.0),
         (42.0, 500_000.0),
-        (193.0, 500_000.0),
+        (health, 500_000.0),
         (24.0, 500_000.0),
-        (230.0, 500_000.0),
     ] {
         link.send(&MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
             target_system: peers.target_system,
@@ -375,16 +380,24 @@ pub async fn replan_in_flight(
             return Err(fail(stopped, &steps));
         }
     };
+    let committed = go_to_commit(link, vehicle, autopilot, opts, &c)
+        .await
+        .map_err(|e| fail(e, &steps))?;
+    let passed = committed.passed;
+    steps.push(committed.step);
+    observe(&steps);
+    // Past C when the hold took effect: the new mission starts where the vehicle stopped.
+    let (fix, c) = if passed {
+        stopped_point(link, vehicle, autopilot, inputs, &c)
+            .await
+            .map_err(|e| fail((e, AT_C), &steps))?
+    } else {
+        (fix, c)
+    };
     let here = VehicleAt {
         position: fix.position,
         alt_amsl_m: fix.alt_amsl_m,
     };
-    steps.push(
-        go_to_commit(link, vehicle, autopilot, opts, &c)
-            .await
-            .map_err(|e| fail(e, &steps))?,
-    );
-    observe(&steps);
 
     let t = Instant::now();
     let new = plan(here, &c).map_err(|e| fail((ReplanStop::Plan(e), AT_C), &steps))?;
@@ -556,6 +569,68 @@ async fn choose_commit(
     }
 }
 
+/// How long a vehicle that flew past C is waited for to stop at its stopping point.
+const STOP_WAIT: Duration = Duration::from_secs(30);
+/// Slower than this (m/s) the vehicle holds where it is.
+const STOPPED_M_S: f64 = 0.5;
+
+/// The commit point a vehicle that flew past C holds at (`passed`): once it has stopped (bounded
+/// by [`STOP_WAIT`]), where it is, on the leg it then flies, the way to it checked as C's is.
+async fn stopped_point(
+    link: &mut Link,
+    vehicle: &Vehicle,
+    autopilot: Autopilot,
+    inputs: &ReplanInputs<'_>,
+    c: &CommitPoint,
+) -> Result<(Fix, CommitPoint), ReplanStop> {
+    let peers = link.peers(vehicle);
+    let offset = autopilot.seq_offset();
+    let mut snap = Snapshot::default();
+    let deadline = Instant::now() + STOP_WAIT;
+    let mut why = "nothing heard from the vehicle".to_string();
+    while let Some((header, msg)) = link.recv_until(deadline).await.map_err(ReplanStop::Link)? {
+        snap.observe(&peers, &header, &msg, Instant::now());
+        match snap.fix_held(Instant::now()) {
+            Ok(fix) if fix.speed_m_s < STOPPED_M_S => {
+                let mut fix = fix;
+                fix.current += offset;
+                let leg = current_leg(inputs.grid, inputs.expected, fix.current)
+                    .map_err(ReplanStop::Plan)?;
+                let stopped = CommitPoint {
+                    position: fix.position,
+                    alt_amsl_m: fix.alt_amsl_m,
+                    ahead_m: 0.0,
+                    stopping_m: c.stopping_m,
+                    to_seq: leg.to_seq,
+                };
+                let here = VehicleAt {
+                    position: fix.position,
+                    alt_amsl_m: fix.alt_amsl_m,
+                };
+                let Some(home) = inputs.expected.first() else {
+                    return Ok((fix, stopped));
+                };
+                let stopped = way_to_commit(
+                    inputs.grid,
+                    home,
+                    here,
+                    &stopped,
+                    inputs.clearance_m,
+                    inputs.ceiling_m,
+                )
+                .map_err(ReplanStop::Plan)?;
+                return Ok((fix, stopped));
+            }
+            Ok(fix) => why = format!("still moving at {:.1} m/s", fix.speed_m_s),
+            Err(e) => why = e.0,
+        }
+    }
+    Err(ReplanStop::Precondition(format!(
+        "the vehicle flew past the commit point and was not seen stopped within {} s: {why}",
+        STOP_WAIT.as_secs()
+    )))
+}
+
 /// The in-flight step machine's settings for a re-plan.
 fn in_flight_config(opts: &UploadOptions) -> InFlightConfig {
     InFlightConfig {
@@ -579,7 +654,7 @@ async fn brake(
         Instant::now(),
     );
     match link.run(go, &mut |_| {}).await {
-        Ok(Ok(step)) => Some(step),
+        Ok(Ok(done)) => Some(done.step),
         _ => None,
     }
 }
@@ -591,7 +666,7 @@ async fn go_to_commit(
     autopilot: Autopilot,
     opts: &UploadOptions,
     c: &CommitPoint,
-) -> Result<StepRecord, Stopped> {
+) -> Result<Committed, Stopped> {
     let target = Target::Point(c.position, c.alt_amsl_m);
     let go = GoTo::new(
         link.peers(vehicle),
@@ -601,7 +676,7 @@ async fn go_to_commit(
         Instant::now(),
     );
     match link.run(go, &mut |_| {}).await {
-        Ok(Ok(step)) => Ok(step),
+        Ok(Ok(done)) => Ok(done),
         Ok(Err(e)) => Err((
             ReplanStop::Step(e),
             "the vehicle may be in GUIDED, holding at its stopping point on the leg, or still in \

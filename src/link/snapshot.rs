@@ -106,6 +106,16 @@ impl Snapshot {
 
     /// The fix, or why there is none (see the module documentation). `now` is the caller's clock.
     pub(crate) fn fix(&self, now: Instant) -> Result<Fix, NoFix> {
+        self.fix_of(now, true)
+    }
+
+    /// [`Snapshot::fix`] of a vehicle held off its mission (ArduCopter in GUIDED reports its
+    /// stopped mission as not started): everything but the mission running.
+    pub(crate) fn fix_held(&self, now: Instant) -> Result<Fix, NoFix> {
+        self.fix_of(now, false)
+    }
+
+    fn fix_of(&self, now: Instant, mission_running: bool) -> Result<Fix, NoFix> {
         let no = |s: &str| Err(NoFix(s.to_string()));
         let Some(flight) = self.flight else {
             return no("no HEARTBEAT from the vehicle");
@@ -113,10 +123,12 @@ impl Snapshot {
         let Some((current, state)) = self.current else {
             return no("no MISSION_CURRENT: which item the vehicle flies is unknown");
         };
-        if matches!(
-            state,
-            MissionState::MISSION_STATE_COMPLETE | MissionState::MISSION_STATE_NOT_STARTED
-        ) {
+        if mission_running
+            && matches!(
+                state,
+                MissionState::MISSION_STATE_COMPLETE | MissionState::MISSION_STATE_NOT_STARTED
+            )
+        {
             return Err(NoFix(format!(
                 "the mission is not running (MISSION_CURRENT says {state:?})"
             )));
@@ -262,6 +274,39 @@ mod tests {
             .fix(t0 + MAX_POSITION_GAP + MAX_POSITION_AGE + Duration::from_millis(1))
             .unwrap_err();
         assert!(e.0.contains("old"), "{e}");
+    }
+
+    #[test]
+    fn a_stopped_mission_is_no_fix_in_flight_but_a_fix_of_a_held_vehicle() {
+        let t0 = Instant::now();
+        let mut s = good(t0);
+        s.observe(
+            &peers(),
+            &from(),
+            &MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+                seq: 4,
+                mission_state: MissionState::MISSION_STATE_NOT_STARTED,
+                ..Default::default()
+            }),
+            t0,
+        );
+        let now = t0 + MAX_POSITION_GAP;
+        assert!(s.fix(now).unwrap_err().0.contains("not running"));
+        assert_eq!(s.fix_held(now).unwrap().current, 4);
+        // ESTIMATOR_STATUS (PX4) stands for EKF_STATUS_REPORT: a bad one is no fix either.
+        s.observe(
+            &peers(),
+            &from(),
+            &MavMessage::ESTIMATOR_STATUS(
+                mavlink::dialects::ardupilotmega::ESTIMATOR_STATUS_DATA {
+                    flags:
+                        mavlink::dialects::ardupilotmega::EstimatorStatusFlags::ESTIMATOR_ATTITUDE,
+                    ..Default::default()
+                },
+            ),
+            t0,
+        );
+        assert!(s.fix_held(now).unwrap_err().0.contains("EKF"));
     }
 
     #[test]

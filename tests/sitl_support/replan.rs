@@ -17,36 +17,59 @@ use super::track::{dist_to_segment, enu};
 /// [`assert_track_outside`]'s (every position outside the zone by the margin), not this one.
 pub const FOLLOW_TOLERANCE_M: f64 = 6.0;
 
-/// From the moment of the fix (`from`, the vehicle's position when C was chosen) to the landing,
-/// every recorded position is within [`FOLLOW_TOLERANCE_M`] of the way `from` → `new_path` (C
-/// first): it never heads back to an old item or home. Returns the largest distance (metres) and
-/// the item flown there.
-pub fn assert_track_follows(rec: &Recorder, from: LatLon, new_path: &[LatLon]) -> (f64, u16) {
-    assert_track_follows_within(rec, from, new_path, FOLLOW_TOLERANCE_M)
+/// From the moment the vehicle holds for the re-plan (its first position in GUIDED after AUTO) to
+/// the landing, every recorded position is within [`FOLLOW_TOLERANCE_M`] of the way from there
+/// through `new_path` (C first): it never heads back to an old item or home. Returns the largest
+/// distance (metres) and the item flown there.
+pub fn assert_track_follows(rec: &Recorder, new_path: &[LatLon]) -> (f64, u16) {
+    assert_track_follows_in(rec, (AUTO, GUIDED), new_path, FOLLOW_TOLERANCE_M)
 }
 
-/// [`assert_track_follows`] within `tolerance_m` (PX4 follows corners its own way).
-pub fn assert_track_follows_within(
+/// [`assert_track_follows`] for an autopilot whose mission and hold modes are `modes` (custom
+/// modes: PX4's AUTO.MISSION and Hold), within `tolerance_m`. Until the hold the vehicle flies its
+/// old mission in its mission mode (a command lost on a lossy link holds it there longer): that
+/// stretch is the old plan's, not the re-plan's.
+pub fn assert_track_follows_in(
     rec: &Recorder,
-    from: LatLon,
+    modes: (u32, u32),
     new_path: &[LatLon],
     tolerance_m: f64,
 ) -> (f64, u16) {
-    let way: Vec<(f64, f64)> = std::iter::once(from)
-        .chain(new_path.iter().copied())
-        .map(|p| enu(from, p.lat_deg, p.lon_deg))
-        .collect();
+    let (mission, hold) = modes;
     let start = rec
         .samples
         .iter()
-        .position(|s| {
-            let (x, y) = enu(from, s.lat_deg, s.lon_deg);
-            x.hypot(y) < tolerance_m
+        .position(|s| s.mode == mission)
+        .and_then(|m| {
+            rec.samples[m..]
+                .iter()
+                .position(|s| s.mode == hold)
+                .map(|h| m + h)
         })
-        .expect("the vehicle was never near where the re-plan found it");
+        .unwrap_or_else(|| panic!("no hold after the mission mode: modes {:?}", rec.modes));
+    let held_at = LatLon {
+        lat_deg: rec.samples[start].lat_deg,
+        lon_deg: rec.samples[start].lon_deg,
+    };
+    let way: Vec<(f64, f64)> = std::iter::once(held_at)
+        .chain(new_path.iter().copied())
+        .map(|p| enu(held_at, p.lat_deg, p.lon_deg))
+        .collect();
+    // For a look at a failure: the samples, east/north of the hold, with the way.
+    if let Ok(path) = std::env::var("ANTPLAN_DUMP_TRACK") {
+        let mut out = format!("start {start} way {way:?}\nt_ms,x_m,y_m,seq,mode\n");
+        for s in &rec.samples {
+            let (x, y) = enu(held_at, s.lat_deg, s.lon_deg);
+            out.push_str(&format!(
+                "{},{x:.2},{y:.2},{},{}\n",
+                s.time_boot_ms, s.current_seq, s.mode
+            ));
+        }
+        std::fs::write(path, out).unwrap();
+    }
     let mut worst = (0.0_f64, 0);
     for s in &rec.samples[start..] {
-        let p = enu(from, s.lat_deg, s.lon_deg);
+        let p = enu(held_at, s.lat_deg, s.lon_deg);
         let d = way
             .windows(2)
             .map(|w| dist_to_segment(p, w[0], w[1]))
