@@ -11,6 +11,7 @@ mod sitl_support;
 mod px4_daemon;
 mod px4_fence;
 mod px4_fly;
+mod px4_inflight;
 mod px4_missions;
 mod px4_replan;
 mod px4_sim_diff;

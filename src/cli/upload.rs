@@ -78,9 +78,10 @@ pub struct UploadArgs {
     /// Minimum clearance in metres for --terrain.
     #[arg(long, value_name = "M", default_value_t = super::check::DEFAULT_CLEARANCE_M, requires = "terrain")]
     pub clearance: f64,
-    /// Replace the mission of an armed vehicle: an ArduCopter in AUTO is switched to GUIDED (it
-    /// holds), the mission uploaded, read back, its first item after the take-off made current,
-    /// then AUTO; no item is ever written in AUTO. Refused for PX4 and other vehicles in AUTO.
+    /// Replace the mission of an armed vehicle: an ArduCopter in AUTO is switched to GUIDED (a
+    /// PX4 in AUTO.MISSION to Hold; it holds), the mission uploaded, read back, its first item
+    /// after the take-off made current, then AUTO (AUTO.MISSION); no item is ever written while
+    /// it flies its mission. Refused for other vehicles in AUTO.
     #[arg(long)]
     pub in_flight: bool,
     /// Send seq 0 (home): auto (to ArduPilot, not to PX4 and others), send, or strip.

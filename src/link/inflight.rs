@@ -20,8 +20,9 @@
 //! recorded with its time ([`StepRecord`]).
 //!
 //! PX4 runs the same sequence with its own modes (`super::modes`): Hold (AUTO.LOITER) where
-//! ArduCopter uses GUIDED, AUTO.MISSION for AUTO, the current item in PX4's seqs (ours less one:
-//! it has no home item). PX4 stores an upload double-buffered, so a cut
+//! ArduCopter uses GUIDED, AUTO.MISSION for AUTO, the current item by MISSION_SET_CURRENT in
+//! PX4's seqs (ours less one: it has no home item; PX4 answers DO_SET_MISSION_CURRENT with
+//! MAV_RESULT_FAILED). PX4 stores an upload double-buffered, so a cut
 //! transfer cannot mix missions; but in Mission mode it would fly the new mission from its old
 //! index, which is why it too holds while the mission changes.
 //!
@@ -47,6 +48,9 @@ use super::upload_verify::{RestartPolicy, Stage, UploadVerify, UploadVerifyOutco
 use super::verify::{CompareRules, Mismatch, VerifyReport};
 use crate::mission::{Command, MissionItem};
 
+/// MISSION_CURRENT's message id, and the interval it is asked for at (2 Hz), microseconds.
+const MISSION_CURRENT_ID: f32 = 42.0;
+const MISSION_CURRENT_INTERVAL_US: f32 = 500_000.0;
 /// The last navigation command number (MAV_CMD_NAV_LAST): below it, a command moves the vehicle.
 const NAV_LAST: u16 = 95;
 
@@ -368,6 +372,15 @@ impl InFlightReplace {
             outbox: VecDeque::new(),
             outcome: None,
         };
+        // The current-item step is confirmed by MISSION_CURRENT, which not every link streams
+        // unasked (PX4's onboard link does not): 2 Hz for the sequence (the ACK is not waited
+        // for).
+        m.command(
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            MISSION_CURRENT_ID,
+            MISSION_CURRENT_INTERVAL_US,
+            0,
+        );
         match hold {
             Hold::OffMission(autopilot) => {
                 m.state = State::Guided(m.pending(now));
@@ -445,7 +458,24 @@ impl InFlightReplace {
         }
     }
 
+    #[allow(deprecated)] // MISSION_SET_CURRENT: what PX4 takes (see below).
     fn send_set_current(&mut self, confirmation: u8) {
+        if self.is_px4() {
+            // PX4 (main of August 2026, measured on SIH) answers DO_SET_MISSION_CURRENT with
+            // MAV_RESULT_FAILED and sets its current item by MISSION_SET_CURRENT, answered by
+            // MISSION_CURRENT at once (no COMMAND_ACK): acknowledged once sent.
+            self.outbox.push_back(MavMessage::MISSION_SET_CURRENT(
+                mavlink::dialects::ardupilotmega::MISSION_SET_CURRENT_DATA {
+                    seq: self.first_item,
+                    target_system: self.peers.target_system,
+                    target_component: self.peers.target_component,
+                },
+            ));
+            if let State::SetCurrent(p, _) = &mut self.state {
+                p.acked = true;
+            }
+            return;
+        }
         // param2 0: no reset (jump counters kept); the item is set whatever the mission's state.
         self.command(
             MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT,
@@ -713,7 +743,8 @@ impl InFlightReplace {
             State::SetCurrent(p, _) if p.acked && p.confirmed => {
                 let note = if self.is_px4() {
                     format!(
-                        "item {} (PX4's seq {}) acknowledged and reported by MISSION_CURRENT",
+                        "item {} (PX4's seq {}) set by MISSION_SET_CURRENT and reported by \
+                         MISSION_CURRENT",
                         self.first_item + 1,
                         self.first_item
                     )
@@ -1358,8 +1389,9 @@ mod tests {
     }
 
     /// A PX4 in AUTO.MISSION, sans IO: the mission messages go to the simulated vehicle as PX4
-    /// (no home item); DO_SET_MODE and DO_SET_MISSION_CURRENT are answered here as PX4 answers
-    /// them (COMMAND_ACK, then a HEARTBEAT in the main/sub mode asked for, or MISSION_CURRENT).
+    /// (no home item); DO_SET_MODE, DO_SET_MISSION_CURRENT and MISSION_SET_CURRENT are answered
+    /// here as PX4 answers them (COMMAND_ACK, then a HEARTBEAT in the main/sub mode asked for;
+    /// MAV_RESULT_FAILED; MISSION_CURRENT at the item).
     #[test]
     fn px4_holds_in_hold_and_resumes_in_auto_mission_at_its_seq_for_our_first_item() {
         use crate::link::sim::Personality;
@@ -1430,13 +1462,25 @@ mod tests {
                     MavMessage::COMMAND_LONG(c)
                         if c.command == MavCmd::MAV_CMD_DO_SET_MISSION_CURRENT =>
                     {
+                        // As PX4 answers it.
+                        answers.push(MavMessage::COMMAND_ACK(
+                            mavlink::dialects::ardupilotmega::COMMAND_ACK_DATA {
+                                command: c.command,
+                                result: MavResult::MAV_RESULT_FAILED,
+                                target_system: peers().own_system,
+                                target_component: peers().own_component,
+                                ..Default::default()
+                            },
+                        ));
+                    }
+                    #[allow(deprecated)]
+                    MavMessage::MISSION_SET_CURRENT(c) => {
                         // Nothing is made current while PX4 still flies its mission.
                         assert_eq!(mode, px4.hold().custom_mode);
-                        current_asked.push(c.param1);
-                        answers.push(ack(c.command));
+                        current_asked.push(c.seq);
                         answers.push(MavMessage::MISSION_CURRENT(
                             mavlink::dialects::ardupilotmega::MISSION_CURRENT_DATA {
-                                seq: c.param1 as u16,
+                                seq: c.seq,
                                 ..Default::default()
                             },
                         ));
@@ -1480,11 +1524,13 @@ mod tests {
             ]
         );
         assert_eq!(modes_asked, [(4.0, 3.0), (4.0, 4.0)]);
-        assert_eq!(current_asked, [0.0]);
+        assert_eq!(current_asked, [0]);
         assert_eq!(done.first_item, 0);
         assert_eq!(v.store().len(), to_send.len());
         assert!(
-            done.steps[3].note.contains("item 1 (PX4's seq 0)"),
+            done.steps[3]
+                .note
+                .contains("item 1 (PX4's seq 0) set by MISSION_SET_CURRENT"),
             "{:?}",
             done.steps[3]
         );

@@ -8,12 +8,12 @@ use antplan::mission::{MissionItem, NoFlyZone};
 use super::flight::{Recorder, AUTO, GUIDED};
 use super::track::{dist_to_segment, enu};
 
-/// How far (horizontally) the track may stray from the way vehicle → C → new path: ArduCopter's
+/// How far (horizontally) the track may stray from the way hold → C → new path: ArduCopter's
 /// corner cut (WPNAV_RADIUS 2 m and its S-curves at 8 m/s) on the new path's short last legs.
-/// Issue 20 asked 3 m (the GUIDED strategy measured 1.2 m on SITL, the whole way 2.37-2.78 m);
-/// since the legs keep the slope rule (at most 1 m/s up or down) the turns after the zone measured
-/// 3.06, 3.35 and, under CI's load, 4.06 m through 10 % loss (cause not yet pinned down). An old
-/// item or home is tens of metres off the new path; the safety bound is
+/// Issue 20 asked 3 m. Measured from the hold: ArduCopter 1.5-3.9 m (the most at 10 % loss, where
+/// GUIDED's stopping point lies off the straight way to C), PX4 1.5-1.8 m. The larger figures once
+/// measured here (4.06-6.33 m, PX4 9.7 m) counted the approach along the old path before the
+/// hold. An old item or home is tens of metres off the new path; the safety bound is
 /// [`assert_track_outside`]'s (every position outside the zone by the margin), not this one.
 pub const FOLLOW_TOLERANCE_M: f64 = 6.0;
 
