@@ -31,7 +31,7 @@ use antplan::link::fence_upload::{self, FenceToUpload};
 use antplan::link::{ops, Link, TransferConfig, Vehicle};
 use antplan::mission::fence::{px4 as px4_fence, FencePlan};
 use antplan::mission::{Command, MissionItem};
-use mavlink::dialects::ardupilotmega::MavCmd;
+use px4_support::flight::PX4_AUTO_MISSION;
 use sitl_support::flight::{Gcs, Sample};
 use sitl_support::mission::{plan, Planned};
 use sitl_support::track;
@@ -40,10 +40,6 @@ use sitl_support::track;
 /// clock's pace (the bounds below are the clock's, so each flight has three times the simulated
 /// time they allow).
 const SPEEDUP: u32 = 3;
-
-/// PX4's custom_mode for AUTO.MISSION: main mode AUTO (4) in bits 16-23, sub mode MISSION (4) in
-/// bits 24-31.
-const PX4_AUTO_MISSION: u32 = (4 << 16) | (4 << 24);
 
 /// The PX4 parameters the flight depends on (printed with every flight).
 const LIMITS: [&str; 7] = [
@@ -125,15 +121,7 @@ async fn flies_to_its_end(name: &str) {
     upload_fence_live(&mut link, &vehicle, &planned, name).await;
 
     let mut gcs = Gcs::new(&mut link, vehicle);
-    gcs.request_streams().await;
-    gcs.arm().await;
-    gcs.accepted("mission start", MavCmd::MAV_CMD_MISSION_START, [0.0; 7])
-        .await;
-    gcs.wait_for("AUTO.MISSION", Duration::from_secs(10), |r| {
-        r.mode == PX4_AUTO_MISSION
-    })
-    .await;
-    let modes_from = gcs.rec.modes.len() - 1;
+    let modes_from = px4_support::flight::start_mission(&mut gcs).await;
     // Twice the estimate and a minute for take-off and landing: a missed item leaves PX4 flying
     // on along the leg (README, PX4), which this bounds.
     let wait = Duration::from_secs_f64(2.0 * planned.estimate_s + 60.0);

@@ -15,17 +15,13 @@ use std::time::Duration;
 
 use antplan::link::inflight::{Hold, Step};
 use antplan::link::modes::Autopilot;
-use antplan::link::{ops, Endpoint, Link, LinkConfig, VehicleSelect};
+use antplan::link::ops;
 use antplan::mission::Command;
-use mavlink::dialects::ardupilotmega::MavCmd;
+use px4_support::flight::{self as px4_flight, PX4_AUTO_MISSION, PX4_HOLD};
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
 
 const SPEEDUP: u32 = 3;
-const PX4_AUTO_MISSION: u32 = (4 << 16) | (4 << 24);
-const PX4_HOLD: u32 = (4 << 16) | (3 << 24);
-/// PX4's onboard (API) link of instance N sends to UDP 14540 + N (`px4-rc.mavlink`).
-const API_PORT: u16 = 14540;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
@@ -35,34 +31,12 @@ async fn a_mission_replaced_in_flight_on_px4_holds_in_hold_and_flies_the_new_ite
         &sitl_support::root().join("missions/paper-30x30.yaml"),
         dir.path(),
     );
-    let (px4, mut link, vehicle) =
-        px4_support::start_linked_with(px4_support::sih_home(&planned), SPEEDUP).await;
-    px4_support::allow_small_radii(&mut link, &vehicle).await;
+    let (px4, mut link, vehicle) = px4_flight::with_mission(&planned, SPEEDUP).await;
+    let (mut api, api_vehicle) = px4_flight::api_link(&px4).await;
     let opts = sitl_support::upload_options();
-    ops::upload(&mut link, &vehicle, &planned.items, &opts, &mut |_, _| {})
-        .await
-        .unwrap_or_else(|e| panic!("upload: {e}"));
-    let endpoint: Endpoint = format!("udpin:127.0.0.1:{}", API_PORT + px4.instance)
-        .parse()
-        .unwrap();
-    let mut api = Link::connect(&endpoint, LinkConfig::default())
-        .await
-        .unwrap();
-    let api_vehicle = api
-        .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(20))
-        .await
-        .expect("PX4's heartbeat on its API link");
 
     let mut gcs = Gcs::new(&mut link, vehicle);
-    gcs.request_streams().await;
-    gcs.arm().await;
-    gcs.accepted("mission start", MavCmd::MAV_CMD_MISSION_START, [0.0; 7])
-        .await;
-    gcs.wait_for("AUTO.MISSION", Duration::from_secs(10), |r| {
-        r.mode == PX4_AUTO_MISSION
-    })
-    .await;
-    let modes_from = gcs.rec.modes.len() - 1;
+    let modes_from = px4_flight::start_mission(&mut gcs).await;
     // Our item 4 is PX4's 3.
     gcs.wait_for("item 4", Duration::from_secs(120), |r| r.current_seq >= 3)
         .await;

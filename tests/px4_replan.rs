@@ -17,11 +17,10 @@ use std::time::Duration;
 
 use antplan::link::inflight::Step;
 use antplan::link::replan::{replan_in_flight, NewMission, ReplanInputs};
-use antplan::link::{ops, Endpoint, Link, LinkConfig, VehicleSelect};
 use antplan::mission::replan::commit::closest_zone;
 use antplan::mission::replan::{replan, Origin, ReplanRequest, StopModel};
 use antplan::planner::Budget;
-use mavlink::dialects::ardupilotmega::MavCmd;
+use px4_support::flight::{self as px4_flight, PX4_AUTO_MISSION, PX4_HOLD};
 use sitl_support::flight::Gcs;
 use sitl_support::mission::plan;
 use sitl_support::replan::{positions, zone_on};
@@ -29,13 +28,6 @@ use sitl_support::replan::{positions, zone_on};
 /// Simulated seconds per second of the clock, as `px4_fly` flies.
 const SPEEDUP: u32 = 3;
 const MARGIN_M: f64 = 3.0;
-/// PX4's custom_mode for AUTO.MISSION and Hold (AUTO.LOITER): main mode in bits 16-23, sub
-/// mode in bits 24-31.
-const PX4_AUTO_MISSION: u32 = (4 << 16) | (4 << 24);
-const PX4_HOLD: u32 = (4 << 16) | (3 << 24);
-/// PX4's onboard (API) link of instance N sends to UDP 14540 + N (`px4-rc.mavlink`).
-const API_PORT: u16 = 14540;
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "needs ANTPLAN_PX4_DIR=PATH/px4-sitl (the PX4 tier; .ci/run sets it)"]
 async fn a_zone_declared_mid_flight_is_flown_around_on_px4_holding_in_hold() {
@@ -44,30 +36,8 @@ async fn a_zone_declared_mid_flight_is_flown_around_on_px4_holding_in_hold() {
         &sitl_support::root().join("missions/paper-30x30.yaml"),
         dir.path(),
     );
-    let (px4, mut link, vehicle) =
-        px4_support::start_linked_with(px4_support::sih_home(&planned), SPEEDUP).await;
-    px4_support::allow_small_radii(&mut link, &vehicle).await;
-    let report = ops::upload(
-        &mut link,
-        &vehicle,
-        &planned.items,
-        &sitl_support::upload_options(),
-        &mut |_, _| {},
-    )
-    .await
-    .unwrap_or_else(|e| panic!("upload: {e}"));
-    assert!(report.home_stripped && report.verified.is_some());
-
-    let endpoint: Endpoint = format!("udpin:127.0.0.1:{}", API_PORT + px4.instance)
-        .parse()
-        .unwrap();
-    let mut api = Link::connect(&endpoint, LinkConfig::default())
-        .await
-        .unwrap();
-    let api_vehicle = api
-        .wait_for_vehicle(VehicleSelect::First, Duration::from_secs(20))
-        .await
-        .expect("PX4's heartbeat on its API link");
+    let (px4, mut link, vehicle) = px4_flight::with_mission(&planned, SPEEDUP).await;
+    let (mut api, api_vehicle) = px4_flight::api_link(&px4).await;
 
     let zone = zone_on(&planned.items, 8, 9, 0.85, 0.00005);
     let request = ReplanRequest {
@@ -92,15 +62,7 @@ async fn a_zone_declared_mid_flight_is_flown_around_on_px4_holding_in_hold() {
     };
 
     let mut gcs = Gcs::new(&mut link, vehicle);
-    gcs.request_streams().await;
-    gcs.arm().await;
-    gcs.accepted("mission start", MavCmd::MAV_CMD_MISSION_START, [0.0; 7])
-        .await;
-    gcs.wait_for("AUTO.MISSION", Duration::from_secs(10), |r| {
-        r.mode == PX4_AUTO_MISSION
-    })
-    .await;
-    let modes_from = gcs.rec.modes.len() - 1;
+    let modes_from = px4_flight::start_mission(&mut gcs).await;
     // Our item 6 is PX4's 5.
     gcs.wait_for("the trigger item", Duration::from_secs(120), |r| {
         r.current_seq >= 5

@@ -8,6 +8,7 @@
 
 #![allow(dead_code)]
 
+pub mod flight;
 pub mod instance;
 
 pub use instance::Px4;
