@@ -482,8 +482,9 @@ mod tests {
         assert!(!still_ahead(north_of_c(-3.0), (-0.5, 0.0), C));
     }
 
-    #[test]
-    fn guided_confirmed_after_the_vehicle_passed_c_sends_no_target() {
+    /// A GoTo to C whose GUIDED is confirmed when the vehicle, flying south at 8 m/s, is
+    /// `north_m` north of C; what it sent after the confirmation.
+    fn guided_confirmed_at(north_m: f64) -> (GoTo, Vec<MavMessage>) {
         let t0 = Instant::now();
         let mut m = GoTo::new(
             peers(),
@@ -493,40 +494,29 @@ mod tests {
             t0,
         );
         drain(&mut m);
-        // Flying south, 2 m past C when GUIDED takes effect.
-        m.handle(
-            Input::Message(&vehicle(), &position(north_of_c(-2.0), -8.0, 0.0)),
-            t0,
-        );
+        let at = position(north_of_c(north_m), -8.0, 0.0);
+        m.handle(Input::Message(&vehicle(), &at), t0);
         m.handle(
             Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_ACCEPTED)),
             t0,
         );
         m.handle(Input::Message(&vehicle(), &hb(COPTER_GUIDED)), t0);
-        assert!(drain(&mut m).is_empty(), "no position target");
+        let sent = drain(&mut m);
+        (m, sent)
+    }
+
+    #[test]
+    fn guided_confirmed_after_the_vehicle_passed_c_sends_no_target() {
+        // 2 m past C when GUIDED takes effect.
+        let (mut m, sent) = guided_confirmed_at(-2.0);
+        assert!(sent.is_empty(), "no position target");
         let done = m.poll_outcome().unwrap().unwrap().unwrap();
         assert!(done.passed, "{}", done.step.note);
         assert!(done.step.note.contains("flown past"), "{}", done.step.note);
 
         // 2 m before it: the target goes.
-        let mut m = GoTo::new(
-            peers(),
-            AC,
-            InFlightConfig::default(),
-            Target::Point(C, 512.5),
-            t0,
-        );
-        drain(&mut m);
-        m.handle(
-            Input::Message(&vehicle(), &position(north_of_c(2.0), -8.0, 0.0)),
-            t0,
-        );
-        m.handle(
-            Input::Message(&vehicle(), &ack(MavResult::MAV_RESULT_ACCEPTED)),
-            t0,
-        );
-        m.handle(Input::Message(&vehicle(), &hb(COPTER_GUIDED)), t0);
-        assert_eq!(drain(&mut m).len(), 2);
+        let (mut m, sent) = guided_confirmed_at(2.0);
+        assert_eq!(sent.len(), 2);
         assert!(!m.poll_outcome().unwrap().unwrap().unwrap().passed);
     }
 
