@@ -4,7 +4,8 @@
 //! paper-30x30 in AUTO.MISSION; mid-flight its mission is replaced, over PX4's onboard (API) link,
 //! by the same mission with every waypoint 11 m further north; the sequence must confirm its five
 //! steps, and PX4 must then fly the new items in order from the first one after the take-off,
-//! land and disarm, in AUTO.MISSION, Hold, AUTO.MISSION and no other mode.
+//! land and disarm, in AUTO.MISSION, Hold (confirmed by the sequence), AUTO.MISSION and no other
+//! mode.
 //!
 //! Runs when `ANTPLAN_PX4_DIR` is set; `#[ignore]`d otherwise (see `tests/px4.rs`).
 
@@ -105,10 +106,13 @@ async fn a_mission_replaced_in_flight_on_px4_holds_in_hold_and_flies_the_new_ite
         Some(shifted.len() - 2),
         "{after:?}"
     );
-    assert_eq!(
-        &rec.modes[modes_from..],
-        [PX4_AUTO_MISSION, PX4_HOLD, PX4_AUTO_MISSION],
-        "modes while flying; {}",
+    // The hold is confirmed by PX4's heartbeat on the API link (the `hold` step); it can last
+    // less than the 1 s between heartbeats, so this link may not see it: AUTO.MISSION, perhaps
+    // one Hold, AUTO.MISSION, and no other mode.
+    let modes = &rec.modes[modes_from..];
+    assert!(
+        modes == [PX4_AUTO_MISSION] || modes == [PX4_AUTO_MISSION, PX4_HOLD, PX4_AUTO_MISSION],
+        "modes while flying {modes:?}; {}",
         rec.said()
     );
     // The new waypoints, not the old ones, were flown: the closest approach to each new one
